@@ -132,3 +132,39 @@ def system_netlist(system: ValveSystem, start: InitialState, duration_s: float,
                   f".meas tran x_final_mm FIND {dome_probe()} AT={fmt(duration_s)}"]
     lines.append(".end")
     return "\n".join(lines) + "\n"
+
+
+def example_netlists() -> dict[str, str]:
+    """File name -> text of the example netlists in ``netlists/`` (all ``.include valve.lib``).
+
+    oscillator.cir: initial model, Q_in = 4 SLPM, b = 20, from the closed start (oscillates).
+    coexistence-closed.cir / coexistence-equilibrium.cir: modified model, Q_in = 15, b = 20,
+    from the closed start (oscillates) and beside the regulation equilibrium (regulates).
+    """
+    from .params import preset
+    from .simulate import start_state
+
+    settings = SpiceSettings()
+    cases = {
+        "oscillator.cir": (ValveSystem(preset("initial", damping=20.0), 4.0), "closed"),
+        "coexistence-closed.cir": (ValveSystem(preset("modified", damping=20.0), 15.0), "closed"),
+        "coexistence-equilibrium.cir": (ValveSystem(preset("modified", damping=20.0), 15.0), "equilibrium"),
+    }
+    out = {}
+    for name, (system, start) in cases.items():
+        text = system_netlist(system, start_state(system, start), 30.0, settings,
+                              include="valve.lib", measures=True)
+        out[name] = f"{GENERATED_HEADER}\n* run with: ngspice -b netlists/{name}\n{text}"
+    return out
+
+
+def write_examples(folder: Path = NETLIST_DIR) -> list[Path]:
+    """Regenerate ``valve.lib`` and the example netlists in ``folder``."""
+    from .output import write_atomic
+
+    files = {"valve.lib": valve_library(), **example_netlists()}
+    paths = []
+    for name, text in files.items():
+        write_atomic(folder / name, text)
+        paths.append(folder / name)
+    return paths

@@ -1,0 +1,1 @@
+"""Analysis of the valve dynamics on the physics itself (never on a netlist)."""

@@ -1,0 +1,139 @@
+"""Equilibria of Eqs. 14-15 (Eq. 19), the analytic Jacobian (Eq. 22) and its classification.
+
+Works on the physics (``numeric``), never on a netlist. The orifice law is the same signed,
+regularised root as in the simulations, so these are exactly the simulated system's equilibria.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from functools import lru_cache
+
+import numpy as np
+from scipy.optimize import brentq, minimize_scalar
+
+from .. import physics as ph
+from ..numeric import ValveFunctions
+from ..params import ParameterError, ValveParams, ValveSystem
+
+
+@dataclass(frozen=True)
+class SpringExtrema:
+    """Local maximum (snap-through, p+_snap) and minimum (snap-back, p-_snap) of the spring
+    pressure on one branch: positions in mm, pressures in kPa."""
+
+    x_max_mm: float
+    p_max_kpa: float
+    x_min_mm: float
+    p_min_kpa: float
+
+
+@lru_cache(maxsize=256)
+def spring_extrema(valve: ValveParams, branch: str = ph.OPEN) -> SpringExtrema:
+    """The extremes of the spring curve that governs ``branch`` (for the modified model the
+    open branch is the soft, shifted curve), searched over x in [-h0, 4 h0 + x_shift]."""
+    fns = ValveFunctions(valve)
+    shift = valve.x_shift_mm if (valve.piecewise and branch == ph.OPEN) else 0.0
+    lo, hi = -valve.h0_mm + shift, 4 * valve.h0_mm + shift
+    f = ValveFunctions(valve).scalar(branch)["spring_pressure"]
+    args = fns.args
+    xs = np.linspace(lo, hi, 4001)
+    ps = np.array([f(0.0, xi, *args) for xi in xs])
+    slope = np.diff(ps)
+    i_max = np.flatnonzero((slope[:-1] > 0) & (slope[1:] <= 0))
+    i_min = np.flatnonzero((slope[:-1] < 0) & (slope[1:] >= 0))
+    if len(i_max) == 0 or len(i_min) == 0:
+        raise ParameterError("spring: this spring curve has no snap-through (no local max/min)")
+    def refine(i, sign):
+        r = minimize_scalar(lambda xi: sign * f(0.0, xi, *args), bracket=(xs[i], xs[i + 1], xs[i + 2]))
+        return float(r.x), float(f(0.0, r.x, *args))
+    x_max, p_max = refine(i_max[0], -1.0)
+    x_min, p_min = refine(i_min[0], +1.0)
+    return SpringExtrema(x_max, p_max, x_min, p_min)
+
+
+@dataclass(frozen=True)
+class Equilibrium:
+    """A steady state: dome position (mm), pressure difference (kPa), flow (SLPM), the
+    Jacobian's eigenvalues (1/s), its determinant and trace, and the classification."""
+
+    x_mm: float
+    dp_kpa: float
+    q_out_slpm: float
+    eigenvalues: tuple[complex, complex]
+    det: float
+    trace: float
+    kind: str
+    branch: str   # "closed", "regulation" or "open" (beyond the open curve's pressure minimum)
+
+    @property
+    def stable(self) -> bool:
+        """All eigenvalues in the left half plane."""
+        return all(ev.real < 0 for ev in self.eigenvalues)
+
+
+def jacobian(system: ValveSystem, dp_kpa: float, x_mm: float) -> np.ndarray:
+    """Analytic Jacobian of (ddp/dt, dx/dt) w.r.t. (dp, x) at a state (Eq. 22), in 1/s and
+    kPa/mm/s, mm/kPa/s; rendered from the same expressions as the simulations."""
+    fns = ValveFunctions(system.valve)
+    branch = ph.OPEN if x_mm > system.valve.x_open_mm else ph.CLOSED
+    f, a = fns.scalar(branch), fns.args
+    c0 = system.c0
+    return np.array([[-f["flow_ddp"](dp_kpa, x_mm, *a) / c0, -f["flow_dx"](dp_kpa, x_mm, *a) / c0],
+                     [f["dome_velocity_ddp"](dp_kpa, x_mm, *a), f["dome_velocity_dx"](dp_kpa, x_mm, *a)]])
+
+
+def classify(eigenvalues) -> str:
+    """Name a planar equilibrium from its eigenvalues."""
+    l1, l2 = eigenvalues
+    if abs(l1.imag) > 1e-12 * max(1.0, abs(l1)):
+        return "stable spiral" if l1.real < 0 else ("center" if l1.real == 0 else "unstable spiral")
+    r1, r2 = sorted([l1.real, l2.real])
+    if r1 < 0 < r2:
+        return "saddle"
+    return "stable node" if r2 < 0 else "unstable node"
+
+
+def _make(system: ValveSystem, x_mm: float, dp_kpa: float, label: str) -> Equilibrium:
+    jac = jacobian(system, dp_kpa, x_mm)
+    ev = np.linalg.eigvals(jac).astype(complex)
+    ev = tuple(sorted(ev, key=lambda z: (z.real, z.imag)))
+    q = float(ValveFunctions(system.valve).flow_slpm(dp_kpa, x_mm))
+    return Equilibrium(x_mm, dp_kpa, q, ev, float(np.linalg.det(jac)), float(np.trace(jac)),
+                       classify(ev), label)
+
+
+def equilibria(system: ValveSystem) -> list[Equilibrium]:
+    """All equilibria for the system's Q_in, ordered by x (Eq. 19 on the open branch; for
+    Q_in = 0 the closed rest state x = -h0, dp = 0)."""
+    v = system.valve
+    if system.q_in_slpm == 0:
+        return [_make(system, -v.h0_mm, 0.0, "closed")]
+    fns = ValveFunctions(v)
+    f, a = fns.scalar(ph.OPEN), fns.args
+    x_snap_min = spring_extrema(v, ph.OPEN).x_min_mm
+
+    def residual(xi: float) -> float:
+        return f["flow"](f["spring_pressure"](0.0, xi, *a), xi, *a) - system.q_in_slpm
+
+    lo = v.x_open_mm + 1e-9
+    hi = max(x_snap_min, v.x_open_mm) + 4 * v.h0_mm
+    xs = np.linspace(lo, hi, 6001)
+    rs = np.array([residual(xi) for xi in xs])
+    found = []
+    for i in np.flatnonzero(np.sign(rs[:-1]) * np.sign(rs[1:]) < 0):
+        xe = brentq(residual, xs[i], xs[i + 1], xtol=1e-13, rtol=1e-14)
+        dpe = float(f["spring_pressure"](0.0, xe, *a))
+        found.append(_make(system, float(xe), dpe, "open" if xe > x_snap_min else "regulation"))
+    return found
+
+
+def stable_open_equilibrium(system: ValveSystem) -> Equilibrium:
+    """The stable open equilibrium for this Q_in (the one of lowest x, i.e. the regulation
+    mode, when several are stable). Raises ParameterError when there is none."""
+    stable = [e for e in equilibria(system) if e.stable and e.branch != "closed"]
+    if not stable:
+        raise ParameterError(
+            f"start: no stable open equilibrium at Q_in = {system.q_in_slpm} SLPM with damping "
+            f"{system.valve.damping} N s/mm; use --start closed or give --dp0/--x0")
+    return stable[0]
