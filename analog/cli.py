@@ -157,9 +157,9 @@ def build_parser() -> argparse.ArgumentParser:
                      help="regenerate netlists/valve.lib and the example netlists in netlists/")
     net.set_defaults(func=cmd_netlist)
     # Subcommands of their own modules (analysis, studies): each adds its parsers here.
-    from . import cli_analyze, cli_bench
-    cli_analyze.register(sub)
-    cli_bench.register(sub)
+    from . import cli_analyze, cli_bench, cli_scenes, cli_sweep
+    for module in (cli_analyze, cli_bench, cli_scenes, cli_sweep):
+        module.register(sub)
     return parser
 
 
