@@ -47,11 +47,11 @@ _STDOUT_ERROR = re.compile(r"^\s*(Error|Fatal)\b|timestep too small|aborted|sing
 
 
 def error_lines(stderr: list[str], stdout: list[str] = ()) -> list[str]:
-    """The lines of ngspice output that mean failure: any stderr line not known to be a note,
-    and stdout lines that read as errors."""
+    """The distinct lines of ngspice output that mean failure, in order: any stderr line not
+    known to be a note, and stdout lines that read as errors."""
     bad = [ln.strip() for ln in stderr if not any(p.search(ln) for p in _BENIGN)]
     bad += [ln.strip() for ln in stdout if _STDOUT_ERROR.search(ln)]
-    return bad
+    return list(dict.fromkeys(bad))  # ngspice repeats a failing line at every retry: keep one
 
 
 def library_path() -> str:
