@@ -46,8 +46,16 @@ def branch_rhs(system: ValveSystem, branch: str):
     return rhs, jac
 
 
-def _branch_of(system: ValveSystem, x_mm: float) -> str:
-    return ph.OPEN if x_mm > system.valve.x_open_mm else ph.CLOSED
+def _branch_of(system: ValveSystem, x_mm: float, dp_kpa: float | None = None) -> str:
+    """Branch of a state. Exactly on x_open the dome belongs to the branch it moves into
+    (open when the open-branch velocity is positive): starting the closed branch there while
+    the dome rises makes the crossing event fire at t0 itself, which solve_ivp cannot bracket."""
+    x_open = system.valve.x_open_mm
+    if x_mm == x_open and dp_kpa is not None:
+        fns = ValveFunctions(system.valve)
+        if fns.scalar(ph.OPEN)["dome_velocity"](dp_kpa, x_mm, *fns.args) > 0:
+            return ph.OPEN
+    return ph.OPEN if x_mm > x_open else ph.CLOSED
 
 
 def simulate_scipy(system: ValveSystem, start: InitialState, duration_s: float,
@@ -63,7 +71,7 @@ def simulate_scipy(system: ValveSystem, start: InitialState, duration_s: float,
     crossing.terminal = True
     ts, ys = [np.array([0.0])], [np.array([[start.dp_kpa], [start.x_mm]])]
     t, y = 0.0, np.array([start.dp_kpa, start.x_mm])
-    branch = _branch_of(system, start.x_mm)
+    branch = _branch_of(system, start.x_mm, start.dp_kpa)
     counts = {"nfev": 0, "njev": 0, "nlu": 0, "events": 0, "segments": 0}
     zeno = 0
     status, message = OK, ""
@@ -71,9 +79,15 @@ def simulate_scipy(system: ValveSystem, start: InitialState, duration_s: float,
         rhs, jac = rhs_jac[branch]
         crossing.direction = 1.0 if branch == ph.CLOSED else -1.0
         kwargs = {"jac": jac} if settings.use_jacobian and settings.method in _USES_JACOBIAN else {}
-        sol = solve_ivp(rhs, (t, duration_s), y, method=settings.method, rtol=settings.rtol,
-                        atol=settings.atol, events=crossing,
-                        max_step=settings.max_step_s or np.inf, **kwargs)
+        try:
+            sol = solve_ivp(rhs, (t, duration_s), y, method=settings.method, rtol=settings.rtol,
+                            atol=settings.atol, events=crossing,
+                            max_step=settings.max_step_s or np.inf, **kwargs)
+        except ValueError as exc:  # the x_open event could not be bracketed (grazing crossing)
+            status = FAILED
+            message = (f"solve_ivp ({settings.method}) could not locate the x_open crossing near "
+                       f"t = {t:.6g} s ({exc}); tighten rtol or perturb the start off x_open")
+            break
         counts["segments"] += 1
         for key in ("nfev", "njev", "nlu"):
             counts[key] += int(getattr(sol, key, 0))

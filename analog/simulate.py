@@ -30,11 +30,14 @@ def start_state(system: ValveSystem, kind: str = "closed", dp0_kpa: float | None
 
 def simulate(system: ValveSystem, start: InitialState, duration_s: float, backend: str,
              spice: SpiceSettings = SpiceSettings(), scipy: ScipySettings = ScipySettings()) -> Result:
-    """Run one back end (``spice`` or ``scipy``) for ``duration_s`` seconds."""
+    """Run one back end (``spice`` or ``scipy``) for ``duration_s`` seconds. ngspice's
+    "timestep too small" is retried along the ladder of ``retry.retry_ladder`` before it is
+    reported."""
     duration_s = _check("duration_s", duration_s, positive=True)
     if backend == "spice":
         from .backend_spice import simulate_spice
-        return simulate_spice(system, start, duration_s, spice)
+        from .retry import run_with_retry
+        return run_with_retry(lambda s: simulate_spice(system, start, duration_s, s), spice)
     if backend == "scipy":
         from .backend_scipy import simulate_scipy
         return simulate_scipy(system, start, duration_s, scipy)
