@@ -1,0 +1,299 @@
+"""SPICE runs in a worker process with a timeout: an ngspice abort, hang or crash in the shared
+library cannot take the caller's process down.
+
+A ``Worker`` is one child Python process (``python -m analog.isolation``) that stays alive
+between calls, so the cost of importing PySpice and loading libngspice is paid once. The
+parent sends a pickled call over the child's stdin and reads the pickled answer from a private
+pipe (the child moves its own stdout onto stderr first, so nothing ngspice prints can corrupt
+the answer); the child's stderr goes to a temporary file whose last lines end up in the
+message of a crash.
+
+- a call that takes longer than ``timeout_s`` kills the child (SIGKILL) and raises
+  ``WorkerTimeout``; the next call starts a new child;
+- a child that dies (segfault, ``abort()``, ``exit()`` inside libngspice) raises
+  ``WorkerCrashed`` naming the signal or exit status and the child's last stderr lines;
+- an exception raised by the called function is re-raised in the parent as itself.
+
+``simulate_isolated`` wraps ``simulate`` this way and turns a timeout or a crash into a
+``Result`` with status ``timeout`` or ``crashed`` and a message, like any other failed run.
+
+Why a subprocess rather than ``multiprocessing``: the worker must also be startable from inside
+daemonic processes (Dask's workers), which ``multiprocessing`` forbids, and it must not inherit
+a forked copy of a parent's ngspice state.
+"""
+
+from __future__ import annotations
+
+import atexit
+import os
+import pickle
+import select
+import signal
+import struct
+import subprocess
+import sys
+import tempfile
+import threading
+import time
+import weakref
+from pathlib import Path
+from typing import Any, Callable
+
+import numpy as np
+
+from .params import InitialState, ParameterError, ValveSystem, _check
+from .result import Result
+from .settings import ScipySettings, SpiceSettings
+
+#: Result statuses of runs that never came back.
+TIMEOUT = "timeout"
+CRASHED = "crashed"
+
+#: Default wall-clock limit of one isolated call, s. A 30 s run at the default settings takes
+#: about a second; sixty leaves room for a loaded machine and slow settings.
+DEFAULT_TIMEOUT_S = 60.0
+#: Lines of the child's stderr quoted in a crash message.
+STDERR_TAIL_LINES = 8
+
+_HEADER = struct.Struct("!Q")
+_PACKAGE_ROOT = str(Path(__file__).resolve().parent.parent)
+
+
+class WorkerError(RuntimeError):
+    """The worker process did not answer a call."""
+
+
+class WorkerTimeout(WorkerError):
+    """The call ran past its time limit; the worker was killed."""
+
+
+class WorkerCrashed(WorkerError):
+    """The worker process died during the call (signal or exit status in the message)."""
+
+
+def _check_timeout(timeout_s: float | None) -> float | None:
+    return None if timeout_s is None else _check("timeout_s", timeout_s, positive=True)
+
+
+def _describe_exit(returncode: int | None) -> str:
+    if returncode is None:
+        return "closed its pipe"
+    if returncode < 0:
+        try:
+            name = signal.Signals(-returncode).name
+        except ValueError:
+            name = f"signal {-returncode}"
+        return f"was killed by {name} (signal {-returncode})"
+    return f"exited with status {returncode}"
+
+
+class Worker:
+    """One isolated worker process, restarted on demand after a crash or a timeout.
+
+    Thread-safe: calls from several threads are served one at a time.
+    """
+
+    def __init__(self, timeout_s: float | None = DEFAULT_TIMEOUT_S) -> None:
+        self.timeout_s = _check_timeout(timeout_s)
+        self._proc: subprocess.Popen | None = None
+        self._answers: int | None = None
+        self._stderr = None
+        self._lock = threading.Lock()
+        self.starts = 0  # how many child processes this worker has started (restarts + 1)
+        _LIVE.add(self)
+
+    # -- life cycle -------------------------------------------------------------------------
+    @property
+    def pid(self) -> int | None:
+        """Process id of the current child, None when none is running."""
+        return self._proc.pid if self._proc is not None and self._proc.poll() is None else None
+
+    def _start(self) -> None:
+        read_fd, write_fd = os.pipe()
+        self._stderr = tempfile.TemporaryFile(mode="a+b", prefix="analog-worker-")
+        env = dict(os.environ)
+        env["PYTHONPATH"] = os.pathsep.join(p for p in (_PACKAGE_ROOT, env.get("PYTHONPATH")) if p)
+        try:
+            self._proc = subprocess.Popen(
+                [sys.executable, "-m", "analog.isolation", str(write_fd)],
+                stdin=subprocess.PIPE, stdout=subprocess.DEVNULL, stderr=self._stderr,
+                pass_fds=(write_fd,), env=env, close_fds=True)
+        finally:
+            os.close(write_fd)
+        self._answers = read_fd
+        self.starts += 1
+
+    def close(self) -> None:
+        """Stop the child (politely: EOF on its stdin, then SIGKILL after a second)."""
+        proc, self._proc = self._proc, None
+        if proc is not None:
+            try:
+                if proc.stdin is not None:
+                    proc.stdin.close()
+                proc.wait(timeout=1.0)
+            except (OSError, subprocess.TimeoutExpired):
+                proc.kill()
+                proc.wait()
+        if self._answers is not None:
+            os.close(self._answers)
+            self._answers = None
+        if self._stderr is not None:
+            self._stderr.close()
+            self._stderr = None
+
+    def _kill(self) -> None:
+        if self._proc is not None and self._proc.poll() is None:
+            self._proc.kill()
+            self._proc.wait()
+        self.close()
+
+    def __enter__(self) -> "Worker":
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
+
+    # -- calls ------------------------------------------------------------------------------
+    def call(self, fn: Callable, *args: Any, timeout_s: float | None = -1.0, **kwargs: Any) -> Any:
+        """Run ``fn(*args, **kwargs)`` in the worker and return its value.
+
+        ``timeout_s`` (s; default the worker's own, None for no limit) bounds the wall time of
+        the call, process start included. Raises WorkerTimeout or WorkerCrashed; an exception
+        of ``fn`` is re-raised here.
+        """
+        limit = self.timeout_s if timeout_s == -1.0 else _check_timeout(timeout_s)
+        payload = pickle.dumps((fn, args, kwargs), protocol=pickle.HIGHEST_PROTOCOL)
+        with self._lock:
+            deadline = None if limit is None else time.monotonic() + limit
+            if self._proc is None or self._proc.poll() is not None:
+                self.close()
+                self._start()
+            self._stderr.truncate(0)
+            try:
+                self._proc.stdin.write(_HEADER.pack(len(payload)) + payload)
+                self._proc.stdin.flush()
+                (size,) = _HEADER.unpack(self._read(_HEADER.size, deadline))
+                kind, value = pickle.loads(self._read(size, deadline))
+            except WorkerTimeout:
+                self._kill()
+                raise WorkerTimeout(f"{_name(fn)} ran past its time limit of {limit:g} s; "
+                                    "the worker process was killed") from None
+            except (WorkerCrashed, BrokenPipeError, EOFError) as exc:
+                tail = self._stderr_tail()
+                code = self._proc.wait() if self._proc is not None else None
+                self.close()
+                raise WorkerCrashed(f"the worker process {_describe_exit(code)} while running "
+                                    f"{_name(fn)}" + (f"; its last stderr lines: {tail}" if tail else "")
+                                    ) from (None if isinstance(exc, WorkerCrashed) else exc)
+        if kind == "error":
+            raise value
+        return value
+
+    def _read(self, n: int, deadline: float | None) -> bytes:
+        buf = bytearray()
+        while len(buf) < n:
+            wait = None if deadline is None else deadline - time.monotonic()
+            if wait is not None and wait <= 0:
+                raise WorkerTimeout()
+            ready, _, _ = select.select([self._answers], [], [], wait)
+            if not ready:
+                raise WorkerTimeout()
+            chunk = os.read(self._answers, min(n - len(buf), 1 << 20))
+            if not chunk:
+                raise WorkerCrashed()
+            buf += chunk
+        return bytes(buf)
+
+    def _stderr_tail(self) -> str:
+        if self._stderr is None:
+            return ""
+        self._stderr.seek(0)
+        lines = self._stderr.read().decode(errors="replace").strip().splitlines()
+        return " | ".join(ln.strip() for ln in lines[-STDERR_TAIL_LINES:] if ln.strip())
+
+
+def _name(fn: Callable) -> str:
+    return getattr(fn, "__qualname__", repr(fn))
+
+
+_LIVE: "weakref.WeakSet[Worker]" = weakref.WeakSet()
+
+
+@atexit.register
+def _close_all() -> None:
+    for worker in list(_LIVE):
+        worker.close()
+
+
+# -- the worker of this process (used by sweeps: one child per executor process) -------------
+_PROCESS_WORKER: Worker | None = None
+_PROCESS_WORKER_PID: int | None = None
+
+
+def process_worker() -> Worker:
+    """This process's own isolated worker, created on first use (a forked copy is not reused)."""
+    global _PROCESS_WORKER, _PROCESS_WORKER_PID
+    if _PROCESS_WORKER is None or _PROCESS_WORKER_PID != os.getpid():
+        _PROCESS_WORKER, _PROCESS_WORKER_PID = Worker(timeout_s=None), os.getpid()
+    return _PROCESS_WORKER
+
+
+def _failed_result(backend: str, status: str, message: str, wall_s: float) -> Result:
+    empty = np.empty(0)
+    return Result(backend, empty, empty, empty, empty, wall_s, status, message)
+
+
+def simulate_isolated(system: ValveSystem, start: InitialState, duration_s: float,
+                      backend: str = "spice", spice: SpiceSettings = SpiceSettings(),
+                      scipy: ScipySettings = ScipySettings(),
+                      timeout_s: float | None = DEFAULT_TIMEOUT_S,
+                      worker: Worker | None = None) -> Result:
+    """``simulate`` in a worker process: a hang past ``timeout_s`` (s) or a crash of the
+    worker comes back as a Result with status ``timeout`` or ``crashed`` and a message.
+
+    ``worker`` defaults to this process's own worker (kept alive between calls). Invalid
+    parameters still raise ParameterError (they are checked here, before anything runs).
+    """
+    from .simulate import BACKENDS, simulate
+
+    duration_s = _check("duration_s", duration_s, positive=True)
+    limit = _check_timeout(timeout_s)
+    if backend not in BACKENDS:
+        raise ParameterError(f"backend: expected one of {BACKENDS}, got {backend!r}")
+    w = process_worker() if worker is None else worker
+    t0 = time.perf_counter()
+    try:
+        return w.call(simulate, system, start, duration_s, backend, spice, scipy, timeout_s=limit)
+    except WorkerTimeout as exc:
+        return _failed_result(backend, TIMEOUT, str(exc), time.perf_counter() - t0)
+    except WorkerCrashed as exc:
+        return _failed_result(backend, CRASHED, str(exc), time.perf_counter() - t0)
+
+
+def _serve(answer_fd: int) -> None:
+    """The child's loop: read a call from stdin, write its pickled outcome to ``answer_fd``."""
+    answers = os.fdopen(answer_fd, "wb", buffering=0)
+    os.dup2(2, 1)  # whatever anything prints on stdout now goes to the stderr file
+    sys.stdout = sys.stderr
+    requests = sys.stdin.buffer
+    while True:
+        header = requests.read(_HEADER.size)
+        if len(header) < _HEADER.size:
+            return  # parent closed the pipe: stop
+        (size,) = _HEADER.unpack(header)
+        fn, args, kwargs = pickle.loads(requests.read(size))
+        try:
+            outcome = ("ok", fn(*args, **kwargs))
+        except Exception as exc:  # noqa: BLE001 -- every failure of fn goes back to the caller
+            outcome = ("error", exc)
+        try:
+            data = pickle.dumps(outcome, protocol=pickle.HIGHEST_PROTOCOL)
+            pickle.loads(data)  # an exception type that cannot be rebuilt must not reach the parent
+        except Exception as exc:  # noqa: BLE001 -- an unpicklable value or exception
+            data = pickle.dumps(("error", RuntimeError(f"{type(exc).__name__}: {exc} "
+                                                       f"(the outcome was: {outcome[1]!r})")))
+        answers.write(_HEADER.pack(len(data)) + data)
+
+
+if __name__ == "__main__":
+    _serve(int(sys.argv[1]))

@@ -1,0 +1,42 @@
+"""Figure of a sweep table: the mode of every point on a two-axis grid (matplotlib lazily)."""
+
+from __future__ import annotations
+
+import io
+from typing import Sequence
+
+#: Colours of the modes (metrics.MODES) and of points that did not give a mode.
+MODE_COLOURS = {"oscillation": "tab:red", "regulation": "tab:green", "open": "tab:blue",
+                "closed": "tab:grey", "failed": "black", "invalid": "white"}
+LOG_AXES = ("damping",)
+
+
+def plot_mode_map(rows: Sequence[dict], x_axis: str, y_axis: str, title: str) -> bytes:
+    """PNG of the mode of each row at (x_axis, y_axis); the damping axis is drawn on a log
+    scale. Rows whose status is not ``ok`` are drawn as their status (failed/invalid/...)."""
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(7.5, 5.5), constrained_layout=True)
+    groups: dict[str, list[tuple[float, float]]] = {}
+    for r in rows:
+        label = r.get("mode") if r.get("status") == "ok" else r.get("status")
+        groups.setdefault(label or "failed", []).append((r[x_axis], r[y_axis]))
+    for label, pts in sorted(groups.items(), key=lambda kv: kv[0]):
+        xs, ys = zip(*pts)
+        ax.scatter(xs, ys, s=22, marker="s", color=MODE_COLOURS.get(label, "tab:purple"),
+                   edgecolors="k", linewidths=0.3, label=f"{label} ({len(pts)})")
+    if x_axis in LOG_AXES:
+        ax.set_xscale("log")
+    if y_axis in LOG_AXES:
+        ax.set_yscale("log")
+    units = {"damping": "b [N s/mm]", "q_in_slpm": "Q_in [SLPM]", "c0": "C0 [SLPM s/kPa]", "rho": "ρ"}
+    ax.set_xlabel(units.get(x_axis, x_axis))
+    ax.set_ylabel(units.get(y_axis, y_axis))
+    ax.set_title(title, fontsize=10)
+    ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=8, title="mode")
+    buf = io.BytesIO()
+    fig.savefig(buf, format="png", dpi=110)
+    plt.close(fig)
+    return buf.getvalue()
