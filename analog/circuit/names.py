@@ -1,0 +1,58 @@
+"""Names and numbers that may reach a netlist: checked against a strict pattern where they enter.
+
+Scene files and hand-written netlists come from users; ngspice netlists can run shell commands
+(``.control``/``shell``), so nothing from a user's file reaches a netlist except names that
+match ``NAME_PATTERN`` and numbers formatted by ``netlist.fmt``.
+"""
+
+from __future__ import annotations
+
+import math
+import re
+
+from ..params import ParameterError
+
+#: Lower-case letter first, then letters/digits, single underscores between groups, at most 24
+#: characters. Double underscores are reserved for the nodes the circuit adds itself
+#: (``<element>__ctl``), so a user name can never collide with them.
+NAME_PATTERN = re.compile(r"^[a-z][a-z0-9]*(_[a-z0-9]+)*$")
+MAX_NAME = 24
+
+#: The atmosphere: SPICE ground. Both spellings mean the same node.
+ATMOSPHERE = "atm"
+GROUND_NAMES = ("atm", "0")
+
+
+def check_name(what: str, value) -> str:
+    """Return ``value`` if it is a safe element/node name, else raise ParameterError."""
+    if not isinstance(value, str) or len(value) > MAX_NAME or not NAME_PATTERN.match(value):
+        raise ParameterError(
+            f"{what}: {value!r} is not a valid name (lower-case letters, digits and single "
+            f"underscores, starting with a letter, at most {MAX_NAME} characters)")
+    return value
+
+
+def check_node(what: str, value) -> str:
+    """A node name: ``atm``/``0`` (the atmosphere, returned as ``atm``) or a valid name."""
+    if value in GROUND_NAMES or value == 0:
+        return ATMOSPHERE
+    return check_name(what, value)
+
+
+def check_number(what: str, value, *, positive: bool = False, nonneg: bool = False) -> float:
+    """A finite float (bools and strings refused), optionally > 0 or >= 0."""
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        raise ParameterError(f"{what}: expected a number, got {value!r}")
+    v = float(value)
+    if not math.isfinite(v):
+        raise ParameterError(f"{what}: must be finite, got {value!r}")
+    if positive and not v > 0:
+        raise ParameterError(f"{what}: must be > 0, got {v!r}")
+    if nonneg and v < 0:
+        raise ParameterError(f"{what}: must be >= 0, got {v!r}")
+    return v
+
+
+def spice_node(node: str) -> str:
+    """The node as ngspice text: the atmosphere is ground ``0``."""
+    return "0" if node == ATMOSPHERE else node
