@@ -108,7 +108,8 @@ class NgspiceSession:
             return cls._instance
 
     def run(self, netlist: str, vectors: list[str]) -> tuple[dict[str, np.ndarray], RunStats]:
-        """Load ``netlist``, run its analysis and return copies of ``vectors`` (plus ``time``).
+        """Load ``netlist``, run its analysis and return copies of ``vectors`` (plus ``time``
+        for a transient).
 
         Raises SpiceError with ngspice's own message when the netlist is refused, the run fails
         (for example "timestep too small") or a vector is missing.
@@ -121,7 +122,7 @@ class NgspiceSession:
                 t1 = time.perf_counter()
                 self._shared.exec_command("run")
                 t2 = time.perf_counter()
-                data = self._fetch(["time", *vectors])
+                data = self._fetch(vectors)
                 t3 = time.perf_counter()
                 stats.load_s, stats.run_s, stats.fetch_s = t1 - t0, t2 - t1, t3 - t2
                 self._read_rusage(stats)
@@ -142,6 +143,8 @@ class NgspiceSession:
     def _fetch(self, names: list[str]) -> dict[str, np.ndarray]:
         lib, ffi = self._shared._ngspice_shared, self._ffi
         plot = ffi.string(lib.ngSpice_CurPlot()).decode()
+        if plot.startswith("tran") and "time" not in names:
+            names = ["time", *names]
         out = {}
         for name in names:
             key = name[2:-1] if name.lower().startswith("v(") and name.endswith(")") else name

@@ -1,0 +1,27 @@
+"""Importing the package must stay cheap: no PySpice, no matplotlib until they are used."""
+
+import subprocess
+import sys
+
+HEAVY = ("PySpice", "matplotlib")
+
+
+def _loaded_after(statement: str) -> list[str]:
+    code = f"{statement}; import sys; print(' '.join(m for m in {HEAVY!r} if m in sys.modules))"
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    return out.stdout.split()
+
+
+def test_import_analog_loads_neither_pyspice_nor_matplotlib():
+    assert _loaded_after("import analog") == []
+
+
+def test_physics_and_scipy_backend_do_not_load_them_either():
+    stmt = "import analog.physics, analog.numeric, analog.backend_scipy, analog.netlist, analog.cli"
+    assert _loaded_after(stmt) == []
+
+
+def test_spice_backend_loads_pyspice_when_it_runs():
+    stmt = ("from analog import params as p; from analog.backend_spice import simulate_spice; "
+            "s = p.ValveSystem(p.INITIAL, 4.0); simulate_spice(s, p.InitialState.closed(s.valve), 0.01)")
+    assert _loaded_after(stmt) == ["PySpice"]
