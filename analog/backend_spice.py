@@ -16,7 +16,7 @@ def simulate_spice(system: ValveSystem, start: InitialState, duration_s: float,
     """Run the circuit in ngspice; an ngspice failure comes back as a ``failed`` Result whose
     message is ngspice's own (``Result.raise_for_status()`` turns it into an exception)."""
     t0 = time.perf_counter()
-    netlist = system_netlist(system, start, duration_s, settings)
+    netlist = system_netlist(system, start, duration_s, settings, measures=True)  # runnable in ngspice -b too
     probes = [f"v({CHAMBER_NODE})", dome_probe(), flow_probe()]
     try:
         data, stats = NgspiceSession.get().run(netlist, probes)

@@ -136,7 +136,7 @@ def cmd_netlist(args) -> int:
     from .simulate import start_state
     system = _system(args)
     start = start_state(system, args.start, args.dp0, args.x0)
-    print(nl.system_netlist(system, start, args.duration, _spice_settings(args)), end="")
+    print(nl.system_netlist(system, start, args.duration, _spice_settings(args), measures=True), end="")
     return 0
 
 

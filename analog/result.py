@@ -20,7 +20,8 @@ class Result:
 
     ``t_s`` (s), ``dp_kpa`` (kPa, pressure difference over the valve), ``x_mm`` (mm, dome
     position) and ``q_out_slpm`` (SLPM, orifice flow) are equally long arrays on the back end's
-    own time points (no interpolation). ``stats`` holds solver statistics (steps, rejected
+    own time points (no interpolation; ngspice with UIC records no t = 0 row, so a SPICE
+    result starts at its first step). ``stats`` holds solver statistics (steps, rejected
     steps, function and Jacobian evaluations, ngspice's own analysis time); ``wall_s`` is the
     wall time of the whole call, from netlist or ODE set-up to arrays in hand.
     """

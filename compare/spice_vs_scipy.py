@@ -1,0 +1,99 @@
+"""ngspice against scipy on the paper's single-valve cases: the figures quoted in the README.
+
+    python compare/spice_vs_scipy.py [--repeats 5] [--csv compare/results/spice_vs_scipy.csv]
+
+Cases: the initial model oscillating (Q_in = 4 SLPM, b = 20 N s/mm) and the modified model at
+Q_in = 15, b = 20 from the closed start (oscillation) and from beside the equilibrium
+(regulation): the coexistence the paper is about. Both back ends at their default settings
+(ngspice gear, RELTOL 1e-6, TMAX 1 ms; scipy LSODA rtol 1e-8), 30 s, metrics over the last half.
+Wall times are medians of ``--repeats`` runs after one warm-up, and their ratio is taken in the
+same process, because the machine is shared.
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import statistics
+import sys
+from pathlib import Path
+
+from analog.metrics import compute_metrics
+from analog.params import ValveSystem, preset
+from analog.simulate import simulate, start_state
+
+CASES = [
+    ("initial Q=4 b=20, closed start", "initial", 4.0, "closed"),
+    ("modified Q=15 b=20, closed start", "modified", 15.0, "closed"),
+    ("modified Q=15 b=20, equilibrium start", "modified", 15.0, "equilibrium"),
+]
+DURATION_S = 30.0
+
+
+def _rel(a: float | None, b: float | None) -> float | None:
+    return None if a is None or b is None else abs(a - b) / abs(b)
+
+
+def _abs(a: float | None, b: float | None) -> float | None:
+    return None if a is None or b is None else abs(a - b)
+
+
+def run_case(model: str, q_in: float, start: str, repeats: int) -> dict:
+    """Both back ends on one case; the metrics of the last run and median wall times (s)."""
+    system = ValveSystem(preset(model, damping=20.0), q_in)
+    x0 = start_state(system, start)
+    out = {}
+    for backend in ("spice", "scipy"):
+        simulate(system, x0, DURATION_S, backend).raise_for_status()  # warm-up
+        walls, result = [], None
+        for _ in range(repeats):
+            result = simulate(system, x0, DURATION_S, backend).raise_for_status()
+            walls.append(result.wall_s)
+        out[backend] = (compute_metrics(result, system.valve).as_dict(), statistics.median(walls), result)
+    sp, sc = out["spice"][0], out["scipy"][0]
+    return {
+        "mode_spice": sp["mode"], "mode_scipy": sc["mode"],
+        "period_spice_s": sp["period_s"], "period_scipy_s": sc["period_s"],
+        "period_rel_diff": _rel(sp["period_s"], sc["period_s"]),
+        "dp_max_rel_diff": _rel(sp["dp_max_kpa"], sc["dp_max_kpa"]),
+        "dp_min_abs_diff_kpa": _abs(sp["dp_min_kpa"], sc["dp_min_kpa"]),
+        "dp_final_abs_diff_kpa": _abs(sp["dp_final_kpa"], sc["dp_final_kpa"]) if sp["mode"] != "oscillation" else None,
+        "x_final_abs_diff_mm": _abs(sp["x_final_mm"], sc["x_final_mm"]) if sp["mode"] != "oscillation" else None,
+        "wall_spice_median_s": out["spice"][1], "wall_scipy_median_s": out["scipy"][1],
+        "wall_ratio_spice_over_scipy": out["spice"][1] / out["scipy"][1],
+        "steps_spice": out["spice"][2].stats.get("steps"), "steps_scipy": out["scipy"][2].stats.get("steps"),
+    }
+
+
+def _fmt(v) -> str:
+    if v is None:
+        return "-"
+    if isinstance(v, float):
+        return f"{v:.3g}"
+    return str(v)
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Print the comparison table (Markdown) and optionally write it as CSV."""
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--repeats", type=int, default=5, help="timed runs per back end and case (median)")
+    ap.add_argument("--csv", default=None, help="also write the table to this CSV file")
+    args = ap.parse_args(argv)
+    rows = [{"case": name, **run_case(model, q, start, args.repeats)} for name, model, q, start in CASES]
+    cols = list(rows[0])
+    print("| " + " | ".join(cols) + " |")
+    print("|" + "---|" * len(cols))
+    for r in rows:
+        print("| " + " | ".join(_fmt(r[c]) for c in cols) + " |")
+    if args.csv:
+        Path(args.csv).parent.mkdir(parents=True, exist_ok=True)
+        with open(args.csv, "w", newline="") as fh:
+            w = csv.DictWriter(fh, fieldnames=cols)
+            w.writeheader()
+            w.writerows(rows)
+    agree = all(r["mode_spice"] == r["mode_scipy"] for r in rows)
+    return 0 if agree else 1
+
+
+if __name__ == "__main__":
+    sys.exit(main())
