@@ -147,6 +147,12 @@ class Worker:
             self._proc.wait()
         self.close()
 
+    def __del__(self) -> None:
+        try:
+            self.close()
+        except Exception:  # noqa: BLE001 -- interpreter shutdown: nothing left to report to
+            pass
+
     def __enter__(self) -> "Worker":
         return self
 
@@ -225,17 +231,30 @@ def _close_all() -> None:
         worker.close()
 
 
-# -- the worker of this process (used by sweeps: one child per executor process) -------------
-_PROCESS_WORKER: Worker | None = None
-_PROCESS_WORKER_PID: int | None = None
+# -- the workers of this process (used by sweeps: one child per executor process and thread) --
+_THREAD_WORKERS: dict[tuple[int, int], Worker] = {}
+_THREAD_WORKERS_LOCK = threading.Lock()
 
 
 def process_worker() -> Worker:
-    """This process's own isolated worker, created on first use (a forked copy is not reused)."""
-    global _PROCESS_WORKER, _PROCESS_WORKER_PID
-    if _PROCESS_WORKER is None or _PROCESS_WORKER_PID != os.getpid():
-        _PROCESS_WORKER, _PROCESS_WORKER_PID = Worker(timeout_s=None), os.getpid()
-    return _PROCESS_WORKER
+    """This process's (this thread's) own isolated worker, created on first use. Each thread
+    gets its own, so a multi-threaded executor (a Dask worker with several threads) still runs
+    points in parallel; a forked copy of a parent's worker is never reused."""
+    key = (os.getpid(), threading.get_ident())
+    with _THREAD_WORKERS_LOCK:
+        worker = _THREAD_WORKERS.get(key)
+        if worker is None:
+            worker = _THREAD_WORKERS[key] = Worker(timeout_s=None)
+        return worker
+
+
+def close_workers() -> None:
+    """Stop every worker that ``process_worker`` started in this process."""
+    with _THREAD_WORKERS_LOCK:
+        workers = [w for (pid, _), w in _THREAD_WORKERS.items() if pid == os.getpid()]
+        _THREAD_WORKERS.clear()
+    for worker in workers:
+        worker.close()
 
 
 def _failed_result(backend: str, status: str, message: str, wall_s: float) -> Result:
@@ -279,7 +298,9 @@ def _serve(answer_fd: int) -> None:
     while True:
         header = requests.read(_HEADER.size)
         if len(header) < _HEADER.size:
-            return  # parent closed the pipe: stop
+            # The parent closed the pipe: stop at once, skipping libngspice's slow teardown.
+            sys.stderr.flush()
+            os._exit(0)
         (size,) = _HEADER.unpack(header)
         fn, args, kwargs = pickle.loads(requests.read(size))
         try:

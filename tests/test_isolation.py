@@ -1,0 +1,113 @@
+"""Isolation: an ngspice crash, abort or hang in a worker process comes back as a status and a
+message, and the caller's process carries on."""
+
+from __future__ import annotations
+
+import ctypes
+import os
+import time
+
+import numpy as np
+import pytest
+
+from analog.isolation import (CRASHED, TIMEOUT, Worker, WorkerCrashed, WorkerTimeout,
+                              simulate_isolated)
+from analog.params import ParameterError, ValveSystem, preset
+from analog.result import OK
+from analog.settings import SpiceSettings
+from analog.simulate import simulate, start_state
+
+#: Loose, fast settings: these tests are about the process around ngspice, not accuracy.
+FAST = SpiceSettings(reltol=1e-3, tstep_s=1e-2, tmax_s=None)
+#: Settings that make a 30 s transient take hours (3e8 forced steps): a real ngspice "hang".
+HANG = SpiceSettings(tstep_s=1e-7, tmax_s=1e-7)
+#: Slack on a time limit for killing and reaping the worker on a loaded machine, s.
+KILL_SLACK_S = 3.0
+
+#: Code that segfaults inside libngspice itself: ngSpice_Circ dereferences its NULL argument.
+NGSPICE_SEGFAULT = """
+from analog.spice_runner import NgspiceSession
+session = NgspiceSession.get()
+session._shared._ngspice_shared.ngSpice_Circ(session._null)
+"""
+
+
+@pytest.fixture(scope="module")
+def oscillator():
+    system = ValveSystem(preset("initial", damping=20.0), 4.0)
+    return system, start_state(system, "closed")
+
+
+@pytest.fixture()
+def worker():
+    with Worker(timeout_s=30.0) as w:
+        yield w
+
+
+def test_isolated_run_equals_in_process_run(oscillator, worker):
+    system, start = oscillator
+    here = simulate(system, start, 5.0, "spice", spice=FAST)
+    there = simulate_isolated(system, start, 5.0, spice=FAST, worker=worker)
+    assert there.status == OK and worker.pid not in (None, os.getpid())
+    # ngspice is deterministic: the same netlist must give the same numbers bit for bit.
+    for name in ("t_s", "dp_kpa", "x_mm", "q_out_slpm"):
+        assert np.array_equal(getattr(here, name), getattr(there, name)), name
+
+
+def test_segfault_inside_ngspice_is_a_crashed_result_and_the_worker_restarts(oscillator, worker):
+    with pytest.raises(WorkerCrashed, match="SIGSEGV"):
+        worker.call(exec, NGSPICE_SEGFAULT)
+    system, start = oscillator
+    after = simulate_isolated(system, start, 2.0, spice=FAST, worker=worker)
+    assert after.status == OK and worker.starts == 2
+
+
+@pytest.mark.parametrize("fn, args, expected", [
+    (os.abort, (), r"SIGABRT \(signal 6\)"),
+    (ctypes.string_at, (0,), r"SIGSEGV \(signal 11\)"),
+    (os._exit, (3,), "exited with status 3"),
+])
+def test_abort_crash_and_exit_are_named(worker, fn, args, expected):
+    with pytest.raises(WorkerCrashed, match=expected):
+        worker.call(fn, *args)
+    assert worker.call(os.getpid) != os.getpid()  # a fresh child serves the next call
+
+
+def test_crash_becomes_a_result_with_status_and_message(oscillator, monkeypatch, worker):
+    system, start = oscillator
+    # Let the worker "run" a segfault where simulate would run: the Result must say crashed.
+    monkeypatch.setattr(worker, "call", lambda *a, **k: Worker.call(worker, exec, NGSPICE_SEGFAULT))
+    r = simulate_isolated(system, start, 2.0, spice=FAST, worker=worker)
+    assert r.status == CRASHED and "SIGSEGV" in r.message and not r.ok and len(r.t_s) == 0
+
+
+def test_ngspice_hang_is_killed_at_the_time_limit(oscillator, worker):
+    system, start = oscillator
+    limit = 1.5
+    t0 = time.perf_counter()
+    r = simulate_isolated(system, start, 30.0, spice=HANG, timeout_s=limit, worker=worker)
+    elapsed = time.perf_counter() - t0
+    assert r.status == TIMEOUT and f"{limit:g} s" in r.message
+    assert limit <= elapsed < limit + KILL_SLACK_S
+    assert worker.pid is None  # the hung child was killed, not left running
+
+
+def test_exceptions_of_the_function_come_back_as_themselves(worker):
+    with pytest.raises(ValueError, match="invalid literal"):
+        worker.call(int, "not a number")
+    with pytest.raises(ParameterError, match="damping"):
+        worker.call(preset, "initial", damping=-1.0)
+    assert worker.starts == 1  # an exception is not a crash: the same child goes on
+
+
+def test_bad_timeout_is_refused(oscillator):
+    system, start = oscillator
+    for bad in (0.0, -1.0, float("nan"), "5"):
+        with pytest.raises(ParameterError, match="timeout_s"):
+            simulate_isolated(system, start, 1.0, timeout_s=bad)
+
+
+def test_sleep_past_the_limit_raises_timeout(worker):
+    with pytest.raises(WorkerTimeout, match="time limit of 0.5 s"):
+        worker.call(time.sleep, 30, timeout_s=0.5)
+    assert worker.call(sum, [1, 2, 3]) == 6
