@@ -1,6 +1,7 @@
 """ngspice netlist text: the valve subcircuit library and the single-valve circuit.
 
-The analogue mapping is in ``analogue.py``. Every value written here is a number formatted by
+The analogue mapping (kPa = V, SLPM = A, SLPM*s/kPa = F, mm = V on the dome capacitor) is in
+``analogue.py``. Every value written here is a number formatted by
 ``fmt`` or a name from ``physics.SPICE_NAMES``: no user text reaches a netlist.
 """
 
@@ -11,6 +12,7 @@ from pathlib import Path
 
 from . import __version__
 from . import physics as ph
+from .analogue import DOME_CAPACITANCE_F
 from .params import INITIAL, MODIFIED, InitialState, ValveParams, ValveSystem
 from .settings import SpiceSettings
 from .spice_expr import valve_sources
@@ -54,7 +56,7 @@ def valve_subcircuit(defaults: ValveParams) -> str:
         f"* {name}: {'modified model (Eq. 36, Table 2)' if defaults.piecewise else 'initial model (Table 1)'}",
         "*   ports: inlet outlet; internal node dome = x [mm] on a 1 F capacitor",
         f".subckt {name} inlet outlet params: {params} x0={fmt(-defaults.h0_mm)}",
-        "Cdome dome 0 1 ic={x0}",
+        f"Cdome dome 0 {fmt(DOME_CAPACITANCE_F)} ic={{x0}}",
         f"Bdome 0 dome I = {src['dome_velocity']}",
         f"Bflow inlet outlet I = {src['flow']}",
         f".ends {name}",
