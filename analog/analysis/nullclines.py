@@ -1,0 +1,120 @@
+"""Nullclines (Eqs. 16-20) in the three projections of Fig. 5, and the folds of the
+equilibrium curve (Q-_fold, Q+_fold of Fig. 6).
+
+Every open equilibrium lies on the curve x -> (Q_eq(x), dp_eq(x)) = (c_v(x) sqrt(p_S(x)),
+p_S(x)) (Eq. 19): the nullcline dx/dt = 0 mapped into the x-Q_out and Q_out-dp planes. Where
+Q_eq(x) has a local maximum (Q+_fold) and a local minimum (Q-_fold), inflows between the two
+have three equilibria: regulation and fully open coexist (Sec. 4.2).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.optimize import brentq
+
+from .. import physics as ph
+from ..numeric import ValveFunctions
+from ..params import ValveParams, ValveSystem
+from .equilibria import spring_extrema
+
+
+@dataclass(frozen=True)
+class Nullclines:
+    """Nullclines on a grid of x (mm). ``dp_x`` = p_S(x) is dx/dt = 0 (kPa, both branches);
+    ``q_x`` = c_v(x) sqrt(p_S(x)) is the same nullcline in the x-Q_out plane (SLPM, Eq. 19);
+    ``dp_q`` is dDelta p/dt = 0 for the system's Q_in: dp = (Q_in / c_v(x))^2 (Eq. 20, kPa;
+    NaN where the valve is closed, where no steady flow exists)."""
+
+    x_mm: np.ndarray
+    dp_x_kpa: np.ndarray
+    q_x_slpm: np.ndarray
+    dp_q_kpa: np.ndarray
+    q_in_slpm: float
+
+
+def x_grid(valve: ValveParams, n: int = 2001, x_hi_mm: float | None = None) -> np.ndarray:
+    """x from the rest position -h0 to beyond the open curve's pressure minimum (mm), with
+    x_open itself and a point just above it included (the curves jump there)."""
+    hi = x_hi_mm if x_hi_mm is not None else spring_extrema(valve, ph.OPEN).x_min_mm + 0.6 * valve.h0_mm
+    xs = np.linspace(-valve.h0_mm, hi, n)
+    eps = 1e-9 * max(1.0, abs(valve.x_open_mm))
+    return np.unique(np.concatenate([xs, [valve.x_open_mm, valve.x_open_mm + eps]]))
+
+
+def nullclines(system: ValveSystem, x_mm: np.ndarray | None = None) -> Nullclines:
+    """Both nullclines of Eqs. 14-15 on ``x_mm`` (default ``x_grid``)."""
+    v = system.valve
+    x = x_grid(v) if x_mm is None else np.asarray(x_mm, float)
+    fns = ValveFunctions(v)
+    p_s = fns.spring_pressure_kpa(x)
+    c_v = fns.conductance(x)
+    q = c_v * np.sqrt(np.clip(p_s, 0.0, None))
+    with np.errstate(divide="ignore"):
+        dp_q = np.where(c_v > 0, (system.q_in_slpm / np.where(c_v > 0, c_v, 1.0)) ** 2, np.nan)
+    return Nullclines(x, p_s, q, dp_q, system.q_in_slpm)
+
+
+def equilibrium_flow(valve: ValveParams, x_mm: float) -> float:
+    """Q_eq(x) = c_v(x) sqrt(p_S(x)) on the open branch, SLPM (Eq. 19)."""
+    fns = ValveFunctions(valve)
+    f, a = fns.scalar(ph.OPEN), fns.args
+    return f["flow"](f["spring_pressure"](0.0, x_mm, *a), x_mm, *a)
+
+
+def equilibrium_flow_slope(valve: ValveParams, x_mm: float) -> float:
+    """dQ_eq/dx along the open branch, SLPM/mm (Eq. 31), from the exact derivatives."""
+    fns = ValveFunctions(valve)
+    f, a = fns.scalar(ph.OPEN), fns.args
+    p = f["spring_pressure"](0.0, x_mm, *a)
+    return f["flow_dx"](p, x_mm, *a) + f["flow_ddp"](p, x_mm, *a) * f["spring_pressure_dx"](0.0, x_mm, *a)
+
+
+@dataclass(frozen=True)
+class Folds:
+    """Folds of the equilibrium curve on the open branch: Q+_fold (local maximum of Q_eq,
+    the upper end of regulation) and Q-_fold (local minimum, the lower end of the fully open
+    state), SLPM, with their positions (mm) and pressures (kPa); None when Q_eq is monotone
+    (no coexistence of regulation and fully open). ``q_reg_minus`` is Q_eq just above x_open,
+    the lowest inflow with an open equilibrium (Eq. 38)."""
+
+    q_plus_slpm: float | None
+    x_plus_mm: float | None
+    dp_plus_kpa: float | None
+    q_minus_slpm: float | None
+    x_minus_mm: float | None
+    dp_minus_kpa: float | None
+    q_reg_minus_slpm: float
+
+    @property
+    def coexistence(self) -> bool:
+        """True when some inflows have both a regulation and a fully open equilibrium."""
+        return self.q_plus_slpm is not None
+
+    def as_dict(self) -> dict:
+        """Plain dict for JSON."""
+        return dict(self.__dict__, coexistence=self.coexistence)
+
+
+def folds(valve: ValveParams, n: int = 4001) -> Folds:
+    """The folds of Q_eq(x) between x_open and twice the open curve's pressure minimum."""
+    lo = valve.x_open_mm + 1e-9 * max(1.0, abs(valve.x_open_mm))
+    hi = spring_extrema(valve, ph.OPEN).x_min_mm + valve.h0_mm
+    xs = np.linspace(lo, hi, n)
+    slope = np.array([equilibrium_flow_slope(valve, xi) for xi in xs])
+    q_reg = equilibrium_flow(valve, valve.x_open_mm)   # open-side law at x_open: rho c_i sqrt(p_S)
+    sign = np.sign(slope)
+    down = np.flatnonzero((sign[:-1] > 0) & (sign[1:] <= 0))   # local maximum of Q_eq
+    up = np.flatnonzero((sign[:-1] < 0) & (sign[1:] >= 0))      # local minimum of Q_eq
+    if len(down) == 0 or len(up) == 0:
+        return Folds(None, None, None, None, None, None, q_reg)
+    fns = ValveFunctions(valve)
+
+    def locate(i):
+        xf = brentq(lambda xi: equilibrium_flow_slope(valve, xi), xs[i], xs[i + 1], xtol=1e-13)
+        return float(equilibrium_flow(valve, xf)), float(xf), float(fns.spring_pressure_kpa(xf))
+
+    qp, xp, pp = locate(down[0])
+    qm, xm, pm = locate(up[-1])
+    return Folds(qp, xp, pp, qm, xm, pm, float(q_reg))

@@ -1,0 +1,135 @@
+"""Stability of the open equilibria (Eqs. 22-35): determinant and trace along the equilibrium
+curve, the minimum damping of Eq. 35, and the inflow range over which the regulation branch is
+stable (Fig. 7).
+
+The Jacobian at an equilibrium depends on its position x_eq only (Q_in follows from Eq. 19),
+so stability is a property of each point of the nullcline dx/dt = 0.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.optimize import brentq
+
+from .. import physics as ph
+from ..numeric import ValveFunctions
+from ..params import ValveSystem
+from .equilibria import Equilibrium, equilibria, jacobian, spring_extrema
+from .nullclines import equilibrium_flow, folds
+
+
+def jacobian_at(system: ValveSystem, x_mm: float) -> np.ndarray:
+    """Jacobian (Eq. 22) at the open equilibrium located at x_mm (dp = p_S(x))."""
+    fns = ValveFunctions(system.valve)
+    p = fns.scalar(ph.OPEN)["spring_pressure"](0.0, x_mm, *fns.args)
+    return jacobian(system, p, x_mm)
+
+
+def min_damping_at(system: ValveSystem, x_mm: float) -> float:
+    """Eq. 35: the damping (N s/mm) above which tr J < 0 at the open equilibrium at x_mm,
+    b_min = -(2 A_v C0 / c_v) dp_S/dx sqrt(p_S); 0 where the spring slope is positive.
+
+    Written with the exact Jacobian entries, tr J = J11 + (b_ref / b) J22(b_ref), so the
+    root is b = -b_ref J22 / J11; this is Eq. 35 for the plain square root and stays exact
+    for the regularised root used in the simulations.
+    """
+    jac = jacobian_at(system, x_mm)
+    b_ref = system.valve.damping
+    j11, j22 = jac[0, 0], jac[1, 1]
+    if j22 <= 0:
+        return 0.0
+    if j11 >= 0:
+        return math.inf
+    return float(-b_ref * j22 / j11)
+
+
+@dataclass(frozen=True)
+class DampingReport:
+    """The regulation candidate for Q_in: its equilibrium, the minimum damping of Eq. 35
+    (N s/mm; 0 when any b works, inf when det J < 0 and no b stabilises it) and whether the
+    system's own damping stabilises it."""
+
+    equilibrium: Equilibrium
+    b_min: float
+    det_positive: bool
+    stable_at_b: bool
+    damping: float
+
+    def as_dict(self) -> dict:
+        """Plain dict for JSON (inf as None)."""
+        e = self.equilibrium
+        return {"b_min": None if math.isinf(self.b_min) else self.b_min,
+                "x_eq_mm": e.x_mm, "dp_eq_kpa": e.dp_kpa, "q_eq_slpm": e.q_out_slpm,
+                "kind": e.kind, "branch": e.branch, "det": e.det, "trace": e.trace,
+                "eigenvalues": [[ev.real, ev.imag] for ev in e.eigenvalues],
+                "det_positive": self.det_positive, "stable_at_b": self.stable_at_b,
+                "damping": self.damping}
+
+
+def regulation_damping(system: ValveSystem) -> DampingReport:
+    """Eq. 35 at the regulation equilibrium for the system's Q_in (the lowest-x open
+    equilibrium, the paper's 'suspected regulation mode')."""
+    eqs = [e for e in equilibria(system) if e.branch != "closed"]
+    if not eqs:
+        from ..params import ParameterError
+        raise ParameterError(f"qin: no open equilibrium at Q_in = {system.q_in_slpm} SLPM")
+    e = eqs[0]
+    det_pos = e.det > 0
+    b_min = min_damping_at(system, e.x_mm) if det_pos else math.inf
+    return DampingReport(e, b_min, det_pos, e.stable, system.valve.damping)
+
+
+@dataclass(frozen=True)
+class StableRange:
+    """An inflow interval (SLPM) over which the regulation branch is stable, and the positions
+    (mm) of its ends on the equilibrium curve."""
+
+    q_lo_slpm: float
+    q_hi_slpm: float
+    x_lo_mm: float
+    x_hi_mm: float
+
+
+def stable_inflow_ranges(system: ValveSystem, n: int = 1500) -> list[StableRange]:
+    """Inflow intervals of stable regulation equilibria (det J > 0 and tr J < 0) for the
+    system's damping (Fig. 7: the lower end follows from Eq. 35, the upper from Eq. 30).
+
+    The regulation branch runs from x_open to the Q+ fold of the equilibrium curve, or to the
+    open curve's pressure minimum when there is no fold (psi below the cusp)."""
+    v = system.valve
+    lo = v.x_open_mm + 1e-9 * max(1.0, abs(v.x_open_mm))
+    fo = folds(v)
+    hi = fo.x_plus_mm if fo.coexistence else spring_extrema(v, ph.OPEN).x_min_mm
+    xs = np.linspace(lo, hi, n)
+
+    def det_of(xi):
+        return float(np.linalg.det(jacobian_at(system, xi)))
+
+    def tr_of(xi):
+        return float(-np.trace(jacobian_at(system, xi)))
+
+    ok = np.array([det_of(xi) > 0 and tr_of(xi) > 0 for xi in xs])
+    ranges = []
+    i = 0
+    while i < n:
+        if not ok[i]:
+            i += 1
+            continue
+        j = i
+        while j + 1 < n and ok[j + 1]:
+            j += 1
+        ends = []
+        for k_in, k_out in ((i, i - 1), (j, j + 1)):
+            if 0 <= k_out < n:
+                a, b = xs[k_out], xs[k_in]
+                f = det_of if det_of(a) <= 0 else tr_of
+                ends.append(brentq(f, min(a, b), max(a, b), xtol=1e-12))
+            else:
+                ends.append(xs[k_in])
+        q_ends = [equilibrium_flow(v, xe) for xe in ends]
+        ranges.append(StableRange(float(min(q_ends)), float(max(q_ends)), float(ends[0]), float(ends[1])))
+        i = j + 1
+    return ranges

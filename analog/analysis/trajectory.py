@@ -1,0 +1,253 @@
+"""Branch-wise integration of Eqs. 14-15 between lines of the phase plane, forward or backward.
+
+The limit-cycle search needs trajectories that stop where they cross a line of the (x, dp)
+plane, in a given order, and that may run backward in time (an unstable cycle attracts the
+backward flow). As in the scipy back end (``backend_scipy``), each side of x_open is
+integrated with its own smooth right-hand side (``backend_scipy.branch_rhs``) and the x_open
+crossing is a terminal event where the integration restarts on the other branch, so the jumps
+of the modified model (Eq. 36) and of the rho conductance (Eq. 37) are crossed exactly.
+
+Backward time is the forward flow of the negated field, so every event keeps its forward-time
+meaning of "direction": the sign change of g seen along the integration.
+
+Sliding. Where p_S jumps at x_open (modified model), the points of x_open with
+p_S(x_open+) < dp < p_S(x_open-) repel the flow on both sides: forward trajectories only leave
+them. In backward time the same band attracts from both sides, and a trajectory that reaches it
+slides along x_open (Filippov's convex combination of the two fields with dx/dt = 0) until dp
+reaches an edge of the band, where it leaves into the side whose dome velocity vanishes there.
+The unstable limit cycles of the modified model contain such a segment (see ``cycles``).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.integrate import solve_ivp
+
+from .. import physics as ph
+from ..backend_scipy import branch_rhs
+from ..numeric import ValveFunctions
+from ..params import ParameterError, ValveSystem, _check
+
+#: Consecutive zero-length segments at x_open after which a run is declared chattering (a
+#: safeguard: true sliding is detected at the crossing and integrated along x_open).
+MAX_ZENO = 20
+
+
+@dataclass(frozen=True)
+class FlowSettings:
+    """Integrator settings of the analysis (tighter than a transient: a cycle is a fixed point
+    of a return map, found by root finding on integrated values).
+
+    ``method``/``rtol``/``atol`` go to ``solve_ivp`` (atol in kPa and mm); ``t_max_s`` caps
+    one integration (s of model time).
+    """
+
+    method: str = "LSODA"
+    rtol: float = 1e-9
+    atol: float = 1e-9
+    t_max_s: float = 200.0
+
+    def __post_init__(self) -> None:
+        for name in ("rtol", "atol", "t_max_s"):
+            object.__setattr__(self, name, _check(name, getattr(self, name), positive=True))
+        if self.method not in ("LSODA", "Radau", "BDF", "DOP853", "RK45"):
+            raise ParameterError(f"method: expected a solve_ivp method, got {self.method!r}")
+
+
+@dataclass(frozen=True)
+class Line:
+    """A crossing condition: ``coord`` ("dp" or "x") passes ``level`` (kPa or mm) with the sign
+    ``direction`` (+1 increasing, -1 decreasing) along the integration."""
+
+    coord: str
+    level: float
+    direction: int
+
+    def value(self, y) -> float:
+        """Signed distance of state y = (dp, x) from the line (kPa or mm)."""
+        return (y[0] if self.coord == "dp" else y[1]) - self.level
+
+
+@dataclass(frozen=True)
+class Path:
+    """An integrated trajectory: t (s, running from 0 in the integration's direction), dp (kPa),
+    x (mm); ``reached`` is how many of the requested lines were crossed in order, ``stopped``
+    names why it ended ("lines", "target", "escaped", "t_max", "chatter", "failed")."""
+
+    t_s: np.ndarray
+    dp_kpa: np.ndarray
+    x_mm: np.ndarray
+    reached: int
+    stopped: str
+
+    @property
+    def end(self) -> tuple[float, float]:
+        """Last state (dp kPa, x mm)."""
+        return float(self.dp_kpa[-1]), float(self.x_mm[-1])
+
+
+def _field(system: ValveSystem, branch: str, sign: float):
+    rhs, jac = branch_rhs(system, branch)
+    if sign > 0:
+        return rhs, jac
+
+    def rhs_b(t, y):
+        a, b = rhs(t, y)
+        return [-a, -b]
+
+    def jac_b(t, y):
+        (a, b), (c, d) = jac(t, y)
+        return [[-a, -b], [-c, -d]]
+
+    return rhs_b, jac_b
+
+
+def _sliding(system: ValveSystem, sign: float):
+    """The dome velocity (forward time, mm/s) of each branch at x_open and the Filippov sliding
+    field along x_open (integration time, kPa/s), for states dp (kPa) on x = x_open."""
+    fns = ValveFunctions(system.valve)
+    a, x_open = fns.args, system.valve.x_open_mm
+    q_in, c0 = system.q_in_slpm, system.c0
+    vel = {b: fns.scalar(b)["dome_velocity"] for b in ph.BRANCHES}
+    flow = {b: fns.scalar(b)["flow"] for b in ph.BRANCHES}
+
+    def velocity(branch: str, dp: float) -> float:
+        return vel[branch](dp, x_open, *a)
+
+    def rhs(t, y):
+        dp = y[0]
+        v_c, v_o = velocity(ph.CLOSED, dp), velocity(ph.OPEN, dp)
+        alpha = v_o / (v_o - v_c)   # weight of the closed field that makes dx/dt = 0
+        ddp = alpha * (q_in - flow[ph.CLOSED](dp, x_open, *a)) + (1 - alpha) * (q_in - flow[ph.OPEN](dp, x_open, *a))
+        return [sign * ddp / c0]
+
+    return velocity, rhs
+
+
+def integrate(system: ValveSystem, dp0_kpa: float, x0_mm: float, lines: list[Line],
+              backward: bool = False, targets: list[tuple[float, float, float]] = (),
+              settings: FlowSettings = FlowSettings(),
+              box: tuple[float, float, float, float] | None = None) -> Path:
+    """Integrate from (dp0, x0) until ``lines`` have been crossed one after the other, a
+    ``target`` (dp kPa, x mm, radius in scaled units) is reached, the state leaves ``box``
+    (dp_lo, dp_hi kPa, x_lo, x_hi mm; backward orbits outside a stable cycle run off to
+    infinity), or ``t_max_s`` has passed.
+
+    The target radius is measured in units of 1 kPa for dp and 1 mm for x; targets are the
+    attracting equilibria, where a trajectory never returns to a section. A trajectory that
+    reaches the repelling band of x_open in backward time slides along it (module docstring).
+    """
+    x_open = system.valve.x_open_mm
+    sign = -1.0 if backward else 1.0
+    fields_ = {b: _field(system, b, sign) for b in ph.BRANCHES}
+    velocity, slide_rhs = _sliding(system, sign)
+    t, y = 0.0, np.array([dp0_kpa, x0_mm], float)
+    branch = ph.OPEN if x0_mm > x_open else ph.CLOSED
+    ts, dps, xs = [np.array([0.0])], [np.array([y[0]])], [np.array([y[1]])]
+    stage, zeno, stopped, sliding = 0, 0, "t_max", False
+    # Leaving the band tangentially, the trajectory starts on x_open with zero dome velocity;
+    # this nudge (mm) puts it on its new side so the x_open event does not fire at once.
+    nudge = 1e-9 * max(1.0, abs(x_open))
+
+    def crossing(t, yy):
+        return yy[1] - x_open
+    crossing.terminal = True
+
+    target_events = []
+    for (tdp, tx, r) in targets:
+        def near(t, yy, tdp=tdp, tx=tx, r=r):
+            return (yy[0] - tdp) ** 2 + (yy[1] - tx) ** 2 - r * r
+        near.terminal = True
+        near.direction = -1.0
+        target_events.append(near)
+
+    if box is not None:
+        dp_lo, dp_hi, x_lo, x_hi = box
+
+        def escape(t, yy):
+            return min(yy[0] - dp_lo, dp_hi - yy[0], yy[1] - x_lo, x_hi - yy[1])
+        escape.terminal = True
+        escape.direction = -1.0
+        target_events.append(escape)
+
+    def exit_open(t, yy):
+        return velocity(ph.OPEN, yy[0])
+    exit_open.terminal = True
+
+    def exit_closed(t, yy):
+        return velocity(ph.CLOSED, yy[0])
+    exit_closed.terminal = True
+
+    while t < settings.t_max_s and stage < len(lines):
+        line = lines[stage]
+        if sliding:
+            def on_level(t, yy, line=line):
+                return yy[0] - line.level if line.coord == "dp" else 1.0
+            on_level.terminal = True
+            on_level.direction = float(line.direction)
+            sol = solve_ivp(slide_rhs, (t, settings.t_max_s), [y[0]], method="LSODA",
+                            rtol=settings.rtol, atol=settings.atol,
+                            events=[exit_open, exit_closed, on_level])
+            ts.append(sol.t[1:]); dps.append(sol.y[0, 1:]); xs.append(np.full(len(sol.t) - 1, x_open))
+            if sol.status == -1:
+                stopped = "failed"
+                break
+            t, y = float(sol.t[-1]), np.array([sol.y[0, -1], x_open])
+            if sol.status != 1:
+                break
+            if len(sol.t_events[2]):
+                stage += 1
+                continue
+            sliding = False
+            branch = ph.OPEN if len(sol.t_events[0]) else ph.CLOSED
+            y[1] = x_open + (nudge if branch == ph.OPEN else -nudge)
+            continue
+        rhs, jac = fields_[branch]
+        crossing.direction = 1.0 if branch == ph.CLOSED else -1.0
+
+        def on_line(t, yy, line=line):
+            return line.value(yy)
+        on_line.terminal = True
+        on_line.direction = float(line.direction)
+        kwargs = {"jac": jac} if settings.method in ("LSODA", "Radau", "BDF") else {}
+        try:
+            sol = solve_ivp(rhs, (t, settings.t_max_s), y, method=settings.method, rtol=settings.rtol,
+                            atol=settings.atol, events=[crossing, on_line, *target_events], **kwargs)
+        except ValueError:
+            # solve_ivp's event root finder rejects a bracket when the dense output disagrees
+            # with the step's end points in sign (a grazing touch of a line within round-off).
+            stopped = "failed"
+            break
+        ts.append(sol.t[1:]); dps.append(sol.y[0, 1:]); xs.append(sol.y[1, 1:])
+        if sol.status == -1:
+            stopped = "failed"
+            break
+        t0 = t
+        t, y = float(sol.t[-1]), sol.y[:, -1].copy()
+        if sol.status != 1:
+            break
+        if len(sol.t_events[0]):
+            y[1] = x_open
+            other = ph.OPEN if branch == ph.CLOSED else ph.CLOSED
+            v_other = sign * velocity(other, y[0])
+            if (other == ph.OPEN and v_other <= 0) or (other == ph.CLOSED and v_other >= 0):
+                sliding = True   # the other side pushes straight back: the band of x_open
+                continue
+            branch = other
+            zeno = zeno + 1 if t - t0 < 1e-12 * max(1.0, t) else 0
+            if zeno > MAX_ZENO:
+                stopped = "chatter"
+                break
+        elif len(sol.t_events[1]):
+            stage += 1
+            zeno = 0
+        else:
+            stopped = "target" if len(sol.t_events) - 2 > 0 and any(
+                len(e) for e in sol.t_events[2:2 + len(targets)]) else "escaped"
+            break
+    else:
+        if stage >= len(lines):
+            stopped = "lines"
+    return Path(np.concatenate(ts), np.concatenate(dps), np.concatenate(xs), stage, stopped)
