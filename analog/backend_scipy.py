@@ -34,26 +34,39 @@ def branch_rhs(system: ValveSystem, branch: str):
     vel, vel_ddp, vel_dx = f["dome_velocity"], f["dome_velocity_ddp"], f["dome_velocity_dx"]
     q_in, c0 = system.q_in_slpm, system.c0
 
+    # A trial stage of an explicit method can overshoot x far past x_open on a stiff dome
+    # (small b); exp(psi (x_open - x)) then overflows, which ``math`` raises. NaN instead makes
+    # the step control reject the trial step and shrink it, as it would any bad step.
+    nan2 = [float("nan"), float("nan")]
+
     def rhs(t, y):
         dp, x = y
-        return [(q_in - flow(dp, x, *args)) / c0, vel(dp, x, *args)]
+        try:
+            return [(q_in - flow(dp, x, *args)) / c0, vel(dp, x, *args)]
+        except OverflowError:
+            return nan2
 
     def jac(t, y):
         dp, x = y
-        return [[-flow_ddp(dp, x, *args) / c0, -flow_dx(dp, x, *args) / c0],
-                [vel_ddp(dp, x, *args), vel_dx(dp, x, *args)]]
+        try:
+            return [[-flow_ddp(dp, x, *args) / c0, -flow_dx(dp, x, *args) / c0],
+                    [vel_ddp(dp, x, *args), vel_dx(dp, x, *args)]]
+        except OverflowError:
+            return [nan2, nan2]
 
     return rhs, jac
 
 
 def _branch_of(system: ValveSystem, x_mm: float, dp_kpa: float | None = None) -> str:
-    """Branch of a state. Exactly on x_open the dome belongs to the branch it moves into
-    (open when the open-branch velocity is positive): starting the closed branch there while
-    the dome rises makes the crossing event fire at t0 itself, which solve_ivp cannot bracket."""
+    """Branch of a state. x = x_open itself is on the closed side (physics: closed for
+    x <= x_open, as ngspice's ternary has it); when the closed-branch velocity there is
+    positive the dome leaves at once into x > x_open, so the run starts on the open branch
+    (starting the closed branch while the dome rises makes the crossing event fire at t0
+    itself, which solve_ivp cannot bracket)."""
     x_open = system.valve.x_open_mm
     if x_mm == x_open and dp_kpa is not None:
         fns = ValveFunctions(system.valve)
-        if fns.scalar(ph.OPEN)["dome_velocity"](dp_kpa, x_mm, *fns.args) > 0:
+        if fns.scalar(ph.CLOSED)["dome_velocity"](dp_kpa, x_mm, *fns.args) > 0:
             return ph.OPEN
     return ph.OPEN if x_mm > x_open else ph.CLOSED
 
