@@ -1,6 +1,6 @@
 """ngspice against scipy on the paper's single-valve cases: the figures quoted in the README.
 
-    python compare/spice_vs_scipy.py [--repeats 5] [--csv compare/results/spice_vs_scipy.csv]
+    python compare/spice_vs_scipy.py [--repeats 5] [--csv FILE] [--figure FILE.png]
 
 Cases: the initial model oscillating (Q_in = 4 SLPM, b = 20 N s/mm) and the modified model at
 Q_in = 15, b = 20 from the closed start (oscillation) and from beside the equilibrium
@@ -52,6 +52,7 @@ def run_case(model: str, q_in: float, start: str, repeats: int) -> dict:
         out[backend] = (compute_metrics(result, system.valve).as_dict(), statistics.median(walls), result)
     sp, sc = out["spice"][0], out["scipy"][0]
     return {
+        "_results": (out["spice"][2], out["scipy"][2]),
         "mode_spice": sp["mode"], "mode_scipy": sc["mode"],
         "period_spice_s": sp["period_s"], "period_scipy_s": sc["period_s"],
         "period_rel_diff": _rel(sp["period_s"], sc["period_s"]),
@@ -63,6 +64,27 @@ def run_case(model: str, q_in: float, start: str, repeats: int) -> dict:
         "wall_ratio_spice_over_scipy": out["spice"][1] / out["scipy"][1],
         "steps_spice": out["spice"][2].stats.get("steps"), "steps_scipy": out["scipy"][2].stats.get("steps"),
     }
+
+
+def write_figure(path: Path, rows: list[dict]) -> None:
+    """Delta p(t) over the last 5 s of each case, ngspice and scipy overlaid."""
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, axes = plt.subplots(len(rows), 1, figsize=(8, 2.4 * len(rows)), sharey=True, constrained_layout=True)
+    for ax, row in zip(axes, rows):
+        for r, style in zip(row["_results"], ({"lw": 1.8}, {"lw": 1.0, "ls": "--"})):
+            m = r.t_s >= DURATION_S - 5
+            ax.plot(r.t_s[m], r.dp_kpa[m], label=r.backend, **style)
+        ax.set_title(f"{row['case']}: {row['mode_spice']} (spice) / {row['mode_scipy']} (scipy)", fontsize=10)
+        ax.set_ylabel("Δp [kPa]")
+        ax.set_ylim(0, 85)
+    axes[0].legend(loc="upper right")
+    axes[-1].set_xlabel("t [s]")
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
 
 
 def _fmt(v) -> str:
@@ -78,9 +100,12 @@ def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--repeats", type=int, default=5, help="timed runs per back end and case (median)")
     ap.add_argument("--csv", default=None, help="also write the table to this CSV file")
+    ap.add_argument("--figure", default=None, help="also plot Delta p(t) of every case, both back ends, to this PNG")
     args = ap.parse_args(argv)
     rows = [{"case": name, **run_case(model, q, start, args.repeats)} for name, model, q, start in CASES]
-    cols = list(rows[0])
+    if args.figure:
+        write_figure(Path(args.figure), rows)
+    cols = [c for c in rows[0] if not c.startswith("_")]
     print("| " + " | ".join(cols) + " |")
     print("|" + "---|" * len(cols))
     for r in rows:
@@ -88,7 +113,7 @@ def main(argv: list[str] | None = None) -> int:
     if args.csv:
         Path(args.csv).parent.mkdir(parents=True, exist_ok=True)
         with open(args.csv, "w", newline="") as fh:
-            w = csv.DictWriter(fh, fieldnames=cols)
+            w = csv.DictWriter(fh, fieldnames=cols, extrasaction="ignore")
             w.writeheader()
             w.writerows(rows)
     agree = all(r["mode_spice"] == r["mode_scipy"] for r in rows)
