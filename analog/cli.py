@@ -97,6 +97,9 @@ def _table(rows: list[dict]) -> str:
 
 
 def cmd_simulate(args) -> int:
+    if getattr(args, "scene", None):  # a scene, scene file or hand-written netlist: analog/cli_scenes.py
+        from .cli_scenes import simulate_scene
+        return simulate_scene(args)
     from .metrics import compute_metrics
     from .simulate import simulate, start_state
 
@@ -145,6 +148,9 @@ def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="analog", description=__doc__.splitlines()[0])
     sub = parser.add_subparsers(dest="command", required=True)
     sim = sub.add_parser("simulate", help="run the single-valve circuit in ngspice and/or scipy")
+    sim.add_argument("scene", nargs="?", default=None,
+                     help="optional: a built-in scene (`analog scenes`), a scene .toml or a .cir netlist; "
+                          "the scene then sets circuit, duration and solver settings")
     _add_model_args(sim)
     sim.add_argument("--backend", choices=("spice", "scipy", "both"), default="both")
     sim.add_argument("--out", default=None, help="folder for timeseries.csv, summary.json, plot.png, netlist.cir")

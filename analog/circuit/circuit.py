@@ -14,6 +14,7 @@ chamber there).
 
 from __future__ import annotations
 
+import re
 from dataclasses import dataclass, field
 from typing import Mapping, Sequence
 
@@ -22,6 +23,9 @@ from ..params import ParameterError
 from ..settings import SpiceSettings
 from .elements import Bellows, Chamber, Element, EmitContext, Layout, Valve
 from .names import ATMOSPHERE, check_node, check_number
+
+#: The title goes into the netlist's first (comment) line: one line of plain characters only.
+SAFE_TITLE = re.compile(r"^[A-Za-z0-9 ,.:=()_+\-/]{0,120}$")
 
 
 @dataclass(frozen=True)
@@ -34,6 +38,8 @@ class Circuit:
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "elements", tuple(self.elements))
+        if not isinstance(self.title, str) or not SAFE_TITLE.fullmatch(self.title):
+            raise ParameterError(f"circuit title: {self.title!r} may only hold letters, digits, spaces and ,.:=()_+-/")
         if not self.elements:
             raise ParameterError("circuit: no elements")
         seen: set[str] = set()

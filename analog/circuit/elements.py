@@ -419,8 +419,8 @@ class Pinch(Element):
 class Valve(Element):
     """A soft hysteretic valve from ``inlet`` to ``outlet`` (any ValveParams), dome starting at
     ``x0_mm`` (None: the rest position -h0). Optional schedules: ``damping`` b(t) in N s/mm
-    (replaces the constant b) and ``push`` (kPa, an external force on the dome per area A_v,
-    added to Delta p in the dome law only; negative pushes the dome back towards closed)."""
+    (replaces the constant b) and a push: ``push_gain`` (1/s, 0 when not pushing) and
+    ``push_target`` (mm), a finger holding the dome near the target (``laws.finger_velocity``)."""
 
     name: str
     inlet: str
@@ -428,7 +428,8 @@ class Valve(Element):
     valve: ValveParams
     x0_mm: float | None = None
     damping: Profile | None = None
-    push: Profile | None = None
+    push_gain: Profile | None = None
+    push_target: Profile | None = None
     n_states = 1
 
     def __post_init__(self) -> None:
@@ -445,18 +446,24 @@ class Valve(Element):
         object.__setattr__(self, "x0_mm", x0)
         if self.damping is not None and min(v for _, v in self.damping.points) <= 0:
             raise ParameterError(f"{self.name}.damping: b must stay > 0 at every point")
+        if (self.push_gain is None) != (self.push_target is None):
+            raise ParameterError(f"{self.name}: a push needs both push_gain and push_target")
+        if self.push_gain is not None and min(v for _, v in self.push_gain.points) < 0:
+            raise ParameterError(f"{self.name}.push_gain: must be >= 0 at every point")
 
     # which control ports this run needs
     def _ports(self, ctx) -> tuple[bool, bool]:
         if not ctx.lean:
             return True, True
-        return self.damping is not None, self.push is not None
+        return self.damping is not None, self.push_gain is not None
 
     def _damping_profile(self) -> Profile:
         return self.damping if self.damping is not None else Profile.constant(self.valve.damping)
 
-    def _push_profile(self) -> Profile:
-        return self.push if self.push is not None else Profile.constant(0.0)
+    def _push_profiles(self) -> tuple[Profile, Profile]:
+        if self.push_gain is None:
+            return Profile.constant(0.0), Profile.constant(self.x0_mm)
+        return self.push_gain, self.push_target
 
     def _outlet_spice(self, ctx) -> str:
         if not ctx.lean and self.outlet == ATMOSPHERE:
@@ -474,8 +481,10 @@ class Valve(Element):
             lines.append(f"V{self.name}__b {self.name}__b 0 {self._damping_profile().spice(lean=False)}")
             ports.append(f"{self.name}__b")
         if pport:
-            lines.append(f"V{self.name}__push {self.name}__push 0 {self._push_profile().spice(lean=False)}")
-            ports.append(f"{self.name}__push")
+            gain, target = self._push_profiles()
+            lines.append(f"V{self.name}__pg {self.name}__pg 0 {gain.spice(lean=False)}")
+            lines.append(f"V{self.name}__pt {self.name}__pt 0 {target.spice(lean=False)}")
+            ports += [f"{self.name}__pg", f"{self.name}__pt"]
         outlet = self._outlet_spice(ctx)
         if outlet != spice_node(self.outlet):
             lines.append(f"V{self.name}__out {outlet} 0 DC 0")
@@ -492,7 +501,7 @@ class Valve(Element):
 
     def breakpoints(self):
         out = ()
-        for prof in (self.damping, self.push):
+        for prof in (self.damping, self.push_gain, self.push_target):
             if prof is not None:
                 out += prof.breakpoints()
         return out
@@ -517,7 +526,10 @@ class Valve(Element):
                 dy[k] = vel(d, x, *args)
             return stamp
         i_damp = ph.parameter_symbols(self.valve.piecewise).index(ph.P["damping"])
-        damping, push = self._damping_profile(), self._push_profile()
+        damping = self._damping_profile()
+        gain, target = self._push_profiles()
+        finger = laws.compiled("finger")
+        cache = {}   # b -> argument tuple: b changes only on the schedule's edges
 
         def stamp(t, p, y, net, dy, branches):
             flow, vel = laws_by_branch[branches[v]]
@@ -525,9 +537,13 @@ class Valve(Element):
             q = flow(d, x, *args)
             net[ia] -= q
             net[ib] += q
-            a = list(args)
-            a[i_damp] = damping(t)
-            dy[k] = vel(d + push(t), x, *a)
+            b = damping(t)
+            a = cache.get(b)
+            if a is None:
+                a = list(args)
+                a[i_damp] = b
+                a = cache.setdefault(b, tuple(a)) if len(cache) < 64 else tuple(a)
+            dy[k] = vel(d, x, *a) + finger(x, gain(t), target(t))
         return stamp
 
     def probes(self):

@@ -7,7 +7,8 @@ Delta p = R Q^2 becomes Q = ssqrt(Delta p) / sqrt(R), odd in Delta p and smooth 
 
 Symbols: ``dp`` (pressure difference a -> b, kPa), ``p`` (node pressure, kPa),
 ``r`` (restriction: kPa/SLPM^2 for the orifice, kPa/SLPM for linear), ``sqeps`` (kPa),
-``c0`` (SLPM s/kPa) and ``c1`` (SLPM s/kPa^2) of the bellows capacitance.
+``c0`` (SLPM s/kPa) and ``c1`` (SLPM s/kPa^2) of the bellows capacitance; ``x`` (dome
+position, mm), ``gain`` (1/s) and ``target`` (mm) of a push on the dome.
 """
 
 from __future__ import annotations
@@ -20,6 +21,7 @@ import sympy as sp
 from .. import physics as ph
 
 dp, p, r, sqeps, c0, c1 = sp.symbols("dp p r sqeps c0 c1", real=True)
+x, gain, target = sp.symbols("x gain target", real=True)
 
 
 def orifice_flow():
@@ -38,7 +40,15 @@ def bellows_capacitance():
     return c0 + c1 * p
 
 
-LAWS = {"orifice": orifice_flow, "linear": linear_flow, "bellows": bellows_capacitance}
+def finger_velocity():
+    """Extra dome velocity (mm/s) while a finger pushes the dome towards ``target`` (mm) with
+    ``gain`` (1/s; 0 when not pushing). It adds to the dome law of ``physics``; it does not
+    change it: with gain g the dome settles within about A_v/(b g) mm per kPa of imbalance."""
+    return gain * (target - x)
+
+
+LAWS = {"orifice": orifice_flow, "linear": linear_flow, "bellows": bellows_capacitance,
+        "finger": finger_velocity}
 
 
 @lru_cache(maxsize=None)
@@ -51,4 +61,5 @@ def compiled(name: str, flavour: str = "math") -> Callable:
 
 def law_arguments(name: str) -> tuple[sp.Symbol, ...]:
     """Argument symbols of a law, in call order."""
-    return {"orifice": (dp, r, sqeps), "linear": (dp, r), "bellows": (p, c0, c1)}[name]
+    return {"orifice": (dp, r, sqeps), "linear": (dp, r), "bellows": (p, c0, c1),
+            "finger": (x, gain, target)}[name]

@@ -7,8 +7,9 @@ copy of the dome law:
 
 - ``*_bctl``: an extra port ``bctl`` whose voltage is b in N s/mm (a PWL source outside),
   replacing the constant parameter ``bdamp`` in the rendered dome velocity;
-- ``*_push``: an extra port ``push`` whose voltage (kPa) adds to Delta p in the dome
-  velocity only (an external force on the dome, expressed as a pressure F/A_v), not in the flow.
+- ``*_push``: extra ports ``pgain`` (1/s) and ``ptarget`` (mm): a finger pushing the dome
+  towards ``ptarget`` while ``pgain`` > 0 (``laws.finger_velocity``), a second current into the
+  dome capacitor beside the unchanged dome law.
 """
 
 from __future__ import annotations
@@ -79,22 +80,22 @@ def variant_name(valve: ValveParams, damping_port: bool, push_port: bool) -> str
 
 def variant_ports(damping_port: bool, push_port: bool) -> list[str]:
     """Extra ports after ``inlet outlet``, in order."""
-    return (["bctl"] if damping_port else []) + (["push"] if push_port else [])
+    return (["bctl"] if damping_port else []) + (["pgain", "ptarget"] if push_port else [])
 
 
 @lru_cache(maxsize=None)
 def controlled_valve_subcircuit(defaults: ValveParams, damping_port: bool, push_port: bool) -> str:
     """The valve subcircuit of ``netlist.valve_subcircuit`` with control ports.
 
-    Built from the same text: the dome line is re-rendered by ``valve_sources`` with Delta p
-    replaced by ``V(inlet,outlet) + V(push)`` and the damping symbol by ``V(bctl)``.
+    Built from the same text: with ``bctl`` the dome line is re-rendered by ``valve_sources``
+    with the damping symbol replaced by ``V(bctl)``; with the push ports a line ``Bpush`` adds
+    ``laws.finger_velocity`` into the dome capacitor.
     """
     base = valve_subcircuit(defaults)
     if not (damping_port or push_port):
         return base
     name, new = subcircuit_name(defaults), variant_name(defaults, damping_port, push_port)
-    dome_dp = "(V(inlet,outlet) + V(push))" if push_port else "V(inlet,outlet)"
-    velocity = valve_sources(defaults.piecewise, dp=dome_dp)["dome_velocity"]
+    velocity = valve_sources(defaults.piecewise)["dome_velocity"]
     if damping_port:
         damping = ph.P["damping"].name
         velocity, n = re.subn(rf"\b{damping}\b", "V(bctl)", velocity)
@@ -108,6 +109,10 @@ def controlled_valve_subcircuit(defaults: ValveParams, damping_port: bool, push_
             line = f".ends {new}"
         elif line.startswith("Bdome "):
             line = f"Bdome 0 dome I = {velocity}"
+            if push_port:
+                finger = render(laws.finger_velocity(), {laws.x: "V(dome)", laws.gain: "V(pgain)",
+                                                         laws.target: "V(ptarget)"})
+                line += f"\nBpush 0 dome I = {finger}"
         elif line.startswith("*   ports:"):
             line = line.replace("ports: inlet outlet", f"ports: inlet outlet {ports}")
         elif line.startswith("* "):

@@ -25,7 +25,7 @@ GROUND_NAMES = ("atm", "0")
 
 def check_name(what: str, value) -> str:
     """Return ``value`` if it is a safe element/node name, else raise ParameterError."""
-    if not isinstance(value, str) or len(value) > MAX_NAME or not NAME_PATTERN.match(value):
+    if not isinstance(value, str) or len(value) > MAX_NAME or not NAME_PATTERN.fullmatch(value):
         raise ParameterError(
             f"{what}: {value!r} is not a valid name (lower-case letters, digits and single "
             f"underscores, starting with a letter, at most {MAX_NAME} characters)")

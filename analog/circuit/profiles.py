@@ -7,6 +7,7 @@ evaluates the same points by linear interpolation and restarts its integration a
 
 from __future__ import annotations
 
+import bisect
 from dataclasses import dataclass
 
 import numpy as np
@@ -38,6 +39,7 @@ class Profile:
         object.__setattr__(self, "points", tuple(pts))
         object.__setattr__(self, "_t", np.array([p[0] for p in pts]))
         object.__setattr__(self, "_v", np.array([p[1] for p in pts]))
+        object.__setattr__(self, "_times", [p[0] for p in pts])
 
     @classmethod
     def constant(cls, value: float) -> "Profile":
@@ -62,8 +64,16 @@ class Profile:
         return bool(np.all(self._v == self._v[0]))
 
     def __call__(self, t_s: float) -> float:
-        """Value at time t_s (linear interpolation; held at the ends)."""
-        return float(np.interp(t_s, self._t, self._v))
+        """Value at time t_s (linear interpolation; held at the ends). Scalar and cheap: the
+        ODE calls it on every right-hand-side evaluation."""
+        pts = self.points
+        if len(pts) == 1 or t_s <= pts[0][0]:
+            return pts[0][1]
+        if t_s >= pts[-1][0]:
+            return pts[-1][1]
+        i = bisect.bisect_right(self._times, t_s)
+        (t0, v0), (t1, v1) = pts[i - 1], pts[i]
+        return v0 + (v1 - v0) * (t_s - t0) / (t1 - t0)
 
     def breakpoints(self) -> tuple[float, ...]:
         """Times of the corners (where the slope changes), s."""

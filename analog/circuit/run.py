@@ -1,0 +1,107 @@
+"""Run a scene in one or both back ends, judge its checks, write its files.
+
+``check_rows`` turns each check window of a scene into one row of named metrics per back end
+(mode, period, peaks, final pressure and position, first opening time), the same rows that
+``compare/equivalence.py`` tabulates.
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import json
+import math
+from dataclasses import replace
+from pathlib import Path
+from typing import Sequence
+
+import numpy as np
+
+from ..metrics import compute_metrics, crossings
+from ..output import write_atomic
+from .result import CircuitResult
+from .scene import Scene
+from .spice import simulate_circuit
+
+
+def run_scene(scene: Scene, backends: Sequence[str] = ("spice", "scipy"), *, lean: bool = True,
+              duration_s: float | None = None) -> dict[str, CircuitResult]:
+    """Back end -> result of the scene (``duration_s`` shortens it, e.g. for a quick test)."""
+    duration = scene.duration_s if duration_s is None else duration_s
+    return {b: simulate_circuit(scene.circuit, duration, b, scene.spice, scene.scipy, scene.saves, lean=lean)
+            for b in backends}
+
+
+def first_opening_s(result: CircuitResult, valve) -> float:
+    """Time of the first upward x_open crossing of a valve, s (NaN if it never opens)."""
+    ups = crossings(result.t_s, result.traces[f"x({valve.name})"], valve.valve.x_open_mm, +1)
+    return float(ups[0]) if len(ups) else float("nan")
+
+
+def check_rows(scene: Scene, results: dict[str, CircuitResult]) -> list[dict]:
+    """One row per (check window, back end): the expected mode, what came out, the metrics."""
+    rows = []
+    for check in scene.checks:
+        valve = scene.circuit.element(check.valve)
+        for backend, res in results.items():
+            row = {"scene": scene.name, "backend": backend, "valve": check.valve,
+                   "t_from_s": check.t_from_s, "t_to_s": check.t_to_s, "expected": check.mode,
+                   "status": res.status, "wall_s": res.wall_s}
+            if res.ok and len(res.t_s) and res.t_s[-1] >= check.t_to_s * (1 - 1e-9):
+                m = compute_metrics(res.valve_view(valve), valve.valve, check.t_from_s, check.t_to_s)
+                row.update({"mode": m.mode, "period_s": m.period_s, "dp_max_kpa": m.dp_max_kpa,
+                            "dp_min_kpa": m.dp_min_kpa, "dp_final_kpa": m.dp_final_kpa,
+                            "x_final_mm": m.x_final_mm, "t_first_open_s": first_opening_s(res, valve)})
+            else:
+                row["mode"] = "failed" if not res.ok else "not reached"
+            row["ok"] = row["mode"] == check.mode
+            rows.append(row)
+    return rows
+
+
+def _json_safe(value):
+    if isinstance(value, float) and math.isnan(value):
+        return None
+    if isinstance(value, (np.floating, np.integer)):
+        return value.item()
+    return value
+
+
+def timeseries_csv(results: Sequence[CircuitResult], names: Sequence[str]) -> str:
+    """Tidy CSV: one row per back end and time point, one column per saved trace."""
+    buf = io.StringIO()
+    w = csv.writer(buf, lineterminator="\n")
+    w.writerow(["backend", "t_s", *names])
+    for r in results:
+        if not r.ok:
+            continue
+        cols = [r.traces[n] for n in names]
+        for i, t in enumerate(r.t_s):
+            w.writerow([r.backend, repr(float(t)), *(repr(float(c[i])) for c in cols)])
+    return buf.getvalue()
+
+
+def write_scene_run(out_dir: Path, scene: Scene, results: dict[str, CircuitResult], rows: list[dict]) -> list[Path]:
+    """Write timeseries.csv, summary.json, plot.png and (for SPICE) netlist.cir into out_dir."""
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    paths = [out / "timeseries.csv", out / "summary.json", out / "plot.png"]
+    write_atomic(paths[0], timeseries_csv(list(results.values()), scene.saves))
+    summary = {"scene": scene.name, "title": scene.title, "paper": scene.paper, "duration_s": scene.duration_s,
+               "runs": [{"backend": b, "status": r.status, "message": r.message, "wall_s": r.wall_s,
+                         "stats": {k: _json_safe(v) for k, v in r.stats.items()}} for b, r in results.items()],
+               "checks": [{k: _json_safe(v) for k, v in row.items()} for row in rows]}
+    write_atomic(paths[1], json.dumps(summary, indent=2) + "\n")
+    from .plot import plot_scene
+    write_atomic(paths[2], plot_scene(scene, results))
+    for r in results.values():
+        if r.netlist:
+            paths.append(out / "netlist.cir")
+            write_atomic(paths[-1], r.netlist)
+    return paths
+
+
+def shortened(scene: Scene, duration_s: float) -> Scene:
+    """The scene cut to ``duration_s`` (checks that end later are dropped)."""
+    return replace(scene, duration_s=duration_s,
+                   checks=tuple(c for c in scene.checks if c.t_to_s <= duration_s))
