@@ -32,8 +32,9 @@ class Metrics:
     """Summary of a window [t_from_s, t_to_s]: pressures in kPa, x in mm, times in s.
 
     ``period_s`` is the median interval between upward crossings of mid-level Delta p
-    (NaN when not oscillating); ``t_open_s``/``t_closed_s`` are the medians per cycle of the
-    time with x above / below x_open (the paper's Fig. 2F), NaN when the valve never switches.
+    (NaN when not oscillating); ``t_open_cycles_s``/``t_closed_cycles_s`` are the times with x
+    above / below x_open in each complete cycle of the window (the paper's Fig. 2F) and
+    ``t_open_s``/``t_closed_s`` their medians, NaN when the valve never switches.
     """
 
     mode: str
@@ -48,10 +49,13 @@ class Metrics:
     t_closed_s: float
     t_from_s: float
     t_to_s: float
+    t_open_cycles_s: tuple[float, ...] = ()
+    t_closed_cycles_s: tuple[float, ...] = ()
 
     def as_dict(self) -> dict:
         """Plain dict with JSON-safe values (NaN -> None)."""
-        return {k: (None if isinstance(v, float) and math.isnan(v) else v) for k, v in asdict(self).items()}
+        return {k: (None if isinstance(v, float) and math.isnan(v) else list(v) if isinstance(v, tuple) else v)
+                for k, v in asdict(self).items()}
 
 
 def crossings(t: np.ndarray, y: np.ndarray, level: float, direction: int) -> np.ndarray:
@@ -79,6 +83,8 @@ def compute_metrics(result: Result, valve: ValveParams, t_from_s: float | None =
     tw, dp, x = t[m], result.dp_kpa[m], result.x_mm[m]
     dp_max, dp_min = float(dp.max()), float(dp.min())
     period, n_cycles, t_open, t_closed = float("nan"), 0, float("nan"), float("nan")
+    t_open_list: list[float] = []
+    t_closed_list: list[float] = []
     ups = crossings(tw, dp, 0.5 * (dp_max + dp_min), +1)
     oscillating = dp_max - dp_min > threshold_kpa and len(ups) >= 2
     if oscillating:
@@ -87,8 +93,8 @@ def compute_metrics(result: Result, valve: ValveParams, t_from_s: float | None =
         period, n_cycles = float(np.median(periods)), len(periods)
         opens = crossings(tw, x, valve.x_open_mm, +1)
         closes = crossings(tw, x, valve.x_open_mm, -1)
-        t_open_list = [c - o for o in opens for c in closes[closes > o][:1]]
-        t_closed_list = [o - c for c in closes for o in opens[opens > c][:1]]
+        t_open_list = [float(c - o) for o in opens for c in closes[closes > o][:1]]
+        t_closed_list = [float(o - c) for c in closes for o in opens[opens > c][:1]]
         if t_open_list:
             t_open = float(np.median(t_open_list))
         if t_closed_list:
@@ -96,7 +102,8 @@ def compute_metrics(result: Result, valve: ValveParams, t_from_s: float | None =
     else:
         mode = steady_mode(valve, float(x[-1]))
     return Metrics(mode, period, n_cycles, dp_max, dp_min, float(dp[-1]), float(x[-1]),
-                   float(result.q_out_slpm[m][-1]), t_open, t_closed, t_from, t_to)
+                   float(result.q_out_slpm[m][-1]), t_open, t_closed, t_from, t_to,
+                   tuple(t_open_list), tuple(t_closed_list))
 
 
 def steady_mode(valve: ValveParams, x_mm: float) -> str:
