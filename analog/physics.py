@@ -113,6 +113,7 @@ def branch_expressions(piecewise: bool, branch: str) -> ValveExpressions:
     return ValveExpressions(p_s, c_v, flow, velocity)
 
 
+@lru_cache(maxsize=None)   # called on every ValveFunctions.args; the sympy walk is slow
 def parameter_symbols(piecewise: bool) -> tuple[sp.Symbol, ...]:
     """The parameter symbols a model uses, in ValveParams field order."""
     used = set()
