@@ -79,12 +79,24 @@ class Section:
     def __init__(self, system: ValveSystem, center: Equilibrium | None = None,
                  settings: FlowSettings = FlowSettings()):
         eqs = equilibria(system)
-        if not eqs:
-            raise ParameterError(f"cycles: no equilibrium at Q_in = {system.q_in_slpm} SLPM to shoot around")
         self.system = system
-        self.center = center if center is not None else eqs[0]
         self.settings = settings
-        self.x_mm, self.dp_eq = self.center.x_mm, self.center.dp_kpa
+        v = system.valve
+        if center is None and not eqs:
+            # No equilibrium (rho > 0 and Q_in below Q-_reg, Eq. 38): the cycles enclose the
+            # grazing point of x_open, where the open-side spring pressure meets x_open. There
+            # the conductance jumps from 0 to rho c_i > Q_in / sqrt(dp), so the half-lines
+            # keep their crossing directions (see the module docstring).
+            fns = ValveFunctions(v)
+            x_c = v.x_open_mm + 1e-9 * max(1.0, abs(v.x_open_mm))
+            dp_c = fns.scalar(ph.OPEN)["spring_pressure"](0.0, x_c, *fns.args)
+            if not dp_c > (system.q_in_slpm / max(v.rho * v.c_i, 1e-300)) ** 2:
+                raise ParameterError(f"cycles: no equilibrium at Q_in = {system.q_in_slpm} SLPM to shoot around")
+            self.center, self.x_mm, self.dp_eq, self.center_stable = None, x_c, float(dp_c), False
+        else:
+            self.center = center if center is not None else eqs[0]
+            self.x_mm, self.dp_eq = self.center.x_mm, self.center.dp_kpa
+            self.center_stable = self.center.stable
         fwd = [(e.dp_kpa, e.x_mm, TARGET_RADIUS) for e in eqs if e.stable]
         bwd = [(e.dp_kpa, e.x_mm, TARGET_RADIUS) for e in eqs
                if all(ev.real > 0 for ev in e.eigenvalues)]
@@ -258,7 +270,7 @@ def principal_cycles(system: ValveSystem, settings: FlowSettings = FlowSettings(
     found = []
     kind, d = section.attractor_from(section.default_top_kpa())
     outer = section.cycle_at(d, True) if kind == "cycle" else None
-    if outer is not None and section.center.stable:
+    if outer is not None and section.center_stable:
         start = section.dp_eq + 1e-3 * (outer.dp_section_kpa - section.dp_eq)
         kind_u, d_u = section.fixed_point(start, backward=True)
         if kind_u == "cycle" and d_u < outer.dp_section_kpa * (1 - 1e-9):
