@@ -40,6 +40,16 @@ def bellows_capacitance():
     return c0 + c1 * p
 
 
+def bellows_excess_charge():
+    """The part of the bellows' stored volume beyond a linear capacitor c0 (SLPM s):
+    the integral of C(p) from 0 to p, minus c0 p. ngspice gets it as ``ddt(...)`` beside a
+    plain capacitor c0, which keeps the capacitor's truncation-error control (its nonlinear
+    ``C='expr'`` capacitor failed with "timestep too small" on the example netlist)."""
+    s = sp.Dummy("s", real=True)
+    charge = sp.integrate(bellows_capacitance().subs(p, s), (s, 0, p))
+    return sp.expand(charge - c0 * p)
+
+
 def finger_velocity():
     """Extra dome velocity (mm/s) while a finger pushes the dome towards ``target`` (mm) with
     ``gain`` (1/s; 0 when not pushing). It adds to the dome law of ``physics``; it does not

@@ -63,12 +63,14 @@ def pinch_subcircuit(law: str) -> str:
 
 
 def bellows_subcircuit() -> str:
-    """``bellows a params: c0 c1 p0``: capacitance C(p) = c0 + c1 p to the atmosphere."""
-    c = render(laws.bellows_capacitance(), {laws.p: "V(a)"})
+    """``bellows a params: c0 c1 p0``: capacitance C(p) = c0 + c1 p to the atmosphere, as a
+    plain capacitor c0 plus a current ddt(excess charge) (``laws.bellows_excess_charge``)."""
+    excess = render(laws.bellows_excess_charge(), {laws.p: "V(a)"})
     return "\n".join([
         "* bellows: actuator volume with pressure-dependent capacitance C(p) = c0 + c1 p [SLPM s/kPa]",
         ".subckt bellows a params: c0=0.06 c1=0 p0=0",
-        f"Cb a 0 C='{c}' ic={{p0}}",
+        "Cb a 0 {c0} ic={p0}",
+        f"Bb a 0 I = ddt({excess})",
         ".ends bellows",
     ])
 

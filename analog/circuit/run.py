@@ -20,7 +20,7 @@ import numpy as np
 from ..metrics import compute_metrics, crossings
 from ..output import write_atomic
 from .result import CircuitResult
-from .scene import Scene
+from .scene import Check, Scene
 from .spice import simulate_circuit
 
 
@@ -32,6 +32,15 @@ def run_scene(scene: Scene, backends: Sequence[str] = ("spice", "scipy"), *, lea
             for b in backends}
 
 
+UNKNOWN = "-"
+
+
+def default_checks(scene: Scene) -> tuple[Check, ...]:
+    """Without checks (a hand-written netlist): every valve over the second half, no expectation."""
+    half = 0.5 * scene.duration_s
+    return tuple(Check(v.name, half, scene.duration_s, UNKNOWN) for v in scene.circuit.valves)
+
+
 def first_opening_s(result: CircuitResult, valve) -> float:
     """Time of the first upward x_open crossing of a valve, s (NaN if it never opens)."""
     ups = crossings(result.t_s, result.traces[f"x({valve.name})"], valve.valve.x_open_mm, +1)
@@ -41,7 +50,8 @@ def first_opening_s(result: CircuitResult, valve) -> float:
 def check_rows(scene: Scene, results: dict[str, CircuitResult]) -> list[dict]:
     """One row per (check window, back end): the expected mode, what came out, the metrics."""
     rows = []
-    for check in scene.checks:
+    checks = scene.checks or default_checks(scene)
+    for check in checks:
         valve = scene.circuit.element(check.valve)
         for backend, res in results.items():
             row = {"scene": scene.name, "backend": backend, "valve": check.valve,
@@ -54,7 +64,7 @@ def check_rows(scene: Scene, results: dict[str, CircuitResult]) -> list[dict]:
                             "x_final_mm": m.x_final_mm, "t_first_open_s": first_opening_s(res, valve)})
             else:
                 row["mode"] = "failed" if not res.ok else "not reached"
-            row["ok"] = row["mode"] == check.mode
+            row["ok"] = row["mode"] == check.mode if check.mode != UNKNOWN else None
             rows.append(row)
     return rows
 

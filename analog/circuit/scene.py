@@ -157,6 +157,13 @@ def _events(raw: list, specs: dict[str, dict], effects: tuple[str, ...]) -> dict
             if key in ev:
                 check_number(f"{w}.{key}", ev[key])
         out.setdefault(target, {}).setdefault(kind, []).append(ev)
+    for name, spec in specs.items():   # a pinch given as a whole schedule is a pinch effect too
+        if spec["kind"] == "pinch" and isinstance(spec["r"], list):
+            if "pinch" not in effects:
+                raise ParameterError(f"element {name}: a pinch schedule needs the effect 'pinch'; add it to 'effects'")
+            if name in out:
+                raise ParameterError(f"element {name}: give the pinch either a schedule r = [[t, r], ...] or events")
+            used.add("pinch")
     unused = sorted(set(effects) - used)
     if unused:
         raise ParameterError(f"effects: {unused} declared but no event uses them")
@@ -199,8 +206,11 @@ def _build_elements(specs: list[dict], events: dict) -> list:
         elif kind == "tube":
             elements.append(Tube(name, spec["a"], spec["b"], spec["r"], spec.get("c", 0.0)))
         elif kind == "pinch":
-            base = check_number(f"{w}.r", spec["r"], positive=True)
-            sched = _schedule(base, evs.get("pinch", []), "r")
+            if isinstance(spec["r"], list):
+                sched = profile_from(f"{w}.r", spec["r"])
+            else:
+                base = check_number(f"{w}.r", spec["r"], positive=True)
+                sched = _schedule(base, evs.get("pinch", []), "r")
             elements.append(Pinch(name, spec["a"], spec["b"], sched, _text(spec, "law", w, "linear"),
                                   spec.get("sqrt_eps_kpa", 1e-3)))
         elif kind == "valve":
