@@ -40,14 +40,14 @@ def branch_rhs(system: ValveSystem, branch: str):
     nan2 = [float("nan"), float("nan")]
 
     def rhs(t, y):
-        dp, x = y
+        dp, x = float(y[0]), float(y[1])   # Python floats: overflow raises instead of warning
         try:
             return [(q_in - flow(dp, x, *args)) / c0, vel(dp, x, *args)]
         except OverflowError:
             return nan2
 
     def jac(t, y):
-        dp, x = y
+        dp, x = float(y[0]), float(y[1])
         try:
             return [[-flow_ddp(dp, x, *args) / c0, -flow_dx(dp, x, *args) / c0],
                     [vel_ddp(dp, x, *args), vel_dx(dp, x, *args)]]

@@ -107,6 +107,9 @@ def cmd_simulate(args) -> int:
     start = start_state(system, args.start, args.dp0, args.x0)
     backends = ("spice", "scipy") if args.backend == "both" else (args.backend,)
     spice, scipy = _spice_settings(args), _scipy_settings(args)
+    if args.preset:  # measured solver presets (analog/solver_presets.py) replace the solver flags
+        from .solver_presets import solver_preset
+        spice, scipy = solver_preset(args.preset).spice, solver_preset(args.preset).scipy
     results = [simulate(system, start, args.duration, b, spice, scipy) for b in backends]
     rows = [summary_row(r, compute_metrics(r, system.valve)) for r in results]
     if args.out:
@@ -155,6 +158,9 @@ def build_parser() -> argparse.ArgumentParser:
     sim.add_argument("--backend", choices=("spice", "scipy", "both"), default="both")
     sim.add_argument("--out", default=None, help="folder for timeseries.csv, summary.json, plot.png, netlist.cir")
     sim.add_argument("--json", action="store_true", help="print JSON instead of a table")
+    sim.add_argument("--preset", choices=("fast", "balanced", "accurate"), default=None,
+                     help="measured solver presets of `analog bench` for both back ends; "
+                          "replaces the ngspice and scipy flags (see docs/accuracy.md)")
     sim.set_defaults(func=cmd_simulate)
     net = sub.add_parser("netlist", help="print the netlist ngspice would run (same flags as simulate)")
     _add_model_args(net)

@@ -1,0 +1,1 @@
+"""Studies that compare the back ends: accuracy against time (work_precision), equivalence."""

@@ -1,0 +1,67 @@
+"""The solver presets: measured, ordered, and still within the error they state."""
+
+from __future__ import annotations
+
+import json
+import math
+
+import pytest
+
+from analog.cli import main
+from analog.params import ParameterError
+from analog.solver_presets import PRESETS, solver_preset
+from compare import cases as cs
+from compare.errors import errors, headline
+from compare.reference import reference
+from compare.work_precision import Config, run_once
+
+NAMES = ("fast", "balanced", "accurate")
+
+
+@pytest.fixture(scope="module")
+def oscillator():
+    case = cs.oscillator()   # the case the presets were measured on
+    return case, reference(case.system, case.start, case.duration_s, case.t_from_s, case.t_to_s)
+
+
+def test_presets_are_named_ordered_and_measured():
+    assert tuple(PRESETS) == NAMES
+    stated = [PRESETS[n].stated_error for n in NAMES]
+    assert stated == sorted(stated, reverse=True) and len(set(stated)) == 3
+    for p in PRESETS.values():
+        for value in (p.spice_error, p.spice_wall_s, p.scipy_error, p.scipy_wall_s):
+            assert math.isfinite(value) and value > 0, f"{p.name}: a measured figure is missing"
+        assert p.spice_error <= p.stated_error and p.scipy_error <= p.stated_error
+
+
+def test_unknown_preset_names_the_known_ones():
+    with pytest.raises(ParameterError, match="balanced"):
+        solver_preset("turbo")
+
+
+@pytest.mark.parametrize("name", NAMES)
+@pytest.mark.parametrize("backend", ("spice", "scipy"))
+def test_preset_meets_its_stated_error(oscillator, name, backend):
+    """Re-measured against the reference: the worst of period and peak errors."""
+    case, ref = oscillator
+    p = solver_preset(name)
+    cfg = Config(backend, name, 0.0, spice=p.spice if backend == "spice" else None,
+                 scipy=p.scipy if backend == "scipy" else None)
+    r = run_once(cfg, case)
+    e = headline(errors(r, case.system.valve, ref.features, ref.dense, case.t_from_s, case.t_to_s),
+                 ref.features.mode)
+    assert e <= p.stated_error, f"{name}/{backend}: error {e:.3g} > stated {p.stated_error:g}"
+
+
+def test_cli_simulate_uses_the_preset(tmp_path, capsys):
+    """``analog simulate --preset balanced`` runs the preset's ngspice settings (seen in the
+    netlist it ran) and reports the oscillation."""
+    out = tmp_path / "run"
+    rc = main(["simulate", "--preset", "balanced", "--backend", "spice", "--duration", "5",
+               "--json", "--out", str(out)])
+    assert rc == 0
+    row = json.loads(capsys.readouterr().out)
+    assert row["mode"] == "oscillation"
+    netlist = (out / "netlist.cir").read_text()
+    s = solver_preset("balanced").spice
+    assert f"reltol={s.reltol!r}" in netlist and f"method={s.method}" in netlist
