@@ -151,8 +151,19 @@ class Circuit:
 
     # ------------------------------------------------------------------ netlist
     def context(self, lean: bool = True) -> EmitContext:
-        """The emit context of this circuit (its initial pressures)."""
-        return EmitContext(lean=lean, initial_kpa=self.initial_kpa)
+        """The emit context of this circuit: its initial pressures, and the linear capacitances
+        that share a node with a pressure-dependent bellows, folded into that bellows."""
+        folded = {}
+        for e in self.elements:
+            if isinstance(e, Bellows) and (e.c1 > 0 or not lean):
+                others = [(o, c0, c1) for o in self.elements if o is not e
+                          for n, c0, c1 in o.capacitances() if n == e.node]
+                if not others:
+                    continue
+                if any(c1 != 0 or (isinstance(o, Bellows) and not lean) for o, _, c1 in others):
+                    raise ParameterError(f"node {e.node}: at most one bellows per node when it is pressure-dependent")
+                folded[e.node] = (e.name, sum(c0 for _, c0, _ in others))
+        return EmitContext(lean=lean, initial_kpa=self.initial_kpa, folded=folded)
 
     def subcircuits(self, lean: bool = True) -> dict[str, str]:
         """Name -> text of the subcircuits the elements' lines use (each once)."""

@@ -48,6 +48,10 @@ class EmitContext:
 
     lean: bool = True
     initial_kpa: Mapping[str, float] = field(default_factory=dict)
+    #: nodes whose linear capacitance is folded into a pressure-dependent bellows there
+    #: (node -> (bellows name, extra c)): ngspice cannot hold a capacitor in parallel with the
+    #: bellows' pressure source, so the bellows takes the others' capacitance over.
+    folded: Mapping[str, tuple[str, float]] = field(default_factory=dict)
 
     def p0(self, node: str) -> float:
         """Initial pressure of a node, kPa (atmosphere: 0)."""
@@ -207,6 +211,8 @@ class Chamber(Element):
         return (self.node,)
 
     def netlist_lines(self, ctx):
+        if self.node in ctx.folded:
+            return [f"* C{self.name}: {fmt(self.c)} folded into bellows {ctx.folded[self.node][0]}"]
         return [f"C{self.name} {self.node} 0 {fmt(self.c)} ic={fmt(ctx.p0(self.node))}"]
 
     def capacitances(self):
@@ -235,12 +241,17 @@ class Bellows(Element):
         return (self.node,)
 
     def _plain(self, ctx) -> bool:
-        return self.c1 == 0.0 and ctx.lean
+        return self.c1 == 0.0 and (ctx.lean or self.node in ctx.folded)
 
     def netlist_lines(self, ctx):
         if self._plain(ctx):
+            if self.node in ctx.folded:
+                return [f"* C{self.name}: {fmt(self.c0)} folded into bellows {ctx.folded[self.node][0]}"]
             return [f"C{self.name} {self.node} 0 {fmt(self.c0)} ic={fmt(ctx.p0(self.node))}"]
-        return [f"X{self.name} {self.node} bellows c0={fmt(self.c0)} c1={fmt(self.c1)} p0={fmt(ctx.p0(self.node))}"]
+        c0 = self.c0
+        if self.node in ctx.folded and ctx.folded[self.node][0] == self.name:
+            c0 += ctx.folded[self.node][1]
+        return [f"X{self.name} {self.node} bellows c0={fmt(c0)} c1={fmt(self.c1)} p0={fmt(ctx.p0(self.node))}"]
 
     def subcircuits(self, ctx):
         return {} if self._plain(ctx) else {"bellows": bellows_subcircuit()}
@@ -324,7 +335,9 @@ class Tube(Element):
     def netlist_lines(self, ctx):
         lines = [f"R{self.name} {spice_node(self.a)} {spice_node(self.b)} {fmt(self.r)}"]
         for end, node in (("a", self.a), ("b", self.b)):
-            if self.c > 0 and node != ATMOSPHERE:
+            if self.c > 0 and node != ATMOSPHERE and node in ctx.folded:
+                lines.append(f"* C{self.name}_{end}: {fmt(self.c / 2)} folded into bellows {ctx.folded[node][0]}")
+            elif self.c > 0 and node != ATMOSPHERE:
                 lines.append(f"C{self.name}_{end} {node} 0 {fmt(self.c / 2)} ic={fmt(ctx.p0(node))}")
         return lines
 

@@ -8,7 +8,8 @@ Delta p = R Q^2 becomes Q = ssqrt(Delta p) / sqrt(R), odd in Delta p and smooth 
 Symbols: ``dp`` (pressure difference a -> b, kPa), ``p`` (node pressure, kPa),
 ``r`` (restriction: kPa/SLPM^2 for the orifice, kPa/SLPM for linear), ``sqeps`` (kPa),
 ``c0`` (SLPM s/kPa) and ``c1`` (SLPM s/kPa^2) of the bellows capacitance; ``x`` (dome
-position, mm), ``gain`` (1/s) and ``target`` (mm) of a push on the dome.
+position, mm), ``gain`` (1/s) and ``target`` (mm) of a push on the dome; ``vol`` (stored
+standard volume of a bellows, SLPM s) and ``p0`` (its initial pressure, kPa).
 """
 
 from __future__ import annotations
@@ -22,6 +23,7 @@ from .. import physics as ph
 
 dp, p, r, sqeps, c0, c1 = sp.symbols("dp p r sqeps c0 c1", real=True)
 x, gain, target = sp.symbols("x gain target", real=True)
+vol, p0 = sp.symbols("vol p0", real=True)
 
 
 def orifice_flow():
@@ -40,14 +42,20 @@ def bellows_capacitance():
     return c0 + c1 * p
 
 
-def bellows_excess_charge():
-    """The part of the bellows' stored volume beyond a linear capacitor c0 (SLPM s):
-    the integral of C(p) from 0 to p, minus c0 p. ngspice gets it as ``ddt(...)`` beside a
-    plain capacitor c0, which keeps the capacitor's truncation-error control (its nonlinear
-    ``C='expr'`` capacitor failed with "timestep too small" on the example netlist)."""
+def bellows_charge():
+    """Standard volume stored in the bellows at gauge pressure p, SLPM s: the integral of C(p)
+    from 0 to p (c0 p + c1 p^2 / 2)."""
     s = sp.Dummy("s", real=True)
-    charge = sp.integrate(bellows_capacitance().subs(p, s), (s, 0, p))
-    return sp.expand(charge - c0 * p)
+    return sp.expand(sp.integrate(bellows_capacitance().subs(p, s), (s, 0, p)))
+
+
+def bellows_pressure():
+    """The inverse of ``bellows_charge``: pressure (kPa) at stored volume ``vol`` (SLPM s), in
+    the form 2 vol / (c0 + sqrt(c0^2 + 2 c1 vol)) that stays exact as c1 -> 0 (a test checks
+    that it inverts ``bellows_charge``). ngspice integrates ``vol`` on a 1 F capacitor and sets
+    the node pressure from it, so the nonlinear capacitance needs neither ``ddt()`` nor a
+    nonlinear capacitor (both failed beside a valve: "timestep too small")."""
+    return 2 * vol / (c0 + sp.sqrt(c0 ** 2 + 2 * c1 * vol))
 
 
 def finger_velocity():

@@ -63,14 +63,21 @@ def pinch_subcircuit(law: str) -> str:
 
 
 def bellows_subcircuit() -> str:
-    """``bellows a params: c0 c1 p0``: capacitance C(p) = c0 + c1 p to the atmosphere, as a
-    plain capacitor c0 plus a current ddt(excess charge) (``laws.bellows_excess_charge``)."""
-    excess = render(laws.bellows_excess_charge(), {laws.p: "V(a)"})
+    """``bellows a params: c0 c1 p0``: capacitance C(p) = c0 + c1 p to the atmosphere.
+
+    The stored volume is the state: a 1 F capacitor ``vol`` integrates the flow into the port
+    (measured by the 0 V source ``Vm``, copied by ``Fv``), and ``Bp`` sets the port pressure to
+    ``laws.bellows_pressure(vol)``; ``vol`` starts at ``laws.bellows_charge(p0)``."""
+    pressure = render(laws.bellows_pressure(), {laws.vol: "V(vol)"})
+    start = render(laws.bellows_charge().subs(laws.p, laws.p0), {})
     return "\n".join([
         "* bellows: actuator volume with pressure-dependent capacitance C(p) = c0 + c1 p [SLPM s/kPa]",
+        "*   internal node vol = stored standard volume [SLPM s] on a 1 F capacitor",
         ".subckt bellows a params: c0=0.06 c1=0 p0=0",
-        "Cb a 0 {c0} ic={p0}",
-        f"Bb a 0 I = ddt({excess})",
+        "Vm a am 0",
+        f"Bp am 0 V = {pressure}",
+        "Fv 0 vol Vm 1",
+        f"Cv vol 0 1 ic={{{start}}}",
         ".ends bellows",
     ])
 
