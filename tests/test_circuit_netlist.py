@@ -90,6 +90,9 @@ def test_element_library_file_is_current():
 
 
 def test_every_element_kind_renders():
+    """Golden lines of every element; the tube's capacitance on the node of the pressure-
+    dependent bellows is folded into the bellows (ngspice cannot hold a capacitor in parallel
+    with the bellows' pressure source)."""
     sched = Profile(((0.0, 0.3), (1.0, 30.0), (2.0, 0.3)))
     c = Circuit((PressureSource("supply", "src", Profile(((0.0, 0.0), (1.0, 50.0)))),
                  Orifice("o1", "src", "a", 0.5), Chamber("ca", "a", 0.05), Tube("t1", "a", "b", 2.0, 0.01),
@@ -101,8 +104,7 @@ def test_every_element_kind_renders():
         "Cca a 0 0.05 ic=0",
         "Rt1 a b 2",
         "Ct1_a a 0 0.005 ic=0",
-        "Ct1_b b 0 0.005 ic=0",
-        "Xact b bellows c0=0.05 c1=0.001 p0=0",
+        "Xact b bellows c0=0.055 c1=0.001 p0=0",   # the tube's half volume at b folded in
         "Vp1__r p1__r 0 PWL(0 0.3 1 30 2 0.3)",
         "Xp1 b 0 p1__r pinch_orifice sqeps=0.001",
     ]
