@@ -60,9 +60,10 @@ def _node(text: str, where: str) -> str:
         return "atm"
     if t.isdigit():
         t = f"n{t}"
-    if not NAME_PATTERN.fullmatch(t) or "__" in t:
+    plain = t.split("__", 1)
+    if not all(NAME_PATTERN.fullmatch(part) for part in plain) or len(t) > 40:
         raise NetlistError(f"{where}: node {text!r} is not a valid node name")
-    return t
+    return t   # a reserved name (with "__") must turn out to be a control node, checked below
 
 
 def _element_name(token: str, used: set[str], where: str) -> str:
@@ -212,6 +213,10 @@ def read_netlist(text: str, source: str = "netlist") -> tuple[Circuit, float, Sp
             controls[node] = prof
         else:
             specs.append(("pressure_source", {"name": _element_name(token, used, where), "node": node, "p": prof}))
+    reserved = sorted(n for _, spec in specs for k, n in spec.items()
+                      if k in ("node", "a", "b", "inlet", "outlet") and isinstance(n, str) and "__" in n)
+    if reserved:
+        raise NetlistError(f"{source}: node(s) {reserved}: names with '__' are reserved for control nodes")
     missing = sorted(set(control_nodes) - set(controls))
     if missing:
         raise NetlistError(f"{source}: control node(s) {missing} have no V source to drive them")

@@ -1,0 +1,111 @@
+"""Hand-written netlists read back into circuits: the subset, the refusals, the round trip, and
+the example netlist run in plain ``ngspice -b`` against the scipy back end."""
+
+import re
+import shutil
+import subprocess
+
+import pytest
+
+from analog.circuit import Circuit, simulate_circuit
+from analog.circuit.elements import Bellows, Chamber, FlowSource, Orifice, Pinch, Tube, Valve
+from analog.circuit.reader import NetlistError, number, read_netlist
+from analog.circuit.scene import load_scene
+from analog.netlist import NETLIST_DIR
+from analog.params import preset
+
+EXAMPLE = NETLIST_DIR / "example-circuit.cir"
+LIBS = ["valve.lib", "elements.lib"]
+#: ngspice -b (the user's own text) against the scipy back end on the parsed circuit: peaks of
+#: a relaxation oscillation sampled on different time points, 0.5 kPa of a 70 kPa swing.
+PEAK_KPA = 0.5
+#: the dome position at the end of an oscillating run: both back ends agree in phase to a few
+#: ms over 30 s (the periods agree to 1e-4), the dome moves about 5 mm/s at that point.
+X_FINAL_MM = 0.1
+
+
+def test_example_netlist_is_read_into_its_elements():
+    circuit, duration, settings = read_netlist(EXAMPLE.read_text(), EXAMPLE.name)
+    kinds = {e.name: type(e) for e in circuit.elements}
+    assert kinds == {"qin": FlowSource, "c0": Chamber, "hose": Tube, "act": Bellows, "valve": Valve,
+                     "tube": Chamber, "rtube": Tube}
+    assert duration == 30.0 and settings.tmax_s == 1e-3 and settings.method == "gear"
+    valve = circuit.element("valve")
+    assert valve.valve == preset("initial", damping=20.0) and valve.x0_mm == -9.2
+    assert circuit.element("act").c1 == 0.0005
+    assert circuit.element("qin").q_slpm.points == ((0.0, 0.0), (2.0, 4.0), (30.0, 4.0))
+
+
+@pytest.mark.parametrize("line, message", [
+    (".control", "line 3: .control is not in the subset"),
+    ("Bx a 0 I=V(a)", "line 3: element 'Bx' is not in the subset"),
+    (".param r=1", "line 3: .param"),
+    ("Rt a 0 {r}", "line 3: '{r}' is not a number"),
+    ("C1 a b 0.1", "line 3: a chamber is C<name> <node> 0"),
+    (".include /etc/passwd", "line 3: only .include valve.lib"),
+    ("Xv a 0 valve_initial evil=1", "line 3: valve_initial has no parameter"),
+    ("Xv a 0 mysub", "line 3: Xv uses no subcircuit"),
+    ("I1 a 0 DC 1", "line 3: a flow source is I<name> 0 <node>"),
+])
+def test_lines_outside_the_subset_are_refused_by_line(line, message):
+    text = f"* title\nCa a 0 0.06\n{line}\n.tran 1m 1 0 1m uic\n.end\n"
+    with pytest.raises(NetlistError, match=re.escape(message)):
+        read_netlist(text, "user.cir")
+
+
+def test_spice_numbers():
+    assert number("10m", "x") == pytest.approx(0.01)
+    assert number("1meg", "x") == 1e6
+    assert number("2.5e-3", "x") == 2.5e-3
+    with pytest.raises(NetlistError):
+        number("1+1", "x")
+
+
+def _plain(e):
+    """A linear bellows is written as a plain capacitor, so it reads back as a chamber."""
+    return Chamber(e.name, e.node, e.c0) if isinstance(e, Bellows) and e.c1 == 0 else e
+
+
+def test_generated_netlists_read_back_to_the_same_circuit():
+    """Every element kind (and every built-in scene) written by the circuit layer reads back
+    to equal elements: the reader and the writer speak the same subset."""
+    scenes = [load_scene(n) for n in ("pinch-damping", "original-valve", "pinch-tube", "sequencer")]
+    extra = Circuit((FlowSource("q", "a", scenes[0].circuit.element("qin").q_slpm), Chamber("ca", "a", 0.05),
+                     Orifice("o1", "a", "b", 0.5), Chamber("cb", "b", 0.02), Tube("t1", "b", "atm", 2.0)))
+    for circuit, duration in [(s.circuit, s.duration_s) for s in scenes] + [(extra, 3.0)]:
+        back, d, _ = read_netlist(circuit.netlist(duration, include=LIBS), "generated")
+        assert d == duration
+        assert {e.name: _plain(e) for e in back.elements} == {e.name: _plain(e) for e in circuit.elements}
+        p0 = {n: back.context().p0(n) for n in back.nodes}
+        assert p0 == {n: circuit.context().p0(n) for n in circuit.nodes}
+
+
+def test_pinch_and_scheduled_valve_controls_are_recognised():
+    pinch = load_scene("pinch-tube").circuit.element("pinch")
+    back, _, _ = read_netlist(load_scene("pinch-tube").circuit.netlist(35.0, include=LIBS), "generated")
+    assert isinstance(back.element("pinch"), Pinch)
+    assert back.element("pinch").r_schedule == pinch.r_schedule
+
+
+def test_example_runs_in_plain_ngspice_and_agrees_with_scipy(tmp_path):
+    """The hand-written netlist as the user wrote it, in ``ngspice -b`` (its .meas lines),
+    against the scipy back end on the circuit read from it."""
+    ngspice = shutil.which("ngspice")
+    assert ngspice, "ngspice must be installed for this test"
+    out = subprocess.run([ngspice, "-b", str(EXAMPLE)], capture_output=True, text=True, timeout=120, cwd=tmp_path)
+    meas = dict(re.findall(r"^(\w+)\s+=\s+([-+0-9.e]+)", out.stdout, re.M))
+    assert {"dp_max_kpa", "dp_min_kpa", "x_final_mm"} <= set(meas), out.stdout[-2000:]
+    circuit, duration, settings = read_netlist(EXAMPLE.read_text(), EXAMPLE.name)
+    r = simulate_circuit(circuit, duration, "scipy").raise_for_status()
+    late = r.t_s >= 15.0
+    assert r.traces["p(chamber)"][late].max() == pytest.approx(float(meas["dp_max_kpa"]), abs=PEAK_KPA)
+    assert r.traces["p(chamber)"][late].min() == pytest.approx(float(meas["dp_min_kpa"]), abs=PEAK_KPA)
+    assert r.traces["x(valve)"][-1] == pytest.approx(float(meas["x_final_mm"]), abs=X_FINAL_MM)
+
+
+def test_cli_runs_a_hand_written_netlist_in_both_back_ends(capsys):
+    from analog.cli import main
+    assert main(["simulate", str(EXAMPLE), "--backend", "both"]) == 0
+    out = capsys.readouterr().out
+    rows = [ln.split() for ln in out.splitlines() if ln.strip().startswith(("spice ", "scipy "))]
+    assert [r[0] for r in rows] == ["spice", "scipy"] and all(r[5] == "oscillation" for r in rows)
