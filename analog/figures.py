@@ -182,7 +182,7 @@ def stability_region_figure(valve, psis, c0: float = 0.06, bs=None):
     ax.set_xlabel("damping b [N s/mm]")
     ax.set_ylabel("Q_in [SLPM]")
     ax.legend(fontsize=7)
-    ax.set_title("Fig. 7: inflows for which the regulation equilibrium is stable (shaded)")
+    ax.set_title("Fig. 7: inflows for which the regulation equilibrium is stable (shaded; Table 1 c_i, s_inf for every ψ)")
     return fig
 
 

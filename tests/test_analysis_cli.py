@@ -1,0 +1,67 @@
+"""``analog analyze`` and ``analog figures`` from the command line (in-process)."""
+
+import json
+
+import pytest
+
+from analog.analysis.fitting import EXAMPLE_CSV, fit_open_conductance, load_csv
+from analog.analysis.stability import regulation_damping
+from analog.cli import main
+from analog.figures import FIGURES
+from analog.params import ValveSystem, preset
+
+
+def run_json(capsys, argv):
+    assert main(argv) == 0
+    return json.loads(capsys.readouterr().out)
+
+
+def test_stability_json_reports_b_min(capsys):
+    out = run_json(capsys, ["analyze", "stability", "--model", "initial", "--psi", "10", "--qin", "15", "--json"])
+    expected = regulation_damping(ValveSystem(preset("initial", psi_per_mm=10.0), 15.0)).b_min
+    assert out["b_min"] == pytest.approx(expected, rel=1e-12)
+    assert out["b_min"] == pytest.approx(1230.0, rel=0.015)   # the paper's value, see test_analysis_paper
+
+
+def test_bifurcation_json_reports_the_fold_of_cycles(capsys):
+    out = run_json(capsys, ["analyze", "bifurcation", "--model", "modified", "--qin", "15",
+                            "--param", "damping", "--json"])
+    assert out["hopf"] == []                      # the equilibrium never loses stability
+    assert len(out["lpc"]) == 1 and out["lpc"][0] == pytest.approx(220.0, rel=0.05)
+
+
+def test_bifurcation_json_reports_the_hopf_point(capsys):
+    out = run_json(capsys, ["analyze", "bifurcation", "--model", "initial", "--qin", "15", "--param", "damping",
+                            "--values", "100,1000,2000", "--no-cycles", "--json"])
+    b_min = regulation_damping(ValveSystem(preset("initial"), 15.0)).b_min
+    assert out["hopf"] == [pytest.approx(b_min, rel=1e-8)]
+    assert out["hopf_details"][0]["kind"] == "supercritical"
+
+
+def test_equilibria_text_and_out_folder(capsys, tmp_path):
+    assert main(["analyze", "equilibria", "--model", "initial", "--qin", "20", "--out", str(tmp_path)]) == 0
+    text = capsys.readouterr().out
+    assert "3 equilibria" in text and "saddle" in text and "Q+_fold" in text
+    payload = json.loads((tmp_path / "equilibria.json").read_text())
+    assert [e["kind"] for e in payload["equilibria"]][1] == "saddle"
+    assert (tmp_path / "equilibria.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+def test_fit_json_matches_the_api(capsys):
+    out = run_json(capsys, ["analyze", "fit", "--model", "initial", "--json"])
+    res = fit_open_conductance(preset("initial"), load_csv(EXAMPLE_CSV))
+    assert out["values"] == pytest.approx(res.values, rel=1e-12)
+
+
+def test_user_errors_exit_2(capsys):
+    assert main(["analyze", "bifurcation", "--param", "nonsense", "--no-cycles"]) == 2
+    assert "param" in capsys.readouterr().err
+    assert main(["analyze", "stability", "--qin", "0"]) == 2
+
+
+def test_figures_cover_the_issue_list_and_write_png(tmp_path, capsys):
+    assert {"4b", "5", "6", "7", "8", "9", "12", "13", "14", "15", "16"} <= set(FIGURES)
+    assert main(["figures", "--out", str(tmp_path), "--only", "4b,12"]) == 0
+    for name in ("fig4b.png", "fig12.png"):
+        assert (tmp_path / name).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    assert main(["figures", "--out", str(tmp_path), "--only", "99"]) == 2
