@@ -1,0 +1,61 @@
+"""The equivalence suite: random circuits and a scene in both back ends, compared by named
+metrics within named tolerances (analog/circuit/equivalence.py)."""
+
+import math
+
+import pytest
+
+from analog.circuit import simulate_circuit
+from analog.circuit.equivalence import TOLERANCES, Tolerance, compare_random, compare_scene, random_circuit
+from analog.circuit.run import run_scene
+from analog.circuit.scene import builtin_scene_files, load_scene
+
+
+def test_tolerance_holds_within_and_fails_outside():
+    tol = Tolerance(0.5, 0.01, "test")
+    assert tol.holds(10.0, 10.55) and not tol.holds(10.0, 10.7)
+    assert tol.holds(math.nan, math.nan) and not tol.holds(math.nan, 1.0)
+    assert all(t.reason for t in TOLERANCES.values())
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2, 5])
+def test_random_circuit_agrees_in_both_back_ends(seed):
+    with_valve = seed % 2 == 1
+    circuit, duration = random_circuit(seed, with_valve)
+    results = {b: simulate_circuit(circuit, duration, b) for b in ("spice", "scipy")}
+    rows = compare_random(seed, with_valve, results, circuit, duration)
+    assert rows and all(r["ok"] for r in rows), [r for r in rows if not r["ok"]]
+    if with_valve:
+        assert {r["metric"] for r in rows} >= {"mode", "t_first_open_s"}
+
+
+def test_random_circuits_are_reproducible_and_vary():
+    a, b, c = random_circuit(4, False), random_circuit(4, False), random_circuit(6, False)
+    assert a == b and a != c
+
+
+def test_a_scene_compares_by_mode_period_peaks_and_switching():
+    scene = load_scene("pinch-damping")
+    rows = compare_scene(scene, run_scene(scene))
+    metrics = {(r["what"].split()[-1], r["metric"]) for r in rows}
+    assert {("[5,20]", "mode"), ("[5,20]", "period_s"), ("[5,20]", "dp_max_kpa"), ("[40,60]", "dp_end_kpa"),
+            ("[40,60]", "t_first_open_s")} <= metrics
+    assert all(r["ok"] for r in rows), [r for r in rows if not r["ok"]]
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("name", sorted(builtin_scene_files()))
+def test_every_built_in_scene_is_equivalent(name):
+    scene = load_scene(name)
+    rows = compare_scene(scene, run_scene(scene))
+    assert rows and all(r["ok"] for r in rows), [r for r in rows if not r["ok"]]
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("seed", range(12))
+def test_more_random_circuits(seed):
+    with_valve = seed % 2 == 1
+    circuit, duration = random_circuit(seed, with_valve)
+    results = {b: simulate_circuit(circuit, duration, b) for b in ("spice", "scipy")}
+    rows = compare_random(seed, with_valve, results, circuit, duration)
+    assert all(r["ok"] for r in rows), [r for r in rows if not r["ok"]]
