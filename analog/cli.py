@@ -26,6 +26,33 @@ def _number(text: str) -> float:
     return value
 
 
+def _ranged(rule: str, ok):
+    """An argparse type: a finite number that satisfies ``ok`` (described by ``rule``), so a
+    flag is checked where it enters, even by commands that do not use it."""
+    def parse(text: str) -> float:
+        value = _number(text)
+        if not ok(value):
+            raise argparse.ArgumentTypeError(f"must be {rule}, got {text!r}")
+        return value
+    return parse
+
+
+_positive = _ranged("> 0", lambda v: v > 0)
+_nonneg = _ranged(">= 0", lambda v: v >= 0)
+_unit = _ranged("in 0..1", lambda v: 0 <= v <= 1)
+_tolerance = _ranged("> 0 and < 1", lambda v: 0 < v < 1)
+
+
+def _out_folder(text: str) -> str:
+    """An output folder: a path that is a folder or does not exist yet (never a file, which
+    writing into would destroy or fail on half way)."""
+    if not text.strip():
+        raise argparse.ArgumentTypeError("expected a folder name, got ''")
+    if Path(text).exists() and not Path(text).is_dir():
+        raise argparse.ArgumentTypeError(f"{text!r} exists and is not a folder")
+    return text
+
+
 def _assignment(text: str) -> tuple[str, float]:
     name, sep, value = text.partition("=")
     if not sep:
@@ -37,31 +64,30 @@ def _add_model_args(p: argparse.ArgumentParser) -> None:
     g = p.add_argument_group("model")
     g.add_argument("--model", choices=("initial", "modified"), default="initial",
                    help="parameter preset: Table 1 (initial) or Table 2 (modified)")
-    g.add_argument("--qin", type=_number, default=4.0, help="inflow Q_in, SLPM (default 4)")
-    g.add_argument("--damping", type=_number, default=20.0, help="dome damping b, N s/mm (default 20)")
-    g.add_argument("--rho", type=_number, default=None, help="Eq. 37 minimum-opening factor, 0..1")
-    g.add_argument("--c0", type=_number, default=0.06, help="chamber capacitance, SLPM*s/kPa")
+    g.add_argument("--qin", type=_nonneg, default=4.0, help="inflow Q_in, SLPM (default 4)")
+    g.add_argument("--damping", type=_positive, default=20.0, help="dome damping b, N s/mm (default 20)")
+    g.add_argument("--rho", type=_unit, default=None, help="Eq. 37 minimum-opening factor, 0..1")
+    g.add_argument("--c0", type=_positive, default=0.06, help="chamber capacitance, SLPM*s/kPa")
     g.add_argument("--set", type=_assignment, action="append", default=[], metavar="FIELD=VALUE",
                    help="override any valve parameter, e.g. --set psi_per_mm=5 (repeatable)")
-    g.add_argument("--duration", type=_number, default=30.0, help="simulated time, s (default 30)")
+    g.add_argument("--duration", type=_positive, default=30.0, help="simulated time, s (default 30)")
     g.add_argument("--start", choices=("closed", "equilibrium"), default="closed",
                    help="closed: dp=0, x=-h0; equilibrium: beside the stable open equilibrium")
     g.add_argument("--dp0", type=_number, default=None, help="initial Delta p, kPa (overrides --start)")
     g.add_argument("--x0", type=_number, default=None, help="initial dome position, mm (overrides --start)")
     s = p.add_argument_group("ngspice")
     s.add_argument("--spice-method", choices=SPICE_METHODS, default="gear")
-    s.add_argument("--reltol", type=_number, default=SpiceSettings.reltol)
-    s.add_argument("--tstep", type=_number, default=SpiceSettings.tstep_s, help="TSTEP, s")
-    s.add_argument("--tmax", type=_number, default=SpiceSettings.tmax_s, help="TMAX, s")
+    s.add_argument("--reltol", type=_tolerance, default=SpiceSettings.reltol)
+    s.add_argument("--tstep", type=_positive, default=SpiceSettings.tstep_s, help="TSTEP, s")
+    s.add_argument("--tmax", type=_positive, default=SpiceSettings.tmax_s, help="TMAX, s")
     q = p.add_argument_group("scipy")
     q.add_argument("--scipy-method", choices=SCIPY_METHODS, default=ScipySettings.method)
-    q.add_argument("--rtol", type=_number, default=ScipySettings.rtol)
-    q.add_argument("--atol", type=_number, default=ScipySettings.atol)
+    q.add_argument("--rtol", type=_tolerance, default=ScipySettings.rtol)
+    q.add_argument("--atol", type=_positive, default=ScipySettings.atol)
 
 
 def _system(args) -> ValveSystem:
-    overrides = dict(args.set)
-    overrides["damping"] = args.damping
+    overrides = {"damping": args.damping, **dict(args.set)}  # --set damping=... is not silently lost
     if args.rho is not None:
         overrides["rho"] = args.rho
     return ValveSystem(preset(args.model, **overrides), args.qin, args.c0)
@@ -156,7 +182,7 @@ def build_parser() -> argparse.ArgumentParser:
                           "the scene then sets circuit, duration and solver settings")
     _add_model_args(sim)
     sim.add_argument("--backend", choices=("spice", "scipy", "both"), default="both")
-    sim.add_argument("--out", default=None, help="folder for timeseries.csv, summary.json, plot.png, netlist.cir")
+    sim.add_argument("--out", type=_out_folder, default=None, help="folder for timeseries.csv, summary.json, plot.png, netlist.cir")
     sim.add_argument("--json", action="store_true", help="print JSON instead of a table")
     sim.add_argument("--preset", choices=("fast", "balanced", "accurate"), default=None,
                      help="measured solver presets of `analog bench` for both back ends; "
