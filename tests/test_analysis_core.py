@@ -125,3 +125,15 @@ def test_mode_map_of_both_designs_confirmed_by_transients():
     reg, opn = classify_equilibria(ValveSystem(original, 30.0))
     assert reg.x_mm < opn.x_mm
     assert simulated_modes(ValveSystem(original, 30.0), "scipy", 10.0)["closed_start"] == "open"
+
+
+@pytest.mark.slow
+def test_full_mode_map_confirmed_by_transients():
+    # the long form of the mode-map check: every inflow of a 1..40 SLPM grid, both designs
+    for rho in (0.0, 1.0):
+        valve = preset("modified", rho=rho)
+        for row in mode_map(ValveSystem(valve, 1.0), np.linspace(1.0, 40.0, 14)):
+            sim = simulated_modes(ValveSystem(valve, row.q_in_slpm), "scipy", 20.0)
+            assert (sim["closed_start"] == "oscillation") == row.oscillation, row
+            if sim["regulation_start"] is not None:
+                assert (sim["regulation_start"] == "regulation") == row.regulation, row
