@@ -81,10 +81,11 @@ def simulate_scene(args) -> int:
     if args.out:
         write_scene_run(Path(args.out), scene, results, rows)
     if args.json:
-        print(json.dumps({"scene": scene.name, "checks": rows,
+        safe = [{k: (None if isinstance(v, float) and math.isnan(v) else v) for k, v in row.items()} for row in rows]
+        print(json.dumps({"scene": scene.name, "checks": safe,
                           "runs": [{"backend": b, "status": r.status, "message": r.message, "wall_s": r.wall_s}
                                    for b, r in results.items()]},
-                         indent=2, default=lambda v: None))
+                         indent=2, allow_nan=False))
     else:
         print(scene.summary)
         for b, r in results.items():

@@ -30,7 +30,7 @@ from ..numeric import ValveFunctions
 from ..params import ParameterError, ValveParams
 from . import laws
 from .library import (DEFAULT_SQEPS, bellows_subcircuit, controlled_valve_subcircuit, orifice_subcircuit,
-                      pinch_subcircuit, variant_name, variant_ports)
+                      pinch_subcircuit, variant_name)
 from .names import ATMOSPHERE, check_name, check_node, check_number, spice_node
 from .profiles import Profile
 

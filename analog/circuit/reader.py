@@ -24,7 +24,6 @@ Circuit writes its own netlist from the checked names and numbers.
 from __future__ import annotations
 
 import re
-from dataclasses import fields
 from pathlib import Path
 
 from .. import physics as ph
