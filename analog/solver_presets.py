@@ -40,7 +40,7 @@ PRESETS: dict[str, SolverPreset] = {
     "fast": SolverPreset(
         "fast",
         SpiceSettings(reltol=1e-5, method="trap", tstep_s=1e-3, tmax_s=1e-2),
-        ScipySettings(method="LSODA", rtol=1e-3, atol=1e-5),
+        ScipySettings(method="LSODA", rtol=1e-4, atol=1e-6),
         stated_error=1e-2, spice_error=float("nan"), spice_wall_s=float("nan"),
         scipy_error=float("nan"), scipy_wall_s=float("nan")),
     "balanced": SolverPreset(

@@ -59,6 +59,9 @@ IMPLICIT_PY_MIN_RTOL = 1e-7
 SLOW_POINT_S = 6.0
 #: Error bounds (worst of period and peaks, oscillator case) that name the presets.
 PRESET_BOUNDS = {"fast": 1e-2, "balanced": 1e-3, "accurate": 1e-4}
+#: A preset is the cheapest point whose error is at most its bound / PRESET_MARGIN: both back
+#: ends are deterministic, the margin is for other versions of ngspice, scipy and libm.
+PRESET_MARGIN = 1.25
 #: atol = rtol * ATOL_RATIO (kPa and mm; both states are O(1..100) away from their zeros).
 ATOL_RATIO = 1e-2
 
@@ -397,7 +400,7 @@ def study(quick: bool, out_dir: Path, repeats: int = REPEATS, log=print) -> dict
     candidates = {}
     for name, bound in PRESET_BOUNDS.items():
         for backend in ("spice", "scipy"):
-            best = cheapest([r for r in rows if "eps=" not in r["family"]], osc.name, backend, bound)
+            best = cheapest([r for r in rows if "eps=" not in r["family"]], osc.name, backend, bound / PRESET_MARGIN)
             candidates[f"{name} {backend}"] = None if best is None else {
                 k: best[k] for k in ("label", "settings", "wall_s", "err_headline", "err_period", "err_peaks")}
     summary = {
@@ -411,6 +414,7 @@ def study(quick: bool, out_dir: Path, repeats: int = REPEATS, log=print) -> dict
                                           "err_peaks", "wall_s", "meets")} for p in presets],
         "presets_meet_stated_error": all(p["meets"] for p in presets),
         "targets": targets(rows, osc.name, presets),
+        "head_to_head": head_to_head_balanced(rows, osc, configs),
         "preset_candidates": candidates,
     }
     smallest = min((r["err_headline"] for r in rows if r["err_headline"] > 0 and math.isfinite(r["err_headline"])), default=float("nan"))
@@ -435,17 +439,55 @@ def study(quick: bool, out_dir: Path, repeats: int = REPEATS, log=print) -> dict
     return summary
 
 
+def head_to_head(a: Config, b: Config, case: cs.Case, pairs: int = 9) -> dict:
+    """Time ratio b / a measured in interleaved pairs (a, b, a, b, ...) after one warm-up of each,
+    so that a change of the shared machine's load hits both alike: median of the per-pair ratios,
+    and the medians of each side."""
+    run_once(a, case)
+    run_once(b, case)
+    ta, tb = [], []
+    for _ in range(pairs):
+        ta.append(run_once(a, case).wall_s)
+        tb.append(run_once(b, case).wall_s)
+    return {"a": a.label(), "b": b.label(), "pairs": pairs, "a_wall_s": statistics.median(ta),
+            "b_wall_s": statistics.median(tb), "ratio_b_over_a": statistics.median(y / x for x, y in zip(ta, tb))}
+
+
+def head_to_head_balanced(rows: list[dict], case: cs.Case, configs: list[Config]) -> dict | None:
+    """The balanced ngspice preset against the fastest scipy point of the grid that reaches
+    the same error (or 1e-3, whichever is larger), timed in interleaved pairs."""
+    from analog.solver_presets import PRESETS
+    p = PRESETS["balanced"]
+    spice = Config("spice", "preset balanced spice", 0.0, spice=p.spice)
+    bal = next((r for r in rows if r["case"] == case.name and r["backend"] == "spice"
+                and r["settings"] == repr(p.spice)), None)
+    bound = max(1e-3, bal["err_headline"]) if bal else 1e-3
+    fastest = cheapest(rows, case.name, "scipy", bound)
+    cfg = next((c for c in configs if fastest and c.label() == fastest["label"]), None)
+    if cfg is None:
+        return None
+    out = head_to_head(spice, cfg, case)
+    out["error_bound"] = bound
+    out["scipy_error"] = fastest["err_headline"]
+    out["spice_error"] = bal["err_headline"] if bal else None
+    return out
+
+
 def targets(rows: list[dict], case: str, presets: list[dict]) -> dict:
     """The issue's targets, measured: PySpice overhead, balanced preset against the fastest
     scipy configuration of the grid at the same error."""
     spice = [r for r in rows if r["backend"] == "spice" and r["status"] == "ok" and math.isfinite(r["pyspice_over_analysis"])]
     ratios = sorted(r["pyspice_over_analysis"] for r in spice)
     walls = sorted(r["wall_over_analysis"] for r in spice)
-    long_runs = [r["pyspice_over_analysis"] for r in spice if r["analysis_s"] >= 0.05]
+    # ngspice reports its analysis time in whole milliseconds: only runs of >= 50 ms say much
+    long_runs = sorted(r["pyspice_over_analysis"] for r in spice if r["analysis_s"] >= 0.05)
     bal = next((p for p in presets if p["preset"] == "balanced" and p["backend"] == "spice"), None)
     out = {"pyspice_over_analysis_median": statistics.median(ratios) if ratios else None,
            "pyspice_over_analysis_max": ratios[-1] if ratios else None,
-           "pyspice_over_analysis_max_runs_over_50ms": max(long_runs) if long_runs else None,
+           "pyspice_over_analysis_max_runs_over_50ms": long_runs[-1] if long_runs else None,
+           "pyspice_over_analysis_median_runs_over_50ms": statistics.median(long_runs) if long_runs else None,
+           "pyspice_over_analysis_p90_runs_over_50ms": long_runs[int(0.9 * (len(long_runs) - 1))] if long_runs else None,
+           "spice_runs_over_50ms": len(long_runs),
            "wall_over_analysis_median": statistics.median(walls) if walls else None}
     if bal is not None:
         target = 1e-3
@@ -523,6 +565,10 @@ def run(args) -> int:
     if "speedup_balanced_vs_fastest_scipy" in t:
         print(f"balanced spice ({t['balanced_spice_error']:.2e}) vs fastest scipy at that error "
               f"({t['fastest_scipy_at_that_error']}): {t['speedup_balanced_vs_fastest_scipy']:.2f}x")
+    h = summary.get("head_to_head")
+    if h:
+        print(f"interleaved pairs: {h['b']} ({h['scipy_error']:.2e}) takes {h['ratio_b_over_a']:.2f}x the time of "
+              f"the balanced ngspice preset ({h['spice_error']:.2e})")
     print(f"study took {summary['study_wall_s']:.0f} s; outputs in {args.out}")
     return 0 if summary["fronts_monotone"] and summary["presets_meet_stated_error"] else 1
 

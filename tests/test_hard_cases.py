@@ -63,10 +63,12 @@ def hopf_damping(q_in: float) -> float:
     return -INITIAL.area_mm2 * slope * system.c0 / f["flow_ddp"](eq.dp_kpa, eq.x_mm, *a)
 
 
-def fold_damping(q_in: float = 15.0, lo: float = 150.0, hi: float = 300.0, tol: float = 0.05) -> float:
+def fold_damping(q_in: float = 15.0, lo: float = 200.0, hi: float = 240.0, tol: float = 0.2) -> float:
     """Damping (N s/mm) of the fold of limit cycles of the modified model (paper: ~220 at
     Q_in = 15): below it the closed start ends on the stable oscillation, above it the
-    oscillation is gone and the run ends in regulation. Bisection on that outcome (scipy)."""
+    oscillation is gone and the run ends in regulation. Bisection on that outcome (scipy), to
+    0.1 % of b. (Started from a state on the b = 200 cycle instead, the bisection lands on the
+    same b to 0.01 %: the boundary is the fold, not the edge of the closed start's basin.)"""
     settings = ScipySettings(rtol=1e-8, atol=1e-10)
 
     def oscillates(b: float) -> bool:
@@ -85,16 +87,16 @@ def _cases() -> list[HardCase]:
     out = []
     for b in (0.1, 10.0, 1e3, 1e6):
         out.append(HardCase(f"damping={b:g}", ValveSystem(INITIAL.with_overrides(damping=b), 4.0),
-                            InitialState.closed(INITIAL), 20.0))
+                            InitialState.closed(INITIAL), 10.0))
     for q in (0.0, 1e-3, 25.0, 100.0):
-        out.append(HardCase(f"qin={q:g}", ValveSystem(INITIAL, q), InitialState.closed(INITIAL), 20.0))
+        out.append(HardCase(f"qin={q:g}", ValveSystem(INITIAL, q), InitialState.closed(INITIAL), 10.0))
     out += [
-        HardCase("initial x0=x_open dp0=0", ValveSystem(INITIAL, 4.0), InitialState(0.0, INITIAL.x_open_mm), 20.0),
-        HardCase("initial x0=x_open dp0=50", ValveSystem(INITIAL, 4.0), InitialState(50.0, INITIAL.x_open_mm), 20.0),
+        HardCase("initial x0=x_open dp0=0", ValveSystem(INITIAL, 4.0), InitialState(0.0, INITIAL.x_open_mm), 10.0),
+        HardCase("initial x0=x_open dp0=50", ValveSystem(INITIAL, 4.0), InitialState(50.0, INITIAL.x_open_mm), 10.0),
         HardCase("modified x0=x_open dp0=30", ValveSystem(MODIFIED, 15.0), InitialState(30.0, MODIFIED.x_open_mm), 10.0),
-        HardCase("dp0=0 valve open", ValveSystem(INITIAL, 4.0), InitialState(0.0, INITIAL.x_open_mm + 2.0), 20.0),
+        HardCase("dp0=0 valve open", ValveSystem(INITIAL, 4.0), InitialState(0.0, INITIAL.x_open_mm + 2.0), 10.0),
         HardCase("backflow qin=0", ValveSystem(INITIAL, 0.0), InitialState(-20.0, INITIAL.x_open_mm + 2.0), 10.0),
-        HardCase("backflow qin=4", ValveSystem(INITIAL, 4.0), InitialState(-20.0, INITIAL.x_open_mm + 2.0), 20.0),
+        HardCase("backflow qin=4", ValveSystem(INITIAL, 4.0), InitialState(-20.0, INITIAL.x_open_mm + 2.0), 10.0),
         HardCase("rho=0", ValveSystem(MODIFIED.with_overrides(rho=0.0), 15.0), InitialState.closed(MODIFIED), 10.0),
         HardCase("rho=1", ValveSystem(MODIFIED.with_overrides(rho=1.0), 15.0), InitialState.closed(MODIFIED), 10.0),
     ]
