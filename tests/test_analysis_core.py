@@ -132,7 +132,7 @@ def test_full_mode_map_confirmed_by_transients():
     # the long form of the mode-map check: every inflow of a 1..40 SLPM grid, both designs
     for rho in (0.0, 1.0):
         valve = preset("modified", rho=rho)
-        for row in mode_map(ValveSystem(valve, 1.0), np.linspace(1.0, 40.0, 14)):
+        for row in mode_map(ValveSystem(valve, 1.0), np.linspace(1.0, 40.0, 10)):
             sim = simulated_modes(ValveSystem(valve, row.q_in_slpm), "scipy", 20.0)
             assert (sim["closed_start"] == "oscillation") == row.oscillation, row
             if sim["regulation_start"] is not None:

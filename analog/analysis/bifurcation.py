@@ -80,14 +80,47 @@ def _json_safe(d: dict) -> dict:
     return {k: (None if isinstance(v, float) and not math.isfinite(v) else v) for k, v in d.items()}
 
 
+def _hopf_on_curve(system: ValveSystem, values) -> list[HopfPoint]:
+    """Hopf points in Q_in: the Jacobian at an open equilibrium depends on its position only
+    (Eq. 19 gives Q_in), so tr J = 0 is solved along the equilibrium curve in x and mapped to
+    Q_in; kept when det J > 0 and Q_in lies inside the swept range."""
+    from .equilibria import spring_extrema
+    from .nullclines import equilibrium_flow
+    from .stability import jacobian_at
+    from .. import physics as ph
+    v = system.valve
+    lo = v.x_open_mm + 1e-9 * max(1.0, abs(v.x_open_mm))
+    hi = spring_extrema(v, ph.OPEN).x_min_mm + v.h0_mm
+    xs = np.linspace(lo, hi, 3000)
+    tr = np.array([np.trace(jacobian_at(system, xi)) for xi in xs])
+    q_lo, q_hi = min(values), max(values)
+    found = []
+    for i in np.flatnonzero(tr[:-1] * tr[1:] < 0):
+        xh = brentq(lambda xi: np.trace(jacobian_at(system, xi)), xs[i], xs[i + 1], xtol=1e-13)
+        if np.linalg.det(jacobian_at(system, xh)) <= 0:
+            continue
+        qh = float(equilibrium_flow(v, xh))
+        if not q_lo <= qh <= q_hi:
+            continue
+        sys_h = ValveSystem(v, qh, system.c0)
+        found.append(hopf_of(sys_h, tracked_equilibrium(sys_h, xh), "q_in_slpm", qh))
+    return found
+
+
 def hopf_points(system: ValveSystem, param: str, values) -> list[HopfPoint]:
     """Hopf points of the tracked equilibrium between the sweep values: tr J changes sign
-    while det J > 0; each is refined by root finding on tr J and classified by l1."""
+    while det J > 0; each is refined by root finding on tr J and classified by l1. Values
+    between which the number of equilibria changes are not compared (a fold lies between)."""
     values = [float(v) for v in values]
-    rows = [(v, tracked_equilibrium(with_parameter(system, param, v))) for v in values]
+    if parameter_name(param) == "q_in_slpm":
+        return _hopf_on_curve(system, values)
+    rows = []
+    for v in values:
+        s = with_parameter(system, param, v)
+        rows.append((v, tracked_equilibrium(s), len(equilibria(s))))
     found = []
-    for (v0, e0), (v1, e1) in zip(rows, rows[1:]):
-        if e0 is None or e1 is None or e0.det <= 0 or e1.det <= 0 or e0.trace * e1.trace >= 0:
+    for (v0, e0, n0), (v1, e1, n1) in zip(rows, rows[1:]):
+        if e0 is None or e1 is None or n0 != n1 or e0.det <= 0 or e1.det <= 0 or e0.trace * e1.trace >= 0:
             continue
 
         def trace_at(v, x_ref=e0.x_mm):
@@ -96,7 +129,10 @@ def hopf_points(system: ValveSystem, param: str, values) -> list[HopfPoint]:
 
         vh = brentq(trace_at, v0, v1, xtol=1e-10 * max(1.0, abs(v0)), rtol=1e-12)
         sys_h = with_parameter(system, param, vh)
-        found.append(hopf_of(sys_h, tracked_equilibrium(sys_h, e0.x_mm), parameter_name(param), vh))
+        eh = tracked_equilibrium(sys_h, e0.x_mm)
+        if eh is None or eh.det <= 0:
+            continue
+        found.append(hopf_of(sys_h, eh, parameter_name(param), vh))
     return found
 
 
@@ -156,7 +192,8 @@ def bifurcations(system: ValveSystem, param: str, values, settings: FlowSettings
     for v in values:
         s = with_parameter(system, param, v)
         eq = tracked_equilibrium(s)
-        cycles = tuple(principal_cycles(s, settings)) if with_cycles and eq is not None else ()
+        # with no equilibrium (rho > 0, Q_in < Q-_reg) the cycles circle the grazing point
+        cycles = tuple(principal_cycles(s, settings)) if with_cycles else ()
         rows.append(SweepRow(v, eq, cycles))
     if with_cycles:
         for r0, r1 in zip(rows, rows[1:]):
@@ -167,7 +204,11 @@ def bifurcations(system: ValveSystem, param: str, values, settings: FlowSettings
             if any(min(r0.value, r1.value) <= h.value <= max(r0.value, r1.value) for h in hopf):
                 notes.append(f"the stable cycle vanishes at the Hopf point between {r0.value:g} and {r1.value:g}")
                 continue
-            b_fold = cycle_fold(system, param, r0.value, r1.value, settings)
+            try:
+                b_fold = cycle_fold(system, param, r0.value, r1.value, settings)
+            except ValueError as exc:
+                notes.append(f"between {r0.value:g} and {r1.value:g}: {exc}")
+                continue
             side = r0 if has0 else r1
             if any(not c.stable for c in side.cycles):
                 notes.append(f"fold of limit cycles at {key} = {b_fold:.6g}: the stable and unstable cycles meet")
