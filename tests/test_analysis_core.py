@@ -127,6 +127,20 @@ def test_mode_map_of_both_designs_confirmed_by_transients():
     assert simulated_modes(ValveSystem(original, 30.0), "scipy", 10.0)["closed_start"] == "open"
 
 
+def test_hopf_in_q_in_is_where_the_equilibrium_changes_stability():
+    from analog.analysis.bifurcation import hopf_points
+    from analog.analysis.equilibria import equilibria as eqs_of
+    system = ValveSystem(preset("initial"), 1.0)
+    points = hopf_points(system, "qin", np.linspace(1.0, 40.0, 5))
+    assert points
+    for h in points:
+        e = min(eqs_of(ValveSystem(system.valve, h.q_slpm)), key=lambda e: abs(e.x_mm - h.x_mm))
+        assert abs(e.trace) < 1e-6 * abs(e.det) ** 0.5 and e.det > 0
+        near = [min(eqs_of(ValveSystem(system.valve, h.q_slpm * f)), key=lambda e: abs(e.x_mm - h.x_mm))
+                for f in (1 - 1e-4, 1 + 1e-4)]
+        assert near[0].stable != near[1].stable
+
+
 @pytest.mark.slow
 def test_full_mode_map_confirmed_by_transients():
     # the long form of the mode-map check: every inflow of a 1..40 SLPM grid, both designs
