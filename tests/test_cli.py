@@ -13,7 +13,10 @@ KEYS = {"backend", "status", "mode", "period_s", "dp_max_kpa", "dp_min_kpa", "dp
 
 
 def run_cli(capsys, *argv):
-    code = main(list(argv))
+    try:
+        code = main(list(argv))
+    except SystemExit as exc:  # argparse rejects a flag value where it enters
+        code = exc.code
     out = capsys.readouterr()
     return code, out.out, out.err
 
@@ -61,11 +64,12 @@ def test_netlist_command_prints_what_simulate_runs(capsys):
 
 
 @pytest.mark.parametrize("argv, words", [
-    (["simulate", "--rho", "2"], "rho: must be <= 1"),
-    (["simulate", "--damping", "0"], "damping: must be > 0"),
+    (["simulate", "--rho", "2"], "--rho: must be in 0..1, got '2'"),
+    (["simulate", "--damping", "0"], "--damping: must be > 0, got '0'"),
     (["simulate", "--set", "psi_per_mm=-1"], "psi_per_mm: must be > 0"),
     (["simulate", "--set", "nonsense=1"], "unknown valve parameter"),
-    (["simulate", "--duration", "-5"], "duration_s: must be > 0"),
+    (["simulate", "--duration", "-5"], "--duration: must be > 0, got '-5'"),
+    (["simulate", "--qin", "nan"], "--qin: expected a finite number"),
     (["simulate", "--model", "initial", "--qin", "4", "--start", "equilibrium"], "no stable open equilibrium"),
 ])
 def test_user_errors_exit_2_with_a_message_naming_the_field(capsys, argv, words):
