@@ -18,7 +18,7 @@ import re
 from dataclasses import dataclass, field
 from typing import Mapping, Sequence
 
-from ..netlist import options_lines
+from ..netlist import fmt, options_lines
 from ..params import ParameterError
 from ..settings import SpiceSettings
 from .elements import Bellows, Chamber, Element, EmitContext, Layout, Valve
@@ -190,8 +190,12 @@ class Circuit:
             lines += [f".include {path}" for path in include]
         else:
             lines += list(self.subcircuits(lean).values())
+        ics = {}
         for e in self.elements:
             lines += e.netlist_lines(ctx)
+            ics.update(e.control_ics(ctx))
+        if ics:
+            lines.append(".ic " + " ".join(f"v({node})={fmt(v)}" for node, v in ics.items()))
         lines += options_lines(settings, duration_s)
         probes = self.probes()
         if lean:

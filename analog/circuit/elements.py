@@ -115,6 +115,12 @@ class Element:
         """Trace name -> SPICE vector."""
         return {}
 
+    def control_ics(self, ctx: EmitContext) -> dict[str, float]:
+        """Control node -> its value at t = 0, for a ``.ic`` line: with ``uic`` ngspice starts
+        every node at 0 V, and a damping or a restriction of 0 divides by zero at the first
+        step ("timestep too small" at t = 1e-14 s)."""
+        return {}
+
     def trace_flows(self, t: np.ndarray, p_of: Callable[[str], np.ndarray],
                     states: np.ndarray | None) -> dict[str, np.ndarray]:
         """Flow traces (SLPM) recomputed from a solution, for the scipy result."""
@@ -419,6 +425,9 @@ class Pinch(Element):
     def probes(self):
         return {f"q({self.name})": f"@b.x{self.name}.bq[i]", f"r({self.name})": f"v({self.control_node})"}
 
+    def control_ics(self, ctx):
+        return {self.control_node: self.r_schedule(0.0)}
+
     def trace_flows(self, t, p_of, states):
         f = laws.compiled(self.law, "numpy")
         r = np.interp(t, self.r_schedule._t, self.r_schedule._v)
@@ -561,6 +570,16 @@ class Valve(Element):
 
     def probes(self):
         return {f"x({self.name})": f"v(x{self.name}.dome)", f"q({self.name})": f"@b.x{self.name}.bflow[i]"}
+
+    def control_ics(self, ctx):
+        bport, pport = self._ports(ctx)
+        out = {}
+        if bport:
+            out[f"{self.name}__b"] = self._damping_profile()(0.0)
+        if pport:
+            gain, target = self._push_profiles()
+            out[f"{self.name}__pg"], out[f"{self.name}__pt"] = gain(0.0), target(0.0)
+        return out
 
     def trace_flows(self, t, p_of, states):
         fns = ValveFunctions(self.valve)

@@ -13,7 +13,8 @@ The subset (anything else is refused with a message naming the line):
   dome start), their ``_bctl``/``_push`` variants, ``orifice``, ``pinch_linear``,
   ``pinch_orifice`` and ``bellows`` of elements.lib;
 - ``.options`` (reltol abstol vntol chgtol method maxord), ``.tran tstep tstop [0 [tmax]] [uic]``,
-  ``.save`` and ``.meas`` (read and ignored: the back ends save their own vectors), ``.end``.
+  ``.ic v(node)=value ...`` (initial pressures), ``.save`` and ``.meas`` (read and ignored: the
+  back ends save their own vectors), ``.end``.
 
 Names become element names without their SPICE letter (``Xvalve`` -> ``valve``); numeric nodes
 become ``n<digits>``. Values are plain numbers with the usual SPICE suffixes (f p n u m k meg g t);
@@ -132,6 +133,7 @@ def read_netlist(text: str, source: str = "netlist") -> tuple[Circuit, float, Sp
     options: dict = {}
     duration = None
     ended = False
+    ic_lines: dict[str, float] = {}
     for n, line in _logical_lines(text):
         where = f"{source} line {n}"
         if ended:
@@ -165,6 +167,12 @@ def read_netlist(text: str, source: str = "netlist") -> tuple[Circuit, float, Sp
                     options["tmax_s"] = vals[3]
             elif head in (".save", ".meas", ".measure", ".probe"):
                 continue
+            elif head == ".ic":
+                for tok in tokens[1:]:
+                    m = re.fullmatch(r"(?i)v\(([^()=]+)\)=(\S+)", tok)
+                    if not m:
+                        raise NetlistError(f"{where}: expected v(node)=value in .ic, got {tok!r}")
+                    ic_lines[_node(m.group(1), where)] = number(m.group(2), where)
             elif head == ".end":
                 ended = True
             else:
@@ -216,6 +224,9 @@ def read_netlist(text: str, source: str = "netlist") -> tuple[Circuit, float, Sp
                       if k in ("node", "a", "b", "inlet", "outlet") and isinstance(n, str) and "__" in n)
     if reserved:
         raise NetlistError(f"{source}: node(s) {reserved}: names with '__' are reserved for control nodes")
+    for node, value in ic_lines.items():   # control nodes start at their source's value anyway
+        if node not in control_nodes:
+            initial[node] = value
     missing = sorted(set(control_nodes) - set(controls))
     if missing:
         raise NetlistError(f"{source}: control node(s) {missing} have no V source to drive them")
