@@ -133,3 +133,17 @@ def test_two_valves_each_get_their_own_event():
         assert abs(first[0] - first[1]) < 0.01
     assert crossings(res["scipy"].t_s, res["scipy"].traces["x(v1)"], v.x_open_mm, +1)[0] < \
         crossings(res["scipy"].t_s, res["scipy"].traces["x(v2)"], v.x_open_mm, +1)[0]
+
+
+def test_everything_on_runs_the_same_circuit_as_lean():
+    """The sequencer with every effect switched on (control ports on both valves, PWL sources,
+    bellows subcircuits, .save all) runs and gives the lean run's switching times: the extra
+    machinery is inert. (Without the .ic of the control nodes it stopped at t = 1e-14 s.)"""
+    from analog.circuit.scene import load_scene
+    scene = load_scene("sequencer")
+    lean, full = (simulate_circuit(scene.circuit, 8.0, "spice", saves=scene.saves, lean=flag).raise_for_status()
+                  for flag in (True, False))
+    for name in ("v1", "v2"):
+        x_open = scene.circuit.element(name).valve.x_open_mm
+        a, b = (crossings(r.t_s, r.traces[f"x({name})"], x_open, +1) for r in (lean, full))
+        assert len(a) == len(b) >= 1 and np.max(np.abs(a - b)) < 1e-3
