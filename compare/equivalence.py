@@ -1,7 +1,8 @@
 """Equivalence suite: every built-in scene and generated random circuits in both back ends.
 
     python compare/equivalence.py [--random N] [--csv compare/results/equivalence.csv]
-                                  [--scenes NAME ...] [--lean-measure REPEATS]
+                                  [--scenes NAME ...] [--lean-measure REPEATS] [--lean-csv FILE]
+    python compare/equivalence.py --scenes --random 0 --csv "" --lean-measure 5   # lean only
 
 Prints one table (metric, ngspice value, scipy value, difference, tolerance, pass) with each
 back end's wall time per item, and writes it as CSV. The tolerances and their reasons are in
@@ -136,6 +137,7 @@ def main(argv=None) -> int:
     ap.add_argument("--lean-measure", type=int, default=0, metavar="REPEATS",
                     help="also measure lean vs everything-on (median of REPEATS runs each)")
     ap.add_argument("--lean-scenes", nargs="*", default=["pinch-damping", "sweep-from-oscillation", "sequencer"])
+    ap.add_argument("--lean-csv", default="compare/results/equivalence-lean.csv")
     args = ap.parse_args(argv)
     names = args.scenes if args.scenes is not None else sorted(builtin_scene_files())
     t0 = time.perf_counter()
@@ -156,10 +158,9 @@ def main(argv=None) -> int:
         cols = list(dict.fromkeys(k for r in lean_rows for k in r))
         print("\nlean vs everything on (median of %d runs each):" % args.lean_measure)
         print(table(lean_rows, cols))
-        if args.csv:
-            lean_path = Path(args.csv).with_name(Path(args.csv).stem + "-lean.csv")
-            write_atomic(lean_path, to_csv(lean_rows, cols))
-            print(f"wrote {lean_path}")
+        if args.lean_csv:
+            write_atomic(Path(args.lean_csv), to_csv(lean_rows, cols))
+            print(f"wrote {args.lean_csv}")
     return 1 if n_bad else 0
 
 

@@ -82,7 +82,7 @@ def plot_scene(scene: Scene, results: dict[str, CircuitResult]) -> bytes:
         ax.legend(loc="upper left", fontsize=7)
     axes[-1].set_xlabel("t [s]")
     walls = ", ".join(f"{r.backend} {r.wall_s:.2f} s" for r in results.values())
-    fig.suptitle(f"{scene.name} ({scene.paper}): {scene.title}\n{walls}", fontsize=9)
+    fig.suptitle(f"{scene.name}: {scene.title}\n{walls}", fontsize=9)
     buf = io.BytesIO()
     fig.savefig(buf, format="png", dpi=100)
     plt.close(fig)
