@@ -65,6 +65,8 @@ def register(sub) -> None:
                    help="an axis: NAME=v1,v2,... or NAME=START:STOP:N[:log]; NAME is a valve field "
                         "(damping, rho, ...), q_in_slpm (alias qin), c0 or duration_s (repeatable)")
     g.add_argument("--backend", choices=("spice", "scipy"), default="spice")
+    g.add_argument("--preset", choices=("fast", "balanced", "accurate"), default=None,
+                   help="measured solver presets (analog/solver_presets.py); replace the solver flags")
     g.add_argument("--out", type=_folder, default=None,
                    help="folder of the resumable table (points.csv, sweep.json, modes.png)")
     g.add_argument("--workers", type=_whole(1), default=None, help="local worker processes (default: CPUs)")
@@ -91,10 +93,13 @@ def case_from_args(args):
     overrides = {"damping": args.damping, **dict(args.set)}
     if args.rho is not None:
         overrides["rho"] = args.rho
+    spice, scipy = _spice_settings(args), _scipy_settings(args)
+    if args.preset:
+        from .solver_presets import solver_preset
+        spice, scipy = solver_preset(args.preset).spice, solver_preset(args.preset).scipy
     return SingleValveCase(model=args.model, overrides=tuple(overrides.items()), q_in_slpm=args.qin,
                            c0=args.c0, start=args.start, dp0_kpa=args.dp0, x0_mm=args.x0,
-                           duration_s=args.duration, backend=args.backend,
-                           spice=_spice_settings(args), scipy=_scipy_settings(args))
+                           duration_s=args.duration, backend=args.backend, spice=spice, scipy=scipy)
 
 
 def cmd_sweep(args) -> int:

@@ -52,6 +52,8 @@ CRASHED = "crashed"
 #: Default wall-clock limit of one isolated call, s. A 30 s run at the default settings takes
 #: about a second; sixty leaves room for a loaded machine and slow settings.
 DEFAULT_TIMEOUT_S = 60.0
+#: Limit on starting a worker (Python, analog, libngspice), s.
+START_TIMEOUT_S = 120.0
 #: Lines of the child's stderr quoted in a crash message.
 STDERR_TAIL_LINES = 8
 
@@ -93,8 +95,9 @@ class Worker:
     Thread-safe: calls from several threads are served one at a time.
     """
 
-    def __init__(self, timeout_s: float | None = DEFAULT_TIMEOUT_S) -> None:
+    def __init__(self, timeout_s: float | None = DEFAULT_TIMEOUT_S, preload: bool = True) -> None:
         self.timeout_s = _check_timeout(timeout_s)
+        self.preload = bool(preload)  # load analog and libngspice before the first call
         self._proc: subprocess.Popen | None = None
         self._answers: int | None = None
         self._stderr = None
@@ -115,13 +118,23 @@ class Worker:
         env["PYTHONPATH"] = os.pathsep.join(p for p in (_PACKAGE_ROOT, env.get("PYTHONPATH")) if p)
         try:
             self._proc = subprocess.Popen(
-                [sys.executable, "-m", "analog.isolation", str(write_fd)],
+                [sys.executable, "-m", "analog.isolation", str(write_fd), "preload" if self.preload else "bare"],
                 stdin=subprocess.PIPE, stdout=subprocess.DEVNULL, stderr=self._stderr,
                 pass_fds=(write_fd,), env=env, close_fds=True)
         finally:
             os.close(write_fd)
         self._answers = read_fd
         self.starts += 1
+        # Wait for the child to load Python, analog and libngspice: the time limit of a call
+        # bounds the call, not the start-up (seconds on a loaded machine).
+        try:
+            (size,) = _HEADER.unpack(self._read(_HEADER.size, time.monotonic() + START_TIMEOUT_S))
+            self._read(size, time.monotonic() + START_TIMEOUT_S)
+        except WorkerError as exc:
+            tail = self._stderr_tail()
+            self._kill()
+            raise WorkerCrashed(f"the worker process did not start ({type(exc).__name__})"
+                                + (f"; its last stderr lines: {tail}" if tail else "")) from None
 
     def close(self) -> None:
         """Stop the child (politely: EOF on its stdin, then SIGKILL after a second)."""
@@ -164,16 +177,16 @@ class Worker:
         """Run ``fn(*args, **kwargs)`` in the worker and return its value.
 
         ``timeout_s`` (s; default the worker's own, None for no limit) bounds the wall time of
-        the call, process start included. Raises WorkerTimeout or WorkerCrashed; an exception
-        of ``fn`` is re-raised here.
+        the call; starting a new child is not counted (it has its own limit, START_TIMEOUT_S).
+        Raises WorkerTimeout or WorkerCrashed; an exception of ``fn`` is re-raised here.
         """
         limit = self.timeout_s if timeout_s == -1.0 else _check_timeout(timeout_s)
         payload = pickle.dumps((fn, args, kwargs), protocol=pickle.HIGHEST_PROTOCOL)
         with self._lock:
-            deadline = None if limit is None else time.monotonic() + limit
             if self._proc is None or self._proc.poll() is not None:
                 self.close()
                 self._start()
+            deadline = None if limit is None else time.monotonic() + limit  # from now: start-up excluded
             self._stderr.truncate(0)
             try:
                 self._proc.stdin.write(_HEADER.pack(len(payload)) + payload)
@@ -289,12 +302,24 @@ def simulate_isolated(system: ValveSystem, start: InitialState, duration_s: floa
         return _failed_result(backend, CRASHED, str(exc), time.perf_counter() - t0)
 
 
-def _serve(answer_fd: int) -> None:
+def _serve(answer_fd: int, preload: bool = True) -> None:
     """The child's loop: read a call from stdin, write its pickled outcome to ``answer_fd``."""
     answers = os.fdopen(answer_fd, "wb", buffering=0)
     os.dup2(2, 1)  # whatever anything prints on stdout now goes to the stderr file
     sys.stdout = sys.stderr
     requests = sys.stdin.buffer
+    if preload:  # load and render what SPICE runs need before saying ready (see Worker._start)
+        from .backend_spice import simulate_spice  # noqa: F401 -- imported for its start-up cost
+        from .metrics import steady_mode
+        from .netlist import valve_library
+        from .params import PRESETS
+        from .spice_runner import NgspiceSession
+        NgspiceSession.get()
+        valve_library()  # renders both valve models to ngspice text (sympy, cached)
+        for valve in PRESETS.values():
+            steady_mode(valve, 0.0)  # lambdifies the spring law for the metrics (cached)
+    ready = pickle.dumps(("ready", os.getpid()))
+    answers.write(_HEADER.pack(len(ready)) + ready)
     while True:
         header = requests.read(_HEADER.size)
         if len(header) < _HEADER.size:
@@ -317,4 +342,4 @@ def _serve(answer_fd: int) -> None:
 
 
 if __name__ == "__main__":
-    _serve(int(sys.argv[1]))
+    _serve(int(sys.argv[1]), preload=sys.argv[2:3] != ["bare"])

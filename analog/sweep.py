@@ -32,7 +32,6 @@ import math
 import os
 import re
 import sys
-import threading
 import time
 from concurrent.futures import FIRST_COMPLETED, Executor, Future, ProcessPoolExecutor, wait
 from dataclasses import asdict, dataclass, field, fields, replace
@@ -474,6 +473,7 @@ def run_sweep(case: SweepCase, grid: Mapping[str, Sequence[float]], *, out: str 
     fresh: dict[int, dict] = {}
     counts: dict[str, int] = {}
     interrupted = False
+    lost = 0
     t0 = time.perf_counter()
     pending: set[Future] = set()
     try:
@@ -484,7 +484,10 @@ def run_sweep(case: SweepCase, grid: Mapping[str, Sequence[float]], *, out: str 
                 try:
                     rows = fut.result()
                 except Exception as exc:  # noqa: BLE001 -- executor broke (worker died): points stay pending
-                    bar.write(f"sweep: a task was lost ({type(exc).__name__}: {exc}); its points stay pending")
+                    lost += 1
+                    if lost == 1:  # a broken pool fails every pending task: say it once
+                        bar.write(f"sweep: a task was lost ({type(exc).__name__}: {exc}); its points "
+                                  "stay pending (--isolate keeps a crash inside one point)")
                     continue
                 for row in rows:
                     fresh[row["index"]] = row

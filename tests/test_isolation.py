@@ -40,7 +40,15 @@ def oscillator():
 
 @pytest.fixture()
 def worker():
+    """A worker ready for SPICE runs (analog and libngspice loaded at start)."""
     with Worker(timeout_s=30.0) as w:
+        yield w
+
+
+@pytest.fixture()
+def bare():
+    """A worker that loads nothing at start: quick to restart, for the process mechanics."""
+    with Worker(timeout_s=30.0, preload=False) as w:
         yield w
 
 
@@ -67,10 +75,10 @@ def test_segfault_inside_ngspice_is_a_crashed_result_and_the_worker_restarts(osc
     (ctypes.string_at, (0,), r"SIGSEGV \(signal 11\)"),
     (os._exit, (3,), "exited with status 3"),
 ])
-def test_abort_crash_and_exit_are_named(worker, fn, args, expected):
+def test_abort_crash_and_exit_are_named(bare, fn, args, expected):
     with pytest.raises(WorkerCrashed, match=expected):
-        worker.call(fn, *args)
-    assert worker.call(os.getpid) != os.getpid()  # a fresh child serves the next call
+        bare.call(fn, *args)
+    assert bare.call(os.getpid) != os.getpid() and bare.starts == 2  # a fresh child serves the next call
 
 
 def test_crash_becomes_a_result_with_status_and_message(oscillator, monkeypatch, worker):
@@ -84,6 +92,7 @@ def test_crash_becomes_a_result_with_status_and_message(oscillator, monkeypatch,
 def test_ngspice_hang_is_killed_at_the_time_limit(oscillator, worker):
     system, start = oscillator
     limit = 1.5
+    worker.call(os.getpid)  # start the child first: the limit bounds the call, not the start-up
     t0 = time.perf_counter()
     r = simulate_isolated(system, start, 30.0, spice=HANG, timeout_s=limit, worker=worker)
     elapsed = time.perf_counter() - t0
@@ -92,12 +101,12 @@ def test_ngspice_hang_is_killed_at_the_time_limit(oscillator, worker):
     assert worker.pid is None  # the hung child was killed, not left running
 
 
-def test_exceptions_of_the_function_come_back_as_themselves(worker):
+def test_exceptions_of_the_function_come_back_as_themselves(bare):
     with pytest.raises(ValueError, match="invalid literal"):
-        worker.call(int, "not a number")
+        bare.call(int, "not a number")
     with pytest.raises(ParameterError, match="damping"):
-        worker.call(preset, "initial", damping=-1.0)
-    assert worker.starts == 1  # an exception is not a crash: the same child goes on
+        bare.call(preset, "initial", damping=-1.0)
+    assert bare.starts == 1  # an exception is not a crash: the same child goes on
 
 
 def test_bad_timeout_is_refused(oscillator):
@@ -107,7 +116,7 @@ def test_bad_timeout_is_refused(oscillator):
             simulate_isolated(system, start, 1.0, timeout_s=bad)
 
 
-def test_sleep_past_the_limit_raises_timeout(worker):
+def test_sleep_past_the_limit_raises_timeout(bare):
     with pytest.raises(WorkerTimeout, match="time limit of 0.5 s"):
-        worker.call(time.sleep, 30, timeout_s=0.5)
-    assert worker.call(sum, [1, 2, 3]) == 6
+        bare.call(time.sleep, 30, timeout_s=0.5)
+    assert bare.call(sum, [1, 2, 3]) == 6 and bare.starts == 2

@@ -1,0 +1,180 @@
+"""Sweeps: grids, any Executor (local processes, threads, a Dask LocalCluster on loopback),
+per-point status, and a table that resumes after the sweep is killed."""
+
+from __future__ import annotations
+
+import ctypes
+import math
+import os
+import signal
+import subprocess
+import sys
+import time
+from concurrent.futures import ThreadPoolExecutor
+from dataclasses import dataclass
+from pathlib import Path
+
+import pytest
+
+from analog.cli import main
+from analog.isolation import CRASHED, TIMEOUT, close_workers
+from analog.params import ParameterError
+from analog.result import OK
+from analog.settings import SpiceSettings
+from analog.sweep import (INVALID, META_NAME, TABLE_NAME, SingleValveCase, check_grid, grid_points,
+                          local_executor, parse_axis, read_table, run_sweep)
+
+#: Loose, fast settings (the sweep machinery is under test, not accuracy).
+FAST = SpiceSettings(reltol=1e-3, tstep_s=1e-2, tmax_s=1e-2)
+FAST_FLAGS = ["--reltol", "1e-3", "--tstep", "1e-2", "--tmax", "1e-2"]
+#: Columns that depend on the machine (time, process), not on the physics.
+MACHINE_COLUMNS = ("wall_s", "pid")
+GRID = {"damping": (10.0, 40.0), "q_in_slpm": (2.0, 4.0, 8.0)}
+
+
+def _physics(row: dict) -> dict:
+    """The row without machine columns, NaN as None (NaN != NaN would fail any comparison)."""
+    return {k: (None if isinstance(v, float) and math.isnan(v) else v)
+            for k, v in row.items() if k not in MACHINE_COLUMNS}
+
+
+@pytest.fixture(scope="module")
+def case():
+    return SingleValveCase(model="initial", duration_s=4.0, spice=FAST)
+
+
+@pytest.fixture(scope="module")
+def direct_rows(case):
+    """Every point of GRID evaluated here, in this process, one after another."""
+    rows = []
+    for i, values in enumerate(grid_points(GRID)):
+        row = {**values, **case.with_values(values).evaluate(), "index": i}
+        rows.append(row)
+    return rows
+
+
+def test_axis_specs():
+    assert parse_axis("damping=1,2.5,4") == ("damping", (1.0, 2.5, 4.0))
+    name, lin = parse_axis("qin=1:40:21")
+    assert name == "qin" and len(lin) == 21 and lin[0] == 1.0 and math.isclose(lin[-1], 40.0)
+    _, log = parse_axis("damping=2:2000:4:log")
+    ratios = [b / a for a, b in zip(log, log[1:])]
+    assert all(math.isclose(r, 10.0) for r in ratios)  # 2, 20, 200, 2000
+    for bad, field in (("damping", "grid"), ("damping=", "grid"), ("damping=1:2", "grid damping"),
+                       ("damping=0:10:5:log", "log axis"), ("damping=1:2:0", "N must"),
+                       ("damping=1,nan", "finite"), ("damping=1:2:3:cubic", "lin|log")):
+        with pytest.raises(ParameterError, match=field):
+            parse_axis(bad)
+
+
+def test_grid_checks_names_and_aliases(case):
+    assert check_grid(case, {"qin": [1, 2], "b": [3]}) == {"q_in_slpm": (1.0, 2.0), "damping": (3.0,)}
+    for bad, msg in (({"Damping": [1]}, "lower-case"), ({"dampin": [1]}, "unknown axis"),
+                     ({"damping": []}, "no values"), ({"damping": "12"}, "list of numbers"), ({}, "at least one")):
+        with pytest.raises(ParameterError, match=msg):
+            check_grid(case, bad)
+
+
+def test_local_processes_give_the_rows_of_direct_runs(case, direct_rows):
+    with local_executor(2) as ex:
+        res = run_sweep(case, GRID, executor=ex, progress=False)
+    assert [_physics(r) for r in res.rows] == [_physics(r) for r in direct_rows]
+    assert res.n_run == 6 and res.n_pending == 0 and all(r["pid"] != os.getpid() for r in res.rows)
+
+
+def test_dask_local_cluster_on_loopback_gives_the_same_rows(case, direct_rows, tmp_path, capsys):
+    from distributed import LocalCluster
+
+    with LocalCluster(n_workers=2, threads_per_worker=1, processes=True, host="127.0.0.1",
+                      dashboard_address=None) as cluster:
+        assert cluster.scheduler_address.startswith("tcp://127.0.0.1:")
+        rc = main(["sweep", "--duration", "4", *FAST_FLAGS, "--grid", "damping=10,40", "--grid", "qin=2,4,8",
+                   "--scheduler", cluster.scheduler_address, "--out", str(tmp_path), "--no-progress"])
+        worker_pids = {w.pid for w in cluster.workers.values()}
+    assert rc == 0, capsys.readouterr().err
+    _, rows = read_table(tmp_path / TABLE_NAME)  # in the order the points finished
+    rows.sort(key=lambda r: r["index"])
+    assert [_physics(r) for r in rows] == [_physics(r) for r in direct_rows]
+    assert {r["pid"] for r in rows} <= worker_pids
+
+
+def test_per_point_status_invalid_and_timeout_do_not_stop_the_sweep():
+    # No stable open equilibrium at Q_in = 0: that point is 'invalid', the other regulates.
+    eq = SingleValveCase(model="modified", start="equilibrium", duration_s=2.0, spice=FAST)
+    with ThreadPoolExecutor(2) as ex:
+        res = run_sweep(eq, {"q_in_slpm": [0.0, 15.0]}, executor=ex, progress=False)
+    assert [r["status"] for r in res.rows] == [INVALID, OK]
+    assert "no stable open equilibrium" in res.rows[0]["message"] and res.rows[1]["mode"] == "regulation"
+    # A transient that would take hours is stopped at its time limit; the short one finishes.
+    # 1e-6 s steps: 1e3 steps for the short point (milliseconds), 3e7 for the long one (hours).
+    hang = SingleValveCase(duration_s=2.0, spice=SpiceSettings(tstep_s=1e-6, tmax_s=1e-6))
+    try:
+        with ThreadPoolExecutor(2) as ex:
+            res = run_sweep(hang, {"duration_s": [1e-3, 30.0]}, executor=ex, isolate=True,
+                            timeout_s=3.0, progress=False)
+    finally:
+        close_workers()
+    assert [r["status"] for r in res.rows] == [OK, TIMEOUT] and "time limit of 3 s" in res.rows[1]["message"]
+
+
+@dataclass(frozen=True)
+class CrashingCase(SingleValveCase):
+    """A case whose run segfaults at Q_in = 13 (stands for a crash inside libngspice)."""
+
+    def evaluate(self) -> dict:
+        if self.q_in_slpm == 13.0:
+            ctypes.string_at(0)
+        return super().evaluate()
+
+
+def test_a_crashing_point_is_recorded_and_the_rest_run(monkeypatch):
+    # The isolated workers must import this module to unpickle CrashingCase.
+    monkeypatch.setenv("PYTHONPATH", str(Path(__file__).parent))
+    close_workers()
+    try:
+        with ThreadPoolExecutor(2) as ex:
+            res = run_sweep(CrashingCase(duration_s=2.0, spice=FAST), {"q_in_slpm": [4.0, 13.0, 8.0]},
+                            executor=ex, isolate=True, timeout_s=60.0, progress=False)
+    finally:
+        close_workers()
+    assert [r["status"] for r in res.rows] == [OK, CRASHED, OK]
+    assert "SIGSEGV" in res.rows[1]["message"]
+
+
+def test_a_different_sweep_is_refused_and_the_table_kept(case, tmp_path):
+    with ThreadPoolExecutor(1) as ex:
+        run_sweep(case, {"damping": [20.0]}, out=tmp_path, executor=ex, progress=False)
+        before = (tmp_path / TABLE_NAME).read_text(), (tmp_path / META_NAME).read_text()
+        with pytest.raises(ParameterError, match="holds a different sweep"):
+            run_sweep(case, {"damping": [30.0]}, out=tmp_path, executor=ex, progress=False)
+    assert ((tmp_path / TABLE_NAME).read_text(), (tmp_path / META_NAME).read_text()) == before
+
+
+def test_killed_sweep_resumes_where_it_stopped(tmp_path, capsys):
+    out = tmp_path / "sweep"
+    argv = ["sweep", "--duration", "4", *FAST_FLAGS, "--grid", "damping=10,20,40,80", "--grid", "qin=2,4,8",
+            "--workers", "1", "--out", str(out), "--no-progress"]
+    # Run the CLI in its own process group and SIGKILL the whole group once some rows are in.
+    proc = subprocess.Popen([sys.executable, "-m", "analog.cli", *argv], start_new_session=True,
+                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    deadline = time.monotonic() + 120.0
+    table = out / TABLE_NAME
+    while time.monotonic() < deadline and proc.poll() is None:
+        if table.exists() and len(table.read_text().splitlines()) >= 4:  # header + 3 rows
+            break
+        time.sleep(0.05)
+    os.killpg(proc.pid, signal.SIGKILL)
+    proc.wait()
+    _, rows_before = read_table(table)
+    assert 3 <= len(rows_before) < 12, "the kill came too late to test resuming"
+    with open(table, "a") as fh:  # a line cut short by the kill
+        fh.write("11,80.0,8.0,ok,,oscill")
+    rc = main(argv)
+    assert rc == 0, capsys.readouterr().err
+    printed = capsys.readouterr().out
+    assert f"{12 - len(rows_before)} run now" in printed and f"{len(rows_before)} found done" in printed
+    _, rows = read_table(table)
+    assert sorted(r["index"] for r in rows) == list(range(12))  # each point exactly once
+    assert all(r["status"] == OK for r in rows)
+    done = {r["index"]: r for r in rows}
+    assert all(done[r["index"]] == r for r in rows_before)  # what was done is kept as it was
