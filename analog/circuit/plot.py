@@ -75,7 +75,7 @@ def plot_scene(scene: Scene, results: dict[str, CircuitResult]) -> bytes:
             if target is not ax:
                 twin = target
                 target.set_ylabel(label)
-                if values.max() > 100 * max(values.min(), 1e-12):
+                if values.min() > 0 and values.max() > 100 * values.min():
                     target.set_yscale("log")
             target.plot(t_in, values, label=legend, color="k" if target is ax else "tab:purple", lw=1.0)
         ax.set_ylabel(labels[0])
