@@ -20,7 +20,7 @@ def register(sub) -> None:
     p = sub.add_parser("scenes", help="list the built-in scenes (run one with `analog simulate NAME`)")
     p.add_argument("name", nargs="?", default=None, help="show this scene: description and netlist")
     p.add_argument("--write-lib", action="store_true",
-                   help="regenerate netlists/elements.lib (the element subcircuits)")
+                   help="regenerate netlists/elements.lib (the element subcircuits) and netlists/scenes/*.cir")
     p.add_argument("--everything", action="store_true",
                    help="with NAME: show the netlist with every effect switched on (for comparison)")
     p.set_defaults(func=cmd_scenes)
@@ -31,7 +31,10 @@ def cmd_scenes(args) -> int:
     from .circuit.library import write_library
     from .circuit.scene import builtin_scenes, load_scene
     if args.write_lib:
+        from .circuit.examples import write_scene_netlists
         print(f"wrote {write_library()}")
+        for path in write_scene_netlists():
+            print(f"wrote {path}")
         return 0
     if args.name:
         scene = load_scene(args.name)

@@ -133,3 +133,34 @@ def test_scene_elements_are_the_circuit():
     src = scene.circuit.element("qin")
     assert isinstance(src, FlowSource) and src.q_slpm == Profile(((0.0, 4.0), (5.0, 4.0), (30.0, 25.0), (55.0, 0.0)))
     assert isinstance(scene.circuit.element("valve"), Valve) and scene.circuit.element("valve").outlet == "atm"
+
+
+def test_scene_netlists_are_current():
+    """netlists/scenes/*.cir are generated; regenerate with `analog scenes --write-lib`."""
+    from analog.circuit.examples import SCENE_DIR, scene_netlists
+    expected = scene_netlists()
+    assert sorted(p.name for p in SCENE_DIR.glob("*.cir")) == sorted(expected)
+    for name, text in expected.items():
+        assert (SCENE_DIR / name).read_text() == text, name
+
+
+def test_a_scene_netlist_runs_in_plain_ngspice_like_the_scene(tmp_path):
+    """``ngspice -b netlists/scenes/pinch-damping.cir``: its .meas lines give the check windows'
+    peaks as the spice back end does (same netlist lines, so to within the printed digits)."""
+    import re
+    import shutil
+    import subprocess
+
+    from analog.circuit.examples import SCENE_DIR
+    from analog.circuit.reader import read_netlist
+    ngspice = shutil.which("ngspice")
+    assert ngspice, "ngspice must be installed for this test"
+    path = SCENE_DIR / "pinch-damping.cir"
+    out = subprocess.run([ngspice, "-b", str(path)], capture_output=True, text=True, timeout=120, cwd=tmp_path)
+    meas = {k: float(v) for k, v in re.findall(r"^(\w+)\s+=\s+([-+0-9.e]+)", out.stdout, re.M)}
+    scene = load_scene("pinch-damping")
+    rows = {r["t_from_s"]: r for r in check_rows(scene, run_scene(scene, ("spice",)))}
+    assert meas["valve_w1_dp_max"] == pytest.approx(rows[5.0]["dp_max_kpa"], rel=1e-5)
+    assert meas["valve_w2_dp_min"] == pytest.approx(rows[40.0]["dp_min_kpa"], rel=1e-5)
+    circuit, duration, _ = read_netlist(path.read_text(), path.name)   # and it reads back
+    assert duration == scene.duration_s and circuit.element("valve").damping == scene.circuit.element("valve").damping
