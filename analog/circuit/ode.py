@@ -78,6 +78,12 @@ def simulate_circuit_scipy(circuit: Circuit, duration_s: float, settings: ScipyS
     x_idx = [layout.state_index[v.name] for v in valves]
     x_open = [v.valve.x_open_mm for v in valves]
     branches = [ph.OPEN if y0[k] > xo else ph.CLOSED for k, xo in zip(x_idx, x_open)]
+    # A dome starting exactly on x_open takes the branch it moves into (an event at the start
+    # of a segment is never seen: solve_ivp needs a sign change).
+    dy0 = rhs(0.0, y0, branches)
+    for j, (k, xo) in enumerate(zip(x_idx, x_open)):
+        if y0[k] == xo and dy0[k] > 0:
+            branches[j] = ph.OPEN
     stops = circuit.breakpoints(duration_s) + [duration_s]
     counts = {"nfev": 0, "njev": 0, "nlu": 0, "events": 0, "segments": 0}
     ts, ys = [np.array([0.0])], [y0[:, None]]
@@ -119,8 +125,6 @@ def simulate_circuit_scipy(circuit: Circuit, duration_s: float, settings: ScipyS
                 status = FAILED
                 message = (f"a dome chatters at x_open near t = {t:.6g} s ({MAX_ZENO} zero-length segments)")
                 break
-        elif t >= t_stop and t < duration_s:
-            t = t_stop
     t_all = np.concatenate(ts)
     y_all = np.concatenate(ys, axis=1)
     wall = time.perf_counter() - t_wall
