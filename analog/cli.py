@@ -136,7 +136,12 @@ def cmd_simulate(args) -> int:
     if args.preset:  # measured solver presets (analog/solver_presets.py) replace the solver flags
         from .solver_presets import solver_preset
         spice, scipy = solver_preset(args.preset).spice, solver_preset(args.preset).scipy
-    results = [simulate(system, start, args.duration, b, spice, scipy) for b in backends]
+    if args.timeout is not None:  # each back end in an isolated worker: a hang or crash is a status
+        from .isolation import simulate_isolated
+        results = [simulate_isolated(system, start, args.duration, b, spice, scipy, timeout_s=args.timeout)
+                   for b in backends]
+    else:
+        results = [simulate(system, start, args.duration, b, spice, scipy) for b in backends]
     rows = [summary_row(r, compute_metrics(r, system.valve)) for r in results]
     if args.out:
         from .output import write_run
@@ -184,6 +189,9 @@ def build_parser() -> argparse.ArgumentParser:
     sim.add_argument("--backend", choices=("spice", "scipy", "both"), default="both")
     sim.add_argument("--out", type=_out_folder, default=None, help="folder for timeseries.csv, summary.json, plot.png, netlist.cir")
     sim.add_argument("--json", action="store_true", help="print JSON instead of a table")
+    sim.add_argument("--timeout", type=_positive, default=None, metavar="S",
+                     help="run each back end in an isolated worker process, killed after S seconds "
+                          "(a hang or crash then ends as status timeout/crashed, exit 1)")
     sim.add_argument("--preset", choices=("fast", "balanced", "accurate"), default=None,
                      help="measured solver presets of `analog bench` for both back ends; "
                           "replaces the ngspice and scipy flags (see docs/accuracy.md)")

@@ -120,3 +120,18 @@ def test_sleep_past_the_limit_raises_timeout(bare):
     with pytest.raises(WorkerTimeout, match="time limit of 0.5 s"):
         bare.call(time.sleep, 30, timeout_s=0.5)
     assert bare.call(sum, [1, 2, 3]) == 6 and bare.starts == 2
+
+
+def test_simulate_timeout_flag_turns_a_hang_into_a_status(capsys):
+    import json
+
+    from analog.cli import main
+    from analog.isolation import close_workers
+
+    try:
+        rc = main(["simulate", "--backend", "spice", "--duration", "30", "--tstep", "1e-7", "--tmax", "1e-7",
+                   "--timeout", "1.5", "--json"])
+    finally:
+        close_workers()
+    row = json.loads(capsys.readouterr().out)
+    assert rc == 1 and row["status"] == TIMEOUT and "time limit of 1.5 s" in row["message"]
