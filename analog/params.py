@@ -81,8 +81,8 @@ class ValveParams:
             raise ParameterError("x_shift_mm: only the modified model (k_s_soft/k_r_soft) has a shift")
         if not self.x_open_mm > -self.h0_mm:
             raise ParameterError(
-                f"x_open_mm and h0_mm: x_open_mm must lie above the rest position -h0_mm = "
-                f"{-self.h0_mm} mm, got x_open_mm = {self.x_open_mm}")
+                f"x_open_mm: must lie above the rest position -h0 = {-self.h0_mm} mm (set by h0_mm), "
+                f"got {self.x_open_mm}")
         if self.sqrt_eps_kpa > 1.0:
             raise ParameterError(f"sqrt_eps_kpa: must be <= 1 kPa to keep the orifice law, got {self.sqrt_eps_kpa}")
 
