@@ -37,4 +37,6 @@ def register(sub) -> None:
     p.add_argument("--out", default=str(REPO_ROOT / "compare" / "results"),
                    help="folder for work_precision.csv/.png, pareto.csv, presets.csv, study.json")
     p.add_argument("--repeats", type=int, default=5, help="timed repeats per point after one warm-up (>= 5)")
+    p.add_argument("--recheck-targets", action="store_true",
+                   help="only re-time the targets (interleaved head-to-head, scaling) from the table in --out")
     p.set_defaults(func=_run)

@@ -17,14 +17,16 @@ from .params import ParameterError
 from .settings import ScipySettings, SpiceSettings
 
 #: The command whose output (compare/results/study.json, presets.csv) the figures come from.
-MEASURED_BY = "python -m compare.work_precision   (equivalently: analog bench)"
+MEASURED_BY = "python -m compare.work_precision   (equivalently: analog bench); figures from its presets.csv"
 
 
 @dataclass(frozen=True)
 class SolverPreset:
     """Settings for both back ends, the error they are stated to meet (relative, worst of period
     and peaks on the oscillator case) and what the study measured: error and median wall time
-    (s) of a 10 s run, on the machine and day of the measurement (ratios travel, seconds less)."""
+    (s, of 5 runs after a warm-up) of a 10 s run, on a shared 2-core machine on 2026-12-12
+    (ratios travel, seconds less: the same ngspice point took 0.115 s and 0.366 s in two full
+    runs of the study; see docs/accuracy.md)."""
 
     name: str
     spice: SpiceSettings
@@ -41,20 +43,20 @@ PRESETS: dict[str, SolverPreset] = {
         "fast",
         SpiceSettings(reltol=1e-5, method="trap", tstep_s=1e-3, tmax_s=1e-2),
         ScipySettings(method="LSODA", rtol=1e-4, atol=1e-6),
-        stated_error=1e-2, spice_error=float("nan"), spice_wall_s=float("nan"),
-        scipy_error=float("nan"), scipy_wall_s=float("nan")),
+        stated_error=1e-2, spice_error=0.00637, spice_wall_s=0.071,
+        scipy_error=0.00151, scipy_wall_s=0.063),
     "balanced": SolverPreset(
         "balanced",
         SpiceSettings(reltol=1e-7, method="trap", tstep_s=1e-3, tmax_s=1e-2),
         ScipySettings(method="LSODA", rtol=1e-5, atol=1e-7),
-        stated_error=1e-3, spice_error=float("nan"), spice_wall_s=float("nan"),
-        scipy_error=float("nan"), scipy_wall_s=float("nan")),
+        stated_error=1e-3, spice_error=0.000339, spice_wall_s=0.118,
+        scipy_error=0.00026, scipy_wall_s=0.109),
     "accurate": SolverPreset(
         "accurate",
         SpiceSettings(reltol=1e-8, method="trap", tstep_s=1e-3, tmax_s=1e-2),
         ScipySettings(method="LSODA", rtol=1e-6, atol=1e-8),
-        stated_error=1e-4, spice_error=float("nan"), spice_wall_s=float("nan"),
-        scipy_error=float("nan"), scipy_wall_s=float("nan")),
+        stated_error=1e-4, spice_error=6.85e-05, spice_wall_s=0.334,
+        scipy_error=5.18e-05, scipy_wall_s=0.226),
 }
 
 

@@ -337,19 +337,48 @@ def check_presets(case: cs.Case, ref: Reference, repeats: int) -> list[dict]:
 
 def scaling(durations: tuple[float, ...], repeats: int) -> list[dict]:
     """Median time of the balanced presets on the oscillator for each simulated duration, and
-    time per simulated second (flat when cost grows linearly)."""
+    time per simulated second (flat when cost grows linearly). The two back ends alternate run
+    by run, so that a change of the machine's load hits both alike."""
     from analog.solver_presets import PRESETS
     p = PRESETS["balanced"]
+    cfgs = [Config("spice", "balanced spice", 0.0, spice=p.spice), Config("scipy", "balanced scipy", 0.0, scipy=p.scipy)]
     out = []
     for d in durations:
         case = cs.oscillator(d)
-        for backend, settings in (("spice", p.spice), ("scipy", p.scipy)):
-            cfg = Config(backend, f"balanced {backend}", 0.0, spice=settings if backend == "spice" else None,
-                         scipy=settings if backend == "scipy" else None)
-            run_once(cfg, case)
-            walls = [run_once(cfg, case).wall_s for _ in range(repeats)]
-            med = statistics.median(walls)
+        walls: dict[str, list[float]] = {c.backend: [] for c in cfgs}
+        for c in cfgs:
+            run_once(c, case)
+        for _ in range(repeats):
+            for c in cfgs:
+                walls[c.backend].append(run_once(c, case).wall_s)
+        for backend, w in walls.items():
+            med = statistics.median(w)
             out.append({"backend": backend, "duration_s": d, "wall_s": med, "wall_per_sim_s": med / d})
+    return out
+
+
+def recheck_targets(out_dir: Path, repeats: int = REPEATS, pairs: int = 15) -> dict:
+    """Re-measure only the timing targets from a finished study's table: the balanced ngspice
+    preset against the fastest scipy point at its error (interleaved pairs), and the scaling
+    with simulated time. Written to ``targets_recheck.json``; the grid is not rerun."""
+    with open(out_dir / "work_precision.csv") as fh:
+        rows = []
+        for r in csv.DictReader(fh):
+            for k, v in r.items():
+                if k.startswith("err_") or k in ("wall_s", "tol"):
+                    r[k] = float(v) if v not in ("", "inf") else (math.inf if v == "inf" else math.nan)
+            rows.append(r)
+    case = cs.oscillator()
+    from analog.solver_presets import PRESETS
+    p = PRESETS["balanced"]
+    bal = next(r for r in rows if r["case"] == case.name and r["settings"] == repr(p.spice))
+    fastest = cheapest(rows, case.name, "scipy", max(1e-3, bal["err_headline"]))
+    cfg = next(c for c in grid() if c.label() == fastest["label"])
+    h = head_to_head(Config("spice", "preset balanced spice", 0.0, spice=p.spice), cfg, case, pairs)
+    h.update(spice_error=bal["err_headline"], scipy_error=fastest["err_headline"])
+    out = {"command": "python -m compare.work_precision --recheck-targets", "head_to_head": h,
+           "scaling": scaling((10.0, 100.0, 1000.0), repeats)}
+    write_atomic(out_dir / "targets_recheck.json", json.dumps(_jsonable(out), indent=2) + "\n")
     return out
 
 
@@ -546,6 +575,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    help="subset for CI (< 3 min): oscillator case, TMAX = 10 ms and RK45/DOP853/LSODA curves")
     p.add_argument("--out", default=str(DEFAULT_OUT), help="folder for the CSV, PNG and JSON outputs")
     p.add_argument("--repeats", type=int, default=REPEATS, help="timed repeats per point after one warm-up (>= 5)")
+    p.add_argument("--recheck-targets", action="store_true",
+                   help="only re-time the targets (interleaved head-to-head, scaling) from the table in --out")
 
 
 def run(args) -> int:
@@ -553,6 +584,14 @@ def run(args) -> int:
     if args.repeats < 5:
         print("analog bench: --repeats must be at least 5 (the median of fewer is not a timing)", file=sys.stderr)
         return 2
+    if getattr(args, "recheck_targets", False):
+        out = recheck_targets(Path(args.out), args.repeats)
+        h = out["head_to_head"]
+        print(f"interleaved pairs ({h['pairs']}): {h['b']} takes {h['ratio_b_over_a']:.2f}x the time of {h['a']}")
+        for sc in out["scaling"]:
+            print(f"  {sc['backend']:5s} {sc['duration_s']:6g} s simulated: median {sc['wall_s']:.3f} s, "
+                  f"{1e3 * sc['wall_per_sim_s']:.2f} ms per simulated s")
+        return 0
     summary = study(args.quick, Path(args.out), args.repeats)
     t = summary["targets"]
     print(f"fronts monotone: {summary['fronts_monotone']}; presets meet stated error: "
