@@ -305,6 +305,10 @@ def simulate_isolated(system: ValveSystem, start: InitialState, duration_s: floa
 def _serve(answer_fd: int, preload: bool = True) -> None:
     """The child's loop: read a call from stdin, write its pickled outcome to ``answer_fd``."""
     answers = os.fdopen(answer_fd, "wb", buffering=0)
+    # Ctrl-C in a terminal reaches the whole process group: the parent decides what an
+    # interrupt means (a point in flight stays pending), so the child must not die of it and
+    # be mistaken for a crash. The parent stops it by closing the pipe or by SIGKILL.
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
     os.dup2(2, 1)  # whatever anything prints on stdout now goes to the stderr file
     sys.stdout = sys.stderr
     requests = sys.stdin.buffer

@@ -178,3 +178,24 @@ def test_killed_sweep_resumes_where_it_stopped(tmp_path, capsys):
     assert all(r["status"] == OK for r in rows)
     done = {r["index"]: r for r in rows}
     assert all(done[r["index"]] == r for r in rows_before)  # what was done is kept as it was
+
+
+def test_ctrl_c_stops_with_130_and_points_in_flight_stay_pending(tmp_path):
+    """SIGINT to the whole process group (what Ctrl-C in a terminal does): the isolated workers
+    must not die of it and be recorded as crashed; their points stay pending for the resume."""
+    out = tmp_path / "sweep"
+    argv = ["sweep", "--duration", "4", *FAST_FLAGS, "--grid", "damping=10,20,40,80", "--grid", "qin=2,4,8",
+            "--workers", "2", "--isolate", "--out", str(out), "--no-progress"]
+    proc = subprocess.Popen([sys.executable, "-m", "analog.cli", *argv], start_new_session=True,
+                            stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+    table = out / TABLE_NAME
+    deadline = time.monotonic() + 120.0
+    while time.monotonic() < deadline and proc.poll() is None:
+        if table.exists() and len(table.read_text().splitlines()) >= 3:  # header + 2 rows
+            break
+        time.sleep(0.05)
+    os.killpg(proc.pid, signal.SIGINT)
+    _, err = proc.communicate(timeout=60)
+    assert proc.returncode == 130 and "run the same command again" in err, err
+    _, rows = read_table(table)
+    assert 2 <= len(rows) < 12 and all(r["status"] == OK for r in rows)
