@@ -40,3 +40,40 @@ def plot_mode_map(rows: Sequence[dict], x_axis: str, y_axis: str, title: str) ->
     fig.savefig(buf, format="png", dpi=110)
     plt.close(fig)
     return buf.getvalue()
+
+
+def plot_two_starts(rows_a: Sequence[dict], rows_b: Sequence[dict], x_axis: str, y_axis: str,
+                    labels: tuple[str, str], title: str) -> bytes:
+    """PNG of the pair of modes reached from two starts at each grid point ("oscillation /
+    regulation" marks coexistence); rows are matched by their axis values."""
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    def mode(r: dict) -> str:
+        return r.get("mode") if r.get("status") == "ok" else str(r.get("status"))
+
+    b_by_point = {(r[x_axis], r[y_axis]): r for r in rows_b}
+    groups: dict[str, list[tuple[float, float]]] = {}
+    for r in rows_a:
+        other = b_by_point.get((r[x_axis], r[y_axis]))
+        if other is None:
+            continue
+        groups.setdefault(f"{mode(r)} / {mode(other)}", []).append((r[x_axis], r[y_axis]))
+    palette = ["tab:red", "tab:green", "tab:blue", "tab:orange", "tab:purple", "tab:grey", "tab:olive", "black"]
+    fig, ax = plt.subplots(figsize=(8.0, 5.5), constrained_layout=True)
+    for i, (label, pts) in enumerate(sorted(groups.items(), key=lambda kv: -len(kv[1]))):
+        xs, ys = zip(*pts)
+        ax.scatter(xs, ys, s=22, marker="s", color=palette[i % len(palette)], edgecolors="k",
+                   linewidths=0.3, label=f"{label} ({len(pts)})")
+    if x_axis in LOG_AXES:
+        ax.set_xscale("log")
+    units = {"damping": "b [N s/mm]", "q_in_slpm": "Q_in [SLPM]"}
+    ax.set_xlabel(units.get(x_axis, x_axis))
+    ax.set_ylabel(units.get(y_axis, y_axis))
+    ax.set_title(title, fontsize=10)
+    ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=8, title=f"{labels[0]} / {labels[1]}")
+    buf = io.BytesIO()
+    fig.savefig(buf, format="png", dpi=110)
+    plt.close(fig)
+    return buf.getvalue()
