@@ -60,7 +60,12 @@ def register(sub) -> None:
     p = sub.add_parser("sweep", help="run a parameter grid (e.g. damping x Q_in) on local processes or Dask",
                        description=__doc__.split("\n\n")[1])
     _add_model_args(p)
+    p.set_defaults(duration=None)  # None: 30 s for the single valve, the scene's own with --scene
     g = p.add_argument_group("sweep")
+    g.add_argument("--scene", default=None, metavar="SCENE",
+                   help="sweep a scene (built-in name or .toml) instead of the single valve; axes are "
+                        "VALVE__FIELD (e.g. valve__damping) and duration_s; the model flags do not apply")
+    g.add_argument("--valve", default=None, help="with --scene: the valve whose metrics are tabled (default: the first)")
     g.add_argument("--grid", type=_axis, action="append", required=True, metavar="NAME=SPEC",
                    help="an axis: NAME=v1,v2,... or NAME=START:STOP:N[:log]; NAME is a valve field "
                         "(damping, rho, ...), q_in_slpm (alias qin), c0 or duration_s (repeatable)")
@@ -86,9 +91,15 @@ def register(sub) -> None:
 
 
 def case_from_args(args):
-    """The SingleValveCase of the base point given by the simulate-style flags."""
+    """The case of the base point: a SceneCase with --scene, else the SingleValveCase of the
+    simulate-style flags."""
     from .cli import _scipy_settings, _spice_settings
-    from .sweep import SingleValveCase
+    from .sweep import SceneCase, SingleValveCase
+
+    if args.scene is not None:
+        return SceneCase(args.scene, duration_s=args.duration, backend=args.backend, valve=args.valve)
+    if args.valve is not None:
+        raise ParameterError("valve: --valve names a valve of a scene and needs --scene")
 
     overrides = {"damping": args.damping, **dict(args.set)}
     if args.rho is not None:
@@ -99,7 +110,8 @@ def case_from_args(args):
         spice, scipy = solver_preset(args.preset).spice, solver_preset(args.preset).scipy
     return SingleValveCase(model=args.model, overrides=tuple(overrides.items()), q_in_slpm=args.qin,
                            c0=args.c0, start=args.start, dp0_kpa=args.dp0, x0_mm=args.x0,
-                           duration_s=args.duration, backend=args.backend, spice=spice, scipy=scipy)
+                           duration_s=30.0 if args.duration is None else args.duration,
+                           backend=args.backend, spice=spice, scipy=scipy)
 
 
 def cmd_sweep(args) -> int:
@@ -133,8 +145,9 @@ def cmd_sweep(args) -> int:
         if args.plot and result.rows:
             from .sweep_plot import plot_mode_map
             x_axis, y_axis = (axes + axes)[:2] if len(axes) == 1 else axes[:2]
-            title = (f"{args.model} model, {args.start} start, {args.duration:g} s, {args.backend}: "
-                     f"mode over the last half")
+            what = (f"scene {args.scene}" if args.scene else
+                    f"{args.model} model, {args.start} start, {case.duration_s:g} s")
+            title = f"{what}, {args.backend}: mode over the last half"
             write_atomic(args.out / "modes.png", plot_mode_map(result.rows, x_axis, y_axis, title))
             print(f"figure: {args.out / 'modes.png'}")
     if result.interrupted:

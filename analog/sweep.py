@@ -18,8 +18,8 @@ and ``crashed`` (isolated runs, see ``isolation``), ``error`` (anything else, wi
 One bad point never stops a sweep; a broken executor does, and the points it lost stay pending.
 
 A case is any picklable object with ``axes()``, ``with_values(values)``, ``evaluate()`` and
-``describe()`` (``SweepCase``). ``SingleValveCase`` is the single-valve circuit; a scene can
-plug in by implementing the same four methods.
+``describe()`` (``SweepCase``). ``SingleValveCase`` is the single-valve circuit; ``SceneCase``
+is a scene (built-in or ``.toml``) with valve fields as axes (``valve__damping``).
 """
 
 from __future__ import annotations
@@ -156,6 +156,112 @@ class SingleValveCase:
         return d
 
 
+# -- a scene as a case -----------------------------------------------------------------------
+#: Separator of a scene axis: ``<valve element>__<ValveParams field>`` (element names never hold
+#: a double underscore, see ``circuit.names``).
+SCENE_AXIS_SEP = "__"
+
+
+def _load_scene_cached(source: str):
+    from functools import lru_cache
+
+    global _scene_loader
+    if _scene_loader is None:
+        from .circuit.scene import load_scene
+        _scene_loader = lru_cache(maxsize=16)(load_scene)
+    return _scene_loader(source)
+
+
+_scene_loader = None
+
+
+@dataclass(frozen=True)
+class SceneCase:
+    """One run of a scene (built-in name or ``.toml`` path) with valve fields replaced.
+
+    Axes: ``<valve>__<field>`` for every valve element of the scene and every ValveParams field
+    (e.g. ``valve__damping``), and ``duration_s`` (None: the scene's own). The metrics are those
+    of valve ``valve`` (default: the scene's first valve) over the last half of the run. A
+    damping *schedule* in the scene replaces the constant damping, as in the scene itself.
+    """
+
+    scene: str
+    overrides: tuple[tuple[str, float], ...] = ()
+    duration_s: float | None = None
+    backend: str = "spice"
+    valve: str | None = None
+
+    def __post_init__(self) -> None:
+        from .simulate import BACKENDS
+        if self.backend not in BACKENDS:
+            raise ParameterError(f"backend: expected one of {BACKENDS}, got {self.backend!r}")
+        if self.duration_s is not None:
+            object.__setattr__(self, "duration_s", _check("duration_s", self.duration_s, positive=True))
+        object.__setattr__(self, "overrides", tuple(sorted(dict(self.overrides).items())))
+        valves = self._valves()
+        if not valves:
+            raise ParameterError(f"scene: {self.scene!r} has no valve to measure")
+        if self.valve is not None and self.valve not in valves:
+            raise ParameterError(f"valve: scene {self.scene!r} has no valve {self.valve!r}; valves: {sorted(valves)}")
+        self.build()  # validates the overrides
+
+    def _valves(self) -> dict:
+        from .circuit.elements import Valve
+        return {e.name: e for e in _load_scene_cached(self.scene).circuit.elements if isinstance(e, Valve)}
+
+    def axes(self) -> tuple[str, ...]:
+        """``duration_s`` and ``<valve>__<field>`` for each valve of the scene."""
+        return ("duration_s",) + tuple(f"{v}{SCENE_AXIS_SEP}{f}" for v in self._valves() for f in _VALVE_AXES)
+
+    def with_values(self, values: Mapping[str, float]) -> "SceneCase":
+        """A copy with the named quantities replaced."""
+        unknown = sorted(set(values) - set(self.axes()))
+        if unknown:
+            raise ParameterError(f"grid: unknown axis {unknown}; known: {sorted(self.axes())}")
+        rest = {k: v for k, v in values.items() if k != "duration_s"}
+        duration = values.get("duration_s", self.duration_s)
+        return replace(self, overrides=tuple({**dict(self.overrides), **rest}.items()), duration_s=duration)
+
+    def build(self):
+        """The scene with the valve overrides applied (validated by ValveParams)."""
+        from .circuit.elements import Valve
+        scene = _load_scene_cached(self.scene)
+        per_valve: dict[str, dict[str, float]] = {}
+        for key, value in self.overrides:
+            name, _, fld = key.partition(SCENE_AXIS_SEP)
+            per_valve.setdefault(name, {})[fld] = value
+        unknown = sorted(set(per_valve) - set(self._valves()))
+        if unknown:
+            raise ParameterError(f"overrides: scene {self.scene!r} has no valve {unknown}")
+        elements = []
+        for e in scene.circuit.elements:
+            if isinstance(e, Valve) and e.name in per_valve:
+                e = Valve(e.name, e.inlet, e.outlet, e.valve.with_overrides(**per_valve[e.name]), e.x0_mm,
+                          e.damping, e.push_gain, e.push_target)
+            elements.append(e)
+        return replace(scene, circuit=replace(scene.circuit, elements=tuple(elements)))
+
+    def evaluate(self) -> dict:
+        """Run the scene on the back end; metrics of the measured valve over the last half."""
+        from .circuit.run import run_scene
+        from .metrics import compute_metrics
+
+        scene = self.build()
+        result = run_scene(scene, (self.backend,), duration_s=self.duration_s)[self.backend]
+        name = self.valve or next(iter(self._valves()))
+        valve = scene.circuit.element(name)
+        m = compute_metrics(result.valve_view(valve), valve.valve)
+        return {"status": result.status, "message": result.message, "mode": m.mode,
+                "period_s": m.period_s, "n_cycles": m.n_cycles, "dp_max_kpa": m.dp_max_kpa,
+                "dp_min_kpa": m.dp_min_kpa, "dp_final_kpa": m.dp_final_kpa, "x_final_mm": m.x_final_mm,
+                "steps": result.stats.get("steps"), "wall_s": result.wall_s}
+
+    def describe(self) -> dict:
+        """JSON description: the scene, the overrides, the run."""
+        return {"case": type(self).__name__, "scene": self.scene, "overrides": dict(self.overrides),
+                "duration_s": self.duration_s, "backend": self.backend, "valve": self.valve}
+
+
 # -- grids ------------------------------------------------------------------------------------
 def check_grid(case: SweepCase, grid: Mapping[str, Sequence[float]]) -> dict[str, tuple[float, ...]]:
     """The grid with names resolved (aliases) and every value checked: names must match
@@ -171,7 +277,8 @@ def check_grid(case: SweepCase, grid: Mapping[str, Sequence[float]]) -> dict[str
                                  f"(pattern {AXIS_NAME.pattern})")
         name = AXIS_ALIASES.get(raw, raw)
         if name not in known:
-            raise ParameterError(f"grid: unknown axis {raw!r}; known: {sorted(known | set(AXIS_ALIASES))}")
+            aliases = {a for a, target in AXIS_ALIASES.items() if target in known}
+            raise ParameterError(f"grid: unknown axis {raw!r}; known: {sorted(known | aliases)}")
         if name in out:
             raise ParameterError(f"grid: axis {name!r} given twice")
         if isinstance(values, (str, bytes)) or not isinstance(values, Iterable):

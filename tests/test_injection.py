@@ -199,3 +199,15 @@ def test_sweep_table_keeps_hostile_messages_as_data(tmp_path):
                                                                                   "message": hostile}))
     _, rows = read_table(tmp_path / "t.csv")
     assert len(rows) == 1 and rows[0]["message"] == hostile.replace("\n", " | ")
+
+
+def test_scene_sweeps_refuse_hostile_scene_names_and_axes(tmp_path):
+    from analog.sweep import SceneCase
+
+    marker = tmp_path / "marker"
+    for text in payloads(marker):
+        with pytest.raises(ParameterError, match="scene"):
+            SceneCase(text)
+        with pytest.raises(ParameterError, match="grid"):
+            check_grid(SceneCase("original-valve"), {f"valve__{text}": [1.0]})
+    assert not marker.exists()

@@ -199,3 +199,30 @@ def test_ctrl_c_stops_with_130_and_points_in_flight_stay_pending(tmp_path):
     assert proc.returncode == 130 and "run the same command again" in err, err
     _, rows = read_table(table)
     assert 2 <= len(rows) < 12 and all(r["status"] == OK for r in rows)
+
+
+def test_a_scene_is_a_case_with_valve_fields_as_axes(tmp_path, capsys):
+    from analog.circuit.run import run_scene
+    from analog.metrics import compute_metrics
+    from analog.sweep import SceneCase
+
+    case = SceneCase("original-valve", duration_s=4.0)
+    assert "valve__damping" in case.axes() and "duration_s" in case.axes()
+    with pytest.raises(ParameterError, match="unknown axis"):
+        check_grid(case, {"damping": [20.0]})  # a scene's axes name their valve
+    with pytest.raises(ParameterError, match="damping: must be > 0"):
+        case.with_values({"valve__damping": -1.0})
+    # Early in this scene the inflow ramps up and the valve is closed: its spring sets x.
+    rc = main(["sweep", "--scene", "original-valve", "--duration", "4", "--grid", "valve__k_s=3e7,1.5e7",
+               "--workers", "1", "--out", str(tmp_path), "--no-progress"])
+    assert rc == 0, capsys.readouterr().err
+    _, rows = read_table(tmp_path / TABLE_NAME)
+    rows.sort(key=lambda r: r["index"])
+    # The second row is the scene's own run with the valve's k_s replaced.
+    scene = case.with_values({"valve__k_s": 1.5e7}).build()
+    valve = scene.circuit.element("valve")
+    assert valve.valve.k_s == 1.5e7
+    direct = run_scene(scene, ("spice",), duration_s=4.0)["spice"]
+    m = compute_metrics(direct.valve_view(valve), valve.valve)
+    assert rows[1]["status"] == OK and rows[1]["mode"] == m.mode and rows[1]["x_final_mm"] == m.x_final_mm
+    assert rows[0]["x_final_mm"] != rows[1]["x_final_mm"]  # the axis changed the run
