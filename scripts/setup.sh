@@ -15,8 +15,7 @@ fi
 have_ngspice || { echo "setup: ngspice is still missing" >&2; exit 1; }
 
 PY=${PYTHON:-python3}
-if ! "$PY" -c "import analog, PySpice, scipy, sympy, matplotlib, pytest, hypothesis" >/dev/null 2>&1 \
-   || [ "$("$PY" -c 'import analog, pathlib; print(pathlib.Path(analog.__file__).resolve().parent.parent)' 2>/dev/null)" != "$(pwd -P)" ]; then
+if ! "$PY" scripts/missing_requirements.py; then
   echo "setup: installing softvalve-analog and its dependencies (PyPI)"
   "$PY" -m pip install -q --disable-pip-version-check -e ".[test]"
 fi

@@ -229,9 +229,9 @@ def _long_run(duration_s: float) -> None:
     assert ms[0].period_s == pytest.approx(ms[1].period_s, rel=2e-3)
 
 
-@pytest.mark.slow
 def test_600_second_run():
-    """The 600 s run (about 500 cycles; ~10 s in ngspice, ~20-30 s in scipy on this machine)."""
+    """The 600 s run (about 500 cycles; ~10 s in ngspice, ~20-30 s in scipy on this machine).
+    Not marked slow: the issue asks for it in the hard-case suite that CI runs."""
     _long_run(600.0)
 
 

@@ -130,9 +130,9 @@ def test_a_short_measured_curve(case, ref):
         assert math.isfinite(r["pyspice_over_analysis"])
 
 
-@pytest.mark.slow
 def test_quick_study_checks_pass(tmp_path):
-    """``analog bench --quick``: fronts monotone and presets within their stated error."""
+    """``analog bench --quick``: fronts monotone and presets within their stated error.
+    Not marked slow: this is the short form that CI runs (about 30 s)."""
     summary = study(quick=True, out_dir=tmp_path, log=lambda *_: None)
     assert summary["fronts_monotone"]
     assert summary["presets_meet_stated_error"], summary["presets"]

@@ -1,0 +1,32 @@
+"""Exit 1 when this checkout's package or any requirement named in pyproject.toml (run-time and
+``test`` extras) is not installed for this Python; print what is missing. Used by setup.sh so
+that a dependency added to pyproject.toml is installed on machines that already have the rest."""
+
+import importlib.metadata as md
+import pathlib
+import re
+import sys
+import tomllib
+
+root = pathlib.Path(__file__).resolve().parent.parent
+project = tomllib.loads((root / "pyproject.toml").read_text())["project"]
+wanted = project["dependencies"] + project["optional-dependencies"]["test"]
+missing = []
+for req in wanted:
+    name = re.match(r"[A-Za-z0-9_.\-]+", req).group(0)
+    extras = re.search(r"\[([^\]]+)\]", req)
+    names = [name] + ([] if not extras or name != "dask" else ["distributed"])
+    for n in names:
+        try:
+            md.version(n)
+        except md.PackageNotFoundError:
+            missing.append(n)
+try:
+    import analog
+    if pathlib.Path(analog.__file__).resolve().parent.parent != root:
+        missing.append(f"softvalve-analog (installed from {analog.__file__}, not this checkout)")
+except ImportError:
+    missing.append("softvalve-analog")
+if missing:
+    print("missing: " + ", ".join(missing))
+    sys.exit(1)
