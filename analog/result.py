@@ -14,8 +14,23 @@ class SimulationError(RuntimeError):
     """A back end did not finish the requested transient."""
 
 
+class _Status:
+    """``ok`` and ``raise_for_status`` for any result with ``backend``, ``status``, ``message``."""
+
+    @property
+    def ok(self) -> bool:
+        """True when the back end finished the requested interval."""
+        return self.status == OK
+
+    def raise_for_status(self):
+        """Return self when ok, else raise SimulationError with the back end's message."""
+        if not self.ok:
+            raise SimulationError(f"{self.backend} back end failed: {self.message}")
+        return self
+
+
 @dataclass(frozen=True)
-class Result:
+class Result(_Status):
     """A transient of the single-valve circuit.
 
     ``t_s`` (s), ``dp_kpa`` (kPa, pressure difference over the valve), ``x_mm`` (mm, dome
@@ -36,17 +51,6 @@ class Result:
     message: str = ""
     stats: dict = field(default_factory=dict)
     netlist: str | None = None
-
-    @property
-    def ok(self) -> bool:
-        """True when the back end finished the requested interval."""
-        return self.status == OK
-
-    def raise_for_status(self) -> "Result":
-        """Return self when ok, else raise SimulationError with the back end's message."""
-        if not self.ok:
-            raise SimulationError(f"{self.backend} back end failed: {self.message}")
-        return self
 
     def __post_init__(self) -> None:
         n = len(self.t_s)

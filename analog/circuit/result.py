@@ -12,12 +12,12 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ..result import FAILED, OK, Result, SimulationError
+from ..result import FAILED, OK, Result, _Status
 from .names import ATMOSPHERE
 
 
 @dataclass(frozen=True)
-class CircuitResult:
+class CircuitResult(_Status):
     """A transient of a circuit: time (s), named traces, wall time (s), status and statistics."""
 
     backend: str
@@ -28,17 +28,6 @@ class CircuitResult:
     message: str = ""
     stats: dict = field(default_factory=dict)
     netlist: str | None = None
-
-    @property
-    def ok(self) -> bool:
-        """True when the back end finished the requested interval."""
-        return self.status == OK
-
-    def raise_for_status(self) -> "CircuitResult":
-        """Return self when ok, else raise SimulationError with the back end's message."""
-        if not self.ok:
-            raise SimulationError(f"{self.backend} back end failed: {self.message}")
-        return self
 
     def pressure(self, node: str) -> np.ndarray:
         """Pressure trace of a node, kPa (zeros for the atmosphere)."""
