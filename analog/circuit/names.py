@@ -7,10 +7,9 @@ match ``NAME_PATTERN`` and numbers formatted by ``netlist.fmt``.
 
 from __future__ import annotations
 
-import math
 import re
 
-from ..params import ParameterError
+from ..params import ParameterError, _check
 
 #: Lower-case letter first, then letters/digits, single underscores between groups, at most 24
 #: characters. Double underscores are reserved for the nodes the circuit adds itself
@@ -40,17 +39,9 @@ def check_node(what: str, value) -> str:
 
 
 def check_number(what: str, value, *, positive: bool = False, nonneg: bool = False) -> float:
-    """A finite float (bools and strings refused), optionally > 0 or >= 0."""
-    if isinstance(value, bool) or not isinstance(value, (int, float)):
-        raise ParameterError(f"{what}: expected a number, got {value!r}")
-    v = float(value)
-    if not math.isfinite(v):
-        raise ParameterError(f"{what}: must be finite, got {value!r}")
-    if positive and not v > 0:
-        raise ParameterError(f"{what}: must be > 0, got {v!r}")
-    if nonneg and v < 0:
-        raise ParameterError(f"{what}: must be >= 0, got {v!r}")
-    return v
+    """A finite float (bools and strings refused), optionally > 0 or >= 0: the same rule and
+    messages as every other parameter (``params._check``)."""
+    return _check(what, value, positive=positive, nonneg=nonneg)
 
 
 def spice_node(node: str) -> str:
