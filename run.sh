@@ -5,8 +5,7 @@
 #   bash run.sh simulate --help      # or any `analog` command
 set -euo pipefail
 cd "$(dirname "$0")"
-bash scripts/setup.sh
-PY=${PYTHON:-python3}
+source scripts/setup.sh
 if [ $# -gt 0 ]; then exec "$PY" -m analog.cli "$@"; fi
 "$PY" -m analog.cli simulate --model initial --qin 4 --damping 20 --duration 30 --backend both --out runs/osc
 "$PY" -m analog.cli simulate --model modified --qin 15 --damping 20 --duration 30 --start closed --backend both --out runs/coexistence-closed

@@ -4,5 +4,5 @@
 # runs the long forms.
 set -euo pipefail
 cd "$(dirname "$0")"
-bash scripts/setup.sh
-exec "${PYTHON:-python3}" -m pytest "$@"
+source scripts/setup.sh
+exec "$PY" -m pytest "$@"

@@ -11,8 +11,19 @@ import tomllib
 root = pathlib.Path(__file__).resolve().parent.parent
 project = tomllib.loads((root / "pyproject.toml").read_text())["project"]
 wanted = project["dependencies"] + project["optional-dependencies"]["test"]
+try:  # version specifiers too, where packaging is there (pip and setuptools bring it)
+    from packaging.requirements import Requirement
+except ImportError:
+    Requirement = None
 missing = []
 for req in wanted:
+    if Requirement is not None:
+        r = Requirement(req)
+        try:
+            if not r.specifier.contains(md.version(r.name), prereleases=True):
+                missing.append(f"{req} (have {md.version(r.name)})")
+        except md.PackageNotFoundError:
+            pass  # reported below
     name = re.match(r"[A-Za-z0-9_.\-]+", req).group(0)
     extras = re.search(r"\[([^\]]+)\]", req)
     names = [name] + ([] if not extras or name != "dask" else ["distributed"])

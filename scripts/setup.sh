@@ -1,21 +1,40 @@
 #!/usr/bin/env bash
-# Set-up that both README commands share: Debian's ngspice + libngspice0 and this package
-# (with its test extras), each installed only when missing. Idempotent; nothing is downloaded
-# from anywhere but Debian's archive and PyPI.
+# Set-up that both README commands share; `source` it (it sets PY, the Python to use).
+# Installs, only when missing: Debian's ngspice + libngspice0 (apt-get), and this package with
+# its test extras (pip, from PyPI). On a Debian whose python3 is "externally managed" (PEP 668)
+# or has no pip, the package goes into ./.venv (python3-venv from apt if needed). $PYTHON
+# overrides the choice. Nothing is downloaded from anywhere but Debian's archive and PyPI.
 set -euo pipefail
-cd "$(dirname "$0")/.."
+cd "$(dirname "${BASH_SOURCE[0]}")/.."
 
-have_ngspice() { command -v ngspice >/dev/null 2>&1 && ldconfig -p 2>/dev/null | grep -q 'libngspice\.so\.0'; }
-if ! have_ngspice; then
-  echo "setup: installing ngspice and libngspice0 (Debian packages)"
-  SUDO=""; [ "$(id -u)" -eq 0 ] || SUDO="sudo"
+SUDO=""; [ "$(id -u)" -eq 0 ] || SUDO="sudo"
+apt_install() {
+  echo "setup: installing $* (Debian packages)"
   $SUDO apt-get update -qq
-  DEBIAN_FRONTEND=noninteractive $SUDO apt-get install -y -qq ngspice libngspice0 >/dev/null
-fi
+  DEBIAN_FRONTEND=noninteractive $SUDO apt-get install -y -qq "$@" >/dev/null
+}
+
+LDCONFIG=$(command -v ldconfig || echo /sbin/ldconfig)  # not on a non-root user's PATH
+have_ngspice() { command -v ngspice >/dev/null 2>&1 && "$LDCONFIG" -p 2>/dev/null | grep -q 'libngspice\.so\.0'; }
+have_ngspice || apt_install ngspice libngspice0
 have_ngspice || { echo "setup: ngspice is still missing" >&2; exit 1; }
 
-PY=${PYTHON:-python3}
+if [ -n "${PYTHON:-}" ]; then
+  PY=$PYTHON
+elif [ -x .venv/bin/python ]; then
+  PY=.venv/bin/python
+else
+  command -v python3 >/dev/null 2>&1 || apt_install python3
+  managed=$(python3 -c 'import os, sysconfig; print(os.path.exists(os.path.join(sysconfig.get_path("stdlib"), "EXTERNALLY-MANAGED")))')
+  if [ "$managed" = "True" ] || ! python3 -m pip --version >/dev/null 2>&1; then
+    python3 -m venv .venv 2>/dev/null || { apt_install python3-venv; python3 -m venv .venv; }
+    PY=.venv/bin/python
+  else
+    PY=python3
+  fi
+fi
 if ! "$PY" scripts/missing_requirements.py; then
-  echo "setup: installing softvalve-analog and its dependencies (PyPI)"
+  echo "setup: installing softvalve-analog and its dependencies (PyPI) into $("$PY" -c 'import sys; print(sys.prefix)')"
   "$PY" -m pip install -q --disable-pip-version-check -e ".[test]"
 fi
+export PY
