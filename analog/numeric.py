@@ -63,6 +63,11 @@ class ValveFunctions:
                 out[mask] = np.broadcast_to(f(dp_a[mask], x_a[mask], *self.args), out[mask].shape)
         return out
 
+    def evaluate(self, name: str, dp_kpa, x_mm) -> np.ndarray:
+        """Any compiled law or derivative by name (``flow``, ``flow_ddp``, ``dome_velocity_dx``,
+        ...) on arrays, branch chosen by x as everywhere else."""
+        return self._array(name, dp_kpa, x_mm)
+
     def spring_pressure_kpa(self, x_mm) -> np.ndarray:
         """p_S(x) in kPa (Eqs. 8, 10, 36)."""
         return self._array("spring_pressure", 0.0, x_mm)

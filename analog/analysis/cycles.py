@@ -89,8 +89,9 @@ class Section:
             # keep their crossing directions (see the module docstring).
             fns = ValveFunctions(v)
             x_c = v.x_open_mm + 1e-9 * max(1.0, abs(v.x_open_mm))
-            dp_c = fns.scalar(ph.OPEN)["spring_pressure"](0.0, x_c, *fns.args)
-            if not dp_c > (system.q_in_slpm / max(v.rho * v.c_i, 1e-300)) ** 2:
+            f_open = fns.scalar(ph.OPEN)
+            dp_c = f_open["spring_pressure"](0.0, x_c, *fns.args)
+            if not f_open["flow"](dp_c, x_c, *fns.args) > system.q_in_slpm:  # no equilibrium: outflow wins there
                 raise ParameterError(f"cycles: no equilibrium at Q_in = {system.q_in_slpm} SLPM to shoot around")
             self.center, self.x_mm, self.dp_eq, self.center_stable = None, x_c, float(dp_c), False
         else:

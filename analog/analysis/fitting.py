@@ -93,7 +93,7 @@ def power_law_data(q_slpm: Sequence[float], a: float = 0.032, b: float = 1.68) -
 def _curve(valve: ValveParams, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     fns = ValveFunctions(valve)
     p = fns.spring_pressure_kpa(x)
-    return fns.conductance(x) * np.sqrt(np.clip(p, 0.0, None)), p
+    return fns.flow_slpm(p, x), p
 
 
 def branch_curves(valve: ValveParams, q_max_slpm: float, n: int = 3000) -> dict:
@@ -163,9 +163,11 @@ def fit_open_conductance(valve: ValveParams, data: PressureFlowData) -> FitResul
         hi = ex.x_min_mm + 2 * (hi - ex.x_min_mm)
     xs = np.linspace(ex.x_min_mm, hi, 20001)
     x = np.interp(dp, fns.spring_pressure_kpa(xs), xs)
-    u = x - valve.x_open_mm
-    shape = valve.rho + (1 - valve.rho) * (1 - np.exp(-valve.psi_per_mm * u))
-    a = np.column_stack([shape * np.sqrt(dp), u * np.sqrt(dp)])
+    # Q = c_v(x) ssqrt(dp) is linear in (c_i, s_inf) (Eq. 37): its two columns are the flows
+    # of the same law with (c_i, s_inf) = (1, 0) and the increment from (1, 0) to (1, 1).
+    col_ci = ValveFunctions(valve.with_overrides(c_i=1.0, s_inf=0.0)).flow_slpm(dp, x)
+    col_sinf = ValveFunctions(valve.with_overrides(c_i=1.0, s_inf=1.0)).flow_slpm(dp, x) - col_ci
+    a = np.column_stack([col_ci, col_sinf])
     (c_i, s_inf), *_ = np.linalg.lstsq(a, q, rcond=None)
     fitted = valve.with_overrides(c_i=float(c_i), s_inf=float(max(s_inf, 0.0)))
     rms = float(np.sqrt(np.mean((model_pressure(fitted, PressureFlowData(q, dp, tuple("open" for _ in q))) - dp) ** 2)))

@@ -50,10 +50,23 @@ def nullclines(system: ValveSystem, x_mm: np.ndarray | None = None) -> Nullcline
     fns = ValveFunctions(v)
     p_s = fns.spring_pressure_kpa(x)
     c_v = fns.conductance(x)
-    q = c_v * np.sqrt(np.clip(p_s, 0.0, None))
-    with np.errstate(divide="ignore"):
-        dp_q = np.where(c_v > 0, (system.q_in_slpm / np.where(c_v > 0, c_v, 1.0)) ** 2, np.nan)
+    q = fns.flow_slpm(p_s, x)  # the simulated orifice law, at dp = p_S
+    dp_q = _pressure_for_flow(fns, system.q_in_slpm, x, c_v)
     return Nullclines(x, p_s, q, dp_q, system.q_in_slpm)
+
+
+def _pressure_for_flow(fns: ValveFunctions, q_slpm: float, x: np.ndarray, c_v: np.ndarray) -> np.ndarray:
+    """dp (kPa) with flow(dp, x) = q on the open branch (NaN where c_v = 0): the plain-root
+    inverse (q/c_v)^2, polished by Newton steps on the regularised law that is simulated."""
+    is_open = c_v > 0
+    dp = np.full(x.shape, np.nan)
+    xo = x[is_open]
+    d = (q_slpm / c_v[is_open]) ** 2
+    for _ in range(4):
+        slope = fns.evaluate("flow_ddp", d, xo)
+        d = d - (fns.flow_slpm(d, xo) - q_slpm) / np.where(slope > 0, slope, np.inf)
+    dp[is_open] = d
+    return dp
 
 
 def equilibrium_flow(valve: ValveParams, x_mm: float) -> float:
