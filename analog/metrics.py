@@ -13,7 +13,7 @@ import numpy as np
 
 from . import physics as ph
 from .analysis.equilibria import spring_extrema
-from .params import ValveParams
+from .params import ParameterError, ValveParams
 from .result import Result
 
 OSCILLATION = "oscillation"
@@ -80,6 +80,9 @@ def compute_metrics(result: Result, valve: ValveParams, t_from_s: float | None =
     t_to = float(t[-1]) if t_to_s is None else float(t_to_s)
     t_from = 0.5 * (float(t[0]) + t_to) if t_from_s is None else float(t_from_s)
     m = (t >= t_from) & (t <= t_to)
+    if not m.any():  # one point is enough for a steady state that a solver crossed in one step
+        raise ParameterError(f"window: [{t_from:g}, {t_to:g}] s holds no point of a run "
+                             f"over [{float(t[0]):g}, {float(t[-1]):g}] s")
     tw, dp, x = t[m], result.dp_kpa[m], result.x_mm[m]
     dp_max, dp_min = float(dp.max()), float(dp.min())
     period, n_cycles, t_open, t_closed = float("nan"), 0, float("nan"), float("nan")

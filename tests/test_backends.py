@@ -93,9 +93,11 @@ def test_results_share_one_shape_and_flows_agree_with_the_physics():
         # ngspice (39) with UIC records no t = 0 row: its first row is the first step
         assert r.backend == backend and 0.0 <= r.t_s[0] <= 1e-4 and r.t_s[-1] == pytest.approx(3.0)
         assert np.all(np.diff(r.t_s) >= 0)
-        # Q_out is what each back end computed; it must follow the one orifice law
-        q = ValveFunctions(system.valve).flow_slpm(r.dp_kpa, r.x_mm)
-        np.testing.assert_allclose(r.q_out_slpm, q, rtol=1e-6, atol=1e-6)
+        if backend == "spice":
+            # ngspice's own B-source current must follow the one orifice law (scipy computes
+            # Q_out with that law after the fact, so for scipy this would prove nothing)
+            q = ValveFunctions(system.valve).flow_slpm(r.dp_kpa, r.x_mm)
+            np.testing.assert_allclose(r.q_out_slpm, q, rtol=1e-6, atol=1e-6)
         # mass balance over the run: integral of (Q_in - Q_out) = C0 * (dp_end - dp_start)
         stored = system.c0 * (r.dp_kpa[-1] - r.dp_kpa[0])
         passed = np.trapezoid(system.q_in_slpm - r.q_out_slpm, r.t_s)

@@ -235,11 +235,6 @@ def test_600_second_run():
     _long_run(600.0)
 
 
-def test_120_second_run():
-    """Short form of the 600 s run for the default test run (about 100 cycles)."""
-    _long_run(120.0)
-
-
 # ---- the retry policy ---------------------------------------------------------------------
 
 def _fake_runner(fail_while):

@@ -51,3 +51,10 @@ def test_crossings_are_interpolated():
 def test_failed_result_gives_failed_metrics():
     m = compute_metrics(failed("spice", "boom", 0.0), INITIAL)
     assert m.mode == "failed" and m.as_dict()["period_s"] is None
+
+
+def test_an_empty_window_is_a_clear_error():
+    from analog.params import ParameterError
+    t = np.linspace(0.0, 10.0, 101)
+    with pytest.raises(ParameterError, match="window"):
+        compute_metrics(_result(t, t, t), INITIAL, 20.0, 30.0)

@@ -84,6 +84,9 @@ def test_example_netlist_runs_in_plain_ngspice_batch_mode():
                          capture_output=True, text=True, timeout=120)
     assert out.returncode == 0, out.stderr
     found = dict(re.findall(r"^(\w+)\s*=\s*(\S+)", out.stdout, re.M))
-    # regulation: the Q_in = 15 equilibrium of the modified model, held for the whole run
-    assert float(found["dp_max_kpa"]) == pytest.approx(28.58, abs=0.01)
-    assert float(found["dp_min_kpa"]) == pytest.approx(28.58, abs=0.01)
+    # regulation: the Q_in = 15 equilibrium of the modified model (Eq. 19), held for the run
+    from analog.analysis.equilibria import stable_open_equilibrium
+    eq = stable_open_equilibrium(ValveSystem(preset("modified", damping=20.0), 15.0))
+    assert float(found["dp_max_kpa"]) == pytest.approx(eq.dp_kpa, abs=1e-3)
+    assert float(found["dp_min_kpa"]) == pytest.approx(eq.dp_kpa, abs=1e-3)
+    assert float(found["x_final_mm"]) == pytest.approx(eq.x_mm, abs=1e-3)

@@ -76,7 +76,9 @@ def compare_scene(scene: Scene, results: dict) -> list[dict]:
             a, b = b, a
         what = f"{scene.name} {a['valve']} [{a['t_from_s']:g},{a['t_to_s']:g}]"
         rows.append({"what": what, "metric": "mode", "spice": a["mode"], "scipy": b["mode"], "diff": "",
-                     "tol_abs": "", "tol_rel": "", "ok": a["mode"] == b["mode"],
+                     "tol_abs": "", "tol_rel": "",
+                     # two failed runs (or two windows never reached) are not an agreement
+                     "ok": a["mode"] == b["mode"] and a["mode"] not in ("failed", "not reached"),
                      "expected": a["expected"], "paper_ok_spice": a["ok"], "paper_ok_scipy": b["ok"]})
         if a["mode"] != b["mode"] or "period_s" not in a:
             continue
