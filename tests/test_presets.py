@@ -65,3 +65,19 @@ def test_cli_simulate_uses_the_preset(tmp_path, capsys):
     netlist = (out / "netlist.cir").read_text()
     s = solver_preset("balanced").spice
     assert f"reltol={s.reltol!r}" in netlist and f"method={s.method}" in netlist
+
+
+def test_preset_figures_are_the_committed_study_results():
+    # The figures in analog/solver_presets.py must be the ones the study wrote, not typed in:
+    # compare/results/presets.csv is what `python -m compare.work_precision` produced.
+    import csv
+    from pathlib import Path
+    with open(Path(__file__).parent.parent / "compare" / "results" / "presets.csv") as fh:
+        rows = list(csv.DictReader(fh))
+    assert {(r["preset"], r["backend"]) for r in rows} == {(n, b) for n in NAMES for b in ("spice", "scipy")}
+    for r in rows:
+        p = PRESETS[r["preset"]]
+        err, wall = (p.spice_error, p.spice_wall_s) if r["backend"] == "spice" else (p.scipy_error, p.scipy_wall_s)
+        assert err == pytest.approx(float(r["err_headline"]), rel=5e-3), r
+        assert wall == pytest.approx(float(r["wall_s"]), rel=1e-2), r
+        assert float(r["stated_error"]) == p.stated_error and r["meets"] == "True"
