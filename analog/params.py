@@ -57,7 +57,7 @@ class ValveParams:
     psi_per_mm: float        # rate at which c_v approaches c_i, 1/mm
     c_i: float               # conductance scale, SLPM/sqrt(kPa)
     s_inf: float             # remaining conductance slope, SLPM/sqrt(kPa)/mm
-    damping: float = 20.0    # b, N s/mm
+    damping: float = 20.0    # b, "N s/mm" as printed; used so that A_v/b (dp - p_S) with dp in kPa is mm/s (MODEL-NOTES)
     rho: float = 0.0         # Eq. 37 minimum-opening factor, 0..1
     k_s_soft: float | None = None   # soft stretching spring for x > x_open (modified model), N/mm
     k_r_soft: float | None = None   # soft rotational spring for x > x_open, N mm/rad

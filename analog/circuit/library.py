@@ -20,12 +20,13 @@ from functools import lru_cache
 from .. import __version__
 from .. import physics as ph
 from ..netlist import NETLIST_DIR, fmt, subcircuit_name, valve_subcircuit
-from ..params import INITIAL, MODIFIED, ValveParams
+from ..params import C0_DEFAULT, INITIAL, MODIFIED, ValveParams
 from ..spice_expr import render, valve_sources
 from . import laws
 
 LIBRARY_FILE = "elements.lib"
-DEFAULT_SQEPS = 1e-3   # kPa; the valve's default regularisation, ValveParams.sqrt_eps_kpa
+#: kPa; the orifice uses the valve's default regularisation scale (one number, one place)
+DEFAULT_SQEPS = ValveParams.__dataclass_fields__["sqrt_eps_kpa"].default
 
 
 #: Header of the generated file (the valve.lib header names its own generator).
@@ -73,7 +74,7 @@ def bellows_subcircuit() -> str:
     return "\n".join([
         "* bellows: actuator volume with pressure-dependent capacitance C(p) = c0 + c1 p [SLPM s/kPa]",
         "*   internal node vol = stored standard volume [SLPM s] on a 1 F capacitor",
-        ".subckt bellows a params: c0=0.06 c1=0 p0=0",
+        f".subckt bellows a params: c0={fmt(C0_DEFAULT)} c1=0 p0=0",
         "Vm a am 0",
         f"Bp am 0 V = {pressure}",
         "Fv 0 vol Vm 1",

@@ -28,7 +28,8 @@ import re
 from pathlib import Path
 
 from .. import physics as ph
-from ..params import ParameterError, ValveParams, preset
+from ..params import C0_DEFAULT, ParameterError, ValveParams, preset
+from .library import DEFAULT_SQEPS
 from ..settings import SpiceSettings
 from .circuit import Circuit
 from .elements import Bellows, Chamber, FlowSource, Orifice, Pinch, PressureSource, Tube, Valve
@@ -256,17 +257,17 @@ def _read_x(tokens, where, used, specs, control_nodes, initial) -> None:
     if sub == "orifice":
         expect(2, ("r", "sqeps"))
         specs.append(("orifice", {"name": name, "a": nodes[0], "b": nodes[1], "r": params.get("r", 1.0),
-                                  "sqeps": params.get("sqeps", 1e-3)}))
+                                  "sqeps": params.get("sqeps", DEFAULT_SQEPS)}))
     elif sub.startswith("pinch_"):
         expect(3, ("sqeps",))
         control_nodes[nodes[2]] = (name, "r")
         specs.append(("pinch", {"name": name, "a": nodes[0], "b": nodes[1], "ctl": nodes[2],
-                                "law": sub[len("pinch_"):], "sqeps": params.get("sqeps", 1e-3)}))
+                                "law": sub[len("pinch_"):], "sqeps": params.get("sqeps", DEFAULT_SQEPS)}))
     elif sub == "bellows":
         expect(1, ("c0", "c1", "p0"))
         if "p0" in params:
             initial[nodes[0]] = params["p0"]
-        specs.append(("bellows", {"name": name, "node": nodes[0], "c0": params.get("c0", 0.06),
+        specs.append(("bellows", {"name": name, "node": nodes[0], "c0": params.get("c0", C0_DEFAULT),
                                   "c1": params.get("c1", 0.0)}))
     else:
         model, bctl, push = _VALVE_SUBCKT.match(sub).groups()

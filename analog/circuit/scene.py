@@ -18,6 +18,7 @@ from importlib import resources
 from pathlib import Path
 
 from ..params import ParameterError, ValveSystem, preset
+from .library import DEFAULT_SQEPS
 from ..settings import ScipySettings, SpiceSettings
 from .circuit import Circuit
 from .elements import (Bellows, Chamber, FlowSource, Orifice, Pinch, PressureSource, Tube, Valve)
@@ -202,7 +203,7 @@ def _build_elements(specs: list[dict], events: dict) -> list:
         elif kind == "bellows":
             elements.append(Bellows(name, spec["node"], spec["c0"], spec.get("c1", 0.0)))
         elif kind == "orifice":
-            elements.append(Orifice(name, spec["a"], spec["b"], spec["r"], spec.get("sqrt_eps_kpa", 1e-3)))
+            elements.append(Orifice(name, spec["a"], spec["b"], spec["r"], spec.get("sqrt_eps_kpa", DEFAULT_SQEPS)))
         elif kind == "tube":
             elements.append(Tube(name, spec["a"], spec["b"], spec["r"], spec.get("c", 0.0)))
         elif kind == "pinch":
@@ -212,7 +213,7 @@ def _build_elements(specs: list[dict], events: dict) -> list:
                 base = check_number(f"{w}.r", spec["r"], positive=True)
                 sched = _schedule(base, evs.get("pinch", []), "r")
             elements.append(Pinch(name, spec["a"], spec["b"], sched, _text(spec, "law", w, "linear"),
-                                  spec.get("sqrt_eps_kpa", 1e-3)))
+                                  spec.get("sqrt_eps_kpa", DEFAULT_SQEPS)))
         elif kind == "valve":
             params = _valve_params(spec, w)
             damping = _schedule(params.damping, evs["damping"], "value") if "damping" in evs else None
