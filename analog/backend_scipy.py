@@ -9,6 +9,7 @@ event; the integration restarts there on the other branch. So the jumps are cros
 from __future__ import annotations
 
 import time
+from dataclasses import dataclass
 
 import numpy as np
 from scipy.integrate import solve_ivp
@@ -71,10 +72,26 @@ def _branch_of(system: ValveSystem, x_mm: float, dp_kpa: float | None = None) ->
     return ph.OPEN if x_mm > x_open else ph.CLOSED
 
 
-def simulate_scipy(system: ValveSystem, start: InitialState, duration_s: float,
-                   settings: ScipySettings = ScipySettings()) -> Result:
-    """Integrate the single-valve circuit from ``start`` for ``duration_s`` seconds."""
-    t_wall = time.perf_counter()
+@dataclass
+class BranchwiseRun:
+    """Raw output of ``integrate_branchwise``: every accepted point (t in s, y = [dp kPa, x mm]),
+    the dense interpolant and start time of each segment (when asked for), solver counts, and
+    status/message."""
+
+    t: np.ndarray
+    y: np.ndarray
+    segments: list
+    bounds: np.ndarray
+    counts: dict
+    status: str = OK
+    message: str = ""
+
+
+def integrate_branchwise(system: ValveSystem, start: InitialState, duration_s: float,
+                         settings: ScipySettings, dense_output: bool = False) -> BranchwiseRun:
+    """Eqs. 14-15 with one smooth right-hand side per branch, the x_open crossing located as a
+    terminal event and the integration restarted there on the other branch (so the jumps of
+    Eqs. 36-37 are crossed exactly). Shared by the back end and the study's reference."""
     x_open = system.valve.x_open_mm
     rhs_jac = {b: branch_rhs(system, b) for b in ph.BRANCHES}
 
@@ -83,6 +100,7 @@ def simulate_scipy(system: ValveSystem, start: InitialState, duration_s: float,
 
     crossing.terminal = True
     ts, ys = [np.array([0.0])], [np.array([[start.dp_kpa], [start.x_mm]])]
+    segments, bounds = [], []
     t, y = 0.0, np.array([start.dp_kpa, start.x_mm])
     branch = _branch_of(system, start.x_mm, start.dp_kpa)
     counts = {"nfev": 0, "njev": 0, "nlu": 0, "events": 0, "segments": 0}
@@ -94,7 +112,7 @@ def simulate_scipy(system: ValveSystem, start: InitialState, duration_s: float,
         kwargs = {"jac": jac} if settings.use_jacobian and settings.method in _USES_JACOBIAN else {}
         try:
             sol = solve_ivp(rhs, (t, duration_s), y, method=settings.method, rtol=settings.rtol,
-                            atol=settings.atol, events=crossing,
+                            atol=settings.atol, events=crossing, dense_output=dense_output,
                             max_step=settings.max_step_s or np.inf, **kwargs)
         except ValueError as exc:  # the x_open event could not be bracketed (grazing crossing)
             status = FAILED
@@ -104,11 +122,13 @@ def simulate_scipy(system: ValveSystem, start: InitialState, duration_s: float,
         counts["segments"] += 1
         for key in ("nfev", "njev", "nlu"):
             counts[key] += int(getattr(sol, key, 0))
+        ts.append(sol.t[1:]); ys.append(sol.y[:, 1:])
+        if dense_output and sol.sol is not None:
+            segments.append(sol.sol)
+            bounds.append(t)
         if sol.status == -1:
             status, message = FAILED, f"solve_ivp ({settings.method}) failed at t = {sol.t[-1]:.6g} s: {sol.message}"
-            ts.append(sol.t[1:]); ys.append(sol.y[:, 1:])
             break
-        ts.append(sol.t[1:]); ys.append(sol.y[:, 1:])
         t, y = float(sol.t[-1]), sol.y[:, -1].copy()
         if sol.status == 1:  # crossed x_open: restart exactly on the boundary, other branch
             counts["events"] += 1
@@ -120,12 +140,20 @@ def simulate_scipy(system: ValveSystem, start: InitialState, duration_s: float,
                 message = (f"the dome chatters at x_open = {x_open} mm near t = {t:.6g} s "
                            f"({MAX_ZENO} zero-length segments); perturb the start or change damping")
                 break
-    t_all = np.concatenate(ts)
-    y_all = np.concatenate(ys, axis=1)
+    return BranchwiseRun(np.concatenate(ts), np.concatenate(ys, axis=1), segments, np.array(bounds),
+                         counts, status, message)
+
+
+def simulate_scipy(system: ValveSystem, start: InitialState, duration_s: float,
+                   settings: ScipySettings = ScipySettings()) -> Result:
+    """Integrate the single-valve circuit from ``start`` for ``duration_s`` seconds."""
+    t_wall = time.perf_counter()
+    run = integrate_branchwise(system, start, duration_s, settings)
+    t_all, y_all, counts = run.t, run.y, run.counts
     fns = ValveFunctions(system.valve)
     q_out = fns.flow_slpm(y_all[0], y_all[1])
     counts["steps"] = len(t_all) - 1
     wall = time.perf_counter() - t_wall
     if not np.all(np.isfinite(y_all)):
         return failed("scipy", "non-finite state in the scipy solution", wall, **counts)
-    return Result("scipy", t_all, y_all[0], y_all[1], q_out, wall, status, message, counts)
+    return Result("scipy", t_all, y_all[0], y_all[1], q_out, wall, run.status, run.message, counts)

@@ -19,14 +19,13 @@ import time
 from dataclasses import dataclass, field, replace
 
 import numpy as np
-from scipy.integrate import solve_ivp
 from scipy.optimize import brentq
 
-from analog import physics as ph
-from analog.backend_scipy import branch_rhs
+from analog.backend_scipy import integrate_branchwise
 from analog.numeric import ValveFunctions
 from analog.params import InitialState, ValveSystem
 from analog.result import Result
+from analog.settings import ScipySettings
 
 from .errors import Features, features
 
@@ -71,40 +70,13 @@ class Reference:
 
 def _integrate(system: ValveSystem, start: InitialState, duration_s: float, method: str,
                rtol: float, atol: float):
-    """Branch-wise integration with terminal x_open events; returns (segments, bounds, t, y)."""
-    x_open = system.valve.x_open_mm
-    rhs_jac = {b: branch_rhs(system, b) for b in ph.BRANCHES}
-
-    def crossing(t, y):
-        return y[1] - x_open
-
-    crossing.terminal = True
-    fns = ValveFunctions(system.valve)
-    vel_closed = fns.scalar(ph.CLOSED)["dome_velocity"]
-    t, y = 0.0, np.array([start.dp_kpa, start.x_mm], float)
-    # on x_open itself: the closed side, unless the dome rises out of it at once (as the back end)
-    if y[1] > x_open or (y[1] == x_open and vel_closed(y[0], y[1], *fns.args) > 0):
-        branch = ph.OPEN
-    else:
-        branch = ph.CLOSED
-    segments, bounds, ts, ys = [], [], [np.array([0.0])], [y[:, None].copy()]
-    while t < duration_s:
-        rhs, jac = rhs_jac[branch]
-        crossing.direction = 1.0 if branch == ph.CLOSED else -1.0
-        kwargs = {"jac": jac} if method in ("Radau", "BDF", "LSODA") else {}
-        sol = solve_ivp(rhs, (t, duration_s), y, method=method, rtol=rtol, atol=atol,
-                        events=crossing, dense_output=True, **kwargs)
-        if sol.status == -1:
-            raise RuntimeError(f"reference ({method}, rtol {rtol:g}) failed at t = {sol.t[-1]:.6g} s: {sol.message}")
-        segments.append(sol.sol)
-        bounds.append(t)
-        ts.append(sol.t[1:])
-        ys.append(sol.y[:, 1:])
-        t, y = float(sol.t[-1]), sol.y[:, -1].copy()
-        if sol.status == 1:
-            y[1] = x_open
-            branch = ph.OPEN if branch == ph.CLOSED else ph.CLOSED
-    return segments, np.array(bounds), np.concatenate(ts), np.concatenate(ys, axis=1)
+    """The back end's branch-wise integration (x_open events, restarts, chatter guard) with
+    dense output kept; returns (segments, bounds, t, y)."""
+    run = integrate_branchwise(system, start, duration_s,
+                               ScipySettings(method=method, rtol=rtol, atol=atol), dense_output=True)
+    if run.status != "ok":
+        raise RuntimeError(f"reference ({method}, rtol {rtol:g}) failed: {run.message}")
+    return run.segments, run.bounds, run.t, run.y
 
 
 def reference(system: ValveSystem, start: InitialState, duration_s: float, t_from_s: float,
