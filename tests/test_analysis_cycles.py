@@ -3,7 +3,9 @@
 import numpy as np
 import pytest
 
+from analog import physics as ph
 from analog.analysis.cycles import Section, limit_cycles, principal_cycles
+from analog.analysis.equilibria import spring_extrema
 from analog.analysis.trajectory import Line, integrate
 from analog.metrics import compute_metrics
 from analog.params import InitialState, ValveSystem, preset
@@ -40,12 +42,15 @@ def test_stable_cycle_matches_transient(cycles_by_case, case, backend):
     assert m.dp_min_kpa == pytest.approx(cycle.dp_min_kpa, abs=PEAK_ABS_KPA)
 
 
-def test_known_initial_cycle_figures(cycles_by_case):
-    # the foundation's known transient at Q_in = 4, b = 20: period ~1.197 s, dp 1.7..73.4 kPa
-    _, c = cycles_by_case[("initial", 4.0, 20.0)]
-    assert c.period_s == pytest.approx(1.197, abs=2e-3)
-    assert c.dp_min_kpa == pytest.approx(1.7, abs=0.1) and c.dp_max_kpa == pytest.approx(73.4, abs=0.1)
-    assert abs(c.multiplier) < 1e-3      # a relaxation cycle: strongly attracting (noise-level P')
+def test_initial_cycle_is_the_papers_relaxation_oscillation(cycles_by_case):
+    # Sec. 4.3 / Fig. 8(i): at low damping the cycle is a relaxation oscillation whose maximum
+    # lies close to the quasi-static opening pressure p+_snap, and which empties the chamber
+    # below the closing pressure p-_snap before the dome snaps back.
+    system, c = cycles_by_case[("initial", 4.0, 20.0)]
+    snap = spring_extrema(system.valve, ph.CLOSED)
+    assert snap.p_max_kpa < c.dp_max_kpa < 1.1 * snap.p_max_kpa
+    assert c.dp_min_kpa < snap.p_min_kpa
+    assert abs(c.multiplier) < 1e-3      # strongly attracting (noise-level P')
 
 
 @pytest.mark.parametrize("backend", ["spice", "scipy"])

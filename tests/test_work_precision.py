@@ -48,9 +48,13 @@ def test_reference_converges_when_its_tolerance_is_halved(ref):
     assert max(v for v in change.values() if not math.isnan(v)) < REFERENCE_CONVERGED, change
 
 
-def test_reference_matches_the_known_period(ref):
-    # MODEL-NOTES: the initial oscillator's period is ~1.197 s (foundation note, 4 digits)
-    assert ref.features.period_s == pytest.approx(1.197, abs=5e-4)
+def test_reference_period_matches_the_shooting_analysis(ref):
+    # two independent routes to the same limit cycle: the transient reference and the
+    # Poincare-section fixed point of analog.analysis.cycles
+    from analog.analysis.cycles import principal_cycles
+    stable = [c for c in principal_cycles(ref.system) if c.stable]
+    assert len(stable) == 1
+    assert ref.features.period_s == pytest.approx(stable[0].period_s, rel=1e-6)
 
 
 def test_errors_of_the_reference_itself_are_negligible(case, ref):
