@@ -131,6 +131,15 @@ def _name(name) -> str:
     return check_name("element name", name)
 
 
+def _one_node(element, refusal: str) -> None:
+    """Validate a one-node element's ``name`` and ``node`` in place (dataclass post-init);
+    the atmosphere is refused with ``refusal``, the reason this element cannot sit there."""
+    object.__setattr__(element, "name", _name(element.name))
+    object.__setattr__(element, "node", check_node(f"{element.name}.node", element.node))
+    if element.node == ATMOSPHERE:
+        raise ParameterError(f"{element.name}: {refusal}")
+
+
 # --------------------------------------------------------------------------- sources
 @dataclass(frozen=True)
 class FlowSource(Element):
@@ -141,10 +150,7 @@ class FlowSource(Element):
     q_slpm: Profile
 
     def __post_init__(self) -> None:
-        object.__setattr__(self, "name", _name(self.name))
-        object.__setattr__(self, "node", check_node(f"{self.name}.node", self.node))
-        if self.node == ATMOSPHERE:
-            raise ParameterError(f"{self.name}: a flow source into the atmosphere does nothing")
+        _one_node(self, "a flow source into the atmosphere does nothing")
         if not isinstance(self.q_slpm, Profile):
             raise ParameterError(f"{self.name}.q_slpm: expected a Profile")
 
@@ -179,10 +185,7 @@ class PressureSource(Element):
     p_kpa: Profile
 
     def __post_init__(self) -> None:
-        object.__setattr__(self, "name", _name(self.name))
-        object.__setattr__(self, "node", check_node(f"{self.name}.node", self.node))
-        if self.node == ATMOSPHERE:
-            raise ParameterError(f"{self.name}: the atmosphere is already at 0 kPa")
+        _one_node(self, "the atmosphere is already at 0 kPa")
 
     def nodes(self):
         return (self.node,)
@@ -207,11 +210,8 @@ class Chamber(Element):
     c: float
 
     def __post_init__(self) -> None:
-        object.__setattr__(self, "name", _name(self.name))
-        object.__setattr__(self, "node", check_node(f"{self.name}.node", self.node))
+        _one_node(self, "a chamber must sit on a node other than atm")
         object.__setattr__(self, "c", check_number(f"{self.name}.c", self.c, positive=True))
-        if self.node == ATMOSPHERE:
-            raise ParameterError(f"{self.name}: a chamber must sit on a node other than atm")
 
     def nodes(self):
         return (self.node,)
@@ -236,12 +236,9 @@ class Bellows(Element):
     c1: float = 0.0
 
     def __post_init__(self) -> None:
-        object.__setattr__(self, "name", _name(self.name))
-        object.__setattr__(self, "node", check_node(f"{self.name}.node", self.node))
+        _one_node(self, "a bellows must sit on a node other than atm")
         object.__setattr__(self, "c0", check_number(f"{self.name}.c0", self.c0, positive=True))
         object.__setattr__(self, "c1", check_number(f"{self.name}.c1", self.c1, nonneg=True))
-        if self.node == ATMOSPHERE:
-            raise ParameterError(f"{self.name}: a bellows must sit on a node other than atm")
 
     def nodes(self):
         return (self.node,)
