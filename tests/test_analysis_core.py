@@ -151,3 +151,12 @@ def test_full_mode_map_confirmed_by_transients():
             assert (sim["closed_start"] == "oscillation") == row.oscillation, row
             if sim["regulation_start"] is not None:
                 assert (sim["regulation_start"] == "regulation") == row.regulation, row
+
+
+def test_shipped_example_data_is_what_its_header_says():
+    # the example CSV is labelled as generated from dp = 0.032 Q^1.68: regenerate and compare
+    from analog.analysis.fitting import EXAMPLE_CSV, load_csv, power_law_data
+    data = load_csv(EXAMPLE_CSV)
+    again = power_law_data(data.q_slpm)
+    np.testing.assert_allclose(data.dp_kpa, again.dp_kpa, rtol=0, atol=0.5e-4)  # rounded to 1e-4 kPa
+    assert set(data.mode) == {"open"}

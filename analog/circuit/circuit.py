@@ -21,7 +21,7 @@ from typing import Mapping, Sequence
 from ..netlist import fmt, options_lines
 from ..params import ParameterError
 from ..settings import SpiceSettings
-from .elements import Bellows, Chamber, Element, EmitContext, Layout, Valve
+from .elements import Bellows, Element, EmitContext, Layout, Valve
 from .names import ATMOSPHERE, check_node, check_number
 
 #: The title goes into the netlist's first (comment) line: one line of plain characters only.
@@ -204,8 +204,3 @@ class Circuit:
             lines.append(".save all " + " ".join(v for k, v in probes.items() if v.startswith("@")))
         lines.append(".end")
         return "\n".join(lines) + "\n"
-
-
-def capacitive(e: Element) -> bool:
-    """True for the elements that only store air (chambers, bellows)."""
-    return isinstance(e, (Chamber, Bellows))

@@ -11,7 +11,6 @@ import csv
 import io
 import json
 import math
-from dataclasses import replace
 from pathlib import Path
 from typing import Sequence
 
@@ -109,9 +108,3 @@ def write_scene_run(out_dir: Path, scene: Scene, results: dict[str, CircuitResul
             paths.append(out / "netlist.cir")
             write_atomic(paths[-1], r.netlist)
     return paths
-
-
-def shortened(scene: Scene, duration_s: float) -> Scene:
-    """The scene cut to ``duration_s`` (checks that end later are dropped)."""
-    return replace(scene, duration_s=duration_s,
-                   checks=tuple(c for c in scene.checks if c.t_to_s <= duration_s))
