@@ -563,7 +563,6 @@ def run_sweep(case: SweepCase, grid: Mapping[str, Sequence[float]], *, out: str 
         if out.exists() and not out.is_dir():
             raise ParameterError(f"out: {out} exists and is not a folder")
         done = _prepare_out(out, meta, columns, restart)
-        table = open(out / TABLE_NAME, "a", encoding="utf-8")
     todo = [(i, v) for i, v in enumerate(points)
             if i not in done or (retry_failed and done[i].get("status") != OK)]
     n_resumed = len(points) - len(todo)
@@ -583,6 +582,8 @@ def run_sweep(case: SweepCase, grid: Mapping[str, Sequence[float]], *, out: str 
     lost = 0
     t0 = time.perf_counter()
     pending: set[Future] = set()
+    if out is not None:  # opened last, right before the try that closes it
+        table = open(out / TABLE_NAME, "a", encoding="utf-8")
     try:
         pending = {executor.submit(_run_chunk, case, c, isolate, timeout_s) for c in chunks}
         while pending:
