@@ -4,8 +4,8 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from analog.params import InitialState, ValveSystem, preset
-from analog.simulate import start_state
+from analog.model.params import InitialState, ValveSystem, preset
+from analog.scenes.single_valve import start_state
 
 
 @dataclass(frozen=True)

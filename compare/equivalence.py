@@ -6,11 +6,12 @@
 
 Prints one table (metric, ngspice value, scipy value, difference, tolerance, pass) with each
 back end's wall time per item, and writes it as CSV. The tolerances and their reasons are in
-``analog/circuit/equivalence.py``. ``--lean-measure`` adds the lean-vs-everything-on
+``analog/studies/equivalence.py``. ``--lean-measure`` adds the lean-vs-everything-on
 measurement (median wall time, saved vectors and bytes) for a few scenes.
 """
 
 from __future__ import annotations
+from analog.backends.spice.netlist import circuit_netlist
 
 import argparse
 import csv
@@ -20,11 +21,11 @@ import sys
 import time
 from pathlib import Path
 
-from analog.circuit.equivalence import TOLERANCES, compare_random, compare_scene, random_circuit
-from analog.circuit.run import run_scene
-from analog.circuit.scene import builtin_scene_files, load_scene
-from analog.circuit.spice import simulate_circuit
-from analog.output import write_atomic
+from analog.studies.equivalence import TOLERANCES, compare_random, compare_scene, random_circuit
+from analog.scenes.run import run_scene
+from analog.scenes.scene import builtin_scene_files, load_scene
+from analog.backends.simulate import simulate
+from analog.results.files import write_atomic
 
 COLUMNS = ["what", "metric", "spice", "scipy", "diff", "tol_abs", "tol_rel", "ok", "expected",
            "paper_ok_spice", "paper_ok_scipy", "wall_spice_s", "wall_scipy_s"]
@@ -49,7 +50,7 @@ def equivalence_rows(scene_names, n_random: int) -> list[dict]:
     for seed in range(n_random):
         with_valve = seed % 2 == 1
         circuit, duration = random_circuit(seed, with_valve)
-        results = {b: simulate_circuit(circuit, duration, b) for b in ("spice", "scipy")}
+        results = {b: simulate(circuit, duration, b) for b in ("spice", "scipy")}
         walls = {"wall_spice_s": results["spice"].wall_s, "wall_scipy_s": results["scipy"].wall_s}
         for row in compare_random(seed, with_valve, results, circuit, duration):
             rows.append({**row, **walls})
@@ -84,7 +85,7 @@ def lean_measure(scene_names, repeats: int) -> list[dict]:
             last = {}
             for _ in range(repeats):
                 for lean in (True, False):
-                    r = simulate_circuit(scene.circuit, scene.duration_s, backend, scene.spice, scene.scipy,
+                    r = simulate(scene.circuit, scene.duration_s, backend, scene.spice, scene.scipy,
                                          scene.saves, lean=lean)
                     r.raise_for_status()
                     walls[lean].append(r.wall_s)
@@ -94,7 +95,7 @@ def lean_measure(scene_names, repeats: int) -> list[dict]:
             row["ratio_all_over_lean"] = row["all_wall_s"] / row["lean_wall_s"]
             if backend == "spice":
                 for lean, key in ((True, "lean"), (False, "all")):
-                    text = scene.circuit.netlist(scene.duration_s, scene.spice, scene.saves, lean=lean)
+                    text = circuit_netlist(scene.circuit, scene.duration_s, scene.spice, scene.saves, lean=lean)
                     n_vec, n_bytes = _saved_vectors(text)
                     row[f"{key}_vectors"], row[f"{key}_saved_bytes"] = n_vec, n_bytes
                     row[f"{key}_netlist_lines"] = len(text.splitlines())
@@ -107,7 +108,7 @@ def _saved_vectors(netlist: str) -> tuple[int, int]:
     """(number of vectors ngspice keeps, bytes of their data) for one run of ``netlist``.
 
     Reaches into the session's shared library (ngSpice_AllVecs): a measurement, not an API."""
-    from analog.spice_runner import NgspiceSession
+    from analog.backends.spice.runner import NgspiceSession
     sess = NgspiceSession.get()
     with sess._lock:
         sess._load(netlist)

@@ -10,7 +10,7 @@ of the waveform *after phase alignment*.
 All features of a candidate are taken from the back end's own time points (no interpolation
 onto a grid: MODEL-NOTES), with two refinements that apply equally to every back end: crossing
 times are interpolated linearly between the two points around the crossing
-(``analog.metrics.crossings``), and a sampled extremum is refined by the parabola through it and
+(``analog.results.metrics.crossings``), and a sampled extremum is refined by the parabola through it and
 its two neighbours, so that a method is not charged for where its output points happen to lie.
 """
 
@@ -21,9 +21,9 @@ from dataclasses import asdict, dataclass
 
 import numpy as np
 
-from analog.metrics import OSCILLATION, compute_metrics, crossings
-from analog.params import ValveParams
-from analog.result import Result
+from analog.results.metrics import OSCILLATION, compute_metrics, crossings
+from analog.model.params import ValveParams
+from analog.backends.result import Run
 
 #: Metric names, in the order of the CSV columns.
 METRICS = ("period", "peak", "trough", "peaks", "switching", "first_open", "equilibrium", "waveform")
@@ -79,8 +79,8 @@ def refined_extremum(t: np.ndarray, y: np.ndarray, i: int) -> float:
     return float(a * tv * tv + b * tv + c)
 
 
-def features(result: Result, valve: ValveParams, t_from_s: float, t_to_s: float) -> Features:
-    """Features of ``result`` over the window (the mode as ``analog.metrics`` classifies it)."""
+def features(result: Run, valve: ValveParams, t_from_s: float, t_to_s: float) -> Features:
+    """Features of ``result`` over the window (the mode as ``analog.results.metrics`` classifies it)."""
     m = compute_metrics(result, valve, t_from_s, t_to_s)
     nan = float("nan")
     if m.mode == "failed":
@@ -122,7 +122,7 @@ def _rel(a: float, b: float) -> float:
     return abs(a - b) / abs(b) if b != 0 else abs(a - b)
 
 
-def waveform_error(result: Result, ref_dense, ref: Features, t_from_s: float, t_to_s: float,
+def waveform_error(result: Run, ref_dense, ref: Features, t_from_s: float, t_to_s: float,
                    scale_kpa: float) -> float:
     """RMS of dp - dp_ref over one cycle after phase alignment, divided by ``scale_kpa``.
 
@@ -150,7 +150,7 @@ def waveform_error(result: Result, ref_dense, ref: Features, t_from_s: float, t_
     return float(np.sqrt(np.mean((dp[cyc] - ref_dp) ** 2)) / scale_kpa)
 
 
-def errors(result: Result, valve: ValveParams, ref: Features, ref_dense, t_from_s: float,
+def errors(result: Run, valve: ValveParams, ref: Features, ref_dense, t_from_s: float,
            t_to_s: float) -> dict[str, float]:
     """Relative errors of ``result`` against the reference, one per name in ``METRICS``.
 

@@ -1,7 +1,7 @@
 """Reference solutions: far tighter than anything studied, with the x_open crossings located.
 
 The reference integrates each branch of Eqs. 14-15 with its own smooth right-hand side
-(``analog.backend_scipy.branch_rhs``, rendered from ``analog.physics``), stops exactly at the
+(the circuit ODE of ``analog.backends.ode.assemble``, rendered from ``analog.model.physics``), stops exactly at the
 x_open crossing (a terminal event) and restarts on the other branch, like the scipy back end,
 but keeps every segment's dense output so that it can be evaluated anywhere: the waveform error
 compares a candidate's own points with it, and the reference's peaks and troughs are taken from
@@ -21,11 +21,13 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 from scipy.optimize import brentq
 
-from analog.backend_scipy import integrate_branchwise
-from analog.numeric import ValveFunctions
-from analog.params import InitialState, ValveSystem
-from analog.result import Result
-from analog.settings import ScipySettings
+from analog.backends.ode.assemble import assemble
+from analog.backends.ode.integrate import integrate
+from analog.circuit.single_valve import single_valve_circuit
+from analog.model.numeric import ValveFunctions
+from analog.model.params import InitialState, ValveSystem
+from analog.backends.result import ValveTrace
+from analog.backends.settings import ScipySettings
 
 from .errors import Features, features
 
@@ -39,7 +41,7 @@ FINE_DT_S = 2e-5
 
 @dataclass
 class Reference:
-    """A reference run: its raw Result, the dense segments and its features over the window."""
+    """A reference run: its raw ValveTrace, the dense segments and its features over the window."""
 
     system: ValveSystem
     start: InitialState
@@ -48,7 +50,7 @@ class Reference:
     t_to_s: float
     method: str
     rtol: float
-    result: Result
+    result: ValveTrace
     features: Features
     wall_s: float
     _bounds: np.ndarray = field(repr=False, default=None)
@@ -72,8 +74,8 @@ def _integrate(system: ValveSystem, start: InitialState, duration_s: float, meth
                rtol: float, atol: float):
     """The back end's branch-wise integration (x_open events, restarts, chatter guard) with
     dense output kept; returns (segments, bounds, t, y)."""
-    run = integrate_branchwise(system, start, duration_s,
-                               ScipySettings(method=method, rtol=rtol, atol=atol), dense_output=True)
+    run = integrate(assemble(single_valve_circuit(system, start)), duration_s,
+                    ScipySettings(method=method, rtol=rtol, atol=atol), dense_output=True)
     if run.status != "ok":
         raise RuntimeError(f"reference ({method}, rtol {rtol:g}) failed: {run.message}")
     return run.segments, run.bounds, run.t, run.y
@@ -86,7 +88,7 @@ def reference(system: ValveSystem, start: InitialState, duration_s: float, t_fro
     t0 = time.perf_counter()
     segments, bounds, t, y = _integrate(system, start, duration_s, method, rtol, atol)
     fns = ValveFunctions(system.valve)
-    raw = Result("reference", t, y[0], y[1], fns.flow_slpm(y[0], y[1]), time.perf_counter() - t0,
+    raw = ValveTrace("reference", t, y[0], y[1], fns.flow_slpm(y[0], y[1]), time.perf_counter() - t0,
                  stats={"method": method, "rtol": rtol, "segments": len(segments)})
     ref = Reference(system, start, duration_s, t_from_s, t_to_s, method, rtol, raw,
                     features=None, wall_s=raw.wall_s, _bounds=bounds, _segments=segments)  # type: ignore[arg-type]
@@ -95,7 +97,7 @@ def reference(system: ValveSystem, start: InitialState, duration_s: float, t_fro
     # points lie on x_open itself.
     fine_t = np.linspace(t_from_s, t_to_s, int(round((t_to_s - t_from_s) / FINE_DT_S)) + 1)
     dp, x = ref.dense(fine_t)
-    fine = Result("reference", fine_t, dp, x, fns.flow_slpm(dp, x), raw.wall_s)
+    fine = ValveTrace("reference", fine_t, dp, x, fns.flow_slpm(dp, x), raw.wall_s)
     feats = replace(features(fine, system.valve, t_from_s, t_to_s),
                     t_first_open_s=features(raw, system.valve, t_from_s, t_to_s).t_first_open_s)
     if not np.isnan(feats.t_open_s):
@@ -106,7 +108,7 @@ def reference(system: ValveSystem, start: InitialState, duration_s: float, t_fro
 
 
 def _switching_times(ref: "Reference", t: np.ndarray, x: np.ndarray, x_open: float) -> tuple[float, float]:
-    """Median open and closed times per cycle (s), as ``analog.metrics`` pairs them, with each
+    """Median open and closed times per cycle (s), as ``analog.results.metrics`` pairs them, with each
     x_open crossing located by root finding on the dense output instead of by linear
     interpolation (which is only second order where x curves fast, at the snap)."""
     s = x - x_open

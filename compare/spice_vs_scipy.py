@@ -18,9 +18,10 @@ import statistics
 import sys
 from pathlib import Path
 
-from analog.metrics import compute_metrics
-from analog.params import ValveSystem, preset
-from analog.simulate import simulate, start_state
+from analog.results.metrics import compute_metrics
+from analog.model.params import ValveSystem, preset
+from analog.backends.simulate import simulate_valve
+from analog.scenes.single_valve import start_state
 
 CASES = [
     ("initial Q=4 b=20, closed start", "initial", 4.0, "closed"),
@@ -44,10 +45,10 @@ def run_case(model: str, q_in: float, start: str, repeats: int) -> dict:
     x0 = start_state(system, start)
     out = {}
     for backend in ("spice", "scipy"):
-        simulate(system, x0, DURATION_S, backend).raise_for_status()  # warm-up
+        simulate_valve(system, x0, DURATION_S, backend).raise_for_status()  # warm-up
         walls, result = [], None
         for _ in range(repeats):
-            result = simulate(system, x0, DURATION_S, backend).raise_for_status()
+            result = simulate_valve(system, x0, DURATION_S, backend).raise_for_status()
             walls.append(result.wall_s)
         out[backend] = (compute_metrics(result, system.valve).as_dict(), statistics.median(walls), result)
     sp, sc = out["spice"][0], out["scipy"][0]

@@ -14,7 +14,7 @@ Outputs in ``--out``: ``work_precision.csv`` (one row per case and configuration
 method / TMAX, one panel per case and metric), ``pareto.csv`` (the front of each case and
 metric), ``study.json`` (references, their convergence, presets, targets, scaling). The
 ``--quick`` form runs a subset in well under 3 minutes and checks that each front is monotone
-and that the presets of ``analog.solver_presets`` still meet their stated error.
+and that the presets of ``analog.backends.presets`` still meet their stated error.
 """
 
 from __future__ import annotations
@@ -30,12 +30,13 @@ import time
 from dataclasses import dataclass, replace
 from pathlib import Path
 
-from analog.backend_scipy import simulate_scipy
-from analog.backend_spice import simulate_spice
-from analog.output import write_atomic
-from analog.params import ValveSystem
-from analog.result import Result, failed
-from analog.settings import ScipySettings, SpiceSettings
+from analog.backends.simulate import run_here
+from analog.backends.spice.netlist import valve_measures
+from analog.circuit.single_valve import single_valve_circuit
+from analog.results.files import write_atomic
+from analog.model.params import ValveSystem
+from analog.backends.result import Run, failed
+from analog.backends.settings import ScipySettings, SpiceSettings
 
 from . import cases as cs
 from .errors import METRICS, errors, headline
@@ -126,7 +127,7 @@ def grid(quick: bool = False) -> list[Config]:
     return out
 
 
-def run_once(cfg: Config, case: cs.Case) -> Result:
+def run_once(cfg: Config, case: cs.Case) -> Run:
     """One run of a configuration on a case, through the back end itself (no retry ladder:
     the study measures each setting as it is)."""
     system = case.system
@@ -134,9 +135,12 @@ def run_once(cfg: Config, case: cs.Case) -> Result:
         system = ValveSystem(system.valve.with_overrides(sqrt_eps_kpa=cfg.sqrt_eps_kpa), system.q_in_slpm, system.c0)
     t0 = time.perf_counter()
     try:
-        if cfg.backend == "spice":
-            return simulate_spice(system, case.start, case.duration_s, cfg.spice)
-        return simulate_scipy(system, case.start, case.duration_s, cfg.scipy)
+        circuit = single_valve_circuit(system, case.start)
+        measures = valve_measures(circuit, case.duration_s) if cfg.backend == "spice" else ()
+        if cfg.backend == "spice":   # no retry ladder: the study measures each setting as it is
+            from analog.backends.spice.backend import simulate_spice
+            return simulate_spice(circuit, case.duration_s, cfg.spice, measures=measures)
+        return run_here(circuit, case.duration_s, "scipy", cfg.spice, cfg.scipy, None, True, measures)
     except (ArithmeticError, ValueError, RuntimeError) as exc:  # one bad point must not end the study
         return failed(cfg.backend, f"{type(exc).__name__}: {exc}", time.perf_counter() - t0)
 
@@ -319,9 +323,9 @@ def plot(rows: list[dict], panels: list[tuple[str, str]]) -> bytes:
 
 
 def check_presets(case: cs.Case, ref: Reference, repeats: int) -> list[dict]:
-    """Run each preset of ``analog.solver_presets`` on the oscillator case: its measured
+    """Run each preset of ``analog.backends.presets`` on the oscillator case: its measured
     error and median time now, against the error it states."""
-    from analog.solver_presets import PRESETS
+    from analog.backends.presets import PRESETS
     out = []
     for name, p in PRESETS.items():
         for backend, settings in (("spice", p.spice), ("scipy", p.scipy)):
@@ -339,7 +343,7 @@ def scaling(durations: tuple[float, ...], repeats: int) -> list[dict]:
     """Median time of the balanced presets on the oscillator for each simulated duration, and
     time per simulated second (flat when cost grows linearly). The two back ends alternate run
     by run, so that a change of the machine's load hits both alike."""
-    from analog.solver_presets import PRESETS
+    from analog.backends.presets import PRESETS
     p = PRESETS["balanced"]
     cfgs = [Config("spice", "balanced spice", 0.0, spice=p.spice), Config("scipy", "balanced scipy", 0.0, scipy=p.scipy)]
     out = []
@@ -369,7 +373,7 @@ def recheck_targets(out_dir: Path, repeats: int = REPEATS, pairs: int = 15) -> d
                     r[k] = float(v) if v not in ("", "inf") else (math.inf if v == "inf" else math.nan)
             rows.append(r)
     case = cs.oscillator()
-    from analog.solver_presets import PRESETS
+    from analog.backends.presets import PRESETS
     p = PRESETS["balanced"]
     bal = next(r for r in rows if r["case"] == case.name and r["settings"] == repr(p.spice))
     fastest = cheapest(rows, case.name, "scipy", max(1e-3, bal["err_headline"]))
@@ -485,7 +489,7 @@ def head_to_head(a: Config, b: Config, case: cs.Case, pairs: int = 9) -> dict:
 def head_to_head_balanced(rows: list[dict], case: cs.Case, configs: list[Config]) -> dict | None:
     """The balanced ngspice preset against the fastest scipy point of the grid that reaches
     the same error (or 1e-3, whichever is larger), timed in interleaved pairs."""
-    from analog.solver_presets import PRESETS
+    from analog.backends.presets import PRESETS
     p = PRESETS["balanced"]
     spice = Config("spice", "preset balanced spice", 0.0, spice=p.spice)
     bal = next((r for r in rows if r["case"] == case.name and r["backend"] == "spice"

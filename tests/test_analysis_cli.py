@@ -6,9 +6,9 @@ import pytest
 
 from analog.analysis.fitting import EXAMPLE_CSV, fit_open_conductance, load_csv
 from analog.analysis.stability import regulation_damping
-from analog.cli import main
-from analog.figures import FIGURES
-from analog.params import ValveSystem, preset
+from analog.cli.main import main
+from analog.studies.figures import FIGURES
+from analog.model.params import ValveSystem, preset
 
 
 def run_json(capsys, argv):

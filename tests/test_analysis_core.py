@@ -6,12 +6,11 @@ import pytest
 
 from analog.analysis.design import classify_equilibria, mode_map, simulated_modes
 from analog.analysis.equilibria import equilibria, jacobian
-from analog.analysis.fitting import (EXAMPLE_CSV, PressureFlowData, branch_curves, fit,
-                                     fit_open_conductance, load_csv)
+from analog.analysis.fitting import (EXAMPLE_CSV, PressureFlowData, branch_curves, fit, fit_open_conductance, load_csv)
 from analog.analysis.nullclines import equilibrium_flow_slope, folds, nullclines
 from analog.analysis.stability import min_damping_at, stable_inflow_ranges
-from analog.backend_scipy import branch_rhs
-from analog.params import ParameterError, ValveSystem, preset
+from analog.model.numeric import branch_rhs
+from analog.model.params import ParameterError, ValveSystem, preset
 
 #: central differences with h = 1e-6 (kPa, mm) on functions of size ~1e2-1e4: ~1e-7 relative
 FD_REL = 1e-5

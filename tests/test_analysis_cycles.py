@@ -3,13 +3,13 @@
 import numpy as np
 import pytest
 
-from analog import physics as ph
+from analog.model import physics as ph
 from analog.analysis.cycles import Section, limit_cycles, principal_cycles
 from analog.analysis.equilibria import spring_extrema
 from analog.analysis.trajectory import Line, integrate
-from analog.metrics import compute_metrics
-from analog.params import InitialState, ValveSystem, preset
-from analog.simulate import simulate
+from analog.results.metrics import compute_metrics
+from analog.model.params import InitialState, ValveSystem, preset
+from analog.backends.simulate import simulate_valve
 
 #: Period: scipy runs at rtol 1e-8 and ngspice at RELTOL 1e-6 with steps <= 1 ms; the period
 #: is a median of upward crossings over ~10-30 cycles, so 2e-3 relative is a loose bound.
@@ -34,7 +34,7 @@ def cycles_by_case():
 @pytest.mark.parametrize("case", CASES, ids=lambda c: f"{c[0]}-q{c[1]:g}-b{c[2]:g}")
 def test_stable_cycle_matches_transient(cycles_by_case, case, backend):
     system, cycle = cycles_by_case[case]
-    result = simulate(system, InitialState.closed(system.valve), 20.0, backend).raise_for_status()
+    result = simulate_valve(system, InitialState.closed(system.valve), 20.0, backend).raise_for_status()
     m = compute_metrics(result, system.valve, t_from_s=8.0)
     assert m.mode == "oscillation"
     assert m.period_s == pytest.approx(cycle.period_s, rel=PERIOD_REL)
@@ -64,7 +64,7 @@ def test_unstable_cycle_separates_regulation_from_oscillation(backend):
     assert u.sliding and u.multiplier == float("inf")
     modes = {}
     for label, dp0 in (("inside", u.dp_section_kpa - 1.0), ("outside", u.dp_section_kpa + 1.0)):
-        r = simulate(system, InitialState(dp0, u.x_section_mm), 10.0, backend).raise_for_status()
+        r = simulate_valve(system, InitialState(dp0, u.x_section_mm), 10.0, backend).raise_for_status()
         modes[label] = compute_metrics(r, system.valve, t_from_s=5.0).mode
     assert modes == {"inside": "regulation", "outside": "oscillation"}
 
@@ -100,7 +100,7 @@ def test_cycles_without_equilibrium_when_rho_blocks_regulation():
     system = ValveSystem(preset("modified", rho=1.0), 10.0)
     cycles = principal_cycles(system)
     assert len(cycles) == 1 and cycles[0].stable
-    r = simulate(system, InitialState.closed(system.valve), 15.0, "scipy").raise_for_status()
+    r = simulate_valve(system, InitialState.closed(system.valve), 15.0, "scipy").raise_for_status()
     m = compute_metrics(r, system.valve, t_from_s=5.0)
     assert m.period_s == pytest.approx(cycles[0].period_s, rel=PERIOD_REL)
     assert np.isfinite(cycles[0].dp_max_kpa)

@@ -12,8 +12,8 @@ from analog.analysis.equilibria import equilibria
 from analog.analysis.fitting import EXAMPLE_CSV, load_csv, refit_for
 from analog.analysis.nullclines import folds
 from analog.analysis.stability import regulation_damping
-from analog.numeric import ValveFunctions
-from analog.params import ValveSystem, preset
+from analog.model.numeric import ValveFunctions
+from analog.model.params import ValveSystem, preset
 
 #: The paper prints b_min = 1230 N s/mm (Sec. 4.3) from Table 1, whose spring constants carry
 #: two significant figures (k_s = 2.9e7, k_r = 3.6e8); Eq. 35 on those values gives 1240.

@@ -4,10 +4,11 @@ of the requested tolerance), and ngspice against scipy with named tolerances."""
 import numpy as np
 import pytest
 
-from analog.metrics import compute_metrics
-from analog.params import ValveSystem, preset
-from analog.settings import ScipySettings, SpiceSettings
-from analog.simulate import simulate, start_state
+from analog.results.metrics import compute_metrics
+from analog.model.params import ValveSystem, preset
+from analog.backends.settings import ScipySettings, SpiceSettings
+from analog.backends.simulate import simulate_valve
+from analog.scenes.single_valve import start_state
 
 CASES = {
     "initial-q4": (ValveSystem(preset("initial", damping=20), 4.0), "closed"),
@@ -21,7 +22,7 @@ def radau_reference():
     """Radau at rtol = atol = 1e-10 (the studied tolerances are 1e-5 and 1e-7)."""
     out = {}
     for name, (system, start) in CASES.items():
-        r = simulate(system, start_state(system, start), REF_DURATION, "scipy",
+        r = simulate_valve(system, start_state(system, start), REF_DURATION, "scipy",
                      scipy=ScipySettings("Radau", rtol=1e-10, atol=1e-10)).raise_for_status()
         out[name] = compute_metrics(r, system.valve, *REF_WINDOW)
     return out
@@ -32,7 +33,7 @@ def radau_reference():
 @pytest.mark.parametrize("rtol", [1e-5, 1e-7])
 def test_scipy_period_error_in_units_of_rtol(radau_reference, case, method, rtol):
     system, start = CASES[case]
-    r = simulate(system, start_state(system, start), REF_DURATION, "scipy",
+    r = simulate_valve(system, start_state(system, start), REF_DURATION, "scipy",
                  scipy=ScipySettings(method, rtol=rtol, atol=rtol * 1e-2)).raise_for_status()
     m, ref = compute_metrics(r, system.valve, *REF_WINDOW), radau_reference[case]
     assert m.mode == ref.mode == "oscillation"
@@ -53,8 +54,8 @@ EQUILIBRIUM_ABS = 1e-4  # kPa and mm; a settled node is integrated exactly, meas
 
 def _both(system, start, duration=30.0):
     x0 = start_state(system, start)
-    spice = simulate(system, x0, duration, "spice", spice=SpiceSettings()).raise_for_status()
-    scipy = simulate(system, x0, duration, "scipy", scipy=ScipySettings("LSODA", 1e-8, 1e-10)).raise_for_status()
+    spice = simulate_valve(system, x0, duration, "spice", spice=SpiceSettings()).raise_for_status()
+    scipy = simulate_valve(system, x0, duration, "scipy", scipy=ScipySettings("LSODA", 1e-8, 1e-10)).raise_for_status()
     return [compute_metrics(r, system.valve) for r in (spice, scipy)]
 
 
@@ -85,11 +86,11 @@ def test_modified_model_regulates_from_the_equilibrium_start_in_both_back_ends()
 
 
 def test_results_share_one_shape_and_flows_agree_with_the_physics():
-    from analog.numeric import ValveFunctions
+    from analog.model.numeric import ValveFunctions
     system = ValveSystem(preset("initial", damping=20), 4.0)
     x0 = start_state(system, "closed")
     for backend in ("spice", "scipy"):
-        r = simulate(system, x0, 3.0, backend).raise_for_status()
+        r = simulate_valve(system, x0, 3.0, backend).raise_for_status()
         # ngspice (39) with UIC records no t = 0 row: its first row is the first step
         assert r.backend == backend and 0.0 <= r.t_s[0] <= 1e-4 and r.t_s[-1] == pytest.approx(3.0)
         assert np.all(np.diff(r.t_s) >= 0)

@@ -14,10 +14,10 @@ import pytest
 from hypothesis import HealthCheck, Phase, given, settings
 from hypothesis import strategies as st
 
-from analog.cli import main
-from analog.params import PRESETS, ParameterError, ValveParams, preset
-from analog.settings import SCIPY_METHODS, SPICE_METHODS, ScipySettings, SpiceSettings
-from analog.sweep import SingleValveCase, parse_axis
+from analog.cli.main import main
+from analog.model.params import PRESETS, ParameterError, ValveParams, preset
+from analog.backends.settings import SCIPY_METHODS, SPICE_METHODS, ScipySettings, SpiceSettings
+from analog.studies.sweep import SingleValveCase, parse_axis
 
 #: Few examples per property: each CLI example builds a netlist (sympy rendering, ~10 ms).
 #: No "explain" phase: it imports modules that warn, and warnings are errors here.
@@ -193,7 +193,7 @@ def test_user_errors_exit_2_naming_the_field(argv, names, capsys):
 
 @pytest.mark.parametrize("argv, names", [USER_ERRORS[0], USER_ERRORS[4], USER_ERRORS[-2]])
 def test_the_console_script_exits_2_without_traceback(argv, names):
-    proc = subprocess.run([sys.executable, "-m", "analog.cli", *argv], capture_output=True, text=True, timeout=120)
+    proc = subprocess.run([sys.executable, "-m", "analog.cli.main", *argv], capture_output=True, text=True, timeout=120)
     assert proc.returncode == 2 and proc.stdout == "" and "Traceback" not in proc.stderr, proc.stderr
     assert names in proc.stderr.strip().splitlines()[-1]
 

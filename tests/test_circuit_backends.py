@@ -6,11 +6,11 @@ import math
 import numpy as np
 import pytest
 
-from analog.circuit import (Bellows, Chamber, Circuit, FlowSource, Orifice, Pinch, PressureSource, Profile,
-                            Tube, Valve, simulate_circuit)
-from analog.metrics import compute_metrics, crossings
-from analog.params import InitialState, ValveSystem, preset
-from analog.simulate import simulate
+from analog.backends.simulate import simulate
+from analog.circuit import (Bellows, Chamber, Circuit, FlowSource, Orifice, Pinch, PressureSource, Profile, Tube, Valve)
+from analog.results.metrics import compute_metrics, crossings
+from analog.model.params import InitialState, ValveSystem, preset
+from analog.backends.simulate import simulate_valve
 
 BACKENDS = ("spice", "scipy")
 #: Smooth linear/orifice circuits: ngspice reltol 1e-6 at TMAX 1 ms and LSODA rtol 1e-8 both
@@ -33,7 +33,7 @@ def _at(result, name, t):
 def _end(circuit, backend, name, t, saves=None):
     """The trace's value at time t, as the last point of a run that ends there (both back ends
     put a point exactly on the end time, so no interpolation error enters)."""
-    r = simulate_circuit(circuit, t, backend, saves=saves).raise_for_status()
+    r = simulate(circuit, t, backend, saves=saves).raise_for_status()
     assert r.t_s[-1] == pytest.approx(t)
     return float(r.traces[name][-1])
 
@@ -57,7 +57,7 @@ def test_pressure_source_charges_a_chamber_through_a_tube(backend):
 def test_orifice_settles_at_r_q_squared(backend):
     c = Circuit((FlowSource("q", "n1", Profile.constant(3.0)), Chamber("c1", "n1", 0.05),
                  Orifice("o1", "n1", "atm", 2.0)))
-    r = simulate_circuit(c, 12.0, backend, saves=["p(n1)", "q(o1)"]).raise_for_status()
+    r = simulate(c, 12.0, backend, saves=["p(n1)", "q(o1)"]).raise_for_status()
     assert r.traces["p(n1)"][-1] == pytest.approx(2.0 * 3.0 ** 2, abs=CLOSED_FORM_KPA)
     assert r.traces["q(o1)"][-1] == pytest.approx(3.0, abs=1e-4)
 
@@ -77,7 +77,7 @@ def test_orifice_backflow_follows_the_signed_root(backend):
 def test_bellows_capacitance_rises_with_pressure(backend):
     """Constant inflow into C(p) = c0 + c1 p: c0 p + c1 p^2 / 2 = q t."""
     c = Circuit((FlowSource("q", "n1", Profile.constant(1.0)), Bellows("b1", "n1", 0.06, 0.01)))
-    r = simulate_circuit(c, 1.0, backend).raise_for_status()
+    r = simulate(c, 1.0, backend).raise_for_status()
     expected = (-0.06 + math.sqrt(0.06 ** 2 + 2 * 0.01 * 1.0)) / 0.01
     tol = {"abs": CLOSED_FORM_KPA} if backend == "scipy" else {"rel": BELLOWS_SPICE_REL}
     assert r.traces["p(n1)"][-1] == pytest.approx(expected, **tol)
@@ -98,9 +98,9 @@ def test_single_valve_circuit_matches_the_single_valve_back_end(backend):
     v = preset("initial", damping=20.0)
     c = Circuit((FlowSource("qin", "chamber", Profile.constant(4.0)), Chamber("c0", "chamber", 0.06),
                  Valve("valve", "chamber", "atm", v)))
-    r = simulate_circuit(c, 12.0, backend).raise_for_status()
-    mine = compute_metrics(r.valve_view(c.valves[0]), v, 4.0, 12.0)
-    ref = compute_metrics(simulate(ValveSystem(v, 4.0), InitialState.closed(v), 12.0, backend), v, 4.0, 12.0)
+    r = simulate(c, 12.0, backend).raise_for_status()
+    mine = compute_metrics(r.valve(c.valves[0].name), v, 4.0, 12.0)
+    ref = compute_metrics(simulate_valve(ValveSystem(v, 4.0), InitialState.closed(v), 12.0, backend), v, 4.0, 12.0)
     assert mine.mode == ref.mode == "oscillation"
     assert mine.period_s == pytest.approx(ref.period_s, rel=SAME_MODEL_PERIOD_REL)
 
@@ -113,7 +113,7 @@ def test_push_holds_the_dome_near_its_target(backend):
     valve = Valve("valve", "chamber", "atm", v, push_gain=Profile.pulse(0.0, 1000.0, 0.5, 0.8, 1e-3),
                   push_target=Profile.constant(-4.0))
     c = Circuit((FlowSource("qin", "chamber", Profile.constant(4.0)), Chamber("c0", "chamber", 0.06), valve))
-    r = simulate_circuit(c, 1.0, backend).raise_for_status()
+    r = simulate(c, 1.0, backend).raise_for_status()
     assert _at(r, "x(valve)", 0.75) == pytest.approx(-4.0, abs=1.0)
     assert abs(_at(r, "x(valve)", 0.45) + 4.0) > 3.0    # before the push: far from the target
     assert abs(_at(r, "x(valve)", 0.95) + 4.0) > 1.0    # let go: the dome law takes over again
@@ -126,7 +126,7 @@ def test_two_valves_each_get_their_own_event():
     c = Circuit((FlowSource("qin", "chamber", Profile.constant(4.0)), Chamber("c0", "chamber", 0.06),
                  Valve("v1", "chamber", "act1", v), Bellows("act1", "act1", 0.3),
                  Valve("v2", "act1", "act2", v), Bellows("act2", "act2", 0.1), Tube("vent", "act2", "atm", 2.0)))
-    res = {b: simulate_circuit(c, 8.0, b).raise_for_status() for b in BACKENDS}
+    res = {b: simulate(c, 8.0, b).raise_for_status() for b in BACKENDS}
     assert res["scipy"].stats["events"] >= 4
     for name in ("v1", "v2"):
         first = [crossings(r.t_s, r.traces[f"x({name})"], v.x_open_mm, +1)[0] for r in res.values()]
@@ -139,9 +139,9 @@ def test_everything_on_runs_the_same_circuit_as_lean():
     """The sequencer with every effect switched on (control ports on both valves, PWL sources,
     bellows subcircuits, .save all) runs and gives the lean run's switching times: the extra
     machinery is inert. (Without the .ic of the control nodes it stopped at t = 1e-14 s.)"""
-    from analog.circuit.scene import load_scene
+    from analog.scenes.scene import load_scene
     scene = load_scene("sequencer")
-    lean, full = (simulate_circuit(scene.circuit, 8.0, "spice", saves=scene.saves, lean=flag).raise_for_status()
+    lean, full = (simulate(scene.circuit, 8.0, "spice", saves=scene.saves, lean=flag).raise_for_status()
                   for flag in (True, False))
     for name in ("v1", "v2"):
         x_open = scene.circuit.element(name).valve.x_open_mm

@@ -5,13 +5,13 @@ import re
 
 import pytest
 
-from analog import physics as ph
-from analog.circuit import (Bellows, Chamber, Circuit, FlowSource, Orifice, Pinch, PressureSource, Profile, Tube,
-                            Valve)
-from analog.circuit.library import LIBRARY_FILE, controlled_valve_subcircuit, element_library
-from analog.circuit.scene import load_scene
-from analog.netlist import NETLIST_DIR, valve_subcircuit
-from analog.params import MODIFIED, ParameterError, preset
+from analog.model import physics as ph
+from analog.circuit import (Bellows, Chamber, Circuit, FlowSource, Orifice, Pinch, PressureSource, Profile, Tube, Valve)
+from analog.backends.spice.library import LIBRARY_FILE, controlled_valve_subcircuit, element_library
+from analog.scenes.scene import load_scene
+from analog.backends.spice.library import NETLIST_DIR, valve_subcircuit
+from analog.backends.spice.netlist import circuit_netlist
+from analog.model.params import MODIFIED, ParameterError, preset
 
 
 def _single(valve=None, **valve_kw):
@@ -34,7 +34,7 @@ def _element_lines(netlist: str) -> list[str]:
 
 
 def test_free_venting_valve_has_no_outlet_node_and_constant_inflow_is_dc():
-    text = _single().netlist(10.0)
+    text = circuit_netlist(_single(), 10.0)
     lines = _element_lines(text)
     assert lines == [
         "Iqin 0 chamber DC 4",
@@ -47,18 +47,18 @@ def test_free_venting_valve_has_no_outlet_node_and_constant_inflow_is_dc():
 
 
 def test_only_requested_vectors_are_saved():
-    text = _single().netlist(10.0, saves=["p(chamber)", "x(valve)"])
+    text = circuit_netlist(_single(), 10.0, saves=["p(chamber)", "x(valve)"])
     assert re.findall(r"^\.save .*$", text, re.M) == [".save v(chamber) v(xvalve.dome)"]
 
 
 def test_unknown_trace_is_refused():
     with pytest.raises(ParameterError, match="unknown trace"):
-        _single().netlist(10.0, saves=["p(nowhere)"])
+        circuit_netlist(_single(), 10.0, saves=["p(nowhere)"])
 
 
 def test_damping_pulse_adds_only_the_damping_port():
     sched = Profile.pulse(20.0, 1e4, 20.0, 30.0, 1e-3)
-    text = _single(preset("modified"), damping=sched).netlist(60.0)
+    text = circuit_netlist(_single(preset("modified"), damping=sched), 60.0)
     lines = _element_lines(text)
     assert lines[0] == "Iqin 0 chamber DC 4"
     assert lines[2] == "Vvalve__b valve__b 0 PWL(0 20 20 20 20.001 10000 30 10000 30.001 20)"
@@ -67,7 +67,7 @@ def test_damping_pulse_adds_only_the_damping_port():
 
 
 def test_everything_on_switches_every_effect_on():
-    text = _single().netlist(10.0, lean=False)
+    text = circuit_netlist(_single(), 10.0, lean=False)
     assert "Iqin 0 chamber PWL(0 4)" in text
     assert "valve_initial_bctl_push" in text and "Vvalve__out valve__out 0 DC 0" in text
     assert re.search(r"^\.save all ", text, re.M)
@@ -97,7 +97,7 @@ def test_every_element_kind_renders():
     c = Circuit((PressureSource("supply", "src", Profile(((0.0, 0.0), (1.0, 50.0)))),
                  Orifice("o1", "src", "a", 0.5), Chamber("ca", "a", 0.05), Tube("t1", "a", "b", 2.0, 0.01),
                  Bellows("act", "b", 0.05, 0.001), Pinch("p1", "b", "atm", sched, "orifice")))
-    lines = _element_lines(c.netlist(5.0))
+    lines = _element_lines(circuit_netlist(c, 5.0))
     assert lines == [
         "Vsupply src 0 PWL(0 0 1 50)",
         "Xo1 src a orifice r=0.5 sqeps=0.001",
@@ -145,7 +145,7 @@ def test_scene_netlists_hold_only_their_effects():
     }
     for name, (n_pwl, suffix) in expect.items():
         scene = load_scene(name)
-        text = scene.circuit.netlist(scene.duration_s, scene.spice, scene.saves)
+        text = circuit_netlist(scene.circuit, scene.duration_s, scene.spice, scene.saves)
         assert text.count("PWL(") == n_pwl, name
         for v in scene.circuit.valves:
             line = next(ln for ln in _element_lines(text) if ln.startswith(f"x{v.name} "))

@@ -4,15 +4,17 @@ the example netlist run in plain ``ngspice -b`` against the scipy back end."""
 import re
 import shutil
 import subprocess
+from analog.backends.spice.netlist import circuit_netlist
 
 import pytest
 
-from analog.circuit import Circuit, simulate_circuit
+from analog.backends.simulate import simulate
+from analog.circuit import Circuit
 from analog.circuit.elements import Bellows, Chamber, FlowSource, Orifice, Pinch, Tube, Valve
-from analog.circuit.reader import NetlistError, number, read_netlist
-from analog.circuit.scene import load_scene
-from analog.netlist import NETLIST_DIR
-from analog.params import preset
+from analog.scenes.reader import NetlistError, number, read_netlist
+from analog.scenes.scene import load_scene
+from analog.backends.spice.library import NETLIST_DIR
+from analog.model.params import preset
 
 EXAMPLE = NETLIST_DIR / "example-circuit.cir"
 LIBS = ["valve.lib", "elements.lib"]
@@ -73,7 +75,7 @@ def test_generated_netlists_read_back_to_the_same_circuit():
     extra = Circuit((FlowSource("q", "a", scenes[0].circuit.element("qin").q_slpm), Chamber("ca", "a", 0.05),
                      Orifice("o1", "a", "b", 0.5), Chamber("cb", "b", 0.02), Tube("t1", "b", "atm", 2.0)))
     for circuit, duration in [(s.circuit, s.duration_s) for s in scenes] + [(extra, 3.0)]:
-        back, d, _ = read_netlist(circuit.netlist(duration, include=LIBS), "generated")
+        back, d, _ = read_netlist(circuit_netlist(circuit, duration, include=LIBS), "generated")
         assert d == duration
         assert {e.name: _plain(e) for e in back.elements} == {e.name: _plain(e) for e in circuit.elements}
         p0 = {n: back.context().p0(n) for n in back.nodes}
@@ -82,7 +84,7 @@ def test_generated_netlists_read_back_to_the_same_circuit():
 
 def test_pinch_and_scheduled_valve_controls_are_recognised():
     pinch = load_scene("pinch-tube").circuit.element("pinch")
-    back, _, _ = read_netlist(load_scene("pinch-tube").circuit.netlist(35.0, include=LIBS), "generated")
+    back, _, _ = read_netlist(circuit_netlist(load_scene("pinch-tube").circuit, 35.0, include=LIBS), "generated")
     assert isinstance(back.element("pinch"), Pinch)
     assert back.element("pinch").r_schedule == pinch.r_schedule
 
@@ -96,7 +98,7 @@ def test_example_runs_in_plain_ngspice_and_agrees_with_scipy(tmp_path):
     meas = dict(re.findall(r"^(\w+)\s+=\s+([-+0-9.e]+)", out.stdout, re.M))
     assert {"dp_max_kpa", "dp_min_kpa", "x_final_mm"} <= set(meas), out.stdout[-2000:]
     circuit, duration, settings = read_netlist(EXAMPLE.read_text(), EXAMPLE.name)
-    r = simulate_circuit(circuit, duration, "scipy").raise_for_status()
+    r = simulate(circuit, duration, "scipy").raise_for_status()
     late = r.t_s >= 15.0
     assert r.traces["p(chamber)"][late].max() == pytest.approx(float(meas["dp_max_kpa"]), abs=PEAK_KPA)
     assert r.traces["p(chamber)"][late].min() == pytest.approx(float(meas["dp_min_kpa"]), abs=PEAK_KPA)
@@ -104,7 +106,7 @@ def test_example_runs_in_plain_ngspice_and_agrees_with_scipy(tmp_path):
 
 
 def test_cli_runs_a_hand_written_netlist_in_both_back_ends(capsys):
-    from analog.cli import main
+    from analog.cli.main import main
     assert main(["simulate", str(EXAMPLE), "--backend", "both"]) == 0
     out = capsys.readouterr().out
     rows = [ln.split() for ln in out.splitlines() if ln.strip().startswith(("spice ", "scipy "))]

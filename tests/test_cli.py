@@ -7,7 +7,7 @@ import sys
 
 import pytest
 
-from analog.cli import main
+from analog.cli.main import main
 
 KEYS = {"backend", "status", "mode", "period_s", "dp_max_kpa", "dp_min_kpa", "dp_final_kpa", "x_final_mm", "wall_s"}
 
@@ -79,7 +79,7 @@ def test_user_errors_exit_2_with_a_message_naming_the_field(capsys, argv, words)
 
 
 def test_console_script_runs_as_installed():
-    out = subprocess.run([sys.executable, "-m", "analog.cli", "simulate", "--backend", "scipy", "--duration", "2",
+    out = subprocess.run([sys.executable, "-m", "analog.cli.main", "simulate", "--backend", "scipy", "--duration", "2",
                           "--json"], capture_output=True, text=True, timeout=120)
     assert out.returncode == 0, out.stderr
     assert json.loads(out.stdout)["backend"] == "scipy"

@@ -1,14 +1,15 @@
 """The equivalence suite: random circuits and a scene in both back ends, compared by named
-metrics within named tolerances (analog/circuit/equivalence.py)."""
+metrics within named tolerances (analog/studies/equivalence.py)."""
 
 import math
 
 import pytest
 
-from analog.circuit import simulate_circuit
-from analog.circuit.equivalence import TOLERANCES, Tolerance, compare_random, compare_scene, random_circuit
-from analog.circuit.run import run_scene
-from analog.circuit.scene import builtin_scene_files, load_scene
+from analog.backends.simulate import simulate
+
+from analog.studies.equivalence import TOLERANCES, Tolerance, compare_random, compare_scene, random_circuit
+from analog.scenes.run import run_scene
+from analog.scenes.scene import builtin_scene_files, load_scene
 
 
 def test_tolerance_holds_within_and_fails_outside():
@@ -22,7 +23,7 @@ def test_tolerance_holds_within_and_fails_outside():
 def test_random_circuit_agrees_in_both_back_ends(seed):
     with_valve = seed % 2 == 1
     circuit, duration = random_circuit(seed, with_valve)
-    results = {b: simulate_circuit(circuit, duration, b) for b in ("spice", "scipy")}
+    results = {b: simulate(circuit, duration, b) for b in ("spice", "scipy")}
     rows = compare_random(seed, with_valve, results, circuit, duration)
     assert rows and all(r["ok"] for r in rows), [r for r in rows if not r["ok"]]
     if with_valve:
@@ -56,6 +57,6 @@ def test_every_built_in_scene_is_equivalent(name):
 def test_more_random_circuits(seed):
     with_valve = seed % 2 == 1
     circuit, duration = random_circuit(seed, with_valve)
-    results = {b: simulate_circuit(circuit, duration, b) for b in ("spice", "scipy")}
+    results = {b: simulate(circuit, duration, b) for b in ("spice", "scipy")}
     rows = compare_random(seed, with_valve, results, circuit, duration)
     assert all(r["ok"] for r in rows), [r for r in rows if not r["ok"]]

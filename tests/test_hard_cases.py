@@ -3,8 +3,8 @@
 Every case must end with finite values, x and dp within physical bounds derived from the
 equations themselves, mass conserved, and the two back ends agreeing on the mode; or with a
 clear error. The back ends run at their user-facing defaults (``SpiceSettings()``,
-``ScipySettings()``) through ``analog.simulate.simulate``, so ngspice's retry ladder
-(``analog.retry``) is part of what is tested.
+``ScipySettings()``) through ``analog.backends.simulate.simulate``, so ngspice's retry ladder
+(``analog.backends.spice.retry``) is part of what is tested.
 """
 
 from __future__ import annotations
@@ -16,15 +16,15 @@ import numpy as np
 import pytest
 from scipy.optimize import brentq
 
-from analog import physics as ph
+from analog.model import physics as ph
 from analog.analysis.equilibria import equilibria, jacobian, spring_extrema
-from analog.metrics import compute_metrics
-from analog.numeric import ValveFunctions
-from analog.params import InitialState, ValveSystem, preset
-from analog.result import Result, failed
-from analog.retry import retry_ladder, run_with_retry
-from analog.settings import ScipySettings, SpiceSettings
-from analog.simulate import simulate
+from analog.results.metrics import compute_metrics
+from analog.model.numeric import ValveFunctions
+from analog.model.params import InitialState, ValveSystem, preset
+from analog.backends.result import Run, failed
+from analog.backends.spice.retry import retry_ladder, run_with_retry
+from analog.backends.settings import ScipySettings, SpiceSettings
+from analog.backends.simulate import simulate_valve
 
 #: Mass balance |int(Q_in - Q_out) dt - C0 (dp_end - dp_0)| relative to the flow through the
 #: run (int(Q_in + |Q_out|) dt + C0 max|dp|): the trapezoid rule on the back end's own points
@@ -73,7 +73,7 @@ def fold_damping(q_in: float = 15.0, lo: float = 200.0, hi: float = 240.0, tol: 
 
     def oscillates(b: float) -> bool:
         system = ValveSystem(MODIFIED.with_overrides(damping=b), q_in)
-        r = simulate(system, InitialState.closed(MODIFIED), 30.0, "scipy", scipy=settings)
+        r = simulate_valve(system, InitialState.closed(MODIFIED), 30.0, "scipy", scipy=settings)
         return compute_metrics(r, system.valve).mode == "oscillation"
 
     assert oscillates(lo) and not oscillates(hi), "the fold is not bracketed"
@@ -108,7 +108,7 @@ def _spring_root(valve, level: float, lo: float, hi: float) -> float:
     return brentq(lambda xi: float(fns.spring_pressure_kpa(xi)) - level, lo, hi, xtol=1e-12)
 
 
-def physical_bounds(system: ValveSystem, start: InitialState, r: Result) -> dict[str, tuple[float, float]]:
+def physical_bounds(system: ValveSystem, start: InitialState, r: Run) -> dict[str, tuple[float, float]]:
     """Bounds that follow from Eqs. 14-15 for this run.
 
     dp: Q_out has the sign of dp, so dp cannot fall below min(dp0, 0) nor rise faster than
@@ -129,7 +129,7 @@ def physical_bounds(system: ValveSystem, start: InitialState, r: Result) -> dict
     return {"dp": (dp_lo, dp_hi), "x": (min(start.x_mm, x_lo), max(start.x_mm, x_hi))}
 
 
-def mass_defect(system: ValveSystem, r: Result) -> tuple[float, float]:
+def mass_defect(system: ValveSystem, r: Run) -> tuple[float, float]:
     """(|int(Q_in - Q_out) dt - C0 (dp_end - dp_0)|, the flow scale it is judged against), SLPM*s."""
     balance = np.trapezoid(system.q_in_slpm - r.q_out_slpm, r.t_s)
     stored = system.c0 * (r.dp_kpa[-1] - r.dp_kpa[0])
@@ -137,7 +137,7 @@ def mass_defect(system: ValveSystem, r: Result) -> tuple[float, float]:
     return abs(balance - stored), float(scale)
 
 
-def check_run(case: HardCase, r: Result) -> None:
+def check_run(case: HardCase, r: Run) -> None:
     """Finite, within the physical bounds, mass-conserving (asserts with the case's name)."""
     assert r.ok, f"{case.name}: {r.backend} failed: {r.message}"
     for name in ("t_s", "dp_kpa", "x_mm", "q_out_slpm"):
@@ -152,10 +152,10 @@ def check_run(case: HardCase, r: Result) -> None:
     assert defect <= MASS_RTOL * scale + 1e-12, f"{case.name}: {r.backend} mass defect {defect:.3g} of {scale:.3g}"
 
 
-def run_both(case: HardCase) -> tuple[Result, Result]:
+def run_both(case: HardCase) -> tuple[Run, Run]:
     """The case in ngspice (with the retry ladder) and in scipy."""
-    return (simulate(case.system, case.start, case.duration_s, "spice", case.spice, case.scipy),
-            simulate(case.system, case.start, case.duration_s, "scipy", case.spice, case.scipy))
+    return (simulate_valve(case.system, case.start, case.duration_s, "spice", case.spice, case.scipy),
+            simulate_valve(case.system, case.start, case.duration_s, "scipy", case.spice, case.scipy))
 
 
 @pytest.mark.parametrize("case", _cases(), ids=lambda c: c.name)
@@ -167,7 +167,7 @@ def test_hard_case_both_back_ends(case):
     assert modes[0] == modes[1], f"{case.name}: modes differ: spice {modes[0]}, scipy {modes[1]}"
 
 
-def _amplitude_ratio(r: Result, t_mid: float) -> float:
+def _amplitude_ratio(r: Run, t_mid: float) -> float:
     early = (r.t_s >= t_mid / 2) & (r.t_s < t_mid)
     late = r.t_s >= t_mid
     return float(np.ptp(r.dp_kpa[late]) / np.ptp(r.dp_kpa[early]))
@@ -216,7 +216,7 @@ def test_within_one_percent_of_fold_of_limit_cycles(b_fold, factor, expected):
 def _long_run(duration_s: float) -> None:
     """A long oscillator run at the balanced presets: stays bounded and conserves mass, and
     the two back ends still agree on the period over the last 60 s (phase drift is allowed)."""
-    from analog.solver_presets import solver_preset
+    from analog.backends.presets import solver_preset
     p = solver_preset("balanced")
     case = HardCase(f"{duration_s:g} s", ValveSystem(INITIAL, 4.0), InitialState.closed(INITIAL), duration_s,
                     p.spice, p.scipy)
@@ -238,16 +238,16 @@ def test_600_second_run():
 # ---- the retry policy ---------------------------------------------------------------------
 
 def _fake_runner(fail_while):
-    """A settings -> Result runner that fails with ngspice's words while ``fail_while(s)``."""
+    """A settings -> Run runner that fails with ngspice's words while ``fail_while(s)``."""
     calls = []
 
-    def run(s: SpiceSettings) -> Result:
+    def run(s: SpiceSettings) -> Run:
         calls.append(s)
         if fail_while(s):
             return failed("spice", "ngspice command 'run' failed (rc=1): doAnalyses: TRAN:  Timestep too small; "
                           "time = 1.1, timestep = 1e-18", 0.01)
         t = np.array([0.0, 1.0])
-        return Result("spice", t, t, t, t, 0.02)
+        return Run("spice", t, {}, 0.02)
     return run, calls
 
 

@@ -17,11 +17,11 @@ def test_import_analog_loads_neither_pyspice_nor_matplotlib():
 
 
 def test_physics_and_scipy_backend_do_not_load_them_either():
-    stmt = "import analog.physics, analog.numeric, analog.backend_scipy, analog.netlist, analog.cli"
+    stmt = "import analog.model.physics, analog.model.numeric, analog.backends.ode.backend, analog.backends.spice.netlist, analog.cli.main"
     assert _loaded_after(stmt) == []
 
 
 def test_spice_backend_loads_pyspice_when_it_runs():
-    stmt = ("from analog import params as p; from analog.backend_spice import simulate_spice; "
-            "s = p.ValveSystem(p.INITIAL, 4.0); simulate_spice(s, p.InitialState.closed(s.valve), 0.01)")
+    stmt = ("from analog.model import params as p; from analog.backends.simulate import simulate_valve; "
+            "s = p.ValveSystem(p.INITIAL, 4.0); simulate_valve(s, p.InitialState.closed(s.valve), 0.01, 'spice')")
     assert _loaded_after(stmt) == ["PySpice"]

@@ -7,6 +7,7 @@ The control experiment shows the hazard is real: ngspice runs the ``shell`` line
 """
 
 from __future__ import annotations
+from analog.backends.spice.netlist import circuit_netlist
 
 import re
 import shlex
@@ -17,13 +18,13 @@ import pytest
 from hypothesis import Phase, given, settings
 from hypothesis import strategies as st
 
-from analog.cli import main
-from analog.netlist import system_netlist
-from analog.params import ParameterError, ValveSystem, preset
-from analog.settings import SpiceSettings
-from analog.simulate import start_state
-from analog.spice_runner import NgspiceSession, SpiceError
-from analog.sweep import SingleValveCase, check_grid, parse_axis
+from analog.cli.main import main
+from analog.backends.spice.netlist import system_netlist
+from analog.model.params import ParameterError, ValveSystem, preset
+from analog.backends.settings import SpiceSettings
+from analog.scenes.single_valve import start_state
+from analog.backends.spice.runner import NgspiceSession, SpiceError
+from analog.studies.sweep import SingleValveCase, check_grid, parse_axis
 
 PROPERTY = settings(max_examples=40, deadline=None, phases=[Phase.explicit, Phase.reuse, Phase.generate, Phase.shrink])
 
@@ -149,7 +150,7 @@ set = {{ damping = {damping_text} }}
 
 
 def test_scene_names_and_values_carrying_control_lines_are_refused(tmp_path):
-    from analog.circuit.scene import load_scene
+    from analog.scenes.scene import load_scene
 
     marker = tmp_path / "marker"
     for i, text in enumerate(payloads(marker)):
@@ -163,14 +164,14 @@ def test_scene_names_and_values_carrying_control_lines_are_refused(tmp_path):
 
 
 def test_scene_free_text_never_reaches_the_netlist_and_the_run_executes_nothing(tmp_path):
-    from analog.circuit.run import run_scene
-    from analog.circuit.scene import load_scene
+    from analog.scenes.run import run_scene
+    from analog.scenes.scene import load_scene
 
     marker = tmp_path / "marker"
     text = payloads(marker)[0]
     scene = load_scene(_write_scene(tmp_path / "free.toml", title=text, description=text))
     assert scene.title == text  # free text is kept as text (for plots), never as netlist
-    netlist = scene.circuit.netlist(scene.duration_s, scene.spice, scene.saves)
+    netlist = circuit_netlist(scene.circuit, scene.duration_s, scene.spice, scene.saves)
     assert ".control" not in netlist and "shell" not in netlist
     result = run_scene(scene, ("spice",))["spice"]
     assert result.status == "ok"
@@ -178,7 +179,7 @@ def test_scene_free_text_never_reaches_the_netlist_and_the_run_executes_nothing(
 
 
 def test_hand_written_netlist_with_control_block_is_refused_before_ngspice(tmp_path):
-    from analog.circuit.reader import scene_from_netlist
+    from analog.scenes.reader import scene_from_netlist
 
     marker = tmp_path / "marker"
     cir = tmp_path / "evil.cir"
@@ -191,7 +192,7 @@ def test_hand_written_netlist_with_control_block_is_refused_before_ngspice(tmp_p
 
 def test_sweep_table_keeps_hostile_messages_as_data(tmp_path):
     """A message with commas, quotes and newlines stays one CSV cell (the table reads back)."""
-    from analog.sweep import _csv_line, read_table
+    from analog.studies.sweep import _csv_line, read_table
 
     columns = ["index", "status", "message"]
     hostile = 'bad, "quoted"\n.control\nshell touch x'
@@ -202,7 +203,7 @@ def test_sweep_table_keeps_hostile_messages_as_data(tmp_path):
 
 
 def test_scene_sweeps_refuse_hostile_scene_names_and_axes(tmp_path):
-    from analog.sweep import SceneCase
+    from analog.studies.sweep import SceneCase
 
     marker = tmp_path / "marker"
     for text in payloads(marker):

@@ -10,12 +10,12 @@ import time
 import numpy as np
 import pytest
 
-from analog.isolation import (CRASHED, TIMEOUT, Worker, WorkerCrashed, WorkerTimeout,
-                              simulate_isolated)
-from analog.params import ParameterError, ValveSystem, preset
-from analog.result import OK
-from analog.settings import SpiceSettings
-from analog.simulate import simulate, start_state
+from analog.backends.isolation import (CRASHED, TIMEOUT, Worker, WorkerCrashed, WorkerTimeout)
+from analog.model.params import ParameterError, ValveSystem, preset
+from analog.backends.result import OK
+from analog.backends.settings import SpiceSettings
+from analog.backends.simulate import simulate_valve
+from analog.scenes.single_valve import start_state
 
 #: Loose, fast settings: these tests are about the process around ngspice, not accuracy.
 FAST = SpiceSettings(reltol=1e-3, tstep_s=1e-2, tmax_s=None)
@@ -26,7 +26,7 @@ KILL_SLACK_S = 3.0
 
 #: Code that segfaults inside libngspice itself: ngSpice_Circ dereferences its NULL argument.
 NGSPICE_SEGFAULT = """
-from analog.spice_runner import NgspiceSession
+from analog.backends.spice.runner import NgspiceSession
 session = NgspiceSession.get()
 session._shared._ngspice_shared.ngSpice_Circ(session._null)
 """
@@ -54,8 +54,8 @@ def bare():
 
 def test_isolated_run_equals_in_process_run(oscillator, worker):
     system, start = oscillator
-    here = simulate(system, start, 5.0, "spice", spice=FAST)
-    there = simulate_isolated(system, start, 5.0, spice=FAST, worker=worker)
+    here = simulate_valve(system, start, 5.0, "spice", spice=FAST)
+    there = simulate_valve(system, start, 5.0, "spice", isolate=True, spice=FAST, worker=worker)
     assert there.status == OK and worker.pid not in (None, os.getpid())
     # ngspice is deterministic: the same netlist must give the same numbers bit for bit.
     for name in ("t_s", "dp_kpa", "x_mm", "q_out_slpm"):
@@ -66,7 +66,7 @@ def test_segfault_inside_ngspice_is_a_crashed_result_and_the_worker_restarts(osc
     with pytest.raises(WorkerCrashed, match="SIGSEGV"):
         worker.call(exec, NGSPICE_SEGFAULT)
     system, start = oscillator
-    after = simulate_isolated(system, start, 2.0, spice=FAST, worker=worker)
+    after = simulate_valve(system, start, 2.0, "spice", isolate=True, spice=FAST, worker=worker)
     assert after.status == OK and worker.starts == 2
 
 
@@ -85,7 +85,7 @@ def test_crash_becomes_a_result_with_status_and_message(oscillator, monkeypatch,
     system, start = oscillator
     # Let the worker "run" a segfault where simulate would run: the Result must say crashed.
     monkeypatch.setattr(worker, "call", lambda *a, **k: Worker.call(worker, exec, NGSPICE_SEGFAULT))
-    r = simulate_isolated(system, start, 2.0, spice=FAST, worker=worker)
+    r = simulate_valve(system, start, 2.0, "spice", isolate=True, spice=FAST, worker=worker)
     assert r.status == CRASHED and "SIGSEGV" in r.message and not r.ok and len(r.t_s) == 0
 
 
@@ -94,7 +94,7 @@ def test_ngspice_hang_is_killed_at_the_time_limit(oscillator, worker):
     limit = 1.5
     worker.call(os.getpid)  # start the child first: the limit bounds the call, not the start-up
     t0 = time.perf_counter()
-    r = simulate_isolated(system, start, 30.0, spice=HANG, timeout_s=limit, worker=worker)
+    r = simulate_valve(system, start, 30.0, "spice", isolate=True, spice=HANG, timeout_s=limit, worker=worker)
     elapsed = time.perf_counter() - t0
     assert r.status == TIMEOUT and f"{limit:g} s" in r.message
     assert limit <= elapsed < limit + KILL_SLACK_S
@@ -113,7 +113,7 @@ def test_bad_timeout_is_refused(oscillator):
     system, start = oscillator
     for bad in (0.0, -1.0, float("nan"), "5"):
         with pytest.raises(ParameterError, match="timeout_s"):
-            simulate_isolated(system, start, 1.0, timeout_s=bad)
+            simulate_valve(system, start, 1.0, "spice", isolate=True, timeout_s=bad)
 
 
 def test_sleep_past_the_limit_raises_timeout(bare):
@@ -125,8 +125,8 @@ def test_sleep_past_the_limit_raises_timeout(bare):
 def test_simulate_timeout_flag_turns_a_hang_into_a_status(capsys):
     import json
 
-    from analog.cli import main
-    from analog.isolation import close_workers
+    from analog.cli.main import main
+    from analog.backends.isolation import close_workers
 
     try:
         rc = main(["simulate", "--backend", "spice", "--duration", "30", "--tstep", "1e-7", "--tmax", "1e-7",

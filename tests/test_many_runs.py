@@ -12,10 +12,11 @@ import numpy as np
 import psutil
 import pytest
 
-from analog.isolation import Worker, simulate_isolated
-from analog.params import ValveSystem, preset
-from analog.settings import SpiceSettings
-from analog.simulate import simulate, start_state
+from analog.backends.isolation import Worker
+from analog.model.params import ValveSystem, preset
+from analog.backends.settings import SpiceSettings
+from analog.backends.simulate import simulate_valve
+from analog.scenes.single_valve import start_state
 
 #: The issue's budget: 20 MB of RSS growth over 1000 runs, pro rata for shorter forms.
 BUDGET_BYTES_PER_RUN = 20e6 / 1000
@@ -41,7 +42,7 @@ def _fresh_references(cases, duration_s, settings):
     refs = []
     for system, start in cases:
         with Worker(timeout_s=120.0) as fresh:
-            refs.append(simulate_isolated(system, start, duration_s, spice=settings, worker=fresh).raise_for_status())
+            refs.append(simulate_valve(system, start, duration_s, "spice", isolate=True, spice=settings, worker=fresh).raise_for_status())
     return refs
 
 
@@ -56,7 +57,7 @@ def _study(n_runs: int, duration_s: float, settings: SpiceSettings) -> tuple[flo
         if i == WARMUP_RUNS:
             baseline = proc.memory_info().rss
         system, start = cases[i % len(cases)]
-        r = simulate(system, start, duration_s, "spice", spice=settings).raise_for_status()
+        r = simulate_valve(system, start, duration_s, "spice", spice=settings).raise_for_status()
         ref = refs[i % len(cases)]
         # ngspice is deterministic: any state carried over from an earlier run shows as a difference.
         for name in ("t_s", "dp_kpa", "x_mm", "q_out_slpm"):

@@ -3,13 +3,13 @@
 import numpy as np
 import pytest
 
-from analog.metrics import compute_metrics, crossings
-from analog.params import INITIAL, MODIFIED
-from analog.result import Result, failed
+from analog.results.metrics import compute_metrics, crossings
+from analog.model.params import INITIAL, MODIFIED
+from analog.backends.result import ValveTrace, failed
 
 
 def _result(t, dp, x):
-    return Result("test", t, dp, x, np.zeros_like(t), 0.0)
+    return ValveTrace("test", t, dp, x, np.zeros_like(t), 0.0)
 
 
 def test_sawtooth_oscillation_gives_period_and_open_closed_times():
@@ -54,7 +54,7 @@ def test_failed_result_gives_failed_metrics():
 
 
 def test_an_empty_window_is_a_clear_error():
-    from analog.params import ParameterError
+    from analog.model.params import ParameterError
     t = np.linspace(0.0, 10.0, 101)
     with pytest.raises(ParameterError, match="window"):
         compute_metrics(_result(t, t, t), INITIAL, 20.0, 30.0)

@@ -8,23 +8,26 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from analog import netlist as nl
-from analog import physics as ph
-from analog.numeric import ValveFunctions
-from analog.params import InitialState, ValveSystem, preset
-from analog.settings import SpiceSettings
-from analog.spice_expr import UnsupportedExpression, render, valve_sources
-from analog.spice_runner import NgspiceSession
+from analog.backends.spice import library as nl
+from analog.backends.spice.netlist import system_netlist
+from analog.backends.spice.render import fmt
+from analog.scenes.examples import example_netlists
+from analog.model import physics as ph
+from analog.model.numeric import ValveFunctions
+from analog.model.params import InitialState, ValveSystem, preset
+from analog.backends.settings import SpiceSettings
+from analog.backends.spice.render import UnsupportedExpression, render, valve_sources
+from analog.backends.spice.runner import NgspiceSession
 
 GOLDEN = Path(__file__).parent / "golden"
 
 
 def test_single_valve_netlist_matches_golden_text():
     s = ValveSystem(preset("initial", damping=20), 4.0)
-    text = nl.system_netlist(s, InitialState.closed(s.valve), 30, SpiceSettings())
+    text = system_netlist(s, InitialState.closed(s.valve), 30, SpiceSettings())
     assert text == (GOLDEN / "initial_q4_b20.cir").read_text()
     s = ValveSystem(preset("modified", damping=20, rho=0.5), 15.0)
-    text = nl.system_netlist(s, InitialState(1.0, -4.0), 10,
+    text = system_netlist(s, InitialState(1.0, -4.0), 10,
                              SpiceSettings(reltol=1e-4, method="trap", tmax_s=None))
     assert text == (GOLDEN / "modified_rho05_q15_b20.cir").read_text()
 
@@ -32,7 +35,7 @@ def test_single_valve_netlist_matches_golden_text():
 def test_netlists_folder_is_current():
     # valve.lib and the example netlists are generated; regenerate with
     # `analog netlist --write-examples` when physics or netlist code changes.
-    expected = {"valve.lib": nl.valve_library(), **nl.example_netlists()}
+    expected = {"valve.lib": nl.valve_library(), **example_netlists()}
     for name, text in expected.items():
         assert (nl.NETLIST_DIR / name).read_text() == text, f"netlists/{name} is stale"
         assert text.startswith(nl.GENERATED_HEADER) or name == "valve.lib" and nl.GENERATED_HEADER in text
@@ -61,11 +64,11 @@ def test_ngspice_evaluates_the_rendered_physics_like_numpy(valve):
     # sympy expressions, on both sides of x_open and for backflow.
     points = [(-5.0, valve.x_open_mm + 2.0), (0.0, valve.x_open_mm + 0.5), (30.0, valve.x_open_mm + 1e-3),
               (30.0, valve.x_open_mm - 1e-3), (60.0, -valve.h0_mm + 1.0), (5.0, 9.0)]
-    params = nl._spice_params(valve)
-    lines = ["* rendered physics check", ".param " + " ".join(f"{k}={nl.fmt(v)}" for k, v in params.items())]
+    params = nl.spice_params(valve)
+    lines = ["* rendered physics check", ".param " + " ".join(f"{k}={fmt(v)}" for k, v in params.items())]
     for i, (dp, x) in enumerate(points):
         src = valve_sources(valve.piecewise, dome=f"V(x{i})", dp=f"V(p{i})")
-        lines += [f"Vp{i} p{i} 0 DC {nl.fmt(dp)}", f"Vx{i} x{i} 0 DC {nl.fmt(x)}",
+        lines += [f"Vp{i} p{i} 0 DC {fmt(dp)}", f"Vx{i} x{i} 0 DC {fmt(x)}",
                   f"Bq{i} 0 q{i} I = {src['flow']}", f"Rq{i} q{i} 0 1",
                   f"Bv{i} 0 v{i} I = {src['dome_velocity']}", f"Rv{i} v{i} 0 1"]
     lines += [".op", ".end"]

@@ -4,7 +4,7 @@ import math
 
 import pytest
 
-from analog.params import INITIAL, MODIFIED, InitialState, ParameterError, ValveSystem, preset
+from analog.model.params import INITIAL, MODIFIED, InitialState, ParameterError, ValveSystem, preset
 
 
 def test_presets_match_tables_1_and_2():

@@ -7,10 +7,10 @@ import numpy as np
 import pytest
 from scipy.optimize import brentq
 
-from analog import physics as ph
+from analog.model import physics as ph
 from analog.analysis.equilibria import equilibria, jacobian, spring_extrema
-from analog.numeric import ValveFunctions
-from analog.params import INITIAL, MODIFIED, ValveSystem, preset
+from analog.model.numeric import ValveFunctions
+from analog.model.params import INITIAL, MODIFIED, ValveSystem, preset
 
 
 def test_spring_extremes_match_model_notes():

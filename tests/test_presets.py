@@ -7,9 +7,9 @@ import math
 
 import pytest
 
-from analog.cli import main
-from analog.params import ParameterError
-from analog.solver_presets import PRESETS, solver_preset
+from analog.cli.main import main
+from analog.model.params import ParameterError
+from analog.backends.presets import PRESETS, solver_preset
 from compare import cases as cs
 from compare.errors import errors, headline
 from compare.reference import reference
@@ -68,7 +68,7 @@ def test_cli_simulate_uses_the_preset(tmp_path, capsys):
 
 
 def test_preset_figures_are_the_committed_study_results():
-    # The figures in analog/solver_presets.py must be the ones the study wrote, not typed in:
+    # The figures in analog/backends/presets.py must be the ones the study wrote, not typed in:
     # compare/results/presets.csv is what `python -m compare.work_precision` produced.
     import csv
     from pathlib import Path

@@ -8,10 +8,10 @@ import pytest
 
 from analog.circuit.elements import FlowSource, Valve
 from analog.circuit.profiles import Profile
-from analog.circuit.run import check_rows, run_scene
-from analog.circuit.scene import builtin_scene_files, load_scene, parse_scene
-from analog.cli import main
-from analog.params import ParameterError
+from analog.scenes.run import check_rows, run_scene
+from analog.scenes.scene import builtin_scene_files, load_scene, parse_scene
+from analog.cli.main import main
+from analog.model.params import ParameterError
 
 PAPER_SCENES = {"pinch-damping", "pinch-tube", "sweep-from-regulation", "sweep-from-oscillation",
                 "original-valve", "rho-valve", "sequencer"}
@@ -137,7 +137,7 @@ def test_scene_elements_are_the_circuit():
 
 def test_scene_netlists_are_current():
     """netlists/scenes/*.cir are generated; regenerate with `analog scenes --write-lib`."""
-    from analog.circuit.examples import SCENE_DIR, scene_netlists
+    from analog.scenes.examples import SCENE_DIR, scene_netlists
     expected = scene_netlists()
     assert sorted(p.name for p in SCENE_DIR.glob("*.cir")) == sorted(expected)
     for name, text in expected.items():
@@ -151,8 +151,8 @@ def test_a_scene_netlist_runs_in_plain_ngspice_like_the_scene(tmp_path):
     import shutil
     import subprocess
 
-    from analog.circuit.examples import SCENE_DIR
-    from analog.circuit.reader import read_netlist
+    from analog.scenes.examples import SCENE_DIR
+    from analog.scenes.reader import read_netlist
     ngspice = shutil.which("ngspice")
     assert ngspice, "ngspice must be installed for this test"
     path = SCENE_DIR / "pinch-damping.cir"

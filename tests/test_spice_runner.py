@@ -3,7 +3,7 @@ stderr notes of newer ngspice (42+) do not fail a run as they do in plain PySpic
 
 import pytest
 
-from analog.spice_runner import NgspiceSession, SpiceError, error_lines
+from analog.backends.spice.runner import NgspiceSession, SpiceError, error_lines
 
 CHARGE = """* constant current into 1 F
 I1 0 n DC 1

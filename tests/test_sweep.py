@@ -16,13 +16,12 @@ from pathlib import Path
 
 import pytest
 
-from analog.cli import main
-from analog.isolation import CRASHED, TIMEOUT, close_workers
-from analog.params import ParameterError
-from analog.result import OK
-from analog.settings import SpiceSettings
-from analog.sweep import (INVALID, META_NAME, TABLE_NAME, SingleValveCase, check_grid, grid_points,
-                          local_executor, parse_axis, read_table, run_sweep)
+from analog.cli.main import main
+from analog.backends.isolation import CRASHED, TIMEOUT, close_workers
+from analog.model.params import ParameterError
+from analog.backends.result import OK
+from analog.backends.settings import SpiceSettings
+from analog.studies.sweep import (INVALID, META_NAME, TABLE_NAME, SingleValveCase, check_grid, grid_points, local_executor, parse_axis, read_table, run_sweep)
 
 #: Loose, fast settings (the sweep machinery is under test, not accuracy).
 FAST = SpiceSettings(reltol=1e-3, tstep_s=1e-2, tmax_s=1e-2)
@@ -155,7 +154,7 @@ def test_killed_sweep_resumes_where_it_stopped(tmp_path, capsys):
     argv = ["sweep", "--duration", "4", *FAST_FLAGS, "--grid", "damping=10,20,40,80", "--grid", "qin=2,4,8",
             "--workers", "1", "--out", str(out), "--no-progress"]
     # Run the CLI in its own process group and SIGKILL the whole group once some rows are in.
-    proc = subprocess.Popen([sys.executable, "-m", "analog.cli", *argv], start_new_session=True,
+    proc = subprocess.Popen([sys.executable, "-m", "analog.cli.main", *argv], start_new_session=True,
                             stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     deadline = time.monotonic() + 120.0
     table = out / TABLE_NAME
@@ -186,7 +185,7 @@ def test_ctrl_c_stops_with_130_and_points_in_flight_stay_pending(tmp_path):
     out = tmp_path / "sweep"
     argv = ["sweep", "--duration", "4", *FAST_FLAGS, "--grid", "damping=10,20,40,80", "--grid", "qin=2,4,8",
             "--workers", "2", "--isolate", "--out", str(out), "--no-progress"]
-    proc = subprocess.Popen([sys.executable, "-m", "analog.cli", *argv], start_new_session=True,
+    proc = subprocess.Popen([sys.executable, "-m", "analog.cli.main", *argv], start_new_session=True,
                             stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
     table = out / TABLE_NAME
     deadline = time.monotonic() + 120.0
@@ -202,9 +201,9 @@ def test_ctrl_c_stops_with_130_and_points_in_flight_stay_pending(tmp_path):
 
 
 def test_a_scene_is_a_case_with_valve_fields_as_axes(tmp_path, capsys):
-    from analog.circuit.run import run_scene
-    from analog.metrics import compute_metrics
-    from analog.sweep import SceneCase
+    from analog.scenes.run import run_scene
+    from analog.results.metrics import compute_metrics
+    from analog.studies.sweep import SceneCase
 
     case = SceneCase("original-valve", duration_s=4.0)
     assert "valve__damping" in case.axes() and "duration_s" in case.axes()
@@ -223,6 +222,6 @@ def test_a_scene_is_a_case_with_valve_fields_as_axes(tmp_path, capsys):
     valve = scene.circuit.element("valve")
     assert valve.valve.k_s == 1.5e7
     direct = run_scene(scene, ("spice",), duration_s=4.0)["spice"]
-    m = compute_metrics(direct.valve_view(valve), valve.valve)
+    m = compute_metrics(direct.valve(valve.name), valve.valve)
     assert rows[1]["status"] == OK and rows[1]["mode"] == m.mode and rows[1]["x_final_mm"] == m.x_final_mm
     assert rows[0]["x_final_mm"] != rows[1]["x_final_mm"]  # the axis changed the run

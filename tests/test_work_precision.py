@@ -10,7 +10,7 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from analog.result import Result
+from analog.backends.result import ValveTrace
 from compare import cases as cs
 from compare.errors import errors, features, headline
 from compare.reference import convergence, reference
@@ -36,10 +36,10 @@ def ref(case):
     return reference(case.system, case.start, case.duration_s, case.t_from_s, case.t_to_s)
 
 
-def _sampled(ref, t: np.ndarray, time_scale: float = 1.0, shift_s: float = 0.0) -> Result:
+def _sampled(ref, t: np.ndarray, time_scale: float = 1.0, shift_s: float = 0.0) -> ValveTrace:
     """The reference sampled at ``t`` (s), optionally slowed by ``time_scale`` and delayed."""
     dp, x = ref.dense((t - shift_s) / time_scale)
-    return Result("test", t, dp, x, np.zeros_like(t), 0.0)
+    return ValveTrace("test", t, dp, x, np.zeros_like(t), 0.0)
 
 
 def test_reference_converges_when_its_tolerance_is_halved(ref):
@@ -106,7 +106,7 @@ def test_a_delayed_copy_has_no_waveform_error(case, ref):
 
 def test_a_wrong_mode_is_an_infinite_error(case, ref):
     t = np.linspace(0.0, case.duration_s, 1000)
-    flat = Result("test", t, np.full_like(t, 30.0), np.full_like(t, 1.5), np.zeros_like(t), 0.0)
+    flat = ValveTrace("test", t, np.full_like(t, 30.0), np.full_like(t, 1.5), np.zeros_like(t), 0.0)
     e = errors(flat, case.system.valve, ref.features, ref.dense, case.t_from_s, case.t_to_s)
     assert headline(e, ref.features.mode) == math.inf
 

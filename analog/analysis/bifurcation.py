@@ -17,11 +17,11 @@ from dataclasses import dataclass, field
 import numpy as np
 from scipy.optimize import brentq
 
-from ..params import ParameterError, ValveSystem
-from .cycles import LimitCycle, Section, principal_cycles
-from .equilibria import Equilibrium, equilibria
-from .hopf import HopfPoint, hopf_of
-from .trajectory import FlowSettings
+from analog.model.params import ParameterError, ValveSystem
+from analog.analysis.cycles import LimitCycle, Section, principal_cycles
+from analog.analysis.equilibria import Equilibrium, equilibria
+from analog.analysis.hopf import HopfPoint, hopf_of
+from analog.analysis.trajectory import FlowSettings
 
 #: CLI/user names of the sweep parameters -> ValveParams field (or the system's inflow).
 PARAM_ALIASES = {"damping": "damping", "b": "damping", "qin": "q_in_slpm", "q_in": "q_in_slpm",
@@ -31,7 +31,7 @@ PARAM_ALIASES = {"damping": "damping", "b": "damping", "qin": "q_in_slpm", "q_in
 def parameter_name(name: str) -> str:
     """The field a sweep parameter name refers to (aliases of PARAM_ALIASES, or a field)."""
     from dataclasses import fields
-    from ..params import ValveParams
+    from analog.model.params import ValveParams
     key = PARAM_ALIASES.get(name, name)
     if key != "q_in_slpm" and key not in {f.name for f in fields(ValveParams)}:
         raise ParameterError(f"param: unknown parameter {name!r}; use one of {sorted(PARAM_ALIASES)} "
@@ -84,10 +84,10 @@ def _hopf_on_curve(system: ValveSystem, values) -> list[HopfPoint]:
     """Hopf points in Q_in: the Jacobian at an open equilibrium depends on its position only
     (Eq. 19 gives Q_in), so tr J = 0 is solved along the equilibrium curve in x and mapped to
     Q_in; kept when det J > 0 and Q_in lies inside the swept range."""
-    from .equilibria import spring_extrema
-    from .nullclines import equilibrium_flow
-    from .stability import jacobian_at
-    from .. import physics as ph
+    from analog.analysis.equilibria import spring_extrema
+    from analog.analysis.nullclines import equilibrium_flow
+    from analog.analysis.stability import jacobian_at
+    from analog.model import physics as ph
     v = system.valve
     lo = v.x_open_mm + 1e-9 * max(1.0, abs(v.x_open_mm))
     hi = spring_extrema(v, ph.OPEN).x_min_mm + v.h0_mm

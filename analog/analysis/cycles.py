@@ -19,11 +19,11 @@ from dataclasses import dataclass, field
 import numpy as np
 from scipy.optimize import brentq
 
-from ..numeric import ValveFunctions
-from ..params import ParameterError, ValveSystem
-from .equilibria import Equilibrium, equilibria, spring_extrema
-from .trajectory import FlowSettings, Line, Path, integrate
-from .. import physics as ph
+from analog.model.numeric import ValveFunctions
+from analog.model.params import ParameterError, ValveSystem
+from analog.analysis.equilibria import Equilibrium, equilibria, spring_extrema
+from analog.analysis.trajectory import FlowSettings, Line, Path, integrate
+from analog.model import physics as ph
 
 #: Radius (in kPa and mm together) around an attracting equilibrium inside which a trajectory
 #: counts as having converged to it: it then never returns to the section.

@@ -11,11 +11,11 @@ from typing import Callable
 
 import numpy as np
 
-from .. import physics as ph
-from ..numeric import ValveFunctions
-from ..params import ValveParams, ValveSystem
-from .equilibria import equilibria, spring_extrema
-from .nullclines import folds
+from analog.model import physics as ph
+from analog.model.numeric import ValveFunctions
+from analog.model.params import ValveParams, ValveSystem
+from analog.analysis.equilibria import equilibria, spring_extrema
+from analog.analysis.nullclines import folds
 
 
 def q_reg_minus_closed_form(valve: ValveParams) -> float:
@@ -97,7 +97,7 @@ def classify_equilibria(system: ValveSystem):
 def mode_map(system: ValveSystem, q_values, with_cycles: bool = True) -> list[ModeRow]:
     """Fig. 17D for one design: for each Q_in the modes that exist, from the analysis
     (equilibria and their stability; a stable cycle from the section's top orbit)."""
-    from .bifurcation import stable_cycle_exists
+    from analog.analysis.bifurcation import stable_cycle_exists
     rows = []
     for q in q_values:
         s = ValveSystem(system.valve, float(q), system.c0)
@@ -130,18 +130,18 @@ def simulated_modes(system: ValveSystem, backend: str = "scipy", duration_s: flo
     """Modes reached in transient simulations at the system's Q_in: from the closed start
     (oscillation or fully open) and from beside the regulation equilibrium, when there is one.
     Returns {"closed_start": mode, "regulation_start": mode or None}."""
-    from ..metrics import compute_metrics
-    from ..params import InitialState
-    from ..simulate import simulate
+    from analog.results.metrics import compute_metrics
+    from analog.model.params import InitialState
+    from analog.backends.simulate import simulate_valve
     out = {}
-    r = simulate(system, InitialState.closed(system.valve), duration_s, backend)
+    r = simulate_valve(system, InitialState.closed(system.valve), duration_s, backend)
     out["closed_start"] = compute_metrics(r, system.valve).mode
     reg, _ = classify_equilibria(system)
     if reg is None:
         out["regulation_start"] = None
     else:
         start = InitialState(reg.dp_kpa * 1.001, reg.x_mm)
-        r = simulate(system, start, duration_s, backend)
+        r = simulate_valve(system, start, duration_s, backend)
         out["regulation_start"] = compute_metrics(r, system.valve).mode
     return out
 

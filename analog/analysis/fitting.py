@@ -25,10 +25,10 @@ from typing import Callable, Sequence
 import numpy as np
 from scipy.optimize import least_squares
 
-from .. import physics as ph
-from ..numeric import ValveFunctions
-from ..params import ParameterError, ValveParams
-from .equilibria import spring_extrema
+from analog.model import physics as ph
+from analog.model.numeric import ValveFunctions
+from analog.model.params import ParameterError, ValveParams
+from analog.analysis.equilibria import spring_extrema
 
 #: The example data set shipped with the package (generated, not measured: see its header).
 EXAMPLE_CSV = Path(__file__).resolve().parent.parent / "data" / "open_state_power_law.csv"

@@ -17,9 +17,9 @@ from itertools import product
 import numpy as np
 import sympy as sp
 
-from .. import physics as ph
-from ..params import ValveSystem
-from .equilibria import Equilibrium, jacobian
+from analog.model import physics as ph
+from analog.model.params import ValveSystem
+from analog.analysis.equilibria import Equilibrium, jacobian
 
 _C0 = sp.Symbol("c0", positive=True)
 

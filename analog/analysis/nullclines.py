@@ -14,10 +14,10 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.optimize import brentq
 
-from .. import physics as ph
-from ..numeric import ValveFunctions
-from ..params import ValveParams, ValveSystem
-from .equilibria import spring_extrema
+from analog.model import physics as ph
+from analog.model.numeric import ValveFunctions
+from analog.model.params import ValveParams, ValveSystem
+from analog.analysis.equilibria import spring_extrema
 
 
 @dataclass(frozen=True)

@@ -14,11 +14,11 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.optimize import brentq
 
-from .. import physics as ph
-from ..numeric import ValveFunctions
-from ..params import ValveSystem
-from .equilibria import Equilibrium, equilibria, jacobian, spring_extrema
-from .nullclines import equilibrium_flow, folds
+from analog.model import physics as ph
+from analog.model.numeric import ValveFunctions
+from analog.model.params import ValveSystem
+from analog.analysis.equilibria import Equilibrium, equilibria, jacobian, spring_extrema
+from analog.analysis.nullclines import equilibrium_flow, folds
 
 
 def jacobian_at(system: ValveSystem, x_mm: float) -> np.ndarray:
@@ -74,7 +74,7 @@ def regulation_damping(system: ValveSystem) -> DampingReport:
     equilibrium, the paper's 'suspected regulation mode')."""
     eqs = [e for e in equilibria(system) if e.branch != "closed"]
     if not eqs:
-        from ..params import ParameterError
+        from analog.model.params import ParameterError
         raise ParameterError(f"qin: no open equilibrium at Q_in = {system.q_in_slpm} SLPM")
     e = eqs[0]
     det_pos = e.det > 0

@@ -2,10 +2,15 @@
 
 The limit-cycle search needs trajectories that stop where they cross a line of the (x, dp)
 plane, in a given order, and that may run backward in time (an unstable cycle attracts the
-backward flow). As in the scipy back end (``backend_scipy``), each side of x_open is
-integrated with its own smooth right-hand side (``backend_scipy.branch_rhs``) and the x_open
+backward flow). As in the transients (``backends/ode/integrate``), each side of x_open is
+integrated with its own smooth right-hand side (``model.numeric.branch_rhs``) and the x_open
 crossing is a terminal event where the integration restarts on the other branch, so the jumps
 of the modified model (Eq. 36) and of the rho conductance (Eq. 37) are crossed exactly.
+
+Why its own loop and not the transients' one: it runs backward in time, stops on lines of the
+phase plane in a given order and slides along x_open (Filippov) where backward trajectories
+meet the repelling band; a transient needs none of that, and the analysis needs none of a
+circuit's inputs, breakpoints or traces.
 
 Backward time is the forward flow of the negated field, so every event keeps its forward-time
 meaning of "direction": the sign change of g seen along the integration.
@@ -25,10 +30,10 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.integrate import solve_ivp
 
-from .. import physics as ph
-from ..backend_scipy import branch_rhs
-from ..numeric import ValveFunctions
-from ..params import ParameterError, ValveSystem, _check
+from analog.model import physics as ph
+from analog.model.numeric import branch_rhs
+from analog.model.numeric import ValveFunctions
+from analog.model.params import ParameterError, ValveSystem, _check
 
 #: Consecutive zero-length segments at x_open after which a run is declared chattering (a
 #: safeguard: true sliding is detected at the crossing and integrated along x_open).

@@ -1,15 +1,17 @@
-"""Fluidic circuits and scenes: an element library that yields both an ngspice netlist and a
-scipy ODE from one element list, a reader for hand-written netlists, and TOML scenes.
+"""Fluidic circuits, back-end neutral: element kinds with their laws (one registry), profiles
+over time, the circuit that validates and lays them out, and the paper's single valve as a
+circuit.
 
 Public API: ``Circuit``, the elements (``FlowSource``, ``PressureSource``, ``Chamber``,
-``Bellows``, ``Orifice``, ``Tube``, ``Pinch``, ``Valve``), ``Profile``, ``simulate_circuit``,
-``read_netlist``, ``load_scene``, ``builtin_scenes``, ``run_scene``.
+``Bellows``, ``Orifice``, ``Tube``, ``Pinch``, ``Valve``), ``KINDS``, ``Profile``,
+``single_valve_circuit``. Run one with ``analog.backends.simulate.simulate``.
 """
 
-from .circuit import Circuit
-from .elements import Bellows, Chamber, FlowSource, Orifice, Pinch, PressureSource, Tube, Valve
-from .profiles import Profile
-from .spice import simulate_circuit
+from analog.circuit.circuit import Circuit
+from analog.circuit.elements import (KINDS, Bellows, Chamber, FlowSource, Orifice, Pinch, PressureSource, Tube,
+                                     Valve)
+from analog.circuit.profiles import Profile
+from analog.circuit.single_valve import single_valve_circuit
 
-__all__ = ["Circuit", "Bellows", "Chamber", "FlowSource", "Orifice", "Pinch", "PressureSource", "Tube",
-           "Valve", "Profile", "simulate_circuit"]
+__all__ = ["Circuit", "KINDS", "Bellows", "Chamber", "FlowSource", "Orifice", "Pinch", "PressureSource", "Tube",
+           "Valve", "Profile", "single_valve_circuit"]

@@ -1,9 +1,9 @@
-"""A circuit: one list of elements, assembled into a netlist and into an ODE.
+"""A circuit: one list of elements, validated, with its nodes, states and traces.
 
-The netlist uses the subcircuit library (inline, or ``.include`` of ``netlists/valve.lib`` and
-``netlists/elements.lib``); the ODE's states are the pressures of the nodes that carry
-capacitance plus one dome position per valve, and the scipy back end (``ode.py``) gets one
-x_open event per valve.
+Back-end neutral: the ODE assembler (``backends/ode/assemble``) and the netlist writer
+(``backends/spice/netlist``) both read the elements' laws. The ODE's states are the pressures
+of the nodes that carry capacitance plus the elements' own states (one dome position per
+valve); the scipy back end gets one x_open event per valve.
 
 The node of Eq. 5 behind a valve (p1 not constant) is simply the valve's outlet node when it is
 not ``atm``: whatever lies behind it (a tube, a chamber, an actuator) sets its pressure.
@@ -16,13 +16,14 @@ from __future__ import annotations
 
 import re
 from dataclasses import dataclass, field
+from functools import cached_property
 from typing import Mapping, Sequence
 
-from ..netlist import fmt, options_lines
-from ..params import ParameterError
-from ..settings import SpiceSettings
-from .elements import Bellows, Element, EmitContext, Layout, Valve
-from .names import ATMOSPHERE, check_node, check_number
+from analog.circuit.elements import Element, Valve
+from analog.circuit.elements.base import Laws
+from analog.circuit.symbols import CircuitSymbols
+from analog.model.checks import ATMOSPHERE, check_node, check_number
+from analog.model.params import ParameterError
 
 #: The title goes into the netlist's first (comment) line: one line of plain characters only.
 SAFE_TITLE = re.compile(r"^[A-Za-z0-9 ,.:=()_+\-/]{0,120}$")
@@ -63,7 +64,7 @@ class Circuit:
                 if node in driven:
                     raise ParameterError(f"node {node}: driven by both {driven[node]} and {e.name}")
                 driven[node] = e.name
-        caps = {n for e in self.elements for n, _, _ in e.capacitances()}
+        caps = {n for laws in self.element_laws.values() for n, _ in laws.capacitances}
         for node in sorted(nodes - {ATMOSPHERE} - set(driven)):
             if node not in caps:
                 users = ", ".join(e.name for e in self.elements if node in e.nodes())
@@ -83,11 +84,11 @@ class Circuit:
         return tuple(e for e in self.elements if isinstance(e, Valve))
 
     def element(self, name: str) -> Element:
-        """The element of that name (ParameterError if none)."""
+        """The element of that name (ParameterError naming the ones there are, if none)."""
         for e in self.elements:
             if e.name == name:
                 return e
-        raise ParameterError(f"circuit: no element {name!r}")
+        raise ParameterError(f"circuit: no element {name!r} (elements: {', '.join(e.name for e in self.elements)})")
 
     def driven(self) -> dict:
         """Pressure-driven node -> profile."""
@@ -100,38 +101,34 @@ class Circuit:
         """Nodes whose pressure is an ODE state, sorted."""
         return sorted(self.nodes - {ATMOSPHERE} - set(self.driven()))
 
-    def layout(self) -> Layout:
-        """Indices of nodes and states in the ODE vectors."""
-        states = self.state_nodes()
-        node_index = {ATMOSPHERE: 0}
-        node_index.update({n: i + 1 for i, n in enumerate(states)})
-        for j, n in enumerate(sorted(self.driven())):
-            node_index[n] = len(states) + 1 + j
-        state_index, valve_index = {}, {}
-        k = len(states)
-        for e in self.elements:
-            if e.n_states:
-                state_index[e.name] = k
-                k += e.n_states
-        for v, e in enumerate(self.valves):
-            valve_index[e.name] = v
-        return Layout(node_index, state_index, valve_index)
+    @cached_property
+    def symbols_and_laws(self) -> tuple[CircuitSymbols, dict[str, Laws]]:
+        """The circuit's symbols and each element's laws on them (built once per circuit)."""
+        s = CircuitSymbols(self.driven())
+        laws = {e.name: e.laws(s) for e in self.elements}
+        return s, laws
+
+    @property
+    def element_laws(self) -> dict[str, Laws]:
+        """Element name -> its laws."""
+        return self.symbols_and_laws[1]
 
     def breakpoints(self, duration_s: float) -> list[float]:
         """Sorted corner times of all inputs inside (0, duration_s)."""
         ts = {t for e in self.elements for t in e.breakpoints() if 0 < t < duration_s}
         return sorted(ts)
 
-    def has_capacitance(self, node: str) -> bool:
-        """True when some element gives ``node`` capacitance."""
-        return any(n == node for e in self.elements for n, _, _ in e.capacitances())
+    def p0(self, node: str) -> float:
+        """Initial pressure of a node, kPa (atmosphere: 0; unset: 0)."""
+        return 0.0 if node == ATMOSPHERE else float(self.initial_kpa.get(node, 0.0))
 
     # ------------------------------------------------------------------ traces
-    def probes(self) -> dict[str, str]:
-        """Every trace this circuit can report: name -> SPICE vector."""
-        out = {f"p({n})": f"v({n})" for n in sorted(self.nodes - {ATMOSPHERE})}
+    def trace_names(self) -> list[str]:
+        """Every trace this circuit can report: ``p(node)`` for each node but atm, then each
+        element's own traces (``x(valve)``, ``q(element)``, ``r(pinch)``)."""
+        out = [f"p({n})" for n in sorted(self.nodes - {ATMOSPHERE})]
         for e in self.elements:
-            out.update(e.probes())
+            out += list(e.trace_names())
         return out
 
     def default_saves(self) -> list[str]:
@@ -141,66 +138,12 @@ class Circuit:
             out += [f"x({v.name})", f"q({v.name})"]
         return out
 
-    def check_saves(self, saves: Sequence[str]) -> list[str]:
-        """The requested traces, validated against ``probes()`` (ParameterError otherwise)."""
-        known = self.probes()
+    def check_saves(self, saves: Sequence[str] | None) -> list[str]:
+        """The requested traces (None: ``default_saves()``), validated (ParameterError otherwise)."""
+        if saves is None:
+            return self.default_saves()
+        known = self.trace_names()
         bad = [s for s in saves if s not in known]
         if bad:
             raise ParameterError(f"outputs: unknown trace(s) {bad}; this circuit has {sorted(known)}")
         return list(dict.fromkeys(saves))
-
-    # ------------------------------------------------------------------ netlist
-    def context(self, lean: bool = True) -> EmitContext:
-        """The emit context of this circuit: its initial pressures, and the linear capacitances
-        that share a node with a pressure-dependent bellows, folded into that bellows."""
-        folded = {}
-        for e in self.elements:
-            if isinstance(e, Bellows) and (e.c1 > 0 or not lean):
-                others = [(o, c0, c1) for o in self.elements if o is not e
-                          for n, c0, c1 in o.capacitances() if n == e.node]
-                if not others:
-                    continue
-                if any(c1 != 0 or (isinstance(o, Bellows) and not lean) for o, _, c1 in others):
-                    raise ParameterError(f"node {e.node}: at most one bellows per node when it is pressure-dependent")
-                folded[e.node] = (e.name, sum(c0 for _, c0, _ in others))
-        return EmitContext(lean=lean, initial_kpa=self.initial_kpa, folded=folded)
-
-    def subcircuits(self, lean: bool = True) -> dict[str, str]:
-        """Name -> text of the subcircuits the elements' lines use (each once)."""
-        ctx = self.context(lean)
-        out: dict[str, str] = {}
-        for e in self.elements:
-            out.update(e.subcircuits(ctx))
-        return out
-
-    def netlist(self, duration_s: float, settings: SpiceSettings = SpiceSettings(),
-                saves: Sequence[str] | None = None, *, lean: bool = True,
-                include: Sequence[str] | None = None) -> str:
-        """A netlist that ngspice runs as it is.
-
-        ``saves``: traces to ``.save`` (default ``default_saves()``); ``lean=False`` switches
-        everything on and saves all vectors. ``include``: write ``.include`` lines for these
-        library files instead of inlining the subcircuits.
-        """
-        duration_s = check_number("duration_s", duration_s, positive=True)
-        ctx = self.context(lean)
-        saves = self.check_saves(self.default_saves() if saves is None else saves)
-        lines = [f"* {self.title}"]
-        if include:
-            lines += [f".include {path}" for path in include]
-        else:
-            lines += list(self.subcircuits(lean).values())
-        ics = {}
-        for e in self.elements:
-            lines += e.netlist_lines(ctx)
-            ics.update(e.control_ics(ctx))
-        if ics:
-            lines.append(".ic " + " ".join(f"v({node})={fmt(v)}" for node, v in ics.items()))
-        lines += options_lines(settings, duration_s)
-        probes = self.probes()
-        if lean:
-            lines.append(".save " + " ".join(probes[s] for s in saves))
-        else:
-            lines.append(".save all " + " ".join(v for k, v in probes.items() if v.startswith("@")))
-        lines.append(".end")
-        return "\n".join(lines) + "\n"

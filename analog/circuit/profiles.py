@@ -12,9 +12,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..netlist import fmt
-from ..params import ParameterError
-from .names import check_number
+from analog.model.params import ParameterError
+from analog.model.checks import check_number
 
 
 @dataclass(frozen=True)
@@ -78,13 +77,6 @@ class Profile:
     def breakpoints(self) -> tuple[float, ...]:
         """Times of the corners (where the slope changes), s."""
         return () if self.is_constant else tuple(float(t) for t in self._t)
-
-    def spice(self, lean: bool = True) -> str:
-        """Source value text: ``DC v`` for a constant (when ``lean``), else ``PWL(...)``."""
-        if self.is_constant and lean:
-            return f"DC {fmt(self._v[0])}"
-        pts = self.points if len(self.points) > 1 else ((0.0, self.points[0][1]),)
-        return "PWL(" + " ".join(f"{fmt(t)} {fmt(v)}" for t, v in pts) + ")"
 
     def max_abs(self) -> float:
         """Largest |value|."""

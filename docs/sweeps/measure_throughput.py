@@ -5,7 +5,7 @@ serially as the baseline measured in the same run. Medians of repeats; pool star
 
     python docs/sweeps/measure_throughput.py [--points 40] [--repeats 3] [--out docs/sweeps/throughput.json]
 
-Settings measured: the ``balanced`` solver preset when ``analog.solver_presets`` exists, and an
+Settings measured: the ``balanced`` solver preset when ``analog.backends.presets`` exists, and an
 explicit loose setting (reltol 1e-3, TSTEP 10 ms, TMAX = ngspice's own cap) in any case.
 """
 
@@ -18,8 +18,8 @@ import statistics
 import time
 from dataclasses import asdict
 
-from analog.settings import SpiceSettings
-from analog.sweep import SingleValveCase, local_executor, run_sweep
+from analog.backends.settings import SpiceSettings
+from analog.studies.sweep import SingleValveCase, local_executor, run_sweep
 
 LOOSE = SpiceSettings(reltol=1e-3, tstep_s=1e-2, tmax_s=None)
 
@@ -27,7 +27,7 @@ LOOSE = SpiceSettings(reltol=1e-3, tstep_s=1e-2, tmax_s=None)
 def _settings() -> dict[str, SpiceSettings]:
     out = {}
     try:
-        from analog.solver_presets import solver_preset
+        from analog.backends.presets import solver_preset
         out["balanced"] = solver_preset("balanced").spice
     except ImportError:
         pass

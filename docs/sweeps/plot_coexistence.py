@@ -5,9 +5,9 @@
 
 from pathlib import Path
 
-from analog.output import write_atomic
-from analog.sweep import read_table
-from analog.sweep_plot import plot_two_starts
+from analog.results.files import write_atomic
+from analog.studies.sweep import read_table
+from analog.studies.sweep_plot import plot_two_starts
 
 HERE = Path(__file__).resolve().parent
 

@@ -1,0 +1,68 @@
+"""Solver presets ``fast``, ``balanced``, ``accurate`` for ``analog simulate --preset``.
+
+Each preset is the cheapest configuration of the work-precision study (``compare/work_precision.py``,
+``analog bench``) whose error on the oscillator case (initial model, Q_in = 4 SLPM, b = 20,
+judged over 5..10 s) is at most the preset's stated error, for each back end. The error is the
+worst of the relative errors of the period and of the per-cycle Delta p peak and trough against
+a DOP853 rtol 1e-13 reference. The measured figures below come from the command in
+``MEASURED_BY``; ``analog bench --quick`` re-measures them and fails when a preset no longer
+meets its stated error.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from analog.model.params import ParameterError
+from analog.backends.settings import ScipySettings, SpiceSettings
+
+#: The command whose output (compare/results/study.json, presets.csv) the figures come from.
+MEASURED_BY = "python -m compare.work_precision   (equivalently: analog bench); figures from its presets.csv"
+
+
+@dataclass(frozen=True)
+class SolverPreset:
+    """Settings for both back ends, the error they are stated to meet (relative, worst of period
+    and peaks on the oscillator case) and what the study measured: error and median wall time
+    (s, of 5 runs after a warm-up) of a 10 s run, on a shared 2-core machine on 2026-12-12
+    (ratios travel, seconds less: the same ngspice point took 0.115 s and 0.366 s in two full
+    runs of the study; see docs/accuracy.md)."""
+
+    name: str
+    spice: SpiceSettings
+    scipy: ScipySettings
+    stated_error: float
+    spice_error: float
+    spice_wall_s: float
+    scipy_error: float
+    scipy_wall_s: float
+
+
+PRESETS: dict[str, SolverPreset] = {
+    "fast": SolverPreset(
+        "fast",
+        SpiceSettings(reltol=1e-5, method="trap", tstep_s=1e-3, tmax_s=1e-2),
+        ScipySettings(method="LSODA", rtol=1e-4, atol=1e-6),
+        stated_error=1e-2, spice_error=0.00637, spice_wall_s=0.071,
+        scipy_error=0.00151, scipy_wall_s=0.063),
+    "balanced": SolverPreset(
+        "balanced",
+        SpiceSettings(reltol=1e-7, method="trap", tstep_s=1e-3, tmax_s=1e-2),
+        ScipySettings(method="LSODA", rtol=1e-5, atol=1e-7),
+        stated_error=1e-3, spice_error=0.000339, spice_wall_s=0.118,
+        scipy_error=0.00026, scipy_wall_s=0.109),
+    "accurate": SolverPreset(
+        "accurate",
+        SpiceSettings(reltol=1e-8, method="trap", tstep_s=1e-3, tmax_s=1e-2),
+        ScipySettings(method="LSODA", rtol=1e-6, atol=1e-8),
+        stated_error=1e-4, spice_error=6.85e-05, spice_wall_s=0.334,
+        scipy_error=5.18e-05, scipy_wall_s=0.226),
+}
+
+
+def solver_preset(name: str) -> SolverPreset:
+    """The named preset; ParameterError naming the known ones otherwise."""
+    try:
+        return PRESETS[name]
+    except KeyError:
+        raise ParameterError(f"preset: unknown solver preset {name!r}; known: {sorted(PRESETS)}") from None

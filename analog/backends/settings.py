@@ -1,0 +1,69 @@
+"""Solver settings of the two back ends, frozen and validated where they enter."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from analog.model.params import ParameterError, _check
+
+SPICE_METHODS = ("trap", "gear")
+SCIPY_METHODS = ("RK45", "RK23", "DOP853", "Radau", "BDF", "LSODA")
+
+
+@dataclass(frozen=True)
+class SpiceSettings:
+    """ngspice transient settings.
+
+    ``abstol`` is an absolute flow tolerance (SLPM, ngspice's A), ``vntol`` an absolute
+    pressure/position tolerance (kPa or mm, ngspice's V), ``chgtol`` an absolute
+    volume tolerance (SLPM*s, ngspice's C): they are chosen for these scales, not inherited
+    from electronics (MODEL-NOTES). ``tstep_s`` is the output grid and sets the first,
+    unchecked step; ``tmax_s`` caps the internal step (None: ngspice's own cap, TSTEP).
+    ``maxord`` is the gear order cap (ngspice raises it to 2 at most in practice).
+    """
+
+    reltol: float = 1e-6
+    abstol: float = 1e-9
+    vntol: float = 1e-9
+    chgtol: float = 1e-14
+    method: str = "gear"
+    tstep_s: float = 1e-3
+    tmax_s: float | None = 1e-3
+    maxord: int = 2
+
+    def __post_init__(self) -> None:
+        for name in ("reltol", "abstol", "vntol", "chgtol", "tstep_s"):
+            object.__setattr__(self, name, _check(name, getattr(self, name), positive=True))
+        if self.reltol >= 1:
+            raise ParameterError(f"reltol: must be < 1, got {self.reltol}")
+        if self.tmax_s is not None:
+            object.__setattr__(self, "tmax_s", _check("tmax_s", self.tmax_s, positive=True))
+        if self.method not in SPICE_METHODS:
+            raise ParameterError(f"method: ngspice knows {SPICE_METHODS}, got {self.method!r}")
+        if self.maxord not in (1, 2, 3, 4, 5, 6):
+            raise ParameterError(f"maxord: must be 1..6, got {self.maxord!r}")
+
+
+@dataclass(frozen=True)
+class ScipySettings:
+    """scipy ``solve_ivp`` settings: method, tolerances, analytic Jacobian on/off.
+
+    ``atol`` applies to both states (kPa and mm, of similar magnitude here).
+    ``max_step_s`` caps the step (None: no cap).
+    """
+
+    method: str = "LSODA"
+    rtol: float = 1e-8
+    atol: float = 1e-10
+    use_jacobian: bool = True
+    max_step_s: float | None = None
+
+    def __post_init__(self) -> None:
+        if self.method not in SCIPY_METHODS:
+            raise ParameterError(f"method: scipy knows {SCIPY_METHODS}, got {self.method!r}")
+        for name in ("rtol", "atol"):
+            object.__setattr__(self, name, _check(name, getattr(self, name), positive=True))
+        if self.rtol >= 1:
+            raise ParameterError(f"rtol: must be < 1, got {self.rtol}")
+        if self.max_step_s is not None:
+            object.__setattr__(self, "max_step_s", _check("max_step_s", self.max_step_s, positive=True))

@@ -1,0 +1,83 @@
+"""One entry point for every run: any circuit, either back end, with the same care.
+
+``simulate(circuit, ...)`` is what the single valve, scenes, netlists, sweeps and studies all
+call. ngspice's "timestep too small" is retried along ``spice.retry.retry_ladder`` before it
+is reported; ``timeout_s`` runs the back end in an isolated worker process with that time
+limit (a hang or crash comes back as status ``timeout``/``crashed``); the solver settings of
+both back ends (or a measured preset, ``presets.py``) apply to every circuit.
+``simulate_valve`` is the paper's single valve: the same call on ``single_valve_circuit``.
+"""
+
+from __future__ import annotations
+
+from typing import Sequence
+
+from analog.backends.result import Run
+from analog.backends.settings import ScipySettings, SpiceSettings
+from analog.circuit.circuit import Circuit
+from analog.circuit.single_valve import single_valve_circuit
+from analog.model.params import InitialState, ParameterError, ValveSystem, _check
+
+BACKENDS = ("spice", "scipy")
+
+
+def check_backend(backend: str) -> str:
+    """``backend`` if it is one of ``BACKENDS``, else ParameterError."""
+    if backend not in BACKENDS:
+        raise ParameterError(f"backend: expected one of {BACKENDS}, got {backend!r}")
+    return backend
+
+
+def run_here(circuit: Circuit, duration_s: float, backend: str, spice: SpiceSettings, scipy: ScipySettings,
+             saves: Sequence[str] | None, lean: bool, measures: Sequence[str]) -> Run:
+    """One back end in this process (the retry ladder for ngspice)."""
+    if backend == "spice":
+        from analog.backends.spice.backend import simulate_spice
+        from analog.backends.spice.retry import run_with_retry
+        return run_with_retry(lambda s: simulate_spice(circuit, duration_s, s, saves, lean=lean, measures=measures),
+                              spice)
+    from analog.backends.ode.backend import simulate_ode
+    return simulate_ode(circuit, duration_s, scipy, saves)
+
+
+def simulate(circuit: Circuit, duration_s: float, backend: str, spice: SpiceSettings = SpiceSettings(),
+             scipy: ScipySettings = ScipySettings(), saves: Sequence[str] | None = None, *,
+             timeout_s: float | None = None, isolate: bool = False, worker=None, lean: bool = True,
+             measures: Sequence[str] = ()) -> Run:
+    """Run ``circuit`` for ``duration_s`` seconds in ``backend`` (``spice`` or ``scipy``).
+
+    ``saves``: the traces to return (None: node pressures, dome positions, valve flows).
+    ``timeout_s``: run in an isolated worker process killed after that many seconds;
+    ``isolate=True`` (or a ``worker``) isolates with ``isolation.DEFAULT_TIMEOUT_S`` unless
+    ``timeout_s`` says otherwise.
+    ``lean=False``: ngspice's "everything on" netlist (for cost comparisons). ``measures``:
+    ``.meas`` lines added to the netlist (they do not change the run). Invalid arguments raise
+    ParameterError before anything runs; a failed run is a Run with its status and message.
+    """
+    duration_s = _check("duration_s", duration_s, positive=True)
+    check_backend(backend)
+    if not isinstance(circuit, Circuit):
+        raise ParameterError(f"circuit: expected a Circuit, got {type(circuit).__name__}")
+    if not isinstance(spice, SpiceSettings) or not isinstance(scipy, ScipySettings):
+        raise ParameterError("settings: expected SpiceSettings and ScipySettings")
+    saves = circuit.check_saves(saves)
+    args = (circuit, duration_s, backend, spice, scipy, saves, lean, tuple(measures))
+    if timeout_s is None and not isolate and worker is None:
+        return run_here(*args)
+    from analog.backends.isolation import DEFAULT_TIMEOUT_S, run_isolated
+    return run_isolated(run_here, *args, backend=backend, worker=worker,
+                        timeout_s=DEFAULT_TIMEOUT_S if timeout_s is None else timeout_s,
+                        valves={v.name: (v.inlet, v.outlet) for v in circuit.valves})
+
+
+def simulate_valve(system: ValveSystem, start: InitialState, duration_s: float, backend: str,
+                   spice: SpiceSettings = SpiceSettings(), scipy: ScipySettings = ScipySettings(), *,
+                   timeout_s: float | None = None, isolate: bool = False, worker=None) -> Run:
+    """The paper's single valve (Eqs. 14-15) from ``start``: ``simulate`` on
+    ``single_valve_circuit``; the netlist that ran carries the ``.meas`` lines of
+    ``valve_measures``, so ``ngspice -b`` on it prints Delta p max/min and the final x."""
+    duration_s = _check("duration_s", duration_s, positive=True)
+    circuit = single_valve_circuit(system, start)
+    from analog.backends.spice.netlist import valve_measures
+    return simulate(circuit, duration_s, backend, spice, scipy, timeout_s=timeout_s, isolate=isolate,
+                    worker=worker, measures=valve_measures(circuit, duration_s))

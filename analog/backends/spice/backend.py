@@ -1,0 +1,35 @@
+"""ngspice back end of any circuit: the writer's netlist run through ``runner.NgspiceSession``."""
+
+from __future__ import annotations
+
+import time
+from typing import Sequence
+
+from analog.backends.result import Run, failed
+from analog.backends.settings import SpiceSettings
+from analog.backends.spice.netlist import circuit_netlist, probes
+from analog.backends.spice.runner import NgspiceSession, SpiceError
+from analog.circuit.circuit import Circuit
+
+
+def simulate_spice(circuit: Circuit, duration_s: float, settings: SpiceSettings = SpiceSettings(),
+                   saves: Sequence[str] | None = None, *, lean: bool = True, measures: Sequence[str] = ()) -> Run:
+    """Run the circuit's netlist in ngspice and return the requested traces (None: the
+    circuit's default saves). An ngspice failure comes back as a ``failed`` Run whose message
+    is ngspice's own. ``lean=False`` runs the "everything on" netlist (all vectors saved) and
+    still returns the requested traces, so the two can be compared for cost; ``measures`` are
+    ``.meas`` lines for a plain ``ngspice -b`` of the netlist that ran."""
+    t0 = time.perf_counter()
+    saves = circuit.check_saves(saves)
+    valves = {v.name: (v.inlet, v.outlet) for v in circuit.valves}
+    netlist = circuit_netlist(circuit, duration_s, settings, saves, lean=lean, measures=measures)
+    vectors = probes(circuit, lean)
+    try:
+        data, stats = NgspiceSession.get().run(netlist, [vectors[s] for s in saves])
+    except SpiceError as exc:
+        return failed("spice", str(exc), time.perf_counter() - t0, netlist, valves=valves)
+    info = {"steps": stats.accepted_steps, "rejected": stats.rejected_steps, "iterations": stats.iterations,
+            "analysis_s": stats.analysis_s, "load_s": stats.load_s, "run_s": stats.run_s,
+            "fetch_s": stats.fetch_s}
+    traces = {s: data[vectors[s]] for s in saves}
+    return Run("spice", data["time"], traces, time.perf_counter() - t0, stats=info, netlist=netlist, valves=valves)

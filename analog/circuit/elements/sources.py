@@ -1,0 +1,56 @@
+"""Imposed flows and pressures: the inputs of a circuit."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from analog.circuit.elements.base import Element, FieldSpec, Flow, Laws, check_profile, one_node
+from analog.circuit.profiles import Profile
+from analog.model.checks import ATMOSPHERE
+
+
+@dataclass(frozen=True)
+class FlowSource(Element):
+    """An imposed flow into ``node`` (SLPM): constant, ramp or PWL profile."""
+
+    KIND = "flow_source"
+    SUMMARY = "imposed flow into a node (a mass-flow controller), constant or over time"
+    FIELDS = (FieldSpec("node", "node", "node the flow enters"),
+              FieldSpec("q_slpm", "SLPM profile", "inflow Q_in: a number or [[t_s, value], ...]"))
+    NODE_ROLES = ("node",)
+
+    name: str
+    node: str
+    q_slpm: Profile
+
+    def __post_init__(self) -> None:
+        one_node(self, "a flow source into the atmosphere does nothing")
+        check_profile(self, "q_slpm")
+
+    def laws(self, s):
+        return Laws(flows=(Flow(ATMOSPHERE, self.node, s.profile(self.q_slpm)),))
+
+
+@dataclass(frozen=True)
+class PressureSource(Element):
+    """An imposed gauge pressure at ``node`` (kPa): constant or PWL (a regulated supply)."""
+
+    KIND = "pressure_source"
+    SUMMARY = "imposed gauge pressure at a node (a regulated supply), constant or over time"
+    FIELDS = (FieldSpec("node", "node", "node whose pressure is imposed"),
+              FieldSpec("p_kpa", "kPa profile", "gauge pressure: a number or [[t_s, value], ...]"))
+    NODE_ROLES = ("node",)
+
+    name: str
+    node: str
+    p_kpa: Profile
+
+    def __post_init__(self) -> None:
+        one_node(self, "the atmosphere is already at 0 kPa")
+        check_profile(self, "p_kpa")
+
+    def driven_nodes(self):
+        return {self.node: self.p_kpa}
+
+    def laws(self, s):
+        return Laws()

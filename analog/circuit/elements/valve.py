@@ -1,0 +1,88 @@
+"""The soft hysteretic valve: dome position as its own state, the orifice between inlet and
+outlet, both laws per branch of x_open (physics, Eqs. 7-15, 36-37)."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from analog.circuit.elements.base import Branched, Element, FieldSpec, Flow, Laws, State, Switch, check_profile, checked_name
+from analog.circuit.profiles import Profile
+from analog.model import laws as lw
+from analog.model import physics as ph
+from analog.model.checks import ATMOSPHERE, check_number
+from analog.model.params import ParameterError, ValveParams
+
+
+@dataclass(frozen=True)
+class Valve(Element):
+    """A soft hysteretic valve from ``inlet`` to ``outlet`` (any ValveParams), dome starting at
+    ``x0_mm`` (None: the rest position -h0). Optional schedules: ``damping`` b(t) in N s/mm
+    (replaces the constant b) and a push: ``push_gain`` (1/s, 0 when not pushing) and
+    ``push_target`` (mm), a finger holding the dome near the target (``laws.finger_velocity``)."""
+
+    KIND = "valve"
+    SUMMARY = "soft hysteretic valve (dome with a slit), the paper's initial or modified model"
+    FIELDS = (FieldSpec("inlet", "node", "node before the valve (the chamber of Eq. 14)"),
+              FieldSpec("outlet", "node", "node behind the valve (atm: venting)"),
+              FieldSpec("valve", "ValveParams", "valve parameters (scene keys: model, set)"),
+              FieldSpec("x0_mm", "mm", "initial dome position (default -h0, the rest position)", None),
+              FieldSpec("damping", "N s/mm profile", "damping b(t) replacing the constant b (a damping event)", None),
+              FieldSpec("push_gain", "1/s profile", "gain of a finger pushing the dome (a push event)", None),
+              FieldSpec("push_target", "mm profile", "where the finger holds the dome (a push event)", None))
+    NODE_ROLES = ("inlet", "outlet")
+
+    name: str
+    inlet: str
+    outlet: str
+    valve: ValveParams
+    x0_mm: float | None = None
+    damping: Profile | None = None
+    push_gain: Profile | None = None
+    push_target: Profile | None = None
+
+    def __post_init__(self) -> None:
+        checked_name(self, "inlet", "outlet")
+        if self.inlet == self.outlet:
+            raise ParameterError(f"{self.name}: inlet and outlet must differ")
+        if self.inlet == ATMOSPHERE:
+            raise ParameterError(f"{self.name}: the inlet must be a node other than atm")
+        if not isinstance(self.valve, ValveParams):
+            raise ParameterError(f"{self.name}.valve: expected ValveParams")
+        x0 = -self.valve.h0_mm if self.x0_mm is None else check_number(f"{self.name}.x0_mm", self.x0_mm)
+        object.__setattr__(self, "x0_mm", x0)
+        check_profile(self, "damping", positive=True)
+        check_profile(self, "push_gain", nonneg=True)
+        check_profile(self, "push_target")
+        if (self.push_gain is None) != (self.push_target is None):
+            raise ParameterError(f"{self.name}: a push needs both push_gain and push_target")
+
+    @property
+    def pushed(self) -> bool:
+        """True when a finger may push the dome."""
+        return self.push_gain is not None
+
+    def laws(self, s):
+        x = s.state(self.name)
+        d = s.pressure(self.inlet) - s.pressure(self.outlet)
+        subs = {ph.dp: d, ph.x: x}
+        for sym in ph.parameter_symbols(self.valve.piecewise):
+            field = next(f for f, p in ph.P.items() if p == sym)
+            subs[sym] = s.constant(getattr(self.valve, field))
+        if self.damping is not None:
+            subs[ph.P["damping"]] = s.profile(self.damping)
+        per_branch = {b: ph.branch_expressions(self.valve.piecewise, b) for b in ph.BRANCHES}
+        flow = Branched(self.name, per_branch[ph.CLOSED].flow.xreplace(subs),
+                        per_branch[ph.OPEN].flow.xreplace(subs))
+        closed_v = per_branch[ph.CLOSED].dome_velocity.xreplace(subs)
+        open_v = per_branch[ph.OPEN].dome_velocity.xreplace(subs)
+        if self.pushed:
+            finger = lw.finger_velocity().xreplace({lw.x: x, lw.gain: s.profile(self.push_gain),
+                                                    lw.target: s.profile(self.push_target)})
+            closed_v, open_v = closed_v + finger, open_v + finger
+        return Laws(flows=(Flow(self.inlet, self.outlet, flow),),
+                    states=(State(x, float(self.x0_mm), Branched(self.name, closed_v, open_v), f"x({self.name})"),),
+                    switch=Switch(x, float(self.valve.x_open_mm)),
+                    traces={f"q({self.name})": flow})
+
+    def trace_names(self):
+        return (f"x({self.name})", f"q({self.name})")

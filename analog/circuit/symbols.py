@@ -1,0 +1,73 @@
+"""The symbols a circuit's laws are written on, handed out in a fixed order.
+
+``CircuitSymbols`` implements ``elements.base.LawSymbols`` for one circuit. Node pressures and
+element states get named symbols (``p__chamber``, ``s__valve__0``); every constant and every
+input over time gets a positional symbol (``k_0, k_1, ...``, ``u_0, ...``) whose value or
+profile is recorded in call order. So two circuits of the same structure with other numbers
+give the same expressions, and whatever compiles them (the ODE assembler) can cache the
+compiled code by structure and pass the numbers as arguments.
+"""
+
+from __future__ import annotations
+
+from typing import Mapping
+
+import sympy as sp
+
+from analog.circuit.profiles import Profile
+from analog.model.checks import ATMOSPHERE
+
+
+class CircuitSymbols:
+    """Symbols of one circuit: named pressures and states, positional constants and inputs.
+
+    ``driven``: node -> pressure profile of the pressure-driven nodes (their pressure is an
+    input, or a constant when the profile is constant).
+    """
+
+    def __init__(self, driven: Mapping[str, Profile] = None) -> None:
+        self._driven = dict(driven or {})
+        self._pressures: dict[str, sp.Expr] = {}
+        self.states: dict[tuple[str, int], sp.Symbol] = {}
+        self.constant_symbols: list[sp.Symbol] = []
+        self.constants: list[float] = []
+        self.input_symbols: list[sp.Symbol] = []
+        self.inputs: list[Profile] = []
+
+    def pressure(self, node: str) -> sp.Expr:
+        """Gauge pressure of ``node``, kPa: 0 for the atmosphere, the profile's symbol for a
+        driven node, else the node's own symbol ``p__<node>``."""
+        if node == ATMOSPHERE:
+            return sp.Integer(0)
+        if node not in self._pressures:
+            self._pressures[node] = (self.profile(self._driven[node]) if node in self._driven
+                                     else sp.Symbol(f"p__{node}", real=True))
+        return self._pressures[node]
+
+    def state(self, element: str, k: int = 0) -> sp.Symbol:
+        """The k-th own state of ``element`` (``s__<element>__<k>``)."""
+        key = (element, k)
+        if key not in self.states:
+            self.states[key] = sp.Symbol(f"s__{element}__{k}", real=True)
+        return self.states[key]
+
+    def constant(self, value: float) -> sp.Symbol:
+        """A new positional parameter symbol ``k_i`` standing for ``value``."""
+        sym = sp.Symbol(f"k_{len(self.constants)}", real=True)
+        self.constant_symbols.append(sym)
+        self.constants.append(float(value))
+        return sym
+
+    def profile(self, profile: Profile) -> sp.Symbol:
+        """A constant profile is a constant; any other one a new input symbol ``u_i``."""
+        if profile.is_constant:
+            return self.constant(profile(0.0))
+        sym = sp.Symbol(f"u_{len(self.inputs)}", real=True)
+        self.input_symbols.append(sym)
+        self.inputs.append(profile)
+        return sym
+
+    def node_symbol(self, node: str) -> sp.Symbol | None:
+        """The symbol of a state node's pressure (None when it has none yet)."""
+        e = self._pressures.get(node)
+        return e if isinstance(e, sp.Symbol) and e.name.startswith("p__") else None

@@ -1,0 +1,330 @@
+"""``analog analyze`` and ``analog figures``: phase-plane analysis from the command line.
+
+``analog analyze equilibria|stability|cycles|bifurcation|modes|fit`` take the model flags of
+``analog simulate`` (plus ``--psi``), print a table or, with ``--json``, one JSON object, and
+with ``--out DIR`` also write that JSON and a figure into DIR. ``analog figures --out DIR``
+regenerates the model figures of the paper.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import sys
+from pathlib import Path
+
+from analog.cli.common import add_model_args as _add_model_args, number as _number, system_from as _system
+from analog.model.params import ParameterError
+
+
+def _json_default(obj):
+    import numpy as np
+    if isinstance(obj, (np.floating, np.integer)):
+        return obj.item()
+    if isinstance(obj, complex):
+        return [obj.real, obj.imag]
+    raise TypeError(f"not JSON serialisable: {type(obj).__name__}")
+
+
+def _clean(obj):
+    """Replace non-finite floats by None, recursively (JSON has no inf/NaN)."""
+    if isinstance(obj, float) and not math.isfinite(obj):
+        return None
+    if isinstance(obj, dict):
+        return {k: _clean(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [_clean(v) for v in obj]
+    return obj
+
+
+def _dumps(payload: dict) -> str:
+    return json.dumps(_clean(json.loads(json.dumps(payload, default=_json_default))), indent=2)
+
+
+def _analysis_system(args):
+    system = _system(args)
+    if args.psi is not None:
+        from analog.model.params import ValveSystem
+        system = ValveSystem(system.valve.with_overrides(psi_per_mm=args.psi), system.q_in_slpm, system.c0)
+    return system
+
+
+def _emit(args, payload: dict, text: str, figure=None, name: str = "analysis") -> int:
+    """Print JSON or text; with --out write <name>.json and, if given, <name>.png."""
+    if args.out:
+        from analog.results.files import write_atomic
+        out = Path(args.out)
+        out.mkdir(parents=True, exist_ok=True)
+        write_atomic(out / f"{name}.json", _dumps(payload) + "\n")
+        if figure is not None:
+            from analog.studies.figures import to_png
+            write_atomic(out / f"{name}.png", to_png(figure()))
+    print(_dumps(payload) if args.json else text)
+    return 0
+
+
+def _eq_row(e) -> dict:
+    return {"x_mm": e.x_mm, "dp_kpa": e.dp_kpa, "q_out_slpm": e.q_out_slpm, "kind": e.kind,
+            "stable": e.stable, "branch": e.branch, "det": e.det, "trace": e.trace,
+            "eigenvalues": [[ev.real, ev.imag] for ev in e.eigenvalues]}
+
+
+def cmd_equilibria(args) -> int:
+    from analog.analysis.equilibria import equilibria
+    from analog.analysis.nullclines import folds
+    system = _analysis_system(args)
+    eqs = equilibria(system)
+    fo = folds(system.valve)
+    payload = {"q_in_slpm": system.q_in_slpm, "equilibria": [_eq_row(e) for e in eqs], "folds": fo.as_dict()}
+    lines = [f"Q_in = {system.q_in_slpm:g} SLPM, b = {system.valve.damping:g} N s/mm: {len(eqs)} equilibria"]
+    for e in eqs:
+        lines.append(f"  x = {e.x_mm:8.4f} mm  dp = {e.dp_kpa:8.3f} kPa  {e.kind:16s} ({e.branch})  "
+                     f"det = {e.det:.4g}  tr = {e.trace:.4g}")
+    if fo.coexistence:
+        lines.append(f"folds: Q+_fold = {fo.q_plus_slpm:.3f} SLPM, Q-_fold = {fo.q_minus_slpm:.3f} SLPM")
+    else:
+        lines.append("folds: none (Q_eq(x) is monotone: regulation and fully open cannot coexist)")
+    lines.append(f"Q-_reg (Eq. 38) = {fo.q_reg_minus_slpm:.4g} SLPM")
+
+    def fig():
+        from analog.studies.figures import nullcline_figure
+        return nullcline_figure(system, f"{args.model} model: nullclines at Q_in = {system.q_in_slpm:g} SLPM")
+    return _emit(args, payload, "\n".join(lines), fig, "equilibria")
+
+
+def cmd_stability(args) -> int:
+    from analog.analysis.stability import regulation_damping, stable_inflow_ranges
+    system = _analysis_system(args)
+    rep = regulation_damping(system)
+    ranges = stable_inflow_ranges(system)
+    payload = rep.as_dict()
+    payload.update({"q_in_slpm": system.q_in_slpm, "psi_per_mm": system.valve.psi_per_mm,
+                    "stable_inflow_ranges": [r.__dict__ for r in ranges]})
+    b = "inf (det J < 0: a saddle for every b)" if math.isinf(rep.b_min) else f"{rep.b_min:.1f} N s/mm"
+    e = rep.equilibrium
+    lines = [f"regulation equilibrium at Q_in = {system.q_in_slpm:g} SLPM: x = {e.x_mm:.4f} mm, "
+             f"dp = {e.dp_kpa:.3f} kPa, {e.kind} at b = {system.valve.damping:g}",
+             f"minimum damping (Eq. 35): b_min = {b}",
+             "stable regulation inflows at this b: " + (", ".join(
+                 f"{r.q_lo_slpm:.3f}..{r.q_hi_slpm:.3f} SLPM" for r in ranges) or "none")]
+
+    def fig():
+        from analog.studies.figures import stability_region_figure
+        return stability_region_figure(system.valve, [system.valve.psi_per_mm], system.c0)
+    return _emit(args, payload, "\n".join(lines), fig, "stability")
+
+
+def _flow_settings(args):
+    from analog.analysis.trajectory import FlowSettings
+    return FlowSettings(rtol=args.cycle_rtol, atol=args.cycle_rtol)
+
+
+def cmd_cycles(args) -> int:
+    from analog.analysis.cycles import limit_cycles, principal_cycles
+    system = _analysis_system(args)
+    settings = _flow_settings(args)
+    cycles = limit_cycles(system, args.scan, settings) if args.scan else principal_cycles(system, settings)
+    payload = {"q_in_slpm": system.q_in_slpm, "damping": system.valve.damping,
+               "cycles": [c.as_dict() for c in cycles]}
+    lines = [f"limit cycles at Q_in = {system.q_in_slpm:g} SLPM, b = {system.valve.damping:g} N s/mm:"]
+    for c in cycles:
+        lines.append(f"  {'stable  ' if c.stable else 'unstable'}  period = {c.period_s:.5f} s  "
+                     f"dp = {c.dp_min_kpa:.3f}..{c.dp_max_kpa:.3f} kPa  multiplier = {c.multiplier:.3g}"
+                     + ("  (slides along x_open)" if c.sliding else ""))
+    if not cycles:
+        lines.append("  none")
+    if args.confirm:
+        from analog.results.metrics import compute_metrics
+        from analog.model.params import InitialState
+        from analog.backends.simulate import simulate_valve
+        stable = [c for c in cycles if c.stable]
+        checks = []
+        for backend in ("spice", "scipy"):
+            r = simulate_valve(system, InitialState.closed(system.valve), args.duration, backend)
+            m = compute_metrics(r, system.valve)
+            checks.append({"backend": backend, "mode": m.mode, "period_s": m.period_s,
+                           "dp_max_kpa": m.dp_max_kpa, "dp_min_kpa": m.dp_min_kpa})
+            if stable:
+                c = stable[-1]
+                lines.append(f"  {backend:5s} transient from closed: {m.mode}, period {m.period_s:.5f} s "
+                             f"(cycle {c.period_s:.5f}), dp {m.dp_min_kpa:.3f}..{m.dp_max_kpa:.3f} kPa")
+            else:
+                lines.append(f"  {backend:5s} transient from closed: {m.mode}")
+        payload["transients"] = checks
+
+    def fig():
+        from analog.studies.figures import cycles_figure
+        return cycles_figure(system, cycles, f"{args.model} model, Q_in = {system.q_in_slpm:g} SLPM, "
+                                             f"b = {system.valve.damping:g} N s/mm: limit cycles")
+    return _emit(args, payload, "\n".join(lines), fig, "cycles")
+
+
+def _values(args, system):
+    import numpy as np
+    from analog.analysis.bifurcation import default_values, parameter_name
+    if args.values:
+        try:
+            return [float(v) for v in args.values.split(",")]
+        except ValueError:
+            raise ParameterError(f"values: expected comma-separated numbers, got {args.values!r}") from None
+    if args.start_value is not None or args.stop_value is not None:
+        if args.start_value is None or args.stop_value is None:
+            raise ParameterError("from/to: give both --from and --to")
+        if parameter_name(args.param) == "damping" and args.start_value > 0:
+            return list(np.geomspace(args.start_value, args.stop_value, args.n))
+        return list(np.linspace(args.start_value, args.stop_value, args.n))
+    return list(default_values(args.param, system, args.n))
+
+
+def cmd_bifurcation(args) -> int:
+    from analog.analysis.bifurcation import bifurcations
+    system = _analysis_system(args)
+    values = _values(args, system)
+    res = bifurcations(system, args.param, values, _flow_settings(args), with_cycles=not args.no_cycles)
+    payload = res.as_dict()
+    lines = [f"{res.param} sweep over {len(values)} values at Q_in = {system.q_in_slpm:g} SLPM"]
+    for r in res.rows:
+        e = r.equilibrium
+        eq = "no equilibrium" if e is None else f"{e.kind:16s} x = {e.x_mm:.4f} mm"
+        cyc = ", ".join(f"{'S' if c.stable else 'U'} {c.dp_min_kpa:.2f}..{c.dp_max_kpa:.2f} kPa" for c in r.cycles)
+        lines.append(f"  {res.param} = {r.value:<12.6g} {eq}  cycles: {cyc or '-'}")
+    lines.append("hopf: " + (", ".join(f"{h.value:.6g} ({h.kind}, l1 = {h.l1:.3g})" for h in res.hopf) or "none"))
+    lines.append("lpc (fold of limit cycles): " + (", ".join(f"{v:.6g}" for v in res.lpc) or "none"))
+    lines += [f"note: {n}" for n in res.notes]
+
+    def fig():
+        from analog.studies.figures import bifurcation_figure
+        return bifurcation_figure(res, f"{args.model} model, Q_in = {system.q_in_slpm:g} SLPM: sweep in {res.param}")
+    return _emit(args, payload, "\n".join(lines), fig, "bifurcation")
+
+
+def cmd_modes(args) -> int:
+    import numpy as np
+    from analog.analysis.design import mode_map, ranges_of, simulated_modes
+    from analog.model.params import ValveSystem
+    system = _analysis_system(args)
+    qs = np.linspace(args.qmin, args.qmax, args.n)
+    rows = mode_map(system, qs)
+    payload = {"rho": system.valve.rho, "damping": system.valve.damping,
+               "rows": [r.as_dict() for r in rows],
+               "ranges": {m: ranges_of(rows, m) for m in ("oscillation", "regulation", "open")}}
+    lines = [f"modes of the {args.model} model (rho = {system.valve.rho:g}, b = {system.valve.damping:g}) "
+             f"for Q_in = {args.qmin:g}..{args.qmax:g} SLPM:"]
+    for m in ("oscillation", "regulation", "open"):
+        rs = payload["ranges"][m]
+        lines.append(f"  {m:11s}: " + (", ".join(f"{a:g}..{b:g}" for a, b in rs) or "none"))
+    if args.confirm:
+        sims = []
+        for r in rows:
+            sm = simulated_modes(ValveSystem(system.valve, r.q_in_slpm, system.c0), "scipy", args.duration)
+            sim_osc = sm["closed_start"] == "oscillation"
+            sim_reg = sm["regulation_start"] == "regulation"
+            agree = (sim_osc == r.oscillation) and (sm["regulation_start"] is None or sim_reg == r.regulation)
+            sims.append({"q_in_slpm": r.q_in_slpm, **sm, "agrees": agree})
+        payload["simulated"] = sims
+        n_ok = sum(s["agrees"] for s in sims)
+        lines.append(f"  confirmed by scipy transients at {n_ok} of {len(sims)} inflows")
+        for s in sims:
+            if not s["agrees"]:
+                lines.append(f"    disagreement at Q_in = {s['q_in_slpm']:g}: {s}")
+
+    def fig():
+        from analog.studies.figures import mode_map_figure
+        return mode_map_figure([(f"rho = {system.valve.rho:g}", rows)],
+                               f"{args.model} model: modes that exist at each inflow")
+    return _emit(args, payload, "\n".join(lines), fig, "modes")
+
+
+def cmd_fit(args) -> int:
+    from analog.analysis.fitting import EXAMPLE_CSV, fit, fit_open_conductance, load_csv
+    system = _analysis_system(args)
+    data = load_csv(args.data or EXAMPLE_CSV)
+    names = [n.strip() for n in args.fields.split(",") if n.strip()]
+    if names == ["c_i", "s_inf"] and set(data.mode) == {"open"} and not args.nonlinear:
+        res = fit_open_conductance(system.valve, data)
+        method = "linear least squares on Q (open branch)"
+    else:
+        res = fit(system.valve, data, names)
+        method = "nonlinear least squares on dp"
+    payload = {"data": data.source, "method": method, **res.as_dict()}
+    lines = [f"fit of {', '.join(names)} to {data.source} ({method}):"]
+    lines += [f"  {k} = {v:.6g}" for k, v in res.values.items()]
+    lines.append(f"  rms dp residual = {res.rms_kpa:.4g} kPa over {res.n_used} points"
+                 + (f" ({res.n_skipped} open points below the spring's minimum skipped)" if res.n_skipped else ""))
+
+    def fig():
+        from analog.studies.figures import fit_figure
+        return fit_figure(res.valve, data, f"{args.model} model fitted to {Path(data.source).name}")
+    return _emit(args, payload, "\n".join(lines), fig, "fit")
+
+
+def cmd_figures(args) -> int:
+    from analog.studies.figures import FIGURES, write_figures
+    only = [s.strip() for s in args.only.split(",")] if args.only else None
+    if only:
+        unknown = sorted(set(only) - set(FIGURES))
+        if unknown:
+            raise ParameterError(f"only: unknown figure(s) {unknown}; known: {sorted(FIGURES)}")
+    written = write_figures(Path(args.out), only)
+    for path in written:
+        print(f"wrote {path}")
+    return 0
+
+
+def _common(p: argparse.ArgumentParser) -> None:
+    _add_model_args(p)
+    p.add_argument("--psi", type=_number, default=None, help="psi, 1/mm (same as --set psi_per_mm=...)")
+    p.add_argument("--json", action="store_true", help="print one JSON object instead of text")
+    p.add_argument("--out", default=None, help="folder for <analysis>.json and <analysis>.png")
+    p.add_argument("--cycle-rtol", type=_number, default=1e-9,
+                   help="rtol = atol of the cycle integrations (default 1e-9)")
+
+
+def register(sub) -> None:
+    """Add ``analyze`` (with its six analyses) and ``figures`` to the ``analog`` parser."""
+    ana = sub.add_parser("analyze", help="phase-plane analysis: equilibria, stability, cycles, bifurcations, modes, fit")
+    what = ana.add_subparsers(dest="analysis", required=True)
+    p = what.add_parser("equilibria", help="equilibria for Q_in, their Jacobian and kind; folds of the curve")
+    _common(p)
+    p.set_defaults(func=cmd_equilibria)
+    p = what.add_parser("stability", help="minimum damping of Eq. 35 and the stable regulation inflows (Fig. 7)")
+    _common(p)
+    p.set_defaults(func=cmd_stability)
+    p = what.add_parser("cycles", help="stable and unstable limit cycles (Poincare section)")
+    _common(p)
+    p.add_argument("--scan", type=int, default=0, metavar="N",
+                   help="scan the section at N points for every cycle (default: iterate for the principal ones)")
+    p.add_argument("--confirm", action="store_true", help="also run both back ends from the closed start")
+    p.set_defaults(func=cmd_cycles)
+    p = what.add_parser("bifurcation", help="sweep a parameter: Hopf points (hopf) and folds of limit cycles (lpc)")
+    _common(p)
+    p.add_argument("--param", default="damping", help="damping, qin, psi, rho or any valve field")
+    p.add_argument("--values", default=None, help="comma-separated parameter values")
+    p.add_argument("--from", dest="start_value", type=_number, default=None, help="first value")
+    p.add_argument("--to", dest="stop_value", type=_number, default=None, help="last value")
+    p.add_argument("--n", type=int, default=10, help="number of values (default 10)")
+    p.add_argument("--no-cycles", action="store_true", help="equilibria and Hopf points only")
+    p.set_defaults(func=cmd_bifurcation)
+    p = what.add_parser("modes", help="which of oscillation, regulation and fully open exist per Q_in (Fig. 17D)")
+    _common(p)
+    p.add_argument("--qmin", type=_number, default=1.0)
+    p.add_argument("--qmax", type=_number, default=40.0)
+    p.add_argument("--n", type=int, default=40)
+    p.add_argument("--confirm", action="store_true", help="confirm each row by scipy transients")
+    p.set_defaults(func=cmd_modes)
+    p = what.add_parser("fit", help="fit the conductance (or any fields) to dp(Q_out) data from CSV")
+    _common(p)
+    p.add_argument("--data", default=None, help="CSV with q_out_slpm, dp_kpa[, mode] (default: the example)")
+    p.add_argument("--fields", default="c_i,s_inf", help="comma-separated valve fields to fit")
+    p.add_argument("--nonlinear", action="store_true", help="use the nonlinear fit even for c_i, s_inf")
+    p.set_defaults(func=cmd_fit)
+    fig = sub.add_parser("figures", help="regenerate the model figures of the paper as PNG files")
+    fig.add_argument("--out", required=True, help="folder for the PNG files")
+    fig.add_argument("--only", default=None, help="comma-separated figure names, e.g. 5,7,9")
+    fig.set_defaults(func=cmd_figures)
+
+
+if __name__ == "__main__":
+    from analog.cli.main import main
+    sys.exit(main(["analyze", *sys.argv[1:]]))

@@ -1,0 +1,150 @@
+"""Flag groups and helpers shared by the sub-commands (public: each sub-command module uses
+them; none reaches into another's private names)."""
+
+from __future__ import annotations
+
+import argparse
+import math
+from pathlib import Path
+
+from analog.backends.settings import SCIPY_METHODS, SPICE_METHODS, ScipySettings, SpiceSettings
+from analog.model.params import ParameterError, ValveSystem, preset
+
+def number(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a number, got {text!r}") from None
+    if not math.isfinite(value):
+        raise argparse.ArgumentTypeError(f"expected a finite number, got {text!r}")
+    return value
+
+
+def ranged(rule: str, ok):
+    """An argparse type: a finite number that satisfies ``ok`` (described by ``rule``), so a
+    flag is checked where it enters, even by commands that do not use it."""
+    def parse(text: str) -> float:
+        value = number(text)
+        if not ok(value):
+            raise argparse.ArgumentTypeError(f"must be {rule}, got {text!r}")
+        return value
+    return parse
+
+
+positive = ranged("> 0", lambda v: v > 0)
+nonneg = ranged(">= 0", lambda v: v >= 0)
+unit_interval = ranged("in 0..1", lambda v: 0 <= v <= 1)
+tolerance = ranged("> 0 and < 1", lambda v: 0 < v < 1)
+
+
+def out_folder(text: str) -> str:
+    """An output folder: a path that is a folder or does not exist yet (never a file, which
+    writing into would destroy or fail on half way)."""
+    if not text.strip():
+        raise argparse.ArgumentTypeError("expected a folder name, got ''")
+    if Path(text).exists() and not Path(text).is_dir():
+        raise argparse.ArgumentTypeError(f"{text!r} exists and is not a folder")
+    return text
+
+
+def assignment(text: str) -> tuple[str, float]:
+    name, sep, value = text.partition("=")
+    if not sep:
+        raise argparse.ArgumentTypeError(f"expected NAME=VALUE, got {text!r}")
+    return name.strip(), number(value)
+
+
+def add_model_args(p: argparse.ArgumentParser) -> None:
+    g = p.add_argument_group("model")
+    g.add_argument("--model", choices=("initial", "modified"), default="initial",
+                   help="parameter preset: Table 1 (initial) or Table 2 (modified)")
+    g.add_argument("--qin", type=nonneg, default=4.0, help="inflow Q_in, SLPM (default 4)")
+    g.add_argument("--damping", type=positive, default=20.0, help="dome damping b, N s/mm (default 20)")
+    g.add_argument("--rho", type=unit_interval, default=None, help="Eq. 37 minimum-opening factor, 0..1")
+    g.add_argument("--c0", type=positive, default=0.06, help="chamber capacitance, SLPM*s/kPa")
+    g.add_argument("--set", type=assignment, action="append", default=[], metavar="FIELD=VALUE",
+                   help="override any valve parameter, e.g. --set psi_per_mm=5 (repeatable)")
+    g.add_argument("--duration", type=positive, default=30.0, help="simulated time, s (default 30)")
+    g.add_argument("--start", choices=("closed", "equilibrium"), default="closed",
+                   help="closed: dp=0, x=-h0; equilibrium: beside the stable open equilibrium")
+    g.add_argument("--dp0", type=number, default=None, help="initial Delta p, kPa (overrides --start)")
+    g.add_argument("--x0", type=number, default=None, help="initial dome position, mm (overrides --start)")
+    s = p.add_argument_group("ngspice")
+    s.add_argument("--spice-method", choices=SPICE_METHODS, default="gear")
+    s.add_argument("--reltol", type=tolerance, default=SpiceSettings.reltol)
+    s.add_argument("--tstep", type=positive, default=SpiceSettings.tstep_s, help="TSTEP, s")
+    s.add_argument("--tmax", type=positive, default=SpiceSettings.tmax_s, help="TMAX, s")
+    q = p.add_argument_group("scipy")
+    q.add_argument("--scipy-method", choices=SCIPY_METHODS, default=ScipySettings.method)
+    q.add_argument("--rtol", type=tolerance, default=ScipySettings.rtol)
+    q.add_argument("--atol", type=positive, default=ScipySettings.atol)
+
+
+def system_from(args) -> ValveSystem:
+    overrides = {"damping": args.damping, **dict(args.set)}  # --set damping=... is not silently lost
+    if args.rho is not None:
+        overrides["rho"] = args.rho
+    return ValveSystem(preset(args.model, **overrides), args.qin, args.c0)
+
+
+def spice_settings(args) -> SpiceSettings:
+    return SpiceSettings(reltol=args.reltol, method=args.spice_method, tstep_s=args.tstep, tmax_s=args.tmax)
+
+
+def scipy_settings(args) -> ScipySettings:
+    return ScipySettings(method=args.scipy_method, rtol=args.rtol, atol=args.atol)
+
+
+def summary_row(result, metrics) -> dict:
+    """The JSON summary of one back end's run."""
+    row = {"backend": result.backend, "status": result.status, "message": result.message}
+    row.update(metrics.as_dict())
+    row["wall_s"] = result.wall_s
+    row["steps"] = result.stats.get("steps")
+    row["stats"] = {k: (None if isinstance(v, float) and math.isnan(v) else v) for k, v in result.stats.items()}
+    return row
+
+
+def table(rows: list[dict]) -> str:
+    cols = [("backend", "{}"), ("status", "{}"), ("mode", "{}"), ("period_s", "{:.4f}"),
+            ("dp_max_kpa", "{:.3f}"), ("dp_min_kpa", "{:.3f}"), ("x_final_mm", "{:.3f}"),
+            ("wall_s", "{:.3f}"), ("steps", "{}")]
+    cells = [[name for name, _ in cols]]
+    for r in rows:
+        cells.append(["-" if r.get(n) is None else f.format(r[n]) for n, f in cols])
+    widths = [max(len(c[i]) for c in cells) for i in range(len(cols))]
+    return "\n".join("  ".join(c[i].rjust(widths[i]) for i in range(len(cols))) for c in cells)
+
+
+#: dests of the flags that describe the single valve and its start (not a scene's)
+MODEL_FLAGS = ("model", "qin", "damping", "rho", "c0", "set", "duration", "start", "dp0", "x0")
+#: dests of the explicit solver flags (replaced by --preset)
+SOLVER_FLAGS = ("spice_method", "reltol", "tstep", "tmax", "scipy_method", "rtol", "atol")
+
+
+def given_flags(parser: argparse.ArgumentParser, argv: list[str]) -> set[str]:
+    """The dests of the options that ``argv`` spells out (``--x`` or ``--x=...``) for this
+    (sub-)parser, so a command can refuse flags that do not apply instead of ignoring them."""
+    out = set()
+    for action in parser._actions:   # argparse keeps no record of which flags were given
+        for opt in action.option_strings:
+            if any(a == opt or a.startswith(opt + "=") for a in argv):
+                out.add(action.dest)
+    return out
+
+
+def refuse(flags: set[str], allowed_with: str) -> None:
+    """ParameterError naming ``flags`` (dests) that do not apply ``allowed_with`` (a phrase)."""
+    if flags:
+        names = ", ".join("--" + f.replace("_", "-") for f in sorted(flags))
+        raise ParameterError(f"{names}: not applicable {allowed_with}")
+
+
+def solver_settings(args, given: set[str]) -> tuple[SpiceSettings, ScipySettings]:
+    """The solver settings of the flags, or of ``--preset`` (which then must not be combined
+    with explicit solver flags: refused rather than silently overridden)."""
+    if args.preset:
+        refuse(given & set(SOLVER_FLAGS), "with --preset (the preset sets the solver; give one or the other)")
+        from analog.backends.presets import solver_preset
+        return solver_preset(args.preset).spice, solver_preset(args.preset).scipy
+    return spice_settings(args), scipy_settings(args)

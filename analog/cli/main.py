@@ -1,0 +1,43 @@
+"""Command line: ``analog`` and its sub-commands, one module each.
+
+User errors (bad flags, values out of range, no equilibrium to start from) exit with status 2
+and a one-line message naming the field; a back end that fails exits with status 1.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+
+from analog.cli import analyze, bench, elements, netlist, scenes, simulate, sweep
+from analog.cli.common import given_flags
+from analog.model.params import ParameterError
+
+SUBCOMMANDS = (simulate, netlist, scenes, elements, analyze, sweep, bench)
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The ``analog`` argument parser."""
+    parser = argparse.ArgumentParser(prog="analog", description=__doc__.splitlines()[0])
+    sub = parser.add_subparsers(dest="command", required=True)
+    for module in SUBCOMMANDS:
+        module.register(sub)
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Entry point of the ``analog`` console script."""
+    argv = sys.argv[1:] if argv is None else list(argv)
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    sub = next(a for a in parser._actions if isinstance(a, argparse._SubParsersAction))
+    args.given = given_flags(sub.choices[args.command], argv[1:])
+    try:
+        return args.func(args)
+    except ParameterError as exc:
+        print(f"analog: error: {exc}", file=sys.stderr)
+        return 2
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,110 @@
+"""``analog scenes``: the built-in scenes, listed; ``analog simulate SCENE`` runs one.
+
+SCENE is a built-in name, a scene file (``.toml``) or a hand-written netlist (``.cir``/``.sp``)
+made from the library's subcircuits; it dispatches here from ``analog simulate``. With a
+scene, the model and solver flags of ``analog simulate`` (``--model``, ``--qin``, ``--reltol``,
+...) are refused (exit 2): the scene holds its own circuit, duration and solver settings.
+``--backend``, ``--out``, ``--json``, ``--timeout`` (isolated worker, time limit) and
+``--preset`` (replaces the scene's solver settings) apply, exactly as for the single valve.
+"""
+
+from __future__ import annotations
+from analog.backends.spice.netlist import circuit_netlist
+
+import json
+import math
+import sys
+from pathlib import Path
+
+
+def register(sub) -> None:
+    """Add ``analog scenes`` to the ``analog`` parser."""
+    p = sub.add_parser("scenes", help="list the built-in scenes (run one with `analog simulate NAME`)")
+    p.add_argument("name", nargs="?", default=None, help="show this scene: description and netlist")
+    p.add_argument("--write-lib", action="store_true",
+                   help="regenerate netlists/elements.lib (the element subcircuits) and netlists/scenes/*.cir")
+    p.add_argument("--everything", action="store_true",
+                   help="with NAME: show the netlist with every effect switched on (for comparison)")
+    p.set_defaults(func=cmd_scenes)
+
+
+def cmd_scenes(args) -> int:
+    """List the built-in scenes, show one, or regenerate the element library."""
+    from analog.scenes.examples import write_library
+    from analog.scenes.scene import builtin_scenes, load_scene
+    if args.write_lib:
+        from analog.scenes.examples import write_scene_netlists
+        print(f"wrote {write_library()}")
+        for path in write_scene_netlists():
+            print(f"wrote {path}")
+        return 0
+    if args.name:
+        scene = load_scene(args.name)
+        print(f"{scene.summary}\n  paper: {scene.paper}\n  effects: {', '.join(scene.effects) or 'none'}")
+        print("\n".join("  " + ln for ln in scene.description.strip().splitlines()))
+        print()
+        print(circuit_netlist(scene.circuit, scene.duration_s, scene.spice, scene.saves, lean=not args.everything), end="")
+        return 0
+    for scene in builtin_scenes():
+        print(scene.summary)
+    return 0
+
+
+def _load(target: str):
+    """A Scene from a built-in name, a .toml file or a hand-written netlist."""
+    from analog.scenes.scene import load_scene
+    path = Path(target)
+    if path.suffix.lower() in (".cir", ".sp", ".net", ".spice"):
+        from analog.scenes.reader import scene_from_netlist
+        return scene_from_netlist(path)
+    return load_scene(target)
+
+
+def _fmt(value, spec: str) -> str:
+    if value is None or (isinstance(value, float) and math.isnan(value)):
+        return "-"
+    return format(value, spec) if not isinstance(value, str) else value
+
+
+def check_table(rows: list[dict]) -> str:
+    """The check rows as an aligned text table."""
+    cols = [("backend", "s"), ("valve", "s"), ("t_from_s", "g"), ("t_to_s", "g"), ("expected", "s"),
+            ("mode", "s"), ("period_s", ".4f"), ("dp_max_kpa", ".2f"), ("dp_min_kpa", ".2f"),
+            ("dp_final_kpa", ".2f"), ("x_final_mm", ".3f"), ("wall_s", ".2f")]
+    cells = [[c for c, _ in cols]] + [[_fmt(r.get(c), f) for c, f in cols] for r in rows]
+    widths = [max(len(row[i]) for row in cells) for i in range(len(cols))]
+    return "\n".join("  ".join(row[i].rjust(widths[i]) for i in range(len(cols))) for row in cells)
+
+
+def simulate_scene(args) -> int:
+    """``analog simulate SCENE``: run a scene, print its checks, optionally write its files."""
+    from analog.scenes.run import check_rows, run_scene, write_scene_run
+    scene = _load(args.scene)
+    backends = ("spice", "scipy") if args.backend == "both" else (args.backend,)
+    spice = scipy = None
+    if args.preset:   # a measured preset replaces the scene's solver settings
+        from analog.backends.presets import solver_preset
+        spice, scipy = solver_preset(args.preset).spice, solver_preset(args.preset).scipy
+    results = run_scene(scene, backends, spice=spice, scipy=scipy, timeout_s=args.timeout)
+    rows = check_rows(scene, results)
+    if args.out:
+        write_scene_run(Path(args.out), scene, results, rows)
+    if args.json:
+        safe = [{k: (None if isinstance(v, float) and math.isnan(v) else v) for k, v in row.items()} for row in rows]
+        print(json.dumps({"scene": scene.name, "checks": safe,
+                          "runs": [{"backend": b, "status": r.status, "message": r.message, "wall_s": r.wall_s}
+                                   for b, r in results.items()]},
+                         indent=2, allow_nan=False))
+    else:
+        print(scene.summary)
+        for b, r in results.items():
+            print(f"  {b}: {r.status}, {r.wall_s:.2f} s, {r.stats.get('steps')} steps")
+            if not r.ok:
+                print(f"{b}: {r.message}", file=sys.stderr)
+        if rows:
+            print(check_table(rows))
+        if args.out:
+            print(f"wrote {args.out}/timeseries.csv, summary.json, plot.png"
+                  + (", netlist.cir" if "spice" in backends else ""))
+    runs_ok = all(r.ok for r in results.values())
+    return 0 if runs_ok else 1

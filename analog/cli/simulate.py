@@ -1,0 +1,70 @@
+"""``analog simulate``: the single valve, a scene, a scene file or a hand-written netlist,
+through the one run path (``backends.simulate``)."""
+
+from __future__ import annotations
+
+import json
+import sys
+from pathlib import Path
+
+from analog.cli.common import (MODEL_FLAGS, SOLVER_FLAGS, add_model_args, out_folder, positive, refuse, solver_settings,
+                               summary_row, system_from, table)
+
+
+def cmd_simulate(args) -> int:
+    """Run the single valve (model flags) or a scene (positional SCENE) in one or both back ends."""
+    given = getattr(args, "given", set())
+    if getattr(args, "scene", None):  # a scene, scene file or hand-written netlist
+        refuse(given & set(MODEL_FLAGS + SOLVER_FLAGS),
+               "to a scene, which sets its own circuit, duration and solver (--preset and --timeout apply)")
+        from analog.cli.scenes import simulate_scene
+        return simulate_scene(args)
+    from analog.backends.simulate import simulate_valve
+    from analog.results.metrics import compute_metrics
+    from analog.scenes.single_valve import start_state
+
+    system = system_from(args)
+    start = start_state(system, args.start, args.dp0, args.x0)
+    backends = ("spice", "scipy") if args.backend == "both" else (args.backend,)
+    spice, scipy = solver_settings(args, given)
+    # --timeout: each back end in an isolated worker, a hang or crash is a status
+    results = [simulate_valve(system, start, args.duration, b, spice, scipy, timeout_s=args.timeout)
+               for b in backends]
+    rows = [summary_row(r, compute_metrics(r, system.valve)) for r in results]
+    if args.out:
+        from analog.results.files import write_run
+        title = (f"{args.model} model, Q_in = {system.q_in_slpm:g} SLPM, b = {system.valve.damping:g} N s/mm, "
+                 f"start {start.dp_kpa:.3g} kPa / {start.x_mm:.3g} mm")
+        write_run(Path(args.out), results, rows, title, system.valve.x_open_mm)
+    if args.json:
+        print(json.dumps(rows[0] if len(rows) == 1 else rows, indent=2))
+    else:
+        print(table(rows))
+        for r in rows:
+            if r["status"] != "ok":
+                print(f"{r['backend']}: {r['message']}", file=sys.stderr)
+        if args.out:
+            print(f"wrote {args.out}/timeseries.csv, summary.json, plot.png"
+                  + (", netlist.cir" if "spice" in backends else ""))
+    return 0 if all(r["status"] == "ok" for r in rows) else 1
+
+
+def register(sub) -> None:
+    """Add ``analog simulate`` to the ``analog`` parser."""
+    sim = sub.add_parser("simulate", help="run the single valve or a scene in ngspice and/or scipy")
+    sim.add_argument("scene", nargs="?", default=None,
+                     help="optional: a built-in scene (`analog scenes`), a scene .toml or a .cir netlist; "
+                          "the scene then sets circuit, duration and solver settings (model and solver "
+                          "flags are refused; --preset, --timeout, --backend, --out, --json apply)")
+    add_model_args(sim)
+    sim.add_argument("--backend", choices=("spice", "scipy", "both"), default="both",
+                     help="back end(s) to run (default: both)")
+    sim.add_argument("--out", type=out_folder, default=None, help="folder for timeseries.csv, summary.json, plot.png, netlist.cir")
+    sim.add_argument("--json", action="store_true", help="print JSON instead of a table")
+    sim.add_argument("--timeout", type=positive, default=None, metavar="S",
+                     help="run each back end in an isolated worker process, killed after S seconds "
+                          "(a hang or crash then ends as status timeout/crashed, exit 1)")
+    sim.add_argument("--preset", choices=("fast", "balanced", "accurate"), default=None,
+                     help="measured solver presets of `analog bench` for both back ends, for the single "
+                          "valve or a scene; not combinable with explicit solver flags (see docs/accuracy.md)")
+    sim.set_defaults(func=cmd_simulate)

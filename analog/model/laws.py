@@ -1,0 +1,83 @@
+"""The laws of the passive elements, written once as sympy expressions (like ``physics``).
+
+Rendered to ngspice text with ``spice_expr.render`` (in ``library.py``) and to numeric
+functions with ``lambdify`` (here), so the orifice and the restrictions, too, exist once.
+The orifice reuses the valve's signed, regularised square root (``physics.signed_sqrt``):
+Delta p = R Q^2 becomes Q = ssqrt(Delta p) / sqrt(R), odd in Delta p and smooth at 0.
+
+Symbols: ``dp`` (pressure difference a -> b, kPa), ``p`` (node pressure, kPa),
+``r`` (restriction: kPa/SLPM^2 for the orifice, kPa/SLPM for linear), ``sqeps`` (kPa),
+``c0`` (SLPM s/kPa) and ``c1`` (SLPM s/kPa^2) of the bellows capacitance; ``x`` (dome
+position, mm), ``gain`` (1/s) and ``target`` (mm) of a push on the dome; ``vol`` (stored
+standard volume of a bellows, SLPM s) and ``p0`` (its initial pressure, kPa).
+"""
+
+from __future__ import annotations
+
+from functools import lru_cache
+from typing import Callable
+
+import sympy as sp
+
+from analog.model import physics as ph
+
+dp, p, r, sqeps, c0, c1 = sp.symbols("dp p r sqeps c0 c1", real=True)
+x, gain, target = sp.symbols("x gain target", real=True)
+vol, p0 = sp.symbols("vol p0", real=True)
+
+
+def orifice_flow():
+    """Q (SLPM) through a fixed orifice, Delta p = R Q^2 (Eq. 3) signed and regularised."""
+    return ph.signed_sqrt(dp, sqeps) / sp.sqrt(r)
+
+
+def linear_flow():
+    """Q (SLPM) through a linear restriction (a tube): Q = Delta p / R."""
+    return dp / r
+
+
+def bellows_capacitance():
+    """Capacitance of a bellows actuator, C(p) = c0 + c1 p (SLPM s/kPa): the volume grows
+    with pressure, so the capacitance may rise with it (c1 = 0: a rigid-like chamber)."""
+    return c0 + c1 * p
+
+
+def bellows_charge():
+    """Standard volume stored in the bellows at gauge pressure p, SLPM s: the integral of C(p)
+    from 0 to p (c0 p + c1 p^2 / 2)."""
+    s = sp.Dummy("s", real=True)
+    return sp.expand(sp.integrate(bellows_capacitance().subs(p, s), (s, 0, p)))
+
+
+def bellows_pressure():
+    """The inverse of ``bellows_charge``: pressure (kPa) at stored volume ``vol`` (SLPM s), in
+    the form 2 vol / (c0 + sqrt(c0^2 + 2 c1 vol)) that stays exact as c1 -> 0 (a test checks
+    that it inverts ``bellows_charge``). ngspice integrates ``vol`` on a 1 F capacitor and sets
+    the node pressure from it, so the nonlinear capacitance needs neither ``ddt()`` nor a
+    nonlinear capacitor (both failed beside a valve: "timestep too small")."""
+    return 2 * vol / (c0 + sp.sqrt(c0 ** 2 + 2 * c1 * vol))
+
+
+def finger_velocity():
+    """Extra dome velocity (mm/s) while a finger pushes the dome towards ``target`` (mm) with
+    ``gain`` (1/s; 0 when not pushing). It adds to the dome law of ``physics``; it does not
+    change it: with gain g the dome settles within about A_v/(b g) mm per kPa of imbalance."""
+    return gain * (target - x)
+
+
+LAWS = {"orifice": orifice_flow, "linear": linear_flow, "bellows": bellows_capacitance,
+        "finger": finger_velocity}
+
+
+@lru_cache(maxsize=None)
+def compiled(name: str, flavour: str = "math") -> Callable:
+    """A function of the law ``name`` (``math`` for scalars, ``numpy`` for arrays); arguments
+    in the order of ``law_arguments(name)``."""
+    expr = LAWS[name]()
+    return sp.lambdify(law_arguments(name), expr, flavour)
+
+
+def law_arguments(name: str) -> tuple[sp.Symbol, ...]:
+    """Argument symbols of a law, in call order."""
+    return {"orifice": (dp, r, sqeps), "linear": (dp, r), "bellows": (p, c0, c1),
+            "finger": (x, gain, target)}[name]

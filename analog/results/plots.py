@@ -1,0 +1,38 @@
+"""Figures (matplotlib is imported here only, and only when a figure is made)."""
+
+from __future__ import annotations
+
+import io
+from typing import Sequence
+
+from analog.backends.result import Run
+
+_STYLE = {"spice": {"color": "tab:blue", "lw": 1.6}, "scipy": {"color": "tab:orange", "lw": 1.0, "ls": "--"}}
+
+
+def plot_run(results: Sequence[Run], title: str, x_open_mm: float) -> bytes:
+    """PNG of Delta p(t), x(t) and Q_out(t), every back end overlaid."""
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, axes = plt.subplots(3, 1, sharex=True, figsize=(8, 7), constrained_layout=True)
+    for r in results:
+        if not r.ok:
+            continue
+        style = _STYLE.get(r.backend, {})
+        axes[0].plot(r.t_s, r.dp_kpa, label=r.backend, **style)
+        axes[1].plot(r.t_s, r.x_mm, **style)
+        axes[2].plot(r.t_s, r.q_out_slpm, **style)
+    axes[1].axhline(x_open_mm, color="grey", lw=0.8, ls=":", label="x_open")
+    axes[0].set_ylabel("Δp [kPa]")
+    axes[1].set_ylabel("x [mm]")
+    axes[2].set_ylabel("Q_out [SLPM]")
+    axes[2].set_xlabel("t [s]")
+    axes[0].legend(loc="upper right")
+    axes[1].legend(loc="upper right")
+    axes[0].set_title(title)
+    buf = io.BytesIO()
+    fig.savefig(buf, format="png", dpi=110)
+    plt.close(fig)
+    return buf.getvalue()

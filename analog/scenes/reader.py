@@ -1,0 +1,323 @@
+"""Read a hand-written netlist back into a Circuit, so both back ends can run it.
+
+The subset (anything else is refused with a message naming the line):
+
+- the first line is the title (as in ngspice) and is ignored; ``*`` comments; ``+`` continuations;
+- ``.include`` of ``valve.lib`` or ``elements.lib`` only (any folder);
+- ``I<name> 0 <node> [DC] <value> | PWL(t1 v1 ...)``: a flow source into ``node`` (SLPM);
+- ``V<name> <node> 0 [DC] <value> | PWL(...)``: a pressure source (kPa), or the control voltage
+  of a pinch (``rctl``) or a valve's damping/push port when that is what its node feeds;
+- ``C<name> <node> 0 <value> [ic=<kPa>]``: a chamber; ``R<name> <a> <b> <value>``: a tube;
+- ``X<name> <nodes...> <subckt> [name=value ...]`` for the library's subcircuits: the valves of
+  valve.lib (parameters as there; missing ones take the preset of the subcircuit, ``x0`` the
+  dome start), their ``_bctl``/``_push`` variants, ``orifice``, ``pinch_linear``,
+  ``pinch_orifice`` and ``bellows`` of elements.lib;
+- ``.options`` (reltol abstol vntol chgtol method maxord), ``.tran tstep tstop [0 [tmax]] [uic]``,
+  ``.ic v(node)=value ...`` (initial pressures), ``.save`` and ``.meas`` (read and ignored: the
+  back ends save their own vectors), ``.end``.
+
+Names become element names without their SPICE letter (``Xvalve`` -> ``valve``); numeric nodes
+become ``n<digits>``. Values are plain numbers with the usual SPICE suffixes (f p n u m k meg g t);
+no expressions, no ``.param``, no ``.control``. The back ends never run the user's text: the
+Circuit writes its own netlist from the checked names and numbers.
+"""
+
+from __future__ import annotations
+
+import re
+from pathlib import Path
+
+from analog.model import physics as ph
+from analog.model.params import C0_DEFAULT, ParameterError, ValveParams, preset
+from analog.circuit.elements.restrictions import DEFAULT_SQEPS
+from analog.backends.settings import SpiceSettings
+from analog.circuit.circuit import Circuit
+from analog.circuit.elements import Bellows, Chamber, FlowSource, Orifice, Pinch, PressureSource, Tube, Valve
+from analog.model.checks import NAME_PATTERN
+from analog.circuit.profiles import Profile
+
+
+class NetlistError(ParameterError):
+    """A line of a netlist lies outside the subset the reader understands."""
+
+
+_NUMBER = re.compile(r"^([+-]?(?:\d+\.?\d*|\.\d+)(?:[eE][+-]?\d+)?)(meg|[fpnumkgt])?[a-z]*$", re.I)
+_SCALE = {"f": 1e-15, "p": 1e-12, "n": 1e-9, "u": 1e-6, "m": 1e-3, "k": 1e3, "meg": 1e6, "g": 1e9, "t": 1e12}
+LIBRARIES = ("valve.lib", "elements.lib")
+_FIELD_OF = {spice: field for field, spice in ph.SPICE_NAMES.items()}
+
+
+def number(text: str, where: str) -> float:
+    """A SPICE number (``1.5``, ``2e-3``, ``10m``, ``1meg``) as a float."""
+    m = _NUMBER.match(text.strip())
+    if not m:
+        raise NetlistError(f"{where}: {text!r} is not a number")
+    return float(m.group(1)) * _SCALE.get((m.group(2) or "").lower(), 1.0)
+
+
+def _node(text: str, where: str) -> str:
+    t = text.lower()
+    if t == "0" or t == "gnd":
+        return "atm"
+    if t.isdigit():
+        t = f"n{t}"
+    plain = t.split("__", 1)
+    if not all(NAME_PATTERN.fullmatch(part) for part in plain) or len(t) > 40:
+        raise NetlistError(f"{where}: node {text!r} is not a valid node name")
+    return t   # a reserved name (with "__") must turn out to be a control node, checked below
+
+
+def _element_name(token: str, used: set[str], where: str) -> str:
+    bare, full = token[1:].lower(), token.lower()
+    for cand in (bare, full):
+        if cand and NAME_PATTERN.fullmatch(cand) and cand not in used and len(cand) <= 24:
+            used.add(cand)
+            return cand
+    raise NetlistError(f"{where}: element name {token!r} is not usable (letters, digits, single underscores)")
+
+
+def _source_value(tokens: list[str], where: str) -> Profile:
+    text = " ".join(tokens).strip()
+    m = re.fullmatch(r"(?i)pwl\s*\(([^()]*)\)", text)
+    if m:
+        vals = [number(v, where) for v in m.group(1).replace(",", " ").split()]
+        if len(vals) < 2 or len(vals) % 2:
+            raise NetlistError(f"{where}: PWL needs pairs of time and value")
+        return Profile(tuple(zip(vals[0::2], vals[1::2])))
+    parts = text.split()
+    if parts and parts[0].lower() == "dc":
+        parts = parts[1:]
+    if len(parts) != 1:
+        raise NetlistError(f"{where}: expected [DC] <value> or PWL(...), got {text!r}")
+    return Profile.constant(number(parts[0], where))
+
+
+def _params(tokens: list[str], where: str) -> dict[str, float]:
+    out = {}
+    for tok in tokens:
+        key, sep, value = tok.partition("=")
+        if not sep or not re.fullmatch(r"[a-z][a-z0-9]*", key.lower()):
+            raise NetlistError(f"{where}: expected name=value, got {tok!r}")
+        out[key.lower()] = number(value, where)
+    return out
+
+
+def _logical_lines(text: str) -> list[tuple[int, str]]:
+    lines: list[tuple[int, str]] = []
+    for i, raw in enumerate(text.splitlines(), start=1):
+        if i == 1:
+            continue  # the title line, as ngspice reads it
+        line = raw.split(";", 1)[0].rstrip()
+        if not line.strip() or line.lstrip().startswith("*"):
+            continue
+        if line.lstrip().startswith("+"):
+            if not lines:
+                raise NetlistError(f"line {i}: continuation without a line to continue")
+            n, prev = lines[-1]
+            lines[-1] = (n, prev + " " + line.lstrip()[1:])
+            continue
+        lines.append((i, line.strip()))
+    return lines
+
+
+_VALVE_SUBCKT = re.compile(r"^valve_(initial|modified)(_bctl)?(_push)?$")
+
+
+def read_netlist(text: str, source: str = "netlist") -> tuple[Circuit, float, SpiceSettings]:
+    """(circuit, duration_s, ngspice settings) of a hand-written netlist; NetlistError names
+    the offending line."""
+    used: set[str] = set()
+    specs: list[tuple[str, dict]] = []
+    vsources: dict[str, tuple[str, str, Profile, str]] = {}   # node -> (name, where, profile, token)
+    control_nodes: dict[str, tuple[str, str]] = {}           # node -> (element, role)
+    initial: dict[str, float] = {}
+    options: dict = {}
+    duration = None
+    ended = False
+    ic_lines: dict[str, float] = {}
+    for n, line in _logical_lines(text):
+        where = f"{source} line {n}"
+        if ended:
+            raise NetlistError(f"{where}: text after .end")
+        tokens = line.split()
+        head = tokens[0].lower()
+        if head.startswith("."):
+            if head == ".include":
+                if len(tokens) != 2 or Path(tokens[1].strip("'\"")).name not in LIBRARIES:
+                    raise NetlistError(f"{where}: only .include valve.lib / elements.lib is understood")
+            elif head == ".options" or head == ".option":
+                numeric = []
+                for tok in tokens[1:]:
+                    if tok.lower().startswith("method="):
+                        options["method"] = tok.split("=", 1)[1].lower()
+                    else:
+                        numeric.append(tok)
+                for key, value in _params(numeric, where).items():
+                    if key not in ("reltol", "abstol", "vntol", "chgtol", "maxord"):
+                        raise NetlistError(f"{where}: option {key!r} is not understood")
+                    options[key] = value
+            elif head == ".tran":
+                args = [t for t in tokens[1:] if t.lower() != "uic"]
+                if len(args) < 2 or len(args) > 4:
+                    raise NetlistError(f"{where}: expected .tran tstep tstop [0 [tmax]] [uic]")
+                vals = [number(a, where) for a in args]
+                if len(vals) > 2 and vals[2] != 0:
+                    raise NetlistError(f"{where}: tstart must be 0")
+                options["tstep_s"], duration = vals[0], vals[1]
+                if len(vals) == 4:
+                    options["tmax_s"] = vals[3]
+            elif head in (".save", ".meas", ".measure", ".probe"):
+                continue
+            elif head == ".ic":
+                for tok in tokens[1:]:
+                    m = re.fullmatch(r"(?i)v\(([^()=]+)\)=(\S+)", tok)
+                    if not m:
+                        raise NetlistError(f"{where}: expected v(node)=value in .ic, got {tok!r}")
+                    ic_lines[_node(m.group(1), where)] = number(m.group(2), where)
+            elif head == ".end":
+                ended = True
+            else:
+                raise NetlistError(f"{where}: {tokens[0]} is not in the subset this reader understands")
+            continue
+        kind = head[0]
+        if kind == "i":
+            if len(tokens) < 4 or _node(tokens[1], where) != "atm":
+                raise NetlistError(f"{where}: a flow source is I<name> 0 <node> <value>: flow from the atmosphere into node")
+            specs.append(("flow_source", {"name": _element_name(tokens[0], used, where),
+                                          "node": _node(tokens[2], where), "q": _source_value(tokens[3:], where)}))
+        elif kind == "v":
+            if len(tokens) < 4 or _node(tokens[2], where) != "atm":
+                raise NetlistError(f"{where}: a pressure source is V<name> <node> 0 <value>")
+            node = _node(tokens[1], where)
+            if node in vsources:
+                raise NetlistError(f"{where}: node {node} already has a voltage source")
+            vsources[node] = (tokens[0], where, _source_value(tokens[3:], where), tokens[0])
+        elif kind == "c":
+            if len(tokens) < 4 or _node(tokens[2], where) != "atm":
+                raise NetlistError(f"{where}: a chamber is C<name> <node> 0 <value> [ic=<kPa>]")
+            node = _node(tokens[1], where)
+            extra = _params(tokens[4:], where)
+            if set(extra) - {"ic"}:
+                raise NetlistError(f"{where}: only ic= is understood on a capacitor")
+            if "ic" in extra:
+                initial[node] = extra["ic"]
+            specs.append(("chamber", {"name": _element_name(tokens[0], used, where), "node": node,
+                                      "c": number(tokens[3], where)}))
+        elif kind == "r":
+            if len(tokens) != 4:
+                raise NetlistError(f"{where}: a tube is R<name> <a> <b> <value>")
+            specs.append(("tube", {"name": _element_name(tokens[0], used, where), "a": _node(tokens[1], where),
+                                   "b": _node(tokens[2], where), "r": number(tokens[3], where)}))
+        elif kind == "x":
+            _read_x(tokens, where, used, specs, control_nodes, initial)
+        else:
+            raise NetlistError(f"{where}: element {tokens[0]!r} is not in the subset (I, V, C, R, X)")
+    if duration is None:
+        raise NetlistError(f"{source}: no .tran line: the duration is unknown")
+    # voltage sources: control inputs where they feed a control port, pressure sources elsewhere
+    controls = {}
+    for node, (token, where, prof, _) in vsources.items():
+        if node in control_nodes:
+            controls[node] = prof
+        else:
+            specs.append(("pressure_source", {"name": _element_name(token, used, where), "node": node, "p": prof}))
+    reserved = sorted(n for _, spec in specs for k, n in spec.items()
+                      if k in ("node", "a", "b", "inlet", "outlet") and isinstance(n, str) and "__" in n)
+    if reserved:
+        raise NetlistError(f"{source}: node(s) {reserved}: names with '__' are reserved for control nodes")
+    for node, value in ic_lines.items():   # control nodes start at their source's value anyway
+        if node not in control_nodes:
+            initial[node] = value
+    missing = sorted(set(control_nodes) - set(controls))
+    if missing:
+        raise NetlistError(f"{source}: control node(s) {missing} have no V source to drive them")
+    elements = [_build(kind, spec, controls) for kind, spec in specs]
+    settings = SpiceSettings(**{k: (int(v) if k == "maxord" else v) for k, v in options.items()})
+    return Circuit(tuple(elements), initial, title="hand-written netlist"), duration, settings
+
+
+def _read_x(tokens, where, used, specs, control_nodes, initial) -> None:
+    sub_idx = next((i for i, t in enumerate(tokens[1:], start=1) if "=" not in t and
+                    (t.lower() in ("orifice", "pinch_linear", "pinch_orifice", "bellows")
+                     or _VALVE_SUBCKT.match(t.lower()))), None)
+    if sub_idx is None:
+        raise NetlistError(f"{where}: {tokens[0]} uses no subcircuit of valve.lib / elements.lib")
+    sub = tokens[sub_idx].lower()
+    nodes = [_node(t, where) for t in tokens[1:sub_idx]]
+    params = _params(tokens[sub_idx + 1:], where)
+    name = _element_name(tokens[0], used, where)
+
+    def expect(n_nodes, allowed):
+        if len(nodes) != n_nodes:
+            raise NetlistError(f"{where}: {sub} takes {n_nodes} nodes, got {len(nodes)}")
+        bad = sorted(set(params) - set(allowed))
+        if bad:
+            raise NetlistError(f"{where}: {sub} has no parameter(s) {bad}")
+
+    if sub == "orifice":
+        expect(2, ("r", "sqeps"))
+        specs.append(("orifice", {"name": name, "a": nodes[0], "b": nodes[1], "r": params.get("r", 1.0),
+                                  "sqeps": params.get("sqeps", DEFAULT_SQEPS)}))
+    elif sub.startswith("pinch_"):
+        expect(3, ("sqeps",))
+        control_nodes[nodes[2]] = (name, "r")
+        specs.append(("pinch", {"name": name, "a": nodes[0], "b": nodes[1], "ctl": nodes[2],
+                                "law": sub[len("pinch_"):], "sqeps": params.get("sqeps", DEFAULT_SQEPS)}))
+    elif sub == "bellows":
+        expect(1, ("c0", "c1", "p0"))
+        if "p0" in params:
+            initial[nodes[0]] = params["p0"]
+        specs.append(("bellows", {"name": name, "node": nodes[0], "c0": params.get("c0", C0_DEFAULT),
+                                  "c1": params.get("c1", 0.0)}))
+    else:
+        model, bctl, push = _VALVE_SUBCKT.match(sub).groups()
+        n_ports = 2 + bool(bctl) + 2 * bool(push)
+        known = set(_FIELD_OF) | {"x0"}
+        expect(n_ports, known)
+        overrides = {_FIELD_OF[k]: v for k, v in params.items() if k != "x0"}
+        try:
+            valve: ValveParams = preset(model, **overrides)
+        except ParameterError as exc:
+            raise NetlistError(f"{where}: {exc}") from None
+        spec = {"name": name, "inlet": nodes[0], "outlet": nodes[1], "valve": valve, "x0": params.get("x0")}
+        rest = nodes[2:]
+        if bctl:
+            spec["bctl"] = rest.pop(0)
+            control_nodes[spec["bctl"]] = (name, "damping")
+        if push:
+            spec["pgain"], spec["ptarget"] = rest.pop(0), rest.pop(0)
+            control_nodes[spec["pgain"]] = (name, "push gain")
+            control_nodes[spec["ptarget"]] = (name, "push target")
+        specs.append(("valve", spec))
+
+
+def _build(kind: str, s: dict, controls: dict):
+    if kind == "flow_source":
+        return FlowSource(s["name"], s["node"], s["q"])
+    if kind == "pressure_source":
+        return PressureSource(s["name"], s["node"], s["p"])
+    if kind == "chamber":
+        return Chamber(s["name"], s["node"], s["c"])
+    if kind == "tube":
+        return Tube(s["name"], s["a"], s["b"], s["r"])
+    if kind == "orifice":
+        return Orifice(s["name"], s["a"], s["b"], s["r"], s["sqeps"])
+    if kind == "pinch":
+        return Pinch(s["name"], s["a"], s["b"], controls[s["ctl"]], s["law"], s["sqeps"])
+    if kind == "bellows":
+        return Bellows(s["name"], s["node"], s["c0"], s["c1"])
+    return Valve(s["name"], s["inlet"], s["outlet"], s["valve"], s["x0"],
+                 controls.get(s.get("bctl")), controls.get(s.get("pgain")), controls.get(s.get("ptarget")))
+
+
+def scene_from_netlist(path: str | Path):
+    """A Scene (no checks) from a hand-written netlist file, for ``analog simulate FILE.cir``."""
+    from analog.scenes.scene import Scene
+    path = Path(path)
+    try:
+        text = path.read_text()
+    except OSError as exc:
+        raise ParameterError(f"netlist {path}: {exc.strerror}") from None
+    circuit, duration, settings = read_netlist(text, path.name)
+    return Scene("netlist", "hand-written netlist", "", "", circuit, duration, (), (),
+                 tuple(circuit.default_saves()), tuple(circuit.default_saves()), settings, source=str(path))

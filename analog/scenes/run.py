@@ -1,0 +1,115 @@
+"""Run a scene in one or both back ends, judge its checks, write its files.
+
+``check_rows`` turns each check window of a scene into one row of named metrics per back end
+(mode, period, peaks, final pressure and position, first opening time), the same rows that
+``compare/equivalence.py`` tabulates.
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import json
+import math
+from pathlib import Path
+from typing import Sequence
+
+import numpy as np
+
+from analog.results.metrics import compute_metrics, crossings
+from analog.results.files import write_atomic
+from analog.backends.result import Run
+from analog.scenes.scene import Check, Scene
+from analog.backends.simulate import simulate
+
+
+def run_scene(scene: Scene, backends: Sequence[str] = ("spice", "scipy"), *, lean: bool = True,
+              duration_s: float | None = None, spice=None, scipy=None, timeout_s: float | None = None) -> dict[str, Run]:
+    """Back end -> result of the scene, through the one run path (``backends.simulate``: retry
+    ladder, optional isolation). ``duration_s`` shortens it (e.g. for a quick test);
+    ``spice``/``scipy`` replace the scene's solver settings (a preset); ``timeout_s`` runs each
+    back end in an isolated worker with that time limit (s)."""
+    duration = scene.duration_s if duration_s is None else duration_s
+    spice = scene.spice if spice is None else spice
+    scipy = scene.scipy if scipy is None else scipy
+    return {b: simulate(scene.circuit, duration, b, spice, scipy, scene.saves, lean=lean, timeout_s=timeout_s)
+            for b in backends}
+
+
+UNKNOWN = "-"
+
+
+def default_checks(scene: Scene) -> tuple[Check, ...]:
+    """Without checks (a hand-written netlist): every valve over the second half, no expectation."""
+    half = 0.5 * scene.duration_s
+    return tuple(Check(v.name, half, scene.duration_s, UNKNOWN) for v in scene.circuit.valves)
+
+
+def first_opening_s(result: Run, valve) -> float:
+    """Time of the first upward x_open crossing of a valve, s (NaN if it never opens)."""
+    ups = crossings(result.t_s, result.traces[f"x({valve.name})"], valve.valve.x_open_mm, +1)
+    return float(ups[0]) if len(ups) else float("nan")
+
+
+def check_rows(scene: Scene, results: dict[str, Run]) -> list[dict]:
+    """One row per (check window, back end): the expected mode, what came out, the metrics."""
+    rows = []
+    checks = scene.checks or default_checks(scene)
+    for check in checks:
+        valve = scene.circuit.element(check.valve)
+        for backend, res in results.items():
+            row = {"scene": scene.name, "backend": backend, "valve": check.valve,
+                   "t_from_s": check.t_from_s, "t_to_s": check.t_to_s, "expected": check.mode,
+                   "status": res.status, "wall_s": res.wall_s}
+            if res.ok and len(res.t_s) and res.t_s[-1] >= check.t_to_s * (1 - 1e-9):
+                m = compute_metrics(res.valve(valve.name), valve.valve, check.t_from_s, check.t_to_s)
+                row.update({"mode": m.mode, "period_s": m.period_s, "dp_max_kpa": m.dp_max_kpa,
+                            "dp_min_kpa": m.dp_min_kpa, "dp_final_kpa": m.dp_final_kpa,
+                            "x_final_mm": m.x_final_mm, "t_first_open_s": first_opening_s(res, valve)})
+            else:
+                row["mode"] = "failed" if not res.ok else "not reached"
+            row["ok"] = row["mode"] == check.mode if check.mode != UNKNOWN else None
+            rows.append(row)
+    return rows
+
+
+def _json_safe(value):
+    if isinstance(value, float) and math.isnan(value):
+        return None
+    if isinstance(value, (np.floating, np.integer)):
+        return value.item()
+    return value
+
+
+def timeseries_csv(results: Sequence[Run], names: Sequence[str]) -> str:
+    """Tidy CSV: one row per back end and time point, one column per saved trace."""
+    buf = io.StringIO()
+    w = csv.writer(buf, lineterminator="\n")
+    w.writerow(["backend", "t_s", *names])
+    for r in results:
+        if not r.ok:
+            continue
+        cols = [r.traces[n] for n in names]
+        for i, t in enumerate(r.t_s):
+            w.writerow([r.backend, repr(float(t)), *(repr(float(c[i])) for c in cols)])
+    return buf.getvalue()
+
+
+def write_scene_run(out_dir: Path, scene: Scene, results: dict[str, Run], rows: list[dict]) -> list[Path]:
+    """Write timeseries.csv, summary.json, plot.png and (for SPICE) netlist.cir into out_dir."""
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    paths = [out / "timeseries.csv", out / "summary.json", out / "plot.png"]
+    write_atomic(paths[0], timeseries_csv(list(results.values()), scene.saves))
+    summary = {"scene": scene.name, "title": scene.title, "paper": scene.paper, "duration_s": scene.duration_s,
+               "runs": [{"backend": b, "status": r.status, "message": r.message, "wall_s": r.wall_s,
+                         "stats": {k: _json_safe(v) for k, v in r.stats.items()}} for b, r in results.items()],
+               "checks": [{k: _json_safe(v) for k, v in row.items()} for row in rows]}
+    write_atomic(paths[1], json.dumps(summary, indent=2) + "\n")
+    from analog.scenes.plot import plot_scene
+    write_atomic(paths[2], plot_scene(scene, results))
+    for r in results.values():
+        if r.netlist:
+            paths.append(out / "netlist.cir")
+            write_atomic(paths[-1], r.netlist)
+    return paths

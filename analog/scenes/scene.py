@@ -1,0 +1,344 @@
+"""Scenes: one experiment as data (TOML), loaded into a Circuit plus what to run and check.
+
+The format is documented in ``docs/scenes.md``. Every key is checked where it enters: unknown
+keys are refused with their table named, names must match ``names.NAME_PATTERN`` and values must
+be numbers, so nothing a user writes reaches a netlist except a checked name or a number.
+
+A scene declares the ``effects`` its events need (``damping_schedule``, ``push``, ``pinch``);
+an event whose effect is not declared, or a declared effect no event uses, is refused, so a
+scene states plainly what it switches on — and the netlist and ODE carry nothing else.
+"""
+
+from __future__ import annotations
+
+import re
+import tomllib
+from dataclasses import dataclass, field
+from importlib import resources
+from pathlib import Path
+
+from analog.model.params import ParameterError, ValveSystem, preset
+from analog.circuit.elements.restrictions import DEFAULT_SQEPS
+from analog.backends.settings import ScipySettings, SpiceSettings
+from analog.circuit.circuit import Circuit
+from analog.circuit.elements import Bellows, Chamber, FlowSource, Orifice, Pinch, PressureSource, Tube, Valve
+from analog.model.checks import ATMOSPHERE, check_name, check_node, check_number
+from analog.circuit.profiles import Profile, profile_from
+
+SCENE_NAME = re.compile(r"^[a-z][a-z0-9]*(-[a-z0-9]+)*$")
+EFFECTS = ("damping_schedule", "push", "pinch")
+EVENT_EFFECT = {"damping": "damping_schedule", "push": "push", "pinch": "pinch"}
+MODES = ("oscillation", "regulation", "open", "closed")
+#: Edge of a pulse when the scene gives none, s: short against every time scale of the valve
+#: (periods ~0.1-2 s), long enough that both back ends resolve it.
+DEFAULT_EDGE_S = 1e-3
+#: Gain of a push (1/s) when the scene gives none: the finger holds the dome within about
+#: A_v/(b g) = 0.02 mm per kPa of imbalance at b = 20 N s/mm, settling in a few ms.
+DEFAULT_PUSH_RATE = 1000.0
+
+
+@dataclass(frozen=True)
+class Check:
+    """What the paper reports for one valve over one window: its mode there."""
+
+    valve: str
+    t_from_s: float
+    t_to_s: float
+    mode: str
+    note: str = ""
+
+
+@dataclass(frozen=True)
+class Scene:
+    """A loaded scene: the circuit, the run, the checks and the outputs."""
+
+    name: str
+    title: str
+    description: str
+    paper: str
+    circuit: Circuit
+    duration_s: float
+    effects: tuple[str, ...]
+    checks: tuple[Check, ...]
+    saves: tuple[str, ...]
+    plot: tuple[str, ...]
+    spice: SpiceSettings = field(default_factory=SpiceSettings)
+    scipy: ScipySettings = field(default_factory=ScipySettings)
+    source: str = ""
+
+    @property
+    def summary(self) -> str:
+        """One line for ``analog scenes``."""
+        return f"{self.name}: {self.title}"
+
+
+def _keys(table: dict, where: str, allowed: set[str], required: set[str] = frozenset()) -> None:
+    if not isinstance(table, dict):
+        raise ParameterError(f"{where}: expected a table, got {type(table).__name__}")
+    unknown = sorted(set(table) - allowed)
+    if unknown:
+        raise ParameterError(f"{where}: unknown key(s) {unknown}; allowed: {sorted(allowed)}")
+    missing = sorted(required - set(table))
+    if missing:
+        raise ParameterError(f"{where}: missing key(s) {missing}")
+
+
+def _text(table: dict, key: str, where: str, default: str = "") -> str:
+    value = table.get(key, default)
+    if not isinstance(value, str):
+        raise ParameterError(f"{where}.{key}: expected text, got {value!r}")
+    return value
+
+
+_ELEMENT_KEYS = {
+    "flow_source": ({"q_slpm", "node"}, {"q_slpm", "node"}),
+    "pressure_source": ({"p_kpa", "node"}, {"p_kpa", "node"}),
+    "chamber": ({"node", "c"}, {"node", "c"}),
+    "bellows": ({"node", "c0", "c1"}, {"node", "c0"}),
+    "orifice": ({"a", "b", "r", "sqrt_eps_kpa"}, {"a", "b", "r"}),
+    "tube": ({"a", "b", "r", "c"}, {"a", "b", "r"}),
+    "pinch": ({"a", "b", "r", "law", "sqrt_eps_kpa"}, {"a", "b", "r"}),
+    "valve": ({"inlet", "outlet", "model", "set", "x0_mm"}, {"inlet", "outlet"}),
+}
+
+
+def _element_specs(raw: list, where: str) -> list[dict]:
+    if not isinstance(raw, list) or not raw:
+        raise ParameterError(f"{where}: expected a non-empty array of tables [[elements]]")
+    out = []
+    for i, spec in enumerate(raw):
+        w = f"{where}[{i}]"
+        if not isinstance(spec, dict) or "kind" not in spec or "name" not in spec:
+            raise ParameterError(f"{w}: every element needs 'kind' and 'name'")
+        kind = spec["kind"]
+        if kind not in _ELEMENT_KEYS:
+            raise ParameterError(f"{w}.kind: unknown element kind {kind!r}; known: {sorted(_ELEMENT_KEYS)}")
+        allowed, required = _ELEMENT_KEYS[kind]
+        _keys(spec, f"{w} ({kind})", allowed | {"kind", "name"}, required | {"kind", "name"})
+        check_name(f"{w}.name", spec["name"])
+        out.append(spec)
+    return out
+
+
+def _valve_params(spec: dict, where: str):
+    model = _text(spec, "model", where, "initial")
+    overrides = spec.get("set", {})
+    if not isinstance(overrides, dict):
+        raise ParameterError(f"{where}.set: expected a table of valve parameters")
+    for k, v in overrides.items():
+        check_number(f"{where}.set.{k}", v)
+    return preset(model, **overrides)
+
+
+def _events(raw: list, specs: dict[str, dict], effects: tuple[str, ...]) -> dict[str, dict[str, list]]:
+    """element name -> {"damping"/"push"/"pinch": [event tables]}."""
+    out: dict[str, dict[str, list]] = {}
+    used = set()
+    if not isinstance(raw, list):
+        raise ParameterError("events: expected an array of tables [[events]]")
+    for i, ev in enumerate(raw):
+        w = f"events[{i}]"
+        if not isinstance(ev, dict) or ev.get("kind") not in EVENT_EFFECT:
+            raise ParameterError(f"{w}.kind: expected one of {sorted(EVENT_EFFECT)}")
+        kind = ev["kind"]
+        target_key = "element" if kind == "pinch" else "valve"
+        value_key = {"damping": "value", "push": "x_mm", "pinch": "r"}[kind]
+        optional = {"edge_s"} | ({"rate_per_s"} if kind == "push" else set())
+        _keys(ev, f"{w} ({kind})", {"kind", target_key, "t_on_s", "t_off_s", value_key} | optional,
+              {"kind", target_key, "t_on_s", "t_off_s", value_key})
+        target = check_name(f"{w}.{target_key}", ev[target_key])
+        want = "pinch" if kind == "pinch" else "valve"
+        if target not in specs or specs[target]["kind"] != want:
+            raise ParameterError(f"{w}.{target_key}: no {want} element called {target!r}")
+        effect = EVENT_EFFECT[kind]
+        if effect not in effects:
+            raise ParameterError(f"{w}: a {kind} event needs the effect {effect!r}; add it to 'effects'")
+        used.add(effect)
+        for key in ("t_on_s", "t_off_s", value_key, "edge_s", "rate_per_s"):
+            if key in ev:
+                check_number(f"{w}.{key}", ev[key])
+        out.setdefault(target, {}).setdefault(kind, []).append(ev)
+    for name, spec in specs.items():   # a pinch given as a whole schedule is a pinch effect too
+        if spec["kind"] == "pinch" and isinstance(spec["r"], list):
+            if "pinch" not in effects:
+                raise ParameterError(f"element {name}: a pinch schedule needs the effect 'pinch'; add it to 'effects'")
+            if name in out:
+                raise ParameterError(f"element {name}: give the pinch either a schedule r = [[t, r], ...] or events")
+            used.add("pinch")
+    unused = sorted(set(effects) - used)
+    if unused:
+        raise ParameterError(f"effects: {unused} declared but no event uses them")
+    return out
+
+
+def _schedule(base: float, events: list[dict], value_key: str, default: float | None = None) -> Profile:
+    """A piecewise-linear schedule: ``base``, with each event's value between its times
+    (``default`` when the event does not give ``value_key``)."""
+    pts = [(0.0, base)]
+    for ev in sorted(events, key=lambda e: float(e["t_on_s"])):
+        t_on, t_off = float(ev["t_on_s"]), float(ev["t_off_s"])
+        edge = float(ev.get("edge_s", DEFAULT_EDGE_S))
+        if t_on < pts[-1][0] or not t_off > t_on + edge:
+            raise ParameterError(f"events on one element must not overlap and need t_off > t_on + edge, "
+                                 f"got t_on={t_on}, t_off={t_off}, edge={edge}")
+        value = float(ev.get(value_key, default))
+        pts += [(t_on, base), (t_on + edge, value), (t_off, value), (t_off + edge, base)]
+    if pts[1][0] == 0.0:
+        pts = pts[1:]
+    return Profile(tuple(pts))
+
+
+def _build_elements(specs: list[dict], events: dict) -> list:
+    elements = []
+    for spec in specs:
+        kind, name = spec["kind"], spec["name"]
+        w = f"element {name}"
+        evs = events.get(name, {})
+        if kind == "flow_source":
+            elements.append(FlowSource(name, spec["node"], profile_from(f"{w}.q_slpm", spec["q_slpm"])))
+        elif kind == "pressure_source":
+            elements.append(PressureSource(name, spec["node"], profile_from(f"{w}.p_kpa", spec["p_kpa"])))
+        elif kind == "chamber":
+            elements.append(Chamber(name, spec["node"], spec["c"]))
+        elif kind == "bellows":
+            elements.append(Bellows(name, spec["node"], spec["c0"], spec.get("c1", 0.0)))
+        elif kind == "orifice":
+            elements.append(Orifice(name, spec["a"], spec["b"], spec["r"], spec.get("sqrt_eps_kpa", DEFAULT_SQEPS)))
+        elif kind == "tube":
+            elements.append(Tube(name, spec["a"], spec["b"], spec["r"], spec.get("c", 0.0)))
+        elif kind == "pinch":
+            if isinstance(spec["r"], list):
+                sched = profile_from(f"{w}.r", spec["r"])
+            else:
+                base = check_number(f"{w}.r", spec["r"], positive=True)
+                sched = _schedule(base, evs.get("pinch", []), "r")
+            elements.append(Pinch(name, spec["a"], spec["b"], sched, _text(spec, "law", w, "linear"),
+                                  spec.get("sqrt_eps_kpa", DEFAULT_SQEPS)))
+        elif kind == "valve":
+            params = _valve_params(spec, w)
+            damping = _schedule(params.damping, evs["damping"], "value") if "damping" in evs else None
+            gain = target = None
+            if "push" in evs:
+                gain = _schedule(0.0, evs["push"], "rate_per_s", DEFAULT_PUSH_RATE)
+                target = _schedule(float(evs["push"][0]["x_mm"]), evs["push"], "x_mm")
+            elements.append(Valve(name, spec["inlet"], spec["outlet"], params, spec.get("x0_mm"), damping,
+                                  gain, target))
+    return elements
+
+
+def _initial(raw: dict, elements: list) -> tuple[dict, dict]:
+    """(node -> kPa, valve -> x0 mm) from [initial]."""
+    _keys(raw, "initial", {"pressures_kpa", "equilibrium"})
+    pressures = dict(raw.get("pressures_kpa", {}))
+    for node, value in pressures.items():
+        check_node("initial.pressures_kpa", node)
+        check_number(f"initial.pressures_kpa.{node}", value)
+    x0 = {}
+    if "equilibrium" in raw:
+        eq = raw["equilibrium"]
+        _keys(eq, "initial.equilibrium", {"valve", "q_in_slpm"}, {"valve", "q_in_slpm"})
+        name = check_name("initial.equilibrium.valve", eq["valve"])
+        valve = next((e for e in elements if isinstance(e, Valve) and e.name == name), None)
+        if valve is None:
+            raise ParameterError(f"initial.equilibrium.valve: no valve {name!r}")
+        if valve.outlet != ATMOSPHERE:
+            raise ParameterError("initial.equilibrium: only for a valve venting to atm (Eq. 6)")
+        q = check_number("initial.equilibrium.q_in_slpm", eq["q_in_slpm"], positive=True)
+        from analog.scenes.single_valve import start_state
+        start = start_state(ValveSystem(valve.valve, q), "equilibrium")
+        pressures[valve.inlet] = start.dp_kpa
+        x0[name] = start.x_mm
+    return pressures, x0
+
+
+def _settings(raw: dict) -> tuple[SpiceSettings, ScipySettings]:
+    _keys(raw, "solver", {"spice", "scipy"})
+    sp_raw, sc_raw = raw.get("spice", {}), raw.get("scipy", {})
+    _keys(sp_raw, "solver.spice", {"reltol", "abstol", "vntol", "chgtol", "method", "tstep_s", "tmax_s", "maxord"})
+    _keys(sc_raw, "solver.scipy", {"method", "rtol", "atol", "max_step_s"})
+    return SpiceSettings(**sp_raw), ScipySettings(**sc_raw)
+
+
+def parse_scene(data: dict, source: str = "") -> Scene:
+    """A Scene from the parsed TOML table (see docs/scenes.md)."""
+    _keys(data, "scene", {"name", "title", "description", "paper", "duration_s", "effects", "elements",
+                          "events", "initial", "outputs", "checks", "solver"},
+          {"name", "duration_s", "elements"})
+    name = data["name"]
+    if not isinstance(name, str) or not SCENE_NAME.fullmatch(name):
+        raise ParameterError(f"name: {name!r} is not a scene name (lower-case words joined by '-')")
+    duration = check_number("duration_s", data["duration_s"], positive=True)
+    effects = data.get("effects", [])
+    if not isinstance(effects, list) or any(e not in EFFECTS for e in effects):
+        raise ParameterError(f"effects: expected a list drawn from {EFFECTS}, got {effects!r}")
+    specs = _element_specs(data["elements"], "elements")
+    by_name = {s["name"]: s for s in specs}
+    if len(by_name) != len(specs):
+        raise ParameterError("elements: two elements share a name")
+    events = _events(data.get("events", []), by_name, tuple(effects))
+    elements = _build_elements(specs, events)
+    pressures, x0 = _initial(data.get("initial", {}), elements)
+    if x0:
+        elements = [Valve(e.name, e.inlet, e.outlet, e.valve, x0[e.name], e.damping, e.push_gain, e.push_target)
+                    if isinstance(e, Valve) and e.name in x0 else e for e in elements]
+    title = _text(data, "title", "scene", name)
+    circuit = Circuit(tuple(elements), pressures, title=f"scene {name}")
+    outputs = data.get("outputs", {})
+    _keys(outputs, "outputs", {"save", "plot"})
+    saves = tuple(circuit.check_saves(outputs.get("save", circuit.default_saves())))
+    plot = tuple(outputs.get("plot", saves))
+    missing = [p for p in plot if p not in saves]
+    if missing:
+        raise ParameterError(f"outputs.plot: {missing} are not saved; add them to outputs.save")
+    checks = []
+    for i, ch in enumerate(data.get("checks", [])):
+        _keys(ch, f"checks[{i}]", {"valve", "t_from_s", "t_to_s", "mode", "note"},
+              {"valve", "t_from_s", "t_to_s", "mode"})
+        valve = check_name(f"checks[{i}].valve", ch["valve"])
+        v = circuit.element(valve)
+        if not isinstance(v, Valve):
+            raise ParameterError(f"checks[{i}].valve: {valve!r} is not a valve")
+        for trace in (f"x({valve})", f"q({valve})") + tuple(f"p({n})" for n in (v.inlet, v.outlet) if n != ATMOSPHERE):
+            if trace not in saves:
+                raise ParameterError(f"checks[{i}]: needs {trace} in outputs.save")
+        t0 = check_number(f"checks[{i}].t_from_s", ch["t_from_s"], nonneg=True)
+        t1 = check_number(f"checks[{i}].t_to_s", ch["t_to_s"], positive=True)
+        if not t0 < t1 <= duration:
+            raise ParameterError(f"checks[{i}]: need t_from_s < t_to_s <= duration_s")
+        if ch["mode"] not in MODES:
+            raise ParameterError(f"checks[{i}].mode: expected one of {MODES}")
+        checks.append(Check(valve, t0, t1, ch["mode"], _text(ch, "note", f"checks[{i}]")))
+    spice, scipy = _settings(data.get("solver", {}))
+    return Scene(name, title, _text(data, "description", "scene"), _text(data, "paper", "scene"), circuit,
+                 duration, tuple(effects), tuple(checks), saves, plot, spice, scipy, source)
+
+
+def load_scene(path_or_name: str | Path) -> Scene:
+    """A built-in scene by name, or a scene file (.toml) by path."""
+    path = Path(path_or_name)
+    if path.suffix == ".toml" and path.exists():
+        text = path.read_text()
+        source = str(path)
+    else:
+        name = str(path_or_name)
+        files = builtin_scene_files()
+        if name not in files:
+            raise ParameterError(f"scene: no built-in scene {name!r} and no file {path}; built-in: {sorted(files)}")
+        text = files[name].read_text()
+        source = f"built-in {name}"
+    try:
+        data = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise ParameterError(f"scene {source}: not valid TOML: {exc}") from None
+    return parse_scene(data, source)
+
+
+def builtin_scene_files() -> dict:
+    """Built-in scene name -> its TOML file (package data in analog/scenes/builtin)."""
+    folder = resources.files("analog.scenes") / "builtin"
+    return {p.name[:-5]: p for p in sorted(folder.iterdir(), key=lambda p: p.name) if p.name.endswith(".toml")}
+
+
+def builtin_scenes() -> list[Scene]:
+    """All built-in scenes, loaded."""
+    return [load_scene(name) for name in builtin_scene_files()]

@@ -1,0 +1,146 @@
+"""Equivalence of the two back ends on scenes and on generated random circuits.
+
+Each comparison is a row: what (scene/check window or random circuit), the metric, the value in
+each back end, the difference, the named tolerance and whether it holds. Oscillations are
+compared by invariants (mode, period, peaks, first opening time), steady states by their
+pressures and positions interpolated at the end of the window; smooth circuits without valves by
+their traces on a common grid.
+"""
+
+from __future__ import annotations
+
+import math
+import random
+from dataclasses import dataclass
+
+import numpy as np
+
+from analog.model.params import preset
+from analog.circuit.circuit import Circuit
+from analog.circuit.elements import Bellows, Chamber, FlowSource, Orifice, PressureSource, Tube, Valve
+from analog.circuit.profiles import Profile
+from analog.scenes.run import check_rows
+from analog.scenes.scene import Scene
+
+
+@dataclass(frozen=True)
+class Tolerance:
+    """A named tolerance: absolute and relative parts (|a - b| <= abs + rel * |b|) and why."""
+
+    abs: float
+    rel: float
+    reason: str
+
+    def holds(self, a: float, b: float) -> bool:
+        """True when a and b agree within this tolerance (NaN == NaN)."""
+        if math.isnan(a) and math.isnan(b):
+            return True
+        return abs(a - b) <= self.abs + self.rel * abs(b)
+
+
+TOLERANCES = {
+    "period_s": Tolerance(0.0, 0.01, "gear-2 at TMAX 1 ms vs LSODA 1e-8 agree to ~0.1% on the single valve; "
+                                      "1% leaves room for the ramps of the sweeps"),
+    "dp_max_kpa": Tolerance(0.5, 0.0, "a peak is sampled on each back end's own time points; 0.5 kPa is 0.7% "
+                                      "of the 73 kPa swing"),
+    "dp_min_kpa": Tolerance(0.5, 0.0, "as dp_max_kpa"),
+    "dp_end_kpa": Tolerance(0.05, 0.0, "steady states (regulation, open) interpolated at the window end; "
+                                       "both back ends resolve them to far better than 0.05 kPa"),
+    "x_end_mm": Tolerance(0.01, 0.0, "as dp_end_kpa, for the dome position"),
+    "t_first_open_s": Tolerance(0.01, 0.0, "the first snap-through follows a smooth charge; 10 ms is 1% of "
+                                           "the slowest period"),
+    "trace_kpa": Tolerance(0.01, 1e-3, "smooth circuits without valves: reltol 1e-6 / rtol 1e-8 solutions "
+                                       "on a common grid"),
+}
+STEADY_MODES = ("regulation", "open", "closed")
+
+
+def _row(what: str, metric: str, a: float, b: float) -> dict:
+    tol = TOLERANCES[metric]
+    return {"what": what, "metric": metric, "spice": a, "scipy": b, "diff": a - b,
+            "tol_abs": tol.abs, "tol_rel": tol.rel, "ok": tol.holds(a, b)}
+
+
+def _end_values(result, valve, t_end: float) -> tuple[float, float]:
+    dp = result.pressure(valve.inlet) - result.pressure(valve.outlet)
+    return float(np.interp(t_end, result.t_s, dp)), float(np.interp(t_end, result.t_s, result.traces[f"x({valve.name})"]))
+
+
+def compare_scene(scene: Scene, results: dict) -> list[dict]:
+    """Rows comparing ``results["spice"]`` with ``results["scipy"]`` on every check window."""
+    rows = []
+    by_check = check_rows(scene, results)
+    for i in range(0, len(by_check), 2):
+        a, b = by_check[i], by_check[i + 1]
+        if a["backend"] != "spice":
+            a, b = b, a
+        what = f"{scene.name} {a['valve']} [{a['t_from_s']:g},{a['t_to_s']:g}]"
+        rows.append({"what": what, "metric": "mode", "spice": a["mode"], "scipy": b["mode"], "diff": "",
+                     "tol_abs": "", "tol_rel": "",
+                     # two failed runs (or two windows never reached) are not an agreement
+                     "ok": a["mode"] == b["mode"] and a["mode"] not in ("failed", "not reached"),
+                     "expected": a["expected"], "paper_ok_spice": a["ok"], "paper_ok_scipy": b["ok"]})
+        if a["mode"] != b["mode"] or "period_s" not in a:
+            continue
+        if a["mode"] == "oscillation":
+            for metric in ("period_s", "dp_max_kpa", "dp_min_kpa"):
+                rows.append(_row(what, metric, a[metric], b[metric]))
+        else:
+            valve = scene.circuit.element(a["valve"])
+            (dpa, xa), (dpb, xb) = (_end_values(results[k], valve, a["t_to_s"]) for k in ("spice", "scipy"))
+            rows.append(_row(what, "dp_end_kpa", dpa, dpb))
+            rows.append(_row(what, "x_end_mm", xa, xb))
+        rows.append(_row(what, "t_first_open_s", a["t_first_open_s"], b["t_first_open_s"]))
+    return rows
+
+
+def random_circuit(seed: int, with_valve: bool) -> tuple[Circuit, float]:
+    """A random chain of a few elements (and its duration, s): a flow or pressure source into a
+    chamber, a restriction (orifice or tube) to a second node with a chamber or a bellows, and a
+    restriction or a valve (initial model) to the atmosphere."""
+    rng = random.Random(seed)
+    els = []
+    if rng.random() < 0.75:
+        q = rng.uniform(2.0, 8.0)
+        prof = Profile.constant(q) if rng.random() < 0.5 else Profile(((0.0, 0.0), (rng.uniform(0.5, 3.0), q)))
+        els.append(FlowSource("src", "n1", prof))
+    else:
+        els.append(PressureSource("src", "n1", Profile(((0.0, 0.0), (1.0, rng.uniform(20.0, 90.0))))))
+    els.append(Chamber("c1", "n1", rng.uniform(0.03, 0.2)))
+    first = Orifice("r1", "n1", "n2", rng.uniform(0.05, 1.0)) if rng.random() < 0.5 else \
+        Tube("r1", "n1", "n2", rng.uniform(0.5, 5.0))
+    els.append(first)
+    els.append(Bellows("c2", "n2", rng.uniform(0.03, 0.2), rng.choice([0.0, 0.001])))
+    if with_valve:
+        els.append(Valve("valve", "n2", "atm", preset("initial", damping=rng.choice([20.0, 50.0]))))
+    elif rng.random() < 0.5:
+        els.append(Orifice("r2", "n2", "atm", rng.uniform(0.05, 1.0)))
+    else:
+        els.append(Tube("r2", "n2", "atm", rng.uniform(0.5, 5.0)))
+    return Circuit(tuple(els), title=f"random circuit {seed}"), (12.0 if with_valve else 5.0)
+
+
+def compare_random(seed: int, with_valve: bool, results: dict, circuit: Circuit, duration_s: float) -> list[dict]:
+    """Rows comparing the back ends on one random circuit."""
+    what = f"random-{seed}{'-valve' if with_valve else ''}"
+    a, b = results["spice"], results["scipy"]
+    if not (a.ok and b.ok):
+        return [{"what": what, "metric": "status", "spice": a.status, "scipy": b.status, "diff": "",
+                 "tol_abs": "", "tol_rel": "", "ok": False}]
+    rows = []
+    if not with_valve:
+        grid = np.linspace(0.0, duration_s, 201)
+        worst = None
+        for name in a.traces:
+            if name.startswith("p("):
+                pa, pb = np.interp(grid, a.t_s, a.traces[name]), np.interp(grid, b.t_s, b.traces[name])
+                i = int(np.argmax(np.abs(pa - pb)))
+                if worst is None or abs(pa[i] - pb[i]) > abs(worst[0] - worst[1]):
+                    worst = (float(pa[i]), float(pb[i]))
+        rows.append(_row(what, "trace_kpa", *worst))
+        return rows
+    from analog.scenes.scene import Check
+    saves = tuple(circuit.default_saves())
+    scene = Scene(what, "", "", "", circuit, duration_s, (), (Check("valve", duration_s / 2, duration_s, "-"),),
+                  saves, saves)
+    return compare_scene(scene, results)

@@ -1,0 +1,514 @@
+"""The model figures of the paper (4B, 5-9, 12-17D), regenerated from the package's analysis.
+
+Every figure is computed here from ``analog.analysis`` and the simulators; nothing is read from
+the paper except the parameter tables (the presets) and the example data set, which is
+generated from the paper's open-state law (``analog/data``). matplotlib is imported lazily.
+Each ``fig_*`` function returns a matplotlib Figure titled with what it shows.
+"""
+
+from __future__ import annotations
+
+import io
+from pathlib import Path
+from typing import Callable
+
+import numpy as np
+
+from analog.model import physics as ph
+from analog.model.params import InitialState, ValveSystem, preset
+
+_STABLE = "tab:green"
+_UNSTABLE = "tab:red"
+
+
+def _plt():
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    return plt
+
+
+def to_png(fig, dpi: int = 110) -> bytes:
+    """PNG bytes of a figure (closed afterwards)."""
+    plt = _plt()
+    buf = io.BytesIO()
+    fig.savefig(buf, format="png", dpi=dpi)
+    plt.close(fig)
+    return buf.getvalue()
+
+
+def _stability_along(system: ValveSystem, x: np.ndarray) -> np.ndarray:
+    """True where the open equilibrium at x would be stable (det > 0, tr < 0)."""
+    from analog.analysis.stability import jacobian_at
+    out = np.zeros(len(x), bool)
+    for i, xi in enumerate(x):
+        if xi > system.valve.x_open_mm:
+            j = jacobian_at(system, float(xi))
+            out[i] = np.linalg.det(j) > 0 and np.trace(j) < 0
+    return out
+
+
+def _nullcline_panels(axes, system: ValveSystem, q_values, stable_overlay: bool = False):
+    """Draw dx/dt = 0 (black) and ddp/dt = 0 for each Q_in (coloured) in x-dp, x-Q, Q-dp."""
+    from analog.analysis.equilibria import equilibria
+    from analog.analysis.nullclines import nullclines
+    base = nullclines(system)
+    x, p, q = base.x_mm, base.dp_x_kpa, base.q_x_slpm
+    closed = x <= system.valve.x_open_mm
+    for ax, (u, w) in zip(axes, ((x, p), (x, q), (q, p))):
+        ax.plot(np.where(closed, u, np.nan), np.where(closed, w, np.nan), color="k", lw=1.5)
+        ax.plot(np.where(~closed, u, np.nan), np.where(~closed, w, np.nan), color="k", lw=1.5,
+                label="dx/dt = 0")
+        if stable_overlay:
+            st = _stability_along(system, x)
+            ax.plot(np.where(st, u, np.nan), np.where(st, w, np.nan), color=_STABLE, lw=4, alpha=0.5,
+                    label="stable equilibria")
+    colors = ["tab:blue", "tab:orange", "tab:purple", "tab:brown"]
+    for c, qi in zip(colors, q_values):
+        s = ValveSystem(system.valve, qi, system.c0)
+        n = nullclines(s, x)
+        axes[0].plot(x, n.dp_q_kpa, color=c, lw=1, label=f"ddp/dt = 0, Q_in = {qi:g}")
+        axes[1].axhline(qi, color=c, lw=1)
+        for e in equilibria(s):
+            for ax, (u, w) in zip(axes, ((e.x_mm, e.dp_kpa), (e.x_mm, e.q_out_slpm), (e.q_out_slpm, e.dp_kpa))):
+                ax.plot(u, w, "o", color=_STABLE if e.stable else _UNSTABLE, ms=5)
+    axes[0].set_ylim(0, 1.4 * max(np.nanmax(p[closed]), 1.0))
+    axes[2].set_ylim(0, 1.4 * max(np.nanmax(p[closed]), 1.0))
+    axes[1].set_ylim(0, max(q_values) * 1.6)
+    axes[2].set_xlim(0, max(q_values) * 1.6)
+    for ax, (xl, yl) in zip(axes, (("x [mm]", "Δp [kPa]"), ("x [mm]", "Q_out [SLPM]"), ("Q_out [SLPM]", "Δp [kPa]"))):
+        ax.set_xlabel(xl)
+        ax.set_ylabel(yl)
+    axes[0].legend(fontsize=7, loc="upper right")
+
+
+def nullcline_figure(system: ValveSystem, title: str):
+    """Both nullclines of one system in the three projections, equilibria marked by stability."""
+    plt = _plt()
+    fig, axes = plt.subplots(1, 3, figsize=(13, 4), constrained_layout=True)
+    _nullcline_panels(axes, system, [system.q_in_slpm])
+    fig.suptitle(title)
+    return fig
+
+
+def fig_4b():
+    """Fig. 4B/C: the spring pressure p_S(x) and the conductance c_v(x) of the initial model."""
+    from analog.analysis.equilibria import spring_extrema
+    from analog.model.numeric import ValveFunctions
+    plt = _plt()
+    v = preset("initial")
+    fns = ValveFunctions(v)
+    x = np.linspace(-v.h0_mm, 12, 1500)
+    ex = spring_extrema(v)
+    fig, (a, b) = plt.subplots(1, 2, figsize=(10, 4), constrained_layout=True)
+    a.plot(x, fns.spring_pressure_kpa(x), "k")
+    a.plot([ex.x_max_mm], [ex.p_max_kpa], "o", color="tab:red", label=f"p+_snap = {ex.p_max_kpa:.1f} kPa")
+    a.plot([ex.x_min_mm], [ex.p_min_kpa], "v", color="tab:green", label=f"p-_snap = {ex.p_min_kpa:.2f} kPa")
+    a.set_xlabel("x [mm]"); a.set_ylabel("p_S [kPa]"); a.legend()
+    a.set_title("(B) spring pressure, Eqs. 8 and 10")
+    b.plot(x, fns.conductance(x), "k")
+    b.axvline(v.x_open_mm, color="grey", ls=":", label="x_open")
+    b.set_xlabel("x [mm]"); b.set_ylabel("c_v [SLPM/√kPa]"); b.legend()
+    b.set_title("(C) conductance, Eq. 13")
+    fig.suptitle("Fig. 4B-C: spring model and valve conductance of the initial model (Table 1)")
+    return fig
+
+
+def fig_5():
+    """Fig. 5: nullclines of the initial model for Q_in = 10, 20, 30 SLPM in three projections."""
+    plt = _plt()
+    fig, axes = plt.subplots(1, 3, figsize=(14, 4.3), constrained_layout=True)
+    _nullcline_panels(axes, ValveSystem(preset("initial"), 10.0), [10.0, 20.0, 30.0])
+    fig.suptitle("Fig. 5: nullclines of the initial model (Table 1) in the x-Δp, x-Q_out and Q_out-Δp planes; "
+                 "dots: equilibria (green stable, red unstable at b = 20)")
+    return fig
+
+
+def _example_data():
+    from analog.analysis.fitting import EXAMPLE_CSV, load_csv
+    return load_csv(EXAMPLE_CSV)
+
+
+def fig_6():
+    """Fig. 6: effect of x_open (psi = 1) and of psi (x_open = 1) on c_v(x_eq) and on the
+    nullcline in the Q_out-dp plane, with c_i and s_inf refitted to the example data each time."""
+    from analog.analysis.design import psi_cusp
+    from analog.analysis.fitting import fit_open_conductance, refit_for
+    from analog.analysis.nullclines import nullclines
+    from analog.model.numeric import ValveFunctions
+    plt = _plt()
+    data = _example_data()
+    base = preset("initial")
+    cusp = psi_cusp(base, refit=refit_for(data))
+    fig, axes = plt.subplots(2, 2, figsize=(11, 8), constrained_layout=True)
+    rows = [("x_open_mm", [0.0, 1.0, 2.0, 3.0], {"psi_per_mm": 1.0}, "x_open = {:g} mm"),
+            ("psi_per_mm", [cusp, 1.0, 10.0, 100.0], {"x_open_mm": 1.0}, "ψ = {:.3g} /mm")]
+    for (name, values, fixed, label), (ax_c, ax_n) in zip(rows, axes):
+        for val in values:
+            v = fit_open_conductance(base.with_overrides(**fixed, **{name: val}), data).valve
+            n = nullclines(ValveSystem(v, 1.0))
+            m = n.x_mm > v.x_open_mm
+            ax_c.plot(n.x_mm[m], ValveFunctions(v).conductance(n.x_mm[m]), label=label.format(val))
+            ax_n.plot(n.q_x_slpm[m], n.dp_x_kpa[m], label=label.format(val))
+        ax_n.plot(data.q_slpm, data.dp_kpa, "k.", label="example data (0.032 Q^1.68)")
+        ax_c.set_xlabel("x_eq [mm]"); ax_c.set_ylabel("c_v(x_eq) [SLPM/√kPa]"); ax_c.legend(fontsize=8)
+        ax_n.set_xlabel("Q_out [SLPM]"); ax_n.set_ylabel("Δp [kPa]"); ax_n.set_xlim(0, 60); ax_n.set_ylim(0, 80)
+        ax_n.legend(fontsize=8)
+    axes[0][0].set_title("(A) effect of x_open at ψ = 1 /mm")
+    axes[1][0].set_title(f"(B) effect of ψ at x_open = 1 mm (ψ_cusp = {cusp:.3f} /mm here)")
+    fig.suptitle("Fig. 6: conduction parameters and equilibria (c_i, s_inf refitted to the example open-state data)")
+    return fig
+
+
+def stability_region_figure(valve, psis, c0: float = 0.06, bs=None):
+    """Fig. 7 style: for each psi the inflows where the regulation branch is stable, against b."""
+    from analog.analysis.stability import stable_inflow_ranges
+    plt = _plt()
+    bs = np.geomspace(1.0, 1e6, 25) if bs is None else bs
+    fig, ax = plt.subplots(figsize=(8, 5), constrained_layout=True)
+    colors = ["tab:purple", "tab:blue", "tab:green", "tab:orange"]
+    for c, psi in zip(colors, psis):
+        lo, hi = [], []
+        for b in bs:
+            s = ValveSystem(valve.with_overrides(psi_per_mm=float(psi), damping=float(b)), 1.0, c0)
+            rs = stable_inflow_ranges(s)
+            reg = [r for r in rs if r.x_lo_mm < valve.x_open_mm + 0.5 * valve.h0_mm] or rs[:1]
+            lo.append(reg[0].q_lo_slpm if reg else np.nan)
+            hi.append(reg[0].q_hi_slpm if reg else np.nan)
+        ax.fill_between(bs, lo, hi, color=c, alpha=0.25)
+        ax.plot(bs, lo, color=c, lw=1.5, label=f"ψ = {psi:.3g} /mm: lower end (tr J = 0, Eq. 35)")
+        ax.plot(bs, hi, color=c, lw=1.0, ls="--", label=f"ψ = {psi:.3g} /mm: upper end (det J = 0, Eq. 30)")
+    ax.set_xscale("log")
+    ax.set_xlabel("damping b [N s/mm]")
+    ax.set_ylabel("Q_in [SLPM]")
+    ax.legend(fontsize=7)
+    ax.set_title("Fig. 7: inflows for which the regulation equilibrium is stable (shaded; Table 1 c_i, s_inf for every ψ)")
+    return fig
+
+
+def fig_7():
+    """Fig. 7: stable regulation inflows against b for psi = psi_cusp, 1, 10, 100 /mm."""
+    from analog.analysis.design import psi_cusp
+    v = preset("initial")
+    return stability_region_figure(v, [psi_cusp(v), 1.0, 10.0, 100.0])
+
+
+def _trajectory_figure(model: str, bs, q_in: float, title: str, duration_s: float = 10.0):
+    """Figs. 8 and 13: two trajectories per damping (closed start, beside the equilibrium) in
+    the Q_out-dp and x-dp planes and dp(t), with the stable part of the nullcline in green."""
+    from analog.analysis.equilibria import equilibria
+    from analog.analysis.nullclines import nullclines
+    from analog.backends.simulate import simulate_valve
+    plt = _plt()
+    fig, axes = plt.subplots(3, len(bs), figsize=(3.6 * len(bs), 9), constrained_layout=True)
+    for col, b in enumerate(bs):
+        s = ValveSystem(preset(model, damping=float(b)), q_in)
+        n = nullclines(s)
+        st = _stability_along(s, n.x_mm)
+        eq = equilibria(s)[0]
+        starts = [("closed start", "tab:blue", InitialState.closed(s.valve)),
+                  ("beside the equilibrium", "m", InitialState(eq.dp_kpa * 1.02, eq.x_mm))]
+        axes[0][col].plot(n.q_x_slpm, n.dp_x_kpa, "k", lw=1)
+        axes[1][col].plot(n.x_mm, n.dp_x_kpa, "k", lw=1)
+        axes[0][col].plot(np.where(st, n.q_x_slpm, np.nan), np.where(st, n.dp_x_kpa, np.nan), color=_STABLE, lw=4, alpha=0.5)
+        axes[1][col].plot(np.where(st, n.x_mm, np.nan), np.where(st, n.dp_x_kpa, np.nan), color=_STABLE, lw=4, alpha=0.5)
+        for label, color, start in starts:
+            r = simulate_valve(s, start, duration_s, "scipy")
+            if not r.ok:
+                continue
+            axes[0][col].plot(r.q_out_slpm, r.dp_kpa, color=color, lw=0.8)
+            axes[1][col].plot(r.x_mm, r.dp_kpa, color=color, lw=0.8)
+            axes[2][col].plot(r.t_s, r.dp_kpa, color=color, lw=0.8, label=label)
+            for k in (0, 1):
+                u = r.q_out_slpm[0] if k == 0 else r.x_mm[0]
+                axes[k][col].plot(u, r.dp_kpa[0], "*", color=color, ms=10)
+        axes[0][col].set_title(f"b = {b:g} N s/mm")
+        axes[0][col].set_xlim(0, 60); axes[0][col].set_ylim(0, 110)
+        axes[1][col].set_xlim(-s.valve.h0_mm, 14); axes[1][col].set_ylim(0, 110)
+        axes[0][col].set_xlabel("Q_out [SLPM]"); axes[1][col].set_xlabel("x [mm]"); axes[2][col].set_xlabel("t [s]")
+        for k in range(3):
+            axes[k][col].set_ylabel("Δp [kPa]")
+    axes[2][0].legend(fontsize=7)
+    fig.suptitle(title)
+    return fig
+
+
+def fig_8():
+    """Fig. 8: initial model at Q_in = 15 SLPM for b = 1, 100, 1e4, 1e6 N s/mm."""
+    return _trajectory_figure("initial", [1.0, 100.0, 1e4, 1e6], 15.0,
+                              "Fig. 8: effect of damping on the initial model, Q_in = 15 SLPM "
+                              "(green: stable part of dx/dt = 0; scipy transients, 10 s)")
+
+
+def fig_13():
+    """Fig. 13: modified model at Q_in = 15 SLPM for b = 20, 100, 1e3, 1e4 N s/mm."""
+    return _trajectory_figure("modified", [20.0, 100.0, 1e3, 1e4], 15.0,
+                              "Fig. 13: effect of damping on the modified model, Q_in = 15 SLPM "
+                              "(green: stable part of dx/dt = 0; scipy transients, 10 s)")
+
+
+def cycles_figure(system: ValveSystem, cycles, title: str):
+    """Cycles of one system in the Q_out-dp and x-dp planes over the nullcline."""
+    from analog.analysis.nullclines import nullclines
+    plt = _plt()
+    fig, (a, b) = plt.subplots(1, 2, figsize=(11, 4.5), constrained_layout=True)
+    n = nullclines(system)
+    a.plot(n.q_x_slpm, n.dp_x_kpa, "k", lw=1)
+    b.plot(n.x_mm, n.dp_x_kpa, "k", lw=1)
+    for c in cycles:
+        color = "grey" if c.stable else _UNSTABLE
+        lab = f"{'stable' if c.stable else 'unstable'} cycle, T = {c.period_s:.3f} s"
+        a.plot(c.q_slpm, c.dp_kpa, color=color, label=lab)
+        b.plot(c.x_mm, c.dp_kpa, color=color)
+    a.set_xlabel("Q_out [SLPM]"); a.set_ylabel("Δp [kPa]"); b.set_xlabel("x [mm]"); b.set_ylabel("Δp [kPa]")
+    a.legend(fontsize=8)
+    fig.suptitle(title)
+    return fig
+
+
+def _eigen_panels(ax_ev, ax_td, model: str, q_in: float, bs):
+    from analog.analysis.equilibria import equilibria
+    re1, re2, im, tr, det = [], [], [], [], []
+    for b in bs:
+        e = equilibria(ValveSystem(preset(model, damping=float(b)), q_in))[0]
+        re1.append(e.eigenvalues[0].real); re2.append(e.eigenvalues[1].real)
+        im.append(abs(e.eigenvalues[1].imag)); tr.append(e.trace); det.append(e.det)
+    ax_ev.plot(bs, re1, label="Re λ1"); ax_ev.plot(bs, re2, label="Re λ2"); ax_ev.plot(bs, im, label="|Im λ|")
+    ax_ev.axhline(0, color="grey", lw=0.7)
+    ax_ev.set_xscale("log"); ax_ev.set_yscale("symlog", linthresh=1.0)
+    ax_ev.set_xlabel("b [N s/mm]"); ax_ev.set_ylabel("eigenvalues [1/s]"); ax_ev.legend(fontsize=8)
+    ax_td.plot(bs, tr, label="tr J"); ax_td.plot(bs, det, label="det J")
+    ax_td.axhline(0, color="grey", lw=0.7)
+    ax_td.set_xscale("log"); ax_td.set_yscale("symlog", linthresh=1.0)
+    ax_td.set_xlabel("b [N s/mm]"); ax_td.legend(fontsize=8)
+
+
+def _cycle_vs_b_figure(model: str, bs_cycles, title: str, marks: dict):
+    from analog.analysis.cycles import principal_cycles
+    from analog.analysis.equilibria import equilibria
+    plt = _plt()
+    fig, axes = plt.subplots(1, 3, figsize=(15, 4.5), constrained_layout=True)
+    cmap = plt.get_cmap("viridis")
+    for i, b in enumerate(bs_cycles):
+        s = ValveSystem(preset(model, damping=float(b)), 15.0)
+        for c in principal_cycles(s):
+            axes[0].plot(c.q_slpm, c.dp_kpa, color=cmap(i / max(1, len(bs_cycles) - 1)),
+                         ls="-" if c.stable else "--", lw=1.2 if c.stable else 1.0,
+                         label=f"b = {b:g} ({'stable' if c.stable else 'unstable'})")
+        e = equilibria(s)[0]
+        axes[0].plot(e.q_out_slpm, e.dp_kpa, "o", color=_STABLE if e.stable else _UNSTABLE)
+    axes[0].set_xlabel("Q_out [SLPM]"); axes[0].set_ylabel("Δp [kPa]"); axes[0].legend(fontsize=6)
+    axes[0].set_title("(A) limit cycles (solid stable, dashed unstable)")
+    _eigen_panels(axes[1], axes[2], model, 15.0, np.geomspace(1.0, 1e6, 200))
+    for name, val in marks.items():
+        for ax in axes[1:]:
+            ax.axvline(val, color="k", ls=":", lw=0.8)
+            ax.text(val, ax.get_ylim()[1], f" {name}", fontsize=8, va="top")
+    axes[1].set_title("(B) eigenvalues of J at the equilibrium")
+    fig.suptitle(title)
+    return fig
+
+
+def fig_9():
+    """Fig. 9: initial model, Q_in = 15: stable cycles for several b, eigenvalues against b,
+    and the supercritical Hopf point."""
+    from analog.analysis.bifurcation import hopf_points
+    h = hopf_points(ValveSystem(preset("initial"), 15.0), "damping", [100.0, 1e3, 3e3])[0]
+    return _cycle_vs_b_figure("initial", [1.0, 10.0, 100.0, 500.0, 1000.0, 1200.0, 1230.0],
+                              f"Fig. 9: initial model, Q_in = 15 SLPM: the cycle vanishes at the {h.kind} "
+                              f"Hopf point b = {h.value:.1f} N s/mm (l1 = {h.l1:.2e})", {"Hopf": h.value})
+
+
+def fig_12():
+    """Fig. 12: nullcline dx/dt = 0 of the modified model: stiff (closed) and soft (open)."""
+    from analog.analysis.nullclines import nullclines
+    plt = _plt()
+    v = preset("modified")
+    n = nullclines(ValveSystem(v, 1.0))
+    closed = n.x_mm <= v.x_open_mm
+    data = _example_data()
+    fig, (a, b) = plt.subplots(1, 2, figsize=(11, 4.5), constrained_layout=True)
+    a.plot(np.where(closed, n.x_mm, np.nan), n.dp_x_kpa, color="tab:red", label="stiff curve, x <= x_open (closed)")
+    a.plot(np.where(~closed, n.x_mm, np.nan), n.dp_x_kpa, color="tab:green", label="soft curve, x > x_open (open)")
+    a.set_xlabel("x [mm]"); a.set_ylabel("Δp [kPa]"); a.legend(fontsize=8)
+    b.plot(np.where(closed, n.q_x_slpm, np.nan), n.dp_x_kpa, color="tab:red")
+    b.plot(np.where(~closed, n.q_x_slpm, np.nan), n.dp_x_kpa, color="tab:green")
+    b.plot(data.q_slpm, data.dp_kpa, "k.", label="example open-state data (0.032 Q^1.68)")
+    b.set_xlim(0, 60); b.set_ylim(0, 80)
+    b.set_xlabel("Q_out [SLPM]"); b.set_ylabel("Δp [kPa]"); b.legend(fontsize=8)
+    fig.suptitle("Fig. 12: nullcline dx/dt = 0 of the modified model (Table 2)")
+    return fig
+
+
+def fig_14():
+    """Fig. 14: modified model, Q_in = 15: stable and unstable cycles for several b, the
+    fold of limit cycles, and the equilibrium's eigenvalues (stable for every b)."""
+    from analog.analysis.bifurcation import cycle_fold
+    fold = cycle_fold(ValveSystem(preset("modified"), 15.0), "damping", 150.0, 300.0, rel_tol=1e-3)
+    return _cycle_vs_b_figure("modified", [10.0, 50.0, 100.0, 150.0, 200.0, 215.0],
+                              f"Fig. 14: modified model, Q_in = 15 SLPM: stable and unstable cycles meet in a fold "
+                              f"at b = {fold:.1f} N s/mm; the equilibrium is stable for every b", {"fold": fold})
+
+
+def _chain(system_at, spans, start: InitialState):
+    """Piecewise-constant parameters: run scipy over consecutive spans (t0, t1, key), each
+    with system_at(key), continuing from the previous end state."""
+    from analog.backends.simulate import simulate_valve
+    ts, dps = [], []
+    state = start
+    for t0, t1, key in spans:
+        r = simulate_valve(system_at(key), state, t1 - t0, "scipy").raise_for_status()
+        ts.append(r.t_s + t0); dps.append(r.dp_kpa)
+        state = InitialState(float(r.dp_kpa[-1]), float(r.x_mm[-1]))
+    return np.concatenate(ts), np.concatenate(dps)
+
+
+def fig_15():
+    """Fig. 15: (A) a temporary damping pulse moves the modified model from oscillation to
+    regulation; (B) the mode survives an inflow sweep 4 -> 25 -> 0 SLPM (staircase steps)."""
+    from analog.analysis.equilibria import equilibria
+    plt = _plt()
+    v = preset("modified")
+    fig, axes = plt.subplots(3, 1, figsize=(10, 8), constrained_layout=True)
+    t, dp = _chain(lambda b: ValveSystem(v.with_overrides(damping=b), 4.0),
+                   [(0, 20, 20.0), (20, 30, 1e4), (30, 50, 20.0)], InitialState.closed(v))
+    axes[0].plot(t, dp, "k", lw=0.8)
+    axes[0].axvspan(20, 30, color="tab:orange", alpha=0.2, label="b = 1e4 N s/mm")
+    axes[0].set_ylabel("Δp [kPa]"); axes[0].legend(fontsize=8)
+    axes[0].set_title("(A) Q_in = 4 SLPM, b = 20 N s/mm except 20-30 s")
+    step = 0.25
+
+    def q_of(tt):
+        return 4.0 if tt < 5 else (4.0 + 21.0 * (tt - 5) / 25 if tt < 30 else max(0.0, 25.0 - 25.0 * (tt - 30) / 25))
+    spans = [(a, a + step, q_of(a + 0.5 * step)) for a in np.arange(0, 55, step)]
+    axes[1].plot([s[0] for s in spans], [s[2] for s in spans], "k", drawstyle="steps-post")
+    axes[1].set_ylabel("Q_in [SLPM]")
+    axes[1].set_title(f"(B i) inflow profile, applied as {step:g} s steps")
+    eq = equilibria(ValveSystem(v, 4.0))[0]
+    for label, color, start in (("from the regulation mode", "tab:green", InitialState(eq.dp_kpa * 1.001, eq.x_mm)),
+                                ("from the oscillation mode", "tab:red", InitialState.closed(v))):
+        t, dp = _chain(lambda q: ValveSystem(v, q), spans, start)
+        axes[2].plot(t, dp, color=color, lw=0.7, label=label)
+    axes[2].set_xlabel("t [s]"); axes[2].set_ylabel("Δp [kPa]"); axes[2].legend(fontsize=8)
+    axes[2].set_title("(B ii-iii) Δp for both starts")
+    fig.suptitle("Fig. 15: numerical replication of the disturbance and inflow-sweep experiments (modified model)")
+    return fig
+
+
+def fig_16():
+    """Fig. 16: effect of rho on c_v(x), on the nullcline, and Q-_reg(rho) (Eq. 38)."""
+    from analog.analysis.design import q_reg_line
+    from analog.analysis.nullclines import nullclines
+    from analog.model.numeric import ValveFunctions
+    plt = _plt()
+    v = preset("modified")
+    fig, axes = plt.subplots(1, 3, figsize=(15, 4.5), constrained_layout=True)
+    for rho in (0.0, 0.25, 0.5, 0.75, 1.0):
+        vr = v.with_overrides(rho=rho)
+        n = nullclines(ValveSystem(vr, 1.0))
+        m = n.x_mm > v.x_open_mm
+        axes[0].plot(n.x_mm, ValveFunctions(vr).conductance(n.x_mm), label=f"ρ = {rho:g}")
+        axes[1].plot(n.q_x_slpm[m], n.dp_x_kpa[m], label=f"ρ = {rho:g}")
+        axes[1].plot(n.q_x_slpm[m][0], n.dp_x_kpa[m][0], "o", color=_STABLE)
+    axes[0].set_xlabel("x [mm]"); axes[0].set_ylabel("c_v [SLPM/√kPa]"); axes[0].legend(fontsize=8)
+    axes[0].set_title("(A) conductance, Eq. 37")
+    axes[1].set_xlabel("Q_out [SLPM]"); axes[1].set_ylabel("Δp [kPa]"); axes[1].set_xlim(0, 60)
+    axes[1].set_title("(B) nullcline dx/dt = 0 (dots: Q-_reg)")
+    rhos, q = q_reg_line(v, np.linspace(0, 1, 21))
+    axes[2].plot(rhos, q, "k")
+    axes[2].set_xlabel("ρ"); axes[2].set_ylabel("Q-_reg [SLPM]")
+    axes[2].set_title("(C) Q-_reg = ρ c_i √p_S(x_open), Eq. 38")
+    fig.suptitle("Fig. 16: avoiding regulation by avoiding complete closure (modified model)")
+    return fig
+
+
+def mode_map_figure(designs, title: str):
+    """Fig. 17D style bars: for each design (label, mode rows) the inflows of each mode."""
+    from analog.analysis.design import ranges_of
+    plt = _plt()
+    fig, ax = plt.subplots(figsize=(9, 1.2 + 1.1 * len(designs)), constrained_layout=True)
+    colors = {"oscillation": "tab:blue", "regulation": "tab:orange", "open": "tab:green"}
+    ticks, labels = [], []
+    for i, (name, rows) in enumerate(designs):
+        dq = rows[1].q_in_slpm - rows[0].q_in_slpm if len(rows) > 1 else 1.0
+        for j, mode in enumerate(("oscillation", "regulation", "open")):
+            y = i * 4 + j
+            for a, b in ranges_of(rows, mode):
+                ax.barh(y, b - a + dq, left=a - dq / 2, color=colors[mode], height=0.8)
+            ticks.append(y); labels.append(f"{name}: {mode}")
+    ax.set_yticks(ticks); ax.set_yticklabels(labels, fontsize=8)
+    ax.set_xlabel("Q_in [SLPM]")
+    ax.set_title(title)
+    return fig
+
+
+def fig_17d():
+    """Fig. 17D: inflows at which oscillation, regulation and fully open exist, rho = 0 and 1."""
+    from analog.analysis.design import mode_map
+    qs = np.linspace(1, 40, 40)
+    designs = [(f"ρ = {rho:g}", mode_map(ValveSystem(preset("modified", rho=rho), 1.0), qs)) for rho in (0.0, 1.0)]
+    return mode_map_figure(designs, "Fig. 17D (model): modes that exist at each inflow, original (ρ = 0) "
+                                    "and non-closing (ρ = 1) valve")
+
+
+def bifurcation_figure(res, title: str):
+    """A sweep: cycle dp ranges and the equilibrium's eigenvalues against the parameter."""
+    plt = _plt()
+    fig, (a, b) = plt.subplots(1, 2, figsize=(11, 4.5), constrained_layout=True)
+    vals = [r.value for r in res.rows]
+    for r in res.rows:
+        for c in r.cycles:
+            a.plot([r.value, r.value], [c.dp_min_kpa, c.dp_max_kpa], color="grey" if c.stable else _UNSTABLE,
+                   lw=3 if c.stable else 1.5)
+        if r.equilibrium is not None:
+            a.plot(r.value, r.equilibrium.dp_kpa, "o", color=_STABLE if r.equilibrium.stable else _UNSTABLE, ms=4)
+    for h in res.hopf:
+        a.axvline(h.value, color="k", ls=":", lw=0.8)
+    for v in res.lpc:
+        a.axvline(v, color="tab:red", ls="--", lw=0.8)
+    a.set_xlabel(res.param); a.set_ylabel("Δp range of cycles, equilibrium [kPa]")
+    re = [[ev.real for ev in r.equilibrium.eigenvalues] if r.equilibrium else [np.nan, np.nan] for r in res.rows]
+    b.plot(vals, [x[0] for x in re], label="Re λ1"); b.plot(vals, [x[1] for x in re], label="Re λ2")
+    b.axhline(0, color="grey", lw=0.7)
+    b.set_xlabel(res.param); b.set_ylabel("[1/s]"); b.set_yscale("symlog", linthresh=1.0); b.legend(fontsize=8)
+    if res.param in ("damping", "psi_per_mm") and min(vals) > 0:
+        a.set_xscale("log"); b.set_xscale("log")
+    fig.suptitle(title)
+    return fig
+
+
+def fit_figure(valve, data, title: str):
+    """Data points against the fitted model's quasi-static branches."""
+    from analog.analysis.fitting import branch_curves
+    plt = _plt()
+    fig, ax = plt.subplots(figsize=(7, 4.5), constrained_layout=True)
+    curves = branch_curves(valve, float(data.q_slpm.max()) * 1.1)
+    for mode, color in (("regulation", "tab:orange"), ("open", "tab:green")):
+        q, p = curves[mode]
+        ax.plot(q, p, color=color, label=f"model, {mode} branch")
+        m = np.array([x == mode for x in data.mode])
+        if m.any():
+            ax.plot(data.q_slpm[m], data.dp_kpa[m], "k.", label=f"data ({mode})")
+    ax.set_xlim(0, float(data.q_slpm.max()) * 1.1)
+    ax.set_xlabel("Q_out [SLPM]"); ax.set_ylabel("Δp [kPa]"); ax.legend(fontsize=8)
+    ax.set_title(title)
+    return fig
+
+
+#: name -> function making the figure; ``analog figures`` writes fig<name>.png for each.
+FIGURES: dict[str, Callable] = {"4b": fig_4b, "5": fig_5, "6": fig_6, "7": fig_7, "8": fig_8, "9": fig_9,
+                                "12": fig_12, "13": fig_13, "14": fig_14, "15": fig_15, "16": fig_16,
+                                "17d": fig_17d}
+
+
+def write_figures(out_dir: Path, only=None) -> list[Path]:
+    """Write fig<name>.png for the named figures (default: all) into out_dir."""
+    from analog.results.files import write_atomic
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    written = []
+    for name in (only or list(FIGURES)):
+        path = out / f"fig{name}.png"
+        write_atomic(path, to_png(FIGURES[name]()))
+        written.append(path)
+    return written
