@@ -14,12 +14,12 @@ from analog.model.params import INITIAL, MODIFIED, ValveSystem, preset
 
 
 def test_spring_extremes_match_model_notes():
-    # MODEL-NOTES: max 70.0 kPa near -3.87 mm, min 6.85 kPa near 4.77 mm (Table 1);
+    # docs/model.md: max 70.0 kPa near -3.87 mm, min 6.85 kPa near 4.77 mm (Table 1);
     # the paper reports opening at 70-77 kPa and closing at about 5 kPa.
     e = spring_extrema(INITIAL, ph.CLOSED)
     assert e.p_max_kpa == pytest.approx(70.0, abs=0.05) and e.x_max_mm == pytest.approx(-3.87, abs=0.01)
     assert e.p_min_kpa == pytest.approx(6.85, abs=0.01) and e.x_min_mm == pytest.approx(4.77, abs=0.01)
-    # Table 2 soft curve: the paper fits p+_snap,soft = 40 kPa; MODEL-NOTES: 39.9 kPa.
+    # Table 2 soft curve: the paper fits p+_snap,soft = 40 kPa; docs/model.md: 39.9 kPa.
     soft = spring_extrema(MODIFIED, ph.OPEN)
     assert soft.p_max_kpa == pytest.approx(39.9, abs=0.1)
 
@@ -37,7 +37,7 @@ def test_spring_slope_matches_eq_24_and_conductance_slope_matches_eq_23():
     th = math.atan(h0 / b0) + np.arctan(x / b0)
     eq24 = (kr / (b0 ** 2 * (x ** 2 / b0 ** 2 + 1) ** 2) - ks * (l0 - l) / l + ks * x ** 2 / l ** 2
             + ks * x ** 2 * (l0 - l) / l ** 3 - 2 * kr * x * th / (b0 ** 3 * (x ** 2 / b0 ** 2 + 1) ** 2))
-    eq24 = eq24 / v.area_mm2 / 1000  # Pa -> kPa, as p_S (MODEL-NOTES)
+    eq24 = eq24 / v.area_mm2 / 1000  # Pa -> kPa, as p_S (docs/model.md)
     np.testing.assert_allclose(f.spring_pressure_slope(x), eq24, rtol=1e-10, atol=1e-12)
     xo = np.linspace(1.01, 12.0, 30)
     eq23 = v.psi_per_mm * v.c_i * np.exp(v.psi_per_mm * (v.x_open_mm - xo)) + v.s_inf
@@ -47,7 +47,7 @@ def test_spring_slope_matches_eq_24_and_conductance_slope_matches_eq_23():
 def test_minimum_stabilising_damping_matches_the_paper():
     # Sec. 4.3: psi = 10 /mm, Q_in = 15 SLPM -> b_min = 1230 N s/mm. We find it independently
     # of Eq. 35, as the damping where the analytic Jacobian's trace crosses zero.
-    # Tolerance 1.5 %: the paper quotes three figures; MODEL-NOTES computes 1.24e3.
+    # Tolerance 1.5 %: the paper quotes three figures; docs/model.md computes 1.24e3.
     def trace(b):
         s = ValveSystem(preset("initial", damping=b), 15.0)
         (eq,) = equilibria(s)

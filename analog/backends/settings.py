@@ -17,7 +17,7 @@ class SpiceSettings:
     ``abstol`` is an absolute flow tolerance (SLPM, ngspice's A), ``vntol`` an absolute
     pressure/position tolerance (kPa or mm, ngspice's V), ``chgtol`` an absolute
     volume tolerance (SLPM*s, ngspice's C): they are chosen for these scales, not inherited
-    from electronics (MODEL-NOTES). ``tstep_s`` is the output grid and sets the first,
+    from electronics (docs/model.md). ``tstep_s`` is the output grid and sets the first,
     unchecked step; ``tmax_s`` caps the internal step (None: ngspice's own cap, TSTEP).
     ``maxord`` is the gear order cap (ngspice raises it to 2 at most in practice).
     """

@@ -324,7 +324,3 @@ def register(sub) -> None:
     fig.add_argument("--only", default=None, help="comma-separated figure names, e.g. 5,7,9")
     fig.set_defaults(func=cmd_figures)
 
-
-if __name__ == "__main__":
-    from analog.cli.main import main
-    sys.exit(main(["analyze", *sys.argv[1:]]))

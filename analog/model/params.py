@@ -1,6 +1,6 @@
 """Parameter sets of the valve model, as frozen dataclasses validated where they enter.
 
-Units follow the paper (see ``analogue.py`` and MODEL-NOTES): lengths in mm, pressures in kPa,
+Units follow the paper (see ``analogue.py`` and docs/model.md): lengths in mm, pressures in kPa,
 flows in SLPM, time in s, spring constants as printed in Tables 1 and 2 (``k_s`` in N/mm,
 ``k_r`` in N mm/rad), damping ``b`` in N s/mm, conductances in SLPM/sqrt(kPa).
 
@@ -57,7 +57,7 @@ class ValveParams:
     psi_per_mm: float        # rate at which c_v approaches c_i, 1/mm
     c_i: float               # conductance scale, SLPM/sqrt(kPa)
     s_inf: float             # remaining conductance slope, SLPM/sqrt(kPa)/mm
-    damping: float = 20.0    # b, "N s/mm" as printed; used so that A_v/b (dp - p_S) with dp in kPa is mm/s (MODEL-NOTES)
+    damping: float = 20.0    # b, "N s/mm" as printed; used so that A_v/b (dp - p_S) with dp in kPa is mm/s (docs/model.md)
     rho: float = 0.0         # Eq. 37 minimum-opening factor, 0..1
     k_s_soft: float | None = None   # soft stretching spring for x > x_open (modified model), N/mm
     k_r_soft: float | None = None   # soft rotational spring for x > x_open, N mm/rad

@@ -63,7 +63,7 @@ def spring_pressure_kpa(xx, b0, h0, ks, kr):
     """Spring pressure p_S = F_S / A_v (Eq. 10), in kPa.
 
     With the spring constants as printed in Tables 1 and 2, F_S / A_v comes out numerically in
-    Pa (checked against the paper's snap pressures in MODEL-NOTES), hence the 1/1000.
+    Pa (checked against the paper's snap pressures in docs/model.md), hence the 1/1000.
     """
     return spring_force_n(xx, b0, h0, ks, kr) / (sp.pi * b0 ** 2) / 1000
 

@@ -21,7 +21,7 @@ from analog.model.params import ParameterError, ValveSystem, preset
 from analog.circuit.elements.restrictions import DEFAULT_SQEPS
 from analog.backends.settings import ScipySettings, SpiceSettings
 from analog.circuit.circuit import Circuit
-from analog.circuit.elements import Bellows, Chamber, FlowSource, Orifice, Pinch, PressureSource, Tube, Valve
+from analog.circuit.elements import KINDS, Pinch, Valve
 from analog.model.checks import ATMOSPHERE, check_name, check_node, check_number
 from analog.circuit.profiles import Profile, profile_from
 
@@ -90,16 +90,21 @@ def _text(table: dict, key: str, where: str, default: str = "") -> str:
     return value
 
 
-_ELEMENT_KEYS = {
-    "flow_source": ({"q_slpm", "node"}, {"q_slpm", "node"}),
-    "pressure_source": ({"p_kpa", "node"}, {"p_kpa", "node"}),
-    "chamber": ({"node", "c"}, {"node", "c"}),
-    "bellows": ({"node", "c0", "c1"}, {"node", "c0"}),
-    "orifice": ({"a", "b", "r", "sqrt_eps_kpa"}, {"a", "b", "r"}),
-    "tube": ({"a", "b", "r", "c"}, {"a", "b", "r"}),
+#: Scene keys of the kinds whose scene form differs from their fields (a valve takes a model
+#: and parameter overrides, a pinch a restriction ``r`` with events); every other kind takes
+#: its registry fields (``circuit.elements.KINDS``) as keys.
+_SPECIAL_KEYS = {
     "pinch": ({"a", "b", "r", "law", "sqrt_eps_kpa"}, {"a", "b", "r"}),
     "valve": ({"inlet", "outlet", "model", "set", "x0_mm"}, {"inlet", "outlet"}),
 }
+
+
+def scene_keys(kind: str) -> tuple[set[str], set[str]]:
+    """(allowed, required) keys of an element of ``kind`` in a scene file."""
+    if kind in _SPECIAL_KEYS:
+        return _SPECIAL_KEYS[kind]
+    fields = KINDS[kind].FIELDS
+    return {f.name for f in fields}, {f.name for f in fields if f.required}
 
 
 def _element_specs(raw: list, where: str) -> list[dict]:
@@ -111,9 +116,9 @@ def _element_specs(raw: list, where: str) -> list[dict]:
         if not isinstance(spec, dict) or "kind" not in spec or "name" not in spec:
             raise ParameterError(f"{w}: every element needs 'kind' and 'name'")
         kind = spec["kind"]
-        if kind not in _ELEMENT_KEYS:
-            raise ParameterError(f"{w}.kind: unknown element kind {kind!r}; known: {sorted(_ELEMENT_KEYS)}")
-        allowed, required = _ELEMENT_KEYS[kind]
+        if kind not in KINDS:
+            raise ParameterError(f"{w}.kind: unknown element kind {kind!r}; known: {sorted(KINDS)}")
+        allowed, required = scene_keys(kind)
         _keys(spec, f"{w} ({kind})", allowed | {"kind", "name"}, required | {"kind", "name"})
         check_name(f"{w}.name", spec["name"])
         out.append(spec)
@@ -188,24 +193,25 @@ def _schedule(base: float, events: list[dict], value_key: str, default: float | 
     return Profile(tuple(pts))
 
 
+def _from_fields(cls, name: str, spec: dict, where: str):
+    """An element of a registry kind from its scene table: profile fields (unit "... profile")
+    take a number or [[t_s, value], ...]; the class validates the values."""
+    values = {}
+    for f in cls.FIELDS:
+        if f.name in spec:
+            value = spec[f.name]
+            values[f.name] = profile_from(f"{where}.{f.name}", value) if f.unit.endswith("profile") else value
+    return cls(name, **values)
+
+
 def _build_elements(specs: list[dict], events: dict) -> list:
     elements = []
     for spec in specs:
         kind, name = spec["kind"], spec["name"]
         w = f"element {name}"
         evs = events.get(name, {})
-        if kind == "flow_source":
-            elements.append(FlowSource(name, spec["node"], profile_from(f"{w}.q_slpm", spec["q_slpm"])))
-        elif kind == "pressure_source":
-            elements.append(PressureSource(name, spec["node"], profile_from(f"{w}.p_kpa", spec["p_kpa"])))
-        elif kind == "chamber":
-            elements.append(Chamber(name, spec["node"], spec["c"]))
-        elif kind == "bellows":
-            elements.append(Bellows(name, spec["node"], spec["c0"], spec.get("c1", 0.0)))
-        elif kind == "orifice":
-            elements.append(Orifice(name, spec["a"], spec["b"], spec["r"], spec.get("sqrt_eps_kpa", DEFAULT_SQEPS)))
-        elif kind == "tube":
-            elements.append(Tube(name, spec["a"], spec["b"], spec["r"], spec.get("c", 0.0)))
+        if kind not in _SPECIAL_KEYS:   # any kind from its registry fields
+            elements.append(_from_fields(KINDS[kind], name, spec, w))
         elif kind == "pinch":
             if isinstance(spec["r"], list):
                 sched = profile_from(f"{w}.r", spec["r"])
