@@ -78,8 +78,8 @@ def test_generated_netlists_read_back_to_the_same_circuit():
         back, d, _ = read_netlist(circuit_netlist(circuit, duration, include=LIBS), "generated")
         assert d == duration
         assert {e.name: _plain(e) for e in back.elements} == {e.name: _plain(e) for e in circuit.elements}
-        p0 = {n: back.context().p0(n) for n in back.nodes}
-        assert p0 == {n: circuit.context().p0(n) for n in circuit.nodes}
+        p0 = {n: back.p0(n) for n in back.nodes}
+        assert p0 == {n: circuit.p0(n) for n in circuit.nodes}
 
 
 def test_pinch_and_scheduled_valve_controls_are_recognised():

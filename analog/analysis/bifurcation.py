@@ -18,6 +18,7 @@ import numpy as np
 from scipy.optimize import brentq
 
 from analog.model.params import ParameterError, ValveSystem
+from analog.results.files import json_safe
 from analog.analysis.cycles import LimitCycle, Section, principal_cycles
 from analog.analysis.equilibria import Equilibrium, equilibria
 from analog.analysis.hopf import HopfPoint, hopf_of
@@ -73,11 +74,7 @@ class SweepRow:
             "stable": e.stable, "det": e.det, "trace": e.trace,
             "eigenvalues": [[ev.real, ev.imag] for ev in e.eigenvalues]}
         return {"value": self.value, "equilibrium": eq,
-                "cycles": [_json_safe(c.as_dict()) for c in self.cycles]}
-
-
-def _json_safe(d: dict) -> dict:
-    return {k: (None if isinstance(v, float) and not math.isfinite(v) else v) for k, v in d.items()}
+                "cycles": [json_safe(c.as_dict()) for c in self.cycles]}
 
 
 def _hopf_on_curve(system: ValveSystem, values) -> list[HopfPoint]:

@@ -7,14 +7,13 @@ regularised root as in the simulations, so these are exactly the simulated syste
 from __future__ import annotations
 
 from dataclasses import dataclass
-from functools import lru_cache
 
 import numpy as np
-from scipy.optimize import brentq, minimize_scalar
+from scipy.optimize import brentq
 
 from analog.model import physics as ph
 from analog.model.numeric import ValveFunctions
-from analog.model.params import ParameterError, ValveParams, ValveSystem
+from analog.model.params import ParameterError, ValveSystem
 from analog.model.spring import SpringExtrema, spring_extrema  # noqa: F401 -- part of this module's API
 
 

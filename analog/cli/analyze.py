@@ -11,7 +11,6 @@ from __future__ import annotations
 import argparse
 import json
 import math
-import sys
 from pathlib import Path
 
 from analog.cli.common import add_model_args as _add_model_args, number as _number, system_from as _system

@@ -9,6 +9,7 @@ from pathlib import Path
 
 from analog.backends.settings import SCIPY_METHODS, SPICE_METHODS, ScipySettings, SpiceSettings
 from analog.model.params import ParameterError, ValveSystem, preset
+from analog.results.files import json_safe
 
 def number(text: str) -> float:
     try:
@@ -101,8 +102,8 @@ def summary_row(result, metrics) -> dict:
     row.update(metrics.as_dict())
     row["wall_s"] = result.wall_s
     row["steps"] = result.stats.get("steps")
-    row["stats"] = {k: (None if isinstance(v, float) and math.isnan(v) else v) for k, v in result.stats.items()}
-    return row
+    row["stats"] = dict(result.stats)
+    return json_safe(row)
 
 
 def table(rows: list[dict]) -> str:

@@ -11,7 +11,6 @@ scene, the model and solver flags of ``analog simulate`` (``--model``, ``--qin``
 from __future__ import annotations
 from analog.backends.spice.netlist import circuit_netlist
 
-import json
 import math
 import sys
 from pathlib import Path
@@ -80,6 +79,9 @@ def simulate_scene(args) -> int:
     """``analog simulate SCENE``: run a scene, print its checks, optionally write its files."""
     from analog.scenes.run import check_rows, run_scene, write_scene_run
     scene = _load(args.scene)
+    if args.out:   # refuse an unwritable or foreign folder before the run, not after it
+        from analog.results.files import check_out_folder
+        check_out_folder(args.out)
     backends = ("spice", "scipy") if args.backend == "both" else (args.backend,)
     spice = scipy = None
     if args.preset:   # a measured preset replaces the scene's solver settings
@@ -90,11 +92,10 @@ def simulate_scene(args) -> int:
     if args.out:
         write_scene_run(Path(args.out), scene, results, rows)
     if args.json:
-        safe = [{k: (None if isinstance(v, float) and math.isnan(v) else v) for k, v in row.items()} for row in rows]
-        print(json.dumps({"scene": scene.name, "checks": safe,
-                          "runs": [{"backend": b, "status": r.status, "message": r.message, "wall_s": r.wall_s}
-                                   for b, r in results.items()]},
-                         indent=2, allow_nan=False))
+        from analog.results.files import to_json
+        print(to_json({"scene": scene.name, "checks": rows,
+                       "runs": [{"backend": b, "status": r.status, "message": r.message, "wall_s": r.wall_s}
+                                for b, r in results.items()]}))
     else:
         print(scene.summary)
         for b, r in results.items():

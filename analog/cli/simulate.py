@@ -3,7 +3,6 @@ through the one run path (``backends.simulate``)."""
 
 from __future__ import annotations
 
-import json
 import sys
 from pathlib import Path
 
@@ -25,6 +24,9 @@ def cmd_simulate(args) -> int:
 
     system = system_from(args)
     start = start_state(system, args.start, args.dp0, args.x0)
+    if args.out:   # refuse an unwritable or foreign folder before the run, not after it
+        from analog.results.files import check_out_folder
+        check_out_folder(args.out)
     backends = ("spice", "scipy") if args.backend == "both" else (args.backend,)
     spice, scipy = solver_settings(args, given)
     # --timeout: each back end in an isolated worker, a hang or crash is a status
@@ -37,7 +39,8 @@ def cmd_simulate(args) -> int:
                  f"start {start.dp_kpa:.3g} kPa / {start.x_mm:.3g} mm")
         write_run(Path(args.out), results, rows, title, system.valve.x_open_mm)
     if args.json:
-        print(json.dumps(rows[0] if len(rows) == 1 else rows, indent=2))
+        from analog.results.files import to_json
+        print(to_json(rows[0] if len(rows) == 1 else rows))
     else:
         print(table(rows))
         for r in rows:

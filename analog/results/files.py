@@ -1,16 +1,54 @@
-"""Files a run leaves in ``--out DIR``, each written to a temporary name and then renamed, so an
-interrupted run never leaves a half-written file."""
+"""The one writer of run files, and the one JSON-safe conversion.
+
+A run folder (``--out DIR``) is either complete and consistent or absent: the files are
+written into a hidden temporary folder beside it, which then replaces the folder in one
+rename, so an interrupted run never leaves a half-written file, and a rerun never keeps a
+stale file of another run (an old ``netlist.cir`` beside new scipy-only results). A folder
+that holds anything but run files is refused before anything is simulated
+(``check_out_folder``), so no user file is ever replaced.
+"""
 
 from __future__ import annotations
 
 import csv
 import io
 import json
+import math
 import os
+import shutil
+import tempfile
 from pathlib import Path
-from typing import Sequence
+from typing import Any, Mapping, Sequence
+
+import numpy as np
 
 from analog.backends.result import Run
+from analog.model.params import ParameterError
+
+#: the files a run folder may hold (anything else makes ``check_out_folder`` refuse it)
+RUN_FILES = ("timeseries.csv", "summary.json", "plot.png", "netlist.cir")
+
+
+def json_safe(value: Any) -> Any:
+    """``value`` with NaN and infinities as None, numpy scalars and arrays as Python values,
+    tuples as lists, recursively through dicts and lists: what ``json.dumps(allow_nan=False)``
+    accepts."""
+    if isinstance(value, dict):
+        return {str(k): json_safe(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [json_safe(v) for v in value]
+    if isinstance(value, np.ndarray):
+        return [json_safe(v) for v in value.tolist()]
+    if isinstance(value, (np.floating, np.integer, np.bool_)):
+        value = value.item()
+    if isinstance(value, float) and not math.isfinite(value):
+        return None
+    return value
+
+
+def to_json(value: Any) -> str:
+    """Indented JSON of ``json_safe(value)`` (never NaN, which is not JSON)."""
+    return json.dumps(json_safe(value), indent=2, allow_nan=False)
 
 
 def write_atomic(path: Path, data: str | bytes) -> None:
@@ -18,34 +56,103 @@ def write_atomic(path: Path, data: str | bytes) -> None:
     path = Path(path)
     tmp = path.with_name(f".{path.name}.tmp{os.getpid()}")
     mode = "wb" if isinstance(data, bytes) else "w"
-    with open(tmp, mode) as fh:
-        fh.write(data)
-    os.replace(tmp, path)
+    try:
+        with open(tmp, mode) as fh:
+            fh.write(data)
+        os.replace(tmp, path)
+    finally:
+        if tmp.exists():
+            tmp.unlink()
 
 
-def timeseries_csv(results: Sequence[Run]) -> str:
-    """Tidy CSV: one row per back end and time point (each back end keeps its own time points)."""
+def check_out_folder(path: str | Path) -> Path:
+    """An output folder that a run may (re)write: new, or holding only run files, with a
+    writable parent. ParameterError naming the path otherwise; called before simulating, so a
+    finished run is never lost behind an unwritable destination."""
+    out = Path(path)
+    if out.exists() and not out.is_dir():
+        raise ParameterError(f"out: {out} exists and is not a folder")
+    if out.is_dir():
+        other = sorted(p.name for p in out.iterdir() if p.name not in RUN_FILES)
+        if other:
+            raise ParameterError(f"out: {out} holds other files ({', '.join(other[:3])}"
+                                 f"{', ...' if len(other) > 3 else ''}); give a new or a run's own folder")
+    parent = out.resolve().parent
+    while not parent.exists():
+        parent = parent.parent
+    try:   # a real probe: permission bits say nothing to root or on a read-only mount
+        os.rmdir(tempfile.mkdtemp(prefix=".probe.", dir=parent))
+    except OSError as exc:
+        raise ParameterError(f"out: cannot write into {out} ({exc.strerror or exc})") from None
+    return out
+
+
+def write_run_files(out_dir: str | Path, files: Mapping[str, str | bytes]) -> list[Path]:
+    """Write ``files`` (name -> text or bytes) as the folder ``out_dir``, replacing a previous
+    run's folder there as a whole (see the module docstring); returns the paths written."""
+    out = check_out_folder(out_dir)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    tmp = Path(tempfile.mkdtemp(prefix=f".{out.name}.", dir=out.parent))
+    old = None
+    try:
+        for name, data in files.items():
+            write_atomic(tmp / name, data)
+        os.chmod(tmp, 0o755)
+        if out.exists():
+            old = out.with_name(f".{out.name}.old{os.getpid()}")
+            os.rename(out, old)
+        os.rename(tmp, out)
+    finally:
+        if tmp.exists():
+            shutil.rmtree(tmp, ignore_errors=True)
+        if old is not None:
+            if out.exists():
+                shutil.rmtree(old, ignore_errors=True)
+            else:   # the rename into place failed: put the previous run back
+                os.rename(old, out)
+    return [out / name for name in files]
+
+
+def valve_timeseries_csv(results: Sequence[Run]) -> str:
+    """Tidy CSV of single-valve runs: one row per back end and time point (each back end keeps
+    its own time points), columns ``backend, t_s, dp_kpa, x_mm, q_out_slpm``."""
     buf = io.StringIO()
     w = csv.writer(buf, lineterminator="\n")
     w.writerow(["backend", "t_s", "dp_kpa", "x_mm", "q_out_slpm"])
     for r in results:
+        if not r.ok:
+            continue
         for row in zip(r.t_s, r.dp_kpa, r.x_mm, r.q_out_slpm):
             w.writerow([r.backend, *(repr(float(v)) for v in row)])
     return buf.getvalue()
 
 
-def write_run(out_dir: Path, results: Sequence[Run], summaries: list[dict], title: str,
-              x_open_mm: float) -> list[Path]:
-    """Write timeseries.csv, summary.json, plot.png and (for SPICE) netlist.cir into out_dir."""
-    out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
-    written = [out / "timeseries.csv", out / "summary.json", out / "plot.png"]
-    write_atomic(written[0], timeseries_csv(results))
-    write_atomic(written[1], json.dumps(summaries, indent=2) + "\n")
-    from analog.results.plots import plot_run
-    write_atomic(written[2], plot_run(results, title, x_open_mm))
+def trace_timeseries_csv(results: Sequence[Run], names: Sequence[str]) -> str:
+    """Tidy CSV of circuit runs: one row per back end and time point, one column per trace."""
+    buf = io.StringIO()
+    w = csv.writer(buf, lineterminator="\n")
+    w.writerow(["backend", "t_s", *names])
+    for r in results:
+        if not r.ok:
+            continue
+        cols = [r.traces[n] for n in names]
+        for i, t in enumerate(r.t_s):
+            w.writerow([r.backend, repr(float(t)), *(repr(float(c[i])) for c in cols)])
+    return buf.getvalue()
+
+
+def netlist_file(results: Sequence[Run]) -> dict[str, str]:
+    """``{"netlist.cir": text}`` of the (first) SPICE run among ``results``, else empty."""
     for r in results:
         if r.netlist:
-            written.append(out / "netlist.cir")
-            write_atomic(written[-1], r.netlist)
-    return written
+            return {"netlist.cir": r.netlist}
+    return {}
+
+
+def write_run(out_dir: Path, results: Sequence[Run], summaries: list[dict], title: str,
+              x_open_mm: float) -> list[Path]:
+    """The single valve's run folder: timeseries.csv, summary.json, plot.png, netlist.cir."""
+    from analog.results.plots import plot_run
+    files = {"timeseries.csv": valve_timeseries_csv(results), "summary.json": to_json(summaries) + "\n",
+             "plot.png": plot_run(results, title, x_open_mm), **netlist_file(results)}
+    return write_run_files(out_dir, files)

@@ -15,6 +15,7 @@ from analog.model import physics as ph
 from analog.model.spring import spring_extrema
 from analog.model.params import ParameterError, ValveParams
 from analog.backends.result import Run, ValveTrace
+from analog.results.files import json_safe
 
 OSCILLATION = "oscillation"
 REGULATION = "regulation"
@@ -53,9 +54,8 @@ class Metrics:
     t_closed_cycles_s: tuple[float, ...] = ()
 
     def as_dict(self) -> dict:
-        """Plain dict with JSON-safe values (NaN -> None)."""
-        return {k: (None if isinstance(v, float) and math.isnan(v) else list(v) if isinstance(v, tuple) else v)
-                for k, v in asdict(self).items()}
+        """Plain dict with JSON-safe values (``files.json_safe``: NaN -> None, tuples -> lists)."""
+        return json_safe(asdict(self))
 
 
 def crossings(t: np.ndarray, y: np.ndarray, level: float, direction: int) -> np.ndarray:

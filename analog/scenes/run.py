@@ -7,17 +7,12 @@
 
 from __future__ import annotations
 
-import csv
-import io
-import json
-import math
 from pathlib import Path
 from typing import Sequence
 
-import numpy as np
 
 from analog.results.metrics import compute_metrics, crossings
-from analog.results.files import write_atomic
+from analog.results.files import netlist_file, to_json, trace_timeseries_csv, write_run_files
 from analog.backends.result import Run
 from analog.scenes.scene import Check, Scene
 from analog.backends.simulate import simulate
@@ -73,43 +68,14 @@ def check_rows(scene: Scene, results: dict[str, Run]) -> list[dict]:
     return rows
 
 
-def _json_safe(value):
-    if isinstance(value, float) and math.isnan(value):
-        return None
-    if isinstance(value, (np.floating, np.integer)):
-        return value.item()
-    return value
-
-
-def timeseries_csv(results: Sequence[Run], names: Sequence[str]) -> str:
-    """Tidy CSV: one row per back end and time point, one column per saved trace."""
-    buf = io.StringIO()
-    w = csv.writer(buf, lineterminator="\n")
-    w.writerow(["backend", "t_s", *names])
-    for r in results:
-        if not r.ok:
-            continue
-        cols = [r.traces[n] for n in names]
-        for i, t in enumerate(r.t_s):
-            w.writerow([r.backend, repr(float(t)), *(repr(float(c[i])) for c in cols)])
-    return buf.getvalue()
-
-
 def write_scene_run(out_dir: Path, scene: Scene, results: dict[str, Run], rows: list[dict]) -> list[Path]:
-    """Write timeseries.csv, summary.json, plot.png and (for SPICE) netlist.cir into out_dir."""
-    out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
-    paths = [out / "timeseries.csv", out / "summary.json", out / "plot.png"]
-    write_atomic(paths[0], timeseries_csv(list(results.values()), scene.saves))
+    """The scene's run folder: timeseries.csv, summary.json, plot.png and (for SPICE) netlist.cir."""
+    from analog.scenes.plot import plot_scene
     summary = {"scene": scene.name, "title": scene.title, "paper": scene.paper, "duration_s": scene.duration_s,
                "runs": [{"backend": b, "status": r.status, "message": r.message, "wall_s": r.wall_s,
-                         "stats": {k: _json_safe(v) for k, v in r.stats.items()}} for b, r in results.items()],
-               "checks": [{k: _json_safe(v) for k, v in row.items()} for row in rows]}
-    write_atomic(paths[1], json.dumps(summary, indent=2) + "\n")
-    from analog.scenes.plot import plot_scene
-    write_atomic(paths[2], plot_scene(scene, results))
-    for r in results.values():
-        if r.netlist:
-            paths.append(out / "netlist.cir")
-            write_atomic(paths[-1], r.netlist)
-    return paths
+                         "stats": r.stats} for b, r in results.items()],
+               "checks": rows}
+    files = {"timeseries.csv": trace_timeseries_csv(list(results.values()), scene.saves),
+             "summary.json": to_json(summary) + "\n", "plot.png": plot_scene(scene, results),
+             **netlist_file(list(results.values()))}
+    return write_run_files(out_dir, files)

@@ -14,7 +14,6 @@ from typing import Callable
 
 import numpy as np
 
-from analog.model import physics as ph
 from analog.model.params import InitialState, ValveSystem, preset
 
 _STABLE = "tab:green"

@@ -205,7 +205,8 @@ def assemble(circuit: Circuit) -> CircuitOde:
             if fl.b in inflows:
                 inflows[fl.b].append((+1, fl.rate))
         for node, c in el.capacitances:
-            caps[node].append(c)
+            if node in caps:   # a capacitance on a pressure-driven node changes nothing there
+                caps[node].append(c)
 
     def node_rate(n):
         cap = sp.Add(*caps[n])

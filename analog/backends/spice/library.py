@@ -48,18 +48,7 @@ def valve_subcircuit(defaults: ValveParams) -> str:
     Ports: inlet, outlet. Internal node ``dome``: its voltage is x in mm on a 1 F capacitor,
     starting at the parameter ``x0`` (default -h0, the rest position).
     """
-    name = subcircuit_name(defaults)
-    params = " ".join(f"{k}={fmt(v)}" for k, v in spice_params(defaults).items())
-    src = valve_sources(defaults.piecewise)
-    return "\n".join([
-        f"* {name}: {'modified model (Eq. 36, Table 2)' if defaults.piecewise else 'initial model (Table 1)'}",
-        "*   ports: inlet outlet; internal node dome = x [mm] on a 1 F capacitor",
-        f".subckt {name} inlet outlet params: {params} x0={fmt(-defaults.h0_mm)}",
-        f"Cdome dome 0 {fmt(DOME_CAPACITANCE_F)} ic={{x0}}",
-        f"Bdome 0 dome I = {src['dome_velocity']}",
-        f"Bflow inlet outlet I = {src['flow']}",
-        f".ends {name}",
-    ])
+    return controlled_valve_subcircuit(defaults, False, False)
 
 
 def valve_library() -> str:
@@ -153,36 +142,28 @@ def variant_ports(damping_port: bool, push_port: bool) -> list[str]:
 
 @lru_cache(maxsize=None)
 def controlled_valve_subcircuit(defaults: ValveParams, damping_port: bool, push_port: bool) -> str:
-    """The valve subcircuit of ``netlist.valve_subcircuit`` with control ports.
+    """The valve subcircuit with optional control ports, written from the laws.
 
-    Built from the same text: with ``bctl`` the dome line is rendered by ``valve_sources``
-    with the damping symbol printed as ``V(bctl)`` (the law's symbol, not an edit of text); with the push ports a line ``Bpush`` adds
-    ``laws.finger_velocity`` into the dome capacitor.
+    With ``bctl`` the dome law is rendered with the damping symbol printed as ``V(bctl)`` (the
+    law's own symbol, so the same expression serves both); with the push ports a second
+    current ``Bpush`` adds ``laws.finger_velocity`` into the dome capacitor. Without ports this
+    is the plain subcircuit of ``valve.lib``.
     """
-    base = valve_subcircuit(defaults)
-    if not (damping_port or push_port):
-        return base
-    name, new = subcircuit_name(defaults), variant_name(defaults, damping_port, push_port)
-    velocity = valve_sources(defaults.piecewise, damping="V(bctl)" if damping_port else None)["dome_velocity"]
-    ports = " ".join(variant_ports(damping_port, push_port))
-    out = []
-    for line in base.splitlines():
-        if line.startswith(".subckt "):
-            line = line.replace(f".subckt {name} inlet outlet", f".subckt {new} inlet outlet {ports}", 1)
-        elif line.startswith(".ends"):
-            line = f".ends {new}"
-        elif line.startswith("Bdome "):
-            line = f"Bdome 0 dome I = {velocity}"
-            if push_port:
-                finger = render(laws.finger_velocity(), {laws.x: "V(dome)", laws.gain: "V(pgain)",
-                                                         laws.target: "V(ptarget)"})
-                line += f"\nBpush 0 dome I = {finger}"
-        elif line.startswith("*   ports:"):
-            line = line.replace("ports: inlet outlet", f"ports: inlet outlet {ports}")
-        elif line.startswith("* "):
-            line = line.replace(f"* {name}:", f"* {new}:", 1)
-        out.append(line)
-    return "\n".join(out)
+    name = variant_name(defaults, damping_port, push_port)
+    ports = "".join(f" {p}" for p in variant_ports(damping_port, push_port))
+    params = " ".join(f"{k}={fmt(v)}" for k, v in spice_params(defaults).items())
+    src = valve_sources(defaults.piecewise, damping="V(bctl)" if damping_port else None)
+    model = "modified model (Eq. 36, Table 2)" if defaults.piecewise else "initial model (Table 1)"
+    lines = [f"* {name}: {model}",
+             f"*   ports: inlet outlet{ports}; internal node dome = x [mm] on a 1 F capacitor",
+             f".subckt {name} inlet outlet{ports} params: {params} x0={fmt(-defaults.h0_mm)}",
+             f"Cdome dome 0 {fmt(DOME_CAPACITANCE_F)} ic={{x0}}",
+             f"Bdome 0 dome I = {src['dome_velocity']}"]
+    if push_port:
+        finger = render(laws.finger_velocity(), {laws.x: "V(dome)", laws.gain: "V(pgain)", laws.target: "V(ptarget)"})
+        lines.append(f"Bpush 0 dome I = {finger}")
+    lines += [f"Bflow inlet outlet I = {src['flow']}", f".ends {name}"]
+    return "\n".join(lines)
 
 
 def element_library() -> str:

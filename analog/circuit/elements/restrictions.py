@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from analog.circuit.elements.base import Element, FieldSpec, Flow, Laws, check_profile, two_nodes
+from analog.circuit.elements.base import Element, FieldSpec, Flow, Laws, two_nodes
 from analog.circuit.profiles import Profile
 from analog.model import laws as lw
 from analog.model.checks import ATMOSPHERE, check_number
