@@ -46,3 +46,12 @@ def test_analog_elements_lists_it_with_units(capsys):
     out = capsys.readouterr().out
     assert "leak:" in out and "g [SLPM/kPa], required" in out and "b [node], default atm" in out
     assert main(["elements", "nosuch"]) == 2
+
+
+def test_the_docs_table_is_generated_from_the_registry():
+    from pathlib import Path
+
+    from analog.cli.elements import element_markdown
+    text = (Path(__file__).resolve().parent.parent / "docs" / "elements.md").read_text()
+    assert text == element_markdown() + "\n", "docs/elements.md is stale: analog elements --markdown > docs/elements.md"
+    assert "## `leak`" in text

@@ -6,7 +6,6 @@ drift in phase. Crossing times are linearly interpolated between the back end's 
 
 from __future__ import annotations
 
-import math
 from dataclasses import asdict, dataclass
 
 import numpy as np

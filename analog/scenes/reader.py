@@ -32,7 +32,7 @@ from analog.model.params import C0_DEFAULT, ParameterError, ValveParams, preset
 from analog.circuit.elements.restrictions import DEFAULT_SQEPS
 from analog.backends.settings import SpiceSettings
 from analog.circuit.circuit import Circuit
-from analog.circuit.elements import Bellows, Chamber, FlowSource, Orifice, Pinch, PressureSource, Tube, Valve
+from analog.circuit.elements import KINDS
 from analog.model.checks import NAME_PATTERN
 from analog.circuit.profiles import Profile
 
@@ -184,7 +184,7 @@ def read_netlist(text: str, source: str = "netlist") -> tuple[Circuit, float, Sp
             if len(tokens) < 4 or _node(tokens[1], where) != "atm":
                 raise NetlistError(f"{where}: a flow source is I<name> 0 <node> <value>: flow from the atmosphere into node")
             specs.append(("flow_source", {"name": _element_name(tokens[0], used, where),
-                                          "node": _node(tokens[2], where), "q": _source_value(tokens[3:], where)}))
+                                          "node": _node(tokens[2], where), "q_slpm": _source_value(tokens[3:], where)}))
         elif kind == "v":
             if len(tokens) < 4 or _node(tokens[2], where) != "atm":
                 raise NetlistError(f"{where}: a pressure source is V<name> <node> 0 <value>")
@@ -220,7 +220,7 @@ def read_netlist(text: str, source: str = "netlist") -> tuple[Circuit, float, Sp
         if node in control_nodes:
             controls[node] = prof
         else:
-            specs.append(("pressure_source", {"name": _element_name(token, used, where), "node": node, "p": prof}))
+            specs.append(("pressure_source", {"name": _element_name(token, used, where), "node": node, "p_kpa": prof}))
     reserved = sorted(n for _, spec in specs for k, n in spec.items()
                       if k in ("node", "a", "b", "inlet", "outlet") and isinstance(n, str) and "__" in n)
     if reserved:
@@ -257,12 +257,12 @@ def _read_x(tokens, where, used, specs, control_nodes, initial) -> None:
     if sub == "orifice":
         expect(2, ("r", "sqeps"))
         specs.append(("orifice", {"name": name, "a": nodes[0], "b": nodes[1], "r": params.get("r", 1.0),
-                                  "sqeps": params.get("sqeps", DEFAULT_SQEPS)}))
+                                  "sqrt_eps_kpa": params.get("sqeps", DEFAULT_SQEPS)}))
     elif sub.startswith("pinch_"):
         expect(3, ("sqeps",))
         control_nodes[nodes[2]] = (name, "r")
         specs.append(("pinch", {"name": name, "a": nodes[0], "b": nodes[1], "ctl": nodes[2],
-                                "law": sub[len("pinch_"):], "sqeps": params.get("sqeps", DEFAULT_SQEPS)}))
+                                "law": sub[len("pinch_"):], "sqrt_eps_kpa": params.get("sqeps", DEFAULT_SQEPS)}))
     elif sub == "bellows":
         expect(1, ("c0", "c1", "p0"))
         if "p0" in params:
@@ -279,7 +279,7 @@ def _read_x(tokens, where, used, specs, control_nodes, initial) -> None:
             valve: ValveParams = preset(model, **overrides)
         except ParameterError as exc:
             raise NetlistError(f"{where}: {exc}") from None
-        spec = {"name": name, "inlet": nodes[0], "outlet": nodes[1], "valve": valve, "x0": params.get("x0")}
+        spec = {"name": name, "inlet": nodes[0], "outlet": nodes[1], "valve": valve, "x0_mm": params.get("x0")}
         rest = nodes[2:]
         if bctl:
             spec["bctl"] = rest.pop(0)
@@ -291,23 +291,18 @@ def _read_x(tokens, where, used, specs, control_nodes, initial) -> None:
         specs.append(("valve", spec))
 
 
-def _build(kind: str, s: dict, controls: dict):
-    if kind == "flow_source":
-        return FlowSource(s["name"], s["node"], s["q"])
-    if kind == "pressure_source":
-        return PressureSource(s["name"], s["node"], s["p"])
-    if kind == "chamber":
-        return Chamber(s["name"], s["node"], s["c"])
-    if kind == "tube":
-        return Tube(s["name"], s["a"], s["b"], s["r"])
-    if kind == "orifice":
-        return Orifice(s["name"], s["a"], s["b"], s["r"], s["sqeps"])
+def _build(kind: str, spec: dict, controls: dict):
+    """The element of ``kind`` from the registry, its fields from ``spec``; control nodes
+    (a pinch's r, a valve's damping and push ports) become the profiles their sources drive."""
+    cls = KINDS[kind]
+    fields = {f.name for f in cls.FIELDS}
+    values = {k: v for k, v in spec.items() if k in fields}
     if kind == "pinch":
-        return Pinch(s["name"], s["a"], s["b"], controls[s["ctl"]], s["law"], s["sqeps"])
-    if kind == "bellows":
-        return Bellows(s["name"], s["node"], s["c0"], s["c1"])
-    return Valve(s["name"], s["inlet"], s["outlet"], s["valve"], s["x0"],
-                 controls.get(s.get("bctl")), controls.get(s.get("pgain")), controls.get(s.get("ptarget")))
+        values["r_schedule"] = controls[spec["ctl"]]
+    if kind == "valve":
+        for port, field_name in (("bctl", "damping"), ("pgain", "push_gain"), ("ptarget", "push_target")):
+            values[field_name] = controls.get(spec.get(port))
+    return cls(spec["name"], **values)
 
 
 def scene_from_netlist(path: str | Path):
