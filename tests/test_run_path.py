@@ -77,3 +77,15 @@ def test_a_scene_refuses_flags_that_do_not_apply(flags, capsys):
 def test_preset_and_explicit_solver_flags_are_refused_together(capsys):
     assert main(["simulate", "--preset", "balanced", "--reltol", "1e-3", "--duration", "1"]) == 2
     assert "--reltol: not applicable with --preset" in capsys.readouterr().err
+
+
+def test_a_scene_sweep_takes_the_preset_and_refuses_model_flags(tmp_path, capsys):
+    from analog.cli.sweep import case_from_args
+    from analog.cli.main import build_parser
+    argv = ["sweep", "--scene", "rho-valve", "--grid", "valve__damping=20,30", "--preset", "fast", "--backend", "spice"]
+    args = build_parser().parse_args(argv)
+    args.given = {"scene", "grid", "preset", "backend"}
+    case = case_from_args(args)
+    assert case.spice.reltol == 1e-5 and case.spice.method == "trap"
+    assert main(["sweep", "--scene", "rho-valve", "--grid", "valve__damping=20,30", "--qin", "5"]) == 2
+    assert "--qin: not applicable with --scene" in capsys.readouterr().err

@@ -7,6 +7,7 @@ and a one-line message naming the field; a back end that fails exits with status
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 
 from analog.cli import analyze, bench, elements, netlist, scenes, simulate, sweep
@@ -37,6 +38,9 @@ def main(argv: list[str] | None = None) -> int:
     except ParameterError as exc:
         print(f"analog: error: {exc}", file=sys.stderr)
         return 2
+    except BrokenPipeError:   # the reader went away (``analog scenes | head``): stop quietly
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        return 141
 
 
 if __name__ == "__main__":

@@ -93,21 +93,25 @@ def register(sub) -> None:
 def case_from_args(args):
     """The case of the base point: a SceneCase with --scene, else the SingleValveCase of the
     simulate-style flags."""
-    from analog.cli.common import scipy_settings as _scipy_settings, spice_settings as _spice_settings
+    from analog.cli.common import MODEL_FLAGS, SOLVER_FLAGS, refuse, solver_settings
     from analog.studies.sweep import SceneCase, SingleValveCase
 
+    given = getattr(args, "given", set())
     if args.scene is not None:
-        return SceneCase(args.scene, duration_s=args.duration, backend=args.backend, valve=args.valve)
+        refuse(given & (set(MODEL_FLAGS + SOLVER_FLAGS) - {"duration"}),
+               "with --scene, which sets its own circuit and solver (--duration and --preset apply)")
+        spice = scipy = None
+        if args.preset:
+            spice, scipy = solver_settings(args, given)
+        return SceneCase(args.scene, duration_s=args.duration, backend=args.backend, valve=args.valve,
+                         spice=spice, scipy=scipy)
     if args.valve is not None:
         raise ParameterError("valve: --valve names a valve of a scene and needs --scene")
 
     overrides = {"damping": args.damping, **dict(args.set)}
     if args.rho is not None:
         overrides["rho"] = args.rho
-    spice, scipy = _spice_settings(args), _scipy_settings(args)
-    if args.preset:
-        from analog.backends.presets import solver_preset
-        spice, scipy = solver_preset(args.preset).spice, solver_preset(args.preset).scipy
+    spice, scipy = solver_settings(args, given)
     return SingleValveCase(model=args.model, overrides=tuple(overrides.items()), q_in_slpm=args.qin,
                            c0=args.c0, start=args.start, dp0_kpa=args.dp0, x0_mm=args.x0,
                            duration_s=30.0 if args.duration is None else args.duration,

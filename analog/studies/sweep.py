@@ -191,6 +191,8 @@ class SceneCase:
     duration_s: float | None = None
     backend: str = "spice"
     valve: str | None = None
+    spice: SpiceSettings | None = None   # None: the scene's own solver settings
+    scipy: ScipySettings | None = None
 
     def __post_init__(self) -> None:
         from analog.backends.simulate import BACKENDS
@@ -248,7 +250,8 @@ class SceneCase:
         from analog.results.metrics import compute_metrics
 
         scene = self.build()
-        result = run_scene(scene, (self.backend,), duration_s=self.duration_s)[self.backend]
+        result = run_scene(scene, (self.backend,), duration_s=self.duration_s, spice=self.spice,
+                           scipy=self.scipy)[self.backend]
         name = self.valve or next(iter(self._valves()))
         valve = scene.circuit.element(name)
         m = compute_metrics(result.valve(valve.name), valve.valve)
@@ -260,7 +263,9 @@ class SceneCase:
     def describe(self) -> dict:
         """JSON description: the scene, the overrides, the run."""
         return {"case": type(self).__name__, "scene": self.scene, "overrides": dict(self.overrides),
-                "duration_s": self.duration_s, "backend": self.backend, "valve": self.valve}
+                "duration_s": self.duration_s, "backend": self.backend, "valve": self.valve,
+                "spice": None if self.spice is None else asdict(self.spice),
+                "scipy": None if self.scipy is None else asdict(self.scipy)}
 
 
 # -- grids ------------------------------------------------------------------------------------
