@@ -1,7 +1,8 @@
 """The laws of the passive elements, written once as sympy expressions (like ``physics``).
 
-Rendered to ngspice text with ``spice_expr.render`` (in ``library.py``) and to numeric
-functions with ``lambdify`` (here), so the orifice and the restrictions, too, exist once.
+The element kinds (``circuit/elements``) build their laws on these; the ODE assembler compiles
+them and the netlist writer renders them (``backends/spice/render.py``), so the orifice and the
+restrictions, too, exist once.
 The orifice reuses the valve's signed, regularised square root (``physics.signed_sqrt``):
 Delta p = R Q^2 becomes Q = ssqrt(Delta p) / sqrt(R), odd in Delta p and smooth at 0.
 
@@ -13,9 +14,6 @@ standard volume of a bellows, SLPM s) and ``p0`` (its initial pressure, kPa).
 """
 
 from __future__ import annotations
-
-from functools import lru_cache
-from typing import Callable
 
 import sympy as sp
 
@@ -63,21 +61,3 @@ def finger_velocity():
     ``gain`` (1/s; 0 when not pushing). It adds to the dome law of ``physics``; it does not
     change it: with gain g the dome settles within about A_v/(b g) mm per kPa of imbalance."""
     return gain * (target - x)
-
-
-LAWS = {"orifice": orifice_flow, "linear": linear_flow, "bellows": bellows_capacitance,
-        "finger": finger_velocity}
-
-
-@lru_cache(maxsize=None)
-def compiled(name: str, flavour: str = "math") -> Callable:
-    """A function of the law ``name`` (``math`` for scalars, ``numpy`` for arrays); arguments
-    in the order of ``law_arguments(name)``."""
-    expr = LAWS[name]()
-    return sp.lambdify(law_arguments(name), expr, flavour)
-
-
-def law_arguments(name: str) -> tuple[sp.Symbol, ...]:
-    """Argument symbols of a law, in call order."""
-    return {"orifice": (dp, r, sqeps), "linear": (dp, r), "bellows": (p, c0, c1),
-            "finger": (x, gain, target)}[name]

@@ -1,7 +1,8 @@
 """The valve physics, written once, as symbolic expressions.
 
 Everything else is rendered from here: ``numeric.py`` turns these expressions into numpy/math
-functions (and their exact derivatives for the Jacobian), ``spice_expr.py`` renders the very
+functions (and their exact derivatives), the valve element (``circuit/elements/valve.py``)
+builds its laws on them for the ODE assembler, and ``backends/spice/render.py`` renders the very
 same expressions as ngspice behavioural-source text. Nothing else in the package writes the
 spring law, the conductance law or the orifice law again.
 

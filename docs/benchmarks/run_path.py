@@ -17,7 +17,8 @@ alternated every round), the per-round ratio new/old compares two measurements t
 under nearly the same conditions, and medians (not means) discard the occasional
 disturbed round. The ratio range (min..max over rounds) shows how much noise remains.
 
-    python3 docs/benchmarks/run_path.py --old /tmp/old_main --new /tmp/trial
+    git worktree add /tmp/old_main 54b76d6     # the commit before the one run path
+    python3 docs/benchmarks/run_path.py --old /tmp/old_main --new .
 """
 from __future__ import annotations
 
