@@ -38,6 +38,9 @@ def main(argv: list[str] | None = None) -> int:
     except ParameterError as exc:
         print(f"analog: error: {exc}", file=sys.stderr)
         return 2
+    except KeyboardInterrupt:   # Ctrl-C: one line, no traceback; run folders are written whole or not at all
+        print("analog: interrupted", file=sys.stderr)
+        return 130
     except BrokenPipeError:   # the reader went away (``analog scenes | head``): stop quietly
         os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
         return 141
