@@ -93,6 +93,9 @@ def features(result: Run, valve: ValveParams, t_from_s: float, t_to_s: float) ->
     mid = 0.5 * (float(dpw.max()) + float(dpw.min()))
     ups = crossings(tw, dpw, mid, +1)
     peak = trough = nan
+    # a run that located its turning points on its dense solution (the compiled back end)
+    # carries the extrema as samples; a parabola through irregular neighbours would move them
+    exact = bool(result.stats.get("turning_points"))
     if m.mode == OSCILLATION and len(ups) >= 2:
         peaks, troughs = [], []
         for a, b in zip(ups[:-1], ups[1:]):
@@ -101,8 +104,12 @@ def features(result: Run, valve: ValveParams, t_from_s: float, t_to_s: float) ->
                 continue
             i_max = idx[np.argmax(dpw[idx])]
             i_min = idx[np.argmin(dpw[idx])]
-            peaks.append(refined_extremum(tw, dpw, int(i_max)))
-            troughs.append(refined_extremum(tw, dpw, int(i_min)))
+            if exact:
+                peaks.append(float(dpw[i_max]))
+                troughs.append(float(dpw[i_min]))
+            else:
+                peaks.append(refined_extremum(tw, dpw, int(i_max)))
+                troughs.append(refined_extremum(tw, dpw, int(i_min)))
         if peaks:
             peak, trough = float(np.median(peaks)), float(np.median(troughs))
     return Features(m.mode, m.period_s, peak, trough, m.t_open_s, m.t_closed_s, first_open,

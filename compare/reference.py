@@ -103,8 +103,31 @@ def reference(system: ValveSystem, start: InitialState, duration_s: float, t_fro
     if not np.isnan(feats.t_open_s):
         t_open, t_closed = _switching_times(ref, fine_t, x, system.valve.x_open_mm)
         feats = replace(feats, t_open_s=t_open, t_closed_s=t_closed)
+    if not np.isnan(feats.peak_kpa):
+        peak, trough = _extrema(ref, fine_t, dp, feats.up_crossings_s)
+        feats = replace(feats, peak_kpa=peak, trough_kpa=trough)
     ref.features = feats
     return ref
+
+
+def _extrema(ref: "Reference", t: np.ndarray, dp: np.ndarray, ups) -> tuple[float, float]:
+    """Median per-cycle maximum and minimum of Delta p (kPa), each found on the dense output by
+    a bounded search around the best sample of the fine grid: a parabola through grid samples
+    leaves an error of about 1e-6 relative at the peak, which the compiled back end (whose
+    turning points lie on its own dense solution) resolves."""
+    from scipy.optimize import minimize_scalar
+    peaks, troughs = [], []
+    for a, b in zip(ups[:-1], ups[1:]):
+        idx = np.flatnonzero((t >= a) & (t <= b))
+        if len(idx) < 3:
+            continue
+        for i, sign, out in ((idx[np.argmax(dp[idx])], -1.0, peaks), (idx[np.argmin(dp[idx])], 1.0, troughs)):
+            lo, hi = t[max(i - 1, 0)], t[min(i + 1, len(t) - 1)]
+            r = minimize_scalar(lambda tt: sign * float(ref.dense(np.array([tt]))[0][0]), bounds=(lo, hi),
+                                method="bounded", options={"xatol": 1e-13})
+            found = sign * r.fun   # the extremum's value; never worse than the best sample
+            out.append(max(found, dp[i]) if sign < 0 else min(found, dp[i]))
+    return float(np.median(peaks)), float(np.median(troughs))
 
 
 def _switching_times(ref: "Reference", t: np.ndarray, x: np.ndarray, x_open: float) -> tuple[float, float]:

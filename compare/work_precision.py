@@ -30,13 +30,13 @@ import time
 from dataclasses import dataclass, replace
 from pathlib import Path
 
-from analog.backends.simulate import run_here
+from analog.backends.simulate import BACKENDS, run_here
 from analog.backends.spice.netlist import valve_measures
 from analog.circuit.single_valve import single_valve_circuit
 from analog.results.files import write_atomic
 from analog.model.params import ValveSystem
 from analog.backends.result import Run, failed
-from analog.backends.settings import ScipySettings, SpiceSettings
+from analog.backends.settings import CompiledSettings, ScipySettings, SpiceSettings
 
 from . import cases as cs
 from .errors import METRICS, errors, headline
@@ -79,6 +79,11 @@ class Config:
     spice: SpiceSettings | None = None
     scipy: ScipySettings | None = None
     sqrt_eps_kpa: float | None = None
+    compiled: CompiledSettings | None = None
+
+    def settings(self):
+        """The settings of this point's back end."""
+        return {"spice": self.spice, "scipy": self.scipy, "compiled": self.compiled}[self.backend]
 
     def label(self) -> str:
         """Short unique name of the point."""
@@ -100,6 +105,11 @@ def scipy_config(method: str, rtol: float, jac: bool = True, max_step: float | N
     return Config("scipy", fam, rtol, scipy=s)
 
 
+def compiled_config(rtol: float) -> Config:
+    """A point of the compiled back end (Dormand-Prince 5(4) in numba), atol = rtol * ATOL_RATIO."""
+    return Config("compiled", "compiled dopri5", rtol, compiled=CompiledSettings(rtol=rtol, atol=rtol * ATOL_RATIO))
+
+
 def grid(quick: bool = False) -> list[Config]:
     """The configurations studied. Full: ngspice trap/gear x TMAX x RELTOL 1e-2..1e-8, plus the
     regularisation scale at TMAX = 10 ms; scipy RK45, DOP853, LSODA, Radau, BDF x rtol
@@ -111,6 +121,7 @@ def grid(quick: bool = False) -> list[Config]:
             out += [spice_config(method, 1e-2, r) for r in SPICE_RELTOLS[2:]]
         out += [scipy_config("RK45", r) for r in SCIPY_RTOLS[:3]]
         out += [scipy_config("LSODA", r) for r in SCIPY_RTOLS[:5]]
+        out += [compiled_config(r) for r in SCIPY_RTOLS[:5]]
         return out
     for method in ("trap", "gear"):
         for tmax in SPICE_TMAX:
@@ -124,6 +135,7 @@ def grid(quick: bool = False) -> list[Config]:
     for method in ("Radau", "BDF"):
         for jac in (True, False):
             out += [scipy_config(method, r, jac) for r in SCIPY_RTOLS if r >= IMPLICIT_PY_MIN_RTOL]
+    out += [compiled_config(r) for r in SCIPY_RTOLS]
     return out
 
 
@@ -140,7 +152,8 @@ def run_once(cfg: Config, case: cs.Case) -> Run:
         if cfg.backend == "spice":   # no retry ladder: the study measures each setting as it is
             from analog.backends.spice.backend import simulate_spice
             return simulate_spice(circuit, case.duration_s, cfg.spice, measures=measures)
-        return run_here(circuit, case.duration_s, "scipy", cfg.spice, cfg.scipy, None, True, measures)
+        return run_here(circuit, case.duration_s, cfg.backend, cfg.spice or SpiceSettings(), cfg.scipy or ScipySettings(),
+                        None, True, measures, cfg.compiled or CompiledSettings())
     except (ArithmeticError, ValueError, RuntimeError) as exc:  # one bad point must not end the study
         return failed(cfg.backend, f"{type(exc).__name__}: {exc}", time.perf_counter() - t0)
 
@@ -158,7 +171,7 @@ def measure(cfg: Config, case: cs.Case, ref: Reference, repeats: int = REPEATS) 
     row = {"case": case.name, "backend": cfg.backend, "family": cfg.family, "tol": cfg.tol,
            "label": cfg.label(), "status": first.status, "message": first.message[:200],
            "steps": first.stats.get("steps"), "rejected": first.stats.get("rejected"),
-           "nfev": first.stats.get("nfev"), "settings": repr(cfg.spice if cfg.backend == "spice" else cfg.scipy)
+           "nfev": first.stats.get("nfev"), "settings": repr(cfg.settings())
            + (f" sqrt_eps_kpa={cfg.sqrt_eps_kpa:g}" if cfg.sqrt_eps_kpa else "")}
     walls, phases = [], {"analysis_s": [], "load_s": [], "run_s": [], "fetch_s": []}
     if first.ok:
@@ -233,7 +246,7 @@ def front_is_monotone(front: list[tuple[float, float, str]]) -> bool:
 
 
 def fronts(rows: list[dict], metrics: tuple[str, ...] = ("headline", *METRICS)) -> dict:
-    """{case: {metric: {"all": front over both back ends, "spice": ..., "scipy": ...}}}."""
+    """{case: {metric: {"all": front over every back end, "spice": ..., "scipy": ..., "compiled": ...}}}."""
     out: dict = {}
     for case in sorted({r["case"] for r in rows}):
         out[case] = {}
@@ -244,7 +257,7 @@ def fronts(rows: list[dict], metrics: tuple[str, ...] = ("headline", *METRICS)) 
                 continue
             out[case][m] = {b: pareto_front([(r["wall_s"], r[key], r["label"]) for r in sel
                                              if b == "all" or r["backend"] == b])
-                            for b in ("all", "spice", "scipy")}
+                            for b in ("all", *BACKENDS) if b == "all" or any(r["backend"] == b for r in sel)}
     return out
 
 
@@ -278,7 +291,7 @@ def to_csv(rows: list[dict]) -> str:
 
 def plot(rows: list[dict], panels: list[tuple[str, str]]) -> bytes:
     """PNG: error against median wall time, log-log, one curve per family, one panel per
-    (case, metric); ngspice curves solid, scipy dashed."""
+    (case, metric); ngspice curves solid, scipy dashed, the compiled back end dotted and black."""
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
@@ -302,7 +315,8 @@ def plot(rows: list[dict], panels: list[tuple[str, str]]) -> bytes:
                 continue
             pts.sort(key=lambda p: -p[0])
             ax.loglog([p[1] for p in pts], [p[2] for p in pts], marker="o", ms=3, lw=1.1,
-                      ls="-" if fam.startswith("spice") else "--", color=color[fam], label=fam)
+                      ls="-" if fam.startswith("spice") else ":" if fam.startswith("compiled") else "--",
+                      color=color.get(fam, "k"), label=fam)
         front = pareto_front([(r["wall_s"], r[key], r["label"]) for r in rows
                               if r["case"] == case and math.isfinite(r[key]) and r[key] > 0])
         if front:
@@ -328,10 +342,11 @@ def check_presets(case: cs.Case, ref: Reference, repeats: int) -> list[dict]:
     from analog.backends.presets import PRESETS
     out = []
     for name, p in PRESETS.items():
-        for backend, settings in (("spice", p.spice), ("scipy", p.scipy)):
+        for backend, settings in (("spice", p.spice), ("scipy", p.scipy), ("compiled", p.compiled)):
             cfg = Config(backend, f"preset {name} {backend}", 0.0,
                          spice=settings if backend == "spice" else None,
-                         scipy=settings if backend == "scipy" else None)
+                         scipy=settings if backend == "scipy" else None,
+                         compiled=settings if backend == "compiled" else None)
             row = measure(cfg, case, ref, repeats)
             row["preset"], row["stated_error"] = name, p.stated_error
             row["meets"] = row["err_headline"] <= p.stated_error
@@ -420,7 +435,7 @@ def study(quick: bool, out_dir: Path, repeats: int = REPEATS, log=print) -> dict
         sweep_cfgs = [c for c in configs if c.sqrt_eps_kpa is None and (
             c.backend == "spice" and c.spice.method == "trap" and c.spice.tmax_s == 1e-2
             or c.backend == "scipy" and c.scipy.method in ("RK45", "LSODA") and c.scipy.use_jacobian
-            and c.scipy.rtol >= 1e-8)]
+            and c.scipy.rtol >= 1e-8 or c.backend == "compiled")]
         for case in sweep:
             for cfg in sweep_cfgs:
                 sweep_rows.append(measure(cfg, case, refs[case.name], repeats))
@@ -432,7 +447,7 @@ def study(quick: bool, out_dir: Path, repeats: int = REPEATS, log=print) -> dict
     presets = check_presets(osc, refs[osc.name], repeats)
     candidates = {}
     for name, bound in PRESET_BOUNDS.items():
-        for backend in ("spice", "scipy"):
+        for backend in BACKENDS:
             best = cheapest([r for r in rows if "eps=" not in r["family"]], osc.name, backend, bound / PRESET_MARGIN)
             candidates[f"{name} {backend}"] = None if best is None else {
                 k: best[k] for k in ("label", "settings", "wall_s", "err_headline", "err_period", "err_peaks")}

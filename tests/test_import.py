@@ -1,9 +1,9 @@
-"""Importing the package must stay cheap: no PySpice, no matplotlib until they are used."""
+"""Importing the package must stay cheap: no PySpice, matplotlib or numba until they are used."""
 
 import subprocess
 import sys
 
-HEAVY = ("PySpice", "matplotlib")
+HEAVY = ("PySpice", "matplotlib", "numba")
 
 
 def _loaded_after(statement: str) -> list[str]:
@@ -25,3 +25,12 @@ def test_spice_backend_loads_pyspice_when_it_runs():
     stmt = ("from analog.model import params as p; from analog.backends.simulate import simulate_valve; "
             "s = p.ValveSystem(p.INITIAL, 4.0); simulate_valve(s, p.InitialState.closed(s.valve), 0.01, 'spice')")
     assert _loaded_after(stmt) == ["PySpice"]
+
+
+def test_the_compiled_back_end_loads_numba_only_when_it_runs():
+    stmt = ("from analog.backends.simulate import simulate; from analog.circuit import Chamber, Circuit, FlowSource, "
+            "Profile, Tube")
+    assert _loaded_after(stmt) == []
+    stmt += ("; c = Circuit((FlowSource('in', 'n', Profile.constant(1.0)), Chamber('c', 'n', 0.06), "
+             "Tube('t', 'n', 'atm', 2.0))); simulate(c, 0.1, 'compiled')")
+    assert _loaded_after(stmt) == ["numba"]

@@ -14,7 +14,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 from analog.model.params import ParameterError
-from analog.backends.settings import ScipySettings, SpiceSettings
+from analog.backends.settings import CompiledSettings, ScipySettings, SpiceSettings
 
 #: The command whose output (compare/results/study.json, presets.csv) the figures come from.
 MEASURED_BY = "python -m compare.work_precision   (equivalently: analog bench); figures from its presets.csv"
@@ -31,11 +31,14 @@ class SolverPreset:
     name: str
     spice: SpiceSettings
     scipy: ScipySettings
+    compiled: CompiledSettings
     stated_error: float
     spice_error: float
     spice_wall_s: float
     scipy_error: float
     scipy_wall_s: float
+    compiled_error: float
+    compiled_wall_s: float
 
 
 PRESETS: dict[str, SolverPreset] = {
@@ -43,20 +46,23 @@ PRESETS: dict[str, SolverPreset] = {
         "fast",
         SpiceSettings(reltol=1e-5, method="trap", tstep_s=1e-3, tmax_s=1e-2),
         ScipySettings(method="LSODA", rtol=1e-4, atol=1e-6),
+        CompiledSettings(rtol=1e-3, atol=1e-5),
         stated_error=1e-2, spice_error=0.00637, spice_wall_s=0.071,
-        scipy_error=0.00151, scipy_wall_s=0.063),
+        scipy_error=0.00151, scipy_wall_s=0.063, compiled_error=float("nan"), compiled_wall_s=float("nan")),
     "balanced": SolverPreset(
         "balanced",
         SpiceSettings(reltol=1e-7, method="trap", tstep_s=1e-3, tmax_s=1e-2),
         ScipySettings(method="LSODA", rtol=1e-5, atol=1e-7),
+        CompiledSettings(rtol=1e-4, atol=1e-6),
         stated_error=1e-3, spice_error=0.000339, spice_wall_s=0.118,
-        scipy_error=0.00026, scipy_wall_s=0.109),
+        scipy_error=0.00026, scipy_wall_s=0.109, compiled_error=float("nan"), compiled_wall_s=float("nan")),
     "accurate": SolverPreset(
         "accurate",
         SpiceSettings(reltol=1e-8, method="trap", tstep_s=1e-3, tmax_s=1e-2),
         ScipySettings(method="LSODA", rtol=1e-6, atol=1e-8),
+        CompiledSettings(rtol=1e-6, atol=1e-8),
         stated_error=1e-4, spice_error=6.85e-05, spice_wall_s=0.334,
-        scipy_error=5.18e-05, scipy_wall_s=0.226),
+        scipy_error=5.18e-05, scipy_wall_s=0.226, compiled_error=float("nan"), compiled_wall_s=float("nan")),
 }
 
 

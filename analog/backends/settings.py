@@ -8,6 +8,7 @@ from analog.model.params import ParameterError, _check
 
 SPICE_METHODS = ("trap", "gear")
 SCIPY_METHODS = ("RK45", "RK23", "DOP853", "Radau", "BDF", "LSODA")
+COMPILED_METHODS = ("auto", "dopri5", "rosenbrock23")
 
 
 @dataclass(frozen=True)
@@ -67,3 +68,35 @@ class ScipySettings:
             raise ParameterError(f"rtol: must be < 1, got {self.rtol}")
         if self.max_step_s is not None:
             object.__setattr__(self, "max_step_s", _check("max_step_s", self.max_step_s, positive=True))
+
+
+@dataclass(frozen=True)
+class CompiledSettings:
+    """Settings of the compiled back end (numba).
+
+    ``method``: ``dopri5`` (Dormand-Prince 5(4), explicit), ``rosenbrock23`` (Shampine and
+    Reichelt's L-stable Rosenbrock 2(3) with the exact Jacobian, for stiff circuits) or
+    ``auto`` (dopri5, switching to rosenbrock23 when the stiffness test fires: tubes with
+    small volumes make time constants of microseconds). ``rtol``/``atol`` as in ``solve_ivp``
+    (atol in kPa and mm); ``max_step_s`` caps the step (None: no cap); ``max_steps`` bounds the
+    work of one run (accepted plus rejected steps), so an absurd request ends as a failed run
+    instead of running for hours.
+    """
+
+    rtol: float = 1e-8
+    atol: float = 1e-10
+    max_step_s: float | None = None
+    max_steps: int = 20_000_000
+    method: str = "auto"
+
+    def __post_init__(self) -> None:
+        if self.method not in COMPILED_METHODS:
+            raise ParameterError(f"method: the compiled back end knows {COMPILED_METHODS}, got {self.method!r}")
+        for name in ("rtol", "atol"):
+            object.__setattr__(self, name, _check(name, getattr(self, name), positive=True))
+        if self.rtol >= 1:
+            raise ParameterError(f"rtol: must be < 1, got {self.rtol}")
+        if self.max_step_s is not None:
+            object.__setattr__(self, "max_step_s", _check("max_step_s", self.max_step_s, positive=True))
+        if isinstance(self.max_steps, bool) or not isinstance(self.max_steps, int) or self.max_steps < 1:
+            raise ParameterError(f"max_steps: expected a whole number >= 1, got {self.max_steps!r}")

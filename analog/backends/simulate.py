@@ -13,12 +13,14 @@ from __future__ import annotations
 from typing import Sequence
 
 from analog.backends.result import Run
-from analog.backends.settings import ScipySettings, SpiceSettings
+from analog.backends.settings import CompiledSettings, ScipySettings, SpiceSettings
 from analog.circuit.circuit import Circuit
 from analog.circuit.single_valve import single_valve_circuit
 from analog.model.params import InitialState, ParameterError, ValveSystem, _check
 
-BACKENDS = ("spice", "scipy")
+BACKENDS = ("spice", "scipy", "compiled")
+#: what ``--backend both`` and ``--backend all`` mean
+BACKEND_GROUPS = {"both": ("spice", "scipy"), "all": BACKENDS}
 
 
 def check_backend(backend: str) -> str:
@@ -29,8 +31,12 @@ def check_backend(backend: str) -> str:
 
 
 def run_here(circuit: Circuit, duration_s: float, backend: str, spice: SpiceSettings, scipy: ScipySettings,
-             saves: Sequence[str] | None, lean: bool, measures: Sequence[str]) -> Run:
+             saves: Sequence[str] | None, lean: bool, measures: Sequence[str],
+             compiled: CompiledSettings = CompiledSettings()) -> Run:
     """One back end in this process (the retry ladder for ngspice)."""
+    if backend == "compiled":
+        from analog.backends.compiled.backend import simulate_compiled
+        return simulate_compiled(circuit, duration_s, compiled, saves)
     if backend == "spice":
         from analog.backends.spice.backend import simulate_spice
         from analog.backends.spice.retry import run_with_retry
@@ -43,8 +49,9 @@ def run_here(circuit: Circuit, duration_s: float, backend: str, spice: SpiceSett
 def simulate(circuit: Circuit, duration_s: float, backend: str, spice: SpiceSettings = SpiceSettings(),
              scipy: ScipySettings = ScipySettings(), saves: Sequence[str] | None = None, *,
              timeout_s: float | None = None, isolate: bool = False, worker=None, lean: bool = True,
-             measures: Sequence[str] = ()) -> Run:
-    """Run ``circuit`` for ``duration_s`` seconds in ``backend`` (``spice`` or ``scipy``).
+             measures: Sequence[str] = (), compiled: CompiledSettings = CompiledSettings()) -> Run:
+    """Run ``circuit`` for ``duration_s`` seconds in ``backend`` (``spice``, ``scipy`` or
+    ``compiled``; each with its settings).
 
     ``saves``: the traces to return (None: node pressures, dome positions, valve flows).
     ``timeout_s``: run in an isolated worker process killed after that many seconds;
@@ -58,10 +65,11 @@ def simulate(circuit: Circuit, duration_s: float, backend: str, spice: SpiceSett
     check_backend(backend)
     if not isinstance(circuit, Circuit):
         raise ParameterError(f"circuit: expected a Circuit, got {type(circuit).__name__}")
-    if not isinstance(spice, SpiceSettings) or not isinstance(scipy, ScipySettings):
-        raise ParameterError("settings: expected SpiceSettings and ScipySettings")
+    if (not isinstance(spice, SpiceSettings) or not isinstance(scipy, ScipySettings)
+            or not isinstance(compiled, CompiledSettings)):
+        raise ParameterError("settings: expected SpiceSettings, ScipySettings and CompiledSettings")
     saves = circuit.check_saves(saves)
-    args = (circuit, duration_s, backend, spice, scipy, saves, lean, tuple(measures))
+    args = (circuit, duration_s, backend, spice, scipy, saves, lean, tuple(measures), compiled)
     if timeout_s is None and not isolate and worker is None:
         return run_here(*args)
     from analog.backends.isolation import DEFAULT_TIMEOUT_S, run_isolated
@@ -72,7 +80,8 @@ def simulate(circuit: Circuit, duration_s: float, backend: str, spice: SpiceSett
 
 def simulate_valve(system: ValveSystem, start: InitialState, duration_s: float, backend: str,
                    spice: SpiceSettings = SpiceSettings(), scipy: ScipySettings = ScipySettings(), *,
-                   timeout_s: float | None = None, isolate: bool = False, worker=None) -> Run:
+                   timeout_s: float | None = None, isolate: bool = False, worker=None,
+                   compiled: CompiledSettings = CompiledSettings()) -> Run:
     """The paper's single valve (Eqs. 14-15) from ``start``: ``simulate`` on
     ``single_valve_circuit``; the netlist that ran carries the ``.meas`` lines of
     ``valve_measures``, so ``ngspice -b`` on it prints Delta p max/min and the final x."""
@@ -80,4 +89,4 @@ def simulate_valve(system: ValveSystem, start: InitialState, duration_s: float, 
     circuit = single_valve_circuit(system, start)
     from analog.backends.spice.netlist import valve_measures
     return simulate(circuit, duration_s, backend, spice, scipy, timeout_s=timeout_s, isolate=isolate,
-                    worker=worker, measures=valve_measures(circuit, duration_s))
+                    worker=worker, measures=valve_measures(circuit, duration_s), compiled=compiled)

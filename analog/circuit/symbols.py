@@ -31,6 +31,7 @@ class CircuitSymbols:
         self.states: dict[tuple[str, int], sp.Symbol] = {}
         self.constant_symbols: list[sp.Symbol] = []
         self.constants: list[float] = []
+        self.constant_labels: list[str] = []
         self.input_symbols: list[sp.Symbol] = []
         self.inputs: list[Profile] = []
 
@@ -40,7 +41,7 @@ class CircuitSymbols:
         if node == ATMOSPHERE:
             return sp.Integer(0)
         if node not in self._pressures:
-            self._pressures[node] = (self.profile(self._driven[node]) if node in self._driven
+            self._pressures[node] = (self.profile(self._driven[node], f"{node}.p_kpa") if node in self._driven
                                      else sp.Symbol(f"p__{node}", real=True))
         return self._pressures[node]
 
@@ -51,17 +52,19 @@ class CircuitSymbols:
             self.states[key] = sp.Symbol(f"s__{element}__{k}", real=True)
         return self.states[key]
 
-    def constant(self, value: float) -> sp.Symbol:
-        """A new positional parameter symbol ``k_i`` standing for ``value``."""
+    def constant(self, value: float, label: str = "") -> sp.Symbol:
+        """A new positional parameter symbol ``k_i`` standing for ``value``; ``label``
+        (``element.field``) says where it came from, so a sweep can replace it by name."""
         sym = sp.Symbol(f"k_{len(self.constants)}", real=True)
         self.constant_symbols.append(sym)
         self.constants.append(float(value))
+        self.constant_labels.append(label)
         return sym
 
-    def profile(self, profile: Profile) -> sp.Symbol:
+    def profile(self, profile: Profile, label: str = "") -> sp.Symbol:
         """A constant profile is a constant; any other one a new input symbol ``u_i``."""
         if profile.is_constant:
-            return self.constant(profile(0.0))
+            return self.constant(profile(0.0), label)
         sym = sp.Symbol(f"u_{len(self.inputs)}", real=True)
         self.input_symbols.append(sym)
         self.inputs.append(profile)

@@ -7,7 +7,7 @@ import argparse
 import math
 from pathlib import Path
 
-from analog.backends.settings import SCIPY_METHODS, SPICE_METHODS, ScipySettings, SpiceSettings
+from analog.backends.settings import SCIPY_METHODS, SPICE_METHODS, CompiledSettings, ScipySettings, SpiceSettings
 from analog.model.params import ParameterError, ValveSystem, preset
 from analog.results.files import json_safe
 
@@ -77,8 +77,10 @@ def add_model_args(p: argparse.ArgumentParser) -> None:
     s.add_argument("--tmax", type=positive, default=SpiceSettings.tmax_s, help="TMAX, s")
     q = p.add_argument_group("scipy")
     q.add_argument("--scipy-method", choices=SCIPY_METHODS, default=ScipySettings.method)
-    q.add_argument("--rtol", type=tolerance, default=ScipySettings.rtol)
-    q.add_argument("--atol", type=positive, default=ScipySettings.atol)
+    q.add_argument("--rtol", type=tolerance, default=ScipySettings.rtol,
+                   help="relative tolerance of scipy and of the compiled back end (default 1e-8)")
+    q.add_argument("--atol", type=positive, default=ScipySettings.atol,
+                   help="absolute tolerance, kPa and mm, of scipy and of the compiled back end (default 1e-10)")
 
 
 def system_from(args) -> ValveSystem:
@@ -141,11 +143,27 @@ def refuse(flags: set[str], allowed_with: str) -> None:
         raise ParameterError(f"{names}: not applicable {allowed_with}")
 
 
-def solver_settings(args, given: set[str]) -> tuple[SpiceSettings, ScipySettings]:
+def compiled_settings(args) -> CompiledSettings:
+    """The compiled back end's settings: ``--rtol``/``--atol`` as for scipy."""
+    return CompiledSettings(rtol=args.rtol, atol=args.atol)
+
+
+def solver_settings(args, given: set[str]) -> tuple[SpiceSettings, ScipySettings, CompiledSettings]:
     """The solver settings of the flags, or of ``--preset`` (which then must not be combined
     with explicit solver flags: refused rather than silently overridden)."""
     if args.preset:
         refuse(given & set(SOLVER_FLAGS), "with --preset (the preset sets the solver; give one or the other)")
         from analog.backends.presets import solver_preset
-        return solver_preset(args.preset).spice, solver_preset(args.preset).scipy
-    return spice_settings(args), scipy_settings(args)
+        p = solver_preset(args.preset)
+        return p.spice, p.scipy, p.compiled
+    return spice_settings(args), scipy_settings(args), compiled_settings(args)
+
+
+def backends_of(choice: str) -> tuple[str, ...]:
+    """The back ends of ``--backend``: one name, ``both`` (spice, scipy) or ``all`` (the three)."""
+    from analog.backends.simulate import BACKEND_GROUPS
+    return BACKEND_GROUPS.get(choice, (choice,))
+
+
+#: the choices of ``--backend`` wherever a command runs one or several back ends
+BACKEND_CHOICES = ("spice", "scipy", "compiled", "both", "all")

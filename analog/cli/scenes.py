@@ -82,12 +82,14 @@ def simulate_scene(args) -> int:
     if args.out:   # refuse an unwritable or foreign folder before the run, not after it
         from analog.results.files import check_out_folder
         check_out_folder(args.out)
-    backends = ("spice", "scipy") if args.backend == "both" else (args.backend,)
-    spice = scipy = None
+    from analog.cli.common import backends_of
+    backends = backends_of(args.backend)
+    spice = scipy = compiled = None
     if args.preset:   # a measured preset replaces the scene's solver settings
         from analog.backends.presets import solver_preset
-        spice, scipy = solver_preset(args.preset).spice, solver_preset(args.preset).scipy
-    results = run_scene(scene, backends, spice=spice, scipy=scipy, timeout_s=args.timeout)
+        p = solver_preset(args.preset)
+        spice, scipy, compiled = p.spice, p.scipy, p.compiled
+    results = run_scene(scene, backends, spice=spice, scipy=scipy, compiled=compiled, timeout_s=args.timeout)
     rows = check_rows(scene, results)
     if args.out:
         write_scene_run(Path(args.out), scene, results, rows)

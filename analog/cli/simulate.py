@@ -6,7 +6,8 @@ from __future__ import annotations
 import sys
 from pathlib import Path
 
-from analog.cli.common import (MODEL_FLAGS, SOLVER_FLAGS, add_model_args, out_folder, positive, refuse, solver_settings,
+from analog.cli.common import (BACKEND_CHOICES, MODEL_FLAGS, SOLVER_FLAGS, add_model_args, backends_of, out_folder,
+                               positive, refuse, solver_settings,
                                summary_row, system_from, table)
 
 
@@ -27,10 +28,10 @@ def cmd_simulate(args) -> int:
     if args.out:   # refuse an unwritable or foreign folder before the run, not after it
         from analog.results.files import check_out_folder
         check_out_folder(args.out)
-    backends = ("spice", "scipy") if args.backend == "both" else (args.backend,)
-    spice, scipy = solver_settings(args, given)
+    backends = backends_of(args.backend)
+    spice, scipy, compiled = solver_settings(args, given)
     # --timeout: each back end in an isolated worker, a hang or crash is a status
-    results = [simulate_valve(system, start, args.duration, b, spice, scipy, timeout_s=args.timeout)
+    results = [simulate_valve(system, start, args.duration, b, spice, scipy, timeout_s=args.timeout, compiled=compiled)
                for b in backends]
     rows = [summary_row(r, compute_metrics(r, system.valve)) for r in results]
     if args.out:
@@ -60,8 +61,9 @@ def register(sub) -> None:
                           "the scene then sets circuit, duration and solver settings (model and solver "
                           "flags are refused; --preset, --timeout, --backend, --out, --json apply)")
     add_model_args(sim)
-    sim.add_argument("--backend", choices=("spice", "scipy", "both"), default="both",
-                     help="back end(s) to run (default: both)")
+    sim.add_argument("--backend", choices=BACKEND_CHOICES, default="both",
+                     help="back end(s) to run: spice, scipy, compiled, both (spice and scipy) or all "
+                          "(default: both)")
     sim.add_argument("--out", type=out_folder, default=None, help="folder for timeseries.csv, summary.json, plot.png, netlist.cir")
     sim.add_argument("--json", action="store_true", help="print JSON instead of a table")
     sim.add_argument("--timeout", type=positive, default=None, metavar="S",

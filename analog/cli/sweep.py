@@ -69,7 +69,9 @@ def register(sub) -> None:
     g.add_argument("--grid", type=_axis, action="append", required=True, metavar="NAME=SPEC",
                    help="an axis: NAME=v1,v2,... or NAME=START:STOP:N[:log]; NAME is a valve field "
                         "(damping, rho, ...), q_in_slpm (alias qin), c0 or duration_s (repeatable)")
-    g.add_argument("--backend", choices=("spice", "scipy"), default="spice")
+    g.add_argument("--backend", choices=("spice", "scipy", "compiled"), default="spice",
+                   help="back end of every point (default spice); compiled runs chunks of points as one "
+                        "call on all cores, the fast path for mode maps")
     g.add_argument("--preset", choices=("fast", "balanced", "accurate"), default=None,
                    help="measured solver presets (analog/backends/presets.py); replace the solver flags")
     g.add_argument("--out", type=_folder, default=None,
@@ -81,7 +83,8 @@ def register(sub) -> None:
                    help="run each point in an isolated worker process (a crash or hang becomes a status)")
     g.add_argument("--timeout", type=_seconds, default=None,
                    help="per-point time limit, s (implies --isolate)")
-    g.add_argument("--chunk", type=_whole(1), default=1, help="points per task (default 1)")
+    g.add_argument("--chunk", type=_whole(1), default=None,
+                   help="points per task (default 1; 64 with --backend compiled, one compiled call on all cores)")
     g.add_argument("--retry-failed", action="store_true", help="re-run points whose status is not ok")
     g.add_argument("--restart", action="store_true", help="discard what --out holds and start over")
     g.add_argument("--progress", action=argparse.BooleanOptionalAction, default=None,
@@ -102,7 +105,7 @@ def case_from_args(args):
                "with --scene, which sets its own circuit and solver (--duration and --preset apply)")
         spice = scipy = None
         if args.preset:
-            spice, scipy = solver_settings(args, given)
+            spice, scipy, _ = solver_settings(args, given)
         return SceneCase(args.scene, duration_s=args.duration, backend=args.backend, valve=args.valve,
                          spice=spice, scipy=scipy)
     if args.valve is not None:
@@ -111,11 +114,11 @@ def case_from_args(args):
     overrides = {"damping": args.damping, **dict(args.set)}
     if args.rho is not None:
         overrides["rho"] = args.rho
-    spice, scipy = solver_settings(args, given)
+    spice, scipy, compiled = solver_settings(args, given)
     return SingleValveCase(model=args.model, overrides=tuple(overrides.items()), q_in_slpm=args.qin,
                            c0=args.c0, start=args.start, dp0_kpa=args.dp0, x0_mm=args.x0,
                            duration_s=30.0 if args.duration is None else args.duration,
-                           backend=args.backend, spice=spice, scipy=scipy)
+                           backend=args.backend, spice=spice, scipy=scipy, compiled=compiled)
 
 
 def cmd_sweep(args) -> int:

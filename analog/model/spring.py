@@ -4,7 +4,6 @@ pressures that the modes and the metrics are defined by."""
 from __future__ import annotations
 
 from dataclasses import dataclass
-from functools import lru_cache
 
 import numpy as np
 from scipy.optimize import minimize_scalar
@@ -25,10 +24,26 @@ class SpringExtrema:
     p_min_kpa: float
 
 
-@lru_cache(maxsize=256)
+#: the fields the spring law depends on (Eqs. 7-10, 36): the cache key of ``spring_extrema``,
+#: so that a sweep over damping, Q_in or the conductance reuses one search
+SPRING_FIELDS = ("b0_mm", "h0_mm", "k_s", "k_r", "k_s_soft", "k_r_soft", "x_shift_mm")
+
+
 def spring_extrema(valve: ValveParams, branch: str = ph.OPEN) -> SpringExtrema:
     """The extremes of the spring curve that governs ``branch`` (for the modified model the
     open branch is the soft, shifted curve), searched over x in [-h0, 4 h0 + x_shift]."""
+    key = (valve.piecewise, branch) + tuple(getattr(valve, f) for f in SPRING_FIELDS)
+    if key not in _CACHE:
+        if len(_CACHE) > 1024:
+            _CACHE.clear()
+        _CACHE[key] = _search(valve, branch)
+    return _CACHE[key]
+
+
+_CACHE: dict[tuple, SpringExtrema] = {}
+
+
+def _search(valve: ValveParams, branch: str) -> SpringExtrema:
     fns = ValveFunctions(valve)
     shift = valve.x_shift_mm if (valve.piecewise and branch == ph.OPEN) else 0.0
     lo, hi = -valve.h0_mm + shift, 4 * valve.h0_mm + shift

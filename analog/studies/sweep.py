@@ -33,15 +33,17 @@ import os
 import re
 import sys
 import time
-from concurrent.futures import FIRST_COMPLETED, Executor, Future, ProcessPoolExecutor, wait
+from concurrent.futures import FIRST_COMPLETED, Executor, Future, ProcessPoolExecutor, ThreadPoolExecutor, wait
 from dataclasses import asdict, dataclass, field, fields, replace
 from pathlib import Path
 from typing import Any, Iterable, Mapping, Protocol, Sequence
 
+import numpy as np
+
 from analog.results.files import write_atomic
 from analog.model.params import C0_DEFAULT, PRESETS, ParameterError, ValveParams, ValveSystem, _check, preset
 from analog.backends.result import OK
-from analog.backends.settings import ScipySettings, SpiceSettings
+from analog.backends.settings import CompiledSettings, ScipySettings, SpiceSettings
 
 #: Axis names: lower-case identifiers only (they become CSV headers and parameter names, and
 #: must never carry text into a netlist).
@@ -99,6 +101,7 @@ class SingleValveCase:
     backend: str = "spice"
     spice: SpiceSettings = field(default_factory=SpiceSettings)
     scipy: ScipySettings = field(default_factory=ScipySettings)
+    compiled: CompiledSettings = field(default_factory=CompiledSettings)
 
     def __post_init__(self) -> None:
         from analog.backends.simulate import BACKENDS
@@ -108,8 +111,9 @@ class SingleValveCase:
             raise ParameterError(f"start: expected 'closed' or 'equilibrium', got {self.start!r}")
         if self.backend not in BACKENDS:
             raise ParameterError(f"backend: expected one of {BACKENDS}, got {self.backend!r}")
-        if not isinstance(self.spice, SpiceSettings) or not isinstance(self.scipy, ScipySettings):
-            raise ParameterError("settings: expected SpiceSettings and ScipySettings")
+        if (not isinstance(self.spice, SpiceSettings) or not isinstance(self.scipy, ScipySettings)
+                or not isinstance(self.compiled, CompiledSettings)):
+            raise ParameterError("settings: expected SpiceSettings, ScipySettings and CompiledSettings")
         object.__setattr__(self, "overrides", tuple(sorted(dict(self.overrides).items())))
         object.__setattr__(self, "duration_s", _check("duration_s", self.duration_s, positive=True))
         for name in ("dp0_kpa", "x0_mm"):
@@ -142,12 +146,58 @@ class SingleValveCase:
 
         system = self.system()
         start = start_state(system, self.start, self.dp0_kpa, self.x0_mm)
-        result = simulate_valve(system, start, self.duration_s, self.backend, self.spice, self.scipy)
+        result = simulate_valve(system, start, self.duration_s, self.backend, self.spice, self.scipy,
+                                compiled=self.compiled)
         m = compute_metrics(result, system.valve)
         return {"status": result.status, "message": result.message, "mode": m.mode,
                 "period_s": m.period_s, "n_cycles": m.n_cycles, "dp_max_kpa": m.dp_max_kpa,
                 "dp_min_kpa": m.dp_min_kpa, "dp_final_kpa": m.dp_final_kpa, "x_final_mm": m.x_final_mm,
                 "steps": result.stats.get("steps"), "wall_s": result.wall_s}
+
+    def evaluate_batch(self, points: list[Mapping[str, float]]) -> list[dict]:
+        """Rows of many points in one compiled call (``backends/compiled/batch.py``): the same
+        circuit structure, the points' numbers put into its constants by their labels
+        (``element.field``), the metrics computed in compiled code. For ``backend="compiled"``."""
+        from analog.backends.compiled.backend import prepare
+        from analog.backends.compiled.batch import BatchPoints, run_batch
+        from analog.circuit.single_valve import CHAMBER_NODE, INFLOW, VALVE, single_valve_circuit
+        from analog.model import physics as ph
+        from analog.model.numeric import ValveFunctions
+        from analog.model.spring import spring_extrema
+        from analog.scenes.single_valve import start_state
+
+        cases = [self.with_values(v) for v in points]
+        systems = [c.system() for c in cases]
+        starts = [start_state(s, c.start, c.dp0_kpa, c.x0_mm) for s, c in zip(systems, cases)]
+        base = single_valve_circuit(systems[0], starts[0])
+        prep = prepare(base)
+        labels = base.symbols_and_laws[0].constant_labels
+        if len(set(c.duration_s for c in cases)) != 1 or any(s.valve.piecewise != systems[0].valve.piecewise for s in systems):
+            raise ParameterError("batch: the points of one compiled call need one duration and one model structure")
+
+        def value(label, system):
+            element, _, fld = label.partition(".")
+            if element == INFLOW:
+                return system.q_in_slpm
+            if element == CHAMBER_NODE:
+                return system.c0
+            if element == VALVE:
+                return getattr(system.valve, fld)
+            raise ParameterError(f"batch: no value for constant {label!r}")
+
+        K = np.array([[value(lb, s) for lb in labels] for s in systems], float)
+        Y0 = np.array([[st.dp_kpa, st.x_mm] for st in starts], float)
+        xo = np.array([s.valve.x_open_mm for s in systems], float)
+        # open above x_open; exactly on it, open when the closed field pushes the dome up
+        # (Delta p above the spring pressure there), as CircuitOde.initial_branches decides
+        codes = np.array([int(st.x_mm > x or (st.x_mm == x and st.dp_kpa > float(
+            ValveFunctions(s.valve).spring_pressure_kpa(x)))) for st, x, s in zip(starts, xo, systems)], np.int64)
+        xmin = np.array([spring_extrema(s.valve, ph.OPEN).x_min_mm for s in systems], float)
+        rows = run_batch(prep, BatchPoints(K, Y0, codes, xo[:, None].copy(), xo, xmin), cases[0].duration_s,
+                         self.compiled, VALVE)
+        for row in rows:
+            row.pop("method")
+        return rows
 
     def describe(self) -> dict:
         """JSON description: every field, settings included."""
@@ -374,6 +424,13 @@ def _evaluate_case(case: SweepCase) -> dict:
 
 def _run_chunk(case: SweepCase, chunk: list[tuple[int, dict]], isolate: bool,
                timeout_s: float | None) -> list[dict]:
+    if getattr(case, "backend", None) == "compiled" and hasattr(case, "evaluate_batch") and not isolate:
+        try:   # the whole chunk in one compiled call; point by point only if that is refused
+            batch = case.evaluate_batch([values for _, values in chunk])
+        except ParameterError:
+            batch = None
+        if batch is not None:
+            return [{**values, **row, "pid": os.getpid(), "index": index} for (index, values), row in zip(chunk, batch)]
     rows = []
     for index, values in chunk:
         row = evaluate_point(case, values, isolate, timeout_s)
@@ -534,10 +591,19 @@ def executor_for(scheduler: str | None = None, workers: int | None = None):
     return ex, close
 
 
+#: points per compiled call when the sweep's back end is ``compiled``
+BATCH_CHUNK = 64
+
+
+def _batched(case, isolate: bool) -> bool:
+    """True when the points of ``case`` run as compiled batches."""
+    return getattr(case, "backend", None) == "compiled" and hasattr(case, "evaluate_batch") and not isolate
+
+
 def run_sweep(case: SweepCase, grid: Mapping[str, Sequence[float]], *, out: str | Path | None = None,
               executor: Executor | None = None, workers: int | None = None, isolate: bool = False,
               timeout_s: float | None = None, retry_failed: bool = False, restart: bool = False,
-              chunk_size: int = 1, progress: bool | None = None) -> SweepResult:
+              chunk_size: int | None = None, progress: bool | None = None) -> SweepResult:
     """Run ``case`` at every point of ``grid`` and return the table.
 
     ``executor``: any concurrent.futures.Executor (a Dask ``Client.get_executor()`` works);
@@ -545,12 +611,19 @@ def run_sweep(case: SweepCase, grid: Mapping[str, Sequence[float]], *, out: str 
     folder of the resumable table (see the module doc); ``retry_failed`` re-runs rows whose
     status is not ``ok``; ``restart`` discards what ``out`` held. ``isolate``/``timeout_s``:
     run each point in an isolated worker process with that limit (s). ``chunk_size`` points
-    go to the executor per task (more per task: less overhead, coarser progress). ``progress``:
+    go to the executor per task (more per task: less overhead, coarser progress; default 1,
+    or ``BATCH_CHUNK`` for the compiled back end, whose chunks run as one call on all cores). ``progress``:
     a tqdm bar on stderr (default: when stderr is a terminal).
     """
     grid = check_grid(case, grid)
+    if timeout_s is not None and _batched(case, False):
+        raise ParameterError("timeout: the compiled back end bounds a run by its max_steps, not by a time "
+                             "limit in a worker process; leave out --timeout/--isolate for it")
     if timeout_s is not None:
         timeout_s = _check("timeout_s", timeout_s, positive=True)
+
+    if chunk_size is None:   # compiled batches amortise their call over many points
+        chunk_size = BATCH_CHUNK if _batched(case, isolate) else 1
     if isinstance(chunk_size, bool) or not isinstance(chunk_size, int) or chunk_size < 1:
         raise ParameterError(f"chunk_size: must be a whole number >= 1, got {chunk_size!r}")
     points = grid_points(grid)
@@ -576,7 +649,8 @@ def run_sweep(case: SweepCase, grid: Mapping[str, Sequence[float]], *, out: str 
 
     own_executor = executor is None
     if own_executor and chunks:
-        executor = local_executor(workers)
+        # a compiled case runs each chunk on all cores inside one call: one thread feeds it
+        executor = ThreadPoolExecutor(1) if _batched(case, isolate) else local_executor(workers)
     if progress is None:
         progress = sys.stderr.isatty()
     from tqdm import tqdm

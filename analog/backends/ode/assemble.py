@@ -8,8 +8,9 @@ x_open (``Branched``) are resolved per combination of valve branches: each combi
 smooth field, integrated between x_open events (``integrate.py``).
 
 The expressions use positional symbols for every number (``circuit.symbols``), so the compiled
-code depends on the structure only; it is cached by the expressions' ``srepr`` and the
-numbers are passed as arguments. A sweep over damping or Q_in compiles once.
+code depends on the structure only; it is cached with the expressions themselves as the key
+(sympy's structural hash and equality: a lookup costs well under a millisecond, where ``srepr``
+took several) and the numbers are passed as arguments. A sweep over damping or Q_in compiles once.
 """
 
 from __future__ import annotations
@@ -28,8 +29,8 @@ from analog.model.checks import ATMOSPHERE
 
 #: Compiled (rhs, jac) per (structure, branches); bounded so a long session cannot grow it
 #: without limit (a structure costs about 10-50 ms to compile).
-_CACHE: dict[str, tuple[Callable, Callable]] = {}
-_TRACE_CACHE: dict[str, Callable] = {}
+_CACHE: dict[tuple, tuple[Callable, Callable]] = {}
+_TRACE_CACHE: dict[tuple, Callable] = {}
 MAX_CACHED = 512
 
 
@@ -68,6 +69,15 @@ class CircuitOde:
         bm = self.branch_map(branches)
         return [rate(bm) for rate in self._rates]
 
+    def structure_key(self) -> tuple:
+        """A key equal for two circuits exactly when their ODEs have the same structure (the
+        expressions on every branch combination, in positional symbols)."""
+        if "structure" not in self._compiled:
+            combos = [["open" if (code >> j) & 1 else "closed" for j in range(len(self.valve_names))]
+                      for code in range(2 ** len(self.valve_names))]
+            self._compiled["structure"] = (self._args, tuple(tuple(self.expressions(c)) for c in combos))
+        return self._compiled["structure"]
+
     def functions(self, branches: Sequence[str]) -> tuple[Callable, Callable]:
         """(rhs(t, y) -> list, jac(t, y) -> nested list) on this branch combination.
 
@@ -78,7 +88,7 @@ class CircuitOde:
         if combo in self._compiled:
             return self._compiled[combo]
         exprs = self.expressions(branches)
-        key = sp.srepr((self._args, exprs))
+        key = (self._args, tuple(exprs))
         if key not in _CACHE:
             if len(_CACHE) >= MAX_CACHED:
                 _CACHE.clear()
@@ -163,7 +173,7 @@ class CircuitOde:
 
     def _trace_fn(self, expr: sp.Expr) -> Callable:
         e = expr.xreplace(dict(zip(self.state_symbols, self._args[:len(self.state_symbols)])))
-        key = sp.srepr((self._args, e))
+        key = (self._args, e)
         if key not in _TRACE_CACHE:
             if len(_TRACE_CACHE) >= MAX_CACHED:
                 _TRACE_CACHE.clear()

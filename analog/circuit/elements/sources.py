@@ -28,7 +28,7 @@ class FlowSource(Element):
         check_profile(self, "q_slpm")
 
     def laws(self, s):
-        return Laws(flows=(Flow(ATMOSPHERE, self.node, s.profile(self.q_slpm)),))
+        return Laws(flows=(Flow(ATMOSPHERE, self.node, s.profile(self.q_slpm, f"{self.name}.q_slpm")),))
 
 
 @dataclass(frozen=True)

@@ -67,9 +67,9 @@ class Valve(Element):
         subs = {ph.dp: d, ph.x: x}
         for sym in ph.parameter_symbols(self.valve.piecewise):
             field = next(f for f, p in ph.P.items() if p == sym)
-            subs[sym] = s.constant(getattr(self.valve, field))
+            subs[sym] = s.constant(getattr(self.valve, field), f"{self.name}.{field}")
         if self.damping is not None:
-            subs[ph.P["damping"]] = s.profile(self.damping)
+            subs[ph.P["damping"]] = s.profile(self.damping, f"{self.name}.damping")
         per_branch = {b: ph.branch_expressions(self.valve.piecewise, b) for b in ph.BRANCHES}
         flow = Branched(self.name, per_branch[ph.CLOSED].flow.xreplace(subs),
                         per_branch[ph.OPEN].flow.xreplace(subs))

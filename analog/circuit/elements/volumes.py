@@ -29,7 +29,7 @@ class Chamber(Element):
         object.__setattr__(self, "c", check_number(f"{self.name}.c", self.c, positive=True))
 
     def laws(self, s):
-        return Laws(capacitances=((self.node, s.constant(self.c)),))
+        return Laws(capacitances=((self.node, s.constant(self.c, f"{self.name}.c")),))
 
 
 @dataclass(frozen=True)
@@ -56,7 +56,8 @@ class Bellows(Element):
 
     def laws(self, s):
         if self.c1 == 0.0:   # a plain capacitor: no pressure term in the ODE
-            return Laws(capacitances=((self.node, s.constant(self.c0)),))
+            return Laws(capacitances=((self.node, s.constant(self.c0, f"{self.name}.c0")),))
         cap = lw.bellows_capacitance().xreplace(
-            {lw.p: s.pressure(self.node), lw.c0: s.constant(self.c0), lw.c1: s.constant(self.c1)})
+            {lw.p: s.pressure(self.node), lw.c0: s.constant(self.c0, f"{self.name}.c0"),
+             lw.c1: s.constant(self.c1, f"{self.name}.c1")})
         return Laws(capacitances=((self.node, cap),))

@@ -1,0 +1,133 @@
+"""The compiled back end of any circuit: the assembled ODE as generated numba code, integrated by
+``kernel.integrate`` (see ``codegen.py`` and ``kernel.py``).
+
+numba is imported only here and in the generated modules, when a compiled run is asked for:
+``import analog`` and the other back ends never load it.
+"""
+
+from __future__ import annotations
+
+import threading
+import time
+from dataclasses import dataclass
+from typing import Sequence
+
+import numpy as np
+
+from analog.backends.ode.assemble import CircuitOde, assemble
+from analog.backends.result import Run, failed
+from analog.backends.settings import CompiledSettings
+from analog.circuit.circuit import Circuit
+from analog.model import physics as ph
+
+_MESSAGES = {1: "the step size fell below 1e-14 of t", 2: "the run took more than max_steps steps",
+             3: "a dome chatters at x_open (50 zero-length segments); perturb the start or change damping",
+             4: "non-finite state", 5: "interrupted", 7: "the Rosenbrock matrix I - h d J is singular"}
+
+
+@dataclass
+class Prepared:
+    """A circuit ready for the kernel: its ODE, generated module and argument arrays."""
+
+    ode: CircuitOde
+    module: object
+    ut: np.ndarray
+    uv: np.ndarray
+    un: np.ndarray
+    k: np.ndarray
+    sw_idx: np.ndarray
+    sw_xo: np.ndarray
+    code0: int
+    n_turning: int
+
+
+def prepare(circuit: Circuit) -> Prepared:
+    """Assemble, generate (or load from the cache) and lay out the arrays of ``circuit``."""
+    from analog.backends.compiled.codegen import compiled_module
+    ode = assemble(circuit)
+    module = compiled_module(ode)
+    n_in = len(ode.inputs)
+    width = max([len(p.points) for p in ode.inputs] + [1])
+    ut, uv = np.zeros((n_in, width)), np.zeros((n_in, width))
+    un = np.ones(n_in, np.int64)
+    for i, prof in enumerate(ode.inputs):
+        pts = np.array(prof.points, float)
+        ut[i, :len(pts)], uv[i, :len(pts)], un[i] = pts[:, 0], pts[:, 1], len(pts)
+    code0 = sum(1 << j for j, b in enumerate(ode.initial_branches()) if b == ph.OPEN)
+    return Prepared(ode, module, ut, uv, un,
+                    np.array(ode.constants, float), np.array(ode.switch_index, np.int64),
+                    np.array(ode.x_open_mm, float), code0, len(circuit.state_nodes()))
+
+
+STIFF = 6
+
+
+def run_kernel(p: Prepared, duration_s: float, settings: CompiledSettings, control: np.ndarray | None = None,
+               k: np.ndarray | None = None, y0: np.ndarray | None = None):
+    """The kernel on prepared arrays: (t, y (states x points), stats, status, t reached, method
+    used). ``k``/``y0`` replace the circuit's constants and start (a batch point)."""
+    stops = np.array(p.ode.circuit.breakpoints(duration_s), float)
+    control = np.zeros(1, np.int64) if control is None else control
+    args = (p.ode.y0.astype(float) if y0 is None else y0, p.code0, float(duration_s), stops, p.ut, p.uv, p.un,
+            p.k if k is None else k, p.sw_idx, p.sw_xo, p.n_turning, settings.rtol, settings.atol,
+            settings.max_step_s or np.inf, settings.max_steps, control)
+    method = settings.method
+    if method in ("auto", "dopri5"):
+        t, y, stats, status, t_end = p.module.integrate(*args, method == "auto")
+        if status != STIFF:
+            return t, y.T, stats, status, t_end, "dopri5"
+        spent = stats.copy()
+        t, y, stats, status, t_end = p.module.integrate_stiff(*args)
+        stats = stats + spent   # the explicit attempt's work counts too
+        return t, y.T, stats, status, t_end, "rosenbrock23 (stiff)"
+    t, y, stats, status, t_end = p.module.integrate_stiff(*args)
+    return t, y.T, stats, status, t_end, "rosenbrock23"
+
+
+def _interruptible(fn):
+    """Run ``fn(control)`` in a thread (the kernel releases the GIL) so that Ctrl-C in this
+    thread sets ``control[0]`` and the kernel stops at its next step instead of running on."""
+    control = np.zeros(1, np.int64)
+    box = {}
+
+    def target():
+        try:
+            box["out"] = fn(control)
+        except BaseException as exc:   # noqa: BLE001 -- re-raised in the caller
+            box["error"] = exc
+    th = threading.Thread(target=target, daemon=True)
+    th.start()
+    try:
+        while th.is_alive():
+            th.join(0.05)
+    except KeyboardInterrupt:
+        control[0] = 1
+        th.join()
+        raise
+    if "error" in box:
+        raise box["error"]
+    return box["out"]
+
+
+def simulate_compiled(circuit: Circuit, duration_s: float, settings: CompiledSettings = CompiledSettings(),
+                      saves: Sequence[str] | None = None) -> Run:
+    """Integrate the circuit for ``duration_s`` seconds with the compiled kernel; the requested
+    traces (None: ``circuit.default_saves()``), with the pressure turning points as samples."""
+    t_wall = time.perf_counter()
+    saves = circuit.check_saves(saves)
+    valves = {v.name: (v.inlet, v.outlet) for v in circuit.valves}
+    p = prepare(circuit)
+    t_setup = time.perf_counter() - t_wall
+    t, y, stats, status, t_end, method = _interruptible(lambda control: run_kernel(p, duration_s, settings, control))
+    t_kernel = time.perf_counter() - t_wall - t_setup
+    counts = {"nfev": int(stats[0]), "steps": int(stats[1]), "rejected": int(stats[2]), "events": int(stats[3]),
+              "turning_points": int(stats[4]), "setup_s": t_setup, "kernel_s": t_kernel, "method": method}
+    if status != 0:
+        message = f"compiled kernel stopped at t = {t_end:.6g} s: {_MESSAGES.get(int(status), 'status ' + str(status))}"
+        if not np.all(np.isfinite(y)):
+            return failed("compiled", message, time.perf_counter() - t_wall, valves=valves, **counts)
+    else:
+        message = ""
+    traces = {name: p.ode.trace(name, t, y) for name in saves}
+    return Run("compiled", t, traces, time.perf_counter() - t_wall, "ok" if status == 0 else "failed", message,
+               counts, valves=valves)

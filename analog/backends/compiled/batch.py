@@ -1,0 +1,74 @@
+"""Many points of one circuit structure in one compiled call, on all cores.
+
+``run_batch`` takes one prepared circuit (its structure and generated code) and, per point, the
+constants, the start, the valves' x_open and the measured valve's snap-back position; the
+kernel's ``batch`` integrates the points in parallel threads (numba ``prange``) and computes
+the metrics of ``analog.results.metrics`` in compiled code, so nothing per point but a row of
+numbers crosses back into Python.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+
+import numpy as np
+
+from analog.backends.compiled.backend import Prepared, _interruptible
+from analog.backends.settings import CompiledSettings
+from analog.results.metrics import OSCILLATION_THRESHOLD_KPA
+
+MODES = {0: "failed", 1: "oscillation", 2: "regulation", 3: "open", 4: "closed"}
+METHODS = {1: "dopri5", 2: "rosenbrock23"}
+_METHOD_CODE = {"auto": 0, "dopri5": 1, "rosenbrock23": 2}
+_STATUS = {0: "", 1: "the step size fell below 1e-14 of t", 2: "the run took more than max_steps steps",
+           3: "a dome chatters at x_open", 4: "non-finite state", 5: "interrupted",
+           7: "the Rosenbrock matrix is singular"}
+
+
+@dataclass
+class BatchPoints:
+    """Per point: constants K (points x constants), start Y0 (points x states), branch code,
+    the valves' x_open SW_XO (points x valves, mm) and the measured valve's x_open and snap-back
+    position x-_snap of its open spring curve (mm)."""
+
+    K: np.ndarray
+    Y0: np.ndarray
+    codes: np.ndarray
+    SW_XO: np.ndarray
+    x_open: np.ndarray
+    x_min_open: np.ndarray
+
+
+def run_batch(p: Prepared, points: BatchPoints, duration_s: float, settings: CompiledSettings, valve: str,
+              t_from_s: float | None = None, t_to_s: float | None = None) -> list[dict]:
+    """One row per point: status, message, mode, period_s, n_cycles, dp_max_kpa, dp_min_kpa,
+    dp_final_kpa, x_final_mm, steps, wall_s (this call's wall time shared out per point),
+    the metrics over [t_from_s, t_to_s] (default: the second half) of valve ``valve``."""
+    v = p.ode.circuit.element(valve)
+    names = p.ode.state_names
+    i_in = names.index(f"p({v.inlet})")
+    i_out = names.index(f"p({v.outlet})") if f"p({v.outlet})" in names else -1
+    if i_out < 0 and v.outlet != "atm":
+        raise ValueError(f"{valve}: its outlet {v.outlet} is a pressure-driven node; batch metrics need a state node or atm")
+    i_x = names.index(f"x({valve})")
+    t_to = duration_s if t_to_s is None else t_to_s
+    t_from = 0.5 * t_to if t_from_s is None else t_from_s
+    stops = np.array(p.ode.circuit.breakpoints(duration_s), float)
+    t0 = time.perf_counter()
+    res = _interruptible(lambda control: p.module.batch(
+        points.Y0, points.codes, float(duration_s), stops, p.ut, p.uv, p.un, points.K, p.sw_idx, points.SW_XO,
+        p.n_turning, settings.rtol, settings.atol, settings.max_step_s or np.inf, settings.max_steps, control,
+        _METHOD_CODE[settings.method], i_in, i_out, i_x, points.x_open, points.x_min_open, t_from, t_to,
+        OSCILLATION_THRESHOLD_KPA))
+    wall = (time.perf_counter() - t0) / max(len(res), 1)
+    rows = []
+    for r in res:
+        status = int(r[0])
+        rows.append({"status": "ok" if status == 0 else "failed",
+                     "message": "" if status == 0 else f"compiled kernel: {_STATUS.get(status, status)}",
+                     "mode": MODES[int(r[3])], "period_s": float(r[4]), "n_cycles": int(r[5]) if r[5] == r[5] else 0,
+                     "dp_max_kpa": float(r[6]), "dp_min_kpa": float(r[7]), "dp_final_kpa": float(r[8]),
+                     "x_final_mm": float(r[9]), "steps": int(r[1]), "wall_s": wall,
+                     "method": METHODS.get(int(r[10]), "")})
+    return rows

@@ -1,0 +1,205 @@
+"""Generated, compiled code of one circuit structure, cached on disk.
+
+``compiled_module(ode)`` renders the circuit's right-hand side and its exact Jacobian on every
+combination of valve branches (``CircuitOde.expressions``, the same sympy laws the scipy back
+end compiles) as numba functions ``rhs(code, t, y, u, kk, out)`` and ``jac(...)`` (``code``:
+bit j set when valve j is open; ``kk``: the constants and their constant subexpressions),
+writes it after the source of ``kernel.py`` into a module named by the hash of its text, and
+imports it. numba compiles and caches that module's functions in the cache folder, so a second
+process with the same circuit structure loads machine code instead of compiling (the numbers
+are arguments: a new damping or Q_in costs nothing).
+
+Cache folder: ``$SOFTVALVE_CACHE_DIR``, else ``$XDG_CACHE_HOME/softvalve-analog/compiled``, else
+``~/.cache/softvalve-analog/compiled``.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import importlib.util
+import inspect
+import os
+import sys
+import tempfile
+from pathlib import Path
+
+import sympy as sp
+from sympy.printing.pycode import PythonCodePrinter
+
+from analog.backends.compiled import kernel
+from analog.model.params import ParameterError
+
+#: circuits with more valves than this are refused: 2^n branch combinations are generated
+MAX_VALVES = 6
+_LOADED: dict[str, object] = {}
+
+
+class CompileError(ParameterError):
+    """A circuit the compiled back end cannot generate code for (the message names why)."""
+
+
+class KernelPrinter(PythonCodePrinter):
+    """Python/numba text of the laws, with the powers written as the cheap operations they are:
+    integer powers as products, x^(+-1/2) and x^(+-1/4) as (nested) square roots; a generic
+    ``pow`` costs several times a square root in the kernel's inner loop."""
+
+    def _print_Pow(self, expr, rational=False):
+        base, exp = expr.base, expr.exp
+        b = self.parenthesize(base, 100)   # always parenthesised: the text is inserted verbatim
+        if exp.is_Integer and 1 <= abs(int(exp)) <= 4:
+            prod = "*".join([f"({b})"] * abs(int(exp)))
+            return f"({prod})" if exp > 0 else f"(1.0/({prod}))"
+        roots = {sp.Rational(1, 2): f"math.sqrt({b})", sp.Rational(-1, 2): f"(1.0/math.sqrt({b}))",
+                 sp.Rational(1, 4): f"math.sqrt(math.sqrt({b}))",
+                 sp.Rational(-1, 4): f"(1.0/math.sqrt(math.sqrt({b})))"}
+        if exp in roots:
+            return roots[exp]
+        return super()._print_Pow(expr, rational)
+
+
+def cache_dir() -> Path:
+    """Where generated modules and numba's machine code live."""
+    if os.environ.get("SOFTVALVE_CACHE_DIR"):
+        return Path(os.environ["SOFTVALVE_CACHE_DIR"])
+    base = Path(os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache")
+    return base / "softvalve-analog" / "compiled"
+
+
+def _printer_names(ode) -> dict[sp.Symbol, str]:
+    n = len(ode.state_symbols)
+    names = {}
+    for i, sym in enumerate(ode._args):
+        if i < n:
+            names[sym] = f"y[{i}]"
+    for i, sym in enumerate(ode.circuit.symbols_and_laws[0].input_symbols):
+        names[sym] = f"u[{i}]"
+    for i, sym in enumerate(ode.circuit.symbols_and_laws[0].constant_symbols):
+        names[sym] = f"kk[{i}]"   # the constants lead the array of derived constants
+    return names
+
+
+def _text(printer, e, names) -> str:
+    e = e.xreplace({s: sp.Symbol(n) for s, n in names.items() if s in e.free_symbols})
+    out = printer.doprint(e)
+    if "Piecewise" in out or "not supported" in out.lower():
+        raise CompileError(f"the compiled back end cannot generate code for {e}")
+    return out
+
+
+def _hoist(e: sp.Expr, constants: set, hoisted: dict) -> sp.Expr:
+    """``e`` with every largest subexpression of constants only replaced by a symbol of
+    ``hoisted`` (expression -> symbol), so the field does not recompute it at every call."""
+    if e.is_Atom:
+        return e
+    if e.free_symbols <= constants:
+        if e not in hoisted:
+            hoisted[e] = sp.Symbol(f"h_{len(hoisted)}", real=True)
+        return hoisted[e]
+    return e.func(*[_hoist(a, constants, hoisted) for a in e.args])
+
+
+def _combination_code(ode, code: int, names, derived: list[str], hoisted: dict, jacobian: bool = False) -> list[str]:
+    """The lines of one branch combination: the field (``out[i] = ...``) or, with
+    ``jacobian``, its Jacobian (``out[i, j] = ...``, exact, from the same expressions).
+    Subexpressions that depend on constants only go to ``derived`` (computed once per run into
+    ``kk``), the rest stay in the function."""
+    branches = ["open" if (code >> j) & 1 else "closed" for j in range(len(ode.valve_names))]
+    printer = KernelPrinter({"fully_qualified_modules": True})
+    constants = set(ode.circuit.symbols_and_laws[0].constant_symbols)
+    new = len(hoisted)
+    exprs = ode.expressions(branches)
+    n = len(exprs)
+    targets = [f"out[{i}]" for i in range(n)]
+    if jacobian:
+        ys = ode._args[:n]
+        exprs = [sp.diff(e, y) for e in exprs for y in ys]
+        targets = [f"out[{i}, {j}]" for i in range(n) for j in range(n)]
+    exprs = [_hoist(e, constants, hoisted) for e in exprs]
+    nk = len(ode.constants)   # kk = [the constants k..., the derived ones...]
+    for e, sym in list(hoisted.items())[new:]:
+        derived.append(_text(printer, e, names))
+        names[sym] = f"kk[{nk + len(derived) - 1}]"
+    subs, reduced = sp.cse(exprs, symbols=sp.numbered_symbols(f"c{code}_"))
+    constants |= set(hoisted.values())
+    fixed: dict[sp.Symbol, str] = {}
+    lines = []
+    for sym, e in subs:
+        local = {**names, **fixed}
+        if e.free_symbols <= constants | set(fixed):
+            derived.append(_text(printer, e, local))
+            fixed[sym] = f"kk[{nk + len(derived) - 1}]"
+        else:
+            lines.append(f"{sym} = {_text(printer, e, local)}")
+    for target, e in zip(targets, reduced):
+        lines.append(f"{target} = {_text(printer, e, {**names, **fixed})}")
+    return lines
+
+
+def module_source(ode) -> str:
+    """The generated module's text: kernel.py, then ``rhs`` of this circuit structure."""
+    nv = len(ode.valve_names)
+    if nv > MAX_VALVES:
+        names = ", ".join(ode.valve_names)
+        raise CompileError(f"circuit: {nv} valves ({names}); the compiled back end takes at most {MAX_VALVES}")
+    names = _printer_names(ode)
+    derived: list[str] = []
+    hoisted: dict = {}
+    body = ["", "", "@nb.njit(cache=True, nogil=True)", "def rhs(code, t, y, u, kk, out):",
+            '    """The circuit\'s right-hand side on branch combination ``code`` (generated);',
+            '    kk: the derived constants of ``derived(k)``."""']
+    for code in range(2 ** nv):
+        keyword = "if" if code == 0 else "elif"
+        body.append(f"    {keyword} code == {code}:" if nv else "    if True:")
+        body += ["        " + ln for ln in _combination_code(ode, code, names, derived, hoisted)]
+        if not nv:
+            break
+    body += ["", "", "@nb.njit(cache=True, nogil=True)", "def jac(code, t, y, u, kk, out):",
+             '    """The exact Jacobian d rhs / d y on branch combination ``code`` (generated)."""']
+    for code in range(2 ** nv):
+        keyword = "if" if code == 0 else "elif"
+        body.append(f"    {keyword} code == {code}:" if nv else "    if True:")
+        body += ["        " + ln for ln in _combination_code(ode, code, names, derived, hoisted, jacobian=True)]
+        if not nv:
+            break
+    nk = len(ode.constants)
+    body += ["", "", "@nb.njit(cache=True, nogil=True)", "def derived(k):",
+             '    """The constants k followed by the laws\' constant subexpressions (generated)."""',
+             f"    kk = np.empty({nk + len(derived)})",
+             f"    kk[:{nk}] = k"]
+    body += [f"    kk[{nk + i}] = {text}" for i, text in enumerate(derived)]
+    body += ["    return kk"]
+    header = (f"# GENERATED by softvalve-analog (analog/backends/compiled/codegen.py) for one circuit structure;\n"
+              f"# {len(ode.state_symbols)} states, {nv} valves, {len(ode.inputs)} inputs, {len(ode.constants)} constants.\n")
+    return header + inspect.getsource(kernel) + "\n".join(body) + "\n"
+
+
+_BY_STRUCTURE: dict[tuple, object] = {}
+
+
+def compiled_module(ode):
+    """The imported generated module of this circuit structure (written to the cache if new)."""
+    key = ode.structure_key()
+    if key in _BY_STRUCTURE:
+        return _BY_STRUCTURE[key]
+    source = module_source(ode)
+    import numba
+    digest = hashlib.sha256((source + numba.__version__).encode()).hexdigest()[:20]
+    name = f"softvalve_circuit_{digest}"
+    if name in _LOADED:
+        _BY_STRUCTURE[key] = _LOADED[name]
+        return _LOADED[name]
+    folder = cache_dir()
+    folder.mkdir(parents=True, exist_ok=True)
+    path = folder / f"{name}.py"
+    if not path.exists() or path.read_text() != source:
+        fd, tmp = tempfile.mkstemp(dir=folder, suffix=".tmp")
+        with os.fdopen(fd, "w") as fh:
+            fh.write(source)
+        os.replace(tmp, path)
+    spec = importlib.util.spec_from_file_location(name, path)
+    module = importlib.util.module_from_spec(spec)
+    sys.modules[name] = module   # numba's cache finds a module's functions by its name
+    spec.loader.exec_module(module)
+    _LOADED[name] = module
+    _BY_STRUCTURE[key] = module
+    return module

@@ -1,0 +1,782 @@
+"""The compiled integrator: Dormand-Prince 5(4) with dense output, x_open events, input corners
+and Delta p turning points, in numba.
+
+Why our own: no maintained integrator meets the needs together. CyRK's numba solver
+(``nbsolve_ivp``) has no events, its C++/Cython solvers take events only for Cython ``cdef``
+right-hand sides (a per-circuit Cython build), numbalsoda has no events, numbakit-ode locates
+events without a proper interpolant. What is needed here is small: one explicit embedded pair,
+its free 4th-order dense output, a terminal event per valve located on that interpolant, a
+restart on the valve's other branch, steps that stop at every input corner, and the pressure
+turning points found on the interpolant. It is tested as a library would be
+(``tests/test_compiled.py``: order of convergence, event location, against DOP853).
+
+How it is compiled: ``codegen.py`` writes one module per circuit structure with this file's
+source followed by the circuit's right-hand side ``rhs``; numba compiles ``integrate`` there
+with that ``rhs`` inlined and caches both on disk. This file's own ``rhs`` is a placeholder
+that the generated definition replaces; nothing here is called from this module directly.
+
+Method: the Dormand-Prince coefficients and Shampine's dense output (Hairer, Norsett, Wanner,
+Solving ODEs I, Sec. II.5 and II.6), the standard step-size control with safety 0.9 and
+factors in [0.2, 10], the initial step of Hairer's Sec. II.4. Events: a sign change of
+y[k] - x_open across an accepted step, in the direction the valve's branch allows (upward
+when closed, downward when open), located by the Illinois method on the interpolant.
+"""
+
+import math
+
+import numba as nb
+import numpy as np
+
+# status codes of ``integrate``
+OK, STEP_TOO_SMALL, TOO_MANY_STEPS, CHATTER, NON_FINITE, ABORTED, STIFF, SINGULAR = 0, 1, 2, 3, 4, 5, 6, 7
+MAX_ZENO = 50
+#: explicit steps still to go above which a stiff run switches to the Rosenbrock method
+STIFF_STEPS = 200_000
+
+_C = np.array([0.0, 1 / 5, 3 / 10, 4 / 5, 8 / 9, 1.0])
+_A = np.array([[0.0, 0.0, 0.0, 0.0, 0.0],
+               [1 / 5, 0.0, 0.0, 0.0, 0.0],
+               [3 / 40, 9 / 40, 0.0, 0.0, 0.0],
+               [44 / 45, -56 / 15, 32 / 9, 0.0, 0.0],
+               [19372 / 6561, -25360 / 2187, 64448 / 6561, -212 / 729, 0.0],
+               [9017 / 3168, -355 / 33, 46732 / 5247, 49 / 176, -5103 / 18656]])
+_B = np.array([35 / 384, 0.0, 500 / 1113, 125 / 192, -2187 / 6784, 11 / 84, 0.0])
+# error estimate: 5th-order minus embedded 4th-order weights
+_E = np.array([71 / 57600, 0.0, -71 / 16695, 71 / 1920, -17253 / 339200, 22 / 525, -1 / 40])
+# Shampine's dense output: y(t + theta h) = y + h sum_j K_j sum_m P[j, m] theta^(m+1)
+_P = np.array([[1.0, -8048581381 / 2820520608, 8663915743 / 2820520608, -12715105075 / 11282082432],
+               [0.0, 0.0, 0.0, 0.0],
+               [0.0, 131558114200 / 32700410799, -68118460800 / 10900136933, 87487479700 / 32700410799],
+               [0.0, -1754552775 / 470086768, 14199869525 / 1410260304, -10690763975 / 1880347072],
+               [0.0, 127303824393 / 49829197408, -318862633887 / 49829197408, 701980252875 / 199316789632],
+               [0.0, -282668133 / 205662961, 2019193451 / 616988883, -1453857185 / 822651844],
+               [0.0, 40617522 / 29380423, -110615467 / 29380423, 69997945 / 29380423]])
+
+
+def rhs(code, t, y, u, kk, out):   # pragma: no cover -- replaced by each generated module
+    raise NotImplementedError("the generated circuit module defines rhs")
+
+
+def jac(code, t, y, u, kk, out):   # pragma: no cover -- replaced by each generated module
+    raise NotImplementedError("the generated circuit module defines jac")
+
+
+def derived(k):   # pragma: no cover -- replaced by each generated module
+    raise NotImplementedError("the generated circuit module defines derived")
+
+
+@nb.njit(cache=True, nogil=True)
+def inputs_at(t, ut, uv, un, u):
+    """Piecewise-linear inputs at time t: row i of ut/uv holds un[i] (time, value) points,
+    held constant outside them."""
+    for i in range(u.shape[0]):
+        n = un[i]
+        if t <= ut[i, 0]:
+            u[i] = uv[i, 0]
+        elif t >= ut[i, n - 1]:
+            u[i] = uv[i, n - 1]
+        else:
+            lo, hi = 0, n - 1
+            while hi - lo > 1:
+                mid = (lo + hi) // 2
+                if ut[i, mid] <= t:
+                    lo = mid
+                else:
+                    hi = mid
+            w = (t - ut[i, lo]) / (ut[i, hi] - ut[i, lo])
+            u[i] = uv[i, lo] + w * (uv[i, hi] - uv[i, lo])
+
+
+@nb.njit(cache=True, nogil=True)
+def field(code, t, y, ut, uv, un, u, kk, out):
+    """The right-hand side on branch combination ``code`` with the inputs at t (outside the
+    step loop; inside it the same two calls are written out, since a call that passes eight
+    arrays costs more than the field itself)."""
+    if un.shape[0] > 0:
+        inputs_at(t, ut, uv, un, u)
+    rhs(code, t, y, u, kk, out)
+
+
+@nb.njit(cache=True, nogil=True)
+def dense(y, h, K, theta, i):
+    """Component i of the interpolant at theta in [0, 1] of the step (y, h, stages K)."""
+    s = 0.0
+    for j in range(7):
+        p = _P[j]
+        s += K[j, i] * theta * (p[0] + theta * (p[1] + theta * (p[2] + theta * p[3])))
+    return y[i] + h * s
+
+
+@nb.njit(cache=True, nogil=True)
+def dense_slope(K, theta, i):
+    """Time derivative of component i of the interpolant at theta."""
+    s = 0.0
+    for j in range(7):
+        p = _P[j]
+        s += K[j, i] * (p[0] + theta * (2 * p[1] + theta * (3 * p[2] + theta * 4 * p[3])))
+    return s
+
+
+@nb.njit(cache=True, nogil=True)
+def _root(kind, y, h, K, i, level, a, b, ga, gb):
+    """theta in [a, b] where the interpolant's component i equals ``level`` (kind 0) or where
+    its slope vanishes (kind 1); ga, gb are the function's values at a and b (opposite signs
+    or ga == 0). Illinois false position, to 1e-15 in theta."""
+    if ga == 0.0:
+        return a
+    side = 0
+    for _ in range(200):
+        if b - a <= 1e-15:
+            break
+        c = b - gb * (b - a) / (gb - ga)
+        if not (a < c < b):
+            c = 0.5 * (a + b)
+        gc = dense(y, h, K, c, i) - level if kind == 0 else dense_slope(K, c, i)
+        if gc == 0.0:
+            return c
+        if (gc > 0) == (gb > 0):
+            b, gb = c, gc
+            if side == 1:
+                ga *= 0.5
+            side = 1
+        else:
+            a, ga = c, gc
+            if side == -1:
+                gb *= 0.5
+            side = -1
+    return b
+
+
+@nb.njit(cache=True, nogil=True)
+def _step_to(code, t, y, h, k0, ut, uv, un, u, kk, out):
+    """One Dormand-Prince step of length h from (t, y) whose first stage is k0, into ``out``:
+    used to land on an event with the method's own order instead of the interpolant's."""
+    n = y.shape[0]
+    K = np.empty((6, n))
+    K[0, :] = k0
+    ytmp = np.empty(n)
+    for s in range(1, 6):
+        for i in range(n):
+            acc = 0.0
+            for j in range(s):
+                acc += _A[s, j] * K[j, i]
+            ytmp[i] = y[i] + h * acc
+        field(code, t + _C[s] * h, ytmp, ut, uv, un, u, kk, K[s])
+    for i in range(n):
+        acc = 0.0
+        for j in range(6):
+            acc += _B[j] * K[j, i]
+        out[i] = y[i] + h * acc
+
+
+@nb.njit(cache=True, nogil=True)
+def _norm(e, y, ynew, rtol, atol):
+    s = 0.0
+    for i in range(e.shape[0]):
+        sc = atol + rtol * max(abs(y[i]), abs(ynew[i]))
+        s += (e[i] / sc) ** 2
+    return math.sqrt(s / e.shape[0])
+
+
+@nb.njit(cache=True, nogil=True)
+def _grow(T, Y, count):
+    """Twice the room for output points (the first ``count`` kept)."""
+    T2 = np.empty(2 * T.shape[0])
+    Y2 = np.empty((2 * T.shape[0], Y.shape[1]))
+    T2[:count] = T[:count]
+    Y2[:count] = Y[:count]
+    return T2, Y2
+
+
+@nb.njit(cache=True, nogil=True)
+def integrate(y0, code0, t_end, stops, ut, uv, un, k, sw_idx, sw_xo, n_turning, rtol, atol, max_step,
+              max_steps, control, detect_stiff):
+    """Integrate from t = 0 to ``t_end`` (s).
+
+    y0: start; code0: branch combination (bit j set: valve j open); stops: sorted input
+    corners in (0, t_end); ut/uv/un: the inputs' PWL points; k: the constants; sw_idx/sw_xo:
+    each valve's state index and x_open (mm); the first ``n_turning`` states get their
+    turning points on the interpolant added as output points; control[0] != 0 aborts (set by
+    another thread); with ``detect_stiff`` the run stops with status STIFF when Hairer's test
+    (h |lambda| > 3.25 on 15 accepted steps without 6 non-stiff ones between) says the step is
+    held by stability and the rest of the run would take more than STIFF_STEPS such steps. Returns (t, y, stats [nfev, accepted, rejected, events, turning
+    points], status, t reached).
+    """
+    n = y0.shape[0]
+    nin = un.shape[0]
+    kk = derived(k)   # the constant subexpressions of the laws, once per run
+    stats = np.zeros(5, np.int64)
+    cap = 4096
+    T = np.empty(cap)
+    Y = np.empty((cap, n))
+    count = 0
+    y = y0.copy()
+    t = 0.0
+    code = code0
+    u = np.empty(un.shape[0])
+    K = np.empty((7, n))
+    ytmp = np.empty(n)
+    ynew = np.empty(n)
+    err = np.empty(n)
+    T[0] = t
+    Y[0, :] = y
+    count = 1
+    field(code, t, y, ut, uv, un, u, kk, K[0])
+    stats[0] += 1
+    # initial step (Hairer, Sec. II.4)
+    d0 = 0.0
+    d1 = 0.0
+    for i in range(n):
+        sc = atol + abs(y[i]) * rtol
+        d0 += (y[i] / sc) ** 2
+        d1 += (K[0, i] / sc) ** 2
+    d0 = math.sqrt(d0 / n)
+    d1 = math.sqrt(d1 / n)
+    h0 = 1e-6 if (d0 < 1e-5 or d1 < 1e-5) else 0.01 * d0 / d1
+    h0 = min(h0, t_end)
+    for i in range(n):
+        ytmp[i] = y[i] + h0 * K[0, i]
+    field(code, h0, ytmp, ut, uv, un, u, kk, K[1])
+    stats[0] += 1
+    d2 = 0.0
+    for i in range(n):
+        sc = atol + abs(y[i]) * rtol
+        d2 += ((K[1, i] - K[0, i]) / sc) ** 2
+    d2 = math.sqrt(d2 / n) / h0
+    if d1 <= 1e-15 and d2 <= 1e-15:
+        h1 = max(1e-6, h0 * 1e-3)
+    else:
+        h1 = (0.01 / max(d1, d2)) ** 0.2
+    h = min(100 * h0, h1, max_step, t_end)
+    status = OK
+    zeno = 0
+    istop = 0
+    stiff_hits = 0
+    nonstiff = 0
+    tp_theta = np.empty(n)
+    tp_state = np.empty(n, np.int64)
+    while t < t_end:
+        if control[0] != 0:
+            status = ABORTED
+            break
+        if stats[1] + stats[2] >= max_steps:
+            status = TOO_MANY_STEPS
+            break
+        while istop < stops.shape[0] and stops[istop] <= t:
+            istop += 1
+        t_stop = stops[istop] if istop < stops.shape[0] else t_end
+        h = min(h, max_step)
+        if t + h >= t_stop - 1e-12 * max(1.0, abs(t_stop)):
+            h = t_stop - t
+        if h <= 1e-14 * max(1.0, abs(t)):
+            status = STEP_TOO_SMALL
+            break
+        for s in range(1, 6):
+            for i in range(n):
+                acc = 0.0
+                for j in range(s):
+                    acc += _A[s, j] * K[j, i]
+                ytmp[i] = y[i] + h * acc
+            if nin > 0:
+                inputs_at(t + _C[s] * h, ut, uv, un, u)
+            rhs(code, t + _C[s] * h, ytmp, u, kk, K[s])
+        for i in range(n):
+            acc = 0.0
+            for j in range(6):
+                acc += _B[j] * K[j, i]
+            ynew[i] = y[i] + h * acc
+        if nin > 0:
+            inputs_at(t + h, ut, uv, un, u)
+        rhs(code, t + h, ynew, u, kk, K[6])
+        stats[0] += 6
+        for i in range(n):
+            acc = 0.0
+            for j in range(7):
+                acc += _E[j] * K[j, i]
+            err[i] = h * acc
+        en = _norm(err, y, ynew, rtol, atol)
+        if not math.isfinite(en):
+            stats[2] += 1
+            h *= 0.2
+            continue
+        if en > 1.0:
+            stats[2] += 1
+            h *= max(0.2, 0.9 * en ** -0.2)
+            continue
+        stats[1] += 1
+        if detect_stiff:
+            num = 0.0
+            den = 0.0
+            for i in range(n):
+                num += (K[6, i] - K[5, i]) ** 2
+                den += (ynew[i] - ytmp[i]) ** 2
+            if den > 0.0 and h * math.sqrt(num / den) > 3.25:
+                nonstiff = 0
+                stiff_hits += 1
+                # stiff, and expensive: the explicit steps the rest of the run would take at
+                # the stability limit h |lambda| ~ 3.3 (a valve's closed phase is mildly stiff,
+                # |lambda| ~ 450/s, and cheaper explicit; a tube with a tiny volume is not)
+                if stiff_hits >= 15 and (t_end - t) * math.sqrt(num / den) / 3.3 > STIFF_STEPS:
+                    status = STIFF
+                    break
+            else:
+                nonstiff += 1
+                if nonstiff == 6:
+                    stiff_hits = 0
+        # the earliest x_open crossing in this step, if any
+        theta_e = 2.0
+        j_e = -1
+        for j in range(sw_idx.shape[0]):
+            ks = sw_idx[j]
+            g0 = y[ks] - sw_xo[j]
+            g1 = ynew[ks] - sw_xo[j]
+            if (code >> j) & 1 == 0:
+                cross = (g0 < 0.0 and g1 >= 0.0) or (g0 == 0.0 and g1 > 0.0)
+            else:
+                cross = (g0 > 0.0 and g1 <= 0.0) or (g0 == 0.0 and g1 < 0.0)
+            if cross:
+                th = _root(0, y, h, K, ks, sw_xo[j], 0.0, 1.0, g0, g1)
+                if th < theta_e:
+                    theta_e = th
+                    j_e = j
+        th_end = theta_e if j_e >= 0 else 1.0
+        # turning points of the first n_turning states inside [0, th_end], in time order
+        ntp = 0
+        for i in range(n_turning):
+            s0 = K[0, i]
+            s1 = dense_slope(K, th_end, i) if j_e >= 0 else K[6, i]
+            if s0 * s1 < 0.0:
+                tp_theta[ntp] = _root(1, y, h, K, i, 0.0, 0.0, th_end, s0, s1)
+                tp_state[ntp] = i
+                ntp += 1
+        for a in range(ntp):      # insertion sort: a handful at most
+            b = a
+            while b > 0 and tp_theta[b - 1] > tp_theta[b]:
+                tp_theta[b - 1], tp_theta[b] = tp_theta[b], tp_theta[b - 1]
+                b -= 1
+        for a in range(ntp):
+            th = tp_theta[a]
+            if 0.0 < th < th_end:   # the time from the interpolant, the state from a true step
+                _step_to(code, t, y, th * h, K[0], ut, uv, un, u, kk, ytmp)
+                stats[0] += 5
+                if count == T.shape[0]:
+                    T, Y = _grow(T, Y, count)
+                T[count] = t + th * h
+                Y[count, :] = ytmp
+                count += 1
+                stats[4] += 1
+        if j_e >= 0:
+            # land on the crossing with a step of the method itself (5th order; the
+            # interpolant is 4th): the state there is where the other branch starts
+            _step_to(code, t, y, theta_e * h, K[0], ut, uv, un, u, kk, ytmp)
+            stats[0] += 5
+            ytmp[sw_idx[j_e]] = sw_xo[j_e]
+            t_event = t + theta_e * h
+            short = theta_e * h < 1e-12 * max(1.0, abs(t))
+            zeno = zeno + 1 if short else 0
+            t = t_event
+            y[:] = ytmp
+            code ^= 1 << j_e
+            stats[3] += 1
+            if count == T.shape[0]:
+                T, Y = _grow(T, Y, count)
+            T[count] = t
+            Y[count, :] = y
+            count += 1
+            if zeno > MAX_ZENO:
+                status = CHATTER
+                break
+            field(code, t, y, ut, uv, un, u, kk, K[0])
+            stats[0] += 1
+        else:
+            t = t + h if t + h < t_stop else t_stop
+            y[:] = ynew
+            if count == T.shape[0]:
+                T, Y = _grow(T, Y, count)
+            T[count] = t
+            Y[count, :] = y
+            count += 1
+            K[0, :] = K[6]
+            zeno = 0
+        for i in range(n):
+            if not math.isfinite(y[i]):
+                status = NON_FINITE
+        if status != OK:
+            break
+        h *= 10.0 if en == 0.0 else min(10.0, max(0.2, 0.9 * en ** -0.2))
+    return T[:count].copy(), Y[:count].copy(), stats, status, t
+
+
+# -- the stiff method: Rosenbrock 2(3) of Shampine and Reichelt (MATLAB's ode23s) -------------
+_D = 1.0 / (2.0 + math.sqrt(2.0))
+_E32 = 6.0 + math.sqrt(2.0)
+
+
+@nb.njit(cache=True, nogil=True)
+def _lu(W, piv):
+    """In-place LU factorisation with partial pivoting; False when singular."""
+    n = W.shape[0]
+    for c in range(n):
+        p = c
+        for r in range(c + 1, n):
+            if abs(W[r, c]) > abs(W[p, c]):
+                p = r
+        piv[c] = p
+        if W[p, c] == 0.0:
+            return False
+        if p != c:
+            for j in range(n):
+                W[c, j], W[p, j] = W[p, j], W[c, j]
+        for r in range(c + 1, n):
+            W[r, c] /= W[c, c]
+            for j in range(c + 1, n):
+                W[r, j] -= W[r, c] * W[c, j]
+    return True
+
+
+@nb.njit(cache=True, nogil=True)
+def _lusolve(W, piv, b):
+    """Solve W x = b in place with the factors of ``_lu``."""
+    n = W.shape[0]
+    for c in range(n):
+        p = piv[c]
+        if p != c:
+            b[c], b[p] = b[p], b[c]
+        for r in range(c + 1, n):
+            b[r] -= W[r, c] * b[c]
+    for c in range(n - 1, -1, -1):
+        for j in range(c + 1, n):
+            b[c] -= W[c, j] * b[j]
+        b[c] /= W[c, c]
+
+
+@nb.njit(cache=True, nogil=True)
+def _ros_step(code, t, y, h, f0, T, ut, uv, un, u, kk, J, W, piv, k1, k2, f1, ynew, f2, err):
+    """One Rosenbrock 2(3) step of length h from (t, y), f0 = f(t, y), T = df/dt there: the
+    2nd-order solution in ``ynew``, f(t + h, ynew) in ``f2``, the error estimate in ``err``.
+    Returns False when I - h d J is singular."""
+    n = y.shape[0]
+    jac(code, t, y, u, kk, J)
+    for i in range(n):
+        for j in range(n):
+            W[i, j] = (1.0 if i == j else 0.0) - h * _D * J[i, j]
+    if not _lu(W, piv):
+        return False
+    for i in range(n):
+        k1[i] = f0[i] + h * _D * T[i]
+    _lusolve(W, piv, k1)
+    for i in range(n):
+        ynew[i] = y[i] + 0.5 * h * k1[i]
+    field(code, t + 0.5 * h, ynew, ut, uv, un, u, kk, f1)
+    for i in range(n):
+        k2[i] = f1[i] - k1[i]
+    _lusolve(W, piv, k2)
+    for i in range(n):
+        k2[i] += k1[i]
+        ynew[i] = y[i] + h * k2[i]
+    field(code, t + h, ynew, ut, uv, un, u, kk, f2)
+    for i in range(n):
+        err[i] = f2[i] - _E32 * (k2[i] - f1[i]) - 2.0 * (k1[i] - f0[i]) + h * _D * T[i]
+    _lusolve(W, piv, err)   # err holds k3 now
+    for i in range(n):
+        err[i] = h / 6.0 * (k1[i] - 2.0 * k2[i] + err[i])
+    return True
+
+
+@nb.njit(cache=True, nogil=True)
+def _ros_dense(y, h, k1, k2, s, i):
+    """Component i of the step's continuous extension at s in [0, 1]."""
+    return y[i] + h * (s * (1.0 - s) * k1[i] + s * (s - 2.0 * _D) * k2[i]) / (1.0 - 2.0 * _D)
+
+
+@nb.njit(cache=True, nogil=True)
+def _ros_slope(k1, k2, s, i):
+    """Time derivative of component i of the continuous extension."""
+    return ((1.0 - 2.0 * s) * k1[i] + (2.0 * s - 2.0 * _D) * k2[i]) / (1.0 - 2.0 * _D)
+
+
+@nb.njit(cache=True, nogil=True)
+def _ros_root(kind, y, h, k1, k2, i, level, a, b, ga, gb):
+    """As ``_root``, on the Rosenbrock continuous extension."""
+    if ga == 0.0:
+        return a
+    side = 0
+    for _ in range(200):
+        if b - a <= 1e-15:
+            break
+        c = b - gb * (b - a) / (gb - ga)
+        if not (a < c < b):
+            c = 0.5 * (a + b)
+        gc = _ros_dense(y, h, k1, k2, c, i) - level if kind == 0 else _ros_slope(k1, k2, c, i)
+        if gc == 0.0:
+            return c
+        if (gc > 0) == (gb > 0):
+            b, gb = c, gc
+            if side == 1:
+                ga *= 0.5
+            side = 1
+        else:
+            a, ga = c, gc
+            if side == -1:
+                gb *= 0.5
+            side = -1
+    return b
+
+
+@nb.njit(cache=True, nogil=True)
+def _time_slope(code, t, y, f0, ut, uv, un, u, kk, tmp, T):
+    """df/dt at (t, y) by a forward difference (only the inputs depend on t; between two of
+    their corners they are linear, so the difference is exact up to rounding)."""
+    n = y.shape[0]
+    if un.shape[0] == 0:
+        for i in range(n):
+            T[i] = 0.0
+        return 0
+    dt = 1e-7 * max(1.0, abs(t))
+    field(code, t + dt, y, ut, uv, un, u, kk, tmp)
+    for i in range(n):
+        T[i] = (tmp[i] - f0[i]) / dt
+    return 1
+
+
+@nb.njit(cache=True, nogil=True)
+def integrate_stiff(y0, code0, t_end, stops, ut, uv, un, k, sw_idx, sw_xo, n_turning, rtol, atol, max_step,
+                    max_steps, control):
+    """``integrate`` with the L-stable Rosenbrock 2(3) method (Shampine and Reichelt, "The MATLAB
+    ODE suite", 1997): the exact Jacobian of the generated ``jac``, one LU per step, the same
+    events, corners and turning points. Same arguments and results as ``integrate``; stats[0]
+    counts field evaluations (Jacobians are one per step)."""
+    n = y0.shape[0]
+    kk = derived(k)
+    stats = np.zeros(5, np.int64)
+    cap = 4096
+    T = np.empty(cap)
+    Y = np.empty((cap, n))
+    y = y0.copy()
+    t = 0.0
+    code = code0
+    u = np.empty(un.shape[0])
+    J = np.empty((n, n))
+    W = np.empty((n, n))
+    piv = np.empty(n, np.int64)
+    f0, f1, f2 = np.empty(n), np.empty(n), np.empty(n)
+    k1, k2 = np.empty(n), np.empty(n)
+    ynew, err, dfdt, tmp = np.empty(n), np.empty(n), np.empty(n), np.empty(n)
+    ye, k1e, k2e, f1e, f2e, erre = np.empty(n), np.empty(n), np.empty(n), np.empty(n), np.empty(n), np.empty(n)
+    T[0] = t
+    Y[0, :] = y
+    count = 1
+    field(code, t, y, ut, uv, un, u, kk, f0)
+    stats[0] += 1
+    # initial step: the error of an explicit Euler step ~ h^2 |f'| / 2 (a rough, safe start)
+    d1 = 0.0
+    for i in range(n):
+        d1 = max(d1, abs(f0[i]) / (atol + rtol * abs(y[i])))
+    h = min(max_step, t_end, 0.01 / d1 if d1 > 0 else 1e-3)
+    h = max(h, 1e-10)
+    status = OK
+    zeno = 0
+    istop = 0
+    tp_theta = np.empty(n)
+    while t < t_end:
+        if control[0] != 0:
+            status = ABORTED
+            break
+        if stats[1] + stats[2] >= max_steps:
+            status = TOO_MANY_STEPS
+            break
+        while istop < stops.shape[0] and stops[istop] <= t:
+            istop += 1
+        t_stop = stops[istop] if istop < stops.shape[0] else t_end
+        h = min(h, max_step)
+        if t + h >= t_stop - 1e-12 * max(1.0, abs(t_stop)):
+            h = t_stop - t
+        if h <= 1e-14 * max(1.0, abs(t)):
+            status = STEP_TOO_SMALL
+            break
+        stats[0] += _time_slope(code, t, y, f0, ut, uv, un, u, kk, tmp, dfdt)
+        if not _ros_step(code, t, y, h, f0, dfdt, ut, uv, un, u, kk, J, W, piv, k1, k2, f1, ynew, f2, err):
+            status = SINGULAR
+            break
+        stats[0] += 2
+        en = _norm(err, y, ynew, rtol, atol)
+        if not math.isfinite(en):
+            stats[2] += 1
+            h *= 0.2
+            continue
+        if en > 1.0:
+            stats[2] += 1
+            h *= max(0.2, 0.8 * en ** (-1.0 / 3.0))
+            continue
+        stats[1] += 1
+        theta_e = 2.0
+        j_e = -1
+        for j in range(sw_idx.shape[0]):
+            ks = sw_idx[j]
+            g0 = y[ks] - sw_xo[j]
+            g1 = ynew[ks] - sw_xo[j]
+            if (code >> j) & 1 == 0:
+                cross = (g0 < 0.0 and g1 >= 0.0) or (g0 == 0.0 and g1 > 0.0)
+            else:
+                cross = (g0 > 0.0 and g1 <= 0.0) or (g0 == 0.0 and g1 < 0.0)
+            if cross:
+                th = _ros_root(0, y, h, k1, k2, ks, sw_xo[j], 0.0, 1.0, g0, g1)
+                if th < theta_e:
+                    theta_e = th
+                    j_e = j
+        th_end = theta_e if j_e >= 0 else 1.0
+        ntp = 0
+        for i in range(n_turning):
+            s0 = _ros_slope(k1, k2, 0.0, i)
+            s1 = _ros_slope(k1, k2, th_end, i)
+            if s0 * s1 < 0.0:
+                tp_theta[ntp] = _ros_root(1, y, h, k1, k2, i, 0.0, 0.0, th_end, s0, s1)
+                ntp += 1
+        for a in range(ntp):
+            b = a
+            while b > 0 and tp_theta[b - 1] > tp_theta[b]:
+                tp_theta[b - 1], tp_theta[b] = tp_theta[b], tp_theta[b - 1]
+                b -= 1
+        for a in range(ntp):
+            th = tp_theta[a]
+            if 0.0 < th < th_end:   # the time from the extension, the state from a true step
+                if _ros_step(code, t, y, th * h, f0, dfdt, ut, uv, un, u, kk, J, W, piv, k1e, k2e, f1e, ye, f2e, erre):
+                    stats[0] += 2
+                    if count == T.shape[0]:
+                        T, Y = _grow(T, Y, count)
+                    T[count] = t + th * h
+                    Y[count, :] = ye
+                    count += 1
+                    stats[4] += 1
+        if j_e >= 0:
+            # land on the crossing with a step of the method itself
+            if not _ros_step(code, t, y, theta_e * h, f0, dfdt, ut, uv, un, u, kk, J, W, piv, k1e, k2e, f1e, ye,
+                             f2e, erre):
+                status = SINGULAR
+                break
+            stats[0] += 2
+            ye[sw_idx[j_e]] = sw_xo[j_e]
+            short = theta_e * h < 1e-12 * max(1.0, abs(t))
+            zeno = zeno + 1 if short else 0
+            t = t + theta_e * h
+            y[:] = ye
+            code ^= 1 << j_e
+            stats[3] += 1
+            if count == T.shape[0]:
+                T, Y = _grow(T, Y, count)
+            T[count] = t
+            Y[count, :] = y
+            count += 1
+            if zeno > MAX_ZENO:
+                status = CHATTER
+                break
+            field(code, t, y, ut, uv, un, u, kk, f0)
+            stats[0] += 1
+        else:
+            t = t + h if t + h < t_stop else t_stop
+            y[:] = ynew
+            if count == T.shape[0]:
+                T, Y = _grow(T, Y, count)
+            T[count] = t
+            Y[count, :] = y
+            count += 1
+            f0[:] = f2
+            zeno = 0
+        for i in range(n):
+            if not math.isfinite(y[i]):
+                status = NON_FINITE
+        if status != OK:
+            break
+        h *= 5.0 if en == 0.0 else min(5.0, max(0.2, 0.8 * en ** (-1.0 / 3.0)))
+    return T[:count].copy(), Y[:count].copy(), stats, status, t
+
+
+# -- many points of one circuit structure in one call, metrics included ---------------------
+#: columns of ``batch``'s result
+B_STATUS, B_STEPS, B_NFEV, B_MODE, B_PERIOD, B_NCYC, B_DPMAX, B_DPMIN, B_DPFINAL, B_XFINAL, B_METHOD = range(11)
+#: mode codes of ``batch`` (``analog.results.metrics`` names)
+M_FAILED, M_OSCILLATION, M_REGULATION, M_OPEN, M_CLOSED = 0, 1, 2, 3, 4
+
+
+@nb.njit(cache=True, nogil=True)
+def window_metrics(T, Y, i_in, i_out, i_x, x_open, x_min_open, t_from, t_to, threshold, out):
+    """The metrics of ``analog.results.metrics.compute_metrics`` for one valve over [t_from,
+    t_to] (s), into ``out``: Delta p = Y[:, i_in] - Y[:, i_out] (i_out < 0: the atmosphere),
+    mode, median period of the upward crossings of the mid level, cycles, Delta p max, min
+    and final, final dome position."""
+    lo = 0
+    while lo < T.shape[0] and T[lo] < t_from:
+        lo += 1
+    hi = T.shape[0] - 1
+    while hi >= 0 and T[hi] > t_to:
+        hi -= 1
+    if hi < lo:
+        out[B_MODE] = M_FAILED
+        return
+    dmax, dmin = -np.inf, np.inf
+    for j in range(lo, hi + 1):
+        d = Y[j, i_in] - (Y[j, i_out] if i_out >= 0 else 0.0)
+        dmax = max(dmax, d)
+        dmin = min(dmin, d)
+    mid = 0.5 * (dmax + dmin)
+    ups = np.empty(hi - lo + 1)
+    nu = 0
+    prev = Y[lo, i_in] - (Y[lo, i_out] if i_out >= 0 else 0.0) - mid
+    for j in range(lo + 1, hi + 1):
+        cur = Y[j, i_in] - (Y[j, i_out] if i_out >= 0 else 0.0) - mid
+        if prev <= 0.0 and cur > 0.0:
+            ups[nu] = T[j - 1] + prev / (prev - cur) * (T[j] - T[j - 1])
+            nu += 1
+        prev = cur
+    x_last = Y[hi, i_x]
+    out[B_DPMAX], out[B_DPMIN] = dmax, dmin
+    out[B_DPFINAL] = Y[hi, i_in] - (Y[hi, i_out] if i_out >= 0 else 0.0)
+    out[B_XFINAL] = x_last
+    out[B_PERIOD] = np.nan
+    out[B_NCYC] = 0
+    if dmax - dmin > threshold and nu >= 2:
+        out[B_MODE] = M_OSCILLATION
+        out[B_PERIOD] = np.median(np.diff(ups[:nu]))
+        out[B_NCYC] = nu - 1
+    elif x_last <= x_open:
+        out[B_MODE] = M_CLOSED
+    elif x_last < x_min_open:
+        out[B_MODE] = M_REGULATION
+    else:
+        out[B_MODE] = M_OPEN
+
+
+@nb.njit(cache=True, nogil=True, parallel=True)
+def batch(Y0, codes, t_end, stops, ut, uv, un, K, sw_idx, SW_XO, n_turning, rtol, atol, max_step, max_steps,
+          control, method, i_in, i_out, i_x, x_open, X_MIN_OPEN, t_from, t_to, threshold):
+    """Point p (a row of Y0, codes, K, SW_XO, X_MIN_OPEN) integrated and summarised, all points
+    in parallel over the cores. ``method``: 0 auto, 1 dopri5, 2 rosenbrock23. Returns one row
+    of ``B_*`` columns per point (status, steps, field evaluations, mode, period, cycles,
+    Delta p max/min/final, final x, method used: 1 dopri5, 2 rosenbrock23)."""
+    npts = K.shape[0]
+    res = np.full((npts, 11), np.nan)
+    for p in nb.prange(npts):
+        if method == 2:
+            T, Y, st, status, te = integrate_stiff(Y0[p], codes[p], t_end, stops, ut, uv, un, K[p], sw_idx, SW_XO[p],
+                                                   n_turning, rtol, atol, max_step, max_steps, control)
+            used = 2
+        else:
+            T, Y, st, status, te = integrate(Y0[p], codes[p], t_end, stops, ut, uv, un, K[p], sw_idx, SW_XO[p],
+                                             n_turning, rtol, atol, max_step, max_steps, control, method == 0)
+            used = 1
+            if status == STIFF:
+                spent = st.copy()
+                T, Y, st, status, te = integrate_stiff(Y0[p], codes[p], t_end, stops, ut, uv, un, K[p], sw_idx,
+                                                       SW_XO[p], n_turning, rtol, atol, max_step, max_steps, control)
+                st += spent
+                used = 2
+        row = res[p]
+        row[B_STATUS] = status
+        row[B_STEPS] = st[1]
+        row[B_NFEV] = st[0]
+        row[B_METHOD] = used
+        if status == OK:
+            window_metrics(T, Y, i_in, i_out, i_x, x_open[p], X_MIN_OPEN[p], t_from, t_to, threshold, row)
+        else:
+            row[B_MODE] = M_FAILED
+    return res

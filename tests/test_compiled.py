@@ -1,0 +1,204 @@
+"""The compiled back end, tested as an integrator library would be: order of convergence, event
+location against a tight reference, agreement with DOP853 and with the scipy back end, the
+on-disk cache, and refusals that name what they refuse."""
+
+import json
+import os
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from analog.backends.compiled.backend import prepare, run_kernel, simulate_compiled
+from analog.backends.compiled.codegen import MAX_VALVES, CompileError
+from analog.backends.settings import CompiledSettings
+from analog.backends.simulate import simulate, simulate_valve
+from analog.circuit import Chamber, Circuit, FlowSource, Profile, Tube, Valve, single_valve_circuit
+from analog.cli.main import main
+from analog.model.params import InitialState, ParameterError, ValveSystem, preset
+from analog.results.metrics import compute_metrics
+from analog.scenes.run import check_rows, run_scene
+from analog.scenes.scene import load_scene
+from compare import cases as cs
+from compare.errors import errors
+from compare.reference import reference
+
+Q, R, C = 2.0, 5.0, 0.06   # SLPM, kPa/SLPM, SLPM s/kPa: tau = R C = 0.3 s
+
+
+def _rc_circuit():
+    return Circuit((FlowSource("in", "n", Profile.constant(Q)), Chamber("c", "n", C), Tube("t", "n", "atm", R)))
+
+
+def _rc_exact(t):
+    return Q * R * (1 - np.exp(-t / (R * C)))
+
+
+def test_fixed_steps_converge_at_fifth_order():
+    # max_step fixes the step and the loose tolerance never rejects one: the global error at
+    # t = 1 s must fall as h^5 (Dormand-Prince 5(4) propagates its 5th-order solution)
+    p = prepare(_rc_circuit())
+    errs = []
+    for h in (0.1, 0.05, 0.025):
+        t, y, stats, status, _, _ = run_kernel(p, 1.0, CompiledSettings(rtol=0.5, atol=1.0, max_step_s=h, method="dopri5"))
+        assert status == 0 and stats[2] == 0          # no rejected step
+        errs.append(abs(y[0, -1] - _rc_exact(1.0)))
+    orders = np.log2(np.array(errs[:-1]) / np.array(errs[1:]))
+    assert np.all(orders > 4.6) and np.all(orders < 5.6), orders
+
+
+def test_the_stiff_method_converges_at_second_order():
+    p = prepare(_rc_circuit())
+    errs = []
+    for h in (0.1, 0.05, 0.025):
+        t, y, stats, status, _, _ = run_kernel(p, 1.0, CompiledSettings(rtol=0.5, atol=1.0, max_step_s=h,
+                                                                       method="rosenbrock23"))
+        assert status == 0 and stats[2] == 0
+        errs.append(abs(y[0, -1] - _rc_exact(1.0)))
+    orders = np.log2(np.array(errs[:-1]) / np.array(errs[1:]))
+    assert np.all(orders > 1.8) and np.all(orders < 2.2), orders
+
+
+@pytest.mark.parametrize("scene", ["sequencer", "pinch-damping", "rho-valve", "pinch-tube"])
+def test_generated_field_and_jacobian_equal_the_assembled_ones(scene):
+    # the generated numba code against the lambdified expressions of the scipy back end, on
+    # every branch combination, at random states
+    p = prepare(load_scene(scene).circuit)
+    kk = p.module.derived(p.k)
+    rng = np.random.default_rng(3)
+    nv = len(p.ode.valve_names)
+    u = np.array([prof(7.0) for prof in p.ode.inputs])
+    for code in range(2 ** nv):
+        rhs, jac = p.ode.functions(["open" if (code >> j) & 1 else "closed" for j in range(nv)])
+        for _ in range(3):
+            y = p.ode.y0 + rng.uniform(0.5, 20.0, p.ode.y0.shape)
+            out, J = np.empty(len(y)), np.empty((len(y), len(y)))
+            p.module.rhs(code, 7.0, y, u, kk, out)
+            p.module.jac(code, 7.0, y, u, kk, J)
+            assert np.allclose(out, rhs(7.0, y), rtol=1e-12, atol=1e-12)
+            assert np.allclose(J, jac(7.0, y), rtol=1e-12, atol=1e-9)
+
+
+def test_a_stiff_circuit_switches_to_the_rosenbrock_method_and_agrees_with_radau():
+    # a tube of tiny volume between two chambers: tau = r c / 2 = 5e-7 s, 1e-7 of the run
+    from analog.backends.settings import ScipySettings
+    c = Circuit((FlowSource("in", "a", Profile.constant(Q)), Chamber("ca", "a", C), Tube("t1", "a", "m", 1.0, 1e-6),
+                 Tube("t2", "m", "b", 1.0, 1e-6), Chamber("cb", "b", C), Tube("vent", "b", "atm", R)))
+    r = simulate(c, 2.0, "compiled").raise_for_status()
+    assert r.stats["method"] == "rosenbrock23 (stiff)"
+    ref = simulate(c, 2.0, "scipy", scipy=ScipySettings(method="Radau", rtol=1e-10, atol=1e-12)).raise_for_status()
+    assert abs(r.traces["p(b)"][-1] - ref.traces["p(b)"][-1]) < 1e-5 * abs(ref.traces["p(b)"][-1])
+    with pytest.raises(ParameterError, match="compiled back end knows"):
+        CompiledSettings(method="euler")
+
+
+def test_tolerance_controls_the_error_against_the_closed_form():
+    for rtol in (1e-4, 1e-7, 1e-10):
+        r = simulate_compiled(_rc_circuit(), 2.0, CompiledSettings(rtol=rtol, atol=rtol * 1e-2), ["p(n)"])
+        err = np.max(np.abs(r.traces["p(n)"] - _rc_exact(r.t_s))) / (Q * R)
+        assert err < 30 * rtol, (rtol, err)
+
+
+@pytest.fixture(scope="module")
+def oscillator():
+    case = cs.oscillator()
+    return case, reference(case.system, case.start, case.duration_s, case.t_from_s, case.t_to_s)
+
+
+def test_event_location_matches_the_reference(oscillator):
+    # the first x_open crossing (the first opening of the dome) against DOP853 at rtol 1e-13
+    case, ref = oscillator
+    r = simulate_compiled(single_valve_circuit(case.system, case.start), case.duration_s,
+                          CompiledSettings(rtol=1e-10, atol=1e-12))
+    e = errors(r, case.system.valve, ref.features, ref.dense, case.t_from_s, case.t_to_s)
+    assert e["first_open"] < 1e-8 and e["switching"] < 1e-7, e
+
+
+@pytest.mark.parametrize("rtol", [1e-6, 1e-8])
+def test_period_and_peaks_against_dop853_in_units_of_rtol(oscillator, rtol):
+    case, ref = oscillator
+    r = simulate_compiled(single_valve_circuit(case.system, case.start), case.duration_s,
+                          CompiledSettings(rtol=rtol, atol=rtol * 1e-2))
+    e = errors(r, case.system.valve, ref.features, ref.dense, case.t_from_s, case.t_to_s)
+    assert e["period"] < 10 * rtol and e["peaks"] < 30 * rtol, e
+
+
+def test_turning_points_put_the_peaks_on_the_dense_solution(oscillator):
+    # without the inserted turning points the sampled maximum is limited by where steps land
+    case, ref = oscillator
+    r = simulate_compiled(single_valve_circuit(case.system, case.start), case.duration_s,
+                          CompiledSettings(rtol=1e-8, atol=1e-10))
+    assert r.stats["turning_points"] >= 8
+    m = compute_metrics(r, case.system.valve, case.t_from_s, case.t_to_s)
+    assert abs(m.dp_max_kpa - ref.features.peak_kpa) / ref.features.peak_kpa < 1e-6
+
+
+@pytest.mark.parametrize("start", ["closed", "equilibrium"])
+def test_same_modes_and_numbers_as_the_scipy_back_end(start):
+    from analog.scenes.single_valve import start_state
+    system = ValveSystem(preset("modified", damping=20.0), 15.0)
+    x0 = start_state(system, start)
+    a = simulate_valve(system, x0, 20.0, "scipy").raise_for_status()
+    b = simulate_valve(system, x0, 20.0, "compiled").raise_for_status()
+    ma, mb = compute_metrics(a, system.valve), compute_metrics(b, system.valve)
+    assert ma.mode == mb.mode
+    if ma.mode == "oscillation":
+        assert abs(ma.period_s - mb.period_s) / ma.period_s < 1e-5
+    assert abs(ma.dp_max_kpa - mb.dp_max_kpa) < 1e-3 * ma.dp_max_kpa
+
+
+@pytest.mark.parametrize("scene", ["pinch-damping", "sequencer", "rho-valve", "pinch-tube"])
+def test_built_in_scenes_land_in_the_same_modes_as_scipy(scene):
+    sc = load_scene(scene)
+    rows = check_rows(sc, run_scene(sc, ("scipy", "compiled")))
+    by = {}
+    for row in rows:
+        by.setdefault((row["valve"], row["t_from_s"]), {})[row["backend"]] = row
+    for key, pair in by.items():
+        assert pair["compiled"]["status"] == "ok", pair["compiled"]
+        assert pair["compiled"]["mode"] == pair["scipy"]["mode"], key
+
+
+def test_a_circuit_with_too_many_valves_is_refused_by_name():
+    v = preset("initial")
+    elements = [FlowSource("in", "n0", Profile.constant(4.0))]
+    for i in range(MAX_VALVES + 1):
+        elements += [Chamber(f"c{i}", f"n{i}", 0.06), Valve(f"v{i}", f"n{i}", f"n{i + 1}", v)]
+    elements.append(Chamber("clast", f"n{MAX_VALVES + 1}", 0.06))
+    with pytest.raises(CompileError, match=f"{MAX_VALVES + 1} valves"):
+        simulate(Circuit(tuple(elements)), 1.0, "compiled")
+
+
+def test_bad_settings_exit_2(capsys):
+    with pytest.raises(SystemExit) as exc:
+        main(["simulate", "--backend", "compiled", "--rtol", "2"])
+    assert exc.value.code == 2 and "--rtol: must be > 0 and < 1" in capsys.readouterr().err
+    with pytest.raises(ParameterError, match="max_steps"):
+        CompiledSettings(max_steps=0)
+
+
+def test_max_steps_bounds_an_absurd_request():
+    r = simulate(_rc_circuit(), 1e6, "compiled", compiled=CompiledSettings(max_steps=1000, max_step_s=1e-3))
+    assert r.status == "failed" and "max_steps" in r.message
+
+
+def test_abort_flag_stops_the_kernel():
+    p = prepare(_rc_circuit())
+    t, y, stats, status, t_end, _ = run_kernel(p, 100.0, CompiledSettings(max_step_s=1e-4), np.ones(1, np.int64))
+    assert status == 5 and t_end == 0.0
+
+
+def test_a_second_process_loads_the_compiled_code_from_the_cache(tmp_path):
+    code = ("import json; from analog.backends.compiled import codegen; from analog.backends.simulate import simulate;"
+            "from analog.circuit import Chamber, Circuit, FlowSource, Profile, Tube;"
+            "c = Circuit((FlowSource('in', 'n', Profile.constant(1.5)), Chamber('c', 'n', 0.05), Tube('t', 'n', 'atm', 3.0)));"
+            "r = simulate(c, 1.0, 'compiled').raise_for_status();"
+            "m = next(iter(codegen._LOADED.values()));"
+            "print(json.dumps({'hits': sum(m.integrate.stats.cache_hits.values()),"
+            " 'misses': sum(m.integrate.stats.cache_misses.values())}))")
+    env = dict(os.environ, SOFTVALVE_CACHE_DIR=str(tmp_path))
+    runs = [json.loads(subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True,
+                                      check=True, timeout=600).stdout) for _ in range(2)]
+    assert runs[0]["misses"] >= 1 and runs[0]["hits"] == 0
+    assert runs[1]["hits"] >= 1 and runs[1]["misses"] == 0
