@@ -28,7 +28,8 @@ def measure_lines(scene: Scene) -> list[str]:
     lines = []
     for i, check in enumerate(scene.checks, start=1):
         v = scene.circuit.element(check.valve)
-        probe = f"v({v.inlet})" if v.outlet == ATMOSPHERE else f"v({v.inlet},{v.outlet})"
+        # ngspice's .meas finds saved vectors only: a difference of two nodes goes through par()
+        probe = f"v({v.inlet})" if v.outlet == ATMOSPHERE else f"par('v({v.inlet})-v({v.outlet})')"
         span = f"from={fmt(check.t_from_s)} to={fmt(check.t_to_s)}"
         tag = f"{v.name}_w{i}"
         lines += [f"* window {i}: {fmt(check.t_from_s)}-{fmt(check.t_to_s)} s, the paper reports {check.mode}",
