@@ -212,3 +212,21 @@ def test_out_that_is_a_file_is_refused_and_left_alone(tmp_path, capsys):
             main(argv)
         assert info.value.code == 2 and "--out" in capsys.readouterr().err
     assert victim.read_text() == "precious\n"
+
+
+@pytest.mark.parametrize("argv, field", [
+    (["analyze", "modes", "--qmin", "10", "--qmax", "5"], "qmin/qmax"),
+    (["analyze", "modes", "--n", "1"], "n:"),
+    (["analyze", "bifurcation", "--n", "0"], "n:"),
+    (["analyze", "bifurcation", "--from", "100", "--to", "10"], "from/to"),
+])
+def test_reversed_or_empty_ranges_are_refused(argv, field, capsys):
+    assert main(argv) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and field in err[0]
+
+
+def test_version(capsys):
+    with pytest.raises(SystemExit) as exc:
+        main(["--version"])
+    assert exc.value.code == 0 and "softvalve-analog" in capsys.readouterr().out

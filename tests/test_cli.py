@@ -51,8 +51,8 @@ def test_json_has_the_promised_keys_and_coexistence_shows(capsys):
     assert [r["mode"] for r in rows] == ["oscillation", "oscillation"]
     code, out, _ = run_cli(capsys, "simulate", "--model", "modified", "--qin", "15", "--duration", "10",
                            "--start", "equilibrium", "--backend", "scipy", "--json")
-    row = json.loads(out)
-    assert isinstance(row, dict) and row["mode"] == "regulation" and row["period_s"] is None
+    (row,) = json.loads(out)   # the same shape with one back end: a list of one object
+    assert row["mode"] == "regulation" and row["period_s"] is None
 
 
 def test_netlist_command_prints_what_simulate_runs(capsys):
@@ -82,4 +82,4 @@ def test_console_script_runs_as_installed():
     out = subprocess.run([sys.executable, "-m", "analog.cli.main", "simulate", "--backend", "scipy", "--duration", "2",
                           "--json"], capture_output=True, text=True, timeout=120)
     assert out.returncode == 0, out.stderr
-    assert json.loads(out.stdout)["backend"] == "scipy"
+    assert json.loads(out.stdout)[0]["backend"] == "scipy"

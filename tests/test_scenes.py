@@ -125,7 +125,7 @@ def test_simulate_scene_file_path_and_unknown_scene(tmp_path, capsys):
 
 def test_single_valve_simulate_still_works_without_a_scene(capsys):
     assert main(["simulate", "--backend", "scipy", "--duration", "3", "--json"]) == 0
-    assert json.loads(capsys.readouterr().out)["backend"] == "scipy"
+    assert json.loads(capsys.readouterr().out)[0]["backend"] == "scipy"
 
 
 def test_scene_elements_are_the_circuit():
@@ -164,3 +164,35 @@ def test_a_scene_netlist_runs_in_plain_ngspice_like_the_scene(tmp_path):
     assert meas["valve_w2_dp_min"] == pytest.approx(rows[40.0]["dp_min_kpa"], rel=1e-5)
     circuit, duration, _ = read_netlist(path.read_text(), path.name)   # and it reads back
     assert duration == scene.duration_s and circuit.element("valve").damping == scene.circuit.element("valve").damping
+
+
+def test_a_failed_check_exits_1_and_is_marked(tmp_path, capsys):
+    # the oscillator of the paper checked against a wrong expectation: regulation
+    scene = tmp_path / "wrong.toml"
+    scene.write_text("""name = "wrong-expectation"
+duration_s = 10.0
+[[elements]]
+kind = "flow_source"
+name = "qin"
+node = "chamber"
+q_slpm = 4.0
+[[elements]]
+kind = "chamber"
+name = "c0"
+node = "chamber"
+c = 0.06
+[[elements]]
+kind = "valve"
+name = "valve"
+inlet = "chamber"
+outlet = "atm"
+[[checks]]
+valve = "valve"
+t_from_s = 5.0
+t_to_s = 10.0
+mode = "regulation"
+""")
+    assert main(["simulate", str(scene), "--backend", "scipy"]) == 1
+    captured = capsys.readouterr()
+    assert "FAILED" in captured.out
+    assert "check failed for valve over 5-10 s: expected regulation, got oscillation" in captured.err

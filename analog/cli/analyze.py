@@ -167,9 +167,13 @@ def _values(args, system):
             return [float(v) for v in args.values.split(",")]
         except ValueError:
             raise ParameterError(f"values: expected comma-separated numbers, got {args.values!r}") from None
+    if args.n < 1:
+        raise ParameterError(f"n: the number of values must be >= 1, got {args.n}")
     if args.start_value is not None or args.stop_value is not None:
         if args.start_value is None or args.stop_value is None:
             raise ParameterError("from/to: give both --from and --to")
+        if not args.stop_value > args.start_value:
+            raise ParameterError(f"from/to: --to must be above --from, got {args.start_value:g} and {args.stop_value:g}")
         if parameter_name(args.param) == "damping" and args.start_value > 0:
             return list(np.geomspace(args.start_value, args.stop_value, args.n))
         return list(np.linspace(args.start_value, args.stop_value, args.n))
@@ -203,6 +207,10 @@ def cmd_modes(args) -> int:
     from analog.analysis.design import mode_map, ranges_of, simulated_modes
     from analog.model.params import ValveSystem
     system = _analysis_system(args)
+    if not args.qmax > args.qmin or args.qmin < 0:
+        raise ParameterError(f"qmin/qmax: need 0 <= --qmin < --qmax, got {args.qmin:g} and {args.qmax:g}")
+    if args.n < 2:
+        raise ParameterError(f"n: the number of inflows must be >= 2, got {args.n}")
     qs = np.linspace(args.qmin, args.qmax, args.n)
     rows = mode_map(system, qs)
     payload = {"rho": system.valve.rho, "damping": system.valve.damping,
@@ -216,14 +224,14 @@ def cmd_modes(args) -> int:
     if args.confirm:
         sims = []
         for r in rows:
-            sm = simulated_modes(ValveSystem(system.valve, r.q_in_slpm, system.c0), "scipy", args.duration)
+            sm = simulated_modes(ValveSystem(system.valve, r.q_in_slpm, system.c0), args.confirm_backend, args.duration)
             sim_osc = sm["closed_start"] == "oscillation"
             sim_reg = sm["regulation_start"] == "regulation"
             agree = (sim_osc == r.oscillation) and (sm["regulation_start"] is None or sim_reg == r.regulation)
             sims.append({"q_in_slpm": r.q_in_slpm, **sm, "agrees": agree})
         payload["simulated"] = sims
         n_ok = sum(s["agrees"] for s in sims)
-        lines.append(f"  confirmed by scipy transients at {n_ok} of {len(sims)} inflows")
+        lines.append(f"  confirmed by {args.confirm_backend} transients at {n_ok} of {len(sims)} inflows")
         for s in sims:
             if not s["agrees"]:
                 lines.append(f"    disagreement at Q_in = {s['q_in_slpm']:g}: {s}")
@@ -310,7 +318,9 @@ def register(sub) -> None:
     p.add_argument("--qmin", type=_number, default=1.0)
     p.add_argument("--qmax", type=_number, default=40.0)
     p.add_argument("--n", type=int, default=40)
-    p.add_argument("--confirm", action="store_true", help="confirm each row by scipy transients")
+    p.add_argument("--confirm", action="store_true", help="confirm each row by transients (see --confirm-backend)")
+    p.add_argument("--confirm-backend", choices=("scipy", "compiled", "spice"), default="scipy",
+                   help="back end of the confirming transients (default scipy; compiled is the fast one)")
     p.set_defaults(func=cmd_modes)
     p = what.add_parser("fit", help="fit the conductance (or any fields) to dp(Q_out) data from CSV")
     _common(p)

@@ -19,7 +19,9 @@ SUBCOMMANDS = (simulate, netlist, scenes, elements, analyze, sweep, bench)
 
 def build_parser() -> argparse.ArgumentParser:
     """The ``analog`` argument parser."""
+    from analog import __version__
     parser = argparse.ArgumentParser(prog="analog", description=__doc__.splitlines()[0])
+    parser.add_argument("--version", action="version", version=f"softvalve-analog {__version__}")
     sub = parser.add_subparsers(dest="command", required=True)
     for module in SUBCOMMANDS:
         module.register(sub)

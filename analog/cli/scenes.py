@@ -68,8 +68,10 @@ def _fmt(value, spec: str) -> str:
 def check_table(rows: list[dict]) -> str:
     """The check rows as an aligned text table."""
     cols = [("backend", "s"), ("valve", "s"), ("t_from_s", "g"), ("t_to_s", "g"), ("expected", "s"),
-            ("mode", "s"), ("period_s", ".4f"), ("dp_max_kpa", ".2f"), ("dp_min_kpa", ".2f"),
+            ("mode", "s"), ("check", "s"), ("period_s", ".4f"), ("dp_max_kpa", ".2f"), ("dp_min_kpa", ".2f"),
             ("dp_final_kpa", ".2f"), ("x_final_mm", ".3f"), ("wall_s", ".2f")]
+    marks = {True: "ok", False: "FAILED", None: "-"}
+    rows = [{**r, "check": marks[r.get("ok")]} for r in rows]
     cells = [[c for c, _ in cols]] + [[_fmt(r.get(c), f) for c, f in cols] for r in rows]
     widths = [max(len(row[i]) for row in cells) for i in range(len(cols))]
     return "\n".join("  ".join(row[i].rjust(widths[i]) for i in range(len(cols))) for row in cells)
@@ -109,5 +111,9 @@ def simulate_scene(args) -> int:
         if args.out:
             print(f"wrote {args.out}/timeseries.csv, summary.json, plot.png"
                   + (", netlist.cir" if "spice" in backends else ""))
+    failed_checks = [r for r in rows if r.get("ok") is False]
+    for r in failed_checks:
+        print(f"{r['backend']}: check failed for {r['valve']} over {r['t_from_s']:g}-{r['t_to_s']:g} s: expected "
+              f"{r['expected']}, got {r['mode']}", file=sys.stderr)
     runs_ok = all(r.ok for r in results.values())
-    return 0 if runs_ok else 1
+    return 0 if runs_ok and not failed_checks else 1

@@ -41,7 +41,7 @@ def cmd_simulate(args) -> int:
         write_run(Path(args.out), results, rows, title, system.valve.x_open_mm)
     if args.json:
         from analog.results.files import to_json
-        print(to_json(rows[0] if len(rows) == 1 else rows))
+        print(to_json(rows))   # always a list, one object per back end, whatever --backend says
     else:
         print(table(rows))
         for r in rows:
