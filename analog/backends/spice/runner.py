@@ -96,6 +96,19 @@ class NgspiceSession:
                     raise SpiceError(f"ngspice command {command!r} failed (rc={rc})", bad)
                 return inner.stdout if join_lines else list(inner._stdout)
 
+            @staticmethod
+            def _background_thread_running(not_running, ngspice_id, user_data):
+                # ngspice passes true when its background thread is *not* running (sharedspice.h;
+                # PySpice names the flag the other way round). PySpice's callback returns None,
+                # which cffi reports on stderr; this one returns 0 and tells the waiting run
+                # when the thread has ended.
+                me = ffi.from_handle(user_data)
+                me._is_running = not not_running
+                if not_running:
+                    me._finished.set()
+                return 0
+
+        _Shared._finished = threading.Event()
         self._shared = _Shared(ngspice_id=0, send_data=False)
         self.version = self._shared._ngspice_version
 
@@ -120,7 +133,7 @@ class NgspiceSession:
                 t0 = time.perf_counter()
                 self._load(netlist)
                 t1 = time.perf_counter()
-                self._shared.exec_command("run")
+                self._run_interruptibly()
                 t2 = time.perf_counter()
                 data = self._fetch(vectors)
                 t3 = time.perf_counter()
@@ -129,6 +142,25 @@ class NgspiceSession:
             finally:
                 self._clear()
             return data, stats
+
+    def _run_interruptibly(self) -> None:
+        """``run`` in ngspice's background thread, waited for here: a synchronous ``run`` keeps
+        this thread inside libngspice, where PySpice's output callback swallows Ctrl-C. On
+        KeyboardInterrupt ngspice is halted (``bg_halt``) before the interrupt goes on."""
+        sh = self._shared
+        sh.clear_output()
+        sh._finished.clear()
+        rc = sh._ngspice_shared.ngSpice_Command(b"bg_run")
+        try:
+            while not sh._finished.wait(0.05):
+                pass
+        except KeyboardInterrupt:
+            sh._ngspice_shared.ngSpice_Command(b"bg_halt")
+            sh._finished.wait(5.0)
+            raise
+        bad = error_lines(sh._stderr, sh._stdout)
+        if rc or bad:
+            raise SpiceError(f"ngspice command 'run' failed (rc={rc})", bad)
 
     def _load(self, netlist: str) -> None:
         sh = self._shared
