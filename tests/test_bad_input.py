@@ -230,3 +230,11 @@ def test_version(capsys):
     with pytest.raises(SystemExit) as exc:
         main(["--version"])
     assert exc.value.code == 0 and "softvalve-analog" in capsys.readouterr().out
+
+
+def test_an_argparse_error_is_one_line():
+    proc = subprocess.run([sys.executable, "-m", "analog.cli.main", "simulate", "--qin=-4"], capture_output=True,
+                          text=True, timeout=120)
+    assert proc.returncode == 2
+    assert proc.stderr.strip().splitlines() == [
+        "analog simulate: error: argument --qin: must be >= 0, got '-4' (see analog simulate --help)"]

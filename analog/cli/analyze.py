@@ -315,9 +315,9 @@ def register(sub) -> None:
     p.set_defaults(func=cmd_bifurcation)
     p = what.add_parser("modes", help="which of oscillation, regulation and fully open exist per Q_in (Fig. 17D)")
     _common(p)
-    p.add_argument("--qmin", type=_number, default=1.0)
-    p.add_argument("--qmax", type=_number, default=40.0)
-    p.add_argument("--n", type=int, default=40)
+    p.add_argument("--qmin", type=_number, default=1.0, help="lowest inflow, SLPM (default 1)")
+    p.add_argument("--qmax", type=_number, default=40.0, help="highest inflow, SLPM (default 40)")
+    p.add_argument("--n", type=int, default=40, help="number of inflows (default 40)")
     p.add_argument("--confirm", action="store_true", help="confirm each row by transients (see --confirm-backend)")
     p.add_argument("--confirm-backend", choices=("scipy", "compiled", "spice"), default="scipy",
                    help="back end of the confirming transients (default scipy; compiled is the fast one)")

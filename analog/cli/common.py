@@ -58,25 +58,30 @@ def assignment(text: str) -> tuple[str, float]:
 def add_model_args(p: argparse.ArgumentParser) -> None:
     g = p.add_argument_group("model")
     g.add_argument("--model", choices=("initial", "modified"), default="initial",
-                   help="parameter preset: Table 1 (initial) or Table 2 (modified)")
+                   help="parameter preset: Table 1 (initial) or Table 2 (modified) (default initial)")
     g.add_argument("--qin", type=nonneg, default=4.0, help="inflow Q_in, SLPM (default 4)")
     g.add_argument("--damping", type=positive, default=20.0, help="dome damping b, N s/mm (default 20)")
-    g.add_argument("--rho", type=unit_interval, default=None, help="Eq. 37 minimum-opening factor, 0..1")
-    g.add_argument("--c0", type=positive, default=0.06, help="chamber capacitance, SLPM*s/kPa")
+    g.add_argument("--rho", type=unit_interval, default=None, help="Eq. 37 minimum-opening factor, 0..1 (default: the preset's, 0)")
+    g.add_argument("--c0", type=positive, default=0.06, help="chamber capacitance C0, SLPM*s/kPa (default 0.06)")
     g.add_argument("--set", type=assignment, action="append", default=[], metavar="FIELD=VALUE",
                    help="override any valve parameter, e.g. --set psi_per_mm=5 (repeatable)")
     g.add_argument("--duration", type=positive, default=30.0, help="simulated time, s (default 30)")
     g.add_argument("--start", choices=("closed", "equilibrium"), default="closed",
-                   help="closed: dp=0, x=-h0; equilibrium: beside the stable open equilibrium")
+                   help="closed: dp=0, x=-h0; equilibrium: beside the stable open equilibrium (default closed)")
     g.add_argument("--dp0", type=number, default=None, help="initial Delta p, kPa (overrides --start)")
     g.add_argument("--x0", type=number, default=None, help="initial dome position, mm (overrides --start)")
     s = p.add_argument_group("ngspice")
-    s.add_argument("--spice-method", choices=SPICE_METHODS, default="gear")
-    s.add_argument("--reltol", type=tolerance, default=SpiceSettings.reltol)
-    s.add_argument("--tstep", type=positive, default=SpiceSettings.tstep_s, help="TSTEP, s")
-    s.add_argument("--tmax", type=positive, default=SpiceSettings.tmax_s, help="TMAX, s")
+    s.add_argument("--spice-method", choices=SPICE_METHODS, default="gear",
+                   help="ngspice integration method (default gear)")
+    s.add_argument("--reltol", type=tolerance, default=SpiceSettings.reltol,
+                   help=f"ngspice RELTOL (default {SpiceSettings.reltol:g})")
+    s.add_argument("--tstep", type=positive, default=SpiceSettings.tstep_s,
+                   help=f"ngspice TSTEP (output grid and first step), s (default {SpiceSettings.tstep_s:g})")
+    s.add_argument("--tmax", type=positive, default=SpiceSettings.tmax_s,
+                   help=f"ngspice TMAX (largest internal step), s (default {SpiceSettings.tmax_s:g})")
     q = p.add_argument_group("scipy")
-    q.add_argument("--scipy-method", choices=SCIPY_METHODS, default=ScipySettings.method)
+    q.add_argument("--scipy-method", choices=SCIPY_METHODS, default=ScipySettings.method,
+                   help=f"solve_ivp method (default {ScipySettings.method}, with the analytic Jacobian)")
     q.add_argument("--rtol", type=tolerance, default=ScipySettings.rtol,
                    help="relative tolerance of scipy and of the compiled back end (default 1e-8)")
     q.add_argument("--atol", type=positive, default=ScipySettings.atol,

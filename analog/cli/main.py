@@ -17,12 +17,21 @@ from analog.model.params import ParameterError
 SUBCOMMANDS = (simulate, netlist, scenes, elements, analyze, sweep, bench)
 
 
+class OneLineParser(argparse.ArgumentParser):
+    """An argument parser whose errors are one line (``analog simulate: error: ...``, exit 2),
+    not a screen of usage before it; ``--help`` still prints the whole usage."""
+
+    def error(self, message: str):
+        self.exit(2, f"{self.prog}: error: {message} (see {self.prog} --help)\n")
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The ``analog`` argument parser."""
     from analog import __version__
-    parser = argparse.ArgumentParser(prog="analog", description=__doc__.splitlines()[0])
+    parser = OneLineParser(prog="analog", description="softvalve-analog: soft hysteretic pneumatic valves as an "
+                           "ngspice analogue, cross-checked against a scipy reference ODE and a compiled back end")
     parser.add_argument("--version", action="version", version=f"softvalve-analog {__version__}")
-    sub = parser.add_subparsers(dest="command", required=True)
+    sub = parser.add_subparsers(dest="command", required=True, parser_class=OneLineParser)
     for module in SUBCOMMANDS:
         module.register(sub)
     return parser
