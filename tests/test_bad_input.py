@@ -238,3 +238,8 @@ def test_an_argparse_error_is_one_line():
     assert proc.returncode == 2
     assert proc.stderr.strip().splitlines() == [
         "analog simulate: error: argument --qin: must be >= 0, got '-4' (see analog simulate --help)"]
+
+
+def test_a_parameter_given_twice_is_refused(capsys):
+    assert main(["simulate", "--set", "damping=5", "--damping", "50", "--duration", "1"]) == 2
+    assert "--damping and --set damping=...: the same parameter twice" in capsys.readouterr().err

@@ -89,7 +89,14 @@ def add_model_args(p: argparse.ArgumentParser) -> None:
 
 
 def system_from(args) -> ValveSystem:
-    overrides = {"damping": args.damping, **dict(args.set)}  # --set damping=... is not silently lost
+    """The ValveSystem of the model flags; a field given twice (``--damping 50 --set damping=5``,
+    ``--rho`` and ``--set rho=...``) is refused rather than one of them silently winning."""
+    given = getattr(args, "given", set())
+    sets = dict(args.set)
+    for flag, fld in (("damping", "damping"), ("rho", "rho")):
+        if flag in given and fld in sets:
+            raise ParameterError(f"--{flag} and --set {fld}=...: the same parameter twice; give one of them")
+    overrides = {"damping": args.damping, **sets}
     if args.rho is not None:
         overrides["rho"] = args.rho
     return ValveSystem(preset(args.model, **overrides), args.qin, args.c0)

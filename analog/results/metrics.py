@@ -25,6 +25,9 @@ MODES = (OSCILLATION, REGULATION, OPEN, CLOSED)
 #: Peak-to-peak Delta p (kPa) over the window above which a run counts as oscillating. The
 #: relaxation cycles of the paper swing by tens of kPa; settling spirals end far below this.
 OSCILLATION_THRESHOLD_KPA = 1.0
+#: The mode of a window that holds switching of the dome but fewer than two cycles: neither a
+#: steady state nor a measurable oscillation (a run too short for its window).
+UNDETERMINED = "undetermined"
 
 
 @dataclass(frozen=True)
@@ -51,6 +54,7 @@ class Metrics:
     t_to_s: float
     t_open_cycles_s: tuple[float, ...] = ()
     t_closed_cycles_s: tuple[float, ...] = ()
+    note: str = ""
 
     def as_dict(self) -> dict:
         """Plain dict with JSON-safe values (``files.json_safe``: NaN -> None, tuples -> lists)."""
@@ -102,6 +106,13 @@ def compute_metrics(result: "Run | ValveTrace", valve: ValveParams, t_from_s: fl
         if t_closed_list:
             t_closed = float(np.median(t_closed_list))
     else:
+        switches = len(crossings(tw, x, valve.x_open_mm, +1)) + len(crossings(tw, x, valve.x_open_mm, -1))
+        if switches:   # the dome opened or closed in the window: no steady state, too few cycles
+            mode = UNDETERMINED
+            note = (f"the dome crossed x_open {switches} time(s) in [{t_from:g}, {t_to:g}] s but the window "
+                    "holds fewer than two cycles: run longer or move the window")
+            return Metrics(mode, period, n_cycles, dp_max, dp_min, float(dp[-1]), float(x[-1]),
+                           float(result.q_out_slpm[m][-1]), t_open, t_closed, t_from, t_to, note=note)
         mode = steady_mode(valve, float(x[-1]))
     return Metrics(mode, period, n_cycles, dp_max, dp_min, float(dp[-1]), float(x[-1]),
                    float(result.q_out_slpm[m][-1]), t_open, t_closed, t_from, t_to,

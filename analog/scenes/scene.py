@@ -28,7 +28,7 @@ from analog.circuit.profiles import Profile, profile_from
 SCENE_NAME = re.compile(r"^[a-z][a-z0-9]*(-[a-z0-9]+)*$")
 EFFECTS = ("damping_schedule", "push", "pinch")
 EVENT_EFFECT = {"damping": "damping_schedule", "push": "push", "pinch": "pinch"}
-MODES = ("oscillation", "regulation", "open", "closed")
+MODES = ("oscillation", "regulation", "open", "closed")   # what a check may expect ("undetermined" is no answer)
 #: Edge of a pulse when the scene gives none, s: short against every time scale of the valve
 #: (periods ~0.1-2 s), long enough that both back ends resolve it.
 DEFAULT_EDGE_S = 1e-3

@@ -7,7 +7,7 @@ from typing import Sequence
 
 #: Colours of the modes (metrics.MODES) and of points that did not give a mode.
 MODE_COLOURS = {"oscillation": "tab:red", "regulation": "tab:green", "open": "tab:blue",
-                "closed": "tab:grey", "failed": "black", "invalid": "white"}
+                "closed": "tab:grey", "undetermined": "tab:olive", "failed": "black", "invalid": "white"}
 LOG_AXES = ("damping",)
 
 

@@ -18,7 +18,7 @@ from analog.backends.compiled.backend import Prepared, _interruptible
 from analog.backends.settings import CompiledSettings
 from analog.results.metrics import OSCILLATION_THRESHOLD_KPA
 
-MODES = {0: "failed", 1: "oscillation", 2: "regulation", 3: "open", 4: "closed"}
+MODES = {0: "failed", 1: "oscillation", 2: "regulation", 3: "open", 4: "closed", 5: "undetermined"}
 METHODS = {1: "dopri5", 2: "rosenbrock23"}
 _METHOD_CODE = {"auto": 0, "dopri5": 1, "rosenbrock23": 2}
 _STATUS = {0: "", 1: "the step size fell below 1e-14 of t", 2: "the run took more than max_steps steps",

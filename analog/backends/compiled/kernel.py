@@ -695,7 +695,7 @@ def integrate_stiff(y0, code0, t_end, stops, ut, uv, un, k, sw_idx, sw_xo, n_tur
 #: columns of ``batch``'s result
 B_STATUS, B_STEPS, B_NFEV, B_MODE, B_PERIOD, B_NCYC, B_DPMAX, B_DPMIN, B_DPFINAL, B_XFINAL, B_METHOD = range(11)
 #: mode codes of ``batch`` (``analog.results.metrics`` names)
-M_FAILED, M_OSCILLATION, M_REGULATION, M_OPEN, M_CLOSED = 0, 1, 2, 3, 4
+M_FAILED, M_OSCILLATION, M_REGULATION, M_OPEN, M_CLOSED, M_UNDETERMINED = 0, 1, 2, 3, 4, 5
 
 
 @nb.njit(cache=True, nogil=True)
@@ -729,6 +729,11 @@ def window_metrics(T, Y, i_in, i_out, i_x, x_open, x_min_open, t_from, t_to, thr
             nu += 1
         prev = cur
     x_last = Y[hi, i_x]
+    switches = 0
+    for j in range(lo + 1, hi + 1):
+        a, b = Y[j - 1, i_x] - x_open, Y[j, i_x] - x_open
+        if (a <= 0.0 and b > 0.0) or (a > 0.0 and b <= 0.0):
+            switches += 1
     out[B_DPMAX], out[B_DPMIN] = dmax, dmin
     out[B_DPFINAL] = Y[hi, i_in] - (Y[hi, i_out] if i_out >= 0 else 0.0)
     out[B_XFINAL] = x_last
@@ -738,6 +743,8 @@ def window_metrics(T, Y, i_in, i_out, i_x, x_open, x_min_open, t_from, t_to, thr
         out[B_MODE] = M_OSCILLATION
         out[B_PERIOD] = np.median(np.diff(ups[:nu]))
         out[B_NCYC] = nu - 1
+    elif switches > 0:   # the dome switched in the window, but fewer than two cycles
+        out[B_MODE] = M_UNDETERMINED
     elif x_last <= x_open:
         out[B_MODE] = M_CLOSED
     elif x_last < x_min_open:
