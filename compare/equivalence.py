@@ -27,8 +27,10 @@ from analog.scenes.scene import builtin_scene_files, load_scene
 from analog.backends.simulate import simulate
 from analog.results.files import write_atomic
 
-COLUMNS = ["what", "metric", "spice", "scipy", "diff", "tol_abs", "tol_rel", "ok", "expected",
-           "paper_ok_spice", "paper_ok_scipy", "wall_spice_s", "wall_scipy_s"]
+COLUMNS = ["what", "pair", "metric", "a", "b", "diff", "tol_abs", "tol_rel", "ok", "expected",
+           "paper_ok_a", "paper_ok_b", "wall_spice_s", "wall_scipy_s", "wall_compiled_s"]
+#: every back end runs each item; each pair is compared (scipy, the reference ODE, in both)
+PAIRS = (("spice", "scipy"), ("compiled", "scipy"))
 
 
 def _cell(v) -> str:
@@ -38,22 +40,25 @@ def _cell(v) -> str:
 
 
 def equivalence_rows(scene_names, n_random: int) -> list[dict]:
-    """All comparison rows, each carrying its item's wall times."""
+    """All comparison rows (every pair of ``PAIRS``), each carrying its item's wall times."""
     rows = []
+    backends = ("spice", "scipy", "compiled")
     for name in scene_names:
         scene = load_scene(name)
-        results = run_scene(scene, ("spice", "scipy"))
-        walls = {"wall_spice_s": results["spice"].wall_s, "wall_scipy_s": results["scipy"].wall_s}
-        for row in compare_scene(scene, results):
-            rows.append({**row, **walls})
-        print(f"  {name}: spice {walls['wall_spice_s']:.2f} s, scipy {walls['wall_scipy_s']:.2f} s", file=sys.stderr)
+        results = run_scene(scene, backends)
+        walls = {f"wall_{b}_s": results[b].wall_s for b in backends}
+        for pair in PAIRS:
+            for row in compare_scene(scene, results, pair):
+                rows.append({**row, **walls})
+        print(f"  {name}: " + ", ".join(f"{b} {results[b].wall_s:.2f} s" for b in backends), file=sys.stderr)
     for seed in range(n_random):
         with_valve = seed % 2 == 1
         circuit, duration = random_circuit(seed, with_valve)
-        results = {b: simulate(circuit, duration, b) for b in ("spice", "scipy")}
-        walls = {"wall_spice_s": results["spice"].wall_s, "wall_scipy_s": results["scipy"].wall_s}
-        for row in compare_random(seed, with_valve, results, circuit, duration):
-            rows.append({**row, **walls})
+        results = {b: simulate(circuit, duration, b) for b in backends}
+        walls = {f"wall_{b}_s": results[b].wall_s for b in backends}
+        for pair in PAIRS:
+            for row in compare_random(seed, with_valve, results, circuit, duration, pair):
+                rows.append({**row, **walls})
     return rows
 
 

@@ -152,3 +152,9 @@ def test_scene_netlists_hold_only_their_effects():
             assert f" valve_{'modified' if v.valve.piecewise else 'initial'}{suffix} " in line, name
         saves = re.search(r"^\.save (.*)$", text, re.M).group(1).split()
         assert len(saves) == len(scene.saves), name
+
+
+def test_a_misspelt_node_is_named_with_its_likely_meaning():
+    from analog.model.params import ParameterError
+    with pytest.raises(ParameterError, match="node actt: only t connects to it; did you mean 'act'"):
+        Circuit((FlowSource("q", "act", Profile.constant(1.0)), Chamber("c", "act", 0.1), Tube("t", "act", "actt", 1.0, 0.01)))

@@ -19,12 +19,16 @@ def test_tolerance_holds_within_and_fails_outside():
     assert all(t.reason for t in TOLERANCES.values())
 
 
+PAIRS = [("spice", "scipy"), ("compiled", "scipy")]
+
+
+@pytest.mark.parametrize("pair", PAIRS, ids=["spice-scipy", "compiled-scipy"])
 @pytest.mark.parametrize("seed", [0, 1, 2, 5])
-def test_random_circuit_agrees_in_both_back_ends(seed):
+def test_random_circuit_agrees_in_each_pair_of_back_ends(seed, pair):
     with_valve = seed % 2 == 1
     circuit, duration = random_circuit(seed, with_valve)
-    results = {b: simulate(circuit, duration, b) for b in ("spice", "scipy")}
-    rows = compare_random(seed, with_valve, results, circuit, duration)
+    results = {b: simulate(circuit, duration, b) for b in pair}
+    rows = compare_random(seed, with_valve, results, circuit, duration, pair)
     assert rows and all(r["ok"] for r in rows), [r for r in rows if not r["ok"]]
     if with_valve:
         assert {r["metric"] for r in rows} >= {"mode", "t_first_open_s"}
@@ -35,9 +39,10 @@ def test_random_circuits_are_reproducible_and_vary():
     assert a == b and a != c
 
 
-def test_a_scene_compares_by_mode_period_peaks_and_switching():
+@pytest.mark.parametrize("pair", PAIRS, ids=["spice-scipy", "compiled-scipy"])
+def test_a_scene_compares_by_mode_period_peaks_and_switching(pair):
     scene = load_scene("pinch-damping")
-    rows = compare_scene(scene, run_scene(scene))
+    rows = compare_scene(scene, run_scene(scene, pair), pair)
     metrics = {(r["what"].split()[-1], r["metric"]) for r in rows}
     assert {("[5,20]", "mode"), ("[5,20]", "period_s"), ("[5,20]", "dp_max_kpa"), ("[40,60]", "dp_end_kpa"),
             ("[40,60]", "t_first_open_s")} <= metrics
@@ -45,10 +50,11 @@ def test_a_scene_compares_by_mode_period_peaks_and_switching():
 
 
 @pytest.mark.slow
+@pytest.mark.parametrize("pair", PAIRS, ids=["spice-scipy", "compiled-scipy"])
 @pytest.mark.parametrize("name", sorted(builtin_scene_files()))
-def test_every_built_in_scene_is_equivalent(name):
+def test_every_built_in_scene_is_equivalent(name, pair):
     scene = load_scene(name)
-    rows = compare_scene(scene, run_scene(scene))
+    rows = compare_scene(scene, run_scene(scene, pair), pair)
     assert rows and all(r["ok"] for r in rows), [r for r in rows if not r["ok"]]
 
 
@@ -57,6 +63,7 @@ def test_every_built_in_scene_is_equivalent(name):
 def test_more_random_circuits(seed):
     with_valve = seed % 2 == 1
     circuit, duration = random_circuit(seed, with_valve)
-    results = {b: simulate(circuit, duration, b) for b in ("spice", "scipy")}
-    rows = compare_random(seed, with_valve, results, circuit, duration)
-    assert all(r["ok"] for r in rows), [r for r in rows if not r["ok"]]
+    results = {b: simulate(circuit, duration, b) for b in ("spice", "scipy", "compiled")}
+    for pair in PAIRS:
+        rows = compare_random(seed, with_valve, results, circuit, duration, pair)
+        assert all(r["ok"] for r in rows), [r for r in rows if not r["ok"]]

@@ -64,6 +64,14 @@ class Circuit:
                 if node in driven:
                     raise ParameterError(f"node {node}: driven by both {driven[node]} and {e.name}")
                 driven[node] = e.name
+        for node in sorted(nodes - {ATMOSPHERE}):
+            users = [e.name for e in self.elements if node in e.nodes()]
+            if len(users) == 1:   # a node only one element touches: almost always a misspelt name
+                import difflib
+                near = difflib.get_close_matches(node, sorted(nodes - {node, ATMOSPHERE}), n=1)
+                hint = f"; did you mean {near[0]!r}?" if near else ""
+                raise ParameterError(f"node {node}: only {users[0]} connects to it{hint} (every node needs two "
+                                     "connections; a node of its own is usually a misspelt name)")
         caps = {n for laws in self.element_laws.values() for n, _ in laws.capacitances}
         for node in sorted(nodes - {ATMOSPHERE} - set(driven)):
             if node not in caps:

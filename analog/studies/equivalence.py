@@ -1,7 +1,8 @@
-"""Equivalence of the two back ends on scenes and on generated random circuits.
+"""Equivalence of the back ends on scenes and on generated random circuits, pair by pair
+(ngspice/scipy and compiled/scipy).
 
-Each comparison is a row: what (scene/check window or random circuit), the metric, the value in
-each back end, the difference, the named tolerance and whether it holds. Oscillations are
+Each comparison is a row: what (scene/check window or random circuit), the pair, the metric, the
+value in each of the two back ends, the difference, the named tolerance and whether it holds. Oscillations are
 compared by invariants (mode, period, peaks, first opening time), steady states by their
 pressures and positions interpolated at the end of the window; smooth circuits without valves by
 their traces on a common grid.
@@ -38,6 +39,8 @@ class Tolerance:
         return abs(a - b) <= self.abs + self.rel * abs(b)
 
 
+#: The tolerances are set by the loosest pair, ngspice (2nd-order, TMAX 1 ms) against scipy;
+#: the compiled back end and scipy solve the same ODE at the same rtol and agree far tighter.
 TOLERANCES = {
     "period_s": Tolerance(0.0, 0.01, "gear-2 at TMAX 1 ms vs LSODA 1e-8 agree to ~0.1% on the single valve; "
                                       "1% leaves room for the ramps of the sweeps"),
@@ -55,9 +58,9 @@ TOLERANCES = {
 STEADY_MODES = ("regulation", "open", "closed")
 
 
-def _row(what: str, metric: str, a: float, b: float) -> dict:
+def _row(what: str, metric: str, a: float, b: float, pair: tuple[str, str] = ("spice", "scipy")) -> dict:
     tol = TOLERANCES[metric]
-    return {"what": what, "metric": metric, "spice": a, "scipy": b, "diff": a - b,
+    return {"what": what, "pair": "/".join(pair), "metric": metric, "a": a, "b": b, "diff": a - b,
             "tol_abs": tol.abs, "tol_rel": tol.rel, "ok": tol.holds(a, b)}
 
 
@@ -66,31 +69,31 @@ def _end_values(result, valve, t_end: float) -> tuple[float, float]:
     return float(np.interp(t_end, result.t_s, dp)), float(np.interp(t_end, result.t_s, result.traces[f"x({valve.name})"]))
 
 
-def compare_scene(scene: Scene, results: dict) -> list[dict]:
-    """Rows comparing ``results["spice"]`` with ``results["scipy"]`` on every check window."""
+def compare_scene(scene: Scene, results: dict, pair: tuple[str, str] = ("spice", "scipy")) -> list[dict]:
+    """Rows comparing ``results[pair[0]]`` with ``results[pair[1]]`` on every check window."""
     rows = []
-    by_check = check_rows(scene, results)
-    for i in range(0, len(by_check), 2):
-        a, b = by_check[i], by_check[i + 1]
-        if a["backend"] != "spice":
-            a, b = b, a
-        what = f"{scene.name} {a['valve']} [{a['t_from_s']:g},{a['t_to_s']:g}]"
-        rows.append({"what": what, "metric": "mode", "spice": a["mode"], "scipy": b["mode"], "diff": "",
-                     "tol_abs": "", "tol_rel": "",
+    by_window: dict[tuple, dict] = {}
+    for row in check_rows(scene, {k: results[k] for k in pair}):
+        by_window.setdefault((row["valve"], row["t_from_s"], row["t_to_s"]), {})[row["backend"]] = row
+    for (valve_name, t_from, t_to), both in by_window.items():
+        a, b = both[pair[0]], both[pair[1]]
+        what = f"{scene.name} {valve_name} [{t_from:g},{t_to:g}]"
+        rows.append({"what": what, "pair": "/".join(pair), "metric": "mode", "a": a["mode"], "b": b["mode"],
+                     "diff": "", "tol_abs": "", "tol_rel": "",
                      # two failed runs (or two windows never reached) are not an agreement
                      "ok": a["mode"] == b["mode"] and a["mode"] not in ("failed", "not reached"),
-                     "expected": a["expected"], "paper_ok_spice": a["ok"], "paper_ok_scipy": b["ok"]})
+                     "expected": a["expected"], "paper_ok_a": a["ok"], "paper_ok_b": b["ok"]})
         if a["mode"] != b["mode"] or "period_s" not in a:
             continue
         if a["mode"] == "oscillation":
             for metric in ("period_s", "dp_max_kpa", "dp_min_kpa"):
-                rows.append(_row(what, metric, a[metric], b[metric]))
+                rows.append(_row(what, metric, a[metric], b[metric], pair))
         else:
-            valve = scene.circuit.element(a["valve"])
-            (dpa, xa), (dpb, xb) = (_end_values(results[k], valve, a["t_to_s"]) for k in ("spice", "scipy"))
-            rows.append(_row(what, "dp_end_kpa", dpa, dpb))
-            rows.append(_row(what, "x_end_mm", xa, xb))
-        rows.append(_row(what, "t_first_open_s", a["t_first_open_s"], b["t_first_open_s"]))
+            valve = scene.circuit.element(valve_name)
+            (dpa, xa), (dpb, xb) = (_end_values(results[k], valve, t_to) for k in pair)
+            rows.append(_row(what, "dp_end_kpa", dpa, dpb, pair))
+            rows.append(_row(what, "x_end_mm", xa, xb, pair))
+        rows.append(_row(what, "t_first_open_s", a["t_first_open_s"], b["t_first_open_s"], pair))
     return rows
 
 
@@ -120,12 +123,13 @@ def random_circuit(seed: int, with_valve: bool) -> tuple[Circuit, float]:
     return Circuit(tuple(els), title=f"random circuit {seed}"), (12.0 if with_valve else 5.0)
 
 
-def compare_random(seed: int, with_valve: bool, results: dict, circuit: Circuit, duration_s: float) -> list[dict]:
-    """Rows comparing the back ends on one random circuit."""
+def compare_random(seed: int, with_valve: bool, results: dict, circuit: Circuit, duration_s: float,
+                   pair: tuple[str, str] = ("spice", "scipy")) -> list[dict]:
+    """Rows comparing two back ends (``pair``) on one random circuit."""
     what = f"random-{seed}{'-valve' if with_valve else ''}"
-    a, b = results["spice"], results["scipy"]
+    a, b = results[pair[0]], results[pair[1]]
     if not (a.ok and b.ok):
-        return [{"what": what, "metric": "status", "spice": a.status, "scipy": b.status, "diff": "",
+        return [{"what": what, "pair": "/".join(pair), "metric": "status", "a": a.status, "b": b.status, "diff": "",
                  "tol_abs": "", "tol_rel": "", "ok": False}]
     rows = []
     if not with_valve:
@@ -137,10 +141,10 @@ def compare_random(seed: int, with_valve: bool, results: dict, circuit: Circuit,
                 i = int(np.argmax(np.abs(pa - pb)))
                 if worst is None or abs(pa[i] - pb[i]) > abs(worst[0] - worst[1]):
                     worst = (float(pa[i]), float(pb[i]))
-        rows.append(_row(what, "trace_kpa", *worst))
+        rows.append(_row(what, "trace_kpa", *worst, pair))
         return rows
     from analog.scenes.scene import Check
     saves = tuple(circuit.default_saves())
     scene = Scene(what, "", "", "", circuit, duration_s, (), (Check("valve", duration_s / 2, duration_s, "-"),),
                   saves, saves)
-    return compare_scene(scene, results)
+    return compare_scene(scene, results, pair)
