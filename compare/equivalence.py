@@ -139,11 +139,13 @@ def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--random", type=int, default=6, help="number of random circuits (half with a valve)")
     ap.add_argument("--scenes", nargs="*", default=None, help="built-in scenes (default: all)")
-    ap.add_argument("--csv", default="compare/results/equivalence.csv")
+    ap.add_argument("--csv", default="runs/equivalence.csv",
+                    help="table file (default runs/equivalence.csv; the committed one: compare/results/equivalence.csv)")
     ap.add_argument("--lean-measure", type=int, default=0, metavar="REPEATS",
                     help="also measure lean vs everything-on (median of REPEATS runs each)")
     ap.add_argument("--lean-scenes", nargs="*", default=["pinch-damping", "sweep-from-oscillation", "sequencer"])
-    ap.add_argument("--lean-csv", default="compare/results/equivalence-lean.csv")
+    ap.add_argument("--lean-csv", default="runs/equivalence-lean.csv",
+                    help="lean-measure table (default runs/equivalence-lean.csv)")
     args = ap.parse_args(argv)
     names = args.scenes if args.scenes is not None else sorted(builtin_scene_files())
     t0 = time.perf_counter()

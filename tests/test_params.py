@@ -63,3 +63,15 @@ def test_system_and_start_validation():
     with pytest.raises(ParameterError, match="dp0_kpa: must be finite"):
         InitialState(math.nan, 0.0)
     assert InitialState.closed(MODIFIED) == InitialState(0.0, -9.2)
+
+
+def test_every_parameter_has_a_symbol_a_unit_and_a_meaning(capsys):
+    from dataclasses import fields
+
+    from analog.cli.main import main
+    from analog.model.params import ValveParams
+    assert set(ValveParams.DESCRIPTIONS) == {f.name for f in fields(ValveParams)}
+    assert all(all(part for part in d) for d in ValveParams.DESCRIPTIONS.values())
+    assert main(["params"]) == 0
+    out = capsys.readouterr().out
+    assert "psi_per_mm    psi       1/mm" in out and "x_open_mm" in out

@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, fields, replace
-from typing import Any
+from typing import Any, ClassVar
 
 
 class ParameterError(ValueError):
@@ -85,6 +85,24 @@ class ValveParams:
                 f"got {self.x_open_mm}")
         if self.sqrt_eps_kpa > 1.0:
             raise ParameterError(f"sqrt_eps_kpa: must be <= 1 kPa to keep the orifice law, got {self.sqrt_eps_kpa}")
+
+    #: field -> (the paper's symbol, unit, meaning): for ``analog params`` and the docs
+    DESCRIPTIONS: ClassVar[dict[str, tuple[str, str, str]]] = {
+        "b0_mm": ("b0", "mm", "dome radius (width of the spring model)"),
+        "h0_mm": ("h0", "mm", "dome height; the rest position is x = -h0"),
+        "k_s": ("k_s", "N/mm (as printed)", "stretching spring (Eq. 8)"),
+        "k_r": ("k_r", "N mm/rad (as printed)", "rotational (bending) spring (Eq. 8)"),
+        "x_open_mm": ("x_open", "mm", "position where the slit starts to open (Eq. 13)"),
+        "psi_per_mm": ("psi", "1/mm", "rate at which c_v approaches c_i (Eq. 13)"),
+        "c_i": ("c_i", "SLPM/sqrt(kPa)", "conductance scale (Eq. 13)"),
+        "s_inf": ("s_inf", "SLPM/sqrt(kPa)/mm", "remaining conductance slope (Eq. 13)"),
+        "damping": ("b", "N s/mm (as printed)", "dome damping (Eq. 15)"),
+        "rho": ("rho", "-", "minimum-opening factor, 0..1 (Eq. 37)"),
+        "k_s_soft": ("k_s,soft", "N/mm", "soft stretching spring for x > x_open (Eq. 36, Table 2)"),
+        "k_r_soft": ("k_r,soft", "N mm/rad", "soft rotational spring for x > x_open (Eq. 36, Table 2)"),
+        "x_shift_mm": ("x_shift", "mm", "shift of the soft curve (Eq. 36)"),
+        "sqrt_eps_kpa": ("eps", "kPa", "scale of the signed, regularised square root of the orifice law"),
+    }
 
     @property
     def piecewise(self) -> bool:
