@@ -47,3 +47,14 @@ def test_a_failed_write_keeps_the_previous_run(tmp_path):
     assert [p.name for p in tmp_path.iterdir()] == ["run"]
     with pytest.raises(ParameterError, match="exists and is not a folder"):
         check_out_folder(out / "summary.json")
+
+
+@pytest.mark.parametrize("argv", [
+    ["sweep", "--grid", "damping=10,20", "--backend", "scipy", "--duration", "1", "--out", "/sys/softvalve-x"],
+    ["figures", "--out", "/sys/softvalve-x", "--only", "5"],
+    ["analyze", "equilibria", "--out", "/sys/softvalve-x"],
+])
+def test_every_command_refuses_an_unwritable_out_up_front(argv, capsys):
+    assert main(argv) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert err == ["analog: error: out: cannot write into /sys/softvalve-x (Operation not permitted)"]

@@ -45,6 +45,9 @@ def main(argv: list[str] | None = None) -> int:
     sub = next(a for a in parser._actions if isinstance(a, argparse._SubParsersAction))
     args.given = given_flags(sub.choices[args.command], argv[1:])
     try:
+        if getattr(args, "out", None):   # every command: a destination it cannot write is refused first
+            from analog.results.files import check_writable
+            check_writable(args.out)
         return args.func(args)
     except ParameterError as exc:
         print(f"analog: error: {exc}", file=sys.stderr)

@@ -65,6 +65,23 @@ def write_atomic(path: Path, data: str | bytes) -> None:
             tmp.unlink()
 
 
+def check_writable(path: str | Path) -> Path:
+    """A folder path that can be created or written into: not a file, and the nearest existing
+    folder on the way accepts a new entry (a real probe: permission bits say nothing to root or
+    on a read-only mount). ParameterError naming the path otherwise."""
+    out = Path(path)
+    if out.exists() and not out.is_dir():
+        raise ParameterError(f"out: {out} exists and is not a folder")
+    probe_in = out if out.is_dir() else out.resolve().parent
+    while not probe_in.exists():
+        probe_in = probe_in.parent
+    try:
+        os.rmdir(tempfile.mkdtemp(prefix=".probe.", dir=probe_in))
+    except OSError as exc:
+        raise ParameterError(f"out: cannot write into {out} ({exc.strerror or exc})") from None
+    return out
+
+
 def check_out_folder(path: str | Path) -> Path:
     """An output folder that a run may (re)write: new, or holding only run files, with a
     writable parent. ParameterError naming the path otherwise; called before simulating, so a
