@@ -243,3 +243,9 @@ def test_an_argparse_error_is_one_line():
 def test_a_parameter_given_twice_is_refused(capsys):
     assert main(["simulate", "--set", "damping=5", "--damping", "50", "--duration", "1"]) == 2
     assert "--damping and --set damping=...: the same parameter twice" in capsys.readouterr().err
+
+
+def test_an_absurd_ngspice_run_is_refused_with_its_size(capsys):
+    assert main(["simulate", "--duration", "1e9", "--backend", "spice"]) == 2
+    err = capsys.readouterr().err
+    assert "at least 1e+12 time points" in err and "GB of saved vectors" in err

@@ -30,6 +30,23 @@ def check_backend(backend: str) -> str:
     return backend
 
 
+#: Saved data above which an ngspice run is refused before it starts, bytes (ngspice keeps every
+#: accepted step of every saved vector in memory until the run ends).
+MAX_SPICE_BYTES = 4e9
+
+
+def check_spice_size(duration_s: float, spice: SpiceSettings, n_saves: int) -> None:
+    """ParameterError when ngspice would keep more than MAX_SPICE_BYTES: it takes at least
+    duration / TMAX steps (TSTEP when there is no TMAX), each storing time and every saved vector."""
+    step = spice.tmax_s if spice.tmax_s is not None else spice.tstep_s
+    points = duration_s / step
+    size = points * (n_saves + 1) * 8
+    if size > MAX_SPICE_BYTES:
+        raise ParameterError(f"duration: {duration_s:g} s at a largest step of {step:g} s is at least {points:.3g} "
+                             f"time points, about {size / 1e9:.3g} GB of saved vectors in ngspice (limit "
+                             f"{MAX_SPICE_BYTES / 1e9:g} GB); shorten the run or raise --tmax")
+
+
 def run_here(circuit: Circuit, duration_s: float, backend: str, spice: SpiceSettings, scipy: ScipySettings,
              saves: Sequence[str] | None, lean: bool, measures: Sequence[str],
              compiled: CompiledSettings = CompiledSettings()) -> Run:
@@ -69,6 +86,8 @@ def simulate(circuit: Circuit, duration_s: float, backend: str, spice: SpiceSett
             or not isinstance(compiled, CompiledSettings)):
         raise ParameterError("settings: expected SpiceSettings, ScipySettings and CompiledSettings")
     saves = circuit.check_saves(saves)
+    if backend == "spice":
+        check_spice_size(duration_s, spice, len(saves))
     args = (circuit, duration_s, backend, spice, scipy, saves, lean, tuple(measures), compiled)
     if timeout_s is None and not isolate and worker is None:
         return run_here(*args)
