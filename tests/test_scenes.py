@@ -108,7 +108,7 @@ def test_simulate_scene_writes_the_run_files(tmp_path, capsys):
     assert [c["mode"] for c in summary["checks"]] == ["oscillation", "regulation"]
     assert (out / "plot.png").read_bytes()[:4] == b"\x89PNG"
     header = (out / "timeseries.csv").read_text().splitlines()[0]
-    assert header == "backend,t_s,p(chamber),x(valve),q(valve)"
+    assert header == "backend,t_s,p(chamber) [kPa],x(valve) [mm],q(valve) [SLPM]"
     assert "pinch-damping" in capsys.readouterr().out
 
 

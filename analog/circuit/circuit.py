@@ -139,6 +139,14 @@ class Circuit:
             out += list(e.trace_names())
         return out
 
+    def trace_unit(self, name: str) -> str:
+        """The unit of a trace: kPa for ``p(node)``, mm for ``x(valve)``, SLPM for ``q(element)``,
+        the restriction's unit for ``r(pinch)`` (kPa/SLPM linear, kPa/SLPM^2 orifice law)."""
+        kind, _, rest = name.partition("(")
+        if kind == "r":
+            return "kPa/SLPM^2" if self.element(rest[:-1]).law == "orifice" else "kPa/SLPM"
+        return {"p": "kPa", "x": "mm", "q": "SLPM"}[kind]
+
     def default_saves(self) -> list[str]:
         """Traces saved when a scene asks for none: node pressures, dome positions, valve flows."""
         out = [f"p({n})" for n in sorted(self.nodes - {ATMOSPHERE})]

@@ -144,11 +144,13 @@ def valve_timeseries_csv(results: Sequence[Run]) -> str:
     return buf.getvalue()
 
 
-def trace_timeseries_csv(results: Sequence[Run], names: Sequence[str]) -> str:
-    """Tidy CSV of circuit runs: one row per back end and time point, one column per trace."""
+def trace_timeseries_csv(results: Sequence[Run], names: Sequence[str], units: Sequence[str] | None = None) -> str:
+    """Tidy CSV of circuit runs: one row per back end and time point, one column per trace,
+    headed ``name [unit]`` when ``units`` are given."""
     buf = io.StringIO()
     w = csv.writer(buf, lineterminator="\n")
-    w.writerow(["backend", "t_s", *names])
+    heads = list(names) if units is None else [f"{n} [{u}]" for n, u in zip(names, units)]
+    w.writerow(["backend", "t_s", *heads])
     for r in results:
         if not r.ok:
             continue

@@ -80,7 +80,8 @@ def write_scene_run(out_dir: Path, scene: Scene, results: dict[str, Run], rows: 
                "runs": [{"backend": b, "status": r.status, "message": r.message, "wall_s": r.wall_s,
                          "stats": r.stats} for b, r in results.items()],
                "checks": rows}
-    files = {"timeseries.csv": trace_timeseries_csv(list(results.values()), scene.saves),
+    units = [scene.circuit.trace_unit(n) for n in scene.saves]
+    files = {"timeseries.csv": trace_timeseries_csv(list(results.values()), scene.saves, units),
              "summary.json": to_json(summary) + "\n", "plot.png": plot_scene(scene, results),
              **netlist_file(list(results.values()))}
     return write_run_files(out_dir, files)
