@@ -111,3 +111,22 @@ def test_cli_runs_a_hand_written_netlist_in_both_back_ends(capsys):
     out = capsys.readouterr().out
     rows = [ln.split() for ln in out.splitlines() if ln.strip().startswith(("spice ", "scipy "))]
     assert [r[0] for r in rows] == ["spice", "scipy"] and all(r[5] == "oscillation" for r in rows)
+
+
+@pytest.mark.parametrize("old, new, message", [
+    (" uic", "", "without uic"),
+    ("0.06", "0.06F", "F means femto"),
+])
+def test_the_reader_refuses_what_ngspice_reads_otherwise(tmp_path, old, new, message):
+    text = EXAMPLE.read_text()
+    line = next(ln for ln in text.splitlines() if old in ln)
+    with pytest.raises(NetlistError, match=message):
+        read_netlist(text.replace(line, line.replace(old, new, 1), 1), "edited")
+
+
+def test_an_include_that_ngspice_would_not_find_is_refused(tmp_path):
+    from analog.scenes.reader import scene_from_netlist
+    path = tmp_path / "elsewhere.cir"
+    path.write_text(EXAMPLE.read_text())   # its .include valve.lib is relative: not there
+    with pytest.raises(NetlistError, match="ngspice would not find valve.lib"):
+        scene_from_netlist(path)

@@ -3,7 +3,8 @@
 The subset (anything else is refused with a message naming the line):
 
 - the first line is the title (as in ngspice) and is ignored; ``*`` comments; ``+`` continuations;
-- ``.include`` of ``valve.lib`` or ``elements.lib`` only (any folder);
+- ``.include`` of ``valve.lib`` or ``elements.lib`` only, at a path ngspice finds from the
+  netlist's folder (a path it would not find is refused, as ngspice would fail on it);
 - ``I<name> 0 <node> [DC] <value> | PWL(t1 v1 ...)``: a flow source into ``node`` (SLPM);
 - ``V<name> <node> 0 [DC] <value> | PWL(...)``: a pressure source (kPa), or the control voltage
   of a pinch (``rctl``) or a valve's damping/push port when that is what its node feeds;
@@ -12,12 +13,14 @@ The subset (anything else is refused with a message naming the line):
   valve.lib (parameters as there; missing ones take the preset of the subcircuit, ``x0`` the
   dome start), their ``_bctl``/``_push`` variants, ``orifice``, ``pinch_linear``,
   ``pinch_orifice`` and ``bellows`` of elements.lib;
-- ``.options`` (reltol abstol vntol chgtol method maxord), ``.tran tstep tstop [0 [tmax]] [uic]``,
+- ``.options`` (reltol abstol vntol chgtol method maxord), ``.tran tstep tstop [0 [tmax]] uic``
+  (``uic`` required: without it ngspice solves an operating point these circuits lack),
   ``.ic v(node)=value ...`` (initial pressures), ``.save`` and ``.meas`` (read and ignored: the
   back ends save their own vectors), ``.end``.
 
 Names become element names without their SPICE letter (``Xvalve`` -> ``valve``); numeric nodes
-become ``n<digits>``. Values are plain numbers with the usual SPICE suffixes (f p n u m k meg g t);
+become ``n<digits>``. Values are plain numbers with the usual SPICE suffixes (p n u m k meg g t;
+``m`` is milli as in SPICE; ``f``, femto, is refused: ``0.1F`` read as farad is the usual slip);
 no expressions, no ``.param``, no ``.control``. The back ends never run the user's text: the
 Circuit writes its own netlist from the checked names and numbers.
 """
@@ -52,7 +55,11 @@ def number(text: str, where: str) -> float:
     m = _NUMBER.match(text.strip())
     if not m:
         raise NetlistError(f"{where}: {text!r} is not a number")
-    return float(m.group(1)) * _SCALE.get((m.group(2) or "").lower(), 1.0)
+    suffix = (m.group(2) or "").lower()
+    if suffix == "f":   # SPICE's femto: "0.1F" is 1e-16, never a capacitance of this model
+        raise NetlistError(f"{where}: {text!r} is {float(m.group(1)):g}e-15 in SPICE (F means femto, not farad); "
+                           f"write {m.group(1)} for {m.group(1)} SLPM s/kPa")
+    return float(m.group(1)) * _SCALE.get(suffix, 1.0)
 
 
 def _node(text: str, where: str) -> str:
@@ -123,9 +130,10 @@ def _logical_lines(text: str) -> list[tuple[int, str]]:
 _VALVE_SUBCKT = re.compile(r"^valve_(initial|modified)(_bctl)?(_push)?$")
 
 
-def read_netlist(text: str, source: str = "netlist") -> tuple[Circuit, float, SpiceSettings]:
+def read_netlist(text: str, source: str = "netlist", folder: Path | None = None) -> tuple[Circuit, float, SpiceSettings]:
     """(circuit, duration_s, ngspice settings) of a hand-written netlist; NetlistError names
-    the offending line."""
+    the offending line. ``folder``: where the netlist lives; an ``.include`` must then name a
+    file that ngspice finds from there (relative paths are relative to the netlist)."""
     used: set[str] = set()
     specs: list[tuple[str, dict]] = []
     vsources: dict[str, tuple[str, str, Profile, str]] = {}   # node -> (name, where, profile, token)
@@ -145,6 +153,10 @@ def read_netlist(text: str, source: str = "netlist") -> tuple[Circuit, float, Sp
             if head == ".include":
                 if len(tokens) != 2 or Path(tokens[1].strip("'\"")).name not in LIBRARIES:
                     raise NetlistError(f"{where}: only .include valve.lib / elements.lib is understood")
+                target = Path(tokens[1].strip("'\""))
+                if folder is not None and not (target if target.is_absolute() else folder / target).is_file():
+                    raise NetlistError(f"{where}: ngspice would not find {target} from {folder} "
+                                       f"(include paths are relative to the netlist)")
             elif head == ".options" or head == ".option":
                 numeric = []
                 for tok in tokens[1:]:
@@ -157,6 +169,9 @@ def read_netlist(text: str, source: str = "netlist") -> tuple[Circuit, float, Sp
                         raise NetlistError(f"{where}: option {key!r} is not understood")
                     options[key] = value
             elif head == ".tran":
+                if "uic" not in (t.lower() for t in tokens[1:]):
+                    raise NetlistError(f"{where}: .tran without uic: ngspice would first solve an operating "
+                                       "point, which a valve circuit does not have (a singular matrix); add uic")
                 args = [t for t in tokens[1:] if t.lower() != "uic"]
                 if len(args) < 2 or len(args) > 4:
                     raise NetlistError(f"{where}: expected .tran tstep tstop [0 [tmax]] [uic]")
@@ -313,6 +328,6 @@ def scene_from_netlist(path: str | Path):
         text = path.read_text()
     except OSError as exc:
         raise ParameterError(f"netlist {path}: {exc.strerror}") from None
-    circuit, duration, settings = read_netlist(text, path.name)
+    circuit, duration, settings = read_netlist(text, path.name, path.resolve().parent)
     return Scene("netlist", "hand-written netlist", "", "", circuit, duration, (), (),
                  tuple(circuit.default_saves()), tuple(circuit.default_saves()), settings, source=str(path))
