@@ -96,12 +96,16 @@ def test_example_runs_in_plain_ngspice_and_agrees_with_scipy(tmp_path):
     assert ngspice, "ngspice must be installed for this test"
     out = subprocess.run([ngspice, "-b", str(EXAMPLE)], capture_output=True, text=True, timeout=120, cwd=tmp_path)
     meas = dict(re.findall(r"^(\w+)\s+=\s+([-+0-9.e]+)", out.stdout, re.M))
-    assert {"dp_max_kpa", "dp_min_kpa", "x_final_mm"} <= set(meas), out.stdout[-2000:]
+    assert {"p_chamber_max_kpa", "p_chamber_min_kpa", "dp_valve_min_kpa", "x_final_mm"} <= set(meas), out.stdout[-2000:]
     circuit, duration, settings = read_netlist(EXAMPLE.read_text(), EXAMPLE.name)
     r = simulate(circuit, duration, "scipy").raise_for_status()
     late = r.t_s >= 15.0
-    assert r.traces["p(chamber)"][late].max() == pytest.approx(float(meas["dp_max_kpa"]), abs=PEAK_KPA)
-    assert r.traces["p(chamber)"][late].min() == pytest.approx(float(meas["dp_min_kpa"]), abs=PEAK_KPA)
+    assert r.traces["p(chamber)"][late].max() == pytest.approx(float(meas["p_chamber_max_kpa"]), abs=PEAK_KPA)
+    assert r.traces["p(chamber)"][late].min() == pytest.approx(float(meas["p_chamber_min_kpa"]), abs=PEAK_KPA)
+    # the valve's Delta p, as analog names it (dp_min_kpa of the valve), is the same quantity
+    from analog.results.metrics import compute_metrics
+    m = compute_metrics(r.valve("valve"), circuit.element("valve").valve, 15.0, 30.0)
+    assert m.dp_min_kpa == pytest.approx(float(meas["dp_valve_min_kpa"]), abs=PEAK_KPA)
     assert r.traces["x(valve)"][-1] == pytest.approx(float(meas["x_final_mm"]), abs=X_FINAL_MM)
 
 
