@@ -160,7 +160,18 @@ class ValveSystem:
         if not isinstance(self.valve, ValveParams):
             raise ParameterError(f"valve: expected ValveParams, got {type(self.valve).__name__}")
         object.__setattr__(self, "q_in_slpm", _check("q_in_slpm", self.q_in_slpm, nonneg=True))
+        if self.q_in_slpm > MAX_FLOW_SLPM:
+            raise ParameterError(f"q_in_slpm: {self.q_in_slpm:g} SLPM is beyond any soft valve (limit "
+                                 f"{MAX_FLOW_SLPM:g} SLPM); the solvers would only grind on overflow")
         object.__setattr__(self, "c0", _check("c0", self.c0, positive=True))
+
+
+#: Plausibility limits where values enter: far beyond any soft valve (the paper's inflows are
+#: up to 40 SLPM, its pressures up to ~100 kPa, its dome moves by ~10 mm), so that an absurd
+#: value is refused at once instead of making a solver grind on overflow.
+MAX_FLOW_SLPM = 1e5
+MAX_PRESSURE_KPA = 1e5
+MAX_POSITION_MM = 1e4
 
 
 @dataclass(frozen=True)
@@ -173,6 +184,10 @@ class InitialState:
     def __post_init__(self) -> None:
         object.__setattr__(self, "dp_kpa", _check("dp0_kpa", self.dp_kpa))
         object.__setattr__(self, "x_mm", _check("x0_mm", self.x_mm))
+        if abs(self.dp_kpa) > MAX_PRESSURE_KPA:
+            raise ParameterError(f"dp0_kpa: {self.dp_kpa:g} kPa is beyond any soft valve (limit +-{MAX_PRESSURE_KPA:g} kPa)")
+        if abs(self.x_mm) > MAX_POSITION_MM:
+            raise ParameterError(f"x0_mm: {self.x_mm:g} mm is beyond any soft valve (limit +-{MAX_POSITION_MM:g} mm)")
 
     @classmethod
     def closed(cls, valve: ValveParams) -> "InitialState":

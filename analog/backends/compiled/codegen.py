@@ -144,7 +144,7 @@ def module_source(ode) -> str:
     names = _printer_names(ode)
     derived: list[str] = []
     hoisted: dict = {}
-    body = ["", "", "@nb.njit(cache=True, nogil=True)", "def rhs(code, t, y, u, kk, out):",
+    body = ["", "", '@nb.njit(cache=True, nogil=True, error_model="numpy")', "def rhs(code, t, y, u, kk, out):",
             '    """The circuit\'s right-hand side on branch combination ``code`` (generated);',
             '    kk: the derived constants of ``derived(k)``."""']
     for code in range(2 ** nv):
@@ -153,7 +153,7 @@ def module_source(ode) -> str:
         body += ["        " + ln for ln in _combination_code(ode, code, names, derived, hoisted)]
         if not nv:
             break
-    body += ["", "", "@nb.njit(cache=True, nogil=True)", "def jac(code, t, y, u, kk, out):",
+    body += ["", "", '@nb.njit(cache=True, nogil=True, error_model="numpy")', "def jac(code, t, y, u, kk, out):",
              '    """The exact Jacobian d rhs / d y on branch combination ``code`` (generated)."""']
     for code in range(2 ** nv):
         keyword = "if" if code == 0 else "elif"
@@ -162,7 +162,7 @@ def module_source(ode) -> str:
         if not nv:
             break
     nk = len(ode.constants)
-    body += ["", "", "@nb.njit(cache=True, nogil=True)", "def derived(k):",
+    body += ["", "", '@nb.njit(cache=True, nogil=True, error_model="numpy")', "def derived(k):",
              '    """The constants k followed by the laws\' constant subexpressions (generated)."""',
              f"    kk = np.empty({nk + len(derived)})",
              f"    kk[:{nk}] = k"]

@@ -10,6 +10,9 @@ restart on the valve's other branch, steps that stop at every input corner, and 
 turning points found on the interpolant. It is tested as a library would be
 (``tests/test_compiled.py``: order of convergence, event location, against DOP853).
 
+Arithmetic is IEEE (``error_model="numpy"``): a division by zero gives inf or NaN, which the
+step control rejects like any bad step, instead of raising in the middle of a run.
+
 How it is compiled: ``codegen.py`` writes one module per circuit structure with this file's
 source followed by the circuit's right-hand side ``rhs``; numba compiles ``integrate`` there
 with that ``rhs`` inlined and caches both on disk. This file's own ``rhs`` is a placeholder
@@ -65,7 +68,7 @@ def derived(k):   # pragma: no cover -- replaced by each generated module
     raise NotImplementedError("the generated circuit module defines derived")
 
 
-@nb.njit(cache=True, nogil=True)
+@nb.njit(cache=True, nogil=True, error_model="numpy")
 def inputs_at(t, ut, uv, un, u):
     """Piecewise-linear inputs at time t: row i of ut/uv holds un[i] (time, value) points,
     held constant outside them."""
@@ -87,7 +90,7 @@ def inputs_at(t, ut, uv, un, u):
             u[i] = uv[i, lo] + w * (uv[i, hi] - uv[i, lo])
 
 
-@nb.njit(cache=True, nogil=True)
+@nb.njit(cache=True, nogil=True, error_model="numpy")
 def field(code, t, y, ut, uv, un, u, kk, out):
     """The right-hand side on branch combination ``code`` with the inputs at t (outside the
     step loop; inside it the same two calls are written out, since a call that passes eight
@@ -97,7 +100,7 @@ def field(code, t, y, ut, uv, un, u, kk, out):
     rhs(code, t, y, u, kk, out)
 
 
-@nb.njit(cache=True, nogil=True)
+@nb.njit(cache=True, nogil=True, error_model="numpy")
 def dense(y, h, K, theta, i):
     """Component i of the interpolant at theta in [0, 1] of the step (y, h, stages K)."""
     s = 0.0
@@ -107,7 +110,7 @@ def dense(y, h, K, theta, i):
     return y[i] + h * s
 
 
-@nb.njit(cache=True, nogil=True)
+@nb.njit(cache=True, nogil=True, error_model="numpy")
 def dense_slope(K, theta, i):
     """Time derivative of component i of the interpolant at theta."""
     s = 0.0
@@ -117,7 +120,7 @@ def dense_slope(K, theta, i):
     return s
 
 
-@nb.njit(cache=True, nogil=True)
+@nb.njit(cache=True, nogil=True, error_model="numpy")
 def _root(kind, y, h, K, i, level, a, b, ga, gb):
     """theta in [a, b] where the interpolant's component i equals ``level`` (kind 0) or where
     its slope vanishes (kind 1); ga, gb are the function's values at a and b (opposite signs
@@ -147,7 +150,7 @@ def _root(kind, y, h, K, i, level, a, b, ga, gb):
     return b
 
 
-@nb.njit(cache=True, nogil=True)
+@nb.njit(cache=True, nogil=True, error_model="numpy")
 def _step_to(code, t, y, h, k0, ut, uv, un, u, kk, out):
     """One Dormand-Prince step of length h from (t, y) whose first stage is k0, into ``out``:
     used to land on an event with the method's own order instead of the interpolant's."""
@@ -169,7 +172,7 @@ def _step_to(code, t, y, h, k0, ut, uv, un, u, kk, out):
         out[i] = y[i] + h * acc
 
 
-@nb.njit(cache=True, nogil=True)
+@nb.njit(cache=True, nogil=True, error_model="numpy")
 def _norm(e, y, ynew, rtol, atol):
     s = 0.0
     for i in range(e.shape[0]):
@@ -178,7 +181,7 @@ def _norm(e, y, ynew, rtol, atol):
     return math.sqrt(s / e.shape[0])
 
 
-@nb.njit(cache=True, nogil=True)
+@nb.njit(cache=True, nogil=True, error_model="numpy")
 def _grow(T, Y, count):
     """Twice the room for output points (the first ``count`` kept)."""
     T2 = np.empty(2 * T.shape[0])
@@ -188,7 +191,7 @@ def _grow(T, Y, count):
     return T2, Y2
 
 
-@nb.njit(cache=True, nogil=True)
+@nb.njit(cache=True, nogil=True, error_model="numpy")
 def integrate(y0, code0, t_end, stops, ut, uv, un, k, sw_idx, sw_xo, n_turning, rtol, atol, max_step,
               max_steps, control, detect_stiff):
     """Integrate from t = 0 to ``t_end`` (s).
@@ -412,7 +415,7 @@ _D = 1.0 / (2.0 + math.sqrt(2.0))
 _E32 = 6.0 + math.sqrt(2.0)
 
 
-@nb.njit(cache=True, nogil=True)
+@nb.njit(cache=True, nogil=True, error_model="numpy")
 def _lu(W, piv):
     """In-place LU factorisation with partial pivoting; False when singular."""
     n = W.shape[0]
@@ -434,7 +437,7 @@ def _lu(W, piv):
     return True
 
 
-@nb.njit(cache=True, nogil=True)
+@nb.njit(cache=True, nogil=True, error_model="numpy")
 def _lusolve(W, piv, b):
     """Solve W x = b in place with the factors of ``_lu``."""
     n = W.shape[0]
@@ -450,7 +453,7 @@ def _lusolve(W, piv, b):
         b[c] /= W[c, c]
 
 
-@nb.njit(cache=True, nogil=True)
+@nb.njit(cache=True, nogil=True, error_model="numpy")
 def _ros_step(code, t, y, h, f0, T, ut, uv, un, u, kk, J, W, piv, k1, k2, f1, ynew, f2, err):
     """One Rosenbrock 2(3) step of length h from (t, y), f0 = f(t, y), T = df/dt there: the
     2nd-order solution in ``ynew``, f(t + h, ynew) in ``f2``, the error estimate in ``err``.
@@ -483,19 +486,19 @@ def _ros_step(code, t, y, h, f0, T, ut, uv, un, u, kk, J, W, piv, k1, k2, f1, yn
     return True
 
 
-@nb.njit(cache=True, nogil=True)
+@nb.njit(cache=True, nogil=True, error_model="numpy")
 def _ros_dense(y, h, k1, k2, s, i):
     """Component i of the step's continuous extension at s in [0, 1]."""
     return y[i] + h * (s * (1.0 - s) * k1[i] + s * (s - 2.0 * _D) * k2[i]) / (1.0 - 2.0 * _D)
 
 
-@nb.njit(cache=True, nogil=True)
+@nb.njit(cache=True, nogil=True, error_model="numpy")
 def _ros_slope(k1, k2, s, i):
     """Time derivative of component i of the continuous extension."""
     return ((1.0 - 2.0 * s) * k1[i] + (2.0 * s - 2.0 * _D) * k2[i]) / (1.0 - 2.0 * _D)
 
 
-@nb.njit(cache=True, nogil=True)
+@nb.njit(cache=True, nogil=True, error_model="numpy")
 def _ros_root(kind, y, h, k1, k2, i, level, a, b, ga, gb):
     """As ``_root``, on the Rosenbrock continuous extension."""
     if ga == 0.0:
@@ -523,7 +526,7 @@ def _ros_root(kind, y, h, k1, k2, i, level, a, b, ga, gb):
     return b
 
 
-@nb.njit(cache=True, nogil=True)
+@nb.njit(cache=True, nogil=True, error_model="numpy")
 def _time_slope(code, t, y, f0, ut, uv, un, u, kk, tmp, T):
     """df/dt at (t, y) by a forward difference (only the inputs depend on t; between two of
     their corners they are linear, so the difference is exact up to rounding)."""
@@ -539,7 +542,7 @@ def _time_slope(code, t, y, f0, ut, uv, un, u, kk, tmp, T):
     return 1
 
 
-@nb.njit(cache=True, nogil=True)
+@nb.njit(cache=True, nogil=True, error_model="numpy")
 def integrate_stiff(y0, code0, t_end, stops, ut, uv, un, k, sw_idx, sw_xo, n_turning, rtol, atol, max_step,
                     max_steps, control):
     """``integrate`` with the L-stable Rosenbrock 2(3) method (Shampine and Reichelt, "The MATLAB
@@ -698,7 +701,7 @@ B_STATUS, B_STEPS, B_NFEV, B_MODE, B_PERIOD, B_NCYC, B_DPMAX, B_DPMIN, B_DPFINAL
 M_FAILED, M_OSCILLATION, M_REGULATION, M_OPEN, M_CLOSED, M_UNDETERMINED = 0, 1, 2, 3, 4, 5
 
 
-@nb.njit(cache=True, nogil=True)
+@nb.njit(cache=True, nogil=True, error_model="numpy")
 def window_metrics(T, Y, i_in, i_out, i_x, x_open, x_min_open, t_from, t_to, threshold, out):
     """The metrics of ``analog.results.metrics.compute_metrics`` for one valve over [t_from,
     t_to] (s), into ``out``: Delta p = Y[:, i_in] - Y[:, i_out] (i_out < 0: the atmosphere),
@@ -753,7 +756,7 @@ def window_metrics(T, Y, i_in, i_out, i_x, x_open, x_min_open, t_from, t_to, thr
         out[B_MODE] = M_OPEN
 
 
-@nb.njit(cache=True, nogil=True, parallel=True)
+@nb.njit(cache=True, nogil=True, parallel=True, error_model="numpy")
 def batch(Y0, codes, t_end, stops, ut, uv, un, K, sw_idx, SW_XO, n_turning, rtol, atol, max_step, max_steps,
           control, method, i_in, i_out, i_x, x_open, X_MIN_OPEN, t_from, t_to, threshold):
     """Point p (a row of Y0, codes, K, SW_XO, X_MIN_OPEN) integrated and summarised, all points
