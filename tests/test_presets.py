@@ -29,9 +29,10 @@ def test_presets_are_named_ordered_and_measured():
     stated = [PRESETS[n].stated_error for n in NAMES]
     assert stated == sorted(stated, reverse=True) and len(set(stated)) == 3
     for p in PRESETS.values():
-        for value in (p.spice_error, p.spice_wall_s, p.scipy_error, p.scipy_wall_s):
+        for value in (p.spice_error, p.spice_wall_s, p.scipy_error, p.scipy_wall_s, p.compiled_error,
+                      p.compiled_wall_s):
             assert math.isfinite(value) and value > 0, f"{p.name}: a measured figure is missing"
-        assert p.spice_error <= p.stated_error and p.scipy_error <= p.stated_error
+        assert max(p.spice_error, p.scipy_error, p.compiled_error) <= p.stated_error
 
 
 def test_unknown_preset_names_the_known_ones():
@@ -40,13 +41,14 @@ def test_unknown_preset_names_the_known_ones():
 
 
 @pytest.mark.parametrize("name", NAMES)
-@pytest.mark.parametrize("backend", ("spice", "scipy"))
+@pytest.mark.parametrize("backend", ("spice", "scipy", "compiled"))
 def test_preset_meets_its_stated_error(oscillator, name, backend):
     """Re-measured against the reference: the worst of period and peak errors."""
     case, ref = oscillator
     p = solver_preset(name)
     cfg = Config(backend, name, 0.0, spice=p.spice if backend == "spice" else None,
-                 scipy=p.scipy if backend == "scipy" else None)
+                 scipy=p.scipy if backend == "scipy" else None,
+                 compiled=p.compiled if backend == "compiled" else None)
     r = run_once(cfg, case)
     e = headline(errors(r, case.system.valve, ref.features, ref.dense, case.t_from_s, case.t_to_s),
                  ref.features.mode)
@@ -74,10 +76,11 @@ def test_preset_figures_are_the_committed_study_results():
     from pathlib import Path
     with open(Path(__file__).parent.parent / "compare" / "results" / "presets.csv") as fh:
         rows = list(csv.DictReader(fh))
-    assert {(r["preset"], r["backend"]) for r in rows} == {(n, b) for n in NAMES for b in ("spice", "scipy")}
+    backends = ("spice", "scipy", "compiled")
+    assert {(r["preset"], r["backend"]) for r in rows} == {(n, b) for n in NAMES for b in backends}
     for r in rows:
         p = PRESETS[r["preset"]]
-        err, wall = (p.spice_error, p.spice_wall_s) if r["backend"] == "spice" else (p.scipy_error, p.scipy_wall_s)
+        err, wall = getattr(p, f"{r['backend']}_error"), getattr(p, f"{r['backend']}_wall_s")
         assert err == pytest.approx(float(r["err_headline"]), rel=5e-3), r
         assert wall == pytest.approx(float(r["wall_s"]), rel=1e-2), r
         assert float(r["stated_error"]) == p.stated_error and r["meets"] == "True"

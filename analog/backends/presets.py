@@ -22,9 +22,9 @@ MEASURED_BY = "python -m compare.work_precision   (equivalently: analog bench); 
 
 @dataclass(frozen=True)
 class SolverPreset:
-    """Settings for both back ends, the error they are stated to meet (relative, worst of period
+    """Settings for the three back ends, the error they are stated to meet (relative, worst of period
     and peaks on the oscillator case) and what the study measured: error and median wall time
-    (s, of 5 runs after a warm-up) of a 10 s run, on a shared 2-core machine on 2026-12-12
+    (s, of 5 runs after a warm-up) of a 10 s run, on a shared 2-core machine on 2026-12-16
     (ratios travel, seconds less: the same ngspice point took 0.115 s and 0.366 s in two full
     runs of the study; see docs/accuracy.md)."""
 
@@ -47,22 +47,25 @@ PRESETS: dict[str, SolverPreset] = {
         SpiceSettings(reltol=1e-5, method="trap", tstep_s=1e-3, tmax_s=1e-2),
         ScipySettings(method="LSODA", rtol=1e-4, atol=1e-6),
         CompiledSettings(rtol=1e-3, atol=1e-5),
-        stated_error=1e-2, spice_error=0.00637, spice_wall_s=0.071,
-        scipy_error=0.00151, scipy_wall_s=0.063, compiled_error=float("nan"), compiled_wall_s=float("nan")),
+        stated_error=1e-2, spice_error=0.00637, spice_wall_s=0.06451,
+        scipy_error=0.00151, scipy_wall_s=0.08518,
+        compiled_error=0.00638, compiled_wall_s=0.002725),
     "balanced": SolverPreset(
         "balanced",
         SpiceSettings(reltol=1e-7, method="trap", tstep_s=1e-3, tmax_s=1e-2),
         ScipySettings(method="LSODA", rtol=1e-5, atol=1e-7),
         CompiledSettings(rtol=1e-4, atol=1e-6),
-        stated_error=1e-3, spice_error=0.000339, spice_wall_s=0.118,
-        scipy_error=0.00026, scipy_wall_s=0.109, compiled_error=float("nan"), compiled_wall_s=float("nan")),
+        stated_error=1e-3, spice_error=0.000339, spice_wall_s=0.1543,
+        scipy_error=0.00026, scipy_wall_s=0.1176,
+        compiled_error=0.00053, compiled_wall_s=0.002948),
     "accurate": SolverPreset(
         "accurate",
         SpiceSettings(reltol=1e-8, method="trap", tstep_s=1e-3, tmax_s=1e-2),
         ScipySettings(method="LSODA", rtol=1e-6, atol=1e-8),
         CompiledSettings(rtol=1e-6, atol=1e-8),
-        stated_error=1e-4, spice_error=6.85e-05, spice_wall_s=0.334,
-        scipy_error=5.18e-05, scipy_wall_s=0.226, compiled_error=float("nan"), compiled_wall_s=float("nan")),
+        stated_error=1e-4, spice_error=6.84e-05, spice_wall_s=0.3499,
+        scipy_error=5.17e-05, scipy_wall_s=0.1793,
+        compiled_error=4.48e-06, compiled_wall_s=0.003472),
 }
 
 
