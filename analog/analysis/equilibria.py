@@ -6,7 +6,7 @@ regularised root as in the simulations, so these are exactly the simulated syste
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, fields
 
 import numpy as np
 from scipy.optimize import brentq
@@ -74,6 +74,21 @@ def equilibria(system: ValveSystem) -> list[Equilibrium]:
     v = system.valve
     if system.q_in_slpm == 0:
         return [_make(system, -v.h0_mm, 0.0, "closed")]
+    # the positions do not depend on the damping (Eq. 19 has none); their stability does
+    key = (tuple(getattr(v, f.name) for f in fields(v) if f.name != "damping"), system.q_in_slpm)
+    if key not in _POSITIONS:
+        if len(_POSITIONS) > 4096:
+            _POSITIONS.clear()
+        _POSITIONS[key] = _positions(system)
+    return [_make(system, xe, dpe, kind) for xe, dpe, kind in _POSITIONS[key]]
+
+
+_POSITIONS: dict[tuple, list[tuple[float, float, str]]] = {}
+
+
+def _positions(system: ValveSystem) -> list[tuple[float, float, str]]:
+    """(x mm, dp kPa, kind) of every open equilibrium of Eq. 19, ordered by x."""
+    v = system.valve
     fns = ValveFunctions(v)
     f, a = fns.scalar(ph.OPEN), fns.args
     x_snap_min = spring_extrema(v, ph.OPEN).x_min_mm
@@ -89,7 +104,7 @@ def equilibria(system: ValveSystem) -> list[Equilibrium]:
     for i in np.flatnonzero(np.sign(rs[:-1]) * np.sign(rs[1:]) < 0):
         xe = brentq(residual, xs[i], xs[i + 1], xtol=1e-13, rtol=1e-14)
         dpe = float(f["spring_pressure"](0.0, xe, *a))
-        found.append(_make(system, float(xe), dpe, "open" if xe > x_snap_min else "regulation"))
+        found.append((float(xe), dpe, "open" if xe > x_snap_min else "regulation"))
     return found
 
 

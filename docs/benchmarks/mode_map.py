@@ -1,0 +1,103 @@
+"""Throughput of the 441-point mode map of the modified model with the compiled back end, and its
+modes against the committed ngspice maps (docs/sweeps/modified-{closed,equilibrium}/points.csv).
+
+The map: damping 2..2000 N s/mm (21, log) x Q_in 1..40 SLPM (21), 30 s runs, from the closed
+start and from beside the regulation equilibrium, as in docs/sweeps/. Measured two ways:
+
+- in process: ``run_sweep`` on a warm process (compiled code loaded from the cache), the table
+  written as the CLI writes it; median over ``--repeats`` runs, each start in turn;
+- a fresh process: ``analog sweep ... --backend compiled`` timed from the outside, so Python's
+  start, the imports and the cache load are in the figure.
+
+    python3 docs/benchmarks/mode_map.py --repeats 3 --rtol 1e-4
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import datetime
+import json
+import os
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+HERE = Path(__file__).resolve().parent
+ROOT = HERE.parent.parent
+GRID = {"damping": list(np.geomspace(2.0, 2000.0, 21)), "q_in_slpm": list(np.linspace(1.0, 40.0, 21))}
+CLI_GRID = ["--grid", "damping=2:2000:21:log", "--grid", "qin=1:40:21"]
+
+
+def _modes(path: Path) -> dict:
+    with open(path) as fh:
+        return {(round(float(r["damping"]), 9), round(float(r["q_in_slpm"]), 9)): r["mode"] for r in csv.DictReader(fh)}
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--repeats", type=int, default=3)
+    ap.add_argument("--rtol", type=float, default=1e-4)
+    ap.add_argument("--out-json", default=str(HERE / "mode_map.json"))
+    ap.add_argument("--out-md", default=str(HERE / "mode_map.md"))
+    args = ap.parse_args(argv)
+    from analog.backends.settings import CompiledSettings
+    from analog.studies.sweep import SingleValveCase, run_sweep
+    settings = CompiledSettings(rtol=args.rtol, atol=args.rtol * 1e-2)
+    report = {"date": datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds"),
+              "nproc": os.cpu_count(), "rtol": args.rtol, "repeats": args.repeats,
+              "command": "python3 docs/benchmarks/mode_map.py " + " ".join(argv or sys.argv[1:]), "starts": {}}
+    for start in ("closed", "equilibrium"):
+        case = SingleValveCase(model="modified", start=start, duration_s=30.0, backend="compiled", compiled=settings)
+        run_sweep(case, {"damping": [20.0], "q_in_slpm": [15.0]}, progress=False)   # loads the compiled code
+        walls, rows = [], None
+        for _ in range(args.repeats):
+            with tempfile.TemporaryDirectory() as tmp:
+                t0 = time.perf_counter()
+                res = run_sweep(case, GRID, out=Path(tmp) / "map", progress=False)
+                walls.append(time.perf_counter() - t0)
+                rows = res.rows
+        ref = _modes(ROOT / "docs" / "sweeps" / f"modified-{start}" / "points.csv")
+        got = {(round(r["damping"], 9), round(r["q_in_slpm"], 9)): r["mode"] for r in rows}
+        diffs = sorted((k, ref.get(k), got.get(k)) for k in ref if ref.get(k) != got.get(k))
+        cli = ["analog", "sweep", "--model", "modified", "--start", start, "--duration", "30", *CLI_GRID,
+               "--backend", "compiled", "--rtol", f"{args.rtol:g}", "--atol", f"{args.rtol * 1e-2:g}"]
+        fresh = []
+        for _ in range(args.repeats):
+            with tempfile.TemporaryDirectory() as tmp:
+                t0 = time.perf_counter()
+                subprocess.run([sys.executable, "-m", "analog.cli.main", *cli[1:], "--out", str(Path(tmp) / "m")],
+                               check=True, capture_output=True, text=True)
+                fresh.append(time.perf_counter() - t0)
+        n = len(rows)
+        report["starts"][start] = {
+            "points": n, "statuses": {s: sum(1 for r in rows if r["status"] == s) for s in {r["status"] for r in rows}},
+            "in_process_wall_s": walls, "in_process_points_per_s": n / statistics.median(walls),
+            "fresh_process_wall_s": fresh, "fresh_process_points_per_s": n / statistics.median(fresh),
+            "cli": " ".join(cli), "mode_differences_vs_ngspice_map": [[list(k), a, b] for k, a, b in diffs]}
+        print(f"{start}: {n / statistics.median(walls):.0f} points/s in process, "
+              f"{n / statistics.median(fresh):.0f} points/s in a fresh process; {len(diffs)} mode differences")
+    Path(args.out_json).write_text(json.dumps(report, indent=2) + "\n")
+    lines = ["# Mode map throughput, compiled back end", "",
+             f"- Command: `{report['command']}`", f"- Date: {report['date']}; cores: {report['nproc']}; "
+             f"compiled rtol {args.rtol:g}, atol {args.rtol * 1e-2:g}; {args.repeats} repeats, medians", "",
+             "| start | points | in process [points/s] | fresh process, CLI [points/s] | modes differing from the ngspice map |",
+             "|---|---:|---:|---:|---:|"]
+    for start, r in report["starts"].items():
+        lines.append(f"| {start} | {r['points']} | {r['in_process_points_per_s']:.0f} | "
+                     f"{r['fresh_process_points_per_s']:.0f} | {len(r['mode_differences_vs_ngspice_map'])} |")
+    lines += ["", "CLI form of each map: `" + report["starts"]["closed"]["cli"] + " --out DIR`",
+              "", "The ngspice maps it is compared with were made with the default ngspice settings "
+              "(`docs/sweeps/`, 441 points from each start)."]
+    Path(args.out_md).write_text("\n".join(lines) + "\n")
+    print(f"wrote {args.out_json} and {args.out_md}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
