@@ -39,22 +39,25 @@ def load(folder: Path) -> tuple[list[dict], dict]:
 
 
 def level_table(rows: list[dict], case: str, metric: str = "headline") -> str:
-    """Cheapest ngspice and scipy point per error level, and their time ratio."""
-    out = [f"| error <= | cheapest ngspice | time [s] | error | cheapest scipy | time [s] | error | scipy time / ngspice time |",
-           "|---|---|---|---|---|---|---|---|"]
+    """Cheapest point of each back end per error level, and the time ratios scipy/ngspice and
+    scipy/compiled."""
+    out = ["| error <= | cheapest ngspice | time [s] | error | cheapest scipy | time [s] | error | "
+           "cheapest compiled | time [s] | error | scipy / ngspice | scipy / compiled |",
+           "|---|---|---|---|---|---|---|---|---|---|---|---|"]
     sel = [r for r in rows if r["case"] == case and r["status"] == "ok" and "eps=" not in r["family"]]
+    backends = ("spice", "scipy", "compiled")
     for level in LEVELS:
         best = {}
-        for b in ("spice", "scipy"):
+        for b in backends:
             ok = [r for r in sel if r["backend"] == b and _f(r[f"err_{metric}"]) <= level]
             best[b] = min(ok, key=lambda r: _f(r["wall_s"])) if ok else None
         cells = [f"{level:.0e}"]
-        for b in ("spice", "scipy"):
+        for b in backends:
             r = best[b]
-            cells += [r["label"], f"{_f(r['wall_s']):.3f}", f"{_f(r[f'err_{metric}']):.1e}"] if r else ["not reached", "", ""]
-        ratio = (f"{_f(best['scipy']['wall_s']) / _f(best['spice']['wall_s']):.2f}"
-                 if best["spice"] and best["scipy"] else "")
-        cells.append(ratio)
+            cells += [r["label"], f"{_f(r['wall_s']):.4f}", f"{_f(r[f'err_{metric}']):.1e}"] if r else ["not reached", "", ""]
+        for other in ("spice", "compiled"):
+            cells.append(f"{_f(best['scipy']['wall_s']) / _f(best[other]['wall_s']):.2f}"
+                         if best[other] and best["scipy"] else "")
         out.append("| " + " | ".join(cells) + " |")
     return "\n".join(out)
 
