@@ -193,8 +193,9 @@ class SingleValveCase:
         codes = np.array([int(st.x_mm > x or (st.x_mm == x and st.dp_kpa > float(
             ValveFunctions(s.valve).spring_pressure_kpa(x)))) for st, x, s in zip(starts, xo, systems)], np.int64)
         xmin = np.array([spring_extrema(s.valve, ph.OPEN).x_min_mm for s in systems], float)
+        from analog.results.metrics import OSCILLATION_THRESHOLD_KPA
         rows = run_batch(prep, BatchPoints(K, Y0, codes, xo[:, None].copy(), xo, xmin), cases[0].duration_s,
-                         self.compiled, VALVE)
+                         self.compiled, VALVE, OSCILLATION_THRESHOLD_KPA)
         for row in rows:
             row.pop("method")
         return rows

@@ -16,7 +16,6 @@ import numpy as np
 
 from analog.backends.compiled.backend import Prepared, _interruptible
 from analog.backends.settings import CompiledSettings
-from analog.results.metrics import OSCILLATION_THRESHOLD_KPA
 
 MODES = {0: "failed", 1: "oscillation", 2: "regulation", 3: "open", 4: "closed", 5: "undetermined"}
 METHODS = {1: "dopri5", 2: "rosenbrock23"}
@@ -41,10 +40,12 @@ class BatchPoints:
 
 
 def run_batch(p: Prepared, points: BatchPoints, duration_s: float, settings: CompiledSettings, valve: str,
-              t_from_s: float | None = None, t_to_s: float | None = None) -> list[dict]:
+              threshold_kpa: float, t_from_s: float | None = None, t_to_s: float | None = None) -> list[dict]:
     """One row per point: status, message, mode, period_s, n_cycles, dp_max_kpa, dp_min_kpa,
     dp_final_kpa, x_final_mm, steps, wall_s (this call's wall time shared out per point),
-    the metrics over [t_from_s, t_to_s] (default: the second half) of valve ``valve``."""
+    the metrics over [t_from_s, t_to_s] (default: the second half) of valve ``valve``, with the
+    metrics' oscillation threshold ``threshold_kpa`` (``results.metrics.OSCILLATION_THRESHOLD_KPA``,
+    passed in: the metrics' layer sits above the back ends)."""
     v = p.ode.circuit.element(valve)
     names = p.ode.state_names
     i_in = names.index(f"p({v.inlet})")
@@ -60,7 +61,7 @@ def run_batch(p: Prepared, points: BatchPoints, duration_s: float, settings: Com
         points.Y0, points.codes, float(duration_s), stops, p.ut, p.uv, p.un, points.K, p.sw_idx, points.SW_XO,
         p.n_turning, settings.rtol, settings.atol, settings.max_step_s or np.inf, settings.max_steps, control,
         _METHOD_CODE[settings.method], i_in, i_out, i_x, points.x_open, points.x_min_open, t_from, t_to,
-        OSCILLATION_THRESHOLD_KPA))
+        threshold_kpa))
     wall = (time.perf_counter() - t0) / max(len(res), 1)
     rows = []
     for r in res:
