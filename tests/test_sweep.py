@@ -225,3 +225,22 @@ def test_a_scene_is_a_case_with_valve_fields_as_axes(tmp_path, capsys):
     m = compute_metrics(direct.valve(valve.name), valve.valve)
     assert rows[1]["status"] == OK and rows[1]["mode"] == m.mode and rows[1]["x_final_mm"] == m.x_final_mm
     assert rows[0]["x_final_mm"] != rows[1]["x_final_mm"]  # the axis changed the run
+
+
+def test_a_compiled_sweep_runs_batches_equal_to_single_points(tmp_path):
+    # one compiled call for the chunk, metrics in compiled code, against evaluate() point by point
+    from analog.backends.settings import CompiledSettings
+    case = SingleValveCase(model="modified", start="closed", duration_s=20.0, backend="compiled",
+                           compiled=CompiledSettings(rtol=1e-6, atol=1e-8))
+    grid = {"damping": [20.0, 500.0], "q_in_slpm": [5.0, 15.0, 30.0]}
+    res = run_sweep(case, grid, out=tmp_path / "map", progress=False)
+    assert res.status_counts() == {"ok": 6}
+    for row in res.rows:
+        single = case.with_values({"damping": row["damping"], "q_in_slpm": row["q_in_slpm"]}).evaluate()
+        assert row["mode"] == single["mode"]
+        assert row["dp_max_kpa"] == pytest.approx(single["dp_max_kpa"], rel=1e-9)
+        assert row["x_final_mm"] == pytest.approx(single["x_final_mm"], abs=1e-9)
+        if row["mode"] == "oscillation":
+            assert row["period_s"] == pytest.approx(single["period_s"], rel=1e-9)
+    again = run_sweep(case, grid, out=tmp_path / "map", progress=False)   # resumes: nothing left to run
+    assert again.n_run == 0 and len(again.rows) == 6
