@@ -45,6 +45,17 @@ class SpiceSettings:
             raise ParameterError(f"maxord: must be 1..6, got {self.maxord!r}")
 
 
+def _check_ode_tolerances(settings) -> None:
+    """Validate ``rtol`` (> 0, < 1), ``atol`` (> 0) and ``max_step_s`` (None or > 0) of a frozen
+    ODE settings object in place: scipy's and the compiled back end's share the rule."""
+    for name in ("rtol", "atol"):
+        object.__setattr__(settings, name, _check(name, getattr(settings, name), positive=True))
+    if settings.rtol >= 1:
+        raise ParameterError(f"rtol: must be < 1, got {settings.rtol}")
+    if settings.max_step_s is not None:
+        object.__setattr__(settings, "max_step_s", _check("max_step_s", settings.max_step_s, positive=True))
+
+
 @dataclass(frozen=True)
 class ScipySettings:
     """scipy ``solve_ivp`` settings: method, tolerances, analytic Jacobian on/off.
@@ -62,12 +73,7 @@ class ScipySettings:
     def __post_init__(self) -> None:
         if self.method not in SCIPY_METHODS:
             raise ParameterError(f"method: scipy knows {SCIPY_METHODS}, got {self.method!r}")
-        for name in ("rtol", "atol"):
-            object.__setattr__(self, name, _check(name, getattr(self, name), positive=True))
-        if self.rtol >= 1:
-            raise ParameterError(f"rtol: must be < 1, got {self.rtol}")
-        if self.max_step_s is not None:
-            object.__setattr__(self, "max_step_s", _check("max_step_s", self.max_step_s, positive=True))
+        _check_ode_tolerances(self)
 
 
 @dataclass(frozen=True)
@@ -92,11 +98,6 @@ class CompiledSettings:
     def __post_init__(self) -> None:
         if self.method not in COMPILED_METHODS:
             raise ParameterError(f"method: the compiled back end knows {COMPILED_METHODS}, got {self.method!r}")
-        for name in ("rtol", "atol"):
-            object.__setattr__(self, name, _check(name, getattr(self, name), positive=True))
-        if self.rtol >= 1:
-            raise ParameterError(f"rtol: must be < 1, got {self.rtol}")
-        if self.max_step_s is not None:
-            object.__setattr__(self, "max_step_s", _check("max_step_s", self.max_step_s, positive=True))
+        _check_ode_tolerances(self)
         if isinstance(self.max_steps, bool) or not isinstance(self.max_steps, int) or self.max_steps < 1:
             raise ParameterError(f"max_steps: expected a whole number >= 1, got {self.max_steps!r}")
