@@ -19,8 +19,9 @@ from analog.scenes.single_valve import start_state
 
 #: Loose, fast settings: these tests are about the process around ngspice, not accuracy.
 FAST = SpiceSettings(reltol=1e-3, tstep_s=1e-2, tmax_s=None)
-#: Settings that make a 30 s transient take hours (3e8 forced steps): a real ngspice "hang".
-HANG = SpiceSettings(tstep_s=1e-7, tmax_s=1e-7)
+#: Settings that make a transient take far longer than any limit here (3e7 forced steps in 3 s): a real ngspice "hang".
+HANG = SpiceSettings(tstep_s=1e-7, tmax_s=1e-7)   # 3 s at 1e-7 s steps: minutes of ngspice work, under the 4 GB size limit
+HANG_S = 3.0
 #: Slack on a time limit for killing and reaping the worker on a loaded machine, s.
 KILL_SLACK_S = 3.0
 
@@ -94,7 +95,7 @@ def test_ngspice_hang_is_killed_at_the_time_limit(oscillator, worker):
     limit = 1.5
     worker.call(os.getpid)  # start the child first: the limit bounds the call, not the start-up
     t0 = time.perf_counter()
-    r = simulate_valve(system, start, 30.0, "spice", isolate=True, spice=HANG, timeout_s=limit, worker=worker)
+    r = simulate_valve(system, start, HANG_S, "spice", isolate=True, spice=HANG, timeout_s=limit, worker=worker)
     elapsed = time.perf_counter() - t0
     assert r.status == TIMEOUT and f"{limit:g} s" in r.message
     assert limit <= elapsed < limit + KILL_SLACK_S
@@ -129,7 +130,7 @@ def test_simulate_timeout_flag_turns_a_hang_into_a_status(capsys):
     from analog.backends.isolation import close_workers
 
     try:
-        rc = main(["simulate", "--backend", "spice", "--duration", "30", "--tstep", "1e-7", "--tmax", "1e-7",
+        rc = main(["simulate", "--backend", "spice", "--duration", "3", "--tstep", "1e-7", "--tmax", "1e-7",
                    "--timeout", "1.5", "--json"])
     finally:
         close_workers()
