@@ -233,8 +233,11 @@ def test_a_compiled_sweep_runs_batches_equal_to_single_points(tmp_path):
     case = SingleValveCase(model="modified", start="closed", duration_s=20.0, backend="compiled",
                            compiled=CompiledSettings(rtol=1e-6, atol=1e-8))
     grid = {"damping": [20.0, 500.0], "q_in_slpm": [5.0, 15.0, 30.0]}
+    batch = case.evaluate_batch([{"damping": d, "q_in_slpm": q} for d in grid["damping"] for q in grid["q_in_slpm"]])
+    assert len({r["wall_s"] for r in batch}) == 1   # one call, its time shared out
     res = run_sweep(case, grid, out=tmp_path / "map", progress=False)
     assert res.status_counts() == {"ok": 6}
+    assert [r["mode"] for r in res.rows] == [r["mode"] for r in batch]
     for row in res.rows:
         single = case.with_values({"damping": row["damping"], "q_in_slpm": row["q_in_slpm"]}).evaluate()
         assert row["mode"] == single["mode"]

@@ -1,4 +1,4 @@
-"""Solver settings of the two back ends, frozen and validated where they enter."""
+"""Solver settings of the three back ends (ngspice, scipy, compiled), frozen and validated where they enter."""
 
 from __future__ import annotations
 

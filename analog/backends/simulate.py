@@ -1,4 +1,4 @@
-"""One entry point for every run: any circuit, either back end, with the same care.
+"""One entry point for every run: any circuit, any of the three back ends, with the same care.
 
 ``simulate(circuit, ...)`` is what the single valve, scenes, netlists, sweeps and studies all
 call. ngspice's "timestep too small" is retried along ``spice.retry.retry_ladder`` before it

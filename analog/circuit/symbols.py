@@ -69,8 +69,3 @@ class CircuitSymbols:
         self.input_symbols.append(sym)
         self.inputs.append(profile)
         return sym
-
-    def node_symbol(self, node: str) -> sp.Symbol | None:
-        """The symbol of a state node's pressure (None when it has none yet)."""
-        e = self._pressures.get(node)
-        return e if isinstance(e, sp.Symbol) and e.name.startswith("p__") else None

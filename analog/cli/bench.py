@@ -26,7 +26,7 @@ def _run(args) -> int:
 
 def register(sub) -> None:
     """Add ``analog bench`` (the work-precision study, ``--quick`` for CI) to the parser."""
-    p = sub.add_parser("bench", help="work-precision study: error against wall time, ngspice and scipy")
+    p = sub.add_parser("bench", help="work-precision study: error against wall time, ngspice, scipy and compiled")
     p.add_argument("--quick", action="store_true",
                    help="subset for CI (< 3 min): oscillator case, TMAX = 10 ms and RK45/DOP853/LSODA curves")
     p.add_argument("--out", default=str(DEFAULT_OUT),

@@ -21,6 +21,11 @@ class OneLineParser(argparse.ArgumentParser):
     """An argument parser whose errors are one line (``analog simulate: error: ...``, exit 2),
     not a screen of usage before it; ``--help`` still prints the whole usage."""
 
+    def __init__(self, *args, **kwargs):
+        # no abbreviations: "--qi 5" would slip past the checks of which flags were given
+        kwargs.setdefault("allow_abbrev", False)
+        super().__init__(*args, **kwargs)
+
     def error(self, message: str):
         self.exit(2, f"{self.prog}: error: {message} (see {self.prog} --help)\n")
 
@@ -37,13 +42,24 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+def _chosen_parser(parser: argparse.ArgumentParser, argv: list[str]) -> argparse.ArgumentParser:
+    """The innermost sub-command parser that ``argv`` selects (``analyze equilibria`` -> its own)."""
+    while True:
+        sub = next((a for a in parser._actions if isinstance(a, argparse._SubParsersAction)), None)
+        if sub is None:
+            return parser
+        name = next((a for a in argv if a in sub.choices), None)
+        if name is None:
+            return parser
+        parser, argv = sub.choices[name], argv[argv.index(name) + 1:]
+
+
 def main(argv: list[str] | None = None) -> int:
     """Entry point of the ``analog`` console script."""
     argv = sys.argv[1:] if argv is None else list(argv)
     parser = build_parser()
     args = parser.parse_args(argv)
-    sub = next(a for a in parser._actions if isinstance(a, argparse._SubParsersAction))
-    args.given = given_flags(sub.choices[args.command], argv[1:])
+    args.given = given_flags(_chosen_parser(parser, argv), argv)
     try:
         if getattr(args, "out", None):   # every command: a destination it cannot write is refused first
             from analog.results.files import check_writable

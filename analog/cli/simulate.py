@@ -55,7 +55,7 @@ def cmd_simulate(args) -> int:
 
 def register(sub) -> None:
     """Add ``analog simulate`` to the ``analog`` parser."""
-    sim = sub.add_parser("simulate", help="run the single valve or a scene in ngspice and/or scipy")
+    sim = sub.add_parser("simulate", help="run the single valve or a scene in ngspice, scipy and/or the compiled back end")
     sim.add_argument("scene", nargs="?", default=None,
                      help="optional: a built-in scene (`analog scenes`), a scene .toml or a .cir netlist; "
                           "the scene then sets circuit, duration and solver settings (model and solver "
@@ -70,6 +70,6 @@ def register(sub) -> None:
                      help="run each back end in an isolated worker process, killed after S seconds "
                           "(a hang or crash then ends as status timeout/crashed, exit 1)")
     sim.add_argument("--preset", choices=("fast", "balanced", "accurate"), default=None,
-                     help="measured solver presets of `analog bench` for both back ends, for the single "
+                     help="measured solver presets of `analog bench` for every back end, for the single "
                           "valve or a scene; not combinable with explicit solver flags (see docs/accuracy.md)")
     sim.set_defaults(func=cmd_simulate)

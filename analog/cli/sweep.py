@@ -103,11 +103,11 @@ def case_from_args(args):
     if args.scene is not None:
         refuse(given & (set(MODEL_FLAGS + SOLVER_FLAGS) - {"duration"}),
                "with --scene, which sets its own circuit and solver (--duration and --preset apply)")
-        spice = scipy = None
+        spice = scipy = compiled = None
         if args.preset:
-            spice, scipy, _ = solver_settings(args, given)
+            spice, scipy, compiled = solver_settings(args, given)
         return SceneCase(args.scene, duration_s=args.duration, backend=args.backend, valve=args.valve,
-                         spice=spice, scipy=scipy)
+                         spice=spice, scipy=scipy, compiled=compiled)
     if args.valve is not None:
         raise ParameterError("valve: --valve names a valve of a scene and needs --scene")
 
@@ -134,7 +134,11 @@ def cmd_sweep(args) -> int:
             raise ParameterError(f"grid: axis {name!r} given twice")
         grid[name] = values
     case = case_from_args(args)
-    executor, close = executor_for(args.scheduler, args.workers)
+    if args.backend == "compiled" and args.scheduler is None and not (args.isolate or args.timeout):
+        # the compiled batches use every core inside one call: run_sweep feeds them from one thread
+        executor, close = None, (lambda: None)
+    else:
+        executor, close = executor_for(args.scheduler, args.workers)
     try:
         result = run_sweep(case, grid, out=args.out, executor=executor,
                            isolate=args.isolate or args.timeout is not None, timeout_s=args.timeout,

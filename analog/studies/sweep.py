@@ -210,7 +210,7 @@ class SingleValveCase:
 
 # -- a scene as a case -----------------------------------------------------------------------
 #: Separator of a scene axis: ``<valve element>__<ValveParams field>`` (element names never hold
-#: a double underscore, see ``circuit.names``).
+#: a double underscore, see ``model.checks``).
 SCENE_AXIS_SEP = "__"
 
 
@@ -244,6 +244,7 @@ class SceneCase:
     valve: str | None = None
     spice: SpiceSettings | None = None   # None: the scene's own solver settings
     scipy: ScipySettings | None = None
+    compiled: CompiledSettings | None = None   # None: the scene's scipy tolerances
 
     def __post_init__(self) -> None:
         from analog.backends.simulate import BACKENDS
@@ -302,7 +303,7 @@ class SceneCase:
 
         scene = self.build()
         result = run_scene(scene, (self.backend,), duration_s=self.duration_s, spice=self.spice,
-                           scipy=self.scipy)[self.backend]
+                           scipy=self.scipy, compiled=self.compiled)[self.backend]
         name = self.valve or next(iter(self._valves()))
         valve = scene.circuit.element(name)
         m = compute_metrics(result.valve(valve.name), valve.valve)
@@ -316,7 +317,8 @@ class SceneCase:
         return {"case": type(self).__name__, "scene": self.scene, "overrides": dict(self.overrides),
                 "duration_s": self.duration_s, "backend": self.backend, "valve": self.valve,
                 "spice": None if self.spice is None else asdict(self.spice),
-                "scipy": None if self.scipy is None else asdict(self.scipy)}
+                "scipy": None if self.scipy is None else asdict(self.scipy),
+                "compiled": None if self.compiled is None else asdict(self.compiled)}
 
 
 # -- grids ------------------------------------------------------------------------------------

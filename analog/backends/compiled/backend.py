@@ -14,6 +14,7 @@ from typing import Sequence
 
 import numpy as np
 
+from analog.backends.compiled.kernel import STIFF
 from analog.backends.ode.assemble import CircuitOde, assemble
 from analog.backends.result import Run, failed
 from analog.backends.settings import CompiledSettings
@@ -59,9 +60,6 @@ def prepare(circuit: Circuit) -> Prepared:
                     np.array(ode.x_open_mm, float), code0, len(circuit.state_nodes()))
 
 
-STIFF = 6
-
-
 def run_kernel(p: Prepared, duration_s: float, settings: CompiledSettings, control: np.ndarray | None = None,
                k: np.ndarray | None = None, y0: np.ndarray | None = None):
     """The kernel on prepared arrays: (t, y (states x points), stats, status, t reached, method
@@ -76,6 +74,8 @@ def run_kernel(p: Prepared, duration_s: float, settings: CompiledSettings, contr
         t, y, stats, status, t_end = p.module.integrate(*args, method == "auto")
         if status != STIFF:
             return t, y.T, stats, status, t_end, "dopri5"
+        # stiff: the run restarts from t = 0 with the Rosenbrock method (the test fires early
+        # in a stiff circuit, so little is thrown away)
         spent = stats.copy()
         t, y, stats, status, t_end = p.module.integrate_stiff(*args)
         stats = stats + spent   # the explicit attempt's work counts too

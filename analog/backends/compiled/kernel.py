@@ -1,5 +1,6 @@
-"""The compiled integrator: Dormand-Prince 5(4) with dense output, x_open events, input corners
-and Delta p turning points, in numba.
+"""The compiled integrators: Dormand-Prince 5(4) with dense output and Rosenbrock 2(3) for stiff
+circuits, with x_open events, input corners and the turning points of every node pressure, in
+numba.
 
 Why our own: no maintained integrator meets the needs together. CyRK's numba solver
 (``nbsolve_ivp``) has no events, its C++/Cython solvers take events only for Cython ``cdef``
@@ -257,7 +258,6 @@ def integrate(y0, code0, t_end, stops, ut, uv, un, k, sw_idx, sw_xo, n_turning, 
     stiff_hits = 0
     nonstiff = 0
     tp_theta = np.empty(n)
-    tp_state = np.empty(n, np.int64)
     while t < t_end:
         if control[0] != 0:
             status = ABORTED
@@ -350,7 +350,6 @@ def integrate(y0, code0, t_end, stops, ut, uv, un, k, sw_idx, sw_xo, n_turning, 
             s1 = dense_slope(K, th_end, i) if j_e >= 0 else K[6, i]
             if s0 * s1 < 0.0:
                 tp_theta[ntp] = _root(1, y, h, K, i, 0.0, 0.0, th_end, s0, s1)
-                tp_state[ntp] = i
                 ntp += 1
         for a in range(ntp):      # insertion sort: a handful at most
             b = a
@@ -459,6 +458,8 @@ def _ros_step(code, t, y, h, f0, T, ut, uv, un, u, kk, J, W, piv, k1, k2, f1, yn
     2nd-order solution in ``ynew``, f(t + h, ynew) in ``f2``, the error estimate in ``err``.
     Returns False when I - h d J is singular."""
     n = y.shape[0]
+    if un.shape[0] > 0:   # the Jacobian at t itself, not at the inputs an earlier stage left
+        inputs_at(t, ut, uv, un, u)
     jac(code, t, y, u, kk, J)
     for i in range(n):
         for j in range(n):

@@ -148,19 +148,26 @@ class NgspiceSession:
         this thread inside libngspice, where PySpice's output callback swallows Ctrl-C. On
         KeyboardInterrupt ngspice is halted (``bg_halt``) before the interrupt goes on."""
         sh = self._shared
+        lib = sh._ngspice_shared
         sh.clear_output()
         sh._finished.clear()
-        rc = sh._ngspice_shared.ngSpice_Command(b"bg_run")
+        rc = lib.ngSpice_Command(b"bg_run")
+        if rc:   # the thread never started: nothing will ever say it ended
+            raise SpiceError(f"ngspice command 'bg_run' failed (rc={rc})", error_lines(sh._stderr, sh._stdout))
         try:
-            while not sh._finished.wait(0.05):
+            # the callback's event, and ngspice's own flag, so that a late "ended" of an
+            # earlier, halted run cannot end this wait early
+            while not (sh._finished.wait(0.05) and not lib.ngSpice_running()):
                 pass
         except KeyboardInterrupt:
-            sh._ngspice_shared.ngSpice_Command(b"bg_halt")
-            sh._finished.wait(5.0)
+            lib.ngSpice_Command(b"bg_halt")
+            deadline = time.monotonic() + 10.0
+            while lib.ngSpice_running() and time.monotonic() < deadline:   # before the circuit is freed
+                time.sleep(0.01)
             raise
         bad = error_lines(sh._stderr, sh._stdout)
-        if rc or bad:
-            raise SpiceError(f"ngspice command 'run' failed (rc={rc})", bad)
+        if bad:
+            raise SpiceError("ngspice command 'run' failed (rc=0)", bad)
 
     def _load(self, netlist: str) -> None:
         sh = self._shared
