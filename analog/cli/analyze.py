@@ -9,6 +9,7 @@ regenerates the model figures of the paper.
 from __future__ import annotations
 
 import argparse
+import sys
 import json
 import math
 from pathlib import Path
@@ -223,7 +224,9 @@ def cmd_modes(args) -> int:
         lines.append(f"  {m:11s}: " + (", ".join(f"{a:g}..{b:g}" for a, b in rs) or "none"))
     if args.confirm:
         sims = []
-        for r in rows:
+        from tqdm import tqdm
+        # a bar on stderr when it is a terminal: each row runs one or two 20 s transients
+        for r in tqdm(rows, desc="confirming", unit="inflow", file=sys.stderr, disable=not sys.stderr.isatty()):
             sm = simulated_modes(ValveSystem(system.valve, r.q_in_slpm, system.c0), args.confirm_backend, args.duration)
             sim_osc = sm["closed_start"] == "oscillation"
             sim_reg = sm["regulation_start"] == "regulation"

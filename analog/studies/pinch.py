@@ -58,10 +58,16 @@ def main(argv=None) -> int:
     depths = (3.0, 30.0) if args.quick else (1.0, 3.0, 5.0, 10.0, 30.0, 100.0)
     holds = (0.5, 3.0) if args.quick else (0.5, 1.0, 3.0)
     print("release  r[kPa/SLPM]  " + "  ".join(f"hold {h:g} s" for h in holds))
+    from tqdm import tqdm
+    bar = tqdm(total=2 * len(depths) * len(holds), desc="pinch grid", file=sys.stderr, disable=not sys.stderr.isatty())
     for gradual in (False, True):
         for depth in depths:
-            cells = [f"{regulating_count(depth, h, gradual)}/3".rjust(len(f'hold {h:g} s')) for h in holds]
-            print(f"{'gradual' if gradual else 'abrupt ':7}  {depth:11g}  " + "  ".join(cells), flush=True)
+            cells = []
+            for h in holds:
+                cells.append(f"{regulating_count(depth, h, gradual)}/3".rjust(len(f'hold {h:g} s')))
+                bar.update(1)
+            bar.write(f"{'gradual' if gradual else 'abrupt ':7}  {depth:11g}  " + "  ".join(cells), file=sys.stdout)
+    bar.close()
     return 0
 
 
