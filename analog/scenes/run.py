@@ -82,6 +82,6 @@ def write_scene_run(out_dir: Path, scene: Scene, results: dict[str, Run], rows: 
                "checks": rows}
     units = [scene.circuit.trace_unit(n) for n in scene.saves]
     files = {"timeseries.csv": trace_timeseries_csv(list(results.values()), scene.saves, units),
-             "summary.json": to_json(summary) + "\n", "plot.png": plot_scene(scene, results),
+             "summary.json": to_json(summary) + "\n", "plot.png": plot_scene(scene, results, rows),
              **netlist_file(list(results.values()))}
     return write_run_files(out_dir, files)
