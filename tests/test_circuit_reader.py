@@ -134,3 +134,9 @@ def test_an_include_that_ngspice_would_not_find_is_refused(tmp_path):
     path.write_text(EXAMPLE.read_text())   # its .include valve.lib is relative: not there
     with pytest.raises(NetlistError, match="ngspice would not find valve.lib"):
         scene_from_netlist(path)
+
+
+def test_a_field_name_in_place_of_the_subcircuit_parameter_is_named():
+    text = EXAMPLE.read_text().replace("bdamp=20", "psi_per_mm=3", 1)
+    with pytest.raises(NetlistError, match="the subcircuit parameter is psi"):
+        read_netlist(text, "edited")

@@ -196,3 +196,23 @@ mode = "regulation"
     captured = capsys.readouterr()
     assert "FAILED" in captured.out
     assert "check failed for valve over 5-10 s: expected regulation, got oscillation" in captured.err
+
+
+def test_report_windows_toml_printing_and_pointed_messages(tmp_path, capsys):
+    from analog.model.params import ParameterError
+    from analog.scenes.scene import parse_scene
+    base = {"name": "report-only", "duration_s": 10.0,
+            "elements": [{"kind": "flow_source", "name": "qin", "node": "chamber", "q_slpm": 4.0},
+                         {"kind": "chamber", "name": "c0", "node": "chamber", "c": 0.06},
+                         {"kind": "valve", "name": "valve", "inlet": "chamber", "outlet": "atm"}]}
+    scene = parse_scene({**base, "checks": [{"valve": "valve", "t_from_s": 5.0, "t_to_s": 10.0, "mode": "report"}]})
+    assert scene.checks[0].mode == "-"   # reported, nothing expected
+    with pytest.raises(ParameterError, match="got 5, 20 and duration 10 s"):
+        parse_scene({**base, "checks": [{"valve": "valve", "t_from_s": 5.0, "t_to_s": 20.0, "mode": "report"}]})
+    with pytest.raises(ParameterError, match=r"a step needs an edge, e.g. \[5, before\], \[5.001, after\]"):
+        parse_scene({**base, "elements": [{**base["elements"][0], "q_slpm": [[0, 1], [5, 1], [5, 4]]},
+                                          *base["elements"][1:]]})
+    assert main(["scenes", "pinch-damping", "--toml"]) == 0
+    assert 'name = "pinch-damping"' in capsys.readouterr().out
+    assert main(["simulate", "/etc/hostname"]) == 2
+    assert "/etc/hostname is not a scene" in capsys.readouterr().err

@@ -34,7 +34,8 @@ class Profile:
                         check_number(f"profile point {i} value", pt[1])))
         for (t0, _), (t1, _) in zip(pts, pts[1:]):
             if not t1 > t0:
-                raise ParameterError(f"profile: times must increase strictly, got {t0} then {t1}")
+                hint = (f"; a step needs an edge, e.g. [{t0:g}, before], [{t0 + 1e-3:g}, after]" if t1 == t0 else "")
+                raise ParameterError(f"profile: times must increase strictly, got {t0} then {t1}{hint}")
         object.__setattr__(self, "points", tuple(pts))
         object.__setattr__(self, "_t", np.array([p[0] for p in pts]))
         object.__setattr__(self, "_v", np.array([p[1] for p in pts]))

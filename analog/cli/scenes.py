@@ -24,6 +24,8 @@ def register(sub) -> None:
                    help="regenerate netlists/elements.lib (the element subcircuits) and netlists/scenes/*.cir")
     p.add_argument("--everything", action="store_true",
                    help="with NAME: show the netlist with every effect switched on (for comparison)")
+    p.add_argument("--toml", action="store_true",
+                   help="with NAME: print the built-in scene's TOML file (a start for your own scene)")
     p.set_defaults(func=cmd_scenes)
 
 
@@ -36,6 +38,15 @@ def cmd_scenes(args) -> int:
         print(f"wrote {write_library()}")
         for path in write_scene_netlists():
             print(f"wrote {path}")
+        return 0
+    if args.toml:
+        from analog.model.params import ParameterError
+        from analog.scenes.scene import builtin_scene_files
+        files = builtin_scene_files()
+        if args.name not in files:
+            raise ParameterError(f"--toml: needs the name of a built-in scene ({', '.join(sorted(files))})")
+        print(f"# {files[args.name]}")
+        print(files[args.name].read_text(), end="")
         return 0
     if args.name:
         scene = load_scene(args.name)

@@ -107,6 +107,10 @@ def _params(tokens: list[str], where: str) -> dict[str, float]:
     out = {}
     for tok in tokens:
         key, sep, value = tok.partition("=")
+        if sep and key.lower() in _FIELD_OF.values() and key.lower() not in _FIELD_OF:   # a field name, not the SPICE one
+            spice = next(k for k, f in _FIELD_OF.items() if f == key.lower())
+            raise NetlistError(f"{where}: {key} is the field's name in analog; the subcircuit parameter is {spice} "
+                               f"(write {spice}={value})")
         if not sep or not re.fullmatch(r"[a-z][a-z0-9]*", key.lower()):
             raise NetlistError(f"{where}: expected name=value, got {tok!r}")
         out[key.lower()] = number(value, where)

@@ -28,7 +28,9 @@ from analog.circuit.profiles import Profile, profile_from
 SCENE_NAME = re.compile(r"^[a-z][a-z0-9]*(-[a-z0-9]+)*$")
 EFFECTS = ("damping_schedule", "push", "pinch")
 EVENT_EFFECT = {"damping": "damping_schedule", "push": "push", "pinch": "pinch"}
-MODES = ("oscillation", "regulation", "open", "closed")   # what a check may expect ("undetermined" is no answer)
+MODES = ("oscillation", "regulation", "open", "closed")
+#: the check mode of a window that is only reported (its metrics), with no expected mode
+REPORT = "report"   # what a check may expect ("undetermined" is no answer)
 #: Edge of a pulse when the scene gives none, s: short against every time scale of the valve
 #: (periods ~0.1-2 s), long enough that both back ends resolve it.
 DEFAULT_EDGE_S = 1e-3
@@ -310,10 +312,12 @@ def parse_scene(data: dict, source: str = "") -> Scene:
         t0 = check_number(f"checks[{i}].t_from_s", ch["t_from_s"], nonneg=True)
         t1 = check_number(f"checks[{i}].t_to_s", ch["t_to_s"], positive=True)
         if not t0 < t1 <= duration:
-            raise ParameterError(f"checks[{i}]: need t_from_s < t_to_s <= duration_s")
-        if ch["mode"] not in MODES:
-            raise ParameterError(f"checks[{i}].mode: expected one of {MODES}")
-        checks.append(Check(valve, t0, t1, ch["mode"], _text(ch, "note", f"checks[{i}]")))
+            raise ParameterError(f"checks[{i}]: need t_from_s < t_to_s <= duration_s, got {t0:g}, {t1:g} and "
+                                 f"duration {duration:g} s")
+        if ch["mode"] not in MODES + (REPORT,):
+            raise ParameterError(f"checks[{i}].mode: expected one of {MODES + (REPORT,)}, got {ch['mode']!r}")
+        mode = "-" if ch["mode"] == REPORT else ch["mode"]   # a window to report, with no expectation
+        checks.append(Check(valve, t0, t1, mode, _text(ch, "note", f"checks[{i}]")))
     spice, scipy = _settings(data.get("solver", {}))
     return Scene(name, title, _text(data, "description", "scene"), _text(data, "paper", "scene"), circuit,
                  duration, tuple(effects), tuple(checks), saves, plot, spice, scipy, source)
@@ -329,6 +333,9 @@ def load_scene(path_or_name: str | Path) -> Scene:
         name = str(path_or_name)
         files = builtin_scene_files()
         if name not in files:
+            if path.exists():
+                raise ParameterError(f"scene: {path} is not a scene: give a built-in name, a .toml scene file or a "
+                                     f".cir netlist (built-in: {', '.join(sorted(files))})")
             raise ParameterError(f"scene: no built-in scene {name!r} and no file {path}; built-in: {sorted(files)}")
         text = files[name].read_text()
         source = f"built-in {name}"
