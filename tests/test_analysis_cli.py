@@ -65,3 +65,10 @@ def test_figures_cover_the_issue_list_and_write_png(tmp_path, capsys):
     for name in ("fig4b.png", "fig12.png"):
         assert (tmp_path / name).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     assert main(["figures", "--out", str(tmp_path), "--only", "99"]) == 2
+
+
+def test_transient_flags_the_analysis_does_not_use_are_refused(capsys):
+    assert main(["analyze", "equilibria", "--tstep", "5", "--rtol", "0.5"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "--rtol, --tstep: not applicable to the analysis" in err[0]
+    assert main(["analyze", "equilibria", "--duration", "5"]) == 2   # --duration only with --confirm

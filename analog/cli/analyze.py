@@ -43,6 +43,14 @@ def _dumps(payload: dict) -> str:
 
 
 def _analysis_system(args):
+    """The ValveSystem of the model flags; the transient flags the analysis does not use are
+    refused (it integrates with its own settings, ``--cycle-rtol``), not silently ignored."""
+    from analog.cli.common import SOLVER_FLAGS, refuse
+    unused = set(SOLVER_FLAGS) | {"start", "dp0", "x0"}
+    if not getattr(args, "confirm", False):
+        unused.add("duration")   # only the transients of --confirm run for --duration
+    refuse(getattr(args, "given", set()) & unused, "to the analysis (its integrations use --cycle-rtol; "
+           "--duration applies to --confirm)")
     system = _system(args)
     if args.psi is not None:
         from analog.model.params import ValveSystem
