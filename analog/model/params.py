@@ -38,6 +38,16 @@ def _check(name: str, value: Any, *, positive: bool = False, nonneg: bool = Fals
     return v
 
 
+#: Plausibility limits where values enter: far beyond any soft valve (the paper's inflows are
+#: up to 40 SLPM, its pressures up to ~100 kPa, its dome moves by ~10 mm), so that an absurd
+#: value is refused at once instead of making a solver grind on overflow.
+MAX_FLOW_SLPM = 1e5
+MAX_PRESSURE_KPA = 1e5
+MAX_POSITION_MM = 1e4
+#: the dome's dimensions (b0, h0) and positions (x_open, x_shift): a soft valve is centimetres
+MAX_LENGTH_MM = 1e3
+
+
 @dataclass(frozen=True)
 class ValveParams:
     """One soft hysteretic valve: dome spring model, conductance and damping.
@@ -83,6 +93,10 @@ class ValveParams:
             raise ParameterError(
                 f"x_open_mm: must lie above the rest position -h0 = {-self.h0_mm} mm (set by h0_mm), "
                 f"got {self.x_open_mm}")
+        for name in ("b0_mm", "h0_mm", "x_open_mm", "x_shift_mm"):
+            if abs(getattr(self, name)) > MAX_LENGTH_MM:
+                raise ParameterError(f"{name}: {getattr(self, name):g} mm is beyond any soft valve (limit "
+                                     f"+-{MAX_LENGTH_MM:g} mm)")
         if self.sqrt_eps_kpa > 1.0:
             raise ParameterError(f"sqrt_eps_kpa: must be <= 1 kPa to keep the orifice law, got {self.sqrt_eps_kpa}")
 
@@ -166,12 +180,6 @@ class ValveSystem:
         object.__setattr__(self, "c0", _check("c0", self.c0, positive=True))
 
 
-#: Plausibility limits where values enter: far beyond any soft valve (the paper's inflows are
-#: up to 40 SLPM, its pressures up to ~100 kPa, its dome moves by ~10 mm), so that an absurd
-#: value is refused at once instead of making a solver grind on overflow.
-MAX_FLOW_SLPM = 1e5
-MAX_PRESSURE_KPA = 1e5
-MAX_POSITION_MM = 1e4
 
 
 @dataclass(frozen=True)
