@@ -8,7 +8,7 @@ peaks and troughs, open/closed times, the first opening time, an equilibrium) an
 of the waveform *after phase alignment*.
 
 All features of a candidate are taken from the back end's own time points (no interpolation
-onto a grid: docs/model.md), with two refinements that apply equally to every back end: crossing
+onto a grid), with two refinements that apply equally to every back end: crossing
 times are interpolated linearly between the two points around the crossing
 (``analog.results.metrics.crossings``), and a sampled extremum is refined by the parabola through it and
 its two neighbours, so that a method is not charged for where its output points happen to lie.

@@ -94,13 +94,7 @@ def check_out_folder(path: str | Path) -> Path:
         if other:
             raise ParameterError(f"out: {out} holds other files ({', '.join(other[:3])}"
                                  f"{', ...' if len(other) > 3 else ''}); give a new or a run's own folder")
-    parent = out.resolve().parent
-    while not parent.exists():
-        parent = parent.parent
-    try:   # a real probe: permission bits say nothing to root or on a read-only mount
-        os.rmdir(tempfile.mkdtemp(prefix=".probe.", dir=parent))
-    except OSError as exc:
-        raise ParameterError(f"out: cannot write into {out} ({exc.strerror or exc})") from None
+    check_writable(out.resolve().parent)   # the run's temporary folder is made beside it
     return out
 
 

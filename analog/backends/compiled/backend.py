@@ -21,7 +21,8 @@ from analog.backends.settings import CompiledSettings
 from analog.circuit.circuit import Circuit
 from analog.model import physics as ph
 
-_MESSAGES = {1: "the step size fell below 1e-14 of t", 2: "the run took more than max_steps steps",
+#: what each status code of the kernels means (one table for runs and batches)
+STATUS_MESSAGES = {1: "the step size fell below 1e-14 of t", 2: "the run took more than max_steps steps",
              3: "a dome chatters at x_open (50 zero-length segments); perturb the start or change damping",
              4: "non-finite state", 5: "interrupted", 7: "the Rosenbrock matrix I - h d J is singular"}
 
@@ -123,7 +124,7 @@ def simulate_compiled(circuit: Circuit, duration_s: float, settings: CompiledSet
     counts = {"nfev": int(stats[0]), "steps": int(stats[1]), "rejected": int(stats[2]), "events": int(stats[3]),
               "turning_points": int(stats[4]), "setup_s": t_setup, "kernel_s": t_kernel, "method": method}
     if status != 0:
-        message = f"compiled kernel stopped at t = {t_end:.6g} s: {_MESSAGES.get(int(status), 'status ' + str(status))}"
+        message = f"compiled kernel stopped at t = {t_end:.6g} s: {STATUS_MESSAGES.get(int(status), 'status ' + str(status))}"
         if not np.all(np.isfinite(y)):
             return failed("compiled", message, time.perf_counter() - t_wall, valves=valves, **counts)
     else:

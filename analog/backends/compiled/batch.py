@@ -14,15 +14,12 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from analog.backends.compiled.backend import Prepared, _interruptible
+from analog.backends.compiled.backend import STATUS_MESSAGES, Prepared, _interruptible
 from analog.backends.settings import CompiledSettings
 
 MODES = {0: "failed", 1: "oscillation", 2: "regulation", 3: "open", 4: "closed", 5: "undetermined"}
 METHODS = {1: "dopri5", 2: "rosenbrock23"}
 _METHOD_CODE = {"auto": 0, "dopri5": 1, "rosenbrock23": 2}
-_STATUS = {0: "", 1: "the step size fell below 1e-14 of t", 2: "the run took more than max_steps steps",
-           3: "a dome chatters at x_open", 4: "non-finite state", 5: "interrupted",
-           7: "the Rosenbrock matrix is singular"}
 
 
 @dataclass
@@ -67,7 +64,7 @@ def run_batch(p: Prepared, points: BatchPoints, duration_s: float, settings: Com
     for r in res:
         status = int(r[0])
         rows.append({"status": "ok" if status == 0 else "failed",
-                     "message": "" if status == 0 else f"compiled kernel: {_STATUS.get(status, status)}",
+                     "message": "" if status == 0 else f"compiled kernel: {STATUS_MESSAGES.get(status, status)}",
                      "mode": MODES[int(r[3])], "period_s": float(r[4]), "n_cycles": int(r[5]) if r[5] == r[5] else 0,
                      "dp_max_kpa": float(r[6]), "dp_min_kpa": float(r[7]), "dp_final_kpa": float(r[8]),
                      "x_final_mm": float(r[9]), "steps": int(r[1]), "wall_s": wall,
