@@ -81,8 +81,12 @@ def to_csv(rows: list[dict], columns=COLUMNS) -> str:
 
 def lean_measure(scene_names, repeats: int) -> list[dict]:
     """Lean vs everything-on, per scene and back end: median wall time of ``repeats`` runs
-    (interleaved, so machine noise hits both alike), saved vectors, bytes of saved data."""
+    (interleaved, so machine noise hits both alike), saved vectors, bytes of saved data. A
+    progress bar on stderr (when it is a terminal) counts the runs."""
+    from tqdm import tqdm
     out = []
+    bar = tqdm(total=len(scene_names) * 2 * 2 * repeats, desc="lean measure", unit="run", file=sys.stderr,
+               disable=not sys.stderr.isatty(), leave=False)
     for name in scene_names:
         scene = load_scene(name)
         for backend in ("spice", "scipy"):
@@ -95,6 +99,7 @@ def lean_measure(scene_names, repeats: int) -> list[dict]:
                     r.raise_for_status()
                     walls[lean].append(r.wall_s)
                     last[lean] = r
+                    bar.update()
             row = {"scene": name, "backend": backend,
                    "lean_wall_s": statistics.median(walls[True]), "all_wall_s": statistics.median(walls[False])}
             row["ratio_all_over_lean"] = row["all_wall_s"] / row["lean_wall_s"]
@@ -105,7 +110,9 @@ def lean_measure(scene_names, repeats: int) -> list[dict]:
                     row[f"{key}_vectors"], row[f"{key}_saved_bytes"] = n_vec, n_bytes
                     row[f"{key}_netlist_lines"] = len(text.splitlines())
             out.append(row)
-            print(f"  lean {name} {backend}: {row['lean_wall_s']:.3f} s vs all {row['all_wall_s']:.3f} s", file=sys.stderr)
+            bar.write(f"  lean {name} {backend}: {row['lean_wall_s']:.3f} s vs all {row['all_wall_s']:.3f} s",
+                      file=sys.stderr)
+    bar.close()
     return out
 
 

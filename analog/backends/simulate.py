@@ -49,24 +49,26 @@ def check_spice_size(duration_s: float, spice: SpiceSettings, n_saves: int) -> N
 
 def run_here(circuit: Circuit, duration_s: float, backend: str, spice: SpiceSettings, scipy: ScipySettings,
              saves: Sequence[str] | None, lean: bool, measures: Sequence[str],
-             compiled: CompiledSettings = CompiledSettings()) -> Run:
-    """One back end in this process (the retry ladder for ngspice)."""
+             compiled: CompiledSettings = CompiledSettings(), progress=None) -> Run:
+    """One back end in this process (the retry ladder for ngspice); ``progress`` as in ``simulate``."""
     if backend == "compiled":
         from analog.backends.compiled.backend import simulate_compiled
         return simulate_compiled(circuit, duration_s, compiled, saves)
     if backend == "spice":
         from analog.backends.spice.backend import simulate_spice
         from analog.backends.spice.retry import run_with_retry
-        return run_with_retry(lambda s: simulate_spice(circuit, duration_s, s, saves, lean=lean, measures=measures),
+        return run_with_retry(lambda s: simulate_spice(circuit, duration_s, s, saves, lean=lean, measures=measures,
+                                                             progress=progress),
                               spice)
     from analog.backends.ode.backend import simulate_ode
-    return simulate_ode(circuit, duration_s, scipy, saves)
+    return simulate_ode(circuit, duration_s, scipy, saves, progress=progress)
 
 
 def simulate(circuit: Circuit, duration_s: float, backend: str, spice: SpiceSettings = SpiceSettings(),
              scipy: ScipySettings = ScipySettings(), saves: Sequence[str] | None = None, *,
              timeout_s: float | None = None, isolate: bool = False, worker=None, lean: bool = True,
-             measures: Sequence[str] = (), compiled: CompiledSettings = CompiledSettings()) -> Run:
+             measures: Sequence[str] = (), compiled: CompiledSettings = CompiledSettings(),
+             progress=None) -> Run:
     """Run ``circuit`` for ``duration_s`` seconds in ``backend`` (``spice``, ``scipy`` or
     ``compiled``; each with its settings).
 
@@ -77,6 +79,9 @@ def simulate(circuit: Circuit, duration_s: float, backend: str, spice: SpiceSett
     ``lean=False``: ngspice's "everything on" netlist (for cost comparisons). ``measures``:
     ``.meas`` lines added to the netlist (they do not change the run). Invalid arguments raise
     ParameterError before anything runs; a failed run is a Run with its status and message.
+    ``progress``: called with the fraction of the simulated time done (0 to 1) while an ngspice
+    or scipy run goes on in this process (not in an isolated worker; the compiled back end's runs
+    are short and report nothing).
     """
     duration_s = _check("duration_s", duration_s, positive=True)
     check_backend(backend)
@@ -90,7 +95,7 @@ def simulate(circuit: Circuit, duration_s: float, backend: str, spice: SpiceSett
         check_spice_size(duration_s, spice, len(saves))
     args = (circuit, duration_s, backend, spice, scipy, saves, lean, tuple(measures), compiled)
     if timeout_s is None and not isolate and worker is None:
-        return run_here(*args)
+        return run_here(*args, progress=progress)
     from analog.backends.isolation import DEFAULT_TIMEOUT_S, run_isolated
     return run_isolated(run_here, *args, backend=backend, worker=worker,
                         timeout_s=DEFAULT_TIMEOUT_S if timeout_s is None else timeout_s,
@@ -100,7 +105,7 @@ def simulate(circuit: Circuit, duration_s: float, backend: str, spice: SpiceSett
 def simulate_valve(system: ValveSystem, start: InitialState, duration_s: float, backend: str,
                    spice: SpiceSettings = SpiceSettings(), scipy: ScipySettings = ScipySettings(), *,
                    timeout_s: float | None = None, isolate: bool = False, worker=None,
-                   compiled: CompiledSettings = CompiledSettings()) -> Run:
+                   compiled: CompiledSettings = CompiledSettings(), progress=None) -> Run:
     """The paper's single valve (Eqs. 14-15) from ``start``: ``simulate`` on
     ``single_valve_circuit``; the netlist that ran carries the ``.meas`` lines of
     ``valve_measures``, so ``ngspice -b`` on it prints Delta p max/min and the final x."""
@@ -108,4 +113,5 @@ def simulate_valve(system: ValveSystem, start: InitialState, duration_s: float, 
     circuit = single_valve_circuit(system, start)
     from analog.backends.spice.netlist import valve_measures
     return simulate(circuit, duration_s, backend, spice, scipy, timeout_s=timeout_s, isolate=isolate,
-                    worker=worker, measures=valve_measures(circuit, duration_s), compiled=compiled)
+                    worker=worker, measures=valve_measures(circuit, duration_s), compiled=compiled,
+                    progress=progress)

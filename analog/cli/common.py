@@ -179,3 +179,30 @@ def backends_of(choice: str) -> tuple[str, ...]:
 
 #: the choices of ``--backend`` wherever a command runs one or several back ends
 BACKEND_CHOICES = ("spice", "scipy", "compiled", "both", "all")
+
+
+class RunBar:
+    """A progress bar on stderr for one long run, shown only when stderr is a terminal and the
+    run has taken more than ``DELAY_S`` (short runs print nothing); ``update`` takes the
+    fraction of the simulated time done (0 to 1), as ``backends.simulate``'s ``progress`` does."""
+
+    DELAY_S = 1.0
+
+    def __init__(self, label: str):
+        import sys
+
+        from tqdm import tqdm
+        self._bar = tqdm(total=1000, desc=label, file=sys.stderr, disable=not sys.stderr.isatty(),
+                         delay=self.DELAY_S, leave=False, bar_format="{desc}: {percentage:3.0f}%|{bar}| {elapsed}<{remaining}")
+
+    def update(self, fraction: float) -> None:
+        """Move the bar to ``fraction`` (0 to 1) of the run."""
+        n = int(round(1000 * min(1.0, max(0.0, fraction))))
+        if n > self._bar.n:
+            self._bar.update(n - self._bar.n)
+
+    def __enter__(self) -> "RunBar":
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self._bar.close()

@@ -95,14 +95,18 @@ def simulate_scene(args) -> int:
     if args.out:   # refuse an unwritable or foreign folder before the run, not after it
         from analog.results.files import check_out_folder
         check_out_folder(args.out)
-    from analog.cli.common import backends_of
+    from analog.cli.common import RunBar, backends_of
     backends = backends_of(args.backend)
     spice = scipy = compiled = None
     if args.preset:   # a measured preset replaces the scene's solver settings
         from analog.backends.presets import solver_preset
         p = solver_preset(args.preset)
         spice, scipy, compiled = p.spice, p.scipy, p.compiled
-    results = run_scene(scene, backends, spice=spice, scipy=scipy, compiled=compiled, timeout_s=args.timeout)
+    results = {}
+    for b in backends:   # one back end at a time, each with its bar (shown for a long run on a terminal)
+        with RunBar(f"{scene.name} {b}") as bar:
+            results.update(run_scene(scene, (b,), spice=spice, scipy=scipy, compiled=compiled,
+                                     timeout_s=args.timeout, progress=bar.update))
     rows = check_rows(scene, results)
     if args.out:
         write_scene_run(Path(args.out), scene, results, rows)

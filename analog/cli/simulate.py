@@ -6,8 +6,8 @@ from __future__ import annotations
 import sys
 from pathlib import Path
 
-from analog.cli.common import (BACKEND_CHOICES, MODEL_FLAGS, SOLVER_FLAGS, add_model_args, backends_of, out_folder,
-                               positive, refuse, solver_settings,
+from analog.cli.common import (BACKEND_CHOICES, MODEL_FLAGS, SOLVER_FLAGS, RunBar, add_model_args, backends_of,
+                               out_folder, positive, refuse, solver_settings,
                                summary_row, system_from, table)
 
 
@@ -31,8 +31,11 @@ def cmd_simulate(args) -> int:
     backends = backends_of(args.backend)
     spice, scipy, compiled = solver_settings(args, given)
     # --timeout: each back end in an isolated worker, a hang or crash is a status
-    results = [simulate_valve(system, start, args.duration, b, spice, scipy, timeout_s=args.timeout, compiled=compiled)
-               for b in backends]
+    results = []
+    for b in backends:
+        with RunBar(b) as bar:   # shown for a long run on a terminal
+            results.append(simulate_valve(system, start, args.duration, b, spice, scipy, timeout_s=args.timeout,
+                                          compiled=compiled, progress=bar.update))
     rows = [summary_row(r, compute_metrics(r, system.valve)) for r in results]
     if args.out:
         from analog.results.files import write_run

@@ -21,18 +21,19 @@ from analog.backends.simulate import simulate
 
 def run_scene(scene: Scene, backends: Sequence[str] = ("spice", "scipy"), *, lean: bool = True,
               duration_s: float | None = None, spice=None, scipy=None, compiled=None,
-              timeout_s: float | None = None) -> dict[str, Run]:
+              timeout_s: float | None = None, progress=None) -> dict[str, Run]:
     """Back end -> result of the scene, through the one run path (``backends.simulate``: retry
     ladder, optional isolation). ``duration_s`` shortens it (e.g. for a quick test);
     ``spice``/``scipy`` replace the scene's solver settings (a preset); ``timeout_s`` runs each
-    back end in an isolated worker with that time limit (s)."""
+    back end in an isolated worker with that time limit (s); ``progress`` is passed to each
+    run (``backends.simulate``)."""
     duration = scene.duration_s if duration_s is None else duration_s
     spice = scene.spice if spice is None else spice
     scipy = scene.scipy if scipy is None else scipy
     # the compiled back end takes the scene's scipy tolerances unless told otherwise
     compiled = CompiledSettings(rtol=scipy.rtol, atol=scipy.atol, max_step_s=scipy.max_step_s) if compiled is None else compiled
     return {b: simulate(scene.circuit, duration, b, spice, scipy, scene.saves, lean=lean, timeout_s=timeout_s,
-                        compiled=compiled)
+                        compiled=compiled, progress=progress)
             for b in backends}
 
 

@@ -15,15 +15,16 @@ from analog.circuit.circuit import Circuit
 
 
 def simulate_ode(circuit: Circuit, duration_s: float, settings: ScipySettings = ScipySettings(),
-                 saves: Sequence[str] | None = None) -> Run:
+                 saves: Sequence[str] | None = None, progress=None) -> Run:
     """Integrate the circuit for ``duration_s`` seconds; returns the requested traces
     (None: ``circuit.default_saves()``). A run that stops early returns what it reached, with
-    status ``failed`` and the reason."""
+    status ``failed`` and the reason. ``progress``: called with the fraction of ``duration_s``
+    done (0 to 1) as the run goes on."""
     t_wall = time.perf_counter()
     saves = circuit.check_saves(saves)
     valves = {v.name: (v.inlet, v.outlet) for v in circuit.valves}
     ode = assemble(circuit)
-    run = integrate(ode, duration_s, settings)
+    run = integrate(ode, duration_s, settings, progress=progress)
     counts = dict(run.counts, steps=len(run.t) - 1)
     if not np.all(np.isfinite(run.y)):
         return failed("scipy", run.message or "non-finite state in the scipy solution",

@@ -59,8 +59,9 @@ def _solve(rhs, jac, t, t_stop, y, settings, events, dense_output, max_step):
 
 
 def integrate(ode: CircuitOde, duration_s: float, settings: ScipySettings = ScipySettings(),
-              dense_output: bool = False) -> Integration:
-    """Integrate ``ode`` from its y0 over [0, duration_s] s (see the module docstring)."""
+              dense_output: bool = False, progress=None) -> Integration:
+    """Integrate ``ode`` from its y0 over [0, duration_s] s (see the module docstring);
+    ``progress`` is called with the fraction of ``duration_s`` done after each segment."""
     branches = ode.initial_branches()
     stops = [t for t in ode.circuit.breakpoints(duration_s)] + [duration_s]
     counts = {"nfev": 0, "njev": 0, "nlu": 0, "events": 0, "segments": 0, "bracket_retries": 0}
@@ -111,6 +112,8 @@ def integrate(ode: CircuitOde, duration_s: float, settings: ScipySettings = Scip
             status, message = FAILED, f"solve_ivp ({settings.method}) failed at t = {sol.t[-1]:.6g} s: {sol.message}"
             break
         t, y = float(sol.t[-1]), sol.y[:, -1].copy()
+        if progress is not None:
+            progress(t / duration_s)
         if sol.status == 1:  # crossed x_open: restart exactly on the boundary, other branch
             fired = [j for j, te in enumerate(sol.t_events) if len(te) and te[-1] == sol.t[-1]]
             if not fired:

@@ -13,19 +13,21 @@ from analog.circuit.circuit import Circuit
 
 
 def simulate_spice(circuit: Circuit, duration_s: float, settings: SpiceSettings = SpiceSettings(),
-                   saves: Sequence[str] | None = None, *, lean: bool = True, measures: Sequence[str] = ()) -> Run:
+                   saves: Sequence[str] | None = None, *, lean: bool = True, measures: Sequence[str] = (),
+                   progress=None) -> Run:
     """Run the circuit's netlist in ngspice and return the requested traces (None: the
     circuit's default saves). An ngspice failure comes back as a ``failed`` Run whose message
     is ngspice's own. ``lean=False`` runs the "everything on" netlist (all vectors saved) and
     still returns the requested traces, so the two can be compared for cost; ``measures`` are
-    ``.meas`` lines for a plain ``ngspice -b`` of the netlist that ran."""
+    ``.meas`` lines for a plain ``ngspice -b`` of the netlist that ran; ``progress`` is called
+    with the fraction of the run done (0 to 1) while it goes on."""
     t0 = time.perf_counter()
     saves = circuit.check_saves(saves)
     valves = {v.name: (v.inlet, v.outlet) for v in circuit.valves}
     netlist = circuit_netlist(circuit, duration_s, settings, saves, lean=lean, measures=measures)
     vectors = probes(circuit, lean)
     try:
-        data, stats = NgspiceSession.get().run(netlist, [vectors[s] for s in saves])
+        data, stats = NgspiceSession.get().run(netlist, [vectors[s] for s in saves], progress)
     except SpiceError as exc:
         return failed("spice", str(exc), time.perf_counter() - t0, netlist, valves=valves)
     info = {"steps": stats.accepted_steps, "rejected": stats.rejected_steps, "iterations": stats.iterations,

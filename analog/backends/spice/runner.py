@@ -54,6 +54,18 @@ def error_lines(stderr: list[str], stdout: list[str] = ()) -> list[str]:
     return list(dict.fromkeys(bad))  # ngspice repeats a failing line at every retry: keep one
 
 
+def stat_fraction(message: str) -> float | None:
+    """The fraction done in an ngspice status message (``"tran: 45.2%"`` -> 0.452), else None."""
+    _, colon, rest = message.partition(":")
+    rest = rest.strip()
+    if not colon or not rest.endswith("%"):
+        return None
+    try:
+        return min(1.0, max(0.0, float(rest[:-1]) / 100.0))
+    except ValueError:
+        return None
+
+
 def library_path() -> str:
     """Path of libngspice: $NGSPICE_LIBRARY_PATH, else what the loader finds (Debian's
     libngspice0 ships only ``libngspice.so.0``, which PySpice's default name misses)."""
@@ -108,6 +120,10 @@ class NgspiceSession:
                     me._finished.set()
                 return 0
 
+            def send_stat(inner, message, ngspice_id):  # noqa: N805
+                inner._last_stat = message   # "tran: 45.2%": read by the waiting run's progress
+                return 0
+
         _Shared._finished = threading.Event()
         self._shared = _Shared(ngspice_id=0, send_data=False)
         self.version = self._shared._ngspice_version
@@ -120,9 +136,10 @@ class NgspiceSession:
                 cls._instance = cls()
             return cls._instance
 
-    def run(self, netlist: str, vectors: list[str]) -> tuple[dict[str, np.ndarray], RunStats]:
+    def run(self, netlist: str, vectors: list[str], progress=None) -> tuple[dict[str, np.ndarray], RunStats]:
         """Load ``netlist``, run its analysis and return copies of ``vectors`` (plus ``time``
-        for a transient).
+        for a transient). ``progress``: called with the fraction of the analysis done (0 to 1),
+        as ngspice reports it (a few times a second), while the run goes on.
 
         Raises SpiceError with ngspice's own message when the netlist is refused, the run fails
         (for example "timestep too small") or a vector is missing.
@@ -133,7 +150,7 @@ class NgspiceSession:
                 t0 = time.perf_counter()
                 self._load(netlist)
                 t1 = time.perf_counter()
-                self._run_interruptibly()
+                self._run_interruptibly(progress)
                 t2 = time.perf_counter()
                 data = self._fetch(vectors)
                 t3 = time.perf_counter()
@@ -143,7 +160,7 @@ class NgspiceSession:
                 self._clear()
             return data, stats
 
-    def _run_interruptibly(self) -> None:
+    def _run_interruptibly(self, progress=None) -> None:
         """``run`` in ngspice's background thread, waited for here: a synchronous ``run`` keeps
         this thread inside libngspice, where PySpice's output callback swallows Ctrl-C. On
         KeyboardInterrupt ngspice is halted (``bg_halt``) before the interrupt goes on."""
@@ -151,6 +168,7 @@ class NgspiceSession:
         lib = sh._ngspice_shared
         sh.clear_output()
         sh._finished.clear()
+        sh._last_stat = ""
         rc = lib.ngSpice_Command(b"bg_run")
         if rc:   # the thread never started: nothing will ever say it ended
             raise SpiceError(f"ngspice command 'bg_run' failed (rc={rc})", error_lines(sh._stderr, sh._stdout))
@@ -158,7 +176,10 @@ class NgspiceSession:
             # the callback's event, and ngspice's own flag, so that a late "ended" of an
             # earlier, halted run cannot end this wait early
             while not (sh._finished.wait(0.05) and not lib.ngSpice_running()):
-                pass
+                if progress is not None:
+                    fraction = stat_fraction(sh._last_stat)
+                    if fraction is not None:
+                        progress(fraction)
         except KeyboardInterrupt:
             lib.ngSpice_Command(b"bg_halt")
             deadline = time.monotonic() + 10.0

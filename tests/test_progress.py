@@ -1,0 +1,36 @@
+"""Progress of one long run: both back ends report the fraction done while they run, and the
+CLI's bar stays quiet when stderr is not a terminal (issue 11, item 16)."""
+
+from __future__ import annotations
+
+import pytest
+
+from analog.backends.simulate import simulate_valve
+from analog.backends.spice.runner import stat_fraction
+from analog.cli.common import RunBar
+from analog.model.params import InitialState, ValveSystem, preset
+
+
+@pytest.mark.parametrize("message, fraction", [("tran: 45.2%", 0.452), ("tran: 100%", 1.0), ("--ready--", None),
+                                               ("Source Deck", None), ("tran: x%", None), ("tran: 250%", 1.0)])
+def test_ngspice_status_messages_read_as_fractions(message, fraction):
+    assert stat_fraction(message) == (None if fraction is None else pytest.approx(fraction))
+
+
+@pytest.mark.parametrize("backend", ["spice", "scipy"])
+def test_a_run_reports_rising_fractions_while_it_goes(backend):
+    system = ValveSystem(preset("initial", damping=20.0), 4.0)
+    seen = []
+    run = simulate_valve(system, InitialState.closed(system.valve), 30.0, backend, progress=seen.append)
+    run.raise_for_status()
+    assert len(seen) >= 3, seen      # ngspice reports a few times a second; scipy at each segment
+    assert all(0.0 <= f <= 1.0 for f in seen)
+    assert seen == sorted(seen)
+    assert seen[0] < 0.5 and seen[-1] > 0.7
+
+
+def test_the_bar_prints_nothing_when_stderr_is_not_a_terminal(capsys):
+    with RunBar("spice") as bar:
+        for i in range(11):
+            bar.update(i / 10)
+    assert capsys.readouterr().err == ""
