@@ -7,7 +7,8 @@ from typing import Sequence
 
 from analog.backends.result import Run
 
-_STYLE = {"spice": {"color": "tab:blue", "lw": 1.6}, "scipy": {"color": "tab:orange", "lw": 1.0, "ls": "--"}}
+_STYLE = {"spice": {"color": "tab:blue", "lw": 1.6}, "scipy": {"color": "tab:orange", "lw": 1.0, "ls": "--"},
+          "compiled": {"color": "tab:green", "lw": 1.0, "ls": ":"}}
 
 
 def plot_run(results: Sequence[Run], title: str, x_open_mm: float) -> bytes:

@@ -12,8 +12,15 @@ from analog.circuit.elements import FlowSource, Pinch, PressureSource, Valve
 from analog.backends.result import Run
 from analog.scenes.scene import Scene
 
-_STYLE = {"spice": {"lw": 1.5}, "scipy": {"lw": 1.0, "ls": "--"}, "compiled": {"lw": 1.0, "ls": ":"}}
+#: line style of each back end; the colour says which trace it is, the same in every back end, so
+#: an overlay of two back ends reads as one colour with two styles (a legend names both)
+_STYLE = {"spice": {"lw": 2.2, "ls": "-", "alpha": 0.5}, "scipy": {"lw": 1.0, "ls": "--"},
+          "compiled": {"lw": 1.0, "ls": ":"}}
 _MODE_COLOUR = {"oscillation": "tab:red", "regulation": "tab:green", "open": "tab:grey", "closed": "tab:blue"}
+#: the panels of saved traces, by the trace's kind (``p(node)``, ``q(element)``, ...), in this order
+_PANELS = (("p", "pressure"), ("q", "flow"), ("x", "dome x"), ("r", "restriction"))
+#: legends sit right of the panels, so they never cover a trace
+_LEGEND = {"loc": "upper left", "bbox_to_anchor": (1.01, 1.0), "fontsize": 7, "borderaxespad": 0.0}
 
 
 def _inputs(scene: Scene, t: np.ndarray) -> list[tuple[str, str, np.ndarray]]:
@@ -35,50 +42,54 @@ def _inputs(scene: Scene, t: np.ndarray) -> list[tuple[str, str, np.ndarray]]:
 
 
 def plot_scene(scene: Scene, results: dict[str, Run], rows: list[dict] | None = None) -> bytes:
-    """PNG: pressures, dome positions and inputs of the scene, every back end overlaid. With the
-    check ``rows`` (``run.check_rows``) each window is labelled with the mode obtained, and with
-    the expected one where they differ."""
+    """PNG of ``scene_figure``."""
+    import matplotlib.pyplot as plt
+    fig = scene_figure(scene, results, rows)
+    buf = io.BytesIO()
+    fig.savefig(buf, format="png", dpi=100)
+    plt.close(fig)
+    return buf.getvalue()
+
+
+def scene_figure(scene: Scene, results: dict[str, Run], rows: list[dict] | None = None):
+    """matplotlib Figure: one panel for each kind of plotted trace (pressures, flows, dome positions,
+    restrictions; only those the scene plots) and one for the time-varying inputs, every back end
+    overlaid (one colour per trace, one line style per back end). With the check ``rows``
+    (``run.check_rows``) each window is labelled with the mode obtained, and with the expected
+    one where they differ."""
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
+    from matplotlib.lines import Line2D
 
-    pressures = [n for n in scene.plot if n.startswith("p(")]
-    positions = [n for n in scene.plot if n.startswith("x(")]
+    panels = [(label, [n for n in scene.plot if n.startswith(kind + "(")]) for kind, label in _PANELS]
+    panels = [(label, names) for label, names in panels if names]
+    colours = {name: f"C{i % 10}" for i, name in enumerate(scene.plot)}
     t_in = np.linspace(0.0, scene.duration_s, 2001)
     inputs = _inputs(scene, t_in)
-    n_axes = 1 + bool(positions) + bool(inputs)
-    fig, axes = plt.subplots(n_axes, 1, sharex=True, figsize=(9, 2.6 * n_axes + 0.6), constrained_layout=True)
+    n_axes = max(1, len(panels) + bool(inputs))
+    fig, axes = plt.subplots(n_axes, 1, sharex=True, figsize=(10, 2.4 * n_axes + 0.8), constrained_layout=True)
     axes = np.atleast_1d(axes)
     ok = [r for r in results.values() if r.ok]
-    for r in ok:
-        for name in pressures:
-            axes[0].plot(r.t_s, r.traces[name], label=f"{name} {r.backend}", **_STYLE.get(r.backend, {}))
-        if positions:
-            for name in positions:
-                axes[1].plot(r.t_s, r.traces[name], label=f"{name} {r.backend}", **_STYLE.get(r.backend, {}))
-    axes[0].set_ylabel("pressure [kPa]")
-    axes[0].legend(loc="upper right", fontsize=7, ncol=2)
-    for check in scene.checks:
-        got = {r["backend"]: r["mode"] for r in rows or () if r["valve"] == check.valve
-               and r["t_from_s"] == check.t_from_s and r["t_to_s"] == check.t_to_s}
-        if got and all(m == check.mode for m in got.values()):
-            label, colour = f"{check.valve}: {check.mode}", "black"
-        elif got:
-            label = f"{check.valve}: expected {check.mode}; " + ", ".join(f"{b} {m}" for b, m in got.items())
-            colour = "tab:red"
-        else:
-            label, colour = f"{check.valve}: {check.mode} (expected)", "black"
-        axes[0].axvspan(check.t_from_s, check.t_to_s, color=_MODE_COLOUR.get(check.mode, "y"), alpha=0.12)
-        axes[0].text(0.5 * (check.t_from_s + check.t_to_s), 1.0, label, transform=axes[0].get_xaxis_transform(),
-                     ha="center", va="bottom", fontsize=7, color=colour)
-    if positions:
-        for v in scene.circuit.valves:
-            if f"x({v.name})" in positions:
-                axes[1].axhline(v.valve.x_open_mm, color="grey", lw=0.7, ls=":", label=f"x_open {v.name}")
-        axes[1].set_ylabel("dome x [mm]")
-        axes[1].legend(loc="upper right", fontsize=7, ncol=2)
+    for ax, (label, names) in zip(axes, panels):
+        units = sorted({scene.circuit.trace_unit(n) for n in names})
+        ax.set_ylabel(f"{label} [{', '.join(units)}]")
+        for r in ok:
+            for name in names:
+                ax.plot(r.t_s, r.traces[name], color=colours[name], **_STYLE.get(r.backend, {}))
+        handles = [Line2D([], [], color=colours[n], lw=1.5, label=n) for n in names]
+        if label == "dome x":
+            for v in scene.circuit.valves:
+                if f"x({v.name})" in names:
+                    ax.axhline(v.valve.x_open_mm, color="grey", lw=0.7, ls=":")
+            handles.append(Line2D([], [], color="grey", lw=0.7, ls=":", label="x_open"))
+        if ax is axes[0]:   # which style is which back end, once
+            handles += [Line2D([], [], color="k", label=r.backend, **_STYLE.get(r.backend, {})) for r in ok]
+        ax.legend(handles=handles, **_LEGEND)
+    if panels:
+        _label_checks(axes[0], scene, rows)
     if inputs:
-        ax = axes[-1]
+        ax = axes[len(panels)]
         labels = sorted({label for label, _, _ in inputs})
         twin = None
         for label, legend, values in inputs:
@@ -90,7 +101,11 @@ def plot_scene(scene: Scene, results: dict[str, Run], rows: list[dict] | None = 
                     target.set_yscale("log")
             target.plot(t_in, values, label=legend, color="k" if target is ax else "tab:purple", lw=1.0)
         ax.set_ylabel(labels[0])
-        ax.legend(loc="upper left", fontsize=7)
+        handles = ax.get_legend_handles_labels()[0] + (twin.get_legend_handles_labels()[0] if twin else [])
+        # right of a twin axis' labels, so the legend does not sit on them
+        ax.legend(handles=handles, **dict(_LEGEND, bbox_to_anchor=(1.08 if twin else 1.01, 1.0)))
+    if not panels and not inputs:
+        axes[0].text(0.5, 0.5, "the scene plots no trace", ha="center", va="center", transform=axes[0].transAxes)
     axes[-1].set_xlabel("t [s]")
     walls = ", ".join(f"{r.backend} {r.wall_s:.2f} s" for r in results.values())
     # constant inputs go into the title: a flat line would take a whole panel
@@ -99,7 +114,28 @@ def plot_scene(scene: Scene, results: dict[str, Run], rows: list[dict] | None = 
     fixed += [f"p {e.name} = {e.p_kpa(0.0):g} kPa" for e in scene.circuit.elements
               if isinstance(e, PressureSource) and e.p_kpa.is_constant]
     fig.suptitle(f"{scene.name}: {scene.title}\n{walls}" + (f"; {', '.join(fixed)}" if fixed else ""), fontsize=9)
-    buf = io.BytesIO()
-    fig.savefig(buf, format="png", dpi=100)
-    plt.close(fig)
-    return buf.getvalue()
+    return fig
+
+
+def _label_checks(ax, scene: Scene, rows: list[dict] | None) -> None:
+    """Shade each check window on ``ax`` in its expected mode's colour and label it with the mode
+    obtained (red, with the expected one, where a back end differs)."""
+    windows: dict[tuple[float, float], list[tuple[str, str]]] = {}
+    for check in scene.checks:
+        got = {r["backend"]: r["mode"] for r in rows or () if r["valve"] == check.valve
+               and r["t_from_s"] == check.t_from_s and r["t_to_s"] == check.t_to_s}
+        if got and all(m == check.mode for m in got.values()):
+            label, colour = f"{check.valve}: {check.mode}", "black"
+        elif got:
+            label = f"{check.valve}: expected {check.mode}; " + ", ".join(f"{b} {m}" for b, m in got.items())
+            colour = "tab:red"
+        else:
+            label, colour = f"{check.valve}: {check.mode} (expected)", "black"
+        if (check.t_from_s, check.t_to_s) not in windows:
+            ax.axvspan(check.t_from_s, check.t_to_s, color=_MODE_COLOUR.get(check.mode, "y"), alpha=0.12)
+        windows.setdefault((check.t_from_s, check.t_to_s), []).append((label, colour))
+    for (t_from, t_to), labels in windows.items():   # checks of one window: one label above the other
+        for i, (label, colour) in enumerate(labels):
+            ax.annotate(label, (0.5 * (t_from + t_to), 1.0), xycoords=ax.get_xaxis_transform(),
+                        xytext=(0, 2 + 9 * i), textcoords="offset points", ha="center", va="bottom",
+                        fontsize=7, color=colour)
