@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
+from functools import lru_cache
 from typing import Callable, Sequence
 
 import numpy as np
@@ -181,6 +182,21 @@ class CircuitOde:
         return _TRACE_CACHE[key]
 
 
+# Circuits of one structure share their laws' expressions (the elements' laws are cached on
+# symbols, not values), so the assembled rates are looked up rather than rebuilt in sympy.
+@lru_cache(maxsize=4096)
+def _node_rate(terms: tuple, caps: tuple, to_pos: tuple) -> sp.Expr:
+    """Net inflow over capacitance of a node, in positional symbols: terms are (sign, flow)."""
+    net = sp.Add(*[sign * law for sign, law in terms])
+    return (net / sp.Add(*caps)).xreplace(dict(to_pos))
+
+
+@lru_cache(maxsize=4096)
+def _positional(expr: sp.Expr, to_pos: tuple) -> sp.Expr:
+    """``expr`` with the state symbols replaced by positional ones."""
+    return expr.xreplace(dict(to_pos))
+
+
 def assemble(circuit: Circuit) -> CircuitOde:
     """The ODE of ``circuit`` (see the module docstring)."""
     s, laws = circuit.symbols_and_laws
@@ -218,17 +234,15 @@ def assemble(circuit: Circuit) -> CircuitOde:
             if node in caps:   # a capacitance on a pressure-driven node changes nothing there
                 caps[node].append(c)
 
-    def node_rate(n):
-        cap = sp.Add(*caps[n])
-        terms = inflows[n]
+    pos = tuple(to_pos.items())
 
-        def rate(bm):
-            net = sp.Add(*[sign * _resolve(law, bm) for sign, law in terms])
-            return (net / cap).xreplace(to_pos)
-        return rate
+    def node_rate(n):
+        cap = tuple(caps[n])
+        terms = inflows[n]
+        return lambda bm: _node_rate(tuple((sign, _resolve(law, bm)) for sign, law in terms), cap, pos)
 
     def state_rate(st):
-        return lambda bm: _resolve(st.rate, bm).xreplace(to_pos)
+        return lambda bm: _positional(_resolve(st.rate, bm), pos)
 
     rates = [node_rate(n) for n in nodes] + [state_rate(st) for st in state_laws]
     args = tuple(positional) + tuple(s.input_symbols) + tuple(s.constant_symbols)

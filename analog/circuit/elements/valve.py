@@ -4,6 +4,7 @@ outlet, both laws per branch of x_open (physics, Eqs. 7-15, 36-37)."""
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import lru_cache
 
 from analog.circuit.elements.base import Branched, Element, FieldSpec, Flow, Laws, State, Switch, check_profile, checked_name
 from analog.circuit.profiles import Profile
@@ -70,11 +71,8 @@ class Valve(Element):
             subs[sym] = s.constant(getattr(self.valve, field), f"{self.name}.{field}")
         if self.damping is not None:
             subs[ph.P["damping"]] = s.profile(self.damping, f"{self.name}.damping")
-        per_branch = {b: ph.branch_expressions(self.valve.piecewise, b) for b in ph.BRANCHES}
-        flow = Branched(self.name, per_branch[ph.CLOSED].flow.xreplace(subs),
-                        per_branch[ph.OPEN].flow.xreplace(subs))
-        closed_v = per_branch[ph.CLOSED].dome_velocity.xreplace(subs)
-        open_v = per_branch[ph.OPEN].dome_velocity.xreplace(subs)
+        closed_flow, open_flow, closed_v, open_v = _on_circuit_symbols(self.valve.piecewise, tuple(subs.items()))
+        flow = Branched(self.name, closed_flow, open_flow)
         if self.pushed:
             finger = lw.finger_velocity().xreplace({lw.x: x, lw.gain: s.profile(self.push_gain),
                                                     lw.target: s.profile(self.push_target)})
@@ -86,3 +84,16 @@ class Valve(Element):
 
     def trace_names(self):
         return (f"x({self.name})", f"q({self.name})")
+
+
+@lru_cache(maxsize=256)
+def _on_circuit_symbols(piecewise: bool, subs: tuple) -> tuple:
+    """(closed flow, open flow, closed dome velocity, open dome velocity) of the valve's laws
+    with the paper's symbols replaced by a circuit's (``subs``: (paper symbol, circuit
+    expression) pairs). The parameters enter as symbols whose values the circuit keeps, so
+    every valve of one kind at one place in a circuit shares these, whatever its values; the
+    substitution is most of the cost of making a circuit."""
+    per_branch = {b: ph.branch_expressions(piecewise, b) for b in ph.BRANCHES}
+    subs = dict(subs)
+    return (per_branch[ph.CLOSED].flow.xreplace(subs), per_branch[ph.OPEN].flow.xreplace(subs),
+            per_branch[ph.CLOSED].dome_velocity.xreplace(subs), per_branch[ph.OPEN].dome_velocity.xreplace(subs))
