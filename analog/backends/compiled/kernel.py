@@ -36,6 +36,8 @@ OK, STEP_TOO_SMALL, TOO_MANY_STEPS, CHATTER, NON_FINITE, ABORTED, STIFF, SINGULA
 MAX_ZENO = 50
 #: explicit steps still to go above which a stiff run switches to the Rosenbrock method
 STIFF_STEPS = 200_000
+#: the PI step control's beta (Hairer, Norsett, Wanner I, Sec. II.4 and DOPRI5's default)
+PI_BETA = 0.04
 
 _C = np.array([0.0, 1 / 5, 3 / 10, 4 / 5, 8 / 9, 1.0])
 _A = np.array([[0.0, 0.0, 0.0, 0.0, 0.0],
@@ -258,6 +260,8 @@ def integrate(y0, code0, t_end, stops, ut, uv, un, k, sw_idx, sw_xo, n_turning, 
     stiff_hits = 0
     nonstiff = 0
     tp_theta = np.empty(n)
+    facold = 1e-4
+    rejected = False
     while t < t_end:
         if control[0] != 0:
             status = ABORTED
@@ -301,10 +305,15 @@ def integrate(y0, code0, t_end, stops, ut, uv, un, k, sw_idx, sw_xo, n_turning, 
         if not math.isfinite(en):
             stats[2] += 1
             h *= 0.2
+            rejected = True
             continue
+        # Hairer's stabilised (PI) step control of DOPRI5 (beta = 0.04): in the valve's closed
+        # phase the step sits at the stability limit, where a plain controller rejects often
+        fac11 = en ** (0.2 - 0.75 * PI_BETA)
         if en > 1.0:
             stats[2] += 1
-            h *= max(0.2, 0.9 * en ** -0.2)
+            h /= min(5.0, fac11 / 0.9)
+            rejected = True
             continue
         stats[1] += 1
         if detect_stiff:
@@ -405,7 +414,11 @@ def integrate(y0, code0, t_end, stops, ut, uv, un, k, sw_idx, sw_xo, n_turning, 
                 status = NON_FINITE
         if status != OK:
             break
-        h *= 10.0 if en == 0.0 else min(10.0, max(0.2, 0.9 * en ** -0.2))
+        fac = fac11 / facold ** PI_BETA
+        facold = max(en, 1e-4)
+        h_new = h / max(0.1, min(5.0, fac / 0.9))
+        h = min(h_new, h) if rejected else h_new   # no growth right after a rejection
+        rejected = False
     return T[:count].copy(), Y[:count].copy(), stats, status, t
 
 
