@@ -39,10 +39,11 @@ def test_free_venting_valve_has_no_outlet_node_and_constant_inflow_is_dc():
     assert lines == [
         "Iqin 0 chamber DC 4",
         "Cc0 chamber 0 0.06 ic=0",
-        "xvalve chamber 0 valve_initial b0=12 h0=9.2 ks=29000000 kr=360000000 xopen=1 psi=10 ci=4.5 "
+        "xvalve chamber valve_initial_vent b0=12 h0=9.2 ks=29000000 kr=360000000 xopen=1 psi=10 ci=4.5 "
         "sinf=0.7 bdamp=20 rho=0 sqeps=0.001 x0=-9.2",
     ]
     assert "PWL" not in text and "valve_modified" not in text and "orifice" not in text
+    assert "V(inlet,outlet)" not in text   # the _vent form reads V(inlet): no derivative w.r.t. ground
     assert text.count(".subckt") == 1
 
 
@@ -62,7 +63,7 @@ def test_damping_pulse_adds_only_the_damping_port():
     lines = _element_lines(text)
     assert lines[0] == "Iqin 0 chamber DC 4"
     assert lines[2] == "Vvalve__b valve__b 0 PWL(0 20 20 20 20.001 10000 30 10000 30.001 20)"
-    assert lines[3].startswith("xvalve chamber 0 valve__b valve_modified_bctl ")
+    assert lines[3].startswith("xvalve chamber valve__b valve_modified_bctl_vent ")
     assert "pgain" not in text and "Bpush" not in text and text.count(".subckt") == 1
 
 
@@ -81,6 +82,9 @@ def test_controlled_variant_is_the_plain_dome_law_with_bdamp_as_a_port():
     damping = ph.P["damping"].name
     assert variant["Bdome"].replace("V(bctl)", damping) == plain["Bdome"]
     assert variant["Bflow"] == plain["Bflow"]
+    params = [ln for ln in valve_subcircuit(MODIFIED).splitlines() if ln.startswith(".param")]
+    assert params and params == [ln for ln in controlled_valve_subcircuit(MODIFIED, True, True).splitlines()
+                                 if ln.startswith(".param")]   # bdamp is never folded into a constant
     assert variant["Bpush"] == "Bpush 0 dome I = (V(pgain)*(V(ptarget) + (-1.0*V(dome))))"
 
 
@@ -149,7 +153,8 @@ def test_scene_netlists_hold_only_their_effects():
         assert text.count("PWL(") == n_pwl, name
         for v in scene.circuit.valves:
             line = next(ln for ln in _element_lines(text) if ln.startswith(f"x{v.name} "))
-            assert f" valve_{'modified' if v.valve.piecewise else 'initial'}{suffix} " in line, name
+            vent = "_vent" if v.outlet == "atm" else ""
+            assert f" valve_{'modified' if v.valve.piecewise else 'initial'}{suffix}{vent} " in line, name
         saves = re.search(r"^\.save (.*)$", text, re.M).group(1).split()
         assert len(saves) == len(scene.saves), name
 

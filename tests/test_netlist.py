@@ -43,9 +43,9 @@ def test_netlists_folder_is_current():
 
 def test_initial_model_needs_no_ternary_for_its_smooth_spring():
     # only the effects the model has: the initial spring does not jump, so no branch switch
-    assert "?" not in valve_sources(False)["dome_velocity"]
-    assert "?" in valve_sources(True)["dome_velocity"]
-    assert "?" in valve_sources(False)["flow"]
+    assert "?" not in valve_sources(False).dome_velocity
+    assert "?" in valve_sources(True).dome_velocity
+    assert "?" in valve_sources(False).flow
 
 
 def test_printer_refuses_what_ngspice_cannot_evaluate_safely():
@@ -65,12 +65,13 @@ def test_ngspice_evaluates_the_rendered_physics_like_numpy(valve):
     points = [(-5.0, valve.x_open_mm + 2.0), (0.0, valve.x_open_mm + 0.5), (30.0, valve.x_open_mm + 1e-3),
               (30.0, valve.x_open_mm - 1e-3), (60.0, -valve.h0_mm + 1.0), (5.0, 9.0)]
     params = nl.spice_params(valve)
-    lines = ["* rendered physics check", ".param " + " ".join(f"{k}={fmt(v)}" for k, v in params.items())]
+    lines = ["* rendered physics check", ".param " + " ".join(f"{k}={fmt(v)}" for k, v in params.items()),
+             *valve_sources(valve.piecewise).constants]   # the named constants, from the parameters
     for i, (dp, x) in enumerate(points):
         src = valve_sources(valve.piecewise, dome=f"V(x{i})", dp=f"V(p{i})")
         lines += [f"Vp{i} p{i} 0 DC {fmt(dp)}", f"Vx{i} x{i} 0 DC {fmt(x)}",
-                  f"Bq{i} 0 q{i} I = {src['flow']}", f"Rq{i} q{i} 0 1",
-                  f"Bv{i} 0 v{i} I = {src['dome_velocity']}", f"Rv{i} v{i} 0 1"]
+                  f"Bq{i} 0 q{i} I = {src.flow}", f"Rq{i} q{i} 0 1",
+                  f"Bv{i} 0 v{i} I = {src.dome_velocity}", f"Rv{i} v{i} 0 1"]
     lines += [".op", ".end"]
     names = [f"v(q{i})" for i in range(len(points))] + [f"v(v{i})" for i in range(len(points))]
     data, _ = NgspiceSession.get().run("\n".join(lines) + "\n", names)

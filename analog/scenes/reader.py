@@ -11,7 +11,8 @@ The subset (anything else is refused with a message naming the line):
 - ``C<name> <node> 0 <value> [ic=<kPa>]``: a chamber; ``R<name> <a> <b> <value>``: a tube;
 - ``X<name> <nodes...> <subckt> [name=value ...]`` for the library's subcircuits: the valves of
   valve.lib (parameters as there; missing ones take the preset of the subcircuit, ``x0`` the
-  dome start), their ``_bctl``/``_push`` variants, ``orifice``, ``pinch_linear``,
+  dome start), their ``_bctl``/``_push`` variants and ``_vent`` forms (no outlet node: the
+  outlet is the atmosphere), ``orifice``, ``pinch_linear``,
   ``pinch_orifice`` and ``bellows`` of elements.lib;
 - ``.options`` (reltol abstol vntol chgtol method maxord), ``.tran tstep tstop [0 [tmax]] uic``
   (``uic`` required: without it ngspice solves an operating point these circuits lack),
@@ -135,7 +136,7 @@ def _logical_lines(text: str) -> list[tuple[int, str]]:
     return lines
 
 
-_VALVE_SUBCKT = re.compile(r"^valve_(initial|modified)(_bctl)?(_push)?$")
+_VALVE_SUBCKT = re.compile(r"^valve_(initial|modified)(_bctl)?(_push)?(_vent)?$")
 
 
 def read_netlist(text: str, source: str = "netlist", folder: Path | None = None) -> tuple[Circuit, float, SpiceSettings]:
@@ -293,8 +294,8 @@ def _read_x(tokens, where, used, specs, control_nodes, initial) -> None:
         specs.append(("bellows", {"name": name, "node": nodes[0], "c0": params.get("c0", C0_DEFAULT),
                                   "c1": params.get("c1", 0.0)}))
     else:
-        model, bctl, push = _VALVE_SUBCKT.match(sub).groups()
-        n_ports = 2 + bool(bctl) + 2 * bool(push)
+        model, bctl, push, vent = _VALVE_SUBCKT.match(sub).groups()
+        n_ports = 2 - bool(vent) + bool(bctl) + 2 * bool(push)
         known = set(_FIELD_OF) | {"x0"}
         expect(n_ports, known)
         overrides = {_FIELD_OF[k]: v for k, v in params.items() if k != "x0"}
@@ -302,6 +303,8 @@ def _read_x(tokens, where, used, specs, control_nodes, initial) -> None:
             valve: ValveParams = preset(model, **overrides)
         except ParameterError as exc:
             raise NetlistError(f"{where}: {exc}") from None
+        if vent:   # the _vent form's outlet is node 0
+            nodes.insert(1, _node("0", where))
         spec = {"name": name, "inlet": nodes[0], "outlet": nodes[1], "valve": valve, "x0_mm": params.get("x0")}
         rest = nodes[2:]
         if bctl:

@@ -10,7 +10,14 @@ copy of the dome law:
   replacing the constant parameter ``bdamp`` in the rendered dome velocity;
 - ``*_push``: extra ports ``pgain`` (1/s) and ``ptarget`` (mm): a finger pushing the dome
   towards ``ptarget`` while ``pgain`` > 0 (``laws.finger_velocity``), a second current into the
-  dome capacitor beside the unchanged dome law.
+  dome capacitor beside the unchanged dome law;
+- ``*_vent``: no ``outlet`` port, the outlet is the atmosphere (node 0). The same laws with
+  Delta p = ``V(inlet)``: ngspice differentiates each behavioural source with respect to every
+  node voltage it reads, ground included, and that derivative is a sixth of a run's time.
+
+Each valve subcircuit defines the constant subexpressions of its laws as ``.param k<n>`` lines
+from its named parameters (``render.Constants``), so ngspice computes them once per instance
+rather than at every iteration; the behavioural sources read those names.
 """
 
 from __future__ import annotations
@@ -51,6 +58,11 @@ def valve_subcircuit(defaults: ValveParams) -> str:
     return controlled_valve_subcircuit(defaults, False, False)
 
 
+def vented_valve_subcircuit(defaults: ValveParams) -> str:
+    """The ``_vent`` form of ``valve_subcircuit``: port inlet only, the outlet is node 0."""
+    return controlled_valve_subcircuit(defaults, False, False, True)
+
+
 def valve_library() -> str:
     """Text of ``netlists/valve.lib``: both model structures with the paper's presets."""
     return "\n".join([
@@ -63,6 +75,10 @@ def valve_library() -> str:
         valve_subcircuit(INITIAL),
         "",
         valve_subcircuit(MODIFIED),
+        "",
+        vented_valve_subcircuit(INITIAL),
+        "",
+        vented_valve_subcircuit(MODIFIED),
         "",
     ])
 
@@ -124,39 +140,47 @@ def bellows_subcircuit() -> str:
     ])
 
 
-def variant_name(valve: ValveParams, damping_port: bool, push_port: bool) -> str:
-    """Subcircuit name of a valve with the given control ports (plain: the valve.lib name)."""
-    return subcircuit_name(valve) + ("_bctl" if damping_port else "") + ("_push" if push_port else "")
+def variant_name(valve: ValveParams, damping_port: bool, push_port: bool, vented: bool = False) -> str:
+    """Subcircuit name of a valve with the given control ports (plain: the valve.lib name);
+    ``vented``: the ``_vent`` form, whose outlet is the atmosphere."""
+    return (subcircuit_name(valve) + ("_bctl" if damping_port else "") + ("_push" if push_port else "")
+            + ("_vent" if vented else ""))
 
 
 def variant_ports(damping_port: bool, push_port: bool) -> list[str]:
-    """Extra ports after ``inlet outlet``, in order."""
+    """Extra ports after ``inlet outlet`` (after ``inlet`` for a vented form), in order."""
     return (["bctl"] if damping_port else []) + (["pgain", "ptarget"] if push_port else [])
 
 
 @lru_cache(maxsize=None)
-def controlled_valve_subcircuit(defaults: ValveParams, damping_port: bool, push_port: bool) -> str:
+def controlled_valve_subcircuit(defaults: ValveParams, damping_port: bool, push_port: bool,
+                                vented: bool = False) -> str:
     """The valve subcircuit with optional control ports, written from the laws.
 
     With ``bctl`` the dome law is rendered with the damping symbol printed as ``V(bctl)`` (the
     law's own symbol, so the same expression serves both); with the push ports a second
-    current ``Bpush`` adds ``laws.finger_velocity`` into the dome capacitor. Without ports this
-    is the plain subcircuit of ``valve.lib``.
+    current ``Bpush`` adds ``laws.finger_velocity`` into the dome capacitor; ``vented``: no
+    outlet port, Delta p is ``V(inlet)``. Without ports this is the plain subcircuit of
+    ``valve.lib``.
     """
-    name = variant_name(defaults, damping_port, push_port)
-    ports = "".join(f" {p}" for p in variant_ports(damping_port, push_port))
+    name = variant_name(defaults, damping_port, push_port, vented)
+    ports = ("inlet" if vented else "inlet outlet") + "".join(f" {p}" for p in variant_ports(damping_port, push_port))
+    outlet = "0" if vented else "outlet"
     params = " ".join(f"{k}={fmt(v)}" for k, v in spice_params(defaults).items())
-    src = valve_sources(defaults.piecewise, damping="V(bctl)" if damping_port else None)
+    src = valve_sources(defaults.piecewise, dp="V(inlet)" if vented else "V(inlet,outlet)",
+                        damping="V(bctl)" if damping_port else None)
     model = "modified model (Eq. 36, Table 2)" if defaults.piecewise else "initial model (Table 1)"
-    lines = [f"* {name}: {model}",
-             f"*   ports: inlet outlet{ports}; internal node dome = x [mm] on a 1 F capacitor",
-             f".subckt {name} inlet outlet{ports} params: {params} x0={fmt(-defaults.h0_mm)}",
+    lines = [f"* {name}: {model}" + (", outlet = atmosphere (node 0)" if vented else ""),
+             f"*   ports: {ports}; internal node dome = x [mm] on a 1 F capacitor",
+             f".subckt {name} {ports} params: {params} x0={fmt(-defaults.h0_mm)}",
+             "*   constant subexpressions of the laws, computed once per instance:",
+             *src.constants,
              f"Cdome dome 0 {fmt(DOME_CAPACITANCE_F)} ic={{x0}}",
-             f"Bdome 0 dome I = {src['dome_velocity']}"]
+             f"Bdome 0 dome I = {src.dome_velocity}"]
     if push_port:
         finger = render(laws.finger_velocity(), {laws.x: "V(dome)", laws.gain: "V(pgain)", laws.target: "V(ptarget)"})
         lines.append(f"Bpush 0 dome I = {finger}")
-    lines += [f"Bflow inlet outlet I = {src['flow']}", f".ends {name}"]
+    lines += [f"Bflow inlet {outlet} I = {src.flow}", f".ends {name}"]
     return "\n".join(lines)
 
 
@@ -174,7 +198,8 @@ def element_library() -> str:
         pinch_subcircuit("orifice"), "",
         bellows_subcircuit(), "",
     ]
-    for defaults in (INITIAL, MODIFIED):
-        for ports in ((True, False), (False, True), (True, True)):
-            parts += [controlled_valve_subcircuit(defaults, *ports), ""]
+    for vented in (False, True):
+        for defaults in (INITIAL, MODIFIED):
+            for ports in ((True, False), (False, True), (True, True)):
+                parts += [controlled_valve_subcircuit(defaults, *ports, vented), ""]
     return "\n".join(parts)

@@ -145,15 +145,17 @@ def _valve(e: Valve, ctx):
         out.lines.append(f"V{e.name}__pt {e.name}__pt 0 {source_value(target, lean=False)}")
         out.ics[f"{e.name}__pg"], out.ics[f"{e.name}__pt"] = gain(0.0), target(0.0)
         ports += [f"{e.name}__pg", f"{e.name}__pt"]
-    outlet = spice_node(e.outlet)
+    # venting to the atmosphere: the _vent form, whose laws read V(inlet) and not V(inlet, 0)
+    vented = ctx.lean and e.outlet == ATMOSPHERE
+    outlet = "" if vented else f" {spice_node(e.outlet)}"
     if not ctx.lean and e.outlet == ATMOSPHERE:   # everything on: a vented outlet node with a 0 V ammeter
-        outlet = f"{e.name}__out"
-        out.lines.append(f"V{e.name}__out {outlet} 0 DC 0")
-    subckt = lib.variant_name(e.valve, bport, pport)
+        outlet = f" {e.name}__out"
+        out.lines.append(f"V{e.name}__out {e.name}__out 0 DC 0")
+    subckt = lib.variant_name(e.valve, bport, pport, vented)
     params = " ".join(f"{k}={fmt(v)}" for k, v in lib.spice_params(e.valve).items())
     port_text = "".join(f" {p}" for p in ports)
-    out.lines.append(f"x{e.name} {spice_node(e.inlet)} {outlet}{port_text} {subckt} {params} x0={fmt(e.x0_mm)}")
-    out.subcircuits[subckt] = lib.controlled_valve_subcircuit(e.valve, bport, pport)
+    out.lines.append(f"x{e.name} {spice_node(e.inlet)}{outlet}{port_text} {subckt} {params} x0={fmt(e.x0_mm)}")
+    out.subcircuits[subckt] = lib.controlled_valve_subcircuit(e.valve, bport, pport, vented)
     return out
 
 

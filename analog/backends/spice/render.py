@@ -8,11 +8,20 @@ Two ngspice facts shape it (docs/model.md): ``pow(a, b)`` is only safe for a > 0
 are written as products and the only rational powers (of x^2 + b0^2 and dp^2 + eps^2) use
 ``sqrt``; and ``sqrt`` of a negative argument aborts the run, which the signed square root of
 ``physics.signed_sqrt`` avoids by construction.
+
+Constant subexpressions: ngspice evaluates a behavioural source's expression tree, and one
+derivative tree per controlling voltage, at every Newton iteration, and it does not fold
+``kr/b0`` or ``atan(h0/b0)`` into numbers. Half of its analysis time on the valve is spent there
+(docs/benchmarks/spice_speed.md). With a ``Constants`` table the printer writes each maximal
+subexpression free of states (the constant factors of a product, the constant terms of a sum,
+a constant argument) as one name, ``k1``, ``k2``, ...; the table's ``.param`` lines define the
+names from the parameters, so ngspice computes them once per instance at expansion and the
+subcircuit stays readable. The expression itself, and so the model, is unchanged.
 """
 
 from __future__ import annotations
 
-from typing import Mapping
+from typing import Mapping, NamedTuple
 
 import sympy as sp
 
@@ -28,45 +37,88 @@ def _number(value: sp.Expr) -> str:
     return repr(float(value))
 
 
-def render(expr: sp.Expr, states: Mapping[sp.Symbol, str]) -> str:
+class Constants:
+    """Names for the constant subexpressions of rendered laws, shared by the laws of one subcircuit.
+
+    ``text(e)`` of an expression free of states: a number for a number, the parameter's name for
+    a parameter, else a name ``k<n>`` (the same name for the same expression).
+    """
+
+    def __init__(self) -> None:
+        self._names: dict[sp.Expr, str] = {}
+
+    def text(self, e: sp.Expr) -> str:
+        if e.is_Number or e is sp.pi:
+            return _number(e)
+        if e.is_Symbol:
+            return e.name
+        if e not in self._names:
+            self._names[e] = f"k{len(self._names) + 1}"
+        return self._names[e]
+
+    def definitions(self) -> list[tuple[str, str]]:
+        """(name, ngspice text of its expression in the parameters), in order of first use."""
+        return [(name, render(e, {})) for e, name in self._names.items()]
+
+    def param_lines(self) -> list[str]:
+        """``.param`` lines defining the names, for the body of a subcircuit."""
+        return [f".param {name}={{{text}}}" for name, text in self.definitions()]
+
+
+def render(expr: sp.Expr, states: Mapping[sp.Symbol, str], constants: Constants | None = None) -> str:
     """ngspice text of ``expr``; ``states`` maps state symbols to SPICE probes (``V(dome)``).
 
-    Parameter symbols render as their names (subcircuit parameters); numbers as floats.
+    Parameter symbols render as their names (subcircuit parameters); numbers as floats. With
+    ``constants``, every maximal subexpression free of ``states`` is written as its name there.
     """
-    return _render(sp.sympify(expr), states)
+    return _render(sp.sympify(expr), states, constants)
 
 
-def _render(e: sp.Expr, states: Mapping[sp.Symbol, str]) -> str:
+def _constant(e: sp.Expr, states: Mapping[sp.Symbol, str]) -> bool:
+    return not any(s in states for s in e.free_symbols)
+
+
+def _render(e: sp.Expr, states: Mapping[sp.Symbol, str], consts: Constants | None = None) -> str:
     if e in states:
         return states[e]
+    if consts is not None and _constant(e, states):
+        return consts.text(e)
     if e.is_Symbol:
         return e.name
     if e is sp.pi:
         return _number(sp.pi)
     if e.is_Number:
         return _number(e)
+    args, lead = e.args, []
+    if consts is not None and (e.is_Add or e.is_Mul):
+        # the constant terms of a sum, or factors of a product, as one name, written first
+        fixed = [a for a in args if _constant(a, states)]
+        args = tuple(a for a in args if not _constant(a, states))
+        if fixed and not (e.is_Mul and e.func(*fixed) == 1):
+            lead = [consts.text(e.func(*fixed))]
     if e.is_Add:
-        return "(" + " + ".join(_render(a, states) for a in e.args) + ")"
+        return "(" + " + ".join(lead + [_render(a, states, consts) for a in args]) + ")"
     if e.is_Mul:
-        num, den = [], []
-        for factor in e.args:
+        num, den = list(lead), []
+        for factor in args:
             if factor.is_Pow and factor.exp.is_Number and factor.exp < 0:
-                den.append(_render(sp.Pow(factor.base, -factor.exp), states))
+                den.append(_render(sp.Pow(factor.base, -factor.exp), states, consts))
             else:
-                num.append(_render(factor, states))
+                num.append(_render(factor, states, consts))
         text = "*".join(num) if num else "1.0"
         return f"({text}/({'*'.join(den)}))" if den else f"({text})"
     if e.is_Pow:
-        return _render_pow(e.base, e.exp, states)
+        return _render_pow(e.base, e.exp, states, consts)
     if isinstance(e, sp.atan):
-        return f"atan({_render(e.args[0], states)})"
+        return f"atan({_render(e.args[0], states, consts)})"
     if isinstance(e, sp.exp):
-        return f"exp({_render(e.args[0], states)})"
+        return f"exp({_render(e.args[0], states, consts)})"
     raise UnsupportedExpression(f"cannot render {type(e).__name__}: {e}")
 
 
-def _render_pow(base: sp.Expr, exponent: sp.Expr, states: Mapping[sp.Symbol, str]) -> str:
-    b = _render(base, states)
+def _render_pow(base: sp.Expr, exponent: sp.Expr, states: Mapping[sp.Symbol, str],
+                consts: Constants | None = None) -> str:
+    b = _render(base, states, consts)
     if exponent.is_Integer:
         n = int(exponent)
         if n == 0:
@@ -91,27 +143,43 @@ def fmt(value: float) -> str:
     return number_text(value)
 
 
-def valve_sources(piecewise: bool, dome: str = "V(dome)", dp: str = "V(inlet,outlet)",
-                  damping: str | None = None) -> dict[str, str]:
-    """ngspice expressions of the valve's two behavioural currents.
-
-    ``damping``: text that stands for the damping b instead of the parameter ``bdamp`` (a
-    control port ``V(bctl)`` for a damping schedule): the symbol is rendered as that text.
+class ValveSources(NamedTuple):
+    """ngspice text of the valve's two behavioural currents and the constants they name.
 
     ``flow``: orifice flow Q_out, SLPM (A), from inlet to outlet.
     ``dome_velocity``: dx/dt, mm/s, charging the 1 F dome capacitor (1 V = 1 mm).
+    ``constants``: the ``.param`` lines defining the names ``k<n>`` the two use.
+    """
+
+    flow: str
+    dome_velocity: str
+    constants: tuple[str, ...]
+
+
+def valve_sources(piecewise: bool, dome: str = "V(dome)", dp: str = "V(inlet,outlet)",
+                  damping: str | None = None) -> ValveSources:
+    """ngspice expressions of the valve's two behavioural currents, their constant
+    subexpressions named (``Constants``).
+
+    ``dp``: text of Delta p; ``V(inlet)`` for a valve whose outlet is the atmosphere, which
+    spares ngspice the derivative trees with respect to ground that ``V(inlet,outlet)`` costs.
+    ``damping``: text that stands for the damping b instead of the parameter ``bdamp`` (a
+    control port ``V(bctl)`` for a damping schedule): the symbol is rendered as that text.
+    b is never folded into a constant, so the variant with the port is the same text with the
+    port in the place of ``bdamp``.
+
     The branch is chosen by the ternary ``V(dome) <= xopen``, matching the scipy events.
     """
-    states = {ph.x: dome, ph.dp: dp}
-    if damping is not None:
-        states[ph.P["damping"]] = damping
+    damping_symbol = ph.P["damping"]
+    states = {ph.x: dome, ph.dp: dp, damping_symbol: damping if damping is not None else damping_symbol.name}
+    consts = Constants()
     out = {}
     for quantity in ("flow", "dome_velocity"):
         closed = getattr(ph.branch_expressions(piecewise, ph.CLOSED), quantity)
         opened = getattr(ph.branch_expressions(piecewise, ph.OPEN), quantity)
         if closed == opened:
-            out[quantity] = render(opened, states)   # no jump at x_open: one expression
+            out[quantity] = render(opened, states, consts)   # no jump at x_open: one expression
         else:
             cond = f"{dome} <= {ph.P['x_open_mm'].name}"
-            out[quantity] = f"({cond}) ? {render(closed, states)} : {render(opened, states)}"
-    return out
+            out[quantity] = f"({cond}) ? {render(closed, states, consts)} : {render(opened, states, consts)}"
+    return ValveSources(out["flow"], out["dome_velocity"], tuple(consts.param_lines()))
