@@ -193,12 +193,16 @@ def test_a_second_process_loads_the_compiled_code_from_the_cache(tmp_path):
     code = ("import json; from analog.backends.compiled import codegen; from analog.backends.simulate import simulate;"
             "from analog.circuit import Chamber, Circuit, FlowSource, Profile, Tube;"
             "c = Circuit((FlowSource('in', 'n', Profile.constant(1.5)), Chamber('c', 'n', 0.05), Tube('t', 'n', 'atm', 3.0)));"
+            "rendered = [];"
+            "render = codegen.module_source;"
+            "codegen.module_source = lambda ode: rendered.append(1) or render(ode);"
             "r = simulate(c, 1.0, 'compiled').raise_for_status();"
             "m = next(iter(codegen._LOADED.values()));"
             "print(json.dumps({'hits': sum(m.integrate.stats.cache_hits.values()),"
-            " 'misses': sum(m.integrate.stats.cache_misses.values())}))")
+            " 'misses': sum(m.integrate.stats.cache_misses.values()), 'rendered': len(rendered)}))")
     env = dict(os.environ, SOFTVALVE_CACHE_DIR=str(tmp_path))
     runs = [json.loads(subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True,
                                       check=True, timeout=600).stdout) for _ in range(2)]
-    assert runs[0]["misses"] >= 1 and runs[0]["hits"] == 0
-    assert runs[1]["hits"] >= 1 and runs[1]["misses"] == 0
+    assert runs[0]["misses"] >= 1 and runs[0]["hits"] == 0 and runs[0]["rendered"] == 1
+    # the second finds the module through the index: no source rendered, machine code loaded
+    assert runs[1]["hits"] >= 1 and runs[1]["misses"] == 0 and runs[1]["rendered"] == 0

@@ -176,30 +176,55 @@ def module_source(ode) -> str:
 _BY_STRUCTURE: dict[tuple, object] = {}
 
 
-def compiled_module(ode):
-    """The imported generated module of this circuit structure (written to the cache if new)."""
-    key = ode.structure_key()
-    if key in _BY_STRUCTURE:
-        return _BY_STRUCTURE[key]
-    source = module_source(ode)
+def _index_file(ode, folder: Path) -> Path:
+    """The index entry of this structure: names the generated module, so that a later process
+    finds it without rendering the source again (rendering costs ~0.4 s; this key ~20 ms). The
+    key holds the structure in full (``srepr``) and the code that renders it."""
     import numba
-    digest = hashlib.sha256((source + numba.__version__).encode()).hexdigest()[:20]
-    name = f"softvalve_circuit_{digest}"
-    if name in _LOADED:
-        _BY_STRUCTURE[key] = _LOADED[name]
-        return _LOADED[name]
-    folder = cache_dir()
-    folder.mkdir(parents=True, exist_ok=True)
-    path = folder / f"{name}.py"
-    if not path.exists() or path.read_text() != source:
-        fd, tmp = tempfile.mkstemp(dir=folder, suffix=".tmp")
-        with os.fdopen(fd, "w") as fh:
-            fh.write(source)
-        os.replace(tmp, path)
+    text = "\n".join((sp.srepr(ode.structure_key()), inspect.getsource(kernel),
+                      inspect.getsource(sys.modules[__name__]), numba.__version__))
+    return folder / "index" / (hashlib.sha256(text.encode()).hexdigest()[:24] + ".txt")
+
+
+def _write_atomically(path: Path, text: str) -> None:
+    fd, tmp = tempfile.mkstemp(dir=path.parent, suffix=".tmp")
+    with os.fdopen(fd, "w") as fh:
+        fh.write(text)
+    os.replace(tmp, path)
+
+
+def _import(name: str, path: Path):
     spec = importlib.util.spec_from_file_location(name, path)
     module = importlib.util.module_from_spec(spec)
     sys.modules[name] = module   # numba's cache finds a module's functions by its name
     spec.loader.exec_module(module)
     _LOADED[name] = module
+    return module
+
+
+def compiled_module(ode):
+    """The imported generated module of this circuit structure (written to the cache if new)."""
+    key = ode.structure_key()
+    if key in _BY_STRUCTURE:
+        return _BY_STRUCTURE[key]
+    folder = cache_dir()
+    (folder / "index").mkdir(parents=True, exist_ok=True)
+    index = _index_file(ode, folder)
+    if index.exists():   # rendered by an earlier process: import it as it is
+        name = index.read_text().strip()
+        path = folder / f"{name}.py"
+        if name.startswith("softvalve_circuit_") and path.exists():
+            module = _LOADED.get(name) or _import(name, path)
+            _BY_STRUCTURE[key] = module
+            return module
+    source = module_source(ode)
+    import numba
+    digest = hashlib.sha256((source + numba.__version__).encode()).hexdigest()[:20]
+    name = f"softvalve_circuit_{digest}"
+    path = folder / f"{name}.py"
+    if name not in _LOADED and (not path.exists() or path.read_text() != source):
+        _write_atomically(path, source)
+    module = _LOADED.get(name) or _import(name, path)
+    _write_atomically(index, name + "\n")
     _BY_STRUCTURE[key] = module
     return module
