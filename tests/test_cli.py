@@ -58,7 +58,7 @@ def test_json_has_the_promised_keys_and_coexistence_shows(capsys):
 def test_netlist_command_prints_what_simulate_runs(capsys):
     code, out, _ = run_cli(capsys, "netlist", "--model", "modified", "--qin", "15", "--rho", "0.5", "--duration", "2")
     assert code == 0
-    assert ".subckt valve_modified inlet outlet" in out and "rho=0.5" in out and out.endswith(".end\n")
+    assert ".subckt valve_modified_vent inlet params:" in out and "rho=0.5" in out and out.endswith(".end\n")
     code, lib, _ = run_cli(capsys, "netlist", "--lib")
     assert ".subckt valve_initial" in lib and ".subckt valve_modified" in lib
 

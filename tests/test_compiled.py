@@ -48,16 +48,41 @@ def test_fixed_steps_converge_at_fifth_order():
     assert np.all(orders > 4.6) and np.all(orders < 5.6), orders
 
 
-def test_the_stiff_method_converges_at_second_order():
+@pytest.mark.parametrize("method, order", [("rosenbrock23", 2), ("rodas4", 4)])
+def test_the_rosenbrock_methods_converge_at_their_order(method, order):
     p = prepare(_rc_circuit())
     errs = []
     for h in (0.1, 0.05, 0.025):
         t, y, stats, status, _, _ = run_kernel(p, 1.0, CompiledSettings(rtol=0.5, atol=1.0, max_step_s=h,
-                                                                       method="rosenbrock23"))
+                                                                       method=method))
         assert status == 0 and stats[2] == 0
         errs.append(abs(y[0, -1] - _rc_exact(1.0)))
     orders = np.log2(np.array(errs[:-1]) / np.array(errs[1:]))
-    assert np.all(orders > 1.8) and np.all(orders < 2.2), orders
+    assert np.all(orders > order - 0.25) and np.all(orders < order + 0.25), orders
+
+
+@pytest.mark.parametrize("method", ["rosenbrock23", "rodas4"])
+def test_the_continuous_extension_of_the_rosenbrock_methods_is_their_order(method):
+    # the inserted turning points and x_open crossings are found on the extension: between
+    # step ends it must be accurate to order 2 (2(3)) or 3 (Rodas4), here on the closed form
+    # of the RC circuit at the middle of one step of length h
+    from analog.backends.compiled.backend import ROSENBROCK
+    p = prepare(_rc_circuit())
+    kk = p.module.derived(p.k)
+    n = p.ode.y0.shape[0]
+    errs = []
+    for h in (0.2, 0.1, 0.05):
+        y0 = p.ode.y0.astype(float)
+        f0, J, W, piv = np.empty(n), np.empty((n, n)), np.empty((n, n)), np.empty(n, np.int64)
+        S, C = np.empty((8, n)), np.empty((3, n))
+        ynew, fnew, err, u = np.empty(n), np.empty(n), np.empty(n), np.empty(0)
+        p.module.field(0, 0.0, y0, p.ut, p.uv, p.un, u, kk, f0)
+        assert p.module._rstep(ROSENBROCK.index(method), 0, 0.0, y0, h, f0, np.zeros(n), p.ut, p.uv, p.un, u, kk,
+                               J, W, piv, S, ynew, fnew, err, C)
+        errs.append(abs(p.module._poly_dense(y0, C, 0.5, 0) - _rc_exact(0.5 * h)))
+    orders = np.log2(np.array(errs[:-1]) / np.array(errs[1:]))
+    expected = {"rosenbrock23": 3, "rodas4": 4}[method]   # local error of an order-p extension: h^(p+1)
+    assert np.all(orders > expected - 0.4), orders
 
 
 @pytest.mark.parametrize("scene", ["sequencer", "pinch-damping", "rho-valve", "pinch-tube"])
@@ -86,7 +111,7 @@ def test_a_stiff_circuit_switches_to_the_rosenbrock_method_and_agrees_with_radau
     c = Circuit((FlowSource("in", "a", Profile.constant(Q)), Chamber("ca", "a", C), Tube("t1", "a", "m", 1.0, 1e-6),
                  Tube("t2", "m", "b", 1.0, 1e-6), Chamber("cb", "b", C), Tube("vent", "b", "atm", R)))
     r = simulate(c, 2.0, "compiled").raise_for_status()
-    assert r.stats["method"] == "rosenbrock23 (stiff)"
+    assert r.stats["method"] == "rodas4 (stiff)"
     ref = simulate(c, 2.0, "scipy", scipy=ScipySettings(method="Radau", rtol=1e-10, atol=1e-12)).raise_for_status()
     assert abs(r.traces["p(b)"][-1] - ref.traces["p(b)"][-1]) < 1e-5 * abs(ref.traces["p(b)"][-1])
     with pytest.raises(ParameterError, match="compiled back end knows"):
@@ -106,20 +131,21 @@ def oscillator():
     return case, reference(case.system, case.start, case.duration_s, case.t_from_s, case.t_to_s)
 
 
-def test_event_location_matches_the_reference(oscillator):
+@pytest.mark.parametrize("method", ["dopri5", "rodas4"])
+def test_event_location_matches_the_reference(oscillator, method):
     # the first x_open crossing (the first opening of the dome) against DOP853 at rtol 1e-13
     case, ref = oscillator
     r = simulate_compiled(single_valve_circuit(case.system, case.start), case.duration_s,
-                          CompiledSettings(rtol=1e-10, atol=1e-12))
+                          CompiledSettings(rtol=1e-10, atol=1e-12, method=method))
     e = errors(r, case.system.valve, ref.features, ref.dense, case.t_from_s, case.t_to_s)
     assert e["first_open"] < 1e-8 and e["switching"] < 1e-7, e
 
 
-@pytest.mark.parametrize("rtol", [1e-6, 1e-8])
-def test_period_and_peaks_against_dop853_in_units_of_rtol(oscillator, rtol):
+@pytest.mark.parametrize("method, rtol", [("dopri5", 1e-6), ("dopri5", 1e-8), ("rodas4", 1e-6), ("rodas4", 1e-8)])
+def test_period_and_peaks_against_dop853_in_units_of_rtol(oscillator, method, rtol):
     case, ref = oscillator
     r = simulate_compiled(single_valve_circuit(case.system, case.start), case.duration_s,
-                          CompiledSettings(rtol=rtol, atol=rtol * 1e-2))
+                          CompiledSettings(rtol=rtol, atol=rtol * 1e-2, method=method))
     e = errors(r, case.system.valve, ref.features, ref.dense, case.t_from_s, case.t_to_s)
     assert e["period"] < 10 * rtol and e["peaks"] < 30 * rtol, e
 

@@ -7,7 +7,8 @@ import argparse
 import math
 from pathlib import Path
 
-from analog.backends.settings import SCIPY_METHODS, SPICE_METHODS, CompiledSettings, ScipySettings, SpiceSettings
+from analog.backends.settings import (COMPILED_METHODS, SCIPY_METHODS, SPICE_METHODS, CompiledSettings, ScipySettings,
+                                     SpiceSettings)
 from analog.model.params import ParameterError, ValveSystem, preset
 from analog.results.files import json_safe
 
@@ -86,6 +87,10 @@ def add_model_args(p: argparse.ArgumentParser) -> None:
                    help="relative tolerance of scipy and of the compiled back end (default 1e-8)")
     q.add_argument("--atol", type=positive, default=ScipySettings.atol,
                    help="absolute tolerance, kPa and mm, of scipy and of the compiled back end (default 1e-10)")
+    c = p.add_argument_group("compiled")
+    c.add_argument("--compiled-method", choices=COMPILED_METHODS, default=CompiledSettings.method,
+                   help="compiled integrator: dopri5, rosenbrock23, rodas4 or auto (dopri5, switching to rodas4 "
+                        f"when the circuit is stiff; default {CompiledSettings.method})")
 
 
 def system_from(args) -> ValveSystem:
@@ -134,7 +139,7 @@ def table(rows: list[dict]) -> str:
 #: dests of the flags that describe the single valve and its start (not a scene's)
 MODEL_FLAGS = ("model", "qin", "damping", "rho", "c0", "set", "duration", "start", "dp0", "x0")
 #: dests of the explicit solver flags (replaced by --preset)
-SOLVER_FLAGS = ("spice_method", "reltol", "tstep", "tmax", "scipy_method", "rtol", "atol")
+SOLVER_FLAGS = ("spice_method", "reltol", "tstep", "tmax", "scipy_method", "rtol", "atol", "compiled_method")
 
 
 def given_flags(parser: argparse.ArgumentParser, argv: list[str]) -> set[str]:
@@ -156,8 +161,8 @@ def refuse(flags: set[str], allowed_with: str) -> None:
 
 
 def compiled_settings(args) -> CompiledSettings:
-    """The compiled back end's settings: ``--rtol``/``--atol`` as for scipy."""
-    return CompiledSettings(rtol=args.rtol, atol=args.atol)
+    """The compiled back end's settings: ``--rtol``/``--atol`` as for scipy, ``--compiled-method``."""
+    return CompiledSettings(rtol=args.rtol, atol=args.atol, method=args.compiled_method)
 
 
 def solver_settings(args, given: set[str]) -> tuple[SpiceSettings, ScipySettings, CompiledSettings]:

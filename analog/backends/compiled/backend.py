@@ -14,7 +14,7 @@ from typing import Sequence
 
 import numpy as np
 
-from analog.backends.compiled.kernel import STIFF
+from analog.backends.compiled.kernel import STIFF, STIFF_SCHEME
 from analog.backends.ode.assemble import CircuitOde, assemble
 from analog.backends.result import Run, failed
 from analog.backends.settings import CompiledSettings
@@ -25,6 +25,10 @@ from analog.model import physics as ph
 STATUS_MESSAGES = {1: "the step size fell below 1e-14 of t", 2: "the run took more than max_steps steps",
              3: "a dome chatters at x_open (50 zero-length segments); perturb the start or change damping",
              4: "non-finite state", 5: "interrupted", 7: "the Rosenbrock matrix I - h d J is singular"}
+
+
+#: the Rosenbrock schemes of ``kernel.integrate_stiff``, by its ``scheme`` number
+ROSENBROCK = ("rosenbrock23", "rodas4")
 
 
 @dataclass
@@ -78,11 +82,12 @@ def run_kernel(p: Prepared, duration_s: float, settings: CompiledSettings, contr
         # stiff: the run restarts from t = 0 with the Rosenbrock method (the test fires early
         # in a stiff circuit, so little is thrown away)
         spent = stats.copy()
-        t, y, stats, status, t_end = p.module.integrate_stiff(*args)
+        t, y, stats, status, t_end = p.module.integrate_stiff(*args, STIFF_SCHEME)
         stats = stats + spent   # the explicit attempt's work counts too
-        return t, y.T, stats, status, t_end, "rosenbrock23 (stiff)"
-    t, y, stats, status, t_end = p.module.integrate_stiff(*args)
-    return t, y.T, stats, status, t_end, "rosenbrock23"
+        return t, y.T, stats, status, t_end, f"{ROSENBROCK[STIFF_SCHEME]} (stiff)"
+    scheme = ROSENBROCK.index(method)
+    t, y, stats, status, t_end = p.module.integrate_stiff(*args, scheme)
+    return t, y.T, stats, status, t_end, method
 
 
 def _interruptible(fn):

@@ -18,8 +18,8 @@ from analog.backends.compiled.backend import STATUS_MESSAGES, Prepared, _interru
 from analog.backends.settings import CompiledSettings
 
 MODES = {0: "failed", 1: "oscillation", 2: "regulation", 3: "open", 4: "closed", 5: "undetermined"}
-METHODS = {1: "dopri5", 2: "rosenbrock23"}
-_METHOD_CODE = {"auto": 0, "dopri5": 1, "rosenbrock23": 2}
+METHODS = {1: "dopri5", 2: "rosenbrock23", 3: "rodas4"}
+_METHOD_CODE = {"auto": 0, "dopri5": 1, "rosenbrock23": 2, "rodas4": 3}
 
 
 @dataclass

@@ -1,5 +1,6 @@
-"""The compiled integrators: Dormand-Prince 5(4) with dense output and Rosenbrock 2(3) for stiff
-circuits, with x_open events, input corners and the turning points of every node pressure, in
+"""The compiled integrators: Dormand-Prince 5(4) with dense output, and two L-stable Rosenbrock
+methods with the exact Jacobian for stiff circuits (Rodas4 of order 4(3), Shampine and Reichelt's
+2(3)), each with x_open events, input corners and the turning points of every node pressure, in
 numba.
 
 Why our own: no maintained integrator meets the needs together. CyRK's numba solver
@@ -20,8 +21,12 @@ with that ``rhs`` inlined and caches both on disk. This file's own ``rhs`` is a 
 that the generated definition replaces; nothing here is called from this module directly.
 
 Method: the Dormand-Prince coefficients and Shampine's dense output (Hairer, Norsett, Wanner,
-Solving ODEs I, Sec. II.5 and II.6), the standard step-size control with safety 0.9 and
-factors in [0.2, 10], the initial step of Hairer's Sec. II.4. Events: a sign change of
+Solving ODEs I, Sec. II.5 and II.6), Hairer's stabilised (PI) step-size control with safety 0.9
+and factors in [0.2, 10], the initial step of Hairer's Sec. II.4. Rodas4: the coefficients and
+the order-3 continuous extension of Hairer and Wanner's RODAS (Solving ODEs II, Sec. VI.4).
+Measured on the valve (``docs/benchmarks/compiled_speed.md``): Dormand-Prince is the faster at
+every tolerance, since a Rodas4 step costs several field evaluations' worth of Jacobian, LU
+and solves; Rodas4 is the choice for stiff circuits. Events: a sign change of
 y[k] - x_open across an accepted step, in the direction the valve's branch allows (upward
 when closed, downward when open), located by the Illinois method on the interpolant.
 """
@@ -38,6 +43,8 @@ MAX_ZENO = 50
 STIFF_STEPS = 200_000
 #: the PI step control's beta (Hairer, Norsett, Wanner I, Sec. II.4 and DOPRI5's default)
 PI_BETA = 0.04
+#: the Rosenbrock scheme a stiff ``auto`` run switches to (``integrate_stiff``: 1 is Rodas4)
+STIFF_SCHEME = 1
 
 _C = np.array([0.0, 1 / 5, 3 / 10, 4 / 5, 8 / 9, 1.0])
 _A = np.array([[0.0, 0.0, 0.0, 0.0, 0.0],
@@ -93,7 +100,7 @@ def inputs_at(t, ut, uv, un, u):
             u[i] = uv[i, lo] + w * (uv[i, hi] - uv[i, lo])
 
 
-@nb.njit(cache=True, nogil=True, error_model="numpy")
+@nb.njit(cache=True, nogil=True, error_model="numpy", inline="always")
 def field(code, t, y, ut, uv, un, u, kk, out):
     """The right-hand side on branch combination ``code`` with the inputs at t (outside the
     step loop; inside it the same two calls are written out, since a call that passes eight
@@ -427,7 +434,7 @@ _D = 1.0 / (2.0 + math.sqrt(2.0))
 _E32 = 6.0 + math.sqrt(2.0)
 
 
-@nb.njit(cache=True, nogil=True, error_model="numpy")
+@nb.njit(cache=True, nogil=True, error_model="numpy", inline="always")
 def _lu(W, piv):
     """In-place LU factorisation with partial pivoting; False when singular."""
     n = W.shape[0]
@@ -449,7 +456,7 @@ def _lu(W, piv):
     return True
 
 
-@nb.njit(cache=True, nogil=True, error_model="numpy")
+@nb.njit(cache=True, nogil=True, error_model="numpy", inline="always")
 def _lusolve(W, piv, b):
     """Solve W x = b in place with the factors of ``_lu``."""
     n = W.shape[0]
@@ -465,12 +472,14 @@ def _lusolve(W, piv, b):
         b[c] /= W[c, c]
 
 
-@nb.njit(cache=True, nogil=True, error_model="numpy")
-def _ros_step(code, t, y, h, f0, T, ut, uv, un, u, kk, J, W, piv, k1, k2, f1, ynew, f2, err):
+@nb.njit(cache=True, nogil=True, error_model="numpy", inline="always")
+def _ros_step(code, t, y, h, f0, T, ut, uv, un, u, kk, J, W, piv, S, ynew, fnew, err, C):
     """One Rosenbrock 2(3) step of length h from (t, y), f0 = f(t, y), T = df/dt there: the
-    2nd-order solution in ``ynew``, f(t + h, ynew) in ``f2``, the error estimate in ``err``.
+    2nd-order solution in ``ynew``, f(t + h, ynew) in ``fnew``, the error estimate in ``err``,
+    the continuous extension's coefficients in ``C`` (see ``_poly_dense``); S: scratch rows.
     Returns False when I - h d J is singular."""
     n = y.shape[0]
+    k1, k2, f1 = S[0], S[1], S[2]
     if un.shape[0] > 0:   # the Jacobian at t itself, not at the inputs an earlier stage left
         inputs_at(t, ut, uv, un, u)
     jac(code, t, y, u, kk, J)
@@ -491,30 +500,110 @@ def _ros_step(code, t, y, h, f0, T, ut, uv, un, u, kk, J, W, piv, k1, k2, f1, yn
     for i in range(n):
         k2[i] += k1[i]
         ynew[i] = y[i] + h * k2[i]
-    field(code, t + h, ynew, ut, uv, un, u, kk, f2)
+    field(code, t + h, ynew, ut, uv, un, u, kk, fnew)
     for i in range(n):
-        err[i] = f2[i] - _E32 * (k2[i] - f1[i]) - 2.0 * (k1[i] - f0[i]) + h * _D * T[i]
+        err[i] = fnew[i] - _E32 * (k2[i] - f1[i]) - 2.0 * (k1[i] - f0[i]) + h * _D * T[i]
     _lusolve(W, piv, err)   # err holds k3 now
     for i in range(n):
         err[i] = h / 6.0 * (k1[i] - 2.0 * k2[i] + err[i])
+        # y + h (s (1 - s) k1 + s (s - 2d) k2) / (1 - 2d), a quadratic in s
+        C[0, i] = h * (k1[i] - 2.0 * _D * k2[i]) / (1.0 - 2.0 * _D)
+        C[1, i] = h * (k2[i] - k1[i]) / (1.0 - 2.0 * _D)
+        C[2, i] = 0.0
     return True
 
 
-@nb.njit(cache=True, nogil=True, error_model="numpy")
-def _ros_dense(y, h, k1, k2, s, i):
-    """Component i of the step's continuous extension at s in [0, 1]."""
-    return y[i] + h * (s * (1.0 - s) * k1[i] + s * (s - 2.0 * _D) * k2[i]) / (1.0 - 2.0 * _D)
+# -- Rodas4 (Hairer and Wanner, Solving ODEs II, Sec. VI.4; the coefficients of their RODAS
+# code, in its transformed variables): 6 stages, order 4 with an embedded order 3, stiffly
+# accurate and L-stable, continuous extension of order 3
+_RG = 0.25
+_RC = np.array([0.0, 0.386, 0.21, 0.63, 1.0, 1.0])
+_RD = np.array([0.25, -0.1043, 0.1035, -0.0362, 0.0, 0.0])
+_RA = np.array([[0.0, 0.0, 0.0, 0.0, 0.0],
+                [1.544, 0.0, 0.0, 0.0, 0.0],
+                [0.9466785280815826, 0.2557011698983284, 0.0, 0.0, 0.0],
+                [3.314825187068521, 2.896124015972201, 0.9986419139977817, 0.0, 0.0],
+                [1.221224509226641, 6.019134481288629, 12.53708332932087, -0.6878860361058950, 0.0],
+                [1.221224509226641, 6.019134481288629, 12.53708332932087, -0.6878860361058950, 1.0]])
+_RCC = np.array([[0.0, 0.0, 0.0, 0.0, 0.0],
+                 [-5.6688, 0.0, 0.0, 0.0, 0.0],
+                 [-2.430093356833875, -0.2063599157091915, 0.0, 0.0, 0.0],
+                 [-0.1073529058151375, -9.594562251023355, -20.47028614809616, 0.0, 0.0],
+                 [7.496443313967647, -10.24680431464352, -33.99990352819905, 11.70890893206160, 0.0],
+                 [8.083246795921522, -7.981132988064893, -31.52159432874371, 16.31930543123136,
+                  -6.058818238834054]])
+_RH = np.array([[10.12623508344586, -7.487995877610167, -34.80091861555747, -7.992771707568823, 1.025137723295662],
+                [-0.6762803392801253, 6.087714651680015, 16.43084320892478, 24.76722511418386,
+                 -6.594389125716872]])
+
+
+@nb.njit(cache=True, nogil=True, error_model="numpy", inline="always")
+def _rodas_step(code, t, y, h, f0, T, ut, uv, un, u, kk, J, W, piv, S, ynew, fnew, err, C):
+    """One Rodas4 step of length h from (t, y), as ``_ros_step`` (the 4th-order solution in
+    ``ynew``; ``err``: the last stage, the difference to the embedded 3rd-order one). Stage s
+    solves (I / (h gamma) - J) k_s = f(t + c_s h, y + sum a_sj k_j) + sum C_sj k_j / h + h d_s T."""
+    n = y.shape[0]
+    K = S          # rows 0..5: the stages; row 6: the stage's state; row 7: its field
+    yst, fst = S[6], S[7]
+    if un.shape[0] > 0:
+        inputs_at(t, ut, uv, un, u)
+    jac(code, t, y, u, kk, J)
+    fac = 1.0 / (h * _RG)
+    for i in range(n):
+        for j in range(n):
+            W[i, j] = (fac if i == j else 0.0) - J[i, j]
+    if not _lu(W, piv):
+        return False
+    for st in range(6):
+        if st == 0:
+            for i in range(n):
+                fst[i] = f0[i]
+        else:
+            for i in range(n):
+                acc = 0.0
+                for j in range(st):
+                    acc += _RA[st, j] * K[j, i]
+                yst[i] = y[i] + acc
+            field(code, t + _RC[st] * h, yst, ut, uv, un, u, kk, fst)
+        for i in range(n):
+            acc = 0.0
+            for j in range(st):
+                acc += _RCC[st, j] * K[j, i]
+            K[st, i] = fst[i] + acc / h + h * _RD[st] * T[i]
+        _lusolve(W, piv, K[st])
+    for i in range(n):
+        ynew[i] = yst[i] + K[5, i]
+        err[i] = K[5, i]
+    field(code, t + h, ynew, ut, uv, un, u, kk, fnew)
+    for i in range(n):
+        d1 = 0.0
+        d2 = 0.0
+        for j in range(5):
+            d1 += _RH[0, j] * K[j, i]
+            d2 += _RH[1, j] * K[j, i]
+        # (1 - s) y + s ynew + s (1 - s) (d1 + s d2), a cubic in s
+        C[0, i] = ynew[i] - y[i] + d1
+        C[1, i] = d2 - d1
+        C[2, i] = -d2
+    return True
+
+
+@nb.njit(cache=True, nogil=True, error_model="numpy", inline="always")
+def _poly_dense(y, C, s, i):
+    """Component i of a Rosenbrock step's continuous extension at s in [0, 1]:
+    y + s (C0 + s (C1 + s C2))."""
+    return y[i] + s * (C[0, i] + s * (C[1, i] + s * C[2, i]))
+
+
+@nb.njit(cache=True, nogil=True, error_model="numpy", inline="always")
+def _poly_slope(C, s, i):
+    """d/ds of ``_poly_dense`` (the time derivative times h)."""
+    return C[0, i] + s * (2.0 * C[1, i] + s * 3.0 * C[2, i])
 
 
 @nb.njit(cache=True, nogil=True, error_model="numpy")
-def _ros_slope(k1, k2, s, i):
-    """Time derivative of component i of the continuous extension."""
-    return ((1.0 - 2.0 * s) * k1[i] + (2.0 * s - 2.0 * _D) * k2[i]) / (1.0 - 2.0 * _D)
-
-
-@nb.njit(cache=True, nogil=True, error_model="numpy")
-def _ros_root(kind, y, h, k1, k2, i, level, a, b, ga, gb):
-    """As ``_root``, on the Rosenbrock continuous extension."""
+def _poly_root(kind, y, C, i, level, a, b, ga, gb):
+    """As ``_root``, on a Rosenbrock continuous extension."""
     if ga == 0.0:
         return a
     side = 0
@@ -524,7 +613,7 @@ def _ros_root(kind, y, h, k1, k2, i, level, a, b, ga, gb):
         c = b - gb * (b - a) / (gb - ga)
         if not (a < c < b):
             c = 0.5 * (a + b)
-        gc = _ros_dense(y, h, k1, k2, c, i) - level if kind == 0 else _ros_slope(k1, k2, c, i)
+        gc = _poly_dense(y, C, c, i) - level if kind == 0 else _poly_slope(C, c, i)
         if gc == 0.0:
             return c
         if (gc > 0) == (gb > 0):
@@ -538,6 +627,14 @@ def _ros_root(kind, y, h, k1, k2, i, level, a, b, ga, gb):
                 gb *= 0.5
             side = -1
     return b
+
+
+@nb.njit(cache=True, nogil=True, error_model="numpy", inline="always")
+def _rstep(scheme, code, t, y, h, f0, T, ut, uv, un, u, kk, J, W, piv, S, ynew, fnew, err, C):
+    """The step of ``scheme``: 0 Rosenbrock 2(3), 1 Rodas4."""
+    if scheme == 0:
+        return _ros_step(code, t, y, h, f0, T, ut, uv, un, u, kk, J, W, piv, S, ynew, fnew, err, C)
+    return _rodas_step(code, t, y, h, f0, T, ut, uv, un, u, kk, J, W, piv, S, ynew, fnew, err, C)
 
 
 @nb.njit(cache=True, nogil=True, error_model="numpy")
@@ -558,11 +655,12 @@ def _time_slope(code, t, y, f0, ut, uv, un, u, kk, tmp, T):
 
 @nb.njit(cache=True, nogil=True, error_model="numpy")
 def integrate_stiff(y0, code0, t_end, stops, ut, uv, un, k, sw_idx, sw_xo, n_turning, rtol, atol, max_step,
-                    max_steps, control):
-    """``integrate`` with the L-stable Rosenbrock 2(3) method (Shampine and Reichelt, "The MATLAB
-    ODE suite", 1997): the exact Jacobian of the generated ``jac``, one LU per step, the same
-    events, corners and turning points. Same arguments and results as ``integrate``; stats[0]
-    counts field evaluations (Jacobians are one per step)."""
+                    max_steps, control, scheme):
+    """``integrate`` with an L-stable Rosenbrock method, ``scheme`` 0: Rosenbrock 2(3)
+    (Shampine and Reichelt, "The MATLAB ODE suite", 1997), 1: Rodas4 (Hairer and Wanner): the
+    exact Jacobian of the generated ``jac``, one LU per step, the same events, corners and
+    turning points (on the method's continuous extension). Same arguments and results as
+    ``integrate``; stats[0] counts field evaluations (Jacobians are one per step)."""
     n = y0.shape[0]
     kk = derived(k)
     stats = np.zeros(5, np.int64)
@@ -576,10 +674,13 @@ def integrate_stiff(y0, code0, t_end, stops, ut, uv, un, k, sw_idx, sw_xo, n_tur
     J = np.empty((n, n))
     W = np.empty((n, n))
     piv = np.empty(n, np.int64)
-    f0, f1, f2 = np.empty(n), np.empty(n), np.empty(n)
-    k1, k2 = np.empty(n), np.empty(n)
+    S, Se = np.empty((8, n)), np.empty((8, n))     # stage scratch of the step and of a landing step
+    C, Ce = np.empty((3, n)), np.empty((3, n))     # continuous extensions
+    f0, fnew, fe = np.empty(n), np.empty(n), np.empty(n)
     ynew, err, dfdt, tmp = np.empty(n), np.empty(n), np.empty(n), np.empty(n)
-    ye, k1e, k2e, f1e, f2e, erre = np.empty(n), np.empty(n), np.empty(n), np.empty(n), np.empty(n), np.empty(n)
+    ye, erre = np.empty(n), np.empty(n)
+    # step control: the error estimate is of order 3 (2(3)) or 4 (Rodas4) in h
+    expo = 1.0 / 3.0 if scheme == 0 else 0.25
     T[0] = t
     Y[0, :] = y
     count = 1
@@ -595,6 +696,7 @@ def integrate_stiff(y0, code0, t_end, stops, ut, uv, un, k, sw_idx, sw_xo, n_tur
     zeno = 0
     istop = 0
     tp_theta = np.empty(n)
+    per_step = 2 if scheme == 0 else 6
     while t < t_end:
         if control[0] != 0:
             status = ABORTED
@@ -612,10 +714,10 @@ def integrate_stiff(y0, code0, t_end, stops, ut, uv, un, k, sw_idx, sw_xo, n_tur
             status = STEP_TOO_SMALL
             break
         stats[0] += _time_slope(code, t, y, f0, ut, uv, un, u, kk, tmp, dfdt)
-        if not _ros_step(code, t, y, h, f0, dfdt, ut, uv, un, u, kk, J, W, piv, k1, k2, f1, ynew, f2, err):
+        if not _rstep(scheme, code, t, y, h, f0, dfdt, ut, uv, un, u, kk, J, W, piv, S, ynew, fnew, err, C):
             status = SINGULAR
             break
-        stats[0] += 2
+        stats[0] += per_step
         en = _norm(err, y, ynew, rtol, atol)
         if not math.isfinite(en):
             stats[2] += 1
@@ -623,7 +725,7 @@ def integrate_stiff(y0, code0, t_end, stops, ut, uv, un, k, sw_idx, sw_xo, n_tur
             continue
         if en > 1.0:
             stats[2] += 1
-            h *= max(0.2, 0.8 * en ** (-1.0 / 3.0))
+            h *= max(0.2, 0.8 * en ** -expo)
             continue
         stats[1] += 1
         theta_e = 2.0
@@ -637,17 +739,17 @@ def integrate_stiff(y0, code0, t_end, stops, ut, uv, un, k, sw_idx, sw_xo, n_tur
             else:
                 cross = (g0 > 0.0 and g1 <= 0.0) or (g0 == 0.0 and g1 < 0.0)
             if cross:
-                th = _ros_root(0, y, h, k1, k2, ks, sw_xo[j], 0.0, 1.0, g0, g1)
+                th = _poly_root(0, y, C, ks, sw_xo[j], 0.0, 1.0, g0, g1)
                 if th < theta_e:
                     theta_e = th
                     j_e = j
         th_end = theta_e if j_e >= 0 else 1.0
         ntp = 0
         for i in range(n_turning):
-            s0 = _ros_slope(k1, k2, 0.0, i)
-            s1 = _ros_slope(k1, k2, th_end, i)
+            s0 = _poly_slope(C, 0.0, i)
+            s1 = _poly_slope(C, th_end, i)
             if s0 * s1 < 0.0:
-                tp_theta[ntp] = _ros_root(1, y, h, k1, k2, i, 0.0, 0.0, th_end, s0, s1)
+                tp_theta[ntp] = _poly_root(1, y, C, i, 0.0, 0.0, th_end, s0, s1)
                 ntp += 1
         for a in range(ntp):
             b = a
@@ -657,8 +759,8 @@ def integrate_stiff(y0, code0, t_end, stops, ut, uv, un, k, sw_idx, sw_xo, n_tur
         for a in range(ntp):
             th = tp_theta[a]
             if 0.0 < th < th_end:   # the time from the extension, the state from a true step
-                if _ros_step(code, t, y, th * h, f0, dfdt, ut, uv, un, u, kk, J, W, piv, k1e, k2e, f1e, ye, f2e, erre):
-                    stats[0] += 2
+                if _rstep(scheme, code, t, y, th * h, f0, dfdt, ut, uv, un, u, kk, J, W, piv, Se, ye, fe, erre, Ce):
+                    stats[0] += per_step
                     if count == T.shape[0]:
                         T, Y = _grow(T, Y, count)
                     T[count] = t + th * h
@@ -667,11 +769,11 @@ def integrate_stiff(y0, code0, t_end, stops, ut, uv, un, k, sw_idx, sw_xo, n_tur
                     stats[4] += 1
         if j_e >= 0:
             # land on the crossing with a step of the method itself
-            if not _ros_step(code, t, y, theta_e * h, f0, dfdt, ut, uv, un, u, kk, J, W, piv, k1e, k2e, f1e, ye,
-                             f2e, erre):
+            if not _rstep(scheme, code, t, y, theta_e * h, f0, dfdt, ut, uv, un, u, kk, J, W, piv, Se, ye, fe,
+                          erre, Ce):
                 status = SINGULAR
                 break
-            stats[0] += 2
+            stats[0] += per_step
             ye[sw_idx[j_e]] = sw_xo[j_e]
             short = theta_e * h < 1e-12 * max(1.0, abs(t))
             zeno = zeno + 1 if short else 0
@@ -697,14 +799,14 @@ def integrate_stiff(y0, code0, t_end, stops, ut, uv, un, k, sw_idx, sw_xo, n_tur
             T[count] = t
             Y[count, :] = y
             count += 1
-            f0[:] = f2
+            f0[:] = fnew
             zeno = 0
         for i in range(n):
             if not math.isfinite(y[i]):
                 status = NON_FINITE
         if status != OK:
             break
-        h *= 5.0 if en == 0.0 else min(5.0, max(0.2, 0.8 * en ** (-1.0 / 3.0)))
+        h *= 5.0 if en == 0.0 else min(5.0, max(0.2, 0.8 * en ** -expo))
     return T[:count].copy(), Y[:count].copy(), stats, status, t
 
 
@@ -774,16 +876,16 @@ def window_metrics(T, Y, i_in, i_out, i_x, x_open, x_min_open, t_from, t_to, thr
 def batch(Y0, codes, t_end, stops, ut, uv, un, K, sw_idx, SW_XO, n_turning, rtol, atol, max_step, max_steps,
           control, method, i_in, i_out, i_x, x_open, X_MIN_OPEN, t_from, t_to, threshold):
     """Point p (a row of Y0, codes, K, SW_XO, X_MIN_OPEN) integrated and summarised, all points
-    in parallel over the cores. ``method``: 0 auto, 1 dopri5, 2 rosenbrock23. Returns one row
-    of ``B_*`` columns per point (status, steps, field evaluations, mode, period, cycles,
-    Delta p max/min/final, final x, method used: 1 dopri5, 2 rosenbrock23)."""
+    in parallel over the cores. ``method``: 0 auto, 1 dopri5, 2 rosenbrock23, 3 rodas4. Returns
+    one row of ``B_*`` columns per point (status, steps, field evaluations, mode, period, cycles,
+    Delta p max/min/final, final x, method used: 1 dopri5, 2 rosenbrock23, 3 rodas4)."""
     npts = K.shape[0]
     res = np.full((npts, 11), np.nan)
     for p in nb.prange(npts):
-        if method == 2:
+        if method >= 2:
             T, Y, st, status, te = integrate_stiff(Y0[p], codes[p], t_end, stops, ut, uv, un, K[p], sw_idx, SW_XO[p],
-                                                   n_turning, rtol, atol, max_step, max_steps, control)
-            used = 2
+                                                   n_turning, rtol, atol, max_step, max_steps, control, method - 2)
+            used = method
         else:
             T, Y, st, status, te = integrate(Y0[p], codes[p], t_end, stops, ut, uv, un, K[p], sw_idx, SW_XO[p],
                                              n_turning, rtol, atol, max_step, max_steps, control, method == 0)
@@ -791,9 +893,10 @@ def batch(Y0, codes, t_end, stops, ut, uv, un, K, sw_idx, SW_XO, n_turning, rtol
             if status == STIFF:
                 spent = st.copy()
                 T, Y, st, status, te = integrate_stiff(Y0[p], codes[p], t_end, stops, ut, uv, un, K[p], sw_idx,
-                                                       SW_XO[p], n_turning, rtol, atol, max_step, max_steps, control)
+                                                       SW_XO[p], n_turning, rtol, atol, max_step, max_steps, control,
+                                                       STIFF_SCHEME)
                 st += spent
-                used = 2
+                used = 2 + STIFF_SCHEME
         row = res[p]
         row[B_STATUS] = status
         row[B_STEPS] = st[1]
