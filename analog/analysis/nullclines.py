@@ -4,7 +4,8 @@ equilibrium curve (Q-_fold, Q+_fold of Fig. 6).
 Every open equilibrium lies on the curve x -> (Q_eq(x), dp_eq(x)) = (c_v(x) sqrt(p_S(x)),
 p_S(x)) (Eq. 19): the nullcline dx/dt = 0 mapped into the x-Q_out and Q_out-dp planes. Where
 Q_eq(x) has a local maximum (Q+_fold) and a local minimum (Q-_fold), inflows between the two
-have three equilibria: regulation and fully open coexist (Sec. 4.2).
+have three equilibria: regulation and fully open coexist (Sec. 4.2). The folds live in
+``analog.model.modes``, which defines the modes by them; they are re-exported here.
 """
 
 from __future__ import annotations
@@ -12,11 +13,11 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.optimize import brentq
 
 from analog.model import physics as ph
 from analog.model.numeric import ValveFunctions
 from analog.model.params import ValveParams, ValveSystem
+from analog.model.modes import Folds, equilibrium_flow, equilibrium_flow_slope, folds  # noqa: F401 -- part of this module's API
 from analog.analysis.equilibria import spring_extrema
 
 
@@ -67,67 +68,3 @@ def _pressure_for_flow(fns: ValveFunctions, q_slpm: float, x: np.ndarray, c_v: n
         d = d - (fns.flow_slpm(d, xo) - q_slpm) / np.where(slope > 0, slope, np.inf)
     dp[is_open] = d
     return dp
-
-
-def equilibrium_flow(valve: ValveParams, x_mm: float) -> float:
-    """Q_eq(x) = c_v(x) sqrt(p_S(x)) on the open branch, SLPM (Eq. 19)."""
-    fns = ValveFunctions(valve)
-    f, a = fns.scalar(ph.OPEN), fns.args
-    return f["flow"](f["spring_pressure"](0.0, x_mm, *a), x_mm, *a)
-
-
-def equilibrium_flow_slope(valve: ValveParams, x_mm: float) -> float:
-    """dQ_eq/dx along the open branch, SLPM/mm (Eq. 31), from the exact derivatives."""
-    fns = ValveFunctions(valve)
-    f, a = fns.scalar(ph.OPEN), fns.args
-    p = f["spring_pressure"](0.0, x_mm, *a)
-    return f["flow_dx"](p, x_mm, *a) + f["flow_ddp"](p, x_mm, *a) * f["spring_pressure_dx"](0.0, x_mm, *a)
-
-
-@dataclass(frozen=True)
-class Folds:
-    """Folds of the equilibrium curve on the open branch: Q+_fold (local maximum of Q_eq,
-    the upper end of regulation) and Q-_fold (local minimum, the lower end of the fully open
-    state), SLPM, with their positions (mm) and pressures (kPa); None when Q_eq is monotone
-    (no coexistence of regulation and fully open). ``q_reg_minus`` is Q_eq just above x_open,
-    the lowest inflow with an open equilibrium (Eq. 38)."""
-
-    q_plus_slpm: float | None
-    x_plus_mm: float | None
-    dp_plus_kpa: float | None
-    q_minus_slpm: float | None
-    x_minus_mm: float | None
-    dp_minus_kpa: float | None
-    q_reg_minus_slpm: float
-
-    @property
-    def coexistence(self) -> bool:
-        """True when some inflows have both a regulation and a fully open equilibrium."""
-        return self.q_plus_slpm is not None
-
-    def as_dict(self) -> dict:
-        """Plain dict for JSON."""
-        return dict(self.__dict__, coexistence=self.coexistence)
-
-
-def folds(valve: ValveParams, n: int = 4001) -> Folds:
-    """The folds of Q_eq(x) between x_open and twice the open curve's pressure minimum."""
-    lo = valve.x_open_mm + 1e-9 * max(1.0, abs(valve.x_open_mm))
-    hi = spring_extrema(valve, ph.OPEN).x_min_mm + valve.h0_mm
-    xs = np.linspace(lo, hi, n)
-    slope = np.array([equilibrium_flow_slope(valve, xi) for xi in xs])
-    q_reg = equilibrium_flow(valve, valve.x_open_mm)   # open-side law at x_open: rho c_i sqrt(p_S)
-    sign = np.sign(slope)
-    down = np.flatnonzero((sign[:-1] > 0) & (sign[1:] <= 0))   # local maximum of Q_eq
-    up = np.flatnonzero((sign[:-1] < 0) & (sign[1:] >= 0))      # local minimum of Q_eq
-    if len(down) == 0 or len(up) == 0:
-        return Folds(None, None, None, None, None, None, q_reg)
-    fns = ValveFunctions(valve)
-
-    def locate(i):
-        xf = brentq(lambda xi: equilibrium_flow_slope(valve, xi), xs[i], xs[i + 1], xtol=1e-13)
-        return float(equilibrium_flow(valve, xf)), float(xf), float(fns.spring_pressure_kpa(xf))
-
-    qp, xp, pp = locate(down[0])
-    qm, xm, pm = locate(up[-1])
-    return Folds(qp, xp, pp, qm, xm, pm, float(q_reg))
