@@ -29,7 +29,8 @@ def test_sawtooth_oscillation_gives_period_and_open_closed_times():
 
 @pytest.mark.parametrize("x_final, mode", [(-9.2, "closed"), (-3.0, "regulation"), (9.0, "open")])
 def test_steady_traces_are_classified_by_where_the_dome_rests(x_final, mode):
-    # modified model: x_open = -3.9 mm, open curve's pressure minimum at x = 8.45 mm
+    # modified model: x_open = -3.9 mm, regulation up to the Q+ fold at x = 1.85 mm, fully open from
+    # the Q- fold at x = 8.20 mm (analog.model.modes)
     t = np.linspace(0.0, 10.0, 1001)
     m = compute_metrics(_result(t, np.full_like(t, 28.0), np.full_like(t, x_final)), MODIFIED)
     assert m.mode == mode and np.isnan(m.period_s) and m.t_from_s == pytest.approx(5.0)

@@ -14,7 +14,8 @@ import numpy as np
 from analog.model import physics as ph
 from analog.model.numeric import ValveFunctions
 from analog.model.params import ValveParams, ValveSystem
-from analog.analysis.equilibria import equilibria, spring_extrema
+from analog.model import modes
+from analog.analysis.equilibria import equilibria
 from analog.analysis.nullclines import folds
 
 
@@ -76,20 +77,16 @@ class ModeRow:
 
 
 def classify_equilibria(system: ValveSystem):
-    """(regulation, fully open) stable equilibria of the system, either None. Regulation is
-    the stable part of the curve below the Q+ fold (or below the open curve's pressure
-    minimum when there is no fold), fully open the stable part beyond the Q- fold."""
-    v = system.valve
-    fo = folds(v)
-    x_reg_end = fo.x_plus_mm if fo.coexistence else spring_extrema(v, ph.OPEN).x_min_mm
-    x_open_start = fo.x_minus_mm if fo.coexistence else spring_extrema(v, ph.OPEN).x_min_mm
+    """(regulation, fully open) stable equilibria of the system, either None: the stable
+    equilibria on the regulation and fully open branches of ``model.modes`` (split at the
+    folds Q+/Q- of Eq. 19; the saddles between them are neither)."""
     reg = opn = None
     for e in equilibria(system):
-        if e.branch == "closed" or not e.stable:
+        if not e.stable:
             continue
-        if e.x_mm <= x_reg_end and reg is None:
+        if e.branch == modes.REGULATION and reg is None:
             reg = e
-        elif e.x_mm >= x_open_start:
+        elif e.branch == modes.FULLY_OPEN:
             opn = e
     return reg, opn
 

@@ -14,6 +14,7 @@ from scipy.optimize import brentq
 from analog.model import physics as ph
 from analog.model.numeric import ValveFunctions
 from analog.model.params import ParameterError, ValveSystem
+from analog.model.modes import equilibrium_mode, folds
 from analog.model.spring import SpringExtrema, spring_extrema  # noqa: F401 -- part of this module's API
 
 
@@ -29,7 +30,7 @@ class Equilibrium:
     det: float
     trace: float
     kind: str
-    branch: str   # "closed", "regulation" or "open" (beyond the open curve's pressure minimum)
+    branch: str   # "closed", "regulation", "saddle" or "open": ``model.modes.equilibrium_mode``
 
     @property
     def stable(self) -> bool:
@@ -87,7 +88,8 @@ _POSITIONS: dict[tuple, list[tuple[float, float, str]]] = {}
 
 
 def _positions(system: ValveSystem) -> list[tuple[float, float, str]]:
-    """(x mm, dp kPa, kind) of every open equilibrium of Eq. 19, ordered by x."""
+    """(x mm, dp kPa, branch) of every open equilibrium of Eq. 19, ordered by x; the branch
+    is that of the folds of Eq. 19 (``model.modes``)."""
     v = system.valve
     fns = ValveFunctions(v)
     f, a = fns.scalar(ph.OPEN), fns.args
@@ -98,13 +100,17 @@ def _positions(system: ValveSystem) -> list[tuple[float, float, str]]:
 
     lo = v.x_open_mm + 1e-9
     hi = max(x_snap_min, v.x_open_mm) + 4 * v.h0_mm
-    xs = np.linspace(lo, hi, 6001)
+    # the folds split Q_eq(x) into monotone pieces: with them on the grid the two roots beside
+    # a fold are bracketed however close to the fold Q_in lies
+    fo = folds(v)
+    at_folds = [fo.x_plus_mm, fo.x_minus_mm] if fo.coexistence else []
+    xs = np.unique(np.concatenate([np.linspace(lo, hi, 6001), at_folds]))
     rs = np.array([residual(xi) for xi in xs])
     found = []
     for i in np.flatnonzero(np.sign(rs[:-1]) * np.sign(rs[1:]) < 0):
         xe = brentq(residual, xs[i], xs[i + 1], xtol=1e-13, rtol=1e-14)
         dpe = float(f["spring_pressure"](0.0, xe, *a))
-        found.append((float(xe), dpe, "open" if xe > x_snap_min else "regulation"))
+        found.append((float(xe), dpe, equilibrium_mode(v, float(xe))))
     return found
 
 

@@ -17,8 +17,8 @@ from scipy.optimize import brentq
 from analog.model import physics as ph
 from analog.model.numeric import ValveFunctions
 from analog.model.params import ValveSystem
-from analog.analysis.equilibria import Equilibrium, equilibria, jacobian, spring_extrema
-from analog.analysis.nullclines import equilibrium_flow, folds
+from analog.model.modes import equilibrium_flow, mode_bounds
+from analog.analysis.equilibria import Equilibrium, equilibria, jacobian
 
 
 def jacobian_at(system: ValveSystem, x_mm: float) -> np.ndarray:
@@ -98,11 +98,10 @@ def stable_inflow_ranges(system: ValveSystem, n: int = 1500) -> list[StableRange
     system's damping (Fig. 7: the lower end follows from Eq. 35, the upper from Eq. 30).
 
     The regulation branch runs from x_open to the Q+ fold of the equilibrium curve, or to the
-    open curve's pressure minimum when there is no fold (psi below the cusp)."""
+    open curve's pressure minimum when there is no fold (psi below the cusp): ``model.modes``."""
     v = system.valve
     lo = v.x_open_mm + 1e-9 * max(1.0, abs(v.x_open_mm))
-    fo = folds(v)
-    hi = fo.x_plus_mm if fo.coexistence else spring_extrema(v, ph.OPEN).x_min_mm
+    hi = mode_bounds(v).regulation_end_mm
     xs = np.linspace(lo, hi, n)
 
     def det_of(xi):

@@ -81,10 +81,13 @@ def _eq_row(e) -> dict:
 def cmd_equilibria(args) -> int:
     from analog.analysis.equilibria import equilibria
     from analog.analysis.nullclines import folds
+    from analog.model.modes import mode_bounds
     system = _analysis_system(args)
     eqs = equilibria(system)
     fo = folds(system.valve)
-    payload = {"q_in_slpm": system.q_in_slpm, "equilibria": [_eq_row(e) for e in eqs], "folds": fo.as_dict()}
+    bounds = mode_bounds(system.valve)
+    payload = {"q_in_slpm": system.q_in_slpm, "equilibria": [_eq_row(e) for e in eqs], "folds": fo.as_dict(),
+               "mode_bounds": bounds.as_dict()}
     lines = [f"Q_in = {system.q_in_slpm:g} SLPM, b = {system.valve.damping:g} N s/mm: {len(eqs)} equilibria"]
     for e in eqs:
         lines.append(f"  x = {e.x_mm:8.4f} mm  dp = {e.dp_kpa:8.3f} kPa  {e.kind:16s} ({e.branch})  "
@@ -94,6 +97,12 @@ def cmd_equilibria(args) -> int:
     else:
         lines.append("folds: none (Q_eq(x) is monotone: regulation and fully open cannot coexist)")
     lines.append(f"Q-_reg (Eq. 38) = {fo.q_reg_minus_slpm:.4g} SLPM")
+    if bounds.by_folds:
+        lines.append(f"branches by x: closed <= {bounds.x_open_mm:.4f} < regulation <= {bounds.regulation_end_mm:.4f} "
+                     f"< saddle < {bounds.open_start_mm:.4f} <= open (mm)")
+    else:
+        lines.append(f"branches by x: closed <= {bounds.x_open_mm:.4f} < regulation < {bounds.open_start_mm:.4f} "
+                     "<= open (mm; no folds: split at the pressure minimum, Sec. 4.1)")
 
     def fig():
         from analog.studies.figures import nullcline_figure

@@ -10,23 +10,25 @@ from dataclasses import asdict, dataclass
 
 import numpy as np
 
-from analog.model import physics as ph
-from analog.model.spring import spring_extrema
+from analog.model import modes
 from analog.model.params import ParameterError, ValveParams
 from analog.backends.result import Run, ValveTrace
 from analog.results.files import json_safe
 
 OSCILLATION = "oscillation"
-REGULATION = "regulation"
-OPEN = "open"
-CLOSED = "closed"
+REGULATION = modes.REGULATION
+OPEN = modes.FULLY_OPEN
+CLOSED = modes.CLOSED
 MODES = (OSCILLATION, REGULATION, OPEN, CLOSED)
+#: the modes named by the final dome position (``steady_mode``)
+STEADY_MODES = (REGULATION, OPEN, CLOSED)
 
 #: Peak-to-peak Delta p (kPa) over the window above which a run counts as oscillating. The
 #: relaxation cycles of the paper swing by tens of kPa; settling spirals end far below this.
 OSCILLATION_THRESHOLD_KPA = 1.0
-#: The mode of a window that holds switching of the dome but fewer than two cycles: neither a
-#: steady state nor a measurable oscillation (a run too short for its window).
+#: The mode of a window that holds switching of the dome but fewer than two cycles, or that ends
+#: between the folds of Eq. 19 where every equilibrium is a saddle: neither a steady state nor a
+#: measurable oscillation (a run too short for its window).
 UNDETERMINED = "undetermined"
 
 
@@ -114,14 +116,21 @@ def compute_metrics(result: "Run | ValveTrace", valve: ValveParams, t_from_s: fl
             return Metrics(mode, period, n_cycles, dp_max, dp_min, float(dp[-1]), float(x[-1]),
                            float(result.q_out_slpm[m][-1]), t_open, t_closed, t_from, t_to, note=note)
         mode = steady_mode(valve, float(x[-1]))
+        if mode == UNDETERMINED:
+            b = modes.mode_bounds(valve)
+            note = (f"the run ends at x = {float(x[-1]):.4g} mm, between the folds of Eq. 19 (x+ = "
+                    f"{b.regulation_end_mm:.4g}, x- = {b.open_start_mm:.4g} mm) where every equilibrium is a "
+                    "saddle: not a steady state; run longer")
+            return Metrics(mode, period, n_cycles, dp_max, dp_min, float(dp[-1]), float(x[-1]),
+                           float(result.q_out_slpm[m][-1]), t_open, t_closed, t_from, t_to, note=note)
     return Metrics(mode, period, n_cycles, dp_max, dp_min, float(dp[-1]), float(x[-1]),
                    float(result.q_out_slpm[m][-1]), t_open, t_closed, t_from, t_to,
                    tuple(t_open_list), tuple(t_closed_list))
 
 
 def steady_mode(valve: ValveParams, x_mm: float) -> str:
-    """Mode of a steady dome position: closed at or below x_open, regulation up to the
-    open curve's pressure minimum (x-_snap), fully open beyond it."""
-    if x_mm <= valve.x_open_mm:
-        return CLOSED
-    return REGULATION if x_mm < spring_extrema(valve, ph.OPEN).x_min_mm else OPEN
+    """Mode of a steady state at dome position ``x_mm`` (mm), by ``model.modes``: closed at or
+    below x_open, regulation up to the Q+ fold of Eq. 19, fully open from the Q- fold
+    (Sec. 4.2); between the folds only saddles exist, so a run ending there is undetermined."""
+    branch = modes.equilibrium_mode(valve, x_mm)
+    return UNDETERMINED if branch == modes.SADDLE else branch
