@@ -161,9 +161,9 @@ class SingleValveCase:
         from analog.backends.compiled.backend import prepare
         from analog.backends.compiled.batch import BatchPoints, run_batch
         from analog.circuit.single_valve import CHAMBER_NODE, INFLOW, VALVE, single_valve_circuit
-        from analog.model import physics as ph
+        from analog.model.modes import mode_bounds
         from analog.model.numeric import ValveFunctions
-        from analog.model.spring import spring_extrema
+        from analog.results.metrics import OSCILLATION_THRESHOLD_KPA, STEADY_MODES, steady_mode
         from analog.scenes.single_valve import start_state
 
         cases = [self.with_values(v) for v in points]
@@ -192,12 +192,16 @@ class SingleValveCase:
         # (Delta p above the spring pressure there), as CircuitOde.initial_branches decides
         codes = np.array([int(st.x_mm > x or (st.x_mm == x and st.dp_kpa > float(
             ValveFunctions(s.valve).spring_pressure_kpa(x)))) for st, x, s in zip(starts, xo, systems)], np.int64)
-        xmin = np.array([spring_extrema(s.valve, ph.OPEN).x_min_mm for s in systems], float)
-        from analog.results.metrics import OSCILLATION_THRESHOLD_KPA
-        rows = run_batch(prep, BatchPoints(K, Y0, codes, xo[:, None].copy(), xo, xmin), cases[0].duration_s,
+        # the kernel's one boundary (its x_min_open) is where the fully open state starts; the
+        # steady rows are then named by the metrics' own steady_mode, which also knows the
+        # saddles between the folds of Eq. 19, so every back end and path names a mode alike
+        x_open_start = np.array([mode_bounds(s.valve).open_start_mm for s in systems], float)
+        rows = run_batch(prep, BatchPoints(K, Y0, codes, xo[:, None].copy(), xo, x_open_start), cases[0].duration_s,
                          self.compiled, VALVE, OSCILLATION_THRESHOLD_KPA)
-        for row in rows:
+        for row, s in zip(rows, systems):
             row.pop("method")
+            if row["mode"] in STEADY_MODES:
+                row["mode"] = steady_mode(s.valve, row["x_final_mm"])
         return rows
 
     def describe(self) -> dict:

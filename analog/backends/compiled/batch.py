@@ -1,8 +1,8 @@
 """Many points of one circuit structure in one compiled call, on all cores.
 
 ``run_batch`` takes one prepared circuit (its structure and generated code) and, per point, the
-constants, the start, the valves' x_open and the measured valve's snap-back position; the
-kernel's ``batch`` integrates the points in parallel threads (numba ``prange``) and computes
+constants, the start, the valves' x_open and where the measured valve's fully open state starts;
+the kernel's ``batch`` integrates the points in parallel threads (numba ``prange``) and computes
 the metrics of ``analog.results.metrics`` in compiled code, so nothing per point but a row of
 numbers crosses back into Python.
 """
@@ -25,8 +25,9 @@ _METHOD_CODE = {"auto": 0, "dopri5": 1, "rosenbrock23": 2}
 @dataclass
 class BatchPoints:
     """Per point: constants K (points x constants), start Y0 (points x states), branch code,
-    the valves' x_open SW_XO (points x valves, mm) and the measured valve's x_open and snap-back
-    position x-_snap of its open spring curve (mm)."""
+    the valves' x_open SW_XO (points x valves, mm) and the measured valve's x_open and the
+    position where its fully open state starts (mm; the kernel's ``x_min_open``: a steady
+    state below it and above x_open is named regulation, from it open)."""
 
     K: np.ndarray
     Y0: np.ndarray
