@@ -219,6 +219,8 @@ def test_out_that_is_a_file_is_refused_and_left_alone(tmp_path, capsys):
     (["analyze", "modes", "--n", "1"], "n:"),
     (["analyze", "bifurcation", "--n", "0"], "n:"),
     (["analyze", "bifurcation", "--from", "100", "--to", "10"], "from/to"),
+    (["analyze", "inflow", "--qmin", "10", "--qmax", "5"], "qmin/qmax"),
+    (["analyze", "inflow", "--n", "1"], "n:"),
 ])
 def test_reversed_or_empty_ranges_are_refused(argv, field, capsys):
     assert main(argv) == 2
