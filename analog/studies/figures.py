@@ -501,7 +501,7 @@ def inflow_figure(res, title: str, valve=None):
             ax.axvline(fo.q_minus_slpm, color="tab:blue", ls=":", lw=0.9, label=f"Q-_fold = {fo.q_minus_slpm:.3f}")
             ax.axvline(fo.q_plus_slpm, color="tab:orange", ls=":", lw=0.9, label=f"Q+_fold = {fo.q_plus_slpm:.3f}")
     a.set_yscale("log"); a.set_xlabel("Q_in [SLPM]"); a.set_ylabel("time [s]")
-    a.set_title("(A) oscillation: period and partial cycle times"); a.legend(fontsize=7, loc="upper right")
+    a.set_title("(A) oscillation: period and partial cycle times"); a.legend(fontsize=6.5, loc="center left", bbox_to_anchor=(0.6, 0.6))
     if valve is not None:
         system = ValveSystem(valve, 1.0)
         bounds = mode_bounds(valve)
