@@ -30,6 +30,24 @@ def test_bifurcation_json_reports_the_fold_of_cycles(capsys):
     assert len(out["lpc"]) == 1 and out["lpc"][0] == pytest.approx(220.0, rel=0.05)
 
 
+def test_bifurcation_confirm_checks_each_value_by_compiled_transients(capsys):
+    # b = 20: a stable cycle and the stable regulation equilibrium coexist; b = 2000: past the
+    # fold of cycles, only the equilibrium (the closed start must end there)
+    out = run_json(capsys, ["analyze", "bifurcation", "--model", "modified", "--qin", "15", "--param", "damping",
+                            "--values", "20,2000", "--confirm", "--duration", "30", "--json"])
+    low, high = out["transients"]
+    assert low["expected"] == ["oscillation", "regulation"] and low["closed_start"] == "oscillation"
+    assert low["period_rel_diff"] < 1e-5 and low["dp_max_rel_diff"] < 1e-4
+    assert high["expected"] == ["regulation"] and high["closed_start"] == "regulation"
+    assert all(t["agrees"] and t["equilibrium_start"] == "regulation" for t in out["transients"])
+    assert max(t["dp_equilibrium_abs_diff_kpa"] for t in out["transients"]) < 1e-3
+
+
+def test_confirm_backend_without_confirm_is_refused(capsys):
+    assert main(["analyze", "bifurcation", "--confirm-backend", "scipy"]) == 2
+    assert "--confirm-backend" in capsys.readouterr().err
+
+
 def test_bifurcation_json_reports_the_hopf_point(capsys):
     out = run_json(capsys, ["analyze", "bifurcation", "--model", "initial", "--qin", "15", "--param", "damping",
                             "--values", "100,1000,2000", "--no-cycles", "--json"])

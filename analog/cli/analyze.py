@@ -48,9 +48,10 @@ def _analysis_system(args):
     from analog.cli.common import SOLVER_FLAGS, refuse
     unused = set(SOLVER_FLAGS) | {"start", "dp0", "x0"}
     if not getattr(args, "confirm", False):
-        unused.add("duration")   # only the transients of --confirm run for --duration
+        # only the transients of --confirm run for --duration, in --confirm-backend
+        unused |= {"duration", "confirm_backend"}
     refuse(getattr(args, "given", set()) & unused, "to the analysis (its integrations use --cycle-rtol; "
-           "--duration applies to --confirm)")
+           "--duration and --confirm-backend apply to --confirm)")
     system = _system(args)
     if args.psi is not None:
         from analog.model.params import ValveSystem
@@ -213,6 +214,9 @@ def cmd_bifurcation(args) -> int:
     lines.append("hopf: " + (", ".join(f"{h.value:.6g} ({h.kind}, l1 = {h.l1:.3g})" for h in res.hopf) or "none"))
     lines.append("lpc (fold of limit cycles): " + (", ".join(f"{v:.6g}" for v in res.lpc) or "none"))
     lines += [f"note: {n}" for n in res.notes]
+    if args.confirm:
+        payload["transients"], more = _confirm_bifurcation(args, system, res)
+        lines += more
 
     def fig():
         from analog.studies.figures import bifurcation_figure
@@ -265,6 +269,49 @@ def cmd_modes(args) -> int:
 
 def _fmt(v, spec: str) -> str:
     return "-" if v is None or (isinstance(v, float) and not math.isfinite(v)) else format(v, spec)
+
+
+def _confirm_bifurcation(args, system, res) -> tuple[list[dict], list[str]]:
+    """Transients at each swept value: from the closed start, whose mode must be one the
+    analysis says is stable there (oscillation on a stable cycle, whose Delta p range it must
+    reach; or the stable equilibrium's mode), and from beside a stable equilibrium, which must
+    stay there (its mode and Delta p)."""
+    from tqdm import tqdm
+
+    from analog.analysis.bifurcation import with_parameter
+    from analog.backends.simulate import simulate_valve
+    from analog.model.params import InitialState
+    from analog.results.metrics import compute_metrics
+    checks = []
+    for r in tqdm(res.rows, desc="confirming", unit="value", file=sys.stderr, disable=not sys.stderr.isatty()):
+        s = with_parameter(system, res.param, r.value)
+        e = r.equilibrium
+        stable_eq = e is not None and e.stable
+        stable_cycles = [c for c in r.cycles if c.stable]
+        allowed = ({"oscillation"} if stable_cycles else set()) | ({e.branch} if stable_eq else set())
+        m = compute_metrics(simulate_valve(s, InitialState.closed(s.valve), args.duration, args.confirm_backend),
+                            s.valve)
+        c = {"value": r.value, "closed_start": m.mode, "expected": sorted(allowed), "agrees": m.mode in allowed}
+        if m.mode == "oscillation" and stable_cycles:
+            # the cycle the transient reached: the stable one nearest in Delta p range
+            cyc = min(stable_cycles, key=lambda k: abs(k.dp_max_kpa - m.dp_max_kpa))
+            c["dp_max_rel_diff"] = abs(m.dp_max_kpa / cyc.dp_max_kpa - 1)
+            c["period_rel_diff"] = abs(m.period_s / cyc.period_s - 1)
+        if stable_eq:
+            mr = compute_metrics(simulate_valve(s, InitialState(e.dp_kpa * 1.001, e.x_mm), args.duration,
+                                                args.confirm_backend), s.valve)
+            c.update({"equilibrium_start": mr.mode, "dp_equilibrium_abs_diff_kpa": abs(mr.dp_final_kpa - e.dp_kpa)})
+            c["agrees"] = c["agrees"] and mr.mode == e.branch
+        checks.append(c)
+    rel = [c["period_rel_diff"] for c in checks if "period_rel_diff" in c]
+    amp = [c["dp_max_rel_diff"] for c in checks if "dp_max_rel_diff" in c]
+    dps = [c["dp_equilibrium_abs_diff_kpa"] for c in checks if "dp_equilibrium_abs_diff_kpa" in c]
+    lines = [f"confirmed by {args.confirm_backend} transients ({args.duration:g} s, metrics over the last half): "
+             f"{sum(c['agrees'] for c in checks)} of {len(checks)} values agree on the modes; cycles' period within "
+             f"{_fmt(max(rel, default=None), '.2e')} and Delta p max within {_fmt(max(amp, default=None), '.2e')} "
+             f"relative, equilibria's Delta p within {_fmt(max(dps, default=None), '.2e')} kPa"]
+    lines += [f"  disagreement at {res.param} = {c['value']:g}: {c}" for c in checks if not c["agrees"]]
+    return checks, lines
 
 
 def _confirm_inflow(args, system, rows) -> tuple[list[dict], list[str]]:
@@ -421,6 +468,9 @@ def register(sub) -> None:
     p.add_argument("--to", dest="stop_value", type=_number, default=None, help="last value")
     p.add_argument("--n", type=int, default=10, help="number of values (default 10)")
     p.add_argument("--no-cycles", action="store_true", help="equilibria and Hopf points only")
+    p.add_argument("--confirm", action="store_true", help="check each value by transients (see --confirm-backend)")
+    p.add_argument("--confirm-backend", choices=("scipy", "compiled", "spice"), default="compiled",
+                   help="back end of the confirming transients (default compiled, the fast one)")
     p.set_defaults(func=cmd_bifurcation)
     p = what.add_parser("modes", help="which of oscillation, regulation and fully open exist per Q_in (Fig. 17D)")
     _common(p)
