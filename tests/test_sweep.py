@@ -247,3 +247,39 @@ def test_a_compiled_sweep_runs_batches_equal_to_single_points(tmp_path):
             assert row["period_s"] == pytest.approx(single["period_s"], rel=1e-9)
     again = run_sweep(case, grid, out=tmp_path / "map", progress=False)   # resumes: nothing left to run
     assert again.n_run == 0 and len(again.rows) == 6
+
+
+def test_a_compiled_scene_sweep_runs_in_batches_equal_to_single_points(tmp_path):
+    # a scene of the single valve's structure (constant inflow, chamber, valve to atm): its
+    # points go to one compiled call and agree with the scene run point by point
+    from analog.backends.settings import CompiledSettings
+    from analog.studies.sweep import SceneCase
+    scene = tmp_path / "osc.toml"
+    scene.write_text('name = "osc"\nduration_s = 20.0\n'
+                     '[[elements]]\nkind = "flow_source"\nname = "qin"\nnode = "chamber"\nq_slpm = 15.0\n'
+                     '[[elements]]\nkind = "chamber"\nname = "c0"\nnode = "chamber"\nc = 0.06\n'
+                     '[[elements]]\nkind = "valve"\nname = "valve"\ninlet = "chamber"\noutlet = "atm"\n'
+                     'model = "modified"\nset = { damping = 20.0 }\n')
+    case = SceneCase(str(scene), backend="compiled", compiled=CompiledSettings(rtol=1e-6, atol=1e-8))
+    points = [{"valve__damping": d} for d in (20.0, 500.0)]
+    batch = case.evaluate_batch(points)
+    assert len({r["wall_s"] for r in batch}) == 1   # one call, its time shared out
+    assert [r["mode"] for r in batch] == ["oscillation", "regulation"]
+    for values, row in zip(points, batch):
+        single = case.with_values(values).evaluate()
+        assert row["mode"] == single["mode"]
+        assert row["dp_max_kpa"] == pytest.approx(single["dp_max_kpa"], rel=1e-9)
+        assert row["x_final_mm"] == pytest.approx(single["x_final_mm"], abs=1e-9)
+    res = run_sweep(case, {"valve__damping": [20.0, 500.0]}, out=tmp_path / "map", progress=False)
+    assert [r["mode"] for r in res.rows] == ["oscillation", "regulation"]
+
+
+def test_scene_points_of_different_structure_are_refused_as_one_batch():
+    from analog.circuit import Chamber, Circuit, FlowSource, Profile, Tube
+    from analog.backends.settings import CompiledSettings
+    from analog.studies.sweep import circuit_batch_rows
+    one = Circuit((FlowSource("in", "n", Profile.constant(1.0)), Chamber("c", "n", 0.05), Tube("t", "n", "atm", 3.0)))
+    two = Circuit((FlowSource("in", "n", Profile.constant(1.0)), Chamber("c", "n", 0.05),
+                   Tube("t", "n", "m", 3.0), Chamber("cm", "m", 0.05), Tube("u", "m", "atm", 3.0)))
+    with pytest.raises(ParameterError, match="one circuit structure"):
+        circuit_batch_rows([one, two], 1.0, CompiledSettings(), "t")

@@ -83,6 +83,46 @@ _SYSTEM_AXES = ("q_in_slpm", "c0", "duration_s")
 _VALVE_AXES = tuple(f.name for f in fields(ValveParams))
 
 
+def circuit_batch_rows(circuits: Sequence, duration_s: float, settings: CompiledSettings, valve: str) -> list[dict]:
+    """Rows (as ``SingleValveCase.evaluate_batch``) of many circuits of one structure in one
+    compiled call: each circuit's constants, start and x_open go in as numbers, the metrics of
+    ``valve`` over the second half come out of compiled code, steady modes named by the metrics'
+    ``steady_mode``. ParameterError when the circuits differ in structure or in their inputs'
+    schedules (the caller then runs them one by one)."""
+    from analog.backends.compiled.backend import prepare
+    from analog.backends.compiled.batch import BatchPoints, run_batch
+    from analog.backends.ode.assemble import assemble
+    from analog.model import physics as ph
+    from analog.model.modes import mode_bounds
+    from analog.results.metrics import OSCILLATION_THRESHOLD_KPA, STEADY_MODES, steady_mode
+
+    prep = prepare(circuits[0])
+    odes = [prep.ode] + [assemble(c) for c in circuits[1:]]
+    key = prep.ode.structure_key()
+    schedules = [prof.points for prof in prep.ode.inputs]
+    for ode in odes[1:]:
+        if ode.structure_key() != key or [prof.points for prof in ode.inputs] != schedules:
+            raise ParameterError("batch: the points of one compiled call need one circuit structure and the "
+                                 "same input schedules")
+    valves = [c.element(valve).valve for c in circuits]
+    K = np.array([ode.constants for ode in odes], float)
+    Y0 = np.array([ode.y0 for ode in odes], float)
+    codes = np.array([sum(1 << j for j, b in enumerate(ode.initial_branches()) if b == ph.OPEN) for ode in odes],
+                     np.int64)
+    sw_xo = np.array([ode.x_open_mm for ode in odes], float)
+    xo = np.array([v.x_open_mm for v in valves], float)
+    # the kernel's one boundary (its x_min_open) is where the fully open state starts; steady
+    # rows are then named by steady_mode, which also knows the saddles between Eq. 19's folds
+    x_open_start = np.array([mode_bounds(v).open_start_mm for v in valves], float)
+    rows = run_batch(prep, BatchPoints(K, Y0, codes, sw_xo, xo, x_open_start), duration_s, settings, valve,
+                     OSCILLATION_THRESHOLD_KPA)
+    for row, v in zip(rows, valves):
+        row.pop("method")
+        if row["mode"] in STEADY_MODES:
+            row["mode"] = steady_mode(v, row["x_final_mm"])
+    return rows
+
+
 @dataclass(frozen=True)
 class SingleValveCase:
     """One run of the paper's single-valve circuit: preset ``model`` with valve ``overrides``
@@ -315,6 +355,22 @@ class SceneCase:
                 "period_s": m.period_s, "n_cycles": m.n_cycles, "dp_max_kpa": m.dp_max_kpa,
                 "dp_min_kpa": m.dp_min_kpa, "dp_final_kpa": m.dp_final_kpa, "x_final_mm": m.x_final_mm,
                 "steps": result.stats.get("steps"), "wall_s": result.wall_s}
+
+    def evaluate_batch(self, points: list[Mapping[str, float]]) -> list[dict]:
+        """Rows of many points in one compiled call (``circuit_batch_rows``): the scene with each
+        point's valve fields, one structure, the measured valve's metrics over the last half.
+        For ``backend="compiled"``."""
+        cases = [self.with_values(v) for v in points]
+        scenes = [c.build() for c in cases]
+        durations = {c.duration_s or scenes[0].duration_s for c in cases}
+        if len(durations) != 1:
+            raise ParameterError("batch: the points of one compiled call need one duration")
+        compiled = self.compiled
+        if compiled is None:   # as run_scene: the scene's scipy tolerances
+            sc = self.scipy or scenes[0].scipy
+            compiled = CompiledSettings(rtol=sc.rtol, atol=sc.atol, max_step_s=sc.max_step_s)
+        return circuit_batch_rows([sc.circuit for sc in scenes], durations.pop(), compiled,
+                                  self.valve or next(iter(self._valves())))
 
     def describe(self) -> dict:
         """JSON description: the scene, the overrides, the run."""
