@@ -27,6 +27,7 @@ import sympy as sp
 from sympy.printing.pycode import PythonCodePrinter
 
 from analog.backends.compiled import kernel
+from analog.model.derivative import derivative
 from analog.model.params import ParameterError
 
 #: circuits with more valves than this are refused: 2^n branch combinations are generated
@@ -112,7 +113,7 @@ def _combination_code(ode, code: int, names, derived: list[str], hoisted: dict, 
     targets = [f"out[{i}]" for i in range(n)]
     if jacobian:
         ys = ode._args[:n]
-        exprs = [sp.diff(e, y) for e in exprs for y in ys]
+        exprs = [derivative(e, y) for e in exprs for y in ys]   # as the scipy back end's (assemble)
         targets = [f"out[{i}, {j}]" for i in range(n) for j in range(n)]
     exprs = [_hoist(e, constants, hoisted) for e in exprs]
     nk = len(ode.constants)   # kk = [the constants k..., the derived ones...]

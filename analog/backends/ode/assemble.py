@@ -26,6 +26,7 @@ import sympy as sp
 from analog.circuit.circuit import Circuit
 from analog.circuit.elements.base import Branched
 from analog.model import physics as ph
+from analog.model.derivative import jacobian as symbolic_jacobian
 from analog.model.checks import ATMOSPHERE
 
 #: Compiled (rhs, jac) per (structure, branches); bounded so a long session cannot grow it
@@ -94,9 +95,8 @@ class CircuitOde:
             if len(_CACHE) >= MAX_CACHED:
                 _CACHE.clear()
             ys = self._args[:len(self.state_symbols)]
-            jac = sp.Matrix(exprs).jacobian(sp.Matrix(ys))
-            _CACHE[key] = (_lambdify(self._args, exprs, "math"),
-                           _lambdify(self._args, [list(r) for r in jac.tolist()], "math"))
+            jac = symbolic_jacobian(exprs, ys)   # almost everywhere: a user's sign() has no impulse here
+            _CACHE[key] = (_lambdify(self._args, exprs, "math"), _lambdify(self._args, jac, "math"))
         f, j = _CACHE[key]
         n = len(self.state_symbols)
         nan_f, nan_j = [math.nan] * n, [[math.nan] * n for _ in range(n)]

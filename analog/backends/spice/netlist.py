@@ -9,8 +9,9 @@ as instances of the library's subcircuits (``library.py``; ``netlists/valve.lib`
 its rate, each input over time a PWL voltage source, each constant a number. So a new element
 kind needs no code here.
 
-Every value written is a number formatted by ``render.fmt`` or a checked name: no user text
-reaches a netlist.
+Every value written is a number formatted by ``render.fmt``, a checked name or a law rendered
+from sympy by ``render.render``: no user text reaches a netlist (a custom element's law text is
+parsed by ``model/law_text`` and rendered like any other law).
 """
 
 from __future__ import annotations

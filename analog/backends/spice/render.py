@@ -1,8 +1,10 @@
 """Render the symbolic physics as ngspice behavioural-source expressions.
 
 A deliberately small printer over sympy's expression tree: it knows the handful of operations
-the valve laws use (+, *, integer and rational powers, atan, exp, pi) and refuses anything
-else, so a change in ``physics`` that ngspice could not evaluate fails here, loudly.
+the valve laws use (+, *, integer and rational powers, atan, exp, pi), and the few more a
+user's law may hold (``model/law_text``: abs, sign, tanh, log, min, max, powers above 1 of a
+base >= 0), and refuses anything else, so a change in ``physics`` that ngspice could not
+evaluate fails here, loudly.
 
 Two ngspice facts shape it (docs/model.md): ``pow(a, b)`` is only safe for a > 0, so integer powers
 are written as products and the only rational powers (of x^2 + b0^2 and dp^2 + eps^2) use
@@ -48,7 +50,7 @@ class Constants:
         self._names: dict[sp.Expr, str] = {}
 
     def text(self, e: sp.Expr) -> str:
-        if e.is_Number or e is sp.pi:
+        if e.is_Number or e is sp.pi or e is sp.E:
             return _number(e)
         if e.is_Symbol:
             return e.name
@@ -85,8 +87,8 @@ def _render(e: sp.Expr, states: Mapping[sp.Symbol, str], consts: Constants | Non
         return consts.text(e)
     if e.is_Symbol:
         return e.name
-    if e is sp.pi:
-        return _number(sp.pi)
+    if e is sp.pi or e is sp.E:
+        return _number(e)
     if e.is_Number:
         return _number(e)
     args, lead = e.args, []
@@ -113,7 +115,20 @@ def _render(e: sp.Expr, states: Mapping[sp.Symbol, str], consts: Constants | Non
         return f"atan({_render(e.args[0], states, consts)})"
     if isinstance(e, sp.exp):
         return f"exp({_render(e.args[0], states, consts)})"
+    if type(e) in _FUNCTIONS:
+        return f"{_FUNCTIONS[type(e)]}({_render(e.args[0], states, consts)})"
+    if isinstance(e, (sp.Max, sp.Min)):
+        # ngspice's min and max take two arguments: nest them
+        name, (first, *rest) = ("max" if isinstance(e, sp.Max) else "min"), e.args
+        text = _render(first, states, consts)
+        for a in rest:
+            text = f"{name}({text}, {_render(a, states, consts)})"
+        return text
     raise UnsupportedExpression(f"cannot render {type(e).__name__}: {e}")
+
+
+#: one-argument functions of a user's law and their ngspice names (ngspice's log is ln)
+_FUNCTIONS = {sp.Abs: "abs", sp.sign: "sgn", sp.tanh: "tanh", sp.log: "ln"}
 
 
 def _render_pow(base: sp.Expr, exponent: sp.Expr, states: Mapping[sp.Symbol, str],
@@ -135,6 +150,11 @@ def _render_pow(base: sp.Expr, exponent: sp.Expr, states: Mapping[sp.Symbol, str
                  sp.Rational(-1, 4): f"(1.0/sqrt(sqrt({b})))"}
         if exponent in roots:
             return roots[exponent]
+        if base.is_nonnegative and abs(exponent) > 1:
+            # ngspice's pow(x, y) is |x|^y: right for a base >= 0; an exponent above 1 keeps its
+            # derivative, which ngspice forms itself, finite at x = 0
+            power = f"pow({b}, {_number(abs(exponent))})"
+            return power if exponent > 0 else f"(1.0/{power})"
     raise UnsupportedExpression(f"cannot render power {base}**{exponent}")
 
 
