@@ -2,7 +2,10 @@
 
 The format is documented in ``docs/scenes.md``. Every key is checked where it enters: unknown
 keys are refused with their table named, names must match ``names.NAME_PATTERN`` and values must
-be numbers, so nothing a user writes reaches a netlist except a checked name or a number.
+be numbers, so nothing a user writes reaches a netlist except a checked name or a number. The
+one text a scene may hold, a custom element's ``flow`` law, is read by the whitelist parser
+(``model/law_text``) into a sympy expression, and the netlist holds that expression as the
+printer renders it, never the text.
 
 A scene declares the ``effects`` its events need (``damping_schedule``, ``push``, ``pinch``);
 an event whose effect is not declared, or a declared effect no event uses, is refused, so a
