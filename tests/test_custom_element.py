@@ -12,8 +12,7 @@ import sympy as sp
 
 from analog.backends.simulate import simulate
 from analog.backends.spice.netlist import circuit_netlist
-from analog.circuit import KINDS, Chamber, Circuit
-from analog.circuit.elements.custom import Custom
+from analog.circuit import KINDS, Chamber, Circuit, Custom
 from analog.cli.main import main
 from analog.model.params import ParameterError
 from analog.scenes.scene import parse_scene
@@ -30,9 +29,9 @@ LAWS = {
     "k * sign(dp) * sqrt(abs(dp))": (0.05, lambda t, k: (np.sqrt(P0) - k * t / (2 * C)) ** 2,
                                       0.8 * 2 * C * np.sqrt(P0) / 0.05),
 }
-#: Largest difference from the closed form, kPa (of 50), per back end at its default settings:
-#: scipy (LSODA rtol 1e-8) and compiled (Dormand-Prince) measure ~1e-6 and ~1e-7; ngspice's
-#: gear-2 at TMAX 1 ms measures ~5e-5.
+#: Largest difference from the closed form, kPa (of 50), per back end at its default settings.
+#: Measured (2026-12-16) over the three laws: scipy (LSODA rtol 1e-8) 2e-7-1.2e-6, compiled
+#: (Dormand-Prince rtol 1e-8) 2-4e-8, ngspice (gear-2, TMAX 1 ms) 2e-7-5e-5.
 TOLERANCE_KPA = {"scipy": 2e-5, "compiled": 2e-5, "spice": 2e-4}
 
 

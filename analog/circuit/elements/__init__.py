@@ -13,6 +13,7 @@ import importlib
 import pkgutil
 
 from analog.circuit.elements.base import Element, FieldSpec
+from analog.circuit.elements.custom import Custom
 from analog.circuit.elements.restrictions import Orifice, Pinch, Tube
 from analog.circuit.elements.sources import FlowSource, PressureSource
 from analog.circuit.elements.valve import Valve
@@ -36,5 +37,5 @@ def _discover() -> dict[str, type]:
 #: kind -> element class, for every kind module in this package
 KINDS: dict[str, type] = _discover()
 
-__all__ = ["Element", "FieldSpec", "KINDS", "Bellows", "Chamber", "FlowSource", "Orifice", "Pinch",
+__all__ = ["Element", "FieldSpec", "KINDS", "Bellows", "Chamber", "Custom", "FlowSource", "Orifice", "Pinch",
            "PressureSource", "Tube", "Valve"]
