@@ -39,8 +39,9 @@ def _cell(v) -> str:
     return "" if v is None else str(v)
 
 
-def equivalence_rows(scene_names, n_random: int) -> list[dict]:
-    """All comparison rows (every pair of ``PAIRS``), each carrying its item's wall times."""
+def equivalence_rows(scene_names, n_random: int, n_custom: int = 0) -> list[dict]:
+    """All comparison rows (every pair of ``PAIRS``), each carrying its item's wall times;
+    ``n_custom`` more random circuits with a user-defined element (``random_circuit(custom=True)``)."""
     rows = []
     backends = ("spice", "scipy", "compiled")
     for name in scene_names:
@@ -51,14 +52,15 @@ def equivalence_rows(scene_names, n_random: int) -> list[dict]:
             for row in compare_scene(scene, results, pair):
                 rows.append({**row, **walls})
         print(f"  {name}: " + ", ".join(f"{b} {results[b].wall_s:.2f} s" for b in backends), file=sys.stderr)
-    for seed in range(n_random):
-        with_valve = seed % 2 == 1
-        circuit, duration = random_circuit(seed, with_valve)
-        results = {b: simulate(circuit, duration, b) for b in backends}
-        walls = {f"wall_{b}_s": results[b].wall_s for b in backends}
-        for pair in PAIRS:
-            for row in compare_random(seed, with_valve, results, circuit, duration, pair):
-                rows.append({**row, **walls})
+    for custom, count in ((False, n_random), (True, n_custom)):
+        for seed in range(count):
+            with_valve = seed % 2 == 1
+            circuit, duration = random_circuit(seed, with_valve, custom)
+            results = {b: simulate(circuit, duration, b) for b in backends}
+            walls = {f"wall_{b}_s": results[b].wall_s for b in backends}
+            for pair in PAIRS:
+                for row in compare_random(seed, with_valve, results, circuit, duration, pair, custom):
+                    rows.append({**row, **walls})
     return rows
 
 
@@ -145,6 +147,8 @@ def main(argv=None) -> int:
     """Run the suite; exit 1 if any comparison fails its tolerance."""
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--random", type=int, default=6, help="number of random circuits (half with a valve)")
+    ap.add_argument("--custom", type=int, default=0,
+                    help="number of random circuits with a user-defined element (half with a valve)")
     ap.add_argument("--scenes", nargs="*", default=None, help="built-in scenes (default: all)")
     ap.add_argument("--csv", default="runs/equivalence.csv",
                     help="table file (default runs/equivalence.csv; the committed one: compare/results/equivalence.csv)")
@@ -156,7 +160,7 @@ def main(argv=None) -> int:
     args = ap.parse_args(argv)
     names = args.scenes if args.scenes is not None else sorted(builtin_scene_files())
     t0 = time.perf_counter()
-    rows = equivalence_rows(names, args.random)
+    rows = equivalence_rows(names, args.random, args.custom)
     print(table(rows))
     print("\ntolerances:")
     for k, t in TOLERANCES.items():

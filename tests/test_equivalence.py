@@ -67,3 +67,26 @@ def test_more_random_circuits(seed):
     for pair in PAIRS:
         rows = compare_random(seed, with_valve, results, circuit, duration, pair)
         assert all(r["ok"] for r in rows), [r for r in rows if not r["ok"]]
+
+
+@pytest.mark.parametrize("pair", PAIRS, ids=["spice-scipy", "compiled-scipy"])
+@pytest.mark.parametrize("seed", [0, 11])   # k ssqrt(dp) without a valve; k sign(dp)|dp|^1.5 before one
+def test_random_circuit_with_a_custom_element_agrees_in_each_pair_of_back_ends(seed, pair):
+    with_valve = seed % 2 == 1
+    circuit, duration = random_circuit(seed, with_valve, custom=True)
+    assert circuit.element("r1").KIND == "custom"
+    results = {b: simulate(circuit, duration, b) for b in pair}
+    rows = compare_random(seed, with_valve, results, circuit, duration, pair, custom=True)
+    assert rows and all(r["ok"] for r in rows), [r for r in rows if not r["ok"]]
+    assert "-custom" in rows[0]["what"]
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("seed", range(20))   # every law of CUSTOM_LAWS, with and without a valve
+def test_more_random_circuits_with_a_custom_element(seed):
+    with_valve = seed % 2 == 1
+    circuit, duration = random_circuit(seed, with_valve, custom=True)
+    results = {b: simulate(circuit, duration, b) for b in ("spice", "scipy", "compiled")}
+    for pair in PAIRS:
+        rows = compare_random(seed, with_valve, results, circuit, duration, pair, custom=True)
+        assert all(r["ok"] for r in rows), [r for r in rows if not r["ok"]]

@@ -18,7 +18,7 @@ import numpy as np
 
 from analog.model.params import preset
 from analog.circuit.circuit import Circuit
-from analog.circuit.elements import Bellows, Chamber, FlowSource, Orifice, PressureSource, Tube, Valve
+from analog.circuit.elements import Bellows, Chamber, Custom, FlowSource, Orifice, PressureSource, Tube, Valve
 from analog.circuit.profiles import Profile
 from analog.scenes.run import check_rows
 from analog.scenes.scene import Scene
@@ -97,10 +97,20 @@ def compare_scene(scene: Scene, results: dict, pair: tuple[str, str] = ("spice",
     return rows
 
 
-def random_circuit(seed: int, with_valve: bool) -> tuple[Circuit, float]:
+#: User-written laws for the first restriction of a random circuit with ``custom``: law, and
+#: the range of its parameter k (chosen so the flows are of the order of the built-in ones').
+CUSTOM_LAWS = (("k * dp", (0.2, 2.0)),
+               ("k * ssqrt(dp)", (1.0, 4.0)),
+               ("k * sign(dp) * abs(dp)**1.5", (0.02, 0.2)),
+               ("k * tanh(dp / 5) + 0.05 * max(dp, 0)", (5.0, 10.0)))
+
+
+def random_circuit(seed: int, with_valve: bool, custom: bool = False) -> tuple[Circuit, float]:
     """A random chain of a few elements (and its duration, s): a flow or pressure source into a
     chamber, a restriction (orifice or tube) to a second node with a chamber or a bellows, and a
-    restriction or a valve (initial model) to the atmosphere."""
+    restriction or a valve (initial model) to the atmosphere. ``custom``: the first restriction
+    is a user-defined element with a law of ``CUSTOM_LAWS`` instead (drawn from a generator of
+    its own, so the rest of the circuit is that of the same seed without it)."""
     rng = random.Random(seed)
     els = []
     if rng.random() < 0.75:
@@ -120,13 +130,19 @@ def random_circuit(seed: int, with_valve: bool) -> tuple[Circuit, float]:
         els.append(Orifice("r2", "n2", "atm", rng.uniform(0.05, 1.0)))
     else:
         els.append(Tube("r2", "n2", "atm", rng.uniform(0.5, 5.0)))
-    return Circuit(tuple(els), title=f"random circuit {seed}"), (12.0 if with_valve else 5.0)
+    if custom:
+        pick = random.Random(f"custom-{seed}")
+        law, (low, high) = pick.choice(CUSTOM_LAWS)
+        els[els.index(first)] = Custom("r1", "n1", "n2", law, {"k": pick.uniform(low, high)})
+    title = f"random circuit {seed}" + (" custom" if custom else "")
+    return Circuit(tuple(els), title=title), (12.0 if with_valve else 5.0)
 
 
 def compare_random(seed: int, with_valve: bool, results: dict, circuit: Circuit, duration_s: float,
-                   pair: tuple[str, str] = ("spice", "scipy")) -> list[dict]:
-    """Rows comparing two back ends (``pair``) on one random circuit."""
-    what = f"random-{seed}{'-valve' if with_valve else ''}"
+                   pair: tuple[str, str] = ("spice", "scipy"), custom: bool = False) -> list[dict]:
+    """Rows comparing two back ends (``pair``) on one random circuit (``custom``: made with a
+    user-defined element, ``random_circuit``)."""
+    what = f"random-{seed}{'-valve' if with_valve else ''}{'-custom' if custom else ''}"
     a, b = results[pair[0]], results[pair[1]]
     if not (a.ok and b.ok):
         return [{"what": what, "pair": "/".join(pair), "metric": "status", "a": a.status, "b": b.status, "diff": "",
