@@ -8,11 +8,22 @@ same state, so no step straddles a kink. Guards:
 
 - chatter: more than ``MAX_ZENO`` consecutive zero-length segments at x_open end the run as
   ``failed`` with a message (the dome sits on a repelling boundary);
-- bracketing: ``solve_ivp``'s event root finder raises ``ValueError`` when its dense output
-  disagrees in sign with the step ends (a grazing crossing). The segment is retried from the
-  same state with a capped step (``BRACKET_RETRY_STEPS`` steps over the segment, then 100x
-  more), so other step ends bracket the crossing; only when that fails too the run fails;
+- bracketing: the event root finder (brentq on the step's dense output) raises ``ValueError``
+  when the dense output disagrees in sign with the step ends (a grazing crossing). The segment
+  is retried from the same state with a capped step (``BRACKET_RETRY_STEPS`` steps over the
+  segment, then 100x more), so other step ends bracket the crossing; only when that fails too
+  the run fails;
 - non-finite states end the run as ``failed``.
+
+Each segment drives a ``solve_ivp`` method (its ``OdeSolver`` class: LSODA, RK45, ...) by hand
+(``_segment``), with ``solve_ivp``'s own rules: the same solver arguments, an event active when
+its function changes sign in its direction between step ends, the crossing found by brentq on
+the step's dense output with ``solve_ivp``'s tolerances, the earliest terminal crossing ending
+the segment at (t_event, sol(t_event)). So the numbers are ``solve_ivp``'s, bit for bit
+(tests/test_scipy_loop.py). Why by hand: ``solve_ivp``'s generic per-step event check (numpy
+arrays of a few elements, ``find_active_events``) and bookkeeping cost more than the Fortran
+LSODA step itself here; the x_open events are just a state minus a constant, checked in plain
+Python (docs/benchmarks/scipy_speed.md).
 
 The phase-plane analysis keeps its own integrator (``analysis/trajectory.py``): it runs
 backward in time, stops on lines of the phase plane and slides along x_open (Filippov), none
@@ -21,10 +32,12 @@ of which a transient needs.
 
 from __future__ import annotations
 
+import inspect
 from dataclasses import dataclass, field
 
 import numpy as np
-from scipy.integrate import solve_ivp
+from scipy.integrate import BDF, DOP853, LSODA, RK23, RK45, OdeSolution, Radau
+from scipy.optimize import brentq
 
 from analog.backends.ode.assemble import CircuitOde
 from analog.backends.result import FAILED, OK
@@ -36,6 +49,13 @@ MAX_ZENO = 50
 #: Step caps of the bracketing retry: the segment length over these numbers of steps.
 BRACKET_RETRY_STEPS = (1e3, 1e5)
 USES_JACOBIAN = ("Radau", "BDF", "LSODA")
+#: ``solve_ivp``'s methods by name (``ScipySettings.method``).
+SOLVERS = {"RK23": RK23, "RK45": RK45, "DOP853": DOP853, "Radau": Radau, "BDF": BDF, "LSODA": LSODA}
+#: brentq tolerance of ``solve_ivp``'s event location (``solve_event_equation``), s.
+EVENT_XTOL = 4 * np.finfo(float).eps
+#: scipy >= 1.12 evaluates the multistep methods' OdeSolution on the step after a breakpoint
+#: (``alt_segment``), as ``solve_ivp`` asks for BDF and LSODA; older scipy has no such option.
+_ALT_SEGMENT = "alt_segment" in inspect.signature(OdeSolution).parameters
 
 
 @dataclass
@@ -52,10 +72,69 @@ class Integration:
     message: str = ""
 
 
-def _solve(rhs, jac, t, t_stop, y, settings, events, dense_output, max_step):
+@dataclass
+class Segment:
+    """One segment's output, as ``solve_ivp`` would give it: the points after the start (t in s,
+    y arrays), the OdeSolution (dense output asked for, else None), ``fired`` (index of the
+    event that ended it, or None), ``failed`` (the solver's message, or None) and the counts."""
+
+    t: list
+    y: list
+    sol: OdeSolution | None
+    fired: int | None
+    failed: str | None
+    nfev: int
+    njev: int
+    nlu: int
+
+
+def _segment(rhs, jac, t0: float, t_stop: float, y0: np.ndarray, settings: ScipySettings,
+             events: list[tuple[int, float, float]], dense_output: bool, max_step: float) -> Segment:
+    """Integrate from t0 to t_stop (s), ending at the first terminal event; ``events`` are
+    (state index k, x_open, direction +1/-1): the event function is y[k] - x_open, active when it
+    goes from <= 0 to >= 0 (direction +1) or from >= 0 to <= 0 (-1) between step ends. Raises
+    ``ValueError`` where ``solve_ivp`` would (a crossing brentq cannot bracket)."""
+    method = SOLVERS[settings.method]
     kwargs = {"jac": jac} if settings.use_jacobian and settings.method in USES_JACOBIAN else {}
-    return solve_ivp(rhs, (t, t_stop), y, method=settings.method, rtol=settings.rtol, atol=settings.atol,
-                     events=events or None, dense_output=dense_output, max_step=max_step, **kwargs)
+    t0, t_stop = float(t0), float(t_stop)
+    solver = method(rhs, t0, y0, t_stop, vectorized=False, rtol=settings.rtol, atol=settings.atol,
+                    max_step=max_step, **kwargs)
+    ts, ys, interpolants = [t0], [y0], []
+    g = [y0[k] - xo for k, xo, _ in events]
+    fired = failed = None
+    while True:
+        message = solver.step()
+        if solver.status == "failed":
+            failed = message
+            break
+        t, y = solver.t, solver.y
+        sol = solver.dense_output() if dense_output else None
+        if dense_output:
+            interpolants.append(sol)
+        g_new = [y[k] - xo for k, xo, _ in events]
+        active = [i for i, (a, b, (_, _, d)) in enumerate(zip(g, g_new, events))
+                  if (d > 0 and a <= 0 <= b) or (d < 0 and a >= 0 >= b)]
+        if active:
+            if sol is None:
+                sol = solver.dense_output()
+            roots = np.asarray([brentq(lambda tt, k=events[i][0], xo=events[i][1]: sol(tt)[k] - xo,
+                                       solver.t_old, t, xtol=EVENT_XTOL, rtol=EVENT_XTOL) for i in active])
+            first = int(np.argsort(roots)[0])   # every event is terminal: the earliest one ends it
+            fired, t = active[first], roots[first]
+            y = sol(t)
+        g = g_new
+        if len(ts) > 1 and ts[-1] == t and dense_output:
+            interpolants.pop()   # a zero-length last step (solve_ivp drops it likewise)
+        else:
+            ts.append(t)
+            ys.append(y)
+        if fired is not None or solver.status == "finished":
+            break
+    dense = None
+    if dense_output:
+        alt = {"alt_segment": method in (BDF, LSODA)} if _ALT_SEGMENT else {}
+        dense = OdeSolution(ts, interpolants, **alt)
+    return Segment(ts[1:], ys[1:], dense, fired, failed, solver.nfev, solver.njev, solver.nlu)
 
 
 def integrate(ode: CircuitOde, duration_s: float, settings: ScipySettings = ScipySettings(),
@@ -64,72 +143,64 @@ def integrate(ode: CircuitOde, duration_s: float, settings: ScipySettings = Scip
     branches = ode.initial_branches()
     stops = [t for t in ode.circuit.breakpoints(duration_s)] + [duration_s]
     counts = {"nfev": 0, "njev": 0, "nlu": 0, "events": 0, "segments": 0, "bracket_retries": 0}
-    ts, ys = [np.array([0.0])], [ode.y0[:, None]]
+    ts, ys = [0.0], [ode.y0.copy()]
     segments, bounds = [], []
     t, y = 0.0, ode.y0.copy()
     status, message, zeno = OK, "", 0
     cap = settings.max_step_s or np.inf
     n_valves = len(ode.valve_names)
 
-    def make_event(j, branch):
-        k, xo = ode.switch_index[j], ode.x_open_mm[j]
-
-        def event(tt, yy):
-            return yy[k] - xo
-        event.terminal = True
-        event.direction = 1.0 if branch == ph.CLOSED else -1.0
-        return event
-
     while t < duration_s:
         t_stop = next(s for s in stops if s > t)
         rhs, jac = ode.functions(branches)
-        events = [make_event(j, branches[j]) for j in range(n_valves)]
-        sol = None
+        events = [(ode.switch_index[j], ode.x_open_mm[j], 1.0 if branches[j] == ph.CLOSED else -1.0)
+                  for j in range(n_valves)]
+        seg = None
         for attempt, steps in enumerate((None,) + BRACKET_RETRY_STEPS):
             step = cap if steps is None else min(cap, (t_stop - t) / steps)
             try:
-                sol = _solve(rhs, jac, t, t_stop, y, settings, events, dense_output, step)
+                seg = _segment(rhs, jac, t, t_stop, y, settings, events, dense_output, step)
                 break
             except ValueError as exc:  # the x_open event could not be bracketed
                 counts["bracket_retries"] += 1
                 last_error = exc
-        if sol is None:
+        if seg is None:
             status = FAILED
             message = (f"solve_ivp ({settings.method}) could not locate an x_open crossing near "
                        f"t = {t:.6g} s even with a capped step ({last_error}); tighten rtol or "
                        "perturb the start off x_open")
             break
         counts["segments"] += 1
-        for key in ("nfev", "njev", "nlu"):
-            counts[key] += int(getattr(sol, key, 0))
-        ts.append(sol.t[1:])
-        ys.append(sol.y[:, 1:])
-        if dense_output and sol.sol is not None:
-            segments.append(sol.sol)
+        counts["nfev"] += int(seg.nfev)
+        counts["njev"] += int(seg.njev)
+        counts["nlu"] += int(seg.nlu)
+        ts += seg.t
+        ys += seg.y
+        if dense_output:
+            segments.append(seg.sol)
             bounds.append(t)
-        if sol.status == -1:
-            status, message = FAILED, f"solve_ivp ({settings.method}) failed at t = {sol.t[-1]:.6g} s: {sol.message}"
+        t_start = t
+        if seg.failed is not None:
+            status = FAILED
+            message = f"solve_ivp ({settings.method}) failed at t = {ts[-1]:.6g} s: {seg.failed}"
             break
-        t, y = float(sol.t[-1]), sol.y[:, -1].copy()
-        if sol.status == 1:  # crossed x_open: restart exactly on the boundary, other branch
-            fired = [j for j, te in enumerate(sol.t_events) if len(te) and te[-1] == sol.t[-1]]
-            if not fired:
-                fired = [int(np.argmin([abs(y[ode.switch_index[j]] - ode.x_open_mm[j]) for j in range(n_valves)]))]
+        if seg.t:
+            t, y = float(seg.t[-1]), np.array(seg.y[-1], dtype=float)
+        if seg.fired is not None:  # crossed x_open: restart exactly on the boundary, other branch
+            j = seg.fired
             branches = list(branches)
-            for j in fired:
-                counts["events"] += 1
-                y[ode.switch_index[j]] = ode.x_open_mm[j]
-                branches[j] = ph.OPEN if branches[j] == ph.CLOSED else ph.CLOSED
-            short = len(sol.t) <= 2 and sol.t[-1] - sol.t[0] < 1e-12 * max(1.0, t)
+            counts["events"] += 1
+            y[ode.switch_index[j]] = ode.x_open_mm[j]
+            branches[j] = ph.OPEN if branches[j] == ph.CLOSED else ph.CLOSED
+            short = len(seg.t) <= 1 and t - t_start < 1e-12 * max(1.0, t)
             zeno = zeno + 1 if short else 0
             if zeno > MAX_ZENO:
                 status = FAILED
-                names = ", ".join(ode.valve_names[j] for j in fired)
-                message = (f"the dome of {names} chatters at x_open near t = {t:.6g} s ({MAX_ZENO} "
-                           "zero-length segments); perturb the start or change damping")
+                message = (f"the dome of {ode.valve_names[j]} chatters at x_open near t = {t:.6g} s "
+                           f"({MAX_ZENO} zero-length segments); perturb the start or change damping")
                 break
         if not np.all(np.isfinite(y)):
             status, message = FAILED, f"non-finite state in the scipy solution at t = {t:.6g} s"
             break
-    return Integration(np.concatenate(ts), np.concatenate(ys, axis=1), segments, np.array(bounds),
-                       counts, status, message)
+    return Integration(np.array(ts, dtype=float), np.ascontiguousarray(np.array(ys, dtype=float).T),
+                       segments, np.array(bounds), counts, status, message)
