@@ -156,7 +156,7 @@ def integrate(ode: CircuitOde, duration_s: float, settings: ScipySettings = Scip
         events = [(ode.switch_index[j], ode.x_open_mm[j], 1.0 if branches[j] == ph.CLOSED else -1.0)
                   for j in range(n_valves)]
         seg = None
-        for attempt, steps in enumerate((None,) + BRACKET_RETRY_STEPS):
+        for steps in (None,) + BRACKET_RETRY_STEPS:
             step = cap if steps is None else min(cap, (t_stop - t) / steps)
             try:
                 seg = _segment(rhs, jac, t, t_stop, y, settings, events, dense_output, step)
