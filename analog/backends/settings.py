@@ -56,12 +56,19 @@ def _check_ode_tolerances(settings) -> None:
         object.__setattr__(settings, "max_step_s", _check("max_step_s", settings.max_step_s, positive=True))
 
 
+def _check_max_steps(value) -> None:
+    if isinstance(value, bool) or not isinstance(value, int) or value < 1:
+        raise ParameterError(f"max_steps: expected a whole number >= 1, got {value!r}")
+
+
 @dataclass(frozen=True)
 class ScipySettings:
     """scipy ``solve_ivp`` settings: method, tolerances, analytic Jacobian on/off.
 
     ``atol`` applies to both states (kPa and mm, of similar magnitude here).
-    ``max_step_s`` caps the step (None: no cap).
+    ``max_step_s`` caps the step (None: no cap). ``max_steps`` bounds the accepted steps of one
+    run (each kept in memory): an absurd request (a 1e9 s run) ends as a failed run that says
+    how far it got, after about a minute, instead of filling memory for hours.
     """
 
     method: str = "LSODA"
@@ -69,11 +76,13 @@ class ScipySettings:
     atol: float = 1e-10
     use_jacobian: bool = True
     max_step_s: float | None = None
+    max_steps: int = 2_000_000
 
     def __post_init__(self) -> None:
         if self.method not in SCIPY_METHODS:
             raise ParameterError(f"method: scipy knows {SCIPY_METHODS}, got {self.method!r}")
         _check_ode_tolerances(self)
+        _check_max_steps(self.max_steps)
 
 
 @dataclass(frozen=True)
@@ -100,5 +109,4 @@ class CompiledSettings:
         if self.method not in COMPILED_METHODS:
             raise ParameterError(f"method: the compiled back end knows {COMPILED_METHODS}, got {self.method!r}")
         _check_ode_tolerances(self)
-        if isinstance(self.max_steps, bool) or not isinstance(self.max_steps, int) or self.max_steps < 1:
-            raise ParameterError(f"max_steps: expected a whole number >= 1, got {self.max_steps!r}")
+        _check_max_steps(self.max_steps)

@@ -39,6 +39,14 @@ unit_interval = ranged("in 0..1", lambda v: 0 <= v <= 1)
 tolerance = ranged("> 0 and < 1", lambda v: 0 < v < 1)
 
 
+def whole_positive(text: str) -> int:
+    """argparse type: a whole number >= 1 (``1e6`` is accepted when it is whole)."""
+    value = number(text)
+    if value < 1 or value != int(value):
+        raise argparse.ArgumentTypeError(f"expected a whole number >= 1, got {text!r}")
+    return int(value)
+
+
 def out_folder(text: str) -> str:
     """An output folder: a path that is a folder or does not exist yet (never a file, which
     writing into would destroy or fail on half way)."""
@@ -87,6 +95,10 @@ def add_model_args(p: argparse.ArgumentParser) -> None:
                    help="relative tolerance of scipy and of the compiled back end (default 1e-8)")
     q.add_argument("--atol", type=positive, default=ScipySettings.atol,
                    help="absolute tolerance, kPa and mm, of scipy and of the compiled back end (default 1e-10)")
+    q.add_argument("--max-steps", type=whole_positive, default=None, metavar="N",
+                   help=f"bound on the steps of one scipy or compiled run (default {ScipySettings.max_steps:.0e} "
+                        f"for scipy, {CompiledSettings.max_steps:.0e} compiled); a run that needs more ends "
+                        "as failed, saying where it stopped")
     c = p.add_argument_group("compiled")
     c.add_argument("--compiled-method", choices=COMPILED_METHODS, default=CompiledSettings.method,
                    help="compiled integrator: dopri5, rosenbrock23, rodas4 or auto (dopri5, switching to rodas4 "
@@ -112,7 +124,8 @@ def spice_settings(args) -> SpiceSettings:
 
 
 def scipy_settings(args) -> ScipySettings:
-    return ScipySettings(method=args.scipy_method, rtol=args.rtol, atol=args.atol)
+    extra = {} if args.max_steps is None else {"max_steps": args.max_steps}
+    return ScipySettings(method=args.scipy_method, rtol=args.rtol, atol=args.atol, **extra)
 
 
 def summary_row(result, metrics) -> dict:
@@ -139,7 +152,8 @@ def table(rows: list[dict]) -> str:
 #: dests of the flags that describe the single valve and its start (not a scene's)
 MODEL_FLAGS = ("model", "qin", "damping", "rho", "c0", "set", "duration", "start", "dp0", "x0")
 #: dests of the explicit solver flags (replaced by --preset)
-SOLVER_FLAGS = ("spice_method", "reltol", "tstep", "tmax", "scipy_method", "rtol", "atol", "compiled_method")
+SOLVER_FLAGS = ("spice_method", "reltol", "tstep", "tmax", "scipy_method", "rtol", "atol", "compiled_method",
+                "max_steps")
 
 
 def given_flags(parser: argparse.ArgumentParser, argv: list[str]) -> set[str]:
@@ -162,7 +176,8 @@ def refuse(flags: set[str], allowed_with: str) -> None:
 
 def compiled_settings(args) -> CompiledSettings:
     """The compiled back end's settings: ``--rtol``/``--atol`` as for scipy, ``--compiled-method``."""
-    return CompiledSettings(rtol=args.rtol, atol=args.atol, method=args.compiled_method)
+    extra = {} if args.max_steps is None else {"max_steps": args.max_steps}
+    return CompiledSettings(rtol=args.rtol, atol=args.atol, method=args.compiled_method, **extra)
 
 
 def solver_settings(args, given: set[str]) -> tuple[SpiceSettings, ScipySettings, CompiledSettings]:
