@@ -202,7 +202,7 @@ class Section:
                 return ("none", float("nan"))
             g = rp.dp1_kpa - d
             if abs(g) < tol_kpa * max(1.0, d):
-                return ("cycle", rp.dp1_kpa)
+                return self._cycle_or_centre(rp.dp1_kpa)
             hist.append((d, g))
             pos = [h for h in hist if h[1] > 0]
             neg = [h for h in hist if h[1] < 0]
@@ -210,7 +210,7 @@ class Section:
                 a = min(pos, key=lambda h: abs(h[1]))[0]
                 b = min(neg, key=lambda h: abs(h[1]))[0]
                 root = brentq(lambda z: self.gap(z, backward), min(a, b), max(a, b), xtol=1e-10, rtol=1e-12)
-                return ("cycle", float(root))
+                return self._cycle_or_centre(float(root))
             d_next, fallback = rp.dp1_kpa, None
             if len(hist) >= 2 and abs(hist[-1][1]) > 0.3 * abs(hist[-2][1]):
                 (d1, g1), (d2, g2) = hist[-2], hist[-1]
@@ -221,6 +221,17 @@ class Section:
                         d_next, fallback = d_s, rp.dp1_kpa
             d = d_next
         return ("none", float("nan"))
+
+    #: a fixed point of the return map this close to the centre (relative to max(1, dp_eq)) is the
+    #: centre itself: an orbit spiralling into a stable focus returns ever closer to dp_eq, and
+    #: its returns converge there, not on a cycle (a cycle beside a Hopf point is far wider:
+    #: 3.3 kPa at 0.4 % from the initial model's b_H)
+    CENTRE_REL = 1e-5
+
+    def _cycle_or_centre(self, dp_kpa: float):
+        if dp_kpa - self.dp_eq <= self.CENTRE_REL * max(1.0, abs(self.dp_eq)):
+            return ("equilibrium", self.dp_eq)
+        return ("cycle", dp_kpa)
 
     def attractor_from(self, dp0_kpa: float, max_returns: int = 60):
         """Where the forward orbit from (dp0, x_eq) settles: ("cycle", dp*), ("equilibrium",

@@ -199,8 +199,69 @@ def _values(args, system):
     return list(default_values(args.param, system, args.n))
 
 
+def _values2(args, system) -> list[float]:
+    """The grid of ``--param2``: ``--values2``, or ``--from2/--to2/--n2`` (log-spaced for damping)."""
+    import numpy as np
+    from analog.analysis.bifurcation import default_values, parameter_name
+    if args.values2:
+        try:
+            return [float(v) for v in args.values2.split(",")]
+        except ValueError:
+            raise ParameterError(f"values2: expected comma-separated numbers, got {args.values2!r}") from None
+    if args.n2 < 1:
+        raise ParameterError(f"n2: the number of values must be >= 1, got {args.n2}")
+    if args.from2 is not None or args.to2 is not None:
+        if args.from2 is None or args.to2 is None:
+            raise ParameterError("from2/to2: give both --from2 and --to2")
+        if not args.to2 > args.from2:
+            raise ParameterError(f"from2/to2: --to2 must be above --from2, got {args.from2:g} and {args.to2:g}")
+        if parameter_name(args.param2) == "damping" and args.from2 > 0:
+            return list(np.geomspace(args.from2, args.to2, args.n2))
+        return list(np.linspace(args.from2, args.to2, args.n2))
+    return list(default_values(args.param2, system, args.n2))
+
+
+def cmd_two_parameter(args) -> int:
+    """``analyze bifurcation --param2``: Hopf and LPC curves in two parameters, mode-existence map."""
+    from analog.analysis.two_parameter import two_parameter_map
+    system = _analysis_system(args)
+    if args.confirm or args.no_cycles:
+        raise ParameterError("param2: --confirm and --no-cycles apply to a one-parameter sweep")
+    res = two_parameter_map(system, args.param, _values(args, system), args.param2, _values2(args, system),
+                            _flow_settings(args))
+    payload = res.as_dict()
+    lines = [f"{res.param} x {res.param2} at {_fixed_text(system, res)} ({res.method()})"]
+    for name, curve in (("hopf", res.hopf), ("lpc (fold of limit cycles)", res.lpc)):
+        lines.append(f"{name}: " + ("none" if not curve else ""))
+        for p in curve:
+            extra = f"  ({p.kind}, l1 = {p.l1:.3g})" if p.kind else ""
+            lines.append(f"  {res.param2} = {p.value2:<10.6g} {res.param} = {p.value:.6g}{extra}")
+    lines.append("bautin (l1 changes sign on the Hopf curve): "
+                 + (", ".join(f"{res.param2} between {a:g} and {b:g}" for a, b in res.bautin) or "none found"))
+    lines += [f"note: {n}" for n in res.notes]
+
+    def fig():
+        from analog.studies.two_parameter_plot import two_parameter_figure
+        return two_parameter_figure(res, f"{args.model} model, {_fixed_text(system, res)}: Hopf and LPC curves "
+                                         f"over the modes that exist\n({res.method()})")
+    return _emit(args, payload, "\n".join(lines), fig, "bifurcation2")
+
+
+def _fixed_text(system, res) -> str:
+    fixed = []
+    if "q_in_slpm" not in (res.param, res.param2):
+        fixed.append(f"Q_in = {system.q_in_slpm:g} SLPM")
+    if "damping" not in (res.param, res.param2):
+        fixed.append(f"b = {system.valve.damping:g} N s/mm")
+    return ", ".join(fixed) or "the model's other values"
+
+
 def cmd_bifurcation(args) -> int:
     from analog.analysis.bifurcation import bifurcations
+    if args.param2 is not None:
+        return cmd_two_parameter(args)
+    if args.values2 or args.from2 is not None or args.to2 is not None or "n2" in getattr(args, "given", set()):
+        raise ParameterError("param2: --values2, --from2, --to2 and --n2 need --param2")
     system = _analysis_system(args)
     values = _values(args, system)
     res = bifurcations(system, args.param, values, _flow_settings(args), with_cycles=not args.no_cycles)
@@ -471,6 +532,13 @@ def register(sub) -> None:
     p.add_argument("--confirm", action="store_true", help="check each value by transients (see --confirm-backend)")
     p.add_argument("--confirm-backend", choices=("scipy", "compiled", "spice"), default="compiled",
                    help="back end of the confirming transients (default compiled, the fast one)")
+    p.add_argument("--param2", default=None,
+                   help="a second parameter: trace the Hopf and LPC curves in the (param2, param) plane by "
+                        "dense bracketing over the mode-existence map (e.g. --param damping --param2 qin)")
+    p.add_argument("--values2", default=None, help="comma-separated values of --param2")
+    p.add_argument("--from2", type=_number, default=None, help="first value of --param2")
+    p.add_argument("--to2", type=_number, default=None, help="last value of --param2")
+    p.add_argument("--n2", type=int, default=8, help="number of values of --param2 (default 8)")
     p.set_defaults(func=cmd_bifurcation)
     p = what.add_parser("modes", help="which of oscillation, regulation and fully open exist per Q_in (Fig. 17D)")
     _common(p)
