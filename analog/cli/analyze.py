@@ -1,6 +1,6 @@
 """``analog analyze`` and ``analog figures``: phase-plane analysis from the command line.
 
-``analog analyze equilibria|stability|cycles|bifurcation|modes|inflow|fit`` take the model flags of
+``analog analyze equilibria|stability|cycles|bifurcation|modes|inflow|sensitivity|fit`` take the model flags of
 ``analog simulate`` (plus ``--psi``), print a table or, with ``--json``, one JSON object, and
 with ``--out DIR`` also write that JSON and a figure into DIR. ``analog figures --out DIR``
 regenerates the model figures of the paper.
@@ -374,6 +374,67 @@ def cmd_fit(args) -> int:
     return _emit(args, payload, "\n".join(lines), fig, "fit")
 
 
+def _sensitivity_point(args, out) -> None:
+    """Fill in the operating point the paper gives ``out`` (model, Q_in, rho) where the command
+    line leaves it open, so that the default run is the paper's statement."""
+    given, sets = getattr(args, "given", set()), dict(args.set)
+    if "model" not in given and "model" in out.point:
+        args.model = out.point["model"]
+    if "qin" not in given and "q_in_slpm" in out.point:
+        args.qin = out.point["q_in_slpm"]
+    if "rho" not in given and "rho" not in sets and "rho" in out.point:
+        args.rho = out.point["rho"]
+
+
+def cmd_sensitivity(args) -> int:
+    from analog.analysis.sensitivity import default_names, make_ranges, output_named, parse_param, sensitivity
+    out = output_named(args.output)
+    _sensitivity_point(args, out)
+    system = _analysis_system(args)
+    if args.samples is not None and args.samples < 0:
+        raise ParameterError(f"samples: must be >= 0, got {args.samples}")
+    samples = args.samples if args.samples is not None else (0 if out.costly else 32)
+    specs = [parse_param(t) for t in args.param] or [(n, None, None) for n in default_names(args.model, out)]
+    ranges = make_ranges(system, args.model, specs)
+    from tqdm import tqdm
+    with tqdm(desc=f"sensitivity of {out.name}", unit="eval", file=sys.stderr, leave=False,
+              disable=not sys.stderr.isatty()) as bar:
+        def progress(done, total):
+            bar.total = total
+            bar.update(done - bar.n)
+        res = sensitivity(system, out, ranges, samples, args.seed, _flow_settings(args), progress)
+    v = system.valve
+    payload = {"model": args.model, "q_in_slpm": system.q_in_slpm, "damping": v.damping, "rho": v.rho,
+               "psi_per_mm": v.psi_per_mm, "c0": system.c0, "meaning": out.meaning, **res.as_dict()}
+    u = res.unit
+    lines = [f"sensitivity of {out.symbol} ({out.meaning}), {args.model} model, Q_in = {system.q_in_slpm:g} SLPM, "
+             f"b = {v.damping:g} N s/mm, rho = {v.rho:g}",
+             f"  nominal {res.nominal_value:.6g} {u}; over the box {res.minimum:.6g} .. {res.maximum:.6g} {u} "
+             f"({res.n_evaluations} evaluations, {res.n_failed} without a value, {res.seconds:.1f} s)"]
+    if out.paper_says:
+        lines.append(f"  the paper: {out.paper_says}")
+    lines.append(f"  {'parameter':11s} {'interval':>22s}  {'y(lo)':>9s} {'y(hi)':>9s} {'span':>9s} {'share':>6s}  "
+                 f"{'dy/dp':>10s} {'+-':>7s} {'d ln y/d ln p':>13s} {'x half-width':>12s} {'var.share':>9s}")
+    for e in sorted(res.effects, key=lambda e: -(e.span if math.isfinite(e.span) else -1)):
+        share = "-" if e.variance_share is None else f"{e.variance_share:.3f}"
+        lines.append(f"  {e.name:11s} {f'{e.lo:.6g}..{e.hi:.6g}':>22s}  {_fmt(e.y_lo, '.5g'):>9} {_fmt(e.y_hi, '.5g'):>9} "
+                     f"{_fmt(e.span, '.4g'):>9} {_fmt(e.share_of_range, '.3f'):>6}  {_fmt(e.derivative, '.4g'):>10} "
+                     f"{_fmt(e.derivative_error, '.1g'):>7} {_fmt(e.elasticity, '.3f'):>13} "
+                     f"{_fmt(e.change_per_half_width, '+.4g'):>12} {share:>9}")
+    lines.append("  intervals: " + "; ".join(f"{e.name}: {e.source}" for e in res.effects))
+    lines.append(f"  dominant: {res.dominant}" + ("" if res.linear_r2 is None else
+                                                  f"; linear fit over the samples R^2 = {res.linear_r2:.4f}"))
+    lines.append("  extremes: min at " + ", ".join(f"{k}={x:.6g}" for k, x in res.at_minimum.items())
+                 + "; max at " + ", ".join(f"{k}={x:.6g}" for k, x in res.at_maximum.items()))
+    lines.append(f"  method: {res.method}")
+
+    def fig():
+        from analog.studies.sensitivity_plot import sensitivity_figure
+        return sensitivity_figure(res, f"{args.model} model: sensitivity of {out.symbol} [{u}] to "
+                                       f"{', '.join(r.name for r in ranges)}")
+    return _emit(args, payload, "\n".join(lines), fig, "sensitivity")
+
+
 def cmd_figures(args) -> int:
     from analog.studies.figures import FIGURES, write_figures
     only = [s.strip() for s in args.only.split(",")] if args.only else None
@@ -397,9 +458,9 @@ def _common(p: argparse.ArgumentParser) -> None:
 
 
 def register(sub) -> None:
-    """Add ``analyze`` (with its seven analyses) and ``figures`` to the ``analog`` parser."""
+    """Add ``analyze`` (with its eight analyses) and ``figures`` to the ``analog`` parser."""
     ana = sub.add_parser("analyze", help="phase-plane analysis: equilibria, stability, cycles, bifurcations, modes, "
-                                         "inflow, fit")
+                                         "inflow, sensitivity, fit")
     what = ana.add_subparsers(dest="analysis", required=True)
     p = what.add_parser("equilibria", help="equilibria for Q_in, their Jacobian and kind; folds of the curve")
     _common(p)
@@ -442,6 +503,21 @@ def register(sub) -> None:
     p.add_argument("--confirm-backend", choices=("scipy", "compiled", "spice"), default="compiled",
                    help="back end of the confirming transients (default compiled)")
     p.set_defaults(func=cmd_inflow)
+    p = what.add_parser("sensitivity", help="range, local derivatives and dominant parameter of an output over the "
+                                            "rounding intervals of the printed constants (or given ranges)")
+    _common(p)
+    from analog.analysis.sensitivity import OUTPUTS
+    p.add_argument("--output", choices=sorted(OUTPUTS), default="psi_cusp",
+                   help="the output (default psi_cusp); where --model/--qin/--rho are not given, the paper's "
+                        "point for it: " + "; ".join(f"{k}: {', '.join(f'{a}={b}' for a, b in o.point.items())}"
+                                                     for k, o in OUTPUTS.items()))
+    p.add_argument("--param", action="append", default=[], metavar="NAME[=LO:HI]",
+                   help="a parameter to vary (repeatable), over LO..HI or the rounding interval of its printed "
+                        "value (default: every constant the model's table prints that the output depends on)")
+    p.add_argument("--samples", type=int, default=None,
+                   help="Latin-hypercube points besides the corners (default 32; 0 for period and lpc)")
+    p.add_argument("--seed", type=int, default=0, help="seed of the Latin hypercube (default 0)")
+    p.set_defaults(func=cmd_sensitivity)
     p = what.add_parser("fit", help="fit the conductance (or any fields) to dp(Q_out) data from CSV")
     _common(p)
     p.add_argument("--data", default=None, help="CSV with q_out_slpm, dp_kpa[, mode] (default: the example)")
