@@ -77,6 +77,16 @@ def test_q_reg_minus_is_linear_in_c_i_and_rho():
     assert el["psi_per_mm"] == pytest.approx(0.0, abs=1e-12)
 
 
+def test_period_scales_with_c0_and_b_together():
+    """Eqs. 14-15: C0 -> l C0 with b -> l b only slows time by l, so T(l C0, l b) = l T and the
+    elasticities of the period in C0 and in b sum to 1 (the analysis's own cycle, no transient)."""
+    s = ValveSystem(preset("modified"), 15.0)
+    res = sensitivity(s, "period", _box(s, "modified", "c0", "b=19:21"), samples=0)
+    el = {e.name: e.elasticity for e in res.effects}
+    assert el["c0"] + el["damping"] == pytest.approx(1.0, abs=1e-3)
+    assert res.nominal_value == pytest.approx(0.4946, abs=1e-4)
+
+
 def test_issue_claim_psi_cusp_is_ill_conditioned_b_min_is_not():
     """Issue 12: over Table 1's k_s x k_R box (+-0.05e7, +-0.05e8) psi_cusp spans about
     0.27-0.74 /mm with Table 1's c_i, s_inf, while b_min moves only 1202-1279 N s/mm.
