@@ -407,8 +407,10 @@ def cmd_sensitivity(args) -> int:
     payload = {"model": args.model, "q_in_slpm": system.q_in_slpm, "damping": v.damping, "rho": v.rho,
                "psi_per_mm": v.psi_per_mm, "c0": system.c0, "meaning": out.meaning, **res.as_dict()}
     u = res.unit
-    lines = [f"sensitivity of {out.symbol} ({out.meaning}), {args.model} model, Q_in = {system.q_in_slpm:g} SLPM, "
-             f"b = {v.damping:g} N s/mm, rho = {v.rho:g}",
+    point = [f"{args.model} model"] + [text for key, text in (
+        ("q_in_slpm", f"Q_in = {system.q_in_slpm:g} SLPM"), ("damping", f"b = {v.damping:g} N s/mm"),
+        ("rho", f"rho = {v.rho:g}")) if key not in out.ignores]   # only what the output depends on
+    lines = [f"sensitivity of {out.symbol} ({out.meaning}), " + ", ".join(point),
              f"  nominal {res.nominal_value:.6g} {u}; over the box {res.minimum:.6g} .. {res.maximum:.6g} {u} "
              f"({res.n_evaluations} evaluations, {res.n_failed} without a value, {res.seconds:.1f} s)"]
     if out.paper_says:
