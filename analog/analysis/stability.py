@@ -132,3 +132,62 @@ def stable_inflow_ranges(system: ValveSystem, n: int = 1500) -> list[StableRange
         ranges.append(StableRange(float(min(q_ends)), float(max(q_ends)), float(ends[0]), float(ends[1])))
         i = j + 1
     return ranges
+
+
+@dataclass(frozen=True)
+class RegulationBoundary:
+    """The stable region of the regulation branch in the (b, Q_in) plane for one valve (Fig. 7),
+    parametrised by the equilibrium position: at x (mm) the equilibrium carries the inflow
+    q (SLPM, Eq. 19) and is stable exactly for b > b_min (N s/mm, Eq. 35) when det J > 0
+    (Eq. 30; det J does not depend on b). ``b_min`` is 0 where the spring slope is positive
+    (any b) and inf where det J <= 0 (no b). ``q_max_slpm`` is the upper end (det J = 0: the
+    Q+ fold, or the end of the branch when there is none)."""
+
+    system: ValveSystem
+    x_mm: np.ndarray
+    q_slpm: np.ndarray
+    b_min: np.ndarray
+    q_max_slpm: float
+
+    @property
+    def b_start(self) -> float:
+        """The lowest damping (N s/mm) at which some regulation equilibrium is stable."""
+        return float(np.min(self.b_min))
+
+    def q_lo_at(self, damping: float) -> float:
+        """The lowest inflow (SLPM) with a stable regulation equilibrium at this damping
+        (N s/mm), NaN when none is stable; the grid cell is refined by root finding on Eq. 35."""
+        ok = self.b_min < damping
+        if not ok.any():
+            return math.nan
+        i = int(np.flatnonzero(ok)[np.argmin(self.q_slpm[ok])])
+        x_lo = self.x_mm[i]
+        if i > 0 and np.isfinite(self.b_min[i - 1]):   # Q_eq rises with x: the end lies below x[i]
+            x_lo = brentq(lambda xi: min_damping_at(self.system, xi) - damping, self.x_mm[i - 1], self.x_mm[i],
+                          xtol=1e-13)
+        return float(equilibrium_flow(self.system.valve, x_lo))
+
+
+def regulation_boundary(system: ValveSystem, n: int = 2000) -> RegulationBoundary:
+    """Eq. 35 and the sign of det J (Eq. 26) along the regulation branch (x_open to the Q+ fold,
+    ``model.modes``) on ``n`` points, vectorised. The points crowd geometrically towards x_open,
+    where Q_eq(x) rises fastest (c_v ~ psi c_i (x - x_open)), so the lower end is resolved
+    from Q_in ~ 1e-6 SLPM up. The damping and Q_in of ``system`` are not used."""
+    v = system.valve
+    fns = ValveFunctions(v)
+    span = mode_bounds(v).regulation_end_mm - v.x_open_mm
+    u = np.unique(np.concatenate([np.geomspace(1e-9, 1.0, n // 2), np.linspace(0.0, 1.0, n - n // 2)[1:]]))
+    x = v.x_open_mm + span * u
+    p = fns.spring_pressure_kpa(x)
+    c0 = system.c0
+    j11 = -fns.evaluate("flow_ddp", p, x) / c0
+    j12 = -fns.evaluate("flow_dx", p, x) / c0
+    j21 = fns.evaluate("dome_velocity_ddp", p, x)
+    j22 = fns.evaluate("dome_velocity_dx", p, x)
+    det = j11 * j22 - j12 * j21
+    # tr J = j11 + (b_ref / b) j22(b_ref): the root of min_damping_at, on arrays
+    with np.errstate(divide="ignore", invalid="ignore"):
+        b_min = np.where(j22 <= 0, 0.0, np.where(j11 < 0, -v.damping * j22 / j11, np.inf))
+    b_min = np.where(det > 0, b_min, np.inf)
+    q = fns.flow_slpm(p, x)
+    return RegulationBoundary(system, x, q, b_min, float(equilibrium_flow(v, x[-1])))

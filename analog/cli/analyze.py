@@ -128,7 +128,11 @@ def cmd_stability(args) -> int:
 
     def fig():
         from analog.studies.figures import stability_region_figure
-        return stability_region_figure(system.valve, [system.valve.psi_per_mm], system.c0)
+        fig = stability_region_figure(system.valve, [system.valve.psi_per_mm], system.c0,
+                                      point=(system.valve.damping, system.q_in_slpm))
+        fig.suptitle(f"{args.model} model: where the regulation equilibrium is stable\n(star: b = "
+                     f"{system.valve.damping:g} N s/mm, Q_in = {system.q_in_slpm:g} SLPM)")
+        return fig
     return _emit(args, payload, "\n".join(lines), fig, "stability")
 
 

@@ -1,0 +1,73 @@
+"""The model figures (analog/studies/figures.py) show what the paper's figures show: checked on
+the matplotlib Figure objects (lines, markers, labels), not on pixels."""
+
+import math
+
+import numpy as np
+import pytest
+
+from analog.model.params import ValveSystem, preset
+
+pytest.importorskip("matplotlib")
+
+
+@pytest.fixture(autouse=True)
+def _close_figures():
+    yield
+    import matplotlib.pyplot as plt
+    plt.close("all")
+
+
+def _lines(ax, gid=None, label=None):
+    return [ln for ln in ax.get_lines() if (gid is None or ln.get_gid() == gid)
+            and (label is None or ln.get_label().startswith(label))]
+
+
+# --- Fig. 7 ---------------------------------------------------------------------------------
+
+def test_regulation_boundary_is_eq35_and_matches_the_inflow_ranges():
+    from analog.analysis.stability import min_damping_at, regulation_boundary, stable_inflow_ranges
+    from analog.model.modes import folds
+    v = preset("initial", psi_per_mm=10.0)
+    rb = regulation_boundary(ValveSystem(v, 15.0))
+    # the region starts where Eq. 35 meets the Q+ fold (issue 12: b ~ 606, not the 1e3 of a coarse grid)
+    assert rb.b_start == pytest.approx(min_damping_at(ValveSystem(v, 15.0), folds(v).x_plus_mm), rel=1e-3)
+    assert 600 < rb.b_start < 612
+    assert rb.q_max_slpm == pytest.approx(folds(v).q_plus_slpm, rel=1e-9)
+    for b in (700.0, 1e4, 1e6):
+        r = stable_inflow_ranges(ValveSystem(v.with_overrides(damping=b), 15.0))[0]
+        assert rb.q_lo_at(b) == pytest.approx(r.q_lo_slpm, rel=1e-6)
+    assert math.isnan(rb.q_lo_at(500.0))
+
+
+def test_fig7_is_faceted_over_psi_with_markers_b_min_and_a_whole_title():
+    from analog.studies.figures import B_MARKERS, fig_7
+    fig = fig_7()
+    facets, proj = fig.axes[:4], fig.axes[4]
+    assert [a.get_xlabel() for a in facets] == ["damping b [N s/mm]"] * 4
+    assert proj.get_xlabel() == "ψ [1/mm]"   # the third axis, psi, is read off a panel of its own
+    for ax in facets:
+        lower = _lines(ax, label="lower end")[0]
+        assert lower.get_xdata().min() < 1e3   # drawn from Eq. 35, no grid edge
+        assert ax.get_legend() is None          # the legend is the figure's, off the data
+    psi10 = facets[2]
+    lower = _lines(psi10, label="lower end")[0]
+    assert np.nanmin(lower.get_xdata()) == pytest.approx(606, rel=0.01)
+    points = _lines(psi10, gid="point")
+    assert [p.get_xdata()[0] for p in points] == list(B_MARKERS)
+    assert [p.get_color() for p in points] == ["tab:red", "tab:red", "tab:green", "tab:green"]
+    assert [t.get_text() for t in psi10.texts] == ["b1", "b2", "b3", "b4"]
+    (b_min,) = _lines(psi10, gid="b_min")
+    assert b_min.get_xdata()[0] == pytest.approx(1240, rel=1e-3) and b_min.get_ydata()[0] == 15
+    assert fig.legends
+    fig.canvas.draw()
+    box = fig._suptitle.get_window_extent()
+    assert box.x0 >= 0 and box.x1 <= fig.bbox.width
+
+
+def test_stability_figure_marks_the_requested_point():
+    from analog.studies.figures import stability_region_figure
+    fig = stability_region_figure(preset("initial"), [10.0], point=(20.0, 15.0))
+    (star,) = _lines(fig.axes[0], gid="point")
+    assert (star.get_xdata()[0], star.get_ydata()[0], star.get_color()) == (20.0, 15.0, "tab:red")
+    assert _lines(fig.axes[0], gid="b_min")
