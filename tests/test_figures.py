@@ -71,3 +71,40 @@ def test_stability_figure_marks_the_requested_point():
     (star,) = _lines(fig.axes[0], gid="point")
     assert (star.get_xdata()[0], star.get_ydata()[0], star.get_color()) == (20.0, 15.0, "tab:red")
     assert _lines(fig.axes[0], gid="b_min")
+
+
+# --- Figs. 8 and 13 -------------------------------------------------------------------------
+
+def test_fig8_trajectory_starts_near_the_cycle_and_converges_inside_the_axes():
+    from analog.analysis.equilibria import equilibria
+    from analog.studies.figures import _trajectory_figure, near_cycle_start
+    start = near_cycle_start("initial", 1.0, 15.0)
+    eq = equilibria(ValveSystem(preset("initial"), 15.0))[0]
+    assert start.x_mm == pytest.approx(eq.x_mm) and 65 < start.dp_kpa < 75   # on the b = 1 relaxation cycle
+    fig = _trajectory_figure("initial", [1e6], 15.0, "b4", duration_s=10.0, cycle_b=1.0)
+    qp, xp, tp = fig.axes
+    blue, magenta = _lines(tp, gid="trajectory")
+    assert blue.get_label().startswith("near the limit cycle")
+    # issue 12: from the closed start Δp reached 2500 kPa in 10 s; from near the cycle it settles
+    assert blue.get_ydata()[-1] == pytest.approx(eq.dp_kpa, rel=0.02)
+    for ax in (qp, xp):
+        lo, hi = ax.get_ylim()
+        for ln in _lines(ax, gid="trajectory"):
+            assert lo <= ln.get_ydata().min() and ln.get_ydata().max() <= hi
+        assert ln.get_xdata().min() >= ax.get_xlim()[0] and ln.get_xdata().max() <= ax.get_xlim()[1]
+
+
+def test_fig8_colours_the_stable_closed_state():
+    from analog.analysis.stability import stable_along
+    from analog.studies.figures import _trajectory_figure
+    v = preset("initial", damping=1e6)
+    fig = _trajectory_figure("initial", [1e6], 15.0, "b4", duration_s=0.5, cycle_b=1.0)
+    qp = fig.axes[0]
+    (green,) = _lines(qp, gid="stable")
+    q, dp = np.asarray(green.get_xdata(), float), np.asarray(green.get_ydata(), float)
+    closed = np.isfinite(q) & (q == 0)
+    assert closed.any() and dp[closed].max() > 60   # the closed state, Q_out = 0, up to p+_snap
+    assert qp.get_xlim()[0] < 0                        # and not hidden under the axis
+    # Eq. 21: stable where the spring slope is positive, i.e. left of its maximum at x ~ -4 mm
+    x = np.array([-9.0, -5.0, -3.0, 0.5])
+    assert list(stable_along(ValveSystem(v, 15.0), x)) == [True, True, False, False]

@@ -191,3 +191,22 @@ def regulation_boundary(system: ValveSystem, n: int = 2000) -> RegulationBoundar
     b_min = np.where(det > 0, b_min, np.inf)
     q = fns.flow_slpm(p, x)
     return RegulationBoundary(system, x, q, b_min, float(equilibrium_flow(v, x[-1])))
+
+
+def stable_along(system: ValveSystem, x_mm) -> np.ndarray:
+    """Whether the equilibrium at each dome position x (mm) of the nullcline dx/dt = 0 would be
+    stable, were its inflow applied (Fig. 8's green overlay): for x > x_open det J > 0 and
+    tr J < 0 (Eq. 25) at the system's damping; for x <= x_open, the closed state (Q_in = 0, where
+    c_v = 0 decouples dp), dp_S/dx > 0 (Eq. 21). Vectorised."""
+    v = system.valve
+    x = np.asarray(x_mm, float)
+    fns = ValveFunctions(v)
+    p = fns.spring_pressure_kpa(x)
+    c0 = system.c0
+    j11 = -fns.evaluate("flow_ddp", p, x) / c0
+    j12 = -fns.evaluate("flow_dx", p, x) / c0
+    j21 = fns.evaluate("dome_velocity_ddp", p, x)
+    j22 = fns.evaluate("dome_velocity_dx", p, x)
+    is_open = x > v.x_open_mm
+    open_ok = (j11 * j22 - j12 * j21 > 0) & (j11 + j22 < 0)
+    return np.where(is_open, open_ok, fns.spring_pressure_slope(x) > 0)

@@ -37,14 +37,10 @@ def to_png(fig, dpi: int = 110) -> bytes:
 
 
 def _stability_along(system: ValveSystem, x: np.ndarray) -> np.ndarray:
-    """True where the open equilibrium at x would be stable (det > 0, tr < 0)."""
-    from analog.analysis.stability import jacobian_at
-    out = np.zeros(len(x), bool)
-    for i, xi in enumerate(x):
-        if xi > system.valve.x_open_mm:
-            j = jacobian_at(system, float(xi))
-            out[i] = np.linalg.det(j) > 0 and np.trace(j) < 0
-    return out
+    """True where the equilibrium at x would be stable (``analysis.stability.stable_along``:
+    Eq. 25 on the open branch, Eq. 21 on the closed one)."""
+    from analog.analysis.stability import stable_along
+    return stable_along(system, x)
 
 
 def _nullcline_panels(axes, system: ValveSystem, q_values, stable_overlay: bool = False):
@@ -277,41 +273,66 @@ def fig_7():
     return fig
 
 
-def _trajectory_figure(model: str, bs, q_in: float, title: str, duration_s: float = 10.0):
-    """Figs. 8 and 13: two trajectories per damping (closed start, beside the equilibrium) in
-    the Q_out-dp and x-dp planes and dp(t), with the stable part of the nullcline in green."""
+def near_cycle_start(model: str, damping: float, q_in: float) -> InitialState:
+    """Where the stable cycle of the model at this damping (N s/mm) and Q_in (SLPM) crosses the
+    section through the equilibrium {x = x_eq, dp > dp_eq} (``analysis.cycles``): the start
+    "close to the expected limit cycle" of Figs. 8 and 13. x_eq does not depend on b (Eq. 19),
+    so the same point lies on the section at every damping."""
+    from analog.analysis.cycles import Section
+    section = Section(ValveSystem(preset(model, damping=float(damping)), q_in))
+    kind, dp = section.attractor_from(section.default_top_kpa())   # as principal_cycles finds it
+    if kind != "cycle":
+        raise ValueError(f"near_cycle_start: no stable cycle of the {model} model at b = {damping:g}")
+    return InitialState(float(dp), section.x_mm)
+
+
+def _trajectory_figure(model: str, bs, q_in: float, title: str, duration_s: float = 10.0, cycle_b=None):
+    """Figs. 8 and 13: two trajectories per damping, one from the stable cycle of the lowest
+    damping (near the expected limit cycle, blue) and one beside the equilibrium (magenta), in
+    the Q_out-dp and x-dp planes and dp(t), over dx/dt = 0 with its stable part in green
+    (closed branch by Eq. 21, open branch by Eq. 25, at each column's b). ``cycle_b`` (N s/mm,
+    default the lowest of ``bs``) is the damping whose stable cycle gives the blue start."""
     from analog.analysis.equilibria import equilibria
     from analog.analysis.nullclines import nullclines
     from analog.backends.simulate import simulate_valve
     plt = _plt()
-    fig, axes = plt.subplots(3, len(bs), figsize=(3.6 * len(bs), 9), constrained_layout=True)
+    fig, axes = plt.subplots(3, len(bs), figsize=(3.6 * len(bs), 9), constrained_layout=True, squeeze=False)
+    cycle_b = min(bs) if cycle_b is None else cycle_b
+    cycle_start = near_cycle_start(model, cycle_b, q_in)
+    q_hi, x_hi = 60.0, 14.0
     for col, b in enumerate(bs):
         s = ValveSystem(preset(model, damping=float(b)), q_in)
         n = nullclines(s)
         st = _stability_along(s, n.x_mm)
         eq = equilibria(s)[0]
-        starts = [("closed start", "tab:blue", InitialState.closed(s.valve)),
+        starts = [(f"near the limit cycle of b = {cycle_b:g}", "tab:blue", cycle_start),
                   ("beside the equilibrium", "m", InitialState(eq.dp_kpa * 1.02, eq.x_mm))]
-        axes[0][col].plot(n.q_x_slpm, n.dp_x_kpa, "k", lw=1)
-        axes[1][col].plot(n.x_mm, n.dp_x_kpa, "k", lw=1)
-        axes[0][col].plot(np.where(st, n.q_x_slpm, np.nan), np.where(st, n.dp_x_kpa, np.nan), color=_STABLE, lw=4, alpha=0.5)
-        axes[1][col].plot(np.where(st, n.x_mm, np.nan), np.where(st, n.dp_x_kpa, np.nan), color=_STABLE, lw=4, alpha=0.5)
+        for k, u in ((0, n.q_x_slpm), (1, n.x_mm)):
+            axes[k][col].plot(u, n.dp_x_kpa, "k", lw=1, label="dx/dt = 0")
+            axes[k][col].plot(np.where(st, u, np.nan), n.dp_x_kpa, color=_STABLE, lw=4, alpha=0.5, gid="stable",
+                              label="stable equilibria (if Q_in = Q_out)")
         for label, color, start in starts:
             r = simulate_valve(s, start, duration_s, "scipy")
             if not r.ok:
                 continue
-            axes[0][col].plot(r.q_out_slpm, r.dp_kpa, color=color, lw=0.8)
-            axes[1][col].plot(r.x_mm, r.dp_kpa, color=color, lw=0.8)
-            axes[2][col].plot(r.t_s, r.dp_kpa, color=color, lw=0.8, label=label)
+            q_hi = max(q_hi, 1.05 * float(np.max(r.q_out_slpm)))
+            x_hi = max(x_hi, float(np.max(r.x_mm)) + 0.5)
+            axes[0][col].plot(r.q_out_slpm, r.dp_kpa, color=color, lw=0.8, gid="trajectory")
+            axes[1][col].plot(r.x_mm, r.dp_kpa, color=color, lw=0.8, gid="trajectory")
+            axes[2][col].plot(r.t_s, r.dp_kpa, color=color, lw=0.8, label=label, gid="trajectory")
             for k in (0, 1):
                 u = r.q_out_slpm[0] if k == 0 else r.x_mm[0]
-                axes[k][col].plot(u, r.dp_kpa[0], "*", color=color, ms=10)
+                axes[k][col].plot(u, r.dp_kpa[0], "*", color=color, ms=10, gid="start")
         axes[0][col].set_title(f"b = {b:g} N s/mm")
-        axes[0][col].set_xlim(0, 60); axes[0][col].set_ylim(0, 110)
-        axes[1][col].set_xlim(-s.valve.h0_mm, 14); axes[1][col].set_ylim(0, 110)
         axes[0][col].set_xlabel("Q_out [SLPM]"); axes[1][col].set_xlabel("x [mm]"); axes[2][col].set_xlabel("t [s]")
         for k in range(3):
             axes[k][col].set_ylabel("Δp [kPa]")
+        for k in (0, 1):
+            axes[k][col].set_ylim(0, 110)
+    for col in range(len(bs)):   # a little left of Q = 0, so the closed state's vertical segment shows
+        axes[0][col].set_xlim(-0.03 * q_hi, q_hi)
+        axes[1][col].set_xlim(-preset(model).h0_mm - 0.5, x_hi)
+    axes[0][0].legend(fontsize=7, loc="upper right")
     axes[2][0].legend(fontsize=7)
     fig.suptitle(title)
     return fig
@@ -319,7 +340,7 @@ def _trajectory_figure(model: str, bs, q_in: float, title: str, duration_s: floa
 
 def fig_8():
     """Fig. 8: initial model at Q_in = 15 SLPM for b = 1, 100, 1e4, 1e6 N s/mm."""
-    return _trajectory_figure("initial", [1.0, 100.0, 1e4, 1e6], 15.0,
+    return _trajectory_figure("initial", list(B_MARKERS), 15.0,
                               "Fig. 8: effect of damping on the initial model, Q_in = 15 SLPM "
                               "(green: stable part of dx/dt = 0; scipy transients, 10 s)")
 
