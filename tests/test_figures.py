@@ -108,3 +108,19 @@ def test_fig8_colours_the_stable_closed_state():
     # Eq. 21: stable where the spring slope is positive, i.e. left of its maximum at x ~ -4 mm
     x = np.array([-9.0, -5.0, -3.0, 0.5])
     assert list(stable_along(ValveSystem(v, 15.0), x)) == [True, True, False, False]
+
+
+# --- Figs. 9 and 14 -------------------------------------------------------------------------
+
+def test_fig9_equilibrium_marker_changes_with_b():
+    from analog.studies.figures import _cycle_vs_b_figure
+    fig = _cycle_vs_b_figure("initial", [1230.0, 1300.0], "t", {"Hopf": 1240.0})
+    a, ev = fig.axes[0], fig.axes[1]
+    eq = {ln.get_color(): ln.get_label() for ln in _lines(a, gid="equilibrium")}
+    assert set(eq) == {"tab:red", "tab:green"}   # before: drawn red whatever b
+    assert "1230" in eq["tab:red"] and "1300" in eq["tab:green"]
+    assert len(_lines(a, gid="cycle")) == 1      # the cycle at 1230 only: none past the Hopf point
+    (mark,) = _lines(ev, gid="transition")
+    assert mark.get_xdata()[0] == 1240.0 and mark.get_ydata()[0] == 0.0
+    kinds = [t.get_text() for t in ev.texts if t.get_gid() == "kind"]
+    assert kinds == ["unstable node", "unstable spiral", "stable spiral", "stable node"]

@@ -9,6 +9,7 @@ Each ``fig_*`` function returns a matplotlib Figure titled with what it shows.
 from __future__ import annotations
 
 import io
+import math
 from pathlib import Path
 from typing import Callable
 
@@ -371,44 +372,83 @@ def cycles_figure(system: ValveSystem, cycles, title: str):
     return fig
 
 
+def _kind_bands(ax, bs, kinds):
+    """Shade and name the b ranges over which the equilibrium is of one kind (the flow symbols of
+    Figs. 9B and 14B): green where stable, red where unstable."""
+    i = 0
+    while i < len(bs):
+        j = i
+        while j + 1 < len(bs) and kinds[j + 1] == kinds[i]:
+            j += 1
+        lo = bs[0] if i == 0 else math.sqrt(bs[i - 1] * bs[i])
+        hi = bs[-1] if j == len(bs) - 1 else math.sqrt(bs[j] * bs[j + 1])
+        stable = kinds[i].startswith("stable")
+        ax.axvspan(lo, hi, color=_STABLE if stable else _UNSTABLE, alpha=0.08, lw=0, gid="kind")
+        ax.text(math.sqrt(lo * hi), 0.02, kinds[i], transform=ax.get_xaxis_transform(), rotation=90,
+                fontsize=7, ha="center", va="bottom", color="0.3", gid="kind")
+        i = j + 1
+
+
 def _eigen_panels(ax_ev, ax_td, model: str, q_in: float, bs):
+    """Eigenvalues, trace and determinant of J at the equilibrium against b (N s/mm), over bands
+    of the equilibrium's kind."""
     from analog.analysis.equilibria import equilibria
-    re1, re2, im, tr, det = [], [], [], [], []
+    re1, re2, im, tr, det, kinds = [], [], [], [], [], []
     for b in bs:
         e = equilibria(ValveSystem(preset(model, damping=float(b)), q_in))[0]
         re1.append(e.eigenvalues[0].real); re2.append(e.eigenvalues[1].real)
-        im.append(abs(e.eigenvalues[1].imag)); tr.append(e.trace); det.append(e.det)
+        im.append(abs(e.eigenvalues[1].imag)); tr.append(e.trace); det.append(e.det); kinds.append(e.kind)
     ax_ev.plot(bs, re1, label="Re λ1"); ax_ev.plot(bs, re2, label="Re λ2"); ax_ev.plot(bs, im, label="|Im λ|")
     ax_ev.axhline(0, color="grey", lw=0.7)
     ax_ev.set_xscale("log"); ax_ev.set_yscale("symlog", linthresh=1.0)
-    ax_ev.set_xlabel("b [N s/mm]"); ax_ev.set_ylabel("eigenvalues [1/s]"); ax_ev.legend(fontsize=8)
-    ax_td.plot(bs, tr, label="tr J"); ax_td.plot(bs, det, label="det J")
+    ax_ev.set_xlabel("b [N s/mm]"); ax_ev.set_ylabel("eigenvalues [1/s]"); ax_ev.legend(fontsize=8, loc="upper right")
+    ax_td.plot(bs, tr, label="tr J [1/s]"); ax_td.plot(bs, det, label="det J [1/s²]")
     ax_td.axhline(0, color="grey", lw=0.7)
     ax_td.set_xscale("log"); ax_td.set_yscale("symlog", linthresh=1.0)
-    ax_td.set_xlabel("b [N s/mm]"); ax_td.legend(fontsize=8)
+    ax_td.set_xlabel("b [N s/mm]"); ax_td.legend(fontsize=8, loc="upper right")
+    for ax in (ax_ev, ax_td):
+        _kind_bands(ax, list(bs), kinds)
 
 
 def _cycle_vs_b_figure(model: str, bs_cycles, title: str, marks: dict):
+    """Figs. 9 and 14: (A) the principal cycles for each b (N s/mm) at Q_in = 15 SLPM, solid
+    stable, dashed unstable, and the single equilibrium coloured by its stability at those b
+    (red dot: unstable, green ring: stable); (B) eigenvalues, tr J and det J against b."""
     from analog.analysis.cycles import principal_cycles
     from analog.analysis.equilibria import equilibria
+    import matplotlib.colors as mcolors
     plt = _plt()
-    fig, axes = plt.subplots(1, 3, figsize=(15, 4.5), constrained_layout=True)
+    fig, axes = plt.subplots(1, 3, figsize=(15, 4.8), constrained_layout=True)
     cmap = plt.get_cmap("viridis")
-    for i, b in enumerate(bs_cycles):
+    norm = mcolors.LogNorm(min(bs_cycles), max(bs_cycles))
+    by_stability = {True: [], False: []}
+    for b in bs_cycles:
         s = ValveSystem(preset(model, damping=float(b)), 15.0)
         for c in principal_cycles(s):
-            axes[0].plot(c.q_slpm, c.dp_kpa, color=cmap(i / max(1, len(bs_cycles) - 1)),
-                         ls="-" if c.stable else "--", lw=1.2 if c.stable else 1.0,
-                         label=f"b = {b:g} ({'stable' if c.stable else 'unstable'})")
+            axes[0].plot(c.q_slpm, c.dp_kpa, color=cmap(norm(b)), ls="-" if c.stable else "--",
+                         lw=1.2 if c.stable else 1.0, gid="cycle", label=f"b = {b:g} ({'stable' if c.stable else 'unstable'})")
         e = equilibria(s)[0]
-        axes[0].plot(e.q_out_slpm, e.dp_kpa, "o", color=_STABLE if e.stable else _UNSTABLE)
-    axes[0].set_xlabel("Q_out [SLPM]"); axes[0].set_ylabel("Δp [kPa]"); axes[0].legend(fontsize=6)
+        by_stability[e.stable].append((b, e))
+    handles = [plt.Line2D([], [], color="0.4", ls="-", label="stable cycle"),
+               plt.Line2D([], [], color="0.4", ls="--", label="unstable cycle")]
+    for stable, style in ((True, dict(ms=13, mfc="none", mew=2.5)), (False, dict(ms=6))):
+        if by_stability[stable]:
+            e = by_stability[stable][0][1]
+            names = ", ".join(f"{b:g}" for b, _ in by_stability[stable])
+            handles += axes[0].plot(e.q_out_slpm, e.dp_kpa, "o", color=_STABLE if stable else _UNSTABLE,
+                                    gid="equilibrium", label=f"equilibrium {'stable' if stable else 'unstable'} "
+                                                         f"at b = {names}", **style)
+    axes[0].set_xlabel("Q_out [SLPM]"); axes[0].set_ylabel("Δp [kPa]")
+    axes[0].legend(handles=handles, fontsize=7, loc="upper center", bbox_to_anchor=(0.5, -0.14), ncol=2)
+    fig.colorbar(plt.cm.ScalarMappable(norm=norm, cmap=cmap), ax=axes[0], label="b of the cycle [N s/mm]", pad=0.01)
     axes[0].set_title("(A) limit cycles (solid stable, dashed unstable)")
     _eigen_panels(axes[1], axes[2], model, 15.0, np.geomspace(1.0, 1e6, 200))
     for name, val in marks.items():
         for ax in axes[1:]:
             ax.axvline(val, color="k", ls=":", lw=0.8)
-            ax.text(val, ax.get_ylim()[1], f" {name}", fontsize=8, va="top")
+            ax.text(val, 0.98, f" {name} {val:.0f}", fontsize=8, va="top", transform=ax.get_xaxis_transform())
+        if name == "Hopf":   # the paper's open circle: where the equilibrium becomes stable
+            axes[1].plot([val], [0.0], "o", mfc="none", mec="k", ms=9, gid="transition")
     axes[1].set_title("(B) eigenvalues of J at the equilibrium")
     fig.suptitle(title)
     return fig
@@ -419,7 +459,8 @@ def fig_9():
     and the supercritical Hopf point."""
     from analog.analysis.bifurcation import hopf_points
     h = hopf_points(ValveSystem(preset("initial"), 15.0), "damping", [100.0, 1e3, 3e3])[0]
-    return _cycle_vs_b_figure("initial", [1.0, 10.0, 100.0, 500.0, 1000.0, 1200.0, 1230.0],
+    # beyond the Hopf point no cycle is left and the equilibrium is stable (b3, b4 of Fig. 7 among them)
+    return _cycle_vs_b_figure("initial", [1.0, 10.0, 100.0, 500.0, 1000.0, 1200.0, 1230.0, 1300.0, 1e4, 1e6],
                               f"Fig. 9: initial model, Q_in = 15 SLPM: the cycle vanishes at the {h.kind} "
                               f"Hopf point b = {h.value:.1f} N s/mm (l1 = {h.l1:.2e})", {"Hopf": h.value})
 
