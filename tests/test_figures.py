@@ -124,3 +124,20 @@ def test_fig9_equilibrium_marker_changes_with_b():
     assert mark.get_xdata()[0] == 1240.0 and mark.get_ydata()[0] == 0.0
     kinds = [t.get_text() for t in ev.texts if t.get_gid() == "kind"]
     assert kinds == ["unstable node", "unstable spiral", "stable spiral", "stable node"]
+
+
+# --- Figs. 5 and 12 -------------------------------------------------------------------------
+
+def test_fig12_shows_the_closed_state_on_the_q_dp_panel():
+    from analog.studies.figures import fig_12
+    qp = fig_12().axes[1]
+    (closed,) = _lines(qp, gid="closed")
+    q = np.asarray(closed.get_xdata(), float)
+    dp = np.asarray(closed.get_ydata(), float)[np.isfinite(q)]
+    assert np.all(q[np.isfinite(q)] == 0) and dp.min() == 0 and dp.max() > 70   # up to p+_snap,stiff = 72 kPa
+    assert qp.get_xlim()[0] < 0                                                   # visible, not under the spine
+
+
+def test_fig5_q_dp_panel_leaves_room_for_the_closed_state():
+    from analog.studies.figures import fig_5
+    assert fig_5().axes[2].get_xlim()[0] < 0

@@ -71,7 +71,7 @@ def _nullcline_panels(axes, system: ValveSystem, q_values, stable_overlay: bool 
     axes[0].set_ylim(0, 1.4 * max(np.nanmax(p[closed]), 1.0))
     axes[2].set_ylim(0, 1.4 * max(np.nanmax(p[closed]), 1.0))
     axes[1].set_ylim(0, max(q_values) * 1.6)
-    axes[2].set_xlim(0, max(q_values) * 1.6)
+    axes[2].set_xlim(-0.025 * max(q_values) * 1.6, max(q_values) * 1.6)   # the closed state lies on Q_out = 0
     for ax, (xl, yl) in zip(axes, (("x [mm]", "Δp [kPa]"), ("x [mm]", "Q_out [SLPM]"), ("Q_out [SLPM]", "Δp [kPa]"))):
         ax.set_xlabel(xl)
         ax.set_ylabel(yl)
@@ -477,10 +477,12 @@ def fig_12():
     a.plot(np.where(closed, n.x_mm, np.nan), n.dp_x_kpa, color="tab:red", label="stiff curve, x <= x_open (closed)")
     a.plot(np.where(~closed, n.x_mm, np.nan), n.dp_x_kpa, color="tab:green", label="soft curve, x > x_open (open)")
     a.set_xlabel("x [mm]"); a.set_ylabel("Δp [kPa]"); a.legend(fontsize=8)
-    b.plot(np.where(closed, n.q_x_slpm, np.nan), n.dp_x_kpa, color="tab:red")
-    b.plot(np.where(~closed, n.q_x_slpm, np.nan), n.dp_x_kpa, color="tab:green")
+    # the closed state is the vertical segment Q_out = 0 (c_v = 0): open the axis left of 0 to show it
+    b.plot(np.where(closed, n.q_x_slpm, np.nan), n.dp_x_kpa, color="tab:red", lw=2.5, gid="closed",
+           label="stiff curve (closed): Q_out = 0")
+    b.plot(np.where(~closed, n.q_x_slpm, np.nan), n.dp_x_kpa, color="tab:green", gid="open", label="soft curve (open)")
     b.plot(data.q_slpm, data.dp_kpa, "k.", label="example open-state data (0.032 Q^1.68)")
-    b.set_xlim(0, 60); b.set_ylim(0, 80)
+    b.set_xlim(-1.5, 60); b.set_ylim(0, 80)
     b.set_xlabel("Q_out [SLPM]"); b.set_ylabel("Δp [kPa]"); b.legend(fontsize=8)
     fig.suptitle("Fig. 12: nullcline dx/dt = 0 of the modified model (Table 2)")
     return fig
