@@ -141,3 +141,23 @@ def test_fig12_shows_the_closed_state_on_the_q_dp_panel():
 def test_fig5_q_dp_panel_leaves_room_for_the_closed_state():
     from analog.studies.figures import fig_5
     assert fig_5().axes[2].get_xlim()[0] < 0
+
+
+# --- Fig. 16 --------------------------------------------------------------------------------
+
+def test_fig16_marks_the_jumps_and_q_snap():
+    from analog.analysis.equilibria import spring_extrema
+    from analog.model import physics as ph
+    from analog.studies.figures import fig_16
+    v = preset("modified")
+    fig = fig_16()
+    a, b = fig.axes[:2]
+    dots = [ln for ln in _lines(a, gid="jump") if ln.get_marker() == "o"]
+    jumps = [ln for ln in _lines(a, gid="jump") if ln.get_marker() != "o"]
+    assert sorted(d.get_ydata()[0] for d in dots) == pytest.approx([r * v.c_i for r in (0, 0.25, 0.5, 0.75, 1)])
+    assert all(list(j.get_xdata()) == [v.x_open_mm] * 2 for j in jumps) and len(jumps) == 5
+    snaps = _lines(b, gid="q_snap")
+    assert len(snaps) == 5 and all(s.get_marker() == "v" and s.get_color() == "tab:red" for s in snaps)
+    ex = spring_extrema(v, ph.OPEN)
+    assert all(s.get_ydata()[0] == pytest.approx(ex.p_min_kpa) for s in snaps)   # dp-_snap of the soft curve
+    assert len(_lines(b, gid="q_reg")) == 5

@@ -544,24 +544,41 @@ def fig_15():
 
 
 def fig_16():
-    """Fig. 16: effect of rho on c_v(x), on the nullcline, and Q-_reg(rho) (Eq. 38)."""
-    from analog.analysis.design import q_reg_line
+    """Fig. 16: effect of rho on c_v(x) with the jump at x_open (A), on the nullcline with
+    Q-_reg at x_open and Q-_snap at the pressure minimum (B), and Q-_reg(rho) (Eq. 38, C)."""
+    from analog.analysis.design import q_reg_line, q_reg_minus
+    from analog.analysis.equilibria import spring_extrema
     from analog.analysis.nullclines import nullclines
+    from analog.model import physics as ph
     from analog.model.numeric import ValveFunctions
     plt = _plt()
     v = preset("modified")
-    fig, axes = plt.subplots(1, 3, figsize=(15, 4.5), constrained_layout=True)
+    x_snap = spring_extrema(v, ph.OPEN).x_min_mm   # the open curve's pressure minimum, dp-_snap
+    fig, axes = plt.subplots(1, 3, figsize=(15, 4.8), constrained_layout=True)
     for rho in (0.0, 0.25, 0.5, 0.75, 1.0):
         vr = v.with_overrides(rho=rho)
+        fns = ValveFunctions(vr)
         n = nullclines(ValveSystem(vr, 1.0))
         m = n.x_mm > v.x_open_mm
-        axes[0].plot(n.x_mm, ValveFunctions(vr).conductance(n.x_mm), label=f"ρ = {rho:g}")
-        axes[1].plot(n.q_x_slpm[m], n.dp_x_kpa[m], label=f"ρ = {rho:g}")
-        axes[1].plot(n.q_x_slpm[m][0], n.dp_x_kpa[m][0], "o", color=_STABLE)
+        closed = ~m
+        c_v = fns.conductance(n.x_mm)
+        line, = axes[0].plot(np.where(closed, n.x_mm, np.nan), c_v, lw=1.5)
+        axes[0].plot(np.where(m, n.x_mm, np.nan), c_v, color=line.get_color(), lw=1.5, label=f"ρ = {rho:g}")
+        c_open = rho * v.c_i   # c_v(x_open+) (Eq. 37): the jump from the closed c_v = 0
+        axes[0].plot([v.x_open_mm] * 2, [0.0, c_open], color=_STABLE, lw=2.5, gid="jump")
+        axes[0].plot([v.x_open_mm], [c_open], "o", color=_STABLE, ms=6, gid="jump")
+        axes[1].plot(n.q_x_slpm[m], n.dp_x_kpa[m], color=line.get_color(), label=f"ρ = {rho:g}")
+        axes[1].plot([q_reg_minus(vr)], [n.dp_x_kpa[m][0]], "o", color=_STABLE, ms=6, gid="q_reg")
+        q_snap = float(fns.flow_slpm(fns.spring_pressure_kpa(x_snap), x_snap))
+        axes[1].plot([q_snap], [float(fns.spring_pressure_kpa(x_snap))], "v", color=_UNSTABLE, ms=8, gid="q_snap")
+    axes[0].plot([], [], color=_STABLE, lw=2.5, marker="o", label="c_v(x_open) = ρ c_i and the jump")
     axes[0].set_xlabel("x [mm]"); axes[0].set_ylabel("c_v [SLPM/√kPa]"); axes[0].legend(fontsize=8)
     axes[0].set_title("(A) conductance, Eq. 37")
-    axes[1].set_xlabel("Q_out [SLPM]"); axes[1].set_ylabel("Δp [kPa]"); axes[1].set_xlim(0, 60)
-    axes[1].set_title("(B) nullcline dx/dt = 0 (dots: Q-_reg)")
+    axes[1].plot([], [], "o", color=_STABLE, label="Q-_reg at x_open (Eq. 38)")
+    axes[1].plot([], [], "v", color=_UNSTABLE, label=f"Q-_snap at the pressure minimum (x = {x_snap:.2f} mm)")
+    axes[1].set_xlabel("Q_out [SLPM]"); axes[1].set_ylabel("Δp [kPa]"); axes[1].set_xlim(-1.5, 60)
+    axes[1].legend(fontsize=7, loc="upper left")
+    axes[1].set_title("(B) nullcline dx/dt = 0")
     rhos, q = q_reg_line(v, np.linspace(0, 1, 21))
     axes[2].plot(rhos, q, "k")
     axes[2].set_xlabel("ρ"); axes[2].set_ylabel("Q-_reg [SLPM]")
