@@ -161,3 +161,31 @@ def test_fig16_marks_the_jumps_and_q_snap():
     ex = spring_extrema(v, ph.OPEN)
     assert all(s.get_ydata()[0] == pytest.approx(ex.p_min_kpa) for s in snaps)   # dp-_snap of the soft curve
     assert len(_lines(b, gid="q_reg")) == 5
+
+
+# --- analyze bifurcation --out --------------------------------------------------------------
+
+def test_bifurcation_figure_has_units_a_labelled_fold_and_the_unstable_branch_dashed():
+    from analog.analysis.bifurcation import bifurcations
+    from analog.studies.figures import bifurcation_figure
+    res = bifurcations(ValveSystem(preset("modified"), 15.0), "damping", [100.0, 200.0, 300.0])
+    assert len(res.lpc) == 1
+    fig = bifurcation_figure(res, "t")
+    a, b = fig.axes[:2]
+    assert a.get_xlabel() == b.get_xlabel() == "damping b [N s/mm]"
+    unstable = _lines(a, gid="unstable cycle")
+    assert len(unstable) == 2 and all(ln.get_linestyle() == "--" for ln in unstable)
+    assert np.isfinite(unstable[0].get_ydata()[:2]).all()   # at b = 100 and 200, inside the stable cycle
+    stable = _lines(a, gid="stable cycle")
+    assert stable and all(ln.get_linestyle() == "-" for ln in stable)
+    (fold,) = _lines(a, gid="lpc")
+    assert fold.get_label().startswith("fold of limit cycles at 218.6 N s/mm")
+    assert "fold of limit cycles" in [t.get_text() for t in a.get_legend().get_texts()][-1]
+    assert b.get_ylabel() == "Re λ [1/s]"
+
+
+def test_param_labels_carry_units():
+    from analog.studies.figures import param_label
+    assert param_label("q_in_slpm") == "Q_in [SLPM]"
+    assert param_label("psi_per_mm") == "ψ [1/mm]"
+    assert param_label("x_open_mm") == "x_open [mm]"
