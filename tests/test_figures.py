@@ -189,3 +189,18 @@ def test_param_labels_carry_units():
     assert param_label("q_in_slpm") == "Q_in [SLPM]"
     assert param_label("psi_per_mm") == "ψ [1/mm]"
     assert param_label("x_open_mm") == "x_open [mm]"
+
+
+# --- Fig. 17D and analyze modes --out -------------------------------------------------------
+
+def test_mode_bars_end_at_the_grid_ends():
+    from analog.analysis.design import ModeRow
+    from analog.studies.figures import mode_map_figure
+    rows = [ModeRow(q, q <= 3, q >= 3, q == 5, None, None) for q in (1.0, 2.0, 3.0, 4.0, 5.0)]
+    ax = mode_map_figure([("d", rows)], "t").axes[0]
+    bars = {p.get_gid(): (p.get_x(), p.get_x() + p.get_width()) for p in ax.patches}
+    assert bars["bar:d:regulation"] == (1.0, 3.0)   # before: 0.5 .. 3.5
+    assert bars["bar:d:open"] == (3.0, 5.0)
+    (tick,) = _lines(ax, gid="bar:d:oscillation")  # one inflow: a tick at 5, not a bar 4.5 .. 5.5
+    assert tick.get_xdata()[0] == 5.0
+    assert "grid step 1 SLPM" in ax.get_xlabel()

@@ -588,21 +588,32 @@ def fig_16():
 
 
 def mode_map_figure(designs, title: str):
-    """Fig. 17D style bars: for each design (label, mode rows) the inflows of each mode."""
+    """Fig. 17D style bars: for each design (label, mode rows) the inflows (SLPM) at which each
+    mode exists. A bar spans the first to the last grid inflow of a run where the mode was found,
+    no further (the true end lies within one grid step beyond); a run of one inflow is a tick."""
     from analog.analysis.design import ranges_of
     plt = _plt()
-    fig, ax = plt.subplots(figsize=(9, 1.2 + 1.1 * len(designs)), constrained_layout=True)
+    fig, ax = plt.subplots(figsize=(9, 1.4 + 1.1 * len(designs)), constrained_layout=True)
     colors = {"oscillation": "tab:blue", "regulation": "tab:orange", "open": "tab:green"}
-    ticks, labels = [], []
+    ticks, labels, steps = [], [], set()
     for i, (name, rows) in enumerate(designs):
-        dq = rows[1].q_in_slpm - rows[0].q_in_slpm if len(rows) > 1 else 1.0
+        qs = [r.q_in_slpm for r in rows]
+        if len(qs) > 1:
+            steps.add(round(float(np.median(np.diff(qs))), 12))
         for j, mode in enumerate(("oscillation", "regulation", "open")):
             y = i * 4 + j
             for a, b in ranges_of(rows, mode):
-                ax.barh(y, b - a + dq, left=a - dq / 2, color=colors[mode], height=0.8)
+                if b > a:
+                    ax.barh(y, b - a, left=a, color=colors[mode], height=0.8, gid=f"bar:{name}:{mode}")
+                else:
+                    ax.plot([a], [y], "|", color=colors[mode], ms=14, mew=3, gid=f"bar:{name}:{mode}")
             ticks.append(y); labels.append(f"{name}: {mode}")
     ax.set_yticks(ticks); ax.set_yticklabels(labels, fontsize=8)
-    ax.set_xlabel("Q_in [SLPM]")
+    q_all = [r.q_in_slpm for _, rows in designs for r in rows]
+    pad = min(steps) if steps else 1.0
+    ax.set_xlim(min(q_all) - pad, max(q_all) + pad)   # bars flush with the axis would hide their ends
+    step = f" (grid step {min(steps):g} SLPM; bars end at the last inflow computed)" if steps else ""
+    ax.set_xlabel("Q_in [SLPM]" + step)
     ax.set_title(title)
     return fig
 
