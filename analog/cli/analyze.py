@@ -2,7 +2,8 @@
 
 ``analog analyze equilibria|stability|cycles|bifurcation|modes|inflow|fit`` take the model flags of
 ``analog simulate`` (plus ``--psi``), print a table or, with ``--json``, one JSON object, and
-with ``--out DIR`` also write that JSON and a figure into DIR. ``analog figures --out DIR``
+with ``--out DIR`` also write that JSON and a figure into DIR. ``equilibria`` and ``stability``
+also take a CIRCUIT (scene, .toml or .cir): its steady states (``circuit_analysis.py``). ``analog figures --out DIR``
 regenerates the model figures of the paper.
 """
 
@@ -14,6 +15,7 @@ import json
 import math
 from pathlib import Path
 
+from analog.cli.circuit_analysis import add_circuit_args
 from analog.cli.common import add_model_args as _add_model_args, number as _number, system_from as _system
 from analog.model.params import ParameterError
 
@@ -80,6 +82,10 @@ def _eq_row(e) -> dict:
 
 
 def cmd_equilibria(args) -> int:
+    from analog.cli.circuit_analysis import cmd_circuit, refuse_circuit_flags
+    if args.circuit:
+        return cmd_circuit(args, False, _emit)
+    refuse_circuit_flags(args)
     from analog.analysis.equilibria import equilibria
     from analog.analysis.nullclines import folds
     from analog.model.modes import mode_bounds
@@ -112,6 +118,10 @@ def cmd_equilibria(args) -> int:
 
 
 def cmd_stability(args) -> int:
+    from analog.cli.circuit_analysis import cmd_circuit, refuse_circuit_flags
+    if args.circuit:
+        return cmd_circuit(args, True, _emit)
+    refuse_circuit_flags(args)
     from analog.analysis.stability import regulation_damping, stable_inflow_ranges
     system = _analysis_system(args)
     rep = regulation_damping(system)
@@ -448,11 +458,15 @@ def register(sub) -> None:
     ana = sub.add_parser("analyze", help="phase-plane analysis: equilibria, stability, cycles, bifurcations, modes, "
                                          "inflow, fit")
     what = ana.add_subparsers(dest="analysis", required=True)
-    p = what.add_parser("equilibria", help="equilibria for Q_in, their Jacobian and kind; folds of the curve")
+    p = what.add_parser("equilibria", help="equilibria for Q_in, their Jacobian and kind; folds of the curve "
+                                           "(or, with CIRCUIT, the steady states of any circuit or scene)")
     _common(p)
+    add_circuit_args(p)
     p.set_defaults(func=cmd_equilibria)
-    p = what.add_parser("stability", help="minimum damping of Eq. 35 and the stable regulation inflows (Fig. 7)")
+    p = what.add_parser("stability", help="minimum damping of Eq. 35 and the stable regulation inflows (Fig. 7) "
+                                          "(or, with CIRCUIT, the steady states of a circuit and their eigenvalues)")
     _common(p)
+    add_circuit_args(p)
     p.set_defaults(func=cmd_stability)
     p = what.add_parser("cycles", help="stable and unstable limit cycles (Poincare section)")
     _common(p)

@@ -60,8 +60,9 @@ def cmd_scenes(args) -> int:
     return 0
 
 
-def _load(target: str):
-    """A Scene from a built-in name, a .toml file or a hand-written netlist."""
+def load_target(target: str):
+    """A Scene from a built-in name, a .toml file or a hand-written netlist (``.cir``, ``.sp``,
+    ``.net``, ``.spice``): what ``analog simulate SCENE`` and ``analog analyze ... CIRCUIT`` take."""
     from analog.scenes.scene import load_scene
     path = Path(target)
     if path.suffix.lower() in (".cir", ".sp", ".net", ".spice"):
@@ -91,7 +92,7 @@ def check_table(rows: list[dict]) -> str:
 def simulate_scene(args) -> int:
     """``analog simulate SCENE``: run a scene, print its checks, optionally write its files."""
     from analog.scenes.run import check_rows, run_scene, write_scene_run
-    scene = _load(args.scene)
+    scene = load_target(args.scene)
     if args.out:   # refuse an unwritable or foreign folder before the run, not after it
         from analog.results.files import check_out_folder
         check_out_folder(args.out)
