@@ -70,7 +70,8 @@ def circuit_text(title: str, res, eigenvalues: bool) -> str:
         lines.append("  no stable steady state found")
     lines.append(transient_line(res))
     for b in res.beside:
-        lines.append(f"  from beside #{b.nearest}: ends {b.verdict} ({b.distance_kpa:.2g} kPa, {b.distance_mm:.2g} mm "
+        where = "there" if b.verdict == "at" else ("on a cycle" if b.verdict == "oscillation" else "elsewhere")
+        lines.append(f"  from beside #{b.nearest}: ends {where} ({b.distance_kpa:.2g} kPa, {b.distance_mm:.2g} mm "
                      f"from it); modes " + ", ".join(f"{n} {m}" for n, m in zip(v, b.modes)))
     lines.append(f"note: {res.note}")
     return "\n".join(lines)
