@@ -140,3 +140,17 @@ def test_a_field_name_in_place_of_the_subcircuit_parameter_is_named():
     text = EXAMPLE.read_text().replace("bdamp=20", "psi_per_mm=3", 1)
     with pytest.raises(NetlistError, match="the subcircuit parameter is psi"):
         read_netlist(text, "edited")
+
+
+def test_inline_library_subcircuits_and_pyspice_options_are_read():
+    """A deck that carries the library's subcircuits inline (as PySpice decks do) and PySpice's
+    ``.options TEMP = 27C`` reads as the same circuit as one that includes the library."""
+    from analog.backends.spice.library import library_subcircuits
+    circuit = load_scene("sequencer").circuit
+    included = circuit_netlist(circuit, 5.0, include=LIBS)
+    inline = included.replace(".include valve.lib\n.include elements.lib\n",
+                              "\n".join(library_subcircuits().values()) + "\n.options TEMP = 27C\n")
+    assert read_netlist(inline, "inline") == read_netlist(included, "included")
+    edited = inline.replace("Cdome dome 0 1 ic={x0}", "Cdome dome 0 2 ic={x0}", 1)
+    with pytest.raises(NetlistError, match="differs from the library's"):
+        read_netlist(edited, "edited")

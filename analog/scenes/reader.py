@@ -5,6 +5,8 @@ The subset (anything else is refused with a message naming the line):
 - the first line is the title (as in ngspice) and is ignored; ``*`` comments; ``+`` continuations;
 - ``.include`` of ``valve.lib`` or ``elements.lib`` only, at a path ngspice finds from the
   netlist's folder (a path it would not find is refused, as ngspice would fail on it);
+- ``.subckt`` blocks of the library written inline (as ``backends/spice/pyspice.to_pyspice``
+  does), each exactly the library's text (comments and spacing aside); any other is refused;
 - ``I<name> 0 <node> [DC] <value> | PWL(t1 v1 ...)``: a flow source into ``node`` (SLPM);
 - ``V<name> <node> 0 [DC] <value> | PWL(...)``: a pressure source (kPa), or the control voltage
   of a pinch (``rctl``) or a valve's damping/push port when that is what its node feeds;
@@ -14,7 +16,9 @@ The subset (anything else is refused with a message naming the line):
   dome start), their ``_bctl``/``_push`` variants and ``_vent`` forms (no outlet node: the
   outlet is the atmosphere), ``orifice``, ``pinch_linear``,
   ``pinch_orifice`` and ``bellows`` of elements.lib;
-- ``.options`` (reltol abstol vntol chgtol method maxord), ``.tran tstep tstop [0 [tmax]] uic``
+- ``.options`` (reltol abstol vntol chgtol method maxord; ``temp``/``tnom``, which PySpice
+  writes, read and ignored: no element of the subset depends on temperature; ``key = value``
+  with spaces as PySpice writes it), ``.tran tstep tstop [0 [tmax]] uic``
   (``uic`` required: without it ngspice solves an operating point these circuits lack),
   ``.ic v(node)=value ...`` (initial pressures), ``.save`` and ``.meas`` (read and ignored: the
   back ends save their own vectors), ``.end``.
@@ -35,6 +39,7 @@ from analog.model import physics as ph
 from analog.model.params import C0_DEFAULT, ParameterError, ValveParams, preset
 from analog.circuit.elements.restrictions import DEFAULT_SQEPS
 from analog.backends.settings import SpiceSettings
+from analog.backends.spice.library import library_subcircuits
 from analog.circuit.circuit import Circuit
 from analog.circuit.elements import KINDS
 from analog.model.checks import NAME_PATTERN
@@ -136,6 +141,57 @@ def _logical_lines(text: str) -> list[tuple[int, str]]:
     return lines
 
 
+def _normalised(line: str) -> str:
+    return " ".join(line.lower().split())
+
+
+def _without_library_blocks(lines: list[tuple[int, str]], source: str) -> list[tuple[int, str]]:
+    """The logical lines without the ``.subckt`` ... ``.ends`` blocks, each of which must be a
+    subcircuit of the library, word for word (so ngspice runs what the reader reads); else
+    NetlistError naming its line."""
+    out: list[tuple[int, str]] = []
+    block: list[tuple[int, str]] = []
+    for n, line in lines:
+        head = line.split()[0].lower()
+        if head == ".subckt" and block:   # nested definitions are not in the subset: a missing .ends
+            raise NetlistError(f"{source} line {block[0][0]}: {' '.join(block[0][1].split()[:2])} has no .ends before the "
+                               f".subckt of line {n}")
+        if head == ".subckt" or block:
+            block.append((n, line))
+            if head != ".ends":
+                continue
+            start, header = block[0][0], block[0][1].split()
+            name = header[1].lower() if len(header) > 1 else ""
+            library = library_subcircuits()
+            if name not in library:
+                raise NetlistError(f"{source} line {start}: .subckt {name!r} is not a subcircuit of valve.lib / "
+                                   "elements.lib; only the library's may be written inline")
+            want = [_normalised(ln) for _, ln in _logical_lines("*\n" + library[name])]
+            if [_normalised(ln) for _, ln in block] != want:
+                raise NetlistError(f"{source} line {start}: .subckt {name} differs from the library's; write "
+                                   "it as the library has it (or .include the library) so that ngspice runs "
+                                   "what analog reads")
+            block = []
+            continue
+        if head == ".ends":
+            raise NetlistError(f"{source} line {n}: .ends without .subckt")
+        out.append((n, line))
+    if block:
+        raise NetlistError(f"{source} line {block[0][0]}: .subckt without .ends")
+    return out
+
+
+def _joined_equals(tokens: list[str]) -> list[str]:
+    """``key = value`` (PySpice's spacing) as ``key=value``."""
+    out: list[str] = []
+    for tok in tokens:
+        if out and (tok.startswith("=") or out[-1].endswith("=")):
+            out[-1] += tok
+        else:
+            out.append(tok)
+    return out
+
+
 _VALVE_SUBCKT = re.compile(r"^valve_(initial|modified)(_bctl)?(_push)?(_vent)?$")
 
 
@@ -152,7 +208,7 @@ def read_netlist(text: str, source: str = "netlist", folder: Path | None = None)
     duration = None
     ended = False
     ic_lines: dict[str, float] = {}
-    for n, line in _logical_lines(text):
+    for n, line in _without_library_blocks(_logical_lines(text), source):
         where = f"{source} line {n}"
         if ended:
             raise NetlistError(f"{where}: text after .end")
@@ -168,7 +224,9 @@ def read_netlist(text: str, source: str = "netlist", folder: Path | None = None)
                                        f"(include paths are relative to the netlist)")
             elif head == ".options" or head == ".option":
                 numeric = []
-                for tok in tokens[1:]:
+                for tok in _joined_equals(tokens[1:]):
+                    if tok.lower().startswith(("temp=", "tnom=")):
+                        continue   # PySpice's defaults; nothing in the subset depends on temperature
                     if tok.lower().startswith("method="):
                         options["method"] = tok.split("=", 1)[1].lower()
                     else:

@@ -203,3 +203,27 @@ def element_library() -> str:
             for ports in ((True, False), (False, True), (True, True)):
                 parts += [controlled_valve_subcircuit(defaults, *ports, vented), ""]
     return "\n".join(parts)
+
+
+@lru_cache(maxsize=1)
+def library_subcircuits() -> dict[str, str]:
+    """Subcircuit name -> its text in ``valve.lib`` and ``elements.lib`` (the comment lines just
+    above its ``.subckt`` line, through ``.ends``), in file order: the whole library by name,
+    for a deck that carries the subcircuits inline (``pyspice.to_pyspice``) and for the reader,
+    which accepts an inline subcircuit only when it is this text."""
+    out: dict[str, str] = {}
+    for text in (valve_library(), element_library()):
+        block: list[str] = []
+        for line in text.splitlines():
+            if line.startswith(".subckt "):
+                # the comments right above belong to it; the file header (before a blank line) does not
+                block = [ln for ln in block if ln.startswith("*")] + [line]
+            elif line.startswith(".ends"):
+                block.append(line)
+                out[block[-1].split()[1]] = "\n".join(block)
+                block = []
+            elif not line.strip():
+                block = []
+            else:
+                block.append(line)
+    return out
