@@ -128,6 +128,12 @@ class NgspiceSession:
         self._shared = _Shared(ngspice_id=0, send_data=False)
         self.version = self._shared._ngspice_version
 
+    @property
+    def shared(self):
+        """The PySpice ``NgSpiceShared`` under this session, for PySpice's own simulator
+        (``pyspice.ngspice_shared``); not locked: one run at a time, from one thread."""
+        return self._shared
+
     @classmethod
     def get(cls) -> "NgspiceSession":
         """The one session of this process, created on first use."""
