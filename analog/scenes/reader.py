@@ -26,8 +26,9 @@ The subset (anything else is refused with a message naming the line):
 Names become element names without their SPICE letter (``Xvalve`` -> ``valve``); numeric nodes
 become ``n<digits>``. Values are plain numbers with the usual SPICE suffixes (p n u m k meg g t;
 ``m`` is milli as in SPICE; ``f``, femto, is refused: ``0.1F`` read as farad is the usual slip);
-no expressions, no ``.param``, no ``.control``. The back ends never run the user's text: the
-Circuit writes its own netlist from the checked names and numbers.
+no expressions, no ``.param`` (outside the library's own blocks), no ``.control``. The back
+ends never run the user's text: the Circuit writes its own netlist from the checked names and
+numbers.
 """
 
 from __future__ import annotations
