@@ -10,7 +10,10 @@ Symbols: ``dp`` (pressure difference a -> b, kPa), ``p`` (node pressure, kPa),
 ``r`` (restriction: kPa/SLPM^2 for the orifice, kPa/SLPM for linear), ``sqeps`` (kPa),
 ``c0`` (SLPM s/kPa) and ``c1`` (SLPM s/kPa^2) of the bellows capacitance; ``x`` (dome
 position, mm), ``gain`` (1/s) and ``target`` (mm) of a push on the dome; ``vol`` (stored
-standard volume of a bellows, SLPM s) and ``p0`` (its initial pressure, kPa).
+standard volume of a bellows, SLPM s) and ``p0`` (its initial pressure, kPa); ``g``
+(conductance: SLPM/kPa, or SLPM/sqrt(kPa) for an orifice-law check valve), ``inv_dpx`` (1 /
+the tube's laminar-turbulent crossover pressure, 1/kPa), ``p_crack`` and ``width`` (kPa) of a
+check valve.
 """
 
 from __future__ import annotations
@@ -22,6 +25,10 @@ from analog.model import physics as ph
 dp, p, r, sqeps, c0, c1 = sp.symbols("dp p r sqeps c0 c1", real=True)
 x, gain, target = sp.symbols("x gain target", real=True)
 vol, p0 = sp.symbols("vol p0", real=True)
+g, inv_dpx, p_crack, width = sp.symbols("g inv_dpx p_crack width", real=True)
+
+#: exponent of the tube's blend: friction factors at one pressure drop add as f^(7/3)
+TUBE_BLEND = sp.Rational(7, 3)
 
 
 def orifice_flow():
@@ -32,6 +39,36 @@ def orifice_flow():
 def linear_flow():
     """Q (SLPM) through a linear restriction (a tube): Q = Delta p / R."""
     return dp / r
+
+
+def tube_flow():
+    """Q (SLPM) through a round tube, laminar at low flow and Blasius-turbulent at high flow:
+    Q = g dp (1 + (dp / dp_x)^2)^(-3/14), g the Hagen-Poiseuille conductance, dp_x the pressure
+    drop where the two laws give one flow (``ducts.crossover_kpa``, Re = 1188 there).
+
+    It is the Churchill-Usagi blend Q^(-14/3) = Q_lam^(-14/3) + Q_turb^(-14/3) of the two laws'
+    flows at one pressure drop, i.e. f^(7/3) = f_lam^(7/3) + f_Blasius^(7/3): the exponent is the
+    one that makes (Q_lam / Q_turb)^n = (dp / dp_x)^2 a polynomial, so the law is odd in dp,
+    analytic (no |dp|, no root of 0: ngspice's pow sees a base >= 1) and increasing for every dp.
+    It is within 0.2 % of Hagen-Poiseuille below Re 100 and of Blasius above Re 4000; near Re
+    1188 it is 16 % above either (a transition spread smoothly, not a jump at Re 2300).
+    """
+    exponent = -1 / (2 * TUBE_BLEND)   # -3/14: Q ~ (f)^(-1/2) at one pressure drop
+    return g * dp * (1 + (dp * inv_dpx) ** 2) ** exponent
+
+
+def check_valve_opening():
+    """Opening of a check valve, 0 (shut) to 1 (open): a smooth step at the cracking pressure,
+    s = (1 + tanh((dp - p_crack) / width)) / 2; s is below 2e-9 at 10 widths under cracking."""
+    return (1 + sp.tanh((dp - p_crack) / width)) / 2
+
+
+def check_valve_flow(orifice: bool = False):
+    """Q (SLPM) through a check valve: its conductance g, switched on by ``check_valve_opening``,
+    times dp (linear) or the signed root of dp (``orifice``). The flow has the sign of dp (the
+    valve never pumps), and with dp < 0 the opening shuts it: backflow is blocked."""
+    drive = ph.signed_sqrt(dp, sqeps) if orifice else dp
+    return g * check_valve_opening() * drive
 
 
 def bellows_capacitance():

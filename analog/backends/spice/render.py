@@ -150,6 +150,11 @@ def _render_pow(base: sp.Expr, exponent: sp.Expr, states: Mapping[sp.Symbol, str
                  sp.Rational(-1, 4): f"(1.0/sqrt(sqrt({b})))"}
         if exponent in roots:
             return roots[exponent]
+        if base.is_positive:
+            # a base sympy proves > 0 (as 1 + x^2 in the tube law): pow and its derivative are
+            # finite for any exponent
+            power = f"pow({b}, {_number(abs(exponent))})"
+            return power if exponent > 0 else f"(1.0/{power})"
         if base.is_nonnegative and abs(exponent) > 1:
             # ngspice's pow(x, y) is |x|^y: right for a base >= 0; an exponent above 1 keeps its
             # derivative, which ngspice forms itself, finite at x = 0
