@@ -2,8 +2,8 @@
 
 It reads the elements (their kinds, fields and laws), never text the elements carry. The
 built-in kinds are written in the forms a SPICE user reads most easily: sources as ``I``/``V``
-lines, chambers and tube volumes as ``C``, tubes as ``R``, the orifice, pinch, bellows and valve
-as instances of the library's subcircuits (``library.py``; ``netlists/valve.lib`` and
+lines, chambers and tube volumes as ``C``, tubes as ``R``, the orifice (also a round orifice,
+with the r of its geometry), pinch, bellows and valve as instances of the library's subcircuits (``library.py``; ``netlists/valve.lib`` and
 ``netlists/elements.lib``). A kind the writer has no form for is written from its laws
 (``generic_lines``): each flow a behavioural current, each own state a 1 F capacitor charged by
 its rate, each input over time a PWL voltage source, each constant a number. So a new element
@@ -27,6 +27,7 @@ from analog.backends.spice.render import UnsupportedExpression, fmt, render
 from analog.circuit.circuit import Circuit
 from analog.circuit.elements import Bellows, Chamber, FlowSource, Orifice, Pinch, PressureSource, Tube, Valve
 from analog.circuit.elements.base import Branched
+from analog.circuit.elements.geometric import RoundOrifice
 from analog.circuit.profiles import Profile
 from analog.model.checks import ATMOSPHERE, check_number
 from analog.circuit.single_valve import single_valve_circuit
@@ -111,6 +112,14 @@ def _orifice(e: Orifice, ctx):
                    {"orifice": lib.orifice_subcircuit()}, {f"q({e.name})": f"@b.x{e.name}.bq[i]"})
 
 
+def _round_orifice(e: RoundOrifice, ctx):
+    # the library's orifice with the r of its geometry, so the netlist reads back as an orifice
+    out = _orifice(e, ctx)
+    out.lines.insert(0, f"* {e.name}: round orifice d={fmt(e.d_mm)} mm Cd={fmt(e.discharge_coefficient)} "
+                        f"at {fmt(e.temperature_c)} C")
+    return out
+
+
 def _tube(e: Tube, ctx):
     lines = [f"R{e.name} {spice_node(e.a)} {spice_node(e.b)} {fmt(e.r)}"]
     for end, node in (("a", e.a), ("b", e.b)):
@@ -162,7 +171,7 @@ def _valve(e: Valve, ctx):
 
 #: The forms of the built-in kinds; any other kind is written by ``generic_lines``.
 FORMS = {FlowSource: _flow_source, PressureSource: _pressure_source, Chamber: _chamber, Bellows: _bellows,
-         Orifice: _orifice, Tube: _tube, Pinch: _pinch, Valve: _valve}
+         Orifice: _orifice, RoundOrifice: _round_orifice, Tube: _tube, Pinch: _pinch, Valve: _valve}
 
 
 def generic_lines(element, ctx: Context) -> Written:
@@ -207,11 +216,13 @@ def generic_lines(element, ctx: Context) -> Written:
             out.ics[f"{element.name}__u{i}"] = prof(0.0)
     for k, fl in enumerate(laws.flows):
         out.lines.append(f"B{element.name}_{k} {spice_node(fl.a)} {spice_node(fl.b)} I = {text(fl.rate, 'flow')}")
-    for node, cap in laws.capacitances:
+    for k, (node, cap) in enumerate(laws.capacitances):
         if cap.free_symbols - set(s.constant_symbols):
             raise ParameterError(f"{element.name} ({element.KIND}): a pressure-dependent capacitance needs a "
                                  "netlist form of its own")
-        out.lines.append(_capacitor(element.name, node, float(cap.xreplace(dict(zip(s.constant_symbols, s.constants)))), ctx))
+        # one C line per node, each with a name of its own (a tube's volume sits at both ends)
+        cname = element.name if len(laws.capacitances) == 1 else f"{element.name}_{k}"
+        out.lines.append(_capacitor(cname, node, float(cap.xreplace(dict(zip(s.constant_symbols, s.constants)))), ctx))
     for k, st in enumerate(laws.states):
         node = states[st.symbol]
         out.lines += [f"C{node} {node} 0 1 ic={fmt(st.initial)}", f"B{node} 0 {node} I = {text(st.rate, 'state rate')}"]
@@ -235,7 +246,7 @@ def context(circuit: Circuit, lean: bool = True) -> Context:
     folded = {}
     for e in circuit.elements:
         if isinstance(e, Bellows) and (e.c1 > 0 or not lean):
-            others = [(o, c) for o in circuit.elements if o is not e for n, c in _linear_caps(o) if n == e.node]
+            others = [(o, c) for o in circuit.elements if o is not e for n, c in _linear_caps(o, circuit) if n == e.node]
             if not others:
                 continue
             if any(c is None or (isinstance(o, Bellows) and not lean) for o, c in others):
@@ -244,15 +255,21 @@ def context(circuit: Circuit, lean: bool = True) -> Context:
     return Context(circuit, lean, folded)
 
 
-def _linear_caps(e) -> list[tuple[str, float | None]]:
-    """(node, c) of an element's capacitances; c None when it depends on pressure."""
+def _linear_caps(e, circuit: Circuit) -> list[tuple[str, float | None]]:
+    """(node, c) of an element's capacitances; c None when it depends on pressure. A kind
+    without a form of its own (a round tube's volume) is read from its laws."""
     if isinstance(e, Chamber):
         return [(e.node, e.c)]
     if isinstance(e, Bellows):
         return [(e.node, e.c0 if e.c1 == 0 else None)]
     if isinstance(e, Tube):
         return [(n, e.c / 2) for n in (e.a, e.b) if e.c > 0 and n != ATMOSPHERE]
-    return []
+    if type(e) in FORMS:
+        return []
+    s, all_laws = circuit.symbols_and_laws
+    values = dict(zip(s.constant_symbols, s.constants))
+    return [(n, float(cap.xreplace(values)) if cap.free_symbols <= set(values) else None)
+            for n, cap in all_laws[e.name].capacitances]
 
 
 def probes(circuit: Circuit, lean: bool = True) -> dict[str, str]:

@@ -1,0 +1,174 @@
+"""Restrictions given by their geometry in mm, for air at a stated temperature: a round tube
+(laminar to turbulent) and a round orifice (diameter and discharge coefficient or loss factor).
+
+They are kinds of their own beside ``tube`` and ``orifice``, whose r-parameter forms stay as
+they are: the geometry is what the user gives, and the coefficients of the laws (``model/ducts``,
+``model/air``) are derived from it where the element is made.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from analog.circuit.elements.base import Element, FieldSpec, Flow, Laws, two_nodes
+from analog.circuit.elements.restrictions import DEFAULT_SQEPS
+from analog.model import air, ducts
+from analog.model import laws as lw
+from analog.model.checks import ATMOSPHERE, check_number
+from analog.model.params import ParameterError
+
+#: mm: bores below 0.05 mm or above 100 mm, tubes beyond 100 m, are refused as slips of unit
+MAX_D_MM, MIN_D_MM, MAX_LENGTH_MM = 100.0, 0.05, 1e5
+
+
+def _diameter(element, field: str = "d_mm") -> None:
+    d = check_number(f"{element.name}.{field}", getattr(element, field), positive=True)
+    if not MIN_D_MM <= d <= MAX_D_MM:
+        raise ParameterError(f"{element.name}.{field}: expected a bore between {MIN_D_MM} and {MAX_D_MM} mm, got {d}")
+    object.__setattr__(element, field, d)
+
+
+def _temperature(element) -> None:
+    object.__setattr__(element, "temperature_c",
+                       air.check_temperature(f"{element.name}.temperature_c", element.temperature_c))
+
+
+@dataclass(frozen=True)
+class RoundTube(Element):
+    """A round tube from ``a`` to ``b``, inner diameter ``d_mm`` and length ``length_mm``, of air
+    at ``temperature_c``: laminar (Hagen-Poiseuille) at low flow, turbulent (Blasius) at high
+    flow, blended where the Reynolds number passes 1188 (``laws.tube_flow``). With ``volume`` its
+    inner volume is a capacitance (``air.isothermal_capacitance``), half at each end as ``tube``'s.
+
+    Fully developed flow in a smooth tube: entrance length, bends and fittings are not counted.
+    """
+
+    KIND = "round_tube"
+    SUMMARY = "tube from its inner diameter and length (mm): laminar to turbulent air flow, optional own volume"
+    FIELDS = (FieldSpec("a", "node", "one end"), FieldSpec("b", "node", "other end"),
+              FieldSpec("d_mm", "mm", "inner diameter"),
+              FieldSpec("length_mm", "mm", "length"),
+              FieldSpec("temperature_c", "°C", "temperature of the air", air.T_DEFAULT_C),
+              FieldSpec("volume", "true/false", "add the tube's inner volume as capacitance, half at each end", False))
+    NODE_ROLES = ("a", "b")
+
+    name: str
+    a: str
+    b: str
+    d_mm: float
+    length_mm: float
+    temperature_c: float = air.T_DEFAULT_C
+    volume: bool = False
+
+    def __post_init__(self) -> None:
+        two_nodes(self, "tube")
+        _diameter(self)
+        length = check_number(f"{self.name}.length_mm", self.length_mm, positive=True)
+        if length > MAX_LENGTH_MM:
+            raise ParameterError(f"{self.name}.length_mm: expected at most {MAX_LENGTH_MM:g} mm, got {length}")
+        object.__setattr__(self, "length_mm", length)
+        _temperature(self)
+        if not isinstance(self.volume, bool):
+            raise ParameterError(f"{self.name}.volume: expected true or false, got {self.volume!r}")
+
+    @property
+    def laminar_resistance(self) -> float:
+        """Hagen-Poiseuille resistance, kPa/SLPM."""
+        return ducts.laminar_resistance(self.d_mm, self.length_mm, self.temperature_c)
+
+    @property
+    def blasius_coefficient(self) -> float:
+        """Blasius coefficient, kPa/SLPM^(7/4)."""
+        return ducts.blasius_coefficient(self.d_mm, self.length_mm, self.temperature_c)
+
+    @property
+    def crossover_kpa(self) -> float:
+        """Pressure drop where the laminar and the turbulent laws meet (Re 1188), kPa."""
+        return ducts.crossover_kpa(self.laminar_resistance, self.blasius_coefficient)
+
+    @property
+    def capacitance(self) -> float:
+        """The tube's own capacitance, SLPM s/kPa (0 without ``volume``)."""
+        if not self.volume:
+            return 0.0
+        return air.isothermal_capacitance(ducts.tube_volume_m3(self.d_mm, self.length_mm), self.temperature_c)
+
+    def reynolds(self, q_slpm: float) -> float:
+        """Reynolds number at the flow ``q_slpm``."""
+        return ducts.reynolds(q_slpm, self.d_mm, self.temperature_c)
+
+    def laws(self, s):
+        q = lw.tube_flow().xreplace({lw.dp: s.pressure(self.a) - s.pressure(self.b),
+                                     lw.g: s.constant(1.0 / self.laminar_resistance, f"{self.name}.g_lam"),
+                                     lw.inv_dpx: s.constant(1.0 / self.crossover_kpa, f"{self.name}.inv_dpx")})
+        c = self.capacitance
+        caps = tuple((n, s.constant(c / 2, f"{self.name}.c")) for n in (self.a, self.b) if c > 0 and n != ATMOSPHERE)
+        return Laws(flows=(Flow(self.a, self.b, q),), capacitances=caps, traces={f"q({self.name})": q})
+
+    def trace_names(self):
+        return (f"q({self.name})",)
+
+
+@dataclass(frozen=True)
+class RoundOrifice(Element):
+    """A round orifice from ``a`` to ``b``, bore ``d_mm``, of air at ``temperature_c``, with a
+    discharge coefficient ``cd`` or a loss factor ``loss_k`` on the bore's velocity (one of the
+    two; K = 1/Cd^2): Delta p = rho Q^2 / (2 Cd^2 A^2), the ``orifice`` law with that r
+    (``ducts.orifice_restriction``), signed and regularised by ``sqrt_eps_kpa``.
+
+    The density is the atmosphere's: good while Delta p is small against 101 kPa (the orifice
+    chokes near 90 kPa gauge upstream, which is not modelled).
+    """
+
+    KIND = "round_orifice"
+    SUMMARY = "orifice from its bore (mm) and discharge coefficient Cd or loss factor K, for air"
+    FIELDS = (FieldSpec("a", "node", "upstream node"), FieldSpec("b", "node", "downstream node"),
+              FieldSpec("d_mm", "mm", "bore diameter"),
+              FieldSpec("cd", "", "discharge coefficient (0.61 for a sharp edge); give cd or loss_k", None),
+              FieldSpec("loss_k", "", "loss factor on the bore's velocity, K = 1/Cd^2; give cd or loss_k", None),
+              FieldSpec("temperature_c", "°C", "temperature of the air", air.T_DEFAULT_C),
+              FieldSpec("sqrt_eps_kpa", "kPa", "regularisation scale of the root", DEFAULT_SQEPS))
+    NODE_ROLES = ("a", "b")
+
+    name: str
+    a: str
+    b: str
+    d_mm: float
+    cd: float | None = None
+    loss_k: float | None = None
+    temperature_c: float = air.T_DEFAULT_C
+    sqrt_eps_kpa: float = DEFAULT_SQEPS
+
+    def __post_init__(self) -> None:
+        two_nodes(self, "orifice")
+        _diameter(self)
+        if (self.cd is None) == (self.loss_k is None):
+            raise ParameterError(f"{self.name}: give one of cd (discharge coefficient) or loss_k (loss factor)")
+        if self.cd is not None:
+            cd = check_number(f"{self.name}.cd", self.cd, positive=True)
+            if cd > 1.0:
+                raise ParameterError(f"{self.name}.cd: a discharge coefficient is at most 1, got {cd}")
+            object.__setattr__(self, "cd", cd)
+        else:
+            object.__setattr__(self, "loss_k", check_number(f"{self.name}.loss_k", self.loss_k, positive=True))
+        _temperature(self)
+        object.__setattr__(self, "sqrt_eps_kpa", check_number(f"{self.name}.sqrt_eps_kpa", self.sqrt_eps_kpa, positive=True))
+
+    @property
+    def discharge_coefficient(self) -> float:
+        """Cd, given or 1/sqrt(K)."""
+        return self.cd if self.cd is not None else self.loss_k ** -0.5
+
+    @property
+    def r(self) -> float:
+        """The orifice law's restriction, kPa/SLPM^2."""
+        return ducts.orifice_restriction(self.d_mm, self.discharge_coefficient, self.temperature_c)
+
+    def laws(self, s):
+        q = lw.orifice_flow().xreplace({lw.dp: s.pressure(self.a) - s.pressure(self.b),
+                                        lw.r: s.constant(self.r, f"{self.name}.r"),
+                                        lw.sqeps: s.constant(self.sqrt_eps_kpa, f"{self.name}.sqrt_eps_kpa")})
+        return Laws(flows=(Flow(self.a, self.b, q),), traces={f"q({self.name})": q})
+
+    def trace_names(self):
+        return (f"q({self.name})",)
