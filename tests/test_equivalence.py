@@ -90,3 +90,26 @@ def test_more_random_circuits_with_a_custom_element(seed):
     for pair in PAIRS:
         rows = compare_random(seed, with_valve, results, circuit, duration, pair, custom=True)
         assert all(r["ok"] for r in rows), [r for r in rows if not r["ok"]]
+
+
+@pytest.mark.parametrize("seed, pair", [(2, ("compiled", "scipy")), (2, ("spice", "scipy")), (1, ("spice", "scipy"))],
+                         ids=["check-valve-compiled-scipy", "check-valve-spice-scipy", "round-tube-valve-spice-scipy"])
+def test_random_circuit_with_an_element_in_physical_units_agrees(seed, pair):
+    with_valve = seed % 2 == 1
+    circuit, duration = random_circuit(seed, with_valve, physical=True)
+    assert circuit.element("r1").KIND == {1: "round_tube", 2: "check_valve"}[seed]
+    results = {b: simulate(circuit, duration, b) for b in pair}
+    rows = compare_random(seed, with_valve, results, circuit, duration, pair, physical=True)
+    assert rows and all(r["ok"] for r in rows), [r for r in rows if not r["ok"]]
+    assert "-physical" in rows[0]["what"]
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("seed", range(12))   # round tubes, round orifices and check valves, with and without a valve
+def test_more_random_circuits_with_an_element_in_physical_units(seed):
+    with_valve = seed % 2 == 1
+    circuit, duration = random_circuit(seed, with_valve, physical=True)
+    results = {b: simulate(circuit, duration, b) for b in ("spice", "scipy", "compiled")}
+    for pair in PAIRS:
+        rows = compare_random(seed, with_valve, results, circuit, duration, pair, physical=True)
+        assert all(r["ok"] for r in rows), [r for r in rows if not r["ok"]]

@@ -50,8 +50,9 @@ def tube_flow():
     flows at one pressure drop, i.e. f^(7/3) = f_lam^(7/3) + f_Blasius^(7/3): the exponent is the
     one that makes (Q_lam / Q_turb)^n = (dp / dp_x)^2 a polynomial, so the law is odd in dp,
     analytic (no |dp|, no root of 0: ngspice's pow sees a base >= 1) and increasing for every dp.
-    It is within 0.2 % of Hagen-Poiseuille below Re 100 and of Blasius above Re 4000; near Re
-    1188 it is 16 % above either (a transition spread smoothly, not a jump at Re 2300).
+    At one pressure drop its flow is within 0.2 % of Hagen-Poiseuille's below Re 100 and 0.3 %
+    of Blasius's above Re 4000; at Re 1188 it is 14 % below either (the transition is spread
+    smoothly around the crossing of the laws, not a jump of f at Re 2300).
     """
     exponent = -1 / (2 * TUBE_BLEND)   # -3/14: Q ~ (f)^(-1/2) at one pressure drop
     return g * dp * (1 + (dp * inv_dpx) ** 2) ** exponent

@@ -19,6 +19,8 @@ import numpy as np
 from analog.model.params import preset
 from analog.circuit.circuit import Circuit
 from analog.circuit.elements import Bellows, Chamber, Custom, FlowSource, Orifice, PressureSource, Tube, Valve
+from analog.circuit.elements.check_valve import CheckValve
+from analog.circuit.elements.geometric import RoundOrifice, RoundTube
 from analog.circuit.profiles import Profile
 from analog.scenes.run import check_rows
 from analog.scenes.scene import Scene
@@ -105,12 +107,28 @@ CUSTOM_LAWS = (("k * dp", (0.2, 2.0)),
                ("k * tanh(dp / 5) + 0.05 * max(dp, 0)", (5.0, 10.0)))
 
 
-def random_circuit(seed: int, with_valve: bool, custom: bool = False) -> tuple[Circuit, float]:
+def physical_element(pick: random.Random):
+    """A round tube, a round orifice or a check valve from n1 to n2 with parameters drawn from
+    ``pick``, sized so that the flows are of the order of the built-in restrictions'."""
+    kind = pick.choice(("round_tube", "round_orifice", "check_valve"))
+    if kind == "round_tube":
+        return RoundTube("r1", "n1", "n2", pick.uniform(2.0, 4.0), pick.uniform(300.0, 2000.0),
+                         volume=pick.random() < 0.5)
+    if kind == "round_orifice":
+        return RoundOrifice("r1", "n1", "n2", pick.uniform(1.5, 3.0), cd=pick.uniform(0.6, 0.8))
+    return CheckValve("r1", "n1", "n2", pick.uniform(1.0, 10.0), pick.uniform(0.2, 1.0))
+
+
+def random_circuit(seed: int, with_valve: bool, custom: bool = False,
+                   physical: bool = False) -> tuple[Circuit, float]:
     """A random chain of a few elements (and its duration, s): a flow or pressure source into a
     chamber, a restriction (orifice or tube) to a second node with a chamber or a bellows, and a
     restriction or a valve (initial model) to the atmosphere. ``custom``: the first restriction
     is a user-defined element with a law of ``CUSTOM_LAWS`` instead (drawn from a generator of
-    its own, so the rest of the circuit is that of the same seed without it)."""
+    its own, so the rest of the circuit is that of the same seed without it); ``physical``: it
+    is an element in physical units (``physical_element``, a generator of its own too)."""
+    if custom and physical:
+        raise ValueError("random_circuit: custom or physical, not both")
     rng = random.Random(seed)
     els = []
     if rng.random() < 0.75:
@@ -134,15 +152,19 @@ def random_circuit(seed: int, with_valve: bool, custom: bool = False) -> tuple[C
         pick = random.Random(f"custom-{seed}")
         law, (low, high) = pick.choice(CUSTOM_LAWS)
         els[els.index(first)] = Custom("r1", "n1", "n2", law, {"k": pick.uniform(low, high)})
-    title = f"random circuit {seed}" + (" custom" if custom else "")
+    if physical:
+        els[els.index(first)] = physical_element(random.Random(f"physical-{seed}"))
+    title = f"random circuit {seed}" + (" custom" if custom else "") + (" physical" if physical else "")
     return Circuit(tuple(els), title=title), (12.0 if with_valve else 5.0)
 
 
 def compare_random(seed: int, with_valve: bool, results: dict, circuit: Circuit, duration_s: float,
-                   pair: tuple[str, str] = ("spice", "scipy"), custom: bool = False) -> list[dict]:
+                   pair: tuple[str, str] = ("spice", "scipy"), custom: bool = False,
+                   physical: bool = False) -> list[dict]:
     """Rows comparing two back ends (``pair``) on one random circuit (``custom``: made with a
-    user-defined element, ``random_circuit``)."""
-    what = f"random-{seed}{'-valve' if with_valve else ''}{'-custom' if custom else ''}"
+    user-defined element, ``physical``: with an element in physical units; ``random_circuit``)."""
+    what = (f"random-{seed}{'-valve' if with_valve else ''}{'-custom' if custom else ''}"
+            f"{'-physical' if physical else ''}")
     a, b = results[pair[0]], results[pair[1]]
     if not (a.ok and b.ok):
         return [{"what": what, "pair": "/".join(pair), "metric": "status", "a": a.status, "b": b.status, "diff": "",
