@@ -184,6 +184,18 @@ def test_the_netlist_writes_the_tube_and_the_valve_from_their_laws_and_the_orifi
     assert re.search(r"^Bcv_0 n3 0 I = .*tanh\(", text, re.M)
 
 
+def test_a_round_orifice_reads_back_as_the_library_orifice_with_its_r():
+    from pathlib import Path
+
+    from analog.circuit.elements.restrictions import Orifice
+    from analog.scenes.reader import read_netlist
+    jet = RoundOrifice("jet", "n", "atm", 1.0, cd=0.61)
+    circuit = Circuit((FlowSource("pump", "n", Profile.constant(2.0)), Chamber("c", "n", 0.06), jet))
+    folder = Path(__file__).resolve().parent.parent / "netlists"
+    back, _, _ = read_netlist(circuit_netlist(circuit, 1.0, include=["elements.lib"]), folder=folder)
+    assert back.element("jet") == Orifice("jet", "n", "atm", jet.r)
+
+
 def test_a_tube_volume_beside_a_pressure_dependent_bellows_is_folded_into_it():
     from analog.circuit import Bellows
     circuit = Circuit((FlowSource("pump", "n1", Profile.constant(2.0)), Chamber("c1", "n1", 0.06),
