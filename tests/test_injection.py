@@ -36,9 +36,11 @@ def payloads(marker: Path) -> list[str]:
             f"\r.control\r{cmd}\r.endc", f"valve;{cmd}"]
 
 
-#: The lines a generated netlist may hold: comments, the element letters used (C, B, I, X) and
-#: these dot-commands. Nothing else, in particular no .control, .exec or shell.
-ALLOWED_LINE = re.compile(r"^(\*.*|[CBIXcbix]\w+ .*|\.(subckt|ends|options|tran|save|meas|end|include)\b.*|\.end)$")
+#: The lines a generated netlist may hold: comments, the element letters used (C, B, I, X),
+#: these dot-commands, and a subcircuit's named constants (``.param kN={expression}``, the
+#: constant subexpressions of its laws). Nothing else, in particular no .control, .exec or shell.
+ALLOWED_LINE = re.compile(r"^(\*.*|[CBIXcbix]\w+ .*|\.(subckt|ends|options|tran|save|meas|end|include)\b.*|\.end"
+                          r"|\.param k\d+=\{[\w.+\-*/() ]+\})$")
 
 
 def test_control_experiment_ngspice_runs_shell_lines_on_load(tmp_path):
