@@ -192,47 +192,40 @@ def cmd_cycles(args) -> int:
     return _emit(args, payload, "\n".join(lines), fig, "cycles")
 
 
-def _values(args, system):
+def _grid(system, param: str, values_text, start, stop, n: int, flags: tuple[str, str, str, str]) -> list[float]:
+    """A parameter's grid: comma-separated ``values_text``, or ``start``..``stop`` in ``n``
+    values (log-spaced for damping), or the parameter's default grid. ``flags``: the names of
+    the four flags (values, from, to, n) for the messages."""
     import numpy as np
     from analog.analysis.bifurcation import default_values, parameter_name
-    if args.values:
+    f_values, f_from, f_to, f_n = flags
+    if values_text:
         try:
-            return [float(v) for v in args.values.split(",")]
+            return [float(v) for v in values_text.split(",")]
         except ValueError:
-            raise ParameterError(f"values: expected comma-separated numbers, got {args.values!r}") from None
-    if args.n < 1:
-        raise ParameterError(f"n: the number of values must be >= 1, got {args.n}")
-    if args.start_value is not None or args.stop_value is not None:
-        if args.start_value is None or args.stop_value is None:
-            raise ParameterError("from/to: give both --from and --to")
-        if not args.stop_value > args.start_value:
-            raise ParameterError(f"from/to: --to must be above --from, got {args.start_value:g} and {args.stop_value:g}")
-        if parameter_name(args.param) == "damping" and args.start_value > 0:
-            return list(np.geomspace(args.start_value, args.stop_value, args.n))
-        return list(np.linspace(args.start_value, args.stop_value, args.n))
-    return list(default_values(args.param, system, args.n))
+            raise ParameterError(f"{f_values}: expected comma-separated numbers, got {values_text!r}") from None
+    if n < 1:
+        raise ParameterError(f"{f_n}: the number of values must be >= 1, got {n}")
+    if start is not None or stop is not None:
+        if start is None or stop is None:
+            raise ParameterError(f"{f_from}/{f_to}: give both --{f_from} and --{f_to}")
+        if not stop > start:
+            raise ParameterError(f"{f_from}/{f_to}: --{f_to} must be above --{f_from}, got {start:g} and {stop:g}")
+        if parameter_name(param) == "damping" and start > 0:
+            return list(np.geomspace(start, stop, n))
+        return list(np.linspace(start, stop, n))
+    return list(default_values(param, system, n))
+
+
+def _values(args, system) -> list[float]:
+    """The grid of ``--param``."""
+    return _grid(system, args.param, args.values, args.start_value, args.stop_value, args.n,
+                 ("values", "from", "to", "n"))
 
 
 def _values2(args, system) -> list[float]:
     """The grid of ``--param2``: ``--values2``, or ``--from2/--to2/--n2`` (log-spaced for damping)."""
-    import numpy as np
-    from analog.analysis.bifurcation import default_values, parameter_name
-    if args.values2:
-        try:
-            return [float(v) for v in args.values2.split(",")]
-        except ValueError:
-            raise ParameterError(f"values2: expected comma-separated numbers, got {args.values2!r}") from None
-    if args.n2 < 1:
-        raise ParameterError(f"n2: the number of values must be >= 1, got {args.n2}")
-    if args.from2 is not None or args.to2 is not None:
-        if args.from2 is None or args.to2 is None:
-            raise ParameterError("from2/to2: give both --from2 and --to2")
-        if not args.to2 > args.from2:
-            raise ParameterError(f"from2/to2: --to2 must be above --from2, got {args.from2:g} and {args.to2:g}")
-        if parameter_name(args.param2) == "damping" and args.from2 > 0:
-            return list(np.geomspace(args.from2, args.to2, args.n2))
-        return list(np.linspace(args.from2, args.to2, args.n2))
-    return list(default_values(args.param2, system, args.n2))
+    return _grid(system, args.param2, args.values2, args.from2, args.to2, args.n2, ("values2", "from2", "to2", "n2"))
 
 
 def cmd_two_parameter(args) -> int:
