@@ -178,12 +178,7 @@ def regulation_boundary(system: ValveSystem, n: int = 2000) -> RegulationBoundar
     span = mode_bounds(v).regulation_end_mm - v.x_open_mm
     u = np.unique(np.concatenate([np.geomspace(1e-9, 1.0, n // 2), np.linspace(0.0, 1.0, n - n // 2)[1:]]))
     x = v.x_open_mm + span * u
-    p = fns.spring_pressure_kpa(x)
-    c0 = system.c0
-    j11 = -fns.evaluate("flow_ddp", p, x) / c0
-    j12 = -fns.evaluate("flow_dx", p, x) / c0
-    j21 = fns.evaluate("dome_velocity_ddp", p, x)
-    j22 = fns.evaluate("dome_velocity_dx", p, x)
+    p, j11, j12, j21, j22 = _nullcline_jacobian(system, fns, x)
     det = j11 * j22 - j12 * j21
     # tr J = j11 + (b_ref / b) j22(b_ref): the root of min_damping_at, on arrays
     with np.errstate(divide="ignore", invalid="ignore"):
@@ -191,6 +186,15 @@ def regulation_boundary(system: ValveSystem, n: int = 2000) -> RegulationBoundar
     b_min = np.where(det > 0, b_min, np.inf)
     q = fns.flow_slpm(p, x)
     return RegulationBoundary(system, x, q, b_min, float(equilibrium_flow(v, x[-1])))
+
+
+def _nullcline_jacobian(system: ValveSystem, fns: ValveFunctions, x: np.ndarray):
+    """(p_S(x) kPa, J11, J12, J21, J22) of Eq. 22 on the nullcline dx/dt = 0 (Delta p = p_S(x)),
+    on arrays of dome positions x (mm)."""
+    p = fns.spring_pressure_kpa(x)
+    c0 = system.c0
+    return (p, -fns.evaluate("flow_ddp", p, x) / c0, -fns.evaluate("flow_dx", p, x) / c0,
+            fns.evaluate("dome_velocity_ddp", p, x), fns.evaluate("dome_velocity_dx", p, x))
 
 
 def stable_along(system: ValveSystem, x_mm) -> np.ndarray:
@@ -201,12 +205,7 @@ def stable_along(system: ValveSystem, x_mm) -> np.ndarray:
     v = system.valve
     x = np.asarray(x_mm, float)
     fns = ValveFunctions(v)
-    p = fns.spring_pressure_kpa(x)
-    c0 = system.c0
-    j11 = -fns.evaluate("flow_ddp", p, x) / c0
-    j12 = -fns.evaluate("flow_dx", p, x) / c0
-    j21 = fns.evaluate("dome_velocity_ddp", p, x)
-    j22 = fns.evaluate("dome_velocity_dx", p, x)
+    _, j11, j12, j21, j22 = _nullcline_jacobian(system, fns, x)
     is_open = x > v.x_open_mm
     open_ok = (j11 * j22 - j12 * j21 > 0) & (j11 + j22 < 0)
     return np.where(is_open, open_ok, fns.spring_pressure_slope(x) > 0)

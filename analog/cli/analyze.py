@@ -292,16 +292,21 @@ def cmd_bifurcation(args) -> int:
     return _emit(args, payload, "\n".join(lines), fig, "bifurcation")
 
 
-def cmd_modes(args) -> int:
+def _inflows(args):
+    """The inflow grid of ``--qmin/--qmax/--n`` (SLPM), checked."""
     import numpy as np
-    from analog.analysis.design import mode_map, ranges_of, simulated_modes
-    from analog.model.params import ValveSystem
-    system = _analysis_system(args)
     if not args.qmax > args.qmin or args.qmin < 0:
         raise ParameterError(f"qmin/qmax: need 0 <= --qmin < --qmax, got {args.qmin:g} and {args.qmax:g}")
     if args.n < 2:
         raise ParameterError(f"n: the number of inflows must be >= 2, got {args.n}")
-    qs = np.linspace(args.qmin, args.qmax, args.n)
+    return np.linspace(args.qmin, args.qmax, args.n)
+
+
+def cmd_modes(args) -> int:
+    from analog.analysis.design import mode_map, ranges_of, simulated_modes
+    from analog.model.params import ValveSystem
+    system = _analysis_system(args)
+    qs = _inflows(args)
     rows = mode_map(system, qs)
     payload = {"rho": system.valve.rho, "damping": system.valve.damping,
                "rows": [r.as_dict() for r in rows],
@@ -420,14 +425,9 @@ def _regulation_x(system) -> float:
 
 
 def cmd_inflow(args) -> int:
-    import numpy as np
     from analog.analysis.inflow import inflow_curves
     system = _analysis_system(args)
-    if not args.qmax > args.qmin or args.qmin < 0:
-        raise ParameterError(f"qmin/qmax: need 0 <= --qmin < --qmax, got {args.qmin:g} and {args.qmax:g}")
-    if args.n < 2:
-        raise ParameterError(f"n: the number of inflows must be >= 2, got {args.n}")
-    res = inflow_curves(system, np.linspace(args.qmin, args.qmax, args.n), _flow_settings(args), not args.no_refine)
+    res = inflow_curves(system, _inflows(args), _flow_settings(args), not args.no_refine)
     payload = res.as_dict()
     fo, end = res.folds, res.end
     lines = [f"{args.model} model, b = {system.valve.damping:g} N s/mm, against Q_in:",
