@@ -105,15 +105,17 @@ def scipy_config(method: str, rtol: float, jac: bool = True, max_step: float | N
     return Config("scipy", fam, rtol, scipy=s)
 
 
-def compiled_config(rtol: float) -> Config:
-    """A point of the compiled back end (Dormand-Prince 5(4) in numba), atol = rtol * ATOL_RATIO."""
-    return Config("compiled", "compiled dopri5", rtol, compiled=CompiledSettings(rtol=rtol, atol=rtol * ATOL_RATIO))
+def compiled_config(rtol: float, method: str = "dopri5") -> Config:
+    """A point of the compiled back end (numba; Dormand-Prince 5(4) or Rodas4), atol = rtol * ATOL_RATIO."""
+    return Config("compiled", f"compiled {method}", rtol,
+                  compiled=CompiledSettings(rtol=rtol, atol=rtol * ATOL_RATIO, method=method))
 
 
 def grid(quick: bool = False) -> list[Config]:
     """The configurations studied. Full: ngspice trap/gear x TMAX x RELTOL 1e-2..1e-8, plus the
     regularisation scale at TMAX = 10 ms; scipy RK45, DOP853, LSODA, Radau, BDF x rtol
-    1e-3..1e-10, with and without the analytic Jacobian where the method uses one.
+    1e-3..1e-10, with and without the analytic Jacobian where the method uses one; compiled
+    Dormand-Prince and Rodas4 x rtol 1e-3..1e-10.
     Quick: the TMAX = 10 ms ngspice curves and the RK45, DOP853, LSODA curves."""
     out: list[Config] = []
     if quick:
@@ -136,6 +138,7 @@ def grid(quick: bool = False) -> list[Config]:
         for jac in (True, False):
             out += [scipy_config(method, r, jac) for r in SCIPY_RTOLS if r >= IMPLICIT_PY_MIN_RTOL]
     out += [compiled_config(r) for r in SCIPY_RTOLS]
+    out += [compiled_config(r, "rodas4") for r in SCIPY_RTOLS]
     return out
 
 
