@@ -43,7 +43,7 @@ def main(argv=None) -> int:
     ap.add_argument("--out-md", default=str(HERE / "compiled_speed.md"))
     args = ap.parse_args(argv)
     from analog.backends.presets import solver_preset
-    from analog.backends.settings import ScipySettings
+    from analog.backends.settings import CompiledSettings, ScipySettings
     from analog.backends.simulate import simulate_valve
     from compare import cases as cs
     from compare.errors import errors, headline
@@ -56,6 +56,12 @@ def main(argv=None) -> int:
                                                     compiled=solver_preset("accurate").compiled),
         "compiled balanced": lambda: simulate_valve(case.system, case.start, 30.0, "compiled",
                                                     compiled=solver_preset("balanced").compiled),
+        # the target point: the loosest tolerance whose error is <= 1e-4
+        "compiled rtol 1e-5": lambda: simulate_valve(case.system, case.start, 30.0, "compiled",
+                                                     compiled=CompiledSettings(rtol=1e-5, atol=1e-7)),
+        "compiled rodas4 rtol 1e-6": lambda: simulate_valve(case.system, case.start, 30.0, "compiled",
+                                                            compiled=CompiledSettings(rtol=1e-6, atol=1e-8,
+                                                                                      method="rodas4")),
         "scipy default": lambda: simulate_valve(case.system, case.start, 30.0, "scipy", scipy=ScipySettings()),
         "spice balanced": lambda: simulate_valve(case.system, case.start, 30.0, "spice",
                                                  spice=solver_preset("balanced").spice),
@@ -75,7 +81,8 @@ def main(argv=None) -> int:
             times[n].append(time.perf_counter() - t0)
     med = {n: statistics.median(v) for n, v in times.items()}
     ratios = {f"{b} / {a}": statistics.median([tb / ta for ta, tb in zip(times[a], times[b])])
-              for a in ("compiled accurate", "compiled balanced") for b in ("scipy default", "spice balanced")}
+              for a in ("compiled accurate", "compiled rtol 1e-5", "compiled balanced")
+              for b in ("scipy default", "spice balanced")}
     cold = []
     for fresh_cache in (True, False):
         with tempfile.TemporaryDirectory() as tmp:
