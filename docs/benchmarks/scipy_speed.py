@@ -46,7 +46,12 @@ def old_loop(commit: str):
     module = importlib.util.module_from_spec(spec)
     sys.modules[tmp.stem] = module   # dataclasses look their module up there
     spec.loader.exec_module(module)
-    return module.integrate
+    old = module.integrate
+
+    def integrate(ode, duration_s, settings, dense_output=False, progress=None):
+        # the old loop had no progress reports; today's back end passes the argument
+        return old(ode, duration_s, settings, dense_output)
+    return integrate
 
 
 @contextlib.contextmanager
