@@ -127,6 +127,18 @@ def test_laws_the_back_ends_would_compute_differently_are_refused(text, words):
         Custom("nozzle", "n", "atm", text, {"k": 0.02})
 
 
+@pytest.mark.parametrize("text, words", [
+    ("1e999999999*dp", "out of range"),             # Rational() would build that integer first
+    ("9**9**9*dp", "integer exponent"), ("dp**100000000", "integer exponent"),   # a huge power or product
+    ("10**400*dp", "integer exponent"), ("((2**16)**16)**16*dp", "out of range"), ("1e300*1e300*dp", "out of range"),
+    ("(" * 400 + "dp" + ")" * 400, "nests deeper"), ("-" * 1500 + "dp", "nests deeper"),   # not a RecursionError
+    ("ssqrt(dp, 0)", "must be a number > 0"), ("ssqrt(dp, k)", "must be a number > 0"),   # 0/0 at dp = 0
+])
+def test_laws_that_would_hang_overflow_or_crash_are_refused_in_one_line(text, words):
+    with pytest.raises(ParameterError, match=rf"^nozzle\.flow: .*{words}"):
+        Custom("nozzle", "n", "atm", text, {"k": 0.02})
+
+
 @pytest.mark.parametrize("params, name", [({"sqrt": 1.0}, "sqrt"), ({"dp": 1.0}, "dp"), ({"pa": 1.0}, "pa"),
                                           ({"pi": 3.0}, "pi"), ({"a b": 1.0}, "a b"), ({"_k": 1.0}, "_k"),
                                           ({"k": "0.02"}, "k"), ({"k": float("nan")}, "k")])

@@ -27,7 +27,6 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field
 
-import numpy as np
 
 from analog.analysis.bifurcation import cycle_fold, hopf_points, parameter_name, stable_cycle_exists, with_parameter
 from analog.analysis.equilibria import equilibria
@@ -110,17 +109,23 @@ def two_parameter_map(system: ValveSystem, param: str, values, param2: str, valu
         for (v0, e0), (v1, e1) in zip(zip(values, exists), zip(values[1:], exists[1:])):
             if e0 == e1:
                 continue
-            if any(v0 <= h.value <= v1 for h in here):
-                continue   # the cycle is born or dies in the Hopf point itself
+            inside = [h for h in here if v0 <= h.value <= v1]
+            if inside and all(h.l1 < 0 for h in inside):
+                continue   # the stable cycle is born or dies in the supercritical Hopf point itself
+            if inside:   # subcritical: the stable cycle need not end there; bracket it anyway
+                notes.append(f"{key2} = {v2:g}: a subcritical Hopf point lies between {key} = {v0:g} and "
+                             f"{v1:g}, where the stable cycle appears or vanishes; the fold found there may be "
+                             "where it ends")
             try:
                 lpc.append(CurvePoint(v2, cycle_fold(s2, key, v0, v1, settings, rel_tol)))
             except ValueError as exc:
                 notes.append(f"{key2} = {v2:g}, {key} between {v0:g} and {v1:g}: {exc}")
     bautin = []
-    # followed where each sample has one Hopf point (several: the branches cannot be told apart)
-    single = [p for p in hopf if sum(q.value2 == p.value2 for q in hopf) == 1]
-    for a, b in zip(single, single[1:]):
-        if a.l1 * b.l1 < 0:
-            bautin.append((a.value2, b.value2))
+    # followed between neighbouring samples that each have one Hopf point (several: the branches
+    # cannot be told apart; none: the curve leaves the grid there)
+    one = {p.value2: p for p in hopf if sum(q.value2 == p.value2 for q in hopf) == 1}
+    for v2a, v2b in zip(values2, values2[1:]):
+        if v2a in one and v2b in one and one[v2a].l1 * one[v2b].l1 < 0:
+            bautin.append((v2a, v2b))
     return TwoParameterMap(key, key2, tuple(values), tuple(values2), tuple(cycle_rows), tuple(eq_rows),
                            tuple(hopf), tuple(lpc), tuple(bautin), rel_tol, tuple(notes))

@@ -51,6 +51,9 @@ SSQRT_EPS_KPA = ValveParams.__dataclass_fields__["sqrt_eps_kpa"].default
 
 
 def _ssqrt(x, eps=None):
+    if eps is not None and not (eps.is_Number and eps > 0):
+        # a zero or symbolic scale makes x / sqrt|x| = 0/0 at x = 0
+        raise ValueError("ssqrt: its second argument, the scale eps in kPa, must be a number > 0")
     return ph.signed_sqrt(x, sp.Float(SSQRT_EPS_KPA) if eps is None else eps)
 
 
@@ -108,9 +111,24 @@ def _refusal(token: tuple[str, str, int]) -> str | None:
     return None
 
 
+#: deepest nesting of parentheses, signs and powers a law may have (a law, not a program; Python's
+#: recursion limit would otherwise end a deep text with a traceback)
+MAX_DEPTH = 60
+#: largest magnitude of a number and of an integer exponent in a law: beyond these a law would
+#: overflow a float or expand into a product of that many factors in the netlist
+MAX_NUMBER = 1e300
+MAX_INTEGER_EXPONENT = 16
+
+
 class _Parser:
     def __init__(self, tokens, names: Mapping[str, sp.Expr], where: str) -> None:
         self.tokens, self.names, self.where, self.i = tokens, names, where, 0
+        self.depth = 0
+
+    def deeper(self):
+        self.depth += 1
+        if self.depth > MAX_DEPTH:
+            self.fail(f"the law nests deeper than {MAX_DEPTH} levels")
 
     def fail(self, why: str, token=None):
         token = token or (self.tokens[self.i] if self.i < len(self.tokens) else None)
@@ -156,27 +174,44 @@ class _Parser:
     def unary(self) -> sp.Expr:
         if self.peek() in ("-", "+"):
             op = self.take()[1]
-            return -self.unary() if op == "-" else self.unary()
+            self.deeper()
+            out = -self.unary() if op == "-" else self.unary()
+            self.depth -= 1
+            return out
         return self.power()
 
     def power(self) -> sp.Expr:
         base = self.atom()
         if self.peek() == "**":
-            self.take()
-            return base ** self.unary()
+            tok = self.take()
+            self.deeper()
+            exponent = self.unary()
+            self.depth -= 1
+            if exponent.is_Number and exponent.is_Integer and abs(int(exponent)) > MAX_INTEGER_EXPONENT:
+                self.fail(f"an integer exponent may be at most {MAX_INTEGER_EXPONENT} in magnitude", tok)
+            if base.is_Number and exponent.is_Number:   # a constant: its value must stay a float
+                try:
+                    value = abs(float(base)) ** float(exponent)
+                except (OverflowError, ZeroDivisionError):
+                    value = math.inf
+                if not (math.isfinite(value) and value <= MAX_NUMBER):
+                    self.fail("the power of these numbers is out of range", tok)
+            return base ** exponent
         return base
 
     def atom(self) -> sp.Expr:
         tok = self.take()
         kind, value = tok[0], tok[1]
         if kind == "number":
-            number = sp.Rational(value)   # exact: 1.5 is 3/2, so abs(dp)**1.5 is a root, not a pow()
-            if not math.isfinite(float(number)):
+            # the range first: Rational("1e999999999") would build that integer
+            if not (math.isfinite(float(value)) and abs(float(value)) <= MAX_NUMBER):
                 self.fail("the number is out of range", tok)
-            return number
+            return sp.Rational(value)   # exact: 1.5 is 3/2, so abs(dp)**1.5 is a root, not a pow()
         if value == "(":
+            self.deeper()
             out = self.sum()
             self.take(")")
+            self.depth -= 1
             return out
         if kind != "name":
             self.fail("expected a number, a name or '('", tok)
@@ -201,7 +236,10 @@ class _Parser:
         if not low <= len(args) <= high:
             count = str(low) if low == high else f"{low} to {high}"
             self.fail(f"takes {count} argument(s), got {len(args)}", tok)
-        return fn(*args)
+        try:
+            return fn(*args)
+        except ValueError as exc:
+            self.fail(str(exc), tok)
 
 
 def check_param_names(params: Mapping[str, float], variables, where: str) -> None:
@@ -279,6 +317,11 @@ def check_law(expr, variables: Mapping[str, sp.Symbol], params: Mapping[str, flo
         if not (isinstance(node, _EXPRESSION_TYPES) or node in (sp.pi, sp.E)):
             raise ParameterError(f"{where}: {type(node).__name__} ({sp.sstr(node)!r}) is not part of a law; "
                                  f"write the law as text with the functions {', '.join(sorted(FUNCTIONS))}")
+        if isinstance(node, sp.Number) and not (math.isfinite(float(node)) and abs(float(node)) <= MAX_NUMBER):
+            # every back end writes the number as a float: 1e300*1e300 would become inf
+            raise ParameterError(f"{where}: the number {sp.sstr(node)[:40]} is out of range (at most {MAX_NUMBER:g})")
+        if isinstance(node, sp.Pow) and node.exp.is_Integer and abs(int(node.exp)) > MAX_INTEGER_EXPONENT:
+            raise ParameterError(f"{where}: an integer exponent may be at most {MAX_INTEGER_EXPONENT} in magnitude")
     signed = {param_symbol(k): sp.Symbol(k, real=True, positive=float(v) > 0 or None, negative=float(v) < 0 or None)
               for k, v in params.items()}
     _domain(expr.xreplace(signed), where)

@@ -116,7 +116,7 @@ def physical_element(pick: random.Random):
                          volume=pick.random() < 0.5)
     if kind == "round_orifice":
         return RoundOrifice("r1", "n1", "n2", pick.uniform(1.5, 3.0), cd=pick.uniform(0.6, 0.8))
-    return CheckValve("r1", "n1", "n2", pick.uniform(1.0, 10.0), pick.uniform(0.2, 1.0))
+    return CheckValve("r1", "n1", "n2", pick.uniform(2.0, 10.0), pick.uniform(0.2, 1.0))
 
 
 def random_circuit(seed: int, with_valve: bool, custom: bool = False,

@@ -82,7 +82,9 @@ def run_kernel(p: Prepared, duration_s: float, settings: CompiledSettings, contr
         # stiff: the run restarts from t = 0 with the Rosenbrock method (the test fires early
         # in a stiff circuit, so little is thrown away)
         spent = stats.copy()
-        t, y, stats, status, t_end = p.module.integrate_stiff(*args, STIFF_SCHEME)
+        # the explicit attempt's steps count against max_steps: one budget for the whole run
+        left = max(1, settings.max_steps - int(spent[1] + spent[2]))
+        t, y, stats, status, t_end = p.module.integrate_stiff(*args[:14], left, args[15], STIFF_SCHEME)
         stats = stats + spent   # the explicit attempt's work counts too
         return t, y.T, stats, status, t_end, f"{ROSENBROCK[STIFF_SCHEME]} (stiff)"
     scheme = ROSENBROCK.index(method)

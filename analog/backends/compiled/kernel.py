@@ -892,8 +892,9 @@ def batch(Y0, codes, t_end, stops, ut, uv, un, K, sw_idx, SW_XO, n_turning, rtol
             used = 1
             if status == STIFF:
                 spent = st.copy()
+                left = max(1, max_steps - (spent[1] + spent[2]))   # one step budget for the whole run
                 T, Y, st, status, te = integrate_stiff(Y0[p], codes[p], t_end, stops, ut, uv, un, K[p], sw_idx,
-                                                       SW_XO[p], n_turning, rtol, atol, max_step, max_steps, control,
+                                                       SW_XO[p], n_turning, rtol, atol, max_step, left, control,
                                                        STIFF_SCHEME)
                 st += spent
                 used = 2 + STIFF_SCHEME

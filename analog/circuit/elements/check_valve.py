@@ -15,6 +15,8 @@ CHECK_VALVE_LAWS = ("linear", "orifice")
 #: kPa: the default width of the opening step; the valve is shut (opening < 2e-9) 5 kPa below
 #: cracking and open (> 1 - 2e-9) 5 kPa above
 DEFAULT_WIDTH_KPA = 0.5
+#: the cracking pressure in widths of the opening step, at least (then shut against backflow)
+CRACK_WIDTHS = 3.0
 
 
 @dataclass(frozen=True)
@@ -54,6 +56,12 @@ class CheckValve(Element):
         object.__setattr__(self, "cracking_kpa", check_number(f"{self.name}.cracking_kpa", self.cracking_kpa, nonneg=True))
         object.__setattr__(self, "g", check_number(f"{self.name}.g", self.g, positive=True))
         object.__setattr__(self, "width_kpa", check_number(f"{self.name}.width_kpa", self.width_kpa, positive=True))
+        if self.cracking_kpa < CRACK_WIDTHS * self.width_kpa:
+            # the smooth step must be shut at dp <= 0: at 3 widths below the cracking pressure it
+            # is 0.25 % open, so the backflow stays below 0.25 % of g |dp|
+            raise ParameterError(f"{self.name}.cracking_kpa: must be at least {CRACK_WIDTHS:g} x width_kpa "
+                                 f"({CRACK_WIDTHS * self.width_kpa:g} kPa) so that the valve is shut against "
+                                 f"backflow, got {self.cracking_kpa:g}; lower width_kpa for a smaller cracking pressure")
         if self.law not in CHECK_VALVE_LAWS:
             raise ParameterError(f"{self.name}.law: expected one of {CHECK_VALVE_LAWS}, got {self.law!r}")
         object.__setattr__(self, "sqrt_eps_kpa", check_number(f"{self.name}.sqrt_eps_kpa", self.sqrt_eps_kpa, positive=True))

@@ -150,7 +150,10 @@ class RoundOrifice(Element):
                 raise ParameterError(f"{self.name}.cd: a discharge coefficient is at most 1, got {cd}")
             object.__setattr__(self, "cd", cd)
         else:
-            object.__setattr__(self, "loss_k", check_number(f"{self.name}.loss_k", self.loss_k, positive=True))
+            k = check_number(f"{self.name}.loss_k", self.loss_k, positive=True)
+            if k < 1.0:   # K = 1/Cd^2: K < 1 would be a discharge coefficient above 1
+                raise ParameterError(f"{self.name}.loss_k: a loss factor is at least 1 (K = 1/Cd^2), got {k}")
+            object.__setattr__(self, "loss_k", k)
         _temperature(self)
         object.__setattr__(self, "sqrt_eps_kpa", check_number(f"{self.name}.sqrt_eps_kpa", self.sqrt_eps_kpa, positive=True))
 
