@@ -43,8 +43,16 @@ def test_registry_finds_the_kind():
     assert KINDS["custom"] is Custom
 
 
-@pytest.mark.parametrize("backend", ["scipy", "compiled", "spice"])
-@pytest.mark.parametrize("law", list(LAWS))
+def _law_backends():
+    # each law is its own circuit structure: ~25 s of numba compiling in a fresh cache, so CI's
+    # short form runs the compiled back end on the first law only (all three under -m slow)
+    for i, law in enumerate(LAWS):
+        for backend in ("scipy", "compiled", "spice"):
+            marks = [pytest.mark.slow] if backend == "compiled" and i > 0 else []
+            yield pytest.param(law, backend, marks=marks, id=f"{law}-{backend}")
+
+
+@pytest.mark.parametrize("law, backend", list(_law_backends()))
 def test_a_chamber_emptying_through_a_custom_law_matches_the_closed_form(law, backend):
     k, exact, duration = LAWS[law]
     r = simulate(_emptying(law, k), duration, backend, saves=["p(n)", "q(nozzle)"]).raise_for_status()
@@ -72,15 +80,16 @@ def test_a_law_from_python_may_be_a_sympy_expression():
         Custom("nozzle", "n", "atm", k * sp.Symbol("q"), {"k": 1.0})
 
 
-def test_every_function_of_the_whitelist_runs_in_every_back_end():
+@pytest.mark.parametrize("backend", ["spice", pytest.param("compiled", marks=pytest.mark.slow)])
+def test_every_function_of_the_whitelist_runs_in_every_back_end(backend):
+    # compiled under -m slow only: one more structure to compile (~25 s in a fresh cache)
     law = ("k * tanh(dp / 10) + k * atan(pa / 10) + 1e-3 * max(dp, 0) - 1e-3 * min(dp, 0) + k * ssqrt(dp)"
            " + 1e-4 * log(1 + abs(dp)) * exp(-pb) + 1e-5 * abs(dp)**1.7 * sign(dp) + 1e-6 * pi * dp")
     c = Circuit((Chamber("tank", "n", C), Custom("nozzle", "n", "atm", law, {"k": 0.05})), {"n": P0})
-    end = {b: simulate(c, 1.0, b, saves=["p(n)"]).raise_for_status().traces["p(n)"][-1]
-           for b in ("scipy", "compiled", "spice")}
+    end = {b: simulate(c, 1.0, b, saves=["p(n)"]).raise_for_status().traces["p(n)"][-1] for b in ("scipy", backend)}
     assert end["scipy"] < 0.9 * P0   # it empties
-    for b in ("compiled", "spice"):   # the end values (the compiled run samples its own few steps)
-        assert abs(end[b] - end["scipy"]) < TOLERANCE_KPA[b], (b, end)
+    # the end values (the compiled run samples its own few steps)
+    assert abs(end[backend] - end["scipy"]) < TOLERANCE_KPA[backend], (backend, end)
 
 
 #: (law, the token its refusal must name)
