@@ -77,6 +77,8 @@ def test_the_cli_traces_the_curves_and_refuses_a_second_parameter_equal_to_the_f
     assert (tmp_path / "bifurcation2.png").read_bytes()[:4] == b"\x89PNG"
     assert main(["analyze", "bifurcation", "--param", "damping", "--param2", "b"]) == 2
     assert "must differ" in capsys.readouterr().err
+    assert main(["analyze", "bifurcation", "--param2", "nonsense", "--from2", "1", "--to2", "2"]) == 2
+    assert "param2: unknown parameter 'nonsense'" in capsys.readouterr().err
     assert main(["analyze", "bifurcation", "--values2", "1,2"]) == 2
     assert "need --param2" in capsys.readouterr().err
     with pytest.raises(ParameterError):

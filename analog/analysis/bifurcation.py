@@ -29,13 +29,14 @@ PARAM_ALIASES = {"damping": "damping", "b": "damping", "qin": "q_in_slpm", "q_in
                  "psi": "psi_per_mm", "rho": "rho"}
 
 
-def parameter_name(name: str) -> str:
-    """The field a sweep parameter name refers to (aliases of PARAM_ALIASES, or a field)."""
+def parameter_name(name: str, flag: str = "param") -> str:
+    """The field a sweep parameter name refers to (aliases of PARAM_ALIASES, or a field);
+    ``flag`` names the option in the message of an unknown one."""
     from dataclasses import fields
     from analog.model.params import ValveParams
     key = PARAM_ALIASES.get(name, name)
     if key != "q_in_slpm" and key not in {f.name for f in fields(ValveParams)}:
-        raise ParameterError(f"param: unknown parameter {name!r}; use one of {sorted(PARAM_ALIASES)} "
+        raise ParameterError(f"{flag}: unknown parameter {name!r}; use one of {sorted(PARAM_ALIASES)} "
                              "or a valve field")
     return key
 

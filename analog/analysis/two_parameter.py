@@ -86,7 +86,7 @@ def two_parameter_map(system: ValveSystem, param: str, values, param2: str, valu
     """The Hopf and LPC curves in (``param``, ``param2``) and the mode-existence map on the grid
     (see the module docstring). ``values``/``values2``: ascending grids of the two parameters
     (units of the parameters: damping N s/mm, Q_in SLPM, rho 1, ...)."""
-    key, key2 = parameter_name(param), parameter_name(param2)
+    key, key2 = parameter_name(param), parameter_name(param2, "param2")
     if key == key2:
         raise ParameterError(f"param2: must differ from param, both are {key}")
     values = sorted(float(v) for v in values)

@@ -230,8 +230,10 @@ def _values2(args, system) -> list[float]:
 
 def cmd_two_parameter(args) -> int:
     """``analyze bifurcation --param2``: Hopf and LPC curves in two parameters, mode-existence map."""
+    from analog.analysis.bifurcation import parameter_name
     from analog.analysis.two_parameter import two_parameter_map
     system = _analysis_system(args)
+    parameter_name(args.param2, "param2")   # a wrong name is refused as --param2's, before any grid
     if args.confirm or args.no_cycles:
         raise ParameterError("param2: --confirm and --no-cycles apply to a one-parameter sweep")
     res = two_parameter_map(system, args.param, _values(args, system), args.param2, _values2(args, system),
