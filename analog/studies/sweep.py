@@ -90,11 +90,8 @@ def circuit_batch_rows(circuits: Sequence, duration_s: float, settings: Compiled
     ``steady_mode``. ParameterError when the circuits differ in structure or in their inputs'
     schedules (the caller then runs them one by one)."""
     from analog.backends.compiled.backend import prepare
-    from analog.backends.compiled.batch import BatchPoints, run_batch
     from analog.backends.ode.assemble import assemble
     from analog.model import physics as ph
-    from analog.model.modes import mode_bounds
-    from analog.results.metrics import OSCILLATION_THRESHOLD_KPA, STEADY_MODES, steady_mode
 
     prep = prepare(circuits[0])
     odes = [prep.ode] + [assemble(c) for c in circuits[1:]]
@@ -110,9 +107,20 @@ def circuit_batch_rows(circuits: Sequence, duration_s: float, settings: Compiled
     codes = np.array([sum(1 << j for j, b in enumerate(ode.initial_branches()) if b == ph.OPEN) for ode in odes],
                      np.int64)
     sw_xo = np.array([ode.x_open_mm for ode in odes], float)
+    return _batch_rows(prep, K, Y0, codes, sw_xo, valves, duration_s, settings, valve)
+
+
+def _batch_rows(prep, K, Y0, codes, sw_xo, valves, duration_s: float, settings: CompiledSettings,
+                valve: str) -> list[dict]:
+    """The compiled batch of prepared points, metrics of ``valve`` (its ValveParams per point in
+    ``valves``), steady modes named by the metrics' ``steady_mode``."""
+    from analog.backends.compiled.batch import BatchPoints, run_batch
+    from analog.model.modes import mode_bounds
+    from analog.results.metrics import OSCILLATION_THRESHOLD_KPA, STEADY_MODES, steady_mode
     xo = np.array([v.x_open_mm for v in valves], float)
     # the kernel's one boundary (its x_min_open) is where the fully open state starts; steady
-    # rows are then named by steady_mode, which also knows the saddles between Eq. 19's folds
+    # rows are then named by steady_mode, which also knows the saddles between Eq. 19's folds,
+    # so every back end and path names a mode alike
     x_open_start = np.array([mode_bounds(v).open_start_mm for v in valves], float)
     rows = run_batch(prep, BatchPoints(K, Y0, codes, sw_xo, xo, x_open_start), duration_s, settings, valve,
                      OSCILLATION_THRESHOLD_KPA)
@@ -199,11 +207,8 @@ class SingleValveCase:
         circuit structure, the points' numbers put into its constants by their labels
         (``element.field``), the metrics computed in compiled code. For ``backend="compiled"``."""
         from analog.backends.compiled.backend import prepare
-        from analog.backends.compiled.batch import BatchPoints, run_batch
         from analog.circuit.single_valve import CHAMBER_NODE, INFLOW, VALVE, single_valve_circuit
-        from analog.model.modes import mode_bounds
         from analog.model.numeric import ValveFunctions
-        from analog.results.metrics import OSCILLATION_THRESHOLD_KPA, STEADY_MODES, steady_mode
         from analog.scenes.single_valve import start_state
 
         cases = [self.with_values(v) for v in points]
@@ -232,17 +237,8 @@ class SingleValveCase:
         # (Delta p above the spring pressure there), as CircuitOde.initial_branches decides
         codes = np.array([int(st.x_mm > x or (st.x_mm == x and st.dp_kpa > float(
             ValveFunctions(s.valve).spring_pressure_kpa(x)))) for st, x, s in zip(starts, xo, systems)], np.int64)
-        # the kernel's one boundary (its x_min_open) is where the fully open state starts; the
-        # steady rows are then named by the metrics' own steady_mode, which also knows the
-        # saddles between the folds of Eq. 19, so every back end and path names a mode alike
-        x_open_start = np.array([mode_bounds(s.valve).open_start_mm for s in systems], float)
-        rows = run_batch(prep, BatchPoints(K, Y0, codes, xo[:, None].copy(), xo, x_open_start), cases[0].duration_s,
-                         self.compiled, VALVE, OSCILLATION_THRESHOLD_KPA)
-        for row, s in zip(rows, systems):
-            row.pop("method")
-            if row["mode"] in STEADY_MODES:
-                row["mode"] = steady_mode(s.valve, row["x_final_mm"])
-        return rows
+        return _batch_rows(prep, K, Y0, codes, xo[:, None].copy(), [s.valve for s in systems], cases[0].duration_s,
+                           self.compiled, VALVE)
 
     def describe(self) -> dict:
         """JSON description: every field, settings included."""
