@@ -7,6 +7,7 @@ numba is imported only here and in the generated modules, when a compiled run is
 
 from __future__ import annotations
 
+import queue
 import threading
 import time
 from dataclasses import dataclass
@@ -92,25 +93,49 @@ def run_kernel(p: Prepared, duration_s: float, settings: CompiledSettings, contr
     return t, y.T, stats, status, t_end, method
 
 
-def _interruptible(fn):
-    """Run ``fn(control)`` in a thread (the kernel releases the GIL) so that Ctrl-C in this
-    thread sets ``control[0]`` and the kernel stops at its next step instead of running on."""
-    control = np.zeros(1, np.int64)
-    box = {}
+class _KernelThread:
+    """One daemon thread that runs kernel calls for the main thread (started on first use):
+    starting a thread per call cost about 0.25 ms, 5% of a 30 s oscillator's run."""
 
-    def target():
-        try:
-            box["out"] = fn(control)
-        except BaseException as exc:   # noqa: BLE001 -- re-raised in the caller
-            box["error"] = exc
-    th = threading.Thread(target=target, daemon=True)
-    th.start()
+    def __init__(self) -> None:
+        self.jobs: queue.SimpleQueue = queue.SimpleQueue()
+        threading.Thread(target=self._serve, name="softvalve-kernel", daemon=True).start()
+
+    def _serve(self) -> None:
+        while True:
+            fn, control, box, done = self.jobs.get()
+            try:
+                box["out"] = fn(control)
+            except BaseException as exc:   # noqa: BLE001 -- re-raised in the caller
+                box["error"] = exc
+            done.set()
+
+
+_KERNEL_THREAD: _KernelThread | None = None
+_KERNEL_THREAD_LOCK = threading.Lock()
+
+
+def _interruptible(fn):
+    """Run ``fn(control)`` so that Ctrl-C stops it: from the main thread, on the kernel thread
+    (the kernel releases the GIL), while the main thread waits and, on Ctrl-C, sets
+    ``control[0]``: the kernel stops at its next step instead of running on. Called from any
+    other thread (which never receives Ctrl-C), ``fn`` runs right there."""
+    global _KERNEL_THREAD
+    control = np.zeros(1, np.int64)
+    if threading.current_thread() is not threading.main_thread():
+        return fn(control)
+    with _KERNEL_THREAD_LOCK:
+        if _KERNEL_THREAD is None:
+            _KERNEL_THREAD = _KernelThread()
+    box: dict = {}
+    done = threading.Event()
+    _KERNEL_THREAD.jobs.put((fn, control, box, done))
     try:
-        while th.is_alive():
-            th.join(0.05)
+        while not done.wait(0.05):
+            pass
     except KeyboardInterrupt:
         control[0] = 1
-        th.join()
+        done.wait()
         raise
     if "error" in box:
         raise box["error"]

@@ -54,12 +54,13 @@ def run_batch(p: Prepared, points: BatchPoints, duration_s: float, settings: Com
     t_to = duration_s if t_to_s is None else t_to_s
     t_from = 0.5 * t_to if t_from_s is None else t_from_s
     stops = np.array(p.ode.circuit.breakpoints(duration_s), float)
+    import numba   # loaded with the generated module already; imported here to keep this module light
     t0 = time.perf_counter()
     res = _interruptible(lambda control: p.module.batch(
         points.Y0, points.codes, float(duration_s), stops, p.ut, p.uv, p.un, points.K, p.sw_idx, points.SW_XO,
         p.n_turning, settings.rtol, settings.atol, settings.max_step_s or np.inf, settings.max_steps, control,
         _METHOD_CODE[settings.method], i_in, i_out, i_x, points.x_open, points.x_min_open, t_from, t_to,
-        threshold_kpa))
+        threshold_kpa, numba.get_num_threads()))
     wall = (time.perf_counter() - t0) / max(len(res), 1)
     rows = []
     for r in res:

@@ -145,16 +145,24 @@ def module_source(ode) -> str:
     names = _printer_names(ode)
     derived: list[str] = []
     hoisted: dict = {}
-    body = ["", "", '@nb.njit(cache=True, nogil=True, error_model="numpy")', "def rhs(code, t, y, u, kk, out):",
-            '    """The circuit\'s right-hand side on branch combination ``code`` (generated);',
-            '    kk: the derived constants of ``derived(k)``."""']
+    field = []
     for code in range(2 ** nv):
         keyword = "if" if code == 0 else "elif"
-        body.append(f"    {keyword} code == {code}:" if nv else "    if True:")
-        body += ["        " + ln for ln in _combination_code(ode, code, names, derived, hoisted)]
+        field.append(f"    {keyword} code == {code}:" if nv else "    if True:")
+        field += ["        " + ln for ln in _combination_code(ode, code, names, derived, hoisted)]
         if not nv:
             break
-    body += ["", "", '@nb.njit(cache=True, nogil=True, error_model="numpy")', "def jac(code, t, y, u, kk, out):",
+    plain = '@nb.njit(cache=True, nogil=True, error_model="numpy")'
+    # the same field twice: ``rhs_inline`` is inlined into the explicit method's stage loop,
+    # where a call that passes its arrays costs about as much as a small circuit's field
+    # (measured: the 30 s oscillator's kernel 14% faster); elsewhere a call, so that code size
+    # and compile time do not grow with every call site of a many-valve circuit
+    body = []
+    for name, decorator in (("rhs", plain), ("rhs_inline", plain[:-1] + ', inline="always")')):
+        body += ["", "", decorator, f"def {name}(code, t, y, u, kk, out):",
+                 '    """The circuit\'s right-hand side on branch combination ``code`` (generated);',
+                 '    kk: the derived constants of ``derived(k)``."""', *field]
+    body += ["", "", plain, "def jac(code, t, y, u, kk, out):",
              '    """The exact Jacobian d rhs / d y on branch combination ``code`` (generated)."""']
     for code in range(2 ** nv):
         keyword = "if" if code == 0 else "elif"

@@ -39,8 +39,12 @@ import numpy as np
 # status codes of ``integrate``
 OK, STEP_TOO_SMALL, TOO_MANY_STEPS, CHATTER, NON_FINITE, ABORTED, STIFF, SINGULAR = 0, 1, 2, 3, 4, 5, 6, 7
 MAX_ZENO = 50
-#: explicit steps still to go above which a stiff run switches to the Rosenbrock method
-STIFF_STEPS = 200_000
+#: explicit steps still to go above which a stiff run switches to the Rosenbrock method. A
+#: Rodas4 step costs about 3 explicit steps; measured on the modified valve at rtol 1e-4
+#: (30 s, closed start): damping 2 N s/mm, Q_in 1 SLPM: 36 000 explicit steps at the stability
+#: limit (27 ms) against 930 Rodas4 steps (2 ms); damping 5, Q_in 10, near the break-even: 11 ms
+#: explicit against 12 ms switched; damping 20 and above stay explicit
+STIFF_STEPS = 20_000
 #: the PI step control's beta (Hairer, Norsett, Wanner I, Sec. II.4 and DOPRI5's default)
 PI_BETA = 0.04
 #: the Rosenbrock scheme a stiff ``auto`` run switches to (``integrate_stiff``: 1 is Rodas4)
@@ -68,6 +72,10 @@ _P = np.array([[1.0, -8048581381 / 2820520608, 8663915743 / 2820520608, -1271510
 
 def rhs(code, t, y, u, kk, out):   # pragma: no cover -- replaced by each generated module
     raise NotImplementedError("the generated circuit module defines rhs")
+
+
+def rhs_inline(code, t, y, u, kk, out):   # pragma: no cover -- replaced by each generated module
+    raise NotImplementedError("the generated circuit module defines rhs_inline")
 
 
 def jac(code, t, y, u, kk, out):   # pragma: no cover -- replaced by each generated module
@@ -293,7 +301,7 @@ def integrate(y0, code0, t_end, stops, ut, uv, un, k, sw_idx, sw_xo, n_turning, 
                 ytmp[i] = y[i] + h * acc
             if nin > 0:
                 inputs_at(t + _C[s] * h, ut, uv, un, u)
-            rhs(code, t + _C[s] * h, ytmp, u, kk, K[s])
+            rhs_inline(code, t + _C[s] * h, ytmp, u, kk, K[s])
         for i in range(n):
             acc = 0.0
             for j in range(6):
@@ -301,7 +309,7 @@ def integrate(y0, code0, t_end, stops, ut, uv, un, k, sw_idx, sw_xo, n_turning, 
             ynew[i] = y[i] + h * acc
         if nin > 0:
             inputs_at(t + h, ut, uv, un, u)
-        rhs(code, t + h, ynew, u, kk, K[6])
+        rhs_inline(code, t + h, ynew, u, kk, K[6])
         stats[0] += 6
         for i in range(n):
             acc = 0.0
@@ -874,37 +882,52 @@ def window_metrics(T, Y, i_in, i_out, i_x, x_open, x_min_open, t_from, t_to, thr
 
 @nb.njit(cache=True, nogil=True, parallel=True, error_model="numpy")
 def batch(Y0, codes, t_end, stops, ut, uv, un, K, sw_idx, SW_XO, n_turning, rtol, atol, max_step, max_steps,
-          control, method, i_in, i_out, i_x, x_open, X_MIN_OPEN, t_from, t_to, threshold):
+          control, method, i_in, i_out, i_x, x_open, X_MIN_OPEN, t_from, t_to, threshold, threads):
     """Point p (a row of Y0, codes, K, SW_XO, X_MIN_OPEN) integrated and summarised, all points
     in parallel over the cores. ``method``: 0 auto, 1 dopri5, 2 rosenbrock23, 3 rodas4. Returns
     one row of ``B_*`` columns per point (status, steps, field evaluations, mode, period, cycles,
-    Delta p max/min/final, final x, method used: 1 dopri5, 2 rosenbrock23, 3 rodas4)."""
+    Delta p max/min/final, final x, method used: 1 dopri5, 2 rosenbrock23, 3 rodas4). ``threads``:
+    numba's thread count (an argument: asking numba for it here would keep the function out
+    of the disk cache)."""
     npts = K.shape[0]
     res = np.full((npts, 11), np.nan)
-    for p in nb.prange(npts):
-        if method >= 2:
-            T, Y, st, status, te = integrate_stiff(Y0[p], codes[p], t_end, stops, ut, uv, un, K[p], sw_idx, SW_XO[p],
-                                                   n_turning, rtol, atol, max_step, max_steps, control, method - 2)
-            used = method
-        else:
-            T, Y, st, status, te = integrate(Y0[p], codes[p], t_end, stops, ut, uv, un, K[p], sw_idx, SW_XO[p],
-                                             n_turning, rtol, atol, max_step, max_steps, control, method == 0)
-            used = 1
-            if status == STIFF:
-                spent = st.copy()
-                left = max(1, max_steps - (spent[1] + spent[2]))   # one step budget for the whole run
-                T, Y, st, status, te = integrate_stiff(Y0[p], codes[p], t_end, stops, ut, uv, un, K[p], sw_idx,
-                                                       SW_XO[p], n_turning, rtol, atol, max_step, left, control,
-                                                       STIFF_SCHEME)
-                st += spent
-                used = 2 + STIFF_SCHEME
-        row = res[p]
-        row[B_STATUS] = status
-        row[B_STEPS] = st[1]
-        row[B_NFEV] = st[0]
-        row[B_METHOD] = used
-        if status == OK:
-            window_metrics(T, Y, i_in, i_out, i_x, x_open[p], X_MIN_OPEN[p], t_from, t_to, threshold, row)
-        else:
-            row[B_MODE] = M_FAILED
+    # each thread takes every nw-th point: prange alone hands each thread one contiguous block,
+    # and neighbouring points of a map cost alike (a low-damping row is 10-100x the others), so
+    # the blocks came out up to 1.4x unequal; strided, their sums differ by about 2%
+    nw = max(1, min(threads, npts))
+    for w in nb.prange(nw):
+        for p in range(w, npts, nw):
+            _batch_point(p, Y0, codes, t_end, stops, ut, uv, un, K, sw_idx, SW_XO, n_turning, rtol, atol, max_step,
+                         max_steps, control, method, i_in, i_out, i_x, x_open, X_MIN_OPEN, t_from, t_to, threshold,
+                         res[p])
     return res
+
+
+@nb.njit(cache=True, nogil=True, error_model="numpy")
+def _batch_point(p, Y0, codes, t_end, stops, ut, uv, un, K, sw_idx, SW_XO, n_turning, rtol, atol, max_step,
+                 max_steps, control, method, i_in, i_out, i_x, x_open, X_MIN_OPEN, t_from, t_to, threshold, row):
+    """Point p of ``batch``: integrated with ``method``, summarised into ``row``."""
+    if method >= 2:
+        T, Y, st, status, te = integrate_stiff(Y0[p], codes[p], t_end, stops, ut, uv, un, K[p], sw_idx, SW_XO[p],
+                                               n_turning, rtol, atol, max_step, max_steps, control, method - 2)
+        used = method
+    else:
+        T, Y, st, status, te = integrate(Y0[p], codes[p], t_end, stops, ut, uv, un, K[p], sw_idx, SW_XO[p],
+                                         n_turning, rtol, atol, max_step, max_steps, control, method == 0)
+        used = 1
+        if status == STIFF:
+            spent = st.copy()
+            left = max(1, max_steps - (spent[1] + spent[2]))   # one step budget for the whole run
+            T, Y, st, status, te = integrate_stiff(Y0[p], codes[p], t_end, stops, ut, uv, un, K[p], sw_idx,
+                                                   SW_XO[p], n_turning, rtol, atol, max_step, left, control,
+                                                   STIFF_SCHEME)
+            st += spent
+            used = 2 + STIFF_SCHEME
+    row[B_STATUS] = status
+    row[B_STEPS] = st[1]
+    row[B_NFEV] = st[0]
+    row[B_METHOD] = used
+    if status == OK:
+        window_metrics(T, Y, i_in, i_out, i_x, x_open[p], X_MIN_OPEN[p], t_from, t_to, threshold, row)
+    else:
+        row[B_MODE] = M_FAILED

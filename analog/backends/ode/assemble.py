@@ -173,11 +173,13 @@ class CircuitOde:
         return out
 
     def _trace_fn(self, expr: sp.Expr) -> Callable:
-        e = expr.xreplace(dict(zip(self.state_symbols, self._args[:len(self.state_symbols)])))
-        key = (self._args, e)
+        # keyed on the law as the element wrote it: the positional substitution is sympy work
+        # (~0.1 ms a trace), done once per structure like the lambdify
+        key = (self._args, tuple(self.state_symbols), expr)
         if key not in _TRACE_CACHE:
             if len(_TRACE_CACHE) >= MAX_CACHED:
                 _TRACE_CACHE.clear()
+            e = expr.xreplace(dict(zip(self.state_symbols, self._args[:len(self.state_symbols)])))
             _TRACE_CACHE[key] = _lambdify(self._args, e, "numpy")
         return _TRACE_CACHE[key]
 
