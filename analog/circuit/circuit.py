@@ -141,11 +141,12 @@ class Circuit:
 
     def trace_unit(self, name: str) -> str:
         """The unit of a trace: kPa for ``p(node)``, mm for ``x(valve)``, SLPM for ``q(element)``,
-        the restriction's unit for ``r(pinch)`` (kPa/SLPM linear, kPa/SLPM^2 orifice law)."""
+        mL for ``v(actuator)``, the restriction's unit for ``r(pinch)`` (kPa/SLPM linear,
+        kPa/SLPM^2 orifice law)."""
         kind, _, rest = name.partition("(")
         if kind == "r":
             return "kPa/SLPM^2" if self.element(rest[:-1]).law == "orifice" else "kPa/SLPM"
-        return {"p": "kPa", "x": "mm", "q": "SLPM"}[kind]
+        return {"p": "kPa", "x": "mm", "q": "SLPM", "v": "mL"}[kind]
 
     def default_saves(self) -> list[str]:
         """Traces saved when a scene asks for none: node pressures, dome positions, valve flows."""

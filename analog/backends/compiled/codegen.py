@@ -89,10 +89,12 @@ def _text(printer, e, names) -> str:
 
 def _hoist(e: sp.Expr, constants: set, hoisted: dict) -> sp.Expr:
     """``e`` with every largest subexpression of constants only replaced by a symbol of
-    ``hoisted`` (expression -> symbol), so the field does not recompute it at every call."""
+    ``hoisted`` (expression -> symbol), so the field does not recompute it at every call.
+    Only expressions are hoisted: a Piecewise's (expression, condition) pairs and its
+    conditions are not numbers and stay where they are (their parts may be hoisted)."""
     if e.is_Atom:
         return e
-    if e.free_symbols <= constants:
+    if isinstance(e, sp.Expr) and e.free_symbols <= constants:
         if e not in hoisted:
             hoisted[e] = sp.Symbol(f"h_{len(hoisted)}", real=True)
         return hoisted[e]

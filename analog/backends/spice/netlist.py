@@ -2,7 +2,8 @@
 
 It reads the elements (their kinds, fields and laws), never text the elements carry. The
 built-in kinds are written in the forms a SPICE user reads most easily: sources as ``I``/``V``
-lines, chambers and tube volumes as ``C``, tubes as ``R``, the orifice (also a round orifice,
+lines, chambers and tube volumes as ``C``, tubes as ``R``, an actuator with a measured curve as ngspice's behavioural capacitor
+(``_actuator``), the orifice (also a round orifice,
 with the r of its geometry), pinch, bellows and valve as instances of the library's subcircuits (``library.py``; ``netlists/valve.lib`` and
 ``netlists/elements.lib``). A kind the writer has no form for is written from its laws
 (``generic_lines``): each flow a behavioural current, each own state a 1 F capacitor charged by
@@ -26,6 +27,7 @@ from analog.backends.spice import library as lib
 from analog.backends.spice.render import UnsupportedExpression, fmt, render
 from analog.circuit.circuit import Circuit
 from analog.circuit.elements import Bellows, Chamber, FlowSource, Orifice, Pinch, PressureSource, Tube, Valve
+from analog.circuit.elements.actuator import Actuator
 from analog.circuit.elements.base import Branched
 from analog.circuit.elements.geometric import RoundOrifice
 from analog.circuit.profiles import Profile
@@ -107,6 +109,28 @@ def _bellows(e: Bellows, ctx):
                    {"bellows": lib.bellows_subcircuit()})
 
 
+def _actuator(e: Actuator, ctx):
+    """The actuator as ngspice's own behavioural capacitor is built (``C n 0 C={expr}`` expands
+    to these three lines), with the start: ``E`` copies the node's pressure onto a 1 F
+    capacitor ``C`` (which starts at p0: ngspice's expansion starts it at 0 whatever the
+    ``.ic``), whose current i(E) = -dp/dt, and ``B`` draws C(p) dp/dt from the node: the ODE
+    back ends' C(p) dp/dt = Q, C(p) the same Piecewise (a ternary chain). ``B..__v`` gives the
+    volume trace, mL. E comes first, so that the netlist reader refuses it on that line."""
+    s, all_laws = ctx.circuit.symbols_and_laws
+    laws = all_laws[e.name]
+    names = {sym: fmt(v) for sym, v in zip(s.constant_symbols, s.constants)}
+    names[s.pressure(e.node)] = f"V({e.node})"
+    ((_, cap),) = laws.capacitances
+    copy, volume = f"{e.name}__p", f"{e.name}__v"
+    return Written([f"* {e.name}: actuator with a measured p-V curve ({len(e.curve)} points), C(p) = dn/dp of the "
+                    f"stored standard volume n [SLPM s]; {copy} = copy of the pressure on 1 F",
+                    f"E{e.name} {copy} 0 {e.node} 0 1",
+                    f"C{e.name} {copy} 0 1 ic={fmt(ctx.p0(e.node))}",
+                    f"B{e.name} 0 {e.node} I = i(E{e.name}) * {render(cap, names)}",
+                    f"B{volume} {volume} 0 V = {render(laws.traces[f'v({e.name})'], names)}"],
+                   probes={f"v({e.name})": f"v({volume})"})
+
+
 def _orifice(e: Orifice, ctx):
     return Written([f"X{e.name} {spice_node(e.a)} {spice_node(e.b)} orifice r={fmt(e.r)} sqeps={fmt(e.sqrt_eps_kpa)}"],
                    {"orifice": lib.orifice_subcircuit()}, {f"q({e.name})": f"@b.x{e.name}.bq[i]"})
@@ -171,6 +195,7 @@ def _valve(e: Valve, ctx):
 
 #: The forms of the built-in kinds; any other kind is written by ``generic_lines``.
 FORMS = {FlowSource: _flow_source, PressureSource: _pressure_source, Chamber: _chamber, Bellows: _bellows,
+         Actuator: _actuator,
          Orifice: _orifice, RoundOrifice: _round_orifice, Tube: _tube, Pinch: _pinch, Valve: _valve}
 
 

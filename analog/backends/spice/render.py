@@ -3,7 +3,8 @@
 A deliberately small printer over sympy's expression tree: it knows the handful of operations
 the valve laws use (+, *, integer and rational powers, atan, exp, pi), and the few more a
 user's law may hold (``model/law_text``: abs, sign, tanh, log, min, max, powers above 1 of a
-base >= 0), and refuses anything else, so a change in ``physics`` that ngspice could not
+base >= 0) and the Piecewise of a measured curve (``elements/actuator``: nested ternaries on
+comparisons), and refuses anything else, so a change in ``physics`` that ngspice could not
 evaluate fails here, loudly.
 
 Two ngspice facts shape it (docs/model.md): ``pow(a, b)`` is only safe for a > 0, so integer powers
@@ -124,7 +125,29 @@ def _render(e: sp.Expr, states: Mapping[sp.Symbol, str], consts: Constants | Non
         for a in rest:
             text = f"{name}({text}, {_render(a, states, consts)})"
         return text
+    if isinstance(e, sp.Piecewise):
+        return _render_piecewise(e, states, consts)
     raise UnsupportedExpression(f"cannot render {type(e).__name__}: {e}")
+
+
+#: the comparisons a Piecewise's conditions may hold, and their ngspice operators
+_RELATIONS = {sp.StrictLessThan: "<", sp.LessThan: "<=", sp.StrictGreaterThan: ">", sp.GreaterThan: ">="}
+
+
+def _render_piecewise(e: sp.Piecewise, states: Mapping[sp.Symbol, str], consts: Constants | None) -> str:
+    """A Piecewise as nested ternaries ``(c1) ? e1 : ((c2) ? e2 : e3)``, the first true
+    condition winning as in sympy; the last pair's condition must be True (an expression that
+    is defined everywhere). Conditions: one comparison each (``_RELATIONS``)."""
+    *pairs, (last, otherwise) = e.args
+    if otherwise is not sp.true:
+        raise UnsupportedExpression(f"cannot render a Piecewise without an otherwise-branch: {e}")
+    text = _render(last, states, consts)
+    for expr, cond in reversed(pairs):
+        if type(cond) not in _RELATIONS:
+            raise UnsupportedExpression(f"cannot render the condition {cond} of a Piecewise")
+        lhs, rhs = (_render(a, states, consts) for a in cond.args)
+        text = f"(({lhs} {_RELATIONS[type(cond)]} {rhs}) ? {_render(expr, states, consts)} : {text})"
+    return text
 
 
 #: one-argument functions of a user's law and their ngspice names (ngspice's log is ln)
