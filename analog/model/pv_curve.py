@@ -67,7 +67,7 @@ def read_csv(path: str | Path, where: str) -> tuple[tuple[float, float], ...]:
     (n, header), body = rows[0], rows[1:]
     if tuple(c.strip().lower() for c in header) != COLUMNS:
         raise ParameterError(f"{where}: {path} row {n}: expected the header {','.join(COLUMNS)}, got {','.join(header)}")
-    points = []
+    points, numbers = [], []
     for n, row in body:
         if len(row) != 2:
             raise ParameterError(f"{where}: {path} row {n}: expected 2 columns ({','.join(COLUMNS)}), got {len(row)}")
@@ -75,37 +75,40 @@ def read_csv(path: str | Path, where: str) -> tuple[tuple[float, float], ...]:
             points.append((float(row[0]), float(row[1])))
         except ValueError:
             raise ParameterError(f"{where}: {path} row {n}: {','.join(row)!r} is not two numbers") from None
-    return check_points(points, f"{where} ({path})")
+        numbers.append(f"row {n}")
+    return check_points(points, f"{where}: {path}", numbers)
 
 
-def check_points(points, where: str) -> tuple[tuple[float, float], ...]:
+def check_points(points, where: str, labels: Sequence[str] | None = None) -> tuple[tuple[float, float], ...]:
     """The points as a tuple of (p kPa, V mL) float pairs, checked (see the module docstring);
-    a ParameterError naming ``where`` and the point (counted from 1) otherwise."""
+    a ParameterError naming ``where`` and the point otherwise (``labels[i]``, default
+    ``point <i+1>``; a file's row numbers)."""
     if isinstance(points, (str, bytes)) or not isinstance(points, Sequence):
         raise ParameterError(f"{where}: expected a CSV file or a table [[p_kpa, v_ml], ...], got {type(points).__name__}")
+    label = (lambda i: labels[i]) if labels is not None else (lambda i: f"point {i + 1}")
     out = []
-    for i, pt in enumerate(points, start=1):
+    for i, pt in enumerate(points):
         if isinstance(pt, (str, bytes)) or not isinstance(pt, Sequence) or len(pt) != 2:
-            raise ParameterError(f"{where}: point {i}: expected [p_kpa, v_ml], got {pt!r}")
+            raise ParameterError(f"{where}: {label(i)}: expected [p_kpa, v_ml], got {pt!r}")
         try:
             p, v = float(pt[0]), float(pt[1])
         except (TypeError, ValueError):
-            raise ParameterError(f"{where}: point {i}: expected two numbers, got {pt!r}") from None
+            raise ParameterError(f"{where}: {label(i)}: expected two numbers, got {pt!r}") from None
         if isinstance(pt[0], bool) or isinstance(pt[1], bool) or not (math.isfinite(p) and math.isfinite(v)):
-            raise ParameterError(f"{where}: point {i}: expected two finite numbers, got {pt!r}")
+            raise ParameterError(f"{where}: {label(i)}: expected two finite numbers, got {pt!r}")
         out.append((p, v))
     if len(out) < MIN_POINTS:
         raise ParameterError(f"{where}: a curve needs at least {MIN_POINTS} points, got {len(out)}")
-    for i, ((p0, v0), (p1, v1)) in enumerate(zip(out, out[1:]), start=2):
+    for i, ((p0, v0), (p1, v1)) in enumerate(zip(out, out[1:]), start=1):
         if not p1 > p0:
-            raise ParameterError(f"{where}: point {i}: pressures must increase strictly, got {p1:g} after {p0:g} kPa")
+            raise ParameterError(f"{where}: {label(i)}: pressures must increase strictly, got {p1:g} after {p0:g} kPa")
         if v1 < v0:
-            raise ParameterError(f"{where}: point {i}: volumes must not decrease, got {v1:g} after {v0:g} mL")
+            raise ParameterError(f"{where}: {label(i)}: volumes must not decrease, got {v1:g} after {v0:g} mL")
     if not out[0][0] > -air.P_ATM_KPA:
-        raise ParameterError(f"{where}: point 1: a gauge pressure must be above vacuum ({-air.P_ATM_KPA:g} kPa), "
+        raise ParameterError(f"{where}: {label(0)}: a gauge pressure must be above vacuum ({-air.P_ATM_KPA:g} kPa), "
                              f"got {out[0][0]:g}")
     if not out[0][1] > 0:
-        raise ParameterError(f"{where}: point 1: volumes must be > 0 mL, got {out[0][1]:g}")
+        raise ParameterError(f"{where}: {label(0)}: volumes must be > 0 mL, got {out[0][1]:g}")
     return tuple(out)
 
 

@@ -23,6 +23,9 @@ The subset (anything else is refused with a message naming the line):
   ``.ic v(node)=value ...`` (initial pressures), ``.save`` and ``.meas`` (read and ignored: the
   back ends save their own vectors), ``.end``.
 
+An actuator with a measured curve (``actuator``) is refused on its first line (its ``E``
+source): the netlist holds its curve only as rendered polynomials; scenes carry it.
+
 Names become element names without their SPICE letter (``Xvalve`` -> ``valve``); numeric nodes
 become ``n<digits>``. Values are plain numbers with the usual SPICE suffixes (p n u m k meg g t;
 ``m`` is milli as in SPICE; ``f``, femto, is refused: ``0.1F`` read as farad is the usual slip);
@@ -293,6 +296,12 @@ def read_netlist(text: str, source: str = "netlist", folder: Path | None = None)
                                    "b": _node(tokens[2], where), "r": number(tokens[3], where)}))
         elif kind == "x":
             _read_x(tokens, where, used, specs, control_nodes, initial)
+        elif kind in ("e", "b"):
+            # the netlist writer's actuator form (E, C and B lines) holds its curve as rendered
+            # polynomials: the points it came from cannot be read back from them
+            raise NetlistError(f"{where}: element {tokens[0]!r}: E and B sources are not in the subset (I, V, C, R, "
+                               "X); an actuator with a measured curve cannot be read back from a netlist, give it "
+                               "in a scene file")
         else:
             raise NetlistError(f"{where}: element {tokens[0]!r} is not in the subset (I, V, C, R, X)")
     if duration is None:

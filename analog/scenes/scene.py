@@ -5,7 +5,9 @@ keys are refused with their table named, names must match ``names.NAME_PATTERN``
 be numbers, so nothing a user writes reaches a netlist except a checked name or a number. The
 one text a scene may hold, a custom element's ``flow`` law, is read by the whitelist parser
 (``model/law_text``) into a sympy expression, and the netlist holds that expression as the
-printer renders it, never the text.
+printer renders it, never the text. An actuator's ``curve`` may name a CSV file: a relative
+path is taken from the scene file's folder (a field of unit ``elements.base.FILE_OR_TABLE``),
+and the file's numbers are checked like the scene's own (``model/pv_curve``).
 
 A scene declares the ``effects`` its events need (``damping_schedule``, ``push``, ``pinch``);
 an event whose effect is not declared, or a declared effect no event uses, is refused, so a
@@ -25,6 +27,7 @@ from analog.circuit.elements.restrictions import DEFAULT_SQEPS
 from analog.backends.settings import ScipySettings, SpiceSettings
 from analog.circuit.circuit import Circuit
 from analog.circuit.elements import KINDS, Pinch, Valve
+from analog.circuit.elements.base import FILE_OR_TABLE
 from analog.model.checks import ATMOSPHERE, check_name, check_node, check_number
 from analog.circuit.profiles import Profile, profile_from
 
@@ -198,25 +201,30 @@ def _schedule(base: float, events: list[dict], value_key: str, default: float | 
     return Profile(tuple(pts))
 
 
-def _from_fields(cls, name: str, spec: dict, where: str):
+def _from_fields(cls, name: str, spec: dict, where: str, folder: Path | None = None):
     """An element of a registry kind from its scene table: profile fields (unit "... profile")
-    take a number or [[t_s, value], ...]; the class validates the values."""
+    take a number or [[t_s, value], ...]; a file field (``FILE_OR_TABLE``) given as text is a
+    path, relative to ``folder`` (the scene file's) unless absolute; the class validates the values."""
     values = {}
     for f in cls.FIELDS:
         if f.name in spec:
             value = spec[f.name]
-            values[f.name] = profile_from(f"{where}.{f.name}", value) if f.unit.endswith("profile") else value
+            if f.unit.endswith("profile"):
+                value = profile_from(f"{where}.{f.name}", value)
+            elif f.unit == FILE_OR_TABLE and isinstance(value, str) and folder is not None:
+                value = folder / value   # an absolute path stays as it is
+            values[f.name] = value
     return cls(name, **values)
 
 
-def _build_elements(specs: list[dict], events: dict) -> list:
+def _build_elements(specs: list[dict], events: dict, folder: Path | None = None) -> list:
     elements = []
     for spec in specs:
         kind, name = spec["kind"], spec["name"]
         w = f"element {name}"
         evs = events.get(name, {})
         if kind not in _SPECIAL_KEYS:   # any kind from its registry fields
-            elements.append(_from_fields(KINDS[kind], name, spec, w))
+            elements.append(_from_fields(KINDS[kind], name, spec, w, folder))
         elif kind == "pinch":
             if isinstance(spec["r"], list):
                 sched = profile_from(f"{w}.r", spec["r"])
@@ -270,8 +278,9 @@ def _settings(raw: dict) -> tuple[SpiceSettings, ScipySettings]:
     return SpiceSettings(**sp_raw), ScipySettings(**sc_raw)
 
 
-def parse_scene(data: dict, source: str = "") -> Scene:
-    """A Scene from the parsed TOML table (see docs/scenes.md)."""
+def parse_scene(data: dict, source: str = "", folder: Path | None = None) -> Scene:
+    """A Scene from the parsed TOML table (see docs/scenes.md); ``folder``: where relative file
+    paths in it (an actuator's curve) are taken from (None: the working folder)."""
     _keys(data, "scene", {"name", "title", "description", "paper", "duration_s", "effects", "elements",
                           "events", "initial", "outputs", "checks", "solver"},
           {"name", "duration_s", "elements"})
@@ -287,7 +296,7 @@ def parse_scene(data: dict, source: str = "") -> Scene:
     if len(by_name) != len(specs):
         raise ParameterError("elements: two elements share a name")
     events = _events(data.get("events", []), by_name, tuple(effects))
-    elements = _build_elements(specs, events)
+    elements = _build_elements(specs, events, folder)
     pressures, x0 = _initial(data.get("initial", {}), elements)
     if x0:
         elements = [Valve(e.name, e.inlet, e.outlet, e.valve, x0[e.name], e.damping, e.push_gain, e.push_target)
@@ -331,7 +340,7 @@ def load_scene(path_or_name: str | Path) -> Scene:
     path = Path(path_or_name)
     if path.suffix == ".toml" and path.exists():
         text = path.read_text()
-        source = str(path)
+        source, folder = str(path), path.parent
     else:
         name = str(path_or_name)
         files = builtin_scene_files()
@@ -341,12 +350,12 @@ def load_scene(path_or_name: str | Path) -> Scene:
                                      f".cir netlist (built-in: {', '.join(sorted(files))})")
             raise ParameterError(f"scene: no built-in scene {name!r} and no file {path}; built-in: {sorted(files)}")
         text = files[name].read_text()
-        source = f"built-in {name}"
+        source, folder = f"built-in {name}", Path(str(files[name])).parent
     try:
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
         raise ParameterError(f"scene {source}: not valid TOML: {exc}") from None
-    return parse_scene(data, source)
+    return parse_scene(data, source, folder)
 
 
 def builtin_scene_files() -> dict:

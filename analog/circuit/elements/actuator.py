@@ -16,7 +16,7 @@ from pathlib import Path
 
 import sympy as sp
 
-from analog.circuit.elements.base import Element, FieldSpec, Laws, one_node
+from analog.circuit.elements.base import FILE_OR_TABLE, Element, FieldSpec, Laws, one_node
 from analog.model import air, pchip, pv_curve
 
 
@@ -34,7 +34,7 @@ class Actuator(Element):
     KIND = "actuator"
     SUMMARY = "actuator with a measured pressure-volume curve (CSV of kPa, mL), monotone cubic interpolation"
     FIELDS = (FieldSpec("node", "node", "node of the actuator"),
-              FieldSpec("curve", "file or table",
+              FieldSpec("curve", FILE_OR_TABLE,
                         "CSV file with header pressure_kpa,volume_ml (relative to the scene file), "
                         "or a table [[p_kpa, v_ml], ...]; pressures increasing, volumes > 0 not decreasing"))
     NODE_ROLES = ("node",)

@@ -30,6 +30,9 @@ from analog.model.params import ParameterError
 
 #: Marks a field without a default.
 REQUIRED = object()
+#: The unit of a field that takes a file (a path, relative to the scene file in a scene) or
+#: the same data as a table inline (an actuator's curve).
+FILE_OR_TABLE = "file or table"
 
 
 @dataclass(frozen=True)
