@@ -19,6 +19,7 @@ import numpy as np
 from analog.model.params import preset
 from analog.circuit.circuit import Circuit
 from analog.circuit.elements import Bellows, Chamber, Custom, FlowSource, Orifice, PressureSource, Tube, Valve
+from analog.circuit.elements.actuator import Actuator
 from analog.circuit.elements.check_valve import CheckValve
 from analog.circuit.elements.geometric import RoundOrifice, RoundTube
 from analog.circuit.profiles import Profile
@@ -56,6 +57,8 @@ TOLERANCES = {
                                            "the slowest period"),
     "trace_kpa": Tolerance(0.01, 1e-3, "smooth circuits without valves: reltol 1e-6 / rtol 1e-8 solutions "
                                        "on a common grid"),
+    "trace_ml": Tolerance(0.01, 1e-3, "an actuator's volume on the grid of trace_kpa: a function of its "
+                                      "pressure, dV/dp below 1 mL/kPa in the random curves"),
 }
 STEADY_MODES = ("regulation", "open", "closed")
 
@@ -119,16 +122,33 @@ def physical_element(pick: random.Random):
     return CheckValve("r1", "n1", "n2", pick.uniform(2.0, 10.0), pick.uniform(0.2, 1.0))
 
 
+def random_actuator(pick: random.Random, name: str = "c2", node: str = "n2") -> Actuator:
+    """An actuator with a random measured-looking curve of ``ACTUATOR_POINTS`` points: 0 to
+    ~80 kPa, 30-150 mL at rest, growing by up to 15 mL per step (C(p) ~ 0.02-0.2 SLPM s/kPa, the
+    range of the random bellows)."""
+    p, v = [0.0], [pick.uniform(30.0, 150.0)]
+    for _ in range(ACTUATOR_POINTS - 1):
+        p.append(p[-1] + pick.uniform(10.0, 30.0))
+        v.append(v[-1] + pick.uniform(0.0, 15.0))
+    return Actuator(name, node, tuple(zip(p, v)))
+
+
+#: points of a random actuator's curve: one length, so the random actuators share compiled structures
+ACTUATOR_POINTS = 5
+
+
 def random_circuit(seed: int, with_valve: bool, custom: bool = False,
-                   physical: bool = False) -> tuple[Circuit, float]:
+                   physical: bool = False, actuator: bool = False) -> tuple[Circuit, float]:
     """A random chain of a few elements (and its duration, s): a flow or pressure source into a
     chamber, a restriction (orifice or tube) to a second node with a chamber or a bellows, and a
     restriction or a valve (initial model) to the atmosphere. ``custom``: the first restriction
     is a user-defined element with a law of ``CUSTOM_LAWS`` instead (drawn from a generator of
     its own, so the rest of the circuit is that of the same seed without it); ``physical``: it
-    is an element in physical units (``physical_element``, a generator of its own too)."""
-    if custom and physical:
-        raise ValueError("random_circuit: custom or physical, not both")
+    is an element in physical units (``physical_element``, a generator of its own too);
+    ``actuator``: the second node's bellows is an actuator with a measured-looking curve
+    (``random_actuator``, a generator of its own)."""
+    if custom + physical + actuator > 1:
+        raise ValueError("random_circuit: at most one of custom, physical and actuator")
     rng = random.Random(seed)
     els = []
     if rng.random() < 0.75:
@@ -154,17 +174,22 @@ def random_circuit(seed: int, with_valve: bool, custom: bool = False,
         els[els.index(first)] = Custom("r1", "n1", "n2", law, {"k": pick.uniform(low, high)})
     if physical:
         els[els.index(first)] = physical_element(random.Random(f"physical-{seed}"))
-    title = f"random circuit {seed}" + (" custom" if custom else "") + (" physical" if physical else "")
+    if actuator:
+        els[3] = random_actuator(random.Random(f"actuator-{seed}"))
+    title = (f"random circuit {seed}" + (" custom" if custom else "") + (" physical" if physical else "")
+             + (" actuator" if actuator else ""))
     return Circuit(tuple(els), title=title), (12.0 if with_valve else 5.0)
 
 
 def compare_random(seed: int, with_valve: bool, results: dict, circuit: Circuit, duration_s: float,
                    pair: tuple[str, str] = ("spice", "scipy"), custom: bool = False,
-                   physical: bool = False) -> list[dict]:
+                   physical: bool = False, actuator: bool = False) -> list[dict]:
     """Rows comparing two back ends (``pair``) on one random circuit (``custom``: made with a
-    user-defined element, ``physical``: with an element in physical units; ``random_circuit``)."""
+    user-defined element, ``physical``: with an element in physical units, ``actuator``: with
+    an actuator; ``random_circuit``). Without a valve: the worst pressure difference on a common
+    grid, and the worst volume difference of the actuators' ``v(...)`` traces both runs saved."""
     what = (f"random-{seed}{'-valve' if with_valve else ''}{'-custom' if custom else ''}"
-            f"{'-physical' if physical else ''}")
+            f"{'-physical' if physical else ''}{'-actuator' if actuator else ''}")
     a, b = results[pair[0]], results[pair[1]]
     if not (a.ok and b.ok):
         return [{"what": what, "pair": "/".join(pair), "metric": "status", "a": a.status, "b": b.status, "diff": "",
@@ -172,14 +197,16 @@ def compare_random(seed: int, with_valve: bool, results: dict, circuit: Circuit,
     rows = []
     if not with_valve:
         grid = np.linspace(0.0, duration_s, 201)
-        worst = None
-        for name in a.traces:
-            if name.startswith("p("):
-                pa, pb = np.interp(grid, a.t_s, a.traces[name]), np.interp(grid, b.t_s, b.traces[name])
-                i = int(np.argmax(np.abs(pa - pb)))
-                if worst is None or abs(pa[i] - pb[i]) > abs(worst[0] - worst[1]):
-                    worst = (float(pa[i]), float(pb[i]))
-        rows.append(_row(what, "trace_kpa", *worst, pair))
+        for prefix, metric in (("p(", "trace_kpa"), ("v(", "trace_ml")):
+            worst = None
+            for name in a.traces:
+                if name.startswith(prefix) and name in b.traces:
+                    pa, pb = np.interp(grid, a.t_s, a.traces[name]), np.interp(grid, b.t_s, b.traces[name])
+                    i = int(np.argmax(np.abs(pa - pb)))
+                    if worst is None or abs(pa[i] - pb[i]) > abs(worst[0] - worst[1]):
+                        worst = (float(pa[i]), float(pb[i]))
+            if worst is not None:
+                rows.append(_row(what, metric, *worst, pair))
         return rows
     from analog.scenes.scene import Check
     saves = tuple(circuit.default_saves())
