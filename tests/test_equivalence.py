@@ -113,3 +113,30 @@ def test_more_random_circuits_with_an_element_in_physical_units(seed):
     for pair in PAIRS:
         rows = compare_random(seed, with_valve, results, circuit, duration, pair, physical=True)
         assert all(r["ok"] for r in rows), [r for r in rows if not r["ok"]]
+
+
+@pytest.mark.parametrize("pair", PAIRS, ids=["spice-scipy", "compiled-scipy"])
+@pytest.mark.parametrize("seed", [0, 1])   # an actuator filled through an orifice; one vented by a valve
+def test_random_circuit_with_an_actuator_agrees_in_each_pair_of_back_ends(seed, pair):
+    with_valve = seed % 2 == 1
+    circuit, duration = random_circuit(seed, with_valve, actuator=True)
+    assert circuit.element("c2").KIND == "actuator"
+    saves = circuit.default_saves() + ["v(c2)"]
+    results = {b: simulate(circuit, duration, b, saves=saves) for b in pair}
+    rows = compare_random(seed, with_valve, results, circuit, duration, pair, actuator=True)
+    assert rows and all(r["ok"] for r in rows), [r for r in rows if not r["ok"]]
+    assert "-actuator" in rows[0]["what"]
+    if not with_valve:
+        assert {r["metric"] for r in rows} == {"trace_kpa", "trace_ml"}
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("seed", range(2, 8))
+def test_more_random_circuits_with_an_actuator(seed):
+    with_valve = seed % 2 == 1
+    circuit, duration = random_circuit(seed, with_valve, actuator=True)
+    saves = circuit.default_saves() + ["v(c2)"]
+    results = {b: simulate(circuit, duration, b, saves=saves) for b in ("spice", "scipy", "compiled")}
+    for pair in PAIRS:
+        rows = compare_random(seed, with_valve, results, circuit, duration, pair, actuator=True)
+        assert all(r["ok"] for r in rows), [r for r in rows if not r["ok"]]

@@ -16,7 +16,8 @@ from analog.model.params import ParameterError
 PAPER_SCENES = {"pinch-damping", "pinch-tube", "sweep-from-regulation", "sweep-from-oscillation",
                 "original-valve", "rho-valve", "sequencer"}
 #: scenes whose full run in both back ends is cheap enough for the default test run (~2-8 s each)
-QUICK = ("pinch-damping", "pinch-tube", "sweep-from-regulation", "sweep-from-oscillation", "sequencer")
+QUICK = ("pinch-damping", "pinch-tube", "sweep-from-regulation", "sweep-from-oscillation", "sequencer",
+         "actuator-oscillator")
 #: the 160 s Fig. 17 scenes (~10-20 s per back end): full runs are slow; a short form runs by default
 LONG = ("original-valve", "rho-valve")
 
