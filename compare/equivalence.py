@@ -39,10 +39,13 @@ def _cell(v) -> str:
     return "" if v is None else str(v)
 
 
-def equivalence_rows(scene_names, n_random: int, n_custom: int = 0, n_physical: int = 0) -> list[dict]:
+def equivalence_rows(scene_names, n_random: int, n_custom: int = 0, n_physical: int = 0,
+                     n_actuator: int = 0) -> list[dict]:
     """All comparison rows (every pair of ``PAIRS``), each carrying its item's wall times;
     ``n_custom`` more random circuits with a user-defined element (``random_circuit(custom=True)``),
-    ``n_physical`` with an element in physical units (``random_circuit(physical=True)``)."""
+    ``n_physical`` with an element in physical units (``random_circuit(physical=True)``),
+    ``n_actuator`` with an actuator of a measured-looking curve (``random_circuit(actuator=True)``;
+    its volume trace is compared too)."""
     rows = []
     backends = ("spice", "scipy", "compiled")
     for name in scene_names:
@@ -53,14 +56,17 @@ def equivalence_rows(scene_names, n_random: int, n_custom: int = 0, n_physical: 
             for row in compare_scene(scene, results, pair):
                 rows.append({**row, **walls})
         print(f"  {name}: " + ", ".join(f"{b} {results[b].wall_s:.2f} s" for b in backends), file=sys.stderr)
-    for custom, physical, count in ((False, False, n_random), (True, False, n_custom), (False, True, n_physical)):
+    for custom, physical, actuator, count in ((False, False, False, n_random), (True, False, False, n_custom),
+                                              (False, True, False, n_physical), (False, False, True, n_actuator)):
         for seed in range(count):
             with_valve = seed % 2 == 1
-            circuit, duration = random_circuit(seed, with_valve, custom, physical)
-            results = {b: simulate(circuit, duration, b) for b in backends}
+            circuit, duration = random_circuit(seed, with_valve, custom, physical, actuator)
+            saves = circuit.default_saves() + (["v(c2)"] if actuator else [])
+            results = {b: simulate(circuit, duration, b, saves=saves) for b in backends}
             walls = {f"wall_{b}_s": results[b].wall_s for b in backends}
             for pair in PAIRS:
-                for row in compare_random(seed, with_valve, results, circuit, duration, pair, custom, physical):
+                for row in compare_random(seed, with_valve, results, circuit, duration, pair, custom, physical,
+                                          actuator):
                     rows.append({**row, **walls})
     return rows
 
@@ -152,6 +158,8 @@ def main(argv=None) -> int:
                     help="number of random circuits with a user-defined element (half with a valve)")
     ap.add_argument("--physical", type=int, default=0,
                     help="number of random circuits with a round tube, round orifice or check valve (half with a valve)")
+    ap.add_argument("--actuator", type=int, default=0,
+                    help="number of random circuits with an actuator of a measured-looking curve (half with a valve)")
     ap.add_argument("--scenes", nargs="*", default=None, help="built-in scenes (default: all)")
     ap.add_argument("--csv", default="runs/equivalence.csv",
                     help="table file (default runs/equivalence.csv; the committed one: compare/results/equivalence.csv)")
@@ -163,7 +171,7 @@ def main(argv=None) -> int:
     args = ap.parse_args(argv)
     names = args.scenes if args.scenes is not None else sorted(builtin_scene_files())
     t0 = time.perf_counter()
-    rows = equivalence_rows(names, args.random, args.custom, args.physical)
+    rows = equivalence_rows(names, args.random, args.custom, args.physical, args.actuator)
     print(table(rows))
     print("\ntolerances:")
     for k, t in TOLERANCES.items():
