@@ -212,7 +212,7 @@ def test_the_spice_form_and_the_reader_refuses_it_in_one_line():
     b = next(ln for ln in lines if ln.startswith("Bact "))
     assert b.startswith("Bact 0 n I = i(Eact) * ((0 > V(n)) ? ") and b.count("?") == len(CURVE)
     assert ".save v(n) v(act__v)" in lines
-    with pytest.raises(NetlistError, match=r"line \d+: element 'Eact'.*cannot be read back") as info:
+    with pytest.raises(NetlistError, match=r"line \d+: element 'Eact' is not in the subset.*cannot be read back") as info:
         read_netlist(text, "deck")
     assert "\n" not in str(info.value)
 

@@ -299,9 +299,9 @@ def read_netlist(text: str, source: str = "netlist", folder: Path | None = None)
         elif kind in ("e", "b"):
             # the netlist writer's actuator form (E, C and B lines) holds its curve as rendered
             # polynomials: the points it came from cannot be read back from them
-            raise NetlistError(f"{where}: element {tokens[0]!r}: E and B sources are not in the subset (I, V, C, R, "
-                               "X); an actuator with a measured curve cannot be read back from a netlist, give it "
-                               "in a scene file")
+            raise NetlistError(f"{where}: element {tokens[0]!r} is not in the subset (I, V, C, R, X): an actuator "
+                               "with a measured curve (written with E and B sources) cannot be read back from a "
+                               "netlist, give it in a scene file")
         else:
             raise NetlistError(f"{where}: element {tokens[0]!r} is not in the subset (I, V, C, R, X)")
     if duration is None:
