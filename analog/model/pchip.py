@@ -89,7 +89,8 @@ class Pieces:
     def min_slope(self) -> tuple[float, int]:
         """(lowest dy/dx over all intervals, the interval where it is): at the knots or at the
         vertex of the quadratic dy/dx inside an interval."""
-        best = (float(min(self.d)), 0 if self.d[0] <= self.d[-1] else len(self.x) - 2)
+        k = int(np.argmin(self.d))
+        best = (float(self.d[k]), min(k, len(self.x) - 2))   # a knot: the interval it starts (the last ends)
         for k in range(len(self.x) - 1):
             h = self.x[k + 1] - self.x[k]
             if self.c3[k] > 0:   # a minimum of d + 2 c2 t + 3 c3 t^2 at t = -c2 / (3 c3)

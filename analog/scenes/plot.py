@@ -18,7 +18,7 @@ _STYLE = {"spice": {"lw": 2.2, "ls": "-", "alpha": 0.5}, "scipy": {"lw": 1.0, "l
           "compiled": {"lw": 1.0, "ls": ":"}}
 _MODE_COLOUR = {"oscillation": "tab:red", "regulation": "tab:green", "open": "tab:grey", "closed": "tab:blue"}
 #: the panels of saved traces, by the trace's kind (``p(node)``, ``q(element)``, ...), in this order
-_PANELS = (("p", "pressure"), ("q", "flow"), ("x", "dome x"), ("r", "restriction"))
+_PANELS = (("p", "pressure"), ("v", "actuator volume"), ("q", "flow"), ("x", "dome x"), ("r", "restriction"))
 #: legends sit right of the panels, so they never cover a trace
 _LEGEND = {"loc": "upper left", "bbox_to_anchor": (1.01, 1.0), "fontsize": 7, "borderaxespad": 0.0}
 
