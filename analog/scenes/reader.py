@@ -14,7 +14,8 @@ The subset (anything else is refused with a message naming the line):
 - ``X<name> <nodes...> <subckt> [name=value ...]`` for the library's subcircuits: the valves of
   valve.lib (parameters as there; missing ones take the preset of the subcircuit, ``x0`` the
   dome start), their ``_bctl``/``_push`` variants and ``_vent`` forms (no outlet node: the
-  outlet is the atmosphere), ``orifice``, ``pinch_linear``,
+  outlet is the atmosphere), ``orifice`` (and its gas-law forms ``orifice_mean_density`` and
+  ``orifice_choked``, parameter ``bcrit``), ``pinch_linear``,
   ``pinch_orifice`` and ``bellows`` of elements.lib;
 - ``.options`` (reltol abstol vntol chgtol method maxord; ``temp``/``tnom``, which PySpice
   writes, read and ignored: no element of the subset depends on temperature; ``key = value``
@@ -40,7 +41,8 @@ from analog.model import physics as ph
 from analog.model.params import C0_DEFAULT, ParameterError, ValveParams, preset
 from analog.circuit.elements.restrictions import DEFAULT_SQEPS
 from analog.backends.settings import SpiceSettings
-from analog.backends.spice.library import library_subcircuits
+from analog.backends.spice.library import gas_orifice_name, library_subcircuits
+from analog.model.compressible import ORIFICE_GAS_LAWS
 from analog.circuit.circuit import Circuit
 from analog.circuit.elements import KINDS
 from analog.model.checks import NAME_PATTERN
@@ -55,6 +57,8 @@ _NUMBER = re.compile(r"^([+-]?(?:\d+\.?\d*|\.\d+)(?:[eE][+-]?\d+)?)(meg|[fpnumkg
 _SCALE = {"f": 1e-15, "p": 1e-12, "n": 1e-9, "u": 1e-6, "m": 1e-3, "k": 1e3, "meg": 1e6, "g": 1e9, "t": 1e12}
 LIBRARIES = ("valve.lib", "elements.lib")
 _FIELD_OF = {spice: field for field, spice in ph.SPICE_NAMES.items()}
+#: the orifice subcircuits of elements.lib and their gas laws (``library.gas_orifice_name``)
+_ORIFICE_GAS = {gas_orifice_name(g): g for g in ORIFICE_GAS_LAWS}
 
 
 def number(text: str, where: str) -> float:
@@ -321,7 +325,7 @@ def read_netlist(text: str, source: str = "netlist", folder: Path | None = None)
 
 def _read_x(tokens, where, used, specs, control_nodes, initial) -> None:
     sub_idx = next((i for i, t in enumerate(tokens[1:], start=1) if "=" not in t and
-                    (t.lower() in ("orifice", "pinch_linear", "pinch_orifice", "bellows")
+                    (t.lower() in (*_ORIFICE_GAS, "pinch_linear", "pinch_orifice", "bellows")
                      or _VALVE_SUBCKT.match(t.lower()))), None)
     if sub_idx is None:
         raise NetlistError(f"{where}: {tokens[0]} uses no subcircuit of valve.lib / elements.lib")
@@ -337,10 +341,14 @@ def _read_x(tokens, where, used, specs, control_nodes, initial) -> None:
         if bad:
             raise NetlistError(f"{where}: {sub} has no parameter(s) {bad}")
 
-    if sub == "orifice":
-        expect(2, ("r", "sqeps"))
-        specs.append(("orifice", {"name": name, "a": nodes[0], "b": nodes[1], "r": params.get("r", 1.0),
-                                  "sqrt_eps_kpa": params.get("sqeps", DEFAULT_SQEPS)}))
+    if sub in _ORIFICE_GAS:
+        gas = _ORIFICE_GAS[sub]
+        expect(2, ("r", "sqeps") + (("bcrit",) if gas == "choked" else ()))
+        spec = {"name": name, "a": nodes[0], "b": nodes[1], "r": params.get("r", 1.0),
+                "sqrt_eps_kpa": params.get("sqeps", DEFAULT_SQEPS), "gas": gas}
+        if "bcrit" in params:
+            spec["critical_ratio"] = params["bcrit"]
+        specs.append(("orifice", spec))
     elif sub.startswith("pinch_"):
         expect(3, ("sqeps",))
         control_nodes[nodes[2]] = (name, "r")

@@ -26,10 +26,12 @@ from dataclasses import fields
 from functools import lru_cache
 from pathlib import Path
 
+import sympy as sp
+
 from analog import __version__
-from analog.backends.spice.render import fmt, render, valve_sources
+from analog.backends.spice.render import Constants, fmt, render, valve_sources
 from analog.circuit.elements.restrictions import DEFAULT_SQEPS
-from analog.model import laws
+from analog.model import compressible, laws
 from analog.model import physics as ph
 from analog.model.analogue import DOME_CAPACITANCE_F
 from analog.model.params import C0_DEFAULT, INITIAL, MODIFIED, ValveParams
@@ -99,6 +101,43 @@ def orifice_subcircuit() -> str:
         f".subckt orifice a b params: r=1 sqeps={fmt(DEFAULT_SQEPS)}",
         f"Bq a b I = {q}",
         ".ends orifice",
+    ])
+
+
+def gas_orifice_name(gas: str) -> str:
+    """Subcircuit of an orifice with gas law ``gas``: ``orifice`` (incompressible),
+    ``orifice_mean_density`` or ``orifice_choked``."""
+    return "orifice" if gas == "incompressible" else f"orifice_{gas}"
+
+
+def gas_orifice_subcircuit(gas: str) -> str:
+    """``orifice_<gas> a b params: r sqeps [bcrit]``: the orifice with a compressible gas law of
+    ``model/compressible`` (c = 1/sqrt(r), r at the atmosphere's density; bcrit the choked law's
+    critical pressure ratio), its constant subexpressions as ``.param`` lines.
+
+    The flow is one expression of V(a) and V(b): intermediate quantities on internal nodes
+    would be unknowns of their own in ngspice's Newton iteration (0 V at a ``uic`` start), and a
+    root of their combination could go negative while they disagree; inline, every root's
+    argument is positive for any V(a), V(b)."""
+    if gas == "incompressible":
+        return orifice_subcircuit()
+    names = {compressible.c: 1 / sp.sqrt(sp.Symbol("r", positive=True)), compressible.b_crit: sp.Symbol("bcrit"),
+             compressible.sqeps: sp.Symbol("sqeps")}
+    consts = Constants()
+    q = render(compressible.orifice_gas_flow(gas).xreplace(names), {compressible.pa: "V(a)", compressible.pb: "V(b)"},
+               consts)
+    name = gas_orifice_name(gas)
+    if gas == "mean_density":
+        extra, what = "", "Q = ssqrt(dp)/sqrt(r) * sqrt(p_mean_abs/p_atm)"
+    else:
+        extra = f" bcrit={fmt(compressible.B_IDEAL_NOZZLE)}"
+        what = "ISO 6358, choked below the critical pressure ratio bcrit"
+    return "\n".join([
+        f"* {name}: orifice, r in kPa/SLPM^2 at the atmosphere's density, flow a -> b; {what}",
+        f".subckt {name} a b params: r=1 sqeps={fmt(DEFAULT_SQEPS)}{extra}",
+        *consts.param_lines(),
+        f"Bq a b I = {q}",
+        f".ends {name}",
     ])
 
 
@@ -194,6 +233,8 @@ def element_library() -> str:
         "* the plain valve subcircuits are in valve.lib.",
         "",
         orifice_subcircuit(), "",
+        gas_orifice_subcircuit("mean_density"), "",
+        gas_orifice_subcircuit("choked"), "",
         pinch_subcircuit("linear"), "",
         pinch_subcircuit("orifice"), "",
         bellows_subcircuit(), "",

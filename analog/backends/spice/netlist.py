@@ -108,8 +108,11 @@ def _bellows(e: Bellows, ctx):
 
 
 def _orifice(e: Orifice, ctx):
-    return Written([f"X{e.name} {spice_node(e.a)} {spice_node(e.b)} orifice r={fmt(e.r)} sqeps={fmt(e.sqrt_eps_kpa)}"],
-                   {"orifice": lib.orifice_subcircuit()}, {f"q({e.name})": f"@b.x{e.name}.bq[i]"})
+    # its gas law picks the subcircuit (library.gas_orifice_name); only the choked one has bcrit
+    sub = lib.gas_orifice_name(e.gas)
+    bcrit = f" bcrit={fmt(e.critical_ratio)}" if e.gas == "choked" else ""
+    return Written([f"X{e.name} {spice_node(e.a)} {spice_node(e.b)} {sub} r={fmt(e.r)} sqeps={fmt(e.sqrt_eps_kpa)}{bcrit}"],
+                   {sub: lib.gas_orifice_subcircuit(e.gas)}, {f"q({e.name})": f"@b.x{e.name}.bq[i]"})
 
 
 def _round_orifice(e: RoundOrifice, ctx):

@@ -11,8 +11,8 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 from analog.circuit.elements.base import Element, FieldSpec, Flow, Laws, two_nodes
-from analog.circuit.elements.restrictions import DEFAULT_SQEPS
-from analog.model import air, ducts
+from analog.circuit.elements.restrictions import DEFAULT_SQEPS, GAS_FIELDS, check_gas, orifice_rate
+from analog.model import air, compressible, ducts
 from analog.model import laws as lw
 from analog.model.checks import ATMOSPHERE, check_number
 from analog.model.params import ParameterError
@@ -116,8 +116,9 @@ class RoundOrifice(Element):
     two; K = 1/Cd^2): Delta p = rho Q^2 / (2 Cd^2 A^2), the ``orifice`` law with that r
     (``ducts.orifice_restriction``), signed and regularised by ``sqrt_eps_kpa``.
 
-    The density is the atmosphere's: good while Delta p is small against 101 kPa (the orifice
-    chokes near 90 kPa gauge upstream, which is not modelled).
+    By default the density is the atmosphere's: good while Delta p is small against 101 kPa.
+    ``gas`` takes it at the mean pressure, or lets the orifice choke (ISO 6358, near 90 kPa gauge
+    upstream against the atmosphere), isothermal at ``temperature_c`` (``model/compressible``).
     """
 
     KIND = "round_orifice"
@@ -127,7 +128,7 @@ class RoundOrifice(Element):
               FieldSpec("cd", "", "discharge coefficient (0.61 for a sharp edge); give cd or loss_k", None),
               FieldSpec("loss_k", "", "loss factor on the bore's velocity, K = 1/Cd^2; give cd or loss_k", None),
               FieldSpec("temperature_c", "°C", "temperature of the air", air.T_DEFAULT_C),
-              FieldSpec("sqrt_eps_kpa", "kPa", "regularisation scale of the root", DEFAULT_SQEPS))
+              FieldSpec("sqrt_eps_kpa", "kPa", "regularisation scale of the root", DEFAULT_SQEPS)) + GAS_FIELDS
     NODE_ROLES = ("a", "b")
 
     name: str
@@ -138,6 +139,8 @@ class RoundOrifice(Element):
     loss_k: float | None = None
     temperature_c: float = air.T_DEFAULT_C
     sqrt_eps_kpa: float = DEFAULT_SQEPS
+    gas: str = "incompressible"
+    critical_ratio: float = compressible.B_IDEAL_NOZZLE
 
     def __post_init__(self) -> None:
         two_nodes(self, "orifice")
@@ -156,6 +159,7 @@ class RoundOrifice(Element):
             object.__setattr__(self, "loss_k", k)
         _temperature(self)
         object.__setattr__(self, "sqrt_eps_kpa", check_number(f"{self.name}.sqrt_eps_kpa", self.sqrt_eps_kpa, positive=True))
+        check_gas(self)
 
     @property
     def discharge_coefficient(self) -> float:
@@ -168,9 +172,8 @@ class RoundOrifice(Element):
         return ducts.orifice_restriction(self.d_mm, self.discharge_coefficient, self.temperature_c)
 
     def laws(self, s):
-        q = lw.orifice_flow().xreplace({lw.dp: s.pressure(self.a) - s.pressure(self.b),
-                                        lw.r: s.constant(self.r, f"{self.name}.r"),
-                                        lw.sqeps: s.constant(self.sqrt_eps_kpa, f"{self.name}.sqrt_eps_kpa")})
+        q = orifice_rate(self, s, s.constant(self.r, f"{self.name}.r"),
+                         s.constant(self.sqrt_eps_kpa, f"{self.name}.sqrt_eps_kpa"))
         return Laws(flows=(Flow(self.a, self.b, q),), traces={f"q({self.name})": q})
 
     def trace_names(self):

@@ -1,11 +1,20 @@
-"""Restrictions between two nodes: a fixed orifice, a tube, a time-varying pinch."""
+"""Restrictions between two nodes: a fixed orifice, a tube, a time-varying pinch.
+
+An orifice (also a ``round_orifice``) takes a gas law (``gas``): ``incompressible``, the
+analogue's law at the atmosphere's density (the default), ``mean_density`` or ``choked``
+(ISO 6358 with critical pressure ratio ``critical_ratio``), from ``model/compressible``. Tubes
+and pinches keep their laws (docs/model.md, "Compressibility").
+"""
 
 from __future__ import annotations
 
 from dataclasses import dataclass
 
+import sympy as sp
+
 from analog.circuit.elements.base import Element, FieldSpec, Flow, Laws, two_nodes
 from analog.circuit.profiles import Profile
+from analog.model import compressible
 from analog.model import laws as lw
 from analog.model.checks import ATMOSPHERE, check_number
 from analog.model.params import ParameterError, ValveParams
@@ -13,17 +22,46 @@ from analog.model.params import ParameterError, ValveParams
 #: kPa; the orifice uses the valve's default regularisation scale (one number, one place)
 DEFAULT_SQEPS = ValveParams.__dataclass_fields__["sqrt_eps_kpa"].default
 
+#: the fields an orifice kind adds for its gas law (``Orifice``, ``geometric.RoundOrifice``)
+GAS_FIELDS = (FieldSpec("gas", "", f"gas law, one of {compressible.ORIFICE_GAS_LAWS}: atmosphere's density, density at "
+                        "the mean pressure, or choked (ISO 6358)", "incompressible"),
+              FieldSpec("critical_ratio", "", "critical pressure ratio b of the choked law (0.528: ideal nozzle)",
+                        compressible.B_IDEAL_NOZZLE))
+
+
+def check_gas(element) -> None:
+    """Validate an orifice's ``gas`` and ``critical_ratio`` in place (0 <= b < 1)."""
+    if element.gas not in compressible.ORIFICE_GAS_LAWS:
+        raise ParameterError(f"{element.name}.gas: expected one of {compressible.ORIFICE_GAS_LAWS}, got {element.gas!r}")
+    b = check_number(f"{element.name}.critical_ratio", element.critical_ratio, nonneg=True)
+    if not b < 1.0:
+        raise ParameterError(f"{element.name}.critical_ratio: a critical pressure ratio is below 1, got {b}")
+    object.__setattr__(element, "critical_ratio", b)
+
+
+def orifice_rate(element, s, r, sqeps):
+    """The flow (SLPM, a -> b) of an orifice ``element`` by its gas law, on the symbols ``r``
+    (kPa/SLPM^2) and ``sqeps`` (kPa) its kind made: c = 1/sqrt(r)."""
+    pa, pb = s.pressure(element.a), s.pressure(element.b)
+    if element.gas == "incompressible":   # the analogue's own law, as it always was
+        return lw.orifice_flow().xreplace({lw.dp: pa - pb, lw.r: r, lw.sqeps: sqeps})
+    values = {compressible.pa: pa, compressible.pb: pb, compressible.c: 1 / sp.sqrt(r), compressible.sqeps: sqeps}
+    if element.gas == "choked":
+        values[compressible.b_crit] = s.constant(element.critical_ratio, f"{element.name}.critical_ratio")
+    return compressible.orifice_gas_flow(element.gas).xreplace(values)
+
 
 @dataclass(frozen=True)
 class Orifice(Element):
     """A fixed orifice from ``a`` to ``b``: Delta p = r Q^2 (r in kPa/SLPM^2), signed and
-    regularised by ``sqrt_eps_kpa`` like the valve."""
+    regularised by ``sqrt_eps_kpa`` like the valve; r holds at the atmosphere's density, and
+    ``gas`` chooses how the flow follows the density (``model/compressible``)."""
 
     KIND = "orifice"
     SUMMARY = "fixed orifice, Delta p = r Q^2 (signed, regularised root)"
     FIELDS = (FieldSpec("a", "node", "upstream node"), FieldSpec("b", "node", "downstream node"),
               FieldSpec("r", "kPa/SLPM^2", "restriction"),
-              FieldSpec("sqrt_eps_kpa", "kPa", "regularisation scale of the root", DEFAULT_SQEPS))
+              FieldSpec("sqrt_eps_kpa", "kPa", "regularisation scale of the root", DEFAULT_SQEPS)) + GAS_FIELDS
     NODE_ROLES = ("a", "b")
 
     name: str
@@ -31,15 +69,17 @@ class Orifice(Element):
     b: str
     r: float
     sqrt_eps_kpa: float = DEFAULT_SQEPS
+    gas: str = "incompressible"
+    critical_ratio: float = compressible.B_IDEAL_NOZZLE
 
     def __post_init__(self) -> None:
         two_nodes(self, "orifice")
         object.__setattr__(self, "r", check_number(f"{self.name}.r", self.r, positive=True))
         object.__setattr__(self, "sqrt_eps_kpa", check_number(f"{self.name}.sqrt_eps_kpa", self.sqrt_eps_kpa, positive=True))
+        check_gas(self)
 
     def laws(self, s):
-        q = lw.orifice_flow().xreplace({lw.dp: s.pressure(self.a) - s.pressure(self.b),
-                                        lw.r: s.constant(self.r), lw.sqeps: s.constant(self.sqrt_eps_kpa)})
+        q = orifice_rate(self, s, s.constant(self.r), s.constant(self.sqrt_eps_kpa))
         return Laws(flows=(Flow(self.a, self.b, q),), traces={f"q({self.name})": q})
 
     def trace_names(self):

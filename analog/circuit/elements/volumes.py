@@ -5,28 +5,63 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 from analog.circuit.elements.base import Element, FieldSpec, Laws, one_node
+from analog.model import compressible
 from analog.model import laws as lw
 from analog.model.checks import check_number
-from analog.model.params import C0_DEFAULT
+from analog.model.params import C0_DEFAULT, ParameterError
+
+#: mL: chamber volumes beyond 1000 L are refused as slips of unit
+MAX_VOLUME_ML = 1e6
 
 
 @dataclass(frozen=True)
 class Chamber(Element):
-    """A rigid air chamber to the atmosphere, capacitance ``c`` (SLPM s/kPa; C0 = 0.06)."""
+    """A rigid air chamber to the atmosphere, capacitance ``c`` (SLPM s/kPa; C0 = 0.06), or
+    given by its volume ``volume_ml`` and the ``process`` of its gas: isothermal, C = V / p_atm
+    (101.3 mL is C0), or adiabatic filling, C = V / (1.4 p_atm) (``compressible.chamber_capacitance``).
+    Either way C is constant: in standard-flow units the ideal gas's C does not depend on p.
+    After construction ``c`` holds the capacitance in use."""
 
     KIND = "chamber"
-    SUMMARY = "rigid air volume to the atmosphere (capacitance C)"
+    SUMMARY = "rigid air volume to the atmosphere (capacitance C, or volume and gas process)"
     FIELDS = (FieldSpec("node", "node", "node of the chamber"),
-              FieldSpec("c", "SLPM s/kPa", "pneumatic capacitance (the paper's C0)", C0_DEFAULT))
+              FieldSpec("c", "SLPM s/kPa", "pneumatic capacitance (the paper's C0); default C0 = "
+                        f"{C0_DEFAULT} unless volume_ml is given", None),
+              FieldSpec("volume_ml", "mL", "volume of the chamber, instead of c", None),
+              FieldSpec("process", "", f"with volume_ml: gas process, one of {compressible.CHAMBER_PROCESSES}",
+                        "isothermal"))
     NODE_ROLES = ("node",)
 
     name: str
     node: str
-    c: float = C0_DEFAULT
+    c: float | None = None
+    volume_ml: float | None = None
+    process: str = "isothermal"
 
     def __post_init__(self) -> None:
         one_node(self, "a chamber must sit on a node other than atm")
-        object.__setattr__(self, "c", check_number(f"{self.name}.c", self.c, positive=True))
+        if self.process not in compressible.CHAMBER_PROCESSES:
+            raise ParameterError(f"{self.name}.process: expected one of {compressible.CHAMBER_PROCESSES}, "
+                                 f"got {self.process!r}")
+        if self.volume_ml is None:
+            if self.process != "isothermal":
+                raise ParameterError(f"{self.name}.process: a process needs the chamber's volume_ml, not c")
+            c = C0_DEFAULT if self.c is None else self.c
+            object.__setattr__(self, "c", check_number(f"{self.name}.c", c, positive=True))
+            return
+        v = check_number(f"{self.name}.volume_ml", self.volume_ml, positive=True)
+        if v > MAX_VOLUME_ML:
+            raise ParameterError(f"{self.name}.volume_ml: expected at most {MAX_VOLUME_ML:g} mL, got {v}")
+        if self.c is not None and not self.c == self.capacitance_of(v, self.process):
+            # a chamber read back (dataclasses.replace) carries both; a user gives one
+            raise ParameterError(f"{self.name}: give c or volume_ml, not both")
+        object.__setattr__(self, "volume_ml", v)
+        object.__setattr__(self, "c", self.capacitance_of(v, self.process))
+
+    @staticmethod
+    def capacitance_of(volume_ml: float, process: str) -> float:
+        """Capacitance (SLPM s/kPa) of a rigid volume ``volume_ml`` (mL) with gas ``process``."""
+        return float(compressible.chamber_capacitance(process).subs(compressible.volume_l, volume_ml / 1e3))
 
     def laws(self, s):
         return Laws(capacitances=((self.node, s.constant(self.c, f"{self.name}.c")),))
