@@ -26,6 +26,7 @@ from analog.backends.settings import ScipySettings, SpiceSettings
 from analog.circuit.circuit import Circuit
 from analog.circuit.elements import KINDS, Pinch, Valve
 from analog.model.checks import ATMOSPHERE, check_name, check_node, check_number
+from analog.model.compressible import CHAMBER_PROCESSES, ORIFICE_GAS_LAWS
 from analog.circuit.profiles import Profile, profile_from
 
 SCENE_NAME = re.compile(r"^[a-z][a-z0-9]*(-[a-z0-9]+)*$")
@@ -237,6 +238,38 @@ def _build_elements(specs: list[dict], events: dict) -> list:
     return elements
 
 
+#: [gas] key -> (element kinds it applies to, the element field it sets, its allowed values or
+#: None for a number); an element that sets the field itself keeps its own value
+GAS_KEYS = {
+    "orifice_law": (("orifice", "round_orifice"), "gas", ORIFICE_GAS_LAWS),
+    "critical_ratio": (("orifice", "round_orifice"), "critical_ratio", None),
+    "chamber_process": (("chamber",), "process", CHAMBER_PROCESSES),
+}
+
+
+def _gas_defaults(raw: dict, specs: list[dict]) -> list[dict]:
+    """The element tables with the scene's [gas] defaults filled in where an element does not
+    set the field itself. Off by default: without [gas] the analogue's laws stay. A key that
+    reaches no element (no orifice, no chamber given by volume_ml) is refused, as an unused
+    effect is."""
+    _keys(raw, "gas", set(GAS_KEYS))
+    out = [dict(spec) for spec in specs]
+    for key, value in raw.items():
+        kinds, field_name, allowed = GAS_KEYS[key]
+        if allowed is None:
+            check_number(f"gas.{key}", value, nonneg=True)
+        elif value not in allowed:
+            raise ParameterError(f"gas.{key}: expected one of {allowed}, got {value!r}")
+        # a chamber given by c is a capacitance already: a process applies to a volume only
+        reached = [spec for spec in out if spec["kind"] in kinds and (spec["kind"] != "chamber" or "volume_ml" in spec)]
+        if not reached:
+            what = "chamber given by volume_ml" if kinds == ("chamber",) else "orifice or round_orifice"
+            raise ParameterError(f"gas.{key}: the scene has no {what} for it to apply to")
+        for spec in reached:
+            spec.setdefault(field_name, value)
+    return out
+
+
 def _initial(raw: dict, elements: list) -> tuple[dict, dict]:
     """(node -> kPa, valve -> x0 mm) from [initial]."""
     _keys(raw, "initial", {"pressures_kpa", "equilibrium"})
@@ -273,7 +306,7 @@ def _settings(raw: dict) -> tuple[SpiceSettings, ScipySettings]:
 def parse_scene(data: dict, source: str = "") -> Scene:
     """A Scene from the parsed TOML table (see docs/scenes.md)."""
     _keys(data, "scene", {"name", "title", "description", "paper", "duration_s", "effects", "elements",
-                          "events", "initial", "outputs", "checks", "solver"},
+                          "events", "initial", "outputs", "checks", "solver", "gas"},
           {"name", "duration_s", "elements"})
     name = data["name"]
     if not isinstance(name, str) or not SCENE_NAME.fullmatch(name):
@@ -282,7 +315,7 @@ def parse_scene(data: dict, source: str = "") -> Scene:
     effects = data.get("effects", [])
     if not isinstance(effects, list) or any(e not in EFFECTS for e in effects):
         raise ParameterError(f"effects: expected a list drawn from {EFFECTS}, got {effects!r}")
-    specs = _element_specs(data["elements"], "elements")
+    specs = _gas_defaults(data.get("gas", {}), _element_specs(data["elements"], "elements"))
     by_name = {s["name"]: s for s in specs}
     if len(by_name) != len(specs):
         raise ParameterError("elements: two elements share a name")
@@ -326,8 +359,9 @@ def parse_scene(data: dict, source: str = "") -> Scene:
                  duration, tuple(effects), tuple(checks), saves, plot, spice, scipy, source)
 
 
-def load_scene(path_or_name: str | Path) -> Scene:
-    """A built-in scene by name, or a scene file (.toml) by path."""
+def load_scene_data(path_or_name: str | Path) -> tuple[dict, str]:
+    """The parsed TOML table of a built-in scene (by name) or a scene file (.toml), and where
+    it came from (for a study that changes a table, such as [gas], before ``parse_scene``)."""
     path = Path(path_or_name)
     if path.suffix == ".toml" and path.exists():
         text = path.read_text()
@@ -343,9 +377,14 @@ def load_scene(path_or_name: str | Path) -> Scene:
         text = files[name].read_text()
         source = f"built-in {name}"
     try:
-        data = tomllib.loads(text)
+        return tomllib.loads(text), source
     except tomllib.TOMLDecodeError as exc:
         raise ParameterError(f"scene {source}: not valid TOML: {exc}") from None
+
+
+def load_scene(path_or_name: str | Path) -> Scene:
+    """A built-in scene by name, or a scene file (.toml) by path."""
+    data, source = load_scene_data(path_or_name)
     return parse_scene(data, source)
 
 
