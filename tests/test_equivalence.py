@@ -113,3 +113,47 @@ def test_more_random_circuits_with_an_element_in_physical_units(seed):
     for pair in PAIRS:
         rows = compare_random(seed, with_valve, results, circuit, duration, pair, physical=True)
         assert all(r["ok"] for r in rows), [r for r in rows if not r["ok"]]
+
+
+# The compressible gas laws (model/compressible) in each back end: a smooth circuit that chokes
+# and flows backwards, and the valve fed from a high-pressure supply (scene gas-supply).
+GAS_CASES = [("mean_density", "isothermal"), ("choked", "isothermal"), ("choked", "adiabatic")]
+#: s: a step cap for scipy and compiled, so that their traces, interpolated between step points
+#: onto the common grid, follow the 100 kPa rises (uncapped LSODA steps of 0.1 s there err by ~1 kPa
+#: in the interpolation alone, while the states at the step points agree to ~0.005 kPa)
+GAS_MAX_STEP_S = 0.005
+
+
+@pytest.mark.parametrize("pair", PAIRS, ids=["spice-scipy", "compiled-scipy"])
+@pytest.mark.parametrize("law, process", GAS_CASES, ids=[f"{law}-{proc}" for law, proc in GAS_CASES])
+def test_the_gas_laws_agree_in_each_pair_of_back_ends(law, process, pair):
+    from analog.backends.settings import CompiledSettings, ScipySettings
+    from analog.studies.equivalence import compare_traces, gas_circuit
+    circuit, duration = gas_circuit(law, process)
+    results = {b: simulate(circuit, duration, b, scipy=ScipySettings(max_step_s=GAS_MAX_STEP_S),
+                           compiled=CompiledSettings(max_step_s=GAS_MAX_STEP_S)) for b in pair}
+    rows = compare_traces(f"gas-{law}-{process}", results, duration, pair)
+    assert rows and all(r["ok"] for r in rows), rows
+    assert max(results["scipy"].pressure("n")) > 150.0   # it reached the choked range
+
+
+def _gas_variant_rows(table, pair):
+    from analog.studies.gas_effects import gas_variant_scene
+    scene = gas_variant_scene("gas-supply", table)
+    return compare_scene(scene, run_scene(scene, pair), pair)
+
+
+@pytest.mark.parametrize("pair", PAIRS, ids=["spice-scipy", "compiled-scipy"])
+def test_the_gas_supply_scene_with_every_effect_is_equivalent(pair):
+    rows = _gas_variant_rows({"orifice_law": "choked", "chamber_process": "adiabatic"}, pair)
+    assert {r["metric"] for r in rows} >= {"mode", "period_s", "dp_max_kpa"}
+    assert all(r["ok"] for r in rows), [r for r in rows if not r["ok"]]
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("pair", PAIRS, ids=["spice-scipy", "compiled-scipy"])
+@pytest.mark.parametrize("table", [{"orifice_law": "mean_density"}, {"orifice_law": "choked"},
+                                   {"chamber_process": "adiabatic"}], ids=["mean-density", "choked", "adiabatic"])
+def test_the_gas_supply_scene_with_each_effect_alone_is_equivalent(table, pair):
+    rows = _gas_variant_rows(table, pair)
+    assert rows and all(r["ok"] for r in rows), [r for r in rows if not r["ok"]]

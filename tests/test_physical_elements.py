@@ -48,7 +48,9 @@ def test_the_registry_holds_the_kinds_and_the_r_forms_are_unchanged():
     assert KINDS["round_tube"] is RoundTube and KINDS["round_orifice"] is RoundOrifice
     assert KINDS["check_valve"] is CheckValve
     assert [f.name for f in KINDS["tube"].FIELDS] == ["a", "b", "r", "c"]
-    assert [f.name for f in KINDS["orifice"].FIELDS] == ["a", "b", "r", "sqrt_eps_kpa"]
+    # the gas law (issue 13, compressibility) adds two fields after them, defaulting to the analogue's law
+    assert [f.name for f in KINDS["orifice"].FIELDS] == ["a", "b", "r", "sqrt_eps_kpa", "gas", "critical_ratio"]
+    assert KINDS["orifice"]("o", "n", "atm", 1.0).gas == "incompressible"
 
 
 def test_air_properties_at_20_c():

@@ -158,6 +158,38 @@ def random_circuit(seed: int, with_valve: bool, custom: bool = False,
     return Circuit(tuple(els), title=title), (12.0 if with_valve else 5.0)
 
 
+def compare_traces(what: str, results: dict, duration_s: float, pair: tuple[str, str] = ("spice", "scipy")) -> list[dict]:
+    """One row: the largest difference of the node pressures of two back ends (``pair``) on a
+    common grid of 201 points (a smooth circuit without valves)."""
+    a, b = results[pair[0]], results[pair[1]]
+    if not (a.ok and b.ok):
+        return [{"what": what, "pair": "/".join(pair), "metric": "status", "a": a.status, "b": b.status, "diff": "",
+                 "tol_abs": "", "tol_rel": "", "ok": False}]
+    grid = np.linspace(0.0, duration_s, 201)
+    worst = None
+    for name in a.traces:
+        if name.startswith("p("):
+            pa, pb = np.interp(grid, a.t_s, a.traces[name]), np.interp(grid, b.t_s, b.traces[name])
+            i = int(np.argmax(np.abs(pa - pb)))
+            if worst is None or abs(pa[i] - pb[i]) > abs(worst[0] - worst[1]):
+                worst = (float(pa[i]), float(pb[i]))
+    return [_row(what, "trace_kpa", *worst, pair)]
+
+
+def gas_circuit(law: str, process: str = "isothermal") -> tuple[Circuit, float]:
+    """A circuit for the compressible laws (``model/compressible``) and its duration, s: a supply
+    ramped to 250 kPa and back to 0 feeds a 100 mL chamber (``process``) through a 0.8 mm round
+    orifice, which vents to the atmosphere through a 0.6 mm one, both with gas law ``law``.
+    Choked while the supply is high, subsonic as it falls, and the feed flows backwards while the
+    supply is below the chamber; the ramps are smooth against the filling time (~1 s)."""
+    supply = Profile(((0.0, 0.0), (0.5, 250.0), (2.5, 250.0), (3.0, 0.0)))
+    els = (PressureSource("supply", "s", supply),
+           RoundOrifice("feed", "s", "n", 0.8, cd=0.61, gas=law),
+           Chamber("ch", "n", volume_ml=100.0, process=process),
+           RoundOrifice("vent", "n", "atm", 0.6, cd=0.61, gas=law))
+    return Circuit(els, title=f"gas circuit {law} {process}"), 5.0
+
+
 def compare_random(seed: int, with_valve: bool, results: dict, circuit: Circuit, duration_s: float,
                    pair: tuple[str, str] = ("spice", "scipy"), custom: bool = False,
                    physical: bool = False) -> list[dict]:
@@ -169,18 +201,8 @@ def compare_random(seed: int, with_valve: bool, results: dict, circuit: Circuit,
     if not (a.ok and b.ok):
         return [{"what": what, "pair": "/".join(pair), "metric": "status", "a": a.status, "b": b.status, "diff": "",
                  "tol_abs": "", "tol_rel": "", "ok": False}]
-    rows = []
     if not with_valve:
-        grid = np.linspace(0.0, duration_s, 201)
-        worst = None
-        for name in a.traces:
-            if name.startswith("p("):
-                pa, pb = np.interp(grid, a.t_s, a.traces[name]), np.interp(grid, b.t_s, b.traces[name])
-                i = int(np.argmax(np.abs(pa - pb)))
-                if worst is None or abs(pa[i] - pb[i]) > abs(worst[0] - worst[1]):
-                    worst = (float(pa[i]), float(pb[i]))
-        rows.append(_row(what, "trace_kpa", *worst, pair))
-        return rows
+        return compare_traces(what, results, duration_s, pair)
     from analog.scenes.scene import Check
     saves = tuple(circuit.default_saves())
     scene = Scene(what, "", "", "", circuit, duration_s, (), (Check("valve", duration_s / 2, duration_s, "-"),),

@@ -37,14 +37,20 @@ def mean_flow_slpm(result, trace: str, t_from_s: float, t_to_s: float) -> float:
     return float(np.trapezoid(q[keep], t[keep]) / (t[keep][-1] - t[keep][0]))
 
 
+def gas_variant_scene(scene_name: str, table: dict):
+    """The scene ``scene_name`` (built-in or .toml) with its [gas] table replaced by ``table``
+    (an empty table: none, the analogue's laws)."""
+    data, source = load_scene_data(scene_name)
+    data = {k: v for k, v in data.items() if k != "gas"}
+    return parse_scene({**data, "gas": table} if table else data, source)
+
+
 def gas_effect_rows(scene_name: str = DEFAULT_SCENE, backend: str = "scipy") -> list[dict]:
     """One row per variant: the valve's metrics over the first check window and each orifice's
     mean flow, in back end ``backend``."""
-    data, source = load_scene_data(scene_name)
     rows = []
     for label, table in VARIANTS:
-        scene = parse_scene({**data, "gas": table}, source) if table else parse_scene(
-            {k: v for k, v in data.items() if k != "gas"}, source)
+        scene = gas_variant_scene(scene_name, table)
         if not scene.checks:
             raise ParameterError(f"gas-effects: scene {scene.name} has no check window to measure")
         check = scene.checks[0]
