@@ -9,7 +9,9 @@ printer renders it, never the text.
 
 A scene declares the ``effects`` its events need (``damping_schedule``, ``push``, ``pinch``);
 an event whose effect is not declared, or a declared effect no event uses, is refused, so a
-scene states plainly what it switches on — and the netlist and ODE carry nothing else.
+scene states plainly what it switches on — and the netlist and ODE carry nothing else. In the
+same way the optional [gas] table (compressibility, off by default) sets the gas laws of the
+scene's orifices and volume-given chambers, and a key of it that reaches no element is refused.
 """
 
 from __future__ import annotations
