@@ -94,9 +94,12 @@ def test_the_gas_laws_stay_finite_and_smooth_where_a_solver_may_try_them():
 
 
 def test_a_chamber_from_its_volume_isothermal_is_c0_and_adiabatic_is_c0_over_gamma():
-    assert Chamber("c", "n", volume_ml=101.325).c == pytest.approx(0.06, rel=1e-12)     # MODEL-NOTES' C0
+    assert Chamber("c", "n", volume_ml=101.325).c == pytest.approx(0.06, rel=1e-12)     # docs/model.md: C0 = 0.06 is 1 mL/kPa
     assert Chamber("c", "n", volume_ml=101.325, process="adiabatic").c == pytest.approx(0.06 / 1.4, rel=1e-12)
     assert Chamber("c", "n").c == 0.06 and Chamber("c", "n", 0.1).c == 0.1
+    # the same number as the tube volume's capacitance (air.isothermal_capacitance at 20 °C)
+    from analog.model import air
+    assert Chamber("c", "n", volume_ml=7.1).c == pytest.approx(air.isothermal_capacitance(7.1e-6), rel=1e-12)
 
 
 @pytest.mark.parametrize("make, message", [
