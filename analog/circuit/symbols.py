@@ -10,12 +10,20 @@ compiled code by structure and pass the numbers as arguments.
 
 from __future__ import annotations
 
+from functools import lru_cache
 from typing import Mapping
 
 import sympy as sp
 
 from analog.circuit.profiles import Profile
 from analog.model.checks import ATMOSPHERE
+
+
+@lru_cache(maxsize=None)
+def _symbol(name: str) -> sp.Symbol:
+    """A real symbol by name, made once (making a sympy symbol is most of a small circuit's
+    set-up when every circuit of a sweep makes its own)."""
+    return sp.Symbol(name, real=True)
 
 
 class CircuitSymbols:
@@ -42,20 +50,20 @@ class CircuitSymbols:
             return sp.Integer(0)
         if node not in self._pressures:
             self._pressures[node] = (self.profile(self._driven[node], f"{node}.p_kpa") if node in self._driven
-                                     else sp.Symbol(f"p__{node}", real=True))
+                                     else _symbol(f"p__{node}"))
         return self._pressures[node]
 
     def state(self, element: str, k: int = 0) -> sp.Symbol:
         """The k-th own state of ``element`` (``s__<element>__<k>``)."""
         key = (element, k)
         if key not in self.states:
-            self.states[key] = sp.Symbol(f"s__{element}__{k}", real=True)
+            self.states[key] = _symbol(f"s__{element}__{k}")
         return self.states[key]
 
     def constant(self, value: float, label: str = "") -> sp.Symbol:
         """A new positional parameter symbol ``k_i`` standing for ``value``; ``label``
         (``element.field``) says where it came from, so a sweep can replace it by name."""
-        sym = sp.Symbol(f"k_{len(self.constants)}", real=True)
+        sym = _symbol(f"k_{len(self.constants)}")
         self.constant_symbols.append(sym)
         self.constants.append(float(value))
         self.constant_labels.append(label)
@@ -65,7 +73,7 @@ class CircuitSymbols:
         """A constant profile is a constant; any other one a new input symbol ``u_i``."""
         if profile.is_constant:
             return self.constant(profile(0.0), label)
-        sym = sp.Symbol(f"u_{len(self.inputs)}", real=True)
+        sym = _symbol(f"u_{len(self.inputs)}")
         self.input_symbols.append(sym)
         self.inputs.append(profile)
         return sym

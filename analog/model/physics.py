@@ -115,13 +115,20 @@ def branch_expressions(piecewise: bool, branch: str) -> ValveExpressions:
 
 
 @lru_cache(maxsize=None)   # called on every ValveFunctions.args; the sympy walk is slow
-def parameter_symbols(piecewise: bool) -> tuple[sp.Symbol, ...]:
-    """The parameter symbols a model uses, in ValveParams field order."""
+@lru_cache(maxsize=None)
+def parameter_fields(piecewise: bool) -> tuple[tuple[str, sp.Symbol], ...]:
+    """(ValveParams field, its symbol) of each parameter a model uses, in field order (cached:
+    every circuit with a valve asks for them)."""
     used = set()
     for branch in BRANCHES:
         for expr in branch_expressions(piecewise, branch):
             used |= expr.free_symbols
-    return tuple(P[f.name] for f in fields(ValveParams) if P[f.name] in used)
+    return tuple((f.name, P[f.name]) for f in fields(ValveParams) if P[f.name] in used)
+
+
+def parameter_symbols(piecewise: bool) -> tuple[sp.Symbol, ...]:
+    """The parameter symbols a model uses, in ValveParams field order."""
+    return tuple(sym for _, sym in parameter_fields(piecewise))
 
 
 def parameter_values(valve: ValveParams) -> tuple[float, ...]:

@@ -66,8 +66,7 @@ class Valve(Element):
         x = s.state(self.name)
         d = s.pressure(self.inlet) - s.pressure(self.outlet)
         subs = {ph.dp: d, ph.x: x}
-        for sym in ph.parameter_symbols(self.valve.piecewise):
-            field = next(f for f, p in ph.P.items() if p == sym)
+        for field, sym in ph.parameter_fields(self.valve.piecewise):
             subs[sym] = s.constant(getattr(self.valve, field), f"{self.name}.{field}")
         if self.damping is not None:
             subs[ph.P["damping"]] = s.profile(self.damping, f"{self.name}.damping")
