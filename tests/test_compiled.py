@@ -102,6 +102,9 @@ def test_generated_field_and_jacobian_equal_the_assembled_ones(scene):
             p.module.rhs(code, 7.0, y, u, kk, out)
             p.module.jac(code, 7.0, y, u, kk, J)
             assert np.allclose(out, rhs(7.0, y), rtol=1e-12, atol=1e-12)
+            inlined = np.empty(len(y))   # the copy the explicit stage loop inlines
+            p.module.rhs_inline(code, 7.0, y, u, kk, inlined)
+            assert np.array_equal(inlined, out)
             assert np.allclose(J, jac(7.0, y), rtol=1e-12, atol=1e-9)
 
 
@@ -116,6 +119,43 @@ def test_a_stiff_circuit_switches_to_the_rosenbrock_method_and_agrees_with_radau
     assert abs(r.traces["p(b)"][-1] - ref.traces["p(b)"][-1]) < 1e-5 * abs(ref.traces["p(b)"][-1])
     with pytest.raises(ParameterError, match="compiled back end knows"):
         CompiledSettings(method="euler")
+
+
+def test_a_valve_of_low_damping_switches_to_rodas4_and_keeps_its_numbers():
+    # damping 2 N s/mm: the closed phase holds an explicit step to ~1 ms (36 000 steps in 30 s),
+    # more than the switch's 20 000; at 20 N s/mm the explicit method stays
+    stiff = ValveSystem(preset("modified", damping=2.0), 1.0)
+    r = simulate_valve(stiff, InitialState.closed(stiff.valve), 30.0, "compiled").raise_for_status()
+    assert r.stats["method"] == "rodas4 (stiff)"
+    explicit = simulate_valve(stiff, InitialState.closed(stiff.valve), 30.0, "compiled",
+                              compiled=CompiledSettings(method="dopri5")).raise_for_status()
+    assert explicit.stats["steps"] > 20000 and r.stats["steps"] < explicit.stats["steps"] / 2
+    mine, theirs = (compute_metrics(x, stiff.valve, 15.0, 30.0) for x in (r, explicit))
+    assert mine.mode == theirs.mode
+    assert mine.dp_final_kpa == pytest.approx(theirs.dp_final_kpa, rel=1e-4)
+    soft = ValveSystem(preset("modified", damping=20.0), 4.0)
+    assert simulate_valve(soft, InitialState.closed(soft.valve), 30.0, "compiled").stats["method"] == "dopri5"
+
+
+def test_a_forked_child_runs_the_compiled_back_end():
+    # the parent's kernel thread does not exist in a forked child: the child starts its own
+    import multiprocessing
+    s = ValveSystem(preset("initial", damping=20.0), 4.0)
+    simulate_valve(s, InitialState.closed(s.valve), 2.0, "compiled").raise_for_status()
+    ctx = multiprocessing.get_context("fork")
+    queue = ctx.Queue()
+    child = ctx.Process(target=_child_run, args=(queue,))
+    child.start()
+    child.join(120)
+    hung = child.is_alive()
+    if hung:
+        child.kill()
+    assert not hung and queue.get(timeout=5) == "ok"
+
+
+def _child_run(queue):
+    s = ValveSystem(preset("initial", damping=20.0), 4.0)
+    queue.put(simulate_valve(s, InitialState.closed(s.valve), 2.0, "compiled").status)
 
 
 def test_tolerance_controls_the_error_against_the_closed_form():

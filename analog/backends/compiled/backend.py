@@ -7,6 +7,7 @@ numba is imported only here and in the generated modules, when a compiled run is
 
 from __future__ import annotations
 
+import os
 import queue
 import threading
 import time
@@ -113,6 +114,18 @@ class _KernelThread:
 
 _KERNEL_THREAD: _KernelThread | None = None
 _KERNEL_THREAD_LOCK = threading.Lock()
+
+
+def _forget_kernel_thread() -> None:
+    """In a forked child: the parent's kernel thread does not exist there, so start anew (a
+    job queued for it would wait for ever)."""
+    global _KERNEL_THREAD, _KERNEL_THREAD_LOCK
+    _KERNEL_THREAD = None
+    _KERNEL_THREAD_LOCK = threading.Lock()
+
+
+if hasattr(os, "register_at_fork"):
+    os.register_at_fork(after_in_child=_forget_kernel_thread)
 
 
 def _interruptible(fn):
