@@ -168,6 +168,12 @@ def test_a_csv_with_comments_reads_as_the_table(tmp_path):
     assert Actuator("act", "n", path) == Actuator("act", "n", CURVE)
 
 
+def test_a_csv_saved_by_a_spreadsheet_with_a_byte_order_mark_reads_as_the_table(tmp_path):
+    path = tmp_path / "curve.csv"   # Excel's "CSV UTF-8" starts with U+FEFF
+    path.write_bytes(("\ufeffpressure_kpa,volume_ml\n" + "".join(f"{p},{v}\n" for p, v in CURVE)).encode("utf-8"))
+    assert Actuator("act", "n", path) == Actuator("act", "n", CURVE)
+
+
 def _scene(curve) -> dict:
     return {"name": "act", "duration_s": 1.0,
             "elements": [{"kind": "flow_source", "name": "src", "node": "n", "q_slpm": Q},

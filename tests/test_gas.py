@@ -209,3 +209,47 @@ def test_analog_gas_effects_prints_the_table_of_each_effect(tmp_path, capsys):
     # choked, the feed is a constant flow source C_s P_u whatever the chamber does: 12.71 SLPM
     cs = RoundOrifice("f", "a", "b", 0.8, cd=0.61).r ** -0.5 * math.sqrt((1 - B) / (2 * P_ATM))
     assert f"{cs * (P_ATM + 250.0):.2f}" in rows[2] and f"{cs * (P_ATM + 250.0):.2f}" in rows[4]
+
+
+def test_a_critical_ratio_that_no_choked_law_uses_is_refused():
+    # in [gas] without a choked orifice, on an element whose law does not use it, or >= 1
+    with pytest.raises(ParameterError, match=re.escape("gas.critical_ratio: the scene has no orifice or round_orifice "
+                                                       "with the choked law")):
+        parse_scene(_scene_data(critical_ratio=0.3))
+    with pytest.raises(ParameterError, match=re.escape("gas.critical_ratio: the scene has no orifice")):
+        parse_scene(_scene_data(orifice_law="mean_density", critical_ratio=0.3))
+    data = _scene_data()
+    data["elements"][1].update(gas="mean_density", critical_ratio=0.3)
+    with pytest.raises(ParameterError, match=re.escape("feed.critical_ratio: only the choked law uses it")):
+        parse_scene(data)
+    with pytest.raises(ParameterError, match=re.escape("gas.critical_ratio: a critical pressure ratio must be below 1")):
+        parse_scene(_scene_data(orifice_law="choked", critical_ratio=2.0))
+
+
+def test_gas_effects_keeps_to_the_effects_that_reach_the_scene_and_refuses_element_settings(tmp_path, capsys):
+    text = builtin_scene_files()["gas-supply"].read_text()
+    orifice_only = tmp_path / "orifice-only.toml"   # the chamber given by c: no process to vary
+    orifice_only.write_text(text.replace("volume_ml = 101.325", "c = 0.06"))
+    assert main(["gas-effects", str(orifice_only)]) == 0
+    rows = [ln for ln in capsys.readouterr().out.splitlines() if ln.startswith("| ") and "effect" not in ln]
+    assert [r.split(" | ")[0] for r in rows] == ["| none (the analogue)", "| orifice density at the mean pressure",
+                                                "| choked orifice flow (ISO 6358)"]
+    own = tmp_path / "own.toml"   # an element's own law would hold in every row
+    own.write_text(text.replace("cd = 0.61", 'cd = 0.61\ngas = "choked"'))
+    assert main(["gas-effects", str(own)]) == 2
+    assert "element feed of scene" in capsys.readouterr().err
+    assert main(["gas-effects", "pinch-damping"]) == 2
+    assert "no effect of [gas] reaches it" in capsys.readouterr().err
+
+
+def test_gas_effects_writes_its_file_again_and_refuses_a_bad_one_before_running(tmp_path, capsys):
+    out_file = tmp_path / "gas.md"
+    orifice_only = tmp_path / "orifice-only.toml"
+    orifice_only.write_text(builtin_scene_files()["gas-supply"].read_text().replace("volume_ml = 101.325", "c = 0.06"))
+    for _ in range(2):   # a second run rewrites the table
+        assert main(["gas-effects", str(orifice_only), "--out", str(out_file)]) == 0
+        assert capsys.readouterr().out == out_file.read_text()
+    for bad, message in ((tmp_path, "is a folder"), (tmp_path / "no" / "x.md", "does not exist")):
+        assert main(["gas-effects", str(orifice_only), "--out", str(bad)]) == 2
+        out, err = capsys.readouterr()
+        assert out == "" and message in err and len(err.strip().splitlines()) == 1   # refused before any run

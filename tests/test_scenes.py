@@ -217,3 +217,16 @@ def test_report_windows_toml_printing_and_pointed_messages(tmp_path, capsys):
     assert 'name = "pinch-damping"' in capsys.readouterr().out
     assert main(["simulate", "/etc/hostname"]) == 2
     assert "/etc/hostname is not a scene" in capsys.readouterr().err
+
+
+def test_a_scene_without_checks_reports_only_the_valves_whose_traces_it_saves(tmp_path, capsys):
+    # the default checks need a valve's x, q and port pressures; a scene saving fewer still runs
+    from analog.cli.main import main
+    path = tmp_path / "few-saves.toml"
+    path.write_text('name = "few-saves"\nduration_s = 2.0\n'
+                    '[[elements]]\nkind = "flow_source"\nname = "qin"\nnode = "chamber"\nq_slpm = 4.0\n'
+                    '[[elements]]\nkind = "chamber"\nname = "c0"\nnode = "chamber"\n'
+                    '[[elements]]\nkind = "valve"\nname = "valve"\ninlet = "chamber"\noutlet = "atm"\nmodel = "initial"\n'
+                    '[outputs]\nsave = ["p(chamber)", "x(valve)"]\n')
+    assert main(["simulate", str(path), "--backend", "scipy"]) == 0
+    assert "Traceback" not in capsys.readouterr().err

@@ -15,21 +15,28 @@ def register(sub) -> None:
     p = sub.add_parser("gas-effects", help="run a scene with each compressible effect ([gas]) alone and all "
                        "together; a markdown table of the changes")
     p.add_argument("scene", nargs="?", default=DEFAULT_SCENE,
-                   help=f"a built-in scene or a scene .toml with orifices or chambers (default {DEFAULT_SCENE})")
+                   help="a built-in scene or a scene .toml with orifices or chambers given by volume_ml; the "
+                        f"effects that reach none of its elements are left out (default {DEFAULT_SCENE})")
     p.add_argument("--backend", choices=BACKENDS, default="scipy", help="back end to run (default scipy)")
-    p.add_argument("--out", default=None, help="also write the table to this markdown file")
+    # dest out_file: the CLI's check of --out is for folders; this one is a file (checked below)
+    p.add_argument("--out", dest="out_file", default=None, metavar="FILE",
+                   help="also write the table to this markdown file (rewritten if it exists)")
     p.set_defaults(func=cmd_gas_effects)
 
 
 def cmd_gas_effects(args) -> int:
     """Print (and with --out write) the table."""
-    from pathlib import Path
-
+    from analog.model.params import ParameterError
+    from analog.results.files import check_writable_file, write_atomic
     from analog.studies.gas_effects import gas_effect_rows, gas_effects_markdown
+    out = check_writable_file(args.out_file) if args.out_file else None   # before the runs
     rows = gas_effect_rows(args.scene, args.backend)
     command = f"analog gas-effects {args.scene} --backend {args.backend}"
     text = gas_effects_markdown(rows, args.scene, args.backend, command)
     print(text, end="")
-    if args.out:
-        Path(args.out).write_text(text)
+    if out is not None:
+        try:
+            write_atomic(out, text)
+        except OSError as exc:
+            raise ParameterError(f"out: cannot write {out} ({exc.strerror or exc})") from None
     return 0

@@ -56,7 +56,7 @@ def read_csv(path: str | Path, where: str) -> tuple[tuple[float, float], ...]:
     ``check_points``)."""
     path = Path(path)
     try:
-        text = path.read_text()
+        text = path.read_text(encoding="utf-8-sig")   # a spreadsheet's "CSV UTF-8" starts with a BOM
     except (OSError, UnicodeDecodeError) as exc:
         reason = exc.strerror if isinstance(exc, OSError) and exc.strerror else type(exc).__name__
         raise ParameterError(f"{where}: cannot read the curve file {path}: {reason}") from None

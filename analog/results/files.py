@@ -82,6 +82,22 @@ def check_writable(path: str | Path) -> Path:
     return out
 
 
+def check_writable_file(path: str | Path) -> Path:
+    """A file path that can be (re)written: not a folder, in an existing folder that accepts a
+    new entry (probed). ParameterError naming the path otherwise; called before the work that
+    fills it, so nothing computed is lost behind a bad destination."""
+    out = Path(path)
+    if out.is_dir():
+        raise ParameterError(f"out: {out} is a folder; give a file name")
+    if not out.resolve().parent.is_dir():
+        raise ParameterError(f"out: the folder of {out} does not exist")
+    try:
+        os.rmdir(tempfile.mkdtemp(prefix=".probe.", dir=out.resolve().parent))
+    except OSError as exc:
+        raise ParameterError(f"out: cannot write {out} ({exc.strerror or exc})") from None
+    return out
+
+
 def check_out_folder(path: str | Path) -> Path:
     """An output folder that a run may (re)write: new, or holding only run files, with a
     writable parent. ParameterError naming the path otherwise; called before simulating, so a

@@ -41,9 +41,15 @@ UNKNOWN = "-"
 
 
 def default_checks(scene: Scene) -> tuple[Check, ...]:
-    """Without checks (a hand-written netlist): every valve over the second half, no expectation."""
+    """Without checks (a hand-written netlist, a scene without [[checks]]): every valve whose
+    traces the scene saves (its x, q and the pressures at its ports, which the metrics need)
+    over the second half, no expectation."""
     half = 0.5 * scene.duration_s
-    return tuple(Check(v.name, half, scene.duration_s, UNKNOWN) for v in scene.circuit.valves)
+
+    def measurable(v) -> bool:
+        needed = [f"x({v.name})", f"q({v.name})"] + [f"p({n})" for n in (v.inlet, v.outlet) if n != "atm"]
+        return all(name in scene.saves for name in needed)
+    return tuple(Check(v.name, half, scene.duration_s, UNKNOWN) for v in scene.circuit.valves if measurable(v))
 
 
 def first_opening_s(result: Run, valve) -> float:

@@ -260,23 +260,33 @@ GAS_KEYS = {
 def _gas_defaults(raw: dict, specs: list[dict]) -> list[dict]:
     """The element tables with the scene's [gas] defaults filled in where an element does not
     set the field itself. Off by default: without [gas] the analogue's laws stay. A key that
-    reaches no element (no orifice, no chamber given by volume_ml) is refused, as an unused
-    effect is."""
+    reaches no element (no orifice, no chamber given by volume_ml, no orifice whose law is
+    choked for ``critical_ratio``) is refused, as an unused effect is; so is an orifice's own
+    ``critical_ratio`` beside a law that does not use it."""
     _keys(raw, "gas", set(GAS_KEYS))
     out = [dict(spec) for spec in specs]
-    for key, value in raw.items():
+    for key in sorted(raw, key=lambda k: k == "critical_ratio"):   # the laws first: b reaches choked ones
+        value = raw[key]
         kinds, field_name, allowed = GAS_KEYS[key]
         if allowed is None:
             check_number(f"gas.{key}", value, nonneg=True)
+            if not value < 1.0:
+                raise ParameterError(f"gas.{key}: a critical pressure ratio must be below 1 (0 <= b < 1), got {value}")
         elif value not in allowed:
             raise ParameterError(f"gas.{key}: expected one of {allowed}, got {value!r}")
         # a chamber given by c is a capacitance already: a process applies to a volume only
-        reached = [spec for spec in out if spec["kind"] in kinds and (spec["kind"] != "chamber" or "volume_ml" in spec)]
+        reached = [spec for spec in out if spec["kind"] in kinds and (spec["kind"] != "chamber" or "volume_ml" in spec)
+                   and (key != "critical_ratio" or spec.get("gas") == "choked")]
         if not reached:
-            what = "chamber given by volume_ml" if kinds == ("chamber",) else "orifice or round_orifice"
+            what = {"chamber_process": "chamber given by volume_ml", "orifice_law": "orifice or round_orifice",
+                    "critical_ratio": "orifice or round_orifice with the choked law"}[key]
             raise ParameterError(f"gas.{key}: the scene has no {what} for it to apply to")
         for spec in reached:
             spec.setdefault(field_name, value)
+    for spec in out:
+        if spec["kind"] in GAS_KEYS["critical_ratio"][0] and "critical_ratio" in spec and spec.get("gas") != "choked":
+            raise ParameterError(f"{spec.get('name', spec['kind'])}.critical_ratio: only the choked law uses it, and its "
+                                 f"gas law is {spec.get('gas', 'incompressible')!r}")
     return out
 
 

@@ -45,11 +45,36 @@ def gas_variant_scene(scene_name: str, table: dict):
     return parse_scene({**data, "gas": table} if table else data, source, folder)
 
 
+ORIFICE_KINDS = ("orifice", "round_orifice")
+
+
+def scene_variants(scene_name: str) -> tuple:
+    """The VARIANTS whose [gas] keys reach an element of the scene (orifices for the orifice
+    laws, chambers given by volume_ml for the process), the analogue first. ParameterError when
+    none does, or when an element sets its own gas law or process (the study varies the scene's
+    [gas] table; an element's own setting would hold in every row)."""
+    data, source, _ = load_scene_data(scene_name)
+    specs = [e for e in data.get("elements", []) if isinstance(e, dict)]
+    for e in specs:
+        own = [f for f in (("gas", "critical_ratio") if e.get("kind") in ORIFICE_KINDS else ("process",)
+                           if e.get("kind") == "chamber" else ()) if f in e]
+        if own:
+            raise ParameterError(f"gas-effects: element {e.get('name', '?')} of scene {source} sets its own "
+                                 f"{' and '.join(own)}; the study varies the scene's [gas] table, so leave it there")
+    reach = {"orifice_law": any(e.get("kind") in ORIFICE_KINDS for e in specs),
+             "chamber_process": any(e.get("kind") == "chamber" and "volume_ml" in e for e in specs)}
+    kept = tuple(v for v in VARIANTS if all(reach[k] for k in v[1]))
+    if len(kept) == 1:
+        raise ParameterError(f"gas-effects: scene {source} has no orifice and no chamber given by volume_ml: "
+                             "no effect of [gas] reaches it")
+    return kept
+
+
 def gas_effect_rows(scene_name: str = DEFAULT_SCENE, backend: str = "scipy") -> list[dict]:
-    """One row per variant: the valve's metrics over the first check window and each orifice's
-    mean flow, in back end ``backend``."""
+    """One row per variant that reaches the scene (``scene_variants``): the valve's metrics over
+    the first check window and each orifice's mean flow, in back end ``backend``."""
     rows = []
-    for label, table in VARIANTS:
+    for label, table in scene_variants(scene_name):
         scene = gas_variant_scene(scene_name, table)
         if not scene.checks:
             raise ParameterError(f"gas-effects: scene {scene.name} has no check window to measure")

@@ -110,6 +110,7 @@ class _KernelThread:
             except BaseException as exc:   # noqa: BLE001 -- re-raised in the caller
                 box["error"] = exc
             done.set()
+            del fn, control, box, done   # not kept alive (a circuit, a result) until the next job
 
 
 _KERNEL_THREAD: _KernelThread | None = None
@@ -142,13 +143,16 @@ def _interruptible(fn):
             _KERNEL_THREAD = _KernelThread()
     box: dict = {}
     done = threading.Event()
-    _KERNEL_THREAD.jobs.put((fn, control, box, done))
-    try:
+    queued = False
+    try:   # the job is queued inside the try, so a Ctrl-C right after still reaches its control
+        _KERNEL_THREAD.jobs.put((fn, control, box, done))
+        queued = True
         while not done.wait(0.05):
             pass
     except KeyboardInterrupt:
         control[0] = 1
-        done.wait()
+        if queued:
+            done.wait()
         raise
     if "error" in box:
         raise box["error"]

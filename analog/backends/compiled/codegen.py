@@ -138,8 +138,10 @@ def _combination_code(ode, code: int, names, derived: list[str], hoisted: dict, 
     return lines
 
 
-def module_source(ode) -> str:
-    """The generated module's text: kernel.py, then ``rhs`` of this circuit structure."""
+def module_source(ode, inline_field: bool = True) -> str:
+    """The generated module's text: kernel.py, then ``rhs`` of this circuit structure.
+    ``inline_field=False`` writes ``rhs_inline`` as a plain call, only to measure what inlining
+    saves (``docs/benchmarks/call_parts.py``)."""
     nv = len(ode.valve_names)
     if nv > MAX_VALVES:
         names = ", ".join(ode.valve_names)
@@ -160,7 +162,8 @@ def module_source(ode) -> str:
     # (measured: the 30 s oscillator's kernel 14% faster); elsewhere a call, so that code size
     # and compile time do not grow with every call site of a many-valve circuit
     body = []
-    for name, decorator in (("rhs", plain), ("rhs_inline", plain[:-1] + ', inline="always")')):
+    inlined = plain[:-1] + ', inline="always")' if inline_field else plain
+    for name, decorator in (("rhs", plain), ("rhs_inline", inlined)):
         body += ["", "", decorator, f"def {name}(code, t, y, u, kk, out):",
                  '    """The circuit\'s right-hand side on branch combination ``code`` (generated);',
                  '    kk: the derived constants of ``derived(k)``."""', *field]

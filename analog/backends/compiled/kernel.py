@@ -42,7 +42,7 @@ MAX_ZENO = 50
 #: explicit steps still to go above which a stiff run switches to the Rosenbrock method. A
 #: Rodas4 step costs about 3 explicit steps; measured on the modified valve at rtol 1e-4
 #: (30 s, closed start): damping 2 N s/mm, Q_in 1 SLPM: 36 000 explicit steps at the stability
-#: limit (27 ms) against 930 Rodas4 steps (2 ms); damping 5, Q_in 10, near the break-even: 11 ms
+#: limit (27 ms) against 2 ms switched (689 accepted, 240 rejected); damping 5, Q_in 10, near the break-even: 11 ms
 #: explicit against 12 ms switched; damping 20 and above stay explicit
 STIFF_STEPS = 20_000
 #: the PI step control's beta (Hairer, Norsett, Wanner I, Sec. II.4 and DOPRI5's default)

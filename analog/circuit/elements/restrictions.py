@@ -25,7 +25,8 @@ DEFAULT_SQEPS = ValveParams.__dataclass_fields__["sqrt_eps_kpa"].default
 #: the fields an orifice kind adds for its gas law (``Orifice``, ``geometric.RoundOrifice``)
 GAS_FIELDS = (FieldSpec("gas", "", f"gas law, one of {compressible.ORIFICE_GAS_LAWS}: atmosphere's density, density at "
                         "the mean pressure, or choked (ISO 6358)", "incompressible"),
-              FieldSpec("critical_ratio", "", "critical pressure ratio b of the choked law (0.528: ideal nozzle)",
+              FieldSpec("critical_ratio", "", "critical pressure ratio b of the choked law (0.528: ideal nozzle); "
+                        "only the choked law uses it",
                         compressible.B_IDEAL_NOZZLE))
 
 
@@ -35,7 +36,7 @@ def check_gas(element) -> None:
         raise ParameterError(f"{element.name}.gas: expected one of {compressible.ORIFICE_GAS_LAWS}, got {element.gas!r}")
     b = check_number(f"{element.name}.critical_ratio", element.critical_ratio, nonneg=True)
     if not b < 1.0:
-        raise ParameterError(f"{element.name}.critical_ratio: a critical pressure ratio is below 1, got {b}")
+        raise ParameterError(f"{element.name}.critical_ratio: a critical pressure ratio must be below 1 (0 <= b < 1), got {b}")
     object.__setattr__(element, "critical_ratio", b)
 
 
