@@ -34,6 +34,28 @@ GRID = {"damping": list(np.geomspace(2.0, 2000.0, 21)), "q_in_slpm": list(np.lin
 CLI_GRID = ["--grid", "damping=2:2000:21:log", "--grid", "qin=1:40:21"]
 
 
+#: a fresh process timing its own phases before the first point of a map: the imports, then a
+#: one-point compiled sweep (which loads the cached machine code of the batch kernel)
+FRESH_PHASES = """
+import json, time
+t0 = time.perf_counter()
+import numpy, sympy, scipy.optimize
+t1 = time.perf_counter()
+import analog.cli.main
+t2 = time.perf_counter()
+import numba
+t3 = time.perf_counter()
+from analog.backends.settings import CompiledSettings
+from analog.studies.sweep import SingleValveCase, run_sweep
+case = SingleValveCase(model="modified", start="{start}", duration_s=30.0, backend="compiled",
+                       compiled=CompiledSettings(rtol={rtol}, atol={rtol} * 1e-2))
+run_sweep(case, {{"damping": [20.0], "q_in_slpm": [15.0]}}, progress=False)
+t4 = time.perf_counter()
+print(json.dumps({{"numpy_sympy_scipy": t1 - t0, "analog_cli": t2 - t1, "numba": t3 - t2,
+                  "first_point_with_cache_load": t4 - t3}}))
+"""
+
+
 def _modes(path: Path) -> dict:
     with open(path) as fh:
         return {(round(float(r["damping"]), 9), round(float(r["q_in_slpm"]), 9)): r["mode"] for r in csv.DictReader(fh)}
@@ -75,7 +97,10 @@ def main(argv=None) -> int:
                                check=True, capture_output=True, text=True)
                 fresh.append(time.perf_counter() - t0)
         n = len(rows)
+        phases = json.loads(subprocess.run([sys.executable, "-c", FRESH_PHASES.format(start=start, rtol=args.rtol)],
+                                           check=True, capture_output=True, text=True).stdout.strip().splitlines()[-1])
         report["starts"][start] = {
+            "steps_total": int(sum(r["steps"] for r in rows)), "fresh_process_phases_s": phases,
             "points": n, "statuses": {s: sum(1 for r in rows if r["status"] == s) for s in {r["status"] for r in rows}},
             "in_process_wall_s": walls, "in_process_points_per_s": n / statistics.median(walls),
             "fresh_process_wall_s": fresh, "fresh_process_points_per_s": n / statistics.median(fresh),
@@ -86,11 +111,18 @@ def main(argv=None) -> int:
     lines = ["# Mode map throughput, compiled back end", "",
              f"- Command: `{report['command']}`", f"- Date: {report['date']}; cores: {report['nproc']}; "
              f"compiled rtol {args.rtol:g}, atol {args.rtol * 1e-2:g}; {args.repeats} repeats, medians", "",
-             "| start | points | in process [points/s] | fresh process, CLI [points/s] | modes differing from the ngspice map |",
-             "|---|---:|---:|---:|---:|"]
+             "| start | points | steps (all points) | in process [points/s] | fresh process, CLI [points/s] | modes differing from the ngspice map |",
+             "|---|---:|---:|---:|---:|---:|"]
     for start, r in report["starts"].items():
-        lines.append(f"| {start} | {r['points']} | {r['in_process_points_per_s']:.0f} | "
+        lines.append(f"| {start} | {r['points']} | {r['steps_total']} | {r['in_process_points_per_s']:.0f} | "
                      f"{r['fresh_process_points_per_s']:.0f} | {len(r['mode_differences_vs_ngspice_map'])} |")
+    lines += ["", "A fresh process before its first point (s, one run each; the one-point sweep loads the cached "
+              "machine code of the batch kernel):", "",
+              "| start | numpy, sympy, scipy | analog CLI | numba | first point (cache load) |", "|---|---:|---:|---:|---:|"]
+    for start, r in report["starts"].items():
+        ph = r["fresh_process_phases_s"]
+        lines.append(f"| {start} | {ph['numpy_sympy_scipy']:.2f} | {ph['analog_cli']:.2f} | {ph['numba']:.2f} | "
+                     f"{ph['first_point_with_cache_load']:.2f} |")
     lines += ["", "CLI form of each map: `" + report["starts"]["closed"]["cli"] + " --out DIR`",
               "", "The ngspice maps it is compared with were made with the default ngspice settings "
               "(`docs/sweeps/`, 441 points from each start)."]
