@@ -15,7 +15,10 @@ apt_install() {
 }
 
 LDCONFIG=$(command -v ldconfig || echo /sbin/ldconfig)  # not on a non-root user's PATH
-have_ngspice() { command -v ngspice >/dev/null 2>&1 && "$LDCONFIG" -p 2>/dev/null | grep -q 'libngspice\.so\.0'; }
+# grep reads the whole list (no -q): with -q it stops at the first match, ldconfig then dies of
+# SIGPIPE, and under pipefail the pipeline fails although the library is there (seen: a set-up
+# that reported ngspice missing on a machine that had it)
+have_ngspice() { command -v ngspice >/dev/null 2>&1 && "$LDCONFIG" -p 2>/dev/null | grep 'libngspice\.so\.0' >/dev/null; }
 have_ngspice || apt_install ngspice libngspice0
 have_ngspice || { echo "setup: ngspice is still missing" >&2; exit 1; }
 
