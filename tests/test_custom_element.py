@@ -3,8 +3,6 @@ read by the whitelist parser (analog/model/law_text.py), runs in every back end 
 sympy expression; anything outside the whitelist is refused naming the element and the token."""
 
 import json
-import re
-import subprocess
 
 import numpy as np
 import pytest
@@ -190,18 +188,13 @@ def _scene_file(tmp_path, flow: str):
     return path
 
 
-def test_a_scene_with_a_custom_element_runs_in_every_back_end_and_its_netlist_in_plain_ngspice(tmp_path, capsys):
+def test_a_scene_with_a_custom_element_runs_in_every_back_end_and_its_netlist_in_plain_ngspice(tmp_path, capsys,
+                                                                                             plain_ngspice):
     path = _scene_file(tmp_path, "k * sign(dp) * abs(dp)**1.5")
     assert main(["simulate", str(path), "--backend", "all", "--out", str(tmp_path / "run")]) == 0
     out = capsys.readouterr().out
     assert all(f"{b}: ok" in out for b in ("spice", "scipy", "compiled")), out
-    netlist = tmp_path / "run" / "netlist.cir"
-    # -r: a batch run without .meas or .print lines simulates only when it has a raw file to write
-    proc = subprocess.run(["ngspice", "-b", "-r", "out.raw", netlist.name], cwd=netlist.parent, capture_output=True,
-                          text=True, timeout=120)
-    text = proc.stdout + proc.stderr
-    bad = [ln for ln in text.splitlines() if re.search(r"\berror\b|no such vector|failed!", ln, re.I)]
-    assert proc.returncode == 0 and not bad and "No. of Data Rows" in text, bad[:5] or text
+    plain_ngspice(tmp_path / "run" / "netlist.cir")
     assert main(["scenes", str(path)]) == 0
     assert "Bnozzle_0 tank 0 I = (0.02*(abs(V(tank))*sqrt(abs(V(tank))))*sgn(V(tank)))" in capsys.readouterr().out
 

@@ -6,14 +6,13 @@ table. The three back ends are compared in tests/test_equivalence.py."""
 
 import math
 import re
-import subprocess
 import tomllib
 
 import pytest
 import sympy as sp
 
 from analog.backends.spice.netlist import circuit_netlist
-from analog.circuit import Chamber, Circuit, FlowSource, Profile
+from analog.circuit import Chamber, Circuit, Profile
 from analog.circuit.elements import Orifice, PressureSource
 from analog.circuit.elements.geometric import RoundOrifice
 from analog.cli.main import main
@@ -135,14 +134,10 @@ def test_the_netlist_uses_the_gas_subcircuits_and_reads_back_to_the_same_laws():
     assert back.element("ch").c == pytest.approx(_circuit().element("ch").c)
 
 
-def test_the_gas_netlist_runs_in_plain_ngspice(tmp_path):
+def test_the_gas_netlist_runs_in_plain_ngspice(tmp_path, plain_ngspice):
     path = tmp_path / "gas.cir"
     path.write_text(circuit_netlist(_circuit(), 2.0))
-    proc = subprocess.run(["ngspice", "-b", "-r", "out.raw", path.name], cwd=tmp_path, capture_output=True,
-                          text=True, timeout=120)
-    text = proc.stdout + proc.stderr
-    bad = [ln for ln in text.splitlines() if re.search(r"\berror\b|no such vector|failed!|out of range", ln, re.I)]
-    assert proc.returncode == 0 and not bad and "No. of Data Rows" in text, bad[:5] or text
+    plain_ngspice(path)
 
 
 def _scene_data(**gas):

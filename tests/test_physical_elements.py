@@ -6,7 +6,6 @@ and its netlist in plain ngspice."""
 
 import math
 import re
-import subprocess
 
 import numpy as np
 import pytest
@@ -291,7 +290,8 @@ save = ["p(n1)", "p(n2)", "p(n3)", "q(hose)", "q(jet)", "q(cv)"]
 """
 
 
-def test_a_scene_of_the_new_elements_runs_in_every_back_end_and_its_netlist_in_plain_ngspice(tmp_path, capsys):
+def test_a_scene_of_the_new_elements_runs_in_every_back_end_and_its_netlist_in_plain_ngspice(tmp_path, capsys,
+                                                                                           plain_ngspice):
     path = tmp_path / "physical.toml"
     path.write_text(SCENE.format(d_mm=2.0))
     import tomllib
@@ -299,12 +299,7 @@ def test_a_scene_of_the_new_elements_runs_in_every_back_end_and_its_netlist_in_p
     assert main(["simulate", str(path), "--backend", "all", "--out", str(tmp_path / "run")]) == 0
     out = capsys.readouterr().out
     assert all(f"{b}: ok" in out for b in ("spice", "scipy", "compiled")), out
-    netlist = tmp_path / "run" / "netlist.cir"
-    proc = subprocess.run(["ngspice", "-b", "-r", "out.raw", netlist.name], cwd=netlist.parent, capture_output=True,
-                          text=True, timeout=120)
-    text = proc.stdout + proc.stderr
-    bad = [ln for ln in text.splitlines() if re.search(r"\berror\b|no such vector|failed!", ln, re.I)]
-    assert proc.returncode == 0 and not bad and "No. of Data Rows" in text, bad[:5] or text
+    plain_ngspice(tmp_path / "run" / "netlist.cir")
 
 
 def test_the_cli_refuses_a_bad_diameter_with_exit_2_and_one_line(tmp_path, capsys):
