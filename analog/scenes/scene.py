@@ -257,6 +257,16 @@ GAS_KEYS = {
 }
 
 
+def gas_targets(key: str, specs: list[dict]) -> list[dict]:
+    """The element tables that the [gas] key ``key`` reaches: orifices for the orifice law,
+    chambers given by volume_ml for the process (a chamber given by c is a capacitance already),
+    orifices whose law is choked for ``critical_ratio``."""
+    kinds = GAS_KEYS[key][0]
+    return [spec for spec in specs if spec.get("kind") in kinds
+            and (spec["kind"] != "chamber" or "volume_ml" in spec)
+            and (key != "critical_ratio" or spec.get("gas") == "choked")]
+
+
 def _gas_defaults(raw: dict, specs: list[dict]) -> list[dict]:
     """The element tables with the scene's [gas] defaults filled in where an element does not
     set the field itself. Off by default: without [gas] the analogue's laws stay. A key that
@@ -267,16 +277,14 @@ def _gas_defaults(raw: dict, specs: list[dict]) -> list[dict]:
     out = [dict(spec) for spec in specs]
     for key in sorted(raw, key=lambda k: k == "critical_ratio"):   # the laws first: b reaches choked ones
         value = raw[key]
-        kinds, field_name, allowed = GAS_KEYS[key]
+        _, field_name, allowed = GAS_KEYS[key]
         if allowed is None:
             check_number(f"gas.{key}", value, nonneg=True)
             if not value < 1.0:
                 raise ParameterError(f"gas.{key}: a critical pressure ratio must be below 1 (0 <= b < 1), got {value}")
         elif value not in allowed:
             raise ParameterError(f"gas.{key}: expected one of {allowed}, got {value!r}")
-        # a chamber given by c is a capacitance already: a process applies to a volume only
-        reached = [spec for spec in out if spec["kind"] in kinds and (spec["kind"] != "chamber" or "volume_ml" in spec)
-                   and (key != "critical_ratio" or spec.get("gas") == "choked")]
+        reached = gas_targets(key, out)
         if not reached:
             what = {"chamber_process": "chamber given by volume_ml", "orifice_law": "orifice or round_orifice",
                     "critical_ratio": "orifice or round_orifice with the choked law"}[key]

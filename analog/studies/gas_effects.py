@@ -17,7 +17,7 @@ import numpy as np
 
 from analog.model.params import ParameterError
 from analog.scenes.run import check_rows, run_scene
-from analog.scenes.scene import load_scene_data, parse_scene
+from analog.scenes.scene import GAS_KEYS, gas_targets, load_scene_data, parse_scene
 
 #: (name, [gas] table) of each variant; the first is the analogue's laws, the reference
 VARIANTS = (
@@ -45,9 +45,6 @@ def gas_variant_scene(scene_name: str, table: dict):
     return parse_scene({**data, "gas": table} if table else data, source, folder)
 
 
-ORIFICE_KINDS = ("orifice", "round_orifice")
-
-
 def scene_variants(scene_name: str) -> tuple:
     """The VARIANTS whose [gas] keys reach an element of the scene (orifices for the orifice
     laws, chambers given by volume_ml for the process), the analogue first. ParameterError when
@@ -55,14 +52,12 @@ def scene_variants(scene_name: str) -> tuple:
     [gas] table; an element's own setting would hold in every row)."""
     data, source, _ = load_scene_data(scene_name)
     specs = [e for e in data.get("elements", []) if isinstance(e, dict)]
-    for e in specs:
-        own = [f for f in (("gas", "critical_ratio") if e.get("kind") in ORIFICE_KINDS else ("process",)
-                           if e.get("kind") == "chamber" else ()) if f in e]
+    for e in specs:   # the fields [gas] sets as defaults, on the kinds it sets them
+        own = [field for kinds, field, _ in GAS_KEYS.values() if e.get("kind") in kinds and field in e]
         if own:
             raise ParameterError(f"gas-effects: element {e.get('name', '?')} of scene {source} sets its own "
                                  f"{' and '.join(own)}; the study varies the scene's [gas] table, so leave it there")
-    reach = {"orifice_law": any(e.get("kind") in ORIFICE_KINDS for e in specs),
-             "chamber_process": any(e.get("kind") == "chamber" and "volume_ml" in e for e in specs)}
+    reach = {key: bool(gas_targets(key, specs)) for key in ("orifice_law", "chamber_process")}
     kept = tuple(v for v in VARIANTS if all(reach[k] for k in v[1]))
     if len(kept) == 1:
         raise ParameterError(f"gas-effects: scene {source} has no orifice and no chamber given by volume_ml: "
