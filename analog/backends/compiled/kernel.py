@@ -40,10 +40,10 @@ import numpy as np
 OK, STEP_TOO_SMALL, TOO_MANY_STEPS, CHATTER, NON_FINITE, ABORTED, STIFF, SINGULAR = 0, 1, 2, 3, 4, 5, 6, 7
 MAX_ZENO = 50
 #: explicit steps still to go above which a stiff run switches to the Rosenbrock method. A
-#: Rodas4 step costs about 3 explicit steps; measured on the modified valve at rtol 1e-4
-#: (30 s, closed start): damping 2 N s/mm, Q_in 1 SLPM: 36 000 explicit steps at the stability
-#: limit (27 ms) against 2 ms switched (689 accepted, 240 rejected); damping 5, Q_in 10, near the break-even: 11 ms
-#: explicit against 12 ms switched; damping 20 and above stay explicit
+#: Rodas4 step costs about 3 explicit steps; on the modified valve at rtol 1e-4 (30 s, closed
+#: start), damping 2 N s/mm, Q_in 1 SLPM: 36 350 explicit steps at the stability limit against
+#: 689 switched (README, "compiled"); near damping 5 the two cost about the same; from 20 the
+#: explicit method is the cheaper and stays
 STIFF_STEPS = 20_000
 #: the PI step control's beta (Hairer, Norsett, Wanner I, Sec. II.4 and DOPRI5's default)
 PI_BETA = 0.04
