@@ -17,36 +17,22 @@ from dataclasses import dataclass, field
 import numpy as np
 from scipy.optimize import brentq
 
-from analog.model.params import ParameterError, ValveSystem
+from analog.model.params import ValveSystem
+from analog.model.vocabulary import canonical, with_values
 from analog.results.files import json_safe
 from analog.analysis.cycles import LimitCycle, Section, principal_cycles
 from analog.analysis.equilibria import Equilibrium, equilibria
 from analog.analysis.hopf import HopfPoint, hopf_of
 from analog.analysis.trajectory import FlowSettings
 
-#: CLI/user names of the sweep parameters -> ValveParams field (or the system's inflow).
-PARAM_ALIASES = {"damping": "damping", "b": "damping", "qin": "q_in_slpm", "q_in": "q_in_slpm",
-                 "psi": "psi_per_mm", "rho": "rho"}
-
-
 def parameter_name(name: str, flag: str = "param") -> str:
-    """The field a sweep parameter name refers to (aliases of PARAM_ALIASES, or a field);
-    ``flag`` names the option in the message of an unknown one."""
-    from dataclasses import fields
-    from analog.model.params import ValveParams
-    key = PARAM_ALIASES.get(name, name)
-    if key != "q_in_slpm" and key not in {f.name for f in fields(ValveParams)}:
-        raise ParameterError(f"{flag}: unknown parameter {name!r}; use one of {sorted(PARAM_ALIASES)} "
-                             "or a valve field")
-    return key
+    """The canonical name of a sweep parameter (``model.vocabulary``, the one resolver)."""
+    return canonical(name, flag)
 
 
 def with_parameter(system: ValveSystem, name: str, value: float) -> ValveSystem:
     """A copy of ``system`` with one parameter replaced (validated again)."""
-    key = parameter_name(name)
-    if key == "q_in_slpm":
-        return ValveSystem(system.valve, value, system.c0)
-    return ValveSystem(system.valve.with_overrides(**{key: value}), system.q_in_slpm, system.c0)
+    return with_values(system, {name: value})
 
 
 def tracked_equilibrium(system: ValveSystem, near_x_mm: float | None = None) -> Equilibrium | None:

@@ -25,7 +25,7 @@ import functools
 import itertools
 import math
 import time
-from dataclasses import dataclass, fields
+from dataclasses import dataclass
 from typing import Callable
 
 import numpy as np
@@ -33,6 +33,7 @@ import numpy as np
 from analog.model.modes import REGULATION, folds
 from analog.model.params import ParameterError, ValveParams, ValveSystem
 from analog.model.printed import TABLES, printed_interval
+from analog.model.vocabulary import canonical, value_of, with_values
 from analog.analysis.bifurcation import cycle_fold, stable_cycle_exists
 from analog.analysis.design import psi_cusp
 from analog.analysis.equilibria import equilibria
@@ -42,33 +43,9 @@ from analog.analysis.trajectory import FlowSettings
 
 #: corners of the box are sampled up to this many parameters (2^7 = 128 evaluations)
 MAX_CORNER_DIM = 7
-#: user names of parameters -> ValveParams field, or ``q_in_slpm``/``c0`` of the ValveSystem
-ALIASES = {"b": "damping", "psi": "psi_per_mm", "qin": "q_in_slpm", "q_in": "q_in_slpm", "C0": "c0",
-           "k_R": "k_r", "k_S": "k_s", "b0": "b0_mm", "h0": "h0_mm", "x_open": "x_open_mm",
-           "x_shift": "x_shift_mm"}
-SYSTEM_FIELDS = ("q_in_slpm", "c0")
-
-
 def parameter_field(name: str) -> str:
-    """The ValveParams field (or ``q_in_slpm``/``c0``) that a parameter name refers to."""
-    key = ALIASES.get(name, name)
-    if key not in SYSTEM_FIELDS and key not in {f.name for f in fields(ValveParams)}:
-        raise ParameterError(f"param: unknown parameter {name!r}; use a valve field, qin, c0 or one of "
-                             f"{sorted(ALIASES)}")
-    return key
-
-
-def value_of(system: ValveSystem, name: str) -> float:
-    """The current value of parameter ``name`` in ``system`` (units of its field)."""
-    key = parameter_field(name)
-    return float(getattr(system, key) if key in SYSTEM_FIELDS else getattr(system.valve, key))
-
-
-def with_values(system: ValveSystem, values: dict[str, float]) -> ValveSystem:
-    """A copy of ``system`` with the named parameters replaced (validated again)."""
-    valve = {k: v for k, v in values.items() if k not in SYSTEM_FIELDS}
-    return ValveSystem(system.valve.with_overrides(**valve) if valve else system.valve,
-                       values.get("q_in_slpm", system.q_in_slpm), values.get("c0", system.c0))
+    """The canonical name of a parameter (``model.vocabulary``, the one resolver)."""
+    return canonical(name)
 
 
 # --- the outputs ---------------------------------------------------------------------------

@@ -34,22 +34,21 @@ import re
 import sys
 import time
 from concurrent.futures import FIRST_COMPLETED, Executor, Future, ProcessPoolExecutor, ThreadPoolExecutor, wait
-from dataclasses import asdict, dataclass, field, fields, replace
+from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
 from typing import Any, Iterable, Mapping, Protocol, Sequence
 
 import numpy as np
 
 from analog.results.files import write_atomic
-from analog.model.params import C0_DEFAULT, PRESETS, ParameterError, ValveParams, ValveSystem, _check, preset
+from analog.model.vocabulary import ALIASES, VALVE_FIELDS
+from analog.model.params import C0_DEFAULT, PRESETS, ParameterError, ValveSystem, _check, preset
 from analog.backends.result import OK
 from analog.backends.settings import CompiledSettings, ScipySettings, SpiceSettings
 
 #: Axis names: lower-case identifiers only (they become CSV headers and parameter names, and
 #: must never carry text into a netlist).
 AXIS_NAME = re.compile(r"^[a-z][a-z0-9_]{0,39}$")
-#: Short names accepted on the command line for the common axes.
-AXIS_ALIASES = {"qin": "q_in_slpm", "b": "damping"}
 #: Largest grid accepted (points); a typo such as 1e6 values per axis is refused, not started.
 MAX_POINTS = 1_000_000
 
@@ -80,7 +79,7 @@ class SweepCase(Protocol):
 
 # -- the single-valve case --------------------------------------------------------------------
 _SYSTEM_AXES = ("q_in_slpm", "c0", "duration_s")
-_VALVE_AXES = tuple(f.name for f in fields(ValveParams))
+_VALVE_AXES = VALVE_FIELDS
 
 
 def circuit_batch_rows(circuits: Sequence, duration_s: float, settings: CompiledSettings, valve: str) -> list[dict]:
@@ -390,9 +389,9 @@ def check_grid(case: SweepCase, grid: Mapping[str, Sequence[float]]) -> dict[str
         if not isinstance(raw, str) or not AXIS_NAME.match(raw):
             raise ParameterError(f"grid: axis name {raw!r} is not a lower-case identifier "
                                  f"(pattern {AXIS_NAME.pattern})")
-        name = AXIS_ALIASES.get(raw, raw)
+        name = ALIASES.get(raw, raw)
         if name not in known:
-            aliases = {a for a, target in AXIS_ALIASES.items() if target in known}
+            aliases = {a for a, target in ALIASES.items() if target in known}
             raise ParameterError(f"grid: unknown axis {raw!r}; known: {sorted(known | aliases)}")
         if name in out:
             raise ParameterError(f"grid: axis {name!r} given twice")
