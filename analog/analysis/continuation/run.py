@@ -1,0 +1,114 @@
+"""One continuation run of a circuit (or of the single valve) in one or two parameters: the
+entry point of ``analog analyze continuation``.
+
+Names: a circuit's parameters are ``<element>__<field>`` (``circuit.parameters``); the single
+valve's are the CLI's (``q_in_slpm``, ``damping``, ``c0`` or any valve field, with the
+aliases of ``model.vocabulary``), mapped here onto its circuit (flow source ``in``, chamber
+``chamber``, valve ``valve``). Results carry the names as the user gave them, canonicalised.
+"""
+
+from __future__ import annotations
+
+import time
+from typing import Sequence
+
+from analog.analysis.continuation import core
+from analog.analysis.continuation.equilibria import curves, join_halves, segment_record, trace_equilibria
+from analog.analysis.continuation.family import Family
+from analog.analysis.continuation.problems import Axis
+from analog.analysis.continuation.record import Continuation
+from analog.circuit.circuit import Circuit
+from analog.circuit.parameters import value_of
+from analog.model.params import InitialState, ParameterError, ValveSystem, _check
+from analog.model.vocabulary import canonical
+
+#: The single valve's circuit names of its system quantities (``circuit.single_valve``).
+_SINGLE_VALVE_NAMES = {"q_in_slpm": "in__q_slpm", "c0": "chamber__c"}
+
+
+def single_valve_parameter(name: str, flag: str = "param") -> tuple[str, str]:
+    """(circuit name, canonical label) of a single-valve parameter name."""
+    key = canonical(name, flag)
+    return _SINGLE_VALVE_NAMES.get(key, f"valve__{key}"), key
+
+
+def single_valve_family_circuit(system: ValveSystem) -> Circuit:
+    """The single valve as a circuit (its start does not matter to continuation)."""
+    from analog.circuit.single_valve import single_valve_circuit
+    return single_valve_circuit(system, InitialState(0.0, -system.valve.h0_mm))
+
+
+def _range(flag: str, lo: float, hi: float) -> tuple[float, float]:
+    lo, hi = _check(f"{flag} from", lo), _check(f"{flag} to", hi)
+    if not lo < hi:
+        raise ParameterError(f"{flag}: the range needs from < to, got {lo:g} .. {hi:g}")
+    return lo, hi
+
+
+def continue_circuit(circuit: Circuit, name: str, lo: float, hi: float, *, label: str | None = None,
+                     name2: str | None = None, lo2: float | None = None, hi2: float | None = None,
+                     label2: str | None = None, t_s: float = 0.0, title: str = "circuit",
+                     settings: core.Settings = core.Settings()) -> Continuation:
+    """Equilibria of ``circuit`` in parameter ``name`` over [lo, hi] (field units), and with
+    ``name2`` over [lo2, hi2] the Hopf and fold curves from their special points (the
+    equilibria traced at name2's value in the circuit). Inputs frozen at ``t_s`` (s).
+
+    Bad names or ranges raise ParameterError before any work; a run interrupted by Ctrl-C
+    returns what it traced so far with status ``interrupted``."""
+    label = label or name
+    lo, hi = _range("param", lo, hi)
+    names = [name] + ([name2] if name2 else [])
+    if name2:
+        if lo2 is None or hi2 is None:
+            raise ParameterError("param2: needs --from2 and --to2")
+        lo2, hi2 = _range("param2", lo2, hi2)
+    start = [lo] + ([value_of(circuit, name2, t_s)] if name2 else [])
+    family = Family(circuit, names, t_s, start)
+    if name2 and not lo2 <= start[1] <= hi2:
+        raise ParameterError(f"param2: the circuit's {label2 or name2} = {start[1]:g} is outside --from2/--to2 "
+                             f"({lo2:g} .. {hi2:g}); the curves start from the equilibria at that value")
+    labels = [label] + ([label2 or name2] if name2 else [])
+    run = Continuation(title, labels[0], (lo, hi), labels[1] if name2 else None, (lo2, hi2) if name2 else None)
+    t0 = time.perf_counter()
+    axis = Axis.of(name, labels[0], lo, hi)
+    try:
+        segments = trace_equilibria(family, axis, settings, fixed=start[1:])
+        run.branches += [segment_record(s, labels) for s in segments]
+        if any(s.trace.status == "interrupted" for s in segments):
+            raise KeyboardInterrupt
+        if name2:
+            axis2 = Axis.of(name2, labels[1], lo2, hi2)
+            pieces = join_halves(curves(family, [axis, axis2], segments, settings))
+            run.branches += [segment_record(s, labels, kind) for kind, s in pieces]
+            if any(s.trace.status == "interrupted" for _, s in pieces):
+                raise KeyboardInterrupt
+    except KeyboardInterrupt:
+        run.status, run.message = "interrupted", "interrupted: the branches traced so far are kept"
+    run.wall_s = time.perf_counter() - t0
+    if run.status == "done" and any(b.status == "stopped" for b in run.branches):
+        run.status, run.message = "partial", "a branch stopped before its range's end (see its message)"
+    return run
+
+
+def continue_single_valve(system: ValveSystem, param: str, lo: float, hi: float, *, param2: str | None = None,
+                          lo2: float | None = None, hi2: float | None = None,
+                          settings: core.Settings = core.Settings()) -> Continuation:
+    """``continue_circuit`` on the paper's single valve with the CLI's parameter names."""
+    name, label = single_valve_parameter(param)
+    name2 = label2 = None
+    if param2 is not None:
+        name2, label2 = single_valve_parameter(param2, "param2")
+    circuit = single_valve_family_circuit(system)
+    title = f"single valve ({'modified' if system.valve.piecewise else 'initial'} model)"
+    return continue_circuit(circuit, name, lo, hi, label=label, name2=name2, lo2=lo2, hi2=hi2, label2=label2,
+                            title=title, settings=settings)
+
+
+def hopf_points(run: Continuation) -> list[dict]:
+    """The Hopf points of the equilibrium branches."""
+    return [s for b in run.branches if b.kind == "equilibrium" for s in b.special if s["type"] == "H"]
+
+
+def labels_of(run: Continuation) -> Sequence[str]:
+    """The run's parameter labels."""
+    return [run.param] + ([run.param2] if run.param2 else [])
