@@ -66,9 +66,12 @@ def continuation_figure(run, state: str | None = None):
         for b in (b for b in run.branches if b.kind != "equilibrium"):
             xs = [p[run.param] for p in b.points]
             ys = [p[run.param2] for p in b.points]
-            ax2.plot(xs, ys, "-", color=_CURVE_COLOURS.get(b.kind, "k"), lw=1.6,
-                     label=None if b.kind in seen else f"{b.kind} curve")
-            seen.add(b.kind)
+            neutral = [bool(p.get("neutral_saddle")) for p in b.points]
+            for i, j, flag in _runs(xs, neutral):
+                name = "neutral saddles" if flag else f"{b.kind} curve"
+                ax2.plot(xs[i:j], ys[i:j], ":" if flag else "-", color=_CURVE_COLOURS.get(b.kind, "k"), lw=1.6,
+                         label=None if name in seen else name)
+                seen.add(name)
             for s in b.special:
                 if s["type"] in ("BEB",) and not math.isfinite(s[run.param]):
                     continue

@@ -156,6 +156,11 @@ def segment_record(seg: Segment, labels: Sequence[str], kind: str = "equilibrium
     br = Branch(kind, labels[0], labels[1] if len(labels) > 1 and kind != "equilibrium" else None,
                 dict(zip(fam.valve_names, prob.branches)), status=seg.trace.status, message=seg.trace.message)
     br.points = [_point_record(prob, p.u, labels) for p in seg.trace.points]
+    if kind == "hopf":
+        # past a Bogdanov-Takens point the curve of a zero eigenvalue sum goes on with a real
+        # pair (a neutral saddle, no bifurcation): said per point so a plot can tell them apart
+        for rec, p in zip(br.points, seg.trace.points):
+            rec["neutral_saddle"] = bool(p.tests.get("BT", 1.0) < 0)
     for loc in seg.trace.special:
         name = loc.test
         rec = _point_record(prob, loc.point.u, labels)

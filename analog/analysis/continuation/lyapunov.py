@@ -3,11 +3,12 @@ Hopf point and the quadratic coefficient of a fold, from the exact second and th
 derivatives of the field (``family.derivative_tensors``).
 
 Kuznetsov, *Elements of Applied Bifurcation Theory* (3rd ed.), Sec. 3.5 and 8.7: with
-A q = iω q, Aᵀ p = −iω p, ⟨p, q⟩ = p̄ · q = 1, B and C the second and third derivatives,
+A q = iω q, Aᵀ p = −iω p, ⟨q, q⟩ = 1, ⟨p, q⟩ = p̄ · q = 1, B and C the second and third derivatives,
 
     l1 = Re[⟨p, C(q, q, q̄)⟩ − 2⟨p, B(q, A⁻¹ B(q, q̄))⟩ + ⟨p, B(q̄, (2iω − A)⁻¹ B(q, q))⟩] / (2ω).
 
-l1 < 0: supercritical (a stable cycle is born), l1 > 0: subcritical (an unstable one). At a fold
+Its size depends on the normalisation of q (z' = iωz + σ z|z|² in z = x + iy gives l1 = 2σ/ω
+with ⟨q, q⟩ = 1); its sign does not: l1 < 0: supercritical (a stable cycle is born), l1 > 0: subcritical (an unstable one). At a fold
 (A q = 0, Aᵀ p = 0, ⟨p, q⟩ = 1) the coefficient a = ⟨p, B(q, q)⟩ / 2 vanishes at a cusp.
 Units: l1 in the field's units (for the valve: kPa, mm and s mixed), a likewise.
 """

@@ -1,0 +1,192 @@
+"""Numerical continuation: the core on normal forms, the single valve against the paper's closed
+forms (Eq. 35's b_min is the Hopf curve; Eq. 38's Q-_reg is where the regulation branch reaches
+x_open; the folds of Eq. 19), a composed circuit against an independent root search, and the
+command line's refusals."""
+
+from __future__ import annotations
+
+import json
+import signal
+import subprocess
+import sys
+import time
+
+import numpy as np
+import pytest
+
+from analog.analysis.continuation import core
+from analog.analysis.continuation.lyapunov import first_lyapunov
+from analog.analysis.continuation.run import continue_circuit, continue_single_valve
+from analog.model.params import ValveSystem, preset
+
+
+class FoldNormalForm:
+    """x' = λ - x²: a fold at λ = 0, x = 0."""
+
+    scale = np.ones(2)
+    residual_tol = 1e-12
+
+    def residual(self, u):
+        return np.array([u[1] - u[0] ** 2])
+
+    def jacobian(self, u):
+        return np.array([[-2 * u[0], 1.0]])
+
+    def tests(self, u, t):
+        return {"LP": float(t[-1])}
+
+
+def test_the_core_locates_the_fold_of_the_normal_form_exactly():
+    tr = core.trace(FoldNormalForm(), np.array([1.0, 1.0]), np.array([0.0, -1.0]), core.Settings(max_points=200),
+                    stop=lambda p: "out" if p.u[1] > 1.0 else None)
+    folds = [s for s in tr.special if s.test == "LP"]
+    assert len(folds) == 1
+    x, lam = folds[0].point.u
+    assert abs(lam) < 1e-12 and abs(x) < 1e-6
+    # every point lies on the curve, and the trace came back up the other side
+    assert max(abs(p.u[1] - p.u[0] ** 2) for p in tr.points) < 1e-12
+    assert tr.points[-1].u[0] < 0 and tr.status == "done"
+
+
+@pytest.mark.parametrize("sigma", [-1.0, 0.5])
+def test_the_first_lyapunov_coefficient_of_the_hopf_normal_form_is_twice_its_cubic_coefficient(sigma):
+    # x' = -y + s x (x² + y²), y' = x + s y (x² + y²), i.e. z' = i z + s z|z|² in z = x + i y:
+    # with Kuznetsov's normalisation <q, q> = 1 (q = (1, -i)/sqrt 2, where z = x + i y has
+    # |q|² = 1/2) the formula gives l1 = 2 s, ω = 1
+    a = np.array([[0.0, -1.0], [1.0, 0.0]])
+    second = np.zeros((2, 2, 2))
+    third = np.zeros((2, 2, 2, 2))
+    third[0, 0, 0, 0] = 6 * sigma
+    for idx in ((0, 0, 1, 1), (0, 1, 0, 1), (0, 1, 1, 0)):
+        third[idx] = 2 * sigma
+    third[1, 1, 1, 1] = 6 * sigma
+    for idx in ((1, 0, 0, 1), (1, 0, 1, 0), (1, 1, 0, 0)):
+        third[idx] = 2 * sigma
+    l1, omega = first_lyapunov(a, second, third)
+    assert omega == pytest.approx(1.0) and l1 == pytest.approx(2 * sigma, rel=1e-12)
+
+
+@pytest.fixture(scope="module")
+def hopf_curve():
+    system = ValveSystem(preset("initial", psi_per_mm=10.0), 15.0)
+    return continue_single_valve(system, "damping", 1.0, 1e5, param2="q_in_slpm", lo2=2.0, hi2=30.0)
+
+
+def test_the_single_valves_hopf_curve_is_eq35s_minimum_damping(hopf_curve):
+    from analog.analysis.stability import min_damping_at
+    (curve,) = [b for b in hopf_curve.branches if b.kind == "hopf"]
+    valve = preset("initial", psi_per_mm=10.0)
+    hopf = [p for p in curve.points if not p["neutral_saddle"]]
+    regulation = [p for p in hopf if p["state"]["x(valve)"] < 2.0]   # up to the Q+ fold at 1.52 mm
+    worst = max(abs(min_damping_at(ValveSystem(valve, p["q_in_slpm"]), p["state"]["x(valve)"]) - p["damping"])
+                / p["damping"] for p in regulation)
+    assert worst < 1e-6
+    q = sorted(p["q_in_slpm"] for p in regulation)
+    assert q[0] == pytest.approx(2.0, abs=1e-9)
+    # continuous: no gap above 2 % of the inflow range between neighbouring points
+    assert max(np.diff(q)) <= 0.02 * (30.0 - 2.0) + 1e-9
+    # the regulation branch's Hopf curve ends where it meets the Q+ fold (Bogdanov-Takens)
+    from analog.model.modes import folds
+    bt = sorted(s["q_in_slpm"] for s in curve.special if s["type"] == "BT")
+    assert bt[-1] == pytest.approx(folds(valve).q_plus_slpm, rel=1e-7)
+    # ... and it goes on, past the neutral saddles between the folds, as the Hopf curve of the
+    # fully open branch from the second Bogdanov-Takens point at the Q- fold
+    assert bt[0] == pytest.approx(folds(valve).q_minus_slpm, rel=1e-7)
+    assert any(p["neutral_saddle"] for p in curve.points)
+    assert any(not p["neutral_saddle"] and p["state"]["x(valve)"] > folds(valve).x_minus_mm for p in curve.points)
+
+
+def test_the_hopf_point_in_damping_is_supercritical_at_the_papers_inflow(hopf_curve):
+    (h,) = [s for b in hopf_curve.branches if b.kind == "equilibrium" for s in b.special if s["type"] == "H"]
+    assert h["damping"] == pytest.approx(1240.008, rel=1e-5)
+    assert h["kind"] == "supercritical" and h["l1"] == pytest.approx(-1.18e-4, rel=0.01)
+
+
+@pytest.mark.parametrize("model, damping, q_hopf", [("initial", 20.0, 18.418), ("modified", 5.0, 20.464)])
+def test_the_hopf_point_on_the_fully_open_branch_is_found_with_its_kind(model, damping, q_hopf):
+    run = continue_single_valve(ValveSystem(preset(model, damping=damping), 15.0), "qin", 1.0, 40.0)
+    (eq,) = run.branches
+    q_minus, x_minus = min((s["q_in_slpm"], s["state"]["x(valve)"]) for s in eq.special if s["type"] == "LP")
+    beyond = [s for s in eq.special if s["type"] == "H" and s["state"]["x(valve)"] > x_minus]
+    assert len(beyond) == 1
+    assert beyond[0]["q_in_slpm"] == pytest.approx(q_hopf, abs=1e-3)
+    assert beyond[0]["kind"] == "subcritical" and beyond[0]["l1"] > 0
+    # on the open branch past the fold: the equilibrium there is unstable below the Hopf point
+    below = [p for p in eq.points if q_minus < p["q_in_slpm"] < beyond[0]["q_in_slpm"]
+             and p["state"]["x(valve)"] > beyond[0]["state"]["x(valve)"] - 0.2]
+    assert below and not any(p["stable"] for p in below if p["state"]["x(valve)"] < beyond[0]["state"]["x(valve)"])
+
+
+def test_the_folds_are_those_of_eq19():
+    from analog.model.modes import folds
+    valve = preset("initial")
+    run = continue_single_valve(ValveSystem(valve, 15.0), "qin", 1.0, 40.0)
+    lp = sorted(s["q_in_slpm"] for s in run.branches[0].special if s["type"] == "LP")
+    f = folds(valve)
+    assert lp == pytest.approx([f.q_minus_slpm, f.q_plus_slpm], rel=1e-8)
+
+
+def test_the_regulation_branch_ends_at_x_open_at_eq38s_inflow():
+    # Eq. 38: Q-_reg = 17.413 rho SLPM for Table 2; the modified spring jumps at x_open, so no
+    # equilibrium continues on the closed side
+    run = continue_single_valve(ValveSystem(preset("modified", rho=0.5), 15.0), "qin", 1.0, 40.0)
+    (beb,) = run.special("BEB")
+    assert beb["q_in_slpm"] == pytest.approx(17.413 * 0.5, rel=1e-4)
+    assert beb["continues"] is False and beb["state"]["x(valve)"] == pytest.approx(preset("modified").x_open_mm)
+
+
+def test_a_composed_circuit_is_traced_and_agrees_with_an_independent_root_search():
+    from analog.analysis.circuit_equilibria import steady_states
+    from analog.backends.ode.assemble import assemble
+    from analog.circuit.parameters import with_value
+    from analog.scenes.scene import load_scene
+    scene = load_scene("sequencer")
+    run = continue_circuit(scene.circuit, "qin__q_slpm", 2.0, 20.0, t_s=scene.duration_s)
+    assert run.status == "done"
+    states = [b for b in run.branches if b.kind == "equilibrium"]
+    assert states
+    # at Q_in = 10 the traced branches and a fresh root search find the same steady states
+    found, _ = steady_states(assemble(with_value(scene.circuit, "qin__q_slpm", 10.0)), scene.duration_s)
+    names = list(states[0].points[0]["state"])
+    for st in found:
+        near = [p for b in states for p in b.points if abs(p["qin__q_slpm"] - 10.0) < 0.5]
+        best = min(max(abs(p["state"][n] - y) for n, y in zip(names, st.y)) for p in near)
+        assert best < 1.0, st
+    # the fold and Hopf points of every valve open lie at the single valve's Q- fold (each valve
+    # passes the whole inflow at a steady state)
+    lps = [s["qin__q_slpm"] for s in run.special("LP")]
+    assert lps and all(abs(q - 18.38948) < 1e-4 for q in lps)
+
+
+@pytest.mark.parametrize("argv, message", [
+    (["--param", "bogus", "--from", "1", "--to", "2"], "unknown parameter 'bogus'"),
+    (["--param", "damping", "--from", "5", "--to", "1"], "from < to"),
+    (["--param", "damping", "--from", "1", "--to", "10", "--param2", "qin"], "needs --from2 and --to2"),
+    (["--param", "damping", "--from", "1", "--to", "10", "--param2", "damping", "--from2", "1", "--to2", "2"],
+     "same parameter"),
+    (["sequencer", "--param", "v1__x0_mm", "--from", "1", "--to", "2"], "does not enter the circuit's laws"),
+    (["sequencer", "--param", "v1__damping", "--from", "1", "--to", "2", "--qin", "3"], "without a CIRCUIT"),
+    (["--param", "damping", "--from", "-1", "--to", "2"], "damping"),
+])
+def test_bad_input_is_one_line_and_exit_2(argv, message):
+    proc = subprocess.run([sys.executable, "-m", "analog.cli.main", "analyze", "continuation", *argv],
+                          capture_output=True, text=True, timeout=300)
+    assert proc.returncode == 2, proc.stderr
+    lines = proc.stderr.strip().splitlines()
+    assert len(lines) == 1 and message in lines[0] and "Traceback" not in proc.stderr
+
+
+def test_ctrl_c_keeps_the_branches_traced_so_far(tmp_path):
+    out = tmp_path / "run"
+    proc = subprocess.Popen([sys.executable, "-m", "analog.cli.main", "analyze", "continuation", "--param", "qin",
+                             "--from", "1", "--to", "40", "--max-step", "0.01", "--out", str(out), "--json"],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    time.sleep(12)
+    proc.send_signal(signal.SIGINT)
+    stdout, stderr = proc.communicate(timeout=120)
+    assert proc.returncode == 130, stderr
+    assert "interrupted" in stderr.splitlines()[-1] and "Traceback" not in stderr
+    saved = json.loads((out / "continuation.json").read_text())
+    assert saved["status"] == "interrupted" and saved["branches"] and saved["branches"][0]["points"]
+    assert (out / "continuation.png").stat().st_size > 0
+    assert not [p for p in out.iterdir() if p.name.startswith(".")]
