@@ -19,7 +19,6 @@ on them (BT, GH, CP) and their own boundary points.
 from __future__ import annotations
 
 import math
-import time
 from dataclasses import dataclass
 from typing import Callable, Sequence
 

@@ -1,5 +1,4 @@
-"""Normal-form coefficients of equilibria of any dimension: the first Lyapunov coefficient of a
-Hopf point and the quadratic coefficient of a fold, from the exact second and third
+"""The first Lyapunov coefficient of a Hopf point of any dimension, from the exact second and third
 derivatives of the field (``family.derivative_tensors``).
 
 Kuznetsov, *Elements of Applied Bifurcation Theory* (3rd ed.), Sec. 3.5 and 8.7: with
@@ -8,8 +7,7 @@ A q = iω q, Aᵀ p = −iω p, ⟨q, q⟩ = 1, ⟨p, q⟩ = p̄ · q = 1, B and
     l1 = Re[⟨p, C(q, q, q̄)⟩ − 2⟨p, B(q, A⁻¹ B(q, q̄))⟩ + ⟨p, B(q̄, (2iω − A)⁻¹ B(q, q))⟩] / (2ω).
 
 Its size depends on the normalisation of q (z' = iωz + σ z|z|² in z = x + iy gives l1 = 2σ/ω
-with ⟨q, q⟩ = 1); its sign does not: l1 < 0: supercritical (a stable cycle is born), l1 > 0: subcritical (an unstable one). At a fold
-(A q = 0, Aᵀ p = 0, ⟨p, q⟩ = 1) the coefficient a = ⟨p, B(q, q)⟩ / 2 vanishes at a cusp.
+with ⟨q, q⟩ = 1); its sign does not: l1 < 0: supercritical (a stable cycle is born), l1 > 0: subcritical (an unstable one).
 Units: l1 in the field's units (for the valve: kPa, mm and s mixed), a likewise.
 """
 
@@ -59,16 +57,3 @@ def first_lyapunov(a: np.ndarray, second: np.ndarray, third: np.ndarray) -> tupl
             - 2 * np.vdot(p, _b(second, q, np.linalg.solve(a, bqqb)))
             + np.vdot(p, _b(second, qb, np.linalg.solve(2j * omega * np.eye(n) - a, bqq))))
     return float(term.real / (2 * omega)), omega
-
-
-def fold_coefficient(a: np.ndarray, second: np.ndarray) -> float:
-    """a = ⟨p, B(q, q)⟩ / 2 at a fold (A has a simple zero eigenvalue), with q, p unit-free
-    null vectors normalised by |q| = 1, p · q = 1; it changes sign at a cusp."""
-    ev, vec = np.linalg.eig(a)
-    i = int(np.argmin(np.abs(ev)))
-    q = np.real(vec[:, i])
-    q = q / np.linalg.norm(q)
-    evt, vect = np.linalg.eig(a.T)
-    p = np.real(vect[:, int(np.argmin(np.abs(evt)))])
-    p = p / float(np.dot(p, q))
-    return float(np.dot(p, _b(second, q, q)) / 2)

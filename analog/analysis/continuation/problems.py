@@ -29,7 +29,7 @@ from typing import Sequence
 import numpy as np
 
 from analog.analysis.continuation.family import Family
-from analog.analysis.continuation.lyapunov import first_lyapunov, fold_coefficient
+from analog.analysis.continuation.lyapunov import first_lyapunov
 
 #: Central-difference step of the augmented rows, relative to each unknown's scale.
 FD_REL = 1e-6
@@ -92,6 +92,15 @@ def critical_pair(ev: Sequence[complex]) -> tuple[complex, complex]:
     ev = list(ev)
     best = min(((i, j) for i in range(len(ev)) for j in range(i + 1, len(ev))), key=lambda ij: abs(ev[ij[0]] + ev[ij[1]]))
     return ev[best[0]], ev[best[1]]
+
+
+def null_vectors(a: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Unit right and left null vectors (of the eigenvalue nearest 0) of a real matrix."""
+    ev, vec = np.linalg.eig(a)
+    q = np.real(vec[:, int(np.argmin(np.abs(ev)))])
+    evt, vect = np.linalg.eig(a.T)
+    p = np.real(vect[:, int(np.argmin(np.abs(evt)))])
+    return q / np.linalg.norm(q), p / np.linalg.norm(p)
 
 
 class _OnCombination:
@@ -214,20 +223,20 @@ class FoldProblem(_OnCombination):
         return np.vstack([self.f_jacobian(u), self._row_derivative(self._g, u)])
 
     def cusp_coefficient(self, u: np.ndarray) -> float:
-        """The fold's quadratic coefficient, its sign kept continuous along the curve."""
+        """The fold's quadratic coefficient ⟨p, B(q, q)⟩/2 with unit null vectors q (right) and
+        p (left), each kept in the orientation of the last point so the sign is continuous along
+        the curve. (Normalising p by p · q instead, as for the normal form, would flip its sign at
+        a Bogdanov-Takens point, where p · q = 0: a false cusp.)"""
         p = self.params(u)
         a = self.family.jacobian(self.branches, u[:self.n], p)
         second, _ = self.family.derivative_tensors(self.branches, u[:self.n], p)
-        ev, vec = np.linalg.eig(a)
-        q = np.real(vec[:, int(np.argmin(np.abs(ev)))])
+        q, left = null_vectors(a)
         if self._q_ref is None:
-            self._q_ref = q
-        sign = 1.0 if float(np.dot(q, self._q_ref)) >= 0 else -1.0
-        self._q_ref = sign * q
-        coefficient = fold_coefficient(a, second)
-        # fold_coefficient's sign follows its own q; align it with the kept orientation
-        q_own = np.real(vec[:, int(np.argmin(np.abs(ev)))])
-        return coefficient * (1.0 if float(np.dot(q_own / np.linalg.norm(q_own), self._q_ref)) >= 0 else -1.0)
+            self._q_ref = (q, left)
+        q = q if float(np.dot(q, self._q_ref[0])) >= 0 else -q
+        left = left if float(np.dot(left, self._q_ref[1])) >= 0 else -left
+        self._q_ref = (q, left)
+        return float(np.dot(left, np.einsum("ijk,j,k->i", second, q, q)) / 2)
 
     def tests(self, u: np.ndarray, tangent: np.ndarray) -> dict[str, float]:
         ev = sorted(self.eigenvalues(u), key=abs)
