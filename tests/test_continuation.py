@@ -190,3 +190,21 @@ def test_ctrl_c_keeps_the_branches_traced_so_far(tmp_path):
     assert saved["status"] == "interrupted" and saved["branches"] and saved["branches"][0]["points"]
     assert (out / "continuation.png").stat().st_size > 0
     assert not [p for p in out.iterdir() if p.name.startswith(".")]
+
+
+def test_the_cusp_of_the_fold_curve_is_psi_cusp():
+    # the two folds of Eq. 19 meet in (Q_in, psi) at psi_cusp: the fold curve's CP against the
+    # design module's own search for it (Table 1's c_i, s_inf kept)
+    from analog.analysis.design import psi_cusp
+    valve = preset("initial")
+    run = continue_single_valve(ValveSystem(valve, 15.0), "qin", 1.0, 40.0, param2="psi", lo2=0.1, hi2=10.0)
+    (cp,) = run.special("CP")
+    psi = cp["psi_per_mm"]
+    assert psi == pytest.approx(psi_cusp(valve), rel=1e-4)   # the bisection's own tolerance
+    # tighter than that bisection: a fine scan of dQ_eq/dx near the cusp's x finds the two folds
+    # (a falling stretch) 1e-5 above the located psi and none 1e-5 below
+    from analog.model.modes import _slopes
+    xs = np.linspace(cp["state"]["x(valve)"] - 0.1, cp["state"]["x(valve)"] + 0.1, 200001)
+    assert (_slopes(preset("initial", psi_per_mm=psi * (1 + 1e-5)), xs) < 0).any()
+    assert not (_slopes(preset("initial", psi_per_mm=psi * (1 - 1e-5)), xs) < 0).any()
+    assert all(b.status in ("ended", "done") for b in run.branches)

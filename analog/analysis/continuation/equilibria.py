@@ -68,6 +68,15 @@ def _distance_to(points: Sequence[core.Point], u: np.ndarray, scale: np.ndarray)
     return best
 
 
+def _outside(point: core.Point) -> str | None:
+    """A curve that starts exactly on an end of its range (a second parameter's own value at
+    the end of --from2/--to2) and leaves outwards has no sign change to locate: it ends at its
+    first point outside."""
+    if any(v < 0 for k, v in point.tests.items() if k.startswith("end:")):
+        return "reached the end of the range"
+    return None
+
+
 def _ends(loc: core.Located) -> str | None:
     if loc.test.startswith("end:"):
         return "reached the end of the range"
@@ -107,7 +116,7 @@ def trace_equilibria(family: Family, axis: Axis, settings: core.Settings = core.
         dvec = np.zeros(len(u0))
         dvec[-1] = direction
         for _ in range(MAX_SEGMENTS):
-            tr = core.trace(problem, u0, dvec, settings, stop=lambda p: None, located=_ends)
+            tr = core.trace(problem, u0, dvec, settings, stop=_outside, located=_ends)
             segments.append(Segment(problem, tr))
             if tr.status == "interrupted" or not tr.message.startswith("boundary"):
                 break
@@ -209,7 +218,7 @@ def curves(family: Family, axes: Sequence[Axis], segments: Sequence[Segment], se
                 continue
             t0 = core.tangent(problem, u0)
             for sign in (1.0, -1.0):
-                tr = core.trace(problem, u0, sign * t0, settings, stop=lambda p: None, located=_ends)
+                tr = core.trace(problem, u0, sign * t0, settings, stop=_outside, located=_ends)
                 out.append((kind, Segment(problem, tr)))
                 if tr.status == "interrupted":
                     return out
