@@ -69,6 +69,16 @@ PRESETS: dict[str, SolverPreset] = {
 }
 
 
+#: What plain ``ngspice -b`` takes for an option a netlist does not set, so that a hand-written
+#: netlist runs in the spice back end as it runs there (the netlist reader starts from these):
+#: the ngspice manual's "Simulator Variables (.options)" gives RELTOL 1e-3, ABSTOL 1 pA, VNTOL
+#: 1 uV, CHGTOL 1e-14, METHOD trapezoidal, MAXORD 2; TMAX is ngspice's own when ``.tran`` gives
+#: none (None: not written). Measured on ngspice 39: a valve deck with these written out and the
+#: same deck without ``.options`` give the same ``.meas`` results to the last digit.
+NGSPICE_DEFAULTS = SpiceSettings(reltol=1e-3, abstol=1e-12, vntol=1e-6, chgtol=1e-14, method="trap",
+                                 tmax_s=None, maxord=2)
+
+
 def solver_preset(name: str) -> SolverPreset:
     """The named preset; ParameterError naming the known ones otherwise."""
     try:

@@ -12,31 +12,14 @@ from analog.backends.settings import SpiceSettings
 from analog.backends.spice.library import (GENERATED_HEADER, HEADER, LIBRARY_FILE, NETLIST_DIR, element_library,
                                            valve_library)
 from analog.backends.spice.netlist import circuit_netlist, system_netlist
-from analog.backends.spice.render import fmt
-from analog.model.checks import ATMOSPHERE
 from analog.model.params import ValveSystem, preset
 from analog.results.files import write_atomic
+from analog.scenes.measures import measure_lines
 from analog.scenes.scene import Scene, builtin_scenes
 from analog.scenes.single_valve import start_state
 
 SCENE_DIR = NETLIST_DIR / "scenes"
 INCLUDES = ["../valve.lib", "../elements.lib"]
-
-
-def measure_lines(scene: Scene) -> list[str]:
-    """``.meas`` lines of the scene's check windows (names: <valve>_w<i>_dp_max/_dp_min/_x_end)."""
-    lines = []
-    for i, check in enumerate(scene.checks, start=1):
-        v = scene.circuit.element(check.valve)
-        # ngspice's .meas finds saved vectors only: a difference of two nodes goes through par()
-        probe = f"v({v.inlet})" if v.outlet == ATMOSPHERE else f"par('v({v.inlet})-v({v.outlet})')"
-        span = f"from={fmt(check.t_from_s)} to={fmt(check.t_to_s)}"
-        tag = f"{v.name}_w{i}"
-        lines += [f"* window {i}: {fmt(check.t_from_s)}-{fmt(check.t_to_s)} s, the paper reports {check.mode}",
-                  f".meas tran {tag}_dp_max MAX {probe} {span}",
-                  f".meas tran {tag}_dp_min MIN {probe} {span}",
-                  f".meas tran {tag}_x_end FIND v(x{v.name}.dome) AT={fmt(check.t_to_s)}"]
-    return lines
 
 
 def scene_netlist(scene: Scene) -> str:

@@ -38,6 +38,7 @@ numbers.
 from __future__ import annotations
 
 import re
+from dataclasses import dataclass, replace
 from pathlib import Path
 
 from analog.model import physics as ph
@@ -74,6 +75,9 @@ def number(text: str, where: str) -> float:
     if rest.startswith(("a", "mil")) and not rest.startswith("meg"):   # atto, mils: ngspice reads them, this does not
         raise NetlistError(f"{where}: {text!r}: the suffix {rest!r} (atto or mil in ngspice) is not read here; "
                            "write the number in plain form")
+    if m.group(2) == "M":   # SPICE's milli whatever its case: "1M" for a megohm is the classic slip
+        raise NetlistError(f"{where}: {text!r} is {float(m.group(1)):g}e-3 in SPICE (M means milli, whatever its case; "
+                           f"mega is MEG): write {m.group(1)}m for milli or {m.group(1)}meg for mega")
     if suffix == "f":   # SPICE's femto: "0.1F" is 1e-16, never a capacitance of this model
         raise NetlistError(f"{where}: {text!r} is {float(m.group(1)):g}e-15 in SPICE (F means femto, not farad); "
                            f"write {m.group(1)} for {m.group(1)} SLPM s/kPa")
@@ -203,19 +207,60 @@ def _joined_equals(tokens: list[str]) -> list[str]:
 _VALVE_SUBCKT = re.compile(r"^valve_(initial|modified)(_bctl)?(_push)?(_vent)?$")
 
 
-def read_netlist(text: str, source: str = "netlist", folder: Path | None = None) -> tuple[Circuit, float, SpiceSettings]:
-    """(circuit, duration_s, ngspice settings) of a hand-written netlist; NetlistError names
-    the offending line. ``folder``: where the netlist lives; an ``.include`` must then name a
-    file that ngspice finds from there (relative paths are relative to the netlist)."""
+@dataclass(frozen=True)
+class Deck:
+    """A hand-written netlist as read: the circuit, its duration (s), its ngspice settings (the
+    deck's ``.options`` and ``.tran`` over ngspice's own defaults, ``presets.NGSPICE_DEFAULTS``)
+    and its output lines (``.meas``, ``.print``) written for the circuit's netlist
+    (``outputs``), in the deck's order."""
+
+    circuit: Circuit
+    duration_s: float
+    spice: SpiceSettings
+    outputs: tuple[str, ...] = ()
+
+
+@dataclass
+class _Capacitor:
+    """A capacitance the deck puts on a node: its line, C (SLPM s/kPa) and its start (kPa; None:
+    not given on its line); ``c1`` > 0 for a pressure-dependent bellows."""
+
+    token: str
+    n: int
+    c: float
+    start: float | None
+    bellows: bool = False
+    c1: float = 0.0
+
+
+def _elements_line(kind: str, token: str) -> str:
+    """Why a B or an E line is refused, in one line each."""
+    if kind == "b":
+        return (f"element {token!r} is not in the subset (I, V, C, R, X): a behavioural source (B) carries an "
+                "expression, and the reader takes numbers and names only, so that every back end runs the same "
+                "law: write the law as a custom element in a scene file (kind = \"custom\", docs/scenes.md)")
+    return (f"element {token!r} is not in the subset (I, V, C, R, X): a voltage-controlled source (E) has no "
+            "fluidic element in analog; the one analog writes, an actuator's copy of its pressure, holds the "
+            "measured curve only as rendered polynomials, which cannot be read back: give the actuator in a "
+            "scene file")
+
+
+def read_deck(text: str, source: str = "netlist", folder: Path | None = None) -> Deck:
+    """The Deck of a hand-written netlist; NetlistError names the offending line. ``folder``:
+    where the netlist lives; an ``.include`` must then name a file that ngspice finds from there
+    (relative paths are relative to the netlist)."""
     used: set[str] = set()
+    devices: dict[str, int] = {}                             # instance name (lower case) -> its line
     specs: list[tuple[str, dict]] = []
     vsources: dict[str, tuple[str, str, Profile, str]] = {}   # node -> (name, where, profile, token)
     control_nodes: dict[str, tuple[str, str]] = {}           # node -> (element, role)
-    initial: dict[str, float] = {}
+    caps: dict[str, list[_Capacitor]] = {}                   # node -> its capacitances
     options: dict = {}
     duration = None
+    tran_line = None
     ended = False
-    ic_lines: dict[str, float] = {}
+    ic_lines: dict[str, tuple[float, int]] = {}              # node -> (.ic value, line)
+    output_lines: list[tuple[int, str, str]] = []            # (line, head, rest) of .meas / .print
     for n, line in _without_library_blocks(_logical_lines(text), source):
         where = f"{source} line {n}"
         if ended:
@@ -244,6 +289,10 @@ def read_netlist(text: str, source: str = "netlist", folder: Path | None = None)
                         raise NetlistError(f"{where}: option {key!r} is not understood")
                     options[key] = value
             elif head == ".tran":
+                if tran_line is not None:   # ngspice runs each .tran in turn (tran1, tran2, ...)
+                    raise NetlistError(f"{where}: a second .tran (the first on line {tran_line}): ngspice runs "
+                                       "every .tran in turn, analog runs one transient; keep one")
+                tran_line = n
                 if "uic" not in (t.lower() for t in tokens[1:]):
                     raise NetlistError(f"{where}: .tran without uic: ngspice would first solve an operating "
                                        "point, which a valve circuit does not have (a singular matrix); add uic")
@@ -256,20 +305,27 @@ def read_netlist(text: str, source: str = "netlist", folder: Path | None = None)
                 options["tstep_s"], duration = vals[0], vals[1]
                 if len(vals) == 4:
                     options["tmax_s"] = vals[3]
-            elif head in (".save", ".meas", ".measure", ".probe"):
-                continue
+            elif head in (".save", ".probe"):
+                continue   # the circuit saves every node's pressure and every valve's state anyway
+            elif head in (".meas", ".measure", ".print"):
+                output_lines.append((n, ".print" if head == ".print" else ".meas", line.split(None, 1)[1]
+                                     if len(tokens) > 1 else ""))
             elif head == ".ic":
-                for tok in tokens[1:]:
+                for tok in _joined_equals(tokens[1:]):
                     m = re.fullmatch(r"(?i)v\(([^()=]+)\)=(\S+)", tok)
                     if not m:
                         raise NetlistError(f"{where}: expected v(node)=value in .ic, got {tok!r}")
-                    ic_lines[_node(m.group(1), where)] = number(m.group(2), where)
+                    ic_lines[_node(m.group(1), where)] = (number(m.group(2), where), n)
             elif head == ".end":
                 ended = True
             else:
                 raise NetlistError(f"{where}: {tokens[0]} is not in the subset this reader understands")
             continue
         kind = head[0]
+        if head in devices:   # ngspice stops on it: "device already exists"
+            raise NetlistError(f"{where}: element name {tokens[0]} is used twice (first on line {devices[head]}); "
+                               "ngspice stops on a second device of one name")
+        devices[head] = n
         if kind == "i":
             if len(tokens) < 4 or _node(tokens[1], where) != "atm":
                 raise NetlistError(f"{where}: a flow source is I<name> 0 <node> <value>: flow from the atmosphere into node")
@@ -286,26 +342,21 @@ def read_netlist(text: str, source: str = "netlist", folder: Path | None = None)
             if len(tokens) < 4 or _node(tokens[2], where) != "atm":
                 raise NetlistError(f"{where}: a chamber is C<name> <node> 0 <value> [ic=<kPa>]")
             node = _node(tokens[1], where)
-            extra = _params(tokens[4:], where)
+            extra = _params(_joined_equals(tokens[4:]), where)
             if set(extra) - {"ic"}:
                 raise NetlistError(f"{where}: only ic= is understood on a capacitor")
-            if "ic" in extra:
-                initial[node] = extra["ic"]
-            specs.append(("chamber", {"name": _element_name(tokens[0], used, where), "node": node,
-                                      "c": number(tokens[3], where)}))
+            c = number(tokens[3], where)
+            caps.setdefault(node, []).append(_Capacitor(tokens[0], n, c, extra.get("ic")))
+            specs.append(("chamber", {"name": _element_name(tokens[0], used, where), "node": node, "c": c}))
         elif kind == "r":
             if len(tokens) != 4:
                 raise NetlistError(f"{where}: a tube is R<name> <a> <b> <value>")
             specs.append(("tube", {"name": _element_name(tokens[0], used, where), "a": _node(tokens[1], where),
                                    "b": _node(tokens[2], where), "r": number(tokens[3], where)}))
         elif kind == "x":
-            _read_x(tokens, where, used, specs, control_nodes, initial)
+            _read_x(tokens, n, where, used, specs, control_nodes, caps)
         elif kind in ("e", "b"):
-            # the netlist writer's actuator form (E, C and B lines) holds its curve as rendered
-            # polynomials: the points it came from cannot be read back from them
-            raise NetlistError(f"{where}: element {tokens[0]!r} is not in the subset (I, V, C, R, X): an actuator "
-                               "with a measured curve (written with E and B sources) cannot be read back from a "
-                               "netlist, give it in a scene file")
+            raise NetlistError(f"{where}: {_elements_line(kind, tokens[0])}")
         else:
             raise NetlistError(f"{where}: element {tokens[0]!r} is not in the subset (I, V, C, R, X)")
     if duration is None:
@@ -321,18 +372,78 @@ def read_netlist(text: str, source: str = "netlist", folder: Path | None = None)
                       if k in ("node", "a", "b", "inlet", "outlet") and isinstance(n, str) and "__" in n)
     if reserved:
         raise NetlistError(f"{source}: node(s) {reserved}: names with '__' are reserved for control nodes")
-    for node, value in ic_lines.items():   # control nodes start at their source's value anyway
-        if node not in control_nodes:
-            initial[node] = value
+    initial = _node_starts(caps, {k: v for k, v in ic_lines.items() if k not in control_nodes}, source)
     missing = sorted(set(control_nodes) - set(controls))
     if missing:
         raise NetlistError(f"{source}: control node(s) {missing} have no V source to drive them")
     elements = [_build(kind, spec, controls) for kind, spec in specs]
-    settings = SpiceSettings(**{k: (int(v) if k == "maxord" else v) for k, v in options.items()})
-    return Circuit(tuple(elements), initial, title="hand-written netlist"), duration, settings
+    from analog.backends.presets import NGSPICE_DEFAULTS
+    settings = replace(NGSPICE_DEFAULTS, **{k: (int(v) if k == "maxord" else v) for k, v in options.items()})
+    circuit = Circuit(tuple(elements), initial, title="hand-written netlist")
+    return Deck(circuit, duration, settings, _outputs(output_lines, circuit, specs, source))
 
 
-def _read_x(tokens, where, used, specs, control_nodes, initial) -> None:
+def read_netlist(text: str, source: str = "netlist", folder: Path | None = None) -> tuple[Circuit, float, SpiceSettings]:
+    """(circuit, duration_s, ngspice settings) of a hand-written netlist (``read_deck``)."""
+    deck = read_deck(text, source, folder)
+    return deck.circuit, deck.duration_s, deck.spice
+
+
+def _node_starts(caps: dict[str, list[_Capacitor]], ic_lines: dict[str, tuple[float, int]], source: str) -> dict[str, float]:
+    """Each node's start (kPa), by ngspice's rules with ``uic`` (manual, ".ic"): a capacitor
+    starts at its own ``ic=``, which "takes precedence over the .ic values", else at the node's
+    ``.ic``, else at 0; a bellows starts at its ``p0`` (its start sits inside the subcircuit,
+    which ``.ic`` does not reach: a ``.ic`` that differs from it is refused). Capacitors of one
+    node with different starts equalise in ngspice's first step, each keeping its charge C*start
+    (measured: 0.06 at 0 and 0.01 at 5 kPa start the node at 0.7143 kPa), so the node starts at
+    sum(C*start)/sum(C); with a pressure-dependent bellows among them that is refused. A node
+    without capacitance keeps its ``.ic`` (the circuit refuses such a node anyway)."""
+    out = {node: value for node, (value, _) in ic_lines.items() if node not in caps}
+    for node, parts in caps.items():
+        ic, ic_n = ic_lines.get(node, (None, None))
+        for p in parts:
+            if p.bellows and ic is not None and ic != p.start:
+                raise NetlistError(f"{source} line {ic_n}: .ic v({node})={ic:g} does not reach the bellows "
+                                   f"{p.token}, which starts at its p0={p.start:g} in ngspice; write p0={ic:g} on "
+                                   f"its line (line {p.n})")
+        starts = [(p, p.start if p.start is not None else (ic if ic is not None else 0.0)) for p in parts]
+        values = {s for _, s in starts}
+        if len(values) == 1:
+            out[node] = values.pop()
+            continue
+        nonlinear = [p for p in parts if p.c1 > 0]
+        if nonlinear:
+            listed = ", ".join(f"{p.token} at {s:g}" for p, s in starts)
+            raise NetlistError(f"{source} line {nonlinear[0].n}: node {node}: {listed} kPa: the pressure-dependent "
+                               f"bellows {nonlinear[0].token} needs the node's one start; give them the same")
+        out[node] = sum(p.c * s for p, s in starts) / sum(p.c for p in parts)
+    return out
+
+
+def _outputs(lines: list[tuple[int, str, str]], circuit: Circuit, specs: list[tuple[str, dict]], source: str) -> tuple[str, ...]:
+    """The deck's ``.meas`` and ``.print`` lines for the circuit's netlist (``outputs``)."""
+    from analog.backends.spice.netlist import spice_node
+    from analog.scenes.outputs import OutputError, meas_line, print_line
+    nodes = circuit.nodes
+    # a valve's dome in the user's text is v(<X name>.dome); the circuit writes x<element name>
+    dome = {spec["token"]: f"x{spec['name']}" for kind, spec in specs if kind == "valve"}
+    out = []
+    for n, head, rest in lines:
+        where = f"{source} line {n}"
+
+        def node(text: str, where: str = where, head: str = head) -> str:
+            name = _node(text, where)
+            if name not in nodes:
+                raise NetlistError(f"{where}: {head}: node {text!r} is not a node of the netlist")
+            return spice_node(name)
+        try:
+            out.append(meas_line(rest, node, dome, where) if head == ".meas" else print_line(rest, node, dome, where)[0])
+        except OutputError as exc:
+            raise NetlistError(str(exc)) from None
+    return tuple(out)
+
+
+def _read_x(tokens, n, where, used, specs, control_nodes, caps) -> None:
     sub_idx = next((i for i, t in enumerate(tokens[1:], start=1) if "=" not in t and
                     (t.lower() in (*_ORIFICE_GAS, "pinch_linear", "pinch_orifice", "bellows")
                      or _VALVE_SUBCKT.match(t.lower()))), None)
@@ -365,10 +476,10 @@ def _read_x(tokens, where, used, specs, control_nodes, initial) -> None:
                                 "law": sub[len("pinch_"):], "sqrt_eps_kpa": params.get("sqeps", DEFAULT_SQEPS)}))
     elif sub == "bellows":
         expect(1, ("c0", "c1", "p0"))
-        if "p0" in params:
-            initial[nodes[0]] = params["p0"]
-        specs.append(("bellows", {"name": name, "node": nodes[0], "c0": params.get("c0", C0_DEFAULT),
-                                  "c1": params.get("c1", 0.0)}))
+        c0, c1 = params.get("c0", C0_DEFAULT), params.get("c1", 0.0)
+        # its start is p0 (the library's default 0): ic= of its own capacitor, inside the subcircuit
+        caps.setdefault(nodes[0], []).append(_Capacitor(tokens[0], n, c0, params.get("p0", 0.0), True, c1))
+        specs.append(("bellows", {"name": name, "node": nodes[0], "c0": c0, "c1": c1}))
     else:
         model, bctl, push, vent = _VALVE_SUBCKT.match(sub).groups()
         n_ports = 2 - bool(vent) + bool(bctl) + 2 * bool(push)
@@ -381,7 +492,8 @@ def _read_x(tokens, where, used, specs, control_nodes, initial) -> None:
             raise NetlistError(f"{where}: {exc}") from None
         if vent:   # the _vent form's outlet is node 0
             nodes.insert(1, _node("0", where))
-        spec = {"name": name, "inlet": nodes[0], "outlet": nodes[1], "valve": valve, "x0_mm": params.get("x0")}
+        spec = {"name": name, "inlet": nodes[0], "outlet": nodes[1], "valve": valve, "x0_mm": params.get("x0"),
+                "token": tokens[0].lower()}   # the name its dome has in the user's .meas: v(<token>.dome)
         rest = nodes[2:]
         if bctl:
             spec["bctl"] = rest.pop(0)
@@ -408,13 +520,15 @@ def _build(kind: str, spec: dict, controls: dict):
 
 
 def scene_from_netlist(path: str | Path):
-    """A Scene (no checks) from a hand-written netlist file, for ``analog simulate FILE.cir``."""
+    """A Scene (no checks) from a hand-written netlist file, for ``analog simulate FILE.cir``:
+    its circuit, duration, ngspice settings and output lines (``Deck``)."""
     from analog.scenes.scene import Scene
     path = Path(path)
     try:
         text = path.read_text()
     except OSError as exc:
         raise ParameterError(f"netlist {path}: {exc.strerror}") from None
-    circuit, duration, settings = read_netlist(text, path.name, path.resolve().parent)
-    return Scene("netlist", "hand-written netlist", "", "", circuit, duration, (), (),
-                 tuple(circuit.default_saves()), tuple(circuit.default_saves()), settings, source=str(path))
+    deck = read_deck(text, path.name, path.resolve().parent)
+    saves = tuple(deck.circuit.default_saves())
+    return Scene("netlist", "hand-written netlist", "", "", deck.circuit, deck.duration_s, (), (),
+                 saves, saves, deck.spice, source=str(path), measures=deck.outputs)

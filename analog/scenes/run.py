@@ -33,8 +33,18 @@ def run_scene(scene: Scene, backends: Sequence[str] = ("spice", "scipy"), *, lea
     # the compiled back end takes the scene's scipy tolerances unless told otherwise
     compiled = CompiledSettings(rtol=scipy.rtol, atol=scipy.atol, max_step_s=scipy.max_step_s) if compiled is None else compiled
     return {b: simulate(scene.circuit, duration, b, spice, scipy, scene.saves, lean=lean, timeout_s=timeout_s,
-                        compiled=compiled, progress=progress)
+                        compiled=compiled, progress=progress, measures=scene_measures(scene) if b == "spice" else ())
             for b in backends}
+
+
+def scene_measures(scene: Scene) -> tuple[str, ...]:
+    """The ``.meas``/``.print`` lines of the scene's ngspice netlist, so that ``ngspice -b`` on the
+    netlist ``--out`` writes runs and prints them: a hand-written netlist's own, else its check
+    windows' (``default_checks`` without checks), else each node's pressure range."""
+    from analog.scenes.measures import measure_lines, node_measure_lines
+    if scene.measures:
+        return scene.measures
+    return tuple(measure_lines(scene, scene.checks or default_checks(scene)) or node_measure_lines(scene))
 
 
 UNKNOWN = "-"

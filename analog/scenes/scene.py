@@ -76,6 +76,9 @@ class Scene:
     spice: SpiceSettings = field(default_factory=SpiceSettings)
     scipy: ScipySettings = field(default_factory=ScipySettings)
     source: str = ""
+    #: ``.meas``/``.print`` lines its ngspice netlist carries (a hand-written netlist's own);
+    #: empty: the measures of its check windows (``scenes/measures.py``)
+    measures: tuple[str, ...] = ()
 
     @property
     def summary(self) -> str:

@@ -332,12 +332,18 @@ def options_lines(settings: SpiceSettings, duration_s: float) -> list[str]:
 def circuit_netlist(circuit: Circuit, duration_s: float, settings: SpiceSettings = SpiceSettings(),
                     saves: Sequence[str] | None = None, *, lean: bool = True,
                     include: Sequence[str] | None = None, measures: Sequence[str] = ()) -> str:
-    """A netlist that ngspice runs as it is.
+    """A netlist that ngspice runs as it is: ``with_measures`` of ``netlist_body``."""
+    return with_measures(netlist_body(circuit, duration_s, settings, saves, lean=lean, include=include), measures)
+
+
+def netlist_body(circuit: Circuit, duration_s: float, settings: SpiceSettings = SpiceSettings(),
+                 saves: Sequence[str] | None = None, *, lean: bool = True,
+                 include: Sequence[str] | None = None) -> list[str]:
+    """The lines of the circuit's netlist up to its ``.end``.
 
     ``saves``: traces to ``.save`` (default ``circuit.default_saves()``); ``lean=False``
     switches everything on and saves all vectors. ``include``: ``.include`` lines for these
-    library files instead of the inlined subcircuits. ``measures``: ``.meas`` (and comment)
-    lines written before ``.end``.
+    library files instead of the inlined subcircuits.
     """
     duration_s = check_number("duration_s", duration_s, positive=True)
     ctx = context(circuit, lean)
@@ -364,9 +370,13 @@ def circuit_netlist(circuit: Circuit, duration_s: float, settings: SpiceSettings
         lines.append(".save " + " ".join(vectors[s] for s in saves))
     else:
         lines.append(".save all " + " ".join(v for v in vectors.values() if v.startswith("@")))
-    lines += list(measures)
-    lines.append(".end")
-    return "\n".join(lines) + "\n"
+    return lines
+
+
+def with_measures(body: Sequence[str], measures: Sequence[str] = ()) -> str:
+    """The netlist text of ``body`` (its lines without ``.end``) with the ``measures`` (``.meas``,
+    ``.print`` and comment lines) before ``.end``."""
+    return "\n".join([*body, *measures, ".end"]) + "\n"
 
 
 def valve_measures(circuit: Circuit, duration_s: float) -> list[str]:
