@@ -16,7 +16,8 @@ def cmd_simulate(args) -> int:
     given = getattr(args, "given", set())
     if getattr(args, "scene", None):  # a scene, scene file or hand-written netlist
         refuse(given & set(MODEL_FLAGS + SOLVER_FLAGS),
-               "to a scene, which sets its own circuit, duration and solver (--preset and --timeout apply)")
+               "to a scene, which sets its own circuit, duration and solver (a .cir netlist: its .options "
+               "and .tran, as in ngspice -b; --preset replaces them, --timeout applies)")
         from analog.cli.scenes import simulate_scene
         return simulate_scene(args)
     from analog.backends.simulate import simulate_valve

@@ -19,17 +19,24 @@ The subset (anything else is refused with a message naming the line):
   ``pinch_orifice`` and ``bellows`` of elements.lib;
 - ``.options`` (reltol abstol vntol chgtol method maxord; ``temp``/``tnom``, which PySpice
   writes, read and ignored: no element of the subset depends on temperature; ``key = value``
-  with spaces as PySpice writes it), ``.tran tstep tstop [0 [tmax]] uic``
-  (``uic`` required: without it ngspice solves an operating point these circuits lack),
-  ``.ic v(node)=value ...`` (initial pressures), ``.save`` and ``.meas`` (read and ignored: the
-  back ends save their own vectors), ``.end``.
+  with spaces as PySpice writes it); an option the deck does not set is ngspice's own default
+  (``presets.NGSPICE_DEFAULTS``), as in ``ngspice -b`` (``--preset`` replaces them all);
+- one ``.tran tstep tstop [0 [tmax]] uic`` (``uic`` required: without it ngspice solves an
+  operating point these circuits lack; a second ``.tran`` is refused: ngspice runs each);
+- ``.ic v(node)=value ...``: where nodes start, by ngspice's rules (``_node_starts``);
+- ``.meas tran ...`` and ``.print tran v(...) ...``: read into checked parts (``outputs``) and
+  carried to the netlist the circuit writes, so that it prints in ``ngspice -b`` what the deck
+  prints; ``.save`` is read and ignored (every node's pressure and every valve's state are
+  saved); ``.end``.
 
-An actuator with a measured curve (``actuator``) is refused on its first line (its ``E``
-source): the netlist holds its curve only as rendered polynomials; scenes carry it.
+A ``B`` line (a behavioural source: an expression) and an ``E`` line (a controlled source, the
+actuator's copy of its pressure) are refused, each with its reason; a second device of one name
+is refused naming both lines, as ngspice stops on it.
 
 Names become element names without their SPICE letter (``Xvalve`` -> ``valve``); numeric nodes
 become ``n<digits>``. Values are plain numbers with the usual SPICE suffixes (p n u m k meg g t;
-``m`` is milli as in SPICE; ``f``, femto, is refused: ``0.1F`` read as farad is the usual slip);
+``m`` is milli as in SPICE; ``f``, femto, is refused: ``0.1F`` read as farad is the usual slip, and
+so is a bare ``M``, milli in SPICE whatever its case, where ``1M`` is meant as mega: write ``m`` or ``meg``);
 no expressions, no ``.param`` (outside the library's own blocks), no ``.control``. The back
 ends never run the user's text: the Circuit writes its own netlist from the checked names and
 numbers.
@@ -51,37 +58,13 @@ from analog.circuit.circuit import Circuit
 from analog.circuit.elements import KINDS
 from analog.model.checks import NAME_PATTERN
 from analog.circuit.profiles import Profile
+from analog.scenes.spice_numbers import NetlistError, number
 
 
-class NetlistError(ParameterError):
-    """A line of a netlist lies outside the subset the reader understands."""
-
-
-_NUMBER = re.compile(r"^([+-]?(?:\d+\.?\d*|\.\d+)(?:[eE][+-]?\d+)?)(meg|[fpnumkgt])?[a-z]*$", re.I)
-_SCALE = {"f": 1e-15, "p": 1e-12, "n": 1e-9, "u": 1e-6, "m": 1e-3, "k": 1e3, "meg": 1e6, "g": 1e9, "t": 1e12}
 LIBRARIES = ("valve.lib", "elements.lib")
 _FIELD_OF = {spice: field for field, spice in ph.SPICE_NAMES.items()}
 #: the orifice subcircuits of elements.lib and their gas laws (``library.gas_orifice_name``)
 _ORIFICE_GAS = {gas_orifice_name(g): g for g in ORIFICE_GAS_LAWS}
-
-
-def number(text: str, where: str) -> float:
-    """A SPICE number (``1.5``, ``2e-3``, ``10m``, ``1meg``) as a float."""
-    m = _NUMBER.match(text.strip())
-    if not m:
-        raise NetlistError(f"{where}: {text!r} is not a number")
-    suffix = (m.group(2) or "").lower()
-    rest = text.strip()[len(m.group(1)):].lower()
-    if rest.startswith(("a", "mil")) and not rest.startswith("meg"):   # atto, mils: ngspice reads them, this does not
-        raise NetlistError(f"{where}: {text!r}: the suffix {rest!r} (atto or mil in ngspice) is not read here; "
-                           "write the number in plain form")
-    if m.group(2) == "M":   # SPICE's milli whatever its case: "1M" for a megohm is the classic slip
-        raise NetlistError(f"{where}: {text!r} is {float(m.group(1)):g}e-3 in SPICE (M means milli, whatever its case; "
-                           f"mega is MEG): write {m.group(1)}m for milli or {m.group(1)}meg for mega")
-    if suffix == "f":   # SPICE's femto: "0.1F" is 1e-16, never a capacitance of this model
-        raise NetlistError(f"{where}: {text!r} is {float(m.group(1)):g}e-15 in SPICE (F means femto, not farad); "
-                           f"write {m.group(1)} for {m.group(1)} SLPM s/kPa")
-    return float(m.group(1)) * _SCALE.get(suffix, 1.0)
 
 
 def _node(text: str, where: str) -> str:
@@ -423,7 +406,7 @@ def _node_starts(caps: dict[str, list[_Capacitor]], ic_lines: dict[str, tuple[fl
 def _outputs(lines: list[tuple[int, str, str]], circuit: Circuit, specs: list[tuple[str, dict]], source: str) -> tuple[str, ...]:
     """The deck's ``.meas`` and ``.print`` lines for the circuit's netlist (``outputs``)."""
     from analog.backends.spice.netlist import spice_node
-    from analog.scenes.outputs import OutputError, meas_line, print_line
+    from analog.scenes.outputs import meas_line, print_line
     nodes = circuit.nodes
     # a valve's dome in the user's text is v(<X name>.dome); the circuit writes x<element name>
     dome = {spec["token"]: f"x{spec['name']}" for kind, spec in specs if kind == "valve"}
@@ -436,10 +419,7 @@ def _outputs(lines: list[tuple[int, str, str]], circuit: Circuit, specs: list[tu
             if name not in nodes:
                 raise NetlistError(f"{where}: {head}: node {text!r} is not a node of the netlist")
             return spice_node(name)
-        try:
-            out.append(meas_line(rest, node, dome, where) if head == ".meas" else print_line(rest, node, dome, where)[0])
-        except OutputError as exc:
-            raise NetlistError(str(exc)) from None
+        out.append(meas_line(rest, node, dome, where) if head == ".meas" else print_line(rest, node, dome, where)[0])
     return tuple(out)
 
 
