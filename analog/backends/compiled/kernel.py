@@ -28,7 +28,14 @@ Measured on the valve (``docs/benchmarks/compiled_speed.md``): Dormand-Prince is
 every tolerance, since a Rodas4 step costs several field evaluations' worth of Jacobian, LU
 and solves; Rodas4 is the choice for stiff circuits. Events: a sign change of
 y[k] - x_open across an accepted step, in the direction the valve's branch allows (upward
-when closed, downward when open), located by the Illinois method on the interpolant.
+when closed, downward when open), located by the Illinois method on the interpolant; and a
+grazing crossing, one that enters and leaves the other side inside one step (the end values
+have the same sign): the interpolant of y[k] - x_open is a polynomial in theta (quartic for
+Dormand-Prince, cubic for Rodas4, quadratic for Rosenbrock 2(3)), its extrema inside the step
+are the roots of its derivative (split into monotone pieces at the roots of the second
+derivative), and the first extremum past x_open gives the bracket of the first crossing
+(``_graze``). A bound skips the search when the polynomial cannot reach x_open in the step
+(|g0| above the sum of its coefficients' magnitudes), which is every step away from x_open.
 """
 
 import math
@@ -166,6 +173,100 @@ def _root(kind, y, h, K, i, level, a, b, ga, gb):
                 gb *= 0.5
             side = -1
     return b
+
+
+@nb.njit(cache=True, nogil=True, error_model="numpy", inline="always")
+def _quartic(g0, a1, a2, a3, a4, s):
+    """g0 + a1 s + a2 s^2 + a3 s^3 + a4 s^4 (Horner)."""
+    return g0 + s * (a1 + s * (a2 + s * (a3 + s * a4)))
+
+
+@nb.njit(cache=True, nogil=True, error_model="numpy", inline="always")
+def _quartic_slope(a1, a2, a3, a4, s):
+    """d/ds of ``_quartic``."""
+    return a1 + s * (2.0 * a2 + s * (3.0 * a3 + s * 4.0 * a4))
+
+
+@nb.njit(cache=True, nogil=True, error_model="numpy")
+def _quartic_root(kind, g0, a1, a2, a3, a4, a, b, ga, gb):
+    """s in [a, b] where ``_quartic`` (kind 0) or its slope (kind 1) vanishes; ga, gb: the
+    function's values at a and b (opposite signs, or one of them zero). Illinois false
+    position, to 1e-15 in s, as ``_root``."""
+    if ga == 0.0:
+        return a
+    if gb == 0.0:
+        return b
+    side = 0
+    for _ in range(200):
+        if b - a <= 1e-15:
+            break
+        c = b - gb * (b - a) / (gb - ga)
+        if not (a < c < b):
+            c = 0.5 * (a + b)
+        gc = _quartic(g0, a1, a2, a3, a4, c) if kind == 0 else _quartic_slope(a1, a2, a3, a4, c)
+        if gc == 0.0:
+            return c
+        if (gc > 0) == (gb > 0):
+            b, gb = c, gc
+            if side == 1:
+                ga *= 0.5
+            side = 1
+        else:
+            a, ga = c, gc
+            if side == -1:
+                gb *= 0.5
+            side = -1
+    return b
+
+
+@nb.njit(cache=True, nogil=True, error_model="numpy")
+def _graze(g0, a1, a2, a3, a4, up):
+    """The first grazing crossing of a step: s in (0, 1) where the step's interpolant of
+    g = y[k] - x_open, g0 + a1 s + ... + a4 s^4 (mm), first reaches zero upward (``up``: a
+    closed valve) or downward (an open one) at one of its extrema inside the step, coming from
+    a point strictly on the branch's own side; 2.0 when no extremum inside the step reaches
+    zero. A crossing whose end values differ in sign without such an extremum is the ordinary
+    event (``_root``). Cheap away from x_open: when |g0| exceeds |a1| + ... + |a4|, the
+    polynomial cannot reach zero in [0, 1] and nothing else is evaluated."""
+    if abs(g0) > abs(a1) + abs(a2) + abs(a3) + abs(a4):
+        return 2.0
+    sg = 1.0 if up else -1.0    # sg * g < 0: the branch's own side; >= 0: crossed
+    # the extrema are the roots of g'; g' is monotone between the roots of g'' = 2 a2 + 6 a3 s
+    # + 12 a4 s^2, so each piece holds at most one
+    qa, qb, qc = 12.0 * a4, 6.0 * a3, 2.0 * a2
+    r1, r2 = 2.0, 2.0
+    if qa == 0.0:
+        if qb != 0.0:
+            r1 = -qc / qb
+    else:
+        disc = qb * qb - 4.0 * qa * qc
+        if disc >= 0.0:
+            q = -0.5 * (qb + math.copysign(math.sqrt(disc), qb))
+            r1 = q / qa
+            r2 = qc / q if q != 0.0 else r1
+    if r1 > r2:
+        r1, r2 = r2, r1
+    ok = sg * g0 < 0.0
+    last, g_last = 0.0, g0
+    lo = 0.0
+    for piece in range(3):
+        hi = r1 if piece == 0 else (r2 if piece == 1 else 1.0)
+        hi = min(hi, 1.0)
+        if not hi > lo:
+            continue
+        d_lo = _quartic_slope(a1, a2, a3, a4, lo)
+        d_hi = _quartic_slope(a1, a2, a3, a4, hi)
+        if d_lo * d_hi < 0.0:
+            se = _quartic_root(1, g0, a1, a2, a3, a4, lo, hi, d_lo, d_hi)
+            if 0.0 < se < 1.0:
+                ge = _quartic(g0, a1, a2, a3, a4, se)
+                if sg * ge < 0.0:
+                    ok = True
+                    last, g_last = se, ge
+                elif ok:
+                    return _quartic_root(0, g0, a1, a2, a3, a4, last, se, g_last, ge)
+        lo = hi
+    return 2.0
 
 
 @nb.njit(cache=True, nogil=True, error_model="numpy")
@@ -350,19 +451,31 @@ def integrate(y0, code0, t_end, stops, ut, uv, un, k, sw_idx, sw_xo, n_turning, 
                 nonstiff += 1
                 if nonstiff == 6:
                     stiff_hits = 0
-        # the earliest x_open crossing in this step, if any
+        # the earliest x_open crossing in this step, if any: grazing (in and out inside the
+        # step) or across the step's ends
         theta_e = 2.0
         j_e = -1
         for j in range(sw_idx.shape[0]):
             ks = sw_idx[j]
             g0 = y[ks] - sw_xo[j]
             g1 = ynew[ks] - sw_xo[j]
-            if (code >> j) & 1 == 0:
+            closed = (code >> j) & 1 == 0
+            if closed:
                 cross = (g0 < 0.0 and g1 >= 0.0) or (g0 == 0.0 and g1 > 0.0)
             else:
                 cross = (g0 > 0.0 and g1 <= 0.0) or (g0 == 0.0 and g1 < 0.0)
-            if cross:
+            # the interpolant's x component minus x_open as a quartic in theta
+            a1 = a2 = a3 = a4 = 0.0
+            for q in range(7):
+                kq = K[q, ks]
+                a1 += kq * _P[q, 0]
+                a2 += kq * _P[q, 1]
+                a3 += kq * _P[q, 2]
+                a4 += kq * _P[q, 3]
+            th = _graze(g0, h * a1, h * a2, h * a3, h * a4, closed)
+            if th > 1.0 and cross:
                 th = _root(0, y, h, K, ks, sw_xo[j], 0.0, 1.0, g0, g1)
+            if th <= 1.0:
                 if th < theta_e:
                     theta_e = th
                     j_e = j
@@ -742,12 +855,16 @@ def integrate_stiff(y0, code0, t_end, stops, ut, uv, un, k, sw_idx, sw_xo, n_tur
             ks = sw_idx[j]
             g0 = y[ks] - sw_xo[j]
             g1 = ynew[ks] - sw_xo[j]
-            if (code >> j) & 1 == 0:
+            closed = (code >> j) & 1 == 0
+            if closed:
                 cross = (g0 < 0.0 and g1 >= 0.0) or (g0 == 0.0 and g1 > 0.0)
             else:
                 cross = (g0 > 0.0 and g1 <= 0.0) or (g0 == 0.0 and g1 < 0.0)
-            if cross:
+            # grazing first (the extension is a cubic in s), then across the step's ends
+            th = _graze(g0, C[0, ks], C[1, ks], C[2, ks], 0.0, closed)
+            if th > 1.0 and cross:
                 th = _poly_root(0, y, C, ks, sw_xo[j], 0.0, 1.0, g0, g1)
+            if th <= 1.0:
                 if th < theta_e:
                     theta_e = th
                     j_e = j
