@@ -5,7 +5,10 @@ plane, in a given order, and that may run backward in time (an unstable cycle at
 backward flow). As in the transients (``backends/ode/integrate``), each side of x_open is
 integrated with its own smooth right-hand side (``model.numeric.branch_rhs``) and the x_open
 crossing is a terminal event where the integration restarts on the other branch, so the jumps
-of the modified model (Eq. 36) and of the rho conductance (Eq. 37) are crossed exactly.
+of the modified model (Eq. 36) and of the rho conductance (Eq. 37) are crossed exactly. A
+crossing that enters and leaves inside one step (grazing, the orbits next to a fold of limit
+cycles) is found on the steps' dense output and handled as the same event
+(``backends/ode/grazing``).
 
 Why its own loop and not the transients' one: it runs backward in time, stops on lines of the
 phase plane in a given order and slides along x_open (Filippov) where backward trajectories
@@ -30,6 +33,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.integrate import solve_ivp
 
+from analog.backends.ode.grazing import grazing_time, may_graze
 from analog.model import physics as ph
 from analog.model.numeric import branch_rhs
 from analog.model.numeric import ValveFunctions
@@ -131,6 +135,24 @@ def _sliding(system: ValveSystem, sign: float):
     return velocity, rhs
 
 
+def _first_graze(sol, rhs, x_open: float, direction: float) -> float | None:
+    """The first x_open crossing of ``direction`` (integration time) inside one of the steps of
+    ``sol`` (a ``solve_ivp`` result with dense output) whose end points both lie on the side
+    before it, or None (``backends/ode/grazing``)."""
+    g = sol.y[1] - x_open
+    candidates = np.flatnonzero((direction * g[:-1] < 0.0) & (direction * g[1:] < 0.0))
+    slopes = {}
+    for i in candidates:
+        for j in (i, i + 1):
+            if j not in slopes:
+                slopes[j] = float(rhs(sol.t[j], sol.y[:, j])[1])
+        if may_graze(g[i], g[i + 1], slopes[i], slopes[i + 1], sol.t[i + 1] - sol.t[i], direction):
+            t_graze = grazing_time(sol.sol, sol.t[i], sol.t[i + 1], 1, x_open, direction)
+            if t_graze is not None:
+                return t_graze
+    return None
+
+
 def integrate(system: ValveSystem, dp0_kpa: float, x0_mm: float, lines: list[Line],
               backward: bool = False, targets: list[tuple[float, float, float]] = (),
               settings: FlowSettings = FlowSettings(),
@@ -219,21 +241,36 @@ def integrate(system: ValveSystem, dp0_kpa: float, x0_mm: float, lines: list[Lin
         kwargs = {"jac": jac} if settings.method in ("LSODA", "Radau", "BDF") else {}
         try:
             sol = solve_ivp(rhs, (t, settings.t_max_s), y, method=settings.method, rtol=settings.rtol,
-                            atol=settings.atol, events=[crossing, on_line, *target_events], **kwargs)
+                            atol=settings.atol, events=[crossing, on_line, *target_events],
+                            dense_output=True, **kwargs)
         except ValueError:
             # solve_ivp's event root finder rejects a bracket when the dense output disagrees
             # with the step's end points in sign (a grazing touch of a line within round-off).
             stopped = "failed"
             break
-        ts.append(sol.t[1:]); dps.append(sol.y[0, 1:]); xs.append(sol.y[1, 1:])
         if sol.status == -1:
+            ts.append(sol.t[1:]); dps.append(sol.y[0, 1:]); xs.append(sol.y[1, 1:])
             stopped = "failed"
             break
+        # solve_ivp tests x_open at step ends only; a crossing in and out inside one step comes
+        # before anything it stopped at
+        t_graze = _first_graze(sol, rhs, x_open, crossing.direction)
+        if t_graze is not None:
+            keep = sol.t < t_graze
+            y_graze = sol.sol(t_graze)
+            ts.append(np.append(sol.t[keep][1:], t_graze))
+            dps.append(np.append(sol.y[0, keep][1:], y_graze[0]))
+            xs.append(np.append(sol.y[1, keep][1:], x_open))
+        else:
+            ts.append(sol.t[1:]); dps.append(sol.y[0, 1:]); xs.append(sol.y[1, 1:])
         t0 = t
-        t, y = float(sol.t[-1]), sol.y[:, -1].copy()
-        if sol.status != 1:
-            break
-        if len(sol.t_events[0]):
+        if t_graze is not None:
+            t, y = float(t_graze), np.array(y_graze, float)
+        else:
+            t, y = float(sol.t[-1]), sol.y[:, -1].copy()
+            if sol.status != 1:
+                break
+        if t_graze is not None or len(sol.t_events[0]):
             y[1] = x_open
             other = ph.OPEN if branch == ph.CLOSED else ph.CLOSED
             v_other = sign * velocity(other, y[0])

@@ -13,6 +13,10 @@ same state, so no step straddles a kink. Guards:
   is retried from the same state with a capped step (``BRACKET_RETRY_STEPS`` steps over the
   segment, then 100x more), so other step ends bracket the crossing; only when that fails too
   the run fails;
+- grazing: a crossing that enters and leaves the other side of x_open inside one step (the
+  step ends on the same side) is found on the step's dense output (``grazing``) and ends the
+  segment like any other crossing; a cheap test on the step's end values and slopes skips
+  every step that cannot reach x_open;
 - non-finite states end the run as ``failed``.
 
 Each segment drives a ``solve_ivp`` method (its ``OdeSolver`` class: LSODA, RK45, ...) by hand
@@ -20,7 +24,8 @@ Each segment drives a ``solve_ivp`` method (its ``OdeSolver`` class: LSODA, RK45
 its function changes sign in its direction between step ends, the crossing found by brentq on
 the step's dense output with ``solve_ivp``'s tolerances, the earliest terminal crossing ending
 the segment at (t_event, sol(t_event)). So the numbers are ``solve_ivp``'s, bit for bit
-(tests/test_scipy_loop.py). Why by hand: ``solve_ivp``'s generic per-step event check (numpy
+(tests/test_scipy_loop.py), except where this loop stops at a grazing crossing that
+``solve_ivp`` steps over. Why by hand: ``solve_ivp``'s generic per-step event check (numpy
 arrays of a few elements, ``find_active_events``) and bookkeeping cost more than the Fortran
 LSODA step itself here; the x_open events are just a state minus a constant, checked in plain
 Python (docs/benchmarks/scipy_speed.md).
@@ -40,6 +45,7 @@ from scipy.integrate import BDF, DOP853, LSODA, RK23, RK45, OdeSolution, Radau
 from scipy.optimize import brentq
 
 from analog.backends.ode.assemble import CircuitOde
+from analog.backends.ode.grazing import EVENT_XTOL, grazing_time, may_graze
 from analog.backends.result import FAILED, OK
 from analog.backends.settings import ScipySettings
 from analog.model import physics as ph
@@ -51,8 +57,6 @@ BRACKET_RETRY_STEPS = (1e3, 1e5)
 USES_JACOBIAN = ("Radau", "BDF", "LSODA")
 #: ``solve_ivp``'s methods by name (``ScipySettings.method``).
 SOLVERS = {"RK23": RK23, "RK45": RK45, "DOP853": DOP853, "Radau": Radau, "BDF": BDF, "LSODA": LSODA}
-#: brentq tolerance of ``solve_ivp``'s event location (``solve_event_equation``), s.
-EVENT_XTOL = 4 * np.finfo(float).eps
 #: scipy >= 1.12 evaluates the multistep methods' OdeSolution on the step after a breakpoint
 #: (``alt_segment``), as ``solve_ivp`` asks for BDF and LSODA; older scipy has no such option.
 _ALT_SEGMENT = "alt_segment" in inspect.signature(OdeSolution).parameters
@@ -94,6 +98,22 @@ PROGRESS_STEPS = 2000
 TOO_MANY_STEPS = "max_steps"
 
 
+def _slope_reader(solver, rhs):
+    """k -> dy_k/dt (per s) at the solver's current point, as cheaply as the method allows:
+    the explicit Runge-Kutta methods and Radau keep f there; LSODA's Nordsieck array holds h y'
+    (the array its dense output is built from); otherwise one more evaluation."""
+    if isinstance(solver, LSODA):
+        integrator, n = solver._lsoda_solver._integrator, solver.n
+
+        def lsoda_slope(k):
+            rwork = integrator.rwork
+            return float(rwork[20 + n + k] / rwork[11])
+        return lsoda_slope
+    if hasattr(solver, "f"):
+        return lambda k: float(solver.f[k])
+    return lambda k: float(rhs(solver.t, solver.y)[k])
+
+
 def _segment(rhs, jac, t0: float, t_stop: float, y0: np.ndarray, settings: ScipySettings,
              events: list[tuple[int, float, float]], dense_output: bool, max_step: float,
              steps_left: float = np.inf, tick=None) -> Segment:
@@ -110,6 +130,9 @@ def _segment(rhs, jac, t0: float, t_stop: float, y0: np.ndarray, settings: Scipy
                     max_step=max_step, **kwargs)
     ts, ys, interpolants = [t0], [y0], []
     g = [y0[k] - xo for k, xo, _ in events]
+    slope = _slope_reader(solver, rhs)
+    f0 = rhs(t0, y0) if events else None
+    s_old = [float(f0[k]) for k, _, _ in events]
     fired = failed = None
     n_steps = 0
     while True:
@@ -128,17 +151,29 @@ def _segment(rhs, jac, t0: float, t_stop: float, y0: np.ndarray, settings: Scipy
         if dense_output:
             interpolants.append(sol)
         g_new = [y[k] - xo for k, xo, _ in events]
+        s_new = [slope(k) for k, _, _ in events]
         active = [i for i, (a, b, (_, _, d)) in enumerate(zip(g, g_new, events))
                   if (d > 0 and a <= 0 <= b) or (d < 0 and a >= 0 >= b)]
+        roots = []
         if active:
             if sol is None:
                 sol = solver.dense_output()
-            roots = np.asarray([brentq(lambda tt, k=events[i][0], xo=events[i][1]: sol(tt)[k] - xo,
-                                       solver.t_old, t, xtol=EVENT_XTOL, rtol=EVENT_XTOL) for i in active])
+            roots = [brentq(lambda tt, k=events[i][0], xo=events[i][1]: sol(tt)[k] - xo,
+                            solver.t_old, t, xtol=EVENT_XTOL, rtol=EVENT_XTOL) for i in active]
+        # grazing: both ends on the branch's side, the dome across x_open and back inside the step
+        for i, (k, xo, d) in enumerate(events):
+            if i not in active and may_graze(g[i], g_new[i], s_old[i], s_new[i], t - solver.t_old, d):
+                if sol is None:
+                    sol = solver.dense_output()
+                t_graze = grazing_time(sol, solver.t_old, t, k, xo, d)
+                if t_graze is not None:
+                    active.append(i)
+                    roots.append(t_graze)
+        if active:
             first = int(np.argsort(roots)[0])   # every event is terminal: the earliest one ends it
             fired, t = active[first], roots[first]
             y = sol(t)
-        g = g_new
+        g, s_old = g_new, s_new
         if len(ts) > 1 and ts[-1] == t and dense_output:
             interpolants.pop()   # a zero-length last step (solve_ivp drops it likewise)
         else:
