@@ -597,6 +597,8 @@ def register(sub) -> None:
                    help="scan the section at N points for every cycle (default: iterate for the principal ones)")
     p.add_argument("--confirm", action="store_true", help="also run both back ends from the closed start")
     p.set_defaults(func=cmd_cycles)
+    from analog.cli import cycle
+    cycle.register(what)   # ``analyze cycle CIRCUIT``: the periodic orbit of any circuit (cli/cycle.py)
     p = what.add_parser("bifurcation", help="sweep a parameter: Hopf points (hopf) and folds of limit cycles (lpc)")
     _common(p)
     p.add_argument("--param", default="damping", help="damping, qin, psi, rho or any valve field")
