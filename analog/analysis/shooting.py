@@ -90,6 +90,19 @@ class ShootingProblem:
         self.steps = 0   # kernel steps (accepted + rejected) of every run so far
         self.runs = 0
 
+    def constants_of(self, circuit: Circuit) -> np.ndarray:
+        """The kernel's constants ``k`` of ``circuit``, a circuit of this problem's structure with
+        other numbers (a continuation step in Q_in, a damping, a capacitance): what every
+        method's ``k`` takes. ParameterError if the structure or a valve's x_open differs (x_open
+        is part of the problem, not of k)."""
+        from analog.backends.ode.assemble import assemble
+        ode = assemble(circuit)
+        if ode.structure_key() != self.prepared.ode.structure_key():
+            raise ParameterError("constants_of: the circuit's structure differs from the problem's")
+        if [float(x) for x in ode.x_open_mm] != self.x_open_mm:
+            raise ParameterError("constants_of: a valve's x_open differs (make a new ShootingProblem)")
+        return np.array(ode.constants, float)
+
     # -- the kernel ------------------------------------------------------------------------
     def branch_code(self, y: np.ndarray) -> int:
         """The valve branches at state y (bit j set: valve j open, x above its x_open)."""
