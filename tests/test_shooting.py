@@ -195,3 +195,18 @@ def test_a_circuit_without_a_valve_is_refused(tmp_path, capsys):
         assert main(argv) == 2
         err = capsys.readouterr().err.strip()
         assert len(err.splitlines()) == 1 and words in err and "Traceback" not in err
+
+
+def test_constants_of_a_nearby_circuit_move_the_orbit():
+    """``constants_of`` gives the k of the same structure at Q_in 4.2 SLPM: Newton from the
+    4 SLPM orbit with that k converges to the orbit periodic_orbit finds at 4.2 SLPM."""
+    from analog.analysis.shooting import newton
+    system, system2 = (ValveSystem(preset("initial", damping=20.0), q) for q in (4.0, 4.2))
+    c1, c2 = (single_valve_circuit(s, InitialState.closed(s.valve)) for s in (system, system2))
+    orbit, orbit2 = periodic_orbit(c1), periodic_orbit(c2)
+    problem = ShootingProblem(c1)
+    res = newton(problem, orbit.y0, orbit.period_s, orbit.section, k=problem.constants_of(c2))
+    assert res.converged and orbit2.period_s != pytest.approx(orbit.period_s, rel=1e-3)
+    assert res.period_s == pytest.approx(orbit2.period_s, rel=1e-8)
+    with pytest.raises(ParameterError, match="structure"):
+        problem.constants_of(load_scene("sequencer").circuit)

@@ -46,6 +46,12 @@ SHOOTING_SETTINGS = CompiledSettings(rtol=1e-11, atol=1e-13, method="dopri5")
 #: error estimate): measured on the sequencer and the single valve, the multipliers agree to
 #: 1e-7 or better between this step and twice it (``docs/cycles-of-circuits.md``)
 FD_REL_STEP = 1e-5
+#: the steps ``floquet`` tries in turn until the error estimate is below FD_GOOD: a circuit
+#: whose field is only piecewise smooth in a pressure (the actuator's pchip pressure-volume
+#: table) has a flow map that is rough on the scale of 1e-5 (error 1e-2 measured there), and
+#: smooth enough on 1e-3 (error 7e-5)
+FD_STEPS = (FD_REL_STEP, 1e-4, 1e-3)
+FD_GOOD = 1e-6
 
 
 class ShootingError(RuntimeError):
@@ -263,6 +269,7 @@ class Floquet:
     trivial: complex
     error: float
     monodromy: np.ndarray
+    rel_step: float = FD_REL_STEP
 
     @property
     def stable(self) -> bool:
@@ -279,9 +286,22 @@ def _eig_trivial(m: np.ndarray, flow: np.ndarray):
 
 
 def floquet(problem: ShootingProblem, y0: np.ndarray, period_s: float, k: np.ndarray | None = None,
-            rel_step: float = FD_REL_STEP) -> Floquet:
+            rel_step: float | None = None) -> Floquet:
     """The multipliers of the cycle through y0 (on it) of period T: M by central differences
-    at ``rel_step`` and at twice it (4 n runs); the error is how far the multipliers move."""
+    at ``rel_step`` and at twice it (4 n runs); the error is how far the multipliers move.
+    Without ``rel_step`` the steps of FD_STEPS in turn, until the error is below FD_GOOD (the
+    one with the smallest error otherwise)."""
+    best = None
+    for h in (FD_STEPS if rel_step is None else (rel_step,)):
+        fl = _floquet_at(problem, y0, period_s, k, h)
+        if best is None or fl.error < best.error:
+            best = fl
+        if fl.error < FD_GOOD:
+            break
+    return best
+
+
+def _floquet_at(problem: ShootingProblem, y0: np.ndarray, period_s: float, k, rel_step: float) -> Floquet:
     m1 = problem.monodromy(y0, period_s, k, rel_step)
     m2 = problem.monodromy(y0, period_s, k, 2 * rel_step)
     flow = problem.field(y0, k) / problem.scale(y0)
@@ -294,7 +314,7 @@ def floquet(problem: ShootingProblem, y0: np.ndarray, period_s: float, k: np.nda
         j = int(np.argmin([abs(w - z) for z in w2]))
         error = max(error, abs(w - w2.pop(j)))
     rest = sorted((complex(w) for i, w in enumerate(w1) if i != i1), key=lambda z: -abs(z))
-    return Floquet(tuple(rest), complex(w1[i1]), float(error), m1)
+    return Floquet(tuple(rest), complex(w1[i1]), float(error), m1, rel_step)
 
 
 def timed(fn):

@@ -10,6 +10,10 @@ Newton does not converge), 2 for bad input.
 
 from __future__ import annotations
 
+import json
+import math
+from pathlib import Path
+
 from analog.cli.common import nonneg, positive
 
 
@@ -45,7 +49,7 @@ def cycle_text(title: str, orbit) -> str:
              "  Floquet multipliers: " + (", ".join(_mult(z) for z in orbit.multipliers) or "none")
              + f" -> {'stable' if orbit.stable else 'unstable'}",
              f"  trivial multiplier {_mult(orbit.trivial_multiplier)} (|mu - 1| = "
-             f"{abs(orbit.trivial_multiplier - 1):.2g}); finite-difference error {orbit.multiplier_error:.2g}",
+             f"{abs(orbit.trivial_multiplier - 1):.2g}); finite-difference error {orbit.multiplier_error:.2g} (step {orbit.fd_rel_step:.0e})",
              f"  residual {orbit.residual:.2g} (kPa, mm); {orbit.kernel_runs} kernel runs, "
              f"{orbit.kernel_steps} steps, {orbit.wall_s:.2f} s",
              "  state at the section: " + "  ".join(
@@ -68,14 +72,29 @@ def cycle_text(title: str, orbit) -> str:
     return "\n".join(lines)
 
 
+def _plain(obj):
+    """Non-finite floats as None, recursively (JSON has no NaN; a failed orbit has NaN fields)."""
+    if isinstance(obj, float) and not math.isfinite(obj):
+        return None
+    if isinstance(obj, dict):
+        return {k: _plain(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [_plain(v) for v in obj]
+    return obj
+
+
 def cmd_cycle(args) -> int:
     """Find the circuit's periodic orbit; print text or JSON (and write cycle.json with --out)."""
     from analog.analysis.periodic_orbit import periodic_orbit
-    from analog.cli.analyze import _emit
     from analog.cli.scenes import load_target
     scene = load_target(args.circuit)
     duration = scene.duration_s if args.duration is None else args.duration
     orbit = periodic_orbit(scene.circuit, transient_s=duration, t_inputs_s=args.at, valve=args.valve)
     payload = {"circuit": scene.name, "source": scene.source, **orbit.as_dict()}
-    _emit(args, payload, cycle_text(scene.name, orbit), None, "cycle")
+    text = json.dumps(_plain(payload), indent=2, allow_nan=False)
+    if args.out:   # written whole or not at all
+        from analog.results.files import write_atomic
+        Path(args.out).mkdir(parents=True, exist_ok=True)
+        write_atomic(Path(args.out) / "cycle.json", text + "\n")
+    print(text if args.json else cycle_text(scene.name, orbit))
     return 0 if orbit.status == "ok" else 1
