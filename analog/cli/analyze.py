@@ -601,6 +601,8 @@ def register(sub) -> None:
     continuation.add_arguments(what.add_parser(
         "continuation", help="trace equilibria in a parameter (folds, Hopf points, boundaries) and, with --param2, "
                              "the Hopf and fold curves in two (any circuit or the single valve)"))
+    from analog.cli import cycle
+    cycle.register(what)   # ``analyze cycle CIRCUIT``: the periodic orbit of any circuit (cli/cycle.py)
     p = what.add_parser("bifurcation", help="sweep a parameter: Hopf points (hopf) and folds of limit cycles (lpc)")
     _common(p)
     p.add_argument("--param", default="damping", help="damping, qin, psi, rho or any valve field")
