@@ -135,7 +135,7 @@ def correct(problem: Problem, u_pred: np.ndarray, t: np.ndarray, anchor: np.ndar
         v = v + dv * s
         if count is not None:
             count[0] += 1
-        if np.max(np.abs(dv)) < STEP_TOL * (1 + np.max(np.abs(v / s))):
+        if np.max(np.abs(dv)) < getattr(problem, "step_tol", STEP_TOL) * (1 + np.max(np.abs(v / s))):
             f = np.asarray(problem.residual(v), float)
             if np.all(np.isfinite(f)) and np.max(np.abs(f)) <= problem.residual_tol:
                 return v
@@ -160,7 +160,7 @@ def newton(problem: Problem, u0: np.ndarray, fixed: int = -1) -> np.ndarray | No
         if not np.all(np.isfinite(dv)):
             return None
         v = v + dv
-        if np.max(np.abs(dv / problem.scale)) < STEP_TOL * 10:
+        if np.max(np.abs(dv / problem.scale)) < getattr(problem, "step_tol", STEP_TOL) * 10:
             break
     f = np.asarray(problem.residual(v), float)
     return v if np.all(np.isfinite(f)) and np.max(np.abs(f)) <= problem.residual_tol else None

@@ -48,10 +48,13 @@ def _range(flag: str, lo: float, hi: float) -> tuple[float, float]:
 def continue_circuit(circuit: Circuit, name: str, lo: float, hi: float, *, label: str | None = None,
                      name2: str | None = None, lo2: float | None = None, hi2: float | None = None,
                      label2: str | None = None, t_s: float = 0.0, title: str = "circuit",
-                     settings: core.Settings = core.Settings()) -> Continuation:
+                     settings: core.Settings = core.Settings(), cycles: bool = False,
+                     transient_s: float = 30.0) -> Continuation:
     """Equilibria of ``circuit`` in parameter ``name`` over [lo, hi] (field units), and with
     ``name2`` over [lo2, hi2] the Hopf and fold curves from their special points (the
-    equilibria traced at name2's value in the circuit). Inputs frozen at ``t_s`` (s).
+    equilibria traced at name2's value in the circuit). Inputs frozen at ``t_s`` (s). With
+    ``cycles``, also the branches of stable cycles found by transients (``transient_s`` s) at
+    both ends of the range, continued by shooting (``cycles.py``).
 
     Bad names or ranges raise ParameterError before any work; a run interrupted by Ctrl-C
     returns what it traced so far with status ``interrupted``."""
@@ -82,6 +85,11 @@ def continue_circuit(circuit: Circuit, name: str, lo: float, hi: float, *, label
             run.branches += [segment_record(s, labels, kind) for kind, s in pieces]
             if any(s.trace.status == "interrupted" for _, s in pieces):
                 raise KeyboardInterrupt
+        if cycles:
+            for br in cycle_branches(family, axis, start[1:], settings, transient_s):
+                run.branches.append(br)
+                if br.status == "interrupted":
+                    raise KeyboardInterrupt
     except KeyboardInterrupt:
         run.status, run.message = "interrupted", "interrupted: the branches traced so far are kept"
     run.wall_s = time.perf_counter() - t0
@@ -90,9 +98,29 @@ def continue_circuit(circuit: Circuit, name: str, lo: float, hi: float, *, label
     return run
 
 
+def cycle_branches(family: Family, axis: Axis, fixed, settings: core.Settings, transient_s: float) -> list:
+    """Branches of the stable cycles that transients find at both ends of the range (one per
+    end unless the second lies on the first's branch: the same period at that end)."""
+    from analog.analysis.continuation.cycles import trace_cycle
+    from analog.analysis.periodic_orbit import periodic_orbit
+    from analog.circuit.parameters import with_value
+    out = []
+    for value, direction in ((axis.lo, 1.0), (axis.hi, -1.0)):
+        circuit = with_value(family.circuit, family.names[0], value)
+        orbit = periodic_orbit(circuit, transient_s=transient_s, t_inputs_s=family.t_s)
+        if orbit.status != "ok":
+            continue
+        if any(b.points and abs(b.points[-1][axis.label] - value) <= 1e-9 * max(1.0, abs(value))
+               and abs(b.points[-1]["period_s"] - orbit.period_s) <= 1e-6 * orbit.period_s for b in out):
+            continue
+        fam = Family(family.circuit, family.names, family.t_s, [value, *fixed])
+        out.append(trace_cycle(fam, axis, orbit, settings, fixed, direction))
+    return out
+
+
 def continue_single_valve(system: ValveSystem, param: str, lo: float, hi: float, *, param2: str | None = None,
                           lo2: float | None = None, hi2: float | None = None,
-                          settings: core.Settings = core.Settings()) -> Continuation:
+                          settings: core.Settings = core.Settings(), cycles: bool = False) -> Continuation:
     """``continue_circuit`` on the paper's single valve with the CLI's parameter names."""
     name, label = single_valve_parameter(param)
     name2 = label2 = None
@@ -101,7 +129,7 @@ def continue_single_valve(system: ValveSystem, param: str, lo: float, hi: float,
     circuit = single_valve_family_circuit(system)
     title = f"single valve ({'modified' if system.valve.piecewise else 'initial'} model)"
     return continue_circuit(circuit, name, lo, hi, label=label, name2=name2, lo2=lo2, hi2=hi2, label2=label2,
-                            title=title, settings=settings)
+                            title=title, settings=settings, cycles=cycles)
 
 
 def hopf_points(run: Continuation) -> list[dict]:
