@@ -31,6 +31,10 @@ def add_arguments(p) -> None:
     c.add_argument("--param2", default=None, help="a second parameter: Hopf and fold curves in both")
     c.add_argument("--from2", dest="lo2", type=number, default=None, help="start of param2's range")
     c.add_argument("--to2", dest="hi2", type=number, default=None, help="end of param2's range")
+    c.add_argument("--cycles", action="store_true",
+                   help="also continue the stable cycles that transients find at both ends of the range, by "
+                        "shooting: period, Floquet multipliers, folds (LPC), period doubling (PD), torus (NS) "
+                        "and grazing (GR) points")
     c.add_argument("--max-step", type=positive, default=None, metavar="H",
                    help="largest step in scaled arclength (1 = 1/50 of the range; default 1)")
     c.add_argument("--max-points", type=whole_positive, default=None, metavar="N",
@@ -73,13 +77,14 @@ def _run(args):
             from analog.model.vocabulary import with_values
             system = with_values(system, {"psi_per_mm": args.psi})
         return continue_single_valve(system, args.param, args.lo, args.hi, param2=args.param2, lo2=args.lo2,
-                                     hi2=args.hi2, settings=_settings(args))
+                                     hi2=args.hi2, settings=_settings(args), cycles=args.cycles)
     refuse(given & set(_SINGLE_VALVE_FLAGS), "without a CIRCUIT (the scene sets its circuit)")
     from analog.cli.scenes import load_target
     scene = load_target(args.circuit)
     t_s = scene.duration_s if args.at is None else args.at
     return continue_circuit(scene.circuit, args.param, args.lo, args.hi, name2=args.param2, lo2=args.lo2,
-                            hi2=args.hi2, t_s=t_s, title=f"scene {scene.name}", settings=_settings(args))
+                            hi2=args.hi2, t_s=t_s, title=f"scene {scene.name}", settings=_settings(args),
+                            cycles=args.cycles)
 
 
 def _fmt(v) -> str:
@@ -95,7 +100,14 @@ def summary_text(run) -> str:
     for i, b in enumerate(run.branches):
         valves = ", ".join(f"{k} {v}" for k, v in b.branches.items())
         span = [p[run.param] for p in b.points]
-        lines.append(f"[{i}] {b.kind} ({valves}): {len(b.points)} points, {run.param} {_fmt(min(span))} .. "
+        if not span:
+            lines.append(f"[{i}] {b.kind}: no points; {b.status}: {b.message}")
+            continue
+        what = f" ({valves})" if valves else ""
+        if b.kind == "cycle":
+            periods = [p["period_s"] for p in b.points]
+            what = f", period {_fmt(min(periods))} .. {_fmt(max(periods))} s"
+        lines.append(f"[{i}] {b.kind}{what}: {len(b.points)} points, {run.param} {_fmt(min(span))} .. "
                      f"{_fmt(max(span))}; {b.status}: {b.message}")
         for s in b.special:
             where = f"{run.param} = {_fmt(s[run.param])}" + (f", {run.param2} = {_fmt(s[run.param2])}" if run.param2 else "")
@@ -103,6 +115,8 @@ def summary_text(run) -> str:
             extra = ""
             if s["type"] == "H":
                 extra = f"; {s['kind']}, l1 = {_fmt(s['l1'])}, period {_fmt(s['period_s'])} s"
+            elif "period_s" in s and b.kind == "cycle":
+                extra = f"; period {_fmt(s['period_s'])} s" + (f", {s['valve']}" if s.get("valve") else "")
             elif s["type"] == "BEB":
                 extra = f"; {s['valve']} at x_open, " + ("continues on the other side" if s["continues"] else "ends")
             lines.append(f"    {s['type']:4s} {where}  ({state}){extra}")

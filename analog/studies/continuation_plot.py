@@ -54,6 +54,21 @@ def continuation_figure(run, state: str | None = None):
             ax.plot(s[run.param], s["state"][state], _MARKERS.get(s["type"], "o"), color="k", ms=6, mfc="white")
             ax.annotate(s["type"], (s[run.param], s["state"][state]), textcoords="offset points", xytext=(4, 4),
                         fontsize=8)
+    for b in (b for b in run.branches if b.kind == "cycle"):
+        # a cycle drawn by the range of its pressure (as the paper's Fig. 14), stable solid
+        pts = [p for p in b.points if state in p.get("range", {})]
+        xs = [p[run.param] for p in pts]
+        for end in (0, 1):
+            ys = [p["range"][state][end] for p in pts]
+            for i, j, stable in _runs(xs, [p["stable"] for p in pts]):
+                lab = f"cycle ({'stable' if stable else 'unstable'})" if ("cycle", stable) not in labelled else None
+                labelled.add(("cycle", stable))
+                ax.plot(xs[i:j], ys[i:j], "-" if stable else "--", color="tab:blue", lw=1.2, label=lab)
+        for s in b.special:
+            if state in s.get("range", {}):
+                y = s["range"][state][0]
+                ax.plot(s[run.param], y, _MARKERS.get(s["type"], "o"), color="k", ms=6, mfc="white")
+                ax.annotate(s["type"], (s[run.param], y), textcoords="offset points", xytext=(4, -10), fontsize=8)
     ax.set_xlabel(run.param)
     ax.set_ylabel(state)
     if run.param == "damping" or (run.range[0] > 0 and run.range[1] / run.range[0] > 100):
