@@ -208,3 +208,45 @@ def test_the_cusp_of_the_fold_curve_is_psi_cusp():
     assert (_slopes(preset("initial", psi_per_mm=psi * (1 + 1e-5)), xs) < 0).any()
     assert not (_slopes(preset("initial", psi_per_mm=psi * (1 - 1e-5)), xs) < 0).any()
     assert all(b.status in ("ended", "done") for b in run.branches)
+
+
+@pytest.fixture(scope="module")
+def modified_cycles():
+    return continue_single_valve(ValveSystem(preset("modified"), 15.0), "damping", 20.0, 400.0, cycles=True)
+
+
+def _closes_late(damping: float, duration_s: float = 60.0) -> bool:
+    """A compiled transient of the modified valve from the closed start: does the dome still
+    cross x_open (downwards) in the second half of the run?"""
+    from analog.analysis.continuation.run import single_valve_family_circuit
+    from analog.analysis.shooting import ShootingProblem
+    from analog.circuit.parameters import with_value
+    circuit = with_value(single_valve_family_circuit(ValveSystem(preset("modified"), 15.0)), "valve__damping", damping)
+    sh = ShootingProblem(circuit)
+    t, y = sh.run(np.array([0.0, -preset("modified").h0_mm]), duration_s)
+    x = y[1][t > duration_s / 2]
+    xo = preset("modified").x_open_mm
+    return bool(np.any((x[:-1] > xo) & (x[1:] <= xo)))
+
+
+def test_the_stable_cycle_ends_where_it_grazes_x_open_and_transients_agree(modified_cycles):
+    (cycle,) = [b for b in modified_cycles.branches if b.kind == "cycle"]
+    assert cycle.points[0]["period_s"] == pytest.approx(0.49460, abs=1e-5)   # the paper's cycle at b = 20
+    assert all(p["stable"] for p in cycle.points)
+    (gr,) = [s for s in cycle.special if s["type"] == "GR"]
+    assert cycle.status == "ended" and "grazing" in cycle.message
+    b_star = gr["damping"]
+    assert 200 < b_star < 240   # the paper: "b ≈ 220"
+    # the closing crossing turns tangent: the dome reaches x_open ever more slowly
+    speeds = [p["approach_speed_mm_s"]["valve"] for p in cycle.points]
+    assert speeds[-1] < 1e-3 * speeds[0]
+    # transients (compiled, with the grazing detection) oscillate just below and settle just above
+    assert _closes_late(b_star * (1 - 1e-4))
+    assert not _closes_late(b_star * (1 + 1e-4))
+
+
+def test_the_cycle_branch_starts_on_the_papers_oscillator():
+    run = continue_single_valve(ValveSystem(preset("initial"), 4.0), "qin", 4.0, 4.5, cycles=True)
+    (cycle,) = [b for b in run.branches if b.kind == "cycle"]
+    assert cycle.points[0]["period_s"] == pytest.approx(1.1969773, rel=1e-6)   # DOP853 rtol 1e-13 reference
+    assert cycle.status == "done" and cycle.points[-1]["q_in_slpm"] >= 4.5 - 1e-9

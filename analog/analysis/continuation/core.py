@@ -241,7 +241,8 @@ def trace(problem: Problem, u0: np.ndarray, direction: np.ndarray | None, settin
                 ended = located(loc) if located is not None else None
                 if ended:
                     out.points.append(loc.point)
-                    out.status, out.message = "ended", ended
+                    # the end of the range is where a curve is done; anything else ends it early
+                    out.status, out.message = ("done" if loc.test.startswith("end:") else "ended"), ended
                     return out
             out.points.append(q)
             if on_point:
