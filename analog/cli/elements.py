@@ -26,7 +26,7 @@ def element_markdown() -> str:
            "a field whose unit ends in *profile* takes a number or `[[t_s, value], ...]` in a scene; a field",
            "of unit *file or table* takes a path (relative to the scene file) or the table inline.", ""]
     for kind, cls in sorted(KINDS.items()):
-        out += [f"## `{kind}`: {cls.SUMMARY}", "", f"Nodes: {', '.join(cls.NODE_ROLES)}. Class `{cls.__name__}`.", "",
+        out += [f"## `{kind}`: {cls.SUMMARY}", "", f"Nodes: {', '.join(cls.NODE_ROLES)}. In Python: `from analog.circuit import {cls.__name__}`.", "",
                 "| field | unit | default | meaning |", "|---|---|---|---|"]
         for f in cls.FIELDS:
             default = "required" if f.required else f"`{f.default}`"

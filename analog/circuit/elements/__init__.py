@@ -12,8 +12,12 @@ from __future__ import annotations
 import importlib
 import pkgutil
 
+from analog.circuit.elements.actuator import Actuator
 from analog.circuit.elements.base import Element, FieldSpec
+from analog.circuit.elements.check_valve import CheckValve
 from analog.circuit.elements.custom import Custom
+from analog.circuit.elements.geometric import RoundOrifice, RoundTube
+from analog.circuit.elements.leak import Leak
 from analog.circuit.elements.restrictions import Orifice, Pinch, Tube
 from analog.circuit.elements.sources import FlowSource, PressureSource
 from analog.circuit.elements.valve import Valve
@@ -37,5 +41,5 @@ def _discover() -> dict[str, type]:
 #: kind -> element class, for every kind module in this package
 KINDS: dict[str, type] = _discover()
 
-__all__ = ["Element", "FieldSpec", "KINDS", "Bellows", "Chamber", "Custom", "FlowSource", "Orifice", "Pinch",
-           "PressureSource", "Tube", "Valve"]
+__all__ = ["Element", "FieldSpec", "KINDS", "Actuator", "Bellows", "Chamber", "CheckValve", "Custom", "FlowSource",
+           "Leak", "Orifice", "Pinch", "PressureSource", "RoundOrifice", "RoundTube", "Tube", "Valve"]
