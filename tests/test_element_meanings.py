@@ -16,6 +16,7 @@ import numpy as np
 import pytest
 
 import analog.circuit
+import analog.model.params
 from analog.circuit.elements import KINDS
 
 
@@ -23,3 +24,24 @@ def test_every_element_kind_is_exported_by_analog_circuit():
     for kind, cls in KINDS.items():
         assert getattr(analog.circuit, cls.__name__, None) is cls, f"{kind}: {cls.__name__} not in analog.circuit"
         assert cls.__name__ in analog.circuit.__all__
+
+
+def test_a_flow_source_takes_a_plain_number_as_a_constant_inflow():
+    from analog.circuit import FlowSource, Profile
+    assert FlowSource("q", "a", 4.0).q_slpm == Profile.constant(4.0)
+    assert FlowSource("q", "a", 4).q_slpm == Profile.constant(4.0)
+    with pytest.raises(analog.model.params.ParameterError, match="q.q_slpm: expected a number"):
+        FlowSource("q", "a", True)
+
+
+def test_a_valve_view_names_the_traces_the_run_did_not_save():
+    from analog.backends.simulate import simulate
+    from analog.circuit import single_valve_circuit
+    from analog.model.params import INITIAL, InitialState, ValveSystem
+    circuit = single_valve_circuit(ValveSystem(INITIAL, 4.0), InitialState.closed(INITIAL))
+    run = simulate(circuit, 0.05, "scipy", saves=["x(valve)"]).raise_for_status()
+    with pytest.raises(KeyError) as info:
+        run.valve("valve")
+    message = str(info.value)
+    assert "\n" not in message and "p(chamber)" in message and "q(valve)" in message and "saves=" in message
+    assert "x(valve)" not in message.split("did not save")[1].split(";")[0]

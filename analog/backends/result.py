@@ -25,6 +25,14 @@ class SimulationError(RuntimeError):
     """A back end did not finish the requested transient."""
 
 
+class MissingTraceError(KeyError):
+    """A view needs traces the run did not save; its message is one plain line (KeyError's own
+    str() would quote it)."""
+
+    def __str__(self) -> str:
+        return str(self.args[0])
+
+
 class _Status:
     """``ok`` and ``raise_for_status`` for any result with ``backend``, ``status``, ``message``."""
 
@@ -104,6 +112,12 @@ class Run(_Status):
             return ValveTrace(self.backend, empty, empty, empty, empty, self.wall_s, self.status, self.message,
                               self.stats)
         inlet, outlet = self.valves[name]
+        needed = [f"p({n})" for n in (inlet, outlet) if n != "atm"] + [f"x({name})", f"q({name})"]
+        missing = [t for t in needed if t not in self.traces]
+        if missing:
+            # a run saves only what was asked (saves=...): say what the view needs, not a bare KeyError
+            raise MissingTraceError(f"valve {name!r}: the run did not save {', '.join(missing)}; add them to saves= "
+                           f"(or [outputs] save in a scene), or leave saves out to save the defaults")
         dp = self.pressure(inlet) - self.pressure(outlet)
         return ValveTrace(self.backend, self.t_s, dp, self.traces[f"x({name})"], self.traces[f"q({name})"],
                           self.wall_s, self.status, self.message, self.stats)

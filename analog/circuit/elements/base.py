@@ -25,7 +25,7 @@ from typing import ClassVar, Mapping, Protocol, Union
 import sympy as sp
 
 from analog.circuit.profiles import Profile
-from analog.model.checks import ATMOSPHERE, check_name, check_node
+from analog.model.checks import ATMOSPHERE, check_name, check_node, check_number
 from analog.model.params import ParameterError
 
 #: Marks a field without a default.
@@ -179,12 +179,16 @@ def two_nodes(element, what: str) -> None:
 
 
 def check_profile(element, field_name: str, *, positive: bool = False, nonneg: bool = False) -> None:
-    """A Profile field (None allowed) whose values must stay > 0 or >= 0."""
+    """A Profile field (None allowed) whose values must stay > 0 or >= 0. A plain number is a
+    constant input (``Profile.constant``), as in a scene, and is stored as that profile."""
     value = getattr(element, field_name)
     if value is None:
         return
+    if isinstance(value, (int, float)) and not isinstance(value, bool):
+        value = Profile.constant(check_number(f"{element.name}.{field_name}", value))
+        object.__setattr__(element, field_name, value)
     if not isinstance(value, Profile):
-        raise ParameterError(f"{element.name}.{field_name}: expected a Profile, got {type(value).__name__}")
+        raise ParameterError(f"{element.name}.{field_name}: expected a number or a Profile, got {type(value).__name__}")
     low = min(v for _, v in value.points)
     if positive and not low > 0:
         raise ParameterError(f"{element.name}.{field_name}: must stay > 0 at every point, got {low}")
