@@ -28,8 +28,13 @@ parameter...) and ``log`` an argument > 0 by construction; otherwise the law is 
 the way to write it (``sign(dp) * abs(dp)**0.5``, ``ssqrt(dp)``).
 
 Exponents: ngspice differentiates ``pow(x, y)`` itself and stops on x = 0 when 0 < y < 1
-("out of range for pwr"), so a non-integer exponent is a number, either a root (1/2, 1/4, which
-are written with ``sqrt``) or of magnitude above 1; ``abs(dp)**0.7`` is refused with that reason.
+("out of range for pwr"), so a non-integer exponent of a base that holds a variable is a number,
+either a root (1/2, 1/4, which are written with ``sqrt``) or of magnitude above 1;
+``abs(dp)**0.7`` is refused with that reason. A base of parameters alone (``k**(1/3)``, k > 0) is
+a constant: ngspice never differentiates it, so any rational exponent is fine there.
+
+Refusals quote the user's text of the refused part (the parser keeps each power's, root's and
+logarithm's text), not sympy's rewriting of it.
 
 Derivatives: the Jacobians drop the impulse of ``sign`` and write the step of ``min``/``max``
 with ``sign`` (``model/derivative``).
@@ -96,14 +101,15 @@ _REFUSED_CHARS = {"[": "subscripts are not part of a law", "^": "'^' is not a po
                   ";": "';' is not part of a law", "=": "'=' is not part of a law"}
 
 
-def _tokens(text: str) -> list[tuple[str, str, int]]:
-    """(kind, text, column) of every token; the kinds of ``_REFUSED`` and ``other`` are kept
-    so that the parser refuses the first offending token in reading order."""
-    return [(m.lastgroup, m.group(), m.start() + 1) for m in _TOKEN.finditer(text) if m.lastgroup != "space"]
+def _tokens(text: str) -> list[tuple[str, str, int, int]]:
+    """(kind, text, column, end) of every token (column 1-based, end the 0-based index after
+    it); the kinds of ``_REFUSED`` and ``other`` are kept so that the parser refuses the first
+    offending token in reading order."""
+    return [(m.lastgroup, m.group(), m.start() + 1, m.end()) for m in _TOKEN.finditer(text) if m.lastgroup != "space"]
 
 
-def _refusal(token: tuple[str, str, int]) -> str | None:
-    kind, value, _ = token
+def _refusal(token: tuple[str, str, int, int]) -> str | None:
+    kind, value = token[0], token[1]
     if kind in _REFUSED:
         return _REFUSED[kind]
     if kind == "other":
@@ -121,9 +127,20 @@ MAX_INTEGER_EXPONENT = 16
 
 
 class _Parser:
-    def __init__(self, tokens, names: Mapping[str, sp.Expr], where: str) -> None:
+    """The grammar of the module docstring. ``spans`` maps each power, root and logarithm it
+    builds to the user's text of it, so that the domain rule quotes what the user wrote
+    (``abs(dp)**0.7``), not sympy's rewriting of it (``Abs(dp)**(7/10)``)."""
+
+    def __init__(self, tokens, names: Mapping[str, sp.Expr], where: str, text: str = "") -> None:
         self.tokens, self.names, self.where, self.i = tokens, names, where, 0
         self.depth = 0
+        self.text, self.spans = text, {}
+
+    def span(self, first: int, expr: sp.Expr) -> sp.Expr:
+        """Remember the text from token ``first`` to the last one taken as ``expr``'s."""
+        if first < self.i:
+            self.spans.setdefault(expr, self.text[self.tokens[first][2] - 1:self.tokens[self.i - 1][3]])
+        return expr
 
     def deeper(self):
         self.depth += 1
@@ -181,6 +198,7 @@ class _Parser:
         return self.power()
 
     def power(self) -> sp.Expr:
+        first = self.i
         base = self.atom()
         if self.peek() == "**":
             tok = self.take()
@@ -196,7 +214,7 @@ class _Parser:
                     value = math.inf
                 if not (math.isfinite(value) and value <= MAX_NUMBER):
                     self.fail("the power of these numbers is out of range", tok)
-            return base ** exponent
+            return self.span(first, base ** exponent)
         return base
 
     def atom(self) -> sp.Expr:
@@ -226,6 +244,7 @@ class _Parser:
         return self.names[value]
 
     def call(self, tok) -> sp.Expr:
+        first = self.i - 1
         fn, low, high, _ = FUNCTIONS[tok[1]]
         self.take("(")
         args = [self.sum()]
@@ -237,7 +256,7 @@ class _Parser:
             count = str(low) if low == high else f"{low} to {high}"
             self.fail(f"takes {count} argument(s), got {len(args)}", tok)
         try:
-            return fn(*args)
+            return self.span(first, fn(*args))
         except ValueError as exc:
             self.fail(str(exc), tok)
 
@@ -254,20 +273,30 @@ def check_param_names(params: Mapping[str, float], variables, where: str) -> Non
             raise ParameterError(f"{where}: parameter {name!r} is the name of {taken} of the law; call it otherwise")
 
 
-def _domain(expr: sp.Expr, where: str) -> None:
-    """The domain rule of the module docstring, on the built expression."""
-    for node in sp.preorder_traversal(expr):
+def _domain(expr: sp.Expr, signed: Mapping[sp.Symbol, sp.Symbol], variables, where: str,
+            spans: Mapping[sp.Expr, str] | None = None) -> None:
+    """The domain rule of the module docstring on the built expression, each parameter given
+    the sign of its value by ``signed``. A refusal quotes the user's text of the offending part
+    (``spans``, from the parser) or, for a sympy expression given as such, sympy's."""
+    spans = spans or {}
+    variables = set(variables)
+    for original in sp.preorder_traversal(expr):
+        quote = repr(spans.get(original, sp.sstr(original)))
+        node = original.xreplace(signed)
         if node.is_Pow and not node.exp.is_integer and not node.exp.is_Rational:
-            raise ParameterError(f"{where}: {sp.sstr(node)!r}: the exponent of a non-integer power must be a number")
-        if node.is_Pow and not node.exp.is_integer and abs(node.exp) < 1 and node.exp not in ROOTS:
-            raise ParameterError(f"{where}: {sp.sstr(node)!r}: an exponent between -1 and 1 other than a root "
+            raise ParameterError(f"{where}: {quote}: the exponent of a non-integer power must be a number")
+        if (node.is_Pow and not node.exp.is_integer and abs(node.exp) < 1 and node.exp not in ROOTS
+                and node.base.free_symbols & variables):
+            # only a base that moves with the pressures: ngspice differentiates pow() in the node
+            # voltages, and a power of a constant (k**(1/3), k > 0) has no such derivative
+            raise ParameterError(f"{where}: {quote}: an exponent between -1 and 1 other than a root "
                                  "(1/2, 1/4): ngspice's pow() fails at 0 there; use sqrt or an exponent above 1")
         if node.is_Pow and not node.exp.is_integer and not node.base.is_nonnegative:
             raise ParameterError(
-                f"{where}: {sp.sstr(node)!r}: a root or non-integer power of something that may be negative "
+                f"{where}: {quote}: a root or non-integer power of something that may be negative "
                 "(ngspice computes |x|^y, scipy fails); write it of abs(...), e.g. sign(dp)*abs(dp)**0.5, or ssqrt(dp)")
         if isinstance(node, sp.log) and not node.args[0].is_positive:
-            raise ParameterError(f"{where}: {sp.sstr(node)!r}: the logarithm of something that may be <= 0; "
+            raise ParameterError(f"{where}: {quote}: the logarithm of something that may be <= 0; "
                                  "write it of a positive expression, e.g. log(1 + abs(dp))")
 
 
@@ -288,8 +317,9 @@ def parse_law(text: str, variables: Mapping[str, sp.Symbol], params: Mapping[str
         raise ParameterError(f"{where}: the law is {len(text)} characters long; at most {MAX_TEXT}")
     check_param_names(params, variables, where)
     names = {**CONSTANTS, **variables, **{k: param_symbol(k) for k in params}}
-    expr = _Parser(_tokens(text), names, where).law()
-    return check_law(expr, variables, params, where)
+    parser = _Parser(_tokens(text), names, where, text)
+    expr = parser.law()
+    return check_law(expr, variables, params, where, parser.spans)
 
 
 #: the sympy node types a law given as an expression may hold (those the parser builds)
@@ -299,10 +329,12 @@ _EXPRESSION_TYPES = (sp.Add, sp.Mul, sp.Pow, sp.Abs, sp.sign, sp.exp, sp.log, sp
 ROOTS = (sp.Rational(1, 2), sp.Rational(1, 4), sp.Rational(-1, 2), sp.Rational(-1, 4))
 
 
-def check_law(expr, variables: Mapping[str, sp.Symbol], params: Mapping[str, float], where: str) -> sp.Expr:
+def check_law(expr, variables: Mapping[str, sp.Symbol], params: Mapping[str, float], where: str,
+              spans: Mapping[sp.Expr, str] | None = None) -> sp.Expr:
     """A law given as a sympy expression (the Python API), held to what ``parse_law`` admits:
     the same node types, symbols named like a variable or a parameter (whatever their
-    assumptions) and the same domain and exponent rules."""
+    assumptions) and the same domain and exponent rules. ``spans`` (from the parser): the
+    user's text of each power, root and logarithm, quoted when one is refused."""
     if not isinstance(expr, sp.Expr):
         raise ParameterError(f"{where}: expected the law as text or a sympy expression, got {type(expr).__name__}")
     check_param_names(params, variables, where)
@@ -324,7 +356,7 @@ def check_law(expr, variables: Mapping[str, sp.Symbol], params: Mapping[str, flo
             raise ParameterError(f"{where}: an integer exponent may be at most {MAX_INTEGER_EXPONENT} in magnitude")
     signed = {param_symbol(k): sp.Symbol(k, real=True, positive=float(v) > 0 or None, negative=float(v) < 0 or None)
               for k, v in params.items()}
-    _domain(expr.xreplace(signed), where)
+    _domain(expr, signed, set(names[k] for k in variables), where, spans)
     return expr
 
 

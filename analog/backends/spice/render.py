@@ -81,6 +81,18 @@ def _constant(e: sp.Expr, states: Mapping[sp.Symbol, str]) -> bool:
     return not any(s in states for s in e.free_symbols)
 
 
+def _fixed(e: sp.Expr, states: Mapping[sp.Symbol, str]) -> bool:
+    """True when ``e`` holds no probe: only parameters and symbols that ``states`` writes as
+    numbers (the netlist writer's generic form writes a circuit's constants so)."""
+    def number(text: str) -> bool:
+        try:
+            float(text)
+        except ValueError:
+            return False
+        return True
+    return all(s not in states or number(states[s]) for s in e.free_symbols)
+
+
 def _render(e: sp.Expr, states: Mapping[sp.Symbol, str], consts: Constants | None = None) -> str:
     if e in states:
         return states[e]
@@ -176,6 +188,12 @@ def _render_pow(base: sp.Expr, exponent: sp.Expr, states: Mapping[sp.Symbol, str
         if base.is_positive:
             # a base sympy proves > 0 (as 1 + x^2 in the tube law): pow and its derivative are
             # finite for any exponent
+            power = f"pow({b}, {_number(abs(exponent))})"
+            return power if exponent > 0 else f"(1.0/{power})"
+        if _fixed(base, states):
+            # a power of a constant (a user's k**(1/3), k > 0 by ``law_text``'s domain rule):
+            # ngspice evaluates it without a derivative in the node voltages, so pow's trouble
+            # at 0 never arises, and pow(x, y) = |x|^y is x^y for the positive base
             power = f"pow({b}, {_number(abs(exponent))})"
             return power if exponent > 0 else f"(1.0/{power})"
         if base.is_nonnegative and abs(exponent) > 1:
