@@ -15,7 +15,7 @@ from hypothesis import HealthCheck, Phase, given, settings
 from hypothesis import strategies as st
 
 from analog.cli.main import main
-from analog.model.params import PRESETS, ParameterError, ValveParams, preset
+from analog.model.params import INITIAL, P_ATM_KPA, PRESETS, ParameterError, ValveParams, preset
 from analog.backends.settings import SCIPY_METHODS, SPICE_METHODS, ScipySettings, SpiceSettings
 from analog.studies.sweep import SingleValveCase, parse_axis
 
@@ -42,8 +42,8 @@ NUMERIC_FLAGS = {"--qin": "q_in_slpm", "--damping": "damping", "--rho": "rho", "
                  "--tstep": "tstep_s", "--tmax": "tmax_s", "--rtol": "rtol", "--atol": "atol"}
 #: What each flag allows (the documented ranges): an accepted value must lie inside.
 ALLOWED = {"--qin": lambda v: v >= 0, "--damping": lambda v: v > 0, "--rho": lambda v: 0 <= v <= 1,
-           "--c0": lambda v: v > 0, "--duration": lambda v: v > 0, "--dp0": lambda v: True,
-           "--x0": lambda v: True, "--reltol": lambda v: 0 < v < 1, "--tstep": lambda v: v > 0,
+           "--c0": lambda v: v > 0, "--duration": lambda v: v > 0, "--dp0": lambda v: v >= -P_ATM_KPA,
+           "--x0": lambda v: INITIAL.travel_mm[0] <= v <= INITIAL.travel_mm[1], "--reltol": lambda v: 0 < v < 1, "--tstep": lambda v: v > 0,
            "--tmax": lambda v: v > 0, "--rtol": lambda v: 0 < v < 1, "--atol": lambda v: v > 0}
 VALVE_FIELDS = [f.name for f in fields(ValveParams)]
 

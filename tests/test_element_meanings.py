@@ -71,3 +71,50 @@ def test_a_positive_parameter_may_take_a_rational_power(backend):
     assert np.max(np.abs(run.pressure("tank") - exact)) < 1e-3 * p0
     with pytest.raises(analog.model.params.ParameterError, match=r"'k\*\*\(1/3\)': a root or non-integer power"):
         Custom("vent", "tank", "atm", "k**(1/3) * dp", {"k": -k})   # a negative parameter's root is not real
+
+
+def test_a_start_below_vacuum_is_refused_on_every_path(tmp_path, capsys):
+    from analog.circuit import Chamber, Circuit, FlowSource, PressureSource, Tube
+    from analog.cli.main import main
+    from analog.model.params import P_ATM_KPA, InitialState, ParameterError
+    with pytest.raises(ParameterError, match="dp0_kpa: -200 kPa gauge is below a perfect vacuum"):
+        InitialState(-200.0, -9.2)
+    elements = (FlowSource("q", "n", 1.0), Chamber("c", "n", 0.06), Tube("t", "n", "atm", 2.0))
+    with pytest.raises(ParameterError, match="initial pressure of n: -500 kPa gauge is below a perfect vacuum"):
+        Circuit(elements, initial_kpa={"n": -500.0})
+    Circuit(elements, initial_kpa={"n": -P_ATM_KPA})                   # a vacuum itself is a state
+    with pytest.raises(ParameterError, match="s.p_kpa: -150 kPa gauge is below"):
+        PressureSource("s", "n", -150.0)
+    assert main(["simulate", "--dp0=-200", "--duration", "0.01", "--backend", "scipy"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "dp0_kpa" in err[0] and "vacuum" in err[0]
+    scene = tmp_path / "vac.toml"
+    scene.write_text('name = "vac"\nduration_s = 0.01\n[[elements]]\nkind = "flow_source"\nname = "q"\nnode = "n"\nq_slpm = 1.0\n'
+                     '[[elements]]\nkind = "chamber"\nname = "c"\nnode = "n"\nc = 0.06\n'
+                     '[[elements]]\nkind = "tube"\nname = "t"\na = "n"\nb = "atm"\nr = 2.0\n'
+                     '[initial]\npressures_kpa = { n = -500.0 }\n')
+    assert main(["simulate", str(scene), "--backend", "scipy"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "vacuum" in err[0]
+
+
+def test_a_dome_start_outside_its_travel_is_refused_on_every_path(capsys):
+    import math
+
+    from analog.circuit import Valve, single_valve_circuit
+    from analog.cli.main import main
+    from analog.model.params import INITIAL, MODIFIED, InitialState, ParameterError, ValveSystem
+    low, high = INITIAL.travel_mm
+    assert low == -INITIAL.h0_mm
+    # the spring's bar, rim (b0, 0) to apex (0, x), is twice its rest length at the far end
+    assert math.hypot(INITIAL.b0_mm, high) == pytest.approx(2 * math.hypot(INITIAL.b0_mm, INITIAL.h0_mm))
+    assert MODIFIED.travel_mm[1] == pytest.approx(high + MODIFIED.x_shift_mm)
+    for x0 in (50.0, low - 0.1, high + 0.1):
+        with pytest.raises(ParameterError, match=r"v.x0_mm: .* mm is outside the dome's travel, from the rest"):
+            Valve("v", "n", "atm", INITIAL, x0_mm=x0)
+    Valve("v", "n", "atm", INITIAL, x0_mm=high)
+    with pytest.raises(ParameterError, match="valve.x0_mm"):
+        single_valve_circuit(ValveSystem(INITIAL, 4.0), InitialState(0.0, 50.0))
+    assert main(["simulate", "--x0", "100", "--duration", "0.01", "--backend", "scipy"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "x0_mm" in err[0] and "travel" in err[0]

@@ -23,7 +23,7 @@ from analog.circuit.elements import Element, Valve
 from analog.circuit.elements.base import Laws
 from analog.circuit.symbols import CircuitSymbols
 from analog.model.checks import ATMOSPHERE, check_node, check_number
-from analog.model.params import ParameterError
+from analog.model.params import ParameterError, check_gauge_kpa
 
 #: The title goes into the netlist's first (comment) line: one line of plain characters only.
 SAFE_TITLE = re.compile(r"^[A-Za-z0-9 ,.:=()_+\-/]{0,120}$")
@@ -56,7 +56,7 @@ class Circuit:
             node = check_node("initial pressure node", node)
             if node not in nodes:
                 raise ParameterError(f"initial pressure: no node {node!r} in the circuit (nodes: {sorted(nodes)})")
-            initial[node] = check_number(f"initial pressure of {node}", value)
+            initial[node] = check_gauge_kpa(f"initial pressure of {node}", value)
         object.__setattr__(self, "initial_kpa", initial)
         driven: dict[str, str] = {}
         for e in self.elements:

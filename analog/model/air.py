@@ -20,10 +20,10 @@ as plain functions, so each number has one source.
 
 from __future__ import annotations
 
-from analog.model.params import _check
+from analog.model.params import P_ATM_KPA, _check
 
-#: kPa, absolute pressure of the atmosphere and of the standard state (gauge 0)
-P_ATM_KPA = 101.325
+#: kPa, absolute pressure of the atmosphere and of the standard state (gauge 0): ``P_ATM_KPA``,
+#: defined in ``params`` beside the gauge-pressure bound it sets
 #: K, temperature of the standard state of SLPM, and the default gas temperature (20 °C)
 T_STD_K = 293.15
 #: degrees C, the default temperature of the air in a physical element

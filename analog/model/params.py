@@ -19,6 +19,15 @@ class ParameterError(ValueError):
     """A parameter value is missing, non-finite, out of range or of an unknown name."""
 
 
+def check_gauge_kpa(name: str, value: float) -> float:
+    """A gauge pressure (kPa), refused below a perfect vacuum (-P_ATM_KPA)."""
+    v = _check(name, value)
+    if v < -P_ATM_KPA:
+        raise ParameterError(f"{name}: {v:g} kPa gauge is below a perfect vacuum (-{P_ATM_KPA:g} kPa, the "
+                             f"atmosphere's own pressure); gauge pressures lie at or above it")
+    return v
+
+
 def _check(name: str, value: Any, *, positive: bool = False, nonneg: bool = False,
            lo: float | None = None, hi: float | None = None) -> float:
     """Return ``value`` as a float, or raise ParameterError naming the field and the rule."""
@@ -43,6 +52,12 @@ def _check(name: str, value: Any, *, positive: bool = False, nonneg: bool = Fals
 #: value is refused at once instead of making a solver grind on overflow.
 MAX_FLOW_SLPM = 1e5
 MAX_PRESSURE_KPA = 1e5
+#: kPa: the standard atmosphere. Gauge pressures are relative to it, so none lies below
+#: -P_ATM_KPA (a perfect vacuum); ``air`` takes the same number from here
+P_ATM_KPA = 101.325
+#: the stretching spring of Eq. 8 is a bar from the dome's rim to its apex, rest length
+#: sqrt(b0^2 + h0^2); the dome's travel ends where that bar is twice as long (docs/model.md)
+TRAVEL_STRETCH = 2.0
 MAX_POSITION_MM = 1e4
 #: the dome's dimensions (b0, h0) and positions (x_open, x_shift): a soft valve is centimetres
 MAX_LENGTH_MM = 1e3
@@ -124,6 +139,27 @@ class ValveParams:
         return self.k_s_soft is not None
 
     @property
+    def travel_mm(self) -> tuple[float, float]:
+        """The dome's travel (mm): from its rest position -h0 to the apex position where the
+        spring's bar (rim to apex, rest length sqrt(b0^2 + h0^2), Eq. 8) is stretched to
+        ``TRAVEL_STRETCH`` times its length, x = sqrt(4 h0^2 + 3 b0^2), on the soft curve
+        shifted by x_shift when it lies further (the modified model). Far beyond any position a
+        run reaches (Table 1: 27.8 mm, where p_S is 909 kPa; Table 2: 31.5 mm, 502 kPa on the
+        soft curve), it refuses slips of unit."""
+        stretched = math.sqrt(TRAVEL_STRETCH ** 2 * (self.b0_mm ** 2 + self.h0_mm ** 2) - self.b0_mm ** 2)
+        return (-self.h0_mm, stretched + max(0.0, self.x_shift_mm))
+
+    def check_position(self, name: str, x_mm: float) -> float:
+        """A dome position (mm) inside ``travel_mm``, else ParameterError naming the bound."""
+        x = _check(name, x_mm)
+        low, high = self.travel_mm
+        if not low <= x <= high:
+            raise ParameterError(f"{name}: {x:g} mm is outside the dome's travel, from the rest position -h0 = "
+                                 f"{low:g} mm to {high:.3g} mm (the spring's bar stretched to twice its length; "
+                                 "docs/model.md)")
+        return x
+
+    @property
     def area_mm2(self) -> float:
         """Projected valve area A_v = pi b0^2, mm^2 (Eq. 9)."""
         return math.pi * self.b0_mm ** 2
@@ -190,7 +226,7 @@ class InitialState:
     x_mm: float
 
     def __post_init__(self) -> None:
-        object.__setattr__(self, "dp_kpa", _check("dp0_kpa", self.dp_kpa))
+        object.__setattr__(self, "dp_kpa", check_gauge_kpa("dp0_kpa", self.dp_kpa))
         object.__setattr__(self, "x_mm", _check("x0_mm", self.x_mm))
         if abs(self.dp_kpa) > MAX_PRESSURE_KPA:
             raise ParameterError(f"dp0_kpa: {self.dp_kpa:g} kPa is beyond any soft valve (limit +-{MAX_PRESSURE_KPA:g} kPa)")

@@ -7,6 +7,7 @@ from dataclasses import dataclass
 from analog.circuit.elements.base import Element, FieldSpec, Flow, Laws, check_profile, one_node
 from analog.circuit.profiles import Profile
 from analog.model.checks import ATMOSPHERE
+from analog.model.params import check_gauge_kpa
 
 
 @dataclass(frozen=True)
@@ -48,6 +49,7 @@ class PressureSource(Element):
     def __post_init__(self) -> None:
         one_node(self, "the atmosphere is already at 0 kPa")
         check_profile(self, "p_kpa")
+        check_gauge_kpa(f"{self.name}.p_kpa", min(v for _, v in self.p_kpa.points))
 
     def driven_nodes(self):
         return {self.node: self.p_kpa}

@@ -17,7 +17,7 @@ from analog.model.params import ParameterError, ValveParams
 @dataclass(frozen=True)
 class Valve(Element):
     """A soft hysteretic valve from ``inlet`` to ``outlet`` (any ValveParams), dome starting at
-    ``x0_mm`` (None: the rest position -h0). Optional schedules: ``damping`` b(t) in N s/mm
+    ``x0_mm`` (None: the rest position -h0; inside the dome's travel, ``ValveParams.travel_mm``). Optional schedules: ``damping`` b(t) in N s/mm
     (replaces the constant b) and a push: ``push_gain`` (1/s, 0 when not pushing) and
     ``push_target`` (mm), a finger holding the dome near the target (``laws.finger_velocity``)."""
 
@@ -26,7 +26,8 @@ class Valve(Element):
     FIELDS = (FieldSpec("inlet", "node", "node before the valve (the chamber of Eq. 14)"),
               FieldSpec("outlet", "node", "node behind the valve (atm: venting)"),
               FieldSpec("valve", "ValveParams", "valve parameters (scene keys: model, set)"),
-              FieldSpec("x0_mm", "mm", "initial dome position (default -h0, the rest position)", None),
+              FieldSpec("x0_mm", "mm", "initial dome position (default -h0, the rest position); within the dome's travel, "
+                        "-h0 to where its spring is stretched to twice its length (docs/model.md)", None),
               FieldSpec("damping", "N s/mm profile", "damping b(t) replacing the constant b (a damping event)", None),
               FieldSpec("push_gain", "1/s profile", "gain of a finger pushing the dome (a push event)", None),
               FieldSpec("push_target", "mm profile", "where the finger holds the dome (a push event)", None))
@@ -49,7 +50,7 @@ class Valve(Element):
             raise ParameterError(f"{self.name}: the inlet must be a node other than atm")
         if not isinstance(self.valve, ValveParams):
             raise ParameterError(f"{self.name}.valve: expected ValveParams")
-        x0 = -self.valve.h0_mm if self.x0_mm is None else check_number(f"{self.name}.x0_mm", self.x0_mm)
+        x0 = -self.valve.h0_mm if self.x0_mm is None else self.valve.check_position(f"{self.name}.x0_mm", self.x0_mm)
         object.__setattr__(self, "x0_mm", x0)
         check_profile(self, "damping", positive=True)
         check_profile(self, "push_gain", nonneg=True)
