@@ -118,3 +118,31 @@ def test_a_dome_start_outside_its_travel_is_refused_on_every_path(capsys):
     assert main(["simulate", "--x0", "100", "--duration", "0.01", "--backend", "scipy"]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "x0_mm" in err[0] and "travel" in err[0]
+
+
+def test_a_check_valves_cracking_pressure_is_where_flow_starts():
+    """At the cracking pressure a check valve passes 1 % of its open flow (not half of it), and
+    below it nothing measurable; above it the step opens to the full conductance."""
+    from analog.circuit import CheckValve
+    from analog.model import laws as lw
+    g, crack, width = 0.5, 5.0, 0.5                          # SLPM/kPa, kPa, kPa
+    cv = CheckValve("cv", "n", "atm", crack, g, width_kpa=width)
+    opening = sp_lambdify(lw.check_valve_opening(), crack, width)
+    assert opening(crack) == pytest.approx(0.01, rel=1e-9)
+    assert opening(crack - 3 * width) < 0.01 * 0.01        # 3 widths under cracking: < 1e-4 open
+    assert opening(crack + lw.CRACK_SHIFT * width) == pytest.approx(0.5, rel=1e-12)
+    assert opening(crack + 13 * width) > 1 - 1e-9
+    # the smallest cracking pressure allowed keeps the valve 0.25 % open at dp = 0, no more
+    from analog.circuit.elements.check_valve import BACKFLOW_OPENING, CRACK_WIDTHS
+    least = CheckValve("cv", "n", "atm", CRACK_WIDTHS * width, g, width_kpa=width)
+    assert sp_lambdify(lw.check_valve_opening(), least.cracking_kpa, width)(0.0) == pytest.approx(BACKFLOW_OPENING)
+    with pytest.raises(analog.model.params.ParameterError, match="at least 0.70 x width_kpa"):
+        CheckValve("cv", "n", "atm", 0.99 * CRACK_WIDTHS * width, g, width_kpa=width)
+    assert cv.cracking_kpa == crack
+
+
+def sp_lambdify(expr, crack, width):
+    import sympy as sp
+
+    from analog.model import laws as lw
+    return sp.lambdify(lw.dp, expr.subs({lw.p_crack: crack, lw.width: width}))

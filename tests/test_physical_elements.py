@@ -117,9 +117,9 @@ def test_the_check_valve_is_shut_below_cracking_and_open_above():
     g, crack, width = 0.5, 5.0, 0.2                      # SLPM/kPa, kPa, kPa
     cv = CheckValve("cv", "n", "atm", cracking_kpa=crack, g=g, width_kpa=width)
     assert _flow(cv, 0.0) == 0.0 and -1e-20 < _flow(cv, -20.0) <= 0.0     # no backflow
-    below, above = crack - 10 * width, crack + 10 * width               # 3 and 7 kPa
-    assert 0.0 < _flow(cv, below) < 1e-8 * g * below                    # shut: (1 + tanh(-10))/2 = 2.1e-9
-    assert _flow(cv, crack) == pytest.approx(g * crack / 2, rel=1e-12)  # half open at cracking
+    below, above = crack - 10 * width, crack + 13 * width               # 3 and 7.6 kPa
+    assert 0.0 < _flow(cv, below) < 1e-10 * g * below                   # shut: 10 widths below, 2e-11 open
+    assert _flow(cv, crack) == pytest.approx(g * crack * lw.CRACK_OPENING, rel=1e-12)  # flow starts at cracking
     assert _flow(cv, above) == pytest.approx(g * above, rel=1e-8)       # open
     orifice = CheckValve("cv", "n", "atm", crack, 2.0, law="orifice")
     assert _flow(orifice, 16.0) == pytest.approx(2.0 * 4.0, rel=1e-8)   # g sqrt(dp) once open
@@ -222,7 +222,7 @@ def test_a_tube_volume_beside_a_pressure_dependent_bellows_is_folded_into_it():
     (lambda: CheckValve("cv", "n", "atm", 5.0, 0.5, width_kpa=0.0), "cv.width_kpa: must be > 0"),
     (lambda: CheckValve("cv", "n", "atm", 5.0, 0.5, law="sqrt"), "cv.law: expected one of"),
     (lambda: CheckValve("cv", "n", "n", 5.0, 0.5), "cv: a check valve needs two different nodes"),
-    (lambda: CheckValve("cv", "n", "atm", 1.0, 0.5), "cv.cracking_kpa: must be at least 3 x width_kpa"),  # would leak back
+    (lambda: CheckValve("cv", "n", "atm", 0.3, 0.5), "cv.cracking_kpa: must be at least 0.70 x width_kpa"),  # would leak back
     (lambda: RoundOrifice("o", "n", "atm", 1.0, loss_k=0.5), "o.loss_k: a loss factor is at least 1"),   # Cd > 1
 ])
 def test_bad_parameters_are_refused_with_one_line(make, words):

@@ -18,6 +18,8 @@ check valve.
 
 from __future__ import annotations
 
+import math
+
 import sympy as sp
 
 from analog.model import physics as ph
@@ -26,6 +28,13 @@ dp, p, r, sqeps, c0, c1 = sp.symbols("dp p r sqeps c0 c1", real=True)
 x, gain, target = sp.symbols("x gain target", real=True)
 vol, p0 = sp.symbols("vol p0", real=True)
 g, inv_dpx, p_crack, width = sp.symbols("g inv_dpx p_crack width", real=True)
+
+#: a check valve's opening at its cracking pressure: "cracking" is where flow starts (the
+#: datasheet meaning), taken as 1 % of the open valve's conductance
+CRACK_OPENING = 0.01
+#: where the step is half open, in widths above the cracking pressure: tanh(-CRACK_SHIFT) =
+#: 2 CRACK_OPENING - 1, i.e. atanh(0.98) = 2.298 widths
+CRACK_SHIFT = math.atanh(1.0 - 2.0 * CRACK_OPENING)
 
 #: exponent of the tube's blend: friction factors at one pressure drop add as f^(7/3)
 TUBE_BLEND = sp.Rational(7, 3)
@@ -59,9 +68,12 @@ def tube_flow():
 
 
 def check_valve_opening():
-    """Opening of a check valve, 0 (shut) to 1 (open): a smooth step at the cracking pressure,
-    s = (1 + tanh((dp - p_crack) / width)) / 2; s is below 2e-9 at 10 widths under cracking."""
-    return (1 + sp.tanh((dp - p_crack) / width)) / 2
+    """Opening of a check valve, 0 (shut) to 1 (open): a smooth step that starts at the cracking
+    pressure, s = (1 + tanh((dp - p_crack) / width - CRACK_SHIFT)) / 2: s = CRACK_OPENING (1 %)
+    at dp = p_crack, half open CRACK_SHIFT (2.30) widths above it, open to 1 - 2e-9 at 12.3
+    widths above; below cracking it falls as exp(2 (dp - p_crack) / width) (2e-11 at 10 widths
+    under)."""
+    return (1 + sp.tanh((dp - p_crack) / width - sp.Float(CRACK_SHIFT))) / 2
 
 
 def check_valve_flow(orifice: bool = False):

@@ -1,8 +1,10 @@
 """A check valve: flow from ``a`` to ``b`` once the pressure difference passes the cracking
-pressure, none below it and none backwards."""
+pressure, none below it and none backwards. The cracking pressure is where flow starts (as
+valve datasheets give it), not the half-open point (``laws.check_valve_opening``)."""
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 from analog.circuit.elements.base import Element, FieldSpec, Flow, Laws, two_nodes
@@ -12,30 +14,34 @@ from analog.model.checks import check_number
 from analog.model.params import ParameterError
 
 CHECK_VALVE_LAWS = ("linear", "orifice")
-#: kPa: the default width of the opening step; the valve is shut (opening < 2e-9) 5 kPa below
-#: cracking and open (> 1 - 2e-9) 5 kPa above
+#: kPa: the default width of the opening step; the valve is 1 % open at cracking, half open
+#: 1.15 kPa above it and open (> 1 - 2e-9) 6.15 kPa above
 DEFAULT_WIDTH_KPA = 0.5
-#: the cracking pressure in widths of the opening step, at least (then shut against backflow)
-CRACK_WIDTHS = 3.0
+#: the opening at dp = 0, at most: then a backflow is below 0.25 % of g |dp|
+BACKFLOW_OPENING = 0.0025
+#: the cracking pressure in widths of the opening step, at least, for that: the step is
+#: BACKFLOW_OPENING open atanh(1 - 2 BACKFLOW_OPENING) - CRACK_SHIFT = 0.70 widths below cracking
+CRACK_WIDTHS = math.atanh(1.0 - 2.0 * BACKFLOW_OPENING) - lw.CRACK_SHIFT
 
 
 @dataclass(frozen=True)
 class CheckValve(Element):
-    """A check valve from ``a`` to ``b``: shut below the cracking pressure ``cracking_kpa``, open
-    above with conductance ``g`` (SLPM/kPa for the ``linear`` law, Q = g dp; SLPM/sqrt(kPa) for
-    the ``orifice`` law, Q = g ssqrt(dp)), the opening a smooth step of width ``width_kpa``
+    """A check valve from ``a`` to ``b``: shut below the cracking pressure ``cracking_kpa`` (where
+    flow starts: 1 % open there), opening above it to the conductance ``g`` (SLPM/kPa for the
+    ``linear`` law, Q = g dp; SLPM/sqrt(kPa) for the ``orifice`` law, Q = g ssqrt(dp)), the opening a smooth step of width ``width_kpa``
     (``laws.check_valve_opening``: tanh, so both back ends see a smooth law and ngspice's Newton
     steps have a derivative everywhere). Backflow (dp < 0) is blocked.
 
-    A narrower step is closer to an ideal valve but stiffer: the slope of Q at cracking is
-    about g cracking_kpa / (2 width_kpa).
+    A narrower step is closer to an ideal valve but stiffer: the steepest slope of Q, at the
+    half-open point 2.30 widths above cracking, is about g dp / (2 width_kpa).
     """
 
     KIND = "check_valve"
     SUMMARY = "check valve: shut below the cracking pressure, conductance g above (smooth step)"
     FIELDS = (FieldSpec("a", "node", "inlet: flow goes from a to b"),
               FieldSpec("b", "node", "outlet"),
-              FieldSpec("cracking_kpa", "kPa", "pressure difference a - b at which the valve opens (half open)"),
+              FieldSpec("cracking_kpa", "kPa", "pressure difference a - b at which flow starts (1 % open; half open "
+                        "2.30 x width_kpa above, fully open 12.3 x above)"),
               FieldSpec("g", "SLPM/kPa or SLPM/kPa^0.5", "conductance when open (linear or orifice law)"),
               FieldSpec("width_kpa", "kPa", "width of the opening step", DEFAULT_WIDTH_KPA),
               FieldSpec("law", "", f"flow law when open, one of {CHECK_VALVE_LAWS}", "linear"),
@@ -57,10 +63,10 @@ class CheckValve(Element):
         object.__setattr__(self, "g", check_number(f"{self.name}.g", self.g, positive=True))
         object.__setattr__(self, "width_kpa", check_number(f"{self.name}.width_kpa", self.width_kpa, positive=True))
         if self.cracking_kpa < CRACK_WIDTHS * self.width_kpa:
-            # the smooth step must be shut at dp <= 0: at 3 widths below the cracking pressure it
+            # the smooth step must be shut at dp <= 0: 0.70 widths below the cracking pressure it
             # is 0.25 % open, so the backflow stays below 0.25 % of g |dp|
-            raise ParameterError(f"{self.name}.cracking_kpa: must be at least {CRACK_WIDTHS:g} x width_kpa "
-                                 f"({CRACK_WIDTHS * self.width_kpa:g} kPa) so that the valve is shut against "
+            raise ParameterError(f"{self.name}.cracking_kpa: must be at least {CRACK_WIDTHS:.2f} x width_kpa "
+                                 f"({CRACK_WIDTHS * self.width_kpa:.3g} kPa) so that the valve is shut against "
                                  f"backflow, got {self.cracking_kpa:g}; lower width_kpa for a smaller cracking pressure")
         if self.law not in CHECK_VALVE_LAWS:
             raise ParameterError(f"{self.name}.law: expected one of {CHECK_VALVE_LAWS}, got {self.law!r}")
