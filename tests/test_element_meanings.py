@@ -146,3 +146,75 @@ def sp_lambdify(expr, crack, width):
 
     from analog.model import laws as lw
     return sp.lambdify(lw.dp, expr.subs({lw.p_crack: crack, lw.width: width}))
+
+
+def _tube_flow(tube, dp_kpa):
+    """The round tube's flow law at a drop ``dp_kpa`` (kPa), SLPM, from the element's laws."""
+    import sympy as sp
+    a = sp.Symbol("a", real=True)
+
+    class Symbols:
+        def pressure(self, node):
+            return a if node == tube.a else sp.Integer(0)
+
+        def constant(self, value, label=""):
+            return sp.Float(value)
+
+    (flow,) = tube.laws(Symbols()).flows
+    return float(flow.rate.subs(a, dp_kpa))
+
+
+@pytest.mark.parametrize("re_", [100.0, 500.0, 1188.0, 1500.0])
+def test_a_round_tube_is_laminar_below_the_transition(re_):
+    """2 mm x 1 m at the Hagen-Poiseuille drop of Re 100-1500: the flow is Hagen-Poiseuille's
+    (the former blend was 4 % below it at Re 500 and 21 % at Re 1188)."""
+    from analog.circuit import RoundTube
+    tube = RoundTube("t", "n", "atm", 2.0, 1000.0)
+    q = re_ / tube.reynolds(1.0)
+    assert _tube_flow(tube, q * tube.laminar_resistance) == pytest.approx(q, rel=2e-4)
+
+
+def test_a_round_tube_follows_churchills_correlation_from_re_1_to_1e5():
+    """At one pressure drop the law's flow is within 2.4 % of the flow that Churchill's friction
+    factor (solved for Q) gives, over laminar, transition and turbulent flow."""
+    from scipy.optimize import brentq
+
+    from analog.circuit import RoundTube
+    from analog.model import ducts
+    tube = RoundTube("t", "n", "atm", 2.0, 1000.0)
+    per_slpm = tube.reynolds(1.0)
+
+    def churchill_drop(q):   # kPa: f(Re) L/d rho v^2/2, in the tube's laminar units
+        re_ = q * per_slpm
+        return tube.laminar_resistance * q * ducts.churchill_friction(re_) * re_ / 64.0
+
+    worst = 0.0
+    for re_ in np.logspace(0, 5, 81):
+        dp = churchill_drop(re_ / per_slpm)
+        q = brentq(lambda s: churchill_drop(s) - dp, 1e-9, 1e4)
+        worst = max(worst, abs(_tube_flow(tube, dp) / q - 1))
+    assert worst < 0.024
+
+
+def test_a_round_tubes_entrance_and_exit_losses_are_off_by_default_and_exact_in_laminar_flow():
+    from scipy.optimize import brentq
+
+    from analog.circuit import RoundTube
+    from analog.model import ducts
+    short = RoundTube("t", "n", "atm", 2.0, 50.0, minor_losses=True)      # L/d = 25: the losses matter
+    assert RoundTube("t", "n", "atm", 2.0, 50.0).minor_restriction == 0.0
+    r = short.minor_restriction
+    assert r == pytest.approx(ducts.orifice_restriction(2.0, 1.5 ** -0.5), rel=1e-12)
+    for q in (0.1, 0.5, 1.0):                                               # laminar (Re 70-700)
+        dp = short.laminar_resistance * q + r * q ** 2
+        assert _tube_flow(short, dp) == pytest.approx(q, rel=1e-5)   # F taken at the whole drop: 3e-6 at Re 700
+    # beyond laminar flow: at most 18 % low against the series of the friction law and the loss
+    # (worst in the transition, where the friction's conductance falls fastest with the drop)
+    worst = 0.0
+    for length in (20.0, 50.0, 200.0, 1000.0):
+        plain, lossy = RoundTube("t", "n", "atm", 2.0, length), RoundTube("t", "n", "atm", 2.0, length, minor_losses=True)
+        r = lossy.minor_restriction
+        for dp in np.logspace(-2, 2.5, 46):
+            q = brentq(lambda s: s - _tube_flow(plain, dp - r * s ** 2), 0.0, (dp / r) ** 0.5)
+            worst = max(worst, abs(_tube_flow(lossy, dp) / q - 1))
+    assert 0.05 < worst < 0.18

@@ -65,7 +65,7 @@ def test_hagen_poiseuille_for_a_2_mm_by_1_m_tube_at_low_flow():
     tube = RoundTube("t", "n", "atm", 2.0, 1000.0)
     assert tube.laminar_resistance == pytest.approx(0.76960, rel=1e-4)     # kPa/SLPM
     assert dp_kpa == pytest.approx(0.03848, rel=1e-3)
-    assert _flow(tube, dp_kpa) == pytest.approx(q, rel=3e-4)              # the blend costs 1.9e-4 here
+    assert _flow(tube, dp_kpa) == pytest.approx(q, rel=3e-4)              # the law is laminar here to 1e-12
     assert tube.reynolds(q) == pytest.approx(4 * RHO * q * M3S / (math.pi * d * MU), rel=1e-4)
 
 
@@ -77,19 +77,17 @@ def test_blasius_at_high_reynolds_number():
     dp_kpa = f * length / d * RHO * v ** 2 / 2 / 1e3     # 7.44 kPa
     assert re_ == pytest.approx(1.057e4, rel=1e-3) and dp_kpa == pytest.approx(7.44, rel=2e-3)
     tube = RoundTube("t", "n", "atm", 4.0, 1000.0)
-    assert _flow(tube, dp_kpa) == pytest.approx(q, rel=1e-3)              # the blend costs 2e-4 here
+    assert _flow(tube, dp_kpa) == pytest.approx(q, rel=1e-3)              # the law is Blasius here to 1e-6
     assert tube.blasius_coefficient * q ** 1.75 == pytest.approx(dp_kpa, rel=1e-4)
 
 
-def test_the_tube_law_is_odd_increasing_and_passes_at_re_1188():
-    tube = RoundTube("t", "n", "atm", 3.0, 500.0)
+@pytest.mark.parametrize("minor_losses", [False, True])
+def test_the_tube_law_is_odd_increasing_and_leaves_the_laminar_law_at_re_2242(minor_losses):
+    tube = RoundTube("t", "n", "atm", 3.0, 500.0, minor_losses=minor_losses)
     dps = np.linspace(-60.0, 60.0, 2001)
     q = np.array([_flow(tube, x) for x in dps])
     assert np.all(np.diff(q) > 0) and np.allclose(q, -q[::-1])
-    assert tube.reynolds(tube.crossover_kpa / tube.laminar_resistance) == pytest.approx(1188, rel=1e-3)
-    # at the crossover both laws give Q_x; the blend gives 2^(-3/14) of it
-    assert _flow(tube, tube.crossover_kpa) * tube.laminar_resistance / tube.crossover_kpa == \
-        pytest.approx(2 ** (-3 / 14), rel=1e-12)
+    assert tube.reynolds(tube.transition_kpa / tube.laminar_resistance) == pytest.approx(2242, rel=1e-3)
 
 
 def test_the_tube_volume_is_its_isothermal_capacitance():
@@ -324,4 +322,4 @@ def test_analog_elements_lists_them_and_the_docs_hold_them(capsys):
 
 
 def test_the_tube_law_is_the_one_the_elements_use():
-    assert lw.tube_flow().subs({lw.inv_dpx: 0}) == lw.g * lw.dp   # no turbulence: Hagen-Poiseuille
+    assert lw.tube_flow().subs({lw.inv_dpt: 0}) == lw.g * lw.dp   # no turbulence: Hagen-Poiseuille

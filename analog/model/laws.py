@@ -11,9 +11,11 @@ Symbols: ``dp`` (pressure difference a -> b, kPa), ``p`` (node pressure, kPa),
 ``c0`` (SLPM s/kPa) and ``c1`` (SLPM s/kPa^2) of the bellows capacitance; ``x`` (dome
 position, mm), ``gain`` (1/s) and ``target`` (mm) of a push on the dome; ``vol`` (stored
 standard volume of a bellows, SLPM s) and ``p0`` (its initial pressure, kPa); ``g``
-(conductance: SLPM/kPa, or SLPM/sqrt(kPa) for an orifice-law check valve), ``inv_dpx`` (1 /
-the tube's laminar-turbulent crossover pressure, 1/kPa), ``p_crack`` and ``width`` (kPa) of a
-check valve.
+(conductance: SLPM/kPa, or SLPM/sqrt(kPa) for an orifice-law check valve), ``inv_dpt`` (1 /
+the pressure drop where the tube's laminar range ends, 1/kPa), ``beta_root`` (the square root
+of the tube's turbulent share there), ``r_minor_root`` (the root of its entrance and exit
+losses' restriction, kPa^0.5/SLPM), ``p_crack`` and ``width``
+(kPa) of a check valve.
 """
 
 from __future__ import annotations
@@ -27,7 +29,10 @@ from analog.model import physics as ph
 dp, p, r, sqeps, c0, c1 = sp.symbols("dp p r sqeps c0 c1", real=True)
 x, gain, target = sp.symbols("x gain target", real=True)
 vol, p0 = sp.symbols("vol p0", real=True)
-g, inv_dpx, p_crack, width = sp.symbols("g inv_dpx p_crack width", real=True)
+g, inv_dpt, p_crack, width = sp.symbols("g inv_dpt p_crack width", real=True)
+#: written as squares of their roots, so that sympy (and the printer) see 1 + beta z^6 > 0 and
+#: u >= 0 whatever sign the circuit's constant symbols might take
+beta_root, r_minor_root = sp.symbols("beta_root r_minor_root", real=True)
 
 #: a check valve's opening at its cracking pressure: "cracking" is where flow starts (the
 #: datasheet meaning), taken as 1 % of the open valve's conductance
@@ -36,8 +41,10 @@ CRACK_OPENING = 0.01
 #: 2 CRACK_OPENING - 1, i.e. atanh(0.98) = 2.298 widths
 CRACK_SHIFT = math.atanh(1.0 - 2.0 * CRACK_OPENING)
 
-#: exponent of the tube's blend: friction factors at one pressure drop add as f^(7/3)
-TUBE_BLEND = sp.Rational(7, 3)
+#: exponent n of the tube law's smooth minimum and maximum of the flows of its three regimes,
+#: Q^-n = Q_lam^-n + (Q_trans^n + Q_turb^n)^-1: the one that makes every power of dp in it even
+#: (Q_lam / Q_trans)^n = z^14 and (Q_lam / Q_turb)^n = z^8 / beta, with z = dp / dp_t
+TUBE_BLEND = sp.Rational(56, 3)
 
 
 def orifice_flow():
@@ -50,21 +57,49 @@ def linear_flow():
     return dp / r
 
 
-def tube_flow():
-    """Q (SLPM) through a round tube, laminar at low flow and Blasius-turbulent at high flow:
-    Q = g dp (1 + (dp / dp_x)^2)^(-3/14), g the Hagen-Poiseuille conductance, dp_x the pressure
-    drop where the two laws give one flow (``ducts.crossover_kpa``, Re = 1188 there).
+def _tube_regimes():
+    """1 + (Q_lam / Q)^n of the tube law (n = ``TUBE_BLEND``), a polynomial ratio in z = dp/dp_t."""
+    z = dp * inv_dpt
+    return 1 + z ** 14 / (1 + beta_root ** 2 * z ** 6)
 
-    It is the Churchill-Usagi blend Q^(-14/3) = Q_lam^(-14/3) + Q_turb^(-14/3) of the two laws'
-    flows at one pressure drop, i.e. f^(7/3) = f_lam^(7/3) + f_Blasius^(7/3): the exponent is the
-    one that makes (Q_lam / Q_turb)^n = (dp / dp_x)^2 a polynomial, so the law is odd in dp,
-    analytic (no |dp|, no root of 0: ngspice's pow sees a base >= 1) and increasing for every dp.
-    At one pressure drop its flow is within 0.2 % of Hagen-Poiseuille's below Re 100 and 0.3 %
-    of Blasius's above Re 4000; at Re 1188 it is 14 % below either (the transition is spread
-    smoothly around the crossing of the laws, not a jump of f at Re 2300).
+
+def tube_friction_flow():
+    """Q (SLPM) through a round tube by wall friction: laminar (Hagen-Poiseuille) up to
+    Re 2242, then Churchill's (1977) transition and the Blasius-turbulent law,
+
+        Q = g dp (1 + z^14 / (1 + beta z^6))^(-3/56),   z = dp / dp_t,  beta = beta_root^2,
+
+    g the Hagen-Poiseuille conductance, dp_t the drop where the laminar flow reaches Re 2242
+    (``ducts.transition_kpa``) and beta = (Q_Blasius / Q_lam)^(56/3) there
+    (``ducts.turbulent_share``).
+
+    Why this form: Churchill's friction factor is f = max(f_lam, min(f_trans, f_turb)), made
+    smooth; its branches f_i Re^2 are increasing in Re, and at one pressure drop (one f Re^2)
+    the inverse of a max of increasing functions is the min of their inverses, so the flow is
+    Q = min(Q_lam, max(Q_trans, Q_turb)), with Q_lam ~ dp, Q_trans ~ dp^(1/4), Q_turb ~ dp^(4/7).
+    Made smooth with one exponent n = 56/3 (``TUBE_BLEND``), every power of dp is even: the law
+    is odd in dp, analytic (ngspice's pow sees a base >= 1) and increasing. Its flow is within
+    0.02 % of Hagen-Poiseuille's up to Re 1500 and 0.9 % at Re 2000, and within 2.4 % of
+    Churchill's correlation from Re 1 to 1e5 (Blasius stands for its turbulent term, which has
+    no power-law inverse; tests/test_element_meanings.py).
     """
-    exponent = -1 / (2 * TUBE_BLEND)   # -3/14: Q ~ (f)^(-1/2) at one pressure drop
-    return g * dp * (1 + (dp * inv_dpx) ** 2) ** exponent
+    return g * dp * _tube_regimes() ** (-1 / TUBE_BLEND)
+
+
+def tube_flow(minor: bool = False):
+    """Q (SLPM) through a round tube: ``tube_friction_flow``, and with ``minor`` its entrance and
+    exit losses in series, Delta p = dp_f(Q) + r_minor Q^2 (r_minor = r_minor_root^2). With Q_f
+    the friction flow at the whole drop and u = r_minor Q_f^2 / |dp|, Q = 2 Q_f / (1 + sqrt(1 + 4 u)): the root of the
+    quadratic dp = Q dp / Q_f + r_minor Q^2, exact while the friction is laminar (Q_f ~ dp),
+    otherwise low, by at most 18 % (in the transition, Re 2200-2800) and 11 % in Blasius flow,
+    where the friction drop equals the minor loss (the friction's conductance is taken at the
+    whole drop, not at its share)."""
+    q_f = tube_friction_flow()
+    if not minor:
+        return q_f
+    # u = r_minor g^2 F^2 |dp|, F = Q_f / (g dp): written without dividing by dp
+    u = (r_minor_root * g) ** 2 * sp.Abs(dp) * _tube_regimes() ** (-2 / TUBE_BLEND)
+    return 2 * q_f / (1 + sp.sqrt(1 + 4 * u))
 
 
 def check_valve_opening():

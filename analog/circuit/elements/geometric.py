@@ -36,11 +36,13 @@ def _temperature(element) -> None:
 @dataclass(frozen=True)
 class RoundTube(Element):
     """A round tube from ``a`` to ``b``, inner diameter ``d_mm`` and length ``length_mm``, of air
-    at ``temperature_c``: laminar (Hagen-Poiseuille) at low flow, turbulent (Blasius) at high
-    flow, blended where the Reynolds number passes 1188 (``laws.tube_flow``). With ``volume`` its
-    inner volume is a capacitance (``air.isothermal_capacitance``), half at each end as ``tube``'s.
+    at ``temperature_c``: laminar (Hagen-Poiseuille) up to Re 2242, then Churchill's (1977)
+    transition and Blasius-turbulent flow (``laws.tube_flow``). With ``volume`` its inner volume
+    is a capacitance (``air.isothermal_capacitance``), half at each end as ``tube``'s.
 
-    Fully developed flow in a smooth tube: entrance length, bends and fittings are not counted.
+    Fully developed flow in a smooth tube; with ``minor_losses`` an entrance and an exit loss,
+    K = 1.5 on the mean velocity (``ducts.ENTRANCE_EXIT_K``), in series. Bends and fittings are
+    not counted.
     """
 
     KIND = "round_tube"
@@ -49,7 +51,9 @@ class RoundTube(Element):
               FieldSpec("d_mm", "mm", "inner diameter"),
               FieldSpec("length_mm", "mm", "length"),
               FieldSpec("temperature_c", "°C", "temperature of the air", air.T_DEFAULT_C),
-              FieldSpec("volume", "true/false", "add the tube's inner volume as capacitance, half at each end", False))
+              FieldSpec("volume", "true/false", "add the tube's inner volume as capacitance, half at each end", False),
+              FieldSpec("minor_losses", "true/false", "add entrance and exit losses, K = 1.5 on the mean velocity "
+                        "(docs/model.md)", False))
     NODE_ROLES = ("a", "b")
 
     name: str
@@ -59,6 +63,7 @@ class RoundTube(Element):
     length_mm: float
     temperature_c: float = air.T_DEFAULT_C
     volume: bool = False
+    minor_losses: bool = False
 
     def __post_init__(self) -> None:
         two_nodes(self, "tube")
@@ -68,8 +73,9 @@ class RoundTube(Element):
             raise ParameterError(f"{self.name}.length_mm: expected at most {MAX_LENGTH_MM:g} mm, got {length}")
         object.__setattr__(self, "length_mm", length)
         _temperature(self)
-        if not isinstance(self.volume, bool):
-            raise ParameterError(f"{self.name}.volume: expected true or false, got {self.volume!r}")
+        for flag in ("volume", "minor_losses"):
+            if not isinstance(getattr(self, flag), bool):
+                raise ParameterError(f"{self.name}.{flag}: expected true or false, got {getattr(self, flag)!r}")
 
     @property
     def laminar_resistance(self) -> float:
@@ -82,9 +88,19 @@ class RoundTube(Element):
         return ducts.blasius_coefficient(self.d_mm, self.length_mm, self.temperature_c)
 
     @property
-    def crossover_kpa(self) -> float:
-        """Pressure drop where the laminar and the turbulent laws meet (Re 1188), kPa."""
-        return ducts.crossover_kpa(self.laminar_resistance, self.blasius_coefficient)
+    def transition_kpa(self) -> float:
+        """Pressure drop where the laminar flow reaches Re 2242 and the transition begins, kPa."""
+        return ducts.transition_kpa(self.laminar_resistance, self.d_mm, self.temperature_c)
+
+    @property
+    def turbulent_share(self) -> float:
+        """beta of the tube law: (Q_Blasius / Q_laminar)^(56/3) at ``transition_kpa``."""
+        return ducts.turbulent_share(self.laminar_resistance, self.blasius_coefficient, self.transition_kpa)
+
+    @property
+    def minor_restriction(self) -> float:
+        """r (kPa/SLPM^2) of the entrance and exit losses, 0 without ``minor_losses``."""
+        return ducts.minor_restriction(self.d_mm, ducts.ENTRANCE_EXIT_K, self.temperature_c) if self.minor_losses else 0.0
 
     @property
     def capacitance(self) -> float:
@@ -98,9 +114,13 @@ class RoundTube(Element):
         return ducts.reynolds(q_slpm, self.d_mm, self.temperature_c)
 
     def laws(self, s):
-        q = lw.tube_flow().xreplace({lw.dp: s.pressure(self.a) - s.pressure(self.b),
-                                     lw.g: s.constant(1.0 / self.laminar_resistance, f"{self.name}.g_lam"),
-                                     lw.inv_dpx: s.constant(1.0 / self.crossover_kpa, f"{self.name}.inv_dpx")})
+        values = {lw.dp: s.pressure(self.a) - s.pressure(self.b),
+                  lw.g: s.constant(1.0 / self.laminar_resistance, f"{self.name}.g_lam"),
+                  lw.inv_dpt: s.constant(1.0 / self.transition_kpa, f"{self.name}.inv_dpt"),
+                  lw.beta_root: s.constant(self.turbulent_share ** 0.5, f"{self.name}.beta_root")}
+        if self.minor_losses:
+            values[lw.r_minor_root] = s.constant(self.minor_restriction ** 0.5, f"{self.name}.r_minor_root")
+        q = lw.tube_flow(self.minor_losses).xreplace(values)
         c = self.capacitance
         caps = tuple((n, s.constant(c / 2, f"{self.name}.c")) for n in (self.a, self.b) if c > 0 and n != ATMOSPHERE)
         return Laws(flows=(Flow(self.a, self.b, q),), capacitances=caps, traces={f"q({self.name})": q})
