@@ -65,7 +65,7 @@ def test_hagen_poiseuille_for_a_2_mm_by_1_m_tube_at_low_flow():
     tube = RoundTube("t", "n", "atm", 2.0, 1000.0)
     assert tube.laminar_resistance == pytest.approx(0.76960, rel=1e-4)     # kPa/SLPM
     assert dp_kpa == pytest.approx(0.03848, rel=1e-3)
-    assert _flow(tube, dp_kpa) == pytest.approx(q, rel=3e-4)              # the blend costs 1.9e-4 here
+    assert _flow(tube, dp_kpa) == pytest.approx(q, rel=3e-4)              # the law is laminar here to 1e-12
     assert tube.reynolds(q) == pytest.approx(4 * RHO * q * M3S / (math.pi * d * MU), rel=1e-4)
 
 
@@ -77,19 +77,17 @@ def test_blasius_at_high_reynolds_number():
     dp_kpa = f * length / d * RHO * v ** 2 / 2 / 1e3     # 7.44 kPa
     assert re_ == pytest.approx(1.057e4, rel=1e-3) and dp_kpa == pytest.approx(7.44, rel=2e-3)
     tube = RoundTube("t", "n", "atm", 4.0, 1000.0)
-    assert _flow(tube, dp_kpa) == pytest.approx(q, rel=1e-3)              # the blend costs 2e-4 here
+    assert _flow(tube, dp_kpa) == pytest.approx(q, rel=1e-3)              # the law is Blasius here to 1e-6
     assert tube.blasius_coefficient * q ** 1.75 == pytest.approx(dp_kpa, rel=1e-4)
 
 
-def test_the_tube_law_is_odd_increasing_and_passes_at_re_1188():
-    tube = RoundTube("t", "n", "atm", 3.0, 500.0)
+@pytest.mark.parametrize("minor_losses", [False, True])
+def test_the_tube_law_is_odd_increasing_and_leaves_the_laminar_law_at_re_2242(minor_losses):
+    tube = RoundTube("t", "n", "atm", 3.0, 500.0, minor_losses=minor_losses)
     dps = np.linspace(-60.0, 60.0, 2001)
     q = np.array([_flow(tube, x) for x in dps])
     assert np.all(np.diff(q) > 0) and np.allclose(q, -q[::-1])
-    assert tube.reynolds(tube.crossover_kpa / tube.laminar_resistance) == pytest.approx(1188, rel=1e-3)
-    # at the crossover both laws give Q_x; the blend gives 2^(-3/14) of it
-    assert _flow(tube, tube.crossover_kpa) * tube.laminar_resistance / tube.crossover_kpa == \
-        pytest.approx(2 ** (-3 / 14), rel=1e-12)
+    assert tube.reynolds(tube.transition_kpa / tube.laminar_resistance) == pytest.approx(2242, rel=1e-3)
 
 
 def test_the_tube_volume_is_its_isothermal_capacitance():
@@ -117,9 +115,9 @@ def test_the_check_valve_is_shut_below_cracking_and_open_above():
     g, crack, width = 0.5, 5.0, 0.2                      # SLPM/kPa, kPa, kPa
     cv = CheckValve("cv", "n", "atm", cracking_kpa=crack, g=g, width_kpa=width)
     assert _flow(cv, 0.0) == 0.0 and -1e-20 < _flow(cv, -20.0) <= 0.0     # no backflow
-    below, above = crack - 10 * width, crack + 10 * width               # 3 and 7 kPa
-    assert 0.0 < _flow(cv, below) < 1e-8 * g * below                    # shut: (1 + tanh(-10))/2 = 2.1e-9
-    assert _flow(cv, crack) == pytest.approx(g * crack / 2, rel=1e-12)  # half open at cracking
+    below, above = crack - 10 * width, crack + 13 * width               # 3 and 7.6 kPa
+    assert 0.0 < _flow(cv, below) < 1e-10 * g * below                   # shut: 10 widths below, 2e-11 open
+    assert _flow(cv, crack) == pytest.approx(g * crack * lw.CRACK_OPENING, rel=1e-12)  # flow starts at cracking
     assert _flow(cv, above) == pytest.approx(g * above, rel=1e-8)       # open
     orifice = CheckValve("cv", "n", "atm", crack, 2.0, law="orifice")
     assert _flow(orifice, 16.0) == pytest.approx(2.0 * 4.0, rel=1e-8)   # g sqrt(dp) once open
@@ -222,7 +220,7 @@ def test_a_tube_volume_beside_a_pressure_dependent_bellows_is_folded_into_it():
     (lambda: CheckValve("cv", "n", "atm", 5.0, 0.5, width_kpa=0.0), "cv.width_kpa: must be > 0"),
     (lambda: CheckValve("cv", "n", "atm", 5.0, 0.5, law="sqrt"), "cv.law: expected one of"),
     (lambda: CheckValve("cv", "n", "n", 5.0, 0.5), "cv: a check valve needs two different nodes"),
-    (lambda: CheckValve("cv", "n", "atm", 1.0, 0.5), "cv.cracking_kpa: must be at least 3 x width_kpa"),  # would leak back
+    (lambda: CheckValve("cv", "n", "atm", 0.3, 0.5), "cv.cracking_kpa: must be at least 0.70 x width_kpa"),  # would leak back
     (lambda: RoundOrifice("o", "n", "atm", 1.0, loss_k=0.5), "o.loss_k: a loss factor is at least 1"),   # Cd > 1
 ])
 def test_bad_parameters_are_refused_with_one_line(make, words):
@@ -324,4 +322,4 @@ def test_analog_elements_lists_them_and_the_docs_hold_them(capsys):
 
 
 def test_the_tube_law_is_the_one_the_elements_use():
-    assert lw.tube_flow().subs({lw.inv_dpx: 0}) == lw.g * lw.dp   # no turbulence: Hagen-Poiseuille
+    assert lw.tube_flow().subs({lw.inv_dpt: 0}) == lw.g * lw.dp   # no turbulence: Hagen-Poiseuille
