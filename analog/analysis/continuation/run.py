@@ -65,6 +65,7 @@ def continue_circuit(circuit: Circuit, name: str, lo: float, hi: float, *, label
         if lo2 is None or hi2 is None:
             raise ParameterError("param2: needs --from2 and --to2")
         lo2, hi2 = _range("param2", lo2, hi2)
+    own = value_of(circuit, name, t_s)
     start = [lo] + ([value_of(circuit, name2, t_s)] if name2 else [])
     family = Family(circuit, names, t_s, start)
     if name2 and not lo2 <= start[1] <= hi2:
@@ -86,7 +87,7 @@ def continue_circuit(circuit: Circuit, name: str, lo: float, hi: float, *, label
             if any(s.trace.status == "interrupted" for _, s in pieces):
                 raise KeyboardInterrupt
         if cycles:
-            for br in cycle_branches(family, axis, start[1:], settings, transient_s):
+            for br in cycle_branches(family, axis, start[1:], settings, transient_s, own):
                 run.branches.append(br)
                 if br.status == "interrupted":
                     raise KeyboardInterrupt
@@ -98,23 +99,33 @@ def continue_circuit(circuit: Circuit, name: str, lo: float, hi: float, *, label
     return run
 
 
-def cycle_branches(family: Family, axis: Axis, fixed, settings: core.Settings, transient_s: float) -> list:
-    """Branches of the stable cycles that transients find at both ends of the range (one per
-    end unless the second lies on the first's branch: the same period at that end)."""
+def cycle_branches(family: Family, axis: Axis, fixed, settings: core.Settings, transient_s: float,
+                   own: float | None = None) -> list:
+    """Branches of the stable cycles that transients find at the circuit's own value of the
+    parameter (``own``, traced both ways, when inside the range) and at both ends of the range
+    (traced inwards); a start that lies on a branch already traced (the same period at that
+    value) is skipped."""
     from analog.analysis.continuation.cycles import trace_cycle
     from analog.analysis.periodic_orbit import periodic_orbit
     from analog.circuit.parameters import with_value
-    out = []
-    for value, direction in ((axis.lo, 1.0), (axis.hi, -1.0)):
-        circuit = with_value(family.circuit, family.names[0], value)
-        orbit = periodic_orbit(circuit, transient_s=transient_s, t_inputs_s=family.t_s)
+    starts = ([(own, 1.0), (own, -1.0)] if own is not None and axis.lo < own < axis.hi else [])
+    starts += [(axis.lo, 1.0), (axis.hi, -1.0)]
+    out, orbits = [], {}
+    for value, direction in starts:
+        if value not in orbits:
+            orbits[value] = periodic_orbit(with_value(family.circuit, family.names[0], value),
+                                           transient_s=transient_s, t_inputs_s=family.t_s)
+        orbit = orbits[value]
         if orbit.status != "ok":
             continue
-        if any(b.points and abs(b.points[-1][axis.label] - value) <= 1e-9 * max(1.0, abs(value))
-               and abs(b.points[-1]["period_s"] - orbit.period_s) <= 1e-6 * orbit.period_s for b in out):
+        if value != own and any(abs(p[axis.label] - value) <= 1e-6 * max(1.0, abs(value))
+                                and abs(p["period_s"] - orbit.period_s) <= 1e-6 * orbit.period_s
+                                for b in out for p in b.points):
             continue
         fam = Family(family.circuit, family.names, family.t_s, [value, *fixed])
         out.append(trace_cycle(fam, axis, orbit, settings, fixed, direction))
+        if out[-1].status == "interrupted":
+            break
     return out
 
 
