@@ -113,7 +113,8 @@ GRAZING_SLOWDOWN = 0.05
 class CycleProblem:
     """Cycles in one parameter (see the module docstring) on ``family``'s first parameter."""
 
-    def __init__(self, family: Family, axis: Axis, shooting: ShootingProblem, section, fixed: Sequence[float] = ()):
+    def __init__(self, family: Family, axis: Axis, shooting: ShootingProblem, section, period_s: float,
+                 fixed: Sequence[float] = ()):
         if family._x_open_param:
             raise ParameterError("param: x_open moves the cycles' section and switching surface; "
                                  "continue cycles in another parameter")
@@ -123,7 +124,8 @@ class CycleProblem:
         self.residual_tol = 1e-8
         # the flow map is reproducible to ~1e-11 times a cycle's sensitivity (``shooting.NEWTON_TOL``)
         self.step_tol = 1e-9
-        self.scale = np.concatenate([np.ones(self.n), [0.01], [axis.scale]])
+        # a unit of arclength: 1 kPa or mm of a state, 5 % of the first period, 1/50 of the range
+        self.scale = np.concatenate([np.ones(self.n), [0.05 * period_s], [axis.scale]])
         self._cache: tuple | None = None
 
     def k(self, u: np.ndarray, dmu: float = 0.0) -> np.ndarray:
@@ -217,7 +219,7 @@ def trace_cycle(family: Family, axis: Axis, orbit, settings: core.Settings, fixe
     start value) over ``axis``, as a Branch record (kind ``cycle``)."""
     shooting = ShootingProblem(family.circuit, t_inputs_s=family.t_s)
     section = shooting.section(orbit.section.valve, orbit.section.level_mm)
-    problem = CycleProblem(family, axis, shooting, section, fixed)
+    problem = CycleProblem(family, axis, shooting, section, orbit.period_s, fixed)
     y0 = np.array([orbit.state[n] for n in family.state_names], float)
     u0 = np.concatenate([y0, [orbit.period_s], [axis.mu(family.start[0])]])
     t0 = core.newton(problem, u0)
