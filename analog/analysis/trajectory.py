@@ -147,7 +147,8 @@ def _first_graze(sol, rhs, x_open: float, direction: float) -> float | None:
             if j not in slopes:
                 slopes[j] = float(rhs(sol.t[j], sol.y[:, j])[1])
         if may_graze(g[i], g[i + 1], slopes[i], slopes[i + 1], sol.t[i + 1] - sol.t[i], direction):
-            t_graze = grazing_time(sol.sol, sol.t[i], sol.t[i + 1], 1, x_open, direction)
+            step = sol.sol.interpolants[i]   # the step's own polynomial, also at its start
+            t_graze = grazing_time(step, sol.t[i], sol.t[i + 1], 1, x_open, direction)
             if t_graze is not None:
                 return t_graze
     return None

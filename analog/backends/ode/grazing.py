@@ -39,11 +39,15 @@ def may_graze(g0: float, g1: float, s0: float, s1: float, h_s: float, direction:
 
 
 def grazing_time(sol, t0: float, t1: float, k: int, level: float, direction: float) -> float | None:
-    """The first time in (t0, t1) (s) where component k of the dense output ``sol`` reaches
-    ``level`` (mm) coming from the side direction * (y_k - level) < 0, or None. The step's
-    ends must lie on that side (``may_graze``)."""
+    """The first time in (t0, t1) (s) where component k of the step's dense output ``sol``
+    reaches ``level`` (mm) coming from the side direction * (y_k - level) < 0, or None. The
+    interpolant's own values at both ends must lie on that side (a polynomial that starts or
+    ends past the level disagrees with the step's end points there, within round-off: the
+    ordinary sign test at the step ends decides such a step)."""
     ts = np.linspace(t0, t1, GRAZE_SAMPLES + 2)
     hs = direction * (np.asarray(sol(ts))[k] - level)   # >= 0: crossed
+    if not (hs[0] < 0.0 and hs[-1] < 0.0):
+        return None
 
     def g(tt):
         return float(sol(tt)[k]) - level
