@@ -96,9 +96,16 @@ def _check(graze: Graze, name: str, t, x, who: str) -> None:
         assert not below.size, f"{who}: the dome missed x_open by {GRAZE_MM} mm, but an event at t = {t[below[0]]}"
 
 
-def test_the_constructed_crossing_lasts_less_than_a_tenth_of_a_millisecond(graze):
+@pytest.mark.parametrize("backend, settings", [("compiled", {"compiled": CompiledSettings(rtol=RTOL, atol=ATOL,
+                                                                                          method="dopri5")}),
+                                               ("scipy", {"scipy": ScipySettings(rtol=RTOL, atol=ATOL)})])
+def test_the_constructed_crossing_lies_inside_one_step(graze, backend, settings):
+    # the dome stays below x_open for about 0.1 ms; the steps there (seen on the run that misses,
+    # which has no event to shorten them) are many times longer
     assert 0 < graze.t_below < 2e-4
-    assert graze.t_cross < graze.t_min["cross"]
+    r = simulate_valve(graze.system, graze.start("miss"), DURATION_S, backend, **settings)
+    i = np.searchsorted(r.t_s, graze.t_min["miss"])
+    assert r.t_s[i] - r.t_s[i - 1] > 5 * graze.t_below
 
 
 @pytest.mark.parametrize("name", ["cross", "miss"])
