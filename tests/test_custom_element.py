@@ -1,4 +1,4 @@
-"""User-defined elements (issue 13, item 2): a flow law written as text in a scene or in Python,
+"""User-defined elements: a flow law written as text in a scene or in Python,
 read by the whitelist parser (analog/model/law_text.py), runs in every back end from the one
 sympy expression; anything outside the whitelist is refused naming the element and the token."""
 

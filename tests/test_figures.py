@@ -30,7 +30,7 @@ def test_regulation_boundary_is_eq35_and_matches_the_inflow_ranges():
     from analog.model.modes import folds
     v = preset("initial", psi_per_mm=10.0)
     rb = regulation_boundary(ValveSystem(v, 15.0))
-    # the region starts where Eq. 35 meets the Q+ fold (issue 12: b ~ 606, not the 1e3 of a coarse grid)
+    # the region starts where Eq. 35 meets the Q+ fold (b ~ 606, not the 1e3 of a coarse grid)
     assert rb.b_start == pytest.approx(min_damping_at(ValveSystem(v, 15.0), folds(v).x_plus_mm), rel=1e-3)
     assert 600 < rb.b_start < 612
     assert rb.q_max_slpm == pytest.approx(folds(v).q_plus_slpm, rel=1e-9)
@@ -85,7 +85,7 @@ def test_fig8_trajectory_starts_near_the_cycle_and_converges_inside_the_axes():
     qp, xp, tp = fig.axes
     blue, magenta = _lines(tp, gid="trajectory")
     assert blue.get_label().startswith("near the limit cycle")
-    # issue 12: from the closed start Δp reached 2500 kPa in 10 s; from near the cycle it settles
+    # from the closed start Δp reached 2500 kPa in 10 s; from near the cycle it settles
     assert blue.get_ydata()[-1] == pytest.approx(eq.dp_kpa, rel=0.02)
     for ax in (qp, xp):
         lo, hi = ax.get_ylim()

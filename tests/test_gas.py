@@ -1,4 +1,4 @@
-"""Compressibility, optional per scene (issue 13, item 1): the orifice's density at the mean
+"""Compressibility, optional per scene : the orifice's density at the mean
 pressure, choked flow (ISO 6358) and a chamber given by its volume with an isothermal or
 adiabatic gas. Each law against a hand derivation; the elements and the scene table [gas] with
 their refusals (exit 2, one line, through the CLI); the netlist forms read back; the study's

@@ -1,4 +1,4 @@
-"""Elements in physical units (issue 13, item 1): a round tube from its diameter and length, a
+"""Elements in physical units: a round tube from its diameter and length, a
 round orifice from its bore and Cd (or K), a check valve from its cracking pressure. Each law
 against a hand calculation from the textbook formula and the stated air properties; the three
 back ends on one small circuit; bad parameters refused with one line; a scene in every back end
@@ -47,7 +47,7 @@ def test_the_registry_holds_the_kinds_and_the_r_forms_are_unchanged():
     assert KINDS["round_tube"] is RoundTube and KINDS["round_orifice"] is RoundOrifice
     assert KINDS["check_valve"] is CheckValve
     assert [f.name for f in KINDS["tube"].FIELDS] == ["a", "b", "r", "c"]
-    # the gas law (issue 13, compressibility) adds two fields after them, defaulting to the analogue's law
+    # the gas law (compressibility) adds two fields after them, defaulting to the analogue's law
     assert [f.name for f in KINDS["orifice"].FIELDS] == ["a", "b", "r", "sqrt_eps_kpa", "gas", "critical_ratio"]
     assert KINDS["orifice"]("o", "n", "atm", 1.0).gas == "incompressible"
 

@@ -1,5 +1,5 @@
 """Progress of one long run: both back ends report the fraction done while they run, and the
-CLI's bar stays quiet when stderr is not a terminal (issue 11, item 16)."""
+CLI's bar stays quiet when stderr is not a terminal."""
 
 from __future__ import annotations
 

@@ -1,5 +1,5 @@
 """A scipy run asked for absurd work ends as a failed run that says where it stopped, within
-its step bound (issue 11, item 4); the bound is a setting and a flag the user can raise."""
+its step bound; the bound is a setting and a flag the user can raise."""
 
 from __future__ import annotations
 

@@ -1,4 +1,4 @@
-"""The scene figure shows what the scene plots (issue 11, item 19): a panel for each kind of
+"""The scene figure shows what the scene plots: a panel for each kind of
 plotted trace and only those, one colour per trace in every back end with the back ends told
 apart by line style, legends outside the data, every check window's labels readable."""
 

@@ -1,4 +1,4 @@
-"""``analog analyze sensitivity`` and ``analysis.sensitivity`` (issue 12, item 3): the rounding
+"""``analog analyze sensitivity`` and ``analysis.sensitivity``: the rounding
 interval of the printed constants, derivatives with a known analytic value, the claim of the
 issue about psi_cusp and b_min over the k_s x k_R box, and bad input. Boxes of one or two
 parameters and no hypercube samples keep each test to a few seconds."""
@@ -88,7 +88,7 @@ def test_period_scales_with_c0_and_b_together():
 
 
 def test_issue_claim_psi_cusp_is_ill_conditioned_b_min_is_not():
-    """Issue 12: over Table 1's k_s x k_R box (+-0.05e7, +-0.05e8) psi_cusp spans about
+    """Over Table 1's k_s x k_R box (+-0.05e7, +-0.05e8) psi_cusp spans about
     0.27-0.74 /mm with Table 1's c_i, s_inf, while b_min moves only 1202-1279 N s/mm.
     Measured: 0.2692..0.7429 /mm and 1201.8..1278.8 N s/mm, both at corners. psi_cusp depends
     on k_R/k_s only (scaling p_S scales Q_eq and moves no fold), with elasticity -+14.4;

@@ -1,4 +1,4 @@
-"""Two-parameter bifurcation curves (issue 12, item 4): the Hopf curve of the initial model and
+"""Two-parameter bifurcation curves: the Hopf curve of the initial model and
 the fold of limit cycles of the modified model in damping x Q_in, each checked against
 transients in two back ends on either side of the curve."""
 

@@ -1,4 +1,4 @@
-"""Sensitivity of the paper's numbers to its constants (issue 12): for one output (b_min,
+"""Sensitivity of the paper's numbers to its constants: for one output (b_min,
 psi_cusp, the folds Q+/Q-, Q-_reg, the fold of limit cycles, the period, the regulation
 pressure) and a box of parameter ranges (by default the rounding interval of each constant the
 table prints, ``model.printed``), the output's range over the box, its local derivatives and

@@ -44,6 +44,12 @@ from analog.model.params import ParameterError
 
 #: Forward-difference step of dG/dλ, relative to max(|λ|, 1e-3 of the range's scale).
 PARAM_STEP_REL = 1e-6
+#: A branch of cycles ends on a homoclinic orbit when, over STALL_POINTS points, the parameter
+#: moves by less than STALL_PARAM of its range while the period grows by more than STALL_PERIOD
+#: (the period diverges logarithmically there, so the continuation only crawls on).
+STALL_POINTS = 20
+STALL_PARAM = 2e-3
+STALL_PERIOD = 0.02
 #: A branch of cycles stops when the period grows past this many times its first value (the
 #: cycle approaches a homoclinic orbit: the period diverges there).
 MAX_PERIOD_GROWTH = 50.0
@@ -230,9 +236,20 @@ def trace_cycle(family: Family, axis: Axis, orbit, settings: core.Settings, fixe
     dvec = np.zeros(len(t0))
     dvec[-1] = direction
 
+    history: list[core.Point] = []
+
     def stop(p: core.Point) -> str | None:
+        history.append(p)
         if p.u[problem.n] > MAX_PERIOD_GROWTH * period0:
             return f"the period grew past {MAX_PERIOD_GROWTH:g} times its first value (a homoclinic orbit?)"
+        if len(history) > STALL_POINTS:
+            old = history[-1 - STALL_POINTS]
+            moved = abs(axis.value(float(p.u[-1])) - axis.value(float(old.u[-1])))
+            grew = p.u[problem.n] / old.u[problem.n] - 1
+            if moved < STALL_PARAM * (axis.hi - axis.lo) and grew > STALL_PERIOD:
+                return (f"the period grows without bound ({old.u[problem.n]:.4g} to {p.u[problem.n]:.4g} s over the "
+                        f"last {STALL_POINTS} points) while {axis.label} stalls at {axis.value(float(p.u[-1])):.6g}: "
+                        "the cycle approaches a homoclinic orbit (a saddle's loop), where it ends")
         if any(v < 0 for k, v in p.tests.items() if k.startswith("end:")):
             return "reached the end of the range"
         return None
