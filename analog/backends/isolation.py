@@ -167,13 +167,17 @@ class Worker:
         self.close()
 
     # -- calls ------------------------------------------------------------------------------
-    def call(self, fn: Callable, *args: Any, timeout_s: float | None = -1.0, **kwargs: Any) -> Any:
+    def call(self, fn: Callable, *args: Any, timeout_s: float | None = -1.0, label: str | None = None,
+             **kwargs: Any) -> Any:
         """Run ``fn(*args, **kwargs)`` in the worker and return its value.
 
         ``timeout_s`` (s; default the worker's own, None for no limit) bounds the wall time of
         the call; starting a new child is not counted (it has its own limit, START_TIMEOUT_S).
         Raises WorkerTimeout or WorkerCrashed; an exception of ``fn`` is re-raised here.
+        ``label``: what the messages call the call (e.g. "the spice run"; default the name of
+        ``fn``), since a user reads them and never wrote ``fn``.
         """
+        what = label or _name(fn)
         limit = self.timeout_s if timeout_s == -1.0 else _check_timeout(timeout_s)
         payload = pickle.dumps((fn, args, kwargs), protocol=pickle.HIGHEST_PROTOCOL)
         with self._lock:
@@ -189,14 +193,14 @@ class Worker:
                 kind, value = pickle.loads(self._read(size, deadline))
             except WorkerTimeout:
                 self._kill()
-                raise WorkerTimeout(f"{_name(fn)} ran past its time limit of {limit:g} s; "
+                raise WorkerTimeout(f"{what} ran past its time limit of {limit:g} s; "
                                     "the worker process was killed") from None
             except (WorkerCrashed, BrokenPipeError, EOFError) as exc:
                 tail = self._stderr_tail()
                 code = self._proc.wait() if self._proc is not None else None
                 self.close()
                 raise WorkerCrashed(f"the worker process {_describe_exit(code)} while running "
-                                    f"{_name(fn)}" + (f"; its last stderr lines: {tail}" if tail else "")
+                                    f"{what}" + (f"; its last stderr lines: {tail}" if tail else "")
                                     ) from (None if isinstance(exc, WorkerCrashed) else exc)
         if kind == "error":
             raise value
@@ -274,7 +278,7 @@ def run_isolated(fn: Callable, *args: Any, backend: str, timeout_s: float | None
     w = process_worker() if worker is None else worker
     t0 = time.perf_counter()
     try:
-        return w.call(fn, *args, timeout_s=limit, **kwargs)
+        return w.call(fn, *args, timeout_s=limit, label=f"the {backend} run", **kwargs)
     except WorkerTimeout as exc:
         return failed(backend, str(exc), time.perf_counter() - t0, status=TIMEOUT, valves=valves)
     except WorkerCrashed as exc:

@@ -110,7 +110,7 @@ def simulate_scene(args) -> int:
                                      timeout_s=args.timeout, progress=bar.update))
     rows = check_rows(scene, results)
     if args.out:
-        write_scene_run(Path(args.out), scene, results, rows)
+        written = write_scene_run(Path(args.out), scene, results, rows)
     if args.json:
         from analog.results.files import to_json
         print(to_json({"scene": scene.name, "checks": rows,
@@ -119,14 +119,15 @@ def simulate_scene(args) -> int:
     else:
         print(scene.summary)
         for b, r in results.items():
-            print(f"  {b}: {r.status}, {r.wall_s:.2f} s, {r.stats.get('steps')} steps")
+            steps = r.stats.get("steps")   # a run that timed out or crashed counted none
+            print(f"  {b}: {r.status}, {r.wall_s:.2f} s" + ("" if steps is None else f", {steps} steps"))
             if not r.ok:
                 print(f"{b}: {r.message}", file=sys.stderr)
         if rows:
             print(check_table(rows))
         if args.out:
-            print(f"wrote {args.out}/timeseries.csv, summary.json, plot.png"
-                  + (", netlist.cir" if "spice" in backends else ""))
+            from analog.results.files import wrote_line
+            print(wrote_line(written))
     failed_checks = [r for r in rows if r.get("ok") is False]
     for r in failed_checks:
         print(f"{r['backend']}: check failed for {r['valve']} over {r['t_from_s']:g}-{r['t_to_s']:g} s: expected "

@@ -41,7 +41,7 @@ def cmd_simulate(args) -> int:
         from analog.results.files import write_run
         title = (f"{args.model} model, Q_in = {system.q_in_slpm:g} SLPM, b = {system.valve.damping:g} N s/mm, "
                  f"start {start.dp_kpa:.3g} kPa / {start.x_mm:.3g} mm")
-        write_run(Path(args.out), results, rows, title, system.valve.x_open_mm)
+        written = write_run(Path(args.out), results, rows, title, system.valve.x_open_mm)
     if args.json:
         from analog.results.files import to_json
         print(to_json(rows))   # always a list, one object per back end, whatever --backend says
@@ -51,8 +51,8 @@ def cmd_simulate(args) -> int:
             if r["status"] != "ok":
                 print(f"{r['backend']}: {r['message']}", file=sys.stderr)
         if args.out:
-            print(f"wrote {args.out}/timeseries.csv, summary.json, plot.png"
-                  + (", netlist.cir" if "spice" in backends else ""))
+            from analog.results.files import wrote_line
+            print(wrote_line(written))
     return 0 if all(r["status"] == "ok" for r in rows) else 1
 
 

@@ -27,6 +27,8 @@ from analog.model.params import ParameterError
 
 #: the files a run folder may hold (anything else makes ``check_out_folder`` refuse it)
 RUN_FILES = ("timeseries.csv", "summary.json", "plot.png", "netlist.cir")
+#: the files a sweep folder may hold (``studies.sweep``: the description, the table, the figure)
+SWEEP_FILES = ("sweep.json", "points.csv", "modes.png")
 
 
 def json_safe(value: Any) -> Any:
@@ -98,19 +100,26 @@ def check_writable_file(path: str | Path) -> Path:
     return out
 
 
-def check_out_folder(path: str | Path) -> Path:
-    """An output folder that a run may (re)write: new, or holding only run files, with a
-    writable parent. ParameterError naming the path otherwise; called before simulating, so a
-    finished run is never lost behind an unwritable destination."""
+def check_out_folder(path: str | Path, own: Sequence[str] = RUN_FILES, kind: str = "run",
+                     written_in_place: bool = False) -> Path:
+    """An output folder that a command may (re)write: new, or holding only the files of its
+    own ``kind`` (``own``: ``RUN_FILES`` for ``simulate``, ``SWEEP_FILES`` for ``sweep``; the
+    temporary files ``write_atomic`` leaves when killed aside), with a writable parent. ParameterError
+    naming the path otherwise; called before simulating, so a finished run is never lost behind
+    an unwritable destination and no user file (notes, another command's results) is replaced
+    or mixed in. The one rule of every ``--out DIR``. ``written_in_place``: the folder is
+    written into (a sweep's table grows in it) rather than replaced whole from beside it."""
     out = Path(path)
     if out.exists() and not out.is_dir():
         raise ParameterError(f"out: {out} exists and is not a folder")
     if out.is_dir():
-        other = sorted(p.name for p in out.iterdir() if p.name not in RUN_FILES)
+        other = sorted(p.name for p in out.iterdir()
+                       if p.name not in own and not any(p.name.startswith(f".{n}.tmp") for n in own))
         if other:
             raise ParameterError(f"out: {out} holds other files ({', '.join(other[:3])}"
-                                 f"{', ...' if len(other) > 3 else ''}); give a new or a run's own folder")
-    check_writable(out.resolve().parent)   # the run's temporary folder is made beside it
+                                 f"{', ...' if len(other) > 3 else ''}); give a new folder or a {kind}'s own")
+    # a run's temporary folder is made beside it; a sweep writes into it
+    check_writable(out if written_in_place else out.resolve().parent)
     return out
 
 
@@ -180,8 +189,21 @@ def netlist_file(results: Sequence[Run]) -> dict[str, str]:
 
 def write_run(out_dir: Path, results: Sequence[Run], summaries: list[dict], title: str,
               x_open_mm: float) -> list[Path]:
-    """The single valve's run folder: timeseries.csv, summary.json, plot.png, netlist.cir."""
+    """The single valve's run folder: timeseries.csv and plot.png (when a back end produced a
+    time series), summary.json (always: it says why a run failed), netlist.cir (when ngspice
+    ran); returns the paths written."""
     from analog.results.plots import plot_run
-    files = {"timeseries.csv": valve_timeseries_csv(results), "summary.json": to_json(summaries) + "\n",
-             "plot.png": plot_run(results, title, x_open_mm), **netlist_file(results)}
-    return write_run_files(out_dir, files)
+    files = {}
+    if any(r.ok for r in results):   # a folder of failed runs holds no empty table or figure
+        files["timeseries.csv"] = valve_timeseries_csv(results)
+    files["summary.json"] = to_json(summaries) + "\n"
+    if any(r.ok for r in results):
+        files["plot.png"] = plot_run(results, title, x_open_mm)
+    return write_run_files(out_dir, {**files, **netlist_file(results)})
+
+
+def wrote_line(paths: Sequence[Path]) -> str:
+    """``wrote DIR/a, b, c``: the files a command wrote, as ``write_run_files`` returned them."""
+    if not paths:
+        return "wrote nothing"
+    return f"wrote {paths[0]}" + "".join(f", {p.name}" for p in paths[1:])

@@ -81,14 +81,18 @@ def check_rows(scene: Scene, results: dict[str, Run]) -> list[dict]:
 
 
 def write_scene_run(out_dir: Path, scene: Scene, results: dict[str, Run], rows: list[dict]) -> list[Path]:
-    """The scene's run folder: timeseries.csv, summary.json, plot.png and (for SPICE) netlist.cir."""
+    """The scene's run folder: timeseries.csv and plot.png (when a back end produced traces),
+    summary.json (always) and (when ngspice ran) netlist.cir; returns the paths written."""
     from analog.scenes.plot import plot_scene
     summary = {"scene": scene.name, "title": scene.title, "paper": scene.paper, "duration_s": scene.duration_s,
                "runs": [{"backend": b, "status": r.status, "message": r.message, "wall_s": r.wall_s,
                          "stats": r.stats} for b, r in results.items()],
                "checks": rows}
     units = [scene.circuit.trace_unit(n) for n in scene.saves]
-    files = {"timeseries.csv": trace_timeseries_csv(list(results.values()), scene.saves, units),
-             "summary.json": to_json(summary) + "\n", "plot.png": plot_scene(scene, results, rows),
-             **netlist_file(list(results.values()))}
-    return write_run_files(out_dir, files)
+    runs = list(results.values())
+    any_data = any(r.ok for r in runs)   # a folder of failed runs holds no empty table or figure
+    files = {"timeseries.csv": trace_timeseries_csv(runs, scene.saves, units)} if any_data else {}
+    files["summary.json"] = to_json(summary) + "\n"
+    if any_data:
+        files["plot.png"] = plot_scene(scene, results, rows)
+    return write_run_files(out_dir, {**files, **netlist_file(runs)})

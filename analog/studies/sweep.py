@@ -462,7 +462,7 @@ def evaluate_point(case: SweepCase, values: Mapping[str, float], isolate: bool =
     try:
         point = case.with_values(values)
         if isolate:
-            row.update(process_worker().call(_evaluate_case, point, timeout_s=timeout_s))
+            row.update(process_worker().call(_evaluate_case, point, timeout_s=timeout_s, label="the point"))
         else:
             row.update(point.evaluate())
     except ParameterError as exc:
@@ -697,9 +697,9 @@ def run_sweep(case: SweepCase, grid: Mapping[str, Sequence[float]], *, out: str 
     done: dict[int, dict] = {}
     table = None
     if out is not None:
-        out = Path(out)
-        if out.exists() and not out.is_dir():
-            raise ParameterError(f"out: {out} exists and is not a folder")
+        from analog.results.files import SWEEP_FILES, check_out_folder
+        # the rule of every --out: a new folder or a sweep's own, never one with other files in it
+        out = check_out_folder(out, SWEEP_FILES, "sweep", written_in_place=True)
         done = _prepare_out(out, meta, columns, restart)
     todo = [(i, v) for i, v in enumerate(points)
             if i not in done or (retry_failed and done[i].get("status") != OK)]
