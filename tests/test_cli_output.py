@@ -77,3 +77,41 @@ def test_simulate_refuses_a_sweep_folder_and_a_sweep_resumes_its_own(tmp_path, c
     assert "0 run now" in capsys.readouterr().out
     assert main(["simulate", "--backend", "scipy", "--duration", "1", "--out", str(out)]) == 2
     assert "holds other files (points.csv, sweep.json)" in capsys.readouterr().err
+
+
+def test_a_scene_axis_sets_the_damping_outside_the_scene_pulse(tmp_path, capsys):
+    # pinch-damping raises b to 1e4 from 20 s to 30 s; an axis over valve__damping is the level
+    # outside that pulse, as if the scene's `set` table said it, and the pulse keeps its value
+    from analog.studies.sweep import SceneCase, read_table
+    scene = SceneCase("pinch-damping").with_values({"valve__damping": 5.0}).build()
+    valve = scene.circuit.element("valve")
+    assert valve.valve.damping == 5.0
+    assert valve.damping(10.0) == 5.0 and valve.damping(25.0) == 1e4
+    assert valve.damping(50.0) == 5.0
+    out = tmp_path / "sweep"
+    assert main(["sweep", "--scene", "pinch-damping", "--grid", "valve__damping=5,20,80", "--duration", "20",
+                 "--backend", "spice", "--workers", "1", "--no-progress", "--out", str(out)]) == 0
+    _, rows = read_table(out / "points.csv")
+    assert len({(r["dp_max_kpa"], r["x_final_mm"]) for r in rows}) == 3   # three dampings, three runs
+
+
+def test_a_scene_sets_the_compiled_back_ends_own_settings(tmp_path, monkeypatch):
+    from analog.backends.settings import CompiledSettings
+    from analog.scenes.run import run_scene
+    from analog.scenes.scene import load_scene
+    base = ('name = "osc"\nduration_s = 1.0\n'
+            '[[elements]]\nkind = "flow_source"\nname = "qin"\nnode = "chamber"\nq_slpm = 15.0\n'
+            '[[elements]]\nkind = "chamber"\nname = "c0"\nnode = "chamber"\nc = 0.06\n'
+            '[[elements]]\nkind = "valve"\nname = "valve"\ninlet = "chamber"\noutlet = "atm"\n')
+    own = tmp_path / "own.toml"
+    own.write_text(base + '[solver.compiled]\nmethod = "rodas4"\nrtol = 1e-5\natol = 1e-7\nmax_steps = 5000\n')
+    scene = load_scene(own)
+    assert scene.compiled == CompiledSettings(method="rodas4", rtol=1e-5, atol=1e-7, max_steps=5000)
+    # [solver.scipy] is scipy's alone: the compiled back end keeps its own defaults
+    other = tmp_path / "scipy.toml"
+    other.write_text(base + '[solver.scipy]\nrtol = 1e-4\natol = 1e-6\nmax_step_s = 0.5\n')
+    assert load_scene(other).compiled == CompiledSettings()
+    seen = []   # what the one run path is given (a compiled run compiles for a minute: not run here)
+    monkeypatch.setattr("analog.scenes.run.simulate", lambda *a, compiled, **k: seen.append(compiled))
+    run_scene(scene, ("compiled",))
+    assert seen == [scene.compiled]

@@ -101,7 +101,8 @@ def cmd_circuit(args, eigenvalues: bool, emit) -> int:
            "to a CIRCUIT (the scene sets its circuit and solver; --duration, --backend, --at, --confirm apply)")
     scene = load_target(args.circuit)
     duration = args.duration if "duration" in getattr(args, "given", set()) else scene.duration_s
-    res = analyse_circuit(scene.circuit, duration, args.at, args.backend, scene.scipy, confirm=args.confirm)
+    res = analyse_circuit(scene.circuit, duration, args.at, args.backend, scene.scipy, scene.compiled,
+                          confirm=args.confirm)
     payload = {"circuit": scene.name, "source": scene.source, **res.as_dict()}
     return emit(args, payload, circuit_text(scene.name, res, eigenvalues),
                 None, "stability" if eigenvalues else "equilibria")

@@ -15,7 +15,6 @@ from analog.results.metrics import compute_metrics, crossings
 from analog.results.files import netlist_file, to_json, trace_timeseries_csv, write_run_files
 from analog.backends.result import Run
 from analog.scenes.scene import Check, Scene
-from analog.backends.settings import CompiledSettings
 from analog.backends.simulate import simulate
 
 
@@ -24,14 +23,13 @@ def run_scene(scene: Scene, backends: Sequence[str] = ("spice", "scipy"), *, lea
               timeout_s: float | None = None, progress=None) -> dict[str, Run]:
     """Back end -> result of the scene, through the one run path (``backends.simulate``: retry
     ladder, optional isolation). ``duration_s`` shortens it (e.g. for a quick test);
-    ``spice``/``scipy`` replace the scene's solver settings (a preset); ``timeout_s`` runs each
+    ``spice``/``scipy``/``compiled`` replace the scene's solver settings (a preset); ``timeout_s`` runs each
     back end in an isolated worker with that time limit (s); ``progress`` is passed to each
     run (``backends.simulate``)."""
     duration = scene.duration_s if duration_s is None else duration_s
     spice = scene.spice if spice is None else spice
     scipy = scene.scipy if scipy is None else scipy
-    # the compiled back end takes the scene's scipy tolerances unless told otherwise
-    compiled = CompiledSettings(rtol=scipy.rtol, atol=scipy.atol, max_step_s=scipy.max_step_s) if compiled is None else compiled
+    compiled = scene.compiled if compiled is None else compiled   # [solver.compiled], never scipy's
     return {b: simulate(scene.circuit, duration, b, spice, scipy, scene.saves, lean=lean, timeout_s=timeout_s,
                         compiled=compiled, progress=progress)
             for b in backends}

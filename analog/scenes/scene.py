@@ -26,7 +26,7 @@ from pathlib import Path
 
 from analog.model.params import ParameterError, ValveSystem, preset
 from analog.circuit.elements.restrictions import DEFAULT_SQEPS
-from analog.backends.settings import ScipySettings, SpiceSettings
+from analog.backends.settings import CompiledSettings, ScipySettings, SpiceSettings
 from analog.circuit.circuit import Circuit
 from analog.circuit.elements import KINDS, Pinch, Valve
 from analog.circuit.elements.base import FILE_OR_TABLE
@@ -76,6 +76,8 @@ class Scene:
     spice: SpiceSettings = field(default_factory=SpiceSettings)
     scipy: ScipySettings = field(default_factory=ScipySettings)
     source: str = ""
+    #: the compiled back end's own settings ([solver.compiled]; never [solver.scipy]'s)
+    compiled: CompiledSettings = field(default_factory=CompiledSettings)
 
     @property
     def summary(self) -> str:
@@ -323,12 +325,15 @@ def _initial(raw: dict, elements: list) -> tuple[dict, dict]:
     return pressures, x0
 
 
-def _settings(raw: dict) -> tuple[SpiceSettings, ScipySettings]:
-    _keys(raw, "solver", {"spice", "scipy"})
-    sp_raw, sc_raw = raw.get("spice", {}), raw.get("scipy", {})
+def _settings(raw: dict) -> tuple[SpiceSettings, ScipySettings, CompiledSettings]:
+    """The [solver.spice], [solver.scipy] and [solver.compiled] tables: each back end's own
+    settings, its defaults where a table or key is missing (one table never sets another's)."""
+    _keys(raw, "solver", {"spice", "scipy", "compiled"})
+    sp_raw, sc_raw, co_raw = raw.get("spice", {}), raw.get("scipy", {}), raw.get("compiled", {})
     _keys(sp_raw, "solver.spice", {"reltol", "abstol", "vntol", "chgtol", "method", "tstep_s", "tmax_s", "maxord"})
     _keys(sc_raw, "solver.scipy", {"method", "rtol", "atol", "max_step_s"})
-    return SpiceSettings(**sp_raw), ScipySettings(**sc_raw)
+    _keys(co_raw, "solver.compiled", {"method", "rtol", "atol", "max_step_s", "max_steps"})
+    return SpiceSettings(**sp_raw), ScipySettings(**sc_raw), CompiledSettings(**co_raw)
 
 
 def parse_scene(data: dict, source: str = "", folder: Path | None = None) -> Scene:
@@ -383,9 +388,9 @@ def parse_scene(data: dict, source: str = "", folder: Path | None = None) -> Sce
             raise ParameterError(f"checks[{i}].mode: expected one of {MODES + (REPORT,)}, got {ch['mode']!r}")
         mode = "-" if ch["mode"] == REPORT else ch["mode"]   # a window to report, with no expectation
         checks.append(Check(valve, t0, t1, mode, _text(ch, "note", f"checks[{i}]")))
-    spice, scipy = _settings(data.get("solver", {}))
+    spice, scipy, compiled = _settings(data.get("solver", {}))
     return Scene(name, title, _text(data, "description", "scene"), _text(data, "paper", "scene"), circuit,
-                 duration, tuple(effects), tuple(checks), saves, plot, spice, scipy, source)
+                 duration, tuple(effects), tuple(checks), saves, plot, spice, scipy, source, compiled)
 
 
 def load_scene_data(path_or_name: str | Path) -> tuple[dict, str, Path]:

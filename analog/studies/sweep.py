@@ -267,14 +267,29 @@ def _load_scene_cached(source: str):
 _scene_loader = None
 
 
+def _scene_data_cached(source: str):
+    """(TOML table, source, folder) of a scene, read once per process (``load_scene_data``)."""
+    from functools import lru_cache
+
+    global _scene_data_loader
+    if _scene_data_loader is None:
+        from analog.scenes.scene import load_scene_data
+        _scene_data_loader = lru_cache(maxsize=16)(load_scene_data)
+    return _scene_data_loader(source)
+
+
+_scene_data_loader = None
+
+
 @dataclass(frozen=True)
 class SceneCase:
     """One run of a scene (built-in name or ``.toml`` path) with valve fields replaced.
 
     Axes: ``<valve>__<field>`` for every valve element of the scene and every ValveParams field
     (e.g. ``valve__damping``), and ``duration_s`` (None: the scene's own). The metrics are those
-    of valve ``valve`` (default: the scene's first valve) over the last half of the run. A
-    damping *schedule* in the scene replaces the constant damping, as in the scene itself.
+    of valve ``valve`` (default: the scene's first valve) over the last half of the run. An axis
+    value is the valve's parameter as if the scene's ``set`` table held it: a damping schedule
+    keeps its pulses' values and takes the axis value outside them.
     """
 
     scene: str
@@ -284,7 +299,7 @@ class SceneCase:
     valve: str | None = None
     spice: SpiceSettings | None = None   # None: the scene's own solver settings
     scipy: ScipySettings | None = None
-    compiled: CompiledSettings | None = None   # None: the scene's scipy tolerances
+    compiled: CompiledSettings | None = None   # None: the scene's own [solver.compiled]
 
     def __post_init__(self) -> None:
         from analog.backends.simulate import BACKENDS
@@ -319,7 +334,6 @@ class SceneCase:
 
     def build(self):
         """The scene with the valve overrides applied (validated by ValveParams)."""
-        from analog.circuit.elements import Valve
         scene = _load_scene_cached(self.scene)
         per_valve: dict[str, dict[str, float]] = {}
         for key, value in self.overrides:
@@ -328,13 +342,17 @@ class SceneCase:
         unknown = sorted(set(per_valve) - set(self._valves()))
         if unknown:
             raise ParameterError(f"overrides: scene {self.scene!r} has no valve {unknown}")
-        elements = []
-        for e in scene.circuit.elements:
-            if isinstance(e, Valve) and e.name in per_valve:
-                e = Valve(e.name, e.inlet, e.outlet, e.valve.with_overrides(**per_valve[e.name]), e.x0_mm,
-                          e.damping, e.push_gain, e.push_target)
-            elements.append(e)
-        return replace(scene, circuit=replace(scene.circuit, elements=tuple(elements)))
+        if not per_valve:
+            return scene
+        # The values go into the valve's `set` table and the scene is read again, as if its file
+        # said them: what the scene builds from a valve parameter (a damping schedule's level
+        # outside its pulses, an [initial] equilibrium) then follows the axis (docs/scenes.md).
+        from analog.scenes.scene import parse_scene
+        data, source, folder = _scene_data_cached(self.scene)
+        specs = [dict(spec, set={**spec.get("set", {}), **per_valve[spec["name"]]})
+                 if spec.get("kind") == "valve" and spec.get("name") in per_valve else spec
+                 for spec in data["elements"]]
+        return parse_scene({**data, "elements": specs}, source, folder)
 
     def evaluate(self) -> dict:
         """Run the scene on the back end; metrics of the measured valve over the last half."""
@@ -361,10 +379,7 @@ class SceneCase:
         durations = {c.duration_s or scenes[0].duration_s for c in cases}
         if len(durations) != 1:
             raise ParameterError("batch: the points of one compiled call need one duration")
-        compiled = self.compiled
-        if compiled is None:   # as run_scene: the scene's scipy tolerances
-            sc = self.scipy or scenes[0].scipy
-            compiled = CompiledSettings(rtol=sc.rtol, atol=sc.atol, max_step_s=sc.max_step_s)
+        compiled = scenes[0].compiled if self.compiled is None else self.compiled   # as run_scene
         return circuit_batch_rows([sc.circuit for sc in scenes], durations.pop(), compiled,
                                   self.valve or next(iter(self._valves())))
 
