@@ -46,12 +46,12 @@ def test_json_has_the_promised_keys_and_coexistence_shows(capsys):
     code, out, _ = run_cli(capsys, "simulate", "--model", "modified", "--qin", "15", "--duration", "10",
                            "--start", "closed", "--json")
     assert code == 0
-    rows = json.loads(out)
+    rows = json.loads(out)["runs"]   # one shape for the single valve and a scene (docs/api.md)
     assert isinstance(rows, list) and len(rows) == 2 and all(KEYS <= set(r) for r in rows)
     assert [r["mode"] for r in rows] == ["oscillation", "oscillation"]
     code, out, _ = run_cli(capsys, "simulate", "--model", "modified", "--qin", "15", "--duration", "10",
                            "--start", "equilibrium", "--backend", "scipy", "--json")
-    (row,) = json.loads(out)   # the same shape with one back end: a list of one object
+    (row,) = json.loads(out)["runs"]   # the same shape with one back end: a list of one object
     assert row["mode"] == "regulation" and row["period_s"] is None
 
 
@@ -82,4 +82,4 @@ def test_console_script_runs_as_installed():
     out = subprocess.run([sys.executable, "-m", "analog.cli.main", "simulate", "--backend", "scipy", "--duration", "2",
                           "--json"], capture_output=True, text=True, timeout=120)
     assert out.returncode == 0, out.stderr
-    assert json.loads(out.stdout)[0]["backend"] == "scipy"
+    assert json.loads(out.stdout)["runs"][0]["backend"] == "scipy"

@@ -115,3 +115,147 @@ def test_a_scene_sets_the_compiled_back_ends_own_settings(tmp_path, monkeypatch)
     monkeypatch.setattr("analog.scenes.run.simulate", lambda *a, compiled, **k: seen.append(compiled))
     run_scene(scene, ("compiled",))
     assert seen == [scene.compiled]
+
+
+def _cold_cache_env(tmp_path) -> dict:
+    """The environment of a first compiled run: an empty compile cache (codegen.cache_dir)."""
+    env = {k: v for k, v in os.environ.items() if k != "SOFTVALVE_CACHE_DIR"}
+    env["XDG_CACHE_HOME"] = str(tmp_path / "cache")
+    return env
+
+
+def test_a_first_compile_is_announced_and_timed_apart(tmp_path):
+    code, stdout, stderr = _analog("simulate", "--backend", "compiled", "--duration", "1", "--json",
+                                   env=_cold_cache_env(tmp_path), timeout=900)
+    assert code == 0, stderr
+    lines = stderr.strip().splitlines()
+    assert "compiling" in lines[0] and "once per circuit structure" in lines[0] and len(lines) == 2
+    assert lines[1].startswith("analog: compiled in ")
+    [row] = json.loads(stdout)["runs"]
+    stats = row["stats"]
+    assert stats["compile_s"] > 1.0 > stats["kernel_s"]   # a 1 s run integrates in milliseconds
+    assert row["wall_s"] >= stats["compile_s"] + stats["kernel_s"]
+    # the second run loads the machine code: nothing to say
+    code, _, stderr = _analog("simulate", "--backend", "compiled", "--duration", "1", "--json",
+                              env=_cold_cache_env(tmp_path))
+    assert code == 0 and stderr == ""
+
+
+def test_ctrl_c_during_a_first_compile_stops_at_once(tmp_path):
+    import selectors
+    proc = subprocess.Popen([sys.executable, "-m", "analog.cli.main", "simulate", "--backend", "compiled",
+                             "--duration", "100000", "--out", str(tmp_path / "run")], cwd=ROOT,
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, env=_cold_cache_env(tmp_path))
+    sel = selectors.DefaultSelector()
+    sel.register(proc.stderr, selectors.EVENT_READ)
+    err = b""
+    deadline = time.monotonic() + 300
+    while b"compiling" not in err and time.monotonic() < deadline and proc.poll() is None:
+        if sel.select(timeout=1.0):
+            err += os.read(proc.stderr.fileno(), 4096)
+    assert b"compiling" in err, err
+    time.sleep(2.0)   # well inside the compile (15-60 s)
+    t0 = time.monotonic()
+    proc.send_signal(signal.SIGINT)
+    _, rest = proc.communicate(timeout=60)
+    assert time.monotonic() - t0 < 3.0
+    lines = (err + rest).decode().strip().splitlines()
+    assert proc.returncode == 130 and len(lines) == 2 and lines[1] == "analog: interrupted", lines
+    assert not (tmp_path / "run").exists()
+
+
+def test_json_has_one_shape_for_the_single_valve_and_a_scene(capsys):
+    assert main(["simulate", "--backend", "scipy", "--duration", "1", "--json"]) == 0
+    single = json.loads(capsys.readouterr().out)
+    main(["simulate", "pinch-damping", "--backend", "scipy", "--preset", "fast", "--json"])
+    scene = json.loads(capsys.readouterr().out)
+    assert isinstance(single, dict) and isinstance(scene, dict)
+    run_keys = {"backend", "status", "message", "wall_s", "steps", "stats"}
+    assert run_keys <= set(single["runs"][0]) and run_keys <= set(scene["runs"][0])
+    assert scene["scene"] == "pinch-damping" and scene["checks"]
+
+
+class _CountingCase:
+    """A sweep case that counts how often the sweep checks a point (and never runs one)."""
+
+    checks = 0
+
+    def axes(self):
+        return ("alpha", "beta")
+
+    def with_values(self, values):
+        type(self).checks += 1
+        return self
+
+    def evaluate(self):
+        raise AssertionError("not run")
+
+    def describe(self):
+        return {"case": "counting"}
+
+
+class _StopAtOnce:
+    """An executor that stands for the user pressing Ctrl-C as the first task goes out."""
+
+    def submit(self, *args, **kwargs):
+        raise KeyboardInterrupt
+
+    def shutdown(self, *args, **kwargs):
+        pass
+
+
+def test_a_million_point_grid_is_checked_per_axis_value_and_announced(capsys):
+    from analog.studies.sweep import run_sweep
+    values = [float(v) for v in range(1000)]
+    _CountingCase.checks = 0
+    res = run_sweep(_CountingCase(), {"alpha": values, "beta": values}, executor=_StopAtOnce(), progress=False)
+    assert res.interrupted and res.n_pending == 10 ** 6
+    assert _CountingCase.checks <= 2 * len(values)   # not once per point of the product
+    assert "sweep: running 1000000 points" in capsys.readouterr().err
+
+
+def test_an_interrupted_sweep_with_nothing_done_prints_no_empty_counts(monkeypatch, capsys):
+    from analog.studies.sweep import SweepResult
+    monkeypatch.setattr("analog.studies.sweep.run_sweep",
+                        lambda *a, **k: SweepResult(["index"], [], 0, 0, 900, 0.5, interrupted=True))
+    assert main(["sweep", "--grid", "damping=10,20", "--backend", "compiled"]) == 130
+    out = capsys.readouterr().out
+    assert out.startswith("0 of 900 points done; ") and "()" not in out
+
+
+def test_analyses_offer_only_the_flags_they_take(capsys):
+    for analysis in ("stability", "equilibria", "cycles", "bifurcation"):
+        with pytest.raises(SystemExit):
+            main(["analyze", analysis, "--help"])
+        text = capsys.readouterr().out
+        for flag in ("--rtol", "--reltol", "--tmax", "--spice-method", "--compiled-method", "--max-steps",
+                     "--start", "--dp0", "--x0"):
+            assert flag not in text, (analysis, flag)
+        assert "--damping" in text and "--duration" in text
+
+
+def test_bifurcation_without_cycles_does_not_claim_there_is_no_fold(capsys):
+    assert main(["analyze", "bifurcation", "--values", "10,20", "--no-cycles"]) == 0
+    text = capsys.readouterr().out
+    assert "lpc (fold of limit cycles): not computed (--no-cycles)" in text and "lpc (fold of limit cycles): none" not in text
+
+
+def test_a_bad_fit_csv_names_its_line(tmp_path, capsys):
+    data = tmp_path / "data.csv"
+    data.write_text("# measured\nq_out_slpm,dp_kpa\n10,5.1\n12,abc\n")
+    assert main(["analyze", "fit", "--data", str(data)]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "line 4, column dp_kpa" in err[0] and "'abc'" in err[0]
+
+
+def test_bench_help_names_the_files_quick_writes():
+    import re
+    from analog.cli.main import build_parser
+    source = (ROOT / "compare" / "work_precision.py").read_text()
+    quick_names = set(re.findall(r'"(\w+_quick\.\w+)"', source))
+    assert quick_names   # the study names its quick files
+    bench = build_parser()._subparsers._group_actions[0].choices["bench"]
+    text = " ".join(bench.format_help().split())
+    for name in quick_names:
+        stem, ext = name.rsplit(".", 1)
+        assert name in text or f"{stem}.csv/.{ext}" in text or f"{stem}.csv/.png" in text, name

@@ -126,7 +126,7 @@ def test_simulate_scene_file_path_and_unknown_scene(tmp_path, capsys):
 
 def test_single_valve_simulate_still_works_without_a_scene(capsys):
     assert main(["simulate", "--backend", "scipy", "--duration", "3", "--json"]) == 0
-    assert json.loads(capsys.readouterr().out)[0]["backend"] == "scipy"
+    assert json.loads(capsys.readouterr().out)["runs"][0]["backend"] == "scipy"
 
 
 def test_scene_elements_are_the_circuit():

@@ -69,19 +69,30 @@ def load_csv(path: str | Path) -> PressureFlowData:
     regulation, default open); lines starting with '#' are comments."""
     path = Path(path)
     try:
-        lines = [ln for ln in path.read_text().splitlines() if ln.strip() and not ln.lstrip().startswith("#")]
-    except OSError as exc:
-        raise ParameterError(f"data: cannot read {path}: {exc}") from None
-    rows = list(csv.DictReader(lines))
+        numbered = [(i, ln) for i, ln in enumerate(path.read_text().splitlines(), 1)
+                    if ln.strip() and not ln.lstrip().startswith("#")]
+    except (OSError, UnicodeDecodeError) as exc:
+        raise ParameterError(f"data: cannot read {path}: {getattr(exc, 'strerror', None) or exc}") from None
+    rows = list(csv.DictReader(ln for _, ln in numbered))
     if not rows or not {"q_out_slpm", "dp_kpa"} <= set(rows[0]):
         raise ParameterError(f"data: {path} needs the columns q_out_slpm and dp_kpa")
-    try:
-        q = [float(r["q_out_slpm"]) for r in rows]
-        dp = [float(r["dp_kpa"]) for r in rows]
-    except ValueError as exc:
-        raise ParameterError(f"data: {path}: {exc}") from None
-    mode = tuple((r.get("mode") or "open").strip() for r in rows)
-    return PressureFlowData(np.array(q), np.array(dp), mode, str(path))
+    q, dp, mode = [], [], []
+    for (line, _), r in zip(numbered[1:], rows):   # the file's own line numbers, as an editor shows them
+        for column, out in (("q_out_slpm", q), ("dp_kpa", dp)):
+            text = r.get(column)
+            try:
+                value = float(text)
+            except (TypeError, ValueError):
+                value = math.nan
+            if not math.isfinite(value):
+                raise ParameterError(f"data: {path} line {line}, column {column}: expected a finite number, "
+                                     f"got {text!r}")
+            out.append(value)
+        m = (r.get("mode") or "open").strip()
+        if m not in ("open", "regulation"):
+            raise ParameterError(f"data: {path} line {line}, column mode: expected open or regulation, got {m!r}")
+        mode.append(m)
+    return PressureFlowData(np.array(q), np.array(dp), tuple(mode), str(path))
 
 
 def power_law_data(q_slpm: Sequence[float], a: float = 0.032, b: float = 1.68) -> PressureFlowData:

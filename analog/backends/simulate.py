@@ -44,7 +44,8 @@ def check_spice_size(duration_s: float, spice: SpiceSettings, n_saves: int) -> N
     if size > MAX_SPICE_BYTES:
         raise ParameterError(f"duration: {duration_s:g} s at a largest step of {step:g} s is at least {points:.3g} "
                              f"time points, about {size / 1e9:.3g} GB of saved vectors in ngspice (limit "
-                             f"{MAX_SPICE_BYTES / 1e9:g} GB); shorten the run or raise --tmax")
+                             f"{MAX_SPICE_BYTES / 1e9:g} GB); shorten the run or raise TMAX (--tmax, or tmax_s in a "
+                             "scene's [solver.spice])")
 
 
 def run_here(circuit: Circuit, duration_s: float, backend: str, spice: SpiceSettings, scipy: ScipySettings,

@@ -16,7 +16,7 @@ import math
 from pathlib import Path
 
 from analog.cli.circuit_analysis import add_circuit_args
-from analog.cli.common import add_model_args as _add_model_args, number as _number, system_from as _system
+from analog.cli.common import number as _number, system_from as _system
 from analog.model.params import ParameterError
 
 
@@ -45,15 +45,13 @@ def _dumps(payload: dict) -> str:
 
 
 def _analysis_system(args):
-    """The ValveSystem of the model flags; the transient flags the analysis does not use are
-    refused (it integrates with its own settings, ``--cycle-rtol``), not silently ignored."""
-    from analog.cli.common import SOLVER_FLAGS, refuse
-    unused = set(SOLVER_FLAGS) | {"start", "dp0", "x0"}
-    if not getattr(args, "confirm", False):
-        # only the transients of --confirm run for --duration, in --confirm-backend
-        unused |= {"duration", "confirm_backend"}
-    refuse(getattr(args, "given", set()) & unused, "to the analysis (its integrations use --cycle-rtol; "
-           "--duration and --confirm-backend apply to --confirm)")
+    """The ValveSystem of the model flags; ``--duration`` and ``--confirm-backend`` without
+    ``--confirm`` are refused (only its transients use them), not silently ignored. The solver
+    and start flags are not on the analyses' parsers at all (they integrate with
+    ``--cycle-rtol`` from their own starts)."""
+    from analog.cli.common import refuse
+    unused = set() if getattr(args, "confirm", False) else {"duration", "confirm_backend"}
+    refuse(getattr(args, "given", set()) & unused, "without --confirm (they set its transients)")
     system = _system(args)
     if args.psi is not None:
         from analog.model.params import ValveSystem
@@ -282,7 +280,11 @@ def cmd_bifurcation(args) -> int:
         cyc = ", ".join(f"{'S' if c.stable else 'U'} {c.dp_min_kpa:.2f}..{c.dp_max_kpa:.2f} kPa" for c in r.cycles)
         lines.append(f"  {res.param} = {r.value:<12.6g} {eq}  cycles: {cyc or '-'}")
     lines.append("hopf: " + (", ".join(f"{h.value:.6g} ({h.kind}, l1 = {h.l1:.3g})" for h in res.hopf) or "none"))
-    lines.append("lpc (fold of limit cycles): " + (", ".join(f"{v:.6g}" for v in res.lpc) or "none"))
+    if args.no_cycles:   # not searched: "none" would claim there is no fold
+        lines.append("lpc (fold of limit cycles): not computed (--no-cycles)")
+        payload["lpc"] = None
+    else:
+        lines.append("lpc (fold of limit cycles): " + (", ".join(f"{v:.6g}" for v in res.lpc) or "none"))
     lines += [f"note: {n}" for n in res.notes]
     if args.confirm:
         payload["transients"], more = _confirm_bifurcation(args, system, res)
@@ -568,7 +570,11 @@ def cmd_figures(args) -> int:
 
 
 def _common(p: argparse.ArgumentParser) -> None:
-    _add_model_args(p)
+    # the valve and --duration (the length of --confirm's or a CIRCUIT's transients) only: the
+    # analyses integrate with their own settings (--cycle-rtol) from their own starts, so the
+    # solver and start flags are not offered (and argparse refuses them in one line)
+    from analog.cli.common import add_valve_args
+    add_valve_args(p)
     p.add_argument("--psi", type=_number, default=None, help="psi, 1/mm (same as --set psi_per_mm=...)")
     p.add_argument("--json", action="store_true", help="print one JSON object instead of text")
     p.add_argument("--out", default=None, help="folder for <analysis>.json and <analysis>.png")

@@ -65,6 +65,16 @@ def assignment(text: str) -> tuple[str, float]:
 
 
 def add_model_args(p: argparse.ArgumentParser) -> None:
+    """The single valve's flags: its parameters, its run (duration, start) and every solver's
+    settings (what ``simulate`` and ``sweep`` take)."""
+    add_valve_args(p)
+    add_run_args(p)
+    add_solver_args(p)
+
+
+def add_valve_args(p: argparse.ArgumentParser, duration: bool = True) -> argparse._ArgumentGroup:
+    """The valve's parameters (preset, Q_in, damping, rho, C0, --set) and, with ``duration``,
+    ``--duration``: what an analysis of the valve takes (it integrates with its own settings)."""
     g = p.add_argument_group("model")
     g.add_argument("--model", choices=("initial", "modified"), default="initial",
                    help="parameter preset: Table 1 (initial) or Table 2 (modified) (default initial)")
@@ -74,11 +84,22 @@ def add_model_args(p: argparse.ArgumentParser) -> None:
     g.add_argument("--c0", type=positive, default=0.06, help="chamber capacitance C0, SLPM*s/kPa (default 0.06)")
     g.add_argument("--set", type=assignment, action="append", default=[], metavar="FIELD=VALUE",
                    help="override any valve parameter, e.g. --set psi_per_mm=5 (repeatable)")
-    g.add_argument("--duration", type=positive, default=30.0, help="simulated time, s (default 30)")
+    if duration:
+        g.add_argument("--duration", type=positive, default=30.0, help="simulated time, s (default 30)")
+    return g
+
+
+def add_run_args(p: argparse.ArgumentParser) -> None:
+    """Where a transient of the single valve starts (``--start``, ``--dp0``, ``--x0``)."""
+    g = p.add_argument_group("start")
     g.add_argument("--start", choices=("closed", "equilibrium"), default="closed",
                    help="closed: dp=0, x=-h0; equilibrium: beside the stable open equilibrium (default closed)")
     g.add_argument("--dp0", type=number, default=None, help="initial Delta p, kPa (overrides --start)")
     g.add_argument("--x0", type=number, default=None, help="initial dome position, mm (overrides --start)")
+
+
+def add_solver_args(p: argparse.ArgumentParser) -> None:
+    """The settings of the three back ends (ngspice, scipy, compiled)."""
     s = p.add_argument_group("ngspice")
     s.add_argument("--spice-method", choices=SPICE_METHODS, default="gear",
                    help="ngspice integration method (default gear)")

@@ -113,9 +113,10 @@ def simulate_scene(args) -> int:
         written = write_scene_run(Path(args.out), scene, results, rows)
     if args.json:
         from analog.results.files import to_json
-        print(to_json({"scene": scene.name, "checks": rows,
-                       "runs": [{"backend": b, "status": r.status, "message": r.message, "wall_s": r.wall_s}
-                                for b, r in results.items()]}))
+        # the single valve's shape (docs/api.md), with the scene's name and its check windows
+        print(to_json({"runs": [{"backend": b, "status": r.status, "message": r.message, "wall_s": r.wall_s,
+                                 "steps": r.stats.get("steps"), "stats": dict(r.stats)} for b, r in results.items()],
+                       "scene": scene.name, "checks": rows}))
     else:
         print(scene.summary)
         for b, r in results.items():

@@ -44,7 +44,7 @@ def cmd_simulate(args) -> int:
         written = write_run(Path(args.out), results, rows, title, system.valve.x_open_mm)
     if args.json:
         from analog.results.files import to_json
-        print(to_json(rows))   # always a list, one object per back end, whatever --backend says
+        print(to_json({"runs": rows}))   # the shape of a scene's (docs/api.md): {"runs": [one per back end]}
     else:
         print(table(rows))
         for r in rows:

@@ -147,9 +147,9 @@ def cmd_sweep(args) -> int:
     finally:
         close()
     counts = ", ".join(f"{k} {v}" for k, v in sorted(result.status_counts().items()))
-    print(f"{len(result.rows)} of {len(result.rows) + result.n_pending} points done ({counts}); "
-          f"{result.n_run} run now in {result.wall_s:.2f} s ({result.runs_per_s:.2f} points/s), "
-          f"{result.n_resumed} found done")
+    print(f"{len(result.rows)} of {len(result.rows) + result.n_pending} points done"
+          + (f" ({counts})" if counts else "") + f"; {result.n_run} run now in {result.wall_s:.2f} s "
+          f"({result.runs_per_s:.2f} points/s), {result.n_resumed} found done")
     if args.out is not None:
         print(f"table: {args.out / 'points.csv'}")
         axes = [c for c in result.columns[1:] if c in case_axes(case)]

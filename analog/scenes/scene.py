@@ -331,7 +331,7 @@ def _settings(raw: dict) -> tuple[SpiceSettings, ScipySettings, CompiledSettings
     _keys(raw, "solver", {"spice", "scipy", "compiled"})
     sp_raw, sc_raw, co_raw = raw.get("spice", {}), raw.get("scipy", {}), raw.get("compiled", {})
     _keys(sp_raw, "solver.spice", {"reltol", "abstol", "vntol", "chgtol", "method", "tstep_s", "tmax_s", "maxord"})
-    _keys(sc_raw, "solver.scipy", {"method", "rtol", "atol", "max_step_s"})
+    _keys(sc_raw, "solver.scipy", {"method", "rtol", "atol", "max_step_s", "max_steps"})
     _keys(co_raw, "solver.compiled", {"method", "rtol", "atol", "max_step_s", "max_steps"})
     return SpiceSettings(**sp_raw), ScipySettings(**sc_raw), CompiledSettings(**co_raw)
 

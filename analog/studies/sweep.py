@@ -33,7 +33,7 @@ import os
 import re
 import sys
 import time
-from concurrent.futures import FIRST_COMPLETED, Executor, Future, ProcessPoolExecutor, ThreadPoolExecutor, wait
+from concurrent.futures import FIRST_COMPLETED, Executor, Future, ProcessPoolExecutor, wait
 from dataclasses import asdict, dataclass, field, fields, replace
 from pathlib import Path
 from typing import Any, Iterable, Mapping, Protocol, Sequence
@@ -419,7 +419,8 @@ def check_grid(case: SweepCase, grid: Mapping[str, Sequence[float]]) -> dict[str
         out[name] = checked
     n = math.prod(len(v) for v in out.values())
     if n > MAX_POINTS:
-        raise ParameterError(f"grid: {n} points is more than the {MAX_POINTS} allowed")
+        raise ParameterError(f"grid: {n} points is more than the {MAX_POINTS} allowed; split it into "
+                             "sweeps of fewer points (one per value of an axis, each with its own --out)")
     return out
 
 
@@ -665,8 +666,28 @@ def executor_for(scheduler: str | None = None, workers: int | None = None):
     return ex, close
 
 
+#: grids of this many points to run or more are announced on stderr before they start
+LARGE_SWEEP_POINTS = 10_000
 #: points per compiled call when the sweep's back end is ``compiled``
 BATCH_CHUNK = 64
+
+
+def _as_finished(pending: set[Future]):
+    """The futures of ``pending`` (a set it empties) in groups, as they finish."""
+    while pending:
+        finished, rest = wait(pending, return_when=FIRST_COMPLETED)
+        pending.difference_update(finished)
+        yield finished
+
+
+def _run_here(case, chunk, isolate: bool, timeout_s: float | None) -> list[Future]:
+    """One chunk run in this thread, as a finished future (the shape ``_as_finished`` yields)."""
+    fut: Future = Future()
+    try:
+        fut.set_result(_run_chunk(case, chunk, isolate, timeout_s))
+    except Exception as exc:  # noqa: BLE001 -- reported as a lost task, as an executor's would be
+        fut.set_exception(exc)
+    return [fut]
 
 
 def _batched(case, isolate: bool) -> bool:
@@ -700,12 +721,17 @@ def run_sweep(case: SweepCase, grid: Mapping[str, Sequence[float]], *, out: str 
         chunk_size = BATCH_CHUNK if _batched(case, isolate) else 1
     if isinstance(chunk_size, bool) or not isinstance(chunk_size, int) or chunk_size < 1:
         raise ParameterError(f"chunk_size: must be a whole number >= 1, got {chunk_size!r}")
+    # A value the case refuses on its own is a user error: refuse it before anything runs. Each
+    # axis value is checked once against the base point (a 10^6-point grid of a few axes costs
+    # a few checks, not 10^6 of ~1 ms); a combination refused only together becomes that
+    # point's row with status invalid (``evaluate_point``), as one bad point never stops a sweep.
+    for name, values in grid.items():
+        for value in values:
+            try:
+                case.with_values({name: value})
+            except ParameterError as exc:
+                raise ParameterError(f"grid {name}={value:g}: {exc}") from None
     points = grid_points(grid)
-    for values in points:  # a value the case refuses is a user error: refuse before anything runs
-        try:
-            case.with_values(values)
-        except ParameterError as exc:
-            raise ParameterError(f"grid point {values}: {exc}") from None
     columns = table_columns(grid)
     meta = {"case": case.describe(), "grid": {k: list(v) for k, v in grid.items()}, "columns": columns}
 
@@ -720,11 +746,17 @@ def run_sweep(case: SweepCase, grid: Mapping[str, Sequence[float]], *, out: str 
             if i not in done or (retry_failed and done[i].get("status") != OK)]
     n_resumed = len(points) - len(todo)
     chunks = [todo[k:k + chunk_size] for k in range(0, len(todo), chunk_size)]
+    if len(todo) >= LARGE_SWEEP_POINTS:   # hours of work may follow: say so, bar or no bar
+        print(f"sweep: running {len(todo)} points ({n_resumed} found done) in {len(chunks)} tasks; with "
+              "--out, Ctrl-C stops and the same command continues", file=sys.stderr, flush=True)
 
     own_executor = executor is None
-    if own_executor and chunks:
-        # a compiled case runs each chunk on all cores inside one call: one thread feeds it
-        executor = ThreadPoolExecutor(1) if _batched(case, isolate) else local_executor(workers)
+    # a compiled case runs each chunk on all cores inside one call, fed from this (the main)
+    # thread: a Ctrl-C then reaches the kernel's stop flag, or ends a compile at once, and no
+    # executor thread is left running for the interpreter to join at exit
+    inline = own_executor and _batched(case, isolate)
+    if own_executor and chunks and not inline:
+        executor = local_executor(workers)
     if progress is None:
         progress = sys.stderr.isatty()
     from tqdm import tqdm
@@ -739,9 +771,13 @@ def run_sweep(case: SweepCase, grid: Mapping[str, Sequence[float]], *, out: str 
     if out is not None:  # opened last, right before the try that closes it
         table = open(out / TABLE_NAME, "a", encoding="utf-8")
     try:
-        pending = {executor.submit(_run_chunk, case, c, isolate, timeout_s) for c in chunks}
-        while pending:
-            finished, pending = wait(pending, return_when=FIRST_COMPLETED)
+        if inline:
+            pending = set()
+            arrivals = (_run_here(case, c, isolate, timeout_s) for c in chunks)
+        else:
+            pending = {executor.submit(_run_chunk, case, c, isolate, timeout_s) for c in chunks}
+            arrivals = _as_finished(pending)
+        for finished in arrivals:
             for fut in finished:
                 try:
                     rows = fut.result()

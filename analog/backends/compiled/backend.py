@@ -129,11 +129,80 @@ if hasattr(os, "register_at_fork"):
     os.register_at_fork(after_in_child=_forget_kernel_thread)
 
 
+#: after a Ctrl-C, how long to wait for the kernel to see its stop flag, s: a running kernel
+#: stops within a step (microseconds); one that has not is compiling, which cannot be stopped
+STOP_WAIT_S = 1.0
+
+
+class CompileWatch:
+    """numba's compile events during one compiled call (a numba ``Listener``, registered only
+    while the call runs): the first compile says so on stderr, since it takes 15-60 s (more when
+    the stiff method is first needed) and looks like a hang otherwise. ``seconds`` is the time
+    numba held its compiler lock (compiling and writing machine code to its cache, or loading
+    it from there), reported apart from the kernel's. numba fires no compile event when it
+    loads machine code from its cache, so a cached structure prints nothing."""
+
+    NOTICE = ("analog: compiling the compiled back end's code for this circuit (once per circuit "
+              "structure, 15-60 s; cached in {where})")
+
+    def __init__(self) -> None:
+        from numba.core import event
+        self._event = event
+        self.seconds = 0.0
+        self._lock_depth = 0   # the compiler lock is re-entrant: count its nesting
+        self._t0 = 0.0
+        self._said = False
+        watch = self
+
+        class _Compile(event.Listener):
+            def on_start(self, ev) -> None:
+                watch._compile_starts()
+
+            def on_end(self, ev) -> None:
+                pass
+
+        class _Lock(event.Listener):
+            def on_start(self, ev) -> None:
+                if watch._lock_depth == 0:
+                    watch._t0 = time.perf_counter()
+                watch._lock_depth += 1
+
+            def on_end(self, ev) -> None:
+                watch._lock_depth -= 1
+                if watch._lock_depth == 0:
+                    watch.seconds += time.perf_counter() - watch._t0
+        self._listeners = (("numba:compile", _Compile()), ("numba:compiler_lock", _Lock()))
+
+    def _compile_starts(self) -> None:
+        if not self._said:
+            import sys
+
+            from analog.backends.compiled.codegen import cache_dir
+            print(self.NOTICE.format(where=cache_dir()), file=sys.stderr, flush=True)
+            self._said = True
+
+    def __enter__(self) -> "CompileWatch":
+        for kind, listener in self._listeners:
+            self._event.register(kind, listener)
+        return self
+
+    def __exit__(self, *exc) -> None:
+        for kind, listener in self._listeners:
+            self._event.unregister(kind, listener)
+        if self._said and exc[0] is None:
+            import sys
+            print(f"analog: compiled in {self.seconds:.1f} s (not counted as kernel time)", file=sys.stderr,
+                  flush=True)
+
+
 def _interruptible(fn):
     """Run ``fn(control)`` so that Ctrl-C stops it: from the main thread, on the kernel thread
     (the kernel releases the GIL), while the main thread waits and, on Ctrl-C, sets
-    ``control[0]``: the kernel stops at its next step instead of running on. Called from any
-    other thread (which never receives Ctrl-C), ``fn`` runs right there."""
+    ``control[0]``: the kernel stops at its next step instead of running on. A kernel still
+    busy ``STOP_WAIT_S`` later is numba compiling it (15-60 s, no steps to stop at): the
+    interrupt is raised then, leaving the daemon kernel thread to finish compiling while the
+    process exits (a later job in this process waits for it). Called from any other thread
+    (which never receives Ctrl-C), ``fn`` runs right there."""
     global _KERNEL_THREAD
     control = np.zeros(1, np.int64)
     if threading.current_thread() is not threading.main_thread():
@@ -152,7 +221,7 @@ def _interruptible(fn):
     except KeyboardInterrupt:
         control[0] = 1
         if queued:
-            done.wait()
+            done.wait(STOP_WAIT_S)
         raise
     if "error" in box:
         raise box["error"]
@@ -168,10 +237,14 @@ def simulate_compiled(circuit: Circuit, duration_s: float, settings: CompiledSet
     valves = {v.name: (v.inlet, v.outlet) for v in circuit.valves}
     p = prepare(circuit)
     t_setup = time.perf_counter() - t_wall
-    t, y, stats, status, t_end, method = _interruptible(lambda control: run_kernel(p, duration_s, settings, control))
-    t_kernel = time.perf_counter() - t_wall - t_setup
+    with CompileWatch() as watch:
+        t, y, stats, status, t_end, method = _interruptible(
+            lambda control: run_kernel(p, duration_s, settings, control))
+    # wall_s holds everything; kernel_s is the integration alone, compile_s numba's compile (or load)
+    t_kernel = time.perf_counter() - t_wall - t_setup - watch.seconds
     counts = {"nfev": int(stats[0]), "steps": int(stats[1]), "rejected": int(stats[2]), "events": int(stats[3]),
-              "turning_points": int(stats[4]), "setup_s": t_setup, "kernel_s": t_kernel, "method": method}
+              "turning_points": int(stats[4]), "setup_s": t_setup, "kernel_s": t_kernel,
+              "compile_s": watch.seconds, "method": method}
     if status != 0:
         message = f"compiled kernel stopped at t = {t_end:.6g} s: {STATUS_MESSAGES.get(int(status), 'status ' + str(status))}"
         if not np.all(np.isfinite(y)):

@@ -14,7 +14,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from analog.backends.compiled.backend import STATUS_MESSAGES, Prepared, _interruptible
+from analog.backends.compiled.backend import STATUS_MESSAGES, CompileWatch, Prepared, _interruptible
 from analog.backends.settings import CompiledSettings
 
 MODES = {0: "failed", 1: "oscillation", 2: "regulation", 3: "open", 4: "closed", 5: "undetermined"}
@@ -56,12 +56,13 @@ def run_batch(p: Prepared, points: BatchPoints, duration_s: float, settings: Com
     stops = np.array(p.ode.circuit.breakpoints(duration_s), float)
     import numba   # loaded with the generated module already; imported here to keep this module light
     t0 = time.perf_counter()
-    res = _interruptible(lambda control: p.module.batch(
-        points.Y0, points.codes, float(duration_s), stops, p.ut, p.uv, p.un, points.K, p.sw_idx, points.SW_XO,
-        p.n_turning, settings.rtol, settings.atol, settings.max_step_s or np.inf, settings.max_steps, control,
-        _METHOD_CODE[settings.method], i_in, i_out, i_x, points.x_open, points.x_min_open, t_from, t_to,
-        threshold_kpa, numba.get_num_threads()))
-    wall = (time.perf_counter() - t0) / max(len(res), 1)
+    with CompileWatch() as watch:
+        res = _interruptible(lambda control: p.module.batch(
+            points.Y0, points.codes, float(duration_s), stops, p.ut, p.uv, p.un, points.K, p.sw_idx, points.SW_XO,
+            p.n_turning, settings.rtol, settings.atol, settings.max_step_s or np.inf, settings.max_steps, control,
+            _METHOD_CODE[settings.method], i_in, i_out, i_x, points.x_open, points.x_min_open, t_from, t_to,
+            threshold_kpa, numba.get_num_threads()))
+    wall = (time.perf_counter() - t0 - watch.seconds) / max(len(res), 1)   # a first compile is not a point's
     rows = []
     for r in res:
         status = int(r[0])

@@ -203,7 +203,7 @@ def integrate(ode: CircuitOde, duration_s: float, settings: ScipySettings = Scip
             status = FAILED
             message = (f"the scipy run took more than max_steps = {settings.max_steps} steps and stopped at "
                        f"t = {ts[-1]:.6g} s of {duration_s:g} s; shorten the run, loosen rtol or raise "
-                       "max_steps (--max-steps)")
+                       "max_steps (--max-steps, or max_steps in a scene's [solver.scipy])")
             break
         if seg.failed is not None:
             status = FAILED
