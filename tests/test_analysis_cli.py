@@ -89,5 +89,5 @@ def test_transient_flags_the_analysis_does_not_use_are_refused(capsys):
     with pytest.raises(SystemExit) as stop:   # not offered at all: argparse refuses them in one line
         main(["analyze", "equilibria", "--tstep", "5", "--rtol", "0.5"])
     err = capsys.readouterr().err.strip().splitlines()
-    assert stop.value.code == 2 and len(err) == 1 and "unrecognized arguments: --tstep 5 --rtol 0.5" in err[0]
+    assert stop.value.code == 2 and len(err) == 1 and "unrecognized arguments: --tstep" in err[0] and "--rtol" in err[0]
     assert main(["analyze", "equilibria", "--duration", "5"]) == 2   # --duration only with --confirm

@@ -154,11 +154,15 @@ def test_ctrl_c_during_a_first_compile_stops_at_once(tmp_path):
         if sel.select(timeout=1.0):
             err += os.read(proc.stderr.fileno(), 4096)
     assert b"compiling" in err, err
-    time.sleep(2.0)   # well inside the compile (15-60 s)
+    time.sleep(2.0)   # well inside the compile (15-60 s, minutes on a loaded machine)
     t0 = time.monotonic()
     proc.send_signal(signal.SIGINT)
+    while b"interrupted" not in err and time.monotonic() - t0 < 60:
+        if sel.select(timeout=0.05):
+            err += os.read(proc.stderr.fileno(), 4096)
+    assert time.monotonic() - t0 < 2.5, err   # said at once, not after the compile
     _, rest = proc.communicate(timeout=60)
-    assert time.monotonic() - t0 < 3.0
+    assert time.monotonic() - t0 < 5.0   # and gone, as tests/test_interrupt.py asks of a run
     lines = (err + rest).decode().strip().splitlines()
     assert proc.returncode == 130 and len(lines) == 2 and lines[1] == "analog: interrupted", lines
     assert not (tmp_path / "run").exists()
@@ -259,3 +263,42 @@ def test_bench_help_names_the_files_quick_writes():
     for name in quick_names:
         stem, ext = name.rsplit(".", 1)
         assert name in text or f"{stem}.csv/.{ext}" in text or f"{stem}.csv/.png" in text, name
+
+
+def test_ctrl_c_while_the_command_line_loads_is_one_line():
+    proc = subprocess.Popen([sys.executable, "-c", "import signal, sys\n"
+                             "import analog.cli.main as m\n"
+                             "m.build_parser = lambda: signal.raise_signal(signal.SIGINT)\n"
+                             "sys.exit(m.main(['scenes']))"], cwd=ROOT, stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True)
+    _, err = proc.communicate(timeout=120)
+    assert proc.returncode == 130 and err.strip().splitlines() == ["analog: interrupted"], err
+
+
+@pytest.mark.parametrize("delay_s", [0.3, 2.0])
+def test_ctrl_c_during_a_compiled_sweep_is_one_line_and_quick(delay_s, tmp_path):
+    import selectors
+    out = tmp_path / "sweep"
+    proc = subprocess.Popen([sys.executable, "-m", "analog.cli.main", "sweep", "--backend", "compiled",
+                             "--grid", "damping=10:1000:20:log", "--grid", "qin=2:30:20", "--duration", "300",
+                             "--no-progress", "--out", str(out)], cwd=ROOT,
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+    deadline = time.monotonic() + 600
+    while not (out / "points.csv").exists() and time.monotonic() < deadline and proc.poll() is None:
+        time.sleep(0.1)   # the sweep has started: its table is there
+    err = b""
+    sel = selectors.DefaultSelector()
+    sel.register(proc.stderr, selectors.EVENT_READ)
+    t_wait = time.monotonic() + delay_s
+    while time.monotonic() < t_wait:   # inside the first batch (or its compile)
+        if sel.select(timeout=0.05):
+            err += os.read(proc.stderr.fileno(), 4096)
+    assert proc.poll() is None
+    t0 = time.monotonic()
+    proc.send_signal(signal.SIGINT)
+    stdout, rest = proc.communicate(timeout=120)
+    assert time.monotonic() - t0 < 5.0
+    lines = [ln for ln in (err + rest).decode().splitlines()
+             if not ln.startswith("analog: compil")]   # a first compile of the batch kernel says so
+    assert proc.returncode == 130 and lines == ["interrupted: run the same command again to continue"], lines
+    assert b"points done" in stdout

@@ -247,3 +247,18 @@ class RunBar:
 
     def __exit__(self, *exc) -> None:
         self._bar.close()
+
+
+def end_if_compile_abandoned(status: int) -> int:
+    """``status``, or the process ended at once with it when a Ctrl-C left numba compiling on
+    the compiled back end's daemon thread (``compile_abandoned``): Python's own shutdown would
+    wait seconds on numba's locks, and nothing is left to write (run folders are written whole
+    or not at all, a sweep's table is closed line by line)."""
+    import os
+    import sys
+    compiled = sys.modules.get("analog.backends.compiled.backend")   # never imported just for this
+    if compiled is not None and compiled.compile_abandoned():
+        sys.stdout.flush()
+        sys.stderr.flush()
+        os._exit(status)
+    return status

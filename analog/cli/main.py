@@ -57,7 +57,11 @@ def _chosen_parser(parser: argparse.ArgumentParser, argv: list[str]) -> argparse
 def main(argv: list[str] | None = None) -> int:
     """Entry point of the ``analog`` console script."""
     argv = sys.argv[1:] if argv is None else list(argv)
-    parser = build_parser()
+    try:   # a Ctrl-C while the parser's imports load (seconds on a busy machine) is one line too
+        parser = build_parser()
+    except KeyboardInterrupt:
+        print("analog: interrupted", file=sys.stderr)
+        return 130
     args = parser.parse_args(argv)
     args.given = given_flags(_chosen_parser(parser, argv), argv)
     try:
@@ -70,7 +74,8 @@ def main(argv: list[str] | None = None) -> int:
         return 2
     except KeyboardInterrupt:   # Ctrl-C: one line, no traceback; run folders are written whole or not at all
         print("analog: interrupted", file=sys.stderr)
-        return 130
+        from analog.cli.common import end_if_compile_abandoned
+        return end_if_compile_abandoned(130)
     except BrokenPipeError:   # the reader went away (``analog scenes | head``): stop quietly
         os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
         return 141

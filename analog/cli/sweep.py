@@ -163,7 +163,8 @@ def cmd_sweep(args) -> int:
             print(f"figure: {args.out / 'modes.png'}")
     if result.interrupted:
         print("interrupted: run the same command again to continue", file=sys.stderr)
-        return 130
+        from analog.cli.common import end_if_compile_abandoned
+        return end_if_compile_abandoned(130)
     if result.n_pending:
         print(f"{result.n_pending} points were lost to the executor: run the same command again "
               "to finish them", file=sys.stderr)

@@ -195,6 +195,15 @@ class CompileWatch:
                   flush=True)
 
 
+_ABANDONED = False
+
+
+def compile_abandoned() -> bool:
+    """True when a Ctrl-C left the kernel thread compiling (``_interruptible``): the process
+    should then end without Python's shutdown, which waits seconds on numba's locks."""
+    return _ABANDONED
+
+
 def _interruptible(fn):
     """Run ``fn(control)`` so that Ctrl-C stops it: from the main thread, on the kernel thread
     (the kernel releases the GIL), while the main thread waits and, on Ctrl-C, sets
@@ -220,8 +229,9 @@ def _interruptible(fn):
             pass
     except KeyboardInterrupt:
         control[0] = 1
-        if queued:
-            done.wait(STOP_WAIT_S)
+        if queued and not done.wait(STOP_WAIT_S):
+            global _ABANDONED
+            _ABANDONED = True
         raise
     if "error" in box:
         raise box["error"]
