@@ -15,7 +15,6 @@ from analog.results.metrics import compute_metrics, crossings
 from analog.results.files import netlist_file, to_json, trace_timeseries_csv, write_run_files
 from analog.backends.result import Run
 from analog.scenes.scene import Check, Scene
-from analog.backends.settings import CompiledSettings
 from analog.backends.simulate import simulate
 
 
@@ -24,14 +23,13 @@ def run_scene(scene: Scene, backends: Sequence[str] = ("spice", "scipy"), *, lea
               timeout_s: float | None = None, progress=None) -> dict[str, Run]:
     """Back end -> result of the scene, through the one run path (``backends.simulate``: retry
     ladder, optional isolation). ``duration_s`` shortens it (e.g. for a quick test);
-    ``spice``/``scipy`` replace the scene's solver settings (a preset); ``timeout_s`` runs each
+    ``spice``/``scipy``/``compiled`` replace the scene's solver settings (a preset); ``timeout_s`` runs each
     back end in an isolated worker with that time limit (s); ``progress`` is passed to each
     run (``backends.simulate``)."""
     duration = scene.duration_s if duration_s is None else duration_s
     spice = scene.spice if spice is None else spice
     scipy = scene.scipy if scipy is None else scipy
-    # the compiled back end takes the scene's scipy tolerances unless told otherwise
-    compiled = CompiledSettings(rtol=scipy.rtol, atol=scipy.atol, max_step_s=scipy.max_step_s) if compiled is None else compiled
+    compiled = scene.compiled if compiled is None else compiled   # [solver.compiled], never scipy's
     return {b: simulate(scene.circuit, duration, b, spice, scipy, scene.saves, lean=lean, timeout_s=timeout_s,
                         compiled=compiled, progress=progress, measures=scene_measures(scene) if b == "spice" else ())
             for b in backends}
@@ -91,14 +89,18 @@ def check_rows(scene: Scene, results: dict[str, Run]) -> list[dict]:
 
 
 def write_scene_run(out_dir: Path, scene: Scene, results: dict[str, Run], rows: list[dict]) -> list[Path]:
-    """The scene's run folder: timeseries.csv, summary.json, plot.png and (for SPICE) netlist.cir."""
+    """The scene's run folder: timeseries.csv and plot.png (when a back end produced traces),
+    summary.json (always) and (when ngspice ran) netlist.cir; returns the paths written."""
     from analog.scenes.plot import plot_scene
     summary = {"scene": scene.name, "title": scene.title, "paper": scene.paper, "duration_s": scene.duration_s,
                "runs": [{"backend": b, "status": r.status, "message": r.message, "wall_s": r.wall_s,
                          "stats": r.stats} for b, r in results.items()],
                "checks": rows}
     units = [scene.circuit.trace_unit(n) for n in scene.saves]
-    files = {"timeseries.csv": trace_timeseries_csv(list(results.values()), scene.saves, units),
-             "summary.json": to_json(summary) + "\n", "plot.png": plot_scene(scene, results, rows),
-             **netlist_file(list(results.values()))}
-    return write_run_files(out_dir, files)
+    runs = list(results.values())
+    any_data = any(r.ok for r in runs)   # a folder of failed runs holds no empty table or figure
+    files = {"timeseries.csv": trace_timeseries_csv(runs, scene.saves, units)} if any_data else {}
+    files["summary.json"] = to_json(summary) + "\n"
+    if any_data:
+        files["plot.png"] = plot_scene(scene, results, rows)
+    return write_run_files(out_dir, {**files, **netlist_file(runs)})

@@ -33,7 +33,7 @@ import os
 import re
 import sys
 import time
-from concurrent.futures import FIRST_COMPLETED, Executor, Future, ProcessPoolExecutor, ThreadPoolExecutor, wait
+from concurrent.futures import FIRST_COMPLETED, Executor, Future, ProcessPoolExecutor, wait
 from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
 from typing import Any, Iterable, Mapping, Protocol, Sequence
@@ -266,14 +266,29 @@ def _load_scene_cached(source: str):
 _scene_loader = None
 
 
+def _scene_data_cached(source: str):
+    """(TOML table, source, folder) of a scene, read once per process (``load_scene_data``)."""
+    from functools import lru_cache
+
+    global _scene_data_loader
+    if _scene_data_loader is None:
+        from analog.scenes.scene import load_scene_data
+        _scene_data_loader = lru_cache(maxsize=16)(load_scene_data)
+    return _scene_data_loader(source)
+
+
+_scene_data_loader = None
+
+
 @dataclass(frozen=True)
 class SceneCase:
     """One run of a scene (built-in name or ``.toml`` path) with valve fields replaced.
 
     Axes: ``<valve>__<field>`` for every valve element of the scene and every ValveParams field
     (e.g. ``valve__damping``), and ``duration_s`` (None: the scene's own). The metrics are those
-    of valve ``valve`` (default: the scene's first valve) over the last half of the run. A
-    damping *schedule* in the scene replaces the constant damping, as in the scene itself.
+    of valve ``valve`` (default: the scene's first valve) over the last half of the run. An axis
+    value is the valve's parameter as if the scene's ``set`` table held it: a damping schedule
+    keeps its pulses' values and takes the axis value outside them.
     """
 
     scene: str
@@ -283,7 +298,7 @@ class SceneCase:
     valve: str | None = None
     spice: SpiceSettings | None = None   # None: the scene's own solver settings
     scipy: ScipySettings | None = None
-    compiled: CompiledSettings | None = None   # None: the scene's scipy tolerances
+    compiled: CompiledSettings | None = None   # None: the scene's own [solver.compiled]
 
     def __post_init__(self) -> None:
         from analog.backends.simulate import BACKENDS
@@ -318,7 +333,6 @@ class SceneCase:
 
     def build(self):
         """The scene with the valve overrides applied (validated by ValveParams)."""
-        from analog.circuit.elements import Valve
         scene = _load_scene_cached(self.scene)
         per_valve: dict[str, dict[str, float]] = {}
         for key, value in self.overrides:
@@ -327,13 +341,17 @@ class SceneCase:
         unknown = sorted(set(per_valve) - set(self._valves()))
         if unknown:
             raise ParameterError(f"overrides: scene {self.scene!r} has no valve {unknown}")
-        elements = []
-        for e in scene.circuit.elements:
-            if isinstance(e, Valve) and e.name in per_valve:
-                e = Valve(e.name, e.inlet, e.outlet, e.valve.with_overrides(**per_valve[e.name]), e.x0_mm,
-                          e.damping, e.push_gain, e.push_target)
-            elements.append(e)
-        return replace(scene, circuit=replace(scene.circuit, elements=tuple(elements)))
+        if not per_valve:
+            return scene
+        # The values go into the valve's `set` table and the scene is read again, as if its file
+        # said them: what the scene builds from a valve parameter (a damping schedule's level
+        # outside its pulses, an [initial] equilibrium) then follows the axis (docs/scenes.md).
+        from analog.scenes.scene import parse_scene
+        data, source, folder = _scene_data_cached(self.scene)
+        specs = [dict(spec, set={**spec.get("set", {}), **per_valve[spec["name"]]})
+                 if spec.get("kind") == "valve" and spec.get("name") in per_valve else spec
+                 for spec in data["elements"]]
+        return parse_scene({**data, "elements": specs}, source, folder)
 
     def evaluate(self) -> dict:
         """Run the scene on the back end; metrics of the measured valve over the last half."""
@@ -360,10 +378,7 @@ class SceneCase:
         durations = {c.duration_s or scenes[0].duration_s for c in cases}
         if len(durations) != 1:
             raise ParameterError("batch: the points of one compiled call need one duration")
-        compiled = self.compiled
-        if compiled is None:   # as run_scene: the scene's scipy tolerances
-            sc = self.scipy or scenes[0].scipy
-            compiled = CompiledSettings(rtol=sc.rtol, atol=sc.atol, max_step_s=sc.max_step_s)
+        compiled = scenes[0].compiled if self.compiled is None else self.compiled   # as run_scene
         return circuit_batch_rows([sc.circuit for sc in scenes], durations.pop(), compiled,
                                   self.valve or next(iter(self._valves())))
 
@@ -403,7 +418,8 @@ def check_grid(case: SweepCase, grid: Mapping[str, Sequence[float]]) -> dict[str
         out[name] = checked
     n = math.prod(len(v) for v in out.values())
     if n > MAX_POINTS:
-        raise ParameterError(f"grid: {n} points is more than the {MAX_POINTS} allowed")
+        raise ParameterError(f"grid: {n} points is more than the {MAX_POINTS} allowed; split it into "
+                             "sweeps of fewer points (one per value of an axis, each with its own --out)")
     return out
 
 
@@ -461,7 +477,7 @@ def evaluate_point(case: SweepCase, values: Mapping[str, float], isolate: bool =
     try:
         point = case.with_values(values)
         if isolate:
-            row.update(process_worker().call(_evaluate_case, point, timeout_s=timeout_s))
+            row.update(process_worker().call(_evaluate_case, point, timeout_s=timeout_s, label="the point"))
         else:
             row.update(point.evaluate())
     except ParameterError as exc:
@@ -649,8 +665,28 @@ def executor_for(scheduler: str | None = None, workers: int | None = None):
     return ex, close
 
 
+#: grids of this many points to run or more are announced on stderr before they start
+LARGE_SWEEP_POINTS = 10_000
 #: points per compiled call when the sweep's back end is ``compiled``
 BATCH_CHUNK = 64
+
+
+def _as_finished(pending: set[Future]):
+    """The futures of ``pending`` (a set it empties) in groups, as they finish."""
+    while pending:
+        finished, rest = wait(pending, return_when=FIRST_COMPLETED)
+        pending.difference_update(finished)
+        yield finished
+
+
+def _run_here(case, chunk, isolate: bool, timeout_s: float | None) -> list[Future]:
+    """One chunk run in this thread, as a finished future (the shape ``_as_finished`` yields)."""
+    fut: Future = Future()
+    try:
+        fut.set_result(_run_chunk(case, chunk, isolate, timeout_s))
+    except Exception as exc:  # noqa: BLE001 -- reported as a lost task, as an executor's would be
+        fut.set_exception(exc)
+    return [fut]
 
 
 def _batched(case, isolate: bool) -> bool:
@@ -684,31 +720,42 @@ def run_sweep(case: SweepCase, grid: Mapping[str, Sequence[float]], *, out: str 
         chunk_size = BATCH_CHUNK if _batched(case, isolate) else 1
     if isinstance(chunk_size, bool) or not isinstance(chunk_size, int) or chunk_size < 1:
         raise ParameterError(f"chunk_size: must be a whole number >= 1, got {chunk_size!r}")
+    # A value the case refuses on its own is a user error: refuse it before anything runs. Each
+    # axis value is checked once against the base point (a 10^6-point grid of a few axes costs
+    # a few checks, not 10^6 of ~1 ms); a combination refused only together becomes that
+    # point's row with status invalid (``evaluate_point``), as one bad point never stops a sweep.
+    for name, values in grid.items():
+        for value in values:
+            try:
+                case.with_values({name: value})
+            except ParameterError as exc:
+                raise ParameterError(f"grid {name}={value:g}: {exc}") from None
     points = grid_points(grid)
-    for values in points:  # a value the case refuses is a user error: refuse before anything runs
-        try:
-            case.with_values(values)
-        except ParameterError as exc:
-            raise ParameterError(f"grid point {values}: {exc}") from None
     columns = table_columns(grid)
     meta = {"case": case.describe(), "grid": {k: list(v) for k, v in grid.items()}, "columns": columns}
 
     done: dict[int, dict] = {}
     table = None
     if out is not None:
-        out = Path(out)
-        if out.exists() and not out.is_dir():
-            raise ParameterError(f"out: {out} exists and is not a folder")
+        from analog.results.files import SWEEP_FILES, check_out_folder
+        # the rule of every --out: a new folder or a sweep's own, never one with other files in it
+        out = check_out_folder(out, SWEEP_FILES, "sweep", written_in_place=True)
         done = _prepare_out(out, meta, columns, restart)
     todo = [(i, v) for i, v in enumerate(points)
             if i not in done or (retry_failed and done[i].get("status") != OK)]
     n_resumed = len(points) - len(todo)
     chunks = [todo[k:k + chunk_size] for k in range(0, len(todo), chunk_size)]
+    if len(todo) >= LARGE_SWEEP_POINTS:   # hours of work may follow: say so, bar or no bar
+        print(f"sweep: running {len(todo)} points ({n_resumed} found done) in {len(chunks)} tasks; with "
+              "--out, Ctrl-C stops and the same command continues", file=sys.stderr, flush=True)
 
     own_executor = executor is None
-    if own_executor and chunks:
-        # a compiled case runs each chunk on all cores inside one call: one thread feeds it
-        executor = ThreadPoolExecutor(1) if _batched(case, isolate) else local_executor(workers)
+    # a compiled case runs each chunk on all cores inside one call, fed from this (the main)
+    # thread: a Ctrl-C then reaches the kernel's stop flag, or ends a compile at once, and no
+    # executor thread is left running for the interpreter to join at exit
+    inline = own_executor and _batched(case, isolate)
+    if own_executor and chunks and not inline:
+        executor = local_executor(workers)
     if progress is None:
         progress = sys.stderr.isatty()
     from tqdm import tqdm
@@ -723,9 +770,13 @@ def run_sweep(case: SweepCase, grid: Mapping[str, Sequence[float]], *, out: str 
     if out is not None:  # opened last, right before the try that closes it
         table = open(out / TABLE_NAME, "a", encoding="utf-8")
     try:
-        pending = {executor.submit(_run_chunk, case, c, isolate, timeout_s) for c in chunks}
-        while pending:
-            finished, pending = wait(pending, return_when=FIRST_COMPLETED)
+        if inline:
+            pending = set()
+            arrivals = (_run_here(case, c, isolate, timeout_s) for c in chunks)
+        else:
+            pending = {executor.submit(_run_chunk, case, c, isolate, timeout_s) for c in chunks}
+            arrivals = _as_finished(pending)
+        for finished in arrivals:
             for fut in finished:
                 try:
                     rows = fut.result()
