@@ -6,8 +6,9 @@ of several valves, chambers and restrictions has not. Here the assembled ODE of 
 is solved for rhs(y) = 0 on each combination of valve branches, with each valve's dome position
 held on its branch's side of x_open (closed: x <= x_open; open: x > x_open), by a damped Newton
 iteration from many starting guesses. The eigenvalues of the Jacobian at each root give its
-stability (stable when every real part is < 0, Sec. 5 of the paper), and each valve's dome
-position names the mode it would be in (``model.modes``: closed, regulation, saddle, open).
+stability (stable when every real part is < 0, Sec. 5 of the paper), and each valve's mode
+follows from its dome position and that stability (``model.modes.state_mode``: closed,
+regulation, open, or saddle/unstable for an open valve in a state with a growing direction).
 
 A root search finds steady states; it cannot prove there are no others. The guesses are the
 caller's (a transient's end, its mean over a cycle) plus spread points: per valve, dome
@@ -27,7 +28,7 @@ import numpy as np
 from analog.backends.ode.assemble import CircuitOde
 from analog.circuit.circuit import Circuit
 from analog.model import physics as ph
-from analog.model.modes import equilibrium_mode, mode_bounds
+from analog.model.modes import ZERO_EIGENVALUE_REL, mode_bounds, state_mode
 from analog.model.numeric import ValveFunctions
 from analog.model.spring import spring_extrema
 from analog.analysis.equilibria import classify
@@ -42,9 +43,9 @@ SAME_ROOT_REL = 1e-7
 SPREAD_OPEN = 5
 SPREAD_CLOSED = 3
 MAX_GUESSES = 300
-#: An eigenvalue this small against the largest one is zero: the steady state is not isolated
-#: (a line of them, e.g. a node no flow reaches when its valves are closed).
-ZERO_EIGENVALUE_REL = 1e-9
+# ZERO_EIGENVALUE_REL (model.modes): an eigenvalue this small against the largest one is zero,
+# the steady state is not isolated (a line of them, e.g. a node no flow reaches when its valves
+# are closed); the modes treat such a direction as neutral.
 
 LIMIT_NOTE = ("a root search from many starting points (the transient's end and spread points on every "
               "branch combination): it finds steady states but cannot prove there are no others")
@@ -54,8 +55,8 @@ LIMIT_NOTE = ("a root search from many starting points (the transient's end and 
 class SteadyState:
     """One steady state of a circuit: the valve branch combination it lies on, the state
     (``state_names`` order: node pressures kPa, dome positions mm), the Jacobian's eigenvalues
-    (1/s), their kind, each valve's mode by its dome position (``model.modes``), and the
-    largest remaining rate (kPa/s or mm/s)."""
+    (1/s), their kind, each valve's mode by its dome position and the state's stability
+    (``model.modes.state_mode``), and the largest remaining rate (kPa/s or mm/s)."""
 
     branches: tuple[str, ...]
     y: tuple[float, ...]
@@ -172,7 +173,8 @@ def _spread_positions(valve, branch: str) -> np.ndarray:
         return np.linspace(min(-valve.h0_mm, xo), xo, SPREAD_CLOSED)
     b = mode_bounds(valve)
     hi = max(spring_extrema(valve, ph.OPEN).x_min_mm, xo) + 4 * valve.h0_mm
-    marks = np.unique([xo + 1e-6 * max(1.0, abs(xo)), b.regulation_end_mm, b.open_start_mm])
+    edge = xo + 1e-6 * max(1.0, abs(xo))
+    marks = np.unique([edge] + [m for m in (b.saddle_start_mm, b.saddle_end_mm, b.open_start_mm) if m > edge])
     between = 0.5 * (marks[:-1] + marks[1:])
     beyond = np.linspace(marks[-1], hi, SPREAD_OPEN)[1:]
     return np.unique(np.concatenate([marks, between, beyond]))
@@ -240,7 +242,7 @@ def steady_states(ode: CircuitOde, t_s: float, guesses: Sequence[np.ndarray] = (
             ev = np.linalg.eigvals(np.asarray(jac(t_s, y), float)).astype(complex)
             ev = tuple(sorted(ev, key=lambda z: (z.real, z.imag)))
             kind = kind_of(ev)
-            modes = tuple(equilibrium_mode(v.valve, float(y[k])) for v, k in zip(valves, ode.switch_index))
+            modes = tuple(state_mode(v.valve, float(y[k]), ev) for v, k in zip(valves, ode.switch_index))
             found.append(SteadyState(tuple(branches), tuple(float(v) for v in y), ev, kind, modes, norm,
                                      not kind.startswith("not isolated")))
         report.append(Combination(tuple(branches), len(starts), len(roots)))

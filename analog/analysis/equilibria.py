@@ -14,7 +14,7 @@ from scipy.optimize import brentq
 from analog.model import physics as ph
 from analog.model.numeric import ValveFunctions
 from analog.model.params import ParameterError, ValveSystem
-from analog.model.modes import equilibrium_mode, folds
+from analog.model.modes import CLOSED, folds, state_mode
 from analog.model.spring import SpringExtrema, spring_extrema  # noqa: F401 -- part of this module's API
 
 
@@ -30,7 +30,9 @@ class Equilibrium:
     det: float
     trace: float
     kind: str
-    branch: str   # "closed", "regulation", "saddle" or "open": ``model.modes.equilibrium_mode``
+    #: the mode with its stability (``model.modes.state_mode``): "closed", "regulation",
+    #: "saddle", "unstable" or "open"; never regulation or open when an eigenvalue grows
+    branch: str
 
     @property
     def stable(self) -> bool:
@@ -60,13 +62,13 @@ def classify(eigenvalues) -> str:
     return "stable node" if r2 < 0 else "unstable node"
 
 
-def _make(system: ValveSystem, x_mm: float, dp_kpa: float, label: str) -> Equilibrium:
+def _make(system: ValveSystem, x_mm: float, dp_kpa: float) -> Equilibrium:
     jac = jacobian(system, dp_kpa, x_mm)
     ev = np.linalg.eigvals(jac).astype(complex)
     ev = tuple(sorted(ev, key=lambda z: (z.real, z.imag)))
     q = float(ValveFunctions(system.valve).flow_slpm(dp_kpa, x_mm))
     return Equilibrium(x_mm, dp_kpa, q, ev, float(np.linalg.det(jac)), float(np.trace(jac)),
-                       classify(ev), label)
+                       classify(ev), state_mode(system.valve, x_mm, ev))
 
 
 def equilibria(system: ValveSystem) -> list[Equilibrium]:
@@ -74,22 +76,21 @@ def equilibria(system: ValveSystem) -> list[Equilibrium]:
     Q_in = 0 the closed rest state x = -h0, dp = 0)."""
     v = system.valve
     if system.q_in_slpm == 0:
-        return [_make(system, -v.h0_mm, 0.0, "closed")]
+        return [_make(system, -v.h0_mm, 0.0)]
     # the positions do not depend on the damping (Eq. 19 has none); their stability does
     key = (tuple(getattr(v, f.name) for f in fields(v) if f.name != "damping"), system.q_in_slpm)
     if key not in _POSITIONS:
         if len(_POSITIONS) > 4096:
             _POSITIONS.clear()
         _POSITIONS[key] = _positions(system)
-    return [_make(system, xe, dpe, kind) for xe, dpe, kind in _POSITIONS[key]]
+    return [_make(system, xe, dpe) for xe, dpe in _POSITIONS[key]]
 
 
-_POSITIONS: dict[tuple, list[tuple[float, float, str]]] = {}
+_POSITIONS: dict[tuple, list[tuple[float, float]]] = {}
 
 
-def _positions(system: ValveSystem) -> list[tuple[float, float, str]]:
-    """(x mm, dp kPa, branch) of every open equilibrium of Eq. 19, ordered by x; the branch
-    is that of the folds of Eq. 19 (``model.modes``)."""
+def _positions(system: ValveSystem) -> list[tuple[float, float]]:
+    """(x mm, dp kPa) of every open equilibrium of Eq. 19, ordered by x."""
     v = system.valve
     fns = ValveFunctions(v)
     f, a = fns.scalar(ph.OPEN), fns.args
@@ -103,21 +104,21 @@ def _positions(system: ValveSystem) -> list[tuple[float, float, str]]:
     # the folds split Q_eq(x) into monotone pieces: with them on the grid the two roots beside
     # a fold are bracketed however close to the fold Q_in lies
     fo = folds(v)
-    at_folds = [fo.x_plus_mm, fo.x_minus_mm] if fo.coexistence else []
+    at_folds = [xf for xf in (fo.x_plus_mm, fo.x_minus_mm) if xf > lo] if fo.coexistence else []
     xs = np.unique(np.concatenate([np.linspace(lo, hi, 6001), at_folds]))
     rs = np.array([residual(xi) for xi in xs])
     found = []
     for i in np.flatnonzero(np.sign(rs[:-1]) * np.sign(rs[1:]) < 0):
         xe = brentq(residual, xs[i], xs[i + 1], xtol=1e-13, rtol=1e-14)
         dpe = float(f["spring_pressure"](0.0, xe, *a))
-        found.append((float(xe), dpe, equilibrium_mode(v, float(xe))))
+        found.append((float(xe), dpe))
     return found
 
 
 def stable_open_equilibrium(system: ValveSystem) -> Equilibrium:
     """The stable open equilibrium for this Q_in (the one of lowest x, i.e. the regulation
     mode, when several are stable). Raises ParameterError when there is none."""
-    stable = [e for e in equilibria(system) if e.stable and e.branch != "closed"]
+    stable = [e for e in equilibria(system) if e.stable and e.branch != CLOSED]
     if not stable:
         raise ParameterError(
             f"start: no stable open equilibrium at Q_in = {system.q_in_slpm} SLPM with damping "

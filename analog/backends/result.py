@@ -3,16 +3,21 @@
 ``Run`` holds named traces on the back end's own time points: ``p(node)`` (kPa), ``x(valve)``
 (mm), ``q(element)`` (SLPM through a valve, orifice, tube or pinch, inlet to outlet),
 ``r(pinch)``. ``Run.valve(name)`` is one valve's view (``ValveTrace``: Delta p over it, its
-dome position and flow), which the metrics read; for a circuit with one valve (the paper's
-single valve) ``run.dp_kpa``, ``run.x_mm`` and ``run.q_out_slpm`` are that view's arrays.
+dome position and flow, and the valve's parameters when the run knows its circuit), which the
+metrics read; for a circuit with one valve (the paper's single valve) ``run.dp_kpa``,
+``run.x_mm`` and ``run.q_out_slpm`` are that view's arrays.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import Mapping
+from typing import TYPE_CHECKING, Mapping
 
 import numpy as np
+
+if TYPE_CHECKING:   # the types only: a Run is built by the back ends, which know the circuit
+    from analog.circuit.circuit import Circuit
+    from analog.model.params import ValveParams
 
 OK = "ok"
 FAILED = "failed"
@@ -43,7 +48,8 @@ class _Status:
 @dataclass(frozen=True)
 class ValveTrace(_Status):
     """One valve of a run: ``t_s`` (s), ``dp_kpa`` (kPa, inlet minus outlet), ``x_mm`` (mm, dome
-    position) and ``q_out_slpm`` (SLPM, orifice flow), equally long, with the run's status."""
+    position) and ``q_out_slpm`` (SLPM, orifice flow), equally long, with the run's status and
+    the valve's parameters ``params`` (None for a trace made by hand: the metrics then need them)."""
 
     backend: str
     t_s: np.ndarray
@@ -54,6 +60,7 @@ class ValveTrace(_Status):
     status: str = OK
     message: str = ""
     stats: dict = field(default_factory=dict)
+    params: "ValveParams | None" = None
 
     def __post_init__(self) -> None:
         n = len(self.t_s)
@@ -67,7 +74,8 @@ class Run(_Status):
     """A transient of a circuit: time (s), named traces, wall time (s) of the whole call (set-up
     to arrays in hand), status and message, solver statistics, the netlist ngspice ran, and the
     (inlet, outlet) nodes of each valve for its view. ngspice with UIC records no t = 0 row, so
-    a SPICE run starts at its first step."""
+    a SPICE run starts at its first step. ``circuit``: the circuit that ran (set by ``simulate``),
+    so that a valve's view carries the valve's parameters."""
 
     backend: str
     t_s: np.ndarray
@@ -78,6 +86,7 @@ class Run(_Status):
     stats: dict = field(default_factory=dict)
     netlist: str | None = None
     valves: Mapping[str, tuple[str, str]] = field(default_factory=dict)
+    circuit: "Circuit | None" = field(default=None, compare=False, repr=False)
 
     def __post_init__(self) -> None:
         n = len(self.t_s)
@@ -99,14 +108,15 @@ class Run(_Status):
             name = next(iter(self.valves))
         if name not in self.valves:
             raise KeyError(f"no valve {name!r} in this run (valves: {sorted(self.valves)})")
+        params = None if self.circuit is None else self.circuit.element(name).valve
         if not self.ok or not len(self.t_s):
             empty = np.empty(0)
             return ValveTrace(self.backend, empty, empty, empty, empty, self.wall_s, self.status, self.message,
-                              self.stats)
+                              self.stats, params)
         inlet, outlet = self.valves[name]
         dp = self.pressure(inlet) - self.pressure(outlet)
         return ValveTrace(self.backend, self.t_s, dp, self.traces[f"x({name})"], self.traces[f"q({name})"],
-                          self.wall_s, self.status, self.message, self.stats)
+                          self.wall_s, self.status, self.message, self.stats, params)
 
     # the single valve's arrays, for a circuit with one valve
     @property

@@ -10,6 +10,7 @@ both back ends (or a measured preset, ``presets.py``) apply to every circuit.
 
 from __future__ import annotations
 
+from dataclasses import replace
 from typing import Sequence
 
 from analog.backends.result import Run
@@ -95,11 +96,14 @@ def simulate(circuit: Circuit, duration_s: float, backend: str, spice: SpiceSett
         check_spice_size(duration_s, spice, len(saves))
     args = (circuit, duration_s, backend, spice, scipy, saves, lean, tuple(measures), compiled)
     if timeout_s is None and not isolate and worker is None:
-        return run_here(*args, progress=progress)
-    from analog.backends.isolation import DEFAULT_TIMEOUT_S, run_isolated
-    return run_isolated(run_here, *args, backend=backend, worker=worker,
-                        timeout_s=DEFAULT_TIMEOUT_S if timeout_s is None else timeout_s,
-                        valves={v.name: (v.inlet, v.outlet) for v in circuit.valves})
+        run = run_here(*args, progress=progress)
+    else:
+        from analog.backends.isolation import DEFAULT_TIMEOUT_S, run_isolated
+        run = run_isolated(run_here, *args, backend=backend, worker=worker,
+                           timeout_s=DEFAULT_TIMEOUT_S if timeout_s is None else timeout_s,
+                           valves={v.name: (v.inlet, v.outlet) for v in circuit.valves})
+    # the Run knows its circuit, so the metrics read each valve's parameters from it
+    return replace(run, circuit=circuit)
 
 
 def simulate_valve(system: ValveSystem, start: InitialState, duration_s: float, backend: str,

@@ -100,16 +100,19 @@ def cmd_equilibria(args) -> int:
         lines.append(f"  x = {e.x_mm:8.4f} mm  dp = {e.dp_kpa:8.3f} kPa  {e.kind:16s} ({e.branch})  "
                      f"det = {e.det:.4g}  tr = {e.trace:.4g}")
     if fo.coexistence:
-        lines.append(f"folds: Q+_fold = {fo.q_plus_slpm:.3f} SLPM, Q-_fold = {fo.q_minus_slpm:.3f} SLPM")
+        at_jump = " (at the jump of c_v at x_open: Q_eq falls from there)" if fo.plus_at_jump else ""
+        lines.append(f"folds: Q+_fold = {fo.q_plus_slpm:.3f} SLPM{at_jump}, Q-_fold = {fo.q_minus_slpm:.3f} SLPM")
     else:
         lines.append("folds: none (Q_eq(x) is monotone: regulation and fully open cannot coexist)")
     lines.append(f"Q-_reg (Eq. 38) = {fo.q_reg_minus_slpm:.4g} SLPM")
     if bounds.by_folds:
-        lines.append(f"branches by x: closed <= {bounds.x_open_mm:.4f} < regulation <= {bounds.regulation_end_mm:.4f} "
-                     f"< saddle < {bounds.open_start_mm:.4f} <= open (mm)")
+        lines.append(f"stretches by x: closed <= {bounds.x_open_mm:.4f} < regulation <= {bounds.saddle_start_mm:.4f} "
+                     f"< saddle < {bounds.saddle_end_mm:.4f} <= regulation < {bounds.open_start_mm:.4f} <= open "
+                     "(mm; open from the pressure minimum, Sec. 4.1)")
     else:
-        lines.append(f"branches by x: closed <= {bounds.x_open_mm:.4f} < regulation < {bounds.open_start_mm:.4f} "
-                     "<= open (mm; no folds: split at the pressure minimum, Sec. 4.1)")
+        lines.append(f"stretches by x: closed <= {bounds.x_open_mm:.4f} < regulation < {bounds.open_start_mm:.4f} "
+                     "<= open (mm; no folds; open from the pressure minimum, Sec. 4.1)")
+    lines.append("mode of each equilibrium: its stretch if stable; saddle or unstable where an eigenvalue grows")
 
     def fig():
         from analog.studies.figures import nullcline_figure

@@ -1,22 +1,27 @@
 """Which mode a steady state belongs to: the one definition used by the analysis, the metrics
-of a transient, the sweeps and the figures.
+of a transient, the sweeps and the figures (docs/model.md, "Modes").
 
-Every open steady state lies on the equilibrium curve x -> Q_eq(x) = c_v(x) sqrt(p_S(x))
-(Eq. 19). The paper splits that curve at its folds (Sec. 4.2, Fig. 6): Q+_fold, the local
-maximum of Q_eq, ends the regulation mode; Q-_fold, the local minimum, starts the fully open
-state; between them dQ_eq/dx < 0, so det J < 0 and every equilibrium there is a saddle "for any
-value of damping parameter b" (Eqs. 31-32). So, by the dome position x of a steady state:
+Every open steady state of a valve lies on its equilibrium curve x -> Q_eq(x) = c_v(x) sqrt(p_S(x))
+(Eq. 19). Along x that curve has three kinds of stretch (``branch_at``, by position alone):
 
-- closed: x <= x_open (c_v = 0, Eq. 13);
-- regulation: x_open < x <= x+_fold;
-- saddle: x+_fold < x < x-_fold, not a mode (no transient settles on a saddle);
-- fully open ("open"): x >= x-_fold.
+- closed: x <= x_open (c_v = 0, Eq. 13; Sec. 4.1, item 1);
+- the saddle stretch: dQ_eq/dx < 0, between the maximum Q+_fold and the minimum Q-_fold of
+  Q_eq (Sec. 4.2, Fig. 6). For the paper's circuit (a flow source into the chamber) det J has
+  the sign of dQ_eq/dx (Eqs. 26, 31), so every equilibrium there is a saddle "for any value of
+  damping parameter b". With rho > 0 the maximum can sit at the jump of c_v at x_open itself
+  (Eq. 37: Q_eq falls right above x_open); the saddle stretch then starts at x_open;
+- fully open: x >= x-_snap, the open curve's pressure minimum, where "the fully open state ...
+  starts" (Sec. 4.1, item 2). There dp_S/dx >= 0, so tr J < 0 and det J > 0 for every b: every
+  equilibrium is stable, whatever the damping;
+- regulation: the rest of the open section before the pressure minimum (Sec. 4.1, item 3:
+  "the section connecting the previous two"), where Delta p falls as the flow rises.
 
-Where Q_eq(x) is monotone (psi below psi_cusp) there are no folds, and "the regulation mode and
-the fully open state cannot coexist" (Sec. 4.2); the paper then names no boundary but that of
-Sec. 4.1: the fully open state is "a section starting at the local pressure minimum", x-_snap.
-Stability is a separate question (Eqs. 25-35): a point of the regulation or open branch can be
-unstable for some damping.
+A steady state's *mode* (``state_mode``) adds its stability, from the eigenvalues of its
+Jacobian: an open state with an eigenvalue of positive real part is never regulation or fully
+open; it is a ``saddle`` when it also has one of negative real part and ``unstable`` (an
+unstable node or spiral, which a stable cycle may surround: Sec. 4.3) when it has none. A stable
+open state is ``regulation`` before x-_snap and ``open`` from it. Neither a saddle nor an
+unstable state is a mode a transient settles in.
 """
 
 from __future__ import annotations
@@ -34,9 +39,16 @@ from analog.model.spring import spring_extrema
 CLOSED = "closed"
 REGULATION = "regulation"
 SADDLE = "saddle"
+#: an open steady state whose eigenvalues all have positive real part (unstable node or spiral)
+UNSTABLE = "unstable"
 FULLY_OPEN = "open"
-#: the branches of the equilibrium curve, by increasing x
+#: the stretches of the equilibrium curve by position (``branch_at``)
 BRANCHES = (CLOSED, REGULATION, SADDLE, FULLY_OPEN)
+#: the modes of a steady state with its stability (``state_mode``)
+STATE_MODES = (CLOSED, REGULATION, SADDLE, UNSTABLE, FULLY_OPEN)
+#: an eigenvalue this small against the largest one is zero (a line of steady states): it is
+#: neither a growing nor a decaying direction
+ZERO_EIGENVALUE_REL = 1e-9
 
 
 def equilibrium_flow(valve: ValveParams, x_mm: float) -> float:
@@ -63,11 +75,13 @@ def _slopes(valve: ValveParams, xs: np.ndarray) -> np.ndarray:
 
 @dataclass(frozen=True)
 class Folds:
-    """Folds of the equilibrium curve on the open branch: Q+_fold (local maximum of Q_eq,
-    the upper end of regulation) and Q-_fold (local minimum, the lower end of the fully open
-    state), SLPM, with their positions (mm) and pressures (kPa); None when Q_eq is monotone
-    (no coexistence of regulation and fully open). ``q_reg_minus`` is Q_eq just above x_open,
-    the lowest inflow with an open equilibrium (Eq. 38)."""
+    """Folds of the equilibrium curve on the open branch: Q+_fold (the first local maximum of
+    Q_eq, where the saddle stretch starts) and Q-_fold (the last local minimum, where it ends),
+    SLPM, with their positions (mm) and pressures (kPa); None when Q_eq rises monotonically
+    (no saddle stretch). ``plus_at_jump``: Q_eq falls right above x_open (rho > 0, Eq. 37), so
+    its maximum is the jump of c_v at x_open itself (x+ = x_open, Q+ = Q-_reg) and no slope
+    root marks it. ``q_reg_minus`` is Q_eq just above x_open, the lowest inflow with an open
+    equilibrium (Eq. 38)."""
 
     q_plus_slpm: float | None
     x_plus_mm: float | None
@@ -76,10 +90,12 @@ class Folds:
     x_minus_mm: float | None
     dp_minus_kpa: float | None
     q_reg_minus_slpm: float
+    plus_at_jump: bool = False
 
     @property
     def coexistence(self) -> bool:
-        """True when some inflows have both a regulation and a fully open equilibrium."""
+        """True when Q_eq(x) has a maximum and a minimum: some inflows have an equilibrium on
+        each side of the saddle stretch besides the saddle (Sec. 4.2)."""
         return self.q_plus_slpm is not None
 
     def as_dict(self) -> dict:
@@ -114,7 +130,10 @@ def _search_folds(valve: ValveParams, n: int) -> Folds:
     q_reg = equilibrium_flow(valve, valve.x_open_mm)   # open-side law at x_open: rho c_i sqrt(p_S)
     down = np.flatnonzero((sign[:-1] > 0) & (sign[1:] <= 0))   # local maximum of Q_eq
     up = np.flatnonzero((sign[:-1] < 0) & (sign[1:] >= 0))      # local minimum of Q_eq
-    if len(down) == 0 or len(up) == 0:
+    # Q_eq falling from x_open on: the maximum is the jump of c_v at x_open (rho > 0), a fold
+    # that no root of the slope marks (with rho near 1 the interior maximum has moved into it)
+    at_jump = bool(sign[0] < 0)
+    if (len(down) == 0 and not at_jump) or len(up) == 0:
         return Folds(None, None, None, None, None, None, float(q_reg))
     fns = ValveFunctions(valve)
 
@@ -122,45 +141,88 @@ def _search_folds(valve: ValveParams, n: int) -> Folds:
         xf = brentq(lambda xi: equilibrium_flow_slope(valve, xi), xs[i], xs[i + 1], xtol=1e-13)
         return float(equilibrium_flow(valve, xf)), float(xf), float(fns.spring_pressure_kpa(xf))
 
-    qp, xp, pp = locate(down[0])
+    if at_jump:
+        qp, xp, pp = float(q_reg), float(valve.x_open_mm), float(fns.spring_pressure_kpa(lo))
+    else:
+        qp, xp, pp = locate(down[0])
     qm, xm, pm = locate(up[-1])
-    return Folds(qp, xp, pp, qm, xm, pm, float(q_reg))
+    return Folds(qp, xp, pp, qm, xm, pm, float(q_reg), at_jump)
 
 
 @dataclass(frozen=True)
 class ModeBounds:
-    """Where the modes lie along x (mm): closed up to ``x_open_mm``, regulation up to
-    ``regulation_end_mm`` (x+_fold), saddles below ``open_start_mm`` (x-_fold), fully open from
-    it. ``by_folds`` is False when Q_eq(x) has no folds; both ends are then the open curve's
-    pressure minimum x-_snap (Sec. 4.1) and no saddle branch exists."""
+    """Where the stretches of the equilibrium curve lie along x (mm): closed up to
+    ``x_open_mm``; the saddle stretch (dQ_eq/dx < 0) strictly between ``saddle_start_mm``
+    (x+_fold, or x_open when the maximum is at the jump) and ``saddle_end_mm`` (x-_fold);
+    fully open from ``open_start_mm``, the open curve's pressure minimum x-_snap (Sec. 4.1);
+    regulation on the rest of (x_open, x-_snap). ``by_folds`` is False when Q_eq(x) has no
+    folds: then there is no saddle stretch and both of its ends are x-_snap."""
 
     x_open_mm: float
-    regulation_end_mm: float
+    saddle_start_mm: float
+    saddle_end_mm: float
     open_start_mm: float
     by_folds: bool
 
+    @property
+    def regulation_end_mm(self) -> float:
+        """The end of the regulation stretch that starts at x_open (mm): x+_fold, or x-_snap
+        without folds (the branch of Eq. 35 and Fig. 7)."""
+        return self.saddle_start_mm
+
     def as_dict(self) -> dict:
         """Plain dict for JSON."""
-        return dict(self.__dict__)
+        return dict(self.__dict__, regulation_end_mm=self.regulation_end_mm)
 
 
 def mode_bounds(valve: ValveParams) -> ModeBounds:
-    """The positions (mm) that separate closed, regulation, saddle and fully open (module
-    docstring): the folds of Eq. 19 (Sec. 4.2), or x-_snap when there are none."""
+    """The positions (mm) that separate closed, regulation, the saddle stretch and fully open
+    (module docstring): the folds of Eq. 19 (Sec. 4.2) and the pressure minimum (Sec. 4.1)."""
     fo = folds(valve)
+    x_snap = max(spring_extrema(valve, ph.OPEN).x_min_mm, valve.x_open_mm)
     if fo.coexistence:
-        return ModeBounds(valve.x_open_mm, fo.x_plus_mm, fo.x_minus_mm, True)
-    x_snap = spring_extrema(valve, ph.OPEN).x_min_mm
-    return ModeBounds(valve.x_open_mm, x_snap, x_snap, False)
+        return ModeBounds(valve.x_open_mm, fo.x_plus_mm, fo.x_minus_mm, x_snap, True)
+    return ModeBounds(valve.x_open_mm, x_snap, x_snap, x_snap, False)
 
 
-def equilibrium_mode(valve: ValveParams, x_mm: float) -> str:
-    """The branch of the equilibrium curve a steady state at dome position ``x_mm`` (mm) lies
-    on: ``closed``, ``regulation``, ``saddle`` (between the folds: not a mode) or ``open``
-    (the fully open state)."""
+def branch_at(valve: ValveParams, x_mm: float) -> str:
+    """The stretch of the equilibrium curve at dome position ``x_mm`` (mm), by position alone:
+    ``closed``, ``regulation``, ``saddle`` (dQ_eq/dx < 0: a saddle in the paper's circuit for
+    every damping) or ``open`` (from the pressure minimum: stable for every damping). Whether a
+    regulation point is stable depends on the damping: ``state_mode`` says."""
     b = mode_bounds(valve)
     if x_mm <= b.x_open_mm:
         return CLOSED
     if x_mm >= b.open_start_mm:
         return FULLY_OPEN
-    return REGULATION if x_mm <= b.regulation_end_mm else SADDLE
+    return SADDLE if b.saddle_start_mm < x_mm < b.saddle_end_mm else REGULATION
+
+
+def growing_and_decaying(eigenvalues, zero_rel: float = ZERO_EIGENVALUE_REL) -> tuple[int, int]:
+    """How many eigenvalues (1/s) have a positive and how many a negative real part; those
+    below ``zero_rel`` times the largest in size are zero and count as neither."""
+    ev = [complex(e) for e in eigenvalues]
+    scale = max((abs(e) for e in ev), default=0.0)
+    moving = [e for e in ev if abs(e) > zero_rel * scale]
+    return sum(e.real > 0 for e in moving), sum(e.real < 0 for e in moving)
+
+
+def state_mode(valve: ValveParams, x_mm: float, eigenvalues) -> str:
+    """The mode of a steady state with the valve's dome at ``x_mm`` (mm) and the Jacobian's
+    ``eigenvalues`` (1/s; of the single valve, or of the whole circuit it sits in): ``closed``
+    at or below x_open; an open state with a growing direction is a ``saddle`` (with a decaying
+    one too) or ``unstable`` (none); a stable open state is ``regulation`` before the pressure
+    minimum and ``open`` (fully open) from it. Zero eigenvalues (a line of steady states) are
+    neutral."""
+    if x_mm <= valve.x_open_mm:
+        return CLOSED
+    growing, decaying = growing_and_decaying(eigenvalues)
+    if growing:
+        return SADDLE if decaying else UNSTABLE
+    return FULLY_OPEN if x_mm >= mode_bounds(valve).open_start_mm else REGULATION
+
+
+def equilibrium_mode(valve: ValveParams, x_mm: float) -> str:
+    """The stretch of the equilibrium curve at ``x_mm`` (mm): ``branch_at`` (kept for callers
+    that name a position; the mode of a steady state is ``state_mode``)."""
+    return branch_at(valve, x_mm)

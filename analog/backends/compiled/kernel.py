@@ -830,7 +830,10 @@ def window_metrics(T, Y, i_in, i_out, i_x, x_open, x_min_open, t_from, t_to, thr
     """The metrics of ``analog.results.metrics.compute_metrics`` for one valve over [t_from,
     t_to] (s), into ``out``: Delta p = Y[:, i_in] - Y[:, i_out] (i_out < 0: the atmosphere),
     mode, median period of the upward crossings of the mid level, cycles, Delta p max, min
-    and final, final dome position."""
+    and final, final dome position. The mode by the same rule: closed when the dome never
+    rises above x_open; oscillation when Delta p cycles and the dome opens twice or more (or
+    stays open); undetermined when it switches with fewer cycles; else by where it rests
+    (x_min_open: where the fully open state starts)."""
     lo = 0
     while lo < T.shape[0] and T[lo] < t_from:
         lo += 1
@@ -857,16 +860,25 @@ def window_metrics(T, Y, i_in, i_out, i_x, x_open, x_min_open, t_from, t_to, thr
         prev = cur
     x_last = Y[hi, i_x]
     switches = 0
+    opens = 0   # upward crossings of x_open: the valve's own cycles
+    opened = Y[lo, i_x] > x_open   # the dome above x_open somewhere in the window: flow passes
     for j in range(lo + 1, hi + 1):
         a, b = Y[j - 1, i_x] - x_open, Y[j, i_x] - x_open
-        if (a <= 0.0 and b > 0.0) or (a > 0.0 and b <= 0.0):
+        if b > 0.0:
+            opened = True
+        if a <= 0.0 and b > 0.0:
+            switches += 1
+            opens += 1
+        elif a > 0.0 and b <= 0.0:
             switches += 1
     out[B_DPMAX], out[B_DPMIN] = dmax, dmin
     out[B_DPFINAL] = Y[hi, i_in] - (Y[hi, i_out] if i_out >= 0 else 0.0)
     out[B_XFINAL] = x_last
     out[B_PERIOD] = np.nan
     out[B_NCYC] = 0
-    if dmax - dmin > threshold and nu >= 2:
+    if not opened:   # never open: closed, even when Delta p swings (driven by other valves)
+        out[B_MODE] = M_CLOSED
+    elif dmax - dmin > threshold and nu >= 2 and (opens >= 2 or switches == 0):
         out[B_MODE] = M_OSCILLATION
         out[B_PERIOD] = np.median(np.diff(ups[:nu]))
         out[B_NCYC] = nu - 1

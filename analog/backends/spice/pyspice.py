@@ -166,4 +166,4 @@ def run_from_analysis(analysis, circuit: Circuit, saves: Sequence[str] | None = 
     vectors = probes(circuit)
     traces = {s: _vector(analysis, vectors[s]) for s in saves}
     return Run("pyspice", np.asarray(analysis.time, dtype=float), traces, wall_s,
-               valves={v.name: (v.inlet, v.outlet) for v in circuit.valves})
+               valves={v.name: (v.inlet, v.outlet) for v in circuit.valves}, circuit=circuit)
