@@ -18,6 +18,6 @@ circuit = Circuit((
 
 for backend in ("spice", "scipy", "compiled"):
     run = simulate(circuit, 10.0, backend).raise_for_status()   # 10 s of simulated time
-    m = compute_metrics(run.valve("valve"), INITIAL)              # over the last half of the run
+    m = compute_metrics(run.valve("valve"))              # over the last half; valve parameters from the run
     print(f"{backend:8s} {m.mode}: period {m.period_s:.3f} s, Delta p {m.dp_min_kpa:.1f} to "
           f"{m.dp_max_kpa:.1f} kPa, {len(run.t_s)} points in {run.wall_s:.2f} s")

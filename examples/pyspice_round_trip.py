@@ -22,7 +22,7 @@ simulator = pc.simulator(ngspice_shared=ngspice_shared())
 simulator.save(save_vectors(circuit) + ["@rleak[i]"])
 analysis = simulator.transient(**transient_args(6.0))      # 6 s, uic
 run = run_from_analysis(analysis, circuit)
-m = compute_metrics(run.valve("valve"), INITIAL)
+m = compute_metrics(run.valve("valve"))
 print(f"PySpice: {m.mode}, period {m.period_s:.3f} s, Delta p max {m.dp_max_kpa:.1f} kPa, "
       f"leak flow at the end {float(analysis.internal_parameters['@rleak[i]'][-1]):.3f} SLPM")
 
@@ -30,5 +30,5 @@ deck = pyspice_deck(simulator, 6.0)          # the text PySpice sends to ngspice
 back, duration, settings = read_netlist(deck, "pyspice deck")
 print("read back:", ", ".join(f"{type(e).__name__} {e.name}" for e in back.elements))
 r = simulate(back, duration, "scipy").raise_for_status()
-ms = compute_metrics(r.valve("valve"), back.element("valve").valve)
+ms = compute_metrics(r.valve("valve"))
 print(f"scipy on the deck read back: {ms.mode}, period {ms.period_s:.3f} s, Delta p max {ms.dp_max_kpa:.1f} kPa")

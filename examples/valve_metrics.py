@@ -24,7 +24,7 @@ circuit = Circuit((
 
 run = simulate(circuit, 20.0, "scipy").raise_for_status()
 for name in ("v1", "v2"):
-    m = compute_metrics(run.valve(name), valve, t_from_s=8.0)   # window 8 s to the end
+    m = compute_metrics(run.valve(name), t_from_s=8.0)   # window 8 s to the end
     print(f"{name}: {m.mode}, {m.n_cycles} cycles, period {m.period_s:.2f} s, "
           f"Delta p max {m.dp_max_kpa:.1f} kPa, open {m.t_open_s:.3f} s per cycle")
 print(f"act1 ends at {run.pressure('act1')[-1]:.1f} kPa, act2 at {run.pressure('act2')[-1]:.1f} kPa")

@@ -14,7 +14,8 @@ Every open steady state of a valve lies on its equilibrium curve x -> Q_eq(x) = 
   starts" (Sec. 4.1, item 2). There dp_S/dx >= 0, so tr J < 0 and det J > 0 for every b: every
   equilibrium is stable, whatever the damping;
 - regulation: the rest of the open section before the pressure minimum (Sec. 4.1, item 3:
-  "the section connecting the previous two"), where Delta p falls as the flow rises.
+  "the section connecting the previous two"; Delta p falls with the flow there in the initial
+  model, and rises near x_open in the modified one, Sec. 5).
 
 A steady state's *mode* (``state_mode``) adds its stability, from the eigenvalues of its
 Jacobian: an open state with an eigenvalue of positive real part is never regulation or fully

@@ -731,8 +731,12 @@ def inflow_figure(res, title: str, valve=None):
         fns = ValveFunctions(valve)
         eps = 1e-9 * max(1.0, abs(valve.x_open_mm))
         x_hi = bounds.open_start_mm + 4 * valve.h0_mm
-        for name, lo, hi, color in (("regulation", valve.x_open_mm + eps, bounds.regulation_end_mm, "tab:orange"),
+        # regulation: x_open to Q+ and Q- to the pressure minimum (model.modes); fully open from there
+        for name, lo, hi, color in (("regulation", valve.x_open_mm + eps, bounds.saddle_start_mm, "tab:orange"),
+                                    ("_regulation", bounds.saddle_end_mm, bounds.open_start_mm, "tab:orange"),
                                     ("fully open", bounds.open_start_mm, x_hi, "tab:blue")):
+            if hi <= lo:
+                continue
             x = np.linspace(lo, hi, 800)
             p = fns.spring_pressure_kpa(x)
             qq = fns.flow_slpm(p, x)
