@@ -81,6 +81,7 @@ def test_two_modified_valves_in_series_regulate_stably_yet_oscillate_from_rest()
 def test_two_initial_valves_in_series_at_4_slpm_have_no_stable_state_and_oscillate():
     res = analyse_circuit(_series("initial", 4.0), 30.0)
     assert res.states and not any(s.stable for s in res.states)
+    assert all(m in ("saddle", "unstable") for s in res.states for m in s.modes)
     assert res.transient.verdict == "oscillation"
 
 
@@ -93,6 +94,8 @@ def test_the_sequencer_has_only_an_unstable_steady_state_and_oscillates():
     s = dict(zip(res.state_names, res.states[0].y))
     assert s["p(act2)"] == pytest.approx(8.0, rel=1e-9)
     assert not res.states[0].stable
+    # a state that a transient leaves is no mode of its valves: saddle, not regulation
+    assert res.states[0].modes == ("saddle", "saddle")
     assert res.transient.verdict == "oscillation" and res.transient.modes == ("oscillation", "oscillation")
 
 
