@@ -7,6 +7,8 @@ import math
 
 import pytest
 
+from analog.model.spring import spring_extrema
+
 from analog.analysis.inflow import inflow_curves, oscillation_end, partial_times, stable_cycle
 from analog.backends.simulate import simulate_valve
 from analog.cli.main import main
@@ -48,16 +50,17 @@ def test_frequency_rises_then_falls_and_the_partial_times_cross():
 def test_oscillation_ends_just_past_the_q_minus_fold_on_a_saddle_loop():
     fo = folds(MODIFIED)
     end = oscillation_end(ValveSystem(MODIFIED, 1.0), 20.4, 20.5, approach=(1e-4, 1e-5, 1e-6))
-    # the fully open state appears at Q-; the cycle outlives it by 8.2e-4 SLPM
+    # a stable state appears at Q- (before the pressure minimum); the cycle outlives it by 8.2e-4 SLPM
     assert 0 < end.q_end_slpm - fo.q_minus_slpm < 1e-3
     # the period stays finite at the fold and diverges like ln(1/distance)/lambda_u at the end
     assert end.period_at_q_minus_s == pytest.approx(1.591, abs=2e-3)
     assert end.approach_period_s[-1] > 2.5 * end.period_at_q_minus_s
     assert end.log_slope_s == pytest.approx(1 / end.saddle_lambda_u, rel=0.1)
-    # transients on both sides of the end (the fully open state exists on both)
+    # transients on both sides of the end (the stable state born at Q- exists on both); it lies
+    # before the pressure minimum, where the fully open state starts (Sec. 4.1): regulation
     below, above = _transient(end.q_end_slpm - 1e-4, 40.0), _transient(end.q_end_slpm + 1e-4, 40.0)
     assert below.mode == "oscillation" and below.period_s == pytest.approx(end.approach_period_s[0], rel=1e-3)
-    assert above.mode == "open"
+    assert above.mode == "regulation" and above.x_final_mm < spring_extrema(MODIFIED).x_min_mm
 
 
 def test_cli_inflow_json_and_figure(tmp_path, capsys):
