@@ -33,6 +33,7 @@ from analog.analysis.continuation.record import Branch
 from analog.backends.ode.assemble import assemble
 from analog.circuit.parameters import with_value
 from analog.model import physics as ph
+from analog.model.modes import state_mode
 
 #: Two equilibria are one when every state agrees to this, relative to 1 + |y| (and the parameter).
 SAME_POINT_REL = 1e-6
@@ -141,7 +142,18 @@ def _point_record(problem, u: np.ndarray, labels: Sequence[str]) -> dict:
     rec["state"] = dict(zip(fam.state_names, (float(v) for v in u[:fam.n])))
     rec["stable"] = bool(np.all(np.isfinite(ev)) and np.all(ev.real < 0))
     rec["max_real_eigenvalue"] = float(np.max(ev.real)) if np.all(np.isfinite(ev)) else None
+    if np.all(np.isfinite(ev)):
+        rec["modes"] = {v: state_mode(valve, float(u[k]), ev)
+                        for v, k, valve in zip(fam.valve_names, fam.switch_index, _valves_at(fam, params))}
     return rec
+
+
+def _valves_at(fam: Family, params: Sequence[float]) -> list:
+    """Each valve's parameters with the traced values in place (a valve field may be traced)."""
+    circuit = fam.circuit
+    for name, v in zip(fam.names, params):
+        circuit = with_value(circuit, name, v)
+    return [circuit.element(v).valve for v in fam.valve_names]
 
 
 def _hopf_kind(problem, u: np.ndarray) -> dict | None:
