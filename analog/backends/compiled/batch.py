@@ -72,3 +72,65 @@ def run_batch(p: Prepared, points: BatchPoints, duration_s: float, settings: Com
                      "x_final_mm": float(r[9]), "steps": int(r[1]), "wall_s": wall,
                      "method": METHODS.get(int(r[10]), "")})
     return rows
+
+
+#: ``basin_batch``'s codes of the methods (it does not switch: see ``kernel.basin_batch``)
+_BASIN_METHOD = {"dopri5": 1, "rosenbrock23": 2, "rodas4": 3}
+
+
+def frozen_inputs(p: Prepared, t_s: float) -> Prepared:
+    """``p`` with every input held at its value at ``t_s`` (s): what ``run_basins`` needs, since
+    it runs each point in pieces that each start at t = 0."""
+    from dataclasses import replace
+    n_in = len(p.ode.inputs)
+    uv = np.array([[float(prof(t_s))] for prof in p.ode.inputs], float).reshape(n_in, 1)
+    return replace(p, ut=np.zeros((n_in, 1)), uv=uv, un=np.ones(n_in, np.int64))
+
+
+@dataclass
+class BasinRows:
+    """What ``run_basins`` returns per point: kernel status (0 ok, see STATUS_MESSAGES), how it
+    settled (``kernel.SETTLE_*``), the target index (steady or cycle target, -1 none), the
+    section of the settling hit (valve j's upward x_open crossing, or len(valves) for the maxima
+    of state 0; -1 none), the period between two hits of a cycle of its own (s), the time it
+    settled or stopped (s), steps, the final state and the state at the settling hit
+    (points x states, kPa and mm)."""
+
+    status: np.ndarray
+    kind: np.ndarray
+    index: np.ndarray
+    section: np.ndarray
+    period_s: np.ndarray
+    t_s: np.ndarray
+    steps: np.ndarray
+    y_final: np.ndarray
+    y_section: np.ndarray
+    wall_s: float
+
+
+def run_basins(p: Prepared, Y0: np.ndarray, codes: np.ndarray, K: np.ndarray, SW_XO: np.ndarray, chunk_s: float,
+               duration_s: float, settings: CompiledSettings, method: str, steady: np.ndarray,
+               cycle_sections: np.ndarray, cycle_states: np.ndarray, tol: np.ndarray,
+               threshold_kpa: float) -> BasinRows:
+    """Run every point (rows of Y0, codes, K, SW_XO) of one circuit structure until it settles
+    or ``duration_s`` (s) has passed, checking every ``chunk_s`` (s), in one compiled call on
+    all cores (``kernel.basin_batch``; Ctrl-C stops it). ``p``'s inputs must be constant
+    (``frozen_inputs``); ``method``: dopri5, rosenbrock23 or rodas4."""
+    from analog.backends.compiled import kernel as kn
+    if np.any(p.un > 1) and not np.all(p.uv == p.uv[:, :1]):
+        raise ValueError("run_basins: the inputs must be constant (see frozen_inputs)")
+    import numba   # loaded with the generated module already
+    n = Y0.shape[1]
+    t0 = time.perf_counter()
+    res = _interruptible(lambda control: p.module.basin_batch(
+        np.ascontiguousarray(Y0, float), np.asarray(codes, np.int64), float(chunk_s), float(duration_s),
+        np.zeros(0), p.ut, p.uv, p.un, np.ascontiguousarray(K, float), p.sw_idx, np.ascontiguousarray(SW_XO, float),
+        p.n_turning, settings.rtol, settings.atol, settings.max_step_s or np.inf, settings.max_steps, control,
+        _BASIN_METHOD[method], np.ascontiguousarray(steady, float).reshape(-1, n),
+        np.asarray(cycle_sections, np.int64), np.ascontiguousarray(cycle_states, float).reshape(-1, n),
+        np.asarray(tol, float), float(threshold_kpa), numba.get_num_threads()))
+    wall = time.perf_counter() - t0
+    c = kn.A_COLUMNS
+    return BasinRows(res[:, kn.A_STATUS].astype(int), res[:, kn.A_KIND].astype(int), res[:, kn.A_INDEX].astype(int),
+                     res[:, kn.A_SECTION].astype(int), res[:, kn.A_PERIOD], res[:, kn.A_T],
+                     res[:, kn.A_STEPS].astype(np.int64), res[:, c:c + n], res[:, c + n:c + 2 * n], wall)

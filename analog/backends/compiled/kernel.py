@@ -931,3 +931,160 @@ def _batch_point(p, Y0, codes, t_end, stops, ut, uv, un, K, sw_idx, SW_XO, n_tur
         window_metrics(T, Y, i_in, i_out, i_x, x_open[p], X_MIN_OPEN[p], t_from, t_to, threshold, row)
     else:
         row[B_MODE] = M_FAILED
+
+
+# -- basins of attraction: each point run until it settles on an attractor ----------------------
+#: columns of ``basin_batch``'s result; then the final state (n columns), then the state where
+#: the settling section was hit (n columns)
+A_STATUS, A_KIND, A_INDEX, A_SECTION, A_PERIOD, A_T, A_STEPS = range(7)
+A_COLUMNS = 7
+#: how a point of ``basin_batch`` ended: not settled by t_end, at a steady target, on a cycle
+#: target, on a cycle of its own (two successive hits of one section within tol)
+SETTLE_NONE, SETTLE_STEADY, SETTLE_CYCLE, SETTLE_NEW_CYCLE = 0, 1, 2, 3
+
+
+@nb.njit(cache=True, nogil=True, error_model="numpy")
+def _within(a, b, tol):
+    """True when every |a_i - b_i| <= tol_i."""
+    for i in range(a.shape[0]):
+        if not abs(a[i] - b[i]) <= tol[i]:
+            return False
+    return True
+
+
+@nb.njit(cache=True, nogil=True, error_model="numpy")
+def _basin_point(y0, code0, chunk_s, t_end, stops, ut, uv, un, k, sw_idx, sw_xo, n_turning, rtol, atol, max_step,
+                 max_steps, control, method, steady, cyc_section, cyc_y, tol, threshold, row):
+    """One point of ``basin_batch`` into ``row``. The run goes in pieces of ``chunk_s`` (s; the
+    inputs must be constant: each piece starts at t = 0 again), each with the branch code its
+    predecessor ended on. Sections: the upward x_open crossing of valve j (section j) and the
+    maxima of state 0 (section len(sw_idx)), read off the output rows (events and turning points
+    are rows of their own). At a section hit the state is compared with the cycle targets of
+    that section and with the previous hit of the same section: a cycle of its own when three
+    successive hits agree within ``tol`` and some pressure state swung by more than
+    ``threshold`` kPa between each (two agreeing returns, not one: near an unstable cycle one
+    return can agree by chance, two only from within tol / multiplier^2 of it); after each
+    piece the final state is compared with the steady targets."""
+    n = y0.shape[0]
+    nv = sw_idx.shape[0]
+    nsec = nv + 1
+    y = y0.copy()
+    code = code0
+    t_abs = 0.0
+    steps = 0
+    last_y = np.full((nsec, n), np.nan)
+    last_t = np.full(nsec, np.nan)
+    agree = np.zeros(nsec, np.int64)
+    hi = np.full((nsec, max(n_turning, 1)), -np.inf)
+    lo = np.full((nsec, max(n_turning, 1)), np.inf)
+    row[A_STATUS] = OK
+    row[A_KIND] = SETTLE_NONE
+    row[A_INDEX] = -1
+    row[A_SECTION] = -1
+    row[A_PERIOD] = np.nan
+    done = False
+    while t_abs < t_end and not done:
+        h = min(chunk_s, t_end - t_abs)
+        if h <= 1e-12 * max(1.0, t_end):
+            break
+        left = max(1, max_steps - steps)
+        if method >= 2:
+            T, Y, st, status, te = integrate_stiff(y, code, h, stops, ut, uv, un, k, sw_idx, sw_xo, n_turning,
+                                                   rtol, atol, max_step, left, control, method - 2)
+        else:
+            T, Y, st, status, te = integrate(y, code, h, stops, ut, uv, un, k, sw_idx, sw_xo, n_turning, rtol,
+                                             atol, max_step, left, control, False)
+        steps += st[1] + st[2]
+        if status != OK:
+            row[A_STATUS] = status
+            break
+        m = T.shape[0]
+        for r in range(1, m):
+            for i in range(n_turning):
+                for s in range(nsec):
+                    hi[s, i] = max(hi[s, i], Y[r, i])
+                    lo[s, i] = min(lo[s, i], Y[r, i])
+            for s in range(nsec):
+                if s < nv:
+                    ks = sw_idx[s]
+                    hit = Y[r, ks] == sw_xo[s] and Y[r - 1, ks] < sw_xo[s]
+                else:
+                    hit = n_turning > 0 and r + 1 < m and Y[r - 1, 0] < Y[r, 0] and Y[r + 1, 0] < Y[r, 0]
+                if not hit:
+                    continue
+                t_hit = t_abs + T[r]
+                for c in range(cyc_y.shape[0]):
+                    if cyc_section[c] == s and _within(Y[r], cyc_y[c], tol):
+                        row[A_KIND] = SETTLE_CYCLE
+                        row[A_INDEX] = c
+                        done = True
+                        break
+                if not done and last_t[s] == last_t[s]:
+                    swing = 0.0
+                    for i in range(n_turning):
+                        swing = max(swing, hi[s, i] - lo[s, i])
+                    if swing > threshold and _within(Y[r], last_y[s], tol):
+                        agree[s] += 1
+                    else:
+                        agree[s] = 0
+                    if agree[s] >= 2:
+                        row[A_KIND] = SETTLE_NEW_CYCLE
+                        row[A_PERIOD] = t_hit - last_t[s]
+                        done = True
+                if done:
+                    row[A_SECTION] = s
+                    row[A_T] = t_hit
+                    row[A_COLUMNS + n:A_COLUMNS + 2 * n] = Y[r]
+                    y[:] = Y[r]
+                    break
+                last_y[s, :] = Y[r]
+                last_t[s] = t_hit
+                for i in range(n_turning):
+                    hi[s, i] = Y[r, i]
+                    lo[s, i] = Y[r, i]
+            if done:
+                break
+        if done:
+            break
+        y[:] = Y[m - 1]
+        t_abs += te
+        # the branch the piece ended on: above x_open open; exactly on it (an event's row),
+        # the side it came from tells the direction of the crossing
+        code = 0
+        for j in range(nv):
+            ks = sw_idx[j]
+            if y[ks] > sw_xo[j] or (y[ks] == sw_xo[j] and m >= 2 and Y[m - 2, ks] < sw_xo[j]):
+                code |= 1 << j
+        for q in range(steady.shape[0]):
+            if _within(y, steady[q], tol):
+                row[A_KIND] = SETTLE_STEADY
+                row[A_INDEX] = q
+                row[A_T] = t_abs
+                done = True
+                break
+    row[A_STEPS] = steps
+    if row[A_KIND] == SETTLE_NONE:
+        row[A_T] = t_abs
+    row[A_COLUMNS:A_COLUMNS + n] = y
+
+
+@nb.njit(cache=True, nogil=True, parallel=True, error_model="numpy")
+def basin_batch(Y0, codes, chunk_s, t_end, stops, ut, uv, un, K, sw_idx, SW_XO, n_turning, rtol, atol, max_step,
+                max_steps, control, method, steady, cyc_section, cyc_y, tol, threshold, threads):
+    """Point p (a row of Y0, codes, K, SW_XO) run until it settles (``_basin_point``), all
+    points in parallel over the cores, strided over the threads as in ``batch``. ``method``:
+    1 dopri5, 2 rosenbrock23, 3 rodas4 (no switching: the stiffness test needs the whole
+    run's length, and the run goes in pieces). ``steady``: the steady targets (rows of
+    states); ``cyc_section``/``cyc_y``: the cycle targets' sections and states there;
+    ``tol``: the settling tolerance per state (kPa, mm). Returns one row per point: the
+    ``A_*`` columns, the final state, the state at the settling section hit (NaN if none)."""
+    npts = K.shape[0]
+    n = Y0.shape[1]
+    res = np.full((npts, A_COLUMNS + 2 * n), np.nan)
+    nw = max(1, min(threads, npts))
+    for w in nb.prange(nw):
+        for p in range(w, npts, nw):
+            _basin_point(Y0[p], codes[p], chunk_s, t_end, stops, ut, uv, un, K[p], sw_idx, SW_XO[p], n_turning,
+                         rtol, atol, max_step, max_steps, control, method, steady, cyc_section, cyc_y, tol,
+                         threshold, res[p])
+    return res
