@@ -657,6 +657,8 @@ def register(sub) -> None:
     p.add_argument("--fields", default="c_i,s_inf", help="comma-separated valve fields to fit")
     p.add_argument("--nonlinear", action="store_true", help="use the nonlinear fit even for c_i, s_inf")
     p.set_defaults(func=cmd_fit)
+    from analog.cli import basins
+    basins.register(what)
     fig = sub.add_parser("figures", help="regenerate the model figures of the paper as PNG files")
     fig.add_argument("--out", required=True, help="folder for the PNG files")
     fig.add_argument("--only", default=None, help="comma-separated figure names, e.g. 5,7,9")
