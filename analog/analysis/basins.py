@@ -185,6 +185,11 @@ class BasinMap:
         out["failed"] = int(np.sum(self.cells == FAILED))
         return out
 
+    def settle_summary(self) -> dict:
+        """Median and largest simulated time (s) after which a cell settled (None: none did)."""
+        t = self.settle_time_s[np.isfinite(self.settle_time_s)]
+        return {"median": float(np.median(t)) if t.size else None, "max": float(t.max()) if t.size else None}
+
     def as_dict(self) -> dict:
         """JSON-safe: axes, cells (rows over y), attractors, counts, cost and the separatrix."""
         d = {"x": self.x.as_dict(), "y": self.y.as_dict(), "state_names": list(self.state_names),
@@ -194,25 +199,26 @@ class BasinMap:
              "counts": self.counts(), "duration_s": self.duration_s, "check_every_s": CHECK_EVERY_S,
              "rtol": self.settings.rtol, "atol": self.settings.atol, "method": self.method,
              "settle_tolerance": {"kpa": AT_KPA, "mm": AT_MM}, "wall_s": self.wall_s, "steps": self.steps,
-             "settle_time_s": {"median": float(np.nanmedian(self.settle_time_s)),
-                               "max": float(np.nanmax(self.settle_time_s))}}
+             "settle_time_s": self.settle_summary()}
         for key in ("separatrix", "stable_cycle"):
             c = getattr(self, key)
             d[key] = None if c is None else {**c.as_dict(), "x_mm": c.x_mm.tolist(), "dp_kpa": c.dp_kpa.tolist()}
         return d
 
 
-def check_start_domain(circuit: Circuit, name: str, lo: float, hi: float, flag: str) -> None:
-    """A start range outside the physical domain is refused: a gauge pressure below vacuum
-    (-101.325 kPa) or a dome position outside ``dome_travel_mm``."""
+def check_start_domain(circuit: Circuit, name: str, lo: float, hi: float, flag: str, label: str | None = None) -> None:
+    """A start range of state ``name`` outside the physical domain is refused: a gauge pressure
+    below vacuum (-101.325 kPa) or a dome position outside ``dome_travel_mm``; the message
+    names ``--flag`` and ``label`` (default the state's name)."""
+    label = name if label is None else label
     if name.startswith("p("):
         if lo < -P_ATM_KPA:
-            raise ParameterError(f"--{flag}: {name} from {lo:g} kPa lies below vacuum ({-P_ATM_KPA:g} kPa gauge)")
+            raise ParameterError(f"--{flag}: {label} from {lo:g} kPa lies below vacuum ({-P_ATM_KPA:g} kPa gauge)")
     elif name.startswith("x("):
         a, b = dome_travel_mm(circuit.element(name[2:-1]).valve)
         slack = 1e-9 * max(1.0, abs(a), abs(b))   # 9.2 + 3.7 is 12.899999999999999 in floats
         if lo < a - slack or hi > b + slack:
-            raise ParameterError(f"--{flag}: {name} {lo:g}..{hi:g} mm leaves the dome's travel {a:g}..{b:g} mm "
+            raise ParameterError(f"--{flag}: {label} {lo:g}..{hi:g} mm leaves the dome's travel {a:g}..{b:g} mm "
                                  "(-3 h0 to 6 h0 + x_shift)")
 
 
@@ -442,6 +448,8 @@ def single_valve_basins(system, x: Axis, y: Axis, duration_s: float = 20.0,
             raise ParameterError(f"--{ax.flag}: the single valve's start variables are dp0 (kPa) and x0 (mm), "
                                  f"got {ax.name!r}")
     circuit = single_valve_circuit(system, InitialState.closed(system.valve))
+    for ax in (x, y):   # named as the user wrote them
+        check_start_domain(circuit, SINGLE_VALVE_VARS[ax.name], ax.lo, ax.hi, ax.flag, ax.name)
     res = basins(circuit, replace(x, name=SINGLE_VALVE_VARS[x.name]), replace(y, name=SINGLE_VALVE_VARS[y.name]),
                  duration_s, 0.0, settings, pilot)
     res = replace(res, x=x, y=y)

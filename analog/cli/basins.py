@@ -115,8 +115,9 @@ def text(res, title: str) -> str:
         lines.append(f"  separatrix: the unstable limit cycle, Δp {s.dp_min_kpa:.3f}..{s.dp_max_kpa:.3f} kPa, "
                      f"x {s.x_min_mm:.3f}..{s.x_max_mm:.3f} mm, period {s.period_s:.4f} s"
                      + (" (slides along x_open)" if s.sliding else ""))
-    lines.append(f"  wall {res.wall_s:.2f} s, {res.steps} steps; settled after {res.as_dict()['settle_time_s']['median']:.3g} s "
-                 "(median)")
+    med = res.settle_summary()["median"]
+    lines.append(f"  wall {res.wall_s:.2f} s, {res.steps} steps; "
+                 + ("no cell settled" if med is None else f"settled after {med:.3g} s (median)"))
     return "\n".join(lines)
 
 

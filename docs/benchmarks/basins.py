@@ -5,7 +5,7 @@ other cells stop at their first section hit on it) and without the pilot (every 
 cycle on its own, three agreeing hits). The map is then checked against scipy transients at
 30 random cells and 20 cells beside the basin boundary.
 
-    python3 docs/benchmarks/basins.py --rounds 3
+    PYTHONPATH=. python3 docs/benchmarks/basins.py --rounds 3   # from the checkout's root
 """
 
 from __future__ import annotations
