@@ -140,7 +140,9 @@ def test_ctrl_c_exits_130_and_writes_nothing(tmp_path):
     proc = subprocess.Popen([sys.executable, "-m", "analog.cli.main", "analyze", "basins", "--model", "modified",
                              "--qin", "15", "--x", "dp0=0:90:1000", "--y", "x0=-9.2:12.9:1000", "--out", str(out)],
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    time.sleep(15)   # imports, loading the compiled code, the steady states; then the batch runs
+    # imports, loading the compiled code, the steady states (on a loaded machine the imports alone
+    # took 15 s); the map of a million cells then runs for minutes
+    time.sleep(45)
     assert proc.poll() is None, proc.communicate()
     proc.send_signal(signal.SIGINT)
     stdout, stderr = proc.communicate(timeout=60)
