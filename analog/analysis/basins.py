@@ -114,15 +114,6 @@ def parse_axis(text: str, flag: str) -> Axis:
     return Axis(m["name"], lo, hi, int(n), flag)
 
 
-def dome_travel_mm(valve) -> tuple[float, float]:
-    """The dome positions a start may take (mm): -3 h0 to 6 h0 + x_shift, the box outside which
-    ``analysis.cycles`` counts an orbit as lost ("the dome cannot pass -3 h0 or +6 h0 +
-    x_shift"). The model has no mechanical stop, and its own cycles leave the snap-through
-    span -h0..h0 + x_shift (the Fig. 13 (i) stable cycle reaches x = 14.7 mm), so a tighter
-    range would refuse starts the valve visits."""
-    return -3.0 * valve.h0_mm, 6.0 * valve.h0_mm + valve.x_shift_mm
-
-
 @dataclass(frozen=True)
 class Attractor:
     """One attractor of a basin map: ``kind`` steady or cycle, each valve's mode, and for a
@@ -208,18 +199,18 @@ class BasinMap:
 
 def check_start_domain(circuit: Circuit, name: str, lo: float, hi: float, flag: str, label: str | None = None) -> None:
     """A start range of state ``name`` outside the physical domain is refused: a gauge pressure
-    below vacuum (-101.325 kPa) or a dome position outside ``dome_travel_mm``; the message
+    below vacuum (-101.325 kPa) or a dome position outside the valve's travel (``ValveParams.travel_mm``, the bound every start of a valve takes); the message
     names ``--flag`` and ``label`` (default the state's name)."""
     label = name if label is None else label
     if name.startswith("p("):
         if lo < -P_ATM_KPA:
             raise ParameterError(f"--{flag}: {label} from {lo:g} kPa lies below vacuum ({-P_ATM_KPA:g} kPa gauge)")
     elif name.startswith("x("):
-        a, b = dome_travel_mm(circuit.element(name[2:-1]).valve)
+        a, b = circuit.element(name[2:-1]).valve.travel_mm
         slack = 1e-9 * max(1.0, abs(a), abs(b))   # 9.2 + 3.7 is 12.899999999999999 in floats
         if lo < a - slack or hi > b + slack:
             raise ParameterError(f"--{flag}: {label} {lo:g}..{hi:g} mm leaves the dome's travel {a:g}..{b:g} mm "
-                                 "(-3 h0 to 6 h0 + x_shift)")
+                                 "(from the rest position -h0 to the spring's bar stretched to twice its length)")
 
 
 def _codes(ode, Y0: np.ndarray) -> np.ndarray:
