@@ -393,7 +393,7 @@ def parse_scene(data: dict, source: str = "", folder: Path | None = None) -> Sce
         checks.append(Check(valve, t0, t1, mode, _text(ch, "note", f"checks[{i}]")))
     spice, scipy, compiled = _settings(data.get("solver", {}))
     return Scene(name, title, _text(data, "description", "scene"), _text(data, "paper", "scene"), circuit,
-                 duration, tuple(effects), tuple(checks), saves, plot, spice, scipy, source, compiled)
+                 duration, tuple(effects), tuple(checks), saves, plot, spice, scipy, source=source, compiled=compiled)
 
 
 def load_scene_data(path_or_name: str | Path) -> tuple[dict, str, Path]:
