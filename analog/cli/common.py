@@ -10,7 +10,6 @@ from pathlib import Path
 from analog.backends.settings import (COMPILED_METHODS, SCIPY_METHODS, SPICE_METHODS, CompiledSettings, ScipySettings,
                                      SpiceSettings)
 from analog.model.params import ParameterError, ValveSystem, preset
-from analog.results.files import json_safe
 
 def number(text: str) -> float:
     try:
@@ -151,6 +150,7 @@ def scipy_settings(args) -> ScipySettings:
 
 def summary_row(result, metrics) -> dict:
     """The JSON summary of one back end's run."""
+    from analog.results.files import json_safe
     row = {"backend": result.backend, "status": result.status, "message": result.message}
     row.update(metrics.as_dict())
     row["wall_s"] = result.wall_s

@@ -9,7 +9,6 @@ scene, the model and solver flags of ``analog simulate`` (``--model``, ``--qin``
 """
 
 from __future__ import annotations
-from analog.backends.spice.netlist import circuit_netlist
 
 import math
 import sys
@@ -49,6 +48,7 @@ def cmd_scenes(args) -> int:
         print(files[args.name].read_text(), end="")
         return 0
     if args.name:
+        from analog.backends.spice.netlist import circuit_netlist
         scene = load_scene(args.name)
         print(f"{scene.summary}\n  paper: {scene.paper}\n  effects: {', '.join(scene.effects) or 'none'}")
         print("\n".join("  " + ln for ln in scene.description.strip().splitlines()))

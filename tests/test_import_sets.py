@@ -1,0 +1,72 @@
+"""The command line starts fast: building the parser, every ``--help`` and the listing commands
+(``params``, ``elements``, ``scenes``) load none of the heavy libraries; each sub-command imports
+what it runs inside its own function (measured in docs/benchmarks/startup.md)."""
+
+import argparse
+import json
+import subprocess
+import sys
+
+import pytest
+
+#: what a listing or a help page must not load (seconds of imports on a busy machine)
+HEAVY = ("scipy", "sympy", "numba", "matplotlib", "PySpice")
+
+
+def _loaded_after(argv: list[str]) -> tuple[list[str], int, str]:
+    """The HEAVY top-level packages in ``sys.modules`` after ``analog.cli.main.main(argv)`` in
+    a fresh interpreter, its exit status and its stdout."""
+    code = ("import io, contextlib, json, sys\n"
+            "import analog.cli.main as m\n"
+            "out = io.StringIO()\n"
+            "with contextlib.redirect_stdout(out):\n"
+            "    try:\n"
+            f"        status = m.main({argv!r})\n"
+            "    except SystemExit as exc:\n"
+            "        status = exc.code\n"
+            f"heavy = sorted({{k.split('.')[0] for k in sys.modules}} & set({HEAVY!r}))\n"
+            "print(json.dumps({'heavy': heavy, 'status': status, 'out': out.getvalue()}))\n")
+    run = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    got = json.loads(run.stdout.splitlines()[-1])
+    return got["heavy"], got["status"], got["out"]
+
+
+def _command_paths() -> list[list[str]]:
+    """Every (sub-)command of the parser as its argv prefix: ``[simulate]``, ``[analyze, cycles]``, ..."""
+    from analog.cli.main import build_parser
+
+    def walk(parser, prefix):
+        sub = next((a for a in parser._actions if isinstance(a, argparse._SubParsersAction)), None)
+        if sub is None:
+            return [prefix]
+        paths = [prefix] if prefix else []
+        for name, child in sub.choices.items():
+            paths += walk(child, prefix + [name])
+        return paths
+    return walk(build_parser(), [])
+
+
+HELP_COMMANDS = [["--help"]] + [path + ["--help"] for path in _command_paths()]
+LISTINGS = [["params"], ["elements"], ["elements", "valve"], ["elements", "--json"], ["scenes"]]
+
+
+@pytest.mark.parametrize("argv", HELP_COMMANDS + LISTINGS, ids=" ".join)
+def test_help_and_listings_load_no_heavy_library(argv):
+    heavy, status, out = _loaded_after(argv)
+    assert status in (0, None), out
+    assert out.strip(), "the command printed nothing"
+    assert heavy == [], f"analog {' '.join(argv)} loaded {heavy}"
+
+
+def test_help_lists_every_command():
+    # the walk above sees the sub-commands (a parser built without them would pass trivially)
+    names = {path[0] for path in _command_paths()}
+    assert {"simulate", "scenes", "elements", "params", "analyze", "sweep"} <= names
+    assert ["analyze", "sensitivity"] in _command_paths()
+
+
+def test_a_command_that_runs_still_loads_what_it_runs():
+    # the guard above is not vacuous: a real run of the scipy back end loads scipy
+    heavy, status, _ = _loaded_after(["simulate", "--backend", "scipy", "--duration", "0.05", "--json"])
+    assert status == 0
+    assert "scipy" in heavy
