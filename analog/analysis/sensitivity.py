@@ -38,6 +38,7 @@ from analog.analysis.bifurcation import cycle_fold, stable_cycle_exists
 from analog.analysis.design import psi_cusp
 from analog.analysis.equilibria import equilibria
 from analog.analysis.inflow import stable_cycle
+from analog.analysis.sensitivity_points import OUTPUT_POINTS
 from analog.analysis.stability import regulation_damping
 from analog.analysis.trajectory import FlowSettings
 
@@ -163,29 +164,29 @@ class Output:
 _EQ19 = frozenset({"damping", "c0", "q_in_slpm"})   # the curve of Eq. 19 has no b, C0 or Q_in
 OUTPUTS: dict[str, Output] = {o.name: o for o in (
     Output("b_min", "b_min", "N s/mm", "minimum stabilising damping of the regulation equilibrium (Eq. 35)",
-           _b_min, {"model": "initial", "q_in_slpm": 15.0}, frozenset({"damping"}),
+           _b_min, OUTPUT_POINTS["b_min"], frozenset({"damping"}),
            paper=1230.0, paper_says="1230 N s/mm at psi = 10, Q_in = 15 (Sec. 4.3)"),
     Output("psi_cusp", "psi_cusp", "1/mm", "psi below which regulation and fully open cannot coexist (Sec. 4.2; "
-           "0 where they coexist at every psi), c_i and s_inf kept", _psi_cusp, {"model": "initial"}, _EQ19 | {"psi_per_mm"},
+           "0 where they coexist at every psi), c_i and s_inf kept", _psi_cusp, OUTPUT_POINTS["psi_cusp"], _EQ19 | {"psi_per_mm"},
            paper=0.22, paper_says="psi_cusp ~ 0.22 /mm (Sec. 4.2, c_i and s_inf refitted per psi)"),
     Output("psi_cusp_refit", "psi_cusp", "1/mm", "psi_cusp with c_i and s_inf refitted at each psi to the "
            "example open-state data (the Fig. 3 power law), as the paper refits to its measurements",
-           _psi_cusp_refit, {"model": "initial"}, _EQ19 | {"psi_per_mm", "c_i", "s_inf"},
+           _psi_cusp_refit, OUTPUT_POINTS["psi_cusp_refit"], _EQ19 | {"psi_per_mm", "c_i", "s_inf"},
            paper=0.22, paper_says="psi_cusp ~ 0.22 /mm (Sec. 4.2, c_i and s_inf refitted per psi)"),
     Output("q_plus", "Q+_fold", "SLPM", "local maximum of Q_eq(x), end of regulation (Eq. 19)",
-           _fold("q_plus_slpm"), {"model": "initial"}, _EQ19),
+           _fold("q_plus_slpm"), OUTPUT_POINTS["q_plus"], _EQ19),
     Output("q_minus", "Q-_fold", "SLPM", "local minimum of Q_eq(x), start of the fully open state (Eq. 19)",
-           _fold("q_minus_slpm"), {"model": "initial"}, _EQ19,
+           _fold("q_minus_slpm"), OUTPUT_POINTS["q_minus"], _EQ19,
            paper_says="the fully open state starts around Q_in ~ 18 SLPM (Sec. 4.1, initial model)"),
     Output("q_reg_minus", "Q-_reg", "SLPM", "lowest inflow with an open equilibrium (Eq. 38)",
-           _fold("q_reg_minus_slpm"), {"model": "modified", "rho": 1.0}, _EQ19),
+           _fold("q_reg_minus_slpm"), OUTPUT_POINTS["q_reg_minus"], _EQ19),
     Output("lpc", "b_LPC", "N s/mm", "damping at the fold of limit cycles (Fig. 14)", _lpc,
-           {"model": "modified", "q_in_slpm": 15.0}, frozenset({"damping"}), costly=True,
+           OUTPUT_POINTS["lpc"], frozenset({"damping"}), costly=True,
            paper=220.0, paper_says="b ~ 220 N s/mm at Q_in = 15 (Sec. 5.2)"),
     Output("period", "T", "s", "period of the stable limit cycle (oscillation mode)", _period,
-           {"model": "modified", "q_in_slpm": 15.0}, frozenset(), costly=True),
+           OUTPUT_POINTS["period"], frozenset(), costly=True),
     Output("dp_regulation", "dp_reg", "kPa", "pressure of the regulation equilibrium (Eq. 19)", _dp_regulation,
-           {"model": "modified", "q_in_slpm": 15.0}, frozenset({"damping", "c0"}),
+           OUTPUT_POINTS["dp_regulation"], frozenset({"damping", "c0"}),
            paper_says="regulation from ~25 kPa at low flow to ~40 kPa at high flow (Sec. 4)"),
 )}
 

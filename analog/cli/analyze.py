@@ -654,11 +654,11 @@ def register(sub) -> None:
     p = what.add_parser("sensitivity", help="range, local derivatives and dominant parameter of an output over the "
                                             "rounding intervals of the printed constants (or given ranges)")
     _common(p)
-    from analog.analysis.sensitivity import OUTPUTS
-    p.add_argument("--output", choices=sorted(OUTPUTS), default="psi_cusp",
+    from analog.analysis.sensitivity_points import OUTPUT_POINTS   # not the analysis: no numpy, scipy for a parser
+    p.add_argument("--output", choices=sorted(OUTPUT_POINTS), default="psi_cusp",
                    help="the output (default psi_cusp); where --model/--qin/--rho are not given, the paper's "
-                        "point for it: " + "; ".join(f"{k}: {', '.join(f'{a}={b}' for a, b in o.point.items())}"
-                                                     for k, o in OUTPUTS.items()))
+                        "point for it: " + "; ".join(f"{k}: {', '.join(f'{a}={b}' for a, b in point.items())}"
+                                                     for k, point in OUTPUT_POINTS.items()))
     p.add_argument("--param", action="append", default=[], metavar="NAME[=LO:HI]",
                    help="a parameter to vary (repeatable), over LO..HI or the rounding interval of its printed "
                         "value (default: every constant the model's table prints that the output depends on)")

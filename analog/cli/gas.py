@@ -11,7 +11,7 @@ BACKENDS = ("scipy", "compiled", "spice")
 
 def register(sub) -> None:
     """Add ``analog gas-effects`` to the ``analog`` parser."""
-    from analog.studies.gas_effects import DEFAULT_SCENE
+    from analog.studies.gas_defaults import DEFAULT_SCENE   # not the study: a parser loads no numpy
     p = sub.add_parser("gas-effects", help="run a scene with each compressible effect ([gas]) alone and all "
                        "together; a markdown table of the changes")
     p.add_argument("scene", nargs="?", default=DEFAULT_SCENE,

@@ -18,6 +18,7 @@ import numpy as np
 from analog.model.params import ParameterError
 from analog.scenes.run import check_rows, run_scene
 from analog.scenes.scene import GAS_KEYS, gas_targets, load_scene_data, parse_scene
+from analog.studies.gas_defaults import DEFAULT_SCENE
 
 #: (name, [gas] table) of each variant; the first is the analogue's laws, the reference
 VARIANTS = (
@@ -27,7 +28,6 @@ VARIANTS = (
     ("adiabatic chamber filling", {"chamber_process": "adiabatic"}),
     ("all: choked flow + adiabatic chamber", {"orifice_law": "choked", "chamber_process": "adiabatic"}),
 )
-DEFAULT_SCENE = "gas-supply"
 
 
 def mean_flow_slpm(result, trace: str, t_from_s: float, t_to_s: float) -> float:
