@@ -70,3 +70,18 @@ def test_a_command_that_runs_still_loads_what_it_runs():
     heavy, status, _ = _loaded_after(["simulate", "--backend", "scipy", "--duration", "0.05", "--json"])
     assert status == 0
     assert "scipy" in heavy
+
+
+def test_the_scene_listing_is_the_loaded_scenes_summaries():
+    # ``analog scenes`` lists from the TOML files without loading them: the same lines
+    from analog.scenes.catalogue import builtin_summaries
+    from analog.scenes.scene import builtin_scenes
+    assert builtin_summaries() == [s.summary for s in builtin_scenes()]
+
+
+def test_the_parser_offers_exactly_the_sensitivity_outputs():
+    # the parser's --output choices come from the light module; the analysis defines one output each
+    from analog.analysis.sensitivity import OUTPUTS
+    from analog.analysis.sensitivity_points import OUTPUT_POINTS
+    assert list(OUTPUTS) == list(OUTPUT_POINTS)
+    assert all(OUTPUTS[k].point == OUTPUT_POINTS[k] for k in OUTPUTS)

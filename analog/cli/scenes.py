@@ -30,17 +30,15 @@ def register(sub) -> None:
 
 def cmd_scenes(args) -> int:
     """List the built-in scenes, show one, or regenerate the element library."""
-    from analog.scenes.examples import write_library
-    from analog.scenes.scene import builtin_scenes, load_scene
     if args.write_lib:
-        from analog.scenes.examples import write_scene_netlists
+        from analog.scenes.examples import write_library, write_scene_netlists
         print(f"wrote {write_library()}")
         for path in write_scene_netlists():
             print(f"wrote {path}")
         return 0
     if args.toml:
         from analog.model.params import ParameterError
-        from analog.scenes.scene import builtin_scene_files
+        from analog.scenes.catalogue import builtin_scene_files
         files = builtin_scene_files()
         if args.name not in files:
             raise ParameterError(f"--toml: needs the name of a built-in scene ({', '.join(sorted(files))})")
@@ -49,14 +47,16 @@ def cmd_scenes(args) -> int:
         return 0
     if args.name:
         from analog.backends.spice.netlist import circuit_netlist
+        from analog.scenes.scene import load_scene
         scene = load_scene(args.name)
         print(f"{scene.summary}\n  paper: {scene.paper}\n  effects: {', '.join(scene.effects) or 'none'}")
         print("\n".join("  " + ln for ln in scene.description.strip().splitlines()))
         print()
         print(circuit_netlist(scene.circuit, scene.duration_s, scene.spice, scene.saves, lean=not args.everything), end="")
         return 0
-    for scene in builtin_scenes():
-        print(scene.summary)
+    from analog.scenes.catalogue import builtin_summaries   # the listing: the files' names and titles, no circuits
+    for line in builtin_summaries():
+        print(line)
     return 0
 
 

@@ -21,7 +21,6 @@ from __future__ import annotations
 import re
 import tomllib
 from dataclasses import dataclass, field
-from importlib import resources
 from pathlib import Path
 
 from analog.model.params import ParameterError, ValveSystem, preset
@@ -33,6 +32,7 @@ from analog.circuit.elements.base import FILE_OR_TABLE
 from analog.model.checks import ATMOSPHERE, check_name, check_node, check_number
 from analog.model.compressible import CHAMBER_PROCESSES, ORIFICE_GAS_LAWS
 from analog.circuit.profiles import Profile, profile_from
+from analog.scenes.catalogue import builtin_scene_files, summary_line
 
 SCENE_NAME = re.compile(r"^[a-z][a-z0-9]*(-[a-z0-9]+)*$")
 EFFECTS = ("damping_schedule", "push", "pinch")
@@ -85,7 +85,7 @@ class Scene:
     @property
     def summary(self) -> str:
         """One line for ``analog scenes``."""
-        return f"{self.name}: {self.title}"
+        return summary_line(self.name, self.title)
 
 
 def _keys(table: dict, where: str, allowed: set[str], required: set[str] = frozenset()) -> None:
@@ -424,12 +424,6 @@ def load_scene(path_or_name: str | Path) -> Scene:
     """A built-in scene by name, or a scene file (.toml) by path."""
     data, source, folder = load_scene_data(path_or_name)
     return parse_scene(data, source, folder)
-
-
-def builtin_scene_files() -> dict:
-    """Built-in scene name -> its TOML file (package data in analog/scenes/builtin)."""
-    folder = resources.files("analog.scenes") / "builtin"
-    return {p.name[:-5]: p for p in sorted(folder.iterdir(), key=lambda p: p.name) if p.name.endswith(".toml")}
 
 
 def builtin_scenes() -> list[Scene]:
