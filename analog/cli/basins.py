@@ -27,7 +27,7 @@ DURATION_S = 20.0
 
 def add_args(p) -> None:
     """The flags of ``analyze basins``."""
-    from analog.analysis.basins import MAX_CELLS_PER_AXIS
+    from analog.analysis.basin_axes import MAX_CELLS_PER_AXIS
     from analog.backends.settings import COMPILED_METHODS
     from analog.cli.common import assignment, unit_interval
     p.add_argument("circuit", nargs="?", default=None,
