@@ -32,7 +32,6 @@ integration error (rtol) near its boundary is not resolved.
 from __future__ import annotations
 
 import math
-import re
 from dataclasses import dataclass, field, replace
 
 import numpy as np
