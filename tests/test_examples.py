@@ -22,6 +22,10 @@ EXPECTED = {
     "sweep.py": [r"^Q_in =  3\.0 SLPM: ok, oscillation, period 1\.5\d\d s", r"^Q_in =  8\.0 SLPM: ok, oscillation",
                  r"^3 points, \{'ok': 3\}"],
     "plot.py": [r"^wrote .*single_valve\.png$"],
+    "continuation.py": [r"^Hopf point at Q_in = 15 SLPM: b = 1240\.0\d\d N s/mm, l1 = -1\.1\d\de-04 \(supercritical\)",
+                        r"^BT at Q_in = 24\.93\d\d SLPM", r"^BT at Q_in = 18\.38\d\d SLPM",
+                        r"^\d\d points of the Hopf curve on the regulation branch: largest relative difference "
+                        r"from Eq\. 35 \d\.\de-(0[7-9]|1\d)$"],
     "pyspice_round_trip.py": [r"^PySpice: oscillation, period 1\.30\d s, Delta p max 73\.\d kPa, leak flow",
                               r"^read back: FlowSource in, Chamber chamber, Valve valve, Tube leak$",
                               r"^scipy on the deck read back: oscillation, period 1\.30\d s"],
