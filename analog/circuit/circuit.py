@@ -21,7 +21,6 @@ from typing import Mapping, Sequence
 
 from analog.circuit.elements import Element, Valve
 from analog.circuit.elements.base import Laws
-from analog.circuit.symbols import CircuitSymbols
 from analog.model.checks import ATMOSPHERE, check_node, check_number
 from analog.model.params import ParameterError, check_gauge_kpa
 
@@ -111,7 +110,9 @@ class Circuit:
 
     @cached_property
     def symbols_and_laws(self) -> tuple[CircuitSymbols, dict[str, Laws]]:
-        """The circuit's symbols and each element's laws on them (built once per circuit)."""
+        """The circuit's symbols and each element's laws on them (built once per circuit; sympy is
+        loaded here, not where a circuit is listed or made)."""
+        from analog.circuit.symbols import CircuitSymbols
         s = CircuitSymbols(self.driven())
         laws = {e.name: e.laws(s) for e in self.elements}
         return s, laws

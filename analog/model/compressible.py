@@ -52,6 +52,8 @@ import sympy as sp
 
 from analog.model import physics as ph
 from analog.model.air import P_ATM_KPA
+# the names and the ideal nozzle's ratio: defined where element declarations read them without sympy
+from analog.model.law_constants import B_IDEAL_NOZZLE, CHAMBER_PROCESSES, ORIFICE_GAS_LAWS  # noqa: F401
 
 #: symbols: gauge pressures at the two ends (kPa), the incompressible orifice's c (SLPM/sqrt kPa),
 #: the critical pressure ratio b and the root's regularisation scale (kPa)
@@ -65,11 +67,6 @@ volume_l = sp.Symbol("volume_l", positive=True)
 P_ABS_FLOOR_KPA = 1.0
 #: ratio of specific heats of air
 GAMMA_AIR = 1.4
-#: the critical pressure ratio of an ideal nozzle of air, (2/(gamma+1))^(gamma/(gamma-1))
-B_IDEAL_NOZZLE = 0.528
-#: the orifice's gas laws, by name; "incompressible" is the analogue's own law
-ORIFICE_GAS_LAWS = ("incompressible", "mean_density", "choked")
-CHAMBER_PROCESSES = ("isothermal", "adiabatic")
 _P_ATM = sp.Float(P_ATM_KPA)
 
 

@@ -20,11 +20,10 @@ losses' restriction, kPa^0.5/SLPM), ``p_crack`` and ``width``
 
 from __future__ import annotations
 
-import math
-
 import sympy as sp
 
 from analog.model import physics as ph
+from analog.model.law_constants import CRACK_OPENING, CRACK_SHIFT  # noqa: F401 -- the check valve's step
 
 dp, p, r, sqeps, c0, c1 = sp.symbols("dp p r sqeps c0 c1", real=True)
 x, gain, target = sp.symbols("x gain target", real=True)
@@ -33,13 +32,6 @@ g, inv_dpt, p_crack, width = sp.symbols("g inv_dpt p_crack width", real=True)
 #: written as squares of their roots, so that sympy (and the printer) see 1 + beta z^6 > 0 and
 #: u >= 0 whatever sign the circuit's constant symbols might take
 beta_root, r_minor_root = sp.symbols("beta_root r_minor_root", real=True)
-
-#: a check valve's opening at its cracking pressure: "cracking" is where flow starts (the
-#: datasheet meaning), taken as 1 % of the open valve's conductance
-CRACK_OPENING = 0.01
-#: where the step is half open, in widths above the cracking pressure: tanh(-CRACK_SHIFT) =
-#: 2 CRACK_OPENING - 1, i.e. atanh(0.98) = 2.298 widths
-CRACK_SHIFT = math.atanh(1.0 - 2.0 * CRACK_OPENING)
 
 #: exponent n of the tube law's smooth minimum and maximum of the flows of its three regimes,
 #: Q^-n = Q_lam^-n + (Q_trans^n + Q_turb^n)^-1: the one that makes every power of dp in it even

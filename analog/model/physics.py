@@ -23,11 +23,8 @@ from typing import NamedTuple
 
 import sympy as sp
 
+from analog.model.law_constants import BRANCHES, CLOSED, OPEN  # noqa: F401 -- the branches, by name
 from analog.model.params import ValveParams
-
-CLOSED = "closed"
-OPEN = "open"
-BRANCHES = (CLOSED, OPEN)
 
 #: ValveParams field -> ngspice subcircuit parameter name (short, SPICE-safe, unique).
 SPICE_NAMES: dict[str, str] = {

@@ -14,8 +14,6 @@ from dataclasses import dataclass
 from functools import cached_property
 from pathlib import Path
 
-import sympy as sp
-
 from analog.circuit.elements.base import FILE_OR_TABLE, Element, FieldSpec, Laws, one_node
 from analog.model import air, pchip, pv_curve
 
@@ -86,6 +84,7 @@ class Actuator(Element):
             inner = [y[k] + (p - x[k]) * (d[k] + (p - x[k]) * (c2[k] + c3[k] * (p - x[k]))) for k in range(len(pc.c2))]
             below, above = y[0] + d[0] * (p - x[0]), y[-1] + d[-1] * (p - x[-1])
         pairs = [(below, p < x[0])] + [(e, p < x[k + 1]) for k, e in enumerate(inner)] + [(above, True)]
+        import sympy as sp
         return sp.Piecewise(*pairs)
 
     def laws(self, s):

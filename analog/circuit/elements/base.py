@@ -20,13 +20,14 @@ SLPM s/kPa (F), dome position mm (V on a 1 F capacitor). The atmosphere is the n
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import ClassVar, Mapping, Protocol, Union
-
-import sympy as sp
+from typing import TYPE_CHECKING, ClassVar, Mapping, Protocol, Union
 
 from analog.circuit.profiles import Profile
 from analog.model.checks import ATMOSPHERE, check_name, check_node, check_number
 from analog.model.params import ParameterError
+
+if TYPE_CHECKING:   # the laws are sympy expressions, built only when asked for (``laws``): a kind's
+    import sympy as sp   # declarations, and a circuit made of them, load no symbolic algebra
 
 #: Marks a field without a default.
 REQUIRED = object()
@@ -65,7 +66,7 @@ class Branched:
         return self.opened if branches[self.switch] == "open" else self.closed
 
 
-Law = Union[sp.Expr, Branched]
+Law = Union["sp.Expr", Branched]
 
 
 @dataclass(frozen=True)

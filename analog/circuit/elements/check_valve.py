@@ -9,8 +9,8 @@ from dataclasses import dataclass
 
 from analog.circuit.elements.base import Element, FieldSpec, Flow, Laws, two_nodes
 from analog.circuit.elements.restrictions import DEFAULT_SQEPS
-from analog.model import laws as lw
 from analog.model.checks import check_number
+from analog.model.law_constants import CRACK_SHIFT
 from analog.model.params import ParameterError
 
 CHECK_VALVE_LAWS = ("linear", "orifice")
@@ -21,7 +21,7 @@ DEFAULT_WIDTH_KPA = 0.5
 BACKFLOW_OPENING = 0.0025
 #: the cracking pressure in widths of the opening step, at least, for that: the step is
 #: BACKFLOW_OPENING open atanh(1 - 2 BACKFLOW_OPENING) - CRACK_SHIFT = 0.70 widths below cracking
-CRACK_WIDTHS = math.atanh(1.0 - 2.0 * BACKFLOW_OPENING) - lw.CRACK_SHIFT
+CRACK_WIDTHS = math.atanh(1.0 - 2.0 * BACKFLOW_OPENING) - CRACK_SHIFT
 
 
 @dataclass(frozen=True)
@@ -73,6 +73,7 @@ class CheckValve(Element):
         object.__setattr__(self, "sqrt_eps_kpa", check_number(f"{self.name}.sqrt_eps_kpa", self.sqrt_eps_kpa, positive=True))
 
     def laws(self, s):
+        from analog.model import laws as lw
         subs = {lw.dp: s.pressure(self.a) - s.pressure(self.b), lw.g: s.constant(self.g, f"{self.name}.g"),
                 lw.p_crack: s.constant(self.cracking_kpa, f"{self.name}.cracking_kpa"),
                 lw.width: s.constant(self.width_kpa, f"{self.name}.width_kpa")}

@@ -10,18 +10,25 @@ assembled ODE).
 from __future__ import annotations
 
 from dataclasses import dataclass
-from functools import cached_property
-from typing import Mapping
-
-import sympy as sp
+from functools import cached_property, lru_cache
+from typing import TYPE_CHECKING, Mapping
 
 from analog.circuit.elements.base import Element, FieldSpec, Flow, Laws, two_nodes
 from analog.model.checks import check_number
-from analog.model.law_text import check_law, check_param_names, param_symbol, parse_law
 from analog.model.params import ParameterError
 
+if TYPE_CHECKING:
+    import sympy as sp
+
 #: the law's variables, kPa: dp = p(a) - p(b), and the two gauge pressures
-VARIABLES = {name: sp.Symbol(name, real=True) for name in ("dp", "pa", "pb")}
+VARIABLE_NAMES = ("dp", "pa", "pb")
+
+
+@lru_cache(maxsize=None)
+def variables() -> dict:
+    """The law's variables as sympy symbols, by name (sympy is loaded for a custom element only)."""
+    import sympy as sp
+    return {name: sp.Symbol(name, real=True) for name in VARIABLE_NAMES}
 
 
 @dataclass(frozen=True)
@@ -60,7 +67,8 @@ class Custom(Element):
         if len({k for k, _ in pairs}) != len(pairs):
             raise ParameterError(f"{self.name}.params: a parameter is given twice")
         object.__setattr__(self, "params", pairs)
-        check_param_names(self.parameters, VARIABLES, f"{self.name}.params")
+        from analog.model.law_text import check_param_names
+        check_param_names(self.parameters, variables(), f"{self.name}.params")
         self.law   # parse now: a bad law is refused where the element is made
 
     @property
@@ -70,15 +78,20 @@ class Custom(Element):
 
     @cached_property
     def law(self) -> sp.Expr:
-        """The law in the symbols ``VARIABLES`` and the parameters' (``law_text.param_symbol``):
+        """The law in the symbols ``variables()`` and the parameters' (``law_text.param_symbol``):
         parsed from text, or a sympy expression held to the same rules."""
+        import sympy as sp
+
+        from analog.model.law_text import check_law, parse_law
         if isinstance(self.flow, sp.Basic):
-            return check_law(self.flow, VARIABLES, self.parameters, f"{self.name}.flow")
-        return parse_law(self.flow, VARIABLES, self.parameters, f"{self.name}.flow")
+            return check_law(self.flow, variables(), self.parameters, f"{self.name}.flow")
+        return parse_law(self.flow, variables(), self.parameters, f"{self.name}.flow")
 
     def laws(self, s):
         pa, pb = s.pressure(self.a), s.pressure(self.b)
-        subs = {VARIABLES["dp"]: pa - pb, VARIABLES["pa"]: pa, VARIABLES["pb"]: pb}
+        from analog.model.law_text import param_symbol
+        v = variables()
+        subs = {v["dp"]: pa - pb, v["pa"]: pa, v["pb"]: pb}
         subs.update({param_symbol(k): s.constant(v, f"{self.name}.{k}") for k, v in self.params})
         q = self.law.xreplace(subs)
         return Laws(flows=(Flow(self.a, self.b, q),), traces={f"q({self.name})": q})

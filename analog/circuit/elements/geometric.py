@@ -12,9 +12,9 @@ from dataclasses import dataclass
 
 from analog.circuit.elements.base import Element, FieldSpec, Flow, Laws, two_nodes
 from analog.circuit.elements.restrictions import DEFAULT_SQEPS, GAS_FIELDS, check_gas, orifice_rate
-from analog.model import air, compressible, ducts
-from analog.model import laws as lw
+from analog.model import air, ducts
 from analog.model.checks import ATMOSPHERE, check_number
+from analog.model.law_constants import B_IDEAL_NOZZLE
 from analog.model.params import ParameterError
 
 #: mm: bores below 0.05 mm or above 100 mm, tubes beyond 100 m, are refused as slips of unit
@@ -114,6 +114,7 @@ class RoundTube(Element):
         return ducts.reynolds(q_slpm, self.d_mm, self.temperature_c)
 
     def laws(self, s):
+        from analog.model import laws as lw
         values = {lw.dp: s.pressure(self.a) - s.pressure(self.b),
                   lw.g: s.constant(1.0 / self.laminar_resistance, f"{self.name}.g_lam"),
                   lw.inv_dpt: s.constant(1.0 / self.transition_kpa, f"{self.name}.inv_dpt"),
@@ -160,7 +161,7 @@ class RoundOrifice(Element):
     temperature_c: float = air.T_DEFAULT_C
     sqrt_eps_kpa: float = DEFAULT_SQEPS
     gas: str = "incompressible"
-    critical_ratio: float = compressible.B_IDEAL_NOZZLE
+    critical_ratio: float = B_IDEAL_NOZZLE
 
     def __post_init__(self) -> None:
         two_nodes(self, "orifice")

@@ -10,30 +10,27 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-import sympy as sp
-
 from analog.circuit.elements.base import Element, FieldSpec, Flow, Laws, two_nodes
 from analog.circuit.profiles import Profile
-from analog.model import compressible
-from analog.model import laws as lw
 from analog.model.checks import ATMOSPHERE, check_number
+from analog.model.law_constants import B_IDEAL_NOZZLE, ORIFICE_GAS_LAWS
 from analog.model.params import ParameterError, ValveParams
 
 #: kPa; the orifice uses the valve's default regularisation scale (one number, one place)
 DEFAULT_SQEPS = ValveParams.__dataclass_fields__["sqrt_eps_kpa"].default
 
 #: the fields an orifice kind adds for its gas law (``Orifice``, ``geometric.RoundOrifice``)
-GAS_FIELDS = (FieldSpec("gas", "", f"gas law, one of {compressible.ORIFICE_GAS_LAWS}: atmosphere's density, density at "
+GAS_FIELDS = (FieldSpec("gas", "", f"gas law, one of {ORIFICE_GAS_LAWS}: atmosphere's density, density at "
                         "the mean pressure, or choked (ISO 6358)", "incompressible"),
               FieldSpec("critical_ratio", "", "critical pressure ratio b of the choked law (0.528: ideal nozzle); "
                         "only the choked law uses it",
-                        compressible.B_IDEAL_NOZZLE))
+                        B_IDEAL_NOZZLE))
 
 
 def check_gas(element) -> None:
     """Validate an orifice's ``gas`` and ``critical_ratio`` in place (0 <= b < 1)."""
-    if element.gas not in compressible.ORIFICE_GAS_LAWS:
-        raise ParameterError(f"{element.name}.gas: expected one of {compressible.ORIFICE_GAS_LAWS}, got {element.gas!r}")
+    if element.gas not in ORIFICE_GAS_LAWS:
+        raise ParameterError(f"{element.name}.gas: expected one of {ORIFICE_GAS_LAWS}, got {element.gas!r}")
     b = check_number(f"{element.name}.critical_ratio", element.critical_ratio, nonneg=True)
     if not b < 1.0:
         raise ParameterError(f"{element.name}.critical_ratio: a critical pressure ratio must be below 1 (0 <= b < 1), got {b}")
@@ -43,6 +40,10 @@ def check_gas(element) -> None:
 def orifice_rate(element, s, r, sqeps):
     """The flow (SLPM, a -> b) of an orifice ``element`` by its gas law, on the symbols ``r``
     (kPa/SLPM^2) and ``sqeps`` (kPa) its kind made: c = 1/sqrt(r)."""
+    import sympy as sp
+
+    from analog.model import compressible
+    from analog.model import laws as lw
     pa, pb = s.pressure(element.a), s.pressure(element.b)
     if element.gas == "incompressible":   # the analogue's own law, as it always was
         return lw.orifice_flow().xreplace({lw.dp: pa - pb, lw.r: r, lw.sqeps: sqeps})
@@ -71,7 +72,7 @@ class Orifice(Element):
     r: float
     sqrt_eps_kpa: float = DEFAULT_SQEPS
     gas: str = "incompressible"
-    critical_ratio: float = compressible.B_IDEAL_NOZZLE
+    critical_ratio: float = B_IDEAL_NOZZLE
 
     def __post_init__(self) -> None:
         two_nodes(self, "orifice")
@@ -111,6 +112,7 @@ class Tube(Element):
         object.__setattr__(self, "c", check_number(f"{self.name}.c", self.c, nonneg=True))
 
     def laws(self, s):
+        from analog.model import laws as lw
         q = lw.linear_flow().xreplace({lw.dp: s.pressure(self.a) - s.pressure(self.b), lw.r: s.constant(self.r)})
         caps = tuple((n, s.constant(self.c / 2)) for n in (self.a, self.b) if self.c > 0 and n != ATMOSPHERE)
         return Laws(flows=(Flow(self.a, self.b, q),), capacitances=caps, traces={f"q({self.name})": q})
@@ -153,6 +155,7 @@ class Pinch(Element):
         object.__setattr__(self, "sqrt_eps_kpa", check_number(f"{self.name}.sqrt_eps_kpa", self.sqrt_eps_kpa, positive=True))
 
     def laws(self, s):
+        from analog.model import laws as lw
         r = s.profile(self.r_schedule)
         subs = {lw.dp: s.pressure(self.a) - s.pressure(self.b), lw.r: r}
         if self.law == "orifice":

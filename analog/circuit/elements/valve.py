@@ -8,8 +8,6 @@ from functools import lru_cache
 
 from analog.circuit.elements.base import Branched, Element, FieldSpec, Flow, Laws, State, Switch, check_profile, checked_name
 from analog.circuit.profiles import Profile
-from analog.model import laws as lw
-from analog.model import physics as ph
 from analog.model.checks import ATMOSPHERE, check_number
 from analog.model.params import ParameterError, ValveParams
 
@@ -64,6 +62,8 @@ class Valve(Element):
         return self.push_gain is not None
 
     def laws(self, s):
+        from analog.model import laws as lw
+        from analog.model import physics as ph
         x = s.state(self.name)
         d = s.pressure(self.inlet) - s.pressure(self.outlet)
         subs = {ph.dp: d, ph.x: x}
@@ -93,6 +93,7 @@ def _on_circuit_symbols(piecewise: bool, subs: tuple) -> tuple:
     expression) pairs). The parameters enter as symbols whose values the circuit keeps, so
     every valve of one kind at one place in a circuit shares these, whatever its values; the
     substitution is most of the cost of making a circuit."""
+    from analog.model import physics as ph
     per_branch = {b: ph.branch_expressions(piecewise, b) for b in ph.BRANCHES}
     subs = dict(subs)
     return (per_branch[ph.CLOSED].flow.xreplace(subs), per_branch[ph.OPEN].flow.xreplace(subs),

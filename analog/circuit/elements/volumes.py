@@ -5,9 +5,8 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 from analog.circuit.elements.base import Element, FieldSpec, Laws, one_node
-from analog.model import compressible
-from analog.model import laws as lw
 from analog.model.checks import check_number
+from analog.model.law_constants import CHAMBER_PROCESSES
 from analog.model.params import C0_DEFAULT, ParameterError
 
 #: mL: chamber volumes beyond 1000 L are refused as slips of unit
@@ -28,7 +27,7 @@ class Chamber(Element):
               FieldSpec("c", "SLPM s/kPa", "pneumatic capacitance (the paper's C0); default C0 = "
                         f"{C0_DEFAULT} unless volume_ml is given", None),
               FieldSpec("volume_ml", "mL", "volume of the chamber, instead of c", None),
-              FieldSpec("process", "", f"with volume_ml: gas process, one of {compressible.CHAMBER_PROCESSES}",
+              FieldSpec("process", "", f"with volume_ml: gas process, one of {CHAMBER_PROCESSES}",
                         "isothermal"))
     NODE_ROLES = ("node",)
 
@@ -40,8 +39,8 @@ class Chamber(Element):
 
     def __post_init__(self) -> None:
         one_node(self, "a chamber must sit on a node other than atm")
-        if self.process not in compressible.CHAMBER_PROCESSES:
-            raise ParameterError(f"{self.name}.process: expected one of {compressible.CHAMBER_PROCESSES}, "
+        if self.process not in CHAMBER_PROCESSES:
+            raise ParameterError(f"{self.name}.process: expected one of {CHAMBER_PROCESSES}, "
                                  f"got {self.process!r}")
         if self.volume_ml is None:
             if self.process != "isothermal":
@@ -61,6 +60,7 @@ class Chamber(Element):
     @staticmethod
     def capacitance_of(volume_ml: float, process: str) -> float:
         """Capacitance (SLPM s/kPa) of a rigid volume ``volume_ml`` (mL) with gas ``process``."""
+        from analog.model import compressible   # the law is written once, in sympy
         return float(compressible.chamber_capacitance(process).subs(compressible.volume_l, volume_ml / 1e3))
 
     def laws(self, s):
@@ -92,6 +92,7 @@ class Bellows(Element):
     def laws(self, s):
         if self.c1 == 0.0:   # a plain capacitor: no pressure term in the ODE
             return Laws(capacitances=((self.node, s.constant(self.c0, f"{self.name}.c0")),))
+        from analog.model import laws as lw
         cap = lw.bellows_capacitance().xreplace(
             {lw.p: s.pressure(self.node), lw.c0: s.constant(self.c0, f"{self.name}.c0"),
              lw.c1: s.constant(self.c1, f"{self.name}.c1")})
