@@ -26,3 +26,34 @@ def _run_in_plain_ngspice(netlist: Path) -> str:
 def plain_ngspice():
     """``plain_ngspice(path)``: the netlist at ``path`` runs clean in plain ngspice (asserted)."""
     return _run_in_plain_ngspice
+
+
+# ---------------------------------------------------------------- the quick tier
+#: the markers of the tests that need ngspice or the compiled back end (pyproject's markers)
+HEAVY_MARKERS = ("spice", "compiled")
+
+
+def _quick_tier(config) -> bool:
+    """True when the marker expression leaves out every test of ``HEAVY_MARKERS`` (``-m "not slow
+    and not spice and not compiled"``, the README's quick tier)."""
+    expr = config.getoption("markexpr", "") or ""
+    return all(f"not {m}" in expr for m in HEAVY_MARKERS)
+
+
+def pytest_configure(config):
+    """In the quick tier, ngspice and the compiled back end are made unreachable, in this process
+    and in every process a test starts: a test that needs them but lacks its marker fails
+    there at once instead of quietly running for minutes (so the markers stay true)."""
+    if not _quick_tier(config):
+        return
+    import os
+    import tempfile
+    blocked = Path(tempfile.mkdtemp(prefix="softvalve-quick-"))
+    fake = blocked / "ngspice"
+    fake.write_text("#!/bin/sh\necho 'ngspice is blocked in the quick tier (mark the test spice)' >&2\nexit 97\n")
+    fake.chmod(0o755)
+    os.environ["PATH"] = f"{blocked}{os.pathsep}{os.environ.get('PATH', '')}"
+    os.environ["NGSPICE_LIBRARY_PATH"] = str(blocked / "libngspice-blocked-in-the-quick-tier.so")
+    # a cache folder under a file: the compiled back end cannot write or load its code
+    os.environ["SOFTVALVE_CACHE_DIR"] = str(fake / "compiled-blocked-in-the-quick-tier")
+    os.environ.pop("XDG_CACHE_HOME", None)
