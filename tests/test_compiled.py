@@ -255,20 +255,29 @@ def test_abort_flag_stops_the_kernel():
     assert status == 5 and t_end == 0.0
 
 
-def test_a_second_process_loads_the_compiled_code_from_the_cache(tmp_path):
-    code = ("import json; from analog.backends.compiled import codegen; from analog.backends.simulate import simulate;"
-            "from analog.circuit import Chamber, Circuit, FlowSource, Profile, Tube;"
-            "c = Circuit((FlowSource('in', 'n', Profile.constant(1.5)), Chamber('c', 'n', 0.05), Tube('t', 'n', 'atm', 3.0)));"
+@pytest.mark.compiled
+def test_a_second_process_loads_the_compiled_code_from_the_cache(first_compile):
+    assert first_compile.returncode == 0, first_compile.stderr
+    # the first compile rendered one module (and numba wrote its machine code beside it)
+    assert len(list(first_compile.folder.glob("softvalve_circuit_*.py"))) == 1
+    code = ("import json, sys; from analog.backends.compiled import codegen; from analog.backends.simulate import simulate;"
+            "from analog.circuit import single_valve_circuit; from analog.model.params import INITIAL, InitialState, ValveSystem;"
+            "qin = float(sys.argv[1]);"
+            "c = single_valve_circuit(ValveSystem(INITIAL, qin), InitialState.closed(INITIAL));"
             "rendered = [];"
             "render = codegen.module_source;"
             "codegen.module_source = lambda ode: rendered.append(1) or render(ode);"
             "r = simulate(c, 1.0, 'compiled').raise_for_status();"
             "m = next(iter(codegen._LOADED.values()));"
             "print(json.dumps({'hits': sum(m.integrate.stats.cache_hits.values()),"
-            " 'misses': sum(m.integrate.stats.cache_misses.values()), 'rendered': len(rendered)}))")
-    env = dict(os.environ, SOFTVALVE_CACHE_DIR=str(tmp_path))
-    runs = [json.loads(subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True,
-                                      check=True, timeout=600).stdout) for _ in range(2)]
-    assert runs[0]["misses"] >= 1 and runs[0]["hits"] == 0 and runs[0]["rendered"] == 1
-    # the second finds the module through the index: no source rendered, machine code loaded
-    assert runs[1]["hits"] >= 1 and runs[1]["misses"] == 0 and runs[1]["rendered"] == 0
+            " 'misses': sum(m.integrate.stats.cache_misses.values()), 'rendered': len(rendered),"
+            " 'built': 'analog.circuit.symbols' in sys.modules}))")
+    runs = {qin: json.loads(subprocess.run([sys.executable, "-c", code, qin], env=first_compile.env, capture_output=True,
+                                           text=True, check=True, timeout=600).stdout) for qin in ("4", "5.5")}
+    # the circuit of the first run: its kept layout, no law built (the circuit's symbols are
+    # made only for its laws); another Q_in: the same structure, found through the index (the
+    # laws built, nothing rendered); both load numba's machine code
+    assert runs["4"]["hits"] >= 1 and runs["4"]["misses"] == 0 and runs["4"]["rendered"] == 0
+    assert not runs["4"]["built"]
+    assert runs["5.5"]["hits"] >= 1 and runs["5.5"]["misses"] == 0 and runs["5.5"]["rendered"] == 0
+    assert runs["5.5"]["built"]

@@ -85,3 +85,24 @@ def test_the_parser_offers_exactly_the_sensitivity_outputs():
     from analog.analysis.sensitivity_points import OUTPUT_POINTS
     assert list(OUTPUTS) == list(OUTPUT_POINTS)
     assert all(OUTPUTS[k].point == OUTPUT_POINTS[k] for k in OUTPUTS)
+
+
+@pytest.mark.compiled
+def test_a_compiled_run_of_a_kept_circuit_loads_no_sympy_and_none_of_scipys_numerics():
+    # the first run may compile (or find the structure's code) and keeps the circuit's layout;
+    # the second builds no expression. numba itself imports scipy's package and its linalg
+    # (its version and BLAS checks when it loads machine code): those are numba's, not ours
+    argv = ["simulate", "--backend", "compiled", "--duration", "1", "--json"]
+    _loaded_after(argv)
+    heavy, status, out = _loaded_after(argv)
+    assert status == 0 and json.loads(out)["runs"][0]["status"] == "ok"
+    assert "sympy" not in heavy and "numba" in heavy
+    code = ("import io, contextlib, sys\n"
+            "import analog.cli.main as m\n"
+            "with contextlib.redirect_stdout(io.StringIO()):\n"
+            f"    m.main({argv!r})\n"
+            "print(' '.join(sorted(k for k in sys.modules if k.startswith('scipy.'))))\n")
+    scipy_modules = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                                   check=True).stdout.split()
+    ours = [m for m in scipy_modules if m.split(".")[1] in ("optimize", "integrate", "interpolate", "special", "sparse")]
+    assert ours == [], ours

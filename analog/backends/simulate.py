@@ -116,7 +116,9 @@ def simulate_valve(system: ValveSystem, start: InitialState, duration_s: float, 
     ``valve_measures``, so ``ngspice -b`` on it prints Delta p max/min and the final x."""
     duration_s = _check("duration_s", duration_s, positive=True)
     circuit = single_valve_circuit(system, start)
-    from analog.backends.spice.netlist import valve_measures
+    measures = ()
+    if backend == "spice":   # the netlist writer loads sympy: only for the run that writes one
+        from analog.backends.spice.netlist import valve_measures
+        measures = valve_measures(circuit, duration_s)
     return simulate(circuit, duration_s, backend, spice, scipy, timeout_s=timeout_s, isolate=isolate,
-                    worker=worker, measures=valve_measures(circuit, duration_s), compiled=compiled,
-                    progress=progress)
+                    worker=worker, measures=measures, compiled=compiled, progress=progress)

@@ -71,7 +71,7 @@ class Circuit:
                 hint = f"; did you mean {near[0]!r}?" if near else ""
                 raise ParameterError(f"node {node}: only {users[0]} connects to it{hint} (every node needs two "
                                      "connections; a node of its own is usually a misspelt name)")
-        caps = {n for laws in self.element_laws.values() for n, _ in laws.capacitances}
+        caps = {n for e in self.elements for n in e.capacitance_nodes()}   # without the laws (sympy)
         for node in sorted(nodes - {ATMOSPHERE} - set(driven)):
             if node not in caps:
                 users = ", ".join(e.name for e in self.elements if node in e.nodes())

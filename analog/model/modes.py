@@ -37,16 +37,9 @@ from analog.model.numeric import ValveFunctions
 from analog.model.params import ValveParams
 from analog.model.spring import spring_extrema
 
-CLOSED = "closed"
-REGULATION = "regulation"
-SADDLE = "saddle"
-#: an open steady state whose eigenvalues all have positive real part (unstable node or spiral)
-UNSTABLE = "unstable"
-FULLY_OPEN = "open"
-#: the stretches of the equilibrium curve by position (``branch_at``)
-BRANCHES = (CLOSED, REGULATION, SADDLE, FULLY_OPEN)
-#: the modes of a steady state with its stability (``state_mode``)
-STATE_MODES = (CLOSED, REGULATION, SADDLE, UNSTABLE, FULLY_OPEN)
+# the names, defined where the metrics read them without this module's numerics
+from analog.model.mode_names import (BRANCHES, CLOSED, FULLY_OPEN, REGULATION, SADDLE,  # noqa: F401
+                                     STATE_MODES, UNSTABLE)
 #: an eigenvalue this small against the largest one is zero (a line of steady states): it is
 #: neither a growing nor a decaying direction
 ZERO_EIGENVALUE_REL = 1e-9

@@ -10,15 +10,15 @@ from dataclasses import asdict, dataclass
 
 import numpy as np
 
-from analog.model import modes
+from analog.model import mode_names
 from analog.model.params import ParameterError, ValveParams
 from analog.backends.result import Run, ValveTrace
 from analog.results.files import json_safe
 
 OSCILLATION = "oscillation"
-REGULATION = modes.REGULATION
-OPEN = modes.FULLY_OPEN
-CLOSED = modes.CLOSED
+REGULATION = mode_names.REGULATION
+OPEN = mode_names.FULLY_OPEN
+CLOSED = mode_names.CLOSED
 MODES = (OSCILLATION, REGULATION, OPEN, CLOSED)
 #: the modes named by the final dome position (``steady_mode``)
 STEADY_MODES = (REGULATION, OPEN, CLOSED)
@@ -160,6 +160,7 @@ def compute_metrics(result: "Run | ValveTrace", valve: ValveParams | None = None
         return out(UNDETERMINED, note)
     mode = steady_mode(params, float(x[-1]))
     if mode == UNDETERMINED:
+        from analog.model import modes
         b = modes.mode_bounds(params)
         return out(mode, f"the run ends at x = {float(x[-1]):.4g} mm, on the saddle stretch of Eq. 19 (x+ = "
                          f"{b.saddle_start_mm:.4g}, x- = {b.saddle_end_mm:.4g} mm) where dQ_eq/dx < 0 and a "
@@ -172,5 +173,6 @@ def steady_mode(valve: ValveParams, x_mm: float) -> str:
     closed at or below x_open, fully open from the open curve's pressure minimum (Sec. 4.1),
     regulation before it; on the saddle stretch of Eq. 19 (between the folds, dQ_eq/dx < 0)
     only saddles exist for a flow-fed valve, so a run resting there is undetermined."""
+    from analog.model import modes   # scipy and sympy: the equilibrium curve's folds
     branch = modes.branch_at(valve, x_mm)
     return UNDETERMINED if branch == modes.SADDLE else branch

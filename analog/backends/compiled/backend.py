@@ -2,7 +2,8 @@
 ``kernel.integrate`` (see ``codegen.py`` and ``kernel.py``).
 
 numba is imported only here and in the generated modules, when a compiled run is asked for:
-``import analog`` and the other back ends never load it.
+``import analog`` and the other back ends never load it. sympy is imported only when a circuit's
+ODE is assembled: a run of a circuit whose layout ``run_cache`` keeps goes without it.
 """
 
 from __future__ import annotations
@@ -12,16 +13,19 @@ import queue
 import threading
 import time
 from dataclasses import dataclass
-from typing import Sequence
+from typing import TYPE_CHECKING, Sequence
 
 import numpy as np
 
 from analog.backends.compiled.kernel import STIFF, STIFF_SCHEME
-from analog.backends.ode.assemble import CircuitOde, assemble
 from analog.backends.result import Run, failed
 from analog.backends.settings import CompiledSettings
 from analog.circuit.circuit import Circuit
-from analog.model import physics as ph
+from analog.model.law_constants import OPEN
+
+if TYPE_CHECKING:
+    from analog.backends.compiled.run_cache import CachedOde
+    from analog.backends.ode.assemble import CircuitOde
 
 #: what each status code of the kernels means (one table for runs and batches)
 STATUS_MESSAGES = {1: "the step size fell below 1e-14 of t", 2: "the run took more than max_steps steps",
@@ -35,9 +39,10 @@ ROSENBROCK = ("rosenbrock23", "rodas4")
 
 @dataclass
 class Prepared:
-    """A circuit ready for the kernel: its ODE, generated module and argument arrays."""
+    """A circuit ready for the kernel: its ODE (assembled, or its layout from ``run_cache``),
+    generated module and argument arrays."""
 
-    ode: CircuitOde
+    ode: CircuitOde | CachedOde
     module: object
     ut: np.ndarray
     uv: np.ndarray
@@ -49,11 +54,29 @@ class Prepared:
     n_turning: int
 
 
-def prepare(circuit: Circuit) -> Prepared:
-    """Assemble, generate (or load from the cache) and lay out the arrays of ``circuit``."""
+def prepare(circuit: Circuit, kept: bool = False) -> Prepared:
+    """Assemble, generate (or load from the cache) and lay out the arrays of ``circuit``.
+    ``kept``: take the circuit's layout from ``run_cache`` when it has one (no sympy; ``ode`` is
+    then a ``CachedOde``, which has no expressions), and keep it there when it has none."""
+    from analog.backends.compiled import run_cache
+    hit = run_cache.load(circuit) if kept else None
+    if hit is not None:
+        module, ode = hit
+        return _arrays(circuit, ode, module, ode.code0)
     from analog.backends.compiled.codegen import compiled_module
+    from analog.backends.ode.assemble import assemble
     ode = assemble(circuit)
     module = compiled_module(ode)
+    code0 = sum(1 << j for j, b in enumerate(ode.initial_branches()) if b == OPEN)
+    if kept:
+        try:
+            run_cache.store(ode, module, code0)
+        except OSError:   # a cache it cannot write: the next run takes this path again
+            pass
+    return _arrays(circuit, ode, module, code0)
+
+
+def _arrays(circuit: Circuit, ode, module, code0: int) -> Prepared:
     n_in = len(ode.inputs)
     width = max([len(p.points) for p in ode.inputs] + [1])
     ut, uv = np.zeros((n_in, width)), np.zeros((n_in, width))
@@ -61,7 +84,6 @@ def prepare(circuit: Circuit) -> Prepared:
     for i, prof in enumerate(ode.inputs):
         pts = np.array(prof.points, float)
         ut[i, :len(pts)], uv[i, :len(pts)], un[i] = pts[:, 0], pts[:, 1], len(pts)
-    code0 = sum(1 << j for j, b in enumerate(ode.initial_branches()) if b == ph.OPEN)
     return Prepared(ode, module, ut, uv, un,
                     np.array(ode.constants, float), np.array(ode.switch_index, np.int64),
                     np.array(ode.x_open_mm, float), code0, len(circuit.state_nodes()))
@@ -177,7 +199,7 @@ class CompileWatch:
         if not self._said:
             import sys
 
-            from analog.backends.compiled.codegen import cache_dir
+            from analog.backends.compiled.run_cache import cache_dir
             print(self.NOTICE.format(where=cache_dir()), file=sys.stderr, flush=True)
             self._said = True
 
@@ -245,7 +267,7 @@ def simulate_compiled(circuit: Circuit, duration_s: float, settings: CompiledSet
     t_wall = time.perf_counter()
     saves = circuit.check_saves(saves)
     valves = {v.name: (v.inlet, v.outlet) for v in circuit.valves}
-    p = prepare(circuit)
+    p = prepare(circuit, kept=True)
     t_setup = time.perf_counter() - t_wall
     with CompileWatch() as watch:
         t, y, stats, status, t_end, method = _interruptible(

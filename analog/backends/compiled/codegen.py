@@ -9,30 +9,30 @@ imports it. numba compiles and caches that module's functions in the cache folde
 process with the same circuit structure loads machine code instead of compiling (the numbers
 are arguments: a new damping or Q_in costs nothing).
 
-Cache folder: ``$SOFTVALVE_CACHE_DIR``, else ``$XDG_CACHE_HOME/softvalve-analog/compiled``, else
-``~/.cache/softvalve-analog/compiled``.
+Cache folder: ``run_cache.cache_dir()`` (``$SOFTVALVE_CACHE_DIR``, else
+``$XDG_CACHE_HOME/softvalve-analog/compiled``, else ``~/.cache/softvalve-analog/compiled``); what
+a run needs beside the module is kept there too (``run_cache``: a second run of the same
+circuit skips sympy altogether).
 """
 
 from __future__ import annotations
 
 import hashlib
-import importlib.util
 import inspect
-import os
 import sys
-import tempfile
 from pathlib import Path
 
 import sympy as sp
 from sympy.printing.pycode import PythonCodePrinter
 
 from analog.backends.compiled import kernel
+from analog.backends.compiled.run_cache import LOADED as _LOADED
+from analog.backends.compiled.run_cache import cache_dir, import_generated, write_atomically
 from analog.model.derivative import derivative
 from analog.model.params import ParameterError
 
 #: circuits with more valves than this are refused: 2^n branch combinations are generated
 MAX_VALVES = 6
-_LOADED: dict[str, object] = {}
 
 
 class CompileError(ParameterError):
@@ -56,14 +56,6 @@ class KernelPrinter(PythonCodePrinter):
         if exp in roots:
             return roots[exp]
         return super()._print_Pow(expr, rational)
-
-
-def cache_dir() -> Path:
-    """Where generated modules and numba's machine code live."""
-    if os.environ.get("SOFTVALVE_CACHE_DIR"):
-        return Path(os.environ["SOFTVALVE_CACHE_DIR"])
-    base = Path(os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache")
-    return base / "softvalve-analog" / "compiled"
 
 
 def _printer_names(ode) -> dict[sp.Symbol, str]:
@@ -200,22 +192,6 @@ def _index_file(ode, folder: Path) -> Path:
     return folder / "index" / (hashlib.sha256(text.encode()).hexdigest()[:24] + ".txt")
 
 
-def _write_atomically(path: Path, text: str) -> None:
-    fd, tmp = tempfile.mkstemp(dir=path.parent, suffix=".tmp")
-    with os.fdopen(fd, "w") as fh:
-        fh.write(text)
-    os.replace(tmp, path)
-
-
-def _import(name: str, path: Path):
-    spec = importlib.util.spec_from_file_location(name, path)
-    module = importlib.util.module_from_spec(spec)
-    sys.modules[name] = module   # numba's cache finds a module's functions by its name
-    spec.loader.exec_module(module)
-    _LOADED[name] = module
-    return module
-
-
 def compiled_module(ode):
     """The imported generated module of this circuit structure (written to the cache if new)."""
     key = ode.structure_key()
@@ -228,7 +204,7 @@ def compiled_module(ode):
         name = index.read_text().strip()
         path = folder / f"{name}.py"
         if name.startswith("softvalve_circuit_") and path.exists():
-            module = _LOADED.get(name) or _import(name, path)
+            module = import_generated(name, path)
             _BY_STRUCTURE[key] = module
             return module
     source = module_source(ode)
@@ -237,8 +213,8 @@ def compiled_module(ode):
     name = f"softvalve_circuit_{digest}"
     path = folder / f"{name}.py"
     if name not in _LOADED and (not path.exists() or path.read_text() != source):
-        _write_atomically(path, source)
-    module = _LOADED.get(name) or _import(name, path)
-    _write_atomically(index, name + "\n")
+        write_atomically(path, source)
+    module = import_generated(name, path)
+    write_atomically(index, name + "\n")
     _BY_STRUCTURE[key] = module
     return module

@@ -87,6 +87,9 @@ class Actuator(Element):
         import sympy as sp
         return sp.Piecewise(*pairs)
 
+    def capacitance_nodes(self):
+        return (self.node,)
+
     def laws(self, s):
         p = s.pressure(self.node)
         stored = self._cubic(s, p, slope=False)

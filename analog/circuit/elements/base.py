@@ -152,6 +152,12 @@ class Element:
         """Its physics on the symbols of ``s``."""
         raise NotImplementedError
 
+    def capacitance_nodes(self) -> tuple[str, ...]:
+        """The nodes it puts capacitance on: those of ``laws(s).capacitances``, known without
+        building the laws (so a circuit is validated without sympy; the kinds with a capacitance
+        build it on these nodes, and a test keeps the two equal for every kind)."""
+        return ()
+
     def trace_names(self) -> tuple[str, ...]:
         """The traces it can report besides node pressures (``q(name)``, ``x(name)``, ...)."""
         return ()

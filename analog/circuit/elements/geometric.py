@@ -109,6 +109,10 @@ class RoundTube(Element):
             return 0.0
         return air.isothermal_capacitance(ducts.tube_volume_m3(self.d_mm, self.length_mm), self.temperature_c)
 
+    def capacitance_nodes(self):
+        """Both ends but the atmosphere, when the tube has a volume (half of it at each)."""
+        return tuple(n for n in (self.a, self.b) if self.capacitance > 0 and n != ATMOSPHERE)
+
     def reynolds(self, q_slpm: float) -> float:
         """Reynolds number at the flow ``q_slpm``."""
         return ducts.reynolds(q_slpm, self.d_mm, self.temperature_c)
@@ -122,8 +126,7 @@ class RoundTube(Element):
         if self.minor_losses:
             values[lw.r_minor_root] = s.constant(self.minor_restriction ** 0.5, f"{self.name}.r_minor_root")
         q = lw.tube_flow(self.minor_losses).xreplace(values)
-        c = self.capacitance
-        caps = tuple((n, s.constant(c / 2, f"{self.name}.c")) for n in (self.a, self.b) if c > 0 and n != ATMOSPHERE)
+        caps = tuple((n, s.constant(self.capacitance / 2, f"{self.name}.c")) for n in self.capacitance_nodes())
         return Laws(flows=(Flow(self.a, self.b, q),), capacitances=caps, traces={f"q({self.name})": q})
 
     def trace_names(self):

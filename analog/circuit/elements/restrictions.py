@@ -111,10 +111,14 @@ class Tube(Element):
         object.__setattr__(self, "r", check_number(f"{self.name}.r", self.r, positive=True))
         object.__setattr__(self, "c", check_number(f"{self.name}.c", self.c, nonneg=True))
 
+    def capacitance_nodes(self):
+        """Both ends but the atmosphere, when the tube has a volume (half of it at each)."""
+        return tuple(n for n in (self.a, self.b) if self.c > 0 and n != ATMOSPHERE)
+
     def laws(self, s):
         from analog.model import laws as lw
         q = lw.linear_flow().xreplace({lw.dp: s.pressure(self.a) - s.pressure(self.b), lw.r: s.constant(self.r)})
-        caps = tuple((n, s.constant(self.c / 2)) for n in (self.a, self.b) if self.c > 0 and n != ATMOSPHERE)
+        caps = tuple((n, s.constant(self.c / 2)) for n in self.capacitance_nodes())
         return Laws(flows=(Flow(self.a, self.b, q),), capacitances=caps, traces={f"q({self.name})": q})
 
     def trace_names(self):

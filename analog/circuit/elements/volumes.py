@@ -63,8 +63,11 @@ class Chamber(Element):
         from analog.model import compressible   # the law is written once, in sympy
         return float(compressible.chamber_capacitance(process).subs(compressible.volume_l, volume_ml / 1e3))
 
+    def capacitance_nodes(self):
+        return (self.node,)
+
     def laws(self, s):
-        return Laws(capacitances=((self.node, s.constant(self.c, f"{self.name}.c")),))
+        return Laws(capacitances=tuple((n, s.constant(self.c, f"{self.name}.c")) for n in self.capacitance_nodes()))
 
 
 @dataclass(frozen=True)
@@ -88,6 +91,9 @@ class Bellows(Element):
         one_node(self, "a bellows must sit on a node other than atm")
         object.__setattr__(self, "c0", check_number(f"{self.name}.c0", self.c0, positive=True))
         object.__setattr__(self, "c1", check_number(f"{self.name}.c1", self.c1, nonneg=True))
+
+    def capacitance_nodes(self):
+        return (self.node,)
 
     def laws(self, s):
         if self.c1 == 0.0:   # a plain capacitor: no pressure term in the ODE
