@@ -87,3 +87,12 @@ def pytest_configure(config):
     # a cache folder under a file: the compiled back end cannot write or load its code
     os.environ["SOFTVALVE_CACHE_DIR"] = str(fake / "compiled-blocked-in-the-quick-tier")
     os.environ.pop("XDG_CACHE_HOME", None)
+
+
+def pytest_collection_modifyitems(config, items):
+    """A test parametrized by ``backend`` takes that back end's marker (``spice``, ``compiled``)
+    for the instances that run it, so its scipy instance stays in the quick tier."""
+    for item in items:
+        backend = getattr(item, "callspec", None) and item.callspec.params.get("backend")
+        if backend in HEAVY_MARKERS:
+            item.add_marker(getattr(pytest.mark, backend))

@@ -39,6 +39,7 @@ def test_stored_volume_and_the_chamber_convention():
     assert float(pv_curve.stored_slpm_s(air.P_ATM_KPA, 1.0)) == pytest.approx(0.12)
 
 
+@pytest.mark.spice
 def test_a_flat_curve_is_a_chamber_in_every_back_end():
     flat = Actuator("act", "n", ((0.0, 101.325), (50.0, 101.325), (100.0, 101.325)))
     p = np.linspace(-20.0, 150.0, 50)

@@ -30,6 +30,7 @@ def test_bifurcation_json_reports_the_fold_of_cycles(capsys):
     assert len(out["lpc"]) == 1 and out["lpc"][0] == pytest.approx(220.0, rel=0.05)
 
 
+@pytest.mark.compiled
 def test_bifurcation_confirm_checks_each_value_by_compiled_transients(capsys):
     # b = 20: a stable cycle and the stable regulation equilibrium coexist; b = 2000: past the
     # fold of cycles, only the equilibrium (the closed start must end there)

@@ -23,6 +23,7 @@ def _transient(q: float, duration_s: float = 30.0):
     return compute_metrics(r, MODIFIED)
 
 
+@pytest.mark.compiled
 @pytest.mark.parametrize("q", [4.0, 15.0, 20.0])
 def test_period_and_partial_times_match_a_transient(q):
     c = stable_cycle(ValveSystem(MODIFIED, q))
@@ -47,6 +48,7 @@ def test_frequency_rises_then_falls_and_the_partial_times_cross():
     assert res.regulation_stable_slpm[0][1] == pytest.approx(31.85, abs=0.01)
 
 
+@pytest.mark.compiled
 def test_oscillation_ends_just_past_the_q_minus_fold_on_a_saddle_loop():
     fo = folds(MODIFIED)
     end = oscillation_end(ValveSystem(MODIFIED, 1.0), 20.4, 20.5, approach=(1e-4, 1e-5, 1e-6))

@@ -59,6 +59,7 @@ def _both(system, start, duration=30.0):
     return [compute_metrics(r, system.valve) for r in (spice, scipy)]
 
 
+@pytest.mark.spice
 @pytest.mark.parametrize("model, q_in", [("initial", 4.0), ("modified", 15.0)])
 def test_ngspice_and_scipy_oscillate_alike_from_the_closed_start(model, q_in):
     system = ValveSystem(preset(model, damping=20), q_in)
@@ -71,6 +72,7 @@ def test_ngspice_and_scipy_oscillate_alike_from_the_closed_start(model, q_in):
     assert abs(sp_.t_open_s - sc.t_open_s) / sc.period_s <= PERIOD_REL * 5
 
 
+@pytest.mark.spice
 def test_modified_model_regulates_from_the_equilibrium_start_in_both_back_ends():
     # The coexistence of the paper: same valve, same Q_in = 15, b = 20; only the start differs.
     system = ValveSystem(preset("modified", damping=20), 15.0)
@@ -85,6 +87,7 @@ def test_modified_model_regulates_from_the_equilibrium_start_in_both_back_ends()
         assert abs(m.q_out_final_slpm - 15.0) <= 1e-4
 
 
+@pytest.mark.spice
 def test_results_share_one_shape_and_flows_agree_with_the_physics():
     from analog.model.numeric import ValveFunctions
     system = ValveSystem(preset("initial", damping=20), 4.0)

@@ -46,6 +46,7 @@ def _boundary_cells(cells):
     return sorted(out)
 
 
+@pytest.mark.compiled
 def test_fig13_map_has_regulation_and_oscillation(fig13_map):
     res = fig13_map
     labels = sorted((a.kind, a.label(res.valve_names)) for a in res.attractors)
@@ -58,6 +59,7 @@ def test_fig13_map_has_regulation_and_oscillation(fig13_map):
     assert cyc.dp_max_kpa[0] == pytest.approx(stable.dp_max_kpa, rel=1e-3)
 
 
+@pytest.mark.compiled
 def test_map_agrees_with_scipy_transients(fig13_map):
     """30 random cells and every cell beside a basin boundary: the scipy transient from the
     cell's start ends in the mode of the cell's attractor."""
@@ -78,6 +80,7 @@ def test_map_agrees_with_scipy_transients(fig13_map):
     assert not wrong, wrong
 
 
+@pytest.mark.compiled
 def test_separatrix_bounds_the_regulation_basin(fig13_map):
     """Inside the unstable limit cycle (the separatrix) every cell regulates, outside it every
     cell oscillates (cells within 0.3 grid steps of the cycle aside)."""
@@ -121,6 +124,7 @@ def test_bad_input_is_one_line_and_exit_2(args, needle, tmp_path):
     assert not out.exists()
 
 
+@pytest.mark.compiled
 def test_cli_writes_json_and_png(tmp_path):
     out = tmp_path / "map"
     r = _cli("--model", "modified", "--qin", "15", "--x", "dp0=10:80:4", "--y", "x0=-6:6:3", "--no-separatrix",
@@ -135,6 +139,7 @@ def test_cli_writes_json_and_png(tmp_path):
     assert sorted(p.name for p in out.iterdir()) == ["basins.json", "basins.png"]
 
 
+@pytest.mark.compiled
 def test_ctrl_c_exits_130_and_writes_nothing(tmp_path):
     out = tmp_path / "map"
     proc = subprocess.Popen([sys.executable, "-m", "analog.cli.main", "analyze", "basins", "--model", "modified",
@@ -151,6 +156,7 @@ def test_ctrl_c_exits_130_and_writes_nothing(tmp_path):
     assert not out.exists()
 
 
+@pytest.mark.compiled
 def test_circuit_map_tells_attractors_apart_by_state():
     """A circuit of two valves (the sequencer scene): every settled cell's attractor is a
     stable steady state of ``circuit_equilibria`` or a cycle named by both valves' modes, and a

@@ -119,6 +119,7 @@ def test_push_holds_the_dome_near_its_target(backend):
     assert abs(_at(r, "x(valve)", 0.95) + 4.0) > 1.0    # let go: the dome law takes over again
 
 
+@pytest.mark.spice
 def test_two_valves_each_get_their_own_event():
     """A cascade: v2 only opens after v1 has pushed air into act1; both switch branches in the
     scipy run, and the first openings agree with ngspice within 10 ms."""
@@ -135,6 +136,7 @@ def test_two_valves_each_get_their_own_event():
         crossings(res["scipy"].t_s, res["scipy"].traces["x(v2)"], v.x_open_mm, +1)[0]
 
 
+@pytest.mark.spice
 def test_everything_on_runs_the_same_circuit_as_lean():
     """The sequencer with every effect switched on (control ports on both valves, PWL sources,
     bellows subcircuits, .save all) runs and gives the lean run's switching times: the extra

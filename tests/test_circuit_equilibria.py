@@ -99,6 +99,7 @@ def test_the_sequencer_has_only_an_unstable_steady_state_and_oscillates():
     assert res.transient.verdict == "oscillation" and res.transient.modes == ("oscillation", "oscillation")
 
 
+@pytest.mark.compiled
 def test_the_cli_reports_a_netlist_circuit_in_json(capsys):
     import json
     assert main(["analyze", "stability", str(ROOT / "netlists/scenes/pinch-tube.cir"), "--backend", "compiled", "--json"]) == 0

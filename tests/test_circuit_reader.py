@@ -89,6 +89,7 @@ def test_pinch_and_scheduled_valve_controls_are_recognised():
     assert back.element("pinch").r_schedule == pinch.r_schedule
 
 
+@pytest.mark.spice
 def test_example_runs_in_plain_ngspice_and_agrees_with_scipy(tmp_path):
     """The hand-written netlist as the user wrote it, in ``ngspice -b`` (its .meas lines),
     against the scipy back end on the circuit read from it."""
@@ -109,6 +110,7 @@ def test_example_runs_in_plain_ngspice_and_agrees_with_scipy(tmp_path):
     assert r.traces["x(valve)"][-1] == pytest.approx(float(meas["x_final_mm"]), abs=X_FINAL_MM)
 
 
+@pytest.mark.spice
 def test_cli_runs_a_hand_written_netlist_in_both_back_ends(capsys):
     from analog.cli.main import main
     assert main(["simulate", str(EXAMPLE), "--backend", "both"]) == 0

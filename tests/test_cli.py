@@ -21,6 +21,7 @@ def run_cli(capsys, *argv):
     return code, out.out, out.err
 
 
+@pytest.mark.spice
 def test_simulate_both_writes_every_file(capsys, tmp_path):
     out_dir = tmp_path / "osc"
     code, out, err = run_cli(capsys, "simulate", "--model", "initial", "--qin", "4", "--damping", "20",
@@ -42,6 +43,7 @@ def test_simulate_both_writes_every_file(capsys, tmp_path):
     assert ran.returncode == 0 and "error" not in ran.stdout.lower()
 
 
+@pytest.mark.spice
 def test_json_has_the_promised_keys_and_coexistence_shows(capsys):
     code, out, _ = run_cli(capsys, "simulate", "--model", "modified", "--qin", "15", "--duration", "10",
                            "--start", "closed", "--json")

@@ -30,6 +30,7 @@ def _wrote(stdout: str) -> list[Path]:
     return [Path(first)] + [Path(first).parent / name for name in rest]
 
 
+@pytest.mark.spice
 @pytest.mark.parametrize("target", [[], ["pinch-damping"]])
 def test_a_timed_out_run_writes_and_names_only_what_exists(target, tmp_path):
     out = tmp_path / "run"
@@ -79,6 +80,7 @@ def test_simulate_refuses_a_sweep_folder_and_a_sweep_resumes_its_own(tmp_path, c
     assert "holds other files (points.csv, sweep.json)" in capsys.readouterr().err
 
 
+@pytest.mark.spice
 def test_a_scene_axis_sets_the_damping_outside_the_scene_pulse(tmp_path, capsys):
     # pinch-damping raises b to 1e4 from 20 s to 30 s; an axis over valve__damping is the level
     # outside that pulse, as if the scene's `set` table said it, and the pulse keeps its value
@@ -276,6 +278,7 @@ def test_ctrl_c_while_the_command_line_loads_is_one_line():
     assert proc.returncode == 130 and err.strip().splitlines() == ["analog: interrupted"], err
 
 
+@pytest.mark.compiled
 @pytest.mark.parametrize("delay_s", [0.3, 2.0])
 def test_ctrl_c_during_a_compiled_sweep_is_one_line_and_quick(delay_s, tmp_path):
     import selectors

@@ -35,6 +35,7 @@ def _rc_exact(t):
     return Q * R * (1 - np.exp(-t / (R * C)))
 
 
+@pytest.mark.compiled
 def test_fixed_steps_converge_at_fifth_order():
     # max_step fixes the step and the loose tolerance never rejects one: the global error at
     # t = 1 s must fall as h^5 (Dormand-Prince 5(4) propagates its 5th-order solution)
@@ -48,6 +49,7 @@ def test_fixed_steps_converge_at_fifth_order():
     assert np.all(orders > 4.6) and np.all(orders < 5.6), orders
 
 
+@pytest.mark.compiled
 @pytest.mark.parametrize("method, order", [("rosenbrock23", 2), ("rodas4", 4)])
 def test_the_rosenbrock_methods_converge_at_their_order(method, order):
     p = prepare(_rc_circuit())
@@ -61,6 +63,7 @@ def test_the_rosenbrock_methods_converge_at_their_order(method, order):
     assert np.all(orders > order - 0.25) and np.all(orders < order + 0.25), orders
 
 
+@pytest.mark.compiled
 @pytest.mark.parametrize("method", ["rosenbrock23", "rodas4"])
 def test_the_continuous_extension_of_the_rosenbrock_methods_is_their_order(method):
     # the inserted turning points and x_open crossings are found on the extension: between
@@ -85,6 +88,7 @@ def test_the_continuous_extension_of_the_rosenbrock_methods_is_their_order(metho
     assert np.all(orders > expected - 0.4), orders
 
 
+@pytest.mark.compiled
 @pytest.mark.parametrize("scene", ["sequencer", "pinch-damping", "rho-valve", "pinch-tube"])
 def test_generated_field_and_jacobian_equal_the_assembled_ones(scene):
     # the generated numba code against the lambdified expressions of the scipy back end, on
@@ -108,6 +112,7 @@ def test_generated_field_and_jacobian_equal_the_assembled_ones(scene):
             assert np.allclose(J, jac(7.0, y), rtol=1e-12, atol=1e-9)
 
 
+@pytest.mark.compiled
 def test_a_stiff_circuit_switches_to_the_rosenbrock_method_and_agrees_with_radau():
     # a tube of tiny volume between two chambers: tau = r c / 2 = 5e-7 s, 1e-7 of the run
     from analog.backends.settings import ScipySettings
@@ -121,6 +126,7 @@ def test_a_stiff_circuit_switches_to_the_rosenbrock_method_and_agrees_with_radau
         CompiledSettings(method="euler")
 
 
+@pytest.mark.compiled
 def test_a_valve_of_low_damping_switches_to_rodas4_and_keeps_its_numbers():
     # damping 2 N s/mm: the closed phase holds an explicit step to ~1 ms (36 000 steps in 30 s),
     # more than the switch's 20 000; at 20 N s/mm the explicit method stays
@@ -137,6 +143,7 @@ def test_a_valve_of_low_damping_switches_to_rodas4_and_keeps_its_numbers():
     assert simulate_valve(soft, InitialState.closed(soft.valve), 30.0, "compiled").stats["method"] == "dopri5"
 
 
+@pytest.mark.compiled
 def test_a_forked_child_runs_the_compiled_back_end():
     # the parent's kernel thread does not exist in a forked child: the child starts its own
     import multiprocessing
@@ -158,6 +165,7 @@ def _child_run(queue):
     queue.put(simulate_valve(s, InitialState.closed(s.valve), 2.0, "compiled").status)
 
 
+@pytest.mark.compiled
 def test_tolerance_controls_the_error_against_the_closed_form():
     for rtol in (1e-4, 1e-7, 1e-10):
         r = simulate_compiled(_rc_circuit(), 2.0, CompiledSettings(rtol=rtol, atol=rtol * 1e-2), ["p(n)"])
@@ -171,6 +179,7 @@ def oscillator():
     return case, reference(case.system, case.start, case.duration_s, case.t_from_s, case.t_to_s)
 
 
+@pytest.mark.compiled
 @pytest.mark.parametrize("method", ["dopri5", "rodas4"])
 def test_event_location_matches_the_reference(oscillator, method):
     # the first x_open crossing (the first opening of the dome) against DOP853 at rtol 1e-13
@@ -181,6 +190,7 @@ def test_event_location_matches_the_reference(oscillator, method):
     assert e["first_open"] < 1e-8 and e["switching"] < 1e-7, e
 
 
+@pytest.mark.compiled
 @pytest.mark.parametrize("method, rtol", [("dopri5", 1e-6), ("dopri5", 1e-8), ("rodas4", 1e-6), ("rodas4", 1e-8)])
 def test_period_and_peaks_against_dop853_in_units_of_rtol(oscillator, method, rtol):
     case, ref = oscillator
@@ -190,6 +200,7 @@ def test_period_and_peaks_against_dop853_in_units_of_rtol(oscillator, method, rt
     assert e["period"] < 10 * rtol and e["peaks"] < 30 * rtol, e
 
 
+@pytest.mark.compiled
 def test_turning_points_put_the_peaks_on_the_dense_solution(oscillator):
     # without the inserted turning points the sampled maximum is limited by where steps land
     case, ref = oscillator
@@ -200,6 +211,7 @@ def test_turning_points_put_the_peaks_on_the_dense_solution(oscillator):
     assert abs(m.dp_max_kpa - ref.features.peak_kpa) / ref.features.peak_kpa < 1e-6
 
 
+@pytest.mark.compiled
 @pytest.mark.parametrize("start", ["closed", "equilibrium"])
 def test_same_modes_and_numbers_as_the_scipy_back_end(start):
     from analog.scenes.single_valve import start_state
@@ -214,6 +226,7 @@ def test_same_modes_and_numbers_as_the_scipy_back_end(start):
     assert abs(ma.dp_max_kpa - mb.dp_max_kpa) < 1e-3 * ma.dp_max_kpa
 
 
+@pytest.mark.compiled
 @pytest.mark.parametrize("scene", ["pinch-damping", "sequencer", "rho-valve", "pinch-tube"])
 def test_built_in_scenes_land_in_the_same_modes_as_scipy(scene):
     sc = load_scene(scene)
@@ -226,6 +239,7 @@ def test_built_in_scenes_land_in_the_same_modes_as_scipy(scene):
         assert pair["compiled"]["mode"] == pair["scipy"]["mode"], key
 
 
+@pytest.mark.compiled
 def test_a_circuit_with_too_many_valves_is_refused_by_name():
     v = preset("initial")
     elements = [FlowSource("in", "n0", Profile.constant(4.0))]
@@ -244,11 +258,13 @@ def test_bad_settings_exit_2(capsys):
         CompiledSettings(max_steps=0)
 
 
+@pytest.mark.compiled
 def test_max_steps_bounds_an_absurd_request():
     r = simulate(_rc_circuit(), 1e6, "compiled", compiled=CompiledSettings(max_steps=1000, max_step_s=1e-3))
     assert r.status == "failed" and "max_steps" in r.message
 
 
+@pytest.mark.compiled
 def test_abort_flag_stops_the_kernel():
     p = prepare(_rc_circuit())
     t, y, stats, status, t_end, _ = run_kernel(p, 100.0, CompiledSettings(max_step_s=1e-4), np.ones(1, np.int64))

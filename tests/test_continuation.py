@@ -229,6 +229,7 @@ def _closes_late(damping: float, duration_s: float = 60.0) -> bool:
     return bool(np.any((x[:-1] > xo) & (x[1:] <= xo)))
 
 
+@pytest.mark.compiled
 def test_the_stable_cycle_ends_where_it_grazes_x_open_and_transients_agree(modified_cycles):
     (cycle,) = [b for b in modified_cycles.branches if b.kind == "cycle"]
     assert cycle.points[0]["period_s"] == pytest.approx(0.49460, abs=1e-5)   # the paper's cycle at b = 20
@@ -245,6 +246,7 @@ def test_the_stable_cycle_ends_where_it_grazes_x_open_and_transients_agree(modif
     assert not _closes_late(b_star * (1 + 1e-4))
 
 
+@pytest.mark.compiled
 def test_the_cycle_branch_starts_on_the_papers_oscillator():
     run = continue_single_valve(ValveSystem(preset("initial"), 4.0), "qin", 4.0, 4.5, cycles=True)
     (cycle,) = [b for b in run.branches if b.kind == "cycle"]

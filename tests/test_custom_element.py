@@ -188,6 +188,7 @@ def _scene_file(tmp_path, flow: str):
     return path
 
 
+@pytest.mark.spice
 def test_a_scene_with_a_custom_element_runs_in_every_back_end_and_its_netlist_in_plain_ngspice(tmp_path, capsys,
                                                                                              plain_ngspice):
     path = _scene_file(tmp_path, "k * sign(dp) * abs(dp)**1.5")

@@ -22,6 +22,8 @@ def test_tolerance_holds_within_and_fails_outside():
 PAIRS = [("spice", "scipy"), ("compiled", "scipy")]
 
 
+@pytest.mark.compiled
+@pytest.mark.spice
 @pytest.mark.parametrize("pair", PAIRS, ids=["spice-scipy", "compiled-scipy"])
 @pytest.mark.parametrize("seed", [0, 1, 2, 5])
 def test_random_circuit_agrees_in_each_pair_of_back_ends(seed, pair):
@@ -39,6 +41,8 @@ def test_random_circuits_are_reproducible_and_vary():
     assert a == b and a != c
 
 
+@pytest.mark.compiled
+@pytest.mark.spice
 @pytest.mark.parametrize("pair", PAIRS, ids=["spice-scipy", "compiled-scipy"])
 def test_a_scene_compares_by_mode_period_peaks_and_switching(pair):
     scene = load_scene("pinch-damping")
@@ -69,6 +73,8 @@ def test_more_random_circuits(seed):
         assert all(r["ok"] for r in rows), [r for r in rows if not r["ok"]]
 
 
+@pytest.mark.compiled
+@pytest.mark.spice
 @pytest.mark.parametrize("pair", PAIRS, ids=["spice-scipy", "compiled-scipy"])
 @pytest.mark.parametrize("seed", [0, 11])   # k ssqrt(dp) without a valve; k sign(dp)|dp|^1.5 before one
 def test_random_circuit_with_a_custom_element_agrees_in_each_pair_of_back_ends(seed, pair):
@@ -92,6 +98,8 @@ def test_more_random_circuits_with_a_custom_element(seed):
         assert all(r["ok"] for r in rows), [r for r in rows if not r["ok"]]
 
 
+@pytest.mark.compiled
+@pytest.mark.spice
 @pytest.mark.parametrize("seed, pair", [(2, ("compiled", "scipy")), (2, ("spice", "scipy")), (1, ("spice", "scipy"))],
                          ids=["check-valve-compiled-scipy", "check-valve-spice-scipy", "round-tube-valve-spice-scipy"])
 def test_random_circuit_with_an_element_in_physical_units_agrees(seed, pair):
@@ -115,6 +123,8 @@ def test_more_random_circuits_with_an_element_in_physical_units(seed):
         assert all(r["ok"] for r in rows), [r for r in rows if not r["ok"]]
 
 
+@pytest.mark.compiled
+@pytest.mark.spice
 @pytest.mark.parametrize("pair", PAIRS, ids=["spice-scipy", "compiled-scipy"])
 @pytest.mark.parametrize("seed", [0, 1])   # an actuator filled through an orifice; one vented by a valve
 def test_random_circuit_with_an_actuator_agrees_in_each_pair_of_back_ends(seed, pair):
@@ -151,6 +161,8 @@ GAS_CASES = [("mean_density", "isothermal"), ("choked", "isothermal"), ("choked"
 GAS_MAX_STEP_S = 0.005
 
 
+@pytest.mark.compiled
+@pytest.mark.spice
 @pytest.mark.parametrize("pair", PAIRS, ids=["spice-scipy", "compiled-scipy"])
 @pytest.mark.parametrize("law, process", GAS_CASES, ids=[f"{law}-{proc}" for law, proc in GAS_CASES])
 def test_the_gas_laws_agree_in_each_pair_of_back_ends(law, process, pair):
@@ -170,6 +182,8 @@ def _gas_variant_rows(table, pair):
     return compare_scene(scene, run_scene(scene, pair), pair)
 
 
+@pytest.mark.compiled
+@pytest.mark.spice
 @pytest.mark.parametrize("pair", PAIRS, ids=["spice-scipy", "compiled-scipy"])
 def test_the_gas_supply_scene_with_every_effect_is_equivalent(pair):
     rows = _gas_variant_rows({"orifice_law": "choked", "chamber_process": "adiabatic"}, pair)

@@ -39,6 +39,7 @@ def _tree(root: Path) -> set[str]:
     return {str(p.relative_to(root)) for p in root.rglob("*") if ".git" not in p.parts and "__pycache__" not in p.parts}
 
 
+@pytest.mark.spice
 @pytest.mark.parametrize("name", sorted(EXPECTED))
 def test_example_runs_and_prints_what_the_guide_says(name, tmp_path):
     before = _tree(ROOT)

@@ -134,6 +134,7 @@ def test_the_netlist_uses_the_gas_subcircuits_and_reads_back_to_the_same_laws():
     assert back.element("ch").c == pytest.approx(_circuit().element("ch").c)
 
 
+@pytest.mark.spice
 def test_the_gas_netlist_runs_in_plain_ngspice(tmp_path, plain_ngspice):
     path = tmp_path / "gas.cir"
     path.write_text(circuit_netlist(_circuit(), 2.0))

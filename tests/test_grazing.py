@@ -108,6 +108,7 @@ def test_the_constructed_crossing_lies_inside_one_step(graze, backend, settings)
     assert r.t_s[i] - r.t_s[i - 1] > 5 * graze.t_below
 
 
+@pytest.mark.compiled
 @pytest.mark.parametrize("name", ["cross", "miss"])
 @pytest.mark.parametrize("method", ["dopri5", "rodas4", "rosenbrock23"])
 def test_compiled_sees_a_grazing_crossing_exactly_when_there_is_one(graze, name, method):

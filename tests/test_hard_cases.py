@@ -158,6 +158,7 @@ def run_both(case: HardCase) -> tuple[Run, Run]:
             simulate_valve(case.system, case.start, case.duration_s, "scipy", case.spice, case.scipy))
 
 
+@pytest.mark.spice
 @pytest.mark.parametrize("case", _cases(), ids=lambda c: c.name)
 def test_hard_case_both_back_ends(case):
     spice, scipy = run_both(case)
@@ -173,6 +174,7 @@ def _amplitude_ratio(r: Run, t_mid: float) -> float:
     return float(np.ptp(r.dp_kpa[late]) / np.ptp(r.dp_kpa[early]))
 
 
+@pytest.mark.spice
 @pytest.mark.parametrize("factor", (0.99, 1.01), ids=("below-hopf", "above-hopf"))
 def test_within_one_percent_of_hopf(factor):
     """Initial model at Q_in = 15: 1 % below the Hopf damping a small cycle survives, 1 % above
@@ -198,6 +200,7 @@ def b_fold() -> float:
     return fold_damping()
 
 
+@pytest.mark.spice
 @pytest.mark.parametrize("factor, expected", ((0.99, "oscillation"), (1.01, "regulation")),
                          ids=("below-fold", "above-fold"))
 def test_within_one_percent_of_fold_of_limit_cycles(b_fold, factor, expected):
@@ -229,6 +232,7 @@ def _long_run(duration_s: float) -> None:
     assert ms[0].period_s == pytest.approx(ms[1].period_s, rel=2e-3)
 
 
+@pytest.mark.spice
 def test_600_second_run():
     """The 600 s run (about 500 cycles; ~10 s in ngspice, ~20-30 s in scipy on this machine).
     Not marked slow: the issue asks for it in the hard-case suite that CI runs."""

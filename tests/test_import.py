@@ -3,6 +3,8 @@
 import subprocess
 import sys
 
+import pytest
+
 HEAVY = ("PySpice", "matplotlib", "numba")
 
 
@@ -21,12 +23,14 @@ def test_physics_and_scipy_backend_do_not_load_them_either():
     assert _loaded_after(stmt) == []
 
 
+@pytest.mark.spice
 def test_spice_backend_loads_pyspice_when_it_runs():
     stmt = ("from analog.model import params as p; from analog.backends.simulate import simulate_valve; "
             "s = p.ValveSystem(p.INITIAL, 4.0); simulate_valve(s, p.InitialState.closed(s.valve), 0.01, 'spice')")
     assert _loaded_after(stmt) == ["PySpice"]
 
 
+@pytest.mark.compiled
 def test_the_compiled_back_end_loads_numba_only_when_it_runs():
     stmt = ("from analog.backends.simulate import simulate; from analog.circuit import Chamber, Circuit, FlowSource, "
             "Profile, Tube")

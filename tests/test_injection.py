@@ -43,6 +43,7 @@ ALLOWED_LINE = re.compile(r"^(\*.*|[CBIXcbix]\w+ .*|\.(subckt|ends|options|tran|
                           r"|\.param k\d+=\{[\w.+\-*/() ]+\})$")
 
 
+@pytest.mark.spice
 def test_control_experiment_ngspice_runs_shell_lines_on_load(tmp_path):
     marker = tmp_path / "control-marker"
     evil = f"* evil\nV1 a 0 1\nR1 a 0 1k\n.control\nshell touch {marker}\n.endc\n.tran 1m 10m\n.end\n"
@@ -165,6 +166,7 @@ def test_scene_names_and_values_carrying_control_lines_are_refused(tmp_path):
     assert not marker.exists()
 
 
+@pytest.mark.spice
 def test_scene_free_text_never_reaches_the_netlist_and_the_run_executes_nothing(tmp_path):
     from analog.scenes.run import run_scene
     from analog.scenes.scene import load_scene

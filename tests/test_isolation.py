@@ -53,6 +53,7 @@ def bare():
         yield w
 
 
+@pytest.mark.spice
 def test_isolated_run_equals_in_process_run(oscillator, worker):
     system, start = oscillator
     here = simulate_valve(system, start, 5.0, "spice", spice=FAST)
@@ -63,6 +64,7 @@ def test_isolated_run_equals_in_process_run(oscillator, worker):
         assert np.array_equal(getattr(here, name), getattr(there, name)), name
 
 
+@pytest.mark.spice
 def test_segfault_inside_ngspice_is_a_crashed_result_and_the_worker_restarts(oscillator, worker):
     with pytest.raises(WorkerCrashed, match="SIGSEGV"):
         worker.call(exec, NGSPICE_SEGFAULT)
@@ -82,6 +84,7 @@ def test_abort_crash_and_exit_are_named(bare, fn, args, expected):
     assert bare.call(os.getpid) != os.getpid() and bare.starts == 2  # a fresh child serves the next call
 
 
+@pytest.mark.spice
 def test_crash_becomes_a_result_with_status_and_message(oscillator, monkeypatch, worker):
     system, start = oscillator
     # Let the worker "run" a segfault where simulate would run: the Result must say crashed.
@@ -90,6 +93,7 @@ def test_crash_becomes_a_result_with_status_and_message(oscillator, monkeypatch,
     assert r.status == CRASHED and "SIGSEGV" in r.message and not r.ok and len(r.t_s) == 0
 
 
+@pytest.mark.spice
 def test_ngspice_hang_is_killed_at_the_time_limit(oscillator, worker):
     system, start = oscillator
     limit = 1.5
@@ -123,6 +127,7 @@ def test_sleep_past_the_limit_raises_timeout(bare):
     assert bare.call(sum, [1, 2, 3]) == 6 and bare.starts == 2
 
 
+@pytest.mark.spice
 def test_simulate_timeout_flag_turns_a_hang_into_a_status(capsys):
     import json
 

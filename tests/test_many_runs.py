@@ -65,6 +65,7 @@ def _study(n_runs: int, duration_s: float, settings: SpiceSettings) -> tuple[flo
     return proc.memory_info().rss - baseline, n_runs
 
 
+@pytest.mark.spice
 def test_200_short_runs_stay_flat_and_equal_fresh_runs():
     growth, n = _study(200, 3.0, FAST)
     assert growth < BUDGET_BYTES_PER_RUN * (n - WARMUP_RUNS), f"RSS grew {growth / 1e6:.2f} MB over {n} runs"

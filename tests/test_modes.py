@@ -116,6 +116,7 @@ def test_transients_at_20_45_name_the_state_before_the_pressure_minimum_and_neve
     assert m.mode == "undetermined" and "saddle" in m.note
 
 
+@pytest.mark.compiled
 def test_compiled_batch_rows_use_the_same_definition():
     from analog.backends.settings import CompiledSettings
     from analog.studies.sweep import SingleValveCase

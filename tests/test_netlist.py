@@ -56,6 +56,7 @@ def test_printer_refuses_what_ngspice_cannot_evaluate_safely():
         render(sp.sin(ph.x), {})
 
 
+@pytest.mark.spice
 @pytest.mark.parametrize("valve", [preset("initial"), preset("modified", rho=0.3, damping=50)],
                          ids=["initial", "modified-rho"])
 def test_ngspice_evaluates_the_rendered_physics_like_numpy(valve):
@@ -83,6 +84,7 @@ def test_ngspice_evaluates_the_rendered_physics_like_numpy(valve):
                                f.dome_velocity_mm_s(dp, x), rtol=1e-9, atol=1e-9)
 
 
+@pytest.mark.spice
 def test_example_netlist_runs_in_plain_ngspice_batch_mode():
     out = subprocess.run(["ngspice", "-b", str(nl.NETLIST_DIR / "coexistence-equilibrium.cir")],
                          capture_output=True, text=True, timeout=120)

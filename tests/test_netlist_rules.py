@@ -48,6 +48,7 @@ def deck(folder: Path, name: str, body: str, libs=()) -> Path:
 RC = "Iin 0 a DC 4\nRout a 0 2\n"
 
 
+@pytest.mark.spice
 @pytest.mark.parametrize("caps", [
     "Ca a 0 0.06 ic=0\n.ic v(a)=10\n",                 # the device's ic= takes precedence over .ic
     "Ca a 0 0.06 ic=0\nCb a 0 0.01 IC=5\n",            # two starts on one node: their charge is kept
@@ -99,6 +100,7 @@ Xv2 side valve_modified_vent
 """
 
 
+@pytest.mark.spice
 def test_the_spice_back_end_runs_the_decks_own_options_and_out_carries_its_meas(tmp_path):
     """Options not in the deck are ngspice's defaults (not analog's), so the spice back end's
     peaks are ngspice's; the netlist ``--out`` writes runs in ``ngspice -b`` as it is and gives
@@ -118,6 +120,7 @@ def test_the_spice_back_end_runs_the_decks_own_options_and_out_carries_its_meas(
         assert got[name] == pytest.approx(value, rel=SAME_RUN_REL, abs=1e-9), name
 
 
+@pytest.mark.spice
 def test_a_preset_replaces_the_decks_options(tmp_path, capsys):
     from analog.backends.presets import solver_preset
     from analog.cli.main import main
@@ -129,6 +132,7 @@ def test_a_preset_replaces_the_decks_options(tmp_path, capsys):
     assert read_deck(path.read_text(), "osc.cir").spice.reltol == 1e-4
 
 
+@pytest.mark.spice
 def test_print_is_read_as_a_save_and_carried_to_the_written_netlist(tmp_path):
     from analog.cli.main import main
     path = deck(tmp_path, "rc.cir", f"rc\n{RC}Ca a 0 0.06\n.tran 1m 20m uic\n.print tran v(a)\n.end\n")
@@ -141,6 +145,7 @@ def test_print_is_read_as_a_save_and_carried_to_the_written_netlist(tmp_path):
         read_netlist(f"rc\n{RC}Ca a 0 0.06\n.print tran v(b)\n.tran 1m 20m uic\n.end\n", "user.cir")
 
 
+@pytest.mark.spice
 def test_a_scenes_written_netlist_runs_in_plain_ngspice(tmp_path):
     from analog.cli.main import main
     scene = tmp_path / "one.toml"

@@ -154,6 +154,8 @@ def runs():
     return {b: simulate(circuit, DURATION_S, b).raise_for_status() for b in ("scipy", "spice", "compiled")}
 
 
+@pytest.mark.compiled
+@pytest.mark.spice
 @pytest.mark.parametrize("pair", PAIRS, ids=lambda p: "-".join(p))
 def test_the_three_back_ends_agree_on_a_circuit_of_the_new_elements(runs, pair):
     a, b = runs[pair[0]], runs[pair[1]]
@@ -164,6 +166,7 @@ def test_the_three_back_ends_agree_on_a_circuit_of_the_new_elements(runs, pair):
         assert abs(a.traces[n][-1] - b.traces[n][-1]) < END_KPA, (n, a.traces[n][-1], b.traces[n][-1])
 
 
+@pytest.mark.spice
 def test_the_steady_state_is_the_hand_calculation(runs):
     end = {n: runs["scipy"].traces[n][-1] for n in ("p(n1)", "p(n2)", "p(n3)")}
     # check valve fully open: 10 = 0.5 p3; orifice: r Q^2; tube: Blasius at Re 4700 (0.3 % off)
@@ -195,6 +198,7 @@ def test_a_round_orifice_reads_back_as_the_library_orifice_with_its_r():
     assert back.element("jet") == Orifice("jet", "n", "atm", jet.r)
 
 
+@pytest.mark.spice
 def test_a_tube_volume_beside_a_pressure_dependent_bellows_is_folded_into_it():
     from analog.circuit import Bellows
     circuit = Circuit((FlowSource("pump", "n1", Profile.constant(2.0)), Chamber("c1", "n1", 0.06),
@@ -288,6 +292,7 @@ save = ["p(n1)", "p(n2)", "p(n3)", "q(hose)", "q(jet)", "q(cv)"]
 """
 
 
+@pytest.mark.spice
 def test_a_scene_of_the_new_elements_runs_in_every_back_end_and_its_netlist_in_plain_ngspice(tmp_path, capsys,
                                                                                            plain_ngspice):
     path = tmp_path / "physical.toml"

@@ -55,6 +55,7 @@ def test_preset_meets_its_stated_error(oscillator, name, backend):
     assert e <= p.stated_error, f"{name}/{backend}: error {e:.3g} > stated {p.stated_error:g}"
 
 
+@pytest.mark.spice
 def test_cli_simulate_uses_the_preset(tmp_path, capsys):
     """``analog simulate --preset balanced`` runs the preset's ngspice settings (seen in the
     netlist it ran) and reports the oscillation."""

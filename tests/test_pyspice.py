@@ -56,6 +56,7 @@ def test_the_pyspice_circuit_holds_the_library_and_the_writers_lines():
     assert theirs == ours and len(ours) == len(circuit.elements)
 
 
+@pytest.mark.spice
 def test_a_pyspice_user_extends_and_simulates_it_through_pyspice_and_reads_the_metrics():
     circuit = _valve_circuit()
     pc = _extended(circuit)
@@ -81,6 +82,7 @@ def test_a_pyspice_user_extends_and_simulates_it_through_pyspice_and_reads_the_m
     assert float(sim.transient(**transient_args(1.0)).time[-1]) == pytest.approx(1.0)
 
 
+@pytest.mark.spice
 @pytest.mark.parametrize("scene", ["sequencer", "pinch-tube", "pinch-damping", "original-valve"])
 def test_the_pyspice_deck_reads_back_to_the_same_circuit(scene):
     """Every built-in kind the writer has a form for, control nodes (pinch, damping schedule)
@@ -94,6 +96,7 @@ def test_the_pyspice_deck_reads_back_to_the_same_circuit(scene):
     assert {n: back.p0(n) for n in back.nodes} == {n: sc.circuit.p0(n) for n in sc.circuit.nodes}
 
 
+@pytest.mark.spice
 def test_a_valve_added_through_pyspice_uses_the_library_and_reads_back():
     c = Circuit((FlowSource("q", "a", Profile.constant(2.0)), Chamber("ca", "a", 0.05), Orifice("o", "a", "b", 0.5),
                  Chamber("cb", "b", 0.05), Tube("t", "b", "atm", 2.0)))
@@ -103,6 +106,7 @@ def test_a_valve_added_through_pyspice_uses_the_library_and_reads_back():
     assert back.element("v2") == Valve("v2", "b", "atm", INITIAL.with_overrides(damping=30.0))
 
 
+@pytest.mark.spice
 def test_the_library_can_be_included_from_a_folder(tmp_path):
     pc = to_pyspice(_valve_circuit(), library_folder=tmp_path / "lib")
     text = pyspice_deck(pc.simulator(ngspice_shared=ngspice_shared()), 1.0)
@@ -111,6 +115,7 @@ def test_the_library_can_be_included_from_a_folder(tmp_path):
     assert back.elements == _valve_circuit().elements
 
 
+@pytest.mark.spice
 @pytest.mark.parametrize("edit, message", [
     (lambda t: t.replace("Bq a b I = (V(a,b)/", "Bq a b I = (2*V(a,b)/", 1), "subckt orifice differs from the library"),
     (lambda t: t.replace(".subckt orifice", ".subckt orifice2", 1).replace(".ends orifice\n", ".ends orifice2\n", 1),
@@ -124,6 +129,7 @@ def test_an_inline_subcircuit_other_than_the_librarys_is_refused(edit, message):
         read_netlist(edit(text), "edited")
 
 
+@pytest.mark.spice
 def test_a_vector_that_was_not_saved_is_named():
     circuit = _valve_circuit()
     sim = to_pyspice(circuit).simulator(ngspice_shared=ngspice_shared())
@@ -133,6 +139,7 @@ def test_a_vector_that_was_not_saved_is_named():
         run_from_analysis(analysis, circuit)
 
 
+@pytest.mark.spice
 def test_pyspice_s_own_ngspice_instance_on_this_ngspice():
     """What docs/api.md says of PySpice 1.5's own instance: it needs NGSPICE_LIBRARY_PATH on Debian
     (only libngspice.so.0), runs this deck on ngspice < 42, and cannot share the process with

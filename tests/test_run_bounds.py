@@ -26,6 +26,7 @@ def test_the_step_bound_is_validated_and_defaults_to_millions():
             ScipySettings(max_steps=bad)
 
 
+@pytest.mark.compiled
 def test_max_steps_flag_reaches_both_ode_back_ends(capsys):
     assert main(["simulate", "--backend", "scipy", "--duration", "1e6", "--max-steps", "2e3"]) == 1
     assert "max_steps = 2000" in capsys.readouterr().err

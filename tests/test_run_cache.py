@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import dataclasses
 import json
+import os
 import subprocess
 import sys
 
@@ -113,3 +114,12 @@ def test_an_entry_that_cannot_be_read_is_ignored(tmp_path, monkeypatch):
                  json.dumps(dict(good, module="os"))):                             # not a generated module
         path.write_text(text)
         assert run_cache.load(circuit) is None
+
+
+def test_the_entries_are_bounded(tmp_path, monkeypatch):
+    monkeypatch.setattr(run_cache, "MAX_ENTRIES", 8)
+    for i in range(9):
+        (tmp_path / f"{i}.json").write_text("{}")
+        os.utime(tmp_path / f"{i}.json", (1000 + i, 1000 + i))
+    run_cache._bound(tmp_path)
+    assert sorted(p.name for p in tmp_path.iterdir()) == [f"{i}.json" for i in range(2, 9)]   # the oldest quarter gone

@@ -10,6 +10,7 @@ from analog.model.params import ParameterError
 from analog.results.files import check_out_folder, write_run_files
 
 
+@pytest.mark.spice
 def test_a_rerun_replaces_the_folder_without_stale_files(tmp_path):
     out = tmp_path / "run"
     assert main(["simulate", "--duration", "2", "--backend", "both", "--out", str(out)]) == 0

@@ -26,6 +26,7 @@ def _rho_valve_into_vented_chamber() -> Circuit:
                     Valve("valve", "c1", "c2", v), Chamber("c2", "c2", 0.06), Orifice("o", "c2", "atm", 0.005)))
 
 
+@pytest.mark.spice
 def test_a_circuit_gets_the_retry_ladder():
     r = simulate(_rho_valve_into_vented_chamber(), 3.0, "spice")
     assert r.ok, r.message
@@ -57,12 +58,14 @@ def test_a_scene_run_uses_the_jacobian():
     assert r.stats["njev"] > 0 and r.stats["nlu"] > 0
 
 
+@pytest.mark.spice
 def test_a_scene_honours_timeout(capsys):
     code = main(["simulate", "pinch-damping", "--backend", "scipy", "--timeout", "0.05", "--json"])
     out = json.loads(capsys.readouterr().out)
     assert code == 1 and out["runs"][0]["status"] == "timeout"
 
 
+@pytest.mark.spice
 def test_a_scene_honours_preset(tmp_path):
     assert main(["simulate", "rho-valve", "--backend", "spice", "--preset", "fast", "--out", str(tmp_path / "r")]) in (0, 1)
     netlist = (tmp_path / "r" / "netlist.cir").read_text()

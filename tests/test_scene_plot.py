@@ -33,6 +33,7 @@ def _data_axes(fig):
     return [ax for ax in fig.axes if ax.get_ylabel() and ax.lines]
 
 
+@pytest.mark.compiled
 def test_a_flows_only_scene_draws_one_flow_panel_and_no_empty_pressure_panel(sequencer_runs):
     _, results, _ = sequencer_runs
     scene = _sequencer(plot=["q(v1)", "q(v2)"])
@@ -42,6 +43,7 @@ def test_a_flows_only_scene_draws_one_flow_panel_and_no_empty_pressure_panel(seq
     assert len(fig.axes[0].lines) == 2 * 2    # two flows, two back ends
 
 
+@pytest.mark.compiled
 def test_each_trace_keeps_its_colour_across_back_ends_and_the_styles_are_named(sequencer_runs):
     scene, results, rows = sequencer_runs
     fig = scene_figure(scene, results, rows)
@@ -58,6 +60,7 @@ def test_each_trace_keeps_its_colour_across_back_ends_and_the_styles_are_named(s
     assert names == ["p(chamber)", "p(act1)", "p(act2)", "scipy", "compiled"]
 
 
+@pytest.mark.compiled
 def test_legends_sit_outside_the_data_and_window_labels_do_not_overlap(sequencer_runs):
     scene, results, rows = sequencer_runs
     fig = scene_figure(scene, results, rows)

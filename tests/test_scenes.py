@@ -72,6 +72,7 @@ def _assert_modes(scene, results):
     assert {r["backend"] for r in rows} == set(results)
 
 
+@pytest.mark.spice
 @pytest.mark.parametrize("name", QUICK)
 def test_quick_scene_lands_in_the_papers_modes_in_both_back_ends(name):
     scene = load_scene(name)
@@ -85,6 +86,7 @@ def test_fig17_scene_lands_in_the_papers_modes_in_both_back_ends(name):
     _assert_modes(scene, run_scene(scene))
 
 
+@pytest.mark.spice
 @pytest.mark.parametrize("name, late_mode", [("original-valve", "regulation"), ("rho-valve", "oscillation")])
 def test_fig17_short_form_rho_decides_whether_regulation_survives_the_ramp_down(name, late_mode):
     """Short form of Fig. 17: start beside the regulation equilibrium at 20 SLPM (where the
@@ -145,6 +147,7 @@ def test_scene_netlists_are_current():
         assert (SCENE_DIR / name).read_text() == text, name
 
 
+@pytest.mark.spice
 def test_a_scene_netlist_runs_in_plain_ngspice_like_the_scene(tmp_path):
     """``ngspice -b netlists/scenes/pinch-damping.cir``: its .meas lines give the check windows'
     peaks as the spice back end does (same netlist lines, so to within the printed digits)."""

@@ -10,6 +10,7 @@ import pytest
 NETLISTS = sorted((Path(__file__).resolve().parent.parent / "netlists").rglob("*.cir"))
 
 
+@pytest.mark.spice
 @pytest.mark.parametrize("path", NETLISTS, ids=[p.name for p in NETLISTS])
 def test_plain_ngspice_runs_it_without_an_error(path):
     out = subprocess.run(["ngspice", "-b", path.name], cwd=path.parent, capture_output=True, text=True, timeout=600)

@@ -51,6 +51,7 @@ def sequencer():
     return scene, periodic_orbit(scene.circuit, transient_s=scene.duration_s)
 
 
+@pytest.mark.compiled
 def test_sequencer_period_is_the_long_transients(sequencer):
     """The period found by shooting is the mean period of 100 s of a tight transient (v2 opens
     once per period) to 1e-6, relative; the cycle attracts, with four nontrivial multipliers
@@ -65,6 +66,7 @@ def test_sequencer_period_is_the_long_transients(sequencer):
     assert orbit.kernel_runs <= 60   # guess, 3-4 Newton steps of n + 2 runs, 4 n for the multipliers
 
 
+@pytest.mark.compiled
 def test_sequencer_timing_is_the_transients(sequencer):
     """v1 opens twice per period and v2 once, right after v1's second opening: the lag and
     v1's open time are those of the long transient's x_open events (to 1e-6 s)."""
@@ -84,6 +86,7 @@ def test_sequencer_timing_is_the_transients(sequencer):
     assert sum(v1.opens_at_fraction) < 2 and all(0 <= f < 1 for f in v1.opens_at_fraction)
 
 
+@pytest.mark.compiled
 @pytest.mark.parametrize("model, q_in", [("initial", 4.0), ("modified", 15.0)])
 def test_single_valve_period_is_the_long_transients(model, q_in):
     """The paper's single valve at b = 20 N s/mm: the shooting period is the long tight
@@ -98,6 +101,7 @@ def test_single_valve_period_is_the_long_transients(model, q_in):
     assert abs(orbit.trivial_multiplier - 1) < 1e-5
 
 
+@pytest.mark.compiled
 def test_multiplier_is_the_return_maps():
     """Initial model, Q_in 15 SLPM, b = 1000 N s/mm, where the cycle contracts slowly enough to
     have a multiplier well away from 0: shooting's multiplier and period are those of the
@@ -113,6 +117,7 @@ def test_multiplier_is_the_return_maps():
     assert orbit.period_s == pytest.approx(ref.period_s, rel=1e-7)
 
 
+@pytest.mark.compiled
 def test_residual_and_jacobian_agree_with_differences_of_the_residual():
     """On the orbit the residual vanishes; the Jacobian's T column is f(y(T)), the derivative
     of G in T, and a y column the derivative of G in that state (central differences of G)."""
@@ -132,6 +137,7 @@ def test_residual_and_jacobian_agree_with_differences_of_the_residual():
     assert jac[-1].tolist() == [0.0, 1.0, 0.0]   # the phase row: the dome on the section
 
 
+@pytest.mark.compiled
 def test_a_circuit_that_settles_has_no_cycle():
     """The modified valve at 15 SLPM started beside its stable regulation equilibrium settles
     there: a clean status and message, no exception, no multipliers."""
@@ -143,6 +149,7 @@ def test_a_circuit_that_settles_has_no_cycle():
     assert json.loads(json.dumps(orbit.as_dict()).replace("NaN", "null"))["status"] == "no-cycle"
 
 
+@pytest.mark.compiled
 def test_newton_that_does_not_converge_is_a_result():
     """A guess far from the cycle with one Newton step allowed: status not-converged."""
     system = ValveSystem(preset("initial", damping=20.0), 4.0)
@@ -169,6 +176,7 @@ def test_cycle_timing_of_a_known_signal():
     assert tm.nodes[0].max_at_s == pytest.approx(0.5 - 5 / 3 + 2, abs=1e-4)
 
 
+@pytest.mark.compiled
 def test_cli_cycle_prints_the_orbit_as_json(sequencer, capsys, tmp_path):
     """``analog analyze cycle sequencer --json --out DIR``: the API's orbit, also in DIR/cycle.json."""
     _, orbit = sequencer
@@ -179,6 +187,7 @@ def test_cli_cycle_prints_the_orbit_as_json(sequencer, capsys, tmp_path):
     assert json.loads((tmp_path / "cycle.json").read_text())["period_s"] == got["period_s"]
 
 
+@pytest.mark.compiled
 def test_a_circuit_without_a_valve_is_refused(tmp_path, capsys):
     """No valve: ParameterError from the API, one line and exit 2 from the CLI; likewise an
     unknown circuit and an unknown --valve."""
@@ -197,6 +206,7 @@ def test_a_circuit_without_a_valve_is_refused(tmp_path, capsys):
         assert len(err.splitlines()) == 1 and words in err and "Traceback" not in err
 
 
+@pytest.mark.compiled
 def test_constants_of_a_nearby_circuit_move_the_orbit():
     """``constants_of`` gives the k of the same structure at Q_in 4.2 SLPM: Newton from the
     4 SLPM orbit with that k converges to the orbit periodic_orbit finds at 4.2 SLPM."""

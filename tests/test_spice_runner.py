@@ -21,6 +21,7 @@ def test_error_lines_tolerate_notes_and_keep_errors():
                                            "doAnalyses: TRAN:  Timestep too small; time = 1e-9"]
 
 
+@pytest.mark.spice
 def test_a_run_returns_arrays_and_statistics():
     data, stats = NgspiceSession.get().run(CHARGE, ["v(n)"])
     assert data["time"][-1] == pytest.approx(1.0)
@@ -28,22 +29,26 @@ def test_a_run_returns_arrays_and_statistics():
     assert stats.accepted_steps > 0 and stats.analysis_s >= 0 and stats.run_s > 0
 
 
+@pytest.mark.spice
 def test_refused_netlist_raises_with_ngspice_message():
     with pytest.raises(SpiceError, match="unknown parameter"):
         NgspiceSession.get().run("* bad\nR1 a 0 xyz\n.tran 1m 1\n.end\n", ["v(a)"])
 
 
+@pytest.mark.spice
 def test_failed_run_raises_with_ngspice_message():
     bad = "* sqrt of a falling node\nI1 n 0 DC 1\nC1 n 0 1 ic=1\nB1 n 0 I = sqrt(V(n))\n.tran 1m 3 uic\n.end\n"
     with pytest.raises(SpiceError, match="out of range for sqrt"):
         NgspiceSession.get().run(bad, ["v(n)"])
 
 
+@pytest.mark.spice
 def test_missing_vector_is_an_error_not_an_empty_result():
     with pytest.raises(SpiceError, match="no real vector"):
         NgspiceSession.get().run(CHARGE, ["v(nowhere)"])
 
 
+@pytest.mark.spice
 def test_session_survives_failures():
     session = NgspiceSession.get()
     with pytest.raises(SpiceError):
@@ -52,6 +57,7 @@ def test_session_survives_failures():
     assert data["v(n)"][-1] == pytest.approx(1.0, rel=1e-9)
 
 
+@pytest.mark.spice
 def test_ngspice_42_stderr_note_fails_plain_pyspice_but_not_this_runner():
     # ngspice 42+ prints "Using SPARSE 1.3 as Direct Linear Solver" on stderr. Inject that line
     # through PySpice's own output callback (its send_char hook) while a real run executes.

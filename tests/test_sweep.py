@@ -74,6 +74,7 @@ def test_grid_checks_names_and_aliases(case):
             check_grid(case, bad)
 
 
+@pytest.mark.spice
 def test_local_processes_give_the_rows_of_direct_runs(case, direct_rows):
     with local_executor(2) as ex:
         res = run_sweep(case, GRID, executor=ex, progress=False)
@@ -81,6 +82,7 @@ def test_local_processes_give_the_rows_of_direct_runs(case, direct_rows):
     assert res.n_run == 6 and res.n_pending == 0 and all(r["pid"] != os.getpid() for r in res.rows)
 
 
+@pytest.mark.spice
 def test_dask_local_cluster_on_loopback_gives_the_same_rows(case, direct_rows, tmp_path, capsys):
     from distributed import LocalCluster
 
@@ -97,6 +99,7 @@ def test_dask_local_cluster_on_loopback_gives_the_same_rows(case, direct_rows, t
     assert {r["pid"] for r in rows} <= worker_pids
 
 
+@pytest.mark.spice
 def test_per_point_status_invalid_and_timeout_do_not_stop_the_sweep():
     # No stable open equilibrium at Q_in = 0: that point is 'invalid', the other regulates.
     eq = SingleValveCase(model="modified", start="equilibrium", duration_s=2.0, spice=FAST)
@@ -126,6 +129,7 @@ class CrashingCase(SingleValveCase):
         return super().evaluate()
 
 
+@pytest.mark.spice
 def test_a_crashing_point_is_recorded_and_the_rest_run(monkeypatch):
     # The isolated workers must import this module to unpickle CrashingCase.
     monkeypatch.setenv("PYTHONPATH", str(Path(__file__).parent))
@@ -149,6 +153,7 @@ def test_a_different_sweep_is_refused_and_the_table_kept(case, tmp_path):
     assert ((tmp_path / TABLE_NAME).read_text(), (tmp_path / META_NAME).read_text()) == before
 
 
+@pytest.mark.spice
 def test_killed_sweep_resumes_where_it_stopped(tmp_path, capsys):
     out = tmp_path / "sweep"
     argv = ["sweep", "--duration", "4", *FAST_FLAGS, "--grid", "damping=10,20,40,80", "--grid", "qin=2,4,8",
@@ -179,6 +184,7 @@ def test_killed_sweep_resumes_where_it_stopped(tmp_path, capsys):
     assert all(done[r["index"]] == r for r in rows_before)  # what was done is kept as it was
 
 
+@pytest.mark.spice
 def test_ctrl_c_stops_with_130_and_points_in_flight_stay_pending(tmp_path):
     """SIGINT to the whole process group (what Ctrl-C in a terminal does): the isolated workers
     must not die of it and be recorded as crashed; their points stay pending for the resume."""
@@ -200,6 +206,7 @@ def test_ctrl_c_stops_with_130_and_points_in_flight_stay_pending(tmp_path):
     assert 2 <= len(rows) < 12 and all(r["status"] == OK for r in rows)
 
 
+@pytest.mark.spice
 def test_a_scene_is_a_case_with_valve_fields_as_axes(tmp_path, capsys):
     from analog.scenes.run import run_scene
     from analog.results.metrics import compute_metrics
@@ -227,6 +234,7 @@ def test_a_scene_is_a_case_with_valve_fields_as_axes(tmp_path, capsys):
     assert rows[0]["x_final_mm"] != rows[1]["x_final_mm"]  # the axis changed the run
 
 
+@pytest.mark.compiled
 def test_a_compiled_sweep_runs_batches_equal_to_single_points(tmp_path):
     # one compiled call for the chunk, metrics in compiled code, against evaluate() point by point
     from analog.backends.settings import CompiledSettings
@@ -249,6 +257,7 @@ def test_a_compiled_sweep_runs_batches_equal_to_single_points(tmp_path):
     assert again.n_run == 0 and len(again.rows) == 6
 
 
+@pytest.mark.compiled
 def test_a_compiled_scene_sweep_runs_in_batches_equal_to_single_points(tmp_path):
     # a scene of the single valve's structure (constant inflow, chamber, valve to atm): its
     # points go to one compiled call and agree with the scene run point by point
@@ -274,6 +283,7 @@ def test_a_compiled_scene_sweep_runs_in_batches_equal_to_single_points(tmp_path)
     assert [r["mode"] for r in res.rows] == ["oscillation", "regulation"]
 
 
+@pytest.mark.compiled
 def test_scene_points_of_different_structure_are_refused_as_one_batch():
     from analog.circuit import Chamber, Circuit, FlowSource, Profile, Tube
     from analog.backends.settings import CompiledSettings

@@ -120,6 +120,7 @@ def test_pareto_front_drops_dominated_and_non_finite_points():
     assert not front_is_monotone([(1.0, 1e-3, "x"), (2.0, 1e-2, "worse for more time")])
 
 
+@pytest.mark.spice
 def test_a_short_measured_curve(case, ref):
     """ngspice (trap, TMAX 10 ms) buys accuracy with RELTOL; every row carries the timing
     split; errors are not asserted against copied numbers, only their ordering."""
@@ -134,6 +135,7 @@ def test_a_short_measured_curve(case, ref):
         assert math.isfinite(r["pyspice_over_analysis"])
 
 
+@pytest.mark.spice
 def test_quick_study_checks_pass(tmp_path):
     """``analog bench --quick``: fronts monotone and presets within their stated error.
     Not marked slow: this is the short form that CI runs (about 30 s)."""

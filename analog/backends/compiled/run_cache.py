@@ -25,6 +25,7 @@ import dataclasses
 import hashlib
 import importlib.util
 import json
+import numbers
 import os
 import sys
 import tempfile
@@ -40,6 +41,9 @@ from analog.circuit.profiles import Profile
 LOADED: dict[str, object] = {}
 #: the version of the entries' layout (part of every key)
 LAYOUT_VERSION = 1
+#: entries kept at most (each a few kB; a scene sweep on the compiled back end writes one a
+#: point): beyond it the oldest quarter is removed
+MAX_ENTRIES = 2000
 #: the package folders whose code decides a circuit's ODE, its generated code or this layout
 _CODE = ("circuit", "model", "backends/ode/assemble.py", "backends/compiled")
 #: what a trace's text may use (the namespace sympy's lambdify gives its "numpy" functions)
@@ -79,10 +83,10 @@ def _canonical(value) -> str | None:
     """Exact text of a field's value; None for a value this cache does not key (a sympy law)."""
     if value is None or isinstance(value, (bool, str)):
         return json.dumps(value)
-    if isinstance(value, int):
-        return repr(value)
-    if isinstance(value, float):
-        return repr(value)   # shortest text that reads back as the same float
+    if isinstance(value, numbers.Integral):
+        return repr(int(value))
+    if isinstance(value, numbers.Real):
+        return repr(float(value))   # shortest text that reads back as the same float
     if isinstance(value, Path):
         return json.dumps(str(value))
     if isinstance(value, Profile):
@@ -127,16 +131,17 @@ def code_digest() -> str:
     h = hashlib.sha256(f"layout {LAYOUT_VERSION}\n".encode())
     for f in files:
         h.update(str(f.relative_to(root)).encode() + b"\0" + f.read_bytes() + b"\0")
-    h.update(_numba_version().encode())
+    for package in ("numba", "sympy"):   # the compiler, and the printer of the traces' text
+        h.update(f"{package} {_version(package)}\n".encode())
     return h.hexdigest()
 
 
-def _numba_version() -> str:
-    numba = sys.modules.get("numba")
-    if numba is not None:
-        return numba.__version__
+def _version(package: str) -> str:
+    module = sys.modules.get(package)
+    if module is not None:
+        return module.__version__
     from importlib.metadata import version
-    return version("numba")
+    return version(package)
 
 
 def entry_path(circuit: Circuit) -> Path | None:
@@ -216,18 +221,28 @@ def _names_resolve(source: str) -> bool:
     return all(n in _trace_namespace() or hasattr(builtins, n) or n == "_lambdifygenerated" for n in names(code))
 
 
+@lru_cache(maxsize=1024)
+def _trace_source(args: tuple, to_pos: tuple, expr) -> str | None:
+    """The numpy function's text of a trace's law ``expr`` on the positional ``args`` (the
+    state symbols replaced as ``to_pos`` says); None when it would need more than numpy.
+    Cached: the circuits of a sweep share their laws' expressions."""
+    import inspect
+
+    import sympy as sp
+    source = inspect.getsource(sp.lambdify(args, expr.xreplace(dict(to_pos)), "numpy"))
+    return source if _names_resolve(source) else None
+
+
 def layout(ode, code0: int) -> dict | None:
     """The entry's layout of an assembled ``CircuitOde`` (sympy: run on a miss only); None when
     a trace's text would need more than numpy."""
-    import inspect
-
     import sympy as sp
 
     from analog.circuit.elements.base import Branched
     from analog.model.checks import ATMOSPHERE
     circuit = ode.circuit
     n = len(ode.state_symbols)
-    to_pos = dict(zip(ode.state_symbols, ode._args[:n]))
+    to_pos = tuple(zip(ode.state_symbols, ode._args[:n]))
     traces = {}
     for name in circuit.trace_names():
         if name in ode.state_names:
@@ -244,8 +259,8 @@ def layout(ode, code0: int) -> dict | None:
             parts = [(-1, "", law)]
         texts = []
         for valve, branch, expr in parts:
-            source = inspect.getsource(sp.lambdify(ode._args, expr.xreplace(to_pos), "numpy"))
-            if not _names_resolve(source):
+            source = _trace_source(ode._args, to_pos, expr)
+            if source is None:
                 return None
             texts.append([valve, branch, source])
         traces[name] = texts
@@ -295,3 +310,17 @@ def store(ode, module, code0: int) -> None:
     entry["module"] = module.__name__
     path.parent.mkdir(parents=True, exist_ok=True)
     write_atomically(path, json.dumps(entry))
+    _bound(path.parent)
+
+
+def _bound(folder: Path) -> None:
+    """Remove the oldest quarter of the entries when there are more than ``MAX_ENTRIES``."""
+    entries = [e for e in os.scandir(folder) if e.name.endswith(".json")]
+    if len(entries) <= MAX_ENTRIES:
+        return
+    entries.sort(key=lambda e: e.stat().st_mtime)
+    for e in entries[: len(entries) // 4]:
+        try:
+            os.unlink(e.path)
+        except OSError:   # another process removed it first
+            pass
