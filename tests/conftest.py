@@ -1,7 +1,10 @@
 """Shared test helpers."""
 
+import os
 import re
 import subprocess
+import sys
+from dataclasses import dataclass
 from pathlib import Path
 
 import pytest
@@ -26,3 +29,70 @@ def _run_in_plain_ngspice(netlist: Path) -> str:
 def plain_ngspice():
     """``plain_ngspice(path)``: the netlist at ``path`` runs clean in plain ngspice (asserted)."""
     return _run_in_plain_ngspice
+
+
+# ---------------------------------------------------------------- the one cold compile
+@dataclass(frozen=True)
+class FirstCompile:
+    """The suite's one compile into an empty cache: its environment (``XDG_CACHE_HOME`` on a
+    fresh folder), the cache ``folder`` and what the first run printed."""
+
+    env: dict
+    folder: Path
+    returncode: int
+    stdout: str
+    stderr: str
+
+
+@pytest.fixture(scope="session")
+def first_compile(tmp_path_factory) -> FirstCompile:
+    """``analog simulate --backend compiled --duration 1 --json`` in an empty cache, once per
+    session (15-60 s): the tests of what a first compile says and of what a second process finds
+    in the cache share it, so the suite compiles cold only here (and in the Ctrl-C test, which
+    stops its compile after two seconds)."""
+    cache = tmp_path_factory.mktemp("cold-cache")
+    env = {k: v for k, v in os.environ.items() if k != "SOFTVALVE_CACHE_DIR"}
+    env["XDG_CACHE_HOME"] = str(cache)
+    proc = subprocess.run([sys.executable, "-m", "analog.cli.main", "simulate", "--backend", "compiled", "--duration",
+                           "1", "--json"], cwd=Path(__file__).resolve().parents[1], capture_output=True, text=True,
+                          timeout=900, env=env)
+    return FirstCompile(env, cache / "softvalve-analog" / "compiled", proc.returncode, proc.stdout, proc.stderr)
+
+
+# ---------------------------------------------------------------- the quick tier
+#: the markers of the tests that need ngspice or the compiled back end (pyproject's markers)
+HEAVY_MARKERS = ("spice", "compiled")
+
+
+def _quick_tier(config) -> bool:
+    """True when the marker expression leaves out every test of ``HEAVY_MARKERS`` (``-m "not slow
+    and not spice and not compiled"``, the README's quick tier)."""
+    expr = config.getoption("markexpr", "") or ""
+    return all(f"not {m}" in expr for m in HEAVY_MARKERS)
+
+
+def pytest_configure(config):
+    """In the quick tier, ngspice and the compiled back end are made unreachable, in this process
+    and in every process a test starts: a test that needs them but lacks its marker fails
+    there at once instead of quietly running for minutes (so the markers stay true)."""
+    if not _quick_tier(config):
+        return
+    import tempfile
+    blocked = Path(tempfile.mkdtemp(prefix="softvalve-quick-"))
+    fake = blocked / "ngspice"
+    fake.write_text("#!/bin/sh\necho 'ngspice is blocked in the quick tier (mark the test spice)' >&2\nexit 97\n")
+    fake.chmod(0o755)
+    os.environ["PATH"] = f"{blocked}{os.pathsep}{os.environ.get('PATH', '')}"
+    os.environ["NGSPICE_LIBRARY_PATH"] = str(blocked / "libngspice-blocked-in-the-quick-tier.so")
+    # a cache folder under a file: the compiled back end cannot write or load its code
+    os.environ["SOFTVALVE_CACHE_DIR"] = str(fake / "compiled-blocked-in-the-quick-tier")
+    os.environ.pop("XDG_CACHE_HOME", None)
+
+
+def pytest_collection_modifyitems(config, items):
+    """A test parametrized by ``backend`` takes that back end's marker (``spice``, ``compiled``)
+    for the instances that run it, so its scipy instance stays in the quick tier."""
+    for item in items:
+        backend = getattr(item, "callspec", None) and item.callspec.params.get("backend")
+        if backend in HEAVY_MARKERS:
+            item.add_marker(getattr(pytest.mark, backend))

@@ -12,9 +12,9 @@ from dataclasses import dataclass
 
 from analog.circuit.elements.base import Element, FieldSpec, Flow, Laws, two_nodes
 from analog.circuit.elements.restrictions import DEFAULT_SQEPS, GAS_FIELDS, check_gas, orifice_rate
-from analog.model import air, compressible, ducts
-from analog.model import laws as lw
+from analog.model import air, ducts
 from analog.model.checks import ATMOSPHERE, check_number
+from analog.model.law_constants import B_IDEAL_NOZZLE
 from analog.model.params import ParameterError
 
 #: mm: bores below 0.05 mm or above 100 mm, tubes beyond 100 m, are refused as slips of unit
@@ -109,11 +109,16 @@ class RoundTube(Element):
             return 0.0
         return air.isothermal_capacitance(ducts.tube_volume_m3(self.d_mm, self.length_mm), self.temperature_c)
 
+    def capacitance_nodes(self):
+        """Both ends but the atmosphere, when the tube has a volume (half of it at each)."""
+        return tuple(n for n in (self.a, self.b) if self.capacitance > 0 and n != ATMOSPHERE)
+
     def reynolds(self, q_slpm: float) -> float:
         """Reynolds number at the flow ``q_slpm``."""
         return ducts.reynolds(q_slpm, self.d_mm, self.temperature_c)
 
     def laws(self, s):
+        from analog.model import laws as lw
         values = {lw.dp: s.pressure(self.a) - s.pressure(self.b),
                   lw.g: s.constant(1.0 / self.laminar_resistance, f"{self.name}.g_lam"),
                   lw.inv_dpt: s.constant(1.0 / self.transition_kpa, f"{self.name}.inv_dpt"),
@@ -121,8 +126,7 @@ class RoundTube(Element):
         if self.minor_losses:
             values[lw.r_minor_root] = s.constant(self.minor_restriction ** 0.5, f"{self.name}.r_minor_root")
         q = lw.tube_flow(self.minor_losses).xreplace(values)
-        c = self.capacitance
-        caps = tuple((n, s.constant(c / 2, f"{self.name}.c")) for n in (self.a, self.b) if c > 0 and n != ATMOSPHERE)
+        caps = tuple((n, s.constant(self.capacitance / 2, f"{self.name}.c")) for n in self.capacitance_nodes())
         return Laws(flows=(Flow(self.a, self.b, q),), capacitances=caps, traces={f"q({self.name})": q})
 
     def trace_names(self):
@@ -160,7 +164,7 @@ class RoundOrifice(Element):
     temperature_c: float = air.T_DEFAULT_C
     sqrt_eps_kpa: float = DEFAULT_SQEPS
     gas: str = "incompressible"
-    critical_ratio: float = compressible.B_IDEAL_NOZZLE
+    critical_ratio: float = B_IDEAL_NOZZLE
 
     def __post_init__(self) -> None:
         two_nodes(self, "orifice")
