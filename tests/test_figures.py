@@ -179,7 +179,8 @@ def test_bifurcation_figure_has_units_a_labelled_fold_and_the_unstable_branch_da
     stable = _lines(a, gid="stable cycle")
     assert stable and all(ln.get_linestyle() == "-" for ln in stable)
     (fold,) = _lines(a, gid="lpc")
-    assert fold.get_label().startswith("fold of limit cycles at 218.6 N s/mm")
+    # the grazing fold, 218.6533 (docs/benchmarks/grazing_folds.md), labelled to 0.1 N s/mm
+    assert fold.get_label().startswith("fold of limit cycles at 218.7 N s/mm")
     assert "fold of limit cycles" in [t.get_text() for t in a.get_legend().get_texts()][-1]
     assert b.get_ylabel() == "Re λ [1/s]"
 

@@ -104,7 +104,8 @@ def test_every_netlist_line_is_generated_grammar(data):
     overrides = {"damping": data.draw(positive), "c_i": data.draw(positive), "k_s": data.draw(positive),
                  "rho": data.draw(st.floats(min_value=0, max_value=1)), "sqrt_eps_kpa": data.draw(st.floats(1e-9, 1.0))}
     system = ValveSystem(preset(model, **overrides), data.draw(st.floats(0, 1e5)))
-    start = start_state(system, "closed", data.draw(st.floats(-1e5, 1e5)), None)
+    # any valid start: gauge pressures at or above a perfect vacuum (lower ones are refused)
+    start = start_state(system, "closed", data.draw(st.floats(-101.325, 1e5)), None)
     text = system_netlist(system, start, data.draw(st.floats(1e-6, 1e4)), SpiceSettings())
     for line in text.splitlines():
         assert ALLOWED_LINE.match(line), line

@@ -50,10 +50,14 @@ def test_initial_model_needs_no_ternary_for_its_smooth_spring():
 
 def test_printer_refuses_what_ngspice_cannot_evaluate_safely():
     import sympy as sp
+    # x is a state (a node voltage to ngspice): its cube root has an infinite derivative at 0
+    states = {ph.x: "v(dome)"}
     with pytest.raises(UnsupportedExpression):
-        render(ph.x ** sp.Rational(1, 3), {})
+        render(ph.x ** sp.Rational(1, 3), states)
     with pytest.raises(UnsupportedExpression):
-        render(sp.sin(ph.x), {})
+        render(sp.sin(ph.x), states)
+    # a constant's root is fine (no derivative in the node voltages)
+    assert "pow(" in render(ph.x ** sp.Rational(1, 3), {})
 
 
 @pytest.mark.spice
