@@ -179,9 +179,11 @@ def test_bad_input_is_one_line_and_exit_2(argv, message):
 def test_ctrl_c_keeps_the_branches_traced_so_far(tmp_path):
     out = tmp_path / "run"
     proc = subprocess.Popen([sys.executable, "-m", "analog.cli.main", "analyze", "continuation", "--param", "qin",
-                             "--from", "1", "--to", "40", "--max-step", "0.01", "--out", str(out), "--json"],
+                             "--from", "1", "--to", "40", "--max-step", "0.0005", "--max-points", "1000000",
+                             "--out", str(out), "--json"],
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    time.sleep(12)
+    # steps of 1e-5 of the range: the trace runs for minutes, so the signal lands inside it
+    time.sleep(20)
     proc.send_signal(signal.SIGINT)
     stdout, stderr = proc.communicate(timeout=120)
     assert proc.returncode == 130, stderr

@@ -119,7 +119,9 @@ def trace_equilibria(family: Family, axis: Axis, settings: core.Settings = core.
         for _ in range(MAX_SEGMENTS):
             tr = core.trace(problem, u0, dvec, settings, stop=_outside, located=_ends)
             segments.append(Segment(problem, tr))
-            if tr.status == "interrupted" or not tr.message.startswith("boundary"):
+            if tr.status == "interrupted":
+                return segments   # Ctrl-C: no further seeds, the caller keeps what was traced
+            if not tr.message.startswith("boundary"):
                 break
             last = tr.special[-1]
             j = family.valve_names.index(last.test[4:])
