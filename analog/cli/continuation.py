@@ -104,11 +104,15 @@ def summary_text(run) -> str:
             lines.append(f"[{i}] {b.kind}: no points; {b.status}: {b.message}")
             continue
         what = f" ({valves})" if valves else ""
-        if b.kind == "cycle":
+        if b.kind in ("cycle", "grazing"):
             periods = [p["period_s"] for p in b.points]
             what = f", period {_fmt(min(periods))} .. {_fmt(max(periods))} s"
+        span2 = ""
+        if b.param2 and b.points and run.param2 in b.points[0]:
+            values2 = [p[run.param2] for p in b.points]
+            span2 = f", {run.param2} {_fmt(min(values2))} .. {_fmt(max(values2))}"
         lines.append(f"[{i}] {b.kind}{what}: {len(b.points)} points, {run.param} {_fmt(min(span))} .. "
-                     f"{_fmt(max(span))}; {b.status}: {b.message}")
+                     f"{_fmt(max(span))}{span2}; {b.status}: {b.message}")
         for s in b.special:
             where = f"{run.param} = {_fmt(s[run.param])}" + (f", {run.param2} = {_fmt(s[run.param2])}" if run.param2 else "")
             state = ", ".join(f"{k} = {_fmt(v)}" for k, v in s["state"].items())

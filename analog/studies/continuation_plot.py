@@ -1,6 +1,6 @@
 """The figure of a continuation run, in the style of the paper's Figs. 9 and 14: equilibrium
 branches against the parameter (stable solid, unstable dashed), special points labelled; with
-two parameters, the Hopf and fold curves in the parameter plane beside them.
+two parameters, the Hopf, fold and grazing curves in the parameter plane beside them.
 
 matplotlib is imported when a figure is drawn, never at import.
 """
@@ -11,7 +11,9 @@ import math
 
 _STABLE = "tab:green"
 _UNSTABLE = "tab:red"
-_CURVE_COLOURS = {"hopf": "tab:blue", "fold": "tab:orange", "lpc": "tab:purple"}
+_CURVE_COLOURS = {"hopf": "tab:blue", "fold": "tab:orange", "lpc": "tab:purple", "grazing": "tab:purple"}
+#: the branches drawn in the parameter plane: curves of special points in two parameters
+_PLANE_KINDS = tuple(_CURVE_COLOURS)
 _MARKERS = {"LP": "s", "H": "o", "BEB": "D", "BT": "*", "GH": "P", "CP": "X", "LPC": "v", "GR": "^", "PD": "<",
             "NS": ">"}
 
@@ -38,7 +40,7 @@ def continuation_figure(run, state: str | None = None):
     """A matplotlib figure of ``run`` (an ``analysis.continuation.record.Continuation``)."""
     from analog.studies.figures import _plt
     plt = _plt()
-    two = run.param2 is not None and any(b.kind != "equilibrium" for b in run.branches)
+    two = run.param2 is not None and any(b.kind in _PLANE_KINDS for b in run.branches)
     fig, axes = plt.subplots(1, 2 if two else 1, figsize=(11 if two else 6.5, 4.2), squeeze=False)
     state = state or default_state(run)
     ax = axes[0][0]
@@ -78,7 +80,7 @@ def continuation_figure(run, state: str | None = None):
     if two:
         ax2 = axes[0][1]
         seen = set()
-        for b in (b for b in run.branches if b.kind != "equilibrium"):
+        for b in (b for b in run.branches if b.kind in _PLANE_KINDS):
             xs = [p[run.param] for p in b.points]
             ys = [p[run.param2] for p in b.points]
             neutral = [bool(p.get("neutral_saddle")) for p in b.points]

@@ -190,14 +190,27 @@ class CycleProblem:
         return out
 
 
-def _ends(loc: core.Located) -> str | None:
-    if loc.test.startswith("end:"):
-        return "reached the end of the range"
-    if loc.test.startswith("GR:"):
-        return f"grazing: the cycle touches {loc.test[3:]}'s x_open (its sequence of switchings changes here)"
-    if loc.test == "LPC":
+#: A turn of the branch (the LPC test's sign change) is a fold of cycles only with a multiplier
+#: this close to +1; otherwise the flow map stopped being smooth there (a switching sequence
+#: changing, a crossing turning tangent) and the branch ends at the turn.
+LPC_MULTIPLIER_TOL = 0.05
+
+
+def _ends_at(problem: "CycleProblem"):
+    def ends(loc: core.Located) -> str | None:
+        if loc.test.startswith("end:"):
+            return "reached the end of the range"
+        if loc.test.startswith("GR:"):
+            return f"grazing: the cycle touches {loc.test[3:]}'s x_open (its sequence of switchings changes here)"
+        if loc.test == "LPC" and not _near_one(problem.multipliers(loc.point.u)):
+            return ("the branch turns with no Floquet multiplier near +1: not a smooth fold; the flow map is not "
+                    "smooth here (a change of the switching sequence), and the branch ends at the turn")
         return None
-    return None
+    return ends
+
+
+def _near_one(mu: np.ndarray) -> bool:
+    return bool(np.any(np.isfinite(mu) & (np.abs(mu - 1) < LPC_MULTIPLIER_TOL)))
 
 
 def _point(problem: CycleProblem, u: np.ndarray, label: str) -> dict:
@@ -254,7 +267,7 @@ def trace_cycle(family: Family, axis: Axis, orbit, settings: core.Settings, fixe
             return "reached the end of the range"
         return None
 
-    tr = core.trace(problem, t0, dvec, settings, stop=stop, located=_ends)
+    tr = core.trace(problem, t0, dvec, settings, stop=stop, located=_ends_at(problem))
     br = Branch("cycle", axis.label, status=tr.status, message=tr.message)
     br.points = [_point(problem, p.u, axis.label) for p in tr.points]
     for loc in tr.special:
@@ -265,6 +278,8 @@ def trace_cycle(family: Family, axis: Axis, orbit, settings: core.Settings, fixe
         if name.startswith("GR:"):
             rec.update(type="GR", valve=name[3:])
         elif name == "LPC":
+            if not _near_one(problem.multipliers(loc.point.u)):
+                continue   # not a fold: the branch ends here and its message says why
             rec.update(type="LPC")
         elif name == "PD":
             rec.update(type="PD")

@@ -155,6 +155,26 @@ class Family:
         except (OverflowError, ZeroDivisionError, ValueError):
             return np.full(self.n, math.nan)
 
+    def field_at(self, branches: Sequence[str], params: Sequence[float]) -> tuple[Callable, Callable, Callable]:
+        """(f, f_y, f_λ) as functions of the state alone on ``branches`` at fixed ``params``:
+        the rates, their Jacobian and their derivative in each parameter (n x p), for an
+        integration's inner loop (the constants are bound once). Math errors raise
+        ArithmeticError or ValueError."""
+        c = self._functions(branches)
+        const = (*self.u0, *self.k(params))
+        groups = [list(idx) for idx in self.indices]
+
+        def f(y):
+            return np.array(c.f(*y, *const), float)
+
+        def fy(y):
+            return np.array(c.jy(*y, *const), float)
+
+        def fmu(y):
+            args = (*y, *const)
+            return np.column_stack([np.sum([c.fk[i](*args) for i in g], axis=0) for g in groups])
+        return f, fy, fmu
+
     def derivative_tensors(self, branches: Sequence[str], y: Sequence[float], params: Sequence[float]
                            ) -> tuple[np.ndarray, np.ndarray]:
         """Second (n x n x n) and third (n x n x n x n) derivatives of the rates in the states:

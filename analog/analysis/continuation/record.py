@@ -1,7 +1,7 @@
 """What a continuation run returns: branches of points with their special points, as plain
 records that print as the JSON of ``analog analyze continuation``.
 
-A branch: ``kind`` (``equilibrium``, ``cycle``, ``hopf``, ``fold``, ``lpc``), the parameter
+A branch: ``kind`` (``equilibrium``, ``cycle``, ``hopf``, ``fold``, ``grazing``), the parameter
 names as the CLI spells them, its points (each a dict: the parameter values, the state by name,
 ``stable``, and what the kind adds), its special points (``type`` one of LP, H, BEB, LPC, PD,
 NS, GR, CP, BT, GH, with the parameter values and what locates them), and why it stopped.

@@ -87,10 +87,18 @@ def continue_circuit(circuit: Circuit, name: str, lo: float, hi: float, *, label
             if any(s.trace.status == "interrupted" for _, s in pieces):
                 raise KeyboardInterrupt
         if cycles:
-            for br in cycle_branches(family, axis, start[1:], settings, transient_s, own):
+            found, grazings = cycle_branches(family, axis, start[1:], settings, transient_s, own, labels)
+            for br in found:
                 run.branches.append(br)
                 if br.status == "interrupted":
                     raise KeyboardInterrupt
+            if name2:
+                from analog.analysis.continuation.segment_cycles import trace_grazing_curve
+                for problem, test, u in grazings:
+                    for br in trace_grazing_curve(problem, test, u, axis2, start[1], settings, labels):
+                        run.branches.append(br)
+                        if br.status == "interrupted":
+                            raise KeyboardInterrupt
     except KeyboardInterrupt:
         run.status, run.message = "interrupted", "interrupted: the branches traced so far are kept"
     run.wall_s = time.perf_counter() - t0
@@ -99,23 +107,36 @@ def continue_circuit(circuit: Circuit, name: str, lo: float, hi: float, *, label
     return run
 
 
+#: Up to this many states a cycle is continued on its switching sequence (``segment_cycles``:
+#: exact Jacobian, exact grazing points, grazing curves); its variational equations are
+#: integrated in Python, about n² + n equations, so beyond it the compiled kernel's shooting
+#: (``cycles``: finite-difference monodromy) is the affordable method.
+SEGMENT_MAX_STATES = 3
+
+
 def cycle_branches(family: Family, axis: Axis, fixed, settings: core.Settings, transient_s: float,
-                   own: float | None = None) -> list:
+                   own: float | None = None, labels: Sequence[str] | None = None) -> tuple[list, list]:
     """Branches of the stable cycles that transients find at the circuit's own value of the
     parameter (``own``, traced both ways, when inside the range) and at both ends of the range
-    (traced inwards); a start that lies on a branch already traced (the same period at that
-    value) is skipped."""
+    (traced inwards): on their switching sequence (``segment_cycles``) up to
+    ``SEGMENT_MAX_STATES`` states, by shooting (``cycles``) beyond; a start that lies on a
+    branch already traced (the same period at that value) is skipped. Returns the branches
+    and their grazing points (for the grazing curves; segments only)."""
     from analog.analysis.continuation.cycles import trace_cycle
+    from analog.analysis.continuation.segment_cycles import orbit_segments, trace_segment_cycle
     from analog.analysis.periodic_orbit import periodic_orbit
+    from analog.analysis.shooting import ShootingProblem
     from analog.circuit.parameters import with_value
+    labels = list(labels or [axis.label])
     starts = ([(own, 1.0), (own, -1.0)] if own is not None and axis.lo < own < axis.hi else [])
     starts += [(axis.lo, 1.0), (axis.hi, -1.0)]
-    out, orbits = [], {}
+    out, grazings, orbits = [], [], {}
     for value, direction in starts:
         if value not in orbits:
-            orbits[value] = periodic_orbit(with_value(family.circuit, family.names[0], value),
-                                           transient_s=transient_s, t_inputs_s=family.t_s)
-        orbit = orbits[value]
+            circuit = with_value(family.circuit, family.names[0], value)
+            orbit = periodic_orbit(circuit, transient_s=transient_s, t_inputs_s=family.t_s)
+            orbits[value] = (orbit, circuit)
+        orbit, circuit = orbits[value]
         if orbit.status != "ok":
             continue
         if value != own and any(abs(p[axis.label] - value) <= 1e-6 * max(1.0, abs(value))
@@ -123,10 +144,18 @@ def cycle_branches(family: Family, axis: Axis, fixed, settings: core.Settings, t
                                 for b in out for p in b.points):
             continue
         fam = Family(family.circuit, family.names, family.t_s, [value, *fixed])
-        out.append(trace_cycle(fam, axis, orbit, settings, fixed, direction))
-        if out[-1].status == "interrupted":
+        if fam.n > SEGMENT_MAX_STATES:
+            br, found = trace_cycle(fam, axis, orbit, settings, fixed, direction), []
+        else:
+            segments, states, durations = orbit_segments(fam, ShootingProblem(circuit, t_inputs_s=family.t_s),
+                                                         orbit, [value, *fixed])
+            br, found = trace_segment_cycle(fam, axis, segments, states, durations, orbit.period_s, settings,
+                                            fixed, direction, labels)
+        out.append(br)
+        grazings += found
+        if br.status == "interrupted":
             break
-    return out
+    return out, grazings
 
 
 def continue_single_valve(system: ValveSystem, param: str, lo: float, hi: float, *, param2: str | None = None,

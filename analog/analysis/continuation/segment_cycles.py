@@ -1,0 +1,209 @@
+"""Branches of cycles on their switching sequence, and the grazing curves where they end
+(``hybrid.py``'s multi-segment problem traced by the core).
+
+A branch of cycles starts from a periodic orbit that the compiled kernel found (its crossings
+of x_open cut it into segments) and is traced in one parameter. Tests along it: ``LPC`` (the
+parameter's component of the tangent), ``PD`` and ``NS`` from the multipliers (monodromy with
+the saltation matrices of the crossings), ``GR`` where a segment's crossing turns tangent (its
+arrival speed changes sign: located exactly) or a turning point inside a segment reaches x_open
+(from the dense output: to its sampling). At a GR the switching sequence changes and the branch
+ends there; a fold of the sequence's cycles met after a GR would be outside the physical
+system (its segments would cross x_open), so it is never reported.
+
+From a GR point, with a second parameter, the grazing curve is the same problem with the
+tangency as one more equation, traced in both parameters: the curve on which the cycles of the
+first parameter end (in the modified model, the fold of cycles of the paper's Fig. 14).
+Units: states kPa and mm, periods s, parameters their fields' units.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Sequence
+
+import numpy as np
+
+from analog.analysis.continuation import core
+from analog.analysis.continuation.family import Family
+from analog.analysis.continuation.hybrid import HybridCycle, segments_of
+from analog.analysis.continuation.problems import Axis
+from analog.analysis.continuation.record import Branch
+
+
+#: A branch of cycles (or a grazing curve) ends on a homoclinic orbit when, over STALL_POINTS
+#: points, its parameters move by less than STALL_PARAM of their ranges while the period grows
+#: by more than STALL_PERIOD (the period diverges logarithmically there, so the curve only
+#: crawls on), or when the period passes MAX_PERIOD_GROWTH times its first value.
+STALL_POINTS = 20
+STALL_PARAM = 2e-3
+STALL_PERIOD = 0.02
+MAX_PERIOD_GROWTH = 50.0
+
+
+def _homoclinic(problem: HybridCycle, history: list, period0: float) -> str | None:
+    """Why the curve ends on a homoclinic orbit, or None (see STALL_POINTS)."""
+    u = history[-1].u
+    period = problem.period(u)
+    if period > MAX_PERIOD_GROWTH * period0:
+        return f"the period grew past {MAX_PERIOD_GROWTH:g} times its first value: a homoclinic orbit"
+    if len(history) <= STALL_POINTS:
+        return None
+    old = history[-1 - STALL_POINTS].u
+    moved = max(abs(ax.value(float(a)) - ax.value(float(b))) / (ax.hi - ax.lo)
+                for ax, a, b in zip(problem.axes, u[-problem.p:], old[-problem.p:]))
+    grew = period / problem.period(old) - 1
+    if moved < STALL_PARAM and grew > STALL_PERIOD:
+        where = ", ".join(f"{ax.label} = {ax.value(float(m)):.6g}" for ax, m in zip(problem.axes, u[-problem.p:]))
+        return (f"the period grows without bound ({problem.period(old):.4g} to {period:.4g} s over the last "
+                f"{STALL_POINTS} points) while the parameters stall at {where}: the cycle approaches a homoclinic "
+                "orbit (a saddle's loop), where it ends")
+    return None
+
+
+def _admissible(problem: HybridCycle, u: np.ndarray) -> bool:
+    """Every crossing in its direction and every segment on its side: a cycle of the circuit."""
+    return all(v >= 0 for v in problem.arrival_speeds(u)) and not problem.sides_kept(u) < 0
+
+
+def _stable(mu: np.ndarray) -> bool:
+    return bool(len(mu) == 0 or (np.all(np.isfinite(mu)) and np.all(np.abs(mu) < 1)))
+
+
+def _point(problem: HybridCycle, u: np.ndarray, labels: Sequence[str]) -> dict:
+    params = problem.params(u)
+    rec = {label: float(v) for label, v in zip(labels, params)}
+    rec["period_s"] = problem.period(u)
+    rec["state"] = dict(zip(problem.family.state_names, (float(v) for v in problem.states(u)[0])))
+    mu = problem.multipliers(u)
+    rec["multipliers"] = [[float(z.real), float(z.imag)] for z in sorted(mu, key=lambda z: -abs(z))]
+    rec["stable"] = _stable(mu)
+    rec["range"] = problem.ranges(u)
+    rec["openings"] = {v: sum(1 for s in problem.segments if s.ends_on == j and s.branches[j] == "closed")
+                       for j, v in enumerate(problem.family.valve_names)}
+    speeds = problem.arrival_speeds(u)
+    rec["approach_speed_mm_s"] = {v: min((abs(sp) for s, sp in zip(problem.segments, speeds) if s.ends_on == j),
+                                         default=None) for j, v in enumerate(problem.family.valve_names)}
+    return rec
+
+
+def _gr_record(problem: HybridCycle, loc_u: np.ndarray, test: str, labels: Sequence[str]) -> dict:
+    rec = _point(problem, loc_u, labels)
+    rec.update(multipliers=None, stable=None)   # unbounded saltation at a tangent crossing
+    if test == "GR:inside":
+        rec.update(type="GR", located="a turning point inside a segment reaches x_open (to the dense output's "
+                                      "sampling)")
+        rec["valve"] = None
+    else:
+        i = int(test.split(":")[2])
+        seg = problem.segments[i]
+        rec.update(type="GR", valve=problem.family.valve_names[seg.ends_on], segment=i,
+                   located="the crossing turns tangent to x_open (exact: its arrival speed is 0)")
+    return rec
+
+
+def orbit_segments(family: Family, shooting, orbit, params: Sequence[float]):
+    """(segments, starts, durations) of one period of a kernel orbit (``periodic_orbit``)."""
+    y0 = np.array([orbit.state[n] for n in family.state_names], float)
+    t, y = shooting.run(y0, orbit.period_s)
+    return segments_of(family, t, y, params)
+
+
+def trace_segment_cycle(family: Family, axis: Axis, segments, starts, durations, period_s: float,
+                        settings: core.Settings, fixed: Sequence[float] = (), direction: float = 1.0,
+                        labels: Sequence[str] | None = None) -> tuple[Branch, list]:
+    """The branch of cycles of one switching sequence through the given segments (at the
+    family's start value of ``axis``), as a Branch (kind ``cycle``), and the located GR points
+    as (test, u) for the grazing curves."""
+    labels = list(labels or [axis.label])
+    problem = HybridCycle(family, segments, [axis], fixed, None, period_s)
+    u0 = np.concatenate([*starts, durations, [axis.mu(family.start[0])]])
+    u0 = core.newton(problem, u0)
+    if u0 is None:
+        return Branch("cycle", axis.label, status="stopped",
+                      message="the cycle's segments did not converge under the corrector"), []
+    dvec = np.zeros(len(u0))
+    dvec[-1] = direction
+
+    def ends(loc: core.Located) -> str | None:
+        if loc.test.startswith("end:"):
+            return "reached the end of the range"
+        if loc.test.startswith("GR"):
+            return "grazing: the cycle touches x_open and its sequence of switchings changes here; the branch ends"
+        return None
+
+    history: list[core.Point] = []
+
+    def stop(p: core.Point) -> str | None:
+        if not math.isfinite(p.tests.get("GR:inside", math.nan)):
+            return "a segment's integration failed"
+        history.append(p)
+        return _homoclinic(problem, history, problem.period(u0))
+
+    tr = core.trace(problem, u0, dvec, settings, stop=stop, located=ends)
+    br = Branch("cycle", axis.label, status=tr.status, message=tr.message)
+    br.points = [_point(problem, p.u, labels) for p in tr.points]
+    if tr.special and tr.special[-1].test.startswith("GR") and len(br.points) > 1:
+        # at a tangent crossing the saltation is unbounded: the multipliers are not defined there
+        br.points[-1].update(multipliers=None, stable=br.points[-2]["stable"])
+    grazings = []
+    for loc in tr.special:
+        if loc.test.startswith("end:"):
+            continue
+        if not loc.test.startswith("GR") and not _admissible(problem, loc.point.u):
+            continue   # located in the same step past a grazing: not a cycle of the circuit
+        if loc.test.startswith("GR"):
+            br.special.append(_gr_record(problem, loc.point.u, loc.test, labels))
+            grazings.append((loc.test, loc.point.u))
+            continue
+        rec = _point(problem, loc.point.u, labels)
+        if loc.test == "NS":
+            mu = problem.multipliers(loc.point.u)
+            if not any(abs(z.imag) > 1e-9 and abs(abs(z) - 1) < 1e-3 for z in mu):
+                continue   # a real pair of product 1: a neutral saddle cycle, no bifurcation
+        rec["type"] = loc.test
+        br.special.append(rec)
+    return br, [(problem, test, u) for test, u in grazings]
+
+
+def trace_grazing_curve(problem: HybridCycle, test: str, u: np.ndarray, axis2: Axis, value2: float,
+                        settings: core.Settings, labels: Sequence[str]) -> list[Branch]:
+    """The grazing curve through a GR point of a branch (``test`` ``GR:end:i``), in the branch's
+    parameter and ``axis2`` (from ``value2``), traced both ways: Branch records of kind
+    ``grazing``. A GR inside a segment (a turning point touching x_open) is not followed."""
+    if not test.startswith("GR:end:"):
+        return []
+    i = int(test.split(":")[2])
+    grazing = HybridCycle(problem.family, problem.segments, [problem.axes[0], axis2], problem.fixed[1:],
+                          i, problem.period(u))
+    u2 = np.append(u, axis2.mu(value2))
+    out = []
+    for direction in (1.0, -1.0):
+        dvec = np.zeros(len(u2))
+        dvec[-1] = direction
+
+        def ends(loc: core.Located) -> str | None:
+            if loc.test.startswith("end:"):
+                return "reached the end of the range"
+            if loc.test == "GR:inside":
+                return ("a turning point of the grazing cycle reaches x_open: its switching sequence changes, "
+                        "the curve ends")
+            return None
+
+        history: list[core.Point] = []
+
+        def stop(p: core.Point) -> str | None:
+            history.append(p)
+            return _homoclinic(grazing, history, grazing.period(u2))
+
+        tr = core.trace(grazing, u2, dvec, settings, stop=stop, located=ends)
+        br = Branch("grazing", labels[0], labels[1], status=tr.status, message=tr.message)
+        br.points = [dict(_point(grazing, p.u, labels), multipliers=None, stable=None) for p in tr.points]
+        for loc in tr.special:
+            if loc.test == "GR:inside":
+                rec = _point(grazing, loc.point.u, labels)
+                rec.update(type="GR", located="a second grazing (to the dense output's sampling)", valve=None)
+                br.special.append(rec)
+        out.append(br)
+        if tr.status == "interrupted":
+            break
+    return out
