@@ -11,6 +11,7 @@ import numpy as np
 import pytest
 
 from analog.backends.compiled.backend import prepare, run_kernel, simulate_compiled
+from analog.backends.compiled.records import KernelStatus
 from analog.backends.compiled.codegen import MAX_VALVES, CompileError
 from analog.backends.settings import CompiledSettings
 from analog.backends.simulate import simulate, simulate_valve
@@ -42,7 +43,7 @@ def test_fixed_steps_converge_at_fifth_order():
     errs = []
     for h in (0.1, 0.05, 0.025):
         t, y, stats, status, _, _ = run_kernel(p, 1.0, CompiledSettings(rtol=0.5, atol=1.0, max_step_s=h, method="dopri5"))
-        assert status == 0 and stats[2] == 0          # no rejected step
+        assert status == KernelStatus.OK and stats.rejected == 0          # no rejected step
         errs.append(abs(y[0, -1] - _rc_exact(1.0)))
     orders = np.log2(np.array(errs[:-1]) / np.array(errs[1:]))
     assert np.all(orders > 4.6) and np.all(orders < 5.6), orders
@@ -55,7 +56,7 @@ def test_the_rosenbrock_methods_converge_at_their_order(method, order):
     for h in (0.1, 0.05, 0.025):
         t, y, stats, status, _, _ = run_kernel(p, 1.0, CompiledSettings(rtol=0.5, atol=1.0, max_step_s=h,
                                                                        method=method))
-        assert status == 0 and stats[2] == 0
+        assert status == KernelStatus.OK and stats.rejected == 0
         errs.append(abs(y[0, -1] - _rc_exact(1.0)))
     orders = np.log2(np.array(errs[:-1]) / np.array(errs[1:]))
     assert np.all(orders > order - 0.25) and np.all(orders < order + 0.25), orders
@@ -249,10 +250,24 @@ def test_max_steps_bounds_an_absurd_request():
     assert r.status == "failed" and "max_steps" in r.message
 
 
+def test_the_kernel_codes_and_counts_are_the_named_records():
+    # the compiled code returns the enum's integers, and a run's counts are the array's slots
+    from analog.backends.compiled import kernel as kn
+    from analog.backends.compiled.records import STAT_FIELDS, KernelStats, status_message
+    assert {s.name: int(s) for s in KernelStatus} == {s.name: getattr(kn, s.name) for s in KernelStatus}
+    assert status_message(7.0) == KernelStatus.SINGULAR.message and status_message(99) == "status 99"
+    p = prepare(_rc_circuit())
+    run = run_kernel(p, 1.0, CompiledSettings(method="dopri5"))
+    assert run.status is KernelStatus.OK and run.method == "dopri5"
+    assert tuple(run.stats._asdict()) == STAT_FIELDS and run.stats.steps > 0 and run.stats.nfev > run.stats.steps
+    assert run.stats + run.stats == KernelStats(*(2 * v for v in run.stats))
+    assert run.stats.attempts == run.stats.steps + run.stats.rejected
+
+
 def test_abort_flag_stops_the_kernel():
     p = prepare(_rc_circuit())
     t, y, stats, status, t_end, _ = run_kernel(p, 100.0, CompiledSettings(max_step_s=1e-4), np.ones(1, np.int64))
-    assert status == 5 and t_end == 0.0
+    assert status == KernelStatus.ABORTED and t_end == 0.0
 
 
 def test_a_second_process_loads_the_compiled_code_from_the_cache(tmp_path):

@@ -192,8 +192,8 @@ def _method(prep, duration_s: float, settings: CompiledSettings) -> str:
     are too short for the test itself."""
     if settings.method != "auto":
         return settings.method
-    from analog.backends.compiled.backend import ROSENBROCK, STIFF_SCHEME, _interruptible, run_kernel
-    used = _interruptible(lambda control: run_kernel(prep, duration_s, settings, control))[5]
+    from analog.backends.compiled.backend import ROSENBROCK, STIFF_SCHEME, interruptible, run_kernel
+    used = interruptible(lambda control: run_kernel(prep, duration_s, settings, control)).method
     return ROSENBROCK[STIFF_SCHEME] if "stiff" in used else "dopri5"
 
 
@@ -310,8 +310,10 @@ def basins(circuit: Circuit, x: Axis, y: Axis, duration_s: float, t_inputs_s: fl
     pilot = np.nonzero(sub.ravel())[0]
     rest = np.nonzero(~sub.ravel())[0]
     from analog.backends.compiled import kernel as kn
+    from analog.backends.compiled.records import KernelStatus
+    ok = KernelStatus.OK
     r0 = run(pilot, np.zeros(0), np.zeros((0, len(names))))
-    new0 = np.nonzero((r0.status == 0) & (r0.kind == kn.SETTLE_NEW_CYCLE))[0]
+    new0 = np.nonzero((r0.status == ok) & (r0.kind == kn.SETTLE_NEW_CYCLE))[0]
     g0 = _group_sections(r0.section[new0], r0.y_section[new0], tol) if len(new0) else np.zeros(0, int)
     targets = [(int(r0.section[new0[g0 == g][0]]), r0.y_section[new0[g0 == g][0]], float(r0.period_s[new0[g0 == g][0]]))
                for g in range(int(g0.max()) + 1 if len(g0) else 0)]
@@ -331,14 +333,14 @@ def basins(circuit: Circuit, x: Axis, y: Axis, duration_s: float, t_inputs_s: fl
         steps += int(r.steps.sum())
 
     # cycles: the targets, then the main run's own detections grouped by section state
-    new1 = np.nonzero((status == 0) & (kind == kn.SETTLE_NEW_CYCLE) & ~sub.ravel())[0]
+    new1 = np.nonzero((status == ok) & (kind == kn.SETTLE_NEW_CYCLE) & ~sub.ravel())[0]
     g1 = _group_sections(section[new1], y_sec[new1], tol) if len(new1) else np.zeros(0, int)
     reps = list(targets) + [(int(section[new1[g1 == g][0]]), y_sec[new1[g1 == g][0]], float(period[new1[g1 == g][0]]))
                             for g in range(int(g1.max()) + 1 if len(g1) else 0)]
     rep_of = np.full(n_pts, -1)
     rep_of[pilot[new0]] = g0
     rep_of[new1] = len(targets) + g1
-    on_target = (status == 0) & (kind == kn.SETTLE_CYCLE)
+    on_target = (status == ok) & (kind == kn.SETTLE_CYCLE)
     rep_of[on_target] = index[on_target]
 
     # merge representatives by invariants into cycle attractors
@@ -353,11 +355,11 @@ def basins(circuit: Circuit, x: Axis, y: Axis, duration_s: float, t_inputs_s: fl
         cyc_of_rep.append(hit)
 
     cells = np.full(n_pts, UNSETTLED)
-    at_steady = (status == 0) & (kind == kn.SETTLE_STEADY)
+    at_steady = (status == ok) & (kind == kn.SETTLE_STEADY)
     cells[at_steady] = index[at_steady]
     cyc_pts = rep_of >= 0
     cells[cyc_pts] = len(stable) + np.array(cyc_of_rep, int)[rep_of[cyc_pts]]
-    cells[status != 0] = FAILED
+    cells[status != ok] = FAILED
     atts = [Attractor(STEADY, s.modes, tuple(s.y), s.kind, cells=int(np.sum(cells == i))) for i, s in enumerate(stable)]
     for c, (d, p_d) in enumerate(cycles):
         # a valve's Delta p swings through the period; the period is the first oscillating valve's

@@ -127,17 +127,18 @@ class ShootingProblem:
             settings: CompiledSettings | None = None):
         """The kernel from y0 (branches from y0) for ``duration_s`` s: (t s, y states x points).
         ShootingError if the run stops early."""
-        from analog.backends.compiled.backend import STATUS_MESSAGES, _interruptible, run_kernel
+        from analog.backends.compiled.backend import interruptible, run_kernel
+        from analog.backends.compiled.records import KernelStatus
         y0 = np.ascontiguousarray(y0, float)
         p = dataclasses.replace(self.prepared, code0=self.branch_code(y0))
         s = settings or self.settings
-        t, y, stats, status, t_end, _ = _interruptible(
-            lambda control: run_kernel(p, float(duration_s), s, control, k=k, y0=y0))
-        self.steps += int(stats[1] + stats[2])
+        run = interruptible(lambda control: run_kernel(p, float(duration_s), s, control, k=k, y0=y0))
+        self.steps += run.stats.attempts
         self.runs += 1
-        if status != 0:
-            raise ShootingError(f"the kernel stopped at t = {t_end:.6g} s of {duration_s:.6g} s: "
-                                f"{STATUS_MESSAGES.get(int(status), 'status ' + str(status))}")
+        if run.status != KernelStatus.OK:
+            raise ShootingError(f"the kernel stopped at t = {run.t_end:.6g} s of {duration_s:.6g} s: "
+                                f"{run.status.message}")
+        t, y = run.t, run.y
         return t, y
 
     def end_state(self, y0: np.ndarray, period_s: float, k: np.ndarray | None = None) -> np.ndarray:

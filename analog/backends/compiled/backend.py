@@ -12,22 +12,17 @@ import queue
 import threading
 import time
 from dataclasses import dataclass
-from typing import Sequence
+from typing import NamedTuple, Sequence
 
 import numpy as np
 
-from analog.backends.compiled.kernel import STIFF, STIFF_SCHEME
+from analog.backends.compiled.kernel import STIFF_SCHEME
+from analog.backends.compiled.records import KernelStats, KernelStatus
 from analog.backends.ode.assemble import CircuitOde, assemble
 from analog.backends.result import Run, failed
 from analog.backends.settings import CompiledSettings
 from analog.circuit.circuit import Circuit
 from analog.model import physics as ph
-
-#: what each status code of the kernels means (one table for runs and batches)
-STATUS_MESSAGES = {1: "the step size fell below 1e-14 of t", 2: "the run took more than max_steps steps",
-             3: "a dome chatters at x_open (50 zero-length segments); perturb the start or change damping",
-             4: "non-finite state", 5: "interrupted", 7: "the Rosenbrock matrix I - h d J is singular"}
-
 
 #: the Rosenbrock schemes of ``kernel.integrate_stiff``, by its ``scheme`` number
 ROSENBROCK = ("rosenbrock23", "rodas4")
@@ -67,10 +62,22 @@ def prepare(circuit: Circuit) -> Prepared:
                     np.array(ode.x_open_mm, float), code0, len(circuit.state_nodes()))
 
 
+class KernelRun(NamedTuple):
+    """One kernel run on prepared arrays: the output times (s), the states (states x points),
+    the counts, how it ended, the time reached (s) and the method that ran."""
+
+    t: np.ndarray
+    y: np.ndarray
+    stats: KernelStats
+    status: KernelStatus
+    t_end: float
+    method: str
+
+
 def run_kernel(p: Prepared, duration_s: float, settings: CompiledSettings, control: np.ndarray | None = None,
-               k: np.ndarray | None = None, y0: np.ndarray | None = None):
-    """The kernel on prepared arrays: (t, y (states x points), stats, status, t reached, method
-    used). ``k``/``y0`` replace the circuit's constants and start (a batch point)."""
+               k: np.ndarray | None = None, y0: np.ndarray | None = None) -> KernelRun:
+    """The kernel on prepared arrays. ``k``/``y0`` replace the circuit's constants and start (a
+    batch point)."""
     stops = np.array(p.ode.circuit.breakpoints(duration_s), float)
     control = np.zeros(1, np.int64) if control is None else control
     args = (p.ode.y0.astype(float) if y0 is None else y0, p.code0, float(duration_s), stops, p.ut, p.uv, p.un,
@@ -79,19 +86,20 @@ def run_kernel(p: Prepared, duration_s: float, settings: CompiledSettings, contr
     method = settings.method
     if method in ("auto", "dopri5"):
         t, y, stats, status, t_end = p.module.integrate(*args, method == "auto")
-        if status != STIFF:
-            return t, y.T, stats, status, t_end, "dopri5"
+        if status != KernelStatus.STIFF:
+            return KernelRun(t, y.T, KernelStats.from_array(stats), KernelStatus(status), t_end, "dopri5")
         # stiff: the run restarts from t = 0 with the Rosenbrock method (the test fires early
         # in a stiff circuit, so little is thrown away)
-        spent = stats.copy()
+        spent = KernelStats.from_array(stats)
         # the explicit attempt's steps count against max_steps: one budget for the whole run
-        left = max(1, settings.max_steps - int(spent[1] + spent[2]))
+        left = max(1, settings.max_steps - spent.attempts)
         t, y, stats, status, t_end = p.module.integrate_stiff(*args[:14], left, args[15], STIFF_SCHEME)
-        stats = stats + spent   # the explicit attempt's work counts too
-        return t, y.T, stats, status, t_end, f"{ROSENBROCK[STIFF_SCHEME]} (stiff)"
+        # the explicit attempt's work counts too
+        return KernelRun(t, y.T, KernelStats.from_array(stats) + spent, KernelStatus(status), t_end,
+                         f"{ROSENBROCK[STIFF_SCHEME]} (stiff)")
     scheme = ROSENBROCK.index(method)
     t, y, stats, status, t_end = p.module.integrate_stiff(*args, scheme)
-    return t, y.T, stats, status, t_end, method
+    return KernelRun(t, y.T, KernelStats.from_array(stats), KernelStatus(status), t_end, method)
 
 
 class _KernelThread:
@@ -199,12 +207,12 @@ _ABANDONED = False
 
 
 def compile_abandoned() -> bool:
-    """True when a Ctrl-C left the kernel thread compiling (``_interruptible``): the process
+    """True when a Ctrl-C left the kernel thread compiling (``interruptible``): the process
     should then end without Python's shutdown, which waits seconds on numba's locks."""
     return _ABANDONED
 
 
-def _interruptible(fn):
+def interruptible(fn):
     """Run ``fn(control)`` so that Ctrl-C stops it: from the main thread, on the kernel thread
     (the kernel releases the GIL), while the main thread waits and, on Ctrl-C, sets
     ``control[0]``: the kernel stops at its next step instead of running on. A kernel still
@@ -248,19 +256,18 @@ def simulate_compiled(circuit: Circuit, duration_s: float, settings: CompiledSet
     p = prepare(circuit)
     t_setup = time.perf_counter() - t_wall
     with CompileWatch() as watch:
-        t, y, stats, status, t_end, method = _interruptible(
-            lambda control: run_kernel(p, duration_s, settings, control))
+        run = interruptible(lambda control: run_kernel(p, duration_s, settings, control))
     # wall_s holds everything; kernel_s is the integration alone, compile_s numba's compile (or load)
     t_kernel = time.perf_counter() - t_wall - t_setup - watch.seconds
-    counts = {"nfev": int(stats[0]), "steps": int(stats[1]), "rejected": int(stats[2]), "events": int(stats[3]),
-              "turning_points": int(stats[4]), "setup_s": t_setup, "kernel_s": t_kernel,
-              "compile_s": watch.seconds, "method": method}
-    if status != 0:
-        message = f"compiled kernel stopped at t = {t_end:.6g} s: {STATUS_MESSAGES.get(int(status), 'status ' + str(status))}"
+    counts = {**run.stats._asdict(), "setup_s": t_setup, "kernel_s": t_kernel, "compile_s": watch.seconds,
+              "method": run.method}
+    t, y = run.t, run.y
+    if run.status != KernelStatus.OK:
+        message = f"compiled kernel stopped at t = {run.t_end:.6g} s: {run.status.message}"
         if not np.all(np.isfinite(y)):
             return failed("compiled", message, time.perf_counter() - t_wall, valves=valves, **counts)
     else:
         message = ""
     traces = {name: p.ode.trace(name, t, y) for name in saves}
-    return Run("compiled", t, traces, time.perf_counter() - t_wall, "ok" if status == 0 else "failed", message,
-               counts, valves=valves)
+    status = "ok" if run.status == KernelStatus.OK else "failed"
+    return Run("compiled", t, traces, time.perf_counter() - t_wall, status, message, counts, valves=valves)

@@ -14,10 +14,13 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from analog.backends.compiled.backend import STATUS_MESSAGES, CompileWatch, Prepared, _interruptible
+from analog.backends.compiled import kernel as kn
+from analog.backends.compiled.backend import CompileWatch, Prepared, interruptible
+from analog.backends.compiled.records import KernelStatus, status_message
 from analog.backends.settings import CompiledSettings
 
-MODES = {0: "failed", 1: "oscillation", 2: "regulation", 3: "open", 4: "closed", 5: "undetermined"}
+MODES = {kn.M_FAILED: "failed", kn.M_OSCILLATION: "oscillation", kn.M_REGULATION: "regulation", kn.M_OPEN: "open",
+         kn.M_CLOSED: "closed", kn.M_UNDETERMINED: "undetermined"}
 METHODS = {1: "dopri5", 2: "rosenbrock23", 3: "rodas4"}
 _METHOD_CODE = {"auto": 0, "dopri5": 1, "rosenbrock23": 2, "rodas4": 3}
 
@@ -57,7 +60,7 @@ def run_batch(p: Prepared, points: BatchPoints, duration_s: float, settings: Com
     import numba   # loaded with the generated module already; imported here to keep this module light
     t0 = time.perf_counter()
     with CompileWatch() as watch:
-        res = _interruptible(lambda control: p.module.batch(
+        res = interruptible(lambda control: p.module.batch(
             points.Y0, points.codes, float(duration_s), stops, p.ut, p.uv, p.un, points.K, p.sw_idx, points.SW_XO,
             p.n_turning, settings.rtol, settings.atol, settings.max_step_s or np.inf, settings.max_steps, control,
             _METHOD_CODE[settings.method], i_in, i_out, i_x, points.x_open, points.x_min_open, t_from, t_to,
@@ -65,13 +68,15 @@ def run_batch(p: Prepared, points: BatchPoints, duration_s: float, settings: Com
     wall = (time.perf_counter() - t0 - watch.seconds) / max(len(res), 1)   # a first compile is not a point's
     rows = []
     for r in res:
-        status = int(r[0])
-        rows.append({"status": "ok" if status == 0 else "failed",
-                     "message": "" if status == 0 else f"compiled kernel: {STATUS_MESSAGES.get(status, status)}",
-                     "mode": MODES[int(r[3])], "period_s": float(r[4]), "n_cycles": int(r[5]) if r[5] == r[5] else 0,
-                     "dp_max_kpa": float(r[6]), "dp_min_kpa": float(r[7]), "dp_final_kpa": float(r[8]),
-                     "x_final_mm": float(r[9]), "steps": int(r[1]), "wall_s": wall,
-                     "method": METHODS.get(int(r[10]), "")})
+        ok = int(r[kn.B_STATUS]) == KernelStatus.OK
+        n_cycles = r[kn.B_NCYC]
+        rows.append({"status": "ok" if ok else "failed",
+                     "message": "" if ok else f"compiled kernel: {status_message(int(r[kn.B_STATUS]))}",
+                     "mode": MODES[int(r[kn.B_MODE])], "period_s": float(r[kn.B_PERIOD]),
+                     "n_cycles": int(n_cycles) if n_cycles == n_cycles else 0,   # NaN: no cycle counted
+                     "dp_max_kpa": float(r[kn.B_DPMAX]), "dp_min_kpa": float(r[kn.B_DPMIN]),
+                     "dp_final_kpa": float(r[kn.B_DPFINAL]), "x_final_mm": float(r[kn.B_XFINAL]),
+                     "steps": int(r[kn.B_STEPS]), "wall_s": wall, "method": METHODS.get(int(r[kn.B_METHOD]), "")})
     return rows
 
 
@@ -90,7 +95,7 @@ def frozen_inputs(p: Prepared, t_s: float) -> Prepared:
 
 @dataclass
 class BasinRows:
-    """What ``run_basins`` returns per point: kernel status (0 ok, see STATUS_MESSAGES), how it
+    """What ``run_basins`` returns per point: kernel status (``records.KernelStatus``), how it
     settled (``kernel.SETTLE_*``), the target index (steady or cycle target, -1 none), the
     section of the settling hit (valve j's upward x_open crossing, or len(valves) for the maxima
     of state 0; -1 none), the period between two hits of a cycle of its own (s), the time it
@@ -117,13 +122,12 @@ def run_basins(p: Prepared, Y0: np.ndarray, codes: np.ndarray, K: np.ndarray, SW
     or ``duration_s`` (s) has passed, checking every ``chunk_s`` (s), in one compiled call on
     all cores (``kernel.basin_batch``; Ctrl-C stops it). ``p``'s inputs must be constant
     (``frozen_inputs``); ``method``: dopri5, rosenbrock23 or rodas4."""
-    from analog.backends.compiled import kernel as kn
     if np.any(p.un > 1) and not np.all(p.uv == p.uv[:, :1]):
         raise ValueError("run_basins: the inputs must be constant (see frozen_inputs)")
     import numba   # loaded with the generated module already
     n = Y0.shape[1]
     t0 = time.perf_counter()
-    res = _interruptible(lambda control: p.module.basin_batch(
+    res = interruptible(lambda control: p.module.basin_batch(
         np.ascontiguousarray(Y0, float), np.asarray(codes, np.int64), float(chunk_s), float(duration_s),
         np.zeros(0), p.ut, p.uv, p.un, np.ascontiguousarray(K, float), p.sw_idx, np.ascontiguousarray(SW_XO, float),
         p.n_turning, settings.rtol, settings.atol, settings.max_step_s or np.inf, settings.max_steps, control,

@@ -43,8 +43,22 @@ import math
 import numba as nb
 import numpy as np
 
-# status codes of ``integrate``
-OK, STEP_TOO_SMALL, TOO_MANY_STEPS, CHATTER, NON_FINITE, ABORTED, STIFF, SINGULAR = 0, 1, 2, 3, 4, 5, 6, 7
+from analog.backends.compiled.records import STAT_FIELDS, KernelStatus
+
+# the status codes ``integrate`` returns, as plain ints (numba folds module-level ints into the
+# machine code) taken from the one enum the readers compare with
+OK = int(KernelStatus.OK)
+STEP_TOO_SMALL = int(KernelStatus.STEP_TOO_SMALL)
+TOO_MANY_STEPS = int(KernelStatus.TOO_MANY_STEPS)
+CHATTER = int(KernelStatus.CHATTER)
+NON_FINITE = int(KernelStatus.NON_FINITE)
+ABORTED = int(KernelStatus.ABORTED)
+STIFF = int(KernelStatus.STIFF)
+SINGULAR = int(KernelStatus.SINGULAR)
+# the slots of the statistics array (``records.KernelStats`` reads them by the same names)
+S_NFEV, S_STEPS, S_REJECTED = STAT_FIELDS.index("nfev"), STAT_FIELDS.index("steps"), STAT_FIELDS.index("rejected")
+S_EVENTS, S_TURNING = STAT_FIELDS.index("events"), STAT_FIELDS.index("turning_points")
+N_STATS = len(STAT_FIELDS)
 MAX_ZENO = 50
 #: explicit steps still to go above which a stiff run switches to the Rosenbrock method. A
 #: Rodas4 step costs about 3 explicit steps; on the modified valve at rtol 1e-4 (30 s, closed
@@ -321,13 +335,14 @@ def integrate(y0, code0, t_end, stops, ut, uv, un, k, sw_idx, sw_xo, n_turning, 
     turning points on the interpolant added as output points; control[0] != 0 aborts (set by
     another thread); with ``detect_stiff`` the run stops with status STIFF when Hairer's test
     (h |lambda| > 3.25 on 15 accepted steps without 6 non-stiff ones between) says the step is
-    held by stability and the rest of the run would take more than STIFF_STEPS such steps. Returns (t, y, stats [nfev, accepted, rejected, events, turning
+    held by stability and the rest of the run would take more than STIFF_STEPS such steps.
+    Returns (t, y, stats [the ``STAT_FIELDS`` slots: nfev, accepted, rejected, events, turning
     points], status, t reached).
     """
     n = y0.shape[0]
     nin = un.shape[0]
     kk = derived(k)   # the constant subexpressions of the laws, once per run
-    stats = np.zeros(5, np.int64)
+    stats = np.zeros(N_STATS, np.int64)
     cap = 4096
     T = np.empty(cap)
     Y = np.empty((cap, n))
@@ -344,7 +359,7 @@ def integrate(y0, code0, t_end, stops, ut, uv, un, k, sw_idx, sw_xo, n_turning, 
     Y[0, :] = y
     count = 1
     field(code, t, y, ut, uv, un, u, kk, K[0])
-    stats[0] += 1
+    stats[S_NFEV] += 1
     # initial step (Hairer, Sec. II.4)
     d0 = 0.0
     d1 = 0.0
@@ -359,7 +374,7 @@ def integrate(y0, code0, t_end, stops, ut, uv, un, k, sw_idx, sw_xo, n_turning, 
     for i in range(n):
         ytmp[i] = y[i] + h0 * K[0, i]
     field(code, h0, ytmp, ut, uv, un, u, kk, K[1])
-    stats[0] += 1
+    stats[S_NFEV] += 1
     d2 = 0.0
     for i in range(n):
         sc = atol + abs(y[i]) * rtol
@@ -382,7 +397,7 @@ def integrate(y0, code0, t_end, stops, ut, uv, un, k, sw_idx, sw_xo, n_turning, 
         if control[0] != 0:
             status = ABORTED
             break
-        if stats[1] + stats[2] >= max_steps:
+        if stats[S_STEPS] + stats[S_REJECTED] >= max_steps:
             status = TOO_MANY_STEPS
             break
         while istop < stops.shape[0] and stops[istop] <= t:
@@ -411,7 +426,7 @@ def integrate(y0, code0, t_end, stops, ut, uv, un, k, sw_idx, sw_xo, n_turning, 
         if nin > 0:
             inputs_at(t + h, ut, uv, un, u)
         rhs_inline(code, t + h, ynew, u, kk, K[6])
-        stats[0] += 6
+        stats[S_NFEV] += 6
         for i in range(n):
             acc = 0.0
             for j in range(7):
@@ -419,7 +434,7 @@ def integrate(y0, code0, t_end, stops, ut, uv, un, k, sw_idx, sw_xo, n_turning, 
             err[i] = h * acc
         en = _norm(err, y, ynew, rtol, atol)
         if not math.isfinite(en):
-            stats[2] += 1
+            stats[S_REJECTED] += 1
             h *= 0.2
             rejected = True
             continue
@@ -427,11 +442,11 @@ def integrate(y0, code0, t_end, stops, ut, uv, un, k, sw_idx, sw_xo, n_turning, 
         # phase the step sits at the stability limit, where a plain controller rejects often
         fac11 = en ** (0.2 - 0.75 * PI_BETA)
         if en > 1.0:
-            stats[2] += 1
+            stats[S_REJECTED] += 1
             h /= min(5.0, fac11 / 0.9)
             rejected = True
             continue
-        stats[1] += 1
+        stats[S_STEPS] += 1
         if detect_stiff:
             num = 0.0
             den = 0.0
@@ -497,18 +512,18 @@ def integrate(y0, code0, t_end, stops, ut, uv, un, k, sw_idx, sw_xo, n_turning, 
             th = tp_theta[a]
             if 0.0 < th < th_end:   # the time from the interpolant, the state from a true step
                 _step_to(code, t, y, th * h, K[0], ut, uv, un, u, kk, ytmp)
-                stats[0] += 5
+                stats[S_NFEV] += 5
                 if count == T.shape[0]:
                     T, Y = _grow(T, Y, count)
                 T[count] = t + th * h
                 Y[count, :] = ytmp
                 count += 1
-                stats[4] += 1
+                stats[S_TURNING] += 1
         if j_e >= 0:
             # land on the crossing with a step of the method itself (5th order; the
             # interpolant is 4th): the state there is where the other branch starts
             _step_to(code, t, y, theta_e * h, K[0], ut, uv, un, u, kk, ytmp)
-            stats[0] += 5
+            stats[S_NFEV] += 5
             ytmp[sw_idx[j_e]] = sw_xo[j_e]
             t_event = t + theta_e * h
             short = theta_e * h < 1e-12 * max(1.0, abs(t))
@@ -516,7 +531,7 @@ def integrate(y0, code0, t_end, stops, ut, uv, un, k, sw_idx, sw_xo, n_turning, 
             t = t_event
             y[:] = ytmp
             code ^= 1 << j_e
-            stats[3] += 1
+            stats[S_EVENTS] += 1
             if count == T.shape[0]:
                 T, Y = _grow(T, Y, count)
             T[count] = t
@@ -526,7 +541,7 @@ def integrate(y0, code0, t_end, stops, ut, uv, un, k, sw_idx, sw_xo, n_turning, 
                 status = CHATTER
                 break
             field(code, t, y, ut, uv, un, u, kk, K[0])
-            stats[0] += 1
+            stats[S_NFEV] += 1
         else:
             t = t + h if t + h < t_stop else t_stop
             y[:] = ynew
@@ -781,10 +796,10 @@ def integrate_stiff(y0, code0, t_end, stops, ut, uv, un, k, sw_idx, sw_xo, n_tur
     (Shampine and Reichelt, "The MATLAB ODE suite", 1997), 1: Rodas4 (Hairer and Wanner): the
     exact Jacobian of the generated ``jac``, one LU per step, the same events, corners and
     turning points (on the method's continuous extension). Same arguments and results as
-    ``integrate``; stats[0] counts field evaluations (Jacobians are one per step)."""
+    ``integrate``; its nfev slot counts field evaluations (Jacobians are one per step)."""
     n = y0.shape[0]
     kk = derived(k)
-    stats = np.zeros(5, np.int64)
+    stats = np.zeros(N_STATS, np.int64)
     cap = 4096
     T = np.empty(cap)
     Y = np.empty((cap, n))
@@ -806,7 +821,7 @@ def integrate_stiff(y0, code0, t_end, stops, ut, uv, un, k, sw_idx, sw_xo, n_tur
     Y[0, :] = y
     count = 1
     field(code, t, y, ut, uv, un, u, kk, f0)
-    stats[0] += 1
+    stats[S_NFEV] += 1
     # initial step: the error of an explicit Euler step ~ h^2 |f'| / 2 (a rough, safe start)
     d1 = 0.0
     for i in range(n):
@@ -822,7 +837,7 @@ def integrate_stiff(y0, code0, t_end, stops, ut, uv, un, k, sw_idx, sw_xo, n_tur
         if control[0] != 0:
             status = ABORTED
             break
-        if stats[1] + stats[2] >= max_steps:
+        if stats[S_STEPS] + stats[S_REJECTED] >= max_steps:
             status = TOO_MANY_STEPS
             break
         while istop < stops.shape[0] and stops[istop] <= t:
@@ -834,21 +849,21 @@ def integrate_stiff(y0, code0, t_end, stops, ut, uv, un, k, sw_idx, sw_xo, n_tur
         if h <= 1e-14 * max(1.0, abs(t)):
             status = STEP_TOO_SMALL
             break
-        stats[0] += _time_slope(code, t, y, f0, ut, uv, un, u, kk, tmp, dfdt)
+        stats[S_NFEV] += _time_slope(code, t, y, f0, ut, uv, un, u, kk, tmp, dfdt)
         if not _rstep(scheme, code, t, y, h, f0, dfdt, ut, uv, un, u, kk, J, W, piv, S, ynew, fnew, err, C):
             status = SINGULAR
             break
-        stats[0] += per_step
+        stats[S_NFEV] += per_step
         en = _norm(err, y, ynew, rtol, atol)
         if not math.isfinite(en):
-            stats[2] += 1
+            stats[S_REJECTED] += 1
             h *= 0.2
             continue
         if en > 1.0:
-            stats[2] += 1
+            stats[S_REJECTED] += 1
             h *= max(0.2, 0.8 * en ** -expo)
             continue
-        stats[1] += 1
+        stats[S_STEPS] += 1
         theta_e = 2.0
         j_e = -1
         for j in range(sw_idx.shape[0]):
@@ -885,27 +900,27 @@ def integrate_stiff(y0, code0, t_end, stops, ut, uv, un, k, sw_idx, sw_xo, n_tur
             th = tp_theta[a]
             if 0.0 < th < th_end:   # the time from the extension, the state from a true step
                 if _rstep(scheme, code, t, y, th * h, f0, dfdt, ut, uv, un, u, kk, J, W, piv, Se, ye, fe, erre, Ce):
-                    stats[0] += per_step
+                    stats[S_NFEV] += per_step
                     if count == T.shape[0]:
                         T, Y = _grow(T, Y, count)
                     T[count] = t + th * h
                     Y[count, :] = ye
                     count += 1
-                    stats[4] += 1
+                    stats[S_TURNING] += 1
         if j_e >= 0:
             # land on the crossing with a step of the method itself
             if not _rstep(scheme, code, t, y, theta_e * h, f0, dfdt, ut, uv, un, u, kk, J, W, piv, Se, ye, fe,
                           erre, Ce):
                 status = SINGULAR
                 break
-            stats[0] += per_step
+            stats[S_NFEV] += per_step
             ye[sw_idx[j_e]] = sw_xo[j_e]
             short = theta_e * h < 1e-12 * max(1.0, abs(t))
             zeno = zeno + 1 if short else 0
             t = t + theta_e * h
             y[:] = ye
             code ^= 1 << j_e
-            stats[3] += 1
+            stats[S_EVENTS] += 1
             if count == T.shape[0]:
                 T, Y = _grow(T, Y, count)
             T[count] = t
@@ -915,7 +930,7 @@ def integrate_stiff(y0, code0, t_end, stops, ut, uv, un, k, sw_idx, sw_xo, n_tur
                 status = CHATTER
                 break
             field(code, t, y, ut, uv, un, u, kk, f0)
-            stats[0] += 1
+            stats[S_NFEV] += 1
         else:
             t = t + h if t + h < t_stop else t_stop
             y[:] = ynew
@@ -1053,8 +1068,8 @@ def _batch_point(p, Y0, codes, t_end, stops, ut, uv, un, K, sw_idx, SW_XO, n_tur
             st += spent
             used = 2 + STIFF_SCHEME
     row[B_STATUS] = status
-    row[B_STEPS] = st[1]
-    row[B_NFEV] = st[0]
+    row[B_STEPS] = st[S_STEPS]
+    row[B_NFEV] = st[S_NFEV]
     row[B_METHOD] = used
     if status == OK:
         window_metrics(T, Y, i_in, i_out, i_x, x_open[p], X_MIN_OPEN[p], t_from, t_to, threshold, row)
@@ -1123,7 +1138,7 @@ def _basin_point(y0, code0, chunk_s, t_end, stops, ut, uv, un, k, sw_idx, sw_xo,
         else:
             T, Y, st, status, te = integrate(y, code, h, stops, ut, uv, un, k, sw_idx, sw_xo, n_turning, rtol,
                                              atol, max_step, left, control, False)
-        steps += st[1] + st[2]
+        steps += st[S_STEPS] + st[S_REJECTED]
         if status != OK:
             row[A_STATUS] = status
             break
