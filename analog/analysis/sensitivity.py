@@ -270,7 +270,7 @@ def make_ranges(system: ValveSystem, model: str, specs: list[tuple[str, float | 
 
 # --- the analysis --------------------------------------------------------------------------
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, kw_only=True)
 class ParamEffect:
     """What one parameter does to the output: the one-at-a-time values at the ends of its
     interval and their span (output units) and share of the box's range; the local derivative
@@ -298,7 +298,7 @@ class ParamEffect:
         return dict(self.__dict__)
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, kw_only=True)
 class Sensitivity:
     """The result: the output at the nominal point and its range over the box (with the
     parameter values of the extremes), the effect of each parameter, the dominant one, how many
@@ -414,20 +414,21 @@ def sensitivity(system: ValveSystem, output: str | Output, ranges: list[ParamRan
     for (r, ylo, yhi, deriv, err), share in zip(effects_raw, shares):
         span = abs(yhi - ylo) if math.isfinite(ylo) and math.isfinite(yhi) else math.nan
         effects.append(ParamEffect(
-            r.name, r.nominal, r.lo, r.hi, r.source, ylo, yhi, span,
-            span / y_range if y_range > 0 else math.nan, deriv, err,
-            deriv * r.nominal / y0 if r.nominal != 0 and y0 != 0 else math.nan,
-            deriv * r.half_width, share))
+            name=r.name, nominal=r.nominal, lo=r.lo, hi=r.hi, source=r.source, y_lo=ylo, y_hi=yhi, span=span,
+            share_of_range=span / y_range if y_range > 0 else math.nan, derivative=deriv, derivative_error=err,
+            elasticity=deriv * r.nominal / y0 if r.nominal != 0 and y0 != 0 else math.nan,
+            change_per_half_width=deriv * r.half_width, variance_share=share))
     spans = [e.span if math.isfinite(e.span) else -1.0 for e in effects]
     dominant = effects[int(np.argmax(spans))].name
     n_failed = sum(1 for v in cache.values() if not math.isfinite(v))
     corners_text = f"the {len(corners)} corners of the box" if corners else \
         f"no corners (d = {d} > {MAX_CORNER_DIM})"
-    return Sensitivity(out.name, out.symbol, out.unit, y0, float(ys[i_min]), float(ys[i_max]),
-                       good[i_min][0], good[i_max][0], tuple(effects), dominant, r2, len(corners), len(lhs),
-                       len(cache), n_failed, tuple(sampled),
-                       METHOD.format(corners=corners_text, lhs=len(lhs), seed=seed), out.paper, out.paper_says,
-                       time.perf_counter() - t0)
+    return Sensitivity(output=out.name, symbol=out.symbol, unit=out.unit, nominal_value=y0,
+                       minimum=float(ys[i_min]), maximum=float(ys[i_max]), at_minimum=good[i_min][0],
+                       at_maximum=good[i_max][0], effects=tuple(effects), dominant=dominant, linear_r2=r2,
+                       n_corners=len(corners), n_lhs=len(lhs), n_evaluations=len(cache), n_failed=n_failed,
+                       samples=tuple(sampled), method=METHOD.format(corners=corners_text, lhs=len(lhs), seed=seed),
+                       paper=out.paper, paper_says=out.paper_says, seconds=time.perf_counter() - t0)
 
 
 def _variance_shares(ranges: list[ParamRange], sampled: list[tuple[dict, float]]) -> tuple[list, float | None]:

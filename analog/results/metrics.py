@@ -32,14 +32,15 @@ OSCILLATION_THRESHOLD_KPA = 1.0
 UNDETERMINED = "undetermined"
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, kw_only=True)
 class Metrics:
     """Summary of a window [t_from_s, t_to_s]: pressures in kPa, x in mm, times in s.
 
     ``period_s`` is the median interval between upward crossings of mid-level Delta p
     (NaN when not oscillating); ``t_open_cycles_s``/``t_closed_cycles_s`` are the times with x
     above / below x_open in each complete cycle of the window (the paper's Fig. 2F) and
-    ``t_open_s``/``t_closed_s`` their medians, NaN when the valve never switches.
+    ``t_open_s``/``t_closed_s`` their medians, NaN when the valve never switches. Built by
+    keyword only (fifteen fields, most of them floats: a positional slip would go unseen).
     """
 
     mode: str
@@ -111,7 +112,8 @@ def compute_metrics(result: "Run | ValveTrace", valve: ValveParams | None = None
     steady mode of where the dome rests (``steady_mode``)."""
     if not result.ok or len(result.t_s) < 2:
         nan = float("nan")
-        return Metrics("failed", nan, 0, nan, nan, nan, nan, nan, nan, nan, nan, nan)
+        return Metrics(mode="failed", period_s=nan, n_cycles=0, dp_max_kpa=nan, dp_min_kpa=nan, dp_final_kpa=nan,
+                       x_final_mm=nan, q_out_final_slpm=nan, t_open_s=nan, t_closed_s=nan, t_from_s=nan, t_to_s=nan)
     view = result.valve() if isinstance(result, Run) else result
     params = valve_params_of(view, valve)
     t = view.t_s
@@ -133,9 +135,11 @@ def compute_metrics(result: "Run | ValveTrace", valve: ValveParams | None = None
     switching = len(opens) + len(closes) > 0
 
     def out(mode, note="", cycles=((), ())):
-        return Metrics(mode, period, n_cycles, dp_max, dp_min, float(dp[-1]), float(x[-1]),
-                       float(view.q_out_slpm[m][-1]), t_open, t_closed, t_from, t_to,
-                       tuple(cycles[0]), tuple(cycles[1]), note)
+        return Metrics(mode=mode, period_s=period, n_cycles=n_cycles, dp_max_kpa=dp_max, dp_min_kpa=dp_min,
+                       dp_final_kpa=float(dp[-1]), x_final_mm=float(x[-1]),
+                       q_out_final_slpm=float(view.q_out_slpm[m][-1]), t_open_s=t_open, t_closed_s=t_closed,
+                       t_from_s=t_from, t_to_s=t_to, t_open_cycles_s=tuple(cycles[0]),
+                       t_closed_cycles_s=tuple(cycles[1]), note=note)
 
     if not np.any(x > xo):   # the valve never opens: closed, even when Delta p swings
         note = ""
