@@ -22,7 +22,6 @@ from __future__ import annotations
 import argparse
 import csv
 import io
-import json
 import math
 import statistics
 import sys
@@ -33,7 +32,7 @@ from pathlib import Path
 from analog.backends.simulate import BACKENDS, run_here
 from analog.backends.spice.netlist import valve_measures
 from analog.circuit.single_valve import single_valve_circuit
-from analog.results.files import write_atomic
+from analog.results.files import to_json, write_atomic
 from analog.model.params import ValveSystem
 from analog.backends.result import Run, failed
 from analog.backends.settings import CompiledSettings, ScipySettings, SpiceSettings
@@ -295,9 +294,8 @@ def to_csv(rows: list[dict]) -> str:
 def plot(rows: list[dict], panels: list[tuple[str, str]]) -> bytes:
     """PNG: error against median wall time, log-log, one curve per family, one panel per
     (case, metric); ngspice curves solid, scipy dashed, the compiled back end dotted and black."""
-    import matplotlib
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    from analog.results.plots import pyplot, to_png
+    plt = pyplot()
 
     n = len(panels)
     ncol = 2 if n > 1 else 1
@@ -333,10 +331,7 @@ def plot(rows: list[dict], panels: list[tuple[str, str]]) -> bytes:
         ax.axis("off")
     handles, labels = axes.flat[0].get_legend_handles_labels()
     fig.legend(handles, labels, loc="outside lower center", ncol=4, fontsize=7)
-    buf = io.BytesIO()
-    fig.savefig(buf, format="png", dpi=100)
-    plt.close(fig)
-    return buf.getvalue()
+    return to_png(fig, dpi=100)
 
 
 def check_presets(case: cs.Case, ref: Reference, repeats: int) -> list[dict]:
@@ -400,7 +395,7 @@ def recheck_targets(out_dir: Path, repeats: int = REPEATS, pairs: int = 15) -> d
     h.update(spice_error=bal["err_headline"], scipy_error=fastest["err_headline"])
     out = {"command": "python -m compare.work_precision --recheck-targets", "head_to_head": h,
            "scaling": scaling((10.0, 100.0, 1000.0), repeats)}
-    write_atomic(out_dir / "targets_recheck.json", json.dumps(_jsonable(out), indent=2) + "\n")
+    write_atomic(out_dir / "targets_recheck.json", to_json(out) + "\n")
     return out
 
 
@@ -482,11 +477,11 @@ def study(quick: bool, out_dir: Path, repeats: int = REPEATS, log=print) -> dict
     write_atomic(out_dir / ("work_precision_quick.png" if quick else "work_precision.png"), plot(rows, panels))
     write_atomic(out_dir / ("pareto_quick.csv" if quick else "pareto.csv"), pareto_csv(fr))
     json_path = out_dir / ("study_quick.json" if quick else "study.json")
-    write_atomic(json_path, json.dumps(_jsonable(summary), indent=2) + "\n")
+    write_atomic(json_path, to_json(summary) + "\n")
     if not quick:   # last, so that a long scaling run cannot cost the study's outputs
         summary["scaling"] = scaling((10.0, 100.0, 1000.0), repeats)
         summary["study_wall_s"] = time.perf_counter() - t_start
-        write_atomic(json_path, json.dumps(_jsonable(summary), indent=2) + "\n")
+        write_atomic(json_path, to_json(summary) + "\n")
     return summary
 
 
@@ -577,18 +572,6 @@ def pareto_csv(fr: dict) -> str:
                 for i, (t, e, label) in enumerate(front):
                     w.writerow((case, m, b, i, repr(t), repr(e), label))
     return buf.getvalue()
-
-
-def _jsonable(v):
-    if isinstance(v, dict):
-        return {k: _jsonable(x) for k, x in v.items()}
-    if isinstance(v, (list, tuple)):
-        return [_jsonable(x) for x in v]
-    if isinstance(v, float) and not math.isfinite(v):
-        return None if math.isnan(v) else ("inf" if v > 0 else "-inf")
-    if hasattr(v, "item"):
-        return v.item()
-    return v
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:

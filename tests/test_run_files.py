@@ -58,3 +58,37 @@ def test_every_command_refuses_an_unwritable_out_up_front(argv, capsys):
     assert main(argv) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert err == ["analog: error: out: cannot write into /sys/softvalve-x (Operation not permitted)"]
+
+
+def test_the_one_json_rule_makes_every_non_finite_number_null():
+    # one rule for every JSON the package writes: NaN and both infinities become null
+    import numpy as np
+
+    from analog.results.files import json_safe, to_json
+    value = {"a": float("inf"), "b": -np.inf, "c": np.float64("nan"), "d": (1, np.int64(2)), "e": np.array([0.5]),
+             "f": complex(1.0, float("-inf")), 3: True}
+    assert json_safe(value) == {"a": None, "b": None, "c": None, "d": [1, 2], "e": [0.5], "f": [1.0, None], "3": True}
+    assert json.loads(to_json(value)) == json_safe(value)
+
+
+def test_the_atomic_writer_leaves_no_temporary_file_and_keeps_plain_permissions(tmp_path):
+    import os
+    import stat
+    import threading
+
+    from analog.backends.atomic import write_atomic
+    path = tmp_path / "f.txt"
+    # several threads writing one path: each through its own temporary file, one of them wins whole
+    texts = [f"writer {i}\n" * 1000 for i in range(8)]
+    threads = [threading.Thread(target=write_atomic, args=(path, t)) for t in texts]
+    for t in threads:
+        t.start()
+    for t in threads:
+        t.join()
+    assert path.read_text() in texts
+    assert [p.name for p in tmp_path.iterdir()] == ["f.txt"]
+    umask = os.umask(0)
+    os.umask(umask)
+    assert stat.S_IMODE(path.stat().st_mode) == 0o666 & ~umask
+    write_atomic(path, b"\x00bytes")
+    assert path.read_bytes() == b"\x00bytes"

@@ -11,7 +11,6 @@ from __future__ import annotations
 
 import argparse
 import sys
-import json
 import math
 from pathlib import Path
 
@@ -20,28 +19,9 @@ from analog.cli.common import number as _number, system_from as _system
 from analog.model.params import ParameterError
 
 
-def _json_default(obj):
-    import numpy as np
-    if isinstance(obj, (np.floating, np.integer)):
-        return obj.item()
-    if isinstance(obj, complex):
-        return [obj.real, obj.imag]
-    raise TypeError(f"not JSON serialisable: {type(obj).__name__}")
-
-
-def _clean(obj):
-    """Replace non-finite floats by None, recursively (JSON has no inf/NaN)."""
-    if isinstance(obj, float) and not math.isfinite(obj):
-        return None
-    if isinstance(obj, dict):
-        return {k: _clean(v) for k, v in obj.items()}
-    if isinstance(obj, (list, tuple)):
-        return [_clean(v) for v in obj]
-    return obj
-
-
 def _dumps(payload: dict) -> str:
-    return json.dumps(_clean(json.loads(json.dumps(payload, default=_json_default))), indent=2)
+    from analog.results.files import to_json
+    return to_json(payload)
 
 
 def _analysis_system(args):

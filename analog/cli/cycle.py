@@ -10,8 +10,6 @@ Newton does not converge), 2 for bad input.
 
 from __future__ import annotations
 
-import json
-import math
 from pathlib import Path
 
 from analog.cli.common import nonneg, positive
@@ -72,17 +70,6 @@ def cycle_text(title: str, orbit) -> str:
     return "\n".join(lines)
 
 
-def _plain(obj):
-    """Non-finite floats as None, recursively (JSON has no NaN; a failed orbit has NaN fields)."""
-    if isinstance(obj, float) and not math.isfinite(obj):
-        return None
-    if isinstance(obj, dict):
-        return {k: _plain(v) for k, v in obj.items()}
-    if isinstance(obj, (list, tuple)):
-        return [_plain(v) for v in obj]
-    return obj
-
-
 def cmd_cycle(args) -> int:
     """Find the circuit's periodic orbit; print text or JSON (and write cycle.json with --out)."""
     from analog.analysis.periodic_orbit import periodic_orbit
@@ -91,9 +78,9 @@ def cmd_cycle(args) -> int:
     duration = scene.duration_s if args.duration is None else args.duration
     orbit = periodic_orbit(scene.circuit, transient_s=duration, t_inputs_s=args.at, valve=args.valve)
     payload = {"circuit": scene.name, "source": scene.source, **orbit.as_dict()}
-    text = json.dumps(_plain(payload), indent=2, allow_nan=False)
+    from analog.results.files import to_json, write_atomic
+    text = to_json(payload)   # a failed orbit has NaN fields: null in JSON
     if args.out:   # written whole or not at all
-        from analog.results.files import write_atomic
         Path(args.out).mkdir(parents=True, exist_ok=True)
         write_atomic(Path(args.out) / "cycle.json", text + "\n")
     print(text if args.json else cycle_text(scene.name, orbit))

@@ -1,4 +1,5 @@
-"""The one writer of run files, and the one JSON-safe conversion.
+"""The one writer of run files, and the one JSON-safe conversion (``write_atomic``, the atomic
+writer every file goes through, lives in ``analog.backends.atomic`` and is re-exported here).
 
 A run folder (``--out DIR``) is either complete and consistent or absent: the files are
 written into a hidden temporary folder beside it, which then replaces the folder in one
@@ -22,8 +23,13 @@ from typing import Any, Mapping, Sequence
 
 import numpy as np
 
+from analog.backends.atomic import write_atomic
 from analog.backends.result import Run
 from analog.model.params import ParameterError
+
+__all__ = ["RUN_FILES", "SWEEP_FILES", "check_out_folder", "check_writable", "check_writable_file", "json_safe",
+           "netlist_file", "to_json", "trace_timeseries_csv", "valve_timeseries_csv", "write_atomic", "write_run",
+           "write_run_files", "wrote_line"]
 
 #: the files a run folder may hold (anything else makes ``check_out_folder`` refuse it)
 RUN_FILES = ("timeseries.csv", "summary.json", "plot.png", "netlist.cir")
@@ -32,39 +38,33 @@ SWEEP_FILES = ("sweep.json", "points.csv", "modes.png")
 
 
 def json_safe(value: Any) -> Any:
-    """``value`` with NaN and infinities as None, numpy scalars and arrays as Python values,
-    tuples as lists, recursively through dicts and lists: what ``json.dumps(allow_nan=False)``
-    accepts."""
+    """``value`` as what ``json.dumps(allow_nan=False)`` accepts, recursively through dicts,
+    lists and tuples: the one JSON conversion of the package (every ``--json`` print and every
+    written ``.json`` file goes through it).
+
+    The rule: NaN, +inf and -inf all become ``null`` (JSON has none of them; a reader takes
+    ``null`` as "no finite value", and where an infinity's meaning matters the record says it in
+    words of its own, as the stability report's ``b_min`` does); numpy scalars and arrays become
+    Python numbers and lists, tuples lists, a complex number ``[real, imag]``, dict keys strings.
+    Anything else is passed through (``json.dumps`` then refuses it by its type)."""
     if isinstance(value, dict):
         return {str(k): json_safe(v) for k, v in value.items()}
     if isinstance(value, (list, tuple)):
         return [json_safe(v) for v in value]
     if isinstance(value, np.ndarray):
         return [json_safe(v) for v in value.tolist()]
-    if isinstance(value, (np.floating, np.integer, np.bool_)):
+    if isinstance(value, (np.floating, np.integer, np.bool_, np.complexfloating)):
         value = value.item()
+    if isinstance(value, complex):
+        return [json_safe(value.real), json_safe(value.imag)]
     if isinstance(value, float) and not math.isfinite(value):
         return None
     return value
 
 
-def to_json(value: Any) -> str:
+def to_json(value: Any, indent: int = 2) -> str:
     """Indented JSON of ``json_safe(value)`` (never NaN, which is not JSON)."""
-    return json.dumps(json_safe(value), indent=2, allow_nan=False)
-
-
-def write_atomic(path: Path, data: str | bytes) -> None:
-    """Write ``data`` to ``path`` via a temporary file in the same folder and a rename."""
-    path = Path(path)
-    tmp = path.with_name(f".{path.name}.tmp{os.getpid()}")
-    mode = "wb" if isinstance(data, bytes) else "w"
-    try:
-        with open(tmp, mode) as fh:
-            fh.write(data)
-        os.replace(tmp, path)
-    finally:
-        if tmp.exists():
-            tmp.unlink()
+    return json.dumps(json_safe(value), indent=indent, allow_nan=False)
 
 
 def check_writable(path: str | Path) -> Path:

@@ -20,12 +20,12 @@ import importlib.util
 import inspect
 import os
 import sys
-import tempfile
 from pathlib import Path
 
 import sympy as sp
 from sympy.printing.pycode import PythonCodePrinter
 
+from analog.backends.atomic import write_atomic
 from analog.backends.compiled import kernel
 from analog.model.derivative import derivative
 from analog.model.params import ParameterError
@@ -200,13 +200,6 @@ def _index_file(ode, folder: Path) -> Path:
     return folder / "index" / (hashlib.sha256(text.encode()).hexdigest()[:24] + ".txt")
 
 
-def _write_atomically(path: Path, text: str) -> None:
-    fd, tmp = tempfile.mkstemp(dir=path.parent, suffix=".tmp")
-    with os.fdopen(fd, "w") as fh:
-        fh.write(text)
-    os.replace(tmp, path)
-
-
 def _import(name: str, path: Path):
     spec = importlib.util.spec_from_file_location(name, path)
     module = importlib.util.module_from_spec(spec)
@@ -237,8 +230,8 @@ def compiled_module(ode):
     name = f"softvalve_circuit_{digest}"
     path = folder / f"{name}.py"
     if name not in _LOADED and (not path.exists() or path.read_text() != source):
-        _write_atomically(path, source)
+        write_atomic(path, source)
     module = _LOADED.get(name) or _import(name, path)
-    _write_atomically(index, name + "\n")
+    write_atomic(index, name + "\n")
     _BY_STRUCTURE[key] = module
     return module
