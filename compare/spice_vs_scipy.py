@@ -69,9 +69,8 @@ def run_case(model: str, q_in: float, start: str, repeats: int) -> dict:
 
 def write_figure(path: Path, rows: list[dict]) -> None:
     """Delta p(t) over the last 5 s of each case, ngspice and scipy overlaid."""
-    import matplotlib
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    from analog.results.plots import pyplot
+    plt = pyplot()
 
     fig, axes = plt.subplots(len(rows), 1, figsize=(8, 2.4 * len(rows)), sharey=True, constrained_layout=True)
     for ax, row in zip(axes, rows):

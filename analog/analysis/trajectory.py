@@ -37,7 +37,7 @@ from analog.backends.ode.grazing import grazing_time, may_graze
 from analog.model import physics as ph
 from analog.model.numeric import branch_rhs
 from analog.model.numeric import ValveFunctions
-from analog.model.params import ParameterError, ValveSystem, _check
+from analog.model.params import ParameterError, ValveSystem, check_number
 
 #: Consecutive zero-length segments at x_open after which a run is declared chattering (a
 #: safeguard: true sliding is detected at the crossing and integrated along x_open).
@@ -60,7 +60,7 @@ class FlowSettings:
 
     def __post_init__(self) -> None:
         for name in ("rtol", "atol", "t_max_s"):
-            object.__setattr__(self, name, _check(name, getattr(self, name), positive=True))
+            object.__setattr__(self, name, check_number(name, getattr(self, name), positive=True))
         if self.method not in ("LSODA", "Radau", "BDF", "DOP853", "RK45"):
             raise ParameterError(f"method: expected a solve_ivp method, got {self.method!r}")
 

@@ -41,7 +41,7 @@ from typing import Any, Callable
 
 
 from analog.backends.result import CRASHED, TIMEOUT, Run, failed
-from analog.model.params import _check
+from analog.model.params import check_number
 
 #: Default wall-clock limit of one isolated call, s. A 30 s run at the default settings takes
 #: about a second; sixty leaves room for a loaded machine and slow settings.
@@ -68,7 +68,7 @@ class WorkerCrashed(WorkerError):
 
 
 def _check_timeout(timeout_s: float | None) -> float | None:
-    return None if timeout_s is None else _check("timeout_s", timeout_s, positive=True)
+    return None if timeout_s is None else check_number("timeout_s", timeout_s, positive=True)
 
 
 def _describe_exit(returncode: int | None) -> str:

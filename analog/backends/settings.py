@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from analog.model.params import ParameterError, _check
+from analog.model.params import ParameterError, check_number
 
 SPICE_METHODS = ("trap", "gear")
 SCIPY_METHODS = ("RK45", "RK23", "DOP853", "Radau", "BDF", "LSODA")
@@ -34,11 +34,11 @@ class SpiceSettings:
 
     def __post_init__(self) -> None:
         for name in ("reltol", "abstol", "vntol", "chgtol", "tstep_s"):
-            object.__setattr__(self, name, _check(name, getattr(self, name), positive=True))
+            object.__setattr__(self, name, check_number(name, getattr(self, name), positive=True))
         if self.reltol >= 1:
             raise ParameterError(f"reltol: must be < 1, got {self.reltol}")
         if self.tmax_s is not None:
-            object.__setattr__(self, "tmax_s", _check("tmax_s", self.tmax_s, positive=True))
+            object.__setattr__(self, "tmax_s", check_number("tmax_s", self.tmax_s, positive=True))
         if self.method not in SPICE_METHODS:
             raise ParameterError(f"method: ngspice knows {SPICE_METHODS}, got {self.method!r}")
         if self.maxord not in (1, 2, 3, 4, 5, 6):
@@ -49,11 +49,11 @@ def _check_ode_tolerances(settings) -> None:
     """Validate ``rtol`` (> 0, < 1), ``atol`` (> 0) and ``max_step_s`` (None or > 0) of a frozen
     ODE settings object in place: scipy's and the compiled back end's share the rule."""
     for name in ("rtol", "atol"):
-        object.__setattr__(settings, name, _check(name, getattr(settings, name), positive=True))
+        object.__setattr__(settings, name, check_number(name, getattr(settings, name), positive=True))
     if settings.rtol >= 1:
         raise ParameterError(f"rtol: must be < 1, got {settings.rtol}")
     if settings.max_step_s is not None:
-        object.__setattr__(settings, "max_step_s", _check("max_step_s", settings.max_step_s, positive=True))
+        object.__setattr__(settings, "max_step_s", check_number("max_step_s", settings.max_step_s, positive=True))
 
 
 def _check_max_steps(value) -> None:

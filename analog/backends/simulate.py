@@ -17,7 +17,7 @@ from analog.backends.result import Run
 from analog.backends.settings import CompiledSettings, ScipySettings, SpiceSettings
 from analog.circuit.circuit import Circuit
 from analog.circuit.single_valve import single_valve_circuit
-from analog.model.params import InitialState, ParameterError, ValveSystem, _check
+from analog.model.params import InitialState, ParameterError, ValveSystem, check_number
 
 BACKENDS = ("spice", "scipy", "compiled")
 #: what ``--backend both`` and ``--backend all`` mean
@@ -85,7 +85,7 @@ def simulate(circuit: Circuit, duration_s: float, backend: str, spice: SpiceSett
     or scipy run goes on in this process (not in an isolated worker; the compiled back end's runs
     are short and report nothing).
     """
-    duration_s = _check("duration_s", duration_s, positive=True)
+    duration_s = check_number("duration_s", duration_s, positive=True)
     check_backend(backend)
     if not isinstance(circuit, Circuit):
         raise ParameterError(f"circuit: expected a Circuit, got {type(circuit).__name__}")
@@ -114,7 +114,7 @@ def simulate_valve(system: ValveSystem, start: InitialState, duration_s: float, 
     """The paper's single valve (Eqs. 14-15) from ``start``: ``simulate`` on
     ``single_valve_circuit``; the netlist that ran carries the ``.meas`` lines of
     ``valve_measures``, so ``ngspice -b`` on it prints Delta p max/min and the final x."""
-    duration_s = _check("duration_s", duration_s, positive=True)
+    duration_s = check_number("duration_s", duration_s, positive=True)
     circuit = single_valve_circuit(system, start)
     from analog.backends.spice.netlist import valve_measures
     return simulate(circuit, duration_s, backend, spice, scipy, timeout_s=timeout_s, isolate=isolate,

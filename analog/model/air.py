@@ -20,7 +20,7 @@ as plain functions, so each number has one source.
 
 from __future__ import annotations
 
-from analog.model.params import P_ATM_KPA, _check
+from analog.model.params import P_ATM_KPA, check_number
 
 #: kPa, absolute pressure of the atmosphere and of the standard state (gauge 0): ``P_ATM_KPA``,
 #: defined in ``params`` beside the gauge-pressure bound it sets
@@ -72,4 +72,4 @@ def isothermal_capacitance(volume_m3: float, temperature_c: float = T_DEFAULT_C)
 
 def check_temperature(what: str, temperature_c: float) -> float:
     """A gas temperature in °C between -50 and 200 (where the laws above are good to ~1 %)."""
-    return _check(what, temperature_c, lo=-50.0, hi=200.0)
+    return check_number(what, temperature_c, lo=-50.0, hi=200.0)

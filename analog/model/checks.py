@@ -9,7 +9,8 @@ from __future__ import annotations
 
 import re
 
-from analog.model.params import ParameterError, _check
+# check_number is re-exported: the number rule beside the name and node rules
+from analog.model.params import ParameterError, check_number as check_number
 
 #: Lower-case letter first, then letters/digits, single underscores between groups, at most 24
 #: characters. Double underscores are reserved for the nodes the circuit adds itself
@@ -36,12 +37,6 @@ def check_node(what: str, value) -> str:
     if value in GROUND_NAMES or value == 0:
         return ATMOSPHERE
     return check_name(what, value)
-
-
-def check_number(what: str, value, *, positive: bool = False, nonneg: bool = False) -> float:
-    """A finite float (bools and strings refused), optionally > 0 or >= 0: the same rule and
-    messages as every other parameter (``params._check``)."""
-    return _check(what, value, positive=positive, nonneg=nonneg)
 
 
 def number_text(value: float) -> str:

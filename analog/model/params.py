@@ -21,16 +21,18 @@ class ParameterError(ValueError):
 
 def check_gauge_kpa(name: str, value: float) -> float:
     """A gauge pressure (kPa), refused below a perfect vacuum (-P_ATM_KPA)."""
-    v = _check(name, value)
+    v = check_number(name, value)
     if v < -P_ATM_KPA:
         raise ParameterError(f"{name}: {v:g} kPa gauge is below a perfect vacuum (-{P_ATM_KPA:g} kPa, the "
                              f"atmosphere's own pressure); gauge pressures lie at or above it")
     return v
 
 
-def _check(name: str, value: Any, *, positive: bool = False, nonneg: bool = False,
-           lo: float | None = None, hi: float | None = None) -> float:
-    """Return ``value`` as a float, or raise ParameterError naming the field and the rule."""
+def check_number(name: str, value: Any, *, positive: bool = False, nonneg: bool = False,
+                 lo: float | None = None, hi: float | None = None) -> float:
+    """Return ``value`` as a float (bools and strings refused), or raise ParameterError naming
+    the field and the rule: finite, optionally > 0, >= 0, >= lo, <= hi. The one number rule of
+    every parameter where it enters."""
     if isinstance(value, bool) or not isinstance(value, (int, float)):
         raise ParameterError(f"{name}: expected a number, got {value!r}")
     v = float(value)
@@ -45,6 +47,11 @@ def _check(name: str, value: Any, *, positive: bool = False, nonneg: bool = Fals
     if hi is not None and v > hi:
         raise ParameterError(f"{name}: must be <= {hi}, got {v!r}")
     return v
+
+
+#: the former private name, kept only for the continuation runner (another branch edits it): remove
+#: once ``analysis/continuation/run.py`` imports ``check_number``
+_check = check_number
 
 
 #: Plausibility limits where values enter: far beyond any soft valve (the paper's inflows are
@@ -91,17 +98,17 @@ class ValveParams:
 
     def __post_init__(self) -> None:
         for name in ("b0_mm", "h0_mm", "k_s", "k_r", "c_i", "damping", "sqrt_eps_kpa"):
-            object.__setattr__(self, name, _check(name, getattr(self, name), positive=True))
-        object.__setattr__(self, "psi_per_mm", _check("psi_per_mm", self.psi_per_mm, positive=True))
-        object.__setattr__(self, "s_inf", _check("s_inf", self.s_inf, nonneg=True))
-        object.__setattr__(self, "rho", _check("rho", self.rho, lo=0.0, hi=1.0))
-        object.__setattr__(self, "x_open_mm", _check("x_open_mm", self.x_open_mm))
-        object.__setattr__(self, "x_shift_mm", _check("x_shift_mm", self.x_shift_mm))
+            object.__setattr__(self, name, check_number(name, getattr(self, name), positive=True))
+        object.__setattr__(self, "psi_per_mm", check_number("psi_per_mm", self.psi_per_mm, positive=True))
+        object.__setattr__(self, "s_inf", check_number("s_inf", self.s_inf, nonneg=True))
+        object.__setattr__(self, "rho", check_number("rho", self.rho, lo=0.0, hi=1.0))
+        object.__setattr__(self, "x_open_mm", check_number("x_open_mm", self.x_open_mm))
+        object.__setattr__(self, "x_shift_mm", check_number("x_shift_mm", self.x_shift_mm))
         if (self.k_s_soft is None) != (self.k_r_soft is None):
             raise ParameterError("k_s_soft and k_r_soft: give both (modified model) or neither")
         if self.k_s_soft is not None:
-            object.__setattr__(self, "k_s_soft", _check("k_s_soft", self.k_s_soft, positive=True))
-            object.__setattr__(self, "k_r_soft", _check("k_r_soft", self.k_r_soft, positive=True))
+            object.__setattr__(self, "k_s_soft", check_number("k_s_soft", self.k_s_soft, positive=True))
+            object.__setattr__(self, "k_r_soft", check_number("k_r_soft", self.k_r_soft, positive=True))
         elif self.x_shift_mm != 0.0:
             raise ParameterError("x_shift_mm: only the modified model (k_s_soft/k_r_soft) has a shift")
         if not self.x_open_mm > -self.h0_mm:
@@ -151,7 +158,7 @@ class ValveParams:
 
     def check_position(self, name: str, x_mm: float) -> float:
         """A dome position (mm) inside ``travel_mm``, else ParameterError naming the bound."""
-        x = _check(name, x_mm)
+        x = check_number(name, x_mm)
         low, high = self.travel_mm
         if not low <= x <= high:
             raise ParameterError(f"{name}: {x:g} mm is outside the dome's travel, from the rest position -h0 = "
@@ -209,11 +216,11 @@ class ValveSystem:
     def __post_init__(self) -> None:
         if not isinstance(self.valve, ValveParams):
             raise ParameterError(f"valve: expected ValveParams, got {type(self.valve).__name__}")
-        object.__setattr__(self, "q_in_slpm", _check("q_in_slpm", self.q_in_slpm, nonneg=True))
+        object.__setattr__(self, "q_in_slpm", check_number("q_in_slpm", self.q_in_slpm, nonneg=True))
         if self.q_in_slpm > MAX_FLOW_SLPM:
             raise ParameterError(f"q_in_slpm: {self.q_in_slpm:g} SLPM is beyond any soft valve (limit "
                                  f"{MAX_FLOW_SLPM:g} SLPM); the solvers would only grind on overflow")
-        object.__setattr__(self, "c0", _check("c0", self.c0, positive=True))
+        object.__setattr__(self, "c0", check_number("c0", self.c0, positive=True))
 
 
 
@@ -227,7 +234,7 @@ class InitialState:
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "dp_kpa", check_gauge_kpa("dp0_kpa", self.dp_kpa))
-        object.__setattr__(self, "x_mm", _check("x0_mm", self.x_mm))
+        object.__setattr__(self, "x_mm", check_number("x0_mm", self.x_mm))
         if abs(self.dp_kpa) > MAX_PRESSURE_KPA:
             raise ParameterError(f"dp0_kpa: {self.dp_kpa:g} kPa is beyond any soft valve (limit +-{MAX_PRESSURE_KPA:g} kPa)")
         if abs(self.x_mm) > MAX_POSITION_MM:

@@ -1,4 +1,6 @@
-"""Figures (matplotlib is imported here only, and only when a figure is made)."""
+"""Figures of runs, and the one matplotlib set-up every figure of the package goes through:
+``pyplot()`` (matplotlib imported on first use, on the Agg back end, so that ``import analog``
+and the help pages never load it and no figure needs a display) and ``to_png``."""
 
 from __future__ import annotations
 
@@ -7,16 +9,34 @@ from typing import Sequence
 
 from analog.backends.result import Run
 
+#: the colours of stable and unstable objects (equilibria, branches, cycles) in every figure
+STABLE_COLOUR = "tab:green"
+UNSTABLE_COLOUR = "tab:red"
+
+
+def pyplot():
+    """matplotlib's pyplot on the Agg back end (imported here, when a figure is made)."""
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    return plt
+
+
+def to_png(fig, dpi: int = 110) -> bytes:
+    """PNG bytes of a matplotlib figure (closed afterwards)."""
+    buf = io.BytesIO()
+    fig.savefig(buf, format="png", dpi=dpi)
+    pyplot().close(fig)
+    return buf.getvalue()
+
+
 _STYLE = {"spice": {"color": "tab:blue", "lw": 1.6}, "scipy": {"color": "tab:orange", "lw": 1.0, "ls": "--"},
           "compiled": {"color": "tab:green", "lw": 1.0, "ls": ":"}}
 
 
 def plot_run(results: Sequence[Run], title: str, x_open_mm: float) -> bytes:
     """PNG of Delta p(t), x(t) and Q_out(t), every back end overlaid."""
-    import matplotlib
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
+    plt = pyplot()
     fig, axes = plt.subplots(3, 1, sharex=True, figsize=(8, 7), constrained_layout=True)
     for r in results:
         if not r.ok:
@@ -33,7 +53,4 @@ def plot_run(results: Sequence[Run], title: str, x_open_mm: float) -> bytes:
     axes[0].legend(loc="upper right")
     axes[1].legend(loc="upper right")
     axes[0].set_title(title)
-    buf = io.BytesIO()
-    fig.savefig(buf, format="png", dpi=110)
-    plt.close(fig)
-    return buf.getvalue()
+    return to_png(fig)

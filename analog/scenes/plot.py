@@ -4,7 +4,6 @@ check window shaded and labelled with the mode the paper reports. matplotlib loa
 
 from __future__ import annotations
 
-import io
 
 import numpy as np
 
@@ -43,12 +42,8 @@ def _inputs(scene: Scene, t: np.ndarray) -> list[tuple[str, str, np.ndarray]]:
 
 def plot_scene(scene: Scene, results: dict[str, Run], rows: list[dict] | None = None) -> bytes:
     """PNG of ``scene_figure``."""
-    import matplotlib.pyplot as plt
-    fig = scene_figure(scene, results, rows)
-    buf = io.BytesIO()
-    fig.savefig(buf, format="png", dpi=100)
-    plt.close(fig)
-    return buf.getvalue()
+    from analog.results.plots import to_png
+    return to_png(scene_figure(scene, results, rows), dpi=100)
 
 
 def scene_figure(scene: Scene, results: dict[str, Run], rows: list[dict] | None = None):
@@ -57,9 +52,8 @@ def scene_figure(scene: Scene, results: dict[str, Run], rows: list[dict] | None 
     overlaid (one colour per trace, one line style per back end). With the check ``rows``
     (``run.check_rows``) each window is labelled with the mode obtained, and with the expected
     one where they differ."""
-    import matplotlib
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    from analog.results.plots import pyplot
+    plt = pyplot()
     from matplotlib.lines import Line2D
 
     panels = [(label, [n for n in scene.plot if n.startswith(kind + "(")]) for kind, label in _PANELS]

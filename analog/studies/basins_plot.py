@@ -1,13 +1,13 @@
 """The figure of a basin map (``analysis.basins``): cells coloured by the attractor they end
 on, a legend by mode, the steady states marked, and for the single valve its unstable limit
 cycle (the separatrix) and stable cycle drawn over the cells. matplotlib is imported lazily
-(``figures._plt``)."""
+(``results.plots.pyplot``)."""
 
 from __future__ import annotations
 
 import numpy as np
 
-from analog.studies.figures import _STABLE, _UNSTABLE, _plt
+from analog.results.plots import STABLE_COLOUR, UNSTABLE_COLOUR, pyplot
 
 #: one colour per mode, as ``figures.mode_map_figure`` colours them
 MODE_COLOURS = {"oscillation": "tab:blue", "regulation": "tab:orange", "open": "tab:green", "closed": "tab:grey",
@@ -48,7 +48,7 @@ def basins_figure(res, title: str):
     unstable cycle (red, dashed: the separatrix) and stable cycle (grey) when present."""
     from matplotlib.colors import ListedColormap
     from matplotlib.patches import Patch
-    plt = _plt()
+    plt = pyplot()
     fig, ax = plt.subplots(figsize=(7.5, 5.6), constrained_layout=True)
     colours = _colours(res)
     palette = [_FAILED, _UNSETTLED] + colours
@@ -64,9 +64,9 @@ def basins_figure(res, title: str):
     ix, iy = _state_of(res, res.x.name), _state_of(res, res.y.name)
     for a in res.attractors:
         if a.kind == "steady":
-            ax.plot(a.state[ix], a.state[iy], "*", color=_STABLE, mec="k", ms=13, gid="steady")
+            ax.plot(a.state[ix], a.state[iy], "*", color=STABLE_COLOUR, mec="k", ms=13, gid="steady")
     names = {"dp0": "dp_kpa", "x0": "x_mm"}
-    for key, colour, style, label in (("separatrix", _UNSTABLE, "--", "unstable limit cycle (separatrix)"),
+    for key, colour, style, label in (("separatrix", UNSTABLE_COLOUR, "--", "unstable limit cycle (separatrix)"),
                                       ("stable_cycle", "0.25", "-", "stable limit cycle")):
         c = getattr(res, key)
         if c is not None and res.x.name in names and res.y.name in names:

@@ -9,8 +9,6 @@ from __future__ import annotations
 
 import math
 
-_STABLE = "tab:green"
-_UNSTABLE = "tab:red"
 _CURVE_COLOURS = {"hopf": "tab:blue", "fold": "tab:orange", "lpc": "tab:purple"}
 _MARKERS = {"LP": "s", "H": "o", "BEB": "D", "BT": "*", "GH": "P", "CP": "X", "LPC": "v", "GR": "^", "PD": "<",
             "NS": ">"}
@@ -36,8 +34,8 @@ def default_state(run) -> str:
 
 def continuation_figure(run, state: str | None = None):
     """A matplotlib figure of ``run`` (an ``analysis.continuation.record.Continuation``)."""
-    from analog.studies.figures import _plt
-    plt = _plt()
+    from analog.results.plots import STABLE_COLOUR, UNSTABLE_COLOUR, pyplot
+    plt = pyplot()
     two = run.param2 is not None and any(b.kind != "equilibrium" for b in run.branches)
     fig, axes = plt.subplots(1, 2 if two else 1, figsize=(11 if two else 6.5, 4.2), squeeze=False)
     state = state or default_state(run)
@@ -49,7 +47,8 @@ def continuation_figure(run, state: str | None = None):
         for i, j, stable in _runs(xs, [p["stable"] for p in b.points]):
             lab = ("stable" if stable else "unstable") if stable not in labelled else None
             labelled.add(stable)
-            ax.plot(xs[i:j], ys[i:j], "-" if stable else "--", color=_STABLE if stable else _UNSTABLE, lw=1.6, label=lab)
+            colour = STABLE_COLOUR if stable else UNSTABLE_COLOUR
+            ax.plot(xs[i:j], ys[i:j], "-" if stable else "--", color=colour, lw=1.6, label=lab)
         for s in b.special:
             ax.plot(s[run.param], s["state"][state], _MARKERS.get(s["type"], "o"), color="k", ms=6, mfc="white")
             ax.annotate(s["type"], (s[run.param], s["state"][state]), textcoords="offset points", xytext=(4, 4),

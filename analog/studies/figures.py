@@ -8,7 +8,6 @@ Each ``fig_*`` function returns a matplotlib Figure titled with what it shows.
 
 from __future__ import annotations
 
-import io
 import math
 from pathlib import Path
 from typing import Callable
@@ -16,26 +15,8 @@ from typing import Callable
 import numpy as np
 
 from analog.model.params import C0_DEFAULT, InitialState, ValveSystem, preset
-
-_STABLE = "tab:green"
-_UNSTABLE = "tab:red"
-
-
-def _plt():
-    import matplotlib
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-    return plt
-
-
-def to_png(fig, dpi: int = 110) -> bytes:
-    """PNG bytes of a figure (closed afterwards)."""
-    plt = _plt()
-    buf = io.BytesIO()
-    fig.savefig(buf, format="png", dpi=dpi)
-    plt.close(fig)
-    return buf.getvalue()
-
+# to_png is also imported from here by the commands that save these figures
+from analog.results.plots import STABLE_COLOUR, UNSTABLE_COLOUR, pyplot, to_png
 
 def _stability_along(system: ValveSystem, x: np.ndarray) -> np.ndarray:
     """True where the equilibrium at x would be stable (``analysis.stability.stable_along``:
@@ -57,7 +38,7 @@ def _nullcline_panels(axes, system: ValveSystem, q_values, stable_overlay: bool 
                 label="dx/dt = 0")
         if stable_overlay:
             st = _stability_along(system, x)
-            ax.plot(np.where(st, u, np.nan), np.where(st, w, np.nan), color=_STABLE, lw=4, alpha=0.5,
+            ax.plot(np.where(st, u, np.nan), np.where(st, w, np.nan), color=STABLE_COLOUR, lw=4, alpha=0.5,
                     label="stable equilibria")
     colors = ["tab:blue", "tab:orange", "tab:purple", "tab:brown"]
     for c, qi in zip(colors, q_values):
@@ -67,7 +48,7 @@ def _nullcline_panels(axes, system: ValveSystem, q_values, stable_overlay: bool 
         axes[1].axhline(qi, color=c, lw=1)
         for e in equilibria(s):
             for ax, (u, w) in zip(axes, ((e.x_mm, e.dp_kpa), (e.x_mm, e.q_out_slpm), (e.q_out_slpm, e.dp_kpa))):
-                ax.plot(u, w, "o", color=_STABLE if e.stable else _UNSTABLE, ms=5)
+                ax.plot(u, w, "o", color=STABLE_COLOUR if e.stable else UNSTABLE_COLOUR, ms=5)
     axes[0].set_ylim(0, 1.4 * max(np.nanmax(p[closed]), 1.0))
     axes[2].set_ylim(0, 1.4 * max(np.nanmax(p[closed]), 1.0))
     axes[1].set_ylim(0, max(q_values) * 1.6)
@@ -80,7 +61,7 @@ def _nullcline_panels(axes, system: ValveSystem, q_values, stable_overlay: bool 
 
 def nullcline_figure(system: ValveSystem, title: str):
     """Both nullclines of one system in the three projections, equilibria marked by stability."""
-    plt = _plt()
+    plt = pyplot()
     fig, axes = plt.subplots(1, 3, figsize=(13, 4), constrained_layout=True)
     _nullcline_panels(axes, system, [system.q_in_slpm])
     fig.suptitle(title)
@@ -91,7 +72,7 @@ def fig_4b():
     """Fig. 4B/C: the spring pressure p_S(x) and the conductance c_v(x) of the initial model."""
     from analog.analysis.equilibria import spring_extrema
     from analog.model.numeric import ValveFunctions
-    plt = _plt()
+    plt = pyplot()
     v = preset("initial")
     fns = ValveFunctions(v)
     x = np.linspace(-v.h0_mm, 12, 1500)
@@ -112,7 +93,7 @@ def fig_4b():
 
 def fig_5():
     """Fig. 5: nullclines of the initial model for Q_in = 10, 20, 30 SLPM in three projections."""
-    plt = _plt()
+    plt = pyplot()
     fig, axes = plt.subplots(1, 3, figsize=(14, 4.3), constrained_layout=True)
     _nullcline_panels(axes, ValveSystem(preset("initial"), 10.0), [10.0, 20.0, 30.0])
     fig.suptitle("Fig. 5: nullclines of the initial model (Table 1) in the x-Δp, x-Q_out and Q_out-Δp planes; "
@@ -132,7 +113,7 @@ def fig_6():
     from analog.analysis.fitting import fit_open_conductance, refit_for
     from analog.analysis.nullclines import nullclines
     from analog.model.numeric import ValveFunctions
-    plt = _plt()
+    plt = pyplot()
     data = _example_data()
     base = preset("initial")
     cusp = psi_cusp(base, refit=refit_for(data))
@@ -186,7 +167,7 @@ def _mark_point(ax, valve, psi: float, c0: float, b: float, q_in: float, label: 
     """A (b, Q_in) point coloured by the stability of its regulation equilibrium (eigenvalues)."""
     from analog.analysis.stability import regulation_damping
     rep = regulation_damping(ValveSystem(valve.with_overrides(psi_per_mm=float(psi), damping=float(b)), q_in, c0))
-    color = _STABLE if rep.stable_at_b else _UNSTABLE
+    color = STABLE_COLOUR if rep.stable_at_b else UNSTABLE_COLOUR
     ax.plot([b], [q_in], marker, color=color, mec="k", ms=9, zorder=5, gid="point", clip_on=False)
     ax.annotate(label, (b, q_in), textcoords="offset points", xytext=(0, 9), ha="center", fontsize=9,
                 annotation_clip=False)
@@ -207,7 +188,7 @@ def stability_region_figure(valve, psis, c0: float = 0.06, point=None, b_markers
     Q_in SLPM) is marked with its b_min (Eq. 35); ``b_markers`` (N s/mm) are marked at that Q_in on
     the ``highlight`` psi (green region, default the first); ``projection`` adds the psi-Q_in plane
     (the upper end for every psi and the lower end at b3, b4), so all three axes read."""
-    plt = _plt()
+    plt = pyplot()
     psis = [float(p) for p in psis]
     highlight = psis[0] if highlight is None else float(highlight)
     n = len(psis) + (1 if projection else 0)
@@ -233,7 +214,7 @@ def stability_region_figure(valve, psis, c0: float = 0.06, point=None, b_markers
             if lab not in labels:
                 handles.append(h); labels.append(lab)
     if point is not None:
-        handles += [plt.Line2D([], [], ls="", marker="o", color=c, mec="k") for c in (_UNSTABLE, _STABLE)]
+        handles += [plt.Line2D([], [], ls="", marker="o", color=c, mec="k") for c in (UNSTABLE_COLOUR, STABLE_COLOUR)]
         labels += ["equilibrium unstable at this b", "equilibrium stable at this b"]
     fig.legend(handles, labels, loc="outside lower center", ncol=min(4 if n > 1 else 2, len(labels)), fontsize=8)
     return fig
@@ -296,7 +277,7 @@ def _trajectory_figure(model: str, bs, q_in: float, title: str, duration_s: floa
     from analog.analysis.equilibria import equilibria
     from analog.analysis.nullclines import nullclines
     from analog.backends.simulate import simulate_valve
-    plt = _plt()
+    plt = pyplot()
     fig, axes = plt.subplots(3, len(bs), figsize=(3.6 * len(bs), 9), constrained_layout=True, squeeze=False)
     cycle_b = min(bs) if cycle_b is None else cycle_b
     cycle_start = near_cycle_start(model, cycle_b, q_in)
@@ -310,7 +291,7 @@ def _trajectory_figure(model: str, bs, q_in: float, title: str, duration_s: floa
                   ("beside the equilibrium", "m", InitialState(eq.dp_kpa * 1.02, eq.x_mm))]
         for k, u in ((0, n.q_x_slpm), (1, n.x_mm)):
             axes[k][col].plot(u, n.dp_x_kpa, "k", lw=1, label="dx/dt = 0")
-            axes[k][col].plot(np.where(st, u, np.nan), n.dp_x_kpa, color=_STABLE, lw=4, alpha=0.5, gid="stable",
+            axes[k][col].plot(np.where(st, u, np.nan), n.dp_x_kpa, color=STABLE_COLOUR, lw=4, alpha=0.5, gid="stable",
                               label="stable equilibria (if Q_in = Q_out)")
         for label, color, start in starts:
             r = simulate_valve(s, start, duration_s, "scipy")
@@ -356,13 +337,13 @@ def fig_13():
 def cycles_figure(system: ValveSystem, cycles, title: str):
     """Cycles of one system in the Q_out-dp and x-dp planes over the nullcline."""
     from analog.analysis.nullclines import nullclines
-    plt = _plt()
+    plt = pyplot()
     fig, (a, b) = plt.subplots(1, 2, figsize=(11, 4.5), constrained_layout=True)
     n = nullclines(system)
     a.plot(n.q_x_slpm, n.dp_x_kpa, "k", lw=1)
     b.plot(n.x_mm, n.dp_x_kpa, "k", lw=1)
     for c in cycles:
-        color = "grey" if c.stable else _UNSTABLE
+        color = "grey" if c.stable else UNSTABLE_COLOUR
         lab = f"{'stable' if c.stable else 'unstable'} cycle, T = {c.period_s:.3f} s"
         a.plot(c.q_slpm, c.dp_kpa, color=color, label=lab)
         b.plot(c.x_mm, c.dp_kpa, color=color)
@@ -383,7 +364,7 @@ def _kind_bands(ax, bs, kinds):
         lo = bs[0] if i == 0 else math.sqrt(bs[i - 1] * bs[i])
         hi = bs[-1] if j == len(bs) - 1 else math.sqrt(bs[j] * bs[j + 1])
         stable = kinds[i].startswith("stable")
-        ax.axvspan(lo, hi, color=_STABLE if stable else _UNSTABLE, alpha=0.08, lw=0, gid="kind")
+        ax.axvspan(lo, hi, color=STABLE_COLOUR if stable else UNSTABLE_COLOUR, alpha=0.08, lw=0, gid="kind")
         ax.text(math.sqrt(lo * hi), 0.02, kinds[i], transform=ax.get_xaxis_transform(), rotation=90,
                 fontsize=7, ha="center", va="bottom", color="0.3", gid="kind")
         i = j + 1
@@ -417,7 +398,7 @@ def _cycle_vs_b_figure(model: str, bs_cycles, title: str, marks: dict):
     from analog.analysis.cycles import principal_cycles
     from analog.analysis.equilibria import equilibria
     import matplotlib.colors as mcolors
-    plt = _plt()
+    plt = pyplot()
     fig, axes = plt.subplots(1, 3, figsize=(15, 4.8), constrained_layout=True)
     cmap = plt.get_cmap("viridis")
     norm = mcolors.LogNorm(min(bs_cycles), max(bs_cycles))
@@ -435,7 +416,7 @@ def _cycle_vs_b_figure(model: str, bs_cycles, title: str, marks: dict):
         if by_stability[stable]:
             e = by_stability[stable][0][1]
             names = ", ".join(f"{b:g}" for b, _ in by_stability[stable])
-            handles += axes[0].plot(e.q_out_slpm, e.dp_kpa, "o", color=_STABLE if stable else _UNSTABLE,
+            handles += axes[0].plot(e.q_out_slpm, e.dp_kpa, "o", color=STABLE_COLOUR if stable else UNSTABLE_COLOUR,
                                     gid="equilibrium", label=f"equilibrium {'stable' if stable else 'unstable'} "
                                                          f"at b = {names}", **style)
     axes[0].set_xlabel("Q_out [SLPM]"); axes[0].set_ylabel("Δp [kPa]")
@@ -468,7 +449,7 @@ def fig_9():
 def fig_12():
     """Fig. 12: nullcline dx/dt = 0 of the modified model: stiff (closed) and soft (open)."""
     from analog.analysis.nullclines import nullclines
-    plt = _plt()
+    plt = pyplot()
     v = preset("modified")
     n = nullclines(ValveSystem(v, 1.0))
     closed = n.x_mm <= v.x_open_mm
@@ -515,7 +496,7 @@ def fig_15():
     """Fig. 15: (A) a temporary damping pulse moves the modified model from oscillation to
     regulation; (B) the mode survives an inflow sweep 4 -> 25 -> 0 SLPM (staircase steps)."""
     from analog.analysis.equilibria import equilibria
-    plt = _plt()
+    plt = pyplot()
     v = preset("modified")
     fig, axes = plt.subplots(3, 1, figsize=(10, 8), constrained_layout=True)
     t, dp = _chain(lambda b: ValveSystem(v.with_overrides(damping=b), 4.0),
@@ -551,7 +532,7 @@ def fig_16():
     from analog.analysis.nullclines import nullclines
     from analog.model import physics as ph
     from analog.model.numeric import ValveFunctions
-    plt = _plt()
+    plt = pyplot()
     v = preset("modified")
     x_snap = spring_extrema(v, ph.OPEN).x_min_mm   # the open curve's pressure minimum, dp-_snap
     fig, axes = plt.subplots(1, 3, figsize=(15, 4.8), constrained_layout=True)
@@ -565,17 +546,17 @@ def fig_16():
         line, = axes[0].plot(np.where(closed, n.x_mm, np.nan), c_v, lw=1.5)
         axes[0].plot(np.where(m, n.x_mm, np.nan), c_v, color=line.get_color(), lw=1.5, label=f"ρ = {rho:g}")
         c_open = rho * v.c_i   # c_v(x_open+) (Eq. 37): the jump from the closed c_v = 0
-        axes[0].plot([v.x_open_mm] * 2, [0.0, c_open], color=_STABLE, lw=2.5, gid="jump")
-        axes[0].plot([v.x_open_mm], [c_open], "o", color=_STABLE, ms=6, gid="jump")
+        axes[0].plot([v.x_open_mm] * 2, [0.0, c_open], color=STABLE_COLOUR, lw=2.5, gid="jump")
+        axes[0].plot([v.x_open_mm], [c_open], "o", color=STABLE_COLOUR, ms=6, gid="jump")
         axes[1].plot(n.q_x_slpm[m], n.dp_x_kpa[m], color=line.get_color(), label=f"ρ = {rho:g}")
-        axes[1].plot([q_reg_minus(vr)], [n.dp_x_kpa[m][0]], "o", color=_STABLE, ms=6, gid="q_reg")
+        axes[1].plot([q_reg_minus(vr)], [n.dp_x_kpa[m][0]], "o", color=STABLE_COLOUR, ms=6, gid="q_reg")
         q_snap = float(fns.flow_slpm(fns.spring_pressure_kpa(x_snap), x_snap))
-        axes[1].plot([q_snap], [float(fns.spring_pressure_kpa(x_snap))], "v", color=_UNSTABLE, ms=8, gid="q_snap")
-    axes[0].plot([], [], color=_STABLE, lw=2.5, marker="o", label="c_v(x_open) = ρ c_i and the jump")
+        axes[1].plot([q_snap], [float(fns.spring_pressure_kpa(x_snap))], "v", color=UNSTABLE_COLOUR, ms=8, gid="q_snap")
+    axes[0].plot([], [], color=STABLE_COLOUR, lw=2.5, marker="o", label="c_v(x_open) = ρ c_i and the jump")
     axes[0].set_xlabel("x [mm]"); axes[0].set_ylabel("c_v [SLPM/√kPa]"); axes[0].legend(fontsize=8)
     axes[0].set_title("(A) conductance, Eq. 37")
-    axes[1].plot([], [], "o", color=_STABLE, label="Q-_reg at x_open (Eq. 38)")
-    axes[1].plot([], [], "v", color=_UNSTABLE, label=f"Q-_snap at the pressure minimum (x = {x_snap:.2f} mm)")
+    axes[1].plot([], [], "o", color=STABLE_COLOUR, label="Q-_reg at x_open (Eq. 38)")
+    axes[1].plot([], [], "v", color=UNSTABLE_COLOUR, label=f"Q-_snap at the pressure minimum (x = {x_snap:.2f} mm)")
     axes[1].set_xlabel("Q_out [SLPM]"); axes[1].set_ylabel("Δp [kPa]"); axes[1].set_xlim(-1.5, 60)
     axes[1].legend(fontsize=7, loc="upper left")
     axes[1].set_title("(B) nullcline dx/dt = 0")
@@ -592,7 +573,7 @@ def mode_map_figure(designs, title: str):
     mode exists. A bar spans the first to the last grid inflow of a run where the mode was found,
     no further (the true end lies within one grid step beyond); a run of one inflow is a tick."""
     from analog.analysis.design import ranges_of
-    plt = _plt()
+    plt = pyplot()
     fig, ax = plt.subplots(figsize=(9, 1.4 + 1.1 * len(designs)), constrained_layout=True)
     colors = {"oscillation": "tab:blue", "regulation": "tab:orange", "open": "tab:green"}
     ticks, labels, steps = [], [], set()
@@ -655,13 +636,13 @@ def bifurcation_figure(res, title: str):
     and of the unstable cycle (red, dashed, as Fig. 14) and the equilibrium (green solid where
     stable, red dashed where not) against the parameter, with the Hopf points and the folds of
     limit cycles labelled; (B) the real parts of the equilibrium's eigenvalues (1/s)."""
-    plt = _plt()
+    plt = pyplot()
     fig, (a, b) = plt.subplots(1, 2, figsize=(12, 5.2), constrained_layout=True)
     rows = res.rows
     label = param_label(res.param)
     unit = label[label.index("[") + 1:-1] if label.endswith("]") else ""
     branches = (("stable cycle", dict(color="0.35", ls="-", lw=2), lambda r: next((c for c in reversed(r.cycles) if c.stable), None)),
-                ("unstable cycle", dict(color=_UNSTABLE, ls="--", lw=1.5), lambda r: next((c for c in r.cycles if not c.stable), None)))
+                ("unstable cycle", dict(color=UNSTABLE_COLOUR, ls="--", lw=1.5), lambda r: next((c for c in r.cycles if not c.stable), None)))
     for name, style, pick in branches:
         vals, hi, lo = _branch(rows, pick)
         if np.isfinite(hi).any():
@@ -673,7 +654,7 @@ def bifurcation_figure(res, title: str):
     for stable, ls in ((True, "-"), (False, "--")):
         m = st if stable else ~st & np.isfinite(dp)
         if m.any():
-            a.plot(vals, np.where(m, dp, np.nan), ls=ls, marker="o", ms=4, color=_STABLE if stable else _UNSTABLE,
+            a.plot(vals, np.where(m, dp, np.nan), ls=ls, marker="o", ms=4, color=STABLE_COLOUR if stable else UNSTABLE_COLOUR,
                    gid="equilibrium", label=f"equilibrium ({'stable' if stable else 'unstable'})")
     for ax in (a, b):
         for h in res.hopf:
@@ -705,7 +686,7 @@ def inflow_figure(res, title: str, valve=None):
     cycles' Δp ranges, (C) the period approaching the end of the oscillation."""
     from analog.model.modes import mode_bounds
     from analog.model.numeric import ValveFunctions
-    plt = _plt()
+    plt = pyplot()
     fig, (a, b, c) = plt.subplots(1, 3, figsize=(16, 4.6), constrained_layout=True)
     rows = [r for r in res.rows if r.oscillation]
     q = [r.q_in_slpm for r in rows]
@@ -769,7 +750,7 @@ def inflow_figure(res, title: str, valve=None):
 def fit_figure(valve, data, title: str):
     """Data points against the fitted model's quasi-static branches."""
     from analog.analysis.fitting import branch_curves
-    plt = _plt()
+    plt = pyplot()
     fig, ax = plt.subplots(figsize=(7, 4.5), constrained_layout=True)
     curves = branch_curves(valve, float(data.q_slpm.max()) * 1.1)
     for mode, color in (("regulation", "tab:orange"), ("open", "tab:green")):

@@ -8,9 +8,8 @@ def sensitivity_figure(res, title: str):
     """A matplotlib figure of a ``Sensitivity``: (left) for each parameter the output at the
     low and high end of its interval, others nominal, over the band of the box's range, with
     the nominal value and the paper's; (right) every sample against the dominant parameter."""
-    import matplotlib
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    from analog.results.plots import pyplot
+    plt = pyplot()
 
     unit = f" [{res.unit}]"
     effects = sorted(res.effects, key=lambda e: e.span if e.span == e.span else -1.0)

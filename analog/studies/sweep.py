@@ -42,7 +42,7 @@ import numpy as np
 
 from analog.results.files import write_atomic
 from analog.model.vocabulary import ALIASES, VALVE_FIELDS
-from analog.model.params import C0_DEFAULT, PRESETS, ParameterError, ValveSystem, _check, preset
+from analog.model.params import C0_DEFAULT, PRESETS, ParameterError, ValveSystem, check_number, preset
 from analog.backends.result import OK
 from analog.backends.settings import CompiledSettings, ScipySettings, SpiceSettings
 
@@ -162,10 +162,10 @@ class SingleValveCase:
                 or not isinstance(self.compiled, CompiledSettings)):
             raise ParameterError("settings: expected SpiceSettings, ScipySettings and CompiledSettings")
         object.__setattr__(self, "overrides", tuple(sorted(dict(self.overrides).items())))
-        object.__setattr__(self, "duration_s", _check("duration_s", self.duration_s, positive=True))
+        object.__setattr__(self, "duration_s", check_number("duration_s", self.duration_s, positive=True))
         for name in ("dp0_kpa", "x0_mm"):
             if getattr(self, name) is not None:
-                object.__setattr__(self, name, _check(name, getattr(self, name)))
+                object.__setattr__(self, name, check_number(name, getattr(self, name)))
         self.system()  # validates the model, the overrides, q_in and c0
 
     def axes(self) -> tuple[str, ...]:
@@ -305,7 +305,7 @@ class SceneCase:
         if self.backend not in BACKENDS:
             raise ParameterError(f"backend: expected one of {BACKENDS}, got {self.backend!r}")
         if self.duration_s is not None:
-            object.__setattr__(self, "duration_s", _check("duration_s", self.duration_s, positive=True))
+            object.__setattr__(self, "duration_s", check_number("duration_s", self.duration_s, positive=True))
         object.__setattr__(self, "overrides", tuple(sorted(dict(self.overrides).items())))
         valves = self._valves()
         if not valves:
@@ -412,7 +412,7 @@ def check_grid(case: SweepCase, grid: Mapping[str, Sequence[float]]) -> dict[str
             raise ParameterError(f"grid: axis {name!r} given twice")
         if isinstance(values, (str, bytes)) or not isinstance(values, Iterable):
             raise ParameterError(f"grid: axis {name!r} needs a list of numbers, got {values!r}")
-        checked = tuple(_check(f"grid {name}", v) for v in values)
+        checked = tuple(check_number(f"grid {name}", v) for v in values)
         if not checked:
             raise ParameterError(f"grid: axis {name!r} has no values")
         out[name] = checked
@@ -460,7 +460,7 @@ def _number_text(field_name: str, text: str) -> float:
         v = float(text)
     except ValueError:
         raise ParameterError(f"{field_name}: expected a number, got {text!r}") from None
-    return _check(field_name, v)
+    return check_number(field_name, v)
 
 
 # -- running ----------------------------------------------------------------------------------
@@ -636,7 +636,7 @@ def local_executor(workers: int | None = None) -> ProcessPoolExecutor:
     with ``spawn`` so that no worker inherits a copy of the parent's ngspice state."""
     import multiprocessing
 
-    n = _default_workers() if workers is None else int(_check("workers", workers, positive=True))
+    n = _default_workers() if workers is None else int(check_number("workers", workers, positive=True))
     return ProcessPoolExecutor(max_workers=n, mp_context=multiprocessing.get_context("spawn"))
 
 
@@ -714,7 +714,7 @@ def run_sweep(case: SweepCase, grid: Mapping[str, Sequence[float]], *, out: str 
         raise ParameterError("timeout: the compiled back end bounds a run by its max_steps, not by a time "
                              "limit in a worker process; leave out --timeout/--isolate for it")
     if timeout_s is not None:
-        timeout_s = _check("timeout_s", timeout_s, positive=True)
+        timeout_s = check_number("timeout_s", timeout_s, positive=True)
 
     if chunk_size is None:   # compiled batches amortise their call over many points
         chunk_size = BATCH_CHUNK if _batched(case, isolate) else 1

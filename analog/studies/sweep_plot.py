@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import io
 from typing import Sequence
 
 #: Colours of the modes (metrics.MODES) and of points that did not give a mode.
@@ -14,9 +13,8 @@ LOG_AXES = ("damping",)
 def plot_mode_map(rows: Sequence[dict], x_axis: str, y_axis: str, title: str) -> bytes:
     """PNG of the mode of each row at (x_axis, y_axis); the damping axis is drawn on a log
     scale. Rows whose status is not ``ok`` are drawn as their status (failed/invalid/...)."""
-    import matplotlib
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    from analog.results.plots import pyplot, to_png
+    plt = pyplot()
 
     fig, ax = plt.subplots(figsize=(7.5, 5.5), constrained_layout=True)
     groups: dict[str, list[tuple[float, float]]] = {}
@@ -36,19 +34,15 @@ def plot_mode_map(rows: Sequence[dict], x_axis: str, y_axis: str, title: str) ->
     ax.set_ylabel(units.get(y_axis, y_axis))
     ax.set_title(title, fontsize=10)
     ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=8, title="mode")
-    buf = io.BytesIO()
-    fig.savefig(buf, format="png", dpi=110)
-    plt.close(fig)
-    return buf.getvalue()
+    return to_png(fig)
 
 
 def plot_two_starts(rows_a: Sequence[dict], rows_b: Sequence[dict], x_axis: str, y_axis: str,
                     labels: tuple[str, str], title: str) -> bytes:
     """PNG of the pair of modes reached from two starts at each grid point ("oscillation /
     regulation" marks coexistence); rows are matched by their axis values."""
-    import matplotlib
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    from analog.results.plots import pyplot, to_png
+    plt = pyplot()
 
     def mode(r: dict) -> str:
         return r.get("mode") if r.get("status") == "ok" else str(r.get("status"))
@@ -73,7 +67,4 @@ def plot_two_starts(rows_a: Sequence[dict], rows_b: Sequence[dict], x_axis: str,
     ax.set_ylabel(units.get(y_axis, y_axis))
     ax.set_title(title, fontsize=10)
     ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=8, title=f"{labels[0]} / {labels[1]}")
-    buf = io.BytesIO()
-    fig.savefig(buf, format="png", dpi=110)
-    plt.close(fig)
-    return buf.getvalue()
+    return to_png(fig)

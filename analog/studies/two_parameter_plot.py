@@ -34,9 +34,9 @@ def two_parameter_figure(res, title: str):
     """matplotlib Figure: x = the second parameter, y = the first; cells coloured by the modes
     that exist at the grid point, the Hopf curve (solid, supercritical; dashed, subcritical),
     the LPC curve, and the Bautin brackets."""
-    from analog.studies.figures import _plt
+    from analog.results.plots import pyplot
+    plt = pyplot()
     from matplotlib.patches import Patch
-    plt = _plt()
     fig, ax = plt.subplots(figsize=(8.5, 5.5), constrained_layout=True)
     v, v2 = np.array(res.values), np.array(res.values2)
     log_y = res.param in ("damping", "psi_per_mm") and v.min() > 0
