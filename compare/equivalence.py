@@ -157,12 +157,14 @@ def main(argv=None) -> int:
     ap.add_argument("--custom", type=int, default=0,
                     help="number of random circuits with a user-defined element (half with a valve)")
     ap.add_argument("--physical", type=int, default=0,
-                    help="number of random circuits with a round tube, round orifice or check valve (half with a valve)")
+                    help="number of random circuits with a round tube, round orifice or check valve "
+                         "(half with a valve)")
     ap.add_argument("--actuator", type=int, default=0,
                     help="number of random circuits with an actuator of a measured-looking curve (half with a valve)")
     ap.add_argument("--scenes", nargs="*", default=None, help="built-in scenes (default: all)")
     ap.add_argument("--csv", default="runs/equivalence.csv",
-                    help="table file (default runs/equivalence.csv; the committed one: compare/results/equivalence.csv)")
+                    help="table file (default runs/equivalence.csv; the committed one: "
+                         "compare/results/equivalence.csv)")
     ap.add_argument("--lean-measure", type=int, default=0, metavar="REPEATS",
                     help="also measure lean vs everything-on (median of REPEATS runs each)")
     ap.add_argument("--lean-scenes", nargs="*", default=["pinch-damping", "sweep-from-oscillation", "sequencer"])
@@ -186,7 +188,7 @@ def main(argv=None) -> int:
     if args.lean_measure:
         lean_rows = lean_measure(args.lean_scenes, args.lean_measure)
         cols = list(dict.fromkeys(k for r in lean_rows for k in r))
-        print("\nlean vs everything on (median of %d runs each):" % args.lean_measure)
+        print(f"\nlean vs everything on (median of {args.lean_measure} runs each):")
         print(table(lean_rows, cols))
         if args.lean_csv:
             write_atomic(Path(args.lean_csv), to_csv(lean_rows, cols))

@@ -110,7 +110,7 @@ def reference(system: ValveSystem, start: InitialState, duration_s: float, t_fro
     return ref
 
 
-def _extrema(ref: "Reference", t: np.ndarray, dp: np.ndarray, ups) -> tuple[float, float]:
+def _extrema(ref: Reference, t: np.ndarray, dp: np.ndarray, ups) -> tuple[float, float]:
     """Median per-cycle maximum and minimum of Delta p (kPa), each found on the dense output by
     a bounded search around the best sample of the fine grid: a parabola through grid samples
     leaves an error of about 1e-6 relative at the peak, which the compiled back end (whose
@@ -123,14 +123,14 @@ def _extrema(ref: "Reference", t: np.ndarray, dp: np.ndarray, ups) -> tuple[floa
             continue
         for i, sign, out in ((idx[np.argmax(dp[idx])], -1.0, peaks), (idx[np.argmin(dp[idx])], 1.0, troughs)):
             lo, hi = t[max(i - 1, 0)], t[min(i + 1, len(t) - 1)]
-            r = minimize_scalar(lambda tt: sign * float(ref.dense(np.array([tt]))[0][0]), bounds=(lo, hi),
+            r = minimize_scalar(lambda tt, sign=sign: sign * float(ref.dense(np.array([tt]))[0][0]), bounds=(lo, hi),
                                 method="bounded", options={"xatol": 1e-13})
             found = sign * r.fun   # the extremum's value; never worse than the best sample
             out.append(max(found, dp[i]) if sign < 0 else min(found, dp[i]))
     return float(np.median(peaks)), float(np.median(troughs))
 
 
-def _switching_times(ref: "Reference", t: np.ndarray, x: np.ndarray, x_open: float) -> tuple[float, float]:
+def _switching_times(ref: Reference, t: np.ndarray, x: np.ndarray, x_open: float) -> tuple[float, float]:
     """Median open and closed times per cycle (s), as ``analog.results.metrics`` pairs them, with each
     x_open crossing located by root finding on the dense output instead of by linear
     interpolation (which is only second order where x curves fast, at the snap)."""

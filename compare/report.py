@@ -54,7 +54,8 @@ def level_table(rows: list[dict], case: str, metric: str = "headline") -> str:
         cells = [f"{level:.0e}"]
         for b in backends:
             r = best[b]
-            cells += [r["label"], f"{_f(r['wall_s']):.4f}", f"{_f(r[f'err_{metric}']):.1e}"] if r else ["not reached", "", ""]
+            cells += ([r["label"], f"{_f(r['wall_s']):.4f}", f"{_f(r[f'err_{metric}']):.1e}"] if r
+                      else ["not reached", "", ""])
         for other in ("spice", "compiled"):
             cells.append(f"{_f(best['scipy']['wall_s']) / _f(best[other]['wall_s']):.2f}"
                          if best[other] and best["scipy"] else "")
@@ -72,7 +73,8 @@ def front_table(summary: dict, case: str, metric: str = "headline") -> str:
 
 def presets_table(summary: dict) -> str:
     """Presets as re-measured by the study."""
-    out = ["| preset | back end | stated error | measured error | period error | peaks error | median time [s] | meets |",
+    out = ["| preset | back end | stated error | measured error | period error | peaks error | median time [s] "
+           "| meets |",
            "|---|---|---|---|---|---|---|---|"]
     for p in summary["presets"]:
         out.append(f"| {p['preset']} | {p['backend']} | {p['stated_error']:.0e} | {p['err_headline']:.2e} | "

@@ -26,7 +26,7 @@ import math
 import statistics
 import sys
 import time
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 from pathlib import Path
 
 from analog.backends.simulate import BACKENDS, run_here
@@ -154,7 +154,8 @@ def run_once(cfg: Config, case: cs.Case) -> Run:
         if cfg.backend == "spice":   # no retry ladder: the study measures each setting as it is
             from analog.backends.spice.backend import simulate_spice
             return simulate_spice(circuit, case.duration_s, cfg.spice, measures=measures)
-        return run_here(circuit, case.duration_s, cfg.backend, cfg.spice or SpiceSettings(), cfg.scipy or ScipySettings(),
+        return run_here(circuit, case.duration_s, cfg.backend, cfg.spice or SpiceSettings(),
+                        cfg.scipy or ScipySettings(),
                         None, True, measures, cfg.compiled or CompiledSettings())
     except (ArithmeticError, ValueError, RuntimeError) as exc:  # one bad point must not end the study
         return failed(cfg.backend, f"{type(exc).__name__}: {exc}", time.perf_counter() - t0)
@@ -216,7 +217,7 @@ def combine_sweep(rows: list[dict], name: str) -> list[dict]:
     for r in rows:
         by_label.setdefault(r["label"], []).append(r)
     out = []
-    for label, group in by_label.items():
+    for group in by_label.values():
         row = dict(group[0], case=name)
         row["wall_s"] = sum(g["wall_s"] for g in group)
         row["status"] = "ok" if all(g["status"] == "ok" for g in group) else "failed"
@@ -358,7 +359,8 @@ def scaling(durations: tuple[float, ...], repeats: int) -> list[dict]:
     by run, so that a change of the machine's load hits both alike."""
     from analog.backends.presets import PRESETS
     p = PRESETS["balanced"]
-    cfgs = [Config("spice", "balanced spice", 0.0, spice=p.spice), Config("scipy", "balanced scipy", 0.0, scipy=p.scipy)]
+    cfgs = [Config("spice", "balanced spice", 0.0, spice=p.spice), Config("scipy", "balanced scipy", 0.0,
+                                                                          scipy=p.scipy)]
     out = []
     for d in durations:
         case = cs.oscillator(d)
@@ -440,7 +442,8 @@ def study(quick: bool, out_dir: Path, repeats: int = REPEATS, log=print) -> dict
         rows += combine_sweep(sweep_rows, "inflow-sweep")
         log(f"inflow sweep: {len(sweep_cfgs)} configurations x {len(sweep)} inflows")
     fr = fronts(rows)
-    monotone = {f"{c}/{m}/{b}": front_is_monotone(f) for c, ms in fr.items() for m, bs in ms.items() for b, f in bs.items()}
+    monotone = {f"{c}/{m}/{b}": front_is_monotone(f) for c, ms in fr.items() for m, bs in ms.items() for b,
+                f in bs.items()}
     osc = case_list[0]
     presets = check_presets(osc, refs[osc.name], repeats)
     candidates = {}
@@ -454,7 +457,8 @@ def study(quick: bool, out_dir: Path, repeats: int = REPEATS, log=print) -> dict
         "repeats": repeats, "configs": len(configs),
         "reference": {n: {"method": r.method, "rtol": r.rtol, "features": r.features.as_dict(),
                           "convergence_halving_rtol": conv.get(n), "wall_s": r.wall_s} for n, r in refs.items()},
-        "fronts": {c: {m: {b: [list(p) for p in f] for b, f in bs.items()} for m, bs in ms.items()} for c, ms in fr.items()},
+        "fronts": {c: {m: {b: [list(p) for p in f] for b, f in bs.items()} for m, bs in ms.items()} for c,
+                   ms in fr.items()},
         "fronts_monotone": all(monotone.values()),
         "presets": [{k: p[k] for k in ("preset", "backend", "stated_error", "err_headline", "err_period",
                                           "err_peaks", "wall_s", "meets")} for p in presets],
@@ -463,7 +467,8 @@ def study(quick: bool, out_dir: Path, repeats: int = REPEATS, log=print) -> dict
         "head_to_head": head_to_head_balanced(rows, osc, configs),
         "preset_candidates": candidates,
     }
-    smallest = min((r["err_headline"] for r in rows if r["err_headline"] > 0 and math.isfinite(r["err_headline"])), default=float("nan"))
+    smallest = min((r["err_headline"] for r in rows if r["err_headline"] > 0 and math.isfinite(r["err_headline"])),
+                   default=float("nan"))
     summary["smallest_error"] = smallest
     summary["reference_floor"] = max((v for c in conv.values() for v in c.values() if not math.isnan(v)), default=None)
     summary["study_wall_s"] = time.perf_counter() - t_start
@@ -522,7 +527,8 @@ def head_to_head_balanced(rows: list[dict], case: cs.Case, configs: list[Config]
 def targets(rows: list[dict], case: str, presets: list[dict]) -> dict:
     """The issue's targets, measured: PySpice overhead, balanced preset against the fastest
     scipy configuration of the grid at the same error."""
-    spice = [r for r in rows if r["backend"] == "spice" and r["status"] == "ok" and math.isfinite(r["pyspice_over_analysis"])]
+    spice = [r for r in rows
+             if r["backend"] == "spice" and r["status"] == "ok" and math.isfinite(r["pyspice_over_analysis"])]
     ratios = sorted(r["pyspice_over_analysis"] for r in spice)
     walls = sorted(r["wall_over_analysis"] for r in spice)
     # ngspice reports its analysis time in whole milliseconds: only runs of >= 50 ms say much
@@ -532,7 +538,8 @@ def targets(rows: list[dict], case: str, presets: list[dict]) -> dict:
            "pyspice_over_analysis_max": ratios[-1] if ratios else None,
            "pyspice_over_analysis_max_runs_over_50ms": long_runs[-1] if long_runs else None,
            "pyspice_over_analysis_median_runs_over_50ms": statistics.median(long_runs) if long_runs else None,
-           "pyspice_over_analysis_p90_runs_over_50ms": long_runs[int(0.9 * (len(long_runs) - 1))] if long_runs else None,
+           "pyspice_over_analysis_p90_runs_over_50ms":
+               long_runs[int(0.9 * (len(long_runs) - 1))] if long_runs else None,
            "spice_runs_over_50ms": len(long_runs),
            "wall_over_analysis_median": statistics.median(walls) if walls else None}
     if bal is not None:

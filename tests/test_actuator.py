@@ -95,7 +95,8 @@ def test_the_capacitance_stays_positive_and_the_curve_monotone():
 def _closed_form(a: Actuator, t: np.ndarray) -> np.ndarray:
     """p(t) of a constant inflow Q into the actuator alone: n(p(t)) = n(p0) + Q t (SLPM s)."""
     n0 = float(a.pieces.value(P0))
-    return np.array([brentq(lambda p: float(a.pieces.value(p)) - n0 - Q * ti, -50.0, 500.0, xtol=1e-12) for ti in t])
+    return np.array([brentq(lambda p, ti=ti: float(a.pieces.value(p)) - n0 - Q * ti, -50.0, 500.0,
+                            xtol=1e-12) for ti in t])
 
 
 @pytest.mark.parametrize("backend, tol_kpa", [("scipy", 2e-4), ("compiled", 2e-4), ("spice", 5e-3)])
@@ -218,7 +219,8 @@ def test_the_spice_form_and_the_reader_refuses_it_in_one_line():
     b = next(ln for ln in lines if ln.startswith("Bact "))
     assert b.startswith("Bact 0 n I = i(Eact) * ((0 > V(n)) ? ") and b.count("?") == len(CURVE)
     assert ".save v(n) v(act__v)" in lines
-    with pytest.raises(NetlistError, match=r"line \d+: element 'Eact' is not in the subset.*cannot be read back") as info:
+    with pytest.raises(NetlistError,
+                       match=r"line \d+: element 'Eact' is not in the subset.*cannot be read back") as info:
         read_netlist(text, "deck")
     assert "\n" not in str(info.value)
 

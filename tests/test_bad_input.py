@@ -43,7 +43,8 @@ NUMERIC_FLAGS = {"--qin": "q_in_slpm", "--damping": "damping", "--rho": "rho", "
 #: What each flag allows (the documented ranges): an accepted value must lie inside.
 ALLOWED = {"--qin": lambda v: v >= 0, "--damping": lambda v: v > 0, "--rho": lambda v: 0 <= v <= 1,
            "--c0": lambda v: v > 0, "--duration": lambda v: v > 0, "--dp0": lambda v: v >= -P_ATM_KPA,
-           "--x0": lambda v: INITIAL.travel_mm[0] <= v <= INITIAL.travel_mm[1], "--reltol": lambda v: 0 < v < 1, "--tstep": lambda v: v > 0,
+           "--x0": lambda v: INITIAL.travel_mm[0] <= v <= INITIAL.travel_mm[1], "--reltol": lambda v: 0 < v < 1,
+           "--tstep": lambda v: v > 0,
            "--tmax": lambda v: v > 0, "--rtol": lambda v: 0 < v < 1, "--atol": lambda v: v > 0}
 VALVE_FIELDS = [f.name for f in fields(ValveParams)]
 

@@ -184,5 +184,6 @@ def test_circuit_map_tells_attractors_apart_by_state():
                 gap = np.abs(end - np.array(a.state))
                 assert np.all(gap[is_p] < 10 * AT_KPA) and np.all(gap[~is_p] < 10 * AT_MM), (xs[j], ys[i], end)
             else:
-                modes = tuple(compute_metrics(run.valve(v), scene.circuit.element(v).valve).mode for v in res.valve_names)
+                modes = tuple(compute_metrics(run.valve(v),
+                                              scene.circuit.element(v).valve).mode for v in res.valve_names)
                 assert modes == a.modes, (xs[j], ys[i], modes, a)

@@ -71,7 +71,8 @@ def test_two_modified_valves_in_series_regulate_stably_yet_oscillate_from_rest()
     assert len(res.states) == 1
     s = res.states[0]
     assert s.stable and s.modes == ("regulation", "regulation")
-    assert dict(zip(res.state_names, s.y))["x(v1)"] == pytest.approx(_single_x("modified", 10.0, "regulation"), abs=1e-9)
+    assert dict(zip(res.state_names, s.y))["x(v1)"] == pytest.approx(_single_x("modified", 10.0, "regulation"),
+                                                                     abs=1e-9)
     (beside,) = res.beside
     assert beside.verdict == "at" and beside.modes == ("regulation", "regulation")
     assert beside.distance_kpa < 1e-6 and beside.distance_mm < 1e-6
@@ -101,7 +102,8 @@ def test_the_sequencer_has_only_an_unstable_steady_state_and_oscillates():
 
 def test_the_cli_reports_a_netlist_circuit_in_json(capsys):
     import json
-    assert main(["analyze", "stability", str(ROOT / "netlists/scenes/pinch-tube.cir"), "--backend", "compiled", "--json"]) == 0
+    assert main(["analyze", "stability", str(ROOT / "netlists/scenes/pinch-tube.cir"), "--backend", "compiled",
+                 "--json"]) == 0
     out = json.loads(capsys.readouterr().out)
     (s,) = out["steady_states"]
     assert s["stable"] and s["modes"] == {"valve": "regulation"}

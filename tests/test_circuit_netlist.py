@@ -162,4 +162,5 @@ def test_scene_netlists_hold_only_their_effects():
 def test_a_misspelt_node_is_named_with_its_likely_meaning():
     from analog.model.params import ParameterError
     with pytest.raises(ParameterError, match="node actt: only t connects to it; did you mean 'act'"):
-        Circuit((FlowSource("q", "act", Profile.constant(1.0)), Chamber("c", "act", 0.1), Tube("t", "act", "actt", 1.0, 0.01)))
+        Circuit((FlowSource("q", "act", Profile.constant(1.0)), Chamber("c", "act", 0.1), Tube("t", "act", "actt", 1.0,
+                                                                                               0.01)))

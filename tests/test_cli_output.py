@@ -241,7 +241,8 @@ def test_analyses_offer_only_the_flags_they_take(capsys):
 def test_bifurcation_without_cycles_does_not_claim_there_is_no_fold(capsys):
     assert main(["analyze", "bifurcation", "--values", "10,20", "--no-cycles"]) == 0
     text = capsys.readouterr().out
-    assert "lpc (fold of limit cycles): not computed (--no-cycles)" in text and "lpc (fold of limit cycles): none" not in text
+    assert "lpc (fold of limit cycles): not computed (--no-cycles)" in text
+    assert "lpc (fold of limit cycles): none" not in text
 
 
 def test_a_bad_fit_csv_names_its_line(tmp_path, capsys):

@@ -42,7 +42,8 @@ def test_fixed_steps_converge_at_fifth_order():
     p = prepare(_rc_circuit())
     errs = []
     for h in (0.1, 0.05, 0.025):
-        t, y, stats, status, _, _ = run_kernel(p, 1.0, CompiledSettings(rtol=0.5, atol=1.0, max_step_s=h, method="dopri5"))
+        t, y, stats, status, _, _ = run_kernel(p, 1.0, CompiledSettings(rtol=0.5, atol=1.0, max_step_s=h,
+                                                                        method="dopri5"))
         assert status == KernelStatus.OK and stats.rejected == 0          # no rejected step
         errs.append(abs(y[0, -1] - _rc_exact(1.0)))
     orders = np.log2(np.array(errs[:-1]) / np.array(errs[1:]))
@@ -273,7 +274,8 @@ def test_abort_flag_stops_the_kernel():
 def test_a_second_process_loads_the_compiled_code_from_the_cache(tmp_path):
     code = ("import json; from analog.backends.compiled import codegen; from analog.backends.simulate import simulate;"
             "from analog.circuit import Chamber, Circuit, FlowSource, Profile, Tube;"
-            "c = Circuit((FlowSource('in', 'n', Profile.constant(1.5)), Chamber('c', 'n', 0.05), Tube('t', 'n', 'atm', 3.0)));"
+            "c = Circuit((FlowSource('in', 'n', Profile.constant(1.5)), Chamber('c', 'n', 0.05), Tube('t', 'n', 'atm', "
+            "3.0)));"
             "rendered = [];"
             "render = codegen.module_source;"
             "codegen.module_source = lambda ode: rendered.append(1) or render(ode);"

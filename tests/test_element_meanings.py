@@ -89,7 +89,8 @@ def test_a_start_below_vacuum_is_refused_on_every_path(tmp_path, capsys):
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "dp0_kpa" in err[0] and "vacuum" in err[0]
     scene = tmp_path / "vac.toml"
-    scene.write_text('name = "vac"\nduration_s = 0.01\n[[elements]]\nkind = "flow_source"\nname = "q"\nnode = "n"\nq_slpm = 1.0\n'
+    scene.write_text('name = "vac"\nduration_s = 0.01\n[[elements]]\nkind = "flow_source"\nname = "q"\nnode = '
+                     '"n"\nq_slpm = 1.0\n'
                      '[[elements]]\nkind = "chamber"\nname = "c"\nnode = "n"\nc = 0.06\n'
                      '[[elements]]\nkind = "tube"\nname = "t"\na = "n"\nb = "atm"\nr = 2.0\n'
                      '[initial]\npressures_kpa = { n = -500.0 }\n')
@@ -191,7 +192,7 @@ def test_a_round_tube_follows_churchills_correlation_from_re_1_to_1e5():
     worst = 0.0
     for re_ in np.logspace(0, 5, 81):
         dp = churchill_drop(re_ / per_slpm)
-        q = brentq(lambda s: churchill_drop(s) - dp, 1e-9, 1e4)
+        q = brentq(lambda s, dp=dp: churchill_drop(s) - dp, 1e-9, 1e4)
         worst = max(worst, abs(_tube_flow(tube, dp) / q - 1))
     assert worst < 0.024
 
@@ -212,9 +213,10 @@ def test_a_round_tubes_entrance_and_exit_losses_are_off_by_default_and_exact_in_
     # (worst in the transition, where the friction's conductance falls fastest with the drop)
     worst = 0.0
     for length in (20.0, 50.0, 200.0, 1000.0):
-        plain, lossy = RoundTube("t", "n", "atm", 2.0, length), RoundTube("t", "n", "atm", 2.0, length, minor_losses=True)
+        plain, lossy = RoundTube("t", "n", "atm", 2.0, length), RoundTube("t", "n", "atm", 2.0, length,
+                                                                          minor_losses=True)
         r = lossy.minor_restriction
         for dp in np.logspace(-2, 2.5, 46):
-            q = brentq(lambda s: s - _tube_flow(plain, dp - r * s ** 2), 0.0, (dp / r) ** 0.5)
+            q = brentq(lambda s, plain=plain, dp=dp, r=r: s - _tube_flow(plain, dp - r * s ** 2), 0.0, (dp / r) ** 0.5)
             worst = max(worst, abs(_tube_flow(lossy, dp) / q - 1))
     assert 0.05 < worst < 0.18

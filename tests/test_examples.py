@@ -17,7 +17,8 @@ GUIDE = ROOT / "docs" / "api.md"
 EXPECTED = {
     "build_and_run.py": [rf"^{b} +oscillation: period 1\.19\d s, Delta p 1\.7 to 73\.4 kPa" for b in
                          ("spice", "scipy", "compiled")],
-    "valve_metrics.py": [r"^v1: oscillation, \d+ cycles, period 0\.8\d s", r"^v2: oscillation, \d+ cycles, period 1\.9\d s",
+    "valve_metrics.py": [r"^v1: oscillation, \d+ cycles, period 0\.8\d s",
+                         r"^v2: oscillation, \d+ cycles, period 1\.9\d s",
                          r"^act1 ends at \d+\.\d kPa, act2 at \d+\.\d kPa"],
     "sweep.py": [r"^Q_in =  3\.0 SLPM: ok, oscillation, period 1\.5\d\d s", r"^Q_in =  8\.0 SLPM: ok, oscillation",
                  r"^3 points, \{'ok': 3\}"],

@@ -93,7 +93,8 @@ def test_the_gas_laws_stay_finite_and_smooth_where_a_solver_may_try_them():
 
 
 def test_a_chamber_from_its_volume_isothermal_is_c0_and_adiabatic_is_c0_over_gamma():
-    assert Chamber("c", "n", volume_ml=101.325).c == pytest.approx(0.06, rel=1e-12)     # docs/model.md: C0 = 0.06 is 1 mL/kPa
+    assert Chamber("c", "n", volume_ml=101.325).c == pytest.approx(0.06,
+                                                                   rel=1e-12)     # docs/model.md: C0 = 0.06 is 1 mL/kPa
     assert Chamber("c", "n", volume_ml=101.325, process="adiabatic").c == pytest.approx(0.06 / 1.4, rel=1e-12)
     assert Chamber("c", "n").c == 0.06 and Chamber("c", "n", 0.1).c == 0.1
     # the same number as the tube volume's capacitance (air.isothermal_capacitance at 20 °C)
@@ -176,7 +177,8 @@ def test_bad_gas_tables_are_refused(gas, message):
 def test_a_gas_key_that_reaches_no_element_is_refused():
     data = _scene_data(chamber_process="adiabatic")
     data["elements"][2] = {"kind": "chamber", "name": "c0", "node": "chamber", "c": 0.06}
-    with pytest.raises(ParameterError, match=re.escape("gas.chamber_process: the scene has no chamber given by volume_ml")):
+    with pytest.raises(ParameterError,
+                       match=re.escape("gas.chamber_process: the scene has no chamber given by volume_ml")):
         parse_scene(data)
 
 
@@ -189,7 +191,8 @@ def test_the_cli_refuses_a_bad_gas_law_with_exit_2_and_one_line(tmp_path, capsys
     lines = err.strip().splitlines()
     assert out == "" and len(lines) == 1 and "Traceback" not in err, err
     assert "gas.orifice_law: expected one of" in lines[0]
-    path.write_text(text.replace('[gas]\norifice_law = "supersonic"\n', "").replace('cd = 0.61', 'cd = 0.61\ngas = "x"'))
+    path.write_text(text.replace('[gas]\norifice_law = "supersonic"\n', "").replace('cd = 0.61',
+                                                                                    'cd = 0.61\ngas = "x"'))
     assert main(["simulate", str(path)]) == 2
     assert "feed.gas: expected one of" in capsys.readouterr().err
 
@@ -217,7 +220,8 @@ def test_a_critical_ratio_that_no_choked_law_uses_is_refused():
     data["elements"][1].update(gas="mean_density", critical_ratio=0.3)
     with pytest.raises(ParameterError, match=re.escape("feed.critical_ratio: only the choked law uses it")):
         parse_scene(data)
-    with pytest.raises(ParameterError, match=re.escape("gas.critical_ratio: a critical pressure ratio must be below 1")):
+    with pytest.raises(ParameterError,
+                       match=re.escape("gas.critical_ratio: a critical pressure ratio must be below 1")):
         parse_scene(_scene_data(orifice_law="choked", critical_ratio=2.0))
 
 

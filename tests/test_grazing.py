@@ -63,12 +63,13 @@ class Graze:
         self.dp0 = {}
         self.t_min = {}
         for name, offset in (("cross", -GRAZE_MM), ("miss", GRAZE_MM)):
-            d = brentq(lambda d: first_minimum(d)[2] - (self.x_open + offset), lo, hi, xtol=1e-13, rtol=1e-15)
+            d = brentq(lambda d, offset=offset: first_minimum(d)[2] - (self.x_open + offset), lo, hi, xtol=1e-13,
+                       rtol=1e-15)
             sol, t_m, x_m = first_minimum(d)
             assert x_m - self.x_open == pytest.approx(offset, rel=1e-3)
             self.dp0[name], self.t_min[name] = d, t_m
             if name == "cross":
-                self.t_cross = brentq(lambda t: sol.sol(t)[1] - self.x_open, t_m - 0.05, t_m, xtol=1e-15)
+                self.t_cross = brentq(lambda t, sol=sol: sol.sol(t)[1] - self.x_open, t_m - 0.05, t_m, xtol=1e-15)
                 self.t_below = 2 * (t_m - self.t_cross)   # how long the dome stays below x_open
 
     def start(self, name: str) -> InitialState:

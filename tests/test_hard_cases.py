@@ -9,7 +9,6 @@ clear error. The back ends run at their user-facing defaults (``SpiceSettings()`
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass, replace
 
 import numpy as np
@@ -93,7 +92,8 @@ def _cases() -> list[HardCase]:
     out += [
         HardCase("initial x0=x_open dp0=0", ValveSystem(INITIAL, 4.0), InitialState(0.0, INITIAL.x_open_mm), 10.0),
         HardCase("initial x0=x_open dp0=50", ValveSystem(INITIAL, 4.0), InitialState(50.0, INITIAL.x_open_mm), 10.0),
-        HardCase("modified x0=x_open dp0=30", ValveSystem(MODIFIED, 15.0), InitialState(30.0, MODIFIED.x_open_mm), 10.0),
+        HardCase("modified x0=x_open dp0=30", ValveSystem(MODIFIED, 15.0), InitialState(30.0, MODIFIED.x_open_mm),
+                 10.0),
         HardCase("dp0=0 valve open", ValveSystem(INITIAL, 4.0), InitialState(0.0, INITIAL.x_open_mm + 2.0), 10.0),
         HardCase("backflow qin=0", ValveSystem(INITIAL, 0.0), InitialState(-20.0, INITIAL.x_open_mm + 2.0), 10.0),
         HardCase("backflow qin=4", ValveSystem(INITIAL, 4.0), InitialState(-20.0, INITIAL.x_open_mm + 2.0), 10.0),

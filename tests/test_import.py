@@ -17,7 +17,8 @@ def test_import_analog_loads_neither_pyspice_nor_matplotlib():
 
 
 def test_physics_and_scipy_backend_do_not_load_them_either():
-    stmt = "import analog.model.physics, analog.model.numeric, analog.backends.ode.backend, analog.backends.spice.netlist, analog.backends.spice.pyspice, analog.cli.main"
+    stmt = ("import analog.model.physics, analog.model.numeric, analog.backends.ode.backend, "
+            "analog.backends.spice.netlist, analog.backends.spice.pyspice, analog.cli.main")
     assert _loaded_after(stmt) == []
 
 

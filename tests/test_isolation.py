@@ -20,7 +20,8 @@ from analog.scenes.single_valve import start_state
 #: Loose, fast settings: these tests are about the process around ngspice, not accuracy.
 FAST = SpiceSettings(reltol=1e-3, tstep_s=1e-2, tmax_s=None)
 #: Settings that make a transient take far longer than any limit here (3e7 forced steps in 3 s): a real ngspice "hang".
-HANG = SpiceSettings(tstep_s=1e-7, tmax_s=1e-7)   # 3 s at 1e-7 s steps: minutes of ngspice work, under the 4 GB size limit
+HANG = SpiceSettings(tstep_s=1e-7,
+                     tmax_s=1e-7)   # 3 s at 1e-7 s steps: minutes of ngspice work, under the 4 GB size limit
 HANG_S = 3.0
 #: Slack on a time limit for killing and reaping the worker on a loaded machine, s.
 KILL_SLACK_S = 3.0

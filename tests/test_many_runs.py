@@ -42,7 +42,8 @@ def _fresh_references(cases, duration_s, settings):
     refs = []
     for system, start in cases:
         with Worker(timeout_s=120.0) as fresh:
-            refs.append(simulate_valve(system, start, duration_s, "spice", isolate=True, spice=settings, worker=fresh).raise_for_status())
+            refs.append(simulate_valve(system, start, duration_s, "spice", isolate=True, spice=settings,
+                                       worker=fresh).raise_for_status())
     return refs
 
 

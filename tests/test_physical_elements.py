@@ -220,7 +220,8 @@ def test_a_tube_volume_beside_a_pressure_dependent_bellows_is_folded_into_it():
     (lambda: CheckValve("cv", "n", "atm", 5.0, 0.5, width_kpa=0.0), "cv.width_kpa: must be > 0"),
     (lambda: CheckValve("cv", "n", "atm", 5.0, 0.5, law="sqrt"), "cv.law: expected one of"),
     (lambda: CheckValve("cv", "n", "n", 5.0, 0.5), "cv: a check valve needs two different nodes"),
-    (lambda: CheckValve("cv", "n", "atm", 0.3, 0.5), "cv.cracking_kpa: must be at least 0.70 x width_kpa"),  # would leak back
+    (lambda: CheckValve("cv", "n", "atm", 0.3, 0.5),
+     "cv.cracking_kpa: must be at least 0.70 x width_kpa"),  # would leak back
     (lambda: RoundOrifice("o", "n", "atm", 1.0, loss_k=0.5), "o.loss_k: a loss factor is at least 1"),   # Cd > 1
 ])
 def test_bad_parameters_are_refused_with_one_line(make, words):

@@ -52,7 +52,8 @@ def test_the_pyspice_circuit_holds_the_library_and_the_writers_lines():
     for name, block in library_subcircuits().items():
         assert block in text, name
     subckt_lines = {ln for block in library_subcircuits().values() for ln in block.splitlines()}
-    ours, theirs = ([ln for ln in _element_lines(t) if ln not in subckt_lines] for t in (circuit_netlist(circuit, 1.0), text))
+    ours, theirs = ([ln for ln in _element_lines(t) if ln not in subckt_lines] for t in (circuit_netlist(circuit, 1.0),
+                                                                                         text))
     assert theirs == ours and len(ours) == len(circuit.elements)
 
 

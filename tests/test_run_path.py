@@ -64,7 +64,8 @@ def test_a_scene_honours_timeout(capsys):
 
 
 def test_a_scene_honours_preset(tmp_path):
-    assert main(["simulate", "rho-valve", "--backend", "spice", "--preset", "fast", "--out", str(tmp_path / "r")]) in (0, 1)
+    assert main(["simulate", "rho-valve", "--backend", "spice", "--preset", "fast", "--out",
+                 str(tmp_path / "r")]) in (0, 1)
     netlist = (tmp_path / "r" / "netlist.cir").read_text()
     assert "reltol=1e-05" in netlist and "method=trap" in netlist   # the fast preset, not the scene's
 

@@ -226,7 +226,8 @@ def test_a_scene_without_checks_reports_only_the_valves_whose_traces_it_saves(tm
     path.write_text('name = "few-saves"\nduration_s = 2.0\n'
                     '[[elements]]\nkind = "flow_source"\nname = "qin"\nnode = "chamber"\nq_slpm = 4.0\n'
                     '[[elements]]\nkind = "chamber"\nname = "c0"\nnode = "chamber"\n'
-                    '[[elements]]\nkind = "valve"\nname = "valve"\ninlet = "chamber"\noutlet = "atm"\nmodel = "initial"\n'
+                    '[[elements]]\nkind = "valve"\nname = "valve"\ninlet = "chamber"\noutlet = "atm"\nmodel = '
+                    '"initial"\n'
                     '[outputs]\nsave = ["p(chamber)", "x(valve)"]\n')
     assert main(["simulate", str(path), "--backend", "scipy"]) == 0
     assert "Traceback" not in capsys.readouterr().err

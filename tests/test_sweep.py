@@ -21,7 +21,8 @@ from analog.backends.isolation import CRASHED, TIMEOUT, close_workers
 from analog.model.params import ParameterError
 from analog.backends.result import OK
 from analog.backends.settings import SpiceSettings
-from analog.studies.sweep import (INVALID, META_NAME, TABLE_NAME, SingleValveCase, check_grid, grid_points, local_executor, parse_axis, read_table, run_sweep)
+from analog.studies.sweep import (INVALID, META_NAME, TABLE_NAME, SingleValveCase, check_grid, grid_points,
+                                  local_executor, parse_axis, read_table, run_sweep)
 
 #: Loose, fast settings (the sweep machinery is under test, not accuracy).
 FAST = SpiceSettings(reltol=1e-3, tstep_s=1e-2, tmax_s=1e-2)

@@ -5,16 +5,15 @@ runs here under ``-m slow``)."""
 from __future__ import annotations
 
 import math
-from dataclasses import replace
 
 import numpy as np
 import pytest
 
 from analog.backends.result import ValveTrace
 from compare import cases as cs
-from compare.errors import errors, features, headline
+from compare.errors import errors, headline
 from compare.reference import convergence, reference
-from compare.work_precision import (Config, front_is_monotone, measure, pareto_front, scipy_config,
+from compare.work_precision import (front_is_monotone, measure, pareto_front, scipy_config,
                                     spice_config, study)
 
 #: The reference must be converged far below the errors studied (the smallest ngspice errors

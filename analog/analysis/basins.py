@@ -147,8 +147,9 @@ class BasinMap:
 
 def check_start_domain(circuit: Circuit, name: str, lo: float, hi: float, flag: str, label: str | None = None) -> None:
     """A start range of state ``name`` outside the physical domain is refused: a gauge pressure
-    below vacuum (-101.325 kPa) or a dome position outside the valve's travel (``ValveParams.travel_mm``, the bound every start of a valve takes); the message
-    names ``--flag`` and ``label`` (default the state's name)."""
+    below vacuum (-101.325 kPa) or a dome position outside the valve's travel
+    (``ValveParams.travel_mm``, the bound every start of a valve takes); the message names
+    ``--flag`` and ``label`` (default the state's name)."""
     label = name if label is None else label
     if name.startswith("p("):
         if lo < -P_ATM_KPA:

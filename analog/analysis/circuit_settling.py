@@ -76,7 +76,8 @@ class CircuitAnalysis:
                               "modes": dict(zip(self.valve_names, tr.modes)), "nearest": tr.nearest,
                               "distance_kpa": tr.distance_kpa, "distance_mm": tr.distance_mm,
                               "verdict": tr.verdict},
-                "beside_stable": [{"steady_state": b.nearest, "verdict": b.verdict, "modes": dict(zip(self.valve_names, b.modes)),
+                "beside_stable": [{"steady_state": b.nearest, "verdict": b.verdict, "modes": dict(zip(self.valve_names,
+                                                                                                      b.modes)),
                                    "distance_kpa": b.distance_kpa, "distance_mm": b.distance_mm} for b in self.beside]}
 
 

@@ -6,8 +6,8 @@ map of Fig. 17D (which of oscillation, regulation and fully open exist at each Q
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Callable
 
 import numpy as np
 

@@ -18,9 +18,9 @@ from __future__ import annotations
 
 import csv
 import math
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Callable, Sequence
 
 import numpy as np
 from scipy.optimize import least_squares
@@ -58,7 +58,7 @@ class PressureFlowData:
         object.__setattr__(self, "q_slpm", q)
         object.__setattr__(self, "dp_kpa", dp)
 
-    def select(self, mode: str) -> "PressureFlowData":
+    def select(self, mode: str) -> PressureFlowData:
         """The points of one mode."""
         m = np.array([x == mode for x in self.mode])
         return PressureFlowData(self.q_slpm[m], self.dp_kpa[m], tuple(mode for _ in range(m.sum())), self.source)

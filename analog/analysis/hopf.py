@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from functools import lru_cache
+from functools import cache
 from itertools import product
 
 import numpy as np
@@ -24,7 +24,7 @@ from analog.analysis.equilibria import Equilibrium, jacobian
 _C0 = sp.Symbol("c0", positive=True)
 
 
-@lru_cache(maxsize=None)
+@cache
 def _derivative_tensors(piecewise: bool):
     """Compiled second and third derivatives of the open-branch field F = (ddp/dt, dx/dt)
     with respect to (dp, x); arguments (dp, x, *parameters, c0)."""

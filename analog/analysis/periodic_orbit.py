@@ -53,7 +53,8 @@ class PeriodicOrbit:
     ``period_s`` (s); ``section`` the Poincare section and ``state`` the state there by name (kPa,
     mm); ``multipliers`` the nontrivial Floquet multipliers (largest modulus first),
     ``trivial_multiplier`` the one along the flow (1 in exact arithmetic), ``multiplier_error``
-    the finite differences' error estimate at their relative step ``fd_rel_step``; ``stable``; ``residual`` max |y(T) - y0| (kPa, mm);
+    the finite differences' error estimate at their relative step ``fd_rel_step``; ``stable``;
+    ``residual`` max |y(T) - y0| (kPa, mm);
     ``timing`` the valves' and nodes' timing; the kernel work (``kernel_runs``, ``kernel_steps``
     accepted plus rejected) and wall time (s); ``transient_period_s`` the transient's estimate;
     ``y0`` the state on the section as an array (for continuation)."""
@@ -189,7 +190,8 @@ def periodic_orbit(circuit: Circuit, guess: Guess | PeriodicOrbit | None = None,
                           problem.x_open_mm, sec.valve)
     orbit = PeriodicOrbit("ok", res.message, float(res.period_s), sec,
                           {n: float(v) for n, v in zip(problem.state_names, res.y0)}, fl.multipliers,
-                          fl.trivial, fl.error, fl.rel_step, fl.stable, res.residual, res.iterations, res.condition, timing,
+                          fl.trivial, fl.error, fl.rel_step, fl.stable, res.residual, res.iterations, res.condition,
+                          timing,
                           transient_period, y0=np.array(res.y0))
     return _done(orbit, problem, t_wall)
 

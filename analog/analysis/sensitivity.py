@@ -25,8 +25,8 @@ import functools
 import itertools
 import math
 import time
+from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Callable
 
 import numpy as np
 
@@ -167,7 +167,8 @@ OUTPUTS: dict[str, Output] = {o.name: o for o in (
            _b_min, OUTPUT_POINTS["b_min"], frozenset({"damping"}),
            paper=1230.0, paper_says="1230 N s/mm at psi = 10, Q_in = 15 (Sec. 4.3)"),
     Output("psi_cusp", "psi_cusp", "1/mm", "psi below which regulation and fully open cannot coexist (Sec. 4.2; "
-           "0 where they coexist at every psi), c_i and s_inf kept", _psi_cusp, OUTPUT_POINTS["psi_cusp"], _EQ19 | {"psi_per_mm"},
+           "0 where they coexist at every psi), c_i and s_inf kept", _psi_cusp, OUTPUT_POINTS["psi_cusp"],
+           _EQ19 | {"psi_per_mm"},
            paper=0.22, paper_says="psi_cusp ~ 0.22 /mm (Sec. 4.2, c_i and s_inf refitted per psi)"),
     Output("psi_cusp_refit", "psi_cusp", "1/mm", "psi_cusp with c_i and s_inf refitted at each psi to the "
            "example open-state data (the Fig. 3 power law), as the paper refits to its measurements",
@@ -241,7 +242,8 @@ def default_names(model: str, output: Output) -> list[str]:
     return [k for k in TABLES[model] if k != "A_v" and k not in output.ignores]
 
 
-def make_ranges(system: ValveSystem, model: str, specs: list[tuple[str, float | None, float | None]]) -> list[ParamRange]:
+def make_ranges(system: ValveSystem, model: str, specs: list[tuple[str, float | None,
+                                                                   float | None]]) -> list[ParamRange]:
     """ParamRanges for ``specs`` ((field, lo, hi), lo/hi None for the rounding interval of the
     printed constant, ``model.printed``); each end is checked to be a valid parameter value."""
     out, seen = [], set()

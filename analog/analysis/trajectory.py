@@ -218,7 +218,9 @@ def integrate(system: ValveSystem, dp0_kpa: float, x0_mm: float, lines: list[Lin
             sol = solve_ivp(slide_rhs, (t, settings.t_max_s), [y[0]], method="LSODA",
                             rtol=settings.rtol, atol=settings.atol,
                             events=[exit_open, exit_closed, on_level])
-            ts.append(sol.t[1:]); dps.append(sol.y[0, 1:]); xs.append(np.full(len(sol.t) - 1, x_open))
+            ts.append(sol.t[1:])
+            dps.append(sol.y[0, 1:])
+            xs.append(np.full(len(sol.t) - 1, x_open))
             if sol.status == -1:
                 stopped = "failed"
                 break
@@ -250,7 +252,9 @@ def integrate(system: ValveSystem, dp0_kpa: float, x0_mm: float, lines: list[Lin
             stopped = "failed"
             break
         if sol.status == -1:
-            ts.append(sol.t[1:]); dps.append(sol.y[0, 1:]); xs.append(sol.y[1, 1:])
+            ts.append(sol.t[1:])
+            dps.append(sol.y[0, 1:])
+            xs.append(sol.y[1, 1:])
             stopped = "failed"
             break
         # solve_ivp tests x_open at step ends only; a crossing in and out inside one step comes
@@ -263,7 +267,9 @@ def integrate(system: ValveSystem, dp0_kpa: float, x0_mm: float, lines: list[Lin
             dps.append(np.append(sol.y[0, keep][1:], y_graze[0]))
             xs.append(np.append(sol.y[1, keep][1:], x_open))
         else:
-            ts.append(sol.t[1:]); dps.append(sol.y[0, 1:]); xs.append(sol.y[1, 1:])
+            ts.append(sol.t[1:])
+            dps.append(sol.y[0, 1:])
+            xs.append(sol.y[1, 1:])
         t0 = t
         if t_graze is not None:
             t, y = float(t_graze), np.array(y_graze, float)

@@ -76,7 +76,8 @@ class TwoParameterMap:
                     for p in curve]
         return {"param": self.param, "param2": self.param2, "values": list(self.values),
                 "values2": list(self.values2), "method": self.method(),
-                "stable_cycle": [list(r) for r in self.cycle], "stable_equilibrium": [list(r) for r in self.equilibrium],
+                "stable_cycle": [list(r) for r in self.cycle],
+                "stable_equilibrium": [list(r) for r in self.equilibrium],
                 "hopf": pts(self.hopf), "lpc": pts(self.lpc),
                 "bautin": [{"between": list(b)} for b in self.bautin], "notes": list(self.notes)}
 

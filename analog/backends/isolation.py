@@ -36,8 +36,9 @@ import tempfile
 import threading
 import time
 import weakref
+from collections.abc import Callable
 from pathlib import Path
-from typing import Any, Callable
+from typing import Any
 
 
 from analog.backends.result import CRASHED, TIMEOUT, Run, failed
@@ -112,7 +113,8 @@ class Worker:
         env["PYTHONPATH"] = os.pathsep.join(p for p in (_PACKAGE_ROOT, env.get("PYTHONPATH")) if p)
         try:
             self._proc = subprocess.Popen(
-                [sys.executable, "-m", "analog.backends.isolation", str(write_fd), "preload" if self.preload else "bare"],
+                [sys.executable, "-m", "analog.backends.isolation", str(write_fd),
+                 "preload" if self.preload else "bare"],
                 stdin=subprocess.PIPE, stdout=subprocess.DEVNULL, stderr=self._stderr,
                 pass_fds=(write_fd,), env=env, close_fds=True)
         finally:
@@ -160,7 +162,7 @@ class Worker:
         except Exception:  # noqa: BLE001 -- interpreter shutdown: nothing left to report to
             pass
 
-    def __enter__(self) -> "Worker":
+    def __enter__(self) -> Worker:
         return self
 
     def __exit__(self, *exc) -> None:
@@ -233,7 +235,7 @@ def _name(fn: Callable) -> str:
     return getattr(fn, "__qualname__", repr(fn))
 
 
-_LIVE: "weakref.WeakSet[Worker]" = weakref.WeakSet()
+_LIVE: weakref.WeakSet[Worker] = weakref.WeakSet()
 
 
 @atexit.register

@@ -10,8 +10,9 @@ metrics read; for a circuit with one valve (the paper's single valve) ``run.dp_k
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from dataclasses import dataclass, field
-from typing import TYPE_CHECKING, Mapping
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -68,7 +69,7 @@ class ValveTrace(_Status):
     status: str = OK
     message: str = ""
     stats: dict = field(default_factory=dict)
-    params: "ValveParams | None" = None
+    params: ValveParams | None = None
 
     def __post_init__(self) -> None:
         n = len(self.t_s)
@@ -94,7 +95,7 @@ class Run(_Status):
     stats: dict = field(default_factory=dict)
     netlist: str | None = None
     valves: Mapping[str, tuple[str, str]] = field(default_factory=dict)
-    circuit: "Circuit | None" = field(default=None, compare=False, repr=False)
+    circuit: Circuit | None = field(default=None, compare=False, repr=False)
 
     def __post_init__(self) -> None:
         n = len(self.t_s)

@@ -10,8 +10,8 @@ both back ends (or a measured preset, ``presets.py``) apply to every circuit.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import replace
-from typing import Sequence
 
 from analog.backends.result import Run
 from analog.backends.settings import CompiledSettings, ScipySettings, SpiceSettings

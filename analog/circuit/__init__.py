@@ -14,5 +14,6 @@ from analog.circuit.elements import (KINDS, Actuator, Bellows, Chamber, CheckVal
 from analog.circuit.profiles import Profile
 from analog.circuit.single_valve import single_valve_circuit
 
-__all__ = ["Circuit", "KINDS", "Actuator", "Bellows", "Chamber", "CheckValve", "Custom", "FlowSource", "Leak", "Orifice",
+__all__ = ["Circuit", "KINDS", "Actuator", "Bellows", "Chamber", "CheckValve", "Custom", "FlowSource", "Leak",
+           "Orifice",
            "Pinch", "PressureSource", "RoundOrifice", "RoundTube", "Tube", "Valve", "Profile", "single_valve_circuit"]

@@ -15,14 +15,14 @@ chamber there).
 from __future__ import annotations
 
 import re
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from functools import cached_property
-from typing import Mapping, Sequence
 
 from analog.circuit.elements import Element, Valve
 from analog.circuit.elements.base import Laws
 from analog.circuit.symbols import CircuitSymbols
-from analog.model.checks import ATMOSPHERE, check_node, check_number
+from analog.model.checks import ATMOSPHERE, check_node
 from analog.model.params import ParameterError, check_gauge_kpa
 
 #: The title goes into the netlist's first (comment) line: one line of plain characters only.

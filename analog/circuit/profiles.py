@@ -42,12 +42,12 @@ class Profile:
         object.__setattr__(self, "_times", [p[0] for p in pts])
 
     @classmethod
-    def constant(cls, value: float) -> "Profile":
+    def constant(cls, value: float) -> Profile:
         """A constant profile."""
         return cls(((0.0, value),))
 
     @classmethod
-    def pulse(cls, base: float, value: float, t_on_s: float, t_off_s: float, edge_s: float) -> "Profile":
+    def pulse(cls, base: float, value: float, t_on_s: float, t_off_s: float, edge_s: float) -> Profile:
         """``base``, then ``value`` from t_on to t_off, with linear edges of ``edge_s`` seconds
         (a finite edge keeps both back ends on the same, continuous schedule)."""
         edge_s = check_number("edge_s", edge_s, positive=True)

@@ -10,8 +10,8 @@ compiled code by structure and pass the numbers as arguments.
 
 from __future__ import annotations
 
-from functools import lru_cache
-from typing import Mapping
+from collections.abc import Mapping
+from functools import cache
 
 import sympy as sp
 
@@ -19,7 +19,7 @@ from analog.circuit.profiles import Profile
 from analog.model.checks import ATMOSPHERE
 
 
-@lru_cache(maxsize=None)
+@cache
 def _symbol(name: str) -> sp.Symbol:
     """A real symbol by name, made once (making a sympy symbol is most of a small circuit's
     set-up when every circuit of a sweep makes its own)."""

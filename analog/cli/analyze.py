@@ -393,14 +393,16 @@ def _confirm_inflow(args, system, rows) -> tuple[list[dict], list[str]]:
             run = simulate_valve(s, InitialState(r.dp_regulation_kpa * 1.001, _regulation_x(s)), args.duration,
                                  args.confirm_backend)
             mr = compute_metrics(run, s.valve)
-            c.update({"regulation_start": mr.mode, "dp_regulation_abs_diff_kpa": abs(mr.dp_final_kpa - r.dp_regulation_kpa)})
+            c.update({"regulation_start": mr.mode,
+                      "dp_regulation_abs_diff_kpa": abs(mr.dp_final_kpa - r.dp_regulation_kpa)})
             c["agrees"] = c["agrees"] and mr.mode == "regulation"
         checks.append(c)
     rel = [c["period_rel_diff"] for c in checks if "period_rel_diff" in c]
     dps = [c["dp_regulation_abs_diff_kpa"] for c in checks if "dp_regulation_abs_diff_kpa" in c]
     lines = [f"  confirmed by {args.confirm_backend} transients ({args.duration:g} s, metrics over the last half): "
              f"{sum(c['agrees'] for c in checks)} of {len(checks)} inflows agree on the modes; period within "
-             f"{_fmt(max(rel, default=None), '.2e')} relative, regulation dp within {_fmt(max(dps, default=None), '.2e')} kPa"]
+             f"{_fmt(max(rel, default=None), '.2e')} relative, regulation dp within "
+             f"{_fmt(max(dps, default=None), '.2e')} kPa"]
     lines += [f"    disagreement at Q_in = {c['q_in_slpm']:g}: {c}" for c in checks if not c["agrees"]]
     return checks, lines
 
@@ -421,10 +423,12 @@ def cmd_inflow(args) -> int:
              "   Q_in    period     f  T_open T_closed  cycle dp [kPa]   dp_reg [kPa]   dp_open [kPa]",
              "  SLPM       [s]  [Hz]     [s]      [s]"]
     for r in res.rows:
-        reg = "-" if r.dp_regulation_kpa is None else f"{r.dp_regulation_kpa:7.3f} {'S' if r.regulation_stable else 'U'}"
+        reg = ("-" if r.dp_regulation_kpa is None
+               else f"{r.dp_regulation_kpa:7.3f} {'S' if r.regulation_stable else 'U'}")
         opn = "-" if r.dp_open_kpa is None else f"{r.dp_open_kpa:7.3f} {'S' if r.open_stable else 'U'}"
         cyc = "-" if not r.oscillation else f"{r.cycle_dp_min_kpa:.2f}..{r.cycle_dp_max_kpa:.2f}"
-        lines.append(f"  {r.q_in_slpm:6.2f} {_fmt(r.period_s, '8.4f'):>9} {_fmt(1 / r.period_s if r.oscillation else None, '5.2f'):>5} "
+        lines.append(f"  {r.q_in_slpm:6.2f} {_fmt(r.period_s, '8.4f'):>9} "
+                     f"{_fmt(1 / r.period_s if r.oscillation else None, '5.2f'):>5} "
                      f"{_fmt(r.t_open_s, '7.4f'):>7} {_fmt(r.t_closed_s, '8.4f'):>8}  {cyc:>14}  {reg:>13}  {opn:>14}")
     if res.q_fastest_slpm is not None:
         lines.append(f"fastest oscillation: period {res.period_fastest_s:.5f} s ({1 / res.period_fastest_s:.4f} Hz) "
@@ -521,7 +525,8 @@ def cmd_sensitivity(args) -> int:
                  f"{'dy/dp':>10s} {'+-':>7s} {'d ln y/d ln p':>13s} {'x half-width':>12s} {'var.share':>9s}")
     for e in sorted(res.effects, key=lambda e: -(e.span if math.isfinite(e.span) else -1)):
         share = "-" if e.variance_share is None else f"{e.variance_share:.3f}"
-        lines.append(f"  {e.name:11s} {f'{e.lo:.6g}..{e.hi:.6g}':>22s}  {_fmt(e.y_lo, '.5g'):>9} {_fmt(e.y_hi, '.5g'):>9} "
+        lines.append(f"  {e.name:11s} {f'{e.lo:.6g}..{e.hi:.6g}':>22s}  {_fmt(e.y_lo, '.5g'):>9} "
+                     f"{_fmt(e.y_hi, '.5g'):>9} "
                      f"{_fmt(e.span, '.4g'):>9} {_fmt(e.share_of_range, '.3f'):>6}  {_fmt(e.derivative, '.4g'):>10} "
                      f"{_fmt(e.derivative_error, '.1g'):>7} {_fmt(e.elasticity, '.3f'):>13} "
                      f"{_fmt(e.change_per_half_width, '+.4g'):>12} {share:>9}")

@@ -14,7 +14,6 @@ from __future__ import annotations
 from pathlib import Path
 
 from analog.cli.common import nonneg, out_folder, positive, refuse, tolerance, whole_positive
-from analog.model.params import ParameterError
 
 #: flags of the single valve only
 SINGLE_VALVE_FLAGS = ("model", "qin", "damping", "rho", "c0", "set", "no_separatrix")

@@ -56,13 +56,15 @@ def circuit_text(title: str, res, eigenvalues: bool) -> str:
     valve modes (and with ``eigenvalues`` its eigenvalues, 1/s), then where the transient ends."""
     v = res.valve_names
     lines = [f"{title}: steady states at the inputs of t = {res.t_inputs_s:g} s "
-             f"({len(res.states)} found over {len(res.combinations)} branch combinations of {', '.join(v) or 'no valves'})"]
+             f"({len(res.states)} found over {len(res.combinations)} branch combinations of "
+             f"{', '.join(v) or 'no valves'})"]
     for c in res.combinations:
         if c.n_found == 0:
             lines.append(f"  [{_branches(v, c.branches)}]: none ({c.n_guesses} guesses)")
     for i, s in enumerate(res.states):
         modes = ", ".join(f"{n} {m}" for n, m in zip(v, s.modes))
-        lines.append(f"  #{i} [{_branches(v, s.branches)}] {s.kind}, {'stable' if s.stable else 'unstable'}; modes: {modes}")
+        lines.append(f"  #{i} [{_branches(v, s.branches)}] {s.kind}, {'stable' if s.stable else 'unstable'}; modes: "
+                     f"{modes}")
         lines.append("     " + "  ".join(_fmt_state(n, y) for n, y in zip(res.state_names, s.y)))
         if eigenvalues:
             lines.append(f"     eigenvalues (1/s): {_eig_text(s.eigenvalues)}")
@@ -87,7 +89,8 @@ def transient_line(res) -> str:
     near = ("" if tr.nearest is None else
             f"; nearest steady state #{tr.nearest} at {tr.distance_kpa:.3g} kPa / {tr.distance_mm:.3g} mm")
     if tr.verdict == "at":
-        return head + f"ends at steady state #{tr.nearest} ({tr.distance_kpa:.2g} kPa, {tr.distance_mm:.2g} mm); modes {modes}"
+        return head + (f"ends at steady state #{tr.nearest} ({tr.distance_kpa:.2g} kPa, {tr.distance_mm:.2g} mm); "
+                       f"modes {modes}")
     if tr.verdict == "oscillation":
         return head + f"ends on a cycle (oscillation), at no steady state; modes {modes}{near}"
     return head + f"ends at no steady state found; modes {modes}{near}"

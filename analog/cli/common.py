@@ -79,7 +79,8 @@ def add_valve_args(p: argparse.ArgumentParser, duration: bool = True) -> argpars
                    help="parameter preset: Table 1 (initial) or Table 2 (modified) (default initial)")
     g.add_argument("--qin", type=nonneg, default=4.0, help="inflow Q_in, SLPM (default 4)")
     g.add_argument("--damping", type=positive, default=20.0, help="dome damping b, N s/mm (default 20)")
-    g.add_argument("--rho", type=unit_interval, default=None, help="Eq. 37 minimum-opening factor, 0..1 (default: the preset's, 0)")
+    g.add_argument("--rho", type=unit_interval, default=None,
+                   help="Eq. 37 minimum-opening factor, 0..1 (default: the preset's, 0)")
     g.add_argument("--c0", type=positive, default=0.06, help="chamber capacitance C0, SLPM*s/kPa (default 0.06)")
     g.add_argument("--set", type=assignment, action="append", default=[], metavar="FIELD=VALUE",
                    help="override any valve parameter, e.g. --set psi_per_mm=5 (repeatable)")
@@ -234,7 +235,8 @@ class RunBar:
 
         from tqdm import tqdm
         self._bar = tqdm(total=1000, desc=label, file=sys.stderr, disable=not sys.stderr.isatty(),
-                         delay=self.DELAY_S, leave=False, bar_format="{desc}: {percentage:3.0f}%|{bar}| {elapsed}<{remaining}")
+                         delay=self.DELAY_S, leave=False,
+                         bar_format="{desc}: {percentage:3.0f}%|{bar}| {elapsed}<{remaining}")
 
     def update(self, fraction: float) -> None:
         """Move the bar to ``fraction`` (0 to 1) of the run."""
@@ -242,7 +244,7 @@ class RunBar:
         if n > self._bar.n:
             self._bar.update(n - self._bar.n)
 
-    def __enter__(self) -> "RunBar":
+    def __enter__(self) -> RunBar:
         return self
 
     def __exit__(self, *exc) -> None:

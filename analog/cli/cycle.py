@@ -47,7 +47,8 @@ def cycle_text(title: str, orbit) -> str:
              "  Floquet multipliers: " + (", ".join(_mult(z) for z in orbit.multipliers) or "none")
              + f" -> {'stable' if orbit.stable else 'unstable'}",
              f"  trivial multiplier {_mult(orbit.trivial_multiplier)} (|mu - 1| = "
-             f"{abs(orbit.trivial_multiplier - 1):.2g}); finite-difference error {orbit.multiplier_error:.2g} (step {orbit.fd_rel_step:.0e})",
+             f"{abs(orbit.trivial_multiplier - 1):.2g}); finite-difference error {orbit.multiplier_error:.2g} (step "
+             f"{orbit.fd_rel_step:.0e})",
              f"  residual {orbit.residual:.2g} (kPa, mm); {orbit.kernel_runs} kernel runs, "
              f"{orbit.kernel_steps} steps, {orbit.wall_s:.2f} s",
              "  state at the section: " + "  ".join(

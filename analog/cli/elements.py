@@ -26,7 +26,8 @@ def element_markdown() -> str:
            "a field whose unit ends in *profile* takes a number or `[[t_s, value], ...]` in a scene; a field",
            "of unit *file or table* takes a path (relative to the scene file) or the table inline.", ""]
     for kind, cls in sorted(KINDS.items()):
-        out += [f"## `{kind}`: {cls.SUMMARY}", "", f"Nodes: {', '.join(cls.NODE_ROLES)}. In Python: `from analog.circuit import {cls.__name__}`.", "",
+        out += [f"## `{kind}`: {cls.SUMMARY}", "",
+                f"Nodes: {', '.join(cls.NODE_ROLES)}. In Python: `from analog.circuit import {cls.__name__}`.", "",
                 "| field | unit | default | meaning |", "|---|---|---|---|"]
         for f in cls.FIELDS:
             default = "required" if f.required else f"`{f.default}`"
@@ -62,7 +63,8 @@ def cmd_elements(args) -> int:
 
 def register(sub) -> None:
     """Add ``analog elements`` to the ``analog`` parser."""
-    p = sub.add_parser("elements", help="list the element kinds of circuits and scenes, with fields, units and defaults")
+    p = sub.add_parser("elements",
+                       help="list the element kinds of circuits and scenes, with fields, units and defaults")
     p.add_argument("kind", nargs="?", default=None, help="show only this kind")
     p.add_argument("--json", action="store_true", help="print JSON")
     p.add_argument("--markdown", action="store_true", help="print the Markdown of docs/elements.md")

@@ -52,7 +52,8 @@ def cmd_scenes(args) -> int:
         print(f"{scene.summary}\n  paper: {scene.paper}\n  effects: {', '.join(scene.effects) or 'none'}")
         print("\n".join("  " + ln for ln in scene.description.strip().splitlines()))
         print()
-        print(circuit_netlist(scene.circuit, scene.duration_s, scene.spice, scene.saves, lean=not args.everything), end="")
+        print(circuit_netlist(scene.circuit, scene.duration_s, scene.spice, scene.saves, lean=not args.everything),
+              end="")
         return 0
     from analog.scenes.catalogue import builtin_summaries   # the listing: the files' names and titles, no circuits
     for line in builtin_summaries():

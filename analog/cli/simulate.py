@@ -59,7 +59,8 @@ def cmd_simulate(args) -> int:
 
 def register(sub) -> None:
     """Add ``analog simulate`` to the ``analog`` parser."""
-    sim = sub.add_parser("simulate", help="run the single valve or a scene in ngspice, scipy and/or the compiled back end")
+    sim = sub.add_parser("simulate",
+                         help="run the single valve or a scene in ngspice, scipy and/or the compiled back end")
     sim.add_argument("scene", nargs="?", default=None,
                      help="optional: a built-in scene (`analog scenes`), a scene .toml or a .cir netlist; "
                           "the scene then sets circuit, duration and solver settings (model and solver "
@@ -68,7 +69,8 @@ def register(sub) -> None:
     sim.add_argument("--backend", choices=BACKEND_CHOICES, default="both",
                      help="back end(s) to run: spice, scipy, compiled, both (spice and scipy) or all "
                           "(default: both)")
-    sim.add_argument("--out", type=out_folder, default=None, help="folder for timeseries.csv, summary.json, plot.png, netlist.cir")
+    sim.add_argument("--out", type=out_folder, default=None,
+                     help="folder for timeseries.csv, summary.json, plot.png, netlist.cir")
     sim.add_argument("--json", action="store_true", help="print JSON instead of a table")
     sim.add_argument("--timeout", type=positive, default=None, metavar="S",
                      help="run each back end in an isolated worker process, killed after S seconds "

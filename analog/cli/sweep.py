@@ -65,7 +65,8 @@ def register(sub) -> None:
     g.add_argument("--scene", default=None, metavar="SCENE",
                    help="sweep a scene (built-in name or .toml) instead of the single valve; axes are "
                         "VALVE__FIELD (e.g. valve__damping) and duration_s; the model flags do not apply")
-    g.add_argument("--valve", default=None, help="with --scene: the valve whose metrics are tabled (default: the first)")
+    g.add_argument("--valve", default=None,
+                   help="with --scene: the valve whose metrics are tabled (default: the first)")
     g.add_argument("--grid", type=_axis, action="append", required=True, metavar="NAME=SPEC",
                    help="an axis: NAME=v1,v2,... or NAME=START:STOP:N[:log]; NAME is a valve field "
                         "(damping, rho, ...), q_in_slpm (alias qin), c0 or duration_s (repeatable)")

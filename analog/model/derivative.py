@@ -10,7 +10,7 @@ without these functions are differentiated exactly as before.
 
 from __future__ import annotations
 
-from typing import Sequence
+from collections.abc import Sequence
 
 import sympy as sp
 

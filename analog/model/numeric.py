@@ -8,9 +8,9 @@ Two flavours: ``math`` for the scalar right-hand side that scipy calls thousands
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
-from functools import lru_cache
-from typing import Callable
+from functools import cache
 
 import numpy as np
 import sympy as sp
@@ -21,7 +21,7 @@ from analog.model.params import ValveParams, ValveSystem
 _QUANTITIES = ("spring_pressure", "conductance", "flow", "dome_velocity")
 
 
-@lru_cache(maxsize=None)
+@cache
 def _compiled(piecewise: bool, branch: str, flavour: str) -> dict[str, Callable]:
     """Compile the branch laws and their partial derivatives (w.r.t. dp and x)."""
     exprs = ph.branch_expressions(piecewise, branch)

@@ -89,7 +89,8 @@ class ValveParams:
     psi_per_mm: float        # rate at which c_v approaches c_i, 1/mm
     c_i: float               # conductance scale, SLPM/sqrt(kPa)
     s_inf: float             # remaining conductance slope, SLPM/sqrt(kPa)/mm
-    damping: float = 20.0    # b, "N s/mm" as printed; used so that A_v/b (dp - p_S) with dp in kPa is mm/s (docs/model.md)
+    # b, "N s/mm" as printed; used so that A_v/b (dp - p_S) with dp in kPa is mm/s (docs/model.md)
+    damping: float = 20.0
     rho: float = 0.0         # Eq. 37 minimum-opening factor, 0..1
     k_s_soft: float | None = None   # soft stretching spring for x > x_open (modified model), N/mm
     k_r_soft: float | None = None   # soft rotational spring for x > x_open, N mm/rad
@@ -171,7 +172,7 @@ class ValveParams:
         """Projected valve area A_v = pi b0^2, mm^2 (Eq. 9)."""
         return math.pi * self.b0_mm ** 2
 
-    def with_overrides(self, **overrides: Any) -> "ValveParams":
+    def with_overrides(self, **overrides: Any) -> ValveParams:
         """Return a copy with the named fields replaced (validated again); unknown names raise."""
         known = {f.name for f in fields(self)}
         unknown = sorted(set(overrides) - known)
@@ -236,11 +237,12 @@ class InitialState:
         object.__setattr__(self, "dp_kpa", check_gauge_kpa("dp0_kpa", self.dp_kpa))
         object.__setattr__(self, "x_mm", check_number("x0_mm", self.x_mm))
         if abs(self.dp_kpa) > MAX_PRESSURE_KPA:
-            raise ParameterError(f"dp0_kpa: {self.dp_kpa:g} kPa is beyond any soft valve (limit +-{MAX_PRESSURE_KPA:g} kPa)")
+            raise ParameterError(f"dp0_kpa: {self.dp_kpa:g} kPa is beyond any soft valve (limit +-{MAX_PRESSURE_KPA:g} "
+                                 f"kPa)")
         if abs(self.x_mm) > MAX_POSITION_MM:
             raise ParameterError(f"x0_mm: {self.x_mm:g} mm is beyond any soft valve (limit +-{MAX_POSITION_MM:g} mm)")
 
     @classmethod
-    def closed(cls, valve: ValveParams) -> "InitialState":
+    def closed(cls, valve: ValveParams) -> InitialState:
         """The valve at rest and the chamber at atmosphere: dp = 0, x = -h0."""
         return cls(0.0, -valve.h0_mm)

@@ -15,8 +15,8 @@ their sympy expression from these numbers (``elements/actuator``).
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Sequence
 
 import numpy as np
 

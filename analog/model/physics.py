@@ -18,7 +18,7 @@ ngspice evaluates the piecewise form.
 from __future__ import annotations
 
 from dataclasses import fields
-from functools import lru_cache
+from functools import cache
 from typing import NamedTuple
 
 import sympy as sp
@@ -94,7 +94,7 @@ class ValveExpressions(NamedTuple):
     dome_velocity: sp.Expr
 
 
-@lru_cache(maxsize=None)
+@cache
 def branch_expressions(piecewise: bool, branch: str) -> ValveExpressions:
     """The valve's laws on one side of x_open, for the initial (``piecewise=False``) or the
     modified (``piecewise=True``) mechanics."""
@@ -114,8 +114,8 @@ def branch_expressions(piecewise: bool, branch: str) -> ValveExpressions:
     return ValveExpressions(p_s, c_v, flow, velocity)
 
 
-@lru_cache(maxsize=None)   # called on every ValveFunctions.args; the sympy walk is slow
-@lru_cache(maxsize=None)
+@cache   # called on every ValveFunctions.args; the sympy walk is slow
+@cache
 def parameter_fields(piecewise: bool) -> tuple[tuple[str, sp.Symbol], ...]:
     """(ValveParams field, its symbol) of each parameter a model uses, in field order (cached:
     every circuit with a valve asks for them)."""

@@ -23,8 +23,8 @@ from __future__ import annotations
 
 import csv
 import math
+from collections.abc import Sequence
 from pathlib import Path
-from typing import Sequence
 
 import numpy as np
 
@@ -66,7 +66,8 @@ def read_csv(path: str | Path, where: str) -> tuple[tuple[float, float], ...]:
         raise ParameterError(f"{where}: the curve file {path} is empty")
     (n, header), body = rows[0], rows[1:]
     if tuple(c.strip().lower() for c in header) != COLUMNS:
-        raise ParameterError(f"{where}: {path} row {n}: expected the header {','.join(COLUMNS)}, got {','.join(header)}")
+        raise ParameterError(f"{where}: {path} row {n}: expected the header {','.join(COLUMNS)}, "
+                             f"got {','.join(header)}")
     points, numbers = [], []
     for n, row in body:
         if len(row) != 2:
@@ -84,7 +85,8 @@ def check_points(points, where: str, labels: Sequence[str] | None = None) -> tup
     a ParameterError naming ``where`` and the point otherwise (``labels[i]``, default
     ``point <i+1>``; a file's row numbers)."""
     if isinstance(points, (str, bytes)) or not isinstance(points, Sequence):
-        raise ParameterError(f"{where}: expected a CSV file or a table [[p_kpa, v_ml], ...], got {type(points).__name__}")
+        raise ParameterError(f"{where}: expected a CSV file or a table [[p_kpa, v_ml], ...], got "
+                             f"{type(points).__name__}")
     label = (lambda i: labels[i]) if labels is not None else (lambda i: f"point {i + 1}")
     out = []
     for i, pt in enumerate(points):

@@ -9,8 +9,8 @@ is the field's: it is what JSON, CSV headers and messages print.
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from dataclasses import fields
-from typing import Mapping
 
 from analog.model.params import ParameterError, ValveParams, ValveSystem
 

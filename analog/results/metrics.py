@@ -96,7 +96,7 @@ def valve_params_of(view: ValveTrace, valve: ValveParams | None = None) -> Valve
     return valve
 
 
-def compute_metrics(result: "Run | ValveTrace", valve: ValveParams | None = None, t_from_s: float | None = None,
+def compute_metrics(result: Run | ValveTrace, valve: ValveParams | None = None, t_from_s: float | None = None,
                     t_to_s: float | None = None,
                     threshold_kpa: float = OSCILLATION_THRESHOLD_KPA) -> Metrics:
     """Metrics of ``result`` (a valve's view ``run.valve(name)``, or a Run of one valve) over

@@ -5,7 +5,7 @@ and the help pages never load it and no figure needs a display) and ``to_png``."
 from __future__ import annotations
 
 import io
-from typing import Sequence
+from collections.abc import Sequence
 
 from analog.backends.result import Run
 

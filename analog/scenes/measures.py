@@ -9,7 +9,7 @@ of each node's pressure over the second half (``p_<node>_max``, ``_min``).
 
 from __future__ import annotations
 
-from typing import Sequence
+from collections.abc import Sequence
 
 from analog.backends.spice.render import fmt
 from analog.model.checks import ATMOSPHERE

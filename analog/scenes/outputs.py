@@ -14,7 +14,7 @@ user's.
 from __future__ import annotations
 
 import re
-from typing import Callable, Mapping
+from collections.abc import Callable, Mapping
 
 from analog.backends.spice.render import fmt
 from analog.scenes.spice_numbers import NetlistError, number
@@ -29,7 +29,8 @@ _COUNTS = frozenset({"rise", "fall", "cross"})
 _MEAS_NAME = re.compile(r"[a-z_][a-z0-9_]*")
 _ITEM = re.compile(r"\s*(?:(?P<par>par\(\s*'[^']*'\s*\))|(?P<vec>v\([^()]*\))|(?P<word>[^\s=()']+))(?P<eq>\s*=)?",
                    re.I)
-_PAR_TOKEN = re.compile(r"\s*(?:(?P<vec>v\([^()]*\))|(?P<num>(?:\d+\.?\d*|\.\d+)(?:e[+-]?\d+)?[a-z]*)|(?P<op>[-+*/()]))", re.I)
+_PAR_TOKEN = re.compile(r"\s*(?:(?P<vec>v\([^()]*\))|(?P<num>(?:\d+\.?\d*|\.\d+)(?:e[+-]?\d+)?[a-z]*)"
+                        r"|(?P<op>[-+*/()]))", re.I)
 
 
 def vector(text: str, node: Callable[[str], str], dome: Mapping[str, str], where: str) -> str:
@@ -41,7 +42,8 @@ def vector(text: str, node: Callable[[str], str], dome: Mapping[str, str], where
     if len(parts) == 1 and parts[0].lower().endswith(".dome"):
         inst = parts[0][:-len(".dome")].lower()
         if inst not in dome:
-            raise NetlistError(f"{where}: {text}: {inst!r} is not a valve of the netlist (its dome is v(X<valve>.dome))")
+            raise NetlistError(f"{where}: {text}: {inst!r} is not a valve of the netlist "
+                               f"(its dome is v(X<valve>.dome))")
         return f"v({dome[inst]}.dome)"
     if len(parts) not in (1, 2) or not all(parts):
         raise NetlistError(f"{where}: {text} is not v(node), v(a,b) or v(X<valve>.dome)")

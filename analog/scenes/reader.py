@@ -108,7 +108,8 @@ def _params(tokens: list[str], where: str) -> dict[str, float]:
     out = {}
     for tok in tokens:
         key, sep, value = tok.partition("=")
-        if sep and key.lower() in _FIELD_OF.values() and key.lower() not in _FIELD_OF:   # a field name, not the SPICE one
+        # a field name, not the SPICE one
+        if sep and key.lower() in _FIELD_OF.values() and key.lower() not in _FIELD_OF:
             spice = next(k for k, f in _FIELD_OF.items() if f == key.lower())
             raise NetlistError(f"{where}: {key} is the field's name in analog; the subcircuit parameter is {spice} "
                                f"(write {spice}={value})")
@@ -149,7 +150,8 @@ def _without_library_blocks(lines: list[tuple[int, str]], source: str) -> list[t
     for n, line in lines:
         head = line.split()[0].lower()
         if head == ".subckt" and block:   # nested definitions are not in the subset: a missing .ends
-            raise NetlistError(f"{source} line {block[0][0]}: {' '.join(block[0][1].split()[:2])} has no .ends before the "
+            raise NetlistError(f"{source} line {block[0][0]}: {' '.join(block[0][1].split()[:2])} has no .ends before "
+                               f"the "
                                f".subckt of line {n}")
         if head == ".subckt" or block:
             block.append((n, line))
@@ -311,7 +313,8 @@ def read_deck(text: str, source: str = "netlist", folder: Path | None = None) ->
         devices[head] = n
         if kind == "i":
             if len(tokens) < 4 or _node(tokens[1], where) != "atm":
-                raise NetlistError(f"{where}: a flow source is I<name> 0 <node> <value>: flow from the atmosphere into node")
+                raise NetlistError(f"{where}: a flow source is I<name> 0 <node> <value>: flow from the atmosphere into "
+                                   f"node")
             specs.append(("flow_source", {"name": _element_name(tokens[0], used, where),
                                           "node": _node(tokens[2], where), "q_slpm": _source_value(tokens[3:], where)}))
         elif kind == "v":
@@ -366,13 +369,15 @@ def read_deck(text: str, source: str = "netlist", folder: Path | None = None) ->
     return Deck(circuit, duration, settings, _outputs(output_lines, circuit, specs, source))
 
 
-def read_netlist(text: str, source: str = "netlist", folder: Path | None = None) -> tuple[Circuit, float, SpiceSettings]:
+def read_netlist(text: str, source: str = "netlist", folder: Path | None = None) -> tuple[Circuit, float,
+                                                                                          SpiceSettings]:
     """(circuit, duration_s, ngspice settings) of a hand-written netlist (``read_deck``)."""
     deck = read_deck(text, source, folder)
     return deck.circuit, deck.duration_s, deck.spice
 
 
-def _node_starts(caps: dict[str, list[_Capacitor]], ic_lines: dict[str, tuple[float, int]], source: str) -> dict[str, float]:
+def _node_starts(caps: dict[str, list[_Capacitor]], ic_lines: dict[str, tuple[float, int]], source: str) -> dict[str,
+                                                                                                                 float]:
     """Each node's start (kPa), by ngspice's rules with ``uic`` (manual, ".ic"): a capacitor
     starts at its own ``ic=``, which "takes precedence over the .ic values", else at the node's
     ``.ic``, else at 0; a bellows starts at its ``p0`` (its start sits inside the subcircuit,
@@ -403,7 +408,8 @@ def _node_starts(caps: dict[str, list[_Capacitor]], ic_lines: dict[str, tuple[fl
     return out
 
 
-def _outputs(lines: list[tuple[int, str, str]], circuit: Circuit, specs: list[tuple[str, dict]], source: str) -> tuple[str, ...]:
+def _outputs(lines: list[tuple[int, str, str]], circuit: Circuit, specs: list[tuple[str, dict]],
+             source: str) -> tuple[str, ...]:
     """The deck's ``.meas`` and ``.print`` lines for the circuit's netlist (``outputs``)."""
     from analog.backends.spice.netlist import spice_node
     from analog.scenes.outputs import meas_line, print_line

@@ -298,7 +298,8 @@ def _gas_defaults(raw: dict, specs: list[dict]) -> list[dict]:
             spec.setdefault(field_name, value)
     for spec in out:
         if spec["kind"] in GAS_KEYS["critical_ratio"][0] and "critical_ratio" in spec and spec.get("gas") != "choked":
-            raise ParameterError(f"{spec.get('name', spec['kind'])}.critical_ratio: only the choked law uses it, and its "
+            raise ParameterError(f"{spec.get('name', spec['kind'])}.critical_ratio: only the choked law uses it, and "
+                                 f"its "
                                  f"gas law is {spec.get('gas', 'incompressible')!r}")
     return out
 

@@ -5,7 +5,6 @@ cycle (the separatrix) and stable cycle drawn over the cells. matplotlib is impo
 
 from __future__ import annotations
 
-import numpy as np
 
 from analog.results.plots import STABLE_COLOUR, UNSTABLE_COLOUR, pyplot
 

@@ -72,7 +72,8 @@ def continuation_figure(run, state: str | None = None):
     ax.set_ylabel(state)
     if run.param == "damping" or (run.range[0] > 0 and run.range[1] / run.range[0] > 100):
         ax.set_xscale("log")
-    ax.set_title(f"equilibria{' and cycles' if any(b.kind == 'cycle' for b in run.branches) else ''} of the {run.circuit}", fontsize=9)
+    ax.set_title(f"equilibria{' and cycles' if any(b.kind == 'cycle' for b in run.branches) else ''} of the "
+                 f"{run.circuit}", fontsize=9)
     ax.legend(fontsize=8, loc="best")
     if two:
         ax2 = axes[0][1]

@@ -71,7 +71,8 @@ def _row(what: str, metric: str, a: float, b: float, pair: tuple[str, str] = ("s
 
 def _end_values(result, valve, t_end: float) -> tuple[float, float]:
     dp = result.pressure(valve.inlet) - result.pressure(valve.outlet)
-    return float(np.interp(t_end, result.t_s, dp)), float(np.interp(t_end, result.t_s, result.traces[f"x({valve.name})"]))
+    return float(np.interp(t_end, result.t_s, dp)), float(np.interp(t_end, result.t_s,
+                                                                    result.traces[f"x({valve.name})"]))
 
 
 def compare_scene(scene: Scene, results: dict, pair: tuple[str, str] = ("spice", "scipy")) -> list[dict]:
@@ -181,7 +182,8 @@ def random_circuit(seed: int, with_valve: bool, custom: bool = False,
     return Circuit(tuple(els), title=title), (12.0 if with_valve else 5.0)
 
 
-def compare_traces(what: str, results: dict, duration_s: float, pair: tuple[str, str] = ("spice", "scipy")) -> list[dict]:
+def compare_traces(what: str, results: dict, duration_s: float, pair: tuple[str, str] = ("spice",
+                                                                                         "scipy")) -> list[dict]:
     """Rows of the largest differences of two back ends (``pair``) on a common grid of 201 points
     (a smooth circuit without valves): the node pressures (``trace_kpa``) and, where the circuit
     has actuators, their volumes (``trace_ml``)."""

@@ -9,8 +9,8 @@ Each ``fig_*`` function returns a matplotlib Figure titled with what it shows.
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from pathlib import Path
-from typing import Callable
 
 import numpy as np
 
@@ -81,11 +81,15 @@ def fig_4b():
     a.plot(x, fns.spring_pressure_kpa(x), "k")
     a.plot([ex.x_max_mm], [ex.p_max_kpa], "o", color="tab:red", label=f"p+_snap = {ex.p_max_kpa:.1f} kPa")
     a.plot([ex.x_min_mm], [ex.p_min_kpa], "v", color="tab:green", label=f"p-_snap = {ex.p_min_kpa:.2f} kPa")
-    a.set_xlabel("x [mm]"); a.set_ylabel("p_S [kPa]"); a.legend()
+    a.set_xlabel("x [mm]")
+    a.set_ylabel("p_S [kPa]")
+    a.legend()
     a.set_title("(B) spring pressure, Eqs. 8 and 10")
     b.plot(x, fns.conductance(x), "k")
     b.axvline(v.x_open_mm, color="grey", ls=":", label="x_open")
-    b.set_xlabel("x [mm]"); b.set_ylabel("c_v [SLPM/√kPa]"); b.legend()
+    b.set_xlabel("x [mm]")
+    b.set_ylabel("c_v [SLPM/√kPa]")
+    b.legend()
     b.set_title("(C) conductance, Eq. 13")
     fig.suptitle("Fig. 4B-C: spring model and valve conductance of the initial model (Table 1)")
     return fig
@@ -128,8 +132,13 @@ def fig_6():
             ax_c.plot(n.x_mm[m], ValveFunctions(v).conductance(n.x_mm[m]), label=label.format(val))
             ax_n.plot(n.q_x_slpm[m], n.dp_x_kpa[m], label=label.format(val))
         ax_n.plot(data.q_slpm, data.dp_kpa, "k.", label="example data (0.032 Q^1.68)")
-        ax_c.set_xlabel("x_eq [mm]"); ax_c.set_ylabel("c_v(x_eq) [SLPM/√kPa]"); ax_c.legend(fontsize=8)
-        ax_n.set_xlabel("Q_out [SLPM]"); ax_n.set_ylabel("Δp [kPa]"); ax_n.set_xlim(0, 60); ax_n.set_ylim(0, 80)
+        ax_c.set_xlabel("x_eq [mm]")
+        ax_c.set_ylabel("c_v(x_eq) [SLPM/√kPa]")
+        ax_c.legend(fontsize=8)
+        ax_n.set_xlabel("Q_out [SLPM]")
+        ax_n.set_ylabel("Δp [kPa]")
+        ax_n.set_xlim(0, 60)
+        ax_n.set_ylim(0, 80)
         ax_n.legend(fontsize=8)
     axes[0][0].set_title("(A) effect of x_open at ψ = 1 /mm")
     axes[1][0].set_title(f"(B) effect of ψ at x_open = 1 mm (ψ_cusp = {cusp:.3f} /mm here)")
@@ -192,7 +201,8 @@ def stability_region_figure(valve, psis, c0: float = 0.06, point=None, b_markers
     psis = [float(p) for p in psis]
     highlight = psis[0] if highlight is None else float(highlight)
     n = len(psis) + (1 if projection else 0)
-    fig, axes = plt.subplots(1, n, figsize=(max(8.0, 3.9 * n + 0.6), 4.6 if n > 1 else 5.4), constrained_layout=True, squeeze=False)
+    fig, axes = plt.subplots(1, n, figsize=(max(8.0, 3.9 * n + 0.6), 4.6 if n > 1 else 5.4), constrained_layout=True,
+                             squeeze=False)
     axes = list(axes[0])
     for ax, psi in zip(axes, psis):
         _stability_facet(ax, valve, psi, c0, "tab:green" if psi == highlight else "0.7")
@@ -212,7 +222,8 @@ def stability_region_figure(valve, psis, c0: float = 0.06, point=None, b_markers
     for ax in axes:
         for h, lab in zip(*ax.get_legend_handles_labels()):
             if lab not in labels:
-                handles.append(h); labels.append(lab)
+                handles.append(h)
+                labels.append(lab)
     if point is not None:
         handles += [plt.Line2D([], [], ls="", marker="o", color=c, mec="k") for c in (UNSTABLE_COLOUR, STABLE_COLOUR)]
         labels += ["equilibrium unstable at this b", "equilibrium stable at this b"]
@@ -247,7 +258,8 @@ def fig_7():
     b1..b4 of Fig. 8 and b_min at psi = 10, Q_in = 15 SLPM."""
     from analog.analysis.design import psi_cusp
     v = preset("initial")
-    fig = stability_region_figure(v, [psi_cusp(v), 1.0, 10.0, 100.0], C0_DEFAULT, point=(B_MARKERS[2], 15.0), b_markers=B_MARKERS, highlight=10.0, projection=True)
+    fig = stability_region_figure(v, [psi_cusp(v), 1.0, 10.0, 100.0], C0_DEFAULT, point=(B_MARKERS[2], 15.0),
+                                  b_markers=B_MARKERS, highlight=10.0, projection=True)
     fig.suptitle("Fig. 7: where the suspected regulation equilibrium of the initial model (Table 1 c_i, s_inf for "
                  "every ψ) is stable, over ψ, b and Q_in; b1-b4 of Fig. 8 at Q_in = 15 SLPM")
     ax = fig.axes[0]
@@ -306,7 +318,9 @@ def _trajectory_figure(model: str, bs, q_in: float, title: str, duration_s: floa
                 u = r.q_out_slpm[0] if k == 0 else r.x_mm[0]
                 axes[k][col].plot(u, r.dp_kpa[0], "*", color=color, ms=10, gid="start")
         axes[0][col].set_title(f"b = {b:g} N s/mm")
-        axes[0][col].set_xlabel("Q_out [SLPM]"); axes[1][col].set_xlabel("x [mm]"); axes[2][col].set_xlabel("t [s]")
+        axes[0][col].set_xlabel("Q_out [SLPM]")
+        axes[1][col].set_xlabel("x [mm]")
+        axes[2][col].set_xlabel("t [s]")
         for k in range(3):
             axes[k][col].set_ylabel("Δp [kPa]")
         for k in (0, 1):
@@ -347,7 +361,10 @@ def cycles_figure(system: ValveSystem, cycles, title: str):
         lab = f"{'stable' if c.stable else 'unstable'} cycle, T = {c.period_s:.3f} s"
         a.plot(c.q_slpm, c.dp_kpa, color=color, label=lab)
         b.plot(c.x_mm, c.dp_kpa, color=color)
-    a.set_xlabel("Q_out [SLPM]"); a.set_ylabel("Δp [kPa]"); b.set_xlabel("x [mm]"); b.set_ylabel("Δp [kPa]")
+    a.set_xlabel("Q_out [SLPM]")
+    a.set_ylabel("Δp [kPa]")
+    b.set_xlabel("x [mm]")
+    b.set_ylabel("Δp [kPa]")
     a.legend(fontsize=8)
     fig.suptitle(title)
     return fig
@@ -377,16 +394,28 @@ def _eigen_panels(ax_ev, ax_td, model: str, q_in: float, bs):
     re1, re2, im, tr, det, kinds = [], [], [], [], [], []
     for b in bs:
         e = equilibria(ValveSystem(preset(model, damping=float(b)), q_in))[0]
-        re1.append(e.eigenvalues[0].real); re2.append(e.eigenvalues[1].real)
-        im.append(abs(e.eigenvalues[1].imag)); tr.append(e.trace); det.append(e.det); kinds.append(e.kind)
-    ax_ev.plot(bs, re1, label="Re λ1"); ax_ev.plot(bs, re2, label="Re λ2"); ax_ev.plot(bs, im, label="|Im λ|")
+        re1.append(e.eigenvalues[0].real)
+        re2.append(e.eigenvalues[1].real)
+        im.append(abs(e.eigenvalues[1].imag))
+        tr.append(e.trace)
+        det.append(e.det)
+        kinds.append(e.kind)
+    ax_ev.plot(bs, re1, label="Re λ1")
+    ax_ev.plot(bs, re2, label="Re λ2")
+    ax_ev.plot(bs, im, label="|Im λ|")
     ax_ev.axhline(0, color="grey", lw=0.7)
-    ax_ev.set_xscale("log"); ax_ev.set_yscale("symlog", linthresh=1.0)
-    ax_ev.set_xlabel("b [N s/mm]"); ax_ev.set_ylabel("eigenvalues [1/s]"); ax_ev.legend(fontsize=8, loc="upper right")
-    ax_td.plot(bs, tr, label="tr J [1/s]"); ax_td.plot(bs, det, label="det J [1/s²]")
+    ax_ev.set_xscale("log")
+    ax_ev.set_yscale("symlog", linthresh=1.0)
+    ax_ev.set_xlabel("b [N s/mm]")
+    ax_ev.set_ylabel("eigenvalues [1/s]")
+    ax_ev.legend(fontsize=8, loc="upper right")
+    ax_td.plot(bs, tr, label="tr J [1/s]")
+    ax_td.plot(bs, det, label="det J [1/s²]")
     ax_td.axhline(0, color="grey", lw=0.7)
-    ax_td.set_xscale("log"); ax_td.set_yscale("symlog", linthresh=1.0)
-    ax_td.set_xlabel("b [N s/mm]"); ax_td.legend(fontsize=8, loc="upper right")
+    ax_td.set_xscale("log")
+    ax_td.set_yscale("symlog", linthresh=1.0)
+    ax_td.set_xlabel("b [N s/mm]")
+    ax_td.legend(fontsize=8, loc="upper right")
     for ax in (ax_ev, ax_td):
         _kind_bands(ax, list(bs), kinds)
 
@@ -407,7 +436,8 @@ def _cycle_vs_b_figure(model: str, bs_cycles, title: str, marks: dict):
         s = ValveSystem(preset(model, damping=float(b)), 15.0)
         for c in principal_cycles(s):
             axes[0].plot(c.q_slpm, c.dp_kpa, color=cmap(norm(b)), ls="-" if c.stable else "--",
-                         lw=1.2 if c.stable else 1.0, gid="cycle", label=f"b = {b:g} ({'stable' if c.stable else 'unstable'})")
+                         lw=1.2 if c.stable else 1.0, gid="cycle",
+                         label=f"b = {b:g} ({'stable' if c.stable else 'unstable'})")
         e = equilibria(s)[0]
         by_stability[e.stable].append((b, e))
     handles = [plt.Line2D([], [], color="0.4", ls="-", label="stable cycle"),
@@ -419,7 +449,8 @@ def _cycle_vs_b_figure(model: str, bs_cycles, title: str, marks: dict):
             handles += axes[0].plot(e.q_out_slpm, e.dp_kpa, "o", color=STABLE_COLOUR if stable else UNSTABLE_COLOUR,
                                     gid="equilibrium", label=f"equilibrium {'stable' if stable else 'unstable'} "
                                                          f"at b = {names}", **style)
-    axes[0].set_xlabel("Q_out [SLPM]"); axes[0].set_ylabel("Δp [kPa]")
+    axes[0].set_xlabel("Q_out [SLPM]")
+    axes[0].set_ylabel("Δp [kPa]")
     axes[0].legend(handles=handles, fontsize=7, loc="upper center", bbox_to_anchor=(0.5, -0.14), ncol=2)
     fig.colorbar(plt.cm.ScalarMappable(norm=norm, cmap=cmap), ax=axes[0], label="b of the cycle [N s/mm]", pad=0.01)
     axes[0].set_title("(A) limit cycles (solid stable, dashed unstable)")
@@ -457,14 +488,19 @@ def fig_12():
     fig, (a, b) = plt.subplots(1, 2, figsize=(11, 4.5), constrained_layout=True)
     a.plot(np.where(closed, n.x_mm, np.nan), n.dp_x_kpa, color="tab:red", label="stiff curve, x <= x_open (closed)")
     a.plot(np.where(~closed, n.x_mm, np.nan), n.dp_x_kpa, color="tab:green", label="soft curve, x > x_open (open)")
-    a.set_xlabel("x [mm]"); a.set_ylabel("Δp [kPa]"); a.legend(fontsize=8)
+    a.set_xlabel("x [mm]")
+    a.set_ylabel("Δp [kPa]")
+    a.legend(fontsize=8)
     # the closed state is the vertical segment Q_out = 0 (c_v = 0): open the axis left of 0 to show it
     b.plot(np.where(closed, n.q_x_slpm, np.nan), n.dp_x_kpa, color="tab:red", lw=2.5, gid="closed",
            label="stiff curve (closed): Q_out = 0")
     b.plot(np.where(~closed, n.q_x_slpm, np.nan), n.dp_x_kpa, color="tab:green", gid="open", label="soft curve (open)")
     b.plot(data.q_slpm, data.dp_kpa, "k.", label="example open-state data (0.032 Q^1.68)")
-    b.set_xlim(-1.5, 60); b.set_ylim(0, 80)
-    b.set_xlabel("Q_out [SLPM]"); b.set_ylabel("Δp [kPa]"); b.legend(fontsize=8)
+    b.set_xlim(-1.5, 60)
+    b.set_ylim(0, 80)
+    b.set_xlabel("Q_out [SLPM]")
+    b.set_ylabel("Δp [kPa]")
+    b.legend(fontsize=8)
     fig.suptitle("Fig. 12: nullcline dx/dt = 0 of the modified model (Table 2)")
     return fig
 
@@ -487,7 +523,8 @@ def _chain(system_at, spans, start: InitialState):
     state = start
     for t0, t1, key in spans:
         r = simulate_valve(system_at(key), state, t1 - t0, "scipy").raise_for_status()
-        ts.append(r.t_s + t0); dps.append(r.dp_kpa)
+        ts.append(r.t_s + t0)
+        dps.append(r.dp_kpa)
         state = InitialState(float(r.dp_kpa[-1]), float(r.x_mm[-1]))
     return np.concatenate(ts), np.concatenate(dps)
 
@@ -503,7 +540,8 @@ def fig_15():
                    [(0, 20, 20.0), (20, 30, 1e4), (30, 50, 20.0)], InitialState.closed(v))
     axes[0].plot(t, dp, "k", lw=0.8)
     axes[0].axvspan(20, 30, color="tab:orange", alpha=0.2, label="b = 1e4 N s/mm")
-    axes[0].set_ylabel("Δp [kPa]"); axes[0].legend(fontsize=8)
+    axes[0].set_ylabel("Δp [kPa]")
+    axes[0].legend(fontsize=8)
     axes[0].set_title("(A) Q_in = 4 SLPM, b = 20 N s/mm except 20-30 s")
     step = 0.25
 
@@ -518,7 +556,9 @@ def fig_15():
                                 ("from the oscillation mode", "tab:red", InitialState.closed(v))):
         t, dp = _chain(lambda q: ValveSystem(v, q), spans, start)
         axes[2].plot(t, dp, color=color, lw=0.7, label=label)
-    axes[2].set_xlabel("t [s]"); axes[2].set_ylabel("Δp [kPa]"); axes[2].legend(fontsize=8)
+    axes[2].set_xlabel("t [s]")
+    axes[2].set_ylabel("Δp [kPa]")
+    axes[2].legend(fontsize=8)
     axes[2].set_title("(B ii-iii) Δp for both starts")
     fig.suptitle("Fig. 15: numerical replication of the disturbance and inflow-sweep experiments (modified model)")
     return fig
@@ -553,16 +593,21 @@ def fig_16():
         q_snap = float(fns.flow_slpm(fns.spring_pressure_kpa(x_snap), x_snap))
         axes[1].plot([q_snap], [float(fns.spring_pressure_kpa(x_snap))], "v", color=UNSTABLE_COLOUR, ms=8, gid="q_snap")
     axes[0].plot([], [], color=STABLE_COLOUR, lw=2.5, marker="o", label="c_v(x_open) = ρ c_i and the jump")
-    axes[0].set_xlabel("x [mm]"); axes[0].set_ylabel("c_v [SLPM/√kPa]"); axes[0].legend(fontsize=8)
+    axes[0].set_xlabel("x [mm]")
+    axes[0].set_ylabel("c_v [SLPM/√kPa]")
+    axes[0].legend(fontsize=8)
     axes[0].set_title("(A) conductance, Eq. 37")
     axes[1].plot([], [], "o", color=STABLE_COLOUR, label="Q-_reg at x_open (Eq. 38)")
     axes[1].plot([], [], "v", color=UNSTABLE_COLOUR, label=f"Q-_snap at the pressure minimum (x = {x_snap:.2f} mm)")
-    axes[1].set_xlabel("Q_out [SLPM]"); axes[1].set_ylabel("Δp [kPa]"); axes[1].set_xlim(-1.5, 60)
+    axes[1].set_xlabel("Q_out [SLPM]")
+    axes[1].set_ylabel("Δp [kPa]")
+    axes[1].set_xlim(-1.5, 60)
     axes[1].legend(fontsize=7, loc="upper left")
     axes[1].set_title("(B) nullcline dx/dt = 0")
     rhos, q = q_reg_line(v, np.linspace(0, 1, 21))
     axes[2].plot(rhos, q, "k")
-    axes[2].set_xlabel("ρ"); axes[2].set_ylabel("Q-_reg [SLPM]")
+    axes[2].set_xlabel("ρ")
+    axes[2].set_ylabel("Q-_reg [SLPM]")
     axes[2].set_title("(C) Q-_reg = ρ c_i √p_S(x_open), Eq. 38")
     fig.suptitle("Fig. 16: avoiding regulation by avoiding complete closure (modified model)")
     return fig
@@ -588,8 +633,10 @@ def mode_map_figure(designs, title: str):
                     ax.barh(y, b - a, left=a, color=colors[mode], height=0.8, gid=f"bar:{name}:{mode}")
                 else:
                     ax.plot([a], [y], "|", color=colors[mode], ms=14, mew=3, gid=f"bar:{name}:{mode}")
-            ticks.append(y); labels.append(f"{name}: {mode}")
-    ax.set_yticks(ticks); ax.set_yticklabels(labels, fontsize=8)
+            ticks.append(y)
+            labels.append(f"{name}: {mode}")
+    ax.set_yticks(ticks)
+    ax.set_yticklabels(labels, fontsize=8)
     q_all = [r.q_in_slpm for _, rows in designs for r in rows]
     pad = min(steps) if steps else 1.0
     ax.set_xlim(min(q_all) - pad, max(q_all) + pad)   # bars flush with the axis would hide their ends
@@ -641,8 +688,10 @@ def bifurcation_figure(res, title: str):
     rows = res.rows
     label = param_label(res.param)
     unit = label[label.index("[") + 1:-1] if label.endswith("]") else ""
-    branches = (("stable cycle", dict(color="0.35", ls="-", lw=2), lambda r: next((c for c in reversed(r.cycles) if c.stable), None)),
-                ("unstable cycle", dict(color=UNSTABLE_COLOUR, ls="--", lw=1.5), lambda r: next((c for c in r.cycles if not c.stable), None)))
+    branches = (("stable cycle", dict(color="0.35", ls="-", lw=2),
+                 lambda r: next((c for c in reversed(r.cycles) if c.stable), None)),
+                ("unstable cycle", dict(color=UNSTABLE_COLOUR, ls="--", lw=1.5),
+                 lambda r: next((c for c in r.cycles if not c.stable), None)))
     for name, style, pick in branches:
         vals, hi, lo = _branch(rows, pick)
         if np.isfinite(hi).any():
@@ -654,7 +703,8 @@ def bifurcation_figure(res, title: str):
     for stable, ls in ((True, "-"), (False, "--")):
         m = st if stable else ~st & np.isfinite(dp)
         if m.any():
-            a.plot(vals, np.where(m, dp, np.nan), ls=ls, marker="o", ms=4, color=STABLE_COLOUR if stable else UNSTABLE_COLOUR,
+            a.plot(vals, np.where(m, dp, np.nan), ls=ls, marker="o", ms=4,
+                   color=STABLE_COLOUR if stable else UNSTABLE_COLOUR,
                    gid="equilibrium", label=f"equilibrium ({'stable' if stable else 'unstable'})")
     for ax in (a, b):
         for h in res.hopf:
@@ -670,12 +720,16 @@ def bifurcation_figure(res, title: str):
     a.set_title("(A) cycles' Δp range and the equilibrium")
     a.legend(fontsize=8, loc="upper center", bbox_to_anchor=(0.5, -0.13), ncol=2)
     re = [[ev.real for ev in r.equilibrium.eigenvalues] if r.equilibrium else [np.nan, np.nan] for r in rows]
-    b.plot(vals, [x[0] for x in re], label="Re λ1"); b.plot(vals, [x[1] for x in re], label="Re λ2")
+    b.plot(vals, [x[0] for x in re], label="Re λ1")
+    b.plot(vals, [x[1] for x in re], label="Re λ2")
     b.axhline(0, color="grey", lw=0.7)
-    b.set_ylabel("Re λ [1/s]"); b.set_yscale("symlog", linthresh=1.0); b.legend(fontsize=8)
+    b.set_ylabel("Re λ [1/s]")
+    b.set_yscale("symlog", linthresh=1.0)
+    b.legend(fontsize=8)
     b.set_title("(B) eigenvalues of J at the equilibrium")
     if res.param in ("damping", "psi_per_mm") and min(vals) > 0:
-        a.set_xscale("log"); b.set_xscale("log")
+        a.set_xscale("log")
+        b.set_xscale("log")
     fig.suptitle(title)
     return fig
 
@@ -704,8 +758,11 @@ def inflow_figure(res, title: str, valve=None):
         if fo.coexistence:
             ax.axvline(fo.q_minus_slpm, color="tab:blue", ls=":", lw=0.9, label=f"Q-_fold = {fo.q_minus_slpm:.3f}")
             ax.axvline(fo.q_plus_slpm, color="tab:orange", ls=":", lw=0.9, label=f"Q+_fold = {fo.q_plus_slpm:.3f}")
-    a.set_yscale("log"); a.set_xlabel("Q_in [SLPM]"); a.set_ylabel("time [s]")
-    a.set_title("(A) oscillation: period and partial cycle times"); a.legend(fontsize=6.5, loc="center left", bbox_to_anchor=(0.6, 0.6))
+    a.set_yscale("log")
+    a.set_xlabel("Q_in [SLPM]")
+    a.set_ylabel("time [s]")
+    a.set_title("(A) oscillation: period and partial cycle times")
+    a.legend(fontsize=6.5, loc="center left", bbox_to_anchor=(0.6, 0.6))
     if valve is not None:
         system = ValveSystem(valve, 1.0)
         bounds = mode_bounds(valve)
@@ -728,21 +785,28 @@ def inflow_figure(res, title: str, valve=None):
     for r in rows:
         b.plot([r.q_in_slpm] * 2, [r.cycle_dp_min_kpa, r.cycle_dp_max_kpa], color="grey", lw=2, alpha=0.6)
     b.plot([], [], color="grey", lw=2, alpha=0.6, label="oscillation: Δp range")
-    b.set_xlabel("Q_in [SLPM]"); b.set_ylabel("Δp [kPa]"); b.set_title("(B) pressures: modes against Q_in")
-    b.set_ylim(0, 110); b.legend(fontsize=7, ncol=2, loc="upper right")
+    b.set_xlabel("Q_in [SLPM]")
+    b.set_ylabel("Δp [kPa]")
+    b.set_title("(B) pressures: modes against Q_in")
+    b.set_ylim(0, 110)
+    b.legend(fontsize=7, ncol=2, loc="upper right")
     e = res.end
     if e is not None:
-        d = np.array(e.approach_slpm); t = np.array(e.approach_period_s)
+        d = np.array(e.approach_slpm)
+        t = np.array(e.approach_period_s)
         c.semilogx(d, t, "ko", label="period at Q_end − ΔQ")
         if e.saddle_lambda_u:
             c.semilogx(d, t[-1] + np.log(d[-1] / d) / e.saddle_lambda_u, "r--",
                        label=f"slope 1/λ_u = {1 / e.saddle_lambda_u:.3f} s (saddle loop)")
         if np.isfinite(e.period_at_q_minus_s) and e.q_minus_slpm is not None:
             c.axhline(e.period_at_q_minus_s, color="tab:blue", ls=":",
-                      label=f"T at Q-_fold = {e.period_at_q_minus_s:.3f} s ({e.q_end_slpm - e.q_minus_slpm:.1e} SLPM below)")
-        c.invert_xaxis(); c.legend(fontsize=7)
+                      label=f"T at Q-_fold = {e.period_at_q_minus_s:.3f} s ({e.q_end_slpm - e.q_minus_slpm:.1e} SLPM "
+                            f"below)")
+        c.invert_xaxis()
+        c.legend(fontsize=7)
         c.set_title(f"(C) end of oscillation at Q_in = {e.q_end_slpm:.5f} SLPM")
-    c.set_xlabel("Q_end − Q_in [SLPM]"); c.set_ylabel("period [s]")
+    c.set_xlabel("Q_end − Q_in [SLPM]")
+    c.set_ylabel("period [s]")
     fig.suptitle(title)
     return fig
 
@@ -760,7 +824,9 @@ def fit_figure(valve, data, title: str):
         if m.any():
             ax.plot(data.q_slpm[m], data.dp_kpa[m], "k.", label=f"data ({mode})")
     ax.set_xlim(0, float(data.q_slpm.max()) * 1.1)
-    ax.set_xlabel("Q_out [SLPM]"); ax.set_ylabel("Δp [kPa]"); ax.legend(fontsize=8)
+    ax.set_xlabel("Q_out [SLPM]")
+    ax.set_ylabel("Δp [kPa]")
+    ax.legend(fontsize=8)
     ax.set_title(title)
     return fig
 

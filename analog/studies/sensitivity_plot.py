@@ -14,7 +14,8 @@ def sensitivity_figure(res, title: str):
     unit = f" [{res.unit}]"
     effects = sorted(res.effects, key=lambda e: e.span if e.span == e.span else -1.0)
     fig, (ax, bx) = plt.subplots(1, 2, figsize=(11, 0.9 + 0.45 * max(4, len(effects))), constrained_layout=True)
-    ax.axvspan(res.minimum, res.maximum, color="0.9", label=f"range over the box ({res.minimum:.4g}..{res.maximum:.4g})")
+    ax.axvspan(res.minimum, res.maximum, color="0.9",
+               label=f"range over the box ({res.minimum:.4g}..{res.maximum:.4g})")
     for i, e in enumerate(effects):
         ax.plot([e.y_lo, e.y_hi], [i, i], color="0.55", lw=5, solid_capstyle="butt")
         ax.plot([e.y_lo], [i], "o", color="tab:blue", ms=7)

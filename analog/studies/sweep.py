@@ -33,10 +33,11 @@ import os
 import re
 import sys
 import time
+from collections.abc import Iterable, Mapping, Sequence
 from concurrent.futures import FIRST_COMPLETED, Executor, Future, ProcessPoolExecutor, wait
 from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
-from typing import Any, Iterable, Mapping, Protocol, Sequence
+from typing import Any, Protocol
 
 import numpy as np
 
@@ -67,7 +68,7 @@ class SweepCase(Protocol):
     def axes(self) -> tuple[str, ...]:
         """Names that can be swept."""
 
-    def with_values(self, values: Mapping[str, float]) -> "SweepCase":
+    def with_values(self, values: Mapping[str, float]) -> SweepCase:
         """A copy with the named quantities replaced; raises ParameterError when refused."""
 
     def evaluate(self) -> dict:
@@ -176,7 +177,7 @@ class SingleValveCase:
         """The validated ValveSystem of this case."""
         return ValveSystem(preset(self.model, **dict(self.overrides)), self.q_in_slpm, self.c0)
 
-    def with_values(self, values: Mapping[str, float]) -> "SingleValveCase":
+    def with_values(self, values: Mapping[str, float]) -> SingleValveCase:
         """A copy with the named quantities replaced (valve fields go to ``overrides``)."""
         direct = {k: v for k, v in values.items() if k in _SYSTEM_AXES}
         valve = {k: v for k, v in values.items() if k in _VALVE_AXES}
@@ -216,7 +217,8 @@ class SingleValveCase:
         base = single_valve_circuit(systems[0], starts[0])
         prep = prepare(base)
         labels = base.symbols_and_laws[0].constant_labels
-        if len(set(c.duration_s for c in cases)) != 1 or any(s.valve.piecewise != systems[0].valve.piecewise for s in systems):
+        if (len(set(c.duration_s for c in cases)) != 1
+                or any(s.valve.piecewise != systems[0].valve.piecewise for s in systems)):
             raise ParameterError("batch: the points of one compiled call need one duration and one model structure")
 
         def value(label, system):
@@ -322,7 +324,7 @@ class SceneCase:
         """``duration_s`` and ``<valve>__<field>`` for each valve of the scene."""
         return ("duration_s",) + tuple(f"{v}{SCENE_AXIS_SEP}{f}" for v in self._valves() for f in _VALVE_AXES)
 
-    def with_values(self, values: Mapping[str, float]) -> "SceneCase":
+    def with_values(self, values: Mapping[str, float]) -> SceneCase:
         """A copy with the named quantities replaced."""
         unknown = sorted(set(values) - set(self.axes()))
         if unknown:

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from typing import Sequence
+from collections.abc import Sequence
 
 #: Colours of the modes (metrics.MODES) and of points that did not give a mode.
 MODE_COLOURS = {"oscillation": "tab:red", "regulation": "tab:green", "open": "tab:blue",

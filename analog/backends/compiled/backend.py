@@ -11,8 +11,9 @@ import os
 import queue
 import threading
 import time
+from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import NamedTuple, Sequence
+from typing import NamedTuple
 
 import numpy as np
 
@@ -189,7 +190,7 @@ class CompileWatch:
             print(self.NOTICE.format(where=cache_dir()), file=sys.stderr, flush=True)
             self._said = True
 
-    def __enter__(self) -> "CompileWatch":
+    def __enter__(self) -> CompileWatch:
         for kind, listener in self._listeners:
             self._event.register(kind, listener)
         return self

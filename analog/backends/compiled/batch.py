@@ -52,7 +52,8 @@ def run_batch(p: Prepared, points: BatchPoints, duration_s: float, settings: Com
     i_in = names.index(f"p({v.inlet})")
     i_out = names.index(f"p({v.outlet})") if f"p({v.outlet})" in names else -1
     if i_out < 0 and v.outlet != "atm":
-        raise ValueError(f"{valve}: its outlet {v.outlet} is a pressure-driven node; batch metrics need a state node or atm")
+        raise ValueError(f"{valve}: its outlet {v.outlet} is a pressure-driven node; batch metrics need a state node "
+                         f"or atm")
     i_x = names.index(f"x({valve})")
     t_to = duration_s if t_to_s is None else t_to_s
     t_from = 0.5 * t_to if t_from_s is None else t_from_s

@@ -16,9 +16,9 @@ took several) and the numbers are passed as arguments. A sweep over damping or Q
 from __future__ import annotations
 
 import math
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from functools import lru_cache
-from typing import Callable, Sequence
 
 import numpy as np
 import sympy as sp

@@ -158,7 +158,7 @@ def _segment(rhs, jac, t0: float, t_stop: float, y0: np.ndarray, settings: Scipy
         if active:
             if sol is None:
                 sol = solver.dense_output()
-            roots = [brentq(lambda tt, k=events[i][0], xo=events[i][1]: sol(tt)[k] - xo,
+            roots = [brentq(lambda tt, k=events[i][0], xo=events[i][1], sol=sol: sol(tt)[k] - xo,
                             solver.t_old, t, xtol=EVENT_XTOL, rtol=EVENT_XTOL) for i in active]
         # grazing: both ends on the branch's side, the dome across x_open and back inside the step
         for i, (k, xo, d) in enumerate(events):

@@ -2,13 +2,13 @@
 
 It reads the elements (their kinds, fields and laws), never text the elements carry. The
 built-in kinds are written in the forms a SPICE user reads most easily: sources as ``I``/``V``
-lines, chambers and tube volumes as ``C``, tubes as ``R``, an actuator with a measured curve as ngspice's behavioural capacitor
-(``_actuator``), the orifice (also a round orifice,
-with the r of its geometry), pinch, bellows and valve as instances of the library's subcircuits (``library.py``; ``netlists/valve.lib`` and
-``netlists/elements.lib``). A kind the writer has no form for is written from its laws
-(``generic_lines``): each flow a behavioural current, each own state a 1 F capacitor charged by
-its rate, each input over time a PWL voltage source, each constant a number. So a new element
-kind needs no code here.
+lines, chambers and tube volumes as ``C``, tubes as ``R``, an actuator with a measured curve as
+ngspice's behavioural capacitor (``_actuator``), the orifice (also a round orifice, with the r of
+its geometry), pinch, bellows and valve as instances of the library's subcircuits
+(``library.py``; ``netlists/valve.lib`` and ``netlists/elements.lib``). A kind the writer has
+no form for is written from its laws (``generic_lines``): each flow a behavioural current, each
+own state a 1 F capacitor charged by its rate, each input over time a PWL voltage source, each
+constant a number. So a new element kind needs no code here.
 
 Every value written is a number formatted by ``render.fmt``, a checked name or a law rendered
 from sympy by ``render.render``: no user text reaches a netlist (a custom element's law text is
@@ -17,8 +17,8 @@ parsed by ``model/law_text`` and rendered like any other law).
 
 from __future__ import annotations
 
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
-from typing import Mapping, Sequence
 
 import sympy as sp
 
@@ -135,7 +135,8 @@ def _orifice(e: Orifice, ctx):
     # its gas law picks the subcircuit (library.gas_orifice_name); only the choked one has bcrit
     sub = lib.gas_orifice_name(e.gas)
     bcrit = f" bcrit={fmt(e.critical_ratio)}" if e.gas == "choked" else ""
-    return Written([f"X{e.name} {spice_node(e.a)} {spice_node(e.b)} {sub} r={fmt(e.r)} sqeps={fmt(e.sqrt_eps_kpa)}{bcrit}"],
+    return Written([f"X{e.name} {spice_node(e.a)} {spice_node(e.b)} {sub} r={fmt(e.r)} "
+                    f"sqeps={fmt(e.sqrt_eps_kpa)}{bcrit}"],
                    {sub: lib.gas_orifice_subcircuit(e.gas)}, {f"q({e.name})": f"@b.x{e.name}.bq[i]"})
 
 
@@ -217,7 +218,7 @@ def generic_lines(element, ctx: Context) -> Written:
     names: dict[sp.Symbol, str] = {}
     for sym, value in zip(s.constant_symbols, s.constants):
         names[sym] = fmt(value)
-    for i, (sym, prof) in enumerate(zip(s.input_symbols, s.inputs)):
+    for i, (sym, _prof) in enumerate(zip(s.input_symbols, s.inputs)):
         names[sym] = f"V({element.name}__u{i})"
     for node in ctx.circuit.state_nodes():
         names[s.pressure(node)] = f"V({node})"
@@ -233,7 +234,8 @@ def generic_lines(element, ctx: Context) -> Written:
                 return f"(({cond}) ? {render(law.closed, names)} : {render(law.opened, names)})"
             return render(law, names)
         except UnsupportedExpression as exc:
-            raise ParameterError(f"{element.name} ({element.KIND}): its {where} cannot be written for ngspice: {exc}") from None
+            raise ParameterError(f"{element.name} ({element.KIND}): its {where} cannot be written for ngspice: "
+                                 f"{exc}") from None
 
     used = {sym for law in [f.rate for f in laws.flows] + [st.rate for st in laws.states]
             for part in ((law.closed, law.opened) if isinstance(law, Branched) else (law,))
@@ -251,7 +253,7 @@ def generic_lines(element, ctx: Context) -> Written:
         # one C line per node, each with a name of its own (a tube's volume sits at both ends)
         cname = element.name if len(laws.capacitances) == 1 else f"{element.name}_{k}"
         out.lines.append(_capacitor(cname, node, float(cap.xreplace(dict(zip(s.constant_symbols, s.constants)))), ctx))
-    for k, st in enumerate(laws.states):
+    for st in laws.states:
         node = states[st.symbol]
         out.lines += [f"C{node} {node} 0 1 ic={fmt(st.initial)}", f"B{node} 0 {node} I = {text(st.rate, 'state rate')}"]
         out.probes[st.trace] = f"v({node})"
@@ -274,7 +276,8 @@ def context(circuit: Circuit, lean: bool = True) -> Context:
     folded = {}
     for e in circuit.elements:
         if isinstance(e, Bellows) and (e.c1 > 0 or not lean):
-            others = [(o, c) for o in circuit.elements if o is not e for n, c in _linear_caps(o, circuit) if n == e.node]
+            others = [(o, c) for o in circuit.elements if o is not e for n, c in _linear_caps(o,
+                                                                                              circuit) if n == e.node]
             if not others:
                 continue
             if any(c is None or (isinstance(o, Bellows) and not lean) for o, c in others):

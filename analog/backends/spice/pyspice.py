@@ -26,8 +26,8 @@ PySpice is imported only inside these functions (``import analog`` stays light).
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from pathlib import Path
-from typing import Sequence
 
 import numpy as np
 
@@ -159,7 +159,8 @@ def _vector(analysis, spice_name: str) -> np.ndarray:
     return np.asarray(table[key], dtype=float)
 
 
-def run_from_analysis(analysis, circuit: Circuit, saves: Sequence[str] | None = None, wall_s: float = float("nan")) -> Run:
+def run_from_analysis(analysis, circuit: Circuit, saves: Sequence[str] | None = None,
+                      wall_s: float = float("nan")) -> Run:
     """A ``Run`` (backend ``pyspice``) of the traces ``saves`` (None: the default saves) from a
     PySpice transient analysis of ``to_pyspice(circuit)``; ``wall_s``: the run's wall time (s)."""
     saves = circuit.check_saves(saves)

@@ -24,7 +24,8 @@ subcircuit stays readable. The expression itself, and so the model, is unchanged
 
 from __future__ import annotations
 
-from typing import Mapping, NamedTuple
+from collections.abc import Mapping
+from typing import NamedTuple
 
 import sympy as sp
 

@@ -21,8 +21,8 @@ failed Run's message lists each attempt and says what to change.
 from __future__ import annotations
 
 import re
+from collections.abc import Callable
 from dataclasses import replace
-from typing import Callable
 
 from analog.backends.result import Run, failed
 from analog.backends.settings import SpiceSettings

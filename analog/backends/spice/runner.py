@@ -89,7 +89,7 @@ class NgspiceSession:
     """The process's ngspice shared library, used one circuit at a time (thread-locked)."""
 
     _lock = threading.Lock()
-    _instance: "NgspiceSession | None" = None
+    _instance: NgspiceSession | None = None
 
     def __init__(self) -> None:
         logging.getLogger("PySpice").setLevel(logging.CRITICAL)  # its stderr judgement is replaced here
@@ -135,7 +135,7 @@ class NgspiceSession:
         return self._shared
 
     @classmethod
-    def get(cls) -> "NgspiceSession":
+    def get(cls) -> NgspiceSession:
         """The one session of this process, created on first use."""
         with cls._lock:
             if cls._instance is None:
