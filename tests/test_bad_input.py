@@ -252,3 +252,13 @@ def test_an_absurd_ngspice_run_is_refused_with_its_size(capsys):
     assert main(["simulate", "--duration", "1e9", "--backend", "spice"]) == 2
     err = capsys.readouterr().err
     assert "at least 1e+12 time points" in err and "GB of saved vectors" in err
+
+
+def test_a_circuit_parameter_name_without_its_element_is_refused_with_an_example():
+    # the message's example names the circuit's first valve (it once called the valves property)
+    from analog.circuit.parameters import split_name
+    from analog.scenes.scene import load_scene
+    circuit = load_scene("pinch-damping").circuit
+    valve = circuit.valves[0].name
+    with pytest.raises(ParameterError, match=rf"param: expected ELEMENT__FIELD \(e\.g\. {valve}__damping\)"):
+        split_name(circuit, "damping")

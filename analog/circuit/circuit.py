@@ -18,6 +18,7 @@ import re
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from functools import cached_property
+from typing import Any
 
 from analog.circuit.elements import Element, Valve
 from analog.circuit.elements.base import Laws
@@ -75,9 +76,9 @@ class Circuit:
         caps = {n for laws in self.element_laws.values() for n, _ in laws.capacitances}
         for node in sorted(nodes - {ATMOSPHERE} - set(driven)):
             if node not in caps:
-                users = ", ".join(e.name for e in self.elements if node in e.nodes())
+                using = ", ".join(e.name for e in self.elements if node in e.nodes())
                 raise ParameterError(
-                    f"node {node} (used by {users}) has no capacitance: add a chamber there or give "
+                    f"node {node} (used by {using}) has no capacitance: add a chamber there or give "
                     "a tube on it a volume c; the ODE has no algebraic nodes")
 
     # ------------------------------------------------------------------ structure
@@ -145,7 +146,8 @@ class Circuit:
         kPa/SLPM^2 orifice law)."""
         kind, _, rest = name.partition("(")
         if kind == "r":
-            return "kPa/SLPM^2" if self.element(rest[:-1]).law == "orifice" else "kPa/SLPM"
+            pinch: Any = self.element(rest[:-1])   # only a pinch has an r() trace, and a law
+            return "kPa/SLPM^2" if pinch.law == "orifice" else "kPa/SLPM"
         return {"p": "kPa", "x": "mm", "q": "SLPM", "v": "mL"}[kind]
 
     def default_saves(self) -> list[str]:

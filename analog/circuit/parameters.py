@@ -14,7 +14,7 @@ from __future__ import annotations
 from dataclasses import fields, replace
 
 from analog.circuit.circuit import Circuit
-from analog.circuit.elements import Valve
+from analog.circuit.elements import Element, Valve
 from analog.circuit.profiles import Profile
 from analog.model.params import ParameterError, ValveParams
 from analog.model.vocabulary import ALIASES
@@ -42,7 +42,7 @@ def split_name(circuit: Circuit, name: str, flag: str = "param") -> tuple[str, s
 
 
 def _example(circuit: Circuit) -> str:
-    valves = circuit.valves()
+    valves = circuit.valves
     return f"{valves[0].name}{SEP}damping" if valves else f"{circuit.elements[0].name}{SEP}..."
 
 
@@ -88,11 +88,13 @@ def with_value(circuit: Circuit, name: str, value: float) -> Circuit:
     element; an input over time becomes the constant ``value``)."""
     element, fld = split_name(circuit, name)
     e = circuit.element(element)
+    new: Element
     if isinstance(e, Valve) and fld == "damping" and e.damping is not None:
         new = replace(e, damping=Profile.constant(value))
     elif isinstance(e, Valve) and fld in _VALVE_PARAM_FIELDS:
         new = replace(e, valve=e.valve.with_overrides(**{fld: value}))
     else:
         old = getattr(e, fld)
-        new = replace(e, **{fld: Profile.constant(value) if isinstance(old, Profile) else value})
+        # every element kind is a dataclass (the base class itself is not one)
+        new = replace(e, **{fld: Profile.constant(value) if isinstance(old, Profile) else value})  # type: ignore[type-var]
     return replace(circuit, elements=tuple(new if x.name == element else x for x in circuit.elements))

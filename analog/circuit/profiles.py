@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import bisect
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 
@@ -37,9 +38,20 @@ class Profile:
                 hint = (f"; a step needs an edge, e.g. [{t0:g}, before], [{t0 + 1e-3:g}, after]" if t1 == t0 else "")
                 raise ParameterError(f"profile: times must increase strictly, got {t0} then {t1}{hint}")
         object.__setattr__(self, "points", tuple(pts))
-        object.__setattr__(self, "_t", np.array([p[0] for p in pts]))
-        object.__setattr__(self, "_v", np.array([p[1] for p in pts]))
-        object.__setattr__(self, "_times", [p[0] for p in pts])
+
+    # derived from the checked points on first use (cached in the instance, so the ODE's calls
+    # pay one attribute look-up, as before)
+    @cached_property
+    def _t(self) -> np.ndarray:
+        return np.array([p[0] for p in self.points])
+
+    @cached_property
+    def _v(self) -> np.ndarray:
+        return np.array([p[1] for p in self.points])
+
+    @cached_property
+    def _times(self) -> list[float]:
+        return [p[0] for p in self.points]
 
     @classmethod
     def constant(cls, value: float) -> Profile:

@@ -33,7 +33,7 @@ class CircuitSymbols:
     input, or a constant when the profile is constant).
     """
 
-    def __init__(self, driven: Mapping[str, Profile] = None) -> None:
+    def __init__(self, driven: Mapping[str, Profile] | None = None) -> None:
         self._driven = dict(driven or {})
         self._pressures: dict[str, sp.Expr] = {}
         self.states: dict[tuple[str, int], sp.Symbol] = {}

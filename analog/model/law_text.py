@@ -105,7 +105,9 @@ def _tokens(text: str) -> list[tuple[str, str, int, int]]:
     """(kind, text, column, end) of every token (column 1-based, end the 0-based index after
     it); the kinds of ``_REFUSED`` and ``other`` are kept so that the parser refuses the first
     offending token in reading order."""
-    return [(m.lastgroup, m.group(), m.start() + 1, m.end()) for m in _TOKEN.finditer(text) if m.lastgroup != "space"]
+    # every match is one named alternative, so lastgroup is always set
+    return [(m.lastgroup or "", m.group(), m.start() + 1, m.end()) for m in _TOKEN.finditer(text)
+            if m.lastgroup != "space"]
 
 
 def _refusal(token: tuple[str, str, int, int]) -> str | None:
@@ -134,7 +136,8 @@ class _Parser:
     def __init__(self, tokens, names: Mapping[str, sp.Expr], where: str, text: str = "") -> None:
         self.tokens, self.names, self.where, self.i = tokens, names, where, 0
         self.depth = 0
-        self.text, self.spans = text, {}
+        self.text = text
+        self.spans: dict[sp.Expr, str] = {}
 
     def span(self, first: int, expr: sp.Expr) -> sp.Expr:
         """Remember the text from token ``first`` to the last one taken as ``expr``'s."""

@@ -182,6 +182,7 @@ def mode_bounds(valve: ValveParams) -> ModeBounds:
     fo = folds(valve)
     x_snap = max(spring_extrema(valve, ph.OPEN).x_min_mm, valve.x_open_mm)
     if fo.coexistence:
+        assert fo.x_plus_mm is not None and fo.x_minus_mm is not None   # coexistence: both folds exist
         return ModeBounds(valve.x_open_mm, fo.x_plus_mm, fo.x_minus_mm, x_snap, True)
     return ModeBounds(valve.x_open_mm, x_snap, x_snap, x_snap, False)
 

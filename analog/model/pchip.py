@@ -19,6 +19,7 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 
 def secants(x: np.ndarray, y: np.ndarray) -> np.ndarray:
@@ -26,16 +27,16 @@ def secants(x: np.ndarray, y: np.ndarray) -> np.ndarray:
     return np.diff(y) / np.diff(x)
 
 
-def slopes(x: Sequence[float], y: Sequence[float], floor: Sequence[float] | None = None) -> np.ndarray:
+def slopes(x: ArrayLike, y: ArrayLike, floor: Sequence[float] | None = None) -> np.ndarray:
     """Fritsch-Butland slopes at the knots of strictly increasing data (x and y increasing).
 
     ``floor``: lowest end slopes (first, last), each at most its end secant; default 0 as
     scipy. With two knots the interpolant is the straight line (both slopes the secant)."""
-    x, y = np.asarray(x, float), np.asarray(y, float)
-    h, delta = np.diff(x), secants(x, y)
-    if len(x) == 2:
+    xs, ys = np.asarray(x, float), np.asarray(y, float)
+    h, delta = np.diff(xs), secants(xs, ys)
+    if len(xs) == 2:
         return np.array([delta[0], delta[0]])
-    d = np.empty(len(x))
+    d = np.empty(len(xs))
     # inner knots: the weighted harmonic mean of the two secants (all secants > 0 here)
     w1, w2 = 2 * h[1:] + h[:-1], h[1:] + 2 * h[:-1]
     d[1:-1] = (w1 + w2) / (w1 / delta[:-1] + w2 / delta[1:])
@@ -102,7 +103,7 @@ class Pieces:
         return best
 
 
-def pieces(x: Sequence[float], y: Sequence[float], floor: Sequence[float] | None = None) -> Pieces:
+def pieces(x: ArrayLike, y: ArrayLike, floor: Sequence[float] | None = None) -> Pieces:
     """The monotone cubic through (x, y) with the ``slopes`` (see ``Pieces``)."""
     xa, ya = np.asarray(x, float), np.asarray(y, float)
     d = slopes(xa, ya, floor)

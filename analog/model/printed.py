@@ -41,7 +41,7 @@ def rounding_interval(text: str) -> tuple[float, float]:
     d = Decimal(text.strip())
     if not d.is_finite():
         raise ValueError(f"rounding_interval: not a finite number: {text!r}")
-    half = Decimal(5).scaleb(d.as_tuple().exponent - 1)
+    half = Decimal(5).scaleb(int(d.as_tuple().exponent) - 1)   # an int: d is finite
     return float(d - half), float(d + half)
 
 

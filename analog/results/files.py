@@ -194,7 +194,7 @@ def write_run(out_dir: Path, results: Sequence[Run], summaries: list[dict], titl
     time series), summary.json (always: it says why a run failed), netlist.cir (when ngspice
     ran); returns the paths written."""
     from analog.results.plots import plot_run
-    files = {}
+    files: dict[str, str | bytes] = {}
     if any(r.ok for r in results):   # a folder of failed runs holds no empty table or figure
         files["timeseries.csv"] = valve_timeseries_csv(results)
     files["summary.json"] = to_json(summaries) + "\n"
