@@ -1,6 +1,7 @@
 """Exit 1 when this checkout's package or any requirement named in pyproject.toml (run-time and
-``test`` extras) is not installed for this Python; print what is missing. Used by setup.sh so
-that a dependency added to pyproject.toml is installed on machines that already have the rest."""
+the extras named as arguments, ``test`` when none) is not installed for this Python; print what
+is missing. Used by setup.sh so that a dependency added to pyproject.toml is installed on
+machines that already have the rest."""
 
 import importlib.metadata as md
 import pathlib
@@ -10,7 +11,8 @@ import tomllib
 
 root = pathlib.Path(__file__).resolve().parent.parent
 project = tomllib.loads((root / "pyproject.toml").read_text())["project"]
-wanted = project["dependencies"] + project["optional-dependencies"]["test"]
+extras = sys.argv[1:] or ["test"]
+wanted = project["dependencies"] + [r for e in extras for r in project["optional-dependencies"][e]]
 try:  # version specifiers too, where packaging is there (pip and setuptools bring it)
     from packaging.requirements import Requirement
 except ImportError:

@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # Set-up that both README commands share; `source` it (it sets PY, the Python to use).
 # Installs, only when missing: Debian's ngspice + libngspice0 (apt-get), and this package with
-# its test extras (pip, from PyPI). On a Debian whose python3 is "externally managed" (PEP 668)
+# its extras $EXTRAS (pip, from PyPI; default "test", test.sh adds "lint"). On a Debian whose python3 is "externally managed" (PEP 668)
 # or has no pip, the package goes into ./.venv (python3-venv from apt if needed). $PYTHON
 # overrides the choice. Nothing is downloaded from anywhere but Debian's archive and PyPI.
 set -euo pipefail
@@ -36,8 +36,10 @@ else
     PY=python3
   fi
 fi
-if ! "$PY" scripts/missing_requirements.py; then
+EXTRAS=${EXTRAS:-test}
+# shellcheck disable=SC2086  # the extras are separate arguments
+if ! "$PY" scripts/missing_requirements.py ${EXTRAS//,/ }; then
   echo "setup: installing softvalve-analog and its dependencies (PyPI) into $("$PY" -c 'import sys; print(sys.prefix)')"
-  "$PY" -m pip install -q --disable-pip-version-check -e ".[test]"
+  "$PY" -m pip install -q --disable-pip-version-check -e ".[$EXTRAS]"
 fi
 export PY

@@ -35,3 +35,16 @@ def test_the_compiled_back_end_loads_numba_only_when_it_runs():
     stmt += ("; c = Circuit((FlowSource('in', 'n', Profile.constant(1.0)), Chamber('c', 'n', 0.06), "
              "Tube('t', 'n', 'atm', 2.0))); simulate(c, 0.1, 'compiled')")
     assert _loaded_after(stmt) == ["numba"]
+
+
+def test_the_version_is_pyprojects_read_when_asked_for():
+    # one version, pyproject.toml's; importlib.metadata (60-90 ms to import) loads only on demand
+    import tomllib
+    from pathlib import Path
+
+    import analog
+    root = Path(__file__).resolve().parent.parent
+    assert analog.__version__ == tomllib.loads((root / "pyproject.toml").read_text())["project"]["version"]
+    code = "import analog, sys; print('importlib.metadata' in sys.modules)"
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert out.stdout.strip() == "False"

@@ -30,12 +30,21 @@ class OneLineParser(argparse.ArgumentParser):
         self.exit(2, f"{self.prog}: error: {message} (see {self.prog} --help)\n")
 
 
+class _VersionAction(argparse.Action):
+    """``--version``: the version is read when asked for, so that building the parser (every
+    command's start) does not import ``importlib.metadata``."""
+
+    def __call__(self, parser, namespace, values, option_string=None):
+        from analog import __version__
+        print(f"softvalve-analog {__version__}")   # on stdout, as argparse's own version action
+        parser.exit(0)
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The ``analog`` argument parser."""
-    from analog import __version__
     parser = OneLineParser(prog="analog", description="softvalve-analog: soft hysteretic pneumatic valves as an "
                            "ngspice analogue, cross-checked against a scipy reference ODE and a compiled back end")
-    parser.add_argument("--version", action="version", version=f"softvalve-analog {__version__}")
+    parser.add_argument("--version", action=_VersionAction, nargs=0, help="show the version and exit")
     sub = parser.add_subparsers(dest="command", required=True, parser_class=OneLineParser)
     for module in SUBCOMMANDS:
         module.register(sub)

@@ -73,7 +73,7 @@ class KernelStats(NamedTuple):
         knows the layout."""
         return cls(*(int(stats[i]) for i in range(len(STAT_FIELDS))))
 
-    def __add__(self, other: object) -> KernelStats:   # type: ignore[override]
+    def __add__(self, other: object) -> KernelStats:
         """Slot-wise sum (a stiff run's explicit attempt plus its Rosenbrock restart), not the
         tuple concatenation."""
         if not isinstance(other, KernelStats):
