@@ -22,18 +22,17 @@ from __future__ import annotations
 import argparse
 import csv
 import io
-import json
 import math
 import statistics
 import sys
 import time
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 from pathlib import Path
 
 from analog.backends.simulate import BACKENDS, run_here
 from analog.backends.spice.netlist import valve_measures
 from analog.circuit.single_valve import single_valve_circuit
-from analog.results.files import write_atomic
+from analog.results.files import to_json, write_atomic
 from analog.model.params import ValveSystem
 from analog.backends.result import Run, failed
 from analog.backends.settings import CompiledSettings, ScipySettings, SpiceSettings
@@ -155,7 +154,8 @@ def run_once(cfg: Config, case: cs.Case) -> Run:
         if cfg.backend == "spice":   # no retry ladder: the study measures each setting as it is
             from analog.backends.spice.backend import simulate_spice
             return simulate_spice(circuit, case.duration_s, cfg.spice, measures=measures)
-        return run_here(circuit, case.duration_s, cfg.backend, cfg.spice or SpiceSettings(), cfg.scipy or ScipySettings(),
+        return run_here(circuit, case.duration_s, cfg.backend, cfg.spice or SpiceSettings(),
+                        cfg.scipy or ScipySettings(),
                         None, True, measures, cfg.compiled or CompiledSettings())
     except (ArithmeticError, ValueError, RuntimeError) as exc:  # one bad point must not end the study
         return failed(cfg.backend, f"{type(exc).__name__}: {exc}", time.perf_counter() - t0)
@@ -217,7 +217,7 @@ def combine_sweep(rows: list[dict], name: str) -> list[dict]:
     for r in rows:
         by_label.setdefault(r["label"], []).append(r)
     out = []
-    for label, group in by_label.items():
+    for group in by_label.values():
         row = dict(group[0], case=name)
         row["wall_s"] = sum(g["wall_s"] for g in group)
         row["status"] = "ok" if all(g["status"] == "ok" for g in group) else "failed"
@@ -295,9 +295,8 @@ def to_csv(rows: list[dict]) -> str:
 def plot(rows: list[dict], panels: list[tuple[str, str]]) -> bytes:
     """PNG: error against median wall time, log-log, one curve per family, one panel per
     (case, metric); ngspice curves solid, scipy dashed, the compiled back end dotted and black."""
-    import matplotlib
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    from analog.results.plots import pyplot, to_png
+    plt = pyplot()
 
     n = len(panels)
     ncol = 2 if n > 1 else 1
@@ -333,10 +332,7 @@ def plot(rows: list[dict], panels: list[tuple[str, str]]) -> bytes:
         ax.axis("off")
     handles, labels = axes.flat[0].get_legend_handles_labels()
     fig.legend(handles, labels, loc="outside lower center", ncol=4, fontsize=7)
-    buf = io.BytesIO()
-    fig.savefig(buf, format="png", dpi=100)
-    plt.close(fig)
-    return buf.getvalue()
+    return to_png(fig, dpi=100)
 
 
 def check_presets(case: cs.Case, ref: Reference, repeats: int) -> list[dict]:
@@ -363,7 +359,8 @@ def scaling(durations: tuple[float, ...], repeats: int) -> list[dict]:
     by run, so that a change of the machine's load hits both alike."""
     from analog.backends.presets import PRESETS
     p = PRESETS["balanced"]
-    cfgs = [Config("spice", "balanced spice", 0.0, spice=p.spice), Config("scipy", "balanced scipy", 0.0, scipy=p.scipy)]
+    cfgs = [Config("spice", "balanced spice", 0.0, spice=p.spice), Config("scipy", "balanced scipy", 0.0,
+                                                                          scipy=p.scipy)]
     out = []
     for d in durations:
         case = cs.oscillator(d)
@@ -400,7 +397,7 @@ def recheck_targets(out_dir: Path, repeats: int = REPEATS, pairs: int = 15) -> d
     h.update(spice_error=bal["err_headline"], scipy_error=fastest["err_headline"])
     out = {"command": "python -m compare.work_precision --recheck-targets", "head_to_head": h,
            "scaling": scaling((10.0, 100.0, 1000.0), repeats)}
-    write_atomic(out_dir / "targets_recheck.json", json.dumps(_jsonable(out), indent=2) + "\n")
+    write_atomic(out_dir / "targets_recheck.json", to_json(out) + "\n")
     return out
 
 
@@ -445,7 +442,8 @@ def study(quick: bool, out_dir: Path, repeats: int = REPEATS, log=print) -> dict
         rows += combine_sweep(sweep_rows, "inflow-sweep")
         log(f"inflow sweep: {len(sweep_cfgs)} configurations x {len(sweep)} inflows")
     fr = fronts(rows)
-    monotone = {f"{c}/{m}/{b}": front_is_monotone(f) for c, ms in fr.items() for m, bs in ms.items() for b, f in bs.items()}
+    monotone = {f"{c}/{m}/{b}": front_is_monotone(f) for c, ms in fr.items() for m, bs in ms.items() for b,
+                f in bs.items()}
     osc = case_list[0]
     presets = check_presets(osc, refs[osc.name], repeats)
     candidates = {}
@@ -459,7 +457,8 @@ def study(quick: bool, out_dir: Path, repeats: int = REPEATS, log=print) -> dict
         "repeats": repeats, "configs": len(configs),
         "reference": {n: {"method": r.method, "rtol": r.rtol, "features": r.features.as_dict(),
                           "convergence_halving_rtol": conv.get(n), "wall_s": r.wall_s} for n, r in refs.items()},
-        "fronts": {c: {m: {b: [list(p) for p in f] for b, f in bs.items()} for m, bs in ms.items()} for c, ms in fr.items()},
+        "fronts": {c: {m: {b: [list(p) for p in f] for b, f in bs.items()} for m, bs in ms.items()} for c,
+                   ms in fr.items()},
         "fronts_monotone": all(monotone.values()),
         "presets": [{k: p[k] for k in ("preset", "backend", "stated_error", "err_headline", "err_period",
                                           "err_peaks", "wall_s", "meets")} for p in presets],
@@ -468,7 +467,8 @@ def study(quick: bool, out_dir: Path, repeats: int = REPEATS, log=print) -> dict
         "head_to_head": head_to_head_balanced(rows, osc, configs),
         "preset_candidates": candidates,
     }
-    smallest = min((r["err_headline"] for r in rows if r["err_headline"] > 0 and math.isfinite(r["err_headline"])), default=float("nan"))
+    smallest = min((r["err_headline"] for r in rows if r["err_headline"] > 0 and math.isfinite(r["err_headline"])),
+                   default=float("nan"))
     summary["smallest_error"] = smallest
     summary["reference_floor"] = max((v for c in conv.values() for v in c.values() if not math.isnan(v)), default=None)
     summary["study_wall_s"] = time.perf_counter() - t_start
@@ -482,11 +482,11 @@ def study(quick: bool, out_dir: Path, repeats: int = REPEATS, log=print) -> dict
     write_atomic(out_dir / ("work_precision_quick.png" if quick else "work_precision.png"), plot(rows, panels))
     write_atomic(out_dir / ("pareto_quick.csv" if quick else "pareto.csv"), pareto_csv(fr))
     json_path = out_dir / ("study_quick.json" if quick else "study.json")
-    write_atomic(json_path, json.dumps(_jsonable(summary), indent=2) + "\n")
+    write_atomic(json_path, to_json(summary) + "\n")
     if not quick:   # last, so that a long scaling run cannot cost the study's outputs
         summary["scaling"] = scaling((10.0, 100.0, 1000.0), repeats)
         summary["study_wall_s"] = time.perf_counter() - t_start
-        write_atomic(json_path, json.dumps(_jsonable(summary), indent=2) + "\n")
+        write_atomic(json_path, to_json(summary) + "\n")
     return summary
 
 
@@ -527,7 +527,8 @@ def head_to_head_balanced(rows: list[dict], case: cs.Case, configs: list[Config]
 def targets(rows: list[dict], case: str, presets: list[dict]) -> dict:
     """The issue's targets, measured: PySpice overhead, balanced preset against the fastest
     scipy configuration of the grid at the same error."""
-    spice = [r for r in rows if r["backend"] == "spice" and r["status"] == "ok" and math.isfinite(r["pyspice_over_analysis"])]
+    spice = [r for r in rows
+             if r["backend"] == "spice" and r["status"] == "ok" and math.isfinite(r["pyspice_over_analysis"])]
     ratios = sorted(r["pyspice_over_analysis"] for r in spice)
     walls = sorted(r["wall_over_analysis"] for r in spice)
     # ngspice reports its analysis time in whole milliseconds: only runs of >= 50 ms say much
@@ -537,7 +538,8 @@ def targets(rows: list[dict], case: str, presets: list[dict]) -> dict:
            "pyspice_over_analysis_max": ratios[-1] if ratios else None,
            "pyspice_over_analysis_max_runs_over_50ms": long_runs[-1] if long_runs else None,
            "pyspice_over_analysis_median_runs_over_50ms": statistics.median(long_runs) if long_runs else None,
-           "pyspice_over_analysis_p90_runs_over_50ms": long_runs[int(0.9 * (len(long_runs) - 1))] if long_runs else None,
+           "pyspice_over_analysis_p90_runs_over_50ms":
+               long_runs[int(0.9 * (len(long_runs) - 1))] if long_runs else None,
            "spice_runs_over_50ms": len(long_runs),
            "wall_over_analysis_median": statistics.median(walls) if walls else None}
     if bal is not None:
@@ -577,18 +579,6 @@ def pareto_csv(fr: dict) -> str:
                 for i, (t, e, label) in enumerate(front):
                     w.writerow((case, m, b, i, repr(t), repr(e), label))
     return buf.getvalue()
-
-
-def _jsonable(v):
-    if isinstance(v, dict):
-        return {k: _jsonable(x) for k, x in v.items()}
-    if isinstance(v, (list, tuple)):
-        return [_jsonable(x) for x in v]
-    if isinstance(v, float) and not math.isfinite(v):
-        return None if math.isnan(v) else ("inf" if v > 0 else "-inf")
-    if hasattr(v, "item"):
-        return v.item()
-    return v
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:

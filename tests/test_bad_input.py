@@ -43,7 +43,8 @@ NUMERIC_FLAGS = {"--qin": "q_in_slpm", "--damping": "damping", "--rho": "rho", "
 #: What each flag allows (the documented ranges): an accepted value must lie inside.
 ALLOWED = {"--qin": lambda v: v >= 0, "--damping": lambda v: v > 0, "--rho": lambda v: 0 <= v <= 1,
            "--c0": lambda v: v > 0, "--duration": lambda v: v > 0, "--dp0": lambda v: v >= -P_ATM_KPA,
-           "--x0": lambda v: INITIAL.travel_mm[0] <= v <= INITIAL.travel_mm[1], "--reltol": lambda v: 0 < v < 1, "--tstep": lambda v: v > 0,
+           "--x0": lambda v: INITIAL.travel_mm[0] <= v <= INITIAL.travel_mm[1], "--reltol": lambda v: 0 < v < 1,
+           "--tstep": lambda v: v > 0,
            "--tmax": lambda v: v > 0, "--rtol": lambda v: 0 < v < 1, "--atol": lambda v: v > 0}
 VALVE_FIELDS = [f.name for f in fields(ValveParams)]
 
@@ -251,3 +252,13 @@ def test_an_absurd_ngspice_run_is_refused_with_its_size(capsys):
     assert main(["simulate", "--duration", "1e9", "--backend", "spice"]) == 2
     err = capsys.readouterr().err
     assert "at least 1e+12 time points" in err and "GB of saved vectors" in err
+
+
+def test_a_circuit_parameter_name_without_its_element_is_refused_with_an_example():
+    # the message's example names the circuit's first valve (it once called the valves property)
+    from analog.circuit.parameters import split_name
+    from analog.scenes.scene import load_scene
+    circuit = load_scene("pinch-damping").circuit
+    valve = circuit.valves[0].name
+    with pytest.raises(ParameterError, match=rf"param: expected ELEMENT__FIELD \(e\.g\. {valve}__damping\)"):
+        split_name(circuit, "damping")

@@ -3,7 +3,6 @@ location against a tight reference, agreement with DOP853 and with the scipy bac
 on-disk cache, and refusals that name what they refuse."""
 
 import json
-import os
 import subprocess
 import sys
 
@@ -11,6 +10,7 @@ import numpy as np
 import pytest
 
 from analog.backends.compiled.backend import prepare, run_kernel, simulate_compiled
+from analog.backends.compiled.records import KernelStatus
 from analog.backends.compiled.codegen import MAX_VALVES, CompileError
 from analog.backends.settings import CompiledSettings
 from analog.backends.simulate import simulate, simulate_valve
@@ -42,8 +42,9 @@ def test_fixed_steps_converge_at_fifth_order():
     p = prepare(_rc_circuit())
     errs = []
     for h in (0.1, 0.05, 0.025):
-        t, y, stats, status, _, _ = run_kernel(p, 1.0, CompiledSettings(rtol=0.5, atol=1.0, max_step_s=h, method="dopri5"))
-        assert status == 0 and stats[2] == 0          # no rejected step
+        t, y, stats, status, _, _ = run_kernel(p, 1.0, CompiledSettings(rtol=0.5, atol=1.0, max_step_s=h,
+                                                                        method="dopri5"))
+        assert status == KernelStatus.OK and stats.rejected == 0          # no rejected step
         errs.append(abs(y[0, -1] - _rc_exact(1.0)))
     orders = np.log2(np.array(errs[:-1]) / np.array(errs[1:]))
     assert np.all(orders > 4.6) and np.all(orders < 5.6), orders
@@ -57,7 +58,7 @@ def test_the_rosenbrock_methods_converge_at_their_order(method, order):
     for h in (0.1, 0.05, 0.025):
         t, y, stats, status, _, _ = run_kernel(p, 1.0, CompiledSettings(rtol=0.5, atol=1.0, max_step_s=h,
                                                                        method=method))
-        assert status == 0 and stats[2] == 0
+        assert status == KernelStatus.OK and stats.rejected == 0
         errs.append(abs(y[0, -1] - _rc_exact(1.0)))
     orders = np.log2(np.array(errs[:-1]) / np.array(errs[1:]))
     assert np.all(orders > order - 0.25) and np.all(orders < order + 0.25), orders
@@ -265,10 +266,25 @@ def test_max_steps_bounds_an_absurd_request():
 
 
 @pytest.mark.compiled
+def test_the_kernel_codes_and_counts_are_the_named_records():
+    # the compiled code returns the enum's integers, and a run's counts are the array's slots
+    from analog.backends.compiled import kernel as kn
+    from analog.backends.compiled.records import STAT_FIELDS, KernelStats, status_message
+    assert {s.name: int(s) for s in KernelStatus} == {s.name: getattr(kn, s.name) for s in KernelStatus}
+    assert status_message(7.0) == KernelStatus.SINGULAR.message and status_message(99) == "status 99"
+    p = prepare(_rc_circuit())
+    run = run_kernel(p, 1.0, CompiledSettings(method="dopri5"))
+    assert run.status is KernelStatus.OK and run.method == "dopri5"
+    assert tuple(run.stats._asdict()) == STAT_FIELDS and run.stats.steps > 0 and run.stats.nfev > run.stats.steps
+    assert run.stats + run.stats == KernelStats(*(2 * v for v in run.stats))
+    assert run.stats.attempts == run.stats.steps + run.stats.rejected
+
+
+@pytest.mark.compiled
 def test_abort_flag_stops_the_kernel():
     p = prepare(_rc_circuit())
     t, y, stats, status, t_end, _ = run_kernel(p, 100.0, CompiledSettings(max_step_s=1e-4), np.ones(1, np.int64))
-    assert status == 5 and t_end == 0.0
+    assert status == KernelStatus.ABORTED and t_end == 0.0
 
 
 @pytest.mark.compiled
@@ -276,8 +292,10 @@ def test_a_second_process_loads_the_compiled_code_from_the_cache(first_compile):
     assert first_compile.returncode == 0, first_compile.stderr
     # the first compile rendered one module (and numba wrote its machine code beside it)
     assert len(list(first_compile.folder.glob("softvalve_circuit_*.py"))) == 1
-    code = ("import json, sys; from analog.backends.compiled import codegen; from analog.backends.simulate import simulate;"
-            "from analog.circuit import single_valve_circuit; from analog.model.params import INITIAL, InitialState, ValveSystem;"
+    code = ("import json, sys; from analog.backends.compiled import codegen;"
+            "from analog.backends.simulate import simulate;"
+            "from analog.circuit import single_valve_circuit;"
+            "from analog.model.params import INITIAL, InitialState, ValveSystem;"
             "qin = float(sys.argv[1]);"
             "c = single_valve_circuit(ValveSystem(INITIAL, qin), InitialState.closed(INITIAL));"
             "rendered = [];"
@@ -288,8 +306,9 @@ def test_a_second_process_loads_the_compiled_code_from_the_cache(first_compile):
             "print(json.dumps({'hits': sum(m.integrate.stats.cache_hits.values()),"
             " 'misses': sum(m.integrate.stats.cache_misses.values()), 'rendered': len(rendered),"
             " 'built': 'analog.circuit.symbols' in sys.modules}))")
-    runs = {qin: json.loads(subprocess.run([sys.executable, "-c", code, qin], env=first_compile.env, capture_output=True,
-                                           text=True, check=True, timeout=600).stdout) for qin in ("4", "5.5")}
+    runs = {qin: json.loads(subprocess.run([sys.executable, "-c", code, qin], env=first_compile.env,
+                                           capture_output=True, text=True, check=True, timeout=600).stdout)
+            for qin in ("4", "5.5")}
     # the circuit of the first run: its kept layout, no law built (the circuit's symbols are
     # made only for its laws); another Q_in: the same structure, found through the index (the
     # laws built, nothing rendered); both load numba's machine code

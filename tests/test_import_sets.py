@@ -104,5 +104,6 @@ def test_a_compiled_run_of_a_kept_circuit_loads_no_sympy_and_none_of_scipys_nume
             "print(' '.join(sorted(k for k in sys.modules if k.startswith('scipy.'))))\n")
     scipy_modules = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
                                    check=True).stdout.split()
-    ours = [m for m in scipy_modules if m.split(".")[1] in ("optimize", "integrate", "interpolate", "special", "sparse")]
+    heavy_parts = ("optimize", "integrate", "interpolate", "special", "sparse")
+    ours = [m for m in scipy_modules if m.split(".")[1] in heavy_parts]
     assert ours == [], ours

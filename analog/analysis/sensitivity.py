@@ -25,8 +25,8 @@ import functools
 import itertools
 import math
 import time
+from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Callable
 
 import numpy as np
 
@@ -167,7 +167,8 @@ OUTPUTS: dict[str, Output] = {o.name: o for o in (
            _b_min, OUTPUT_POINTS["b_min"], frozenset({"damping"}),
            paper=1230.0, paper_says="1230 N s/mm at psi = 10, Q_in = 15 (Sec. 4.3)"),
     Output("psi_cusp", "psi_cusp", "1/mm", "psi below which regulation and fully open cannot coexist (Sec. 4.2; "
-           "0 where they coexist at every psi), c_i and s_inf kept", _psi_cusp, OUTPUT_POINTS["psi_cusp"], _EQ19 | {"psi_per_mm"},
+           "0 where they coexist at every psi), c_i and s_inf kept", _psi_cusp, OUTPUT_POINTS["psi_cusp"],
+           _EQ19 | {"psi_per_mm"},
            paper=0.22, paper_says="psi_cusp ~ 0.22 /mm (Sec. 4.2, c_i and s_inf refitted per psi)"),
     Output("psi_cusp_refit", "psi_cusp", "1/mm", "psi_cusp with c_i and s_inf refitted at each psi to the "
            "example open-state data (the Fig. 3 power law), as the paper refits to its measurements",
@@ -241,7 +242,8 @@ def default_names(model: str, output: Output) -> list[str]:
     return [k for k in TABLES[model] if k != "A_v" and k not in output.ignores]
 
 
-def make_ranges(system: ValveSystem, model: str, specs: list[tuple[str, float | None, float | None]]) -> list[ParamRange]:
+def make_ranges(system: ValveSystem, model: str, specs: list[tuple[str, float | None,
+                                                                   float | None]]) -> list[ParamRange]:
     """ParamRanges for ``specs`` ((field, lo, hi), lo/hi None for the rounding interval of the
     printed constant, ``model.printed``); each end is checked to be a valid parameter value."""
     out, seen = [], set()
@@ -270,7 +272,7 @@ def make_ranges(system: ValveSystem, model: str, specs: list[tuple[str, float | 
 
 # --- the analysis --------------------------------------------------------------------------
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, kw_only=True)
 class ParamEffect:
     """What one parameter does to the output: the one-at-a-time values at the ends of its
     interval and their span (output units) and share of the box's range; the local derivative
@@ -298,7 +300,7 @@ class ParamEffect:
         return dict(self.__dict__)
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, kw_only=True)
 class Sensitivity:
     """The result: the output at the nominal point and its range over the box (with the
     parameter values of the extremes), the effect of each parameter, the dominant one, how many
@@ -414,20 +416,21 @@ def sensitivity(system: ValveSystem, output: str | Output, ranges: list[ParamRan
     for (r, ylo, yhi, deriv, err), share in zip(effects_raw, shares):
         span = abs(yhi - ylo) if math.isfinite(ylo) and math.isfinite(yhi) else math.nan
         effects.append(ParamEffect(
-            r.name, r.nominal, r.lo, r.hi, r.source, ylo, yhi, span,
-            span / y_range if y_range > 0 else math.nan, deriv, err,
-            deriv * r.nominal / y0 if r.nominal != 0 and y0 != 0 else math.nan,
-            deriv * r.half_width, share))
+            name=r.name, nominal=r.nominal, lo=r.lo, hi=r.hi, source=r.source, y_lo=ylo, y_hi=yhi, span=span,
+            share_of_range=span / y_range if y_range > 0 else math.nan, derivative=deriv, derivative_error=err,
+            elasticity=deriv * r.nominal / y0 if r.nominal != 0 and y0 != 0 else math.nan,
+            change_per_half_width=deriv * r.half_width, variance_share=share))
     spans = [e.span if math.isfinite(e.span) else -1.0 for e in effects]
     dominant = effects[int(np.argmax(spans))].name
     n_failed = sum(1 for v in cache.values() if not math.isfinite(v))
     corners_text = f"the {len(corners)} corners of the box" if corners else \
         f"no corners (d = {d} > {MAX_CORNER_DIM})"
-    return Sensitivity(out.name, out.symbol, out.unit, y0, float(ys[i_min]), float(ys[i_max]),
-                       good[i_min][0], good[i_max][0], tuple(effects), dominant, r2, len(corners), len(lhs),
-                       len(cache), n_failed, tuple(sampled),
-                       METHOD.format(corners=corners_text, lhs=len(lhs), seed=seed), out.paper, out.paper_says,
-                       time.perf_counter() - t0)
+    return Sensitivity(output=out.name, symbol=out.symbol, unit=out.unit, nominal_value=y0,
+                       minimum=float(ys[i_min]), maximum=float(ys[i_max]), at_minimum=good[i_min][0],
+                       at_maximum=good[i_max][0], effects=tuple(effects), dominant=dominant, linear_r2=r2,
+                       n_corners=len(corners), n_lhs=len(lhs), n_evaluations=len(cache), n_failed=n_failed,
+                       samples=tuple(sampled), method=METHOD.format(corners=corners_text, lhs=len(lhs), seed=seed),
+                       paper=out.paper, paper_says=out.paper_says, seconds=time.perf_counter() - t0)
 
 
 def _variance_shares(ranges: list[ParamRange], sampled: list[tuple[dict, float]]) -> tuple[list, float | None]:

@@ -37,7 +37,7 @@ from analog.backends.ode.grazing import grazing_time, may_graze
 from analog.model import physics as ph
 from analog.model.numeric import branch_rhs
 from analog.model.numeric import ValveFunctions
-from analog.model.params import ParameterError, ValveSystem, _check
+from analog.model.params import ParameterError, ValveSystem, check_number
 
 #: Consecutive zero-length segments at x_open after which a run is declared chattering (a
 #: safeguard: true sliding is detected at the crossing and integrated along x_open).
@@ -60,7 +60,7 @@ class FlowSettings:
 
     def __post_init__(self) -> None:
         for name in ("rtol", "atol", "t_max_s"):
-            object.__setattr__(self, name, _check(name, getattr(self, name), positive=True))
+            object.__setattr__(self, name, check_number(name, getattr(self, name), positive=True))
         if self.method not in ("LSODA", "Radau", "BDF", "DOP853", "RK45"):
             raise ParameterError(f"method: expected a solve_ivp method, got {self.method!r}")
 
@@ -218,7 +218,9 @@ def integrate(system: ValveSystem, dp0_kpa: float, x0_mm: float, lines: list[Lin
             sol = solve_ivp(slide_rhs, (t, settings.t_max_s), [y[0]], method="LSODA",
                             rtol=settings.rtol, atol=settings.atol,
                             events=[exit_open, exit_closed, on_level])
-            ts.append(sol.t[1:]); dps.append(sol.y[0, 1:]); xs.append(np.full(len(sol.t) - 1, x_open))
+            ts.append(sol.t[1:])
+            dps.append(sol.y[0, 1:])
+            xs.append(np.full(len(sol.t) - 1, x_open))
             if sol.status == -1:
                 stopped = "failed"
                 break
@@ -250,7 +252,9 @@ def integrate(system: ValveSystem, dp0_kpa: float, x0_mm: float, lines: list[Lin
             stopped = "failed"
             break
         if sol.status == -1:
-            ts.append(sol.t[1:]); dps.append(sol.y[0, 1:]); xs.append(sol.y[1, 1:])
+            ts.append(sol.t[1:])
+            dps.append(sol.y[0, 1:])
+            xs.append(sol.y[1, 1:])
             stopped = "failed"
             break
         # solve_ivp tests x_open at step ends only; a crossing in and out inside one step comes
@@ -263,7 +267,9 @@ def integrate(system: ValveSystem, dp0_kpa: float, x0_mm: float, lines: list[Lin
             dps.append(np.append(sol.y[0, keep][1:], y_graze[0]))
             xs.append(np.append(sol.y[1, keep][1:], x_open))
         else:
-            ts.append(sol.t[1:]); dps.append(sol.y[0, 1:]); xs.append(sol.y[1, 1:])
+            ts.append(sol.t[1:])
+            dps.append(sol.y[0, 1:])
+            xs.append(sol.y[1, 1:])
         t0 = t
         if t_graze is not None:
             t, y = float(t_graze), np.array(y_graze, float)

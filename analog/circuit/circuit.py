@@ -15,14 +15,18 @@ chamber there).
 from __future__ import annotations
 
 import re
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from functools import cached_property
-from typing import Mapping, Sequence
+from typing import TYPE_CHECKING, Any
 
 from analog.circuit.elements import Element, Valve
 from analog.circuit.elements.base import Laws
-from analog.model.checks import ATMOSPHERE, check_node, check_number
+from analog.model.checks import ATMOSPHERE, check_node
 from analog.model.params import ParameterError, check_gauge_kpa
+
+if TYPE_CHECKING:   # sympy: imported where the laws are built
+    from analog.circuit.symbols import CircuitSymbols
 
 #: The title goes into the netlist's first (comment) line: one line of plain characters only.
 SAFE_TITLE = re.compile(r"^[A-Za-z0-9 ,.:=()_+\-/]{0,120}$")
@@ -74,9 +78,9 @@ class Circuit:
         caps = {n for e in self.elements for n in e.capacitance_nodes()}   # without the laws (sympy)
         for node in sorted(nodes - {ATMOSPHERE} - set(driven)):
             if node not in caps:
-                users = ", ".join(e.name for e in self.elements if node in e.nodes())
+                using = ", ".join(e.name for e in self.elements if node in e.nodes())
                 raise ParameterError(
-                    f"node {node} (used by {users}) has no capacitance: add a chamber there or give "
+                    f"node {node} (used by {using}) has no capacitance: add a chamber there or give "
                     "a tube on it a volume c; the ODE has no algebraic nodes")
 
     # ------------------------------------------------------------------ structure
@@ -146,7 +150,8 @@ class Circuit:
         kPa/SLPM^2 orifice law)."""
         kind, _, rest = name.partition("(")
         if kind == "r":
-            return "kPa/SLPM^2" if self.element(rest[:-1]).law == "orifice" else "kPa/SLPM"
+            pinch: Any = self.element(rest[:-1])   # only a pinch has an r() trace, and a law
+            return "kPa/SLPM^2" if pinch.law == "orifice" else "kPa/SLPM"
         return {"p": "kPa", "x": "mm", "q": "SLPM", "v": "mL"}[kind]
 
     def default_saves(self) -> list[str]:

@@ -10,8 +10,8 @@ compiled code by structure and pass the numbers as arguments.
 
 from __future__ import annotations
 
-from functools import lru_cache
-from typing import Mapping
+from collections.abc import Mapping
+from functools import cache
 
 import sympy as sp
 
@@ -19,7 +19,7 @@ from analog.circuit.profiles import Profile
 from analog.model.checks import ATMOSPHERE
 
 
-@lru_cache(maxsize=None)
+@cache
 def _symbol(name: str) -> sp.Symbol:
     """A real symbol by name, made once (making a sympy symbol is most of a small circuit's
     set-up when every circuit of a sweep makes its own)."""
@@ -33,7 +33,7 @@ class CircuitSymbols:
     input, or a constant when the profile is constant).
     """
 
-    def __init__(self, driven: Mapping[str, Profile] = None) -> None:
+    def __init__(self, driven: Mapping[str, Profile] | None = None) -> None:
         self._driven = dict(driven or {})
         self._pressures: dict[str, sp.Expr] = {}
         self.states: dict[tuple[str, int], sp.Symbol] = {}

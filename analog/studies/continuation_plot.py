@@ -9,8 +9,6 @@ from __future__ import annotations
 
 import math
 
-_STABLE = "tab:green"
-_UNSTABLE = "tab:red"
 _CURVE_COLOURS = {"hopf": "tab:blue", "fold": "tab:orange", "lpc": "tab:purple", "grazing": "tab:purple"}
 #: the branches drawn in the parameter plane: curves of special points in two parameters
 _PLANE_KINDS = tuple(_CURVE_COLOURS)
@@ -38,8 +36,8 @@ def default_state(run) -> str:
 
 def continuation_figure(run, state: str | None = None):
     """A matplotlib figure of ``run`` (an ``analysis.continuation.record.Continuation``)."""
-    from analog.studies.figures import _plt
-    plt = _plt()
+    from analog.results.plots import STABLE_COLOUR, UNSTABLE_COLOUR, pyplot
+    plt = pyplot()
     two = run.param2 is not None and any(b.kind in _PLANE_KINDS for b in run.branches)
     fig, axes = plt.subplots(1, 2 if two else 1, figsize=(11 if two else 6.5, 4.2), squeeze=False)
     state = state or default_state(run)
@@ -51,7 +49,8 @@ def continuation_figure(run, state: str | None = None):
         for i, j, stable in _runs(xs, [p["stable"] for p in b.points]):
             lab = ("stable" if stable else "unstable") if stable not in labelled else None
             labelled.add(stable)
-            ax.plot(xs[i:j], ys[i:j], "-" if stable else "--", color=_STABLE if stable else _UNSTABLE, lw=1.6, label=lab)
+            colour = STABLE_COLOUR if stable else UNSTABLE_COLOUR
+            ax.plot(xs[i:j], ys[i:j], "-" if stable else "--", color=colour, lw=1.6, label=lab)
         for s in b.special:
             ax.plot(s[run.param], s["state"][state], _MARKERS.get(s["type"], "o"), color="k", ms=6, mfc="white")
             ax.annotate(s["type"], (s[run.param], s["state"][state]), textcoords="offset points", xytext=(4, 4),
@@ -75,7 +74,8 @@ def continuation_figure(run, state: str | None = None):
     ax.set_ylabel(state)
     if run.param == "damping" or (run.range[0] > 0 and run.range[1] / run.range[0] > 100):
         ax.set_xscale("log")
-    ax.set_title(f"equilibria{' and cycles' if any(b.kind == 'cycle' for b in run.branches) else ''} of the {run.circuit}", fontsize=9)
+    ax.set_title(f"equilibria{' and cycles' if any(b.kind == 'cycle' for b in run.branches) else ''} of the "
+                 f"{run.circuit}", fontsize=9)
     ax.legend(fontsize=8, loc="best")
     if two:
         ax2 = axes[0][1]

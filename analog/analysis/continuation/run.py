@@ -19,7 +19,7 @@ from analog.analysis.continuation.problems import Axis
 from analog.analysis.continuation.record import Continuation
 from analog.circuit.circuit import Circuit
 from analog.circuit.parameters import value_of
-from analog.model.params import InitialState, ParameterError, ValveSystem, _check
+from analog.model.params import InitialState, ParameterError, ValveSystem, check_number
 from analog.model.vocabulary import canonical
 
 #: The single valve's circuit names of its system quantities (``circuit.single_valve``).
@@ -39,7 +39,7 @@ def single_valve_family_circuit(system: ValveSystem) -> Circuit:
 
 
 def _range(flag: str, lo: float, hi: float) -> tuple[float, float]:
-    lo, hi = _check(f"{flag} from", lo), _check(f"{flag} to", hi)
+    lo, hi = check_number(f"{flag} from", lo), check_number(f"{flag} to", hi)
     if not lo < hi:
         raise ParameterError(f"{flag}: the range needs from < to, got {lo:g} .. {hi:g}")
     return lo, hi

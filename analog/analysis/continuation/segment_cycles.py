@@ -189,9 +189,7 @@ def trace_grazing_curve(problem: HybridCycle, test: str, u: np.ndarray, axis2: A
                         "the curve ends")
             return None
 
-        history: list[core.Point] = []
-
-        def stop(p: core.Point) -> str | None:
+        def stop(p: core.Point, history: list[core.Point] = []) -> str | None:   # noqa: B006  (one per direction)
             history.append(p)
             return _homoclinic(grazing, history, grazing.period(u2))
 

@@ -28,12 +28,12 @@ import json
 import numbers
 import os
 import sys
-import tempfile
 from functools import lru_cache
 from pathlib import Path
 
 import numpy as np
 
+from analog.backends.atomic import write_atomic
 from analog.circuit.circuit import Circuit
 from analog.circuit.profiles import Profile
 
@@ -56,14 +56,6 @@ def cache_dir() -> Path:
         return Path(os.environ["SOFTVALVE_CACHE_DIR"])
     base = Path(os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache")
     return base / "softvalve-analog" / "compiled"
-
-
-def write_atomically(path: Path, text: str) -> None:
-    """Write ``text`` to ``path`` so that a reader sees the old file or the new one, never a part."""
-    fd, tmp = tempfile.mkstemp(dir=path.parent, suffix=".tmp")
-    with os.fdopen(fd, "w") as fh:
-        fh.write(text)
-    os.replace(tmp, path)
 
 
 def import_generated(name: str, path: Path):
@@ -309,7 +301,7 @@ def store(ode, module, code0: int) -> None:
         return
     entry["module"] = module.__name__
     path.parent.mkdir(parents=True, exist_ok=True)
-    write_atomically(path, json.dumps(entry))
+    write_atomic(path, json.dumps(entry))
     _bound(path.parent)
 
 

@@ -13,9 +13,13 @@ from __future__ import annotations
 from dataclasses import dataclass
 from functools import cached_property
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from analog.circuit.elements.base import FILE_OR_TABLE, Element, FieldSpec, Laws, one_node
 from analog.model import air, pchip, pv_curve
+
+if TYPE_CHECKING:   # sympy is imported where the laws are built
+    import sympy as sp
 
 
 @dataclass(frozen=True)

@@ -10,7 +10,7 @@ assembled ODE).
 from __future__ import annotations
 
 from dataclasses import dataclass
-from functools import cached_property, lru_cache
+from functools import cached_property, lru_cache, cache
 from typing import TYPE_CHECKING, Mapping
 
 from analog.circuit.elements.base import Element, FieldSpec, Flow, Laws, two_nodes
@@ -24,7 +24,7 @@ if TYPE_CHECKING:
 VARIABLE_NAMES = ("dp", "pa", "pb")
 
 
-@lru_cache(maxsize=None)
+@cache
 def variables() -> dict:
     """The law's variables as sympy symbols, by name (sympy is loaded for a custom element only)."""
     import sympy as sp
