@@ -140,5 +140,5 @@ def test_simulate_timeout_flag_turns_a_hang_into_a_status(capsys):
                    "--timeout", "1.5", "--json"])
     finally:
         close_workers()
-    (row,) = json.loads(capsys.readouterr().out)
+    (row,) = json.loads(capsys.readouterr().out)["runs"]
     assert rc == 1 and row["status"] == TIMEOUT and "time limit of 1.5 s" in row["message"]

@@ -63,7 +63,7 @@ def test_cli_simulate_uses_the_preset(tmp_path, capsys):
     rc = main(["simulate", "--preset", "balanced", "--backend", "spice", "--duration", "5",
                "--json", "--out", str(out)])
     assert rc == 0
-    (row,) = json.loads(capsys.readouterr().out)
+    (row,) = json.loads(capsys.readouterr().out)["runs"]
     assert row["mode"] == "oscillation"
     netlist = (out / "netlist.cir").read_text()
     s = solver_preset("balanced").spice
