@@ -109,3 +109,31 @@ def test_the_grazing_curve_passes_through_the_bisected_fold_at_another_inflow():
     # no gap above 2 % of the inflow range between points of the curve
     q = np.array([v[-1] for v in seen])
     assert np.max(np.abs(np.diff(q))) <= 0.02 * (24.0 - 8.0)
+
+
+def test_the_fold_of_cycles_is_traced_in_two_parameters_with_its_multiplier_at_one():
+    # from the fold at 15 SLPM (rho = 0) a few steps of the fold curve in (b, Q_in) towards lower
+    # inflow: the cycle's own multiplier (monodromy with the saltations, not the bordered
+    # condition the curve solves) is +1 at every point, and at Q_in = 14.5 the curve's damping
+    # is the bisected fold there
+    from analog.analysis.continuation.hybrid import FoldOfCycles
+    from analog.analysis.continuation.segment_cycles import trace_segment_cycle
+    fam, segs, starts, durations, period, _ = _cycle(0.0, 215.0, names=("valve__damping", "in__q_slpm"))
+    ax, ax2 = Axis.of("valve__damping", "damping", 20.0, 1000.0), Axis.of("in__q_slpm", "q_in_slpm", 8.0, 24.0)
+    _, found = trace_segment_cycle(fam, ax, segs, starts, durations, period, core.Settings(), [15.0], 1.0,
+                                   ["damping", "q_in_slpm"])
+    ((problem, _, u),) = [f for f in found if f[1] == "LPC"]
+    fold = FoldOfCycles(fam, segs, [ax, ax2], [], problem.period(u), np.append(u, 15.0))
+    tr = core.trace(fold, np.append(u, 15.0), -np.eye(len(u) + 1)[-1], core.Settings(max_points=30),
+                    stop=lambda p: "below 14.5" if p.u[-1] < 14.5 else None)
+    assert tr.points[-1].u[-1] < 14.5
+    for p in tr.points[::4]:
+        # two states: det M is the product of the trivial multiplier 1 and the other one (the
+        # eigenvalues of a matrix this close to a double 1 are accurate only to sqrt(eps))
+        assert abs(np.linalg.det(fold.monodromy(p.u)) - 1) < 1e-6
+    near = min((p.u for p in tr.points), key=lambda v: abs(v[-1] - 14.5))
+    at = core.newton(fold, np.append(near[:-1], 14.5), fixed=-1)
+    assert at is not None
+    from analog.analysis.bifurcation import cycle_fold
+    b = cycle_fold(ValveSystem(preset("modified"), 14.5), "damping", 215.0, 240.0, rel_tol=1e-6)
+    assert ax.value(at[-2]) == pytest.approx(b, rel=2e-6)

@@ -104,7 +104,7 @@ def summary_text(run) -> str:
             lines.append(f"[{i}] {b.kind}: no points; {b.status}: {b.message}")
             continue
         what = f" ({valves})" if valves else ""
-        if b.kind in ("cycle", "grazing"):
+        if b.kind in ("cycle", "grazing", "lpc"):
             periods = [p["period_s"] for p in b.points]
             what = f", period {_fmt(min(periods))} .. {_fmt(max(periods))} s"
         span2 = ""

@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import math
 
-_CURVE_COLOURS = {"hopf": "tab:blue", "fold": "tab:orange", "lpc": "tab:purple", "grazing": "tab:purple"}
+_CURVE_COLOURS = {"hopf": "tab:blue", "fold": "tab:orange", "lpc": "tab:purple", "grazing": "tab:brown"}
 #: the branches drawn in the parameter plane: curves of special points in two parameters
 _PLANE_KINDS = tuple(_CURVE_COLOURS)
 _MARKERS = {"LP": "s", "H": "o", "BEB": "D", "BT": "*", "GH": "P", "CP": "X", "LPC": "v", "GR": "^", "PD": "<",

@@ -314,3 +314,75 @@ def slowest_crossing(family: Family, segments: Sequence[Segment], starts: Sequen
         end = starts[(i + 1) % len(segments)]
         speeds.append(abs(float(family.rates(seg.branches, end, params)[family.switch_index[seg.ends_on]])))
     return int(np.argmin(speeds))
+
+
+#: Forward-difference step of the fold row's derivative, relative to each unknown's scale.
+FOLD_FD_REL = 1e-7
+
+
+class FoldOfCycles(HybridCycle):
+    """The fold of cycles (LPC) of one switching sequence in two parameters: the cycles'
+    equations plus the bordered fold condition of MatCont, s(u) = 0, where
+
+        [G_w  b] [v]   [0]
+        [c^T  0] [s] = [1],
+
+    G_w the Jacobian of the cycle's equations in the states and durations (singular at a fold),
+    and b, c its left and right null vectors at the starting fold (kept fixed). s is smooth and
+    changes sign through the fold; its derivative row is a forward difference of the exact
+    Jacobian (step ``FOLD_FD_REL`` of each unknown's scale)."""
+
+    def __init__(self, family: Family, segments: Sequence[Segment], axes: Sequence[Axis],
+                 fixed: Sequence[float], period_s: float, at: np.ndarray):
+        super().__init__(family, segments, axes, fixed, None, period_s)
+        gw = self._block(at)
+        u_, _, vt = np.linalg.svd(gw)
+        self._b, self._c = u_[:, -1], vt[-1]
+        self._fold_cache: tuple | None = None
+
+    def _block(self, u: np.ndarray) -> np.ndarray:
+        """G_w at u, its columns scaled as the unknowns."""
+        m = self.N * (self.n + 1)
+        return HybridCycle.jacobian(self, u)[:, :m] * self.scale[:m][None, :]
+
+    def _s(self, u: np.ndarray) -> float:
+        gw = self._block(u)
+        if not np.all(np.isfinite(gw)):
+            return math.nan
+        m = len(gw)
+        bordered = np.zeros((m + 1, m + 1))
+        bordered[:m, :m], bordered[:m, m], bordered[m, :m] = gw, self._b, self._c
+        rhs = np.zeros(m + 1)
+        rhs[-1] = 1.0
+        try:
+            return float(np.linalg.solve(bordered, rhs)[-1])
+        except np.linalg.LinAlgError:
+            return math.nan
+
+    def _fold(self, u: np.ndarray):
+        if self._fold_cache is not None and np.array_equal(self._fold_cache[0], u):
+            return self._fold_cache[1], self._fold_cache[2]
+        g0, j0 = HybridCycle.residual(self, u).copy(), HybridCycle.jacobian(self, u).copy()
+        s0 = self._s(u)
+        row = np.empty(len(u))
+        for i in range(len(u)):
+            step = FOLD_FD_REL * self.scale[i]
+            e = np.zeros(len(u))
+            e[i] = step
+            row[i] = (self._s(u + e) - s0) / step
+        g, jac = np.append(g0, s0), np.vstack([j0, row])
+        self._fold_cache = (u.copy(), g, jac)
+        return g, jac
+
+    def residual(self, u: np.ndarray) -> np.ndarray:
+        return self._fold(u)[0]
+
+    def jacobian(self, u: np.ndarray) -> np.ndarray:
+        return self._fold(u)[1]
+
+    def tests(self, u: np.ndarray, tangent: np.ndarray) -> dict[str, float]:
+        out = {f"GR:end:{i}": v for i, v in enumerate(self.arrival_speeds(u))}
+        out["GR:inside"] = self.sides_kept(u)
+        for ax, m in zip(self.axes, u[-self.p:]):
+            out.update(ax.range_tests(float(m)))
+        return out

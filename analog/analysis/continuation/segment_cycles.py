@@ -156,6 +156,8 @@ def trace_segment_cycle(family: Family, axis: Axis, segments, starts, durations,
             grazings.append((loc.test, loc.point.u))
             continue
         rec = _point(problem, loc.point.u, labels)
+        if loc.test == "LPC":
+            grazings.append((loc.test, loc.point.u))   # starts the fold curve with a second parameter
         if loc.test == "NS":
             mu = problem.multipliers(loc.point.u)
             if not any(abs(z.imag) > 1e-9 and abs(abs(z) - 1) < 1e-3 for z in mu):
@@ -167,15 +169,24 @@ def trace_segment_cycle(family: Family, axis: Axis, segments, starts, durations,
 
 def trace_grazing_curve(problem: HybridCycle, test: str, u: np.ndarray, axis2: Axis, value2: float,
                         settings: core.Settings, labels: Sequence[str]) -> list[Branch]:
-    """The grazing curve through a GR point of a branch (``test`` ``GR:end:i``), in the branch's
-    parameter and ``axis2`` (from ``value2``), traced both ways: Branch records of kind
-    ``grazing``. A GR inside a segment (a turning point touching x_open) is not followed."""
-    if not test.startswith("GR:end:"):
-        return []
-    i = int(test.split(":")[2])
-    grazing = HybridCycle(problem.family, problem.segments, [problem.axes[0], axis2], problem.fixed[1:],
-                          i, problem.period(u))
+    """The curve through a special point of a branch of cycles, in the branch's parameter and
+    ``axis2`` (from ``value2``), traced both ways: from a GR at a segment's end (``test``
+    ``GR:end:i``) the grazing curve (Branch records of kind ``grazing``), from an LPC the fold
+    of cycles (kind ``lpc``, ``hybrid.FoldOfCycles``). A GR inside a segment (a turning point
+    touching x_open) is not followed."""
+    from analog.analysis.continuation.hybrid import FoldOfCycles
+    axes = [problem.axes[0], axis2]
     u2 = np.append(u, axis2.mu(value2))
+    if test == "LPC":
+        kind = "lpc"
+        grazing: HybridCycle = FoldOfCycles(problem.family, problem.segments, axes, problem.fixed[1:],
+                                            problem.period(u), u2)
+    elif test.startswith("GR:end:"):
+        kind = "grazing"
+        grazing = HybridCycle(problem.family, problem.segments, axes, problem.fixed[1:], int(test.split(":")[2]),
+                              problem.period(u))
+    else:
+        return []
     out = []
     for direction in (1.0, -1.0):
         dvec = np.zeros(len(u2))
@@ -184,9 +195,9 @@ def trace_grazing_curve(problem: HybridCycle, test: str, u: np.ndarray, axis2: A
         def ends(loc: core.Located) -> str | None:
             if loc.test.startswith("end:"):
                 return "reached the end of the range"
-            if loc.test == "GR:inside":
-                return ("a turning point of the grazing cycle reaches x_open: its switching sequence changes, "
-                        "the curve ends")
+            if loc.test.startswith("GR"):
+                return ("a crossing of the curve's cycle turns tangent or a turning point reaches x_open: its "
+                        "switching sequence changes, the curve ends")
             return None
 
         def stop(p: core.Point, history: list[core.Point] = []) -> str | None:   # noqa: B006  (one per direction)
@@ -194,12 +205,11 @@ def trace_grazing_curve(problem: HybridCycle, test: str, u: np.ndarray, axis2: A
             return _homoclinic(grazing, history, grazing.period(u2))
 
         tr = core.trace(grazing, u2, dvec, settings, stop=stop, located=ends)
-        br = Branch("grazing", labels[0], labels[1], status=tr.status, message=tr.message)
+        br = Branch(kind, labels[0], labels[1], status=tr.status, message=tr.message)
         br.points = [dict(_point(grazing, p.u, labels), multipliers=None, stable=None) for p in tr.points]
         for loc in tr.special:
-            if loc.test == "GR:inside":
-                rec = _point(grazing, loc.point.u, labels)
-                rec.update(type="GR", located="a second grazing (to the dense output's sampling)", valve=None)
+            if loc.test.startswith("GR"):
+                rec = _gr_record(grazing, loc.point.u, loc.test, labels)
                 br.special.append(rec)
         out.append(br)
         if tr.status == "interrupted":
