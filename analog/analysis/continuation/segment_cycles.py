@@ -112,8 +112,8 @@ def trace_segment_cycle(family: Family, axis: Axis, segments, starts, durations,
                         settings: core.Settings, fixed: Sequence[float] = (), direction: float = 1.0,
                         labels: Sequence[str] | None = None) -> tuple[Branch, list]:
     """The branch of cycles of one switching sequence through the given segments (at the
-    family's start value of ``axis``), as a Branch (kind ``cycle``), and the located GR points
-    as (test, u) for the grazing curves."""
+    family's start value of ``axis``), as a Branch (kind ``cycle``), and its located LPC and
+    GR points as (problem, test, u), the starts of the curves in two parameters."""
     labels = list(labels or [axis.label])
     problem = HybridCycle(family, segments, [axis], fixed, None, period_s)
     u0 = np.concatenate([*starts, durations, [axis.mu(family.start[0])]])
