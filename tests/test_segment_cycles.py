@@ -59,6 +59,7 @@ def test_the_segments_reproduce_the_kernels_cycle_and_its_monodromy():
     assert np.allclose(m_mid @ flow, flow, rtol=1e-6, atol=1e-6 * np.abs(flow).max())
 
 
+@pytest.mark.slow   # about 3 min: a whole branch and a bisection on transients
 def test_at_rho_one_half_the_stable_cycle_ends_in_a_smooth_fold_just_past_a_grazing():
     # rho = 0.5: the shooting continuation turned back at b = 206 without a multiplier at +1;
     # on its switching sequence the branch goes on to a fold of cycles (a multiplier at +1),
