@@ -1,4 +1,4 @@
-"""ngspice against scipy on the paper's single-valve cases: the figures quoted in the README.
+"""ngspice against scipy on the paper's single-valve cases: the figures quoted in docs/accuracy.md.
 
     python compare/spice_vs_scipy.py [--repeats 5] [--csv FILE] [--figure FILE.png]
 

@@ -63,7 +63,7 @@ MAX_ZENO = 50
 #: explicit steps still to go above which a stiff run switches to the Rosenbrock method. A
 #: Rodas4 step costs about 3 explicit steps; on the modified valve at rtol 1e-4 (30 s, closed
 #: start), damping 2 N s/mm, Q_in 1 SLPM: 36 350 explicit steps at the stability limit against
-#: 689 switched (README, "compiled"); near damping 5 the two cost about the same; from 20 the
+#: 689 switched (docs/accuracy.md, "The compiled back end"); near damping 5 the two cost about the same; from 20 the
 #: explicit method is the cheaper and stays
 STIFF_STEPS = 20_000
 #: the PI step control's beta (Hairer, Norsett, Wanner I, Sec. II.4 and DOPRI5's default)
