@@ -6,7 +6,7 @@ import re
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
-#: "issue 12", "issues 11 and 13", "Issue 12:" -- a reference to this project's tracker; other
+#: the word issue (or issues) followed by a number: a reference to this project's tracker; other
 #: projects' issues are cited with their project's name on the same line (PySpice, ngspice)
 TRACKER = re.compile(r"\bissues? ?\d+", re.IGNORECASE)
 OTHER_PROJECTS = ("pyspice", "ngspice", "numba", "scipy", "github")
@@ -17,8 +17,6 @@ def test_no_file_refers_to_the_projects_tracker():
     found = []
     for path in ROOT.rglob("*"):
         if path.suffix not in SUFFIXES or any(part.startswith(".") for part in path.relative_to(ROOT).parts):
-            continue
-        if path == Path(__file__).resolve():
             continue
         for n, line in enumerate(path.read_text(errors="replace").splitlines(), 1):
             context = line.lower()
