@@ -19,6 +19,7 @@ Units: states kPa and mm, periods s, parameters their fields' units.
 from __future__ import annotations
 
 import math
+from functools import partial
 from typing import Sequence
 
 import numpy as np
@@ -58,6 +59,21 @@ def _homoclinic(problem: HybridCycle, history: list, period0: float) -> str | No
                 f"{STALL_POINTS} points) while the parameters stall at {where}: the cycle approaches a homoclinic "
                 "orbit (a saddle's loop), where it ends")
     return None
+
+
+def _ends_at_grazing(message: str):
+    """The ``located`` rule of a curve of cycles: it ends at its range's end and at a GR."""
+    def ends(loc: core.Located) -> str | None:
+        if loc.test.startswith("end:"):
+            return "reached the end of the range"
+        return message if loc.test.startswith("GR") else None
+    return ends
+
+
+def _stop_homoclinic(problem: HybridCycle, history: list, u0: np.ndarray, p: core.Point) -> str | None:
+    """The ``stop`` rule of a curve of cycles traced from u0: a homoclinic orbit ends it."""
+    history.append(p)
+    return _homoclinic(problem, history, problem.period(u0))
 
 
 def _admissible(problem: HybridCycle, u: np.ndarray) -> bool:
@@ -124,13 +140,8 @@ def trace_segment_cycle(family: Family, axis: Axis, segments, starts, durations,
     dvec = np.zeros(len(u0))
     dvec[-1] = direction
 
-    def ends(loc: core.Located) -> str | None:
-        if loc.test.startswith("end:"):
-            return "reached the end of the range"
-        if loc.test.startswith("GR"):
-            return "grazing: the cycle touches x_open and its sequence of switchings changes here; the branch ends"
-        return None
-
+    ends = _ends_at_grazing("grazing: the cycle touches x_open and its sequence of switchings changes here; "
+                            "the branch ends")
     history: list[core.Point] = []
 
     def stop(p: core.Point) -> str | None:
@@ -187,24 +198,15 @@ def trace_grazing_curve(problem: HybridCycle, test: str, u: np.ndarray, axis2: A
                               problem.period(u))
     else:
         return []
+    ends = _ends_at_grazing("a crossing of the curve's cycle turns tangent or a turning point reaches x_open: "
+                            "its switching sequence changes, the curve ends")
     out = []
     for direction in (1.0, -1.0):
         dvec = np.zeros(len(u2))
         dvec[-1] = direction
-
-        def ends(loc: core.Located) -> str | None:
-            if loc.test.startswith("end:"):
-                return "reached the end of the range"
-            if loc.test.startswith("GR"):
-                return ("a crossing of the curve's cycle turns tangent or a turning point reaches x_open: its "
-                        "switching sequence changes, the curve ends")
-            return None
-
-        def stop(p: core.Point, history: list[core.Point] = []) -> str | None:   # noqa: B006  (one per direction)
-            history.append(p)
-            return _homoclinic(grazing, history, grazing.period(u2))
-
-        tr = core.trace(grazing, u2, dvec, settings, stop=stop, located=ends)
+        history: list[core.Point] = []
+        tr = core.trace(grazing, u2, dvec, settings, stop=partial(_stop_homoclinic, grazing, history, u2),
+                        located=ends)
         br = Branch(kind, labels[0], labels[1], status=tr.status, message=tr.message)
         br.points = [dict(_point(grazing, p.u, labels), multipliers=None, stable=None) for p in tr.points]
         for loc in tr.special:
