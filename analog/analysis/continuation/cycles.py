@@ -37,6 +37,7 @@ import numpy as np
 
 from analog.analysis.continuation import core
 from analog.analysis.continuation.family import Family
+from analog.analysis.continuation.hybrid import nontrivial_multipliers
 from analog.analysis.continuation.problems import Axis
 from analog.analysis.continuation.record import Branch
 from analog.analysis.shooting import ShootingError, ShootingProblem
@@ -53,17 +54,6 @@ STALL_PERIOD = 0.02
 #: A branch of cycles stops when the period grows past this many times its first value (the
 #: cycle approaches a homoclinic orbit: the period diverges there).
 MAX_PERIOD_GROWTH = 50.0
-
-
-def nontrivial_multipliers(m: np.ndarray, flow: np.ndarray, scale: np.ndarray) -> np.ndarray:
-    """M's eigenvalues without the trivial one (eigenvector along the flow), in scaled states."""
-    ms = m * (1 / scale)[:, None] * scale[None, :]
-    w, v = np.linalg.eig(ms)
-    f = flow / scale
-    f = f / np.linalg.norm(f)
-    align = [abs(np.vdot(v[:, i] / np.linalg.norm(v[:, i]), f)) for i in range(len(w))]
-    trivial = int(np.argmax(align))
-    return np.array([w[i] for i in range(len(w)) if i != trivial])
 
 
 def turning_distance(t: np.ndarray, x: np.ndarray, x_open: float) -> float:

@@ -93,6 +93,18 @@ def _segment_flow(family: Family, seg: Segment, y0: np.ndarray, duration: float,
     return z[:n], z[n:n + n * n].reshape(n, n), z[n + n * n:].reshape(n, p), sol
 
 
+def nontrivial_multipliers(m: np.ndarray, flow: np.ndarray, scale: np.ndarray) -> np.ndarray:
+    """M's eigenvalues without the trivial one (eigenvector along the flow), in scaled states."""
+    ms = m * (1 / scale)[:, None] * scale[None, :]
+    w, v = np.linalg.eig(ms)
+    f = flow / scale
+    f = f / np.linalg.norm(f)
+    align = [abs(np.vdot(v[:, i] / np.linalg.norm(v[:, i]), f)) for i in range(len(w))]
+    trivial = int(np.argmax(align))
+    return np.array([w[i] for i in range(len(w)) if i != trivial])
+
+
+
 class HybridCycle:
     """The multi-segment problem of the module docstring on ``family``'s parameters ``axes``
     (one: the grazing point; two: the grazing curve), the family's other parameters held at
@@ -226,11 +238,7 @@ class HybridCycle:
             return np.full(self.n - 1, np.nan)
         y1 = self.states(u)[0]
         flow = self.family.rates(self.segments[0].branches, y1, self.params(u))
-        ev, vec = np.linalg.eig(m)
-        unit = flow / np.linalg.norm(flow)
-        align = [abs(np.vdot(vec[:, i] / np.linalg.norm(vec[:, i]), unit)) for i in range(len(ev))]
-        trivial = int(np.argmax(align))
-        return np.array([ev[i] for i in range(len(ev)) if i != trivial])
+        return nontrivial_multipliers(m, flow, np.ones(self.n))
 
     def period(self, u: np.ndarray) -> float:
         """The cycle's period (s): the sum of the durations."""
