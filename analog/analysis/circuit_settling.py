@@ -105,7 +105,8 @@ def analyse_circuit(circuit: Circuit, duration_s: float, t_inputs_s: float | Non
     saves = sorted(set(circuit.default_saves()) | set(names))
     if compiled is None:
         compiled = CompiledSettings(rtol=scipy.rtol, atol=scipy.atol, max_step_s=scipy.max_step_s)
-    run = simulate(circuit, duration_s, backend, scipy=scipy, compiled=compiled, saves=saves)
+    settings = {"scipy": scipy, "compiled": compiled}
+    run = simulate(circuit, duration_s, backend, settings, saves=saves)
     guesses = []
     if run.ok and len(run.t_s) >= 2:
         ys = np.array([run.traces[n] for n in names])
@@ -118,8 +119,7 @@ def analyse_circuit(circuit: Circuit, duration_s: float, t_inputs_s: float | Non
         for i, st in enumerate(states):
             if st.stable:
                 y = np.array(st.y) * (1 + BESIDE_REL) + BESIDE_REL
-                r = simulate(started_at(circuit, names, y), duration_s, backend, scipy=scipy, compiled=compiled,
-                             saves=saves)
+                r = simulate(started_at(circuit, names, y), duration_s, backend, settings, saves=saves)
                 end = _transient_end(circuit, r, names, ode.valve_names, [st], backend, duration_s)
                 beside.append(replace(end, nearest=i))
     return CircuitAnalysis(names, tuple(ode.valve_names), t_in, tuple(states), tuple(combos), transient,

@@ -11,7 +11,9 @@ meets its stated error.
 
 from __future__ import annotations
 
+from collections.abc import Iterable, Mapping
 from dataclasses import dataclass
+from typing import Any
 
 from analog.model.params import ParameterError
 from analog.backends.settings import CompiledSettings, ScipySettings, SpiceSettings
@@ -19,54 +21,72 @@ from analog.backends.settings import CompiledSettings, ScipySettings, SpiceSetti
 #: The command whose output (compare/results/study.json, presets.csv) the figures come from.
 MEASURED_BY = "python -m compare.work_precision   (equivalently: analog bench); figures from its presets.csv"
 
+#: the presets, in order, and the error each is stated to meet (relative, worst of period and
+#: peaks on the oscillator case)
+STATED_ERRORS = {"fast": 1e-2, "balanced": 1e-3, "accurate": 1e-4}
+
 
 @dataclass(frozen=True)
-class SolverPreset:
-    """Settings for the three back ends, the error they are stated to meet (relative, worst of period
-    and peaks on the oscillator case) and what the study measured: error and median wall time
-    (s, of 5 runs after a warm-up) of a 10 s run, on a shared 2-core machine on 2026-12-16
+class PresetEntry:
+    """One back end's settings in one preset and what the study measured: error and median wall
+    time (s, of 5 runs after a warm-up) of a 10 s run, on a shared 2-core machine on 2026-12-16
     (ratios travel, seconds less: the same ngspice point took 0.115 s and 0.366 s in two full
     runs of the study; see docs/accuracy.md)."""
 
+    settings: Any
+    error: float
+    wall_s: float
+
+
+@dataclass(frozen=True)
+class SolverPreset:
+    """One preset: its name, the error it is stated to meet and, per back end (the registry's
+    name), its settings and measured figures (``entries``)."""
+
     name: str
-    spice: SpiceSettings
-    scipy: ScipySettings
-    compiled: CompiledSettings
     stated_error: float
-    spice_error: float
-    spice_wall_s: float
-    scipy_error: float
-    scipy_wall_s: float
-    compiled_error: float
-    compiled_wall_s: float
+    entries: Mapping[str, PresetEntry]
+
+    @property
+    def settings(self) -> dict[str, Any]:
+        """Back end -> its settings in this preset (the mapping ``simulate`` takes)."""
+        return {b: e.settings for b, e in self.entries.items()}
+
+    def settings_for(self, backends: Iterable[str]) -> dict[str, Any]:
+        """The settings of ``backends`` in this preset; ParameterError for a back end it has none for."""
+        missing = [b for b in backends if b not in self.entries]
+        if missing:
+            raise ParameterError(f"preset: {self.name!r} has no measured settings for back end(s) {missing}; "
+                                 f"it has {sorted(self.entries)}")
+        return self.settings
 
 
-PRESETS: dict[str, SolverPreset] = {
-    "fast": SolverPreset(
-        "fast",
-        SpiceSettings(reltol=1e-5, method="trap", tstep_s=1e-3, tmax_s=1e-2),
-        ScipySettings(method="LSODA", rtol=1e-4, atol=1e-6),
-        CompiledSettings(rtol=1e-3, atol=1e-5),
-        stated_error=1e-2, spice_error=0.006367, spice_wall_s=0.04786,
-        scipy_error=0.001508, scipy_wall_s=0.0406,
-        compiled_error=0.005581, compiled_wall_s=0.0019),
-    "balanced": SolverPreset(
-        "balanced",
-        SpiceSettings(reltol=1e-7, method="trap", tstep_s=1e-3, tmax_s=1e-2),
-        ScipySettings(method="LSODA", rtol=1e-5, atol=1e-7),
-        CompiledSettings(rtol=1e-4, atol=1e-6),
-        stated_error=1e-3, spice_error=0.0003386, spice_wall_s=0.109,
-        scipy_error=0.0002596, scipy_wall_s=0.05335,
-        compiled_error=0.000442, compiled_wall_s=0.002088),
-    "accurate": SolverPreset(
-        "accurate",
-        SpiceSettings(reltol=1e-8, method="trap", tstep_s=1e-3, tmax_s=1e-2),
-        ScipySettings(method="LSODA", rtol=1e-6, atol=1e-8),
-        CompiledSettings(rtol=1e-6, atol=1e-8),
-        stated_error=1e-4, spice_error=6.84e-05, spice_wall_s=0.2129,
-        scipy_error=5.171e-05, scipy_wall_s=0.0703,
-        compiled_error=3.778e-06, compiled_wall_s=0.00311),
+# Each back end's presets, the tables its registry record names (``Backend.presets``).
+SPICE = {
+    "fast": PresetEntry(SpiceSettings(reltol=1e-5, method="trap", tstep_s=1e-3, tmax_s=1e-2), 0.006367, 0.04786),
+    "balanced": PresetEntry(SpiceSettings(reltol=1e-7, method="trap", tstep_s=1e-3, tmax_s=1e-2), 0.0003386, 0.109),
+    "accurate": PresetEntry(SpiceSettings(reltol=1e-8, method="trap", tstep_s=1e-3, tmax_s=1e-2), 6.84e-05, 0.2129),
 }
+SCIPY = {
+    "fast": PresetEntry(ScipySettings(method="LSODA", rtol=1e-4, atol=1e-6), 0.001508, 0.0406),
+    "balanced": PresetEntry(ScipySettings(method="LSODA", rtol=1e-5, atol=1e-7), 0.0002596, 0.05335),
+    "accurate": PresetEntry(ScipySettings(method="LSODA", rtol=1e-6, atol=1e-8), 5.171e-05, 0.0703),
+}
+COMPILED = {
+    "fast": PresetEntry(CompiledSettings(rtol=1e-3, atol=1e-5), 0.005581, 0.0019),
+    "balanced": PresetEntry(CompiledSettings(rtol=1e-4, atol=1e-6), 0.000442, 0.002088),
+    "accurate": PresetEntry(CompiledSettings(rtol=1e-6, atol=1e-8), 3.778e-06, 0.00311),
+}
+
+
+def presets() -> dict[str, SolverPreset]:
+    """Preset name -> the preset, gathered from every registered back end's table (in the order
+    of ``STATED_ERRORS``; a back end without presets is in none)."""
+    from analog.backends import registry
+    tables = {name: registry.load(registry.backend(name).presets) for name in registry.names()
+              if registry.backend(name).presets is not None}
+    return {p: SolverPreset(p, stated, {b: t[p] for b, t in tables.items() if p in t})
+            for p, stated in STATED_ERRORS.items()}
 
 
 #: What plain ``ngspice -b`` takes for an option a netlist does not set, so that a hand-written
@@ -82,6 +102,6 @@ NGSPICE_DEFAULTS = SpiceSettings(reltol=1e-3, abstol=1e-12, vntol=1e-6, chgtol=1
 def solver_preset(name: str) -> SolverPreset:
     """The named preset; ParameterError naming the known ones otherwise."""
     try:
-        return PRESETS[name]
+        return presets()[name]
     except KeyError:
-        raise ParameterError(f"preset: unknown solver preset {name!r}; known: {sorted(PRESETS)}") from None
+        raise ParameterError(f"preset: unknown solver preset {name!r}; known: {sorted(STATED_ERRORS)}") from None

@@ -1,79 +1,51 @@
-"""One entry point for every run: any circuit, any of the three back ends, with the same care.
+"""One entry point for every run: any circuit, any back end of ``registry``, with the same care.
 
 ``simulate(circuit, ...)`` is what the single valve, scenes, netlists, sweeps and studies all
 call. ngspice's "timestep too small" is retried along ``spice.retry.retry_ladder`` before it
 is reported; ``timeout_s`` runs the back end in an isolated worker process with that time
 limit (a hang or crash comes back as status ``timeout``/``crashed``); the solver settings of
-both back ends (or a measured preset, ``presets.py``) apply to every circuit.
+each back end (one mapping ``{back end: settings}``, or a measured preset, ``presets.py``)
+apply to every circuit. Which function runs a back end, and what it supports, is its record in
+``registry``: no branch here names a back end.
 ``simulate_valve`` is the paper's single valve: the same call on ``single_valve_circuit``.
 """
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import replace
+from typing import Any
 
+from analog.backends import registry
 from analog.backends.result import Run
-from analog.backends.settings import CompiledSettings, ScipySettings, SpiceSettings
 from analog.circuit.circuit import Circuit
 from analog.circuit.single_valve import single_valve_circuit
 from analog.model.params import InitialState, ParameterError, ValveSystem, check_number
 
-BACKENDS = ("spice", "scipy", "compiled")
-#: what ``--backend both`` and ``--backend all`` mean
-BACKEND_GROUPS = {"both": ("spice", "scipy"), "all": BACKENDS}
+
+def run_here(circuit: Circuit, duration_s: float, record: registry.Backend, settings: Any,
+             saves: Sequence[str], lean: bool, measures: Sequence[str], progress=None) -> Run:
+    """One back end (its registry ``record``) in this process with its own ``settings``: its run
+    function with the options it supports (``lean``/``measures`` for a netlist back end,
+    ``progress`` for one that reports it, as in ``simulate``)."""
+    options: dict[str, Any] = {}
+    if record.netlist:
+        options.update(lean=lean, measures=measures)
+    if record.progress:
+        options["progress"] = progress
+    return registry.load(record.run)(circuit, duration_s, settings, saves, **options)
 
 
-def check_backend(backend: str) -> str:
-    """``backend`` if it is one of ``BACKENDS``, else ParameterError."""
-    if backend not in BACKENDS:
-        raise ParameterError(f"backend: expected one of {BACKENDS}, got {backend!r}")
-    return backend
+def simulate(circuit: Circuit, duration_s: float, backend: str, settings: Mapping[str, Any] | None = None,
+             saves: Sequence[str] | None = None, *, timeout_s: float | None = None, isolate: bool = False,
+             worker=None, lean: bool = True, measures: Sequence[str] = (), progress=None) -> Run:
+    """Run ``circuit`` for ``duration_s`` seconds in ``backend`` (a name of ``registry.names()``:
+    ``spice``, ``scipy`` or ``compiled``).
 
-
-#: Saved data above which an ngspice run is refused before it starts, bytes (ngspice keeps every
-#: accepted step of every saved vector in memory until the run ends).
-MAX_SPICE_BYTES = 4e9
-
-
-def check_spice_size(duration_s: float, spice: SpiceSettings, n_saves: int) -> None:
-    """ParameterError when ngspice would keep more than MAX_SPICE_BYTES: it takes at least
-    duration / TMAX steps (TSTEP when there is no TMAX), each storing time and every saved vector."""
-    step = spice.tmax_s if spice.tmax_s is not None else spice.tstep_s
-    points = duration_s / step
-    size = points * (n_saves + 1) * 8
-    if size > MAX_SPICE_BYTES:
-        raise ParameterError(f"duration: {duration_s:g} s at a largest step of {step:g} s is at least {points:.3g} "
-                             f"time points, about {size / 1e9:.3g} GB of saved vectors in ngspice (limit "
-                             f"{MAX_SPICE_BYTES / 1e9:g} GB); shorten the run or raise TMAX (--tmax, or tmax_s in a "
-                             "scene's [solver.spice])")
-
-
-def run_here(circuit: Circuit, duration_s: float, backend: str, spice: SpiceSettings, scipy: ScipySettings,
-             saves: Sequence[str] | None, lean: bool, measures: Sequence[str],
-             compiled: CompiledSettings = CompiledSettings(), progress=None) -> Run:
-    """One back end in this process (the retry ladder for ngspice); ``progress`` as in ``simulate``."""
-    if backend == "compiled":
-        from analog.backends.compiled.backend import simulate_compiled
-        return simulate_compiled(circuit, duration_s, compiled, saves)
-    if backend == "spice":
-        from analog.backends.spice.backend import simulate_spice
-        from analog.backends.spice.retry import run_with_retry
-        return run_with_retry(lambda s: simulate_spice(circuit, duration_s, s, saves, lean=lean, measures=measures,
-                                                             progress=progress),
-                              spice)
-    from analog.backends.ode.backend import simulate_ode
-    return simulate_ode(circuit, duration_s, scipy, saves, progress=progress)
-
-
-def simulate(circuit: Circuit, duration_s: float, backend: str, spice: SpiceSettings = SpiceSettings(),
-             scipy: ScipySettings = ScipySettings(), saves: Sequence[str] | None = None, *,
-             timeout_s: float | None = None, isolate: bool = False, worker=None, lean: bool = True,
-             measures: Sequence[str] = (), compiled: CompiledSettings = CompiledSettings(),
-             progress=None) -> Run:
-    """Run ``circuit`` for ``duration_s`` seconds in ``backend`` (``spice``, ``scipy`` or
-    ``compiled``; each with its settings).
-
+    ``settings``: back end -> its settings (``SpiceSettings``, ``ScipySettings``,
+    ``CompiledSettings`` of ``analog.backends.settings``), e.g. ``{"scipy": ScipySettings(rtol=1e-6)}``;
+    the run takes its own back end's entry (its defaults without one), so one mapping serves a
+    run of any back end.
     ``saves``: the traces to return (None: node pressures, dome positions, valve flows).
     ``timeout_s``: run in an isolated worker process killed after that many seconds;
     ``isolate=True`` (or a ``worker``) isolates with ``isolation.DEFAULT_TIMEOUT_S`` unless
@@ -86,16 +58,14 @@ def simulate(circuit: Circuit, duration_s: float, backend: str, spice: SpiceSett
     are short and report nothing).
     """
     duration_s = check_number("duration_s", duration_s, positive=True)
-    check_backend(backend)
+    record = registry.backend(backend)
     if not isinstance(circuit, Circuit):
         raise ParameterError(f"circuit: expected a Circuit, got {type(circuit).__name__}")
-    if (not isinstance(spice, SpiceSettings) or not isinstance(scipy, ScipySettings)
-            or not isinstance(compiled, CompiledSettings)):
-        raise ParameterError("settings: expected SpiceSettings, ScipySettings and CompiledSettings")
+    own = registry.settings_for(backend, settings)
     saves = circuit.check_saves(saves)
-    if backend == "spice":
-        check_spice_size(duration_s, spice, len(saves))
-    args = (circuit, duration_s, backend, spice, scipy, saves, lean, tuple(measures), compiled)
+    if record.check is not None:
+        registry.load(record.check)(circuit, duration_s, own, saves)
+    args = (circuit, duration_s, record, own, saves, lean, tuple(measures))
     if timeout_s is None and not isolate and worker is None:
         run = run_here(*args, progress=progress)
     else:
@@ -108,17 +78,17 @@ def simulate(circuit: Circuit, duration_s: float, backend: str, spice: SpiceSett
 
 
 def simulate_valve(system: ValveSystem, start: InitialState, duration_s: float, backend: str,
-                   spice: SpiceSettings = SpiceSettings(), scipy: ScipySettings = ScipySettings(), *,
-                   timeout_s: float | None = None, isolate: bool = False, worker=None,
-                   compiled: CompiledSettings = CompiledSettings(), progress=None) -> Run:
+                   settings: Mapping[str, Any] | None = None, *, timeout_s: float | None = None,
+                   isolate: bool = False, worker=None, progress=None) -> Run:
     """The paper's single valve (Eqs. 14-15) from ``start``: ``simulate`` on
-    ``single_valve_circuit``; the netlist that ran carries the ``.meas`` lines of
-    ``valve_measures``, so ``ngspice -b`` on it prints Delta p max/min and the final x."""
+    ``single_valve_circuit`` (``settings`` as there); the netlist of a netlist back end carries
+    the ``.meas`` lines of ``valve_measures``, so ``ngspice -b`` on it prints Delta p max/min and
+    the final x."""
     duration_s = check_number("duration_s", duration_s, positive=True)
     circuit = single_valve_circuit(system, start)
-    measures = ()
-    if backend == "spice":   # the netlist writer loads sympy: only for the run that writes one
+    measures: tuple[str, ...] = ()
+    if registry.backend(backend).netlist:   # the netlist writer loads sympy: only for the run that writes one
         from analog.backends.spice.netlist import valve_measures
-        measures = valve_measures(circuit, duration_s)
-    return simulate(circuit, duration_s, backend, spice, scipy, timeout_s=timeout_s, isolate=isolate,
-                    worker=worker, measures=measures, compiled=compiled, progress=progress)
+        measures = tuple(valve_measures(circuit, duration_s))
+    return simulate(circuit, duration_s, backend, settings, timeout_s=timeout_s, isolate=isolate,
+                    worker=worker, measures=measures, progress=progress)

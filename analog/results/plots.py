@@ -7,6 +7,7 @@ from __future__ import annotations
 import io
 from collections.abc import Sequence
 
+from analog.backends import registry
 from analog.backends.result import Run
 
 #: the colours of stable and unstable objects (equilibria, branches, cycles) in every figure
@@ -30,8 +31,14 @@ def to_png(fig, dpi: int = 110) -> bytes:
     return buf.getvalue()
 
 
-_STYLE = {"spice": {"color": "tab:blue", "lw": 1.6}, "scipy": {"color": "tab:orange", "lw": 1.0, "ls": "--"},
-          "compiled": {"color": "tab:green", "lw": 1.0, "ls": ":"}}
+def _style(backend: str) -> dict:
+    """Colour and line of a back end's runs (its ``registry`` record; a solid line drawn wider, so
+    the dashed and dotted ones over it stay visible); a run of no registered back end gets
+    matplotlib's own."""
+    if backend not in registry.names():
+        return {}
+    b = registry.backend(backend)
+    return {"color": b.colour, "lw": 1.6 if b.line == "-" else 1.0, "ls": b.line}
 
 
 def plot_run(results: Sequence[Run], title: str, x_open_mm: float) -> bytes:
@@ -41,7 +48,7 @@ def plot_run(results: Sequence[Run], title: str, x_open_mm: float) -> bytes:
     for r in results:
         if not r.ok:
             continue
-        style = _STYLE.get(r.backend, {})
+        style = _style(r.backend)
         axes[0].plot(r.t_s, r.dp_kpa, label=r.backend, **style)
         axes[1].plot(r.t_s, r.x_mm, **style)
         axes[2].plot(r.t_s, r.q_out_slpm, **style)

@@ -24,7 +24,8 @@ INCLUDES = ["../valve.lib", "../elements.lib"]
 
 def scene_netlist(scene: Scene) -> str:
     """Text of ``netlists/scenes/<name>.cir``."""
-    body = circuit_netlist(scene.circuit, scene.duration_s, scene.spice, scene.saves, include=INCLUDES)
+    body = circuit_netlist(scene.circuit, scene.duration_s, scene.settings_of("spice"), scene.saves,
+                           include=INCLUDES)
     head, end = body.rsplit(".end", 1)
     return "\n".join([HEADER, f"* run with: ngspice -b netlists/scenes/{scene.name}.cir",
                       f"* {scene.paper}: {scene.name} (see `analog scenes {scene.name}`)",

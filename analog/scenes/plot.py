@@ -8,13 +8,22 @@ from __future__ import annotations
 import numpy as np
 
 from analog.circuit.elements import FlowSource, Pinch, PressureSource, Valve
+from analog.backends import registry
 from analog.backends.result import Run
 from analog.scenes.scene import Scene
 
-#: line style of each back end; the colour says which trace it is, the same in every back end, so
-#: an overlay of two back ends reads as one colour with two styles (a legend names both)
-_STYLE = {"spice": {"lw": 2.2, "ls": "-", "alpha": 0.5}, "scipy": {"lw": 1.0, "ls": "--"},
-          "compiled": {"lw": 1.0, "ls": ":"}}
+
+def _style(backend: str) -> dict:
+    """Line style of a back end's runs (its ``registry`` line); the colour says which trace it
+    is, the same in every back end, so an overlay of two back ends reads as one colour with two
+    styles (a legend names both). A solid line is drawn wide and translucent, so the dashed and
+    dotted ones over it stay visible; a run of no registered back end gets matplotlib's own."""
+    if backend not in registry.names():
+        return {}
+    line = registry.backend(backend).line
+    return {"lw": 2.2, "ls": line, "alpha": 0.5} if line == "-" else {"lw": 1.0, "ls": line}
+
+
 _MODE_COLOUR = {"oscillation": "tab:red", "regulation": "tab:green", "open": "tab:grey", "closed": "tab:blue"}
 #: the panels of saved traces, by the trace's kind (``p(node)``, ``q(element)``, ...), in this order
 _PANELS = (("p", "pressure"), ("v", "actuator volume"), ("q", "flow"), ("x", "dome x"), ("r", "restriction"))
@@ -70,7 +79,7 @@ def scene_figure(scene: Scene, results: dict[str, Run], rows: list[dict] | None 
         ax.set_ylabel(f"{label} [{', '.join(units)}]")
         for r in ok:
             for name in names:
-                ax.plot(r.t_s, r.traces[name], color=colours[name], **_STYLE.get(r.backend, {}))
+                ax.plot(r.t_s, r.traces[name], color=colours[name], **_style(r.backend))
         handles = [Line2D([], [], color=colours[n], lw=1.5, label=n) for n in names]
         if label == "dome x":
             for v in scene.circuit.valves:
@@ -78,7 +87,7 @@ def scene_figure(scene: Scene, results: dict[str, Run], rows: list[dict] | None 
                     ax.axhline(v.valve.x_open_mm, color="grey", lw=0.7, ls=":")
             handles.append(Line2D([], [], color="grey", lw=0.7, ls=":", label="x_open"))
         if ax is axes[0]:   # which style is which back end, once
-            handles += [Line2D([], [], color="k", label=r.backend, **_STYLE.get(r.backend, {})) for r in ok]
+            handles += [Line2D([], [], color="k", label=r.backend, **_style(r.backend)) for r in ok]
         ax.legend(handles=handles, **_LEGEND)
     if panels:
         _label_checks(axes[0], scene, rows)

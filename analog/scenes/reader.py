@@ -517,4 +517,4 @@ def scene_from_netlist(path: str | Path):
     deck = read_deck(text, path.name, path.resolve().parent)
     saves = tuple(deck.circuit.default_saves())
     return Scene("netlist", "hand-written netlist", "", "", deck.circuit, deck.duration_s, (), (),
-                 saves, saves, deck.spice, source=str(path), measures=deck.outputs)
+                 saves, saves, {"spice": deck.spice}, source=str(path), measures=deck.outputs)

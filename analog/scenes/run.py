@@ -7,31 +7,30 @@
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from pathlib import Path
-
+from typing import Any
 
 from analog.results.metrics import compute_metrics, crossings
 from analog.results.files import netlist_file, to_json, trace_timeseries_csv, write_run_files
 from analog.backends.result import Run
 from analog.scenes.scene import Check, Scene
+from analog.backends import registry
 from analog.backends.simulate import simulate
 
 
 def run_scene(scene: Scene, backends: Sequence[str] = ("spice", "scipy"), *, lean: bool = True,
-              duration_s: float | None = None, spice=None, scipy=None, compiled=None,
+              duration_s: float | None = None, settings: Mapping[str, Any] | None = None,
               timeout_s: float | None = None, progress=None) -> dict[str, Run]:
     """Back end -> result of the scene, through the one run path (``backends.simulate``: retry
     ladder, optional isolation). ``duration_s`` shortens it (e.g. for a quick test);
-    ``spice``/``scipy``/``compiled`` replace the scene's solver settings (a preset); ``timeout_s`` runs each
-    back end in an isolated worker with that time limit (s); ``progress`` is passed to each
-    run (``backends.simulate``)."""
+    ``settings`` (back end -> its settings, e.g. a preset's) replace the scene's own for the back
+    ends they name; ``timeout_s`` runs each back end in an isolated worker with that time limit
+    (s); ``progress`` is passed to each run (``backends.simulate``)."""
     duration = scene.duration_s if duration_s is None else duration_s
-    spice = scene.spice if spice is None else spice
-    scipy = scene.scipy if scipy is None else scipy
-    compiled = scene.compiled if compiled is None else compiled   # [solver.compiled], never scipy's
-    return {b: simulate(scene.circuit, duration, b, spice, scipy, scene.saves, lean=lean, timeout_s=timeout_s,
-                        compiled=compiled, progress=progress, measures=scene_measures(scene) if b == "spice" else ())
+    chosen = {**scene.solver, **registry.check_settings(settings)}   # each back end's own table, never another's
+    return {b: simulate(scene.circuit, duration, b, chosen, scene.saves, lean=lean, timeout_s=timeout_s,
+                        progress=progress, measures=scene_measures(scene) if registry.backend(b).netlist else ())
             for b in backends}
 
 

@@ -20,12 +20,14 @@ from __future__ import annotations
 
 import re
 import tomllib
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Any
 
 from analog.model.params import ParameterError, ValveSystem, preset
 from analog.circuit.elements.restrictions import DEFAULT_SQEPS
-from analog.backends.settings import CompiledSettings, ScipySettings, SpiceSettings
+from analog.backends import registry
 from analog.circuit.circuit import Circuit
 from analog.circuit.elements import KINDS, Pinch, Valve
 from analog.circuit.elements.base import FILE_OR_TABLE
@@ -73,19 +75,26 @@ class Scene:
     checks: tuple[Check, ...]
     saves: tuple[str, ...]
     plot: tuple[str, ...]
-    spice: SpiceSettings = field(default_factory=SpiceSettings)
-    scipy: ScipySettings = field(default_factory=ScipySettings)
+    #: back end -> its settings, from its [solver.NAME] table (each back end's own: one table
+    #: never sets another's); a back end without an entry runs with its defaults
+    solver: Mapping[str, Any] = field(default_factory=dict)
     source: str = ""
     #: ``.meas``/``.print`` lines its ngspice netlist carries (a hand-written netlist's own);
     #: empty: the measures of its check windows (``scenes/measures.py``)
     measures: tuple[str, ...] = ()
-    #: the compiled back end's own settings ([solver.compiled]; never [solver.scipy]'s)
-    compiled: CompiledSettings = field(default_factory=CompiledSettings)
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "solver", registry.check_settings(self.solver))
 
     @property
     def summary(self) -> str:
         """One line for ``analog scenes``."""
         return summary_line(self.name, self.title)
+
+    def settings_of(self, backend: str) -> Any:
+        """The settings the scene runs ``backend`` with (its [solver.NAME] table, else the back
+        end's defaults)."""
+        return registry.settings_for(backend, self.solver)
 
 
 def _keys(table: dict, where: str, allowed: set[str], required: set[str] = frozenset()) -> None:
@@ -329,15 +338,13 @@ def _initial(raw: dict, elements: list) -> tuple[dict, dict]:
     return pressures, x0
 
 
-def _settings(raw: dict) -> tuple[SpiceSettings, ScipySettings, CompiledSettings]:
-    """The [solver.spice], [solver.scipy] and [solver.compiled] tables: each back end's own
+def _settings(raw: dict) -> dict[str, Any]:
+    """The [solver.NAME] tables, one per registered back end (``registry``): each back end's own
     settings, its defaults where a table or key is missing (one table never sets another's)."""
-    _keys(raw, "solver", {"spice", "scipy", "compiled"})
-    sp_raw, sc_raw, co_raw = raw.get("spice", {}), raw.get("scipy", {}), raw.get("compiled", {})
-    _keys(sp_raw, "solver.spice", {"reltol", "abstol", "vntol", "chgtol", "method", "tstep_s", "tmax_s", "maxord"})
-    _keys(sc_raw, "solver.scipy", {"method", "rtol", "atol", "max_step_s", "max_steps"})
-    _keys(co_raw, "solver.compiled", {"method", "rtol", "atol", "max_step_s", "max_steps"})
-    return SpiceSettings(**sp_raw), ScipySettings(**sc_raw), CompiledSettings(**co_raw)
+    _keys(raw, "solver", set(registry.names()))
+    for name in registry.names():
+        _keys(raw.get(name, {}), f"solver.{name}", set(registry.backend(name).table_keys()))
+    return {name: registry.backend(name).settings_type()(**raw.get(name, {})) for name in registry.names()}
 
 
 def parse_scene(data: dict, source: str = "", folder: Path | None = None) -> Scene:
@@ -392,9 +399,9 @@ def parse_scene(data: dict, source: str = "", folder: Path | None = None) -> Sce
             raise ParameterError(f"checks[{i}].mode: expected one of {MODES + (REPORT,)}, got {ch['mode']!r}")
         mode = "-" if ch["mode"] == REPORT else ch["mode"]   # a window to report, with no expectation
         checks.append(Check(valve, t0, t1, mode, _text(ch, "note", f"checks[{i}]")))
-    spice, scipy, compiled = _settings(data.get("solver", {}))
     return Scene(name, title, _text(data, "description", "scene"), _text(data, "paper", "scene"), circuit,
-                 duration, tuple(effects), tuple(checks), saves, plot, spice, scipy, source=source, compiled=compiled)
+                 duration, tuple(effects), tuple(checks), saves, plot, _settings(data.get("solver", {})),
+                 source=source)
 
 
 def load_scene_data(path_or_name: str | Path) -> tuple[dict, str, Path]:

@@ -45,7 +45,7 @@ def regulating_count(depth: float, hold_s: float, gradual: bool) -> int:
         new = Pinch(pinch.name, pinch.a, pinch.b, pinch_schedule(depth, hold_s, t_on, gradual), pinch.law)
         circuit = Circuit(tuple(new if e.name == pinch.name else e for e in scene.circuit.elements),
                           scene.circuit.initial_kpa, scene.circuit.title)
-        r = simulate(circuit, 35.0, "scipy", scipy=scene.scipy, saves=scene.saves).raise_for_status()
+        r = simulate(circuit, 35.0, "scipy", scene.solver, saves=scene.saves).raise_for_status()
         n += compute_metrics(r.valve(valve.name), valve.valve, 27.0, 35.0).mode == "regulation"
     return n
 

@@ -21,7 +21,7 @@ failed Run's message lists each attempt and says what to change.
 from __future__ import annotations
 
 import re
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import replace
 
 from analog.backends.result import Run, failed
@@ -88,3 +88,12 @@ def run_with_retry(run: Callable[[SpiceSettings], Run], settings: SpiceSettings)
         advice = "this is not a step-size failure; check the netlist and parameters"
     message = f"{advice}. Attempts: " + " | ".join(attempts)
     return failed(last.backend, message, wall, last.netlist, valves=last.valves, retries=attempts)
+
+
+def run_spice(circuit, duration_s: float, settings: SpiceSettings, saves: Sequence[str] | None, *,
+              lean: bool = True, measures: Sequence[str] = (), progress=None) -> Run:
+    """The spice back end's run (the registry's entry): ``backend.simulate_spice`` of the circuit
+    for ``duration_s`` seconds along the retry ladder (``run_with_retry``)."""
+    from analog.backends.spice.backend import simulate_spice   # loads the netlist writer and ngspice
+    return run_with_retry(lambda s: simulate_spice(circuit, duration_s, s, saves, lean=lean, measures=measures,
+                                                   progress=progress), settings)
