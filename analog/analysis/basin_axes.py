@@ -1,19 +1,19 @@
-"""The axes of a basin map: ``VAR=LO:HI:N`` read and validated (light: the command line
-builds its help from here without loading the integrators)."""
+"""The axes of a basin map: ``VAR=LO:HI:N`` read (the grid grammar of ``grid_spec``, shared with
+``analog sweep --grid``) and validated (light: the command line builds its help from here
+without loading the integrators)."""
 
 from __future__ import annotations
 
 import math
-import re
 from dataclasses import dataclass
 
 import numpy as np
 
+from analog.analysis.grid_spec import GridSpecError, parse_grid_spec
 from analog.model.params import ParameterError
 
 #: cells per axis at most: 1000 x 1000 is a million compiled runs (about 10 min on 2 cores)
 MAX_CELLS_PER_AXIS = 1000
-_AXIS = re.compile(r"^\s*(?P<name>[^=]+?)\s*=\s*(?P<lo>[^:]+):(?P<hi>[^:]+):(?P<n>[^:]+)\s*$")
 
 
 @dataclass(frozen=True)
@@ -48,18 +48,20 @@ class Axis:
 
 
 def parse_axis(text: str, flag: str) -> Axis:
-    """``VAR=LO:HI:N`` of ``--flag`` as an Axis; ParameterError naming the flag otherwise."""
-    m = _AXIS.match(text)
-    if not m:
-        raise ParameterError(f"--{flag}: expected VAR=LO:HI:N (e.g. dp0=0:90:200), got {text!r}")
+    """``VAR=LO:HI:N`` (or ``VAR=LO:HI:N:lin``, the grid grammar of ``grid_spec``) of ``--flag``
+    as an Axis; ParameterError naming the flag otherwise (a list of values or a ``log`` range is
+    no basin axis: its cells are evenly spaced)."""
+    form = ParameterError(f"--{flag}: expected VAR=LO:HI:N (e.g. dp0=0:90:200), got {text!r}")
     try:
-        lo, hi = float(m["lo"]), float(m["hi"])
-    except ValueError:
-        raise ParameterError(f"--{flag}: LO and HI must be numbers, got {m['lo']!r} and {m['hi']!r}") from None
-    try:
-        n = float(m["n"])
-    except ValueError:
-        raise ParameterError(f"--{flag}: N must be a whole number, got {m['n']!r}") from None
-    if not math.isfinite(n) or n != int(n):
-        raise ParameterError(f"--{flag}: N must be a whole number, got {m['n']!r}")
-    return Axis(m["name"], lo, hi, int(n), flag)
+        spec = parse_grid_spec(text)
+    except GridSpecError as exc:
+        parts = exc.spec.split(":")
+        if exc.kind in ("form", "range") or any(not p.strip() for p in parts):
+            raise form from None
+        if exc.kind == "number":
+            raise ParameterError(f"--{flag}: LO and HI must be numbers, got {parts[0].lstrip()!r} and "
+                                 f"{parts[1]!r}") from None
+        raise ParameterError(f"--{flag}: N must be a whole number, got {exc.text!r}") from None
+    if not spec.name or not spec.is_range or spec.spacing != "lin":
+        raise form
+    return Axis(spec.name, spec.start, spec.stop, spec.n, flag)

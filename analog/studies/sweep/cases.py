@@ -1,0 +1,355 @@
+"""What one point of a sweep runs: the ``SweepCase`` protocol and its two cases.
+
+``SingleValveCase`` is the paper's single-valve circuit; ``SceneCase`` is a scene (built-in or
+``.toml``) with valve fields as axes (``valve__damping``). A case carries its solver settings as
+one mapping ``{back end: settings}`` (``backends.registry``); a back end that runs many points
+of one circuit structure in one call (``Backend.batches``) gets them through ``evaluate_batch``.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from dataclasses import asdict, dataclass, field, fields, replace
+from typing import Any, Protocol
+
+import numpy as np
+
+from analog.backends import registry
+from analog.backends.settings import CompiledSettings
+from analog.model.params import C0_DEFAULT, PRESETS, ParameterError, ValveSystem, check_number, preset
+from analog.model.vocabulary import VALVE_FIELDS
+
+#: the metrics of a point, the columns of the table after its status (``evaluate``'s keys)
+METRIC_COLUMNS = ("mode", "period_s", "n_cycles", "dp_max_kpa", "dp_min_kpa", "dp_final_kpa",
+                  "x_final_mm", "steps", "wall_s")
+
+
+
+
+class SweepCase(Protocol):
+    """What a sweep needs of a case (single valve now, scenes later)."""
+
+    def axes(self) -> tuple[str, ...]:
+        """Names that can be swept."""
+
+    def with_values(self, values: Mapping[str, float]) -> SweepCase:
+        """A copy with the named quantities replaced; raises ParameterError when refused."""
+
+    def evaluate(self) -> dict:
+        """Run the point; a dict with ``status``, ``message`` and the METRIC_COLUMNS."""
+
+    def describe(self) -> dict:
+        """JSON-safe description (identifies the sweep for resuming)."""
+
+
+# -- the single-valve case --------------------------------------------------------------------
+_SYSTEM_AXES = ("q_in_slpm", "c0", "duration_s")
+_VALVE_AXES = VALVE_FIELDS
+
+
+def circuit_batch_rows(circuits: Sequence, duration_s: float, settings: CompiledSettings, valve: str) -> list[dict]:
+    """Rows (as ``SingleValveCase.evaluate_batch``) of many circuits of one structure in one
+    compiled call: each circuit's constants, start and x_open go in as numbers, the metrics of
+    ``valve`` over the second half come out of compiled code, steady modes named by the metrics'
+    ``steady_mode``. ParameterError when the circuits differ in structure or in their inputs'
+    schedules (the caller then runs them one by one)."""
+    from analog.backends.compiled.backend import prepare
+    from analog.backends.ode.assemble import assemble
+    from analog.model import physics as ph
+
+    prep = prepare(circuits[0])
+    odes = [prep.ode] + [assemble(c) for c in circuits[1:]]
+    key = prep.ode.structure_key()
+    schedules = [prof.points for prof in prep.ode.inputs]
+    for ode in odes[1:]:
+        if ode.structure_key() != key or [prof.points for prof in ode.inputs] != schedules:
+            raise ParameterError("batch: the points of one compiled call need one circuit structure and the "
+                                 "same input schedules")
+    valves = [c.element(valve).valve for c in circuits]
+    K = np.array([ode.constants for ode in odes], float)
+    Y0 = np.array([ode.y0 for ode in odes], float)
+    codes = np.array([sum(1 << j for j, b in enumerate(ode.initial_branches()) if b == ph.OPEN) for ode in odes],
+                     np.int64)
+    sw_xo = np.array([ode.x_open_mm for ode in odes], float)
+    return _batch_rows(prep, K, Y0, codes, sw_xo, valves, duration_s, settings, valve)
+
+
+def _batch_rows(prep, K, Y0, codes, sw_xo, valves, duration_s: float, settings: CompiledSettings,
+                valve: str) -> list[dict]:
+    """The compiled batch of prepared points, metrics of ``valve`` (its ValveParams per point in
+    ``valves``), steady modes named by the metrics' ``steady_mode``."""
+    from analog.backends.compiled.batch import BatchPoints, run_batch
+    from analog.model.modes import mode_bounds
+    from analog.results.metrics import OSCILLATION_THRESHOLD_KPA, STEADY_MODES, steady_mode
+    xo = np.array([v.x_open_mm for v in valves], float)
+    # the kernel's one boundary (its x_min_open) is where the fully open state starts; steady
+    # rows are then named by steady_mode, which also knows the saddles between Eq. 19's folds,
+    # so every back end and path names a mode alike
+    x_open_start = np.array([mode_bounds(v).open_start_mm for v in valves], float)
+    rows = run_batch(prep, BatchPoints(K, Y0, codes, sw_xo, xo, x_open_start), duration_s, settings, valve,
+                     OSCILLATION_THRESHOLD_KPA)
+    for row, v in zip(rows, valves):
+        row.pop("method")
+        if row["mode"] in STEADY_MODES:
+            row["mode"] = steady_mode(v, row["x_final_mm"])
+    return rows
+
+
+@dataclass(frozen=True)
+class SingleValveCase:
+    """One run of the paper's single-valve circuit: preset ``model`` with valve ``overrides``
+    (field -> value), inflow ``q_in_slpm`` (SLPM), chamber ``c0`` (SLPM*s/kPa), ``start``
+    (``closed`` or ``equilibrium``, optionally overridden by ``dp0_kpa``/``x0_mm``),
+    ``duration_s`` (s), ``backend`` and its settings. Validated on construction."""
+
+    model: str = "initial"
+    overrides: tuple[tuple[str, float], ...] = ()
+    q_in_slpm: float = 4.0
+    c0: float = C0_DEFAULT
+    start: str = "closed"
+    dp0_kpa: float | None = None
+    x0_mm: float | None = None
+    duration_s: float = 30.0
+    backend: str = "spice"
+    #: back end -> its settings (``backends.registry``); a back end without an entry: its defaults
+    settings: Mapping[str, Any] = field(default_factory=dict)
+
+    def __post_init__(self) -> None:
+        if self.model not in PRESETS:
+            raise ParameterError(f"model: unknown preset {self.model!r}; known: {sorted(PRESETS)}")
+        if self.start not in ("closed", "equilibrium"):
+            raise ParameterError(f"start: expected 'closed' or 'equilibrium', got {self.start!r}")
+        registry.backend(self.backend)
+        # every registered back end's settings, its defaults filled in: the description (and so
+        # a resumed sweep's check) names the settings that ran, whichever entries were given
+        given = registry.check_settings(self.settings)
+        object.__setattr__(self, "settings", {b: given.get(b, registry.backend(b).default_settings())
+                                              for b in registry.names()})
+        object.__setattr__(self, "overrides", tuple(sorted(dict(self.overrides).items())))
+        object.__setattr__(self, "duration_s", check_number("duration_s", self.duration_s, positive=True))
+        for name in ("dp0_kpa", "x0_mm"):
+            if getattr(self, name) is not None:
+                object.__setattr__(self, name, check_number(name, getattr(self, name)))
+        self.system()  # validates the model, the overrides, q_in and c0
+
+    def axes(self) -> tuple[str, ...]:
+        """The valve fields, ``q_in_slpm``, ``c0`` and ``duration_s``."""
+        return _SYSTEM_AXES + _VALVE_AXES
+
+    def system(self) -> ValveSystem:
+        """The validated ValveSystem of this case."""
+        return ValveSystem(preset(self.model, **dict(self.overrides)), self.q_in_slpm, self.c0)
+
+    def with_values(self, values: Mapping[str, float]) -> SingleValveCase:
+        """A copy with the named quantities replaced (valve fields go to ``overrides``)."""
+        direct = {k: v for k, v in values.items() if k in _SYSTEM_AXES}
+        valve = {k: v for k, v in values.items() if k in _VALVE_AXES}
+        unknown = sorted(set(values) - set(direct) - set(valve))
+        if unknown:
+            raise ParameterError(f"grid: unknown axis {unknown}; known: {sorted(self.axes())}")
+        return replace(self, overrides=tuple({**dict(self.overrides), **valve}.items()), **direct)
+
+    def evaluate(self) -> dict:
+        """Run the point and summarise it (metrics over the last half of the run)."""
+        from analog.results.metrics import compute_metrics
+        from analog.backends.simulate import simulate_valve
+        from analog.scenes.single_valve import start_state
+
+        system = self.system()
+        start = start_state(system, self.start, self.dp0_kpa, self.x0_mm)
+        result = simulate_valve(system, start, self.duration_s, self.backend, self.settings)
+        m = compute_metrics(result, system.valve)
+        return {"status": result.status, "message": result.message, "mode": m.mode,
+                "period_s": m.period_s, "n_cycles": m.n_cycles, "dp_max_kpa": m.dp_max_kpa,
+                "dp_min_kpa": m.dp_min_kpa, "dp_final_kpa": m.dp_final_kpa, "x_final_mm": m.x_final_mm,
+                "steps": result.stats.get("steps"), "wall_s": result.wall_s}
+
+    def evaluate_batch(self, points: list[Mapping[str, float]]) -> list[dict]:
+        """Rows of many points in one compiled call (``backends/compiled/batch.py``): the same
+        circuit structure, the points' numbers put into its constants by their labels
+        (``element.field``), the metrics computed in compiled code. For ``backend="compiled"``."""
+        from analog.backends.compiled.backend import prepare
+        from analog.circuit.single_valve import CHAMBER_NODE, INFLOW, VALVE, single_valve_circuit
+        from analog.model.numeric import ValveFunctions
+        from analog.scenes.single_valve import start_state
+
+        cases = [self.with_values(v) for v in points]
+        systems = [c.system() for c in cases]
+        starts = [start_state(s, c.start, c.dp0_kpa, c.x0_mm) for s, c in zip(systems, cases)]
+        base = single_valve_circuit(systems[0], starts[0])
+        prep = prepare(base)
+        labels = base.symbols_and_laws[0].constant_labels
+        if (len(set(c.duration_s for c in cases)) != 1
+                or any(s.valve.piecewise != systems[0].valve.piecewise for s in systems)):
+            raise ParameterError("batch: the points of one compiled call need one duration and one model structure")
+
+        def value(label, system):
+            element, _, fld = label.partition(".")
+            if element == INFLOW:
+                return system.q_in_slpm
+            if element == CHAMBER_NODE:
+                return system.c0
+            if element == VALVE:
+                return getattr(system.valve, fld)
+            raise ParameterError(f"batch: no value for constant {label!r}")
+
+        K = np.array([[value(lb, s) for lb in labels] for s in systems], float)
+        Y0 = np.array([[st.dp_kpa, st.x_mm] for st in starts], float)
+        xo = np.array([s.valve.x_open_mm for s in systems], float)
+        # open above x_open; exactly on it, open when the closed field pushes the dome up
+        # (Delta p above the spring pressure there), as CircuitOde.initial_branches decides
+        codes = np.array([int(st.x_mm > x or (st.x_mm == x and st.dp_kpa > float(
+            ValveFunctions(s.valve).spring_pressure_kpa(x)))) for st, x, s in zip(starts, xo, systems)], np.int64)
+        return _batch_rows(prep, K, Y0, codes, xo[:, None].copy(), [s.valve for s in systems], cases[0].duration_s,
+                           self.settings[self.backend], VALVE)
+
+    def describe(self) -> dict:
+        """JSON description: every field, each back end's settings under its name."""
+        d: dict[str, Any] = {f.name: getattr(self, f.name) for f in fields(self) if f.name != "settings"}
+        d.update({b: asdict(s) for b, s in self.settings.items()})
+        d["overrides"] = dict(self.overrides)
+        d["case"] = type(self).__name__
+        return d
+
+
+# -- a scene as a case -----------------------------------------------------------------------
+#: Separator of a scene axis: ``<valve element>__<ValveParams field>`` (element names never hold
+#: a double underscore, see ``model.checks``).
+SCENE_AXIS_SEP = "__"
+
+
+def _load_scene_cached(source: str):
+    from functools import lru_cache
+
+    global _scene_loader
+    if _scene_loader is None:
+        from analog.scenes.scene import load_scene
+        _scene_loader = lru_cache(maxsize=16)(load_scene)
+    return _scene_loader(source)
+
+
+_scene_loader = None
+
+
+def _scene_data_cached(source: str):
+    """(TOML table, source, folder) of a scene, read once per process (``load_scene_data``)."""
+    from functools import lru_cache
+
+    global _scene_data_loader
+    if _scene_data_loader is None:
+        from analog.scenes.scene import load_scene_data
+        _scene_data_loader = lru_cache(maxsize=16)(load_scene_data)
+    return _scene_data_loader(source)
+
+
+_scene_data_loader = None
+
+
+@dataclass(frozen=True)
+class SceneCase:
+    """One run of a scene (built-in name or ``.toml`` path) with valve fields replaced.
+
+    Axes: ``<valve>__<field>`` for every valve element of the scene and every ValveParams field
+    (e.g. ``valve__damping``), and ``duration_s`` (None: the scene's own). The metrics are those
+    of valve ``valve`` (default: the scene's first valve) over the last half of the run. An axis
+    value is the valve's parameter as if the scene's ``set`` table held it: a damping schedule
+    keeps its pulses' values and takes the axis value outside them.
+    """
+
+    scene: str
+    overrides: tuple[tuple[str, float], ...] = ()
+    duration_s: float | None = None
+    backend: str = "spice"
+    valve: str | None = None
+    #: back end -> settings that replace the scene's own (a preset's); None: the scene's own
+    settings: Mapping[str, Any] | None = None
+
+    def __post_init__(self) -> None:
+        registry.backend(self.backend)
+        if self.settings is not None:
+            object.__setattr__(self, "settings", registry.check_settings(self.settings))
+        if self.duration_s is not None:
+            object.__setattr__(self, "duration_s", check_number("duration_s", self.duration_s, positive=True))
+        object.__setattr__(self, "overrides", tuple(sorted(dict(self.overrides).items())))
+        valves = self._valves()
+        if not valves:
+            raise ParameterError(f"scene: {self.scene!r} has no valve to measure")
+        if self.valve is not None and self.valve not in valves:
+            raise ParameterError(f"valve: scene {self.scene!r} has no valve {self.valve!r}; valves: {sorted(valves)}")
+        self.build()  # validates the overrides
+
+    def _valves(self) -> dict:
+        from analog.circuit.elements import Valve
+        return {e.name: e for e in _load_scene_cached(self.scene).circuit.elements if isinstance(e, Valve)}
+
+    def axes(self) -> tuple[str, ...]:
+        """``duration_s`` and ``<valve>__<field>`` for each valve of the scene."""
+        return ("duration_s",) + tuple(f"{v}{SCENE_AXIS_SEP}{f}" for v in self._valves() for f in _VALVE_AXES)
+
+    def with_values(self, values: Mapping[str, float]) -> SceneCase:
+        """A copy with the named quantities replaced."""
+        unknown = sorted(set(values) - set(self.axes()))
+        if unknown:
+            raise ParameterError(f"grid: unknown axis {unknown}; known: {sorted(self.axes())}")
+        rest = {k: v for k, v in values.items() if k != "duration_s"}
+        duration = values.get("duration_s", self.duration_s)
+        return replace(self, overrides=tuple({**dict(self.overrides), **rest}.items()), duration_s=duration)
+
+    def build(self):
+        """The scene with the valve overrides applied (validated by ValveParams)."""
+        scene = _load_scene_cached(self.scene)
+        per_valve: dict[str, dict[str, float]] = {}
+        for key, value in self.overrides:
+            name, _, fld = key.partition(SCENE_AXIS_SEP)
+            per_valve.setdefault(name, {})[fld] = value
+        unknown = sorted(set(per_valve) - set(self._valves()))
+        if unknown:
+            raise ParameterError(f"overrides: scene {self.scene!r} has no valve {unknown}")
+        if not per_valve:
+            return scene
+        # The values go into the valve's `set` table and the scene is read again, as if its file
+        # said them: what the scene builds from a valve parameter (a damping schedule's level
+        # outside its pulses, an [initial] equilibrium) then follows the axis (docs/scenes.md).
+        from analog.scenes.scene import parse_scene
+        data, source, folder = _scene_data_cached(self.scene)
+        specs = [dict(spec, set={**spec.get("set", {}), **per_valve[spec["name"]]})
+                 if spec.get("kind") == "valve" and spec.get("name") in per_valve else spec
+                 for spec in data["elements"]]
+        return parse_scene({**data, "elements": specs}, source, folder)
+
+    def evaluate(self) -> dict:
+        """Run the scene on the back end; metrics of the measured valve over the last half."""
+        from analog.scenes.run import run_scene
+        from analog.results.metrics import compute_metrics
+
+        scene = self.build()
+        result = run_scene(scene, (self.backend,), duration_s=self.duration_s,
+                           settings=self.settings)[self.backend]
+        name = self.valve or next(iter(self._valves()))
+        valve = scene.circuit.element(name)
+        m = compute_metrics(result.valve(valve.name), valve.valve)
+        return {"status": result.status, "message": result.message, "mode": m.mode,
+                "period_s": m.period_s, "n_cycles": m.n_cycles, "dp_max_kpa": m.dp_max_kpa,
+                "dp_min_kpa": m.dp_min_kpa, "dp_final_kpa": m.dp_final_kpa, "x_final_mm": m.x_final_mm,
+                "steps": result.stats.get("steps"), "wall_s": result.wall_s}
+
+    def evaluate_batch(self, points: list[Mapping[str, float]]) -> list[dict]:
+        """Rows of many points in one compiled call (``circuit_batch_rows``): the scene with each
+        point's valve fields, one structure, the measured valve's metrics over the last half.
+        For ``backend="compiled"``."""
+        cases = [self.with_values(v) for v in points]
+        scenes = [c.build() for c in cases]
+        durations = {c.duration_s or scenes[0].duration_s for c in cases}
+        if len(durations) != 1:
+            raise ParameterError("batch: the points of one compiled call need one duration")
+        # the scene's own settings unless the case replaces them, as run_scene takes them
+        settings = registry.settings_for(self.backend, {**scenes[0].solver, **(self.settings or {})})
+        return circuit_batch_rows([sc.circuit for sc in scenes], durations.pop(), settings,
+                                  self.valve or next(iter(self._valves())))
+
+    def describe(self) -> dict:
+        """JSON description: the scene, the overrides, the run."""
+        return {"case": type(self).__name__, "scene": self.scene, "overrides": dict(self.overrides),
+                "duration_s": self.duration_s, "backend": self.backend, "valve": self.valve,
+                **{b: None if self.settings is None or b not in self.settings else asdict(self.settings[b])
+                   for b in registry.names()}}
