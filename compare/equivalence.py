@@ -103,8 +103,7 @@ def lean_measure(scene_names, repeats: int) -> list[dict]:
             last = {}
             for _ in range(repeats):
                 for lean in (True, False):
-                    r = simulate(scene.circuit, scene.duration_s, backend, scene.spice, scene.scipy,
-                                         scene.saves, lean=lean)
+                    r = simulate(scene.circuit, scene.duration_s, backend, scene.solver, scene.saves, lean=lean)
                     r.raise_for_status()
                     walls[lean].append(r.wall_s)
                     last[lean] = r
@@ -114,7 +113,8 @@ def lean_measure(scene_names, repeats: int) -> list[dict]:
             row["ratio_all_over_lean"] = row["all_wall_s"] / row["lean_wall_s"]
             if backend == "spice":
                 for lean, key in ((True, "lean"), (False, "all")):
-                    text = circuit_netlist(scene.circuit, scene.duration_s, scene.spice, scene.saves, lean=lean)
+                    text = circuit_netlist(scene.circuit, scene.duration_s, scene.settings_of("spice"), scene.saves,
+                                           lean=lean)
                     n_vec, n_bytes = _saved_vectors(text)
                     row[f"{key}_vectors"], row[f"{key}_saved_bytes"] = n_vec, n_bytes
                     row[f"{key}_netlist_lines"] = len(text.splitlines())

@@ -29,7 +29,8 @@ import time
 from dataclasses import dataclass
 from pathlib import Path
 
-from analog.backends.simulate import BACKENDS, run_here
+from analog.backends import registry
+from analog.backends.simulate import run_here
 from analog.backends.spice.netlist import valve_measures
 from analog.circuit.single_valve import single_valve_circuit
 from analog.results.files import to_json, write_atomic
@@ -154,9 +155,9 @@ def run_once(cfg: Config, case: cs.Case) -> Run:
         if cfg.backend == "spice":   # no retry ladder: the study measures each setting as it is
             from analog.backends.spice.backend import simulate_spice
             return simulate_spice(circuit, case.duration_s, cfg.spice, measures=measures)
-        return run_here(circuit, case.duration_s, cfg.backend, cfg.spice or SpiceSettings(),
-                        cfg.scipy or ScipySettings(),
-                        None, True, measures, cfg.compiled or CompiledSettings())
+        record = registry.backend(cfg.backend)
+        return run_here(circuit, case.duration_s, record, cfg.settings() or record.default_settings(), None, True,
+                        measures)
     except (ArithmeticError, ValueError, RuntimeError) as exc:  # one bad point must not end the study
         return failed(cfg.backend, f"{type(exc).__name__}: {exc}", time.perf_counter() - t0)
 
@@ -260,7 +261,8 @@ def fronts(rows: list[dict], metrics: tuple[str, ...] = ("headline", *METRICS)) 
                 continue
             out[case][m] = {b: pareto_front([(r["wall_s"], r[key], r["label"]) for r in sel
                                              if b == "all" or r["backend"] == b])
-                            for b in ("all", *BACKENDS) if b == "all" or any(r["backend"] == b for r in sel)}
+                            for b in ("all", *registry.BUILTIN_NAMES)
+                            if b == "all" or any(r["backend"] == b for r in sel)}
     return out
 
 
@@ -338,14 +340,11 @@ def plot(rows: list[dict], panels: list[tuple[str, str]]) -> bytes:
 def check_presets(case: cs.Case, ref: Reference, repeats: int) -> list[dict]:
     """Run each preset of ``analog.backends.presets`` on the oscillator case: its measured
     error and median time now, against the error it states."""
-    from analog.backends.presets import PRESETS
+    from analog.backends.presets import presets
     out = []
-    for name, p in PRESETS.items():
-        for backend, settings in (("spice", p.spice), ("scipy", p.scipy), ("compiled", p.compiled)):
-            cfg = Config(backend, f"preset {name} {backend}", 0.0,
-                         spice=settings if backend == "spice" else None,
-                         scipy=settings if backend == "scipy" else None,
-                         compiled=settings if backend == "compiled" else None)
+    for name, p in presets().items():
+        for backend, settings in p.settings.items():
+            cfg = Config(backend, f"preset {name} {backend}", 0.0, **{backend: settings})
             row = measure(cfg, case, ref, repeats)
             row["preset"], row["stated_error"] = name, p.stated_error
             row["meets"] = row["err_headline"] <= p.stated_error
@@ -357,10 +356,10 @@ def scaling(durations: tuple[float, ...], repeats: int) -> list[dict]:
     """Median time of the balanced presets on the oscillator for each simulated duration, and
     time per simulated second (flat when cost grows linearly). The two back ends alternate run
     by run, so that a change of the machine's load hits both alike."""
-    from analog.backends.presets import PRESETS
-    p = PRESETS["balanced"]
-    cfgs = [Config("spice", "balanced spice", 0.0, spice=p.spice), Config("scipy", "balanced scipy", 0.0,
-                                                                          scipy=p.scipy)]
+    from analog.backends.presets import solver_preset
+    p = solver_preset("balanced")
+    cfgs = [Config("spice", "balanced spice", 0.0, spice=p.settings["spice"]), Config("scipy", "balanced scipy", 0.0,
+                                                                          scipy=p.settings["scipy"])]
     out = []
     for d in durations:
         case = cs.oscillator(d)
@@ -388,12 +387,12 @@ def recheck_targets(out_dir: Path, repeats: int = REPEATS, pairs: int = 15) -> d
                     r[k] = float(v) if v not in ("", "inf") else (math.inf if v == "inf" else math.nan)
             rows.append(r)
     case = cs.oscillator()
-    from analog.backends.presets import PRESETS
-    p = PRESETS["balanced"]
-    bal = next(r for r in rows if r["case"] == case.name and r["settings"] == repr(p.spice))
+    from analog.backends.presets import solver_preset
+    p = solver_preset("balanced")
+    bal = next(r for r in rows if r["case"] == case.name and r["settings"] == repr(p.settings["spice"]))
     fastest = cheapest(rows, case.name, "scipy", max(1e-3, bal["err_headline"]))
     cfg = next(c for c in grid() if c.label() == fastest["label"])
-    h = head_to_head(Config("spice", "preset balanced spice", 0.0, spice=p.spice), cfg, case, pairs)
+    h = head_to_head(Config("spice", "preset balanced spice", 0.0, spice=p.settings["spice"]), cfg, case, pairs)
     h.update(spice_error=bal["err_headline"], scipy_error=fastest["err_headline"])
     out = {"command": "python -m compare.work_precision --recheck-targets", "head_to_head": h,
            "scaling": scaling((10.0, 100.0, 1000.0), repeats)}
@@ -448,7 +447,7 @@ def study(quick: bool, out_dir: Path, repeats: int = REPEATS, log=print) -> dict
     presets = check_presets(osc, refs[osc.name], repeats)
     candidates = {}
     for name, bound in PRESET_BOUNDS.items():
-        for backend in BACKENDS:
+        for backend in registry.BUILTIN_NAMES:
             best = cheapest([r for r in rows if "eps=" not in r["family"]], osc.name, backend, bound / PRESET_MARGIN)
             candidates[f"{name} {backend}"] = None if best is None else {
                 k: best[k] for k in ("label", "settings", "wall_s", "err_headline", "err_period", "err_peaks")}
@@ -507,11 +506,11 @@ def head_to_head(a: Config, b: Config, case: cs.Case, pairs: int = 9) -> dict:
 def head_to_head_balanced(rows: list[dict], case: cs.Case, configs: list[Config]) -> dict | None:
     """The balanced ngspice preset against the fastest scipy point of the grid that reaches
     the same error (or 1e-3, whichever is larger), timed in interleaved pairs."""
-    from analog.backends.presets import PRESETS
-    p = PRESETS["balanced"]
-    spice = Config("spice", "preset balanced spice", 0.0, spice=p.spice)
+    from analog.backends.presets import solver_preset
+    p = solver_preset("balanced")
+    spice = Config("spice", "preset balanced spice", 0.0, spice=p.settings["spice"])
     bal = next((r for r in rows if r["case"] == case.name and r["backend"] == "spice"
-                and r["settings"] == repr(p.spice)), None)
+                and r["settings"] == repr(p.settings["spice"])), None)
     bound = max(1e-3, bal["err_headline"]) if bal else 1e-3
     fastest = cheapest(rows, case.name, "scipy", bound)
     cfg = next((c for c in configs if fastest and c.label() == fastest["label"]), None)

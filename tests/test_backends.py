@@ -23,7 +23,7 @@ def radau_reference():
     out = {}
     for name, (system, start) in CASES.items():
         r = simulate_valve(system, start_state(system, start), REF_DURATION, "scipy",
-                     scipy=ScipySettings("Radau", rtol=1e-10, atol=1e-10)).raise_for_status()
+                     settings={"scipy": ScipySettings("Radau", rtol=1e-10, atol=1e-10)}).raise_for_status()
         out[name] = compute_metrics(r, system.valve, *REF_WINDOW)
     return out
 
@@ -34,7 +34,7 @@ def radau_reference():
 def test_scipy_period_error_in_units_of_rtol(radau_reference, case, method, rtol):
     system, start = CASES[case]
     r = simulate_valve(system, start_state(system, start), REF_DURATION, "scipy",
-                 scipy=ScipySettings(method, rtol=rtol, atol=rtol * 1e-2)).raise_for_status()
+                 settings={"scipy": ScipySettings(method, rtol=rtol, atol=rtol * 1e-2)}).raise_for_status()
     m, ref = compute_metrics(r, system.valve, *REF_WINDOW), radau_reference[case]
     assert m.mode == ref.mode == "oscillation"
     # Period: a clean invariant of the cycle. Global error stays within 10 rtol (measured <= 5).
@@ -54,8 +54,9 @@ EQUILIBRIUM_ABS = 1e-4  # kPa and mm; a settled node is integrated exactly, meas
 
 def _both(system, start, duration=30.0):
     x0 = start_state(system, start)
-    spice = simulate_valve(system, x0, duration, "spice", spice=SpiceSettings()).raise_for_status()
-    scipy = simulate_valve(system, x0, duration, "scipy", scipy=ScipySettings("LSODA", 1e-8, 1e-10)).raise_for_status()
+    spice = simulate_valve(system, x0, duration, "spice", {"spice": SpiceSettings()}).raise_for_status()
+    scipy = simulate_valve(system, x0, duration, "scipy",
+                           {"scipy": ScipySettings("LSODA", 1e-8, 1e-10)}).raise_for_status()
     return [compute_metrics(r, system.valve) for r in (spice, scipy)]
 
 

@@ -90,7 +90,7 @@ def test_the_sequencer_has_only_an_unstable_steady_state_and_oscillates():
     """Both valves open, 4 SLPM through each and 8 kPa over the 2 kPa/SLPM vent: a saddle; no
     stable steady state on any combination, and the scene's transient ends on a cycle."""
     scene = load_scene("sequencer")
-    res = analyse_circuit(scene.circuit, scene.duration_s, scipy=scene.scipy)
+    res = analyse_circuit(scene.circuit, scene.duration_s, scipy=scene.settings_of("scipy"))
     assert [s.branches for s in res.states] == [("open", "open")]
     s = dict(zip(res.state_names, res.states[0].y))
     assert s["p(act2)"] == pytest.approx(8.0, rel=1e-9)

@@ -149,7 +149,7 @@ def test_scene_netlists_hold_only_their_effects():
     }
     for name, (n_pwl, suffix) in expect.items():
         scene = load_scene(name)
-        text = circuit_netlist(scene.circuit, scene.duration_s, scene.spice, scene.saves)
+        text = circuit_netlist(scene.circuit, scene.duration_s, scene.settings_of("spice"), scene.saves)
         assert text.count("PWL(") == n_pwl, name
         for v in scene.circuit.valves:
             line = next(ln for ln in _element_lines(text) if ln.startswith(f"x{v.name} "))

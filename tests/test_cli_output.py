@@ -108,15 +108,15 @@ def test_a_scene_sets_the_compiled_back_ends_own_settings(tmp_path, monkeypatch)
     own = tmp_path / "own.toml"
     own.write_text(base + '[solver.compiled]\nmethod = "rodas4"\nrtol = 1e-5\natol = 1e-7\nmax_steps = 5000\n')
     scene = load_scene(own)
-    assert scene.compiled == CompiledSettings(method="rodas4", rtol=1e-5, atol=1e-7, max_steps=5000)
+    assert scene.settings_of("compiled") == CompiledSettings(method="rodas4", rtol=1e-5, atol=1e-7, max_steps=5000)
     # [solver.scipy] is scipy's alone: the compiled back end keeps its own defaults
     other = tmp_path / "scipy.toml"
     other.write_text(base + '[solver.scipy]\nrtol = 1e-4\natol = 1e-6\nmax_step_s = 0.5\n')
-    assert load_scene(other).compiled == CompiledSettings()
+    assert load_scene(other).settings_of("compiled") == CompiledSettings()
     seen = []   # what the one run path is given (a compiled run compiles for a minute: not run here)
-    monkeypatch.setattr("analog.scenes.run.simulate", lambda *a, compiled, **k: seen.append(compiled))
+    monkeypatch.setattr("analog.scenes.run.simulate", lambda *a, **k: seen.append(a[3]["compiled"]))
     run_scene(scene, ("compiled",))
-    assert seen == [scene.compiled]
+    assert seen == [scene.settings_of("compiled")]
 
 
 def _cold_cache_env(tmp_path) -> dict:

@@ -121,7 +121,7 @@ def test_a_stiff_circuit_switches_to_the_rosenbrock_method_and_agrees_with_radau
                  Tube("t2", "m", "b", 1.0, 1e-6), Chamber("cb", "b", C), Tube("vent", "b", "atm", R)))
     r = simulate(c, 2.0, "compiled").raise_for_status()
     assert r.stats["method"] == "rodas4 (stiff)"
-    ref = simulate(c, 2.0, "scipy", scipy=ScipySettings(method="Radau", rtol=1e-10, atol=1e-12)).raise_for_status()
+    ref = simulate(c, 2.0, "scipy", {"scipy": ScipySettings(method="Radau", rtol=1e-10, atol=1e-12)}).raise_for_status()
     assert abs(r.traces["p(b)"][-1] - ref.traces["p(b)"][-1]) < 1e-5 * abs(ref.traces["p(b)"][-1])
     with pytest.raises(ParameterError, match="compiled back end knows"):
         CompiledSettings(method="euler")
@@ -135,7 +135,7 @@ def test_a_valve_of_low_damping_switches_to_rodas4_and_keeps_its_numbers():
     r = simulate_valve(stiff, InitialState.closed(stiff.valve), 30.0, "compiled").raise_for_status()
     assert r.stats["method"] == "rodas4 (stiff)"
     explicit = simulate_valve(stiff, InitialState.closed(stiff.valve), 30.0, "compiled",
-                              compiled=CompiledSettings(method="dopri5")).raise_for_status()
+                              settings={"compiled": CompiledSettings(method="dopri5")}).raise_for_status()
     assert explicit.stats["steps"] > 20000 and r.stats["steps"] < explicit.stats["steps"] / 2
     mine, theirs = (compute_metrics(x, stiff.valve, 15.0, 30.0) for x in (r, explicit))
     assert mine.mode == theirs.mode
@@ -261,7 +261,7 @@ def test_bad_settings_exit_2(capsys):
 
 @pytest.mark.compiled
 def test_max_steps_bounds_an_absurd_request():
-    r = simulate(_rc_circuit(), 1e6, "compiled", compiled=CompiledSettings(max_steps=1000, max_step_s=1e-3))
+    r = simulate(_rc_circuit(), 1e6, "compiled", {"compiled": CompiledSettings(max_steps=1000, max_step_s=1e-3)})
     assert r.status == "failed" and "max_steps" in r.message
 
 

@@ -169,8 +169,9 @@ def test_the_gas_laws_agree_in_each_pair_of_back_ends(law, process, pair):
     from analog.backends.settings import CompiledSettings, ScipySettings
     from analog.studies.equivalence import compare_traces, gas_circuit
     circuit, duration = gas_circuit(law, process)
-    results = {b: simulate(circuit, duration, b, scipy=ScipySettings(max_step_s=GAS_MAX_STEP_S),
-                           compiled=CompiledSettings(max_step_s=GAS_MAX_STEP_S)) for b in pair}
+    settings = {"scipy": ScipySettings(max_step_s=GAS_MAX_STEP_S),
+                "compiled": CompiledSettings(max_step_s=GAS_MAX_STEP_S)}
+    results = {b: simulate(circuit, duration, b, settings) for b in pair}
     rows = compare_traces(f"gas-{law}-{process}", results, duration, pair)
     assert rows and all(r["ok"] for r in rows), rows
     assert max(results["scipy"].pressure("n")) > 150.0   # it reached the choked range

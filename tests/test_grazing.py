@@ -114,7 +114,7 @@ def test_the_constructed_crossing_lies_inside_one_step(graze, backend, settings)
 @pytest.mark.parametrize("method", ["dopri5", "rodas4", "rosenbrock23"])
 def test_compiled_sees_a_grazing_crossing_exactly_when_there_is_one(graze, name, method):
     r = simulate_valve(graze.system, graze.start(name), DURATION_S, "compiled",
-                       compiled=CompiledSettings(rtol=RTOL, atol=ATOL, method=method))
+                       settings={"compiled": CompiledSettings(rtol=RTOL, atol=ATOL, method=method)})
     assert r.ok, r.message
     _check(graze, name, r.t_s, r.x_mm, f"compiled {method}")
 
@@ -123,7 +123,7 @@ def test_compiled_sees_a_grazing_crossing_exactly_when_there_is_one(graze, name,
 @pytest.mark.parametrize("method", ["LSODA", "RK45", "DOP853", "Radau", "BDF"])
 def test_scipy_sees_a_grazing_crossing_exactly_when_there_is_one(graze, name, method):
     r = simulate_valve(graze.system, graze.start(name), DURATION_S, "scipy",
-                       scipy=ScipySettings(rtol=RTOL, atol=ATOL, method=method))
+                       settings={"scipy": ScipySettings(rtol=RTOL, atol=ATOL, method=method)})
     assert r.ok, r.message
     _check(graze, name, r.t_s, r.x_mm, f"scipy {method}")
 

@@ -72,7 +72,7 @@ def fold_damping(q_in: float = 15.0, lo: float = 200.0, hi: float = 240.0, tol: 
 
     def oscillates(b: float) -> bool:
         system = ValveSystem(MODIFIED.with_overrides(damping=b), q_in)
-        r = simulate_valve(system, InitialState.closed(MODIFIED), 30.0, "scipy", scipy=settings)
+        r = simulate_valve(system, InitialState.closed(MODIFIED), 30.0, "scipy", {"scipy": settings})
         return compute_metrics(r, system.valve).mode == "oscillation"
 
     assert oscillates(lo) and not oscillates(hi), "the fold is not bracketed"
@@ -154,8 +154,9 @@ def check_run(case: HardCase, r: Run) -> None:
 
 def run_both(case: HardCase) -> tuple[Run, Run]:
     """The case in ngspice (with the retry ladder) and in scipy."""
-    return (simulate_valve(case.system, case.start, case.duration_s, "spice", case.spice, case.scipy),
-            simulate_valve(case.system, case.start, case.duration_s, "scipy", case.spice, case.scipy))
+    settings = {"spice": case.spice, "scipy": case.scipy}
+    return (simulate_valve(case.system, case.start, case.duration_s, "spice", settings),
+            simulate_valve(case.system, case.start, case.duration_s, "scipy", settings))
 
 
 @pytest.mark.spice
@@ -222,7 +223,7 @@ def _long_run(duration_s: float) -> None:
     from analog.backends.presets import solver_preset
     p = solver_preset("balanced")
     case = HardCase(f"{duration_s:g} s", ValveSystem(INITIAL, 4.0), InitialState.closed(INITIAL), duration_s,
-                    p.spice, p.scipy)
+                    p.settings["spice"], p.settings["scipy"])
     spice, scipy = run_both(case)
     check_run(case, spice)
     check_run(case, scipy)

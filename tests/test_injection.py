@@ -176,7 +176,7 @@ def test_scene_free_text_never_reaches_the_netlist_and_the_run_executes_nothing(
     text = payloads(marker)[0]
     scene = load_scene(_write_scene(tmp_path / "free.toml", title=text, description=text))
     assert scene.title == text  # free text is kept as text (for plots), never as netlist
-    netlist = circuit_netlist(scene.circuit, scene.duration_s, scene.spice, scene.saves)
+    netlist = circuit_netlist(scene.circuit, scene.duration_s, scene.settings_of("spice"), scene.saves)
     assert ".control" not in netlist and "shell" not in netlist
     result = run_scene(scene, ("spice",))["spice"]
     assert result.status == "ok"
@@ -197,11 +197,11 @@ def test_hand_written_netlist_with_control_block_is_refused_before_ngspice(tmp_p
 
 def test_sweep_table_keeps_hostile_messages_as_data(tmp_path):
     """A message with commas, quotes and newlines stays one CSV cell (the table reads back)."""
-    from analog.studies.sweep import _csv_line, read_table
+    from analog.studies.sweep import csv_line, read_table
 
     columns = ["index", "status", "message"]
     hostile = 'bad, "quoted"\n.control\nshell touch x'
-    (tmp_path / "t.csv").write_text("index,status,message\n" + _csv_line(columns, {"index": 0, "status": "failed",
+    (tmp_path / "t.csv").write_text("index,status,message\n" + csv_line(columns, {"index": 0, "status": "failed",
                                                                                   "message": hostile}))
     _, rows = read_table(tmp_path / "t.csv")
     assert len(rows) == 1 and rows[0]["message"] == hostile.replace("\n", " | ")

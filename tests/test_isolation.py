@@ -57,8 +57,8 @@ def bare():
 @pytest.mark.spice
 def test_isolated_run_equals_in_process_run(oscillator, worker):
     system, start = oscillator
-    here = simulate_valve(system, start, 5.0, "spice", spice=FAST)
-    there = simulate_valve(system, start, 5.0, "spice", isolate=True, spice=FAST, worker=worker)
+    here = simulate_valve(system, start, 5.0, "spice", settings={"spice": FAST})
+    there = simulate_valve(system, start, 5.0, "spice", isolate=True, settings={"spice": FAST}, worker=worker)
     assert there.status == OK and worker.pid not in (None, os.getpid())
     # ngspice is deterministic: the same netlist must give the same numbers bit for bit.
     for name in ("t_s", "dp_kpa", "x_mm", "q_out_slpm"):
@@ -70,7 +70,7 @@ def test_segfault_inside_ngspice_is_a_crashed_result_and_the_worker_restarts(osc
     with pytest.raises(WorkerCrashed, match="SIGSEGV"):
         worker.call(exec, NGSPICE_SEGFAULT)
     system, start = oscillator
-    after = simulate_valve(system, start, 2.0, "spice", isolate=True, spice=FAST, worker=worker)
+    after = simulate_valve(system, start, 2.0, "spice", isolate=True, settings={"spice": FAST}, worker=worker)
     assert after.status == OK and worker.starts == 2
 
 
@@ -90,7 +90,7 @@ def test_crash_becomes_a_result_with_status_and_message(oscillator, monkeypatch,
     system, start = oscillator
     # Let the worker "run" a segfault where simulate would run: the Result must say crashed.
     monkeypatch.setattr(worker, "call", lambda *a, **k: Worker.call(worker, exec, NGSPICE_SEGFAULT))
-    r = simulate_valve(system, start, 2.0, "spice", isolate=True, spice=FAST, worker=worker)
+    r = simulate_valve(system, start, 2.0, "spice", isolate=True, settings={"spice": FAST}, worker=worker)
     assert r.status == CRASHED and "SIGSEGV" in r.message and not r.ok and len(r.t_s) == 0
 
 
@@ -100,7 +100,7 @@ def test_ngspice_hang_is_killed_at_the_time_limit(oscillator, worker):
     limit = 1.5
     worker.call(os.getpid)  # start the child first: the limit bounds the call, not the start-up
     t0 = time.perf_counter()
-    r = simulate_valve(system, start, HANG_S, "spice", isolate=True, spice=HANG, timeout_s=limit, worker=worker)
+    r = simulate_valve(system, start, HANG_S, "spice", {"spice": HANG}, isolate=True, timeout_s=limit, worker=worker)
     elapsed = time.perf_counter() - t0
     assert r.status == TIMEOUT and f"{limit:g} s" in r.message
     assert limit <= elapsed < limit + KILL_SLACK_S

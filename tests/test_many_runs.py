@@ -42,7 +42,7 @@ def _fresh_references(cases, duration_s, settings):
     refs = []
     for system, start in cases:
         with Worker(timeout_s=120.0) as fresh:
-            refs.append(simulate_valve(system, start, duration_s, "spice", isolate=True, spice=settings,
+            refs.append(simulate_valve(system, start, duration_s, "spice", isolate=True, settings={"spice": settings},
                                        worker=fresh).raise_for_status())
     return refs
 
@@ -58,7 +58,7 @@ def _study(n_runs: int, duration_s: float, settings: SpiceSettings) -> tuple[flo
         if i == WARMUP_RUNS:
             baseline = proc.memory_info().rss
         system, start = cases[i % len(cases)]
-        r = simulate_valve(system, start, duration_s, "spice", spice=settings).raise_for_status()
+        r = simulate_valve(system, start, duration_s, "spice", settings={"spice": settings}).raise_for_status()
         ref = refs[i % len(cases)]
         # ngspice is deterministic: any state carried over from an earlier run shows as a difference.
         for name in ("t_s", "dp_kpa", "x_mm", "q_out_slpm"):

@@ -125,8 +125,8 @@ def test_compiled_batch_rows_use_the_same_definition():
     rows = []
     for start, duration in (((opn.dp_kpa * 1.001, opn.x_mm), 10.0), ((saddle.dp_kpa, saddle.x_mm), 1.0)):
         case = SingleValveCase(model="modified", q_in_slpm=20.45, dp0_kpa=start[0], x0_mm=start[1],
-                               duration_s=duration, backend="compiled", compiled=CompiledSettings(rtol=1e-8,
-                                                                                                  atol=1e-10))
+                               duration_s=duration, backend="compiled",
+                               settings={"compiled": CompiledSettings(rtol=1e-8, atol=1e-10)})
         batch = case.evaluate_batch([{"damping": 20.0}])
         assert batch[0]["mode"] == case.with_values({"damping": 20.0}).evaluate()["mode"]
         rows.append(batch[0]["mode"])

@@ -60,7 +60,7 @@ def test_a_node_starts_where_ngspice_starts_it(tmp_path, caps):
     meas, _ = ngspice_meas(path)
     scene = scene_from_netlist(path)
     for backend in ("scipy", "spice"):
-        r = simulate(scene.circuit, scene.duration_s, backend, scene.spice, scene.scipy).raise_for_status()
+        r = simulate(scene.circuit, scene.duration_s, backend, scene.solver).raise_for_status()
         assert np.interp(2e-3, r.t_s, r.traces["p(a)"]) == pytest.approx(meas["pa"], abs=START_KPA), backend
 
 
@@ -110,7 +110,7 @@ def test_the_spice_back_end_runs_the_decks_own_options_and_out_carries_its_meas(
     want, _ = ngspice_meas(path)
     assert set(want) == {"p1_max", "dp_min", "x1_end", "side_avg"}
     scene = scene_from_netlist(path)
-    r = simulate(scene.circuit, scene.duration_s, "spice", scene.spice).raise_for_status()
+    r = simulate(scene.circuit, scene.duration_s, "spice", scene.solver).raise_for_status()
     late = r.t_s >= 3.0
     assert r.traces["p(n1)"][late].max() == pytest.approx(want["p1_max"], rel=SAME_RUN_REL)
     assert main(["simulate", str(path), "--backend", "spice", "--out", str(tmp_path / "out")]) == 0
@@ -128,7 +128,7 @@ def test_a_preset_replaces_the_decks_options(tmp_path, capsys):
     path = deck(tmp_path, "osc.cir", OSCILLATOR.replace("tran 1m 6", "tran 1m 1"), ["valve.lib", "elements.lib"])
     assert main(["simulate", str(path), "--backend", "spice", "--preset", "fast", "--out", str(tmp_path / "out")]) == 0
     written = read_deck((tmp_path / "out" / "netlist.cir").read_text(), "netlist.cir")
-    assert written.spice == solver_preset("fast").spice
+    assert written.spice == solver_preset("fast").settings["spice"]
     assert read_deck(path.read_text(), "osc.cir").spice.reltol == 1e-4
 
 

@@ -9,13 +9,14 @@ import pytest
 
 from analog.cli.main import main
 from analog.model.params import ParameterError
-from analog.backends.presets import PRESETS, solver_preset
+from analog.backends.presets import presets, solver_preset
 from compare import cases as cs
 from compare.errors import errors, headline
 from compare.reference import reference
 from compare.work_precision import Config, run_once
 
 NAMES = ("fast", "balanced", "accurate")
+BACKENDS = ("spice", "scipy", "compiled")
 
 
 @pytest.fixture(scope="module")
@@ -25,14 +26,16 @@ def oscillator():
 
 
 def test_presets_are_named_ordered_and_measured():
-    assert tuple(PRESETS) == NAMES
-    stated = [PRESETS[n].stated_error for n in NAMES]
+    known = presets()
+    assert tuple(known) == NAMES
+    stated = [known[n].stated_error for n in NAMES]
     assert stated == sorted(stated, reverse=True) and len(set(stated)) == 3
-    for p in PRESETS.values():
-        for value in (p.spice_error, p.spice_wall_s, p.scipy_error, p.scipy_wall_s, p.compiled_error,
-                      p.compiled_wall_s):
-            assert math.isfinite(value) and value > 0, f"{p.name}: a measured figure is missing"
-        assert max(p.spice_error, p.scipy_error, p.compiled_error) <= p.stated_error
+    for p in known.values():
+        assert set(p.entries) == set(BACKENDS), f"{p.name}: a back end has no settings"
+        for e in p.entries.values():
+            for value in (e.error, e.wall_s):
+                assert math.isfinite(value) and value > 0, f"{p.name}: a measured figure is missing"
+        assert max(e.error for e in p.entries.values()) <= p.stated_error
 
 
 def test_unknown_preset_names_the_known_ones():
@@ -41,14 +44,12 @@ def test_unknown_preset_names_the_known_ones():
 
 
 @pytest.mark.parametrize("name", NAMES)
-@pytest.mark.parametrize("backend", ("spice", "scipy", "compiled"))
+@pytest.mark.parametrize("backend", BACKENDS)
 def test_preset_meets_its_stated_error(oscillator, name, backend):
     """Re-measured against the reference: the worst of period and peak errors."""
     case, ref = oscillator
     p = solver_preset(name)
-    cfg = Config(backend, name, 0.0, spice=p.spice if backend == "spice" else None,
-                 scipy=p.scipy if backend == "scipy" else None,
-                 compiled=p.compiled if backend == "compiled" else None)
+    cfg = Config(backend, name, 0.0, **{backend: p.settings[backend]})
     r = run_once(cfg, case)
     e = headline(errors(r, case.system.valve, ref.features, ref.dense, case.t_from_s, case.t_to_s),
                  ref.features.mode)
@@ -66,7 +67,7 @@ def test_cli_simulate_uses_the_preset(tmp_path, capsys):
     (row,) = json.loads(capsys.readouterr().out)["runs"]
     assert row["mode"] == "oscillation"
     netlist = (out / "netlist.cir").read_text()
-    s = solver_preset("balanced").spice
+    s = solver_preset("balanced").settings["spice"]
     assert f"reltol={s.reltol!r}" in netlist and f"method={s.method}" in netlist
 
 
@@ -77,11 +78,10 @@ def test_preset_figures_are_the_committed_study_results():
     from pathlib import Path
     with open(Path(__file__).parent.parent / "compare" / "results" / "presets.csv") as fh:
         rows = list(csv.DictReader(fh))
-    backends = ("spice", "scipy", "compiled")
-    assert {(r["preset"], r["backend"]) for r in rows} == {(n, b) for n in NAMES for b in backends}
+    assert {(r["preset"], r["backend"]) for r in rows} == {(n, b) for n in NAMES for b in BACKENDS}
     for r in rows:
-        p = PRESETS[r["preset"]]
-        err, wall = getattr(p, f"{r['backend']}_error"), getattr(p, f"{r['backend']}_wall_s")
+        p = solver_preset(r["preset"])
+        err, wall = p.entries[r["backend"]].error, p.entries[r["backend"]].wall_s
         assert err == pytest.approx(float(r["err_headline"]), rel=5e-3), r
         assert wall == pytest.approx(float(r["wall_s"]), rel=1e-2), r
         assert float(r["stated_error"]) == p.stated_error and r["meets"] == "True"

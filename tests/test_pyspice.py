@@ -90,9 +90,9 @@ def test_the_pyspice_deck_reads_back_to_the_same_circuit(scene):
     included, through PySpice's own deck and back."""
     from tests.test_circuit_reader import _plain
     sc = load_scene(scene)
-    sim = to_pyspice(sc.circuit, sc.spice).simulator(ngspice_shared=ngspice_shared())
-    back, duration, settings = read_netlist(pyspice_deck(sim, sc.duration_s, sc.spice), "pyspice deck")
-    assert duration == sc.duration_s and settings == sc.spice
+    sim = to_pyspice(sc.circuit, sc.settings_of("spice")).simulator(ngspice_shared=ngspice_shared())
+    back, duration, settings = read_netlist(pyspice_deck(sim, sc.duration_s, sc.settings_of("spice")), "pyspice deck")
+    assert duration == sc.duration_s and settings == sc.settings_of("spice")
     assert {e.name: _plain(e) for e in back.elements} == {e.name: _plain(e) for e in sc.circuit.elements}
     assert {n: back.p0(n) for n in back.nodes} == {n: sc.circuit.p0(n) for n in sc.circuit.nodes}
 

@@ -13,7 +13,8 @@ from analog.model.params import InitialState, ParameterError, ValveSystem, prese
 
 def test_a_huge_scipy_run_stops_at_its_step_bound_and_says_where():
     system = ValveSystem(preset("initial", damping=20.0), 4.0)
-    run = simulate_valve(system, InitialState.closed(system.valve), 1e9, "scipy", scipy=ScipySettings(max_steps=3000))
+    run = simulate_valve(system, InitialState.closed(system.valve), 1e9, "scipy",
+                         {"scipy": ScipySettings(max_steps=3000)})
     assert run.status == "failed"
     assert "max_steps = 3000" in run.message and "of 1e+09 s" in run.message
     assert run.stats["steps"] <= 3000

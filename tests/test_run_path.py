@@ -93,6 +93,6 @@ def test_a_scene_sweep_takes_the_preset_and_refuses_model_flags(tmp_path, capsys
     args = build_parser().parse_args(argv)
     args.given = {"scene", "grid", "preset", "backend"}
     case = case_from_args(args)
-    assert case.spice.reltol == 1e-5 and case.spice.method == "trap"
+    assert case.settings["spice"].reltol == 1e-5 and case.settings["spice"].method == "trap"
     assert main(["sweep", "--scene", "rho-valve", "--grid", "valve__damping=20,30", "--qin", "5"]) == 2
     assert "--qin: not applicable with --scene" in capsys.readouterr().err

@@ -40,7 +40,7 @@ def _physics(row: dict) -> dict:
 
 @pytest.fixture(scope="module")
 def case():
-    return SingleValveCase(model="initial", duration_s=4.0, spice=FAST)
+    return SingleValveCase(model="initial", duration_s=4.0, settings={"spice": FAST})
 
 
 @pytest.fixture(scope="module")
@@ -103,14 +103,14 @@ def test_dask_local_cluster_on_loopback_gives_the_same_rows(case, direct_rows, t
 @pytest.mark.spice
 def test_per_point_status_invalid_and_timeout_do_not_stop_the_sweep():
     # No stable open equilibrium at Q_in = 0: that point is 'invalid', the other regulates.
-    eq = SingleValveCase(model="modified", start="equilibrium", duration_s=2.0, spice=FAST)
+    eq = SingleValveCase(model="modified", start="equilibrium", duration_s=2.0, settings={"spice": FAST})
     with ThreadPoolExecutor(2) as ex:
         res = run_sweep(eq, {"q_in_slpm": [0.0, 15.0]}, executor=ex, progress=False)
     assert [r["status"] for r in res.rows] == [INVALID, OK]
     assert "no stable open equilibrium" in res.rows[0]["message"] and res.rows[1]["mode"] == "regulation"
     # A transient that would take hours is stopped at its time limit; the short one finishes.
     # 1e-6 s steps: 1e3 steps for the short point (milliseconds), 3e7 for the long one (hours).
-    hang = SingleValveCase(duration_s=2.0, spice=SpiceSettings(tstep_s=1e-6, tmax_s=1e-6))
+    hang = SingleValveCase(duration_s=2.0, settings={"spice": SpiceSettings(tstep_s=1e-6, tmax_s=1e-6)})
     try:
         with ThreadPoolExecutor(2) as ex:
             res = run_sweep(hang, {"duration_s": [1e-3, 30.0]}, executor=ex, isolate=True,
@@ -137,7 +137,7 @@ def test_a_crashing_point_is_recorded_and_the_rest_run(monkeypatch):
     close_workers()
     try:
         with ThreadPoolExecutor(2) as ex:
-            res = run_sweep(CrashingCase(duration_s=2.0, spice=FAST), {"q_in_slpm": [4.0, 13.0, 8.0]},
+            res = run_sweep(CrashingCase(duration_s=2.0, settings={"spice": FAST}), {"q_in_slpm": [4.0, 13.0, 8.0]},
                             executor=ex, isolate=True, timeout_s=60.0, progress=False)
     finally:
         close_workers()
@@ -240,7 +240,7 @@ def test_a_compiled_sweep_runs_batches_equal_to_single_points(tmp_path):
     # one compiled call for the chunk, metrics in compiled code, against evaluate() point by point
     from analog.backends.settings import CompiledSettings
     case = SingleValveCase(model="modified", start="closed", duration_s=20.0, backend="compiled",
-                           compiled=CompiledSettings(rtol=1e-6, atol=1e-8))
+                           settings={"compiled": CompiledSettings(rtol=1e-6, atol=1e-8)})
     grid = {"damping": [20.0, 500.0], "q_in_slpm": [5.0, 15.0, 30.0]}
     batch = case.evaluate_batch([{"damping": d, "q_in_slpm": q} for d in grid["damping"] for q in grid["q_in_slpm"]])
     assert len({r["wall_s"] for r in batch}) == 1   # one call, its time shared out
@@ -270,7 +270,7 @@ def test_a_compiled_scene_sweep_runs_in_batches_equal_to_single_points(tmp_path)
                      '[[elements]]\nkind = "chamber"\nname = "c0"\nnode = "chamber"\nc = 0.06\n'
                      '[[elements]]\nkind = "valve"\nname = "valve"\ninlet = "chamber"\noutlet = "atm"\n'
                      'model = "modified"\nset = { damping = 20.0 }\n')
-    case = SceneCase(str(scene), backend="compiled", compiled=CompiledSettings(rtol=1e-6, atol=1e-8))
+    case = SceneCase(str(scene), backend="compiled", settings={"compiled": CompiledSettings(rtol=1e-6, atol=1e-8)})
     points = [{"valve__damping": d} for d in (20.0, 500.0)]
     batch = case.evaluate_batch(points)
     assert len({r["wall_s"] for r in batch}) == 1   # one call, its time shared out

@@ -174,3 +174,5 @@ BUILTIN = (
 )
 for _record in BUILTIN:
     register(_record)
+#: the built-in back ends' names (what the work-precision study measures)
+BUILTIN_NAMES = tuple(b.name for b in BUILTIN)

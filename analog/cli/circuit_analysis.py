@@ -20,12 +20,13 @@ NOT_FOR_CIRCUIT = tuple(f for f in MODEL_FLAGS if f != "duration") + SOLVER_FLAG
 
 def add_circuit_args(p) -> None:
     """The optional CIRCUIT and its flags, on ``analyze equilibria`` and ``analyze stability``."""
+    from analog.backends.registry import supporting   # the back ends integrating the assembled ODE
     p.add_argument("circuit", nargs="?", default=None,
                    help="optional: a built-in scene, a scene .toml or a .cir netlist: the steady states of "
                         "that circuit at its final inputs instead of the single valve (model flags refused; "
                         "--duration sets the transient's length, default the scene's)")
     g = p.add_argument_group("circuit (with CIRCUIT only)")
-    g.add_argument("--backend", choices=("scipy", "compiled"), default="scipy",
+    g.add_argument("--backend", choices=supporting("assembled_ode"), default="scipy",
                    help="back end of the transient from the scene's start (default scipy)")
     g.add_argument("--at", type=nonneg, default=None, metavar="T",
                    help="freeze the inputs at T s instead of the transient's end")
@@ -104,8 +105,8 @@ def cmd_circuit(args, eigenvalues: bool, emit) -> int:
            "to a CIRCUIT (the scene sets its circuit and solver; --duration, --backend, --at, --confirm apply)")
     scene = load_target(args.circuit)
     duration = args.duration if "duration" in getattr(args, "given", set()) else scene.duration_s
-    res = analyse_circuit(scene.circuit, duration, args.at, args.backend, scene.scipy, scene.compiled,
-                          confirm=args.confirm)
+    res = analyse_circuit(scene.circuit, duration, args.at, args.backend, scene.settings_of("scipy"),
+                          scene.settings_of("compiled"), confirm=args.confirm)
     payload = {"circuit": scene.name, "source": scene.source, **res.as_dict()}
     return emit(args, payload, circuit_text(scene.name, res, eigenvalues),
                 None, "stability" if eigenvalues else "equilibria")

@@ -202,25 +202,40 @@ def compiled_settings(args) -> CompiledSettings:
     return CompiledSettings(rtol=args.rtol, atol=args.atol, method=args.compiled_method, **extra)
 
 
-def solver_settings(args, given: set[str]) -> tuple[SpiceSettings, ScipySettings, CompiledSettings]:
-    """The solver settings of the flags, or of ``--preset`` (which then must not be combined
-    with explicit solver flags: refused rather than silently overridden)."""
+def solver_settings(args, given: set[str], backends: tuple[str, ...]) -> dict:
+    """Back end -> its settings, of the solver flags or of ``--preset`` (which then must not be
+    combined with explicit solver flags: refused rather than silently overridden; nor run a
+    back end it has no settings for)."""
     if args.preset:
-        refuse(given & set(SOLVER_FLAGS), "with --preset (the preset sets the solver; give one or the other)")
-        from analog.backends.presets import solver_preset
-        p = solver_preset(args.preset)
-        return p.spice, p.scipy, p.compiled
-    return spice_settings(args), scipy_settings(args), compiled_settings(args)
+        return preset_settings(args.preset, backends, given)
+    return {"spice": spice_settings(args), "scipy": scipy_settings(args), "compiled": compiled_settings(args)}
+
+
+def preset_settings(name: str, backends: tuple[str, ...], given: set[str] = frozenset()) -> dict:
+    """Back end -> its settings in preset ``name`` for a run of ``backends``; ParameterError when
+    explicit solver flags come with it or it has no settings for one of the back ends."""
+    refuse(given & set(SOLVER_FLAGS), "with --preset (the preset sets the solver; give one or the other)")
+    from analog.backends.presets import solver_preset
+    return solver_preset(name).settings_for(backends)
 
 
 def backends_of(choice: str) -> tuple[str, ...]:
-    """The back ends of ``--backend``: one name, ``both`` (spice, scipy) or ``all`` (the three)."""
-    from analog.backends.simulate import BACKEND_GROUPS
-    return BACKEND_GROUPS.get(choice, (choice,))
+    """The back ends of ``--backend``: one name, ``both`` (spice, scipy) or ``all`` (every one)."""
+    from analog.backends.registry import group
+    return group(choice)
 
 
-#: the choices of ``--backend`` wherever a command runs one or several back ends
-BACKEND_CHOICES = ("spice", "scipy", "compiled", "both", "all")
+def backend_choices() -> tuple[str, ...]:
+    """The choices of ``--backend`` wherever a command runs one or several back ends: every
+    registered back end, ``both`` and ``all`` (``backends.registry``)."""
+    from analog.backends.registry import choices
+    return choices()
+
+
+def preset_choices() -> tuple[str, ...]:
+    """The names ``--preset`` takes (``backends.presets``)."""
+    from analog.backends.presets import STATED_ERRORS
+    return tuple(STATED_ERRORS)
 
 
 class RunBar:

@@ -6,18 +6,17 @@ together (``studies/gas_effects``) and prints a markdown table; ``--out FILE.md`
 
 from __future__ import annotations
 
-BACKENDS = ("scipy", "compiled", "spice")
-
 
 def register(sub) -> None:
     """Add ``analog gas-effects`` to the ``analog`` parser."""
+    from analog.backends.registry import names
     from analog.studies.gas_defaults import DEFAULT_SCENE   # not the study: a parser loads no numpy
     p = sub.add_parser("gas-effects", help="run a scene with each compressible effect ([gas]) alone and all "
                        "together; a markdown table of the changes")
     p.add_argument("scene", nargs="?", default=DEFAULT_SCENE,
                    help="a built-in scene or a scene .toml with orifices or chambers given by volume_ml; the "
                         f"effects that reach none of its elements are left out (default {DEFAULT_SCENE})")
-    p.add_argument("--backend", choices=BACKENDS, default="scipy", help="back end to run (default scipy)")
+    p.add_argument("--backend", choices=names(), default="scipy", help="back end to run (default scipy)")
     # dest out_file: the CLI's check of --out is for folders; this one is a file (checked below)
     p.add_argument("--out", dest="out_file", default=None, metavar="FILE",
                    help="also write the table to this markdown file (rewritten if it exists)")

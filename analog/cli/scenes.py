@@ -52,7 +52,8 @@ def cmd_scenes(args) -> int:
         print(f"{scene.summary}\n  paper: {scene.paper}\n  effects: {', '.join(scene.effects) or 'none'}")
         print("\n".join("  " + ln for ln in scene.description.strip().splitlines()))
         print()
-        print(circuit_netlist(scene.circuit, scene.duration_s, scene.spice, scene.saves, lean=not args.everything),
+        print(circuit_netlist(scene.circuit, scene.duration_s, scene.settings_of("spice"), scene.saves,
+                              lean=not args.everything),
               end="")
         return 0
     from analog.scenes.catalogue import builtin_summaries   # the listing: the files' names and titles, no circuits
@@ -99,16 +100,14 @@ def simulate_scene(args) -> int:
         check_out_folder(args.out)
     from analog.cli.common import RunBar, backends_of
     backends = backends_of(args.backend)
-    spice = scipy = compiled = None
+    settings = None
     if args.preset:   # a measured preset replaces the scene's solver settings
-        from analog.backends.presets import solver_preset
-        p = solver_preset(args.preset)
-        spice, scipy, compiled = p.spice, p.scipy, p.compiled
+        from analog.cli.common import preset_settings
+        settings = preset_settings(args.preset, backends)
     results = {}
     for b in backends:   # one back end at a time, each with its bar (shown for a long run on a terminal)
         with RunBar(f"{scene.name} {b}") as bar:
-            results.update(run_scene(scene, (b,), spice=spice, scipy=scipy, compiled=compiled,
-                                     timeout_s=args.timeout, progress=bar.update))
+            results.update(run_scene(scene, (b,), settings=settings, timeout_s=args.timeout, progress=bar.update))
     rows = check_rows(scene, results)
     if args.out:
         written = write_scene_run(Path(args.out), scene, results, rows)

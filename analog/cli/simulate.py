@@ -6,9 +6,9 @@ from __future__ import annotations
 import sys
 from pathlib import Path
 
-from analog.cli.common import (BACKEND_CHOICES, MODEL_FLAGS, SOLVER_FLAGS, RunBar, add_model_args, backends_of,
-                               out_folder, positive, refuse, solver_settings,
-                               summary_row, system_from, table)
+from analog.cli.common import (MODEL_FLAGS, SOLVER_FLAGS, RunBar, add_model_args, backend_choices, backends_of,
+                               out_folder, positive, preset_choices, refuse, solver_settings, summary_row,
+                               system_from, table)
 
 
 def cmd_simulate(args) -> int:
@@ -30,13 +30,13 @@ def cmd_simulate(args) -> int:
         from analog.results.files import check_out_folder
         check_out_folder(args.out)
     backends = backends_of(args.backend)
-    spice, scipy, compiled = solver_settings(args, given)
+    settings = solver_settings(args, given, backends)
     # --timeout: each back end in an isolated worker, a hang or crash is a status
     results = []
     for b in backends:
         with RunBar(b) as bar:   # shown for a long run on a terminal
-            results.append(simulate_valve(system, start, args.duration, b, spice, scipy, timeout_s=args.timeout,
-                                          compiled=compiled, progress=bar.update))
+            results.append(simulate_valve(system, start, args.duration, b, settings, timeout_s=args.timeout,
+                                          progress=bar.update))
     rows = [summary_row(r, compute_metrics(r, system.valve)) for r in results]
     if args.out:
         from analog.results.files import write_run
@@ -66,7 +66,7 @@ def register(sub) -> None:
                           "the scene then sets circuit, duration and solver settings (model and solver "
                           "flags are refused; --preset, --timeout, --backend, --out, --json apply)")
     add_model_args(sim)
-    sim.add_argument("--backend", choices=BACKEND_CHOICES, default="both",
+    sim.add_argument("--backend", choices=backend_choices(), default="both",
                      help="back end(s) to run: spice, scipy, compiled, both (spice and scipy) or all "
                           "(default: both)")
     sim.add_argument("--out", type=out_folder, default=None,
@@ -75,7 +75,7 @@ def register(sub) -> None:
     sim.add_argument("--timeout", type=positive, default=None, metavar="S",
                      help="run each back end in an isolated worker process, killed after S seconds "
                           "(a hang or crash then ends as status timeout/crashed, exit 1)")
-    sim.add_argument("--preset", choices=("fast", "balanced", "accurate"), default=None,
+    sim.add_argument("--preset", choices=preset_choices(), default=None,
                      help="measured solver presets of `analog bench` for every back end, for the single "
                           "valve or a scene; not combinable with explicit solver flags (see docs/accuracy.md)")
     sim.set_defaults(func=cmd_simulate)

@@ -55,7 +55,8 @@ def _folder(text: str) -> Path:
 
 def register(sub) -> None:
     """Add ``analog sweep`` to the ``analog`` parser."""
-    from analog.cli.common import add_model_args as _add_model_args
+    from analog.backends import registry
+    from analog.cli.common import add_model_args as _add_model_args, preset_choices
 
     p = sub.add_parser("sweep", help="run a parameter grid (e.g. damping x Q_in) on local processes or Dask",
                        description=__doc__.split("\n\n")[1])
@@ -70,10 +71,10 @@ def register(sub) -> None:
     g.add_argument("--grid", type=_axis, action="append", required=True, metavar="NAME=SPEC",
                    help="an axis: NAME=v1,v2,... or NAME=START:STOP:N[:log]; NAME is a valve field "
                         "(damping, rho, ...), q_in_slpm (alias qin), c0 or duration_s (repeatable)")
-    g.add_argument("--backend", choices=("spice", "scipy", "compiled"), default="spice",
+    g.add_argument("--backend", choices=registry.names(), default="spice",
                    help="back end of every point (default spice); compiled runs chunks of points as one "
                         "call on all cores, the fast path for mode maps")
-    g.add_argument("--preset", choices=("fast", "balanced", "accurate"), default=None,
+    g.add_argument("--preset", choices=preset_choices(), default=None,
                    help="measured solver presets (analog/backends/presets.py); replace the solver flags")
     g.add_argument("--out", type=_folder, default=None,
                    help="folder of the resumable table (points.csv, sweep.json, modes.png)")
@@ -104,22 +105,19 @@ def case_from_args(args):
     if args.scene is not None:
         refuse(given & (set(MODEL_FLAGS + SOLVER_FLAGS) - {"duration"}),
                "with --scene, which sets its own circuit and solver (--duration and --preset apply)")
-        spice = scipy = compiled = None
-        if args.preset:
-            spice, scipy, compiled = solver_settings(args, given)
+        settings = solver_settings(args, given, (args.backend,)) if args.preset else None
         return SceneCase(args.scene, duration_s=args.duration, backend=args.backend, valve=args.valve,
-                         spice=spice, scipy=scipy, compiled=compiled)
+                         settings=settings)
     if args.valve is not None:
         raise ParameterError("valve: --valve names a valve of a scene and needs --scene")
 
     overrides = {"damping": args.damping, **dict(args.set)}
     if args.rho is not None:
         overrides["rho"] = args.rho
-    spice, scipy, compiled = solver_settings(args, given)
     return SingleValveCase(model=args.model, overrides=tuple(overrides.items()), q_in_slpm=args.qin,
                            c0=args.c0, start=args.start, dp0_kpa=args.dp0, x0_mm=args.x0,
                            duration_s=30.0 if args.duration is None else args.duration,
-                           backend=args.backend, spice=spice, scipy=scipy, compiled=compiled)
+                           backend=args.backend, settings=solver_settings(args, given, (args.backend,)))
 
 
 def cmd_sweep(args) -> int:
@@ -135,7 +133,8 @@ def cmd_sweep(args) -> int:
             raise ParameterError(f"grid: axis {name!r} given twice")
         grid[name] = values
     case = case_from_args(args)
-    if args.backend == "compiled" and args.scheduler is None and not (args.isolate or args.timeout):
+    from analog.backends.registry import backend
+    if backend(args.backend).batches and args.scheduler is None and not (args.isolate or args.timeout):
         # the compiled batches use every core inside one call: run_sweep feeds them from one thread
         executor, close = None, (lambda: None)
     else:

@@ -62,7 +62,7 @@ def main(argv=None) -> int:
         saves = circuit.check_saves(None)
         parts = {
             "whole simulate_valve call": lambda: simulate_valve(case.system, case.start, 30.0, "compiled",
-                                                                compiled=settings),
+                                                                settings={"compiled": settings}),
             "circuit (single_valve_circuit)": lambda: single_valve_circuit(case.system, case.start),
             "prepare a new circuit (laws, ODE, arrays)": lambda: prepare(single_valve_circuit(case.system, case.start)),
             "kernel, field inlined (shipped), direct": lambda: run_kernel(p, 30.0, settings),

@@ -32,7 +32,7 @@ COLD = ("import time; t0 = time.perf_counter();"
         "from analog.backends.presets import solver_preset;"
         "s = ValveSystem(preset('initial', damping=20.0), 4.0);"
         "t1 = time.perf_counter();"
-        "simulate_valve(s, InitialState.closed(s.valve), 30.0, 'compiled', compiled=solver_preset('accurate').compiled).raise_for_status();"
+        "simulate_valve(s, InitialState.closed(s.valve), 30.0, 'compiled', settings={'compiled': solver_preset('accurate').settings['compiled']}).raise_for_status();"
         "print(time.perf_counter() - t1)")
 
 
@@ -53,18 +53,19 @@ def main(argv=None) -> int:
     ref = reference(case.system, case.start, case.duration_s, case.t_from_s, case.t_to_s)
     runs = {
         "compiled accurate": lambda: simulate_valve(case.system, case.start, 30.0, "compiled",
-                                                    compiled=solver_preset("accurate").compiled),
+                                                    settings={"compiled": solver_preset("accurate").settings["compiled"]}),
         "compiled balanced": lambda: simulate_valve(case.system, case.start, 30.0, "compiled",
-                                                    compiled=solver_preset("balanced").compiled),
+                                                    settings={"compiled": solver_preset("balanced").settings["compiled"]}),
         # the target point: the loosest tolerance whose error is <= 1e-4
         "compiled rtol 1e-5": lambda: simulate_valve(case.system, case.start, 30.0, "compiled",
-                                                     compiled=CompiledSettings(rtol=1e-5, atol=1e-7)),
+                                                     settings={"compiled": CompiledSettings(rtol=1e-5, atol=1e-7)}),
         "compiled rodas4 rtol 1e-6": lambda: simulate_valve(case.system, case.start, 30.0, "compiled",
-                                                            compiled=CompiledSettings(rtol=1e-6, atol=1e-8,
-                                                                                      method="rodas4")),
-        "scipy default": lambda: simulate_valve(case.system, case.start, 30.0, "scipy", scipy=ScipySettings()),
+                                                            settings={"compiled": CompiledSettings(
+                                                                rtol=1e-6, atol=1e-8, method="rodas4")}),
+        "scipy default": lambda: simulate_valve(case.system, case.start, 30.0, "scipy",
+                                                settings={"scipy": ScipySettings()}),
         "spice balanced": lambda: simulate_valve(case.system, case.start, 30.0, "spice",
-                                                 spice=solver_preset("balanced").spice),
+                                                 settings={"spice": solver_preset("balanced").settings["spice"]}),
     }
     err = {}
     for name, fn in runs.items():   # warm-up, and the error of each

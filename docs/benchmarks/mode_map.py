@@ -48,7 +48,7 @@ t3 = time.perf_counter()
 from analog.backends.settings import CompiledSettings
 from analog.studies.sweep import SingleValveCase, run_sweep
 case = SingleValveCase(model="modified", start="{start}", duration_s=30.0, backend="compiled",
-                       compiled=CompiledSettings(rtol={rtol}, atol={rtol} * 1e-2))
+                       settings={{"compiled": CompiledSettings(rtol={rtol}, atol={rtol} * 1e-2)}})
 run_sweep(case, {{"damping": [20.0], "q_in_slpm": [15.0]}}, progress=False)
 t4 = time.perf_counter()
 print(json.dumps({{"numpy_sympy_scipy": t1 - t0, "analog_cli": t2 - t1, "numba": t3 - t2,
@@ -75,7 +75,8 @@ def main(argv=None) -> int:
               "nproc": os.cpu_count(), "rtol": args.rtol, "repeats": args.repeats,
               "command": "python3 docs/benchmarks/mode_map.py " + " ".join(argv or sys.argv[1:]), "starts": {}}
     for start in ("closed", "equilibrium"):
-        case = SingleValveCase(model="modified", start=start, duration_s=30.0, backend="compiled", compiled=settings)
+        case = SingleValveCase(model="modified", start=start, duration_s=30.0, backend="compiled",
+                               settings={"compiled": settings})
         run_sweep(case, {"damping": [20.0], "q_in_slpm": [15.0]}, progress=False)   # loads the compiled code
         walls, rows = [], None
         for _ in range(args.repeats):

@@ -84,13 +84,13 @@ def main(argv=None) -> int:
     old = old_loop(args.old_commit)
     case = cs.oscillator(30.0)
     ref = reference(case.system, case.start, case.duration_s, case.t_from_s, case.t_to_s)
-    settings = {"default": ScipySettings(), "balanced": solver_preset("balanced").scipy}
+    settings = {"default": ScipySettings(), "balanced": solver_preset("balanced").settings["scipy"]}
     loops = {"old": old, "new": new}
 
     def run(setting, loop):
         with scipy_loop(loops[loop]):
             return simulate_valve(case.system, case.start, case.duration_s, "scipy",
-                                  scipy=settings[setting]).raise_for_status()
+                                  settings={"scipy": settings[setting]}).raise_for_status()
 
     runs = {f"{s} {lp}": (s, lp) for s in settings for lp in loops}
     err, stats, first = {}, {}, {}

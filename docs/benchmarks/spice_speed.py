@@ -39,7 +39,7 @@ OLD_NETLIST = ("import sys; from analog.backends.presets import solver_preset;"
                "from analog.backends.spice.netlist import system_netlist;"
                "from analog.model.params import InitialState, ValveSystem, preset;"
                "s = ValveSystem(preset('initial', damping=20.0), 4.0);"
-               "sys.stdout.write(system_netlist(s, InitialState.closed(s.valve), 30.0, solver_preset(sys.argv[1]).spice))")
+               "sys.stdout.write(system_netlist(s, InitialState.closed(s.valve), 30.0, solver_preset(sys.argv[1]).settings['spice']))")
 
 
 def old_netlists(commit: str) -> dict[str, str]:
@@ -78,7 +78,7 @@ def main(argv=None) -> int:
     texts = {}
     for p in PRESETS:
         texts[f"before {p}"] = old[p]
-        texts[f"after {p}"] = system_netlist(case.system, case.start, case.duration_s, solver_preset(p).spice)
+        texts[f"after {p}"] = system_netlist(case.system, case.start, case.duration_s, solver_preset(p).settings["spice"])
         assert texts[f"before {p}"] != texts[f"after {p}"], "the old package wrote today's netlist"
     session = NgspiceSession.get()
 

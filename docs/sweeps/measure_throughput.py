@@ -28,7 +28,7 @@ def _settings() -> dict[str, SpiceSettings]:
     out = {}
     try:
         from analog.backends.presets import solver_preset
-        out["balanced"] = solver_preset("balanced").spice
+        out["balanced"] = solver_preset("balanced").settings["spice"]
     except ImportError:
         pass
     out["loose"] = LOOSE
@@ -63,7 +63,7 @@ def main() -> None:
     report = {"cpus": len(os.sched_getaffinity(0)), "load_avg_start": os.getloadavg(), "cases": {}}
     for label, settings in _settings().items():
         case = SingleValveCase(model="initial", q_in_slpm=4.0, overrides=(("damping", 20.0),),
-                               duration_s=30.0, spice=settings)
+                               duration_s=30.0, settings={"spice": settings})
         case.evaluate()  # load ngspice and render the netlist once
         serial = [_serial(case, max(5, args.points // 4)) for _ in range(args.repeats)]
         one = _pool(case, args.points, 1, args.repeats)
