@@ -46,6 +46,8 @@ from analog.model.vocabulary import ALIASES, VALVE_FIELDS
 from analog.model.params import C0_DEFAULT, PRESETS, ParameterError, ValveSystem, check_number, preset
 from analog.backends.result import OK
 from analog.backends.settings import CompiledSettings, ScipySettings, SpiceSettings
+# the compiled batch of circuits of one structure, with modes named as every back end names them
+from analog.analysis.batch_modes import batch_rows, circuit_batch_rows
 
 #: Axis names: lower-case identifiers only (they become CSV headers and parameter names, and
 #: must never carry text into a netlist).
@@ -81,54 +83,6 @@ class SweepCase(Protocol):
 # -- the single-valve case --------------------------------------------------------------------
 _SYSTEM_AXES = ("q_in_slpm", "c0", "duration_s")
 _VALVE_AXES = VALVE_FIELDS
-
-
-def circuit_batch_rows(circuits: Sequence, duration_s: float, settings: CompiledSettings, valve: str) -> list[dict]:
-    """Rows (as ``SingleValveCase.evaluate_batch``) of many circuits of one structure in one
-    compiled call: each circuit's constants, start and x_open go in as numbers, the metrics of
-    ``valve`` over the second half come out of compiled code, steady modes named by the metrics'
-    ``steady_mode``. ParameterError when the circuits differ in structure or in their inputs'
-    schedules (the caller then runs them one by one)."""
-    from analog.backends.compiled.backend import prepare
-    from analog.backends.ode.assemble import assemble
-    from analog.model import physics as ph
-
-    prep = prepare(circuits[0])
-    odes = [prep.ode] + [assemble(c) for c in circuits[1:]]
-    key = prep.ode.structure_key()
-    schedules = [prof.points for prof in prep.ode.inputs]
-    for ode in odes[1:]:
-        if ode.structure_key() != key or [prof.points for prof in ode.inputs] != schedules:
-            raise ParameterError("batch: the points of one compiled call need one circuit structure and the "
-                                 "same input schedules")
-    valves = [c.element(valve).valve for c in circuits]
-    K = np.array([ode.constants for ode in odes], float)
-    Y0 = np.array([ode.y0 for ode in odes], float)
-    codes = np.array([sum(1 << j for j, b in enumerate(ode.initial_branches()) if b == ph.OPEN) for ode in odes],
-                     np.int64)
-    sw_xo = np.array([ode.x_open_mm for ode in odes], float)
-    return _batch_rows(prep, K, Y0, codes, sw_xo, valves, duration_s, settings, valve)
-
-
-def _batch_rows(prep, K, Y0, codes, sw_xo, valves, duration_s: float, settings: CompiledSettings,
-                valve: str) -> list[dict]:
-    """The compiled batch of prepared points, metrics of ``valve`` (its ValveParams per point in
-    ``valves``), steady modes named by the metrics' ``steady_mode``."""
-    from analog.backends.compiled.batch import BatchPoints, run_batch
-    from analog.model.modes import mode_bounds
-    from analog.results.metrics import OSCILLATION_THRESHOLD_KPA, STEADY_MODES, steady_mode
-    xo = np.array([v.x_open_mm for v in valves], float)
-    # the kernel's one boundary (its x_min_open) is where the fully open state starts; steady
-    # rows are then named by steady_mode, which also knows the saddles between Eq. 19's folds,
-    # so every back end and path names a mode alike
-    x_open_start = np.array([mode_bounds(v).open_start_mm for v in valves], float)
-    rows = run_batch(prep, BatchPoints(K, Y0, codes, sw_xo, xo, x_open_start), duration_s, settings, valve,
-                     OSCILLATION_THRESHOLD_KPA)
-    for row, v in zip(rows, valves):
-        row.pop("method")
-        if row["mode"] in STEADY_MODES:
-            row["mode"] = steady_mode(v, row["x_final_mm"])
-    return rows
 
 
 @dataclass(frozen=True)
@@ -238,7 +192,7 @@ class SingleValveCase:
         # (Delta p above the spring pressure there), as CircuitOde.initial_branches decides
         codes = np.array([int(st.x_mm > x or (st.x_mm == x and st.dp_kpa > float(
             ValveFunctions(s.valve).spring_pressure_kpa(x)))) for st, x, s in zip(starts, xo, systems)], np.int64)
-        return _batch_rows(prep, K, Y0, codes, xo[:, None].copy(), [s.valve for s in systems], cases[0].duration_s,
+        return batch_rows(prep, K, Y0, codes, xo[:, None].copy(), [s.valve for s in systems], cases[0].duration_s,
                            self.compiled, VALVE)
 
     def describe(self) -> dict:

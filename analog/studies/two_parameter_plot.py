@@ -30,25 +30,45 @@ def _edges(values: np.ndarray, log: bool) -> np.ndarray:
     return np.exp(e) if log else e
 
 
+def draw_mode_map(ax, values, values2, cycle, equilibrium, param: str, param2: str) -> dict[str, str]:
+    """Fill ``ax`` with the mode-existence cells (x: ``values2`` of ``param2``, y: ``values`` of
+    ``param``; ``cycle[i][j]``/``equilibrium[i][j]`` at values2[i], values[j]), log axes for
+    damping and psi; returns the legend's {modes: colour}."""
+    v, v2 = np.array(values), np.array(values2)
+    log_y = param in ("damping", "psi_per_mm") and v.min() > 0
+    log_x = param2 in ("damping", "psi_per_mm") and v2.min() > 0
+    ye = _edges(v, log_y) if len(v) > 1 else np.array([v[0] * 0.95, v[0] * 1.05])
+    xe = _edges(v2, log_x) if len(v2) > 1 else np.array([v2[0] * 0.95, v2[0] * 1.05])
+    seen = {}
+    for i in range(len(v2)):
+        for j in range(len(v)):
+            modes = _modes(cycle[i][j], equilibrium[i][j])
+            name, colour = (" + ".join(modes) or "none found"), _COLOURS.get(modes, "yellow")
+            seen[name] = colour
+            ax.fill_between([xe[i], xe[i + 1]], ye[j], ye[j + 1], color=colour, lw=0)
+    if log_y:
+        ax.set_yscale("log")
+    if log_x:
+        ax.set_xscale("log")
+    ax.set_xlabel(_label(param2))
+    ax.set_ylabel(_label(param))
+    return seen
+
+
+def _legend(ax, seen: dict[str, str]) -> None:
+    from matplotlib.patches import Patch
+    handles = ax.get_legend_handles_labels()[0] + [Patch(color=c, label=n) for n, c in seen.items()]
+    ax.legend(handles=handles, loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=8, borderaxespad=0.0)
+
+
 def two_parameter_figure(res, title: str):
     """matplotlib Figure: x = the second parameter, y = the first; cells coloured by the modes
     that exist at the grid point, the Hopf curve (solid, supercritical; dashed, subcritical),
     the LPC curve, and the Bautin brackets."""
     from analog.results.plots import pyplot
     plt = pyplot()
-    from matplotlib.patches import Patch
     fig, ax = plt.subplots(figsize=(8.5, 5.5), constrained_layout=True)
-    v, v2 = np.array(res.values), np.array(res.values2)
-    log_y = res.param in ("damping", "psi_per_mm") and v.min() > 0
-    log_x = res.param2 in ("damping", "psi_per_mm") and v2.min() > 0
-    ye, xe = _edges(v, log_y), _edges(v2, log_x) if len(v2) > 1 else np.array([v2[0] * 0.95, v2[0] * 1.05])
-    seen = {}
-    for i in range(len(v2)):
-        for j in range(len(v)):
-            modes = _modes(res.cycle[i][j], res.equilibrium[i][j])
-            name, colour = (" + ".join(modes) or "none found"), _COLOURS.get(modes, "yellow")
-            seen[name] = colour
-            ax.fill_between([xe[i], xe[i + 1]], ye[j], ye[j + 1], color=colour, lw=0)
+    seen = draw_mode_map(ax, res.values, res.values2, res.cycle, res.equilibrium, res.param, res.param2)
     for kind, style in (("supercritical", "-"), ("subcritical", "--")):
         pts = [p for p in res.hopf if p.kind == kind]
         if pts:
@@ -59,13 +79,70 @@ def two_parameter_figure(res, title: str):
                 label="fold of limit cycles (LPC)")
     for a, b in res.bautin:
         ax.axvspan(a, b, color="gold", alpha=0.4, label="Bautin point (l1 = 0) in here")
-    if log_y:
-        ax.set_yscale("log")
-    if log_x:
-        ax.set_xscale("log")
-    ax.set_xlabel(_label(res.param2))
-    ax.set_ylabel(_label(res.param))
-    handles = ax.get_legend_handles_labels()[0] + [Patch(color=c, label=n) for n, c in seen.items()]
-    ax.legend(handles=handles, loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=8, borderaxespad=0.0)
+    _legend(ax, seen)
     ax.set_title(title, fontsize=9, wrap=True)
     return fig
+
+
+#: line styles of the traced curves over the map (``plane_figure``)
+_PLANE_STYLES = {"hopf": ("k", "-"), "fold": ("tab:green", "-"), "lpc": ("tab:red", "-"), "grazing": ("tab:brown", ":")}
+
+
+def plane_figure(plane, title: str):
+    """matplotlib Figure of an ``analysis.continuation.plane.BifurcationPlane``: the mode map
+    (x = the second parameter, y = the first) and over it the traced curves: Hopf (solid where
+    supercritical, dashed where subcritical, dotted through neutral saddles), folds of
+    equilibria, folds of cycles and grazing cycles, with the codimension-two points marked."""
+    from analog.analysis.continuation.plane import CURVES
+    from analog.results.plots import pyplot
+    plt = pyplot()
+    fig, ax = plt.subplots(figsize=(8.5, 5.5), constrained_layout=True)
+    m = plane.modes
+    seen = draw_mode_map(ax, m.values, m.values2, m.cycle, m.equilibrium, plane.param, plane.param2)
+    labelled = set()
+    for kind, name in CURVES.items():
+        colour, style = _PLANE_STYLES[kind]
+        for b in plane.curves(kind):
+            for run in _pieces(b, kind):
+                ls, label = run["style"] or style, run["label"] or name
+                ax.plot(run["x2"], run["x"], color=colour, ls=ls, lw=1.6,
+                        label=None if label in labelled else label)
+                labelled.add(label)
+    for s in plane.codim_two():
+        ax.plot(s[plane.param2], s[plane.param], "*", color="k", ms=9, mfc="gold")
+        ax.annotate(s["type"], (s[plane.param2], s[plane.param]), textcoords="offset points", xytext=(5, 4),
+                    fontsize=8)
+    lo, hi = plane.run.range2 or (m.values2[0], m.values2[-1])
+    ax.set_xlim(min(lo, m.values2[0]), max(hi, m.values2[-1]))
+    ax.set_ylim(min(plane.run.range[0], m.values[0]), max(plane.run.range[1], m.values[-1]))
+    _legend(ax, seen)
+    ax.set_title(title, fontsize=9, wrap=True)
+    return fig
+
+
+def _pieces(branch, kind: str) -> list[dict]:
+    """A curve cut where its drawing changes: on a Hopf curve, neutral saddles (dotted) and the
+    sign of l1 (supercritical solid, subcritical dashed); other curves in one piece."""
+    param, param2 = branch.param, branch.param2
+    def tag(p):
+        if kind != "hopf":
+            return ""
+        if p.get("neutral_saddle"):
+            return "neutral"
+        l1 = p.get("l1")
+        return "sub" if l1 is not None and l1 > 0 else "super"
+    names = {"neutral": ("Hopf curve: neutral saddles", ":"), "sub": ("Hopf curve (subcritical)", "--"),
+             "super": ("Hopf curve (supercritical)", "-"), "": (None, None)}
+    out, current = [], None
+    for p in branch.points:
+        t = tag(p)
+        if current is None or current["tag"] != t:
+            if current is not None:   # overlap one point so the pieces join
+                current["x"].append(p[param])
+                current["x2"].append(p[param2])
+            label, style = names[t]
+            current = {"tag": t, "label": label, "style": style, "x": [], "x2": []}
+            out.append(current)
+        current["x"].append(p[param])
+        current["x2"].append(p[param2])
+    return out

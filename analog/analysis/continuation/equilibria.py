@@ -181,8 +181,11 @@ def segment_record(seg: Segment, labels: Sequence[str], kind: str = "equilibrium
     if kind == "hopf":
         # past a Bogdanov-Takens point the curve of a zero eigenvalue sum goes on with a real
         # pair (a neutral saddle, no bifurcation): said per point so a plot can tell them apart
+        # and l1 per point (the GH test; NaN on neutral saddles), so a plot can draw where the
+        # curve is sub- or supercritical
         for rec, p in zip(br.points, seg.trace.points):
             rec["neutral_saddle"] = bool(p.tests.get("BT", 1.0) < 0)
+            rec["l1"] = float(p.tests.get("GH", math.nan))
     for loc in seg.trace.special:
         name = loc.test
         rec = _point_record(prob, loc.point.u, labels)

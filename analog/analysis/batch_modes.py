@@ -1,0 +1,84 @@
+"""Many circuits of one structure in one compiled call, their modes named as every back end
+names them: the rows of compiled sweeps (``studies.sweep``) and of the mode-existence map
+(``analysis.mode_existence``).
+
+The kernel's own mode codes know oscillation, steady and failed; a steady row is named here by
+``results.metrics.steady_mode`` (regulation, open, closed, or the saddle between Eq. 19's
+folds), the one rule every back end and path shares.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import numpy as np
+
+from analog.backends.settings import CompiledSettings
+from analog.model.params import ParameterError, ValveSystem
+
+
+def circuit_batch_rows(circuits: Sequence, duration_s: float, settings: CompiledSettings, valve: str) -> list[dict]:
+    """Rows (as ``SingleValveCase.evaluate_batch``) of many circuits of one structure in one
+    compiled call: each circuit's constants, start and x_open go in as numbers, the metrics of
+    ``valve`` over the second half come out of compiled code, steady modes named by the metrics'
+    ``steady_mode``. ParameterError when the circuits differ in structure or in their inputs'
+    schedules (the caller then runs them one by one)."""
+    from analog.backends.compiled.backend import prepare
+    from analog.backends.ode.assemble import assemble
+    from analog.model import physics as ph
+
+    prep = prepare(circuits[0])
+    odes = [prep.ode] + [assemble(c) for c in circuits[1:]]
+    key = prep.ode.structure_key()
+    schedules = [prof.points for prof in prep.ode.inputs]
+    for ode in odes[1:]:
+        if ode.structure_key() != key or [prof.points for prof in ode.inputs] != schedules:
+            raise ParameterError("batch: the points of one compiled call need one circuit structure and the "
+                                 "same input schedules")
+    valves = [c.element(valve).valve for c in circuits]
+    K = np.array([ode.constants for ode in odes], float)
+    Y0 = np.array([ode.y0 for ode in odes], float)
+    codes = np.array([sum(1 << j for j, b in enumerate(ode.initial_branches()) if b == ph.OPEN) for ode in odes],
+                     np.int64)
+    sw_xo = np.array([ode.x_open_mm for ode in odes], float)
+    return batch_rows(prep, K, Y0, codes, sw_xo, valves, duration_s, settings, valve)
+
+
+def batch_rows(prep, K, Y0, codes, sw_xo, valves, duration_s: float, settings: CompiledSettings,
+               valve: str) -> list[dict]:
+    """The compiled batch of prepared points, metrics of ``valve`` (its ValveParams per point in
+    ``valves``), steady modes named by the metrics' ``steady_mode``."""
+    from analog.backends.compiled.batch import BatchPoints, run_batch
+    from analog.model.modes import mode_bounds
+    from analog.results.metrics import OSCILLATION_THRESHOLD_KPA, STEADY_MODES, steady_mode
+    xo = np.array([v.x_open_mm for v in valves], float)
+    # the kernel's one boundary (its x_min_open) is where the fully open state starts; steady
+    # rows are then named by steady_mode, which also knows the saddles between Eq. 19's folds,
+    # so every back end and path names a mode alike
+    x_open_start = np.array([mode_bounds(v).open_start_mm for v in valves], float)
+    rows = run_batch(prep, BatchPoints(K, Y0, codes, sw_xo, xo, x_open_start), duration_s, settings, valve,
+                     OSCILLATION_THRESHOLD_KPA)
+    for row, v in zip(rows, valves):
+        row.pop("method")
+        if row["mode"] in STEADY_MODES:
+            row["mode"] = steady_mode(v, row["x_final_mm"])
+    return rows
+
+
+def closed_start_modes(systems: Sequence[ValveSystem], duration_s: float,
+                       settings: CompiledSettings | None = None) -> list[dict]:
+    """Rows (as ``circuit_batch_rows``) of the single valve of each system started closed
+    (Delta p = 0 kPa, x = -h0 mm) and run for ``duration_s`` (s), one compiled call per model
+    structure (initial and modified valves cannot share one)."""
+    from analog.circuit.single_valve import VALVE, single_valve_circuit
+    from analog.model.params import InitialState
+    settings = settings or CompiledSettings()
+    rows: list[dict | None] = [None] * len(systems)
+    groups: dict[bool, list[int]] = {}
+    for i, s in enumerate(systems):
+        groups.setdefault(s.valve.piecewise, []).append(i)
+    for members in groups.values():
+        circuits = [single_valve_circuit(systems[i], InitialState.closed(systems[i].valve)) for i in members]
+        for i, row in zip(members, circuit_batch_rows(circuits, duration_s, settings, VALVE)):
+            rows[i] = row
+    return [r for r in rows if r is not None]

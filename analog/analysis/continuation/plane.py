@@ -1,0 +1,83 @@
+"""The bifurcation diagram of the single valve in a plane of two parameters, traced: the curves
+of Hopf points, folds of equilibria, folds of cycles and grazing cycles by continuation
+(``run.continue_single_valve`` with cycles), over the map of which modes exist
+(``analysis.mode_existence``, compiled batches at the resolution the user sets). The default
+method of ``analyze bifurcation --param2``; the older dense bracketing stays as ``--method grid``
+(``analysis.two_parameter``) for cross-checks.
+
+Orientation as the grid method's: ``param`` is the first parameter (the one traced at the
+system's value of the second), ``param2`` the second; the curves are sets of points in both.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from analog.analysis.continuation import core
+from analog.analysis.continuation.record import Continuation
+from analog.analysis.mode_existence import ModeExistence
+from analog.model.params import ValveSystem
+
+#: The branch kinds that are curves in the plane, and what each is.
+CURVES = {"hopf": "Hopf curve (H)", "fold": "fold of equilibria (LP)", "lpc": "fold of cycles (LPC)",
+          "grazing": "grazing cycles (GR)"}
+#: The codimension-two points the curves report.
+CODIM_TWO = ("BT", "GH", "CP")
+
+
+@dataclass
+class BifurcationPlane:
+    """A traced two-parameter diagram: the continuation run (its equilibrium and cycle
+    branches at the system's value of ``param2``, and the curves) and the mode map beneath."""
+
+    run: Continuation
+    modes: ModeExistence
+
+    @property
+    def param(self) -> str:
+        return self.run.param
+
+    @property
+    def param2(self) -> str:
+        return self.run.param2 or ""
+
+    def curves(self, kind: str) -> list:
+        """The traced curves of one kind (``CURVES``)."""
+        return [b for b in self.run.branches if b.kind == kind]
+
+    def codim_two(self) -> list[dict]:
+        """The codimension-two points met on the curves (BT, GH, CP), once each."""
+        seen, out = set(), []
+        for b in self.run.branches:
+            if b.kind not in CURVES:
+                continue
+            for s in b.special:
+                key = (s["type"], round(s[self.param], 6), round(s[self.param2], 6))
+                if s["type"] in CODIM_TWO and key not in seen:
+                    seen.add(key)
+                    out.append(s)
+        return out
+
+    def method(self) -> str:
+        """How the diagram was obtained, in one sentence."""
+        return (f"continuation: the curves traced by pseudo-arclength in ({self.param}, {self.param2}) from the "
+                f"special points of the branches at {self.param2} = the system's value; {self.modes.method()}")
+
+    def as_dict(self) -> dict:
+        """Plain dict for JSON: the run's JSON with the mode map and the method."""
+        return {"method": self.method(), **self.run.as_dict(), "mode_map": self.modes.as_dict()}
+
+
+def bifurcation_plane(system: ValveSystem, param: str, lo: float, hi: float, param2: str, lo2: float, hi2: float,
+                      values, values2, settings: core.Settings = core.Settings()) -> BifurcationPlane:
+    """The traced curves in (``param`` over [lo, hi], ``param2`` over [lo2, hi2]) of ``system``
+    (parameters in their own units: damping N s/mm, Q_in SLPM, ...) and the mode map on the
+    grid ``values`` x ``values2``. The system's own value of ``param2`` must lie in [lo2, hi2]
+    (the curves start from the special points found there). A Ctrl-C during the curves keeps
+    what was traced and still draws the map; one during the map raises KeyboardInterrupt."""
+    from analog.analysis.continuation.run import continue_single_valve
+    from analog.analysis.mode_existence import mode_existence_map
+    run = continue_single_valve(system, param, lo, hi, param2=param2, lo2=lo2, hi2=hi2, settings=settings,
+                                cycles=True)
+    modes = mode_existence_map(system, run.param, values, run.param2 or param2, values2)
+    return BifurcationPlane(run, modes)
