@@ -10,11 +10,11 @@ import argparse
 import os
 import sys
 
-from analog.cli import analyze, bench, elements, gas, netlist, params, scenes, simulate, sweep
+from analog.cli import analyze, bench, elements, figures, gas, netlist, params, scenes, simulate, sweep
 from analog.cli.common import given_flags
 from analog.model.params import ParameterError
 
-SUBCOMMANDS = (simulate, netlist, scenes, elements, params, analyze, sweep, bench, gas)
+SUBCOMMANDS = (simulate, netlist, scenes, elements, params, analyze, figures, sweep, bench, gas)
 
 
 class OneLineParser(argparse.ArgumentParser):

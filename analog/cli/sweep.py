@@ -55,11 +55,11 @@ def _folder(text: str) -> Path:
 
 def register(sub) -> None:
     """Add ``analog sweep`` to the ``analog`` parser."""
-    from analog.cli.common import add_model_args as _add_model_args
+    from analog.cli.common import add_model_args
 
     p = sub.add_parser("sweep", help="run a parameter grid (e.g. damping x Q_in) on local processes or Dask",
                        description=__doc__.split("\n\n")[1])
-    _add_model_args(p)
+    add_model_args(p)
     p.set_defaults(duration=None)  # None: 30 s for the single valve, the scene's own with --scene
     g = p.add_argument_group("sweep")
     g.add_argument("--scene", default=None, metavar="SCENE",
