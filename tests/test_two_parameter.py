@@ -71,7 +71,8 @@ def test_transients_on_either_side_of_the_curves(initial_map, modified_map, back
 
 def test_the_cli_traces_the_curves_and_refuses_a_second_parameter_equal_to_the_first(capsys, tmp_path):
     assert main(["analyze", "bifurcation", "--model", "initial", "--qin", "15", "--param", "damping",
-                 "--values", "300,3000", "--param2", "qin", "--values2", "15", "--json", "--out", str(tmp_path)]) == 0
+                 "--values", "300,3000", "--param2", "qin", "--values2", "15", "--method", "grid", "--json",
+                 "--out", str(tmp_path)]) == 0
     out = json.loads(capsys.readouterr().out)
     assert out["param2"] == "q_in_slpm" and len(out["hopf"]) == 1 and "dense bracketing" in out["method"]
     assert (tmp_path / "bifurcation2.png").read_bytes()[:4] == b"\x89PNG"

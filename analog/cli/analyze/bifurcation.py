@@ -1,5 +1,8 @@
 """``analog analyze bifurcation``: a sweep in one parameter (Hopf points, folds of limit cycles,
-``--confirm`` by transients) or, with ``--param2``, the Hopf and LPC curves in two."""
+``--confirm`` by transients) or, with ``--param2``, the diagram in two: by default the curves
+traced by continuation (Hopf, folds of equilibria and of cycles, grazing cycles, with their
+codimension-two points) over a mode map from compiled batches; with ``--method grid`` the older
+dense bracketing at sampled values of the second parameter (for cross-checks)."""
 
 from __future__ import annotations
 
@@ -8,6 +11,10 @@ import sys
 from analog.cli.analyze.common import add_analysis_args, analysis_system, emit, flow_settings, fmt
 from analog.cli.common import number
 from analog.model.params import ParameterError
+
+#: the mode map's default resolution beneath the traced curves (columns x rows): one compiled
+#: batch of 1200 runs, a few seconds
+MAP_N, MAP_N2 = 40, 30
 
 
 def register(what) -> None:
@@ -18,18 +25,25 @@ def register(what) -> None:
     p.add_argument("--values", default=None, help="comma-separated parameter values")
     p.add_argument("--from", dest="start_value", type=number, default=None, help="first value")
     p.add_argument("--to", dest="stop_value", type=number, default=None, help="last value")
-    p.add_argument("--n", type=int, default=10, help="number of values (default 10)")
+    p.add_argument("--n", type=int, default=None,
+                   help="number of values (default 10; with --param2 the mode map's columns, default "
+                        f"{MAP_N} for the traced curves, 10 for --method grid)")
     p.add_argument("--no-cycles", action="store_true", help="equilibria and Hopf points only")
     p.add_argument("--confirm", action="store_true", help="check each value by transients (see --confirm-backend)")
     p.add_argument("--confirm-backend", choices=("scipy", "compiled", "spice"), default="compiled",
                    help="back end of the confirming transients (default compiled, the fast one)")
     p.add_argument("--param2", default=None,
-                   help="a second parameter: trace the Hopf and LPC curves in the (param2, param) plane by "
-                        "dense bracketing over the mode-existence map (e.g. --param damping --param2 qin)")
+                   help="a second parameter: the Hopf, fold, fold-of-cycles and grazing curves in the (param2, "
+                        "param) plane over the map of the modes that exist (e.g. --param damping --param2 qin); "
+                        "the model's own value of param2 (e.g. --qin) must lie in its range")
+    p.add_argument("--method", choices=("continuation", "grid"), default="continuation",
+                   help="with --param2: trace the curves by continuation (default) or bracket them at --n2 "
+                        "sampled values of param2 (grid, the older method, for cross-checks)")
     p.add_argument("--values2", default=None, help="comma-separated values of --param2")
     p.add_argument("--from2", type=number, default=None, help="first value of --param2")
     p.add_argument("--to2", type=number, default=None, help="last value of --param2")
-    p.add_argument("--n2", type=int, default=8, help="number of values of --param2 (default 8)")
+    p.add_argument("--n2", type=int, default=None,
+                   help=f"number of values of --param2 (the mode map's rows: default {MAP_N2}; 8 for --method grid)")
     p.set_defaults(func=cmd_bifurcation)
 
 
@@ -58,25 +72,72 @@ def _grid(system, param: str, values_text, start, stop, n: int, flags: tuple[str
     return list(default_values(param, system, n))
 
 
-def _values(args, system) -> list[float]:
-    """The grid of ``--param``."""
-    return _grid(system, args.param, args.values, args.start_value, args.stop_value, args.n,
-                 ("values", "from", "to", "n"))
+def _values(args, system, n_default: int = 10) -> list[float]:
+    """The grid of ``--param`` (``--n`` values, default ``n_default``)."""
+    n = n_default if args.n is None else args.n
+    return _grid(system, args.param, args.values, args.start_value, args.stop_value, n, ("values", "from", "to", "n"))
 
 
-def _values2(args, system) -> list[float]:
+def _values2(args, system, n_default: int = 8) -> list[float]:
     """The grid of ``--param2``: ``--values2``, or ``--from2/--to2/--n2`` (log-spaced for damping)."""
-    return _grid(system, args.param2, args.values2, args.from2, args.to2, args.n2, ("values2", "from2", "to2", "n2"))
+    n = n_default if args.n2 is None else args.n2
+    return _grid(system, args.param2, args.values2, args.from2, args.to2, n, ("values2", "from2", "to2", "n2"))
 
 
 def cmd_two_parameter(args) -> int:
-    """``analyze bifurcation --param2``: Hopf and LPC curves in two parameters, mode-existence map."""
+    """``analyze bifurcation --param2``: the diagram in two parameters (traced curves, or
+    ``--method grid``'s bracketing) over the mode-existence map."""
     from analog.analysis.bifurcation import parameter_name
-    from analog.analysis.two_parameter import two_parameter_map
     system = analysis_system(args)
     parameter_name(args.param2, "param2")   # a wrong name is refused as --param2's, before any grid
     if args.confirm or args.no_cycles:
         raise ParameterError("param2: --confirm and --no-cycles apply to a one-parameter sweep")
+    if args.method == "grid":
+        return _grid_two_parameter(args, system)
+    return _traced_two_parameter(args, system)
+
+
+def _traced_two_parameter(args, system) -> int:
+    """The default: curves by continuation (``analysis.continuation.plane``) over the map."""
+    from analog.analysis.continuation.plane import CURVES, bifurcation_plane
+    values, values2 = _values(args, system, MAP_N), _values2(args, system, MAP_N2)
+    if len(values) < 2 or len(values2) < 2:
+        raise ParameterError("n/n2: the traced curves need a range: at least 2 values of each parameter")
+    plane = bifurcation_plane(system, args.param, min(values), max(values), args.param2, min(values2), max(values2),
+                              values, values2)
+    run = plane.run
+    lines = [f"{run.param} x {run.param2} at {_fixed_text(system, plane)} ({plane.method()})"]
+    for kind, name in CURVES.items():
+        found = plane.curves(kind)
+        if not found:
+            lines.append(f"{name}: none traced")
+            continue
+        lines.append(f"{name}: {len(found)} curve{'s' if len(found) > 1 else ''}")
+        for b in found:
+            xs = [pt[run.param] for pt in b.points]
+            ys = [pt[run.param2] for pt in b.points]
+            lines.append(f"  {len(b.points)} points, {run.param} {min(xs):.6g}..{max(xs):.6g}, "
+                         f"{run.param2} {min(ys):.6g}..{max(ys):.6g}: {b.status}"
+                         + (f" ({b.message})" if b.message else ""))
+    two = plane.codim_two()
+    lines.append("codimension two: " + (", ".join(f"{s['type']} at {run.param} = {s[run.param]:.6g}, "
+                                                  f"{run.param2} = {s[run.param2]:.6g}" for s in two) or "none met"))
+    m = plane.modes
+    lines.append(f"mode map: {len(m.values)} x {len(m.values2)} cells in {m.wall_s:.1f} s"
+                 + (f", {m.failed} runs failed" if m.failed else ""))
+    lines.append(f"continuation: {run.status} in {run.wall_s:.1f} s" + (f": {run.message}" if run.message else ""))
+
+    def fig():
+        from analog.studies.two_parameter_plot import plane_figure
+        return plane_figure(plane, f"{args.model} model, {_fixed_text(system, plane)}: curves traced by "
+                                   f"continuation over the modes that exist")
+    from analog.results.files import json_safe
+    return emit(args, json_safe(plane.as_dict()), "\n".join(lines), fig, "bifurcation2")
+
+
+def _grid_two_parameter(args, system) -> int:
+    """``--method grid``: dense bracketing at sampled values of ``--param2``."""
+    from analog.analysis.two_parameter import two_parameter_map
     res = two_parameter_map(system, args.param, _values(args, system), args.param2, _values2(args, system),
                             flow_settings(args))
     payload = res.as_dict()
@@ -111,8 +172,10 @@ def cmd_bifurcation(args) -> int:
     from analog.analysis.bifurcation import bifurcations
     if args.param2 is not None:
         return cmd_two_parameter(args)
-    if args.values2 or args.from2 is not None or args.to2 is not None or "n2" in getattr(args, "given", set()):
+    if args.values2 or args.from2 is not None or args.to2 is not None or args.n2 is not None:
         raise ParameterError("param2: --values2, --from2, --to2 and --n2 need --param2")
+    if "method" in getattr(args, "given", set()):
+        raise ParameterError("method: --method chooses how the curves in two parameters are found; it needs --param2")
     system = analysis_system(args)
     values = _values(args, system)
     res = bifurcations(system, args.param, values, flow_settings(args), with_cycles=not args.no_cycles)
