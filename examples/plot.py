@@ -8,14 +8,12 @@ python3 examples/plot.py
 import tempfile
 from pathlib import Path
 
-import matplotlib
-
-matplotlib.use("Agg")   # no display needed
-import matplotlib.pyplot as plt
-
 from analog.backends.simulate import simulate
 from analog.circuit import single_valve_circuit
 from analog.model.params import INITIAL, InitialState, ValveSystem
+from analog.results.plots import pyplot
+
+plt = pyplot()   # matplotlib's pyplot on the Agg back end, as every figure of the package: no display needed
 
 system = ValveSystem(INITIAL, 4.0)   # Q_in = 4 SLPM into C0 = 0.06
 circuit = single_valve_circuit(system, InitialState.closed(INITIAL))

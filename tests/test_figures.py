@@ -1,5 +1,6 @@
-"""The model figures (analog/studies/figures.py) show what the paper's figures show: checked on
-the matplotlib Figure objects (lines, markers, labels), not on pixels."""
+"""The model figures (the gallery analog/studies/figures.py and the *_plot modules it draws
+with) show what the paper's figures show: checked on the matplotlib Figure objects (lines,
+markers, labels), not on pixels."""
 
 import math
 
@@ -14,8 +15,8 @@ pytest.importorskip("matplotlib")
 @pytest.fixture(autouse=True)
 def _close_figures():
     yield
-    import matplotlib.pyplot as plt
-    plt.close("all")
+    from analog.results.plots import pyplot
+    pyplot().close("all")
 
 
 def _lines(ax, gid=None, label=None):
@@ -41,7 +42,8 @@ def test_regulation_boundary_is_eq35_and_matches_the_inflow_ranges():
 
 
 def test_fig7_is_faceted_over_psi_with_markers_b_min_and_a_whole_title():
-    from analog.studies.figures import B_MARKERS, fig_7
+    from analog.studies.figures import fig_7
+    from analog.studies.stability_plot import B_MARKERS
     fig = fig_7()
     facets, proj = fig.axes[:4], fig.axes[4]
     assert [a.get_xlabel() for a in facets] == ["damping b [N s/mm]"] * 4
@@ -66,7 +68,7 @@ def test_fig7_is_faceted_over_psi_with_markers_b_min_and_a_whole_title():
 
 
 def test_stability_figure_marks_the_requested_point():
-    from analog.studies.figures import stability_region_figure
+    from analog.studies.stability_plot import stability_region_figure
     fig = stability_region_figure(preset("initial"), [10.0], point=(20.0, 15.0))
     (star,) = _lines(fig.axes[0], gid="point")
     assert (star.get_xdata()[0], star.get_ydata()[0], star.get_color()) == (20.0, 15.0, "tab:red")
@@ -77,11 +79,11 @@ def test_stability_figure_marks_the_requested_point():
 
 def test_fig8_trajectory_starts_near_the_cycle_and_converges_inside_the_axes():
     from analog.analysis.equilibria import equilibria
-    from analog.studies.figures import _trajectory_figure, near_cycle_start
+    from analog.studies.figures import near_cycle_start, trajectory_figure
     start = near_cycle_start("initial", 1.0, 15.0)
     eq = equilibria(ValveSystem(preset("initial"), 15.0))[0]
     assert start.x_mm == pytest.approx(eq.x_mm) and 65 < start.dp_kpa < 75   # on the b = 1 relaxation cycle
-    fig = _trajectory_figure("initial", [1e6], 15.0, "b4", duration_s=10.0, cycle_b=1.0)
+    fig = trajectory_figure("initial", [1e6], 15.0, "b4", duration_s=10.0, cycle_b=1.0)
     qp, xp, tp = fig.axes
     blue, magenta = _lines(tp, gid="trajectory")
     assert blue.get_label().startswith("near the limit cycle")
@@ -96,9 +98,9 @@ def test_fig8_trajectory_starts_near_the_cycle_and_converges_inside_the_axes():
 
 def test_fig8_colours_the_stable_closed_state():
     from analog.analysis.stability import stable_along
-    from analog.studies.figures import _trajectory_figure
+    from analog.studies.figures import trajectory_figure
     v = preset("initial", damping=1e6)
-    fig = _trajectory_figure("initial", [1e6], 15.0, "b4", duration_s=0.5, cycle_b=1.0)
+    fig = trajectory_figure("initial", [1e6], 15.0, "b4", duration_s=0.5, cycle_b=1.0)
     qp = fig.axes[0]
     (green,) = _lines(qp, gid="stable")
     q, dp = np.asarray(green.get_xdata(), float), np.asarray(green.get_ydata(), float)
@@ -113,8 +115,8 @@ def test_fig8_colours_the_stable_closed_state():
 # --- Figs. 9 and 14 -------------------------------------------------------------------------
 
 def test_fig9_equilibrium_marker_changes_with_b():
-    from analog.studies.figures import _cycle_vs_b_figure
-    fig = _cycle_vs_b_figure("initial", [1230.0, 1300.0], "t", {"Hopf": 1240.0})
+    from analog.studies.figures import cycle_vs_b_figure
+    fig = cycle_vs_b_figure("initial", [1230.0, 1300.0], "t", {"Hopf": 1240.0})
     a, ev = fig.axes[0], fig.axes[1]
     eq = {ln.get_color(): ln.get_label() for ln in _lines(a, gid="equilibrium")}
     assert set(eq) == {"tab:red", "tab:green"}   # before: drawn red whatever b
@@ -167,7 +169,7 @@ def test_fig16_marks_the_jumps_and_q_snap():
 
 def test_bifurcation_figure_has_units_a_labelled_fold_and_the_unstable_branch_dashed():
     from analog.analysis.bifurcation import bifurcations
-    from analog.studies.figures import bifurcation_figure
+    from analog.studies.bifurcation_plot import bifurcation_figure
     res = bifurcations(ValveSystem(preset("modified"), 15.0), "damping", [100.0, 200.0, 300.0])
     assert len(res.lpc) == 1
     fig = bifurcation_figure(res, "t")
@@ -186,7 +188,7 @@ def test_bifurcation_figure_has_units_a_labelled_fold_and_the_unstable_branch_da
 
 
 def test_param_labels_carry_units():
-    from analog.studies.figures import param_label
+    from analog.studies.bifurcation_plot import param_label
     assert param_label("q_in_slpm") == "Q_in [SLPM]"
     assert param_label("psi_per_mm") == "ψ [1/mm]"
     assert param_label("x_open_mm") == "x_open [mm]"
@@ -196,7 +198,7 @@ def test_param_labels_carry_units():
 
 def test_mode_bars_end_at_the_grid_ends():
     from analog.analysis.design import ModeRow
-    from analog.studies.figures import mode_map_figure
+    from analog.studies.mode_map_plot import mode_map_figure
     rows = [ModeRow(q, q <= 3, q >= 3, q == 5, None, None) for q in (1.0, 2.0, 3.0, 4.0, 5.0)]
     ax = mode_map_figure([("d", rows)], "t").axes[0]
     bars = {p.get_gid(): (p.get_x(), p.get_x() + p.get_width()) for p in ax.patches}

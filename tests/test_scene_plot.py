@@ -6,14 +6,11 @@ from __future__ import annotations
 
 import tomllib
 
-import matplotlib
 import pytest
 
 from analog.scenes.plot import scene_figure
 from analog.scenes.run import check_rows, run_scene
 from analog.scenes.scene import builtin_scene_files, parse_scene
-
-matplotlib.use("Agg")
 
 
 def _sequencer(**outputs):

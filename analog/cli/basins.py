@@ -129,7 +129,7 @@ def cmd_basins(args) -> int:
     if args.out:
         from analog.results.files import write_atomic
         from analog.studies.basins_plot import basins_figure
-        from analog.studies.figures import to_png
+        from analog.results.plots import to_png
         png = to_png(basins_figure(res, title))   # both rendered before either is written
         out = Path(args.out)
         out.mkdir(parents=True, exist_ok=True)

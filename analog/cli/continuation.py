@@ -129,7 +129,7 @@ def summary_text(run) -> str:
 
 def _write(out: str, run) -> list[Path]:
     from analog.results.files import json_safe, write_atomic
-    from analog.studies.figures import to_png
+    from analog.results.plots import to_png
     from analog.studies.continuation_plot import continuation_figure
     folder = Path(out)
     if folder.exists() and not folder.is_dir():

@@ -12,6 +12,9 @@ from analog.backends.result import Run
 #: the colours of stable and unstable objects (equilibria, branches, cycles) in every figure
 STABLE_COLOUR = "tab:green"
 UNSTABLE_COLOUR = "tab:red"
+#: one colour per mode, in the basin maps and the mode bars alike
+MODE_COLOURS = {"oscillation": "tab:blue", "regulation": "tab:orange", "open": "tab:green", "closed": "tab:grey",
+                "saddle": "tab:pink", "undetermined": "tab:olive"}
 
 
 def pyplot():
@@ -30,8 +33,9 @@ def to_png(fig, dpi: int = 110) -> bytes:
     return buf.getvalue()
 
 
-_STYLE = {"spice": {"color": "tab:blue", "lw": 1.6}, "scipy": {"color": "tab:orange", "lw": 1.0, "ls": "--"},
-          "compiled": {"color": "tab:green", "lw": 1.0, "ls": ":"}}
+#: the line style of each back end wherever runs or studies of several back ends are overlaid
+BACKEND_STYLE = {"spice": {"color": "tab:blue", "lw": 1.6}, "scipy": {"color": "tab:orange", "lw": 1.0, "ls": "--"},
+                 "compiled": {"color": "tab:green", "lw": 1.0, "ls": ":"}}
 
 
 def plot_run(results: Sequence[Run], title: str, x_open_mm: float) -> bytes:
@@ -41,7 +45,7 @@ def plot_run(results: Sequence[Run], title: str, x_open_mm: float) -> bytes:
     for r in results:
         if not r.ok:
             continue
-        style = _STYLE.get(r.backend, {})
+        style = BACKEND_STYLE.get(r.backend, {})
         axes[0].plot(r.t_s, r.dp_kpa, label=r.backend, **style)
         axes[1].plot(r.t_s, r.x_mm, **style)
         axes[2].plot(r.t_s, r.q_out_slpm, **style)

@@ -6,11 +6,8 @@ cycle (the separatrix) and stable cycle drawn over the cells. matplotlib is impo
 from __future__ import annotations
 
 
-from analog.results.plots import STABLE_COLOUR, UNSTABLE_COLOUR, pyplot
+from analog.results.plots import MODE_COLOURS, STABLE_COLOUR, UNSTABLE_COLOUR, pyplot
 
-#: one colour per mode, as ``figures.mode_map_figure`` colours them
-MODE_COLOURS = {"oscillation": "tab:blue", "regulation": "tab:orange", "open": "tab:green", "closed": "tab:grey",
-                "saddle": "tab:pink", "undetermined": "tab:olive"}
 #: attractors of several valves: one colour each, in order
 _MORE = ["tab:purple", "tab:brown", "tab:cyan", "gold", "darkblue", "darkred", "lime", "navy"]
 _UNSETTLED, _FAILED = "white", "black"

@@ -1,9 +1,12 @@
-"""The model figures of the paper (4B, 5-9, 12-17D), regenerated from the package's analysis.
+"""The gallery of the paper's model figures (4B, 5-9, 12-17D) that ``analog figures`` writes,
+regenerated from the package's analysis.
 
 Every figure is computed here from ``analog.analysis`` and the simulators; nothing is read from
 the paper except the parameter tables (the presets) and the example data set, which is
 generated from the paper's open-state law (``analog/data``). matplotlib is imported lazily.
-Each ``fig_*`` function returns a matplotlib Figure titled with what it shows.
+Each ``fig_*`` function returns a matplotlib Figure titled with what it shows. The figures the
+analysis commands draw as well (nullclines, stability regions, mode bars) live in their own
+``*_plot`` modules and are drawn from here with the paper's values.
 """
 
 from __future__ import annotations
@@ -15,57 +18,10 @@ from pathlib import Path
 import numpy as np
 
 from analog.model.params import C0_DEFAULT, InitialState, ValveSystem, preset
-# to_png is also imported from here by the commands that save these figures
 from analog.results.plots import STABLE_COLOUR, UNSTABLE_COLOUR, pyplot, to_png
-
-def _stability_along(system: ValveSystem, x: np.ndarray) -> np.ndarray:
-    """True where the equilibrium at x would be stable (``analysis.stability.stable_along``:
-    Eq. 25 on the open branch, Eq. 21 on the closed one)."""
-    from analog.analysis.stability import stable_along
-    return stable_along(system, x)
-
-
-def _nullcline_panels(axes, system: ValveSystem, q_values, stable_overlay: bool = False):
-    """Draw dx/dt = 0 (black) and ddp/dt = 0 for each Q_in (coloured) in x-dp, x-Q, Q-dp."""
-    from analog.analysis.equilibria import equilibria
-    from analog.analysis.nullclines import nullclines
-    base = nullclines(system)
-    x, p, q = base.x_mm, base.dp_x_kpa, base.q_x_slpm
-    closed = x <= system.valve.x_open_mm
-    for ax, (u, w) in zip(axes, ((x, p), (x, q), (q, p))):
-        ax.plot(np.where(closed, u, np.nan), np.where(closed, w, np.nan), color="k", lw=1.5)
-        ax.plot(np.where(~closed, u, np.nan), np.where(~closed, w, np.nan), color="k", lw=1.5,
-                label="dx/dt = 0")
-        if stable_overlay:
-            st = _stability_along(system, x)
-            ax.plot(np.where(st, u, np.nan), np.where(st, w, np.nan), color=STABLE_COLOUR, lw=4, alpha=0.5,
-                    label="stable equilibria")
-    colors = ["tab:blue", "tab:orange", "tab:purple", "tab:brown"]
-    for c, qi in zip(colors, q_values):
-        s = ValveSystem(system.valve, qi, system.c0)
-        n = nullclines(s, x)
-        axes[0].plot(x, n.dp_q_kpa, color=c, lw=1, label=f"ddp/dt = 0, Q_in = {qi:g}")
-        axes[1].axhline(qi, color=c, lw=1)
-        for e in equilibria(s):
-            for ax, (u, w) in zip(axes, ((e.x_mm, e.dp_kpa), (e.x_mm, e.q_out_slpm), (e.q_out_slpm, e.dp_kpa))):
-                ax.plot(u, w, "o", color=STABLE_COLOUR if e.stable else UNSTABLE_COLOUR, ms=5)
-    axes[0].set_ylim(0, 1.4 * max(np.nanmax(p[closed]), 1.0))
-    axes[2].set_ylim(0, 1.4 * max(np.nanmax(p[closed]), 1.0))
-    axes[1].set_ylim(0, max(q_values) * 1.6)
-    axes[2].set_xlim(-0.025 * max(q_values) * 1.6, max(q_values) * 1.6)   # the closed state lies on Q_out = 0
-    for ax, (xl, yl) in zip(axes, (("x [mm]", "Δp [kPa]"), ("x [mm]", "Q_out [SLPM]"), ("Q_out [SLPM]", "Δp [kPa]"))):
-        ax.set_xlabel(xl)
-        ax.set_ylabel(yl)
-    axes[0].legend(fontsize=7, loc="upper right")
-
-
-def nullcline_figure(system: ValveSystem, title: str):
-    """Both nullclines of one system in the three projections, equilibria marked by stability."""
-    plt = pyplot()
-    fig, axes = plt.subplots(1, 3, figsize=(13, 4), constrained_layout=True)
-    _nullcline_panels(axes, system, [system.q_in_slpm])
-    fig.suptitle(title)
-    return fig
+from analog.studies.mode_map_plot import mode_map_figure
+from analog.studies.phase_plane_plot import nullcline_panels
+from analog.studies.stability_plot import B_MARKERS, stability_region_figure
 
 
 def fig_4b():
@@ -99,7 +55,7 @@ def fig_5():
     """Fig. 5: nullclines of the initial model for Q_in = 10, 20, 30 SLPM in three projections."""
     plt = pyplot()
     fig, axes = plt.subplots(1, 3, figsize=(14, 4.3), constrained_layout=True)
-    _nullcline_panels(axes, ValveSystem(preset("initial"), 10.0), [10.0, 20.0, 30.0])
+    nullcline_panels(axes, ValveSystem(preset("initial"), 10.0), [10.0, 20.0, 30.0])
     fig.suptitle("Fig. 5: nullclines of the initial model (Table 1) in the x-Δp, x-Q_out and Q_out-Δp planes; "
                  "dots: equilibria (green stable, red unstable at b = 20)")
     return fig
@@ -146,113 +102,6 @@ def fig_6():
     return fig
 
 
-#: the paper's damping axis of Fig. 7, N s/mm
-B_RANGE = (1.0, 1e6)
-#: the four dampings of Figs. 7 and 8 (b1..b4), N s/mm
-B_MARKERS = (1.0, 100.0, 1e4, 1e6)
-
-
-def _stability_facet(ax, valve, psi: float, c0: float, color: str):
-    """One psi of Fig. 7: the stable (b, Q_in) region of the regulation branch, bounded below by
-    tr J = 0 (Eq. 35, orange) and above by det J = 0 (Eq. 30, blue); exact along the branch."""
-    from analog.analysis.stability import regulation_boundary
-    rb = regulation_boundary(ValveSystem(valve.with_overrides(psi_per_mm=float(psi)), 1.0, c0))
-    lo, hi = B_RANGE
-    keep = rb.b_min < hi
-    q, b = rb.q_slpm[keep], rb.b_min[keep]
-    ax.fill_betweenx(q, np.clip(b, lo, hi), hi, color=color, alpha=0.35, lw=0,
-                     label="stable regulation" if color == "tab:green" else "stable regulation (other ψ)")
-    ax.plot(np.clip(b, lo, None), q, color="tab:orange", lw=2, label="lower end: tr J = 0 (Eq. 35)")
-    ax.plot([max(rb.b_start, lo), hi], [rb.q_max_slpm] * 2, color="tab:blue", lw=2,
-            label="upper end: det J = 0 (Eq. 30)")
-    ax.set_xscale("log")
-    ax.set_xlim(lo, hi)
-    ax.set_xlabel("damping b [N s/mm]")
-    ax.set_title(f"ψ = {psi:.3g} /mm: stable from b = {rb.b_start:.0f}", fontsize=10)
-    return rb
-
-
-def _mark_point(ax, valve, psi: float, c0: float, b: float, q_in: float, label: str, marker: str = "o"):
-    """A (b, Q_in) point coloured by the stability of its regulation equilibrium (eigenvalues)."""
-    from analog.analysis.stability import regulation_damping
-    rep = regulation_damping(ValveSystem(valve.with_overrides(psi_per_mm=float(psi), damping=float(b)), q_in, c0))
-    color = STABLE_COLOUR if rep.stable_at_b else UNSTABLE_COLOUR
-    ax.plot([b], [q_in], marker, color=color, mec="k", ms=9, zorder=5, gid="point", clip_on=False)
-    ax.annotate(label, (b, q_in), textcoords="offset points", xytext=(0, 9), ha="center", fontsize=9,
-                annotation_clip=False)
-    return rep
-
-
-def _mark_b_min(ax, rep, q_in: float):
-    """Eq. 35 at the regulation equilibrium of q_in: an open circle on the lower end."""
-    if np.isfinite(rep.b_min) and rep.b_min > 0:
-        ax.plot([rep.b_min], [q_in], "o", mfc="none", mec="k", ms=11, mew=1.5, zorder=6, gid="b_min",
-                label=f"b_min = {rep.b_min:.0f} N s/mm at Q_in = {q_in:g} (Eq. 35)")
-
-
-def stability_region_figure(valve, psis, c0: float = 0.06, point=None, b_markers=(), highlight=None,
-                            projection: bool = False):
-    """Fig. 7 faceted: one (b, Q_in) panel per psi (1/mm) with the region where the regulation
-    equilibrium is stable, between tr J = 0 (Eq. 35) and det J = 0 (Eq. 30). ``point`` = (b N s/mm,
-    Q_in SLPM) is marked with its b_min (Eq. 35); ``b_markers`` (N s/mm) are marked at that Q_in on
-    the ``highlight`` psi (green region, default the first); ``projection`` adds the psi-Q_in plane
-    (the upper end for every psi and the lower end at b3, b4), so all three axes read."""
-    plt = pyplot()
-    psis = [float(p) for p in psis]
-    highlight = psis[0] if highlight is None else float(highlight)
-    n = len(psis) + (1 if projection else 0)
-    fig, axes = plt.subplots(1, n, figsize=(max(8.0, 3.9 * n + 0.6), 4.6 if n > 1 else 5.4), constrained_layout=True,
-                             squeeze=False)
-    axes = list(axes[0])
-    for ax, psi in zip(axes, psis):
-        _stability_facet(ax, valve, psi, c0, "tab:green" if psi == highlight else "0.7")
-        if point is not None and psi == highlight:
-            b, q = point
-            reps = [_mark_point(ax, valve, psi, c0, bm, q, f"b{i + 1}") for i, bm in enumerate(b_markers)]
-            if b not in b_markers:
-                reps.append(_mark_point(ax, valve, psi, c0, b, q, f"b = {b:g}", "*"))
-            _mark_b_min(ax, reps[-1], q)
-    axes[0].set_ylabel("Q_in [SLPM]")
-    ymax = max(ax.get_ylim()[1] for ax in axes[:len(psis)])
-    for ax in axes[:len(psis)]:
-        ax.set_ylim(0, ymax)
-    if projection:
-        _projection_panel(axes[-1], valve, c0, psis)
-    handles, labels = [], []
-    for ax in axes:
-        for h, lab in zip(*ax.get_legend_handles_labels()):
-            if lab not in labels:
-                handles.append(h)
-                labels.append(lab)
-    if point is not None:
-        handles += [plt.Line2D([], [], ls="", marker="o", color=c, mec="k") for c in (UNSTABLE_COLOUR, STABLE_COLOUR)]
-        labels += ["equilibrium unstable at this b", "equilibrium stable at this b"]
-    fig.legend(handles, labels, loc="outside lower center", ncol=min(4 if n > 1 else 2, len(labels)), fontsize=8)
-    return fig
-
-
-def _projection_panel(ax, valve, c0: float, psis):
-    """The psi-Q_in plane of Fig. 7: the upper end (det J = 0, the same for every b) against psi
-    and the lower end (tr J = 0) at b3 and b4; the facets' psi as dotted lines."""
-    from analog.analysis.stability import regulation_boundary
-    grid = np.unique(np.concatenate([np.geomspace(min(psis), max(psis), 40), psis]))
-    rbs = [regulation_boundary(ValveSystem(valve.with_overrides(psi_per_mm=float(p)), 1.0, c0)) for p in grid]
-    q_hi = [r.q_max_slpm for r in rbs]
-    ax.plot(grid, q_hi, color="tab:blue", lw=2)
-    for b, ls in zip((1e3,) + B_MARKERS[2:], (":", "-", "--")):
-        q_lo = [r.q_lo_at(b) for r in rbs]
-        ax.plot(grid, q_lo, color="tab:orange", ls=ls, lw=1.5, label=f"lower end at b = {b:.0e} N s/mm")
-        if b == B_MARKERS[2]:
-            ax.fill_between(grid, q_lo, q_hi, color="tab:green", alpha=0.12, lw=0)
-    for p in psis:
-        ax.axvline(p, color="grey", ls=":", lw=0.8)
-    ax.set_xscale("log")
-    ax.set_xlabel("ψ [1/mm]")
-    ax.set_ylabel("Q_in [SLPM]")
-    ax.set_ylim(0, None)
-    ax.set_title("ψ-Q_in plane (shaded: stable at b3)", fontsize=10)
-
-
 def fig_7():
     """Fig. 7: stable regulation inflows against b for psi = psi_cusp, 1, 10, 100 /mm, with
     b1..b4 of Fig. 8 and b_min at psi = 10, Q_in = 15 SLPM."""
@@ -280,7 +129,7 @@ def near_cycle_start(model: str, damping: float, q_in: float) -> InitialState:
     return InitialState(float(dp), section.x_mm)
 
 
-def _trajectory_figure(model: str, bs, q_in: float, title: str, duration_s: float = 10.0, cycle_b=None):
+def trajectory_figure(model: str, bs, q_in: float, title: str, duration_s: float = 10.0, cycle_b=None):
     """Figs. 8 and 13: two trajectories per damping, one from the stable cycle of the lowest
     damping (near the expected limit cycle, blue) and one beside the equilibrium (magenta), in
     the Q_out-dp and x-dp planes and dp(t), over dx/dt = 0 with its stable part in green
@@ -288,6 +137,7 @@ def _trajectory_figure(model: str, bs, q_in: float, title: str, duration_s: floa
     default the lowest of ``bs``) is the damping whose stable cycle gives the blue start."""
     from analog.analysis.equilibria import equilibria
     from analog.analysis.nullclines import nullclines
+    from analog.analysis.stability import stable_along
     from analog.backends.simulate import simulate_valve
     plt = pyplot()
     fig, axes = plt.subplots(3, len(bs), figsize=(3.6 * len(bs), 9), constrained_layout=True, squeeze=False)
@@ -297,7 +147,7 @@ def _trajectory_figure(model: str, bs, q_in: float, title: str, duration_s: floa
     for col, b in enumerate(bs):
         s = ValveSystem(preset(model, damping=float(b)), q_in)
         n = nullclines(s)
-        st = _stability_along(s, n.x_mm)
+        st = stable_along(s, n.x_mm)
         eq = equilibria(s)[0]
         starts = [(f"near the limit cycle of b = {cycle_b:g}", "tab:blue", cycle_start),
                   ("beside the equilibrium", "m", InitialState(eq.dp_kpa * 1.02, eq.x_mm))]
@@ -336,38 +186,16 @@ def _trajectory_figure(model: str, bs, q_in: float, title: str, duration_s: floa
 
 def fig_8():
     """Fig. 8: initial model at Q_in = 15 SLPM for b = 1, 100, 1e4, 1e6 N s/mm."""
-    return _trajectory_figure("initial", list(B_MARKERS), 15.0,
+    return trajectory_figure("initial", list(B_MARKERS), 15.0,
                               "Fig. 8: effect of damping on the initial model, Q_in = 15 SLPM "
                               "(green: stable part of dx/dt = 0; scipy transients, 10 s)")
 
 
 def fig_13():
     """Fig. 13: modified model at Q_in = 15 SLPM for b = 20, 100, 1e3, 1e4 N s/mm."""
-    return _trajectory_figure("modified", [20.0, 100.0, 1e3, 1e4], 15.0,
+    return trajectory_figure("modified", [20.0, 100.0, 1e3, 1e4], 15.0,
                               "Fig. 13: effect of damping on the modified model, Q_in = 15 SLPM "
                               "(green: stable part of dx/dt = 0; scipy transients, 10 s)")
-
-
-def cycles_figure(system: ValveSystem, cycles, title: str):
-    """Cycles of one system in the Q_out-dp and x-dp planes over the nullcline."""
-    from analog.analysis.nullclines import nullclines
-    plt = pyplot()
-    fig, (a, b) = plt.subplots(1, 2, figsize=(11, 4.5), constrained_layout=True)
-    n = nullclines(system)
-    a.plot(n.q_x_slpm, n.dp_x_kpa, "k", lw=1)
-    b.plot(n.x_mm, n.dp_x_kpa, "k", lw=1)
-    for c in cycles:
-        color = "grey" if c.stable else UNSTABLE_COLOUR
-        lab = f"{'stable' if c.stable else 'unstable'} cycle, T = {c.period_s:.3f} s"
-        a.plot(c.q_slpm, c.dp_kpa, color=color, label=lab)
-        b.plot(c.x_mm, c.dp_kpa, color=color)
-    a.set_xlabel("Q_out [SLPM]")
-    a.set_ylabel("Δp [kPa]")
-    b.set_xlabel("x [mm]")
-    b.set_ylabel("Δp [kPa]")
-    a.legend(fontsize=8)
-    fig.suptitle(title)
-    return fig
 
 
 def _kind_bands(ax, bs, kinds):
@@ -420,7 +248,7 @@ def _eigen_panels(ax_ev, ax_td, model: str, q_in: float, bs):
         _kind_bands(ax, list(bs), kinds)
 
 
-def _cycle_vs_b_figure(model: str, bs_cycles, title: str, marks: dict):
+def cycle_vs_b_figure(model: str, bs_cycles, title: str, marks: dict):
     """Figs. 9 and 14: (A) the principal cycles for each b (N s/mm) at Q_in = 15 SLPM, solid
     stable, dashed unstable, and the single equilibrium coloured by its stability at those b
     (red dot: unstable, green ring: stable); (B) eigenvalues, tr J and det J against b."""
@@ -472,7 +300,7 @@ def fig_9():
     from analog.analysis.bifurcation import hopf_points
     h = hopf_points(ValveSystem(preset("initial"), 15.0), "damping", [100.0, 1e3, 3e3])[0]
     # beyond the Hopf point no cycle is left and the equilibrium is stable (b3, b4 of Fig. 7 among them)
-    return _cycle_vs_b_figure("initial", [1.0, 10.0, 100.0, 500.0, 1000.0, 1200.0, 1230.0, 1300.0, 1e4, 1e6],
+    return cycle_vs_b_figure("initial", [1.0, 10.0, 100.0, 500.0, 1000.0, 1200.0, 1230.0, 1300.0, 1e4, 1e6],
                               f"Fig. 9: initial model, Q_in = 15 SLPM: the cycle vanishes at the {h.kind} "
                               f"Hopf point b = {h.value:.1f} N s/mm (l1 = {h.l1:.2e})", {"Hopf": h.value})
 
@@ -510,7 +338,7 @@ def fig_14():
     fold of limit cycles, and the equilibrium's eigenvalues (stable for every b)."""
     from analog.analysis.bifurcation import cycle_fold
     fold = cycle_fold(ValveSystem(preset("modified"), 15.0), "damping", 150.0, 300.0, rel_tol=1e-3)
-    return _cycle_vs_b_figure("modified", [10.0, 50.0, 100.0, 150.0, 200.0, 215.0],
+    return cycle_vs_b_figure("modified", [10.0, 50.0, 100.0, 150.0, 200.0, 215.0],
                               f"Fig. 14: modified model, Q_in = 15 SLPM: stable and unstable cycles meet in a fold "
                               f"at b = {fold:.1f} N s/mm; the equilibrium is stable for every b", {"fold": fold})
 
@@ -613,39 +441,6 @@ def fig_16():
     return fig
 
 
-def mode_map_figure(designs, title: str):
-    """Fig. 17D style bars: for each design (label, mode rows) the inflows (SLPM) at which each
-    mode exists. A bar spans the first to the last grid inflow of a run where the mode was found,
-    no further (the true end lies within one grid step beyond); a run of one inflow is a tick."""
-    from analog.analysis.design import ranges_of
-    plt = pyplot()
-    fig, ax = plt.subplots(figsize=(9, 1.4 + 1.1 * len(designs)), constrained_layout=True)
-    colors = {"oscillation": "tab:blue", "regulation": "tab:orange", "open": "tab:green"}
-    ticks, labels, steps = [], [], set()
-    for i, (name, rows) in enumerate(designs):
-        qs = [r.q_in_slpm for r in rows]
-        if len(qs) > 1:
-            steps.add(round(float(np.median(np.diff(qs))), 12))
-        for j, mode in enumerate(("oscillation", "regulation", "open")):
-            y = i * 4 + j
-            for a, b in ranges_of(rows, mode):
-                if b > a:
-                    ax.barh(y, b - a, left=a, color=colors[mode], height=0.8, gid=f"bar:{name}:{mode}")
-                else:
-                    ax.plot([a], [y], "|", color=colors[mode], ms=14, mew=3, gid=f"bar:{name}:{mode}")
-            ticks.append(y)
-            labels.append(f"{name}: {mode}")
-    ax.set_yticks(ticks)
-    ax.set_yticklabels(labels, fontsize=8)
-    q_all = [r.q_in_slpm for _, rows in designs for r in rows]
-    pad = min(steps) if steps else 1.0
-    ax.set_xlim(min(q_all) - pad, max(q_all) + pad)   # bars flush with the axis would hide their ends
-    step = f" (grid step {min(steps):g} SLPM; bars end at the last inflow computed)" if steps else ""
-    ax.set_xlabel("Q_in [SLPM]" + step)
-    ax.set_title(title)
-    return fig
-
-
 def fig_17d():
     """Fig. 17D: inflows at which oscillation, regulation and fully open exist, rho = 0 and 1."""
     from analog.analysis.design import mode_map
@@ -653,182 +448,6 @@ def fig_17d():
     designs = [(f"ρ = {rho:g}", mode_map(ValveSystem(preset("modified", rho=rho), 1.0), qs)) for rho in (0.0, 1.0)]
     return mode_map_figure(designs, "Fig. 17D (model): modes that exist at each inflow, original (ρ = 0) "
                                     "and non-closing (ρ = 1) valve")
-
-
-def param_label(key: str) -> str:
-    """Axis label with unit for a sweep parameter (a ValveParams field or ``q_in_slpm``)."""
-    from analog.model.params import ValveParams
-    if key == "q_in_slpm":
-        return "Q_in [SLPM]"
-    sym, unit, _ = ValveParams.DESCRIPTIONS[key]
-    sym = {"psi": "ψ", "rho": "ρ"}.get(sym, sym)
-    unit = unit.replace(" (as printed)", "")
-    return f"damping b [{unit}]" if key == "damping" else f"{sym} [{unit}]"
-
-
-def _branch(rows, pick):
-    """(values, dp max, dp min) of the cycle ``pick(row)`` per row, NaN where there is none, so a
-    branch is one line broken where it does not exist."""
-    vals, hi, lo = [], [], []
-    for r in rows:
-        c = pick(r)
-        vals.append(r.value)
-        hi.append(np.nan if c is None else c.dp_max_kpa)
-        lo.append(np.nan if c is None else c.dp_min_kpa)
-    return np.array(vals), np.array(hi), np.array(lo)
-
-
-def bifurcation_figure(res, title: str):
-    """A one-parameter sweep: (A) the Δp range (max and min, kPa) of the stable cycle (grey, solid)
-    and of the unstable cycle (red, dashed, as Fig. 14) and the equilibrium (green solid where
-    stable, red dashed where not) against the parameter, with the Hopf points and the folds of
-    limit cycles labelled; (B) the real parts of the equilibrium's eigenvalues (1/s)."""
-    plt = pyplot()
-    fig, (a, b) = plt.subplots(1, 2, figsize=(12, 5.2), constrained_layout=True)
-    rows = res.rows
-    label = param_label(res.param)
-    unit = label[label.index("[") + 1:-1] if label.endswith("]") else ""
-    branches = (("stable cycle", dict(color="0.35", ls="-", lw=2),
-                 lambda r: next((c for c in reversed(r.cycles) if c.stable), None)),
-                ("unstable cycle", dict(color=UNSTABLE_COLOUR, ls="--", lw=1.5),
-                 lambda r: next((c for c in r.cycles if not c.stable), None)))
-    for name, style, pick in branches:
-        vals, hi, lo = _branch(rows, pick)
-        if np.isfinite(hi).any():
-            a.plot(vals, hi, marker="o", ms=3, gid=name, label=f"{name}: Δp max and min", **style)
-            a.plot(vals, lo, marker="o", ms=3, gid=name, **style)
-    vals = np.array([r.value for r in rows])
-    dp = np.array([np.nan if r.equilibrium is None else r.equilibrium.dp_kpa for r in rows])
-    st = np.array([r.equilibrium is not None and r.equilibrium.stable for r in rows])
-    for stable, ls in ((True, "-"), (False, "--")):
-        m = st if stable else ~st & np.isfinite(dp)
-        if m.any():
-            a.plot(vals, np.where(m, dp, np.nan), ls=ls, marker="o", ms=4,
-                   color=STABLE_COLOUR if stable else UNSTABLE_COLOUR,
-                   gid="equilibrium", label=f"equilibrium ({'stable' if stable else 'unstable'})")
-    for ax in (a, b):
-        for h in res.hopf:
-            ax.axvline(h.value, color="k", ls=":", lw=1, gid="hopf",
-                       label=f"Hopf ({h.kind}) at {h.value:.4g} {unit}" if ax is a else None)
-            ax.text(h.value, 0.98, " Hopf", transform=ax.get_xaxis_transform(), va="top", fontsize=8)
-        for v in res.lpc:
-            ax.axvline(v, color="tab:red", ls="-.", lw=1, gid="lpc",
-                       label=f"fold of limit cycles at {v:.4g} {unit}" if ax is a else None)
-            ax.text(v, 0.98, " fold", transform=ax.get_xaxis_transform(), va="top", fontsize=8, color="tab:red")
-        ax.set_xlabel(param_label(res.param))
-    a.set_ylabel("Δp [kPa]")
-    a.set_title("(A) cycles' Δp range and the equilibrium")
-    a.legend(fontsize=8, loc="upper center", bbox_to_anchor=(0.5, -0.13), ncol=2)
-    re = [[ev.real for ev in r.equilibrium.eigenvalues] if r.equilibrium else [np.nan, np.nan] for r in rows]
-    b.plot(vals, [x[0] for x in re], label="Re λ1")
-    b.plot(vals, [x[1] for x in re], label="Re λ2")
-    b.axhline(0, color="grey", lw=0.7)
-    b.set_ylabel("Re λ [1/s]")
-    b.set_yscale("symlog", linthresh=1.0)
-    b.legend(fontsize=8)
-    b.set_title("(B) eigenvalues of J at the equilibrium")
-    if res.param in ("damping", "psi_per_mm") and min(vals) > 0:
-        a.set_xscale("log")
-        b.set_xscale("log")
-    fig.suptitle(title)
-    return fig
-
-
-def inflow_figure(res, title: str, valve=None):
-    """``analyze inflow``: (A) period and partial cycle times against Q_in (Fig. 2F), (B) the
-    regulation and fully open pressures along Eq. 19 (solid where stable at this b) with the
-    cycles' Δp ranges, (C) the period approaching the end of the oscillation."""
-    from analog.model.modes import mode_bounds
-    from analog.model.numeric import ValveFunctions
-    plt = pyplot()
-    fig, (a, b, c) = plt.subplots(1, 3, figsize=(16, 4.6), constrained_layout=True)
-    rows = [r for r in res.rows if r.oscillation]
-    q = [r.q_in_slpm for r in rows]
-    a.plot(q, [r.period_s for r in rows], "k.-", label="period T")
-    if res.end is not None:   # the approach to the end, where the grid is too coarse
-        a.plot([res.end.q_end_slpm - d for d in res.end.approach_slpm], res.end.approach_period_s, "k+", ms=8,
-               label="period just below the end")
-    a.plot(q, [r.t_open_s for r in rows], "-", color="tab:green", label="T_open (x > x_open)")
-    a.plot(q, [r.t_closed_s for r in rows], "--", color="tab:red", label="T_closed")
-    if res.q_fastest_slpm is not None:
-        a.plot([res.q_fastest_slpm], [res.period_fastest_s], "v", color="tab:blue",
-               label=f"fastest: {1 / res.period_fastest_s:.3f} Hz at {res.q_fastest_slpm:.2f} SLPM")
-    fo = res.folds
-    for ax in (a, b):
-        if fo.coexistence:
-            ax.axvline(fo.q_minus_slpm, color="tab:blue", ls=":", lw=0.9, label=f"Q-_fold = {fo.q_minus_slpm:.3f}")
-            ax.axvline(fo.q_plus_slpm, color="tab:orange", ls=":", lw=0.9, label=f"Q+_fold = {fo.q_plus_slpm:.3f}")
-    a.set_yscale("log")
-    a.set_xlabel("Q_in [SLPM]")
-    a.set_ylabel("time [s]")
-    a.set_title("(A) oscillation: period and partial cycle times")
-    a.legend(fontsize=6.5, loc="center left", bbox_to_anchor=(0.6, 0.6))
-    if valve is not None:
-        system = ValveSystem(valve, 1.0)
-        bounds = mode_bounds(valve)
-        fns = ValveFunctions(valve)
-        eps = 1e-9 * max(1.0, abs(valve.x_open_mm))
-        x_hi = bounds.open_start_mm + 4 * valve.h0_mm
-        # regulation: x_open to Q+ and Q- to the pressure minimum (model.modes); fully open from there
-        for name, lo, hi, color in (("regulation", valve.x_open_mm + eps, bounds.saddle_start_mm, "tab:orange"),
-                                    ("_regulation", bounds.saddle_end_mm, bounds.open_start_mm, "tab:orange"),
-                                    ("fully open", bounds.open_start_mm, x_hi, "tab:blue")):
-            if hi <= lo:
-                continue
-            x = np.linspace(lo, hi, 800)
-            p = fns.spring_pressure_kpa(x)
-            qq = fns.flow_slpm(p, x)
-            keep = qq <= max(r.q_in_slpm for r in res.rows)
-            ok = _stability_along(system, x)
-            b.plot(qq[keep], np.where(ok, p, np.nan)[keep], "-", color=color, lw=2, label=f"{name} (stable)")
-            b.plot(qq[keep], np.where(ok, np.nan, p)[keep], "--", color=color, lw=1, label=f"{name} (unstable)")
-    for r in rows:
-        b.plot([r.q_in_slpm] * 2, [r.cycle_dp_min_kpa, r.cycle_dp_max_kpa], color="grey", lw=2, alpha=0.6)
-    b.plot([], [], color="grey", lw=2, alpha=0.6, label="oscillation: Δp range")
-    b.set_xlabel("Q_in [SLPM]")
-    b.set_ylabel("Δp [kPa]")
-    b.set_title("(B) pressures: modes against Q_in")
-    b.set_ylim(0, 110)
-    b.legend(fontsize=7, ncol=2, loc="upper right")
-    e = res.end
-    if e is not None:
-        d = np.array(e.approach_slpm)
-        t = np.array(e.approach_period_s)
-        c.semilogx(d, t, "ko", label="period at Q_end − ΔQ")
-        if e.saddle_lambda_u:
-            c.semilogx(d, t[-1] + np.log(d[-1] / d) / e.saddle_lambda_u, "r--",
-                       label=f"slope 1/λ_u = {1 / e.saddle_lambda_u:.3f} s (saddle loop)")
-        if np.isfinite(e.period_at_q_minus_s) and e.q_minus_slpm is not None:
-            c.axhline(e.period_at_q_minus_s, color="tab:blue", ls=":",
-                      label=f"T at Q-_fold = {e.period_at_q_minus_s:.3f} s ({e.q_end_slpm - e.q_minus_slpm:.1e} SLPM "
-                            f"below)")
-        c.invert_xaxis()
-        c.legend(fontsize=7)
-        c.set_title(f"(C) end of oscillation at Q_in = {e.q_end_slpm:.5f} SLPM")
-    c.set_xlabel("Q_end − Q_in [SLPM]")
-    c.set_ylabel("period [s]")
-    fig.suptitle(title)
-    return fig
-
-
-def fit_figure(valve, data, title: str):
-    """Data points against the fitted model's quasi-static branches."""
-    from analog.analysis.fitting import branch_curves
-    plt = pyplot()
-    fig, ax = plt.subplots(figsize=(7, 4.5), constrained_layout=True)
-    curves = branch_curves(valve, float(data.q_slpm.max()) * 1.1)
-    for mode, color in (("regulation", "tab:orange"), ("open", "tab:green")):
-        q, p = curves[mode]
-        ax.plot(q, p, color=color, label=f"model, {mode} branch")
-        m = np.array([x == mode for x in data.mode])
-        if m.any():
-            ax.plot(data.q_slpm[m], data.dp_kpa[m], "k.", label=f"data ({mode})")
-    ax.set_xlim(0, float(data.q_slpm.max()) * 1.1)
-    ax.set_xlabel("Q_out [SLPM]")
-    ax.set_ylabel("Δp [kPa]")
-    ax.legend(fontsize=8)
-    ax.set_title(title)
-    return fig
 
 
 #: name -> function making the figure; ``analog figures`` writes fig<name>.png for each.
