@@ -259,7 +259,7 @@ def test_a_bad_fit_csv_names_its_line(tmp_path, capsys):
 def test_bench_help_names_the_files_quick_writes():
     import re
     from analog.cli.main import build_parser
-    source = (ROOT / "compare" / "work_precision.py").read_text()
+    source = "".join(p.read_text() for p in sorted((ROOT / "compare" / "work_precision").glob("*.py")))
     quick_names = set(re.findall(r'"(\w+_quick\.\w+)"', source))
     assert quick_names   # the study names its quick files
     bench = build_parser()._subparsers._group_actions[0].choices["bench"]

@@ -13,7 +13,8 @@ from analog.backends.presets import PRESETS, solver_preset
 from compare import cases as cs
 from compare.errors import errors, headline
 from compare.reference import reference
-from compare.work_precision import Config, run_once
+from compare.work_precision.grid import Config
+from compare.work_precision.measure import run_once
 
 NAMES = ("fast", "balanced", "accurate")
 

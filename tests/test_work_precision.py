@@ -13,8 +13,10 @@ from analog.backends.result import ValveTrace
 from compare import cases as cs
 from compare.errors import errors, headline
 from compare.reference import convergence, reference
-from compare.work_precision import (front_is_monotone, measure, pareto_front, scipy_config,
-                                    spice_config, study)
+from compare.work_precision.fronts import front_is_monotone, pareto_front
+from compare.work_precision.grid import scipy_config, spice_config
+from compare.work_precision.measure import measure
+from compare.work_precision.study import study
 
 #: The reference must be converged far below the errors studied (the smallest ngspice errors
 #: are ~1e-5, the smallest scipy ones ~1e-11); halving its rtol may move a feature by this much.

@@ -16,8 +16,8 @@ DEFAULT_OUT = Path("runs") / "bench"
 
 
 def _study_module():
-    """``compare.work_precision`` (installed beside ``analog``)."""
-    return importlib.import_module("compare.work_precision")
+    """``compare.work_precision.cli``, the study's command line (installed beside ``analog``)."""
+    return importlib.import_module("compare.work_precision.cli")
 
 
 def _run(args) -> int:
