@@ -1,22 +1,27 @@
 """The work-precision machinery: reference convergence, error metrics, Pareto fronts, one
-short measured curve. The full study is ``python -m compare.work_precision`` (its quick form
-runs here under ``-m slow``)."""
+short measured curve, the headline figure from the committed study. The full study is
+``python -m compare.work_precision`` (its quick form runs here under ``-m slow``)."""
 
 from __future__ import annotations
 
+import csv
 import math
+from pathlib import Path
 
 import numpy as np
 import pytest
 
 from analog.backends.result import ValveTrace
+from analog.backends.simulate import BACKENDS
 from compare import cases as cs
 from compare.errors import errors, headline
 from compare.reference import convergence, reference
 from compare.work_precision.fronts import front_is_monotone, pareto_front
 from compare.work_precision.grid import scipy_config, spice_config
+from compare.work_precision.headline import headline_data, headline_figure, read_presets
 from compare.work_precision.measure import measure
 from compare.work_precision.study import study
+from compare.work_precision.table import read_rows
 
 #: The reference must be converged far below the errors studied (the smallest ngspice errors
 #: are ~1e-5, the smallest scipy ones ~1e-11); halving its rtol may move a feature by this much.
@@ -144,3 +149,73 @@ def test_quick_study_checks_pass(tmp_path):
     assert summary["fronts_monotone"]
     assert summary["presets_meet_stated_error"], summary["presets"]
     assert (tmp_path / "work_precision_quick.png").stat().st_size > 10_000
+
+
+# --- the headline figure, from the committed full study ---------------------------------------
+
+RESULTS = Path(__file__).resolve().parent.parent / "compare" / "results"
+
+
+@pytest.fixture(scope="module")
+def stored():
+    """The committed study's rows and the headline figure's data built from them."""
+    rows = read_rows(RESULTS / "work_precision.csv")
+    return rows, headline_data(rows, read_presets(RESULTS / "presets.csv"))
+
+
+def test_headline_has_one_front_per_back_end_per_case(stored):
+    rows, data = stored
+    assert list(data.fronts) == list(dict.fromkeys(r["case"] for r in rows)) and len(data.fronts) == 4
+    for case, by_backend in data.fronts.items():
+        assert set(by_backend) == {r["backend"] for r in rows if r["case"] == case} == set(BACKENDS)
+        for backend, front in by_backend.items():
+            assert front and front_is_monotone(front), (case, backend)
+            mine = [r for r in rows if r["case"] == case and r["backend"] == backend]
+            by_label = {r["label"]: r for r in mine}
+            for t, e, label in front:   # every point is a measured row of this back end ...
+                assert (by_label[label]["wall_s"], by_label[label]["err_headline"]) == (t, e)
+            for r in mine:              # ... and no row of it is cheaper and at least as accurate
+                assert not any(r["wall_s"] < t and r["err_headline"] <= e for t, e, _ in front), r["label"]
+
+
+def test_headline_fronts_are_the_stored_pareto_fronts(stored):
+    _, data = stored
+    with open(RESULTS / "pareto.csv") as fh:
+        saved: dict = {}
+        for r in csv.DictReader(fh):
+            if r["metric"] == "headline" and r["backends"] != "all":
+                saved.setdefault((r["case"], r["backends"]), []).append((int(r["rank"]), r["config"]))
+    ours = {(c, b): [p[2] for p in f] for c, fb in data.fronts.items() for b, f in fb.items()}
+    assert ours == {k: [label for _, label in sorted(v)] for k, v in saved.items()}
+
+
+def test_headline_marks_every_preset_of_every_back_end(stored):
+    from analog.backends.presets import PRESETS
+    _, data = stored
+    assert data.presets_case == cs.oscillator().name
+    assert set(data.presets) == set(PRESETS)
+    for name, points in data.presets.items():
+        assert set(points) == set(BACKENDS)
+        for backend, (t, e) in points.items():   # the check the study ran: each meets its stated error
+            assert t > 0 and e <= PRESETS[name].stated_error, (name, backend, e)
+
+
+def test_headline_figure_draws_the_fronts_and_presets(stored):
+    pytest.importorskip("matplotlib")
+    from analog.results.plots import pyplot
+    _, data = stored
+    fig = headline_figure(data)
+    try:
+        for ax, (case, by_backend) in zip(fig.axes, data.fronts.items()):
+            lines = {ln.get_gid(): ln for ln in ax.get_lines() if ln.get_gid()}
+            fronts_drawn = {g for g in lines if g.startswith("front:")}
+            assert fronts_drawn == {f"front:{b}" for b in by_backend}, case
+            for b, front in by_backend.items():
+                assert list(lines[f"front:{b}"].get_xdata()) == [p[0] for p in front]
+                assert list(lines[f"front:{b}"].get_ydata()) == [p[1] for p in front]
+            presets = {g for g in lines if g.startswith("preset:")}
+            expected = {f"preset:{n}:{b}" for n, pts in data.presets.items() for b in pts}
+            assert presets == (expected if case == data.presets_case else set()), case
+        assert len(fig.legends) == 1
+    finally:
+        pyplot().close(fig)
