@@ -198,7 +198,7 @@ def cmd_bifurcation(args) -> int:
         lines += more
 
     def fig():
-        from analog.studies.figures import bifurcation_figure
+        from analog.studies.bifurcation_plot import bifurcation_figure
         return bifurcation_figure(res, f"{args.model} model, Q_in = {system.q_in_slpm:g} SLPM: sweep in {res.param}")
     return emit(args, payload, "\n".join(lines), fig, "bifurcation")
 

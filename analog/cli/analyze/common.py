@@ -40,7 +40,7 @@ def emit(args, payload: dict, text: str, figure=None, name: str = "analysis") ->
         out.mkdir(parents=True, exist_ok=True)
         write_atomic(out / f"{name}.json", dumps(payload) + "\n")
         if figure is not None:
-            from analog.studies.figures import to_png
+            from analog.results.plots import to_png
             write_atomic(out / f"{name}.png", to_png(figure()))
     print(dumps(payload) if args.json else text)
     return 0

@@ -51,7 +51,7 @@ def cmd_cycles(args) -> int:
         payload["transients"] = checks
 
     def fig():
-        from analog.studies.figures import cycles_figure
+        from analog.studies.phase_plane_plot import cycles_figure
         return cycles_figure(system, cycles, f"{args.model} model, Q_in = {system.q_in_slpm:g} SLPM, "
                                              f"b = {system.valve.damping:g} N s/mm: limit cycles")
     return emit(args, payload, "\n".join(lines), fig, "cycles")

@@ -57,6 +57,6 @@ def cmd_equilibria(args) -> int:
     lines.append("mode of each equilibrium: its stretch if stable; saddle or unstable where an eigenvalue grows")
 
     def fig():
-        from analog.studies.figures import nullcline_figure
+        from analog.studies.phase_plane_plot import nullcline_figure
         return nullcline_figure(system, f"{args.model} model: nullclines at Q_in = {system.q_in_slpm:g} SLPM")
     return emit(args, payload, "\n".join(lines), fig, "equilibria")

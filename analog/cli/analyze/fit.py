@@ -36,6 +36,6 @@ def cmd_fit(args) -> int:
                  + (f" ({res.n_skipped} open points below the spring's minimum skipped)" if res.n_skipped else ""))
 
     def fig():
-        from analog.studies.figures import fit_figure
+        from analog.studies.fit_plot import fit_figure
         return fit_figure(res.valve, data, f"{args.model} model fitted to {Path(data.source).name}")
     return emit(args, payload, "\n".join(lines), fig, "fit")

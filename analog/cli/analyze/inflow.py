@@ -61,7 +61,7 @@ def cmd_inflow(args) -> int:
         lines += more
 
     def fig():
-        from analog.studies.figures import inflow_figure
+        from analog.studies.inflow_plot import inflow_figure
         return inflow_figure(res, f"{args.model} model, b = {system.valve.damping:g} N s/mm: modes against Q_in",
                              system.valve)
     return emit(args, payload, "\n".join(lines), fig, "inflow")

@@ -55,7 +55,7 @@ def cmd_modes(args) -> int:
                 lines.append(f"    disagreement at Q_in = {s['q_in_slpm']:g}: {s}")
 
     def fig():
-        from analog.studies.figures import mode_map_figure
+        from analog.studies.mode_map_plot import mode_map_figure
         return mode_map_figure([(f"rho = {system.valve.rho:g}", rows)],
                                f"{args.model} model: modes that exist at each inflow")
     return emit(args, payload, "\n".join(lines), fig, "modes")

@@ -40,7 +40,7 @@ def cmd_stability(args) -> int:
                  f"{r.q_lo_slpm:.3f}..{r.q_hi_slpm:.3f} SLPM" for r in ranges) or "none")]
 
     def fig():
-        from analog.studies.figures import stability_region_figure
+        from analog.studies.stability_plot import stability_region_figure
         fig = stability_region_figure(system.valve, [system.valve.psi_per_mm], system.c0,
                                       point=(system.valve.damping, system.q_in_slpm))
         fig.suptitle(f"{args.model} model: where the regulation equilibrium is stable\n(star: b = "
