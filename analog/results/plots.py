@@ -13,6 +13,9 @@ from analog.backends.result import Run
 #: the colours of stable and unstable objects (equilibria, branches, cycles) in every figure
 STABLE_COLOUR = "tab:green"
 UNSTABLE_COLOUR = "tab:red"
+#: one colour per mode, in the basin maps and the mode bars alike
+MODE_COLOURS = {"oscillation": "tab:blue", "regulation": "tab:orange", "open": "tab:green", "closed": "tab:grey",
+                "saddle": "tab:pink", "undetermined": "tab:olive"}
 
 
 def pyplot():
@@ -31,10 +34,10 @@ def to_png(fig, dpi: int = 110) -> bytes:
     return buf.getvalue()
 
 
-def _style(backend: str) -> dict:
-    """Colour and line of a back end's runs (its ``registry`` record; a solid line drawn wider, so
-    the dashed and dotted ones over it stay visible); a run of no registered back end gets
-    matplotlib's own."""
+def backend_style(backend: str) -> dict:
+    """Colour and line of a back end's runs wherever runs or studies of several back ends are
+    overlaid (its ``registry`` record; a solid line drawn wider, so the dashed and dotted ones over
+    it stay visible); a run of no registered back end gets matplotlib's own."""
     if backend not in registry.names():
         return {}
     b = registry.backend(backend)
@@ -48,7 +51,7 @@ def plot_run(results: Sequence[Run], title: str, x_open_mm: float) -> bytes:
     for r in results:
         if not r.ok:
             continue
-        style = _style(r.backend)
+        style = backend_style(r.backend)
         axes[0].plot(r.t_s, r.dp_kpa, label=r.backend, **style)
         axes[1].plot(r.t_s, r.x_mm, **style)
         axes[2].plot(r.t_s, r.q_out_slpm, **style)
