@@ -104,7 +104,7 @@ def test_the_constructed_crossing_lies_inside_one_step(graze, backend, settings)
     # the dome stays below x_open for about 0.1 ms; the steps there (seen on the run that misses,
     # which has no event to shorten them) are many times longer
     assert 0 < graze.t_below < 2e-4
-    r = simulate_valve(graze.system, graze.start("miss"), DURATION_S, backend, **settings)
+    r = simulate_valve(graze.system, graze.start("miss"), DURATION_S, backend, settings)
     i = np.searchsorted(r.t_s, graze.t_min["miss"])
     assert r.t_s[i] - r.t_s[i - 1] > 5 * graze.t_below
 
