@@ -1,7 +1,8 @@
 """The element kinds and their one registry.
 
 Each kind is one module of this package: a frozen dataclass deriving from ``base.Element`` with
-its ``KIND``, ``FIELDS`` (units, defaults) and ``NODE_ROLES`` and its laws. ``KINDS`` collects
+its ``KIND``, its fields declared once with ``base.param``/``base.node_field`` (units, meanings,
+defaults; ``FIELDS`` and ``NODE_ROLES`` are derived from them) and its laws. ``KINDS`` collects
 every such class found in this package's modules, so adding a kind is adding its module (and
 its test): the scene loader, the ODE assembler, the netlist writer, the docs table and
 ``analog elements`` all read the registry.

@@ -15,7 +15,7 @@ from functools import cached_property
 from pathlib import Path
 from typing import TYPE_CHECKING
 
-from analog.circuit.elements.base import FILE_OR_TABLE, Element, FieldSpec, Laws, one_node
+from analog.circuit.elements.base import FILE_OR_TABLE, Element, Laws, node_field, one_node, param
 from analog.model import air, pchip, pv_curve
 
 if TYPE_CHECKING:   # sympy is imported where the laws are built
@@ -35,15 +35,13 @@ class Actuator(Element):
 
     KIND = "actuator"
     SUMMARY = "actuator with a measured pressure-volume curve (CSV of kPa, mL), monotone cubic interpolation"
-    FIELDS = (FieldSpec("node", "node", "node of the actuator"),
-              FieldSpec("curve", FILE_OR_TABLE,
-                        "CSV file with header pressure_kpa,volume_ml (relative to the scene file), "
-                        "or a table [[p_kpa, v_ml], ...]; pressures increasing, volumes > 0 not decreasing"))
-    NODE_ROLES = ("node",)
 
     name: str
-    node: str
-    curve: tuple | str | Path
+    node: str = node_field(help="node of the actuator")
+    curve: tuple | str | Path = param(unit=FILE_OR_TABLE,
+                                      help="CSV file with header pressure_kpa,volume_ml (relative to the scene "
+                                      "file), or a table [[p_kpa, v_ml], ...]; pressures increasing, volumes > 0 "
+                                      "not decreasing")
 
     def __post_init__(self) -> None:
         one_node(self, "an actuator must sit on a node other than atm")

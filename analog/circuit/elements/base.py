@@ -1,9 +1,11 @@
 """The element contract: what every element kind declares, back-end neutral.
 
-An element is a frozen dataclass with a ``name``. Its kind declares, as class data, its
-``FIELDS`` (name, unit, default, meaning: read by the registry, the scene loader, the netlist
-reader, the docs table and ``analog elements``) and its ``NODE_ROLES`` (the fields that name
-nodes). Its physics is one method, ``laws(s)``, which returns sympy expressions built on the
+An element is a frozen dataclass with a ``name``. Each of its other fields is declared once, as
+a dataclass field made by ``param`` (a number, a choice, a table, ...) or ``node_field`` (a node it
+connects), which carry its unit, meaning and role as the field's metadata. The kind's ``FIELDS``
+(name, unit, default, meaning: read by the registry, the scene loader, the netlist writer and
+reader, the docs table and ``analog elements``) and ``NODE_ROLES`` (the fields that name nodes,
+in order) are derived from those fields, so the two cannot disagree. Its physics is one method, ``laws(s)``, which returns sympy expressions built on the
 symbols that ``s`` (a ``LawSymbols``) hands out:
 
 - ``s.pressure(node)``: the node's gauge pressure, kPa (0 for the atmosphere);
@@ -19,8 +21,10 @@ SLPM s/kPa (F), dome position mm (V on a 1 F capacitor). The atmosphere is the n
 
 from __future__ import annotations
 
+import dataclasses
+from collections.abc import Mapping
 from dataclasses import dataclass, field
-from typing import TYPE_CHECKING, ClassVar, Mapping, Protocol, Union
+from typing import TYPE_CHECKING, Any, ClassVar, Protocol, Union
 
 from analog.circuit.profiles import Profile
 from analog.model.checks import ATMOSPHERE, check_name, check_node, check_number
@@ -36,20 +40,94 @@ REQUIRED = object()
 FILE_OR_TABLE = "file or table"
 
 
+#: The roles of a field, what its value is: how a scene and a netlist take it.
+ROLES = ("node", "number", "profile", "flag", "choice", "text", "table", "file", "params")
+
+
 @dataclass(frozen=True)
 class FieldSpec:
     """One field of an element kind: its name, unit ("" when dimensionless, "node" for a node,
-    "profile" suffix when it may vary in time), default (``REQUIRED`` when none) and meaning."""
+    "profile" suffix when it may vary in time), default (``REQUIRED`` when none), meaning and
+    role (one of ``ROLES``). Derived from the kind's dataclass field (``field_specs``)."""
 
     name: str
     unit: str
     doc: str
     default: object = REQUIRED
+    role: str = "number"
 
     @property
     def required(self) -> bool:
         """True when the field has no default."""
         return self.default is REQUIRED
+
+
+def _role_of(unit: str) -> str:
+    if unit == "node":
+        return "node"
+    if unit.endswith("profile"):
+        return "profile"
+    if unit == "true/false":
+        return "flag"
+    if unit == FILE_OR_TABLE:
+        return "file"
+    return "number"
+
+
+def param(default: object = REQUIRED, *, unit: str = "", help: str, role: str | None = None) -> Any:
+    """The one declaration of an element's field: ``name: type = param(default, unit=..., help=...)``
+    in the kind's dataclass. ``unit`` as ``FieldSpec.unit``; ``role`` (one of ``ROLES``) is taken
+    from the unit when not given (node, profile, true/false, file or table; else a number). A
+    mutable default (a table) is copied for each element. Returns a ``dataclasses.field``."""
+    role = role or _role_of(unit)
+    if role not in ROLES:
+        raise ValueError(f"role {role!r}: expected one of {ROLES}")
+    metadata = {"unit": unit, "help": help, "role": role}
+    if default is REQUIRED:
+        return field(metadata=metadata)
+    if isinstance(default, dict):
+        return field(default_factory=lambda: dict(default), metadata=metadata)  # type: ignore[arg-type]
+    return field(default=default, metadata=metadata)
+
+
+def node_field(default: object = REQUIRED, *, help: str) -> Any:
+    """A field that names a node the element connects (``ATMOSPHERE`` for the atmosphere)."""
+    return param(default, unit="node", help=help, role="node")
+
+
+def field_specs(cls: type) -> tuple[FieldSpec, ...]:
+    """The ``FieldSpec`` of every field of the element kind ``cls`` but its ``name``, in the
+    dataclass's order, from the metadata ``param`` and ``node_field`` put there."""
+    out = []
+    for f in dataclasses.fields(cls):
+        if f.name == "name":
+            continue
+        if "help" not in f.metadata:
+            raise TypeError(f"{cls.__name__}.{f.name}: declare it with param(...) or node_field(...)")
+        if f.default is not dataclasses.MISSING:
+            default: object = f.default
+        elif f.default_factory is not dataclasses.MISSING:
+            default = f.default_factory()
+        else:
+            default = REQUIRED
+        out.append(FieldSpec(f.name, f.metadata["unit"], f.metadata["help"], default, f.metadata["role"]))
+    return tuple(out)
+
+
+class _Derived:
+    """A class attribute computed once per element kind from its dataclass fields (the kind is
+    a dataclass only after its class body has run, so this is read lazily)."""
+
+    def __init__(self, compute) -> None:
+        self.compute = compute
+
+    def __set_name__(self, owner: type, name: str) -> None:
+        self.slot = f"_derived_{name}"
+
+    def __get__(self, obj: object, owner: type) -> Any:
+        if self.slot not in owner.__dict__:   # each kind its own, not a base class's
+            setattr(owner, self.slot, self.compute(owner) if dataclasses.is_dataclass(owner) else ())
+        return owner.__dict__[self.slot]
 
 
 @dataclass(frozen=True)
@@ -126,8 +204,11 @@ class Element:
     KIND: ClassVar[str] = ""
     #: one line on what it is, for ``analog elements`` and docs/scenes.md
     SUMMARY: ClassVar[str] = ""
-    FIELDS: ClassVar[tuple[FieldSpec, ...]] = ()
-    NODE_ROLES: ClassVar[tuple[str, ...]] = ()
+    #: its fields but ``name`` (``field_specs``), derived from the dataclass
+    FIELDS: ClassVar[tuple[FieldSpec, ...]] = _Derived(field_specs)  # type: ignore[assignment]
+    #: the fields that name its nodes, in their order
+    NODE_ROLES: ClassVar[tuple[str, ...]] = _Derived(  # type: ignore[assignment]
+        lambda cls: tuple(f.name for f in field_specs(cls) if f.role == "node"))
 
     name: str
 

@@ -7,7 +7,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-from analog.circuit.elements.base import Element, FieldSpec, Flow, Laws, two_nodes
+from analog.circuit.elements.base import Element, Flow, Laws, node_field, param, two_nodes
 from analog.circuit.elements.restrictions import DEFAULT_SQEPS
 from analog.model.checks import check_number
 from analog.model.law_constants import CRACK_SHIFT
@@ -38,24 +38,16 @@ class CheckValve(Element):
 
     KIND = "check_valve"
     SUMMARY = "check valve: shut below the cracking pressure, conductance g above (smooth step)"
-    FIELDS = (FieldSpec("a", "node", "inlet: flow goes from a to b"),
-              FieldSpec("b", "node", "outlet"),
-              FieldSpec("cracking_kpa", "kPa", "pressure difference a - b at which flow starts (1 % open; half open "
-                        "2.30 x width_kpa above, fully open 12.3 x above)"),
-              FieldSpec("g", "SLPM/kPa or SLPM/kPa^0.5", "conductance when open (linear or orifice law)"),
-              FieldSpec("width_kpa", "kPa", "width of the opening step", DEFAULT_WIDTH_KPA),
-              FieldSpec("law", "", f"flow law when open, one of {CHECK_VALVE_LAWS}", "linear"),
-              FieldSpec("sqrt_eps_kpa", "kPa", "regularisation scale (orifice law)", DEFAULT_SQEPS))
-    NODE_ROLES = ("a", "b")
 
     name: str
-    a: str
-    b: str
-    cracking_kpa: float
-    g: float
-    width_kpa: float = DEFAULT_WIDTH_KPA
-    law: str = "linear"
-    sqrt_eps_kpa: float = DEFAULT_SQEPS
+    a: str = node_field(help="inlet: flow goes from a to b")
+    b: str = node_field(help="outlet")
+    cracking_kpa: float = param(unit="kPa", help="pressure difference a - b at which flow starts (1 % open; half "
+                                "open 2.30 x width_kpa above, fully open 12.3 x above)")
+    g: float = param(unit="SLPM/kPa or SLPM/kPa^0.5", help="conductance when open (linear or orifice law)")
+    width_kpa: float = param(DEFAULT_WIDTH_KPA, unit="kPa", help="width of the opening step")
+    law: str = param("linear", role="choice", help=f"flow law when open, one of {CHECK_VALVE_LAWS}")
+    sqrt_eps_kpa: float = param(DEFAULT_SQEPS, unit="kPa", help="regularisation scale (orifice law)")
 
     def __post_init__(self) -> None:
         two_nodes(self, "check valve")

@@ -13,7 +13,7 @@ from dataclasses import dataclass
 from functools import cached_property, lru_cache, cache
 from typing import TYPE_CHECKING, Mapping
 
-from analog.circuit.elements.base import Element, FieldSpec, Flow, Laws, two_nodes
+from analog.circuit.elements.base import Element, Flow, Laws, node_field, param, two_nodes
 from analog.model.checks import check_number
 from analog.model.params import ParameterError
 
@@ -44,17 +44,14 @@ class Custom(Element):
 
     KIND = "custom"
     SUMMARY = "user-defined flow law Q(dp, pa, pb) written as text (docs/scenes.md, user-defined elements)"
-    FIELDS = (FieldSpec("a", "node", "upstream node: dp = p(a) - p(b)"),
-              FieldSpec("b", "node", "downstream node (atm for a flow to the atmosphere)"),
-              FieldSpec("flow", "SLPM", "the law: flow from a to b in dp, pa, pb (kPa) and the params"),
-              FieldSpec("params", "table", "parameters of the law, name = number", {}))
-    NODE_ROLES = ("a", "b")
 
     name: str
-    a: str
-    b: str
-    flow: str | sp.Expr
-    params: Mapping[str, float] | tuple = ()
+    a: str = node_field(help="upstream node: dp = p(a) - p(b)")
+    b: str = node_field(help="downstream node (atm for a flow to the atmosphere)")
+    flow: str | sp.Expr = param(unit="SLPM", role="text",
+                                help="the law: flow from a to b in dp, pa, pb (kPa) and the params")
+    params: Mapping[str, float] | tuple = param({}, unit="table", role="table",
+                                                help="parameters of the law, name = number")
 
     def __post_init__(self) -> None:
         two_nodes(self, "custom element")

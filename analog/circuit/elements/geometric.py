@@ -10,8 +10,9 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from analog.circuit.elements.base import Element, FieldSpec, Flow, Laws, two_nodes
-from analog.circuit.elements.restrictions import DEFAULT_SQEPS, GAS_FIELDS, check_gas, orifice_rate
+from analog.circuit.elements.base import Element, Flow, Laws, node_field, param, two_nodes
+from analog.circuit.elements.restrictions import (DEFAULT_SQEPS, check_gas, critical_ratio_field, gas_field,
+                                                  orifice_rate)
 from analog.model import air, ducts
 from analog.model.checks import ATMOSPHERE, check_number
 from analog.model.law_constants import B_IDEAL_NOZZLE
@@ -47,23 +48,17 @@ class RoundTube(Element):
 
     KIND = "round_tube"
     SUMMARY = "tube from its inner diameter and length (mm): laminar to turbulent air flow, optional own volume"
-    FIELDS = (FieldSpec("a", "node", "one end"), FieldSpec("b", "node", "other end"),
-              FieldSpec("d_mm", "mm", "inner diameter"),
-              FieldSpec("length_mm", "mm", "length"),
-              FieldSpec("temperature_c", "°C", "temperature of the air", air.T_DEFAULT_C),
-              FieldSpec("volume", "true/false", "add the tube's inner volume as capacitance, half at each end", False),
-              FieldSpec("minor_losses", "true/false", "add entrance and exit losses, K = 1.5 on the mean velocity "
-                        "(docs/model.md)", False))
-    NODE_ROLES = ("a", "b")
 
     name: str
-    a: str
-    b: str
-    d_mm: float
-    length_mm: float
-    temperature_c: float = air.T_DEFAULT_C
-    volume: bool = False
-    minor_losses: bool = False
+    a: str = node_field(help="one end")
+    b: str = node_field(help="other end")
+    d_mm: float = param(unit="mm", help="inner diameter")
+    length_mm: float = param(unit="mm", help="length")
+    temperature_c: float = param(air.T_DEFAULT_C, unit="°C", help="temperature of the air")
+    volume: bool = param(False, unit="true/false",
+                         help="add the tube's inner volume as capacitance, half at each end")
+    minor_losses: bool = param(False, unit="true/false",
+                               help="add entrance and exit losses, K = 1.5 on the mean velocity (docs/model.md)")
 
     def __post_init__(self) -> None:
         two_nodes(self, "tube")
@@ -147,24 +142,17 @@ class RoundOrifice(Element):
 
     KIND = "round_orifice"
     SUMMARY = "orifice from its bore (mm) and discharge coefficient Cd or loss factor K, for air"
-    FIELDS = (FieldSpec("a", "node", "upstream node"), FieldSpec("b", "node", "downstream node"),
-              FieldSpec("d_mm", "mm", "bore diameter"),
-              FieldSpec("cd", "", "discharge coefficient (0.61 for a sharp edge); give cd or loss_k", None),
-              FieldSpec("loss_k", "", "loss factor on the bore's velocity, K = 1/Cd^2; give cd or loss_k", None),
-              FieldSpec("temperature_c", "°C", "temperature of the air", air.T_DEFAULT_C),
-              FieldSpec("sqrt_eps_kpa", "kPa", "regularisation scale of the root", DEFAULT_SQEPS)) + GAS_FIELDS
-    NODE_ROLES = ("a", "b")
 
     name: str
-    a: str
-    b: str
-    d_mm: float
-    cd: float | None = None
-    loss_k: float | None = None
-    temperature_c: float = air.T_DEFAULT_C
-    sqrt_eps_kpa: float = DEFAULT_SQEPS
-    gas: str = "incompressible"
-    critical_ratio: float = B_IDEAL_NOZZLE
+    a: str = node_field(help="upstream node")
+    b: str = node_field(help="downstream node")
+    d_mm: float = param(unit="mm", help="bore diameter")
+    cd: float | None = param(None, help="discharge coefficient (0.61 for a sharp edge); give cd or loss_k")
+    loss_k: float | None = param(None, help="loss factor on the bore's velocity, K = 1/Cd^2; give cd or loss_k")
+    temperature_c: float = param(air.T_DEFAULT_C, unit="°C", help="temperature of the air")
+    sqrt_eps_kpa: float = param(DEFAULT_SQEPS, unit="kPa", help="regularisation scale of the root")
+    gas: str = gas_field()
+    critical_ratio: float = critical_ratio_field()
 
     def __post_init__(self) -> None:
         two_nodes(self, "orifice")

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from analog.circuit.elements.base import Element, FieldSpec, Flow, Laws, two_nodes
+from analog.circuit.elements.base import Element, Flow, Laws, node_field, param, two_nodes
 from analog.model.checks import ATMOSPHERE, check_number
 
 
@@ -15,15 +15,11 @@ class Leak(Element):
 
     KIND = "leak"
     SUMMARY = "linear leak, Q = g Delta p (a porous wall or a pin-hole)"
-    FIELDS = (FieldSpec("a", "node", "node that leaks"),
-              FieldSpec("g", "SLPM/kPa", "leak conductance"),
-              FieldSpec("b", "node", "where the leak goes", ATMOSPHERE))
-    NODE_ROLES = ("a", "b")
 
     name: str
-    a: str
-    g: float
-    b: str = ATMOSPHERE
+    a: str = node_field(help="node that leaks")
+    g: float = param(unit="SLPM/kPa", help="leak conductance")
+    b: str = node_field(ATMOSPHERE, help="where the leak goes")
 
     def __post_init__(self) -> None:
         two_nodes(self, "leak")

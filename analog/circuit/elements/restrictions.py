@@ -10,7 +10,9 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from analog.circuit.elements.base import Element, FieldSpec, Flow, Laws, two_nodes
+from typing import Any
+
+from analog.circuit.elements.base import Element, Flow, Laws, node_field, param, two_nodes
 from analog.circuit.profiles import Profile
 from analog.model.checks import ATMOSPHERE, check_number
 from analog.model.law_constants import B_IDEAL_NOZZLE, ORIFICE_GAS_LAWS
@@ -19,12 +21,21 @@ from analog.model.params import ParameterError, ValveParams
 #: kPa; the orifice uses the valve's default regularisation scale (one number, one place)
 DEFAULT_SQEPS = ValveParams.__dataclass_fields__["sqrt_eps_kpa"].default
 
-#: the fields an orifice kind adds for its gas law (``Orifice``, ``geometric.RoundOrifice``)
-GAS_FIELDS = (FieldSpec("gas", "", f"gas law, one of {ORIFICE_GAS_LAWS}: atmosphere's density, density at "
-                        "the mean pressure, or choked (ISO 6358)", "incompressible"),
-              FieldSpec("critical_ratio", "", "critical pressure ratio b of the choked law (0.528: ideal nozzle); "
-                        "only the choked law uses it",
-                        B_IDEAL_NOZZLE))
+
+# The two fields an orifice kind adds for its gas law (``Orifice``, ``geometric.RoundOrifice``),
+# declared here once: each kind writes ``gas: str = gas_field()`` and
+# ``critical_ratio: float = critical_ratio_field()`` as its last two fields.
+
+def gas_field() -> Any:
+    """The ``gas`` field of an orifice kind: its gas law (``check_gas``)."""
+    return param("incompressible", role="choice", help=f"gas law, one of {ORIFICE_GAS_LAWS}: atmosphere's density, "
+                 "density at the mean pressure, or choked (ISO 6358)")
+
+
+def critical_ratio_field() -> Any:
+    """The ``critical_ratio`` field of an orifice kind: b of the choked law (``check_gas``)."""
+    return param(B_IDEAL_NOZZLE, help="critical pressure ratio b of the choked law (0.528: ideal nozzle); only the "
+                 "choked law uses it")
 
 
 def check_gas(element) -> None:
@@ -61,18 +72,14 @@ class Orifice(Element):
 
     KIND = "orifice"
     SUMMARY = "fixed orifice, Delta p = r Q^2 (signed, regularised root)"
-    FIELDS = (FieldSpec("a", "node", "upstream node"), FieldSpec("b", "node", "downstream node"),
-              FieldSpec("r", "kPa/SLPM^2", "restriction"),
-              FieldSpec("sqrt_eps_kpa", "kPa", "regularisation scale of the root", DEFAULT_SQEPS)) + GAS_FIELDS
-    NODE_ROLES = ("a", "b")
 
     name: str
-    a: str
-    b: str
-    r: float
-    sqrt_eps_kpa: float = DEFAULT_SQEPS
-    gas: str = "incompressible"
-    critical_ratio: float = B_IDEAL_NOZZLE
+    a: str = node_field(help="upstream node")
+    b: str = node_field(help="downstream node")
+    r: float = param(unit="kPa/SLPM^2", help="restriction")
+    sqrt_eps_kpa: float = param(DEFAULT_SQEPS, unit="kPa", help="regularisation scale of the root")
+    gas: str = gas_field()
+    critical_ratio: float = critical_ratio_field()
 
     def __post_init__(self) -> None:
         two_nodes(self, "orifice")
@@ -95,16 +102,12 @@ class Tube(Element):
 
     KIND = "tube"
     SUMMARY = "tube: linear resistance r, optionally with its own volume c (half at each end)"
-    FIELDS = (FieldSpec("a", "node", "one end"), FieldSpec("b", "node", "other end"),
-              FieldSpec("r", "kPa/SLPM", "linear resistance"),
-              FieldSpec("c", "SLPM s/kPa", "volume of the tube as capacitance", 0.0))
-    NODE_ROLES = ("a", "b")
 
     name: str
-    a: str
-    b: str
-    r: float
-    c: float = 0.0
+    a: str = node_field(help="one end")
+    b: str = node_field(help="other end")
+    r: float = param(unit="kPa/SLPM", help="linear resistance")
+    c: float = param(0.0, unit="SLPM s/kPa", help="volume of the tube as capacitance")
 
     def __post_init__(self) -> None:
         two_nodes(self, "tube")
@@ -135,18 +138,13 @@ class Pinch(Element):
 
     KIND = "pinch"
     SUMMARY = "time-varying restriction (a pinched tube), linear or orifice law"
-    FIELDS = (FieldSpec("a", "node", "one end"), FieldSpec("b", "node", "other end"),
-              FieldSpec("r_schedule", "kPa/SLPM or kPa/SLPM^2 profile", "restriction over time (scene key r)"),
-              FieldSpec("law", "", f"flow law, one of {PINCH_LAWS}", "linear"),
-              FieldSpec("sqrt_eps_kpa", "kPa", "regularisation scale (orifice law)", DEFAULT_SQEPS))
-    NODE_ROLES = ("a", "b")
 
     name: str
-    a: str
-    b: str
-    r_schedule: Profile
-    law: str = "linear"
-    sqrt_eps_kpa: float = DEFAULT_SQEPS
+    a: str = node_field(help="one end")
+    b: str = node_field(help="other end")
+    r_schedule: Profile = param(unit="kPa/SLPM or kPa/SLPM^2 profile", help="restriction over time (scene key r)")
+    law: str = param("linear", role="choice", help=f"flow law, one of {PINCH_LAWS}")
+    sqrt_eps_kpa: float = param(DEFAULT_SQEPS, unit="kPa", help="regularisation scale (orifice law)")
 
     def __post_init__(self) -> None:
         two_nodes(self, "pinch")

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from analog.circuit.elements.base import Element, FieldSpec, Flow, Laws, check_profile, one_node
+from analog.circuit.elements.base import Element, Flow, Laws, check_profile, node_field, one_node, param
 from analog.circuit.profiles import Profile
 from analog.model.checks import ATMOSPHERE
 from analog.model.params import check_gauge_kpa
@@ -16,13 +16,10 @@ class FlowSource(Element):
 
     KIND = "flow_source"
     SUMMARY = "imposed flow into a node (a mass-flow controller), constant or over time"
-    FIELDS = (FieldSpec("node", "node", "node the flow enters"),
-              FieldSpec("q_slpm", "SLPM profile", "inflow Q_in: a number or [[t_s, value], ...]"))
-    NODE_ROLES = ("node",)
 
     name: str
-    node: str
-    q_slpm: Profile
+    node: str = node_field(help="node the flow enters")
+    q_slpm: Profile = param(unit="SLPM profile", help="inflow Q_in: a number or [[t_s, value], ...]")
 
     def __post_init__(self) -> None:
         one_node(self, "a flow source into the atmosphere does nothing")
@@ -38,13 +35,10 @@ class PressureSource(Element):
 
     KIND = "pressure_source"
     SUMMARY = "imposed gauge pressure at a node (a regulated supply), constant or over time"
-    FIELDS = (FieldSpec("node", "node", "node whose pressure is imposed"),
-              FieldSpec("p_kpa", "kPa profile", "gauge pressure: a number or [[t_s, value], ...]"))
-    NODE_ROLES = ("node",)
 
     name: str
-    node: str
-    p_kpa: Profile
+    node: str = node_field(help="node whose pressure is imposed")
+    p_kpa: Profile = param(unit="kPa profile", help="gauge pressure: a number or [[t_s, value], ...]")
 
     def __post_init__(self) -> None:
         one_node(self, "the atmosphere is already at 0 kPa")

@@ -6,7 +6,8 @@ from __future__ import annotations
 from dataclasses import dataclass
 from functools import lru_cache
 
-from analog.circuit.elements.base import Branched, Element, FieldSpec, Flow, Laws, State, Switch, check_profile, checked_name
+from analog.circuit.elements.base import (Branched, Element, Flow, Laws, State, Switch, check_profile, checked_name,
+                                          node_field, param)
 from analog.circuit.profiles import Profile
 from analog.model.checks import ATMOSPHERE, check_number
 from analog.model.params import ParameterError, ValveParams
@@ -21,24 +22,18 @@ class Valve(Element):
 
     KIND = "valve"
     SUMMARY = "soft hysteretic valve (dome with a slit), the paper's initial or modified model"
-    FIELDS = (FieldSpec("inlet", "node", "node before the valve (the chamber of Eq. 14)"),
-              FieldSpec("outlet", "node", "node behind the valve (atm: venting)"),
-              FieldSpec("valve", "ValveParams", "valve parameters (scene keys: model, set)"),
-              FieldSpec("x0_mm", "mm", "initial dome position (default -h0, the rest position); within the dome's travel, "
-                        "-h0 to where its spring is stretched to twice its length (docs/model.md)", None),
-              FieldSpec("damping", "N s/mm profile", "damping b(t) replacing the constant b (a damping event)", None),
-              FieldSpec("push_gain", "1/s profile", "gain of a finger pushing the dome (a push event)", None),
-              FieldSpec("push_target", "mm profile", "where the finger holds the dome (a push event)", None))
-    NODE_ROLES = ("inlet", "outlet")
 
     name: str
-    inlet: str
-    outlet: str
-    valve: ValveParams
-    x0_mm: float | None = None
-    damping: Profile | None = None
-    push_gain: Profile | None = None
-    push_target: Profile | None = None
+    inlet: str = node_field(help="node before the valve (the chamber of Eq. 14)")
+    outlet: str = node_field(help="node behind the valve (atm: venting)")
+    valve: ValveParams = param(unit="ValveParams", role="params", help="valve parameters (scene keys: model, set)")
+    x0_mm: float | None = param(None, unit="mm", help="initial dome position (default -h0, the rest position); "
+                                "within the dome's travel, -h0 to where its spring is stretched to twice its length "
+                                "(docs/model.md)")
+    damping: Profile | None = param(None, unit="N s/mm profile",
+                                    help="damping b(t) replacing the constant b (a damping event)")
+    push_gain: Profile | None = param(None, unit="1/s profile", help="gain of a finger pushing the dome (a push event)")
+    push_target: Profile | None = param(None, unit="mm profile", help="where the finger holds the dome (a push event)")
 
     def __post_init__(self) -> None:
         checked_name(self, "inlet", "outlet")

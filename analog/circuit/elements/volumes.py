@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from analog.circuit.elements.base import Element, FieldSpec, Laws, one_node
+from analog.circuit.elements.base import Element, Laws, node_field, one_node, param
 from analog.model.checks import check_number
 from analog.model.law_constants import CHAMBER_PROCESSES
 from analog.model.params import C0_DEFAULT, ParameterError
@@ -23,19 +23,14 @@ class Chamber(Element):
 
     KIND = "chamber"
     SUMMARY = "rigid air volume to the atmosphere (capacitance C, or volume and gas process)"
-    FIELDS = (FieldSpec("node", "node", "node of the chamber"),
-              FieldSpec("c", "SLPM s/kPa", "pneumatic capacitance (the paper's C0); default C0 = "
-                        f"{C0_DEFAULT} unless volume_ml is given", None),
-              FieldSpec("volume_ml", "mL", "volume of the chamber, instead of c", None),
-              FieldSpec("process", "", f"with volume_ml: gas process, one of {CHAMBER_PROCESSES}",
-                        "isothermal"))
-    NODE_ROLES = ("node",)
 
     name: str
-    node: str
-    c: float | None = None
-    volume_ml: float | None = None
-    process: str = "isothermal"
+    node: str = node_field(help="node of the chamber")
+    c: float | None = param(None, unit="SLPM s/kPa", help="pneumatic capacitance (the paper's C0); default C0 = "
+                            f"{C0_DEFAULT} unless volume_ml is given")
+    volume_ml: float | None = param(None, unit="mL", help="volume of the chamber, instead of c")
+    process: str = param("isothermal", role="choice",
+                         help=f"with volume_ml: gas process, one of {CHAMBER_PROCESSES}")
 
     def __post_init__(self) -> None:
         one_node(self, "a chamber must sit on a node other than atm")
@@ -77,15 +72,11 @@ class Bellows(Element):
 
     KIND = "bellows"
     SUMMARY = "actuator volume whose capacitance grows with pressure, C(p) = c0 + c1 p"
-    FIELDS = (FieldSpec("node", "node", "node of the actuator"),
-              FieldSpec("c0", "SLPM s/kPa", "capacitance at 0 kPa"),
-              FieldSpec("c1", "SLPM s/kPa^2", "growth of the capacitance with pressure", 0.0))
-    NODE_ROLES = ("node",)
 
     name: str
-    node: str
-    c0: float
-    c1: float = 0.0
+    node: str = node_field(help="node of the actuator")
+    c0: float = param(unit="SLPM s/kPa", help="capacitance at 0 kPa")
+    c1: float = param(0.0, unit="SLPM s/kPa^2", help="growth of the capacitance with pressure")
 
     def __post_init__(self) -> None:
         one_node(self, "a bellows must sit on a node other than atm")
