@@ -38,10 +38,9 @@ class Actuator(Element):
 
     name: str
     node: str = node_field(help="node of the actuator")
-    curve: tuple | str | Path = param(unit=FILE_OR_TABLE,
-                                      help="CSV file with header pressure_kpa,volume_ml (relative to the scene "
-                                      "file), or a table [[p_kpa, v_ml], ...]; pressures increasing, volumes > 0 "
-                                      "not decreasing")
+    curve: tuple[tuple[float, float], ...] | str | Path = param(
+        unit=FILE_OR_TABLE, help="CSV file with header pressure_kpa,volume_ml (relative to the scene file), or "
+        "a table [[p_kpa, v_ml], ...]; pressures increasing, volumes > 0 not decreasing")
 
     def __post_init__(self) -> None:
         one_node(self, "an actuator must sit on a node other than atm")
@@ -58,7 +57,9 @@ class Actuator(Element):
     @cached_property
     def pieces(self) -> pchip.Pieces:
         """The monotone cubic of the stored standard volume n (SLPM s) over p (kPa)."""
-        return pv_curve.stored_pieces(self.curve)
+        points = self.curve
+        assert not isinstance(points, (str, Path))   # kept as the checked points since __post_init__
+        return pv_curve.stored_pieces(points)
 
     def capacitance(self, p_kpa):
         """C(p), SLPM s/kPa, as numbers (numpy): the slope of ``pieces``."""

@@ -5,8 +5,9 @@ a dataclass field made by ``param`` (a number, a choice, a table, ...) or ``node
 connects), which carry its unit, meaning and role as the field's metadata. The kind's ``FIELDS``
 (name, unit, default, meaning: read by the registry, the scene loader, the netlist writer and
 reader, the docs table and ``analog elements``) and ``NODE_ROLES`` (the fields that name nodes,
-in order) are derived from those fields, so the two cannot disagree. Its physics is one method, ``laws(s)``, which returns sympy expressions built on the
-symbols that ``s`` (a ``LawSymbols``) hands out:
+in order) are derived from those fields, so the two cannot disagree. Its physics is one method,
+``laws(s)``, which returns sympy expressions built on the symbols that ``s`` (a ``LawSymbols``)
+hands out:
 
 - ``s.pressure(node)``: the node's gauge pressure, kPa (0 for the atmosphere);
 - ``s.state(element, k)``: the element's own k-th state (a valve's dome position, mm);
@@ -86,7 +87,7 @@ def param(default: object = REQUIRED, *, unit: str = "", help: str, role: str | 
     if default is REQUIRED:
         return field(metadata=metadata)
     if isinstance(default, dict):
-        return field(default_factory=lambda: dict(default), metadata=metadata)  # type: ignore[arg-type]
+        return field(default_factory=lambda: dict(default), metadata=metadata)
     return field(default=default, metadata=metadata)
 
 
@@ -242,6 +243,13 @@ class Element:
     def trace_names(self) -> tuple[str, ...]:
         """The traces it can report besides node pressures (``q(name)``, ``x(name)``, ...)."""
         return ()
+
+
+def set_number(element, field_name: str, *, positive: bool = False, nonneg: bool = False) -> None:
+    """Validate the number field ``field_name`` of ``element`` in place (``check_number``: a
+    finite number, optionally > 0 or >= 0), stored as a float."""
+    value = check_number(f"{element.name}.{field_name}", getattr(element, field_name), positive=positive, nonneg=nonneg)
+    object.__setattr__(element, field_name, value)
 
 
 def checked_name(element, *node_fields: str) -> None:

@@ -7,9 +7,8 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-from analog.circuit.elements.base import Element, Flow, Laws, node_field, param, two_nodes
+from analog.circuit.elements.base import Element, Flow, Laws, node_field, param, set_number, two_nodes
 from analog.circuit.elements.restrictions import DEFAULT_SQEPS
-from analog.model.checks import check_number
 from analog.model.law_constants import CRACK_SHIFT
 from analog.model.params import ParameterError
 
@@ -28,9 +27,9 @@ CRACK_WIDTHS = math.atanh(1.0 - 2.0 * BACKFLOW_OPENING) - CRACK_SHIFT
 class CheckValve(Element):
     """A check valve from ``a`` to ``b``: shut below the cracking pressure ``cracking_kpa`` (where
     flow starts: 1 % open there), opening above it to the conductance ``g`` (SLPM/kPa for the
-    ``linear`` law, Q = g dp; SLPM/sqrt(kPa) for the ``orifice`` law, Q = g ssqrt(dp)), the opening a smooth step of width ``width_kpa``
-    (``laws.check_valve_opening``: tanh, so both back ends see a smooth law and ngspice's Newton
-    steps have a derivative everywhere). Backflow (dp < 0) is blocked.
+    ``linear`` law, Q = g dp; SLPM/sqrt(kPa) for the ``orifice`` law, Q = g ssqrt(dp)), the
+    opening a smooth step of width ``width_kpa`` (``laws.check_valve_opening``: tanh, so both back
+    ends see a smooth law and ngspice's Newton steps have a derivative everywhere). Backflow (dp < 0) is blocked.
 
     A narrower step is closer to an ideal valve but stiffer: the steepest slope of Q, at the
     half-open point 2.30 widths above cracking, is about g dp / (2 width_kpa).
@@ -51,18 +50,19 @@ class CheckValve(Element):
 
     def __post_init__(self) -> None:
         two_nodes(self, "check valve")
-        object.__setattr__(self, "cracking_kpa", check_number(f"{self.name}.cracking_kpa", self.cracking_kpa, nonneg=True))
-        object.__setattr__(self, "g", check_number(f"{self.name}.g", self.g, positive=True))
-        object.__setattr__(self, "width_kpa", check_number(f"{self.name}.width_kpa", self.width_kpa, positive=True))
+        set_number(self, "cracking_kpa", nonneg=True)
+        set_number(self, "g", positive=True)
+        set_number(self, "width_kpa", positive=True)
         if self.cracking_kpa < CRACK_WIDTHS * self.width_kpa:
             # the smooth step must be shut at dp <= 0: 0.70 widths below the cracking pressure it
             # is 0.25 % open, so the backflow stays below 0.25 % of g |dp|
             raise ParameterError(f"{self.name}.cracking_kpa: must be at least {CRACK_WIDTHS:.2f} x width_kpa "
                                  f"({CRACK_WIDTHS * self.width_kpa:.3g} kPa) so that the valve is shut against "
-                                 f"backflow, got {self.cracking_kpa:g}; lower width_kpa for a smaller cracking pressure")
+                                 f"backflow, got {self.cracking_kpa:g}; lower width_kpa for a smaller cracking "
+                                 "pressure")
         if self.law not in CHECK_VALVE_LAWS:
             raise ParameterError(f"{self.name}.law: expected one of {CHECK_VALVE_LAWS}, got {self.law!r}")
-        object.__setattr__(self, "sqrt_eps_kpa", check_number(f"{self.name}.sqrt_eps_kpa", self.sqrt_eps_kpa, positive=True))
+        set_number(self, "sqrt_eps_kpa", positive=True)
 
     def laws(self, s):
         from analog.model import laws as lw

@@ -9,9 +9,10 @@ assembled ODE).
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from dataclasses import dataclass
-from functools import cached_property, lru_cache, cache
-from typing import TYPE_CHECKING, Mapping
+from functools import cache, cached_property
+from typing import TYPE_CHECKING
 
 from analog.circuit.elements.base import Element, Flow, Laws, node_field, param, two_nodes
 from analog.model.checks import check_number
@@ -59,14 +60,15 @@ class Custom(Element):
         if isinstance(raw, Mapping):
             raw = tuple(raw.items())
         if not isinstance(raw, tuple) or not all(isinstance(p, tuple) and len(p) == 2 for p in raw):
-            raise ParameterError(f"{self.name}.params: expected a table of name = number, got {type(self.params).__name__}")
+            raise ParameterError(f"{self.name}.params: expected a table of name = number, "
+                                 f"got {type(self.params).__name__}")
         pairs = tuple((k, check_number(f"{self.name}.params.{k}", v)) for k, v in raw)
         if len({k for k, _ in pairs}) != len(pairs):
             raise ParameterError(f"{self.name}.params: a parameter is given twice")
         object.__setattr__(self, "params", pairs)
         from analog.model.law_text import check_param_names
         check_param_names(self.parameters, variables(), f"{self.name}.params")
-        self.law   # parse now: a bad law is refused where the element is made
+        _ = self.law   # parse now: a bad law is refused where the element is made
 
     @property
     def parameters(self) -> dict[str, float]:

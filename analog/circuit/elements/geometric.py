@@ -10,12 +10,11 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from analog.circuit.elements.base import Element, Flow, Laws, node_field, param, two_nodes
+from analog.circuit.elements.base import Element, Flow, Laws, node_field, param, set_number, two_nodes
 from analog.circuit.elements.restrictions import (DEFAULT_SQEPS, check_gas, critical_ratio_field, gas_field,
                                                   orifice_rate)
 from analog.model import air, ducts
 from analog.model.checks import ATMOSPHERE, check_number
-from analog.model.law_constants import B_IDEAL_NOZZLE
 from analog.model.params import ParameterError
 
 #: mm: bores below 0.05 mm or above 100 mm, tubes beyond 100 m, are refused as slips of unit
@@ -95,7 +94,9 @@ class RoundTube(Element):
     @property
     def minor_restriction(self) -> float:
         """r (kPa/SLPM^2) of the entrance and exit losses, 0 without ``minor_losses``."""
-        return ducts.minor_restriction(self.d_mm, ducts.ENTRANCE_EXIT_K, self.temperature_c) if self.minor_losses else 0.0
+        if not self.minor_losses:
+            return 0.0
+        return ducts.minor_restriction(self.d_mm, ducts.ENTRANCE_EXIT_K, self.temperature_c)
 
     @property
     def capacitance(self) -> float:
@@ -170,13 +171,16 @@ class RoundOrifice(Element):
                 raise ParameterError(f"{self.name}.loss_k: a loss factor is at least 1 (K = 1/Cd^2), got {k}")
             object.__setattr__(self, "loss_k", k)
         _temperature(self)
-        object.__setattr__(self, "sqrt_eps_kpa", check_number(f"{self.name}.sqrt_eps_kpa", self.sqrt_eps_kpa, positive=True))
+        set_number(self, "sqrt_eps_kpa", positive=True)
         check_gas(self)
 
     @property
     def discharge_coefficient(self) -> float:
         """Cd, given or 1/sqrt(K)."""
-        return self.cd if self.cd is not None else self.loss_k ** -0.5
+        if self.cd is not None:
+            return self.cd
+        assert self.loss_k is not None   # one of the two, checked where the orifice is made
+        return self.loss_k ** -0.5
 
     @property
     def r(self) -> float:

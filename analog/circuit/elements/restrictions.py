@@ -12,7 +12,7 @@ from dataclasses import dataclass
 
 from typing import Any
 
-from analog.circuit.elements.base import Element, Flow, Laws, node_field, param, two_nodes
+from analog.circuit.elements.base import Element, Flow, Laws, node_field, param, set_number, two_nodes
 from analog.circuit.profiles import Profile
 from analog.model.checks import ATMOSPHERE, check_number
 from analog.model.law_constants import B_IDEAL_NOZZLE, ORIFICE_GAS_LAWS
@@ -44,7 +44,8 @@ def check_gas(element) -> None:
         raise ParameterError(f"{element.name}.gas: expected one of {ORIFICE_GAS_LAWS}, got {element.gas!r}")
     b = check_number(f"{element.name}.critical_ratio", element.critical_ratio, nonneg=True)
     if not b < 1.0:
-        raise ParameterError(f"{element.name}.critical_ratio: a critical pressure ratio must be below 1 (0 <= b < 1), got {b}")
+        raise ParameterError(f"{element.name}.critical_ratio: a critical pressure ratio must be below 1 "
+                             f"(0 <= b < 1), got {b}")
     object.__setattr__(element, "critical_ratio", b)
 
 
@@ -83,8 +84,8 @@ class Orifice(Element):
 
     def __post_init__(self) -> None:
         two_nodes(self, "orifice")
-        object.__setattr__(self, "r", check_number(f"{self.name}.r", self.r, positive=True))
-        object.__setattr__(self, "sqrt_eps_kpa", check_number(f"{self.name}.sqrt_eps_kpa", self.sqrt_eps_kpa, positive=True))
+        set_number(self, "r", positive=True)
+        set_number(self, "sqrt_eps_kpa", positive=True)
         check_gas(self)
 
     def laws(self, s):
@@ -154,7 +155,7 @@ class Pinch(Element):
             raise ParameterError(f"{self.name}.r: expected a Profile")
         if min(v for _, v in self.r_schedule.points) <= 0:
             raise ParameterError(f"{self.name}.r: the restriction must stay > 0 at every point")
-        object.__setattr__(self, "sqrt_eps_kpa", check_number(f"{self.name}.sqrt_eps_kpa", self.sqrt_eps_kpa, positive=True))
+        set_number(self, "sqrt_eps_kpa", positive=True)
 
     def laws(self, s):
         from analog.model import laws as lw

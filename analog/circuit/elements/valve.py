@@ -9,16 +9,17 @@ from functools import lru_cache
 from analog.circuit.elements.base import (Branched, Element, Flow, Laws, State, Switch, check_profile, checked_name,
                                           node_field, param)
 from analog.circuit.profiles import Profile
-from analog.model.checks import ATMOSPHERE, check_number
+from analog.model.checks import ATMOSPHERE
 from analog.model.params import ParameterError, ValveParams
 
 
 @dataclass(frozen=True)
 class Valve(Element):
     """A soft hysteretic valve from ``inlet`` to ``outlet`` (any ValveParams), dome starting at
-    ``x0_mm`` (None: the rest position -h0; inside the dome's travel, ``ValveParams.travel_mm``). Optional schedules: ``damping`` b(t) in N s/mm
-    (replaces the constant b) and a push: ``push_gain`` (1/s, 0 when not pushing) and
-    ``push_target`` (mm), a finger holding the dome near the target (``laws.finger_velocity``)."""
+    ``x0_mm`` (None: the rest position -h0; inside the dome's travel, ``ValveParams.travel_mm``).
+    Optional schedules: ``damping`` b(t) in N s/mm (replaces the constant b) and a push:
+    ``push_gain`` (1/s, 0 when not pushing) and ``push_target`` (mm), a finger holding the dome
+    near the target (``laws.finger_velocity``)."""
 
     KIND = "valve"
     SUMMARY = "soft hysteretic valve (dome with a slit), the paper's initial or modified model"
@@ -90,6 +91,7 @@ def _on_circuit_symbols(piecewise: bool, subs: tuple) -> tuple:
     substitution is most of the cost of making a circuit."""
     from analog.model import physics as ph
     per_branch = {b: ph.branch_expressions(piecewise, b) for b in ph.BRANCHES}
-    subs = dict(subs)
-    return (per_branch[ph.CLOSED].flow.xreplace(subs), per_branch[ph.OPEN].flow.xreplace(subs),
-            per_branch[ph.CLOSED].dome_velocity.xreplace(subs), per_branch[ph.OPEN].dome_velocity.xreplace(subs))
+    on_circuit = dict(subs)
+    closed, opened = per_branch[ph.CLOSED], per_branch[ph.OPEN]
+    return (closed.flow.xreplace(on_circuit), opened.flow.xreplace(on_circuit),
+            closed.dome_velocity.xreplace(on_circuit), opened.dome_velocity.xreplace(on_circuit))
