@@ -45,7 +45,7 @@ numbers.
 from __future__ import annotations
 
 import re
-from dataclasses import dataclass, replace
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 from analog.model import physics as ph
@@ -230,143 +230,185 @@ def _elements_line(kind: str, token: str) -> str:
             "scene file")
 
 
+@dataclass
+class _Reading:
+    """What ``read_deck`` has gathered from a deck's lines so far (one pass, in line order)."""
+
+    source: str
+    folder: Path | None
+    used: set[str] = field(default_factory=set)                 # element names given out
+    devices: dict[str, int] = field(default_factory=dict)       # instance name (lower case) -> its line
+    specs: list[tuple[str, dict]] = field(default_factory=list)  # (kind, fields) of each element
+    # node -> (name, where, profile, token) of its V source
+    vsources: dict[str, tuple[str, str, Profile, str]] = field(default_factory=dict)
+    control_nodes: dict[str, tuple[str, str]] = field(default_factory=dict)  # node -> (element, role)
+    caps: dict[str, list[_Capacitor]] = field(default_factory=dict)  # node -> its capacitances
+    options: dict = field(default_factory=dict)
+    duration: float | None = None
+    tran_line: int | None = None
+    ended: bool = False
+    ic_lines: dict[str, tuple[float, int]] = field(default_factory=dict)  # node -> (.ic value, line)
+    output_lines: list[tuple[int, str, str]] = field(default_factory=list)  # (line, head, rest) of .meas / .print
+
+
 def read_deck(text: str, source: str = "netlist", folder: Path | None = None) -> Deck:
     """The Deck of a hand-written netlist; NetlistError names the offending line. ``folder``:
     where the netlist lives; an ``.include`` must then name a file that ngspice finds from there
     (relative paths are relative to the netlist)."""
-    used: set[str] = set()
-    devices: dict[str, int] = {}                             # instance name (lower case) -> its line
-    specs: list[tuple[str, dict]] = []
-    vsources: dict[str, tuple[str, str, Profile, str]] = {}   # node -> (name, where, profile, token)
-    control_nodes: dict[str, tuple[str, str]] = {}           # node -> (element, role)
-    caps: dict[str, list[_Capacitor]] = {}                   # node -> its capacitances
-    options: dict = {}
-    duration = None
-    tran_line = None
-    ended = False
-    ic_lines: dict[str, tuple[float, int]] = {}              # node -> (.ic value, line)
-    output_lines: list[tuple[int, str, str]] = []            # (line, head, rest) of .meas / .print
+    r = _Reading(source, folder)
     for n, line in _without_library_blocks(_logical_lines(text), source):
         where = f"{source} line {n}"
-        if ended:
+        if r.ended:
             raise NetlistError(f"{where}: text after .end")
-        tokens = line.split()
-        head = tokens[0].lower()
-        if head.startswith("."):
-            if head == ".include":
-                if len(tokens) != 2 or Path(tokens[1].strip("'\"")).name not in LIBRARIES:
-                    raise NetlistError(f"{where}: only .include valve.lib / elements.lib is understood")
-                target = Path(tokens[1].strip("'\""))
-                if folder is not None and not (target if target.is_absolute() else folder / target).is_file():
-                    raise NetlistError(f"{where}: ngspice would not find {target} from {folder} "
-                                       f"(include paths are relative to the netlist)")
-            elif head == ".options" or head == ".option":
-                numeric = []
-                for tok in _joined_equals(tokens[1:]):
-                    if tok.lower().startswith(("temp=", "tnom=")):
-                        continue   # PySpice's defaults; nothing in the subset depends on temperature
-                    if tok.lower().startswith("method="):
-                        options["method"] = tok.split("=", 1)[1].lower()
-                    else:
-                        numeric.append(tok)
-                for key, value in _params(numeric, where).items():
-                    if key not in ("reltol", "abstol", "vntol", "chgtol", "maxord"):
-                        raise NetlistError(f"{where}: option {key!r} is not understood")
-                    options[key] = value
-            elif head == ".tran":
-                if tran_line is not None:   # ngspice runs each .tran in turn (tran1, tran2, ...)
-                    raise NetlistError(f"{where}: a second .tran (the first on line {tran_line}): ngspice runs "
-                                       "every .tran in turn, analog runs one transient; keep one")
-                tran_line = n
-                if "uic" not in (t.lower() for t in tokens[1:]):
-                    raise NetlistError(f"{where}: .tran without uic: ngspice would first solve an operating "
-                                       "point, which a valve circuit does not have (a singular matrix); add uic")
-                args = [t for t in tokens[1:] if t.lower() != "uic"]
-                if len(args) < 2 or len(args) > 4:
-                    raise NetlistError(f"{where}: expected .tran tstep tstop [0 [tmax]] [uic]")
-                vals = [number(a, where) for a in args]
-                if len(vals) > 2 and vals[2] != 0:
-                    raise NetlistError(f"{where}: tstart must be 0")
-                options["tstep_s"], duration = vals[0], vals[1]
-                if len(vals) == 4:
-                    options["tmax_s"] = vals[3]
-            elif head in (".save", ".probe"):
-                continue   # the circuit saves every node's pressure and every valve's state anyway
-            elif head in (".meas", ".measure", ".print"):
-                output_lines.append((n, ".print" if head == ".print" else ".meas", line.split(None, 1)[1]
-                                     if len(tokens) > 1 else ""))
-            elif head == ".ic":
-                for tok in _joined_equals(tokens[1:]):
-                    m = re.fullmatch(r"(?i)v\(([^()=]+)\)=(\S+)", tok)
-                    if not m:
-                        raise NetlistError(f"{where}: expected v(node)=value in .ic, got {tok!r}")
-                    ic_lines[_node(m.group(1), where)] = (number(m.group(2), where), n)
-            elif head == ".end":
-                ended = True
-            else:
-                raise NetlistError(f"{where}: {tokens[0]} is not in the subset this reader understands")
-            continue
-        kind = head[0]
-        if head in devices:   # ngspice stops on it: "device already exists"
-            raise NetlistError(f"{where}: element name {tokens[0]} is used twice (first on line {devices[head]}); "
-                               "ngspice stops on a second device of one name")
-        devices[head] = n
-        if kind == "i":
-            if len(tokens) < 4 or _node(tokens[1], where) != "atm":
-                raise NetlistError(f"{where}: a flow source is I<name> 0 <node> <value>: flow from the atmosphere into "
-                                   f"node")
-            specs.append(("flow_source", {"name": _element_name(tokens[0], used, where),
-                                          "node": _node(tokens[2], where), "q_slpm": _source_value(tokens[3:], where)}))
-        elif kind == "v":
-            if len(tokens) < 4 or _node(tokens[2], where) != "atm":
-                raise NetlistError(f"{where}: a pressure source is V<name> <node> 0 <value>")
-            node = _node(tokens[1], where)
-            if node in vsources:
-                raise NetlistError(f"{where}: node {node} already has a voltage source")
-            vsources[node] = (tokens[0], where, _source_value(tokens[3:], where), tokens[0])
-        elif kind == "c":
-            if len(tokens) < 4 or _node(tokens[2], where) != "atm":
-                raise NetlistError(f"{where}: a chamber is C<name> <node> 0 <value> [ic=<kPa>]")
-            node = _node(tokens[1], where)
-            extra = _params(_joined_equals(tokens[4:]), where)
-            if set(extra) - {"ic"}:
-                raise NetlistError(f"{where}: only ic= is understood on a capacitor")
-            c = number(tokens[3], where)
-            caps.setdefault(node, []).append(_Capacitor(tokens[0], n, c, extra.get("ic")))
-            specs.append(("chamber", {"name": _element_name(tokens[0], used, where), "node": node, "c": c}))
-        elif kind == "r":
-            if len(tokens) != 4:
-                raise NetlistError(f"{where}: a tube is R<name> <a> <b> <value>")
-            specs.append(("tube", {"name": _element_name(tokens[0], used, where), "a": _node(tokens[1], where),
-                                   "b": _node(tokens[2], where), "r": number(tokens[3], where)}))
-        elif kind == "x":
-            _read_x(tokens, n, where, used, specs, control_nodes, caps)
-        elif kind in ("e", "b"):
-            raise NetlistError(f"{where}: {_elements_line(kind, tokens[0])}")
+        if line.startswith("."):
+            _dot_line(r, n, line, where)
         else:
-            raise NetlistError(f"{where}: element {tokens[0]!r} is not in the subset (I, V, C, R, X)")
-    if duration is None:
+            _device_line(r, n, line.split(), where)
+    return _deck(r)
+
+
+def _dot_line(r: _Reading, n: int, line: str, where: str) -> None:
+    """A control line (``.include``, ``.options``, ``.tran``, ``.ic``, outputs, ``.end``)."""
+    tokens = line.split()
+    head = tokens[0].lower()
+    if head == ".include":
+        _include(tokens, r.folder, where)
+    elif head == ".options" or head == ".option":
+        _options(tokens, r.options, where)
+    elif head == ".tran":
+        _tran(r, n, tokens, where)
+    elif head in (".save", ".probe"):
+        return   # the circuit saves every node's pressure and every valve's state anyway
+    elif head in (".meas", ".measure", ".print"):
+        r.output_lines.append((n, ".print" if head == ".print" else ".meas", line.split(None, 1)[1]
+                               if len(tokens) > 1 else ""))
+    elif head == ".ic":
+        for tok in _joined_equals(tokens[1:]):
+            m = re.fullmatch(r"(?i)v\(([^()=]+)\)=(\S+)", tok)
+            if not m:
+                raise NetlistError(f"{where}: expected v(node)=value in .ic, got {tok!r}")
+            r.ic_lines[_node(m.group(1), where)] = (number(m.group(2), where), n)
+    elif head == ".end":
+        r.ended = True
+    else:
+        raise NetlistError(f"{where}: {tokens[0]} is not in the subset this reader understands")
+
+
+def _include(tokens: list[str], folder: Path | None, where: str) -> None:
+    if len(tokens) != 2 or Path(tokens[1].strip("'\"")).name not in LIBRARIES:
+        raise NetlistError(f"{where}: only .include valve.lib / elements.lib is understood")
+    target = Path(tokens[1].strip("'\""))
+    if folder is not None and not (target if target.is_absolute() else folder / target).is_file():
+        raise NetlistError(f"{where}: ngspice would not find {target} from {folder} "
+                           f"(include paths are relative to the netlist)")
+
+
+def _options(tokens: list[str], options: dict, where: str) -> None:
+    numeric = []
+    for tok in _joined_equals(tokens[1:]):
+        if tok.lower().startswith(("temp=", "tnom=")):
+            continue   # PySpice's defaults; nothing in the subset depends on temperature
+        if tok.lower().startswith("method="):
+            options["method"] = tok.split("=", 1)[1].lower()
+        else:
+            numeric.append(tok)
+    for key, value in _params(numeric, where).items():
+        if key not in ("reltol", "abstol", "vntol", "chgtol", "maxord"):
+            raise NetlistError(f"{where}: option {key!r} is not understood")
+        options[key] = value
+
+
+def _tran(r: _Reading, n: int, tokens: list[str], where: str) -> None:
+    if r.tran_line is not None:   # ngspice runs each .tran in turn (tran1, tran2, ...)
+        raise NetlistError(f"{where}: a second .tran (the first on line {r.tran_line}): ngspice runs "
+                           "every .tran in turn, analog runs one transient; keep one")
+    r.tran_line = n
+    if "uic" not in (t.lower() for t in tokens[1:]):
+        raise NetlistError(f"{where}: .tran without uic: ngspice would first solve an operating "
+                           "point, which a valve circuit does not have (a singular matrix); add uic")
+    args = [t for t in tokens[1:] if t.lower() != "uic"]
+    if len(args) < 2 or len(args) > 4:
+        raise NetlistError(f"{where}: expected .tran tstep tstop [0 [tmax]] [uic]")
+    vals = [number(a, where) for a in args]
+    if len(vals) > 2 and vals[2] != 0:
+        raise NetlistError(f"{where}: tstart must be 0")
+    r.options["tstep_s"], r.duration = vals[0], vals[1]
+    if len(vals) == 4:
+        r.options["tmax_s"] = vals[3]
+
+
+def _device_line(r: _Reading, n: int, tokens: list[str], where: str) -> None:
+    """A device line (I, V, C, R, X; E and B refused), its element put in ``r.specs`` (a V
+    source in ``r.vsources``, sorted out at the end)."""
+    head = tokens[0].lower()
+    kind = head[0]
+    if head in r.devices:   # ngspice stops on it: "device already exists"
+        raise NetlistError(f"{where}: element name {tokens[0]} is used twice (first on line {r.devices[head]}); "
+                           "ngspice stops on a second device of one name")
+    r.devices[head] = n
+    if kind == "i":
+        if len(tokens) < 4 or _node(tokens[1], where) != "atm":
+            raise NetlistError(f"{where}: a flow source is I<name> 0 <node> <value>: flow from the atmosphere into "
+                               f"node")
+        r.specs.append(("flow_source", {"name": _element_name(tokens[0], r.used, where),
+                                        "node": _node(tokens[2], where), "q_slpm": _source_value(tokens[3:], where)}))
+    elif kind == "v":
+        if len(tokens) < 4 or _node(tokens[2], where) != "atm":
+            raise NetlistError(f"{where}: a pressure source is V<name> <node> 0 <value>")
+        node = _node(tokens[1], where)
+        if node in r.vsources:
+            raise NetlistError(f"{where}: node {node} already has a voltage source")
+        r.vsources[node] = (tokens[0], where, _source_value(tokens[3:], where), tokens[0])
+    elif kind == "c":
+        if len(tokens) < 4 or _node(tokens[2], where) != "atm":
+            raise NetlistError(f"{where}: a chamber is C<name> <node> 0 <value> [ic=<kPa>]")
+        node = _node(tokens[1], where)
+        extra = _params(_joined_equals(tokens[4:]), where)
+        if set(extra) - {"ic"}:
+            raise NetlistError(f"{where}: only ic= is understood on a capacitor")
+        c = number(tokens[3], where)
+        r.caps.setdefault(node, []).append(_Capacitor(tokens[0], n, c, extra.get("ic")))
+        r.specs.append(("chamber", {"name": _element_name(tokens[0], r.used, where), "node": node, "c": c}))
+    elif kind == "r":
+        if len(tokens) != 4:
+            raise NetlistError(f"{where}: a tube is R<name> <a> <b> <value>")
+        r.specs.append(("tube", {"name": _element_name(tokens[0], r.used, where), "a": _node(tokens[1], where),
+                                 "b": _node(tokens[2], where), "r": number(tokens[3], where)}))
+    elif kind == "x":
+        _read_x(tokens, n, where, r.used, r.specs, r.control_nodes, r.caps)
+    elif kind in ("e", "b"):
+        raise NetlistError(f"{where}: {_elements_line(kind, tokens[0])}")
+    else:
+        raise NetlistError(f"{where}: element {tokens[0]!r} is not in the subset (I, V, C, R, X)")
+
+
+def _deck(r: _Reading) -> Deck:
+    """The Deck of what the lines gave: voltage sources sorted into control inputs and pressure
+    sources, node starts, the elements built and checked as a circuit."""
+    source, specs = r.source, r.specs
+    if r.duration is None:
         raise NetlistError(f"{source}: no .tran line: the duration is unknown")
     # voltage sources: control inputs where they feed a control port, pressure sources elsewhere
     controls = {}
-    for node, (token, where, prof, _) in vsources.items():
-        if node in control_nodes:
+    for node, (token, where, prof, _) in r.vsources.items():
+        if node in r.control_nodes:
             controls[node] = prof
         else:
-            specs.append(("pressure_source", {"name": _element_name(token, used, where), "node": node, "p_kpa": prof}))
+            specs.append(("pressure_source", {"name": _element_name(token, r.used, where), "node": node,
+                                              "p_kpa": prof}))
     reserved = sorted(n for _, spec in specs for k, n in spec.items()
                       if k in ("node", "a", "b", "inlet", "outlet") and isinstance(n, str) and "__" in n)
     if reserved:
         raise NetlistError(f"{source}: node(s) {reserved}: names with '__' are reserved for control nodes")
-    initial = _node_starts(caps, {k: v for k, v in ic_lines.items() if k not in control_nodes}, source)
-    missing = sorted(set(control_nodes) - set(controls))
+    initial = _node_starts(r.caps, {k: v for k, v in r.ic_lines.items() if k not in r.control_nodes}, source)
+    missing = sorted(set(r.control_nodes) - set(controls))
     if missing:
         raise NetlistError(f"{source}: control node(s) {missing} have no V source to drive them")
     elements = [_build(kind, spec, controls) for kind, spec in specs]
     from analog.backends.presets import NGSPICE_DEFAULTS
-    settings = replace(NGSPICE_DEFAULTS, **{k: (int(v) if k == "maxord" else v) for k, v in options.items()})
+    settings = replace(NGSPICE_DEFAULTS, **{k: (int(v) if k == "maxord" else v) for k, v in r.options.items()})
     circuit = Circuit(tuple(elements), initial, title="hand-written netlist")
-    return Deck(circuit, duration, settings, _outputs(output_lines, circuit, specs, source))
+    return Deck(circuit, r.duration, settings, _outputs(r.output_lines, circuit, specs, source))
 
 
 def read_netlist(text: str, source: str = "netlist", folder: Path | None = None) -> tuple[Circuit, float,
