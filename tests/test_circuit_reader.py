@@ -156,3 +156,85 @@ def test_inline_library_subcircuits_and_pyspice_options_are_read():
     edited = inline.replace("Cdome dome 0 1 ic={x0}", "Cdome dome 0 2 ic={x0}", 1)
     with pytest.raises(NetlistError, match="differs from the library's"):
         read_netlist(edited, "edited")
+
+
+def _one_of_each_kind():
+    """A small circuit for every kind of ``KINDS`` (a new kind must add one here): the element
+    between node n (fed, with a chamber) and m (a chamber) or the atmosphere."""
+    from analog.circuit import (Actuator, CheckValve, Custom, Leak, PressureSource, Profile, RoundOrifice,
+                                RoundTube)
+    ramp = Profile(((0.0, 1.0), (0.5, 3.0), (1.0, 3.0)))
+    one = {"actuator": Actuator("act", "m", ((0.0, 20.0), (10.0, 25.0), (20.0, 40.0))),
+           "bellows": Bellows("bel", "m", 0.05, 0.001),
+           "chamber": Chamber("ch", "m", 0.03),
+           "check_valve": CheckValve("cv", "n", "m", 3.0, 0.5, law="orifice"),
+           "custom": Custom("cu", "n", "m", "k * sign(dp) * abs(dp)**1.5 + pa / (1 + pb**2)", {"k": 0.02}),
+           "flow_source": FlowSource("q2", "m", ramp),
+           "leak": Leak("lk", "m", 0.1),
+           "orifice": Orifice("o", "n", "m", 0.5, gas="choked", critical_ratio=0.4),
+           "pinch": Pinch("pi", "n", "m", ramp, law="orifice"),
+           "pressure_source": PressureSource("ps", "m", ramp),
+           "round_orifice": RoundOrifice("ro", "n", "m", 1.0, loss_k=2.5, temperature_c=30.0),
+           "round_tube": RoundTube("rt", "n", "m", 2.0, 500.0, volume=True, minor_losses=True),
+           "tube": Tube("t", "n", "m", 2.0, 0.01),
+           "valve": Valve("v", "n", "m", preset("initial"), x0_mm=-0.5, damping=ramp)}
+    assert sorted(one) == sorted(KINDS_), "every kind needs its example here"
+    out = {}
+    for kind, e in one.items():
+        base = [FlowSource("q", "n", Profile.constant(2.0)), Chamber("cn", "n", 0.06)]
+        if kind not in ("pressure_source", "chamber", "bellows", "actuator"):
+            base.append(Chamber("cm", "m", 0.02))
+        if kind in ("pressure_source", "flow_source", "chamber", "bellows", "actuator", "leak"):
+            base.append(Tube("link", "n", "m", 1.0))
+        out[kind] = Circuit(tuple(base) + (e,), {"n": 4.0, "m": 0.0 if kind == "pressure_source" else 2.0})
+    return out
+
+
+from analog.circuit.elements import KINDS as KINDS_  # noqa: E402
+
+
+@pytest.mark.parametrize("kind", sorted(KINDS_))
+def test_every_kind_written_to_a_netlist_reads_back_to_the_same_circuit(kind):
+    """One declaration of each field serves the writer and the reader: a kind with its own
+    SPICE form reads back from it, any other from its '* analog element' line. The actuator
+    alone is refused: its curve is in the netlist only as rendered polynomials."""
+    circuit = _one_of_each_kind()[kind]
+    text = circuit_netlist(circuit, 1.0)
+    if kind == "actuator":
+        with pytest.raises(NetlistError, match="cannot be read back"):
+            read_netlist(text, "written")
+        return
+    back, duration, _ = read_netlist(text, "written")
+    assert duration == 1.0
+    assert {e.name: e for e in back.elements} == {e.name: e for e in circuit.elements}
+    assert {n: back.p0(n) for n in back.nodes} == {n: circuit.p0(n) for n in circuit.nodes}
+    # and the circuit read back writes the same netlist (but its title)
+    assert circuit_netlist(back, 1.0).splitlines()[1:] == text.splitlines()[1:]
+
+
+@pytest.mark.parametrize("edit", [
+    lambda t: t.replace("Bcu_0 n m I = (", "Bcu_0 n m I = 2*(", 1),          # the law changed
+    lambda t: t.replace("params.k=0.02", "params.k=0.03", 1),                # the field changed
+    lambda t: t.replace("Bcu_0 n m", "Bcu_0 n 0", 1),                        # a node changed
+])
+def test_an_annotated_element_whose_lines_were_edited_is_refused_in_one_line(edit):
+    text = circuit_netlist(_one_of_each_kind()["custom"], 1.0)
+    edited = edit(text)
+    assert edited != text
+    with pytest.raises(NetlistError, match=r"line \d+: the lines of custom cu differ from what its") as info:
+        read_netlist(edited, "edited")
+    assert "\n" not in str(info.value)
+
+
+@pytest.mark.parametrize("line, words", [
+    ("* analog element nozzle cu a=n b=m", ["nozzle", "with a kind of"]),
+    ("* analog element leak lk a=m g=0.1 colour=red", ["leak has no field 'colour'"]),
+    ("* analog element leak lk a=m g=1k", ["'1k' is not a number"]),
+    ("* analog element leak lk a=m g=0.1 g=0.2", ["field g is given twice"]),
+])
+def test_a_bad_annotation_line_is_refused_naming_it(line, words):
+    text = f"t\nIq 0 m DC 2\nCm m 0 0.06\n{line}\nBlk_0 m 0 I = (0.1*V(m))\n.tran 1m 1 uic\n.end\n"
+    with pytest.raises(NetlistError) as info:
+        read_netlist(text, "user.cir")
+    message = str(info.value)
+    assert message.startswith("user.cir line 4: ") and all(w in message for w in words), message

@@ -128,11 +128,15 @@ def test_the_netlist_uses_the_gas_subcircuits_and_reads_back_to_the_same_laws():
     text = circuit_netlist(_circuit(), 2.0)
     assert "orifice_choked r=" in text and "bcrit=0.45" in text and "Xvent n 0 orifice_mean_density" in text
     assert ".subckt orifice_choked a b params: r=1 sqeps=0.001 bcrit=0.528" in text
-    back, _, _ = read_netlist(text)
+    # without the '* analog element' lines, the library forms: the round orifice as an orifice
+    bare = "\n".join(ln for ln in text.splitlines() if not ln.startswith("* analog element"))
+    back, _, _ = read_netlist(bare)
     feed, vent = back.element("feed"), back.element("vent")
     assert (feed.KIND, feed.gas, feed.critical_ratio) == ("orifice", "choked", 0.45)
     assert feed.r == pytest.approx(_circuit().element("feed").r) and vent.gas == "mean_density"
     assert back.element("ch").c == pytest.approx(_circuit().element("ch").c)
+    # with them, every element as it was written
+    assert {e.name: e for e in read_netlist(text)[0].elements} == {e.name: e for e in _circuit().elements}
 
 
 @pytest.mark.spice

@@ -194,8 +194,12 @@ def test_a_round_orifice_reads_back_as_the_library_orifice_with_its_r():
     jet = RoundOrifice("jet", "n", "atm", 1.0, cd=0.61)
     circuit = Circuit((FlowSource("pump", "n", Profile.constant(2.0)), Chamber("c", "n", 0.06), jet))
     folder = Path(__file__).resolve().parent.parent / "netlists"
-    back, _, _ = read_netlist(circuit_netlist(circuit, 1.0, include=["elements.lib"]), folder=folder)
+    text = circuit_netlist(circuit, 1.0, include=["elements.lib"])
+    bare = "\n".join(ln for ln in text.splitlines() if not ln.startswith("* analog element"))
+    back, _, _ = read_netlist(bare, folder=folder)
     assert back.element("jet") == Orifice("jet", "n", "atm", jet.r)
+    # its '* analog element' line gives the round orifice itself back
+    assert read_netlist(text, folder=folder)[0].element("jet") == jet
 
 
 @pytest.mark.spice

@@ -29,9 +29,15 @@ The subset (anything else is refused with a message naming the line):
   prints; ``.save`` is read and ignored (every node's pressure and every valve's state are
   saved); ``.end``.
 
-A ``B`` line (a behavioural source: an expression) and an ``E`` line (a controlled source, the
-actuator's copy of its pressure) are refused, each with its reason; a second device of one name
-is refused naming both lines, as ngspice stops on it.
+An element of any kind written with its ``* analog element`` line (``backends/spice/annotation``:
+the kinds the writer writes from their laws, as ``B`` lines, and a round orifice) is read from
+that line's fields; the device lines after it that carry its name must be exactly what the
+element writes in the circuit read, else they are refused naming the first line that differs.
+
+Any other ``B`` line (a behavioural source: a current or voltage given by an expression, which
+the reader does not take, as it takes numbers and names only) and an ``E`` line (a controlled
+source, which has no fluidic element) are refused, each with its reason in one line; a second
+device of one name is refused naming both lines, as ngspice stops on it.
 
 Names become element names without their SPICE letter (``Xvalve`` -> ``valve``); numeric nodes
 become ``n<digits>``. Values are plain numbers with the usual SPICE suffixes (p n u m k meg g t;
@@ -52,6 +58,7 @@ from analog.model import physics as ph
 from analog.model.params import C0_DEFAULT, ParameterError, ValveParams, preset
 from analog.circuit.elements.restrictions import DEFAULT_SQEPS
 from analog.backends.settings import SpiceSettings
+from analog.backends.spice.annotation import is_annotation, read_annotation
 from analog.backends.spice.library import gas_orifice_name, library_subcircuits
 from analog.model.compressible import ORIFICE_GAS_LAWS
 from analog.circuit.circuit import Circuit
@@ -125,6 +132,9 @@ def _logical_lines(text: str) -> list[tuple[int, str]]:
         if i == 1:
             continue  # the title line, as ngspice reads it
         line = raw.split(";", 1)[0].rstrip()
+        if line.strip() and is_annotation(line):   # a comment to ngspice, an element's fields to the reader
+            lines.append((i, line.strip()))
+            continue
         if not line.strip() or line.lstrip().startswith("*"):
             continue
         if line.lstrip().startswith("+"):
@@ -221,9 +231,11 @@ class _Capacitor:
 def _elements_line(kind: str, token: str) -> str:
     """Why a B or an E line is refused, in one line each."""
     if kind == "b":
-        return (f"element {token!r} is not in the subset (I, V, C, R, X): a behavioural source (B) carries an "
-                "expression, and the reader takes numbers and names only, so that every back end runs the same "
-                "law: write the law as a custom element in a scene file (kind = \"custom\", docs/scenes.md)")
+        return (f"element {token!r} is not in the subset (I, V, C, R, X): a behavioural source (B) is a current "
+                "or voltage given by an expression, and the reader takes numbers and names only, so that every back "
+                "end runs the same law (the B lines analog writes follow their element's '* analog element' line "
+                "and are read with it): write the law as a custom element in a scene file (kind = \"custom\", "
+                "docs/scenes.md)")
     return (f"element {token!r} is not in the subset (I, V, C, R, X): a voltage-controlled source (E) has no "
             "fluidic element in analog; the one analog writes, an actuator's copy of its pressure, holds the "
             "measured curve only as rendered polynomials, which cannot be read back: give the actuator in a "
@@ -249,6 +261,25 @@ class _Reading:
     ended: bool = False
     ic_lines: dict[str, tuple[float, int]] = field(default_factory=dict)  # node -> (.ic value, line)
     output_lines: list[tuple[int, str, str]] = field(default_factory=list)  # (line, head, rest) of .meas / .print
+    annotated: list[_Annotated] = field(default_factory=list)   # elements given by their annotation lines
+    block: _Annotated | None = None   # the one whose lines are being read
+
+
+@dataclass
+class _Annotated:
+    """An element given by its ``* analog element`` line (``backends/spice/annotation``): the
+    line's number, the element's name and kind, and the device lines that follow it and carry
+    its name (``<letter><name>`` or ``<letter><name>_...``), which must be what it writes."""
+
+    n: int
+    name: str
+    kind: str
+    lines: list[tuple[int, str]] = field(default_factory=list)
+
+    def owns(self, token: str) -> bool:
+        """True when the device ``token`` is one of this element's lines."""
+        bare = token[1:].lower()
+        return bare == self.name or bare.startswith(self.name + "_")
 
 
 def read_deck(text: str, source: str = "netlist", folder: Path | None = None) -> Deck:
@@ -260,11 +291,54 @@ def read_deck(text: str, source: str = "netlist", folder: Path | None = None) ->
         where = f"{source} line {n}"
         if r.ended:
             raise NetlistError(f"{where}: text after .end")
-        if line.startswith("."):
-            _dot_line(r, n, line, where)
+        if is_annotation(line):
+            _annotation(r, n, line, where)
+        elif r.block is not None and not line.startswith(".") and r.block.owns(line.split()[0]):
+            _claimed_line(r, n, line, where)
         else:
-            _device_line(r, n, line.split(), where)
+            r.block = None
+            if line.startswith("."):
+                _dot_line(r, n, line, where)
+            else:
+                _device_line(r, n, line.split(), where)
     return _deck(r)
+
+
+def _annotation(r: _Reading, n: int, line: str, where: str) -> None:
+    """An element from its ``* analog element`` line; the device lines after it that carry its
+    name are its own (``_claimed_line``), checked against what it writes once the circuit is made."""
+    try:
+        kind, token, values = read_annotation(line, where)
+    except NetlistError:
+        raise
+    except ParameterError as exc:
+        raise NetlistError(str(exc)) from None
+    name = token.lower()
+    if not NAME_PATTERN.fullmatch(name) or name in r.used:
+        raise NetlistError(f"{where}: element name {token!r} is not usable (letters, digits, single underscores; "
+                           "one element per name)")
+    r.used.add(name)
+    r.block = _Annotated(n, name, kind)
+    r.annotated.append(r.block)
+    r.specs.append((kind, {"name": name, **values}))
+
+
+def _claimed_line(r: _Reading, n: int, line: str, where: str) -> None:
+    """A device line of the annotated element being read: kept to be checked against what the
+    element writes; a capacitor on a node of the circuit gives that node's start (``ic=``) like
+    a chamber's would."""
+    assert r.block is not None
+    tokens = line.split()
+    head = tokens[0].lower()
+    if head in r.devices:   # ngspice stops on it: "device already exists"
+        raise NetlistError(f"{where}: element name {tokens[0]} is used twice (first on line {r.devices[head]}); "
+                           "ngspice stops on a second device of one name")
+    r.devices[head] = n
+    r.block.lines.append((n, line))
+    if head[0] == "c" and len(tokens) >= 4 and "__" not in tokens[1]:
+        extra = _params(_joined_equals(tokens[4:]), where)
+        r.caps.setdefault(_node(tokens[1], where), []).append(
+            _Capacitor(tokens[0], n, number(tokens[3], where), extra.get("ic")))
 
 
 def _dot_line(r: _Reading, n: int, line: str, where: str) -> None:
@@ -400,7 +474,10 @@ def _deck(r: _Reading) -> Deck:
                       if k in ("node", "a", "b", "inlet", "outlet") and isinstance(n, str) and "__" in n)
     if reserved:
         raise NetlistError(f"{source}: node(s) {reserved}: names with '__' are reserved for control nodes")
-    initial = _node_starts(r.caps, {k: v for k, v in r.ic_lines.items() if k not in r.control_nodes}, source)
+    # an annotated element's inputs over time are nodes of its own V sources, not of the circuit
+    inputs = {ln.split()[1].lower() for a in r.annotated for _, ln in a.lines if ln[0] in "vV"}
+    starts = {k: v for k, v in r.ic_lines.items() if k not in r.control_nodes and k not in inputs}
+    initial = _node_starts(r.caps, starts, source)
     missing = sorted(set(r.control_nodes) - set(controls))
     if missing:
         raise NetlistError(f"{source}: control node(s) {missing} have no V source to drive them")
@@ -408,7 +485,29 @@ def _deck(r: _Reading) -> Deck:
     from analog.backends.presets import NGSPICE_DEFAULTS
     settings = replace(NGSPICE_DEFAULTS, **{k: (int(v) if k == "maxord" else v) for k, v in r.options.items()})
     circuit = Circuit(tuple(elements), initial, title="hand-written netlist")
+    _check_annotated(r, circuit)
     return Deck(circuit, r.duration, settings, _outputs(r.output_lines, circuit, specs, source))
+
+
+def _check_annotated(r: _Reading, circuit: Circuit) -> None:
+    """Each annotated element's lines (and the ``.ic`` of its input nodes) must be what it
+    writes in this circuit (``netlist.written``): else ngspice would run other laws than the
+    element analog reads."""
+    if not r.annotated:
+        return
+    from analog.backends.spice.netlist import context, written
+    ctx = context(circuit)
+    for a in r.annotated:
+        out = written(circuit.element(a.name), ctx)
+        want = [_normalised(ln) for ln in out.lines if not ln.startswith("*")]
+        got = [_normalised(ln) for _, ln in a.lines]
+        ics = {node: r.ic_lines.get(node, (None, None))[0] for node in out.ics}
+        if got != want or ics != out.ics:
+            first = next((n for (n, ln), w in zip(a.lines, want) if _normalised(ln) != w), a.n)
+            raise NetlistError(f"{r.source} line {first}: the lines of {a.kind} {a.name} differ from what its "
+                               f"'* analog element' line (line {a.n}) writes, so ngspice would run another "
+                               "element than analog reads: change its fields on that line and write the netlist "
+                               "again")
 
 
 def read_netlist(text: str, source: str = "netlist", folder: Path | None = None) -> tuple[Circuit, float,

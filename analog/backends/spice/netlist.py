@@ -8,11 +8,15 @@ its geometry), pinch, bellows and valve as instances of the library's subcircuit
 (``library.py``; ``netlists/valve.lib`` and ``netlists/elements.lib``). A kind the writer has
 no form for is written from its laws (``generic_lines``): each flow a behavioural current, each
 own state a 1 F capacitor charged by its rate, each input over time a PWL voltage source, each
-constant a number. So a new element kind needs no code here.
+constant a number. So a new element kind needs no code here. Such an element (and one whose
+form reads back as another element: a round orifice, a tube with a volume, a linear bellows, a
+chamber given by its volume) is preceded by its ``* analog element`` line (``annotation``): its
+kind and fields, so that the netlist reader builds it again and checks the lines below against it.
 
 Every value written is a number formatted by ``render.fmt``, a checked name or a law rendered
-from sympy by ``render.render``: no user text reaches a netlist (a custom element's law text is
-parsed by ``model/law_text`` and rendered like any other law).
+from sympy by ``render.render``: no user text reaches a netlist's devices (a custom element's
+law text is parsed by ``model/law_text`` and rendered like any other law; the text itself, which
+that parser accepted, appears only in quotes on its comment line).
 """
 
 from __future__ import annotations
@@ -24,6 +28,7 @@ import sympy as sp
 
 from analog.backends.settings import SpiceSettings
 from analog.backends.spice import library as lib
+from analog.backends.spice.annotation import annotation_line
 from analog.backends.spice.render import UnsupportedExpression, fmt, render
 from analog.circuit.circuit import Circuit
 from analog.circuit.elements import Bellows, Chamber, FlowSource, Orifice, Pinch, PressureSource, Tube, Valve
@@ -96,12 +101,17 @@ def _pressure_source(e: PressureSource, ctx):
 
 
 def _chamber(e: Chamber, ctx):
-    return Written([_capacitor(e.name, e.node, e.c, ctx)])
+    out = Written([_capacitor(e.name, e.node, e.c, ctx)])
+    if e.volume_ml is not None:   # a C line alone reads back as a chamber given by its c
+        _annotate(e, out)
+    return out
 
 
 def _bellows(e: Bellows, ctx):
     if e.c1 == 0.0 and (ctx.lean or e.node in ctx.folded):
-        return Written([_capacitor(e.name, e.node, e.c0, ctx)])
+        out = Written([_capacitor(e.name, e.node, e.c0, ctx)])
+        _annotate(e, out)   # a C line alone reads back as a chamber
+        return out
     c0 = e.c0
     if e.node in ctx.folded and ctx.folded[e.node][0] == e.name:
         c0 += ctx.folded[e.node][1]
@@ -145,7 +155,15 @@ def _round_orifice(e: RoundOrifice, ctx):
     out = _orifice(e, ctx)
     out.lines.insert(0, f"* {e.name}: round orifice d={fmt(e.d_mm)} mm Cd={fmt(e.discharge_coefficient)} "
                         f"at {fmt(e.temperature_c)} C")
+    _annotate(e, out)
     return out
+
+
+def _annotate(element, out: Written) -> None:
+    """Put the element's ``* analog element`` line first, when its fields can be written on one."""
+    line = annotation_line(element)
+    if line is not None:
+        out.lines.insert(0, line)
 
 
 def _tube(e: Tube, ctx):
@@ -153,7 +171,10 @@ def _tube(e: Tube, ctx):
     for end, node in (("a", e.a), ("b", e.b)):
         if e.c > 0 and node != ATMOSPHERE:
             lines.append(_capacitor(f"{e.name}_{end}", node, e.c / 2, ctx))
-    return Written(lines, probes={f"q({e.name})": f"@r{e.name}[i]"})
+    out = Written(lines, probes={f"q({e.name})": f"@r{e.name}[i]"})
+    if e.c > 0:   # an R and C lines alone read back as a tube and chambers
+        _annotate(e, out)
+    return out
 
 
 def _pinch(e: Pinch, ctx):
@@ -261,6 +282,7 @@ def generic_lines(element, ctx: Context) -> Written:
         flow = next((k for k, fl in enumerate(laws.flows) if fl.rate == law), None)
         if flow is not None:
             out.probes[name] = f"@b{element.name}_{flow}[i]"
+    _annotate(element, out)
     return out
 
 
