@@ -309,9 +309,7 @@ def _annotation(r: _Reading, n: int, line: str, where: str) -> None:
     name are its own (``_claimed_line``), checked against what it writes once the circuit is made."""
     try:
         kind, token, values = read_annotation(line, where)
-    except NetlistError:
-        raise
-    except ParameterError as exc:
+    except ParameterError as exc:   # the line's own refusal, as the reader's error
         raise NetlistError(str(exc)) from None
     name = token.lower()
     if not NAME_PATTERN.fullmatch(name) or name in r.used:
