@@ -29,9 +29,15 @@ The subset (anything else is refused with a message naming the line):
   prints; ``.save`` is read and ignored (every node's pressure and every valve's state are
   saved); ``.end``.
 
-A ``B`` line (a behavioural source: an expression) and an ``E`` line (a controlled source, the
-actuator's copy of its pressure) are refused, each with its reason; a second device of one name
-is refused naming both lines, as ngspice stops on it.
+An element of any kind written with its ``* analog element`` line (``backends/spice/annotation``:
+the kinds the writer writes from their laws, as ``B`` lines, and a round orifice) is read from
+that line's fields; the device lines after it that carry its name must be exactly what the
+element writes in the circuit read, else they are refused naming the first line that differs.
+
+Any other ``B`` line (a behavioural source: a current or voltage given by an expression, which
+the reader does not take, as it takes numbers and names only) and an ``E`` line (a controlled
+source, which has no fluidic element) are refused, each with its reason in one line; a second
+device of one name is refused naming both lines, as ngspice stops on it.
 
 Names become element names without their SPICE letter (``Xvalve`` -> ``valve``); numeric nodes
 become ``n<digits>``. Values are plain numbers with the usual SPICE suffixes (p n u m k meg g t;
@@ -45,13 +51,14 @@ numbers.
 from __future__ import annotations
 
 import re
-from dataclasses import dataclass, replace
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 from analog.model import physics as ph
 from analog.model.params import C0_DEFAULT, ParameterError, ValveParams, preset
 from analog.circuit.elements.restrictions import DEFAULT_SQEPS
 from analog.backends.settings import SpiceSettings
+from analog.backends.spice.annotation import is_annotation, read_annotation
 from analog.backends.spice.library import gas_orifice_name, library_subcircuits
 from analog.model.compressible import ORIFICE_GAS_LAWS
 from analog.circuit.circuit import Circuit
@@ -125,6 +132,9 @@ def _logical_lines(text: str) -> list[tuple[int, str]]:
         if i == 1:
             continue  # the title line, as ngspice reads it
         line = raw.split(";", 1)[0].rstrip()
+        if line.strip() and is_annotation(line):   # a comment to ngspice, an element's fields to the reader
+            lines.append((i, line.strip()))
+            continue
         if not line.strip() or line.lstrip().startswith("*"):
             continue
         if line.lstrip().startswith("+"):
@@ -221,152 +231,281 @@ class _Capacitor:
 def _elements_line(kind: str, token: str) -> str:
     """Why a B or an E line is refused, in one line each."""
     if kind == "b":
-        return (f"element {token!r} is not in the subset (I, V, C, R, X): a behavioural source (B) carries an "
-                "expression, and the reader takes numbers and names only, so that every back end runs the same "
-                "law: write the law as a custom element in a scene file (kind = \"custom\", docs/scenes.md)")
+        return (f"element {token!r} is not in the subset (I, V, C, R, X): a behavioural source (B) is a current "
+                "or voltage given by an expression, and the reader takes numbers and names only, so that every back "
+                "end runs the same law (the B lines analog writes follow their element's '* analog element' line "
+                "and are read with it): write the law as a custom element in a scene file (kind = \"custom\", "
+                "docs/scenes.md)")
     return (f"element {token!r} is not in the subset (I, V, C, R, X): a voltage-controlled source (E) has no "
             "fluidic element in analog; the one analog writes, an actuator's copy of its pressure, holds the "
             "measured curve only as rendered polynomials, which cannot be read back: give the actuator in a "
             "scene file")
 
 
+@dataclass
+class _Reading:
+    """What ``read_deck`` has gathered from a deck's lines so far (one pass, in line order)."""
+
+    source: str
+    folder: Path | None
+    used: set[str] = field(default_factory=set)                 # element names given out
+    devices: dict[str, int] = field(default_factory=dict)       # instance name (lower case) -> its line
+    specs: list[tuple[str, dict]] = field(default_factory=list)  # (kind, fields) of each element
+    # node -> (name, where, profile, token) of its V source
+    vsources: dict[str, tuple[str, str, Profile, str]] = field(default_factory=dict)
+    control_nodes: dict[str, tuple[str, str]] = field(default_factory=dict)  # node -> (element, role)
+    caps: dict[str, list[_Capacitor]] = field(default_factory=dict)  # node -> its capacitances
+    options: dict = field(default_factory=dict)
+    duration: float | None = None
+    tran_line: int | None = None
+    ended: bool = False
+    ic_lines: dict[str, tuple[float, int]] = field(default_factory=dict)  # node -> (.ic value, line)
+    output_lines: list[tuple[int, str, str]] = field(default_factory=list)  # (line, head, rest) of .meas / .print
+    annotated: list[_Annotated] = field(default_factory=list)   # elements given by their annotation lines
+    block: _Annotated | None = None   # the one whose lines are being read
+
+
+@dataclass
+class _Annotated:
+    """An element given by its ``* analog element`` line (``backends/spice/annotation``): the
+    line's number, the element's name and kind, and the device lines that follow it and carry
+    its name (``<letter><name>`` or ``<letter><name>_...``), which must be what it writes."""
+
+    n: int
+    name: str
+    kind: str
+    lines: list[tuple[int, str]] = field(default_factory=list)
+
+    def owns(self, token: str) -> bool:
+        """True when the device ``token`` is one of this element's lines."""
+        bare = token[1:].lower()
+        return bare == self.name or bare.startswith(self.name + "_")
+
+
 def read_deck(text: str, source: str = "netlist", folder: Path | None = None) -> Deck:
     """The Deck of a hand-written netlist; NetlistError names the offending line. ``folder``:
     where the netlist lives; an ``.include`` must then name a file that ngspice finds from there
     (relative paths are relative to the netlist)."""
-    used: set[str] = set()
-    devices: dict[str, int] = {}                             # instance name (lower case) -> its line
-    specs: list[tuple[str, dict]] = []
-    vsources: dict[str, tuple[str, str, Profile, str]] = {}   # node -> (name, where, profile, token)
-    control_nodes: dict[str, tuple[str, str]] = {}           # node -> (element, role)
-    caps: dict[str, list[_Capacitor]] = {}                   # node -> its capacitances
-    options: dict = {}
-    duration = None
-    tran_line = None
-    ended = False
-    ic_lines: dict[str, tuple[float, int]] = {}              # node -> (.ic value, line)
-    output_lines: list[tuple[int, str, str]] = []            # (line, head, rest) of .meas / .print
+    r = _Reading(source, folder)
     for n, line in _without_library_blocks(_logical_lines(text), source):
         where = f"{source} line {n}"
-        if ended:
+        if r.ended:
             raise NetlistError(f"{where}: text after .end")
-        tokens = line.split()
-        head = tokens[0].lower()
-        if head.startswith("."):
-            if head == ".include":
-                if len(tokens) != 2 or Path(tokens[1].strip("'\"")).name not in LIBRARIES:
-                    raise NetlistError(f"{where}: only .include valve.lib / elements.lib is understood")
-                target = Path(tokens[1].strip("'\""))
-                if folder is not None and not (target if target.is_absolute() else folder / target).is_file():
-                    raise NetlistError(f"{where}: ngspice would not find {target} from {folder} "
-                                       f"(include paths are relative to the netlist)")
-            elif head == ".options" or head == ".option":
-                numeric = []
-                for tok in _joined_equals(tokens[1:]):
-                    if tok.lower().startswith(("temp=", "tnom=")):
-                        continue   # PySpice's defaults; nothing in the subset depends on temperature
-                    if tok.lower().startswith("method="):
-                        options["method"] = tok.split("=", 1)[1].lower()
-                    else:
-                        numeric.append(tok)
-                for key, value in _params(numeric, where).items():
-                    if key not in ("reltol", "abstol", "vntol", "chgtol", "maxord"):
-                        raise NetlistError(f"{where}: option {key!r} is not understood")
-                    options[key] = value
-            elif head == ".tran":
-                if tran_line is not None:   # ngspice runs each .tran in turn (tran1, tran2, ...)
-                    raise NetlistError(f"{where}: a second .tran (the first on line {tran_line}): ngspice runs "
-                                       "every .tran in turn, analog runs one transient; keep one")
-                tran_line = n
-                if "uic" not in (t.lower() for t in tokens[1:]):
-                    raise NetlistError(f"{where}: .tran without uic: ngspice would first solve an operating "
-                                       "point, which a valve circuit does not have (a singular matrix); add uic")
-                args = [t for t in tokens[1:] if t.lower() != "uic"]
-                if len(args) < 2 or len(args) > 4:
-                    raise NetlistError(f"{where}: expected .tran tstep tstop [0 [tmax]] [uic]")
-                vals = [number(a, where) for a in args]
-                if len(vals) > 2 and vals[2] != 0:
-                    raise NetlistError(f"{where}: tstart must be 0")
-                options["tstep_s"], duration = vals[0], vals[1]
-                if len(vals) == 4:
-                    options["tmax_s"] = vals[3]
-            elif head in (".save", ".probe"):
-                continue   # the circuit saves every node's pressure and every valve's state anyway
-            elif head in (".meas", ".measure", ".print"):
-                output_lines.append((n, ".print" if head == ".print" else ".meas", line.split(None, 1)[1]
-                                     if len(tokens) > 1 else ""))
-            elif head == ".ic":
-                for tok in _joined_equals(tokens[1:]):
-                    m = re.fullmatch(r"(?i)v\(([^()=]+)\)=(\S+)", tok)
-                    if not m:
-                        raise NetlistError(f"{where}: expected v(node)=value in .ic, got {tok!r}")
-                    ic_lines[_node(m.group(1), where)] = (number(m.group(2), where), n)
-            elif head == ".end":
-                ended = True
-            else:
-                raise NetlistError(f"{where}: {tokens[0]} is not in the subset this reader understands")
-            continue
-        kind = head[0]
-        if head in devices:   # ngspice stops on it: "device already exists"
-            raise NetlistError(f"{where}: element name {tokens[0]} is used twice (first on line {devices[head]}); "
-                               "ngspice stops on a second device of one name")
-        devices[head] = n
-        if kind == "i":
-            if len(tokens) < 4 or _node(tokens[1], where) != "atm":
-                raise NetlistError(f"{where}: a flow source is I<name> 0 <node> <value>: flow from the atmosphere into "
-                                   f"node")
-            specs.append(("flow_source", {"name": _element_name(tokens[0], used, where),
-                                          "node": _node(tokens[2], where), "q_slpm": _source_value(tokens[3:], where)}))
-        elif kind == "v":
-            if len(tokens) < 4 or _node(tokens[2], where) != "atm":
-                raise NetlistError(f"{where}: a pressure source is V<name> <node> 0 <value>")
-            node = _node(tokens[1], where)
-            if node in vsources:
-                raise NetlistError(f"{where}: node {node} already has a voltage source")
-            vsources[node] = (tokens[0], where, _source_value(tokens[3:], where), tokens[0])
-        elif kind == "c":
-            if len(tokens) < 4 or _node(tokens[2], where) != "atm":
-                raise NetlistError(f"{where}: a chamber is C<name> <node> 0 <value> [ic=<kPa>]")
-            node = _node(tokens[1], where)
-            extra = _params(_joined_equals(tokens[4:]), where)
-            if set(extra) - {"ic"}:
-                raise NetlistError(f"{where}: only ic= is understood on a capacitor")
-            c = number(tokens[3], where)
-            caps.setdefault(node, []).append(_Capacitor(tokens[0], n, c, extra.get("ic")))
-            specs.append(("chamber", {"name": _element_name(tokens[0], used, where), "node": node, "c": c}))
-        elif kind == "r":
-            if len(tokens) != 4:
-                raise NetlistError(f"{where}: a tube is R<name> <a> <b> <value>")
-            specs.append(("tube", {"name": _element_name(tokens[0], used, where), "a": _node(tokens[1], where),
-                                   "b": _node(tokens[2], where), "r": number(tokens[3], where)}))
-        elif kind == "x":
-            _read_x(tokens, n, where, used, specs, control_nodes, caps)
-        elif kind in ("e", "b"):
-            raise NetlistError(f"{where}: {_elements_line(kind, tokens[0])}")
+        if is_annotation(line):
+            _annotation(r, n, line, where)
+        elif r.block is not None and not line.startswith(".") and r.block.owns(line.split()[0]):
+            _claimed_line(r, n, line, where)
         else:
-            raise NetlistError(f"{where}: element {tokens[0]!r} is not in the subset (I, V, C, R, X)")
-    if duration is None:
+            r.block = None
+            if line.startswith("."):
+                _dot_line(r, n, line, where)
+            else:
+                _device_line(r, n, line.split(), where)
+    return _deck(r)
+
+
+def _annotation(r: _Reading, n: int, line: str, where: str) -> None:
+    """An element from its ``* analog element`` line; the device lines after it that carry its
+    name are its own (``_claimed_line``), checked against what it writes once the circuit is made."""
+    try:
+        kind, token, values = read_annotation(line, where)
+    except ParameterError as exc:   # the line's own refusal, as the reader's error
+        raise NetlistError(str(exc)) from None
+    name = token.lower()
+    if not NAME_PATTERN.fullmatch(name) or name in r.used:
+        raise NetlistError(f"{where}: element name {token!r} is not usable (letters, digits, single underscores; "
+                           "one element per name)")
+    r.used.add(name)
+    r.block = _Annotated(n, name, kind)
+    r.annotated.append(r.block)
+    r.specs.append((kind, {"name": name, **values}))
+
+
+def _claimed_line(r: _Reading, n: int, line: str, where: str) -> None:
+    """A device line of the annotated element being read: kept to be checked against what the
+    element writes; a capacitor on a node of the circuit gives that node's start (``ic=``) like
+    a chamber's would."""
+    assert r.block is not None
+    tokens = line.split()
+    head = tokens[0].lower()
+    if head in r.devices:   # ngspice stops on it: "device already exists"
+        raise NetlistError(f"{where}: element name {tokens[0]} is used twice (first on line {r.devices[head]}); "
+                           "ngspice stops on a second device of one name")
+    r.devices[head] = n
+    r.block.lines.append((n, line))
+    if head[0] == "c" and len(tokens) >= 4 and "__" not in tokens[1]:
+        extra = _params(_joined_equals(tokens[4:]), where)
+        r.caps.setdefault(_node(tokens[1], where), []).append(
+            _Capacitor(tokens[0], n, number(tokens[3], where), extra.get("ic")))
+
+
+def _dot_line(r: _Reading, n: int, line: str, where: str) -> None:
+    """A control line (``.include``, ``.options``, ``.tran``, ``.ic``, outputs, ``.end``)."""
+    tokens = line.split()
+    head = tokens[0].lower()
+    if head == ".include":
+        _include(tokens, r.folder, where)
+    elif head == ".options" or head == ".option":
+        _options(tokens, r.options, where)
+    elif head == ".tran":
+        _tran(r, n, tokens, where)
+    elif head in (".save", ".probe"):
+        return   # the circuit saves every node's pressure and every valve's state anyway
+    elif head in (".meas", ".measure", ".print"):
+        r.output_lines.append((n, ".print" if head == ".print" else ".meas", line.split(None, 1)[1]
+                               if len(tokens) > 1 else ""))
+    elif head == ".ic":
+        for tok in _joined_equals(tokens[1:]):
+            m = re.fullmatch(r"(?i)v\(([^()=]+)\)=(\S+)", tok)
+            if not m:
+                raise NetlistError(f"{where}: expected v(node)=value in .ic, got {tok!r}")
+            r.ic_lines[_node(m.group(1), where)] = (number(m.group(2), where), n)
+    elif head == ".end":
+        r.ended = True
+    else:
+        raise NetlistError(f"{where}: {tokens[0]} is not in the subset this reader understands")
+
+
+def _include(tokens: list[str], folder: Path | None, where: str) -> None:
+    if len(tokens) != 2 or Path(tokens[1].strip("'\"")).name not in LIBRARIES:
+        raise NetlistError(f"{where}: only .include valve.lib / elements.lib is understood")
+    target = Path(tokens[1].strip("'\""))
+    if folder is not None and not (target if target.is_absolute() else folder / target).is_file():
+        raise NetlistError(f"{where}: ngspice would not find {target} from {folder} "
+                           f"(include paths are relative to the netlist)")
+
+
+def _options(tokens: list[str], options: dict, where: str) -> None:
+    numeric = []
+    for tok in _joined_equals(tokens[1:]):
+        if tok.lower().startswith(("temp=", "tnom=")):
+            continue   # PySpice's defaults; nothing in the subset depends on temperature
+        if tok.lower().startswith("method="):
+            options["method"] = tok.split("=", 1)[1].lower()
+        else:
+            numeric.append(tok)
+    for key, value in _params(numeric, where).items():
+        if key not in ("reltol", "abstol", "vntol", "chgtol", "maxord"):
+            raise NetlistError(f"{where}: option {key!r} is not understood")
+        options[key] = value
+
+
+def _tran(r: _Reading, n: int, tokens: list[str], where: str) -> None:
+    if r.tran_line is not None:   # ngspice runs each .tran in turn (tran1, tran2, ...)
+        raise NetlistError(f"{where}: a second .tran (the first on line {r.tran_line}): ngspice runs "
+                           "every .tran in turn, analog runs one transient; keep one")
+    r.tran_line = n
+    if "uic" not in (t.lower() for t in tokens[1:]):
+        raise NetlistError(f"{where}: .tran without uic: ngspice would first solve an operating "
+                           "point, which a valve circuit does not have (a singular matrix); add uic")
+    args = [t for t in tokens[1:] if t.lower() != "uic"]
+    if len(args) < 2 or len(args) > 4:
+        raise NetlistError(f"{where}: expected .tran tstep tstop [0 [tmax]] [uic]")
+    vals = [number(a, where) for a in args]
+    if len(vals) > 2 and vals[2] != 0:
+        raise NetlistError(f"{where}: tstart must be 0")
+    r.options["tstep_s"], r.duration = vals[0], vals[1]
+    if len(vals) == 4:
+        r.options["tmax_s"] = vals[3]
+
+
+def _device_line(r: _Reading, n: int, tokens: list[str], where: str) -> None:
+    """A device line (I, V, C, R, X; E and B refused), its element put in ``r.specs`` (a V
+    source in ``r.vsources``, sorted out at the end)."""
+    head = tokens[0].lower()
+    kind = head[0]
+    if head in r.devices:   # ngspice stops on it: "device already exists"
+        raise NetlistError(f"{where}: element name {tokens[0]} is used twice (first on line {r.devices[head]}); "
+                           "ngspice stops on a second device of one name")
+    r.devices[head] = n
+    if kind == "i":
+        if len(tokens) < 4 or _node(tokens[1], where) != "atm":
+            raise NetlistError(f"{where}: a flow source is I<name> 0 <node> <value>: flow from the atmosphere into "
+                               f"node")
+        r.specs.append(("flow_source", {"name": _element_name(tokens[0], r.used, where),
+                                        "node": _node(tokens[2], where), "q_slpm": _source_value(tokens[3:], where)}))
+    elif kind == "v":
+        if len(tokens) < 4 or _node(tokens[2], where) != "atm":
+            raise NetlistError(f"{where}: a pressure source is V<name> <node> 0 <value>")
+        node = _node(tokens[1], where)
+        if node in r.vsources:
+            raise NetlistError(f"{where}: node {node} already has a voltage source")
+        r.vsources[node] = (tokens[0], where, _source_value(tokens[3:], where), tokens[0])
+    elif kind == "c":
+        if len(tokens) < 4 or _node(tokens[2], where) != "atm":
+            raise NetlistError(f"{where}: a chamber is C<name> <node> 0 <value> [ic=<kPa>]")
+        node = _node(tokens[1], where)
+        extra = _params(_joined_equals(tokens[4:]), where)
+        if set(extra) - {"ic"}:
+            raise NetlistError(f"{where}: only ic= is understood on a capacitor")
+        c = number(tokens[3], where)
+        r.caps.setdefault(node, []).append(_Capacitor(tokens[0], n, c, extra.get("ic")))
+        r.specs.append(("chamber", {"name": _element_name(tokens[0], r.used, where), "node": node, "c": c}))
+    elif kind == "r":
+        if len(tokens) != 4:
+            raise NetlistError(f"{where}: a tube is R<name> <a> <b> <value>")
+        r.specs.append(("tube", {"name": _element_name(tokens[0], r.used, where), "a": _node(tokens[1], where),
+                                 "b": _node(tokens[2], where), "r": number(tokens[3], where)}))
+    elif kind == "x":
+        _read_x(tokens, n, where, r.used, r.specs, r.control_nodes, r.caps)
+    elif kind in ("e", "b"):
+        raise NetlistError(f"{where}: {_elements_line(kind, tokens[0])}")
+    else:
+        raise NetlistError(f"{where}: element {tokens[0]!r} is not in the subset (I, V, C, R, X)")
+
+
+def _deck(r: _Reading) -> Deck:
+    """The Deck of what the lines gave: voltage sources sorted into control inputs and pressure
+    sources, node starts, the elements built and checked as a circuit."""
+    source, specs = r.source, r.specs
+    if r.duration is None:
         raise NetlistError(f"{source}: no .tran line: the duration is unknown")
     # voltage sources: control inputs where they feed a control port, pressure sources elsewhere
     controls = {}
-    for node, (token, where, prof, _) in vsources.items():
-        if node in control_nodes:
+    for node, (token, where, prof, _) in r.vsources.items():
+        if node in r.control_nodes:
             controls[node] = prof
         else:
-            specs.append(("pressure_source", {"name": _element_name(token, used, where), "node": node, "p_kpa": prof}))
+            specs.append(("pressure_source", {"name": _element_name(token, r.used, where), "node": node,
+                                              "p_kpa": prof}))
     reserved = sorted(n for _, spec in specs for k, n in spec.items()
                       if k in ("node", "a", "b", "inlet", "outlet") and isinstance(n, str) and "__" in n)
     if reserved:
         raise NetlistError(f"{source}: node(s) {reserved}: names with '__' are reserved for control nodes")
-    initial = _node_starts(caps, {k: v for k, v in ic_lines.items() if k not in control_nodes}, source)
-    missing = sorted(set(control_nodes) - set(controls))
+    # an annotated element's inputs over time are nodes of its own V sources, not of the circuit
+    inputs = {ln.split()[1].lower() for a in r.annotated for _, ln in a.lines if ln[0] in "vV"}
+    starts = {k: v for k, v in r.ic_lines.items() if k not in r.control_nodes and k not in inputs}
+    initial = _node_starts(r.caps, starts, source)
+    missing = sorted(set(r.control_nodes) - set(controls))
     if missing:
         raise NetlistError(f"{source}: control node(s) {missing} have no V source to drive them")
     elements = [_build(kind, spec, controls) for kind, spec in specs]
     from analog.backends.presets import NGSPICE_DEFAULTS
-    settings = replace(NGSPICE_DEFAULTS, **{k: (int(v) if k == "maxord" else v) for k, v in options.items()})
+    settings = replace(NGSPICE_DEFAULTS, **{k: (int(v) if k == "maxord" else v) for k, v in r.options.items()})
     circuit = Circuit(tuple(elements), initial, title="hand-written netlist")
-    return Deck(circuit, duration, settings, _outputs(output_lines, circuit, specs, source))
+    _check_annotated(r, circuit)
+    return Deck(circuit, r.duration, settings, _outputs(r.output_lines, circuit, specs, source))
+
+
+def _check_annotated(r: _Reading, circuit: Circuit) -> None:
+    """Each annotated element's lines (and the ``.ic`` of its input nodes) must be what it
+    writes in this circuit (``netlist.written``): else ngspice would run other laws than the
+    element analog reads."""
+    if not r.annotated:
+        return
+    from analog.backends.spice.netlist import context, written
+    ctx = context(circuit)
+    for a in r.annotated:
+        out = written(circuit.element(a.name), ctx)
+        want = [_normalised(ln) for ln in out.lines if not ln.startswith("*")]
+        got = [_normalised(ln) for _, ln in a.lines]
+        ics = {node: r.ic_lines.get(node, (None, None))[0] for node in out.ics}
+        if got != want or ics != out.ics:
+            first = next((n for (n, ln), w in zip(a.lines, want) if _normalised(ln) != w), a.n)
+            raise NetlistError(f"{r.source} line {first}: the lines of {a.kind} {a.name} differ from what its "
+                               f"'* analog element' line (line {a.n}) writes, so ngspice would run another "
+                               "element than analog reads: change its fields on that line and write the netlist "
+                               "again")
 
 
 def read_netlist(text: str, source: str = "netlist", folder: Path | None = None) -> tuple[Circuit, float,

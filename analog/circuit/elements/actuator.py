@@ -15,7 +15,7 @@ from functools import cached_property
 from pathlib import Path
 from typing import TYPE_CHECKING
 
-from analog.circuit.elements.base import FILE_OR_TABLE, Element, FieldSpec, Laws, one_node
+from analog.circuit.elements.base import FILE_OR_TABLE, Element, Laws, node_field, one_node, param
 from analog.model import air, pchip, pv_curve
 
 if TYPE_CHECKING:   # sympy is imported where the laws are built
@@ -35,15 +35,12 @@ class Actuator(Element):
 
     KIND = "actuator"
     SUMMARY = "actuator with a measured pressure-volume curve (CSV of kPa, mL), monotone cubic interpolation"
-    FIELDS = (FieldSpec("node", "node", "node of the actuator"),
-              FieldSpec("curve", FILE_OR_TABLE,
-                        "CSV file with header pressure_kpa,volume_ml (relative to the scene file), "
-                        "or a table [[p_kpa, v_ml], ...]; pressures increasing, volumes > 0 not decreasing"))
-    NODE_ROLES = ("node",)
 
     name: str
-    node: str
-    curve: tuple | str | Path
+    node: str = node_field(help="node of the actuator")
+    curve: tuple[tuple[float, float], ...] | str | Path = param(
+        unit=FILE_OR_TABLE, help="CSV file with header pressure_kpa,volume_ml (relative to the scene file), or "
+        "a table [[p_kpa, v_ml], ...]; pressures increasing, volumes > 0 not decreasing")
 
     def __post_init__(self) -> None:
         one_node(self, "an actuator must sit on a node other than atm")
@@ -60,7 +57,9 @@ class Actuator(Element):
     @cached_property
     def pieces(self) -> pchip.Pieces:
         """The monotone cubic of the stored standard volume n (SLPM s) over p (kPa)."""
-        return pv_curve.stored_pieces(self.curve)
+        points = self.curve
+        assert not isinstance(points, (str, Path))   # kept as the checked points since __post_init__
+        return pv_curve.stored_pieces(points)
 
     def capacitance(self, p_kpa):
         """C(p), SLPM s/kPa, as numbers (numpy): the slope of ``pieces``."""
