@@ -1,7 +1,9 @@
 #!/usr/bin/env bash
 # The whole test suite, after the same set-up as run.sh (ngspice and the package if missing,
-# here with the lint extra too). First the tooling gate: ruff check and mypy (the scope in
-# pyproject.toml's [tool.mypy]); a finding stops the run before the tests. Long studies are
+# here with the lint extra too). First the tooling gate: ruff check, mypy (the scope in
+# pyproject.toml's [tool.mypy]) and the API reference built from the docstrings by Sphinx with
+# warnings as errors (docs/reference, into a temporary folder); a finding stops the run before
+# the tests. Long studies are
 # marked `slow`; CI runs their short forms (the default). `bash test.sh -m slow` runs the long
 # forms; SKIP_LINT=1 runs the tests alone.
 set -euo pipefail
@@ -10,5 +12,9 @@ EXTRAS=test,lint source scripts/setup.sh
 if [ -z "${SKIP_LINT:-}" ]; then
   "$PY" -m ruff check analog tests compare
   "$PY" -m mypy
+  rm -rf docs/reference/_generated   # autosummary's pages, written anew (a stale one would warn)
+  REF_OUT="$(mktemp -d)"
+  trap 'rm -rf "$REF_OUT"' EXIT
+  "$PY" -m sphinx -E -W --keep-going -q -b html -d "$REF_OUT/doctrees" docs/reference "$REF_OUT/html"
 fi
-exec "$PY" -m pytest "$@"
+"$PY" -m pytest "$@"

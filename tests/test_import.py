@@ -52,3 +52,17 @@ def test_the_version_is_pyprojects_read_when_asked_for():
     code = "import analog, sys; print('importlib.metadata' in sys.modules)"
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert out.stdout.strip() == "False"
+
+
+def test_the_public_api_is_at_the_top_level_and_lazy():
+    # every public name is the object its module defines, found on first use
+    import importlib
+
+    import analog
+    for name, module in analog.PUBLIC.items():
+        assert getattr(analog, name) is getattr(importlib.import_module(module), name), name
+    assert set(analog.PUBLIC) <= set(dir(analog)) and "__version__" in analog.__all__
+    with pytest.raises(AttributeError, match="no attribute 'Circut'"):
+        _ = analog.Circut   # a typo
+    # naming the public names loads no heavy library (a run does)
+    assert _loaded_after("from analog import Circuit, Valve, ValveSystem, preset, simulate") == []

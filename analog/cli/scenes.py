@@ -62,8 +62,10 @@ def cmd_scenes(args) -> int:
 
 
 def load_target(target: str):
-    """A Scene from a built-in name, a .toml file or a hand-written netlist (``.cir``, ``.sp``,
-    ``.net``, ``.spice``): what ``analog simulate SCENE`` and ``analog analyze ... CIRCUIT`` take."""
+    """A Scene from a built-in name, a .toml file or a hand-written netlist.
+
+    A netlist is a ``.cir``, ``.sp``, ``.net`` or ``.spice`` file; this is what ``analog simulate
+    SCENE`` and ``analog analyze ... CIRCUIT`` take."""
     from analog.scenes.scene import load_scene
     path = Path(target)
     if path.suffix.lower() in (".cir", ".sp", ".net", ".spice"):

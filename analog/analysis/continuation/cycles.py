@@ -11,6 +11,7 @@ saltation at each switching is inside M.
 
 Tests along a branch of cycles, from the Floquet multipliers μ_i (the nontrivial ones: M's
 eigenvalues without the one along the flow):
+
 - ``LPC``: the parameter's component of the tangent (a fold of cycles: a multiplier at +1);
 - ``PD``: ∏(μ_i + 1) (period doubling: a multiplier at −1);
 - ``NS``: ∏_{i<j}(μ_i μ_j − 1) over the nontrivial multipliers (a complex pair on the unit

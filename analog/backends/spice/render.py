@@ -1,7 +1,7 @@
 """Render the symbolic physics as ngspice behavioural-source expressions.
 
 A deliberately small printer over sympy's expression tree: it knows the handful of operations
-the valve laws use (+, *, integer and rational powers, atan, exp, pi), and the few more a
+the valve laws use (``+``, ``*``, integer and rational powers, atan, exp, pi), and the few more a
 user's law may hold (``model/law_text``: abs, sign, tanh, log, min, max, powers above 1 of a
 base >= 0) and the Piecewise of a measured curve (``elements/actuator``: nested ternaries on
 comparisons), and refuses anything else, so a change in ``physics`` that ngspice could not
