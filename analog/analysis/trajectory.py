@@ -154,6 +154,134 @@ def _first_graze(sol, rhs, x_open: float, direction: float) -> float | None:
     return None
 
 
+class _Walk:
+    """The state of one ``integrate`` call between its legs: time, state, the valve's branch,
+    the line to cross next, whether it slides along x_open, the count of instant re-crossings
+    and the pieces of the path so far."""
+
+    def __init__(self, y: np.ndarray, branch: str):
+        self.t, self.y, self.branch = 0.0, y, branch
+        self.stage, self.zeno, self.sliding = 0, 0, False
+        self.ts, self.dps, self.xs = [np.array([0.0])], [np.array([y[0]])], [np.array([y[1]])]
+
+    def add(self, t, dp, x) -> None:
+        self.ts.append(t)
+        self.dps.append(dp)
+        self.xs.append(x)
+
+
+def _stop_events(targets, box) -> list:
+    """solve_ivp events that end a leg: each target's circle (dp kPa, x mm, radius) and the
+    box's walls (dp_lo, dp_hi kPa, x_lo, x_hi mm)."""
+    events = []
+    for (tdp, tx, r) in targets:
+        def near(t, yy, tdp=tdp, tx=tx, r=r):
+            return (yy[0] - tdp) ** 2 + (yy[1] - tx) ** 2 - r * r
+        near.terminal = True
+        near.direction = -1.0
+        events.append(near)
+    if box is not None:
+        dp_lo, dp_hi, x_lo, x_hi = box
+
+        def escape(t, yy):
+            return min(yy[0] - dp_lo, dp_hi - yy[0], yy[1] - x_lo, x_hi - yy[1])
+        escape.terminal = True
+        escape.direction = -1.0
+        events.append(escape)
+    return events
+
+
+def _slide_leg(w: _Walk, line: Line, x_open: float, velocity, slide_rhs, settings: FlowSettings,
+               nudge: float) -> str | None:
+    """One leg along the band of x_open: until the dome leaves it (to the side whose field
+    points away) or ``line`` is crossed. Returns why the walk stops, or None to go on."""
+    def exit_open(t, yy):
+        return velocity(ph.OPEN, yy[0])
+    exit_open.terminal = True
+
+    def exit_closed(t, yy):
+        return velocity(ph.CLOSED, yy[0])
+    exit_closed.terminal = True
+
+    def on_level(t, yy):
+        return yy[0] - line.level if line.coord == "dp" else 1.0
+    on_level.terminal = True
+    on_level.direction = float(line.direction)
+    sol = solve_ivp(slide_rhs, (w.t, settings.t_max_s), [w.y[0]], method="LSODA", rtol=settings.rtol,
+                    atol=settings.atol, events=[exit_open, exit_closed, on_level])
+    w.add(sol.t[1:], sol.y[0, 1:], np.full(len(sol.t) - 1, x_open))
+    if sol.status == -1:
+        return "failed"
+    w.t, w.y = float(sol.t[-1]), np.array([sol.y[0, -1], x_open])
+    if sol.status != 1:
+        return "t_max"
+    if len(sol.t_events[2]):
+        w.stage += 1
+        return None
+    w.sliding = False
+    w.branch = ph.OPEN if len(sol.t_events[0]) else ph.CLOSED
+    w.y[1] = x_open + (nudge if w.branch == ph.OPEN else -nudge)
+    return None
+
+
+def _smooth_leg(w: _Walk, line: Line, x_open: float, sign: float, fields_, velocity, stop_events: list,
+                n_targets: int, settings: FlowSettings) -> str | None:
+    """One leg on the valve's current branch: until x_open is crossed (or grazed inside a step),
+    ``line`` is crossed, or a stop event fires. Returns why the walk stops, or None to go on."""
+    rhs, jac = fields_[w.branch]
+
+    def crossing(t, yy):
+        return yy[1] - x_open
+    crossing.terminal = True
+    crossing.direction = 1.0 if w.branch == ph.CLOSED else -1.0
+
+    def on_line(t, yy):
+        return line.value(yy)
+    on_line.terminal = True
+    on_line.direction = float(line.direction)
+    kwargs = {"jac": jac} if settings.method in ("LSODA", "Radau", "BDF") else {}
+    try:
+        sol = solve_ivp(rhs, (w.t, settings.t_max_s), w.y, method=settings.method, rtol=settings.rtol,
+                        atol=settings.atol, events=[crossing, on_line, *stop_events], dense_output=True, **kwargs)
+    except ValueError:
+        # solve_ivp's event root finder rejects a bracket when the dense output disagrees
+        # with the step's end points in sign (a grazing touch of a line within round-off).
+        return "failed"
+    if sol.status == -1:
+        w.add(sol.t[1:], sol.y[0, 1:], sol.y[1, 1:])
+        return "failed"
+    # solve_ivp tests x_open at step ends only; a crossing in and out inside one step comes
+    # before anything it stopped at
+    t_graze = _first_graze(sol, rhs, x_open, crossing.direction)
+    t0 = w.t
+    if t_graze is not None:
+        keep = sol.t < t_graze
+        y_graze = sol.sol(t_graze)
+        w.add(np.append(sol.t[keep][1:], t_graze), np.append(sol.y[0, keep][1:], y_graze[0]),
+              np.append(sol.y[1, keep][1:], x_open))
+        w.t, w.y = float(t_graze), np.array(y_graze, float)
+    else:
+        w.add(sol.t[1:], sol.y[0, 1:], sol.y[1, 1:])
+        w.t, w.y = float(sol.t[-1]), sol.y[:, -1].copy()
+        if sol.status != 1:
+            return "t_max"
+    if t_graze is not None or len(sol.t_events[0]):
+        w.y[1] = x_open
+        other = ph.OPEN if w.branch == ph.CLOSED else ph.CLOSED
+        v_other = sign * velocity(other, w.y[0])
+        if (other == ph.OPEN and v_other <= 0) or (other == ph.CLOSED and v_other >= 0):
+            w.sliding = True   # the other side pushes straight back: the band of x_open
+            return None
+        w.branch = other
+        w.zeno = w.zeno + 1 if w.t - t0 < 1e-12 * max(1.0, w.t) else 0
+        return "chatter" if w.zeno > MAX_ZENO else None
+    if len(sol.t_events[1]):
+        w.stage += 1
+        w.zeno = 0
+        return None
+    return "target" if n_targets > 0 and any(len(e) for e in sol.t_events[2:2 + n_targets]) else "escaped"
+
+
 def integrate(system: ValveSystem, dp0_kpa: float, x0_mm: float, lines: list[Line],
               backward: bool = False, targets: list[tuple[float, float, float]] = (),
               settings: FlowSettings = FlowSettings(),
@@ -171,132 +299,22 @@ def integrate(system: ValveSystem, dp0_kpa: float, x0_mm: float, lines: list[Lin
     sign = -1.0 if backward else 1.0
     fields_ = {b: _field(system, b, sign) for b in ph.BRANCHES}
     velocity, slide_rhs = _sliding(system, sign)
-    t, y = 0.0, np.array([dp0_kpa, x0_mm], float)
-    branch = ph.OPEN if x0_mm > x_open else ph.CLOSED
-    ts, dps, xs = [np.array([0.0])], [np.array([y[0]])], [np.array([y[1]])]
-    stage, zeno, stopped, sliding = 0, 0, "t_max", False
+    w = _Walk(np.array([dp0_kpa, x0_mm], float), ph.OPEN if x0_mm > x_open else ph.CLOSED)
     # Leaving the band tangentially, the trajectory starts on x_open with zero dome velocity;
     # this nudge (mm) puts it on its new side so the x_open event does not fire at once.
     nudge = 1e-9 * max(1.0, abs(x_open))
-
-    def crossing(t, yy):
-        return yy[1] - x_open
-    crossing.terminal = True
-
-    target_events = []
-    for (tdp, tx, r) in targets:
-        def near(t, yy, tdp=tdp, tx=tx, r=r):
-            return (yy[0] - tdp) ** 2 + (yy[1] - tx) ** 2 - r * r
-        near.terminal = True
-        near.direction = -1.0
-        target_events.append(near)
-
-    if box is not None:
-        dp_lo, dp_hi, x_lo, x_hi = box
-
-        def escape(t, yy):
-            return min(yy[0] - dp_lo, dp_hi - yy[0], yy[1] - x_lo, x_hi - yy[1])
-        escape.terminal = True
-        escape.direction = -1.0
-        target_events.append(escape)
-
-    def exit_open(t, yy):
-        return velocity(ph.OPEN, yy[0])
-    exit_open.terminal = True
-
-    def exit_closed(t, yy):
-        return velocity(ph.CLOSED, yy[0])
-    exit_closed.terminal = True
-
-    while t < settings.t_max_s and stage < len(lines):
-        line = lines[stage]
-        if sliding:
-            def on_level(t, yy, line=line):
-                return yy[0] - line.level if line.coord == "dp" else 1.0
-            on_level.terminal = True
-            on_level.direction = float(line.direction)
-            sol = solve_ivp(slide_rhs, (t, settings.t_max_s), [y[0]], method="LSODA",
-                            rtol=settings.rtol, atol=settings.atol,
-                            events=[exit_open, exit_closed, on_level])
-            ts.append(sol.t[1:])
-            dps.append(sol.y[0, 1:])
-            xs.append(np.full(len(sol.t) - 1, x_open))
-            if sol.status == -1:
-                stopped = "failed"
-                break
-            t, y = float(sol.t[-1]), np.array([sol.y[0, -1], x_open])
-            if sol.status != 1:
-                break
-            if len(sol.t_events[2]):
-                stage += 1
-                continue
-            sliding = False
-            branch = ph.OPEN if len(sol.t_events[0]) else ph.CLOSED
-            y[1] = x_open + (nudge if branch == ph.OPEN else -nudge)
-            continue
-        rhs, jac = fields_[branch]
-        crossing.direction = 1.0 if branch == ph.CLOSED else -1.0
-
-        def on_line(t, yy, line=line):
-            return line.value(yy)
-        on_line.terminal = True
-        on_line.direction = float(line.direction)
-        kwargs = {"jac": jac} if settings.method in ("LSODA", "Radau", "BDF") else {}
-        try:
-            sol = solve_ivp(rhs, (t, settings.t_max_s), y, method=settings.method, rtol=settings.rtol,
-                            atol=settings.atol, events=[crossing, on_line, *target_events],
-                            dense_output=True, **kwargs)
-        except ValueError:
-            # solve_ivp's event root finder rejects a bracket when the dense output disagrees
-            # with the step's end points in sign (a grazing touch of a line within round-off).
-            stopped = "failed"
-            break
-        if sol.status == -1:
-            ts.append(sol.t[1:])
-            dps.append(sol.y[0, 1:])
-            xs.append(sol.y[1, 1:])
-            stopped = "failed"
-            break
-        # solve_ivp tests x_open at step ends only; a crossing in and out inside one step comes
-        # before anything it stopped at
-        t_graze = _first_graze(sol, rhs, x_open, crossing.direction)
-        if t_graze is not None:
-            keep = sol.t < t_graze
-            y_graze = sol.sol(t_graze)
-            ts.append(np.append(sol.t[keep][1:], t_graze))
-            dps.append(np.append(sol.y[0, keep][1:], y_graze[0]))
-            xs.append(np.append(sol.y[1, keep][1:], x_open))
+    stop_events = _stop_events(targets, box)
+    stopped = "t_max"
+    while w.t < settings.t_max_s and w.stage < len(lines):
+        line = lines[w.stage]
+        if w.sliding:
+            why = _slide_leg(w, line, x_open, velocity, slide_rhs, settings, nudge)
         else:
-            ts.append(sol.t[1:])
-            dps.append(sol.y[0, 1:])
-            xs.append(sol.y[1, 1:])
-        t0 = t
-        if t_graze is not None:
-            t, y = float(t_graze), np.array(y_graze, float)
-        else:
-            t, y = float(sol.t[-1]), sol.y[:, -1].copy()
-            if sol.status != 1:
-                break
-        if t_graze is not None or len(sol.t_events[0]):
-            y[1] = x_open
-            other = ph.OPEN if branch == ph.CLOSED else ph.CLOSED
-            v_other = sign * velocity(other, y[0])
-            if (other == ph.OPEN and v_other <= 0) or (other == ph.CLOSED and v_other >= 0):
-                sliding = True   # the other side pushes straight back: the band of x_open
-                continue
-            branch = other
-            zeno = zeno + 1 if t - t0 < 1e-12 * max(1.0, t) else 0
-            if zeno > MAX_ZENO:
-                stopped = "chatter"
-                break
-        elif len(sol.t_events[1]):
-            stage += 1
-            zeno = 0
-        else:
-            stopped = "target" if len(sol.t_events) - 2 > 0 and any(
-                len(e) for e in sol.t_events[2:2 + len(targets)]) else "escaped"
+            why = _smooth_leg(w, line, x_open, sign, fields_, velocity, stop_events, len(targets), settings)
+        if why is not None:
+            stopped = why
             break
     else:
-        if stage >= len(lines):
+        if w.stage >= len(lines):
             stopped = "lines"
-    return Path(np.concatenate(ts), np.concatenate(dps), np.concatenate(xs), stage, stopped)
+    return Path(np.concatenate(w.ts), np.concatenate(w.dps), np.concatenate(w.xs), w.stage, stopped)
