@@ -7,9 +7,8 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-from analog.circuit.elements.base import Element, FieldSpec, Flow, Laws, two_nodes
+from analog.circuit.elements.base import Element, Flow, Laws, node_field, param, set_number, two_nodes
 from analog.circuit.elements.restrictions import DEFAULT_SQEPS
-from analog.model.checks import check_number
 from analog.model.law_constants import CRACK_SHIFT
 from analog.model.params import ParameterError
 
@@ -28,9 +27,9 @@ CRACK_WIDTHS = math.atanh(1.0 - 2.0 * BACKFLOW_OPENING) - CRACK_SHIFT
 class CheckValve(Element):
     """A check valve from ``a`` to ``b``: shut below the cracking pressure ``cracking_kpa`` (where
     flow starts: 1 % open there), opening above it to the conductance ``g`` (SLPM/kPa for the
-    ``linear`` law, Q = g dp; SLPM/sqrt(kPa) for the ``orifice`` law, Q = g ssqrt(dp)), the opening a smooth step of width ``width_kpa``
-    (``laws.check_valve_opening``: tanh, so both back ends see a smooth law and ngspice's Newton
-    steps have a derivative everywhere). Backflow (dp < 0) is blocked.
+    ``linear`` law, Q = g dp; SLPM/sqrt(kPa) for the ``orifice`` law, Q = g ssqrt(dp)), the
+    opening a smooth step of width ``width_kpa`` (``laws.check_valve_opening``: tanh, so both back
+    ends see a smooth law and ngspice's Newton steps have a derivative everywhere). Backflow (dp < 0) is blocked.
 
     A narrower step is closer to an ideal valve but stiffer: the steepest slope of Q, at the
     half-open point 2.30 widths above cracking, is about g dp / (2 width_kpa).
@@ -38,39 +37,32 @@ class CheckValve(Element):
 
     KIND = "check_valve"
     SUMMARY = "check valve: shut below the cracking pressure, conductance g above (smooth step)"
-    FIELDS = (FieldSpec("a", "node", "inlet: flow goes from a to b"),
-              FieldSpec("b", "node", "outlet"),
-              FieldSpec("cracking_kpa", "kPa", "pressure difference a - b at which flow starts (1 % open; half open "
-                        "2.30 x width_kpa above, fully open 12.3 x above)"),
-              FieldSpec("g", "SLPM/kPa or SLPM/kPa^0.5", "conductance when open (linear or orifice law)"),
-              FieldSpec("width_kpa", "kPa", "width of the opening step", DEFAULT_WIDTH_KPA),
-              FieldSpec("law", "", f"flow law when open, one of {CHECK_VALVE_LAWS}", "linear"),
-              FieldSpec("sqrt_eps_kpa", "kPa", "regularisation scale (orifice law)", DEFAULT_SQEPS))
-    NODE_ROLES = ("a", "b")
 
     name: str
-    a: str
-    b: str
-    cracking_kpa: float
-    g: float
-    width_kpa: float = DEFAULT_WIDTH_KPA
-    law: str = "linear"
-    sqrt_eps_kpa: float = DEFAULT_SQEPS
+    a: str = node_field(help="inlet: flow goes from a to b")
+    b: str = node_field(help="outlet")
+    cracking_kpa: float = param(unit="kPa", help="pressure difference a - b at which flow starts (1 % open; half "
+                                "open 2.30 x width_kpa above, fully open 12.3 x above)")
+    g: float = param(unit="SLPM/kPa or SLPM/kPa^0.5", help="conductance when open (linear or orifice law)")
+    width_kpa: float = param(DEFAULT_WIDTH_KPA, unit="kPa", help="width of the opening step")
+    law: str = param("linear", role="choice", help=f"flow law when open, one of {CHECK_VALVE_LAWS}")
+    sqrt_eps_kpa: float = param(DEFAULT_SQEPS, unit="kPa", help="regularisation scale (orifice law)")
 
     def __post_init__(self) -> None:
         two_nodes(self, "check valve")
-        object.__setattr__(self, "cracking_kpa", check_number(f"{self.name}.cracking_kpa", self.cracking_kpa, nonneg=True))
-        object.__setattr__(self, "g", check_number(f"{self.name}.g", self.g, positive=True))
-        object.__setattr__(self, "width_kpa", check_number(f"{self.name}.width_kpa", self.width_kpa, positive=True))
+        set_number(self, "cracking_kpa", nonneg=True)
+        set_number(self, "g", positive=True)
+        set_number(self, "width_kpa", positive=True)
         if self.cracking_kpa < CRACK_WIDTHS * self.width_kpa:
             # the smooth step must be shut at dp <= 0: 0.70 widths below the cracking pressure it
             # is 0.25 % open, so the backflow stays below 0.25 % of g |dp|
             raise ParameterError(f"{self.name}.cracking_kpa: must be at least {CRACK_WIDTHS:.2f} x width_kpa "
                                  f"({CRACK_WIDTHS * self.width_kpa:.3g} kPa) so that the valve is shut against "
-                                 f"backflow, got {self.cracking_kpa:g}; lower width_kpa for a smaller cracking pressure")
+                                 f"backflow, got {self.cracking_kpa:g}; lower width_kpa for a smaller cracking "
+                                 "pressure")
         if self.law not in CHECK_VALVE_LAWS:
             raise ParameterError(f"{self.name}.law: expected one of {CHECK_VALVE_LAWS}, got {self.law!r}")
-        object.__setattr__(self, "sqrt_eps_kpa", check_number(f"{self.name}.sqrt_eps_kpa", self.sqrt_eps_kpa, positive=True))
+        set_number(self, "sqrt_eps_kpa", positive=True)
 
     def laws(self, s):
         from analog.model import laws as lw
