@@ -101,8 +101,9 @@ def test_the_toy_runs_the_single_valve_through_simulate_valve_and_agrees_with_sc
     assert runs[TOY].backend == TOY and runs[TOY].stats["steps"] > 100
     got, ref = _metrics(runs[TOY]), _metrics(runs["scipy"])
     assert got.mode == ref.mode == "oscillation"
-    assert got.period_s == pytest.approx(ref.period_s, rel=1e-4)
-    assert got.dp_max_kpa == pytest.approx(ref.dp_max_kpa, rel=1e-4)
+    # measured: the periods agree to 3e-8, the peaks to 5e-6 (RK45 at rtol 1e-9 against LSODA at 1e-8)
+    assert got.period_s == pytest.approx(ref.period_s, rel=1e-6)
+    assert got.dp_max_kpa == pytest.approx(ref.dp_max_kpa, rel=5e-5)
     assert got.dp_min_kpa == pytest.approx(ref.dp_min_kpa, rel=1e-3, abs=1e-3)
 
 
