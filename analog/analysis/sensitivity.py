@@ -7,16 +7,19 @@ the parameter that dominates it.
 Method, as the output states it:
 
 - range: the output at the nominal point, at both ends of every parameter's interval (others
-  nominal), at the 2^d corners of the box (when d <= ``MAX_CORNER_DIM``) and at N points of a
-  Latin hypercube (seeded); min and max over those that give a value;
+  nominal), at the 2^d corners of the box (when d <= ``MAX_CORNER_DIM``) and at the points of
+  the global indices below; min and max over those that give a value;
 - derivatives: central differences at the nominal point with steps h = the half-width of the
   interval and h/2, combined by Richardson extrapolation (4 D(h/2) - D(h))/3, with
   |D(h/2) - D(h)|/3 as the error estimate (large when the output bends inside the interval);
   reported as dy/dp, as the elasticity d ln y/d ln p and as the change over one half-width;
 - dominance: the span |y(hi) - y(lo)| of each one-at-a-time variation and its share of the
-  box's range; beside it the first-order variance share of a linear fit over the corner and
-  hypercube samples (each parameter uniform and independent over its interval), with the
-  fit's R^2.
+  box's range;
+- global indices (``global_sensitivity``, SALib; each parameter uniform and independent over
+  its interval): Sobol' first-order and total indices on Saltelli's sampling with base N
+  (N (d + 2) points) and their bootstrap confidence intervals, and Morris mu*, sigma from N
+  trajectories (N (d + 1) points), both seeded; none where a point of theirs gives no value
+  or the output does not vary.
 """
 
 from __future__ import annotations
@@ -37,6 +40,9 @@ from analog.model.vocabulary import canonical, value_of, with_values
 from analog.analysis.bifurcation import cycle_fold, stable_cycle_exists
 from analog.analysis.design import psi_cusp
 from analog.analysis.equilibria import equilibria
+from analog.analysis.global_sensitivity import (CONF_LEVEL, MORRIS_LEVELS, MorrisIndices, SobolIndices,
+                                                check_base_samples, morris_indices, morris_points, sobol_indices,
+                                                sobol_points)
 from analog.analysis.inflow import stable_cycle
 from analog.analysis.sensitivity_points import OUTPUT_POINTS
 from analog.analysis.stability import regulation_damping
@@ -277,8 +283,10 @@ class ParamEffect:
     """What one parameter does to the output: the one-at-a-time values at the ends of its
     interval and their span (output units) and share of the box's range; the local derivative
     dy/dp (output units per parameter unit) with its error estimate, the elasticity
-    d ln y/d ln p and the change over one half-width; the first-order variance share of the
-    linear fit (None with too few samples)."""
+    d ln y/d ln p and the change over one half-width; the Sobol' first-order and total indices
+    (shares of the output's variance) with the half-widths of their confidence intervals, and
+    Morris mu* (with its half-width) and sigma (output units per full interval); None where
+    the global indices were not computed (``Sensitivity.global_note`` says why)."""
 
     name: str
     nominal: float
@@ -293,7 +301,13 @@ class ParamEffect:
     derivative_error: float
     elasticity: float
     change_per_half_width: float
-    variance_share: float | None
+    s1: float | None = None
+    s1_conf: float | None = None
+    st: float | None = None
+    st_conf: float | None = None
+    mu_star: float | None = None
+    mu_star_conf: float | None = None
+    sigma: float | None = None
 
     def as_dict(self) -> dict:
         """Plain dict for JSON."""
@@ -303,8 +317,12 @@ class ParamEffect:
 @dataclass(frozen=True, kw_only=True)
 class Sensitivity:
     """The result: the output at the nominal point and its range over the box (with the
-    parameter values of the extremes), the effect of each parameter, the dominant one, how many
-    evaluations of each kind were made (and how many gave no value), and the samples."""
+    parameter values of the extremes), the effect of each parameter, the dominant one (by the
+    one-at-a-time span; beside it the largest total Sobol' index and the largest Morris mu*,
+    None without them), how many evaluations of each kind were made (and how many gave no
+    value), the base sample N of the global indices (0: none) and their confidence level, why
+    a global index is missing (empty when none is), and the samples (corners and Saltelli's
+    points with their values)."""
 
     output: str
     symbol: str
@@ -316,9 +334,14 @@ class Sensitivity:
     at_maximum: dict
     effects: tuple[ParamEffect, ...]
     dominant: str
-    linear_r2: float | None
+    dominant_total: str | None
+    dominant_morris: str | None
     n_corners: int
-    n_lhs: int
+    n_base: int
+    n_saltelli: int
+    n_morris: int
+    conf_level: float
+    global_note: str
     n_evaluations: int
     n_failed: int
     samples: tuple[tuple[dict, float], ...]
@@ -336,10 +359,13 @@ class Sensitivity:
 
 
 METHOD = ("range: min/max of the output at the nominal point, both ends of each interval (one at a time), "
-          "{corners} and {lhs} Latin-hypercube points (seed {seed}); derivatives: central differences at "
+          "{corners} and the points of the global indices; derivatives: central differences at "
           "steps h and h/2 (h = half-width) with Richardson extrapolation, error |D(h/2) - D(h)|/3; "
-          "dominance: the one-at-a-time span as a share of the range, beside the first-order variance "
-          "share of a linear fit over the corner and hypercube samples")
+          "dominance: the one-at-a-time span as a share of the range; global indices (SALib, each parameter "
+          "uniform and independent over its interval): {global_}")
+GLOBAL = ("Sobol' first-order S1 and total ST on Saltelli's sampling, base N = {n} ({saltelli} points, scrambled "
+          "Sobol' sequence, seed {seed}), {conf:g} % bootstrap intervals; Morris mu*, sigma from {n} trajectories "
+          "on {levels} levels ({morris} points, seed {seed})")
 
 
 def _key(point: dict[str, float]) -> tuple:
@@ -350,29 +376,33 @@ def sensitivity(system: ValveSystem, output: str | Output, ranges: list[ParamRan
                 seed: int = 0, settings: FlowSettings = FlowSettings(),
                 progress: Callable[[int, int], None] | None = None) -> Sensitivity:
     """The sensitivity of ``output`` at ``system`` over the box ``ranges`` (module docstring),
-    with ``samples`` Latin-hypercube points besides the corners. ``progress(done, total)`` is
-    called after each evaluation. ParameterError when the output has no value at the nominal point."""
+    with ``samples`` the base N of the global indices (0 or a power of 2 >= 4; 0: none) and
+    ``seed`` their seed (>= 0). ``progress(done, total)`` is called after each evaluation.
+    ParameterError when the output has no value at the nominal point."""
     t0 = time.perf_counter()
     out = output if isinstance(output, Output) else output_named(output)
     if samples < 0:
         raise ParameterError(f"samples: must be >= 0, got {samples}")
+    check_base_samples(samples)
+    if seed < 0:
+        raise ParameterError(f"seed: must be >= 0, got {seed}")
     names = [r.name for r in ranges]
     nominal = {r.name: r.nominal for r in ranges}
     d = len(ranges)
     corners = [dict(zip(names, c)) for c in itertools.product(*[(r.lo, r.hi) for r in ranges])] \
         if d <= MAX_CORNER_DIM else []
-    lhs = []
-    if samples:
-        from scipy.stats import qmc
-        u = qmc.LatinHypercube(d=d, seed=seed).random(samples)
-        lhs = [{r.name: r.lo + float(ui) * (r.hi - r.lo) for r, ui in zip(ranges, row)} for row in u]
+    bounds = [(r.name, r.lo, r.hi) for r in ranges]
+    x_sobol = sobol_points(bounds, samples, seed) if samples else np.empty((0, d))
+    x_morris = morris_points(bounds, samples, seed) if samples else np.empty((0, d))
+    saltelli = [dict(zip(names, map(float, row))) for row in x_sobol]
+    morris = [dict(zip(names, map(float, row))) for row in x_morris]
     oat = {}
     for r in ranges:
         oat[r.name] = [dict(nominal, **{r.name: r.lo}), dict(nominal, **{r.name: r.hi})]
     steps = {r.name: [dict(nominal, **{r.name: r.nominal + s * h})
                       for h in (r.half_width, 0.5 * r.half_width) for s in (1, -1)] for r in ranges}
     plan = [nominal] + [p for ps in oat.values() for p in ps] + [p for ps in steps.values() for p in ps] \
-        + corners + lhs
+        + corners + saltelli + morris
     total = len({_key(p) for p in plan})
     cache: dict[tuple, float] = {}
     hint: list[float | None] = [None]
@@ -405,55 +435,63 @@ def sensitivity(system: ValveSystem, output: str | Output, ranges: list[ParamRan
         else:
             deriv = err = math.nan
         effects_raw.append((r, ylo, yhi, deriv, err))
-    sampled = [(p, y(p)) for p in corners + lhs]
-    inside += sampled
+    sampled = [(p, y(p)) for p in corners + saltelli]
+    y_morris = [y(p) for p in morris]
+    inside += sampled + list(zip(morris, y_morris))
     good = [(p, v) for p, v in inside if math.isfinite(v)]
     ys = np.array([v for _, v in good])
     i_min, i_max = int(np.argmin(ys)), int(np.argmax(ys))
     y_range = float(ys[i_max] - ys[i_min])
-    shares, r2 = _variance_shares(ranges, [(p, v) for p, v in sampled if math.isfinite(v)])
+    y_sobol = np.array([v for _, v in sampled[len(corners):]])
+    si, mi, note = _global_indices(bounds, samples, seed, x_sobol, y_sobol, x_morris, np.array(y_morris))
     effects = []
-    for (r, ylo, yhi, deriv, err), share in zip(effects_raw, shares):
+    for i, (r, ylo, yhi, deriv, err) in enumerate(effects_raw):
+        glob = {}
+        if si is not None:
+            glob.update(s1=si.s1[i], s1_conf=si.s1_conf[i], st=si.st[i], st_conf=si.st_conf[i])
+        if mi is not None:
+            glob.update(mu_star=mi.mu_star[i], mu_star_conf=mi.mu_star_conf[i], sigma=mi.sigma[i])
         span = abs(yhi - ylo) if math.isfinite(ylo) and math.isfinite(yhi) else math.nan
         effects.append(ParamEffect(
             name=r.name, nominal=r.nominal, lo=r.lo, hi=r.hi, source=r.source, y_lo=ylo, y_hi=yhi, span=span,
             share_of_range=span / y_range if y_range > 0 else math.nan, derivative=deriv, derivative_error=err,
             elasticity=deriv * r.nominal / y0 if r.nominal != 0 and y0 != 0 else math.nan,
-            change_per_half_width=deriv * r.half_width, variance_share=share))
+            change_per_half_width=deriv * r.half_width, **glob))
     spans = [e.span if math.isfinite(e.span) else -1.0 for e in effects]
     dominant = effects[int(np.argmax(spans))].name
     n_failed = sum(1 for v in cache.values() if not math.isfinite(v))
     corners_text = f"the {len(corners)} corners of the box" if corners else \
         f"no corners (d = {d} > {MAX_CORNER_DIM})"
+    global_text = GLOBAL.format(n=samples, saltelli=len(saltelli), morris=len(morris), seed=seed,
+                                conf=100 * CONF_LEVEL, levels=MORRIS_LEVELS) if samples else "none (base N = 0)"
     return Sensitivity(output=out.name, symbol=out.symbol, unit=out.unit, nominal_value=y0,
                        minimum=float(ys[i_min]), maximum=float(ys[i_max]), at_minimum=good[i_min][0],
-                       at_maximum=good[i_max][0], effects=tuple(effects), dominant=dominant, linear_r2=r2,
-                       n_corners=len(corners), n_lhs=len(lhs), n_evaluations=len(cache), n_failed=n_failed,
-                       samples=tuple(sampled), method=METHOD.format(corners=corners_text, lhs=len(lhs), seed=seed),
+                       at_maximum=good[i_max][0], effects=tuple(effects), dominant=dominant,
+                       dominant_total=None if si is None else names[int(np.argmax(si.st))],
+                       dominant_morris=None if mi is None else names[int(np.argmax(mi.mu_star))],
+                       n_corners=len(corners), n_base=samples, n_saltelli=len(saltelli), n_morris=len(morris),
+                       conf_level=CONF_LEVEL, global_note=note, n_evaluations=len(cache), n_failed=n_failed,
+                       samples=tuple(sampled), method=METHOD.format(corners=corners_text, global_=global_text),
                        paper=out.paper, paper_says=out.paper_says, seconds=time.perf_counter() - t0)
 
 
-def _variance_shares(ranges: list[ParamRange], sampled: list[tuple[dict, float]]) -> tuple[list, float | None]:
-    """First-order variance shares of a linear least-squares fit y ~ a + sum b_i z_i over the
-    samples (z_i the parameter scaled to -1..1 over its interval): b_i^2/3 over the fit's
-    variance for independent uniform parameters plus the residual variance, and the fit's R^2;
-    Nones when the samples are too few (< d + 2) or the output does not vary."""
-    d = len(ranges)
-    if len(sampled) < d + 2:
-        return [None] * d, None
-    x = np.array([[p[r.name] for r in ranges] for p, _ in sampled])
-    yv = np.array([v for _, v in sampled])
-    sd = yv.std()
-    if sd == 0:
-        return [None] * d, None
-    # scale each column to its interval so the fit is well conditioned
-    z = (x - [r.nominal for r in ranges]) / [r.half_width if r.half_width > 0 else 1.0 for r in ranges]
-    a = np.column_stack([np.ones(len(z)), z])
-    coef, *_ = np.linalg.lstsq(a, yv, rcond=None)
-    fit = a @ coef
-    r2 = float(1 - ((yv - fit) ** 2).sum() / ((yv - yv.mean()) ** 2).sum())
-    # each parameter uniform over its interval (z uniform on -1..1, variance 1/3), independent:
-    # the linear part's variance splits into b_i^2/3; the residual is the rest
-    parts = coef[1:] ** 2 / 3.0
-    total = parts.sum() + float(((yv - fit) ** 2).mean())
-    return [float(p / total) for p in parts], r2
+def _global_indices(bounds, n: int, seed: int, x_sobol: np.ndarray, y_sobol: np.ndarray, x_morris: np.ndarray,
+                    y_morris: np.ndarray) -> tuple[SobolIndices | None, MorrisIndices | None, str]:
+    """The Sobol' and Morris indices from the values at their points, each None (with the
+    reason, for the output) where a point gave no value or the output does not vary: SALib's
+    estimators take neither a gap nor a constant."""
+    if not n:
+        return None, None, ""
+    notes = []
+
+    def usable(label: str, yv: np.ndarray) -> bool:
+        bad = int(np.count_nonzero(~np.isfinite(yv)))
+        if bad:
+            notes.append(f"no {label}: {bad} of its {len(yv)} points without a value")
+        elif np.ptp(yv) == 0:
+            notes.append(f"no {label}: the output is the same at all its {len(yv)} points")
+        return not bad and np.ptp(yv) > 0
+
+    si = sobol_indices(bounds, y_sobol, seed) if usable("Sobol' indices", y_sobol) else None
+    mi = morris_indices(bounds, x_morris, y_morris, seed) if usable("Morris indices", y_morris) else None
+    return si, mi, "; ".join(notes)
