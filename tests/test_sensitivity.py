@@ -1,7 +1,8 @@
 """``analog analyze sensitivity`` and ``analysis.sensitivity``: the rounding
 interval of the printed constants, derivatives with a known analytic value, the claim of the
-issue about psi_cusp and b_min over the k_s x k_R box, and bad input. Boxes of one or two
-parameters and no hypercube samples keep each test to a few seconds."""
+issue about psi_cusp and b_min over the k_s x k_R box, the global indices of b_min against its
+one-at-a-time spans, and bad input. Boxes of one to three parameters and few or no global
+samples keep each test to seconds."""
 
 from __future__ import annotations
 
@@ -107,15 +108,38 @@ def test_issue_claim_psi_cusp_is_ill_conditioned_b_min_is_not():
     assert all(0.8 < e.elasticity < 1.2 for e in b.effects)
 
 
+def test_global_indices_of_b_min_agree_with_its_one_at_a_time_spans():
+    """Over Table 1's x_open x C0 x k_R box b_min's one-at-a-time spans are 542, 207 and 41
+    N s/mm (x_open dominant), nearly additive: the Sobol' indices are shares in [0, 1] up to
+    their intervals, S1 sums to about 1 (little interaction) and ST ranks the parameters as
+    the spans do; Morris mu* (per full interval) is close to each span, and for C0, in which
+    b_min is proportional (Eq. 35), within 10 % of it. Measured at N = 32, seeds 0-2: S1 sums
+    0.90-1.05, ST 0.83-0.87, 0.13-0.15, 0.005; mu*(C0) 193-205 against a span of 206.7."""
+    s = ValveSystem(preset("initial"), 15.0)
+    res = sensitivity(s, "b_min", _box(s, "initial", "x_open", "c0", "k_r"), samples=32, seed=0)
+    assert res.global_note == "" and res.n_saltelli == 32 * 5 and res.n_morris == 32 * 4
+    eff = {e.name: e for e in res.effects}
+    for e in res.effects:
+        assert -e.s1_conf <= e.s1 <= 1 + e.s1_conf and -e.st_conf <= e.st <= 1 + e.st_conf, e
+    assert sum(e.s1 for e in res.effects) <= 1.1
+    assert res.dominant == res.dominant_total == res.dominant_morris == "x_open_mm"
+    assert eff["x_open_mm"].st > eff["c0"].st > eff["k_r"].st
+    assert eff["c0"].mu_star == pytest.approx(eff["c0"].span, rel=0.1)
+    assert all(e.mu_star == pytest.approx(e.span, rel=0.2) for e in res.effects)
+
+
 def test_cli_json_and_figure(capsys, tmp_path):
     rc = main(["analyze", "sensitivity", "--output", "b_min", "--param", "k_s", "--param", "c0=0.055:0.065",
                "--samples", "4", "--json", "--out", str(tmp_path)])
     assert rc == 0
     out = json.loads(capsys.readouterr().out)
     assert out["model"] == "initial" and out["q_in_slpm"] == 15.0   # the paper's point for b_min
-    assert out["dominant"] == "c0" and out["n_lhs"] == 4 and out["n_corners"] == 4
+    assert out["dominant"] == "c0" and out["n_corners"] == 4
+    assert out["n_base"] == 4 and out["n_saltelli"] == 4 * 4 and out["n_morris"] == 4 * 3   # N (d + 2), N (d + 1)
+    assert out["dominant_morris"] == "c0"
+    assert all(e["st"] is not None and e["mu_star"] is not None for e in out["effects"])
     assert {e["name"] for e in out["effects"]} == {"k_s", "c0"}
-    assert "Richardson" in out["method"]
+    assert "Richardson" in out["method"] and "Saltelli" in out["method"]
     assert (tmp_path / "sensitivity.png").stat().st_size > 10_000
     assert json.loads((tmp_path / "sensitivity.json").read_text())["nominal_value"] == out["nominal_value"]
 
@@ -129,6 +153,8 @@ def test_cli_json_and_figure(capsys, tmp_path):
     ["--param", "rho=0.5:1.5"],               # beyond rho's valid values
     ["--param", "k_s", "--param", "k_s"],
     ["--samples", "-1"],
+    ["--samples", "6"],                       # the Sobol' sequence's base must be a power of 2
+    ["--seed", "-1"],
     ["--output", "b_min", "--rho", "1", "--qin", "1"],  # below Q-_reg (Eq. 38): no equilibrium to take b_min of
 ])
 def test_bad_input_exits_2_with_one_line(capsys, argv):

@@ -497,9 +497,13 @@ def cmd_sensitivity(args) -> int:
     out = output_named(args.output)
     _sensitivity_point(args, out)
     system = _analysis_system(args)
+    from analog.analysis.global_sensitivity import check_base_samples
     if args.samples is not None and args.samples < 0:
         raise ParameterError(f"samples: must be >= 0, got {args.samples}")
-    samples = args.samples if args.samples is not None else (0 if out.costly else 32)
+    samples = args.samples if args.samples is not None else (0 if out.costly else 16)
+    check_base_samples(samples)
+    if args.seed < 0:
+        raise ParameterError(f"seed: must be >= 0, got {args.seed}")
     specs = [parse_param(t) for t in args.param] or [(n, None, None) for n in default_names(args.model, out)]
     ranges = make_ranges(system, args.model, specs)
     from tqdm import tqdm
@@ -522,17 +526,20 @@ def cmd_sensitivity(args) -> int:
     if out.paper_says:
         lines.append(f"  the paper: {out.paper_says}")
     lines.append(f"  {'parameter':11s} {'interval':>22s}  {'y(lo)':>9s} {'y(hi)':>9s} {'span':>9s} {'share':>6s}  "
-                 f"{'dy/dp':>10s} {'+-':>7s} {'d ln y/d ln p':>13s} {'x half-width':>12s} {'var.share':>9s}")
-    for e in sorted(res.effects, key=lambda e: -(e.span if math.isfinite(e.span) else -1)):
-        share = "-" if e.variance_share is None else f"{e.variance_share:.3f}"
+                 f"{'dy/dp':>10s} {'+-':>7s} {'d ln y/d ln p':>13s} {'x half-width':>12s}")
+    ranked = sorted(res.effects, key=lambda e: -(e.span if math.isfinite(e.span) else -1))
+    for e in ranked:
         lines.append(f"  {e.name:11s} {f'{e.lo:.6g}..{e.hi:.6g}':>22s}  {_fmt(e.y_lo, '.5g'):>9} "
                      f"{_fmt(e.y_hi, '.5g'):>9} "
                      f"{_fmt(e.span, '.4g'):>9} {_fmt(e.share_of_range, '.3f'):>6}  {_fmt(e.derivative, '.4g'):>10} "
                      f"{_fmt(e.derivative_error, '.1g'):>7} {_fmt(e.elasticity, '.3f'):>13} "
-                     f"{_fmt(e.change_per_half_width, '+.4g'):>12} {share:>9}")
+                     f"{_fmt(e.change_per_half_width, '+.4g'):>12}")
+    if res.n_base:
+        lines += _global_lines(res, ranked)
     lines.append("  intervals: " + "; ".join(f"{e.name}: {e.source}" for e in res.effects))
-    lines.append(f"  dominant: {res.dominant}" + ("" if res.linear_r2 is None else
-                                                  f"; linear fit over the samples R^2 = {res.linear_r2:.4f}"))
+    lines.append(f"  dominant: {res.dominant} (one-at-a-time span)"
+                 + ("" if res.dominant_total is None else f"; by the total Sobol' index: {res.dominant_total}")
+                 + ("" if res.dominant_morris is None else f"; by Morris mu*: {res.dominant_morris}"))
     lines.append("  extremes: min at " + ", ".join(f"{k}={x:.6g}" for k, x in res.at_minimum.items())
                  + "; max at " + ", ".join(f"{k}={x:.6g}" for k, x in res.at_maximum.items()))
     lines.append(f"  method: {res.method}")
@@ -542,6 +549,24 @@ def cmd_sensitivity(args) -> int:
         return sensitivity_figure(res, f"{args.model} model: sensitivity of {out.symbol} [{u}] to "
                                        f"{', '.join(r.name for r in ranges)}")
     return _emit(args, payload, "\n".join(lines), fig, "sensitivity")
+
+
+def _global_lines(res, ranked) -> list[str]:
+    """The table of the global indices (Sobol' S1, ST with their interval half-widths, Morris
+    mu* with its half-width and sigma), in the order of the one-at-a-time table."""
+    ci = f"{100 * res.conf_level:g} %"
+    lines = [f"  global, each parameter uniform over its interval: Sobol' (base N = {res.n_base}, "
+             f"{res.n_saltelli} points; +- the {ci} interval), Morris ({res.n_base} trajectories, {res.n_morris} "
+             f"points; mu*, sigma in {res.unit} per full interval)"]
+    if res.global_note:
+        lines.append(f"  {res.global_note}")
+    lines.append(f"  {'parameter':11s} {'S1':>7s} {'+-':>6s} {'ST':>7s} {'+-':>6s}  {'mu*':>10s} {'+-':>8s} "
+                 f"{'sigma':>10s}")
+    for e in ranked:
+        lines.append(f"  {e.name:11s} {_fmt(e.s1, '.3f'):>7} {_fmt(e.s1_conf, '.3f'):>6} {_fmt(e.st, '.3f'):>7} "
+                     f"{_fmt(e.st_conf, '.3f'):>6}  {_fmt(e.mu_star, '.4g'):>10} {_fmt(e.mu_star_conf, '.2g'):>8} "
+                     f"{_fmt(e.sigma, '.4g'):>10}")
+    return lines
 
 
 def cmd_figures(args) -> int:
@@ -636,8 +661,9 @@ def register(sub) -> None:
     p.add_argument("--confirm-backend", choices=("scipy", "compiled", "spice"), default="compiled",
                    help="back end of the confirming transients (default compiled)")
     p.set_defaults(func=cmd_inflow)
-    p = what.add_parser("sensitivity", help="range, local derivatives and dominant parameter of an output over the "
-                                            "rounding intervals of the printed constants (or given ranges)")
+    p = what.add_parser("sensitivity", help="range, local derivatives, Sobol' and Morris indices and dominant "
+                                            "parameter of an output over the rounding intervals of the printed "
+                                            "constants (or given ranges)")
     _common(p)
     from analog.analysis.sensitivity_points import OUTPUT_POINTS   # not the analysis: no numpy, scipy for a parser
     p.add_argument("--output", choices=sorted(OUTPUT_POINTS), default="psi_cusp",
@@ -648,8 +674,9 @@ def register(sub) -> None:
                    help="a parameter to vary (repeatable), over LO..HI or the rounding interval of its printed "
                         "value (default: every constant the model's table prints that the output depends on)")
     p.add_argument("--samples", type=int, default=None,
-                   help="Latin-hypercube points besides the corners (default 32; 0 for period and lpc)")
-    p.add_argument("--seed", type=int, default=0, help="seed of the Latin hypercube (default 0)")
+                   help="base N of the global indices, 0 or a power of 2 >= 4: Saltelli's N (d + 2) points for "
+                        "Sobol' S1, ST and N Morris trajectories (default 16; 0, none, for period and lpc)")
+    p.add_argument("--seed", type=int, default=0, help="seed of the Sobol' and Morris samples (default 0)")
     p.set_defaults(func=cmd_sensitivity)
     p = what.add_parser("fit", help="fit the conductance (or any fields) to dp(Q_out) data from CSV")
     _common(p)
