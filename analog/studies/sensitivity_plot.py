@@ -86,13 +86,18 @@ def _morris_panel(ax, res, unit: str) -> None:
     if any(e.mu_star is None for e in res.effects):
         _no_indices(ax, res, "Morris indices")
         return
-    for e in res.effects:
+    # names alternately above and below their points: neighbours in mu* would overprint
+    for i, e in enumerate(sorted(res.effects, key=lambda e: e.mu_star)):
         ax.errorbar([e.mu_star], [e.sigma], xerr=[e.mu_star_conf], fmt="o", color="tab:green", ecolor="0.5",
                     ms=5, capsize=2)
-        ax.annotate(e.name, (e.mu_star, e.sigma), textcoords="offset points", xytext=(4, 3), fontsize=7)
-    top = max(max(e.mu_star for e in res.effects), max(e.sigma for e in res.effects))
+        ax.annotate(e.name, (e.mu_star, e.sigma), textcoords="offset points", xytext=(4, 4 if i % 2 else -10),
+                    fontsize=7)
+    top = max(e.mu_star + e.mu_star_conf for e in res.effects)
     ax.plot([0, top], [0, top], color="0.7", lw=0.8, ls=":", label="sigma = mu*")
-    ax.set_xlabel("mu*, mean |elementary effect| (per full interval)" + unit)
+    # the sigmas' own scale (the diagonal, a guide, is cut): sigma is often a small part of mu*
+    ax.set_xlim(0, 1.1 * top)
+    ax.set_ylim(0, 1.3 * max(e.sigma for e in res.effects) or 1.0)
+    ax.set_xlabel("mu*, mean |elementary effect| per full interval" + unit)
     ax.set_ylabel("sigma (per full interval)" + unit)
     ax.set_title(f"Morris screening, {res.n_base} trajectories ({res.n_morris} points)", fontsize=9)
     ax.legend(fontsize=7, loc="upper left")
