@@ -372,7 +372,7 @@ def _key(point: dict[str, float]) -> tuple:
     return tuple(sorted((k, float(f"{v:.12g}")) for k, v in point.items()))
 
 
-def sensitivity(system: ValveSystem, output: str | Output, ranges: list[ParamRange], samples: int = 32,
+def sensitivity(system: ValveSystem, output: str | Output, ranges: list[ParamRange], samples: int = 16,
                 seed: int = 0, settings: FlowSettings = FlowSettings(),
                 progress: Callable[[int, int], None] | None = None) -> Sensitivity:
     """The sensitivity of ``output`` at ``system`` over the box ``ranges`` (module docstring),
