@@ -9,11 +9,12 @@ assembled ODE).
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from dataclasses import dataclass
-from functools import cached_property, lru_cache, cache
-from typing import TYPE_CHECKING, Mapping
+from functools import cache, cached_property
+from typing import TYPE_CHECKING
 
-from analog.circuit.elements.base import Element, FieldSpec, Flow, Laws, two_nodes
+from analog.circuit.elements.base import Element, Flow, Laws, node_field, param, two_nodes
 from analog.model.checks import check_number
 from analog.model.params import ParameterError
 
@@ -44,17 +45,14 @@ class Custom(Element):
 
     KIND = "custom"
     SUMMARY = "user-defined flow law Q(dp, pa, pb) written as text (docs/scenes.md, user-defined elements)"
-    FIELDS = (FieldSpec("a", "node", "upstream node: dp = p(a) - p(b)"),
-              FieldSpec("b", "node", "downstream node (atm for a flow to the atmosphere)"),
-              FieldSpec("flow", "SLPM", "the law: flow from a to b in dp, pa, pb (kPa) and the params"),
-              FieldSpec("params", "table", "parameters of the law, name = number", {}))
-    NODE_ROLES = ("a", "b")
 
     name: str
-    a: str
-    b: str
-    flow: str | sp.Expr
-    params: Mapping[str, float] | tuple = ()
+    a: str = node_field(help="upstream node: dp = p(a) - p(b)")
+    b: str = node_field(help="downstream node (atm for a flow to the atmosphere)")
+    flow: str | sp.Expr = param(unit="SLPM", role="text",
+                                help="the law: flow from a to b in dp, pa, pb (kPa) and the params")
+    params: Mapping[str, float] | tuple = param({}, unit="table", role="table",
+                                                help="parameters of the law, name = number")
 
     def __post_init__(self) -> None:
         two_nodes(self, "custom element")
@@ -62,14 +60,15 @@ class Custom(Element):
         if isinstance(raw, Mapping):
             raw = tuple(raw.items())
         if not isinstance(raw, tuple) or not all(isinstance(p, tuple) and len(p) == 2 for p in raw):
-            raise ParameterError(f"{self.name}.params: expected a table of name = number, got {type(self.params).__name__}")
+            raise ParameterError(f"{self.name}.params: expected a table of name = number, "
+                                 f"got {type(self.params).__name__}")
         pairs = tuple((k, check_number(f"{self.name}.params.{k}", v)) for k, v in raw)
         if len({k for k, _ in pairs}) != len(pairs):
             raise ParameterError(f"{self.name}.params: a parameter is given twice")
         object.__setattr__(self, "params", pairs)
         from analog.model.law_text import check_param_names
         check_param_names(self.parameters, variables(), f"{self.name}.params")
-        self.law   # parse now: a bad law is refused where the element is made
+        _ = self.law   # parse now: a bad law is refused where the element is made
 
     @property
     def parameters(self) -> dict[str, float]:
