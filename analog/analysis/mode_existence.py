@@ -51,7 +51,8 @@ class ModeExistence:
 
     def method(self) -> str:
         """How the map was obtained, in one sentence."""
-        return (f"mode map on {len(self.values2)} x {len(self.values)} cells: oscillation from the closed start "
+        return (f"mode map on {len(self.values)} x {len(self.values2)} cells ({self.param} x {self.param2}): "
+                f"oscillation from the closed start "
                 f"({self.duration_s:g} s compiled runs in one batch), steady modes from the stable equilibria")
 
     def as_dict(self) -> dict:

@@ -14,7 +14,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 from analog.analysis.continuation import core
-from analog.analysis.continuation.record import Continuation
+from analog.analysis.continuation.record import Branch, Continuation
 from analog.analysis.mode_existence import ModeExistence
 from analog.model.params import ValveSystem
 
@@ -41,9 +41,27 @@ class BifurcationPlane:
     def param2(self) -> str:
         return self.run.param2 or ""
 
-    def curves(self, kind: str) -> list:
-        """The traced curves of one kind (``CURVES``)."""
-        return [b for b in self.run.branches if b.kind == kind]
+    def curves(self, kind: str) -> list[Branch]:
+        """The traced curves of one kind (``CURVES``), each in one piece: a curve traced both ways
+        from one special point comes as two branches that start at that point; they are joined
+        (the first reversed), with the special points and the status of both."""
+        found = [b for b in self.run.branches if b.kind == kind]
+        out, used = [], set()
+        for i, a in enumerate(found):
+            if i in used:
+                continue
+            partner = next((j for j in range(i + 1, len(found)) if j not in used and found[j].points and a.points
+                            and found[j].points[0] == a.points[0]), None)
+            if partner is None:
+                out.append(a)
+                continue
+            used.add(partner)
+            b = found[partner]
+            status = a.status if a.status == b.status else f"{a.status} / {b.status}"
+            message = a.message if a.message == b.message else "; ".join(m for m in (a.message, b.message) if m)
+            out.append(Branch(kind, a.param, a.param2, a.branches, a.points[::-1] + b.points[1:],
+                              a.special + b.special, status, message))
+        return out
 
     def codim_two(self) -> list[dict]:
         """The codimension-two points met on the curves (BT, GH, CP), once each."""

@@ -113,7 +113,8 @@ def _traced_two_parameter(args, system) -> int:
         if not found:
             lines.append(f"{name}: none traced")
             continue
-        lines.append(f"{name}: {len(found)} curve{'s' if len(found) > 1 else ''}")
+        lines.append(f"{name}: {len(found)} curve{'s' if len(found) > 1 else ''} (each traced both ways from the "
+                     f"point where it was found)")
         for b in found:
             xs = [pt[run.param] for pt in b.points]
             ys = [pt[run.param2] for pt in b.points]
@@ -124,7 +125,7 @@ def _traced_two_parameter(args, system) -> int:
     lines.append("codimension two: " + (", ".join(f"{s['type']} at {run.param} = {s[run.param]:.6g}, "
                                                   f"{run.param2} = {s[run.param2]:.6g}" for s in two) or "none met"))
     m = plane.modes
-    lines.append(f"mode map: {len(m.values)} x {len(m.values2)} cells in {m.wall_s:.1f} s"
+    lines.append(f"mode map: {len(m.values)} x {len(m.values2)} cells ({run.param} x {run.param2}) in {m.wall_s:.1f} s"
                  + (f", {m.failed} runs failed" if m.failed else ""))
     lines.append(f"continuation: {run.status} in {run.wall_s:.1f} s" + (f": {run.message}" if run.message else ""))
 
