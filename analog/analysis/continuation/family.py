@@ -54,6 +54,18 @@ def _compiled(args: tuple, exprs: tuple, n_states: int, k_indices: tuple) -> Com
     return Compiled(sp.lambdify(args, list(exprs), "math", cse=True), sp.lambdify(args, jy, "math", cse=True), fk)
 
 
+@lru_cache(maxsize=64)
+def _segment_module(args: tuple, exprs: tuple, n_states: int, groups: tuple):
+    """The generated module of one combination's variational equations (``segment_code``), the
+    same expressions as ``_compiled``'s: f, its Jacobian, and d f / d μ summed over each group
+    of constant indices (one group per parameter)."""
+    from analog.analysis.continuation.segment_code import segment_module
+    ys = args[:n_states]
+    ks = args[len(args) - _n_constants(args):]
+    derivatives = [[sp.Add(*[sp.diff(e, ks[i]) for i in g]) for e in exprs] for g in groups]
+    return segment_module(args, n_states, list(exprs), symbolic_jacobian(list(exprs), ys), derivatives)
+
+
 def _n_constants(args: tuple) -> int:
     return sum(1 for a in args if a.name.startswith("k_"))
 
@@ -174,6 +186,25 @@ class Family:
             args = (*y, *const)
             return np.column_stack([np.sum([c.fk[i](*args) for i in g], axis=0) for g in groups])
         return f, fy, fmu
+
+    def segment_module(self, branches: Sequence[str]):
+        """The compiled variational equations of ``branches`` (``segment_code``; its
+        ``integrate`` takes ``constants(params)``); None when the laws cannot be printed as
+        numba code (a Piecewise), where the caller integrates ``field_at`` instead."""
+        from analog.analysis.continuation.segment_code import SegmentCodeError
+        key = ("segment", tuple(branches))
+        if key not in self._by_combination:
+            try:
+                self._by_combination[key] = _segment_module(self.ode._args, tuple(self.ode.expressions(branches)),
+                                                            self.n, tuple(self.indices))
+            except SegmentCodeError:
+                self._by_combination[key] = None
+        return self._by_combination[key]
+
+    def constants(self, params: Sequence[float]) -> np.ndarray:
+        """The arguments after the states at ``params``: the inputs frozen at t_s, then the
+        constants (as ``field_at`` binds them)."""
+        return np.array([*self.u0, *self.k(params)], float)
 
     def derivative_tensors(self, branches: Sequence[str], y: Sequence[float], params: Sequence[float]
                            ) -> tuple[np.ndarray, np.ndarray]:

@@ -65,9 +65,54 @@ class SegmentError(RuntimeError):
     """A segment's integration failed (the field is not defined along it)."""
 
 
+class SegmentSolution:
+    """A segment's integration as the compiled DOP853 returns it: the step times ``t`` (s),
+    ``nfev`` right-hand sides, and ``sol(t)``, scipy's DOP853 dense output (7th order) of the
+    augmented state at times t (shape (dim,) or (dim, len(t)), states first), evaluated as
+    scipy's ``OdeSolution`` does (the step whose left end is the last one below t)."""
+
+    def __init__(self, ts: np.ndarray, y_old: np.ndarray, coefficients: np.ndarray, nfev: int):
+        self.t, self.nfev = ts, int(nfev)
+        self._y_old, self._f = y_old, coefficients
+
+    def sol(self, t) -> np.ndarray:
+        t = np.asarray(t, float)
+        if not len(self._f):
+            raise ValueError("the segment was integrated without dense output")
+        step = np.clip(np.searchsorted(self.t, np.atleast_1d(t), side="left") - 1, 0, len(self._f) - 1)
+        x = ((np.atleast_1d(t) - self.t[step]) / (self.t[step + 1] - self.t[step]))[:, None]
+        y = np.zeros((len(step), self._f.shape[2]))
+        for i, f in enumerate(self._f[step].transpose(1, 0, 2)[::-1]):
+            y += f
+            y *= x if i % 2 == 0 else 1 - x
+        y += self._y_old[step]
+        return y[0] if t.ndim == 0 else y.T
+
+
 def _segment_flow(family: Family, seg: Segment, y0: np.ndarray, duration: float, params: list[float],
                   dvalues: Sequence[float], dense: bool = False):
-    """(y(T), Φ = dy(T)/dy0, S = dy(T)/dμ_j for each traced parameter, solution) of one segment."""
+    """(y(T), Φ = dy(T)/dy0, S = dy(T)/dμ_j for each traced parameter, solution) of one segment:
+    the compiled DOP853 of ``segment_kernel`` (scipy's steps, in numba) where the family's laws
+    can be printed as numba code, else scipy's ``solve_ivp``."""
+    if not duration > 0:
+        raise SegmentError("a segment's duration is not positive")
+    n, p = family.n, len(dvalues)
+    module = family.segment_module(seg.branches)
+    if module is None:
+        return _scipy_segment_flow(family, seg, y0, duration, params, dvalues, dense)
+    z0 = np.concatenate([np.asarray(y0, float), np.eye(n).ravel(), np.zeros(n * p)])
+    status, z, ts, y_old, coefficients, nfev = module.integrate(
+        z0, float(duration), family.constants(params), np.asarray(dvalues, float), n, p, len(family.indices),
+        RTOL, ATOL, dense)
+    if status != module.OK or not np.all(np.isfinite(z)):
+        raise SegmentError("a segment's integration failed: the step size fell below the spacing of the "
+                           "floats (the field is not defined along it)")
+    return z[:n], z[n:n + n * n].reshape(n, n), z[n + n * n:].reshape(n, p), SegmentSolution(ts, y_old, coefficients, nfev)
+
+
+def _scipy_segment_flow(family: Family, seg: Segment, y0: np.ndarray, duration: float, params: list[float],
+                        dvalues: Sequence[float], dense: bool = False):
+    """``_segment_flow`` through scipy's ``solve_ivp`` (DOP853) and the lambdified field."""
     from scipy.integrate import solve_ivp
     n, p = family.n, len(dvalues)
     f, fy, fmu_all = family.field_at(seg.branches, params)

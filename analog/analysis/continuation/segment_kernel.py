@@ -1,0 +1,231 @@
+"""A segment's variational equations integrated in compiled code: scipy's DOP853, step for step.
+
+The segment flow (``hybrid._segment_flow``) integrates z = [y, Φ (n x n), S (n x p)] with
+z' = [f(y), f_y Φ, f_y S + f_μ · dμ/dm] over a fixed duration, with no events. Through scipy's
+``solve_ivp`` every right-hand side costs ~180 µs of Python (three lambdified calls, array
+building, and scipy's own bookkeeping per stage), so a fold curve of cycles spent nearly all its
+time there. Here the same algorithm runs in numba: scipy's ``DOP853`` (its coefficients, its
+initial step, its error norm of the 5th- and 3rd-order estimates, its step-size control and its
+7th-order dense output), so the steps and results are scipy's to rounding.
+
+This module's text is the head of each generated module (``segment_code``), which appends
+``parts`` (the rates, their Jacobian and their parameter derivatives of one branch combination,
+printed from the family's sympy expressions); ``parts`` here is only its placeholder. No
+numbers of the circuit are in the code: the constants are an argument.
+
+Units: as the family's (states kPa and mm, time s).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numba as nb
+import numpy as np
+from scipy.integrate._ivp import dop853_coefficients as _dop
+
+_NS = _dop.N_STAGES                       # 12 stages, the 13th is the new point's rate
+_A = np.ascontiguousarray(_dop.A)         # the extended tableau (16 x 16): 3 more stages for dense output
+_B = np.ascontiguousarray(_dop.B)
+_C = np.ascontiguousarray(_dop.C)
+_E3 = np.ascontiguousarray(_dop.E3)
+_E5 = np.ascontiguousarray(_dop.E5)
+_D = np.ascontiguousarray(_dop.D)
+_NX = _dop.N_STAGES_EXTENDED
+_NP = _dop.INTERPOLATOR_POWER
+#: as scipy's RungeKutta: safety factor and bounds of a step-size change
+_SAFETY, _MIN_FACTOR, _MAX_FACTOR = 0.9, 0.2, 10.0
+_EXPONENT = -1.0 / 8.0                   # -1 / (the error estimator's order 7 + 1), as scipy's
+
+#: ``integrate``'s status: finished, or a step below the spacing of the floats near t
+OK, TOO_SMALL_STEP = 0, 1
+
+
+def parts(z, c, f, jac, fmu):   # pragma: no cover -- replaced by each generated module
+    """Rates f (n), Jacobian (n x n) and d f / d μ_g (n x G, summed over each parameter's
+    constants) at the state z[:n], constants c = (inputs..., constants...)."""
+    raise NotImplementedError("the generated segment module defines parts")
+
+
+@nb.njit(cache=True, nogil=True, error_model="numpy")
+def _rhs(z, c, scale, n, p, f, jac, fmu, out):
+    """The augmented right-hand side into ``out``; all NaN where the field is not finite (as
+    the Python path, whose math errors become NaN)."""
+    parts(z, c, f, jac, fmu)
+    for i in range(n):
+        out[i] = f[i]
+        for m in range(n):
+            acc = 0.0
+            for j in range(n):
+                acc += jac[i, j] * z[n + j * n + m]
+            out[n + i * n + m] = acc
+        for m in range(p):
+            acc = 0.0
+            for j in range(n):
+                acc += jac[i, j] * z[n + n * n + j * p + m]
+            out[n + n * n + i * p + m] = acc + fmu[i, m] * scale[m]
+    for i in range(out.shape[0]):
+        if not math.isfinite(out[i]):
+            out[:] = math.nan
+            break
+
+
+@nb.njit(cache=True, nogil=True, error_model="numpy")
+def _rms(x):
+    s = 0.0
+    for i in range(x.shape[0]):
+        s += x[i] * x[i]
+    return math.sqrt(s / x.shape[0])
+
+
+@nb.njit(cache=True, nogil=True, error_model="numpy")
+def integrate(z0, t_bound, c, scale, n, p, g, rtol, atol, dense):
+    """Integrate the augmented system from z0 over [0, t_bound] (s) as scipy's DOP853; n states,
+    p traced parameters (their dμ/dm in ``scale``), g parameters that ``parts`` differentiates in.
+
+    Returns (status, z at the end, the step times (m + 1), each step's start z (m x dim) and
+    dense-output coefficients (m x 7 x dim; empty without ``dense``), right-hand sides
+    evaluated)."""
+    dim = z0.shape[0]
+    f = np.empty(n)
+    jac = np.empty((n, n))
+    fmu = np.empty((n, max(g, 1)))
+    K = np.empty((_NX, dim))
+    ytmp = np.empty(dim)
+    y = z0.copy()
+    ynew = np.empty(dim)
+    fcur = np.empty(dim)
+    err5 = np.empty(dim)
+    err3 = np.empty(dim)
+    sc = np.empty(dim)
+    cap = 64
+    ts = np.empty(cap + 1)
+    yold = np.empty((cap, dim))
+    F = np.empty((cap if dense else 0, _NP, dim))
+    _rhs(y, c, scale, n, p, f, jac, fmu, fcur)
+    nfev = 1
+    t = 0.0
+    ts[0] = 0.0
+    m = 0
+    # scipy's select_initial_step (order 7)
+    for i in range(dim):
+        sc[i] = atol + abs(y[i]) * rtol
+        err5[i] = y[i] / sc[i]
+        err3[i] = fcur[i] / sc[i]
+    d0, d1 = _rms(err5), _rms(err3)
+    h0 = 1e-6 if (d0 < 1e-5 or d1 < 1e-5) else 0.01 * d0 / d1
+    h0 = min(h0, t_bound)
+    for i in range(dim):
+        ytmp[i] = y[i] + h0 * fcur[i]
+    _rhs(ytmp, c, scale, n, p, f, jac, fmu, K[1])
+    nfev += 1
+    for i in range(dim):
+        err5[i] = (K[1, i] - fcur[i]) / sc[i]
+    d2 = _rms(err5) / h0
+    if d1 <= 1e-15 and d2 <= 1e-15:
+        h1 = max(1e-6, h0 * 1e-3)
+    else:
+        h1 = (0.01 / max(d1, d2)) ** (1.0 / 8.0)
+    h_abs = min(100 * h0, h1, t_bound)
+    while t < t_bound:
+        min_step = 10 * abs(np.nextafter(t, np.inf) - t)
+        if h_abs < min_step:
+            h_abs = min_step
+        accepted, rejected = False, False
+        h = 0.0
+        t_new = t
+        while not accepted:
+            if h_abs < min_step:
+                return TOO_SMALL_STEP, y, ts[:m + 1], yold[:m], F[:m], nfev
+            t_new = t + h_abs
+            if t_new - t_bound > 0:
+                t_new = t_bound
+            h = t_new - t
+            h_abs = abs(h)
+            # scipy's rk_step: K[0] the current rate, K[12] the new point's
+            K[0, :] = fcur
+            for s in range(1, _NS):
+                for i in range(dim):
+                    acc = 0.0
+                    for j in range(s):
+                        acc += K[j, i] * _A[s, j]
+                    ytmp[i] = y[i] + acc * h
+                _rhs(ytmp, c, scale, n, p, f, jac, fmu, K[s])
+            for i in range(dim):
+                acc = 0.0
+                for j in range(_NS):
+                    acc += K[j, i] * _B[j]
+                ynew[i] = y[i] + h * acc
+            _rhs(ynew, c, scale, n, p, f, jac, fmu, K[_NS])
+            nfev += _NS
+            # scipy's DOP853 error norm, from the 5th- and 3rd-order estimates
+            for i in range(dim):
+                sc[i] = atol + max(abs(y[i]), abs(ynew[i])) * rtol
+                a5, a3 = 0.0, 0.0
+                for j in range(_NS + 1):
+                    a5 += K[j, i] * _E5[j]
+                    a3 += K[j, i] * _E3[j]
+                err5[i] = a5 / sc[i]
+                err3[i] = a3 / sc[i]
+            n5, n3 = 0.0, 0.0
+            for i in range(dim):
+                n5 += err5[i] * err5[i]
+                n3 += err3[i] * err3[i]
+            if n5 == 0 and n3 == 0:
+                error_norm = 0.0
+            else:
+                error_norm = abs(h) * n5 / math.sqrt((n5 + 0.01 * n3) * dim)
+            if error_norm < 1:
+                if error_norm == 0:
+                    factor = _MAX_FACTOR
+                else:
+                    factor = min(_MAX_FACTOR, _SAFETY * error_norm ** _EXPONENT)
+                if rejected:
+                    factor = min(1.0, factor)
+                h_abs *= factor
+                accepted = True
+            else:
+                # NaN compares as not below 1 and shrinks the step by MIN_FACTOR, as in scipy
+                factor = _SAFETY * error_norm ** _EXPONENT
+                h_abs *= factor if factor > _MIN_FACTOR else _MIN_FACTOR
+                rejected = True
+        if m == cap:
+            cap *= 2
+            ts2 = np.empty(cap + 1)
+            ts2[:m + 1] = ts[:m + 1]
+            ts = ts2
+            yold2 = np.empty((cap, dim))
+            yold2[:m] = yold[:m]
+            yold = yold2
+            if dense:
+                F2 = np.empty((cap, _NP, dim))
+                F2[:m] = F[:m]
+                F = F2
+        yold[m, :] = y
+        if dense:
+            # scipy's Dop853DenseOutput: three more stages and the interpolant's coefficients
+            for s in range(_NS + 1, _NX):
+                for i in range(dim):
+                    acc = 0.0
+                    for j in range(s):
+                        acc += K[j, i] * _A[s, j]
+                    ytmp[i] = y[i] + acc * h
+                _rhs(ytmp, c, scale, n, p, f, jac, fmu, K[s])
+            nfev += _NX - _NS - 1
+            for i in range(dim):
+                delta = ynew[i] - y[i]
+                F[m, 0, i] = delta
+                F[m, 1, i] = h * K[0, i] - delta
+                F[m, 2, i] = 2 * delta - h * (K[_NS, i] + K[0, i])
+                for r in range(_NP - 3):
+                    acc = 0.0
+                    for j in range(_NX):
+                        acc += _D[r, j] * K[j, i]
+                    F[m, 3 + r, i] = h * acc
+        m += 1
+        t = t_new
+        ts[m] = t
+        y[:] = ynew
+        fcur[:] = K[_NS]
+    return OK, y, ts[:m + 1], yold[:m], F[:m], nfev
+
