@@ -190,7 +190,7 @@ class Family:
     def segment_module(self, branches: Sequence[str]):
         """The compiled variational equations of ``branches`` (``segment_code``; its
         ``integrate`` takes ``constants(params)``); None when the laws cannot be printed as
-        numba code (a Piecewise), where the caller integrates ``field_at`` instead."""
+        numba code (a function the printer has no text for), where the caller integrates ``field_at`` instead."""
         from analog.analysis.continuation.segment_code import SegmentCodeError
         key = ("segment", tuple(branches))
         if key not in self._by_combination:

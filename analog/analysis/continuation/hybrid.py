@@ -107,7 +107,8 @@ def _segment_flow(family: Family, seg: Segment, y0: np.ndarray, duration: float,
     if status != module.OK or not np.all(np.isfinite(z)):
         raise SegmentError("a segment's integration failed: the step size fell below the spacing of the "
                            "floats (the field is not defined along it)")
-    return z[:n], z[n:n + n * n].reshape(n, n), z[n + n * n:].reshape(n, p), SegmentSolution(ts, y_old, coefficients, nfev)
+    solution = SegmentSolution(ts.ravel(), y_old, coefficients.reshape(len(coefficients), 7, len(z)), nfev)
+    return z[:n], z[n:n + n * n].reshape(n, n), z[n + n * n:].reshape(n, p), solution
 
 
 def _scipy_segment_flow(family: Family, seg: Segment, y0: np.ndarray, duration: float, params: list[float],

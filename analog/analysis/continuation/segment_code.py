@@ -9,8 +9,8 @@ named by the hash of its text, in the compiled back end's cache folder, and impo
 caches the machine code there, so a second process with the same structure, branch combination
 and traced parameters loads it instead of compiling; the numbers are arguments.
 
-Raises SegmentCodeError for an expression the printer cannot write (a Piecewise): the caller
-integrates with scipy instead.
+Raises SegmentCodeError for an expression the printer cannot write (a function it has no numba
+text for, such as a DiracDelta): the caller integrates with scipy instead.
 """
 
 from __future__ import annotations
@@ -55,7 +55,10 @@ def parts_source(args: Sequence[sp.Symbol], n_states: int, rates: Sequence[sp.Ex
 
 
 def _text(printer, e: sp.Expr) -> str:
-    out = printer.doprint(e)
+    try:
+        out = printer.doprint(e)
+    except NotImplementedError as err:   # sympy's PrintMethodNotImplementedError: a function it has no text for
+        raise SegmentCodeError(f"the segment code cannot be generated for {e}") from err
     if "Piecewise" in out or "not supported" in out.lower():
         raise SegmentCodeError(f"the segment code cannot be generated for {e}")
     return out

@@ -66,7 +66,8 @@ def _rhs(z, c, scale, n, p, f, jac, fmu, out):
             out[n + n * n + i * p + m] = acc + fmu[i, m] * scale[m]
     for i in range(out.shape[0]):
         if not math.isfinite(out[i]):
-            out[:] = math.nan
+            for j in range(out.shape[0]):
+                out[j] = math.nan
             break
 
 
@@ -79,13 +80,68 @@ def _rms(x):
 
 
 @nb.njit(cache=True, nogil=True, error_model="numpy")
+def _stage(K, s, y, h, out):
+    """out = y + h Σ_j<s A[s, j] K[j]: the state of stage s (scipy's rk_step)."""
+    for i in range(y.shape[0]):
+        acc = 0.0
+        for j in range(s):
+            acc += K[j, i] * _A[s, j]
+        out[i] = y[i] + acc * h
+
+
+@nb.njit(cache=True, nogil=True, error_model="numpy")
+def _grown(a, rows):
+    """``a`` (2-D) with room for twice as many rows, the first ``rows`` kept."""
+    b = np.empty((2 * a.shape[0], a.shape[1]))
+    for r in range(rows):
+        for i in range(a.shape[1]):
+            b[r, i] = a[r, i]
+    return b
+
+
+@nb.njit(cache=True, nogil=True, error_model="numpy")
+def _error_norm(K, y, ynew, h, rtol, atol):
+    """scipy's DOP853 error norm, from the 5th- and 3rd-order estimates."""
+    dim = y.shape[0]
+    n5, n3 = 0.0, 0.0
+    for i in range(dim):
+        sc = atol + max(abs(y[i]), abs(ynew[i])) * rtol
+        a5, a3 = 0.0, 0.0
+        for j in range(_NS + 1):
+            a5 += K[j, i] * _E5[j]
+            a3 += K[j, i] * _E3[j]
+        n5 += (a5 / sc) * (a5 / sc)
+        n3 += (a3 / sc) * (a3 / sc)
+    if n5 == 0 and n3 == 0:
+        return 0.0
+    return abs(h) * n5 / math.sqrt((n5 + 0.01 * n3) * dim)
+
+
+@nb.njit(cache=True, nogil=True, error_model="numpy")
+def _dense(K, y, ynew, h, row):
+    """scipy's Dop853DenseOutput coefficients F (7 x dim, row-major into ``row``) of the step
+    from y to ynew, from its stages K (the three extra ones included)."""
+    dim = y.shape[0]
+    for i in range(dim):
+        delta = ynew[i] - y[i]
+        row[i] = delta
+        row[dim + i] = h * K[0, i] - delta
+        row[2 * dim + i] = 2 * delta - h * (K[_NS, i] + K[0, i])
+        for r in range(_NP - 3):
+            acc = 0.0
+            for j in range(_NX):
+                acc += _D[r, j] * K[j, i]
+            row[(3 + r) * dim + i] = h * acc
+
+
+@nb.njit(cache=True, nogil=True, error_model="numpy")
 def integrate(z0, t_bound, c, scale, n, p, g, rtol, atol, dense):
     """Integrate the augmented system from z0 over [0, t_bound] (s) as scipy's DOP853; n states,
     p traced parameters (their dμ/dm in ``scale``), g parameters that ``parts`` differentiates in.
 
-    Returns (status, z at the end, the step times (m + 1), each step's start z (m x dim) and
-    dense-output coefficients (m x 7 x dim; empty without ``dense``), right-hand sides
-    evaluated)."""
+    Returns (status, z at the end, the step times (m + 1, 1), each step's start z (m x dim) and
+    dense-output coefficients (m x 7 dim, F row-major; no rows without ``dense``), right-hand
+    sides evaluated)."""
     dim = z0.shape[0]
     f = np.empty(n)
     jac = np.empty((n, n))
@@ -95,24 +151,20 @@ def integrate(z0, t_bound, c, scale, n, p, g, rtol, atol, dense):
     y = z0.copy()
     ynew = np.empty(dim)
     fcur = np.empty(dim)
-    err5 = np.empty(dim)
-    err3 = np.empty(dim)
-    sc = np.empty(dim)
-    cap = 64
-    ts = np.empty(cap + 1)
-    yold = np.empty((cap, dim))
-    F = np.empty((cap if dense else 0, _NP, dim))
+    ts = np.empty((64, 1))
+    yold = np.empty((64, dim))
+    F = np.empty((64 if dense else 1, _NP * dim))
     _rhs(y, c, scale, n, p, f, jac, fmu, fcur)
     nfev = 1
     t = 0.0
-    ts[0] = 0.0
+    ts[0, 0] = 0.0
     m = 0
-    # scipy's select_initial_step (order 7)
+    # scipy's select_initial_step (error estimator order 7)
     for i in range(dim):
-        sc[i] = atol + abs(y[i]) * rtol
-        err5[i] = y[i] / sc[i]
-        err3[i] = fcur[i] / sc[i]
-    d0, d1 = _rms(err5), _rms(err3)
+        sc = atol + abs(y[i]) * rtol
+        ytmp[i] = y[i] / sc
+        ynew[i] = fcur[i] / sc
+    d0, d1 = _rms(ytmp), _rms(ynew)
     h0 = 1e-6 if (d0 < 1e-5 or d1 < 1e-5) else 0.01 * d0 / d1
     h0 = min(h0, t_bound)
     for i in range(dim):
@@ -120,13 +172,13 @@ def integrate(z0, t_bound, c, scale, n, p, g, rtol, atol, dense):
     _rhs(ytmp, c, scale, n, p, f, jac, fmu, K[1])
     nfev += 1
     for i in range(dim):
-        err5[i] = (K[1, i] - fcur[i]) / sc[i]
-    d2 = _rms(err5) / h0
+        ytmp[i] = (K[1, i] - fcur[i]) / (atol + abs(y[i]) * rtol)
+    d2 = _rms(ytmp) / h0
     if d1 <= 1e-15 and d2 <= 1e-15:
         h1 = max(1e-6, h0 * 1e-3)
     else:
         h1 = (0.01 / max(d1, d2)) ** (1.0 / 8.0)
-    h_abs = min(100 * h0, h1, t_bound)
+    h_abs = min(min(100 * h0, h1), t_bound)
     while t < t_bound:
         min_step = 10 * abs(np.nextafter(t, np.inf) - t)
         if h_abs < min_step:
@@ -136,20 +188,17 @@ def integrate(z0, t_bound, c, scale, n, p, g, rtol, atol, dense):
         t_new = t
         while not accepted:
             if h_abs < min_step:
-                return TOO_SMALL_STEP, y, ts[:m + 1], yold[:m], F[:m], nfev
+                return TOO_SMALL_STEP, y, ts[:m + 1], yold[:m], F[:m if dense else 0], nfev
             t_new = t + h_abs
             if t_new - t_bound > 0:
                 t_new = t_bound
             h = t_new - t
             h_abs = abs(h)
             # scipy's rk_step: K[0] the current rate, K[12] the new point's
-            K[0, :] = fcur
+            for i in range(dim):
+                K[0, i] = fcur[i]
             for s in range(1, _NS):
-                for i in range(dim):
-                    acc = 0.0
-                    for j in range(s):
-                        acc += K[j, i] * _A[s, j]
-                    ytmp[i] = y[i] + acc * h
+                _stage(K, s, y, h, ytmp)
                 _rhs(ytmp, c, scale, n, p, f, jac, fmu, K[s])
             for i in range(dim):
                 acc = 0.0
@@ -158,23 +207,7 @@ def integrate(z0, t_bound, c, scale, n, p, g, rtol, atol, dense):
                 ynew[i] = y[i] + h * acc
             _rhs(ynew, c, scale, n, p, f, jac, fmu, K[_NS])
             nfev += _NS
-            # scipy's DOP853 error norm, from the 5th- and 3rd-order estimates
-            for i in range(dim):
-                sc[i] = atol + max(abs(y[i]), abs(ynew[i])) * rtol
-                a5, a3 = 0.0, 0.0
-                for j in range(_NS + 1):
-                    a5 += K[j, i] * _E5[j]
-                    a3 += K[j, i] * _E3[j]
-                err5[i] = a5 / sc[i]
-                err3[i] = a3 / sc[i]
-            n5, n3 = 0.0, 0.0
-            for i in range(dim):
-                n5 += err5[i] * err5[i]
-                n3 += err3[i] * err3[i]
-            if n5 == 0 and n3 == 0:
-                error_norm = 0.0
-            else:
-                error_norm = abs(h) * n5 / math.sqrt((n5 + 0.01 * n3) * dim)
+            error_norm = _error_norm(K, y, ynew, h, rtol, atol)
             if error_norm < 1:
                 if error_norm == 0:
                     factor = _MAX_FACTOR
@@ -189,43 +222,24 @@ def integrate(z0, t_bound, c, scale, n, p, g, rtol, atol, dense):
                 factor = _SAFETY * error_norm ** _EXPONENT
                 h_abs *= factor if factor > _MIN_FACTOR else _MIN_FACTOR
                 rejected = True
-        if m == cap:
-            cap *= 2
-            ts2 = np.empty(cap + 1)
-            ts2[:m + 1] = ts[:m + 1]
-            ts = ts2
-            yold2 = np.empty((cap, dim))
-            yold2[:m] = yold[:m]
-            yold = yold2
+        if m + 1 == ts.shape[0]:
+            ts = _grown(ts, m + 1)
+            yold = _grown(yold, m)
             if dense:
-                F2 = np.empty((cap, _NP, dim))
-                F2[:m] = F[:m]
-                F = F2
-        yold[m, :] = y
+                F = _grown(F, m)
+        for i in range(dim):
+            yold[m, i] = y[i]
         if dense:
-            # scipy's Dop853DenseOutput: three more stages and the interpolant's coefficients
+            # scipy's Dop853DenseOutput: three more stages, then the interpolant's coefficients
             for s in range(_NS + 1, _NX):
-                for i in range(dim):
-                    acc = 0.0
-                    for j in range(s):
-                        acc += K[j, i] * _A[s, j]
-                    ytmp[i] = y[i] + acc * h
+                _stage(K, s, y, h, ytmp)
                 _rhs(ytmp, c, scale, n, p, f, jac, fmu, K[s])
             nfev += _NX - _NS - 1
-            for i in range(dim):
-                delta = ynew[i] - y[i]
-                F[m, 0, i] = delta
-                F[m, 1, i] = h * K[0, i] - delta
-                F[m, 2, i] = 2 * delta - h * (K[_NS, i] + K[0, i])
-                for r in range(_NP - 3):
-                    acc = 0.0
-                    for j in range(_NX):
-                        acc += _D[r, j] * K[j, i]
-                    F[m, 3 + r, i] = h * acc
+            _dense(K, y, ynew, h, F[m])
         m += 1
         t = t_new
-        ts[m] = t
-        y[:] = ynew
-        fcur[:] = K[_NS]
-    return OK, y, ts[:m + 1], yold[:m], F[:m], nfev
-
+        ts[m, 0] = t
+        for i in range(dim):
+            y[i] = ynew[i]
+            fcur[i] = K[_NS, i]
+    return OK, y, ts[:m + 1], yold[:m], F[:m if dense else 0], nfev

@@ -1,0 +1,268 @@
+"""Where the time of a segment's variational integration goes (``hybrid._segment_flow``), and
+what three ways of compiling it save, on the cycle of the modified model at Q_in = 15 SLPM,
+damping 200 N s/mm (rho = 0; two segments, traced parameters damping and Q_in), rtol 1e-10,
+atol 1e-12, dense output on (as the continuation asks):
+
+- ``scipy``: scipy's DOP853 on a Python right-hand side calling the family's three lambdified
+  functions (rates, Jacobian, parameter derivatives; the path before, kept as the fallback);
+- ``scipy + one lambdify``: the same with one sympy lambdify (cse) returning all three;
+- ``scipy + numba rhs``: scipy's DOP853 calling the generated numba right-hand side
+  (``segment_kernel._rhs``) of the whole augmented system;
+- ``numba DOP853``: the whole integration compiled (``segment_kernel.integrate``, as shipped).
+
+Warm timings in interleaved rounds (medians), ratios to ``scipy`` from the same rounds; the
+parts of one right-hand side evaluation timed alone; the generated module's compile time and its
+load from numba's disk cache in fresh processes with an empty cache folder.
+
+    python3 docs/benchmarks/segment_flow.py --rounds 15
+"""
+
+from __future__ import annotations
+
+import argparse
+import datetime
+import json
+import os
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+HERE = Path(__file__).resolve().parent
+sys.path.insert(0, str(HERE.parents[1]))
+PARAMS = [200.0, 15.0]
+DVALUES = [1.0, 1.0]
+
+
+def _cycle():
+    """(family, segments, starts, durations) of the stable cycle, as tests/test_segment_cycles."""
+    import numpy as np
+
+    from analog.analysis.continuation.family import Family
+    from analog.analysis.continuation.hybrid import segments_of
+    from analog.analysis.continuation.run import single_valve_family_circuit
+    from analog.analysis.periodic_orbit import periodic_orbit
+    from analog.analysis.shooting import ShootingProblem
+    from analog.circuit.parameters import with_value
+    from analog.model.params import ValveSystem, preset
+    circuit = with_value(single_valve_family_circuit(ValveSystem(preset("modified"), PARAMS[1])),
+                         "valve__damping", PARAMS[0])
+    orbit = periodic_orbit(circuit, transient_s=60.0)
+    sh = ShootingProblem(circuit)
+    t, y = sh.run(np.array([orbit.state[n] for n in sh.state_names]), orbit.period_s)
+    fam = Family(circuit, ["valve__damping", "in__q_slpm"])
+    segs, starts, durations = segments_of(fam, t, y, list(fam.start))
+    return fam, segs, starts, durations
+
+
+def _one_lambdify(fam, branches):
+    """The field as one sympy lambdify (cse) returning rates, Jacobian and parameter derivatives."""
+    import numpy as np
+    import sympy as sp
+
+    from analog.model.derivative import jacobian
+    args = fam.ode._args
+    exprs = list(fam.ode.expressions(branches))
+    ks = [a for a in args if a.name.startswith("k_")]
+    fmu = [[sp.Add(*[sp.diff(e, ks[i]) for i in g]) for g in fam.indices] for e in exprs]
+    fn = sp.lambdify(args, [exprs, jacobian(exprs, args[:fam.n]), fmu], "math", cse=True)
+    const = tuple(fam.constants(PARAMS))
+
+    def parts(y):
+        f, j, m = fn(*y, *const)
+        return np.array(f, float), np.array(j, float), np.array(m, float)
+    return parts
+
+
+def _scipy_with(parts, fam, y0, duration):
+    """scipy's DOP853 on the augmented system with ``parts(y) -> (f, J, f_mu)``."""
+    import numpy as np
+    from scipy.integrate import solve_ivp
+
+    from analog.analysis.continuation.hybrid import ATOL, RTOL
+    n, p = fam.n, len(DVALUES)
+    scale = np.asarray(DVALUES)
+
+    def rhs(_t, z):
+        rate, jac, fmu = parts(z[:n])
+        phi, s = z[n:n + n * n].reshape(n, n), z[n + n * n:].reshape(n, p)
+        return np.concatenate([rate, (jac @ phi).ravel(), (jac @ s + fmu[:, :p] * scale).ravel()])
+    z0 = np.concatenate([y0, np.eye(n).ravel(), np.zeros(n * p)])
+    return solve_ivp(rhs, (0.0, duration), z0, method="DOP853", rtol=RTOL, atol=ATOL, dense_output=True)
+
+
+def _scipy_numba_rhs(fam, module, y0, duration):
+    """scipy's DOP853 calling the generated numba right-hand side of the augmented system."""
+    import numpy as np
+    from scipy.integrate import solve_ivp
+
+    from analog.analysis.continuation.hybrid import ATOL, RTOL
+    n, p, g = fam.n, len(DVALUES), len(fam.indices)
+    c, scale = fam.constants(PARAMS), np.asarray(DVALUES)
+    f, jac, fmu = np.empty(n), np.empty((n, n)), np.empty((n, g))
+
+    def rhs(_t, z):
+        out = np.empty(len(z))
+        module._rhs(z, c, scale, n, p, f, jac, fmu, out)
+        return out
+    z0 = np.concatenate([y0, np.eye(n).ravel(), np.zeros(n * p)])
+    return solve_ivp(rhs, (0.0, duration), z0, method="DOP853", rtol=RTOL, atol=ATOL, dense_output=True), rhs
+
+
+def _time(fn, number: int = 1) -> float:
+    t0 = time.perf_counter()
+    for _ in range(number):
+        fn()
+    return (time.perf_counter() - t0) / number
+
+
+_COMPILE = """
+import json, sys, time
+import numpy as np
+t0, c0 = time.perf_counter(), time.process_time()
+from analog.analysis.continuation.family import Family
+from analog.analysis.continuation.hybrid import Segment, _segment_flow
+from analog.analysis.continuation.run import single_valve_family_circuit
+from analog.circuit.parameters import with_value
+from analog.model.params import ValveSystem, preset
+spec = json.loads(sys.argv[1])
+circuit = with_value(single_valve_family_circuit(ValveSystem(preset("modified"), spec["q"])), "valve__damping", spec["b"])
+fam = Family(circuit, ["valve__damping", "in__q_slpm"])
+t1, c1 = time.perf_counter(), time.process_time()
+seg = Segment(tuple(spec["branches"]), 0)
+fam.segment_module(seg.branches)
+t2, c2 = time.perf_counter(), time.process_time()
+_segment_flow(fam, seg, np.array(spec["y0"]), spec["T"], spec["params"], spec["dvalues"], dense=True)
+t3, c3 = time.perf_counter(), time.process_time()
+print(json.dumps({"imports_and_family_s": t1 - t0, "render_and_import_s": t2 - t1, "first_call_s": t3 - t2,
+                  "imports_and_family_cpu_s": c1 - c0, "render_and_import_cpu_s": c2 - c1, "first_call_cpu_s": c3 - c2}))
+"""
+
+
+def _compile_times(branches, y0, duration) -> list[dict]:
+    """Fresh processes with an empty cache folder: the first compiles, the second loads."""
+    spec = json.dumps({"q": PARAMS[1], "b": PARAMS[0], "branches": list(branches), "y0": list(map(float, y0)),
+                       "T": float(duration), "params": PARAMS, "dvalues": DVALUES})
+    out = []
+    with tempfile.TemporaryDirectory() as tmp:
+        env = {**os.environ, "SOFTVALVE_CACHE_DIR": tmp, "PYTHONPATH": str(HERE.parents[1])}
+        for label in ("empty cache (numba compiles)", "warm cache (numba loads)"):
+            r = subprocess.run([sys.executable, "-c", _COMPILE, spec], env=env, capture_output=True, text=True,
+                               check=True)
+            out.append({"run": label, **json.loads(r.stdout.strip().splitlines()[-1])})
+    return out
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--rounds", type=int, default=15)
+    ap.add_argument("--out-json", default=str(HERE / "segment_flow.json"))
+    ap.add_argument("--out-md", default=str(HERE / "segment_flow.md"))
+    args = ap.parse_args(argv)
+    import numpy as np
+
+    from analog.analysis.continuation.hybrid import _scipy_segment_flow, _segment_flow
+    load_start = os.getloadavg()
+    fam, segs, starts, durations = _cycle()
+    methods = ["scipy", "scipy + one lambdify", "scipy + numba rhs", "numba DOP853"]
+    rows, parts_rows = [], []
+    for i, seg in enumerate(segs):
+        y0, T = starts[i], durations[i]
+        module = fam.segment_module(seg.branches)
+        one = _one_lambdify(fam, seg.branches)
+        runs = {
+            "scipy": lambda: _scipy_segment_flow(fam, seg, y0, T, PARAMS, DVALUES, dense=True),
+            "scipy + one lambdify": lambda: _scipy_with(one, fam, y0, T),
+            "scipy + numba rhs": lambda: _scipy_numba_rhs(fam, module, y0, T)[0],
+            "numba DOP853": lambda: _segment_flow(fam, seg, y0, T, PARAMS, DVALUES, dense=True),
+        }
+        ref = runs["scipy"]()
+        ref_z = ref[3].y[:, -1]
+        results = {}
+        for name, fn in runs.items():   # warm-up, and each method's result against scipy's
+            r = fn()
+            if isinstance(r, tuple):
+                z, nfev = np.concatenate([r[0], r[1].ravel(), r[2].ravel()]), r[3].nfev
+            else:
+                z, nfev = r.y[:, -1], r.nfev
+            results[name] = {"nfev": int(nfev), "max_rel_diff": float(np.max(np.abs(z - ref_z) / (1e-12 + np.abs(ref_z))))}
+        times: dict[str, list[float]] = {m: [] for m in methods}
+        ratios: dict[str, list[float]] = {m: [] for m in methods}
+        for r in range(args.rounds):
+            order = methods if r % 2 == 0 else methods[::-1]
+            got = {m: _time(runs[m], 1 if m.startswith("scipy") else 20) for m in order}
+            for m in methods:
+                times[m].append(got[m])
+                ratios[m].append(got["scipy"] / got[m])
+        for m in methods:
+            med = statistics.median(times[m])
+            rows.append({"segment": i, "branches": "/".join(seg.branches), "duration_s": float(T), "method": m,
+                         "median_ms": med * 1e3, "per_rhs_us": med / results[m]["nfev"] * 1e6,
+                         "speedup_vs_scipy": statistics.median(ratios[m]), **results[m]})
+        # the parts of one evaluation (at the segment's start)
+        f, fy, fmu = fam.field_at(seg.branches, PARAMS)
+        z0 = np.concatenate([y0, np.eye(fam.n).ravel(), np.zeros(fam.n * len(DVALUES))])
+        _, numba_rhs = _scipy_numba_rhs(fam, module, y0, T)
+        n = fam.n
+        phi, s = np.eye(n), np.zeros((n, 2))
+        jac, rate, fm = fy(y0), f(y0), fmu(y0)[:, :2]
+        parts = {"lambdified rates f": lambda: f(y0), "lambdified Jacobian f_y": lambda: fy(y0),
+                 "lambdified f_mu (one function per constant)": lambda: fmu(y0),
+                 "one lambdify (cse) of all three": lambda: one(y0),
+                 "products and np.concatenate": lambda: np.concatenate([rate, (jac @ phi).ravel(),
+                                                                       (jac @ s + fm).ravel()]),
+                 "numba rhs called from Python": lambda: numba_rhs(0.0, z0)}
+        pt: dict[str, list[float]] = {k: [] for k in parts}
+        for _ in range(args.rounds):
+            for k, fn in parts.items():
+                pt[k].append(_time(fn, 2000))
+        scipy_row = next(r for r in rows if r["segment"] == i and r["method"] == "scipy")
+        parts_rows.append({"segment": i, **{k: statistics.median(v) * 1e6 for k, v in pt.items()},
+                           "whole step per rhs (scipy)": scipy_row["per_rhs_us"]})
+    compile_rows = _compile_times(segs[0].branches, starts[0], durations[0])
+    load_end = os.getloadavg()
+    data = {"date": datetime.date.today().isoformat(), "rounds": args.rounds, "params": PARAMS,
+            "load_start": load_start, "load_end": load_end, "cpus": os.cpu_count(),
+            "rows": rows, "parts_us": parts_rows, "compile": compile_rows}
+    Path(args.out_json).write_text(json.dumps(data, indent=1) + "\n")
+    Path(args.out_md).write_text(_markdown(data))
+    print(_markdown(data))
+    return 0
+
+
+def _markdown(d: dict) -> str:
+    lines = ["# Segment flow: the variational equations of one segment", "",
+             "Measured by `python3 docs/benchmarks/segment_flow.py --rounds "
+             f"{d['rounds']}` on {d['date']} ({d['cpus']} cores, shared; load average "
+             f"{d['load_start'][0]:.1f} at the start, {d['load_end'][0]:.1f} at the end). "
+             "Modified model, Q_in = 15 SLPM, damping 200 N s/mm, rho = 0: the stable cycle's two segments, "
+             "traced parameters damping and Q_in (n = 2 states, z of 10 components), rtol 1e-10, "
+             "atol 1e-12, dense output on. Medians of interleaved rounds; the speed-up is the median of the "
+             "per-round ratios; `max rel diff` is the largest relative difference of the end z from scipy's.", "",
+             "| segment | method | right-hand sides | median ms | µs per rhs | speed-up | max rel diff |",
+             "| --- | --- | ---: | ---: | ---: | ---: | ---: |"]
+    for r in d["rows"]:
+        lines.append(f"| {r['segment']} ({r['branches']}, {r['duration_s']:.3f} s) | {r['method']} | {r['nfev']} | "
+                     f"{r['median_ms']:.3g} | {r['per_rhs_us']:.3g} | {r['speedup_vs_scipy']:.3g}x | "
+                     f"{r['max_rel_diff']:.1e} |")
+    lines += ["", "Parts of one right-hand side evaluation (µs, medians; the scipy step's share is the whole "
+              "cost per evaluation less the Python right-hand side):", "",
+              "| part | " + " | ".join(f"segment {p['segment']}" for p in d["parts_us"]) + " |",
+              "| --- | " + " | ".join("---:" for _ in d["parts_us"]) + " |"]
+    for k in d["parts_us"][0]:
+        if k != "segment":
+            lines.append(f"| {k} | " + " | ".join(f"{p[k]:.3g}" for p in d["parts_us"]) + " |")
+    lines += ["", "Compile and load of one branch combination's generated module, fresh processes, empty "
+              "cache folder (s, wall and CPU of the process: the machine is shared, CPU is the cost):", "",
+              "| run | imports and family | render (sympy) and import | first call |", "| --- | ---: | ---: | ---: |"]
+    for r in d["compile"]:
+        cells = [f"{r[k + '_s']:.2f} wall, {r[k + '_cpu_s']:.2f} CPU"
+                 for k in ("imports_and_family", "render_and_import", "first_call")]
+        lines.append(f"| {r['run']} | " + " | ".join(cells) + " |")
+    return "\n".join(lines) + "\n"
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
