@@ -54,6 +54,7 @@ def test_a_segment_where_the_field_is_not_defined_fails_as_scipys_does():
 def test_an_expression_the_printer_cannot_write_is_refused_for_the_fallback():
     y, k = sp.symbols("y k_0", real=True)
     law = k * sp.Heaviside(y)   # its derivative, a DiracDelta, has no numba text
-    assert "if" in parts_source([y, k], 1, [sp.Piecewise((y, y > k), (2 * y, True))], [[sp.Integer(1)]], [[sp.Integer(0)]])
+    piecewise = sp.Piecewise((y, y > k), (2 * y, True))   # printed as a conditional expression
+    assert " if " in parts_source([y, k], 1, [piecewise], [[sp.diff(piecewise, y)]], [[sp.Integer(0)]])
     with pytest.raises(SegmentCodeError):
         parts_source([y, k], 1, [law], [[sp.diff(law, y)]], [[sp.diff(law, k)]])
