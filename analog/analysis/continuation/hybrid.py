@@ -26,7 +26,8 @@ core's rank test checks at every step.
 
 φ_i and its derivatives in y_i, T_i and μ come from integrating the variational equations
 (Φ' = J Φ, S' = J S + ∂f/∂μ) with the family's exact Jacobian and parameter derivatives
-(scipy's DOP853 at ``RTOL``): no finite differences in the Jacobian of the problem.
+(DOP853 at ``RTOL``: scipy's steps in compiled code, ``segment_kernel``, on the field printed
+from the same sympy laws, ``segment_code``): no finite differences in the Jacobian of the problem.
 
 Units: states kPa and mm, durations s, parameters their fields' units.
 """
