@@ -51,6 +51,14 @@ def test_a_segment_where_the_field_is_not_defined_fails_as_scipys_does():
             flow(*args)
 
 
+def test_the_generated_field_has_the_signature_the_integrator_takes():
+    import numba as nb
+
+    from analog.analysis.continuation import segment_code, segment_kernel
+    assert nb.core.sigutils.normalize_signature(segment_code.SIGNATURE) == \
+        nb.core.sigutils.normalize_signature(segment_kernel.PARTS_SIGNATURE)
+
+
 def test_an_expression_the_printer_cannot_write_is_refused_for_the_fallback():
     y, k = sp.symbols("y k_0", real=True)
     law = k * sp.Heaviside(y)   # its derivative, a DiracDelta, has no numba text

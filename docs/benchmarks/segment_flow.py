@@ -111,6 +111,20 @@ def _scipy_numba_rhs(fam, module, y0, duration):
     return solve_ivp(rhs, (0.0, duration), z0, method="DOP853", rtol=RTOL, atol=ATOL, dense_output=True), rhs
 
 
+def _python_rhs(f, fy, fmu, n):
+    """The right-hand side of the scipy path (``hybrid._scipy_segment_flow``'s), alone."""
+    import numpy as np
+    scale = np.asarray(DVALUES)
+    p = len(DVALUES)
+
+    def rhs(_t, z):
+        y = z[:n]
+        rate, jac, mu = f(y), fy(y), fmu(y)[:, :p] * scale
+        phi, s = z[n:n + n * n].reshape(n, n), z[n + n * n:].reshape(n, p)
+        return np.concatenate([rate, (jac @ phi).ravel(), (jac @ s + mu).ravel()])
+    return rhs
+
+
 def _time(fn, number: int = 1) -> float:
     t0 = time.perf_counter()
     for _ in range(number):
@@ -128,7 +142,8 @@ from analog.analysis.continuation.run import single_valve_family_circuit
 from analog.circuit.parameters import with_value
 from analog.model.params import ValveSystem, preset
 spec = json.loads(sys.argv[1])
-circuit = with_value(single_valve_family_circuit(ValveSystem(preset("modified"), spec["q"])), "valve__damping", spec["b"])
+system = ValveSystem(preset("modified"), spec["q"])
+circuit = with_value(single_valve_family_circuit(system), "valve__damping", spec["b"])
 fam = Family(circuit, ["valve__damping", "in__q_slpm"])
 t1, c1 = time.perf_counter(), time.process_time()
 seg = Segment(tuple(spec["branches"]), 0)
@@ -136,8 +151,9 @@ fam.segment_module(seg.branches)
 t2, c2 = time.perf_counter(), time.process_time()
 _segment_flow(fam, seg, np.array(spec["y0"]), spec["T"], spec["params"], spec["dvalues"], dense=True)
 t3, c3 = time.perf_counter(), time.process_time()
-print(json.dumps({"imports_and_family_s": t1 - t0, "render_and_import_s": t2 - t1, "first_call_s": t3 - t2,
-                  "imports_and_family_cpu_s": c1 - c0, "render_and_import_cpu_s": c2 - c1, "first_call_cpu_s": c3 - c2}))
+print(json.dumps({"imports_and_family_s": t1 - t0, "render_and_import_s": t2 - t1,
+                  "first_call_s": t3 - t2, "imports_and_family_cpu_s": c1 - c0,
+                  "render_and_import_cpu_s": c2 - c1, "first_call_cpu_s": c3 - c2}))
 """
 
 
@@ -187,7 +203,8 @@ def main(argv=None) -> int:
                 z, nfev = np.concatenate([r[0], r[1].ravel(), r[2].ravel()]), r[3].nfev
             else:
                 z, nfev = r.y[:, -1], r.nfev
-            results[name] = {"nfev": int(nfev), "max_rel_diff": float(np.max(np.abs(z - ref_z) / (1e-12 + np.abs(ref_z))))}
+            rel = np.abs(z - ref_z) / (1e-12 + np.abs(ref_z))
+            results[name] = {"nfev": int(nfev), "max_rel_diff": float(np.max(rel))}
         times: dict[str, list[float]] = {m: [] for m in methods}
         ratios: dict[str, list[float]] = {m: [] for m in methods}
         for r in range(args.rounds):
@@ -207,20 +224,25 @@ def main(argv=None) -> int:
         _, numba_rhs = _scipy_numba_rhs(fam, module, y0, T)
         n = fam.n
         phi, s = np.eye(n), np.zeros((n, 2))
+        python_rhs = _python_rhs(f, fy, fmu, n)
         jac, rate, fm = fy(y0), f(y0), fmu(y0)[:, :2]
         parts = {"lambdified rates f": lambda: f(y0), "lambdified Jacobian f_y": lambda: fy(y0),
                  "lambdified f_mu (one function per constant)": lambda: fmu(y0),
                  "one lambdify (cse) of all three": lambda: one(y0),
                  "products and np.concatenate": lambda: np.concatenate([rate, (jac @ phi).ravel(),
                                                                        (jac @ s + fm).ravel()]),
-                 "numba rhs called from Python": lambda: numba_rhs(0.0, z0)}
+                 "numba rhs called from Python": lambda: numba_rhs(0.0, z0),
+                 "the whole Python rhs (scipy path)": lambda: python_rhs(0.0, z0)}
         pt: dict[str, list[float]] = {k: [] for k in parts}
         for _ in range(args.rounds):
             for k, fn in parts.items():
                 pt[k].append(_time(fn, 2000))
         scipy_row = next(r for r in rows if r["segment"] == i and r["method"] == "scipy")
-        parts_rows.append({"segment": i, **{k: statistics.median(v) * 1e6 for k, v in pt.items()},
-                           "whole step per rhs (scipy)": scipy_row["per_rhs_us"]})
+        row = {"segment": i, **{k: statistics.median(v) * 1e6 for k, v in pt.items()},
+               "scipy's whole cost per rhs": scipy_row["per_rhs_us"]}
+        row["scipy's own share per rhs (whole less the Python rhs)"] = \
+            row["scipy's whole cost per rhs"] - row["the whole Python rhs (scipy path)"]
+        parts_rows.append(row)
     compile_rows = _compile_times(segs[0].branches, starts[0], durations[0])
     load_end = os.getloadavg()
     data = {"date": datetime.date.today().isoformat(), "rounds": args.rounds, "params": PARAMS,
@@ -247,8 +269,8 @@ def _markdown(d: dict) -> str:
         lines.append(f"| {r['segment']} ({r['branches']}, {r['duration_s']:.3f} s) | {r['method']} | {r['nfev']} | "
                      f"{r['median_ms']:.3g} | {r['per_rhs_us']:.3g} | {r['speedup_vs_scipy']:.3g}x | "
                      f"{r['max_rel_diff']:.1e} |")
-    lines += ["", "Parts of one right-hand side evaluation (µs, medians; the scipy step's share is the whole "
-              "cost per evaluation less the Python right-hand side):", "",
+    lines += ["", "Parts of one right-hand side evaluation (µs, medians; scipy's own share is its whole cost "
+              "per evaluation, from the table above, less the Python right-hand side):", "",
               "| part | " + " | ".join(f"segment {p['segment']}" for p in d["parts_us"]) + " |",
               "| --- | " + " | ".join("---:" for _ in d["parts_us"]) + " |"]
     for k in d["parts_us"][0]:

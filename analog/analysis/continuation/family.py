@@ -56,8 +56,8 @@ def _compiled(args: tuple, exprs: tuple, n_states: int, k_indices: tuple) -> Com
 
 @lru_cache(maxsize=64)
 def _segment_module(args: tuple, exprs: tuple, n_states: int, groups: tuple):
-    """The generated module of one combination's variational equations (``segment_code``), the
-    same expressions as ``_compiled``'s: f, its Jacobian, and d f / d μ summed over each group
+    """The generated module of one combination's field for its variational equations
+    (``segment_code``), the same expressions as ``_compiled``'s: f, its Jacobian, and d f / d μ summed over each group
     of constant indices (one group per parameter)."""
     from analog.analysis.continuation.segment_code import segment_module
     ys = args[:n_states]
@@ -188,9 +188,10 @@ class Family:
         return f, fy, fmu
 
     def segment_module(self, branches: Sequence[str]):
-        """The compiled variational equations of ``branches`` (``segment_code``; its
-        ``integrate`` takes ``constants(params)``); None when the laws cannot be printed as
-        numba code (a function the printer has no text for), where the caller integrates ``field_at`` instead."""
+        """The compiled field of ``branches`` for the variational equations (``segment_code``:
+        its ``parts``, which ``segment_kernel.integrate`` takes with ``constants(params)``);
+        None when the laws cannot be printed as numba code (a function the printer has no
+        text for), where the caller integrates ``field_at`` instead."""
         from analog.analysis.continuation.segment_code import SegmentCodeError
         key = ("segment", tuple(branches))
         if key not in self._by_combination:

@@ -101,11 +101,12 @@ def _segment_flow(family: Family, seg: Segment, y0: np.ndarray, duration: float,
     module = family.segment_module(seg.branches)
     if module is None:
         return _scipy_segment_flow(family, seg, y0, duration, params, dvalues, dense)
+    from analog.analysis.continuation import segment_kernel   # compiled (or loaded) on first use
     z0 = np.concatenate([np.asarray(y0, float), np.eye(n).ravel(), np.zeros(n * p)])
-    status, z, ts, y_old, coefficients, nfev = module.integrate(
-        z0, float(duration), family.constants(params), np.asarray(dvalues, float), n, p, len(family.indices),
-        RTOL, ATOL, dense)
-    if status != module.OK or not np.all(np.isfinite(z)):
+    status, z, ts, y_old, coefficients, nfev = segment_kernel.integrate(
+        module.parts, z0, float(duration), family.constants(params), np.asarray(dvalues, float), n, p,
+        len(family.indices), RTOL, ATOL, bool(dense))
+    if status != segment_kernel.OK or not np.all(np.isfinite(z)):
         raise SegmentError("a segment's integration failed: the step size fell below the spacing of the "
                            "floats (the field is not defined along it)")
     solution = SegmentSolution(ts.ravel(), y_old, coefficients.reshape(len(coefficients), 7, len(z)), nfev)

@@ -2,16 +2,16 @@
 
 The segment flow (``hybrid._segment_flow``) integrates z = [y, Φ (n x n), S (n x p)] with
 z' = [f(y), f_y Φ, f_y S + f_μ · dμ/dm] over a fixed duration, with no events. Through scipy's
-``solve_ivp`` every right-hand side costs ~180 µs of Python (three lambdified calls, array
+``solve_ivp`` every right-hand side costs ~100-200 µs of Python (three lambdified calls, array
 building, and scipy's own bookkeeping per stage), so a fold curve of cycles spent nearly all its
 time there. Here the same algorithm runs in numba: scipy's ``DOP853`` (its coefficients, its
 initial step, its error norm of the 5th- and 3rd-order estimates, its step-size control and its
 7th-order dense output), so the steps and results are scipy's to rounding.
 
-This module's text is the head of each generated module (``segment_code``), which appends
-``parts`` (the rates, their Jacobian and their parameter derivatives of one branch combination,
-printed from the family's sympy expressions); ``parts`` here is only its placeholder. No
-numbers of the circuit are in the code: the constants are an argument.
+The field comes in as ``parts``, a first-class function of type ``PARTS`` (the rates, their
+Jacobian and their parameter derivatives of one branch combination, generated from the family's
+sympy expressions by ``segment_code``): this module is compiled once, for every circuit and
+combination, and each combination compiles only its own small ``parts``.
 
 Units: as the family's (states kPa and mm, time s).
 """
@@ -22,6 +22,7 @@ import math
 
 import numba as nb
 import numpy as np
+from numba import types
 from scipy.integrate._ivp import dop853_coefficients as _dop
 
 _NS = _dop.N_STAGES                       # 12 stages, the 13th is the new point's rate
@@ -40,30 +41,34 @@ _EXPONENT = -1.0 / 8.0                   # -1 / (the error estimator's order 7 +
 #: ``integrate``'s status: finished, or a step below the spacing of the floats near t
 OK, TOO_SMALL_STEP = 0, 1
 
-
-def parts(z, c, f, jac, fmu):   # pragma: no cover -- replaced by each generated module
-    """Rates f (n), Jacobian (n x n) and d f / d μ_g (n x G, summed over each parameter's
-    constants) at the state z[:n], constants c = (inputs..., constants...)."""
-    raise NotImplementedError("the generated segment module defines parts")
+_V, _M = types.float64[::1], types.float64[:, ::1]
+#: the signature of ``parts(z, c, w)``: into w the rates f (n), then their Jacobian (n x n,
+#: row-major), then d f / d μ_g (n x G, row-major; summed over each parameter's constants), at
+#: the state z[:n] with the constants c = (inputs..., constants...): one array, since every
+#: array argument of a call through a function pointer costs as much as a small field
+PARTS_SIGNATURE = types.void(_V, _V, _V)
+PARTS = types.FunctionType(PARTS_SIGNATURE)
 
 
 @nb.njit(cache=True, nogil=True, error_model="numpy")
-def _rhs(z, c, scale, n, p, f, jac, fmu, out):
-    """The augmented right-hand side into ``out``; all NaN where the field is not finite (as
-    the Python path, whose math errors become NaN)."""
-    parts(z, c, f, jac, fmu)
+def _rhs(parts, z, c, scale, n, p, g, w, out):
+    """The augmented right-hand side into ``out`` (w: room for ``parts``' output); all NaN where
+    the field is not finite (as the Python path, whose math errors become NaN)."""
+    parts(z, c, w)
+    jac = n                 # where the Jacobian starts in w
+    fmu = n + n * n         # and the parameter derivatives
     for i in range(n):
-        out[i] = f[i]
+        out[i] = w[i]
         for m in range(n):
             acc = 0.0
             for j in range(n):
-                acc += jac[i, j] * z[n + j * n + m]
+                acc += w[jac + i * n + j] * z[n + j * n + m]
             out[n + i * n + m] = acc
         for m in range(p):
             acc = 0.0
             for j in range(n):
-                acc += jac[i, j] * z[n + n * n + j * p + m]
-            out[n + n * n + i * p + m] = acc + fmu[i, m] * scale[m]
+                acc += w[jac + i * n + j] * z[n + n * n + j * p + m]
+            out[n + n * n + i * p + m] = acc + w[fmu + i * g + m] * scale[m]
     for i in range(out.shape[0]):
         if not math.isfinite(out[i]):
             for j in range(out.shape[0]):
@@ -134,18 +139,19 @@ def _dense(K, y, ynew, h, row):
             row[(3 + r) * dim + i] = h * acc
 
 
-@nb.njit(cache=True, nogil=True, error_model="numpy")
-def integrate(z0, t_bound, c, scale, n, p, g, rtol, atol, dense):
-    """Integrate the augmented system from z0 over [0, t_bound] (s) as scipy's DOP853; n states,
-    p traced parameters (their dμ/dm in ``scale``), g parameters that ``parts`` differentiates in.
+@nb.njit(types.Tuple((types.int64, _V, _M, _M, _M, types.int64))(
+    PARTS, _V, types.float64, _V, _V, types.int64, types.int64, types.int64, types.float64, types.float64,
+    types.boolean), cache=True, nogil=True, error_model="numpy")
+def integrate(parts, z0, t_bound, c, scale, n, p, g, rtol, atol, dense):
+    """Integrate the augmented system from z0 over [0, t_bound] (s) as scipy's DOP853, the field
+    from ``parts`` (a ``PARTS``); n states, p traced parameters (their dμ/dm in ``scale``), g
+    parameters that ``parts`` differentiates in.
 
     Returns (status, z at the end, the step times (m + 1, 1), each step's start z (m x dim) and
     dense-output coefficients (m x 7 dim, F row-major; no rows without ``dense``), right-hand
     sides evaluated)."""
     dim = z0.shape[0]
-    f = np.empty(n)
-    jac = np.empty((n, n))
-    fmu = np.empty((n, max(g, 1)))
+    w = np.empty(n + n * n + n * g)
     K = np.empty((_NX, dim))
     ytmp = np.empty(dim)
     y = z0.copy()
@@ -154,7 +160,7 @@ def integrate(z0, t_bound, c, scale, n, p, g, rtol, atol, dense):
     ts = np.empty((64, 1))
     yold = np.empty((64, dim))
     F = np.empty((64 if dense else 1, _NP * dim))
-    _rhs(y, c, scale, n, p, f, jac, fmu, fcur)
+    _rhs(parts, y, c, scale, n, p, g, w, fcur)
     nfev = 1
     t = 0.0
     ts[0, 0] = 0.0
@@ -169,7 +175,7 @@ def integrate(z0, t_bound, c, scale, n, p, g, rtol, atol, dense):
     h0 = min(h0, t_bound)
     for i in range(dim):
         ytmp[i] = y[i] + h0 * fcur[i]
-    _rhs(ytmp, c, scale, n, p, f, jac, fmu, K[1])
+    _rhs(parts, ytmp, c, scale, n, p, g, w, K[1])
     nfev += 1
     for i in range(dim):
         ytmp[i] = (K[1, i] - fcur[i]) / (atol + abs(y[i]) * rtol)
@@ -199,13 +205,13 @@ def integrate(z0, t_bound, c, scale, n, p, g, rtol, atol, dense):
                 K[0, i] = fcur[i]
             for s in range(1, _NS):
                 _stage(K, s, y, h, ytmp)
-                _rhs(ytmp, c, scale, n, p, f, jac, fmu, K[s])
+                _rhs(parts, ytmp, c, scale, n, p, g, w, K[s])
             for i in range(dim):
                 acc = 0.0
                 for j in range(_NS):
                     acc += K[j, i] * _B[j]
                 ynew[i] = y[i] + h * acc
-            _rhs(ynew, c, scale, n, p, f, jac, fmu, K[_NS])
+            _rhs(parts, ynew, c, scale, n, p, g, w, K[_NS])
             nfev += _NS
             error_norm = _error_norm(K, y, ynew, h, rtol, atol)
             if error_norm < 1:
@@ -233,7 +239,7 @@ def integrate(z0, t_bound, c, scale, n, p, g, rtol, atol, dense):
             # scipy's Dop853DenseOutput: three more stages, then the interpolant's coefficients
             for s in range(_NS + 1, _NX):
                 _stage(K, s, y, h, ytmp)
-                _rhs(ytmp, c, scale, n, p, f, jac, fmu, K[s])
+                _rhs(parts, ytmp, c, scale, n, p, g, w, K[s])
             nfev += _NX - _NS - 1
             _dense(K, y, ynew, h, F[m])
         m += 1
