@@ -6,13 +6,13 @@ atol 1e-12, dense output on (as the continuation asks):
 - ``scipy``: scipy's DOP853 on a Python right-hand side calling the family's three lambdified
   functions (rates, Jacobian, parameter derivatives; the path before, kept as the fallback);
 - ``scipy + one lambdify``: the same with one sympy lambdify (cse) returning all three;
-- ``scipy + numba rhs``: scipy's DOP853 calling the generated numba right-hand side
-  (``segment_kernel._rhs``) of the whole augmented system;
+- ``scipy + numba rhs``: scipy's DOP853 calling one numba function for the whole augmented
+  right-hand side (``segment_kernel._rhs`` on the generated field);
 - ``numba DOP853``: the whole integration compiled (``segment_kernel.integrate``, as shipped).
 
 Warm timings in interleaved rounds (medians), ratios to ``scipy`` from the same rounds; the
 parts of one right-hand side evaluation timed alone; the generated module's compile time and its
-load from numba's disk cache in fresh processes with an empty cache folder.
+load from numba's disk cache in fresh processes with empty cache folders.
 
     python3 docs/benchmarks/segment_flow.py --rounds 15
 """
@@ -93,22 +93,40 @@ def _scipy_with(parts, fam, y0, duration):
     return solve_ivp(rhs, (0.0, duration), z0, method="DOP853", rtol=RTOL, atol=ATOL, dense_output=True)
 
 
-def _scipy_numba_rhs(fam, module, y0, duration):
-    """scipy's DOP853 calling the generated numba right-hand side of the augmented system."""
+def _numba_rhs(fam, module):
+    """The compiled augmented right-hand side as scipy calls it: ``segment_kernel._rhs`` on the
+    generated field, bound in one numba function (compiled here, once) so that a call passes
+    only arrays."""
+    import numba as nb
+    import numpy as np
+
+    from analog.analysis.continuation import segment_kernel
+    n, p, g = fam.n, len(DVALUES), len(fam.indices)
+    c, scale = fam.constants(PARAMS), np.asarray(DVALUES)
+    w = np.empty(n + n * n + n * g)
+    parts, augmented = module.parts, segment_kernel._rhs
+
+    @nb.njit
+    def bound(z, c, scale, w, out):
+        augmented(parts, z, c, scale, n, p, g, w, out)
+
+    def rhs(_t, z):
+        out = np.empty(len(z))
+        bound(z, c, scale, w, out)
+        return out
+    rhs(0.0, np.zeros(n + n * n + n * p))
+    return rhs
+
+
+def _scipy_numba_rhs(fam, rhs, y0, duration):
+    """scipy's DOP853 calling the compiled augmented right-hand side ``rhs``."""
     import numpy as np
     from scipy.integrate import solve_ivp
 
     from analog.analysis.continuation.hybrid import ATOL, RTOL
-    n, p, g = fam.n, len(DVALUES), len(fam.indices)
-    c, scale = fam.constants(PARAMS), np.asarray(DVALUES)
-    f, jac, fmu = np.empty(n), np.empty((n, n)), np.empty((n, g))
-
-    def rhs(_t, z):
-        out = np.empty(len(z))
-        module._rhs(z, c, scale, n, p, f, jac, fmu, out)
-        return out
+    n, p = fam.n, len(DVALUES)
     z0 = np.concatenate([y0, np.eye(n).ravel(), np.zeros(n * p)])
-    return solve_ivp(rhs, (0.0, duration), z0, method="DOP853", rtol=RTOL, atol=ATOL, dense_output=True), rhs
+    return solve_ivp(rhs, (0.0, duration), z0, method="DOP853", rtol=RTOL, atol=ATOL, dense_output=True)
 
 
 def _python_rhs(f, fy, fmu, n):
@@ -145,25 +163,30 @@ spec = json.loads(sys.argv[1])
 system = ValveSystem(preset("modified"), spec["q"])
 circuit = with_value(single_valve_family_circuit(system), "valve__damping", spec["b"])
 fam = Family(circuit, ["valve__damping", "in__q_slpm"])
-t1, c1 = time.perf_counter(), time.process_time()
-seg = Segment(tuple(spec["branches"]), 0)
-fam.segment_module(seg.branches)
-t2, c2 = time.perf_counter(), time.process_time()
-_segment_flow(fam, seg, np.array(spec["y0"]), spec["T"], spec["params"], spec["dvalues"], dense=True)
-t3, c3 = time.perf_counter(), time.process_time()
-print(json.dumps({"imports_and_family_s": t1 - t0, "render_and_import_s": t2 - t1,
-                  "first_call_s": t3 - t2, "imports_and_family_cpu_s": c1 - c0,
-                  "render_and_import_cpu_s": c2 - c1, "first_call_cpu_s": c3 - c2}))
+out = {"imports_and_family": [time.perf_counter() - t0, time.process_time() - c0]}
+for i, (branches, y0, T) in enumerate(spec["segments"]):
+    seg = Segment(tuple(branches), 0)
+    t1, c1 = time.perf_counter(), time.process_time()
+    fam.segment_module(seg.branches)
+    t2, c2 = time.perf_counter(), time.process_time()
+    _segment_flow(fam, seg, np.array(y0), T, spec["params"], spec["dvalues"], dense=True)
+    t3, c3 = time.perf_counter(), time.process_time()
+    out[f"render_{i}"] = [t2 - t1, c2 - c1]
+    out[f"first_call_{i}"] = [t3 - t2, c3 - c2]
+print(json.dumps(out))
 """
 
 
-def _compile_times(branches, y0, duration) -> list[dict]:
-    """Fresh processes with an empty cache folder: the first compiles, the second loads."""
-    spec = json.dumps({"q": PARAMS[1], "b": PARAMS[0], "branches": list(branches), "y0": list(map(float, y0)),
-                       "T": float(duration), "params": PARAMS, "dvalues": DVALUES})
+def _compile_times(segs, starts, durations) -> list[dict]:
+    """Fresh processes with empty cache folders (numba's and the generated modules'): the first
+    compiles the integrator with the first combination's field, then the second combination's
+    field alone; the second process loads all from the cache."""
+    spec = json.dumps({"q": PARAMS[1], "b": PARAMS[0], "params": PARAMS, "dvalues": DVALUES,
+                       "segments": [[list(s.branches), list(map(float, y)), float(T)]
+                                    for s, y, T in zip(segs, starts, durations)]})
     out = []
     with tempfile.TemporaryDirectory() as tmp:
-        env = {**os.environ, "SOFTVALVE_CACHE_DIR": tmp, "PYTHONPATH": str(HERE.parents[1])}
+        env = {**os.environ, "SOFTVALVE_CACHE_DIR": tmp, "NUMBA_CACHE_DIR": tmp, "PYTHONPATH": str(HERE.parents[1])}
         for label in ("empty cache (numba compiles)", "warm cache (numba loads)"):
             r = subprocess.run([sys.executable, "-c", _COMPILE, spec], env=env, capture_output=True, text=True,
                                check=True)
@@ -188,10 +211,11 @@ def main(argv=None) -> int:
         y0, T = starts[i], durations[i]
         module = fam.segment_module(seg.branches)
         one = _one_lambdify(fam, seg.branches)
+        numba_rhs = _numba_rhs(fam, module)
         runs = {
             "scipy": lambda: _scipy_segment_flow(fam, seg, y0, T, PARAMS, DVALUES, dense=True),
             "scipy + one lambdify": lambda: _scipy_with(one, fam, y0, T),
-            "scipy + numba rhs": lambda: _scipy_numba_rhs(fam, module, y0, T)[0],
+            "scipy + numba rhs": lambda: _scipy_numba_rhs(fam, numba_rhs, y0, T),
             "numba DOP853": lambda: _segment_flow(fam, seg, y0, T, PARAMS, DVALUES, dense=True),
         }
         ref = runs["scipy"]()
@@ -221,7 +245,6 @@ def main(argv=None) -> int:
         # the parts of one evaluation (at the segment's start)
         f, fy, fmu = fam.field_at(seg.branches, PARAMS)
         z0 = np.concatenate([y0, np.eye(fam.n).ravel(), np.zeros(fam.n * len(DVALUES))])
-        _, numba_rhs = _scipy_numba_rhs(fam, module, y0, T)
         n = fam.n
         phi, s = np.eye(n), np.zeros((n, 2))
         python_rhs = _python_rhs(f, fy, fmu, n)
@@ -243,19 +266,29 @@ def main(argv=None) -> int:
         row["scipy's own share per rhs (whole less the Python rhs)"] = \
             row["scipy's whole cost per rhs"] - row["the whole Python rhs (scipy path)"]
         parts_rows.append(row)
-    compile_rows = _compile_times(segs[0].branches, starts[0], durations[0])
+    compile_rows = _compile_times(segs, starts, durations)
     load_end = os.getloadavg()
     data = {"date": datetime.date.today().isoformat(), "rounds": args.rounds, "params": PARAMS,
             "load_start": load_start, "load_end": load_end, "cpus": os.cpu_count(),
             "rows": rows, "parts_us": parts_rows, "compile": compile_rows}
     Path(args.out_json).write_text(json.dumps(data, indent=1) + "\n")
-    Path(args.out_md).write_text(_markdown(data))
+    _write_md(Path(args.out_md), _markdown(data))
     print(_markdown(data))
     return 0
 
 
+#: the line of segment_flow.md below which this script writes; the text above it is kept
+MARK = "<!-- the tables below are written by docs/benchmarks/segment_flow.py -->"
+
+
+def _write_md(path: Path, tables: str) -> None:
+    """Write ``tables`` below ``MARK`` in ``path``, keeping what stands above it."""
+    head = path.read_text().split(MARK)[0] if path.exists() and MARK in path.read_text() else ""
+    path.write_text(head + MARK + "\n\n" + tables)
+
+
 def _markdown(d: dict) -> str:
-    lines = ["# Segment flow: the variational equations of one segment", "",
+    lines = ["## One segment", "",
              "Measured by `python3 docs/benchmarks/segment_flow.py --rounds "
              f"{d['rounds']}` on {d['date']} ({d['cpus']} cores, shared; load average "
              f"{d['load_start'][0]:.1f} at the start, {d['load_end'][0]:.1f} at the end). "
@@ -276,12 +309,16 @@ def _markdown(d: dict) -> str:
     for k in d["parts_us"][0]:
         if k != "segment":
             lines.append(f"| {k} | " + " | ".join(f"{p[k]:.3g}" for p in d["parts_us"]) + " |")
-    lines += ["", "Compile and load of one branch combination's generated module, fresh processes, empty "
-              "cache folder (s, wall and CPU of the process: the machine is shared, CPU is the cost):", "",
-              "| run | imports and family | render (sympy) and import | first call |", "| --- | ---: | ---: | ---: |"]
+    lines += ["", "Compile and load, fresh processes with empty cache folders (numba's and the generated "
+              "modules'), wall / CPU seconds of the process (the machine is shared: CPU is the cost). The first "
+              "segment's first call compiles the integrator (once for every circuit and combination); field: "
+              "sympy's derivatives, cse and printing of a combination's field and its compile (a numba cfunc, "
+              "compiled on import):", "",
+              "| run | imports and family | field 1 | first call 1 | field 2 | first call 2 |",
+              "| --- | ---: | ---: | ---: | ---: | ---: |"]
     for r in d["compile"]:
-        cells = [f"{r[k + '_s']:.2f} wall, {r[k + '_cpu_s']:.2f} CPU"
-                 for k in ("imports_and_family", "render_and_import", "first_call")]
+        cells = [f"{r[k][0]:.2f} / {r[k][1]:.2f}"
+                 for k in ("imports_and_family", "render_0", "first_call_0", "render_1", "first_call_1")]
         lines.append(f"| {r['run']} | " + " | ".join(cells) + " |")
     return "\n".join(lines) + "\n"
 

@@ -57,8 +57,8 @@ def _compiled(args: tuple, exprs: tuple, n_states: int, k_indices: tuple) -> Com
 @lru_cache(maxsize=64)
 def _segment_module(args: tuple, exprs: tuple, n_states: int, groups: tuple):
     """The generated module of one combination's field for its variational equations
-    (``segment_code``), the same expressions as ``_compiled``'s: f, its Jacobian, and d f / d μ summed over each group
-    of constant indices (one group per parameter)."""
+    (``segment_code``), from the same expressions as ``_compiled``'s: f, its Jacobian, and
+    d f / d μ summed over each group of constant indices (one group per parameter)."""
     from analog.analysis.continuation.segment_code import segment_module
     ys = args[:n_states]
     ks = args[len(args) - _n_constants(args):]

@@ -109,7 +109,7 @@ def _segment_flow(family: Family, seg: Segment, y0: np.ndarray, duration: float,
     if status != segment_kernel.OK or not np.all(np.isfinite(z)):
         raise SegmentError("a segment's integration failed: the step size fell below the spacing of the "
                            "floats (the field is not defined along it)")
-    solution = SegmentSolution(ts.ravel(), y_old, coefficients.reshape(len(coefficients), 7, len(z)), nfev)
+    solution = SegmentSolution(ts.ravel(), y_old, coefficients.reshape(len(coefficients), segment_kernel.DENSE_ROWS, len(z)), nfev)
     return z[:n], z[n:n + n * n].reshape(n, n), z[n + n * n:].reshape(n, p), solution
 
 

@@ -40,6 +40,8 @@ _EXPONENT = -1.0 / 8.0                   # -1 / (the error estimator's order 7 +
 
 #: ``integrate``'s status: finished, or a step below the spacing of the floats near t
 OK, TOO_SMALL_STEP = 0, 1
+#: rows of a step's dense-output coefficients F (``integrate`` returns them flat, row-major)
+DENSE_ROWS = _NP
 
 _V, _M = types.float64[::1], types.float64[:, ::1]
 #: the signature of ``parts(z, c, w)``: into w the rates f (n), then their Jacobian (n x n,
