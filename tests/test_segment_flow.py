@@ -51,6 +51,7 @@ def test_a_segment_where_the_field_is_not_defined_fails_as_scipys_does():
             flow(*args)
 
 
+@pytest.mark.compiled   # importing the integrator compiles it (or loads it from numba's cache)
 def test_the_generated_field_has_the_signature_the_integrator_takes():
     import numba as nb
 
