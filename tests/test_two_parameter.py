@@ -84,3 +84,38 @@ def test_the_cli_traces_the_curves_and_refuses_a_second_parameter_equal_to_the_f
     assert "need --param2" in capsys.readouterr().err
     with pytest.raises(ParameterError):
         two_parameter_map(ValveSystem(preset("initial"), 15.0), "damping", [100.0], "qin", [15.0])
+
+
+@pytest.mark.compiled
+def test_the_default_traces_the_fold_of_cycles_over_the_mode_map(capsys, tmp_path):
+    # the curves by continuation (not at sampled values): the fold of cycles of the modified
+    # model from Q_in = 15 down to 12, where dense bracketing put it at b = 252.7
+    assert main(["analyze", "bifurcation", "--model", "modified", "--qin", "15", "--param", "damping", "--from", "100",
+                 "--to", "1000", "--param2", "qin", "--from2", "12", "--to2", "18", "--n", "8", "--n2", "4",
+                 "--json", "--out", str(tmp_path)]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert out["method"].startswith("continuation")
+    lpc = [p for b in out["branches"] if b["kind"] == "lpc" for p in b["points"]]
+    graze = [p for b in out["branches"] if b["kind"] == "grazing" for p in b["points"]]
+    assert lpc and graze
+    assert min(p["q_in_slpm"] for p in lpc) == pytest.approx(12.0) and max(p["q_in_slpm"] for p in lpc) == pytest.approx(18.0)
+    at_12 = min(lpc, key=lambda p: p["q_in_slpm"])
+    assert at_12["damping"] == pytest.approx(252.7, rel=1e-3)
+    at_15 = min(lpc, key=lambda p: abs(p["q_in_slpm"] - 15.0))
+    assert at_15["damping"] == pytest.approx(218.6533, rel=1e-6)
+    # the map beneath: the closed start oscillates below the fold at every inflow, not above it
+    m = out["mode_map"]
+    assert len(m["values"]) == 8 and len(m["values2"]) == 4
+    for q, row in zip(m["values2"], m["stable_cycle"]):
+        b_fold = min(lpc, key=lambda p: abs(p["q_in_slpm"] - q))["damping"]
+        for b, cycle in zip(m["values"], row):
+            if abs(b - b_fold) > 0.05 * b_fold:
+                assert cycle == (b < b_fold), (q, b, b_fold)
+    assert (tmp_path / "bifurcation2.png").read_bytes()[:4] == b"\x89PNG"
+
+
+def test_the_traced_curves_need_a_range_and_method_needs_param2(capsys):
+    assert main(["analyze", "bifurcation", "--param", "damping", "--param2", "qin", "--values2", "15"]) == 2
+    assert "need a range" in capsys.readouterr().err
+    assert main(["analyze", "bifurcation", "--method", "grid"]) == 2
+    assert "it needs --param2" in capsys.readouterr().err

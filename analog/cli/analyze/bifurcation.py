@@ -90,7 +90,9 @@ def cmd_two_parameter(args) -> int:
     ``--method grid``'s bracketing) over the mode-existence map."""
     from analog.analysis.bifurcation import parameter_name
     system = analysis_system(args)
-    parameter_name(args.param2, "param2")   # a wrong name is refused as --param2's, before any grid
+    # a wrong name is refused as --param2's, and the same parameter twice, before any grid
+    if parameter_name(args.param2, "param2") == parameter_name(args.param):
+        raise ParameterError(f"param2: must differ from param, both are {parameter_name(args.param)}")
     if args.confirm or args.no_cycles:
         raise ParameterError("param2: --confirm and --no-cycles apply to a one-parameter sweep")
     if args.method == "grid":
