@@ -218,7 +218,7 @@ def test_the_spice_form_and_the_reader_refuses_it_in_one_line():
     lines = text.splitlines()
     assert "Eact act__p 0 n 0 1" in lines and "Cact act__p 0 1 ic=5" in lines
     b = next(ln for ln in lines if ln.startswith("Bact "))
-    assert b.startswith("Bact 0 n I = i(Eact) * ((0 > V(n)) ? ") and b.count("?") == len(CURVE)
+    assert b.startswith("Bact 0 n I = i(Eact) * (0 > V(n) ? ") and b.count("?") == len(CURVE)
     assert ".save v(n) v(act__v)" in lines
     with pytest.raises(NetlistError,
                        match=r"line \d+: element 'Eact' is not in the subset.*cannot be read back") as info:
@@ -236,7 +236,8 @@ def test_the_pyspice_circuit_carries_the_actuator():
 def test_render_writes_a_piecewise_as_nested_ternaries():
     p = sp.Symbol("p", real=True)
     e = sp.Piecewise((1 + p, p < 2), (3 * p, p <= 5), (7, True))
-    assert render(e, {p: "V(n)"}) == "((V(n) < 2.0) ? (1.0 + V(n)) : ((V(n) <= 5.0) ? (3.0*V(n)) : 7.0))"
+    # ngspice's ternary nests to the right and binds loosest: no parentheses needed
+    assert render(e, {p: "V(n)"}) == "V(n) < 2 ? 1 + V(n) : V(n) <= 5 ? 3*V(n) : 7"
     with pytest.raises(UnsupportedExpression, match="otherwise"):
         render(sp.Piecewise((p, p < 2)), {p: "V(n)"})
     with pytest.raises(UnsupportedExpression, match="condition"):

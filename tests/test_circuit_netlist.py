@@ -85,7 +85,7 @@ def test_controlled_variant_is_the_plain_dome_law_with_bdamp_as_a_port():
     params = [ln for ln in valve_subcircuit(MODIFIED).splitlines() if ln.startswith(".param")]
     assert params and params == [ln for ln in controlled_valve_subcircuit(MODIFIED, True, True).splitlines()
                                  if ln.startswith(".param")]   # bdamp is never folded into a constant
-    assert variant["Bpush"] == "Bpush 0 dome I = (V(pgain)*(V(ptarget) + (-1.0*V(dome))))"
+    assert variant["Bpush"] == "Bpush 0 dome I = V(pgain)*(V(ptarget) - V(dome))"
 
 
 def test_element_library_file_is_current():

@@ -65,7 +65,7 @@ def test_a_chamber_emptying_through_a_custom_law_matches_the_closed_form(law, ba
 def test_the_netlist_holds_the_law_rendered_by_the_printer_not_the_users_text():
     text = circuit_netlist(_emptying("k * sign(dp) * abs(dp)**1.5", 0.02), 1.0)
     line = next(ln for ln in text.splitlines() if ln.startswith("Bnozzle"))
-    assert line == "Bnozzle_0 n 0 I = (0.02*(abs(V(n))*sqrt(abs(V(n))))*sgn(V(n)))"
+    assert line == "Bnozzle_0 n 0 I = 0.02*abs(V(n))*sqrt(abs(V(n)))*sgn(V(n))"
 
 
 def test_a_law_from_python_may_be_a_sympy_expression():
@@ -197,7 +197,7 @@ def test_a_scene_with_a_custom_element_runs_in_every_back_end_and_its_netlist_in
     assert all(f"{b}: ok" in out for b in ("spice", "scipy", "compiled")), out
     plain_ngspice(tmp_path / "run" / "netlist.cir")
     assert main(["scenes", str(path)]) == 0
-    assert "Bnozzle_0 tank 0 I = (0.02*(abs(V(tank))*sqrt(abs(V(tank))))*sgn(V(tank)))" in capsys.readouterr().out
+    assert "Bnozzle_0 tank 0 I = 0.02*abs(V(tank))*sqrt(abs(V(tank)))*sgn(V(tank))" in capsys.readouterr().out
 
 
 @pytest.mark.parametrize("text, token", [REFUSED[0], REFUSED[2], REFUSED[6], REFUSED[7], REFUSED[8], REFUSED[10],

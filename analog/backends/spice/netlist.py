@@ -29,7 +29,7 @@ import sympy as sp
 from analog.backends.settings import SpiceSettings
 from analog.backends.spice import library as lib
 from analog.backends.spice.annotation import annotation_line
-from analog.backends.spice.render import UnsupportedExpression, fmt, render
+from analog.backends.spice.render import UnsupportedExpression, fmt, render, render_operand
 from analog.circuit.circuit import Circuit
 from analog.circuit.elements import Bellows, Chamber, FlowSource, Orifice, Pinch, PressureSource, Tube, Valve
 from analog.circuit.elements.actuator import Actuator
@@ -136,7 +136,7 @@ def _actuator(e: Actuator, ctx):
                     f"stored standard volume n [SLPM s]; {copy} = copy of the pressure on 1 F",
                     f"E{e.name} {copy} 0 {e.node} 0 1",
                     f"C{e.name} {copy} 0 1 ic={fmt(ctx.p0(e.node))}",
-                    f"B{e.name} 0 {e.node} I = i(E{e.name}) * {render(cap, names)}",
+                    f"B{e.name} 0 {e.node} I = i(E{e.name}) * {render_operand(cap, names)}",
                     f"B{volume} {volume} 0 V = {render(laws.traces[f'v({e.name})'], names)}"],
                    probes={f"v({e.name})": f"v({volume})"})
 

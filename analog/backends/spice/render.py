@@ -38,7 +38,7 @@ class UnsupportedExpression(TypeError):
 
 
 def _number(value: sp.Expr) -> str:
-    return repr(float(value))
+    return number_text(float(value))
 
 
 class Constants:
@@ -72,10 +72,42 @@ class Constants:
 def render(expr: sp.Expr, states: Mapping[sp.Symbol, str], constants: Constants | None = None) -> str:
     """ngspice text of ``expr``; ``states`` maps state symbols to SPICE probes (``V(dome)``).
 
-    Parameter symbols render as their names (subcircuit parameters); numbers as floats. With
-    ``constants``, every maximal subexpression free of ``states`` is written as its name there.
+    Parameter symbols render as their names (subcircuit parameters); numbers as numbers
+    (``checks.number_text``). With ``constants``, every maximal subexpression free of ``states``
+    is written as its name there. The text is a whole expression: parenthesised only where
+    ngspice's precedence needs it, so an operand of a larger text needs ``render_operand``.
     """
-    return _render(sp.sympify(expr), states, constants)
+    return _print(share_roots(sp.sympify(expr)), states, constants).text
+
+
+def render_operand(expr: sp.Expr, states: Mapping[sp.Symbol, str], constants: Constants | None = None) -> str:
+    """``render``'s text fit as an operand of ``*`` in a larger text (``i(E1) * <text>``):
+    parenthesised unless it is one factor or a product of factors."""
+    return _paren(_print(share_roots(sp.sympify(expr)), states, constants), _FACTORS)
+
+
+def share_roots(e: sp.Expr) -> sp.Expr:
+    """``e`` with each root shared by rearrangement where a product divides a sum by a root
+    that is one of the sum's terms: ``c x (a - r)/r`` becomes ``c x (a/r - 1)``, the
+    coefficient ``c`` distributed too (``-x (a - r)/r`` is ``x (1 - a/r)``).
+
+    Why: ngspice evaluates every occurrence of a subexpression, and the derivative tree of each,
+    at every Newton iteration; the spring law's sqrt(b0^2 + x^2) appears twice so. The same
+    value in exact arithmetic (r > 0: it divides), one root and one division fewer.
+    """
+    if e.is_Atom or not e.args:
+        return e
+    e = e.func(*[share_roots(a) for a in e.args])
+    if not e.is_Mul:
+        return e
+    coeff, factors = e.as_coeff_mul()
+    for root in (f for f in factors if f.is_Pow and f.exp.is_Rational and not f.exp.is_Integer and f.exp < 0):
+        shared = 1 / root
+        for total in (f for f in factors if f.is_Add):
+            if any(t == shared or (t.is_Mul and shared in t.args) for t in total.args):
+                rest = [f for f in factors if f is not root and f is not total]
+                return sp.Mul(*rest, sp.Add(*[coeff * t * root for t in total.args]), evaluate=True)
+    return e
 
 
 def _constant(e: sp.Expr, states: Mapping[sp.Symbol, str]) -> bool:
@@ -94,115 +126,221 @@ def _fixed(e: sp.Expr, states: Mapping[sp.Symbol, str]) -> bool:
     return all(s not in states or number(states[s]) for s in e.free_symbols)
 
 
-def _render(e: sp.Expr, states: Mapping[sp.Symbol, str], consts: Constants | None = None) -> str:
+#: ngspice's operator precedence, loosest first (its expression grammar, inpptree-parser.y):
+#: the ternary ``c ? a : b`` (nesting to the right), comparisons, ``+ -``, ``* /``; a product
+#: of factors without a division or a sign is tighter than a product with one (it may be a
+#: factor or a divisor's factor unparenthesised); functions, names and numbers bind tightest.
+#: Measured on ngspice 39: ``-V(x)^2`` is -(x^2) and ``2^3^2`` is 64, so the printer writes no
+#: ``^`` (integer powers are products) and never puts a sign or a division under a power.
+_TERNARY, _COMPARISON, _SUM, _PRODUCT, _FACTORS, _ATOM = range(6)
+
+
+class _Text(NamedTuple):
+    text: str
+    precedence: int
+
+
+def _paren(t: _Text, least: int) -> str:
+    """``t``'s text as an operand that needs at least precedence ``least``."""
+    return t.text if t.precedence >= least else f"({t.text})"
+
+
+def _leaf(text: str) -> _Text:
+    # a negative number (a constant the netlist writer writes as its value) carries a sign
+    return _Text(text, _PRODUCT if text.startswith("-") else _ATOM)
+
+
+def _unsigned(t: _Text) -> tuple[bool, _Text]:
+    """(negative, magnitude) of a printed term: a negative number (a constant that ``states``
+    writes as its value) is its magnitude subtracted, as a negative coefficient is."""
+    value = _value(t)
+    if value is not None and value < 0:
+        return True, _Text(number_text(-value), _ATOM)
+    return False, t
+
+
+def _value(t: _Text) -> float | None:
+    """The number a printed leaf is, else None."""
+    try:
+        return float(t.text)
+    except ValueError:
+        return None
+
+
+def _negated(t: _Text) -> _Text:
+    return _Text("-" + _paren(t, _FACTORS if t.text.startswith("-") else _PRODUCT), _PRODUCT)
+
+
+def _sign(e: sp.Expr) -> tuple[bool, sp.Expr]:
+    """(negative, magnitude): a number or a product with a negative numeric coefficient is
+    ``-magnitude``, printed as a subtraction or a leading ``-``."""
+    if e.is_Number and e.is_negative:
+        return True, -e
+    if e.is_Mul and e.as_coeff_Mul()[0].is_negative:
+        return True, -e
+    return False, e
+
+
+def _print(e: sp.Expr, states: Mapping[sp.Symbol, str], consts: Constants | None = None) -> _Text:
     if e in states:
-        return states[e]
+        return _leaf(states[e])
     if consts is not None and _constant(e, states):
-        return consts.text(e)
+        negative, magnitude = _sign(e)
+        if negative:
+            return _negated(_leaf(consts.text(magnitude)))
+        return _leaf(consts.text(e))
     if e.is_Symbol:
-        return e.name
-    if e is sp.pi or e is sp.E:
-        return _number(e)
-    if e.is_Number:
-        return _number(e)
-    args, lead = e.args, []
-    if consts is not None and (e.is_Add or e.is_Mul):
-        # the constant terms of a sum, or factors of a product, as one name, written first
-        fixed = [a for a in args if _constant(a, states)]
-        args = tuple(a for a in args if not _constant(a, states))
-        if fixed and not (e.is_Mul and e.func(*fixed) == 1):
-            lead = [consts.text(e.func(*fixed))]
+        return _Text(e.name, _ATOM)
+    if e is sp.pi or e is sp.E or e.is_Number:
+        return _leaf(_number(e))
     if e.is_Add:
-        return "(" + " + ".join(lead + [_render(a, states, consts) for a in args]) + ")"
+        return _print_sum(e, states, consts)
     if e.is_Mul:
-        num, den = list(lead), []
-        for factor in args:
-            if factor.is_Pow and factor.exp.is_Number and factor.exp < 0:
-                den.append(_render(sp.Pow(factor.base, -factor.exp), states, consts))
-            else:
-                num.append(_render(factor, states, consts))
-        text = "*".join(num) if num else "1.0"
-        return f"({text}/({'*'.join(den)}))" if den else f"({text})"
+        negative, t = _signed(e, states, consts)
+        return _negated(t) if negative else t
     if e.is_Pow:
-        return _render_pow(e.base, e.exp, states, consts)
+        return _print_pow(e.base, e.exp, states, consts)
     if isinstance(e, sp.atan):
-        return f"atan({_render(e.args[0], states, consts)})"
+        return _Text(f"atan({_print(e.args[0], states, consts).text})", _ATOM)
     if isinstance(e, sp.exp):
-        return f"exp({_render(e.args[0], states, consts)})"
+        return _Text(f"exp({_print(e.args[0], states, consts).text})", _ATOM)
     if type(e) in _FUNCTIONS:
-        return f"{_FUNCTIONS[type(e)]}({_render(e.args[0], states, consts)})"
+        return _Text(f"{_FUNCTIONS[type(e)]}({_print(e.args[0], states, consts).text})", _ATOM)
     if isinstance(e, (sp.Max, sp.Min)):
         # ngspice's min and max take two arguments: nest them
         name, (first, *rest) = ("max" if isinstance(e, sp.Max) else "min"), e.args
-        text = _render(first, states, consts)
+        text = _print(first, states, consts).text
         for a in rest:
-            text = f"{name}({text}, {_render(a, states, consts)})"
-        return text
+            text = f"{name}({text}, {_print(a, states, consts).text})"
+        return _Text(text, _ATOM)
     if isinstance(e, sp.Piecewise):
-        return _render_piecewise(e, states, consts)
+        return _print_piecewise(e, states, consts)
     raise UnsupportedExpression(f"cannot render {type(e).__name__}: {e}")
+
+
+def _print_sum(e: sp.Add, states: Mapping[sp.Symbol, str], consts: Constants | None) -> _Text:
+    """Terms added, the negative ones subtracted: ``a + b - c``; the constant terms as one name
+    (first when positive, last when subtracted)."""
+    terms, lead = list(e.args), []
+    if consts is not None:
+        fixed = [a for a in terms if _constant(a, states)]
+        terms = [a for a in terms if not _constant(a, states)]
+        lead = [sp.Add(*fixed)] if fixed else []
+    added, subtracted = [], []
+    for term in lead + terms:
+        negative, t = _signed(term, states, consts)
+        if _value(t) != 0.0:   # a constant that ``states`` writes as 0 adds nothing
+            (subtracted if negative else added).append(t)
+    if not added and not subtracted:
+        return _Text("0", _ATOM)
+    if len(added) == 1 and not subtracted:
+        return added[0]
+    if lead and subtracted and _sign(lead[0])[0]:
+        subtracted.append(subtracted.pop(0))   # a subtracted constant last: x - xopen
+    text = " + ".join(_paren(t, _SUM) for t in added) if added else _negated(subtracted.pop(0)).text
+    for t in subtracted:
+        text += " - " + _paren(t, _PRODUCT)
+    return _Text(text, _SUM)
+
+
+def _signed(e: sp.Expr, states: Mapping[sp.Symbol, str], consts: Constants | None) -> tuple[bool, _Text]:
+    """(negative, text of the magnitude) of ``e``: what a sum subtracts, or a product negates."""
+    negative, magnitude = _sign(e)
+    if magnitude.is_Mul and not (consts is not None and _constant(magnitude, states)):
+        flipped, t = _print_product(magnitude, states, consts)
+    else:
+        flipped, t = _unsigned(_print(magnitude, states, consts))
+    return negative != flipped, t
+
+
+def _print_product(e: sp.Mul, states: Mapping[sp.Symbol, str], consts: Constants | None) -> tuple[bool, _Text]:
+    """(negative, text of the magnitude) of a product whose numeric coefficient is positive:
+    factors multiplied, those with a negative exponent gathered under one division,
+    ``a*b/(c*d)``; the constant factors as one name; negative if an odd number of factors is a
+    negative number (a constant that ``states`` writes as its value)."""
+    negative, factors, lead = False, list(e.args), []
+    if consts is not None:
+        fixed = [a for a in factors if _constant(a, states)]
+        factors = [a for a in factors if not _constant(a, states)]
+        if fixed and sp.Mul(*fixed) != 1:
+            lead = [sp.Mul(*fixed)]
+    num, den = [], []
+    for factor in lead + factors:
+        below = factor.is_Pow and factor.exp.is_Number and factor.exp < 0 and factor not in lead
+        flipped, t = _unsigned(_print(sp.Pow(factor.base, -factor.exp) if below else factor, states, consts))
+        negative = negative != flipped
+        if _value(t) != 1.0:   # a constant that ``states`` writes as 1 multiplies by nothing
+            (den if below else num).append(t)
+    if not num and not den:
+        return negative, _Text("1", _ATOM)
+    if not den:
+        text = num[0] if len(num) == 1 else _Text("*".join(_paren(t, _FACTORS) for t in num), _FACTORS)
+    else:
+        top = "*".join(_paren(t, _FACTORS) for t in num) if num else "1"
+        bottom = _paren(den[0], _ATOM) if len(den) == 1 else "(" + "*".join(_paren(t, _FACTORS) for t in den) + ")"
+        text = _Text(f"{top}/{bottom}", _PRODUCT)
+    return negative, text
 
 
 #: the comparisons a Piecewise's conditions may hold, and their ngspice operators
 _RELATIONS = {sp.StrictLessThan: "<", sp.LessThan: "<=", sp.StrictGreaterThan: ">", sp.GreaterThan: ">="}
 
 
-def _render_piecewise(e: sp.Piecewise, states: Mapping[sp.Symbol, str], consts: Constants | None) -> str:
-    """A Piecewise as nested ternaries ``(c1) ? e1 : ((c2) ? e2 : e3)``, the first true
-    condition winning as in sympy; the last pair's condition must be True (an expression that
-    is defined everywhere). Conditions: one comparison each (``_RELATIONS``)."""
+def _print_piecewise(e: sp.Piecewise, states: Mapping[sp.Symbol, str], consts: Constants | None) -> _Text:
+    """A Piecewise as nested ternaries ``c1 ? e1 : c2 ? e2 : e3`` (ngspice's ternary nests to
+    the right), the first true condition winning as in sympy; the last pair's condition must be
+    True (an expression that is defined everywhere). Conditions: one comparison each
+    (``_RELATIONS``)."""
     *pairs, (last, otherwise) = e.args
     if otherwise is not sp.true:
         raise UnsupportedExpression(f"cannot render a Piecewise without an otherwise-branch: {e}")
-    text = _render(last, states, consts)
-    for expr, cond in reversed(pairs):
+    parts = []   # in reading order, so that the constants are named in that order too
+    for expr, cond in pairs:
         if type(cond) not in _RELATIONS:
             raise UnsupportedExpression(f"cannot render the condition {cond} of a Piecewise")
-        lhs, rhs = (_render(a, states, consts) for a in cond.args)
-        text = f"(({lhs} {_RELATIONS[type(cond)]} {rhs}) ? {_render(expr, states, consts)} : {text})"
-    return text
+        lhs, rhs = (_paren(_print(a, states, consts), _SUM) for a in cond.args)
+        branch = _paren(_print(expr, states, consts), _COMPARISON)
+        parts.append(f"{lhs} {_RELATIONS[type(cond)]} {rhs} ? {branch} : ")
+    return _Text("".join(parts) + _print(last, states, consts).text, _TERNARY)
 
 
 #: one-argument functions of a user's law and their ngspice names (ngspice's log is ln)
 _FUNCTIONS = {sp.Abs: "abs", sp.sign: "sgn", sp.tanh: "tanh", sp.log: "ln"}
 
 
-def _render_pow(base: sp.Expr, exponent: sp.Expr, states: Mapping[sp.Symbol, str],
-                consts: Constants | None = None) -> str:
-    b = _render(base, states, consts)
+def _print_pow(base: sp.Expr, exponent: sp.Expr, states: Mapping[sp.Symbol, str],
+               consts: Constants | None = None) -> _Text:
+    printed = _print(base, states, consts)
+    arg, b = printed.text, _paren(printed, _ATOM)   # as a function's argument, as a factor
     if exponent.is_Integer:
         n = int(exponent)
         if n == 0:
-            return "1.0"
-        product = "*".join([b] * abs(n))
-        return f"({product})" if n > 0 else f"(1.0/({product}))"
+            return _Text("1", _ATOM)
+        product = _Text("*".join([b] * abs(n)), _FACTORS if abs(n) > 1 else _ATOM)
+        return product if n > 0 else _Text(f"1/{_paren(product, _ATOM)}", _PRODUCT)
     if exponent.is_Rational:
         # Only roots of a positive base appear in the physics; keep them as sqrt chains.
-        roots = {sp.Rational(1, 2): f"sqrt({b})",
-                 sp.Rational(-1, 2): f"(1.0/sqrt({b}))",
-                 sp.Rational(3, 2): f"({b}*sqrt({b}))",
-                 sp.Rational(-3, 2): f"(1.0/({b}*sqrt({b})))",
-                 sp.Rational(1, 4): f"sqrt(sqrt({b}))",
-                 sp.Rational(-1, 4): f"(1.0/sqrt(sqrt({b})))"}
-        if exponent in roots:
-            return roots[exponent]
-        if base.is_positive:
+        roots = {sp.Rational(1, 2): _Text(f"sqrt({arg})", _ATOM),
+                 sp.Rational(3, 2): _Text(f"{b}*sqrt({arg})", _FACTORS),
+                 sp.Rational(1, 4): _Text(QUARTER_ROOT.format(arg), _ATOM)}
+        if abs(exponent) in roots:
+            root = roots[abs(exponent)]
+            return root if exponent > 0 else _Text(f"1/{_paren(root, _ATOM)}", _PRODUCT)
+        if base.is_positive or _fixed(base, states) or base.is_nonnegative and abs(exponent) > 1:
             # a base sympy proves > 0 (as 1 + x^2 in the tube law): pow and its derivative are
-            # finite for any exponent
-            power = f"pow({b}, {_number(abs(exponent))})"
-            return power if exponent > 0 else f"(1.0/{power})"
-        if _fixed(base, states):
-            # a power of a constant (a user's k**(1/3), k > 0 by ``law_text``'s domain rule):
-            # ngspice evaluates it without a derivative in the node voltages, so pow's trouble
-            # at 0 never arises, and pow(x, y) = |x|^y is x^y for the positive base
-            power = f"pow({b}, {_number(abs(exponent))})"
-            return power if exponent > 0 else f"(1.0/{power})"
-        if base.is_nonnegative and abs(exponent) > 1:
-            # ngspice's pow(x, y) is |x|^y: right for a base >= 0; an exponent above 1 keeps its
+            # finite for any exponent; a power of a constant (a user's k**(1/3), k > 0 by
+            # ``law_text``'s domain rule): ngspice evaluates it without a derivative in the node
+            # voltages, so pow's trouble at 0 never arises, and pow(x, y) = |x|^y is x^y for the
+            # positive base; a base >= 0 with an exponent above 1: pow is right, and its
             # derivative, which ngspice forms itself, finite at x = 0
-            power = f"pow({b}, {_number(abs(exponent))})"
-            return power if exponent > 0 else f"(1.0/{power})"
+            power = _Text(f"pow({arg}, {_number(abs(exponent))})", _ATOM)
+            return power if exponent > 0 else _Text(f"1/{power.text}", _PRODUCT)
     raise UnsupportedExpression(f"cannot render power {base}**{exponent}")
+
+
+#: the fourth root's text, ``{}`` its argument: the cheapest of the equivalent forms measured
+#: in ngspice (docs/benchmarks/spice_expressions.md)
+QUARTER_ROOT = "sqrt(sqrt({}))"
 
 
 def fmt(value: float) -> str:
@@ -244,9 +382,7 @@ def valve_sources(piecewise: bool, dome: str = "V(dome)", dp: str = "V(inlet,out
     for quantity in ("flow", "dome_velocity"):
         closed = getattr(ph.branch_expressions(piecewise, ph.CLOSED), quantity)
         opened = getattr(ph.branch_expressions(piecewise, ph.OPEN), quantity)
-        if closed == opened:
-            out[quantity] = render(opened, states, consts)   # no jump at x_open: one expression
-        else:
-            cond = f"{dome} <= {ph.P['x_open_mm'].name}"
-            out[quantity] = f"({cond}) ? {render(closed, states, consts)} : {render(opened, states, consts)}"
+        # no jump at x_open: one expression (sympy's Piecewise of equal branches is that one)
+        law = sp.Piecewise((closed, ph.x <= ph.P["x_open_mm"]), (opened, True))
+        out[quantity] = render(law, states, consts)
     return ValveSources(out["flow"], out["dome_velocity"], tuple(consts.param_lines()))
