@@ -223,6 +223,7 @@ def _print_sum(e: sp.Add, states: Mapping[sp.Symbol, str], consts: Constants | N
     (first when positive, last when subtracted)."""
     terms, lead = list(e.args), []
     if consts is not None:
+        terms = _gathered(terms, states)
         fixed = [a for a in terms if _constant(a, states)]
         terms = [a for a in terms if not _constant(a, states)]
         lead = [sp.Add(*fixed)] if fixed else []
@@ -241,6 +242,37 @@ def _print_sum(e: sp.Add, states: Mapping[sp.Symbol, str], consts: Constants | N
     for t in subtracted:
         text += " - " + _paren(t, _PRODUCT)
     return _Text(text, _SUM)
+
+
+def _spread(term: sp.Expr, states: Mapping[sp.Symbol, str]) -> tuple[sp.Expr, sp.Expr] | None:
+    """(c*a, c*n) for a term c*(a + n) of a constant c and a sum whose part a is constant and
+    part n is not; None for any other term."""
+    if not term.is_Mul or _constant(term, states):
+        return None
+    sums = [f for f in term.args if not _constant(f, states)]
+    if len(sums) != 1 or not sums[0].is_Add:
+        return None
+    (total,) = sums
+    fixed = [a for a in total.args if _constant(a, states)]
+    if not fixed:
+        return None
+    c = sp.Mul(*[f for f in term.args if f is not total])
+    return c * sp.Add(*fixed), c * sp.Add(*[a for a in total.args if not _constant(a, states)])
+
+
+def _gathered(terms: list[sp.Expr], states: Mapping[sp.Symbol, str]) -> list[sp.Expr]:
+    """The terms of a sum with the constant parts of its terms c*(a + n) gathered into the sum's
+    own constant: ``k2 + sinf*(x - xopen) + k3*(1 - e)`` is ``k - k3*e + sinf*x``, one constant
+    name for the three. Done where it saves operations (ngspice evaluates each at every Newton
+    iteration, with its derivative): two such terms, or one and a constant term already there;
+    the same sum in exact arithmetic."""
+    spread = {i: parts for i, t in enumerate(terms) if (parts := _spread(t, states)) is not None}
+    if not spread or len(spread) == 1 and not any(_constant(t, states) for t in terms):
+        return terms
+    out: list[sp.Expr] = []
+    for i, t in enumerate(terms):
+        out += list(spread[i]) if i in spread else [t]
+    return out
 
 
 def _signed(e: sp.Expr, states: Mapping[sp.Symbol, str], consts: Constants | None) -> tuple[bool, _Text]:
