@@ -1,6 +1,7 @@
 """ngspice on netlists from the old expression printer against the new one (simplest form:
 subtraction, folded divisions, no redundant parentheses, the spring's root shared), and the
-fourth root of the orifice law in each of its equivalent forms.
+fourth root of the orifice law in each of its equivalent forms, and a ``.func`` for a common
+subexpression.
 
 Cases, each at the same settings for every netlist: the single valve, initial model (Q_in 4 SLPM,
 b 20 N s/mm, closed start: the oscillator) and modified model (Q_in 15, b 20, closed start: the
@@ -8,7 +9,8 @@ oscillation with the jumps at x_open), 30 s at the ``balanced`` preset; and the 
 scene at its own settings. "old" is the netlist the package at commit ``OLD`` writes
 (``git archive`` into a temporary folder, asked in a subprocess), "new" this checkout's. The
 root forms ``pow`` / ``^`` / ``**`` are this checkout's printer with ``render.QUARTER_ROOT`` set to
-that form (the initial model only: the modified model's flow law is the same text).
+that form (the initial model only: the modified model's flow law is the same text); "func" the
+new modified-model netlist with its shifted position written as a ``.func`` call (``func_netlist``).
 
 Every text runs in this process's ngspice (``NgspiceSession.run``), timed with ``perf_counter``
 and ``process_time`` (ngspice's thread included), with ngspice's own "Total analysis time".
@@ -106,6 +108,17 @@ def netlists_here() -> dict[str, str]:
     return ns["case_netlists"](SCENE)
 
 
+def func_netlist(text: str) -> str:
+    """``text`` (the modified model's netlist) with the open branch's shifted position
+    (V(dome) - xshift), six times in its dome law, written as a call of a ``.func`` in the
+    subcircuit: a hand-made variant, to measure whether ngspice shares a ``.func``'s work."""
+    lines = text.splitlines()
+    i = next(k for k, line in enumerate(lines) if line.startswith("Bdome "))
+    assert lines[i].count("(V(dome) - xshift)") == 6, lines[i]
+    lines[i:i + 1] = [".func shifted(u) {u - xshift}", lines[i].replace("(V(dome) - xshift)", "shifted(V(dome))")]
+    return "\n".join(lines) + "\n"
+
+
 def load_average() -> str:
     """The 1, 5 and 15 minute load averages of the machine (shared with other jobs)."""
     return " ".join(f"{v:.2f}" for v in os.getloadavg())
@@ -138,6 +151,7 @@ def main(argv=None) -> int:
     for form, pattern in ROOT_FORMS.items():
         texts[f"{form} initial"] = root_form_netlist(pattern)
         assert texts[f"{form} initial"] != new["initial"], form
+    texts["func modified"] = func_netlist(new["modified"])
 
     singles = {"initial": cs.oscillator(30.0), "modified": cs.coexistence_oscillation(30.0)}
     scene = load_scene(SCENE)
@@ -194,7 +208,7 @@ def main(argv=None) -> int:
         return {"median": statistics.median(per_round), "min": min(per_round), "max": max(per_round)}
 
     pairs = [(f"old {k}", f"new {k}") for k in ("initial", "modified", "scene")]
-    pairs += [(f"{form} initial", "new initial") for form in ROOT_FORMS]
+    pairs += [(f"{form} initial", "new initial") for form in ROOT_FORMS] + [("func modified", "new modified")]
     ratios = {f"{a} / {b}": {"wall": ratio(wall, a, b), "cpu": ratio(cpu, a, b), "analysis": ratio(analysis, a, b)}
               for a, b in pairs}
     med = {n: statistics.median(v) for n, v in wall.items()}
@@ -215,7 +229,8 @@ def main(argv=None) -> int:
              f"- Load average (1/5/15 min) before the rounds: {loads[0]}; after: {loads[-1]} (a shared machine: "
              "other jobs ran alongside)",
              f"- old: the netlists of commit {OLD}; new: the checkout's (HEAD {head}); pow, ^, **: the new printer "
-             "with the orifice law's fourth root written in that form instead of sqrt(sqrt(u))", "",
+             "with the orifice law's fourth root written in that form instead of sqrt(sqrt(u)); func: the new "
+             "modified-model netlist with (V(dome) - xshift) written as a `.func` call (`func_netlist`)", "",
              "| netlist | median wall [ms] | median CPU [ms] | median ngspice analysis [ms] | accepted steps "
              "| error | netlist chars |", "|---|---:|---:|---:|---:|---:|---:|"]
     for n in names:

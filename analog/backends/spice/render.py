@@ -20,6 +20,16 @@ subexpression free of states (the constant factors of a product, the constant te
 a constant argument) as one name, ``k1``, ``k2``, ...; the table's ``.param`` lines define the
 names from the parameters, so ngspice computes them once per instance at expansion and the
 subcircuit stays readable. The expression itself, and so the model, is unchanged.
+
+The simplest text, for the same reason (every node of the text is evaluated, with its
+derivative, at every iteration): a negative term subtracted and a negative coefficient a sign,
+never ``-1.0*x``; the factors with negative exponents under one division; parentheses only where
+ngspice's precedence needs them; two rearrangements exact in real arithmetic, done on the sympy
+tree before or while printing, never on the text: ``share_roots`` (the spring law's root
+computed once) and ``_gathered`` (the constant parts of a sum's terms in its one constant).
+The fourth root stays ``sqrt(sqrt(u))``, measured cheaper than ``pow(u, 0.25)``, ``u^0.25`` and
+``u**0.25``; a ``.func`` shares nothing (ngspice expands it in place: the same run, step for
+step). docs/benchmarks/spice_expressions.md has the numbers.
 """
 
 from __future__ import annotations
