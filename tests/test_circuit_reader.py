@@ -213,7 +213,7 @@ def test_every_kind_written_to_a_netlist_reads_back_to_the_same_circuit(kind):
 
 
 @pytest.mark.parametrize("edit", [
-    lambda t: t.replace("Bcu_0 n m I = (", "Bcu_0 n m I = 2*(", 1),          # the law changed
+    lambda t: t.replace("Bcu_0 n m I = ", "Bcu_0 n m I = 2*", 1),            # the law changed
     lambda t: t.replace("params.k=0.02", "params.k=0.03", 1),                # the field changed
     lambda t: t.replace("Bcu_0 n m", "Bcu_0 n 0", 1),                        # a node changed
 ])

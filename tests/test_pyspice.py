@@ -118,7 +118,7 @@ def test_the_library_can_be_included_from_a_folder(tmp_path):
 
 @pytest.mark.spice
 @pytest.mark.parametrize("edit, message", [
-    (lambda t: t.replace("Bq a b I = (V(a,b)/", "Bq a b I = (2*V(a,b)/", 1), "subckt orifice differs from the library"),
+    (lambda t: t.replace("Bq a b I = V(a,b)/", "Bq a b I = 2*V(a,b)/", 1), "subckt orifice differs from the library"),
     (lambda t: t.replace(".subckt orifice", ".subckt orifice2", 1).replace(".ends orifice\n", ".ends orifice2\n", 1),
      "'orifice2' is not a subcircuit of valve.lib"),
     (lambda t: t.replace(".ends orifice\n", "\n", 1), ".subckt orifice has no .ends before"),
