@@ -84,22 +84,37 @@ TRAPS = [
     c * (x - c) - y / c + c ** 2,
     (x - 1) * (y - 2) / ((x + c) * (1 - y)),
     x / y ** 2 - 1 / (x * x) + y ** 3,
+    x / (c + c * x ** 2) - 2 / (3 + 2 * y * y),
 ]
+
+
+def test_a_divisors_common_constant_coefficient_joins_the_products_constant():
+    k = sp.Symbol("k", positive=True)
+    consts = Constants()
+    assert render(x / (k + k * x ** 2), STATES, consts) == "k1*V(x)/(1 + V(x)*V(x))"
+    assert consts.definitions() == [("k1", "1/k")]
+    # a negative coefficient would only move a sign: left as it is
+    assert render(y / (1 - k * x) ** 2, STATES, Constants()) == "V(y)/((1 - k*V(x))*(1 - k*V(x)))"
+    # the tube law's 1 + x^2/b0^2 under kr/b0: the root's argument b0^2 + x^2, kr*b0 above
+    src = valve_sources(False)
+    assert src.dome_velocity.count("(k7 + V(dome)*V(dome))") == 2 and ".param k8={b0*kr}" in src.constants, src
 
 
 @pytest.mark.spice
 def test_ngspice_evaluates_the_printed_text_as_sympy_does():
+    # c written as its value (the generic form), and as a parameter with the constants named
     points = [(0.7, -1.3), (-2.0, 0.4), (3.5, 2.25), (5.0, -0.5)]
-    names = {**STATES, c: "-2.5"}
-    lines = ["* printer precedence check"]
-    expected = []
+    consts = Constants()
+    lines = ["* printer precedence check", ".param c=-2.5"]
+    body, expected, vectors = [], [], []
     for i, (vx, vy) in enumerate(points):
-        lines += [f"Vx{i} x{i} 0 DC {vx}", f"Vy{i} y{i} 0 DC {vy}"]
+        body += [f"Vx{i} x{i} 0 DC {vx}", f"Vy{i} y{i} 0 DC {vy}"]
+        probes = {x: f"V(x{i})", y: f"V(y{i})"}
         for j, e in enumerate(TRAPS):
-            text = render(e, {x: f"V(x{i})", y: f"V(y{i})", c: names[c]})
-            lines += [f"B{i}_{j} 0 o{i}_{j} I = {text}", f"R{i}_{j} o{i}_{j} 0 1"]
-            expected.append(float(e.subs({x: vx, y: vy, c: -2.5})))
-    lines += [".op", ".end"]
-    vectors = [f"v(o{i}_{j})" for i in range(len(points)) for j in range(len(TRAPS))]
+            for form, text in (("n", render(e, {**probes, c: "-2.5"})), ("k", render(e, probes, consts))):
+                body += [f"B{i}_{j}{form} 0 o{i}_{j}{form} I = {text}", f"R{i}_{j}{form} o{i}_{j}{form} 0 1"]
+                expected.append(float(e.subs({x: vx, y: vy, c: -2.5})))
+                vectors.append(f"v(o{i}_{j}{form})")
+    lines += consts.param_lines() + body + [".op", ".end"]
     data, _ = NgspiceSession.get().run("\n".join(lines) + "\n", vectors)
     np.testing.assert_allclose([data[v][0] for v in vectors], expected, rtol=1e-12, atol=1e-12)

@@ -24,9 +24,10 @@ subcircuit stays readable. The expression itself, and so the model, is unchanged
 The simplest text, for the same reason (every node of the text is evaluated, with its
 derivative, at every iteration): a negative term subtracted and a negative coefficient a sign,
 never ``-1.0*x``; the factors with negative exponents under one division; parentheses only where
-ngspice's precedence needs them; two rearrangements exact in real arithmetic, done on the sympy
-tree before or while printing, never on the text: ``share_roots`` (the spring law's root
-computed once) and ``_gathered`` (the constant parts of a sum's terms in its one constant).
+ngspice's precedence needs them; rearrangements exact in real arithmetic, done on the sympy tree
+before or while printing, never on the text: ``share_roots`` (the spring law's root computed
+once), ``_gathered`` (the constant parts of a sum's terms in its one constant) and
+``_monic_divisors`` (a divisor's common constant coefficient moved to the product's constant).
 The fourth root stays ``sqrt(sqrt(u))``, measured cheaper than ``pow(u, 0.25)``, ``u^0.25`` and
 ``u**0.25``; a ``.func`` shares nothing (ngspice expands it in place: the same run, step for
 step). docs/benchmarks/spice_expressions.md has the numbers.
@@ -285,6 +286,24 @@ def _gathered(terms: list[sp.Expr], states: Mapping[sp.Symbol, str]) -> list[sp.
     return out
 
 
+def _monic_divisors(factors: list[sp.Expr], states: Mapping[sp.Symbol, str]) -> list[sp.Expr]:
+    """The factors of a product with each divisor (a + c*n)^k, c constant and the same in every
+    term n that holds a state, written (a/c + n)^k with c^-k a factor beside it, which joins
+    the product's constant: ``kr/b0/(1 + x^2/b0^2)`` is ``kr*b0/(b0^2 + x^2)``, one
+    multiplication fewer at every evaluation. The same product in exact arithmetic (c != 0)."""
+    out: list[sp.Expr] = []
+    for f in factors:
+        if f.is_Pow and f.base.is_Add and f.exp.is_Integer and f.exp < 0:
+            varying = [a for a in f.base.args if not _constant(a, states)]
+            scales = {a.as_independent(*states, as_Add=False)[0] for a in varying}
+            # a negative c would only move a sign: no operation saved
+            if len(scales) == 1 and (c := scales.pop()) != 1 and not c.could_extract_minus_sign():
+                out += [sp.Pow(sp.Add(*[a / c for a in f.base.args]), f.exp), c ** f.exp]
+                continue
+        out.append(f)
+    return out
+
+
 def _signed(e: sp.Expr, states: Mapping[sp.Symbol, str], consts: Constants | None) -> tuple[bool, _Text]:
     """(negative, text of the magnitude) of ``e``: what a sum subtracts, or a product negates."""
     negative, magnitude = _sign(e)
@@ -302,6 +321,7 @@ def _print_product(e: sp.Mul, states: Mapping[sp.Symbol, str], consts: Constants
     negative number (a constant that ``states`` writes as its value)."""
     negative, factors, lead = False, list(e.args), []
     if consts is not None:
+        factors = _monic_divisors(factors, states)
         fixed = [a for a in factors if _constant(a, states)]
         factors = [a for a in factors if not _constant(a, states)]
         if fixed and sp.Mul(*fixed) != 1:
