@@ -98,7 +98,8 @@ def test_the_default_traces_the_fold_of_cycles_over_the_mode_map(capsys, tmp_pat
     lpc = [p for b in out["branches"] if b["kind"] == "lpc" for p in b["points"]]
     graze = [p for b in out["branches"] if b["kind"] == "grazing" for p in b["points"]]
     assert lpc and graze
-    assert min(p["q_in_slpm"] for p in lpc) == pytest.approx(12.0) and max(p["q_in_slpm"] for p in lpc) == pytest.approx(18.0)
+    qs = [p["q_in_slpm"] for p in lpc]
+    assert min(qs) == pytest.approx(12.0) and max(qs) == pytest.approx(18.0)
     at_12 = min(lpc, key=lambda p: p["q_in_slpm"])
     assert at_12["damping"] == pytest.approx(252.7, rel=1e-3)
     at_15 = min(lpc, key=lambda p: abs(p["q_in_slpm"] - 15.0))
