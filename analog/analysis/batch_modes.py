@@ -1,6 +1,5 @@
 """Many circuits of one structure in one compiled call, their modes named as every back end
-names them: the rows of compiled sweeps (``studies.sweep``) and of the mode-existence map
-(``analysis.mode_existence``).
+names them: the rows of compiled sweeps (``studies.sweep``).
 
 The kernel's own mode codes know oscillation, steady and failed; a steady row is named here by
 ``results.metrics.steady_mode`` (regulation, open, closed, or the saddle between Eq. 19's
@@ -14,7 +13,7 @@ from collections.abc import Sequence
 import numpy as np
 
 from analog.backends.settings import CompiledSettings
-from analog.model.params import ParameterError, ValveSystem
+from analog.model.params import ParameterError
 
 
 def circuit_batch_rows(circuits: Sequence, duration_s: float, settings: CompiledSettings, valve: str) -> list[dict]:
@@ -64,21 +63,3 @@ def batch_rows(prep, K, Y0, codes, sw_xo, valves, duration_s: float, settings: C
             row["mode"] = steady_mode(v, row["x_final_mm"])
     return rows
 
-
-def closed_start_modes(systems: Sequence[ValveSystem], duration_s: float,
-                       settings: CompiledSettings | None = None) -> list[dict]:
-    """Rows (as ``circuit_batch_rows``) of the single valve of each system started closed
-    (Delta p = 0 kPa, x = -h0 mm) and run for ``duration_s`` (s), one compiled call per model
-    structure (initial and modified valves cannot share one)."""
-    from analog.circuit.single_valve import VALVE, single_valve_circuit
-    from analog.model.params import InitialState
-    settings = settings or CompiledSettings()
-    rows: list[dict | None] = [None] * len(systems)
-    groups: dict[bool, list[int]] = {}
-    for i, s in enumerate(systems):
-        groups.setdefault(s.valve.piecewise, []).append(i)
-    for members in groups.values():
-        circuits = [single_valve_circuit(systems[i], InitialState.closed(systems[i].valve)) for i in members]
-        for i, row in zip(members, circuit_batch_rows(circuits, duration_s, settings, VALVE)):
-            rows[i] = row
-    return [r for r in rows if r is not None]

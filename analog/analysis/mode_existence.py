@@ -4,10 +4,15 @@ batches: the map drawn beneath the traced bifurcation curves of ``analyze bifurc
 
 At every cell of a ``len(values2) x len(values)`` grid:
 
-- **oscillation** exists when the valve started closed (Delta p = 0, x = -h0) oscillates over
-  the second half of a ``duration_s`` run (``results.metrics``'s threshold): the same test by
-  which the folds of limit cycles were once bracketed, here as numbers only; every cell of the
-  plane is one point of one compiled call (``backends.compiled.batch``), on all cores;
+- **oscillation** exists when the valve started closed (Delta p = 0, x = -h0) settles on a
+  cycle: the compiled basin kernel (``backends.compiled.batch.run_basins``) runs each cell until
+  three successive upward x_open crossings agree (a cycle of its own, swinging by more than
+  ``results.metrics``'s threshold) or the state sits at one of the cell's stable equilibria,
+  checking every ``CHECK_EVERY_S``; a cell that has done neither after ``duration_s`` is
+  *unsettled* (counted, drawn without the cycle). A fixed window would not do: at high damping
+  a decaying oscillation still swings after 30 s beside a stable equilibrium. The cells that
+  share their stable equilibria (a row of damping values: b does not move an equilibrium) run
+  in one compiled call, on all cores;
 - **regulation** and **open** exist when a stable steady state of that mode exists
   (``analysis.equilibria``: the roots of Eq. 17 and their eigenvalues, no integration).
 
@@ -24,10 +29,11 @@ from dataclasses import dataclass
 from analog.model.params import ParameterError, ValveSystem, InitialState
 from analog.model.vocabulary import canonical, with_values
 
-#: Simulated time of each cell's run (s): the slowest cycles met in the paper's ranges have
-#: periods of a few seconds (3.3 s beside the homoclinic orbit at the Q- fold), so the second
-#: half holds several of them.
-DURATION_S = 30.0
+#: Longest simulated time of a cell (s): most settle in seconds and stop there; a cell still
+#: settling after this (beside a Hopf curve, where the decay rate goes to zero) is unsettled.
+DURATION_S = 300.0
+#: How often a cell is checked against its stable equilibria (s).
+CHECK_EVERY_S = 0.1
 #: Most cells in one map (the CLI's --n x --n2): a guard against a typo's hour-long map.
 MAX_CELLS = 250_000
 
@@ -37,7 +43,8 @@ class ModeExistence:
     """Which modes exist per cell: rows follow ``values2`` (the second parameter), columns
     ``values``. ``cycle``: a stable cycle reached from the closed start; ``equilibrium``: the
     modes of the stable steady states joined by ``+`` ("" if none). ``failed``: cells whose run
-    failed (their cycle flag is False and says nothing)."""
+    failed, ``unsettled``: cells that settled neither on a cycle nor on an equilibrium within
+    ``duration_s`` (the cycle flag of both is False and says nothing)."""
 
     param: str
     param2: str
@@ -46,21 +53,22 @@ class ModeExistence:
     cycle: tuple[tuple[bool, ...], ...]
     equilibrium: tuple[tuple[str, ...], ...]
     failed: int
+    unsettled: int
     duration_s: float
     wall_s: float
 
     def method(self) -> str:
         """How the map was obtained, in one sentence."""
         return (f"mode map on {len(self.values)} x {len(self.values2)} cells ({self.param} x {self.param2}): "
-                f"oscillation from the closed start "
-                f"({self.duration_s:g} s compiled runs in one batch), steady modes from the stable equilibria")
+                f"oscillation where the closed start settles on a cycle (compiled runs until settled, at most "
+                f"{self.duration_s:g} s), steady modes from the stable equilibria")
 
     def as_dict(self) -> dict:
         """Plain dict for JSON."""
         return {"values": list(self.values), "values2": list(self.values2), "method": self.method(),
                 "stable_cycle": [list(r) for r in self.cycle],
                 "stable_equilibrium": [list(r) for r in self.equilibrium], "failed_cells": self.failed,
-                "wall_s": self.wall_s}
+                "unsettled_cells": self.unsettled, "wall_s": self.wall_s}
 
 
 def stable_modes(system: ValveSystem) -> str:
@@ -77,7 +85,6 @@ def mode_existence_map(system: ValveSystem, param: str, values, param2: str, val
     rho 1, ...). ``settings``: the compiled back end's ``CompiledSettings`` (default: its
     defaults). ParameterError on an unknown name, equal names or an empty grid; Ctrl-C stops
     the batch and raises KeyboardInterrupt."""
-    from analog.analysis.batch_modes import closed_start_modes
     key, key2 = canonical(param), canonical(param2, "param2")
     if key == key2:
         raise ParameterError(f"param2: must differ from param, both are {key}")
@@ -89,15 +96,70 @@ def mode_existence_map(system: ValveSystem, param: str, values, param2: str, val
         raise ParameterError(f"grid: {len(values)} x {len(values2)} cells is more than {MAX_CELLS}")
     t0 = time.perf_counter()
     systems = [with_values(system, {key: v, key2: v2}) for v2 in values2 for v in values]
-    rows = closed_start_modes(systems, duration_s, settings)
-    cycle = [row["mode"] == "oscillation" for row in rows]
+    kinds = settled_kinds(systems, duration_s, settings)
+    cycle = [k == "cycle" for k in kinds]
     steady = [stable_modes(s) for s in systems]
     n = len(values)
     return ModeExistence(key, key2, values, values2,
                          tuple(tuple(cycle[i:i + n]) for i in range(0, len(cycle), n)),
                          tuple(tuple(steady[i:i + n]) for i in range(0, len(steady), n)),
-                         sum(row["status"] != "ok" for row in rows), float(duration_s),
+                         kinds.count("failed"), kinds.count("unsettled"), float(duration_s),
                          time.perf_counter() - t0)
+
+
+def settled_kinds(systems, duration_s: float, settings=None) -> list[str]:
+    """Per system: where its single valve started closed settles (``cycle``, ``steady``), or
+    ``unsettled`` after ``duration_s`` (s), or ``failed``; see the module docstring."""
+    import numpy as np
+
+    from analog.analysis.circuit_settling import AT_KPA, AT_MM
+    from analog.analysis.equilibria import equilibria
+    from analog.backends.compiled import kernel as kn
+    from analog.backends.compiled.backend import prepare
+    from analog.backends.compiled.batch import frozen_inputs, run_basins
+    from analog.backends.compiled.records import KernelStatus
+    from analog.backends.ode.assemble import assemble
+    from analog.backends.settings import CompiledSettings
+    from analog.circuit.single_valve import CHAMBER_NODE, VALVE, single_valve_circuit
+    from analog.model import physics as ph
+    from analog.results.metrics import OSCILLATION_THRESHOLD_KPA
+    settings = settings or CompiledSettings()
+    method = "dopri5" if settings.method == "auto" else settings.method
+    circuits = [single_valve_circuit(s, closed_start(s)) for s in systems]
+    odes = [assemble(c) for c in circuits]
+    groups: dict[tuple, list[int]] = {}
+    targets = []
+    for i, (s, ode) in enumerate(zip(systems, odes)):
+        stable = tuple((e.dp_kpa, e.x_mm) for e in equilibria(s) if e.stable)
+        targets.append(stable)
+        groups.setdefault((ode.structure_key(), tuple((round(a, 9), round(b, 9)) for a, b in stable)), []).append(i)
+    kinds = [""] * len(systems)
+    for members in groups.values():
+        first = odes[members[0]]
+        names = tuple(first.state_names)
+        prep = frozen_inputs(prepare(circuits[members[0]]), 0.0)
+        i_dp, i_x = names.index(f"p({CHAMBER_NODE})"), names.index(f"x({VALVE})")
+        steady = np.zeros((len(targets[members[0]]), len(names)))
+        for r, (dp, x) in enumerate(targets[members[0]]):
+            steady[r, i_dp], steady[r, i_x] = dp, x
+        tol = np.array([AT_KPA if n.startswith("p(") else AT_MM for n in names])
+        Y0 = np.array([odes[i].y0 for i in members], float)
+        K = np.array([odes[i].constants for i in members], float)
+        SW = np.array([odes[i].x_open_mm for i in members], float)
+        codes = np.array([sum(1 << j for j, b in enumerate(odes[i].initial_branches()) if b == ph.OPEN)
+                          for i in members], np.int64)
+        rows = run_basins(prep, Y0, codes, K, SW, CHECK_EVERY_S, duration_s, settings, method, steady,
+                          np.zeros(0, np.int64), np.zeros((0, len(names))), tol, OSCILLATION_THRESHOLD_KPA)
+        for j, i in enumerate(members):
+            if rows.status[j] != KernelStatus.OK:
+                kinds[i] = "failed"
+            elif rows.kind[j] == kn.SETTLE_NEW_CYCLE:
+                kinds[i] = "cycle"
+            elif rows.kind[j] == kn.SETTLE_STEADY:
+                kinds[i] = "steady"
+            else:
+                kinds[i] = "unsettled"
+    return kinds
 
 
 def closed_start(system: ValveSystem) -> InitialState:
