@@ -123,6 +123,14 @@ def _traced_two_parameter(args, system) -> int:
             lines.append(f"  {len(b.points)} points, {run.param} {min(xs):.6g}..{max(xs):.6g}, "
                          f"{run.param2} {min(ys):.6g}..{max(ys):.6g}: {b.status}"
                          + (f" ({b.message})" if b.message else ""))
+    for b in run.branches:   # the branches at param2's own value that the curves start from
+        if b.kind in CURVES or not b.points:
+            continue
+        xs = [pt[run.param] for pt in b.points]
+        lines.append(f"{b.kind} branch at {run.param2} = {b.points[0][run.param2]:g}: {len(b.points)} points, "
+                     f"{run.param} {min(xs):.6g}..{max(xs):.6g}, special points "
+                     f"{', '.join(sp['type'] for sp in b.special) or 'none'}: {b.status}"
+                     + (f" ({b.message})" if b.message and b.status != "done" else ""))
     two = plane.codim_two()
     lines.append("codimension two: " + (", ".join(f"{s['type']} at {run.param} = {s[run.param]:.6g}, "
                                                   f"{run.param2} = {s[run.param2]:.6g}" for s in two) or "none met"))
