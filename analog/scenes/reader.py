@@ -59,13 +59,14 @@ from analog.model.params import C0_DEFAULT, ParameterError, ValveParams, preset
 from analog.circuit.elements.restrictions import DEFAULT_SQEPS
 from analog.backends.settings import SpiceSettings
 from analog.backends.spice.annotation import is_annotation, read_annotation
-from analog.backends.spice.library import gas_orifice_name, library_subcircuits
+from analog.backends.spice.library import gas_orifice_name
 from analog.model.compressible import ORIFICE_GAS_LAWS
 from analog.circuit.circuit import Circuit
 from analog.circuit.elements import KINDS
 from analog.model.checks import NAME_PATTERN
 from analog.circuit.profiles import Profile
 from analog.scenes.spice_numbers import NetlistError, number
+from analog.scenes.netlist_text import joined_equals, logical_lines, normalised, without_library_blocks
 
 
 LIBRARIES = ("valve.lib", "elements.lib")
@@ -123,79 +124,6 @@ def _params(tokens: list[str], where: str) -> dict[str, float]:
         if not sep or not re.fullmatch(r"[a-z][a-z0-9]*", key.lower()):
             raise NetlistError(f"{where}: expected name=value, got {tok!r}")
         out[key.lower()] = number(value, where)
-    return out
-
-
-def _logical_lines(text: str) -> list[tuple[int, str]]:
-    lines: list[tuple[int, str]] = []
-    for i, raw in enumerate(text.splitlines(), start=1):
-        if i == 1:
-            continue  # the title line, as ngspice reads it
-        line = raw.split(";", 1)[0].rstrip()
-        if line.strip() and is_annotation(line):   # a comment to ngspice, an element's fields to the reader
-            lines.append((i, line.strip()))
-            continue
-        if not line.strip() or line.lstrip().startswith("*"):
-            continue
-        if line.lstrip().startswith("+"):
-            if not lines:
-                raise NetlistError(f"line {i}: continuation without a line to continue")
-            n, prev = lines[-1]
-            lines[-1] = (n, prev + " " + line.lstrip()[1:])
-            continue
-        lines.append((i, line.strip()))
-    return lines
-
-
-def _normalised(line: str) -> str:
-    return " ".join(line.lower().split())
-
-
-def _without_library_blocks(lines: list[tuple[int, str]], source: str) -> list[tuple[int, str]]:
-    """The logical lines without the ``.subckt`` ... ``.ends`` blocks, each of which must be a
-    subcircuit of the library, word for word (so ngspice runs what the reader reads); else
-    NetlistError naming its line."""
-    out: list[tuple[int, str]] = []
-    block: list[tuple[int, str]] = []
-    for n, line in lines:
-        head = line.split()[0].lower()
-        if head == ".subckt" and block:   # nested definitions are not in the subset: a missing .ends
-            raise NetlistError(f"{source} line {block[0][0]}: {' '.join(block[0][1].split()[:2])} has no .ends before "
-                               f"the "
-                               f".subckt of line {n}")
-        if head == ".subckt" or block:
-            block.append((n, line))
-            if head != ".ends":
-                continue
-            start, header = block[0][0], block[0][1].split()
-            name = header[1].lower() if len(header) > 1 else ""
-            library = library_subcircuits()
-            if name not in library:
-                raise NetlistError(f"{source} line {start}: .subckt {name!r} is not a subcircuit of valve.lib / "
-                                   "elements.lib; only the library's may be written inline")
-            want = [_normalised(ln) for _, ln in _logical_lines("*\n" + library[name])]
-            if [_normalised(ln) for _, ln in block] != want:
-                raise NetlistError(f"{source} line {start}: .subckt {name} differs from the library's; write "
-                                   "it as the library has it (or .include the library) so that ngspice runs "
-                                   "what analog reads")
-            block = []
-            continue
-        if head == ".ends":
-            raise NetlistError(f"{source} line {n}: .ends without .subckt")
-        out.append((n, line))
-    if block:
-        raise NetlistError(f"{source} line {block[0][0]}: .subckt without .ends")
-    return out
-
-
-def _joined_equals(tokens: list[str]) -> list[str]:
-    """``key = value`` (PySpice's spacing) as ``key=value``."""
-    out: list[str] = []
-    for tok in tokens:
-        if out and (tok.startswith("=") or out[-1].endswith("=")):
-            out[-1] += tok
-        else:
-            out.append(tok)
     return out
 
 
@@ -287,7 +215,7 @@ def read_deck(text: str, source: str = "netlist", folder: Path | None = None) ->
     where the netlist lives; an ``.include`` must then name a file that ngspice finds from there
     (relative paths are relative to the netlist)."""
     r = _Reading(source, folder)
-    for n, line in _without_library_blocks(_logical_lines(text), source):
+    for n, line in without_library_blocks(logical_lines(text), source):
         where = f"{source} line {n}"
         if r.ended:
             raise NetlistError(f"{where}: text after .end")
@@ -334,7 +262,7 @@ def _claimed_line(r: _Reading, n: int, line: str, where: str) -> None:
     r.devices[head] = n
     r.block.lines.append((n, line))
     if head[0] == "c" and len(tokens) >= 4 and "__" not in tokens[1]:
-        extra = _params(_joined_equals(tokens[4:]), where)
+        extra = _params(joined_equals(tokens[4:]), where)
         r.caps.setdefault(_node(tokens[1], where), []).append(
             _Capacitor(tokens[0], n, number(tokens[3], where), extra.get("ic")))
 
@@ -355,7 +283,7 @@ def _dot_line(r: _Reading, n: int, line: str, where: str) -> None:
         r.output_lines.append((n, ".print" if head == ".print" else ".meas", line.split(None, 1)[1]
                                if len(tokens) > 1 else ""))
     elif head == ".ic":
-        for tok in _joined_equals(tokens[1:]):
+        for tok in joined_equals(tokens[1:]):
             m = re.fullmatch(r"(?i)v\(([^()=]+)\)=(\S+)", tok)
             if not m:
                 raise NetlistError(f"{where}: expected v(node)=value in .ic, got {tok!r}")
@@ -377,7 +305,7 @@ def _include(tokens: list[str], folder: Path | None, where: str) -> None:
 
 def _options(tokens: list[str], options: dict, where: str) -> None:
     numeric = []
-    for tok in _joined_equals(tokens[1:]):
+    for tok in joined_equals(tokens[1:]):
         if tok.lower().startswith(("temp=", "tnom=")):
             continue   # PySpice's defaults; nothing in the subset depends on temperature
         if tok.lower().startswith("method="):
@@ -435,7 +363,7 @@ def _device_line(r: _Reading, n: int, tokens: list[str], where: str) -> None:
         if len(tokens) < 4 or _node(tokens[2], where) != "atm":
             raise NetlistError(f"{where}: a chamber is C<name> <node> 0 <value> [ic=<kPa>]")
         node = _node(tokens[1], where)
-        extra = _params(_joined_equals(tokens[4:]), where)
+        extra = _params(joined_equals(tokens[4:]), where)
         if set(extra) - {"ic"}:
             raise NetlistError(f"{where}: only ic= is understood on a capacitor")
         c = number(tokens[3], where)
@@ -497,11 +425,11 @@ def _check_annotated(r: _Reading, circuit: Circuit) -> None:
     ctx = context(circuit)
     for a in r.annotated:
         out = written(circuit.element(a.name), ctx)
-        want = [_normalised(ln) for ln in out.lines if not ln.startswith("*")]
-        got = [_normalised(ln) for _, ln in a.lines]
+        want = [normalised(ln) for ln in out.lines if not ln.startswith("*")]
+        got = [normalised(ln) for _, ln in a.lines]
         ics = {node: r.ic_lines.get(node, (None, None))[0] for node in out.ics}
         if got != want or ics != out.ics:
-            first = next((n for (n, ln), w in zip(a.lines, want) if _normalised(ln) != w), a.n)
+            first = next((n for (n, ln), w in zip(a.lines, want) if normalised(ln) != w), a.n)
             raise NetlistError(f"{r.source} line {first}: the lines of {a.kind} {a.name} differ from what its "
                                f"'* analog element' line (line {a.n}) writes, so ngspice would run another "
                                "element than analog reads: change its fields on that line and write the netlist "
