@@ -108,9 +108,12 @@ def continue_circuit(circuit: Circuit, name: str, lo: float, hi: float, *, label
 
 
 #: Up to this many states a cycle is continued on its switching sequence (``segment_cycles``:
-#: exact Jacobian, exact grazing points, grazing curves); its variational equations are
-#: integrated in Python, about n² + n equations, so beyond it the compiled kernel's shooting
-#: (``cycles``: finite-difference monodromy) is the affordable method.
+#: exact Jacobian, exact grazing points, grazing curves); beyond it by the compiled kernel's
+#: shooting (``cycles``: finite-difference monodromy). Speed no longer sets the limit (the
+#: segments' variational equations are compiled: the sequencer's 5-state branches in qin took
+#: 45 s on segments against 35 min by shooting), reach does: on the sequencer the segment
+#: branch upwards from 4 SLPM stopped at 4.75 (its corrector failing), where shooting follows
+#: the cycle to its homoclinic end at 18.05; the limit stays until that stop is understood.
 SEGMENT_MAX_STATES = 3
 
 
