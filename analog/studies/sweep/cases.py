@@ -171,31 +171,28 @@ class SingleValveCase:
 SCENE_AXIS_SEP = "__"
 
 
+#: the scene readers, each wrapped in an lru_cache on first use (the scene layer loads lazily)
+_CACHED: dict = {}
+
+
+def _cached(name: str):
+    """``scenes.scene``'s reader ``name`` behind an lru_cache of 16 sources, made once per process."""
+    if name not in _CACHED:
+        from functools import lru_cache
+
+        from analog.scenes import scene
+        _CACHED[name] = lru_cache(maxsize=16)(getattr(scene, name))
+    return _CACHED[name]
+
+
 def _load_scene_cached(source: str):
-    from functools import lru_cache
-
-    global _scene_loader
-    if _scene_loader is None:
-        from analog.scenes.scene import load_scene
-        _scene_loader = lru_cache(maxsize=16)(load_scene)
-    return _scene_loader(source)
-
-
-_scene_loader = None
+    """The Scene of ``source``, loaded once per process (``load_scene``)."""
+    return _cached("load_scene")(source)
 
 
 def _scene_data_cached(source: str):
     """(TOML table, source, folder) of a scene, read once per process (``load_scene_data``)."""
-    from functools import lru_cache
-
-    global _scene_data_loader
-    if _scene_data_loader is None:
-        from analog.scenes.scene import load_scene_data
-        _scene_data_loader = lru_cache(maxsize=16)(load_scene_data)
-    return _scene_data_loader(source)
-
-
-_scene_data_loader = None
+    return _cached("load_scene_data")(source)
 
 
 @dataclass(frozen=True)
