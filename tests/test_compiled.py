@@ -107,9 +107,9 @@ def test_generated_field_and_jacobian_equal_the_assembled_ones(scene):
             p.module.rhs(code, 7.0, y, u, kk, out)
             p.module.jac(code, 7.0, y, u, kk, J)
             assert np.allclose(out, rhs(7.0, y), rtol=1e-12, atol=1e-12)
-            inlined = np.empty(len(y))   # the copy the explicit stage loop inlines
-            p.module.rhs_inline(code, 7.0, y, u, kk, inlined)
-            assert np.array_equal(inlined, out)
+            through = np.empty(len(y))   # the field as the integrators call it: with the inputs at t
+            p.module.field(code, 7.0, y, p.ut, p.uv, p.un, np.empty(len(u)), kk, through)
+            assert np.allclose(through, out, rtol=1e-12, atol=1e-12)
             assert np.allclose(J, jac(7.0, y), rtol=1e-12, atol=1e-9)
 
 
@@ -302,9 +302,10 @@ def test_a_second_process_loads_the_compiled_code_from_the_cache(first_compile):
             "render = codegen.module_source;"
             "codegen.module_source = lambda ode: rendered.append(1) or render(ode);"
             "r = simulate(c, 1.0, 'compiled').raise_for_status();"
-            "m = next(iter(codegen._LOADED.values()));"
-            "print(json.dumps({'hits': sum(m.integrate.stats.cache_hits.values()),"
-            " 'misses': sum(m.integrate.stats.cache_misses.values()), 'rendered': len(rendered),"
+            "fns = [m.integrate for name, m in codegen._LOADED.items() if name.startswith('softvalve_kernel_')]"
+            " + [m.rhs for name, m in codegen._LOADED.items() if name.startswith('softvalve_circuit_')];"
+            "print(json.dumps({'hits': min(sum(f.stats.cache_hits.values()) for f in fns), 'functions': len(fns),"
+            " 'misses': sum(sum(f.stats.cache_misses.values()) for f in fns), 'rendered': len(rendered),"
             " 'built': 'analog.circuit.symbols' in sys.modules}))")
     runs = {qin: json.loads(subprocess.run([sys.executable, "-c", code, qin], env=first_compile.env,
                                            capture_output=True, text=True, check=True, timeout=600).stdout)
@@ -312,6 +313,8 @@ def test_a_second_process_loads_the_compiled_code_from_the_cache(first_compile):
     # the circuit of the first run: its kept layout, no law built (the circuit's symbols are
     # made only for its laws); another Q_in: the same structure, found through the index (the
     # laws built, nothing rendered); both load numba's machine code
+    # (the integrators' shared machine code and the circuit's field both from the cache)
+    assert runs["4"]["functions"] == runs["5.5"]["functions"] == 2
     assert runs["4"]["hits"] >= 1 and runs["4"]["misses"] == 0 and runs["4"]["rendered"] == 0
     assert not runs["4"]["built"]
     assert runs["5.5"]["hits"] >= 1 and runs["5.5"]["misses"] == 0 and runs["5.5"]["rendered"] == 0

@@ -3,11 +3,13 @@
 ``compiled_module(ode)`` renders the circuit's right-hand side and its exact Jacobian on every
 combination of valve branches (``CircuitOde.expressions``, the same sympy laws the scipy back
 end compiles) as numba functions ``rhs(code, t, y, u, kk, out)`` and ``jac(...)`` (``code``:
-bit j set when valve j is open; ``kk``: the constants and their constant subexpressions),
-writes it after the source of ``kernel.py`` into a module named by the hash of its text, and
-imports it. numba compiles and caches that module's functions in the cache folder, so a second
-process with the same circuit structure loads machine code instead of compiling (the numbers
-are arguments: a new damping or Q_in costs nothing).
+bit j set when valve j is open; ``kk``: the constants and their constant subexpressions, made
+by the generated ``derived(k)``), writes them into a module named by the hash of its text, and
+imports it. The integrators are not in it: they are compiled once for all circuits and take
+these three functions as arguments (``kernel.py``, ``circuit_code.py``). numba compiles and
+caches the module's functions in the cache folder, so a second process with the same circuit
+structure loads machine code instead of compiling (the numbers are arguments: a new damping or
+Q_in costs nothing).
 
 Cache folder: ``run_cache.cache_dir()`` (``$SOFTVALVE_CACHE_DIR``, else
 ``$XDG_CACHE_HOME/softvalve-analog/compiled``, else ``~/.cache/softvalve-analog/compiled``); what
@@ -26,7 +28,6 @@ import sympy as sp
 from sympy.printing.pycode import PythonCodePrinter
 
 from analog.backends.atomic import write_atomic
-from analog.backends.compiled import kernel
 from analog.backends.compiled.run_cache import LOADED as _LOADED
 from analog.backends.compiled.run_cache import cache_dir, import_generated
 from analog.model.derivative import derivative
@@ -131,10 +132,23 @@ def _combination_code(ode, code: int, names, derived: list[str], hoisted: dict, 
     return lines
 
 
-def module_source(ode, inline_field: bool = True) -> str:
-    """The generated module's text: kernel.py, then ``rhs`` of this circuit structure.
-    ``inline_field=False`` writes ``rhs_inline`` as a plain call, only to measure what inlining
-    saves (``docs/benchmarks/call_parts.py``)."""
+def _branches(ode, names, derived: list[str], hoisted: dict, jacobian: bool) -> list[str]:
+    """The body of ``rhs`` (or ``jac``): one block per branch combination."""
+    nv = len(ode.valve_names)
+    body = []
+    for code in range(2 ** nv):
+        keyword = "if" if code == 0 else "elif"
+        body.append(f"    {keyword} code == {code}:" if nv else "    if True:")
+        body += ["        " + ln for ln in _combination_code(ode, code, names, derived, hoisted, jacobian)]
+        if not nv:
+            break
+    return body
+
+
+def module_source(ode) -> str:
+    """The generated module's text: ``rhs``, ``jac`` and ``derived`` of this circuit structure,
+    the functions ``kernel``'s integrators take as arguments (of its signatures ``RHS``, ``JAC``
+    and ``DERIVED``; compiled for them when first passed)."""
     nv = len(ode.valve_names)
     if nv > MAX_VALVES:
         names = ", ".join(ode.valve_names)
@@ -142,43 +156,29 @@ def module_source(ode, inline_field: bool = True) -> str:
     names = _printer_names(ode)
     derived: list[str] = []
     hoisted: dict = {}
-    field = []
-    for code in range(2 ** nv):
-        keyword = "if" if code == 0 else "elif"
-        field.append(f"    {keyword} code == {code}:" if nv else "    if True:")
-        field += ["        " + ln for ln in _combination_code(ode, code, names, derived, hoisted)]
-        if not nv:
-            break
     plain = '@nb.njit(cache=True, nogil=True, error_model="numpy")'
-    # the same field twice: ``rhs_inline`` is inlined into the explicit method's stage loop,
-    # where a call that passes its arrays costs about as much as a small circuit's field
-    # (measured: the 30 s oscillator's kernel 14% faster); elsewhere a call, so that code size
-    # and compile time do not grow with every call site of a many-valve circuit
-    body = []
-    inlined = plain[:-1] + ', inline="always")' if inline_field else plain
-    for name, decorator in (("rhs", plain), ("rhs_inline", inlined)):
-        body += ["", "", decorator, f"def {name}(code, t, y, u, kk, out):",
-                 '    """The circuit\'s right-hand side on branch combination ``code`` (generated);',
-                 '    kk: the derived constants of ``derived(k)``."""', *field]
+    body = ["", "", plain, "def rhs(code, t, y, u, kk, out):",
+            '    """The circuit\'s right-hand side on branch combination ``code`` (generated);',
+            '    kk: the derived constants of ``derived(k)``."""', *_branches(ode, names, derived, hoisted, False)]
     body += ["", "", plain, "def jac(code, t, y, u, kk, out):",
-             '    """The exact Jacobian d rhs / d y on branch combination ``code`` (generated)."""']
-    for code in range(2 ** nv):
-        keyword = "if" if code == 0 else "elif"
-        body.append(f"    {keyword} code == {code}:" if nv else "    if True:")
-        body += ["        " + ln for ln in _combination_code(ode, code, names, derived, hoisted, jacobian=True)]
-        if not nv:
-            break
+             '    """The exact Jacobian d rhs / d y on branch combination ``code`` (generated)."""',
+             *_branches(ode, names, derived, hoisted, True)]
     nk = len(ode.constants)
-    body += ["", "", '@nb.njit(cache=True, nogil=True, error_model="numpy")', "def derived(k):",
+    body += ["", "", plain, "def derived(k):",
              '    """The constants k followed by the laws\' constant subexpressions (generated)."""',
              f"    kk = np.empty({nk + len(derived)})",
-             f"    kk[:{nk}] = k"]
+             # a loop, not kk[:nk] = k: a slice assignment pulls in numba's broadcasting and its
+             # error messages, ~8 s of compiling for every new structure (measured)
+             f"    for i in range({nk}):",
+             "        kk[i] = k[i]"]
     body += [f"    kk[{nk + i}] = {text}" for i, text in enumerate(derived)]
     body += ["    return kk"]
     header = (f"# GENERATED by softvalve-analog (analog/backends/compiled/codegen.py) for one circuit structure;\n"
               f"# {len(ode.state_symbols)} states, {nv} valves, {len(ode.inputs)} inputs, {len(ode.constants)} "
-              f"constants.\n")
-    return header + inspect.getsource(kernel) + "\n".join(body) + "\n"
+              f"constants.\n"
+              '"""One circuit structure\'s field, Jacobian and derived constants (generated)."""\n\n'
+              "import math\n\nimport numba as nb\nimport numpy as np\n")
+    return header + "\n".join(body) + "\n"
 
 
 _BY_STRUCTURE: dict[tuple, object] = {}
@@ -189,8 +189,7 @@ def _index_file(ode, folder: Path) -> Path:
     finds it without rendering the source again (rendering costs ~0.4 s; this key ~20 ms). The
     key holds the structure in full (``srepr``) and the code that renders it."""
     import numba
-    text = "\n".join((sp.srepr(ode.structure_key()), inspect.getsource(kernel),
-                      inspect.getsource(sys.modules[__name__]), numba.__version__))
+    text = "\n".join((sp.srepr(ode.structure_key()), inspect.getsource(sys.modules[__name__]), numba.__version__))
     return folder / "index" / (hashlib.sha256(text.encode()).hexdigest()[:24] + ".txt")
 
 

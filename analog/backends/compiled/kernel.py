@@ -15,10 +15,16 @@ turning points found on the interpolant. It is tested as a library would be
 Arithmetic is IEEE (``error_model="numpy"``): a division by zero gives inf or NaN, which the
 step control rejects like any bad step, instead of raising in the middle of a run.
 
-How it is compiled: ``codegen.py`` writes one module per circuit structure with this file's
-source followed by the circuit's right-hand side ``rhs``; numba compiles ``integrate`` there
-with that ``rhs`` inlined and caches both on disk. This file's own ``rhs`` is a placeholder
-that the generated definition replaces; nothing here is called from this module directly.
+How it is compiled: once per installation, not per circuit. The circuit's generated field
+``rhs``, its Jacobian ``jac`` and its constants ``derived`` (``codegen.py``: a small module per
+circuit structure) are arguments of every integrator, as numba first-class functions of the
+fixed signatures ``RHS``, ``JAC`` and ``DERIVED``; ``circuit_code.py`` compiles each entry point
+(``integrate``, ``integrate_stiff``, ``batch``, ``basin_batch``) for ``SIGNATURES`` on first use,
+from a copy of this file in the cache folder named by its hash, and numba keeps the machine
+code there. A new circuit structure then compiles only its own three small functions: seconds,
+where an integrator with the field inlined cost 14-40 s per structure
+(``docs/benchmarks/first_compile.md``; the field called through a pointer costs the run a few
+per cent there).
 
 Method: the Dormand-Prince coefficients and Shampine's dense output (Hairer, Norsett, Wanner,
 Solving ODEs I, Sec. II.5 and II.6), Hairer's stabilised (PI) step-size control with safety 0.9
@@ -42,6 +48,7 @@ import math
 
 import numba as nb
 import numpy as np
+from numba import types
 
 from analog.backends.compiled.records import STAT_FIELDS, KernelStatus
 
@@ -91,20 +98,31 @@ _P = np.array([[1.0, -8048581381 / 2820520608, 8663915743 / 2820520608, -1271510
                [0.0, 40617522 / 29380423, -110615467 / 29380423, 69997945 / 29380423]])
 
 
-def rhs(code, t, y, u, kk, out):   # pragma: no cover -- replaced by each generated module
-    raise NotImplementedError("the generated circuit module defines rhs")
 
-
-def rhs_inline(code, t, y, u, kk, out):   # pragma: no cover -- replaced by each generated module
-    raise NotImplementedError("the generated circuit module defines rhs_inline")
-
-
-def jac(code, t, y, u, kk, out):   # pragma: no cover -- replaced by each generated module
-    raise NotImplementedError("the generated circuit module defines jac")
-
-
-def derived(k):   # pragma: no cover -- replaced by each generated module
-    raise NotImplementedError("the generated circuit module defines derived")
+# -- the circuit's functions, as arguments: their signatures, and those of the entry points ----
+_F, _I, _V, _M, _IV = types.float64, types.int64, types.float64[::1], types.float64[:, ::1], types.int64[::1]
+#: rhs(code, t, y, u, kk, out): the circuit's field on branch combination ``code`` into out
+RHS = types.FunctionType(types.void(_I, _F, _V, _V, _V, _V))
+#: jac(code, t, y, u, kk, out): its exact Jacobian d rhs / d y into out (states x states)
+JAC = types.FunctionType(types.void(_I, _F, _V, _V, _V, _M))
+#: derived(k): the constants k followed by the laws' constant subexpressions
+DERIVED = types.FunctionType(_V(_V))
+# y0, code0, t_end, stops, ut, uv, un, k, sw_idx, sw_xo, n_turning, rtol, atol, max_step,
+# max_steps, control: what every integrator takes after the circuit's functions
+_RUN = (_V, _I, _F, _V, _M, _M, _IV, _V, _IV, _V, _I, _F, _F, _F, _I, _IV)
+# the same for many points (Y0, codes, t_end, ..., K, sw_idx, SW_XO, ..., control)
+_MANY = (_M, _IV, _F, _V, _M, _M, _IV, _M, _IV, _M, _I, _F, _F, _F, _I, _IV)
+#: entry point -> the argument types it is compiled for (``circuit_code.entry``), the same for
+#: every circuit
+SIGNATURES = {
+    "integrate": (RHS, DERIVED) + _RUN + (types.boolean,),
+    "integrate_stiff": (RHS, JAC, DERIVED) + _RUN + (_I,),
+    "batch": (RHS, JAC, DERIVED) + _MANY + (_I, _I, _I, _I, _V, _V, _F, _F, _F, _I),
+    "basin_batch": (RHS, JAC, DERIVED, _M, _IV, _F) + _MANY[2:] + (_I, _M, _IV, _M, _V, _F, _I),
+    # the parts the tests check as a library's: the field with the inputs, one Rosenbrock step
+    "field": (RHS, _I, _F, _V, _M, _M, _IV, _V, _V, _V),
+    "_rstep": (RHS, JAC, _I, _I, _F, _V, _F, _V, _V, _M, _M, _IV, _V, _V, _M, _M, _IV, _M, _V, _V, _V, _M),
+}
 
 
 @nb.njit(cache=True, nogil=True, error_model="numpy")
@@ -130,10 +148,9 @@ def inputs_at(t, ut, uv, un, u):
 
 
 @nb.njit(cache=True, nogil=True, error_model="numpy", inline="always")
-def field(code, t, y, ut, uv, un, u, kk, out):
-    """The right-hand side on branch combination ``code`` with the inputs at t (outside the
-    step loop; inside it the same two calls are written out, since a call that passes eight
-    arrays costs more than the field itself)."""
+def field(rhs, code, t, y, ut, uv, un, u, kk, out):
+    """The circuit's right-hand side ``rhs`` on branch combination ``code`` with the inputs at t
+    (inlined: a call that passes eight arrays costs more than a small circuit's field)."""
     if un.shape[0] > 0:
         inputs_at(t, ut, uv, un, u)
     rhs(code, t, y, u, kk, out)
@@ -284,7 +301,7 @@ def _graze(g0, a1, a2, a3, a4, up):
 
 
 @nb.njit(cache=True, nogil=True, error_model="numpy")
-def _step_to(code, t, y, h, k0, ut, uv, un, u, kk, out):
+def _step_to(rhs, code, t, y, h, k0, ut, uv, un, u, kk, out):
     """One Dormand-Prince step of length h from (t, y) whose first stage is k0, into ``out``:
     used to land on an event with the method's own order instead of the interpolant's."""
     n = y.shape[0]
@@ -297,7 +314,7 @@ def _step_to(code, t, y, h, k0, ut, uv, un, u, kk, out):
             for j in range(s):
                 acc += _A[s, j] * K[j, i]
             ytmp[i] = y[i] + h * acc
-        field(code, t + _C[s] * h, ytmp, ut, uv, un, u, kk, K[s])
+        field(rhs, code, t + _C[s] * h, ytmp, ut, uv, un, u, kk, K[s])
     for i in range(n):
         acc = 0.0
         for j in range(6):
@@ -324,43 +341,132 @@ def _grow(T, Y, count):
     return T2, Y2
 
 
-@nb.njit(cache=True, nogil=True, error_model="numpy")
-def integrate(y0, code0, t_end, stops, ut, uv, un, k, sw_idx, sw_xo, n_turning, rtol, atol, max_step,
-              max_steps, control, detect_stiff):
-    """Integrate from t = 0 to ``t_end`` (s).
+# -- what both integrators do around a step (inlined into each) -------------------------------
+@nb.njit(cache=True, nogil=True, error_model="numpy", inline="always")
+def _before_step(control, stats, max_steps, stops, istop, t, t_end, h, max_step):
+    """The checks before a step: the stop flag, the step budget, the next input corner (the
+    step is cut to land on it) and a step too small. Returns (status, istop, t_stop, h)."""
+    if control[0] != 0:
+        return ABORTED, istop, t_end, h
+    if stats[S_STEPS] + stats[S_REJECTED] >= max_steps:
+        return TOO_MANY_STEPS, istop, t_end, h
+    while istop < stops.shape[0] and stops[istop] <= t:
+        istop += 1
+    t_stop = stops[istop] if istop < stops.shape[0] else t_end
+    h = min(h, max_step)
+    if t + h >= t_stop - 1e-12 * max(1.0, abs(t_stop)):
+        h = t_stop - t
+    if h <= 1e-14 * max(1.0, abs(t)):
+        return STEP_TOO_SMALL, istop, t_stop, h
+    return OK, istop, t_stop, h
 
-    y0: start; code0: branch combination (bit j set: valve j open); stops: sorted input
-    corners in (0, t_end); ut/uv/un: the inputs' PWL points; k: the constants; sw_idx/sw_xo:
-    each valve's state index and x_open (mm); the first ``n_turning`` states get their
-    turning points on the interpolant added as output points; control[0] != 0 aborts (set by
-    another thread); with ``detect_stiff`` the run stops with status STIFF when Hairer's test
-    (h |lambda| > 3.25 on 15 accepted steps without 6 non-stiff ones between) says the step is
-    held by stability and the rest of the run would take more than STIFF_STEPS such steps.
-    Returns (t, y, stats [the ``STAT_FIELDS`` slots: nfev, accepted, rejected, events, turning
-    points], status, t reached).
-    """
-    n = y0.shape[0]
-    nin = un.shape[0]
-    kk = derived(k)   # the constant subexpressions of the laws, once per run
-    stats = np.zeros(N_STATS, np.int64)
-    cap = 4096
-    T = np.empty(cap)
-    Y = np.empty((cap, n))
-    count = 0
-    y = y0.copy()
-    t = 0.0
-    code = code0
-    u = np.empty(un.shape[0])
-    K = np.empty((7, n))
-    ytmp = np.empty(n)
-    ynew = np.empty(n)
-    err = np.empty(n)
-    T[0] = t
-    Y[0, :] = y
-    count = 1
-    field(code, t, y, ut, uv, un, u, kk, K[0])
-    stats[S_NFEV] += 1
-    # initial step (Hairer, Sec. II.4)
+
+@nb.njit(cache=True, nogil=True, error_model="numpy", inline="always")
+def _first_crossing(rosenbrock, y, ynew, h, K, code, sw_idx, sw_xo):
+    """(theta, valve) of the earliest x_open crossing in the accepted step from y to ynew, if
+    any (theta 2.0 and valve -1 when none): grazing (in and out inside the step) or across the
+    step's ends, in the direction each valve's branch allows. The step's interpolant: the
+    Dormand-Prince stages K (``rosenbrock`` False) or a Rosenbrock extension's coefficients."""
+    theta_e = 2.0
+    j_e = -1
+    for j in range(sw_idx.shape[0]):
+        ks = sw_idx[j]
+        g0 = y[ks] - sw_xo[j]
+        g1 = ynew[ks] - sw_xo[j]
+        closed = (code >> j) & 1 == 0
+        if closed:
+            cross = (g0 < 0.0 and g1 >= 0.0) or (g0 == 0.0 and g1 > 0.0)
+        else:
+            cross = (g0 > 0.0 and g1 <= 0.0) or (g0 == 0.0 and g1 < 0.0)
+        if rosenbrock:   # the extension is a polynomial of degree 3 at most in theta
+            th = _graze(g0, K[0, ks], K[1, ks], K[2, ks], 0.0, closed)
+            if th > 1.0 and cross:
+                th = _poly_root(0, y, K, ks, sw_xo[j], 0.0, 1.0, g0, g1)
+        else:   # the interpolant's x component minus x_open as a quartic in theta
+            a1 = a2 = a3 = a4 = 0.0
+            for q in range(7):
+                kq = K[q, ks]
+                a1 += kq * _P[q, 0]
+                a2 += kq * _P[q, 1]
+                a3 += kq * _P[q, 2]
+                a4 += kq * _P[q, 3]
+            th = _graze(g0, h * a1, h * a2, h * a3, h * a4, closed)
+            if th > 1.0 and cross:
+                th = _root(0, y, h, K, ks, sw_xo[j], 0.0, 1.0, g0, g1)
+        if th <= 1.0 and th < theta_e:
+            theta_e = th
+            j_e = j
+    return theta_e, j_e
+
+
+@nb.njit(cache=True, nogil=True, error_model="numpy", inline="always")
+def _turning_points(rosenbrock, y, h, K, n_turning, th_end, at_event, tp_theta):
+    """The turning points of the first ``n_turning`` states inside [0, th_end] of the step, on
+    its interpolant (as in ``_first_crossing``), into ``tp_theta`` in time order; returns how
+    many. ``at_event``: th_end is an event's theta (else the step's end, 1)."""
+    ntp = 0
+    for i in range(n_turning):
+        if rosenbrock:
+            s0 = _poly_slope(K, 0.0, i)
+            s1 = _poly_slope(K, th_end, i)
+        else:
+            s0 = K[0, i]
+            s1 = dense_slope(K, th_end, i) if at_event else K[6, i]
+        if s0 * s1 < 0.0:
+            if rosenbrock:
+                tp_theta[ntp] = _poly_root(1, y, K, i, 0.0, 0.0, th_end, s0, s1)
+            else:
+                tp_theta[ntp] = _root(1, y, h, K, i, 0.0, 0.0, th_end, s0, s1)
+            ntp += 1
+    for a in range(ntp):      # insertion sort: a handful at most
+        b = a
+        while b > 0 and tp_theta[b - 1] > tp_theta[b]:
+            tp_theta[b - 1], tp_theta[b] = tp_theta[b], tp_theta[b - 1]
+            b -= 1
+    return ntp
+
+
+@nb.njit(cache=True, nogil=True, error_model="numpy", inline="always")
+def _append(T, Y, count, t, y):
+    """Output point (t, y) after the first ``count``, the room grown when full: (T, Y, count)."""
+    if count == T.shape[0]:
+        T, Y = _grow(T, Y, count)
+    T[count] = t
+    Y[count, :] = y
+    return T, Y, count + 1
+
+
+@nb.njit(cache=True, nogil=True, error_model="numpy", inline="always")
+def _land(t, theta_e, h, ye, y, code, j_e, sw_idx, sw_xo, zeno, stats, T, Y, count):
+    """After the landing step on valve j_e's crossing (its state ``ye``): put the dome on x_open
+    exactly, move (t, y) there, switch the valve's branch, count the event (and a run of
+    events too short to be steps: ``zeno``) and add the output point. Returns (t, code, zeno,
+    T, Y, count)."""
+    ye[sw_idx[j_e]] = sw_xo[j_e]
+    short = theta_e * h < 1e-12 * max(1.0, abs(t))
+    zeno = zeno + 1 if short else 0
+    t = t + theta_e * h
+    y[:] = ye
+    code ^= 1 << j_e
+    stats[S_EVENTS] += 1
+    T, Y, count = _append(T, Y, count, t, y)
+    return t, code, zeno, T, Y, count
+
+
+@nb.njit(cache=True, nogil=True, error_model="numpy", inline="always")
+def _all_finite(y):
+    for i in range(y.shape[0]):
+        if not math.isfinite(y[i]):
+            return False
+    return True
+
+
+# -- Dormand-Prince 5(4) -----------------------------------------------------------------------
+@nb.njit(cache=True, nogil=True, error_model="numpy", inline="always")
+def _initial_step(rhs, code, y, K, ytmp, t_end, max_step, ut, uv, un, u, kk, rtol, atol):
+    """Hairer's initial step (Sec. II.4) from (0, y) with K[0] = f(0, y); K[1] is overwritten
+    by the one field evaluation it takes."""
+    n = y.shape[0]
     d0 = 0.0
     d1 = 0.0
     for i in range(n):
@@ -373,8 +479,7 @@ def integrate(y0, code0, t_end, stops, ut, uv, un, k, sw_idx, sw_xo, n_turning, 
     h0 = min(h0, t_end)
     for i in range(n):
         ytmp[i] = y[i] + h0 * K[0, i]
-    field(code, h0, ytmp, ut, uv, un, u, kk, K[1])
-    stats[S_NFEV] += 1
+    field(rhs, code, h0, ytmp, ut, uv, un, u, kk, K[1])
     d2 = 0.0
     for i in range(n):
         sc = atol + abs(y[i]) * rtol
@@ -384,55 +489,95 @@ def integrate(y0, code0, t_end, stops, ut, uv, un, k, sw_idx, sw_xo, n_turning, 
         h1 = max(1e-6, h0 * 1e-3)
     else:
         h1 = (0.01 / max(d1, d2)) ** 0.2
-    h = min(100 * h0, h1, max_step, t_end)
+    return min(100 * h0, h1, max_step, t_end)
+
+
+@nb.njit(cache=True, nogil=True, error_model="numpy", inline="always")
+def _stiff_test(K, ynew, ytmp, h, t, t_end, stiff_hits, nonstiff):
+    """Hairer's stiffness test on an accepted Dormand-Prince step (ytmp: its last stage's
+    state): h |lambda| > 3.25 on 15 steps without 6 non-stiff ones between, and the rest of the
+    run would take more than ``STIFF_STEPS`` steps at the stability limit h |lambda| ~ 3.3 (a
+    valve's closed phase is mildly stiff, |lambda| ~ 450/s, and cheaper explicit; a tube with
+    a tiny volume is not). Returns (stiff, stiff_hits, nonstiff)."""
+    num = 0.0
+    den = 0.0
+    for i in range(ynew.shape[0]):
+        num += (K[6, i] - K[5, i]) ** 2
+        den += (ynew[i] - ytmp[i]) ** 2
+    if den > 0.0 and h * math.sqrt(num / den) > 3.25:
+        stiff_hits += 1
+        return stiff_hits >= 15 and (t_end - t) * math.sqrt(num / den) / 3.3 > STIFF_STEPS, stiff_hits, 0
+    nonstiff += 1
+    return False, 0 if nonstiff == 6 else stiff_hits, nonstiff
+
+
+@nb.njit(cache=True, nogil=True, error_model="numpy", inline="always")
+def _dp_stages(rhs, code, t, y, h, K, ytmp, ynew, err, ut, uv, un, u, kk, rtol, atol):
+    """One Dormand-Prince step's stages into K (K[0] given), its 5th-order solution into ynew,
+    f(t + h, ynew) into K[6]; returns the scaled error norm."""
+    n = y.shape[0]
+    for s in range(1, 6):
+        for i in range(n):
+            acc = 0.0
+            for j in range(s):
+                acc += _A[s, j] * K[j, i]
+            ytmp[i] = y[i] + h * acc
+        field(rhs, code, t + _C[s] * h, ytmp, ut, uv, un, u, kk, K[s])
+    for i in range(n):
+        acc = 0.0
+        for j in range(6):
+            acc += _B[j] * K[j, i]
+        ynew[i] = y[i] + h * acc
+    field(rhs, code, t + h, ynew, ut, uv, un, u, kk, K[6])
+    for i in range(n):
+        acc = 0.0
+        for j in range(7):
+            acc += _E[j] * K[j, i]
+        err[i] = h * acc
+    return _norm(err, y, ynew, rtol, atol)
+
+
+@nb.njit(cache=True, nogil=True, error_model="numpy")
+def integrate(rhs, derived, y0, code0, t_end, stops, ut, uv, un, k, sw_idx, sw_xo, n_turning, rtol, atol, max_step,
+              max_steps, control, detect_stiff):
+    """Integrate the circuit of field ``rhs`` and constants ``derived`` from t = 0 to ``t_end``
+    (s) by Dormand-Prince 5(4).
+
+    y0: start; code0: branch combination (bit j set: valve j open); stops: sorted input
+    corners in (0, t_end); ut/uv/un: the inputs' PWL points; k: the constants; sw_idx/sw_xo:
+    each valve's state index and x_open (mm); the first ``n_turning`` states get their
+    turning points on the interpolant added as output points; control[0] != 0 aborts (set by
+    another thread); with ``detect_stiff`` the run stops with status STIFF when
+    ``_stiff_test`` says the step is held by stability for the rest of the run.
+    Returns (t, y, stats [the ``STAT_FIELDS`` slots: nfev, accepted, rejected, events, turning
+    points], status, t reached).
+    """
+    n = y0.shape[0]
+    kk = derived(k)   # the constant subexpressions of the laws, once per run
+    stats = np.zeros(N_STATS, np.int64)
+    T, Y = np.empty(4096), np.empty((4096, n))
+    y = y0.copy()
+    t = 0.0
+    code = code0
+    u = np.empty(un.shape[0])
+    K = np.empty((7, n))
+    ytmp, ynew, err, tp_theta = np.empty(n), np.empty(n), np.empty(n), np.empty(n)
+    T[0] = t
+    Y[0, :] = y
+    count = 1
+    field(rhs, code, t, y, ut, uv, un, u, kk, K[0])
+    h = _initial_step(rhs, code, y, K, ytmp, t_end, max_step, ut, uv, un, u, kk, rtol, atol)
+    stats[S_NFEV] += 2
     status = OK
-    zeno = 0
-    istop = 0
-    stiff_hits = 0
-    nonstiff = 0
-    tp_theta = np.empty(n)
+    zeno = istop = stiff_hits = nonstiff = 0
     facold = 1e-4
     rejected = False
     while t < t_end:
-        if control[0] != 0:
-            status = ABORTED
+        status, istop, t_stop, h = _before_step(control, stats, max_steps, stops, istop, t, t_end, h, max_step)
+        if status != OK:
             break
-        if stats[S_STEPS] + stats[S_REJECTED] >= max_steps:
-            status = TOO_MANY_STEPS
-            break
-        while istop < stops.shape[0] and stops[istop] <= t:
-            istop += 1
-        t_stop = stops[istop] if istop < stops.shape[0] else t_end
-        h = min(h, max_step)
-        if t + h >= t_stop - 1e-12 * max(1.0, abs(t_stop)):
-            h = t_stop - t
-        if h <= 1e-14 * max(1.0, abs(t)):
-            status = STEP_TOO_SMALL
-            break
-        for s in range(1, 6):
-            for i in range(n):
-                acc = 0.0
-                for j in range(s):
-                    acc += _A[s, j] * K[j, i]
-                ytmp[i] = y[i] + h * acc
-            if nin > 0:
-                inputs_at(t + _C[s] * h, ut, uv, un, u)
-            rhs_inline(code, t + _C[s] * h, ytmp, u, kk, K[s])
-        for i in range(n):
-            acc = 0.0
-            for j in range(6):
-                acc += _B[j] * K[j, i]
-            ynew[i] = y[i] + h * acc
-        if nin > 0:
-            inputs_at(t + h, ut, uv, un, u)
-        rhs_inline(code, t + h, ynew, u, kk, K[6])
+        en = _dp_stages(rhs, code, t, y, h, K, ytmp, ynew, err, ut, uv, un, u, kk, rtol, atol)
         stats[S_NFEV] += 6
-        for i in range(n):
-            acc = 0.0
-            for j in range(7):
-                acc += _E[j] * K[j, i]
-            err[i] = h * acc
-        en = _norm(err, y, ynew, rtol, atol)
         if not math.isfinite(en):
             stats[S_REJECTED] += 1
             h *= 0.2
@@ -448,114 +593,40 @@ def integrate(y0, code0, t_end, stops, ut, uv, un, k, sw_idx, sw_xo, n_turning, 
             continue
         stats[S_STEPS] += 1
         if detect_stiff:
-            num = 0.0
-            den = 0.0
-            for i in range(n):
-                num += (K[6, i] - K[5, i]) ** 2
-                den += (ynew[i] - ytmp[i]) ** 2
-            if den > 0.0 and h * math.sqrt(num / den) > 3.25:
-                nonstiff = 0
-                stiff_hits += 1
-                # stiff, and expensive: the explicit steps the rest of the run would take at
-                # the stability limit h |lambda| ~ 3.3 (a valve's closed phase is mildly stiff,
-                # |lambda| ~ 450/s, and cheaper explicit; a tube with a tiny volume is not)
-                if stiff_hits >= 15 and (t_end - t) * math.sqrt(num / den) / 3.3 > STIFF_STEPS:
-                    status = STIFF
-                    break
-            else:
-                nonstiff += 1
-                if nonstiff == 6:
-                    stiff_hits = 0
-        # the earliest x_open crossing in this step, if any: grazing (in and out inside the
-        # step) or across the step's ends
-        theta_e = 2.0
-        j_e = -1
-        for j in range(sw_idx.shape[0]):
-            ks = sw_idx[j]
-            g0 = y[ks] - sw_xo[j]
-            g1 = ynew[ks] - sw_xo[j]
-            closed = (code >> j) & 1 == 0
-            if closed:
-                cross = (g0 < 0.0 and g1 >= 0.0) or (g0 == 0.0 and g1 > 0.0)
-            else:
-                cross = (g0 > 0.0 and g1 <= 0.0) or (g0 == 0.0 and g1 < 0.0)
-            # the interpolant's x component minus x_open as a quartic in theta
-            a1 = a2 = a3 = a4 = 0.0
-            for q in range(7):
-                kq = K[q, ks]
-                a1 += kq * _P[q, 0]
-                a2 += kq * _P[q, 1]
-                a3 += kq * _P[q, 2]
-                a4 += kq * _P[q, 3]
-            th = _graze(g0, h * a1, h * a2, h * a3, h * a4, closed)
-            if th > 1.0 and cross:
-                th = _root(0, y, h, K, ks, sw_xo[j], 0.0, 1.0, g0, g1)
-            if th <= 1.0:
-                if th < theta_e:
-                    theta_e = th
-                    j_e = j
+            stiff, stiff_hits, nonstiff = _stiff_test(K, ynew, ytmp, h, t, t_end, stiff_hits, nonstiff)
+            if stiff:
+                status = STIFF
+                break
+        theta_e, j_e = _first_crossing(False, y, ynew, h, K, code, sw_idx, sw_xo)
         th_end = theta_e if j_e >= 0 else 1.0
-        # turning points of the first n_turning states inside [0, th_end], in time order
-        ntp = 0
-        for i in range(n_turning):
-            s0 = K[0, i]
-            s1 = dense_slope(K, th_end, i) if j_e >= 0 else K[6, i]
-            if s0 * s1 < 0.0:
-                tp_theta[ntp] = _root(1, y, h, K, i, 0.0, 0.0, th_end, s0, s1)
-                ntp += 1
-        for a in range(ntp):      # insertion sort: a handful at most
-            b = a
-            while b > 0 and tp_theta[b - 1] > tp_theta[b]:
-                tp_theta[b - 1], tp_theta[b] = tp_theta[b], tp_theta[b - 1]
-                b -= 1
+        ntp = _turning_points(False, y, h, K, n_turning, th_end, j_e >= 0, tp_theta)
         for a in range(ntp):
             th = tp_theta[a]
             if 0.0 < th < th_end:   # the time from the interpolant, the state from a true step
-                _step_to(code, t, y, th * h, K[0], ut, uv, un, u, kk, ytmp)
+                _step_to(rhs, code, t, y, th * h, K[0], ut, uv, un, u, kk, ytmp)
                 stats[S_NFEV] += 5
-                if count == T.shape[0]:
-                    T, Y = _grow(T, Y, count)
-                T[count] = t + th * h
-                Y[count, :] = ytmp
-                count += 1
+                T, Y, count = _append(T, Y, count, t + th * h, ytmp)
                 stats[S_TURNING] += 1
         if j_e >= 0:
             # land on the crossing with a step of the method itself (5th order; the
             # interpolant is 4th): the state there is where the other branch starts
-            _step_to(code, t, y, theta_e * h, K[0], ut, uv, un, u, kk, ytmp)
+            _step_to(rhs, code, t, y, theta_e * h, K[0], ut, uv, un, u, kk, ytmp)
             stats[S_NFEV] += 5
-            ytmp[sw_idx[j_e]] = sw_xo[j_e]
-            t_event = t + theta_e * h
-            short = theta_e * h < 1e-12 * max(1.0, abs(t))
-            zeno = zeno + 1 if short else 0
-            t = t_event
-            y[:] = ytmp
-            code ^= 1 << j_e
-            stats[S_EVENTS] += 1
-            if count == T.shape[0]:
-                T, Y = _grow(T, Y, count)
-            T[count] = t
-            Y[count, :] = y
-            count += 1
+            t, code, zeno, T, Y, count = _land(t, theta_e, h, ytmp, y, code, j_e, sw_idx, sw_xo, zeno, stats, T, Y,
+                                               count)
             if zeno > MAX_ZENO:
                 status = CHATTER
                 break
-            field(code, t, y, ut, uv, un, u, kk, K[0])
+            field(rhs, code, t, y, ut, uv, un, u, kk, K[0])
             stats[S_NFEV] += 1
         else:
             t = t + h if t + h < t_stop else t_stop
             y[:] = ynew
-            if count == T.shape[0]:
-                T, Y = _grow(T, Y, count)
-            T[count] = t
-            Y[count, :] = y
-            count += 1
+            T, Y, count = _append(T, Y, count, t, y)
             K[0, :] = K[6]
             zeno = 0
-        for i in range(n):
-            if not math.isfinite(y[i]):
-                status = NON_FINITE
-        if status != OK:
+        if not _all_finite(y):
+            status = NON_FINITE
             break
         fac = fac11 / facold ** PI_BETA
         facold = max(en, 1e-4)
@@ -609,7 +680,7 @@ def _lusolve(W, piv, b):
 
 
 @nb.njit(cache=True, nogil=True, error_model="numpy", inline="always")
-def _ros_step(code, t, y, h, f0, T, ut, uv, un, u, kk, J, W, piv, S, ynew, fnew, err, C):
+def _ros_step(rhs, jac, code, t, y, h, f0, T, ut, uv, un, u, kk, J, W, piv, S, ynew, fnew, err, C):
     """One Rosenbrock 2(3) step of length h from (t, y), f0 = f(t, y), T = df/dt there: the
     2nd-order solution in ``ynew``, f(t + h, ynew) in ``fnew``, the error estimate in ``err``,
     the continuous extension's coefficients in ``C`` (see ``_poly_dense``); S: scratch rows.
@@ -629,14 +700,14 @@ def _ros_step(code, t, y, h, f0, T, ut, uv, un, u, kk, J, W, piv, S, ynew, fnew,
     _lusolve(W, piv, k1)
     for i in range(n):
         ynew[i] = y[i] + 0.5 * h * k1[i]
-    field(code, t + 0.5 * h, ynew, ut, uv, un, u, kk, f1)
+    field(rhs, code, t + 0.5 * h, ynew, ut, uv, un, u, kk, f1)
     for i in range(n):
         k2[i] = f1[i] - k1[i]
     _lusolve(W, piv, k2)
     for i in range(n):
         k2[i] += k1[i]
         ynew[i] = y[i] + h * k2[i]
-    field(code, t + h, ynew, ut, uv, un, u, kk, fnew)
+    field(rhs, code, t + h, ynew, ut, uv, un, u, kk, fnew)
     for i in range(n):
         err[i] = fnew[i] - _E32 * (k2[i] - f1[i]) - 2.0 * (k1[i] - f0[i]) + h * _D * T[i]
     _lusolve(W, piv, err)   # err holds k3 now
@@ -674,7 +745,7 @@ _RH = np.array([[10.12623508344586, -7.487995877610167, -34.80091861555747, -7.9
 
 
 @nb.njit(cache=True, nogil=True, error_model="numpy", inline="always")
-def _rodas_step(code, t, y, h, f0, T, ut, uv, un, u, kk, J, W, piv, S, ynew, fnew, err, C):
+def _rodas_step(rhs, jac, code, t, y, h, f0, T, ut, uv, un, u, kk, J, W, piv, S, ynew, fnew, err, C):
     """One Rodas4 step of length h from (t, y), as ``_ros_step`` (the 4th-order solution in
     ``ynew``; ``err``: the last stage, the difference to the embedded 3rd-order one). Stage s
     solves (I / (h gamma) - J) k_s = f(t + c_s h, y + sum a_sj k_j) + sum C_sj k_j / h + h d_s T."""
@@ -700,7 +771,7 @@ def _rodas_step(code, t, y, h, f0, T, ut, uv, un, u, kk, J, W, piv, S, ynew, fne
                 for j in range(st):
                     acc += _RA[st, j] * K[j, i]
                 yst[i] = y[i] + acc
-            field(code, t + _RC[st] * h, yst, ut, uv, un, u, kk, fst)
+            field(rhs, code, t + _RC[st] * h, yst, ut, uv, un, u, kk, fst)
         for i in range(n):
             acc = 0.0
             for j in range(st):
@@ -710,7 +781,7 @@ def _rodas_step(code, t, y, h, f0, T, ut, uv, un, u, kk, J, W, piv, S, ynew, fne
     for i in range(n):
         ynew[i] = yst[i] + K[5, i]
         err[i] = K[5, i]
-    field(code, t + h, ynew, ut, uv, un, u, kk, fnew)
+    field(rhs, code, t + h, ynew, ut, uv, un, u, kk, fnew)
     for i in range(n):
         d1 = 0.0
         d2 = 0.0
@@ -766,15 +837,15 @@ def _poly_root(kind, y, C, i, level, a, b, ga, gb):
 
 
 @nb.njit(cache=True, nogil=True, error_model="numpy", inline="always")
-def _rstep(scheme, code, t, y, h, f0, T, ut, uv, un, u, kk, J, W, piv, S, ynew, fnew, err, C):
+def _rstep(rhs, jac, scheme, code, t, y, h, f0, T, ut, uv, un, u, kk, J, W, piv, S, ynew, fnew, err, C):
     """The step of ``scheme``: 0 Rosenbrock 2(3), 1 Rodas4."""
     if scheme == 0:
-        return _ros_step(code, t, y, h, f0, T, ut, uv, un, u, kk, J, W, piv, S, ynew, fnew, err, C)
-    return _rodas_step(code, t, y, h, f0, T, ut, uv, un, u, kk, J, W, piv, S, ynew, fnew, err, C)
+        return _ros_step(rhs, jac, code, t, y, h, f0, T, ut, uv, un, u, kk, J, W, piv, S, ynew, fnew, err, C)
+    return _rodas_step(rhs, jac, code, t, y, h, f0, T, ut, uv, un, u, kk, J, W, piv, S, ynew, fnew, err, C)
 
 
 @nb.njit(cache=True, nogil=True, error_model="numpy")
-def _time_slope(code, t, y, f0, ut, uv, un, u, kk, tmp, T):
+def _time_slope(rhs, code, t, y, f0, ut, uv, un, u, kk, tmp, T):
     """df/dt at (t, y) by a forward difference (only the inputs depend on t; between two of
     their corners they are linear, so the difference is exact up to rounding)."""
     n = y.shape[0]
@@ -783,74 +854,56 @@ def _time_slope(code, t, y, f0, ut, uv, un, u, kk, tmp, T):
             T[i] = 0.0
         return 0
     dt = 1e-7 * max(1.0, abs(t))
-    field(code, t + dt, y, ut, uv, un, u, kk, tmp)
+    field(rhs, code, t + dt, y, ut, uv, un, u, kk, tmp)
     for i in range(n):
         T[i] = (tmp[i] - f0[i]) / dt
     return 1
 
 
 @nb.njit(cache=True, nogil=True, error_model="numpy")
-def integrate_stiff(y0, code0, t_end, stops, ut, uv, un, k, sw_idx, sw_xo, n_turning, rtol, atol, max_step,
-                    max_steps, control, scheme):
+def integrate_stiff(rhs, jac, derived, y0, code0, t_end, stops, ut, uv, un, k, sw_idx, sw_xo, n_turning, rtol, atol,
+                    max_step, max_steps, control, scheme):
     """``integrate`` with an L-stable Rosenbrock method, ``scheme`` 0: Rosenbrock 2(3)
     (Shampine and Reichelt, "The MATLAB ODE suite", 1997), 1: Rodas4 (Hairer and Wanner): the
-    exact Jacobian of the generated ``jac``, one LU per step, the same events, corners and
-    turning points (on the method's continuous extension). Same arguments and results as
-    ``integrate``; its nfev slot counts field evaluations (Jacobians are one per step)."""
+    exact Jacobian ``jac``, one LU per step, the same events, corners and turning points (on
+    the method's continuous extension). Same arguments and results as ``integrate``; its nfev
+    slot counts field evaluations (Jacobians are one per step)."""
     n = y0.shape[0]
     kk = derived(k)
     stats = np.zeros(N_STATS, np.int64)
-    cap = 4096
-    T = np.empty(cap)
-    Y = np.empty((cap, n))
+    T, Y = np.empty(4096), np.empty((4096, n))
     y = y0.copy()
     t = 0.0
     code = code0
     u = np.empty(un.shape[0])
-    J = np.empty((n, n))
-    W = np.empty((n, n))
-    piv = np.empty(n, np.int64)
+    J, W, piv = np.empty((n, n)), np.empty((n, n)), np.empty(n, np.int64)
     S, Se = np.empty((8, n)), np.empty((8, n))     # stage scratch of the step and of a landing step
     C, Ce = np.empty((3, n)), np.empty((3, n))     # continuous extensions
     f0, fnew, fe = np.empty(n), np.empty(n), np.empty(n)
     ynew, err, dfdt, tmp = np.empty(n), np.empty(n), np.empty(n), np.empty(n)
-    ye, erre = np.empty(n), np.empty(n)
+    ye, erre, tp_theta = np.empty(n), np.empty(n), np.empty(n)
     # step control: the error estimate is of order 3 (2(3)) or 4 (Rodas4) in h
     expo = 1.0 / 3.0 if scheme == 0 else 0.25
     T[0] = t
     Y[0, :] = y
     count = 1
-    field(code, t, y, ut, uv, un, u, kk, f0)
+    field(rhs, code, t, y, ut, uv, un, u, kk, f0)
     stats[S_NFEV] += 1
     # initial step: the error of an explicit Euler step ~ h^2 |f'| / 2 (a rough, safe start)
     d1 = 0.0
     for i in range(n):
         d1 = max(d1, abs(f0[i]) / (atol + rtol * abs(y[i])))
-    h = min(max_step, t_end, 0.01 / d1 if d1 > 0 else 1e-3)
-    h = max(h, 1e-10)
+    h = max(min(max_step, t_end, 0.01 / d1 if d1 > 0 else 1e-3), 1e-10)
     status = OK
-    zeno = 0
-    istop = 0
-    tp_theta = np.empty(n)
+    zeno = istop = 0
     per_step = 2 if scheme == 0 else 6
     while t < t_end:
-        if control[0] != 0:
-            status = ABORTED
+        status, istop, t_stop, h = _before_step(control, stats, max_steps, stops, istop, t, t_end, h, max_step)
+        if status != OK:
             break
-        if stats[S_STEPS] + stats[S_REJECTED] >= max_steps:
-            status = TOO_MANY_STEPS
-            break
-        while istop < stops.shape[0] and stops[istop] <= t:
-            istop += 1
-        t_stop = stops[istop] if istop < stops.shape[0] else t_end
-        h = min(h, max_step)
-        if t + h >= t_stop - 1e-12 * max(1.0, abs(t_stop)):
-            h = t_stop - t
-        if h <= 1e-14 * max(1.0, abs(t)):
-            status = STEP_TOO_SMALL
-            break
-        stats[S_NFEV] += _time_slope(code, t, y, f0, ut, uv, un, u, kk, tmp, dfdt)
-        if not _rstep(scheme, code, t, y, h, f0, dfdt, ut, uv, un, u, kk, J, W, piv, S, ynew, fnew, err, C):
+        stats[S_NFEV] += _time_slope(rhs, code, t, y, f0, ut, uv, un, u, kk, tmp, dfdt)
+        if not _rstep(rhs, jac, scheme, code, t, y, h, f0, dfdt, ut, uv, un, u, kk, J, W, piv, S, ynew, fnew, err,
+                      C):
             status = SINGULAR
             break
         stats[S_NFEV] += per_step
@@ -864,87 +917,39 @@ def integrate_stiff(y0, code0, t_end, stops, ut, uv, un, k, sw_idx, sw_xo, n_tur
             h *= max(0.2, 0.8 * en ** -expo)
             continue
         stats[S_STEPS] += 1
-        theta_e = 2.0
-        j_e = -1
-        for j in range(sw_idx.shape[0]):
-            ks = sw_idx[j]
-            g0 = y[ks] - sw_xo[j]
-            g1 = ynew[ks] - sw_xo[j]
-            closed = (code >> j) & 1 == 0
-            if closed:
-                cross = (g0 < 0.0 and g1 >= 0.0) or (g0 == 0.0 and g1 > 0.0)
-            else:
-                cross = (g0 > 0.0 and g1 <= 0.0) or (g0 == 0.0 and g1 < 0.0)
-            # grazing first (the extension is a cubic in s), then across the step's ends
-            th = _graze(g0, C[0, ks], C[1, ks], C[2, ks], 0.0, closed)
-            if th > 1.0 and cross:
-                th = _poly_root(0, y, C, ks, sw_xo[j], 0.0, 1.0, g0, g1)
-            if th <= 1.0:
-                if th < theta_e:
-                    theta_e = th
-                    j_e = j
+        theta_e, j_e = _first_crossing(True, y, ynew, h, C, code, sw_idx, sw_xo)
         th_end = theta_e if j_e >= 0 else 1.0
-        ntp = 0
-        for i in range(n_turning):
-            s0 = _poly_slope(C, 0.0, i)
-            s1 = _poly_slope(C, th_end, i)
-            if s0 * s1 < 0.0:
-                tp_theta[ntp] = _poly_root(1, y, C, i, 0.0, 0.0, th_end, s0, s1)
-                ntp += 1
-        for a in range(ntp):
-            b = a
-            while b > 0 and tp_theta[b - 1] > tp_theta[b]:
-                tp_theta[b - 1], tp_theta[b] = tp_theta[b], tp_theta[b - 1]
-                b -= 1
+        ntp = _turning_points(True, y, h, C, n_turning, th_end, j_e >= 0, tp_theta)
         for a in range(ntp):
             th = tp_theta[a]
             if 0.0 < th < th_end:   # the time from the extension, the state from a true step
-                if _rstep(scheme, code, t, y, th * h, f0, dfdt, ut, uv, un, u, kk, J, W, piv, Se, ye, fe, erre, Ce):
+                if _rstep(rhs, jac, scheme, code, t, y, th * h, f0, dfdt, ut, uv, un, u, kk, J, W, piv, Se, ye, fe,
+                          erre, Ce):
                     stats[S_NFEV] += per_step
-                    if count == T.shape[0]:
-                        T, Y = _grow(T, Y, count)
-                    T[count] = t + th * h
-                    Y[count, :] = ye
-                    count += 1
+                    T, Y, count = _append(T, Y, count, t + th * h, ye)
                     stats[S_TURNING] += 1
         if j_e >= 0:
             # land on the crossing with a step of the method itself
-            if not _rstep(scheme, code, t, y, theta_e * h, f0, dfdt, ut, uv, un, u, kk, J, W, piv, Se, ye, fe,
-                          erre, Ce):
+            if not _rstep(rhs, jac, scheme, code, t, y, theta_e * h, f0, dfdt, ut, uv, un, u, kk, J, W, piv, Se, ye,
+                          fe, erre, Ce):
                 status = SINGULAR
                 break
             stats[S_NFEV] += per_step
-            ye[sw_idx[j_e]] = sw_xo[j_e]
-            short = theta_e * h < 1e-12 * max(1.0, abs(t))
-            zeno = zeno + 1 if short else 0
-            t = t + theta_e * h
-            y[:] = ye
-            code ^= 1 << j_e
-            stats[S_EVENTS] += 1
-            if count == T.shape[0]:
-                T, Y = _grow(T, Y, count)
-            T[count] = t
-            Y[count, :] = y
-            count += 1
+            t, code, zeno, T, Y, count = _land(t, theta_e, h, ye, y, code, j_e, sw_idx, sw_xo, zeno, stats, T, Y,
+                                               count)
             if zeno > MAX_ZENO:
                 status = CHATTER
                 break
-            field(code, t, y, ut, uv, un, u, kk, f0)
+            field(rhs, code, t, y, ut, uv, un, u, kk, f0)
             stats[S_NFEV] += 1
         else:
             t = t + h if t + h < t_stop else t_stop
             y[:] = ynew
-            if count == T.shape[0]:
-                T, Y = _grow(T, Y, count)
-            T[count] = t
-            Y[count, :] = y
-            count += 1
+            T, Y, count = _append(T, Y, count, t, y)
             f0[:] = fnew
             zeno = 0
-        for i in range(n):
-            if not math.isfinite(y[i]):
-                status = NON_FINITE
-        if status != OK:
+        if not _all_finite(y):
+            status = NON_FINITE
             break
         h *= 5.0 if en == 0.0 else min(5.0, max(0.2, 0.8 * en ** -expo))
     return T[:count].copy(), Y[:count].copy(), stats, status, t
@@ -1025,8 +1030,8 @@ def window_metrics(T, Y, i_in, i_out, i_x, x_open, x_min_open, t_from, t_to, thr
 
 
 @nb.njit(cache=True, nogil=True, parallel=True, error_model="numpy")
-def batch(Y0, codes, t_end, stops, ut, uv, un, K, sw_idx, SW_XO, n_turning, rtol, atol, max_step, max_steps,
-          control, method, i_in, i_out, i_x, x_open, X_MIN_OPEN, t_from, t_to, threshold, threads):
+def batch(rhs, jac, derived, Y0, codes, t_end, stops, ut, uv, un, K, sw_idx, SW_XO, n_turning, rtol, atol, max_step,
+          max_steps, control, method, i_in, i_out, i_x, x_open, X_MIN_OPEN, t_from, t_to, threshold, threads):
     """Point p (a row of Y0, codes, K, SW_XO, X_MIN_OPEN) integrated and summarised, all points
     in parallel over the cores. ``method``: 0 auto, 1 dopri5, 2 rosenbrock23, 3 rodas4. Returns
     one row of ``B_*`` columns per point (status, steps, field evaluations, mode, period, cycles,
@@ -1041,30 +1046,32 @@ def batch(Y0, codes, t_end, stops, ut, uv, un, K, sw_idx, SW_XO, n_turning, rtol
     nw = max(1, min(threads, npts))
     for w in nb.prange(nw):
         for p in range(w, npts, nw):
-            _batch_point(p, Y0, codes, t_end, stops, ut, uv, un, K, sw_idx, SW_XO, n_turning, rtol, atol, max_step,
-                         max_steps, control, method, i_in, i_out, i_x, x_open, X_MIN_OPEN, t_from, t_to, threshold,
-                         res[p])
+            _batch_point(rhs, jac, derived, p, Y0, codes, t_end, stops, ut, uv, un, K, sw_idx, SW_XO, n_turning, rtol,
+                         atol, max_step, max_steps, control, method, i_in, i_out, i_x, x_open, X_MIN_OPEN, t_from,
+                         t_to, threshold, res[p])
     return res
 
 
 @nb.njit(cache=True, nogil=True, error_model="numpy")
-def _batch_point(p, Y0, codes, t_end, stops, ut, uv, un, K, sw_idx, SW_XO, n_turning, rtol, atol, max_step,
-                 max_steps, control, method, i_in, i_out, i_x, x_open, X_MIN_OPEN, t_from, t_to, threshold, row):
+def _batch_point(rhs, jac, derived, p, Y0, codes, t_end, stops, ut, uv, un, K, sw_idx, SW_XO, n_turning, rtol, atol,
+                 max_step, max_steps, control, method, i_in, i_out, i_x, x_open, X_MIN_OPEN, t_from, t_to, threshold,
+                 row):
     """Point p of ``batch``: integrated with ``method``, summarised into ``row``."""
     if method >= 2:
-        T, Y, st, status, te = integrate_stiff(Y0[p], codes[p], t_end, stops, ut, uv, un, K[p], sw_idx, SW_XO[p],
-                                               n_turning, rtol, atol, max_step, max_steps, control, method - 2)
+        T, Y, st, status, te = integrate_stiff(rhs, jac, derived, Y0[p], codes[p], t_end, stops, ut, uv, un, K[p],
+                                               sw_idx, SW_XO[p], n_turning, rtol, atol, max_step, max_steps, control,
+                                               method - 2)
         used = method
     else:
-        T, Y, st, status, te = integrate(Y0[p], codes[p], t_end, stops, ut, uv, un, K[p], sw_idx, SW_XO[p],
-                                         n_turning, rtol, atol, max_step, max_steps, control, method == 0)
+        T, Y, st, status, te = integrate(rhs, derived, Y0[p], codes[p], t_end, stops, ut, uv, un, K[p], sw_idx,
+                                         SW_XO[p], n_turning, rtol, atol, max_step, max_steps, control, method == 0)
         used = 1
         if status == STIFF:
             spent = st.copy()
             left = max(1, max_steps - (spent[1] + spent[2]))   # one step budget for the whole run
-            T, Y, st, status, te = integrate_stiff(Y0[p], codes[p], t_end, stops, ut, uv, un, K[p], sw_idx,
-                                                   SW_XO[p], n_turning, rtol, atol, max_step, left, control,
-                                                   STIFF_SCHEME)
+            T, Y, st, status, te = integrate_stiff(rhs, jac, derived, Y0[p], codes[p], t_end, stops, ut, uv, un,
+                                                   K[p], sw_idx, SW_XO[p], n_turning, rtol, atol, max_step, left,
+                                                   control, STIFF_SCHEME)
             st += spent
             used = 2 + STIFF_SCHEME
     row[B_STATUS] = status
@@ -1097,8 +1104,8 @@ def _within(a, b, tol):
 
 
 @nb.njit(cache=True, nogil=True, error_model="numpy")
-def _basin_point(y0, code0, chunk_s, t_end, stops, ut, uv, un, k, sw_idx, sw_xo, n_turning, rtol, atol, max_step,
-                 max_steps, control, method, steady, cyc_section, cyc_y, tol, threshold, row):
+def _basin_point(rhs, jac, derived, y0, code0, chunk_s, t_end, stops, ut, uv, un, k, sw_idx, sw_xo, n_turning, rtol,
+                 atol, max_step, max_steps, control, method, steady, cyc_section, cyc_y, tol, threshold, row):
     """One point of ``basin_batch`` into ``row``. The run goes in pieces of ``chunk_s`` (s; the
     inputs must be constant: each piece starts at t = 0 again), each with the branch code its
     predecessor ended on. Sections: the upward x_open crossing of valve j (section j) and the
@@ -1133,11 +1140,11 @@ def _basin_point(y0, code0, chunk_s, t_end, stops, ut, uv, un, k, sw_idx, sw_xo,
             break
         left = max(1, max_steps - steps)
         if method >= 2:
-            T, Y, st, status, te = integrate_stiff(y, code, h, stops, ut, uv, un, k, sw_idx, sw_xo, n_turning,
-                                                   rtol, atol, max_step, left, control, method - 2)
+            T, Y, st, status, te = integrate_stiff(rhs, jac, derived, y, code, h, stops, ut, uv, un, k, sw_idx, sw_xo,
+                                                   n_turning, rtol, atol, max_step, left, control, method - 2)
         else:
-            T, Y, st, status, te = integrate(y, code, h, stops, ut, uv, un, k, sw_idx, sw_xo, n_turning, rtol,
-                                             atol, max_step, left, control, False)
+            T, Y, st, status, te = integrate(rhs, derived, y, code, h, stops, ut, uv, un, k, sw_idx, sw_xo,
+                                             n_turning, rtol, atol, max_step, left, control, False)
         steps += st[S_STEPS] + st[S_REJECTED]
         if status != OK:
             row[A_STATUS] = status
@@ -1213,8 +1220,8 @@ def _basin_point(y0, code0, chunk_s, t_end, stops, ut, uv, un, k, sw_idx, sw_xo,
 
 
 @nb.njit(cache=True, nogil=True, parallel=True, error_model="numpy")
-def basin_batch(Y0, codes, chunk_s, t_end, stops, ut, uv, un, K, sw_idx, SW_XO, n_turning, rtol, atol, max_step,
-                max_steps, control, method, steady, cyc_section, cyc_y, tol, threshold, threads):
+def basin_batch(rhs, jac, derived, Y0, codes, chunk_s, t_end, stops, ut, uv, un, K, sw_idx, SW_XO, n_turning, rtol,
+                atol, max_step, max_steps, control, method, steady, cyc_section, cyc_y, tol, threshold, threads):
     """Point p (a row of Y0, codes, K, SW_XO) run until it settles (``_basin_point``), all
     points in parallel over the cores, strided over the threads as in ``batch``. ``method``:
     1 dopri5, 2 rosenbrock23, 3 rodas4 (no switching: the stiffness test needs the whole
@@ -1228,7 +1235,7 @@ def basin_batch(Y0, codes, chunk_s, t_end, stops, ut, uv, un, K, sw_idx, SW_XO, 
     nw = max(1, min(threads, npts))
     for w in nb.prange(nw):
         for p in range(w, npts, nw):
-            _basin_point(Y0[p], codes[p], chunk_s, t_end, stops, ut, uv, un, K[p], sw_idx, SW_XO[p], n_turning,
-                         rtol, atol, max_step, max_steps, control, method, steady, cyc_section, cyc_y, tol,
-                         threshold, res[p])
+            _basin_point(rhs, jac, derived, Y0[p], codes[p], chunk_s, t_end, stops, ut, uv, un, K[p], sw_idx, SW_XO[p],
+                         n_turning, rtol, atol, max_step, max_steps, control, method, steady, cyc_section, cyc_y,
+                         tol, threshold, res[p])
     return res

@@ -1,0 +1,113 @@
+"""A circuit structure's compiled code: its generated functions bound to the integrators that are
+compiled once for every circuit.
+
+The integrators of ``kernel.py`` take the circuit's ``rhs``, ``jac`` and ``derived`` as arguments
+(numba first-class functions of the signatures ``kernel.RHS``, ``JAC``, ``DERIVED``), so their
+machine code is the same for every circuit: each entry point is compiled for
+``kernel.SIGNATURES`` on its first use (or loaded from numba's cache) and no other signature is
+ever compiled. They are compiled from a copy of ``kernel.py`` in the cache folder named by the
+hash of its text (``shared_kernel``): numba keeps their machine code there beside the circuits'
+own, and a changed kernel is a new module, never stale machine code.
+
+``CircuitCode`` is what the back end's callers hold as ``Prepared.module``: ``rhs``, ``jac``,
+``derived`` of the generated module, and ``integrate``, ``integrate_stiff``, ``batch``,
+``basin_batch`` called with the kernel's arguments alone (the circuit's functions put first).
+"""
+
+from __future__ import annotations
+
+import hashlib
+import threading
+from pathlib import Path
+
+import numpy as np
+from numba import types
+
+from analog.backends.atomic import write_atomic
+from analog.backends.compiled import kernel
+from analog.backends.compiled.run_cache import LOADED, cache_dir, import_generated
+
+_LOCK = threading.Lock()
+#: (kernel module name, entry point) compiled for its signature, compiling then turned off
+_READY: set[tuple[str, str]] = set()
+
+
+def shared_kernel():
+    """The imported copy of ``kernel.py`` in the cache folder, named ``softvalve_kernel_<hash>`` by
+    the hash of its text and numba's version (written if new)."""
+    import numba
+    source = Path(kernel.__file__).read_text()
+    name = "softvalve_kernel_" + hashlib.sha256((source + numba.__version__).encode()).hexdigest()[:20]
+    if name in LOADED:
+        return LOADED[name]
+    path = cache_dir() / f"{name}.py"
+    if not path.exists() or path.read_text() != source:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        write_atomic(path, source)
+    return import_generated(name, path)
+
+
+def entry(module, name: str):
+    """The entry point ``name`` of the kernel copy ``module``, compiled (or loaded from the cache)
+    for ``kernel.SIGNATURES[name]`` on first use; compiling is then turned off, so that a call
+    with the circuit's dispatchers converts them to the signature's function type instead of
+    compiling a version specialised to one circuit."""
+    fn = getattr(module, name)
+    key = (module.__name__, name)
+    if key not in _READY:
+        with _LOCK:
+            if key not in _READY:
+                fn.compile(kernel.SIGNATURES[name])
+                fn.disable_compile()
+                _READY.add(key)
+    return fn
+
+
+def _call(module, name: str, functions: tuple, args: tuple):
+    """``name`` of the kernel copy on the circuit's ``functions`` and ``args``, each array argument
+    made the C-contiguous array of the dtype its signature names (the same object when it is one
+    already, so that output arrays and the stop flag stay the caller's)."""
+    sig = kernel.SIGNATURES[name][len(functions):]
+    fixed = [np.ascontiguousarray(a, dtype=t.dtype.name) if isinstance(t, types.Array) else a
+             for a, t in zip(args, sig)]
+    return entry(module, name)(*functions, *fixed)
+
+
+class CircuitCode:
+    """One circuit structure's generated ``rhs``, ``jac`` and ``derived`` (its module:
+    ``generated``), with the shared integrators called on them."""
+
+    def __init__(self, generated) -> None:
+        self.generated = generated
+        self.__name__ = generated.__name__   # the generated module's name (``run_cache`` keeps it)
+        self.rhs, self.jac, self.derived = generated.rhs, generated.jac, generated.derived
+        self.kernel = shared_kernel()
+
+    def integrate(self, *args):
+        """``kernel.integrate`` on this circuit (Dormand-Prince): its arguments after the functions."""
+        return _call(self.kernel, "integrate", (self.rhs, self.derived), args)
+
+    def integrate_stiff(self, *args):
+        """``kernel.integrate_stiff`` on this circuit (a Rosenbrock method)."""
+        return _call(self.kernel, "integrate_stiff", (self.rhs, self.jac, self.derived), args)
+
+    def batch(self, *args):
+        """``kernel.batch`` on this circuit: many points, metrics included, on all cores."""
+        return _call(self.kernel, "batch", (self.rhs, self.jac, self.derived), args)
+
+    def basin_batch(self, *args):
+        """``kernel.basin_batch`` on this circuit: many points run until they settle."""
+        return _call(self.kernel, "basin_batch", (self.rhs, self.jac, self.derived), args)
+
+    # the integrators' parts, for the tests that check them as a library's
+    def field(self, *args):
+        """``kernel.field``: the circuit's field with the inputs at t."""
+        return _call(self.kernel, "field", (self.rhs,), args)
+
+    def _rstep(self, *args):
+        """``kernel._rstep``: one Rosenbrock step."""
+        return _call(self.kernel, "_rstep", (self.rhs, self.jac), args)
+
+    def _poly_dense(self, *args):
+        """``kernel._poly_dense``: a Rosenbrock step's continuous extension."""
+        return self.kernel._poly_dense(*args)
