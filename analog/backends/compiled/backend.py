@@ -1,5 +1,6 @@
 """The compiled back end of any circuit: the assembled ODE as generated numba code, integrated by
-``kernel.integrate`` (see ``codegen.py`` and ``kernel.py``).
+``kernel.integrate`` compiled once for all circuits (see ``codegen.py``, ``kernel.py`` and
+``circuit_code.py``).
 
 numba is imported only here and in the generated modules, when a compiled run is asked for:
 ``import analog`` and the other back ends never load it. sympy is imported only when a circuit's
@@ -168,14 +169,15 @@ STOP_WAIT_S = 1.0
 
 class CompileWatch:
     """numba's compile events during one compiled call (a numba ``Listener``, registered only
-    while the call runs): the first compile says so on stderr, since it takes 15-60 s (more when
-    the stiff method is first needed) and looks like a hang otherwise. ``seconds`` is the time
+    while the call runs): the first compile says so on stderr, since the integrators' takes 15-90 s
+    (once per installation, and again when the stiff method is first needed; a new circuit
+    structure then compiles its field in seconds) and looks like a hang otherwise. ``seconds`` is the time
     numba held its compiler lock (compiling and writing machine code to its cache, or loading
     it from there), reported apart from the kernel's. numba fires no compile event when it
     loads machine code from its cache, so a cached structure prints nothing."""
 
-    NOTICE = ("analog: compiling the compiled back end's code for this circuit (once per circuit "
-              "structure, 15-60 s; cached in {where})")
+    NOTICE = ("analog: compiling the compiled back end's code (its integrators once per installation, "
+              "15-90 s; then this circuit's field, seconds once per circuit structure; cached in {where})")
 
     def __init__(self) -> None:
         from numba.core import event
@@ -240,7 +242,7 @@ def interruptible(fn):
     """Run ``fn(control)`` so that Ctrl-C stops it: from the main thread, on the kernel thread
     (the kernel releases the GIL), while the main thread waits and, on Ctrl-C, sets
     ``control[0]``: the kernel stops at its next step instead of running on. A kernel still
-    busy ``STOP_WAIT_S`` later is numba compiling it (15-60 s, no steps to stop at): the
+    busy ``STOP_WAIT_S`` later is numba compiling it (seconds to minutes, no steps to stop at): the
     interrupt is raised then, leaving the daemon kernel thread to finish compiling while the
     process exits (a later job in this process waits for it). Called from any other thread
     (which never receives Ctrl-C), ``fn`` runs right there."""

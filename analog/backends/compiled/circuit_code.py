@@ -32,12 +32,21 @@ _LOCK = threading.Lock()
 _READY: set[tuple[str, str]] = set()
 
 
+def kernel_name(source: str, records_source: str, numba_version: str) -> str:
+    """The kernel copy's module name: the hash of its text, of ``records.py`` (whose status codes
+    numba folds into the machine code) and of numba's version."""
+    text = "\0".join((source, records_source, numba_version))
+    return "softvalve_kernel_" + hashlib.sha256(text.encode()).hexdigest()[:20]
+
+
 def shared_kernel():
-    """The imported copy of ``kernel.py`` in the cache folder, named ``softvalve_kernel_<hash>`` by
-    the hash of its text and numba's version (written if new)."""
+    """The imported copy of ``kernel.py`` in the cache folder, named by ``kernel_name`` (written
+    if new): its machine code lives in the cache folder, and a changed kernel is a new module."""
     import numba
+
+    from analog.backends.compiled import records
     source = Path(kernel.__file__).read_text()
-    name = "softvalve_kernel_" + hashlib.sha256((source + numba.__version__).encode()).hexdigest()[:20]
+    name = kernel_name(source, Path(records.__file__).read_text(), numba.__version__)
     if name in LOADED:
         return LOADED[name]
     path = cache_dir() / f"{name}.py"
@@ -74,39 +83,50 @@ def _call(module, name: str, functions: tuple, args: tuple):
 
 
 class CircuitCode:
-    """One circuit structure's generated ``rhs``, ``jac`` and ``derived`` (its module:
-    ``generated``), with the shared integrators called on them."""
+    """One circuit structure's generated functions (its module: ``generated``; ``rhs`` and ``jac``
+    there take pointers, ``derived`` an array) and the shared integrators called on them."""
 
     def __init__(self, generated) -> None:
         self.generated = generated
         self.__name__ = generated.__name__   # the generated module's name (``run_cache`` keeps it)
-        self.rhs, self.jac, self.derived = generated.rhs, generated.jac, generated.derived
+        self.derived = generated.derived
         self.kernel = shared_kernel()
+        self._field = (generated.rhs, generated.derived)
+        self._all = (generated.rhs, generated.jac, generated.derived)
+
+    def rhs(self, code: int, t: float, y, u, kk, out) -> None:
+        """The circuit's field on branch combination ``code`` at t (s), state y, inputs u and
+        derived constants kk (``derived``), into out (float arrays, C-contiguous)."""
+        _call(self.kernel, "rhs_on_arrays", (self.generated.rhs,), (code, t, y, u, kk, out))
+
+    def jac(self, code: int, t: float, y, u, kk, out) -> None:
+        """The exact Jacobian d rhs / d y, as ``rhs``, into out (states x states)."""
+        _call(self.kernel, "jac_on_arrays", (self.generated.jac,), (code, t, y, u, kk, out))
 
     def integrate(self, *args):
         """``kernel.integrate`` on this circuit (Dormand-Prince): its arguments after the functions."""
-        return _call(self.kernel, "integrate", (self.rhs, self.derived), args)
+        return _call(self.kernel, "integrate", self._field, args)
 
     def integrate_stiff(self, *args):
         """``kernel.integrate_stiff`` on this circuit (a Rosenbrock method)."""
-        return _call(self.kernel, "integrate_stiff", (self.rhs, self.jac, self.derived), args)
+        return _call(self.kernel, "integrate_stiff", self._all, args)
 
     def batch(self, *args):
         """``kernel.batch`` on this circuit: many points, metrics included, on all cores."""
-        return _call(self.kernel, "batch", (self.rhs, self.jac, self.derived), args)
+        return _call(self.kernel, "batch", self._all, args)
 
     def basin_batch(self, *args):
         """``kernel.basin_batch`` on this circuit: many points run until they settle."""
-        return _call(self.kernel, "basin_batch", (self.rhs, self.jac, self.derived), args)
+        return _call(self.kernel, "basin_batch", self._all, args)
 
     # the integrators' parts, for the tests that check them as a library's
     def field(self, *args):
         """``kernel.field``: the circuit's field with the inputs at t."""
-        return _call(self.kernel, "field", (self.rhs,), args)
+        return _call(self.kernel, "field", self._field[:1], args)
 
     def _rstep(self, *args):
         """``kernel._rstep``: one Rosenbrock step."""
-        return _call(self.kernel, "_rstep", (self.rhs, self.jac), args)
+        return _call(self.kernel, "_rstep", self._all[:2], args)
 
     def _poly_dense(self, *args):
         """``kernel._poly_dense``: a Rosenbrock step's continuous extension."""

@@ -1,0 +1,249 @@
+"""What a first compile of the compiled back end costs, before and after the integrators were
+compiled once for all circuits (the circuit's field passed to them as a numba first-class
+function), and what calling the field through a pointer costs a run.
+
+Three builds of the same kernel, each compiled cold (a fresh, empty cache folder per repeat, each
+compile in a process of its own, the builds interleaved repeat by repeat):
+
+- ``inlined``: the code of ``--before`` (default ``main``; read with ``git archive``): one
+  module per circuit structure, kernel.py's source followed by the circuit's field, which
+  numba inlines into the explicit method's stage loop (the whole integrator compiled per
+  structure);
+- ``called``: the same module with the field a plain call and every ``inline="always"`` of
+  the kernel removed (fewer inlined copies: the cheapest per-structure compile of that design,
+  candidate B);
+- ``shared``: this tree: the integrators compiled once per installation from a copy of
+  kernel.py, the circuit's ``rhs``/``jac``/``derived`` compiled per structure (candidate A).
+
+Measured per build: the first run of the single valve (Dormand-Prince), a first run of a second
+structure (the two-valve sequencer scene) after the single valve's code is in the cache, and the
+first Rodas4 run (the stiff two-chamber circuit of ``tests/test_compiled.py``) after that; each
+as wall time and as the child's CPU time (user + sys: the machine is shared, so the wall time
+holds other processes' load). Then, in one process, the 30 s oscillator (initial model, Q_in 4
+SLPM, b 20 N s/mm, closed start, rtol 1e-4) run by each build's compiled code on the same arrays,
+``--rounds`` interleaved rounds: the medians and the median per-round ratio to ``inlined``.
+
+    python3 docs/benchmarks/first_compile.py --repeats 3 --rounds 41
+"""
+
+from __future__ import annotations
+
+import argparse
+import datetime
+import importlib.util
+import json
+import os
+import resource
+import shutil
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+HERE = Path(__file__).resolve().parent
+ROOT = HERE.parents[1]
+BUILDS = ("inlined", "called", "shared")
+#: the first runs measured, in the order they run into one cache folder
+STEPS = ("single valve, dopri5", "second structure (sequencer), dopri5", "stiff circuit, rodas4")
+
+
+# ------------------------------------------------------------------ the circuits and arrays
+def _circuits():
+    from analog.circuit import Chamber, Circuit, FlowSource, Profile, Tube, single_valve_circuit
+    from analog.scenes.scene import load_scene
+    from compare import cases as cs
+    case = cs.oscillator(30.0)
+    stiff = Circuit((FlowSource("in", "a", Profile.constant(2.0)), Chamber("ca", "a", 0.06),
+                     Tube("t1", "a", "m", 1.0, 1e-6), Tube("t2", "m", "b", 1.0, 1e-6), Chamber("cb", "b", 0.06),
+                     Tube("vent", "b", "atm", 5.0)))
+    return {STEPS[0]: (single_valve_circuit(case.system, case.start), 1.0, "dopri5"),
+            STEPS[1]: (load_scene("sequencer").circuit, 1.0, "dopri5"),
+            STEPS[2]: (stiff, 1.0, "rodas4")}
+
+
+def _args(p, duration_s: float, rtol: float):
+    """The kernel's arguments after the circuit's functions (as ``backend.run_kernel`` makes them)."""
+    import numpy as np
+    stops = np.array(p.ode.circuit.breakpoints(duration_s), float)
+    return (p.ode.y0.astype(float), p.code0, float(duration_s), stops, p.ut, p.uv, p.un, p.k, p.sw_idx, p.sw_xo,
+            p.n_turning, rtol, rtol * 1e-2, np.inf, 10_000_000, np.zeros(1, np.int64))
+
+
+def _old_module(path: Path):
+    """Import a module of the per-structure design (kernel + field in one file)."""
+    name = path.stem
+    spec = importlib.util.spec_from_file_location(name, path)
+    module = importlib.util.module_from_spec(spec)
+    sys.modules[name] = module
+    spec.loader.exec_module(module)
+    return module
+
+
+def _call(build: str, p, source: Path | None, args: tuple, method: str):
+    """One kernel run of ``build``: the old module's integrators, or this tree's."""
+    if build == "shared":
+        fn = p.module.integrate if method == "dopri5" else p.module.integrate_stiff
+    else:
+        m = _old_module(source)
+        fn = m.integrate if method == "dopri5" else m.integrate_stiff
+    return fn(*args, False) if method == "dopri5" else fn(*args, 1)
+
+
+# ------------------------------------------------------------------ the child processes
+def child(build: str, step: str, sources: str) -> None:
+    """Prepare ``step``'s circuit and run it once (compiling what the cache lacks); print the
+    wall and CPU seconds of the run as JSON."""
+    from analog.backends.compiled.backend import prepare
+    circuit, duration, method = _circuits()[step]
+    p = prepare(circuit)
+    source = None if build == "shared" else Path(json.loads(sources)[step])
+    args = _args(p, duration, 1e-6)
+    r0, t0 = resource.getrusage(resource.RUSAGE_SELF), time.perf_counter()
+    out = _call(build, p, source, args, method)
+    r1, t1 = resource.getrusage(resource.RUSAGE_SELF), time.perf_counter()
+    assert out[3] == 0, f"{build} {step}: status {out[3]}"
+    print(json.dumps({"wall_s": t1 - t0, "cpu_s": (r1.ru_utime - r0.ru_utime) + (r1.ru_stime - r0.ru_stime)}))
+
+
+def _sources(before: Path, folder: Path) -> dict:
+    """The per-structure modules of the ``inlined`` and ``called`` builds, written by the code of
+    ``before`` (their text: ``codegen.module_source``), for every step's circuit."""
+    code = ("import json, sys\n"
+            "sys.path.insert(0, sys.argv[1])\n"
+            "from analog.backends.compiled.codegen import module_source\n"
+            "from analog.backends.ode.assemble import assemble\n"
+            "sys.path.insert(0, sys.argv[2])\n"
+            "from docs.benchmarks.first_compile import _circuits\n"
+            "out = {}\n"
+            "for step, (circuit, _, _) in _circuits().items():\n"
+            "    ode = assemble(circuit)\n"
+            "    out[step] = [module_source(ode), module_source(ode, inline_field=False)]\n"
+            "print(json.dumps(out))\n")
+    env = {**os.environ, "PYTHONPATH": str(before)}
+    texts = json.loads(subprocess.run([sys.executable, "-c", code, str(before), str(ROOT)], env=env, check=True,
+                                      capture_output=True, text=True).stdout)
+    paths: dict = {"inlined": {}, "called": {}}
+    for k, (step, (inlined, called)) in enumerate(texts.items()):
+        called = called.replace(', inline="always")', ")")   # nothing inlined at all
+        for build, text in (("inlined", inlined), ("called", called)):
+            path = folder / f"bench_{build}_{k}.py"
+            path.write_text(text)
+            paths[build][step] = str(path)
+    return paths
+
+
+def _cold_series(build: str, sources: dict, scratch: Path) -> dict:
+    """The three first runs of ``build`` into one fresh cache folder (and fresh copies of the old
+    modules, whose machine code numba keeps beside them)."""
+    if scratch.exists():
+        shutil.rmtree(scratch)
+    scratch.mkdir(parents=True)
+    mine = {}
+    for step, src in sources.get(build, {}).items():
+        dst = scratch / Path(src).name
+        shutil.copy(src, dst)
+        mine[step] = str(dst)
+    env = {**os.environ, "SOFTVALVE_CACHE_DIR": str(scratch / "cache"), "PYTHONPATH": str(ROOT)}
+    env.pop("NUMBA_CACHE_DIR", None)
+    out = {}
+    for step in STEPS:
+        proc = subprocess.run([sys.executable, str(Path(__file__).resolve()), "--child", build, step, json.dumps(mine)],
+                              env=env, capture_output=True, text=True, cwd=ROOT)
+        if proc.returncode != 0:
+            raise RuntimeError(f"{build} {step}: {proc.stderr[-2000:]}")
+        out[step] = json.loads(proc.stdout.strip().splitlines()[-1])
+    return out
+
+
+# ------------------------------------------------------------------ the run cost, one process
+def run_costs(sources: dict, rounds: int, tmp: Path) -> dict:
+    """The 30 s oscillator at rtol 1e-4 by each build on the same arrays, interleaved rounds:
+    times (s) per build, and the numbers checked equal."""
+    import numpy as np
+
+    from analog.backends.compiled.backend import prepare
+    from analog.circuit import single_valve_circuit
+    from compare import cases as cs
+    case = cs.oscillator(30.0)
+    p = prepare(single_valve_circuit(case.system, case.start))
+    args = _args(p, 30.0, 1e-4)
+    fns = {"shared": lambda: p.module.integrate(*args, False)}
+    for build in ("inlined", "called"):   # their machine code is in their last cold series' folder
+        m = _old_module(tmp / f"scratch-{build}" / Path(sources[build][STEPS[0]]).name)
+        fns[build] = (lambda m: lambda: m.integrate(*args, False))(m)
+    first = {b: fn() for b, fn in fns.items()}
+    for b in BUILDS:
+        assert np.array_equal(first[b][1], first["inlined"][1]), f"{b}: other numbers than inlined"
+    times: dict = {b: [] for b in BUILDS}
+    for k in range(rounds):
+        order = BUILDS[k % 3:] + BUILDS[:k % 3]
+        for b in order:
+            t0 = time.perf_counter()
+            fns[b]()
+            times[b].append(time.perf_counter() - t0)
+    return {"steps": int(first["shared"][2][1]), "times": times}
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--repeats", type=int, default=3, help="cold series per build")
+    ap.add_argument("--rounds", type=int, default=41, help="interleaved rounds of the run cost")
+    ap.add_argument("--before", default="main", help="the git revision of the per-structure design")
+    ap.add_argument("--out-json", default=str(HERE / "first_compile.json"))
+    ap.add_argument("--out-md", default=str(HERE / "first_compile.md"))
+    ap.add_argument("--child", nargs=3, help=argparse.SUPPRESS)
+    args = ap.parse_args(argv)
+    if args.child:
+        child(*args.child)
+        return 0
+    with tempfile.TemporaryDirectory(prefix="first-compile-") as tmp:
+        tmp = Path(tmp)
+        before = tmp / "before"
+        before.mkdir()
+        archive = subprocess.run(["git", "-C", str(ROOT), "archive", args.before, "analog"], check=True,
+                                 capture_output=True).stdout
+        subprocess.run(["tar", "-x", "-C", str(before)], input=archive, check=True)
+        sources = _sources(before, tmp)
+        cold: dict = {b: {s: [] for s in STEPS} for b in BUILDS}
+        for r in range(args.repeats):
+            for b in BUILDS[r % 3:] + BUILDS[:r % 3]:
+                for step, v in _cold_series(b, sources, tmp / f"scratch-{b}").items():
+                    cold[b][step].append(v)
+                print(f"repeat {r + 1}: {b} done", file=sys.stderr, flush=True)
+        os.environ["SOFTVALVE_CACHE_DIR"] = str(tmp / "scratch-shared" / "cache")
+        costs = run_costs(sources, args.rounds, tmp)
+    med = {b: {s: {k: statistics.median(v[k] for v in cold[b][s]) for k in ("wall_s", "cpu_s")} for s in STEPS}
+           for b in BUILDS}
+    t = costs["times"]
+    run_ms = {b: 1e3 * statistics.median(t[b]) for b in BUILDS}
+    ratio = {b: statistics.median(x / y for x, y in zip(t[b], t["inlined"])) for b in BUILDS}
+    report = {"date": datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds"),
+              "nproc": os.cpu_count(), "load_avg": os.getloadavg(), "repeats": args.repeats, "rounds": args.rounds,
+              "before": args.before,
+              "command": "python3 docs/benchmarks/first_compile.py " + " ".join(argv or sys.argv[1:]),
+              "cold": cold, "median": med, "run_ms": run_ms, "run_ratio": ratio, "steps": costs["steps"]}
+    Path(args.out_json).write_text(json.dumps(report, indent=2) + "\n")
+    lines = ["# First compile of the compiled back end", "",
+             f"- Command: `{report['command']}`",
+             f"- Date: {report['date']}; cores: {report['nproc']}; load average at the end "
+             f"{', '.join(f'{x:.1f}' for x in report['load_avg'])} (other processes shared the machine)",
+             f"- {args.repeats} cold series per build, interleaved; medians. `inlined`: `{args.before}`'s per-structure "
+             f"module; `called`: the same without any inlining; `shared`: this tree.", "",
+             "First runs into one empty cache folder, in this order (each in a new process): wall s / CPU s", "",
+             "| first run | " + " | ".join(BUILDS) + " |", "|---|" + "---:|" * len(BUILDS)]
+    for s in STEPS:
+        lines.append(f"| {s} | " + " | ".join(f"{med[b][s]['wall_s']:.1f} / {med[b][s]['cpu_s']:.1f}"
+                                              for b in BUILDS) + " |")
+    lines += ["", f"The 30 s oscillator at rtol 1e-4 ({costs['steps']} steps, the same numbers from every build), "
+              f"{args.rounds} interleaved rounds in one process:", "",
+              "| build | median [ms] | median ratio to inlined |", "|---|---:|---:|"]
+    lines += [f"| {b} | {run_ms[b]:.3f} | {ratio[b]:.3f} |" for b in BUILDS]
+    Path(args.out_md).write_text("\n".join(lines) + "\n")
+    print("\n".join(lines))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
