@@ -2,7 +2,7 @@
 compiled once for all circuits (the circuit's field passed to them as a numba first-class
 function), and what calling the field through a pointer costs a run.
 
-Three builds of the same kernel, each compiled cold (a fresh, empty cache folder per repeat, each
+Four builds of the same kernel, each compiled cold (a fresh, empty cache folder per repeat, each
 compile in a process of its own, the builds interleaved repeat by repeat):
 
 - ``inlined``: the code of ``--before`` (default ``main``; read with ``git archive``): one
@@ -12,8 +12,10 @@ compile in a process of its own, the builds interleaved repeat by repeat):
 - ``called``: the same module with the field a plain call and every ``inline="always"`` of
   the kernel removed (fewer inlined copies: the cheapest per-structure compile of that design,
   candidate B);
-- ``shared``: this tree: the integrators compiled once per installation from a copy of
-  kernel.py, the circuit's ``rhs``/``jac``/``derived`` compiled per structure (candidate A).
+- ``shared-arrays``: the code of ``--arrays``: the integrators compiled once per installation
+  from a copy of kernel.py, the circuit's ``rhs``/``jac``/``derived`` compiled per structure and
+  passed to them as first-class functions taking numpy arrays (candidate A as first built);
+- ``shared``: this tree: the same, ``rhs`` and ``jac`` taking pointers to the arrays' data.
 
 Measured per build: the first run of the single valve (Dormand-Prince), a first run of a second
 structure (the two-valve sequencer scene) after the single valve's code is in the cache, and the
@@ -23,13 +25,14 @@ holds other processes' load). Then, in one process, the 30 s oscillator (initial
 SLPM, b 20 N s/mm, closed start, rtol 1e-4) run by each build's compiled code on the same arrays,
 ``--rounds`` interleaved rounds: the medians and the median per-round ratio to ``inlined``.
 
-    python3 docs/benchmarks/first_compile.py --repeats 3 --rounds 41
+    python3 docs/benchmarks/first_compile.py --repeats 3 --rounds 41 --arrays 4150017
 """
 
 from __future__ import annotations
 
 import argparse
 import datetime
+import functools
 import importlib.util
 import json
 import os
@@ -44,7 +47,8 @@ from pathlib import Path
 
 HERE = Path(__file__).resolve().parent
 ROOT = HERE.parents[1]
-BUILDS = ("inlined", "called", "shared")
+BUILDS = ("inlined", "called", "shared-arrays", "shared")
+SHARED = ("shared-arrays", "shared")
 #: the first runs measured, in the order they run into one cache folder
 STEPS = ("single valve, dopri5", "second structure (sequencer), dopri5", "stiff circuit, rodas4")
 
@@ -82,8 +86,8 @@ def _old_module(path: Path):
 
 
 def _call(build: str, p, source: Path | None, args: tuple, method: str):
-    """One kernel run of ``build``: the old module's integrators, or this tree's."""
-    if build == "shared":
+    """One kernel run of ``build``: the old module's integrators, or the shared ones."""
+    if build in SHARED:
         fn = p.module.integrate if method == "dopri5" else p.module.integrate_stiff
     else:
         m = _old_module(source)
@@ -98,13 +102,15 @@ def child(build: str, step: str, sources: str) -> None:
     from analog.backends.compiled.backend import prepare
     circuit, duration, method = _circuits()[step]
     p = prepare(circuit)
-    source = None if build == "shared" else Path(json.loads(sources)[step])
+    source = None if build in SHARED else Path(json.loads(sources)[step])
     args = _args(p, duration, 1e-6)
     r0, t0 = resource.getrusage(resource.RUSAGE_SELF), time.perf_counter()
     out = _call(build, p, source, args, method)
     r1, t1 = resource.getrusage(resource.RUSAGE_SELF), time.perf_counter()
     assert out[3] == 0, f"{build} {step}: status {out[3]}"
-    print(json.dumps({"wall_s": t1 - t0, "cpu_s": (r1.ru_utime - r0.ru_utime) + (r1.ru_stime - r0.ru_stime)}))
+    files = {"kernel": p.module.kernel.__file__, "circuit": p.module.generated.__file__} if build in SHARED else {}
+    print(json.dumps({"wall_s": t1 - t0, "cpu_s": (r1.ru_utime - r0.ru_utime) + (r1.ru_stime - r0.ru_stime),
+                      **files}))
 
 
 def _sources(before: Path, folder: Path) -> dict:
@@ -134,7 +140,7 @@ def _sources(before: Path, folder: Path) -> dict:
     return paths
 
 
-def _cold_series(build: str, sources: dict, scratch: Path) -> dict:
+def _cold_series(build: str, sources: dict, scratch: Path, tree: Path) -> dict:
     """The three first runs of ``build`` into one fresh cache folder (and fresh copies of the old
     modules, whose machine code numba keeps beside them)."""
     if scratch.exists():
@@ -145,7 +151,7 @@ def _cold_series(build: str, sources: dict, scratch: Path) -> dict:
         dst = scratch / Path(src).name
         shutil.copy(src, dst)
         mine[step] = str(dst)
-    env = {**os.environ, "SOFTVALVE_CACHE_DIR": str(scratch / "cache"), "PYTHONPATH": str(ROOT)}
+    env = {**os.environ, "SOFTVALVE_CACHE_DIR": str(scratch / "cache"), "PYTHONPATH": str(tree)}
     env.pop("NUMBA_CACHE_DIR", None)
     out = {}
     for step in STEPS:
@@ -158,9 +164,10 @@ def _cold_series(build: str, sources: dict, scratch: Path) -> dict:
 
 
 # ------------------------------------------------------------------ the run cost, one process
-def run_costs(sources: dict, rounds: int, tmp: Path) -> dict:
+def run_costs(sources: dict, rounds: int, tmp: Path, files: dict) -> dict:
     """The 30 s oscillator at rtol 1e-4 by each build on the same arrays, interleaved rounds:
-    times (s) per build, and the numbers checked equal."""
+    times (s) per build, and the numbers checked equal. ``files``: the shared builds' kernel
+    copy and circuit module of the single valve (their machine code in their cache folders)."""
     import numpy as np
 
     from analog.backends.compiled.backend import prepare
@@ -169,17 +176,21 @@ def run_costs(sources: dict, rounds: int, tmp: Path) -> dict:
     case = cs.oscillator(30.0)
     p = prepare(single_valve_circuit(case.system, case.start))
     args = _args(p, 30.0, 1e-4)
-    fns = {"shared": lambda: p.module.integrate(*args, False)}
+    fns = {}
     for build in ("inlined", "called"):   # their machine code is in their last cold series' folder
         m = _old_module(tmp / f"scratch-{build}" / Path(sources[build][STEPS[0]]).name)
-        fns[build] = (lambda m: lambda: m.integrate(*args, False))(m)
+        fns[build] = functools.partial(m.integrate, *args, False)
+    for build in SHARED:
+        k, c = _old_module(Path(files[build]["kernel"])), _old_module(Path(files[build]["circuit"]))
+        k.integrate.compile(k.SIGNATURES["integrate"])
+        k.integrate.disable_compile()
+        fns[build] = functools.partial(k.integrate, c.rhs, c.derived, *args, False)
     first = {b: fn() for b, fn in fns.items()}
     for b in BUILDS:
         assert np.array_equal(first[b][1], first["inlined"][1]), f"{b}: other numbers than inlined"
     times: dict = {b: [] for b in BUILDS}
-    for k in range(rounds):
-        order = BUILDS[k % 3:] + BUILDS[:k % 3]
-        for b in order:
+    for r in range(rounds):
+        for b in BUILDS[r % len(BUILDS):] + BUILDS[:r % len(BUILDS)]:
             t0 = time.perf_counter()
             fns[b]()
             times[b].append(time.perf_counter() - t0)
@@ -191,6 +202,7 @@ def main(argv=None) -> int:
     ap.add_argument("--repeats", type=int, default=3, help="cold series per build")
     ap.add_argument("--rounds", type=int, default=41, help="interleaved rounds of the run cost")
     ap.add_argument("--before", default="main", help="the git revision of the per-structure design")
+    ap.add_argument("--arrays", default="4150017", help="the git revision of the shared kernel on arrays")
     ap.add_argument("--out-json", default=str(HERE / "first_compile.json"))
     ap.add_argument("--out-md", default=str(HERE / "first_compile.md"))
     ap.add_argument("--child", nargs=3, help=argparse.SUPPRESS)
@@ -200,28 +212,33 @@ def main(argv=None) -> int:
         return 0
     with tempfile.TemporaryDirectory(prefix="first-compile-") as tmp:
         tmp = Path(tmp)
-        before = tmp / "before"
-        before.mkdir()
-        archive = subprocess.run(["git", "-C", str(ROOT), "archive", args.before, "analog"], check=True,
-                                 capture_output=True).stdout
-        subprocess.run(["tar", "-x", "-C", str(before)], input=archive, check=True)
-        sources = _sources(before, tmp)
+        trees = {"inlined": ROOT, "called": ROOT, "shared": ROOT}
+        for name, rev in (("before", args.before), ("arrays", args.arrays)):
+            (tmp / name).mkdir()
+            archive = subprocess.run(["git", "-C", str(ROOT), "archive", rev, "analog", "compare"], check=True,
+                                     capture_output=True).stdout
+            subprocess.run(["tar", "-x", "-C", str(tmp / name)], input=archive, check=True)
+        trees["shared-arrays"] = tmp / "arrays"
+        sources = _sources(tmp / "before", tmp)
         cold: dict = {b: {s: [] for s in STEPS} for b in BUILDS}
+        files: dict = {}
         for r in range(args.repeats):
-            for b in BUILDS[r % 3:] + BUILDS[:r % 3]:
-                for step, v in _cold_series(b, sources, tmp / f"scratch-{b}").items():
-                    cold[b][step].append(v)
+            for b in BUILDS[r % len(BUILDS):] + BUILDS[:r % len(BUILDS)]:
+                for step, v in _cold_series(b, sources, tmp / f"scratch-{b}", trees[b]).items():
+                    if step == STEPS[0] and b in SHARED:
+                        files[b] = {"kernel": v.pop("kernel"), "circuit": v.pop("circuit")}
+                    cold[b][step].append({k: v[k] for k in ("wall_s", "cpu_s")})
                 print(f"repeat {r + 1}: {b} done", file=sys.stderr, flush=True)
         os.environ["SOFTVALVE_CACHE_DIR"] = str(tmp / "scratch-shared" / "cache")
-        costs = run_costs(sources, args.rounds, tmp)
+        costs = run_costs(sources, args.rounds, tmp, files)
     med = {b: {s: {k: statistics.median(v[k] for v in cold[b][s]) for k in ("wall_s", "cpu_s")} for s in STEPS}
            for b in BUILDS}
     t = costs["times"]
     run_ms = {b: 1e3 * statistics.median(t[b]) for b in BUILDS}
     ratio = {b: statistics.median(x / y for x, y in zip(t[b], t["inlined"])) for b in BUILDS}
-    report = {"date": datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds"),
+    report = {"date": datetime.datetime.now(datetime.UTC).isoformat(timespec="seconds"),
               "nproc": os.cpu_count(), "load_avg": os.getloadavg(), "repeats": args.repeats, "rounds": args.rounds,
-              "before": args.before,
+              "before": args.before, "arrays": args.arrays,
               "command": "python3 docs/benchmarks/first_compile.py " + " ".join(argv or sys.argv[1:]),
               "cold": cold, "median": med, "run_ms": run_ms, "run_ratio": ratio, "steps": costs["steps"]}
     Path(args.out_json).write_text(json.dumps(report, indent=2) + "\n")
@@ -229,8 +246,9 @@ def main(argv=None) -> int:
              f"- Command: `{report['command']}`",
              f"- Date: {report['date']}; cores: {report['nproc']}; load average at the end "
              f"{', '.join(f'{x:.1f}' for x in report['load_avg'])} (other processes shared the machine)",
-             f"- {args.repeats} cold series per build, interleaved; medians. `inlined`: `{args.before}`'s per-structure "
-             f"module; `called`: the same without any inlining; `shared`: this tree.", "",
+             f"- {args.repeats} cold series per build, interleaved; medians. `inlined`: `{args.before}`'s "
+             f"per-structure module; `called`: the same without any inlining; `shared-arrays`: `{args.arrays}`; "
+             f"`shared`: this tree.", "",
              "First runs into one empty cache folder, in this order (each in a new process): wall s / CPU s", "",
              "| first run | " + " | ".join(BUILDS) + " |", "|---|" + "---:|" * len(BUILDS)]
     for s in STEPS:
