@@ -123,3 +123,25 @@ def test_the_entries_are_bounded(tmp_path, monkeypatch):
         os.utime(tmp_path / f"{i}.json", (1000 + i, 1000 + i))
     run_cache._bound(tmp_path)
     assert sorted(p.name for p in tmp_path.iterdir()) == [f"{i}.json" for i in range(2, 9)]   # the oldest quarter gone
+
+
+@pytest.mark.compiled
+def test_the_shared_kernel_is_named_by_its_code(tmp_path, monkeypatch):
+    # the integrators are compiled once for all circuits from a copy of kernel.py: a changed
+    # kernel, records.py (whose status codes numba folds into the machine code) or numba is
+    # another module, never another kernel's machine code; the entries' key covers the same code
+    from pathlib import Path
+
+    from analog.backends.compiled import kernel
+    from analog.backends.compiled.circuit_code import kernel_name, shared_kernel
+    names = {kernel_name(*parts) for parts in (("k", "r", "1"), ("k2", "r", "1"), ("k", "r2", "1"), ("k", "r", "2"))}
+    assert len(names) == 4 and kernel_name("k", "r", "1") in names
+    monkeypatch.setenv("SOFTVALVE_CACHE_DIR", str(tmp_path))
+    assert Path(shared_kernel().__file__).read_text() == Path(kernel.__file__).read_text()
+    digest = run_cache.code_digest()
+    run_cache.code_digest.cache_clear()
+    try:
+        monkeypatch.setattr(run_cache, "_CODE", tuple(c for c in run_cache._CODE if c != "backends/compiled"))
+        assert run_cache.code_digest() != digest   # the kernel's folder is part of the entries' key
+    finally:
+        run_cache.code_digest.cache_clear()
