@@ -83,50 +83,39 @@ def _call(module, name: str, functions: tuple, args: tuple):
 
 
 class CircuitCode:
-    """One circuit structure's generated functions (its module: ``generated``; ``rhs`` and ``jac``
-    there take pointers, ``derived`` an array) and the shared integrators called on them."""
+    """One circuit structure's generated ``rhs``, ``jac`` and ``derived`` (its module:
+    ``generated``), with the shared integrators called on them."""
 
     def __init__(self, generated) -> None:
         self.generated = generated
         self.__name__ = generated.__name__   # the generated module's name (``run_cache`` keeps it)
-        self.derived = generated.derived
+        self.rhs, self.jac, self.derived = generated.rhs, generated.jac, generated.derived
         self.kernel = shared_kernel()
-        self._field = (generated.rhs, generated.derived)
-        self._all = (generated.rhs, generated.jac, generated.derived)
-
-    def rhs(self, code: int, t: float, y, u, kk, out) -> None:
-        """The circuit's field on branch combination ``code`` at t (s), state y, inputs u and
-        derived constants kk (``derived``), into out (float arrays, C-contiguous)."""
-        _call(self.kernel, "rhs_on_arrays", (self.generated.rhs,), (code, t, y, u, kk, out))
-
-    def jac(self, code: int, t: float, y, u, kk, out) -> None:
-        """The exact Jacobian d rhs / d y, as ``rhs``, into out (states x states)."""
-        _call(self.kernel, "jac_on_arrays", (self.generated.jac,), (code, t, y, u, kk, out))
 
     def integrate(self, *args):
         """``kernel.integrate`` on this circuit (Dormand-Prince): its arguments after the functions."""
-        return _call(self.kernel, "integrate", self._field, args)
+        return _call(self.kernel, "integrate", (self.rhs, self.derived), args)
 
     def integrate_stiff(self, *args):
         """``kernel.integrate_stiff`` on this circuit (a Rosenbrock method)."""
-        return _call(self.kernel, "integrate_stiff", self._all, args)
+        return _call(self.kernel, "integrate_stiff", (self.rhs, self.jac, self.derived), args)
 
     def batch(self, *args):
         """``kernel.batch`` on this circuit: many points, metrics included, on all cores."""
-        return _call(self.kernel, "batch", self._all, args)
+        return _call(self.kernel, "batch", (self.rhs, self.jac, self.derived), args)
 
     def basin_batch(self, *args):
         """``kernel.basin_batch`` on this circuit: many points run until they settle."""
-        return _call(self.kernel, "basin_batch", self._all, args)
+        return _call(self.kernel, "basin_batch", (self.rhs, self.jac, self.derived), args)
 
     # the integrators' parts, for the tests that check them as a library's
     def field(self, *args):
         """``kernel.field``: the circuit's field with the inputs at t."""
-        return _call(self.kernel, "field", self._field[:1], args)
+        return _call(self.kernel, "field", (self.rhs,), args)
 
     def _rstep(self, *args):
         """``kernel._rstep``: one Rosenbrock step."""
-        return _call(self.kernel, "_rstep", self._all[:2], args)
+        return _call(self.kernel, "_rstep", (self.rhs, self.jac), args)
 
     def _poly_dense(self, *args):
         """``kernel._poly_dense``: a Rosenbrock step's continuous extension."""

@@ -110,7 +110,7 @@ def _combination_code(ode, code: int, names, derived: list[str], hoisted: dict, 
     if jacobian:
         ys = ode._args[:n]
         exprs = [derivative(e, y) for e in exprs for y in ys]   # as the scipy back end's (assemble)
-        targets = [f"out[{i * n + j}]" for i in range(n) for j in range(n)]   # row by row
+        targets = [f"out[{i}, {j}]" for i in range(n) for j in range(n)]
     exprs = [_hoist(e, constants, hoisted) for e in exprs]
     nk = len(ode.constants)   # kk = [the constants k..., the derived ones...]
     for e, sym in list(hoisted.items())[new:]:
@@ -148,8 +148,7 @@ def _branches(ode, names, derived: list[str], hoisted: dict, jacobian: bool) -> 
 def module_source(ode) -> str:
     """The generated module's text: ``rhs``, ``jac`` and ``derived`` of this circuit structure,
     the functions ``kernel``'s integrators take as arguments (of its signatures ``RHS``, ``JAC``
-    and ``DERIVED``, compiled for them when first passed: ``rhs`` and ``jac`` take pointers to
-    the arrays' first elements, ``jac`` writes its matrix row by row)."""
+    and ``DERIVED``; compiled for them when first passed)."""
     nv = len(ode.valve_names)
     if nv > MAX_VALVES:
         names = ", ".join(ode.valve_names)

@@ -21,10 +21,11 @@ circuit structure) are arguments of every integrator, as numba first-class funct
 fixed signatures ``RHS``, ``JAC`` and ``DERIVED``; ``circuit_code.py`` compiles each entry point
 (``integrate``, ``integrate_stiff``, ``batch``, ``basin_batch``) for ``SIGNATURES`` on first use,
 from a copy of this file in the cache folder named by its hash, and numba keeps the machine
-code there. A new circuit structure then compiles only its own three small functions: seconds,
-where an integrator with the field inlined cost 14-40 s per structure
-(``docs/benchmarks/first_compile.md``; the field called through a pointer costs the run a few
-per cent there).
+code there. A new circuit structure then compiles only its own three small functions: about
+2 CPU seconds for the two-valve sequencer, against 22 when every structure compiled its own
+integrator with the field inlined (``docs/benchmarks/first_compile.md``). The price: the field
+is called through a function pointer, never inlined, and the 30 s oscillator's run takes 1.19x
+the inlined kernel's time there.
 
 Method: the Dormand-Prince coefficients and Shampine's dense output (Hairer, Norsett, Wanner,
 Solving ODEs I, Sec. II.5 and II.6), Hairer's stabilised (PI) step-size control with safety 0.9
@@ -49,7 +50,6 @@ import math
 import numba as nb
 import numpy as np
 from numba import types
-from numba.extending import intrinsic
 
 from analog.backends.compiled.records import STAT_FIELDS, KernelStatus
 
@@ -102,15 +102,12 @@ _P = np.array([[1.0, -8048581381 / 2820520608, 8663915743 / 2820520608, -1271510
 
 # -- the circuit's functions, as arguments: their signatures, and those of the entry points ----
 _F, _I, _V, _M, _IV = types.float64, types.int64, types.float64[::1], types.float64[:, ::1], types.int64[::1]
-_P8 = types.CPointer(types.float64)
-#: rhs(code, t, y, u, kk, out): the circuit's field on branch combination ``code`` into out. The
-#: arrays come as pointers to their first elements: a call through a function pointer cannot be
-#: inlined, and four arrays passed as numba's array structures cost the 30 s oscillator's run
-#: 26% against the inlined field, four pointers a few per cent (docs/benchmarks/first_compile.md)
-RHS = types.FunctionType(types.void(_I, _F, _P8, _P8, _P8, _P8))
-#: jac(code, t, y, u, kk, out): its exact Jacobian d rhs / d y into out (states x states, row
-#: by row)
-JAC = types.FunctionType(types.void(_I, _F, _P8, _P8, _P8, _P8))
+#: rhs(code, t, y, u, kk, out): the circuit's field on branch combination ``code`` into out (as
+#: numpy arrays: passing pointers to their data instead ran slower, 1.26x the inlined kernel
+#: against 1.19x, docs/benchmarks/first_compile.md)
+RHS = types.FunctionType(types.void(_I, _F, _V, _V, _V, _V))
+#: jac(code, t, y, u, kk, out): its exact Jacobian d rhs / d y into out (states x states)
+JAC = types.FunctionType(types.void(_I, _F, _V, _V, _V, _M))
 #: derived(k): the constants k followed by the laws' constant subexpressions
 DERIVED = types.FunctionType(_V(_V))
 # y0, code0, t_end, stops, ut, uv, un, k, sw_idx, sw_xo, n_turning, rtol, atol, max_step,
@@ -125,37 +122,10 @@ SIGNATURES = {
     "integrate_stiff": (RHS, JAC, DERIVED) + _RUN + (_I,),
     "batch": (RHS, JAC, DERIVED) + _MANY + (_I, _I, _I, _I, _V, _V, _F, _F, _F, _I),
     "basin_batch": (RHS, JAC, DERIVED, _M, _IV, _F) + _MANY[2:] + (_I, _M, _IV, _M, _V, _F, _I),
-    # the circuit's field and Jacobian on arrays (for callers in Python)
-    "rhs_on_arrays": (RHS, _I, _F, _V, _V, _V, _V),
-    "jac_on_arrays": (JAC, _I, _F, _V, _V, _V, _M),
     # the parts the tests check as a library's: the field with the inputs, one Rosenbrock step
     "field": (RHS, _I, _F, _V, _M, _M, _IV, _V, _V, _V),
     "_rstep": (RHS, JAC, _I, _I, _F, _V, _F, _V, _V, _M, _M, _IV, _V, _V, _M, _M, _IV, _M, _V, _V, _V, _M),
 }
-
-
-@intrinsic
-def _data(typingctx, arr):
-    """The pointer to the first element of a C-contiguous array (what the circuit's functions
-    take): valid while the array lives, which the caller's reference ensures."""
-    if not isinstance(arr, types.Array):
-        return None
-
-    def codegen(context, builder, sig, args):
-        return context.make_array(sig.args[0])(context, builder, args[0]).data
-    return types.CPointer(arr.dtype)(arr), codegen
-
-
-@nb.njit(cache=True, nogil=True, error_model="numpy")
-def rhs_on_arrays(rhs, code, t, y, u, kk, out):
-    """The circuit's field ``rhs`` on arrays: y, u, kk, out (C-contiguous)."""
-    rhs(code, t, _data(y), _data(u), _data(kk), _data(out))
-
-
-@nb.njit(cache=True, nogil=True, error_model="numpy")
-def jac_on_arrays(jac, code, t, y, u, kk, out):
-    """The circuit's Jacobian ``jac`` on arrays: out (states x states, C-contiguous)."""
-    jac(code, t, _data(y), _data(u), _data(kk), _data(out))
 
 
 @nb.njit(cache=True, nogil=True, error_model="numpy")
@@ -186,7 +156,7 @@ def field(rhs, code, t, y, ut, uv, un, u, kk, out):
     (inlined: a call that passes eight arrays costs more than a small circuit's field)."""
     if un.shape[0] > 0:
         inputs_at(t, ut, uv, un, u)
-    rhs(code, t, _data(y), _data(u), _data(kk), _data(out))
+    rhs(code, t, y, u, kk, out)
 
 
 @nb.njit(cache=True, nogil=True, error_model="numpy")
@@ -722,7 +692,7 @@ def _ros_step(rhs, jac, code, t, y, h, f0, T, ut, uv, un, u, kk, J, W, piv, S, y
     k1, k2, f1 = S[0], S[1], S[2]
     if un.shape[0] > 0:   # the Jacobian at t itself, not at the inputs an earlier stage left
         inputs_at(t, ut, uv, un, u)
-    jac(code, t, _data(y), _data(u), _data(kk), _data(J))
+    jac(code, t, y, u, kk, J)
     for i in range(n):
         for j in range(n):
             W[i, j] = (1.0 if i == j else 0.0) - h * _D * J[i, j]
@@ -787,7 +757,7 @@ def _rodas_step(rhs, jac, code, t, y, h, f0, T, ut, uv, un, u, kk, J, W, piv, S,
     yst, fst = S[6], S[7]
     if un.shape[0] > 0:
         inputs_at(t, ut, uv, un, u)
-    jac(code, t, _data(y), _data(u), _data(kk), _data(J))
+    jac(code, t, y, u, kk, J)
     fac = 1.0 / (h * _RG)
     for i in range(n):
         for j in range(n):
