@@ -12,10 +12,11 @@ compile in a process of its own, the builds interleaved repeat by repeat):
 - ``called``: the same module with the field a plain call and every ``inline="always"`` of
   the kernel removed (fewer inlined copies: the cheapest per-structure compile of that design,
   candidate B);
-- ``shared-arrays``: the code of ``--arrays``: the integrators compiled once per installation
-  from a copy of kernel.py, the circuit's ``rhs``/``jac``/``derived`` compiled per structure and
-  passed to them as first-class functions taking numpy arrays (candidate A as first built);
-- ``shared``: this tree: the same, ``rhs`` and ``jac`` taking pointers to the arrays' data.
+- ``shared``: this tree: the integrators compiled once per installation from a copy of
+  kernel.py, the circuit's ``rhs``/``jac``/``derived`` compiled per structure and passed to them
+  as first-class functions taking numpy arrays (candidate A);
+- ``shared-pointers``: the code of ``--pointers``: the same, ``rhs`` and ``jac`` taking pointers
+  to the arrays' data (candidate A, a variant tried and dropped).
 
 Measured per build: the first run of the single valve (Dormand-Prince), a first run of a second
 structure (the two-valve sequencer scene) after the single valve's code is in the cache, and the
@@ -25,7 +26,10 @@ holds other processes' load). Then, in one process, the 30 s oscillator (initial
 SLPM, b 20 N s/mm, closed start, rtol 1e-4) run by each build's compiled code on the same arrays,
 ``--rounds`` interleaved rounds: the medians and the median per-round ratio to ``inlined``.
 
-    python3 docs/benchmarks/first_compile.py --repeats 3 --rounds 41 --arrays 4150017
+    python3 docs/benchmarks/first_compile.py --repeats 3 --rounds 41
+    python3 docs/benchmarks/first_compile.py --runs-again --keep /tmp/fc-keep --rounds 201
+
+(the second measures the run cost again on a quieter machine, keeping the first's first runs).
 """
 
 from __future__ import annotations
@@ -47,8 +51,8 @@ from pathlib import Path
 
 HERE = Path(__file__).resolve().parent
 ROOT = HERE.parents[1]
-BUILDS = ("inlined", "called", "shared-arrays", "shared")
-SHARED = ("shared-arrays", "shared")
+BUILDS = ("inlined", "called", "shared", "shared-pointers")
+SHARED = ("shared", "shared-pointers")
 #: the first runs measured, in the order they run into one cache folder
 STEPS = ("single valve, dopri5", "second structure (sequencer), dopri5", "stiff circuit, rodas4")
 
@@ -189,12 +193,15 @@ def run_costs(sources: dict, rounds: int, tmp: Path, files: dict) -> dict:
     for b in BUILDS:
         assert np.array_equal(first[b][1], first["inlined"][1]), f"{b}: other numbers than inlined"
     times: dict = {b: [] for b in BUILDS}
+    cpu: dict = {b: [] for b in BUILDS}
     for r in range(rounds):
         for b in BUILDS[r % len(BUILDS):] + BUILDS[:r % len(BUILDS)]:
-            t0 = time.perf_counter()
+            t0, c0 = time.perf_counter(), time.thread_time()
             fns[b]()
-            times[b].append(time.perf_counter() - t0)
-    return {"steps": int(first["shared"][2][1]), "times": times}
+            c1, t1 = time.thread_time(), time.perf_counter()
+            times[b].append(t1 - t0)
+            cpu[b].append(c1 - c0)
+    return {"steps": int(first["shared"][2][1]), "times": times, "thread_cpu": cpu}
 
 
 def main(argv=None) -> int:
@@ -202,65 +209,151 @@ def main(argv=None) -> int:
     ap.add_argument("--repeats", type=int, default=3, help="cold series per build")
     ap.add_argument("--rounds", type=int, default=41, help="interleaved rounds of the run cost")
     ap.add_argument("--before", default="main", help="the git revision of the per-structure design")
-    ap.add_argument("--arrays", default="4150017", help="the git revision of the shared kernel on arrays")
+    ap.add_argument("--pointers", default="1b82a28", help="the git revision of the shared kernel on pointers")
     ap.add_argument("--out-json", default=str(HERE / "first_compile.json"))
     ap.add_argument("--out-md", default=str(HERE / "first_compile.md"))
+    ap.add_argument("--keep", help="work in this folder and keep it (the builds' code, for --runs-again)")
     ap.add_argument("--child", nargs=3, help=argparse.SUPPRESS)
+    ap.add_argument("--from-json", action="store_true", help="only write the page again from --out-json")
+    ap.add_argument("--runs-again", action="store_true",
+                    help="keep --out-json's first runs and measure the run cost again (each build's single valve "
+                         "compiled once more into a fresh folder first)")
     args = ap.parse_args(argv)
     if args.child:
         child(*args.child)
         return 0
-    with tempfile.TemporaryDirectory(prefix="first-compile-") as tmp:
-        tmp = Path(tmp)
+    if args.from_json:
+        Path(args.out_md).write_text(render(json.loads(Path(args.out_json).read_text())))
+        return 0
+    earlier = json.loads(Path(args.out_json).read_text()) if args.runs_again else None
+    with tempfile.TemporaryDirectory(prefix="first-compile-") as scratch:
+        tmp = Path(args.keep or scratch)
+        kept = tmp / "files.json"
+        if earlier and kept.exists():   # the builds of an earlier --keep: measure their runs alone
+            sources, files = json.loads(kept.read_text())
+            os.environ["SOFTVALVE_CACHE_DIR"] = str(tmp / "scratch-shared" / "cache")
+            return _report(args, argv, earlier["cold"], run_costs(sources, args.rounds, tmp, files), earlier)
+        tmp.mkdir(parents=True, exist_ok=True)
         trees = {"inlined": ROOT, "called": ROOT, "shared": ROOT}
-        for name, rev in (("before", args.before), ("arrays", args.arrays)):
+        for name, rev in (("before", args.before), ("pointers", args.pointers)):
+            shutil.rmtree(tmp / name, ignore_errors=True)
             (tmp / name).mkdir()
             archive = subprocess.run(["git", "-C", str(ROOT), "archive", rev, "analog", "compare"], check=True,
                                      capture_output=True).stdout
             subprocess.run(["tar", "-x", "-C", str(tmp / name)], input=archive, check=True)
-        trees["shared-arrays"] = tmp / "arrays"
+        trees["shared-pointers"] = tmp / "pointers"
         sources = _sources(tmp / "before", tmp)
         cold: dict = {b: {s: [] for s in STEPS} for b in BUILDS}
         files: dict = {}
-        for r in range(args.repeats):
+        for r in range(1 if earlier else args.repeats):
             for b in BUILDS[r % len(BUILDS):] + BUILDS[:r % len(BUILDS)]:
                 for step, v in _cold_series(b, sources, tmp / f"scratch-{b}", trees[b]).items():
                     if step == STEPS[0] and b in SHARED:
                         files[b] = {"kernel": v.pop("kernel"), "circuit": v.pop("circuit")}
                     cold[b][step].append({k: v[k] for k in ("wall_s", "cpu_s")})
                 print(f"repeat {r + 1}: {b} done", file=sys.stderr, flush=True)
+        if earlier:   # the first runs of the earlier report; the run cost of this one
+            cold, args.repeats = earlier["cold"], earlier["repeats"]
+        kept.write_text(json.dumps([sources, files]))
         os.environ["SOFTVALVE_CACHE_DIR"] = str(tmp / "scratch-shared" / "cache")
         costs = run_costs(sources, args.rounds, tmp, files)
-    med = {b: {s: {k: statistics.median(v[k] for v in cold[b][s]) for k in ("wall_s", "cpu_s")} for s in STEPS}
-           for b in BUILDS}
-    t = costs["times"]
-    run_ms = {b: 1e3 * statistics.median(t[b]) for b in BUILDS}
-    ratio = {b: statistics.median(x / y for x, y in zip(t[b], t["inlined"])) for b in BUILDS}
+    return _report(args, argv, cold, costs, earlier)
+
+
+def _report(args, argv, cold: dict, costs: dict, earlier: dict | None) -> int:
+    """Write the JSON and the page of one measurement."""
     report = {"date": datetime.datetime.now(datetime.UTC).isoformat(timespec="seconds"),
               "nproc": os.cpu_count(), "load_avg": os.getloadavg(), "repeats": args.repeats, "rounds": args.rounds,
-              "before": args.before, "arrays": args.arrays,
+              "before": args.before, "pointers": args.pointers,
               "command": "python3 docs/benchmarks/first_compile.py " + " ".join(argv or sys.argv[1:]),
-              "cold": cold, "median": med, "run_ms": run_ms, "run_ratio": ratio, "steps": costs["steps"]}
+              "first_runs_command": (earlier.get("first_runs_command") or earlier["command"]) if earlier else None,
+              "first_runs_date": (earlier.get("first_runs_date") or earlier["date"]) if earlier else None,
+              "cold": cold, "steps": costs["steps"], "times": costs["times"], "thread_cpu": costs["thread_cpu"]}
+    t, c = costs["times"], costs["thread_cpu"]
+    report["median"] = {b: {s: {k: statistics.median(v[k] for v in cold[b][s]) for k in ("wall_s", "cpu_s")}
+                            for s in STEPS} for b in BUILDS}
+    report["run_ms"] = {b: 1e3 * statistics.median(t[b]) for b in BUILDS}
+    report["run_cpu_ms"] = {b: 1e3 * statistics.median(c[b]) for b in BUILDS}
+    # the ratio of the thread's CPU times: other processes' load does not count in them
+    report["run_ratio"] = {b: statistics.median(x / y for x, y in zip(c[b], c["inlined"])) for b in BUILDS}
     Path(args.out_json).write_text(json.dumps(report, indent=2) + "\n")
+    text = render(report)
+    Path(args.out_md).write_text(text)
+    print(text)
+    return 0
+
+
+def render(report: dict) -> str:
+    """The page of a report: the medians, the ratios, and what they decided."""
+    med, run_ms, ratio = report["median"], report["run_ms"], report["run_ratio"]
+    cpu = {b: {s: med[b][s]["cpu_s"] for s in STEPS} for b in BUILDS}
+    one, two, stiff = STEPS
     lines = ["# First compile of the compiled back end", "",
-             f"- Command: `{report['command']}`",
+             f"- Command: `{report['command']}`" + (f" (the first runs: `{report['first_runs_command']}`, "
+                                                      f"{report['first_runs_date']})"
+                                                      if report.get("first_runs_command") else ""),
              f"- Date: {report['date']}; cores: {report['nproc']}; load average at the end "
-             f"{', '.join(f'{x:.1f}' for x in report['load_avg'])} (other processes shared the machine)",
-             f"- {args.repeats} cold series per build, interleaved; medians. `inlined`: `{args.before}`'s "
-             f"per-structure module; `called`: the same without any inlining; `shared-arrays`: `{args.arrays}`; "
-             f"`shared`: this tree.", "",
-             "First runs into one empty cache folder, in this order (each in a new process): wall s / CPU s", "",
+             f"{', '.join(f'{x:.1f}' for x in report['load_avg'])} (other processes shared the machine: the CPU "
+             "seconds are the steadier measure)",
+             f"- {report['repeats']} cold series per build, the builds interleaved; medians. `inlined`: "
+             f"`{report['before']}`'s per-structure module; `called`: the same with no inlining at all; "
+             f"`shared`: this tree (shipped); `shared-pointers`: `{report['pointers']}`.", "",
+             "## The builds", "",
+             "- `inlined` (before): one module per circuit structure, kernel.py's source followed by the circuit's "
+             "field, which numba inlines into the explicit method's stage loop; every integrator is compiled again "
+             "for every structure.",
+             "- `called` (candidate B, fewer specialisations of that design): the same module with the field a plain "
+             "call and every `inline=\"always\"` removed, the cheapest per-structure compile that design allows.",
+             "- `shared` (candidate A, shipped): the integrators compiled once per installation from a copy of "
+             "kernel.py, for an explicit signature whose circuit functions are numba first-class functions "
+             "(`types.FunctionType`); the circuit's `rhs`/`jac`/`derived` compiled per structure and passed as "
+             "arguments, taking numpy arrays.",
+             "- `shared-pointers` (candidate A, a variant): the same with `rhs` and `jac` taking pointers to the "
+             "arrays' first elements (four pointers through the function pointer instead of four array "
+             "structures).", "",
+             "## First runs", "",
+             "Into one empty cache folder, in this order, each in a new process (the second and third find the "
+             "first's code in the cache): wall s / CPU s", "",
              "| first run | " + " | ".join(BUILDS) + " |", "|---|" + "---:|" * len(BUILDS)]
     for s in STEPS:
         lines.append(f"| {s} | " + " | ".join(f"{med[b][s]['wall_s']:.1f} / {med[b][s]['cpu_s']:.1f}"
                                               for b in BUILDS) + " |")
-    lines += ["", f"The 30 s oscillator at rtol 1e-4 ({costs['steps']} steps, the same numbers from every build), "
-              f"{args.rounds} interleaved rounds in one process:", "",
-              "| build | median [ms] | median ratio to inlined |", "|---|---:|---:|"]
-    lines += [f"| {b} | {run_ms[b]:.3f} | {ratio[b]:.3f} |" for b in BUILDS]
-    Path(args.out_md).write_text("\n".join(lines) + "\n")
-    print("\n".join(lines))
-    return 0
+    lines += ["", "## The run", "",
+              f"The 30 s oscillator at rtol 1e-4 ({report['steps']} steps, the same numbers from every build), "
+              f"{report['rounds']} interleaved rounds in one process; the ratio is of the kernel thread's CPU "
+              "time (`time.thread_time`, which other processes' load does not enter), per round:", "",
+              "| build | median wall [ms] | median thread CPU [ms] | median ratio to inlined |", "|---|---:|---:|---:|"]
+    lines += [f"| {b} | {run_ms[b]:.3f} | {report['run_cpu_ms'][b]:.3f} | {ratio[b]:.3f} |" for b in BUILDS]
+    if report.get("note"):
+        lines += ["", f"Note: {report['note']}."]
+    lines += ["", "## The choice", "",
+              f"`shared`. A new circuit structure compiles in {cpu['shared'][two]:.1f} CPU s (the two-valve "
+              f"sequencer, against {cpu['inlined'][two]:.1f} inlined and {cpu['called'][two]:.1f} called), because "
+              f"only its three small functions compile; the integrators compile once per installation "
+              f"({cpu['shared'][one]:.1f} CPU s with the first circuit's field, where `inlined` paid "
+              f"{cpu['inlined'][one]:.1f} for every structure), and Rodas4 once more when it is first needed "
+              f"({cpu['shared'][stiff]:.1f}, against {cpu['inlined'][stiff]:.1f}).", "",
+              f"The price is the call through a function pointer, which neither numba nor LLVM can inline: the "
+              f"run takes {ratio['shared']:.3f}x the inlined kernel's time ({ratio['shared-pointers']:.3f}x with "
+              f"pointers to the arrays' data, so the arrays stay). Candidate B does not reach seconds: with no "
+              f"inlining at all a structure still compiles its integrator ({cpu['called'][one]:.1f} CPU s for the "
+              f"single valve, {cpu['called'][two]:.1f} for the sequencer), although it runs fastest "
+              f"({ratio['called']:.3f}x; presumably LLVM still inlines a direct call, unlike a call through a "
+              f"pointer). The shared kernel keeps its small helpers inlined (`inline=\"always\"`), which costs "
+              f"compile time once per installation there.", "",
+              "What numba did on the way (numba 0.68):", "",
+              "- A jitted function passed as an argument to a lazily compiled function is typed as its own "
+              "dispatcher type: every circuit would compile, and miss the cache for, another specialisation. With "
+              "an explicit signature holding `types.FunctionType` it is converted to a function pointer at the "
+              "call, and the one compiled version is cached and loaded in a new process (including the "
+              "`parallel=True` batch, whose `prange` body takes the functions too). The entry points are compiled "
+              "for that signature on first use and their compiling is then turned off "
+              "(`circuit_code.entry`), so that nothing compiles at import.",
+              "- `kk[:nk] = k` in the generated `derived` pulled in numba's broadcasting assignment and its error "
+              "messages, which numba does not cache: about 8 s of every new structure's compile (a loop now).",
+              "- The circuit's functions are compiled when first passed: `jac` only when a Rosenbrock method runs.",
+              ""]
+    return "\n".join(lines)
 
 
 if __name__ == "__main__":
