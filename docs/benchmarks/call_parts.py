@@ -5,9 +5,9 @@ process, parts measured in interleaved rounds (medians):
 - the whole ``simulate_valve`` call, and its parts: making the circuit, preparing it (laws,
   assembled ODE, arrays), the kernel called directly and through the kernel thread that keeps
   Ctrl-C working, the traces;
-- the kernel with the field inlined into the explicit stage loop (as shipped) against the same
-  generated module with ``rhs_inline`` a plain call (``codegen.module_source(ode,
-  inline_field=False)``, compiled once into a temporary folder), in the same rounds.
+- (the kernel with the field inlined against the field called, once measured here, is now
+  ``first_compile.py``'s run table: the integrators are compiled once per installation and call
+  each circuit's field through a function pointer).
 
     python3 docs/benchmarks/call_parts.py --rounds 21
 """
@@ -15,14 +15,11 @@ process, parts measured in interleaved rounds (medians):
 from __future__ import annotations
 
 import argparse
-import dataclasses
 import datetime
-import importlib.util
 import json
 import os
 import statistics
 import sys
-import tempfile
 import time
 from pathlib import Path
 
@@ -35,10 +32,7 @@ def main(argv=None) -> int:
     ap.add_argument("--out-json", default=str(HERE / "call_parts.json"))
     ap.add_argument("--out-md", default=str(HERE / "call_parts.md"))
     args = ap.parse_args(argv)
-    import numpy as np
-
-    from analog.backends.compiled.backend import _interruptible, prepare, run_kernel
-    from analog.backends.compiled.codegen import module_source
+    from analog.backends.compiled.backend import interruptible, prepare, run_kernel
     from analog.backends.settings import CompiledSettings
     from analog.backends.simulate import simulate_valve
     from analog.circuit.single_valve import single_valve_circuit
@@ -48,55 +42,41 @@ def main(argv=None) -> int:
     settings = CompiledSettings(rtol=1e-5, atol=1e-7)
     circuit = single_valve_circuit(case.system, case.start)
     p = prepare(circuit)
-    with tempfile.TemporaryDirectory() as tmp:
-        path = Path(tmp) / "softvalve_called_field.py"
-        path.write_text(module_source(p.ode, inline_field=False))
-        spec = importlib.util.spec_from_file_location("softvalve_called_field", path)
-        called = importlib.util.module_from_spec(spec)
-        sys.modules[spec.name] = called
-        spec.loader.exec_module(called)
-        p_called = dataclasses.replace(p, module=called)
-        t, y = run_kernel(p, 30.0, settings)[:2]
-        t2, y2 = run_kernel(p_called, 30.0, settings)[:2]   # compiles the called form
-        assert np.array_equal(y, y2), "the two forms must give the same numbers"
-        saves = circuit.check_saves(None)
-        parts = {
-            "whole simulate_valve call": lambda: simulate_valve(case.system, case.start, 30.0, "compiled",
-                                                                settings={"compiled": settings}),
-            "circuit (single_valve_circuit)": lambda: single_valve_circuit(case.system, case.start),
-            "prepare a new circuit (laws, ODE, arrays)": lambda: prepare(single_valve_circuit(case.system, case.start)),
-            "kernel, field inlined (shipped), direct": lambda: run_kernel(p, 30.0, settings),
-            "kernel, field inlined, through the kernel thread": lambda: _interruptible(
-                lambda control: run_kernel(p, 30.0, settings, control)),
-            "kernel, field called, direct": lambda: run_kernel(p_called, 30.0, settings),
-            "traces": lambda: {n: p.ode.trace(n, t, y) for n in saves},
-        }
-        for fn in parts.values():
-            fn()
-        times = {n: [] for n in parts}
-        names = list(parts)
-        for k in range(args.rounds):
-            for n in names[k % len(names):] + names[:k % len(names)]:
-                t0 = time.perf_counter()
-                parts[n]()
-                times[n].append(time.perf_counter() - t0)
-        inlined = times["kernel, field inlined (shipped), direct"]
-        ratio = statistics.median(c / i for c, i in zip(times["kernel, field called, direct"], inlined))
-        thread = statistics.median(a - b for a, b in zip(times["kernel, field inlined, through the kernel thread"],
-                                                          inlined))
-    report = {"date": datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds"),
+    t, y = run_kernel(p, 30.0, settings)[:2]
+    saves = circuit.check_saves(None)
+    parts = {
+        "whole simulate_valve call": lambda: simulate_valve(case.system, case.start, 30.0, "compiled",
+                                                            settings={"compiled": settings}),
+        "circuit (single_valve_circuit)": lambda: single_valve_circuit(case.system, case.start),
+        "prepare a new circuit (laws, ODE, arrays)": lambda: prepare(single_valve_circuit(case.system, case.start)),
+        "kernel, direct": lambda: run_kernel(p, 30.0, settings),
+        "kernel, through the kernel thread": lambda: interruptible(lambda control: run_kernel(p, 30.0, settings,
+                                                                                              control)),
+        "traces": lambda: {n: p.ode.trace(n, t, y) for n in saves},
+    }
+    for fn in parts.values():
+        fn()
+    times = {n: [] for n in parts}
+    names = list(parts)
+    for k in range(args.rounds):
+        for n in names[k % len(names):] + names[:k % len(names)]:
+            t0 = time.perf_counter()
+            parts[n]()
+            times[n].append(time.perf_counter() - t0)
+    direct = times["kernel, direct"]
+    thread = statistics.median(a - b for a, b in zip(times["kernel, through the kernel thread"], direct))
+    report = {"date": datetime.datetime.now(datetime.UTC).isoformat(timespec="seconds"),
               "nproc": os.cpu_count(), "rounds": args.rounds,
               "command": "python3 docs/benchmarks/call_parts.py " + " ".join(argv or sys.argv[1:]),
               "median_ms": {n: 1e3 * statistics.median(v) for n, v in times.items()},
-              "called_over_inlined": ratio, "thread_overhead_ms": 1e3 * thread}
+              "thread_overhead_ms": 1e3 * thread}
     Path(args.out_json).write_text(json.dumps(report, indent=2) + "\n")
     lines = ["# One compiled call, part by part (30 s oscillator, rtol 1e-5)", "",
              f"- Command: `{report['command']}`",
              f"- Date: {report['date']}; cores: {report['nproc']}; {args.rounds} interleaved rounds, medians", "",
              "| part | median [ms] |", "|---|---:|"]
     lines += [f"| {n} | {v:.3f} |" for n, v in report["median_ms"].items()]
-    lines += ["", f"Kernel with the field called / inlined (median of per-round ratios): {ratio:.3f}x; "
-              f"the kernel thread adds {1e3 * thread:.3f} ms a call (median of per-round differences)."]
+    lines += ["", f"The kernel thread adds {1e3 * thread:.3f} ms a call (median of per-round differences)."]
     Path(args.out_md).write_text("\n".join(lines) + "\n")
     print("\n".join(lines))
     return 0
