@@ -310,7 +310,14 @@ def _step_to(rhs, code, t, y, h, k0, ut, uv, un, u, kk, out):
     n = y.shape[0]
     K = np.empty((6, n))
     K[0, :] = k0
-    ytmp = np.empty(n)
+    _dp_solution(rhs, code, t, y, h, K, np.empty(n), out, ut, uv, un, u, kk)
+
+
+@nb.njit(cache=True, nogil=True, error_model="numpy", inline="always")
+def _dp_solution(rhs, code, t, y, h, K, ytmp, ynew, ut, uv, un, u, kk):
+    """A Dormand-Prince step's stages 2-6 into K (K[0] given) and its 5th-order solution into
+    ynew: the one stage loop of the integrator and of the landing step."""
+    n = y.shape[0]
     for s in range(1, 6):
         for i in range(n):
             acc = 0.0
@@ -322,7 +329,7 @@ def _step_to(rhs, code, t, y, h, k0, ut, uv, un, u, kk, out):
         acc = 0.0
         for j in range(6):
             acc += _B[j] * K[j, i]
-        out[i] = y[i] + h * acc
+        ynew[i] = y[i] + h * acc
 
 
 @nb.njit(cache=True, nogil=True, error_model="numpy")
@@ -519,18 +526,7 @@ def _dp_stages(rhs, code, t, y, h, K, ytmp, ynew, err, ut, uv, un, u, kk, rtol, 
     """One Dormand-Prince step's stages into K (K[0] given), its 5th-order solution into ynew,
     f(t + h, ynew) into K[6]; returns the scaled error norm."""
     n = y.shape[0]
-    for s in range(1, 6):
-        for i in range(n):
-            acc = 0.0
-            for j in range(s):
-                acc += _A[s, j] * K[j, i]
-            ytmp[i] = y[i] + h * acc
-        field(rhs, code, t + _C[s] * h, ytmp, ut, uv, un, u, kk, K[s])
-    for i in range(n):
-        acc = 0.0
-        for j in range(6):
-            acc += _B[j] * K[j, i]
-        ynew[i] = y[i] + h * acc
+    _dp_solution(rhs, code, t, y, h, K, ytmp, ynew, ut, uv, un, u, kk)
     field(rhs, code, t + h, ynew, ut, uv, un, u, kk, K[6])
     for i in range(n):
         acc = 0.0
