@@ -120,3 +120,32 @@ def test_the_traced_curves_need_a_range_and_method_needs_param2(capsys):
     assert "need a range" in capsys.readouterr().err
     assert main(["analyze", "bifurcation", "--method", "grid"]) == 2
     assert "it needs --param2" in capsys.readouterr().err
+
+
+def test_an_interrupted_trace_keeps_its_curves_and_draws_no_map(monkeypatch):
+    # Ctrl-C during the curves: what was traced is kept, the map (seconds of compiled runs) is
+    # not started, and the figure draws the curves alone
+    import analog.analysis.continuation.run as run_module
+    import analog.analysis.mode_existence as mode_module
+    from analog.analysis.continuation.plane import bifurcation_plane
+    from analog.analysis.continuation.record import Branch, Continuation
+    from analog.studies.two_parameter_plot import plane_figure
+
+    def interrupted(*args, **kwargs):
+        run = Continuation("single valve", "damping", (100.0, 1000.0), "q_in_slpm", (12.0, 18.0),
+                           status="interrupted")
+        run.branches.append(Branch("lpc", "damping", "q_in_slpm", points=[
+            {"damping": 218.65, "q_in_slpm": 15.0}, {"damping": 216.2, "q_in_slpm": 15.1}], status="interrupted"))
+        return run
+
+    def no_map(*args, **kwargs):
+        raise AssertionError("the map must not run after an interrupt")
+
+    monkeypatch.setattr(run_module, "continue_single_valve", interrupted)
+    monkeypatch.setattr(mode_module, "mode_existence_map", no_map)
+    plane = bifurcation_plane(ValveSystem(preset("modified"), 15.0), "damping", 100.0, 1000.0, "qin", 12.0, 18.0,
+                              [100.0, 1000.0], [12.0, 18.0])
+    assert plane.modes is None and plane.as_dict()["mode_map"] is None and "interrupted" in plane.method()
+    assert len(plane.curves("lpc")) == 1
+    fig = plane_figure(plane, "interrupted")
+    assert fig.axes[0].get_yscale() == "log" and len(fig.axes[0].lines) == 1

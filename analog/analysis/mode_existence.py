@@ -90,10 +90,7 @@ def mode_existence_map(system: ValveSystem, param: str, values, param2: str, val
         raise ParameterError(f"param2: must differ from param, both are {key}")
     values = tuple(sorted(float(v) for v in values))
     values2 = tuple(sorted(float(v) for v in values2))
-    if not values or not values2:
-        raise ParameterError("grid: the mode map needs at least one value of each parameter")
-    if len(values) * len(values2) > MAX_CELLS:
-        raise ParameterError(f"grid: {len(values)} x {len(values2)} cells is more than {MAX_CELLS}")
+    check_grid(values, values2)
     t0 = time.perf_counter()
     systems = [with_values(system, {key: v, key2: v2}) for v2 in values2 for v in values]
     kinds = settled_kinds(systems, duration_s, settings)
@@ -105,6 +102,15 @@ def mode_existence_map(system: ValveSystem, param: str, values, param2: str, val
                          tuple(tuple(steady[i:i + n]) for i in range(0, len(steady), n)),
                          kinds.count("failed"), kinds.count("unsettled"), float(duration_s),
                          time.perf_counter() - t0)
+
+
+def check_grid(values, values2) -> None:
+    """ParameterError when a map of ``values`` x ``values2`` is empty or above ``MAX_CELLS``:
+    said before any work (the traced diagram calls it before its curves)."""
+    if not len(values) or not len(values2):
+        raise ParameterError("grid: the mode map needs at least one value of each parameter")
+    if len(values) * len(values2) > MAX_CELLS:
+        raise ParameterError(f"grid: {len(values)} x {len(values2)} cells is more than {MAX_CELLS}")
 
 
 def settled_kinds(systems, duration_s: float, settings=None) -> list[str]:

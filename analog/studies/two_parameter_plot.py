@@ -98,7 +98,8 @@ def plane_figure(plane, title: str):
     plt = pyplot()
     fig, ax = plt.subplots(figsize=(8.5, 5.5), constrained_layout=True)
     m = plane.modes
-    seen = draw_mode_map(ax, m.values, m.values2, m.cycle, m.equilibrium, plane.param, plane.param2)
+    seen = {} if m is None else draw_mode_map(ax, m.values, m.values2, m.cycle, m.equilibrium, plane.param,
+                                              plane.param2)
     labelled = set()
     for kind, name in CURVES.items():
         colour, style = _PLANE_STYLES[kind]
@@ -112,9 +113,13 @@ def plane_figure(plane, title: str):
         ax.plot(s[plane.param2], s[plane.param], "*", color="k", ms=9, mfc="gold")
         ax.annotate(s["type"], (s[plane.param2], s[plane.param]), textcoords="offset points", xytext=(5, 4),
                     fontsize=8)
-    lo, hi = plane.run.range2 or (m.values2[0], m.values2[-1])
-    ax.set_xlim(min(lo, m.values2[0]), max(hi, m.values2[-1]))
-    ax.set_ylim(min(plane.run.range[0], m.values[0]), max(plane.run.range[1], m.values[-1]))
+    ax.set_xlim(*(plane.run.range2 or ax.get_xlim()))
+    ax.set_ylim(*plane.run.range)
+    if m is None:   # interrupted: the curves alone, on the axes the map would have set
+        ax.set_xlabel(_label(plane.param2))
+        ax.set_ylabel(_label(plane.param))
+        if plane.param in ("damping", "psi_per_mm") and plane.run.range[0] > 0:
+            ax.set_yscale("log")
     _legend(ax, seen)
     ax.set_title(title, fontsize=9, wrap=True)
     return fig

@@ -31,7 +31,7 @@ class BifurcationPlane:
     branches at the system's value of ``param2``, and the curves) and the mode map beneath."""
 
     run: Continuation
-    modes: ModeExistence
+    modes: ModeExistence | None   # None when Ctrl-C stopped the curves: the map is not drawn then
 
     @property
     def param(self) -> str:
@@ -79,11 +79,13 @@ class BifurcationPlane:
     def method(self) -> str:
         """How the diagram was obtained, in one sentence."""
         return (f"continuation: the curves traced by pseudo-arclength in ({self.param}, {self.param2}) from the "
-                f"special points of the branches at {self.param2} = the system's value; {self.modes.method()}")
+                f"special points of the branches at {self.param2} = the system's value; "
+                + (self.modes.method() if self.modes else "no mode map (interrupted)"))
 
     def as_dict(self) -> dict:
         """Plain dict for JSON: the run's JSON with the mode map and the method."""
-        return {"method": self.method(), **self.run.as_dict(), "mode_map": self.modes.as_dict()}
+        return {"method": self.method(), **self.run.as_dict(),
+                "mode_map": self.modes.as_dict() if self.modes else None}
 
 
 def bifurcation_plane(system: ValveSystem, param: str, lo: float, hi: float, param2: str, lo2: float, hi2: float,
@@ -92,10 +94,13 @@ def bifurcation_plane(system: ValveSystem, param: str, lo: float, hi: float, par
     (parameters in their own units: damping N s/mm, Q_in SLPM, ...) and the mode map on the
     grid ``values`` x ``values2``. The system's own value of ``param2`` must lie in [lo2, hi2]
     (the curves start from the special points found there). A Ctrl-C during the curves keeps
-    what was traced and still draws the map; one during the map raises KeyboardInterrupt."""
+    what was traced and skips the map (``modes`` None); one during the map raises
+    KeyboardInterrupt."""
     from analog.analysis.continuation.run import continue_single_valve
-    from analog.analysis.mode_existence import mode_existence_map
+    from analog.analysis.mode_existence import check_grid, mode_existence_map
+    check_grid(values, values2)   # a map too large is refused before the curves, not after
     run = continue_single_valve(system, param, lo, hi, param2=param2, lo2=lo2, hi2=hi2, settings=settings,
                                 cycles=True)
-    modes = mode_existence_map(system, run.param, values, run.param2 or param2, values2)
-    return BifurcationPlane(run, modes)
+    if run.status == "interrupted":
+        return BifurcationPlane(run, None)
+    return BifurcationPlane(run, mode_existence_map(system, run.param, values, run.param2 or param2, values2))

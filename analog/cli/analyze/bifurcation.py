@@ -135,8 +135,12 @@ def _traced_two_parameter(args, system) -> int:
     lines.append("codimension two: " + (", ".join(f"{s['type']} at {run.param} = {s[run.param]:.6g}, "
                                                   f"{run.param2} = {s[run.param2]:.6g}" for s in two) or "none met"))
     m = plane.modes
-    lines.append(f"mode map: {len(m.values)} x {len(m.values2)} cells ({run.param} x {run.param2}) in {m.wall_s:.1f} s"
-                 + (f", {m.failed} runs failed" if m.failed else ""))
+    if m is None:
+        lines.append("mode map: not drawn (interrupted)")
+    else:
+        lines.append(f"mode map: {len(m.values)} x {len(m.values2)} cells ({run.param} x {run.param2}) in "
+                     f"{m.wall_s:.1f} s" + (f", {m.failed} runs failed" if m.failed else "")
+                     + (f", {m.unsettled} cells unsettled after {m.duration_s:g} s" if m.unsettled else ""))
     lines.append(f"continuation: {run.status} in {run.wall_s:.1f} s" + (f": {run.message}" if run.message else ""))
 
     def fig():
@@ -144,7 +148,12 @@ def _traced_two_parameter(args, system) -> int:
         return plane_figure(plane, f"{args.model} model, {_fixed_text(system, plane)}: curves traced by "
                                    f"continuation over the modes that exist")
     from analog.results.files import json_safe
-    return emit(args, json_safe(plane.as_dict()), "\n".join(lines), fig, "bifurcation2")
+    code = emit(args, json_safe(plane.as_dict()), "\n".join(lines), fig, "bifurcation2")
+    if run.status == "interrupted":   # what was traced is printed and written first, as analyze continuation
+        print("analog: interrupted: the curves traced so far are printed" + (" and written" if args.out else ""),
+              file=sys.stderr)
+        return 130
+    return code
 
 
 def _grid_two_parameter(args, system) -> int:
