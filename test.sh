@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # The whole test suite, after the same set-up as run.sh (ngspice and the package if missing,
-# here with the lint extra too). First the tooling gate: ruff check, mypy (the scope in
+# here with the lint extra too). First the tooling gate: ruff check and ruff format --check, mypy (the scope in
 # pyproject.toml's [tool.mypy]) and the API reference built from the docstrings by Sphinx with
 # warnings as errors (docs/reference, into a temporary folder); a finding stops the run before
 # the tests. Long studies are
@@ -11,6 +11,7 @@ cd "$(dirname "$0")"
 EXTRAS=test,lint source scripts/setup.sh
 if [ -z "${SKIP_LINT:-}" ]; then
   "$PY" -m ruff check analog tests compare
+  "$PY" -m ruff format --check analog tests compare
   "$PY" -m mypy
   rm -rf docs/reference/_generated   # autosummary's pages, written anew (a stale one would warn)
   REF_OUT="$(mktemp -d)"

@@ -27,8 +27,23 @@ from analog.scenes.scene import builtin_scene_files, load_scene
 from analog.backends.simulate import simulate
 from analog.results.files import write_atomic
 
-COLUMNS = ["what", "pair", "metric", "a", "b", "diff", "tol_abs", "tol_rel", "ok", "expected",
-           "paper_ok_a", "paper_ok_b", "wall_spice_s", "wall_scipy_s", "wall_compiled_s"]
+COLUMNS = [
+    "what",
+    "pair",
+    "metric",
+    "a",
+    "b",
+    "diff",
+    "tol_abs",
+    "tol_rel",
+    "ok",
+    "expected",
+    "paper_ok_a",
+    "paper_ok_b",
+    "wall_spice_s",
+    "wall_scipy_s",
+    "wall_compiled_s",
+]
 #: every back end runs each item; each pair is compared (scipy, the reference ODE, in both)
 PAIRS = (("spice", "scipy"), ("compiled", "scipy"))
 
@@ -39,8 +54,9 @@ def _cell(v) -> str:
     return "" if v is None else str(v)
 
 
-def equivalence_rows(scene_names, n_random: int, n_custom: int = 0, n_physical: int = 0,
-                     n_actuator: int = 0) -> list[dict]:
+def equivalence_rows(
+    scene_names, n_random: int, n_custom: int = 0, n_physical: int = 0, n_actuator: int = 0
+) -> list[dict]:
     """All comparison rows (every pair of ``PAIRS``), each carrying its item's wall times;
     ``n_custom`` more random circuits with a user-defined element (``random_circuit(custom=True)``),
     ``n_physical`` with an element in physical units (``random_circuit(physical=True)``),
@@ -56,8 +72,12 @@ def equivalence_rows(scene_names, n_random: int, n_custom: int = 0, n_physical: 
             for row in compare_scene(scene, results, pair):
                 rows.append({**row, **walls})
         print(f"  {name}: " + ", ".join(f"{b} {results[b].wall_s:.2f} s" for b in backends), file=sys.stderr)
-    for custom, physical, actuator, count in ((False, False, False, n_random), (True, False, False, n_custom),
-                                              (False, True, False, n_physical), (False, False, True, n_actuator)):
+    for custom, physical, actuator, count in (
+        (False, False, False, n_random),
+        (True, False, False, n_custom),
+        (False, True, False, n_physical),
+        (False, False, True, n_actuator),
+    ):
         for seed in range(count):
             with_valve = seed % 2 == 1
             circuit, duration = random_circuit(seed, with_valve, custom, physical, actuator)
@@ -65,8 +85,9 @@ def equivalence_rows(scene_names, n_random: int, n_custom: int = 0, n_physical: 
             results = {b: simulate(circuit, duration, b, saves=saves) for b in backends}
             walls = {f"wall_{b}_s": results[b].wall_s for b in backends}
             for pair in PAIRS:
-                for row in compare_random(seed, with_valve, results, circuit, duration, pair, custom, physical,
-                                          actuator):
+                for row in compare_random(
+                    seed, with_valve, results, circuit, duration, pair, custom, physical, actuator
+                ):
                     rows.append({**row, **walls})
     return rows
 
@@ -93,9 +114,16 @@ def lean_measure(scene_names, repeats: int) -> list[dict]:
     (interleaved, so machine noise hits both alike), saved vectors, bytes of saved data. A
     progress bar on stderr (when it is a terminal) counts the runs."""
     from tqdm import tqdm
+
     out = []
-    bar = tqdm(total=len(scene_names) * 2 * 2 * repeats, desc="lean measure", unit="run", file=sys.stderr,
-               disable=not sys.stderr.isatty(), leave=False)
+    bar = tqdm(
+        total=len(scene_names) * 2 * 2 * repeats,
+        desc="lean measure",
+        unit="run",
+        file=sys.stderr,
+        disable=not sys.stderr.isatty(),
+        leave=False,
+    )
     for name in scene_names:
         scene = load_scene(name)
         for backend in ("spice", "scipy"):
@@ -108,19 +136,25 @@ def lean_measure(scene_names, repeats: int) -> list[dict]:
                     walls[lean].append(r.wall_s)
                     last[lean] = r
                     bar.update()
-            row = {"scene": name, "backend": backend,
-                   "lean_wall_s": statistics.median(walls[True]), "all_wall_s": statistics.median(walls[False])}
+            row = {
+                "scene": name,
+                "backend": backend,
+                "lean_wall_s": statistics.median(walls[True]),
+                "all_wall_s": statistics.median(walls[False]),
+            }
             row["ratio_all_over_lean"] = row["all_wall_s"] / row["lean_wall_s"]
             if backend == "spice":
                 for lean, key in ((True, "lean"), (False, "all")):
-                    text = circuit_netlist(scene.circuit, scene.duration_s, scene.settings_of("spice"), scene.saves,
-                                           lean=lean)
+                    text = circuit_netlist(
+                        scene.circuit, scene.duration_s, scene.settings_of("spice"), scene.saves, lean=lean
+                    )
                     n_vec, n_bytes = _saved_vectors(text)
                     row[f"{key}_vectors"], row[f"{key}_saved_bytes"] = n_vec, n_bytes
                     row[f"{key}_netlist_lines"] = len(text.splitlines())
             out.append(row)
-            bar.write(f"  lean {name} {backend}: {row['lean_wall_s']:.3f} s vs all {row['all_wall_s']:.3f} s",
-                      file=sys.stderr)
+            bar.write(
+                f"  lean {name} {backend}: {row['lean_wall_s']:.3f} s vs all {row['all_wall_s']:.3f} s", file=sys.stderr
+            )
     bar.close()
     return out
 
@@ -130,6 +164,7 @@ def _saved_vectors(netlist: str) -> tuple[int, int]:
 
     Reaches into the session's shared library (ngSpice_AllVecs): a measurement, not an API."""
     from analog.backends.spice.runner import NgspiceSession
+
     sess = NgspiceSession.get()
     with sess._lock:
         sess._load(netlist)
@@ -154,22 +189,41 @@ def main(argv=None) -> int:
     """Run the suite; exit 1 if any comparison fails its tolerance."""
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--random", type=int, default=6, help="number of random circuits (half with a valve)")
-    ap.add_argument("--custom", type=int, default=0,
-                    help="number of random circuits with a user-defined element (half with a valve)")
-    ap.add_argument("--physical", type=int, default=0,
-                    help="number of random circuits with a round tube, round orifice or check valve "
-                         "(half with a valve)")
-    ap.add_argument("--actuator", type=int, default=0,
-                    help="number of random circuits with an actuator of a measured-looking curve (half with a valve)")
+    ap.add_argument(
+        "--custom",
+        type=int,
+        default=0,
+        help="number of random circuits with a user-defined element (half with a valve)",
+    )
+    ap.add_argument(
+        "--physical",
+        type=int,
+        default=0,
+        help="number of random circuits with a round tube, round orifice or check valve (half with a valve)",
+    )
+    ap.add_argument(
+        "--actuator",
+        type=int,
+        default=0,
+        help="number of random circuits with an actuator of a measured-looking curve (half with a valve)",
+    )
     ap.add_argument("--scenes", nargs="*", default=None, help="built-in scenes (default: all)")
-    ap.add_argument("--csv", default="runs/equivalence.csv",
-                    help="table file (default runs/equivalence.csv; the committed one: "
-                         "compare/results/equivalence.csv)")
-    ap.add_argument("--lean-measure", type=int, default=0, metavar="REPEATS",
-                    help="also measure lean vs everything-on (median of REPEATS runs each)")
+    ap.add_argument(
+        "--csv",
+        default="runs/equivalence.csv",
+        help="table file (default runs/equivalence.csv; the committed one: compare/results/equivalence.csv)",
+    )
+    ap.add_argument(
+        "--lean-measure",
+        type=int,
+        default=0,
+        metavar="REPEATS",
+        help="also measure lean vs everything-on (median of REPEATS runs each)",
+    )
     ap.add_argument("--lean-scenes", nargs="*", default=["pinch-damping", "sweep-from-oscillation", "sequencer"])
-    ap.add_argument("--lean-csv", default="runs/equivalence-lean.csv",
-                    help="lean-measure table (default runs/equivalence-lean.csv)")
+    ap.add_argument(
+        "--lean-csv", default="runs/equivalence-lean.csv", help="lean-measure table (default runs/equivalence-lean.csv)"
+    )
     args = ap.parse_args(argv)
     names = args.scenes if args.scenes is not None else sorted(builtin_scene_files())
     t0 = time.perf_counter()

@@ -112,8 +112,19 @@ def features(result: Run, valve: ValveParams, t_from_s: float, t_to_s: float) ->
                 troughs.append(refined_extremum(tw, dpw, int(i_min)))
         if peaks:
             peak, trough = float(np.median(peaks)), float(np.median(troughs))
-    return Features(m.mode, m.period_s, peak, trough, m.t_open_s, m.t_closed_s, first_open,
-                    m.dp_final_kpa, m.x_final_mm, tuple(float(u) for u in ups), mid)
+    return Features(
+        m.mode,
+        m.period_s,
+        peak,
+        trough,
+        m.t_open_s,
+        m.t_closed_s,
+        first_open,
+        m.dp_final_kpa,
+        m.x_final_mm,
+        tuple(float(u) for u in ups),
+        mid,
+    )
 
 
 def _worst(*values: float) -> float:
@@ -129,8 +140,7 @@ def _rel(a: float, b: float) -> float:
     return abs(a - b) / abs(b) if b != 0 else abs(a - b)
 
 
-def waveform_error(result: Run, ref_dense, ref: Features, t_from_s: float, t_to_s: float,
-                   scale_kpa: float) -> float:
+def waveform_error(result: Run, ref_dense, ref: Features, t_from_s: float, t_to_s: float, scale_kpa: float) -> float:
     """RMS of dp - dp_ref over one cycle after phase alignment, divided by ``scale_kpa``.
 
     Oscillation: the candidate's last complete cycle in the window, starting at its upward
@@ -157,8 +167,9 @@ def waveform_error(result: Run, ref_dense, ref: Features, t_from_s: float, t_to_
     return float(np.sqrt(np.mean((dp[cyc] - ref_dp) ** 2)) / scale_kpa)
 
 
-def errors(result: Run, valve: ValveParams, ref: Features, ref_dense, t_from_s: float,
-           t_to_s: float) -> dict[str, float]:
+def errors(
+    result: Run, valve: ValveParams, ref: Features, ref_dense, t_from_s: float, t_to_s: float
+) -> dict[str, float]:
     """Relative errors of ``result`` against the reference, one per name in ``METRICS``.
 
     period, peak, trough, t_open/t_closed ("switching", the worse of the two), first opening
@@ -180,8 +191,7 @@ def errors(result: Run, valve: ValveParams, ref: Features, ref_dense, t_from_s: 
         out["switching"] = _worst(_rel(cand.t_open_s, ref.t_open_s), _rel(cand.t_closed_s, ref.t_closed_s))
         scale = ref.peak_kpa - ref.trough_kpa
     else:
-        out["equilibrium"] = _worst(_rel(cand.dp_final_kpa, ref.dp_final_kpa),
-                                    _rel(cand.x_final_mm, ref.x_final_mm))
+        out["equilibrium"] = _worst(_rel(cand.dp_final_kpa, ref.dp_final_kpa), _rel(cand.x_final_mm, ref.x_final_mm))
         scale = abs(ref.dp_final_kpa)
     out["first_open"] = _rel(cand.t_first_open_s, ref.t_first_open_s)
     out["waveform"] = waveform_error(result, ref_dense, ref, t_from_s, t_to_s, scale)

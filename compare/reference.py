@@ -70,36 +70,67 @@ class Reference:
         return dp, x
 
 
-def _integrate(system: ValveSystem, start: InitialState, duration_s: float, method: str,
-               rtol: float, atol: float):
+def _integrate(system: ValveSystem, start: InitialState, duration_s: float, method: str, rtol: float, atol: float):
     """The back end's branch-wise integration (x_open events, restarts, chatter guard) with
     dense output kept; returns (segments, bounds, t, y)."""
-    run = integrate(assemble(single_valve_circuit(system, start)), duration_s,
-                    ScipySettings(method=method, rtol=rtol, atol=atol), dense_output=True)
+    run = integrate(
+        assemble(single_valve_circuit(system, start)),
+        duration_s,
+        ScipySettings(method=method, rtol=rtol, atol=atol),
+        dense_output=True,
+    )
     if run.status != "ok":
         raise RuntimeError(f"reference ({method}, rtol {rtol:g}) failed: {run.message}")
     return run.segments, run.bounds, run.t, run.y
 
 
-def reference(system: ValveSystem, start: InitialState, duration_s: float, t_from_s: float,
-              t_to_s: float, method: str = REF_METHOD, rtol: float = REF_RTOL,
-              atol: float = REF_ATOL) -> Reference:
+def reference(
+    system: ValveSystem,
+    start: InitialState,
+    duration_s: float,
+    t_from_s: float,
+    t_to_s: float,
+    method: str = REF_METHOD,
+    rtol: float = REF_RTOL,
+    atol: float = REF_ATOL,
+) -> Reference:
     """Compute the reference run and its features over [t_from_s, t_to_s]."""
     t0 = time.perf_counter()
     segments, bounds, t, y = _integrate(system, start, duration_s, method, rtol, atol)
     fns = ValveFunctions(system.valve)
-    raw = ValveTrace("reference", t, y[0], y[1], fns.flow_slpm(y[0], y[1]), time.perf_counter() - t0,
-                 stats={"method": method, "rtol": rtol, "segments": len(segments)})
-    ref = Reference(system, start, duration_s, t_from_s, t_to_s, method, rtol, raw,
-                    features=None, wall_s=raw.wall_s, _bounds=bounds, _segments=segments)  # type: ignore[arg-type]
+    raw = ValveTrace(
+        "reference",
+        t,
+        y[0],
+        y[1],
+        fns.flow_slpm(y[0], y[1]),
+        time.perf_counter() - t0,
+        stats={"method": method, "rtol": rtol, "segments": len(segments)},
+    )
+    ref = Reference(
+        system,
+        start,
+        duration_s,
+        t_from_s,
+        t_to_s,
+        method,
+        rtol,
+        raw,
+        features=None,
+        wall_s=raw.wall_s,
+        _bounds=bounds,
+        _segments=segments,
+    )  # type: ignore[arg-type]
     # Features over the window from a uniform fine resampling (the reference's own steps are
     # long and uneven); the first opening, before the window, from the raw points, whose event
     # points lie on x_open itself.
     fine_t = np.linspace(t_from_s, t_to_s, int(round((t_to_s - t_from_s) / FINE_DT_S)) + 1)
     dp, x = ref.dense(fine_t)
     fine = ValveTrace("reference", fine_t, dp, x, fns.flow_slpm(dp, x), raw.wall_s)
-    feats = replace(features(fine, system.valve, t_from_s, t_to_s),
-                    t_first_open_s=features(raw, system.valve, t_from_s, t_to_s).t_first_open_s)
+    feats = replace(
+        features(fine, system.valve, t_from_s, t_to_s),
+        t_first_open_s=features(raw, system.valve, t_from_s, t_to_s).t_first_open_s,
+    )
     if not np.isnan(feats.t_open_s):
         t_open, t_closed = _switching_times(ref, fine_t, x, system.valve.x_open_mm)
         feats = replace(feats, t_open_s=t_open, t_closed_s=t_closed)
@@ -116,6 +147,7 @@ def _extrema(ref: Reference, t: np.ndarray, dp: np.ndarray, ups) -> tuple[float,
     leaves an error of about 1e-6 relative at the peak, which the compiled back end (whose
     turning points lie on its own dense solution) resolves."""
     from scipy.optimize import minimize_scalar
+
     peaks, troughs = [], []
     for a, b in zip(ups[:-1], ups[1:]):
         idx = np.flatnonzero((t >= a) & (t <= b))
@@ -123,9 +155,13 @@ def _extrema(ref: Reference, t: np.ndarray, dp: np.ndarray, ups) -> tuple[float,
             continue
         for i, sign, out in ((idx[np.argmax(dp[idx])], -1.0, peaks), (idx[np.argmin(dp[idx])], 1.0, troughs)):
             lo, hi = t[max(i - 1, 0)], t[min(i + 1, len(t) - 1)]
-            r = minimize_scalar(lambda tt, sign=sign: sign * float(ref.dense(np.array([tt]))[0][0]), bounds=(lo, hi),
-                                method="bounded", options={"xatol": 1e-13})
-            found = sign * r.fun   # the extremum's value; never worse than the best sample
+            r = minimize_scalar(
+                lambda tt, sign=sign: sign * float(ref.dense(np.array([tt]))[0][0]),
+                bounds=(lo, hi),
+                method="bounded",
+                options={"xatol": 1e-13},
+            )
+            found = sign * r.fun  # the extremum's value; never worse than the best sample
             out.append(max(found, dp[i]) if sign < 0 else min(found, dp[i]))
     return float(np.median(peaks)), float(np.median(troughs))
 
@@ -137,8 +173,12 @@ def _switching_times(ref: Reference, t: np.ndarray, x: np.ndarray, x_open: float
     s = x - x_open
 
     def roots(mask) -> np.ndarray:
-        return np.array([brentq(lambda tt: float(ref.dense(tt)[1][0]) - x_open, t[i], t[i + 1], xtol=1e-15)
-                         for i in np.flatnonzero(mask)])
+        return np.array(
+            [
+                brentq(lambda tt: float(ref.dense(tt)[1][0]) - x_open, t[i], t[i + 1], xtol=1e-15)
+                for i in np.flatnonzero(mask)
+            ]
+        )
 
     opens = roots((s[:-1] <= 0) & (s[1:] > 0))
     closes = roots((s[:-1] > 0) & (s[1:] <= 0))
@@ -149,8 +189,16 @@ def _switching_times(ref: Reference, t: np.ndarray, x: np.ndarray, x_open: float
 
 
 #: Feature fields compared by ``convergence``.
-CONVERGENCE_FIELDS = ("period_s", "peak_kpa", "trough_kpa", "t_open_s", "t_closed_s",
-                      "t_first_open_s", "dp_final_kpa", "x_final_mm")
+CONVERGENCE_FIELDS = (
+    "period_s",
+    "peak_kpa",
+    "trough_kpa",
+    "t_open_s",
+    "t_closed_s",
+    "t_first_open_s",
+    "dp_final_kpa",
+    "x_final_mm",
+)
 
 
 def convergence(ref: Reference) -> dict[str, float]:
@@ -159,8 +207,9 @@ def convergence(ref: Reference) -> dict[str, float]:
     The reference is trusted to the largest of these; errors reported below it are at the
     reference's own floor.
     """
-    half = reference(ref.system, ref.start, ref.duration_s, ref.t_from_s, ref.t_to_s,
-                     ref.method, ref.rtol / 2, REF_ATOL / 2)
+    half = reference(
+        ref.system, ref.start, ref.duration_s, ref.t_from_s, ref.t_to_s, ref.method, ref.rtol / 2, REF_ATOL / 2
+    )
     out = {}
     for name in CONVERGENCE_FIELDS:
         a, b = getattr(ref.features, name), getattr(half.features, name)

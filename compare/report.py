@@ -41,9 +41,11 @@ def load(folder: Path) -> tuple[list[dict], dict]:
 def level_table(rows: list[dict], case: str, metric: str = "headline") -> str:
     """Cheapest point of each back end per error level, and the time ratios scipy/ngspice and
     scipy/compiled."""
-    out = ["| error <= | cheapest ngspice | time [s] | error | cheapest scipy | time [s] | error | "
-           "cheapest compiled | time [s] | error | scipy / ngspice | scipy / compiled |",
-           "|---|---|---|---|---|---|---|---|---|---|---|---|"]
+    out = [
+        "| error <= | cheapest ngspice | time [s] | error | cheapest scipy | time [s] | error | "
+        "cheapest compiled | time [s] | error | scipy / ngspice | scipy / compiled |",
+        "|---|---|---|---|---|---|---|---|---|---|---|---|",
+    ]
     sel = [r for r in rows if r["case"] == case and r["status"] == "ok" and "eps=" not in r["family"]]
     backends = ("spice", "scipy", "compiled")
     for level in LEVELS:
@@ -54,11 +56,17 @@ def level_table(rows: list[dict], case: str, metric: str = "headline") -> str:
         cells = [f"{level:.0e}"]
         for b in backends:
             r = best[b]
-            cells += ([r["label"], f"{_f(r['wall_s']):.4f}", f"{_f(r[f'err_{metric}']):.1e}"] if r
-                      else ["not reached", "", ""])
+            cells += (
+                [r["label"], f"{_f(r['wall_s']):.4f}", f"{_f(r[f'err_{metric}']):.1e}"]
+                if r
+                else ["not reached", "", ""]
+            )
         for other in ("spice", "compiled"):
-            cells.append(f"{_f(best['scipy']['wall_s']) / _f(best[other]['wall_s']):.2f}"
-                         if best[other] and best["scipy"] else "")
+            cells.append(
+                f"{_f(best['scipy']['wall_s']) / _f(best[other]['wall_s']):.2f}"
+                if best[other] and best["scipy"]
+                else ""
+            )
         out.append("| " + " | ".join(cells) + " |")
     return "\n".join(out)
 
@@ -73,12 +81,15 @@ def front_table(summary: dict, case: str, metric: str = "headline") -> str:
 
 def presets_table(summary: dict) -> str:
     """Presets as re-measured by the study."""
-    out = ["| preset | back end | stated error | measured error | period error | peaks error | median time [s] "
-           "| meets |",
-           "|---|---|---|---|---|---|---|---|"]
+    out = [
+        "| preset | back end | stated error | measured error | period error | peaks error | median time [s] | meets |",
+        "|---|---|---|---|---|---|---|---|",
+    ]
     for p in summary["presets"]:
-        out.append(f"| {p['preset']} | {p['backend']} | {p['stated_error']:.0e} | {p['err_headline']:.2e} | "
-                   f"{p['err_period']:.2e} | {p['err_peaks']:.2e} | {p['wall_s']:.3f} | {p['meets']} |")
+        out.append(
+            f"| {p['preset']} | {p['backend']} | {p['stated_error']:.0e} | {p['err_headline']:.2e} | "
+            f"{p['err_period']:.2e} | {p['err_peaks']:.2e} | {p['wall_s']:.3f} | {p['meets']} |"
+        )
     return "\n".join(out)
 
 

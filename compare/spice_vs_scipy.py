@@ -54,22 +54,27 @@ def run_case(model: str, q_in: float, start: str, repeats: int) -> dict:
     sp, sc = out["spice"][0], out["scipy"][0]
     return {
         "_results": (out["spice"][2], out["scipy"][2]),
-        "mode_spice": sp["mode"], "mode_scipy": sc["mode"],
-        "period_spice_s": sp["period_s"], "period_scipy_s": sc["period_s"],
+        "mode_spice": sp["mode"],
+        "mode_scipy": sc["mode"],
+        "period_spice_s": sp["period_s"],
+        "period_scipy_s": sc["period_s"],
         "period_rel_diff": _rel(sp["period_s"], sc["period_s"]),
         "dp_max_rel_diff": _rel(sp["dp_max_kpa"], sc["dp_max_kpa"]),
         "dp_min_abs_diff_kpa": _abs(sp["dp_min_kpa"], sc["dp_min_kpa"]),
         "dp_final_abs_diff_kpa": _abs(sp["dp_final_kpa"], sc["dp_final_kpa"]) if sp["mode"] != "oscillation" else None,
         "x_final_abs_diff_mm": _abs(sp["x_final_mm"], sc["x_final_mm"]) if sp["mode"] != "oscillation" else None,
-        "wall_spice_median_s": out["spice"][1], "wall_scipy_median_s": out["scipy"][1],
+        "wall_spice_median_s": out["spice"][1],
+        "wall_scipy_median_s": out["scipy"][1],
         "wall_ratio_spice_over_scipy": out["spice"][1] / out["scipy"][1],
-        "steps_spice": out["spice"][2].stats.get("steps"), "steps_scipy": out["scipy"][2].stats.get("steps"),
+        "steps_spice": out["spice"][2].stats.get("steps"),
+        "steps_scipy": out["scipy"][2].stats.get("steps"),
     }
 
 
 def write_figure(path: Path, rows: list[dict]) -> None:
     """Delta p(t) over the last 5 s of each case, ngspice and scipy overlaid."""
     from analog.results.plots import pyplot
+
     plt = pyplot()
 
     fig, axes = plt.subplots(len(rows), 1, figsize=(8, 2.4 * len(rows)), sharey=True, constrained_layout=True)

@@ -17,8 +17,13 @@ def _run_in_plain_ngspice(netlist: Path) -> str:
     """Run ``netlist`` in plain ngspice batch mode (``-r``: a deck without .meas or .print
     simulates only when it has a raw file to write) and assert it ran clean; its output."""
     netlist = Path(netlist)
-    proc = subprocess.run(["ngspice", "-b", "-r", "out.raw", netlist.name], cwd=netlist.parent, capture_output=True,
-                          text=True, timeout=120)
+    proc = subprocess.run(
+        ["ngspice", "-b", "-r", "out.raw", netlist.name],
+        cwd=netlist.parent,
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
     text = proc.stdout + proc.stderr
     bad = [ln for ln in text.splitlines() if _NGSPICE_TROUBLE.search(ln)]
     assert proc.returncode == 0 and not bad and "No. of Data Rows" in text, bad[:5] or text
@@ -53,9 +58,14 @@ def first_compile(tmp_path_factory) -> FirstCompile:
     cache = tmp_path_factory.mktemp("cold-cache")
     env = {k: v for k, v in os.environ.items() if k != "SOFTVALVE_CACHE_DIR"}
     env["XDG_CACHE_HOME"] = str(cache)
-    proc = subprocess.run([sys.executable, "-m", "analog.cli.main", "simulate", "--backend", "compiled", "--duration",
-                           "1", "--json"], cwd=Path(__file__).resolve().parents[1], capture_output=True, text=True,
-                          timeout=900, env=env)
+    proc = subprocess.run(
+        [sys.executable, "-m", "analog.cli.main", "simulate", "--backend", "compiled", "--duration", "1", "--json"],
+        cwd=Path(__file__).resolve().parents[1],
+        capture_output=True,
+        text=True,
+        timeout=900,
+        env=env,
+    )
     return FirstCompile(env, cache / "softvalve-analog" / "compiled", proc.returncode, proc.stdout, proc.stderr)
 
 
@@ -78,6 +88,7 @@ def pytest_configure(config):
     if not _quick_tier(config):
         return
     import tempfile
+
     blocked = Path(tempfile.mkdtemp(prefix="softvalve-quick-"))
     fake = blocked / "ngspice"
     fake.write_text("#!/bin/sh\necho 'ngspice is blocked in the quick tier (mark the test spice)' >&2\nexit 97\n")

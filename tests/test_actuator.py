@@ -24,7 +24,7 @@ from analog.scenes.scene import builtin_scene_files, load_scene, parse_scene
 
 #: a measured-looking bellows: stiff at first, then levelling off (kPa, mL)
 CURVE = ((0.0, 20.0), (10.0, 25.0), (20.0, 40.0), (40.0, 60.0), (60.0, 65.0))
-Q, P0 = 5.0, 5.0   # SLPM, kPa
+Q, P0 = 5.0, 5.0  # SLPM, kPa
 
 
 def test_registry_finds_the_kind():
@@ -82,7 +82,7 @@ def test_an_end_slope_is_held_at_the_rigid_capacitance():
 def test_the_capacitance_stays_positive_and_the_curve_monotone():
     a = Actuator("act", "n", CURVE)
     p, v = np.array(CURVE).T
-    assert a.capacitance(0.0) == pytest.approx(pv_curve.rigid_capacitance(20.0))   # the floor: gas compresses
+    assert a.capacitance(0.0) == pytest.approx(pv_curve.rigid_capacitance(20.0))  # the floor: gas compresses
     low, _ = a.pieces.min_slope()
     x = np.linspace(-50.0, 200.0, 5001)
     assert low > 0 and np.min(a.capacitance(x)) >= low * (1 - 1e-12)
@@ -96,16 +96,18 @@ def test_the_capacitance_stays_positive_and_the_curve_monotone():
 def _closed_form(a: Actuator, t: np.ndarray) -> np.ndarray:
     """p(t) of a constant inflow Q into the actuator alone: n(p(t)) = n(p0) + Q t (SLPM s)."""
     n0 = float(a.pieces.value(P0))
-    return np.array([brentq(lambda p, ti=ti: float(a.pieces.value(p)) - n0 - Q * ti, -50.0, 500.0,
-                            xtol=1e-12) for ti in t])
+    return np.array(
+        [brentq(lambda p, ti=ti: float(a.pieces.value(p)) - n0 - Q * ti, -50.0, 500.0, xtol=1e-12) for ti in t]
+    )
 
 
 @pytest.mark.parametrize("backend, tol_kpa", [("scipy", 2e-4), ("compiled", 2e-4), ("spice", 5e-3)])
 def test_constant_inflow_matches_the_closed_form_in_every_back_end(backend, tol_kpa):
     """Into the table, through its knots and beyond its end (64 kPa at 1 s; the table ends at 60)."""
     a = Actuator("act", "n", CURVE)
-    r = simulate(Circuit((FlowSource("src", "n", Profile.constant(Q)), a), {"n": P0}), 1.0, backend,
-                 saves=["p(n)", "v(act)"]).raise_for_status()
+    r = simulate(
+        Circuit((FlowSource("src", "n", Profile.constant(Q)), a), {"n": P0}), 1.0, backend, saves=["p(n)", "v(act)"]
+    ).raise_for_status()
     exact = _closed_form(a, r.t_s)
     assert exact[-1] > CURVE[-1][0]
     assert np.max(np.abs(r.traces["p(n)"] - exact)) < tol_kpa
@@ -171,25 +173,32 @@ def test_a_csv_with_comments_reads_as_the_table(tmp_path):
 
 
 def test_a_csv_saved_by_a_spreadsheet_with_a_byte_order_mark_reads_as_the_table(tmp_path):
-    path = tmp_path / "curve.csv"   # Excel's "CSV UTF-8" starts with U+FEFF
+    path = tmp_path / "curve.csv"  # Excel's "CSV UTF-8" starts with U+FEFF
     path.write_bytes(("\ufeffpressure_kpa,volume_ml\n" + "".join(f"{p},{v}\n" for p, v in CURVE)).encode("utf-8"))
     assert Actuator("act", "n", path) == Actuator("act", "n", CURVE)
 
 
 def _scene(curve) -> dict:
-    return {"name": "act", "duration_s": 1.0,
-            "elements": [{"kind": "flow_source", "name": "src", "node": "n", "q_slpm": Q},
-                         {"kind": "actuator", "name": "act", "node": "n", "curve": curve}],
-            "outputs": {"save": ["p(n)", "v(act)"]}}
+    return {
+        "name": "act",
+        "duration_s": 1.0,
+        "elements": [
+            {"kind": "flow_source", "name": "src", "node": "n", "q_slpm": Q},
+            {"kind": "actuator", "name": "act", "node": "n", "curve": curve},
+        ],
+        "outputs": {"save": ["p(n)", "v(act)"]},
+    }
 
 
 def test_a_scene_takes_the_curve_inline_or_from_a_file_next_to_it(tmp_path, monkeypatch):
     (tmp_path / "curve.csv").write_text("pressure_kpa,volume_ml\n" + "".join(f"{p},{v}\n" for p, v in CURVE))
     scene_file = tmp_path / "act.toml"
-    scene_file.write_text('name = "act"\nduration_s = 1.0\n'
-                          '[[elements]]\nkind = "flow_source"\nname = "src"\nnode = "n"\nq_slpm = 5.0\n'
-                          '[[elements]]\nkind = "actuator"\nname = "act"\nnode = "n"\ncurve = "curve.csv"\n')
-    monkeypatch.chdir(Path(__file__).parent)   # the path is the scene file's, not the working folder's
+    scene_file.write_text(
+        'name = "act"\nduration_s = 1.0\n'
+        '[[elements]]\nkind = "flow_source"\nname = "src"\nnode = "n"\nq_slpm = 5.0\n'
+        '[[elements]]\nkind = "actuator"\nname = "act"\nnode = "n"\ncurve = "curve.csv"\n'
+    )
+    monkeypatch.chdir(Path(__file__).parent)  # the path is the scene file's, not the working folder's
     from_file = load_scene(scene_file).circuit.element("act")
     inline = parse_scene(_scene([list(pt) for pt in CURVE])).circuit.element("act")
     assert from_file == inline == Actuator("act", "n", CURVE)
@@ -198,9 +207,11 @@ def test_a_scene_takes_the_curve_inline_or_from_a_file_next_to_it(tmp_path, monk
 def test_a_scene_with_a_bad_curve_exits_2_with_one_line(tmp_path, capsys):
     (tmp_path / "curve.csv").write_text("pressure_kpa,volume_ml\n0,10\n10,9\n")
     scene_file = tmp_path / "bad.toml"
-    scene_file.write_text('name = "bad"\nduration_s = 1.0\n'
-                          '[[elements]]\nkind = "flow_source"\nname = "src"\nnode = "n"\nq_slpm = 5.0\n'
-                          '[[elements]]\nkind = "actuator"\nname = "act"\nnode = "n"\ncurve = "curve.csv"\n')
+    scene_file.write_text(
+        'name = "bad"\nduration_s = 1.0\n'
+        '[[elements]]\nkind = "flow_source"\nname = "src"\nnode = "n"\nq_slpm = 5.0\n'
+        '[[elements]]\nkind = "actuator"\nname = "act"\nnode = "n"\ncurve = "curve.csv"\n'
+    )
     assert main(["simulate", str(scene_file), "--backend", "scipy"]) == 2
     err = capsys.readouterr().err.strip()
     assert len(err.splitlines()) == 1 and "act.curve" in err and "row 3: volumes must not decrease" in err
@@ -220,14 +231,16 @@ def test_the_spice_form_and_the_reader_refuses_it_in_one_line():
     b = next(ln for ln in lines if ln.startswith("Bact "))
     assert b.startswith("Bact 0 n I = i(Eact) * (0 > V(n) ? ") and b.count("?") == len(CURVE)
     assert ".save v(n) v(act__v)" in lines
-    with pytest.raises(NetlistError,
-                       match=r"line \d+: element 'Eact' is not in the subset.*cannot be read back") as info:
+    with pytest.raises(
+        NetlistError, match=r"line \d+: element 'Eact' is not in the subset.*cannot be read back"
+    ) as info:
         read_netlist(text, "deck")
     assert "\n" not in str(info.value)
 
 
 def test_the_pyspice_circuit_carries_the_actuator():
     from analog.backends.spice.pyspice import to_pyspice
+
     c = Circuit((FlowSource("src", "n", Profile.constant(Q)), Actuator("act", "n", CURVE)), {"n": P0})
     text = str(to_pyspice(c))
     assert "Eact act__p 0 n 0 1" in text and "Bact__v act__v 0 V = " in text

@@ -20,13 +20,14 @@ def test_stability_json_reports_b_min(capsys):
     out = run_json(capsys, ["analyze", "stability", "--model", "initial", "--psi", "10", "--qin", "15", "--json"])
     expected = regulation_damping(ValveSystem(preset("initial", psi_per_mm=10.0), 15.0)).b_min
     assert out["b_min"] == pytest.approx(expected, rel=1e-12)
-    assert out["b_min"] == pytest.approx(1230.0, rel=0.015)   # the paper's value, see test_analysis_paper
+    assert out["b_min"] == pytest.approx(1230.0, rel=0.015)  # the paper's value, see test_analysis_paper
 
 
 def test_bifurcation_json_reports_the_fold_of_cycles(capsys):
-    out = run_json(capsys, ["analyze", "bifurcation", "--model", "modified", "--qin", "15",
-                            "--param", "damping", "--json"])
-    assert out["hopf"] == []                      # the equilibrium never loses stability
+    out = run_json(
+        capsys, ["analyze", "bifurcation", "--model", "modified", "--qin", "15", "--param", "damping", "--json"]
+    )
+    assert out["hopf"] == []  # the equilibrium never loses stability
     assert len(out["lpc"]) == 1 and out["lpc"][0] == pytest.approx(220.0, rel=0.05)
 
 
@@ -34,8 +35,25 @@ def test_bifurcation_json_reports_the_fold_of_cycles(capsys):
 def test_bifurcation_confirm_checks_each_value_by_compiled_transients(capsys):
     # b = 20: a stable cycle and the stable regulation equilibrium coexist; b = 2000: past the
     # fold of cycles, only the equilibrium (the closed start must end there)
-    out = run_json(capsys, ["analyze", "bifurcation", "--model", "modified", "--qin", "15", "--param", "damping",
-                            "--values", "20,2000", "--confirm", "--duration", "30", "--json"])
+    out = run_json(
+        capsys,
+        [
+            "analyze",
+            "bifurcation",
+            "--model",
+            "modified",
+            "--qin",
+            "15",
+            "--param",
+            "damping",
+            "--values",
+            "20,2000",
+            "--confirm",
+            "--duration",
+            "30",
+            "--json",
+        ],
+    )
     low, high = out["transients"]
     assert low["expected"] == ["oscillation", "regulation"] and low["closed_start"] == "oscillation"
     assert low["period_rel_diff"] < 1e-5 and low["dp_max_rel_diff"] < 1e-4
@@ -50,8 +68,23 @@ def test_confirm_backend_without_confirm_is_refused(capsys):
 
 
 def test_bifurcation_json_reports_the_hopf_point(capsys):
-    out = run_json(capsys, ["analyze", "bifurcation", "--model", "initial", "--qin", "15", "--param", "damping",
-                            "--values", "100,1000,2000", "--no-cycles", "--json"])
+    out = run_json(
+        capsys,
+        [
+            "analyze",
+            "bifurcation",
+            "--model",
+            "initial",
+            "--qin",
+            "15",
+            "--param",
+            "damping",
+            "--values",
+            "100,1000,2000",
+            "--no-cycles",
+            "--json",
+        ],
+    )
     b_min = regulation_damping(ValveSystem(preset("initial"), 15.0)).b_min
     assert out["hopf"] == [pytest.approx(b_min, rel=1e-8)]
     assert out["hopf_details"][0]["kind"] == "supercritical"
@@ -87,8 +120,8 @@ def test_figures_cover_the_issue_list_and_write_png(tmp_path, capsys):
 
 
 def test_transient_flags_the_analysis_does_not_use_are_refused(capsys):
-    with pytest.raises(SystemExit) as stop:   # not offered at all: argparse refuses them in one line
+    with pytest.raises(SystemExit) as stop:  # not offered at all: argparse refuses them in one line
         main(["analyze", "equilibria", "--tstep", "5", "--rtol", "0.5"])
     err = capsys.readouterr().err.strip().splitlines()
     assert stop.value.code == 2 and len(err) == 1 and "unrecognized arguments: --tstep" in err[0] and "--rtol" in err[0]
-    assert main(["analyze", "equilibria", "--duration", "5"]) == 2   # --duration only with --confirm
+    assert main(["analyze", "equilibria", "--duration", "5"]) == 2  # --duration only with --confirm

@@ -6,7 +6,7 @@ import pytest
 
 from analog.analysis.design import classify_equilibria, mode_map, simulated_modes
 from analog.analysis.equilibria import equilibria, jacobian
-from analog.analysis.fitting import (EXAMPLE_CSV, PressureFlowData, branch_curves, fit, fit_open_conductance, load_csv)
+from analog.analysis.fitting import EXAMPLE_CSV, PressureFlowData, branch_curves, fit, fit_open_conductance, load_csv
 from analog.analysis.nullclines import equilibrium_flow_slope, folds, nullclines
 from analog.analysis.stability import min_damping_at, stable_inflow_ranges
 from analog.model.numeric import branch_rhs
@@ -16,8 +16,9 @@ from analog.model.params import ParameterError, ValveSystem, preset
 FD_REL = 1e-5
 
 
-@pytest.mark.parametrize("model, q, overrides", [("initial", 20.0, {}), ("modified", 30.0, {}),
-                                                 ("modified", 25.0, {"rho": 0.5})])
+@pytest.mark.parametrize(
+    "model, q, overrides", [("initial", 20.0, {}), ("modified", 30.0, {}), ("modified", 25.0, {"rho": 0.5})]
+)
 def test_jacobian_matches_finite_differences(model, q, overrides):
     system = ValveSystem(preset(model, **overrides), q)
     rhs, _ = branch_rhs(system, "open")
@@ -25,8 +26,7 @@ def test_jacobian_matches_finite_differences(model, q, overrides):
         y = np.array([e.dp_kpa, e.x_mm])
         jac = jacobian(system, *y)
         h = 1e-6
-        fd = np.column_stack([(np.array(rhs(0, y + h * d)) - np.array(rhs(0, y - h * d))) / (2 * h)
-                              for d in np.eye(2)])
+        fd = np.column_stack([(np.array(rhs(0, y + h * d)) - np.array(rhs(0, y - h * d))) / (2 * h) for d in np.eye(2)])
         assert np.allclose(jac, fd, rtol=FD_REL, atol=FD_REL * np.abs(jac).max())
 
 
@@ -37,8 +37,8 @@ def test_nullclines_cross_at_the_equilibria():
     n = nullclines(system, np.array([e.x_mm for e in eqs]))
     # the equilibria solve the regularised root (relative error eps^2 / 4 dp^2 ~ 5e-9 at
     # eps = 1e-3 kPa), the nullclines use the plain root of Eqs. 19-20: 1e-7 relative
-    assert np.allclose(n.dp_x_kpa, n.dp_q_kpa, rtol=1e-7)         # Eqs. 17 and 20 meet
-    assert np.allclose(n.q_x_slpm, system.q_in_slpm, rtol=1e-7)   # Eq. 19
+    assert np.allclose(n.dp_x_kpa, n.dp_q_kpa, rtol=1e-7)  # Eqs. 17 and 20 meet
+    assert np.allclose(n.q_x_slpm, system.q_in_slpm, rtol=1e-7)  # Eq. 19
 
 
 def test_folds_bound_the_three_equilibria_range():
@@ -81,8 +81,11 @@ def test_fit_recovers_the_modified_shift_psi_and_conductance():
     valve = preset("modified")
     curves = branch_curves(valve, 60.0)
     qr, qo = np.linspace(3.0, 25.0, 8), np.linspace(25.0, 60.0, 8)
-    data = PressureFlowData(np.r_[qr, qo], np.r_[np.interp(qr, *curves["regulation"]), np.interp(qo, *curves["open"])],
-                            tuple(["regulation"] * 8 + ["open"] * 8))
+    data = PressureFlowData(
+        np.r_[qr, qo],
+        np.r_[np.interp(qr, *curves["regulation"]), np.interp(qo, *curves["open"])],
+        tuple(["regulation"] * 8 + ["open"] * 8),
+    )
     start = valve.with_overrides(x_shift_mm=3.0, psi_per_mm=1.5, c_i=3.5, s_inf=0.4)
     res = fit(start, data, ("x_shift_mm", "psi_per_mm", "c_i", "s_inf"))
     for name in ("x_shift_mm", "psi_per_mm", "c_i", "s_inf"):
@@ -93,10 +96,10 @@ def test_example_data_is_labelled_and_fits_the_power_law():
     text = EXAMPLE_CSV.read_text()
     assert "GENERATED" in text and "0.032" in text and "1.68" in text
     data = load_csv(EXAMPLE_CSV)
-    assert np.allclose(data.dp_kpa, 0.032 * data.q_slpm ** 1.68, atol=1e-4)
+    assert np.allclose(data.dp_kpa, 0.032 * data.q_slpm**1.68, atol=1e-4)
     res = fit_open_conductance(preset("initial"), data)
     # Eq. 13 cannot follow a power law exactly; within 1 kPa over 7..73 kPa is what Fig. 6 shows
-    assert res.rms_kpa < 1.0 and res.n_skipped == 1   # the 20 SLPM point lies below p-_snap
+    assert res.rms_kpa < 1.0 and res.n_skipped == 1  # the 20 SLPM point lies below p-_snap
 
 
 def test_load_csv_rejects_missing_columns(tmp_path):
@@ -129,14 +132,17 @@ def test_mode_map_of_both_designs_confirmed_by_transients():
 def test_hopf_in_q_in_is_where_the_equilibrium_changes_stability():
     from analog.analysis.bifurcation import hopf_points
     from analog.analysis.equilibria import equilibria as eqs_of
+
     system = ValveSystem(preset("initial"), 1.0)
     points = hopf_points(system, "qin", np.linspace(1.0, 40.0, 5))
     assert points
     for h in points:
         e = min(eqs_of(ValveSystem(system.valve, h.q_slpm)), key=lambda e: abs(e.x_mm - h.x_mm))
         assert abs(e.trace) < 1e-6 * abs(e.det) ** 0.5 and e.det > 0
-        near = [min(eqs_of(ValveSystem(system.valve, h.q_slpm * f)), key=lambda e: abs(e.x_mm - h.x_mm))
-                for f in (1 - 1e-4, 1 + 1e-4)]
+        near = [
+            min(eqs_of(ValveSystem(system.valve, h.q_slpm * f)), key=lambda e: abs(e.x_mm - h.x_mm))
+            for f in (1 - 1e-4, 1 + 1e-4)
+        ]
         assert near[0].stable != near[1].stable
 
 
@@ -155,6 +161,7 @@ def test_full_mode_map_confirmed_by_transients():
 def test_shipped_example_data_is_what_its_header_says():
     # the example CSV is labelled as generated from dp = 0.032 Q^1.68: regenerate and compare
     from analog.analysis.fitting import EXAMPLE_CSV, load_csv, power_law_data
+
     data = load_csv(EXAMPLE_CSV)
     again = power_law_data(data.q_slpm)
     np.testing.assert_allclose(data.dp_kpa, again.dp_kpa, rtol=0, atol=0.5e-4)  # rounded to 1e-4 kPa

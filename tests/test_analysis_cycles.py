@@ -50,7 +50,7 @@ def test_initial_cycle_is_the_papers_relaxation_oscillation(cycles_by_case):
     snap = spring_extrema(system.valve, ph.CLOSED)
     assert snap.p_max_kpa < c.dp_max_kpa < 1.1 * snap.p_max_kpa
     assert c.dp_min_kpa < snap.p_min_kpa
-    assert abs(c.multiplier) < 1e-3      # strongly attracting (noise-level P')
+    assert abs(c.multiplier) < 1e-3  # strongly attracting (noise-level P')
 
 
 @pytest.mark.parametrize("backend", ["spice", "scipy"])

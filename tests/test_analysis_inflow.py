@@ -66,8 +66,22 @@ def test_oscillation_ends_just_past_the_q_minus_fold_on_a_saddle_loop():
 
 
 def test_cli_inflow_json_and_figure(tmp_path, capsys):
-    argv = ["analyze", "inflow", "--model", "modified", "--qmin", "15", "--qmax", "25", "--n", "3",
-            "--no-refine", "--json", "--out", str(tmp_path)]
+    argv = [
+        "analyze",
+        "inflow",
+        "--model",
+        "modified",
+        "--qmin",
+        "15",
+        "--qmax",
+        "25",
+        "--n",
+        "3",
+        "--no-refine",
+        "--json",
+        "--out",
+        str(tmp_path),
+    ]
     assert main(argv) == 0
     out = json.loads(capsys.readouterr().out)
     assert [r["oscillation"] for r in out["rows"]] == [True, True, False]

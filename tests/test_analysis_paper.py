@@ -42,9 +42,12 @@ def test_b_min_eq35_matches_paper_and_separates_stability():
     # Eq. 35 as printed, evaluated with the rendered physics at the same equilibrium
     fns = ValveFunctions(system.valve)
     x = rep.equilibrium.x_mm
-    printed = -(2 * system.valve.area_mm2 * system.c0 / fns.conductance(x)) \
-        * fns.spring_pressure_slope(x) * math.sqrt(fns.spring_pressure_kpa(x))
-    assert rep.b_min == pytest.approx(float(printed), rel=1e-6)   # regularised root: eps^2/dp^2
+    printed = (
+        -(2 * system.valve.area_mm2 * system.c0 / fns.conductance(x))
+        * fns.spring_pressure_slope(x)
+        * math.sqrt(fns.spring_pressure_kpa(x))
+    )
+    assert rep.b_min == pytest.approx(float(printed), rel=1e-6)  # regularised root: eps^2/dp^2
     # the damping of Eq. 35 is where the equilibrium turns stable (Fig. 8: b2 unstable, b3 stable)
     below = equilibria(ValveSystem(initial(damping=rep.b_min * 0.99), 15.0))[0]
     above = equilibria(ValveSystem(initial(damping=rep.b_min * 1.01), 15.0))[0]
@@ -57,8 +60,8 @@ def test_initial_model_supercritical_hopf_where_the_cycle_vanishes():
     assert len(hopf) == 1
     h = hopf[0]
     b_min = regulation_damping(base).b_min
-    assert h.value == pytest.approx(b_min, rel=1e-8)    # Eq. 35 is tr J = 0
-    assert h.kind == "supercritical" and h.l1 < 0        # Sec. 4.3: supercritical
+    assert h.value == pytest.approx(b_min, rel=1e-8)  # Eq. 35 is tr J = 0
+    assert h.kind == "supercritical" and h.l1 < 0  # Sec. 4.3: supercritical
     # a supercritical Hopf cycle has amplitude^2 proportional to b_H - b: the cycle shrinks to
     # nothing at the Hopf point. Fit amplitude^2 at two dampings below and extrapolate to zero.
     amps = {}
@@ -67,7 +70,7 @@ def test_initial_model_supercritical_hopf_where_the_cycle_vanishes():
         assert len(cycles) == 1 and cycles[0].stable
         amps[b] = 0.5 * (cycles[0].dp_max_kpa - cycles[0].dp_min_kpa)
     (b1, a1), (b2, a2) = sorted(amps.items())
-    b_zero = b2 + a2 ** 2 * (b2 - b1) / (a1 ** 2 - a2 ** 2)
+    b_zero = b2 + a2**2 * (b2 - b1) / (a1**2 - a2**2)
     # 1 N s/mm: the square-root law holds to second order in the amplitude (a few kPa here)
     assert b_zero == pytest.approx(h.value, abs=1.0)
     # above the Hopf point: no cycle, stable equilibrium (Fig. 9A, green)

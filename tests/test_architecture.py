@@ -45,7 +45,7 @@ def _imports(name: str, path: Path, known: set[str]) -> set[str]:
 def _layer(module: str) -> int:
     parts = module.split(".")
     if len(parts) < 2:
-        return -1   # analog/__init__: the version only
+        return -1  # analog/__init__: the version only
     return LAYERS.index(parts[1])
 
 
@@ -60,8 +60,12 @@ def test_every_module_sits_in_a_layer():
 
 
 def test_no_module_imports_from_a_layer_above_it():
-    bad = [f"{m} ({LAYERS[_layer(m)]}) imports {d} ({LAYERS[_layer(d)]})"
-           for m, deps in _graph().items() for d in deps if _layer(m) >= 0 and _layer(d) > _layer(m)]
+    bad = [
+        f"{m} ({LAYERS[_layer(m)]}) imports {d} ({LAYERS[_layer(d)]})"
+        for m, deps in _graph().items()
+        for d in deps
+        if _layer(m) >= 0 and _layer(d) > _layer(m)
+    ]
     assert bad == [], "\n".join(bad)
 
 
@@ -69,7 +73,7 @@ def test_no_import_circles():
     graph = _graph()
     index, low, stack, on_stack, cycles = {}, {}, [], set(), []
 
-    def visit(v):   # Tarjan's strongly connected components
+    def visit(v):  # Tarjan's strongly connected components
         index[v] = low[v] = len(index)
         stack.append(v)
         on_stack.add(v)

@@ -22,8 +22,13 @@ def radau_reference():
     """Radau at rtol = atol = 1e-10 (the studied tolerances are 1e-5 and 1e-7)."""
     out = {}
     for name, (system, start) in CASES.items():
-        r = simulate_valve(system, start_state(system, start), REF_DURATION, "scipy",
-                     settings={"scipy": ScipySettings("Radau", rtol=1e-10, atol=1e-10)}).raise_for_status()
+        r = simulate_valve(
+            system,
+            start_state(system, start),
+            REF_DURATION,
+            "scipy",
+            settings={"scipy": ScipySettings("Radau", rtol=1e-10, atol=1e-10)},
+        ).raise_for_status()
         out[name] = compute_metrics(r, system.valve, *REF_WINDOW)
     return out
 
@@ -33,8 +38,13 @@ def radau_reference():
 @pytest.mark.parametrize("rtol", [1e-5, 1e-7])
 def test_scipy_period_error_in_units_of_rtol(radau_reference, case, method, rtol):
     system, start = CASES[case]
-    r = simulate_valve(system, start_state(system, start), REF_DURATION, "scipy",
-                 settings={"scipy": ScipySettings(method, rtol=rtol, atol=rtol * 1e-2)}).raise_for_status()
+    r = simulate_valve(
+        system,
+        start_state(system, start),
+        REF_DURATION,
+        "scipy",
+        settings={"scipy": ScipySettings(method, rtol=rtol, atol=rtol * 1e-2)},
+    ).raise_for_status()
     m, ref = compute_metrics(r, system.valve, *REF_WINDOW), radau_reference[case]
     assert m.mode == ref.mode == "oscillation"
     # Period: a clean invariant of the cycle. Global error stays within 10 rtol (measured <= 5).
@@ -46,17 +56,18 @@ def test_scipy_period_error_in_units_of_rtol(radau_reference, case, method, rtol
 
 
 # ngspice vs scipy. Tolerances, and why:
-PERIOD_REL = 2e-3   # gear order 2 at TMAX = 1 ms against a 1e-8 scipy run; measured 1e-4 to 7e-4
-PEAK_REL = 2e-3     # same source of error; measured 6e-5 to 7e-4
-TROUGH_ABS = 0.05   # kPa; the trough (1.7 or 4.7 kPa) is shallow, measured 3e-3 kPa
+PERIOD_REL = 2e-3  # gear order 2 at TMAX = 1 ms against a 1e-8 scipy run; measured 1e-4 to 7e-4
+PEAK_REL = 2e-3  # same source of error; measured 6e-5 to 7e-4
+TROUGH_ABS = 0.05  # kPa; the trough (1.7 or 4.7 kPa) is shallow, measured 3e-3 kPa
 EQUILIBRIUM_ABS = 1e-4  # kPa and mm; a settled node is integrated exactly, measured 1e-10
 
 
 def _both(system, start, duration=30.0):
     x0 = start_state(system, start)
     spice = simulate_valve(system, x0, duration, "spice", {"spice": SpiceSettings()}).raise_for_status()
-    scipy = simulate_valve(system, x0, duration, "scipy",
-                           {"scipy": ScipySettings("LSODA", 1e-8, 1e-10)}).raise_for_status()
+    scipy = simulate_valve(
+        system, x0, duration, "scipy", {"scipy": ScipySettings("LSODA", 1e-8, 1e-10)}
+    ).raise_for_status()
     return [compute_metrics(r, system.valve) for r in (spice, scipy)]
 
 
@@ -78,6 +89,7 @@ def test_modified_model_regulates_from_the_equilibrium_start_in_both_back_ends()
     # The coexistence of the paper: same valve, same Q_in = 15, b = 20; only the start differs.
     system = ValveSystem(preset("modified", damping=20), 15.0)
     from analog.analysis.equilibria import stable_open_equilibrium
+
     eq = stable_open_equilibrium(system)
     sp_, sc = _both(system, "equilibrium")
     for m in (sp_, sc):
@@ -91,6 +103,7 @@ def test_modified_model_regulates_from_the_equilibrium_start_in_both_back_ends()
 @pytest.mark.spice
 def test_results_share_one_shape_and_flows_agree_with_the_physics():
     from analog.model.numeric import ValveFunctions
+
     system = ValveSystem(preset("initial", damping=20), 4.0)
     x0 = start_state(system, "closed")
     for backend in ("spice", "scipy"):

@@ -21,31 +21,78 @@ from analog.studies.sweep import SingleValveCase, parse_axis
 
 #: Few examples per property: each CLI example builds a netlist (sympy rendering, ~10 ms).
 #: No "explain" phase: it imports modules that warn, and warnings are errors here.
-FEW = settings(max_examples=40, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture],
-               phases=[Phase.explicit, Phase.reuse, Phase.generate, Phase.shrink])
+FEW = settings(
+    max_examples=40,
+    deadline=None,
+    suppress_health_check=[HealthCheck.function_scoped_fixture],
+    phases=[Phase.explicit, Phase.reuse, Phase.generate, Phase.shrink],
+)
 
 #: Anything a user or a file could hand over in place of a number.
 ANY_VALUE = st.one_of(
-    st.floats(allow_nan=True, allow_infinity=True), st.integers(min_value=-10**30, max_value=10**30),
+    st.floats(allow_nan=True, allow_infinity=True),
+    st.integers(min_value=-(10**30), max_value=10**30),
     st.sampled_from([0, -0.0, 1e-320, 1e308, -1e308, True, False, None, "1", "", "nan", [1.0], {}]),
-    st.text(max_size=12))
+    st.text(max_size=12),
+)
 #: Text in place of a number on the command line: numbers, words, control characters.
 NUMBER_TEXT = st.one_of(
     st.floats(allow_nan=True, allow_infinity=True).map(repr),
-    st.sampled_from(["nan", "inf", "-inf", "1e400", "-1e400", "", " ", "0", "-0", "-1", "2", "1e-320", "1,5", "0x10",
-                     "1\n.control", "4; shell ls", "1e308", "-1e308"]),
-    st.text(max_size=10))
+    st.sampled_from(
+        [
+            "nan",
+            "inf",
+            "-inf",
+            "1e400",
+            "-1e400",
+            "",
+            " ",
+            "0",
+            "-0",
+            "-1",
+            "2",
+            "1e-320",
+            "1,5",
+            "0x10",
+            "1\n.control",
+            "4; shell ls",
+            "1e308",
+            "-1e308",
+        ]
+    ),
+    st.text(max_size=10),
+)
 
 #: Command-line flag -> the field its message must name (argparse names the flag itself).
-NUMERIC_FLAGS = {"--qin": "q_in_slpm", "--damping": "damping", "--rho": "rho", "--c0": "c0",
-                 "--duration": "duration", "--dp0": "dp0_kpa", "--x0": "x0_mm", "--reltol": "reltol",
-                 "--tstep": "tstep_s", "--tmax": "tmax_s", "--rtol": "rtol", "--atol": "atol"}
+NUMERIC_FLAGS = {
+    "--qin": "q_in_slpm",
+    "--damping": "damping",
+    "--rho": "rho",
+    "--c0": "c0",
+    "--duration": "duration",
+    "--dp0": "dp0_kpa",
+    "--x0": "x0_mm",
+    "--reltol": "reltol",
+    "--tstep": "tstep_s",
+    "--tmax": "tmax_s",
+    "--rtol": "rtol",
+    "--atol": "atol",
+}
 #: What each flag allows (the documented ranges): an accepted value must lie inside.
-ALLOWED = {"--qin": lambda v: v >= 0, "--damping": lambda v: v > 0, "--rho": lambda v: 0 <= v <= 1,
-           "--c0": lambda v: v > 0, "--duration": lambda v: v > 0, "--dp0": lambda v: v >= -P_ATM_KPA,
-           "--x0": lambda v: INITIAL.travel_mm[0] <= v <= INITIAL.travel_mm[1], "--reltol": lambda v: 0 < v < 1,
-           "--tstep": lambda v: v > 0,
-           "--tmax": lambda v: v > 0, "--rtol": lambda v: 0 < v < 1, "--atol": lambda v: v > 0}
+ALLOWED = {
+    "--qin": lambda v: v >= 0,
+    "--damping": lambda v: v > 0,
+    "--rho": lambda v: 0 <= v <= 1,
+    "--c0": lambda v: v > 0,
+    "--duration": lambda v: v > 0,
+    "--dp0": lambda v: v >= -P_ATM_KPA,
+    "--x0": lambda v: INITIAL.travel_mm[0] <= v <= INITIAL.travel_mm[1],
+    "--reltol": lambda v: 0 < v < 1,
+    "--tstep": lambda v: v > 0,
+    "--tmax": lambda v: v > 0,
+    "--rtol": lambda v: 0 < v < 1,
+    "--atol": lambda v: v > 0,
+}
 VALVE_FIELDS = [f.name for f in fields(ValveParams)]
 
 
@@ -80,8 +127,10 @@ def test_valve_fields_are_accepted_finite_or_refused_by_name(name, value, model)
 
 
 @FEW
-@given(name=st.sampled_from(["reltol", "abstol", "vntol", "chgtol", "tstep_s", "tmax_s", "method", "maxord"]),
-       value=st.one_of(ANY_VALUE, st.sampled_from(SPICE_METHODS)))
+@given(
+    name=st.sampled_from(["reltol", "abstol", "vntol", "chgtol", "tstep_s", "tmax_s", "method", "maxord"]),
+    value=st.one_of(ANY_VALUE, st.sampled_from(SPICE_METHODS)),
+)
 def test_spice_settings_refuse_by_name(name, value):
     try:
         s = SpiceSettings(**{name: value})
@@ -94,8 +143,10 @@ def test_spice_settings_refuse_by_name(name, value):
 
 
 @FEW
-@given(name=st.sampled_from(["method", "rtol", "atol", "max_step_s"]),
-       value=st.one_of(ANY_VALUE, st.sampled_from(SCIPY_METHODS)))
+@given(
+    name=st.sampled_from(["method", "rtol", "atol", "max_step_s"]),
+    value=st.one_of(ANY_VALUE, st.sampled_from(SCIPY_METHODS)),
+)
 def test_scipy_settings_refuse_by_name(name, value):
     try:
         s = ScipySettings(**{name: value})
@@ -152,13 +203,20 @@ def test_grid_specs_parse_to_finite_values_or_name_the_axis(text):
     assert name == text.partition("=")[0].strip()
 
 
-@pytest.mark.parametrize("field, value, named, words", [
-    ("model", "initiall", "model", "unknown preset"), ("start", "open", "start", "'closed' or 'equilibrium'"),
-    ("backend", "ngspice", "backend", "expected one of"), ("duration_s", -1.0, "duration_s", "must be > 0"),
-    ("duration_s", float("inf"), "duration_s", "finite"), ("q_in_slpm", -4.0, "q_in_slpm", ">= 0"),
-    ("c0", 0.0, "c0", "> 0"), ("dp0_kpa", float("nan"), "dp0_kpa", "finite"),
-    ("overrides", (("dampin", 1.0),), "dampin", "unknown valve parameter"),
-])
+@pytest.mark.parametrize(
+    "field, value, named, words",
+    [
+        ("model", "initiall", "model", "unknown preset"),
+        ("start", "open", "start", "'closed' or 'equilibrium'"),
+        ("backend", "ngspice", "backend", "expected one of"),
+        ("duration_s", -1.0, "duration_s", "must be > 0"),
+        ("duration_s", float("inf"), "duration_s", "finite"),
+        ("q_in_slpm", -4.0, "q_in_slpm", ">= 0"),
+        ("c0", 0.0, "c0", "> 0"),
+        ("dp0_kpa", float("nan"), "dp0_kpa", "finite"),
+        ("overrides", (("dampin", 1.0),), "dampin", "unknown valve parameter"),
+    ],
+)
 def test_sweep_case_fields_are_checked_where_they_enter(field, value, named, words):
     with pytest.raises(ParameterError, match=words) as info:
         SingleValveCase(**{field: value})
@@ -207,22 +265,27 @@ def test_set_damping_is_not_silently_replaced_by_the_default(capsys):
 def test_out_that_is_a_file_is_refused_and_left_alone(tmp_path, capsys):
     victim = tmp_path / "results.txt"
     victim.write_text("precious\n")
-    for argv in (["simulate", "--backend", "scipy", "--duration", "1", "--out", str(victim)],
-                 ["sweep", "--grid", "damping=20", "--out", str(victim)]):
+    for argv in (
+        ["simulate", "--backend", "scipy", "--duration", "1", "--out", str(victim)],
+        ["sweep", "--grid", "damping=20", "--out", str(victim)],
+    ):
         with pytest.raises(SystemExit) as info:
             main(argv)
         assert info.value.code == 2 and "--out" in capsys.readouterr().err
     assert victim.read_text() == "precious\n"
 
 
-@pytest.mark.parametrize("argv, field", [
-    (["analyze", "modes", "--qmin", "10", "--qmax", "5"], "qmin/qmax"),
-    (["analyze", "modes", "--n", "1"], "n:"),
-    (["analyze", "bifurcation", "--n", "0"], "n:"),
-    (["analyze", "bifurcation", "--from", "100", "--to", "10"], "from/to"),
-    (["analyze", "inflow", "--qmin", "10", "--qmax", "5"], "qmin/qmax"),
-    (["analyze", "inflow", "--n", "1"], "n:"),
-])
+@pytest.mark.parametrize(
+    "argv, field",
+    [
+        (["analyze", "modes", "--qmin", "10", "--qmax", "5"], "qmin/qmax"),
+        (["analyze", "modes", "--n", "1"], "n:"),
+        (["analyze", "bifurcation", "--n", "0"], "n:"),
+        (["analyze", "bifurcation", "--from", "100", "--to", "10"], "from/to"),
+        (["analyze", "inflow", "--qmin", "10", "--qmax", "5"], "qmin/qmax"),
+        (["analyze", "inflow", "--n", "1"], "n:"),
+    ],
+)
 def test_reversed_or_empty_ranges_are_refused(argv, field, capsys):
     assert main(argv) == 2
     err = capsys.readouterr().err.strip().splitlines()
@@ -236,11 +299,13 @@ def test_version(capsys):
 
 
 def test_an_argparse_error_is_one_line():
-    proc = subprocess.run([sys.executable, "-m", "analog.cli.main", "simulate", "--qin=-4"], capture_output=True,
-                          text=True, timeout=120)
+    proc = subprocess.run(
+        [sys.executable, "-m", "analog.cli.main", "simulate", "--qin=-4"], capture_output=True, text=True, timeout=120
+    )
     assert proc.returncode == 2
     assert proc.stderr.strip().splitlines() == [
-        "analog simulate: error: argument --qin: must be >= 0, got '-4' (see analog simulate --help)"]
+        "analog simulate: error: argument --qin: must be >= 0, got '-4' (see analog simulate --help)"
+    ]
 
 
 def test_a_parameter_given_twice_is_refused(capsys):
@@ -258,6 +323,7 @@ def test_a_circuit_parameter_name_without_its_element_is_refused_with_an_example
     # the message's example names the circuit's first valve (it once called the valves property)
     from analog.circuit.parameters import split_name
     from analog.scenes.scene import load_scene
+
     circuit = load_scene("pinch-damping").circuit
     valve = circuit.valves[0].name
     with pytest.raises(ParameterError, match=rf"param: expected ELEMENT__FIELD \(e\.g\. {valve}__damping\)"):

@@ -29,6 +29,7 @@ def _scipy_mode(dp0, x0):
     """The mode a scipy transient from (dp0 kPa, x0 mm) ends in (metrics over its last half)."""
     from analog.backends.simulate import simulate_valve
     from analog.results.metrics import compute_metrics
+
     run = simulate_valve(FIG13, InitialState(float(dp0), float(x0)), 12.0, "scipy")
     assert run.ok, run.message
     return compute_metrics(run, FIG13.valve).mode
@@ -54,7 +55,7 @@ def test_fig13_map_has_regulation_and_oscillation(fig13_map):
     assert all(a.cells > 0 for a in res.attractors)
     assert not np.any(res.cells == FAILED) and not np.any(res.cells == UNSETTLED)
     cyc = next(a for a in res.attractors if a.kind == "cycle")
-    stable = res.stable_cycle   # the scipy Poincare analysis of analysis.cycles
+    stable = res.stable_cycle  # the scipy Poincare analysis of analysis.cycles
     assert cyc.period_s == pytest.approx(stable.period_s, rel=1e-3)
     assert cyc.dp_max_kpa[0] == pytest.approx(stable.dp_max_kpa, rel=1e-3)
 
@@ -85,6 +86,7 @@ def test_separatrix_bounds_the_regulation_basin(fig13_map):
     """Inside the unstable limit cycle (the separatrix) every cell regulates, outside it every
     cell oscillates (cells within 0.3 grid steps of the cycle aside)."""
     from matplotlib.path import Path
+
     res = fig13_map
     sep = res.separatrix
     assert sep is not None and not sep.stable and sep.sliding
@@ -101,21 +103,31 @@ def test_separatrix_bounds_the_regulation_basin(fig13_map):
 
 
 def _cli(*args):
-    return subprocess.run([sys.executable, "-m", "analog.cli.main", "analyze", "basins", *args],
-                          capture_output=True, text=True, timeout=300)
+    return subprocess.run(
+        [sys.executable, "-m", "analog.cli.main", "analyze", "basins", *args],
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
 
 
-@pytest.mark.parametrize("args, needle", [
-    (["--x", "q0=0:90:10", "--y", "x0=-9:9:10"], "--x: the single valve's start variables are dp0"),
-    (["--x", "dp0=0:90:1", "--y", "x0=-9:9:10"], "--x: N must be a whole number in 2..1000"),
-    (["--x", "dp0=0:90:1001", "--y", "x0=-9:9:10"], "--x: N must be a whole number in 2..1000"),
-    (["--x", "dp0=0:90:10", "--y", "x0=5:5:10"], "--y: LO must be below HI"),
-    (["--x", "dp0=-200:90:10", "--y", "x0=-9:9:10"], "below vacuum"),
-    (["--x", "dp0=0:90:10", "--y", "x0=-30:9:10"], "leaves the dome's travel"),
-    (["--x", "dp0=0:90", "--y", "x0=-9:9:10"], "--x: expected VAR=LO:HI:N"),
-    (["sequencer", "--x", "p(nowhere)=0:50:5", "--y", "x(v1)=-9:0:5"], "--x: the circuit has no state 'p(nowhere)'"),
-    (["sequencer", "--x", "p(chamber)=0:50:5", "--y", "x(v1)=-9:0:5", "--qin", "3"], "--qin: not applicable"),
-])
+@pytest.mark.parametrize(
+    "args, needle",
+    [
+        (["--x", "q0=0:90:10", "--y", "x0=-9:9:10"], "--x: the single valve's start variables are dp0"),
+        (["--x", "dp0=0:90:1", "--y", "x0=-9:9:10"], "--x: N must be a whole number in 2..1000"),
+        (["--x", "dp0=0:90:1001", "--y", "x0=-9:9:10"], "--x: N must be a whole number in 2..1000"),
+        (["--x", "dp0=0:90:10", "--y", "x0=5:5:10"], "--y: LO must be below HI"),
+        (["--x", "dp0=-200:90:10", "--y", "x0=-9:9:10"], "below vacuum"),
+        (["--x", "dp0=0:90:10", "--y", "x0=-30:9:10"], "leaves the dome's travel"),
+        (["--x", "dp0=0:90", "--y", "x0=-9:9:10"], "--x: expected VAR=LO:HI:N"),
+        (
+            ["sequencer", "--x", "p(nowhere)=0:50:5", "--y", "x(v1)=-9:0:5"],
+            "--x: the circuit has no state 'p(nowhere)'",
+        ),
+        (["sequencer", "--x", "p(chamber)=0:50:5", "--y", "x(v1)=-9:0:5", "--qin", "3"], "--qin: not applicable"),
+    ],
+)
 def test_bad_input_is_one_line_and_exit_2(args, needle, tmp_path):
     out = tmp_path / "out"
     r = _cli(*args, "--out", str(out))
@@ -127,8 +139,20 @@ def test_bad_input_is_one_line_and_exit_2(args, needle, tmp_path):
 @pytest.mark.compiled
 def test_cli_writes_json_and_png(tmp_path):
     out = tmp_path / "map"
-    r = _cli("--model", "modified", "--qin", "15", "--x", "dp0=10:80:4", "--y", "x0=-6:6:3", "--no-separatrix",
-             "--out", str(out), "--json")
+    r = _cli(
+        "--model",
+        "modified",
+        "--qin",
+        "15",
+        "--x",
+        "dp0=10:80:4",
+        "--y",
+        "x0=-6:6:3",
+        "--no-separatrix",
+        "--out",
+        str(out),
+        "--json",
+    )
     assert r.returncode == 0, r.stderr
     printed = json.loads(r.stdout)
     saved = json.loads((out / "basins.json").read_text())
@@ -142,9 +166,28 @@ def test_cli_writes_json_and_png(tmp_path):
 @pytest.mark.compiled
 def test_ctrl_c_exits_130_and_writes_nothing(tmp_path):
     out = tmp_path / "map"
-    proc = subprocess.Popen([sys.executable, "-m", "analog.cli.main", "analyze", "basins", "--model", "modified",
-                             "--qin", "15", "--x", "dp0=0:90:1000", "--y", "x0=-9.2:12.9:1000", "--out", str(out)],
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    proc = subprocess.Popen(
+        [
+            sys.executable,
+            "-m",
+            "analog.cli.main",
+            "analyze",
+            "basins",
+            "--model",
+            "modified",
+            "--qin",
+            "15",
+            "--x",
+            "dp0=0:90:1000",
+            "--y",
+            "x0=-9.2:12.9:1000",
+            "--out",
+            str(out),
+        ],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
     # imports, loading the compiled code, the steady states (on a loaded machine the imports alone
     # took 15 s); the map of a million cells then runs for minutes
     time.sleep(45)
@@ -166,9 +209,15 @@ def test_circuit_map_tells_attractors_apart_by_state():
     from analog.backends.ode.assemble import assemble
     from analog.backends.simulate import simulate
     from analog.scenes.scene import load_scene
+
     scene = load_scene("sequencer")
-    res = basins(scene.circuit, Axis("p(chamber)", 0.0, 80.0, 5), Axis("x(v1)", -9.2, 9.2, 4, "y"),
-                 scene.duration_s, scene.duration_s)
+    res = basins(
+        scene.circuit,
+        Axis("p(chamber)", 0.0, 80.0, 5),
+        Axis("x(v1)", -9.2, 9.2, 4, "y"),
+        scene.duration_s,
+        scene.duration_s,
+    )
     assert res.valve_names == ("v1", "v2")
     assert all(len(a.modes) == 2 for a in res.attractors)
     assert not np.any(res.cells == FAILED)
@@ -176,13 +225,18 @@ def test_circuit_map_tells_attractors_apart_by_state():
     names = list(res.state_names)
     y_start = assemble(scene.circuit).y0.copy()
     from analog.results.metrics import compute_metrics
+
     for k, a in enumerate(res.attractors):
         cells = [(i, j) for (i, j), c in np.ndenumerate(res.cells) if c == k][:2]
         for i, j in cells:
             y = y_start.copy()
             y[names.index("p(chamber)")], y[names.index("x(v1)")] = xs[j], ys[i]
-            run = simulate(started_at(scene.circuit, names, y), 2 * scene.duration_s, "scipy",
-                           saves=sorted(set(scene.circuit.default_saves()) | set(names)))
+            run = simulate(
+                started_at(scene.circuit, names, y),
+                2 * scene.duration_s,
+                "scipy",
+                saves=sorted(set(scene.circuit.default_saves()) | set(names)),
+            )
             assert run.ok, run.message
             if a.kind == "steady":
                 end = np.array([run.traces[n][-1] for n in names])
@@ -190,6 +244,7 @@ def test_circuit_map_tells_attractors_apart_by_state():
                 gap = np.abs(end - np.array(a.state))
                 assert np.all(gap[is_p] < 10 * AT_KPA) and np.all(gap[~is_p] < 10 * AT_MM), (xs[j], ys[i], end)
             else:
-                modes = tuple(compute_metrics(run.valve(v),
-                                              scene.circuit.element(v).valve).mode for v in res.valve_names)
+                modes = tuple(
+                    compute_metrics(run.valve(v), scene.circuit.element(v).valve).mode for v in res.valve_names
+                )
                 assert modes == a.modes, (xs[j], ys[i], modes, a)

@@ -40,8 +40,15 @@ def test_single_valve_steady_states_are_the_equilibria_of_eq_19(model, q_in):
 def _series(model: str, q_in: float) -> Circuit:
     """Flow source -> chamber c1 -> valve v1 -> chamber c2 -> valve v2 -> atm, both at rest."""
     v = preset(model)
-    return Circuit((FlowSource("qin", "c1", Profile.constant(q_in)), Chamber("c1", "c1", 0.06),
-                    Valve("v1", "c1", "c2", v), Chamber("c2", "c2", 0.06), Valve("v2", "c2", "atm", v)))
+    return Circuit(
+        (
+            FlowSource("qin", "c1", Profile.constant(q_in)),
+            Chamber("c1", "c1", 0.06),
+            Valve("v1", "c1", "c2", v),
+            Chamber("c2", "c2", 0.06),
+            Valve("v2", "c2", "atm", v),
+        )
+    )
 
 
 def _single_x(model: str, q_in: float, mode: str) -> float:
@@ -71,8 +78,9 @@ def test_two_modified_valves_in_series_regulate_stably_yet_oscillate_from_rest()
     assert len(res.states) == 1
     s = res.states[0]
     assert s.stable and s.modes == ("regulation", "regulation")
-    assert dict(zip(res.state_names, s.y))["x(v1)"] == pytest.approx(_single_x("modified", 10.0, "regulation"),
-                                                                     abs=1e-9)
+    assert dict(zip(res.state_names, s.y))["x(v1)"] == pytest.approx(
+        _single_x("modified", 10.0, "regulation"), abs=1e-9
+    )
     (beside,) = res.beside
     assert beside.verdict == "at" and beside.modes == ("regulation", "regulation")
     assert beside.distance_kpa < 1e-6 and beside.distance_mm < 1e-6
@@ -103,23 +111,29 @@ def test_the_sequencer_has_only_an_unstable_steady_state_and_oscillates():
 @pytest.mark.compiled
 def test_the_cli_reports_a_netlist_circuit_in_json(capsys):
     import json
-    assert main(["analyze", "stability", str(ROOT / "netlists/scenes/pinch-tube.cir"), "--backend", "compiled",
-                 "--json"]) == 0
+
+    assert (
+        main(["analyze", "stability", str(ROOT / "netlists/scenes/pinch-tube.cir"), "--backend", "compiled", "--json"])
+        == 0
+    )
     out = json.loads(capsys.readouterr().out)
     (s,) = out["steady_states"]
     assert s["stable"] and s["modes"] == {"valve": "regulation"}
     assert out["transient"]["verdict"] == "at" and "cannot prove" in out["note"]
 
 
-@pytest.mark.parametrize("argv, names", [
-    (["analyze", "equilibria", "no-such-scene"], "no-such-scene"),
-    (["analyze", "equilibria", "sequencer", "--qin", "5"], "--qin"),
-    (["analyze", "stability", "sequencer", "--psi", "3"], "--psi"),
-    (["analyze", "stability", "--backend", "compiled"], "--backend"),
-    (["analyze", "equilibria", "--confirm"], "--confirm"),
-    (["analyze", "equilibria", "sequencer", "--at", "-1"], "--at"),
-    (["analyze", "equilibria", "missing.cir"], "missing.cir"),
-])
+@pytest.mark.parametrize(
+    "argv, names",
+    [
+        (["analyze", "equilibria", "no-such-scene"], "no-such-scene"),
+        (["analyze", "equilibria", "sequencer", "--qin", "5"], "--qin"),
+        (["analyze", "stability", "sequencer", "--psi", "3"], "--psi"),
+        (["analyze", "stability", "--backend", "compiled"], "--backend"),
+        (["analyze", "equilibria", "--confirm"], "--confirm"),
+        (["analyze", "equilibria", "sequencer", "--at", "-1"], "--at"),
+        (["analyze", "equilibria", "missing.cir"], "missing.cir"),
+    ],
+)
 def test_bad_circuit_input_exits_2_with_one_line(argv, names, capsys):
     try:
         rc = main(argv)

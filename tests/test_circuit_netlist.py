@@ -6,7 +6,7 @@ import re
 import pytest
 
 from analog.model import physics as ph
-from analog.circuit import (Bellows, Chamber, Circuit, FlowSource, Orifice, Pinch, PressureSource, Profile, Tube, Valve)
+from analog.circuit import Bellows, Chamber, Circuit, FlowSource, Orifice, Pinch, PressureSource, Profile, Tube, Valve
 from analog.backends.spice.library import LIBRARY_FILE, controlled_valve_subcircuit, element_library
 from analog.scenes.scene import load_scene
 from analog.backends.spice.library import NETLIST_DIR, valve_subcircuit
@@ -16,8 +16,13 @@ from analog.model.params import MODIFIED, ParameterError, preset
 
 def _single(valve=None, **valve_kw):
     v = valve or preset("initial")
-    return Circuit((FlowSource("qin", "chamber", Profile.constant(4.0)), Chamber("c0", "chamber", 0.06),
-                    Valve("valve", "chamber", "atm", v, **valve_kw)))
+    return Circuit(
+        (
+            FlowSource("qin", "chamber", Profile.constant(4.0)),
+            Chamber("c0", "chamber", 0.06),
+            Valve("valve", "chamber", "atm", v, **valve_kw),
+        )
+    )
 
 
 def _element_lines(netlist: str) -> list[str]:
@@ -43,7 +48,7 @@ def test_free_venting_valve_has_no_outlet_node_and_constant_inflow_is_dc():
         "sinf=0.7 bdamp=20 rho=0 sqeps=0.001 x0=-9.2",
     ]
     assert "PWL" not in text and "valve_modified" not in text and "orifice" not in text
-    assert "V(inlet,outlet)" not in text   # the _vent form reads V(inlet): no derivative w.r.t. ground
+    assert "V(inlet,outlet)" not in text  # the _vent form reads V(inlet): no derivative w.r.t. ground
     assert text.count(".subckt") == 1
 
 
@@ -83,8 +88,9 @@ def test_controlled_variant_is_the_plain_dome_law_with_bdamp_as_a_port():
     assert variant["Bdome"].replace("V(bctl)", damping) == plain["Bdome"]
     assert variant["Bflow"] == plain["Bflow"]
     params = [ln for ln in valve_subcircuit(MODIFIED).splitlines() if ln.startswith(".param")]
-    assert params and params == [ln for ln in controlled_valve_subcircuit(MODIFIED, True, True).splitlines()
-                                 if ln.startswith(".param")]   # bdamp is never folded into a constant
+    assert params and params == [
+        ln for ln in controlled_valve_subcircuit(MODIFIED, True, True).splitlines() if ln.startswith(".param")
+    ]  # bdamp is never folded into a constant
     assert variant["Bpush"] == "Bpush 0 dome I = V(pgain)*(V(ptarget) - V(dome))"
 
 
@@ -98,9 +104,16 @@ def test_every_element_kind_renders():
     dependent bellows is folded into the bellows (ngspice cannot hold a capacitor in parallel
     with the bellows' pressure source)."""
     sched = Profile(((0.0, 0.3), (1.0, 30.0), (2.0, 0.3)))
-    c = Circuit((PressureSource("supply", "src", Profile(((0.0, 0.0), (1.0, 50.0)))),
-                 Orifice("o1", "src", "a", 0.5), Chamber("ca", "a", 0.05), Tube("t1", "a", "b", 2.0, 0.01),
-                 Bellows("act", "b", 0.05, 0.001), Pinch("p1", "b", "atm", sched, "orifice")))
+    c = Circuit(
+        (
+            PressureSource("supply", "src", Profile(((0.0, 0.0), (1.0, 50.0)))),
+            Orifice("o1", "src", "a", 0.5),
+            Chamber("ca", "a", 0.05),
+            Tube("t1", "a", "b", 2.0, 0.01),
+            Bellows("act", "b", 0.05, 0.001),
+            Pinch("p1", "b", "atm", sched, "orifice"),
+        )
+    )
     lines = _element_lines(circuit_netlist(c, 5.0))
     assert lines == [
         "Vsupply src 0 PWL(0 0 1 50)",
@@ -108,7 +121,7 @@ def test_every_element_kind_renders():
         "Cca a 0 0.05 ic=0",
         "Rt1 a b 2",
         "Ct1_a a 0 0.005 ic=0",
-        "Xact b bellows c0=0.055 c1=0.001 p0=0",   # the tube's half volume at b folded in
+        "Xact b bellows c0=0.055 c1=0.001 p0=0",  # the tube's half volume at b folded in
         "Vp1__r p1__r 0 PWL(0 0.3 1 30 2 0.3)",
         "Xp1 b 0 p1__r pinch_orifice sqeps=0.001",
     ]
@@ -136,16 +149,25 @@ def test_title_with_a_line_break_is_refused():
 
 def test_node_without_capacitance_is_refused_by_name():
     with pytest.raises(ParameterError, match="node tube .*no capacitance"):
-        Circuit((FlowSource("q", "n", Profile.constant(1.0)), Chamber("c", "n", 0.1),
-                 Valve("v", "n", "tube", preset("initial")), Tube("t", "tube", "atm", 1.0)))
+        Circuit(
+            (
+                FlowSource("q", "n", Profile.constant(1.0)),
+                Chamber("c", "n", 0.1),
+                Valve("v", "n", "tube", preset("initial")),
+                Tube("t", "tube", "atm", 1.0),
+            )
+        )
 
 
 def test_scene_netlists_hold_only_their_effects():
     """Each built-in scene's lean netlist: PWL only where the scene has a profile or an event,
     control ports only for the events it declares."""
     expect = {  # scene -> (PWL sources, valve variant suffix)
-        "pinch-damping": (1, "_bctl"), "sweep-from-regulation": (1, ""), "original-valve": (3, "_push"),
-        "pinch-tube": (1, ""), "sequencer": (0, ""),
+        "pinch-damping": (1, "_bctl"),
+        "sweep-from-regulation": (1, ""),
+        "original-valve": (3, "_push"),
+        "pinch-tube": (1, ""),
+        "sequencer": (0, ""),
     }
     for name, (n_pwl, suffix) in expect.items():
         scene = load_scene(name)
@@ -161,6 +183,12 @@ def test_scene_netlists_hold_only_their_effects():
 
 def test_a_misspelt_node_is_named_with_its_likely_meaning():
     from analog.model.params import ParameterError
+
     with pytest.raises(ParameterError, match="node actt: only t connects to it; did you mean 'act'"):
-        Circuit((FlowSource("q", "act", Profile.constant(1.0)), Chamber("c", "act", 0.1), Tube("t", "act", "actt", 1.0,
-                                                                                               0.01)))
+        Circuit(
+            (
+                FlowSource("q", "act", Profile.constant(1.0)),
+                Chamber("c", "act", 0.1),
+                Tube("t", "act", "actt", 1.0, 0.01),
+            )
+        )

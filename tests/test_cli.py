@@ -24,8 +24,22 @@ def run_cli(capsys, *argv):
 @pytest.mark.spice
 def test_simulate_both_writes_every_file(capsys, tmp_path):
     out_dir = tmp_path / "osc"
-    code, out, err = run_cli(capsys, "simulate", "--model", "initial", "--qin", "4", "--damping", "20",
-                             "--duration", "6", "--backend", "both", "--out", str(out_dir))
+    code, out, err = run_cli(
+        capsys,
+        "simulate",
+        "--model",
+        "initial",
+        "--qin",
+        "4",
+        "--damping",
+        "20",
+        "--duration",
+        "6",
+        "--backend",
+        "both",
+        "--out",
+        str(out_dir),
+    )
     assert code == 0, err
     header, spice_row, scipy_row = out.splitlines()[:3]
     assert "mode" in header and "period_s" in header and "wall_s" in header and "steps" in header
@@ -45,15 +59,29 @@ def test_simulate_both_writes_every_file(capsys, tmp_path):
 
 @pytest.mark.spice
 def test_json_has_the_promised_keys_and_coexistence_shows(capsys):
-    code, out, _ = run_cli(capsys, "simulate", "--model", "modified", "--qin", "15", "--duration", "10",
-                           "--start", "closed", "--json")
+    code, out, _ = run_cli(
+        capsys, "simulate", "--model", "modified", "--qin", "15", "--duration", "10", "--start", "closed", "--json"
+    )
     assert code == 0
-    rows = json.loads(out)["runs"]   # one shape for the single valve and a scene (docs/api.md)
+    rows = json.loads(out)["runs"]  # one shape for the single valve and a scene (docs/api.md)
     assert isinstance(rows, list) and len(rows) == 2 and all(KEYS <= set(r) for r in rows)
     assert [r["mode"] for r in rows] == ["oscillation", "oscillation"]
-    code, out, _ = run_cli(capsys, "simulate", "--model", "modified", "--qin", "15", "--duration", "10",
-                           "--start", "equilibrium", "--backend", "scipy", "--json")
-    (row,) = json.loads(out)["runs"]   # the same shape with one back end: a list of one object
+    code, out, _ = run_cli(
+        capsys,
+        "simulate",
+        "--model",
+        "modified",
+        "--qin",
+        "15",
+        "--duration",
+        "10",
+        "--start",
+        "equilibrium",
+        "--backend",
+        "scipy",
+        "--json",
+    )
+    (row,) = json.loads(out)["runs"]  # the same shape with one back end: a list of one object
     assert row["mode"] == "regulation" and row["period_s"] is None
 
 
@@ -65,15 +93,18 @@ def test_netlist_command_prints_what_simulate_runs(capsys):
     assert ".subckt valve_initial" in lib and ".subckt valve_modified" in lib
 
 
-@pytest.mark.parametrize("argv, words", [
-    (["simulate", "--rho", "2"], "--rho: must be in 0..1, got '2'"),
-    (["simulate", "--damping", "0"], "--damping: must be > 0, got '0'"),
-    (["simulate", "--set", "psi_per_mm=-1"], "psi_per_mm: must be > 0"),
-    (["simulate", "--set", "nonsense=1"], "unknown valve parameter"),
-    (["simulate", "--duration", "-5"], "--duration: must be > 0, got '-5'"),
-    (["simulate", "--qin", "nan"], "--qin: expected a finite number"),
-    (["simulate", "--model", "initial", "--qin", "4", "--start", "equilibrium"], "no stable open equilibrium"),
-])
+@pytest.mark.parametrize(
+    "argv, words",
+    [
+        (["simulate", "--rho", "2"], "--rho: must be in 0..1, got '2'"),
+        (["simulate", "--damping", "0"], "--damping: must be > 0, got '0'"),
+        (["simulate", "--set", "psi_per_mm=-1"], "psi_per_mm: must be > 0"),
+        (["simulate", "--set", "nonsense=1"], "unknown valve parameter"),
+        (["simulate", "--duration", "-5"], "--duration: must be > 0, got '-5'"),
+        (["simulate", "--qin", "nan"], "--qin: expected a finite number"),
+        (["simulate", "--model", "initial", "--qin", "4", "--start", "equilibrium"], "no stable open equilibrium"),
+    ],
+)
 def test_user_errors_exit_2_with_a_message_naming_the_field(capsys, argv, words):
     code, _, err = run_cli(capsys, *argv)
     assert code == 2
@@ -81,7 +112,11 @@ def test_user_errors_exit_2_with_a_message_naming_the_field(capsys, argv, words)
 
 
 def test_console_script_runs_as_installed():
-    out = subprocess.run([sys.executable, "-m", "analog.cli.main", "simulate", "--backend", "scipy", "--duration", "2",
-                          "--json"], capture_output=True, text=True, timeout=120)
+    out = subprocess.run(
+        [sys.executable, "-m", "analog.cli.main", "simulate", "--backend", "scipy", "--duration", "2", "--json"],
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
     assert out.returncode == 0, out.stderr
     assert json.loads(out.stdout)["runs"][0]["backend"] == "scipy"

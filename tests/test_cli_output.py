@@ -18,15 +18,21 @@ ROOT = Path(__file__).resolve().parents[1]
 
 def _analog(*argv, env=None, timeout=300):
     """``python -m analog.cli.main ARGV`` from the checkout: (exit status, stdout, stderr)."""
-    proc = subprocess.run([sys.executable, "-m", "analog.cli.main", *argv], cwd=ROOT, capture_output=True,
-                          text=True, timeout=timeout, env=env)
+    proc = subprocess.run(
+        [sys.executable, "-m", "analog.cli.main", *argv],
+        cwd=ROOT,
+        capture_output=True,
+        text=True,
+        timeout=timeout,
+        env=env,
+    )
     return proc.returncode, proc.stdout, proc.stderr
 
 
 def _wrote(stdout: str) -> list[Path]:
     """The files a ``wrote DIR/a, b, c`` line names."""
     line = next(ln for ln in stdout.splitlines() if ln.startswith("wrote "))
-    first, *rest = line[len("wrote "):].split(", ")
+    first, *rest = line[len("wrote ") :].split(", ")
     return [Path(first)] + [Path(first).parent / name for name in rest]
 
 
@@ -47,8 +53,11 @@ def test_a_finished_run_names_the_files_it_wrote(tmp_path):
     out = tmp_path / "run"
     code, stdout, _ = _analog("simulate", "--backend", "scipy", "--duration", "2", "--out", str(out))
     assert code == 0
-    assert sorted(p.name for p in _wrote(stdout)) == sorted(p.name for p in out.iterdir()) \
+    assert (
+        sorted(p.name for p in _wrote(stdout))
+        == sorted(p.name for p in out.iterdir())
         == ["plot.png", "summary.json", "timeseries.csv"]
+    )
 
 
 @pytest.mark.parametrize("foreign", ["notes", "simulate-run"])
@@ -61,12 +70,11 @@ def test_sweep_refuses_a_folder_of_other_files_as_simulate_does(foreign, tmp_pat
         assert main(["simulate", "--backend", "scipy", "--duration", "1", "--out", str(out)]) == 0
     before = sorted(p.name for p in out.iterdir())
     capsys.readouterr()
-    assert main(["sweep", "--grid", "damping=10,20", "--backend", "scipy", "--duration", "1",
-                 "--out", str(out)]) == 2
+    assert main(["sweep", "--grid", "damping=10,20", "--backend", "scipy", "--duration", "1", "--out", str(out)]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and f"out: {out} holds other files" in err[0]
     assert sorted(p.name for p in out.iterdir()) == before
-    if foreign == "notes":   # and the other way round: simulate refuses the same folder
+    if foreign == "notes":  # and the other way round: simulate refuses the same folder
         assert main(["simulate", "--backend", "scipy", "--duration", "1", "--out", str(out)]) == 2
 
 
@@ -74,7 +82,7 @@ def test_simulate_refuses_a_sweep_folder_and_a_sweep_resumes_its_own(tmp_path, c
     out = tmp_path / "sweep"
     argv = ["sweep", "--grid", "damping=10,20", "--backend", "scipy", "--duration", "1", "--out", str(out)]
     assert main(argv) == 0
-    assert main(argv) == 0   # its own folder: resumed
+    assert main(argv) == 0  # its own folder: resumed
     assert "0 run now" in capsys.readouterr().out
     assert main(["simulate", "--backend", "scipy", "--duration", "1", "--out", str(out)]) == 2
     assert "holds other files (points.csv, sweep.json)" in capsys.readouterr().err
@@ -85,35 +93,58 @@ def test_a_scene_axis_sets_the_damping_outside_the_scene_pulse(tmp_path, capsys)
     # pinch-damping raises b to 1e4 from 20 s to 30 s; an axis over valve__damping is the level
     # outside that pulse, as if the scene's `set` table said it, and the pulse keeps its value
     from analog.studies.sweep import SceneCase, read_table
+
     scene = SceneCase("pinch-damping").with_values({"valve__damping": 5.0}).build()
     valve = scene.circuit.element("valve")
     assert valve.valve.damping == 5.0
     assert valve.damping(10.0) == 5.0 and valve.damping(25.0) == 1e4
     assert valve.damping(50.0) == 5.0
     out = tmp_path / "sweep"
-    assert main(["sweep", "--scene", "pinch-damping", "--grid", "valve__damping=5,20,80", "--duration", "20",
-                 "--backend", "spice", "--workers", "1", "--no-progress", "--out", str(out)]) == 0
+    assert (
+        main(
+            [
+                "sweep",
+                "--scene",
+                "pinch-damping",
+                "--grid",
+                "valve__damping=5,20,80",
+                "--duration",
+                "20",
+                "--backend",
+                "spice",
+                "--workers",
+                "1",
+                "--no-progress",
+                "--out",
+                str(out),
+            ]
+        )
+        == 0
+    )
     _, rows = read_table(out / "points.csv")
-    assert len({(r["dp_max_kpa"], r["x_final_mm"]) for r in rows}) == 3   # three dampings, three runs
+    assert len({(r["dp_max_kpa"], r["x_final_mm"]) for r in rows}) == 3  # three dampings, three runs
 
 
 def test_a_scene_sets_the_compiled_back_ends_own_settings(tmp_path, monkeypatch):
     from analog.backends.settings import CompiledSettings
     from analog.scenes.run import run_scene
     from analog.scenes.scene import load_scene
-    base = ('name = "osc"\nduration_s = 1.0\n'
-            '[[elements]]\nkind = "flow_source"\nname = "qin"\nnode = "chamber"\nq_slpm = 15.0\n'
-            '[[elements]]\nkind = "chamber"\nname = "c0"\nnode = "chamber"\nc = 0.06\n'
-            '[[elements]]\nkind = "valve"\nname = "valve"\ninlet = "chamber"\noutlet = "atm"\n')
+
+    base = (
+        'name = "osc"\nduration_s = 1.0\n'
+        '[[elements]]\nkind = "flow_source"\nname = "qin"\nnode = "chamber"\nq_slpm = 15.0\n'
+        '[[elements]]\nkind = "chamber"\nname = "c0"\nnode = "chamber"\nc = 0.06\n'
+        '[[elements]]\nkind = "valve"\nname = "valve"\ninlet = "chamber"\noutlet = "atm"\n'
+    )
     own = tmp_path / "own.toml"
     own.write_text(base + '[solver.compiled]\nmethod = "rodas4"\nrtol = 1e-5\natol = 1e-7\nmax_steps = 5000\n')
     scene = load_scene(own)
     assert scene.settings_of("compiled") == CompiledSettings(method="rodas4", rtol=1e-5, atol=1e-7, max_steps=5000)
     # [solver.scipy] is scipy's alone: the compiled back end keeps its own defaults
     other = tmp_path / "scipy.toml"
-    other.write_text(base + '[solver.scipy]\nrtol = 1e-4\natol = 1e-6\nmax_step_s = 0.5\n')
+    other.write_text(base + "[solver.scipy]\nrtol = 1e-4\natol = 1e-6\nmax_step_s = 0.5\n")
     assert load_scene(other).settings_of("compiled") == CompiledSettings()
-    seen = []   # what the one run path is given (a compiled run compiles for a minute: not run here)
+    seen = []  # what the one run path is given (a compiled run compiles for a minute: not run here)
     monkeypatch.setattr("analog.scenes.run.simulate", lambda *a, **k: seen.append(a[3]["compiled"]))
     run_scene(scene, ("compiled",))
     assert seen == [scene.settings_of("compiled")]
@@ -135,7 +166,7 @@ def test_a_first_compile_is_announced_and_timed_apart(first_compile):
     assert lines[1].startswith("analog: compiled in ")
     [row] = json.loads(stdout)["runs"]
     stats = row["stats"]
-    assert stats["compile_s"] > 1.0 > stats["kernel_s"]   # a 1 s run integrates in milliseconds
+    assert stats["compile_s"] > 1.0 > stats["kernel_s"]  # a 1 s run integrates in milliseconds
     assert row["wall_s"] >= stats["compile_s"] + stats["kernel_s"]
     # the second run loads the machine code: nothing to say
     code, _, stderr = _analog("simulate", "--backend", "compiled", "--duration", "1", "--json", env=first_compile.env)
@@ -146,9 +177,25 @@ def test_a_first_compile_is_announced_and_timed_apart(first_compile):
 def test_ctrl_c_during_a_first_compile_stops_at_once(tmp_path):
     # compiles cold on purpose (its own empty cache), and stops two seconds into the compile
     import selectors
-    proc = subprocess.Popen([sys.executable, "-m", "analog.cli.main", "simulate", "--backend", "compiled",
-                             "--duration", "100000", "--out", str(tmp_path / "run")], cwd=ROOT,
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, env=_cold_cache_env(tmp_path))
+
+    proc = subprocess.Popen(
+        [
+            sys.executable,
+            "-m",
+            "analog.cli.main",
+            "simulate",
+            "--backend",
+            "compiled",
+            "--duration",
+            "100000",
+            "--out",
+            str(tmp_path / "run"),
+        ],
+        cwd=ROOT,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        env=_cold_cache_env(tmp_path),
+    )
     sel = selectors.DefaultSelector()
     sel.register(proc.stderr, selectors.EVENT_READ)
     err = b""
@@ -157,15 +204,15 @@ def test_ctrl_c_during_a_first_compile_stops_at_once(tmp_path):
         if sel.select(timeout=1.0):
             err += os.read(proc.stderr.fileno(), 4096)
     assert b"compiling" in err, err
-    time.sleep(2.0)   # well inside the compile (15-60 s, minutes on a loaded machine)
+    time.sleep(2.0)  # well inside the compile (15-60 s, minutes on a loaded machine)
     t0 = time.monotonic()
     proc.send_signal(signal.SIGINT)
     while b"interrupted" not in err and time.monotonic() - t0 < 60:
         if sel.select(timeout=0.05):
             err += os.read(proc.stderr.fileno(), 4096)
-    assert time.monotonic() - t0 < 2.5, err   # said at once, not after the compile
+    assert time.monotonic() - t0 < 2.5, err  # said at once, not after the compile
     _, rest = proc.communicate(timeout=60)
-    assert time.monotonic() - t0 < 5.0   # and gone, as tests/test_interrupt.py asks of a run
+    assert time.monotonic() - t0 < 5.0  # and gone, as tests/test_interrupt.py asks of a run
     lines = (err + rest).decode().strip().splitlines()
     assert proc.returncode == 130 and len(lines) == 2 and lines[1] == "analog: interrupted", lines
     assert not (tmp_path / "run").exists()
@@ -213,18 +260,21 @@ class _StopAtOnce:
 
 def test_a_million_point_grid_is_checked_per_axis_value_and_announced(capsys):
     from analog.studies.sweep import run_sweep
+
     values = [float(v) for v in range(1000)]
     _CountingCase.checks = 0
     res = run_sweep(_CountingCase(), {"alpha": values, "beta": values}, executor=_StopAtOnce(), progress=False)
-    assert res.interrupted and res.n_pending == 10 ** 6
-    assert _CountingCase.checks <= 2 * len(values)   # not once per point of the product
+    assert res.interrupted and res.n_pending == 10**6
+    assert _CountingCase.checks <= 2 * len(values)  # not once per point of the product
     assert "sweep: running 1000000 points" in capsys.readouterr().err
 
 
 def test_an_interrupted_sweep_with_nothing_done_prints_no_empty_counts(monkeypatch, capsys):
     from analog.studies.sweep import SweepResult
-    monkeypatch.setattr("analog.studies.sweep.run_sweep",
-                        lambda *a, **k: SweepResult(["index"], [], 0, 0, 900, 0.5, interrupted=True))
+
+    monkeypatch.setattr(
+        "analog.studies.sweep.run_sweep", lambda *a, **k: SweepResult(["index"], [], 0, 0, 900, 0.5, interrupted=True)
+    )
     assert main(["sweep", "--grid", "damping=10,20", "--backend", "compiled"]) == 130
     out = capsys.readouterr().out
     assert out.startswith("0 of 900 points done; ") and "()" not in out
@@ -235,8 +285,17 @@ def test_analyses_offer_only_the_flags_they_take(capsys):
         with pytest.raises(SystemExit):
             main(["analyze", analysis, "--help"])
         text = capsys.readouterr().out
-        for flag in ("--rtol", "--reltol", "--tmax", "--spice-method", "--compiled-method", "--max-steps",
-                     "--start", "--dp0", "--x0"):
+        for flag in (
+            "--rtol",
+            "--reltol",
+            "--tmax",
+            "--spice-method",
+            "--compiled-method",
+            "--max-steps",
+            "--start",
+            "--dp0",
+            "--x0",
+        ):
             assert flag not in text, (analysis, flag)
         assert "--damping" in text and "--duration" in text
 
@@ -259,9 +318,10 @@ def test_a_bad_fit_csv_names_its_line(tmp_path, capsys):
 def test_bench_help_names_the_files_quick_writes():
     import re
     from analog.cli.main import build_parser
+
     source = "".join(p.read_text() for p in sorted((ROOT / "compare" / "work_precision").glob("*.py")))
     quick_names = set(re.findall(r'"(\w+_quick\.\w+)"', source))
-    assert quick_names   # the study names its quick files
+    assert quick_names  # the study names its quick files
     bench = build_parser()._subparsers._group_actions[0].choices["bench"]
     text = " ".join(bench.format_help().split())
     for name in quick_names:
@@ -270,11 +330,20 @@ def test_bench_help_names_the_files_quick_writes():
 
 
 def test_ctrl_c_while_the_command_line_loads_is_one_line():
-    proc = subprocess.Popen([sys.executable, "-c", "import signal, sys\n"
-                             "import analog.cli.main as m\n"
-                             "m.build_parser = lambda: signal.raise_signal(signal.SIGINT)\n"
-                             "sys.exit(m.main(['scenes']))"], cwd=ROOT, stdout=subprocess.PIPE,
-                            stderr=subprocess.PIPE, text=True)
+    proc = subprocess.Popen(
+        [
+            sys.executable,
+            "-c",
+            "import signal, sys\n"
+            "import analog.cli.main as m\n"
+            "m.build_parser = lambda: signal.raise_signal(signal.SIGINT)\n"
+            "sys.exit(m.main(['scenes']))",
+        ],
+        cwd=ROOT,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
     _, err = proc.communicate(timeout=120)
     assert proc.returncode == 130 and err.strip().splitlines() == ["analog: interrupted"], err
 
@@ -283,19 +352,38 @@ def test_ctrl_c_while_the_command_line_loads_is_one_line():
 @pytest.mark.parametrize("delay_s", [0.3, 2.0])
 def test_ctrl_c_during_a_compiled_sweep_is_one_line_and_quick(delay_s, tmp_path):
     import selectors
+
     out = tmp_path / "sweep"
-    proc = subprocess.Popen([sys.executable, "-m", "analog.cli.main", "sweep", "--backend", "compiled",
-                             "--grid", "damping=10:1000:20:log", "--grid", "qin=2:30:20", "--duration", "300",
-                             "--no-progress", "--out", str(out)], cwd=ROOT,
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+    proc = subprocess.Popen(
+        [
+            sys.executable,
+            "-m",
+            "analog.cli.main",
+            "sweep",
+            "--backend",
+            "compiled",
+            "--grid",
+            "damping=10:1000:20:log",
+            "--grid",
+            "qin=2:30:20",
+            "--duration",
+            "300",
+            "--no-progress",
+            "--out",
+            str(out),
+        ],
+        cwd=ROOT,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+    )
     deadline = time.monotonic() + 600
     while not (out / "points.csv").exists() and time.monotonic() < deadline and proc.poll() is None:
-        time.sleep(0.1)   # the sweep has started: its table is there
+        time.sleep(0.1)  # the sweep has started: its table is there
     err = b""
     sel = selectors.DefaultSelector()
     sel.register(proc.stderr, selectors.EVENT_READ)
     t_wait = time.monotonic() + delay_s
-    while time.monotonic() < t_wait:   # inside the first batch (or its compile)
+    while time.monotonic() < t_wait:  # inside the first batch (or its compile)
         if sel.select(timeout=0.05):
             err += os.read(proc.stderr.fileno(), 4096)
     assert proc.poll() is None
@@ -303,7 +391,8 @@ def test_ctrl_c_during_a_compiled_sweep_is_one_line_and_quick(delay_s, tmp_path)
     proc.send_signal(signal.SIGINT)
     stdout, rest = proc.communicate(timeout=120)
     assert time.monotonic() - t0 < 5.0
-    lines = [ln for ln in (err + rest).decode().splitlines()
-             if not ln.startswith("analog: compil")]   # a first compile of the batch kernel says so
+    lines = [
+        ln for ln in (err + rest).decode().splitlines() if not ln.startswith("analog: compil")
+    ]  # a first compile of the batch kernel says so
     assert proc.returncode == 130 and lines == ["interrupted: run the same command again to continue"], lines
     assert b"points done" in stdout

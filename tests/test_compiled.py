@@ -24,7 +24,7 @@ from compare import cases as cs
 from compare.errors import errors
 from compare.reference import reference
 
-Q, R, C = 2.0, 5.0, 0.06   # SLPM, kPa/SLPM, SLPM s/kPa: tau = R C = 0.3 s
+Q, R, C = 2.0, 5.0, 0.06  # SLPM, kPa/SLPM, SLPM s/kPa: tau = R C = 0.3 s
 
 
 def _rc_circuit():
@@ -42,9 +42,10 @@ def test_fixed_steps_converge_at_fifth_order():
     p = prepare(_rc_circuit())
     errs = []
     for h in (0.1, 0.05, 0.025):
-        t, y, stats, status, _, _ = run_kernel(p, 1.0, CompiledSettings(rtol=0.5, atol=1.0, max_step_s=h,
-                                                                        method="dopri5"))
-        assert status == KernelStatus.OK and stats.rejected == 0          # no rejected step
+        t, y, stats, status, _, _ = run_kernel(
+            p, 1.0, CompiledSettings(rtol=0.5, atol=1.0, max_step_s=h, method="dopri5")
+        )
+        assert status == KernelStatus.OK and stats.rejected == 0  # no rejected step
         errs.append(abs(y[0, -1] - _rc_exact(1.0)))
     orders = np.log2(np.array(errs[:-1]) / np.array(errs[1:]))
     assert np.all(orders > 4.6) and np.all(orders < 5.6), orders
@@ -56,8 +57,9 @@ def test_the_rosenbrock_methods_converge_at_their_order(method, order):
     p = prepare(_rc_circuit())
     errs = []
     for h in (0.1, 0.05, 0.025):
-        t, y, stats, status, _, _ = run_kernel(p, 1.0, CompiledSettings(rtol=0.5, atol=1.0, max_step_s=h,
-                                                                       method=method))
+        t, y, stats, status, _, _ = run_kernel(
+            p, 1.0, CompiledSettings(rtol=0.5, atol=1.0, max_step_s=h, method=method)
+        )
         assert status == KernelStatus.OK and stats.rejected == 0
         errs.append(abs(y[0, -1] - _rc_exact(1.0)))
     orders = np.log2(np.array(errs[:-1]) / np.array(errs[1:]))
@@ -71,6 +73,7 @@ def test_the_continuous_extension_of_the_rosenbrock_methods_is_their_order(metho
     # step ends it must be accurate to order 2 (2(3)) or 3 (Rodas4), here on the closed form
     # of the RC circuit at the middle of one step of length h
     from analog.backends.compiled.backend import ROSENBROCK
+
     p = prepare(_rc_circuit())
     kk = p.module.derived(p.k)
     n = p.ode.y0.shape[0]
@@ -81,11 +84,31 @@ def test_the_continuous_extension_of_the_rosenbrock_methods_is_their_order(metho
         S, C = np.empty((8, n)), np.empty((3, n))
         ynew, fnew, err, u = np.empty(n), np.empty(n), np.empty(n), np.empty(0)
         p.module.field(0, 0.0, y0, p.ut, p.uv, p.un, u, kk, f0)
-        assert p.module._rstep(ROSENBROCK.index(method), 0, 0.0, y0, h, f0, np.zeros(n), p.ut, p.uv, p.un, u, kk,
-                               J, W, piv, S, ynew, fnew, err, C)
+        assert p.module._rstep(
+            ROSENBROCK.index(method),
+            0,
+            0.0,
+            y0,
+            h,
+            f0,
+            np.zeros(n),
+            p.ut,
+            p.uv,
+            p.un,
+            u,
+            kk,
+            J,
+            W,
+            piv,
+            S,
+            ynew,
+            fnew,
+            err,
+            C,
+        )
         errs.append(abs(p.module._poly_dense(y0, C, 0.5, 0) - _rc_exact(0.5 * h)))
     orders = np.log2(np.array(errs[:-1]) / np.array(errs[1:]))
-    expected = {"rosenbrock23": 3, "rodas4": 4}[method]   # local error of an order-p extension: h^(p+1)
+    expected = {"rosenbrock23": 3, "rodas4": 4}[method]  # local error of an order-p extension: h^(p+1)
     assert np.all(orders > expected - 0.4), orders
 
 
@@ -99,7 +122,7 @@ def test_generated_field_and_jacobian_equal_the_assembled_ones(scene):
     rng = np.random.default_rng(3)
     nv = len(p.ode.valve_names)
     u = np.array([prof(7.0) for prof in p.ode.inputs])
-    for code in range(2 ** nv):
+    for code in range(2**nv):
         rhs, jac = p.ode.functions(["open" if (code >> j) & 1 else "closed" for j in range(nv)])
         for _ in range(3):
             y = p.ode.y0 + rng.uniform(0.5, 20.0, p.ode.y0.shape)
@@ -107,7 +130,7 @@ def test_generated_field_and_jacobian_equal_the_assembled_ones(scene):
             p.module.rhs(code, 7.0, y, u, kk, out)
             p.module.jac(code, 7.0, y, u, kk, J)
             assert np.allclose(out, rhs(7.0, y), rtol=1e-12, atol=1e-12)
-            through = np.empty(len(y))   # the field as the integrators call it: with the inputs at t
+            through = np.empty(len(y))  # the field as the integrators call it: with the inputs at t
             p.module.field(code, 7.0, y, p.ut, p.uv, p.un, np.empty(len(u)), kk, through)
             assert np.allclose(through, out, rtol=1e-12, atol=1e-12)
             assert np.allclose(J, jac(7.0, y), rtol=1e-12, atol=1e-9)
@@ -117,8 +140,17 @@ def test_generated_field_and_jacobian_equal_the_assembled_ones(scene):
 def test_a_stiff_circuit_switches_to_the_rosenbrock_method_and_agrees_with_radau():
     # a tube of tiny volume between two chambers: tau = r c / 2 = 5e-7 s, 1e-7 of the run
     from analog.backends.settings import ScipySettings
-    c = Circuit((FlowSource("in", "a", Profile.constant(Q)), Chamber("ca", "a", C), Tube("t1", "a", "m", 1.0, 1e-6),
-                 Tube("t2", "m", "b", 1.0, 1e-6), Chamber("cb", "b", C), Tube("vent", "b", "atm", R)))
+
+    c = Circuit(
+        (
+            FlowSource("in", "a", Profile.constant(Q)),
+            Chamber("ca", "a", C),
+            Tube("t1", "a", "m", 1.0, 1e-6),
+            Tube("t2", "m", "b", 1.0, 1e-6),
+            Chamber("cb", "b", C),
+            Tube("vent", "b", "atm", R),
+        )
+    )
     r = simulate(c, 2.0, "compiled").raise_for_status()
     assert r.stats["method"] == "rodas4 (stiff)"
     ref = simulate(c, 2.0, "scipy", {"scipy": ScipySettings(method="Radau", rtol=1e-10, atol=1e-12)}).raise_for_status()
@@ -134,8 +166,13 @@ def test_a_valve_of_low_damping_switches_to_rodas4_and_keeps_its_numbers():
     stiff = ValveSystem(preset("modified", damping=2.0), 1.0)
     r = simulate_valve(stiff, InitialState.closed(stiff.valve), 30.0, "compiled").raise_for_status()
     assert r.stats["method"] == "rodas4 (stiff)"
-    explicit = simulate_valve(stiff, InitialState.closed(stiff.valve), 30.0, "compiled",
-                              settings={"compiled": CompiledSettings(method="dopri5")}).raise_for_status()
+    explicit = simulate_valve(
+        stiff,
+        InitialState.closed(stiff.valve),
+        30.0,
+        "compiled",
+        settings={"compiled": CompiledSettings(method="dopri5")},
+    ).raise_for_status()
     assert explicit.stats["steps"] > 20000 and r.stats["steps"] < explicit.stats["steps"] / 2
     mine, theirs = (compute_metrics(x, stiff.valve, 15.0, 30.0) for x in (r, explicit))
     assert mine.mode == theirs.mode
@@ -148,6 +185,7 @@ def test_a_valve_of_low_damping_switches_to_rodas4_and_keeps_its_numbers():
 def test_a_forked_child_runs_the_compiled_back_end():
     # the parent's kernel thread does not exist in a forked child: the child starts its own
     import multiprocessing
+
     s = ValveSystem(preset("initial", damping=20.0), 4.0)
     simulate_valve(s, InitialState.closed(s.valve), 2.0, "compiled").raise_for_status()
     ctx = multiprocessing.get_context("fork")
@@ -185,8 +223,11 @@ def oscillator():
 def test_event_location_matches_the_reference(oscillator, method):
     # the first x_open crossing (the first opening of the dome) against DOP853 at rtol 1e-13
     case, ref = oscillator
-    r = simulate_compiled(single_valve_circuit(case.system, case.start), case.duration_s,
-                          CompiledSettings(rtol=1e-10, atol=1e-12, method=method))
+    r = simulate_compiled(
+        single_valve_circuit(case.system, case.start),
+        case.duration_s,
+        CompiledSettings(rtol=1e-10, atol=1e-12, method=method),
+    )
     e = errors(r, case.system.valve, ref.features, ref.dense, case.t_from_s, case.t_to_s)
     assert e["first_open"] < 1e-8 and e["switching"] < 1e-7, e
 
@@ -195,8 +236,11 @@ def test_event_location_matches_the_reference(oscillator, method):
 @pytest.mark.parametrize("method, rtol", [("dopri5", 1e-6), ("dopri5", 1e-8), ("rodas4", 1e-6), ("rodas4", 1e-8)])
 def test_period_and_peaks_against_dop853_in_units_of_rtol(oscillator, method, rtol):
     case, ref = oscillator
-    r = simulate_compiled(single_valve_circuit(case.system, case.start), case.duration_s,
-                          CompiledSettings(rtol=rtol, atol=rtol * 1e-2, method=method))
+    r = simulate_compiled(
+        single_valve_circuit(case.system, case.start),
+        case.duration_s,
+        CompiledSettings(rtol=rtol, atol=rtol * 1e-2, method=method),
+    )
     e = errors(r, case.system.valve, ref.features, ref.dense, case.t_from_s, case.t_to_s)
     assert e["period"] < 10 * rtol and e["peaks"] < 30 * rtol, e
 
@@ -205,8 +249,9 @@ def test_period_and_peaks_against_dop853_in_units_of_rtol(oscillator, method, rt
 def test_turning_points_put_the_peaks_on_the_dense_solution(oscillator):
     # without the inserted turning points the sampled maximum is limited by where steps land
     case, ref = oscillator
-    r = simulate_compiled(single_valve_circuit(case.system, case.start), case.duration_s,
-                          CompiledSettings(rtol=1e-8, atol=1e-10))
+    r = simulate_compiled(
+        single_valve_circuit(case.system, case.start), case.duration_s, CompiledSettings(rtol=1e-8, atol=1e-10)
+    )
     assert r.stats["turning_points"] >= 8
     m = compute_metrics(r, case.system.valve, case.t_from_s, case.t_to_s)
     assert abs(m.dp_max_kpa - ref.features.peak_kpa) / ref.features.peak_kpa < 1e-6
@@ -216,6 +261,7 @@ def test_turning_points_put_the_peaks_on_the_dense_solution(oscillator):
 @pytest.mark.parametrize("start", ["closed", "equilibrium"])
 def test_same_modes_and_numbers_as_the_scipy_back_end(start):
     from analog.scenes.single_valve import start_state
+
     system = ValveSystem(preset("modified", damping=20.0), 15.0)
     x0 = start_state(system, start)
     a = simulate_valve(system, x0, 20.0, "scipy").raise_for_status()
@@ -270,6 +316,7 @@ def test_the_kernel_codes_and_counts_are_the_named_records():
     # the compiled code returns the enum's integers, and a run's counts are the array's slots
     from analog.backends.compiled import kernel as kn
     from analog.backends.compiled.records import STAT_FIELDS, KernelStats, status_message
+
     assert {s.name: int(s) for s in KernelStatus} == {s.name: getattr(kn, s.name) for s in KernelStatus}
     assert status_message(7.0) == KernelStatus.SINGULAR.message and status_message(99) == "status 99"
     p = prepare(_rc_circuit())
@@ -292,24 +339,36 @@ def test_a_second_process_loads_the_compiled_code_from_the_cache(first_compile):
     assert first_compile.returncode == 0, first_compile.stderr
     # the first compile rendered one module (and numba wrote its machine code beside it)
     assert len(list(first_compile.folder.glob("softvalve_circuit_*.py"))) == 1
-    code = ("import json, sys; from analog.backends.compiled import codegen;"
-            "from analog.backends.simulate import simulate;"
-            "from analog.circuit import single_valve_circuit;"
-            "from analog.model.params import INITIAL, InitialState, ValveSystem;"
-            "qin = float(sys.argv[1]);"
-            "c = single_valve_circuit(ValveSystem(INITIAL, qin), InitialState.closed(INITIAL));"
-            "rendered = [];"
-            "render = codegen.module_source;"
-            "codegen.module_source = lambda ode: rendered.append(1) or render(ode);"
-            "r = simulate(c, 1.0, 'compiled').raise_for_status();"
-            "fns = [m.integrate for name, m in codegen._LOADED.items() if name.startswith('softvalve_kernel_')]"
-            " + [m.rhs for name, m in codegen._LOADED.items() if name.startswith('softvalve_circuit_')];"
-            "print(json.dumps({'hits': min(sum(f.stats.cache_hits.values()) for f in fns), 'functions': len(fns),"
-            " 'misses': sum(sum(f.stats.cache_misses.values()) for f in fns), 'rendered': len(rendered),"
-            " 'built': 'analog.circuit.symbols' in sys.modules}))")
-    runs = {qin: json.loads(subprocess.run([sys.executable, "-c", code, qin], env=first_compile.env,
-                                           capture_output=True, text=True, check=True, timeout=600).stdout)
-            for qin in ("4", "5.5")}
+    code = (
+        "import json, sys; from analog.backends.compiled import codegen;"
+        "from analog.backends.simulate import simulate;"
+        "from analog.circuit import single_valve_circuit;"
+        "from analog.model.params import INITIAL, InitialState, ValveSystem;"
+        "qin = float(sys.argv[1]);"
+        "c = single_valve_circuit(ValveSystem(INITIAL, qin), InitialState.closed(INITIAL));"
+        "rendered = [];"
+        "render = codegen.module_source;"
+        "codegen.module_source = lambda ode: rendered.append(1) or render(ode);"
+        "r = simulate(c, 1.0, 'compiled').raise_for_status();"
+        "fns = [m.integrate for name, m in codegen._LOADED.items() if name.startswith('softvalve_kernel_')]"
+        " + [m.rhs for name, m in codegen._LOADED.items() if name.startswith('softvalve_circuit_')];"
+        "print(json.dumps({'hits': min(sum(f.stats.cache_hits.values()) for f in fns), 'functions': len(fns),"
+        " 'misses': sum(sum(f.stats.cache_misses.values()) for f in fns), 'rendered': len(rendered),"
+        " 'built': 'analog.circuit.symbols' in sys.modules}))"
+    )
+    runs = {
+        qin: json.loads(
+            subprocess.run(
+                [sys.executable, "-c", code, qin],
+                env=first_compile.env,
+                capture_output=True,
+                text=True,
+                check=True,
+                timeout=600,
+            ).stdout
+        )
+        for qin in ("4", "5.5")
+    }
     # the circuit of the first run: its kept layout, no law built (the circuit's symbols are
     # made only for its laws); another Q_in: the same structure, found through the index (the
     # laws built, nothing rendered); both load numba's machine code

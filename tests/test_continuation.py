@@ -37,8 +37,13 @@ class FoldNormalForm:
 
 
 def test_the_core_locates_the_fold_of_the_normal_form_exactly():
-    tr = core.trace(FoldNormalForm(), np.array([1.0, 1.0]), np.array([0.0, -1.0]), core.Settings(max_points=200),
-                    stop=lambda p: "out" if p.u[1] > 1.0 else None)
+    tr = core.trace(
+        FoldNormalForm(),
+        np.array([1.0, 1.0]),
+        np.array([0.0, -1.0]),
+        core.Settings(max_points=200),
+        stop=lambda p: "out" if p.u[1] > 1.0 else None,
+    )
     folds = [s for s in tr.special if s.test == "LP"]
     assert len(folds) == 1
     x, lam = folds[0].point.u
@@ -74,12 +79,15 @@ def hopf_curve():
 
 def test_the_single_valves_hopf_curve_is_eq35s_minimum_damping(hopf_curve):
     from analog.analysis.stability import min_damping_at
+
     (curve,) = [b for b in hopf_curve.branches if b.kind == "hopf"]
     valve = preset("initial", psi_per_mm=10.0)
     hopf = [p for p in curve.points if not p["neutral_saddle"]]
-    regulation = [p for p in hopf if p["state"]["x(valve)"] < 2.0]   # up to the Q+ fold at 1.52 mm
-    worst = max(abs(min_damping_at(ValveSystem(valve, p["q_in_slpm"]), p["state"]["x(valve)"]) - p["damping"])
-                / p["damping"] for p in regulation)
+    regulation = [p for p in hopf if p["state"]["x(valve)"] < 2.0]  # up to the Q+ fold at 1.52 mm
+    worst = max(
+        abs(min_damping_at(ValveSystem(valve, p["q_in_slpm"]), p["state"]["x(valve)"]) - p["damping"]) / p["damping"]
+        for p in regulation
+    )
     assert worst < 1e-6
     q = sorted(p["q_in_slpm"] for p in regulation)
     assert q[0] == pytest.approx(2.0, abs=1e-9)
@@ -87,6 +95,7 @@ def test_the_single_valves_hopf_curve_is_eq35s_minimum_damping(hopf_curve):
     assert max(np.diff(q)) <= 0.02 * (30.0 - 2.0) + 1e-9
     # the regulation branch's Hopf curve ends where it meets the Q+ fold (Bogdanov-Takens)
     from analog.model.modes import folds
+
     bt = sorted(s["q_in_slpm"] for s in curve.special if s["type"] == "BT")
     assert bt[-1] == pytest.approx(folds(valve).q_plus_slpm, rel=1e-7)
     # ... and it goes on, past the neutral saddles between the folds, as the Hopf curve of the
@@ -112,13 +121,18 @@ def test_the_hopf_point_on_the_fully_open_branch_is_found_with_its_kind(model, d
     assert beyond[0]["q_in_slpm"] == pytest.approx(q_hopf, abs=1e-3)
     assert beyond[0]["kind"] == "subcritical" and beyond[0]["l1"] > 0
     # on the open branch past the fold: the equilibrium there is unstable below the Hopf point
-    below = [p for p in eq.points if q_minus < p["q_in_slpm"] < beyond[0]["q_in_slpm"]
-             and p["state"]["x(valve)"] > beyond[0]["state"]["x(valve)"] - 0.2]
+    below = [
+        p
+        for p in eq.points
+        if q_minus < p["q_in_slpm"] < beyond[0]["q_in_slpm"]
+        and p["state"]["x(valve)"] > beyond[0]["state"]["x(valve)"] - 0.2
+    ]
     assert below and not any(p["stable"] for p in below if p["state"]["x(valve)"] < beyond[0]["state"]["x(valve)"])
 
 
 def test_the_folds_are_those_of_eq19():
     from analog.model.modes import folds
+
     valve = preset("initial")
     run = continue_single_valve(ValveSystem(valve, 15.0), "qin", 1.0, 40.0)
     lp = sorted(s["q_in_slpm"] for s in run.branches[0].special if s["type"] == "LP")
@@ -140,6 +154,7 @@ def test_a_composed_circuit_is_traced_and_agrees_with_an_independent_root_search
     from analog.backends.ode.assemble import assemble
     from analog.circuit.parameters import with_value
     from analog.scenes.scene import load_scene
+
     scene = load_scene("sequencer")
     run = continue_circuit(scene.circuit, "qin__q_slpm", 2.0, 20.0, t_s=scene.duration_s)
     assert run.status == "done"
@@ -158,19 +173,28 @@ def test_a_composed_circuit_is_traced_and_agrees_with_an_independent_root_search
     assert lps and all(abs(q - 18.38948) < 1e-4 for q in lps)
 
 
-@pytest.mark.parametrize("argv, message", [
-    (["--param", "bogus", "--from", "1", "--to", "2"], "unknown parameter 'bogus'"),
-    (["--param", "damping", "--from", "5", "--to", "1"], "from < to"),
-    (["--param", "damping", "--from", "1", "--to", "10", "--param2", "qin"], "needs --from2 and --to2"),
-    (["--param", "damping", "--from", "1", "--to", "10", "--param2", "damping", "--from2", "1", "--to2", "2"],
-     "same parameter"),
-    (["sequencer", "--param", "v1__x0_mm", "--from", "1", "--to", "2"], "does not enter the circuit's laws"),
-    (["sequencer", "--param", "v1__damping", "--from", "1", "--to", "2", "--qin", "3"], "without a CIRCUIT"),
-    (["--param", "damping", "--from", "-1", "--to", "2"], "damping"),
-])
+@pytest.mark.parametrize(
+    "argv, message",
+    [
+        (["--param", "bogus", "--from", "1", "--to", "2"], "unknown parameter 'bogus'"),
+        (["--param", "damping", "--from", "5", "--to", "1"], "from < to"),
+        (["--param", "damping", "--from", "1", "--to", "10", "--param2", "qin"], "needs --from2 and --to2"),
+        (
+            ["--param", "damping", "--from", "1", "--to", "10", "--param2", "damping", "--from2", "1", "--to2", "2"],
+            "same parameter",
+        ),
+        (["sequencer", "--param", "v1__x0_mm", "--from", "1", "--to", "2"], "does not enter the circuit's laws"),
+        (["sequencer", "--param", "v1__damping", "--from", "1", "--to", "2", "--qin", "3"], "without a CIRCUIT"),
+        (["--param", "damping", "--from", "-1", "--to", "2"], "damping"),
+    ],
+)
 def test_bad_input_is_one_line_and_exit_2(argv, message):
-    proc = subprocess.run([sys.executable, "-m", "analog.cli.main", "analyze", "continuation", *argv],
-                          capture_output=True, text=True, timeout=300)
+    proc = subprocess.run(
+        [sys.executable, "-m", "analog.cli.main", "analyze", "continuation", *argv],
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
     assert proc.returncode == 2, proc.stderr
     lines = proc.stderr.strip().splitlines()
     assert len(lines) == 1 and message in lines[0] and "Traceback" not in proc.stderr
@@ -178,10 +202,31 @@ def test_bad_input_is_one_line_and_exit_2(argv, message):
 
 def test_ctrl_c_keeps_the_branches_traced_so_far(tmp_path):
     out = tmp_path / "run"
-    proc = subprocess.Popen([sys.executable, "-m", "analog.cli.main", "analyze", "continuation", "--param", "qin",
-                             "--from", "1", "--to", "40", "--max-step", "0.0005", "--max-points", "1000000",
-                             "--out", str(out), "--json"],
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    proc = subprocess.Popen(
+        [
+            sys.executable,
+            "-m",
+            "analog.cli.main",
+            "analyze",
+            "continuation",
+            "--param",
+            "qin",
+            "--from",
+            "1",
+            "--to",
+            "40",
+            "--max-step",
+            "0.0005",
+            "--max-points",
+            "1000000",
+            "--out",
+            str(out),
+            "--json",
+        ],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
     # steps of 1e-5 of the range: the trace runs for minutes, so the signal lands inside it
     time.sleep(20)
     proc.send_signal(signal.SIGINT)
@@ -198,14 +243,16 @@ def test_the_cusp_of_the_fold_curve_is_psi_cusp():
     # the two folds of Eq. 19 meet in (Q_in, psi) at psi_cusp: the fold curve's CP against the
     # design module's own search for it (Table 1's c_i, s_inf kept)
     from analog.analysis.design import psi_cusp
+
     valve = preset("initial")
     run = continue_single_valve(ValveSystem(valve, 15.0), "qin", 1.0, 40.0, param2="psi", lo2=0.1, hi2=10.0)
     (cp,) = run.special("CP")
     psi = cp["psi_per_mm"]
-    assert psi == pytest.approx(psi_cusp(valve), rel=1e-4)   # the bisection's own tolerance
+    assert psi == pytest.approx(psi_cusp(valve), rel=1e-4)  # the bisection's own tolerance
     # tighter than that bisection: a fine scan of dQ_eq/dx near the cusp's x finds the two folds
     # (a falling stretch) 1e-5 above the located psi and none 1e-5 below
     from analog.model.modes import _slopes
+
     xs = np.linspace(cp["state"]["x(valve)"] - 0.1, cp["state"]["x(valve)"] + 0.1, 200001)
     assert (_slopes(preset("initial", psi_per_mm=psi * (1 + 1e-5)), xs) < 0).any()
     assert not (_slopes(preset("initial", psi_per_mm=psi * (1 - 1e-5)), xs) < 0).any()
@@ -223,6 +270,7 @@ def _closes_late(damping: float, duration_s: float = 60.0) -> bool:
     from analog.analysis.continuation.run import single_valve_family_circuit
     from analog.analysis.shooting import ShootingProblem
     from analog.circuit.parameters import with_value
+
     circuit = with_value(single_valve_family_circuit(ValveSystem(preset("modified"), 15.0)), "valve__damping", damping)
     sh = ShootingProblem(circuit)
     t, y = sh.run(np.array([0.0, -preset("modified").h0_mm]), duration_s)
@@ -234,12 +282,12 @@ def _closes_late(damping: float, duration_s: float = 60.0) -> bool:
 @pytest.mark.compiled
 def test_the_stable_cycle_ends_where_it_grazes_x_open_and_transients_agree(modified_cycles):
     (cycle,) = [b for b in modified_cycles.branches if b.kind == "cycle"]
-    assert cycle.points[0]["period_s"] == pytest.approx(0.49460, abs=1e-5)   # the paper's cycle at b = 20
+    assert cycle.points[0]["period_s"] == pytest.approx(0.49460, abs=1e-5)  # the paper's cycle at b = 20
     assert all(p["stable"] for p in cycle.points)
     (gr,) = [s for s in cycle.special if s["type"] == "GR"]
     assert cycle.status == "ended" and "grazing" in cycle.message
     b_star = gr["damping"]
-    assert 200 < b_star < 240   # the paper: "b ≈ 220"
+    assert 200 < b_star < 240  # the paper: "b ≈ 220"
     # the closing crossing turns tangent: the dome reaches x_open ever more slowly
     speeds = [p["approach_speed_mm_s"]["valve"] for p in cycle.points]
     assert speeds[-1] < 1e-3 * speeds[0]
@@ -252,5 +300,5 @@ def test_the_stable_cycle_ends_where_it_grazes_x_open_and_transients_agree(modif
 def test_the_cycle_branch_starts_on_the_papers_oscillator():
     run = continue_single_valve(ValveSystem(preset("initial"), 4.0), "qin", 4.0, 4.5, cycles=True)
     (cycle,) = [b for b in run.branches if b.kind == "cycle"]
-    assert cycle.points[0]["period_s"] == pytest.approx(1.1969773, rel=1e-6)   # DOP853 rtol 1e-13 reference
+    assert cycle.points[0]["period_s"] == pytest.approx(1.1969773, rel=1e-6)  # DOP853 rtol 1e-13 reference
     assert cycle.status == "done" and cycle.points[-1]["q_in_slpm"] >= 4.5 - 1e-9

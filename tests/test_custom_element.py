@@ -15,17 +15,20 @@ from analog.cli.main import main
 from analog.model.params import ParameterError
 from analog.scenes.scene import parse_scene
 
-C, P0 = 0.05, 50.0   # SLPM s/kPa, kPa: a chamber emptying to the atmosphere from 50 kPa
+C, P0 = 0.05, 50.0  # SLPM s/kPa, kPa: a chamber emptying to the atmosphere from 50 kPa
 
 #: law -> (k, closed form p(t) of C dp/dt = -Q(p), duration s)
 LAWS = {
     "k * dp": (0.1, lambda t, k: P0 * np.exp(-k * t / C), 2.0),
     # C dp/dt = -k p^1.5: p^-1/2 grows linearly
-    "k * sign(dp) * abs(dp)**1.5": (0.02, lambda t, k: (P0 ** -0.5 + k * t / (2 * C)) ** -2, 2.0),
+    "k * sign(dp) * abs(dp)**1.5": (0.02, lambda t, k: (P0**-0.5 + k * t / (2 * C)) ** -2, 2.0),
     # C dp/dt = -k sqrt(p): sqrt(p) falls linearly and reaches 0 at t* = 2 C sqrt(P0) / k; run to 0.8 t*,
     # clear of the infinite slope of the root at 0
-    "k * sign(dp) * sqrt(abs(dp))": (0.05, lambda t, k: (np.sqrt(P0) - k * t / (2 * C)) ** 2,
-                                      0.8 * 2 * C * np.sqrt(P0) / 0.05),
+    "k * sign(dp) * sqrt(abs(dp))": (
+        0.05,
+        lambda t, k: (np.sqrt(P0) - k * t / (2 * C)) ** 2,
+        0.8 * 2 * C * np.sqrt(P0) / 0.05,
+    ),
 }
 #: Largest difference from the closed form, kPa (of 50), per back end at its default settings.
 #: Measured (2026-12-16) over the three laws: scipy (LSODA rtol 1e-8) 2e-7-1.2e-6, compiled
@@ -59,7 +62,7 @@ def test_a_chamber_emptying_through_a_custom_law_matches_the_closed_form(law, ba
     assert err < TOLERANCE_KPA[backend], f"{backend}: {err:.3g} kPa from the closed form"
     dp = sp.Symbol("dp", real=True)
     q = sp.lambdify(dp, Custom("x", "n", "atm", law, {"k": k}).law.xreplace({sp.Symbol("k", real=True): k}), "numpy")(p)
-    assert np.allclose(r.traces["q(nozzle)"], q, rtol=1e-6, atol=1e-9)   # q(...) is the law's flow
+    assert np.allclose(r.traces["q(nozzle)"], q, rtol=1e-6, atol=1e-9)  # q(...) is the law's flow
 
 
 def test_the_netlist_holds_the_law_rendered_by_the_printer_not_the_users_text():
@@ -81,11 +84,13 @@ def test_a_law_from_python_may_be_a_sympy_expression():
 @pytest.mark.parametrize("backend", ["spice", pytest.param("compiled", marks=pytest.mark.slow)])
 def test_every_function_of_the_whitelist_runs_in_every_back_end(backend):
     # compiled under -m slow only: one more structure to compile (~25 s in a fresh cache)
-    law = ("k * tanh(dp / 10) + k * atan(pa / 10) + 1e-3 * max(dp, 0) - 1e-3 * min(dp, 0) + k * ssqrt(dp)"
-           " + 1e-4 * log(1 + abs(dp)) * exp(-pb) + 1e-5 * abs(dp)**1.7 * sign(dp) + 1e-6 * pi * dp")
+    law = (
+        "k * tanh(dp / 10) + k * atan(pa / 10) + 1e-3 * max(dp, 0) - 1e-3 * min(dp, 0) + k * ssqrt(dp)"
+        " + 1e-4 * log(1 + abs(dp)) * exp(-pb) + 1e-5 * abs(dp)**1.7 * sign(dp) + 1e-6 * pi * dp"
+    )
     c = Circuit((Chamber("tank", "n", C), Custom("nozzle", "n", "atm", law, {"k": 0.05})), {"n": P0})
     end = {b: simulate(c, 1.0, b, saves=["p(n)"]).raise_for_status().traces["p(n)"][-1] for b in ("scipy", backend)}
-    assert end["scipy"] < 0.9 * P0   # it empties
+    assert end["scipy"] < 0.9 * P0  # it empties
     # the end values (the compiled run samples its own few steps)
     assert abs(end[backend] - end["scipy"]) < TOLERANCE_KPA[backend], (backend, end)
 
@@ -123,32 +128,57 @@ def test_text_outside_the_whitelist_is_refused_naming_the_element_and_the_token(
     assert message.startswith("nozzle.flow: ") and repr(token) in message and "\n" not in message, message
 
 
-@pytest.mark.parametrize("text, words", [
-    ("", "empty"), ("   ", "empty"),
-    ("sqrt(dp)", "may be negative"), ("dp**0.5", "may be negative"), ("log(dp)", "logarithm"),
-    ("abs(dp)**0.7", "exponent between -1 and 1"), ("abs(dp)**k", "must be a number"),
-    ("k / 0", "not a finite real"),
-])
+@pytest.mark.parametrize(
+    "text, words",
+    [
+        ("", "empty"),
+        ("   ", "empty"),
+        ("sqrt(dp)", "may be negative"),
+        ("dp**0.5", "may be negative"),
+        ("log(dp)", "logarithm"),
+        ("abs(dp)**0.7", "exponent between -1 and 1"),
+        ("abs(dp)**k", "must be a number"),
+        ("k / 0", "not a finite real"),
+    ],
+)
 def test_laws_the_back_ends_would_compute_differently_are_refused(text, words):
     with pytest.raises(ParameterError, match=rf"^nozzle\.flow: .*{words}"):
         Custom("nozzle", "n", "atm", text, {"k": 0.02})
 
 
-@pytest.mark.parametrize("text, words", [
-    ("1e999999999*dp", "out of range"),             # Rational() would build that integer first
-    ("9**9**9*dp", "integer exponent"), ("dp**100000000", "integer exponent"),   # a huge power or product
-    ("10**400*dp", "integer exponent"), ("((2**16)**16)**16*dp", "out of range"), ("1e300*1e300*dp", "out of range"),
-    ("(" * 400 + "dp" + ")" * 400, "nests deeper"), ("-" * 1500 + "dp", "nests deeper"),   # not a RecursionError
-    ("ssqrt(dp, 0)", "must be a number > 0"), ("ssqrt(dp, k)", "must be a number > 0"),   # 0/0 at dp = 0
-])
+@pytest.mark.parametrize(
+    "text, words",
+    [
+        ("1e999999999*dp", "out of range"),  # Rational() would build that integer first
+        ("9**9**9*dp", "integer exponent"),
+        ("dp**100000000", "integer exponent"),  # a huge power or product
+        ("10**400*dp", "integer exponent"),
+        ("((2**16)**16)**16*dp", "out of range"),
+        ("1e300*1e300*dp", "out of range"),
+        ("(" * 400 + "dp" + ")" * 400, "nests deeper"),
+        ("-" * 1500 + "dp", "nests deeper"),  # not a RecursionError
+        ("ssqrt(dp, 0)", "must be a number > 0"),
+        ("ssqrt(dp, k)", "must be a number > 0"),  # 0/0 at dp = 0
+    ],
+)
 def test_laws_that_would_hang_overflow_or_crash_are_refused_in_one_line(text, words):
     with pytest.raises(ParameterError, match=rf"^nozzle\.flow: .*{words}"):
         Custom("nozzle", "n", "atm", text, {"k": 0.02})
 
 
-@pytest.mark.parametrize("params, name", [({"sqrt": 1.0}, "sqrt"), ({"dp": 1.0}, "dp"), ({"pa": 1.0}, "pa"),
-                                          ({"pi": 3.0}, "pi"), ({"a b": 1.0}, "a b"), ({"_k": 1.0}, "_k"),
-                                          ({"k": "0.02"}, "k"), ({"k": float("nan")}, "k")])
+@pytest.mark.parametrize(
+    "params, name",
+    [
+        ({"sqrt": 1.0}, "sqrt"),
+        ({"dp": 1.0}, "dp"),
+        ({"pa": 1.0}, "pa"),
+        ({"pi": 3.0}, "pi"),
+        ({"a b": 1.0}, "a b"),
+        ({"_k": 1.0}, "_k"),
+        ({"k": "0.02"}, "k"),
+        ({"k": float("nan")}, "k"),
+    ],
+)
 def test_bad_parameters_are_refused_naming_the_element_and_the_parameter(params, name):
     with pytest.raises(ParameterError) as info:
         Custom("nozzle", "n", "atm", "dp", params)
@@ -184,13 +214,14 @@ save = ["p(tank)", "q(nozzle)"]
 
 def _scene_file(tmp_path, flow: str):
     path = tmp_path / "nozzle.toml"
-    path.write_text(SCENE.format(flow=json.dumps(flow)))   # a JSON string is a TOML basic string
+    path.write_text(SCENE.format(flow=json.dumps(flow)))  # a JSON string is a TOML basic string
     return path
 
 
 @pytest.mark.spice
-def test_a_scene_with_a_custom_element_runs_in_every_back_end_and_its_netlist_in_plain_ngspice(tmp_path, capsys,
-                                                                                             plain_ngspice):
+def test_a_scene_with_a_custom_element_runs_in_every_back_end_and_its_netlist_in_plain_ngspice(
+    tmp_path, capsys, plain_ngspice
+):
     path = _scene_file(tmp_path, "k * sign(dp) * abs(dp)**1.5")
     assert main(["simulate", str(path), "--backend", "all", "--out", str(tmp_path / "run")]) == 0
     out = capsys.readouterr().out
@@ -200,8 +231,11 @@ def test_a_scene_with_a_custom_element_runs_in_every_back_end_and_its_netlist_in
     assert "Bnozzle_0 tank 0 I = 0.02*abs(V(tank))*sqrt(abs(V(tank)))*sgn(V(tank))" in capsys.readouterr().out
 
 
-@pytest.mark.parametrize("text, token", [REFUSED[0], REFUSED[2], REFUSED[6], REFUSED[7], REFUSED[8], REFUSED[10],
-                                         REFUSED[12]], ids=lambda v: str(v))
+@pytest.mark.parametrize(
+    "text, token",
+    [REFUSED[0], REFUSED[2], REFUSED[6], REFUSED[7], REFUSED[8], REFUSED[10], REFUSED[12]],
+    ids=lambda v: str(v),
+)
 def test_the_cli_exits_2_with_one_line_naming_the_element_and_the_token(tmp_path, capsys, text, token):
     assert main(["simulate", str(_scene_file(tmp_path, text))]) == 2
     out, err = capsys.readouterr()
@@ -223,6 +257,7 @@ def test_a_scene_refuses_an_unknown_key_and_a_bad_params_table():
 
 def test_analog_elements_lists_it_and_the_docs_hold_it(capsys):
     from pathlib import Path
+
     assert main(["elements", "custom"]) == 0
     out = capsys.readouterr().out
     assert "custom:" in out and "flow [SLPM], required" in out and "params [table], default {}" in out

@@ -41,7 +41,7 @@ def test_a_kind_declared_with_a_bare_field_is_refused_where_its_fields_are_read(
         KIND = "half"
         name: str
         a: str = node_field(help="one end")
-        g: float = 1.0   # no unit, no meaning
+        g: float = 1.0  # no unit, no meaning
 
     with pytest.raises(TypeError, match=r"Half\.g: declare it with param"):
         _ = Half.FIELDS
@@ -56,7 +56,12 @@ def test_param_takes_the_role_from_the_unit_and_refuses_an_unknown_role():
         f: bool = param(False, unit="true/false", help="f")
 
     from analog.circuit.elements.base import field_specs
+
     assert [(s.role, s.default is REQUIRED) for s in field_specs(Probe)] == [
-        ("node", True), ("profile", True), ("number", True), ("flag", False)]
+        ("node", True),
+        ("profile", True),
+        ("number", True),
+        ("flag", False),
+    ]
     with pytest.raises(ValueError, match="role 'colour'"):
         param(1.0, help="h", role="colour")

@@ -48,8 +48,13 @@ def test_a_scene_compares_by_mode_period_peaks_and_switching(pair):
     scene = load_scene("pinch-damping")
     rows = compare_scene(scene, run_scene(scene, pair), pair)
     metrics = {(r["what"].split()[-1], r["metric"]) for r in rows}
-    assert {("[5,20]", "mode"), ("[5,20]", "period_s"), ("[5,20]", "dp_max_kpa"), ("[40,60]", "dp_end_kpa"),
-            ("[40,60]", "t_first_open_s")} <= metrics
+    assert {
+        ("[5,20]", "mode"),
+        ("[5,20]", "period_s"),
+        ("[5,20]", "dp_max_kpa"),
+        ("[40,60]", "dp_end_kpa"),
+        ("[40,60]", "t_first_open_s"),
+    } <= metrics
     assert all(r["ok"] for r in rows), [r for r in rows if not r["ok"]]
 
 
@@ -76,7 +81,7 @@ def test_more_random_circuits(seed):
 @pytest.mark.compiled
 @pytest.mark.spice
 @pytest.mark.parametrize("pair", PAIRS, ids=["spice-scipy", "compiled-scipy"])
-@pytest.mark.parametrize("seed", [0, 11])   # k ssqrt(dp) without a valve; k sign(dp)|dp|^1.5 before one
+@pytest.mark.parametrize("seed", [0, 11])  # k ssqrt(dp) without a valve; k sign(dp)|dp|^1.5 before one
 def test_random_circuit_with_a_custom_element_agrees_in_each_pair_of_back_ends(seed, pair):
     with_valve = seed % 2 == 1
     circuit, duration = random_circuit(seed, with_valve, custom=True)
@@ -88,7 +93,7 @@ def test_random_circuit_with_a_custom_element_agrees_in_each_pair_of_back_ends(s
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("seed", range(20))   # every law of CUSTOM_LAWS, with and without a valve
+@pytest.mark.parametrize("seed", range(20))  # every law of CUSTOM_LAWS, with and without a valve
 def test_more_random_circuits_with_a_custom_element(seed):
     with_valve = seed % 2 == 1
     circuit, duration = random_circuit(seed, with_valve, custom=True)
@@ -100,8 +105,11 @@ def test_more_random_circuits_with_a_custom_element(seed):
 
 @pytest.mark.compiled
 @pytest.mark.spice
-@pytest.mark.parametrize("seed, pair", [(2, ("compiled", "scipy")), (2, ("spice", "scipy")), (1, ("spice", "scipy"))],
-                         ids=["check-valve-compiled-scipy", "check-valve-spice-scipy", "round-tube-valve-spice-scipy"])
+@pytest.mark.parametrize(
+    "seed, pair",
+    [(2, ("compiled", "scipy")), (2, ("spice", "scipy")), (1, ("spice", "scipy"))],
+    ids=["check-valve-compiled-scipy", "check-valve-spice-scipy", "round-tube-valve-spice-scipy"],
+)
 def test_random_circuit_with_an_element_in_physical_units_agrees(seed, pair):
     with_valve = seed % 2 == 1
     circuit, duration = random_circuit(seed, with_valve, physical=True)
@@ -113,7 +121,7 @@ def test_random_circuit_with_an_element_in_physical_units_agrees(seed, pair):
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("seed", range(12))   # round tubes, round orifices and check valves, with and without a valve
+@pytest.mark.parametrize("seed", range(12))  # round tubes, round orifices and check valves, with and without a valve
 def test_more_random_circuits_with_an_element_in_physical_units(seed):
     with_valve = seed % 2 == 1
     circuit, duration = random_circuit(seed, with_valve, physical=True)
@@ -126,7 +134,7 @@ def test_more_random_circuits_with_an_element_in_physical_units(seed):
 @pytest.mark.compiled
 @pytest.mark.spice
 @pytest.mark.parametrize("pair", PAIRS, ids=["spice-scipy", "compiled-scipy"])
-@pytest.mark.parametrize("seed", [0, 1])   # an actuator filled through an orifice; one vented by a valve
+@pytest.mark.parametrize("seed", [0, 1])  # an actuator filled through an orifice; one vented by a valve
 def test_random_circuit_with_an_actuator_agrees_in_each_pair_of_back_ends(seed, pair):
     with_valve = seed % 2 == 1
     circuit, duration = random_circuit(seed, with_valve, actuator=True)
@@ -168,17 +176,21 @@ GAS_MAX_STEP_S = 0.005
 def test_the_gas_laws_agree_in_each_pair_of_back_ends(law, process, pair):
     from analog.backends.settings import CompiledSettings, ScipySettings
     from analog.studies.equivalence import compare_traces, gas_circuit
+
     circuit, duration = gas_circuit(law, process)
-    settings = {"scipy": ScipySettings(max_step_s=GAS_MAX_STEP_S),
-                "compiled": CompiledSettings(max_step_s=GAS_MAX_STEP_S)}
+    settings = {
+        "scipy": ScipySettings(max_step_s=GAS_MAX_STEP_S),
+        "compiled": CompiledSettings(max_step_s=GAS_MAX_STEP_S),
+    }
     results = {b: simulate(circuit, duration, b, settings) for b in pair}
     rows = compare_traces(f"gas-{law}-{process}", results, duration, pair)
     assert rows and all(r["ok"] for r in rows), rows
-    assert max(results["scipy"].pressure("n")) > 150.0   # it reached the choked range
+    assert max(results["scipy"].pressure("n")) > 150.0  # it reached the choked range
 
 
 def _gas_variant_rows(table, pair):
     from analog.studies.gas_effects import gas_variant_scene
+
     scene = gas_variant_scene("gas-supply", table)
     return compare_scene(scene, run_scene(scene, pair), pair)
 
@@ -194,8 +206,11 @@ def test_the_gas_supply_scene_with_every_effect_is_equivalent(pair):
 
 @pytest.mark.slow
 @pytest.mark.parametrize("pair", PAIRS, ids=["spice-scipy", "compiled-scipy"])
-@pytest.mark.parametrize("table", [{"orifice_law": "mean_density"}, {"orifice_law": "choked"},
-                                   {"chamber_process": "adiabatic"}], ids=["mean-density", "choked", "adiabatic"])
+@pytest.mark.parametrize(
+    "table",
+    [{"orifice_law": "mean_density"}, {"orifice_law": "choked"}, {"chamber_process": "adiabatic"}],
+    ids=["mean-density", "choked", "adiabatic"],
+)
 def test_the_gas_supply_scene_with_each_effect_alone_is_equivalent(table, pair):
     rows = _gas_variant_rows(table, pair)
     assert rows and all(r["ok"] for r in rows), [r for r in rows if not r["ok"]]

@@ -48,10 +48,11 @@ class Graze:
         self.rhs = rhs
 
         def first_minimum(dp0):
-            turn = lambda t, y: rhs(t, y)[1]   # noqa: E731 -- dx/dt from - to +: a minimum
+            turn = lambda t, y: rhs(t, y)[1]  # noqa: E731 -- dx/dt from - to +: a minimum
             turn.terminal, turn.direction = True, 1.0
-            sol = solve_ivp(rhs, (0.0, 5.0), [dp0, self.x0], method="DOP853", rtol=1e-13, atol=1e-13,
-                            events=turn, dense_output=True)
+            sol = solve_ivp(
+                rhs, (0.0, 5.0), [dp0, self.x0], method="DOP853", rtol=1e-13, atol=1e-13, events=turn, dense_output=True
+            )
             return sol, float(sol.t_events[0][0]), float(sol.y_events[0][0][1])
 
         # the minimum falls through x_open as dp0 rises above the equilibrium's: bracket it on a
@@ -63,14 +64,15 @@ class Graze:
         self.dp0 = {}
         self.t_min = {}
         for name, offset in (("cross", -GRAZE_MM), ("miss", GRAZE_MM)):
-            d = brentq(lambda d, offset=offset: first_minimum(d)[2] - (self.x_open + offset), lo, hi, xtol=1e-13,
-                       rtol=1e-15)
+            d = brentq(
+                lambda d, offset=offset: first_minimum(d)[2] - (self.x_open + offset), lo, hi, xtol=1e-13, rtol=1e-15
+            )
             sol, t_m, x_m = first_minimum(d)
             assert x_m - self.x_open == pytest.approx(offset, rel=1e-3)
             self.dp0[name], self.t_min[name] = d, t_m
             if name == "cross":
                 self.t_cross = brentq(lambda t, sol=sol: sol.sol(t)[1] - self.x_open, t_m - 0.05, t_m, xtol=1e-15)
-                self.t_below = 2 * (t_m - self.t_cross)   # how long the dome stays below x_open
+                self.t_below = 2 * (t_m - self.t_cross)  # how long the dome stays below x_open
 
     def start(self, name: str) -> InitialState:
         return InitialState(self.dp0[name], self.x0)
@@ -97,9 +99,13 @@ def _check(graze: Graze, name: str, t, x, who: str) -> None:
         assert not below.size, f"{who}: the dome missed x_open by {GRAZE_MM} mm, but an event at t = {t[below[0]]}"
 
 
-@pytest.mark.parametrize("backend, settings", [("compiled", {"compiled": CompiledSettings(rtol=RTOL, atol=ATOL,
-                                                                                          method="dopri5")}),
-                                               ("scipy", {"scipy": ScipySettings(rtol=RTOL, atol=ATOL)})])
+@pytest.mark.parametrize(
+    "backend, settings",
+    [
+        ("compiled", {"compiled": CompiledSettings(rtol=RTOL, atol=ATOL, method="dopri5")}),
+        ("scipy", {"scipy": ScipySettings(rtol=RTOL, atol=ATOL)}),
+    ],
+)
 def test_the_constructed_crossing_lies_inside_one_step(graze, backend, settings):
     # the dome stays below x_open for about 0.1 ms; the steps there (seen on the run that misses,
     # which has no event to shorten them) are many times longer
@@ -113,8 +119,13 @@ def test_the_constructed_crossing_lies_inside_one_step(graze, backend, settings)
 @pytest.mark.parametrize("name", ["cross", "miss"])
 @pytest.mark.parametrize("method", ["dopri5", "rodas4", "rosenbrock23"])
 def test_compiled_sees_a_grazing_crossing_exactly_when_there_is_one(graze, name, method):
-    r = simulate_valve(graze.system, graze.start(name), DURATION_S, "compiled",
-                       settings={"compiled": CompiledSettings(rtol=RTOL, atol=ATOL, method=method)})
+    r = simulate_valve(
+        graze.system,
+        graze.start(name),
+        DURATION_S,
+        "compiled",
+        settings={"compiled": CompiledSettings(rtol=RTOL, atol=ATOL, method=method)},
+    )
     assert r.ok, r.message
     _check(graze, name, r.t_s, r.x_mm, f"compiled {method}")
 
@@ -122,8 +133,13 @@ def test_compiled_sees_a_grazing_crossing_exactly_when_there_is_one(graze, name,
 @pytest.mark.parametrize("name", ["cross", "miss"])
 @pytest.mark.parametrize("method", ["LSODA", "RK45", "DOP853", "Radau", "BDF"])
 def test_scipy_sees_a_grazing_crossing_exactly_when_there_is_one(graze, name, method):
-    r = simulate_valve(graze.system, graze.start(name), DURATION_S, "scipy",
-                       settings={"scipy": ScipySettings(rtol=RTOL, atol=ATOL, method=method)})
+    r = simulate_valve(
+        graze.system,
+        graze.start(name),
+        DURATION_S,
+        "scipy",
+        settings={"scipy": ScipySettings(rtol=RTOL, atol=ATOL, method=method)},
+    )
     assert r.ok, r.message
     _check(graze, name, r.t_s, r.x_mm, f"scipy {method}")
 
@@ -132,8 +148,13 @@ def test_scipy_sees_a_grazing_crossing_exactly_when_there_is_one(graze, name, me
 @pytest.mark.parametrize("method", ["LSODA", "DOP853"])
 def test_analysis_sees_a_grazing_crossing_exactly_when_there_is_one(graze, name, method):
     # a line no orbit reaches: the path runs for t_max_s and keeps every branch switch
-    path = integrate(graze.system, graze.dp0[name], graze.x0, [Line("x", -100.0, -1)],
-                     settings=FlowSettings(method=method, rtol=RTOL, atol=ATOL, t_max_s=DURATION_S))
+    path = integrate(
+        graze.system,
+        graze.dp0[name],
+        graze.x0,
+        [Line("x", -100.0, -1)],
+        settings=FlowSettings(method=method, rtol=RTOL, atol=ATOL, t_max_s=DURATION_S),
+    )
     _check(graze, name, path.t_s, path.x_mm, f"analysis {method}")
 
 

@@ -23,8 +23,16 @@ def test_the_grammar_reads_lists_and_ranges():
     log = parse_grid_spec("b=2:2000:4:log")
     assert all(math.isclose(b / a, 10.0) for a, b in zip(log.points(), log.points()[1:]))
     assert parse_grid_spec("x=1:2:2e2").n == parse_grid_spec("x=1:2:200.0").n == 200
-    for text, kind in (("damping", "form"), ("damping=", "form"), ("d=1:2", "range"), ("d=1:2:3:cubic", "range"),
-                       ("d=1,x", "number"), ("d=a:2:3", "number"), ("d=1:2:2.5", "whole"), ("d=1:2:inf", "whole")):
+    for text, kind in (
+        ("damping", "form"),
+        ("damping=", "form"),
+        ("d=1:2", "range"),
+        ("d=1:2:3:cubic", "range"),
+        ("d=1,x", "number"),
+        ("d=a:2:3", "number"),
+        ("d=1:2:2.5", "whole"),
+        ("d=1:2:inf", "whole"),
+    ):
         with pytest.raises(GridSpecError) as info:
             parse_grid_spec(text)
         assert info.value.kind == kind, text
@@ -37,18 +45,20 @@ def test_both_commands_take_the_union_of_their_notations():
     # the basin map's own VAR=LO:HI:N (N possibly 2e2), now also with the sweep's explicit :lin
     a, b = basin_axis("dp0=0:90:2e2", "x"), basin_axis("dp0=0:90:200:lin", "x")
     assert a == b and (a.name, a.lo, a.hi, a.n) == ("dp0", 0.0, 90.0, 200)
-    assert basin_axis(" x0 = -9 : 9 : 10 ", "y").values.tolist() == pytest.approx(
-        [-9 + 2 * i for i in range(10)])
+    assert basin_axis(" x0 = -9 : 9 : 10 ", "y").values.tolist() == pytest.approx([-9 + 2 * i for i in range(10)])
 
 
-@pytest.mark.parametrize("text, words", [
-    ("dp0=0,30,60", "--x: expected VAR=LO:HI:N (e.g. dp0=0:90:200), got 'dp0=0,30,60'"),   # no list: even cells
-    ("dp0=1:90:10:log", "--x: expected VAR=LO:HI:N (e.g. dp0=0:90:200), got 'dp0=1:90:10:log'"),
-    ("dp0=:90:10", "--x: expected VAR=LO:HI:N (e.g. dp0=0:90:200), got 'dp0=:90:10'"),
-    ("=0:90:10", "--x: expected VAR=LO:HI:N (e.g. dp0=0:90:200), got '=0:90:10'"),
-    ("dp0=a:90:10", "--x: LO and HI must be numbers, got 'a' and '90'"),
-    ("dp0=0:90:2.5", "--x: N must be a whole number, got '2.5'"),
-])
+@pytest.mark.parametrize(
+    "text, words",
+    [
+        ("dp0=0,30,60", "--x: expected VAR=LO:HI:N (e.g. dp0=0:90:200), got 'dp0=0,30,60'"),  # no list: even cells
+        ("dp0=1:90:10:log", "--x: expected VAR=LO:HI:N (e.g. dp0=0:90:200), got 'dp0=1:90:10:log'"),
+        ("dp0=:90:10", "--x: expected VAR=LO:HI:N (e.g. dp0=0:90:200), got 'dp0=:90:10'"),
+        ("=0:90:10", "--x: expected VAR=LO:HI:N (e.g. dp0=0:90:200), got '=0:90:10'"),
+        ("dp0=a:90:10", "--x: LO and HI must be numbers, got 'a' and '90'"),
+        ("dp0=0:90:2.5", "--x: N must be a whole number, got '2.5'"),
+    ],
+)
 def test_the_basin_map_refuses_in_its_own_words(text, words):
     # the messages of the parser before the grammar was shared (the same six texts gave these)
     with pytest.raises(ParameterError) as info:
@@ -56,14 +66,17 @@ def test_the_basin_map_refuses_in_its_own_words(text, words):
     assert str(info.value) == words
 
 
-@pytest.mark.parametrize("text, words", [
-    ("damping", "grid: expected NAME=v1,v2,... or NAME=START:STOP:N[:log], got 'damping'"),
-    ("damping=1:2", "grid damping: expected START:STOP:N[:lin|log], got '1:2'"),
-    ("damping=1,x", "grid damping: expected a number, got 'x'"),
-    ("damping=1:2:0", "grid damping: N must be a whole number 1..1000000, got '0'"),
-    ("damping=1:2:2.5", "grid damping: N must be a whole number 1..1000000, got '2.5'"),
-    ("damping=0:10:5:log", "grid damping: a log axis needs START and STOP > 0, got 0.0, 10.0"),
-])
+@pytest.mark.parametrize(
+    "text, words",
+    [
+        ("damping", "grid: expected NAME=v1,v2,... or NAME=START:STOP:N[:log], got 'damping'"),
+        ("damping=1:2", "grid damping: expected START:STOP:N[:lin|log], got '1:2'"),
+        ("damping=1,x", "grid damping: expected a number, got 'x'"),
+        ("damping=1:2:0", "grid damping: N must be a whole number 1..1000000, got '0'"),
+        ("damping=1:2:2.5", "grid damping: N must be a whole number 1..1000000, got '2.5'"),
+        ("damping=0:10:5:log", "grid damping: a log axis needs START and STOP > 0, got 0.0, 10.0"),
+    ],
+)
 def test_the_sweep_refuses_in_its_own_words(text, words):
     with pytest.raises(ParameterError) as info:
         sweep_axis(text)

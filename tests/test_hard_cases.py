@@ -85,15 +85,22 @@ def fold_damping(q_in: float = 15.0, lo: float = 200.0, hi: float = 240.0, tol: 
 def _cases() -> list[HardCase]:
     out = []
     for b in (0.1, 10.0, 1e3, 1e6):
-        out.append(HardCase(f"damping={b:g}", ValveSystem(INITIAL.with_overrides(damping=b), 4.0),
-                            InitialState.closed(INITIAL), 10.0))
+        out.append(
+            HardCase(
+                f"damping={b:g}",
+                ValveSystem(INITIAL.with_overrides(damping=b), 4.0),
+                InitialState.closed(INITIAL),
+                10.0,
+            )
+        )
     for q in (0.0, 1e-3, 25.0, 100.0):
         out.append(HardCase(f"qin={q:g}", ValveSystem(INITIAL, q), InitialState.closed(INITIAL), 10.0))
     out += [
         HardCase("initial x0=x_open dp0=0", ValveSystem(INITIAL, 4.0), InitialState(0.0, INITIAL.x_open_mm), 10.0),
         HardCase("initial x0=x_open dp0=50", ValveSystem(INITIAL, 4.0), InitialState(50.0, INITIAL.x_open_mm), 10.0),
-        HardCase("modified x0=x_open dp0=30", ValveSystem(MODIFIED, 15.0), InitialState(30.0, MODIFIED.x_open_mm),
-                 10.0),
+        HardCase(
+            "modified x0=x_open dp0=30", ValveSystem(MODIFIED, 15.0), InitialState(30.0, MODIFIED.x_open_mm), 10.0
+        ),
         HardCase("dp0=0 valve open", ValveSystem(INITIAL, 4.0), InitialState(0.0, INITIAL.x_open_mm + 2.0), 10.0),
         HardCase("backflow qin=0", ValveSystem(INITIAL, 0.0), InitialState(-20.0, INITIAL.x_open_mm + 2.0), 10.0),
         HardCase("backflow qin=4", ValveSystem(INITIAL, 4.0), InitialState(-20.0, INITIAL.x_open_mm + 2.0), 10.0),
@@ -147,7 +154,8 @@ def check_run(case: HardCase, r: Run) -> None:
     for name, arr in (("dp", r.dp_kpa), ("x", r.x_mm)):
         lo, hi = bounds[name]
         assert arr.min() >= lo - BOUND_SLACK and arr.max() <= hi + BOUND_SLACK, (
-            f"{case.name}: {r.backend} {name} in [{arr.min():.6g}, {arr.max():.6g}] outside [{lo:.6g}, {hi:.6g}]")
+            f"{case.name}: {r.backend} {name} in [{arr.min():.6g}, {arr.max():.6g}] outside [{lo:.6g}, {hi:.6g}]"
+        )
     defect, scale = mass_defect(case.system, r)
     assert defect <= MASS_RTOL * scale + 1e-12, f"{case.name}: {r.backend} mass defect {defect:.3g} of {scale:.3g}"
 
@@ -155,8 +163,10 @@ def check_run(case: HardCase, r: Run) -> None:
 def run_both(case: HardCase) -> tuple[Run, Run]:
     """The case in ngspice (with the retry ladder) and in scipy."""
     settings = {"spice": case.spice, "scipy": case.scipy}
-    return (simulate_valve(case.system, case.start, case.duration_s, "spice", settings),
-            simulate_valve(case.system, case.start, case.duration_s, "scipy", settings))
+    return (
+        simulate_valve(case.system, case.start, case.duration_s, "spice", settings),
+        simulate_valve(case.system, case.start, case.duration_s, "scipy", settings),
+    )
 
 
 @pytest.mark.spice
@@ -202,8 +212,9 @@ def b_fold() -> float:
 
 
 @pytest.mark.spice
-@pytest.mark.parametrize("factor, expected", ((0.99, "oscillation"), (1.01, "regulation")),
-                         ids=("below-fold", "above-fold"))
+@pytest.mark.parametrize(
+    "factor, expected", ((0.99, "oscillation"), (1.01, "regulation")), ids=("below-fold", "above-fold")
+)
 def test_within_one_percent_of_fold_of_limit_cycles(b_fold, factor, expected):
     """Modified model at Q_in = 15 on either side of the fold of limit cycles (located above
     with scipy; the paper reads ~220 N s/mm off Fig. 14): ngspice must see the same side."""
@@ -221,9 +232,16 @@ def _long_run(duration_s: float) -> None:
     """A long oscillator run at the balanced presets: stays bounded and conserves mass, and
     the two back ends still agree on the period over the last 60 s (phase drift is allowed)."""
     from analog.backends.presets import solver_preset
+
     p = solver_preset("balanced")
-    case = HardCase(f"{duration_s:g} s", ValveSystem(INITIAL, 4.0), InitialState.closed(INITIAL), duration_s,
-                    p.settings["spice"], p.settings["scipy"])
+    case = HardCase(
+        f"{duration_s:g} s",
+        ValveSystem(INITIAL, 4.0),
+        InitialState.closed(INITIAL),
+        duration_s,
+        p.settings["spice"],
+        p.settings["scipy"],
+    )
     spice, scipy = run_both(case)
     check_run(case, spice)
     check_run(case, scipy)
@@ -242,6 +260,7 @@ def test_600_second_run():
 
 # ---- the retry policy ---------------------------------------------------------------------
 
+
 def _fake_runner(fail_while):
     """A settings -> Run runner that fails with ngspice's words while ``fail_while(s)``."""
     calls = []
@@ -249,10 +268,15 @@ def _fake_runner(fail_while):
     def run(s: SpiceSettings) -> Run:
         calls.append(s)
         if fail_while(s):
-            return failed("spice", "ngspice command 'run' failed (rc=1): doAnalyses: TRAN:  Timestep too small; "
-                          "time = 1.1, timestep = 1e-18", 0.01)
+            return failed(
+                "spice",
+                "ngspice command 'run' failed (rc=1): doAnalyses: TRAN:  Timestep too small; "
+                "time = 1.1, timestep = 1e-18",
+                0.01,
+            )
         t = np.array([0.0, 1.0])
         return Run("spice", t, {}, 0.02)
+
     return run, calls
 
 
@@ -270,7 +294,7 @@ def test_retry_recovers_with_gear_and_reports_it():
     r = run_with_retry(run, SpiceSettings(method="trap"))
     assert r.ok and len(calls) == 2 and calls[1].method == "gear"
     assert r.stats["settings_used"] == "method=gear" and len(r.stats["retries"]) == 1
-    assert r.wall_s == pytest.approx(0.03)   # the failed attempt's time is charged too
+    assert r.wall_s == pytest.approx(0.03)  # the failed attempt's time is charged too
 
 
 def test_retry_gives_a_clear_error_when_every_rung_fails():
@@ -286,5 +310,6 @@ def test_retry_does_not_hide_other_errors():
     def run(s):
         calls.append(s)
         return failed("spice", "ngspice refused the netlist (rc=1): unknown subckt", 0.0)
+
     r = run_with_retry(run, SpiceSettings())
     assert not r.ok and len(calls) == 1 and "not a step-size failure" in r.message

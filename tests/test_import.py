@@ -19,25 +19,33 @@ def test_import_analog_loads_neither_pyspice_nor_matplotlib():
 
 
 def test_physics_and_scipy_backend_do_not_load_them_either():
-    stmt = ("import analog.model.physics, analog.model.numeric, analog.backends.ode.backend, "
-            "analog.backends.spice.netlist, analog.backends.spice.pyspice, analog.cli.main")
+    stmt = (
+        "import analog.model.physics, analog.model.numeric, analog.backends.ode.backend, "
+        "analog.backends.spice.netlist, analog.backends.spice.pyspice, analog.cli.main"
+    )
     assert _loaded_after(stmt) == []
 
 
 @pytest.mark.spice
 def test_spice_backend_loads_pyspice_when_it_runs():
-    stmt = ("from analog.model import params as p; from analog.backends.simulate import simulate_valve; "
-            "s = p.ValveSystem(p.INITIAL, 4.0); simulate_valve(s, p.InitialState.closed(s.valve), 0.01, 'spice')")
+    stmt = (
+        "from analog.model import params as p; from analog.backends.simulate import simulate_valve; "
+        "s = p.ValveSystem(p.INITIAL, 4.0); simulate_valve(s, p.InitialState.closed(s.valve), 0.01, 'spice')"
+    )
     assert _loaded_after(stmt) == ["PySpice"]
 
 
 @pytest.mark.compiled
 def test_the_compiled_back_end_loads_numba_only_when_it_runs():
-    stmt = ("from analog.backends.simulate import simulate; from analog.circuit import Chamber, Circuit, FlowSource, "
-            "Profile, Tube")
+    stmt = (
+        "from analog.backends.simulate import simulate; from analog.circuit import Chamber, Circuit, FlowSource, "
+        "Profile, Tube"
+    )
     assert _loaded_after(stmt) == []
-    stmt += ("; c = Circuit((FlowSource('in', 'n', Profile.constant(1.0)), Chamber('c', 'n', 0.06), "
-             "Tube('t', 'n', 'atm', 2.0))); simulate(c, 0.1, 'compiled')")
+    stmt += (
+        "; c = Circuit((FlowSource('in', 'n', Profile.constant(1.0)), Chamber('c', 'n', 0.06), "
+        "Tube('t', 'n', 'atm', 2.0))); simulate(c, 0.1, 'compiled')"
+    )
     assert _loaded_after(stmt) == ["numba"]
 
 
@@ -47,6 +55,7 @@ def test_the_version_is_pyprojects_read_when_asked_for():
     from pathlib import Path
 
     import analog
+
     root = Path(__file__).resolve().parent.parent
     assert analog.__version__ == tomllib.loads((root / "pyproject.toml").read_text())["project"]["version"]
     code = "import analog, sys; print('importlib.metadata' in sys.modules)"
@@ -59,10 +68,11 @@ def test_the_public_api_is_at_the_top_level_and_lazy():
     import importlib
 
     import analog
+
     for name, module in analog.PUBLIC.items():
         assert getattr(analog, name) is getattr(importlib.import_module(module), name), name
     assert set(analog.PUBLIC) <= set(dir(analog)) and "__version__" in analog.__all__
     with pytest.raises(AttributeError, match="no attribute 'Circut'"):
-        _ = analog.Circut   # a typo
+        _ = analog.Circut  # a typo
     # naming the public names loads no heavy library (a run does)
     assert _loaded_after("from analog import Circuit, Valve, ValveSystem, preset, simulate") == []

@@ -16,16 +16,18 @@ HEAVY = ("scipy", "sympy", "numba", "matplotlib", "PySpice")
 def _loaded_after(argv: list[str]) -> tuple[list[str], int, str]:
     """The HEAVY top-level packages in ``sys.modules`` after ``analog.cli.main.main(argv)`` in
     a fresh interpreter, its exit status and its stdout."""
-    code = ("import io, contextlib, json, sys\n"
-            "import analog.cli.main as m\n"
-            "out = io.StringIO()\n"
-            "with contextlib.redirect_stdout(out):\n"
-            "    try:\n"
-            f"        status = m.main({argv!r})\n"
-            "    except SystemExit as exc:\n"
-            "        status = exc.code\n"
-            f"heavy = sorted({{k.split('.')[0] for k in sys.modules}} & set({HEAVY!r}))\n"
-            "print(json.dumps({'heavy': heavy, 'status': status, 'out': out.getvalue()}))\n")
+    code = (
+        "import io, contextlib, json, sys\n"
+        "import analog.cli.main as m\n"
+        "out = io.StringIO()\n"
+        "with contextlib.redirect_stdout(out):\n"
+        "    try:\n"
+        f"        status = m.main({argv!r})\n"
+        "    except SystemExit as exc:\n"
+        "        status = exc.code\n"
+        f"heavy = sorted({{k.split('.')[0] for k in sys.modules}} & set({HEAVY!r}))\n"
+        "print(json.dumps({'heavy': heavy, 'status': status, 'out': out.getvalue()}))\n"
+    )
     run = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     got = json.loads(run.stdout.splitlines()[-1])
     return got["heavy"], got["status"], got["out"]
@@ -43,6 +45,7 @@ def _command_paths() -> list[list[str]]:
         for name, child in sub.choices.items():
             paths += walk(child, prefix + [name])
         return paths
+
     return walk(build_parser(), [])
 
 
@@ -76,6 +79,7 @@ def test_the_scene_listing_is_the_loaded_scenes_summaries():
     # ``analog scenes`` lists from the TOML files without loading them: the same lines
     from analog.scenes.catalogue import builtin_summaries
     from analog.scenes.scene import builtin_scenes
+
     assert builtin_summaries() == [s.summary for s in builtin_scenes()]
 
 
@@ -83,6 +87,7 @@ def test_the_parser_offers_exactly_the_sensitivity_outputs():
     # the parser's --output choices come from the light module; the analysis defines one output each
     from analog.analysis.sensitivity import OUTPUTS
     from analog.analysis.sensitivity_points import OUTPUT_POINTS
+
     assert list(OUTPUTS) == list(OUTPUT_POINTS)
     assert all(OUTPUTS[k].point == OUTPUT_POINTS[k] for k in OUTPUTS)
 
@@ -97,13 +102,16 @@ def test_a_compiled_run_of_a_kept_circuit_loads_no_sympy_and_none_of_scipys_nume
     heavy, status, out = _loaded_after(argv)
     assert status == 0 and json.loads(out)["runs"][0]["status"] == "ok"
     assert "sympy" not in heavy and "numba" in heavy
-    code = ("import io, contextlib, sys\n"
-            "import analog.cli.main as m\n"
-            "with contextlib.redirect_stdout(io.StringIO()):\n"
-            f"    m.main({argv!r})\n"
-            "print(' '.join(sorted(k for k in sys.modules if k.startswith('scipy.'))))\n")
-    scipy_modules = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
-                                   check=True).stdout.split()
+    code = (
+        "import io, contextlib, sys\n"
+        "import analog.cli.main as m\n"
+        "with contextlib.redirect_stdout(io.StringIO()):\n"
+        f"    m.main({argv!r})\n"
+        "print(' '.join(sorted(k for k in sys.modules if k.startswith('scipy.'))))\n"
+    )
+    scipy_modules = subprocess.run(
+        [sys.executable, "-c", code], capture_output=True, text=True, check=True
+    ).stdout.split()
     heavy_parts = ("optimize", "integrate", "interpolate", "special", "sparse")
     ours = [m for m in scipy_modules if m.split(".")[1] in heavy_parts]
     assert ours == [], ours

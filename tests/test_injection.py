@@ -32,15 +32,22 @@ PROPERTY = settings(max_examples=40, deadline=None, phases=[Phase.explicit, Phas
 def payloads(marker: Path) -> list[str]:
     """Texts that would run ``touch marker`` if they reached a netlist."""
     cmd = f"shell touch {shlex.quote(str(marker))}"
-    return [f"x\n.control\n{cmd}\n.endc", f"1\n.control\n{cmd}\n.endc\n", f"a .control {cmd}",
-            f"\r.control\r{cmd}\r.endc", f"valve;{cmd}"]
+    return [
+        f"x\n.control\n{cmd}\n.endc",
+        f"1\n.control\n{cmd}\n.endc\n",
+        f"a .control {cmd}",
+        f"\r.control\r{cmd}\r.endc",
+        f"valve;{cmd}",
+    ]
 
 
 #: The lines a generated netlist may hold: comments, the element letters used (C, B, I, X),
 #: these dot-commands, and a subcircuit's named constants (``.param kN={expression}``, the
 #: constant subexpressions of its laws). Nothing else, in particular no .control, .exec or shell.
-ALLOWED_LINE = re.compile(r"^(\*.*|[CBIXcbix]\w+ .*|\.(subckt|ends|options|tran|save|meas|end|include)\b.*|\.end"
-                          r"|\.param k\d+=\{[\w.+\-*/() ]+\})$")
+ALLOWED_LINE = re.compile(
+    r"^(\*.*|[CBIXcbix]\w+ .*|\.(subckt|ends|options|tran|save|meas|end|include)\b.*|\.end"
+    r"|\.param k\d+=\{[\w.+\-*/() ]+\})$"
+)
 
 
 @pytest.mark.spice
@@ -60,9 +67,14 @@ def test_control_experiment_ngspice_runs_shell_lines_on_load(tmp_path):
 def test_flags_carrying_control_lines_are_refused_and_nothing_runs(where, tmp_path, capsys):
     marker = tmp_path / "marker"
     for text in payloads(marker):
-        argv = {"--set name": ["--set", f"{text}=1"], "--set value": ["--set", f"damping={text}"],
-                "--qin": [f"--qin={text}"], "--model": ["--model", text], "--start": ["--start", text],
-                "--spice-method": ["--spice-method", text]}[where]
+        argv = {
+            "--set name": ["--set", f"{text}=1"],
+            "--set value": ["--set", f"damping={text}"],
+            "--qin": [f"--qin={text}"],
+            "--model": ["--model", text],
+            "--start": ["--start", text],
+            "--spice-method": ["--spice-method", text],
+        }[where]
         try:
             rc = main(["simulate", "--backend", "spice", "--duration", "1", *argv])
         except SystemExit as exc:
@@ -101,8 +113,13 @@ def test_every_netlist_line_is_generated_grammar(data):
     every parameter value in it is a number."""
     model = data.draw(st.sampled_from(["initial", "modified"]))
     positive = st.floats(min_value=1e-12, max_value=1e12, allow_nan=False)
-    overrides = {"damping": data.draw(positive), "c_i": data.draw(positive), "k_s": data.draw(positive),
-                 "rho": data.draw(st.floats(min_value=0, max_value=1)), "sqrt_eps_kpa": data.draw(st.floats(1e-9, 1.0))}
+    overrides = {
+        "damping": data.draw(positive),
+        "c_i": data.draw(positive),
+        "k_s": data.draw(positive),
+        "rho": data.draw(st.floats(min_value=0, max_value=1)),
+        "sqrt_eps_kpa": data.draw(st.floats(1e-9, 1.0)),
+    }
     system = ValveSystem(preset(model, **overrides), data.draw(st.floats(0, 1e5)))
     # any valid start: gauge pressures at or above a perfect vacuum (lower ones are refused)
     start = start_state(system, "closed", data.draw(st.floats(-101.325, 1e5)), None)
@@ -188,8 +205,10 @@ def test_hand_written_netlist_with_control_block_is_refused_before_ngspice(tmp_p
 
     marker = tmp_path / "marker"
     cir = tmp_path / "evil.cir"
-    cir.write_text(f"* evil\nIin 0 chamber DC 4\nCchamber chamber 0 0.06\n"
-                   f".control\nshell touch {marker}\n.endc\n.tran 1m 1\n.end\n")
+    cir.write_text(
+        f"* evil\nIin 0 chamber DC 4\nCchamber chamber 0 0.06\n"
+        f".control\nshell touch {marker}\n.endc\n.tran 1m 1\n.end\n"
+    )
     with pytest.raises(ParameterError, match="control"):
         scene_from_netlist(cir)
     assert not marker.exists()
@@ -201,8 +220,9 @@ def test_sweep_table_keeps_hostile_messages_as_data(tmp_path):
 
     columns = ["index", "status", "message"]
     hostile = 'bad, "quoted"\n.control\nshell touch x'
-    (tmp_path / "t.csv").write_text("index,status,message\n" + csv_line(columns, {"index": 0, "status": "failed",
-                                                                                  "message": hostile}))
+    (tmp_path / "t.csv").write_text(
+        "index,status,message\n" + csv_line(columns, {"index": 0, "status": "failed", "message": hostile})
+    )
     _, rows = read_table(tmp_path / "t.csv")
     assert len(rows) == 1 and rows[0]["message"] == hostile.replace("\n", " | ")
 

@@ -10,7 +10,7 @@ import time
 import numpy as np
 import pytest
 
-from analog.backends.isolation import (CRASHED, TIMEOUT, Worker, WorkerCrashed, WorkerTimeout)
+from analog.backends.isolation import CRASHED, TIMEOUT, Worker, WorkerCrashed, WorkerTimeout
 from analog.model.params import ParameterError, ValveSystem, preset
 from analog.backends.result import OK
 from analog.backends.settings import SpiceSettings
@@ -20,8 +20,9 @@ from analog.scenes.single_valve import start_state
 #: Loose, fast settings: these tests are about the process around ngspice, not accuracy.
 FAST = SpiceSettings(reltol=1e-3, tstep_s=1e-2, tmax_s=None)
 #: Settings that make a transient take far longer than any limit here (3e7 forced steps in 3 s): a real ngspice "hang".
-HANG = SpiceSettings(tstep_s=1e-7,
-                     tmax_s=1e-7)   # 3 s at 1e-7 s steps: minutes of ngspice work, under the 4 GB size limit
+HANG = SpiceSettings(
+    tstep_s=1e-7, tmax_s=1e-7
+)  # 3 s at 1e-7 s steps: minutes of ngspice work, under the 4 GB size limit
 HANG_S = 3.0
 #: Slack on a time limit for killing and reaping the worker on a loaded machine, s.
 KILL_SLACK_S = 3.0
@@ -74,11 +75,14 @@ def test_segfault_inside_ngspice_is_a_crashed_result_and_the_worker_restarts(osc
     assert after.status == OK and worker.starts == 2
 
 
-@pytest.mark.parametrize("fn, args, expected", [
-    (os.abort, (), r"SIGABRT \(signal 6\)"),
-    (ctypes.string_at, (0,), r"SIGSEGV \(signal 11\)"),
-    (os._exit, (3,), "exited with status 3"),
-])
+@pytest.mark.parametrize(
+    "fn, args, expected",
+    [
+        (os.abort, (), r"SIGABRT \(signal 6\)"),
+        (ctypes.string_at, (0,), r"SIGSEGV \(signal 11\)"),
+        (os._exit, (3,), "exited with status 3"),
+    ],
+)
 def test_abort_crash_and_exit_are_named(bare, fn, args, expected):
     with pytest.raises(WorkerCrashed, match=expected):
         bare.call(fn, *args)
@@ -136,8 +140,22 @@ def test_simulate_timeout_flag_turns_a_hang_into_a_status(capsys):
     from analog.backends.isolation import close_workers
 
     try:
-        rc = main(["simulate", "--backend", "spice", "--duration", "3", "--tstep", "1e-7", "--tmax", "1e-7",
-                   "--timeout", "1.5", "--json"])
+        rc = main(
+            [
+                "simulate",
+                "--backend",
+                "spice",
+                "--duration",
+                "3",
+                "--tstep",
+                "1e-7",
+                "--tmax",
+                "1e-7",
+                "--timeout",
+                "1.5",
+                "--json",
+            ]
+        )
     finally:
         close_workers()
     (row,) = json.loads(capsys.readouterr().out)["runs"]

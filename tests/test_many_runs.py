@@ -30,8 +30,12 @@ def _cases():
     """Distinct circuits taken in turn, so that state left over from one would change the next:
     the initial oscillator, the modified model from both starts, a stiff-damping variant."""
     out = []
-    for model, q_in, damping, start in (("initial", 4.0, 20.0, "closed"), ("modified", 15.0, 20.0, "closed"),
-                                        ("modified", 15.0, 20.0, "equilibrium"), ("initial", 8.0, 200.0, "closed")):
+    for model, q_in, damping, start in (
+        ("initial", 4.0, 20.0, "closed"),
+        ("modified", 15.0, 20.0, "closed"),
+        ("modified", 15.0, 20.0, "equilibrium"),
+        ("initial", 8.0, 200.0, "closed"),
+    ):
         system = ValveSystem(preset(model, damping=damping), q_in)
         out.append((system, start_state(system, start)))
     return out
@@ -42,8 +46,11 @@ def _fresh_references(cases, duration_s, settings):
     refs = []
     for system, start in cases:
         with Worker(timeout_s=120.0) as fresh:
-            refs.append(simulate_valve(system, start, duration_s, "spice", isolate=True, settings={"spice": settings},
-                                       worker=fresh).raise_for_status())
+            refs.append(
+                simulate_valve(
+                    system, start, duration_s, "spice", isolate=True, settings={"spice": settings}, worker=fresh
+                ).raise_for_status()
+            )
     return refs
 
 

@@ -56,6 +56,7 @@ def test_failed_result_gives_failed_metrics():
 
 def test_an_empty_window_is_a_clear_error():
     from analog.model.params import ParameterError
+
     t = np.linspace(0.0, 10.0, 101)
     with pytest.raises(ParameterError, match="window"):
         compute_metrics(_result(t, t, t), INITIAL, 20.0, 30.0)
@@ -65,9 +66,10 @@ def test_a_window_with_switching_but_too_few_cycles_is_undetermined():
     # the oscillator over 2 s: the dome opens and closes in the last second, one cycle at most
     from analog.backends.simulate import simulate_valve
     from analog.model.params import InitialState, ValveSystem, preset
+
     system = ValveSystem(preset("initial", damping=20.0), 4.0)
     r = simulate_valve(system, InitialState.closed(system.valve), 2.0, "scipy").raise_for_status()
     m = compute_metrics(r, system.valve)
     assert m.mode == "undetermined" and "fewer than two cycles" in m.note
     r = simulate_valve(system, InitialState.closed(system.valve), 1.0, "scipy").raise_for_status()
-    assert compute_metrics(r, system.valve).mode == "closed"   # charging, never opened: closed is right
+    assert compute_metrics(r, system.valve).mode == "closed"  # charging, never opened: closed is right

@@ -86,6 +86,7 @@ r = 0.05
 @pytest.fixture(scope="module")
 def ring(tmp_path_factory):
     from analog.scenes.scene import load_scene
+
     path = tmp_path_factory.mktemp("ring") / "ring.toml"
     path.write_text(RING_TOML)
     return load_scene(path)
@@ -95,17 +96,30 @@ def _kernel_mode(run, valve_name: str, t_from: float, t_to: float) -> str:
     """The compiled batch's window_metrics on the same trace (the mode of a batch row)."""
     from analog.backends.compiled import kernel
     from analog.backends.compiled.batch import MODES
+
     el = run.circuit.element(valve_name)
     y = np.column_stack([run.pressure(el.inlet), run.pressure(el.outlet), run.traces[f"x({valve_name})"]])
     out = np.full(11, np.nan)
-    kernel.window_metrics(run.t_s, y, 0, 1, 2, el.valve.x_open_mm, modes.mode_bounds(el.valve).open_start_mm,
-                          t_from, t_to, OSCILLATION_THRESHOLD_KPA, out)
+    kernel.window_metrics(
+        run.t_s,
+        y,
+        0,
+        1,
+        2,
+        el.valve.x_open_mm,
+        modes.mode_bounds(el.valve).open_start_mm,
+        t_from,
+        t_to,
+        OSCILLATION_THRESHOLD_KPA,
+        out,
+    )
     return MODES[int(out[kernel.B_MODE])]
 
 
 @pytest.mark.parametrize("backend", ["scipy", "spice", "compiled"])
 def test_a_valve_that_never_opens_is_closed_in_every_back_end(ring, backend):
     from analog.backends.simulate import simulate
+
     run = simulate(ring.circuit, ring.duration_s, backend).raise_for_status()
     t_from, t_to = 0.5 * ring.duration_s, ring.duration_s
     view = run.valve("v3")
@@ -124,6 +138,7 @@ def test_a_valve_that_never_opens_is_closed_in_every_back_end(ring, backend):
 
 def test_the_circuit_analysis_calls_the_never_opening_valve_closed(ring):
     from analog.analysis.circuit_settling import analyse_circuit
+
     res = analyse_circuit(ring.circuit, ring.duration_s)
     modes_by_valve = dict(zip(res.valve_names, res.transient.modes))
     assert modes_by_valve["v3"] == "closed" and modes_by_valve["v1"] == "oscillation"
@@ -156,15 +171,16 @@ def test_labels_do_not_jump_across_psi_cusp():
     assert modes.mode_bounds(below).open_start_mm == modes.mode_bounds(above).open_start_mm == x_snap
     # the same inflows give the same modes on both sides (b high enough for stable regulation)
     for q in np.linspace(2.0, 30.0, 15):
-        lab = [[e.branch for e in equilibria(ValveSystem(v.with_overrides(damping=1e4), float(q)))]
-               for v in (below, above)]
+        lab = [
+            [e.branch for e in equilibria(ValveSystem(v.with_overrides(damping=1e4), float(q)))] for v in (below, above)
+        ]
         assert lab[0] == lab[1], (q, lab)
 
 
 def test_between_the_q_minus_fold_and_the_pressure_minimum_low_damping_is_unstable_not_open():
     v = preset("modified")
     fo, x_snap = modes.folds(v), spring_extrema(v).x_min_mm
-    q = 0.5 * (fo.q_minus_slpm + modes.equilibrium_flow(v, x_snap))   # its third state lies in (x-, x_snap)
+    q = 0.5 * (fo.q_minus_slpm + modes.equilibrium_flow(v, x_snap))  # its third state lies in (x-, x_snap)
     labels = {}
     for b in (0.5, 1.0, 2.0, 5.0, 20.0):
         e = equilibria(ValveSystem(v.with_overrides(damping=b), q))[-1]
@@ -176,11 +192,17 @@ def test_between_the_q_minus_fold_and_the_pressure_minimum_low_damping_is_unstab
 
 # -- property: the mode of each single-valve equilibrium against its eigenvalues ------------
 
+
 @settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.too_slow])
-@given(model=st.sampled_from(["initial", "modified"]), q_in=st.floats(0.5, 45.0),
-       log_b=st.floats(0.0, 5.0), rho=st.floats(0.0, 1.0), psi=st.floats(0.1, 10.0))
+@given(
+    model=st.sampled_from(["initial", "modified"]),
+    q_in=st.floats(0.5, 45.0),
+    log_b=st.floats(0.0, 5.0),
+    rho=st.floats(0.0, 1.0),
+    psi=st.floats(0.1, 10.0),
+)
 def test_every_equilibrium_mode_agrees_with_its_eigenvalues(model, q_in, log_b, rho, psi):
-    v = preset(model, damping=10.0 ** log_b, rho=rho, psi_per_mm=psi)
+    v = preset(model, damping=10.0**log_b, rho=rho, psi_per_mm=psi)
     system = ValveSystem(v, q_in)
     x_snap = spring_extrema(v).x_min_mm
     for e in equilibria(system):
@@ -188,18 +210,18 @@ def test_every_equilibrium_mode_agrees_with_its_eigenvalues(model, q_in, log_b, 
         det, tr = float(np.linalg.det(j)), float(np.trace(j))
         scale = max(abs(j).max() ** 2, 1e-300)
         if abs(det) < 1e-9 * scale or abs(tr) < 1e-9 * abs(j).max():
-            continue   # on a fold or a Hopf point: no sign to compare
+            continue  # on a fold or a Hopf point: no sign to compare
         if e.x_mm <= v.x_open_mm:
             assert e.branch == "closed"
         elif det < 0:
             assert e.branch == "saddle", e
         elif tr > 0:
             assert e.branch == "unstable", e
-        else:   # stable: fully open from the pressure minimum of the open spring curve (Sec. 4.1)
+        else:  # stable: fully open from the pressure minimum of the open spring curve (Sec. 4.1)
             assert e.branch == ("open" if e.x_mm >= x_snap else "regulation"), (e, x_snap)
         if e.branch in ("regulation", "open"):
             assert e.stable
-        if e.branch == "open":   # past the pressure minimum: stable for any damping
+        if e.branch == "open":  # past the pressure minimum: stable for any damping
             for b in (1e-2, 1e6):
                 jb = jacobian(ValveSystem(v.with_overrides(damping=b), q_in), e.dp_kpa, e.x_mm)
                 assert all(ev.real < 0 for ev in np.linalg.eigvals(jb)), (b, e)
@@ -207,11 +229,13 @@ def test_every_equilibrium_mode_agrees_with_its_eigenvalues(model, q_in, log_b, 
 
 # -- property: random circuits of one to three valves, transients and steady states ---------
 
+
 def _random_valve_circuit(draw_seed: int, n_valves: int, ring: bool):
     import random
     from analog.circuit.circuit import Circuit
     from analog.circuit.elements import Chamber, FlowSource, Orifice, Valve
     from analog.circuit.profiles import Profile
+
     rng = random.Random(draw_seed)
     nodes = [f"n{i}" for i in range(n_valves + 1)]
     els = [FlowSource("src", nodes[0], Profile.constant(rng.uniform(2.0, 30.0)))]
@@ -223,7 +247,7 @@ def _random_valve_circuit(draw_seed: int, n_valves: int, ring: bool):
         els.append(Valve(f"v{i}", nodes[i], outlet, preset(model, damping=b, rho=rng.choice([0.0, 0.5]))))
     vent_at = nodes[n_valves - 1] if (ring and n_valves > 1) else nodes[n_valves]
     els.append(Orifice("vent", vent_at, "atm", rng.uniform(0.01, 0.2)))
-    if ring and n_valves > 1:   # the last node feeds the ring back; give the spare node a vent too
+    if ring and n_valves > 1:  # the last node feeds the ring back; give the spare node a vent too
         els.append(Orifice("vent2", nodes[n_valves], "atm", rng.uniform(0.01, 0.2)))
     return Circuit(tuple(els), title=f"random valves {draw_seed}")
 
@@ -246,11 +270,12 @@ def _check_mode_against_motion(view, m, t_from, t_to):
 
 
 @settings(max_examples=6, deadline=None, suppress_health_check=[HealthCheck.too_slow])
-@given(seed=st.integers(0, 10 ** 6), n_valves=st.integers(1, 3), ring=st.booleans())
+@given(seed=st.integers(0, 10**6), n_valves=st.integers(1, 3), ring=st.booleans())
 def test_random_circuits_modes_agree_with_motion_kernel_and_stability(seed, n_valves, ring):
     from analog.analysis.circuit_equilibria import steady_states
     from analog.backends.ode.assemble import assemble
     from analog.backends.simulate import simulate
+
     circuit = _random_valve_circuit(seed, n_valves, ring)
     duration = 8.0
     run = simulate(circuit, duration, "scipy")
@@ -262,12 +287,13 @@ def test_random_circuits_modes_agree_with_motion_kernel_and_stability(seed, n_va
         m = compute_metrics(view, t_from_s=t_from, t_to_s=t_to)
         _check_mode_against_motion(view, m, t_from, t_to)
         km = _kernel_mode(run, v.name, t_from, t_to)
-        if km in ("regulation", "open", "closed"):   # steady rows are renamed by steady_mode, as the sweeps do
+        if km in ("regulation", "open", "closed"):  # steady rows are renamed by steady_mode, as the sweeps do
             from analog.results.metrics import steady_mode
+
             km = steady_mode(v.valve, m.x_final_mm)
         assert km == m.mode, (v.name, km, m)
     if n_valves > 2:
-        return   # the steady-state search of 2^3 combinations is too slow for a property test
+        return  # the steady-state search of 2^3 combinations is too slow for a property test
     ode = assemble(circuit)
     states, _ = steady_states(ode, duration)
     for s in states:
@@ -275,7 +301,7 @@ def test_random_circuits_modes_agree_with_motion_kernel_and_stability(seed, n_va
         for name, valve_mode, k in zip(ode.valve_names, s.modes, ode.switch_index):
             valve = circuit.element(name).valve
             assert (valve_mode == "closed") == (s.y[k] <= valve.x_open_mm), s
-            if growing:   # a state that a transient leaves is no mode of its open valves
+            if growing:  # a state that a transient leaves is no mode of its open valves
                 assert valve_mode in ("closed", "saddle", "unstable"), s
             else:
                 assert valve_mode in ("closed", "regulation", "open"), s
@@ -283,9 +309,11 @@ def test_random_circuits_modes_agree_with_motion_kernel_and_stability(seed, n_va
 
 # -- compute_metrics: the valve's parameters from the run -----------------------------------
 
+
 def test_compute_metrics_takes_the_valve_from_the_run_and_refuses_other_parameters():
     from analog.backends.simulate import simulate_valve
     from analog.model.params import InitialState
+
     system = ValveSystem(preset("initial", damping=20.0), 4.0)
     run = simulate_valve(system, InitialState.closed(system.valve), 6.0, "scipy").raise_for_status()
     own = compute_metrics(run.valve("valve")).as_dict()

@@ -27,7 +27,7 @@ def test_the_bounds_are_the_folds_of_eq19():
     fo = modes.folds(MODIFIED)
     b = modes.mode_bounds(MODIFIED)
     assert b.by_folds and (b.saddle_start_mm, b.saddle_end_mm) == (fo.x_plus_mm, fo.x_minus_mm)
-    assert b.open_start_mm == spring_extrema(MODIFIED).x_min_mm   # Sec. 4.1: from the pressure minimum
+    assert b.open_start_mm == spring_extrema(MODIFIED).x_min_mm  # Sec. 4.1: from the pressure minimum
     assert b.x_open_mm < b.saddle_start_mm < b.saddle_end_mm < b.open_start_mm
     # the Q- fold lies before the open curve's pressure minimum: x = 8.31 mm is between
     assert fo.x_minus_mm < 8.31 < spring_extrema(MODIFIED).x_min_mm
@@ -38,10 +38,18 @@ def test_the_bounds_are_the_folds_of_eq19():
 def test_each_boundary_just_below_and_above(model):
     v = preset(model)
     b = modes.mode_bounds(v)
-    expect = [(b.x_open_mm - STEP, "closed"), (b.x_open_mm, "closed"), (b.x_open_mm + STEP, "regulation"),
-              (b.saddle_start_mm - STEP, "regulation"), (b.saddle_start_mm + STEP, "saddle"),
-              (b.saddle_end_mm - STEP, "saddle"), (b.saddle_end_mm, "regulation"),
-              (b.open_start_mm - STEP, "regulation"), (b.open_start_mm, "open"), (b.open_start_mm + STEP, "open")]
+    expect = [
+        (b.x_open_mm - STEP, "closed"),
+        (b.x_open_mm, "closed"),
+        (b.x_open_mm + STEP, "regulation"),
+        (b.saddle_start_mm - STEP, "regulation"),
+        (b.saddle_start_mm + STEP, "saddle"),
+        (b.saddle_end_mm - STEP, "saddle"),
+        (b.saddle_end_mm, "regulation"),
+        (b.open_start_mm - STEP, "regulation"),
+        (b.open_start_mm, "open"),
+        (b.open_start_mm + STEP, "open"),
+    ]
     assert [modes.branch_at(v, x) for x, _ in expect] == [m for _, m in expect]
     # a transient's steady state: the saddle branch is no mode (undetermined, with the reason)
     for x, branch in expect:
@@ -53,7 +61,7 @@ def test_each_boundary_just_below_and_above(model):
 
 
 def test_without_folds_the_pressure_minimum_splits_regulation_and_open():
-    v = preset("initial", psi_per_mm=0.3)   # below psi_cusp with Table 1's c_i, s_inf (0.517 /mm)
+    v = preset("initial", psi_per_mm=0.3)  # below psi_cusp with Table 1's c_i, s_inf (0.517 /mm)
     b = modes.mode_bounds(v)
     x_snap = spring_extrema(v).x_min_mm
     assert not b.by_folds and b.saddle_start_mm == b.saddle_end_mm == b.open_start_mm == x_snap
@@ -63,8 +71,11 @@ def test_without_folds_the_pressure_minimum_splits_regulation_and_open():
 
 def test_a_saddle_at_25_and_a_stable_state_before_the_pressure_minimum_at_20_45():
     eqs = equilibria(ValveSystem(MODIFIED, 25.0))
-    assert [(e.branch, e.kind) for e in eqs] == [("regulation", "stable node"), ("saddle", "saddle"),
-                                                 ("open", "stable node")]
+    assert [(e.branch, e.kind) for e in eqs] == [
+        ("regulation", "stable node"),
+        ("saddle", "saddle"),
+        ("open", "stable node"),
+    ]
     assert eqs[1].x_mm == pytest.approx(6.115, abs=1e-3)
     system = ValveSystem(MODIFIED, 20.45)
     eqs = equilibria(system)
@@ -76,8 +87,7 @@ def test_a_saddle_at_25_and_a_stable_state_before_the_pressure_minimum_at_20_45(
     assert (reg, opn) == (eqs[0], None)
 
 
-@pytest.mark.parametrize("model, damping", [("initial", 20.0), ("initial", 1e4), ("modified", 20.0),
-                                            ("modified", 1e3)])
+@pytest.mark.parametrize("model, damping", [("initial", 20.0), ("initial", 1e4), ("modified", 20.0), ("modified", 1e3)])
 def test_saddle_branch_is_exactly_where_det_j_is_negative(model, damping):
     # Eqs. 31-32: det J has the sign of dQ_eq/dx, negative exactly between the folds
     v = preset(model, damping=damping)
@@ -92,7 +102,7 @@ def test_equilibria_just_below_and_above_each_fold_in_q(model):
     v = preset(model)
     fo = modes.folds(v)
 
-    def branches(q):   # the stretch each equilibrium lies on (its mode also needs its stability)
+    def branches(q):  # the stretch each equilibrium lies on (its mode also needs its stability)
         return [modes.branch_at(v, e.x_mm) for e in equilibria(ValveSystem(v, q))]
 
     assert branches(fo.q_minus_slpm * (1 - 1e-6)) == ["regulation"]
@@ -105,6 +115,7 @@ def test_equilibria_just_below_and_above_each_fold_in_q(model):
 @pytest.mark.parametrize("backend", ["scipy", "compiled"])
 def test_transients_at_20_45_name_the_state_before_the_pressure_minimum_and_never_the_saddle(backend):
     from analog.backends.simulate import simulate_valve
+
     system = ValveSystem(MODIFIED, 20.45)
     _, saddle, opn = equilibria(system)
     r = simulate_valve(system, InitialState(opn.dp_kpa * 1.001, opn.x_mm), 10.0, backend).raise_for_status()
@@ -120,13 +131,20 @@ def test_transients_at_20_45_name_the_state_before_the_pressure_minimum_and_neve
 def test_compiled_batch_rows_use_the_same_definition():
     from analog.backends.settings import CompiledSettings
     from analog.studies.sweep import SingleValveCase
+
     system = ValveSystem(MODIFIED, 20.45)
     _, saddle, opn = equilibria(system)
     rows = []
     for start, duration in (((opn.dp_kpa * 1.001, opn.x_mm), 10.0), ((saddle.dp_kpa, saddle.x_mm), 1.0)):
-        case = SingleValveCase(model="modified", q_in_slpm=20.45, dp0_kpa=start[0], x0_mm=start[1],
-                               duration_s=duration, backend="compiled",
-                               settings={"compiled": CompiledSettings(rtol=1e-8, atol=1e-10)})
+        case = SingleValveCase(
+            model="modified",
+            q_in_slpm=20.45,
+            dp0_kpa=start[0],
+            x0_mm=start[1],
+            duration_s=duration,
+            backend="compiled",
+            settings={"compiled": CompiledSettings(rtol=1e-8, atol=1e-10)},
+        )
         batch = case.evaluate_batch([{"damping": 20.0}])
         assert batch[0]["mode"] == case.with_values({"damping": 20.0}).evaluate()["mode"]
         rows.append(batch[0]["mode"])

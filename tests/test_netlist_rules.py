@@ -29,8 +29,7 @@ SAME_RUN_REL = 1e-6
 
 def ngspice_meas(path: Path) -> tuple[dict[str, float], str]:
     """The ``.meas`` results of ``ngspice -b`` on ``path`` as it is (no raw file), and its output."""
-    proc = subprocess.run(["ngspice", "-b", path.name], cwd=path.parent, capture_output=True, text=True,
-                          timeout=120)
+    proc = subprocess.run(["ngspice", "-b", path.name], cwd=path.parent, capture_output=True, text=True, timeout=120)
     text = proc.stdout + proc.stderr
     assert proc.returncode == 0, text[-2000:]
     return {k.lower(): float(v) for k, v in _MEAS.findall(proc.stdout)}, text
@@ -49,12 +48,16 @@ RC = "Iin 0 a DC 4\nRout a 0 2\n"
 
 
 @pytest.mark.spice
-@pytest.mark.parametrize("caps", [
-    "Ca a 0 0.06 ic=0\n.ic v(a)=10\n",                 # the device's ic= takes precedence over .ic
-    "Ca a 0 0.06 ic=0\nCb a 0 0.01 IC=5\n",            # two starts on one node: their charge is kept
-    "Ca a 0 0.06 ic=0\nCb a 0 0.01\n.ic v(a)=5\n",     # .ic reaches the capacitor without ic=
-    "Ca a 0 0.06\n.ic v(a)=10\n",
-], ids=["ic-over-dot-ic", "two-ics", "dot-ic-for-the-other", "dot-ic"])
+@pytest.mark.parametrize(
+    "caps",
+    [
+        "Ca a 0 0.06 ic=0\n.ic v(a)=10\n",  # the device's ic= takes precedence over .ic
+        "Ca a 0 0.06 ic=0\nCb a 0 0.01 IC=5\n",  # two starts on one node: their charge is kept
+        "Ca a 0 0.06 ic=0\nCb a 0 0.01\n.ic v(a)=5\n",  # .ic reaches the capacitor without ic=
+        "Ca a 0 0.06\n.ic v(a)=10\n",
+    ],
+    ids=["ic-over-dot-ic", "two-ics", "dot-ic-for-the-other", "dot-ic"],
+)
 def test_a_node_starts_where_ngspice_starts_it(tmp_path, caps):
     path = deck(tmp_path, "start.cir", f"start\n{RC}{caps}.tran 1m 20m uic\n.meas tran pa FIND v(a) AT=2m\n.end\n")
     meas, _ = ngspice_meas(path)
@@ -106,6 +109,7 @@ def test_the_spice_back_end_runs_the_decks_own_options_and_out_carries_its_meas(
     peaks are ngspice's; the netlist ``--out`` writes runs in ``ngspice -b`` as it is and gives
     the deck's own ``.meas`` results (numeric node 1 written as n1, X1's dome as xx1.dome)."""
     from analog.cli.main import main
+
     path = deck(tmp_path, "osc.cir", OSCILLATOR, ["valve.lib", "elements.lib"])
     want, _ = ngspice_meas(path)
     assert set(want) == {"p1_max", "dp_min", "x1_end", "side_avg"}
@@ -125,6 +129,7 @@ def test_a_preset_replaces_the_decks_options(tmp_path, capsys):
     from analog.backends.presets import solver_preset
     from analog.cli.main import main
     from analog.scenes.reader import read_deck
+
     path = deck(tmp_path, "osc.cir", OSCILLATOR.replace("tran 1m 6", "tran 1m 1"), ["valve.lib", "elements.lib"])
     assert main(["simulate", str(path), "--backend", "spice", "--preset", "fast", "--out", str(tmp_path / "out")]) == 0
     written = read_deck((tmp_path / "out" / "netlist.cir").read_text(), "netlist.cir")
@@ -135,6 +140,7 @@ def test_a_preset_replaces_the_decks_options(tmp_path, capsys):
 @pytest.mark.spice
 def test_print_is_read_as_a_save_and_carried_to_the_written_netlist(tmp_path):
     from analog.cli.main import main
+
     path = deck(tmp_path, "rc.cir", f"rc\n{RC}Ca a 0 0.06\n.tran 1m 20m uic\n.print tran v(a)\n.end\n")
     scene = scene_from_netlist(path)
     assert "p(a)" in scene.saves
@@ -148,24 +154,30 @@ def test_print_is_read_as_a_save_and_carried_to_the_written_netlist(tmp_path):
 @pytest.mark.spice
 def test_a_scenes_written_netlist_runs_in_plain_ngspice(tmp_path):
     from analog.cli.main import main
+
     scene = tmp_path / "one.toml"
-    scene.write_text('name = "one"\ntitle = "t"\ndescription = "d"\nduration_s = 2.0\n\n'
-                     '[[elements]]\nkind = "flow_source"\nname = "qin"\nnode = "chamber"\nq_slpm = 4.0\n\n'
-                     '[[elements]]\nkind = "chamber"\nname = "c0"\nnode = "chamber"\nc = 0.06\n\n'
-                     '[[elements]]\nkind = "valve"\nname = "valve"\ninlet = "chamber"\noutlet = "atm"\n'
-                     'model = "initial"\n')
+    scene.write_text(
+        'name = "one"\ntitle = "t"\ndescription = "d"\nduration_s = 2.0\n\n'
+        '[[elements]]\nkind = "flow_source"\nname = "qin"\nnode = "chamber"\nq_slpm = 4.0\n\n'
+        '[[elements]]\nkind = "chamber"\nname = "c0"\nnode = "chamber"\nc = 0.06\n\n'
+        '[[elements]]\nkind = "valve"\nname = "valve"\ninlet = "chamber"\noutlet = "atm"\n'
+        'model = "initial"\n'
+    )
     assert main(["simulate", str(scene), "--backend", "spice", "--out", str(tmp_path / "out")]) == 0
     got, text = ngspice_meas(tmp_path / "out" / "netlist.cir")
     assert {"valve_w1_dp_max", "valve_w1_dp_min", "valve_w1_x_end"} <= set(got), text[-2000:]
 
 
-@pytest.mark.parametrize("line, words, absent", [
-    ("Ca a 0 0.06", ["line 4: element name Ca", "first on line 3"], []),
-    ("Bx a 0 I=V(a)", ["line 4: element 'Bx'", "behavioural source", "expression", "custom"], ["actuator"]),
-    ("Ex b 0 a 0 1", ["line 4: element 'Ex'", "voltage-controlled", "actuator"], []),
-    ("Rt a 0 1M", ["line 4: '1M'", "milli", "1meg"], []),
-    ("Cb a 0 60M", ["line 4: '60M'", "milli", "60meg"], []),
-])
+@pytest.mark.parametrize(
+    "line, words, absent",
+    [
+        ("Ca a 0 0.06", ["line 4: element name Ca", "first on line 3"], []),
+        ("Bx a 0 I=V(a)", ["line 4: element 'Bx'", "behavioural source", "expression", "custom"], ["actuator"]),
+        ("Ex b 0 a 0 1", ["line 4: element 'Ex'", "voltage-controlled", "actuator"], []),
+        ("Rt a 0 1M", ["line 4: '1M'", "milli", "1meg"], []),
+        ("Cb a 0 60M", ["line 4: '60M'", "milli", "60meg"], []),
+    ],
+)
 def test_refusals_name_what_and_why_in_one_line(line, words, absent):
     text = f"t\nIin 0 a DC 4\nCa a 0 0.06\n{line}\n.tran 1m 1 uic\n.end\n"
     with pytest.raises(NetlistError) as info:

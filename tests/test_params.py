@@ -25,17 +25,20 @@ def test_every_field_can_be_overridden_and_is_validated_again():
     assert v.k_s_soft == MODIFIED.k_s_soft  # untouched fields keep the preset's values
 
 
-@pytest.mark.parametrize("field, value, words", [
-    ("damping", 0.0, "damping: must be > 0"),
-    ("damping", -3.0, "damping: must be > 0"),
-    ("rho", 1.5, "rho: must be <= 1"),
-    ("rho", -0.1, "rho: must be >= 0"),
-    ("c_i", math.nan, "c_i: must be finite"),
-    ("psi_per_mm", math.inf, "psi_per_mm: must be finite"),
-    ("x_open_mm", -20.0, "x_open_mm: must lie above the rest position"),
-    ("sqrt_eps_kpa", 5.0, "sqrt_eps_kpa: must be <= 1"),
-    ("k_s", "big", "k_s: expected a number"),
-])
+@pytest.mark.parametrize(
+    "field, value, words",
+    [
+        ("damping", 0.0, "damping: must be > 0"),
+        ("damping", -3.0, "damping: must be > 0"),
+        ("rho", 1.5, "rho: must be <= 1"),
+        ("rho", -0.1, "rho: must be >= 0"),
+        ("c_i", math.nan, "c_i: must be finite"),
+        ("psi_per_mm", math.inf, "psi_per_mm: must be finite"),
+        ("x_open_mm", -20.0, "x_open_mm: must lie above the rest position"),
+        ("sqrt_eps_kpa", 5.0, "sqrt_eps_kpa: must be <= 1"),
+        ("k_s", "big", "k_s: expected a number"),
+    ],
+)
 def test_bad_values_name_the_field(field, value, words):
     with pytest.raises(ParameterError, match=words.replace("(", r"\(")):
         preset("initial", **{field: value})
@@ -70,6 +73,7 @@ def test_every_parameter_has_a_symbol_a_unit_and_a_meaning(capsys):
 
     from analog.cli.main import main
     from analog.model.params import ValveParams
+
     assert set(ValveParams.DESCRIPTIONS) == {f.name for f in fields(ValveParams)}
     assert all(all(part for part in d) for d in ValveParams.DESCRIPTIONS.values())
     assert main(["params"]) == 0

@@ -24,8 +24,8 @@ from analog.scenes.scene import parse_scene
 from analog.studies.equivalence import TOLERANCES
 
 #: air at 20 °C and 1 atm as the docstring of model/air.py states them (tables: 1.81e-5, 1.204)
-MU, RHO = 1.8133e-5, 1.2041      # Pa s, kg/m^3
-M3S = 1e-3 / 60                  # m^3/s per SLPM at the standard state (101.325 kPa, 20 °C)
+MU, RHO = 1.8133e-5, 1.2041  # Pa s, kg/m^3
+M3S = 1e-3 / 60  # m^3/s per SLPM at the standard state (101.325 kPa, 20 °C)
 
 
 def _flow(element, dp_kpa: float) -> float:
@@ -55,30 +55,30 @@ def test_the_registry_holds_the_kinds_and_the_r_forms_are_unchanged():
 def test_air_properties_at_20_c():
     assert air.viscosity_pa_s(20.0) == pytest.approx(MU, rel=1e-4)
     assert air.density_kg_m3(20.0) == pytest.approx(RHO, rel=1e-4)
-    assert air.viscosity_pa_s(100.0) == pytest.approx(2.17e-5, rel=0.01)   # tables: 2.17e-5 Pa s at 100 °C
+    assert air.viscosity_pa_s(100.0) == pytest.approx(2.17e-5, rel=0.01)  # tables: 2.17e-5 Pa s at 100 °C
 
 
 def test_hagen_poiseuille_for_a_2_mm_by_1_m_tube_at_low_flow():
-    d, length, q = 2e-3, 1.0, 0.05                       # m, m, SLPM (Re 35)
-    r_si = 128 * MU * length / (math.pi * d ** 4)        # Pa s/m^3
-    dp_kpa = r_si * q * M3S / 1e3                        # 0.03848 kPa
+    d, length, q = 2e-3, 1.0, 0.05  # m, m, SLPM (Re 35)
+    r_si = 128 * MU * length / (math.pi * d**4)  # Pa s/m^3
+    dp_kpa = r_si * q * M3S / 1e3  # 0.03848 kPa
     tube = RoundTube("t", "n", "atm", 2.0, 1000.0)
-    assert tube.laminar_resistance == pytest.approx(0.76960, rel=1e-4)     # kPa/SLPM
+    assert tube.laminar_resistance == pytest.approx(0.76960, rel=1e-4)  # kPa/SLPM
     assert dp_kpa == pytest.approx(0.03848, rel=1e-3)
-    assert _flow(tube, dp_kpa) == pytest.approx(q, rel=3e-4)              # the law is laminar here to 1e-12
+    assert _flow(tube, dp_kpa) == pytest.approx(q, rel=3e-4)  # the law is laminar here to 1e-12
     assert tube.reynolds(q) == pytest.approx(4 * RHO * q * M3S / (math.pi * d * MU), rel=1e-4)
 
 
 def test_blasius_at_high_reynolds_number():
-    d, length, q = 4e-3, 1.0, 30.0                       # m, m, SLPM
-    v = q * M3S / (math.pi * d ** 2 / 4)                 # 39.79 m/s
-    re_ = RHO * v * d / MU                               # 10570
-    f = 0.3164 * re_ ** -0.25
-    dp_kpa = f * length / d * RHO * v ** 2 / 2 / 1e3     # 7.44 kPa
+    d, length, q = 4e-3, 1.0, 30.0  # m, m, SLPM
+    v = q * M3S / (math.pi * d**2 / 4)  # 39.79 m/s
+    re_ = RHO * v * d / MU  # 10570
+    f = 0.3164 * re_**-0.25
+    dp_kpa = f * length / d * RHO * v**2 / 2 / 1e3  # 7.44 kPa
     assert re_ == pytest.approx(1.057e4, rel=1e-3) and dp_kpa == pytest.approx(7.44, rel=2e-3)
     tube = RoundTube("t", "n", "atm", 4.0, 1000.0)
-    assert _flow(tube, dp_kpa) == pytest.approx(q, rel=1e-3)              # the law is Blasius here to 1e-6
-    assert tube.blasius_coefficient * q ** 1.75 == pytest.approx(dp_kpa, rel=1e-4)
+    assert _flow(tube, dp_kpa) == pytest.approx(q, rel=1e-3)  # the law is Blasius here to 1e-6
+    assert tube.blasius_coefficient * q**1.75 == pytest.approx(dp_kpa, rel=1e-4)
 
 
 @pytest.mark.parametrize("minor_losses", [False, True])
@@ -91,36 +91,36 @@ def test_the_tube_law_is_odd_increasing_and_leaves_the_laminar_law_at_re_2242(mi
 
 
 def test_the_tube_volume_is_its_isothermal_capacitance():
-    v_litre = math.pi * 1e-3 ** 2 * 1.0 * 1e3            # 2 mm x 1 m: 3.1416 mL
+    v_litre = math.pi * 1e-3**2 * 1.0 * 1e3  # 2 mm x 1 m: 3.1416 mL
     tube = RoundTube("t", "n1", "n2", 2.0, 1000.0, volume=True)
-    assert tube.capacitance == pytest.approx(60 * v_litre / 101.325, rel=1e-9)   # 1.8603e-3 SLPM s/kPa
+    assert tube.capacitance == pytest.approx(60 * v_litre / 101.325, rel=1e-9)  # 1.8603e-3 SLPM s/kPa
     # the chamber convention of docs/model.md: C0 = 0.06 SLPM s/kPa = 1 mL/kPa is 101.3 mL rigid
     assert air.isothermal_capacitance(101.325e-6) == pytest.approx(0.06, rel=1e-12)
     assert RoundTube("t", "n1", "n2", 2.0, 1000.0).capacitance == 0.0
 
 
 def test_the_orifice_against_cd_and_the_bore():
-    d, cd, q = 1e-3, 0.61, 5.0                           # m, -, SLPM
-    area = math.pi * d ** 2 / 4
-    dp_kpa = RHO * (q * M3S) ** 2 / (2 * cd ** 2 * area ** 2) / 1e3   # 18.21 kPa
+    d, cd, q = 1e-3, 0.61, 5.0  # m, -, SLPM
+    area = math.pi * d**2 / 4
+    dp_kpa = RHO * (q * M3S) ** 2 / (2 * cd**2 * area**2) / 1e3  # 18.21 kPa
     o = RoundOrifice("o", "n", "atm", 1.0, cd=cd)
     assert dp_kpa == pytest.approx(18.21, rel=1e-3)
-    assert o.r * q ** 2 == pytest.approx(dp_kpa, rel=1e-4)
-    assert _flow(o, dp_kpa) == pytest.approx(q, rel=2e-5)       # the hand's rho has 5 digits
+    assert o.r * q**2 == pytest.approx(dp_kpa, rel=1e-4)
+    assert _flow(o, dp_kpa) == pytest.approx(q, rel=2e-5)  # the hand's rho has 5 digits
     assert _flow(o, -dp_kpa) == pytest.approx(-q, rel=2e-5)
-    assert RoundOrifice("o", "n", "atm", 1.0, loss_k=1 / cd ** 2).r == pytest.approx(o.r, rel=1e-12)
+    assert RoundOrifice("o", "n", "atm", 1.0, loss_k=1 / cd**2).r == pytest.approx(o.r, rel=1e-12)
 
 
 def test_the_check_valve_is_shut_below_cracking_and_open_above():
-    g, crack, width = 0.5, 5.0, 0.2                      # SLPM/kPa, kPa, kPa
+    g, crack, width = 0.5, 5.0, 0.2  # SLPM/kPa, kPa, kPa
     cv = CheckValve("cv", "n", "atm", cracking_kpa=crack, g=g, width_kpa=width)
-    assert _flow(cv, 0.0) == 0.0 and -1e-20 < _flow(cv, -20.0) <= 0.0     # no backflow
-    below, above = crack - 10 * width, crack + 13 * width               # 3 and 7.6 kPa
-    assert 0.0 < _flow(cv, below) < 1e-10 * g * below                   # shut: 10 widths below, 2e-11 open
+    assert _flow(cv, 0.0) == 0.0 and -1e-20 < _flow(cv, -20.0) <= 0.0  # no backflow
+    below, above = crack - 10 * width, crack + 13 * width  # 3 and 7.6 kPa
+    assert 0.0 < _flow(cv, below) < 1e-10 * g * below  # shut: 10 widths below, 2e-11 open
     assert _flow(cv, crack) == pytest.approx(g * crack * lw.CRACK_OPENING, rel=1e-12)  # flow starts at cracking
-    assert _flow(cv, above) == pytest.approx(g * above, rel=1e-8)       # open
+    assert _flow(cv, above) == pytest.approx(g * above, rel=1e-8)  # open
     orifice = CheckValve("cv", "n", "atm", crack, 2.0, law="orifice")
-    assert _flow(orifice, 16.0) == pytest.approx(2.0 * 4.0, rel=1e-8)   # g sqrt(dp) once open
+    assert _flow(orifice, 16.0) == pytest.approx(2.0 * 4.0, rel=1e-8)  # g sqrt(dp) once open
 
 
 #: the small circuit of the back-end test and the scene: 10 SLPM into a chamber, a 3 mm x 1 m
@@ -132,10 +132,18 @@ DURATION_S = 8.0
 
 
 def _circuit() -> Circuit:
-    return Circuit((FlowSource("pump", "n1", Profile.constant(Q_IN)), Chamber("c1", "n1", 0.06),
-                    RoundTube("hose", "n1", "n2", 3.0, 1000.0, volume=True), Chamber("c2", "n2", 0.06),
-                    RoundOrifice("jet", "n2", "n3", 2.0, cd=0.61), Chamber("c3", "n3", 0.06),
-                    CheckValve("cv", "n3", "atm", 5.0, 0.5)), title="physical elements")
+    return Circuit(
+        (
+            FlowSource("pump", "n1", Profile.constant(Q_IN)),
+            Chamber("c1", "n1", 0.06),
+            RoundTube("hose", "n1", "n2", 3.0, 1000.0, volume=True),
+            Chamber("c2", "n2", 0.06),
+            RoundOrifice("jet", "n2", "n3", 2.0, cd=0.61),
+            Chamber("c3", "n3", 0.06),
+            CheckValve("cv", "n3", "atm", 5.0, 0.5),
+        ),
+        title="physical elements",
+    )
 
 
 #: Pressures on a common grid of 801 points: the equivalence suite's smooth-circuit tolerance
@@ -170,9 +178,9 @@ def test_the_three_back_ends_agree_on_a_circuit_of_the_new_elements(runs, pair):
 def test_the_steady_state_is_the_hand_calculation(runs):
     end = {n: runs["scipy"].traces[n][-1] for n in ("p(n1)", "p(n2)", "p(n3)")}
     # check valve fully open: 10 = 0.5 p3; orifice: r Q^2; tube: Blasius at Re 4700 (0.3 % off)
-    r_jet = RHO * (Q_IN * M3S) ** 2 / (2 * 0.61 ** 2 * (math.pi * 2e-3 ** 2 / 4) ** 2) / 1e3
-    v = Q_IN * M3S / (math.pi * 3e-3 ** 2 / 4)
-    dp_hose = 0.3164 * (RHO * v * 3e-3 / MU) ** -0.25 * 1.0 / 3e-3 * RHO * v ** 2 / 2 / 1e3
+    r_jet = RHO * (Q_IN * M3S) ** 2 / (2 * 0.61**2 * (math.pi * 2e-3**2 / 4) ** 2) / 1e3
+    v = Q_IN * M3S / (math.pi * 3e-3**2 / 4)
+    dp_hose = 0.3164 * (RHO * v * 3e-3 / MU) ** -0.25 * 1.0 / 3e-3 * RHO * v**2 / 2 / 1e3
     assert end["p(n3)"] == pytest.approx(Q_IN / 0.5, rel=1e-6)
     assert end["p(n2)"] - end["p(n3)"] == pytest.approx(r_jet, rel=1e-4)
     assert end["p(n1)"] - end["p(n2)"] == pytest.approx(dp_hose, rel=5e-3)
@@ -191,6 +199,7 @@ def test_a_round_orifice_reads_back_as_the_library_orifice_with_its_r():
 
     from analog.circuit.elements.restrictions import Orifice
     from analog.scenes.reader import read_netlist
+
     jet = RoundOrifice("jet", "n", "atm", 1.0, cd=0.61)
     circuit = Circuit((FlowSource("pump", "n", Profile.constant(2.0)), Chamber("c", "n", 0.06), jet))
     folder = Path(__file__).resolve().parent.parent / "netlists"
@@ -205,33 +214,45 @@ def test_a_round_orifice_reads_back_as_the_library_orifice_with_its_r():
 @pytest.mark.spice
 def test_a_tube_volume_beside_a_pressure_dependent_bellows_is_folded_into_it():
     from analog.circuit import Bellows
-    circuit = Circuit((FlowSource("pump", "n1", Profile.constant(2.0)), Chamber("c1", "n1", 0.06),
-                       RoundTube("hose", "n1", "n2", 2.0, 1000.0, volume=True), Bellows("b", "n2", 0.05, 0.001)))
+
+    circuit = Circuit(
+        (
+            FlowSource("pump", "n1", Profile.constant(2.0)),
+            Chamber("c1", "n1", 0.06),
+            RoundTube("hose", "n1", "n2", 2.0, 1000.0, volume=True),
+            Bellows("b", "n2", 0.05, 0.001),
+        )
+    )
     text = circuit_netlist(circuit, 1.0)
     assert re.search(r"^\* Chose_1: \S+ folded into bellows b$", text, re.M), text
     runs = {b: simulate(circuit, 2.0, b).raise_for_status() for b in ("spice", "scipy")}
     assert abs(runs["spice"].traces["p(n2)"][-1] - runs["scipy"].traces["p(n2)"][-1]) < 1e-3
 
 
-@pytest.mark.parametrize("make, words", [
-    (lambda: RoundTube("t", "n", "atm", -2.0, 1000.0), "t.d_mm: must be > 0"),
-    (lambda: RoundTube("t", "n", "atm", 2000.0, 1000.0), "t.d_mm: expected a bore between"),
-    (lambda: RoundTube("t", "n", "atm", 2.0, 0.0), "t.length_mm: must be > 0"),
-    (lambda: RoundTube("t", "n", "atm", 2.0, 1000.0, temperature_c=500.0), "t.temperature_c: must be <= 200"),
-    (lambda: RoundTube("t", "n", "atm", 2.0, 1000.0, volume="yes"), "t.volume: expected true or false"),
-    (lambda: RoundOrifice("o", "n", "atm", 1.0), "o: give one of cd"),
-    (lambda: RoundOrifice("o", "n", "atm", 1.0, cd=0.6, loss_k=2.0), "o: give one of cd"),
-    (lambda: RoundOrifice("o", "n", "atm", 1.0, cd=1.5), "o.cd: a discharge coefficient is at most 1"),
-    (lambda: RoundOrifice("o", "n", "atm", 1.0, loss_k=-1.0), "o.loss_k: must be > 0"),
-    (lambda: CheckValve("cv", "n", "atm", -1.0, 0.5), "cv.cracking_kpa: must be >= 0"),
-    (lambda: CheckValve("cv", "n", "atm", 5.0, 0.0), "cv.g: must be > 0"),
-    (lambda: CheckValve("cv", "n", "atm", 5.0, 0.5, width_kpa=0.0), "cv.width_kpa: must be > 0"),
-    (lambda: CheckValve("cv", "n", "atm", 5.0, 0.5, law="sqrt"), "cv.law: expected one of"),
-    (lambda: CheckValve("cv", "n", "n", 5.0, 0.5), "cv: a check valve needs two different nodes"),
-    (lambda: CheckValve("cv", "n", "atm", 0.3, 0.5),
-     "cv.cracking_kpa: must be at least 0.70 x width_kpa"),  # would leak back
-    (lambda: RoundOrifice("o", "n", "atm", 1.0, loss_k=0.5), "o.loss_k: a loss factor is at least 1"),   # Cd > 1
-])
+@pytest.mark.parametrize(
+    "make, words",
+    [
+        (lambda: RoundTube("t", "n", "atm", -2.0, 1000.0), "t.d_mm: must be > 0"),
+        (lambda: RoundTube("t", "n", "atm", 2000.0, 1000.0), "t.d_mm: expected a bore between"),
+        (lambda: RoundTube("t", "n", "atm", 2.0, 0.0), "t.length_mm: must be > 0"),
+        (lambda: RoundTube("t", "n", "atm", 2.0, 1000.0, temperature_c=500.0), "t.temperature_c: must be <= 200"),
+        (lambda: RoundTube("t", "n", "atm", 2.0, 1000.0, volume="yes"), "t.volume: expected true or false"),
+        (lambda: RoundOrifice("o", "n", "atm", 1.0), "o: give one of cd"),
+        (lambda: RoundOrifice("o", "n", "atm", 1.0, cd=0.6, loss_k=2.0), "o: give one of cd"),
+        (lambda: RoundOrifice("o", "n", "atm", 1.0, cd=1.5), "o.cd: a discharge coefficient is at most 1"),
+        (lambda: RoundOrifice("o", "n", "atm", 1.0, loss_k=-1.0), "o.loss_k: must be > 0"),
+        (lambda: CheckValve("cv", "n", "atm", -1.0, 0.5), "cv.cracking_kpa: must be >= 0"),
+        (lambda: CheckValve("cv", "n", "atm", 5.0, 0.0), "cv.g: must be > 0"),
+        (lambda: CheckValve("cv", "n", "atm", 5.0, 0.5, width_kpa=0.0), "cv.width_kpa: must be > 0"),
+        (lambda: CheckValve("cv", "n", "atm", 5.0, 0.5, law="sqrt"), "cv.law: expected one of"),
+        (lambda: CheckValve("cv", "n", "n", 5.0, 0.5), "cv: a check valve needs two different nodes"),
+        (
+            lambda: CheckValve("cv", "n", "atm", 0.3, 0.5),
+            "cv.cracking_kpa: must be at least 0.70 x width_kpa",
+        ),  # would leak back
+        (lambda: RoundOrifice("o", "n", "atm", 1.0, loss_k=0.5), "o.loss_k: a loss factor is at least 1"),  # Cd > 1
+    ],
+)
 def test_bad_parameters_are_refused_with_one_line(make, words):
     with pytest.raises(ParameterError) as info:
         make()
@@ -298,11 +319,13 @@ save = ["p(n1)", "p(n2)", "p(n3)", "q(hose)", "q(jet)", "q(cv)"]
 
 
 @pytest.mark.spice
-def test_a_scene_of_the_new_elements_runs_in_every_back_end_and_its_netlist_in_plain_ngspice(tmp_path, capsys,
-                                                                                           plain_ngspice):
+def test_a_scene_of_the_new_elements_runs_in_every_back_end_and_its_netlist_in_plain_ngspice(
+    tmp_path, capsys, plain_ngspice
+):
     path = tmp_path / "physical.toml"
     path.write_text(SCENE.format(d_mm=2.0))
     import tomllib
+
     assert parse_scene(tomllib.loads(path.read_text())).circuit.elements == _circuit().elements
     assert main(["simulate", str(path), "--backend", "all", "--out", str(tmp_path / "run")]) == 0
     out = capsys.readouterr().out
@@ -322,6 +345,7 @@ def test_the_cli_refuses_a_bad_diameter_with_exit_2_and_one_line(tmp_path, capsy
 
 def test_analog_elements_lists_them_and_the_docs_hold_them(capsys):
     from pathlib import Path
+
     assert main(["elements", "round_tube"]) == 0
     out = capsys.readouterr().out
     assert "round_tube:" in out and "d_mm [mm], required" in out and "length_mm [mm], required" in out
@@ -332,4 +356,4 @@ def test_analog_elements_lists_them_and_the_docs_hold_them(capsys):
 
 
 def test_the_tube_law_is_the_one_the_elements_use():
-    assert lw.tube_flow().subs({lw.inv_dpt: 0}) == lw.g * lw.dp   # no turbulence: Hagen-Poiseuille
+    assert lw.tube_flow().subs({lw.inv_dpt: 0}) == lw.g * lw.dp  # no turbulence: Hagen-Poiseuille

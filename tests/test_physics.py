@@ -33,10 +33,15 @@ def test_spring_slope_matches_eq_24_and_conductance_slope_matches_eq_23():
     v, f = INITIAL, ValveFunctions(INITIAL)
     x = np.linspace(-9.0, 12.0, 41)
     b0, h0, ks, kr = v.b0_mm, v.h0_mm, v.k_s, v.k_r
-    l0, bar = math.sqrt(b0 ** 2 + h0 ** 2), np.sqrt(b0 ** 2 + x ** 2)
+    l0, bar = math.sqrt(b0**2 + h0**2), np.sqrt(b0**2 + x**2)
     th = math.atan(h0 / b0) + np.arctan(x / b0)
-    eq24 = (kr / (b0 ** 2 * (x ** 2 / b0 ** 2 + 1) ** 2) - ks * (l0 - bar) / bar + ks * x ** 2 / bar ** 2
-            + ks * x ** 2 * (l0 - bar) / bar ** 3 - 2 * kr * x * th / (b0 ** 3 * (x ** 2 / b0 ** 2 + 1) ** 2))
+    eq24 = (
+        kr / (b0**2 * (x**2 / b0**2 + 1) ** 2)
+        - ks * (l0 - bar) / bar
+        + ks * x**2 / bar**2
+        + ks * x**2 * (l0 - bar) / bar**3
+        - 2 * kr * x * th / (b0**3 * (x**2 / b0**2 + 1) ** 2)
+    )
     eq24 = eq24 / v.area_mm2 / 1000  # Pa -> kPa, as p_S (docs/model.md)
     np.testing.assert_allclose(f.spring_pressure_slope(x), eq24, rtol=1e-10, atol=1e-12)
     xo = np.linspace(1.01, 12.0, 30)
@@ -52,14 +57,18 @@ def test_minimum_stabilising_damping_matches_the_paper():
         s = ValveSystem(preset("initial", damping=b), 15.0)
         (eq,) = equilibria(s)
         return np.trace(jacobian(s, eq.dp_kpa, eq.x_mm))
+
     b_min = brentq(trace, 100.0, 1e4, xtol=1e-6)
     assert b_min == pytest.approx(1230.0, rel=0.015)
     # Eq. 35 gives the same number from the closed form.
     s = ValveSystem(INITIAL, 15.0)
     (eq,) = equilibria(s)
     f = ValveFunctions(INITIAL)
-    eq35 = (-(2 * INITIAL.area_mm2 * s.c0 / f.conductance(eq.x_mm)) * f.spring_pressure_slope(eq.x_mm)
-            * math.sqrt(eq.dp_kpa))
+    eq35 = (
+        -(2 * INITIAL.area_mm2 * s.c0 / f.conductance(eq.x_mm))
+        * f.spring_pressure_slope(eq.x_mm)
+        * math.sqrt(eq.dp_kpa)
+    )
     assert float(eq35) == pytest.approx(b_min, rel=1e-5)  # equal up to the sqrt regularisation
 
 
@@ -82,6 +91,7 @@ def test_modified_spring_jumps_down_at_x_open():
 
 def test_signed_sqrt_is_odd_smooth_at_zero_and_close_to_sqrt():
     import sympy as sp
+
     eps = 1e-3
     f = sp.lambdify(ph.dp, ph.signed_sqrt(ph.dp, eps), "numpy")
     v = np.array([1e-2, 1.0, 5.0, 70.0])
@@ -89,7 +99,7 @@ def test_signed_sqrt_is_odd_smooth_at_zero_and_close_to_sqrt():
     assert f(0.0) == 0.0
     # documented bound: relative error eps^2 / (4 v^2)
     rel = np.abs(f(v) / np.sqrt(v) - 1)
-    assert np.all(rel <= eps ** 2 / (4 * v ** 2) * 1.001)
+    assert np.all(rel <= eps**2 / (4 * v**2) * 1.001)
 
 
 QUANTITIES = ("spring_pressure", "conductance", "flow", "dome_velocity")

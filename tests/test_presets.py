@@ -22,7 +22,7 @@ BACKENDS = ("spice", "scipy", "compiled")
 
 @pytest.fixture(scope="module")
 def oscillator():
-    case = cs.oscillator()   # the case the presets were measured on
+    case = cs.oscillator()  # the case the presets were measured on
     return case, reference(case.system, case.start, case.duration_s, case.t_from_s, case.t_to_s)
 
 
@@ -52,8 +52,7 @@ def test_preset_meets_its_stated_error(oscillator, name, backend):
     p = solver_preset(name)
     cfg = Config(backend, name, 0.0, **{backend: p.settings[backend]})
     r = run_once(cfg, case)
-    e = headline(errors(r, case.system.valve, ref.features, ref.dense, case.t_from_s, case.t_to_s),
-                 ref.features.mode)
+    e = headline(errors(r, case.system.valve, ref.features, ref.dense, case.t_from_s, case.t_to_s), ref.features.mode)
     assert e <= p.stated_error, f"{name}/{backend}: error {e:.3g} > stated {p.stated_error:g}"
 
 
@@ -62,8 +61,9 @@ def test_cli_simulate_uses_the_preset(tmp_path, capsys):
     """``analog simulate --preset balanced`` runs the preset's ngspice settings (seen in the
     netlist it ran) and reports the oscillation."""
     out = tmp_path / "run"
-    rc = main(["simulate", "--preset", "balanced", "--backend", "spice", "--duration", "5",
-               "--json", "--out", str(out)])
+    rc = main(
+        ["simulate", "--preset", "balanced", "--backend", "spice", "--duration", "5", "--json", "--out", str(out)]
+    )
     assert rc == 0
     (row,) = json.loads(capsys.readouterr().out)["runs"]
     assert row["mode"] == "oscillation"
@@ -77,6 +77,7 @@ def test_preset_figures_are_the_committed_study_results():
     # compare/results/presets.csv is what `python -m compare.work_precision` produced.
     import csv
     from pathlib import Path
+
     with open(Path(__file__).parent.parent / "compare" / "results" / "presets.csv") as fh:
         rows = list(csv.DictReader(fh))
     assert {(r["preset"], r["backend"]) for r in rows} == {(n, b) for n in NAMES for b in BACKENDS}

@@ -11,8 +11,17 @@ from analog.cli.common import RunBar
 from analog.model.params import InitialState, ValveSystem, preset
 
 
-@pytest.mark.parametrize("message, fraction", [("tran: 45.2%", 0.452), ("tran: 100%", 1.0), ("--ready--", None),
-                                               ("Source Deck", None), ("tran: x%", None), ("tran: 250%", 1.0)])
+@pytest.mark.parametrize(
+    "message, fraction",
+    [
+        ("tran: 45.2%", 0.452),
+        ("tran: 100%", 1.0),
+        ("--ready--", None),
+        ("Source Deck", None),
+        ("tran: x%", None),
+        ("tran: 250%", 1.0),
+    ],
+)
 def test_ngspice_status_messages_read_as_fractions(message, fraction):
     assert stat_fraction(message) == (None if fraction is None else pytest.approx(fraction))
 
@@ -23,7 +32,7 @@ def test_a_run_reports_rising_fractions_while_it_goes(backend):
     seen = []
     run = simulate_valve(system, InitialState.closed(system.valve), 30.0, backend, progress=seen.append)
     run.raise_for_status()
-    assert len(seen) >= 3, seen      # ngspice reports a few times a second; scipy at each segment
+    assert len(seen) >= 3, seen  # ngspice reports a few times a second; scipy at each segment
     assert all(0.0 <= f <= 1.0 for f in seen)
     assert seen == sorted(seen)
     assert seen[0] < 0.5 and seen[-1] > 0.7

@@ -13,8 +13,14 @@ import pytest
 from analog.backends.simulate import simulate
 from analog.backends.spice.library import library_subcircuits
 from analog.backends.spice.netlist import circuit_netlist
-from analog.backends.spice.pyspice import (ngspice_shared, pyspice_deck, run_from_analysis, save_vectors, to_pyspice,
-                                           transient_args)
+from analog.backends.spice.pyspice import (
+    ngspice_shared,
+    pyspice_deck,
+    run_from_analysis,
+    save_vectors,
+    to_pyspice,
+    transient_args,
+)
 from analog.circuit import Circuit, Chamber, FlowSource, Orifice, Profile, Tube, Valve, single_valve_circuit
 from analog.model.params import INITIAL, InitialState, ParameterError, ValveSystem
 from analog.results.metrics import compute_metrics
@@ -52,8 +58,9 @@ def test_the_pyspice_circuit_holds_the_library_and_the_writers_lines():
     for name, block in library_subcircuits().items():
         assert block in text, name
     subckt_lines = {ln for block in library_subcircuits().values() for ln in block.splitlines()}
-    ours, theirs = ([ln for ln in _element_lines(t) if ln not in subckt_lines] for t in (circuit_netlist(circuit, 1.0),
-                                                                                         text))
+    ours, theirs = (
+        [ln for ln in _element_lines(t) if ln not in subckt_lines] for t in (circuit_netlist(circuit, 1.0), text)
+    )
     assert theirs == ours and len(ours) == len(circuit.elements)
 
 
@@ -68,7 +75,7 @@ def test_a_pyspice_user_extends_and_simulates_it_through_pyspice_and_reads_the_m
     m = compute_metrics(run.valve("valve"), circuit.element("valve").valve)
     assert m.mode == "oscillation"
     leak = np.asarray(analysis.internal_parameters["@rleak[i]"])
-    assert leak == pytest.approx(run.pressure("chamber") / 100, rel=1e-6, abs=1e-9)   # Ohm's law, SLPM
+    assert leak == pytest.approx(run.pressure("chamber") / 100, rel=1e-6, abs=1e-9)  # Ohm's law, SLPM
 
     # the same deck read back, run in scipy: the same oscillation with the leak
     back, duration, settings = read_netlist(pyspice_deck(sim, DURATION_S), "pyspice deck")
@@ -89,6 +96,7 @@ def test_the_pyspice_deck_reads_back_to_the_same_circuit(scene):
     """Every built-in kind the writer has a form for, control nodes (pinch, damping schedule)
     included, through PySpice's own deck and back."""
     from tests.test_circuit_reader import _plain
+
     sc = load_scene(scene)
     sim = to_pyspice(sc.circuit, sc.settings_of("spice")).simulator(ngspice_shared=ngspice_shared())
     back, duration, settings = read_netlist(pyspice_deck(sim, sc.duration_s, sc.settings_of("spice")), "pyspice deck")
@@ -99,10 +107,17 @@ def test_the_pyspice_deck_reads_back_to_the_same_circuit(scene):
 
 @pytest.mark.spice
 def test_a_valve_added_through_pyspice_uses_the_library_and_reads_back():
-    c = Circuit((FlowSource("q", "a", Profile.constant(2.0)), Chamber("ca", "a", 0.05), Orifice("o", "a", "b", 0.5),
-                 Chamber("cb", "b", 0.05), Tube("t", "b", "atm", 2.0)))
+    c = Circuit(
+        (
+            FlowSource("q", "a", Profile.constant(2.0)),
+            Chamber("ca", "a", 0.05),
+            Orifice("o", "a", "b", 0.5),
+            Chamber("cb", "b", 0.05),
+            Tube("t", "b", "atm", 2.0),
+        )
+    )
     pc = to_pyspice(c)
-    pc.X("v2", "valve_initial", "b", pc.gnd, bdamp=30)   # a valve of the user's, parameters as in valve.lib
+    pc.X("v2", "valve_initial", "b", pc.gnd, bdamp=30)  # a valve of the user's, parameters as in valve.lib
     back, _, _ = read_netlist(pyspice_deck(pc.simulator(ngspice_shared=ngspice_shared()), 1.0), "deck")
     assert back.element("v2") == Valve("v2", "b", "atm", INITIAL.with_overrides(damping=30.0))
 
@@ -117,13 +132,23 @@ def test_the_library_can_be_included_from_a_folder(tmp_path):
 
 
 @pytest.mark.spice
-@pytest.mark.parametrize("edit, message", [
-    (lambda t: t.replace("Bq a b I = V(a,b)/", "Bq a b I = 2*V(a,b)/", 1), "subckt orifice differs from the library"),
-    (lambda t: t.replace(".subckt orifice", ".subckt orifice2", 1).replace(".ends orifice\n", ".ends orifice2\n", 1),
-     "'orifice2' is not a subcircuit of valve.lib"),
-    (lambda t: t.replace(".ends orifice\n", "\n", 1), ".subckt orifice has no .ends before"),
-    (lambda t: t.replace(".ends valve_modified_bctl_push_vent\n", "\n", 1), ".subckt without .ends"),
-])
+@pytest.mark.parametrize(
+    "edit, message",
+    [
+        (
+            lambda t: t.replace("Bq a b I = V(a,b)/", "Bq a b I = 2*V(a,b)/", 1),
+            "subckt orifice differs from the library",
+        ),
+        (
+            lambda t: t.replace(".subckt orifice", ".subckt orifice2", 1).replace(
+                ".ends orifice\n", ".ends orifice2\n", 1
+            ),
+            "'orifice2' is not a subcircuit of valve.lib",
+        ),
+        (lambda t: t.replace(".ends orifice\n", "\n", 1), ".subckt orifice has no .ends before"),
+        (lambda t: t.replace(".ends valve_modified_bctl_push_vent\n", "\n", 1), ".subckt without .ends"),
+    ],
+)
 def test_an_inline_subcircuit_other_than_the_librarys_is_refused(edit, message):
     text = pyspice_deck(to_pyspice(_valve_circuit()).simulator(ngspice_shared=ngspice_shared()), 1.0)
     with pytest.raises(NetlistError, match=re.escape(message)):
@@ -146,6 +171,7 @@ def test_pyspice_s_own_ngspice_instance_on_this_ngspice():
     (only libngspice.so.0), runs this deck on ngspice < 42, and cannot share the process with
     analog's spice back end. In a subprocess: one ngspice library per process."""
     from analog.backends.spice.runner import library_path
+
     code = textwrap.dedent("""
         import sys
         from analog.backends.simulate import simulate
@@ -164,12 +190,19 @@ def test_pyspice_s_own_ngspice_instance_on_this_ngspice():
             print("then analog:", type(exc).__name__, exc)
     """)
     env = {"PATH": "/usr/bin:/bin", "HOME": str(Path.home()), "PYTHONPATH": str(ROOT)}
-    without = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120, env=env,
-                             cwd=ROOT)
+    without = subprocess.run(
+        [sys.executable, "-c", code], capture_output=True, text=True, timeout=120, env=env, cwd=ROOT
+    )
     if "cannot load library 'libngspice.so'" not in without.stderr:
         pytest.skip("libngspice.so exists here: PySpice's default name is found")
-    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120, cwd=ROOT,
-                         env={**env, "NGSPICE_LIBRARY_PATH": library_path()})
+    out = subprocess.run(
+        [sys.executable, "-c", code],
+        capture_output=True,
+        text=True,
+        timeout=120,
+        cwd=ROOT,
+        env={**env, "NGSPICE_LIBRARY_PATH": library_path()},
+    )
     version = int(re.search(r"ngspice (\d+)", out.stdout).group(1))
     if version >= 42:
         pytest.skip(f"ngspice {version}: PySpice 1.5's own instance is expected to fail here (issues 379/392)")

@@ -55,18 +55,21 @@ def run_toy(circuit, duration_s: float, settings: ToySettings, saves):
         rhs, _ = ode.functions(branches)
         events = []
         for j in range(len(ode.valve_names)):
+
             def crossing(tt, yy, k=ode.switch_index[j], x_open=ode.x_open_mm[j]):
                 return yy[k] - x_open
+
             crossing.terminal = True
             crossing.direction = 1.0 if branches[j] == ph.CLOSED else -1.0
             events.append(crossing)
-        sol = solve_ivp(rhs, (t, t_stop), y, method="RK45", rtol=settings.rtol, atol=settings.atol,
-                        events=events or None)
+        sol = solve_ivp(
+            rhs, (t, t_stop), y, method="RK45", rtol=settings.rtol, atol=settings.atol, events=events or None
+        )
         ts.append(sol.t[1:])
         ys.append(sol.y[:, 1:])
         t, y = float(sol.t[-1]), sol.y[:, -1].copy()
         hit = [j for j, te in enumerate(sol.t_events or []) if len(te)]
-        if sol.status == 1 and hit:   # on x_open: restart there on the valve's other branch
+        if sol.status == 1 and hit:  # on x_open: restart there on the valve's other branch
             j = hit[0]
             y[ode.switch_index[j]] = ode.x_open_mm[j]
             branches[j] = ph.OPEN if branches[j] == ph.CLOSED else ph.CLOSED
@@ -74,15 +77,24 @@ def run_toy(circuit, duration_s: float, settings: ToySettings, saves):
             raise RuntimeError(sol.message)
     t_all, y_all = np.concatenate(ts), np.hstack(ys)
     traces = {name: ode.trace(name, t_all, y_all) for name in saves}
-    return Run(TOY, t_all, traces, time.perf_counter() - t_wall, stats={"steps": len(t_all) - 1},
-               valves={v.name: (v.inlet, v.outlet) for v in circuit.valves})
+    return Run(
+        TOY,
+        t_all,
+        traces,
+        time.perf_counter() - t_wall,
+        stats={"steps": len(t_all) - 1},
+        valves={v.name: (v.inlet, v.outlet) for v in circuit.valves},
+    )
 
 
 @pytest.fixture
 def toy():
     """The toy back end, registered for one test (and gone after it)."""
-    record = registry.register(registry.Backend(TOY, "RK45 (a test's own)", f"{__name__}:ToySettings",
-                                                f"{__name__}:run_toy", assembled_ode=True))
+    record = registry.register(
+        registry.Backend(
+            TOY, "RK45 (a test's own)", f"{__name__}:ToySettings", f"{__name__}:run_toy", assembled_ode=True
+        )
+    )
     yield record
     registry.unregister(TOY)
     assert TOY not in registry.names()
@@ -90,11 +102,13 @@ def toy():
 
 def _metrics(run):
     from analog.results.metrics import compute_metrics
+
     return compute_metrics(run, INITIAL)
 
 
 def test_the_toy_runs_the_single_valve_through_simulate_valve_and_agrees_with_scipy(toy):
     from analog.backends.simulate import simulate_valve
+
     system = ValveSystem(INITIAL, 4.0)
     start = InitialState.closed(INITIAL)
     runs = {b: simulate_valve(system, start, 8.0, b).raise_for_status() for b in ("scipy", TOY)}
@@ -111,6 +125,7 @@ def test_the_toys_settings_travel_in_the_one_mapping(toy):
     from analog.backends.simulate import simulate
     from analog.circuit import Chamber, Circuit, FlowSource, Tube
     from analog.circuit.profiles import Profile
+
     rc = Circuit((FlowSource("in", "n", Profile.constant(1.0)), Chamber("c", "n", 0.05), Tube("t", "n", "atm", 3.0)))
     loose = simulate(rc, 1.0, TOY, {TOY: ToySettings(rtol=1e-3, atol=1e-5)}).raise_for_status()
     tight = simulate(rc, 1.0, TOY, {TOY: ToySettings(), "scipy": registry.backend("scipy").default_settings()})
@@ -124,16 +139,19 @@ def test_the_toys_settings_travel_in_the_one_mapping(toy):
         simulate(rc, 1.0, TOY, {TOY: registry.backend("scipy").default_settings()})
 
 
-SCENE = ('name = "osc"\nduration_s = 6.0\n'
-         '[[elements]]\nkind = "flow_source"\nname = "qin"\nnode = "chamber"\nq_slpm = 4.0\n'
-         '[[elements]]\nkind = "chamber"\nname = "c0"\nnode = "chamber"\nc = 0.06\n'
-         '[[elements]]\nkind = "valve"\nname = "valve"\ninlet = "chamber"\noutlet = "atm"\n'
-         '[[checks]]\nvalve = "valve"\nt_from_s = 3.0\nt_to_s = 6.0\nmode = "oscillation"\n')
+SCENE = (
+    'name = "osc"\nduration_s = 6.0\n'
+    '[[elements]]\nkind = "flow_source"\nname = "qin"\nnode = "chamber"\nq_slpm = 4.0\n'
+    '[[elements]]\nkind = "chamber"\nname = "c0"\nnode = "chamber"\nc = 0.06\n'
+    '[[elements]]\nkind = "valve"\nname = "valve"\ninlet = "chamber"\noutlet = "atm"\n'
+    '[[checks]]\nvalve = "valve"\nt_from_s = 3.0\nt_to_s = 6.0\nmode = "oscillation"\n'
+)
 
 
 def test_a_scene_takes_the_toys_own_table_and_runs_it(toy, tmp_path):
     from analog.scenes.run import check_rows, run_scene
     from analog.scenes.scene import load_scene
+
     path = tmp_path / "osc.toml"
     path.write_text(SCENE + f"[solver.{TOY}]\nrtol = 1e-8\n")
     scene = load_scene(path)
@@ -142,7 +160,7 @@ def test_a_scene_takes_the_toys_own_table_and_runs_it(toy, tmp_path):
     by = {r["backend"]: r for r in rows}
     assert by[TOY]["ok"] and by["scipy"]["ok"]
     assert by[TOY]["period_s"] == pytest.approx(by["scipy"]["period_s"], rel=1e-4)
-    path.write_text(SCENE + f"[solver.{TOY}]\nmethod = \"RK45\"\n")
+    path.write_text(SCENE + f'[solver.{TOY}]\nmethod = "RK45"\n')
     with pytest.raises(ParameterError, match=r"solver.toy: unknown key\(s\) \['method'\]; allowed: \['atol', 'rtol'\]"):
         load_scene(path)
 
@@ -151,6 +169,7 @@ def test_the_command_line_offers_the_registered_toy(toy, capsys):
     import json
 
     from analog.cli.main import main
+
     assert main(["simulate", "--backend", TOY, "--duration", "3", "--json"]) == 0
     (row,) = json.loads(capsys.readouterr().out)["runs"]
     assert row["backend"] == TOY and row["status"] == "ok"
@@ -160,8 +179,11 @@ def test_the_command_line_offers_the_registered_toy(toy, capsys):
 
 
 def test_unknown_taken_and_built_in_names_are_refused(toy):
-    with pytest.raises(ParameterError, match=r"backend: expected one of \('spice', 'scipy', 'compiled', 'toy'\), "
-                                             "got 'ngspice'"):
+    with pytest.raises(
+        ParameterError,
+        match=r"backend: expected one of \('spice', 'scipy', 'compiled', 'toy'\), "
+        "got 'ngspice'",
+    ):
         registry.backend("ngspice")
     with pytest.raises(ParameterError, match="the name 'toy' is taken"):
         registry.register(toy)
@@ -175,6 +197,7 @@ def test_unknown_taken_and_built_in_names_are_refused(toy):
 
 def test_every_built_in_record_loads_and_its_presets_are_its_settings():
     from analog.backends.presets import presets
+
     for name in registry.BUILTIN_NAMES:
         record = registry.backend(name)
         kind = record.settings_type()
@@ -186,8 +209,10 @@ def test_every_built_in_record_loads_and_its_presets_are_its_settings():
 
 def test_the_registry_and_presets_load_no_back_end():
     heavy = ("scipy", "sympy", "numba", "matplotlib", "PySpice")
-    code = ("import sys; from analog.backends import registry; from analog.backends.presets import presets; "
-            "presets(); registry.choices(); [registry.backend(n).default_settings() for n in registry.names()]; "
-            f"print(' '.join(m for m in {heavy!r} if m in sys.modules))")
+    code = (
+        "import sys; from analog.backends import registry; from analog.backends.presets import presets; "
+        "presets(); registry.choices(); [registry.backend(n).default_settings() for n in registry.names()]; "
+        f"print(' '.join(m for m in {heavy!r} if m in sys.modules))"
+    )
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
     assert out.strip() == ""

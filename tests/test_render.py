@@ -14,21 +14,25 @@ x, y, c = sp.symbols("x y c", real=True)
 STATES = {x: "V(x)", y: "V(y)"}
 
 
-@pytest.mark.parametrize("expr, text", [
-    (x - y, "V(x) - V(y)"),
-    (-x, "-V(x)"),
-    (-x - y, "-V(x) - V(y)"),
-    (x - x * (y + 1), "V(x) - V(x)*(1 + V(y))"),
-    (1 - sp.exp(-x), "1 - exp(-V(x))"),
-    (x / (y * (1 + x)), "V(x)/(V(y)*(1 + V(x)))"),
-    (2 * x / (1 + y) ** 2, "2*V(x)/((1 + V(y))*(1 + V(y)))"),
-    (1 / sp.sqrt(1 + x ** 2), "1/sqrt(1 + V(x)*V(x))"),
-    (x * (1 + y ** 2) ** sp.Rational(3, 2), "V(x)*(1 + V(y)*V(y))*sqrt(1 + V(y)*V(y))"),
-    (x / (1 + y ** 2) ** sp.Rational(1, 4), "V(x)/sqrt(sqrt(1 + V(y)*V(y)))"),
-    (sp.Piecewise((x, x < 1), (y - x, x < 2), (0, True)), "V(x) < 1 ? V(x) : V(x) < 2 ? V(y) - V(x) : 0"),
-    (x * sp.Piecewise((x, x < 1), (1, True)), "V(x)*(V(x) < 1 ? V(x) : 1)"),
-    (sp.Piecewise((x + 1, x - 1 < y), (y, True)), "V(y) > V(x) - 1 ? 1 + V(x) : V(y)"),
-], ids=lambda v: str(v) if isinstance(v, str) else "")
+@pytest.mark.parametrize(
+    "expr, text",
+    [
+        (x - y, "V(x) - V(y)"),
+        (-x, "-V(x)"),
+        (-x - y, "-V(x) - V(y)"),
+        (x - x * (y + 1), "V(x) - V(x)*(1 + V(y))"),
+        (1 - sp.exp(-x), "1 - exp(-V(x))"),
+        (x / (y * (1 + x)), "V(x)/(V(y)*(1 + V(x)))"),
+        (2 * x / (1 + y) ** 2, "2*V(x)/((1 + V(y))*(1 + V(y)))"),
+        (1 / sp.sqrt(1 + x**2), "1/sqrt(1 + V(x)*V(x))"),
+        (x * (1 + y**2) ** sp.Rational(3, 2), "V(x)*(1 + V(y)*V(y))*sqrt(1 + V(y)*V(y))"),
+        (x / (1 + y**2) ** sp.Rational(1, 4), "V(x)/sqrt(sqrt(1 + V(y)*V(y)))"),
+        (sp.Piecewise((x, x < 1), (y - x, x < 2), (0, True)), "V(x) < 1 ? V(x) : V(x) < 2 ? V(y) - V(x) : 0"),
+        (x * sp.Piecewise((x, x < 1), (1, True)), "V(x)*(V(x) < 1 ? V(x) : 1)"),
+        (sp.Piecewise((x + 1, x - 1 < y), (y, True)), "V(y) > V(x) - 1 ? 1 + V(x) : V(y)"),
+    ],
+    ids=lambda v: str(v) if isinstance(v, str) else "",
+)
 def test_the_printer_writes_the_simplest_text(expr, text):
     assert render(expr, STATES) == text
 
@@ -51,7 +55,7 @@ def test_an_operand_is_parenthesised_only_when_it_needs_to_be():
 def test_the_spring_law_computes_its_root_once():
     # sqrt(b0^2 + x^2) twice in the law as written (physics), once as printed
     e = ph.branch_expressions(False, ph.OPEN).dome_velocity
-    root_argument = ph.P["b0_mm"] ** 2 + ph.x ** 2
+    root_argument = ph.P["b0_mm"] ** 2 + ph.x**2
     assert e.count(root_argument) == 2
     assert share_roots(e).count(root_argument) == 1
     assert sp.simplify(share_roots(e) - e) == 0
@@ -80,18 +84,18 @@ TRAPS = [
     -(x * y) / (3 + x) - y,
     -sp.exp(-x * y) + 1 / (x * (y + 1) * (x + 3)),
     x * sp.Piecewise((1 - y, x < y - 1), (y / (x + 2), x <= 4), (-x, True)) - 2,
-    sp.sqrt(x ** 2 + 1) ** 3 / (1 + y ** 2) ** sp.Rational(1, 4) - x ** 2 * y ** 3,
-    c * (x - c) - y / c + c ** 2,
+    sp.sqrt(x**2 + 1) ** 3 / (1 + y**2) ** sp.Rational(1, 4) - x**2 * y**3,
+    c * (x - c) - y / c + c**2,
     (x - 1) * (y - 2) / ((x + c) * (1 - y)),
-    x / y ** 2 - 1 / (x * x) + y ** 3,
-    x / (c + c * x ** 2) - 2 / (3 + 2 * y * y),
+    x / y**2 - 1 / (x * x) + y**3,
+    x / (c + c * x**2) - 2 / (3 + 2 * y * y),
 ]
 
 
 def test_a_divisors_common_constant_coefficient_joins_the_products_constant():
     k = sp.Symbol("k", positive=True)
     consts = Constants()
-    assert render(x / (k + k * x ** 2), STATES, consts) == "k1*V(x)/(1 + V(x)*V(x))"
+    assert render(x / (k + k * x**2), STATES, consts) == "k1*V(x)/(1 + V(x)*V(x))"
     assert consts.definitions() == [("k1", "1/k")]
     # a negative coefficient would only move a sign: left as it is
     assert render(y / (1 - k * x) ** 2, STATES, Constants()) == "V(y)/((1 - k*V(x))*(1 - k*V(x)))"

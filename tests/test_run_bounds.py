@@ -13,8 +13,9 @@ from analog.model.params import InitialState, ParameterError, ValveSystem, prese
 
 def test_a_huge_scipy_run_stops_at_its_step_bound_and_says_where():
     system = ValveSystem(preset("initial", damping=20.0), 4.0)
-    run = simulate_valve(system, InitialState.closed(system.valve), 1e9, "scipy",
-                         {"scipy": ScipySettings(max_steps=3000)})
+    run = simulate_valve(
+        system, InitialState.closed(system.valve), 1e9, "scipy", {"scipy": ScipySettings(max_steps=3000)}
+    )
     assert run.status == "failed"
     assert "max_steps = 3000" in run.message and "of 1e+09 s" in run.message
     assert run.stats["steps"] <= 3000
@@ -42,9 +43,11 @@ def test_a_long_segment_reports_progress_before_it_ends(monkeypatch):
     # regulation from beside the equilibrium: one long segment without x_open crossings (a
     # report every 10 steps here instead of every PROGRESS_STEPS, so the segment is long enough)
     from analog.backends.ode import integrate
+
     monkeypatch.setattr(integrate, "PROGRESS_STEPS", 10)
     system = ValveSystem(preset("modified", damping=20.0), 15.0)
     from analog.scenes.single_valve import start_state
+
     start = start_state(system, "equilibrium", None, None)
     seen = []
     run = simulate_valve(system, start, 2000.0, "scipy", progress=seen.append)

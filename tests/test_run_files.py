@@ -18,7 +18,7 @@ def test_a_rerun_replaces_the_folder_without_stale_files(tmp_path):
     assert main(["simulate", "--duration", "2", "--backend", "scipy", "--out", str(out)]) == 0
     assert sorted(p.name for p in out.iterdir()) == ["plot.png", "summary.json", "timeseries.csv"]
     assert [r["backend"] for r in json.loads((out / "summary.json").read_text())] == ["scipy"]
-    assert [p.name for p in tmp_path.iterdir()] == ["run"]   # no temporary folder left behind
+    assert [p.name for p in tmp_path.iterdir()] == ["run"]  # no temporary folder left behind
 
 
 def test_a_folder_with_other_files_is_refused_before_the_run(tmp_path, capsys):
@@ -39,8 +39,9 @@ def test_a_failed_write_keeps_the_previous_run(tmp_path):
     out = tmp_path / "run"
     write_run_files(out, {"summary.json": "{}\n"})
 
-    class Boom:   # not text, not bytes: writing it fails half way
+    class Boom:  # not text, not bytes: writing it fails half way
         pass
+
     with pytest.raises(TypeError):
         write_run_files(out, {"timeseries.csv": "t\n", "summary.json": Boom()})
     assert sorted(p.name for p in out.iterdir()) == ["summary.json"]
@@ -50,11 +51,14 @@ def test_a_failed_write_keeps_the_previous_run(tmp_path):
         check_out_folder(out / "summary.json")
 
 
-@pytest.mark.parametrize("argv", [
-    ["sweep", "--grid", "damping=10,20", "--backend", "scipy", "--duration", "1", "--out", "/sys/softvalve-x"],
-    ["figures", "--out", "/sys/softvalve-x", "--only", "5"],
-    ["analyze", "equilibria", "--out", "/sys/softvalve-x"],
-])
+@pytest.mark.parametrize(
+    "argv",
+    [
+        ["sweep", "--grid", "damping=10,20", "--backend", "scipy", "--duration", "1", "--out", "/sys/softvalve-x"],
+        ["figures", "--out", "/sys/softvalve-x", "--only", "5"],
+        ["analyze", "equilibria", "--out", "/sys/softvalve-x"],
+    ],
+)
 def test_every_command_refuses_an_unwritable_out_up_front(argv, capsys):
     assert main(argv) == 2
     err = capsys.readouterr().err.strip().splitlines()
@@ -66,8 +70,16 @@ def test_the_one_json_rule_makes_every_non_finite_number_null():
     import numpy as np
 
     from analog.results.files import json_safe, to_json
-    value = {"a": float("inf"), "b": -np.inf, "c": np.float64("nan"), "d": (1, np.int64(2)), "e": np.array([0.5]),
-             "f": complex(1.0, float("-inf")), 3: True}
+
+    value = {
+        "a": float("inf"),
+        "b": -np.inf,
+        "c": np.float64("nan"),
+        "d": (1, np.int64(2)),
+        "e": np.array([0.5]),
+        "f": complex(1.0, float("-inf")),
+        3: True,
+    }
     assert json_safe(value) == {"a": None, "b": None, "c": None, "d": [1, 2], "e": [0.5], "f": [1.0, None], "3": True}
     assert json.loads(to_json(value)) == json_safe(value)
 
@@ -78,6 +90,7 @@ def test_the_atomic_writer_leaves_no_temporary_file_and_keeps_plain_permissions(
     import threading
 
     from analog.backends.atomic import write_atomic
+
     path = tmp_path / "f.txt"
     # several threads writing one path: each through its own temporary file, one of them wins whole
     texts = [f"writer {i}\n" * 1000 for i in range(8)]

@@ -22,16 +22,23 @@ def _rho_valve_into_vented_chamber() -> Circuit:
     runs at the first attempt with the netlists of the constants named once (spice_speed), so
     the orifice is r = 0.005, which trips both those and the earlier netlists."""
     v = preset("modified", rho=0.5)
-    return Circuit((FlowSource("qin", "c1", Profile.constant(15.0)), Chamber("c1", "c1", 0.06),
-                    Valve("valve", "c1", "c2", v), Chamber("c2", "c2", 0.06), Orifice("o", "c2", "atm", 0.005)))
+    return Circuit(
+        (
+            FlowSource("qin", "c1", Profile.constant(15.0)),
+            Chamber("c1", "c1", 0.06),
+            Valve("valve", "c1", "c2", v),
+            Chamber("c2", "c2", 0.06),
+            Orifice("o", "c2", "atm", 0.005),
+        )
+    )
 
 
 @pytest.mark.spice
 def test_a_circuit_gets_the_retry_ladder():
     r = simulate(_rho_valve_into_vented_chamber(), 3.0, "spice")
     assert r.ok, r.message
-    assert r.stats["retries"] and "imestep too small" in r.stats["retries"][0]   # the first attempt failed...
-    assert r.stats["settings_used"] != "requested settings"                    # ...a later rung ran it
+    assert r.stats["retries"] and "imestep too small" in r.stats["retries"][0]  # the first attempt failed...
+    assert r.stats["settings_used"] != "requested settings"  # ...a later rung ran it
     s = simulate(_rho_valve_into_vented_chamber(), 3.0, "scipy").raise_for_status()
     assert abs(r.traces["p(c1)"][-1] - s.traces["p(c1)"][-1]) < 0.05 * abs(s.traces["p(c1)"][-1])
 
@@ -67,14 +74,25 @@ def test_a_scene_honours_timeout(capsys):
 
 @pytest.mark.spice
 def test_a_scene_honours_preset(tmp_path):
-    assert main(["simulate", "rho-valve", "--backend", "spice", "--preset", "fast", "--out",
-                 str(tmp_path / "r")]) in (0, 1)
+    assert main(["simulate", "rho-valve", "--backend", "spice", "--preset", "fast", "--out", str(tmp_path / "r")]) in (
+        0,
+        1,
+    )
     netlist = (tmp_path / "r" / "netlist.cir").read_text()
-    assert "reltol=1e-05" in netlist and "method=trap" in netlist   # the fast preset, not the scene's
+    assert "reltol=1e-05" in netlist and "method=trap" in netlist  # the fast preset, not the scene's
 
 
-@pytest.mark.parametrize("flags", [["--qin", "5"], ["--damping=50"], ["--duration", "3"], ["--reltol", "1e-3"],
-                                   ["--set", "rho=0.5"], ["--start", "equilibrium"]])
+@pytest.mark.parametrize(
+    "flags",
+    [
+        ["--qin", "5"],
+        ["--damping=50"],
+        ["--duration", "3"],
+        ["--reltol", "1e-3"],
+        ["--set", "rho=0.5"],
+        ["--start", "equilibrium"],
+    ],
+)
 def test_a_scene_refuses_flags_that_do_not_apply(flags, capsys):
     assert main(["simulate", "pinch-damping", *flags]) == 2
     err = capsys.readouterr().err.strip().splitlines()
@@ -89,6 +107,7 @@ def test_preset_and_explicit_solver_flags_are_refused_together(capsys):
 def test_a_scene_sweep_takes_the_preset_and_refuses_model_flags(tmp_path, capsys):
     from analog.cli.sweep import case_from_args
     from analog.cli.main import build_parser
+
     argv = ["sweep", "--scene", "rho-valve", "--grid", "valve__damping=20,30", "--preset", "fast", "--backend", "spice"]
     args = build_parser().parse_args(argv)
     args.given = {"scene", "grid", "preset", "backend"}

@@ -37,7 +37,7 @@ def test_a_flows_only_scene_draws_one_flow_panel_and_no_empty_pressure_panel(seq
     fig = scene_figure(scene, results, check_rows(scene, results))
     labels = [ax.get_ylabel() for ax in fig.axes]
     assert labels == ["flow [SLPM]"]
-    assert len(fig.axes[0].lines) == 2 * 2    # two flows, two back ends
+    assert len(fig.axes[0].lines) == 2 * 2  # two flows, two back ends
 
 
 @pytest.mark.compiled
@@ -51,8 +51,8 @@ def test_each_trace_keeps_its_colour_across_back_ends_and_the_styles_are_named(s
     by_colour = {}
     for line in lines:
         by_colour.setdefault(line.get_color(), set()).add(line.get_linestyle())
-    assert len(by_colour) == 3                               # one colour per pressure
-    assert all(len(styles) == 2 for styles in by_colour.values())   # one style per back end
+    assert len(by_colour) == 3  # one colour per pressure
+    assert all(len(styles) == 2 for styles in by_colour.values())  # one style per back end
     names = [t.get_text() for t in top.get_legend().get_texts()]
     assert names == ["p(chamber)", "p(act1)", "p(act2)", "scipy", "compiled"]
 

@@ -13,11 +13,24 @@ from analog.scenes.scene import builtin_scene_files, load_scene, parse_scene
 from analog.cli.main import main
 from analog.model.params import ParameterError
 
-PAPER_SCENES = {"pinch-damping", "pinch-tube", "sweep-from-regulation", "sweep-from-oscillation",
-                "original-valve", "rho-valve", "sequencer"}
+PAPER_SCENES = {
+    "pinch-damping",
+    "pinch-tube",
+    "sweep-from-regulation",
+    "sweep-from-oscillation",
+    "original-valve",
+    "rho-valve",
+    "sequencer",
+}
 #: scenes whose full run in both back ends is cheap enough for the default test run (~2-8 s each)
-QUICK = ("pinch-damping", "pinch-tube", "sweep-from-regulation", "sweep-from-oscillation", "sequencer",
-         "actuator-oscillator")
+QUICK = (
+    "pinch-damping",
+    "pinch-tube",
+    "sweep-from-regulation",
+    "sweep-from-oscillation",
+    "sequencer",
+    "actuator-oscillator",
+)
 #: the 160 s Fig. 17 scenes (~10-20 s per back end): full runs are slow; a short form runs by default
 LONG = ("original-valve", "rho-valve")
 
@@ -39,19 +52,22 @@ def test_scenes_command_lists_each_scene_on_one_line(capsys):
     assert sorted(ln.split(":")[0] for ln in lines) == sorted(builtin_scene_files())
 
 
-@pytest.mark.parametrize("edit, message", [
-    (lambda d: d.update(colour="red"), "unknown key"),
-    (lambda d: d.update(effects=[]), "needs the effect 'damping_schedule'"),
-    (lambda d: d.update(effects=["damping_schedule", "push"]), "declared but no event uses them"),
-    (lambda d: d["checks"][0].update(mode="chaos"), "mode: expected one of"),
-    (lambda d: d["elements"][0].update(name="q\n.control"), "not a valid name"),
-    (lambda d: d["elements"][0].update(node="a b"), "not a valid name"),
-    (lambda d: d["elements"][0].update(q_slpm="4"), "expected a number"),
-    (lambda d: d.update(name="x\n.control"), "not a scene name"),
-    (lambda d: d["outputs"].update(save=["p(chamber)"]), r"needs x\(valve\) in outputs.save"),
-    (lambda d: d["events"][0].update(t_off_s=19.0), "t_off > t_on"),
-    (lambda d: d["elements"][2].update(set={"damping": -1.0}), "damping: must be > 0"),
-])
+@pytest.mark.parametrize(
+    "edit, message",
+    [
+        (lambda d: d.update(colour="red"), "unknown key"),
+        (lambda d: d.update(effects=[]), "needs the effect 'damping_schedule'"),
+        (lambda d: d.update(effects=["damping_schedule", "push"]), "declared but no event uses them"),
+        (lambda d: d["checks"][0].update(mode="chaos"), "mode: expected one of"),
+        (lambda d: d["elements"][0].update(name="q\n.control"), "not a valid name"),
+        (lambda d: d["elements"][0].update(node="a b"), "not a valid name"),
+        (lambda d: d["elements"][0].update(q_slpm="4"), "expected a number"),
+        (lambda d: d.update(name="x\n.control"), "not a scene name"),
+        (lambda d: d["outputs"].update(save=["p(chamber)"]), r"needs x\(valve\) in outputs.save"),
+        (lambda d: d["events"][0].update(t_off_s=19.0), "t_off > t_on"),
+        (lambda d: d["elements"][2].update(set={"damping": -1.0}), "damping: must be > 0"),
+    ],
+)
 def test_scene_format_errors_name_the_field(edit, message):
     data = _data("pinch-damping")
     edit(data)
@@ -97,8 +113,10 @@ def test_fig17_short_form_rho_decides_whether_regulation_survives_the_ramp_down(
     data["effects"], data["events"] = [], []
     data["elements"][0]["q_slpm"] = [[0.0, 20.0], [1.0, 20.0], [16.0, 10.0]]
     data["initial"] = {"equilibrium": {"valve": "valve", "q_in_slpm": 20.0}}
-    data["checks"] = [{"valve": "valve", "t_from_s": 0.0, "t_to_s": 1.0, "mode": "regulation"},
-                      {"valve": "valve", "t_from_s": 11.0, "t_to_s": 16.0, "mode": late_mode}]
+    data["checks"] = [
+        {"valve": "valve", "t_from_s": 0.0, "t_to_s": 1.0, "mode": "regulation"},
+        {"valve": "valve", "t_from_s": 11.0, "t_to_s": 16.0, "mode": late_mode},
+    ]
     scene = parse_scene(data)
     _assert_modes(scene, run_scene(scene))
 
@@ -117,9 +135,13 @@ def test_simulate_scene_writes_the_run_files(tmp_path, capsys):
 
 def test_simulate_scene_file_path_and_unknown_scene(tmp_path, capsys):
     path = tmp_path / "mine.toml"
-    path.write_text(builtin_scene_files()["sweep-from-regulation"].read_text().replace(
-        "duration_s = 60.0", "duration_s = 6.0").split("[[checks]]")[0]
-        + '[[checks]]\nvalve = "valve"\nt_from_s = 1.0\nt_to_s = 5.0\nmode = "regulation"\n')
+    path.write_text(
+        builtin_scene_files()["sweep-from-regulation"]
+        .read_text()
+        .replace("duration_s = 60.0", "duration_s = 6.0")
+        .split("[[checks]]")[0]
+        + '[[checks]]\nvalve = "valve"\nt_from_s = 1.0\nt_to_s = 5.0\nmode = "regulation"\n'
+    )
     assert main(["simulate", str(path), "--backend", "scipy", "--json"]) == 0
     report = json.loads(capsys.readouterr().out)
     assert report["checks"][0]["mode"] == "regulation"
@@ -141,6 +163,7 @@ def test_scene_elements_are_the_circuit():
 def test_scene_netlists_are_current():
     """netlists/scenes/*.cir are generated; regenerate with `analog scenes --write-lib`."""
     from analog.scenes.examples import SCENE_DIR, scene_netlists
+
     expected = scene_netlists()
     assert sorted(p.name for p in SCENE_DIR.glob("*.cir")) == sorted(expected)
     for name, text in expected.items():
@@ -157,6 +180,7 @@ def test_a_scene_netlist_runs_in_plain_ngspice_like_the_scene(tmp_path):
 
     from analog.scenes.examples import SCENE_DIR
     from analog.scenes.reader import read_netlist
+
     ngspice = shutil.which("ngspice")
     assert ngspice, "ngspice must be installed for this test"
     path = SCENE_DIR / "pinch-damping.cir"
@@ -166,7 +190,7 @@ def test_a_scene_netlist_runs_in_plain_ngspice_like_the_scene(tmp_path):
     rows = {r["t_from_s"]: r for r in check_rows(scene, run_scene(scene, ("spice",)))}
     assert meas["valve_w1_dp_max"] == pytest.approx(rows[5.0]["dp_max_kpa"], rel=1e-5)
     assert meas["valve_w2_dp_min"] == pytest.approx(rows[40.0]["dp_min_kpa"], rel=1e-5)
-    circuit, duration, _ = read_netlist(path.read_text(), path.name)   # and it reads back
+    circuit, duration, _ = read_netlist(path.read_text(), path.name)  # and it reads back
     assert duration == scene.duration_s and circuit.element("valve").damping == scene.circuit.element("valve").damping
 
 
@@ -205,17 +229,24 @@ mode = "regulation"
 def test_report_windows_toml_printing_and_pointed_messages(tmp_path, capsys):
     from analog.model.params import ParameterError
     from analog.scenes.scene import parse_scene
-    base = {"name": "report-only", "duration_s": 10.0,
-            "elements": [{"kind": "flow_source", "name": "qin", "node": "chamber", "q_slpm": 4.0},
-                         {"kind": "chamber", "name": "c0", "node": "chamber", "c": 0.06},
-                         {"kind": "valve", "name": "valve", "inlet": "chamber", "outlet": "atm"}]}
+
+    base = {
+        "name": "report-only",
+        "duration_s": 10.0,
+        "elements": [
+            {"kind": "flow_source", "name": "qin", "node": "chamber", "q_slpm": 4.0},
+            {"kind": "chamber", "name": "c0", "node": "chamber", "c": 0.06},
+            {"kind": "valve", "name": "valve", "inlet": "chamber", "outlet": "atm"},
+        ],
+    }
     scene = parse_scene({**base, "checks": [{"valve": "valve", "t_from_s": 5.0, "t_to_s": 10.0, "mode": "report"}]})
-    assert scene.checks[0].mode == "-"   # reported, nothing expected
+    assert scene.checks[0].mode == "-"  # reported, nothing expected
     with pytest.raises(ParameterError, match="got 5, 20 and duration 10 s"):
         parse_scene({**base, "checks": [{"valve": "valve", "t_from_s": 5.0, "t_to_s": 20.0, "mode": "report"}]})
     with pytest.raises(ParameterError, match=r"a step needs an edge, e.g. \[5, before\], \[5.001, after\]"):
-        parse_scene({**base, "elements": [{**base["elements"][0], "q_slpm": [[0, 1], [5, 1], [5, 4]]},
-                                          *base["elements"][1:]]})
+        parse_scene(
+            {**base, "elements": [{**base["elements"][0], "q_slpm": [[0, 1], [5, 1], [5, 4]]}, *base["elements"][1:]]}
+        )
     assert main(["scenes", "pinch-damping", "--toml"]) == 0
     assert 'name = "pinch-damping"' in capsys.readouterr().out
     assert main(["simulate", "/etc/hostname"]) == 2
@@ -225,12 +256,15 @@ def test_report_windows_toml_printing_and_pointed_messages(tmp_path, capsys):
 def test_a_scene_without_checks_reports_only_the_valves_whose_traces_it_saves(tmp_path, capsys):
     # the default checks need a valve's x, q and port pressures; a scene saving fewer still runs
     from analog.cli.main import main
+
     path = tmp_path / "few-saves.toml"
-    path.write_text('name = "few-saves"\nduration_s = 2.0\n'
-                    '[[elements]]\nkind = "flow_source"\nname = "qin"\nnode = "chamber"\nq_slpm = 4.0\n'
-                    '[[elements]]\nkind = "chamber"\nname = "c0"\nnode = "chamber"\n'
-                    '[[elements]]\nkind = "valve"\nname = "valve"\ninlet = "chamber"\noutlet = "atm"\nmodel = '
-                    '"initial"\n'
-                    '[outputs]\nsave = ["p(chamber)", "x(valve)"]\n')
+    path.write_text(
+        'name = "few-saves"\nduration_s = 2.0\n'
+        '[[elements]]\nkind = "flow_source"\nname = "qin"\nnode = "chamber"\nq_slpm = 4.0\n'
+        '[[elements]]\nkind = "chamber"\nname = "c0"\nnode = "chamber"\n'
+        '[[elements]]\nkind = "valve"\nname = "valve"\ninlet = "chamber"\noutlet = "atm"\nmodel = '
+        '"initial"\n'
+        '[outputs]\nsave = ["p(chamber)", "x(valve)"]\n'
+    )
     assert main(["simulate", str(path), "--backend", "scipy"]) == 0
     assert "Traceback" not in capsys.readouterr().err

@@ -21,13 +21,25 @@ def _reference(rhs, jac, t0, t_stop, y0, settings, events, max_step=np.inf):
     """The same segment through ``solve_ivp`` itself (events as (k, x_open, direction))."""
     fns = []
     for k, xo, d in events:
+
         def event(t, y, k=k, xo=xo):
             return y[k] - xo
+
         event.terminal, event.direction = True, d
         fns.append(event)
     kwargs = {"jac": jac} if settings.method in USES_JACOBIAN else {}
-    return solve_ivp(rhs, (t0, t_stop), y0, method=settings.method, rtol=settings.rtol, atol=settings.atol,
-                     events=fns, dense_output=True, max_step=max_step, **kwargs)
+    return solve_ivp(
+        rhs,
+        (t0, t_stop),
+        y0,
+        method=settings.method,
+        rtol=settings.rtol,
+        atol=settings.atol,
+        events=fns,
+        dense_output=True,
+        max_step=max_step,
+        **kwargs,
+    )
 
 
 def _assert_same(seg, sol, t0):
@@ -74,16 +86,18 @@ def test_a_segment_without_crossing_and_with_a_capped_step_matches_solve_ivp(met
 @pytest.mark.parametrize("method", ["LSODA", "DOP853"])
 def test_the_earliest_of_two_crossings_in_one_step_ends_the_segment(method):
     """Two terminal events in one step: solve_ivp keeps only the earliest root; so does the loop."""
+
     def rhs(t, y):
         return [1.0, 2.0]
 
     def jac(t, y):
         return [[0.0, 0.0], [0.0, 0.0]]
+
     settings = ScipySettings(method=method, rtol=1e-6)
     events = [(0, 0.5, 1.0), (1, 0.5, 1.0)]
     y0 = np.zeros(2)
     seg = _segment(rhs, jac, 0.0, 1.0, y0, settings, events, True, np.inf)
     sol = _reference(rhs, jac, 0.0, 1.0, y0, settings, events)
     assert seg.fired == 1 and seg.t[-1] == pytest.approx(0.25)
-    assert seg.y[-2][1] < 0.5   # the last step began before both crossings
+    assert seg.y[-2][1] < 0.5  # the last step began before both crossings
     _assert_same(seg, sol, 0.0)

@@ -7,8 +7,7 @@ import pytest
 import sympy as sp
 
 from analog.analysis.continuation.family import Family
-from analog.analysis.continuation.hybrid import (Segment, SegmentError, _scipy_segment_flow,
-                                                 _segment_flow)
+from analog.analysis.continuation.hybrid import Segment, SegmentError, _scipy_segment_flow, _segment_flow
 from analog.analysis.continuation.run import single_valve_family_circuit
 from analog.analysis.continuation.segment_code import SegmentCodeError, parts_source
 from analog.circuit.parameters import with_value
@@ -20,20 +19,22 @@ def _family():
     return Family(circuit, ["valve__damping", "in__q_slpm"])
 
 
-@pytest.mark.compiled   # numba compiles the generated module (or loads it from the cache)
-@pytest.mark.parametrize("branch, y0, duration", [("closed", [16.171838258284332, -3.9], 0.2928),
-                                                   ("open", [89.37673828274902, -3.9], 0.5706)])
+@pytest.mark.compiled  # numba compiles the generated module (or loads it from the cache)
+@pytest.mark.parametrize(
+    "branch, y0, duration",
+    [("closed", [16.171838258284332, -3.9], 0.2928), ("open", [89.37673828274902, -3.9], 0.5706)],
+)
 def test_the_compiled_segment_flow_takes_scipys_steps_to_its_results(branch, y0, duration):
     # one segment of the modified model's cycle at Q_in 15 SLPM, damping 200 (its start on x_open)
     fam, seg = _family(), Segment((branch,), 0)
     args = (fam, seg, np.array(y0), duration, [200.0, 15.0], [1.5, 0.5])
     got, ref = _segment_flow(*args, dense=True), _scipy_segment_flow(*args, dense=True)
-    for a, b in zip(got[:3], ref[:3]):   # end state, Φ, S: agree far inside rtol 1e-10
+    for a, b in zip(got[:3], ref[:3]):  # end state, Φ, S: agree far inside rtol 1e-10
         assert np.allclose(a, b, rtol=1e-12, atol=1e-12 * np.abs(b).max())
-    assert got[3].nfev == ref[3].nfev and len(got[3].t) == len(ref[3].t)   # the same steps
-    assert np.allclose(got[3].t, ref[3].t, rtol=1e-4)   # step sizes differ only by the rounding of the error estimate
+    assert got[3].nfev == ref[3].nfev and len(got[3].t) == len(ref[3].t)  # the same steps
+    assert np.allclose(got[3].t, ref[3].t, rtol=1e-4)  # step sizes differ only by the rounding of the error estimate
     tt = np.linspace(0.0, duration, 57)
-    assert np.allclose(got[3].sol(tt), ref[3].sol(tt), rtol=1e-10, atol=1e-9)   # the same dense output
+    assert np.allclose(got[3].sol(tt), ref[3].sol(tt), rtol=1e-10, atol=1e-9)  # the same dense output
     assert np.allclose(got[3].sol(0.1), ref[3].sol(0.1), rtol=1e-10, atol=1e-9)
     without = _segment_flow(*args, dense=False)
     assert np.array_equal(without[0], got[0]) and without[3].nfev < got[3].nfev
@@ -51,19 +52,21 @@ def test_a_segment_where_the_field_is_not_defined_fails_as_scipys_does():
             flow(*args)
 
 
-@pytest.mark.compiled   # importing the integrator compiles it (or loads it from numba's cache)
+@pytest.mark.compiled  # importing the integrator compiles it (or loads it from numba's cache)
 def test_the_generated_field_has_the_signature_the_integrator_takes():
     import numba as nb
 
     from analog.analysis.continuation import segment_code, segment_kernel
-    assert nb.core.sigutils.normalize_signature(segment_code.SIGNATURE) == \
-        nb.core.sigutils.normalize_signature(segment_kernel.PARTS_SIGNATURE)
+
+    assert nb.core.sigutils.normalize_signature(segment_code.SIGNATURE) == nb.core.sigutils.normalize_signature(
+        segment_kernel.PARTS_SIGNATURE
+    )
 
 
 def test_an_expression_the_printer_cannot_write_is_refused_for_the_fallback():
     y, k = sp.symbols("y k_0", real=True)
-    law = k * sp.Heaviside(y)   # its derivative, a DiracDelta, has no numba text
-    piecewise = sp.Piecewise((y, y > k), (2 * y, True))   # printed as a conditional expression
+    law = k * sp.Heaviside(y)  # its derivative, a DiracDelta, has no numba text
+    piecewise = sp.Piecewise((y, y > k), (2 * y, True))  # printed as a conditional expression
     assert " if " in parts_source([y, k], 1, [piecewise], [[sp.diff(piecewise, y)]], [[sp.Integer(0)]])
     with pytest.raises(SegmentCodeError):
         parts_source([y, k], 1, [law], [[sp.diff(law, y)]], [[sp.diff(law, k)]])

@@ -17,9 +17,19 @@ from analog.model.params import C0_DEFAULT, PRESETS, ParameterError, ValveSystem
 from analog.model.printed import TABLES, printed_interval, rounding_interval, shortest_digits
 
 
-@pytest.mark.parametrize("text, lo, hi", [
-    ("2.9e7", 2.85e7, 2.95e7), ("3.6e8", 3.55e8, 3.65e8), ("3.0e7", 2.95e7, 3.05e7),   # Table 2: "3.0", two figures
-    ("4.5", 4.45, 4.55), ("0.06", 0.055, 0.065), ("-3.9", -3.95, -3.85), ("1", 0.5, 1.5), ("10", 9.5, 10.5)])
+@pytest.mark.parametrize(
+    "text, lo, hi",
+    [
+        ("2.9e7", 2.85e7, 2.95e7),
+        ("3.6e8", 3.55e8, 3.65e8),
+        ("3.0e7", 2.95e7, 3.05e7),  # Table 2: "3.0", two figures
+        ("4.5", 4.45, 4.55),
+        ("0.06", 0.055, 0.065),
+        ("-3.9", -3.95, -3.85),
+        ("1", 0.5, 1.5),
+        ("10", 9.5, 10.5),
+    ],
+)
 def test_rounding_interval_is_half_a_unit_of_the_last_printed_digit(text, lo, hi):
     got = rounding_interval(text)
     assert got == pytest.approx((lo, hi), rel=1e-15)
@@ -28,9 +38,9 @@ def test_rounding_interval_is_half_a_unit_of_the_last_printed_digit(text, lo, hi
 def test_unprinted_values_round_at_the_shortest_repr():
     assert shortest_digits(2.9e7) == "2.9E+7"
     assert shortest_digits(12.0) == "12"
-    assert shortest_digits(20.0) == "2E+1"   # trailing zeros of an integer are not significant
+    assert shortest_digits(20.0) == "2E+1"  # trailing zeros of an integer are not significant
     assert shortest_digits(1.25) == "1.25"
-    lo, hi, source = printed_interval("initial", "k_s", 3.0e7)   # overridden: not Table 1's value
+    lo, hi, source = printed_interval("initial", "k_s", 3.0e7)  # overridden: not Table 1's value
     assert (lo, hi) == (2.5e7, 3.5e7) and "not printed" in source
     assert printed_interval("initial", "damping", 20.0)[:2] == (15.0, 25.0)
 
@@ -49,7 +59,7 @@ def test_the_tables_as_printed_are_the_presets(model):
 
 def test_b0_takes_the_interval_of_the_printed_area():
     lo, hi, source = printed_interval("initial", "b0_mm", 12.0)
-    assert math.pi * lo ** 2 == pytest.approx(452.35) and math.pi * hi ** 2 == pytest.approx(452.45)
+    assert math.pi * lo**2 == pytest.approx(452.35) and math.pi * hi**2 == pytest.approx(452.45)
     assert "A_v" in source
 
 
@@ -129,13 +139,28 @@ def test_global_indices_of_b_min_agree_with_its_one_at_a_time_spans():
 
 
 def test_cli_json_and_figure(capsys, tmp_path):
-    rc = main(["analyze", "sensitivity", "--output", "b_min", "--param", "k_s", "--param", "c0=0.055:0.065",
-               "--samples", "4", "--json", "--out", str(tmp_path)])
+    rc = main(
+        [
+            "analyze",
+            "sensitivity",
+            "--output",
+            "b_min",
+            "--param",
+            "k_s",
+            "--param",
+            "c0=0.055:0.065",
+            "--samples",
+            "4",
+            "--json",
+            "--out",
+            str(tmp_path),
+        ]
+    )
     assert rc == 0
     out = json.loads(capsys.readouterr().out)
-    assert out["model"] == "initial" and out["q_in_slpm"] == 15.0   # the paper's point for b_min
+    assert out["model"] == "initial" and out["q_in_slpm"] == 15.0  # the paper's point for b_min
     assert out["dominant"] == "c0" and out["n_corners"] == 4
-    assert out["n_base"] == 4 and out["n_saltelli"] == 4 * 4 and out["n_morris"] == 4 * 3   # N (d + 2), N (d + 1)
+    assert out["n_base"] == 4 and out["n_saltelli"] == 4 * 4 and out["n_morris"] == 4 * 3  # N (d + 2), N (d + 1)
     assert out["dominant_morris"] == "c0"
     assert all(e["st"] is not None and e["mu_star"] is not None for e in out["effects"])
     assert {e["name"] for e in out["effects"]} == {"k_s", "c0"}
@@ -144,24 +169,30 @@ def test_cli_json_and_figure(capsys, tmp_path):
     assert json.loads((tmp_path / "sensitivity.json").read_text())["nominal_value"] == out["nominal_value"]
 
 
-@pytest.mark.parametrize("argv", [
-    ["--output", "nonsense"],
-    ["--param", "nonsense"],
-    ["--param", "k_s=3e7:2e7"],
-    ["--param", "k_s=abc"],
-    ["--param", "rho"],                       # 0 has no digits to round
-    ["--param", "rho=0.5:1.5"],               # beyond rho's valid values
-    ["--param", "k_s", "--param", "k_s"],
-    ["--samples", "-1"],
-    ["--samples", "6"],                       # the Sobol' sequence's base must be a power of 2
-    ["--seed", "-1"],
-    ["--output", "b_min", "--rho", "1", "--qin", "1"],  # below Q-_reg (Eq. 38): no equilibrium to take b_min of
-])
+@pytest.mark.parametrize(
+    "argv",
+    [
+        ["--output", "nonsense"],
+        ["--param", "nonsense"],
+        ["--param", "k_s=3e7:2e7"],
+        ["--param", "k_s=abc"],
+        ["--param", "rho"],  # 0 has no digits to round
+        ["--param", "rho=0.5:1.5"],  # beyond rho's valid values
+        ["--param", "k_s", "--param", "k_s"],
+        ["--samples", "-1"],
+        ["--samples", "6"],  # the Sobol' sequence's base must be a power of 2
+        ["--seed", "-1"],
+        ["--output", "b_min", "--rho", "1", "--qin", "1"],  # below Q-_reg (Eq. 38): no equilibrium to take b_min of
+    ],
+)
 def test_bad_input_exits_2_with_one_line(capsys, argv):
     try:
-        rc = main(["analyze", "sensitivity", "--param", "c_i", *argv] if "--param" not in argv
-                  else ["analyze", "sensitivity", *argv])
-    except SystemExit as exc:   # argparse's own errors
+        rc = main(
+            ["analyze", "sensitivity", "--param", "c_i", *argv]
+            if "--param" not in argv
+            else ["analyze", "sensitivity", *argv]
+        )
+    except SystemExit as exc:  # argparse's own errors
         rc = exc.code
     err = capsys.readouterr().err.strip()
     assert rc == 2

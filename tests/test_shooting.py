@@ -63,7 +63,7 @@ def test_sequencer_period_is_the_long_transients(sequencer):
     assert len(orbit.multipliers) == 4 and orbit.stable
     assert abs(orbit.trivial_multiplier - 1) < 1e-5 and orbit.multiplier_error < 1e-5
     assert orbit.residual < 1e-8
-    assert orbit.kernel_runs <= 60   # guess, 3-4 Newton steps of n + 2 runs, 4 n for the multipliers
+    assert orbit.kernel_runs <= 60  # guess, 3-4 Newton steps of n + 2 runs, 4 n for the multipliers
 
 
 @pytest.mark.compiled
@@ -81,7 +81,7 @@ def test_sequencer_timing_is_the_transients(sequencer):
     assert orbit.timing.lags_s["v1->v2"] == pytest.approx(lag, abs=1e-6)
     x1 = run.traces["x(v1)"]
     closes = run.t_s[np.flatnonzero((x1[:-1] > 1.0) & (x1[1:] <= 1.0)) + 1]
-    open_for = sorted(closes[closes > t][0] - t for t in t1[-3:-1])   # v1's last two whole openings
+    open_for = sorted(closes[closes > t][0] - t for t in t1[-3:-1])  # v1's last two whole openings
     assert sorted(v1.open_for_s) == pytest.approx(open_for, abs=1e-6)
     assert sum(v1.opens_at_fraction) < 2 and all(0 <= f < 1 for f in v1.opens_at_fraction)
 
@@ -131,10 +131,10 @@ def test_residual_and_jacobian_agree_with_differences_of_the_residual():
     d = 1e-6
     dT = (problem.residual(y0, T + d, sec) - problem.residual(y0, T - d, sec)) / (2 * d)
     assert jac[:, -1] == pytest.approx(dT, rel=1e-4, abs=1e-4 * np.max(np.abs(dT)))
-    e = np.array([d * 100, 0.0])   # the pressure, kPa
+    e = np.array([d * 100, 0.0])  # the pressure, kPa
     dp = (problem.residual(y0 + e, T, sec) - problem.residual(y0 - e, T, sec)) / (2 * e[0])
     assert jac[:, 0] == pytest.approx(dp, abs=1e-4)
-    assert jac[-1].tolist() == [0.0, 1.0, 0.0]   # the phase row: the dome on the section
+    assert jac[-1].tolist() == [0.0, 1.0, 0.0]  # the phase row: the dome on the section
 
 
 @pytest.mark.compiled
@@ -195,12 +195,16 @@ def test_a_circuit_without_a_valve_is_refused(tmp_path, capsys):
     with pytest.raises(ParameterError, match="no valve"):
         periodic_orbit(c)
     scene = tmp_path / "novalve.toml"
-    scene.write_text('name = "novalve"\nduration_s = 1.0\n[[elements]]\nkind = "flow_source"\nname = "qin"\n'
-                     'node = "c"\nq_slpm = 1.0\n[[elements]]\nkind = "chamber"\nname = "c"\nnode = "c"\nc = 0.06\n'
-                     '[[elements]]\nkind = "tube"\nname = "t"\na = "c"\nb = "atm"\nr = 2.0\n')
-    for argv, words in ((["analyze", "cycle", str(scene)], "no valve"),
-                        (["analyze", "cycle", "no-such-scene"], "no-such-scene"),
-                        (["analyze", "cycle", "sequencer", "--valve", "v9"], "v9")):
+    scene.write_text(
+        'name = "novalve"\nduration_s = 1.0\n[[elements]]\nkind = "flow_source"\nname = "qin"\n'
+        'node = "c"\nq_slpm = 1.0\n[[elements]]\nkind = "chamber"\nname = "c"\nnode = "c"\nc = 0.06\n'
+        '[[elements]]\nkind = "tube"\nname = "t"\na = "c"\nb = "atm"\nr = 2.0\n'
+    )
+    for argv, words in (
+        (["analyze", "cycle", str(scene)], "no valve"),
+        (["analyze", "cycle", "no-such-scene"], "no-such-scene"),
+        (["analyze", "cycle", "sequencer", "--valve", "v9"], "v9"),
+    ):
         assert main(argv) == 2
         err = capsys.readouterr().err.strip()
         assert len(err.splitlines()) == 1 and words in err and "Traceback" not in err
@@ -211,6 +215,7 @@ def test_constants_of_a_nearby_circuit_move_the_orbit():
     """``constants_of`` gives the k of the same structure at Q_in 4.2 SLPM: Newton from the
     4 SLPM orbit with that k converges to the orbit periodic_orbit finds at 4.2 SLPM."""
     from analog.analysis.shooting import newton
+
     system, system2 = (ValveSystem(preset("initial", damping=20.0), q) for q in (4.0, 4.2))
     c1, c2 = (single_valve_circuit(s, InitialState.closed(s.valve)) for s in (system, system2))
     orbit, orbit2 = periodic_orbit(c1), periodic_orbit(c2)

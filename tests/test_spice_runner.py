@@ -14,11 +14,20 @@ C1 n 0 1 ic=0
 
 
 def test_error_lines_tolerate_notes_and_keep_errors():
-    stderr = ["Using SPARSE 1.3 as Direct Linear Solver", "Warning: no DC path to ground", "Note: x",
-              "Error: -1 out of range for sqrt", "Error: -1 out of range for sqrt", "in line b1"]
+    stderr = [
+        "Using SPARSE 1.3 as Direct Linear Solver",
+        "Warning: no DC path to ground",
+        "Note: x",
+        "Error: -1 out of range for sqrt",
+        "Error: -1 out of range for sqrt",
+        "in line b1",
+    ]
     stdout = ["Circuit: test", "doAnalyses: TRAN:  Timestep too small; time = 1e-9", "No. of Data Rows : 3"]
-    assert error_lines(stderr, stdout) == ["Error: -1 out of range for sqrt", "in line b1",
-                                           "doAnalyses: TRAN:  Timestep too small; time = 1e-9"]
+    assert error_lines(stderr, stdout) == [
+        "Error: -1 out of range for sqrt",
+        "in line b1",
+        "doAnalyses: TRAN:  Timestep too small; time = 1e-9",
+    ]
 
 
 @pytest.mark.spice

@@ -21,8 +21,18 @@ from analog.backends.isolation import CRASHED, TIMEOUT, close_workers
 from analog.model.params import ParameterError
 from analog.backends.result import OK
 from analog.backends.settings import SpiceSettings
-from analog.studies.sweep import (INVALID, META_NAME, TABLE_NAME, SingleValveCase, check_grid, grid_points,
-                                  local_executor, parse_axis, read_table, run_sweep)
+from analog.studies.sweep import (
+    INVALID,
+    META_NAME,
+    TABLE_NAME,
+    SingleValveCase,
+    check_grid,
+    grid_points,
+    local_executor,
+    parse_axis,
+    read_table,
+    run_sweep,
+)
 
 #: Loose, fast settings (the sweep machinery is under test, not accuracy).
 FAST = SpiceSettings(reltol=1e-3, tstep_s=1e-2, tmax_s=1e-2)
@@ -34,8 +44,9 @@ GRID = {"damping": (10.0, 40.0), "q_in_slpm": (2.0, 4.0, 8.0)}
 
 def _physics(row: dict) -> dict:
     """The row without machine columns, NaN as None (NaN != NaN would fail any comparison)."""
-    return {k: (None if isinstance(v, float) and math.isnan(v) else v)
-            for k, v in row.items() if k not in MACHINE_COLUMNS}
+    return {
+        k: (None if isinstance(v, float) and math.isnan(v) else v) for k, v in row.items() if k not in MACHINE_COLUMNS
+    }
 
 
 @pytest.fixture(scope="module")
@@ -60,17 +71,28 @@ def test_axis_specs():
     _, log = parse_axis("damping=2:2000:4:log")
     ratios = [b / a for a, b in zip(log, log[1:])]
     assert all(math.isclose(r, 10.0) for r in ratios)  # 2, 20, 200, 2000
-    for bad, field in (("damping", "grid"), ("damping=", "grid"), ("damping=1:2", "grid damping"),
-                       ("damping=0:10:5:log", "log axis"), ("damping=1:2:0", "N must"),
-                       ("damping=1,nan", "finite"), ("damping=1:2:3:cubic", "lin|log")):
+    for bad, field in (
+        ("damping", "grid"),
+        ("damping=", "grid"),
+        ("damping=1:2", "grid damping"),
+        ("damping=0:10:5:log", "log axis"),
+        ("damping=1:2:0", "N must"),
+        ("damping=1,nan", "finite"),
+        ("damping=1:2:3:cubic", "lin|log"),
+    ):
         with pytest.raises(ParameterError, match=field):
             parse_axis(bad)
 
 
 def test_grid_checks_names_and_aliases(case):
     assert check_grid(case, {"qin": [1, 2], "b": [3]}) == {"q_in_slpm": (1.0, 2.0), "damping": (3.0,)}
-    for bad, msg in (({"Damping": [1]}, "lower-case"), ({"dampin": [1]}, "unknown axis"),
-                     ({"damping": []}, "no values"), ({"damping": "12"}, "list of numbers"), ({}, "at least one")):
+    for bad, msg in (
+        ({"Damping": [1]}, "lower-case"),
+        ({"dampin": [1]}, "unknown axis"),
+        ({"damping": []}, "no values"),
+        ({"damping": "12"}, "list of numbers"),
+        ({}, "at least one"),
+    ):
         with pytest.raises(ParameterError, match=msg):
             check_grid(case, bad)
 
@@ -87,11 +109,27 @@ def test_local_processes_give_the_rows_of_direct_runs(case, direct_rows):
 def test_dask_local_cluster_on_loopback_gives_the_same_rows(case, direct_rows, tmp_path, capsys):
     from distributed import LocalCluster
 
-    with LocalCluster(n_workers=2, threads_per_worker=1, processes=True, host="127.0.0.1",
-                      dashboard_address=None) as cluster:
+    with LocalCluster(
+        n_workers=2, threads_per_worker=1, processes=True, host="127.0.0.1", dashboard_address=None
+    ) as cluster:
         assert cluster.scheduler_address.startswith("tcp://127.0.0.1:")
-        rc = main(["sweep", "--duration", "4", *FAST_FLAGS, "--grid", "damping=10,40", "--grid", "qin=2,4,8",
-                   "--scheduler", cluster.scheduler_address, "--out", str(tmp_path), "--no-progress"])
+        rc = main(
+            [
+                "sweep",
+                "--duration",
+                "4",
+                *FAST_FLAGS,
+                "--grid",
+                "damping=10,40",
+                "--grid",
+                "qin=2,4,8",
+                "--scheduler",
+                cluster.scheduler_address,
+                "--out",
+                str(tmp_path),
+                "--no-progress",
+            ]
+        )
         worker_pids = {w.pid for w in cluster.workers.values()}
     assert rc == 0, capsys.readouterr().err
     _, rows = read_table(tmp_path / TABLE_NAME)  # in the order the points finished
@@ -113,8 +151,9 @@ def test_per_point_status_invalid_and_timeout_do_not_stop_the_sweep():
     hang = SingleValveCase(duration_s=2.0, settings={"spice": SpiceSettings(tstep_s=1e-6, tmax_s=1e-6)})
     try:
         with ThreadPoolExecutor(2) as ex:
-            res = run_sweep(hang, {"duration_s": [1e-3, 30.0]}, executor=ex, isolate=True,
-                            timeout_s=3.0, progress=False)
+            res = run_sweep(
+                hang, {"duration_s": [1e-3, 30.0]}, executor=ex, isolate=True, timeout_s=3.0, progress=False
+            )
     finally:
         close_workers()
     assert [r["status"] for r in res.rows] == [OK, TIMEOUT] and "time limit of 3 s" in res.rows[1]["message"]
@@ -137,8 +176,14 @@ def test_a_crashing_point_is_recorded_and_the_rest_run(monkeypatch):
     close_workers()
     try:
         with ThreadPoolExecutor(2) as ex:
-            res = run_sweep(CrashingCase(duration_s=2.0, settings={"spice": FAST}), {"q_in_slpm": [4.0, 13.0, 8.0]},
-                            executor=ex, isolate=True, timeout_s=60.0, progress=False)
+            res = run_sweep(
+                CrashingCase(duration_s=2.0, settings={"spice": FAST}),
+                {"q_in_slpm": [4.0, 13.0, 8.0]},
+                executor=ex,
+                isolate=True,
+                timeout_s=60.0,
+                progress=False,
+            )
     finally:
         close_workers()
     assert [r["status"] for r in res.rows] == [OK, CRASHED, OK]
@@ -157,11 +202,28 @@ def test_a_different_sweep_is_refused_and_the_table_kept(case, tmp_path):
 @pytest.mark.spice
 def test_killed_sweep_resumes_where_it_stopped(tmp_path, capsys):
     out = tmp_path / "sweep"
-    argv = ["sweep", "--duration", "4", *FAST_FLAGS, "--grid", "damping=10,20,40,80", "--grid", "qin=2,4,8",
-            "--workers", "1", "--out", str(out), "--no-progress"]
+    argv = [
+        "sweep",
+        "--duration",
+        "4",
+        *FAST_FLAGS,
+        "--grid",
+        "damping=10,20,40,80",
+        "--grid",
+        "qin=2,4,8",
+        "--workers",
+        "1",
+        "--out",
+        str(out),
+        "--no-progress",
+    ]
     # Run the CLI in its own process group and SIGKILL the whole group once some rows are in.
-    proc = subprocess.Popen([sys.executable, "-m", "analog.cli.main", *argv], start_new_session=True,
-                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "analog.cli.main", *argv],
+        start_new_session=True,
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.DEVNULL,
+    )
     deadline = time.monotonic() + 120.0
     table = out / TABLE_NAME
     while time.monotonic() < deadline and proc.poll() is None:
@@ -190,10 +252,29 @@ def test_ctrl_c_stops_with_130_and_points_in_flight_stay_pending(tmp_path):
     """SIGINT to the whole process group (what Ctrl-C in a terminal does): the isolated workers
     must not die of it and be recorded as crashed; their points stay pending for the resume."""
     out = tmp_path / "sweep"
-    argv = ["sweep", "--duration", "4", *FAST_FLAGS, "--grid", "damping=10,20,40,80", "--grid", "qin=2,4,8",
-            "--workers", "2", "--isolate", "--out", str(out), "--no-progress"]
-    proc = subprocess.Popen([sys.executable, "-m", "analog.cli.main", *argv], start_new_session=True,
-                            stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+    argv = [
+        "sweep",
+        "--duration",
+        "4",
+        *FAST_FLAGS,
+        "--grid",
+        "damping=10,20,40,80",
+        "--grid",
+        "qin=2,4,8",
+        "--workers",
+        "2",
+        "--isolate",
+        "--out",
+        str(out),
+        "--no-progress",
+    ]
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "analog.cli.main", *argv],
+        start_new_session=True,
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
     table = out / TABLE_NAME
     deadline = time.monotonic() + 120.0
     while time.monotonic() < deadline and proc.poll() is None:
@@ -220,8 +301,22 @@ def test_a_scene_is_a_case_with_valve_fields_as_axes(tmp_path, capsys):
     with pytest.raises(ParameterError, match="damping: must be > 0"):
         case.with_values({"valve__damping": -1.0})
     # Early in this scene the inflow ramps up and the valve is closed: its spring sets x.
-    rc = main(["sweep", "--scene", "original-valve", "--duration", "4", "--grid", "valve__k_s=3e7,1.5e7",
-               "--workers", "1", "--out", str(tmp_path), "--no-progress"])
+    rc = main(
+        [
+            "sweep",
+            "--scene",
+            "original-valve",
+            "--duration",
+            "4",
+            "--grid",
+            "valve__k_s=3e7,1.5e7",
+            "--workers",
+            "1",
+            "--out",
+            str(tmp_path),
+            "--no-progress",
+        ]
+    )
     assert rc == 0, capsys.readouterr().err
     _, rows = read_table(tmp_path / TABLE_NAME)
     rows.sort(key=lambda r: r["index"])
@@ -239,11 +334,17 @@ def test_a_scene_is_a_case_with_valve_fields_as_axes(tmp_path, capsys):
 def test_a_compiled_sweep_runs_batches_equal_to_single_points(tmp_path):
     # one compiled call for the chunk, metrics in compiled code, against evaluate() point by point
     from analog.backends.settings import CompiledSettings
-    case = SingleValveCase(model="modified", start="closed", duration_s=20.0, backend="compiled",
-                           settings={"compiled": CompiledSettings(rtol=1e-6, atol=1e-8)})
+
+    case = SingleValveCase(
+        model="modified",
+        start="closed",
+        duration_s=20.0,
+        backend="compiled",
+        settings={"compiled": CompiledSettings(rtol=1e-6, atol=1e-8)},
+    )
     grid = {"damping": [20.0, 500.0], "q_in_slpm": [5.0, 15.0, 30.0]}
     batch = case.evaluate_batch([{"damping": d, "q_in_slpm": q} for d in grid["damping"] for q in grid["q_in_slpm"]])
-    assert len({r["wall_s"] for r in batch}) == 1   # one call, its time shared out
+    assert len({r["wall_s"] for r in batch}) == 1  # one call, its time shared out
     res = run_sweep(case, grid, out=tmp_path / "map", progress=False)
     assert res.status_counts() == {"ok": 6}
     assert [r["mode"] for r in res.rows] == [r["mode"] for r in batch]
@@ -254,7 +355,7 @@ def test_a_compiled_sweep_runs_batches_equal_to_single_points(tmp_path):
         assert row["x_final_mm"] == pytest.approx(single["x_final_mm"], abs=1e-9)
         if row["mode"] == "oscillation":
             assert row["period_s"] == pytest.approx(single["period_s"], rel=1e-9)
-    again = run_sweep(case, grid, out=tmp_path / "map", progress=False)   # resumes: nothing left to run
+    again = run_sweep(case, grid, out=tmp_path / "map", progress=False)  # resumes: nothing left to run
     assert again.n_run == 0 and len(again.rows) == 6
 
 
@@ -264,16 +365,19 @@ def test_a_compiled_scene_sweep_runs_in_batches_equal_to_single_points(tmp_path)
     # points go to one compiled call and agree with the scene run point by point
     from analog.backends.settings import CompiledSettings
     from analog.studies.sweep import SceneCase
+
     scene = tmp_path / "osc.toml"
-    scene.write_text('name = "osc"\nduration_s = 20.0\n'
-                     '[[elements]]\nkind = "flow_source"\nname = "qin"\nnode = "chamber"\nq_slpm = 15.0\n'
-                     '[[elements]]\nkind = "chamber"\nname = "c0"\nnode = "chamber"\nc = 0.06\n'
-                     '[[elements]]\nkind = "valve"\nname = "valve"\ninlet = "chamber"\noutlet = "atm"\n'
-                     'model = "modified"\nset = { damping = 20.0 }\n')
+    scene.write_text(
+        'name = "osc"\nduration_s = 20.0\n'
+        '[[elements]]\nkind = "flow_source"\nname = "qin"\nnode = "chamber"\nq_slpm = 15.0\n'
+        '[[elements]]\nkind = "chamber"\nname = "c0"\nnode = "chamber"\nc = 0.06\n'
+        '[[elements]]\nkind = "valve"\nname = "valve"\ninlet = "chamber"\noutlet = "atm"\n'
+        'model = "modified"\nset = { damping = 20.0 }\n'
+    )
     case = SceneCase(str(scene), backend="compiled", settings={"compiled": CompiledSettings(rtol=1e-6, atol=1e-8)})
     points = [{"valve__damping": d} for d in (20.0, 500.0)]
     batch = case.evaluate_batch(points)
-    assert len({r["wall_s"] for r in batch}) == 1   # one call, its time shared out
+    assert len({r["wall_s"] for r in batch}) == 1  # one call, its time shared out
     assert [r["mode"] for r in batch] == ["oscillation", "regulation"]
     for values, row in zip(points, batch):
         single = case.with_values(values).evaluate()
@@ -289,8 +393,16 @@ def test_scene_points_of_different_structure_are_refused_as_one_batch():
     from analog.circuit import Chamber, Circuit, FlowSource, Profile, Tube
     from analog.backends.settings import CompiledSettings
     from analog.studies.sweep import circuit_batch_rows
+
     one = Circuit((FlowSource("in", "n", Profile.constant(1.0)), Chamber("c", "n", 0.05), Tube("t", "n", "atm", 3.0)))
-    two = Circuit((FlowSource("in", "n", Profile.constant(1.0)), Chamber("c", "n", 0.05),
-                   Tube("t", "n", "m", 3.0), Chamber("cm", "m", 0.05), Tube("u", "m", "atm", 3.0)))
+    two = Circuit(
+        (
+            FlowSource("in", "n", Profile.constant(1.0)),
+            Chamber("c", "n", 0.05),
+            Tube("t", "n", "m", 3.0),
+            Chamber("cm", "m", 0.05),
+            Tube("u", "m", "atm", 3.0),
+        )
+    )
     with pytest.raises(ParameterError, match="one circuit structure"):
         circuit_batch_rows([one, two], 1.0, CompiledSettings(), "t")

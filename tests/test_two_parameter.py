@@ -32,7 +32,7 @@ def modified_map():
 def test_the_hopf_curve_of_the_initial_model_is_eq35s_b_min(initial_map):
     system, res = initial_map
     assert [p.value2 for p in res.hopf] == [10.0, 15.0]
-    for p in res.hopf:   # Eq. 35: tr J = 0 at b_min(Q_in); supercritical, as the paper finds
+    for p in res.hopf:  # Eq. 35: tr J = 0 at b_min(Q_in); supercritical, as the paper finds
         b_min = regulation_damping(ValveSystem(system.valve, p.value2, system.c0)).b_min
         assert p.value == pytest.approx(b_min, rel=1e-7) and p.kind == "supercritical" and p.l1 < 0
     assert res.lpc == () and res.bautin == ()
@@ -44,8 +44,8 @@ def test_the_fold_of_cycles_of_the_modified_model_is_found_at_each_inflow(modifi
     _, res = modified_map
     by_q = {p.value2: p.value for p in res.lpc}
     assert set(by_q) == {12.0, 15.0}
-    assert by_q[15.0] == pytest.approx(218.6, rel=2e-3)      # the one-parameter sweep's LPC (Fig. 14)
-    assert by_q[12.0] > by_q[15.0]                           # the oscillation survives more damping at lower inflow
+    assert by_q[15.0] == pytest.approx(218.6, rel=2e-3)  # the one-parameter sweep's LPC (Fig. 14)
+    assert by_q[12.0] > by_q[15.0]  # the oscillation survives more damping at lower inflow
     assert "dense bracketing" in res.method() and "0.0001" in res.method()
 
 
@@ -64,15 +64,39 @@ def test_transients_on_either_side_of_the_curves(initial_map, modified_map, back
     for b, mode in ((1.2 * b_h, "regulation"), (0.8 * b_h, "oscillation")):
         s = with_parameter(system, "damping", b)
         from analog.analysis.bifurcation import tracked_equilibrium
+
         e = tracked_equilibrium(s)
         r = simulate_valve(s, InitialState(e.dp_kpa * 1.001, e.x_mm), 40.0, backend)
         assert compute_metrics(r, s.valve).mode == mode, (backend, b)
 
 
 def test_the_cli_traces_the_curves_and_refuses_a_second_parameter_equal_to_the_first(capsys, tmp_path):
-    assert main(["analyze", "bifurcation", "--model", "initial", "--qin", "15", "--param", "damping",
-                 "--values", "300,3000", "--param2", "qin", "--values2", "15", "--method", "grid", "--json",
-                 "--out", str(tmp_path)]) == 0
+    assert (
+        main(
+            [
+                "analyze",
+                "bifurcation",
+                "--model",
+                "initial",
+                "--qin",
+                "15",
+                "--param",
+                "damping",
+                "--values",
+                "300,3000",
+                "--param2",
+                "qin",
+                "--values2",
+                "15",
+                "--method",
+                "grid",
+                "--json",
+                "--out",
+                str(tmp_path),
+            ]
+        )
+        == 0
+    )
     out = json.loads(capsys.readouterr().out)
     assert out["param2"] == "q_in_slpm" and len(out["hopf"]) == 1 and "dense bracketing" in out["method"]
     assert (tmp_path / "bifurcation2.png").read_bytes()[:4] == b"\x89PNG"
@@ -90,9 +114,38 @@ def test_the_cli_traces_the_curves_and_refuses_a_second_parameter_equal_to_the_f
 def test_the_default_traces_the_fold_of_cycles_over_the_mode_map(capsys, tmp_path):
     # the curves by continuation (not at sampled values): the fold of cycles of the modified
     # model from Q_in = 15 down to 12, where dense bracketing put it at b = 252.7
-    assert main(["analyze", "bifurcation", "--model", "modified", "--qin", "15", "--param", "damping", "--from", "100",
-                 "--to", "1000", "--param2", "qin", "--from2", "12", "--to2", "18", "--n", "8", "--n2", "4",
-                 "--json", "--out", str(tmp_path)]) == 0
+    assert (
+        main(
+            [
+                "analyze",
+                "bifurcation",
+                "--model",
+                "modified",
+                "--qin",
+                "15",
+                "--param",
+                "damping",
+                "--from",
+                "100",
+                "--to",
+                "1000",
+                "--param2",
+                "qin",
+                "--from2",
+                "12",
+                "--to2",
+                "18",
+                "--n",
+                "8",
+                "--n2",
+                "4",
+                "--json",
+                "--out",
+                str(tmp_path),
+            ]
+        )
+        == 0
+    )
     out = json.loads(capsys.readouterr().out)
     assert out["method"].startswith("continuation")
     lpc = [p for b in out["branches"] if b["kind"] == "lpc" for p in b["points"]]
@@ -132,10 +185,16 @@ def test_an_interrupted_trace_keeps_its_curves_and_draws_no_map(monkeypatch):
     from analog.studies.two_parameter_plot import plane_figure
 
     def interrupted(*args, **kwargs):
-        run = Continuation("single valve", "damping", (100.0, 1000.0), "q_in_slpm", (12.0, 18.0),
-                           status="interrupted")
-        run.branches.append(Branch("lpc", "damping", "q_in_slpm", points=[
-            {"damping": 218.65, "q_in_slpm": 15.0}, {"damping": 216.2, "q_in_slpm": 15.1}], status="interrupted"))
+        run = Continuation("single valve", "damping", (100.0, 1000.0), "q_in_slpm", (12.0, 18.0), status="interrupted")
+        run.branches.append(
+            Branch(
+                "lpc",
+                "damping",
+                "q_in_slpm",
+                points=[{"damping": 218.65, "q_in_slpm": 15.0}, {"damping": 216.2, "q_in_slpm": 15.1}],
+                status="interrupted",
+            )
+        )
         return run
 
     def no_map(*args, **kwargs):
@@ -143,8 +202,17 @@ def test_an_interrupted_trace_keeps_its_curves_and_draws_no_map(monkeypatch):
 
     monkeypatch.setattr(run_module, "continue_single_valve", interrupted)
     monkeypatch.setattr(mode_module, "mode_existence_map", no_map)
-    plane = bifurcation_plane(ValveSystem(preset("modified"), 15.0), "damping", 100.0, 1000.0, "qin", 12.0, 18.0,
-                              [100.0, 1000.0], [12.0, 18.0])
+    plane = bifurcation_plane(
+        ValveSystem(preset("modified"), 15.0),
+        "damping",
+        100.0,
+        1000.0,
+        "qin",
+        12.0,
+        18.0,
+        [100.0, 1000.0],
+        [12.0, 18.0],
+    )
     assert plane.modes is None and plane.as_dict()["mode_map"] is None and "interrupted" in plane.method()
     assert len(plane.curves("lpc")) == 1
     fig = plane_figure(plane, "interrupted")

@@ -58,6 +58,7 @@ def test_reference_period_matches_the_shooting_analysis(ref):
     # two independent routes to the same limit cycle: the transient reference and the
     # Poincare-section fixed point of analog.analysis.cycles
     from analog.analysis.cycles import principal_cycles
+
     stable = [c for c in principal_cycles(ref.system) if c.stable]
     assert len(stable) == 1
     assert ref.features.period_s == pytest.approx(stable[0].period_s, rel=1e-6)
@@ -84,8 +85,8 @@ def test_sampled_peak_error_is_first_order_in_the_output_spacing(case, ref):
         cand = _sampled(ref, np.arange(0.0, case.duration_s + 1e-12, h))
         errs.append(errors(cand, case.system.valve, ref.features, ref.dense, case.t_from_s, case.t_to_s)["peak"])
     q_over_c0 = case.system.q_in_slpm / case.system.c0
-    assert errs[0] < 1e-3 * q_over_c0 / ref.features.peak_kpa     # at most h * dp/dt / peak
-    assert 3.0 < errs[0] / errs[1] < 30.0                          # ~10x for 10x finer output
+    assert errs[0] < 1e-3 * q_over_c0 / ref.features.peak_kpa  # at most h * dp/dt / peak
+    assert 3.0 < errs[0] / errs[1] < 30.0  # ~10x for 10x finer output
 
 
 def test_period_error_of_a_slowed_copy_is_its_slowdown(case, ref):
@@ -118,8 +119,14 @@ def test_a_wrong_mode_is_an_infinite_error(case, ref):
 
 
 def test_pareto_front_drops_dominated_and_non_finite_points():
-    pts = [(1.0, 1e-2, "a"), (2.0, 1e-3, "b"), (1.5, 5e-2, "dominated"), (3.0, 1e-3, "no gain"),
-           (0.5, math.inf, "failed"), (4.0, 1e-5, "c")]
+    pts = [
+        (1.0, 1e-2, "a"),
+        (2.0, 1e-3, "b"),
+        (1.5, 5e-2, "dominated"),
+        (3.0, 1e-3, "no gain"),
+        (0.5, math.inf, "failed"),
+        (4.0, 1e-5, "c"),
+    ]
     front = pareto_front(pts)
     assert [p[2] for p in front] == ["a", "b", "c"]
     assert front_is_monotone(front)
@@ -172,9 +179,9 @@ def test_headline_has_one_front_per_back_end_per_case(stored):
             assert front and front_is_monotone(front), (case, backend)
             mine = [r for r in rows if r["case"] == case and r["backend"] == backend]
             by_label = {r["label"]: r for r in mine}
-            for t, e, label in front:   # every point is a measured row of this back end ...
+            for t, e, label in front:  # every point is a measured row of this back end ...
                 assert (by_label[label]["wall_s"], by_label[label]["err_headline"]) == (t, e)
-            for r in mine:              # ... and no row of it is cheaper and at least as accurate
+            for r in mine:  # ... and no row of it is cheaper and at least as accurate
                 assert not any(r["wall_s"] < t and r["err_headline"] <= e for t, e, _ in front), r["label"]
 
 
@@ -191,19 +198,21 @@ def test_headline_fronts_are_the_stored_pareto_fronts(stored):
 
 def test_headline_marks_every_preset_of_every_back_end(stored):
     from analog.backends.presets import presets
+
     known = presets()
     _, data = stored
     assert data.presets_case == cs.oscillator().name
     assert set(data.presets) == set(known)
     for name, points in data.presets.items():
         assert set(points) == set(BACKENDS)
-        for backend, (t, e) in points.items():   # the check the study ran: each meets its stated error
+        for backend, (t, e) in points.items():  # the check the study ran: each meets its stated error
             assert t > 0 and e <= known[name].stated_error, (name, backend, e)
 
 
 def test_headline_figure_draws_the_fronts_and_presets(stored):
     pytest.importorskip("matplotlib")
     from analog.results.plots import pyplot
+
     _, data = stored
     fig = headline_figure(data)
     try:

@@ -59,8 +59,9 @@ def parse_axis(text: str, flag: str) -> Axis:
         if exc.kind in ("form", "range") or any(not p.strip() for p in parts):
             raise form from None
         if exc.kind == "number":
-            raise ParameterError(f"--{flag}: LO and HI must be numbers, got {parts[0].lstrip()!r} and "
-                                 f"{parts[1]!r}") from None
+            raise ParameterError(
+                f"--{flag}: LO and HI must be numbers, got {parts[0].lstrip()!r} and {parts[1]!r}"
+            ) from None
         raise ParameterError(f"--{flag}: N must be a whole number, got {exc.text!r}") from None
     if not spec.name or not spec.is_range or spec.spacing != "lin":
         raise form

@@ -86,13 +86,22 @@ class Attractor:
 
     def as_dict(self, state_names, valve_names) -> dict:
         """JSON-safe description by state and valve name."""
-        d = {"kind": self.kind, "label": self.label(valve_names), "modes": dict(zip(valve_names, self.modes)),
-             "cells": self.cells}
+        d = {
+            "kind": self.kind,
+            "label": self.label(valve_names),
+            "modes": dict(zip(valve_names, self.modes)),
+            "cells": self.cells,
+        }
         if self.kind == STEADY:
             d.update({"state": dict(zip(state_names, self.state)), "steady_kind": self.steady_kind})
         else:
-            d.update({"dp_min_kpa": dict(zip(valve_names, self.dp_min_kpa)),
-                      "dp_max_kpa": dict(zip(valve_names, self.dp_max_kpa)), "period_s": self.period_s})
+            d.update(
+                {
+                    "dp_min_kpa": dict(zip(valve_names, self.dp_min_kpa)),
+                    "dp_max_kpa": dict(zip(valve_names, self.dp_max_kpa)),
+                    "period_s": self.period_s,
+                }
+            )
         return d
 
 
@@ -114,8 +123,8 @@ class BasinMap:
     wall_s: float
     steps: int
     settle_time_s: np.ndarray = field(repr=False)
-    separatrix: object = None     # the single valve's unstable cycle (analysis.cycles.LimitCycle)
-    stable_cycle: object = None   # ... and its stable one, from the same analysis
+    separatrix: object = None  # the single valve's unstable cycle (analysis.cycles.LimitCycle)
+    stable_cycle: object = None  # ... and its stable one, from the same analysis
 
     def counts(self) -> dict[str, int]:
         """Cells per attractor label, plus ``unsettled`` and ``failed``."""
@@ -131,14 +140,26 @@ class BasinMap:
 
     def as_dict(self) -> dict:
         """JSON-safe: axes, cells (rows over y), attractors, counts, cost and the separatrix."""
-        d = {"x": self.x.as_dict(), "y": self.y.as_dict(), "state_names": list(self.state_names),
-             "valves": list(self.valve_names), "t_inputs_s": self.t_inputs_s,
-             "cells": self.cells.tolist(), "cell_codes": {"-1": "unsettled", "-2": "failed"},
-             "attractors": [a.as_dict(self.state_names, self.valve_names) for a in self.attractors],
-             "counts": self.counts(), "duration_s": self.duration_s, "check_every_s": CHECK_EVERY_S,
-             "rtol": self.settings.rtol, "atol": self.settings.atol, "method": self.method,
-             "settle_tolerance": {"kpa": AT_KPA, "mm": AT_MM}, "wall_s": self.wall_s, "steps": self.steps,
-             "settle_time_s": self.settle_summary()}
+        d = {
+            "x": self.x.as_dict(),
+            "y": self.y.as_dict(),
+            "state_names": list(self.state_names),
+            "valves": list(self.valve_names),
+            "t_inputs_s": self.t_inputs_s,
+            "cells": self.cells.tolist(),
+            "cell_codes": {"-1": "unsettled", "-2": "failed"},
+            "attractors": [a.as_dict(self.state_names, self.valve_names) for a in self.attractors],
+            "counts": self.counts(),
+            "duration_s": self.duration_s,
+            "check_every_s": CHECK_EVERY_S,
+            "rtol": self.settings.rtol,
+            "atol": self.settings.atol,
+            "method": self.method,
+            "settle_tolerance": {"kpa": AT_KPA, "mm": AT_MM},
+            "wall_s": self.wall_s,
+            "steps": self.steps,
+            "settle_time_s": self.settle_summary(),
+        }
         for key in ("separatrix", "stable_cycle"):
             c = getattr(self, key)
             d[key] = None if c is None else {**c.as_dict(), "x_mm": c.x_mm.tolist(), "dp_kpa": c.dp_kpa.tolist()}
@@ -156,10 +177,12 @@ def check_start_domain(circuit: Circuit, name: str, lo: float, hi: float, flag: 
             raise ParameterError(f"--{flag}: {label} from {lo:g} kPa lies below vacuum ({-P_ATM_KPA:g} kPa gauge)")
     elif name.startswith("x("):
         a, b = circuit.element(name[2:-1]).valve.travel_mm
-        slack = 1e-9 * max(1.0, abs(a), abs(b))   # 9.2 + 3.7 is 12.899999999999999 in floats
+        slack = 1e-9 * max(1.0, abs(a), abs(b))  # 9.2 + 3.7 is 12.899999999999999 in floats
         if lo < a - slack or hi > b + slack:
-            raise ParameterError(f"--{flag}: {label} {lo:g}..{hi:g} mm leaves the dome's travel {a:g}..{b:g} mm "
-                                 "(from the rest position -h0 to the spring's bar stretched to twice its length)")
+            raise ParameterError(
+                f"--{flag}: {label} {lo:g}..{hi:g} mm leaves the dome's travel {a:g}..{b:g} mm "
+                "(from the rest position -h0 to the spring's bar stretched to twice its length)"
+            )
 
 
 def _codes(ode, Y0: np.ndarray) -> np.ndarray:
@@ -194,6 +217,7 @@ def _method(prep, duration_s: float, settings: CompiledSettings) -> str:
     if settings.method != "auto":
         return settings.method
     from analog.backends.compiled.backend import ROSENBROCK, STIFF_SCHEME, interruptible, run_kernel
+
     used = interruptible(lambda control: run_kernel(prep, duration_s, settings, control)).method
     return ROSENBROCK[STIFF_SCHEME] if "stiff" in used else "dopri5"
 
@@ -206,6 +230,7 @@ def _describe_cycles(prep, ode, circuit, reps, settings: CompiledSettings, metho
     from analog.backends.compiled.batch import BatchPoints, run_batch
     from analog.model.modes import mode_bounds
     from analog.results.metrics import OSCILLATION_THRESHOLD_KPA, STEADY_MODES, steady_mode
+
     Y0 = np.array([r[1] for r in reps], float)
     codes = np.array([_section_code(ode, y, s) for s, y, _ in reps], np.int64)
     K = np.tile(prep.k, (len(reps), 1))
@@ -215,11 +240,12 @@ def _describe_cycles(prep, ode, circuit, reps, settings: CompiledSettings, metho
     s = replace(settings, method=method)
     for name in ode.valve_names:
         valve = circuit.element(name).valve
-        pts = BatchPoints(K, Y0, codes, SW, np.full(len(reps), valve.x_open_mm),
-                          np.full(len(reps), mode_bounds(valve).open_start_mm))
+        pts = BatchPoints(
+            K, Y0, codes, SW, np.full(len(reps), valve.x_open_mm), np.full(len(reps), mode_bounds(valve).open_start_mm)
+        )
         try:
             rows = run_batch(prep, pts, duration, s, name, OSCILLATION_THRESHOLD_KPA, 0.0, duration)
-        except ValueError as exc:   # a valve whose outlet is a pressure-driven node
+        except ValueError as exc:  # a valve whose outlet is a pressure-driven node
             raise ParameterError(f"basins: {exc}") from None
         for o, row in zip(out, rows):
             mode = row["mode"]
@@ -246,15 +272,25 @@ def _group_sections(sections: np.ndarray, states: np.ndarray, tol: np.ndarray) -
     g = 0
     while (group < 0).any():
         i = int(np.argmax(group < 0))
-        same = ((group < 0) & (sections == sections[i])
-                & np.all(np.abs(states - states[i]) <= SAME_SECTION_FACTOR * tol, axis=1))
+        same = (
+            (group < 0)
+            & (sections == sections[i])
+            & np.all(np.abs(states - states[i]) <= SAME_SECTION_FACTOR * tol, axis=1)
+        )
         group[same] = g
         g += 1
     return group
 
 
-def basins(circuit: Circuit, x: Axis, y: Axis, duration_s: float, t_inputs_s: float = 0.0,
-           settings: CompiledSettings = CompiledSettings(rtol=1e-6, atol=1e-8), pilot: bool = True) -> BasinMap:
+def basins(
+    circuit: Circuit,
+    x: Axis,
+    y: Axis,
+    duration_s: float,
+    t_inputs_s: float = 0.0,
+    settings: CompiledSettings = CompiledSettings(rtol=1e-6, atol=1e-8),
+    pilot: bool = True,
+) -> BasinMap:
     """The basin map of ``circuit`` over the states ``x.name`` and ``y.name`` (kPa, mm), every
     other state at the circuit's start, the inputs frozen at ``t_inputs_s`` (s), each cell run
     for at most ``duration_s`` (s) with ``settings`` (see the module docstring for the method
@@ -291,7 +327,7 @@ def basins(circuit: Circuit, x: Axis, y: Axis, duration_s: float, t_inputs_s: fl
     tol = np.array([AT_KPA if n.startswith("p(") else AT_MM for n in names])
 
     ix, iy = names.index(x.name), names.index(y.name)
-    gx, gy = np.meshgrid(x.values, y.values)        # rows: y, columns: x
+    gx, gy = np.meshgrid(x.values, y.values)  # rows: y, columns: x
     Y0 = np.tile(ode.y0.astype(float), (gx.size, 1))
     Y0[:, ix], Y0[:, iy] = gx.ravel(), gy.ravel()
     codes = _codes(ode, Y0)
@@ -300,24 +336,43 @@ def basins(circuit: Circuit, x: Axis, y: Axis, duration_s: float, t_inputs_s: fl
     steady = np.array([s.y for s in stable], float).reshape(-1, len(names))
 
     def run(idx, cyc_sec, cyc_y):
-        return run_basins(prep, Y0[idx], codes[idx], K[idx], SW[idx], CHECK_EVERY_S, duration_s, settings, method,
-                          steady, cyc_sec, cyc_y, tol, OSCILLATION_THRESHOLD_KPA)
+        return run_basins(
+            prep,
+            Y0[idx],
+            codes[idx],
+            K[idx],
+            SW[idx],
+            CHECK_EVERY_S,
+            duration_s,
+            settings,
+            method,
+            steady,
+            cyc_sec,
+            cyc_y,
+            tol,
+            OSCILLATION_THRESHOLD_KPA,
+        )
 
     # the pilot: a coarse sub-grid without cycle targets
     sub = np.zeros(gx.shape, bool)
     sub[:, :] = not pilot
-    sub[np.unique(np.linspace(0, y.n - 1, min(PILOT_PER_AXIS, y.n)).round().astype(int))[:, None],
-        np.unique(np.linspace(0, x.n - 1, min(PILOT_PER_AXIS, x.n)).round().astype(int))[None, :]] = True
+    sub[
+        np.unique(np.linspace(0, y.n - 1, min(PILOT_PER_AXIS, y.n)).round().astype(int))[:, None],
+        np.unique(np.linspace(0, x.n - 1, min(PILOT_PER_AXIS, x.n)).round().astype(int))[None, :],
+    ] = True
     pilot = np.nonzero(sub.ravel())[0]
     rest = np.nonzero(~sub.ravel())[0]
     from analog.backends.compiled import kernel as kn
     from analog.backends.compiled.records import KernelStatus
+
     ok = KernelStatus.OK
     r0 = run(pilot, np.zeros(0), np.zeros((0, len(names))))
     new0 = np.nonzero((r0.status == ok) & (r0.kind == kn.SETTLE_NEW_CYCLE))[0]
     g0 = _group_sections(r0.section[new0], r0.y_section[new0], tol) if len(new0) else np.zeros(0, int)
-    targets = [(int(r0.section[new0[g0 == g][0]]), r0.y_section[new0[g0 == g][0]], float(r0.period_s[new0[g0 == g][0]]))
-               for g in range(int(g0.max()) + 1 if len(g0) else 0)]
+    targets = [
+        (int(r0.section[new0[g0 == g][0]]), r0.y_section[new0[g0 == g][0]], float(r0.period_s[new0[g0 == g][0]]))
+        for g in range(int(g0.max()) + 1 if len(g0) else 0)
+    ]
     t_sec = np.array([t[0] for t in targets], np.int64)
     t_y = np.array([t[1] for t in targets], float).reshape(-1, len(names))
     r1 = run(rest, t_sec, t_y)
@@ -336,8 +391,10 @@ def basins(circuit: Circuit, x: Axis, y: Axis, duration_s: float, t_inputs_s: fl
     # cycles: the targets, then the main run's own detections grouped by section state
     new1 = np.nonzero((status == ok) & (kind == kn.SETTLE_NEW_CYCLE) & ~sub.ravel())[0]
     g1 = _group_sections(section[new1], y_sec[new1], tol) if len(new1) else np.zeros(0, int)
-    reps = list(targets) + [(int(section[new1[g1 == g][0]]), y_sec[new1[g1 == g][0]], float(period[new1[g1 == g][0]]))
-                            for g in range(int(g1.max()) + 1 if len(g1) else 0)]
+    reps = list(targets) + [
+        (int(section[new1[g1 == g][0]]), y_sec[new1[g1 == g][0]], float(period[new1[g1 == g][0]]))
+        for g in range(int(g1.max()) + 1 if len(g1) else 0)
+    ]
     rep_of = np.full(n_pts, -1)
     rep_of[pilot[new0]] = g0
     rep_of[new1] = len(targets) + g1
@@ -365,44 +422,82 @@ def basins(circuit: Circuit, x: Axis, y: Axis, duration_s: float, t_inputs_s: fl
     for c, (d, p_d) in enumerate(cycles):
         # a valve's Delta p swings through the period; the period is the first oscillating valve's
         osc = [p for p, m in zip(d["period"], d["modes"]) if m == "oscillation" and np.isfinite(p)]
-        atts.append(Attractor(CYCLE, tuple(d["modes"]), dp_min_kpa=tuple(d["dp_min"]), dp_max_kpa=tuple(d["dp_max"]),
-                              period_s=float(osc[0] if osc else p_d), cells=int(np.sum(cells == len(stable) + c))))
+        atts.append(
+            Attractor(
+                CYCLE,
+                tuple(d["modes"]),
+                dp_min_kpa=tuple(d["dp_min"]),
+                dp_max_kpa=tuple(d["dp_max"]),
+                period_s=float(osc[0] if osc else p_d),
+                cells=int(np.sum(cells == len(stable) + c)),
+            )
+        )
     settled = np.where(cells >= 0, t_set, np.nan)
-    return BasinMap(x, y, names, tuple(ode.valve_names), float(t_inputs_s), cells.reshape(gx.shape), tuple(atts),
-                    duration_s, settings, method, time.perf_counter() - t_wall, steps, settled.reshape(gx.shape))
+    return BasinMap(
+        x,
+        y,
+        names,
+        tuple(ode.valve_names),
+        float(t_inputs_s),
+        cells.reshape(gx.shape),
+        tuple(atts),
+        duration_s,
+        settings,
+        method,
+        time.perf_counter() - t_wall,
+        steps,
+        settled.reshape(gx.shape),
+    )
 
 
 #: the single valve's start variables, by the names of its start flags
 SINGLE_VALVE_VARS = {"dp0": "p(chamber)", "x0": "x(valve)"}
 
 
-def single_valve_basins(system, x: Axis, y: Axis, duration_s: float = 20.0,
-                        settings: CompiledSettings = CompiledSettings(rtol=1e-6, atol=1e-8),
-                        separatrix: bool = True, pilot: bool = True) -> BasinMap:
+def single_valve_basins(
+    system,
+    x: Axis,
+    y: Axis,
+    duration_s: float = 20.0,
+    settings: CompiledSettings = CompiledSettings(rtol=1e-6, atol=1e-8),
+    separatrix: bool = True,
+    pilot: bool = True,
+) -> BasinMap:
     """The basin map of the paper's single valve over its start (``dp0`` kPa, ``x0`` mm: the
     names of its start flags), with the principal cycles of ``analysis.cycles`` (the unstable
     one is the separatrix between regulation and oscillation) when ``separatrix``; ``pilot``
     as in ``basins``."""
     from analog.circuit.single_valve import single_valve_circuit
     from analog.model.params import InitialState
+
     for ax in (x, y):
         if ax.name not in SINGLE_VALVE_VARS:
-            raise ParameterError(f"--{ax.flag}: the single valve's start variables are dp0 (kPa) and x0 (mm), "
-                                 f"got {ax.name!r}")
+            raise ParameterError(
+                f"--{ax.flag}: the single valve's start variables are dp0 (kPa) and x0 (mm), got {ax.name!r}"
+            )
     circuit = single_valve_circuit(system, InitialState.closed(system.valve))
-    for ax in (x, y):   # named as the user wrote them
+    for ax in (x, y):  # named as the user wrote them
         check_start_domain(circuit, SINGLE_VALVE_VARS[ax.name], ax.lo, ax.hi, ax.flag, ax.name)
-    res = basins(circuit, replace(x, name=SINGLE_VALVE_VARS[x.name]), replace(y, name=SINGLE_VALVE_VARS[y.name]),
-                 duration_s, 0.0, settings, pilot)
+    res = basins(
+        circuit,
+        replace(x, name=SINGLE_VALVE_VARS[x.name]),
+        replace(y, name=SINGLE_VALVE_VARS[y.name]),
+        duration_s,
+        0.0,
+        settings,
+        pilot,
+    )
     res = replace(res, x=x, y=y)
     if separatrix:
         from analog.analysis.cycles import principal_cycles
+
         try:
             cycles = principal_cycles(system)
         except ParameterError:
             cycles = []
         unstable = [c for c in cycles if not c.stable]
         stable_c = [c for c in cycles if c.stable]
-        res = replace(res, separatrix=unstable[0] if unstable else None,
-                      stable_cycle=stable_c[-1] if stable_c else None)
+        res = replace(
+            res, separatrix=unstable[0] if unstable else None, stable_cycle=stable_c[-1] if stable_c else None
+        )
     return res

@@ -32,34 +32,38 @@ def circuit_batch_rows(circuits: Sequence, duration_s: float, settings: Compiled
     schedules = [prof.points for prof in prep.ode.inputs]
     for ode in odes[1:]:
         if ode.structure_key() != key or [prof.points for prof in ode.inputs] != schedules:
-            raise ParameterError("batch: the points of one compiled call need one circuit structure and the "
-                                 "same input schedules")
+            raise ParameterError(
+                "batch: the points of one compiled call need one circuit structure and the same input schedules"
+            )
     valves = [c.element(valve).valve for c in circuits]
     K = np.array([ode.constants for ode in odes], float)
     Y0 = np.array([ode.y0 for ode in odes], float)
-    codes = np.array([sum(1 << j for j, b in enumerate(ode.initial_branches()) if b == ph.OPEN) for ode in odes],
-                     np.int64)
+    codes = np.array(
+        [sum(1 << j for j, b in enumerate(ode.initial_branches()) if b == ph.OPEN) for ode in odes], np.int64
+    )
     sw_xo = np.array([ode.x_open_mm for ode in odes], float)
     return batch_rows(prep, K, Y0, codes, sw_xo, valves, duration_s, settings, valve)
 
 
-def batch_rows(prep, K, Y0, codes, sw_xo, valves, duration_s: float, settings: CompiledSettings,
-               valve: str) -> list[dict]:
+def batch_rows(
+    prep, K, Y0, codes, sw_xo, valves, duration_s: float, settings: CompiledSettings, valve: str
+) -> list[dict]:
     """The compiled batch of prepared points, metrics of ``valve`` (its ValveParams per point in
     ``valves``), steady modes named by the metrics' ``steady_mode``."""
     from analog.backends.compiled.batch import BatchPoints, run_batch
     from analog.model.modes import mode_bounds
     from analog.results.metrics import OSCILLATION_THRESHOLD_KPA, STEADY_MODES, steady_mode
+
     xo = np.array([v.x_open_mm for v in valves], float)
     # the kernel's one boundary (its x_min_open) is where the fully open state starts; steady
     # rows are then named by steady_mode, which also knows the saddles between Eq. 19's folds,
     # so every back end and path names a mode alike
     x_open_start = np.array([mode_bounds(v).open_start_mm for v in valves], float)
-    rows = run_batch(prep, BatchPoints(K, Y0, codes, sw_xo, xo, x_open_start), duration_s, settings, valve,
-                     OSCILLATION_THRESHOLD_KPA)
+    rows = run_batch(
+        prep, BatchPoints(K, Y0, codes, sw_xo, xo, x_open_start), duration_s, settings, valve, OSCILLATION_THRESHOLD_KPA
+    )
     for row, v in zip(rows, valves):
         row.pop("method")
         if row["mode"] in STEADY_MODES:
             row["mode"] = steady_mode(v, row["x_final_mm"])
     return rows
-

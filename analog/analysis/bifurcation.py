@@ -25,6 +25,7 @@ from analog.analysis.equilibria import Equilibrium, equilibria
 from analog.analysis.hopf import HopfPoint, hopf_of
 from analog.analysis.trajectory import FlowSettings
 
+
 def parameter_name(name: str, flag: str = "param") -> str:
     """The canonical name of a sweep parameter (``model.vocabulary``, the one resolver)."""
     return canonical(name, flag)
@@ -56,12 +57,21 @@ class SweepRow:
     def as_dict(self) -> dict:
         """Plain dict for JSON."""
         e = self.equilibrium
-        eq = None if e is None else {
-            "x_mm": e.x_mm, "dp_kpa": e.dp_kpa, "q_slpm": e.q_out_slpm, "kind": e.kind,
-            "stable": e.stable, "det": e.det, "trace": e.trace,
-            "eigenvalues": [[ev.real, ev.imag] for ev in e.eigenvalues]}
-        return {"value": self.value, "equilibrium": eq,
-                "cycles": [json_safe(c.as_dict()) for c in self.cycles]}
+        eq = (
+            None
+            if e is None
+            else {
+                "x_mm": e.x_mm,
+                "dp_kpa": e.dp_kpa,
+                "q_slpm": e.q_out_slpm,
+                "kind": e.kind,
+                "stable": e.stable,
+                "det": e.det,
+                "trace": e.trace,
+                "eigenvalues": [[ev.real, ev.imag] for ev in e.eigenvalues],
+            }
+        )
+        return {"value": self.value, "equilibrium": eq, "cycles": [json_safe(c.as_dict()) for c in self.cycles]}
 
 
 def _hopf_on_curve(system: ValveSystem, values) -> list[HopfPoint]:
@@ -72,6 +82,7 @@ def _hopf_on_curve(system: ValveSystem, values) -> list[HopfPoint]:
     from analog.analysis.nullclines import equilibrium_flow
     from analog.analysis.stability import jacobian_at
     from analog.model import physics as ph
+
     v = system.valve
     lo = v.x_open_mm + 1e-9 * max(1.0, abs(v.x_open_mm))
     hi = spring_extrema(v, ph.OPEN).x_min_mm + v.h0_mm
@@ -126,8 +137,14 @@ def stable_cycle_exists(system: ValveSystem, settings: FlowSettings = FlowSettin
     return section.attractor_from(section.default_top_kpa())[0] == "cycle"
 
 
-def cycle_fold(system: ValveSystem, param: str, lo: float, hi: float,
-               settings: FlowSettings = FlowSettings(), rel_tol: float = 1e-4) -> float:
+def cycle_fold(
+    system: ValveSystem,
+    param: str,
+    lo: float,
+    hi: float,
+    settings: FlowSettings = FlowSettings(),
+    rel_tol: float = 1e-4,
+) -> float:
     """Bisection for the parameter value between lo and hi where the stable cycle vanishes
     (exists at one end, not at the other), to a relative width rel_tol."""
     exists_lo = stable_cycle_exists(with_parameter(system, param, lo), settings)
@@ -156,16 +173,19 @@ class Bifurcations:
 
     def as_dict(self) -> dict:
         """Plain dict for JSON: ``hopf`` and ``lpc`` as lists of parameter values, details apart."""
-        return {"param": self.param,
-                "hopf": [h.value for h in self.hopf],
-                "hopf_details": [h.as_dict() for h in self.hopf],
-                "lpc": list(self.lpc),
-                "rows": [r.as_dict() for r in self.rows],
-                "notes": list(self.notes)}
+        return {
+            "param": self.param,
+            "hopf": [h.value for h in self.hopf],
+            "hopf_details": [h.as_dict() for h in self.hopf],
+            "lpc": list(self.lpc),
+            "rows": [r.as_dict() for r in self.rows],
+            "notes": list(self.notes),
+        }
 
 
-def bifurcations(system: ValveSystem, param: str, values, settings: FlowSettings = FlowSettings(),
-                 with_cycles: bool = True) -> Bifurcations:
+def bifurcations(
+    system: ValveSystem, param: str, values, settings: FlowSettings = FlowSettings(), with_cycles: bool = True
+) -> Bifurcations:
     """Sweep ``param`` over ``values`` (ascending): equilibrium, principal cycles, Hopf points,
     and the folds of limit cycles where the stable cycle appears or vanishes away from a Hopf
     point (a vanishing at a Hopf point is the Hopf point's own cycle shrinking to zero)."""
@@ -197,8 +217,9 @@ def bifurcations(system: ValveSystem, param: str, values, settings: FlowSettings
             if any(not c.stable for c in side.cycles):
                 notes.append(f"fold of limit cycles at {key} = {b_fold:.6g}: the stable and unstable cycles meet")
             else:
-                notes.append(f"the stable cycle vanishes at {key} = {b_fold:.6g} with no unstable cycle "
-                             "found beside it")
+                notes.append(
+                    f"the stable cycle vanishes at {key} = {b_fold:.6g} with no unstable cycle found beside it"
+                )
             lpc.append(b_fold)
     return Bifurcations(key, tuple(rows), tuple(hopf), tuple(lpc), tuple(notes))
 

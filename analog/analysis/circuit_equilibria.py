@@ -47,8 +47,10 @@ MAX_GUESSES = 300
 # the steady state is not isolated (a line of them, e.g. a node no flow reaches when its valves
 # are closed); the modes treat such a direction as neutral.
 
-LIMIT_NOTE = ("a root search from many starting points (the transient's end and spread points on every "
-              "branch combination): it finds steady states but cannot prove there are no others")
+LIMIT_NOTE = (
+    "a root search from many starting points (the transient's end and spread points on every "
+    "branch combination): it finds steady states but cannot prove there are no others"
+)
 
 
 @dataclass(frozen=True)
@@ -73,10 +75,16 @@ class SteadyState:
 
     def as_dict(self, state_names: Sequence[str], valve_names: Sequence[str]) -> dict:
         """Plain dict for JSON: the state by name, branches and modes by valve."""
-        return {"state": dict(zip(state_names, self.y)), "branches": dict(zip(valve_names, self.branches)),
-                "modes": dict(zip(valve_names, self.modes)), "kind": self.kind, "stable": self.stable,
-                "isolated": self.isolated, "residual": self.residual,
-                "eigenvalues": [[ev.real, ev.imag] for ev in self.eigenvalues]}
+        return {
+            "state": dict(zip(state_names, self.y)),
+            "branches": dict(zip(valve_names, self.branches)),
+            "modes": dict(zip(valve_names, self.modes)),
+            "kind": self.kind,
+            "stable": self.stable,
+            "isolated": self.isolated,
+            "residual": self.residual,
+            "eigenvalues": [[ev.real, ev.imag] for ev in self.eigenvalues],
+        }
 
 
 @dataclass(frozen=True)
@@ -158,7 +166,7 @@ def newton(rhs, jac, t_s: float, y0: np.ndarray, bounds: _Bounds) -> tuple[np.nd
                 break
             lam *= 0.5
         else:
-            return None   # no step reduces the rates: no root this way (or one on x_open's edge)
+            return None  # no step reduces the rates: no root this way (or one on x_open's edge)
         y, f, norm = trial, ft, nt
     return (y, norm) if norm < RESIDUAL_TOL else None
 
@@ -199,14 +207,18 @@ def spread_guesses(ode: CircuitOde, branches: Sequence[str], base: np.ndarray, t
             name = f"p({node})"
             if name in index:
                 a[k, index[name]] = sign
-            else:   # the atmosphere or a pressure source: a known pressure at t_s
+            else:  # the atmosphere or a pressure source: a known pressure at t_s
                 known[k] += sign * float(ode.trace(name, np.array([t_s]), base[:, None])[0])
     out = []
     for xs in combos:
         y = base.copy()
         y[ode.switch_index] = xs
-        target = np.array([ValveFunctions(v.valve).scalar(b)["spring_pressure"](0.0, x, *ValveFunctions(v.valve).args)
-                           for v, b, x in zip(valves, branches, xs)])
+        target = np.array(
+            [
+                ValveFunctions(v.valve).scalar(b)["spring_pressure"](0.0, x, *ValveFunctions(v.valve).args)
+                for v, b, x in zip(valves, branches, xs)
+            ]
+        )
         y += np.linalg.lstsq(a, target - known - a @ y, rcond=None)[0]
         out.append(y)
     return out
@@ -216,8 +228,9 @@ def _same(a: np.ndarray, b: np.ndarray) -> bool:
     return bool(np.all(np.abs(a - b) <= SAME_ROOT_REL * (1.0 + np.abs(a))))
 
 
-def steady_states(ode: CircuitOde, t_s: float, guesses: Sequence[np.ndarray] = ()
-                  ) -> tuple[list[SteadyState], list[Combination]]:
+def steady_states(
+    ode: CircuitOde, t_s: float, guesses: Sequence[np.ndarray] = ()
+) -> tuple[list[SteadyState], list[Combination]]:
     """Every steady state found of the circuit's ODE with its inputs frozen at time ``t_s``
     (s), on every valve branch combination, from ``guesses`` (states in ``ode.state_names``
     order) and spread points; ordered by combination, then by state. See the module docstring
@@ -243,7 +256,16 @@ def steady_states(ode: CircuitOde, t_s: float, guesses: Sequence[np.ndarray] = (
             ev = tuple(sorted(ev, key=lambda z: (z.real, z.imag)))
             kind = kind_of(ev)
             modes = tuple(state_mode(v.valve, float(y[k]), ev) for v, k in zip(valves, ode.switch_index))
-            found.append(SteadyState(tuple(branches), tuple(float(v) for v in y), ev, kind, modes, norm,
-                                     not kind.startswith("not isolated")))
+            found.append(
+                SteadyState(
+                    tuple(branches),
+                    tuple(float(v) for v in y),
+                    ev,
+                    kind,
+                    modes,
+                    norm,
+                    not kind.startswith("not isolated"),
+                )
+            )
         report.append(Combination(tuple(branches), len(starts), len(roots)))
     return found, report

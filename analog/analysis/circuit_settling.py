@@ -66,19 +66,39 @@ class CircuitAnalysis:
     def as_dict(self) -> dict:
         """Plain dict for JSON."""
         tr = self.transient
-        return {"t_inputs_s": self.t_inputs_s, "state_names": list(self.state_names),
-                "valves": list(self.valve_names), "note": self.note,
-                "steady_states": [s.as_dict(self.state_names, self.valve_names) for s in self.states],
-                "combinations": [{"branches": dict(zip(self.valve_names, c.branches)), "guesses": c.n_guesses,
-                                  "found": c.n_found} for c in self.combinations],
-                "transient": {"backend": tr.backend, "duration_s": tr.duration_s, "status": tr.status,
-                              "message": tr.message, "end": dict(zip(self.state_names, tr.y_end)),
-                              "modes": dict(zip(self.valve_names, tr.modes)), "nearest": tr.nearest,
-                              "distance_kpa": tr.distance_kpa, "distance_mm": tr.distance_mm,
-                              "verdict": tr.verdict},
-                "beside_stable": [{"steady_state": b.nearest, "verdict": b.verdict, "modes": dict(zip(self.valve_names,
-                                                                                                      b.modes)),
-                                   "distance_kpa": b.distance_kpa, "distance_mm": b.distance_mm} for b in self.beside]}
+        return {
+            "t_inputs_s": self.t_inputs_s,
+            "state_names": list(self.state_names),
+            "valves": list(self.valve_names),
+            "note": self.note,
+            "steady_states": [s.as_dict(self.state_names, self.valve_names) for s in self.states],
+            "combinations": [
+                {"branches": dict(zip(self.valve_names, c.branches)), "guesses": c.n_guesses, "found": c.n_found}
+                for c in self.combinations
+            ],
+            "transient": {
+                "backend": tr.backend,
+                "duration_s": tr.duration_s,
+                "status": tr.status,
+                "message": tr.message,
+                "end": dict(zip(self.state_names, tr.y_end)),
+                "modes": dict(zip(self.valve_names, tr.modes)),
+                "nearest": tr.nearest,
+                "distance_kpa": tr.distance_kpa,
+                "distance_mm": tr.distance_mm,
+                "verdict": tr.verdict,
+            },
+            "beside_stable": [
+                {
+                    "steady_state": b.nearest,
+                    "verdict": b.verdict,
+                    "modes": dict(zip(self.valve_names, b.modes)),
+                    "distance_kpa": b.distance_kpa,
+                    "distance_mm": b.distance_mm,
+                }
+                for b in self.beside
+            ],
+        }
 
 
 def _distances(state_names, a: np.ndarray, b: np.ndarray) -> tuple[float, float]:
@@ -88,9 +108,15 @@ def _distances(state_names, a: np.ndarray, b: np.ndarray) -> tuple[float, float]
     return (float(d[is_p].max()) if is_p.any() else 0.0, float(d[~is_p].max()) if (~is_p).any() else 0.0)
 
 
-def analyse_circuit(circuit: Circuit, duration_s: float, t_inputs_s: float | None = None,
-                    backend: str = "scipy", scipy: ScipySettings = ScipySettings(),
-                    compiled: CompiledSettings | None = None, confirm: bool = False) -> CircuitAnalysis:
+def analyse_circuit(
+    circuit: Circuit,
+    duration_s: float,
+    t_inputs_s: float | None = None,
+    backend: str = "scipy",
+    scipy: ScipySettings = ScipySettings(),
+    compiled: CompiledSettings | None = None,
+    confirm: bool = False,
+) -> CircuitAnalysis:
     """Steady states of ``circuit`` with its inputs frozen at ``t_inputs_s`` (s; default the
     end of the transient, ``duration_s``), and where its transient of ``duration_s`` (s) from
     its start ends (``backend``: scipy or compiled, with those settings; compiled defaults to
@@ -111,7 +137,7 @@ def analyse_circuit(circuit: Circuit, duration_s: float, t_inputs_s: float | Non
     if run.ok and len(run.t_s) >= 2:
         ys = np.array([run.traces[n] for n in names])
         half = run.t_s >= 0.5 * (run.t_s[0] + run.t_s[-1])
-        guesses = [ys[:, -1], ys[:, half].mean(axis=1)]   # the end; the middle of a cycle, if any
+        guesses = [ys[:, -1], ys[:, half].mean(axis=1)]  # the end; the middle of a cycle, if any
     states, combos = steady_states(ode, t_in, guesses)
     transient = _transient_end(circuit, run, names, ode.valve_names, states, backend, duration_s)
     beside = []
@@ -122,8 +148,7 @@ def analyse_circuit(circuit: Circuit, duration_s: float, t_inputs_s: float | Non
                 r = simulate(started_at(circuit, names, y), duration_s, backend, settings, saves=saves)
                 end = _transient_end(circuit, r, names, ode.valve_names, [st], backend, duration_s)
                 beside.append(replace(end, nearest=i))
-    return CircuitAnalysis(names, tuple(ode.valve_names), t_in, tuple(states), tuple(combos), transient,
-                           tuple(beside))
+    return CircuitAnalysis(names, tuple(ode.valve_names), t_in, tuple(states), tuple(combos), transient, tuple(beside))
 
 
 #: How far beside a stable steady state the confirming transient starts: every state moved by
@@ -163,5 +188,15 @@ def _transient_end(circuit, run, names, valve_names, states, backend, duration_s
         verdict = "at"
     else:
         verdict = "elsewhere"
-    return TransientEnd(backend, duration_s, run.status, run.message, tuple(float(v) for v in y_end), modes,
-                        nearest, d_kpa, d_mm, verdict)
+    return TransientEnd(
+        backend,
+        duration_s,
+        run.status,
+        run.message,
+        tuple(float(v) for v in y_end),
+        modes,
+        nearest,
+        d_kpa,
+        d_mm,
+        verdict,
+    )

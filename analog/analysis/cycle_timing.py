@@ -33,10 +33,14 @@ class ValveTiming:
 
     def as_dict(self) -> dict:
         """Plain floats for JSON."""
-        return {"valve": self.valve, "state": self.state, "openings_per_period": self.openings,
-                "opens_at_s": [float(v) for v in self.opens_at_s],
-                "opens_at_fraction": [float(v) for v in self.opens_at_fraction],
-                "open_for_s": [float(v) for v in self.open_for_s]}
+        return {
+            "valve": self.valve,
+            "state": self.state,
+            "openings_per_period": self.openings,
+            "opens_at_s": [float(v) for v in self.opens_at_s],
+            "opens_at_fraction": [float(v) for v in self.opens_at_fraction],
+            "open_for_s": [float(v) for v in self.open_for_s],
+        }
 
 
 @dataclass(frozen=True)
@@ -51,8 +55,12 @@ class NodeSwing:
 
     def as_dict(self) -> dict:
         """Plain floats for JSON."""
-        return {"node": self.node, "p_min_kpa": float(self.p_min_kpa), "p_max_kpa": float(self.p_max_kpa),
-                "max_at_s": float(self.max_at_s)}
+        return {
+            "node": self.node,
+            "p_min_kpa": float(self.p_min_kpa),
+            "p_max_kpa": float(self.p_max_kpa),
+            "max_at_s": float(self.max_at_s),
+        }
 
 
 @dataclass(frozen=True)
@@ -71,9 +79,14 @@ class CycleTiming:
 
     def as_dict(self) -> dict:
         """Plain floats for JSON."""
-        return {"reference": self.reference, "period_s": float(self.period_s), "t_zero_s": float(self.t_zero_s),
-                "valves": [v.as_dict() for v in self.valves], "nodes": [n.as_dict() for n in self.nodes],
-                "lags_s": {k: float(v) for k, v in self.lags_s.items()}}
+        return {
+            "reference": self.reference,
+            "period_s": float(self.period_s),
+            "t_zero_s": float(self.t_zero_s),
+            "valves": [v.as_dict() for v in self.valves],
+            "nodes": [n.as_dict() for n in self.nodes],
+            "lags_s": {k: float(v) for k, v in self.lags_s.items()},
+        }
 
 
 def _crossings(t: np.ndarray, x: np.ndarray, x_open: float):
@@ -86,11 +99,19 @@ def _crossings(t: np.ndarray, x: np.ndarray, x_open: float):
         a, b = x[idx] - x_open, x[idx + 1] - x_open
         w = np.where(b != a, -a / np.where(b != a, b - a, 1.0), 0.0)
         return t[idx] + w * (t[idx + 1] - t[idx])
+
     return at(up), at(down)
 
 
-def cycle_timing(t: np.ndarray, y: np.ndarray, state_names: list, valve_names: list, switch_index: list,
-                 x_open_mm: list, reference: str) -> CycleTiming:
+def cycle_timing(
+    t: np.ndarray,
+    y: np.ndarray,
+    state_names: list,
+    valve_names: list,
+    switch_index: list,
+    x_open_mm: list,
+    reference: str,
+) -> CycleTiming:
     """The timing of one period sampled at t (s, from the section at 0 to the period at t[-1])
     with states y (states x samples); ``reference``'s opening before the section is phase zero."""
     period = float(t[-1] - t[0])
@@ -117,14 +138,16 @@ def cycle_timing(t: np.ndarray, y: np.ndarray, state_names: list, valve_names: l
             later = closes[closes > a]
             durations.append(float((later[0] if len(later) else closes[0] + period) - a))
         first[v] = float(ph[0])
-        valves.append(ValveTiming(v, "switching", tuple(float(a) for a in ph),
-                                  tuple(float(a / period) for a in ph), tuple(durations)))
+        valves.append(
+            ValveTiming(
+                v, "switching", tuple(float(a) for a in ph), tuple(float(a / period) for a in ph), tuple(durations)
+            )
+        )
     nodes = []
     for i, name in enumerate(state_names):
         if name.startswith("p("):
             k = int(np.argmax(y[i]))
             nodes.append(NodeSwing(name[2:-1], float(y[i].min()), float(y[i].max()), float(phase(t[k]))))
     opens = {v.valve: np.array(v.opens_at_s) for v in valves if v.opens_at_s}
-    lags = {f"{a}->{b}": float(np.min(np.mod(first[b] - opens[a], period)))
-            for a in opens for b in opens if a != b}
+    lags = {f"{a}->{b}": float(np.min(np.mod(first[b] - opens[a], period))) for a in opens for b in opens if a != b}
     return CycleTiming(reference, period, t_zero, tuple(valves), tuple(nodes), lags)

@@ -36,7 +36,7 @@ class ReturnPoint:
     (s) and how the trajectory ended (see ``trajectory.Path.stopped``)."""
 
     dp0_kpa: float
-    dp1_kpa: float   # NaN when it did not return (went elsewhere, slid, or ran out of time)
+    dp1_kpa: float  # NaN when it did not return (went elsewhere, slid, or ran out of time)
     time_s: float
     stopped: str
     path: Path = field(repr=False, compare=False)
@@ -59,7 +59,7 @@ class LimitCycle:
     x_max_mm: float
     q_min_slpm: float
     q_max_slpm: float
-    sliding: bool     # part of the orbit runs along x_open (the modified model's unstable cycles)
+    sliding: bool  # part of the orbit runs along x_open (the modified model's unstable cycles)
     t_s: np.ndarray = field(repr=False, compare=False)
     dp_kpa: np.ndarray = field(repr=False, compare=False)
     x_mm: np.ndarray = field(repr=False, compare=False)
@@ -67,17 +67,30 @@ class LimitCycle:
 
     def as_dict(self) -> dict:
         """JSON-safe summary (no arrays)."""
-        return {k: getattr(self, k) for k in (
-            "dp_section_kpa", "x_section_mm", "period_s", "multiplier", "stable", "dp_min_kpa",
-            "dp_max_kpa", "x_min_mm", "x_max_mm", "q_min_slpm", "q_max_slpm", "sliding")}
+        return {
+            k: getattr(self, k)
+            for k in (
+                "dp_section_kpa",
+                "x_section_mm",
+                "period_s",
+                "multiplier",
+                "stable",
+                "dp_min_kpa",
+                "dp_max_kpa",
+                "x_min_mm",
+                "x_max_mm",
+                "q_min_slpm",
+                "q_max_slpm",
+                "sliding",
+            )
+        }
 
 
 class Section:
     """The Poincare section {x = x_eq, dp > dp_eq} through one equilibrium, with its forward
     and backward return maps."""
 
-    def __init__(self, system: ValveSystem, center: Equilibrium | None = None,
-                 settings: FlowSettings = FlowSettings()):
+    def __init__(self, system: ValveSystem, center: Equilibrium | None = None, settings: FlowSettings = FlowSettings()):
         eqs = equilibria(system)
         self.system = system
         self.settings = settings
@@ -99,8 +112,7 @@ class Section:
             self.x_mm, self.dp_eq = self.center.x_mm, self.center.dp_kpa
             self.center_stable = self.center.stable
         fwd = [(e.dp_kpa, e.x_mm, TARGET_RADIUS) for e in eqs if e.stable]
-        bwd = [(e.dp_kpa, e.x_mm, TARGET_RADIUS) for e in eqs
-               if all(ev.real > 0 for ev in e.eigenvalues)]
+        bwd = [(e.dp_kpa, e.x_mm, TARGET_RADIUS) for e in eqs if all(ev.real > 0 for ev in e.eigenvalues)]
         self._targets = {False: fwd, True: bwd}
         v = system.valve
         top = self.default_top_kpa()
@@ -118,15 +130,24 @@ class Section:
         """Return map: from (dp0, x_eq) to the next crossing of the section (forward map P or,
         with ``backward``, its inverse). A trajectory that converges to the centre counts as
         returning to dp_eq (the limit of the map); one that converges elsewhere gives NaN."""
-        path = integrate(self.system, dp0_kpa, self.x_mm, self._lines[backward], backward,
-                         self._targets[backward], self.settings, self._box)
+        path = integrate(
+            self.system,
+            dp0_kpa,
+            self.x_mm,
+            self._lines[backward],
+            backward,
+            self._targets[backward],
+            self.settings,
+            self._box,
+        )
         if path.stopped == "lines":
             return ReturnPoint(dp0_kpa, path.end[0], float(path.t_s[-1]), path.stopped, path)
         if path.stopped == "target":
             dp_end, x_end = path.end
-            near_center = (dp_end - self.dp_eq) ** 2 + (x_end - self.x_mm) ** 2 < 4 * TARGET_RADIUS ** 2
-            return ReturnPoint(dp0_kpa, self.dp_eq if near_center else float("nan"),
-                               float(path.t_s[-1]), path.stopped, path)
+            near_center = (dp_end - self.dp_eq) ** 2 + (x_end - self.x_mm) ** 2 < 4 * TARGET_RADIUS**2
+            return ReturnPoint(
+                dp0_kpa, self.dp_eq if near_center else float("nan"), float(path.t_s[-1]), path.stopped, path
+            )
         return ReturnPoint(dp0_kpa, float("nan"), float(path.t_s[-1]), path.stopped, path)
 
     def gap(self, dp0_kpa: float, backward: bool = False) -> float:
@@ -159,13 +180,27 @@ class Section:
             # sliding collapses an interval of backward orbits onto one: P_b' = 0, so the
             # forward multiplier is infinite (forward orbits leave the band of x_open)
             multiplier = float("inf") if sliding or slope == 0 else 1.0 / slope
-        if backward:   # present the orbit in forward time
+        if backward:  # present the orbit in forward time
             t, dp, x = t[-1] - t[::-1], dp[::-1], x[::-1]
         q = ValveFunctions(self.system.valve).flow_slpm(dp, x)
-        return LimitCycle(float(dp_kpa), self.x_mm, float(rp.time_s), float(multiplier),
-                          bool(abs(multiplier) < 1), float(dp.min()), float(dp.max()),
-                          float(x.min()), float(x.max()), float(q.min()), float(q.max()),
-                          sliding, t, dp, x, q)
+        return LimitCycle(
+            float(dp_kpa),
+            self.x_mm,
+            float(rp.time_s),
+            float(multiplier),
+            bool(abs(multiplier) < 1),
+            float(dp.min()),
+            float(dp.max()),
+            float(x.min()),
+            float(x.max()),
+            float(q.min()),
+            float(q.max()),
+            sliding,
+            t,
+            dp,
+            x,
+            q,
+        )
 
     def scan(self, n: int = 60, top_kpa: float | None = None, lo_frac: float = 1e-4) -> list[ReturnPoint]:
         """Forward return map on n section points above dp_eq: a quarter spaced geometrically
@@ -174,12 +209,12 @@ class Section:
         top = self.default_top_kpa() if top_kpa is None else top_kpa
         span = top - self.dp_eq
         n_geo = max(2, n // 4)
-        offsets = np.unique(np.concatenate([span * np.geomspace(lo_frac, 0.05, n_geo),
-                                            np.linspace(0.05 * span, span, n - n_geo)]))
+        offsets = np.unique(
+            np.concatenate([span * np.geomspace(lo_frac, 0.05, n_geo), np.linspace(0.05 * span, span, n - n_geo)])
+        )
         return [self.ret(self.dp_eq + o) for o in offsets]
 
-    def fixed_point(self, dp0_kpa: float, backward: bool = False, max_returns: int = 60,
-                    tol_kpa: float = 1e-8):
+    def fixed_point(self, dp0_kpa: float, backward: bool = False, max_returns: int = 60, tol_kpa: float = 1e-8):
         """Iterate the forward (or backward) map from dp0 until it settles.
 
         Returns ("cycle", dp*) when the returns converge to a fixed point, ("equilibrium",
@@ -193,7 +228,7 @@ class Section:
         for _ in range(max_returns):
             rp = self.ret(d, backward)
             lost = rp.stopped == "target" or not np.isfinite(rp.dp1_kpa) or rp.dp1_kpa <= self.dp_eq
-            if lost and fallback is not None:   # the secant step overshot: resume plain iteration
+            if lost and fallback is not None:  # the secant step overshot: resume plain iteration
                 d, fallback = fallback, None
                 continue
             if lost:
@@ -247,13 +282,18 @@ def _refine(section: Section, a: float, b: float, ga: float, gb: float, want_sta
     fa, fb = section.gap(a, True), section.gap(b, True)
     if np.isfinite(fa) and np.isfinite(fb) and fa * fb < 0:
         return brentq(lambda d: section.gap(d, True), a, b, xtol=1e-10, rtol=1e-12)
-    if np.isfinite(ga) and np.isfinite(gb) and ga * gb < 0:   # fall back on the forward map
+    if np.isfinite(ga) and np.isfinite(gb) and ga * gb < 0:  # fall back on the forward map
         return brentq(section.gap, a, b, xtol=1e-10, rtol=1e-12)
     return None
 
 
-def limit_cycles(system: ValveSystem, n: int = 60, settings: FlowSettings = FlowSettings(),
-                 center: Equilibrium | None = None, top_kpa: float | None = None) -> list[LimitCycle]:
+def limit_cycles(
+    system: ValveSystem,
+    n: int = 60,
+    settings: FlowSettings = FlowSettings(),
+    center: Equilibrium | None = None,
+    top_kpa: float | None = None,
+) -> list[LimitCycle]:
     """All limit cycles around ``center`` (default: the lowest-x equilibrium) that cross the
     section between dp_eq and ``top_kpa``, found as sign changes of P(dp) - dp on an n-point
     scan, ordered from the inside out. A sign change from + to - (orbits move outward inside,
@@ -272,8 +312,9 @@ def limit_cycles(system: ValveSystem, n: int = 60, settings: FlowSettings = Flow
     return cycles
 
 
-def principal_cycles(system: ValveSystem, settings: FlowSettings = FlowSettings(),
-                     center: Equilibrium | None = None) -> list[LimitCycle]:
+def principal_cycles(
+    system: ValveSystem, settings: FlowSettings = FlowSettings(), center: Equilibrium | None = None
+) -> list[LimitCycle]:
     """The cycles that decide the modes, found by iteration instead of a scan (cheap enough
     for parameter sweeps): the outermost stable cycle (the forward orbit from the top of the
     section) and, when the centre attracts, the innermost unstable cycle around it (the

@@ -33,8 +33,13 @@ def q_reg_minus(valve: ValveParams) -> float:
     return folds(valve).q_reg_minus_slpm
 
 
-def psi_cusp(valve: ValveParams, refit: Callable[[ValveParams], ValveParams] | None = None,
-             lo: float = 0.01, hi: float = 10.0, rel_tol: float = 1e-4) -> float:
+def psi_cusp(
+    valve: ValveParams,
+    refit: Callable[[ValveParams], ValveParams] | None = None,
+    lo: float = 0.01,
+    hi: float = 10.0,
+    rel_tol: float = 1e-4,
+) -> float:
     """The psi (1/mm) at which the two folds of the equilibrium curve merge: above it some
     inflows have both a regulation and a fully open equilibrium, below it none (Sec. 4.2).
 
@@ -42,6 +47,7 @@ def psi_cusp(valve: ValveParams, refit: Callable[[ValveParams], ValveParams] | N
     data (the paper refits c_i and s_inf for each psi; see ``fitting.refit_for``); without it
     c_i and s_inf stay fixed.
     """
+
     def coexist(psi: float) -> bool:
         v = valve.with_overrides(psi_per_mm=psi)
         if refit is not None:
@@ -95,6 +101,7 @@ def mode_map(system: ValveSystem, q_values, with_cycles: bool = True) -> list[Mo
     """Fig. 17D for one design: for each Q_in the modes that exist, from the analysis
     (equilibria and their stability; a stable cycle from the section's top orbit)."""
     from analog.analysis.bifurcation import stable_cycle_exists
+
     rows = []
     for q in q_values:
         s = ValveSystem(system.valve, float(q), system.c0)
@@ -102,8 +109,16 @@ def mode_map(system: ValveSystem, q_values, with_cycles: bool = True) -> list[Mo
         osc = False
         if with_cycles and float(q) > 0:
             osc = stable_cycle_exists(s)
-        rows.append(ModeRow(float(q), reg is not None, opn is not None, osc,
-                            None if reg is None else reg.dp_kpa, None if opn is None else opn.dp_kpa))
+        rows.append(
+            ModeRow(
+                float(q),
+                reg is not None,
+                opn is not None,
+                osc,
+                None if reg is None else reg.dp_kpa,
+                None if opn is None else opn.dp_kpa,
+            )
+        )
     return rows
 
 
@@ -130,6 +145,7 @@ def simulated_modes(system: ValveSystem, backend: str = "scipy", duration_s: flo
     from analog.results.metrics import compute_metrics
     from analog.model.params import InitialState
     from analog.backends.simulate import simulate_valve
+
     out = {}
     r = simulate_valve(system, InitialState.closed(system.valve), duration_s, backend)
     out["closed_start"] = compute_metrics(r, system.valve).mode

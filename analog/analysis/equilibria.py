@@ -47,8 +47,12 @@ def jacobian(system: ValveSystem, dp_kpa: float, x_mm: float) -> np.ndarray:
     branch = ph.OPEN if x_mm > system.valve.x_open_mm else ph.CLOSED
     f, a = fns.scalar(branch), fns.args
     c0 = system.c0
-    return np.array([[-f["flow_ddp"](dp_kpa, x_mm, *a) / c0, -f["flow_dx"](dp_kpa, x_mm, *a) / c0],
-                     [f["dome_velocity_ddp"](dp_kpa, x_mm, *a), f["dome_velocity_dx"](dp_kpa, x_mm, *a)]])
+    return np.array(
+        [
+            [-f["flow_ddp"](dp_kpa, x_mm, *a) / c0, -f["flow_dx"](dp_kpa, x_mm, *a) / c0],
+            [f["dome_velocity_ddp"](dp_kpa, x_mm, *a), f["dome_velocity_dx"](dp_kpa, x_mm, *a)],
+        ]
+    )
 
 
 def classify(eigenvalues) -> str:
@@ -67,8 +71,16 @@ def _make(system: ValveSystem, x_mm: float, dp_kpa: float) -> Equilibrium:
     ev = np.linalg.eigvals(jac).astype(complex)
     ev = tuple(sorted(ev, key=lambda z: (z.real, z.imag)))
     q = float(ValveFunctions(system.valve).flow_slpm(dp_kpa, x_mm))
-    return Equilibrium(x_mm, dp_kpa, q, ev, float(np.linalg.det(jac)), float(np.trace(jac)),
-                       classify(ev), state_mode(system.valve, x_mm, ev))
+    return Equilibrium(
+        x_mm,
+        dp_kpa,
+        q,
+        ev,
+        float(np.linalg.det(jac)),
+        float(np.trace(jac)),
+        classify(ev),
+        state_mode(system.valve, x_mm, ev),
+    )
 
 
 def equilibria(system: ValveSystem) -> list[Equilibrium]:
@@ -122,5 +134,6 @@ def stable_open_equilibrium(system: ValveSystem) -> Equilibrium:
     if not stable:
         raise ParameterError(
             f"start: no stable open equilibrium at Q_in = {system.q_in_slpm} SLPM with damping "
-            f"{system.valve.damping} N s/mm; use --start closed or give --dp0/--x0")
+            f"{system.valve.damping} N s/mm; use --start closed or give --dp0/--x0"
+        )
     return stable[0]

@@ -69,15 +69,18 @@ def load_csv(path: str | Path) -> PressureFlowData:
     regulation, default open); lines starting with '#' are comments."""
     path = Path(path)
     try:
-        numbered = [(i, ln) for i, ln in enumerate(path.read_text().splitlines(), 1)
-                    if ln.strip() and not ln.lstrip().startswith("#")]
+        numbered = [
+            (i, ln)
+            for i, ln in enumerate(path.read_text().splitlines(), 1)
+            if ln.strip() and not ln.lstrip().startswith("#")
+        ]
     except (OSError, UnicodeDecodeError) as exc:
         raise ParameterError(f"data: cannot read {path}: {getattr(exc, 'strerror', None) or exc}") from None
     rows = list(csv.DictReader(ln for _, ln in numbered))
     if not rows or not {"q_out_slpm", "dp_kpa"} <= set(rows[0]):
         raise ParameterError(f"data: {path} needs the columns q_out_slpm and dp_kpa")
     q, dp, mode = [], [], []
-    for (line, _), r in zip(numbered[1:], rows):   # the file's own line numbers, as an editor shows them
+    for (line, _), r in zip(numbered[1:], rows):  # the file's own line numbers, as an editor shows them
         for column, out in (("q_out_slpm", q), ("dp_kpa", dp)):
             text = r.get(column)
             try:
@@ -85,8 +88,9 @@ def load_csv(path: str | Path) -> PressureFlowData:
             except (TypeError, ValueError):
                 value = math.nan
             if not math.isfinite(value):
-                raise ParameterError(f"data: {path} line {line}, column {column}: expected a finite number, "
-                                     f"got {text!r}")
+                raise ParameterError(
+                    f"data: {path} line {line}, column {column}: expected a finite number, got {text!r}"
+                )
             out.append(value)
         m = (r.get("mode") or "open").strip()
         if m not in ("open", "regulation"):
@@ -98,7 +102,7 @@ def load_csv(path: str | Path) -> PressureFlowData:
 def power_law_data(q_slpm: Sequence[float], a: float = 0.032, b: float = 1.68) -> PressureFlowData:
     """Open-state points on the paper's fitted law dp = a Q^b (Sec. 2, Fig. 3; kPa, SLPM)."""
     q = np.asarray(q_slpm, float)
-    return PressureFlowData(q, a * q ** b, tuple("open" for _ in q), f"dp = {a} Q^{b}")
+    return PressureFlowData(q, a * q**b, tuple("open" for _ in q), f"dp = {a} Q^{b}")
 
 
 def _curve(valve: ValveParams, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -118,7 +122,7 @@ def branch_curves(valve: ValveParams, q_max_slpm: float, n: int = 3000) -> dict:
     drop = np.flatnonzero(np.diff(qr) <= 0)
     end = drop[0] + 1 if len(drop) else len(qr)
     x_hi = x_min + valve.h0_mm
-    for _ in range(12):   # extend the open branch until it covers the data
+    for _ in range(12):  # extend the open branch until it covers the data
         xo = np.linspace(x_min, x_hi, n)
         qo, po = _curve(valve, xo)
         if qo[-1] >= q_max_slpm:
@@ -154,8 +158,7 @@ class FitResult:
 
     def as_dict(self) -> dict:
         """Plain dict for JSON."""
-        return {"values": self.values, "rms_kpa": self.rms_kpa, "n_used": self.n_used,
-                "n_skipped": self.n_skipped}
+        return {"values": self.values, "rms_kpa": self.rms_kpa, "n_used": self.n_used, "n_skipped": self.n_skipped}
 
 
 def fit_open_conductance(valve: ValveParams, data: PressureFlowData) -> FitResult:
@@ -165,8 +168,9 @@ def fit_open_conductance(valve: ValveParams, data: PressureFlowData) -> FitResul
     ex = spring_extrema(valve, ph.OPEN)
     use = d.dp_kpa > ex.p_min_kpa
     if use.sum() < 2:
-        raise ParameterError(f"data: need >= 2 open-state points above the spring's minimum "
-                             f"{ex.p_min_kpa:.3g} kPa, got {int(use.sum())}")
+        raise ParameterError(
+            f"data: need >= 2 open-state points above the spring's minimum {ex.p_min_kpa:.3g} kPa, got {int(use.sum())}"
+        )
     q, dp = d.q_slpm[use], d.dp_kpa[use]
     fns = ValveFunctions(valve)
     hi = ex.x_min_mm + valve.h0_mm
@@ -211,6 +215,8 @@ def fit(valve: ValveParams, data: PressureFlowData, names: Sequence[str] = ("c_i
 def refit_for(data: PressureFlowData) -> Callable[[ValveParams], ValveParams]:
     """A function that refits c_i and s_inf of a valve to ``data`` (for ``design.psi_cusp``,
     which, like the paper, refits the conductance at every trial psi)."""
+
     def refit(valve: ValveParams) -> ValveParams:
         return fit_open_conductance(valve, data).valve
+
     return refit

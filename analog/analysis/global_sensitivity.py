@@ -43,13 +43,18 @@ def check_base_samples(n: int) -> None:
     """ParameterError unless ``n`` is 0 (no global indices) or a power of 2 >= 4: the Sobol'
     sequence keeps its balance only at powers of 2, and the bootstrap needs a few points."""
     if n != 0 and (n < 4 or n & (n - 1)):
-        raise ParameterError(f"samples: must be 0 or a power of 2 >= 4 (the base of Saltelli's Sobol' "
-                             f"sequence and the Morris trajectories), got {n}")
+        raise ParameterError(
+            f"samples: must be 0 or a power of 2 >= 4 (the base of Saltelli's Sobol' "
+            f"sequence and the Morris trajectories), got {n}"
+        )
 
 
 def _problem(bounds: Bounds) -> dict:
-    return {"num_vars": len(bounds), "names": [b[0] for b in bounds],
-            "bounds": [[float(b[1]), float(b[2])] for b in bounds]}
+    return {
+        "num_vars": len(bounds),
+        "names": [b[0] for b in bounds],
+        "bounds": [[float(b[1]), float(b[2])] for b in bounds],
+    }
 
 
 def _bootstrap_seed(seed: int) -> int:
@@ -100,6 +105,7 @@ def sobol_points(bounds: Bounds, n: int, seed: int) -> np.ndarray:
     parameters' units, from a scrambled Sobol' sequence seeded with ``seed``."""
     check_base_samples(n)
     from SALib.sample import sobol
+
     return sobol.sample(_problem(bounds), n, calc_second_order=False, scramble=True, seed=seed)
 
 
@@ -107,13 +113,27 @@ def sobol_indices(bounds: Bounds, y: np.ndarray, seed: int) -> SobolIndices:
     """S1 and ST from the values ``y`` at ``sobol_points(bounds, n, seed)`` (all finite, not
     all equal), with bootstrap intervals seeded from ``seed``."""
     from SALib.analyze import sobol
+
     y = np.asarray(y, dtype=float)
     d = len(bounds)
-    si = sobol.analyze(_problem(bounds), y, calc_second_order=False, num_resamples=RESAMPLES,
-                       conf_level=CONF_LEVEL, seed=_bootstrap_seed(seed))
+    si = sobol.analyze(
+        _problem(bounds),
+        y,
+        calc_second_order=False,
+        num_resamples=RESAMPLES,
+        conf_level=CONF_LEVEL,
+        seed=_bootstrap_seed(seed),
+    )
     tup = _floats(si)
-    return SobolIndices(names=tuple(b[0] for b in bounds), s1=tup("S1"), s1_conf=tup("S1_conf"),
-                        st=tup("ST"), st_conf=tup("ST_conf"), n_base=len(y) // (d + 2), n_points=len(y))
+    return SobolIndices(
+        names=tuple(b[0] for b in bounds),
+        s1=tup("S1"),
+        s1_conf=tup("S1_conf"),
+        st=tup("ST"),
+        st_conf=tup("ST_conf"),
+        n_base=len(y) // (d + 2),
+        n_points=len(y),
+    )
 
 
 def morris_points(bounds: Bounds, n: int, seed: int) -> np.ndarray:
@@ -121,6 +141,7 @@ def morris_points(bounds: Bounds, n: int, seed: int) -> np.ndarray:
     of ``MORRIS_LEVELS`` levels, seeded with ``seed``."""
     check_base_samples(n)
     from SALib.sample import morris
+
     return morris.sample(_problem(bounds), n, num_levels=MORRIS_LEVELS, seed=seed)
 
 
@@ -128,13 +149,27 @@ def morris_indices(bounds: Bounds, x: np.ndarray, y: np.ndarray, seed: int) -> M
     """mu, mu*, sigma from the values ``y`` at the points ``x = morris_points(bounds, n, seed)``
     (all finite), with the bootstrap interval of mu* seeded from ``seed``."""
     from SALib.analyze import morris
+
     y = np.asarray(y, dtype=float)
-    si = morris.analyze(_problem(bounds), np.asarray(x, dtype=float), y, num_resamples=RESAMPLES,
-                        conf_level=CONF_LEVEL, num_levels=MORRIS_LEVELS, seed=_bootstrap_seed(seed))
+    si = morris.analyze(
+        _problem(bounds),
+        np.asarray(x, dtype=float),
+        y,
+        num_resamples=RESAMPLES,
+        conf_level=CONF_LEVEL,
+        num_levels=MORRIS_LEVELS,
+        seed=_bootstrap_seed(seed),
+    )
     tup = _floats(si)
-    return MorrisIndices(names=tuple(b[0] for b in bounds), mu=tup("mu"), mu_star=tup("mu_star"),
-                         mu_star_conf=tup("mu_star_conf"), sigma=tup("sigma"),
-                         n_trajectories=len(y) // (len(bounds) + 1), n_points=len(y))
+    return MorrisIndices(
+        names=tuple(b[0] for b in bounds),
+        mu=tup("mu"),
+        mu_star=tup("mu_star"),
+        mu_star_conf=tup("mu_star_conf"),
+        sigma=tup("sigma"),
+        n_trajectories=len(y) // (len(bounds) + 1),
+        n_points=len(y),
+    )
 
 
 def sobol(bounds: Bounds, evaluate: Evaluate, n: int, seed: int = 0) -> SobolIndices:

@@ -29,12 +29,11 @@ def _derivative_tensors(piecewise: bool):
     """Compiled second and third derivatives of the open-branch field F = (ddp/dt, dx/dt)
     with respect to (dp, x); arguments (dp, x, *parameters, c0)."""
     e = ph.branch_expressions(piecewise, ph.OPEN)
-    field = [-e.flow / _C0, e.dome_velocity]   # Q_in drops out of every derivative
+    field = [-e.flow / _C0, e.dome_velocity]  # Q_in drops out of every derivative
     z = (ph.dp, ph.x)
     args = (ph.dp, ph.x) + ph.parameter_symbols(piecewise) + (_C0,)
     d2 = [[[sp.diff(f, z[j], z[k]) for k in range(2)] for j in range(2)] for f in field]
-    d3 = [[[[sp.diff(d2[i][j][k], z[m]) for m in range(2)] for k in range(2)] for j in range(2)]
-          for i in range(2)]
+    d3 = [[[[sp.diff(d2[i][j][k], z[m]) for m in range(2)] for k in range(2)] for j in range(2)] for i in range(2)]
     return sp.lambdify(args, d2, "math"), sp.lambdify(args, d3, "math")
 
 
@@ -46,7 +45,7 @@ def first_lyapunov(system: ValveSystem, dp_kpa: float, x_mm: float) -> tuple[flo
     """
     v = system.valve
     a = jacobian(system, dp_kpa, x_mm)
-    a0 = a - 0.5 * np.trace(a) * np.eye(2)   # the purely imaginary part of the linearisation
+    a0 = a - 0.5 * np.trace(a) * np.eye(2)  # the purely imaginary part of the linearisation
     det = float(np.linalg.det(a0))
     if det <= 0:
         raise ValueError("first_lyapunov: no imaginary eigenvalue pair (det J <= 0)")
@@ -59,17 +58,17 @@ def first_lyapunov(system: ValveSystem, dp_kpa: float, x_mm: float) -> tuple[flo
     iq = int(np.argmax(w.imag))
     q = vecs[:, iq]
     wl, vl = np.linalg.eig(a0.T)
-    ip = int(np.argmin(wl.imag))   # A^T p = -i omega p
+    ip = int(np.argmin(wl.imag))  # A^T p = -i omega p
     p = vl[:, ip]
     p = p / np.conj(np.vdot(p, q))  # so that <p, q> = conj(p) . q = 1
 
     def bform(u, w_):
-        return np.array([sum(d2[i, j, k] * u[j] * w_[k] for j, k in product(range(2), repeat=2))
-                         for i in range(2)])
+        return np.array([sum(d2[i, j, k] * u[j] * w_[k] for j, k in product(range(2), repeat=2)) for i in range(2)])
 
     def cform(u, w_, r):
-        return np.array([sum(d3[i, j, k, m] * u[j] * w_[k] * r[m]
-                             for j, k, m in product(range(2), repeat=3)) for i in range(2)])
+        return np.array(
+            [sum(d3[i, j, k, m] * u[j] * w_[k] * r[m] for j, k, m in product(range(2), repeat=3)) for i in range(2)]
+        )
 
     qb = np.conj(q)
     term1 = np.vdot(p, cform(q, q, qb))
@@ -103,5 +102,6 @@ def hopf_of(system: ValveSystem, eq: Equilibrium, param: str, value: float) -> H
     """Classify the Hopf point at equilibrium ``eq`` of ``system`` (already at the parameter
     value where tr J = 0)."""
     l1, omega = first_lyapunov(system, eq.dp_kpa, eq.x_mm)
-    return HopfPoint(param, float(value), eq.x_mm, eq.dp_kpa, eq.q_out_slpm, omega, l1,
-                     "supercritical" if l1 < 0 else "subcritical")
+    return HopfPoint(
+        param, float(value), eq.x_mm, eq.dp_kpa, eq.q_out_slpm, omega, l1, "supercritical" if l1 < 0 else "subcritical"
+    )

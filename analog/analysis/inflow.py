@@ -85,9 +85,18 @@ def inflow_row(system: ValveSystem, settings: FlowSettings = FlowSettings()) -> 
     eqs = equilibria(system) if q > 0 else []
     reg = next((e for e in eqs if e.branch == modes.REGULATION), None)
     opn = next((e for e in eqs if e.branch == modes.FULLY_OPEN), None)
-    return InflowRow(q, period, t_open, t_closed, dp_lo, dp_hi,
-                     None if reg is None else reg.dp_kpa, None if reg is None else reg.stable,
-                     None if opn is None else opn.dp_kpa, None if opn is None else opn.stable)
+    return InflowRow(
+        q,
+        period,
+        t_open,
+        t_closed,
+        dp_lo,
+        dp_hi,
+        None if reg is None else reg.dp_kpa,
+        None if reg is None else reg.stable,
+        None if opn is None else opn.dp_kpa,
+        None if opn is None else opn.stable,
+    )
 
 
 @dataclass(frozen=True)
@@ -109,14 +118,22 @@ class OscillationEnd:
 
     def as_dict(self) -> dict:
         """Plain dict for JSON."""
-        return dict(self.__dict__, approach_slpm=list(self.approach_slpm),
-                    approach_period_s=list(self.approach_period_s))
+        return dict(
+            self.__dict__, approach_slpm=list(self.approach_slpm), approach_period_s=list(self.approach_period_s)
+        )
 
 
-def oscillation_end(system: ValveSystem, q_lo: float, q_hi: float, settings: FlowSettings = FlowSettings(),
-                    rel_tol: float = 1e-8, approach=(1e-2, 1e-3, 1e-4, 1e-5, 1e-6)) -> OscillationEnd:
+def oscillation_end(
+    system: ValveSystem,
+    q_lo: float,
+    q_hi: float,
+    settings: FlowSettings = FlowSettings(),
+    rel_tol: float = 1e-8,
+    approach=(1e-2, 1e-3, 1e-4, 1e-5, 1e-6),
+) -> OscillationEnd:
     """Bisect [q_lo, q_hi] (SLPM; a stable cycle at q_lo, none at q_hi) for the end of the
     oscillation to ``rel_tol``, then sample the period ``approach`` SLPM below it."""
+
     def at(q):
         return ValveSystem(system.valve, float(q), system.c0)
 
@@ -163,14 +180,20 @@ class InflowCurves:
 
     def as_dict(self) -> dict:
         """Plain dict for JSON."""
-        return {"damping": self.damping, "rows": [r.as_dict() for r in self.rows], "folds": self.folds.as_dict(),
-                "regulation_stable_slpm": [list(r) for r in self.regulation_stable_slpm],
-                "q_fastest_slpm": self.q_fastest_slpm, "period_fastest_s": self.period_fastest_s,
-                "end": None if self.end is None else self.end.as_dict()}
+        return {
+            "damping": self.damping,
+            "rows": [r.as_dict() for r in self.rows],
+            "folds": self.folds.as_dict(),
+            "regulation_stable_slpm": [list(r) for r in self.regulation_stable_slpm],
+            "q_fastest_slpm": self.q_fastest_slpm,
+            "period_fastest_s": self.period_fastest_s,
+            "end": None if self.end is None else self.end.as_dict(),
+        }
 
 
-def inflow_curves(system: ValveSystem, q_values, settings: FlowSettings = FlowSettings(),
-                  refine: bool = True) -> InflowCurves:
+def inflow_curves(
+    system: ValveSystem, q_values, settings: FlowSettings = FlowSettings(), refine: bool = True
+) -> InflowCurves:
     """``InflowRow`` at each Q_in of ``q_values`` (SLPM, ascending) for the system's valve
     and damping; with ``refine``, the fastest oscillation (bounded minimisation of the period
     between the grid neighbours of the shortest one, to 1e-3 SLPM) and the end of the
@@ -184,11 +207,14 @@ def inflow_curves(system: ValveSystem, q_values, settings: FlowSettings = FlowSe
         i = min(osc, key=lambda k: rows[k].period_s)
         q_fast, t_fast = rows[i].q_in_slpm, rows[i].period_s
         if refine and 0 < i < len(rows) - 1 and rows[i - 1].oscillation and rows[i + 1].oscillation:
+
             def period(q):
                 c = stable_cycle(ValveSystem(system.valve, float(q), system.c0), settings)
                 return math.inf if c is None else c.period_s
-            r = minimize_scalar(period, bounds=(rows[i - 1].q_in_slpm, rows[i + 1].q_in_slpm),
-                                method="bounded", options={"xatol": 1e-3})
+
+            r = minimize_scalar(
+                period, bounds=(rows[i - 1].q_in_slpm, rows[i + 1].q_in_slpm), method="bounded", options={"xatol": 1e-3}
+            )
             if r.fun < t_fast:
                 q_fast, t_fast = float(r.x), float(r.fun)
         last = osc[-1]

@@ -59,27 +59,37 @@ class ModeExistence:
 
     def method(self) -> str:
         """How the map was obtained, in one sentence."""
-        return (f"mode map on {len(self.values)} x {len(self.values2)} cells ({self.param} x {self.param2}): "
-                f"oscillation where the closed start settles on a cycle (compiled runs until settled, at most "
-                f"{self.duration_s:g} s), steady modes from the stable equilibria")
+        return (
+            f"mode map on {len(self.values)} x {len(self.values2)} cells ({self.param} x {self.param2}): "
+            f"oscillation where the closed start settles on a cycle (compiled runs until settled, at most "
+            f"{self.duration_s:g} s), steady modes from the stable equilibria"
+        )
 
     def as_dict(self) -> dict:
         """Plain dict for JSON."""
-        return {"values": list(self.values), "values2": list(self.values2), "method": self.method(),
-                "stable_cycle": [list(r) for r in self.cycle],
-                "stable_equilibrium": [list(r) for r in self.equilibrium], "failed_cells": self.failed,
-                "unsettled_cells": self.unsettled, "wall_s": self.wall_s}
+        return {
+            "values": list(self.values),
+            "values2": list(self.values2),
+            "method": self.method(),
+            "stable_cycle": [list(r) for r in self.cycle],
+            "stable_equilibrium": [list(r) for r in self.equilibrium],
+            "failed_cells": self.failed,
+            "unsettled_cells": self.unsettled,
+            "wall_s": self.wall_s,
+        }
 
 
 def stable_modes(system: ValveSystem) -> str:
     """The modes of ``system``'s stable steady states other than closed, sorted and joined by
     ``+`` (``"open+regulation"``; ``""`` when there is none)."""
     from analog.analysis.equilibria import equilibria
+
     return "+".join(sorted({e.branch for e in equilibria(system) if e.stable and e.branch != "closed"}))
 
 
-def mode_existence_map(system: ValveSystem, param: str, values, param2: str, values2,
-                       duration_s: float = DURATION_S, settings=None) -> ModeExistence:
+def mode_existence_map(
+    system: ValveSystem, param: str, values, param2: str, values2, duration_s: float = DURATION_S, settings=None
+) -> ModeExistence:
     """The mode-existence map of ``system`` over ``values`` of ``param`` (columns) and
     ``values2`` of ``param2`` (rows), in the parameters' own units (damping N s/mm, Q_in SLPM,
     rho 1, ...). ``settings``: the compiled back end's ``CompiledSettings`` (default: its
@@ -97,11 +107,18 @@ def mode_existence_map(system: ValveSystem, param: str, values, param2: str, val
     cycle = [k == "cycle" for k in kinds]
     steady = [stable_modes(s) for s in systems]
     n = len(values)
-    return ModeExistence(key, key2, values, values2,
-                         tuple(tuple(cycle[i:i + n]) for i in range(0, len(cycle), n)),
-                         tuple(tuple(steady[i:i + n]) for i in range(0, len(steady), n)),
-                         kinds.count("failed"), kinds.count("unsettled"), float(duration_s),
-                         time.perf_counter() - t0)
+    return ModeExistence(
+        key,
+        key2,
+        values,
+        values2,
+        tuple(tuple(cycle[i : i + n]) for i in range(0, len(cycle), n)),
+        tuple(tuple(steady[i : i + n]) for i in range(0, len(steady), n)),
+        kinds.count("failed"),
+        kinds.count("unsettled"),
+        float(duration_s),
+        time.perf_counter() - t0,
+    )
 
 
 def check_grid(values, values2) -> None:
@@ -129,6 +146,7 @@ def settled_kinds(systems, duration_s: float, settings=None) -> list[str]:
     from analog.circuit.single_valve import CHAMBER_NODE, VALVE, single_valve_circuit
     from analog.model import physics as ph
     from analog.results.metrics import OSCILLATION_THRESHOLD_KPA
+
     settings = settings or CompiledSettings()
     # the basin kernel runs one method without switching; Dormand-Prince, unless one is given:
     # the initial model's (b, Q_in) map up to b = 1e4 settles in 2.3 s with it
@@ -154,10 +172,25 @@ def settled_kinds(systems, duration_s: float, settings=None) -> list[str]:
         Y0 = np.array([odes[i].y0 for i in members], float)
         K = np.array([odes[i].constants for i in members], float)
         SW = np.array([odes[i].x_open_mm for i in members], float)
-        codes = np.array([sum(1 << j for j, b in enumerate(odes[i].initial_branches()) if b == ph.OPEN)
-                          for i in members], np.int64)
-        rows = run_basins(prep, Y0, codes, K, SW, CHECK_EVERY_S, duration_s, settings, method, steady,
-                          np.zeros(0, np.int64), np.zeros((0, len(names))), tol, OSCILLATION_THRESHOLD_KPA)
+        codes = np.array(
+            [sum(1 << j for j, b in enumerate(odes[i].initial_branches()) if b == ph.OPEN) for i in members], np.int64
+        )
+        rows = run_basins(
+            prep,
+            Y0,
+            codes,
+            K,
+            SW,
+            CHECK_EVERY_S,
+            duration_s,
+            settings,
+            method,
+            steady,
+            np.zeros(0, np.int64),
+            np.zeros((0, len(names))),
+            tol,
+            OSCILLATION_THRESHOLD_KPA,
+        )
         for j, i in enumerate(members):
             if rows.status[j] != KernelStatus.OK:
                 kinds[i] = "failed"

@@ -19,7 +19,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from analog.analysis.cycle_timing import CycleTiming, cycle_timing
-from analog.analysis.shooting import (SHOOTING_SETTINGS, Section, ShootingError, ShootingProblem, floquet, newton)
+from analog.analysis.shooting import SHOOTING_SETTINGS, Section, ShootingError, ShootingProblem, floquet, newton
 from analog.backends.settings import CompiledSettings
 from analog.circuit.circuit import Circuit
 from analog.model.params import ParameterError
@@ -81,21 +81,32 @@ class PeriodicOrbit:
 
     def as_dict(self) -> dict:
         """JSON-safe: plain floats, complex multipliers as {re, im, abs}."""
+
         def cx(z):
             return {"re": float(z.real), "im": float(z.imag), "abs": float(abs(z))}
-        return {"status": self.status, "message": self.message, "period_s": float(self.period_s),
-                "section": None if self.section is None else {"valve": self.section.valve,
-                                                              "level_mm": float(self.section.level_mm)},
-                "state": {k: float(v) for k, v in self.state.items()},
-                "multipliers": [cx(z) for z in self.multipliers],
-                "trivial_multiplier": cx(self.trivial_multiplier),
-                "multiplier_error": float(self.multiplier_error), "fd_rel_step": float(self.fd_rel_step),
-                "stable": self.stable,
-                "residual": float(self.residual), "newton_iterations": int(self.newton_iterations),
-                "condition": float(self.condition),
-                "timing": None if self.timing is None else self.timing.as_dict(),
-                "transient_period_s": float(self.transient_period_s), "kernel_runs": int(self.kernel_runs),
-                "kernel_steps": int(self.kernel_steps), "wall_s": float(self.wall_s)}
+
+        return {
+            "status": self.status,
+            "message": self.message,
+            "period_s": float(self.period_s),
+            "section": None
+            if self.section is None
+            else {"valve": self.section.valve, "level_mm": float(self.section.level_mm)},
+            "state": {k: float(v) for k, v in self.state.items()},
+            "multipliers": [cx(z) for z in self.multipliers],
+            "trivial_multiplier": cx(self.trivial_multiplier),
+            "multiplier_error": float(self.multiplier_error),
+            "fd_rel_step": float(self.fd_rel_step),
+            "stable": self.stable,
+            "residual": float(self.residual),
+            "newton_iterations": int(self.newton_iterations),
+            "condition": float(self.condition),
+            "timing": None if self.timing is None else self.timing.as_dict(),
+            "transient_period_s": float(self.transient_period_s),
+            "kernel_runs": int(self.kernel_runs),
+            "kernel_steps": int(self.kernel_steps),
+            "wall_s": float(self.wall_s),
+        }
 
 
 def _openings(t, x, x_open):
@@ -104,9 +115,9 @@ def _openings(t, x, x_open):
     ups = np.flatnonzero(~is_open[:-1] & is_open[1:])
     peaks = []
     for a in ups:
-        rest = np.flatnonzero(~is_open[a + 1:])
-        if len(rest):   # closed again inside the window
-            peaks.append(float(x[a + 1:a + 1 + rest[0]].max()))
+        rest = np.flatnonzero(~is_open[a + 1 :])
+        if len(rest):  # closed again inside the window
+            peaks.append(float(x[a + 1 : a + 1 + rest[0]].max()))
     return ups, peaks
 
 
@@ -135,11 +146,15 @@ def transient_guess(problem: ShootingProblem, transient_s: float, valve: str | N
     if valve is not None:
         counts = {valve: counts[valve]} if valve in counts else {}
     if not counts:
-        ends = ", ".join(f"{v} {'open' if y[i, -1] > xo else 'closed'} at x = {y[i, -1]:.4g} mm"
-                         for v, i, xo in zip(problem.valve_names, problem.switch_index, problem.x_open_mm))
+        ends = ", ".join(
+            f"{v} {'open' if y[i, -1] > xo else 'closed'} at x = {y[i, -1]:.4g} mm"
+            for v, i, xo in zip(problem.valve_names, problem.switch_index, problem.x_open_mm)
+        )
         who = f"{valve} does" if valve is not None else "no valve does"
-        return "no-cycle", (f"the transient settles: {who} not open and close twice in the last "
-                            f"{0.5 * transient_s:g} s of {transient_s:g} s ({ends})")
+        return "no-cycle", (
+            f"the transient settles: {who} not open and close twice in the last "
+            f"{0.5 * transient_s:g} s of {transient_s:g} s ({ends})"
+        )
     ref = min(counts, key=lambda v: counts[v][0])
     j = problem.valve_names.index(ref)
     level = problem.x_open_mm[j] + 0.5 * (counts[ref][1] - problem.x_open_mm[j])
@@ -149,13 +164,22 @@ def transient_guess(problem: ShootingProblem, transient_s: float, valve: str | N
     for m in range(1, min(MAX_CROSSINGS, len(times) - 1) + 1):
         if np.max(np.abs(states[-1] - states[-1 - m]) / span) < REPEAT_TOL:
             return Guess(states[-1], float(times[-1] - times[-1 - m]), section, m)
-    return "not-periodic", (f"the transient is not periodic yet: {ref}'s section crossings do not repeat "
-                            f"within {MAX_CROSSINGS} crossings in the last {0.5 * transient_s:g} s (longer transient?)")
+    return "not-periodic", (
+        f"the transient is not periodic yet: {ref}'s section crossings do not repeat "
+        f"within {MAX_CROSSINGS} crossings in the last {0.5 * transient_s:g} s (longer transient?)"
+    )
 
 
-def periodic_orbit(circuit: Circuit, guess: Guess | PeriodicOrbit | None = None, *, transient_s: float = 30.0,
-                   t_inputs_s: float | None = None, valve: str | None = None,
-                   settings: CompiledSettings = SHOOTING_SETTINGS, max_iter: int = 12) -> PeriodicOrbit:
+def periodic_orbit(
+    circuit: Circuit,
+    guess: Guess | PeriodicOrbit | None = None,
+    *,
+    transient_s: float = 30.0,
+    t_inputs_s: float | None = None,
+    valve: str | None = None,
+    settings: CompiledSettings = SHOOTING_SETTINGS,
+    max_iter: int = 12,
+) -> PeriodicOrbit:
     """The periodic orbit of ``circuit`` with its inputs frozen at ``t_inputs_s`` (default: the
     end of the transient): from ``guess`` (a Guess, or a PeriodicOrbit of a nearby circuit of the
     same structure) or, without one, from a transient of ``transient_s`` s (``valve`` picks
@@ -178,25 +202,51 @@ def periodic_orbit(circuit: Circuit, guess: Guess | PeriodicOrbit | None = None,
     sec = guess.section
     res = newton(problem, guess.y0, guess.period_s, sec, max_iter=max_iter)
     if not res.converged:
-        return _done(PeriodicOrbit("not-converged", res.message, res.period_s, sec, residual=res.residual,
-                                   newton_iterations=res.iterations, condition=res.condition,
-                                   transient_period_s=transient_period), problem, t_wall)
+        return _done(
+            PeriodicOrbit(
+                "not-converged",
+                res.message,
+                res.period_s,
+                sec,
+                residual=res.residual,
+                newton_iterations=res.iterations,
+                condition=res.condition,
+                transient_period_s=transient_period,
+            ),
+            problem,
+            t_wall,
+        )
     try:
         fl = floquet(problem, res.y0, res.period_s)
         t, y = problem.run(res.y0, res.period_s)
     except ShootingError as exc:
         return _done(PeriodicOrbit("failed", f"after Newton converged: {exc}", res.period_s, sec), problem, t_wall)
-    timing = cycle_timing(t, y, problem.state_names, problem.valve_names, problem.switch_index,
-                          problem.x_open_mm, sec.valve)
-    orbit = PeriodicOrbit("ok", res.message, float(res.period_s), sec,
-                          {n: float(v) for n, v in zip(problem.state_names, res.y0)}, fl.multipliers,
-                          fl.trivial, fl.error, fl.rel_step, fl.stable, res.residual, res.iterations, res.condition,
-                          timing,
-                          transient_period, y0=np.array(res.y0))
+    timing = cycle_timing(
+        t, y, problem.state_names, problem.valve_names, problem.switch_index, problem.x_open_mm, sec.valve
+    )
+    orbit = PeriodicOrbit(
+        "ok",
+        res.message,
+        float(res.period_s),
+        sec,
+        {n: float(v) for n, v in zip(problem.state_names, res.y0)},
+        fl.multipliers,
+        fl.trivial,
+        fl.error,
+        fl.rel_step,
+        fl.stable,
+        res.residual,
+        res.iterations,
+        res.condition,
+        timing,
+        transient_period,
+        y0=np.array(res.y0),
+    )
     return _done(orbit, problem, t_wall)
 
 
 def _done(orbit: PeriodicOrbit, problem: ShootingProblem, t_wall: float) -> PeriodicOrbit:
     """``orbit`` with the kernel work and the wall time filled in."""
     from dataclasses import replace
+
     return replace(orbit, kernel_runs=problem.runs, kernel_steps=problem.steps, wall_s=time.perf_counter() - t_wall)

@@ -40,9 +40,17 @@ from analog.model.vocabulary import canonical, value_of, with_values
 from analog.analysis.bifurcation import cycle_fold, stable_cycle_exists
 from analog.analysis.design import psi_cusp
 from analog.analysis.equilibria import equilibria
-from analog.analysis.global_sensitivity import (CONF_LEVEL, MORRIS_LEVELS, MorrisIndices, SobolIndices,
-                                                check_base_samples, morris_indices, morris_points, sobol_indices,
-                                                sobol_points)
+from analog.analysis.global_sensitivity import (
+    CONF_LEVEL,
+    MORRIS_LEVELS,
+    MorrisIndices,
+    SobolIndices,
+    check_base_samples,
+    morris_indices,
+    morris_points,
+    sobol_indices,
+    sobol_points,
+)
 from analog.analysis.inflow import stable_cycle
 from analog.analysis.sensitivity_points import OUTPUT_POINTS
 from analog.analysis.stability import regulation_damping
@@ -50,6 +58,8 @@ from analog.analysis.trajectory import FlowSettings
 
 #: corners of the box are sampled up to this many parameters (2^7 = 128 evaluations)
 MAX_CORNER_DIM = 7
+
+
 def parameter_field(name: str) -> str:
     """The canonical name of a parameter (``model.vocabulary``, the one resolver)."""
     return canonical(name)
@@ -57,10 +67,11 @@ def parameter_field(name: str) -> str:
 
 # --- the outputs ---------------------------------------------------------------------------
 
+
 def _b_min(system: ValveSystem, settings: FlowSettings, hint: float | None) -> float:
     try:
         b = regulation_damping(system).b_min
-    except ParameterError:   # no open equilibrium at this Q_in
+    except ParameterError:  # no open equilibrium at this Q_in
         return math.nan
     return b if math.isfinite(b) else math.nan
 
@@ -76,9 +87,9 @@ def cusp_of(valve: ValveParams, refit=None) -> float:
     low = valve.with_overrides(psi_per_mm=PSI_FLOOR)
     if folds(refit(low) if refit else low).coexistence:
         return 0.0
-    try:   # tight: the derivatives difference values a few per cent apart
+    try:  # tight: the derivatives difference values a few per cent apart
         return psi_cusp(valve, refit, lo=PSI_FLOOR, hi=100.0, rel_tol=1e-9)
-    except ValueError:   # no coexistence even at 100 /mm
+    except ValueError:  # no coexistence even at 100 /mm
         return math.nan
 
 
@@ -89,6 +100,7 @@ def _psi_cusp(system: ValveSystem, settings: FlowSettings, hint: float | None) -
 @functools.lru_cache(maxsize=1)
 def _example_refit():
     from analog.analysis.fitting import EXAMPLE_CSV, load_csv, refit_for
+
     return refit_for(load_csv(EXAMPLE_CSV))
 
 
@@ -100,6 +112,7 @@ def _fold(attr: str):
     def compute(system: ValveSystem, settings: FlowSettings, hint: float | None) -> float:
         v = getattr(folds(system.valve), attr)
         return math.nan if v is None else float(v)
+
     return compute
 
 
@@ -112,11 +125,13 @@ def _period(system: ValveSystem, settings: FlowSettings, hint: float | None) -> 
     return math.nan if c is None else float(c.period_s)
 
 
-def lpc_damping(system: ValveSystem, settings: FlowSettings = FlowSettings(), guess: float | None = None,
-                rel_tol: float = 1e-5) -> float:
+def lpc_damping(
+    system: ValveSystem, settings: FlowSettings = FlowSettings(), guess: float | None = None, rel_tol: float = 1e-5
+) -> float:
     """The damping b (N s/mm) above which the stable cycle is gone (the fold of limit cycles of
     Fig. 14): ``bifurcation.cycle_fold`` on a bracket around ``guess`` (x/ 1.2, widened), or
     from a scan of b = 1..1e5 without one; NaN when no such b is found."""
+
     def exists(b: float) -> bool:
         return stable_cycle_exists(with_values(system, {"damping": b}), settings)
 
@@ -167,35 +182,107 @@ class Output:
     paper_says: str = ""
 
 
-_EQ19 = frozenset({"damping", "c0", "q_in_slpm"})   # the curve of Eq. 19 has no b, C0 or Q_in
-OUTPUTS: dict[str, Output] = {o.name: o for o in (
-    Output("b_min", "b_min", "N s/mm", "minimum stabilising damping of the regulation equilibrium (Eq. 35)",
-           _b_min, OUTPUT_POINTS["b_min"], frozenset({"damping"}),
-           paper=1230.0, paper_says="1230 N s/mm at psi = 10, Q_in = 15 (Sec. 4.3)"),
-    Output("psi_cusp", "psi_cusp", "1/mm", "psi below which regulation and fully open cannot coexist (Sec. 4.2; "
-           "0 where they coexist at every psi), c_i and s_inf kept", _psi_cusp, OUTPUT_POINTS["psi_cusp"],
-           _EQ19 | {"psi_per_mm"},
-           paper=0.22, paper_says="psi_cusp ~ 0.22 /mm (Sec. 4.2, c_i and s_inf refitted per psi)"),
-    Output("psi_cusp_refit", "psi_cusp", "1/mm", "psi_cusp with c_i and s_inf refitted at each psi to the "
-           "example open-state data (the Fig. 3 power law), as the paper refits to its measurements",
-           _psi_cusp_refit, OUTPUT_POINTS["psi_cusp_refit"], _EQ19 | {"psi_per_mm", "c_i", "s_inf"},
-           paper=0.22, paper_says="psi_cusp ~ 0.22 /mm (Sec. 4.2, c_i and s_inf refitted per psi)"),
-    Output("q_plus", "Q+_fold", "SLPM", "local maximum of Q_eq(x), end of regulation (Eq. 19)",
-           _fold("q_plus_slpm"), OUTPUT_POINTS["q_plus"], _EQ19),
-    Output("q_minus", "Q-_fold", "SLPM", "local minimum of Q_eq(x), start of the fully open state (Eq. 19)",
-           _fold("q_minus_slpm"), OUTPUT_POINTS["q_minus"], _EQ19,
-           paper_says="the fully open state starts around Q_in ~ 18 SLPM (Sec. 4.1, initial model)"),
-    Output("q_reg_minus", "Q-_reg", "SLPM", "lowest inflow with an open equilibrium (Eq. 38)",
-           _fold("q_reg_minus_slpm"), OUTPUT_POINTS["q_reg_minus"], _EQ19),
-    Output("lpc", "b_LPC", "N s/mm", "damping at the fold of limit cycles (Fig. 14)", _lpc,
-           OUTPUT_POINTS["lpc"], frozenset({"damping"}), costly=True,
-           paper=220.0, paper_says="b ~ 220 N s/mm at Q_in = 15 (Sec. 5.2)"),
-    Output("period", "T", "s", "period of the stable limit cycle (oscillation mode)", _period,
-           OUTPUT_POINTS["period"], frozenset(), costly=True),
-    Output("dp_regulation", "dp_reg", "kPa", "pressure of the regulation equilibrium (Eq. 19)", _dp_regulation,
-           OUTPUT_POINTS["dp_regulation"], frozenset({"damping", "c0"}),
-           paper_says="regulation from ~25 kPa at low flow to ~40 kPa at high flow (Sec. 4)"),
-)}
+_EQ19 = frozenset({"damping", "c0", "q_in_slpm"})  # the curve of Eq. 19 has no b, C0 or Q_in
+OUTPUTS: dict[str, Output] = {
+    o.name: o
+    for o in (
+        Output(
+            "b_min",
+            "b_min",
+            "N s/mm",
+            "minimum stabilising damping of the regulation equilibrium (Eq. 35)",
+            _b_min,
+            OUTPUT_POINTS["b_min"],
+            frozenset({"damping"}),
+            paper=1230.0,
+            paper_says="1230 N s/mm at psi = 10, Q_in = 15 (Sec. 4.3)",
+        ),
+        Output(
+            "psi_cusp",
+            "psi_cusp",
+            "1/mm",
+            "psi below which regulation and fully open cannot coexist (Sec. 4.2; "
+            "0 where they coexist at every psi), c_i and s_inf kept",
+            _psi_cusp,
+            OUTPUT_POINTS["psi_cusp"],
+            _EQ19 | {"psi_per_mm"},
+            paper=0.22,
+            paper_says="psi_cusp ~ 0.22 /mm (Sec. 4.2, c_i and s_inf refitted per psi)",
+        ),
+        Output(
+            "psi_cusp_refit",
+            "psi_cusp",
+            "1/mm",
+            "psi_cusp with c_i and s_inf refitted at each psi to the "
+            "example open-state data (the Fig. 3 power law), as the paper refits to its measurements",
+            _psi_cusp_refit,
+            OUTPUT_POINTS["psi_cusp_refit"],
+            _EQ19 | {"psi_per_mm", "c_i", "s_inf"},
+            paper=0.22,
+            paper_says="psi_cusp ~ 0.22 /mm (Sec. 4.2, c_i and s_inf refitted per psi)",
+        ),
+        Output(
+            "q_plus",
+            "Q+_fold",
+            "SLPM",
+            "local maximum of Q_eq(x), end of regulation (Eq. 19)",
+            _fold("q_plus_slpm"),
+            OUTPUT_POINTS["q_plus"],
+            _EQ19,
+        ),
+        Output(
+            "q_minus",
+            "Q-_fold",
+            "SLPM",
+            "local minimum of Q_eq(x), start of the fully open state (Eq. 19)",
+            _fold("q_minus_slpm"),
+            OUTPUT_POINTS["q_minus"],
+            _EQ19,
+            paper_says="the fully open state starts around Q_in ~ 18 SLPM (Sec. 4.1, initial model)",
+        ),
+        Output(
+            "q_reg_minus",
+            "Q-_reg",
+            "SLPM",
+            "lowest inflow with an open equilibrium (Eq. 38)",
+            _fold("q_reg_minus_slpm"),
+            OUTPUT_POINTS["q_reg_minus"],
+            _EQ19,
+        ),
+        Output(
+            "lpc",
+            "b_LPC",
+            "N s/mm",
+            "damping at the fold of limit cycles (Fig. 14)",
+            _lpc,
+            OUTPUT_POINTS["lpc"],
+            frozenset({"damping"}),
+            costly=True,
+            paper=220.0,
+            paper_says="b ~ 220 N s/mm at Q_in = 15 (Sec. 5.2)",
+        ),
+        Output(
+            "period",
+            "T",
+            "s",
+            "period of the stable limit cycle (oscillation mode)",
+            _period,
+            OUTPUT_POINTS["period"],
+            frozenset(),
+            costly=True,
+        ),
+        Output(
+            "dp_regulation",
+            "dp_reg",
+            "kPa",
+            "pressure of the regulation equilibrium (Eq. 19)",
+            _dp_regulation,
+            OUTPUT_POINTS["dp_regulation"],
+            frozenset({"damping", "c0"}),
+            paper_says="regulation from ~25 kPa at low flow to ~40 kPa at high flow (Sec. 4)",
+        ),
+    )
+}
 
 
 def output_named(name: str) -> Output:
@@ -207,6 +294,7 @@ def output_named(name: str) -> Output:
 
 
 # --- parameter ranges ----------------------------------------------------------------------
+
 
 @dataclass(frozen=True)
 class ParamRange:
@@ -248,8 +336,9 @@ def default_names(model: str, output: Output) -> list[str]:
     return [k for k in TABLES[model] if k != "A_v" and k not in output.ignores]
 
 
-def make_ranges(system: ValveSystem, model: str, specs: list[tuple[str, float | None,
-                                                                   float | None]]) -> list[ParamRange]:
+def make_ranges(
+    system: ValveSystem, model: str, specs: list[tuple[str, float | None, float | None]]
+) -> list[ParamRange]:
     """ParamRanges for ``specs`` ((field, lo, hi), lo/hi None for the rounding interval of the
     printed constant, ``model.printed``); each end is checked to be a valid parameter value."""
     out, seen = [], set()
@@ -261,8 +350,9 @@ def make_ranges(system: ValveSystem, model: str, specs: list[tuple[str, float | 
         if lo is None:
             lo, hi, source = printed_interval(model, key, nominal)
             if hi <= lo:
-                raise ParameterError(f"param {key}: its value {nominal:g} has no printed digits to round "
-                                     f"(give a range, {key}=LO:HI)")
+                raise ParameterError(
+                    f"param {key}: its value {nominal:g} has no printed digits to round (give a range, {key}=LO:HI)"
+                )
         else:
             source = "given"
         for end in (lo, hi):
@@ -277,6 +367,7 @@ def make_ranges(system: ValveSystem, model: str, specs: list[tuple[str, float | 
 
 
 # --- the analysis --------------------------------------------------------------------------
+
 
 @dataclass(frozen=True, kw_only=True)
 class ParamEffect:
@@ -358,23 +449,33 @@ class Sensitivity:
         return d
 
 
-METHOD = ("range: min/max of the output at the nominal point, both ends of each interval (one at a time), "
-          "{corners} and the points of the global indices; derivatives: central differences at "
-          "steps h and h/2 (h = half-width) with Richardson extrapolation, error |D(h/2) - D(h)|/3; "
-          "dominance: the one-at-a-time span as a share of the range; global indices (SALib, each parameter "
-          "uniform and independent over its interval): {global_}")
-GLOBAL = ("Sobol' first-order S1 and total ST on Saltelli's sampling, base N = {n} ({saltelli} points, scrambled "
-          "Sobol' sequence, seed {seed}), {conf:g} % bootstrap intervals; Morris mu*, sigma from {n} trajectories "
-          "on {levels} levels ({morris} points, seed {seed})")
+METHOD = (
+    "range: min/max of the output at the nominal point, both ends of each interval (one at a time), "
+    "{corners} and the points of the global indices; derivatives: central differences at "
+    "steps h and h/2 (h = half-width) with Richardson extrapolation, error |D(h/2) - D(h)|/3; "
+    "dominance: the one-at-a-time span as a share of the range; global indices (SALib, each parameter "
+    "uniform and independent over its interval): {global_}"
+)
+GLOBAL = (
+    "Sobol' first-order S1 and total ST on Saltelli's sampling, base N = {n} ({saltelli} points, scrambled "
+    "Sobol' sequence, seed {seed}), {conf:g} % bootstrap intervals; Morris mu*, sigma from {n} trajectories "
+    "on {levels} levels ({morris} points, seed {seed})"
+)
 
 
 def _key(point: dict[str, float]) -> tuple:
     return tuple(sorted((k, float(f"{v:.12g}")) for k, v in point.items()))
 
 
-def sensitivity(system: ValveSystem, output: str | Output, ranges: list[ParamRange], samples: int = 16,
-                seed: int = 0, settings: FlowSettings = FlowSettings(),
-                progress: Callable[[int, int], None] | None = None) -> Sensitivity:
+def sensitivity(
+    system: ValveSystem,
+    output: str | Output,
+    ranges: list[ParamRange],
+    samples: int = 16,
+    seed: int = 0,
+    settings: FlowSettings = FlowSettings(),
+    progress: Callable[[int, int], None] | None = None,
+) -> Sensitivity:
     """The sensitivity of ``output`` at ``system`` over the box ``ranges`` (module docstring),
     with ``samples`` the base N of the global indices (0 or a power of 2 >= 4; 0: none) and
     ``seed`` their seed (>= 0). ``progress(done, total)`` is called after each evaluation.
@@ -389,8 +490,9 @@ def sensitivity(system: ValveSystem, output: str | Output, ranges: list[ParamRan
     names = [r.name for r in ranges]
     nominal = {r.name: r.nominal for r in ranges}
     d = len(ranges)
-    corners = [dict(zip(names, c)) for c in itertools.product(*[(r.lo, r.hi) for r in ranges])] \
-        if d <= MAX_CORNER_DIM else []
+    corners = (
+        [dict(zip(names, c)) for c in itertools.product(*[(r.lo, r.hi) for r in ranges])] if d <= MAX_CORNER_DIM else []
+    )
     bounds = [(r.name, r.lo, r.hi) for r in ranges]
     x_sobol = sobol_points(bounds, samples, seed) if samples else np.empty((0, d))
     x_morris = morris_points(bounds, samples, seed) if samples else np.empty((0, d))
@@ -399,10 +501,20 @@ def sensitivity(system: ValveSystem, output: str | Output, ranges: list[ParamRan
     oat = {}
     for r in ranges:
         oat[r.name] = [dict(nominal, **{r.name: r.lo}), dict(nominal, **{r.name: r.hi})]
-    steps = {r.name: [dict(nominal, **{r.name: r.nominal + s * h})
-                      for h in (r.half_width, 0.5 * r.half_width) for s in (1, -1)] for r in ranges}
-    plan = [nominal] + [p for ps in oat.values() for p in ps] + [p for ps in steps.values() for p in ps] \
-        + corners + saltelli + morris
+    steps = {
+        r.name: [
+            dict(nominal, **{r.name: r.nominal + s * h}) for h in (r.half_width, 0.5 * r.half_width) for s in (1, -1)
+        ]
+        for r in ranges
+    }
+    plan = (
+        [nominal]
+        + [p for ps in oat.values() for p in ps]
+        + [p for ps in steps.values() for p in ps]
+        + corners
+        + saltelli
+        + morris
+    )
     total = len({_key(p) for p in plan})
     cache: dict[tuple, float] = {}
     hint: list[float | None] = [None]
@@ -412,7 +524,7 @@ def sensitivity(system: ValveSystem, output: str | Output, ranges: list[ParamRan
         if k not in cache:
             try:
                 cache[k] = float(out.compute(with_values(system, point), settings, hint[0]))
-            except ParameterError:   # a derivative step beyond a parameter's valid values
+            except ParameterError:  # a derivative step beyond a parameter's valid values
                 cache[k] = math.nan
             if progress is not None:
                 progress(len(cache), total)
@@ -442,7 +554,7 @@ def sensitivity(system: ValveSystem, output: str | Output, ranges: list[ParamRan
     ys = np.array([v for _, v in good])
     i_min, i_max = int(np.argmin(ys)), int(np.argmax(ys))
     y_range = float(ys[i_max] - ys[i_min])
-    y_sobol = np.array([v for _, v in sampled[len(corners):]])
+    y_sobol = np.array([v for _, v in sampled[len(corners) :]])
     si, mi, note = _global_indices(bounds, samples, seed, x_sobol, y_sobol, x_morris, np.array(y_morris))
     effects = []
     for i, (r, ylo, yhi, deriv, err) in enumerate(effects_raw):
@@ -452,31 +564,72 @@ def sensitivity(system: ValveSystem, output: str | Output, ranges: list[ParamRan
         if mi is not None:
             glob.update(mu_star=mi.mu_star[i], mu_star_conf=mi.mu_star_conf[i], sigma=mi.sigma[i])
         span = abs(yhi - ylo) if math.isfinite(ylo) and math.isfinite(yhi) else math.nan
-        effects.append(ParamEffect(
-            name=r.name, nominal=r.nominal, lo=r.lo, hi=r.hi, source=r.source, y_lo=ylo, y_hi=yhi, span=span,
-            share_of_range=span / y_range if y_range > 0 else math.nan, derivative=deriv, derivative_error=err,
-            elasticity=deriv * r.nominal / y0 if r.nominal != 0 and y0 != 0 else math.nan,
-            change_per_half_width=deriv * r.half_width, **glob))
+        effects.append(
+            ParamEffect(
+                name=r.name,
+                nominal=r.nominal,
+                lo=r.lo,
+                hi=r.hi,
+                source=r.source,
+                y_lo=ylo,
+                y_hi=yhi,
+                span=span,
+                share_of_range=span / y_range if y_range > 0 else math.nan,
+                derivative=deriv,
+                derivative_error=err,
+                elasticity=deriv * r.nominal / y0 if r.nominal != 0 and y0 != 0 else math.nan,
+                change_per_half_width=deriv * r.half_width,
+                **glob,
+            )
+        )
     spans = [e.span if math.isfinite(e.span) else -1.0 for e in effects]
     dominant = effects[int(np.argmax(spans))].name
     n_failed = sum(1 for v in cache.values() if not math.isfinite(v))
-    corners_text = f"the {len(corners)} corners of the box" if corners else \
-        f"no corners (d = {d} > {MAX_CORNER_DIM})"
-    global_text = GLOBAL.format(n=samples, saltelli=len(saltelli), morris=len(morris), seed=seed,
-                                conf=100 * CONF_LEVEL, levels=MORRIS_LEVELS) if samples else "none (base N = 0)"
-    return Sensitivity(output=out.name, symbol=out.symbol, unit=out.unit, nominal_value=y0,
-                       minimum=float(ys[i_min]), maximum=float(ys[i_max]), at_minimum=good[i_min][0],
-                       at_maximum=good[i_max][0], effects=tuple(effects), dominant=dominant,
-                       dominant_total=None if si is None else names[int(np.argmax(si.st))],
-                       dominant_morris=None if mi is None else names[int(np.argmax(mi.mu_star))],
-                       n_corners=len(corners), n_base=samples, n_saltelli=len(saltelli), n_morris=len(morris),
-                       conf_level=CONF_LEVEL, global_note=note, n_evaluations=len(cache), n_failed=n_failed,
-                       samples=tuple(sampled), method=METHOD.format(corners=corners_text, global_=global_text),
-                       paper=out.paper, paper_says=out.paper_says, seconds=time.perf_counter() - t0)
+    corners_text = f"the {len(corners)} corners of the box" if corners else f"no corners (d = {d} > {MAX_CORNER_DIM})"
+    global_text = (
+        GLOBAL.format(
+            n=samples,
+            saltelli=len(saltelli),
+            morris=len(morris),
+            seed=seed,
+            conf=100 * CONF_LEVEL,
+            levels=MORRIS_LEVELS,
+        )
+        if samples
+        else "none (base N = 0)"
+    )
+    return Sensitivity(
+        output=out.name,
+        symbol=out.symbol,
+        unit=out.unit,
+        nominal_value=y0,
+        minimum=float(ys[i_min]),
+        maximum=float(ys[i_max]),
+        at_minimum=good[i_min][0],
+        at_maximum=good[i_max][0],
+        effects=tuple(effects),
+        dominant=dominant,
+        dominant_total=None if si is None else names[int(np.argmax(si.st))],
+        dominant_morris=None if mi is None else names[int(np.argmax(mi.mu_star))],
+        n_corners=len(corners),
+        n_base=samples,
+        n_saltelli=len(saltelli),
+        n_morris=len(morris),
+        conf_level=CONF_LEVEL,
+        global_note=note,
+        n_evaluations=len(cache),
+        n_failed=n_failed,
+        samples=tuple(sampled),
+        method=METHOD.format(corners=corners_text, global_=global_text),
+        paper=out.paper,
+        paper_says=out.paper_says,
+        seconds=time.perf_counter() - t0,
+    )
 
 
-def _global_indices(bounds, n: int, seed: int, x_sobol: np.ndarray, y_sobol: np.ndarray, x_morris: np.ndarray,
-                    y_morris: np.ndarray) -> tuple[SobolIndices | None, MorrisIndices | None, str]:
+def _global_indices(
+    bounds, n: int, seed: int, x_sobol: np.ndarray, y_sobol: np.ndarray, x_morris: np.ndarray, y_morris: np.ndarray
+) -> tuple[SobolIndices | None, MorrisIndices | None, str]:
     """The Sobol' and Morris indices from the values at their points, each None (with the
     reason, for the output) where a point gave no value or the output does not vary: SALib's
     estimators take neither a gap nor a constant."""

@@ -77,6 +77,7 @@ class ShootingProblem:
 
     def __init__(self, circuit: Circuit, t_inputs_s: float = 0.0, settings: CompiledSettings = SHOOTING_SETTINGS):
         from analog.backends.compiled.backend import prepare
+
         if not circuit.valves:
             raise ParameterError("cycle: the circuit has no valve (a periodic orbit here is a valve's oscillation)")
         p = prepare(circuit)
@@ -93,7 +94,7 @@ class ShootingProblem:
         self.x_open_mm = [float(x) for x in p.sw_xo]
         self.y_start = np.asarray(p.ode.y0, float)
         self.n = len(self.state_names)
-        self.steps = 0   # kernel steps (accepted + rejected) of every run so far
+        self.steps = 0  # kernel steps (accepted + rejected) of every run so far
         self.runs = 0
 
     def constants_of(self, circuit: Circuit) -> np.ndarray:
@@ -102,6 +103,7 @@ class ShootingProblem:
         method's ``k`` takes. ParameterError if the structure or a valve's x_open differs (x_open
         is part of the problem, not of k)."""
         from analog.backends.ode.assemble import assemble
+
         ode = assemble(circuit)
         if ode.structure_key() != self.prepared.ode.structure_key():
             raise ParameterError("constants_of: the circuit's structure differs from the problem's")
@@ -123,12 +125,14 @@ class ShootingProblem:
             raise ParameterError(f"section level {level_mm} mm: must lie above {valve}'s x_open {self.x_open_mm[j]} mm")
         return Section(valve, self.switch_index[j], float(level_mm), self.x_open_mm[j])
 
-    def run(self, y0: np.ndarray, duration_s: float, k: np.ndarray | None = None,
-            settings: CompiledSettings | None = None):
+    def run(
+        self, y0: np.ndarray, duration_s: float, k: np.ndarray | None = None, settings: CompiledSettings | None = None
+    ):
         """The kernel from y0 (branches from y0) for ``duration_s`` s: (t s, y states x points).
         ShootingError if the run stops early."""
         from analog.backends.compiled.backend import interruptible, run_kernel
         from analog.backends.compiled.records import KernelStatus
+
         y0 = np.ascontiguousarray(y0, float)
         p = dataclasses.replace(self.prepared, code0=self.branch_code(y0))
         s = settings or self.settings
@@ -136,8 +140,9 @@ class ShootingProblem:
         self.steps += run.stats.attempts
         self.runs += 1
         if run.status != KernelStatus.OK:
-            raise ShootingError(f"the kernel stopped at t = {run.t_end:.6g} s of {duration_s:.6g} s: "
-                                f"{run.status.message}")
+            raise ShootingError(
+                f"the kernel stopped at t = {run.t_end:.6g} s of {duration_s:.6g} s: {run.status.message}"
+            )
         t, y = run.t, run.y
         return t, y
 
@@ -158,8 +163,9 @@ class ShootingProblem:
         """The finite-difference scale of each state: |y|, at least 1 (kPa or mm)."""
         return np.maximum(np.abs(y), 1.0)
 
-    def monodromy(self, y0: np.ndarray, period_s: float, k: np.ndarray | None = None,
-                  rel_step: float = FD_REL_STEP) -> np.ndarray:
+    def monodromy(
+        self, y0: np.ndarray, period_s: float, k: np.ndarray | None = None, rel_step: float = FD_REL_STEP
+    ) -> np.ndarray:
         """M = dy(T)/dy0 by central differences (2 n runs, step ``rel_step`` of each state's scale)."""
         h = rel_step * self.scale(y0)
         cols = []
@@ -174,8 +180,15 @@ class ShootingProblem:
         """G(y0, T): n + 1 values, [y(T; y0) - y0 (kPa, mm); y0[section] - level (mm)]."""
         return np.append(self.end_state(y0, period_s, k) - y0, y0[section.index] - section.level_mm)
 
-    def residual_jacobian(self, y0: np.ndarray, period_s: float, section: Section, k: np.ndarray | None = None,
-                          rel_step: float = FD_REL_STEP, central: bool = False):
+    def residual_jacobian(
+        self,
+        y0: np.ndarray,
+        period_s: float,
+        section: Section,
+        k: np.ndarray | None = None,
+        rel_step: float = FD_REL_STEP,
+        central: bool = False,
+    ):
         """(G, J) in one call: G as ``residual``; J the (n+1) x (n+1) Jacobian in (y0, T),
         [[M - I, f(y(T))], [e_i, 0]], M by forward differences (n + 1 runs) or, with
         ``central``, central ones (2 n + 1 runs)."""
@@ -191,8 +204,8 @@ class ShootingProblem:
                 e[i] = h[i]
                 m[:, i] = (self.end_state(y0 + e, period_s, k) - yT) / h[i]
         jac = np.zeros((self.n + 1, self.n + 1))
-        jac[:self.n, :self.n] = m - np.eye(self.n)
-        jac[:self.n, self.n] = self.field(yT, k)
+        jac[: self.n, : self.n] = m - np.eye(self.n)
+        jac[: self.n, self.n] = self.field(yT, k)
         jac[self.n, section.index] = 1.0
         g = np.append(yT - y0, y0[section.index] - section.level_mm)
         return g, jac
@@ -218,12 +231,19 @@ class Newton:
 NEWTON_TOL = 1e-9
 
 
-def newton(problem: ShootingProblem, y0: np.ndarray, period_s: float, section: Section,
-           k: np.ndarray | None = None, max_iter: int = 12, tol: float = NEWTON_TOL) -> Newton:
+def newton(
+    problem: ShootingProblem,
+    y0: np.ndarray,
+    period_s: float,
+    section: Section,
+    k: np.ndarray | None = None,
+    max_iter: int = 12,
+    tol: float = NEWTON_TOL,
+) -> Newton:
     """Newton on the shooting residual from (y0, T); the step is halved while it does not
     reduce |G| (up to 6 times). Never raises for a failed run: it ends the iteration."""
     y, T = np.array(y0, float), float(period_s)
-    y[section.index] = section.level_mm   # start on the section
+    y[section.index] = section.level_mm  # start on the section
     cond, g_norm = 0.0, np.inf
     for it in range(1, max_iter + 1):
         try:
@@ -249,14 +269,16 @@ def newton(problem: ShootingProblem, y0: np.ndarray, period_s: float, section: S
                     break
             lam *= 0.5
         else:
-            return Newton(False, "Newton: no step along the Newton direction reduces the residual", y, T, g_norm,
-                          it, cond)
+            return Newton(
+                False, "Newton: no step along the Newton direction reduces the residual", y, T, g_norm, it, cond
+            )
         y, T = y_new, T_new
         g_norm = g_new
         if np.max(np.abs(lam * dz) / scale) < tol:
             return Newton(True, f"converged in {it} Newton steps", y, T, g_norm, it, cond)
-    return Newton(False, f"Newton: not converged in {max_iter} steps (residual {g_norm:.3g})", y, T, g_norm,
-                  max_iter, cond)
+    return Newton(
+        False, f"Newton: not converged in {max_iter} steps (residual {g_norm:.3g})", y, T, g_norm, max_iter, cond
+    )
 
 
 @dataclass(frozen=True)
@@ -286,14 +308,19 @@ def _eig_trivial(m: np.ndarray, flow: np.ndarray):
     return w, int(np.argmax(align))
 
 
-def floquet(problem: ShootingProblem, y0: np.ndarray, period_s: float, k: np.ndarray | None = None,
-            rel_step: float | None = None) -> Floquet:
+def floquet(
+    problem: ShootingProblem,
+    y0: np.ndarray,
+    period_s: float,
+    k: np.ndarray | None = None,
+    rel_step: float | None = None,
+) -> Floquet:
     """The multipliers of the cycle through y0 (on it) of period T: M by central differences
     at ``rel_step`` and at twice it (4 n runs); the error is how far the multipliers move.
     Without ``rel_step`` the steps of FD_STEPS in turn, until the error is below FD_GOOD (the
     one with the smallest error otherwise)."""
     best = None
-    for h in (FD_STEPS if rel_step is None else (rel_step,)):
+    for h in FD_STEPS if rel_step is None else (rel_step,):
         fl = _floquet_at(problem, y0, period_s, k, h)
         if best is None or fl.error < best.error:
             best = fl
@@ -311,7 +338,7 @@ def _floquet_at(problem: ShootingProblem, y0: np.ndarray, period_s: float, k, re
     w1, i1 = _eig_trivial(m1 * (1 / d)[:, None] * d[None, :], flow)
     w2 = list(np.linalg.eigvals(m2))
     error = 0.0
-    for w in w1:   # each multiplier to its nearest at twice the step
+    for w in w1:  # each multiplier to its nearest at twice the step
         j = int(np.argmin([abs(w - z) for z in w2]))
         error = max(error, abs(w - w2.pop(j)))
     rest = sorted((complex(w) for i, w in enumerate(w1) if i != i1), key=lambda z: -abs(z))

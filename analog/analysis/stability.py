@@ -61,12 +61,20 @@ class DampingReport:
     def as_dict(self) -> dict:
         """Plain dict for JSON (inf as None)."""
         e = self.equilibrium
-        return {"b_min": None if math.isinf(self.b_min) else self.b_min,
-                "x_eq_mm": e.x_mm, "dp_eq_kpa": e.dp_kpa, "q_eq_slpm": e.q_out_slpm,
-                "kind": e.kind, "branch": e.branch, "det": e.det, "trace": e.trace,
-                "eigenvalues": [[ev.real, ev.imag] for ev in e.eigenvalues],
-                "det_positive": self.det_positive, "stable_at_b": self.stable_at_b,
-                "damping": self.damping}
+        return {
+            "b_min": None if math.isinf(self.b_min) else self.b_min,
+            "x_eq_mm": e.x_mm,
+            "dp_eq_kpa": e.dp_kpa,
+            "q_eq_slpm": e.q_out_slpm,
+            "kind": e.kind,
+            "branch": e.branch,
+            "det": e.det,
+            "trace": e.trace,
+            "eigenvalues": [[ev.real, ev.imag] for ev in e.eigenvalues],
+            "det_positive": self.det_positive,
+            "stable_at_b": self.stable_at_b,
+            "damping": self.damping,
+        }
 
 
 def regulation_damping(system: ValveSystem) -> DampingReport:
@@ -75,6 +83,7 @@ def regulation_damping(system: ValveSystem) -> DampingReport:
     eqs = [e for e in equilibria(system) if e.branch != "closed"]
     if not eqs:
         from analog.model.params import ParameterError
+
         raise ParameterError(f"qin: no open equilibrium at Q_in = {system.q_in_slpm} SLPM")
     e = eqs[0]
     det_pos = e.det > 0
@@ -162,9 +171,10 @@ class RegulationBoundary:
             return math.nan
         i = int(np.flatnonzero(ok)[np.argmin(self.q_slpm[ok])])
         x_lo = self.x_mm[i]
-        if i > 0 and np.isfinite(self.b_min[i - 1]):   # Q_eq rises with x: the end lies below x[i]
-            x_lo = brentq(lambda xi: min_damping_at(self.system, xi) - damping, self.x_mm[i - 1], self.x_mm[i],
-                          xtol=1e-13)
+        if i > 0 and np.isfinite(self.b_min[i - 1]):  # Q_eq rises with x: the end lies below x[i]
+            x_lo = brentq(
+                lambda xi: min_damping_at(self.system, xi) - damping, self.x_mm[i - 1], self.x_mm[i], xtol=1e-13
+            )
         return float(equilibrium_flow(self.system.valve, x_lo))
 
 
@@ -193,8 +203,13 @@ def _nullcline_jacobian(system: ValveSystem, fns: ValveFunctions, x: np.ndarray)
     on arrays of dome positions x (mm)."""
     p = fns.spring_pressure_kpa(x)
     c0 = system.c0
-    return (p, -fns.evaluate("flow_ddp", p, x) / c0, -fns.evaluate("flow_dx", p, x) / c0,
-            fns.evaluate("dome_velocity_ddp", p, x), fns.evaluate("dome_velocity_dx", p, x))
+    return (
+        p,
+        -fns.evaluate("flow_ddp", p, x) / c0,
+        -fns.evaluate("flow_dx", p, x) / c0,
+        fns.evaluate("dome_velocity_ddp", p, x),
+        fns.evaluate("dome_velocity_dx", p, x),
+    )
 
 
 def stable_along(system: ValveSystem, x_mm) -> np.ndarray:

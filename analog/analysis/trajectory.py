@@ -128,7 +128,7 @@ def _sliding(system: ValveSystem, sign: float):
     def rhs(t, y):
         dp = y[0]
         v_c, v_o = velocity(ph.CLOSED, dp), velocity(ph.OPEN, dp)
-        alpha = v_o / (v_o - v_c)   # weight of the closed field that makes dx/dt = 0
+        alpha = v_o / (v_o - v_c)  # weight of the closed field that makes dx/dt = 0
         ddp = alpha * (q_in - flow[ph.CLOSED](dp, x_open, *a)) + (1 - alpha) * (q_in - flow[ph.OPEN](dp, x_open, *a))
         return [sign * ddp / c0]
 
@@ -147,7 +147,7 @@ def _first_graze(sol, rhs, x_open: float, direction: float) -> float | None:
             if j not in slopes:
                 slopes[j] = float(rhs(sol.t[j], sol.y[:, j])[1])
         if may_graze(g[i], g[i + 1], slopes[i], slopes[i + 1], sol.t[i + 1] - sol.t[i], direction):
-            step = sol.sol.interpolants[i]   # the step's own polynomial, also at its start
+            step = sol.sol.interpolants[i]  # the step's own polynomial, also at its start
             t_graze = grazing_time(step, sol.t[i], sol.t[i + 1], 1, x_open, direction)
             if t_graze is not None:
                 return t_graze
@@ -174,9 +174,11 @@ def _stop_events(targets, box) -> list:
     """solve_ivp events that end a leg: each target's circle (dp kPa, x mm, radius) and the
     box's walls (dp_lo, dp_hi kPa, x_lo, x_hi mm)."""
     events = []
-    for (tdp, tx, r) in targets:
+    for tdp, tx, r in targets:
+
         def near(t, yy, tdp=tdp, tx=tx, r=r):
             return (yy[0] - tdp) ** 2 + (yy[1] - tx) ** 2 - r * r
+
         near.terminal = True
         near.direction = -1.0
         events.append(near)
@@ -185,30 +187,43 @@ def _stop_events(targets, box) -> list:
 
         def escape(t, yy):
             return min(yy[0] - dp_lo, dp_hi - yy[0], yy[1] - x_lo, x_hi - yy[1])
+
         escape.terminal = True
         escape.direction = -1.0
         events.append(escape)
     return events
 
 
-def _slide_leg(w: _Walk, line: Line, x_open: float, velocity, slide_rhs, settings: FlowSettings,
-               nudge: float) -> str | None:
+def _slide_leg(
+    w: _Walk, line: Line, x_open: float, velocity, slide_rhs, settings: FlowSettings, nudge: float
+) -> str | None:
     """One leg along the band of x_open: until the dome leaves it (to the side whose field
     points away) or ``line`` is crossed. Returns why the walk stops, or None to go on."""
+
     def exit_open(t, yy):
         return velocity(ph.OPEN, yy[0])
+
     exit_open.terminal = True
 
     def exit_closed(t, yy):
         return velocity(ph.CLOSED, yy[0])
+
     exit_closed.terminal = True
 
     def on_level(t, yy):
         return yy[0] - line.level if line.coord == "dp" else 1.0
+
     on_level.terminal = True
     on_level.direction = float(line.direction)
-    sol = solve_ivp(slide_rhs, (w.t, settings.t_max_s), [w.y[0]], method="LSODA", rtol=settings.rtol,
-                    atol=settings.atol, events=[exit_open, exit_closed, on_level])
+    sol = solve_ivp(
+        slide_rhs,
+        (w.t, settings.t_max_s),
+        [w.y[0]],
+        method="LSODA",
+        rtol=settings.rtol,
+        atol=settings.atol,
+        events=[exit_open, exit_closed, on_level],
+    )
     w.add(sol.t[1:], sol.y[0, 1:], np.full(len(sol.t) - 1, x_open))
     if sol.status == -1:
         return "failed"
@@ -224,25 +239,45 @@ def _slide_leg(w: _Walk, line: Line, x_open: float, velocity, slide_rhs, setting
     return None
 
 
-def _smooth_leg(w: _Walk, line: Line, x_open: float, sign: float, fields_, velocity, stop_events: list,
-                n_targets: int, settings: FlowSettings) -> str | None:
+def _smooth_leg(
+    w: _Walk,
+    line: Line,
+    x_open: float,
+    sign: float,
+    fields_,
+    velocity,
+    stop_events: list,
+    n_targets: int,
+    settings: FlowSettings,
+) -> str | None:
     """One leg on the valve's current branch: until x_open is crossed (or grazed inside a step),
     ``line`` is crossed, or a stop event fires. Returns why the walk stops, or None to go on."""
     rhs, jac = fields_[w.branch]
 
     def crossing(t, yy):
         return yy[1] - x_open
+
     crossing.terminal = True
     crossing.direction = 1.0 if w.branch == ph.CLOSED else -1.0
 
     def on_line(t, yy):
         return line.value(yy)
+
     on_line.terminal = True
     on_line.direction = float(line.direction)
     kwargs = {"jac": jac} if settings.method in ("LSODA", "Radau", "BDF") else {}
     try:
-        sol = solve_ivp(rhs, (w.t, settings.t_max_s), w.y, method=settings.method, rtol=settings.rtol,
-                        atol=settings.atol, events=[crossing, on_line, *stop_events], dense_output=True, **kwargs)
+        sol = solve_ivp(
+            rhs,
+            (w.t, settings.t_max_s),
+            w.y,
+            method=settings.method,
+            rtol=settings.rtol,
+            atol=settings.atol,
+            events=[crossing, on_line, *stop_events],
+            dense_output=True,
+            **kwargs,
+        )
     except ValueError:
         # solve_ivp's event root finder rejects a bracket when the dense output disagrees
         # with the step's end points in sign (a grazing touch of a line within round-off).
@@ -257,8 +292,11 @@ def _smooth_leg(w: _Walk, line: Line, x_open: float, sign: float, fields_, veloc
     if t_graze is not None:
         keep = sol.t < t_graze
         y_graze = sol.sol(t_graze)
-        w.add(np.append(sol.t[keep][1:], t_graze), np.append(sol.y[0, keep][1:], y_graze[0]),
-              np.append(sol.y[1, keep][1:], x_open))
+        w.add(
+            np.append(sol.t[keep][1:], t_graze),
+            np.append(sol.y[0, keep][1:], y_graze[0]),
+            np.append(sol.y[1, keep][1:], x_open),
+        )
         w.t, w.y = float(t_graze), np.array(y_graze, float)
     else:
         w.add(sol.t[1:], sol.y[0, 1:], sol.y[1, 1:])
@@ -270,7 +308,7 @@ def _smooth_leg(w: _Walk, line: Line, x_open: float, sign: float, fields_, veloc
         other = ph.OPEN if w.branch == ph.CLOSED else ph.CLOSED
         v_other = sign * velocity(other, w.y[0])
         if (other == ph.OPEN and v_other <= 0) or (other == ph.CLOSED and v_other >= 0):
-            w.sliding = True   # the other side pushes straight back: the band of x_open
+            w.sliding = True  # the other side pushes straight back: the band of x_open
             return None
         w.branch = other
         w.zeno = w.zeno + 1 if w.t - t0 < 1e-12 * max(1.0, w.t) else 0
@@ -279,13 +317,19 @@ def _smooth_leg(w: _Walk, line: Line, x_open: float, sign: float, fields_, veloc
         w.stage += 1
         w.zeno = 0
         return None
-    return "target" if n_targets > 0 and any(len(e) for e in sol.t_events[2:2 + n_targets]) else "escaped"
+    return "target" if n_targets > 0 and any(len(e) for e in sol.t_events[2 : 2 + n_targets]) else "escaped"
 
 
-def integrate(system: ValveSystem, dp0_kpa: float, x0_mm: float, lines: list[Line],
-              backward: bool = False, targets: list[tuple[float, float, float]] = (),
-              settings: FlowSettings = FlowSettings(),
-              box: tuple[float, float, float, float] | None = None) -> Path:
+def integrate(
+    system: ValveSystem,
+    dp0_kpa: float,
+    x0_mm: float,
+    lines: list[Line],
+    backward: bool = False,
+    targets: list[tuple[float, float, float]] = (),
+    settings: FlowSettings = FlowSettings(),
+    box: tuple[float, float, float, float] | None = None,
+) -> Path:
     """Integrate from (dp0, x0) until ``lines`` have been crossed one after the other, a
     ``target`` (dp kPa, x mm, radius in scaled units) is reached, the state leaves ``box``
     (dp_lo, dp_hi kPa, x_lo, x_hi mm; backward orbits outside a stable cycle run off to

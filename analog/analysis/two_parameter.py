@@ -56,7 +56,7 @@ class TwoParameterMap:
     values: tuple[float, ...]
     values2: tuple[float, ...]
     cycle: tuple[tuple[bool, ...], ...]
-    equilibrium: tuple[tuple[str, ...], ...]   # modes of the stable equilibria ("open+regulation"), "" if none
+    equilibrium: tuple[tuple[str, ...], ...]  # modes of the stable equilibria ("open+regulation"), "" if none
     hopf: tuple[CurvePoint, ...]
     lpc: tuple[CurvePoint, ...]
     bautin: tuple[tuple[float, float], ...]
@@ -65,25 +65,45 @@ class TwoParameterMap:
 
     def method(self) -> str:
         """The resolution statement of this result."""
-        return (f"dense bracketing: {len(self.values2)} values of {self.param2}, at each a sweep of "
-                f"{len(self.values)} values of {self.param}; curve points exact to a relative {self.rel_tol:g} "
-                f"in {self.param}, resolved only at the sampled values of {self.param2}")
+        return (
+            f"dense bracketing: {len(self.values2)} values of {self.param2}, at each a sweep of "
+            f"{len(self.values)} values of {self.param}; curve points exact to a relative {self.rel_tol:g} "
+            f"in {self.param}, resolved only at the sampled values of {self.param2}"
+        )
 
     def as_dict(self) -> dict:
         """Plain dict for JSON."""
+
         def pts(curve):
-            return [{"value2": p.value2, "value": p.value, **({"l1": p.l1, "kind": p.kind} if p.kind else {})}
-                    for p in curve]
-        return {"param": self.param, "param2": self.param2, "values": list(self.values),
-                "values2": list(self.values2), "method": self.method(),
-                "stable_cycle": [list(r) for r in self.cycle],
-                "stable_equilibrium": [list(r) for r in self.equilibrium],
-                "hopf": pts(self.hopf), "lpc": pts(self.lpc),
-                "bautin": [{"between": list(b)} for b in self.bautin], "notes": list(self.notes)}
+            return [
+                {"value2": p.value2, "value": p.value, **({"l1": p.l1, "kind": p.kind} if p.kind else {})}
+                for p in curve
+            ]
+
+        return {
+            "param": self.param,
+            "param2": self.param2,
+            "values": list(self.values),
+            "values2": list(self.values2),
+            "method": self.method(),
+            "stable_cycle": [list(r) for r in self.cycle],
+            "stable_equilibrium": [list(r) for r in self.equilibrium],
+            "hopf": pts(self.hopf),
+            "lpc": pts(self.lpc),
+            "bautin": [{"between": list(b)} for b in self.bautin],
+            "notes": list(self.notes),
+        }
 
 
-def two_parameter_map(system: ValveSystem, param: str, values, param2: str, values2,
-                      settings: FlowSettings = FlowSettings(), rel_tol: float = 1e-4) -> TwoParameterMap:
+def two_parameter_map(
+    system: ValveSystem,
+    param: str,
+    values,
+    param2: str,
+    values2,
+    settings: FlowSettings = FlowSettings(),
+    rel_tol: float = 1e-4,
+) -> TwoParameterMap:
     """The Hopf and LPC curves in (``param``, ``param2``) and the mode-existence map on the grid
     (see the module docstring). ``values``/``values2``: ascending grids of the two parameters
     (units of the parameters: damping N s/mm, Q_in SLPM, rho 1, ...)."""
@@ -112,11 +132,13 @@ def two_parameter_map(system: ValveSystem, param: str, values, param2: str, valu
                 continue
             inside = [h for h in here if v0 <= h.value <= v1]
             if inside and all(h.l1 < 0 for h in inside):
-                continue   # the stable cycle is born or dies in the supercritical Hopf point itself
-            if inside:   # subcritical: the stable cycle need not end there; bracket it anyway
-                notes.append(f"{key2} = {v2:g}: a subcritical Hopf point lies between {key} = {v0:g} and "
-                             f"{v1:g}, where the stable cycle appears or vanishes; the fold found there may be "
-                             "where it ends")
+                continue  # the stable cycle is born or dies in the supercritical Hopf point itself
+            if inside:  # subcritical: the stable cycle need not end there; bracket it anyway
+                notes.append(
+                    f"{key2} = {v2:g}: a subcritical Hopf point lies between {key} = {v0:g} and "
+                    f"{v1:g}, where the stable cycle appears or vanishes; the fold found there may be "
+                    "where it ends"
+                )
             try:
                 lpc.append(CurvePoint(v2, cycle_fold(s2, key, v0, v1, settings, rel_tol)))
             except ValueError as exc:
@@ -128,5 +150,16 @@ def two_parameter_map(system: ValveSystem, param: str, values, param2: str, valu
     for v2a, v2b in zip(values2, values2[1:]):
         if v2a in one and v2b in one and one[v2a].l1 * one[v2b].l1 < 0:
             bautin.append((v2a, v2b))
-    return TwoParameterMap(key, key2, tuple(values), tuple(values2), tuple(cycle_rows), tuple(eq_rows),
-                           tuple(hopf), tuple(lpc), tuple(bautin), rel_tol, tuple(notes))
+    return TwoParameterMap(
+        key,
+        key2,
+        tuple(values),
+        tuple(values2),
+        tuple(cycle_rows),
+        tuple(eq_rows),
+        tuple(hopf),
+        tuple(lpc),
+        tuple(bautin),
+        rel_tol,
+        tuple(notes),
+    )

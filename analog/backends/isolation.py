@@ -113,10 +113,20 @@ class Worker:
         env["PYTHONPATH"] = os.pathsep.join(p for p in (_PACKAGE_ROOT, env.get("PYTHONPATH")) if p)
         try:
             self._proc = subprocess.Popen(
-                [sys.executable, "-m", "analog.backends.isolation", str(write_fd),
-                 "preload" if self.preload else "bare"],
-                stdin=subprocess.PIPE, stdout=subprocess.DEVNULL, stderr=self._stderr,
-                pass_fds=(write_fd,), env=env, close_fds=True)
+                [
+                    sys.executable,
+                    "-m",
+                    "analog.backends.isolation",
+                    str(write_fd),
+                    "preload" if self.preload else "bare",
+                ],
+                stdin=subprocess.PIPE,
+                stdout=subprocess.DEVNULL,
+                stderr=self._stderr,
+                pass_fds=(write_fd,),
+                env=env,
+                close_fds=True,
+            )
         finally:
             os.close(write_fd)
         self._answers = read_fd
@@ -129,8 +139,10 @@ class Worker:
         except WorkerError as exc:
             tail = self._stderr_tail()
             self._kill()
-            raise WorkerCrashed(f"the worker process did not start ({type(exc).__name__})"
-                                + (f"; its last stderr lines: {tail}" if tail else "")) from None
+            raise WorkerCrashed(
+                f"the worker process did not start ({type(exc).__name__})"
+                + (f"; its last stderr lines: {tail}" if tail else "")
+            ) from None
 
     def close(self) -> None:
         """Stop the child (politely: EOF on its stdin, then SIGKILL after a second)."""
@@ -169,8 +181,9 @@ class Worker:
         self.close()
 
     # -- calls ------------------------------------------------------------------------------
-    def call(self, fn: Callable, *args: Any, timeout_s: float | None = -1.0, label: str | None = None,
-             **kwargs: Any) -> Any:
+    def call(
+        self, fn: Callable, *args: Any, timeout_s: float | None = -1.0, label: str | None = None, **kwargs: Any
+    ) -> Any:
         """Run ``fn(*args, **kwargs)`` in the worker and return its value.
 
         ``timeout_s`` (s; default the worker's own, None for no limit) bounds the wall time of
@@ -195,15 +208,17 @@ class Worker:
                 kind, value = pickle.loads(self._read(size, deadline))
             except WorkerTimeout:
                 self._kill()
-                raise WorkerTimeout(f"{what} ran past its time limit of {limit:g} s; "
-                                    "the worker process was killed") from None
+                raise WorkerTimeout(
+                    f"{what} ran past its time limit of {limit:g} s; the worker process was killed"
+                ) from None
             except (WorkerCrashed, BrokenPipeError, EOFError) as exc:
                 tail = self._stderr_tail()
                 code = self._proc.wait() if self._proc is not None else None
                 self.close()
-                raise WorkerCrashed(f"the worker process {_describe_exit(code)} while running "
-                                    f"{what}" + (f"; its last stderr lines: {tail}" if tail else "")
-                                    ) from (None if isinstance(exc, WorkerCrashed) else exc)
+                raise WorkerCrashed(
+                    f"the worker process {_describe_exit(code)} while running "
+                    f"{what}" + (f"; its last stderr lines: {tail}" if tail else "")
+                ) from (None if isinstance(exc, WorkerCrashed) else exc)
         if kind == "error":
             raise value
         return value
@@ -270,8 +285,15 @@ def close_workers() -> None:
         worker.close()
 
 
-def run_isolated(fn: Callable, *args: Any, backend: str, timeout_s: float | None = DEFAULT_TIMEOUT_S,
-                 worker: Worker | None = None, valves: dict | None = None, **kwargs: Any) -> Run:
+def run_isolated(
+    fn: Callable,
+    *args: Any,
+    backend: str,
+    timeout_s: float | None = DEFAULT_TIMEOUT_S,
+    worker: Worker | None = None,
+    valves: dict | None = None,
+    **kwargs: Any,
+) -> Run:
     """``fn(*args, **kwargs)`` (which returns a Run) in a worker process: a hang past
     ``timeout_s`` (s) or a crash of the worker comes back as a Run of ``backend`` with status
     ``timeout`` or ``crashed`` and a message. ``worker`` defaults to this process's (thread's)
@@ -303,9 +325,10 @@ def _serve(answer_fd: int, preload: bool = True) -> None:
         from analog.backends.spice.runner import NgspiceSession
         from analog.circuit.single_valve import single_valve_circuit
         from analog.model.params import PRESETS, InitialState, ValveSystem
+
         NgspiceSession.get()
         valve_library()  # renders both valve models to ngspice text (sympy, cached)
-        for valve in PRESETS.values():   # compiles the single valve's ODE of both models (cached)
+        for valve in PRESETS.values():  # compiles the single valve's ODE of both models (cached)
             ode = assemble(single_valve_circuit(ValveSystem(valve, 1.0), InitialState.closed(valve)))
             for branch in ("closed", "open"):
                 ode.functions([branch])
@@ -327,8 +350,9 @@ def _serve(answer_fd: int, preload: bool = True) -> None:
             data = pickle.dumps(outcome, protocol=pickle.HIGHEST_PROTOCOL)
             pickle.loads(data)  # an exception type that cannot be rebuilt must not reach the parent
         except Exception as exc:  # noqa: BLE001 -- an unpicklable value or exception
-            data = pickle.dumps(("error", RuntimeError(f"{type(exc).__name__}: {exc} "
-                                                       f"(the outcome was: {outcome[1]!r})")))
+            data = pickle.dumps(
+                ("error", RuntimeError(f"{type(exc).__name__}: {exc} (the outcome was: {outcome[1]!r})"))
+            )
         answers.write(_HEADER.pack(len(data)) + data)
 
 

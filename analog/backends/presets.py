@@ -56,8 +56,10 @@ class SolverPreset:
         """The settings of ``backends`` in this preset; ParameterError for a back end it has none for."""
         missing = [b for b in backends if b not in self.entries]
         if missing:
-            raise ParameterError(f"preset: {self.name!r} has no measured settings for back end(s) {missing}; "
-                                 f"it has {sorted(self.entries)}")
+            raise ParameterError(
+                f"preset: {self.name!r} has no measured settings for back end(s) {missing}; "
+                f"it has {sorted(self.entries)}"
+            )
         return self.settings
 
 
@@ -83,10 +85,16 @@ def presets() -> dict[str, SolverPreset]:
     """Preset name -> the preset, gathered from every registered back end's table (in the order
     of ``STATED_ERRORS``; a back end without presets is in none)."""
     from analog.backends import registry
-    tables = {name: registry.load(registry.backend(name).presets) for name in registry.names()
-              if registry.backend(name).presets is not None}
-    return {p: SolverPreset(p, stated, {b: t[p] for b, t in tables.items() if p in t})
-            for p, stated in STATED_ERRORS.items()}
+
+    tables = {
+        name: registry.load(registry.backend(name).presets)
+        for name in registry.names()
+        if registry.backend(name).presets is not None
+    }
+    return {
+        p: SolverPreset(p, stated, {b: t[p] for b, t in tables.items() if p in t})
+        for p, stated in STATED_ERRORS.items()
+    }
 
 
 #: What plain ``ngspice -b`` takes for an option a netlist does not set, so that a hand-written
@@ -95,8 +103,9 @@ def presets() -> dict[str, SolverPreset]:
 #: 1 uV, CHGTOL 1e-14, METHOD trapezoidal, MAXORD 2; TMAX is ngspice's own when ``.tran`` gives
 #: none (None: not written). Measured on ngspice 39: a valve deck with these written out and the
 #: same deck without ``.options`` give the same ``.meas`` results to the last digit.
-NGSPICE_DEFAULTS = SpiceSettings(reltol=1e-3, abstol=1e-12, vntol=1e-6, chgtol=1e-14, method="trap",
-                                 tmax_s=None, maxord=2)
+NGSPICE_DEFAULTS = SpiceSettings(
+    reltol=1e-3, abstol=1e-12, vntol=1e-6, chgtol=1e-14, method="trap", tmax_s=None, maxord=2
+)
 
 
 def solver_preset(name: str) -> SolverPreset:

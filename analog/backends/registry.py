@@ -161,16 +161,41 @@ def supporting(capability: str) -> tuple[str, ...]:
 
 
 BUILTIN = (
-    Backend("spice", "ngspice", "analog.backends.settings:SpiceSettings", "analog.backends.spice.retry:run_spice",
-            check="analog.backends.spice.size:check_spice_size", presets="analog.backends.presets:SPICE",
-            netlist=True, progress=True, colour="tab:blue", line="-"),
-    Backend("scipy", "scipy solve_ivp", "analog.backends.settings:ScipySettings",
-            "analog.backends.ode.backend:simulate_ode", presets="analog.backends.presets:SCIPY", progress=True,
-            assembled_ode=True, scene_keys=("method", "rtol", "atol", "max_step_s", "max_steps"),
-            colour="tab:orange", line="--"),
-    Backend("compiled", "compiled (numba)", "analog.backends.settings:CompiledSettings",
-            "analog.backends.compiled.backend:simulate_compiled", presets="analog.backends.presets:COMPILED",
-            batches=True, assembled_ode=True, colour="tab:green", line=":"),
+    Backend(
+        "spice",
+        "ngspice",
+        "analog.backends.settings:SpiceSettings",
+        "analog.backends.spice.retry:run_spice",
+        check="analog.backends.spice.size:check_spice_size",
+        presets="analog.backends.presets:SPICE",
+        netlist=True,
+        progress=True,
+        colour="tab:blue",
+        line="-",
+    ),
+    Backend(
+        "scipy",
+        "scipy solve_ivp",
+        "analog.backends.settings:ScipySettings",
+        "analog.backends.ode.backend:simulate_ode",
+        presets="analog.backends.presets:SCIPY",
+        progress=True,
+        assembled_ode=True,
+        scene_keys=("method", "rtol", "atol", "max_step_s", "max_steps"),
+        colour="tab:orange",
+        line="--",
+    ),
+    Backend(
+        "compiled",
+        "compiled (numba)",
+        "analog.backends.settings:CompiledSettings",
+        "analog.backends.compiled.backend:simulate_compiled",
+        presets="analog.backends.presets:COMPILED",
+        batches=True,
+        assembled_ode=True,
+        colour="tab:green",
+        line=":",
+    ),
 )
 for _record in BUILTIN:
     register(_record)

@@ -16,7 +16,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-if TYPE_CHECKING:   # the types only: a Run is built by the back ends, which know the circuit
+if TYPE_CHECKING:  # the types only: a Run is built by the back ends, which know the circuit
     from analog.circuit.circuit import Circuit
     from analog.model.params import ValveParams
 
@@ -120,18 +120,31 @@ class Run(_Status):
         params = None if self.circuit is None else self.circuit.element(name).valve
         if not self.ok or not len(self.t_s):
             empty = np.empty(0)
-            return ValveTrace(self.backend, empty, empty, empty, empty, self.wall_s, self.status, self.message,
-                              self.stats, params)
+            return ValveTrace(
+                self.backend, empty, empty, empty, empty, self.wall_s, self.status, self.message, self.stats, params
+            )
         inlet, outlet = self.valves[name]
         needed = [f"p({n})" for n in (inlet, outlet) if n != "atm"] + [f"x({name})", f"q({name})"]
         missing = [t for t in needed if t not in self.traces]
         if missing:
             # a run saves only what was asked (saves=...): say what the view needs, not a bare KeyError
-            raise MissingTraceError(f"valve {name!r}: the run did not save {', '.join(missing)}; add them to saves= "
-                           f"(or [outputs] save in a scene), or leave saves out to save the defaults")
+            raise MissingTraceError(
+                f"valve {name!r}: the run did not save {', '.join(missing)}; add them to saves= "
+                f"(or [outputs] save in a scene), or leave saves out to save the defaults"
+            )
         dp = self.pressure(inlet) - self.pressure(outlet)
-        return ValveTrace(self.backend, self.t_s, dp, self.traces[f"x({name})"], self.traces[f"q({name})"],
-                          self.wall_s, self.status, self.message, self.stats, params)
+        return ValveTrace(
+            self.backend,
+            self.t_s,
+            dp,
+            self.traces[f"x({name})"],
+            self.traces[f"q({name})"],
+            self.wall_s,
+            self.status,
+            self.message,
+            self.stats,
+            params,
+        )
 
     # the single valve's arrays, for a circuit with one valve
     @property
@@ -150,7 +163,15 @@ class Run(_Status):
         return self.valve().q_out_slpm
 
 
-def failed(backend: str, message: str, wall_s: float, netlist: str | None = None, *, status: str = FAILED,
-           valves: Mapping[str, tuple[str, str]] | None = None, **stats) -> Run:
+def failed(
+    backend: str,
+    message: str,
+    wall_s: float,
+    netlist: str | None = None,
+    *,
+    status: str = FAILED,
+    valves: Mapping[str, tuple[str, str]] | None = None,
+    **stats,
+) -> Run:
     """An empty Run with status ``failed`` (or ``status``) and the back end's message."""
     return Run(backend, np.empty(0), {}, wall_s, status, message, dict(stats), netlist, dict(valves or {}))

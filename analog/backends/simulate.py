@@ -23,8 +23,16 @@ from analog.circuit.single_valve import single_valve_circuit
 from analog.model.params import InitialState, ParameterError, ValveSystem, check_number
 
 
-def run_here(circuit: Circuit, duration_s: float, record: registry.Backend, settings: Any,
-             saves: Sequence[str], lean: bool, measures: Sequence[str], progress=None) -> Run:
+def run_here(
+    circuit: Circuit,
+    duration_s: float,
+    record: registry.Backend,
+    settings: Any,
+    saves: Sequence[str],
+    lean: bool,
+    measures: Sequence[str],
+    progress=None,
+) -> Run:
     """One back end (its registry ``record``) in this process with its own ``settings``: its run
     function with the options it supports (``lean``/``measures`` for a netlist back end,
     ``progress`` for one that reports it, as in ``simulate``)."""
@@ -36,9 +44,20 @@ def run_here(circuit: Circuit, duration_s: float, record: registry.Backend, sett
     return registry.load(record.run)(circuit, duration_s, settings, saves, **options)
 
 
-def simulate(circuit: Circuit, duration_s: float, backend: str, settings: Mapping[str, Any] | None = None,
-             saves: Sequence[str] | None = None, *, timeout_s: float | None = None, isolate: bool = False,
-             worker=None, lean: bool = True, measures: Sequence[str] = (), progress=None) -> Run:
+def simulate(
+    circuit: Circuit,
+    duration_s: float,
+    backend: str,
+    settings: Mapping[str, Any] | None = None,
+    saves: Sequence[str] | None = None,
+    *,
+    timeout_s: float | None = None,
+    isolate: bool = False,
+    worker=None,
+    lean: bool = True,
+    measures: Sequence[str] = (),
+    progress=None,
+) -> Run:
     """Run ``circuit`` for ``duration_s`` seconds in ``backend`` (a name of ``registry.names()``:
     ``spice``, ``scipy`` or ``compiled``).
 
@@ -70,16 +89,31 @@ def simulate(circuit: Circuit, duration_s: float, backend: str, settings: Mappin
         run = run_here(*args, progress=progress)
     else:
         from analog.backends.isolation import DEFAULT_TIMEOUT_S, run_isolated
-        run = run_isolated(run_here, *args, backend=backend, worker=worker,
-                           timeout_s=DEFAULT_TIMEOUT_S if timeout_s is None else timeout_s,
-                           valves={v.name: (v.inlet, v.outlet) for v in circuit.valves})
+
+        run = run_isolated(
+            run_here,
+            *args,
+            backend=backend,
+            worker=worker,
+            timeout_s=DEFAULT_TIMEOUT_S if timeout_s is None else timeout_s,
+            valves={v.name: (v.inlet, v.outlet) for v in circuit.valves},
+        )
     # the Run knows its circuit, so the metrics read each valve's parameters from it
     return replace(run, circuit=circuit)
 
 
-def simulate_valve(system: ValveSystem, start: InitialState, duration_s: float, backend: str,
-                   settings: Mapping[str, Any] | None = None, *, timeout_s: float | None = None,
-                   isolate: bool = False, worker=None, progress=None) -> Run:
+def simulate_valve(
+    system: ValveSystem,
+    start: InitialState,
+    duration_s: float,
+    backend: str,
+    settings: Mapping[str, Any] | None = None,
+    *,
+    timeout_s: float | None = None,
+    isolate: bool = False,
+    worker=None,
+    progress=None,
+) -> Run:
     """The paper's single valve (Eqs. 14-15) from ``start``: ``simulate`` on
     ``single_valve_circuit`` (``settings`` as there); the netlist of a netlist back end carries
     the ``.meas`` lines of ``valve_measures``, so ``ngspice -b`` on it prints Delta p max/min and
@@ -87,8 +121,18 @@ def simulate_valve(system: ValveSystem, start: InitialState, duration_s: float, 
     duration_s = check_number("duration_s", duration_s, positive=True)
     circuit = single_valve_circuit(system, start)
     measures: tuple[str, ...] = ()
-    if registry.backend(backend).netlist:   # the netlist writer loads sympy: only for the run that writes one
+    if registry.backend(backend).netlist:  # the netlist writer loads sympy: only for the run that writes one
         from analog.backends.spice.netlist import valve_measures
+
         measures = tuple(valve_measures(circuit, duration_s))
-    return simulate(circuit, duration_s, backend, settings, timeout_s=timeout_s, isolate=isolate,
-                    worker=worker, measures=measures, progress=progress)
+    return simulate(
+        circuit,
+        duration_s,
+        backend,
+        settings,
+        timeout_s=timeout_s,
+        isolate=isolate,
+        worker=worker,
+        measures=measures,
+        progress=progress,
+    )

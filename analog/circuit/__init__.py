@@ -9,11 +9,43 @@ Public API: ``Circuit``, every element kind of ``KINDS`` (``FlowSource``, ``Pres
 """
 
 from analog.circuit.circuit import Circuit
-from analog.circuit.elements import (KINDS, Actuator, Bellows, Chamber, CheckValve, Custom, FlowSource, Leak, Orifice,
-                                     Pinch, PressureSource, RoundOrifice, RoundTube, Tube, Valve)
+from analog.circuit.elements import (
+    KINDS,
+    Actuator,
+    Bellows,
+    Chamber,
+    CheckValve,
+    Custom,
+    FlowSource,
+    Leak,
+    Orifice,
+    Pinch,
+    PressureSource,
+    RoundOrifice,
+    RoundTube,
+    Tube,
+    Valve,
+)
 from analog.circuit.profiles import Profile
 from analog.circuit.single_valve import single_valve_circuit
 
-__all__ = ["Circuit", "KINDS", "Actuator", "Bellows", "Chamber", "CheckValve", "Custom", "FlowSource", "Leak",
-           "Orifice",
-           "Pinch", "PressureSource", "RoundOrifice", "RoundTube", "Tube", "Valve", "Profile", "single_valve_circuit"]
+__all__ = [
+    "Circuit",
+    "KINDS",
+    "Actuator",
+    "Bellows",
+    "Chamber",
+    "CheckValve",
+    "Custom",
+    "FlowSource",
+    "Leak",
+    "Orifice",
+    "Pinch",
+    "PressureSource",
+    "RoundOrifice",
+    "RoundTube",
+    "Tube",
+    "Valve",
+    "Profile",
+    "single_valve_circuit",
+]

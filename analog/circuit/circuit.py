@@ -25,7 +25,7 @@ from analog.circuit.elements.base import Laws
 from analog.model.checks import ATMOSPHERE, check_node
 from analog.model.params import ParameterError, check_gauge_kpa
 
-if TYPE_CHECKING:   # sympy: imported where the laws are built
+if TYPE_CHECKING:  # sympy: imported where the laws are built
     from analog.circuit.symbols import CircuitSymbols
 
 #: The title goes into the netlist's first (comment) line: one line of plain characters only.
@@ -69,19 +69,23 @@ class Circuit:
                 driven[node] = e.name
         for node in sorted(nodes - {ATMOSPHERE}):
             users = [e.name for e in self.elements if node in e.nodes()]
-            if len(users) == 1:   # a node only one element touches: almost always a misspelt name
+            if len(users) == 1:  # a node only one element touches: almost always a misspelt name
                 import difflib
+
                 near = difflib.get_close_matches(node, sorted(nodes - {node, ATMOSPHERE}), n=1)
                 hint = f"; did you mean {near[0]!r}?" if near else ""
-                raise ParameterError(f"node {node}: only {users[0]} connects to it{hint} (every node needs two "
-                                     "connections; a node of its own is usually a misspelt name)")
-        caps = {n for e in self.elements for n in e.capacitance_nodes()}   # without the laws (sympy)
+                raise ParameterError(
+                    f"node {node}: only {users[0]} connects to it{hint} (every node needs two "
+                    "connections; a node of its own is usually a misspelt name)"
+                )
+        caps = {n for e in self.elements for n in e.capacitance_nodes()}  # without the laws (sympy)
         for node in sorted(nodes - {ATMOSPHERE} - set(driven)):
             if node not in caps:
                 using = ", ".join(e.name for e in self.elements if node in e.nodes())
                 raise ParameterError(
                     f"node {node} (used by {using}) has no capacitance: add a chamber there or give "
-                    "a tube on it a volume c; the ODE has no algebraic nodes")
+                    "a tube on it a volume c; the ODE has no algebraic nodes"
+                )
 
     # ------------------------------------------------------------------ structure
     @property
@@ -117,6 +121,7 @@ class Circuit:
         """The circuit's symbols and each element's laws on them (built once per circuit; sympy is
         loaded here, not where a circuit is listed or made)."""
         from analog.circuit.symbols import CircuitSymbols
+
         s = CircuitSymbols(self.driven())
         laws = {e.name: e.laws(s) for e in self.elements}
         return s, laws
@@ -150,7 +155,7 @@ class Circuit:
         kPa/SLPM^2 orifice law)."""
         kind, _, rest = name.partition("(")
         if kind == "r":
-            pinch: Any = self.element(rest[:-1])   # only a pinch has an r() trace, and a law
+            pinch: Any = self.element(rest[:-1])  # only a pinch has an r() trace, and a law
             return "kPa/SLPM^2" if pinch.law == "orifice" else "kPa/SLPM"
         return {"p": "kPa", "x": "mm", "q": "SLPM", "v": "mL"}[kind]
 

@@ -57,8 +57,7 @@ def number_fields(element) -> list[str]:
         if isinstance(value, (int, float, Profile)) and not isinstance(value, bool):
             out.append(spec.name)
     if isinstance(element, Valve):
-        out += [f for f in sorted(_VALVE_PARAM_FIELDS) if getattr(element.valve, f) is not None
-                and f not in out]
+        out += [f for f in sorted(_VALVE_PARAM_FIELDS) if getattr(element.valve, f) is not None and f not in out]
     return out
 
 

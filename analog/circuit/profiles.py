@@ -31,11 +31,15 @@ class Profile:
         for i, pt in enumerate(self.points):
             if not isinstance(pt, (tuple, list)) or len(pt) != 2:
                 raise ParameterError(f"profile point {i}: expected [t_s, value], got {pt!r}")
-            pts.append((check_number(f"profile point {i} time", pt[0], nonneg=True),
-                        check_number(f"profile point {i} value", pt[1])))
+            pts.append(
+                (
+                    check_number(f"profile point {i} time", pt[0], nonneg=True),
+                    check_number(f"profile point {i} value", pt[1]),
+                )
+            )
         for (t0, _), (t1, _) in zip(pts, pts[1:]):
             if not t1 > t0:
-                hint = (f"; a step needs an edge, e.g. [{t0:g}, before], [{t0 + 1e-3:g}, after]" if t1 == t0 else "")
+                hint = f"; a step needs an edge, e.g. [{t0:g}, before], [{t0 + 1e-3:g}, after]" if t1 == t0 else ""
                 raise ParameterError(f"profile: times must increase strictly, got {t0} then {t1}{hint}")
         object.__setattr__(self, "points", tuple(pts))
 

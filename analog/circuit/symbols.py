@@ -49,8 +49,9 @@ class CircuitSymbols:
         if node == ATMOSPHERE:
             return sp.Integer(0)
         if node not in self._pressures:
-            self._pressures[node] = (self.profile(self._driven[node], f"{node}.p_kpa") if node in self._driven
-                                     else _symbol(f"p__{node}"))
+            self._pressures[node] = (
+                self.profile(self._driven[node], f"{node}.p_kpa") if node in self._driven else _symbol(f"p__{node}")
+            )
         return self._pressures[node]
 
     def state(self, element: str, k: int = 0) -> sp.Symbol:

@@ -29,41 +29,73 @@ def add_args(p) -> None:
     from analog.analysis.basin_axes import MAX_CELLS_PER_AXIS
     from analog.backends.settings import COMPILED_METHODS
     from analog.cli.common import assignment, unit_interval
-    p.add_argument("circuit", nargs="?", default=None,
-                   help="optional: a built-in scene, a scene .toml or a .cir netlist instead of the single valve")
-    p.add_argument("--x", required=True, metavar="VAR=LO:HI:N",
-                   help=f"the horizontal axis: dp0 (kPa) or x0 (mm) for the single valve, a state such as p(chamber) "
-                        f"or x(v1) for a CIRCUIT; N in 2..{MAX_CELLS_PER_AXIS}")
+
+    p.add_argument(
+        "circuit",
+        nargs="?",
+        default=None,
+        help="optional: a built-in scene, a scene .toml or a .cir netlist instead of the single valve",
+    )
+    p.add_argument(
+        "--x",
+        required=True,
+        metavar="VAR=LO:HI:N",
+        help=f"the horizontal axis: dp0 (kPa) or x0 (mm) for the single valve, a state such as p(chamber) "
+        f"or x(v1) for a CIRCUIT; N in 2..{MAX_CELLS_PER_AXIS}",
+    )
     p.add_argument("--y", required=True, metavar="VAR=LO:HI:N", help="the vertical axis, as --x")
     g = p.add_argument_group("single valve (without CIRCUIT)")
-    g.add_argument("--model", choices=("initial", "modified"), default="initial",
-                   help="parameter preset: Table 1 (initial) or Table 2 (modified) (default initial)")
+    g.add_argument(
+        "--model",
+        choices=("initial", "modified"),
+        default="initial",
+        help="parameter preset: Table 1 (initial) or Table 2 (modified) (default initial)",
+    )
     g.add_argument("--qin", type=nonneg, default=4.0, help="inflow Q_in, SLPM (default 4)")
     g.add_argument("--damping", type=positive, default=20.0, help="dome damping b, N s/mm (default 20)")
     g.add_argument("--rho", type=unit_interval, default=None, help="Eq. 37 minimum-opening factor, 0..1")
     g.add_argument("--c0", type=positive, default=0.06, help="chamber capacitance C0, SLPM*s/kPa (default 0.06)")
-    g.add_argument("--set", type=assignment, action="append", default=[], metavar="FIELD=VALUE",
-                   help="override any valve parameter (repeatable)")
-    g.add_argument("--no-separatrix", action="store_true",
-                   help="skip the limit cycles (analysis.cycles, about 3 s): no separatrix drawn")
+    g.add_argument(
+        "--set",
+        type=assignment,
+        action="append",
+        default=[],
+        metavar="FIELD=VALUE",
+        help="override any valve parameter (repeatable)",
+    )
+    g.add_argument(
+        "--no-separatrix",
+        action="store_true",
+        help="skip the limit cycles (analysis.cycles, about 3 s): no separatrix drawn",
+    )
     c = p.add_argument_group("circuit (with CIRCUIT only)")
-    c.add_argument("--at", type=nonneg, default=None, metavar="T",
-                   help="freeze the inputs at T s (default: the scene's end)")
+    c.add_argument(
+        "--at", type=nonneg, default=None, metavar="T", help="freeze the inputs at T s (default: the scene's end)"
+    )
     r = p.add_argument_group("integration")
-    r.add_argument("--duration", type=positive, default=None,
-                   help=f"longest run of a cell, s; a cell not settled by then is 'unsettled' (default {DURATION_S:g} "
-                        "for the single valve, the scene's duration for a CIRCUIT)")
+    r.add_argument(
+        "--duration",
+        type=positive,
+        default=None,
+        help=f"longest run of a cell, s; a cell not settled by then is 'unsettled' (default {DURATION_S:g} "
+        "for the single valve, the scene's duration for a CIRCUIT)",
+    )
     r.add_argument("--rtol", type=tolerance, default=RTOL, help=f"relative tolerance (default {RTOL:g})")
     r.add_argument("--atol", type=positive, default=ATOL, help=f"absolute tolerance, kPa and mm (default {ATOL:g})")
     r.add_argument("--max-steps", type=whole_positive, default=None, metavar="N", help="steps of one cell at most")
-    r.add_argument("--compiled-method", choices=COMPILED_METHODS, default="auto",
-                   help="integrator of every cell (auto: the one the circuit's own start needs)")
+    r.add_argument(
+        "--compiled-method",
+        choices=COMPILED_METHODS,
+        default="auto",
+        help="integrator of every cell (auto: the one the circuit's own start needs)",
+    )
     p.add_argument("--json", action="store_true", help="print the map as one JSON object")
     p.add_argument("--out", type=out_folder, default=None, help="folder for basins.json and basins.png")
 
 
 def _settings(args):
     from analog.backends.settings import CompiledSettings
+
     extra = {} if args.max_steps is None else {"max_steps": args.max_steps}
     return CompiledSettings(rtol=args.rtol, atol=args.atol, method=args.compiled_method, **extra)
 
@@ -71,21 +103,28 @@ def _settings(args):
 def compute(args):
     """(map, title) of the command's flags."""
     from analog.analysis.basins import basins, parse_axis, single_valve_basins
+
     x, y = parse_axis(args.x, "x"), parse_axis(args.y, "y")
     given = getattr(args, "given", set())
     settings = _settings(args)
     if args.circuit is None:
         refuse(given & {"at"}, "without a CIRCUIT (the single valve's inflow is constant)")
         from analog.cli.common import system_from
+
         system = system_from(args)
-        res = single_valve_basins(system, x, y, args.duration or DURATION_S, settings,
-                                  separatrix=not args.no_separatrix)
+        res = single_valve_basins(
+            system, x, y, args.duration or DURATION_S, settings, separatrix=not args.no_separatrix
+        )
         v = system.valve
-        title = (f"{args.model} model, Q_in = {system.q_in_slpm:g} SLPM, b = {v.damping:g} N s/mm"
-                 + (f", ρ = {v.rho:g}" if v.rho else "") + ": basins of attraction")
+        title = (
+            f"{args.model} model, Q_in = {system.q_in_slpm:g} SLPM, b = {v.damping:g} N s/mm"
+            + (f", ρ = {v.rho:g}" if v.rho else "")
+            + ": basins of attraction"
+        )
         return res, title
     refuse(given & set(SINGLE_VALVE_FLAGS), "to a CIRCUIT (its scene sets the valves and inputs)")
     from analog.cli.scenes import load_target
+
     scene = load_target(args.circuit)
     t_in = scene.duration_s if args.at is None else args.at
     res = basins(scene.circuit, x, y, args.duration or scene.duration_s, t_in, settings)
@@ -95,34 +134,43 @@ def compute(args):
 def text(res, title: str) -> str:
     """The map as text: axes, each attractor with its cells, unsettled/failed, cost."""
     v = res.valve_names
-    lines = [f"{title}",
-             f"  grid: {res.x.name} {res.x.lo:g}..{res.x.hi:g} ({res.x.n}) x {res.y.name} {res.y.lo:g}..{res.y.hi:g} "
-             f"({res.y.n}) = {res.cells.size} cells; each run until settled, at most {res.duration_s:g} s "
-             f"({res.method}, rtol {res.settings.rtol:g})"]
+    lines = [
+        f"{title}",
+        f"  grid: {res.x.name} {res.x.lo:g}..{res.x.hi:g} ({res.x.n}) x {res.y.name} {res.y.lo:g}..{res.y.hi:g} "
+        f"({res.y.n}) = {res.cells.size} cells; each run until settled, at most {res.duration_s:g} s "
+        f"({res.method}, rtol {res.settings.rtol:g})",
+    ]
     for i, a in enumerate(res.attractors):
         if a.kind == "steady":
             where = ", ".join(f"{n} = {s:.4g}" for n, s in zip(res.state_names, a.state))
             lines.append(f"  #{i} steady {a.label(v)}: {a.cells} cells; {a.steady_kind} at {where}")
         else:
-            dps = ", ".join(f"{'Δp' if len(v) == 1 else n + ' Δp'} {lo:.3f}..{hi:.3f} kPa"
-                            for n, lo, hi in zip(v, a.dp_min_kpa, a.dp_max_kpa))
+            dps = ", ".join(
+                f"{'Δp' if len(v) == 1 else n + ' Δp'} {lo:.3f}..{hi:.3f} kPa"
+                for n, lo, hi in zip(v, a.dp_min_kpa, a.dp_max_kpa)
+            )
             lines.append(f"  #{i} cycle {a.label(v)}: {a.cells} cells; period {a.period_s:.4f} s, {dps}")
     counts = res.counts()
     lines.append(f"  unsettled: {counts['unsettled']} cells, failed: {counts['failed']} cells")
     if res.separatrix is not None:
         s = res.separatrix
-        lines.append(f"  separatrix: the unstable limit cycle, Δp {s.dp_min_kpa:.3f}..{s.dp_max_kpa:.3f} kPa, "
-                     f"x {s.x_min_mm:.3f}..{s.x_max_mm:.3f} mm, period {s.period_s:.4f} s"
-                     + (" (slides along x_open)" if s.sliding else ""))
+        lines.append(
+            f"  separatrix: the unstable limit cycle, Δp {s.dp_min_kpa:.3f}..{s.dp_max_kpa:.3f} kPa, "
+            f"x {s.x_min_mm:.3f}..{s.x_max_mm:.3f} mm, period {s.period_s:.4f} s"
+            + (" (slides along x_open)" if s.sliding else "")
+        )
     med = res.settle_summary()["median"]
-    lines.append(f"  wall {res.wall_s:.2f} s, {res.steps} steps; "
-                 + ("no cell settled" if med is None else f"settled after {med:.3g} s (median)"))
+    lines.append(
+        f"  wall {res.wall_s:.2f} s, {res.steps} steps; "
+        + ("no cell settled" if med is None else f"settled after {med:.3g} s (median)")
+    )
     return "\n".join(lines)
 
 
 def cmd_basins(args) -> int:
     """``analyze basins``: compute the map, print text or JSON, write DIR's files last."""
     from analog.results.files import to_json
+
     res, title = compute(args)
     payload = res.as_dict()
     body = to_json(payload)
@@ -130,7 +178,8 @@ def cmd_basins(args) -> int:
         from analog.results.files import write_atomic
         from analog.studies.basins_plot import basins_figure
         from analog.results.plots import to_png
-        png = to_png(basins_figure(res, title))   # both rendered before either is written
+
+        png = to_png(basins_figure(res, title))  # both rendered before either is written
         out = Path(args.out)
         out.mkdir(parents=True, exist_ok=True)
         write_atomic(out / "basins.json", body + "\n")
@@ -141,7 +190,10 @@ def cmd_basins(args) -> int:
 
 def register(what) -> None:
     """Add ``basins`` to ``analog analyze``'s sub-commands."""
-    p = what.add_parser("basins", help="basins of attraction: which attractor (regulation, oscillation, ...) each "
-                                       "start of a two-variable grid ends on")
+    p = what.add_parser(
+        "basins",
+        help="basins of attraction: which attractor (regulation, oscillation, ...) each "
+        "start of a two-variable grid ends on",
+    )
     add_args(p)
     p.set_defaults(func=cmd_basins)

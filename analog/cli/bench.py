@@ -27,14 +27,23 @@ def _run(args) -> int:
 def register(sub) -> None:
     """Add ``analog bench`` (the work-precision study, ``--quick`` for CI) to the parser."""
     p = sub.add_parser("bench", help="work-precision study: error against wall time, ngspice, scipy and compiled")
-    p.add_argument("--quick", action="store_true",
-                   help="subset for CI (< 3 min): oscillator case, TMAX = 10 ms and RK45/DOP853/LSODA curves; "
-                        "its files end in _quick (work_precision_quick.csv/.png, pareto_quick.csv, "
-                        "presets_quick.csv, study_quick.json), beside a full study's")
-    p.add_argument("--out", default=str(DEFAULT_OUT),
-                   help="folder for work_precision.csv/.png, pareto.csv, presets.csv, study.json (with "
-                        f"--quick: the _quick names) (default {DEFAULT_OUT})")
+    p.add_argument(
+        "--quick",
+        action="store_true",
+        help="subset for CI (< 3 min): oscillator case, TMAX = 10 ms and RK45/DOP853/LSODA curves; "
+        "its files end in _quick (work_precision_quick.csv/.png, pareto_quick.csv, "
+        "presets_quick.csv, study_quick.json), beside a full study's",
+    )
+    p.add_argument(
+        "--out",
+        default=str(DEFAULT_OUT),
+        help="folder for work_precision.csv/.png, pareto.csv, presets.csv, study.json (with "
+        f"--quick: the _quick names) (default {DEFAULT_OUT})",
+    )
     p.add_argument("--repeats", type=int, default=5, help="timed repeats per point after one warm-up (>= 5)")
-    p.add_argument("--recheck-targets", action="store_true",
-                   help="only re-time the targets (interleaved head-to-head, scaling) from the table in --out")
+    p.add_argument(
+        "--recheck-targets",
+        action="store_true",
+        help="only re-time the targets (interleaved head-to-head, scaling) from the table in --out",
+    )
     p.set_defaults(func=_run)

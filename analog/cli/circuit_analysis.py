@@ -20,18 +20,31 @@ NOT_FOR_CIRCUIT = tuple(f for f in MODEL_FLAGS if f != "duration") + SOLVER_FLAG
 
 def add_circuit_args(p) -> None:
     """The optional CIRCUIT and its flags, on ``analyze equilibria`` and ``analyze stability``."""
-    from analog.backends.registry import supporting   # the back ends integrating the assembled ODE
-    p.add_argument("circuit", nargs="?", default=None,
-                   help="optional: a built-in scene, a scene .toml or a .cir netlist: the steady states of "
-                        "that circuit at its final inputs instead of the single valve (model flags refused; "
-                        "--duration sets the transient's length, default the scene's)")
+    from analog.backends.registry import supporting  # the back ends integrating the assembled ODE
+
+    p.add_argument(
+        "circuit",
+        nargs="?",
+        default=None,
+        help="optional: a built-in scene, a scene .toml or a .cir netlist: the steady states of "
+        "that circuit at its final inputs instead of the single valve (model flags refused; "
+        "--duration sets the transient's length, default the scene's)",
+    )
     g = p.add_argument_group("circuit (with CIRCUIT only)")
-    g.add_argument("--backend", choices=supporting("assembled_ode"), default="scipy",
-                   help="back end of the transient from the scene's start (default scipy)")
-    g.add_argument("--at", type=nonneg, default=None, metavar="T",
-                   help="freeze the inputs at T s instead of the transient's end")
-    g.add_argument("--confirm", action="store_true",
-                   help="also start a transient beside each stable steady state: it must end there")
+    g.add_argument(
+        "--backend",
+        choices=supporting("assembled_ode"),
+        default="scipy",
+        help="back end of the transient from the scene's start (default scipy)",
+    )
+    g.add_argument(
+        "--at", type=nonneg, default=None, metavar="T", help="freeze the inputs at T s instead of the transient's end"
+    )
+    g.add_argument(
+        "--confirm",
+        action="store_true",
+        help="also start a transient beside each stable steady state: it must end there",
+    )
 
 
 def refuse_circuit_flags(args) -> None:
@@ -56,16 +69,19 @@ def circuit_text(title: str, res, eigenvalues: bool) -> str:
     """The analysis as text: per combination what was found, each steady state with its kind,
     valve modes (and with ``eigenvalues`` its eigenvalues, 1/s), then where the transient ends."""
     v = res.valve_names
-    lines = [f"{title}: steady states at the inputs of t = {res.t_inputs_s:g} s "
-             f"({len(res.states)} found over {len(res.combinations)} branch combinations of "
-             f"{', '.join(v) or 'no valves'})"]
+    lines = [
+        f"{title}: steady states at the inputs of t = {res.t_inputs_s:g} s "
+        f"({len(res.states)} found over {len(res.combinations)} branch combinations of "
+        f"{', '.join(v) or 'no valves'})"
+    ]
     for c in res.combinations:
         if c.n_found == 0:
             lines.append(f"  [{_branches(v, c.branches)}]: none ({c.n_guesses} guesses)")
     for i, s in enumerate(res.states):
         modes = ", ".join(f"{n} {m}" for n, m in zip(v, s.modes))
-        lines.append(f"  #{i} [{_branches(v, s.branches)}] {s.kind}, {'stable' if s.stable else 'unstable'}; modes: "
-                     f"{modes}")
+        lines.append(
+            f"  #{i} [{_branches(v, s.branches)}] {s.kind}, {'stable' if s.stable else 'unstable'}; modes: {modes}"
+        )
         lines.append("     " + "  ".join(_fmt_state(n, y) for n, y in zip(res.state_names, s.y)))
         if eigenvalues:
             lines.append(f"     eigenvalues (1/s): {_eig_text(s.eigenvalues)}")
@@ -74,8 +90,10 @@ def circuit_text(title: str, res, eigenvalues: bool) -> str:
     lines.append(transient_line(res))
     for b in res.beside:
         where = "there" if b.verdict == "at" else ("on a cycle" if b.verdict == "oscillation" else "elsewhere")
-        lines.append(f"  from beside #{b.nearest}: ends {where} ({b.distance_kpa:.2g} kPa, {b.distance_mm:.2g} mm "
-                     f"from it); modes " + ", ".join(f"{n} {m}" for n, m in zip(v, b.modes)))
+        lines.append(
+            f"  from beside #{b.nearest}: ends {where} ({b.distance_kpa:.2g} kPa, {b.distance_mm:.2g} mm "
+            f"from it); modes " + ", ".join(f"{n} {m}" for n, m in zip(v, b.modes))
+        )
     lines.append(f"note: {res.note}")
     return "\n".join(lines)
 
@@ -87,11 +105,15 @@ def transient_line(res) -> str:
     if tr.verdict == "failed":
         return head + f"failed ({tr.message})"
     modes = ", ".join(f"{n} {m}" for n, m in zip(v, tr.modes))
-    near = ("" if tr.nearest is None else
-            f"; nearest steady state #{tr.nearest} at {tr.distance_kpa:.3g} kPa / {tr.distance_mm:.3g} mm")
+    near = (
+        ""
+        if tr.nearest is None
+        else f"; nearest steady state #{tr.nearest} at {tr.distance_kpa:.3g} kPa / {tr.distance_mm:.3g} mm"
+    )
     if tr.verdict == "at":
-        return head + (f"ends at steady state #{tr.nearest} ({tr.distance_kpa:.2g} kPa, {tr.distance_mm:.2g} mm); "
-                       f"modes {modes}")
+        return head + (
+            f"ends at steady state #{tr.nearest} ({tr.distance_kpa:.2g} kPa, {tr.distance_mm:.2g} mm); modes {modes}"
+        )
     if tr.verdict == "oscillation":
         return head + f"ends on a cycle (oscillation), at no steady state; modes {modes}{near}"
     return head + f"ends at no steady state found; modes {modes}{near}"
@@ -101,12 +123,23 @@ def cmd_circuit(args, eigenvalues: bool, emit) -> int:
     """``analyze equilibria|stability CIRCUIT``: analyse the circuit, print text or JSON."""
     from analog.analysis.circuit_settling import analyse_circuit
     from analog.cli.scenes import load_target
-    refuse(getattr(args, "given", set()) & set(NOT_FOR_CIRCUIT),
-           "to a CIRCUIT (the scene sets its circuit and solver; --duration, --backend, --at, --confirm apply)")
+
+    refuse(
+        getattr(args, "given", set()) & set(NOT_FOR_CIRCUIT),
+        "to a CIRCUIT (the scene sets its circuit and solver; --duration, --backend, --at, --confirm apply)",
+    )
     scene = load_target(args.circuit)
     duration = args.duration if "duration" in getattr(args, "given", set()) else scene.duration_s
-    res = analyse_circuit(scene.circuit, duration, args.at, args.backend, scene.settings_of("scipy"),
-                          scene.settings_of("compiled"), confirm=args.confirm)
+    res = analyse_circuit(
+        scene.circuit,
+        duration,
+        args.at,
+        args.backend,
+        scene.settings_of("scipy"),
+        scene.settings_of("compiled"),
+        confirm=args.confirm,
+    )
     payload = {"circuit": scene.name, "source": scene.source, **res.as_dict()}
-    return emit(args, payload, circuit_text(scene.name, res, eigenvalues),
-                None, "stability" if eigenvalues else "equilibria")
+    return emit(
+        args, payload, circuit_text(scene.name, res, eigenvalues), None, "stability" if eigenvalues else "equilibria"
+    )

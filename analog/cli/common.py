@@ -7,9 +7,16 @@ import argparse
 import math
 from pathlib import Path
 
-from analog.backends.settings import (COMPILED_METHODS, SCIPY_METHODS, SPICE_METHODS, CompiledSettings, ScipySettings,
-                                     SpiceSettings)
+from analog.backends.settings import (
+    COMPILED_METHODS,
+    SCIPY_METHODS,
+    SPICE_METHODS,
+    CompiledSettings,
+    ScipySettings,
+    SpiceSettings,
+)
 from analog.model.params import ParameterError, ValveSystem, preset
+
 
 def number(text: str) -> float:
     try:
@@ -24,11 +31,13 @@ def number(text: str) -> float:
 def ranged(rule: str, ok):
     """An argparse type: a finite number that satisfies ``ok`` (described by ``rule``), so a
     flag is checked where it enters, even by commands that do not use it."""
+
     def parse(text: str) -> float:
         value = number(text)
         if not ok(value):
             raise argparse.ArgumentTypeError(f"must be {rule}, got {text!r}")
         return value
+
     return parse
 
 
@@ -75,15 +84,26 @@ def add_valve_args(p: argparse.ArgumentParser, duration: bool = True) -> argpars
     """The valve's parameters (preset, Q_in, damping, rho, C0, --set) and, with ``duration``,
     ``--duration``: what an analysis of the valve takes (it integrates with its own settings)."""
     g = p.add_argument_group("model")
-    g.add_argument("--model", choices=("initial", "modified"), default="initial",
-                   help="parameter preset: Table 1 (initial) or Table 2 (modified) (default initial)")
+    g.add_argument(
+        "--model",
+        choices=("initial", "modified"),
+        default="initial",
+        help="parameter preset: Table 1 (initial) or Table 2 (modified) (default initial)",
+    )
     g.add_argument("--qin", type=nonneg, default=4.0, help="inflow Q_in, SLPM (default 4)")
     g.add_argument("--damping", type=positive, default=20.0, help="dome damping b, N s/mm (default 20)")
-    g.add_argument("--rho", type=unit_interval, default=None,
-                   help="Eq. 37 minimum-opening factor, 0..1 (default: the preset's, 0)")
+    g.add_argument(
+        "--rho", type=unit_interval, default=None, help="Eq. 37 minimum-opening factor, 0..1 (default: the preset's, 0)"
+    )
     g.add_argument("--c0", type=positive, default=0.06, help="chamber capacitance C0, SLPM*s/kPa (default 0.06)")
-    g.add_argument("--set", type=assignment, action="append", default=[], metavar="FIELD=VALUE",
-                   help="override any valve parameter, e.g. --set psi_per_mm=5 (repeatable)")
+    g.add_argument(
+        "--set",
+        type=assignment,
+        action="append",
+        default=[],
+        metavar="FIELD=VALUE",
+        help="override any valve parameter, e.g. --set psi_per_mm=5 (repeatable)",
+    )
     if duration:
         g.add_argument("--duration", type=positive, default=30.0, help="simulated time, s (default 30)")
     return g
@@ -92,8 +112,12 @@ def add_valve_args(p: argparse.ArgumentParser, duration: bool = True) -> argpars
 def add_run_args(p: argparse.ArgumentParser) -> None:
     """Where a transient of the single valve starts (``--start``, ``--dp0``, ``--x0``)."""
     g = p.add_argument_group("start")
-    g.add_argument("--start", choices=("closed", "equilibrium"), default="closed",
-                   help="closed: dp=0, x=-h0; equilibrium: beside the stable open equilibrium (default closed)")
+    g.add_argument(
+        "--start",
+        choices=("closed", "equilibrium"),
+        default="closed",
+        help="closed: dp=0, x=-h0; equilibrium: beside the stable open equilibrium (default closed)",
+    )
     g.add_argument("--dp0", type=number, default=None, help="initial Delta p, kPa (overrides --start)")
     g.add_argument("--x0", type=number, default=None, help="initial dome position, mm (overrides --start)")
 
@@ -101,29 +125,63 @@ def add_run_args(p: argparse.ArgumentParser) -> None:
 def add_solver_args(p: argparse.ArgumentParser) -> None:
     """The settings of the three back ends (ngspice, scipy, compiled)."""
     s = p.add_argument_group("ngspice")
-    s.add_argument("--spice-method", choices=SPICE_METHODS, default="gear",
-                   help="ngspice integration method (default gear)")
-    s.add_argument("--reltol", type=tolerance, default=SpiceSettings.reltol,
-                   help=f"ngspice RELTOL (default {SpiceSettings.reltol:g})")
-    s.add_argument("--tstep", type=positive, default=SpiceSettings.tstep_s,
-                   help=f"ngspice TSTEP (output grid and first step), s (default {SpiceSettings.tstep_s:g})")
-    s.add_argument("--tmax", type=positive, default=SpiceSettings.tmax_s,
-                   help=f"ngspice TMAX (largest internal step), s (default {SpiceSettings.tmax_s:g})")
+    s.add_argument(
+        "--spice-method", choices=SPICE_METHODS, default="gear", help="ngspice integration method (default gear)"
+    )
+    s.add_argument(
+        "--reltol",
+        type=tolerance,
+        default=SpiceSettings.reltol,
+        help=f"ngspice RELTOL (default {SpiceSettings.reltol:g})",
+    )
+    s.add_argument(
+        "--tstep",
+        type=positive,
+        default=SpiceSettings.tstep_s,
+        help=f"ngspice TSTEP (output grid and first step), s (default {SpiceSettings.tstep_s:g})",
+    )
+    s.add_argument(
+        "--tmax",
+        type=positive,
+        default=SpiceSettings.tmax_s,
+        help=f"ngspice TMAX (largest internal step), s (default {SpiceSettings.tmax_s:g})",
+    )
     q = p.add_argument_group("scipy")
-    q.add_argument("--scipy-method", choices=SCIPY_METHODS, default=ScipySettings.method,
-                   help=f"solve_ivp method (default {ScipySettings.method}, with the analytic Jacobian)")
-    q.add_argument("--rtol", type=tolerance, default=ScipySettings.rtol,
-                   help="relative tolerance of scipy and of the compiled back end (default 1e-8)")
-    q.add_argument("--atol", type=positive, default=ScipySettings.atol,
-                   help="absolute tolerance, kPa and mm, of scipy and of the compiled back end (default 1e-10)")
-    q.add_argument("--max-steps", type=whole_positive, default=None, metavar="N",
-                   help=f"bound on the steps of one scipy or compiled run (default {ScipySettings.max_steps:.0e} "
-                        f"for scipy, {CompiledSettings.max_steps:.0e} compiled); a run that needs more ends "
-                        "as failed, saying where it stopped")
+    q.add_argument(
+        "--scipy-method",
+        choices=SCIPY_METHODS,
+        default=ScipySettings.method,
+        help=f"solve_ivp method (default {ScipySettings.method}, with the analytic Jacobian)",
+    )
+    q.add_argument(
+        "--rtol",
+        type=tolerance,
+        default=ScipySettings.rtol,
+        help="relative tolerance of scipy and of the compiled back end (default 1e-8)",
+    )
+    q.add_argument(
+        "--atol",
+        type=positive,
+        default=ScipySettings.atol,
+        help="absolute tolerance, kPa and mm, of scipy and of the compiled back end (default 1e-10)",
+    )
+    q.add_argument(
+        "--max-steps",
+        type=whole_positive,
+        default=None,
+        metavar="N",
+        help=f"bound on the steps of one scipy or compiled run (default {ScipySettings.max_steps:.0e} "
+        f"for scipy, {CompiledSettings.max_steps:.0e} compiled); a run that needs more ends "
+        "as failed, saying where it stopped",
+    )
     c = p.add_argument_group("compiled")
-    c.add_argument("--compiled-method", choices=COMPILED_METHODS, default=CompiledSettings.method,
-                   help="compiled integrator: dopri5, rosenbrock23, rodas4 or auto (dopri5, switching to rodas4 "
-                        f"when the circuit is stiff; default {CompiledSettings.method})")
+    c.add_argument(
+        "--compiled-method",
+        choices=COMPILED_METHODS,
+        default=CompiledSettings.method,
+        help="compiled integrator: dopri5, rosenbrock23, rodas4 or auto (dopri5, switching to rodas4 "
+        f"when the circuit is stiff; default {CompiledSettings.method})",
+    )
 
 
 def system_from(args) -> ValveSystem:
@@ -152,6 +210,7 @@ def scipy_settings(args) -> ScipySettings:
 def summary_row(result, metrics) -> dict:
     """The JSON summary of one back end's run."""
     from analog.results.files import json_safe
+
     row = {"backend": result.backend, "status": result.status, "message": result.message}
     row.update(metrics.as_dict())
     row["wall_s"] = result.wall_s
@@ -161,9 +220,17 @@ def summary_row(result, metrics) -> dict:
 
 
 def table(rows: list[dict]) -> str:
-    cols = [("backend", "{}"), ("status", "{}"), ("mode", "{}"), ("period_s", "{:.4f}"),
-            ("dp_max_kpa", "{:.3f}"), ("dp_min_kpa", "{:.3f}"), ("x_final_mm", "{:.3f}"),
-            ("wall_s", "{:.3f}"), ("steps", "{}")]
+    cols = [
+        ("backend", "{}"),
+        ("status", "{}"),
+        ("mode", "{}"),
+        ("period_s", "{:.4f}"),
+        ("dp_max_kpa", "{:.3f}"),
+        ("dp_min_kpa", "{:.3f}"),
+        ("x_final_mm", "{:.3f}"),
+        ("wall_s", "{:.3f}"),
+        ("steps", "{}"),
+    ]
     cells = [[name for name, _ in cols]]
     for r in rows:
         cells.append(["-" if r.get(n) is None else f.format(r[n]) for n, f in cols])
@@ -174,15 +241,24 @@ def table(rows: list[dict]) -> str:
 #: dests of the flags that describe the single valve and its start (not a scene's)
 MODEL_FLAGS = ("model", "qin", "damping", "rho", "c0", "set", "duration", "start", "dp0", "x0")
 #: dests of the explicit solver flags (replaced by --preset)
-SOLVER_FLAGS = ("spice_method", "reltol", "tstep", "tmax", "scipy_method", "rtol", "atol", "compiled_method",
-                "max_steps")
+SOLVER_FLAGS = (
+    "spice_method",
+    "reltol",
+    "tstep",
+    "tmax",
+    "scipy_method",
+    "rtol",
+    "atol",
+    "compiled_method",
+    "max_steps",
+)
 
 
 def given_flags(parser: argparse.ArgumentParser, argv: list[str]) -> set[str]:
     """The dests of the options that ``argv`` spells out (``--x`` or ``--x=...``) for this
     (sub-)parser, so a command can refuse flags that do not apply instead of ignoring them."""
     out = set()
-    for action in parser._actions:   # argparse keeps no record of which flags were given
+    for action in parser._actions:  # argparse keeps no record of which flags were given
         for opt in action.option_strings:
             if any(a == opt or a.startswith(opt + "=") for a in argv):
                 out.add(action.dest)
@@ -216,12 +292,14 @@ def preset_settings(name: str, backends: tuple[str, ...], given: set[str] = froz
     explicit solver flags come with it or it has no settings for one of the back ends."""
     refuse(given & set(SOLVER_FLAGS), "with --preset (the preset sets the solver; give one or the other)")
     from analog.backends.presets import solver_preset
+
     return solver_preset(name).settings_for(backends)
 
 
 def backends_of(choice: str) -> tuple[str, ...]:
     """The back ends of ``--backend``: one name, ``both`` (spice, scipy) or ``all`` (every one)."""
     from analog.backends.registry import group
+
     return group(choice)
 
 
@@ -229,12 +307,14 @@ def backend_choices() -> tuple[str, ...]:
     """The choices of ``--backend`` wherever a command runs one or several back ends: every
     registered back end, ``both`` and ``all`` (``backends.registry``)."""
     from analog.backends.registry import choices
+
     return choices()
 
 
 def preset_choices() -> tuple[str, ...]:
     """The names ``--preset`` takes (``backends.presets``)."""
     from analog.backends.presets import STATED_ERRORS
+
     return tuple(STATED_ERRORS)
 
 
@@ -249,9 +329,16 @@ class RunBar:
         import sys
 
         from tqdm import tqdm
-        self._bar = tqdm(total=1000, desc=label, file=sys.stderr, disable=not sys.stderr.isatty(),
-                         delay=self.DELAY_S, leave=False,
-                         bar_format="{desc}: {percentage:3.0f}%|{bar}| {elapsed}<{remaining}")
+
+        self._bar = tqdm(
+            total=1000,
+            desc=label,
+            file=sys.stderr,
+            disable=not sys.stderr.isatty(),
+            delay=self.DELAY_S,
+            leave=False,
+            bar_format="{desc}: {percentage:3.0f}%|{bar}| {elapsed}<{remaining}",
+        )
 
     def update(self, fraction: float) -> None:
         """Move the bar to ``fraction`` (0 to 1) of the run."""
@@ -273,7 +360,8 @@ def end_if_compile_abandoned(status: int) -> int:
     or not at all, a sweep's table is closed line by line)."""
     import os
     import sys
-    compiled = sys.modules.get("analog.backends.compiled.backend")   # never imported just for this
+
+    compiled = sys.modules.get("analog.backends.compiled.backend")  # never imported just for this
     if compiled is not None and compiled.compile_abandoned():
         sys.stdout.flush()
         sys.stderr.flush()

@@ -18,6 +18,7 @@ def register(sub) -> None:
 def cmd_figures(args) -> int:
     """``analog figures``: write the paper's model figures (PNG) into ``--out``, or only those of ``--only``."""
     from analog.studies.figures import FIGURES, write_figures
+
     only = [s.strip() for s in args.only.split(",")] if args.only else None
     if only:
         unknown = sorted(set(only) - set(FIGURES))

@@ -10,16 +10,29 @@ from __future__ import annotations
 def register(sub) -> None:
     """Add ``analog gas-effects`` to the ``analog`` parser."""
     from analog.backends.registry import names
-    from analog.studies.gas_defaults import DEFAULT_SCENE   # not the study: a parser loads no numpy
-    p = sub.add_parser("gas-effects", help="run a scene with each compressible effect ([gas]) alone and all "
-                       "together; a markdown table of the changes")
-    p.add_argument("scene", nargs="?", default=DEFAULT_SCENE,
-                   help="a built-in scene or a scene .toml with orifices or chambers given by volume_ml; the "
-                        f"effects that reach none of its elements are left out (default {DEFAULT_SCENE})")
+    from analog.studies.gas_defaults import DEFAULT_SCENE  # not the study: a parser loads no numpy
+
+    p = sub.add_parser(
+        "gas-effects",
+        help="run a scene with each compressible effect ([gas]) alone and all "
+        "together; a markdown table of the changes",
+    )
+    p.add_argument(
+        "scene",
+        nargs="?",
+        default=DEFAULT_SCENE,
+        help="a built-in scene or a scene .toml with orifices or chambers given by volume_ml; the "
+        f"effects that reach none of its elements are left out (default {DEFAULT_SCENE})",
+    )
     p.add_argument("--backend", choices=names(), default="scipy", help="back end to run (default scipy)")
     # dest out_file: the CLI's check of --out is for folders; this one is a file (checked below)
-    p.add_argument("--out", dest="out_file", default=None, metavar="FILE",
-                   help="also write the table to this markdown file (rewritten if it exists)")
+    p.add_argument(
+        "--out",
+        dest="out_file",
+        default=None,
+        metavar="FILE",
+        help="also write the table to this markdown file (rewritten if it exists)",
+    )
     p.set_defaults(func=cmd_gas_effects)
 
 
@@ -28,7 +41,8 @@ def cmd_gas_effects(args) -> int:
     from analog.model.params import ParameterError
     from analog.results.files import check_writable_file, write_atomic
     from analog.studies.gas_effects import gas_effect_rows, gas_effects_markdown
-    out = check_writable_file(args.out_file) if args.out_file else None   # before the runs
+
+    out = check_writable_file(args.out_file) if args.out_file else None  # before the runs
     rows = gas_effect_rows(args.scene, args.backend)
     command = f"analog gas-effects {args.scene} --backend {args.backend}"
     text = gas_effects_markdown(rows, args.scene, args.backend, command)

@@ -36,14 +36,18 @@ class _VersionAction(argparse.Action):
 
     def __call__(self, parser, namespace, values, option_string=None):
         from analog import __version__
-        print(f"softvalve-analog {__version__}")   # on stdout, as argparse's own version action
+
+        print(f"softvalve-analog {__version__}")  # on stdout, as argparse's own version action
         parser.exit(0)
 
 
 def build_parser() -> argparse.ArgumentParser:
     """The ``analog`` argument parser."""
-    parser = OneLineParser(prog="analog", description="softvalve-analog: soft hysteretic pneumatic valves as an "
-                           "ngspice analogue, cross-checked against a scipy reference ODE and a compiled back end")
+    parser = OneLineParser(
+        prog="analog",
+        description="softvalve-analog: soft hysteretic pneumatic valves as an "
+        "ngspice analogue, cross-checked against a scipy reference ODE and a compiled back end",
+    )
     parser.add_argument("--version", action=_VersionAction, nargs=0, help="show the version and exit")
     sub = parser.add_subparsers(dest="command", required=True, parser_class=OneLineParser)
     for module in SUBCOMMANDS:
@@ -60,13 +64,13 @@ def _chosen_parser(parser: argparse.ArgumentParser, argv: list[str]) -> argparse
         name = next((a for a in argv if a in sub.choices), None)
         if name is None:
             return parser
-        parser, argv = sub.choices[name], argv[argv.index(name) + 1:]
+        parser, argv = sub.choices[name], argv[argv.index(name) + 1 :]
 
 
 def main(argv: list[str] | None = None) -> int:
     """Entry point of the ``analog`` console script."""
     argv = sys.argv[1:] if argv is None else list(argv)
-    try:   # a Ctrl-C while the parser's imports load (seconds on a busy machine) is one line too
+    try:  # a Ctrl-C while the parser's imports load (seconds on a busy machine) is one line too
         parser = build_parser()
     except KeyboardInterrupt:
         print("analog: interrupted", file=sys.stderr)
@@ -74,18 +78,20 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     args.given = given_flags(_chosen_parser(parser, argv), argv)
     try:
-        if getattr(args, "out", None):   # every command: a destination it cannot write is refused first
+        if getattr(args, "out", None):  # every command: a destination it cannot write is refused first
             from analog.results.files import check_writable
+
             check_writable(args.out)
         return args.func(args)
     except ParameterError as exc:
         print(f"analog: error: {exc}", file=sys.stderr)
         return 2
-    except KeyboardInterrupt:   # Ctrl-C: one line, no traceback; run folders are written whole or not at all
+    except KeyboardInterrupt:  # Ctrl-C: one line, no traceback; run folders are written whole or not at all
         print("analog: interrupted", file=sys.stderr)
         from analog.cli.common import end_if_compile_abandoned
+
         return end_if_compile_abandoned(130)
-    except BrokenPipeError:   # the reader went away (``analog scenes | head``): stop quietly
+    except BrokenPipeError:  # the reader went away (``analog scenes | head``): stop quietly
         os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
         return 141
 

@@ -9,15 +9,18 @@ def cmd_netlist(args) -> int:
     """Print the single valve's netlist, ``netlists/valve.lib``, or regenerate ``netlists/``."""
     from analog.backends.spice.library import valve_library
     from analog.backends.spice.netlist import system_netlist
+
     if args.lib:
         print(valve_library(), end="")
         return 0
     if args.write_examples:
         from analog.scenes.examples import write_examples
+
         for path in write_examples():
             print(f"wrote {path}")
         return 0
     from analog.scenes.single_valve import start_state
+
     system = system_from(args)
     start = start_state(system, args.start, args.dp0, args.x0)
     print(system_netlist(system, start, args.duration, spice_settings(args), measures=True), end="")
@@ -29,6 +32,9 @@ def register(sub) -> None:
     net = sub.add_parser("netlist", help="print the netlist ngspice would run (same flags as simulate)")
     add_model_args(net)
     net.add_argument("--lib", action="store_true", help="print netlists/valve.lib instead")
-    net.add_argument("--write-examples", action="store_true",
-                     help="regenerate netlists/valve.lib and the example netlists in netlists/")
+    net.add_argument(
+        "--write-examples",
+        action="store_true",
+        help="regenerate netlists/valve.lib and the example netlists in netlists/",
+    )
     net.set_defaults(func=cmd_netlist)

@@ -8,11 +8,14 @@ from dataclasses import fields
 def cmd_params(args) -> int:
     """Print every ValveParams field: symbol, unit, Table 1 and Table 2 value, meaning."""
     from analog.model.params import PRESETS, ValveParams
+
     rows = [("field", "symbol", "unit", "initial", "modified", "meaning")]
     for f in fields(ValveParams):
         sym, unit, meaning = ValveParams.DESCRIPTIONS[f.name]
-        vals = ["-" if getattr(PRESETS[m], f.name) is None else f"{getattr(PRESETS[m], f.name):g}"
-                for m in ("initial", "modified")]
+        vals = [
+            "-" if getattr(PRESETS[m], f.name) is None else f"{getattr(PRESETS[m], f.name):g}"
+            for m in ("initial", "modified")
+        ]
         rows.append((f.name, sym, unit, *vals, meaning))
     widths = [max(len(r[i]) for r in rows) for i in range(5)]
     for r in rows:

@@ -19,12 +19,21 @@ def register(sub) -> None:
     """Add ``analog scenes`` to the ``analog`` parser."""
     p = sub.add_parser("scenes", help="list the built-in scenes (run one with `analog simulate NAME`)")
     p.add_argument("name", nargs="?", default=None, help="show this scene: description and netlist")
-    p.add_argument("--write-lib", action="store_true",
-                   help="regenerate netlists/elements.lib (the element subcircuits) and netlists/scenes/*.cir")
-    p.add_argument("--everything", action="store_true",
-                   help="with NAME: show the netlist with every effect switched on (for comparison)")
-    p.add_argument("--toml", action="store_true",
-                   help="with NAME: print the built-in scene's TOML file (a start for your own scene)")
+    p.add_argument(
+        "--write-lib",
+        action="store_true",
+        help="regenerate netlists/elements.lib (the element subcircuits) and netlists/scenes/*.cir",
+    )
+    p.add_argument(
+        "--everything",
+        action="store_true",
+        help="with NAME: show the netlist with every effect switched on (for comparison)",
+    )
+    p.add_argument(
+        "--toml",
+        action="store_true",
+        help="with NAME: print the built-in scene's TOML file (a start for your own scene)",
+    )
     p.set_defaults(func=cmd_scenes)
 
 
@@ -32,6 +41,7 @@ def cmd_scenes(args) -> int:
     """List the built-in scenes, show one, or regenerate the element library."""
     if args.write_lib:
         from analog.scenes.examples import write_library, write_scene_netlists
+
         print(f"wrote {write_library()}")
         for path in write_scene_netlists():
             print(f"wrote {path}")
@@ -39,6 +49,7 @@ def cmd_scenes(args) -> int:
     if args.toml:
         from analog.model.params import ParameterError
         from analog.scenes.catalogue import builtin_scene_files
+
         files = builtin_scene_files()
         if args.name not in files:
             raise ParameterError(f"--toml: needs the name of a built-in scene ({', '.join(sorted(files))})")
@@ -48,15 +59,20 @@ def cmd_scenes(args) -> int:
     if args.name:
         from analog.backends.spice.netlist import circuit_netlist
         from analog.scenes.scene import load_scene
+
         scene = load_scene(args.name)
         print(f"{scene.summary}\n  paper: {scene.paper}\n  effects: {', '.join(scene.effects) or 'none'}")
         print("\n".join("  " + ln for ln in scene.description.strip().splitlines()))
         print()
-        print(circuit_netlist(scene.circuit, scene.duration_s, scene.settings_of("spice"), scene.saves,
-                              lean=not args.everything),
-              end="")
+        print(
+            circuit_netlist(
+                scene.circuit, scene.duration_s, scene.settings_of("spice"), scene.saves, lean=not args.everything
+            ),
+            end="",
+        )
         return 0
-    from analog.scenes.catalogue import builtin_summaries   # the listing: the files' names and titles, no circuits
+    from analog.scenes.catalogue import builtin_summaries  # the listing: the files' names and titles, no circuits
+
     for line in builtin_summaries():
         print(line)
     return 0
@@ -68,9 +84,11 @@ def load_target(target: str):
     A netlist is a ``.cir``, ``.sp``, ``.net`` or ``.spice`` file; this is what ``analog simulate
     SCENE`` and ``analog analyze ... CIRCUIT`` take."""
     from analog.scenes.scene import load_scene
+
     path = Path(target)
     if path.suffix.lower() in (".cir", ".sp", ".net", ".spice"):
         from analog.scenes.reader import scene_from_netlist
+
         return scene_from_netlist(path)
     return load_scene(target)
 
@@ -83,9 +101,21 @@ def _fmt(value, spec: str) -> str:
 
 def check_table(rows: list[dict]) -> str:
     """The check rows as an aligned text table."""
-    cols = [("backend", "s"), ("valve", "s"), ("t_from_s", "g"), ("t_to_s", "g"), ("expected", "s"),
-            ("mode", "s"), ("check", "s"), ("period_s", ".4f"), ("dp_max_kpa", ".2f"), ("dp_min_kpa", ".2f"),
-            ("dp_final_kpa", ".2f"), ("x_final_mm", ".3f"), ("wall_s", ".2f")]
+    cols = [
+        ("backend", "s"),
+        ("valve", "s"),
+        ("t_from_s", "g"),
+        ("t_to_s", "g"),
+        ("expected", "s"),
+        ("mode", "s"),
+        ("check", "s"),
+        ("period_s", ".4f"),
+        ("dp_max_kpa", ".2f"),
+        ("dp_min_kpa", ".2f"),
+        ("dp_final_kpa", ".2f"),
+        ("x_final_mm", ".3f"),
+        ("wall_s", ".2f"),
+    ]
     marks = {True: "ok", False: "FAILED", None: "-"}
     rows = [{**r, "check": marks[r.get("ok")]} for r in rows]
     cells = [[c for c, _ in cols]] + [[_fmt(r.get(c), f) for c, f in cols] for r in rows]
@@ -96,18 +126,22 @@ def check_table(rows: list[dict]) -> str:
 def simulate_scene(args) -> int:
     """``analog simulate SCENE``: run a scene, print its checks, optionally write its files."""
     from analog.scenes.run import check_rows, run_scene, write_scene_run
+
     scene = load_target(args.scene)
-    if args.out:   # refuse an unwritable or foreign folder before the run, not after it
+    if args.out:  # refuse an unwritable or foreign folder before the run, not after it
         from analog.results.files import check_out_folder
+
         check_out_folder(args.out)
     from analog.cli.common import RunBar, backends_of
+
     backends = backends_of(args.backend)
     settings = None
-    if args.preset:   # a measured preset replaces the scene's solver settings
+    if args.preset:  # a measured preset replaces the scene's solver settings
         from analog.cli.common import preset_settings
+
         settings = preset_settings(args.preset, backends)
     results = {}
-    for b in backends:   # one back end at a time, each with its bar (shown for a long run on a terminal)
+    for b in backends:  # one back end at a time, each with its bar (shown for a long run on a terminal)
         with RunBar(f"{scene.name} {b}") as bar:
             results.update(run_scene(scene, (b,), settings=settings, timeout_s=args.timeout, progress=bar.update))
     rows = check_rows(scene, results)
@@ -115,14 +149,31 @@ def simulate_scene(args) -> int:
         written = write_scene_run(Path(args.out), scene, results, rows)
     if args.json:
         from analog.results.files import to_json
+
         # the single valve's shape (docs/api.md), with the scene's name and its check windows
-        print(to_json({"runs": [{"backend": b, "status": r.status, "message": r.message, "wall_s": r.wall_s,
-                                 "steps": r.stats.get("steps"), "stats": dict(r.stats)} for b, r in results.items()],
-                       "scene": scene.name, "checks": rows}))
+        print(
+            to_json(
+                {
+                    "runs": [
+                        {
+                            "backend": b,
+                            "status": r.status,
+                            "message": r.message,
+                            "wall_s": r.wall_s,
+                            "steps": r.stats.get("steps"),
+                            "stats": dict(r.stats),
+                        }
+                        for b, r in results.items()
+                    ],
+                    "scene": scene.name,
+                    "checks": rows,
+                }
+            )
+        )
     else:
         print(scene.summary)
         for b, r in results.items():
-            steps = r.stats.get("steps")   # a run that timed out or crashed counted none
+            steps = r.stats.get("steps")  # a run that timed out or crashed counted none
             print(f"  {b}: {r.status}, {r.wall_s:.2f} s" + ("" if steps is None else f", {steps} steps"))
             if not r.ok:
                 print(f"{b}: {r.message}", file=sys.stderr)
@@ -130,10 +181,14 @@ def simulate_scene(args) -> int:
             print(check_table(rows))
         if args.out:
             from analog.results.files import wrote_line
+
             print(wrote_line(written))
     failed_checks = [r for r in rows if r.get("ok") is False]
     for r in failed_checks:
-        print(f"{r['backend']}: check failed for {r['valve']} over {r['t_from_s']:g}-{r['t_to_s']:g} s: expected "
-              f"{r['expected']}, got {r['mode']}", file=sys.stderr)
+        print(
+            f"{r['backend']}: check failed for {r['valve']} over {r['t_from_s']:g}-{r['t_to_s']:g} s: expected "
+            f"{r['expected']}, got {r['mode']}",
+            file=sys.stderr,
+        )
     runs_ok = all(r.ok for r in results.values())
     return 0 if runs_ok and not failed_checks else 1

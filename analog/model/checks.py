@@ -28,7 +28,8 @@ def check_name(what: str, value) -> str:
     if not isinstance(value, str) or len(value) > MAX_NAME or not NAME_PATTERN.fullmatch(value):
         raise ParameterError(
             f"{what}: {value!r} is not a valid name (lower-case letters, digits and single "
-            f"underscores, starting with a letter, at most {MAX_NAME} characters)")
+            f"underscores, starting with a letter, at most {MAX_NAME} characters)"
+        )
     return value
 
 

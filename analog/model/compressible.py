@@ -52,6 +52,7 @@ import sympy as sp
 
 from analog.model import physics as ph
 from analog.model.air import P_ATM_KPA
+
 # the names and the ideal nozzle's ratio: defined where element declarations read them without sympy
 from analog.model.law_constants import B_IDEAL_NOZZLE, CHAMBER_PROCESSES, ORIFICE_GAS_LAWS  # noqa: F401
 
@@ -108,8 +109,12 @@ def choked_clamp():
 def choked_flow_of_clamped():
     """The choked law's flow (SLPM) on the symbols ``dp_eff`` (``choked_clamp``) and ``p_up``:
     C_s/(1 - b) ssqrt(dp_eff) sqrt((1 - 2b) P_u + P_d), P_d = P_u - |dp_eff|."""
-    return (sonic_conductance() / (1 - b_crit) * ph.signed_sqrt(dp_eff, sqeps)
-            * sp.sqrt(2 * (1 - b_crit) * p_up - sp.Abs(dp_eff)))
+    return (
+        sonic_conductance()
+        / (1 - b_crit)
+        * ph.signed_sqrt(dp_eff, sqeps)
+        * sp.sqrt(2 * (1 - b_crit) * p_up - sp.Abs(dp_eff))
+    )
 
 
 def choked_orifice_flow():
@@ -123,8 +128,11 @@ def orifice_gas_flow(law: str):
     """The orifice flow (SLPM, a -> b) of one of ``ORIFICE_GAS_LAWS``, in the symbols above."""
     if law not in ORIFICE_GAS_LAWS:
         raise ValueError(f"orifice gas law must be one of {ORIFICE_GAS_LAWS}, got {law!r}")
-    return {"incompressible": incompressible_orifice_flow, "mean_density": mean_density_orifice_flow,
-            "choked": choked_orifice_flow}[law]()
+    return {
+        "incompressible": incompressible_orifice_flow,
+        "mean_density": mean_density_orifice_flow,
+        "choked": choked_orifice_flow,
+    }[law]()
 
 
 def chamber_capacitance(process: str):

@@ -33,7 +33,7 @@ LAMINAR_F, BLASIUS_F = 64.0, 0.3164
 CHURCHILL_B = 37530.0
 #: Reynolds number where the laminar law meets Churchill's transition term, 64/Re = 8 (Re/37530)^2:
 #: the laminar range ends there (2242)
-RE_TRANSITION = (LAMINAR_F / 8.0 * CHURCHILL_B ** 2) ** (1.0 / 3.0)
+RE_TRANSITION = (LAMINAR_F / 8.0 * CHURCHILL_B**2) ** (1.0 / 3.0)
 #: loss factors on the tube's mean velocity: a sharp-edged entrance from a large volume (0.5) and
 #: the exit into one, which loses the whole kinetic energy (1.0); textbook values (e.g. White,
 #: Fluid Mechanics, Sec. 6.9)
@@ -61,7 +61,7 @@ def reynolds(q_slpm: float, d_mm: float, temperature_c: float = air.T_DEFAULT_C)
 def laminar_resistance(d_mm: float, length_mm: float, temperature_c: float = air.T_DEFAULT_C) -> float:
     """Hagen-Poiseuille resistance of a tube, kPa/SLPM: Delta p = R Q."""
     d, length = d_mm * 1e-3, length_mm * 1e-3
-    r_si = 128.0 * air.viscosity_pa_s(temperature_c) * length / (math.pi * d ** 4)   # Pa s/m^3
+    r_si = 128.0 * air.viscosity_pa_s(temperature_c) * length / (math.pi * d**4)  # Pa s/m^3
     return r_si * air.actual_m3s_per_slpm(temperature_c) / _PA_PER_KPA
 
 
@@ -69,7 +69,7 @@ def blasius_coefficient(d_mm: float, length_mm: float, temperature_c: float = ai
     """Blasius coefficient of a tube, kPa/SLPM^(7/4): Delta p = k |Q|^(7/4)."""
     d, length = d_mm * 1e-3, length_mm * 1e-3
     mu, rho = air.viscosity_pa_s(temperature_c), air.density_kg_m3(temperature_c)
-    k_si = BLASIUS_F / 2.0 * (4.0 / math.pi) ** 1.75 * mu ** 0.25 * rho ** 0.75 * length * d ** -4.75
+    k_si = BLASIUS_F / 2.0 * (4.0 / math.pi) ** 1.75 * mu**0.25 * rho**0.75 * length * d**-4.75
     return k_si * air.actual_m3s_per_slpm(temperature_c) ** 1.75 / _PA_PER_KPA
 
 
@@ -100,11 +100,11 @@ def turbulent_share(laminar_r: float, blasius_k: float, dp_t_kpa: float) -> floa
 def minor_restriction(d_mm: float, loss_k: float = ENTRANCE_EXIT_K, temperature_c: float = air.T_DEFAULT_C) -> float:
     """r (kPa/SLPM^2) of the loss Delta p = K rho v^2 / 2 on a bore's mean velocity,
     Delta p = r Q^2: an orifice of discharge coefficient 1/sqrt(K)."""
-    return orifice_restriction(d_mm, loss_k ** -0.5, temperature_c)
+    return orifice_restriction(d_mm, loss_k**-0.5, temperature_c)
 
 
 def orifice_restriction(d_mm: float, cd: float, temperature_c: float = air.T_DEFAULT_C) -> float:
     """The orifice law's r (kPa/SLPM^2, Delta p = r Q^2) of a bore ``d_mm`` with discharge
     coefficient ``cd``: r = rho / (2 Cd^2 A^2), Q converted to m^3/s."""
     rho, a = air.density_kg_m3(temperature_c), area_m2(d_mm)
-    return rho / (2.0 * cd ** 2 * a ** 2) * air.actual_m3s_per_slpm(temperature_c) ** 2 / _PA_PER_KPA
+    return rho / (2.0 * cd**2 * a**2) * air.actual_m3s_per_slpm(temperature_c) ** 2 / _PA_PER_KPA

@@ -73,8 +73,13 @@ FUNCTIONS: dict[str, tuple[Callable, int, int, str]] = {
     "sign": (sp.sign, 1, 1, "-1, 0 or 1"),
     "min": (sp.Min, 2, 8, "smallest argument"),
     "max": (sp.Max, 2, 8, "largest argument"),
-    "ssqrt": (_ssqrt, 1, 2, f"signed regularised root x / (x^2 + eps^2)^(1/4), eps = {SSQRT_EPS_KPA} kPa "
-                            "unless given as a second argument (the valve's and the orifice's root)"),
+    "ssqrt": (
+        _ssqrt,
+        1,
+        2,
+        f"signed regularised root x / (x^2 + eps^2)^(1/4), eps = {SSQRT_EPS_KPA} kPa "
+        "unless given as a second argument (the valve's and the orifice's root)",
+    ),
 }
 #: names with a fixed value
 CONSTANTS = {"pi": sp.pi}
@@ -83,7 +88,8 @@ PARAM_NAME = re.compile(r"^[A-Za-z][A-Za-z0-9_]{0,23}$")
 #: the longest text a law may be (a law, not a program)
 MAX_TEXT = 2000
 
-_TOKEN = re.compile(r"""
+_TOKEN = re.compile(
+    r"""
     (?P<space>\s+)
   | (?P<number>(?:\d+\.?\d*|\.\d+)(?:[eE][+-]?\d+)?)
   | (?P<attr>\.[A-Za-z_]\w*)
@@ -91,14 +97,22 @@ _TOKEN = re.compile(r"""
   | (?P<op>\*\*|[-+*/(),])
   | (?P<string>'[^']*'?|"[^"]*"?)
   | (?P<other>.)
-""", re.VERBOSE | re.DOTALL)
+""",
+    re.VERBOSE | re.DOTALL,
+)
 
 #: why a token of another kind is refused
-_REFUSED = {"attr": "attribute access (or a SPICE dot command) is not part of a law",
-            "string": "text in quotes is not part of a law"}
-_REFUSED_CHARS = {"[": "subscripts are not part of a law", "^": "'^' is not a power here; write '**'",
-                  ":": "':' is not part of a law (no lambda, no slices)",
-                  ";": "';' is not part of a law", "=": "'=' is not part of a law"}
+_REFUSED = {
+    "attr": "attribute access (or a SPICE dot command) is not part of a law",
+    "string": "text in quotes is not part of a law",
+}
+_REFUSED_CHARS = {
+    "[": "subscripts are not part of a law",
+    "^": "'^' is not a power here; write '**'",
+    ":": "':' is not part of a law (no lambda, no slices)",
+    ";": "';' is not part of a law",
+    "=": "'=' is not part of a law",
+}
 
 
 def _tokens(text: str) -> list[tuple[str, str, int, int]]:
@@ -106,8 +120,9 @@ def _tokens(text: str) -> list[tuple[str, str, int, int]]:
     it); the kinds of ``_REFUSED`` and ``other`` are kept so that the parser refuses the first
     offending token in reading order."""
     # every match is one named alternative, so lastgroup is always set
-    return [(m.lastgroup or "", m.group(), m.start() + 1, m.end()) for m in _TOKEN.finditer(text)
-            if m.lastgroup != "space"]
+    return [
+        (m.lastgroup or "", m.group(), m.start() + 1, m.end()) for m in _TOKEN.finditer(text) if m.lastgroup != "space"
+    ]
 
 
 def _refusal(token: tuple[str, str, int, int]) -> str | None:
@@ -142,7 +157,7 @@ class _Parser:
     def span(self, first: int, expr: sp.Expr) -> sp.Expr:
         """Remember the text from token ``first`` to the last one taken as ``expr``'s."""
         if first < self.i:
-            self.spans.setdefault(expr, self.text[self.tokens[first][2] - 1:self.tokens[self.i - 1][3]])
+            self.spans.setdefault(expr, self.text[self.tokens[first][2] - 1 : self.tokens[self.i - 1][3]])
         return expr
 
     def deeper(self):
@@ -210,14 +225,14 @@ class _Parser:
             self.depth -= 1
             if exponent.is_Number and exponent.is_Integer and abs(int(exponent)) > MAX_INTEGER_EXPONENT:
                 self.fail(f"an integer exponent may be at most {MAX_INTEGER_EXPONENT} in magnitude", tok)
-            if base.is_Number and exponent.is_Number:   # a constant: its value must stay a float
+            if base.is_Number and exponent.is_Number:  # a constant: its value must stay a float
                 try:
                     value = abs(float(base)) ** float(exponent)
                 except (OverflowError, ZeroDivisionError):
                     value = math.inf
                 if not (math.isfinite(value) and value <= MAX_NUMBER):
                     self.fail("the power of these numbers is out of range", tok)
-            return self.span(first, base ** exponent)
+            return self.span(first, base**exponent)
         return base
 
     def atom(self) -> sp.Expr:
@@ -227,7 +242,7 @@ class _Parser:
             # the range first: Rational("1e999999999") would build that integer
             if not (math.isfinite(float(value)) and abs(float(value)) <= MAX_NUMBER):
                 self.fail("the number is out of range", tok)
-            return sp.Rational(value)   # exact: 1.5 is 3/2, so abs(dp)**1.5 is a root, not a pow()
+            return sp.Rational(value)  # exact: 1.5 is 3/2, so abs(dp)**1.5 is a root, not a pow()
         if value == "(":
             self.deeper()
             out = self.sum()
@@ -269,15 +284,22 @@ def check_param_names(params: Mapping[str, float], variables, where: str) -> Non
     a function or a constant."""
     for name in params:
         if not isinstance(name, str) or not PARAM_NAME.fullmatch(name):
-            raise ParameterError(f"{where}: parameter {name!r} is not a plain name (a letter, then letters, "
-                                 "digits and underscores, at most 24 characters)")
+            raise ParameterError(
+                f"{where}: parameter {name!r} is not a plain name (a letter, then letters, "
+                "digits and underscores, at most 24 characters)"
+            )
         if name in variables or name in FUNCTIONS or name in CONSTANTS:
             taken = "a variable" if name in variables else "a function" if name in FUNCTIONS else "a constant"
             raise ParameterError(f"{where}: parameter {name!r} is the name of {taken} of the law; call it otherwise")
 
 
-def _domain(expr: sp.Expr, signed: Mapping[sp.Symbol, sp.Symbol], variables, where: str,
-            spans: Mapping[sp.Expr, str] | None = None) -> None:
+def _domain(
+    expr: sp.Expr,
+    signed: Mapping[sp.Symbol, sp.Symbol],
+    variables,
+    where: str,
+    spans: Mapping[sp.Expr, str] | None = None,
+) -> None:
     """The domain rule of the module docstring on the built expression, each parameter given
     the sign of its value by ``signed``. A refusal quotes the user's text of the offending part
     (``spans``, from the parser) or, for a sympy expression given as such, sympy's."""
@@ -288,19 +310,29 @@ def _domain(expr: sp.Expr, signed: Mapping[sp.Symbol, sp.Symbol], variables, whe
         node = original.xreplace(signed)
         if node.is_Pow and not node.exp.is_integer and not node.exp.is_Rational:
             raise ParameterError(f"{where}: {quote}: the exponent of a non-integer power must be a number")
-        if (node.is_Pow and not node.exp.is_integer and abs(node.exp) < 1 and node.exp not in ROOTS
-                and node.base.free_symbols & variables):
+        if (
+            node.is_Pow
+            and not node.exp.is_integer
+            and abs(node.exp) < 1
+            and node.exp not in ROOTS
+            and node.base.free_symbols & variables
+        ):
             # only a base that moves with the pressures: ngspice differentiates pow() in the node
             # voltages, and a power of a constant (k**(1/3), k > 0) has no such derivative
-            raise ParameterError(f"{where}: {quote}: an exponent between -1 and 1 other than a root "
-                                 "(1/2, 1/4): ngspice's pow() fails at 0 there; use sqrt or an exponent above 1")
+            raise ParameterError(
+                f"{where}: {quote}: an exponent between -1 and 1 other than a root "
+                "(1/2, 1/4): ngspice's pow() fails at 0 there; use sqrt or an exponent above 1"
+            )
         if node.is_Pow and not node.exp.is_integer and not node.base.is_nonnegative:
             raise ParameterError(
                 f"{where}: {quote}: a root or non-integer power of something that may be negative "
-                "(ngspice computes |x|^y, scipy fails); write it of abs(...), e.g. sign(dp)*abs(dp)**0.5, or ssqrt(dp)")
+                "(ngspice computes |x|^y, scipy fails); write it of abs(...), e.g. sign(dp)*abs(dp)**0.5, or ssqrt(dp)"
+            )
         if isinstance(node, sp.log) and not node.args[0].is_positive:
-            raise ParameterError(f"{where}: {quote}: the logarithm of something that may be <= 0; "
-                                 "write it of a positive expression, e.g. log(1 + abs(dp))")
+            raise ParameterError(
+                f"{where}: {quote}: the logarithm of something that may be <= 0; "
+                "write it of a positive expression, e.g. log(1 + abs(dp))"
+            )
 
 
 def parse_law(text: str, variables: Mapping[str, sp.Symbol], params: Mapping[str, float], where: str) -> sp.Expr:
@@ -326,14 +358,32 @@ def parse_law(text: str, variables: Mapping[str, sp.Symbol], params: Mapping[str
 
 
 #: the sympy node types a law given as an expression may hold (those the parser builds)
-_EXPRESSION_TYPES = (sp.Add, sp.Mul, sp.Pow, sp.Abs, sp.sign, sp.exp, sp.log, sp.tanh, sp.atan, sp.Max, sp.Min,
-                     sp.Symbol, sp.Number)
+_EXPRESSION_TYPES = (
+    sp.Add,
+    sp.Mul,
+    sp.Pow,
+    sp.Abs,
+    sp.sign,
+    sp.exp,
+    sp.log,
+    sp.tanh,
+    sp.atan,
+    sp.Max,
+    sp.Min,
+    sp.Symbol,
+    sp.Number,
+)
 #: the non-integer exponents below 1 in magnitude that every back end takes at a base of 0
 ROOTS = (sp.Rational(1, 2), sp.Rational(1, 4), sp.Rational(-1, 2), sp.Rational(-1, 4))
 
 
-def check_law(expr, variables: Mapping[str, sp.Symbol], params: Mapping[str, float], where: str,
-              spans: Mapping[sp.Expr, str] | None = None) -> sp.Expr:
+def check_law(
+    expr,
+    variables: Mapping[str, sp.Symbol],
+    params: Mapping[str, float],
+    where: str,
+    spans: Mapping[sp.Expr, str] | None = None,
+) -> sp.Expr:
     """A law given as a sympy expression (the Python API), held to what ``parse_law`` admits:
     the same node types, symbols named like a variable or a parameter (whatever their
     assumptions) and the same domain and exponent rules. ``spans`` (from the parser): the
@@ -346,19 +396,23 @@ def check_law(expr, variables: Mapping[str, sp.Symbol], params: Mapping[str, flo
     if unknown:
         raise ParameterError(f"{where}: unknown name {unknown[0]!r}; known: {', '.join(sorted(names))}")
     expr = expr.xreplace({s: names[s.name] for s in expr.free_symbols})
-    if expr.has(sp.zoo, sp.oo, -sp.oo, sp.nan, sp.I):   # e.g. 1/0, or a huge power of a number
+    if expr.has(sp.zoo, sp.oo, -sp.oo, sp.nan, sp.I):  # e.g. 1/0, or a huge power of a number
         raise ParameterError(f"{where}: the law is not a finite real expression ({sp.sstr(expr)!r})")
     for node in sp.preorder_traversal(expr):
         if not (isinstance(node, _EXPRESSION_TYPES) or node in (sp.pi, sp.E)):
-            raise ParameterError(f"{where}: {type(node).__name__} ({sp.sstr(node)!r}) is not part of a law; "
-                                 f"write the law as text with the functions {', '.join(sorted(FUNCTIONS))}")
+            raise ParameterError(
+                f"{where}: {type(node).__name__} ({sp.sstr(node)!r}) is not part of a law; "
+                f"write the law as text with the functions {', '.join(sorted(FUNCTIONS))}"
+            )
         if isinstance(node, sp.Number) and not (math.isfinite(float(node)) and abs(float(node)) <= MAX_NUMBER):
             # every back end writes the number as a float: 1e300*1e300 would become inf
             raise ParameterError(f"{where}: the number {sp.sstr(node)[:40]} is out of range (at most {MAX_NUMBER:g})")
         if isinstance(node, sp.Pow) and node.exp.is_Integer and abs(int(node.exp)) > MAX_INTEGER_EXPONENT:
             raise ParameterError(f"{where}: an integer exponent may be at most {MAX_INTEGER_EXPONENT} in magnitude")
-    signed = {param_symbol(k): sp.Symbol(k, real=True, positive=float(v) > 0 or None, negative=float(v) < 0 or None)
-              for k, v in params.items()}
+    signed = {
+        param_symbol(k): sp.Symbol(k, real=True, positive=float(v) > 0 or None, negative=float(v) < 0 or None)
+        for k, v in params.items()
+    }
     _domain(expr, signed, set(names[k] for k in variables), where, spans)
     return expr
 

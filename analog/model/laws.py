@@ -52,7 +52,7 @@ def linear_flow():
 def _tube_regimes():
     """1 + (Q_lam / Q)^n of the tube law (n = ``TUBE_BLEND``), a polynomial ratio in z = dp/dp_t."""
     z = dp * inv_dpt
-    return 1 + z ** 14 / (1 + beta_root ** 2 * z ** 6)
+    return 1 + z**14 / (1 + beta_root**2 * z**6)
 
 
 def tube_friction_flow():
@@ -130,7 +130,7 @@ def bellows_pressure():
     that it inverts ``bellows_charge``). ngspice integrates ``vol`` on a 1 F capacitor and sets
     the node pressure from it, so the nonlinear capacitance needs neither ``ddt()`` nor a
     nonlinear capacitor (both failed beside a valve: "timestep too small")."""
-    return 2 * vol / (c0 + sp.sqrt(c0 ** 2 + 2 * c1 * vol))
+    return 2 * vol / (c0 + sp.sqrt(c0**2 + 2 * c1 * vol))
 
 
 def finger_velocity():

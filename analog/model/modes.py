@@ -38,8 +38,16 @@ from analog.model.params import ValveParams
 from analog.model.spring import spring_extrema
 
 # the names, defined where the metrics read them without this module's numerics
-from analog.model.mode_names import (BRANCHES, CLOSED, FULLY_OPEN, REGULATION, SADDLE,  # noqa: F401
-                                     STATE_MODES, UNSTABLE)
+from analog.model.mode_names import (  # noqa: F401  (re-exported for the metrics' readers)
+    BRANCHES,
+    CLOSED,
+    FULLY_OPEN,
+    REGULATION,
+    SADDLE,
+    STATE_MODES,
+    UNSTABLE,
+)
+
 #: an eigenvalue this small against the largest one is zero (a line of steady states): it is
 #: neither a growing nor a decaying direction
 ZERO_EIGENVALUE_REL = 1e-9
@@ -121,9 +129,9 @@ def _search_folds(valve: ValveParams, n: int) -> Folds:
     hi = spring_extrema(valve, ph.OPEN).x_min_mm + valve.h0_mm
     xs = np.linspace(lo, hi, n)
     sign = np.sign(_slopes(valve, xs))
-    q_reg = equilibrium_flow(valve, valve.x_open_mm)   # open-side law at x_open: rho c_i sqrt(p_S)
-    down = np.flatnonzero((sign[:-1] > 0) & (sign[1:] <= 0))   # local maximum of Q_eq
-    up = np.flatnonzero((sign[:-1] < 0) & (sign[1:] >= 0))      # local minimum of Q_eq
+    q_reg = equilibrium_flow(valve, valve.x_open_mm)  # open-side law at x_open: rho c_i sqrt(p_S)
+    down = np.flatnonzero((sign[:-1] > 0) & (sign[1:] <= 0))  # local maximum of Q_eq
+    up = np.flatnonzero((sign[:-1] < 0) & (sign[1:] >= 0))  # local minimum of Q_eq
     # Q_eq falling from x_open on: the maximum is the jump of c_v at x_open (rho > 0), a fold
     # that no root of the slope marks (with rho near 1 the interior maximum has moved into it)
     at_jump = bool(sign[0] < 0)
@@ -175,7 +183,7 @@ def mode_bounds(valve: ValveParams) -> ModeBounds:
     fo = folds(valve)
     x_snap = max(spring_extrema(valve, ph.OPEN).x_min_mm, valve.x_open_mm)
     if fo.coexistence:
-        assert fo.x_plus_mm is not None and fo.x_minus_mm is not None   # coexistence: both folds exist
+        assert fo.x_plus_mm is not None and fo.x_minus_mm is not None  # coexistence: both folds exist
         return ModeBounds(valve.x_open_mm, fo.x_plus_mm, fo.x_minus_mm, x_snap, True)
     return ModeBounds(valve.x_open_mm, x_snap, x_snap, x_snap, False)
 

@@ -111,7 +111,7 @@ def branch_rhs(system: ValveSystem, branch: str):
     nan2 = [float("nan"), float("nan")]
 
     def rhs(t, y):
-        dp, x = float(y[0]), float(y[1])   # Python floats: overflow raises instead of warning
+        dp, x = float(y[0]), float(y[1])  # Python floats: overflow raises instead of warning
         try:
             return [(q_in - flow(dp, x, *args)) / c0, vel(dp, x, *args)]
         except OverflowError:
@@ -120,8 +120,10 @@ def branch_rhs(system: ValveSystem, branch: str):
     def jac(t, y):
         dp, x = float(y[0]), float(y[1])
         try:
-            return [[-flow_ddp(dp, x, *args) / c0, -flow_dx(dp, x, *args) / c0],
-                    [vel_ddp(dp, x, *args), vel_dx(dp, x, *args)]]
+            return [
+                [-flow_ddp(dp, x, *args) / c0, -flow_dx(dp, x, *args) / c0],
+                [vel_ddp(dp, x, *args), vel_dx(dp, x, *args)],
+            ]
         except OverflowError:
             return [nan2, nan2]
 

@@ -23,13 +23,22 @@ def check_gauge_kpa(name: str, value: float) -> float:
     """A gauge pressure (kPa), refused below a perfect vacuum (-P_ATM_KPA)."""
     v = check_number(name, value)
     if v < -P_ATM_KPA:
-        raise ParameterError(f"{name}: {v:g} kPa gauge is below a perfect vacuum (-{P_ATM_KPA:g} kPa, the "
-                             f"atmosphere's own pressure); gauge pressures lie at or above it")
+        raise ParameterError(
+            f"{name}: {v:g} kPa gauge is below a perfect vacuum (-{P_ATM_KPA:g} kPa, the "
+            f"atmosphere's own pressure); gauge pressures lie at or above it"
+        )
     return v
 
 
-def check_number(name: str, value: Any, *, positive: bool = False, nonneg: bool = False,
-                 lo: float | None = None, hi: float | None = None) -> float:
+def check_number(
+    name: str,
+    value: Any,
+    *,
+    positive: bool = False,
+    nonneg: bool = False,
+    lo: float | None = None,
+    hi: float | None = None,
+) -> float:
     """Return ``value`` as a float (bools and strings refused), or raise ParameterError naming
     the field and the rule: finite, optionally > 0, >= 0, >= lo, <= hi. The one number rule of
     every parameter where it enters."""
@@ -47,8 +56,6 @@ def check_number(name: str, value: Any, *, positive: bool = False, nonneg: bool 
     if hi is not None and v > hi:
         raise ParameterError(f"{name}: must be <= {hi}, got {v!r}")
     return v
-
-
 
 
 #: Plausibility limits where values enter: far beyond any soft valve (the paper's inflows are
@@ -78,19 +85,19 @@ class ValveParams:
     root used for the orifice flow (see ``physics.signed_sqrt``).
     """
 
-    b0_mm: float             # dome radius (width of the spring model), mm
-    h0_mm: float             # dome height; rest position is x = -h0, mm
-    k_s: float               # stretching spring, N/mm
-    k_r: float               # rotational (bending) spring, N mm/rad
-    x_open_mm: float         # position where the slit starts to open, mm
-    psi_per_mm: float        # rate at which c_v approaches c_i, 1/mm
-    c_i: float               # conductance scale, SLPM/sqrt(kPa)
-    s_inf: float             # remaining conductance slope, SLPM/sqrt(kPa)/mm
+    b0_mm: float  # dome radius (width of the spring model), mm
+    h0_mm: float  # dome height; rest position is x = -h0, mm
+    k_s: float  # stretching spring, N/mm
+    k_r: float  # rotational (bending) spring, N mm/rad
+    x_open_mm: float  # position where the slit starts to open, mm
+    psi_per_mm: float  # rate at which c_v approaches c_i, 1/mm
+    c_i: float  # conductance scale, SLPM/sqrt(kPa)
+    s_inf: float  # remaining conductance slope, SLPM/sqrt(kPa)/mm
     # b, "N s/mm" as printed; used so that A_v/b (dp - p_S) with dp in kPa is mm/s (docs/model.md)
     damping: float = 20.0
-    rho: float = 0.0         # Eq. 37 minimum-opening factor, 0..1
-    k_s_soft: float | None = None   # soft stretching spring for x > x_open (modified model), N/mm
-    k_r_soft: float | None = None   # soft rotational spring for x > x_open, N mm/rad
+    rho: float = 0.0  # Eq. 37 minimum-opening factor, 0..1
+    k_s_soft: float | None = None  # soft stretching spring for x > x_open (modified model), N/mm
+    k_r_soft: float | None = None  # soft rotational spring for x > x_open, N mm/rad
     x_shift_mm: float = 0.0  # shift of the soft curve (modified model), mm
     sqrt_eps_kpa: float = 1e-3  # regularisation scale of the signed square root, kPa
 
@@ -112,11 +119,13 @@ class ValveParams:
         if not self.x_open_mm > -self.h0_mm:
             raise ParameterError(
                 f"x_open_mm: must lie above the rest position -h0 = {-self.h0_mm} mm (set by h0_mm), "
-                f"got {self.x_open_mm}")
+                f"got {self.x_open_mm}"
+            )
         for name in ("b0_mm", "h0_mm", "x_open_mm", "x_shift_mm"):
             if abs(getattr(self, name)) > MAX_LENGTH_MM:
-                raise ParameterError(f"{name}: {getattr(self, name):g} mm is beyond any soft valve (limit "
-                                     f"+-{MAX_LENGTH_MM:g} mm)")
+                raise ParameterError(
+                    f"{name}: {getattr(self, name):g} mm is beyond any soft valve (limit +-{MAX_LENGTH_MM:g} mm)"
+                )
         if self.sqrt_eps_kpa > 1.0:
             raise ParameterError(f"sqrt_eps_kpa: must be <= 1 kPa to keep the orifice law, got {self.sqrt_eps_kpa}")
 
@@ -151,7 +160,7 @@ class ValveParams:
         shifted by x_shift when it lies further (the modified model). Far beyond any position a
         run reaches (Table 1: 27.8 mm, where p_S is 909 kPa; Table 2: 31.5 mm, 502 kPa on the
         soft curve), it refuses slips of unit."""
-        stretched = math.sqrt(TRAVEL_STRETCH ** 2 * (self.b0_mm ** 2 + self.h0_mm ** 2) - self.b0_mm ** 2)
+        stretched = math.sqrt(TRAVEL_STRETCH**2 * (self.b0_mm**2 + self.h0_mm**2) - self.b0_mm**2)
         return (-self.h0_mm, stretched + max(0.0, self.x_shift_mm))
 
     def check_position(self, name: str, x_mm: float) -> float:
@@ -159,15 +168,17 @@ class ValveParams:
         x = check_number(name, x_mm)
         low, high = self.travel_mm
         if not low <= x <= high:
-            raise ParameterError(f"{name}: {x:g} mm is outside the dome's travel, from the rest position -h0 = "
-                                 f"{low:g} mm to {high:.3g} mm (the spring's bar stretched to twice its length; "
-                                 "docs/model.md)")
+            raise ParameterError(
+                f"{name}: {x:g} mm is outside the dome's travel, from the rest position -h0 = "
+                f"{low:g} mm to {high:.3g} mm (the spring's bar stretched to twice its length; "
+                "docs/model.md)"
+            )
         return x
 
     @property
     def area_mm2(self) -> float:
         """Projected valve area A_v = pi b0^2, mm^2 (Eq. 9)."""
-        return math.pi * self.b0_mm ** 2
+        return math.pi * self.b0_mm**2
 
     def with_overrides(self, **overrides: Any) -> ValveParams:
         """Return a copy with the named fields replaced (validated again); unknown names raise."""
@@ -179,13 +190,22 @@ class ValveParams:
 
 
 #: Table 1 of the paper: the initial model.
-INITIAL = ValveParams(b0_mm=12.0, h0_mm=9.2, k_s=2.9e7, k_r=3.6e8,
-                      x_open_mm=1.0, psi_per_mm=10.0, c_i=4.5, s_inf=0.7)
+INITIAL = ValveParams(b0_mm=12.0, h0_mm=9.2, k_s=2.9e7, k_r=3.6e8, x_open_mm=1.0, psi_per_mm=10.0, c_i=4.5, s_inf=0.7)
 
 #: Table 2 of the paper: the modified model (stiff loading curve, soft shifted unloading curve).
-MODIFIED = ValveParams(b0_mm=12.0, h0_mm=9.2, k_s=3.0e7, k_r=3.7e8,
-                       k_s_soft=1.6e7, k_r_soft=2.2e8, x_shift_mm=3.7,
-                       x_open_mm=-3.9, psi_per_mm=1.1, c_i=3.9, s_inf=0.3)
+MODIFIED = ValveParams(
+    b0_mm=12.0,
+    h0_mm=9.2,
+    k_s=3.0e7,
+    k_r=3.7e8,
+    k_s_soft=1.6e7,
+    k_r_soft=2.2e8,
+    x_shift_mm=3.7,
+    x_open_mm=-3.9,
+    psi_per_mm=1.1,
+    c_i=3.9,
+    s_inf=0.3,
+)
 
 PRESETS: dict[str, ValveParams] = {"initial": INITIAL, "modified": MODIFIED}
 
@@ -209,18 +229,18 @@ class ValveSystem:
 
     valve: ValveParams
     q_in_slpm: float
-    c0: float = C0_DEFAULT   # chamber capacitance, SLPM*s/kPa
+    c0: float = C0_DEFAULT  # chamber capacitance, SLPM*s/kPa
 
     def __post_init__(self) -> None:
         if not isinstance(self.valve, ValveParams):
             raise ParameterError(f"valve: expected ValveParams, got {type(self.valve).__name__}")
         object.__setattr__(self, "q_in_slpm", check_number("q_in_slpm", self.q_in_slpm, nonneg=True))
         if self.q_in_slpm > MAX_FLOW_SLPM:
-            raise ParameterError(f"q_in_slpm: {self.q_in_slpm:g} SLPM is beyond any soft valve (limit "
-                                 f"{MAX_FLOW_SLPM:g} SLPM); the solvers would only grind on overflow")
+            raise ParameterError(
+                f"q_in_slpm: {self.q_in_slpm:g} SLPM is beyond any soft valve (limit "
+                f"{MAX_FLOW_SLPM:g} SLPM); the solvers would only grind on overflow"
+            )
         object.__setattr__(self, "c0", check_number("c0", self.c0, positive=True))
-
-
 
 
 @dataclass(frozen=True)
@@ -234,8 +254,9 @@ class InitialState:
         object.__setattr__(self, "dp_kpa", check_gauge_kpa("dp0_kpa", self.dp_kpa))
         object.__setattr__(self, "x_mm", check_number("x0_mm", self.x_mm))
         if abs(self.dp_kpa) > MAX_PRESSURE_KPA:
-            raise ParameterError(f"dp0_kpa: {self.dp_kpa:g} kPa is beyond any soft valve (limit +-{MAX_PRESSURE_KPA:g} "
-                                 f"kPa)")
+            raise ParameterError(
+                f"dp0_kpa: {self.dp_kpa:g} kPa is beyond any soft valve (limit +-{MAX_PRESSURE_KPA:g} kPa)"
+            )
         if abs(self.x_mm) > MAX_POSITION_MM:
             raise ParameterError(f"x0_mm: {self.x_mm:g} mm is beyond any soft valve (limit +-{MAX_POSITION_MM:g} mm)")
 

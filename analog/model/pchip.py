@@ -91,10 +91,10 @@ class Pieces:
         """(lowest dy/dx over all intervals, the interval where it is): at the knots or at the
         vertex of the quadratic dy/dx inside an interval."""
         k = int(np.argmin(self.d))
-        best = (float(self.d[k]), min(k, len(self.x) - 2))   # a knot: the interval it starts (the last ends)
+        best = (float(self.d[k]), min(k, len(self.x) - 2))  # a knot: the interval it starts (the last ends)
         for k in range(len(self.x) - 1):
             h = self.x[k + 1] - self.x[k]
-            if self.c3[k] > 0:   # a minimum of d + 2 c2 t + 3 c3 t^2 at t = -c2 / (3 c3)
+            if self.c3[k] > 0:  # a minimum of d + 2 c2 t + 3 c3 t^2 at t = -c2 / (3 c3)
                 t = -self.c2[k] / (3 * self.c3[k])
                 if 0 < t < h:
                     v = self.d[k] + t * (2 * self.c2[k] + 3 * self.c3[k] * t)
@@ -109,6 +109,7 @@ def pieces(x: ArrayLike, y: ArrayLike, floor: Sequence[float] | None = None) -> 
     d = slopes(xa, ya, floor)
     h, delta = np.diff(xa), secants(xa, ya)
     c2 = (3 * delta - 2 * d[:-1] - d[1:]) / h
-    c3 = (d[:-1] + d[1:] - 2 * delta) / h ** 2
-    return Pieces(tuple(map(float, xa)), tuple(map(float, ya)), tuple(map(float, d)), tuple(map(float, c2)),
-                  tuple(map(float, c3)))
+    c3 = (d[:-1] + d[1:] - 2 * delta) / h**2
+    return Pieces(
+        tuple(map(float, xa)), tuple(map(float, ya)), tuple(map(float, d)), tuple(map(float, c2)), tuple(map(float, c3))
+    )

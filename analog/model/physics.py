@@ -51,9 +51,9 @@ P = {field: sp.Symbol(name, real=True) for field, name in SPICE_NAMES.items()}
 
 def spring_force_n(xx, b0, h0, ks, kr):
     """Spring reaction force F_S(x) of Eq. 8, in N (x, b0, h0 in mm; ks N/mm; kr N mm/rad)."""
-    length = sp.sqrt(xx ** 2 + b0 ** 2)
-    stretch = -ks * (sp.sqrt(h0 ** 2 + b0 ** 2) - length) / length * xx
-    bend = kr * (sp.atan(h0 / b0) + sp.atan(xx / b0)) / (b0 * (xx ** 2 / b0 ** 2 + 1))
+    length = sp.sqrt(xx**2 + b0**2)
+    stretch = -ks * (sp.sqrt(h0**2 + b0**2) - length) / length * xx
+    bend = kr * (sp.atan(h0 / b0) + sp.atan(xx / b0)) / (b0 * (xx**2 / b0**2 + 1))
     return stretch + bend
 
 
@@ -63,7 +63,7 @@ def spring_pressure_kpa(xx, b0, h0, ks, kr):
     With the spring constants as printed in Tables 1 and 2, F_S / A_v comes out numerically in
     Pa (checked against the paper's snap pressures in docs/model.md), hence the 1/1000.
     """
-    return spring_force_n(xx, b0, h0, ks, kr) / (sp.pi * b0 ** 2) / 1000
+    return spring_force_n(xx, b0, h0, ks, kr) / (sp.pi * b0**2) / 1000
 
 
 def open_conductance(xx, xopen, psi, ci, sinf, rho):
@@ -78,7 +78,7 @@ def signed_sqrt(v, eps):
     sign(v) sqrt(|v|) elsewhere; it lets Delta p = 0 and backflow through the orifice law
     without the sqrt domain error that ngspice aborts on.
     """
-    return v * (v ** 2 + eps ** 2) ** sp.Rational(-1, 4)
+    return v * (v**2 + eps**2) ** sp.Rational(-1, 4)
 
 
 class ValveExpressions(NamedTuple):
@@ -107,11 +107,11 @@ def branch_expressions(piecewise: bool, branch: str) -> ValveExpressions:
     else:
         c_v = open_conductance(x, P["x_open_mm"], P["psi_per_mm"], P["c_i"], P["s_inf"], P["rho"])
     flow = c_v * signed_sqrt(dp, P["sqrt_eps_kpa"])
-    velocity = sp.pi * b0 ** 2 / P["damping"] * (dp - p_s)
+    velocity = sp.pi * b0**2 / P["damping"] * (dp - p_s)
     return ValveExpressions(p_s, c_v, flow, velocity)
 
 
-@cache   # called on every ValveFunctions.args; the sympy walk is slow
+@cache  # called on every ValveFunctions.args; the sympy walk is slow
 @cache
 def parameter_fields(piecewise: bool) -> tuple[tuple[str, sp.Symbol], ...]:
     """(ValveParams field, its symbol) of each parameter a model uses, in field order (cached:

@@ -23,12 +23,34 @@ from decimal import Decimal
 
 #: Table 1 (initial model), field name -> the digits as printed; ``c0`` is C0 of both tables
 #: (SLPM s/kPa), ``A_v`` the projected area (mm^2), which the model derives from b0.
-TABLE_1 = {"b0_mm": "12", "h0_mm": "9.2", "A_v": "452.4", "k_s": "2.9e7", "k_r": "3.6e8", "c0": "0.06",
-           "x_open_mm": "1", "psi_per_mm": "10", "c_i": "4.5", "s_inf": "0.7"}
+TABLE_1 = {
+    "b0_mm": "12",
+    "h0_mm": "9.2",
+    "A_v": "452.4",
+    "k_s": "2.9e7",
+    "k_r": "3.6e8",
+    "c0": "0.06",
+    "x_open_mm": "1",
+    "psi_per_mm": "10",
+    "c_i": "4.5",
+    "s_inf": "0.7",
+}
 #: Table 2 (modified model), as printed.
-TABLE_2 = {"b0_mm": "12", "h0_mm": "9.2", "A_v": "452.4", "k_s": "3.0e7", "k_r": "3.7e8",
-           "k_s_soft": "1.6e7", "k_r_soft": "2.2e8", "c0": "0.06", "x_open_mm": "-3.9", "x_shift_mm": "3.7",
-           "psi_per_mm": "1.1", "c_i": "3.9", "s_inf": "0.3"}
+TABLE_2 = {
+    "b0_mm": "12",
+    "h0_mm": "9.2",
+    "A_v": "452.4",
+    "k_s": "3.0e7",
+    "k_r": "3.7e8",
+    "k_s_soft": "1.6e7",
+    "k_r_soft": "2.2e8",
+    "c0": "0.06",
+    "x_open_mm": "-3.9",
+    "x_shift_mm": "3.7",
+    "psi_per_mm": "1.1",
+    "c_i": "3.9",
+    "s_inf": "0.3",
+}
 #: preset name (``params.PRESETS``) -> its table
 TABLES = {"initial": TABLE_1, "modified": TABLE_2}
 #: the table's name, for messages and docs
@@ -41,7 +63,7 @@ def rounding_interval(text: str) -> tuple[float, float]:
     d = Decimal(text.strip())
     if not d.is_finite():
         raise ValueError(f"rounding_interval: not a finite number: {text!r}")
-    half = Decimal(5).scaleb(int(d.as_tuple().exponent) - 1)   # an int: d is finite
+    half = Decimal(5).scaleb(int(d.as_tuple().exponent) - 1)  # an int: d is finite
     return float(d - half), float(d + half)
 
 
@@ -72,6 +94,6 @@ def printed_interval(model: str, name: str, value: float) -> tuple[float, float,
         return lo, hi, source
     digits = shortest_digits(value)
     lo, hi = rounding_interval(digits)
-    if value == 0:   # "0" carries no digit to round: no interval
+    if value == 0:  # "0" carries no digit to round: no interval
         lo = hi = 0.0
     return lo, hi, f"not printed at this value: the digits of {digits}"

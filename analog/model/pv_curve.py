@@ -56,18 +56,22 @@ def read_csv(path: str | Path, where: str) -> tuple[tuple[float, float], ...]:
     ``check_points``)."""
     path = Path(path)
     try:
-        text = path.read_text(encoding="utf-8-sig")   # a spreadsheet's "CSV UTF-8" starts with a BOM
+        text = path.read_text(encoding="utf-8-sig")  # a spreadsheet's "CSV UTF-8" starts with a BOM
     except (OSError, UnicodeDecodeError) as exc:
         reason = exc.strerror if isinstance(exc, OSError) and exc.strerror else type(exc).__name__
         raise ParameterError(f"{where}: cannot read the curve file {path}: {reason}") from None
-    rows = [(n, r) for n, r in enumerate(csv.reader(text.splitlines()), start=1)
-            if r and not r[0].lstrip().startswith("#") and any(c.strip() for c in r)]
+    rows = [
+        (n, r)
+        for n, r in enumerate(csv.reader(text.splitlines()), start=1)
+        if r and not r[0].lstrip().startswith("#") and any(c.strip() for c in r)
+    ]
     if not rows:
         raise ParameterError(f"{where}: the curve file {path} is empty")
     (n, header), body = rows[0], rows[1:]
     if tuple(c.strip().lower() for c in header) != COLUMNS:
-        raise ParameterError(f"{where}: {path} row {n}: expected the header {','.join(COLUMNS)}, "
-                             f"got {','.join(header)}")
+        raise ParameterError(
+            f"{where}: {path} row {n}: expected the header {','.join(COLUMNS)}, got {','.join(header)}"
+        )
     points, numbers = [], []
     for n, row in body:
         if len(row) != 2:
@@ -85,8 +89,9 @@ def check_points(points, where: str, labels: Sequence[str] | None = None) -> tup
     a ParameterError naming ``where`` and the point otherwise (``labels[i]``, default
     ``point <i+1>``; a file's row numbers)."""
     if isinstance(points, (str, bytes)) or not isinstance(points, Sequence):
-        raise ParameterError(f"{where}: expected a CSV file or a table [[p_kpa, v_ml], ...], got "
-                             f"{type(points).__name__}")
+        raise ParameterError(
+            f"{where}: expected a CSV file or a table [[p_kpa, v_ml], ...], got {type(points).__name__}"
+        )
     label = (lambda i: labels[i]) if labels is not None else (lambda i: f"point {i + 1}")
     out = []
     for i, pt in enumerate(points):
@@ -107,8 +112,9 @@ def check_points(points, where: str, labels: Sequence[str] | None = None) -> tup
         if v1 < v0:
             raise ParameterError(f"{where}: {label(i)}: volumes must not decrease, got {v1:g} after {v0:g} mL")
     if not out[0][0] > -air.P_ATM_KPA:
-        raise ParameterError(f"{where}: {label(0)}: a gauge pressure must be above vacuum ({-air.P_ATM_KPA:g} kPa), "
-                             f"got {out[0][0]:g}")
+        raise ParameterError(
+            f"{where}: {label(0)}: a gauge pressure must be above vacuum ({-air.P_ATM_KPA:g} kPa), got {out[0][0]:g}"
+        )
     if not out[0][1] > 0:
         raise ParameterError(f"{where}: {label(0)}: volumes must be > 0 mL, got {out[0][1]:g}")
     return tuple(out)

@@ -56,9 +56,11 @@ def _search(valve: ValveParams, branch: str) -> SpringExtrema:
     i_min = np.flatnonzero((slope[:-1] < 0) & (slope[1:] >= 0))
     if len(i_max) == 0 or len(i_min) == 0:
         raise ParameterError("spring: this spring curve has no snap-through (no local max/min)")
+
     def refine(i, sign):
         r = minimize_scalar(lambda xi: sign * f(0.0, xi, *args), bracket=(xs[i], xs[i + 1], xs[i + 2]))
         return float(r.x), float(f(0.0, r.x, *args))
+
     x_max, p_max = refine(i_max[0], -1.0)
     x_min, p_min = refine(i_min[0], +1.0)
     return SpringExtrema(x_max, p_max, x_min, p_min)

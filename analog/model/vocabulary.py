@@ -17,9 +17,19 @@ from analog.model.params import ParameterError, ValveParams, ValveSystem
 #: The system's own quantities besides the valve's fields: Q_in (SLPM) and C0 (SLPM s/kPa).
 SYSTEM_FIELDS = ("q_in_slpm", "c0")
 #: Short names -> canonical name (one alias list for every command).
-ALIASES = {"qin": "q_in_slpm", "q_in": "q_in_slpm", "b": "damping", "psi": "psi_per_mm", "C0": "c0",
-           "k_R": "k_r", "k_S": "k_s", "b0": "b0_mm", "h0": "h0_mm", "x_open": "x_open_mm",
-           "x_shift": "x_shift_mm"}
+ALIASES = {
+    "qin": "q_in_slpm",
+    "q_in": "q_in_slpm",
+    "b": "damping",
+    "psi": "psi_per_mm",
+    "C0": "c0",
+    "k_R": "k_r",
+    "k_S": "k_s",
+    "b0": "b0_mm",
+    "h0": "h0_mm",
+    "x_open": "x_open_mm",
+    "x_shift": "x_shift_mm",
+}
 #: The valve fields, in declaration order.
 VALVE_FIELDS = tuple(f.name for f in fields(ValveParams))
 
@@ -29,8 +39,9 @@ def canonical(name: str, flag: str = "param") -> str:
     option or key in the message when it is unknown."""
     key = ALIASES.get(name, name)
     if key not in SYSTEM_FIELDS and key not in VALVE_FIELDS:
-        raise ParameterError(f"{flag}: unknown parameter {name!r}; use a valve field, q_in_slpm, c0 or one of "
-                             f"{sorted(ALIASES)}")
+        raise ParameterError(
+            f"{flag}: unknown parameter {name!r}; use a valve field, q_in_slpm, c0 or one of {sorted(ALIASES)}"
+        )
     return key
 
 
@@ -56,5 +67,8 @@ def with_values(system: ValveSystem, values: Mapping[str, float]) -> ValveSystem
             raise ParameterError(f"param: {key!r} given twice")
         resolved[key] = value
     valve = {k: v for k, v in resolved.items() if k not in SYSTEM_FIELDS}
-    return ValveSystem(system.valve.with_overrides(**valve) if valve else system.valve,
-                       resolved.get("q_in_slpm", system.q_in_slpm), resolved.get("c0", system.c0))
+    return ValveSystem(
+        system.valve.with_overrides(**valve) if valve else system.valve,
+        resolved.get("q_in_slpm", system.q_in_slpm),
+        resolved.get("c0", system.c0),
+    )

@@ -28,9 +28,22 @@ from analog.backends.atomic import write_atomic
 from analog.backends.result import Run
 from analog.model.params import ParameterError
 
-__all__ = ["RUN_FILES", "SWEEP_FILES", "check_out_folder", "check_writable", "check_writable_file", "json_safe",
-           "netlist_file", "to_json", "trace_timeseries_csv", "valve_timeseries_csv", "write_atomic", "write_run",
-           "write_run_files", "wrote_line"]
+__all__ = [
+    "RUN_FILES",
+    "SWEEP_FILES",
+    "check_out_folder",
+    "check_writable",
+    "check_writable_file",
+    "json_safe",
+    "netlist_file",
+    "to_json",
+    "trace_timeseries_csv",
+    "valve_timeseries_csv",
+    "write_atomic",
+    "write_run",
+    "write_run_files",
+    "wrote_line",
+]
 
 #: the files a run folder may hold (anything else makes ``check_out_folder`` refuse it)
 RUN_FILES = ("timeseries.csv", "summary.json", "plot.png", "netlist.cir")
@@ -101,8 +114,9 @@ def check_writable_file(path: str | Path) -> Path:
     return out
 
 
-def check_out_folder(path: str | Path, own: Sequence[str] = RUN_FILES, kind: str = "run",
-                     written_in_place: bool = False) -> Path:
+def check_out_folder(
+    path: str | Path, own: Sequence[str] = RUN_FILES, kind: str = "run", written_in_place: bool = False
+) -> Path:
     """An output folder that a command may (re)write: new, or holding only the files of its
     own ``kind`` (``own``: ``RUN_FILES`` for ``simulate``, ``SWEEP_FILES`` for ``sweep``; the
     temporary files ``write_atomic`` leaves when killed aside), with a writable parent. ParameterError
@@ -114,11 +128,14 @@ def check_out_folder(path: str | Path, own: Sequence[str] = RUN_FILES, kind: str
     if out.exists() and not out.is_dir():
         raise ParameterError(f"out: {out} exists and is not a folder")
     if out.is_dir():
-        other = sorted(p.name for p in out.iterdir()
-                       if p.name not in own and not any(p.name.startswith(f".{n}.tmp") for n in own))
+        other = sorted(
+            p.name for p in out.iterdir() if p.name not in own and not any(p.name.startswith(f".{n}.tmp") for n in own)
+        )
         if other:
-            raise ParameterError(f"out: {out} holds other files ({', '.join(other[:3])}"
-                                 f"{', ...' if len(other) > 3 else ''}); give a new folder or a {kind}'s own")
+            raise ParameterError(
+                f"out: {out} holds other files ({', '.join(other[:3])}"
+                f"{', ...' if len(other) > 3 else ''}); give a new folder or a {kind}'s own"
+            )
     # a run's temporary folder is made beside it; a sweep writes into it
     check_writable(out if written_in_place else out.resolve().parent)
     return out
@@ -145,7 +162,7 @@ def write_run_files(out_dir: str | Path, files: Mapping[str, str | bytes]) -> li
         if old is not None:
             if out.exists():
                 shutil.rmtree(old, ignore_errors=True)
-            else:   # the rename into place failed: put the previous run back
+            else:  # the rename into place failed: put the previous run back
                 os.rename(old, out)
     return [out / name for name in files]
 
@@ -188,14 +205,14 @@ def netlist_file(results: Sequence[Run]) -> dict[str, str]:
     return {}
 
 
-def write_run(out_dir: Path, results: Sequence[Run], summaries: list[dict], title: str,
-              x_open_mm: float) -> list[Path]:
+def write_run(out_dir: Path, results: Sequence[Run], summaries: list[dict], title: str, x_open_mm: float) -> list[Path]:
     """The single valve's run folder: timeseries.csv and plot.png (when a back end produced a
     time series), summary.json (always: it says why a run failed), netlist.cir (when ngspice
     ran); returns the paths written."""
     from analog.results.plots import plot_run
+
     files: dict[str, str | bytes] = {}
-    if any(r.ok for r in results):   # a folder of failed runs holds no empty table or figure
+    if any(r.ok for r in results):  # a folder of failed runs holds no empty table or figure
         files["timeseries.csv"] = valve_timeseries_csv(results)
     files["summary.json"] = to_json(summaries) + "\n"
     if any(r.ok for r in results):

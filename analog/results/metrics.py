@@ -83,22 +83,34 @@ def valve_params_of(view: ValveTrace, valve: ValveParams | None = None) -> Valve
     own = view.params
     if valve is None:
         if own is None:
-            raise ParameterError("valve: this trace carries no valve parameters (made by hand, not by a run): "
-                                 "pass them, compute_metrics(trace, valve_params)")
+            raise ParameterError(
+                "valve: this trace carries no valve parameters (made by hand, not by a run): "
+                "pass them, compute_metrics(trace, valve_params)"
+            )
         return own
     if not isinstance(valve, ValveParams):
         raise ParameterError(f"valve: expected ValveParams, got {type(valve).__name__}")
     if own is not None and valve != own:
-        differ = [f"{k} = {getattr(valve, k)!r} (the run's valve: {getattr(own, k)!r})"
-                  for k in own.__dataclass_fields__ if getattr(valve, k) != getattr(own, k)]
-        raise ParameterError("valve: the parameters given are not those of the run's valve: " + "; ".join(differ)
-                             + "; leave them out, compute_metrics(run.valve(name))")
+        differ = [
+            f"{k} = {getattr(valve, k)!r} (the run's valve: {getattr(own, k)!r})"
+            for k in own.__dataclass_fields__
+            if getattr(valve, k) != getattr(own, k)
+        ]
+        raise ParameterError(
+            "valve: the parameters given are not those of the run's valve: "
+            + "; ".join(differ)
+            + "; leave them out, compute_metrics(run.valve(name))"
+        )
     return valve
 
 
-def compute_metrics(result: Run | ValveTrace, valve: ValveParams | None = None, t_from_s: float | None = None,
-                    t_to_s: float | None = None,
-                    threshold_kpa: float = OSCILLATION_THRESHOLD_KPA) -> Metrics:
+def compute_metrics(
+    result: Run | ValveTrace,
+    valve: ValveParams | None = None,
+    t_from_s: float | None = None,
+    t_to_s: float | None = None,
+    threshold_kpa: float = OSCILLATION_THRESHOLD_KPA,
+) -> Metrics:
     """Metrics of ``result`` (a valve's view ``run.valve(name)``, or a Run of one valve) over
     [t_from_s, t_to_s] (s; default: the last half of the run). The valve's parameters come from
     the run's circuit (``valve_params_of``: ``valve`` only for a trace made by hand).
@@ -112,8 +124,20 @@ def compute_metrics(result: Run | ValveTrace, valve: ValveParams | None = None, 
     steady mode of where the dome rests (``steady_mode``)."""
     if not result.ok or len(result.t_s) < 2:
         nan = float("nan")
-        return Metrics(mode="failed", period_s=nan, n_cycles=0, dp_max_kpa=nan, dp_min_kpa=nan, dp_final_kpa=nan,
-                       x_final_mm=nan, q_out_final_slpm=nan, t_open_s=nan, t_closed_s=nan, t_from_s=nan, t_to_s=nan)
+        return Metrics(
+            mode="failed",
+            period_s=nan,
+            n_cycles=0,
+            dp_max_kpa=nan,
+            dp_min_kpa=nan,
+            dp_final_kpa=nan,
+            x_final_mm=nan,
+            q_out_final_slpm=nan,
+            t_open_s=nan,
+            t_closed_s=nan,
+            t_from_s=nan,
+            t_to_s=nan,
+        )
     view = result.valve() if isinstance(result, Run) else result
     params = valve_params_of(view, valve)
     t = view.t_s
@@ -121,8 +145,9 @@ def compute_metrics(result: Run | ValveTrace, valve: ValveParams | None = None, 
     t_from = 0.5 * (float(t[0]) + t_to) if t_from_s is None else float(t_from_s)
     m = (t >= t_from) & (t <= t_to)
     if not m.any():  # one point is enough for a steady state that a solver crossed in one step
-        raise ParameterError(f"window: [{t_from:g}, {t_to:g}] s holds no point of a run "
-                             f"over [{float(t[0]):g}, {float(t[-1]):g}] s")
+        raise ParameterError(
+            f"window: [{t_from:g}, {t_to:g}] s holds no point of a run over [{float(t[0]):g}, {float(t[-1]):g}] s"
+        )
     tw, dp, x = t[m], view.dp_kpa[m], view.x_mm[m]
     xo = params.x_open_mm
     dp_max, dp_min = float(dp.max()), float(dp.min())
@@ -135,17 +160,31 @@ def compute_metrics(result: Run | ValveTrace, valve: ValveParams | None = None, 
     switching = len(opens) + len(closes) > 0
 
     def out(mode, note="", cycles=((), ())):
-        return Metrics(mode=mode, period_s=period, n_cycles=n_cycles, dp_max_kpa=dp_max, dp_min_kpa=dp_min,
-                       dp_final_kpa=float(dp[-1]), x_final_mm=float(x[-1]),
-                       q_out_final_slpm=float(view.q_out_slpm[m][-1]), t_open_s=t_open, t_closed_s=t_closed,
-                       t_from_s=t_from, t_to_s=t_to, t_open_cycles_s=tuple(cycles[0]),
-                       t_closed_cycles_s=tuple(cycles[1]), note=note)
+        return Metrics(
+            mode=mode,
+            period_s=period,
+            n_cycles=n_cycles,
+            dp_max_kpa=dp_max,
+            dp_min_kpa=dp_min,
+            dp_final_kpa=float(dp[-1]),
+            x_final_mm=float(x[-1]),
+            q_out_final_slpm=float(view.q_out_slpm[m][-1]),
+            t_open_s=t_open,
+            t_closed_s=t_closed,
+            t_from_s=t_from,
+            t_to_s=t_to,
+            t_open_cycles_s=tuple(cycles[0]),
+            t_closed_cycles_s=tuple(cycles[1]),
+            note=note,
+        )
 
-    if not np.any(x > xo):   # the valve never opens: closed, even when Delta p swings
+    if not np.any(x > xo):  # the valve never opens: closed, even when Delta p swings
         note = ""
         if dp_max - dp_min > threshold_kpa:
-            note = (f"Delta p swings by {dp_max - dp_min:.4g} kPa (driven by the rest of the circuit) but the dome "
-                    f"stays at or below x_open (max {float(x.max()):.4g} <= {xo:.4g} mm): no flow passes")
+            note = (
+                f"Delta p swings by {dp_max - dp_min:.4g} kPa (driven by the rest of the circuit) but the dome "
+                f"stays at or below x_open (max {float(x.max()):.4g} <= {xo:.4g} mm): no flow passes"
+            )
         return out(CLOSED, note)
     if dp_cycles and (len(opens) >= 2 or not switching):
         periods = np.diff(ups)
@@ -157,18 +196,24 @@ def compute_metrics(result: Run | ValveTrace, valve: ValveParams | None = None, 
         if t_closed_list:
             t_closed = float(np.median(t_closed_list))
         return out(OSCILLATION, cycles=(t_open_list, t_closed_list))
-    if switching:   # the dome opened or closed in the window: no steady state, too few cycles of its own
-        note = (f"the dome crossed x_open {len(opens) + len(closes)} time(s) in [{t_from:g}, {t_to:g}] s "
-                f"(opened {len(opens)} time(s)) but the window holds fewer than two cycles of the valve: run "
-                "longer or move the window")
+    if switching:  # the dome opened or closed in the window: no steady state, too few cycles of its own
+        note = (
+            f"the dome crossed x_open {len(opens) + len(closes)} time(s) in [{t_from:g}, {t_to:g}] s "
+            f"(opened {len(opens)} time(s)) but the window holds fewer than two cycles of the valve: run "
+            "longer or move the window"
+        )
         return out(UNDETERMINED, note)
     mode = steady_mode(params, float(x[-1]))
     if mode == UNDETERMINED:
         from analog.model import modes
+
         b = modes.mode_bounds(params)
-        return out(mode, f"the run ends at x = {float(x[-1]):.4g} mm, on the saddle stretch of Eq. 19 (x+ = "
-                         f"{b.saddle_start_mm:.4g}, x- = {b.saddle_end_mm:.4g} mm) where dQ_eq/dx < 0 and a "
-                         "flow-fed valve's every equilibrium is a saddle: not a steady state; run longer")
+        return out(
+            mode,
+            f"the run ends at x = {float(x[-1]):.4g} mm, on the saddle stretch of Eq. 19 (x+ = "
+            f"{b.saddle_start_mm:.4g}, x- = {b.saddle_end_mm:.4g} mm) where dQ_eq/dx < 0 and a "
+            "flow-fed valve's every equilibrium is a saddle: not a steady state; run longer",
+        )
     return out(mode)
 
 
@@ -177,6 +222,7 @@ def steady_mode(valve: ValveParams, x_mm: float) -> str:
     closed at or below x_open, fully open from the open curve's pressure minimum (Sec. 4.1),
     regulation before it; on the saddle stretch of Eq. 19 (between the folds, dQ_eq/dx < 0)
     only saddles exist for a flow-fed valve, so a run resting there is undetermined."""
-    from analog.model import modes   # scipy and sympy: the equilibrium curve's folds
+    from analog.model import modes  # scipy and sympy: the equilibrium curve's folds
+
     branch = modes.branch_at(valve, x_mm)
     return UNDETERMINED if branch == modes.SADDLE else branch

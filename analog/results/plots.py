@@ -14,15 +14,23 @@ from analog.backends.result import Run
 STABLE_COLOUR = "tab:green"
 UNSTABLE_COLOUR = "tab:red"
 #: one colour per mode, in the basin maps and the mode bars alike
-MODE_COLOURS = {"oscillation": "tab:blue", "regulation": "tab:orange", "open": "tab:green", "closed": "tab:grey",
-                "saddle": "tab:pink", "undetermined": "tab:olive"}
+MODE_COLOURS = {
+    "oscillation": "tab:blue",
+    "regulation": "tab:orange",
+    "open": "tab:green",
+    "closed": "tab:grey",
+    "saddle": "tab:pink",
+    "undetermined": "tab:olive",
+}
 
 
 def pyplot():
     """matplotlib's pyplot on the Agg back end (imported here, when a figure is made)."""
     import matplotlib
+
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
+
     return plt
 
 

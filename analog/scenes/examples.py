@@ -9,8 +9,14 @@ from __future__ import annotations
 from pathlib import Path
 
 from analog.backends.settings import SpiceSettings
-from analog.backends.spice.library import (GENERATED_HEADER, HEADER, LIBRARY_FILE, NETLIST_DIR, element_library,
-                                           valve_library)
+from analog.backends.spice.library import (
+    GENERATED_HEADER,
+    HEADER,
+    LIBRARY_FILE,
+    NETLIST_DIR,
+    element_library,
+    valve_library,
+)
 from analog.backends.spice.netlist import circuit_netlist, system_netlist
 from analog.model.params import ValveSystem, preset
 from analog.results.files import write_atomic
@@ -24,12 +30,18 @@ INCLUDES = ["../valve.lib", "../elements.lib"]
 
 def scene_netlist(scene: Scene) -> str:
     """Text of ``netlists/scenes/<name>.cir``."""
-    body = circuit_netlist(scene.circuit, scene.duration_s, scene.settings_of("spice"), scene.saves,
-                           include=INCLUDES)
+    body = circuit_netlist(scene.circuit, scene.duration_s, scene.settings_of("spice"), scene.saves, include=INCLUDES)
     head, end = body.rsplit(".end", 1)
-    return "\n".join([HEADER, f"* run with: ngspice -b netlists/scenes/{scene.name}.cir",
-                      f"* {scene.paper}: {scene.name} (see `analog scenes {scene.name}`)",
-                      head.rstrip("\n"), *measure_lines(scene), ".end" + end])
+    return "\n".join(
+        [
+            HEADER,
+            f"* run with: ngspice -b netlists/scenes/{scene.name}.cir",
+            f"* {scene.paper}: {scene.name} (see `analog scenes {scene.name}`)",
+            head.rstrip("\n"),
+            *measure_lines(scene),
+            ".end" + end,
+        ]
+    )
 
 
 def scene_netlists() -> dict[str, str]:

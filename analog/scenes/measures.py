@@ -24,10 +24,12 @@ def measure_lines(scene, checks: Sequence | None = None) -> list[str]:
         probe = f"v({v.inlet})" if v.outlet == ATMOSPHERE else f"par('v({v.inlet})-v({v.outlet})')"
         span = f"from={fmt(check.t_from_s)} to={fmt(check.t_to_s)}"
         tag = f"{v.name}_w{i}"
-        lines += [f"* window {i}: {fmt(check.t_from_s)}-{fmt(check.t_to_s)} s, the paper reports {check.mode}",
-                  f".meas tran {tag}_dp_max MAX {probe} {span}",
-                  f".meas tran {tag}_dp_min MIN {probe} {span}",
-                  f".meas tran {tag}_x_end FIND v(x{v.name}.dome) AT={fmt(check.t_to_s)}"]
+        lines += [
+            f"* window {i}: {fmt(check.t_from_s)}-{fmt(check.t_to_s)} s, the paper reports {check.mode}",
+            f".meas tran {tag}_dp_max MAX {probe} {span}",
+            f".meas tran {tag}_dp_min MIN {probe} {span}",
+            f".meas tran {tag}_x_end FIND v(x{v.name}.dome) AT={fmt(check.t_to_s)}",
+        ]
     return lines
 
 

@@ -17,7 +17,7 @@ def logical_lines(text: str) -> list[tuple[int, str]]:
         if i == 1:
             continue  # the title line, as ngspice reads it
         line = raw.split(";", 1)[0].rstrip()
-        if line.strip() and is_annotation(line):   # a comment to ngspice, an element's fields to the reader
+        if line.strip() and is_annotation(line):  # a comment to ngspice, an element's fields to the reader
             lines.append((i, line.strip()))
             continue
         if not line.strip() or line.lstrip().startswith("*"):
@@ -45,10 +45,12 @@ def without_library_blocks(lines: list[tuple[int, str]], source: str) -> list[tu
     block: list[tuple[int, str]] = []
     for n, line in lines:
         head = line.split()[0].lower()
-        if head == ".subckt" and block:   # nested definitions are not in the subset: a missing .ends
-            raise NetlistError(f"{source} line {block[0][0]}: {' '.join(block[0][1].split()[:2])} has no .ends before "
-                               f"the "
-                               f".subckt of line {n}")
+        if head == ".subckt" and block:  # nested definitions are not in the subset: a missing .ends
+            raise NetlistError(
+                f"{source} line {block[0][0]}: {' '.join(block[0][1].split()[:2])} has no .ends before "
+                f"the "
+                f".subckt of line {n}"
+            )
         if head == ".subckt" or block:
             block.append((n, line))
             if head != ".ends":
@@ -57,13 +59,17 @@ def without_library_blocks(lines: list[tuple[int, str]], source: str) -> list[tu
             name = header[1].lower() if len(header) > 1 else ""
             library = library_subcircuits()
             if name not in library:
-                raise NetlistError(f"{source} line {start}: .subckt {name!r} is not a subcircuit of valve.lib / "
-                                   "elements.lib; only the library's may be written inline")
+                raise NetlistError(
+                    f"{source} line {start}: .subckt {name!r} is not a subcircuit of valve.lib / "
+                    "elements.lib; only the library's may be written inline"
+                )
             want = [normalised(ln) for _, ln in logical_lines("*\n" + library[name])]
             if [normalised(ln) for _, ln in block] != want:
-                raise NetlistError(f"{source} line {start}: .subckt {name} differs from the library's; write "
-                                   "it as the library has it (or .include the library) so that ngspice runs "
-                                   "what analog reads")
+                raise NetlistError(
+                    f"{source} line {start}: .subckt {name} differs from the library's; write "
+                    "it as the library has it (or .include the library) so that ngspice runs "
+                    "what analog reads"
+                )
             block = []
             continue
         if head == ".ends":

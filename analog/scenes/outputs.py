@@ -21,16 +21,42 @@ from analog.scenes.spice_numbers import NetlistError, number
 
 #: ngspice's ``.meas`` keywords for a transient (manual, ".meas(ure)"): the measure kinds and
 #: the words of their windows, triggers and targets
-MEAS_WORDS = frozenset({"max", "min", "pp", "avg", "rms", "integ", "integral", "min_at", "max_at", "find", "when",
-                        "at", "trig", "targ", "val", "td", "rise", "fall", "cross", "from", "to", "deriv",
-                        "derivative"})
+MEAS_WORDS = frozenset(
+    {
+        "max",
+        "min",
+        "pp",
+        "avg",
+        "rms",
+        "integ",
+        "integral",
+        "min_at",
+        "max_at",
+        "find",
+        "when",
+        "at",
+        "trig",
+        "targ",
+        "val",
+        "td",
+        "rise",
+        "fall",
+        "cross",
+        "from",
+        "to",
+        "deriv",
+        "derivative",
+    }
+)
 #: keywords whose value is a count (or ``last``), not a time or a level
 _COUNTS = frozenset({"rise", "fall", "cross"})
 _MEAS_NAME = re.compile(r"[a-z_][a-z0-9_]*")
-_ITEM = re.compile(r"\s*(?:(?P<par>par\(\s*'[^']*'\s*\))|(?P<vec>v\([^()]*\))|(?P<word>[^\s=()']+))(?P<eq>\s*=)?",
-                   re.I)
-_PAR_TOKEN = re.compile(r"\s*(?:(?P<vec>v\([^()]*\))|(?P<num>(?:\d+\.?\d*|\.\d+)(?:e[+-]?\d+)?[a-z]*)"
-                        r"|(?P<op>[-+*/()]))", re.I)
+_ITEM = re.compile(r"\s*(?:(?P<par>par\(\s*'[^']*'\s*\))|(?P<vec>v\([^()]*\))|(?P<word>[^\s=()']+))(?P<eq>\s*=)?", re.I)
+_PAR_TOKEN = re.compile(
+    r"\s*(?:(?P<vec>v\([^()]*\))|(?P<num>(?:\d+\.?\d*|\.\d+)(?:e[+-]?\d+)?[a-z]*)"
+    r"|(?P<op>[-+*/()]))",
+    re.I,
+)
 
 
 def vector(text: str, node: Callable[[str], str], dome: Mapping[str, str], where: str) -> str:
@@ -40,10 +66,11 @@ def vector(text: str, node: Callable[[str], str], dome: Mapping[str, str], where
     inner = text.strip()[2:-1].strip()
     parts = [p.strip() for p in inner.split(",")]
     if len(parts) == 1 and parts[0].lower().endswith(".dome"):
-        inst = parts[0][:-len(".dome")].lower()
+        inst = parts[0][: -len(".dome")].lower()
         if inst not in dome:
-            raise NetlistError(f"{where}: {text}: {inst!r} is not a valve of the netlist "
-                               f"(its dome is v(X<valve>.dome))")
+            raise NetlistError(
+                f"{where}: {text}: {inst!r} is not a valve of the netlist (its dome is v(X<valve>.dome))"
+            )
         return f"v({dome[inst]}.dome)"
     if len(parts) not in (1, 2) or not all(parts):
         raise NetlistError(f"{where}: {text} is not v(node), v(a,b) or v(X<valve>.dome)")
@@ -51,13 +78,15 @@ def vector(text: str, node: Callable[[str], str], dome: Mapping[str, str], where
 
 
 def _par(text: str, node, dome, where: str) -> str:
-    body = text[text.index("'") + 1:text.rindex("'")]
+    body = text[text.index("'") + 1 : text.rindex("'")]
     out, pos = [], 0
     while body[pos:].strip():
         m = _PAR_TOKEN.match(body, pos)
         if not m:
-            raise NetlistError(f"{where}: par('{body}'): only v(...) vectors, numbers, + - * / and parentheses "
-                              f"are carried, not {body[pos:].strip()[:20]!r}")
+            raise NetlistError(
+                f"{where}: par('{body}'): only v(...) vectors, numbers, + - * / and parentheses "
+                f"are carried, not {body[pos:].strip()[:20]!r}"
+            )
         if m.group("vec"):
             out.append(vector(m.group("vec"), node, dome, where))
         elif m.group("num"):
@@ -92,17 +121,20 @@ def meas_line(rest: str, node, dome, where: str) -> str:
     words = [".meas", "tran", name]
     expect_value = None
     for kind, text, eq in items[2:]:
-        if expect_value is not None:   # the value after a keyword= or a vector=
+        if expect_value is not None:  # the value after a keyword= or a vector=
             if kind != "word":
                 raise NetlistError(f"{where}: {expect_value}= needs a number, got {text!r}")
-            words[-1] += "=" + ("last" if text.lower() == "last" and expect_value in _COUNTS
-                                else fmt(number(text, where)))
+            words[-1] += "=" + (
+                "last" if text.lower() == "last" and expect_value in _COUNTS else fmt(number(text, where))
+            )
             expect_value = None
         elif kind == "word":
             word = text.lower()
             if word not in MEAS_WORDS:
-                raise NetlistError(f"{where}: {text!r} is not a .meas keyword of a transient "
-                                  f"({', '.join(sorted(MEAS_WORDS))}); par() and param= expressions aside")
+                raise NetlistError(
+                    f"{where}: {text!r} is not a .meas keyword of a transient "
+                    f"({', '.join(sorted(MEAS_WORDS))}); par() and param= expressions aside"
+                )
             words.append(word)
         else:
             words.append(_par(text, node, dome, where) if kind == "par" else vector(text, node, dome, where))

@@ -52,6 +52,7 @@ def _inputs(scene: Scene, t: np.ndarray) -> list[tuple[str, str, np.ndarray]]:
 def plot_scene(scene: Scene, results: dict[str, Run], rows: list[dict] | None = None) -> bytes:
     """PNG of ``scene_figure``."""
     from analog.results.plots import to_png
+
     return to_png(scene_figure(scene, results, rows), dpi=100)
 
 
@@ -62,6 +63,7 @@ def scene_figure(scene: Scene, results: dict[str, Run], rows: list[dict] | None 
     (``run.check_rows``) each window is labelled with the mode obtained, and with the expected
     one where they differ."""
     from analog.results.plots import pyplot
+
     plt = pyplot()
     from matplotlib.lines import Line2D
 
@@ -86,7 +88,7 @@ def scene_figure(scene: Scene, results: dict[str, Run], rows: list[dict] | None 
                 if f"x({v.name})" in names:
                     ax.axhline(v.valve.x_open_mm, color="grey", lw=0.7, ls=":")
             handles.append(Line2D([], [], color="grey", lw=0.7, ls=":", label="x_open"))
-        if ax is axes[0]:   # which style is which back end, once
+        if ax is axes[0]:  # which style is which back end, once
             handles += [Line2D([], [], color="k", label=r.backend, **_style(r.backend)) for r in ok]
         ax.legend(handles=handles, **_LEGEND)
     if panels:
@@ -112,10 +114,16 @@ def scene_figure(scene: Scene, results: dict[str, Run], rows: list[dict] | None 
     axes[-1].set_xlabel("t [s]")
     walls = ", ".join(f"{r.backend} {r.wall_s:.2f} s" for r in results.values())
     # constant inputs go into the title: a flat line would take a whole panel
-    fixed = [f"Q {e.name} = {e.q_slpm(0.0):g} SLPM" for e in scene.circuit.elements
-             if isinstance(e, FlowSource) and e.q_slpm.is_constant]
-    fixed += [f"p {e.name} = {e.p_kpa(0.0):g} kPa" for e in scene.circuit.elements
-              if isinstance(e, PressureSource) and e.p_kpa.is_constant]
+    fixed = [
+        f"Q {e.name} = {e.q_slpm(0.0):g} SLPM"
+        for e in scene.circuit.elements
+        if isinstance(e, FlowSource) and e.q_slpm.is_constant
+    ]
+    fixed += [
+        f"p {e.name} = {e.p_kpa(0.0):g} kPa"
+        for e in scene.circuit.elements
+        if isinstance(e, PressureSource) and e.p_kpa.is_constant
+    ]
     fig.suptitle(f"{scene.name}: {scene.title}\n{walls}" + (f"; {', '.join(fixed)}" if fixed else ""), fontsize=9)
     return fig
 
@@ -125,8 +133,11 @@ def _label_checks(ax, scene: Scene, rows: list[dict] | None) -> None:
     obtained (red, with the expected one, where a back end differs)."""
     windows: dict[tuple[float, float], list[tuple[str, str]]] = {}
     for check in scene.checks:
-        got = {r["backend"]: r["mode"] for r in rows or () if r["valve"] == check.valve
-               and r["t_from_s"] == check.t_from_s and r["t_to_s"] == check.t_to_s}
+        got = {
+            r["backend"]: r["mode"]
+            for r in rows or ()
+            if r["valve"] == check.valve and r["t_from_s"] == check.t_from_s and r["t_to_s"] == check.t_to_s
+        }
         if got and all(m == check.mode for m in got.values()):
             label, colour = f"{check.valve}: {check.mode}", "black"
         elif got:
@@ -137,8 +148,16 @@ def _label_checks(ax, scene: Scene, rows: list[dict] | None) -> None:
         if (check.t_from_s, check.t_to_s) not in windows:
             ax.axvspan(check.t_from_s, check.t_to_s, color=_MODE_COLOUR.get(check.mode, "y"), alpha=0.12)
         windows.setdefault((check.t_from_s, check.t_to_s), []).append((label, colour))
-    for (t_from, t_to), labels in windows.items():   # checks of one window: one label above the other
+    for (t_from, t_to), labels in windows.items():  # checks of one window: one label above the other
         for i, (label, colour) in enumerate(labels):
-            ax.annotate(label, (0.5 * (t_from + t_to), 1.0), xycoords=ax.get_xaxis_transform(),
-                        xytext=(0, 2 + 9 * i), textcoords="offset points", ha="center", va="bottom",
-                        fontsize=7, color=colour)
+            ax.annotate(
+                label,
+                (0.5 * (t_from + t_to), 1.0),
+                xycoords=ax.get_xaxis_transform(),
+                xytext=(0, 2 + 9 * i),
+                textcoords="offset points",
+                ha="center",
+                va="bottom",
+                fontsize=7,
+                color=colour,
+            )

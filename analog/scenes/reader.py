@@ -84,7 +84,7 @@ def _node(text: str, where: str) -> str:
     plain = t.split("__", 1)
     if not all(NAME_PATTERN.fullmatch(part) for part in plain) or len(t) > 40:
         raise NetlistError(f"{where}: node {text!r} is not a valid node name")
-    return t   # a reserved name (with "__") must turn out to be a control node, checked below
+    return t  # a reserved name (with "__") must turn out to be a control node, checked below
 
 
 def _element_name(token: str, used: set[str], where: str) -> str:
@@ -119,8 +119,10 @@ def _params(tokens: list[str], where: str) -> dict[str, float]:
         # a field name, not the SPICE one
         if sep and key.lower() in _FIELD_OF.values() and key.lower() not in _FIELD_OF:
             spice = next(k for k, f in _FIELD_OF.items() if f == key.lower())
-            raise NetlistError(f"{where}: {key} is the field's name in analog; the subcircuit parameter is {spice} "
-                               f"(write {spice}={value})")
+            raise NetlistError(
+                f"{where}: {key} is the field's name in analog; the subcircuit parameter is {spice} "
+                f"(write {spice}={value})"
+            )
         if not sep or not re.fullmatch(r"[a-z][a-z0-9]*", key.lower()):
             raise NetlistError(f"{where}: expected name=value, got {tok!r}")
         out[key.lower()] = number(value, where)
@@ -159,15 +161,19 @@ class _Capacitor:
 def _elements_line(kind: str, token: str) -> str:
     """Why a B or an E line is refused, in one line each."""
     if kind == "b":
-        return (f"element {token!r} is not in the subset (I, V, C, R, X): a behavioural source (B) is a current "
-                "or voltage given by an expression, and the reader takes numbers and names only, so that every back "
-                "end runs the same law (the B lines analog writes follow their element's '* analog element' line "
-                "and are read with it): write the law as a custom element in a scene file (kind = \"custom\", "
-                "docs/scenes.md)")
-    return (f"element {token!r} is not in the subset (I, V, C, R, X): a voltage-controlled source (E) has no "
-            "fluidic element in analog; the one analog writes, an actuator's copy of its pressure, holds the "
-            "measured curve only as rendered polynomials, which cannot be read back: give the actuator in a "
-            "scene file")
+        return (
+            f"element {token!r} is not in the subset (I, V, C, R, X): a behavioural source (B) is a current "
+            "or voltage given by an expression, and the reader takes numbers and names only, so that every back "
+            "end runs the same law (the B lines analog writes follow their element's '* analog element' line "
+            'and are read with it): write the law as a custom element in a scene file (kind = "custom", '
+            "docs/scenes.md)"
+        )
+    return (
+        f"element {token!r} is not in the subset (I, V, C, R, X): a voltage-controlled source (E) has no "
+        "fluidic element in analog; the one analog writes, an actuator's copy of its pressure, holds the "
+        "measured curve only as rendered polynomials, which cannot be read back: give the actuator in a "
+        "scene file"
+    )
 
 
 @dataclass
@@ -176,8 +182,8 @@ class _Reading:
 
     source: str
     folder: Path | None
-    used: set[str] = field(default_factory=set)                 # element names given out
-    devices: dict[str, int] = field(default_factory=dict)       # instance name (lower case) -> its line
+    used: set[str] = field(default_factory=set)  # element names given out
+    devices: dict[str, int] = field(default_factory=dict)  # instance name (lower case) -> its line
     specs: list[tuple[str, dict]] = field(default_factory=list)  # (kind, fields) of each element
     # node -> (name, where, profile, token) of its V source
     vsources: dict[str, tuple[str, str, Profile, str]] = field(default_factory=dict)
@@ -189,8 +195,8 @@ class _Reading:
     ended: bool = False
     ic_lines: dict[str, tuple[float, int]] = field(default_factory=dict)  # node -> (.ic value, line)
     output_lines: list[tuple[int, str, str]] = field(default_factory=list)  # (line, head, rest) of .meas / .print
-    annotated: list[_Annotated] = field(default_factory=list)   # elements given by their annotation lines
-    block: _Annotated | None = None   # the one whose lines are being read
+    annotated: list[_Annotated] = field(default_factory=list)  # elements given by their annotation lines
+    block: _Annotated | None = None  # the one whose lines are being read
 
 
 @dataclass
@@ -237,12 +243,13 @@ def _annotation(r: _Reading, n: int, line: str, where: str) -> None:
     name are its own (``_claimed_line``), checked against what it writes once the circuit is made."""
     try:
         kind, token, values = read_annotation(line, where)
-    except ParameterError as exc:   # the line's own refusal, as the reader's error
+    except ParameterError as exc:  # the line's own refusal, as the reader's error
         raise NetlistError(str(exc)) from None
     name = token.lower()
     if not NAME_PATTERN.fullmatch(name) or name in r.used:
-        raise NetlistError(f"{where}: element name {token!r} is not usable (letters, digits, single underscores; "
-                           "one element per name)")
+        raise NetlistError(
+            f"{where}: element name {token!r} is not usable (letters, digits, single underscores; one element per name)"
+        )
     r.used.add(name)
     r.block = _Annotated(n, name, kind)
     r.annotated.append(r.block)
@@ -256,15 +263,18 @@ def _claimed_line(r: _Reading, n: int, line: str, where: str) -> None:
     assert r.block is not None
     tokens = line.split()
     head = tokens[0].lower()
-    if head in r.devices:   # ngspice stops on it: "device already exists"
-        raise NetlistError(f"{where}: element name {tokens[0]} is used twice (first on line {r.devices[head]}); "
-                           "ngspice stops on a second device of one name")
+    if head in r.devices:  # ngspice stops on it: "device already exists"
+        raise NetlistError(
+            f"{where}: element name {tokens[0]} is used twice (first on line {r.devices[head]}); "
+            "ngspice stops on a second device of one name"
+        )
     r.devices[head] = n
     r.block.lines.append((n, line))
     if head[0] == "c" and len(tokens) >= 4 and "__" not in tokens[1]:
         extra = _params(joined_equals(tokens[4:]), where)
         r.caps.setdefault(_node(tokens[1], where), []).append(
-            _Capacitor(tokens[0], n, number(tokens[3], where), extra.get("ic")))
+            _Capacitor(tokens[0], n, number(tokens[3], where), extra.get("ic"))
+        )
 
 
 def _dot_line(r: _Reading, n: int, line: str, where: str) -> None:
@@ -278,10 +288,11 @@ def _dot_line(r: _Reading, n: int, line: str, where: str) -> None:
     elif head == ".tran":
         _tran(r, n, tokens, where)
     elif head in (".save", ".probe"):
-        return   # the circuit saves every node's pressure and every valve's state anyway
+        return  # the circuit saves every node's pressure and every valve's state anyway
     elif head in (".meas", ".measure", ".print"):
-        r.output_lines.append((n, ".print" if head == ".print" else ".meas", line.split(None, 1)[1]
-                               if len(tokens) > 1 else ""))
+        r.output_lines.append(
+            (n, ".print" if head == ".print" else ".meas", line.split(None, 1)[1] if len(tokens) > 1 else "")
+        )
     elif head == ".ic":
         for tok in joined_equals(tokens[1:]):
             m = re.fullmatch(r"(?i)v\(([^()=]+)\)=(\S+)", tok)
@@ -299,15 +310,16 @@ def _include(tokens: list[str], folder: Path | None, where: str) -> None:
         raise NetlistError(f"{where}: only .include valve.lib / elements.lib is understood")
     target = Path(tokens[1].strip("'\""))
     if folder is not None and not (target if target.is_absolute() else folder / target).is_file():
-        raise NetlistError(f"{where}: ngspice would not find {target} from {folder} "
-                           f"(include paths are relative to the netlist)")
+        raise NetlistError(
+            f"{where}: ngspice would not find {target} from {folder} (include paths are relative to the netlist)"
+        )
 
 
 def _options(tokens: list[str], options: dict, where: str) -> None:
     numeric = []
     for tok in joined_equals(tokens[1:]):
         if tok.lower().startswith(("temp=", "tnom=")):
-            continue   # PySpice's defaults; nothing in the subset depends on temperature
+            continue  # PySpice's defaults; nothing in the subset depends on temperature
         if tok.lower().startswith("method="):
             options["method"] = tok.split("=", 1)[1].lower()
         else:
@@ -319,13 +331,17 @@ def _options(tokens: list[str], options: dict, where: str) -> None:
 
 
 def _tran(r: _Reading, n: int, tokens: list[str], where: str) -> None:
-    if r.tran_line is not None:   # ngspice runs each .tran in turn (tran1, tran2, ...)
-        raise NetlistError(f"{where}: a second .tran (the first on line {r.tran_line}): ngspice runs "
-                           "every .tran in turn, analog runs one transient; keep one")
+    if r.tran_line is not None:  # ngspice runs each .tran in turn (tran1, tran2, ...)
+        raise NetlistError(
+            f"{where}: a second .tran (the first on line {r.tran_line}): ngspice runs "
+            "every .tran in turn, analog runs one transient; keep one"
+        )
     r.tran_line = n
     if "uic" not in (t.lower() for t in tokens[1:]):
-        raise NetlistError(f"{where}: .tran without uic: ngspice would first solve an operating "
-                           "point, which a valve circuit does not have (a singular matrix); add uic")
+        raise NetlistError(
+            f"{where}: .tran without uic: ngspice would first solve an operating "
+            "point, which a valve circuit does not have (a singular matrix); add uic"
+        )
     args = [t for t in tokens[1:] if t.lower() != "uic"]
     if len(args) < 2 or len(args) > 4:
         raise NetlistError(f"{where}: expected .tran tstep tstop [0 [tmax]] [uic]")
@@ -342,16 +358,27 @@ def _device_line(r: _Reading, n: int, tokens: list[str], where: str) -> None:
     source in ``r.vsources``, sorted out at the end)."""
     head = tokens[0].lower()
     kind = head[0]
-    if head in r.devices:   # ngspice stops on it: "device already exists"
-        raise NetlistError(f"{where}: element name {tokens[0]} is used twice (first on line {r.devices[head]}); "
-                           "ngspice stops on a second device of one name")
+    if head in r.devices:  # ngspice stops on it: "device already exists"
+        raise NetlistError(
+            f"{where}: element name {tokens[0]} is used twice (first on line {r.devices[head]}); "
+            "ngspice stops on a second device of one name"
+        )
     r.devices[head] = n
     if kind == "i":
         if len(tokens) < 4 or _node(tokens[1], where) != "atm":
-            raise NetlistError(f"{where}: a flow source is I<name> 0 <node> <value>: flow from the atmosphere into "
-                               f"node")
-        r.specs.append(("flow_source", {"name": _element_name(tokens[0], r.used, where),
-                                        "node": _node(tokens[2], where), "q_slpm": _source_value(tokens[3:], where)}))
+            raise NetlistError(
+                f"{where}: a flow source is I<name> 0 <node> <value>: flow from the atmosphere into node"
+            )
+        r.specs.append(
+            (
+                "flow_source",
+                {
+                    "name": _element_name(tokens[0], r.used, where),
+                    "node": _node(tokens[2], where),
+                    "q_slpm": _source_value(tokens[3:], where),
+                },
+            )
+        )
     elif kind == "v":
         if len(tokens) < 4 or _node(tokens[2], where) != "atm":
             raise NetlistError(f"{where}: a pressure source is V<name> <node> 0 <value>")
@@ -372,8 +399,17 @@ def _device_line(r: _Reading, n: int, tokens: list[str], where: str) -> None:
     elif kind == "r":
         if len(tokens) != 4:
             raise NetlistError(f"{where}: a tube is R<name> <a> <b> <value>")
-        r.specs.append(("tube", {"name": _element_name(tokens[0], r.used, where), "a": _node(tokens[1], where),
-                                 "b": _node(tokens[2], where), "r": number(tokens[3], where)}))
+        r.specs.append(
+            (
+                "tube",
+                {
+                    "name": _element_name(tokens[0], r.used, where),
+                    "a": _node(tokens[1], where),
+                    "b": _node(tokens[2], where),
+                    "r": number(tokens[3], where),
+                },
+            )
+        )
     elif kind == "x":
         _read_x(tokens, n, where, r.used, r.specs, r.control_nodes, r.caps)
     elif kind in ("e", "b"):
@@ -394,10 +430,15 @@ def _deck(r: _Reading) -> Deck:
         if node in r.control_nodes:
             controls[node] = prof
         else:
-            specs.append(("pressure_source", {"name": _element_name(token, r.used, where), "node": node,
-                                              "p_kpa": prof}))
-    reserved = sorted(n for _, spec in specs for k, n in spec.items()
-                      if k in ("node", "a", "b", "inlet", "outlet") and isinstance(n, str) and "__" in n)
+            specs.append(
+                ("pressure_source", {"name": _element_name(token, r.used, where), "node": node, "p_kpa": prof})
+            )
+    reserved = sorted(
+        n
+        for _, spec in specs
+        for k, n in spec.items()
+        if k in ("node", "a", "b", "inlet", "outlet") and isinstance(n, str) and "__" in n
+    )
     if reserved:
         raise NetlistError(f"{source}: node(s) {reserved}: names with '__' are reserved for control nodes")
     # an annotated element's inputs over time are nodes of its own V sources, not of the circuit
@@ -409,6 +450,7 @@ def _deck(r: _Reading) -> Deck:
         raise NetlistError(f"{source}: control node(s) {missing} have no V source to drive them")
     elements = [_build(kind, spec, controls) for kind, spec in specs]
     from analog.backends.presets import NGSPICE_DEFAULTS
+
     settings = replace(NGSPICE_DEFAULTS, **{k: (int(v) if k == "maxord" else v) for k, v in r.options.items()})
     circuit = Circuit(tuple(elements), initial, title="hand-written netlist")
     _check_annotated(r, circuit)
@@ -422,6 +464,7 @@ def _check_annotated(r: _Reading, circuit: Circuit) -> None:
     if not r.annotated:
         return
     from analog.backends.spice.netlist import context, written
+
     ctx = context(circuit)
     for a in r.annotated:
         out = written(circuit.element(a.name), ctx)
@@ -430,21 +473,25 @@ def _check_annotated(r: _Reading, circuit: Circuit) -> None:
         ics = {node: r.ic_lines.get(node, (None, None))[0] for node in out.ics}
         if got != want or ics != out.ics:
             first = next((n for (n, ln), w in zip(a.lines, want) if normalised(ln) != w), a.n)
-            raise NetlistError(f"{r.source} line {first}: the lines of {a.kind} {a.name} differ from what its "
-                               f"'* analog element' line (line {a.n}) writes, so ngspice would run another "
-                               "element than analog reads: change its fields on that line and write the netlist "
-                               "again")
+            raise NetlistError(
+                f"{r.source} line {first}: the lines of {a.kind} {a.name} differ from what its "
+                f"'* analog element' line (line {a.n}) writes, so ngspice would run another "
+                "element than analog reads: change its fields on that line and write the netlist "
+                "again"
+            )
 
 
-def read_netlist(text: str, source: str = "netlist", folder: Path | None = None) -> tuple[Circuit, float,
-                                                                                          SpiceSettings]:
+def read_netlist(
+    text: str, source: str = "netlist", folder: Path | None = None
+) -> tuple[Circuit, float, SpiceSettings]:
     """(circuit, duration_s, ngspice settings) of a hand-written netlist (``read_deck``)."""
     deck = read_deck(text, source, folder)
     return deck.circuit, deck.duration_s, deck.spice
 
 
-def _node_starts(caps: dict[str, list[_Capacitor]], ic_lines: dict[str, tuple[float, int]], source: str) -> dict[str,
-                                                                                                                 float]:
+def _node_starts(
+    caps: dict[str, list[_Capacitor]], ic_lines: dict[str, tuple[float, int]], source: str
+) -> dict[str, float]:
     """Each node's start (kPa), by ngspice's rules with ``uic`` (manual, ".ic"): a capacitor
     starts at its own ``ic=``, which "takes precedence over the .ic values", else at the node's
     ``.ic``, else at 0; a bellows starts at its ``p0`` (its start sits inside the subcircuit,
@@ -458,9 +505,11 @@ def _node_starts(caps: dict[str, list[_Capacitor]], ic_lines: dict[str, tuple[fl
         ic, ic_n = ic_lines.get(node, (None, None))
         for p in parts:
             if p.bellows and ic is not None and ic != p.start:
-                raise NetlistError(f"{source} line {ic_n}: .ic v({node})={ic:g} does not reach the bellows "
-                                   f"{p.token}, which starts at its p0={p.start:g} in ngspice; write p0={ic:g} on "
-                                   f"its line (line {p.n})")
+                raise NetlistError(
+                    f"{source} line {ic_n}: .ic v({node})={ic:g} does not reach the bellows "
+                    f"{p.token}, which starts at its p0={p.start:g} in ngspice; write p0={ic:g} on "
+                    f"its line (line {p.n})"
+                )
         starts = [(p, p.start if p.start is not None else (ic if ic is not None else 0.0)) for p in parts]
         values = {s for _, s in starts}
         if len(values) == 1:
@@ -469,17 +518,21 @@ def _node_starts(caps: dict[str, list[_Capacitor]], ic_lines: dict[str, tuple[fl
         nonlinear = [p for p in parts if p.c1 > 0]
         if nonlinear:
             listed = ", ".join(f"{p.token} at {s:g}" for p, s in starts)
-            raise NetlistError(f"{source} line {nonlinear[0].n}: node {node}: {listed} kPa: the pressure-dependent "
-                               f"bellows {nonlinear[0].token} needs the node's one start; give them the same")
+            raise NetlistError(
+                f"{source} line {nonlinear[0].n}: node {node}: {listed} kPa: the pressure-dependent "
+                f"bellows {nonlinear[0].token} needs the node's one start; give them the same"
+            )
         out[node] = sum(p.c * s for p, s in starts) / sum(p.c for p in parts)
     return out
 
 
-def _outputs(lines: list[tuple[int, str, str]], circuit: Circuit, specs: list[tuple[str, dict]],
-             source: str) -> tuple[str, ...]:
+def _outputs(
+    lines: list[tuple[int, str, str]], circuit: Circuit, specs: list[tuple[str, dict]], source: str
+) -> tuple[str, ...]:
     """The deck's ``.meas`` and ``.print`` lines for the circuit's netlist (``outputs``)."""
     from analog.backends.spice.netlist import spice_node
     from analog.scenes.outputs import meas_line, print_line
+
     nodes = circuit.nodes
     # a valve's dome in the user's text is v(<X name>.dome); the circuit writes x<element name>
     dome = {spec["token"]: f"x{spec['name']}" for kind, spec in specs if kind == "valve"}
@@ -492,19 +545,29 @@ def _outputs(lines: list[tuple[int, str, str]], circuit: Circuit, specs: list[tu
             if name not in nodes:
                 raise NetlistError(f"{where}: {head}: node {text!r} is not a node of the netlist")
             return spice_node(name)
+
         out.append(meas_line(rest, node, dome, where) if head == ".meas" else print_line(rest, node, dome, where)[0])
     return tuple(out)
 
 
 def _read_x(tokens, n, where, used, specs, control_nodes, caps) -> None:
-    sub_idx = next((i for i, t in enumerate(tokens[1:], start=1) if "=" not in t and
-                    (t.lower() in (*_ORIFICE_GAS, "pinch_linear", "pinch_orifice", "bellows")
-                     or _VALVE_SUBCKT.match(t.lower()))), None)
+    sub_idx = next(
+        (
+            i
+            for i, t in enumerate(tokens[1:], start=1)
+            if "=" not in t
+            and (
+                t.lower() in (*_ORIFICE_GAS, "pinch_linear", "pinch_orifice", "bellows")
+                or _VALVE_SUBCKT.match(t.lower())
+            )
+        ),
+        None,
+    )
     if sub_idx is None:
         raise NetlistError(f"{where}: {tokens[0]} uses no subcircuit of valve.lib / elements.lib")
     sub = tokens[sub_idx].lower()
     nodes = [_node(t, where) for t in tokens[1:sub_idx]]
-    params = _params(tokens[sub_idx + 1:], where)
+    params = _params(tokens[sub_idx + 1 :], where)
     name = _element_name(tokens[0], used, where)
 
     def expect(n_nodes, allowed):
@@ -517,16 +580,33 @@ def _read_x(tokens, n, where, used, specs, control_nodes, caps) -> None:
     if sub in _ORIFICE_GAS:
         gas = _ORIFICE_GAS[sub]
         expect(2, ("r", "sqeps") + (("bcrit",) if gas == "choked" else ()))
-        spec = {"name": name, "a": nodes[0], "b": nodes[1], "r": params.get("r", 1.0),
-                "sqrt_eps_kpa": params.get("sqeps", DEFAULT_SQEPS), "gas": gas}
+        spec = {
+            "name": name,
+            "a": nodes[0],
+            "b": nodes[1],
+            "r": params.get("r", 1.0),
+            "sqrt_eps_kpa": params.get("sqeps", DEFAULT_SQEPS),
+            "gas": gas,
+        }
         if "bcrit" in params:
             spec["critical_ratio"] = params["bcrit"]
         specs.append(("orifice", spec))
     elif sub.startswith("pinch_"):
         expect(3, ("sqeps",))
         control_nodes[nodes[2]] = (name, "r")
-        specs.append(("pinch", {"name": name, "a": nodes[0], "b": nodes[1], "ctl": nodes[2],
-                                "law": sub[len("pinch_"):], "sqrt_eps_kpa": params.get("sqeps", DEFAULT_SQEPS)}))
+        specs.append(
+            (
+                "pinch",
+                {
+                    "name": name,
+                    "a": nodes[0],
+                    "b": nodes[1],
+                    "ctl": nodes[2],
+                    "law": sub[len("pinch_") :],
+                    "sqrt_eps_kpa": params.get("sqeps", DEFAULT_SQEPS),
+                },
+            )
+        )
     elif sub == "bellows":
         expect(1, ("c0", "c1", "p0"))
         c0, c1 = params.get("c0", C0_DEFAULT), params.get("c1", 0.0)
@@ -543,10 +623,16 @@ def _read_x(tokens, n, where, used, specs, control_nodes, caps) -> None:
             valve: ValveParams = preset(model, **overrides)
         except ParameterError as exc:
             raise NetlistError(f"{where}: {exc}") from None
-        if vent:   # the _vent form's outlet is node 0
+        if vent:  # the _vent form's outlet is node 0
             nodes.insert(1, _node("0", where))
-        spec = {"name": name, "inlet": nodes[0], "outlet": nodes[1], "valve": valve, "x0_mm": params.get("x0"),
-                "token": tokens[0].lower()}   # the name its dome has in the user's .meas: v(<token>.dome)
+        spec = {
+            "name": name,
+            "inlet": nodes[0],
+            "outlet": nodes[1],
+            "valve": valve,
+            "x0_mm": params.get("x0"),
+            "token": tokens[0].lower(),
+        }  # the name its dome has in the user's .meas: v(<token>.dome)
         rest = nodes[2:]
         if bctl:
             spec["bctl"] = rest.pop(0)
@@ -576,6 +662,7 @@ def scene_from_netlist(path: str | Path):
     """A Scene (no checks) from a hand-written netlist file, for ``analog simulate FILE.cir``:
     its circuit, duration, ngspice settings and output lines (``Deck``)."""
     from analog.scenes.scene import Scene
+
     path = Path(path)
     try:
         text = path.read_text()
@@ -583,5 +670,18 @@ def scene_from_netlist(path: str | Path):
         raise ParameterError(f"netlist {path}: {exc.strerror}") from None
     deck = read_deck(text, path.name, path.resolve().parent)
     saves = tuple(deck.circuit.default_saves())
-    return Scene("netlist", "hand-written netlist", "", "", deck.circuit, deck.duration_s, (), (),
-                 saves, saves, {"spice": deck.spice}, source=str(path), measures=deck.outputs)
+    return Scene(
+        "netlist",
+        "hand-written netlist",
+        "",
+        "",
+        deck.circuit,
+        deck.duration_s,
+        (),
+        (),
+        saves,
+        saves,
+        {"spice": deck.spice},
+        source=str(path),
+        measures=deck.outputs,
+    )

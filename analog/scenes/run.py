@@ -19,19 +19,37 @@ from analog.backends import registry
 from analog.backends.simulate import simulate
 
 
-def run_scene(scene: Scene, backends: Sequence[str] = ("spice", "scipy"), *, lean: bool = True,
-              duration_s: float | None = None, settings: Mapping[str, Any] | None = None,
-              timeout_s: float | None = None, progress=None) -> dict[str, Run]:
+def run_scene(
+    scene: Scene,
+    backends: Sequence[str] = ("spice", "scipy"),
+    *,
+    lean: bool = True,
+    duration_s: float | None = None,
+    settings: Mapping[str, Any] | None = None,
+    timeout_s: float | None = None,
+    progress=None,
+) -> dict[str, Run]:
     """Back end -> result of the scene, through the one run path (``backends.simulate``: retry
     ladder, optional isolation). ``duration_s`` shortens it (e.g. for a quick test);
     ``settings`` (back end -> its settings, e.g. a preset's) replace the scene's own for the back
     ends they name; ``timeout_s`` runs each back end in an isolated worker with that time limit
     (s); ``progress`` is passed to each run (``backends.simulate``)."""
     duration = scene.duration_s if duration_s is None else duration_s
-    chosen = {**scene.solver, **registry.check_settings(settings)}   # each back end's own table, never another's
-    return {b: simulate(scene.circuit, duration, b, chosen, scene.saves, lean=lean, timeout_s=timeout_s,
-                        progress=progress, measures=scene_measures(scene) if registry.backend(b).netlist else ())
-            for b in backends}
+    chosen = {**scene.solver, **registry.check_settings(settings)}  # each back end's own table, never another's
+    return {
+        b: simulate(
+            scene.circuit,
+            duration,
+            b,
+            chosen,
+            scene.saves,
+            lean=lean,
+            timeout_s=timeout_s,
+            progress=progress,
+            measures=scene_measures(scene) if registry.backend(b).netlist else (),
+        )
+        for b in backends
+    }
 
 
 def scene_measures(scene: Scene) -> tuple[str, ...]:
@@ -39,6 +57,7 @@ def scene_measures(scene: Scene) -> tuple[str, ...]:
     netlist ``--out`` writes runs and prints them: a hand-written netlist's own, else its check
     windows' (``default_checks`` without checks), else each node's pressure range."""
     from analog.scenes.measures import measure_lines, node_measure_lines
+
     if scene.measures:
         return scene.measures
     return tuple(measure_lines(scene, scene.checks or default_checks(scene)) or node_measure_lines(scene))
@@ -56,6 +75,7 @@ def default_checks(scene: Scene) -> tuple[Check, ...]:
     def measurable(v) -> bool:
         needed = [f"x({v.name})", f"q({v.name})"] + [f"p({n})" for n in (v.inlet, v.outlet) if n != "atm"]
         return all(name in scene.saves for name in needed)
+
     return tuple(Check(v.name, half, scene.duration_s, UNKNOWN) for v in scene.circuit.valves if measurable(v))
 
 
@@ -72,14 +92,29 @@ def check_rows(scene: Scene, results: dict[str, Run]) -> list[dict]:
     for check in checks:
         valve = scene.circuit.element(check.valve)
         for backend, res in results.items():
-            row = {"scene": scene.name, "backend": backend, "valve": check.valve,
-                   "t_from_s": check.t_from_s, "t_to_s": check.t_to_s, "expected": check.mode,
-                   "status": res.status, "wall_s": res.wall_s}
+            row = {
+                "scene": scene.name,
+                "backend": backend,
+                "valve": check.valve,
+                "t_from_s": check.t_from_s,
+                "t_to_s": check.t_to_s,
+                "expected": check.mode,
+                "status": res.status,
+                "wall_s": res.wall_s,
+            }
             if res.ok and len(res.t_s) and res.t_s[-1] >= check.t_to_s * (1 - 1e-9):
                 m = compute_metrics(res.valve(valve.name), valve.valve, check.t_from_s, check.t_to_s)
-                row.update({"mode": m.mode, "period_s": m.period_s, "dp_max_kpa": m.dp_max_kpa,
-                            "dp_min_kpa": m.dp_min_kpa, "dp_final_kpa": m.dp_final_kpa,
-                            "x_final_mm": m.x_final_mm, "t_first_open_s": first_opening_s(res, valve)})
+                row.update(
+                    {
+                        "mode": m.mode,
+                        "period_s": m.period_s,
+                        "dp_max_kpa": m.dp_max_kpa,
+                        "dp_min_kpa": m.dp_min_kpa,
+                        "dp_final_kpa": m.dp_final_kpa,
+                        "x_final_mm": m.x_final_mm,
+                        "t_first_open_s": first_opening_s(res, valve),
+                    }
+                )
             else:
                 row["mode"] = "failed" if not res.ok else "not reached"
             row["ok"] = row["mode"] == check.mode if check.mode != UNKNOWN else None
@@ -91,13 +126,21 @@ def write_scene_run(out_dir: Path, scene: Scene, results: dict[str, Run], rows: 
     """The scene's run folder: timeseries.csv and plot.png (when a back end produced traces),
     summary.json (always) and (when ngspice ran) netlist.cir; returns the paths written."""
     from analog.scenes.plot import plot_scene
-    summary = {"scene": scene.name, "title": scene.title, "paper": scene.paper, "duration_s": scene.duration_s,
-               "runs": [{"backend": b, "status": r.status, "message": r.message, "wall_s": r.wall_s,
-                         "stats": r.stats} for b, r in results.items()],
-               "checks": rows}
+
+    summary = {
+        "scene": scene.name,
+        "title": scene.title,
+        "paper": scene.paper,
+        "duration_s": scene.duration_s,
+        "runs": [
+            {"backend": b, "status": r.status, "message": r.message, "wall_s": r.wall_s, "stats": r.stats}
+            for b, r in results.items()
+        ],
+        "checks": rows,
+    }
     units = [scene.circuit.trace_unit(n) for n in scene.saves]
     runs = list(results.values())
-    any_data = any(r.ok for r in runs)   # a folder of failed runs holds no empty table or figure
+    any_data = any(r.ok for r in runs)  # a folder of failed runs holds no empty table or figure
     files = {"timeseries.csv": trace_timeseries_csv(runs, scene.saves, units)} if any_data else {}
     files["summary.json"] = to_json(summary) + "\n"
     if any_data:

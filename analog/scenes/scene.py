@@ -41,7 +41,7 @@ EFFECTS = ("damping_schedule", "push", "pinch")
 EVENT_EFFECT = {"damping": "damping_schedule", "push": "push", "pinch": "pinch"}
 MODES = ("oscillation", "regulation", "open", "closed")
 #: the check mode of a window that is only reported (its metrics), with no expected mode
-REPORT = "report"   # what a check may expect ("undetermined" is no answer)
+REPORT = "report"  # what a check may expect ("undetermined" is no answer)
 #: Edge of a pulse when the scene gives none, s: short against every time scale of the valve
 #: (periods ~0.1-2 s), long enough that both back ends resolve it.
 DEFAULT_EDGE_S = 1e-3
@@ -174,8 +174,12 @@ def _events(raw: list, specs: dict[str, dict], effects: tuple[str, ...]) -> dict
         target_key = "element" if kind == "pinch" else "valve"
         value_key = {"damping": "value", "push": "x_mm", "pinch": "r"}[kind]
         optional = {"edge_s"} | ({"rate_per_s"} if kind == "push" else set())
-        _keys(ev, f"{w} ({kind})", {"kind", target_key, "t_on_s", "t_off_s", value_key} | optional,
-              {"kind", target_key, "t_on_s", "t_off_s", value_key})
+        _keys(
+            ev,
+            f"{w} ({kind})",
+            {"kind", target_key, "t_on_s", "t_off_s", value_key} | optional,
+            {"kind", target_key, "t_on_s", "t_off_s", value_key},
+        )
         target = check_name(f"{w}.{target_key}", ev[target_key])
         want = "pinch" if kind == "pinch" else "valve"
         if target not in specs or specs[target]["kind"] != want:
@@ -188,7 +192,7 @@ def _events(raw: list, specs: dict[str, dict], effects: tuple[str, ...]) -> dict
             if key in ev:
                 check_number(f"{w}.{key}", ev[key])
         out.setdefault(target, {}).setdefault(kind, []).append(ev)
-    for name, spec in specs.items():   # a pinch given as a whole schedule is a pinch effect too
+    for name, spec in specs.items():  # a pinch given as a whole schedule is a pinch effect too
         if spec["kind"] == "pinch" and isinstance(spec["r"], list):
             if "pinch" not in effects:
                 raise ParameterError(f"element {name}: a pinch schedule needs the effect 'pinch'; add it to 'effects'")
@@ -209,8 +213,10 @@ def _schedule(base: float, events: list[dict], value_key: str, default: float | 
         t_on, t_off = float(ev["t_on_s"]), float(ev["t_off_s"])
         edge = float(ev.get("edge_s", DEFAULT_EDGE_S))
         if t_on < pts[-1][0] or not t_off > t_on + edge:
-            raise ParameterError(f"events on one element must not overlap and need t_off > t_on + edge, "
-                                 f"got t_on={t_on}, t_off={t_off}, edge={edge}")
+            raise ParameterError(
+                f"events on one element must not overlap and need t_off > t_on + edge, "
+                f"got t_on={t_on}, t_off={t_off}, edge={edge}"
+            )
         value = float(ev.get(value_key, default))
         pts += [(t_on, base), (t_on + edge, value), (t_off, value), (t_off + edge, base)]
     if pts[1][0] == 0.0:
@@ -229,7 +235,7 @@ def _from_fields(cls, name: str, spec: dict, where: str, folder: Path | None = N
             if f.unit.endswith("profile"):
                 value = profile_from(f"{where}.{f.name}", value)
             elif f.unit == FILE_OR_TABLE and isinstance(value, str) and folder is not None:
-                value = folder / value   # an absolute path stays as it is
+                value = folder / value  # an absolute path stays as it is
             values[f.name] = value
     return cls(name, **values)
 
@@ -240,7 +246,7 @@ def _build_elements(specs: list[dict], events: dict, folder: Path | None = None)
         kind, name = spec["kind"], spec["name"]
         w = f"element {name}"
         evs = events.get(name, {})
-        if kind not in _SPECIAL_KEYS:   # any kind from its registry fields
+        if kind not in _SPECIAL_KEYS:  # any kind from its registry fields
             elements.append(_from_fields(KINDS[kind], name, spec, w, folder))
         elif kind == "pinch":
             if isinstance(spec["r"], list):
@@ -248,8 +254,16 @@ def _build_elements(specs: list[dict], events: dict, folder: Path | None = None)
             else:
                 base = check_number(f"{w}.r", spec["r"], positive=True)
                 sched = _schedule(base, evs.get("pinch", []), "r")
-            elements.append(Pinch(name, spec["a"], spec["b"], sched, _text(spec, "law", w, "linear"),
-                                  spec.get("sqrt_eps_kpa", DEFAULT_SQEPS)))
+            elements.append(
+                Pinch(
+                    name,
+                    spec["a"],
+                    spec["b"],
+                    sched,
+                    _text(spec, "law", w, "linear"),
+                    spec.get("sqrt_eps_kpa", DEFAULT_SQEPS),
+                )
+            )
         elif kind == "valve":
             params = _valve_params(spec, w)
             damping = _schedule(params.damping, evs["damping"], "value") if "damping" in evs else None
@@ -257,8 +271,9 @@ def _build_elements(specs: list[dict], events: dict, folder: Path | None = None)
             if "push" in evs:
                 gain = _schedule(0.0, evs["push"], "rate_per_s", DEFAULT_PUSH_RATE)
                 target = _schedule(float(evs["push"][0]["x_mm"]), evs["push"], "x_mm")
-            elements.append(Valve(name, spec["inlet"], spec["outlet"], params, spec.get("x0_mm"), damping,
-                                  gain, target))
+            elements.append(
+                Valve(name, spec["inlet"], spec["outlet"], params, spec.get("x0_mm"), damping, gain, target)
+            )
     return elements
 
 
@@ -276,9 +291,13 @@ def gas_targets(key: str, specs: list[dict]) -> list[dict]:
     chambers given by volume_ml for the process (a chamber given by c is a capacitance already),
     orifices whose law is choked for ``critical_ratio``."""
     kinds = GAS_KEYS[key][0]
-    return [spec for spec in specs if spec.get("kind") in kinds
-            and (spec["kind"] != "chamber" or "volume_ml" in spec)
-            and (key != "critical_ratio" or spec.get("gas") == "choked")]
+    return [
+        spec
+        for spec in specs
+        if spec.get("kind") in kinds
+        and (spec["kind"] != "chamber" or "volume_ml" in spec)
+        and (key != "critical_ratio" or spec.get("gas") == "choked")
+    ]
 
 
 def _gas_defaults(raw: dict, specs: list[dict]) -> list[dict]:
@@ -289,7 +308,7 @@ def _gas_defaults(raw: dict, specs: list[dict]) -> list[dict]:
     ``critical_ratio`` beside a law that does not use it."""
     _keys(raw, "gas", set(GAS_KEYS))
     out = [dict(spec) for spec in specs]
-    for key in sorted(raw, key=lambda k: k == "critical_ratio"):   # the laws first: b reaches choked ones
+    for key in sorted(raw, key=lambda k: k == "critical_ratio"):  # the laws first: b reaches choked ones
         value = raw[key]
         _, field_name, allowed = GAS_KEYS[key]
         if allowed is None:
@@ -300,16 +319,21 @@ def _gas_defaults(raw: dict, specs: list[dict]) -> list[dict]:
             raise ParameterError(f"gas.{key}: expected one of {allowed}, got {value!r}")
         reached = gas_targets(key, out)
         if not reached:
-            what = {"chamber_process": "chamber given by volume_ml", "orifice_law": "orifice or round_orifice",
-                    "critical_ratio": "orifice or round_orifice with the choked law"}[key]
+            what = {
+                "chamber_process": "chamber given by volume_ml",
+                "orifice_law": "orifice or round_orifice",
+                "critical_ratio": "orifice or round_orifice with the choked law",
+            }[key]
             raise ParameterError(f"gas.{key}: the scene has no {what} for it to apply to")
         for spec in reached:
             spec.setdefault(field_name, value)
     for spec in out:
         if spec["kind"] in GAS_KEYS["critical_ratio"][0] and "critical_ratio" in spec and spec.get("gas") != "choked":
-            raise ParameterError(f"{spec.get('name', spec['kind'])}.critical_ratio: only the choked law uses it, and "
-                                 f"its "
-                                 f"gas law is {spec.get('gas', 'incompressible')!r}")
+            raise ParameterError(
+                f"{spec.get('name', spec['kind'])}.critical_ratio: only the choked law uses it, and "
+                f"its "
+                f"gas law is {spec.get('gas', 'incompressible')!r}"
+            )
     return out
 
 
@@ -332,6 +356,7 @@ def _initial(raw: dict, elements: list) -> tuple[dict, dict]:
             raise ParameterError("initial.equilibrium: only for a valve venting to atm (Eq. 6)")
         q = check_number("initial.equilibrium.q_in_slpm", eq["q_in_slpm"], positive=True)
         from analog.scenes.single_valve import start_state
+
         start = start_state(ValveSystem(valve.valve, q), "equilibrium")
         pressures[valve.inlet] = start.dp_kpa
         x0[name] = start.x_mm
@@ -350,9 +375,26 @@ def _settings(raw: dict) -> dict[str, Any]:
 def parse_scene(data: dict, source: str = "", folder: Path | None = None) -> Scene:
     """A Scene from the parsed TOML table (see docs/scenes.md); ``folder``: where relative file
     paths in it (an actuator's curve) are taken from (None: the working folder)."""
-    _keys(data, "scene", {"name", "title", "description", "paper", "duration_s", "effects", "elements",
-                          "events", "initial", "outputs", "checks", "solver", "gas"},
-          {"name", "duration_s", "elements"})
+    _keys(
+        data,
+        "scene",
+        {
+            "name",
+            "title",
+            "description",
+            "paper",
+            "duration_s",
+            "effects",
+            "elements",
+            "events",
+            "initial",
+            "outputs",
+            "checks",
+            "solver",
+            "gas",
+        },
+        {"name", "duration_s", "elements"},
+    )
     name = data["name"]
     if not isinstance(name, str) or not SCENE_NAME.fullmatch(name):
         raise ParameterError(f"name: {name!r} is not a scene name (lower-case words joined by '-')")
@@ -368,8 +410,12 @@ def parse_scene(data: dict, source: str = "", folder: Path | None = None) -> Sce
     elements = _build_elements(specs, events, folder)
     pressures, x0 = _initial(data.get("initial", {}), elements)
     if x0:
-        elements = [Valve(e.name, e.inlet, e.outlet, e.valve, x0[e.name], e.damping, e.push_gain, e.push_target)
-                    if isinstance(e, Valve) and e.name in x0 else e for e in elements]
+        elements = [
+            Valve(e.name, e.inlet, e.outlet, e.valve, x0[e.name], e.damping, e.push_gain, e.push_target)
+            if isinstance(e, Valve) and e.name in x0
+            else e
+            for e in elements
+        ]
     title = _text(data, "title", "scene", name)
     circuit = Circuit(tuple(elements), pressures, title=f"scene {name}")
     outputs = data.get("outputs", {})
@@ -381,8 +427,9 @@ def parse_scene(data: dict, source: str = "", folder: Path | None = None) -> Sce
         raise ParameterError(f"outputs.plot: {missing} are not saved; add them to outputs.save")
     checks = []
     for i, ch in enumerate(data.get("checks", [])):
-        _keys(ch, f"checks[{i}]", {"valve", "t_from_s", "t_to_s", "mode", "note"},
-              {"valve", "t_from_s", "t_to_s", "mode"})
+        _keys(
+            ch, f"checks[{i}]", {"valve", "t_from_s", "t_to_s", "mode", "note"}, {"valve", "t_from_s", "t_to_s", "mode"}
+        )
         valve = check_name(f"checks[{i}].valve", ch["valve"])
         v = circuit.element(valve)
         if not isinstance(v, Valve):
@@ -393,15 +440,27 @@ def parse_scene(data: dict, source: str = "", folder: Path | None = None) -> Sce
         t0 = check_number(f"checks[{i}].t_from_s", ch["t_from_s"], nonneg=True)
         t1 = check_number(f"checks[{i}].t_to_s", ch["t_to_s"], positive=True)
         if not t0 < t1 <= duration:
-            raise ParameterError(f"checks[{i}]: need t_from_s < t_to_s <= duration_s, got {t0:g}, {t1:g} and "
-                                 f"duration {duration:g} s")
+            raise ParameterError(
+                f"checks[{i}]: need t_from_s < t_to_s <= duration_s, got {t0:g}, {t1:g} and duration {duration:g} s"
+            )
         if ch["mode"] not in MODES + (REPORT,):
             raise ParameterError(f"checks[{i}].mode: expected one of {MODES + (REPORT,)}, got {ch['mode']!r}")
-        mode = "-" if ch["mode"] == REPORT else ch["mode"]   # a window to report, with no expectation
+        mode = "-" if ch["mode"] == REPORT else ch["mode"]  # a window to report, with no expectation
         checks.append(Check(valve, t0, t1, mode, _text(ch, "note", f"checks[{i}]")))
-    return Scene(name, title, _text(data, "description", "scene"), _text(data, "paper", "scene"), circuit,
-                 duration, tuple(effects), tuple(checks), saves, plot, _settings(data.get("solver", {})),
-                 source=source)
+    return Scene(
+        name,
+        title,
+        _text(data, "description", "scene"),
+        _text(data, "paper", "scene"),
+        circuit,
+        duration,
+        tuple(effects),
+        tuple(checks),
+        saves,
+        plot,
+        _settings(data.get("solver", {})),
+        source=source,
+    )
 
 
 def load_scene_data(path_or_name: str | Path) -> tuple[dict, str, Path]:
@@ -417,8 +476,10 @@ def load_scene_data(path_or_name: str | Path) -> tuple[dict, str, Path]:
         files = builtin_scene_files()
         if name not in files:
             if path.exists():
-                raise ParameterError(f"scene: {path} is not a scene: give a built-in name, a .toml scene file or a "
-                                     f".cir netlist (built-in: {', '.join(sorted(files))})")
+                raise ParameterError(
+                    f"scene: {path} is not a scene: give a built-in name, a .toml scene file or a "
+                    f".cir netlist (built-in: {', '.join(sorted(files))})"
+                )
             raise ParameterError(f"scene: no built-in scene {name!r} and no file {path}; built-in: {sorted(files)}")
         text = files[name].read_text()
         source, folder = f"built-in {name}", Path(str(files[name])).parent

@@ -10,8 +10,9 @@ EQUILIBRIUM_OFFSET = 1e-3
 STARTS = ("closed", "equilibrium")
 
 
-def start_state(system: ValveSystem, kind: str = "closed", dp0_kpa: float | None = None,
-                x0_mm: float | None = None) -> InitialState:
+def start_state(
+    system: ValveSystem, kind: str = "closed", dp0_kpa: float | None = None, x0_mm: float | None = None
+) -> InitialState:
     """Initial state: ``closed`` (dp = 0, x = -h0), ``equilibrium`` (just beside the stable
     open equilibrium for this Q_in; ParameterError if none), either overridden by dp0 (kPa)
     and x0 (mm)."""
@@ -19,9 +20,9 @@ def start_state(system: ValveSystem, kind: str = "closed", dp0_kpa: float | None
         base = InitialState.closed(system.valve)
     elif kind == "equilibrium":
         from analog.analysis.equilibria import stable_open_equilibrium
+
         eq = stable_open_equilibrium(system)
         base = InitialState(eq.dp_kpa * (1 + EQUILIBRIUM_OFFSET), eq.x_mm)
     else:
         raise ParameterError(f"start: expected one of {STARTS}, got {kind!r}")
-    return InitialState(base.dp_kpa if dp0_kpa is None else dp0_kpa,
-                        base.x_mm if x0_mm is None else x0_mm)
+    return InitialState(base.dp_kpa if dp0_kpa is None else dp0_kpa, base.x_mm if x0_mm is None else x0_mm)

@@ -23,14 +23,20 @@ def number(text: str, where: str) -> float:
     if not m:
         raise NetlistError(f"{where}: {text!r} is not a number")
     suffix = (m.group(2) or "").lower()
-    rest = text.strip()[len(m.group(1)):].lower()
-    if rest.startswith(("a", "mil")) and not rest.startswith("meg"):   # atto, mils: ngspice reads them, this does not
-        raise NetlistError(f"{where}: {text!r}: the suffix {rest!r} (atto or mil in ngspice) is not read here; "
-                           "write the number in plain form")
-    if m.group(2) == "M":   # SPICE's milli whatever its case: "1M" for a megohm is the classic slip
-        raise NetlistError(f"{where}: {text!r} is {float(m.group(1)):g}e-3 in SPICE (M means milli, whatever its case; "
-                           f"mega is MEG): write {m.group(1)}m for milli or {m.group(1)}meg for mega")
-    if suffix == "f":   # SPICE's femto: "0.1F" is 1e-16, never a capacitance of this model
-        raise NetlistError(f"{where}: {text!r} is {float(m.group(1)):g}e-15 in SPICE (F means femto, not farad); "
-                           f"write {m.group(1)} for {m.group(1)} SLPM s/kPa")
+    rest = text.strip()[len(m.group(1)) :].lower()
+    if rest.startswith(("a", "mil")) and not rest.startswith("meg"):  # atto, mils: ngspice reads them, this does not
+        raise NetlistError(
+            f"{where}: {text!r}: the suffix {rest!r} (atto or mil in ngspice) is not read here; "
+            "write the number in plain form"
+        )
+    if m.group(2) == "M":  # SPICE's milli whatever its case: "1M" for a megohm is the classic slip
+        raise NetlistError(
+            f"{where}: {text!r} is {float(m.group(1)):g}e-3 in SPICE (M means milli, whatever its case; "
+            f"mega is MEG): write {m.group(1)}m for milli or {m.group(1)}meg for mega"
+        )
+    if suffix == "f":  # SPICE's femto: "0.1F" is 1e-16, never a capacitance of this model
+        raise NetlistError(
+            f"{where}: {text!r} is {float(m.group(1)):g}e-15 in SPICE (F means femto, not farad); "
+            f"write {m.group(1)} for {m.group(1)} SLPM s/kPa"
+        )
     return float(m.group(1)) * _SCALE.get(suffix, 1.0)

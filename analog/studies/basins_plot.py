@@ -35,6 +35,7 @@ def _axis_label(name: str) -> str:
 def _state_of(res, name: str) -> int:
     """Index into ``res.state_names`` of an axis name (the single valve's dp0 and x0 too)."""
     from analog.analysis.basins import SINGLE_VALVE_VARS
+
     return res.state_names.index(SINGLE_VALVE_VARS.get(name, name))
 
 
@@ -44,15 +45,27 @@ def basins_figure(res, title: str):
     unstable cycle (red, dashed: the separatrix) and stable cycle (grey) when present."""
     from matplotlib.colors import ListedColormap
     from matplotlib.patches import Patch
+
     plt = pyplot()
     fig, ax = plt.subplots(figsize=(7.5, 5.6), constrained_layout=True)
     colours = _colours(res)
     palette = [_FAILED, _UNSETTLED] + colours
     xs, ys = res.x.values, res.y.values
-    ax.pcolormesh(xs, ys, res.cells + 2, cmap=ListedColormap(palette), vmin=-0.5, vmax=len(palette) - 0.5,
-                  shading="nearest", rasterized=True, gid="cells")
-    handles = [Patch(color=c, label=f"{a.label(res.valve_names)} ({a.kind}, {a.cells} cells)")
-               for a, c in zip(res.attractors, colours)]
+    ax.pcolormesh(
+        xs,
+        ys,
+        res.cells + 2,
+        cmap=ListedColormap(palette),
+        vmin=-0.5,
+        vmax=len(palette) - 0.5,
+        shading="nearest",
+        rasterized=True,
+        gid="cells",
+    )
+    handles = [
+        Patch(color=c, label=f"{a.label(res.valve_names)} ({a.kind}, {a.cells} cells)")
+        for a, c in zip(res.attractors, colours)
+    ]
     counts = res.counts()
     for key, colour in (("unsettled", _UNSETTLED), ("failed", _FAILED)):
         if counts[key]:
@@ -62,12 +75,21 @@ def basins_figure(res, title: str):
         if a.kind == "steady":
             ax.plot(a.state[ix], a.state[iy], "*", color=STABLE_COLOUR, mec="k", ms=13, gid="steady")
     names = {"dp0": "dp_kpa", "x0": "x_mm"}
-    for key, colour, style, label in (("separatrix", UNSTABLE_COLOUR, "--", "unstable limit cycle (separatrix)"),
-                                      ("stable_cycle", "0.25", "-", "stable limit cycle")):
+    for key, colour, style, label in (
+        ("separatrix", UNSTABLE_COLOUR, "--", "unstable limit cycle (separatrix)"),
+        ("stable_cycle", "0.25", "-", "stable limit cycle"),
+    ):
         c = getattr(res, key)
         if c is not None and res.x.name in names and res.y.name in names:
-            line, = ax.plot(getattr(c, names[res.x.name]), getattr(c, names[res.y.name]), style, color=colour,
-                            lw=1.6, gid=key, label=label)
+            (line,) = ax.plot(
+                getattr(c, names[res.x.name]),
+                getattr(c, names[res.y.name]),
+                style,
+                color=colour,
+                lw=1.6,
+                gid=key,
+                label=label,
+            )
             handles.append(line)
     ax.set_xlim(xs[0], xs[-1])
     ax.set_ylim(ys[0], ys[-1])

@@ -12,6 +12,7 @@ from analog.results.plots import STABLE_COLOUR, UNSTABLE_COLOUR, pyplot
 def param_label(key: str) -> str:
     """Axis label with unit for a sweep parameter (a ValveParams field or ``q_in_slpm``)."""
     from analog.model.params import ValveParams
+
     if key == "q_in_slpm":
         return "Q_in [SLPM]"
     sym, unit, _ = ValveParams.DESCRIPTIONS[key]
@@ -41,11 +42,19 @@ def bifurcation_figure(res, title: str):
     fig, (a, b) = plt.subplots(1, 2, figsize=(12, 5.2), constrained_layout=True)
     rows = res.rows
     label = param_label(res.param)
-    unit = label[label.index("[") + 1:-1] if label.endswith("]") else ""
-    branches = (("stable cycle", dict(color="0.35", ls="-", lw=2),
-                 lambda r: next((c for c in reversed(r.cycles) if c.stable), None)),
-                ("unstable cycle", dict(color=UNSTABLE_COLOUR, ls="--", lw=1.5),
-                 lambda r: next((c for c in r.cycles if not c.stable), None)))
+    unit = label[label.index("[") + 1 : -1] if label.endswith("]") else ""
+    branches = (
+        (
+            "stable cycle",
+            dict(color="0.35", ls="-", lw=2),
+            lambda r: next((c for c in reversed(r.cycles) if c.stable), None),
+        ),
+        (
+            "unstable cycle",
+            dict(color=UNSTABLE_COLOUR, ls="--", lw=1.5),
+            lambda r: next((c for c in r.cycles if not c.stable), None),
+        ),
+    )
     for name, style, pick in branches:
         vals, hi, lo = _branch(rows, pick)
         if np.isfinite(hi).any():
@@ -57,17 +66,36 @@ def bifurcation_figure(res, title: str):
     for stable, ls in ((True, "-"), (False, "--")):
         m = st if stable else ~st & np.isfinite(dp)
         if m.any():
-            a.plot(vals, np.where(m, dp, np.nan), ls=ls, marker="o", ms=4,
-                   color=STABLE_COLOUR if stable else UNSTABLE_COLOUR,
-                   gid="equilibrium", label=f"equilibrium ({'stable' if stable else 'unstable'})")
+            a.plot(
+                vals,
+                np.where(m, dp, np.nan),
+                ls=ls,
+                marker="o",
+                ms=4,
+                color=STABLE_COLOUR if stable else UNSTABLE_COLOUR,
+                gid="equilibrium",
+                label=f"equilibrium ({'stable' if stable else 'unstable'})",
+            )
     for ax in (a, b):
         for h in res.hopf:
-            ax.axvline(h.value, color="k", ls=":", lw=1, gid="hopf",
-                       label=f"Hopf ({h.kind}) at {h.value:.4g} {unit}" if ax is a else None)
+            ax.axvline(
+                h.value,
+                color="k",
+                ls=":",
+                lw=1,
+                gid="hopf",
+                label=f"Hopf ({h.kind}) at {h.value:.4g} {unit}" if ax is a else None,
+            )
             ax.text(h.value, 0.98, " Hopf", transform=ax.get_xaxis_transform(), va="top", fontsize=8)
         for v in res.lpc:
-            ax.axvline(v, color="tab:red", ls="-.", lw=1, gid="lpc",
-                       label=f"fold of limit cycles at {v:.4g} {unit}" if ax is a else None)
+            ax.axvline(
+                v,
+                color="tab:red",
+                ls="-.",
+                lw=1,
+                gid="lpc",
+                label=f"fold of limit cycles at {v:.4g} {unit}" if ax is a else None,
+            )
             ax.text(v, 0.98, " fold", transform=ax.get_xaxis_transform(), va="top", fontsize=8, color="tab:red")
         ax.set_xlabel(param_label(res.param))
     a.set_ylabel("Δp [kPa]")

@@ -12,8 +12,18 @@ import math
 _CURVE_COLOURS = {"hopf": "tab:blue", "fold": "tab:orange", "lpc": "tab:purple", "grazing": "tab:brown"}
 #: the branches drawn in the parameter plane: curves of special points in two parameters
 _PLANE_KINDS = tuple(_CURVE_COLOURS)
-_MARKERS = {"LP": "s", "H": "o", "BEB": "D", "BT": "*", "GH": "P", "CP": "X", "LPC": "v", "GR": "^", "PD": "<",
-            "NS": ">"}
+_MARKERS = {
+    "LP": "s",
+    "H": "o",
+    "BEB": "D",
+    "BT": "*",
+    "GH": "P",
+    "CP": "X",
+    "LPC": "v",
+    "GR": "^",
+    "PD": "<",
+    "NS": ">",
+}
 
 
 def _runs(values, flags):
@@ -37,6 +47,7 @@ def default_state(run) -> str:
 def continuation_figure(run, state: str | None = None):
     """A matplotlib figure of ``run`` (an ``analysis.continuation.record.Continuation``)."""
     from analog.results.plots import STABLE_COLOUR, UNSTABLE_COLOUR, pyplot
+
     plt = pyplot()
     two = run.param2 is not None and any(b.kind in _PLANE_KINDS for b in run.branches)
     fig, axes = plt.subplots(1, 2 if two else 1, figsize=(11 if two else 6.5, 4.2), squeeze=False)
@@ -53,8 +64,9 @@ def continuation_figure(run, state: str | None = None):
             ax.plot(xs[i:j], ys[i:j], "-" if stable else "--", color=colour, lw=1.6, label=lab)
         for s in b.special:
             ax.plot(s[run.param], s["state"][state], _MARKERS.get(s["type"], "o"), color="k", ms=6, mfc="white")
-            ax.annotate(s["type"], (s[run.param], s["state"][state]), textcoords="offset points", xytext=(4, 4),
-                        fontsize=8)
+            ax.annotate(
+                s["type"], (s[run.param], s["state"][state]), textcoords="offset points", xytext=(4, 4), fontsize=8
+            )
     for b in (b for b in run.branches if b.kind == "cycle"):
         # a cycle drawn by the range of its pressure (as the paper's Fig. 14), stable solid
         pts = [p for p in b.points if state in p.get("range", {})]
@@ -74,8 +86,10 @@ def continuation_figure(run, state: str | None = None):
     ax.set_ylabel(state)
     if run.param == "damping" or (run.range[0] > 0 and run.range[1] / run.range[0] > 100):
         ax.set_xscale("log")
-    ax.set_title(f"equilibria{' and cycles' if any(b.kind == 'cycle' for b in run.branches) else ''} of the "
-                 f"{run.circuit}", fontsize=9)
+    ax.set_title(
+        f"equilibria{' and cycles' if any(b.kind == 'cycle' for b in run.branches) else ''} of the {run.circuit}",
+        fontsize=9,
+    )
     ax.legend(fontsize=8, loc="best")
     if two:
         ax2 = axes[0][1]
@@ -86,15 +100,22 @@ def continuation_figure(run, state: str | None = None):
             neutral = [bool(p.get("neutral_saddle")) for p in b.points]
             for i, j, flag in _runs(xs, neutral):
                 name = "neutral saddles" if flag else f"{b.kind} curve"
-                ax2.plot(xs[i:j], ys[i:j], ":" if flag else "-", color=_CURVE_COLOURS.get(b.kind, "k"), lw=1.6,
-                         label=None if name in seen else name)
+                ax2.plot(
+                    xs[i:j],
+                    ys[i:j],
+                    ":" if flag else "-",
+                    color=_CURVE_COLOURS.get(b.kind, "k"),
+                    lw=1.6,
+                    label=None if name in seen else name,
+                )
                 seen.add(name)
             for s in b.special:
                 if s["type"] in ("BEB",) and not math.isfinite(s[run.param]):
                     continue
                 ax2.plot(s[run.param], s[run.param2], _MARKERS.get(s["type"], "o"), color="k", ms=7, mfc="white")
-                ax2.annotate(s["type"], (s[run.param], s[run.param2]), textcoords="offset points", xytext=(4, 4),
-                             fontsize=8)
+                ax2.annotate(
+                    s["type"], (s[run.param], s[run.param2]), textcoords="offset points", xytext=(4, 4), fontsize=8
+                )
         ax2.set_xlabel(run.param)
         ax2.set_ylabel(run.param2)
         if run.range[0] > 0 and run.range[1] / run.range[0] > 100:

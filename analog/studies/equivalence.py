@@ -45,34 +45,59 @@ class Tolerance:
 #: The tolerances are set by the loosest pair, ngspice (2nd-order, TMAX 1 ms) against scipy;
 #: the compiled back end and scipy solve the same ODE at the same rtol and agree far tighter.
 TOLERANCES = {
-    "period_s": Tolerance(0.0, 0.01, "gear-2 at TMAX 1 ms vs LSODA 1e-8 agree to ~0.1% on the single valve; "
-                                      "1% leaves room for the ramps of the sweeps"),
-    "dp_max_kpa": Tolerance(0.5, 0.0, "a peak is sampled on each back end's own time points; 0.5 kPa is 0.7% "
-                                      "of the 73 kPa swing"),
+    "period_s": Tolerance(
+        0.0,
+        0.01,
+        "gear-2 at TMAX 1 ms vs LSODA 1e-8 agree to ~0.1% on the single valve; "
+        "1% leaves room for the ramps of the sweeps",
+    ),
+    "dp_max_kpa": Tolerance(
+        0.5, 0.0, "a peak is sampled on each back end's own time points; 0.5 kPa is 0.7% of the 73 kPa swing"
+    ),
     "dp_min_kpa": Tolerance(0.5, 0.0, "as dp_max_kpa"),
-    "dp_end_kpa": Tolerance(0.05, 0.0, "steady states (regulation, open) interpolated at the window end; "
-                                       "both back ends resolve them to far better than 0.05 kPa"),
+    "dp_end_kpa": Tolerance(
+        0.05,
+        0.0,
+        "steady states (regulation, open) interpolated at the window end; "
+        "both back ends resolve them to far better than 0.05 kPa",
+    ),
     "x_end_mm": Tolerance(0.01, 0.0, "as dp_end_kpa, for the dome position"),
-    "t_first_open_s": Tolerance(0.01, 0.0, "the first snap-through follows a smooth charge; 10 ms is 1% of "
-                                           "the slowest period"),
-    "trace_kpa": Tolerance(0.01, 1e-3, "smooth circuits without valves: reltol 1e-6 / rtol 1e-8 solutions "
-                                       "on a common grid"),
-    "trace_ml": Tolerance(0.01, 1e-3, "an actuator's volume on the grid of trace_kpa: a function of its "
-                                      "pressure, dV/dp below 1 mL/kPa in the random curves"),
+    "t_first_open_s": Tolerance(
+        0.01, 0.0, "the first snap-through follows a smooth charge; 10 ms is 1% of the slowest period"
+    ),
+    "trace_kpa": Tolerance(
+        0.01, 1e-3, "smooth circuits without valves: reltol 1e-6 / rtol 1e-8 solutions on a common grid"
+    ),
+    "trace_ml": Tolerance(
+        0.01,
+        1e-3,
+        "an actuator's volume on the grid of trace_kpa: a function of its "
+        "pressure, dV/dp below 1 mL/kPa in the random curves",
+    ),
 }
 STEADY_MODES = ("regulation", "open", "closed")
 
 
 def _row(what: str, metric: str, a: float, b: float, pair: tuple[str, str] = ("spice", "scipy")) -> dict:
     tol = TOLERANCES[metric]
-    return {"what": what, "pair": "/".join(pair), "metric": metric, "a": a, "b": b, "diff": a - b,
-            "tol_abs": tol.abs, "tol_rel": tol.rel, "ok": tol.holds(a, b)}
+    return {
+        "what": what,
+        "pair": "/".join(pair),
+        "metric": metric,
+        "a": a,
+        "b": b,
+        "diff": a - b,
+        "tol_abs": tol.abs,
+        "tol_rel": tol.rel,
+        "ok": tol.holds(a, b),
+    }
 
 
 def _end_values(result, valve, t_end: float) -> tuple[float, float]:
     dp = result.pressure(valve.inlet) - result.pressure(valve.outlet)
-    return float(np.interp(t_end, result.t_s, dp)), float(np.interp(t_end, result.t_s,
-                                                                    result.traces[f"x({valve.name})"]))
+    return float(np.interp(t_end, result.t_s, dp)), float(
+        np.interp(t_end, result.t_s, result.traces[f"x({valve.name})"])
+    )
 
 
 def compare_scene(scene: Scene, results: dict, pair: tuple[str, str] = ("spice", "scipy")) -> list[dict]:
@@ -84,11 +109,23 @@ def compare_scene(scene: Scene, results: dict, pair: tuple[str, str] = ("spice",
     for (valve_name, t_from, t_to), both in by_window.items():
         a, b = both[pair[0]], both[pair[1]]
         what = f"{scene.name} {valve_name} [{t_from:g},{t_to:g}]"
-        rows.append({"what": what, "pair": "/".join(pair), "metric": "mode", "a": a["mode"], "b": b["mode"],
-                     "diff": "", "tol_abs": "", "tol_rel": "",
-                     # two failed runs (or two windows never reached) are not an agreement
-                     "ok": a["mode"] == b["mode"] and a["mode"] not in ("failed", "not reached"),
-                     "expected": a["expected"], "paper_ok_a": a["ok"], "paper_ok_b": b["ok"]})
+        rows.append(
+            {
+                "what": what,
+                "pair": "/".join(pair),
+                "metric": "mode",
+                "a": a["mode"],
+                "b": b["mode"],
+                "diff": "",
+                "tol_abs": "",
+                "tol_rel": "",
+                # two failed runs (or two windows never reached) are not an agreement
+                "ok": a["mode"] == b["mode"] and a["mode"] not in ("failed", "not reached"),
+                "expected": a["expected"],
+                "paper_ok_a": a["ok"],
+                "paper_ok_b": b["ok"],
+            }
+        )
         if a["mode"] != b["mode"] or "period_s" not in a:
             continue
         if a["mode"] == "oscillation":
@@ -105,10 +142,12 @@ def compare_scene(scene: Scene, results: dict, pair: tuple[str, str] = ("spice",
 
 #: User-written laws for the first restriction of a random circuit with ``custom``: law, and
 #: the range of its parameter k (chosen so the flows are of the order of the built-in ones').
-CUSTOM_LAWS = (("k * dp", (0.2, 2.0)),
-               ("k * ssqrt(dp)", (1.0, 4.0)),
-               ("k * sign(dp) * abs(dp)**1.5", (0.02, 0.2)),
-               ("k * tanh(dp / 5) + 0.05 * max(dp, 0)", (5.0, 10.0)))
+CUSTOM_LAWS = (
+    ("k * dp", (0.2, 2.0)),
+    ("k * ssqrt(dp)", (1.0, 4.0)),
+    ("k * sign(dp) * abs(dp)**1.5", (0.02, 0.2)),
+    ("k * tanh(dp / 5) + 0.05 * max(dp, 0)", (5.0, 10.0)),
+)
 
 
 def physical_element(pick: random.Random):
@@ -116,8 +155,9 @@ def physical_element(pick: random.Random):
     ``pick``, sized so that the flows are of the order of the built-in restrictions'."""
     kind = pick.choice(("round_tube", "round_orifice", "check_valve"))
     if kind == "round_tube":
-        return RoundTube("r1", "n1", "n2", pick.uniform(2.0, 4.0), pick.uniform(300.0, 2000.0),
-                         volume=pick.random() < 0.5)
+        return RoundTube(
+            "r1", "n1", "n2", pick.uniform(2.0, 4.0), pick.uniform(300.0, 2000.0), volume=pick.random() < 0.5
+        )
     if kind == "round_orifice":
         return RoundOrifice("r1", "n1", "n2", pick.uniform(1.5, 3.0), cd=pick.uniform(0.6, 0.8))
     return CheckValve("r1", "n1", "n2", pick.uniform(2.0, 10.0), pick.uniform(0.2, 1.0))
@@ -138,8 +178,9 @@ def random_actuator(pick: random.Random, name: str = "c2", node: str = "n2") -> 
 ACTUATOR_POINTS = 5
 
 
-def random_circuit(seed: int, with_valve: bool, custom: bool = False,
-                   physical: bool = False, actuator: bool = False) -> tuple[Circuit, float]:
+def random_circuit(
+    seed: int, with_valve: bool, custom: bool = False, physical: bool = False, actuator: bool = False
+) -> tuple[Circuit, float]:
     """A random chain of a few elements (and its duration, s): a flow or pressure source into a
     chamber, a restriction (orifice or tube) to a second node with a chamber or a bellows, and a
     restriction or a valve (initial model) to the atmosphere. ``custom``: the first restriction
@@ -159,8 +200,11 @@ def random_circuit(seed: int, with_valve: bool, custom: bool = False,
     else:
         els.append(PressureSource("src", "n1", Profile(((0.0, 0.0), (1.0, rng.uniform(20.0, 90.0))))))
     els.append(Chamber("c1", "n1", rng.uniform(0.03, 0.2)))
-    first = Orifice("r1", "n1", "n2", rng.uniform(0.05, 1.0)) if rng.random() < 0.5 else \
-        Tube("r1", "n1", "n2", rng.uniform(0.5, 5.0))
+    first = (
+        Orifice("r1", "n1", "n2", rng.uniform(0.05, 1.0))
+        if rng.random() < 0.5
+        else Tube("r1", "n1", "n2", rng.uniform(0.5, 5.0))
+    )
     els.append(first)
     els.append(Bellows("c2", "n2", rng.uniform(0.03, 0.2), rng.choice([0.0, 0.001])))
     if with_valve:
@@ -177,20 +221,36 @@ def random_circuit(seed: int, with_valve: bool, custom: bool = False,
         els[els.index(first)] = physical_element(random.Random(f"physical-{seed}"))
     if actuator:
         els[3] = random_actuator(random.Random(f"actuator-{seed}"))
-    title = (f"random circuit {seed}" + (" custom" if custom else "") + (" physical" if physical else "")
-             + (" actuator" if actuator else ""))
+    title = (
+        f"random circuit {seed}"
+        + (" custom" if custom else "")
+        + (" physical" if physical else "")
+        + (" actuator" if actuator else "")
+    )
     return Circuit(tuple(els), title=title), (12.0 if with_valve else 5.0)
 
 
-def compare_traces(what: str, results: dict, duration_s: float, pair: tuple[str, str] = ("spice",
-                                                                                         "scipy")) -> list[dict]:
+def compare_traces(
+    what: str, results: dict, duration_s: float, pair: tuple[str, str] = ("spice", "scipy")
+) -> list[dict]:
     """Rows of the largest differences of two back ends (``pair``) on a common grid of 201 points
     (a smooth circuit without valves): the node pressures (``trace_kpa``) and, where the circuit
     has actuators, their volumes (``trace_ml``)."""
     a, b = results[pair[0]], results[pair[1]]
     if not (a.ok and b.ok):
-        return [{"what": what, "pair": "/".join(pair), "metric": "status", "a": a.status, "b": b.status, "diff": "",
-                 "tol_abs": "", "tol_rel": "", "ok": False}]
+        return [
+            {
+                "what": what,
+                "pair": "/".join(pair),
+                "metric": "status",
+                "a": a.status,
+                "b": b.status,
+                "diff": "",
+                "tol_abs": "",
+                "tol_rel": "",
+                "ok": False,
+            }
+        ]
     grid = np.linspace(0.0, duration_s, 201)
     rows = []
     for prefix, metric in (("p(", "trace_kpa"), ("v(", "trace_ml")):
@@ -213,30 +273,55 @@ def gas_circuit(law: str, process: str = "isothermal") -> tuple[Circuit, float]:
     Choked while the supply is high, subsonic as it falls, and the feed flows backwards while the
     supply is below the chamber; the ramps are smooth against the filling time (~1 s)."""
     supply = Profile(((0.0, 0.0), (0.5, 250.0), (2.5, 250.0), (3.0, 0.0)))
-    els = (PressureSource("supply", "s", supply),
-           RoundOrifice("feed", "s", "n", 0.8, cd=0.61, gas=law),
-           Chamber("ch", "n", volume_ml=100.0, process=process),
-           RoundOrifice("vent", "n", "atm", 0.6, cd=0.61, gas=law))
+    els = (
+        PressureSource("supply", "s", supply),
+        RoundOrifice("feed", "s", "n", 0.8, cd=0.61, gas=law),
+        Chamber("ch", "n", volume_ml=100.0, process=process),
+        RoundOrifice("vent", "n", "atm", 0.6, cd=0.61, gas=law),
+    )
     return Circuit(els, title=f"gas circuit {law} {process}"), 5.0
 
 
-def compare_random(seed: int, with_valve: bool, results: dict, circuit: Circuit, duration_s: float,
-                   pair: tuple[str, str] = ("spice", "scipy"), custom: bool = False,
-                   physical: bool = False, actuator: bool = False) -> list[dict]:
+def compare_random(
+    seed: int,
+    with_valve: bool,
+    results: dict,
+    circuit: Circuit,
+    duration_s: float,
+    pair: tuple[str, str] = ("spice", "scipy"),
+    custom: bool = False,
+    physical: bool = False,
+    actuator: bool = False,
+) -> list[dict]:
     """Rows comparing two back ends (``pair``) on one random circuit (``custom``: made with a
     user-defined element, ``physical``: with an element in physical units, ``actuator``: with
     an actuator; ``random_circuit``). Without a valve: the worst pressure difference on a common
     grid, and the worst volume difference of the actuators' ``v(...)`` traces both runs saved."""
-    what = (f"random-{seed}{'-valve' if with_valve else ''}{'-custom' if custom else ''}"
-            f"{'-physical' if physical else ''}{'-actuator' if actuator else ''}")
+    what = (
+        f"random-{seed}{'-valve' if with_valve else ''}{'-custom' if custom else ''}"
+        f"{'-physical' if physical else ''}{'-actuator' if actuator else ''}"
+    )
     a, b = results[pair[0]], results[pair[1]]
     if not (a.ok and b.ok):
-        return [{"what": what, "pair": "/".join(pair), "metric": "status", "a": a.status, "b": b.status, "diff": "",
-                 "tol_abs": "", "tol_rel": "", "ok": False}]
+        return [
+            {
+                "what": what,
+                "pair": "/".join(pair),
+                "metric": "status",
+                "a": a.status,
+                "b": b.status,
+                "diff": "",
+                "tol_abs": "",
+                "tol_rel": "",
+                "ok": False,
+            }
+        ]
     if not with_valve:
         return compare_traces(what, results, duration_s, pair)
     from analog.scenes.scene import Check
+
     saves = tuple(circuit.default_saves())
-    scene = Scene(what, "", "", "", circuit, duration_s, (), (Check("valve", duration_s / 2, duration_s, "-"),),
-                  saves, saves)
+    scene = Scene(
+        what, "", "", "", circuit, duration_s, (), (Check("valve", duration_s / 2, duration_s, "-"),), saves, saves
+    )
     return compare_scene(scene, results, pair)

@@ -11,6 +11,7 @@ from analog.results.plots import pyplot
 def fit_figure(valve, data, title: str):
     """Data points against the fitted model's quasi-static branches."""
     from analog.analysis.fitting import branch_curves
+
     plt = pyplot()
     fig, ax = plt.subplots(figsize=(7, 4.5), constrained_layout=True)
     curves = branch_curves(valve, float(data.q_slpm.max()) * 1.1)

@@ -52,16 +52,20 @@ def scene_variants(scene_name: str) -> tuple:
     [gas] table; an element's own setting would hold in every row)."""
     data, source, _ = load_scene_data(scene_name)
     specs = [e for e in data.get("elements", []) if isinstance(e, dict)]
-    for e in specs:   # the fields [gas] sets as defaults, on the kinds it sets them
+    for e in specs:  # the fields [gas] sets as defaults, on the kinds it sets them
         own = [field for kinds, field, _ in GAS_KEYS.values() if e.get("kind") in kinds and field in e]
         if own:
-            raise ParameterError(f"gas-effects: element {e.get('name', '?')} of scene {source} sets its own "
-                                 f"{' and '.join(own)}; the study varies the scene's [gas] table, so leave it there")
+            raise ParameterError(
+                f"gas-effects: element {e.get('name', '?')} of scene {source} sets its own "
+                f"{' and '.join(own)}; the study varies the scene's [gas] table, so leave it there"
+            )
     reach = {key: bool(gas_targets(key, specs)) for key in ("orifice_law", "chamber_process")}
     kept = tuple(v for v in VARIANTS if all(reach[k] for k in v[1]))
     if len(kept) == 1:
-        raise ParameterError(f"gas-effects: scene {source} has no orifice and no chamber given by volume_ml: "
-                             "no effect of [gas] reaches it")
+        raise ParameterError(
+            f"gas-effects: scene {source} has no orifice and no chamber given by volume_ml: "
+            "no effect of [gas] reaches it"
+        )
     return kept
 
 
@@ -75,10 +79,17 @@ def gas_effect_rows(scene_name: str = DEFAULT_SCENE, backend: str = "scipy") -> 
             raise ParameterError(f"gas-effects: scene {scene.name} has no check window to measure")
         check = scene.checks[0]
         result = run_scene(scene, (backend,))[backend]
-        (metrics,) = [r for r in check_rows(scene, {backend: result}) if r["t_from_s"] == check.t_from_s
-                      and r["valve"] == check.valve]
-        row = {"variant": label, "gas": table, "mode": metrics["mode"],
-               **{k: metrics.get(k, math.nan) for k in ("period_s", "dp_max_kpa", "dp_min_kpa")}}
+        (metrics,) = [
+            r
+            for r in check_rows(scene, {backend: result})
+            if r["t_from_s"] == check.t_from_s and r["valve"] == check.valve
+        ]
+        row = {
+            "variant": label,
+            "gas": table,
+            "mode": metrics["mode"],
+            **{k: metrics.get(k, math.nan) for k in ("period_s", "dp_max_kpa", "dp_min_kpa")},
+        }
         for e in scene.circuit.elements:
             if getattr(e, "KIND", "") in ("orifice", "round_orifice") and f"q({e.name})" in result.traces:
                 row[f"q({e.name})"] = mean_flow_slpm(result, f"q({e.name})", check.t_from_s, check.t_to_s)
@@ -96,8 +107,12 @@ def gas_effects_markdown(rows: list[dict], scene_name: str, backend: str, comman
     """The rows as a markdown table, each value with its change against the first row."""
     flows = [k for k in rows[0] if k.startswith("q(")]
     head = ["effect", "[gas]", "mode", "period s", "p max kPa", "p min kPa"] + [f"mean {q} SLPM" for q in flows]
-    lines = [f"Scene `{scene_name}`, back end {backend}; `{command}`", "",
-             "| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
+    lines = [
+        f"Scene `{scene_name}`, back end {backend}; `{command}`",
+        "",
+        "| " + " | ".join(head) + " |",
+        "|" + "---|" * len(head),
+    ]
     ref = rows[0]
     for r in rows:
         gas = ", ".join(f'{k} = "{v}"' for k, v in r["gas"].items()) or "(none)"

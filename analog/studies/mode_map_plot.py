@@ -13,6 +13,7 @@ def mode_map_figure(designs, title: str):
     mode exists. A bar spans the first to the last grid inflow of a run where the mode was found,
     no further (the true end lies within one grid step beyond); a run of one inflow is a tick."""
     from analog.analysis.design import ranges_of
+
     plt = pyplot()
     fig, ax = plt.subplots(figsize=(9, 1.4 + 1.1 * len(designs)), constrained_layout=True)
     ticks, labels, steps = [], [], set()
@@ -33,7 +34,7 @@ def mode_map_figure(designs, title: str):
     ax.set_yticklabels(labels, fontsize=8)
     q_all = [r.q_in_slpm for _, rows in designs for r in rows]
     pad = min(steps) if steps else 1.0
-    ax.set_xlim(min(q_all) - pad, max(q_all) + pad)   # bars flush with the axis would hide their ends
+    ax.set_xlim(min(q_all) - pad, max(q_all) + pad)  # bars flush with the axis would hide their ends
     step = f" (grid step {min(steps):g} SLPM; bars end at the last inflow computed)" if steps else ""
     ax.set_xlabel("Q_in [SLPM]" + step)
     ax.set_title(title)

@@ -18,17 +18,23 @@ def nullcline_panels(axes, system: ValveSystem, q_values, stable_overlay: bool =
     from analog.analysis.equilibria import equilibria
     from analog.analysis.nullclines import nullclines
     from analog.analysis.stability import stable_along
+
     base = nullclines(system)
     x, p, q = base.x_mm, base.dp_x_kpa, base.q_x_slpm
     closed = x <= system.valve.x_open_mm
     for ax, (u, w) in zip(axes, ((x, p), (x, q), (q, p))):
         ax.plot(np.where(closed, u, np.nan), np.where(closed, w, np.nan), color="k", lw=1.5)
-        ax.plot(np.where(~closed, u, np.nan), np.where(~closed, w, np.nan), color="k", lw=1.5,
-                label="dx/dt = 0")
+        ax.plot(np.where(~closed, u, np.nan), np.where(~closed, w, np.nan), color="k", lw=1.5, label="dx/dt = 0")
         if stable_overlay:
             st = stable_along(system, x)
-            ax.plot(np.where(st, u, np.nan), np.where(st, w, np.nan), color=STABLE_COLOUR, lw=4, alpha=0.5,
-                    label="stable equilibria")
+            ax.plot(
+                np.where(st, u, np.nan),
+                np.where(st, w, np.nan),
+                color=STABLE_COLOUR,
+                lw=4,
+                alpha=0.5,
+                label="stable equilibria",
+            )
     colors = ["tab:blue", "tab:orange", "tab:purple", "tab:brown"]
     for c, qi in zip(colors, q_values):
         s = ValveSystem(system.valve, qi, system.c0)
@@ -41,7 +47,7 @@ def nullcline_panels(axes, system: ValveSystem, q_values, stable_overlay: bool =
     axes[0].set_ylim(0, 1.4 * max(np.nanmax(p[closed]), 1.0))
     axes[2].set_ylim(0, 1.4 * max(np.nanmax(p[closed]), 1.0))
     axes[1].set_ylim(0, max(q_values) * 1.6)
-    axes[2].set_xlim(-0.025 * max(q_values) * 1.6, max(q_values) * 1.6)   # the closed state lies on Q_out = 0
+    axes[2].set_xlim(-0.025 * max(q_values) * 1.6, max(q_values) * 1.6)  # the closed state lies on Q_out = 0
     for ax, (xl, yl) in zip(axes, (("x [mm]", "Δp [kPa]"), ("x [mm]", "Q_out [SLPM]"), ("Q_out [SLPM]", "Δp [kPa]"))):
         ax.set_xlabel(xl)
         ax.set_ylabel(yl)
@@ -60,6 +66,7 @@ def nullcline_figure(system: ValveSystem, title: str):
 def cycles_figure(system: ValveSystem, cycles, title: str):
     """Cycles of one system in the Q_out-dp and x-dp planes over the nullcline."""
     from analog.analysis.nullclines import nullclines
+
     plt = pyplot()
     fig, (a, b) = plt.subplots(1, 2, figsize=(11, 4.5), constrained_layout=True)
     n = nullclines(system)

@@ -43,8 +43,11 @@ def regulating_count(depth: float, hold_s: float, gradual: bool) -> int:
     for t_on in PHASES_S:
         pinch = scene.circuit.element("pinch")
         new = Pinch(pinch.name, pinch.a, pinch.b, pinch_schedule(depth, hold_s, t_on, gradual), pinch.law)
-        circuit = Circuit(tuple(new if e.name == pinch.name else e for e in scene.circuit.elements),
-                          scene.circuit.initial_kpa, scene.circuit.title)
+        circuit = Circuit(
+            tuple(new if e.name == pinch.name else e for e in scene.circuit.elements),
+            scene.circuit.initial_kpa,
+            scene.circuit.title,
+        )
         r = simulate(circuit, 35.0, "scipy", scene.solver, saves=scene.saves).raise_for_status()
         n += compute_metrics(r.valve(valve.name), valve.valve, 27.0, 35.0).mode == "regulation"
     return n
@@ -59,12 +62,13 @@ def main(argv=None) -> int:
     holds = (0.5, 3.0) if args.quick else (0.5, 1.0, 3.0)
     print("release  r[kPa/SLPM]  " + "  ".join(f"hold {h:g} s" for h in holds))
     from tqdm import tqdm
+
     bar = tqdm(total=2 * len(depths) * len(holds), desc="pinch grid", file=sys.stderr, disable=not sys.stderr.isatty())
     for gradual in (False, True):
         for depth in depths:
             cells = []
             for h in holds:
-                cells.append(f"{regulating_count(depth, h, gradual)}/3".rjust(len(f'hold {h:g} s')))
+                cells.append(f"{regulating_count(depth, h, gradual)}/3".rjust(len(f"hold {h:g} s")))
                 bar.update(1)
             bar.write(f"{'gradual' if gradual else 'abrupt ':7}  {depth:11g}  " + "  ".join(cells), file=sys.stdout)
     bar.close()

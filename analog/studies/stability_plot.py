@@ -22,15 +22,24 @@ def _stability_facet(ax, valve, psi: float, c0: float, color: str):
     """One psi of Fig. 7: the stable (b, Q_in) region of the regulation branch, bounded below by
     tr J = 0 (Eq. 35, orange) and above by det J = 0 (Eq. 30, blue); exact along the branch."""
     from analog.analysis.stability import regulation_boundary
+
     rb = regulation_boundary(ValveSystem(valve.with_overrides(psi_per_mm=float(psi)), 1.0, c0))
     lo, hi = B_RANGE
     keep = rb.b_min < hi
     q, b = rb.q_slpm[keep], rb.b_min[keep]
-    ax.fill_betweenx(q, np.clip(b, lo, hi), hi, color=color, alpha=0.35, lw=0,
-                     label="stable regulation" if color == "tab:green" else "stable regulation (other ψ)")
+    ax.fill_betweenx(
+        q,
+        np.clip(b, lo, hi),
+        hi,
+        color=color,
+        alpha=0.35,
+        lw=0,
+        label="stable regulation" if color == "tab:green" else "stable regulation (other ψ)",
+    )
     ax.plot(np.clip(b, lo, None), q, color="tab:orange", lw=2, label="lower end: tr J = 0 (Eq. 35)")
-    ax.plot([max(rb.b_start, lo), hi], [rb.q_max_slpm] * 2, color="tab:blue", lw=2,
-            label="upper end: det J = 0 (Eq. 30)")
+    ax.plot(
+        [max(rb.b_start, lo), hi], [rb.q_max_slpm] * 2, color="tab:blue", lw=2, label="upper end: det J = 0 (Eq. 30)"
+    )
     ax.set_xscale("log")
     ax.set_xlim(lo, hi)
     ax.set_xlabel("damping b [N s/mm]")
@@ -41,23 +50,36 @@ def _stability_facet(ax, valve, psi: float, c0: float, color: str):
 def _mark_point(ax, valve, psi: float, c0: float, b: float, q_in: float, label: str, marker: str = "o"):
     """A (b, Q_in) point coloured by the stability of its regulation equilibrium (eigenvalues)."""
     from analog.analysis.stability import regulation_damping
+
     rep = regulation_damping(ValveSystem(valve.with_overrides(psi_per_mm=float(psi), damping=float(b)), q_in, c0))
     color = STABLE_COLOUR if rep.stable_at_b else UNSTABLE_COLOUR
     ax.plot([b], [q_in], marker, color=color, mec="k", ms=9, zorder=5, gid="point", clip_on=False)
-    ax.annotate(label, (b, q_in), textcoords="offset points", xytext=(0, 9), ha="center", fontsize=9,
-                annotation_clip=False)
+    ax.annotate(
+        label, (b, q_in), textcoords="offset points", xytext=(0, 9), ha="center", fontsize=9, annotation_clip=False
+    )
     return rep
 
 
 def _mark_b_min(ax, rep, q_in: float):
     """Eq. 35 at the regulation equilibrium of q_in: an open circle on the lower end."""
     if np.isfinite(rep.b_min) and rep.b_min > 0:
-        ax.plot([rep.b_min], [q_in], "o", mfc="none", mec="k", ms=11, mew=1.5, zorder=6, gid="b_min",
-                label=f"b_min = {rep.b_min:.0f} N s/mm at Q_in = {q_in:g} (Eq. 35)")
+        ax.plot(
+            [rep.b_min],
+            [q_in],
+            "o",
+            mfc="none",
+            mec="k",
+            ms=11,
+            mew=1.5,
+            zorder=6,
+            gid="b_min",
+            label=f"b_min = {rep.b_min:.0f} N s/mm at Q_in = {q_in:g} (Eq. 35)",
+        )
 
 
-def stability_region_figure(valve, psis, c0: float = 0.06, point=None, b_markers=(), highlight=None,
-                            projection: bool = False):
+def stability_region_figure(
+    valve, psis, c0: float = 0.06, point=None, b_markers=(), highlight=None, projection: bool = False
+):
     """Fig. 7 faceted: one (b, Q_in) panel per psi (1/mm) with the region where the regulation
     equilibrium is stable, between tr J = 0 (Eq. 35) and det J = 0 (Eq. 30). ``point`` = (b N s/mm,
     Q_in SLPM) is marked with its b_min (Eq. 35); ``b_markers`` (N s/mm) are marked at that Q_in on
@@ -67,8 +89,9 @@ def stability_region_figure(valve, psis, c0: float = 0.06, point=None, b_markers
     psis = [float(p) for p in psis]
     highlight = psis[0] if highlight is None else float(highlight)
     n = len(psis) + (1 if projection else 0)
-    fig, axes = plt.subplots(1, n, figsize=(max(8.0, 3.9 * n + 0.6), 4.6 if n > 1 else 5.4), constrained_layout=True,
-                             squeeze=False)
+    fig, axes = plt.subplots(
+        1, n, figsize=(max(8.0, 3.9 * n + 0.6), 4.6 if n > 1 else 5.4), constrained_layout=True, squeeze=False
+    )
     axes = list(axes[0])
     for ax, psi in zip(axes, psis):
         _stability_facet(ax, valve, psi, c0, "tab:green" if psi == highlight else "0.7")
@@ -79,8 +102,8 @@ def stability_region_figure(valve, psis, c0: float = 0.06, point=None, b_markers
                 reps.append(_mark_point(ax, valve, psi, c0, b, q, f"b = {b:g}", "*"))
             _mark_b_min(ax, reps[-1], q)
     axes[0].set_ylabel("Q_in [SLPM]")
-    ymax = max(ax.get_ylim()[1] for ax in axes[:len(psis)])
-    for ax in axes[:len(psis)]:
+    ymax = max(ax.get_ylim()[1] for ax in axes[: len(psis)])
+    for ax in axes[: len(psis)]:
         ax.set_ylim(0, ymax)
     if projection:
         _projection_panel(axes[-1], valve, c0, psis)
@@ -101,6 +124,7 @@ def _projection_panel(ax, valve, c0: float, psis):
     """The psi-Q_in plane of Fig. 7: the upper end (det J = 0, the same for every b) against psi
     and the lower end (tr J = 0) at b3 and b4; the facets' psi as dotted lines."""
     from analog.analysis.stability import regulation_boundary
+
     grid = np.unique(np.concatenate([np.geomspace(min(psis), max(psis), 40), psis]))
     rbs = [regulation_boundary(ValveSystem(valve.with_overrides(psi_per_mm=float(p)), 1.0, c0)) for p in grid]
     q_hi = [r.q_max_slpm for r in rbs]

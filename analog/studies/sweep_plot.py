@@ -5,8 +5,15 @@ from __future__ import annotations
 from collections.abc import Sequence
 
 #: Colours of the modes (metrics.MODES) and of points that did not give a mode.
-MODE_COLOURS = {"oscillation": "tab:red", "regulation": "tab:green", "open": "tab:blue",
-                "closed": "tab:grey", "undetermined": "tab:olive", "failed": "black", "invalid": "white"}
+MODE_COLOURS = {
+    "oscillation": "tab:red",
+    "regulation": "tab:green",
+    "open": "tab:blue",
+    "closed": "tab:grey",
+    "undetermined": "tab:olive",
+    "failed": "black",
+    "invalid": "white",
+}
 LOG_AXES = ("damping",)
 
 
@@ -14,6 +21,7 @@ def plot_mode_map(rows: Sequence[dict], x_axis: str, y_axis: str, title: str) ->
     """PNG of the mode of each row at (x_axis, y_axis); the damping axis is drawn on a log
     scale. Rows whose status is not ``ok`` are drawn as their status (failed/invalid/...)."""
     from analog.results.plots import pyplot, to_png
+
     plt = pyplot()
 
     fig, ax = plt.subplots(figsize=(7.5, 5.5), constrained_layout=True)
@@ -23,8 +31,16 @@ def plot_mode_map(rows: Sequence[dict], x_axis: str, y_axis: str, title: str) ->
         groups.setdefault(label or "failed", []).append((r[x_axis], r[y_axis]))
     for label, pts in sorted(groups.items(), key=lambda kv: kv[0]):
         xs, ys = zip(*pts)
-        ax.scatter(xs, ys, s=22, marker="s", color=MODE_COLOURS.get(label, "tab:purple"),
-                   edgecolors="k", linewidths=0.3, label=f"{label} ({len(pts)})")
+        ax.scatter(
+            xs,
+            ys,
+            s=22,
+            marker="s",
+            color=MODE_COLOURS.get(label, "tab:purple"),
+            edgecolors="k",
+            linewidths=0.3,
+            label=f"{label} ({len(pts)})",
+        )
     if x_axis in LOG_AXES:
         ax.set_xscale("log")
     if y_axis in LOG_AXES:
@@ -37,11 +53,13 @@ def plot_mode_map(rows: Sequence[dict], x_axis: str, y_axis: str, title: str) ->
     return to_png(fig)
 
 
-def plot_two_starts(rows_a: Sequence[dict], rows_b: Sequence[dict], x_axis: str, y_axis: str,
-                    labels: tuple[str, str], title: str) -> bytes:
+def plot_two_starts(
+    rows_a: Sequence[dict], rows_b: Sequence[dict], x_axis: str, y_axis: str, labels: tuple[str, str], title: str
+) -> bytes:
     """PNG of the pair of modes reached from two starts at each grid point ("oscillation /
     regulation" marks coexistence); rows are matched by their axis values."""
     from analog.results.plots import pyplot, to_png
+
     plt = pyplot()
 
     def mode(r: dict) -> str:
@@ -58,8 +76,16 @@ def plot_two_starts(rows_a: Sequence[dict], rows_b: Sequence[dict], x_axis: str,
     fig, ax = plt.subplots(figsize=(8.0, 5.5), constrained_layout=True)
     for i, (label, pts) in enumerate(sorted(groups.items(), key=lambda kv: -len(kv[1]))):
         xs, ys = zip(*pts)
-        ax.scatter(xs, ys, s=22, marker="s", color=palette[i % len(palette)], edgecolors="k",
-                   linewidths=0.3, label=f"{label} ({len(pts)})")
+        ax.scatter(
+            xs,
+            ys,
+            s=22,
+            marker="s",
+            color=palette[i % len(palette)],
+            edgecolors="k",
+            linewidths=0.3,
+            label=f"{label} ({len(pts)})",
+        )
     if x_axis in LOG_AXES:
         ax.set_xscale("log")
     units = {"damping": "b [N s/mm]", "q_in_slpm": "Q_in [SLPM]"}

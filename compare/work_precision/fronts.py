@@ -37,9 +37,11 @@ def fronts(rows: list[dict], metrics: tuple[str, ...] = ("headline", *METRICS)) 
             sel = [r for r in rows if r["case"] == case and not math.isnan(r[key])]
             if not sel:
                 continue
-            out[case][m] = {b: pareto_front([(r["wall_s"], r[key], r["label"]) for r in sel
-                                             if b == "all" or r["backend"] == b])
-                            for b in ("all", *BUILTIN_NAMES) if b == "all" or any(r["backend"] == b for r in sel)}
+            out[case][m] = {
+                b: pareto_front([(r["wall_s"], r[key], r["label"]) for r in sel if b == "all" or r["backend"] == b])
+                for b in ("all", *BUILTIN_NAMES)
+                if b == "all" or any(r["backend"] == b for r in sel)
+            }
     return out
 
 

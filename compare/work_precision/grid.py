@@ -61,8 +61,12 @@ def scipy_config(method: str, rtol: float, jac: bool = True, max_step: float | N
 
 def compiled_config(rtol: float, method: str = "dopri5") -> Config:
     """A point of the compiled back end (numba; Dormand-Prince 5(4) or Rodas4), atol = rtol * ATOL_RATIO."""
-    return Config("compiled", f"compiled {method}", rtol,
-                  compiled=CompiledSettings(rtol=rtol, atol=rtol * ATOL_RATIO, method=method))
+    return Config(
+        "compiled",
+        f"compiled {method}",
+        rtol,
+        compiled=CompiledSettings(rtol=rtol, atol=rtol * ATOL_RATIO, method=method),
+    )
 
 
 def grid(quick: bool = False) -> list[Config]:

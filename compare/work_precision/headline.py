@@ -56,14 +56,18 @@ def headline_data(rows: list[dict], presets: dict[str, dict[str, tuple[float, fl
     presets (``read_presets``), which the study checks on its oscillator case."""
     cases = list(dict.fromkeys(r["case"] for r in rows))
     fr = fronts(rows, ("headline",))
-    return Headline({c: {b: f for b, f in fr[c]["headline"].items() if b != "all"} for c in cases if c in fr},
-                    presets, cs.oscillator().name)
+    return Headline(
+        {c: {b: f for b, f in fr[c]["headline"].items() if b != "all"} for c in cases if c in fr},
+        presets,
+        cs.oscillator().name,
+    )
 
 
 def case_title(name: str) -> str:
     """A panel's title: the case and what it is (``compare.cases``)."""
-    known = {c.name: c.description for c in (cs.oscillator(), cs.coexistence_oscillation(),
-                                             cs.coexistence_regulation())}
+    known = {
+        c.name: c.description for c in (cs.oscillator(), cs.coexistence_oscillation(), cs.coexistence_regulation())
+    }
     if name == "inflow-sweep":
         qs = ", ".join(f"{q:g}" for q in cs.SWEEP_QIN)
         return f"inflow-sweep\ninitial model, Q_in = {qs} SLPM: time summed, worst error"
@@ -75,31 +79,50 @@ def headline_figure(data: Headline):
     (the smallest error a time budget buys), the presets as markers in the back end's colour,
     one legend for all panels. Lines carry gid ``front:<backend>``, markers ``preset:<name>:<backend>``."""
     from analog.results.plots import backend_style, pyplot
+
     plt = pyplot()
     from matplotlib.ticker import NullFormatter
+
     cases = list(data.fronts)
     ncol = 2 if len(cases) > 1 else 1
     nrow = math.ceil(len(cases) / ncol)
-    fig, axes = plt.subplots(nrow, ncol, figsize=(4.6 * ncol, 3.4 * nrow + 0.9), squeeze=False,
-                             constrained_layout=True)
+    fig, axes = plt.subplots(nrow, ncol, figsize=(4.6 * ncol, 3.4 * nrow + 0.9), squeeze=False, constrained_layout=True)
     for ax, case in zip(axes.flat, cases):
         for b, front in data.fronts[case].items():
             colour = backend_style(b).get("color", "k")
-            ax.plot([p[0] for p in front], [p[1] for p in front], drawstyle="steps-post", marker="o", ms=2.5,
-                    lw=1.4, color=colour, gid=f"front:{b}", label=f"{b}: Pareto front")
-        for name, points in (data.presets.items() if case == data.presets_case else ()):
+            ax.plot(
+                [p[0] for p in front],
+                [p[1] for p in front],
+                drawstyle="steps-post",
+                marker="o",
+                ms=2.5,
+                lw=1.4,
+                color=colour,
+                gid=f"front:{b}",
+                label=f"{b}: Pareto front",
+            )
+        for name, points in data.presets.items() if case == data.presets_case else ():
             for b, (t, e) in points.items():
-                ax.plot([t], [e], PRESET_MARKERS.get(name, "o"), ms=7, mec="k", mew=0.8, zorder=5,
-                        color=backend_style(b).get("color", "k"), gid=f"preset:{name}:{b}")
+                ax.plot(
+                    [t],
+                    [e],
+                    PRESET_MARKERS.get(name, "o"),
+                    ms=7,
+                    mec="k",
+                    mew=0.8,
+                    zorder=5,
+                    color=backend_style(b).get("color", "k"),
+                    gid=f"preset:{name}:{b}",
+                )
         ax.set_xscale("log")
         ax.set_yscale("log")
         ax.set_title(case_title(case), fontsize=8)
         ax.set_xlabel("median wall time per run [s]", fontsize=8.5)
         ax.set_ylabel("headline error (relative)", fontsize=8.5)
         ax.tick_params(labelsize=8)
-        ax.xaxis.set_minor_formatter(NullFormatter())   # labelled minor ticks collide on a short decade
+        ax.xaxis.set_minor_formatter(NullFormatter())  # labelled minor ticks collide on a short decade
         ax.grid(True, which="major", alpha=0.3)
-    for ax in list(axes.flat)[len(cases):]:
+    for ax in list(axes.flat)[len(cases) :]:
         ax.axis("off")
     handles, labels = axes.flat[0].get_legend_handles_labels()
     for name, marker in PRESET_MARKERS.items():
@@ -113,8 +136,11 @@ def main(argv: list[str] | None = None) -> int:
     """``python -m compare.work_precision.headline``: write the figure (PNG) from a study folder."""
     from analog.results.files import write_atomic
     from analog.results.plots import to_png
-    p = argparse.ArgumentParser(prog="python -m compare.work_precision.headline",
-                                description="the headline work-precision figure, from a finished study's table")
+
+    p = argparse.ArgumentParser(
+        prog="python -m compare.work_precision.headline",
+        description="the headline work-precision figure, from a finished study's table",
+    )
     p.add_argument("--results", default=str(RESULTS), help="folder of a finished study (its work_precision.csv)")
     p.add_argument("--out", default=str(FIGURE), help="the PNG to write")
     args = p.parse_args(argv)
@@ -126,8 +152,10 @@ def main(argv: list[str] | None = None) -> int:
     out = Path(args.out)
     out.parent.mkdir(parents=True, exist_ok=True)
     write_atomic(out, to_png(headline_figure(data), dpi=100))
-    print(f"wrote {out}: {len(data.fronts)} cases, fronts of " + ", ".join(
-        f"{c} ({', '.join(data.fronts[c])})" for c in data.fronts))
+    print(
+        f"wrote {out}: {len(data.fronts)} cases, fronts of "
+        + ", ".join(f"{c} ({', '.join(data.fronts[c])})" for c in data.fronts)
+    )
     return 0
 
 

@@ -39,12 +39,14 @@ def run_once(cfg: Config, case: cs.Case) -> Run:
     try:
         circuit = single_valve_circuit(system, case.start)
         measures = valve_measures(circuit, case.duration_s) if cfg.backend == "spice" else ()
-        if cfg.backend == "spice":   # no retry ladder: the study measures each setting as it is
+        if cfg.backend == "spice":  # no retry ladder: the study measures each setting as it is
             from analog.backends.spice.backend import simulate_spice
+
             return simulate_spice(circuit, case.duration_s, cfg.spice, measures=measures)
         record = registry.backend(cfg.backend)
-        return run_here(circuit, case.duration_s, record, cfg.settings() or record.default_settings(), None, True,
-                        measures)
+        return run_here(
+            circuit, case.duration_s, record, cfg.settings() or record.default_settings(), None, True, measures
+        )
     except (ArithmeticError, ValueError, RuntimeError) as exc:  # one bad point must not end the study
         return failed(cfg.backend, f"{type(exc).__name__}: {exc}", time.perf_counter() - t0)
 
@@ -59,11 +61,19 @@ def measure(cfg: Config, case: cs.Case, ref: Reference, repeats: int = REPEATS) 
     timed runs, and for ngspice the medians of its phases and of its own analysis time."""
     first = run_once(cfg, case)
     errs = errors(first, case.system.valve, ref.features, ref.dense, case.t_from_s, case.t_to_s)
-    row = {"case": case.name, "backend": cfg.backend, "family": cfg.family, "tol": cfg.tol,
-           "label": cfg.label(), "status": first.status, "message": first.message[:200],
-           "steps": first.stats.get("steps"), "rejected": first.stats.get("rejected"),
-           "nfev": first.stats.get("nfev"), "settings": repr(cfg.settings())
-           + (f" sqrt_eps_kpa={cfg.sqrt_eps_kpa:g}" if cfg.sqrt_eps_kpa else "")}
+    row = {
+        "case": case.name,
+        "backend": cfg.backend,
+        "family": cfg.family,
+        "tol": cfg.tol,
+        "label": cfg.label(),
+        "status": first.status,
+        "message": first.message[:200],
+        "steps": first.stats.get("steps"),
+        "rejected": first.stats.get("rejected"),
+        "nfev": first.stats.get("nfev"),
+        "settings": repr(cfg.settings()) + (f" sqrt_eps_kpa={cfg.sqrt_eps_kpa:g}" if cfg.sqrt_eps_kpa else ""),
+    }
     walls, phases = [], {"analysis_s": [], "load_s": [], "run_s": [], "fetch_s": []}
     if first.ok:
         for _ in range(repeats):
@@ -71,9 +81,14 @@ def measure(cfg: Config, case: cs.Case, ref: Reference, repeats: int = REPEATS) 
             walls.append(r.wall_s)
             for k in phases:
                 phases[k].append(r.stats.get(k, float("nan")))
-    row.update({"repeats": len(walls), "wall_s": _median(walls),
-                "wall_min_s": min(walls) if walls else float("nan"),
-                "wall_max_s": max(walls) if walls else float("nan")})
+    row.update(
+        {
+            "repeats": len(walls),
+            "wall_s": _median(walls),
+            "wall_min_s": min(walls) if walls else float("nan"),
+            "wall_max_s": max(walls) if walls else float("nan"),
+        }
+    )
     for k, v in phases.items():
         row[k] = _median(v) if cfg.backend == "spice" else float("nan")
     if cfg.backend == "spice" and first.ok:
@@ -91,10 +106,22 @@ def measure(cfg: Config, case: cs.Case, ref: Reference, repeats: int = REPEATS) 
 def skipped_row(cfg: Config, case: cs.Case) -> dict:
     """A CSV row for a point not run because a looser point of its family was already slow."""
     row = {c: float("nan") for c in COLUMNS}
-    row.update({"case": case.name, "backend": cfg.backend, "family": cfg.family, "tol": cfg.tol,
-                "label": cfg.label(), "status": "skipped", "repeats": 0,
-                "message": f"skipped: a looser point of this family took > {SLOW_POINT_S:g} s",
-                "steps": None, "rejected": None, "nfev": None, "settings": ""})
+    row.update(
+        {
+            "case": case.name,
+            "backend": cfg.backend,
+            "family": cfg.family,
+            "tol": cfg.tol,
+            "label": cfg.label(),
+            "status": "skipped",
+            "repeats": 0,
+            "message": f"skipped: a looser point of this family took > {SLOW_POINT_S:g} s",
+            "steps": None,
+            "rejected": None,
+            "nfev": None,
+            "settings": "",
+        }
+    )
     return row
 
 
@@ -123,6 +150,7 @@ def check_presets(case: cs.Case, ref: Reference, repeats: int) -> list[dict]:
     """Run each preset of ``analog.backends.presets`` on the oscillator case: its measured
     error and median time now, against the error it states."""
     from analog.backends.presets import presets
+
     out = []
     for name, p in presets().items():
         for backend, settings in p.settings.items():
@@ -139,9 +167,12 @@ def scaling(durations: tuple[float, ...], repeats: int) -> list[dict]:
     time per simulated second (flat when cost grows linearly). The two back ends alternate run
     by run, so that a change of the machine's load hits both alike."""
     from analog.backends.presets import solver_preset
+
     p = solver_preset("balanced")
-    cfgs = [Config("spice", "balanced spice", 0.0, spice=p.settings["spice"]), Config("scipy", "balanced scipy", 0.0,
-                                                                          scipy=p.settings["scipy"])]
+    cfgs = [
+        Config("spice", "balanced spice", 0.0, spice=p.settings["spice"]),
+        Config("scipy", "balanced scipy", 0.0, scipy=p.settings["scipy"]),
+    ]
     out = []
     for d in durations:
         case = cs.oscillator(d)
@@ -167,5 +198,11 @@ def head_to_head(a: Config, b: Config, case: cs.Case, pairs: int = 9) -> dict:
     for _ in range(pairs):
         ta.append(run_once(a, case).wall_s)
         tb.append(run_once(b, case).wall_s)
-    return {"a": a.label(), "b": b.label(), "pairs": pairs, "a_wall_s": statistics.median(ta),
-            "b_wall_s": statistics.median(tb), "ratio_b_over_a": statistics.median(y / x for x, y in zip(ta, tb))}
+    return {
+        "a": a.label(),
+        "b": b.label(),
+        "pairs": pairs,
+        "a_wall_s": statistics.median(ta),
+        "b_wall_s": statistics.median(tb),
+        "ratio_b_over_a": statistics.median(y / x for x, y in zip(ta, tb)),
+    }

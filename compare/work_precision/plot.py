@@ -12,6 +12,7 @@ def plot(rows: list[dict], panels: list[tuple[str, str]]) -> bytes:
     """PNG: error against median wall time, log-log, one curve per family, one panel per
     (case, metric); ngspice curves solid, scipy dashed, the compiled back end dotted and black."""
     from analog.results.plots import pyplot, to_png
+
     plt = pyplot()
 
     n = len(panels)
@@ -27,19 +28,41 @@ def plot(rows: list[dict], panels: list[tuple[str, str]]) -> bytes:
     for ax, (case, metric) in zip(axes.flat, panels):
         key = f"err_{metric}"
         for fam in families:
-            pts = sorted((r["tol"], r["wall_s"], r[key]) for r in rows
-                         if r["case"] == case and r["family"] == fam and math.isfinite(r[key]) and r[key] > 0)
+            pts = sorted(
+                (r["tol"], r["wall_s"], r[key])
+                for r in rows
+                if r["case"] == case and r["family"] == fam and math.isfinite(r[key]) and r[key] > 0
+            )
             if not pts:
                 continue
             pts.sort(key=lambda p: -p[0])
-            ax.loglog([p[1] for p in pts], [p[2] for p in pts], marker="o", ms=3, lw=1.1,
-                      ls="-" if fam.startswith("spice") else ":" if fam.startswith("compiled") else "--",
-                      color=color.get(fam, "k"), label=fam)
-        front = pareto_front([(r["wall_s"], r[key], r["label"]) for r in rows
-                              if r["case"] == case and math.isfinite(r[key]) and r[key] > 0])
+            ax.loglog(
+                [p[1] for p in pts],
+                [p[2] for p in pts],
+                marker="o",
+                ms=3,
+                lw=1.1,
+                ls="-" if fam.startswith("spice") else ":" if fam.startswith("compiled") else "--",
+                color=color.get(fam, "k"),
+                label=fam,
+            )
+        front = pareto_front(
+            [
+                (r["wall_s"], r[key], r["label"])
+                for r in rows
+                if r["case"] == case and math.isfinite(r[key]) and r[key] > 0
+            ]
+        )
         if front:
-            ax.step([p[0] for p in front], [p[1] for p in front], where="post", color="k", lw=2.2,
-                    alpha=0.35, label="Pareto front")
+            ax.step(
+                [p[0] for p in front],
+                [p[1] for p in front],
+                where="post",
+                color="k",
+                lw=2.2,
+                alpha=0.35,
+                label="Pareto front",
+            )
         ax.set_title(f"{case}: {metric} error")
         ax.set_xlabel("median wall time per run [s]")
         ax.set_ylabel("relative error")

@@ -12,10 +12,31 @@ from ..errors import METRICS
 
 
 #: CSV columns, in order.
-COLUMNS = ("case", "backend", "family", "tol", "label", "status", "repeats", "wall_s", "wall_min_s",
-           "wall_max_s", "analysis_s", "load_s", "run_s", "fetch_s", "pyspice_over_analysis",
-           "wall_over_analysis", "steps", "rejected", "nfev", "err_headline",
-           *(f"err_{m}" for m in METRICS), "settings", "message")
+COLUMNS = (
+    "case",
+    "backend",
+    "family",
+    "tol",
+    "label",
+    "status",
+    "repeats",
+    "wall_s",
+    "wall_min_s",
+    "wall_max_s",
+    "analysis_s",
+    "load_s",
+    "run_s",
+    "fetch_s",
+    "pyspice_over_analysis",
+    "wall_over_analysis",
+    "steps",
+    "rejected",
+    "nfev",
+    "err_headline",
+    *(f"err_{m}" for m in METRICS),
+    "settings",
+    "message",
+)
 
 
 def to_csv(rows: list[dict]) -> str:
@@ -27,8 +48,11 @@ def to_csv(rows: list[dict]) -> str:
         cells = []
         for c in COLUMNS:
             v = r.get(c)
-            cells.append("" if v is None or (isinstance(v, float) and math.isnan(v)) else
-                         (repr(v) if isinstance(v, float) else v))
+            cells.append(
+                ""
+                if v is None or (isinstance(v, float) and math.isnan(v))
+                else (repr(v) if isinstance(v, float) else v)
+            )
         w.writerow(cells)
     return buf.getvalue()
 
@@ -37,8 +61,19 @@ def to_csv_presets(presets: list[dict]) -> str:
     """The preset check as CSV."""
     buf = io.StringIO()
     w = csv.writer(buf, lineterminator="\n")
-    cols = ("preset", "backend", "stated_error", "err_headline", "err_period", "err_peaks", "err_switching",
-            "err_waveform", "wall_s", "repeats", "meets")
+    cols = (
+        "preset",
+        "backend",
+        "stated_error",
+        "err_headline",
+        "err_period",
+        "err_peaks",
+        "err_switching",
+        "err_waveform",
+        "wall_s",
+        "repeats",
+        "meets",
+    )
     w.writerow(cols)
     for p in presets:
         w.writerow([repr(p[c]) if isinstance(p[c], float) else p[c] for c in cols])

@@ -22,7 +22,8 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
-from typing import Callable, Protocol
+from typing import Protocol
+from collections.abc import Callable
 
 import numpy as np
 
@@ -114,13 +115,14 @@ def tangent(problem: Problem, u: np.ndarray, previous: np.ndarray | None = None)
     return t / np.linalg.norm(t)
 
 
-def correct(problem: Problem, u_pred: np.ndarray, t: np.ndarray, anchor: np.ndarray, h: float,
-            count: list | None = None) -> np.ndarray | None:
+def correct(
+    problem: Problem, u_pred: np.ndarray, t: np.ndarray, anchor: np.ndarray, h: float, count: list | None = None
+) -> np.ndarray | None:
     """Newton's method on F(v) = 0 with the arclength condition t . (v - anchor)/scale = h
     from ``u_pred``; the corrected v, or None when it does not converge."""
     v = u_pred.copy()
     s = problem.scale
-    for it in range(MAX_NEWTON):
+    for _ in range(MAX_NEWTON):
         f = np.asarray(problem.residual(v), float)
         if not np.all(np.isfinite(f)):
             return None
@@ -198,9 +200,15 @@ class _NoPoint(Exception):
     """A trial point of a location did not converge."""
 
 
-def trace(problem: Problem, u0: np.ndarray, direction: np.ndarray | None, settings: Settings,
-          stop: Callable[[Point], str | None], on_point: Callable[[Point], None] | None = None,
-          located: Callable[[Located], str | None] | None = None) -> Trace:
+def trace(
+    problem: Problem,
+    u0: np.ndarray,
+    direction: np.ndarray | None,
+    settings: Settings,
+    stop: Callable[[Point], str | None],
+    on_point: Callable[[Point], None] | None = None,
+    located: Callable[[Located], str | None] | None = None,
+) -> Trace:
     """Trace the curve through u0 (a point on it) in the direction of ``direction`` (scaled;
     default: increasing last unknown). ``stop(point)`` returns a reason to end at that point
     (the parameter left its range, the point left the problem's domain) or None;

@@ -32,7 +32,7 @@ Units: states kPa and mm, T in s, λ in its field's units.
 from __future__ import annotations
 
 import math
-from typing import Sequence
+from collections.abc import Sequence
 
 import numpy as np
 
@@ -69,8 +69,8 @@ def turning_distance(t: np.ndarray, x: np.ndarray, x_open: float) -> float:
                 value = x[i]
             else:
                 a = (t2 * (x[i] - x[i - 1]) + t1 * (x[i - 1] - x[i + 1]) + t0 * (x[i + 1] - x[i])) / denom
-                b = (t2 ** 2 * (x[i - 1] - x[i]) + t1 ** 2 * (x[i + 1] - x[i - 1]) + t0 ** 2 * (x[i] - x[i + 1])) / denom
-                c = x[i] - a * t1 ** 2 - b * t1
+                b = (t2**2 * (x[i - 1] - x[i]) + t1**2 * (x[i + 1] - x[i - 1]) + t0**2 * (x[i] - x[i + 1])) / denom
+                c = x[i] - a * t1**2 - b * t1
                 value = c - b * b / (4 * a) if a != 0 else x[i]
             d = value - x_open
             if not math.isfinite(best) or abs(d) < abs(best):
@@ -110,11 +110,19 @@ GRAZING_SLOWDOWN = 0.05
 class CycleProblem:
     """Cycles in one parameter (see the module docstring) on ``family``'s first parameter."""
 
-    def __init__(self, family: Family, axis: Axis, shooting: ShootingProblem, section, period_s: float,
-                 fixed: Sequence[float] = ()):
+    def __init__(
+        self,
+        family: Family,
+        axis: Axis,
+        shooting: ShootingProblem,
+        section,
+        period_s: float,
+        fixed: Sequence[float] = (),
+    ):
         if family._x_open_param:
-            raise ParameterError("param: x_open moves the cycles' section and switching surface; "
-                                 "continue cycles in another parameter")
+            raise ParameterError(
+                "param: x_open moves the cycles' section and switching surface; continue cycles in another parameter"
+            )
         self.family, self.axis, self.shooting, self.section = family, axis, shooting, section
         self.fixed = list(fixed)
         self.n = family.n
@@ -132,7 +140,7 @@ class CycleProblem:
     def _both(self, u: np.ndarray):
         if self._cache is not None and np.array_equal(self._cache[0], u):
             return self._cache[1], self._cache[2]
-        y0, T = u[:self.n], float(u[self.n])
+        y0, T = u[: self.n], float(u[self.n])
         try:
             if not T > 0:
                 raise ShootingError("the period is not positive")
@@ -156,24 +164,30 @@ class CycleProblem:
         _, jac = self._both(u)
         if not np.all(np.isfinite(jac)):
             return np.full(self.n - 1, np.nan)
-        m = jac[:self.n, :self.n] + np.eye(self.n)
-        y0 = u[:self.n]
+        m = jac[: self.n, : self.n] + np.eye(self.n)
+        y0 = u[: self.n]
         return nontrivial_multipliers(m, self.shooting.field(y0, self.k(u)), self.shooting.scale(y0))
 
     def orbit(self, u: np.ndarray):
         """(t, y) of one period from u's section point."""
-        return self.shooting.run(u[:self.n], float(u[self.n]), self.k(u))
+        return self.shooting.run(u[: self.n], float(u[self.n]), self.k(u))
 
     def tests(self, u: np.ndarray, tangent: np.ndarray) -> dict[str, float]:
         mu = self.multipliers(u)
-        out = {"LPC": float(tangent[-1]),
-               "PD": float(np.prod(mu + 1).real) if len(mu) else math.nan,
-               "NS": float(np.prod([mu[i] * mu[j] - 1 for i in range(len(mu)) for j in range(i + 1, len(mu))]).real)
-               if len(mu) > 1 else math.nan}
+        out = {
+            "LPC": float(tangent[-1]),
+            "PD": float(np.prod(mu + 1).real) if len(mu) else math.nan,
+            "NS": float(np.prod([mu[i] * mu[j] - 1 for i in range(len(mu)) for j in range(i + 1, len(mu))]).real)
+            if len(mu) > 1
+            else math.nan,
+        }
         try:
             t, y = self.orbit(u)
-            for v, k, xo in zip(self.family.valve_names, self.family.switch_index,
-                                self.family.x_open([self.axis.value(float(u[-1]))] + self.fixed)):
+            for v, k, xo in zip(
+                self.family.valve_names,
+                self.family.switch_index,
+                self.family.x_open([self.axis.value(float(u[-1]))] + self.fixed),
+            ):
                 out[f"GR:{v}"] = turning_distance(t, y[k], xo)
         except ShootingError:
             pass
@@ -187,16 +201,19 @@ class CycleProblem:
 LPC_MULTIPLIER_TOL = 0.05
 
 
-def _ends_at(problem: "CycleProblem"):
+def _ends_at(problem: CycleProblem):
     def ends(loc: core.Located) -> str | None:
         if loc.test.startswith("end:"):
             return "reached the end of the range"
         if loc.test.startswith("GR:"):
             return f"grazing: the cycle touches {loc.test[3:]}'s x_open (its sequence of switchings changes here)"
         if loc.test == "LPC" and not _near_one(problem.multipliers(loc.point.u)):
-            return ("the branch turns with no Floquet multiplier near +1: not a smooth fold; the flow map is not "
-                    "smooth here (a change of the switching sequence), and the branch ends at the turn")
+            return (
+                "the branch turns with no Floquet multiplier near +1: not a smooth fold; the flow map is not "
+                "smooth here (a change of the switching sequence), and the branch ends at the turn"
+            )
         return None
+
     return ends
 
 
@@ -206,16 +223,24 @@ def _near_one(mu: np.ndarray) -> bool:
 
 def _point(problem: CycleProblem, u: np.ndarray, label: str) -> dict:
     mu = problem.multipliers(u)
-    rec = {label: problem.axis.value(float(u[-1])), "period_s": float(u[problem.n]),
-           "state": dict(zip(problem.family.state_names, (float(v) for v in u[:problem.n]))),
-           "multipliers": [[float(z.real), float(z.imag)] for z in sorted(mu, key=lambda z: -abs(z))],
-           "stable": bool(np.all(np.isfinite(mu)) and np.all(np.abs(mu) < 1))}
+    rec = {
+        label: problem.axis.value(float(u[-1])),
+        "period_s": float(u[problem.n]),
+        "state": dict(zip(problem.family.state_names, (float(v) for v in u[: problem.n]))),
+        "multipliers": [[float(z.real), float(z.imag)] for z in sorted(mu, key=lambda z: -abs(z))],
+        "stable": bool(np.all(np.isfinite(mu)) and np.all(np.abs(mu) < 1)),
+    }
     try:
         t, y = problem.orbit(u)
         nodes = [i for i, name in enumerate(problem.family.state_names) if name.startswith("p(")]
         rec["range"] = {problem.family.state_names[i]: [float(y[i].min()), float(y[i].max())] for i in nodes}
-        valves = list(zip(problem.family.valve_names, problem.family.switch_index,
-                          problem.family.x_open([rec[label]] + problem.fixed)))
+        valves = list(
+            zip(
+                problem.family.valve_names,
+                problem.family.switch_index,
+                problem.family.x_open([rec[label]] + problem.fixed),
+            )
+        )
         rec["openings"] = {v: int(np.sum((y[k][1:] > xo) & (y[k][:-1] <= xo))) for v, k, xo in valves}
         rec["approach_speed_mm_s"] = approach_speeds(problem.shooting, t, y, problem.k(u))
     except ShootingError:
@@ -223,8 +248,9 @@ def _point(problem: CycleProblem, u: np.ndarray, label: str) -> dict:
     return rec
 
 
-def trace_cycle(family: Family, axis: Axis, orbit, settings: core.Settings, fixed: Sequence[float] = (),
-                direction: float = 1.0) -> Branch:
+def trace_cycle(
+    family: Family, axis: Axis, orbit, settings: core.Settings, fixed: Sequence[float] = (), direction: float = 1.0
+) -> Branch:
     """The branch of cycles through ``orbit`` (a ``shooting.PeriodicOrbit`` at the parameter's
     start value) over ``axis``, as a Branch record (kind ``cycle``)."""
     shooting = ShootingProblem(family.circuit, t_inputs_s=family.t_s)
@@ -234,8 +260,12 @@ def trace_cycle(family: Family, axis: Axis, orbit, settings: core.Settings, fixe
     u0 = np.concatenate([y0, [orbit.period_s], [axis.mu(family.start[0])]])
     t0 = core.newton(problem, u0)
     if t0 is None:
-        return Branch("cycle", axis.label, status="stopped",
-                      message="the first cycle did not converge under the continuation's corrector")
+        return Branch(
+            "cycle",
+            axis.label,
+            status="stopped",
+            message="the first cycle did not converge under the continuation's corrector",
+        )
     period0 = float(t0[problem.n])
     dvec = np.zeros(len(t0))
     dvec[-1] = direction
@@ -251,9 +281,11 @@ def trace_cycle(family: Family, axis: Axis, orbit, settings: core.Settings, fixe
             moved = abs(axis.value(float(p.u[-1])) - axis.value(float(old.u[-1])))
             grew = p.u[problem.n] / old.u[problem.n] - 1
             if moved < STALL_PARAM * (axis.hi - axis.lo) and grew > STALL_PERIOD:
-                return (f"the period grows without bound ({old.u[problem.n]:.4g} to {p.u[problem.n]:.4g} s over the "
-                        f"last {STALL_POINTS} points) while {axis.label} stalls at {axis.value(float(p.u[-1])):.6g}: "
-                        "the cycle approaches a homoclinic orbit (a saddle's loop), where it ends")
+                return (
+                    f"the period grows without bound ({old.u[problem.n]:.4g} to {p.u[problem.n]:.4g} s over the "
+                    f"last {STALL_POINTS} points) while {axis.label} stalls at {axis.value(float(p.u[-1])):.6g}: "
+                    "the cycle approaches a homoclinic orbit (a saddle's loop), where it ends"
+                )
         if any(v < 0 for k, v in p.tests.items() if k.startswith("end:")):
             return "reached the end of the range"
         return None
@@ -270,14 +302,14 @@ def trace_cycle(family: Family, axis: Axis, orbit, settings: core.Settings, fixe
             rec.update(type="GR", valve=name[3:])
         elif name == "LPC":
             if not _near_one(problem.multipliers(loc.point.u)):
-                continue   # not a fold: the branch ends here and its message says why
+                continue  # not a fold: the branch ends here and its message says why
             rec.update(type="LPC")
         elif name == "PD":
             rec.update(type="PD")
         elif name == "NS":
             mu = problem.multipliers(loc.point.u)
             if not any(abs(z.imag) > 1e-9 and abs(abs(z) - 1) < 1e-3 for z in mu):
-                continue   # a real pair of product 1: a neutral saddle cycle, no bifurcation
+                continue  # a real pair of product 1: a neutral saddle cycle, no bifurcation
             rec.update(type="NS")
         else:
             continue
@@ -289,7 +321,9 @@ def trace_cycle(family: Family, axis: Axis, orbit, settings: core.Settings, fixe
             rec = dict(br.points[-1], type="GR", valve=slow[0], located="at the last converged point")
             br.special.append(rec)
             br.status = "ended"
-            br.message = (f"grazing: {slow[0]}'s dome reaches x_open at {last[slow[0]]:.3g} mm/s (from "
-                          f"{first[slow[0]]:.3g} at the start): the crossing turns tangent and the cycle ends at "
-                          f"{axis.label} = {br.points[-1][axis.label]:.7g} (to the corrector's smallest step)")
+            br.message = (
+                f"grazing: {slow[0]}'s dome reaches x_open at {last[slow[0]]:.3g} mm/s (from "
+                f"{first[slow[0]]:.3g} at the start): the crossing turns tangent and the cycle ends at "
+                f"{axis.label} = {br.points[-1][axis.label]:.7g} (to the corrector's smallest step)"
+            )
     return br

@@ -20,7 +20,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import Callable, Sequence
+from collections.abc import Callable, Sequence
 
 import numpy as np
 
@@ -86,7 +86,9 @@ def _ends(loc: core.Located) -> str | None:
     return None
 
 
-def _seeds(family: Family, axis: Axis, index: int, fixed: Sequence[float]) -> list[tuple[tuple, np.ndarray, float, float]]:
+def _seeds(
+    family: Family, axis: Axis, index: int, fixed: Sequence[float]
+) -> list[tuple[tuple, np.ndarray, float, float]]:
     """(combination, state, parameter value, direction) of every steady state at both ends."""
     out = []
     for value, direction in ((axis.lo, 1.0), (axis.hi, -1.0)):
@@ -100,19 +102,26 @@ def _seeds(family: Family, axis: Axis, index: int, fixed: Sequence[float]) -> li
     return out
 
 
-def trace_equilibria(family: Family, axis: Axis, settings: core.Settings = core.Settings(),
-                     fixed: Sequence[float] = (), seeds: Sequence | None = None,
-                     interrupted: Callable[[], bool] | None = None) -> list[Segment]:
+def trace_equilibria(
+    family: Family,
+    axis: Axis,
+    settings: core.Settings = core.Settings(),
+    fixed: Sequence[float] = (),
+    seeds: Sequence | None = None,
+    interrupted: Callable[[], bool] | None = None,
+) -> list[Segment]:
     """Every branch of equilibria over ``axis`` (the family's first parameter; ``fixed``: the
     others' values), as segments per combination (see the module docstring)."""
     segments: list[Segment] = []
-    for branches, y, value, direction in (_seeds(family, axis, 0, fixed) if seeds is None else seeds):
+    for branches, y, value, direction in _seeds(family, axis, 0, fixed) if seeds is None else seeds:
         problem = EquilibriumProblem(family, branches, axis, fixed)
         u0 = core.newton(problem, np.append(y, axis.mu(value)))
         if u0 is None:
             continue
-        if any(s.problem.branches == problem.branches and _distance_to(s.trace.points, u0, problem.scale) < ON_CURVE
-               for s in segments):
+        if any(
+            s.problem.branches == problem.branches and _distance_to(s.trace.points, u0, problem.scale) < ON_CURVE
+            for s in segments
+        ):
             continue
         dvec = np.zeros(len(u0))
         dvec[-1] = direction
@@ -120,7 +129,7 @@ def trace_equilibria(family: Family, axis: Axis, settings: core.Settings = core.
             tr = core.trace(problem, u0, dvec, settings, stop=_outside, located=_ends)
             segments.append(Segment(problem, tr))
             if tr.status == "interrupted":
-                return segments   # Ctrl-C: no further seeds, the caller keeps what was traced
+                return segments  # Ctrl-C: no further seeds, the caller keeps what was traced
             if not tr.message.startswith("boundary"):
                 break
             last = tr.special[-1]
@@ -141,12 +150,14 @@ def _point_record(problem, u: np.ndarray, labels: Sequence[str]) -> dict:
     params = problem.params(u)
     ev = problem.eigenvalues(u)
     rec = {label: float(v) for label, v in zip(labels, params)}
-    rec["state"] = dict(zip(fam.state_names, (float(v) for v in u[:fam.n])))
+    rec["state"] = dict(zip(fam.state_names, (float(v) for v in u[: fam.n])))
     rec["stable"] = bool(np.all(np.isfinite(ev)) and np.all(ev.real < 0))
     rec["max_real_eigenvalue"] = float(np.max(ev.real)) if np.all(np.isfinite(ev)) else None
     if np.all(np.isfinite(ev)):
-        rec["modes"] = {v: state_mode(valve, float(u[k]), ev)
-                        for v, k, valve in zip(fam.valve_names, fam.switch_index, _valves_at(fam, params))}
+        rec["modes"] = {
+            v: state_mode(valve, float(u[k]), ev)
+            for v, k, valve in zip(fam.valve_names, fam.switch_index, _valves_at(fam, params))
+        }
     return rec
 
 
@@ -165,18 +176,28 @@ def _hopf_kind(problem, u: np.ndarray) -> dict | None:
         return None
     fam = problem.family
     p = problem.params(u)
-    second, third = fam.derivative_tensors(problem.branches, u[:fam.n], p)
-    l1, omega = first_lyapunov(fam.jacobian(problem.branches, u[:fam.n], p), second, third)
-    return {"l1": l1, "omega_rad_s": omega, "period_s": 2 * math.pi / omega,
-            "kind": "supercritical" if l1 < 0 else "subcritical"}
+    second, third = fam.derivative_tensors(problem.branches, u[: fam.n], p)
+    l1, omega = first_lyapunov(fam.jacobian(problem.branches, u[: fam.n], p), second, third)
+    return {
+        "l1": l1,
+        "omega_rad_s": omega,
+        "period_s": 2 * math.pi / omega,
+        "kind": "supercritical" if l1 < 0 else "subcritical",
+    }
 
 
 def segment_record(seg: Segment, labels: Sequence[str], kind: str = "equilibrium") -> Branch:
     """A traced segment as a Branch record: its points and special points."""
     prob = seg.problem
     fam = prob.family
-    br = Branch(kind, labels[0], labels[1] if len(labels) > 1 and kind != "equilibrium" else None,
-                dict(zip(fam.valve_names, prob.branches)), status=seg.trace.status, message=seg.trace.message)
+    br = Branch(
+        kind,
+        labels[0],
+        labels[1] if len(labels) > 1 and kind != "equilibrium" else None,
+        dict(zip(fam.valve_names, prob.branches)),
+        status=seg.trace.status,
+        message=seg.trace.message,
+    )
     br.points = [_point_record(prob, p.u, labels) for p in seg.trace.points]
     if kind == "hopf":
         # past a Bogdanov-Takens point the curve of a zero eigenvalue sum goes on with a real
@@ -196,7 +217,7 @@ def segment_record(seg: Segment, labels: Sequence[str], kind: str = "equilibrium
         elif name == "H":
             kind_h = _hopf_kind(prob, loc.point.u)
             if kind_h is None:
-                continue   # a neutral saddle: the pair is real, no bifurcation
+                continue  # a neutral saddle: the pair is real, no bifurcation
             rec.update(type="H", **kind_h)
         elif name == "LP":
             rec.update(type="LP")
@@ -212,8 +233,13 @@ def segment_record(seg: Segment, labels: Sequence[str], kind: str = "equilibrium
     return br
 
 
-def curves(family: Family, axes: Sequence[Axis], segments: Sequence[Segment], settings: core.Settings,
-           types: Sequence[str] = ("H", "LP")) -> list[tuple[str, Segment]]:
+def curves(
+    family: Family,
+    axes: Sequence[Axis],
+    segments: Sequence[Segment],
+    settings: core.Settings,
+    types: Sequence[str] = ("H", "LP"),
+) -> list[tuple[str, Segment]]:
     """The Hopf ("hopf") and fold ("fold") curves in the two parameters of ``axes`` from the H
     and LP points of ``segments`` (equilibria in ``axes[0]`` at ``axes[1]``'s fixed value),
     each traced both ways to the ends of the box or a boundary."""
@@ -230,8 +256,12 @@ def curves(family: Family, axes: Sequence[Axis], segments: Sequence[Segment], se
             u0 = core.newton(problem, np.append(loc.point.u, mu2))
             if u0 is None:
                 continue
-            if any(k == kind and s.problem.branches == problem.branches
-                   and _distance_to(s.trace.points, u0, problem.scale) < ON_CURVE for k, s in out):
+            if any(
+                k == kind
+                and s.problem.branches == problem.branches
+                and _distance_to(s.trace.points, u0, problem.scale) < ON_CURVE
+                for k, s in out
+            ):
                 continue
             t0 = core.tangent(problem, u0)
             for sign in (1.0, -1.0):
@@ -250,11 +280,13 @@ def join_halves(pieces: Sequence[tuple[str, Segment]]) -> list[tuple[str, Segmen
         kind, fwd = pieces[i]
         if i + 1 < len(pieces) and pieces[i + 1][1].problem is fwd.problem:
             bwd = pieces[i + 1][1]
-            tr = core.Trace(points=bwd.trace.points[::-1] + fwd.trace.points[1:],
-                            special=bwd.trace.special + fwd.trace.special,
-                            status=fwd.trace.status if fwd.trace.status != "done" else bwd.trace.status,
-                            message=f"one way: {bwd.trace.message}; the other: {fwd.trace.message}",
-                            newton_iterations=fwd.trace.newton_iterations + bwd.trace.newton_iterations)
+            tr = core.Trace(
+                points=bwd.trace.points[::-1] + fwd.trace.points[1:],
+                special=bwd.trace.special + fwd.trace.special,
+                status=fwd.trace.status if fwd.trace.status != "done" else bwd.trace.status,
+                message=f"one way: {bwd.trace.message}; the other: {fwd.trace.message}",
+                newton_iterations=fwd.trace.newton_iterations + bwd.trace.newton_iterations,
+            )
             out.append((kind, Segment(fwd.problem, tr)))
         else:
             out.append((kind, fwd))

@@ -17,7 +17,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 from functools import lru_cache
-from typing import Callable, Sequence
+from collections.abc import Callable, Sequence
 
 import numpy as np
 import sympy as sp
@@ -48,7 +48,7 @@ class Compiled:
 @lru_cache(maxsize=256)
 def _compiled(args: tuple, exprs: tuple, n_states: int, k_indices: tuple) -> Compiled:
     ys = args[:n_states]
-    ks = args[len(args) - _n_constants(args):]
+    ks = args[len(args) - _n_constants(args) :]
     jy = symbolic_jacobian(list(exprs), ys)
     fk = {i: sp.lambdify(args, [sp.diff(e, ks[i]) for e in exprs], "math", cse=True) for i in k_indices}
     return Compiled(sp.lambdify(args, list(exprs), "math", cse=True), sp.lambdify(args, jy, "math", cse=True), fk)
@@ -60,8 +60,9 @@ def _segment_module(args: tuple, exprs: tuple, n_states: int, groups: tuple):
     (``segment_code``), from the same expressions as ``_compiled``'s: f, its Jacobian, and
     d f / d μ summed over each group of constant indices (one group per parameter)."""
     from analog.analysis.continuation.segment_code import segment_module
+
     ys = args[:n_states]
-    ks = args[len(args) - _n_constants(args):]
+    ks = args[len(args) - _n_constants(args) :]
     derivatives = [[sp.Add(*[sp.diff(e, ks[i]) for i in g]) for e in exprs] for g in groups]
     return segment_module(args, n_states, list(exprs), symbolic_jacobian(list(exprs), ys), derivatives)
 
@@ -87,15 +88,21 @@ class Family:
     ``values`` gives each parameter's starting value (default: the circuit's own). Raises
     ParameterError for a name the circuit does not have or does not use."""
 
-    def __init__(self, circuit: Circuit, names: Sequence[str], t_s: float = 0.0,
-                 values: Sequence[float] | None = None, flags: Sequence[str] = ("param", "param2")):
+    def __init__(
+        self,
+        circuit: Circuit,
+        names: Sequence[str],
+        t_s: float = 0.0,
+        values: Sequence[float] | None = None,
+        flags: Sequence[str] = ("param", "param2"),
+    ):
         self.names = tuple(names)
         if len(set(self.names)) != len(self.names):
             raise ParameterError(f"{flags[1]}: the same parameter as {flags[0]} ({self.names[0]})")
         labels = [label_of(circuit, n, flag) for n, flag in zip(self.names, flags)]
         start = [value_of(circuit, n, t_s) for n in self.names] if values is None else list(values)
         for n, v in zip(self.names, start):
-            circuit = with_value(circuit, n, v)   # inputs over time become constants: validated here
+            circuit = with_value(circuit, n, v)  # inputs over time become constants: validated here
         self.circuit = circuit
         self.t_s = float(t_s)
         self.ode: CircuitOde = assemble(circuit)
@@ -108,8 +115,12 @@ class Family:
         self.switch_index = list(self.ode.switch_index)
         self._by_combination: dict = {}
         # a parameter that moves x_open moves the switching surface as well as the laws
-        self._x_open_param = {j: i for i, label in enumerate(labels) for j, v in enumerate(self.ode.valve_names)
-                              if label == f"{v}.x_open_mm"}
+        self._x_open_param = {
+            j: i
+            for i, label in enumerate(labels)
+            for j, v in enumerate(self.ode.valve_names)
+            if label == f"{v}.x_open_mm"
+        }
 
     @property
     def state_names(self) -> list[str]:
@@ -157,8 +168,9 @@ class Family:
         except (OverflowError, ZeroDivisionError, ValueError):
             return np.full((self.n, self.n), math.nan)
 
-    def parameter_derivative(self, branches: Sequence[str], y: Sequence[float], params: Sequence[float],
-                             which: int = 0) -> np.ndarray:
+    def parameter_derivative(
+        self, branches: Sequence[str], y: Sequence[float], params: Sequence[float], which: int = 0
+    ) -> np.ndarray:
         """d rates / d parameter ``which`` (summed over the constants it sets), analytic."""
         c = self._functions(branches)
         args = (*y, *self.u0, *self.k(params))
@@ -185,6 +197,7 @@ class Family:
         def fmu(y):
             args = (*y, *const)
             return np.column_stack([np.sum([c.fk[i](*args) for i in g], axis=0) for g in groups])
+
         return f, fy, fmu
 
     def segment_module(self, branches: Sequence[str]):
@@ -193,11 +206,13 @@ class Family:
         None when the laws cannot be printed as numba code (a function the printer has no
         text for), where the caller integrates ``field_at`` instead."""
         from analog.analysis.continuation.segment_code import SegmentCodeError
+
         key = ("segment", tuple(branches))
         if key not in self._by_combination:
             try:
-                self._by_combination[key] = _segment_module(self.ode._args, tuple(self.ode.expressions(branches)),
-                                                            self.n, tuple(self.indices))
+                self._by_combination[key] = _segment_module(
+                    self.ode._args, tuple(self.ode.expressions(branches)), self.n, tuple(self.indices)
+                )
             except SegmentCodeError:
                 self._by_combination[key] = None
         return self._by_combination[key]
@@ -207,8 +222,9 @@ class Family:
         constants (as ``field_at`` binds them)."""
         return np.array([*self.u0, *self.k(params)], float)
 
-    def derivative_tensors(self, branches: Sequence[str], y: Sequence[float], params: Sequence[float]
-                           ) -> tuple[np.ndarray, np.ndarray]:
+    def derivative_tensors(
+        self, branches: Sequence[str], y: Sequence[float], params: Sequence[float]
+    ) -> tuple[np.ndarray, np.ndarray]:
         """Second (n x n x n) and third (n x n x n x n) derivatives of the rates in the states:
         exact (sympy) up to ``EXACT_TENSOR_STATES`` states; beyond, central differences of
         the exact Jacobian (second: error ~1e-10 relative; third: ~1e-7), since sympy's third
@@ -227,7 +243,10 @@ class Family:
         h = 1e-4 * (1.0 + np.abs(y))
         second = np.empty((n, n, n))
         third = np.empty((n, n, n, n))
-        jac = lambda v: self.jacobian(branches, v, params)
+
+        def jac(v):
+            return self.jacobian(branches, v, params)
+
         j0 = jac(y)
         for k in range(n):
             ek = np.zeros(n)

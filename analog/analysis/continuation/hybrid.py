@@ -36,7 +36,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import Sequence
+from collections.abc import Sequence
 
 import numpy as np
 
@@ -90,8 +90,15 @@ class SegmentSolution:
         return y[0] if t.ndim == 0 else y.T
 
 
-def _segment_flow(family: Family, seg: Segment, y0: np.ndarray, duration: float, params: list[float],
-                  dvalues: Sequence[float], dense: bool = False):
+def _segment_flow(
+    family: Family,
+    seg: Segment,
+    y0: np.ndarray,
+    duration: float,
+    params: list[float],
+    dvalues: Sequence[float],
+    dense: bool = False,
+):
     """(y(T), Φ = dy(T)/dy0, S = dy(T)/dμ_j for each traced parameter, solution) of one segment:
     the compiled DOP853 of ``segment_kernel`` (scipy's steps, in numba) where the family's laws
     can be printed as numba code, else scipy's ``solve_ivp``."""
@@ -101,22 +108,45 @@ def _segment_flow(family: Family, seg: Segment, y0: np.ndarray, duration: float,
     module = family.segment_module(seg.branches)
     if module is None:
         return _scipy_segment_flow(family, seg, y0, duration, params, dvalues, dense)
-    from analog.analysis.continuation import segment_kernel   # compiled (or loaded) on first use
+    from analog.analysis.continuation import segment_kernel  # compiled (or loaded) on first use
+
     z0 = np.concatenate([np.asarray(y0, float), np.eye(n).ravel(), np.zeros(n * p)])
     status, z, ts, y_old, coefficients, nfev = segment_kernel.integrate(
-        module.parts, z0, float(duration), family.constants(params), np.asarray(dvalues, float), n, p,
-        len(family.indices), RTOL, ATOL, bool(dense))
+        module.parts,
+        z0,
+        float(duration),
+        family.constants(params),
+        np.asarray(dvalues, float),
+        n,
+        p,
+        len(family.indices),
+        RTOL,
+        ATOL,
+        bool(dense),
+    )
     if status != segment_kernel.OK or not np.all(np.isfinite(z)):
-        raise SegmentError("a segment's integration failed: the step size fell below the spacing of the "
-                           "floats (the field is not defined along it)")
-    solution = SegmentSolution(ts.ravel(), y_old, coefficients.reshape(len(coefficients), segment_kernel.DENSE_ROWS, len(z)), nfev)
-    return z[:n], z[n:n + n * n].reshape(n, n), z[n + n * n:].reshape(n, p), solution
+        raise SegmentError(
+            "a segment's integration failed: the step size fell below the spacing of the "
+            "floats (the field is not defined along it)"
+        )
+    solution = SegmentSolution(
+        ts.ravel(), y_old, coefficients.reshape(len(coefficients), segment_kernel.DENSE_ROWS, len(z)), nfev
+    )
+    return z[:n], z[n : n + n * n].reshape(n, n), z[n + n * n :].reshape(n, p), solution
 
 
-def _scipy_segment_flow(family: Family, seg: Segment, y0: np.ndarray, duration: float, params: list[float],
-                        dvalues: Sequence[float], dense: bool = False):
+def _scipy_segment_flow(
+    family: Family,
+    seg: Segment,
+    y0: np.ndarray,
+    duration: float,
+    params: list[float],
+    dvalues: Sequence[float],
+    dense: bool = False,
+):
     """``_segment_flow`` through scipy's ``solve_ivp`` (DOP853) and the lambdified field."""
     from scipy.integrate import solve_ivp
+
     n, p = family.n, len(dvalues)
     f, fy, fmu_all = family.field_at(seg.branches, params)
     scale = np.asarray(dvalues, float)
@@ -127,8 +157,8 @@ def _scipy_segment_flow(family: Family, seg: Segment, y0: np.ndarray, duration: 
             rate, jac, fmu = f(y), fy(y), fmu_all(y)[:, :p] * scale
         except (ArithmeticError, ValueError):
             return np.full(len(z), np.nan)
-        phi = z[n:n + n * n].reshape(n, n)
-        s = z[n + n * n:].reshape(n, p)
+        phi = z[n : n + n * n].reshape(n, n)
+        s = z[n + n * n :].reshape(n, p)
         return np.concatenate([rate, (jac @ phi).ravel(), (jac @ s + fmu).ravel()])
 
     z0 = np.concatenate([y0, np.eye(n).ravel(), np.zeros(n * p)])
@@ -138,7 +168,7 @@ def _scipy_segment_flow(family: Family, seg: Segment, y0: np.ndarray, duration: 
     if not sol.success or not np.all(np.isfinite(sol.y[:, -1])):
         raise SegmentError(f"a segment's integration failed: {sol.message}")
     z = sol.y[:, -1]
-    return z[:n], z[n:n + n * n].reshape(n, n), z[n + n * n:].reshape(n, p), sol
+    return z[:n], z[n : n + n * n].reshape(n, n), z[n + n * n :].reshape(n, p), sol
 
 
 def nontrivial_multipliers(m: np.ndarray, flow: np.ndarray, scale: np.ndarray) -> np.ndarray:
@@ -152,7 +182,6 @@ def nontrivial_multipliers(m: np.ndarray, flow: np.ndarray, scale: np.ndarray) -
     return np.array([w[i] for i in range(len(w)) if i != trivial])
 
 
-
 class HybridCycle:
     """The multi-segment problem of the module docstring on ``family``'s parameters ``axes``
     (one: the grazing point; two: the grazing curve), the family's other parameters held at
@@ -160,32 +189,41 @@ class HybridCycle:
     ``graze`` (None) and with one axis it is the branch of cycles of that switching sequence
     (a curve: N (n + 1) equations in N (n + 1) + 1 unknowns)."""
 
-    def __init__(self, family: Family, segments: Sequence[Segment], axes: Sequence[Axis],
-                 fixed: Sequence[float], graze: int | None, period_s: float):
+    def __init__(
+        self,
+        family: Family,
+        segments: Sequence[Segment],
+        axes: Sequence[Axis],
+        fixed: Sequence[float],
+        graze: int | None,
+        period_s: float,
+    ):
         if family._x_open_param:
-            raise ParameterError("param: x_open moves the switching surface of the segments; "
-                                 "trace the grazing in other parameters")
+            raise ParameterError(
+                "param: x_open moves the switching surface of the segments; trace the grazing in other parameters"
+            )
         self.family, self.segments, self.axes, self.fixed = family, list(segments), list(axes), list(fixed)
         self.graze = graze
         self.n, self.N, self.p = family.n, len(segments), len(axes)
         self.residual_tol = 1e-8
         self.step_tol = 1e-10
-        self.scale = np.concatenate([np.ones(self.n * self.N), np.full(self.N, 0.05 * period_s),
-                                     [ax.scale for ax in axes]])
+        self.scale = np.concatenate(
+            [np.ones(self.n * self.N), np.full(self.N, 0.05 * period_s), [ax.scale for ax in axes]]
+        )
         self._cache: tuple | None = None
 
     # layout of u
     def states(self, u: np.ndarray) -> list[np.ndarray]:
         """Each segment's start state (kPa, mm)."""
-        return [u[i * self.n:(i + 1) * self.n] for i in range(self.N)]
+        return [u[i * self.n : (i + 1) * self.n] for i in range(self.N)]
 
     def durations(self, u: np.ndarray) -> np.ndarray:
         """Each segment's duration (s)."""
-        return u[self.n * self.N:self.n * self.N + self.N]
+        return u[self.n * self.N : self.n * self.N + self.N]
 
     def params(self, u: np.ndarray) -> list[float]:
         """The family's parameters at u (traced from u's tail, the rest fixed)."""
-        return [ax.value(float(m)) for ax, m in zip(self.axes, u[-self.p:])] + self.fixed
+        return [ax.value(float(m)) for ax, m in zip(self.axes, u[-self.p :])] + self.fixed
 
     def _evaluate(self, u: np.ndarray):
         if self._cache is not None and np.array_equal(self._cache[0], u):
@@ -207,8 +245,8 @@ class HybridCycle:
                 phis.append(phi)
                 r = slice(i * n, (i + 1) * n)
                 g[r] = end - ys[j]
-                jac[r, i * n:(i + 1) * n] = phi
-                jac[r, j * n:(j + 1) * n] -= np.eye(n)
+                jac[r, i * n : (i + 1) * n] = phi
+                jac[r, j * n : (j + 1) * n] -= np.eye(n)
                 jac[r, n * N + i] = self.family.rates(seg.branches, end, params)
                 jac[r, -p:] = s
                 # segment j starts on the x_open of the valve whose crossing ended segment i
@@ -221,8 +259,9 @@ class HybridCycle:
             at = ys[(self.graze + 1) % N]
             k = self.family.switch_index[seg.ends_on]
             g[-1] = self.family.rates(seg.branches, at, params)[k]
-            jac[-1, ((self.graze + 1) % N) * n:((self.graze + 1) % N + 1) * n] = \
-                self.family.jacobian(seg.branches, at, params)[k]
+            jac[-1, ((self.graze + 1) % N) * n : ((self.graze + 1) % N + 1) * n] = self.family.jacobian(
+                seg.branches, at, params
+            )[k]
             for m in range(p):
                 jac[-1, len(u) - p + m] = self.family.parameter_derivative(seg.branches, at, params, m)[k] * dvalues[m]
         except _NoGraze:
@@ -274,7 +313,7 @@ class HybridCycle:
             k = self.family.switch_index[seg.ends_on]
             before, after = self.family.rates(seg.branches, at, params), self.family.rates(nxt.branches, at, params)
             if not abs(before[k]) > 0:
-                return np.full((self.n, self.n), math.nan)   # a tangent crossing: no saltation
+                return np.full((self.n, self.n), math.nan)  # a tangent crossing: no saltation
             salt = np.eye(self.n) + np.outer(after - before, np.eye(self.n)[k]) / before[k]
             m = salt @ phi @ m
         return m
@@ -315,8 +354,9 @@ class HybridCycle:
         out: dict[str, list[float]] = {}
         for i, name in enumerate(self.family.state_names):
             if name.startswith("p(") and sols:
-                vals = np.concatenate([sol.sol(np.linspace(0.0, float(T), 101))[i]
-                                       for sol, T in zip(sols, self.durations(u))])
+                vals = np.concatenate(
+                    [sol.sol(np.linspace(0.0, float(T), 101))[i] for sol, T in zip(sols, self.durations(u))]
+                )
                 out[name] = [float(vals.min()), float(vals.max())]
         return out
 
@@ -328,18 +368,20 @@ class HybridCycle:
             if len(mu):
                 out["PD"] = float(np.prod(mu + 1).real)
             if len(mu) > 1:
-                out["NS"] = float(np.prod([mu[i] * mu[j] - 1 for i in range(len(mu))
-                                           for j in range(i + 1, len(mu))]).real)
+                out["NS"] = float(
+                    np.prod([mu[i] * mu[j] - 1 for i in range(len(mu)) for j in range(i + 1, len(mu))]).real
+                )
             for i, speed in enumerate(self.arrival_speeds(u)):
                 out[f"GR:end:{i}"] = speed
         out["GR:inside"] = self.sides_kept(u)
-        for ax, m in zip(self.axes, u[-self.p:]):
+        for ax, m in zip(self.axes, u[-self.p :]):
             out.update(ax.range_tests(float(m)))
         return out
 
 
-def segments_of(family: Family, t: np.ndarray, y: np.ndarray, params: Sequence[float]
-                ) -> tuple[list[Segment], list[np.ndarray], list[float]]:
+def segments_of(
+    family: Family, t: np.ndarray, y: np.ndarray, params: Sequence[float]
+) -> tuple[list[Segment], list[np.ndarray], list[float]]:
     """The segments of one period of a cycle (t, y from the kernel, which puts a point on x_open
     at every crossing): each segment's branch combination, the valve ending it, its start state
     and its duration. Raises ParameterError when the period has no crossing."""
@@ -352,7 +394,7 @@ def segments_of(family: Family, t: np.ndarray, y: np.ndarray, params: Sequence[f
         if b > a:
             mid = y[:, (a + b) // 2] if b - a > 1 else 0.5 * (y[:, a] + y[:, b])
             duration = float(t[b] - t[a])
-        else:   # the last segment wraps round to the first crossing of the next period
+        else:  # the last segment wraps round to the first crossing of the next period
             mid = y[:, min(a + 1, len(t) - 1)]
             duration = float(t[-1] - t[a] + t[b] - t[0])
         ending = next(v for v, (k, x) in enumerate(zip(family.switch_index, xo)) if y[k, b] == x)
@@ -362,8 +404,9 @@ def segments_of(family: Family, t: np.ndarray, y: np.ndarray, params: Sequence[f
     return segs, starts, durations
 
 
-def slowest_crossing(family: Family, segments: Sequence[Segment], starts: Sequence[np.ndarray],
-                     params: Sequence[float]) -> int:
+def slowest_crossing(
+    family: Family, segments: Sequence[Segment], starts: Sequence[np.ndarray], params: Sequence[float]
+) -> int:
     """The segment whose end crossing its own field reaches most slowly (the one that grazes)."""
     speeds = []
     for i, seg in enumerate(segments):
@@ -388,8 +431,15 @@ class FoldOfCycles(HybridCycle):
     changes sign through the fold; its derivative row is a forward difference of the exact
     Jacobian (step ``FOLD_FD_REL`` of each unknown's scale)."""
 
-    def __init__(self, family: Family, segments: Sequence[Segment], axes: Sequence[Axis],
-                 fixed: Sequence[float], period_s: float, at: np.ndarray):
+    def __init__(
+        self,
+        family: Family,
+        segments: Sequence[Segment],
+        axes: Sequence[Axis],
+        fixed: Sequence[float],
+        period_s: float,
+        at: np.ndarray,
+    ):
         super().__init__(family, segments, axes, fixed, None, period_s)
         gw = self._block(at)
         u_, _, vt = np.linalg.svd(gw)
@@ -439,6 +489,6 @@ class FoldOfCycles(HybridCycle):
     def tests(self, u: np.ndarray, tangent: np.ndarray) -> dict[str, float]:
         out = {f"GR:end:{i}": v for i, v in enumerate(self.arrival_speeds(u))}
         out["GR:inside"] = self.sides_kept(u)
-        for ax, m in zip(self.axes, u[-self.p:]):
+        for ax, m in zip(self.axes, u[-self.p :]):
             out.update(ax.range_tests(float(m)))
         return out

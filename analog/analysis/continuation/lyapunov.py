@@ -7,7 +7,8 @@ A q = iω q, Aᵀ p = −iω p, ⟨q, q⟩ = 1, ⟨p, q⟩ = p̄ · q = 1, B and
     l1 = Re[⟨p, C(q, q, q̄)⟩ − 2⟨p, B(q, A⁻¹ B(q, q̄))⟩ + ⟨p, B(q̄, (2iω − A)⁻¹ B(q, q))⟩] / (2ω).
 
 Its size depends on the normalisation of q (z' = iωz + σ z|z|² in z = x + iy gives l1 = 2σ/ω
-with ⟨q, q⟩ = 1); its sign does not: l1 < 0: supercritical (a stable cycle is born), l1 > 0: subcritical (an unstable one).
+with ⟨q, q⟩ = 1); its sign does not: l1 < 0: supercritical (a stable cycle is born), l1 > 0:
+subcritical (an unstable one).
 Units: l1 in the field's units (for the valve: kPa, mm and s mixed), a likewise.
 """
 
@@ -38,7 +39,7 @@ def hopf_pair(a: np.ndarray) -> tuple[float, np.ndarray, np.ndarray] | None:
     evt, vect = np.linalg.eig(a.T)
     k = int(np.argmin(np.abs(evt - np.conj(ev[i]))))
     p = vect[:, k]
-    p = p / np.conj(np.vdot(p, q))   # p̄ · q = 1
+    p = p / np.conj(np.vdot(p, q))  # p̄ · q = 1
     return omega, q, p
 
 
@@ -53,7 +54,9 @@ def first_lyapunov(a: np.ndarray, second: np.ndarray, third: np.ndarray) -> tupl
     qb = np.conj(q)
     bqqb = _b(second, q, qb)
     bqq = _b(second, q, q)
-    term = (np.vdot(p, _c(third, q, q, qb))
-            - 2 * np.vdot(p, _b(second, q, np.linalg.solve(a, bqqb)))
-            + np.vdot(p, _b(second, qb, np.linalg.solve(2j * omega * np.eye(n) - a, bqq))))
+    term = (
+        np.vdot(p, _c(third, q, q, qb))
+        - 2 * np.vdot(p, _b(second, q, np.linalg.solve(a, bqqb)))
+        + np.vdot(p, _b(second, qb, np.linalg.solve(2j * omega * np.eye(n) - a, bqq)))
+    )
     return float(term.real / (2 * omega)), omega

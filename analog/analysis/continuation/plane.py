@@ -19,8 +19,12 @@ from analog.analysis.mode_existence import ModeExistence
 from analog.model.params import ValveSystem
 
 #: The branch kinds that are curves in the plane, and what each is.
-CURVES = {"hopf": "Hopf curve (H)", "fold": "fold of equilibria (LP)", "lpc": "fold of cycles (LPC)",
-          "grazing": "grazing cycles (GR)"}
+CURVES = {
+    "hopf": "Hopf curve (H)",
+    "fold": "fold of equilibria (LP)",
+    "lpc": "fold of cycles (LPC)",
+    "grazing": "grazing cycles (GR)",
+}
 #: The codimension-two points the curves report.
 CODIM_TWO = ("BT", "GH", "CP")
 
@@ -31,7 +35,7 @@ class BifurcationPlane:
     branches at the system's value of ``param2``, and the curves) and the mode map beneath."""
 
     run: Continuation
-    modes: ModeExistence | None   # None when Ctrl-C stopped the curves: the map is not drawn then
+    modes: ModeExistence | None  # None when Ctrl-C stopped the curves: the map is not drawn then
 
     @property
     def param(self) -> str:
@@ -50,8 +54,14 @@ class BifurcationPlane:
         for i, a in enumerate(found):
             if i in used:
                 continue
-            partner = next((j for j in range(i + 1, len(found)) if j not in used and found[j].points and a.points
-                            and found[j].points[0] == a.points[0]), None)
+            partner = next(
+                (
+                    j
+                    for j in range(i + 1, len(found))
+                    if j not in used and found[j].points and a.points and found[j].points[0] == a.points[0]
+                ),
+                None,
+            )
             if partner is None:
                 out.append(a)
                 continue
@@ -59,8 +69,18 @@ class BifurcationPlane:
             b = found[partner]
             status = a.status if a.status == b.status else f"{a.status} / {b.status}"
             message = a.message if a.message == b.message else "; ".join(m for m in (a.message, b.message) if m)
-            out.append(Branch(kind, a.param, a.param2, a.branches, a.points[::-1] + b.points[1:],
-                              a.special + b.special, status, message))
+            out.append(
+                Branch(
+                    kind,
+                    a.param,
+                    a.param2,
+                    a.branches,
+                    a.points[::-1] + b.points[1:],
+                    a.special + b.special,
+                    status,
+                    message,
+                )
+            )
         return out
 
     def codim_two(self) -> list[dict]:
@@ -78,18 +98,29 @@ class BifurcationPlane:
 
     def method(self) -> str:
         """How the diagram was obtained, in one sentence."""
-        return (f"continuation: the curves traced by pseudo-arclength in ({self.param}, {self.param2}) from the "
-                f"special points of the branches at {self.param2} = the system's value; "
-                + (self.modes.method() if self.modes else "no mode map (interrupted)"))
+        return (
+            f"continuation: the curves traced by pseudo-arclength in ({self.param}, {self.param2}) from the "
+            f"special points of the branches at {self.param2} = the system's value; "
+            + (self.modes.method() if self.modes else "no mode map (interrupted)")
+        )
 
     def as_dict(self) -> dict:
         """Plain dict for JSON: the run's JSON with the mode map and the method."""
-        return {"method": self.method(), **self.run.as_dict(),
-                "mode_map": self.modes.as_dict() if self.modes else None}
+        return {"method": self.method(), **self.run.as_dict(), "mode_map": self.modes.as_dict() if self.modes else None}
 
 
-def bifurcation_plane(system: ValveSystem, param: str, lo: float, hi: float, param2: str, lo2: float, hi2: float,
-                      values, values2, settings: core.Settings = core.Settings()) -> BifurcationPlane:
+def bifurcation_plane(
+    system: ValveSystem,
+    param: str,
+    lo: float,
+    hi: float,
+    param2: str,
+    lo2: float,
+    hi2: float,
+    values,
+    values2,
+    settings: core.Settings = core.Settings(),
+) -> BifurcationPlane:
     """The traced curves in (``param`` over [lo, hi], ``param2`` over [lo2, hi2]) of ``system``
     (parameters in their own units: damping N s/mm, Q_in SLPM, ...) and the mode map on the
     grid ``values`` x ``values2``. The system's own value of ``param2`` must lie in [lo2, hi2]
@@ -98,9 +129,9 @@ def bifurcation_plane(system: ValveSystem, param: str, lo: float, hi: float, par
     KeyboardInterrupt."""
     from analog.analysis.continuation.run import continue_single_valve
     from analog.analysis.mode_existence import check_grid, mode_existence_map
-    check_grid(values, values2)   # a map too large is refused before the curves, not after
-    run = continue_single_valve(system, param, lo, hi, param2=param2, lo2=lo2, hi2=hi2, settings=settings,
-                                cycles=True)
+
+    check_grid(values, values2)  # a map too large is refused before the curves, not after
+    run = continue_single_valve(system, param, lo, hi, param2=param2, lo2=lo2, hi2=hi2, settings=settings, cycles=True)
     if run.status == "interrupted":
         return BifurcationPlane(run, None)
     return BifurcationPlane(run, mode_existence_map(system, run.param, values, run.param2 or param2, values2))

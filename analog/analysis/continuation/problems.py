@@ -24,7 +24,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import Sequence
+from collections.abc import Sequence
 
 import numpy as np
 
@@ -50,7 +50,7 @@ class Axis:
     log: bool
 
     @classmethod
-    def of(cls, name: str, label: str, lo: float, hi: float) -> "Axis":
+    def of(cls, name: str, label: str, lo: float, hi: float) -> Axis:
         """An axis, in log coordinates when 0 < lo and hi/lo > 100 (damping over decades)."""
         a, b = min(lo, hi), max(lo, hi)
         return cls(name, label, a, b, a > 0 and b / a > 100)
@@ -90,7 +90,9 @@ def bialternate(ev: Sequence[complex]) -> float:
 def critical_pair(ev: Sequence[complex]) -> tuple[complex, complex]:
     """The pair of eigenvalues whose sum is smallest in modulus (the Hopf or neutral pair)."""
     ev = list(ev)
-    best = min(((i, j) for i in range(len(ev)) for j in range(i + 1, len(ev))), key=lambda ij: abs(ev[ij[0]] + ev[ij[1]]))
+    best = min(
+        ((i, j) for i in range(len(ev)) for j in range(i + 1, len(ev))), key=lambda ij: abs(ev[ij[0]] + ev[ij[1]])
+    )
     return ev[best[0]], ev[best[1]]
 
 
@@ -110,13 +112,13 @@ class _OnCombination:
         self.family = family
         self.branches = tuple(branches)
         self.axes = list(axes)
-        self.fixed = list(fixed)   # the values of the family's parameters not traced here
+        self.fixed = list(fixed)  # the values of the family's parameters not traced here
         self.n = family.n
         self.residual_tol = 1e-7
 
     def params(self, u: np.ndarray) -> list[float]:
         """The family's parameters at u (traced ones from u's tail, the rest fixed)."""
-        traced = [ax.value(float(m)) for ax, m in zip(self.axes, u[self.n:self.n + len(self.axes)])]
+        traced = [ax.value(float(m)) for ax, m in zip(self.axes, u[self.n : self.n + len(self.axes)])]
         return traced + self.fixed
 
     def boundary_tests(self, y: np.ndarray, params: Sequence[float]) -> dict[str, float]:
@@ -124,19 +126,19 @@ class _OnCombination:
         return {f"BEB:{v}": float(y[k] - x) for v, k, x in zip(self.family.valve_names, self.family.switch_index, xo)}
 
     def f(self, u: np.ndarray) -> np.ndarray:
-        return self.family.rates(self.branches, u[:self.n], self.params(u))
+        return self.family.rates(self.branches, u[: self.n], self.params(u))
 
     def f_jacobian(self, u: np.ndarray) -> np.ndarray:
         """[F_y, F_mu1, (F_mu2)]."""
         p = self.params(u)
-        cols = [self.family.jacobian(self.branches, u[:self.n], p)]
+        cols = [self.family.jacobian(self.branches, u[: self.n], p)]
         for i, ax in enumerate(self.axes):
-            d = self.family.parameter_derivative(self.branches, u[:self.n], p, i)
+            d = self.family.parameter_derivative(self.branches, u[: self.n], p, i)
             cols.append((d * ax.dvalue(float(u[self.n + i])))[:, None])
         return np.hstack(cols)
 
     def eigenvalues(self, u: np.ndarray) -> np.ndarray:
-        j = self.family.jacobian(self.branches, u[:self.n], self.params(u))
+        j = self.family.jacobian(self.branches, u[: self.n], self.params(u))
         return np.linalg.eigvals(j) if np.all(np.isfinite(j)) else np.full(self.n, np.nan)
 
     def _row_derivative(self, g, u: np.ndarray) -> np.ndarray:
@@ -165,7 +167,7 @@ class EquilibriumProblem(_OnCombination):
     def tests(self, u: np.ndarray, tangent: np.ndarray) -> dict[str, float]:
         ev = self.eigenvalues(u)
         out = {"LP": float(tangent[-1]), "H": bialternate(ev) if self.n > 1 else math.nan}
-        out.update(self.boundary_tests(u[:self.n], self.params(u)))
+        out.update(self.boundary_tests(u[: self.n], self.params(u)))
         out.update(self.axis.range_tests(float(u[-1])))
         return out
 
@@ -190,16 +192,16 @@ class HopfProblem(_OnCombination):
     def lyapunov(self, u: np.ndarray) -> tuple[float, float]:
         """(l1, ω) at u."""
         p = self.params(u)
-        a = self.family.jacobian(self.branches, u[:self.n], p)
-        second, third = self.family.derivative_tensors(self.branches, u[:self.n], p)
+        a = self.family.jacobian(self.branches, u[: self.n], p)
+        second, third = self.family.derivative_tensors(self.branches, u[: self.n], p)
         return first_lyapunov(a, second, third)
 
     def tests(self, u: np.ndarray, tangent: np.ndarray) -> dict[str, float]:
         a, b = critical_pair(self.eigenvalues(u))
         kappa = float((a * b).real)
         out = {"BT": kappa, "GH": self.lyapunov(u)[0] if kappa > 0 else math.nan}
-        out.update(self.boundary_tests(u[:self.n], self.params(u)))
-        for ax, m in zip(self.axes, u[self.n:]):
+        out.update(self.boundary_tests(u[: self.n], self.params(u)))
+        for ax, m in zip(self.axes, u[self.n :]):
             out.update(ax.range_tests(float(m)))
         return out
 
@@ -213,7 +215,7 @@ class FoldProblem(_OnCombination):
         self._q_ref: np.ndarray | None = None
 
     def _g(self, u: np.ndarray) -> float:
-        j = self.family.jacobian(self.branches, u[:self.n], self.params(u))
+        j = self.family.jacobian(self.branches, u[: self.n], self.params(u))
         return float(np.linalg.det(j)) if np.all(np.isfinite(j)) else math.nan
 
     def residual(self, u: np.ndarray) -> np.ndarray:
@@ -228,8 +230,8 @@ class FoldProblem(_OnCombination):
         the curve. (Normalising p by p · q instead, as for the normal form, would flip its sign at
         a Bogdanov-Takens point, where p · q = 0: a false cusp.)"""
         p = self.params(u)
-        a = self.family.jacobian(self.branches, u[:self.n], p)
-        second, _ = self.family.derivative_tensors(self.branches, u[:self.n], p)
+        a = self.family.jacobian(self.branches, u[: self.n], p)
+        second, _ = self.family.derivative_tensors(self.branches, u[: self.n], p)
         q, left = null_vectors(a)
         if self._q_ref is None:
             self._q_ref = (q, left)
@@ -241,7 +243,7 @@ class FoldProblem(_OnCombination):
     def tests(self, u: np.ndarray, tangent: np.ndarray) -> dict[str, float]:
         ev = sorted(self.eigenvalues(u), key=abs)
         out = {"BT": float(np.prod(ev[1:]).real) if self.n > 1 else math.nan, "CP": self.cusp_coefficient(u)}
-        out.update(self.boundary_tests(u[:self.n], self.params(u)))
-        for ax, m in zip(self.axes, u[self.n:]):
+        out.update(self.boundary_tests(u[: self.n], self.params(u)))
+        for ax, m in zip(self.axes, u[self.n :]):
             out.update(ax.range_tests(float(m)))
         return out

@@ -16,7 +16,7 @@ SPECIAL_TYPES = {
     "LP": "fold of equilibria (limit point): two equilibria meet and vanish",
     "H": "Hopf point: a pair of eigenvalues crosses the imaginary axis; l1 < 0 supercritical, > 0 subcritical",
     "BEB": "boundary equilibrium: the equilibrium reaches a valve's x_open; the branch continues on the other "
-           "side or ends there",
+    "side or ends there",
     "LPC": "fold of cycles: two cycles meet and vanish (a Floquet multiplier at +1)",
     "PD": "period doubling (a Floquet multiplier at -1)",
     "NS": "torus (Neimark-Sacker) point: a complex pair of multipliers on the unit circle",
@@ -44,8 +44,16 @@ class Branch:
 
     def as_dict(self) -> dict:
         """Plain dict for JSON."""
-        out = {"kind": self.kind, "param": self.param, "param2": self.param2, "valve_branches": self.branches,
-               "status": self.status, "message": self.message, "points": self.points, "special": self.special}
+        out = {
+            "kind": self.kind,
+            "param": self.param,
+            "param2": self.param2,
+            "valve_branches": self.branches,
+            "status": self.status,
+            "message": self.message,
+            "points": self.points,
+            "special": self.special,
+        }
         return out
 
 
@@ -69,7 +77,14 @@ class Continuation:
 
     def as_dict(self) -> dict:
         """The JSON of ``analog analyze continuation``."""
-        return {"circuit": self.circuit, "param": self.param, "range": list(self.range), "param2": self.param2,
-                "range2": None if self.range2 is None else list(self.range2), "status": self.status,
-                "message": self.message, "wall_s": self.wall_s,
-                "branches": [b.as_dict() for b in self.branches]}
+        return {
+            "circuit": self.circuit,
+            "param": self.param,
+            "range": list(self.range),
+            "param2": self.param2,
+            "range2": None if self.range2 is None else list(self.range2),
+            "status": self.status,
+            "message": self.message,
+            "wall_s": self.wall_s,
+            "branches": [b.as_dict() for b in self.branches],
+        }

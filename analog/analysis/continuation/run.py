@@ -10,7 +10,7 @@ aliases of ``model.vocabulary``), mapped here onto its circuit (flow source ``in
 from __future__ import annotations
 
 import time
-from typing import Sequence
+from collections.abc import Sequence
 
 from analog.analysis.continuation import core
 from analog.analysis.continuation.equilibria import curves, join_halves, segment_record, trace_equilibria
@@ -35,6 +35,7 @@ def single_valve_parameter(name: str, flag: str = "param") -> tuple[str, str]:
 def single_valve_family_circuit(system: ValveSystem) -> Circuit:
     """The single valve as a circuit (its start does not matter to continuation)."""
     from analog.circuit.single_valve import single_valve_circuit
+
     return single_valve_circuit(system, InitialState(0.0, -system.valve.h0_mm))
 
 
@@ -45,11 +46,23 @@ def _range(flag: str, lo: float, hi: float) -> tuple[float, float]:
     return lo, hi
 
 
-def continue_circuit(circuit: Circuit, name: str, lo: float, hi: float, *, label: str | None = None,
-                     name2: str | None = None, lo2: float | None = None, hi2: float | None = None,
-                     label2: str | None = None, t_s: float = 0.0, title: str = "circuit",
-                     settings: core.Settings = core.Settings(), cycles: bool = False,
-                     transient_s: float = 30.0) -> Continuation:
+def continue_circuit(
+    circuit: Circuit,
+    name: str,
+    lo: float,
+    hi: float,
+    *,
+    label: str | None = None,
+    name2: str | None = None,
+    lo2: float | None = None,
+    hi2: float | None = None,
+    label2: str | None = None,
+    t_s: float = 0.0,
+    title: str = "circuit",
+    settings: core.Settings = core.Settings(),
+    cycles: bool = False,
+    transient_s: float = 30.0,
+) -> Continuation:
     """Equilibria of ``circuit`` in parameter ``name`` over [lo, hi] (field units), and with
     ``name2`` over [lo2, hi2] the Hopf and fold curves from their special points (the
     equilibria traced at name2's value in the circuit). Inputs frozen at ``t_s`` (s). With
@@ -69,8 +82,10 @@ def continue_circuit(circuit: Circuit, name: str, lo: float, hi: float, *, label
     start = [lo] + ([value_of(circuit, name2, t_s)] if name2 else [])
     family = Family(circuit, names, t_s, start)
     if name2 and not lo2 <= start[1] <= hi2:
-        raise ParameterError(f"param2: the circuit's {label2 or name2} = {start[1]:g} is outside --from2/--to2 "
-                             f"({lo2:g} .. {hi2:g}); the curves start from the equilibria at that value")
+        raise ParameterError(
+            f"param2: the circuit's {label2 or name2} = {start[1]:g} is outside --from2/--to2 "
+            f"({lo2:g} .. {hi2:g}); the curves start from the equilibria at that value"
+        )
     labels = [label] + ([label2 or name2] if name2 else [])
     run = Continuation(title, labels[0], (lo, hi), labels[1] if name2 else None, (lo2, hi2) if name2 else None)
     t0 = time.perf_counter()
@@ -94,6 +109,7 @@ def continue_circuit(circuit: Circuit, name: str, lo: float, hi: float, *, label
                     raise KeyboardInterrupt
             if name2:
                 from analog.analysis.continuation.segment_cycles import trace_grazing_curve
+
                 for problem, test, u in grazings:
                     for br in trace_grazing_curve(problem, test, u, axis2, start[1], settings, labels):
                         run.branches.append(br)
@@ -117,8 +133,15 @@ def continue_circuit(circuit: Circuit, name: str, lo: float, hi: float, *, label
 SEGMENT_MAX_STATES = 3
 
 
-def cycle_branches(family: Family, axis: Axis, fixed, settings: core.Settings, transient_s: float,
-                   own: float | None = None, labels: Sequence[str] | None = None) -> tuple[list, list]:
+def cycle_branches(
+    family: Family,
+    axis: Axis,
+    fixed,
+    settings: core.Settings,
+    transient_s: float,
+    own: float | None = None,
+    labels: Sequence[str] | None = None,
+) -> tuple[list, list]:
     """Branches of the stable cycles that transients find at the circuit's own value of the
     parameter (``own``, traced both ways, when inside the range) and at both ends of the range
     (traced inwards): on their switching sequence (``segment_cycles``) up to
@@ -130,8 +153,9 @@ def cycle_branches(family: Family, axis: Axis, fixed, settings: core.Settings, t
     from analog.analysis.periodic_orbit import periodic_orbit
     from analog.analysis.shooting import ShootingProblem
     from analog.circuit.parameters import with_value
+
     labels = list(labels or [axis.label])
-    starts = ([(own, 1.0), (own, -1.0)] if own is not None and axis.lo < own < axis.hi else [])
+    starts = [(own, 1.0), (own, -1.0)] if own is not None and axis.lo < own < axis.hi else []
     starts += [(axis.lo, 1.0), (axis.hi, -1.0)]
     out, grazings, orbits = [], [], {}
     for value, direction in starts:
@@ -142,18 +166,23 @@ def cycle_branches(family: Family, axis: Axis, fixed, settings: core.Settings, t
         orbit, circuit = orbits[value]
         if orbit.status != "ok":
             continue
-        if value != own and any(abs(p[axis.label] - value) <= 1e-6 * max(1.0, abs(value))
-                                and abs(p["period_s"] - orbit.period_s) <= 1e-6 * orbit.period_s
-                                for b in out for p in b.points):
+        if value != own and any(
+            abs(p[axis.label] - value) <= 1e-6 * max(1.0, abs(value))
+            and abs(p["period_s"] - orbit.period_s) <= 1e-6 * orbit.period_s
+            for b in out
+            for p in b.points
+        ):
             continue
         fam = Family(family.circuit, family.names, family.t_s, [value, *fixed])
         if fam.n > SEGMENT_MAX_STATES:
             br, found = trace_cycle(fam, axis, orbit, settings, fixed, direction), []
         else:
-            segments, states, durations = orbit_segments(fam, ShootingProblem(circuit, t_inputs_s=family.t_s),
-                                                         orbit, [value, *fixed])
-            br, found = trace_segment_cycle(fam, axis, segments, states, durations, orbit.period_s, settings,
-                                            fixed, direction, labels)
+            segments, states, durations = orbit_segments(
+                fam, ShootingProblem(circuit, t_inputs_s=family.t_s), orbit, [value, *fixed]
+            )
+            br, found = trace_segment_cycle(
+                fam, axis, segments, states, durations, orbit.period_s, settings, fixed, direction, labels
+            )
         out.append(br)
         grazings += found
         if br.status == "interrupted":
@@ -161,9 +190,18 @@ def cycle_branches(family: Family, axis: Axis, fixed, settings: core.Settings, t
     return out, grazings
 
 
-def continue_single_valve(system: ValveSystem, param: str, lo: float, hi: float, *, param2: str | None = None,
-                          lo2: float | None = None, hi2: float | None = None,
-                          settings: core.Settings = core.Settings(), cycles: bool = False) -> Continuation:
+def continue_single_valve(
+    system: ValveSystem,
+    param: str,
+    lo: float,
+    hi: float,
+    *,
+    param2: str | None = None,
+    lo2: float | None = None,
+    hi2: float | None = None,
+    settings: core.Settings = core.Settings(),
+    cycles: bool = False,
+) -> Continuation:
     """``continue_circuit`` on the paper's single valve with the CLI's parameter names."""
     name, label = single_valve_parameter(param)
     name2 = label2 = None
@@ -171,8 +209,20 @@ def continue_single_valve(system: ValveSystem, param: str, lo: float, hi: float,
         name2, label2 = single_valve_parameter(param2, "param2")
     circuit = single_valve_family_circuit(system)
     title = f"single valve ({'modified' if system.valve.piecewise else 'initial'} model)"
-    return continue_circuit(circuit, name, lo, hi, label=label, name2=name2, lo2=lo2, hi2=hi2, label2=label2,
-                            title=title, settings=settings, cycles=cycles)
+    return continue_circuit(
+        circuit,
+        name,
+        lo,
+        hi,
+        label=label,
+        name2=name2,
+        lo2=lo2,
+        hi2=hi2,
+        label2=label2,
+        title=title,
+        settings=settings,
+        cycles=cycles,
+    )
 
 
 def hopf_points(run: Continuation) -> list[dict]:

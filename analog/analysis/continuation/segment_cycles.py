@@ -20,7 +20,7 @@ from __future__ import annotations
 
 import math
 from functools import partial
-from typing import Sequence
+from collections.abc import Sequence
 
 import numpy as np
 
@@ -50,23 +50,29 @@ def _homoclinic(problem: HybridCycle, history: list, period0: float) -> str | No
     if len(history) <= STALL_POINTS:
         return None
     old = history[-1 - STALL_POINTS].u
-    moved = max(abs(ax.value(float(a)) - ax.value(float(b))) / (ax.hi - ax.lo)
-                for ax, a, b in zip(problem.axes, u[-problem.p:], old[-problem.p:]))
+    moved = max(
+        abs(ax.value(float(a)) - ax.value(float(b))) / (ax.hi - ax.lo)
+        for ax, a, b in zip(problem.axes, u[-problem.p :], old[-problem.p :])
+    )
     grew = period / problem.period(old) - 1
     if moved < STALL_PARAM and grew > STALL_PERIOD:
-        where = ", ".join(f"{ax.label} = {ax.value(float(m)):.6g}" for ax, m in zip(problem.axes, u[-problem.p:]))
-        return (f"the period grows without bound ({problem.period(old):.4g} to {period:.4g} s over the last "
-                f"{STALL_POINTS} points) while the parameters stall at {where}: the cycle approaches a homoclinic "
-                "orbit (a saddle's loop), where it ends")
+        where = ", ".join(f"{ax.label} = {ax.value(float(m)):.6g}" for ax, m in zip(problem.axes, u[-problem.p :]))
+        return (
+            f"the period grows without bound ({problem.period(old):.4g} to {period:.4g} s over the last "
+            f"{STALL_POINTS} points) while the parameters stall at {where}: the cycle approaches a homoclinic "
+            "orbit (a saddle's loop), where it ends"
+        )
     return None
 
 
 def _ends_at_grazing(message: str):
     """The ``located`` rule of a curve of cycles: it ends at its range's end and at a GR."""
+
     def ends(loc: core.Located) -> str | None:
         if loc.test.startswith("end:"):
             return "reached the end of the range"
         return message if loc.test.startswith("GR") else None
+
     return ends
 
 
@@ -94,26 +100,35 @@ def _point(problem: HybridCycle, u: np.ndarray, labels: Sequence[str]) -> dict:
     rec["multipliers"] = [[float(z.real), float(z.imag)] for z in sorted(mu, key=lambda z: -abs(z))]
     rec["stable"] = _stable(mu)
     rec["range"] = problem.ranges(u)
-    rec["openings"] = {v: sum(1 for s in problem.segments if s.ends_on == j and s.branches[j] == "closed")
-                       for j, v in enumerate(problem.family.valve_names)}
+    rec["openings"] = {
+        v: sum(1 for s in problem.segments if s.ends_on == j and s.branches[j] == "closed")
+        for j, v in enumerate(problem.family.valve_names)
+    }
     speeds = problem.arrival_speeds(u)
-    rec["approach_speed_mm_s"] = {v: min((abs(sp) for s, sp in zip(problem.segments, speeds) if s.ends_on == j),
-                                         default=None) for j, v in enumerate(problem.family.valve_names)}
+    rec["approach_speed_mm_s"] = {
+        v: min((abs(sp) for s, sp in zip(problem.segments, speeds) if s.ends_on == j), default=None)
+        for j, v in enumerate(problem.family.valve_names)
+    }
     return rec
 
 
 def _gr_record(problem: HybridCycle, loc_u: np.ndarray, test: str, labels: Sequence[str]) -> dict:
     rec = _point(problem, loc_u, labels)
-    rec.update(multipliers=None, stable=None)   # unbounded saltation at a tangent crossing
+    rec.update(multipliers=None, stable=None)  # unbounded saltation at a tangent crossing
     if test == "GR:inside":
-        rec.update(type="GR", located="a turning point inside a segment reaches x_open (to the dense output's "
-                                      "sampling)")
+        rec.update(
+            type="GR", located="a turning point inside a segment reaches x_open (to the dense output's sampling)"
+        )
         rec["valve"] = None
     else:
         i = int(test.split(":")[2])
         seg = problem.segments[i]
-        rec.update(type="GR", valve=problem.family.valve_names[seg.ends_on], segment=i,
-                   located="the crossing turns tangent to x_open (exact: its arrival speed is 0)")
+        rec.update(
+            type="GR",
+            valve=problem.family.valve_names[seg.ends_on],
+            segment=i,
+            located="the crossing turns tangent to x_open (exact: its arrival speed is 0)",
+        )
     return rec
 
 
@@ -124,9 +139,18 @@ def orbit_segments(family: Family, shooting, orbit, params: Sequence[float]):
     return segments_of(family, t, y, params)
 
 
-def trace_segment_cycle(family: Family, axis: Axis, segments, starts, durations, period_s: float,
-                        settings: core.Settings, fixed: Sequence[float] = (), direction: float = 1.0,
-                        labels: Sequence[str] | None = None) -> tuple[Branch, list]:
+def trace_segment_cycle(
+    family: Family,
+    axis: Axis,
+    segments,
+    starts,
+    durations,
+    period_s: float,
+    settings: core.Settings,
+    fixed: Sequence[float] = (),
+    direction: float = 1.0,
+    labels: Sequence[str] | None = None,
+) -> tuple[Branch, list]:
     """The branch of cycles of one switching sequence through the given segments (at the
     family's start value of ``axis``), as a Branch (kind ``cycle``), and its located LPC and
     GR points as (problem, test, u), the starts of the curves in two parameters."""
@@ -135,13 +159,15 @@ def trace_segment_cycle(family: Family, axis: Axis, segments, starts, durations,
     u0 = np.concatenate([*starts, durations, [axis.mu(family.start[0])]])
     u0 = core.newton(problem, u0)
     if u0 is None:
-        return Branch("cycle", axis.label, status="stopped",
-                      message="the cycle's segments did not converge under the corrector"), []
+        return Branch(
+            "cycle", axis.label, status="stopped", message="the cycle's segments did not converge under the corrector"
+        ), []
     dvec = np.zeros(len(u0))
     dvec[-1] = direction
 
-    ends = _ends_at_grazing("grazing: the cycle touches x_open and its sequence of switchings changes here; "
-                            "the branch ends")
+    ends = _ends_at_grazing(
+        "grazing: the cycle touches x_open and its sequence of switchings changes here; the branch ends"
+    )
     history: list[core.Point] = []
 
     def stop(p: core.Point) -> str | None:
@@ -161,52 +187,63 @@ def trace_segment_cycle(family: Family, axis: Axis, segments, starts, durations,
         if loc.test.startswith("end:"):
             continue
         if not loc.test.startswith("GR") and not _admissible(problem, loc.point.u):
-            continue   # located in the same step past a grazing: not a cycle of the circuit
+            continue  # located in the same step past a grazing: not a cycle of the circuit
         if loc.test.startswith("GR"):
             br.special.append(_gr_record(problem, loc.point.u, loc.test, labels))
             grazings.append((loc.test, loc.point.u))
             continue
         rec = _point(problem, loc.point.u, labels)
         if loc.test == "LPC":
-            grazings.append((loc.test, loc.point.u))   # starts the fold curve with a second parameter
+            grazings.append((loc.test, loc.point.u))  # starts the fold curve with a second parameter
         if loc.test == "NS":
             mu = problem.multipliers(loc.point.u)
             if not any(abs(z.imag) > 1e-9 and abs(abs(z) - 1) < 1e-3 for z in mu):
-                continue   # a real pair of product 1: a neutral saddle cycle, no bifurcation
+                continue  # a real pair of product 1: a neutral saddle cycle, no bifurcation
         rec["type"] = loc.test
         br.special.append(rec)
     return br, [(problem, test, u) for test, u in grazings]
 
 
-def trace_grazing_curve(problem: HybridCycle, test: str, u: np.ndarray, axis2: Axis, value2: float,
-                        settings: core.Settings, labels: Sequence[str]) -> list[Branch]:
+def trace_grazing_curve(
+    problem: HybridCycle,
+    test: str,
+    u: np.ndarray,
+    axis2: Axis,
+    value2: float,
+    settings: core.Settings,
+    labels: Sequence[str],
+) -> list[Branch]:
     """The curve through a special point of a branch of cycles, in the branch's parameter and
     ``axis2`` (from ``value2``), traced both ways: from a GR at a segment's end (``test``
     ``GR:end:i``) the grazing curve (Branch records of kind ``grazing``), from an LPC the fold
     of cycles (kind ``lpc``, ``hybrid.FoldOfCycles``). A GR inside a segment (a turning point
     touching x_open) is not followed."""
     from analog.analysis.continuation.hybrid import FoldOfCycles
+
     axes = [problem.axes[0], axis2]
     u2 = np.append(u, axis2.mu(value2))
     if test == "LPC":
         kind = "lpc"
-        grazing: HybridCycle = FoldOfCycles(problem.family, problem.segments, axes, problem.fixed[1:],
-                                            problem.period(u), u2)
+        grazing: HybridCycle = FoldOfCycles(
+            problem.family, problem.segments, axes, problem.fixed[1:], problem.period(u), u2
+        )
     elif test.startswith("GR:end:"):
         kind = "grazing"
-        grazing = HybridCycle(problem.family, problem.segments, axes, problem.fixed[1:], int(test.split(":")[2]),
-                              problem.period(u))
+        grazing = HybridCycle(
+            problem.family, problem.segments, axes, problem.fixed[1:], int(test.split(":")[2]), problem.period(u)
+        )
     else:
         return []
-    ends = _ends_at_grazing("a crossing of the curve's cycle turns tangent or a turning point reaches x_open: "
-                            "its switching sequence changes, the curve ends")
+    ends = _ends_at_grazing(
+        "a crossing of the curve's cycle turns tangent or a turning point reaches x_open: "
+        "its switching sequence changes, the curve ends"
+    )
     out = []
     for direction in (1.0, -1.0):
         dvec = np.zeros(len(u2))
         dvec[-1] = direction
         history: list[core.Point] = []
-        tr = core.trace(grazing, u2, dvec, settings, stop=partial(_stop_homoclinic, grazing, history, u2),
-                        located=ends)
+        tr = core.trace(grazing, u2, dvec, settings, stop=partial(_stop_homoclinic, grazing, history, u2), located=ends)
         br = Branch(kind, labels[0], labels[1], status=tr.status, message=tr.message)
         br.points = [dict(_point(grazing, p.u, labels), multipliers=None, stable=None) for p in tr.points]
         for loc in tr.special:

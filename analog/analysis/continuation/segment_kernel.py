@@ -25,8 +25,8 @@ import numpy as np
 from numba import types
 from scipy.integrate._ivp import dop853_coefficients as _dop
 
-_NS = _dop.N_STAGES                       # 12 stages, the 13th is the new point's rate
-_A = np.ascontiguousarray(_dop.A)         # the extended tableau (16 x 16): 3 more stages for dense output
+_NS = _dop.N_STAGES  # 12 stages, the 13th is the new point's rate
+_A = np.ascontiguousarray(_dop.A)  # the extended tableau (16 x 16): 3 more stages for dense output
 _B = np.ascontiguousarray(_dop.B)
 _C = np.ascontiguousarray(_dop.C)
 _E3 = np.ascontiguousarray(_dop.E3)
@@ -36,7 +36,7 @@ _NX = _dop.N_STAGES_EXTENDED
 _NP = _dop.INTERPOLATOR_POWER
 #: as scipy's RungeKutta: safety factor and bounds of a step-size change
 _SAFETY, _MIN_FACTOR, _MAX_FACTOR = 0.9, 0.2, 10.0
-_EXPONENT = -1.0 / 8.0                   # -1 / (the error estimator's order 7 + 1), as scipy's
+_EXPONENT = -1.0 / 8.0  # -1 / (the error estimator's order 7 + 1), as scipy's
 
 #: ``integrate``'s status: finished, or a step below the spacing of the floats near t
 OK, TOO_SMALL_STEP = 0, 1
@@ -57,8 +57,8 @@ def _rhs(parts, z, c, scale, n, p, g, w, out):
     """The augmented right-hand side into ``out`` (w: room for ``parts``' output); all NaN where
     the field is not finite (as the Python path, whose math errors become NaN)."""
     parts(z, c, w)
-    jac = n                 # where the Jacobian starts in w
-    fmu = n + n * n         # and the parameter derivatives
+    jac = n  # where the Jacobian starts in w
+    fmu = n + n * n  # and the parameter derivatives
     for i in range(n):
         out[i] = w[i]
         for m in range(n):
@@ -141,9 +141,24 @@ def _dense(K, y, ynew, h, row):
             row[(3 + r) * dim + i] = h * acc
 
 
-@nb.njit(types.Tuple((types.int64, _V, _M, _M, _M, types.int64))(
-    PARTS, _V, types.float64, _V, _V, types.int64, types.int64, types.int64, types.float64, types.float64,
-    types.boolean), cache=True, nogil=True, error_model="numpy")
+@nb.njit(
+    types.Tuple((types.int64, _V, _M, _M, _M, types.int64))(
+        PARTS,
+        _V,
+        types.float64,
+        _V,
+        _V,
+        types.int64,
+        types.int64,
+        types.int64,
+        types.float64,
+        types.float64,
+        types.boolean,
+    ),
+    cache=True,
+    nogil=True,
+    error_model="numpy",
+)
 def integrate(parts, z0, t_bound, c, scale, n, p, g, rtol, atol, dense):
     """Integrate the augmented system from z0 over [0, t_bound] (s) as scipy's DOP853, the field
     from ``parts`` (a ``PARTS``); n states, p traced parameters (their dμ/dm in ``scale``), g
@@ -196,7 +211,7 @@ def integrate(parts, z0, t_bound, c, scale, n, p, g, rtol, atol, dense):
         t_new = t
         while not accepted:
             if h_abs < min_step:
-                return TOO_SMALL_STEP, y, ts[:m + 1], yold[:m], F[:m if dense else 0], nfev
+                return TOO_SMALL_STEP, y, ts[: m + 1], yold[:m], F[: m if dense else 0], nfev
             t_new = t + h_abs
             if t_new - t_bound > 0:
                 t_new = t_bound
@@ -220,14 +235,14 @@ def integrate(parts, z0, t_bound, c, scale, n, p, g, rtol, atol, dense):
                 if error_norm == 0:
                     factor = _MAX_FACTOR
                 else:
-                    factor = min(_MAX_FACTOR, _SAFETY * error_norm ** _EXPONENT)
+                    factor = min(_MAX_FACTOR, _SAFETY * error_norm**_EXPONENT)
                 if rejected:
                     factor = min(1.0, factor)
                 h_abs *= factor
                 accepted = True
             else:
                 # NaN compares as not below 1 and shrinks the step by MIN_FACTOR, as in scipy
-                factor = _SAFETY * error_norm ** _EXPONENT
+                factor = _SAFETY * error_norm**_EXPONENT
                 h_abs *= factor if factor > _MIN_FACTOR else _MIN_FACTOR
                 rejected = True
         if m + 1 == ts.shape[0]:
@@ -250,4 +265,4 @@ def integrate(parts, z0, t_bound, c, scale, n, p, g, rtol, atol, dense):
         for i in range(dim):
             y[i] = ynew[i]
             fcur[i] = K[_NS, i]
-    return OK, y, ts[:m + 1], yold[:m], F[:m if dense else 0], nfev
+    return OK, y, ts[: m + 1], yold[:m], F[: m if dense else 0], nfev

@@ -57,19 +57,21 @@ def prepare(circuit: Circuit, kept: bool = False) -> Prepared:
     then a ``CachedOde``, which has no expressions), and keep it there when it has none."""
     from analog.backends.compiled import run_cache
     from analog.backends.compiled.circuit_code import CircuitCode
+
     hit = run_cache.load(circuit) if kept else None
     if hit is not None:
         module, ode = hit
         return _arrays(circuit, ode, CircuitCode(module), ode.code0)
     from analog.backends.compiled.codegen import compiled_module
     from analog.backends.ode.assemble import assemble
+
     ode = assemble(circuit)
     module = CircuitCode(compiled_module(ode))
     code0 = sum(1 << j for j, b in enumerate(ode.initial_branches()) if b == OPEN)
     if kept:
         try:
             run_cache.store(ode, module, code0)
-        except OSError:   # a cache it cannot write: the next run takes this path again
+        except OSError:  # a cache it cannot write: the next run takes this path again
             pass
     return _arrays(circuit, ode, module, code0)
 
@@ -81,10 +83,19 @@ def _arrays(circuit: Circuit, ode, module, code0: int) -> Prepared:
     un = np.ones(n_in, np.int64)
     for i, prof in enumerate(ode.inputs):
         pts = np.array(prof.points, float)
-        ut[i, :len(pts)], uv[i, :len(pts)], un[i] = pts[:, 0], pts[:, 1], len(pts)
-    return Prepared(ode, module, ut, uv, un,
-                    np.array(ode.constants, float), np.array(ode.switch_index, np.int64),
-                    np.array(ode.x_open_mm, float), code0, len(circuit.state_nodes()))
+        ut[i, : len(pts)], uv[i, : len(pts)], un[i] = pts[:, 0], pts[:, 1], len(pts)
+    return Prepared(
+        ode,
+        module,
+        ut,
+        uv,
+        un,
+        np.array(ode.constants, float),
+        np.array(ode.switch_index, np.int64),
+        np.array(ode.x_open_mm, float),
+        code0,
+        len(circuit.state_nodes()),
+    )
 
 
 class KernelRun(NamedTuple):
@@ -99,15 +110,36 @@ class KernelRun(NamedTuple):
     method: str
 
 
-def run_kernel(p: Prepared, duration_s: float, settings: CompiledSettings, control: np.ndarray | None = None,
-               k: np.ndarray | None = None, y0: np.ndarray | None = None) -> KernelRun:
+def run_kernel(
+    p: Prepared,
+    duration_s: float,
+    settings: CompiledSettings,
+    control: np.ndarray | None = None,
+    k: np.ndarray | None = None,
+    y0: np.ndarray | None = None,
+) -> KernelRun:
     """The kernel on prepared arrays. ``k``/``y0`` replace the circuit's constants and start (a
     batch point)."""
     stops = np.array(p.ode.circuit.breakpoints(duration_s), float)
     control = np.zeros(1, np.int64) if control is None else control
-    args = (p.ode.y0.astype(float) if y0 is None else y0, p.code0, float(duration_s), stops, p.ut, p.uv, p.un,
-            p.k if k is None else k, p.sw_idx, p.sw_xo, p.n_turning, settings.rtol, settings.atol,
-            settings.max_step_s or np.inf, settings.max_steps, control)
+    args = (
+        p.ode.y0.astype(float) if y0 is None else y0,
+        p.code0,
+        float(duration_s),
+        stops,
+        p.ut,
+        p.uv,
+        p.un,
+        p.k if k is None else k,
+        p.sw_idx,
+        p.sw_xo,
+        p.n_turning,
+        settings.rtol,
+        settings.atol,
+        settings.max_step_s or np.inf,
+        settings.max_steps,
+        control,
+    )
     method = settings.method
     if method in ("auto", "dopri5"):
         t, y, stats, status, t_end = p.module.integrate(*args, method == "auto")
@@ -120,8 +152,14 @@ def run_kernel(p: Prepared, duration_s: float, settings: CompiledSettings, contr
         left = max(1, settings.max_steps - spent.attempts)
         t, y, stats, status, t_end = p.module.integrate_stiff(*args[:14], left, args[15], STIFF_SCHEME)
         # the explicit attempt's work counts too
-        return KernelRun(t, y.T, KernelStats.from_array(stats) + spent, KernelStatus(status), t_end,
-                         f"{ROSENBROCK[STIFF_SCHEME]} (stiff)")
+        return KernelRun(
+            t,
+            y.T,
+            KernelStats.from_array(stats) + spent,
+            KernelStatus(status),
+            t_end,
+            f"{ROSENBROCK[STIFF_SCHEME]} (stiff)",
+        )
     scheme = ROSENBROCK.index(method)
     t, y, stats, status, t_end = p.module.integrate_stiff(*args, scheme)
     return KernelRun(t, y.T, KernelStats.from_array(stats), KernelStatus(status), t_end, method)
@@ -140,10 +178,10 @@ class _KernelThread:
             fn, control, box, done = self.jobs.get()
             try:
                 box["out"] = fn(control)
-            except BaseException as exc:   # noqa: BLE001 -- re-raised in the caller
+            except BaseException as exc:  # noqa: BLE001 -- re-raised in the caller
                 box["error"] = exc
             done.set()
-            del fn, control, box, done   # not kept alive (a circuit, a result) until the next job
+            del fn, control, box, done  # not kept alive (a circuit, a result) until the next job
 
 
 _KERNEL_THREAD: _KernelThread | None = None
@@ -176,14 +214,17 @@ class CompileWatch:
     it from there), reported apart from the kernel's. numba fires no compile event when it
     loads machine code from its cache, so a cached structure prints nothing."""
 
-    NOTICE = ("analog: compiling the compiled back end's code (its integrators once per installation, "
-              "15-90 s; then this circuit's field, seconds once per circuit structure; cached in {where})")
+    NOTICE = (
+        "analog: compiling the compiled back end's code (its integrators once per installation, "
+        "15-90 s; then this circuit's field, seconds once per circuit structure; cached in {where})"
+    )
 
     def __init__(self) -> None:
         from numba.core import event
+
         self._event = event
         self.seconds = 0.0
-        self._lock_depth = 0   # the compiler lock is re-entrant: count its nesting
+        self._lock_depth = 0  # the compiler lock is re-entrant: count its nesting
         self._t0 = 0.0
         self._said = False
         watch = self
@@ -205,6 +246,7 @@ class CompileWatch:
                 watch._lock_depth -= 1
                 if watch._lock_depth == 0:
                     watch.seconds += time.perf_counter() - watch._t0
+
         self._listeners = (("numba:compile", _Compile()), ("numba:compiler_lock", _Lock()))
 
     def _compile_starts(self) -> None:
@@ -212,6 +254,7 @@ class CompileWatch:
             import sys
 
             from analog.backends.compiled.run_cache import cache_dir
+
             print(self.NOTICE.format(where=cache_dir()), file=sys.stderr, flush=True)
             self._said = True
 
@@ -225,8 +268,8 @@ class CompileWatch:
             self._event.unregister(kind, listener)
         if self._said and exc[0] is None:
             import sys
-            print(f"analog: compiled in {self.seconds:.1f} s (not counted as kernel time)", file=sys.stderr,
-                  flush=True)
+
+            print(f"analog: compiled in {self.seconds:.1f} s (not counted as kernel time)", file=sys.stderr, flush=True)
 
 
 _ABANDONED = False
@@ -256,7 +299,7 @@ def interruptible(fn):
     box: dict = {}
     done = threading.Event()
     queued = False
-    try:   # the job is queued inside the try, so a Ctrl-C right after still reaches its control
+    try:  # the job is queued inside the try, so a Ctrl-C right after still reaches its control
         _KERNEL_THREAD.jobs.put((fn, control, box, done))
         queued = True
         while not done.wait(0.05):
@@ -272,8 +315,12 @@ def interruptible(fn):
     return box["out"]
 
 
-def simulate_compiled(circuit: Circuit, duration_s: float, settings: CompiledSettings = CompiledSettings(),
-                      saves: Sequence[str] | None = None) -> Run:
+def simulate_compiled(
+    circuit: Circuit,
+    duration_s: float,
+    settings: CompiledSettings = CompiledSettings(),
+    saves: Sequence[str] | None = None,
+) -> Run:
     """Integrate the circuit for ``duration_s`` seconds with the compiled kernel; the requested
     traces (None: ``circuit.default_saves()``), with the pressure turning points as samples."""
     t_wall = time.perf_counter()
@@ -285,8 +332,13 @@ def simulate_compiled(circuit: Circuit, duration_s: float, settings: CompiledSet
         run = interruptible(lambda control: run_kernel(p, duration_s, settings, control))
     # wall_s holds everything; kernel_s is the integration alone, compile_s numba's compile (or load)
     t_kernel = time.perf_counter() - t_wall - t_setup - watch.seconds
-    counts = {**run.stats._asdict(), "setup_s": t_setup, "kernel_s": t_kernel, "compile_s": watch.seconds,
-              "method": run.method}
+    counts = {
+        **run.stats._asdict(),
+        "setup_s": t_setup,
+        "kernel_s": t_kernel,
+        "compile_s": watch.seconds,
+        "method": run.method,
+    }
     t, y = run.t, run.y
     if run.status != KernelStatus.OK:
         message = f"compiled kernel stopped at t = {run.t_end:.6g} s: {run.status.message}"

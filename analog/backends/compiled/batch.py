@@ -19,8 +19,14 @@ from analog.backends.compiled.backend import CompileWatch, Prepared, interruptib
 from analog.backends.compiled.records import KernelStatus, status_message
 from analog.backends.settings import CompiledSettings
 
-MODES = {kn.M_FAILED: "failed", kn.M_OSCILLATION: "oscillation", kn.M_REGULATION: "regulation", kn.M_OPEN: "open",
-         kn.M_CLOSED: "closed", kn.M_UNDETERMINED: "undetermined"}
+MODES = {
+    kn.M_FAILED: "failed",
+    kn.M_OSCILLATION: "oscillation",
+    kn.M_REGULATION: "regulation",
+    kn.M_OPEN: "open",
+    kn.M_CLOSED: "closed",
+    kn.M_UNDETERMINED: "undetermined",
+}
 METHODS = {1: "dopri5", 2: "rosenbrock23", 3: "rodas4"}
 _METHOD_CODE = {"auto": 0, "dopri5": 1, "rosenbrock23": 2, "rodas4": 3}
 
@@ -40,8 +46,16 @@ class BatchPoints:
     x_min_open: np.ndarray
 
 
-def run_batch(p: Prepared, points: BatchPoints, duration_s: float, settings: CompiledSettings, valve: str,
-              threshold_kpa: float, t_from_s: float | None = None, t_to_s: float | None = None) -> list[dict]:
+def run_batch(
+    p: Prepared,
+    points: BatchPoints,
+    duration_s: float,
+    settings: CompiledSettings,
+    valve: str,
+    threshold_kpa: float,
+    t_from_s: float | None = None,
+    t_to_s: float | None = None,
+) -> list[dict]:
     """One row per point: status, message, mode, period_s, n_cycles, dp_max_kpa, dp_min_kpa,
     dp_final_kpa, x_final_mm, steps, wall_s (this call's wall time shared out per point),
     the metrics over [t_from_s, t_to_s] (default: the second half) of valve ``valve``, with the
@@ -52,32 +66,68 @@ def run_batch(p: Prepared, points: BatchPoints, duration_s: float, settings: Com
     i_in = names.index(f"p({v.inlet})")
     i_out = names.index(f"p({v.outlet})") if f"p({v.outlet})" in names else -1
     if i_out < 0 and v.outlet != "atm":
-        raise ValueError(f"{valve}: its outlet {v.outlet} is a pressure-driven node; batch metrics need a state node "
-                         f"or atm")
+        raise ValueError(
+            f"{valve}: its outlet {v.outlet} is a pressure-driven node; batch metrics need a state node or atm"
+        )
     i_x = names.index(f"x({valve})")
     t_to = duration_s if t_to_s is None else t_to_s
     t_from = 0.5 * t_to if t_from_s is None else t_from_s
     stops = np.array(p.ode.circuit.breakpoints(duration_s), float)
-    import numba   # loaded with the generated module already; imported here to keep this module light
+    import numba  # loaded with the generated module already; imported here to keep this module light
+
     t0 = time.perf_counter()
     with CompileWatch() as watch:
-        res = interruptible(lambda control: p.module.batch(
-            points.Y0, points.codes, float(duration_s), stops, p.ut, p.uv, p.un, points.K, p.sw_idx, points.SW_XO,
-            p.n_turning, settings.rtol, settings.atol, settings.max_step_s or np.inf, settings.max_steps, control,
-            _METHOD_CODE[settings.method], i_in, i_out, i_x, points.x_open, points.x_min_open, t_from, t_to,
-            threshold_kpa, numba.get_num_threads()))
-    wall = (time.perf_counter() - t0 - watch.seconds) / max(len(res), 1)   # a first compile is not a point's
+        res = interruptible(
+            lambda control: p.module.batch(
+                points.Y0,
+                points.codes,
+                float(duration_s),
+                stops,
+                p.ut,
+                p.uv,
+                p.un,
+                points.K,
+                p.sw_idx,
+                points.SW_XO,
+                p.n_turning,
+                settings.rtol,
+                settings.atol,
+                settings.max_step_s or np.inf,
+                settings.max_steps,
+                control,
+                _METHOD_CODE[settings.method],
+                i_in,
+                i_out,
+                i_x,
+                points.x_open,
+                points.x_min_open,
+                t_from,
+                t_to,
+                threshold_kpa,
+                numba.get_num_threads(),
+            )
+        )
+    wall = (time.perf_counter() - t0 - watch.seconds) / max(len(res), 1)  # a first compile is not a point's
     rows = []
     for r in res:
         ok = int(r[kn.B_STATUS]) == KernelStatus.OK
         n_cycles = r[kn.B_NCYC]
-        rows.append({"status": "ok" if ok else "failed",
-                     "message": "" if ok else f"compiled kernel: {status_message(int(r[kn.B_STATUS]))}",
-                     "mode": MODES[int(r[kn.B_MODE])], "period_s": float(r[kn.B_PERIOD]),
-                     "n_cycles": int(n_cycles) if n_cycles == n_cycles else 0,   # NaN: no cycle counted
-                     "dp_max_kpa": float(r[kn.B_DPMAX]), "dp_min_kpa": float(r[kn.B_DPMIN]),
-                     "dp_final_kpa": float(r[kn.B_DPFINAL]), "x_final_mm": float(r[kn.B_XFINAL]),
-                     "steps": int(r[kn.B_STEPS]), "wall_s": wall, "method": METHODS.get(int(r[kn.B_METHOD]), "")})
+        rows.append(
+            {
+                "status": "ok" if ok else "failed",
+                "message": "" if ok else f"compiled kernel: {status_message(int(r[kn.B_STATUS]))}",
+                "mode": MODES[int(r[kn.B_MODE])],
+                "period_s": float(r[kn.B_PERIOD]),
+                "n_cycles": int(n_cycles) if n_cycles == n_cycles else 0,  # NaN: no cycle counted
+                "dp_max_kpa": float(r[kn.B_DPMAX]),
+                "dp_min_kpa": float(r[kn.B_DPMIN]),
+                "dp_final_kpa": float(r[kn.B_DPFINAL]),
+                "x_final_mm": float(r[kn.B_XFINAL]),
+                "steps": int(r[kn.B_STEPS]),
+                "wall_s": wall,
+                "method": METHODS.get(int(r[kn.B_METHOD]), ""),
+            }
+        )
     return rows
 
 
@@ -89,6 +139,7 @@ def frozen_inputs(p: Prepared, t_s: float) -> Prepared:
     """``p`` with every input held at its value at ``t_s`` (s): what ``run_basins`` needs, since
     it runs each point in pieces that each start at t = 0."""
     from dataclasses import replace
+
     n_in = len(p.ode.inputs)
     uv = np.array([[float(prof(t_s))] for prof in p.ode.inputs], float).reshape(n_in, 1)
     return replace(p, ut=np.zeros((n_in, 1)), uv=uv, un=np.ones(n_in, np.int64))
@@ -115,28 +166,71 @@ class BasinRows:
     wall_s: float
 
 
-def run_basins(p: Prepared, Y0: np.ndarray, codes: np.ndarray, K: np.ndarray, SW_XO: np.ndarray, chunk_s: float,
-               duration_s: float, settings: CompiledSettings, method: str, steady: np.ndarray,
-               cycle_sections: np.ndarray, cycle_states: np.ndarray, tol: np.ndarray,
-               threshold_kpa: float) -> BasinRows:
+def run_basins(
+    p: Prepared,
+    Y0: np.ndarray,
+    codes: np.ndarray,
+    K: np.ndarray,
+    SW_XO: np.ndarray,
+    chunk_s: float,
+    duration_s: float,
+    settings: CompiledSettings,
+    method: str,
+    steady: np.ndarray,
+    cycle_sections: np.ndarray,
+    cycle_states: np.ndarray,
+    tol: np.ndarray,
+    threshold_kpa: float,
+) -> BasinRows:
     """Run every point (rows of Y0, codes, K, SW_XO) of one circuit structure until it settles
     or ``duration_s`` (s) has passed, checking every ``chunk_s`` (s), in one compiled call on
     all cores (``kernel.basin_batch``; Ctrl-C stops it). ``p``'s inputs must be constant
     (``frozen_inputs``); ``method``: dopri5, rosenbrock23 or rodas4."""
     if np.any(p.un > 1) and not np.all(p.uv == p.uv[:, :1]):
         raise ValueError("run_basins: the inputs must be constant (see frozen_inputs)")
-    import numba   # loaded with the generated module already
+    import numba  # loaded with the generated module already
+
     n = Y0.shape[1]
     t0 = time.perf_counter()
-    res = interruptible(lambda control: p.module.basin_batch(
-        np.ascontiguousarray(Y0, float), np.asarray(codes, np.int64), float(chunk_s), float(duration_s),
-        np.zeros(0), p.ut, p.uv, p.un, np.ascontiguousarray(K, float), p.sw_idx, np.ascontiguousarray(SW_XO, float),
-        p.n_turning, settings.rtol, settings.atol, settings.max_step_s or np.inf, settings.max_steps, control,
-        _BASIN_METHOD[method], np.ascontiguousarray(steady, float).reshape(-1, n),
-        np.asarray(cycle_sections, np.int64), np.ascontiguousarray(cycle_states, float).reshape(-1, n),
-        np.asarray(tol, float), float(threshold_kpa), numba.get_num_threads()))
+    res = interruptible(
+        lambda control: p.module.basin_batch(
+            np.ascontiguousarray(Y0, float),
+            np.asarray(codes, np.int64),
+            float(chunk_s),
+            float(duration_s),
+            np.zeros(0),
+            p.ut,
+            p.uv,
+            p.un,
+            np.ascontiguousarray(K, float),
+            p.sw_idx,
+            np.ascontiguousarray(SW_XO, float),
+            p.n_turning,
+            settings.rtol,
+            settings.atol,
+            settings.max_step_s or np.inf,
+            settings.max_steps,
+            control,
+            _BASIN_METHOD[method],
+            np.ascontiguousarray(steady, float).reshape(-1, n),
+            np.asarray(cycle_sections, np.int64),
+            np.ascontiguousarray(cycle_states, float).reshape(-1, n),
+            np.asarray(tol, float),
+            float(threshold_kpa),
+            numba.get_num_threads(),
+        )
+    )
     wall = time.perf_counter() - t0
     c = kn.A_COLUMNS
-    return BasinRows(res[:, kn.A_STATUS].astype(int), res[:, kn.A_KIND].astype(int), res[:, kn.A_INDEX].astype(int),
-                     res[:, kn.A_SECTION].astype(int), res[:, kn.A_PERIOD], res[:, kn.A_T],
-                     res[:, kn.A_STEPS].astype(np.int64), res[:, c:c + n], res[:, c + n:c + 2 * n], wall)
+    return BasinRows(
+        res[:, kn.A_STATUS].astype(int),
+        res[:, kn.A_KIND].astype(int),
+        res[:, kn.A_INDEX].astype(int),
+        res[:, kn.A_SECTION].astype(int),
+        res[:, kn.A_PERIOD],
+        res[:, kn.A_T],
+        res[:, kn.A_STEPS].astype(np.int64),
+        res[:, c : c + n],
+        res[:, c + n : c + 2 * n],
+        wall,
+    )

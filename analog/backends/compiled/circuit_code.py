@@ -45,6 +45,7 @@ def shared_kernel():
     import numba
 
     from analog.backends.compiled import records
+
     source = Path(kernel.__file__).read_text()
     name = kernel_name(source, Path(records.__file__).read_text(), numba.__version__)
     if name in LOADED:
@@ -76,9 +77,10 @@ def _call(module, name: str, functions: tuple, args: tuple):
     """``name`` of the kernel copy on the circuit's ``functions`` and ``args``, each array argument
     made the C-contiguous array of the dtype its signature names (the same object when it is one
     already, so that output arrays and the stop flag stay the caller's)."""
-    sig = kernel.SIGNATURES[name][len(functions):]
-    fixed = [np.ascontiguousarray(a, dtype=t.dtype.name) if isinstance(t, types.Array) else a
-             for a, t in zip(args, sig)]
+    sig = kernel.SIGNATURES[name][len(functions) :]
+    fixed = [
+        np.ascontiguousarray(a, dtype=t.dtype.name) if isinstance(t, types.Array) else a for a, t in zip(args, sig)
+    ]
     return entry(module, name)(*functions, *fixed)
 
 
@@ -88,7 +90,7 @@ class CircuitCode:
 
     def __init__(self, generated) -> None:
         self.generated = generated
-        self.__name__ = generated.__name__   # the generated module's name (``run_cache`` keeps it)
+        self.__name__ = generated.__name__  # the generated module's name (``run_cache`` keeps it)
         self.rhs, self.jac, self.derived = generated.rhs, generated.jac, generated.derived
         self.kernel = shared_kernel()
 

@@ -48,13 +48,16 @@ class KernelPrinter(PythonCodePrinter):
 
     def _print_Pow(self, expr, rational=False):
         base, exp = expr.base, expr.exp
-        b = self.parenthesize(base, 100)   # always parenthesised: the text is inserted verbatim
+        b = self.parenthesize(base, 100)  # always parenthesised: the text is inserted verbatim
         if exp.is_Integer and 1 <= abs(int(exp)) <= 4:
             prod = "*".join([f"({b})"] * abs(int(exp)))
             return f"({prod})" if exp > 0 else f"(1.0/({prod}))"
-        roots = {sp.Rational(1, 2): f"math.sqrt({b})", sp.Rational(-1, 2): f"(1.0/math.sqrt({b}))",
-                 sp.Rational(1, 4): f"math.sqrt(math.sqrt({b}))",
-                 sp.Rational(-1, 4): f"(1.0/math.sqrt(math.sqrt({b})))"}
+        roots = {
+            sp.Rational(1, 2): f"math.sqrt({b})",
+            sp.Rational(-1, 2): f"(1.0/math.sqrt({b}))",
+            sp.Rational(1, 4): f"math.sqrt(math.sqrt({b}))",
+            sp.Rational(-1, 4): f"(1.0/math.sqrt(math.sqrt({b})))",
+        }
         if exp in roots:
             return roots[exp]
         return super()._print_Pow(expr, rational)
@@ -69,7 +72,7 @@ def _printer_names(ode) -> dict[sp.Symbol, str]:
     for i, sym in enumerate(ode.circuit.symbols_and_laws[0].input_symbols):
         names[sym] = f"u[{i}]"
     for i, sym in enumerate(ode.circuit.symbols_and_laws[0].constant_symbols):
-        names[sym] = f"kk[{i}]"   # the constants lead the array of derived constants
+        names[sym] = f"kk[{i}]"  # the constants lead the array of derived constants
     return names
 
 
@@ -109,10 +112,10 @@ def _combination_code(ode, code: int, names, derived: list[str], hoisted: dict, 
     targets = [f"out[{i}]" for i in range(n)]
     if jacobian:
         ys = ode._args[:n]
-        exprs = [derivative(e, y) for e in exprs for y in ys]   # as the scipy back end's (assemble)
+        exprs = [derivative(e, y) for e in exprs for y in ys]  # as the scipy back end's (assemble)
         targets = [f"out[{i}, {j}]" for i in range(n) for j in range(n)]
     exprs = [_hoist(e, constants, hoisted) for e in exprs]
-    nk = len(ode.constants)   # kk = [the constants k..., the derived ones...]
+    nk = len(ode.constants)  # kk = [the constants k..., the derived ones...]
     for e, sym in list(hoisted.items())[new:]:
         derived.append(_text(printer, e, names))
         names[sym] = f"kk[{nk + len(derived) - 1}]"
@@ -136,7 +139,7 @@ def _branches(ode, names, derived: list[str], hoisted: dict, jacobian: bool) -> 
     """The body of ``rhs`` (or ``jac``): one block per branch combination."""
     nv = len(ode.valve_names)
     body = []
-    for code in range(2 ** nv):
+    for code in range(2**nv):
         keyword = "if" if code == 0 else "elif"
         body.append(f"    {keyword} code == {code}:" if nv else "    if True:")
         body += ["        " + ln for ln in _combination_code(ode, code, names, derived, hoisted, jacobian)]
@@ -157,27 +160,45 @@ def module_source(ode) -> str:
     derived: list[str] = []
     hoisted: dict = {}
     plain = '@nb.njit(cache=True, nogil=True, error_model="numpy")'
-    body = ["", "", plain, "def rhs(code, t, y, u, kk, out):",
-            '    """The circuit\'s right-hand side on branch combination ``code`` (generated);',
-            '    kk: the derived constants of ``derived(k)``."""', *_branches(ode, names, derived, hoisted, False)]
-    body += ["", "", plain, "def jac(code, t, y, u, kk, out):",
-             '    """The exact Jacobian d rhs / d y on branch combination ``code`` (generated)."""',
-             *_branches(ode, names, derived, hoisted, True)]
+    body = [
+        "",
+        "",
+        plain,
+        "def rhs(code, t, y, u, kk, out):",
+        '    """The circuit\'s right-hand side on branch combination ``code`` (generated);',
+        '    kk: the derived constants of ``derived(k)``."""',
+        *_branches(ode, names, derived, hoisted, False),
+    ]
+    body += [
+        "",
+        "",
+        plain,
+        "def jac(code, t, y, u, kk, out):",
+        '    """The exact Jacobian d rhs / d y on branch combination ``code`` (generated)."""',
+        *_branches(ode, names, derived, hoisted, True),
+    ]
     nk = len(ode.constants)
-    body += ["", "", plain, "def derived(k):",
-             '    """The constants k followed by the laws\' constant subexpressions (generated)."""',
-             f"    kk = np.empty({nk + len(derived)})",
-             # a loop, not kk[:nk] = k: a slice assignment pulls in numba's broadcasting and its
-             # error messages, ~8 s of compiling for every new structure (measured)
-             f"    for i in range({nk}):",
-             "        kk[i] = k[i]"]
+    body += [
+        "",
+        "",
+        plain,
+        "def derived(k):",
+        '    """The constants k followed by the laws\' constant subexpressions (generated)."""',
+        f"    kk = np.empty({nk + len(derived)})",
+        # a loop, not kk[:nk] = k: a slice assignment pulls in numba's broadcasting and its
+        # error messages, ~8 s of compiling for every new structure (measured)
+        f"    for i in range({nk}):",
+        "        kk[i] = k[i]",
+    ]
     body += [f"    kk[{nk + i}] = {text}" for i, text in enumerate(derived)]
     body += ["    return kk"]
-    header = (f"# GENERATED by softvalve-analog (analog/backends/compiled/codegen.py) for one circuit structure;\n"
-              f"# {len(ode.state_symbols)} states, {nv} valves, {len(ode.inputs)} inputs, {len(ode.constants)} "
-              f"constants.\n"
-              '"""One circuit structure\'s field, Jacobian and derived constants (generated)."""\n\n'
-              "import math\n\nimport numba as nb\nimport numpy as np\n")
+    header = (
+        f"# GENERATED by softvalve-analog (analog/backends/compiled/codegen.py) for one circuit structure;\n"
+        f"# {len(ode.state_symbols)} states, {nv} valves, {len(ode.inputs)} inputs, {len(ode.constants)} "
+        f"constants.\n"
+        '"""One circuit structure\'s field, Jacobian and derived constants (generated)."""\n\n'
+        "import math\n\nimport numba as nb\nimport numpy as np\n"
+    )
     return header + "\n".join(body) + "\n"
 
 
@@ -189,6 +210,7 @@ def _index_file(ode, folder: Path) -> Path:
     finds it without rendering the source again (rendering costs ~0.4 s; this key ~20 ms). The
     key holds the structure in full (``srepr``) and the code that renders it."""
     import numba
+
     text = "\n".join((sp.srepr(ode.structure_key()), inspect.getsource(sys.modules[__name__]), numba.__version__))
     return folder / "index" / (hashlib.sha256(text.encode()).hexdigest()[:24] + ".txt")
 
@@ -201,7 +223,7 @@ def compiled_module(ode):
     folder = cache_dir()
     (folder / "index").mkdir(parents=True, exist_ok=True)
     index = _index_file(ode, folder)
-    if index.exists():   # rendered by an earlier process: import it as it is
+    if index.exists():  # rendered by an earlier process: import it as it is
         name = index.read_text().strip()
         path = folder / f"{name}.py"
         if name.startswith("softvalve_circuit_") and path.exists():
@@ -210,6 +232,7 @@ def compiled_module(ode):
             return module
     source = module_source(ode)
     import numba
+
     digest = hashlib.sha256((source + numba.__version__).encode()).hexdigest()[:20]
     name = f"softvalve_circuit_{digest}"
     path = folder / f"{name}.py"

@@ -80,24 +80,31 @@ PI_BETA = 0.04
 STIFF_SCHEME = 1
 
 _C = np.array([0.0, 1 / 5, 3 / 10, 4 / 5, 8 / 9, 1.0])
-_A = np.array([[0.0, 0.0, 0.0, 0.0, 0.0],
-               [1 / 5, 0.0, 0.0, 0.0, 0.0],
-               [3 / 40, 9 / 40, 0.0, 0.0, 0.0],
-               [44 / 45, -56 / 15, 32 / 9, 0.0, 0.0],
-               [19372 / 6561, -25360 / 2187, 64448 / 6561, -212 / 729, 0.0],
-               [9017 / 3168, -355 / 33, 46732 / 5247, 49 / 176, -5103 / 18656]])
+_A = np.array(
+    [
+        [0.0, 0.0, 0.0, 0.0, 0.0],
+        [1 / 5, 0.0, 0.0, 0.0, 0.0],
+        [3 / 40, 9 / 40, 0.0, 0.0, 0.0],
+        [44 / 45, -56 / 15, 32 / 9, 0.0, 0.0],
+        [19372 / 6561, -25360 / 2187, 64448 / 6561, -212 / 729, 0.0],
+        [9017 / 3168, -355 / 33, 46732 / 5247, 49 / 176, -5103 / 18656],
+    ]
+)
 _B = np.array([35 / 384, 0.0, 500 / 1113, 125 / 192, -2187 / 6784, 11 / 84, 0.0])
 # error estimate: 5th-order minus embedded 4th-order weights
 _E = np.array([71 / 57600, 0.0, -71 / 16695, 71 / 1920, -17253 / 339200, 22 / 525, -1 / 40])
 # Shampine's dense output: y(t + theta h) = y + h sum_j K_j sum_m P[j, m] theta^(m+1)
-_P = np.array([[1.0, -8048581381 / 2820520608, 8663915743 / 2820520608, -12715105075 / 11282082432],
-               [0.0, 0.0, 0.0, 0.0],
-               [0.0, 131558114200 / 32700410799, -68118460800 / 10900136933, 87487479700 / 32700410799],
-               [0.0, -1754552775 / 470086768, 14199869525 / 1410260304, -10690763975 / 1880347072],
-               [0.0, 127303824393 / 49829197408, -318862633887 / 49829197408, 701980252875 / 199316789632],
-               [0.0, -282668133 / 205662961, 2019193451 / 616988883, -1453857185 / 822651844],
-               [0.0, 40617522 / 29380423, -110615467 / 29380423, 69997945 / 29380423]])
-
+_P = np.array(
+    [
+        [1.0, -8048581381 / 2820520608, 8663915743 / 2820520608, -12715105075 / 11282082432],
+        [0.0, 0.0, 0.0, 0.0],
+        [0.0, 131558114200 / 32700410799, -68118460800 / 10900136933, 87487479700 / 32700410799],
+        [0.0, -1754552775 / 470086768, 14199869525 / 1410260304, -10690763975 / 1880347072],
+        [0.0, 127303824393 / 49829197408, -318862633887 / 49829197408, 701980252875 / 199316789632],
+        [0.0, -282668133 / 205662961, 2019193451 / 616988883, -1453857185 / 822651844],
+        [0.0, 40617522 / 29380423, -110615467 / 29380423, 69997945 / 29380423],
+    ]
+)
 
 
 # -- the circuit's functions, as arguments: their signatures, and those of the entry points ----
@@ -264,7 +271,7 @@ def _graze(g0, a1, a2, a3, a4, up):
     polynomial cannot reach zero in [0, 1] and nothing else is evaluated."""
     if abs(g0) > abs(a1) + abs(a2) + abs(a3) + abs(a4):
         return 2.0
-    sg = 1.0 if up else -1.0    # sg * g < 0: the branch's own side; >= 0: crossed
+    sg = 1.0 if up else -1.0  # sg * g < 0: the branch's own side; >= 0: crossed
     # the extrema are the roots of g'; g' is monotone between the roots of g'' = 2 a2 + 6 a3 s
     # + 12 a4 s^2, so each piece holds at most one
     qa, qb, qc = 12.0 * a4, 6.0 * a3, 2.0 * a2
@@ -388,11 +395,11 @@ def _first_crossing(rosenbrock, y, ynew, h, K, code, sw_idx, sw_xo):
             cross = (g0 < 0.0 and g1 >= 0.0) or (g0 == 0.0 and g1 > 0.0)
         else:
             cross = (g0 > 0.0 and g1 <= 0.0) or (g0 == 0.0 and g1 < 0.0)
-        if rosenbrock:   # the extension is a polynomial of degree 3 at most in theta
+        if rosenbrock:  # the extension is a polynomial of degree 3 at most in theta
             th = _graze(g0, K[0, ks], K[1, ks], K[2, ks], 0.0, closed)
             if th > 1.0 and cross:
                 th = _poly_root(0, y, K, ks, sw_xo[j], 0.0, 1.0, g0, g1)
-        else:   # the interpolant's x component minus x_open as a quartic in theta
+        else:  # the interpolant's x component minus x_open as a quartic in theta
             a1 = a2 = a3 = a4 = 0.0
             for q in range(7):
                 kq = K[q, ks]
@@ -428,7 +435,7 @@ def _turning_points(rosenbrock, y, h, K, n_turning, th_end, at_event, tp_theta):
             else:
                 tp_theta[ntp] = _root(1, y, h, K, i, 0.0, 0.0, th_end, s0, s1)
             ntp += 1
-    for a in range(ntp):      # insertion sort: a handful at most
+    for a in range(ntp):  # insertion sort: a handful at most
         b = a
         while b > 0 and tp_theta[b - 1] > tp_theta[b]:
             tp_theta[b - 1], tp_theta[b] = tp_theta[b], tp_theta[b - 1]
@@ -537,8 +544,27 @@ def _dp_stages(rhs, code, t, y, h, K, ytmp, ynew, err, ut, uv, un, u, kk, rtol, 
 
 
 @nb.njit(cache=True, nogil=True, error_model="numpy")
-def integrate(rhs, derived, y0, code0, t_end, stops, ut, uv, un, k, sw_idx, sw_xo, n_turning, rtol, atol, max_step,
-              max_steps, control, detect_stiff):
+def integrate(
+    rhs,
+    derived,
+    y0,
+    code0,
+    t_end,
+    stops,
+    ut,
+    uv,
+    un,
+    k,
+    sw_idx,
+    sw_xo,
+    n_turning,
+    rtol,
+    atol,
+    max_step,
+    max_steps,
+    control,
+    detect_stiff,
+):
     """Integrate the circuit of field ``rhs`` and constants ``derived`` from t = 0 to ``t_end``
     (s) by Dormand-Prince 5(4).
 
@@ -552,7 +578,7 @@ def integrate(rhs, derived, y0, code0, t_end, stops, ut, uv, un, k, sw_idx, sw_x
     points], status, t reached).
     """
     n = y0.shape[0]
-    kk = derived(k)   # the constant subexpressions of the laws, once per run
+    kk = derived(k)  # the constant subexpressions of the laws, once per run
     stats = np.zeros(N_STATS, np.int64)
     T, Y = np.empty(4096), np.empty((4096, n))
     y = y0.copy()
@@ -601,7 +627,7 @@ def integrate(rhs, derived, y0, code0, t_end, stops, ut, uv, un, k, sw_idx, sw_x
         ntp = _turning_points(False, y, h, K, n_turning, th_end, j_e >= 0, tp_theta)
         for a in range(ntp):
             th = tp_theta[a]
-            if 0.0 < th < th_end:   # the time from the interpolant, the state from a true step
+            if 0.0 < th < th_end:  # the time from the interpolant, the state from a true step
                 _step_to(rhs, code, t, y, th * h, K[0], ut, uv, un, u, kk, ytmp)
                 stats[S_NFEV] += 5
                 T, Y, count = _append(T, Y, count, t + th * h, ytmp)
@@ -611,8 +637,9 @@ def integrate(rhs, derived, y0, code0, t_end, stops, ut, uv, un, k, sw_idx, sw_x
             # interpolant is 4th): the state there is where the other branch starts
             _step_to(rhs, code, t, y, theta_e * h, K[0], ut, uv, un, u, kk, ytmp)
             stats[S_NFEV] += 5
-            t, code, zeno, T, Y, count = _land(t, theta_e, h, ytmp, y, code, j_e, sw_idx, sw_xo, zeno, stats, T, Y,
-                                               count)
+            t, code, zeno, T, Y, count = _land(
+                t, theta_e, h, ytmp, y, code, j_e, sw_idx, sw_xo, zeno, stats, T, Y, count
+            )
             if zeno > MAX_ZENO:
                 status = CHATTER
                 break
@@ -627,10 +654,10 @@ def integrate(rhs, derived, y0, code0, t_end, stops, ut, uv, un, k, sw_idx, sw_x
         if not _all_finite(y):
             status = NON_FINITE
             break
-        fac = fac11 / facold ** PI_BETA
+        fac = fac11 / facold**PI_BETA
         facold = max(en, 1e-4)
         h_new = h / max(0.1, min(5.0, fac / 0.9))
-        h = min(h_new, h) if rejected else h_new   # no growth right after a rejection
+        h = min(h_new, h) if rejected else h_new  # no growth right after a rejection
         rejected = False
     return T[:count].copy(), Y[:count].copy(), stats, status, t
 
@@ -686,7 +713,7 @@ def _ros_step(rhs, jac, code, t, y, h, f0, T, ut, uv, un, u, kk, J, W, piv, S, y
     Returns False when I - h d J is singular."""
     n = y.shape[0]
     k1, k2, f1 = S[0], S[1], S[2]
-    if un.shape[0] > 0:   # the Jacobian at t itself, not at the inputs an earlier stage left
+    if un.shape[0] > 0:  # the Jacobian at t itself, not at the inputs an earlier stage left
         inputs_at(t, ut, uv, un, u)
     jac(code, t, y, u, kk, J)
     for i in range(n):
@@ -709,7 +736,7 @@ def _ros_step(rhs, jac, code, t, y, h, f0, T, ut, uv, un, u, kk, J, W, piv, S, y
     field(rhs, code, t + h, ynew, ut, uv, un, u, kk, fnew)
     for i in range(n):
         err[i] = fnew[i] - _E32 * (k2[i] - f1[i]) - 2.0 * (k1[i] - f0[i]) + h * _D * T[i]
-    _lusolve(W, piv, err)   # err holds k3 now
+    _lusolve(W, piv, err)  # err holds k3 now
     for i in range(n):
         err[i] = h / 6.0 * (k1[i] - 2.0 * k2[i] + err[i])
         # y + h (s (1 - s) k1 + s (s - 2d) k2) / (1 - 2d), a quadratic in s
@@ -725,22 +752,32 @@ def _ros_step(rhs, jac, code, t, y, h, f0, T, ut, uv, un, u, kk, J, W, piv, S, y
 _RG = 0.25
 _RC = np.array([0.0, 0.386, 0.21, 0.63, 1.0, 1.0])
 _RD = np.array([0.25, -0.1043, 0.1035, -0.0362, 0.0, 0.0])
-_RA = np.array([[0.0, 0.0, 0.0, 0.0, 0.0],
-                [1.544, 0.0, 0.0, 0.0, 0.0],
-                [0.9466785280815826, 0.2557011698983284, 0.0, 0.0, 0.0],
-                [3.314825187068521, 2.896124015972201, 0.9986419139977817, 0.0, 0.0],
-                [1.221224509226641, 6.019134481288629, 12.53708332932087, -0.6878860361058950, 0.0],
-                [1.221224509226641, 6.019134481288629, 12.53708332932087, -0.6878860361058950, 1.0]])
-_RCC = np.array([[0.0, 0.0, 0.0, 0.0, 0.0],
-                 [-5.6688, 0.0, 0.0, 0.0, 0.0],
-                 [-2.430093356833875, -0.2063599157091915, 0.0, 0.0, 0.0],
-                 [-0.1073529058151375, -9.594562251023355, -20.47028614809616, 0.0, 0.0],
-                 [7.496443313967647, -10.24680431464352, -33.99990352819905, 11.70890893206160, 0.0],
-                 [8.083246795921522, -7.981132988064893, -31.52159432874371, 16.31930543123136,
-                  -6.058818238834054]])
-_RH = np.array([[10.12623508344586, -7.487995877610167, -34.80091861555747, -7.992771707568823, 1.025137723295662],
-                [-0.6762803392801253, 6.087714651680015, 16.43084320892478, 24.76722511418386,
-                 -6.594389125716872]])
+_RA = np.array(
+    [
+        [0.0, 0.0, 0.0, 0.0, 0.0],
+        [1.544, 0.0, 0.0, 0.0, 0.0],
+        [0.9466785280815826, 0.2557011698983284, 0.0, 0.0, 0.0],
+        [3.314825187068521, 2.896124015972201, 0.9986419139977817, 0.0, 0.0],
+        [1.221224509226641, 6.019134481288629, 12.53708332932087, -0.6878860361058950, 0.0],
+        [1.221224509226641, 6.019134481288629, 12.53708332932087, -0.6878860361058950, 1.0],
+    ]
+)
+_RCC = np.array(
+    [
+        [0.0, 0.0, 0.0, 0.0, 0.0],
+        [-5.6688, 0.0, 0.0, 0.0, 0.0],
+        [-2.430093356833875, -0.2063599157091915, 0.0, 0.0, 0.0],
+        [-0.1073529058151375, -9.594562251023355, -20.47028614809616, 0.0, 0.0],
+        [7.496443313967647, -10.24680431464352, -33.99990352819905, 11.70890893206160, 0.0],
+        [8.083246795921522, -7.981132988064893, -31.52159432874371, 16.31930543123136, -6.058818238834054],
+    ]
+)
+_RH = np.array(
+    [
+        [10.12623508344586, -7.487995877610167, -34.80091861555747, -7.992771707568823, 1.025137723295662],
+        [-0.6762803392801253, 6.087714651680015, 16.43084320892478, 24.76722511418386, -6.594389125716872],
+    ]
+)
 
 
 @nb.njit(cache=True, nogil=True, error_model="numpy", inline="always")
@@ -749,7 +786,7 @@ def _rodas_step(rhs, jac, code, t, y, h, f0, T, ut, uv, un, u, kk, J, W, piv, S,
     ``ynew``; ``err``: the last stage, the difference to the embedded 3rd-order one). Stage s
     solves (I / (h gamma) - J) k_s = f(t + c_s h, y + sum a_sj k_j) + sum C_sj k_j / h + h d_s T."""
     n = y.shape[0]
-    K = S          # rows 0..5: the stages; row 6: the stage's state; row 7: its field
+    K = S  # rows 0..5: the stages; row 6: the stage's state; row 7: its field
     yst, fst = S[6], S[7]
     if un.shape[0] > 0:
         inputs_at(t, ut, uv, un, u)
@@ -860,8 +897,28 @@ def _time_slope(rhs, code, t, y, f0, ut, uv, un, u, kk, tmp, T):
 
 
 @nb.njit(cache=True, nogil=True, error_model="numpy")
-def integrate_stiff(rhs, jac, derived, y0, code0, t_end, stops, ut, uv, un, k, sw_idx, sw_xo, n_turning, rtol, atol,
-                    max_step, max_steps, control, scheme):
+def integrate_stiff(
+    rhs,
+    jac,
+    derived,
+    y0,
+    code0,
+    t_end,
+    stops,
+    ut,
+    uv,
+    un,
+    k,
+    sw_idx,
+    sw_xo,
+    n_turning,
+    rtol,
+    atol,
+    max_step,
+    max_steps,
+    control,
+    scheme,
+):
     """``integrate`` with an L-stable Rosenbrock method, ``scheme`` 0: Rosenbrock 2(3)
     (Shampine and Reichelt, "The MATLAB ODE suite", 1997), 1: Rodas4 (Hairer and Wanner): the
     exact Jacobian ``jac``, one LU per step, the same events, corners and turning points (on
@@ -876,8 +933,8 @@ def integrate_stiff(rhs, jac, derived, y0, code0, t_end, stops, ut, uv, un, k, s
     code = code0
     u = np.empty(un.shape[0])
     J, W, piv = np.empty((n, n)), np.empty((n, n)), np.empty(n, np.int64)
-    S, Se = np.empty((8, n)), np.empty((8, n))     # stage scratch of the step and of a landing step
-    C, Ce = np.empty((3, n)), np.empty((3, n))     # continuous extensions
+    S, Se = np.empty((8, n)), np.empty((8, n))  # stage scratch of the step and of a landing step
+    C, Ce = np.empty((3, n)), np.empty((3, n))  # continuous extensions
     f0, fnew, fe = np.empty(n), np.empty(n), np.empty(n)
     ynew, err, dfdt, tmp = np.empty(n), np.empty(n), np.empty(n), np.empty(n)
     ye, erre, tp_theta = np.empty(n), np.empty(n), np.empty(n)
@@ -901,8 +958,7 @@ def integrate_stiff(rhs, jac, derived, y0, code0, t_end, stops, ut, uv, un, k, s
         if status != OK:
             break
         stats[S_NFEV] += _time_slope(rhs, code, t, y, f0, ut, uv, un, u, kk, tmp, dfdt)
-        if not _rstep(rhs, jac, scheme, code, t, y, h, f0, dfdt, ut, uv, un, u, kk, J, W, piv, S, ynew, fnew, err,
-                      C):
+        if not _rstep(rhs, jac, scheme, code, t, y, h, f0, dfdt, ut, uv, un, u, kk, J, W, piv, S, ynew, fnew, err, C):
             status = SINGULAR
             break
         stats[S_NFEV] += per_step
@@ -913,7 +969,7 @@ def integrate_stiff(rhs, jac, derived, y0, code0, t_end, stops, ut, uv, un, k, s
             continue
         if en > 1.0:
             stats[S_REJECTED] += 1
-            h *= max(0.2, 0.8 * en ** -expo)
+            h *= max(0.2, 0.8 * en**-expo)
             continue
         stats[S_STEPS] += 1
         theta_e, j_e = _first_crossing(True, y, ynew, h, C, code, sw_idx, sw_xo)
@@ -921,21 +977,22 @@ def integrate_stiff(rhs, jac, derived, y0, code0, t_end, stops, ut, uv, un, k, s
         ntp = _turning_points(True, y, h, C, n_turning, th_end, j_e >= 0, tp_theta)
         for a in range(ntp):
             th = tp_theta[a]
-            if 0.0 < th < th_end:   # the time from the extension, the state from a true step
-                if _rstep(rhs, jac, scheme, code, t, y, th * h, f0, dfdt, ut, uv, un, u, kk, J, W, piv, Se, ye, fe,
-                          erre, Ce):
+            if 0.0 < th < th_end:  # the time from the extension, the state from a true step
+                if _rstep(
+                    rhs, jac, scheme, code, t, y, th * h, f0, dfdt, ut, uv, un, u, kk, J, W, piv, Se, ye, fe, erre, Ce
+                ):
                     stats[S_NFEV] += per_step
                     T, Y, count = _append(T, Y, count, t + th * h, ye)
                     stats[S_TURNING] += 1
         if j_e >= 0:
             # land on the crossing with a step of the method itself
-            if not _rstep(rhs, jac, scheme, code, t, y, theta_e * h, f0, dfdt, ut, uv, un, u, kk, J, W, piv, Se, ye,
-                          fe, erre, Ce):
+            if not _rstep(
+                rhs, jac, scheme, code, t, y, theta_e * h, f0, dfdt, ut, uv, un, u, kk, J, W, piv, Se, ye, fe, erre, Ce
+            ):
                 status = SINGULAR
                 break
             stats[S_NFEV] += per_step
-            t, code, zeno, T, Y, count = _land(t, theta_e, h, ye, y, code, j_e, sw_idx, sw_xo, zeno, stats, T, Y,
-                                               count)
+            t, code, zeno, T, Y, count = _land(t, theta_e, h, ye, y, code, j_e, sw_idx, sw_xo, zeno, stats, T, Y, count)
             if zeno > MAX_ZENO:
                 status = CHATTER
                 break
@@ -950,7 +1007,7 @@ def integrate_stiff(rhs, jac, derived, y0, code0, t_end, stops, ut, uv, un, k, s
         if not _all_finite(y):
             status = NON_FINITE
             break
-        h *= 5.0 if en == 0.0 else min(5.0, max(0.2, 0.8 * en ** -expo))
+        h *= 5.0 if en == 0.0 else min(5.0, max(0.2, 0.8 * en**-expo))
     return T[:count].copy(), Y[:count].copy(), stats, status, t
 
 
@@ -996,8 +1053,8 @@ def window_metrics(T, Y, i_in, i_out, i_x, x_open, x_min_open, t_from, t_to, thr
         prev = cur
     x_last = Y[hi, i_x]
     switches = 0
-    opens = 0   # upward crossings of x_open: the valve's own cycles
-    opened = Y[lo, i_x] > x_open   # the dome above x_open somewhere in the window: flow passes
+    opens = 0  # upward crossings of x_open: the valve's own cycles
+    opened = Y[lo, i_x] > x_open  # the dome above x_open somewhere in the window: flow passes
     for j in range(lo + 1, hi + 1):
         a, b = Y[j - 1, i_x] - x_open, Y[j, i_x] - x_open
         if b > 0.0:
@@ -1012,13 +1069,13 @@ def window_metrics(T, Y, i_in, i_out, i_x, x_open, x_min_open, t_from, t_to, thr
     out[B_XFINAL] = x_last
     out[B_PERIOD] = np.nan
     out[B_NCYC] = 0
-    if not opened:   # never open: closed, even when Delta p swings (driven by other valves)
+    if not opened:  # never open: closed, even when Delta p swings (driven by other valves)
         out[B_MODE] = M_CLOSED
     elif dmax - dmin > threshold and nu >= 2 and (opens >= 2 or switches == 0):
         out[B_MODE] = M_OSCILLATION
         out[B_PERIOD] = np.median(np.diff(ups[:nu]))
         out[B_NCYC] = nu - 1
-    elif switches > 0:   # the dome switched in the window, but fewer than two cycles
+    elif switches > 0:  # the dome switched in the window, but fewer than two cycles
         out[B_MODE] = M_UNDETERMINED
     elif x_last <= x_open:
         out[B_MODE] = M_CLOSED
@@ -1029,8 +1086,37 @@ def window_metrics(T, Y, i_in, i_out, i_x, x_open, x_min_open, t_from, t_to, thr
 
 
 @nb.njit(cache=True, nogil=True, parallel=True, error_model="numpy")
-def batch(rhs, jac, derived, Y0, codes, t_end, stops, ut, uv, un, K, sw_idx, SW_XO, n_turning, rtol, atol, max_step,
-          max_steps, control, method, i_in, i_out, i_x, x_open, X_MIN_OPEN, t_from, t_to, threshold, threads):
+def batch(
+    rhs,
+    jac,
+    derived,
+    Y0,
+    codes,
+    t_end,
+    stops,
+    ut,
+    uv,
+    un,
+    K,
+    sw_idx,
+    SW_XO,
+    n_turning,
+    rtol,
+    atol,
+    max_step,
+    max_steps,
+    control,
+    method,
+    i_in,
+    i_out,
+    i_x,
+    x_open,
+    X_MIN_OPEN,
+    t_from,
+    t_to,
+    threshold,
+    threads,
+):
     """Point p (a row of Y0, codes, K, SW_XO, X_MIN_OPEN) integrated and summarised, all points
     in parallel over the cores. ``method``: 0 auto, 1 dopri5, 2 rosenbrock23, 3 rodas4. Returns
     one row of ``B_*`` columns per point (status, steps, field evaluations, mode, period, cycles,
@@ -1045,32 +1131,147 @@ def batch(rhs, jac, derived, Y0, codes, t_end, stops, ut, uv, un, K, sw_idx, SW_
     nw = max(1, min(threads, npts))
     for w in nb.prange(nw):
         for p in range(w, npts, nw):
-            _batch_point(rhs, jac, derived, p, Y0, codes, t_end, stops, ut, uv, un, K, sw_idx, SW_XO, n_turning, rtol,
-                         atol, max_step, max_steps, control, method, i_in, i_out, i_x, x_open, X_MIN_OPEN, t_from,
-                         t_to, threshold, res[p])
+            _batch_point(
+                rhs,
+                jac,
+                derived,
+                p,
+                Y0,
+                codes,
+                t_end,
+                stops,
+                ut,
+                uv,
+                un,
+                K,
+                sw_idx,
+                SW_XO,
+                n_turning,
+                rtol,
+                atol,
+                max_step,
+                max_steps,
+                control,
+                method,
+                i_in,
+                i_out,
+                i_x,
+                x_open,
+                X_MIN_OPEN,
+                t_from,
+                t_to,
+                threshold,
+                res[p],
+            )
     return res
 
 
 @nb.njit(cache=True, nogil=True, error_model="numpy")
-def _batch_point(rhs, jac, derived, p, Y0, codes, t_end, stops, ut, uv, un, K, sw_idx, SW_XO, n_turning, rtol, atol,
-                 max_step, max_steps, control, method, i_in, i_out, i_x, x_open, X_MIN_OPEN, t_from, t_to, threshold,
-                 row):
+def _batch_point(
+    rhs,
+    jac,
+    derived,
+    p,
+    Y0,
+    codes,
+    t_end,
+    stops,
+    ut,
+    uv,
+    un,
+    K,
+    sw_idx,
+    SW_XO,
+    n_turning,
+    rtol,
+    atol,
+    max_step,
+    max_steps,
+    control,
+    method,
+    i_in,
+    i_out,
+    i_x,
+    x_open,
+    X_MIN_OPEN,
+    t_from,
+    t_to,
+    threshold,
+    row,
+):
     """Point p of ``batch``: integrated with ``method``, summarised into ``row``."""
     if method >= 2:
-        T, Y, st, status, te = integrate_stiff(rhs, jac, derived, Y0[p], codes[p], t_end, stops, ut, uv, un, K[p],
-                                               sw_idx, SW_XO[p], n_turning, rtol, atol, max_step, max_steps, control,
-                                               method - 2)
+        T, Y, st, status, te = integrate_stiff(
+            rhs,
+            jac,
+            derived,
+            Y0[p],
+            codes[p],
+            t_end,
+            stops,
+            ut,
+            uv,
+            un,
+            K[p],
+            sw_idx,
+            SW_XO[p],
+            n_turning,
+            rtol,
+            atol,
+            max_step,
+            max_steps,
+            control,
+            method - 2,
+        )
         used = method
     else:
-        T, Y, st, status, te = integrate(rhs, derived, Y0[p], codes[p], t_end, stops, ut, uv, un, K[p], sw_idx,
-                                         SW_XO[p], n_turning, rtol, atol, max_step, max_steps, control, method == 0)
+        T, Y, st, status, te = integrate(
+            rhs,
+            derived,
+            Y0[p],
+            codes[p],
+            t_end,
+            stops,
+            ut,
+            uv,
+            un,
+            K[p],
+            sw_idx,
+            SW_XO[p],
+            n_turning,
+            rtol,
+            atol,
+            max_step,
+            max_steps,
+            control,
+            method == 0,
+        )
         used = 1
         if status == STIFF:
             spent = st.copy()
-            left = max(1, max_steps - (spent[1] + spent[2]))   # one step budget for the whole run
-            T, Y, st, status, te = integrate_stiff(rhs, jac, derived, Y0[p], codes[p], t_end, stops, ut, uv, un,
-                                                   K[p], sw_idx, SW_XO[p], n_turning, rtol, atol, max_step, left,
-                                                   control, STIFF_SCHEME)
+            left = max(1, max_steps - (spent[1] + spent[2]))  # one step budget for the whole run
+            T, Y, st, status, te = integrate_stiff(
+                rhs,
+                jac,
+                derived,
+                Y0[p],
+                codes[p],
+                t_end,
+                stops,
+                ut,
+                uv,
+                un,
+                K[p],
+                sw_idx,
+                SW_XO[p],
+                n_turning,
+                rtol,
+                atol,
+                max_step,
+                left,
+                control,
+                STIFF_SCHEME,
+            )
             st += spent
             used = 2 + STIFF_SCHEME
     row[B_STATUS] = status
@@ -1103,8 +1304,35 @@ def _within(a, b, tol):
 
 
 @nb.njit(cache=True, nogil=True, error_model="numpy")
-def _basin_point(rhs, jac, derived, y0, code0, chunk_s, t_end, stops, ut, uv, un, k, sw_idx, sw_xo, n_turning, rtol,
-                 atol, max_step, max_steps, control, method, steady, cyc_section, cyc_y, tol, threshold, row):
+def _basin_point(
+    rhs,
+    jac,
+    derived,
+    y0,
+    code0,
+    chunk_s,
+    t_end,
+    stops,
+    ut,
+    uv,
+    un,
+    k,
+    sw_idx,
+    sw_xo,
+    n_turning,
+    rtol,
+    atol,
+    max_step,
+    max_steps,
+    control,
+    method,
+    steady,
+    cyc_section,
+    cyc_y,
+    tol,
+    threshold,
+    row,
+):
     """One point of ``basin_batch`` into ``row``. The run goes in pieces of ``chunk_s`` (s; the
     inputs must be constant: each piece starts at t = 0 again), each with the branch code its
     predecessor ended on. Sections: the upward x_open crossing of valve j (section j) and the
@@ -1139,11 +1367,50 @@ def _basin_point(rhs, jac, derived, y0, code0, chunk_s, t_end, stops, ut, uv, un
             break
         left = max(1, max_steps - steps)
         if method >= 2:
-            T, Y, st, status, te = integrate_stiff(rhs, jac, derived, y, code, h, stops, ut, uv, un, k, sw_idx, sw_xo,
-                                                   n_turning, rtol, atol, max_step, left, control, method - 2)
+            T, Y, st, status, te = integrate_stiff(
+                rhs,
+                jac,
+                derived,
+                y,
+                code,
+                h,
+                stops,
+                ut,
+                uv,
+                un,
+                k,
+                sw_idx,
+                sw_xo,
+                n_turning,
+                rtol,
+                atol,
+                max_step,
+                left,
+                control,
+                method - 2,
+            )
         else:
-            T, Y, st, status, te = integrate(rhs, derived, y, code, h, stops, ut, uv, un, k, sw_idx, sw_xo,
-                                             n_turning, rtol, atol, max_step, left, control, False)
+            T, Y, st, status, te = integrate(
+                rhs,
+                derived,
+                y,
+                code,
+                h,
+                stops,
+                ut,
+                uv,
+                un,
+                k,
+                sw_idx,
+                sw_xo,
+                n_turning,
+                rtol,
+                atol,
+                max_step,
+                left,
+                control,
+                False,
+            )
         steps += st[S_STEPS] + st[S_REJECTED]
         if status != OK:
             row[A_STATUS] = status
@@ -1184,7 +1451,7 @@ def _basin_point(rhs, jac, derived, y0, code0, chunk_s, t_end, stops, ut, uv, un
                 if done:
                     row[A_SECTION] = s
                     row[A_T] = t_hit
-                    row[A_COLUMNS + n:A_COLUMNS + 2 * n] = Y[r]
+                    row[A_COLUMNS + n : A_COLUMNS + 2 * n] = Y[r]
                     y[:] = Y[r]
                     break
                 last_y[s, :] = Y[r]
@@ -1215,12 +1482,39 @@ def _basin_point(rhs, jac, derived, y0, code0, chunk_s, t_end, stops, ut, uv, un
     row[A_STEPS] = steps
     if row[A_KIND] == SETTLE_NONE:
         row[A_T] = t_abs
-    row[A_COLUMNS:A_COLUMNS + n] = y
+    row[A_COLUMNS : A_COLUMNS + n] = y
 
 
 @nb.njit(cache=True, nogil=True, parallel=True, error_model="numpy")
-def basin_batch(rhs, jac, derived, Y0, codes, chunk_s, t_end, stops, ut, uv, un, K, sw_idx, SW_XO, n_turning, rtol,
-                atol, max_step, max_steps, control, method, steady, cyc_section, cyc_y, tol, threshold, threads):
+def basin_batch(
+    rhs,
+    jac,
+    derived,
+    Y0,
+    codes,
+    chunk_s,
+    t_end,
+    stops,
+    ut,
+    uv,
+    un,
+    K,
+    sw_idx,
+    SW_XO,
+    n_turning,
+    rtol,
+    atol,
+    max_step,
+    max_steps,
+    control,
+    method,
+    steady,
+    cyc_section,
+    cyc_y,
+    tol,
+    threshold,
+    threads,
+):
     """Point p (a row of Y0, codes, K, SW_XO) run until it settles (``_basin_point``), all
     points in parallel over the cores, strided over the threads as in ``batch``. ``method``:
     1 dopri5, 2 rosenbrock23, 3 rodas4 (no switching: the stiffness test needs the whole
@@ -1234,7 +1528,33 @@ def basin_batch(rhs, jac, derived, Y0, codes, chunk_s, t_end, stops, ut, uv, un,
     nw = max(1, min(threads, npts))
     for w in nb.prange(nw):
         for p in range(w, npts, nw):
-            _basin_point(rhs, jac, derived, Y0[p], codes[p], chunk_s, t_end, stops, ut, uv, un, K[p], sw_idx, SW_XO[p],
-                         n_turning, rtol, atol, max_step, max_steps, control, method, steady, cyc_section, cyc_y,
-                         tol, threshold, res[p])
+            _basin_point(
+                rhs,
+                jac,
+                derived,
+                Y0[p],
+                codes[p],
+                chunk_s,
+                t_end,
+                stops,
+                ut,
+                uv,
+                un,
+                K[p],
+                sw_idx,
+                SW_XO[p],
+                n_turning,
+                rtol,
+                atol,
+                max_step,
+                max_steps,
+                control,
+                method,
+                steady,
+                cyc_section,
+                cyc_y,
+                tol,
+                threshold,
+                res[p],
+            )
     return res

@@ -64,7 +64,7 @@ def import_generated(name: str, path: Path):
         return LOADED[name]
     spec = importlib.util.spec_from_file_location(name, path)
     module = importlib.util.module_from_spec(spec)
-    sys.modules[name] = module   # numba's cache finds a module's functions by its name
+    sys.modules[name] = module  # numba's cache finds a module's functions by its name
     spec.loader.exec_module(module)
     LOADED[name] = module
     return module
@@ -78,7 +78,7 @@ def _canonical(value) -> str | None:
     if isinstance(value, numbers.Integral):
         return repr(int(value))
     if isinstance(value, numbers.Real):
-        return repr(float(value))   # shortest text that reads back as the same float
+        return repr(float(value))  # shortest text that reads back as the same float
     if isinstance(value, Path):
         return json.dumps(str(value))
     if isinstance(value, Profile):
@@ -123,7 +123,7 @@ def code_digest() -> str:
     h = hashlib.sha256(f"layout {LAYOUT_VERSION}\n".encode())
     for f in files:
         h.update(str(f.relative_to(root)).encode() + b"\0" + f.read_bytes() + b"\0")
-    for package in ("numba", "sympy"):   # the compiler, and the printer of the traces' text
+    for package in ("numba", "sympy"):  # the compiler, and the printer of the traces' text
         h.update(f"{package} {_version(package)}\n".encode())
     return h.hexdigest()
 
@@ -133,6 +133,7 @@ def _version(package: str) -> str:
     if module is not None:
         return module.__version__
     from importlib.metadata import version
+
     return version(package)
 
 
@@ -161,7 +162,7 @@ class CachedOde:
     inputs: list[Profile]
     constants: list[float]
     code0: int
-    traces: dict          # name -> list of (valve index or -1, "open"/"closed"/"", source text)
+    traces: dict  # name -> list of (valve index or -1, "open"/"closed"/"", source text)
 
     def trace(self, name: str, t: np.ndarray, y: np.ndarray) -> np.ndarray:
         """A trace on a solution, as ``CircuitOde.trace``: t (s), y (states x times)."""
@@ -186,7 +187,7 @@ class CachedOde:
 @lru_cache(maxsize=1)
 def _trace_namespace() -> dict:
     ns: dict = {}
-    exec(_TRACE_IMPORTS, ns)   # noqa: S102 -- fixed text: the namespace of lambdify's numpy printer
+    exec(_TRACE_IMPORTS, ns)  # noqa: S102 -- fixed text: the namespace of lambdify's numpy printer
     ns.update({"I": 1j, "Heaviside": ns["heaviside"]})
     return ns
 
@@ -195,7 +196,7 @@ def _trace_namespace() -> dict:
 def _trace_function(source: str):
     """The function of a trace's text (written by ``layout`` from sympy's numpy printer)."""
     ns = dict(_trace_namespace())
-    exec(compile(source, "<softvalve trace>", "exec"), ns)   # noqa: S102 -- text this package wrote
+    exec(compile(source, "<softvalve trace>", "exec"), ns)  # noqa: S102 -- text this package wrote
     return ns["_lambdifygenerated"]
 
 
@@ -209,6 +210,7 @@ def _names_resolve(source: str) -> bool:
             if hasattr(const, "co_names"):
                 out |= names(const)
         return out
+
     code = compile(source, "<softvalve trace>", "exec")
     return all(n in _trace_namespace() or hasattr(builtins, n) or n == "_lambdifygenerated" for n in names(code))
 
@@ -221,6 +223,7 @@ def _trace_source(args: tuple, to_pos: tuple, expr) -> str | None:
     import inspect
 
     import sympy as sp
+
     source = inspect.getsource(sp.lambdify(args, expr.xreplace(dict(to_pos)), "numpy"))
     return source if _names_resolve(source) else None
 
@@ -232,6 +235,7 @@ def layout(ode, code0: int) -> dict | None:
 
     from analog.circuit.elements.base import Branched
     from analog.model.checks import ATMOSPHERE
+
     circuit = ode.circuit
     n = len(ode.state_symbols)
     to_pos = tuple(zip(ode.state_symbols, ode._args[:n]))
@@ -256,19 +260,33 @@ def layout(ode, code0: int) -> dict | None:
                 return None
             texts.append([valve, branch, source])
         traces[name] = texts
-    return {"state_names": list(ode.state_names), "y0": [float(v) for v in ode.y0],
-            "valve_names": list(ode.valve_names), "switch_index": [int(i) for i in ode.switch_index],
-            "x_open_mm": [float(v) for v in ode.x_open_mm], "inputs": [list(map(list, p.points)) for p in ode.inputs],
-            "constants": [float(v) for v in ode.constants], "code0": int(code0), "traces": traces}
+    return {
+        "state_names": list(ode.state_names),
+        "y0": [float(v) for v in ode.y0],
+        "valve_names": list(ode.valve_names),
+        "switch_index": [int(i) for i in ode.switch_index],
+        "x_open_mm": [float(v) for v in ode.x_open_mm],
+        "inputs": [list(map(list, p.points)) for p in ode.inputs],
+        "constants": [float(v) for v in ode.constants],
+        "code0": int(code0),
+        "traces": traces,
+    }
 
 
 def cached_ode(circuit: Circuit, entry: dict) -> CachedOde:
     """The ``CachedOde`` of ``circuit`` from its entry's layout."""
-    return CachedOde(circuit, list(entry["state_names"]), np.array(entry["y0"], float), list(entry["valve_names"]),
-                     [int(i) for i in entry["switch_index"]], [float(v) for v in entry["x_open_mm"]],
-                     [Profile(tuple(tuple(p) for p in pts)) for pts in entry["inputs"]],
-                     [float(v) for v in entry["constants"]], int(entry["code0"]),
-                     {k: [tuple(part) for part in v] for k, v in entry["traces"].items()})
+    return CachedOde(
+        circuit,
+        list(entry["state_names"]),
+        np.array(entry["y0"], float),
+        list(entry["valve_names"]),
+        [int(i) for i in entry["switch_index"]],
+        [float(v) for v in entry["x_open_mm"]],
+        [Profile(tuple(tuple(p) for p in pts)) for pts in entry["inputs"]],
+        [float(v) for v in entry["constants"]],
+        int(entry["code0"]),
+        {k: [tuple(part) for part in v] for k, v in entry["traces"].items()},
+    )
 
 
 # ------------------------------------------------------------------ read and write
@@ -314,5 +332,5 @@ def _bound(folder: Path) -> None:
     for e in entries[: len(entries) // 4]:
         try:
             os.unlink(e.path)
-        except OSError:   # another process removed it first
+        except OSError:  # another process removed it first
             pass

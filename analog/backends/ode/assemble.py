@@ -54,13 +54,13 @@ class CircuitOde:
     state_symbols: list[sp.Symbol]
     y0: np.ndarray
     valve_names: list[str]
-    switch_index: list[int]          # index into y of each valve's dome position
+    switch_index: list[int]  # index into y of each valve's dome position
     x_open_mm: list[float]
-    inputs: list                     # Profiles evaluated at t
+    inputs: list  # Profiles evaluated at t
     constants: list[float]
-    _args: tuple                     # (y..., u..., k...) symbols
-    _rates: list                     # per state: callable branches -> expression
-    _compiled: dict = field(default_factory=dict)   # branches -> (rhs, jac) of this circuit
+    _args: tuple  # (y..., u..., k...) symbols
+    _rates: list  # per state: callable branches -> expression
+    _compiled: dict = field(default_factory=dict)  # branches -> (rhs, jac) of this circuit
 
     def branch_map(self, branches: Sequence[str]) -> dict[str, str]:
         """Valve name -> branch, from a sequence in ``valve_names`` order."""
@@ -75,8 +75,10 @@ class CircuitOde:
         """A key equal for two circuits exactly when their ODEs have the same structure (the
         expressions on every branch combination, in positional symbols)."""
         if "structure" not in self._compiled:
-            combos = [["open" if (code >> j) & 1 else "closed" for j in range(len(self.valve_names))]
-                      for code in range(2 ** len(self.valve_names))]
+            combos = [
+                ["open" if (code >> j) & 1 else "closed" for j in range(len(self.valve_names))]
+                for code in range(2 ** len(self.valve_names))
+            ]
             self._compiled["structure"] = (self._args, tuple(tuple(self.expressions(c)) for c in combos))
         return self._compiled["structure"]
 
@@ -94,8 +96,8 @@ class CircuitOde:
         if key not in _CACHE:
             if len(_CACHE) >= MAX_CACHED:
                 _CACHE.clear()
-            ys = self._args[:len(self.state_symbols)]
-            jac = symbolic_jacobian(exprs, ys)   # almost everywhere: a user's sign() has no impulse here
+            ys = self._args[: len(self.state_symbols)]
+            jac = symbolic_jacobian(exprs, ys)  # almost everywhere: a user's sign() has no impulse here
             _CACHE[key] = (_lambdify(self._args, exprs, "math"), _lambdify(self._args, jac, "math"))
         f, j = _CACHE[key]
         n = len(self.state_symbols)
@@ -105,6 +107,7 @@ class CircuitOde:
         bad = (OverflowError, ZeroDivisionError, ValueError)
 
         if inputs:
+
             def rhs(t, y):
                 try:
                     return f(*y.tolist(), *[u(t) for u in inputs], *k)
@@ -117,6 +120,7 @@ class CircuitOde:
                 except bad:
                     return nan_j
         else:
+
             def rhs(t, y):
                 try:
                     return f(*y.tolist(), *k)
@@ -128,6 +132,7 @@ class CircuitOde:
                     return j(*y.tolist(), *k)
                 except bad:
                     return nan_j
+
         self._compiled[combo] = (rhs, jacobian)
         return rhs, jacobian
 
@@ -179,7 +184,7 @@ class CircuitOde:
         if key not in _TRACE_CACHE:
             if len(_TRACE_CACHE) >= MAX_CACHED:
                 _TRACE_CACHE.clear()
-            e = expr.xreplace(dict(zip(self.state_symbols, self._args[:len(self.state_symbols)])))
+            e = expr.xreplace(dict(zip(self.state_symbols, self._args[: len(self.state_symbols)])))
             _TRACE_CACHE[key] = _lambdify(self._args, e, "numpy")
         return _TRACE_CACHE[key]
 
@@ -233,7 +238,7 @@ def assemble(circuit: Circuit) -> CircuitOde:
             if fl.b in inflows:
                 inflows[fl.b].append((+1, fl.rate))
         for node, c in el.capacitances:
-            if node in caps:   # a capacitance on a pressure-driven node changes nothing there
+            if node in caps:  # a capacitance on a pressure-driven node changes nothing there
                 caps[node].append(c)
 
     pos = tuple(to_pos.items())
@@ -248,5 +253,16 @@ def assemble(circuit: Circuit) -> CircuitOde:
 
     rates = [node_rate(n) for n in nodes] + [state_rate(st) for st in state_laws]
     args = tuple(positional) + tuple(s.input_symbols) + tuple(s.constant_symbols)
-    return CircuitOde(circuit, names, state_syms, np.array(y0, float), valve_names, switch_index, x_open,
-                      list(s.inputs), list(s.constants), args, rates)
+    return CircuitOde(
+        circuit,
+        names,
+        state_syms,
+        np.array(y0, float),
+        valve_names,
+        switch_index,
+        x_open,
+        list(s.inputs),
+        list(s.constants),
+        args,
+        rates,
+    )

@@ -14,8 +14,13 @@ from analog.backends.settings import ScipySettings
 from analog.circuit.circuit import Circuit
 
 
-def simulate_ode(circuit: Circuit, duration_s: float, settings: ScipySettings = ScipySettings(),
-                 saves: Sequence[str] | None = None, progress=None) -> Run:
+def simulate_ode(
+    circuit: Circuit,
+    duration_s: float,
+    settings: ScipySettings = ScipySettings(),
+    saves: Sequence[str] | None = None,
+    progress=None,
+) -> Run:
     """Integrate the circuit for ``duration_s`` seconds; returns the requested traces
     (None: ``circuit.default_saves()``). A run that stops early returns what it reached, with
     status ``failed`` and the reason. ``progress``: called with the fraction of ``duration_s``
@@ -27,8 +32,12 @@ def simulate_ode(circuit: Circuit, duration_s: float, settings: ScipySettings = 
     run = integrate(ode, duration_s, settings, progress=progress)
     counts = dict(run.counts, steps=len(run.t) - 1)
     if not np.all(np.isfinite(run.y)):
-        return failed("scipy", run.message or "non-finite state in the scipy solution",
-                      time.perf_counter() - t_wall, valves=valves, **counts)
+        return failed(
+            "scipy",
+            run.message or "non-finite state in the scipy solution",
+            time.perf_counter() - t_wall,
+            valves=valves,
+            **counts,
+        )
     traces = {name: ode.trace(name, run.t, run.y) for name in saves}
-    return Run("scipy", run.t, traces, time.perf_counter() - t_wall, run.status, run.message, counts,
-               valves=valves)
+    return Run("scipy", run.t, traces, time.perf_counter() - t_wall, run.status, run.message, counts, valves=valves)

@@ -45,7 +45,7 @@ def grazing_time(sol, t0: float, t1: float, k: int, level: float, direction: flo
     ends past the level disagrees with the step's end points there, within round-off: the
     ordinary sign test at the step ends decides such a step)."""
     ts = np.linspace(t0, t1, GRAZE_SAMPLES + 2)
-    hs = direction * (np.asarray(sol(ts))[k] - level)   # >= 0: crossed
+    hs = direction * (np.asarray(sol(ts))[k] - level)  # >= 0: crossed
     if not (hs[0] < 0.0 and hs[-1] < 0.0):
         return None
 
@@ -53,16 +53,20 @@ def grazing_time(sol, t0: float, t1: float, k: int, level: float, direction: flo
         return float(sol(tt)[k]) - level
 
     crossed = np.flatnonzero(hs >= 0.0)
-    if crossed.size:   # a sample past the level: the crossing lies before it
+    if crossed.size:  # a sample past the level: the crossing lies before it
         i = int(crossed[0])
         return brentq(g, ts[i - 1], ts[i], xtol=EVENT_XTOL, rtol=EVENT_XTOL)
     last = len(ts) - 1
     for i in range(len(ts)):
         if (i > 0 and hs[i] < hs[i - 1]) or (i < last and hs[i] < hs[i + 1]):
-            continue   # not a sampled maximum of direction * g
+            continue  # not a sampled maximum of direction * g
         a, b = ts[max(i - 1, 0)], ts[min(i + 1, last)]
-        best = minimize_scalar(lambda tt: -direction * g(tt), bounds=(a, b), method="bounded",
-                               options={"xatol": 1e-12 * max(t1 - t0, 1e-300)})
+        best = minimize_scalar(
+            lambda tt: -direction * g(tt),
+            bounds=(a, b),
+            method="bounded",
+            options={"xatol": 1e-12 * max(t1 - t0, 1e-300)},
+        )
         if -best.fun >= 0.0:
             return brentq(g, a, float(best.x), xtol=EVENT_XTOL, rtol=EVENT_XTOL)
     return None

@@ -108,15 +108,26 @@ def _slope_reader(solver, rhs):
         def lsoda_slope(k):
             rwork = integrator.rwork
             return float(rwork[20 + n + k] / rwork[11])
+
         return lsoda_slope
     if hasattr(solver, "f"):
         return lambda k: float(solver.f[k])
     return lambda k: float(rhs(solver.t, solver.y)[k])
 
 
-def _segment(rhs, jac, t0: float, t_stop: float, y0: np.ndarray, settings: ScipySettings,
-             events: list[tuple[int, float, float]], dense_output: bool, max_step: float,
-             steps_left: float = np.inf, tick=None) -> Segment:
+def _segment(
+    rhs,
+    jac,
+    t0: float,
+    t_stop: float,
+    y0: np.ndarray,
+    settings: ScipySettings,
+    events: list[tuple[int, float, float]],
+    dense_output: bool,
+    max_step: float,
+    steps_left: float = np.inf,
+    tick=None,
+) -> Segment:
     """Integrate from t0 to t_stop (s), ending at the first terminal event; ``events`` are
     (state index k, x_open, direction +1/-1): the event function is y[k] - x_open, active when it
     goes from <= 0 to >= 0 (direction +1) or from >= 0 to <= 0 (-1) between step ends. Raises
@@ -126,8 +137,9 @@ def _segment(rhs, jac, t0: float, t_stop: float, y0: np.ndarray, settings: Scipy
     method = SOLVERS[settings.method]
     kwargs = {"jac": jac} if settings.use_jacobian and settings.method in USES_JACOBIAN else {}
     t0, t_stop = float(t0), float(t_stop)
-    solver = method(rhs, t0, y0, t_stop, vectorized=False, rtol=settings.rtol, atol=settings.atol,
-                    max_step=max_step, **kwargs)
+    solver = method(
+        rhs, t0, y0, t_stop, vectorized=False, rtol=settings.rtol, atol=settings.atol, max_step=max_step, **kwargs
+    )
     ts, ys, interpolants = [t0], [y0], []
     g = [y0[k] - xo for k, xo, _ in events]
     slope = _slope_reader(solver, rhs)
@@ -152,14 +164,25 @@ def _segment(rhs, jac, t0: float, t_stop: float, y0: np.ndarray, settings: Scipy
             interpolants.append(sol)
         g_new = [y[k] - xo for k, xo, _ in events]
         s_new = [slope(k) for k, _, _ in events]
-        active = [i for i, (a, b, (_, _, d)) in enumerate(zip(g, g_new, events))
-                  if (d > 0 and a <= 0 <= b) or (d < 0 and a >= 0 >= b)]
+        active = [
+            i
+            for i, (a, b, (_, _, d)) in enumerate(zip(g, g_new, events))
+            if (d > 0 and a <= 0 <= b) or (d < 0 and a >= 0 >= b)
+        ]
         roots = []
         if active:
             if sol is None:
                 sol = solver.dense_output()
-            roots = [brentq(lambda tt, k=events[i][0], xo=events[i][1], sol=sol: sol(tt)[k] - xo,
-                            solver.t_old, t, xtol=EVENT_XTOL, rtol=EVENT_XTOL) for i in active]
+            roots = [
+                brentq(
+                    lambda tt, k=events[i][0], xo=events[i][1], sol=sol: sol(tt)[k] - xo,
+                    solver.t_old,
+                    t,
+                    xtol=EVENT_XTOL,
+                    rtol=EVENT_XTOL,
+                )
+                for i in active
+            ]
         # grazing: both ends on the branch's side, the dome across x_open and back inside the step
         for i, (k, xo, d) in enumerate(events):
             if i not in active and may_graze(g[i], g_new[i], s_old[i], s_new[i], t - solver.t_old, d):
@@ -170,12 +193,12 @@ def _segment(rhs, jac, t0: float, t_stop: float, y0: np.ndarray, settings: Scipy
                     active.append(i)
                     roots.append(t_graze)
         if active:
-            first = int(np.argsort(roots)[0])   # every event is terminal: the earliest one ends it
+            first = int(np.argsort(roots)[0])  # every event is terminal: the earliest one ends it
             fired, t = active[first], roots[first]
             y = sol(t)
         g, s_old = g_new, s_new
         if len(ts) > 1 and ts[-1] == t and dense_output:
-            interpolants.pop()   # a zero-length last step (solve_ivp drops it likewise)
+            interpolants.pop()  # a zero-length last step (solve_ivp drops it likewise)
         else:
             ts.append(t)
             ys.append(y)
@@ -188,8 +211,13 @@ def _segment(rhs, jac, t0: float, t_stop: float, y0: np.ndarray, settings: Scipy
     return Segment(ts[1:], ys[1:], dense, fired, failed, solver.nfev, solver.njev, solver.nlu)
 
 
-def integrate(ode: CircuitOde, duration_s: float, settings: ScipySettings = ScipySettings(),
-              dense_output: bool = False, progress=None) -> Integration:
+def integrate(
+    ode: CircuitOde,
+    duration_s: float,
+    settings: ScipySettings = ScipySettings(),
+    dense_output: bool = False,
+    progress=None,
+) -> Integration:
     """Integrate ``ode`` from its y0 over [0, duration_s] s (see the module docstring);
     ``progress`` is called with the fraction of ``duration_s`` done after each segment."""
     branches = ode.initial_branches()
@@ -206,23 +234,27 @@ def integrate(ode: CircuitOde, duration_s: float, settings: ScipySettings = Scip
     while t < duration_s:
         t_stop = next(s for s in stops if s > t)
         rhs, jac = ode.functions(branches)
-        events = [(ode.switch_index[j], ode.x_open_mm[j], 1.0 if branches[j] == ph.CLOSED else -1.0)
-                  for j in range(n_valves)]
+        events = [
+            (ode.switch_index[j], ode.x_open_mm[j], 1.0 if branches[j] == ph.CLOSED else -1.0) for j in range(n_valves)
+        ]
         seg = None
         for steps in (None,) + BRACKET_RETRY_STEPS:
             step = cap if steps is None else min(cap, (t_stop - t) / steps)
             try:
-                seg = _segment(rhs, jac, t, t_stop, y, settings, events, dense_output, step,
-                               settings.max_steps - len(ts) + 1, tick)
+                seg = _segment(
+                    rhs, jac, t, t_stop, y, settings, events, dense_output, step, settings.max_steps - len(ts) + 1, tick
+                )
                 break
             except ValueError as exc:  # the x_open event could not be bracketed
                 counts["bracket_retries"] += 1
                 last_error = exc
         if seg is None:
             status = FAILED
-            message = (f"solve_ivp ({settings.method}) could not locate an x_open crossing near "
-                       f"t = {t:.6g} s even with a capped step ({last_error}); tighten rtol or "
-                       "perturb the start off x_open")
+            message = (
+                f"solve_ivp ({settings.method}) could not locate an x_open crossing near "
+                f"t = {t:.6g} s even with a capped step ({last_error}); tighten rtol or "
+                "perturb the start off x_open"
+            )
             break
         counts["segments"] += 1
         counts["nfev"] += int(seg.nfev)
@@ -236,9 +268,11 @@ def integrate(ode: CircuitOde, duration_s: float, settings: ScipySettings = Scip
         t_start = t
         if seg.failed == TOO_MANY_STEPS:
             status = FAILED
-            message = (f"the scipy run took more than max_steps = {settings.max_steps} steps and stopped at "
-                       f"t = {ts[-1]:.6g} s of {duration_s:g} s; shorten the run, loosen rtol or raise "
-                       "max_steps (--max-steps, or max_steps in a scene's [solver.scipy])")
+            message = (
+                f"the scipy run took more than max_steps = {settings.max_steps} steps and stopped at "
+                f"t = {ts[-1]:.6g} s of {duration_s:g} s; shorten the run, loosen rtol or raise "
+                "max_steps (--max-steps, or max_steps in a scene's [solver.scipy])"
+            )
             break
         if seg.failed is not None:
             status = FAILED
@@ -258,11 +292,20 @@ def integrate(ode: CircuitOde, duration_s: float, settings: ScipySettings = Scip
             zeno = zeno + 1 if short else 0
             if zeno > MAX_ZENO:
                 status = FAILED
-                message = (f"the dome of {ode.valve_names[j]} chatters at x_open near t = {t:.6g} s "
-                           f"({MAX_ZENO} zero-length segments); perturb the start or change damping")
+                message = (
+                    f"the dome of {ode.valve_names[j]} chatters at x_open near t = {t:.6g} s "
+                    f"({MAX_ZENO} zero-length segments); perturb the start or change damping"
+                )
                 break
         if not np.all(np.isfinite(y)):
             status, message = FAILED, f"non-finite state in the scipy solution at t = {t:.6g} s"
             break
-    return Integration(np.array(ts, dtype=float), np.ascontiguousarray(np.array(ys, dtype=float).T),
-                       segments, np.array(bounds), counts, status, message)
+    return Integration(
+        np.array(ts, dtype=float),
+        np.ascontiguousarray(np.array(ys, dtype=float).T),
+        segments,
+        np.array(bounds),
+        counts,
+        status,
+        message,
+    )

@@ -56,7 +56,7 @@ def annotation_line(element) -> str | None:
     for f in element.FIELDS:
         value = getattr(element, f.name)
         if value is None:
-            continue   # the default, which the reader leaves to the kind
+            continue  # the default, which the reader leaves to the kind
         if f.role == "table" and isinstance(value, tuple):
             entries = [(k, _value_text("number", v)) for k, v in value]
             if any(t is None or not re.fullmatch(r"[a-z_][a-z0-9_]*", k, re.I) for k, t in entries):
@@ -95,7 +95,7 @@ def _value(role: str, text: str, where: str) -> object:
         if not (len(text) >= 2 and text[0] == text[-1] == '"'):
             raise ParameterError(f"{where}: expected text in double quotes, got {text}")
         return text[1:-1]
-    return text   # a choice: the kind checks it
+    return text  # a choice: the kind checks it
 
 
 def _float(text: str, where: str) -> float:
@@ -109,17 +109,19 @@ def read_annotation(line: str, where: str) -> tuple[str, str, dict]:
     """(kind, element name, field values) of a ``* analog element`` line, each value read by its
     field's role; ParameterError naming ``where`` for an unknown kind, field or a bad value. The
     kind validates the values when the element is made."""
-    words = line.strip()[len(MARK):].split(None, 2)
+    words = line.strip()[len(MARK) :].split(None, 2)
     if len(words) < 2 or words[0] not in KINDS:
-        raise ParameterError(f"{where}: expected '{MARK} <kind> <name> field=value ...' with a kind of "
-                             f"{', '.join(sorted(KINDS))}, got {' '.join(words)!r}")
+        raise ParameterError(
+            f"{where}: expected '{MARK} <kind> <name> field=value ...' with a kind of "
+            f"{', '.join(sorted(KINDS))}, got {' '.join(words)!r}"
+        )
     kind, name, rest = words[0], words[1], words[2] if len(words) > 2 else ""
     specs = {f.name: f for f in KINDS[kind].FIELDS}
     values: dict = {}
     pos = 0
     for m in _TOKEN.finditer(rest):
-        if rest[pos:m.start()].strip():
-            raise ParameterError(f"{where}: expected field=value, got {rest[pos:m.start()].strip()!r}")
+        if rest[pos : m.start()].strip():
+            raise ParameterError(f"{where}: expected field=value, got {rest[pos : m.start()].strip()!r}")
         pos = m.end()
         key, text = m.group(1), m.group(2)
         field_name, _, entry = key.partition(".")

@@ -12,9 +12,16 @@ from analog.backends.spice.runner import NgspiceSession, SpiceError
 from analog.circuit.circuit import Circuit
 
 
-def simulate_spice(circuit: Circuit, duration_s: float, settings: SpiceSettings = SpiceSettings(),
-                   saves: Sequence[str] | None = None, *, lean: bool = True, measures: Sequence[str] = (),
-                   progress=None) -> Run:
+def simulate_spice(
+    circuit: Circuit,
+    duration_s: float,
+    settings: SpiceSettings = SpiceSettings(),
+    saves: Sequence[str] | None = None,
+    *,
+    lean: bool = True,
+    measures: Sequence[str] = (),
+    progress=None,
+) -> Run:
     """Run the circuit's netlist in ngspice and return the requested traces (None: the
     circuit's default saves). An ngspice failure comes back as a ``failed`` Run whose message
     is ngspice's own. ``lean=False`` runs the "everything on" netlist (all vectors saved) and
@@ -35,8 +42,14 @@ def simulate_spice(circuit: Circuit, duration_s: float, settings: SpiceSettings 
         data, stats = NgspiceSession.get().run(with_measures(body), [vectors[s] for s in saves], progress)
     except SpiceError as exc:
         return failed("spice", str(exc), time.perf_counter() - t0, netlist, valves=valves)
-    info = {"steps": stats.accepted_steps, "rejected": stats.rejected_steps, "iterations": stats.iterations,
-            "analysis_s": stats.analysis_s, "load_s": stats.load_s, "run_s": stats.run_s,
-            "fetch_s": stats.fetch_s}
+    info = {
+        "steps": stats.accepted_steps,
+        "rejected": stats.rejected_steps,
+        "iterations": stats.iterations,
+        "analysis_s": stats.analysis_s,
+        "load_s": stats.load_s,
+        "run_s": stats.run_s,
+        "fetch_s": stats.fetch_s,
+    }
     traces = {s: data[vectors[s]] for s in saves}
     return Run("spice", data["time"], traces, time.perf_counter() - t0, stats=info, netlist=netlist, valves=valves)

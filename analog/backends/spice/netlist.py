@@ -102,7 +102,7 @@ def _pressure_source(e: PressureSource, ctx):
 
 def _chamber(e: Chamber, ctx):
     out = Written([_capacitor(e.name, e.node, e.c, ctx)])
-    if e.volume_ml is not None:   # a C line alone reads back as a chamber given by its c
+    if e.volume_ml is not None:  # a C line alone reads back as a chamber given by its c
         _annotate(e, out)
     return out
 
@@ -110,13 +110,15 @@ def _chamber(e: Chamber, ctx):
 def _bellows(e: Bellows, ctx):
     if e.c1 == 0.0 and (ctx.lean or e.node in ctx.folded):
         out = Written([_capacitor(e.name, e.node, e.c0, ctx)])
-        _annotate(e, out)   # a C line alone reads back as a chamber
+        _annotate(e, out)  # a C line alone reads back as a chamber
         return out
     c0 = e.c0
     if e.node in ctx.folded and ctx.folded[e.node][0] == e.name:
         c0 += ctx.folded[e.node][1]
-    return Written([f"X{e.name} {e.node} bellows c0={fmt(c0)} c1={fmt(e.c1)} p0={fmt(ctx.p0(e.node))}"],
-                   {"bellows": lib.bellows_subcircuit()})
+    return Written(
+        [f"X{e.name} {e.node} bellows c0={fmt(c0)} c1={fmt(e.c1)} p0={fmt(ctx.p0(e.node))}"],
+        {"bellows": lib.bellows_subcircuit()},
+    )
 
 
 def _actuator(e: Actuator, ctx):
@@ -132,29 +134,36 @@ def _actuator(e: Actuator, ctx):
     names[s.pressure(e.node)] = f"V({e.node})"
     ((_, cap),) = laws.capacitances
     copy, volume = f"{e.name}__p", f"{e.name}__v"
-    return Written([f"* {e.name}: actuator with a measured p-V curve ({len(e.curve)} points), C(p) = dn/dp of the "
-                    f"stored standard volume n [SLPM s]; {copy} = copy of the pressure on 1 F",
-                    f"E{e.name} {copy} 0 {e.node} 0 1",
-                    f"C{e.name} {copy} 0 1 ic={fmt(ctx.p0(e.node))}",
-                    f"B{e.name} 0 {e.node} I = i(E{e.name}) * {render_operand(cap, names)}",
-                    f"B{volume} {volume} 0 V = {render(laws.traces[f'v({e.name})'], names)}"],
-                   probes={f"v({e.name})": f"v({volume})"})
+    return Written(
+        [
+            f"* {e.name}: actuator with a measured p-V curve ({len(e.curve)} points), C(p) = dn/dp of the "
+            f"stored standard volume n [SLPM s]; {copy} = copy of the pressure on 1 F",
+            f"E{e.name} {copy} 0 {e.node} 0 1",
+            f"C{e.name} {copy} 0 1 ic={fmt(ctx.p0(e.node))}",
+            f"B{e.name} 0 {e.node} I = i(E{e.name}) * {render_operand(cap, names)}",
+            f"B{volume} {volume} 0 V = {render(laws.traces[f'v({e.name})'], names)}",
+        ],
+        probes={f"v({e.name})": f"v({volume})"},
+    )
 
 
 def _orifice(e: Orifice, ctx):
     # its gas law picks the subcircuit (library.gas_orifice_name); only the choked one has bcrit
     sub = lib.gas_orifice_name(e.gas)
     bcrit = f" bcrit={fmt(e.critical_ratio)}" if e.gas == "choked" else ""
-    return Written([f"X{e.name} {spice_node(e.a)} {spice_node(e.b)} {sub} r={fmt(e.r)} "
-                    f"sqeps={fmt(e.sqrt_eps_kpa)}{bcrit}"],
-                   {sub: lib.gas_orifice_subcircuit(e.gas)}, {f"q({e.name})": f"@b.x{e.name}.bq[i]"})
+    return Written(
+        [f"X{e.name} {spice_node(e.a)} {spice_node(e.b)} {sub} r={fmt(e.r)} sqeps={fmt(e.sqrt_eps_kpa)}{bcrit}"],
+        {sub: lib.gas_orifice_subcircuit(e.gas)},
+        {f"q({e.name})": f"@b.x{e.name}.bq[i]"},
+    )
 
 
 def _round_orifice(e: RoundOrifice, ctx):
     # the library's orifice with the r of its geometry, so the netlist reads back as an orifice
     out = _orifice(e, ctx)
-    out.lines.insert(0, f"* {e.name}: round orifice d={fmt(e.d_mm)} mm Cd={fmt(e.discharge_coefficient)} "
-                        f"at {fmt(e.temperature_c)} C")
+    out.lines.insert(
+        0, f"* {e.name}: round orifice d={fmt(e.d_mm)} mm Cd={fmt(e.discharge_coefficient)} at {fmt(e.temperature_c)} C"
+    )
     _annotate(e, out)
     return out
 
@@ -172,7 +181,7 @@ def _tube(e: Tube, ctx):
         if e.c > 0 and node != ATMOSPHERE:
             lines.append(_capacitor(f"{e.name}_{end}", node, e.c / 2, ctx))
     out = Written(lines, probes={f"q({e.name})": f"@r{e.name}[i]"})
-    if e.c > 0:   # an R and C lines alone read back as a tube and chambers
+    if e.c > 0:  # an R and C lines alone read back as a tube and chambers
         _annotate(e, out)
     return out
 
@@ -180,11 +189,15 @@ def _tube(e: Tube, ctx):
 def _pinch(e: Pinch, ctx):
     control = f"{e.name}__r"
     eps = f" sqeps={fmt(e.sqrt_eps_kpa)}" if e.law == "orifice" else ""
-    return Written([f"V{e.name}__r {control} 0 {source_value(e.r_schedule, lean=False)}",
-                    f"X{e.name} {spice_node(e.a)} {spice_node(e.b)} {control} pinch_{e.law}{eps}"],
-                   {f"pinch_{e.law}": lib.pinch_subcircuit(e.law)},
-                   {f"q({e.name})": f"@b.x{e.name}.bq[i]", f"r({e.name})": f"v({control})"},
-                   {control: e.r_schedule(0.0)})
+    return Written(
+        [
+            f"V{e.name}__r {control} 0 {source_value(e.r_schedule, lean=False)}",
+            f"X{e.name} {spice_node(e.a)} {spice_node(e.b)} {control} pinch_{e.law}{eps}",
+        ],
+        {f"pinch_{e.law}": lib.pinch_subcircuit(e.law)},
+        {f"q({e.name})": f"@b.x{e.name}.bq[i]", f"r({e.name})": f"v({control})"},
+        {control: e.r_schedule(0.0)},
+    )
 
 
 def _valve(e: Valve, ctx):
@@ -207,7 +220,7 @@ def _valve(e: Valve, ctx):
     # venting to the atmosphere: the _vent form, whose laws read V(inlet) and not V(inlet, 0)
     vented = ctx.lean and e.outlet == ATMOSPHERE
     outlet = "" if vented else f" {spice_node(e.outlet)}"
-    if not ctx.lean and e.outlet == ATMOSPHERE:   # everything on: a vented outlet node with a 0 V ammeter
+    if not ctx.lean and e.outlet == ATMOSPHERE:  # everything on: a vented outlet node with a 0 V ammeter
         outlet = f" {e.name}__out"
         out.lines.append(f"V{e.name}__out {e.name}__out 0 DC 0")
     subckt = lib.variant_name(e.valve, bport, pport, vented)
@@ -219,9 +232,18 @@ def _valve(e: Valve, ctx):
 
 
 #: The forms of the built-in kinds; any other kind is written by ``generic_lines``.
-FORMS = {FlowSource: _flow_source, PressureSource: _pressure_source, Chamber: _chamber, Bellows: _bellows,
-         Actuator: _actuator,
-         Orifice: _orifice, RoundOrifice: _round_orifice, Tube: _tube, Pinch: _pinch, Valve: _valve}
+FORMS = {
+    FlowSource: _flow_source,
+    PressureSource: _pressure_source,
+    Chamber: _chamber,
+    Bellows: _bellows,
+    Actuator: _actuator,
+    Orifice: _orifice,
+    RoundOrifice: _round_orifice,
+    Tube: _tube,
+    Pinch: _pinch,
+    Valve: _valve,
+}
 
 
 def generic_lines(element, ctx: Context) -> Written:
@@ -255,12 +277,16 @@ def generic_lines(element, ctx: Context) -> Written:
                 return f"(({cond}) ? {render(law.closed, names)} : {render(law.opened, names)})"
             return render(law, names)
         except UnsupportedExpression as exc:
-            raise ParameterError(f"{element.name} ({element.KIND}): its {where} cannot be written for ngspice: "
-                                 f"{exc}") from None
+            raise ParameterError(
+                f"{element.name} ({element.KIND}): its {where} cannot be written for ngspice: {exc}"
+            ) from None
 
-    used = {sym for law in [f.rate for f in laws.flows] + [st.rate for st in laws.states]
-            for part in ((law.closed, law.opened) if isinstance(law, Branched) else (law,))
-            for sym in part.free_symbols}
+    used = {
+        sym
+        for law in [f.rate for f in laws.flows] + [st.rate for st in laws.states]
+        for part in ((law.closed, law.opened) if isinstance(law, Branched) else (law,))
+        for sym in part.free_symbols
+    }
     for i, (sym, prof) in enumerate(zip(s.input_symbols, s.inputs)):
         if sym in used:
             out.lines.append(f"V{element.name}__u{i} {element.name}__u{i} 0 {source_value(prof, lean=False)}")
@@ -269,8 +295,9 @@ def generic_lines(element, ctx: Context) -> Written:
         out.lines.append(f"B{element.name}_{k} {spice_node(fl.a)} {spice_node(fl.b)} I = {text(fl.rate, 'flow')}")
     for k, (node, cap) in enumerate(laws.capacitances):
         if cap.free_symbols - set(s.constant_symbols):
-            raise ParameterError(f"{element.name} ({element.KIND}): a pressure-dependent capacitance needs a "
-                                 "netlist form of its own")
+            raise ParameterError(
+                f"{element.name} ({element.KIND}): a pressure-dependent capacitance needs a netlist form of its own"
+            )
         # one C line per node, each with a name of its own (a tube's volume sits at both ends)
         cname = element.name if len(laws.capacitances) == 1 else f"{element.name}_{k}"
         out.lines.append(_capacitor(cname, node, float(cap.xreplace(dict(zip(s.constant_symbols, s.constants)))), ctx))
@@ -298,8 +325,9 @@ def context(circuit: Circuit, lean: bool = True) -> Context:
     folded = {}
     for e in circuit.elements:
         if isinstance(e, Bellows) and (e.c1 > 0 or not lean):
-            others = [(o, c) for o in circuit.elements if o is not e for n, c in _linear_caps(o,
-                                                                                              circuit) if n == e.node]
+            others = [
+                (o, c) for o in circuit.elements if o is not e for n, c in _linear_caps(o, circuit) if n == e.node
+            ]
             if not others:
                 continue
             if any(c is None or (isinstance(o, Bellows) and not lean) for o, c in others):
@@ -321,8 +349,10 @@ def _linear_caps(e, circuit: Circuit) -> list[tuple[str, float | None]]:
         return []
     s, all_laws = circuit.symbols_and_laws
     values = dict(zip(s.constant_symbols, s.constants))
-    return [(n, float(cap.xreplace(values)) if cap.free_symbols <= set(values) else None)
-            for n, cap in all_laws[e.name].capacitances]
+    return [
+        (n, float(cap.xreplace(values)) if cap.free_symbols <= set(values) else None)
+        for n, cap in all_laws[e.name].capacitances
+    ]
 
 
 def probes(circuit: Circuit, lean: bool = True) -> dict[str, str]:
@@ -354,16 +384,29 @@ def options_lines(settings: SpiceSettings, duration_s: float) -> list[str]:
     ]
 
 
-def circuit_netlist(circuit: Circuit, duration_s: float, settings: SpiceSettings = SpiceSettings(),
-                    saves: Sequence[str] | None = None, *, lean: bool = True,
-                    include: Sequence[str] | None = None, measures: Sequence[str] = ()) -> str:
+def circuit_netlist(
+    circuit: Circuit,
+    duration_s: float,
+    settings: SpiceSettings = SpiceSettings(),
+    saves: Sequence[str] | None = None,
+    *,
+    lean: bool = True,
+    include: Sequence[str] | None = None,
+    measures: Sequence[str] = (),
+) -> str:
     """A netlist that ngspice runs as it is: ``with_measures`` of ``netlist_body``."""
     return with_measures(netlist_body(circuit, duration_s, settings, saves, lean=lean, include=include), measures)
 
 
-def netlist_body(circuit: Circuit, duration_s: float, settings: SpiceSettings = SpiceSettings(),
-                 saves: Sequence[str] | None = None, *, lean: bool = True,
-                 include: Sequence[str] | None = None) -> list[str]:
+def netlist_body(
+    circuit: Circuit,
+    duration_s: float,
+    settings: SpiceSettings = SpiceSettings(),
+    saves: Sequence[str] | None = None,
+    *,
+    lean: bool = True,
+    include: Sequence[str] | None = None,
+) -> list[str]:
     """The lines of the circuit's netlist up to its ``.end``.
 
     ``saves``: traces to ``.save`` (default ``circuit.default_saves()``); ``lean=False``
@@ -411,16 +454,30 @@ def valve_measures(circuit: Circuit, duration_s: float) -> list[str]:
     if valve.outlet != ATMOSPHERE:
         raise ParameterError(f"{valve.name}: these measures are for a valve venting to atm")
     half, end = fmt(duration_s / 2), fmt(duration_s)
-    return [f".meas tran dp_max_kpa MAX v({valve.inlet}) from={half} to={end}",
-            f".meas tran dp_min_kpa MIN v({valve.inlet}) from={half} to={end}",
-            f".meas tran x_final_mm FIND v(x{valve.name}.dome) AT={end}"]
+    return [
+        f".meas tran dp_max_kpa MAX v({valve.inlet}) from={half} to={end}",
+        f".meas tran dp_min_kpa MIN v({valve.inlet}) from={half} to={end}",
+        f".meas tran x_final_mm FIND v(x{valve.name}.dome) AT={end}",
+    ]
 
 
-def system_netlist(system: ValveSystem, start: InitialState, duration_s: float, settings: SpiceSettings,
-                   *, include: str | None = None, measures: bool = False) -> str:
+def system_netlist(
+    system: ValveSystem,
+    start: InitialState,
+    duration_s: float,
+    settings: SpiceSettings,
+    *,
+    include: str | None = None,
+    measures: bool = False,
+) -> str:
     """The paper's single valve (Eqs. 14-15) as a netlist: ``circuit_netlist`` of
     ``single_valve_circuit``. ``include``: a library file to ``.include`` instead of the inlined
     subcircuit; ``measures``: add ``valve_measures``."""
     circuit = single_valve_circuit(system, start)
-    return circuit_netlist(circuit, duration_s, settings, include=[include] if include else None,
-                           measures=valve_measures(circuit, duration_s) if measures else ())
+    return circuit_netlist(
+        circuit,
+        duration_s,
+        settings,
+        include=[include] if include else None,
+        measures=valve_measures(circuit, duration_s) if measures else (),
+    )

@@ -48,9 +48,11 @@ LIBRARY_FILES = ("valve.lib", "elements.lib")
 def library_text() -> str:
     """Every subcircuit of the library (``library.library_subcircuits``), with a header that says
     what the analogue's units are."""
-    head = [f"* softvalve-analog {__version__} subcircuit library (valve.lib and elements.lib):",
-            "* node voltage = gauge pressure [kPa], current = flow [SLPM], 1 F = 1 SLPM*s/kPa,",
-            "* dome position x [mm] = voltage of the valve's internal node dome."]
+    head = [
+        f"* softvalve-analog {__version__} subcircuit library (valve.lib and elements.lib):",
+        "* node voltage = gauge pressure [kPa], current = flow [SLPM], 1 F = 1 SLPM*s/kPa,",
+        "* dome position x [mm] = voltage of the valve's internal node dome.",
+    ]
     return "\n".join(head + [""] + ["\n".join([t, ""]) for t in lib.library_subcircuits().values()])
 
 
@@ -80,12 +82,13 @@ def circuit_lines(circuit: Circuit, settings: SpiceSettings = SpiceSettings()) -
         ics.update(w.ics)
     if ics:
         lines.append(".ic " + " ".join(f"v({node})={fmt(v)}" for node, v in ics.items()))
-    lines.append(options_lines(settings, 1.0)[0])   # the .options line; PySpice writes the .tran
+    lines.append(options_lines(settings, 1.0)[0])  # the .options line; PySpice writes the .tran
     return lines
 
 
-def to_pyspice(circuit: Circuit, settings: SpiceSettings = SpiceSettings(), *,
-               library_folder: str | Path | None = None):
+def to_pyspice(
+    circuit: Circuit, settings: SpiceSettings = SpiceSettings(), *, library_folder: str | Path | None = None
+):
     """A PySpice ``Circuit`` (``PySpice.Spice.Netlist.Circuit``) of ``circuit``, titled as it.
 
     It holds the library's subcircuits (every valve form, orifice, pinches, bellows), so PySpice
@@ -114,8 +117,12 @@ def transient_args(duration_s: float, settings: SpiceSettings = SpiceSettings())
     """Keyword arguments of PySpice's ``simulator.transient`` for a run of ``duration_s`` (s):
     the settings' TSTEP and TMAX (s), and ``use_initial_condition`` (``uic``, always)."""
     duration_s = check_number("duration_s", duration_s, positive=True)
-    return {"step_time": settings.tstep_s, "end_time": duration_s, "max_time": settings.tmax_s,
-            "use_initial_condition": True}
+    return {
+        "step_time": settings.tstep_s,
+        "end_time": duration_s,
+        "max_time": settings.tmax_s,
+        "use_initial_condition": True,
+    }
 
 
 def save_vectors(circuit: Circuit, saves: Sequence[str] | None = None) -> list[str]:
@@ -131,6 +138,7 @@ def ngspice_shared():
     ``runner.error_lines`` (so ngspice 42+ runs), finds Debian's ``libngspice.so.0``, and is the
     process's only instance, so PySpice runs and analog's spice back end can alternate."""
     from analog.backends.spice.runner import NgspiceSession
+
     return NgspiceSession.get().shared
 
 
@@ -154,17 +162,26 @@ def _vector(analysis, spice_name: str) -> np.ndarray:
     else:
         table, key = analysis.internal_parameters, name
     if key not in table:
-        raise ParameterError(f"the PySpice analysis has no vector {spice_name!r}: save it with "
-                             "simulator.save(save_vectors(circuit)) before the run")
+        raise ParameterError(
+            f"the PySpice analysis has no vector {spice_name!r}: save it with "
+            "simulator.save(save_vectors(circuit)) before the run"
+        )
     return np.asarray(table[key], dtype=float)
 
 
-def run_from_analysis(analysis, circuit: Circuit, saves: Sequence[str] | None = None,
-                      wall_s: float = float("nan")) -> Run:
+def run_from_analysis(
+    analysis, circuit: Circuit, saves: Sequence[str] | None = None, wall_s: float = float("nan")
+) -> Run:
     """A ``Run`` (backend ``pyspice``) of the traces ``saves`` (None: the default saves) from a
     PySpice transient analysis of ``to_pyspice(circuit)``; ``wall_s``: the run's wall time (s)."""
     saves = circuit.check_saves(saves)
     vectors = probes(circuit)
     traces = {s: _vector(analysis, vectors[s]) for s in saves}
-    return Run("pyspice", np.asarray(analysis.time, dtype=float), traces, wall_s,
-               valves={v.name: (v.inlet, v.outlet) for v in circuit.valves}, circuit=circuit)
+    return Run(
+        "pyspice",
+        np.asarray(analysis.time, dtype=float),
+        traces,
+        wall_s,
+        valves={v.name: (v.inlet, v.outlet) for v in circuit.valves},
+        circuit=circuit,
+    )

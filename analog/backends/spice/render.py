@@ -128,12 +128,14 @@ def _constant(e: sp.Expr, states: Mapping[sp.Symbol, str]) -> bool:
 def _fixed(e: sp.Expr, states: Mapping[sp.Symbol, str]) -> bool:
     """True when ``e`` holds no probe: only parameters and symbols that ``states`` writes as
     numbers (the netlist writer's generic form writes a circuit's constants so)."""
+
     def number(text: str) -> bool:
         try:
             float(text)
         except ValueError:
             return False
         return True
+
     return all(s not in states or number(states[s]) for s in e.free_symbols)
 
 
@@ -241,14 +243,14 @@ def _print_sum(e: sp.Add, states: Mapping[sp.Symbol, str], consts: Constants | N
     added, subtracted = [], []
     for term in lead + terms:
         negative, t = _signed(term, states, consts)
-        if _value(t) != 0.0:   # a constant that ``states`` writes as 0 adds nothing
+        if _value(t) != 0.0:  # a constant that ``states`` writes as 0 adds nothing
             (subtracted if negative else added).append(t)
     if not added and not subtracted:
         return _Text("0", _ATOM)
     if len(added) == 1 and not subtracted:
         return added[0]
     if lead and subtracted and _sign(lead[0])[0]:
-        subtracted.append(subtracted.pop(0))   # a subtracted constant last: x - xopen
+        subtracted.append(subtracted.pop(0))  # a subtracted constant last: x - xopen
     text = " + ".join(_paren(t, _SUM) for t in added) if added else _negated(subtracted.pop(0)).text
     for t in subtracted:
         text += " - " + _paren(t, _PRODUCT)
@@ -298,7 +300,7 @@ def _monic_divisors(factors: list[sp.Expr], states: Mapping[sp.Symbol, str]) -> 
             scales = {a.as_independent(*states, as_Add=False)[0] for a in varying}
             # a negative c would only move a sign: no operation saved
             if len(scales) == 1 and (c := scales.pop()) != 1 and not c.could_extract_minus_sign():
-                out += [sp.Pow(sp.Add(*[a / c for a in f.base.args]), f.exp), c ** f.exp]
+                out += [sp.Pow(sp.Add(*[a / c for a in f.base.args]), f.exp), c**f.exp]
                 continue
         out.append(f)
     return out
@@ -331,7 +333,7 @@ def _print_product(e: sp.Mul, states: Mapping[sp.Symbol, str], consts: Constants
         below = factor.is_Pow and factor.exp.is_Number and factor.exp < 0 and factor not in lead
         flipped, t = _unsigned(_print(sp.Pow(factor.base, -factor.exp) if below else factor, states, consts))
         negative = negative != flipped
-        if _value(t) != 1.0:   # a constant that ``states`` writes as 1 multiplies by nothing
+        if _value(t) != 1.0:  # a constant that ``states`` writes as 1 multiplies by nothing
             (den if below else num).append(t)
     if not num and not den:
         return negative, _Text("1", _ATOM)
@@ -356,7 +358,7 @@ def _print_piecewise(e: sp.Piecewise, states: Mapping[sp.Symbol, str], consts: C
     *pairs, (last, otherwise) = e.args
     if otherwise is not sp.true:
         raise UnsupportedExpression(f"cannot render a Piecewise without an otherwise-branch: {e}")
-    parts = []   # in reading order, so that the constants are named in that order too
+    parts = []  # in reading order, so that the constants are named in that order too
     for expr, cond in pairs:
         if type(cond) not in _RELATIONS:
             raise UnsupportedExpression(f"cannot render the condition {cond} of a Piecewise")
@@ -370,10 +372,11 @@ def _print_piecewise(e: sp.Piecewise, states: Mapping[sp.Symbol, str], consts: C
 _FUNCTIONS = {sp.Abs: "abs", sp.sign: "sgn", sp.tanh: "tanh", sp.log: "ln"}
 
 
-def _print_pow(base: sp.Expr, exponent: sp.Expr, states: Mapping[sp.Symbol, str],
-               consts: Constants | None = None) -> _Text:
+def _print_pow(
+    base: sp.Expr, exponent: sp.Expr, states: Mapping[sp.Symbol, str], consts: Constants | None = None
+) -> _Text:
     printed = _print(base, states, consts)
-    arg, b = printed.text, _paren(printed, _ATOM)   # as a function's argument, as a factor
+    arg, b = printed.text, _paren(printed, _ATOM)  # as a function's argument, as a factor
     if exponent.is_Integer:
         n = int(exponent)
         if n == 0:
@@ -382,9 +385,11 @@ def _print_pow(base: sp.Expr, exponent: sp.Expr, states: Mapping[sp.Symbol, str]
         return product if n > 0 else _Text(f"1/{_paren(product, _ATOM)}", _PRODUCT)
     if exponent.is_Rational:
         # Only roots of a positive base appear in the physics; keep them as sqrt chains.
-        roots = {sp.Rational(1, 2): _Text(f"sqrt({arg})", _ATOM),
-                 sp.Rational(3, 2): _Text(f"{b}*sqrt({arg})", _FACTORS),
-                 sp.Rational(1, 4): _Text(QUARTER_ROOT.format(arg), _ATOM)}
+        roots = {
+            sp.Rational(1, 2): _Text(f"sqrt({arg})", _ATOM),
+            sp.Rational(3, 2): _Text(f"{b}*sqrt({arg})", _FACTORS),
+            sp.Rational(1, 4): _Text(QUARTER_ROOT.format(arg), _ATOM),
+        }
         if abs(exponent) in roots:
             root = roots[abs(exponent)]
             return root if exponent > 0 else _Text(f"1/{_paren(root, _ATOM)}", _PRODUCT)
@@ -423,8 +428,9 @@ class ValveSources(NamedTuple):
     constants: tuple[str, ...]
 
 
-def valve_sources(piecewise: bool, dome: str = "V(dome)", dp: str = "V(inlet,outlet)",
-                  damping: str | None = None) -> ValveSources:
+def valve_sources(
+    piecewise: bool, dome: str = "V(dome)", dp: str = "V(inlet,outlet)", damping: str | None = None
+) -> ValveSources:
     """ngspice expressions of the valve's two behavioural currents, their constant
     subexpressions named (``Constants``).
 

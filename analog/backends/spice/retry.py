@@ -47,9 +47,12 @@ def retry_ladder(settings: SpiceSettings) -> list[tuple[str, SpiceSettings]]:
     tmax = (settings.tmax_s if settings.tmax_s is not None else settings.tstep_s) / TMAX_FACTOR
     small = replace(gear, tmax_s=tmax, tstep_s=min(settings.tstep_s, tmax))
     loose = replace(small, reltol=min(RELTOL_CEILING, max(settings.reltol, settings.reltol * RELTOL_FACTOR)))
-    rungs = [("requested settings", settings), ("method=gear", gear),
-             (f"method=gear, tmax={tmax:g} s", small),
-             (f"method=gear, tmax={tmax:g} s, reltol={loose.reltol:g}", loose)]
+    rungs = [
+        ("requested settings", settings),
+        ("method=gear", gear),
+        (f"method=gear, tmax={tmax:g} s", small),
+        (f"method=gear, tmax={tmax:g} s, reltol={loose.reltol:g}", loose),
+    ]
     out, seen = [], set()
     for label, s in rungs:
         if s not in seen:
@@ -78,22 +81,35 @@ def run_with_retry(run: Callable[[SpiceSettings], Run], settings: SpiceSettings)
         first_line = (result.message or "").strip().splitlines()[0] if result.message else "no message"
         attempts.append(f"{label}: {first_line}")
         if not is_timestep_too_small(result):
-            break   # not a step-control failure: retrying other settings would hide the real error
+            break  # not a step-control failure: retrying other settings would hide the real error
     assert last is not None
     if is_timestep_too_small(last):
-        advice = ("ngspice could not step past a sharp event even with gear and a smaller TMAX; "
-                  "try the scipy back end (it locates x_open exactly), a smaller --tmax, "
-                  "or a larger sqrt_eps_kpa / damping")
+        advice = (
+            "ngspice could not step past a sharp event even with gear and a smaller TMAX; "
+            "try the scipy back end (it locates x_open exactly), a smaller --tmax, "
+            "or a larger sqrt_eps_kpa / damping"
+        )
     else:
         advice = "this is not a step-size failure; check the netlist and parameters"
     message = f"{advice}. Attempts: " + " | ".join(attempts)
     return failed(last.backend, message, wall, last.netlist, valves=last.valves, retries=attempts)
 
 
-def run_spice(circuit, duration_s: float, settings: SpiceSettings, saves: Sequence[str] | None, *,
-              lean: bool = True, measures: Sequence[str] = (), progress=None) -> Run:
+def run_spice(
+    circuit,
+    duration_s: float,
+    settings: SpiceSettings,
+    saves: Sequence[str] | None,
+    *,
+    lean: bool = True,
+    measures: Sequence[str] = (),
+    progress=None,
+) -> Run:
     """The spice back end's run (the registry's entry): ``backend.simulate_spice`` of the circuit
     for ``duration_s`` seconds along the retry ladder (``run_with_retry``)."""
-    from analog.backends.spice.backend import simulate_spice   # loads the netlist writer and ngspice
-    return run_with_retry(lambda s: simulate_spice(circuit, duration_s, s, saves, lean=lean, measures=measures,
-                                                   progress=progress), settings)
+    from analog.backends.spice.backend import simulate_spice  # loads the netlist writer and ngspice
+
+    return run_with_retry(
+        lambda s: simulate_spice(circuit, duration_s, s, saves, lean=lean, measures=measures, progress=progress),
+        settings,
+    )

@@ -79,7 +79,7 @@ class RunStats:
     load_s: float = 0.0
     run_s: float = 0.0
     fetch_s: float = 0.0
-    analysis_s: float = float("nan")   # ngspice's "Total analysis time"
+    analysis_s: float = float("nan")  # ngspice's "Total analysis time"
     accepted_steps: int = -1
     rejected_steps: int = -1
     iterations: int = -1
@@ -121,7 +121,7 @@ class NgspiceSession:
                 return 0
 
             def send_stat(inner, message, ngspice_id):  # noqa: N805
-                inner._last_stat = message   # "tran: 45.2%": read by the waiting run's progress
+                inner._last_stat = message  # "tran: 45.2%": read by the waiting run's progress
                 return 0
 
         _Shared._finished = threading.Event()
@@ -176,7 +176,7 @@ class NgspiceSession:
         sh._finished.clear()
         sh._last_stat = ""
         rc = lib.ngSpice_Command(b"bg_run")
-        if rc:   # the thread never started: nothing will ever say it ended
+        if rc:  # the thread never started: nothing will ever say it ended
             raise SpiceError(f"ngspice command 'bg_run' failed (rc={rc})", error_lines(sh._stderr, sh._stdout))
         try:
             # the callback's event, and ngspice's own flag, so that a late "ended" of an
@@ -189,7 +189,7 @@ class NgspiceSession:
         except KeyboardInterrupt:
             lib.ngSpice_Command(b"bg_halt")
             deadline = time.monotonic() + 10.0
-            while lib.ngSpice_running() and time.monotonic() < deadline:   # before the circuit is freed
+            while lib.ngSpice_running() and time.monotonic() < deadline:  # before the circuit is freed
                 time.sleep(0.01)
             raise
         bad = error_lines(sh._stderr, sh._stdout)
@@ -221,8 +221,12 @@ class NgspiceSession:
             out[name] = np.frombuffer(ffi.buffer(info.v_realdata, n * 8), dtype=np.float64).copy()
         return out
 
-    _RUSAGE = {"Total analysis time": ("analysis_s", float), "Accepted timepoints": ("accepted_steps", int),
-               "Rejected timepoints": ("rejected_steps", int), "Transient iterations": ("iterations", int)}
+    _RUSAGE = {
+        "Total analysis time": ("analysis_s", float),
+        "Accepted timepoints": ("accepted_steps", int),
+        "Rejected timepoints": ("rejected_steps", int),
+        "Transient iterations": ("iterations", int),
+    }
 
     def _read_rusage(self, stats: RunStats) -> None:
         for line in self._shared.exec_command("rusage all", join_lines=False):

@@ -20,7 +20,9 @@ def check_spice_size(circuit, duration_s: float, spice: SpiceSettings, saves: Se
     points = duration_s / step
     size = points * (len(saves) + 1) * 8
     if size > MAX_SPICE_BYTES:
-        raise ParameterError(f"duration: {duration_s:g} s at a largest step of {step:g} s is at least {points:.3g} "
-                             f"time points, about {size / 1e9:.3g} GB of saved vectors in ngspice (limit "
-                             f"{MAX_SPICE_BYTES / 1e9:g} GB); shorten the run or raise TMAX (--tmax, or tmax_s in a "
-                             "scene's [solver.spice])")
+        raise ParameterError(
+            f"duration: {duration_s:g} s at a largest step of {step:g} s is at least {points:.3g} "
+            f"time points, about {size / 1e9:.3g} GB of saved vectors in ngspice (limit "
+            f"{MAX_SPICE_BYTES / 1e9:g} GB); shorten the run or raise TMAX (--tmax, or tmax_s in a "
+            "scene's [solver.spice])"
+        )

@@ -42,5 +42,22 @@ def _discover() -> dict[str, type]:
 #: kind -> element class, for every kind module in this package
 KINDS: dict[str, type] = _discover()
 
-__all__ = ["Element", "FieldSpec", "KINDS", "Actuator", "Bellows", "Chamber", "CheckValve", "Custom", "FlowSource",
-           "Leak", "Orifice", "Pinch", "PressureSource", "RoundOrifice", "RoundTube", "Tube", "Valve"]
+__all__ = [
+    "Element",
+    "FieldSpec",
+    "KINDS",
+    "Actuator",
+    "Bellows",
+    "Chamber",
+    "CheckValve",
+    "Custom",
+    "FlowSource",
+    "Leak",
+    "Orifice",
+    "Pinch",
+    "PressureSource",
+    "RoundOrifice",
+    "RoundTube",
+    "Tube",
+    "Valve",
+]

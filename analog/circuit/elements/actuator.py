@@ -18,7 +18,7 @@ from typing import TYPE_CHECKING
 from analog.circuit.elements.base import FILE_OR_TABLE, Element, Laws, node_field, one_node, param
 from analog.model import air, pchip, pv_curve
 
-if TYPE_CHECKING:   # sympy is imported where the laws are built
+if TYPE_CHECKING:  # sympy is imported where the laws are built
     import sympy as sp
 
 
@@ -39,8 +39,10 @@ class Actuator(Element):
     name: str
     node: str = node_field(help="node of the actuator")
     curve: tuple[tuple[float, float], ...] | str | Path = param(
-        unit=FILE_OR_TABLE, help="CSV file with header pressure_kpa,volume_ml (relative to the scene file), or "
-        "a table [[p_kpa, v_ml], ...]; pressures increasing, volumes > 0 not decreasing")
+        unit=FILE_OR_TABLE,
+        help="CSV file with header pressure_kpa,volume_ml (relative to the scene file), or "
+        "a table [[p_kpa, v_ml], ...]; pressures increasing, volumes > 0 not decreasing",
+    )
 
     def __post_init__(self) -> None:
         one_node(self, "an actuator must sit on a node other than atm")
@@ -51,14 +53,14 @@ class Actuator(Element):
             points = pv_curve.check_points(self.curve, where)
         object.__setattr__(self, "curve", points)
         low, k = self.pieces.min_slope()
-        if not low > 0:   # guaranteed by the slopes (model/pchip); checked, as it is cheap
+        if not low > 0:  # guaranteed by the slopes (model/pchip); checked, as it is cheap
             raise ValueError(f"{self.name}: the interpolated capacitance is {low} on interval {k + 1}")
 
     @cached_property
     def pieces(self) -> pchip.Pieces:
         """The monotone cubic of the stored standard volume n (SLPM s) over p (kPa)."""
         points = self.curve
-        assert not isinstance(points, (str, Path))   # kept as the checked points since __post_init__
+        assert not isinstance(points, (str, Path))  # kept as the checked points since __post_init__
         return pv_curve.stored_pieces(points)
 
     def capacitance(self, p_kpa):
@@ -88,6 +90,7 @@ class Actuator(Element):
             below, above = y[0] + d[0] * (p - x[0]), y[-1] + d[-1] * (p - x[-1])
         pairs = [(below, p < x[0])] + [(e, p < x[k + 1]) for k, e in enumerate(inner)] + [(above, True)]
         import sympy as sp
+
         return sp.Piecewise(*pairs)
 
     def capacitance_nodes(self):
@@ -97,8 +100,7 @@ class Actuator(Element):
         p = s.pressure(self.node)
         stored = self._cubic(s, p, slope=False)
         volume = stored * air.P_ATM_KPA / ((air.P_ATM_KPA + p) * pv_curve.SLPM_S_PER_ML)
-        return Laws(capacitances=((self.node, self._cubic(s, p, slope=True)),),
-                    traces={f"v({self.name})": volume})
+        return Laws(capacitances=((self.node, self._cubic(s, p, slope=True)),), traces={f"v({self.name})": volume})
 
     def trace_names(self):
         return (f"v({self.name})",)

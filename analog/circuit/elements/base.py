@@ -31,8 +31,8 @@ from analog.circuit.profiles import Profile
 from analog.model.checks import ATMOSPHERE, check_name, check_node, check_number
 from analog.model.params import ParameterError
 
-if TYPE_CHECKING:   # the laws are sympy expressions, built only when asked for (``laws``): a kind's
-    import sympy as sp   # declarations, and a circuit made of them, load no symbolic algebra
+if TYPE_CHECKING:  # the laws are sympy expressions, built only when asked for (``laws``): a kind's
+    import sympy as sp  # declarations, and a circuit made of them, load no symbolic algebra
 
 #: Marks a field without a default.
 REQUIRED = object()
@@ -126,7 +126,7 @@ class _Derived:
         self.slot = f"_derived_{name}"
 
     def __get__(self, obj: object, owner: type) -> Any:
-        if self.slot not in owner.__dict__:   # each kind its own, not a base class's
+        if self.slot not in owner.__dict__:  # each kind its own, not a base class's
             setattr(owner, self.slot, self.compute(owner) if dataclasses.is_dataclass(owner) else ())
         return owner.__dict__[self.slot]
 
@@ -209,7 +209,8 @@ class Element:
     FIELDS: ClassVar[tuple[FieldSpec, ...]] = _Derived(field_specs)  # type: ignore[assignment]
     #: the fields that name its nodes, in their order
     NODE_ROLES: ClassVar[tuple[str, ...]] = _Derived(  # type: ignore[assignment]
-        lambda cls: tuple(f.name for f in field_specs(cls) if f.role == "node"))
+        lambda cls: tuple(f.name for f in field_specs(cls) if f.role == "node")
+    )
 
     name: str
 
@@ -219,8 +220,7 @@ class Element:
 
     def profiles(self) -> dict[str, Profile]:
         """Its fields that vary in time (field -> profile); None fields left out."""
-        return {f.name: getattr(self, f.name) for f in self.FIELDS
-                if isinstance(getattr(self, f.name, None), Profile)}
+        return {f.name: getattr(self, f.name) for f in self.FIELDS if isinstance(getattr(self, f.name, None), Profile)}
 
     def breakpoints(self) -> tuple[float, ...]:
         """Times where its inputs have corners, s."""

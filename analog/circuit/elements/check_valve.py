@@ -41,8 +41,11 @@ class CheckValve(Element):
     name: str
     a: str = node_field(help="inlet: flow goes from a to b")
     b: str = node_field(help="outlet")
-    cracking_kpa: float = param(unit="kPa", help="pressure difference a - b at which flow starts (1 % open; half "
-                                "open 2.30 x width_kpa above, fully open 12.3 x above)")
+    cracking_kpa: float = param(
+        unit="kPa",
+        help="pressure difference a - b at which flow starts (1 % open; half "
+        "open 2.30 x width_kpa above, fully open 12.3 x above)",
+    )
     g: float = param(unit="SLPM/kPa or SLPM/kPa^0.5", help="conductance when open (linear or orifice law)")
     width_kpa: float = param(DEFAULT_WIDTH_KPA, unit="kPa", help="width of the opening step")
     law: str = param("linear", role="choice", help=f"flow law when open, one of {CHECK_VALVE_LAWS}")
@@ -56,19 +59,25 @@ class CheckValve(Element):
         if self.cracking_kpa < CRACK_WIDTHS * self.width_kpa:
             # the smooth step must be shut at dp <= 0: 0.70 widths below the cracking pressure it
             # is 0.25 % open, so the backflow stays below 0.25 % of g |dp|
-            raise ParameterError(f"{self.name}.cracking_kpa: must be at least {CRACK_WIDTHS:.2f} x width_kpa "
-                                 f"({CRACK_WIDTHS * self.width_kpa:.3g} kPa) so that the valve is shut against "
-                                 f"backflow, got {self.cracking_kpa:g}; lower width_kpa for a smaller cracking "
-                                 "pressure")
+            raise ParameterError(
+                f"{self.name}.cracking_kpa: must be at least {CRACK_WIDTHS:.2f} x width_kpa "
+                f"({CRACK_WIDTHS * self.width_kpa:.3g} kPa) so that the valve is shut against "
+                f"backflow, got {self.cracking_kpa:g}; lower width_kpa for a smaller cracking "
+                "pressure"
+            )
         if self.law not in CHECK_VALVE_LAWS:
             raise ParameterError(f"{self.name}.law: expected one of {CHECK_VALVE_LAWS}, got {self.law!r}")
         set_number(self, "sqrt_eps_kpa", positive=True)
 
     def laws(self, s):
         from analog.model import laws as lw
-        subs = {lw.dp: s.pressure(self.a) - s.pressure(self.b), lw.g: s.constant(self.g, f"{self.name}.g"),
-                lw.p_crack: s.constant(self.cracking_kpa, f"{self.name}.cracking_kpa"),
-                lw.width: s.constant(self.width_kpa, f"{self.name}.width_kpa")}
+
+        subs = {
+            lw.dp: s.pressure(self.a) - s.pressure(self.b),
+            lw.g: s.constant(self.g, f"{self.name}.g"),
+            lw.p_crack: s.constant(self.cracking_kpa, f"{self.name}.cracking_kpa"),
+            lw.width: s.constant(self.width_kpa, f"{self.name}.width_kpa"),
+        }
         if self.law == "orifice":
             subs[lw.sqeps] = s.constant(self.sqrt_eps_kpa, f"{self.name}.sqrt_eps_kpa")
         q = lw.check_valve_flow(self.law == "orifice").xreplace(subs)

@@ -29,6 +29,7 @@ VARIABLE_NAMES = ("dp", "pa", "pb")
 def variables() -> dict:
     """The law's variables as sympy symbols, by name (sympy is loaded for a custom element only)."""
     import sympy as sp
+
     return {name: sp.Symbol(name, real=True) for name in VARIABLE_NAMES}
 
 
@@ -49,10 +50,12 @@ class Custom(Element):
     name: str
     a: str = node_field(help="upstream node: dp = p(a) - p(b)")
     b: str = node_field(help="downstream node (atm for a flow to the atmosphere)")
-    flow: str | sp.Expr = param(unit="SLPM", role="text",
-                                help="the law: flow from a to b in dp, pa, pb (kPa) and the params")
-    params: Mapping[str, float] | tuple = param({}, unit="table", role="table",
-                                                help="parameters of the law, name = number")
+    flow: str | sp.Expr = param(
+        unit="SLPM", role="text", help="the law: flow from a to b in dp, pa, pb (kPa) and the params"
+    )
+    params: Mapping[str, float] | tuple = param(
+        {}, unit="table", role="table", help="parameters of the law, name = number"
+    )
 
     def __post_init__(self) -> None:
         two_nodes(self, "custom element")
@@ -60,15 +63,17 @@ class Custom(Element):
         if isinstance(raw, Mapping):
             raw = tuple(raw.items())
         if not isinstance(raw, tuple) or not all(isinstance(p, tuple) and len(p) == 2 for p in raw):
-            raise ParameterError(f"{self.name}.params: expected a table of name = number, "
-                                 f"got {type(self.params).__name__}")
+            raise ParameterError(
+                f"{self.name}.params: expected a table of name = number, got {type(self.params).__name__}"
+            )
         pairs = tuple((k, check_number(f"{self.name}.params.{k}", v)) for k, v in raw)
         if len({k for k, _ in pairs}) != len(pairs):
             raise ParameterError(f"{self.name}.params: a parameter is given twice")
         object.__setattr__(self, "params", pairs)
         from analog.model.law_text import check_param_names
+
         check_param_names(self.parameters, variables(), f"{self.name}.params")
-        _ = self.law   # parse now: a bad law is refused where the element is made
+        _ = self.law  # parse now: a bad law is refused where the element is made
 
     @property
     def parameters(self) -> dict[str, float]:
@@ -82,6 +87,7 @@ class Custom(Element):
         import sympy as sp
 
         from analog.model.law_text import check_law, parse_law
+
         if isinstance(self.flow, sp.Basic):
             return check_law(self.flow, variables(), self.parameters, f"{self.name}.flow")
         return parse_law(self.flow, variables(), self.parameters, f"{self.name}.flow")
@@ -89,6 +95,7 @@ class Custom(Element):
     def laws(self, s):
         pa, pb = s.pressure(self.a), s.pressure(self.b)
         from analog.model.law_text import param_symbol
+
         v = variables()
         subs = {v["dp"]: pa - pb, v["pa"]: pa, v["pb"]: pb}
         subs.update({param_symbol(k): s.constant(v, f"{self.name}.{k}") for k, v in self.params})

@@ -11,8 +11,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 from analog.circuit.elements.base import Element, Flow, Laws, node_field, param, set_number, two_nodes
-from analog.circuit.elements.restrictions import (DEFAULT_SQEPS, check_gas, critical_ratio_field, gas_field,
-                                                  orifice_rate)
+from analog.circuit.elements.restrictions import DEFAULT_SQEPS, check_gas, critical_ratio_field, gas_field, orifice_rate
 from analog.model import air, ducts
 from analog.model.checks import ATMOSPHERE, check_number
 from analog.model.params import ParameterError
@@ -29,8 +28,9 @@ def _diameter(element, field: str = "d_mm") -> None:
 
 
 def _temperature(element) -> None:
-    object.__setattr__(element, "temperature_c",
-                       air.check_temperature(f"{element.name}.temperature_c", element.temperature_c))
+    object.__setattr__(
+        element, "temperature_c", air.check_temperature(f"{element.name}.temperature_c", element.temperature_c)
+    )
 
 
 @dataclass(frozen=True)
@@ -54,10 +54,10 @@ class RoundTube(Element):
     d_mm: float = param(unit="mm", help="inner diameter")
     length_mm: float = param(unit="mm", help="length")
     temperature_c: float = param(air.T_DEFAULT_C, unit="°C", help="temperature of the air")
-    volume: bool = param(False, unit="true/false",
-                         help="add the tube's inner volume as capacitance, half at each end")
-    minor_losses: bool = param(False, unit="true/false",
-                               help="add entrance and exit losses, K = 1.5 on the mean velocity (docs/model.md)")
+    volume: bool = param(False, unit="true/false", help="add the tube's inner volume as capacitance, half at each end")
+    minor_losses: bool = param(
+        False, unit="true/false", help="add entrance and exit losses, K = 1.5 on the mean velocity (docs/model.md)"
+    )
 
     def __post_init__(self) -> None:
         two_nodes(self, "tube")
@@ -115,12 +115,15 @@ class RoundTube(Element):
 
     def laws(self, s):
         from analog.model import laws as lw
-        values = {lw.dp: s.pressure(self.a) - s.pressure(self.b),
-                  lw.g: s.constant(1.0 / self.laminar_resistance, f"{self.name}.g_lam"),
-                  lw.inv_dpt: s.constant(1.0 / self.transition_kpa, f"{self.name}.inv_dpt"),
-                  lw.beta_root: s.constant(self.turbulent_share ** 0.5, f"{self.name}.beta_root")}
+
+        values = {
+            lw.dp: s.pressure(self.a) - s.pressure(self.b),
+            lw.g: s.constant(1.0 / self.laminar_resistance, f"{self.name}.g_lam"),
+            lw.inv_dpt: s.constant(1.0 / self.transition_kpa, f"{self.name}.inv_dpt"),
+            lw.beta_root: s.constant(self.turbulent_share**0.5, f"{self.name}.beta_root"),
+        }
         if self.minor_losses:
-            values[lw.r_minor_root] = s.constant(self.minor_restriction ** 0.5, f"{self.name}.r_minor_root")
+            values[lw.r_minor_root] = s.constant(self.minor_restriction**0.5, f"{self.name}.r_minor_root")
         q = lw.tube_flow(self.minor_losses).xreplace(values)
         caps = tuple((n, s.constant(self.capacitance / 2, f"{self.name}.c")) for n in self.capacitance_nodes())
         return Laws(flows=(Flow(self.a, self.b, q),), capacitances=caps, traces={f"q({self.name})": q})
@@ -167,7 +170,7 @@ class RoundOrifice(Element):
             object.__setattr__(self, "cd", cd)
         else:
             k = check_number(f"{self.name}.loss_k", self.loss_k, positive=True)
-            if k < 1.0:   # K = 1/Cd^2: K < 1 would be a discharge coefficient above 1
+            if k < 1.0:  # K = 1/Cd^2: K < 1 would be a discharge coefficient above 1
                 raise ParameterError(f"{self.name}.loss_k: a loss factor is at least 1 (K = 1/Cd^2), got {k}")
             object.__setattr__(self, "loss_k", k)
         _temperature(self)
@@ -179,8 +182,8 @@ class RoundOrifice(Element):
         """Cd, given or 1/sqrt(K)."""
         if self.cd is not None:
             return self.cd
-        assert self.loss_k is not None   # one of the two, checked where the orifice is made
-        return self.loss_k ** -0.5
+        assert self.loss_k is not None  # one of the two, checked where the orifice is made
+        return self.loss_k**-0.5
 
     @property
     def r(self) -> float:
@@ -188,8 +191,9 @@ class RoundOrifice(Element):
         return ducts.orifice_restriction(self.d_mm, self.discharge_coefficient, self.temperature_c)
 
     def laws(self, s):
-        q = orifice_rate(self, s, s.constant(self.r, f"{self.name}.r"),
-                         s.constant(self.sqrt_eps_kpa, f"{self.name}.sqrt_eps_kpa"))
+        q = orifice_rate(
+            self, s, s.constant(self.r, f"{self.name}.r"), s.constant(self.sqrt_eps_kpa, f"{self.name}.sqrt_eps_kpa")
+        )
         return Laws(flows=(Flow(self.a, self.b, q),), traces={f"q({self.name})": q})
 
     def trace_names(self):

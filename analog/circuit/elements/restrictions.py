@@ -26,16 +26,23 @@ DEFAULT_SQEPS = ValveParams.__dataclass_fields__["sqrt_eps_kpa"].default
 # declared here once: each kind writes ``gas: str = gas_field()`` and
 # ``critical_ratio: float = critical_ratio_field()`` as its last two fields.
 
+
 def gas_field() -> Any:
     """The ``gas`` field of an orifice kind: its gas law (``check_gas``)."""
-    return param("incompressible", role="choice", help=f"gas law, one of {ORIFICE_GAS_LAWS}: atmosphere's density, "
-                 "density at the mean pressure, or choked (ISO 6358)")
+    return param(
+        "incompressible",
+        role="choice",
+        help=f"gas law, one of {ORIFICE_GAS_LAWS}: atmosphere's density, "
+        "density at the mean pressure, or choked (ISO 6358)",
+    )
 
 
 def critical_ratio_field() -> Any:
     """The ``critical_ratio`` field of an orifice kind: b of the choked law (``check_gas``)."""
-    return param(B_IDEAL_NOZZLE, help="critical pressure ratio b of the choked law (0.528: ideal nozzle); only the "
-                 "choked law uses it")
+    return param(
+        B_IDEAL_NOZZLE,
+        help="critical pressure ratio b of the choked law (0.528: ideal nozzle); only the choked law uses it",
+    )
 
 
 def check_gas(element) -> None:
@@ -44,8 +51,9 @@ def check_gas(element) -> None:
         raise ParameterError(f"{element.name}.gas: expected one of {ORIFICE_GAS_LAWS}, got {element.gas!r}")
     b = check_number(f"{element.name}.critical_ratio", element.critical_ratio, nonneg=True)
     if not b < 1.0:
-        raise ParameterError(f"{element.name}.critical_ratio: a critical pressure ratio must be below 1 "
-                             f"(0 <= b < 1), got {b}")
+        raise ParameterError(
+            f"{element.name}.critical_ratio: a critical pressure ratio must be below 1 (0 <= b < 1), got {b}"
+        )
     object.__setattr__(element, "critical_ratio", b)
 
 
@@ -56,8 +64,9 @@ def orifice_rate(element, s, r, sqeps):
 
     from analog.model import compressible
     from analog.model import laws as lw
+
     pa, pb = s.pressure(element.a), s.pressure(element.b)
-    if element.gas == "incompressible":   # the analogue's own law, as it always was
+    if element.gas == "incompressible":  # the analogue's own law, as it always was
         return lw.orifice_flow().xreplace({lw.dp: pa - pb, lw.r: r, lw.sqeps: sqeps})
     values = {compressible.pa: pa, compressible.pb: pb, compressible.c: 1 / sp.sqrt(r), compressible.sqeps: sqeps}
     if element.gas == "choked":
@@ -121,6 +130,7 @@ class Tube(Element):
 
     def laws(self, s):
         from analog.model import laws as lw
+
         q = lw.linear_flow().xreplace({lw.dp: s.pressure(self.a) - s.pressure(self.b), lw.r: s.constant(self.r)})
         caps = tuple((n, s.constant(self.c / 2)) for n in self.capacitance_nodes())
         return Laws(flows=(Flow(self.a, self.b, q),), capacitances=caps, traces={f"q({self.name})": q})
@@ -159,6 +169,7 @@ class Pinch(Element):
 
     def laws(self, s):
         from analog.model import laws as lw
+
         r = s.profile(self.r_schedule)
         subs = {lw.dp: s.pressure(self.a) - s.pressure(self.b), lw.r: r}
         if self.law == "orifice":

@@ -6,8 +6,18 @@ from __future__ import annotations
 from dataclasses import dataclass
 from functools import lru_cache
 
-from analog.circuit.elements.base import (Branched, Element, Flow, Laws, State, Switch, check_profile, checked_name,
-                                          node_field, param)
+from analog.circuit.elements.base import (
+    Branched,
+    Element,
+    Flow,
+    Laws,
+    State,
+    Switch,
+    check_profile,
+    checked_name,
+    node_field,
+    param,
+)
 from analog.circuit.profiles import Profile
 from analog.model.checks import ATMOSPHERE
 from analog.model.params import ParameterError, ValveParams
@@ -28,11 +38,16 @@ class Valve(Element):
     inlet: str = node_field(help="node before the valve (the chamber of Eq. 14)")
     outlet: str = node_field(help="node behind the valve (atm: venting)")
     valve: ValveParams = param(unit="ValveParams", role="params", help="valve parameters (scene keys: model, set)")
-    x0_mm: float | None = param(None, unit="mm", help="initial dome position (default -h0, the rest position); "
-                                "within the dome's travel, -h0 to where its spring is stretched to twice its length "
-                                "(docs/model.md)")
-    damping: Profile | None = param(None, unit="N s/mm profile",
-                                    help="damping b(t) replacing the constant b (a damping event)")
+    x0_mm: float | None = param(
+        None,
+        unit="mm",
+        help="initial dome position (default -h0, the rest position); "
+        "within the dome's travel, -h0 to where its spring is stretched to twice its length "
+        "(docs/model.md)",
+    )
+    damping: Profile | None = param(
+        None, unit="N s/mm profile", help="damping b(t) replacing the constant b (a damping event)"
+    )
     push_gain: Profile | None = param(None, unit="1/s profile", help="gain of a finger pushing the dome (a push event)")
     push_target: Profile | None = param(None, unit="mm profile", help="where the finger holds the dome (a push event)")
 
@@ -60,6 +75,7 @@ class Valve(Element):
     def laws(self, s):
         from analog.model import laws as lw
         from analog.model import physics as ph
+
         x = s.state(self.name)
         d = s.pressure(self.inlet) - s.pressure(self.outlet)
         subs = {ph.dp: d, ph.x: x}
@@ -70,13 +86,16 @@ class Valve(Element):
         closed_flow, open_flow, closed_v, open_v = _on_circuit_symbols(self.valve.piecewise, tuple(subs.items()))
         flow = Branched(self.name, closed_flow, open_flow)
         if self.pushed:
-            finger = lw.finger_velocity().xreplace({lw.x: x, lw.gain: s.profile(self.push_gain),
-                                                    lw.target: s.profile(self.push_target)})
+            finger = lw.finger_velocity().xreplace(
+                {lw.x: x, lw.gain: s.profile(self.push_gain), lw.target: s.profile(self.push_target)}
+            )
             closed_v, open_v = closed_v + finger, open_v + finger
-        return Laws(flows=(Flow(self.inlet, self.outlet, flow),),
-                    states=(State(x, float(self.x0_mm), Branched(self.name, closed_v, open_v), f"x({self.name})"),),
-                    switch=Switch(x, float(self.valve.x_open_mm)),
-                    traces={f"q({self.name})": flow})
+        return Laws(
+            flows=(Flow(self.inlet, self.outlet, flow),),
+            states=(State(x, float(self.x0_mm), Branched(self.name, closed_v, open_v), f"x({self.name})"),),
+            switch=Switch(x, float(self.valve.x_open_mm)),
+            traces={f"q({self.name})": flow},
+        )
 
     def trace_names(self):
         return (f"x({self.name})", f"q({self.name})")
@@ -90,8 +109,13 @@ def _on_circuit_symbols(piecewise: bool, subs: tuple) -> tuple:
     every valve of one kind at one place in a circuit shares these, whatever its values; the
     substitution is most of the cost of making a circuit."""
     from analog.model import physics as ph
+
     per_branch = {b: ph.branch_expressions(piecewise, b) for b in ph.BRANCHES}
     on_circuit = dict(subs)
     closed, opened = per_branch[ph.CLOSED], per_branch[ph.OPEN]
-    return (closed.flow.xreplace(on_circuit), opened.flow.xreplace(on_circuit),
-            closed.dome_velocity.xreplace(on_circuit), opened.dome_velocity.xreplace(on_circuit))
+    return (
+        closed.flow.xreplace(on_circuit),
+        opened.flow.xreplace(on_circuit),
+        closed.dome_velocity.xreplace(on_circuit),
+        opened.dome_velocity.xreplace(on_circuit),
+    )

@@ -26,17 +26,18 @@ class Chamber(Element):
 
     name: str
     node: str = node_field(help="node of the chamber")
-    c: float | None = param(None, unit="SLPM s/kPa", help="pneumatic capacitance (the paper's C0); default C0 = "
-                            f"{C0_DEFAULT} unless volume_ml is given")
+    c: float | None = param(
+        None,
+        unit="SLPM s/kPa",
+        help=f"pneumatic capacitance (the paper's C0); default C0 = {C0_DEFAULT} unless volume_ml is given",
+    )
     volume_ml: float | None = param(None, unit="mL", help="volume of the chamber, instead of c")
-    process: str = param("isothermal", role="choice",
-                         help=f"with volume_ml: gas process, one of {CHAMBER_PROCESSES}")
+    process: str = param("isothermal", role="choice", help=f"with volume_ml: gas process, one of {CHAMBER_PROCESSES}")
 
     def __post_init__(self) -> None:
         one_node(self, "a chamber must sit on a node other than atm")
         if self.process not in CHAMBER_PROCESSES:
-            raise ParameterError(f"{self.name}.process: expected one of {CHAMBER_PROCESSES}, "
-                                 f"got {self.process!r}")
+            raise ParameterError(f"{self.name}.process: expected one of {CHAMBER_PROCESSES}, got {self.process!r}")
         if self.volume_ml is None:
             if self.process != "isothermal":
                 raise ParameterError(f"{self.name}.process: a process needs the chamber's volume_ml, not c")
@@ -55,7 +56,8 @@ class Chamber(Element):
     @staticmethod
     def capacitance_of(volume_ml: float, process: str) -> float:
         """Capacitance (SLPM s/kPa) of a rigid volume ``volume_ml`` (mL) with gas ``process``."""
-        from analog.model import compressible   # the law is written once, in sympy
+        from analog.model import compressible  # the law is written once, in sympy
+
         return float(compressible.chamber_capacitance(process).subs(compressible.volume_l, volume_ml / 1e3))
 
     def capacitance_nodes(self):
@@ -87,10 +89,15 @@ class Bellows(Element):
         return (self.node,)
 
     def laws(self, s):
-        if self.c1 == 0.0:   # a plain capacitor: no pressure term in the ODE
+        if self.c1 == 0.0:  # a plain capacitor: no pressure term in the ODE
             return Laws(capacitances=((self.node, s.constant(self.c0, f"{self.name}.c0")),))
         from analog.model import laws as lw
+
         cap = lw.bellows_capacitance().xreplace(
-            {lw.p: s.pressure(self.node), lw.c0: s.constant(self.c0, f"{self.name}.c0"),
-             lw.c1: s.constant(self.c1, f"{self.name}.c1")})
+            {
+                lw.p: s.pressure(self.node),
+                lw.c0: s.constant(self.c0, f"{self.name}.c0"),
+                lw.c1: s.constant(self.c1, f"{self.name}.c1"),
+            }
+        )
         return Laws(capacitances=((self.node, cap),))

@@ -14,22 +14,31 @@ from analog.cli.analyze import bifurcation, cycles, equilibria, fit, inflow, mod
 
 def register(sub) -> None:
     """Add ``analyze`` (with its eight analyses) to the ``analog`` parser."""
-    ana = sub.add_parser("analyze", help="phase-plane analysis: equilibria, stability, cycles, bifurcations, modes, "
-                                         "inflow, sensitivity, fit")
+    ana = sub.add_parser(
+        "analyze",
+        help="phase-plane analysis: equilibria, stability, cycles, bifurcations, modes, inflow, sensitivity, fit",
+    )
     what = ana.add_subparsers(dest="analysis", required=True)
     equilibria.register(what)
     stability.register(what)
     cycles.register(what)
     from analog.cli import continuation
-    continuation.add_arguments(what.add_parser(
-        "continuation", help="trace equilibria in a parameter (folds, Hopf points, boundaries) and, with --param2, "
-                             "the Hopf and fold curves in two (any circuit or the single valve)"))
+
+    continuation.add_arguments(
+        what.add_parser(
+            "continuation",
+            help="trace equilibria in a parameter (folds, Hopf points, boundaries) and, with --param2, "
+            "the Hopf and fold curves in two (any circuit or the single valve)",
+        )
+    )
     from analog.cli import cycle
-    cycle.register(what)   # ``analyze cycle CIRCUIT``: the periodic orbit of any circuit (cli/cycle.py)
+
+    cycle.register(what)  # ``analyze cycle CIRCUIT``: the periodic orbit of any circuit (cli/cycle.py)
     bifurcation.register(what)
     modes.register(what)
     inflow.register(what)
     sensitivity.register(what)
     fit.register(what)
     from analog.cli import basins
+
     basins.register(what)

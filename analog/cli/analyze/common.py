@@ -14,6 +14,7 @@ from analog.model.params import ParameterError
 def dumps(payload: dict) -> str:
     """``payload`` as the JSON text the analyses print and write."""
     from analog.results.files import to_json
+
     return to_json(payload)
 
 
@@ -23,11 +24,13 @@ def analysis_system(args):
     and start flags are not on the analyses' parsers at all (they integrate with
     ``--cycle-rtol`` from their own starts)."""
     from analog.cli.common import refuse
+
     unused = set() if getattr(args, "confirm", False) else {"duration", "confirm_backend"}
     refuse(getattr(args, "given", set()) & unused, "without --confirm (they set its transients)")
     system = system_from(args)
     if args.psi is not None:
         from analog.model.params import ValveSystem
+
         system = ValveSystem(system.valve.with_overrides(psi_per_mm=args.psi), system.q_in_slpm, system.c0)
     return system
 
@@ -36,11 +39,13 @@ def emit(args, payload: dict, text: str, figure=None, name: str = "analysis") ->
     """Print JSON or text; with --out write <name>.json and, if given, <name>.png."""
     if args.out:
         from analog.results.files import write_atomic
+
         out = Path(args.out)
         out.mkdir(parents=True, exist_ok=True)
         write_atomic(out / f"{name}.json", dumps(payload) + "\n")
         if figure is not None:
             from analog.results.plots import to_png
+
             write_atomic(out / f"{name}.png", to_png(figure()))
     print(dumps(payload) if args.json else text)
     return 0
@@ -49,6 +54,7 @@ def emit(args, payload: dict, text: str, figure=None, name: str = "analysis") ->
 def flow_settings(args):
     """The FlowSettings of the cycle integrations: ``--cycle-rtol`` as rtol and atol."""
     from analog.analysis.trajectory import FlowSettings
+
     return FlowSettings(rtol=args.cycle_rtol, atol=args.cycle_rtol)
 
 
@@ -60,6 +66,7 @@ def fmt(v, spec: str) -> str:
 def inflows(args):
     """The inflow grid of ``--qmin/--qmax/--n`` (SLPM), checked."""
     import numpy as np
+
     if not args.qmax > args.qmin or args.qmin < 0:
         raise ParameterError(f"qmin/qmax: need 0 <= --qmin < --qmax, got {args.qmin:g} and {args.qmax:g}")
     if args.n < 2:
@@ -74,9 +81,11 @@ def add_analysis_args(p: argparse.ArgumentParser) -> None:
     # analyses integrate with their own settings (--cycle-rtol) from their own starts, so the
     # solver and start flags are not offered (and argparse refuses them in one line)
     from analog.cli.common import add_valve_args
+
     add_valve_args(p)
     p.add_argument("--psi", type=number, default=None, help="psi, 1/mm (same as --set psi_per_mm=...)")
     p.add_argument("--json", action="store_true", help="print one JSON object instead of text")
     p.add_argument("--out", default=None, help="folder for <analysis>.json and <analysis>.png")
-    p.add_argument("--cycle-rtol", type=number, default=1e-9,
-                   help="rtol = atol of the cycle integrations (default 1e-9)")
+    p.add_argument(
+        "--cycle-rtol", type=number, default=1e-9, help="rtol = atol of the cycle integrations (default 1e-9)"
+    )

@@ -20,6 +20,7 @@ def register(what) -> None:
 def cmd_fit(args) -> int:
     """``analyze fit``: the fitted valve fields and the rms dp residual (kPa)."""
     from analog.analysis.fitting import EXAMPLE_CSV, fit, fit_open_conductance, load_csv
+
     system = analysis_system(args)
     data = load_csv(args.data or EXAMPLE_CSV)
     names = [n.strip() for n in args.fields.split(",") if n.strip()]
@@ -32,10 +33,14 @@ def cmd_fit(args) -> int:
     payload = {"data": data.source, "method": method, **res.as_dict()}
     lines = [f"fit of {', '.join(names)} to {data.source} ({method}):"]
     lines += [f"  {k} = {v:.6g}" for k, v in res.values.items()]
-    lines.append(f"  rms dp residual = {res.rms_kpa:.4g} kPa over {res.n_used} points"
-                 + (f" ({res.n_skipped} open points below the spring's minimum skipped)" if res.n_skipped else ""))
+    lines.append(
+        f"  rms dp residual = {res.rms_kpa:.4g} kPa over {res.n_used} points"
+        + (f" ({res.n_skipped} open points below the spring's minimum skipped)" if res.n_skipped else "")
+    )
 
     def fig():
         from analog.studies.fit_plot import fit_figure
+
         return fit_figure(res.valve, data, f"{args.model} model fitted to {Path(data.source).name}")
+
     return emit(args, payload, "\n".join(lines), fig, "fit")

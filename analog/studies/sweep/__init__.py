@@ -26,16 +26,52 @@ The modules, one job each: ``cases`` (what a point runs), ``grid`` (the axes and
 This package re-exports what the command line, the studies and the tests use.
 """
 
-from analog.studies.sweep.cases import (METRIC_COLUMNS, SCENE_AXIS_SEP, SceneCase, SingleValveCase, SweepCase,
-                                        circuit_batch_rows)
+from analog.studies.sweep.cases import (
+    METRIC_COLUMNS,
+    SCENE_AXIS_SEP,
+    SceneCase,
+    SingleValveCase,
+    SweepCase,
+    circuit_batch_rows,
+)
 from analog.studies.sweep.executors import executor_for, local_executor
 from analog.studies.sweep.grid import AXIS_NAME, MAX_POINTS, check_grid, grid_points, parse_axis
-from analog.studies.sweep.runner import (BATCH_CHUNK, ERROR, INVALID, LARGE_SWEEP_POINTS, SweepResult, evaluate_point,
-                                         run_sweep)
+from analog.studies.sweep.runner import (
+    BATCH_CHUNK,
+    ERROR,
+    INVALID,
+    LARGE_SWEEP_POINTS,
+    SweepResult,
+    evaluate_point,
+    run_sweep,
+)
 from analog.studies.sweep.store import META_NAME, STATUS_COLUMNS, TABLE_NAME, csv_line, read_table, table_columns
 
-__all__ = ["AXIS_NAME", "BATCH_CHUNK", "ERROR", "INVALID", "LARGE_SWEEP_POINTS", "MAX_POINTS", "META_NAME",
-           "METRIC_COLUMNS", "SCENE_AXIS_SEP", "STATUS_COLUMNS", "TABLE_NAME", "SceneCase", "SingleValveCase",
-           "SweepCase", "SweepResult", "check_grid", "circuit_batch_rows", "csv_line", "evaluate_point",
-           "executor_for", "grid_points", "local_executor", "parse_axis", "read_table", "run_sweep",
-           "table_columns"]
+__all__ = [
+    "AXIS_NAME",
+    "BATCH_CHUNK",
+    "ERROR",
+    "INVALID",
+    "LARGE_SWEEP_POINTS",
+    "MAX_POINTS",
+    "META_NAME",
+    "METRIC_COLUMNS",
+    "SCENE_AXIS_SEP",
+    "STATUS_COLUMNS",
+    "TABLE_NAME",
+    "SceneCase",
+    "SingleValveCase",
+    "SweepCase",
+    "SweepResult",
+    "check_grid",
+    "circuit_batch_rows",
+    "csv_line",
+    "evaluate_point",
+    "executor_for",
+    "grid_points",
+    "local_executor",
+    "parse_axis",
+    "read_table",
+    "run_sweep",
+    "table_columns",
+]

@@ -21,10 +21,17 @@ from analog.model.params import C0_DEFAULT, PRESETS, ParameterError, ValveSystem
 from analog.model.vocabulary import VALVE_FIELDS
 
 #: the metrics of a point, the columns of the table after its status (``evaluate``'s keys)
-METRIC_COLUMNS = ("mode", "period_s", "n_cycles", "dp_max_kpa", "dp_min_kpa", "dp_final_kpa",
-                  "x_final_mm", "steps", "wall_s")
-
-
+METRIC_COLUMNS = (
+    "mode",
+    "period_s",
+    "n_cycles",
+    "dp_max_kpa",
+    "dp_min_kpa",
+    "dp_final_kpa",
+    "x_final_mm",
+    "steps",
+    "wall_s",
+)
 
 
 class SweepCase(Protocol):
@@ -76,8 +83,9 @@ class SingleValveCase:
         # every registered back end's settings, its defaults filled in: the description (and so
         # a resumed sweep's check) names the settings that ran, whichever entries were given
         given = registry.check_settings(self.settings)
-        object.__setattr__(self, "settings", {b: given.get(b, registry.backend(b).default_settings())
-                                              for b in registry.names()})
+        object.__setattr__(
+            self, "settings", {b: given.get(b, registry.backend(b).default_settings()) for b in registry.names()}
+        )
         object.__setattr__(self, "overrides", tuple(sorted(dict(self.overrides).items())))
         object.__setattr__(self, "duration_s", check_number("duration_s", self.duration_s, positive=True))
         for name in ("dp0_kpa", "x0_mm"):
@@ -112,10 +120,19 @@ class SingleValveCase:
         start = start_state(system, self.start, self.dp0_kpa, self.x0_mm)
         result = simulate_valve(system, start, self.duration_s, self.backend, self.settings)
         m = compute_metrics(result, system.valve)
-        return {"status": result.status, "message": result.message, "mode": m.mode,
-                "period_s": m.period_s, "n_cycles": m.n_cycles, "dp_max_kpa": m.dp_max_kpa,
-                "dp_min_kpa": m.dp_min_kpa, "dp_final_kpa": m.dp_final_kpa, "x_final_mm": m.x_final_mm,
-                "steps": result.stats.get("steps"), "wall_s": result.wall_s}
+        return {
+            "status": result.status,
+            "message": result.message,
+            "mode": m.mode,
+            "period_s": m.period_s,
+            "n_cycles": m.n_cycles,
+            "dp_max_kpa": m.dp_max_kpa,
+            "dp_min_kpa": m.dp_min_kpa,
+            "dp_final_kpa": m.dp_final_kpa,
+            "x_final_mm": m.x_final_mm,
+            "steps": result.stats.get("steps"),
+            "wall_s": result.wall_s,
+        }
 
     def evaluate_batch(self, points: list[Mapping[str, float]]) -> list[dict]:
         """Rows of many points in one compiled call (``backends/compiled/batch.py``): the same
@@ -132,8 +149,9 @@ class SingleValveCase:
         base = single_valve_circuit(systems[0], starts[0])
         prep = prepare(base)
         labels = base.symbols_and_laws[0].constant_labels
-        if (len(set(c.duration_s for c in cases)) != 1
-                or any(s.valve.piecewise != systems[0].valve.piecewise for s in systems)):
+        if len(set(c.duration_s for c in cases)) != 1 or any(
+            s.valve.piecewise != systems[0].valve.piecewise for s in systems
+        ):
             raise ParameterError("batch: the points of one compiled call need one duration and one model structure")
 
         def value(label, system):
@@ -151,10 +169,24 @@ class SingleValveCase:
         xo = np.array([s.valve.x_open_mm for s in systems], float)
         # open above x_open; exactly on it, open when the closed field pushes the dome up
         # (Delta p above the spring pressure there), as CircuitOde.initial_branches decides
-        codes = np.array([int(st.x_mm > x or (st.x_mm == x and st.dp_kpa > float(
-            ValveFunctions(s.valve).spring_pressure_kpa(x)))) for st, x, s in zip(starts, xo, systems)], np.int64)
-        return batch_rows(prep, K, Y0, codes, xo[:, None].copy(), [s.valve for s in systems], cases[0].duration_s,
-                           self.settings[self.backend], VALVE)
+        codes = np.array(
+            [
+                int(st.x_mm > x or (st.x_mm == x and st.dp_kpa > float(ValveFunctions(s.valve).spring_pressure_kpa(x))))
+                for st, x, s in zip(starts, xo, systems)
+            ],
+            np.int64,
+        )
+        return batch_rows(
+            prep,
+            K,
+            Y0,
+            codes,
+            xo[:, None].copy(),
+            [s.valve for s in systems],
+            cases[0].duration_s,
+            self.settings[self.backend],
+            VALVE,
+        )
 
     def describe(self) -> dict:
         """JSON description: every field, each back end's settings under its name."""
@@ -181,6 +213,7 @@ def _cached(name: str):
         from functools import lru_cache
 
         from analog.scenes import scene
+
         _CACHED[name] = lru_cache(maxsize=16)(getattr(scene, name))
     return _CACHED[name]
 
@@ -230,6 +263,7 @@ class SceneCase:
 
     def _valves(self) -> dict:
         from analog.circuit.elements import Valve
+
         return {e.name: e for e in _load_scene_cached(self.scene).circuit.elements if isinstance(e, Valve)}
 
     def axes(self) -> tuple[str, ...]:
@@ -261,10 +295,14 @@ class SceneCase:
         # said them: what the scene builds from a valve parameter (a damping schedule's level
         # outside its pulses, an [initial] equilibrium) then follows the axis (docs/scenes.md).
         from analog.scenes.scene import parse_scene
+
         data, source, folder = _scene_data_cached(self.scene)
-        specs = [dict(spec, set={**spec.get("set", {}), **per_valve[spec["name"]]})
-                 if spec.get("kind") == "valve" and spec.get("name") in per_valve else spec
-                 for spec in data["elements"]]
+        specs = [
+            dict(spec, set={**spec.get("set", {}), **per_valve[spec["name"]]})
+            if spec.get("kind") == "valve" and spec.get("name") in per_valve
+            else spec
+            for spec in data["elements"]
+        ]
         return parse_scene({**data, "elements": specs}, source, folder)
 
     def evaluate(self) -> dict:
@@ -273,15 +311,23 @@ class SceneCase:
         from analog.results.metrics import compute_metrics
 
         scene = self.build()
-        result = run_scene(scene, (self.backend,), duration_s=self.duration_s,
-                           settings=self.settings)[self.backend]
+        result = run_scene(scene, (self.backend,), duration_s=self.duration_s, settings=self.settings)[self.backend]
         name = self.valve or next(iter(self._valves()))
         valve = scene.circuit.element(name)
         m = compute_metrics(result.valve(valve.name), valve.valve)
-        return {"status": result.status, "message": result.message, "mode": m.mode,
-                "period_s": m.period_s, "n_cycles": m.n_cycles, "dp_max_kpa": m.dp_max_kpa,
-                "dp_min_kpa": m.dp_min_kpa, "dp_final_kpa": m.dp_final_kpa, "x_final_mm": m.x_final_mm,
-                "steps": result.stats.get("steps"), "wall_s": result.wall_s}
+        return {
+            "status": result.status,
+            "message": result.message,
+            "mode": m.mode,
+            "period_s": m.period_s,
+            "n_cycles": m.n_cycles,
+            "dp_max_kpa": m.dp_max_kpa,
+            "dp_min_kpa": m.dp_min_kpa,
+            "dp_final_kpa": m.dp_final_kpa,
+            "x_final_mm": m.x_final_mm,
+            "steps": result.stats.get("steps"),
+            "wall_s": result.wall_s,
+        }
 
     def evaluate_batch(self, points: list[Mapping[str, float]]) -> list[dict]:
         """Rows of many points in one compiled call (``circuit_batch_rows``): the scene with each
@@ -294,12 +340,21 @@ class SceneCase:
             raise ParameterError("batch: the points of one compiled call need one duration")
         # the scene's own settings unless the case replaces them, as run_scene takes them
         settings = registry.settings_for(self.backend, {**scenes[0].solver, **(self.settings or {})})
-        return circuit_batch_rows([sc.circuit for sc in scenes], durations.pop(), settings,
-                                  self.valve or next(iter(self._valves())))
+        return circuit_batch_rows(
+            [sc.circuit for sc in scenes], durations.pop(), settings, self.valve or next(iter(self._valves()))
+        )
 
     def describe(self) -> dict:
         """JSON description: the scene, the overrides, the run."""
-        return {"case": type(self).__name__, "scene": self.scene, "overrides": dict(self.overrides),
-                "duration_s": self.duration_s, "backend": self.backend, "valve": self.valve,
-                **{b: None if self.settings is None or b not in self.settings else asdict(self.settings[b])
-                   for b in registry.names()}}
+        return {
+            "case": type(self).__name__,
+            "scene": self.scene,
+            "overrides": dict(self.overrides),
+            "duration_s": self.duration_s,
+            "backend": self.backend,
+            "valve": self.valve,
+            **{
+                b: None if self.settings is None or b not in self.settings else asdict(self.settings[b])
+                for b in registry.names()
+            },
+        }

@@ -30,8 +30,9 @@ def check_grid(case: SweepCase, grid: Mapping[str, Sequence[float]]) -> dict[str
     known = set(case.axes())
     for raw, values in grid.items():
         if not isinstance(raw, str) or not AXIS_NAME.match(raw):
-            raise ParameterError(f"grid: axis name {raw!r} is not a lower-case identifier "
-                                 f"(pattern {AXIS_NAME.pattern})")
+            raise ParameterError(
+                f"grid: axis name {raw!r} is not a lower-case identifier (pattern {AXIS_NAME.pattern})"
+            )
         name = ALIASES.get(raw, raw)
         if name not in known:
             aliases = {a for a, target in ALIASES.items() if target in known}
@@ -46,8 +47,10 @@ def check_grid(case: SweepCase, grid: Mapping[str, Sequence[float]]) -> dict[str
         out[name] = checked
     n = math.prod(len(v) for v in out.values())
     if n > MAX_POINTS:
-        raise ParameterError(f"grid: {n} points is more than the {MAX_POINTS} allowed; split it into "
-                             "sweeps of fewer points (one per value of an axis, each with its own --out)")
+        raise ParameterError(
+            f"grid: {n} points is more than the {MAX_POINTS} allowed; split it into "
+            "sweeps of fewer points (one per value of an axis, each with its own --out)"
+        )
     return out
 
 

@@ -30,8 +30,9 @@ INVALID = "invalid"
 ERROR = "error"
 
 
-def evaluate_point(case: SweepCase, values: Mapping[str, float], isolate: bool = False,
-                   timeout_s: float | None = None) -> dict:
+def evaluate_point(
+    case: SweepCase, values: Mapping[str, float], isolate: bool = False, timeout_s: float | None = None
+) -> dict:
     """Run one point and return its row (axis values, status, message, metrics, pid).
 
     With ``isolate`` the point runs in this process's (this thread's) isolated worker, so a
@@ -62,10 +63,9 @@ def _evaluate_case(case: SweepCase) -> dict:
     return case.evaluate()
 
 
-def _run_chunk(case: SweepCase, chunk: list[tuple[int, dict]], isolate: bool,
-               timeout_s: float | None) -> list[dict]:
+def _run_chunk(case: SweepCase, chunk: list[tuple[int, dict]], isolate: bool, timeout_s: float | None) -> list[dict]:
     if batched(case, isolate):
-        try:   # the whole chunk in one compiled call; point by point only if that is refused
+        try:  # the whole chunk in one compiled call; point by point only if that is refused
             batch = case.evaluate_batch([values for _, values in chunk])
         except ParameterError:
             batch = None
@@ -134,14 +134,25 @@ def batched(case, isolate: bool) -> bool:
     """True when the points of ``case`` run as compiled batches: its back end runs batches
     (``registry.Backend.batches``), the case has ``evaluate_batch`` and the points are not isolated."""
     name = getattr(case, "backend", None)
-    return (name in registry.names() and registry.backend(name).batches and hasattr(case, "evaluate_batch")
-            and not isolate)
+    return (
+        name in registry.names() and registry.backend(name).batches and hasattr(case, "evaluate_batch") and not isolate
+    )
 
 
-def run_sweep(case: SweepCase, grid: Mapping[str, Sequence[float]], *, out: str | Path | None = None,
-              executor: Executor | None = None, workers: int | None = None, isolate: bool = False,
-              timeout_s: float | None = None, retry_failed: bool = False, restart: bool = False,
-              chunk_size: int | None = None, progress: bool | None = None) -> SweepResult:
+def run_sweep(
+    case: SweepCase,
+    grid: Mapping[str, Sequence[float]],
+    *,
+    out: str | Path | None = None,
+    executor: Executor | None = None,
+    workers: int | None = None,
+    isolate: bool = False,
+    timeout_s: float | None = None,
+    retry_failed: bool = False,
+    restart: bool = False,
+    chunk_size: int | None = None,
+    progress: bool | None = None,
+) -> SweepResult:
     """Run ``case`` at every point of ``grid`` and return the table.
 
     ``executor``: any concurrent.futures.Executor (a Dask ``Client.get_executor()`` works);
@@ -155,12 +166,14 @@ def run_sweep(case: SweepCase, grid: Mapping[str, Sequence[float]], *, out: str 
     """
     grid = check_grid(case, grid)
     if timeout_s is not None and batched(case, False):
-        raise ParameterError("timeout: the compiled back end bounds a run by its max_steps, not by a time "
-                             "limit in a worker process; leave out --timeout/--isolate for it")
+        raise ParameterError(
+            "timeout: the compiled back end bounds a run by its max_steps, not by a time "
+            "limit in a worker process; leave out --timeout/--isolate for it"
+        )
     if timeout_s is not None:
         timeout_s = check_number("timeout_s", timeout_s, positive=True)
 
-    if chunk_size is None:   # compiled batches amortise their call over many points
+    if chunk_size is None:  # compiled batches amortise their call over many points
         chunk_size = BATCH_CHUNK if batched(case, isolate) else 1
     if isinstance(chunk_size, bool) or not isinstance(chunk_size, int) or chunk_size < 1:
         raise ParameterError(f"chunk_size: must be a whole number >= 1, got {chunk_size!r}")
@@ -182,16 +195,20 @@ def run_sweep(case: SweepCase, grid: Mapping[str, Sequence[float]], *, out: str 
     table = None
     if out is not None:
         from analog.results.files import SWEEP_FILES, check_out_folder
+
         # the rule of every --out: a new folder or a sweep's own, never one with other files in it
         out = check_out_folder(out, SWEEP_FILES, "sweep", written_in_place=True)
         done = prepare_out(out, meta, columns, restart)
-    todo = [(i, v) for i, v in enumerate(points)
-            if i not in done or (retry_failed and done[i].get("status") != OK)]
+    todo = [(i, v) for i, v in enumerate(points) if i not in done or (retry_failed and done[i].get("status") != OK)]
     n_resumed = len(points) - len(todo)
-    chunks = [todo[k:k + chunk_size] for k in range(0, len(todo), chunk_size)]
-    if len(todo) >= LARGE_SWEEP_POINTS:   # hours of work may follow: say so, bar or no bar
-        print(f"sweep: running {len(todo)} points ({n_resumed} found done) in {len(chunks)} tasks; with "
-              "--out, Ctrl-C stops and the same command continues", file=sys.stderr, flush=True)
+    chunks = [todo[k : k + chunk_size] for k in range(0, len(todo), chunk_size)]
+    if len(todo) >= LARGE_SWEEP_POINTS:  # hours of work may follow: say so, bar or no bar
+        print(
+            f"sweep: running {len(todo)} points ({n_resumed} found done) in {len(chunks)} tasks; with "
+            "--out, Ctrl-C stops and the same command continues",
+            file=sys.stderr,
+            flush=True,
+        )
 
     own_executor = executor is None
     # a compiled case runs each chunk on all cores inside one call, fed from this (the main)
@@ -203,8 +220,10 @@ def run_sweep(case: SweepCase, grid: Mapping[str, Sequence[float]], *, out: str 
     if progress is None:
         progress = sys.stderr.isatty()
     from tqdm import tqdm
-    bar = tqdm(total=len(points), initial=n_resumed, unit="pt", disable=not progress,
-               file=sys.stderr, dynamic_ncols=True)
+
+    bar = tqdm(
+        total=len(points), initial=n_resumed, unit="pt", disable=not progress, file=sys.stderr, dynamic_ncols=True
+    )
     fresh: dict[int, dict] = {}
     counts: dict[str, int] = {}
     interrupted = False
@@ -227,8 +246,10 @@ def run_sweep(case: SweepCase, grid: Mapping[str, Sequence[float]], *, out: str 
                 except Exception as exc:  # noqa: BLE001 -- executor broke (worker died): points stay pending
                     lost += 1
                     if lost == 1:  # a broken pool fails every pending task: say it once
-                        bar.write(f"sweep: a task was lost ({type(exc).__name__}: {exc}); its points "
-                                  "stay pending (--isolate keeps a crash inside one point)")
+                        bar.write(
+                            f"sweep: a task was lost ({type(exc).__name__}: {exc}); its points "
+                            "stay pending (--isolate keeps a crash inside one point)"
+                        )
                     continue
                 for row in rows:
                     fresh[row["index"]] = row

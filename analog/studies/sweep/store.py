@@ -91,12 +91,15 @@ def prepare_out(out: Path, meta: dict, columns: list[str], restart: bool) -> dic
     try:
         old = json.loads(meta_path.read_text())
     except (OSError, json.JSONDecodeError) as exc:
-        raise ParameterError(f"out: {meta_path} is not a sweep description ({exc}); "
-                             "choose another folder or restart the sweep") from None
+        raise ParameterError(
+            f"out: {meta_path} is not a sweep description ({exc}); choose another folder or restart the sweep"
+        ) from None
     if old != json.loads(meta_text):
         changed = sorted(k for k in set(old) | set(meta) if old.get(k) != meta.get(k))
-        raise ParameterError(f"out: {out} holds a different sweep (differs in {changed}); "
-                             "choose another folder or restart the sweep (--restart)")
+        raise ParameterError(
+            f"out: {out} holds a different sweep (differs in {changed}); "
+            "choose another folder or restart the sweep (--restart)"
+        )
     done: dict[int, dict] = {}
     if table_path.exists():
         old_columns, rows = read_table(table_path)
@@ -104,6 +107,5 @@ def prepare_out(out: Path, meta: dict, columns: list[str], restart: bool) -> dic
             for r in rows:
                 done[r["index"]] = r
     # Rewrite the table without any cut-short line, so appending continues on a clean line.
-    write_atomic(table_path, "".join([",".join(columns) + "\n",
-                                      *(csv_line(columns, done[i]) for i in sorted(done))]))
+    write_atomic(table_path, "".join([",".join(columns) + "\n", *(csv_line(columns, done[i]) for i in sorted(done))]))
     return done
