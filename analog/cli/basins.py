@@ -13,7 +13,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from analog.cli.common import nonneg, out_folder, positive, refuse, tolerance, whole_positive
+from analog.cli.common import add_valve_args, nonneg, out_folder, positive, refuse, tolerance, whole_positive
 
 #: flags of the single valve only
 SINGLE_VALVE_FLAGS = ("model", "qin", "damping", "rho", "c0", "set", "no_separatrix")
@@ -28,7 +28,6 @@ def add_args(p) -> None:
     """The flags of ``analyze basins``."""
     from analog.analysis.basin_axes import MAX_CELLS_PER_AXIS
     from analog.backends.settings import COMPILED_METHODS
-    from analog.cli.common import assignment, unit_interval
 
     p.add_argument(
         "circuit",
@@ -44,25 +43,7 @@ def add_args(p) -> None:
         f"or x(v1) for a CIRCUIT; N in 2..{MAX_CELLS_PER_AXIS}",
     )
     p.add_argument("--y", required=True, metavar="VAR=LO:HI:N", help="the vertical axis, as --x")
-    g = p.add_argument_group("single valve (without CIRCUIT)")
-    g.add_argument(
-        "--model",
-        choices=("initial", "modified"),
-        default="initial",
-        help="parameter preset: Table 1 (initial) or Table 2 (modified) (default initial)",
-    )
-    g.add_argument("--qin", type=nonneg, default=4.0, help="inflow Q_in, SLPM (default 4)")
-    g.add_argument("--damping", type=positive, default=20.0, help="dome damping b, N s/mm (default 20)")
-    g.add_argument("--rho", type=unit_interval, default=None, help="Eq. 37 minimum-opening factor, 0..1")
-    g.add_argument("--c0", type=positive, default=0.06, help="chamber capacitance C0, SLPM*s/kPa (default 0.06)")
-    g.add_argument(
-        "--set",
-        type=assignment,
-        action="append",
-        default=[],
-        metavar="FIELD=VALUE",
-        help="override any valve parameter (repeatable)",
-    )
+    g = add_valve_args(p, duration=False, title="single valve (without CIRCUIT)")
     g.add_argument(
         "--no-separatrix",
         action="store_true",

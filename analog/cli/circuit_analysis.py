@@ -18,6 +18,17 @@ CIRCUIT_FLAGS = ("backend", "at", "confirm")
 NOT_FOR_CIRCUIT = tuple(f for f in MODEL_FLAGS if f != "duration") + SOLVER_FLAGS + ("psi", "cycle_rtol")
 
 
+def add_circuit_analysis(what, name: str, help_text: str, func) -> None:
+    """Add ``analyze NAME`` (``equilibria`` or ``stability``): the single valve's analysis flags,
+    then the optional CIRCUIT and its flags; ``func`` runs it."""
+    from analog.cli.analyze.common import add_analysis_args
+
+    p = what.add_parser(name, help=help_text)
+    add_analysis_args(p)
+    add_circuit_args(p)
+    p.set_defaults(func=func)
+
+
 def add_circuit_args(p) -> None:
     """The optional CIRCUIT and its flags, on ``analyze equilibria`` and ``analyze stability``."""
     from analog.backends.registry import supporting  # the back ends integrating the assembled ODE

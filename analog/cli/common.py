@@ -80,10 +80,11 @@ def add_model_args(p: argparse.ArgumentParser) -> None:
     add_solver_args(p)
 
 
-def add_valve_args(p: argparse.ArgumentParser, duration: bool = True) -> argparse._ArgumentGroup:
-    """The valve's parameters (preset, Q_in, damping, rho, C0, --set) and, with ``duration``,
-    ``--duration``: what an analysis of the valve takes (it integrates with its own settings)."""
-    g = p.add_argument_group("model")
+def add_valve_args(p: argparse.ArgumentParser, duration: bool = True, title: str = "model") -> argparse._ArgumentGroup:
+    """The valve's parameters (preset, Q_in, damping, rho, C0, --set) in a group named ``title``
+    and, with ``duration``, ``--duration``: what an analysis of the valve takes (it integrates
+    with its own settings)."""
+    g = p.add_argument_group(title)
     g.add_argument(
         "--model",
         choices=("initial", "modified"),

@@ -33,6 +33,7 @@ import numpy as np
 from scipy.optimize import brentq
 
 from analog.model import physics as ph
+from analog.model.memo import memo
 from analog.model.numeric import ValveFunctions
 from analog.model.params import ValveParams
 from analog.model.spring import spring_extrema
@@ -113,12 +114,7 @@ def _key(valve: ValveParams) -> tuple:
 def folds(valve: ValveParams, n: int = 4001) -> Folds:
     """The folds of Q_eq(x) between x_open and the open curve's pressure minimum + h0, located
     to 1e-13 mm after a scan of ``n`` points (cached per valve, damping aside)."""
-    key = (_key(valve), n)
-    if key not in _FOLDS:
-        if len(_FOLDS) > 1024:
-            _FOLDS.clear()
-        _FOLDS[key] = _search_folds(valve, n)
-    return _FOLDS[key]
+    return memo(_FOLDS, (_key(valve), n), lambda: _search_folds(valve, n))
 
 
 _FOLDS: dict[tuple, Folds] = {}

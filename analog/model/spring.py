@@ -9,6 +9,7 @@ import numpy as np
 from scipy.optimize import minimize_scalar
 
 from analog.model import physics as ph
+from analog.model.memo import memo
 from analog.model.numeric import ValveFunctions
 from analog.model.params import ParameterError, ValveParams
 
@@ -33,11 +34,7 @@ def spring_extrema(valve: ValveParams, branch: str = ph.OPEN) -> SpringExtrema:
     """The extremes of the spring curve that governs ``branch`` (for the modified model the
     open branch is the soft, shifted curve), searched over x in [-h0, 4 h0 + x_shift]."""
     key = (valve.piecewise, branch) + tuple(getattr(valve, f) for f in SPRING_FIELDS)
-    if key not in _CACHE:
-        if len(_CACHE) > 1024:
-            _CACHE.clear()
-        _CACHE[key] = _search(valve, branch)
-    return _CACHE[key]
+    return memo(_CACHE, key, lambda: _search(valve, branch))
 
 
 _CACHE: dict[tuple, SpringExtrema] = {}

@@ -230,6 +230,21 @@ def random_circuit(
     return Circuit(tuple(els), title=title), (12.0 if with_valve else 5.0)
 
 
+def _status_row(what: str, a, b, pair: tuple[str, str]) -> dict:
+    """The row of a comparison that could not be made: either run failed (its status)."""
+    return {
+        "what": what,
+        "pair": "/".join(pair),
+        "metric": "status",
+        "a": a.status,
+        "b": b.status,
+        "diff": "",
+        "tol_abs": "",
+        "tol_rel": "",
+        "ok": False,
+    }
+
+
 def compare_traces(
     what: str, results: dict, duration_s: float, pair: tuple[str, str] = ("spice", "scipy")
 ) -> list[dict]:
@@ -238,19 +253,7 @@ def compare_traces(
     has actuators, their volumes (``trace_ml``)."""
     a, b = results[pair[0]], results[pair[1]]
     if not (a.ok and b.ok):
-        return [
-            {
-                "what": what,
-                "pair": "/".join(pair),
-                "metric": "status",
-                "a": a.status,
-                "b": b.status,
-                "diff": "",
-                "tol_abs": "",
-                "tol_rel": "",
-                "ok": False,
-            }
-        ]
+        return [_status_row(what, a, b, pair)]
     grid = np.linspace(0.0, duration_s, 201)
     rows = []
     for prefix, metric in (("p(", "trace_kpa"), ("v(", "trace_ml")):
@@ -303,19 +306,7 @@ def compare_random(
     )
     a, b = results[pair[0]], results[pair[1]]
     if not (a.ok and b.ok):
-        return [
-            {
-                "what": what,
-                "pair": "/".join(pair),
-                "metric": "status",
-                "a": a.status,
-                "b": b.status,
-                "diff": "",
-                "tol_abs": "",
-                "tol_rel": "",
-                "ok": False,
-            }
-        ]
+        return [_status_row(what, a, b, pair)]
     if not with_valve:
         return compare_traces(what, results, duration_s, pair)
     from analog.scenes.scene import Check

@@ -28,6 +28,7 @@ from analog.circuit.elements.base import Branched
 from analog.model import physics as ph
 from analog.model.derivative import jacobian as symbolic_jacobian
 from analog.model.checks import ATMOSPHERE
+from analog.model.memo import memo
 
 #: Compiled (rhs, jac) per (structure, branches); bounded so a long session cannot grow it
 #: without limit (a structure costs about 10-50 ms to compile).
@@ -93,13 +94,13 @@ class CircuitOde:
             return self._compiled[combo]
         exprs = self.expressions(branches)
         key = (self._args, tuple(exprs))
-        if key not in _CACHE:
-            if len(_CACHE) >= MAX_CACHED:
-                _CACHE.clear()
+
+        def compile_laws():
             ys = self._args[: len(self.state_symbols)]
             jac = symbolic_jacobian(exprs, ys)  # almost everywhere: a user's sign() has no impulse here
-            _CACHE[key] = (_lambdify(self._args, exprs, "math"), _lambdify(self._args, jac, "math"))
-        f, j = _CACHE[key]
+            return _lambdify(self._args, exprs, "math"), _lambdify(self._args, jac, "math")
+
+        f, j = memo(_CACHE, key, compile_laws, MAX_CACHED)
         n = len(self.state_symbols)
         nan_f, nan_j = [math.nan] * n, [[math.nan] * n for _ in range(n)]
         k = list(self.constants)
@@ -181,12 +182,12 @@ class CircuitOde:
         # keyed on the law as the element wrote it: the positional substitution is sympy work
         # (~0.1 ms a trace), done once per structure like the lambdify
         key = (self._args, tuple(self.state_symbols), expr)
-        if key not in _TRACE_CACHE:
-            if len(_TRACE_CACHE) >= MAX_CACHED:
-                _TRACE_CACHE.clear()
+
+        def compile_trace():
             e = expr.xreplace(dict(zip(self.state_symbols, self._args[: len(self.state_symbols)])))
-            _TRACE_CACHE[key] = _lambdify(self._args, e, "numpy")
-        return _TRACE_CACHE[key]
+            return _lambdify(self._args, e, "numpy")
+
+        return memo(_TRACE_CACHE, key, compile_trace, MAX_CACHED)
 
 
 # Circuits of one structure share their laws' expressions (the elements' laws are cached on

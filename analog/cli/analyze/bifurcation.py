@@ -9,7 +9,7 @@ from __future__ import annotations
 import sys
 
 from analog.backends import registry
-from analog.cli.analyze.common import add_analysis_args, analysis_system, emit, flow_settings, fmt
+from analog.cli.analyze.common import add_analysis_args, analysis_system, confirm_header, emit, flow_settings, worst
 from analog.cli.common import number
 from analog.model.params import ParameterError
 
@@ -317,14 +317,10 @@ def _confirm_bifurcation(args, system, res) -> tuple[list[dict], list[str]]:
             c.update({"equilibrium_start": mr.mode, "dp_equilibrium_abs_diff_kpa": abs(mr.dp_final_kpa - e.dp_kpa)})
             c["agrees"] = c["agrees"] and mr.mode == e.branch
         checks.append(c)
-    rel = [c["period_rel_diff"] for c in checks if "period_rel_diff" in c]
-    amp = [c["dp_max_rel_diff"] for c in checks if "dp_max_rel_diff" in c]
-    dps = [c["dp_equilibrium_abs_diff_kpa"] for c in checks if "dp_equilibrium_abs_diff_kpa" in c]
     lines = [
-        f"confirmed by {args.confirm_backend} transients ({args.duration:g} s, metrics over the last half): "
-        f"{sum(c['agrees'] for c in checks)} of {len(checks)} values agree on the modes; cycles' period within "
-        f"{fmt(max(rel, default=None), '.2e')} and Delta p max within {fmt(max(amp, default=None), '.2e')} "
-        f"relative, equilibria's Delta p within {fmt(max(dps, default=None), '.2e')} kPa"
+        f"{confirm_header(args, checks, 'values')}; cycles' period within {worst(checks, 'period_rel_diff')} "
+        f"and Delta p max within {worst(checks, 'dp_max_rel_diff')} relative, equilibria's Delta p within "
+        f"{worst(checks, 'dp_equilibrium_abs_diff_kpa')} kPa"
     ]
     lines += [f"  disagreement at {res.param} = {c['value']:g}: {c}" for c in checks if not c["agrees"]]
     return checks, lines

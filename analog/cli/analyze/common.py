@@ -63,6 +63,19 @@ def fmt(v, spec: str) -> str:
     return "-" if v is None or (isinstance(v, float) and not math.isfinite(v)) else format(v, spec)
 
 
+def worst(checks: list[dict], key: str) -> str:
+    """The largest ``key`` among the confirmation checks that have it, as ``%.2e`` (or ``-`` where none has it)."""
+    return fmt(max((c[key] for c in checks if key in c), default=None), ".2e")
+
+
+def confirm_header(args, checks: list[dict], what: str) -> str:
+    """The first words of a confirmation line: by which back end, how long, how many agree."""
+    return (
+        f"confirmed by {args.confirm_backend} transients ({args.duration:g} s, metrics over the last half): "
+        f"{sum(c['agrees'] for c in checks)} of {len(checks)} {what} agree on the modes"
+    )
+
+
 def inflows(args):
     """The inflow grid of ``--qmin/--qmax/--n`` (SLPM), checked."""
     import numpy as np

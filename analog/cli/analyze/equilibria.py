@@ -3,20 +3,19 @@ of the equilibrium curve; with a CIRCUIT the steady states of any circuit (``cir
 
 from __future__ import annotations
 
-from analog.cli.analyze.common import add_analysis_args, analysis_system, emit
-from analog.cli.circuit_analysis import add_circuit_args
+from analog.cli.analyze.common import analysis_system, emit
+from analog.cli.circuit_analysis import add_circuit_analysis
 
 
 def register(what) -> None:
     """Add ``equilibria`` to the ``analog analyze`` sub-parsers."""
-    p = what.add_parser(
+    add_circuit_analysis(
+        what,
         "equilibria",
-        help="equilibria for Q_in, their Jacobian and kind; folds of the curve "
+        "equilibria for Q_in, their Jacobian and kind; folds of the curve "
         "(or, with CIRCUIT, the steady states of any circuit or scene)",
+        cmd_equilibria,
     )
-    add_analysis_args(p)
-    add_circuit_args(p)
-    p.set_defaults(func=cmd_equilibria)
 
 
 def _eq_row(e) -> dict:

@@ -4,7 +4,16 @@ oscillation ends; with ``--confirm`` checked by transients."""
 from __future__ import annotations
 
 from analog.backends import registry
-from analog.cli.analyze.common import add_analysis_args, analysis_system, emit, flow_settings, fmt, inflows
+from analog.cli.analyze.common import (
+    add_analysis_args,
+    analysis_system,
+    confirm_header,
+    emit,
+    flow_settings,
+    fmt,
+    inflows,
+    worst,
+)
 from analog.cli.common import number
 
 
@@ -131,13 +140,9 @@ def _confirm_inflow(args, system, rows) -> tuple[list[dict], list[str]]:
             )
             c["agrees"] = c["agrees"] and mr.mode == "regulation"
         checks.append(c)
-    rel = [c["period_rel_diff"] for c in checks if "period_rel_diff" in c]
-    dps = [c["dp_regulation_abs_diff_kpa"] for c in checks if "dp_regulation_abs_diff_kpa" in c]
     lines = [
-        f"  confirmed by {args.confirm_backend} transients ({args.duration:g} s, metrics over the last half): "
-        f"{sum(c['agrees'] for c in checks)} of {len(checks)} inflows agree on the modes; period within "
-        f"{fmt(max(rel, default=None), '.2e')} relative, regulation dp within "
-        f"{fmt(max(dps, default=None), '.2e')} kPa"
+        f"  {confirm_header(args, checks, 'inflows')}; period within {worst(checks, 'period_rel_diff')} relative, "
+        f"regulation dp within {worst(checks, 'dp_regulation_abs_diff_kpa')} kPa"
     ]
     lines += [f"    disagreement at Q_in = {c['q_in_slpm']:g}: {c}" for c in checks if not c["agrees"]]
     return checks, lines

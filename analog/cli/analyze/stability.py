@@ -5,20 +5,19 @@ from __future__ import annotations
 
 import math
 
-from analog.cli.analyze.common import add_analysis_args, analysis_system, emit
-from analog.cli.circuit_analysis import add_circuit_args
+from analog.cli.analyze.common import analysis_system, emit
+from analog.cli.circuit_analysis import add_circuit_analysis
 
 
 def register(what) -> None:
     """Add ``stability`` to the ``analog analyze`` sub-parsers."""
-    p = what.add_parser(
+    add_circuit_analysis(
+        what,
         "stability",
-        help="minimum damping of Eq. 35 and the stable regulation inflows (Fig. 7) "
+        "minimum damping of Eq. 35 and the stable regulation inflows (Fig. 7) "
         "(or, with CIRCUIT, the steady states of a circuit and their eigenvalues)",
+        cmd_stability,
     )
-    add_analysis_args(p)
-    add_circuit_args(p)
-    p.set_defaults(func=cmd_stability)
 
 
 def cmd_stability(args) -> int:

@@ -34,6 +34,23 @@ METRIC_COLUMNS = (
 )
 
 
+def _row(result, m) -> dict:
+    """A point's row: the run's status and message, then its metrics (``METRIC_COLUMNS``)."""
+    return {
+        "status": result.status,
+        "message": result.message,
+        "mode": m.mode,
+        "period_s": m.period_s,
+        "n_cycles": m.n_cycles,
+        "dp_max_kpa": m.dp_max_kpa,
+        "dp_min_kpa": m.dp_min_kpa,
+        "dp_final_kpa": m.dp_final_kpa,
+        "x_final_mm": m.x_final_mm,
+        "steps": result.stats.get("steps"),
+        "wall_s": result.wall_s,
+    }
+
+
 class SweepCase(Protocol):
     """What a sweep needs of a case (single valve now, scenes later)."""
 
@@ -120,19 +137,7 @@ class SingleValveCase:
         start = start_state(system, self.start, self.dp0_kpa, self.x0_mm)
         result = simulate_valve(system, start, self.duration_s, self.backend, self.settings)
         m = compute_metrics(result, system.valve)
-        return {
-            "status": result.status,
-            "message": result.message,
-            "mode": m.mode,
-            "period_s": m.period_s,
-            "n_cycles": m.n_cycles,
-            "dp_max_kpa": m.dp_max_kpa,
-            "dp_min_kpa": m.dp_min_kpa,
-            "dp_final_kpa": m.dp_final_kpa,
-            "x_final_mm": m.x_final_mm,
-            "steps": result.stats.get("steps"),
-            "wall_s": result.wall_s,
-        }
+        return _row(result, m)
 
     def evaluate_batch(self, points: list[Mapping[str, float]]) -> list[dict]:
         """Rows of many points in one compiled call (``backends/compiled/batch.py``): the same
@@ -315,19 +320,7 @@ class SceneCase:
         name = self.valve or next(iter(self._valves()))
         valve = scene.circuit.element(name)
         m = compute_metrics(result.valve(valve.name), valve.valve)
-        return {
-            "status": result.status,
-            "message": result.message,
-            "mode": m.mode,
-            "period_s": m.period_s,
-            "n_cycles": m.n_cycles,
-            "dp_max_kpa": m.dp_max_kpa,
-            "dp_min_kpa": m.dp_min_kpa,
-            "dp_final_kpa": m.dp_final_kpa,
-            "x_final_mm": m.x_final_mm,
-            "steps": result.stats.get("steps"),
-            "wall_s": result.wall_s,
-        }
+        return _row(result, m)
 
     def evaluate_batch(self, points: list[Mapping[str, float]]) -> list[dict]:
         """Rows of many points in one compiled call (``circuit_batch_rows``): the scene with each
