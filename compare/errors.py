@@ -200,7 +200,7 @@ def errors(
 
 def headline(errs: dict[str, float], mode: str) -> float:
     """The one number a case is ranked by: for an oscillation the worst of period and peaks
-    (the issue's target), for a steady mode the equilibrium error."""
+    (the study's target), for a steady mode the equilibrium error."""
     if mode == OSCILLATION:
         return _worst(errs["period"], errs["peaks"])
     return errs["equilibrium"]

@@ -28,7 +28,7 @@ def _f(text) -> float:
 def load(folder: Path) -> tuple[list[dict], dict]:
     """(CSV rows, study summary) of a study folder. Adds the derived column
     ``err_period_maxima``: the worst of the period and the peak (maxima only) errors, the
-    looser reading of the issue's "period and peaks" target (the headline also counts troughs)."""
+    looser reading of the study's "period and peaks" target (the headline also counts troughs)."""
     with open(folder / "work_precision.csv") as fh:
         rows = list(csv.DictReader(fh))
     for r in rows:

@@ -254,7 +254,7 @@ def _long_run(duration_s: float) -> None:
 @pytest.mark.spice
 def test_600_second_run():
     """The 600 s run (about 500 cycles; ~10 s in ngspice, ~20-30 s in scipy on this machine).
-    Not marked slow: the issue asks for it in the hard-case suite that CI runs."""
+    Not marked slow: the hard-case suite that CI runs includes it on purpose."""
     _long_run(600.0)
 
 

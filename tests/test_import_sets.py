@@ -85,7 +85,7 @@ def test_the_scene_listing_is_the_loaded_scenes_summaries():
 
 def test_the_parser_offers_exactly_the_sensitivity_outputs():
     # the parser's --output choices come from the light module; the analysis defines one output each
-    from analog.analysis.sensitivity import OUTPUTS
+    from analog.analysis.sensitivity_outputs import OUTPUTS
     from analog.analysis.sensitivity_points import OUTPUT_POINTS
 
     assert list(OUTPUTS) == list(OUTPUT_POINTS)

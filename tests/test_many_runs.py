@@ -2,7 +2,7 @@
 
 PySpice's own shared runner never removes circuits, so memory grows about 13 MB a run
 (PySpice issues 246 and 373); ``NgspiceSession`` runs ``destroy all`` and ``remcirc`` after each
-run. The budget of the issue is 20 MB over 1000 runs, i.e. 20 kB a run; the short form holds
+run. The memory budget is 20 MB over 1000 runs, i.e. 20 kB a run; the short form holds
 200 runs to the same budget per run.
 """
 
@@ -18,7 +18,7 @@ from analog.backends.settings import SpiceSettings
 from analog.backends.simulate import simulate_valve
 from analog.scenes.single_valve import start_state
 
-#: The issue's budget: 20 MB of RSS growth over 1000 runs, pro rata for shorter forms.
+#: The memory budget: 20 MB of RSS growth over 1000 runs, pro rata for shorter forms.
 BUDGET_BYTES_PER_RUN = 20e6 / 1000
 #: Runs before the baseline is taken: the first run loads libngspice and its code pages.
 WARMUP_RUNS = 2

@@ -16,9 +16,9 @@ from analog.scenes.scene import load_scene
 
 
 def _rho_valve_into_vented_chamber() -> Circuit:
-    """The hand-written case of the issue: a rho = 0.5 valve venting into a chamber with an
+    """A hand-written case that a user reported: a rho = 0.5 valve venting into a chamber with an
     orifice to atmosphere; ngspice's first attempt stops with "timestep too small". Whether a
-    given case trips ngspice's step control depends on last-digit rounding: the issue's r = 0.01
+    given case trips ngspice's step control depends on last-digit rounding: the reported r = 0.01
     runs at the first attempt with the netlists of the constants named once (spice_speed), so
     the orifice is r = 0.005, which trips both those and the earlier netlists."""
     v = preset("modified", rho=0.5)

@@ -1,6 +1,6 @@
 """``analog analyze sensitivity`` and ``analysis.sensitivity``: the rounding
-interval of the printed constants, derivatives with a known analytic value, the claim of the
-issue about psi_cusp and b_min over the k_s x k_R box, the global indices of b_min against its
+interval of the printed constants, derivatives with a known analytic value, the claim
+about psi_cusp and b_min over the k_s x k_R box, the global indices of b_min against its
 one-at-a-time spans, and bad input. Boxes of one to three parameters and few or no global
 samples keep each test to seconds."""
 

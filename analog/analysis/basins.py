@@ -282,6 +282,93 @@ def _group_sections(sections: np.ndarray, states: np.ndarray, tol: np.ndarray) -
     return group
 
 
+def _checked(circuit: Circuit, ode, x: Axis, y: Axis, duration_s: float) -> float:
+    """``duration_s`` as a float once the axes, the start domain, the valves and the duration
+    are checked (ParameterError naming the flag otherwise)."""
+    names = tuple(ode.state_names)
+    for ax in (x, y):
+        if ax.name not in names:
+            raise ParameterError(f"--{ax.flag}: the circuit has no state {ax.name!r}; its states: {', '.join(names)}")
+    if x.name == y.name:
+        raise ParameterError(f"--x/--y: the same state {x.name!r} twice; give two different states")
+    for ax in (x, y):
+        check_start_domain(circuit, ax.name, ax.lo, ax.hi, ax.flag)
+    if not ode.valve_names:
+        raise ParameterError("basins: the circuit has no valve (nothing to name a mode by)")
+    duration_s = float(duration_s)
+    if not (math.isfinite(duration_s) and duration_s > 0):
+        raise ParameterError(f"duration: must be > 0, got {duration_s!r}")
+    return duration_s
+
+
+def _merge_cycles(described: list[dict], reps: list) -> tuple[list[int], list[tuple[dict, float]]]:
+    """The representatives' cycles merged by their invariants into cycle attractors: for each
+    representative the index of its attractor, and each attractor's description and period, s."""
+    cyc_of_rep: list[int] = []
+    cycles: list[tuple[dict, float]] = []
+    for d, (_, _, per) in zip(described, reps):
+        p_d = d["period"][0] if d["period"] and np.isfinite(d["period"][0]) else per
+        hit = next((c for c, (e, p_e) in enumerate(cycles) if _same_cycle(d, e, p_d, p_e)), None)
+        if hit is None:
+            cycles.append((d, p_d))
+            hit = len(cycles) - 1
+        cyc_of_rep.append(hit)
+    return cyc_of_rep, cycles
+
+
+def _new_cycles(section: np.ndarray, y_section: np.ndarray, period_s: np.ndarray, tol: np.ndarray):
+    """The cycles that cells found on their own, grouped by their section state (``tol``, per
+    state): each cell's group, and per group its first cell's (section, section state, period s)."""
+    groups = _group_sections(section, y_section, tol) if len(section) else np.zeros(0, int)
+    firsts = [np.flatnonzero(groups == g)[0] for g in range(int(groups.max()) + 1 if len(groups) else 0)]
+    return groups, [(int(section[i]), y_section[i], float(period_s[i])) for i in firsts]
+
+
+def _pilot_cells(x: Axis, y: Axis, pilot: bool) -> np.ndarray:
+    """The cells of the pilot run (rows: y, columns: x): a coarse sub-grid of at most
+    ``PILOT_PER_AXIS`` cells an axis; every cell when ``pilot`` is False (no pilot)."""
+    sub = np.full((y.n, x.n), not pilot)
+    sub[
+        np.unique(np.linspace(0, y.n - 1, min(PILOT_PER_AXIS, y.n)).round().astype(int))[:, None],
+        np.unique(np.linspace(0, x.n - 1, min(PILOT_PER_AXIS, x.n)).round().astype(int))[None, :],
+    ] = True
+    return sub
+
+
+def _in_grid_order(n_pts: int, n_states: int, *runs) -> tuple:
+    """The outcomes of the runs (``(cell indices, run_basins result)`` pairs) in grid order:
+    status, kind, index, section, period (s), settling time (s), section state, and the steps."""
+    status, kind, index, section = (np.zeros(n_pts, int) for _ in range(4))
+    period, t_set = np.full(n_pts, np.nan), np.full(n_pts, np.nan)
+    y_sec = np.full((n_pts, n_states), np.nan)
+    steps = 0
+    for idx, r in runs:
+        status[idx], kind[idx], index[idx], section[idx] = r.status, r.kind, r.index, r.section
+        period[idx], t_set[idx], y_sec[idx] = r.period_s, r.t_s, r.y_section
+        steps += int(r.steps.sum())
+    return status, kind, index, section, period, t_set, y_sec, steps
+
+
+def _attractors(stable: list, cycles: list[tuple[dict, float]], cells: np.ndarray) -> list[Attractor]:
+    """The map's attractors: the stable steady states, then the cycles, each with its count of
+    cells (``cells``: each cell's attractor index)."""
+    atts = [Attractor(STEADY, s.modes, tuple(s.y), s.kind, cells=int(np.sum(cells == i))) for i, s in enumerate(stable)]
+    for c, (d, p_d) in enumerate(cycles):
+        # a valve's Delta p swings through the period; the period is the first oscillating valve's
+        osc = [p for p, m in zip(d["period"], d["modes"]) if m == "oscillation" and np.isfinite(p)]
+        atts.append(
+            Attractor(
+                CYCLE,
+                tuple(d["modes"]),
+                dp_min_kpa=tuple(d["dp_min"]),
+                dp_max_kpa=tuple(d["dp_max"]),
+                period_s=float(osc[0] if osc else p_d),
+                cells=int(np.sum(cells == len(stable) + c)),
+            )
+        )
+    return atts
+
+
 def basins(
     circuit: Circuit,
     x: Axis,
@@ -307,18 +394,7 @@ def basins(
     t_wall = time.perf_counter()
     ode = assemble(circuit)
     names = tuple(ode.state_names)
-    for ax in (x, y):
-        if ax.name not in names:
-            raise ParameterError(f"--{ax.flag}: the circuit has no state {ax.name!r}; its states: {', '.join(names)}")
-    if x.name == y.name:
-        raise ParameterError(f"--x/--y: the same state {x.name!r} twice; give two different states")
-    for ax in (x, y):
-        check_start_domain(circuit, ax.name, ax.lo, ax.hi, ax.flag)
-    if not ode.valve_names:
-        raise ParameterError("basins: the circuit has no valve (nothing to name a mode by)")
-    duration_s = float(duration_s)
-    if not (math.isfinite(duration_s) and duration_s > 0):
-        raise ParameterError(f"duration: must be > 0, got {duration_s!r}")
+    duration_s = _checked(circuit, ode, x, y, duration_s)
     prep = frozen_inputs(prepare(circuit), t_inputs_s)
     method = _method(prep, duration_s, settings)
 
@@ -354,12 +430,7 @@ def basins(
         )
 
     # the pilot: a coarse sub-grid without cycle targets
-    sub = np.zeros(gx.shape, bool)
-    sub[:, :] = not pilot
-    sub[
-        np.unique(np.linspace(0, y.n - 1, min(PILOT_PER_AXIS, y.n)).round().astype(int))[:, None],
-        np.unique(np.linspace(0, x.n - 1, min(PILOT_PER_AXIS, x.n)).round().astype(int))[None, :],
-    ] = True
+    sub = _pilot_cells(x, y, pilot)
     pilot = np.nonzero(sub.ravel())[0]
     rest = np.nonzero(~sub.ravel())[0]
     from analog.backends.compiled import kernel as kn
@@ -368,49 +439,29 @@ def basins(
     ok = KernelStatus.OK
     r0 = run(pilot, np.zeros(0), np.zeros((0, len(names))))
     new0 = np.nonzero((r0.status == ok) & (r0.kind == kn.SETTLE_NEW_CYCLE))[0]
-    g0 = _group_sections(r0.section[new0], r0.y_section[new0], tol) if len(new0) else np.zeros(0, int)
-    targets = [
-        (int(r0.section[new0[g0 == g][0]]), r0.y_section[new0[g0 == g][0]], float(r0.period_s[new0[g0 == g][0]]))
-        for g in range(int(g0.max()) + 1 if len(g0) else 0)
-    ]
+    g0, targets = _new_cycles(r0.section[new0], r0.y_section[new0], r0.period_s[new0], tol)
     t_sec = np.array([t[0] for t in targets], np.int64)
     t_y = np.array([t[1] for t in targets], float).reshape(-1, len(names))
     r1 = run(rest, t_sec, t_y)
 
     # every point's outcome in grid order
     n_pts = len(Y0)
-    status, kind, index, section = (np.zeros(n_pts, int) for _ in range(4))
-    period, t_set = np.full(n_pts, np.nan), np.full(n_pts, np.nan)
-    y_sec = np.full((n_pts, len(names)), np.nan)
-    steps = 0
-    for idx, r in ((pilot, r0), (rest, r1)):
-        status[idx], kind[idx], index[idx], section[idx] = r.status, r.kind, r.index, r.section
-        period[idx], t_set[idx], y_sec[idx] = r.period_s, r.t_s, r.y_section
-        steps += int(r.steps.sum())
+    status, kind, index, section, period, t_set, y_sec, steps = _in_grid_order(
+        n_pts, len(names), (pilot, r0), (rest, r1)
+    )
 
     # cycles: the targets, then the main run's own detections grouped by section state
     new1 = np.nonzero((status == ok) & (kind == kn.SETTLE_NEW_CYCLE) & ~sub.ravel())[0]
-    g1 = _group_sections(section[new1], y_sec[new1], tol) if len(new1) else np.zeros(0, int)
-    reps = list(targets) + [
-        (int(section[new1[g1 == g][0]]), y_sec[new1[g1 == g][0]], float(period[new1[g1 == g][0]]))
-        for g in range(int(g1.max()) + 1 if len(g1) else 0)
-    ]
+    g1, found = _new_cycles(section[new1], y_sec[new1], period[new1], tol)
+    reps = targets + found
     rep_of = np.full(n_pts, -1)
     rep_of[pilot[new0]] = g0
     rep_of[new1] = len(targets) + g1
     on_target = (status == ok) & (kind == kn.SETTLE_CYCLE)
     rep_of[on_target] = index[on_target]
 
-    # merge representatives by invariants into cycle attractors
     described = _describe_cycles(prep, ode, circuit, reps, settings, method) if reps else []
-    cyc_of_rep, cycles = [], []
-    for d, (_, _, per) in zip(described, reps):
-        p_d = d["period"][0] if d["period"] and np.isfinite(d["period"][0]) else per
-        hit = next((c for c, (e, p_e) in enumerate(cycles) if _same_cycle(d, e, p_d, p_e)), None)
-        if hit is None:
-            cycles.append((d, p_d))
-            hit = len(cycles) - 1
-        cyc_of_rep.append(hit)
+    cyc_of_rep, cycles = _merge_cycles(described, reps)
 
     cells = np.full(n_pts, UNSETTLED)
     at_steady = (status == ok) & (kind == kn.SETTLE_STEADY)
@@ -418,20 +469,7 @@ def basins(
     cyc_pts = rep_of >= 0
     cells[cyc_pts] = len(stable) + np.array(cyc_of_rep, int)[rep_of[cyc_pts]]
     cells[status != ok] = FAILED
-    atts = [Attractor(STEADY, s.modes, tuple(s.y), s.kind, cells=int(np.sum(cells == i))) for i, s in enumerate(stable)]
-    for c, (d, p_d) in enumerate(cycles):
-        # a valve's Delta p swings through the period; the period is the first oscillating valve's
-        osc = [p for p, m in zip(d["period"], d["modes"]) if m == "oscillation" and np.isfinite(p)]
-        atts.append(
-            Attractor(
-                CYCLE,
-                tuple(d["modes"]),
-                dp_min_kpa=tuple(d["dp_min"]),
-                dp_max_kpa=tuple(d["dp_max"]),
-                period_s=float(osc[0] if osc else p_d),
-                cells=int(np.sum(cells == len(stable) + c)),
-            )
-        )
+    atts = _attractors(stable, cycles, cells)
     settled = np.where(cells >= 0, t_set, np.nan)
     return BasinMap(
         x,

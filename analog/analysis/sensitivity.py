@@ -24,7 +24,6 @@ Method, as the output states it:
 
 from __future__ import annotations
 
-import functools
 import itertools
 import math
 import time
@@ -33,13 +32,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from analog.model.modes import REGULATION, folds
-from analog.model.params import ParameterError, ValveParams, ValveSystem
+from analog.model.params import ParameterError, ValveSystem
 from analog.model.printed import TABLES, printed_interval
 from analog.model.vocabulary import canonical, value_of, with_values
-from analog.analysis.bifurcation import cycle_fold, stable_cycle_exists
-from analog.analysis.design import psi_cusp
-from analog.analysis.equilibria import equilibria
 from analog.analysis.global_sensitivity import (
     CONF_LEVEL,
     MORRIS_LEVELS,
@@ -51,9 +46,7 @@ from analog.analysis.global_sensitivity import (
     sobol_indices,
     sobol_points,
 )
-from analog.analysis.inflow import stable_cycle
-from analog.analysis.sensitivity_points import OUTPUT_POINTS
-from analog.analysis.stability import regulation_damping
+from analog.analysis.sensitivity_outputs import Output, output_named
 from analog.analysis.trajectory import FlowSettings
 
 #: corners of the box are sampled up to this many parameters (2^7 = 128 evaluations)
@@ -63,234 +56,6 @@ MAX_CORNER_DIM = 7
 def parameter_field(name: str) -> str:
     """The canonical name of a parameter (``model.vocabulary``, the one resolver)."""
     return canonical(name)
-
-
-# --- the outputs ---------------------------------------------------------------------------
-
-
-def _b_min(system: ValveSystem, settings: FlowSettings, hint: float | None) -> float:
-    try:
-        b = regulation_damping(system).b_min
-    except ParameterError:  # no open equilibrium at this Q_in
-        return math.nan
-    return b if math.isfinite(b) else math.nan
-
-
-#: psi (1/mm) so small that c_v is linear in x over the dome's travel: coexistence there means
-#: it holds for every psi, and psi_cusp is reported as 0 (the folds never merge)
-PSI_FLOOR = 1e-6
-
-
-def cusp_of(valve: ValveParams, refit=None) -> float:
-    """psi_cusp (1/mm) of ``design.psi_cusp`` to 1e-9 relative; 0 when regulation and fully
-    open coexist down to PSI_FLOOR (no cusp), NaN when they do not coexist even at 100 /mm."""
-    low = valve.with_overrides(psi_per_mm=PSI_FLOOR)
-    if folds(refit(low) if refit else low).coexistence:
-        return 0.0
-    try:  # tight: the derivatives difference values a few per cent apart
-        return psi_cusp(valve, refit, lo=PSI_FLOOR, hi=100.0, rel_tol=1e-9)
-    except ValueError:  # no coexistence even at 100 /mm
-        return math.nan
-
-
-def _psi_cusp(system: ValveSystem, settings: FlowSettings, hint: float | None) -> float:
-    return cusp_of(system.valve)
-
-
-@functools.lru_cache(maxsize=1)
-def _example_refit():
-    from analog.analysis.fitting import EXAMPLE_CSV, load_csv, refit_for
-
-    return refit_for(load_csv(EXAMPLE_CSV))
-
-
-def _psi_cusp_refit(system: ValveSystem, settings: FlowSettings, hint: float | None) -> float:
-    return cusp_of(system.valve, _example_refit())
-
-
-def _fold(attr: str):
-    def compute(system: ValveSystem, settings: FlowSettings, hint: float | None) -> float:
-        v = getattr(folds(system.valve), attr)
-        return math.nan if v is None else float(v)
-
-    return compute
-
-
-def _dp_regulation(system: ValveSystem, settings: FlowSettings, hint: float | None) -> float:
-    return next((e.dp_kpa for e in equilibria(system) if e.branch == REGULATION), math.nan)
-
-
-def _period(system: ValveSystem, settings: FlowSettings, hint: float | None) -> float:
-    c = stable_cycle(system, settings)
-    return math.nan if c is None else float(c.period_s)
-
-
-def lpc_damping(
-    system: ValveSystem, settings: FlowSettings = FlowSettings(), guess: float | None = None, rel_tol: float = 1e-5
-) -> float:
-    """The damping b (N s/mm) above which the stable cycle is gone (the fold of limit cycles of
-    Fig. 14): ``bifurcation.cycle_fold`` on a bracket around ``guess`` (x/ 1.2, widened), or
-    from a scan of b = 1..1e5 without one; NaN when no such b is found."""
-
-    def exists(b: float) -> bool:
-        return stable_cycle_exists(with_values(system, {"damping": b}), settings)
-
-    if guess is None or not math.isfinite(guess):
-        bs = np.geomspace(1.0, 1e5, 16)
-        flags = [exists(float(b)) for b in bs]
-        i = next((k for k in range(len(bs) - 1) if flags[k] and not flags[k + 1]), None)
-        if i is None:
-            return math.nan
-        lo, hi = float(bs[i]), float(bs[i + 1])
-    else:
-        lo, hi = guess / 1.2, guess * 1.2
-        for _ in range(4):
-            if exists(lo):
-                break
-            lo /= 1.5
-        else:
-            return math.nan
-        for _ in range(4):
-            if not exists(hi):
-                break
-            hi *= 1.5
-        else:
-            return math.nan
-    return float(cycle_fold(system, "damping", lo, hi, settings, rel_tol))
-
-
-def _lpc(system: ValveSystem, settings: FlowSettings, hint: float | None) -> float:
-    return lpc_damping(system, settings, hint)
-
-
-@dataclass(frozen=True)
-class Output:
-    """One output of the analysis: its symbol and unit, how it is computed (system, flow
-    settings, the nominal value as a hint -> value), the operating point the paper gives it
-    (used where the command line leaves it open), the parameters it does not depend on (left
-    out of the default set), whether it costs integrations, and the paper's value if it has one."""
-
-    name: str
-    symbol: str
-    unit: str
-    meaning: str
-    compute: Callable[[ValveSystem, FlowSettings, float | None], float]
-    point: dict
-    ignores: frozenset
-    costly: bool = False
-    paper: float | None = None
-    paper_says: str = ""
-
-
-_EQ19 = frozenset({"damping", "c0", "q_in_slpm"})  # the curve of Eq. 19 has no b, C0 or Q_in
-OUTPUTS: dict[str, Output] = {
-    o.name: o
-    for o in (
-        Output(
-            "b_min",
-            "b_min",
-            "N s/mm",
-            "minimum stabilising damping of the regulation equilibrium (Eq. 35)",
-            _b_min,
-            OUTPUT_POINTS["b_min"],
-            frozenset({"damping"}),
-            paper=1230.0,
-            paper_says="1230 N s/mm at psi = 10, Q_in = 15 (Sec. 4.3)",
-        ),
-        Output(
-            "psi_cusp",
-            "psi_cusp",
-            "1/mm",
-            "psi below which regulation and fully open cannot coexist (Sec. 4.2; "
-            "0 where they coexist at every psi), c_i and s_inf kept",
-            _psi_cusp,
-            OUTPUT_POINTS["psi_cusp"],
-            _EQ19 | {"psi_per_mm"},
-            paper=0.22,
-            paper_says="psi_cusp ~ 0.22 /mm (Sec. 4.2, c_i and s_inf refitted per psi)",
-        ),
-        Output(
-            "psi_cusp_refit",
-            "psi_cusp",
-            "1/mm",
-            "psi_cusp with c_i and s_inf refitted at each psi to the "
-            "example open-state data (the Fig. 3 power law), as the paper refits to its measurements",
-            _psi_cusp_refit,
-            OUTPUT_POINTS["psi_cusp_refit"],
-            _EQ19 | {"psi_per_mm", "c_i", "s_inf"},
-            paper=0.22,
-            paper_says="psi_cusp ~ 0.22 /mm (Sec. 4.2, c_i and s_inf refitted per psi)",
-        ),
-        Output(
-            "q_plus",
-            "Q+_fold",
-            "SLPM",
-            "local maximum of Q_eq(x), end of regulation (Eq. 19)",
-            _fold("q_plus_slpm"),
-            OUTPUT_POINTS["q_plus"],
-            _EQ19,
-        ),
-        Output(
-            "q_minus",
-            "Q-_fold",
-            "SLPM",
-            "local minimum of Q_eq(x), start of the fully open state (Eq. 19)",
-            _fold("q_minus_slpm"),
-            OUTPUT_POINTS["q_minus"],
-            _EQ19,
-            paper_says="the fully open state starts around Q_in ~ 18 SLPM (Sec. 4.1, initial model)",
-        ),
-        Output(
-            "q_reg_minus",
-            "Q-_reg",
-            "SLPM",
-            "lowest inflow with an open equilibrium (Eq. 38)",
-            _fold("q_reg_minus_slpm"),
-            OUTPUT_POINTS["q_reg_minus"],
-            _EQ19,
-        ),
-        Output(
-            "lpc",
-            "b_LPC",
-            "N s/mm",
-            "damping at the fold of limit cycles (Fig. 14)",
-            _lpc,
-            OUTPUT_POINTS["lpc"],
-            frozenset({"damping"}),
-            costly=True,
-            paper=220.0,
-            paper_says="b ~ 220 N s/mm at Q_in = 15 (Sec. 5.2)",
-        ),
-        Output(
-            "period",
-            "T",
-            "s",
-            "period of the stable limit cycle (oscillation mode)",
-            _period,
-            OUTPUT_POINTS["period"],
-            frozenset(),
-            costly=True,
-        ),
-        Output(
-            "dp_regulation",
-            "dp_reg",
-            "kPa",
-            "pressure of the regulation equilibrium (Eq. 19)",
-            _dp_regulation,
-            OUTPUT_POINTS["dp_regulation"],
-            frozenset({"damping", "c0"}),
-            paper_says="regulation from ~25 kPa at low flow to ~40 kPa at high flow (Sec. 4)",
-        ),
-    )
-}
-
-
-def output_named(name: str) -> Output:
-    """The Output called ``name``, or ParameterError listing the known ones."""
-    try:
-        return OUTPUTS[name]
-    except KeyError:
-        raise ParameterError(f"output: unknown output {name!r}; known: {sorted(OUTPUTS)}") from None
 
 
 # --- parameter ranges ----------------------------------------------------------------------
@@ -556,48 +321,10 @@ def sensitivity(
     y_range = float(ys[i_max] - ys[i_min])
     y_sobol = np.array([v for _, v in sampled[len(corners) :]])
     si, mi, note = _global_indices(bounds, samples, seed, x_sobol, y_sobol, x_morris, np.array(y_morris))
-    effects = []
-    for i, (r, ylo, yhi, deriv, err) in enumerate(effects_raw):
-        glob = {}
-        if si is not None:
-            glob.update(s1=si.s1[i], s1_conf=si.s1_conf[i], st=si.st[i], st_conf=si.st_conf[i])
-        if mi is not None:
-            glob.update(mu_star=mi.mu_star[i], mu_star_conf=mi.mu_star_conf[i], sigma=mi.sigma[i])
-        span = abs(yhi - ylo) if math.isfinite(ylo) and math.isfinite(yhi) else math.nan
-        effects.append(
-            ParamEffect(
-                name=r.name,
-                nominal=r.nominal,
-                lo=r.lo,
-                hi=r.hi,
-                source=r.source,
-                y_lo=ylo,
-                y_hi=yhi,
-                span=span,
-                share_of_range=span / y_range if y_range > 0 else math.nan,
-                derivative=deriv,
-                derivative_error=err,
-                elasticity=deriv * r.nominal / y0 if r.nominal != 0 and y0 != 0 else math.nan,
-                change_per_half_width=deriv * r.half_width,
-                **glob,
-            )
-        )
+    effects = [_effect(i, raw, si, mi, y_range, y0) for i, raw in enumerate(effects_raw)]
     spans = [e.span if math.isfinite(e.span) else -1.0 for e in effects]
     dominant = effects[int(np.argmax(spans))].name
     n_failed = sum(1 for v in cache.values() if not math.isfinite(v))
-    corners_text = f"the {len(corners)} corners of the box" if corners else f"no corners (d = {d} > {MAX_CORNER_DIM})"
-    global_text = (
-        GLOBAL.format(
-            n=samples,
-            saltelli=len(saltelli),
-            morris=len(morris),
-            seed=seed,
-            conf=100 * CONF_LEVEL,
-            levels=MORRIS_LEVELS,
-        )
-        if samples
-        else "none (base N = 0)"
-    )
     return Sensitivity(
         output=out.name,
         symbol=out.symbol,
@@ -620,11 +347,52 @@ def sensitivity(
         n_evaluations=len(cache),
         n_failed=n_failed,
         samples=tuple(sampled),
-        method=METHOD.format(corners=corners_text, global_=global_text),
+        method=_method_text(len(corners), d, samples, len(saltelli), len(morris), seed),
         paper=out.paper,
         paper_says=out.paper_says,
         seconds=time.perf_counter() - t0,
     )
+
+
+def _effect(i: int, raw: tuple, si: SobolIndices | None, mi: MorrisIndices | None, y_range: float, y0: float):
+    """Parameter ``i``'s effect from its one-at-a-time values and derivative (``raw``), with its
+    global indices where there are any; ``y_range`` the output's range over the box."""
+    r, ylo, yhi, deriv, err = raw
+    glob = {}
+    if si is not None:
+        glob.update(s1=si.s1[i], s1_conf=si.s1_conf[i], st=si.st[i], st_conf=si.st_conf[i])
+    if mi is not None:
+        glob.update(mu_star=mi.mu_star[i], mu_star_conf=mi.mu_star_conf[i], sigma=mi.sigma[i])
+    span = abs(yhi - ylo) if math.isfinite(ylo) and math.isfinite(yhi) else math.nan
+    return ParamEffect(
+        name=r.name,
+        nominal=r.nominal,
+        lo=r.lo,
+        hi=r.hi,
+        source=r.source,
+        y_lo=ylo,
+        y_hi=yhi,
+        span=span,
+        share_of_range=span / y_range if y_range > 0 else math.nan,
+        derivative=deriv,
+        derivative_error=err,
+        elasticity=deriv * r.nominal / y0 if r.nominal != 0 and y0 != 0 else math.nan,
+        change_per_half_width=deriv * r.half_width,
+        **glob,
+    )
+
+
+def _method_text(n_corners: int, d: int, samples: int, n_saltelli: int, n_morris: int, seed: int) -> str:
+    """The method as the output states it: the corners sampled and the global designs."""
+    corners_text = f"the {n_corners} corners of the box" if n_corners else f"no corners (d = {d} > {MAX_CORNER_DIM})"
+    global_text = (
+        GLOBAL.format(
+            n=samples, saltelli=n_saltelli, morris=n_morris, seed=seed, conf=100 * CONF_LEVEL, levels=MORRIS_LEVELS
+        )
+        if samples
+        else "none (base N = 0)"
+    )
+    return METHOD.format(corners=corners_text, global_=global_text)
 
 
 def _global_indices(

@@ -3,7 +3,7 @@ gives it (used where the command line leaves the model, Q_in or rho open).
 
 A module of its own, with no imports, so the command line's parser lists the outputs and their
 points (``--output`` choices and help) without loading the analysis (numpy, scipy); the
-analysis (``sensitivity.OUTPUTS``) takes its points from here, one output for each name.
+analysis (``sensitivity_outputs.OUTPUTS``) takes its points from here, one output for each name.
 Keys of a point: ``model`` (preset name), ``q_in_slpm`` (SLPM), ``rho`` (0..1).
 """
 

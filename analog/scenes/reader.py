@@ -54,82 +54,19 @@ import re
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 
-from analog.model import physics as ph
-from analog.model.params import C0_DEFAULT, ParameterError, ValveParams, preset
-from analog.circuit.elements.restrictions import DEFAULT_SQEPS
+from analog.model.params import ParameterError
 from analog.backends.settings import SpiceSettings
 from analog.backends.spice.annotation import is_annotation, read_annotation
-from analog.backends.spice.library import gas_orifice_name
-from analog.model.compressible import ORIFICE_GAS_LAWS
 from analog.circuit.circuit import Circuit
-from analog.circuit.elements import KINDS
 from analog.model.checks import NAME_PATTERN
 from analog.circuit.profiles import Profile
 from analog.scenes.spice_numbers import NetlistError, number
+from analog.scenes.netlist_tokens import Capacitor, element_name, node_name, source_value, subckt_params
+from analog.scenes.netlist_instances import build_element, read_instance
 from analog.scenes.netlist_text import joined_equals, logical_lines, normalised, without_library_blocks
 
 
 LIBRARIES = ("valve.lib", "elements.lib")
-_FIELD_OF = {spice: field for field, spice in ph.SPICE_NAMES.items()}
-#: the orifice subcircuits of elements.lib and their gas laws (``library.gas_orifice_name``)
-_ORIFICE_GAS = {gas_orifice_name(g): g for g in ORIFICE_GAS_LAWS}
-
-
-def _node(text: str, where: str) -> str:
-    t = text.lower()
-    if t == "0" or t == "gnd":
-        return "atm"
-    if t.isdigit():
-        t = f"n{t}"
-    plain = t.split("__", 1)
-    if not all(NAME_PATTERN.fullmatch(part) for part in plain) or len(t) > 40:
-        raise NetlistError(f"{where}: node {text!r} is not a valid node name")
-    return t  # a reserved name (with "__") must turn out to be a control node, checked below
-
-
-def _element_name(token: str, used: set[str], where: str) -> str:
-    bare, full = token[1:].lower(), token.lower()
-    for cand in (bare, full):
-        if cand and NAME_PATTERN.fullmatch(cand) and cand not in used and len(cand) <= 24:
-            used.add(cand)
-            return cand
-    raise NetlistError(f"{where}: element name {token!r} is not usable (letters, digits, single underscores)")
-
-
-def _source_value(tokens: list[str], where: str) -> Profile:
-    text = " ".join(tokens).strip()
-    m = re.fullmatch(r"(?i)pwl\s*\(([^()]*)\)", text)
-    if m:
-        vals = [number(v, where) for v in m.group(1).replace(",", " ").split()]
-        if len(vals) < 2 or len(vals) % 2:
-            raise NetlistError(f"{where}: PWL needs pairs of time and value")
-        return Profile(tuple(zip(vals[0::2], vals[1::2])))
-    parts = text.split()
-    if parts and parts[0].lower() == "dc":
-        parts = parts[1:]
-    if len(parts) != 1:
-        raise NetlistError(f"{where}: expected [DC] <value> or PWL(...), got {text!r}")
-    return Profile.constant(number(parts[0], where))
-
-
-def _params(tokens: list[str], where: str) -> dict[str, float]:
-    out = {}
-    for tok in tokens:
-        key, sep, value = tok.partition("=")
-        # a field name, not the SPICE one
-        if sep and key.lower() in _FIELD_OF.values() and key.lower() not in _FIELD_OF:
-            spice = next(k for k, f in _FIELD_OF.items() if f == key.lower())
-            raise NetlistError(
-                f"{where}: {key} is the field's name in analog; the subcircuit parameter is {spice} "
-                f"(write {spice}={value})"
-            )
-        if not sep or not re.fullmatch(r"[a-z][a-z0-9]*", key.lower()):
-            raise NetlistError(f"{where}: expected name=value, got {tok!r}")
-        out[key.lower()] = number(value, where)
-    return out
-
-
-_VALVE_SUBCKT = re.compile(r"^valve_(initial|modified)(_bctl)?(_push)?(_vent)?$")
 
 
 @dataclass(frozen=True)
@@ -143,19 +80,6 @@ class Deck:
     duration_s: float
     spice: SpiceSettings
     outputs: tuple[str, ...] = ()
-
-
-@dataclass
-class _Capacitor:
-    """A capacitance the deck puts on a node: its line, C (SLPM s/kPa) and its start (kPa; None:
-    not given on its line); ``c1`` > 0 for a pressure-dependent bellows."""
-
-    token: str
-    n: int
-    c: float
-    start: float | None
-    bellows: bool = False
-    c1: float = 0.0
 
 
 def _elements_line(kind: str, token: str) -> str:
@@ -188,7 +112,7 @@ class _Reading:
     # node -> (name, where, profile, token) of its V source
     vsources: dict[str, tuple[str, str, Profile, str]] = field(default_factory=dict)
     control_nodes: dict[str, tuple[str, str]] = field(default_factory=dict)  # node -> (element, role)
-    caps: dict[str, list[_Capacitor]] = field(default_factory=dict)  # node -> its capacitances
+    caps: dict[str, list[Capacitor]] = field(default_factory=dict)  # node -> its capacitances
     options: dict = field(default_factory=dict)
     duration: float | None = None
     tran_line: int | None = None
@@ -271,9 +195,9 @@ def _claimed_line(r: _Reading, n: int, line: str, where: str) -> None:
     r.devices[head] = n
     r.block.lines.append((n, line))
     if head[0] == "c" and len(tokens) >= 4 and "__" not in tokens[1]:
-        extra = _params(joined_equals(tokens[4:]), where)
-        r.caps.setdefault(_node(tokens[1], where), []).append(
-            _Capacitor(tokens[0], n, number(tokens[3], where), extra.get("ic"))
+        extra = subckt_params(joined_equals(tokens[4:]), where)
+        r.caps.setdefault(node_name(tokens[1], where), []).append(
+            Capacitor(tokens[0], n, number(tokens[3], where), extra.get("ic"))
         )
 
 
@@ -298,7 +222,7 @@ def _dot_line(r: _Reading, n: int, line: str, where: str) -> None:
             m = re.fullmatch(r"(?i)v\(([^()=]+)\)=(\S+)", tok)
             if not m:
                 raise NetlistError(f"{where}: expected v(node)=value in .ic, got {tok!r}")
-            r.ic_lines[_node(m.group(1), where)] = (number(m.group(2), where), n)
+            r.ic_lines[node_name(m.group(1), where)] = (number(m.group(2), where), n)
     elif head == ".end":
         r.ended = True
     else:
@@ -324,7 +248,7 @@ def _options(tokens: list[str], options: dict, where: str) -> None:
             options["method"] = tok.split("=", 1)[1].lower()
         else:
             numeric.append(tok)
-    for key, value in _params(numeric, where).items():
+    for key, value in subckt_params(numeric, where).items():
         if key not in ("reltol", "abstol", "vntol", "chgtol", "maxord"):
             raise NetlistError(f"{where}: option {key!r} is not understood")
         options[key] = value
@@ -365,7 +289,7 @@ def _device_line(r: _Reading, n: int, tokens: list[str], where: str) -> None:
         )
     r.devices[head] = n
     if kind == "i":
-        if len(tokens) < 4 or _node(tokens[1], where) != "atm":
+        if len(tokens) < 4 or node_name(tokens[1], where) != "atm":
             raise NetlistError(
                 f"{where}: a flow source is I<name> 0 <node> <value>: flow from the atmosphere into node"
             )
@@ -373,29 +297,29 @@ def _device_line(r: _Reading, n: int, tokens: list[str], where: str) -> None:
             (
                 "flow_source",
                 {
-                    "name": _element_name(tokens[0], r.used, where),
-                    "node": _node(tokens[2], where),
-                    "q_slpm": _source_value(tokens[3:], where),
+                    "name": element_name(tokens[0], r.used, where),
+                    "node": node_name(tokens[2], where),
+                    "q_slpm": source_value(tokens[3:], where),
                 },
             )
         )
     elif kind == "v":
-        if len(tokens) < 4 or _node(tokens[2], where) != "atm":
+        if len(tokens) < 4 or node_name(tokens[2], where) != "atm":
             raise NetlistError(f"{where}: a pressure source is V<name> <node> 0 <value>")
-        node = _node(tokens[1], where)
+        node = node_name(tokens[1], where)
         if node in r.vsources:
             raise NetlistError(f"{where}: node {node} already has a voltage source")
-        r.vsources[node] = (tokens[0], where, _source_value(tokens[3:], where), tokens[0])
+        r.vsources[node] = (tokens[0], where, source_value(tokens[3:], where), tokens[0])
     elif kind == "c":
-        if len(tokens) < 4 or _node(tokens[2], where) != "atm":
+        if len(tokens) < 4 or node_name(tokens[2], where) != "atm":
             raise NetlistError(f"{where}: a chamber is C<name> <node> 0 <value> [ic=<kPa>]")
-        node = _node(tokens[1], where)
-        extra = _params(joined_equals(tokens[4:]), where)
+        node = node_name(tokens[1], where)
+        extra = subckt_params(joined_equals(tokens[4:]), where)
         if set(extra) - {"ic"}:
             raise NetlistError(f"{where}: only ic= is understood on a capacitor")
         c = number(tokens[3], where)
-        r.caps.setdefault(node, []).append(_Capacitor(tokens[0], n, c, extra.get("ic")))
-        r.specs.append(("chamber", {"name": _element_name(tokens[0], r.used, where), "node": node, "c": c}))
+        r.caps.setdefault(node, []).append(Capacitor(tokens[0], n, c, extra.get("ic")))
+        r.specs.append(("chamber", {"name": element_name(tokens[0], r.used, where), "node": node, "c": c}))
     elif kind == "r":
         if len(tokens) != 4:
             raise NetlistError(f"{where}: a tube is R<name> <a> <b> <value>")
@@ -403,15 +327,15 @@ def _device_line(r: _Reading, n: int, tokens: list[str], where: str) -> None:
             (
                 "tube",
                 {
-                    "name": _element_name(tokens[0], r.used, where),
-                    "a": _node(tokens[1], where),
-                    "b": _node(tokens[2], where),
+                    "name": element_name(tokens[0], r.used, where),
+                    "a": node_name(tokens[1], where),
+                    "b": node_name(tokens[2], where),
                     "r": number(tokens[3], where),
                 },
             )
         )
     elif kind == "x":
-        _read_x(tokens, n, where, r.used, r.specs, r.control_nodes, r.caps)
+        read_instance(tokens, n, where, r.used, r.specs, r.control_nodes, r.caps)
     elif kind in ("e", "b"):
         raise NetlistError(f"{where}: {_elements_line(kind, tokens[0])}")
     else:
@@ -430,9 +354,7 @@ def _deck(r: _Reading) -> Deck:
         if node in r.control_nodes:
             controls[node] = prof
         else:
-            specs.append(
-                ("pressure_source", {"name": _element_name(token, r.used, where), "node": node, "p_kpa": prof})
-            )
+            specs.append(("pressure_source", {"name": element_name(token, r.used, where), "node": node, "p_kpa": prof}))
     reserved = sorted(
         n
         for _, spec in specs
@@ -448,7 +370,7 @@ def _deck(r: _Reading) -> Deck:
     missing = sorted(set(r.control_nodes) - set(controls))
     if missing:
         raise NetlistError(f"{source}: control node(s) {missing} have no V source to drive them")
-    elements = [_build(kind, spec, controls) for kind, spec in specs]
+    elements = [build_element(kind, spec, controls) for kind, spec in specs]
     from analog.backends.presets import NGSPICE_DEFAULTS
 
     settings = replace(NGSPICE_DEFAULTS, **{k: (int(v) if k == "maxord" else v) for k, v in r.options.items()})
@@ -490,7 +412,7 @@ def read_netlist(
 
 
 def _node_starts(
-    caps: dict[str, list[_Capacitor]], ic_lines: dict[str, tuple[float, int]], source: str
+    caps: dict[str, list[Capacitor]], ic_lines: dict[str, tuple[float, int]], source: str
 ) -> dict[str, float]:
     """Each node's start (kPa), by ngspice's rules with ``uic`` (manual, ".ic"): a capacitor
     starts at its own ``ic=``, which "takes precedence over the .ic values", else at the node's
@@ -541,121 +463,13 @@ def _outputs(
         where = f"{source} line {n}"
 
         def node(text: str, where: str = where, head: str = head) -> str:
-            name = _node(text, where)
+            name = node_name(text, where)
             if name not in nodes:
                 raise NetlistError(f"{where}: {head}: node {text!r} is not a node of the netlist")
             return spice_node(name)
 
         out.append(meas_line(rest, node, dome, where) if head == ".meas" else print_line(rest, node, dome, where)[0])
     return tuple(out)
-
-
-def _read_x(tokens, n, where, used, specs, control_nodes, caps) -> None:
-    sub_idx = next(
-        (
-            i
-            for i, t in enumerate(tokens[1:], start=1)
-            if "=" not in t
-            and (
-                t.lower() in (*_ORIFICE_GAS, "pinch_linear", "pinch_orifice", "bellows")
-                or _VALVE_SUBCKT.match(t.lower())
-            )
-        ),
-        None,
-    )
-    if sub_idx is None:
-        raise NetlistError(f"{where}: {tokens[0]} uses no subcircuit of valve.lib / elements.lib")
-    sub = tokens[sub_idx].lower()
-    nodes = [_node(t, where) for t in tokens[1:sub_idx]]
-    params = _params(tokens[sub_idx + 1 :], where)
-    name = _element_name(tokens[0], used, where)
-
-    def expect(n_nodes, allowed):
-        if len(nodes) != n_nodes:
-            raise NetlistError(f"{where}: {sub} takes {n_nodes} nodes, got {len(nodes)}")
-        bad = sorted(set(params) - set(allowed))
-        if bad:
-            raise NetlistError(f"{where}: {sub} has no parameter(s) {bad}")
-
-    if sub in _ORIFICE_GAS:
-        gas = _ORIFICE_GAS[sub]
-        expect(2, ("r", "sqeps") + (("bcrit",) if gas == "choked" else ()))
-        spec = {
-            "name": name,
-            "a": nodes[0],
-            "b": nodes[1],
-            "r": params.get("r", 1.0),
-            "sqrt_eps_kpa": params.get("sqeps", DEFAULT_SQEPS),
-            "gas": gas,
-        }
-        if "bcrit" in params:
-            spec["critical_ratio"] = params["bcrit"]
-        specs.append(("orifice", spec))
-    elif sub.startswith("pinch_"):
-        expect(3, ("sqeps",))
-        control_nodes[nodes[2]] = (name, "r")
-        specs.append(
-            (
-                "pinch",
-                {
-                    "name": name,
-                    "a": nodes[0],
-                    "b": nodes[1],
-                    "ctl": nodes[2],
-                    "law": sub[len("pinch_") :],
-                    "sqrt_eps_kpa": params.get("sqeps", DEFAULT_SQEPS),
-                },
-            )
-        )
-    elif sub == "bellows":
-        expect(1, ("c0", "c1", "p0"))
-        c0, c1 = params.get("c0", C0_DEFAULT), params.get("c1", 0.0)
-        # its start is p0 (the library's default 0): ic= of its own capacitor, inside the subcircuit
-        caps.setdefault(nodes[0], []).append(_Capacitor(tokens[0], n, c0, params.get("p0", 0.0), True, c1))
-        specs.append(("bellows", {"name": name, "node": nodes[0], "c0": c0, "c1": c1}))
-    else:
-        model, bctl, push, vent = _VALVE_SUBCKT.match(sub).groups()
-        n_ports = 2 - bool(vent) + bool(bctl) + 2 * bool(push)
-        known = set(_FIELD_OF) | {"x0"}
-        expect(n_ports, known)
-        overrides = {_FIELD_OF[k]: v for k, v in params.items() if k != "x0"}
-        try:
-            valve: ValveParams = preset(model, **overrides)
-        except ParameterError as exc:
-            raise NetlistError(f"{where}: {exc}") from None
-        if vent:  # the _vent form's outlet is node 0
-            nodes.insert(1, _node("0", where))
-        spec = {
-            "name": name,
-            "inlet": nodes[0],
-            "outlet": nodes[1],
-            "valve": valve,
-            "x0_mm": params.get("x0"),
-            "token": tokens[0].lower(),
-        }  # the name its dome has in the user's .meas: v(<token>.dome)
-        rest = nodes[2:]
-        if bctl:
-            spec["bctl"] = rest.pop(0)
-            control_nodes[spec["bctl"]] = (name, "damping")
-        if push:
-            spec["pgain"], spec["ptarget"] = rest.pop(0), rest.pop(0)
-            control_nodes[spec["pgain"]] = (name, "push gain")
-            control_nodes[spec["ptarget"]] = (name, "push target")
-        specs.append(("valve", spec))
-
-
-def _build(kind: str, spec: dict, controls: dict):
-    """The element of ``kind`` from the registry, its fields from ``spec``; control nodes
-    (a pinch's r, a valve's damping and push ports) become the profiles their sources drive."""
-    cls = KINDS[kind]
-    fields = {f.name for f in cls.FIELDS}
-    values = {k: v for k, v in spec.items() if k in fields}
-    if kind == "pinch":
-        values["r_schedule"] = controls[spec["ctl"]]
-    if kind == "valve":
-        for port, field_name in (("bctl", "damping"), ("pgain", "push_gain"), ("ptarget", "push_target")):
-            values[field_name] = controls.get(spec.get(port))
-    return cls(spec["name"], **values)
 
 
 def scene_from_netlist(path: str | Path):

@@ -22,7 +22,7 @@ from .grid import Config
 from .table import COLUMNS
 
 
-#: Timed repeats per point (after one warm-up run); the issue asks for at least 5.
+#: Timed repeats per point (after one warm-up run); the study asks for at least 5.
 REPEATS = 5
 #: Once a family's warm-up run exceeds this (s), its tighter tolerances are skipped (each only
 #: costs more); the skip is recorded in the CSV as status "skipped".

@@ -28,6 +28,36 @@ PRESET_BOUNDS = {"fast": 1e-2, "balanced": 1e-3, "accurate": 1e-4}
 PRESET_MARGIN = 1.25
 
 
+def _in_sweep(c) -> bool:
+    """The configurations the inflow sweep measures: ngspice's trap at TMAX 10 ms, scipy's RK45
+    and LSODA with the Jacobian down to rtol 1e-8, and every compiled one (no regularisation)."""
+    return c.sqrt_eps_kpa is None and (
+        c.backend == "spice"
+        and c.spice.method == "trap"
+        and c.spice.tmax_s == 1e-2
+        or c.backend == "scipy"
+        and c.scipy.method in ("RK45", "LSODA")
+        and c.scipy.use_jacobian
+        and c.scipy.rtol >= 1e-8
+        or c.backend == "compiled"
+    )
+
+
+def _preset_candidates(rows: list[dict], case: str) -> dict:
+    """Per preset and back end, the cheapest configuration of the grid (no regularisation) whose
+    error on ``case`` is within the preset's bound over ``PRESET_MARGIN``; None where none is."""
+    candidates = {}
+    for name, bound in PRESET_BOUNDS.items():
+        for backend in BUILTIN_NAMES:
+            best = cheapest([r for r in rows if "eps=" not in r["family"]], case, backend, bound / PRESET_MARGIN)
+            candidates[f"{name} {backend}"] = (
+                None
+                if best is None
+                else {k: best[k] for k in ("label", "settings", "wall_s", "err_headline", "err_period", "err_peaks")}
+            )
+    return candidates
+
+
 def study(quick: bool, out_dir: Path, repeats: int = REPEATS, log=print) -> dict:
     """Run the study, write its outputs and return the summary (also written as study.json)."""
     t_start = time.perf_counter()
@@ -62,21 +92,7 @@ def study(quick: bool, out_dir: Path, repeats: int = REPEATS, log=print) -> dict
         write_atomic(out_dir / csv_name, to_csv(rows))  # partial table after each case
     if sweep:
         sweep_rows = []
-        sweep_cfgs = [
-            c
-            for c in configs
-            if c.sqrt_eps_kpa is None
-            and (
-                c.backend == "spice"
-                and c.spice.method == "trap"
-                and c.spice.tmax_s == 1e-2
-                or c.backend == "scipy"
-                and c.scipy.method in ("RK45", "LSODA")
-                and c.scipy.use_jacobian
-                and c.scipy.rtol >= 1e-8
-                or c.backend == "compiled"
-            )
-        ]
+        sweep_cfgs = [c for c in configs if _in_sweep(c)]
         for case in sweep:
             for cfg in sweep_cfgs:
                 sweep_rows.append(measure(cfg, case, refs[case.name], repeats))
@@ -88,15 +104,7 @@ def study(quick: bool, out_dir: Path, repeats: int = REPEATS, log=print) -> dict
     }
     osc = case_list[0]
     presets = check_presets(osc, refs[osc.name], repeats)
-    candidates = {}
-    for name, bound in PRESET_BOUNDS.items():
-        for backend in BUILTIN_NAMES:
-            best = cheapest([r for r in rows if "eps=" not in r["family"]], osc.name, backend, bound / PRESET_MARGIN)
-            candidates[f"{name} {backend}"] = (
-                None
-                if best is None
-                else {k: best[k] for k in ("label", "settings", "wall_s", "err_headline", "err_period", "err_peaks")}
-            )
+    candidates = _preset_candidates(rows, osc.name)
     summary = {
         "command": "python -m compare.work_precision" + (" --quick" if quick else ""),
         "repeats": repeats,
@@ -218,7 +226,7 @@ def head_to_head_balanced(rows: list[dict], case: cs.Case, configs: list[Config]
 
 
 def targets(rows: list[dict], case: str, presets: list[dict]) -> dict:
-    """The issue's targets, measured: PySpice overhead, balanced preset against the fastest
+    """The study's targets, measured: PySpice overhead, balanced preset against the fastest
     scipy configuration of the grid at the same error."""
     spice = [
         r for r in rows if r["backend"] == "spice" and r["status"] == "ok" and math.isfinite(r["pyspice_over_analysis"])

@@ -56,7 +56,7 @@ def main(argv=None) -> int:
                                                     settings={"compiled": solver_preset("accurate").settings["compiled"]}),
         "compiled balanced": lambda: simulate_valve(case.system, case.start, 30.0, "compiled",
                                                     settings={"compiled": solver_preset("balanced").settings["compiled"]}),
-        # the target point: the loosest tolerance whose error is <= 1e-4
+        # the target point: the loosest tolerance whose error is <= 1e-4
         "compiled rtol 1e-5": lambda: simulate_valve(case.system, case.start, 30.0, "compiled",
                                                      settings={"compiled": CompiledSettings(rtol=1e-5, atol=1e-7)}),
         "compiled rodas4 rtol 1e-6": lambda: simulate_valve(case.system, case.start, 30.0, "compiled",

@@ -139,6 +139,36 @@ def batched(case, isolate: bool) -> bool:
     )
 
 
+def _checked(
+    case: SweepCase, grid: Mapping[str, Sequence[float]], timeout_s: float | None, chunk_size: int | None, isolate: bool
+) -> tuple[dict, float | None, int]:
+    """The grid, the time limit (s) and the chunk size of a sweep once checked, refused with a
+    ParameterError before anything runs."""
+    grid = check_grid(case, grid)
+    if timeout_s is not None and batched(case, False):
+        raise ParameterError(
+            "timeout: the compiled back end bounds a run by its max_steps, not by a time "
+            "limit in a worker process; leave out --timeout/--isolate for it"
+        )
+    if timeout_s is not None:
+        timeout_s = check_number("timeout_s", timeout_s, positive=True)
+    if chunk_size is None:  # compiled batches amortise their call over many points
+        chunk_size = BATCH_CHUNK if batched(case, isolate) else 1
+    if isinstance(chunk_size, bool) or not isinstance(chunk_size, int) or chunk_size < 1:
+        raise ParameterError(f"chunk_size: must be a whole number >= 1, got {chunk_size!r}")
+    # A value the case refuses on its own is a user error: refuse it before anything runs. Each
+    # axis value is checked once against the base point (a 10^6-point grid of a few axes costs
+    # a few checks, not 10^6 of ~1 ms); a combination refused only together becomes that
+    # point's row with status invalid (``evaluate_point``), as one bad point never stops a sweep.
+    for name, values in grid.items():
+        for value in values:
+            try:
+                case.with_values({name: value})
+            except ParameterError as exc:
+                raise ParameterError(f"grid {name}={value:g}: {exc}") from None
+    return grid, timeout_s, chunk_size
+
+
 def run_sweep(
     case: SweepCase,
     grid: Mapping[str, Sequence[float]],
@@ -164,29 +194,7 @@ def run_sweep(
     or ``BATCH_CHUNK`` for the compiled back end, whose chunks run as one call on all cores). ``progress``:
     a tqdm bar on stderr (default: when stderr is a terminal).
     """
-    grid = check_grid(case, grid)
-    if timeout_s is not None and batched(case, False):
-        raise ParameterError(
-            "timeout: the compiled back end bounds a run by its max_steps, not by a time "
-            "limit in a worker process; leave out --timeout/--isolate for it"
-        )
-    if timeout_s is not None:
-        timeout_s = check_number("timeout_s", timeout_s, positive=True)
-
-    if chunk_size is None:  # compiled batches amortise their call over many points
-        chunk_size = BATCH_CHUNK if batched(case, isolate) else 1
-    if isinstance(chunk_size, bool) or not isinstance(chunk_size, int) or chunk_size < 1:
-        raise ParameterError(f"chunk_size: must be a whole number >= 1, got {chunk_size!r}")
-    # A value the case refuses on its own is a user error: refuse it before anything runs. Each
-    # axis value is checked once against the base point (a 10^6-point grid of a few axes costs
-    # a few checks, not 10^6 of ~1 ms); a combination refused only together becomes that
-    # point's row with status invalid (``evaluate_point``), as one bad point never stops a sweep.
-    for name, values in grid.items():
-        for value in values:
-            try:
-                case.with_values({name: value})
-            except ParameterError as exc:
-                raise ParameterError(f"grid {name}={value:g}: {exc}") from None
+    grid, timeout_s, chunk_size = _checked(case, grid, timeout_s, chunk_size, isolate)
     points = grid_points(grid)
     columns = table_columns(grid)
     meta = {"case": case.describe(), "grid": {k: list(v) for k, v in grid.items()}, "columns": columns}
