@@ -35,7 +35,9 @@ def test_a_run_reports_rising_fractions_while_it_goes(backend):
     assert len(seen) >= 3, seen  # ngspice reports a few times a second; scipy at each segment
     assert all(0.0 <= f <= 1.0 for f in seen)
     assert seen == sorted(seen)
-    assert seen[0] < 0.5 and seen[-1] > 0.7
+    # fractions while it goes (not only the end), and a finished run reported as done
+    assert seen[0] < 0.5 and len({f for f in seen if f < 1.0}) >= 2
+    assert seen[-1] == pytest.approx(1.0)
 
 
 def test_the_bar_prints_nothing_when_stderr_is_not_a_terminal(capsys):

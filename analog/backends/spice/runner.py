@@ -195,6 +195,8 @@ class NgspiceSession:
         bad = error_lines(sh._stderr, sh._stdout)
         if bad:
             raise SpiceError("ngspice command 'run' failed (rc=0)", bad)
+        if progress is not None:  # the last status between two polls is not seen: a finished run is done
+            progress(1.0)
 
     def _load(self, netlist: str) -> None:
         sh = self._shared
