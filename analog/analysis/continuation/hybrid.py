@@ -90,6 +90,31 @@ class SegmentSolution:
         return y[0] if t.ndim == 0 else y.T
 
 
+class _Line:
+    """The solution z0 + t dz of a segment of duration ≤ 0 (``_taylor_segment_flow``)."""
+
+    def __init__(self, z0: np.ndarray, dz: np.ndarray):
+        self.t, self.nfev, self._z0, self._dz = np.zeros(1), 1, z0, dz
+
+    def sol(self, t) -> np.ndarray:
+        t = np.asarray(t, float)
+        return self._z0 + t * self._dz if t.ndim == 0 else self._z0[:, None] + np.outer(self._dz, t)
+
+
+def _taylor_segment_flow(
+    family: Family, seg: Segment, y0: np.ndarray, duration: float, params: list[float], dvalues: Sequence[float]
+):
+    """``_segment_flow`` of a duration ≤ 0: y0 + T f(y0), Φ = I + T f_y(y0), S = T f_μ(y0)."""
+    n, p = family.n, len(dvalues)
+    rate, jac = family.rates(seg.branches, y0, params), family.jacobian(seg.branches, y0, params)
+    fmu = np.column_stack(
+        [family.parameter_derivative(seg.branches, y0, params, m) * dvalues[m] for m in range(p)]
+    ).reshape(n, p)
+    z0 = np.concatenate([y0, np.eye(n).ravel(), np.zeros(n * p)])
+    dz = np.concatenate([rate, jac.ravel(), fmu.ravel()])
+    return y0 + duration * rate, np.eye(n) + duration * jac, duration * fmu, _Line(z0, dz)
+
+
 def _segment_flow(
     family: Family,
     seg: Segment,
@@ -101,10 +126,18 @@ def _segment_flow(
 ):
     """(y(T), Φ = dy(T)/dy0, S = dy(T)/dμ_j for each traced parameter, solution) of one segment:
     the compiled DOP853 of ``segment_kernel`` (scipy's steps, in numba) where the family's laws
-    can be printed as numba code, else scipy's ``solve_ivp``."""
-    if not duration > 0:
-        raise SegmentError("a segment's duration is not positive")
+    can be printed as numba code, else scipy's ``solve_ivp``.
+
+    A duration T ≤ 0 gives the segment's first-order Taylor polynomial at its start, y0 + T f(y0)
+    (with its exact derivatives): a segment between two valves' crossings shrinks to 0 at a
+    corner collision (``HybridCycle.corners``), and the equations must go on smoothly a little
+    past it for the corrector to locate T = 0, the one point where their value matters (the
+    flow itself, run backwards, would be as stiff as the closed valve's contraction is fast)."""
     n, p = family.n, len(dvalues)
+    if not math.isfinite(duration):
+        raise SegmentError("a segment's duration is not finite")
+    if duration <= 0:
+        return _taylor_segment_flow(family, seg, np.asarray(y0, float), duration, params, dvalues)
     module = family.segment_module(seg.branches)
     if module is None:
         return _scipy_segment_flow(family, seg, y0, duration, params, dvalues, dense)
@@ -162,8 +195,6 @@ def _scipy_segment_flow(
         return np.concatenate([rate, (jac @ phi).ravel(), (jac @ s + fmu).ravel()])
 
     z0 = np.concatenate([y0, np.eye(n).ravel(), np.zeros(n * p)])
-    if not duration > 0:
-        raise SegmentError("a segment's duration is not positive")
     sol = solve_ivp(rhs, (0.0, duration), z0, method="DOP853", rtol=RTOL, atol=ATOL, dense_output=dense)
     if not sol.success or not np.all(np.isfinite(sol.y[:, -1])):
         raise SegmentError(f"a segment's integration failed: {sol.message}")
@@ -172,14 +203,16 @@ def _scipy_segment_flow(
 
 
 def nontrivial_multipliers(m: np.ndarray, flow: np.ndarray, scale: np.ndarray) -> np.ndarray:
-    """M's eigenvalues without the trivial one (eigenvector along the flow), in scaled states."""
+    """M's eigenvalues without the trivial one, in scaled states: those of M on the complement
+    of the flow direction f (M f = f, so in an orthonormal basis [f, Q] M is block triangular and
+    the others are the eigenvalues of Qᵀ M Q). Not by picking the eigenvector most nearly along
+    f: when the cycle contracts strongly M is far from normal and its eigenvectors all lean
+    towards the fastest state, so that choice can drop a nontrivial multiplier and keep the 1."""
     ms = m * (1 / scale)[:, None] * scale[None, :]
-    w, v = np.linalg.eig(ms)
     f = flow / scale
-    f = f / np.linalg.norm(f)
-    align = [abs(np.vdot(v[:, i] / np.linalg.norm(v[:, i]), f)) for i in range(len(w))]
-    trivial = int(np.argmax(align))
-    return np.array([w[i] for i in range(len(w)) if i != trivial])
+    basis, _ = np.linalg.qr(np.column_stack([f / np.linalg.norm(f), np.eye(len(f))]))
+    rest = basis[:, 1 : len(f)]
+    return np.linalg.eigvals(rest.T @ ms @ rest)
 
 
 class HybridCycle:
@@ -247,7 +280,8 @@ class HybridCycle:
                 g[r] = end - ys[j]
                 jac[r, i * n : (i + 1) * n] = phi
                 jac[r, j * n : (j + 1) * n] -= np.eye(n)
-                jac[r, n * N + i] = self.family.rates(seg.branches, end, params)
+                # d end / d T: the field at the end (at the start for the Taylor polynomial of T ≤ 0)
+                jac[r, n * N + i] = self.family.rates(seg.branches, end if ts[i] > 0 else ys[i], params)
                 jac[r, -p:] = s
                 # segment j starts on the x_open of the valve whose crossing ended segment i
                 k = self.family.switch_index[seg.ends_on]
@@ -342,11 +376,20 @@ class HybridCycle:
             return math.nan
         worst = math.inf
         for T, seg, sol in zip(self.durations(u), self.segments, sols):
+            if not T > 0:
+                continue  # past a corner collision (``corners``): that test ends the branch, not this one
             inner = sol.sol(np.linspace(0.0, float(T), 202)[1:-1])
             for v, (branch, k) in enumerate(zip(seg.branches, self.family.switch_index)):
                 margin = inner[k] - xo[v] if branch == ph.OPEN else xo[v] - inner[k]
                 worst = min(worst, float(np.min(margin)))
         return worst
+
+    def corners(self) -> list[int]:
+        """The segments that run between the crossings of two different valves: where one's
+        duration falls to 0 the two crossings coincide, the cycle passes through the corner
+        where both valves' x_open meet (a corner collision), and past it the two crossings come
+        in the other order (``swapped_at_corner``)."""
+        return [i for i, seg in enumerate(self.segments) if self.segments[i - 1].ends_on != seg.ends_on]
 
     def ranges(self, u: np.ndarray) -> dict[str, list[float]]:
         """Each node pressure's [min, max] over the cycle (kPa), from the segments' dense output."""
@@ -373,6 +416,9 @@ class HybridCycle:
                 )
             for i, speed in enumerate(self.arrival_speeds(u)):
                 out[f"GR:end:{i}"] = speed
+            durations = self.durations(u)
+            for i in self.corners():
+                out[f"CC:{i}"] = float(durations[i])
         out["GR:inside"] = self.sides_kept(u)
         for ax, m in zip(self.axes, u[-self.p :]):
             out.update(ax.range_tests(float(m)))
@@ -402,6 +448,27 @@ def segments_of(
         starts.append(y[:, a].astype(float))
         durations.append(duration)
     return segs, starts, durations
+
+
+def swapped_at_corner(
+    segments: Sequence[Segment], u: np.ndarray, n: int, corner: int
+) -> tuple[list[Segment], np.ndarray]:
+    """The switching sequence and unknowns past a corner collision: segment ``corner`` (between
+    valve a's crossing, which ends the segment before it, and valve b's, which ends it) has
+    duration 0 in u. Past the corner b crosses first: the segment before ends on b, the new
+    segment in between has b switched and a not yet, and ends on a. At the corner the same
+    states and durations (the new segment's 0) solve both sequences' equations exactly."""
+    N = len(segments)
+    before, gone = segments[corner - 1], segments[corner]
+    a, b = before.ends_on, gone.ends_on
+    between = list(before.branches)
+    between[b] = segments[(corner + 1) % N].branches[b]  # b's branch once it has crossed
+    new = list(segments)
+    new[corner - 1] = Segment(before.branches, b)
+    new[corner] = Segment(tuple(between), a)
+    v = np.asarray(u, float).copy()
+    v[n * N + corner] = 0.0
+    return new, v
 
 
 def slowest_crossing(

@@ -26,7 +26,7 @@ import numpy as np
 
 from analog.analysis.continuation import core
 from analog.analysis.continuation.family import Family
-from analog.analysis.continuation.hybrid import HybridCycle, segments_of
+from analog.analysis.continuation.hybrid import HybridCycle, segments_of, swapped_at_corner
 from analog.analysis.continuation.problems import Axis
 from analog.analysis.continuation.record import Branch
 
@@ -139,6 +139,11 @@ def orbit_segments(family: Family, shooting, orbit, params: Sequence[float]):
     return segments_of(family, t, y, params)
 
 
+#: At most this many corner collisions are passed on one branch (each one a new switching
+#: sequence): a guard against a branch that swaps back and forth at one point.
+MAX_CORNERS = 20
+
+
 def trace_segment_cycle(
     family: Family,
     axis: Axis,
@@ -151,57 +156,120 @@ def trace_segment_cycle(
     direction: float = 1.0,
     labels: Sequence[str] | None = None,
 ) -> tuple[Branch, list]:
-    """The branch of cycles of one switching sequence through the given segments (at the
-    family's start value of ``axis``), as a Branch (kind ``cycle``), and its located LPC and
-    GR points as (problem, test, u), the starts of the curves in two parameters."""
+    """The branch of cycles through the given segments (at the family's start value of
+    ``axis``), as a Branch (kind ``cycle``), and its located LPC and GR points as (problem,
+    test, u), the starts of the curves in two parameters. At a corner collision (a CC point:
+    two valves' crossings coincide) the branch goes on on the sequence with those crossings
+    swapped, from the same point; it ends at a GR, a homoclinic orbit or its range's end."""
     labels = list(labels or [axis.label])
     problem = HybridCycle(family, segments, [axis], fixed, None, period_s)
-    u0 = np.concatenate([*starts, durations, [axis.mu(family.start[0])]])
-    u0 = core.newton(problem, u0)
+    u0 = core.newton(problem, np.concatenate([*starts, durations, [axis.mu(family.start[0])]]))
     if u0 is None:
         return Branch(
             "cycle", axis.label, status="stopped", message="the cycle's segments did not converge under the corrector"
         ), []
     dvec = np.zeros(len(u0))
     dvec[-1] = direction
-
-    ends = _ends_at_grazing(
-        "grazing: the cycle touches x_open and its sequence of switchings changes here; the branch ends"
-    )
+    period0 = problem.period(u0)
     history: list[core.Point] = []
+    br = Branch("cycle", axis.label)
+    grazings: list = []
+    for _ in range(MAX_CORNERS + 1):
+        tr = _trace_sequence(problem, u0, dvec, settings, history, period0)
+        points = [_point(problem, p.u, labels) for p in tr.points]
+        if tr.special and tr.special[-1].test.startswith("GR") and len(points) > 1:
+            # at a tangent crossing the saltation is unbounded: the multipliers are not defined there
+            points[-1].update(multipliers=None, stable=points[-2]["stable"])
+        br.points += (
+            points[1:] if br.points else points
+        )  # a corner is the last point of one sequence and the first of the next
+        br.status, br.message = tr.status, tr.message
+        grazings += _special_points(problem, tr, br, labels)
+        corner = tr.special[-1] if tr.status == "ended" and tr.special[-1].test.startswith("CC:") else None
+        if corner is None:
+            break
+        nxt = _past_corner(problem, corner.point.u, int(corner.test.split(":")[1]), labels, br)
+        if nxt is None:
+            break
+        problem, u0, dvec = nxt
+    else:
+        br.status, br.message = "stopped", f"passed the most corner collisions of a branch ({MAX_CORNERS})"
+    return br, grazings
+
+
+def _trace_sequence(
+    problem: HybridCycle, u0: np.ndarray, dvec: np.ndarray, settings: core.Settings, history: list, period0: float
+) -> core.Trace:
+    """One switching sequence's stretch of a branch of cycles: it ends at a GR, a CC, a
+    homoclinic orbit or the range's end."""
+    grazing = "grazing: the cycle touches x_open and its sequence of switchings changes here; the branch ends"
+
+    def ends(loc: core.Located) -> str | None:
+        if loc.test.startswith("CC:"):
+            return "corner collision: two valves' crossings coincide; the branch goes on with them swapped"
+        return _ends_at_grazing(grazing)(loc)
 
     def stop(p: core.Point) -> str | None:
         if not math.isfinite(p.tests.get("GR:inside", math.nan)):
             return "a segment's integration failed"
         history.append(p)
-        return _homoclinic(problem, history, problem.period(u0))
+        return _homoclinic(problem, history, period0)
 
-    tr = core.trace(problem, u0, dvec, settings, stop=stop, located=ends)
-    br = Branch("cycle", axis.label, status=tr.status, message=tr.message)
-    br.points = [_point(problem, p.u, labels) for p in tr.points]
-    if tr.special and tr.special[-1].test.startswith("GR") and len(br.points) > 1:
-        # at a tangent crossing the saltation is unbounded: the multipliers are not defined there
-        br.points[-1].update(multipliers=None, stable=br.points[-2]["stable"])
+    return core.trace(problem, u0, dvec, settings, stop=stop, located=ends)
+
+
+def _special_points(problem: HybridCycle, tr: core.Trace, br: Branch, labels: Sequence[str]) -> list:
+    """Record the trace's special points on ``br``; returns its (problem, test, u) of the LPC
+    and GR points (the starts of curves in two parameters)."""
     grazings = []
     for loc in tr.special:
-        if loc.test.startswith("end:"):
-            continue
+        if loc.test.startswith("end:") or loc.test.startswith("CC:"):
+            continue  # a corner collision is recorded by ``_past_corner``
         if not loc.test.startswith("GR") and not _admissible(problem, loc.point.u):
             continue  # located in the same step past a grazing: not a cycle of the circuit
         if loc.test.startswith("GR"):
             br.special.append(_gr_record(problem, loc.point.u, loc.test, labels))
-            grazings.append((loc.test, loc.point.u))
+            grazings.append((problem, loc.test, loc.point.u))
             continue
         rec = _point(problem, loc.point.u, labels)
         if loc.test == "LPC":
-            grazings.append((loc.test, loc.point.u))  # starts the fold curve with a second parameter
+            grazings.append((problem, loc.test, loc.point.u))  # starts the fold curve with a second parameter
         if loc.test == "NS":
             mu = problem.multipliers(loc.point.u)
             if not any(abs(z.imag) > 1e-9 and abs(abs(z) - 1) < 1e-3 for z in mu):
                 continue  # a real pair of product 1: a neutral saddle cycle, no bifurcation
         rec["type"] = loc.test
         br.special.append(rec)
-    return br, [(problem, test, u) for test, u in grazings]
+    return grazings
+
+
+def _past_corner(problem: HybridCycle, u: np.ndarray, corner: int, labels: Sequence[str], br: Branch):
+    """At a corner collision (segment ``corner``'s duration 0 in u): record the CC point on
+    ``br`` and return (problem, u, direction) of the swapped sequence (``swapped_at_corner``),
+    traced so that its new segment grows; None (the branch ended, ``br`` says why) when the
+    swapped crossings do not go their ways there."""
+    segments, v = swapped_at_corner(problem.segments, u, problem.n, corner)
+    after = HybridCycle(problem.family, segments, problem.axes, problem.fixed, None, problem.period(u))
+    valves = problem.family.valve_names
+    a, b = problem.segments[corner - 1].ends_on, problem.segments[corner].ends_on
+    rec = _point(problem, u, labels)
+    rec.update(
+        type="CC",
+        valves=[valves[a], valves[b]],
+        located=f"{valves[a]}'s and {valves[b]}'s crossings coincide (exact: the segment between them lasts 0 s); "
+        f"past it {valves[b]} crosses first",
+        multipliers_after=[[float(z.real), float(z.imag)] for z in sorted(after.multipliers(v), key=lambda z: -abs(z))],
+    )
+    br.special.append(rec)
+    if not all(sp_ > 0 for sp_ in after.arrival_speeds(v)):
+        br.status, br.message = (
+            "ended",
+            ("corner collision: with the two valves' crossings swapped a crossing goes the wrong way; the branch ends"),
+        )
+        return None
+    dvec = np.zeros(len(v))
+    dvec[problem.n * problem.N + corner] = 1.0  # the new segment grows from 0
+    return after, v, dvec
 
 
 def trace_grazing_curve(
