@@ -4,7 +4,7 @@ records that print as the JSON of ``analog analyze continuation``.
 A branch: ``kind`` (``equilibrium``, ``cycle``, ``hopf``, ``fold``, ``grazing``), the parameter
 names as the CLI spells them, its points (each a dict: the parameter values, the state by name,
 ``stable``, and what the kind adds), its special points (``type`` one of LP, H, BEB, LPC, PD,
-NS, GR, CP, BT, GH, with the parameter values and what locates them), and why it stopped.
+NS, GR, CC, CP, BT, GH, with the parameter values and what locates them), and why it stopped.
 """
 
 from __future__ import annotations
@@ -21,6 +21,8 @@ SPECIAL_TYPES = {
     "PD": "period doubling (a Floquet multiplier at -1)",
     "NS": "torus (Neimark-Sacker) point: a complex pair of multipliers on the unit circle",
     "GR": "grazing: the cycle touches a valve's x_open, where its sequence of switchings changes",
+    "CC": "corner collision: two valves' x_open crossings of the cycle coincide; past it they come in the "
+    "other order and the branch goes on on that switching sequence",
     "CP": "cusp: two fold curves meet",
     "BT": "Bogdanov-Takens: a Hopf curve ends on a fold curve (double zero eigenvalue)",
     "GH": "generalised Hopf (Bautin): the first Lyapunov coefficient vanishes; the Hopf changes its kind",

@@ -130,7 +130,7 @@ def continue_circuit(
 #: 45 s on segments against 35 min by shooting), reach does: on the sequencer the segment
 #: branch upwards from 4 SLPM stopped at 4.75 (its corrector failing), where shooting follows
 #: the cycle to its homoclinic end at 18.05; the limit stays until that stop is understood.
-SEGMENT_MAX_STATES = 3
+SEGMENT_MAX_STATES = 5
 
 
 def cycle_branches(

@@ -1,0 +1,105 @@
+"""The sequencer's cycle (5 states, two valves) continued on its switching sequence
+(``segment_cycles``), against shooting (``periodic_orbit``) and long transients: the same period
+and multipliers, a corner collision passed onto the sequence that the transients find beyond it,
+and the period doubling where the segments locate it."""
+
+import numpy as np
+import pytest
+
+from analog.analysis.continuation import core
+from analog.analysis.continuation.family import Family
+from analog.analysis.continuation.hybrid import HybridCycle
+from analog.analysis.continuation.problems import Axis
+from analog.analysis.continuation.segment_cycles import orbit_segments, trace_segment_cycle
+from analog.analysis.periodic_orbit import periodic_orbit
+from analog.analysis.shooting import ShootingProblem
+from analog.backends.settings import CompiledSettings
+from analog.circuit.parameters import with_value
+from analog.scenes.scene import load_scene
+
+pytestmark = pytest.mark.compiled  # the cycles come from the compiled kernel's transients
+
+Q = "qin__q_slpm"
+
+
+def _scene_at(q_slpm: float):
+    scene = load_scene("sequencer")
+    return scene, with_value(scene.circuit, Q, q_slpm)
+
+
+def _segment_start(q_slpm: float):
+    """(family, segments, starts, durations, shooting's orbit) of the stable cycle at q_slpm."""
+    scene, circuit = _scene_at(q_slpm)
+    orbit = periodic_orbit(circuit, transient_s=30.0, t_inputs_s=scene.duration_s)
+    assert orbit.status == "ok"
+    fam = Family(circuit, [Q], scene.duration_s, [q_slpm])
+    segs, starts, durations = orbit_segments(
+        fam, ShootingProblem(circuit, t_inputs_s=scene.duration_s), orbit, [q_slpm]
+    )
+    return fam, segs, starts, durations, orbit
+
+
+def _v2_intervals(q_slpm: float, duration_s: float) -> np.ndarray:
+    """The intervals (s) between v2's openings over a transient of duration_s from the scene's start."""
+    scene, circuit = _scene_at(q_slpm)
+    sh = ShootingProblem(circuit, t_inputs_s=scene.duration_s, settings=CompiledSettings(rtol=1e-11, atol=1e-13))
+    t, y = sh.run(sh.y_start, duration_s)
+    k, xo = sh.switch_index[1], sh.x_open_mm[1]
+    up = [m for m in range(1, y.shape[1]) if y[k, m - 1] < xo <= y[k, m]]
+    return np.diff(t[up])
+
+
+def test_segments_and_shooting_give_the_sequencers_cycle_alike():
+    # at the scene's 4 SLPM: six segments (v1 opens twice, v2 once), the period to the shooting
+    # Newton's tolerance and the multipliers (saltation monodromy against forward differences of
+    # the kernel's flow map) to the differences' accuracy
+    fam, segs, starts, durations, orbit = _segment_start(4.0)
+    assert [s.ends_on for s in segs].count(1) == 2 and len(segs) == 6
+    ax = Axis.of(Q, Q, 2.0, 20.0)
+    problem = HybridCycle(fam, segs, [ax], [], None, orbit.period_s)
+    u = core.newton(problem, np.concatenate([*starts, durations, [ax.mu(4.0)]]))
+    assert u is not None
+    assert problem.period(u) == pytest.approx(orbit.period_s, rel=1e-8)
+    mine = sorted(problem.multipliers(u), key=lambda z: -abs(z))[:2]
+    theirs = sorted(orbit.multipliers, key=lambda z: -abs(z))[:2]
+    assert np.allclose(mine, theirs, atol=1e-6)
+    assert abs(mine[0] - 0.4074) < 1e-3  # docs/continuation.md
+
+
+@pytest.mark.slow  # about 20 s: a stretch of the branch and a second transient
+def test_the_branch_passes_a_corner_collision_onto_the_sequence_the_transients_find():
+    # upwards from 4 SLPM the segment between v1's closing and v2's opening shrinks to 0 at
+    # 4.752 SLPM; past it v2 opens before v1 closes: at 5 SLPM the branch's cycle is the one
+    # that shooting finds from a transient there
+    fam, segs, starts, durations, orbit = _segment_start(4.0)
+    br, _ = trace_segment_cycle(
+        fam, Axis.of(Q, Q, 2.0, 5.0), segs, starts, durations, orbit.period_s, core.Settings(), [], 1.0, [Q]
+    )
+    assert br.status == "done"  # the end of the range
+    (cc,) = br.special
+    assert cc["type"] == "CC" and cc["valves"] == ["v1", "v2"]
+    assert cc[Q] == pytest.approx(4.75195, abs=1e-5)
+    # the multipliers are continuous through the corner (the initial model's field is continuous
+    # across x_open, so the swapped crossings' saltations are the identity)
+    assert np.allclose(cc["multipliers"], cc["multipliers_after"], atol=1e-9)
+    assert br.points[-1][Q] == pytest.approx(5.0, abs=1e-9)
+    _, _, _, _, at5 = _segment_start(5.0)
+    assert br.points[-1]["period_s"] == pytest.approx(at5.period_s, rel=1e-8)
+
+
+@pytest.mark.slow  # about 2 min: the branch down to 2.4 SLPM and two transients of 1500 s
+def test_the_stable_cycle_period_doubles_where_the_segments_locate_it():
+    fam, segs, starts, durations, orbit = _segment_start(4.0)
+    br, _ = trace_segment_cycle(
+        fam, Axis.of(Q, Q, 2.4, 20.0), segs, starts, durations, orbit.period_s, core.Settings(), [], -1.0, [Q]
+    )
+    (pd,) = [s for s in br.special if s["type"] == "PD"]
+    assert pd[Q] == pytest.approx(2.45128, abs=2e-5)  # docs/continuation.md
+    assert abs(complex(*pd["multipliers"][0]) + 1) < 1e-6
+    # 1e-4 SLPM above it the transient settles on the cycle of one period; 1e-4 below it the
+    # return map's second iterate: v2's openings alternate between two intervals
+    above = _v2_intervals(pd[Q] + 1e-4, 1500.0)[-6:]
+    below = _v2_intervals(pd[Q] - 1e-4, 1500.0)[-6:]
+    assert np.ptp(above) < 1e-7
+    assert abs(below[0] - below[1]) > 1e-2
+    assert np.ptp(below[0::2]) < 1e-7 and np.ptp(below[1::2]) < 1e-7
