@@ -49,21 +49,27 @@ def _v2_intervals(q_slpm: float, duration_s: float) -> np.ndarray:
     return np.diff(t[up])
 
 
-def test_segments_and_shooting_give_the_sequencers_cycle_alike():
-    # at the scene's 4 SLPM: six segments (v1 opens twice, v2 once), the period to the shooting
-    # Newton's tolerance and the multipliers (saltation monodromy against forward differences of
-    # the kernel's flow map) to the differences' accuracy
-    fam, segs, starts, durations, orbit = _segment_start(4.0)
+@pytest.mark.parametrize(
+    "q_slpm",
+    # 4: the scene's; 8 and 16 on the sequences past the first and the second corner collision
+    [4.0, pytest.param(8.0, marks=pytest.mark.slow), pytest.param(16.0, marks=pytest.mark.slow)],
+)
+def test_segments_and_shooting_give_the_sequencers_cycle_alike(q_slpm):
+    # six segments (v1 opens twice, v2 once), the period to the shooting Newton's tolerance and
+    # the multipliers (saltation monodromy against forward differences of the kernel's flow map)
+    # to the differences' accuracy
+    fam, segs, starts, durations, orbit = _segment_start(q_slpm)
     assert [s.ends_on for s in segs].count(1) == 2 and len(segs) == 6
     ax = Axis.of(Q, Q, 2.0, 20.0)
     problem = HybridCycle(fam, segs, [ax], [], None, orbit.period_s)
-    u = core.newton(problem, np.concatenate([*starts, durations, [ax.mu(4.0)]]))
+    u = core.newton(problem, np.concatenate([*starts, durations, [ax.mu(q_slpm)]]))
     assert u is not None
     assert problem.period(u) == pytest.approx(orbit.period_s, rel=1e-8)
     mine = sorted(problem.multipliers(u), key=lambda z: -abs(z))[:2]
     theirs = sorted(orbit.multipliers, key=lambda z: -abs(z))[:2]
     assert np.allclose(mine, theirs, atol=1e-6)
-    assert abs(mine[0] - 0.4074) < 1e-3  # docs/continuation.md
+    if q_slpm == 4.0:
+        assert abs(mine[0] - 0.4074) < 1e-3  # docs/continuation.md
 
 
 @pytest.mark.slow  # about 20 s: a stretch of the branch and a second transient
@@ -96,6 +102,12 @@ def test_the_stable_cycle_period_doubles_where_the_segments_locate_it():
     (pd,) = [s for s in br.special if s["type"] == "PD"]
     assert pd[Q] == pytest.approx(2.45128, abs=2e-5)  # docs/continuation.md
     assert abs(complex(*pd["multipliers"][0]) + 1) < 1e-6
+    # above it the cycle is stable and has no multiplier near +1 (down to 2.51 SLPM a 1 stood in
+    # for its leading 0.43 when the trivial multiplier was taken as the eigenvector most along
+    # the flow: M is far from normal there)
+    upper = [p for p in br.points if p[Q] > pd[Q] + 1e-3]
+    assert upper and all(p["stable"] for p in upper)
+    assert all(abs(complex(*z) - 1) > 0.1 for p in upper for z in p["multipliers"])
     # 1e-4 SLPM above it the transient settles on the cycle of one period; 1e-4 below it the
     # return map's second iterate: v2's openings alternate between two intervals
     above = _v2_intervals(pd[Q] + 1e-4, 1500.0)[-6:]

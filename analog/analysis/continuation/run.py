@@ -124,12 +124,12 @@ def continue_circuit(
 
 
 #: Up to this many states a cycle is continued on its switching sequence (``segment_cycles``:
-#: exact Jacobian, exact grazing points, grazing curves); beyond it by the compiled kernel's
-#: shooting (``cycles``: finite-difference monodromy). Speed no longer sets the limit (the
-#: segments' variational equations are compiled: the sequencer's 5-state branches in qin took
-#: 45 s on segments against 35 min by shooting), reach does: on the sequencer the segment
-#: branch upwards from 4 SLPM stopped at 4.75 (its corrector failing), where shooting follows
-#: the cycle to its homoclinic end at 18.05; the limit stays until that stop is understood.
+#: exact Jacobian, exact grazing and corner-collision points, grazing curves); beyond it by the
+#: compiled kernel's shooting (``cycles``: finite-difference monodromy). 5 takes in the sequencer
+#: (two valves), measured against shooting and transients there (tests/test_sequencer_segments.py):
+#: its branches in qin over 2..20 SLPM pass three corner collisions (two valves' crossings
+#: changing order) up to the homoclinic end at 18.38 SLPM and locate the period doubling at
+#: 2.4513, where shooting took 35 min and stalled at 2.61; not measured on larger circuits.
 SEGMENT_MAX_STATES = 5
 
 
