@@ -175,8 +175,9 @@ def trace_segment_cycle(
     br = Branch("cycle", axis.label)
     grazings: list = []
     for _ in range(MAX_CORNERS + 1):
-        tr = _trace_sequence(problem, u0, dvec, settings, history, period0)
-        points = [_point(problem, p.u, labels) for p in tr.points]
+        records: dict[int, dict] = {}
+        tr = _trace_sequence(problem, u0, dvec, settings, history, period0, records, labels)
+        points = [records.get(id(p)) or _point(problem, p.u, labels) for p in tr.points]
         if tr.special and tr.special[-1].test.startswith("GR") and len(points) > 1:
             # at a tangent crossing the saltation is unbounded: the multipliers are not defined there
             points[-1].update(multipliers=None, stable=points[-2]["stable"])
@@ -198,10 +199,23 @@ def trace_segment_cycle(
 
 
 def _trace_sequence(
-    problem: HybridCycle, u0: np.ndarray, dvec: np.ndarray, settings: core.Settings, history: list, period0: float
+    problem: HybridCycle,
+    u0: np.ndarray,
+    dvec: np.ndarray,
+    settings: core.Settings,
+    history: list,
+    period0: float,
+    records: dict[int, dict],
+    labels: Sequence[str],
 ) -> core.Trace:
     """One switching sequence's stretch of a branch of cycles: it ends at a GR, a CC, a
-    homoclinic orbit or the range's end."""
+    homoclinic orbit or the range's end. Each accepted point's record (``_point``) goes into
+    ``records`` by the point's id as it is accepted, while the problem still holds its segments'
+    integration (recomputing them afterwards cost a sixth of a branch)."""
+
+    def on_point(p: core.Point) -> None:
+        records[id(p)] = _point(problem, p.u, labels)
+
     grazing = "grazing: the cycle touches x_open and its sequence of switchings changes here; the branch ends"
 
     def ends(loc: core.Located) -> str | None:
@@ -215,7 +229,7 @@ def _trace_sequence(
         history.append(p)
         return _homoclinic(problem, history, period0)
 
-    return core.trace(problem, u0, dvec, settings, stop=stop, located=ends)
+    return core.trace(problem, u0, dvec, settings, stop=stop, on_point=on_point, located=ends)
 
 
 def _special_points(problem: HybridCycle, tr: core.Trace, br: Branch, labels: Sequence[str]) -> list:
