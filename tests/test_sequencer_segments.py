@@ -72,7 +72,7 @@ def test_segments_and_shooting_give_the_sequencers_cycle_alike(q_slpm):
         assert abs(mine[0] - 0.4074) < 1e-3  # docs/continuation.md
 
 
-@pytest.mark.slow  # about 20 s: a stretch of the branch and a second transient
+@pytest.mark.slow  # about 15 s: a stretch of the branch and a second transient
 def test_the_branch_passes_a_corner_collision_onto_the_sequence_the_transients_find():
     # upwards from 4 SLPM the segment between v1's closing and v2's opening shrinks to 0 at
     # 4.752 SLPM; past it v2 opens before v1 closes: at 5 SLPM the branch's cycle is the one
@@ -93,7 +93,7 @@ def test_the_branch_passes_a_corner_collision_onto_the_sequence_the_transients_f
     assert br.points[-1]["period_s"] == pytest.approx(at5.period_s, rel=1e-8)
 
 
-@pytest.mark.slow  # about 2 min: the branch down to 2.4 SLPM and two transients of 1500 s
+@pytest.mark.slow  # about 50 s: the branch down to 2.4 SLPM and two transients of 1500 s
 def test_the_stable_cycle_period_doubles_where_the_segments_locate_it():
     fam, segs, starts, durations, orbit = _segment_start(4.0)
     br, _ = trace_segment_cycle(
