@@ -72,25 +72,24 @@ def test_segments_and_shooting_give_the_sequencers_cycle_alike(q_slpm):
         assert abs(mine[0] - 0.4074) < 1e-3  # docs/continuation.md
 
 
-@pytest.mark.slow  # about 15 s: a stretch of the branch and a second transient
 def test_the_branch_passes_a_corner_collision_onto_the_sequence_the_transients_find():
-    # upwards from 4 SLPM the segment between v1's closing and v2's opening shrinks to 0 at
-    # 4.752 SLPM; past it v2 opens before v1 closes: at 5 SLPM the branch's cycle is the one
-    # that shooting finds from a transient there
-    fam, segs, starts, durations, orbit = _segment_start(4.0)
+    # upwards the segment between v1's closing and v2's opening shrinks to 0 at 4.752 SLPM; past
+    # it v2 opens before v1 closes: at 4.8 SLPM the branch's cycle is the one that shooting finds
+    # from a transient there
+    fam, segs, starts, durations, orbit = _segment_start(4.7)
     br, _ = trace_segment_cycle(
-        fam, Axis.of(Q, Q, 2.0, 5.0), segs, starts, durations, orbit.period_s, core.Settings(), [], 1.0, [Q]
+        fam, Axis.of(Q, Q, 2.0, 4.8), segs, starts, durations, orbit.period_s, core.Settings(), [], 1.0, [Q]
     )
     assert br.status == "done"  # the end of the range
     (cc,) = br.special
     assert cc["type"] == "CC" and cc["valves"] == ["v1", "v2"]
-    assert cc[Q] == pytest.approx(4.75195, abs=1e-5)
+    assert cc[Q] == pytest.approx(4.75195, abs=1e-5)  # docs/continuation.md
     # the multipliers are continuous through the corner (the initial model's field is continuous
     # across x_open, so the swapped crossings' saltations are the identity)
     assert np.allclose(cc["multipliers"], cc["multipliers_after"], atol=1e-9)
-    assert br.points[-1][Q] == pytest.approx(5.0, abs=1e-9)
-    _, _, _, _, at5 = _segment_start(5.0)
-    assert br.points[-1]["period_s"] == pytest.approx(at5.period_s, rel=1e-8)
+    assert br.points[-1][Q] == pytest.approx(4.8, abs=1e-9)
+    _, _, _, _, past = _segment_start(4.8)
+    assert br.points[-1]["period_s"] == pytest.approx(past.period_s, rel=1e-8)
 
 
 @pytest.mark.slow  # about 50 s: the branch down to 2.4 SLPM and two transients of 1500 s

@@ -24,6 +24,11 @@ grazing point, solved by Newton) and a curve in two (p = 2: traced by the core).
 where the field's second derivative across the surface does not vanish at the grazing, as the
 core's rank test checks at every step.
 
+A segment between two different valves' crossings may shrink to 0 s: the cycle then passes
+through the corner where both x_open meet (a corner collision), and past it the two crossings
+come in the other order, a new sequence whose equations the same point solves
+(``swapped_at_corner``).
+
 φ_i and its derivatives in y_i, T_i and μ come from integrating the variational equations
 (Φ' = J Φ, S' = J S + ∂f/∂μ) with the family's exact Jacobian and parameter derivatives
 (DOP853 at ``RTOL``: scipy's steps in compiled code, ``segment_kernel``, on the field printed

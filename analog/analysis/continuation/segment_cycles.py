@@ -6,9 +6,11 @@ of x_open cut it into segments) and is traced in one parameter. Tests along it: 
 parameter's component of the tangent), ``PD`` and ``NS`` from the multipliers (monodromy with
 the saltation matrices of the crossings), ``GR`` where a segment's crossing turns tangent (its
 arrival speed changes sign: located exactly) or a turning point inside a segment reaches x_open
-(from the dense output: to its sampling). At a GR the switching sequence changes and the branch
-ends there; a fold of the sequence's cycles met after a GR would be outside the physical
-system (its segments would cross x_open), so it is never reported.
+(from the dense output: to its sampling), ``CC`` where a segment between two valves' crossings
+shrinks to 0 s (a corner collision: located exactly). At a GR the switching sequence changes and
+the branch ends there; a fold of the sequence's cycles met after a GR would be outside the
+physical system (its segments would cross x_open), so it is never reported. At a CC the two
+crossings swap their order and the branch goes on on that sequence (``hybrid.swapped_at_corner``).
 
 From a GR point, with a second parameter, the grazing curve is the same problem with the
 tangency as one more equation, traced in both parameters: the curve on which the cycles of the
