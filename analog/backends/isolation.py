@@ -38,7 +38,7 @@ import time
 import weakref
 from collections.abc import Callable
 from pathlib import Path
-from typing import Any
+from typing import IO, Any
 
 
 from analog.backends.result import CRASHED, TIMEOUT, Run, failed
@@ -95,7 +95,7 @@ class Worker:
         self.preload = bool(preload)  # load analog and libngspice before the first call
         self._proc: subprocess.Popen | None = None
         self._answers: int | None = None
-        self._stderr = None
+        self._stderr: IO[bytes] | None = None
         self._lock = threading.Lock()
         self.starts = 0  # how many child processes this worker has started (restarts + 1)
         _LIVE.add(self)
@@ -199,6 +199,8 @@ class Worker:
             if self._proc is None or self._proc.poll() is not None:
                 self.close()
                 self._start()
+            # _start made them
+            assert self._proc is not None and self._proc.stdin is not None and self._stderr is not None
             deadline = None if limit is None else time.monotonic() + limit  # from now: start-up excluded
             self._stderr.truncate(0)
             try:
@@ -224,6 +226,7 @@ class Worker:
         return value
 
     def _read(self, n: int, deadline: float | None) -> bytes:
+        assert self._answers is not None  # a call reads only from a started child
         buf = bytearray()
         while len(buf) < n:
             wait = None if deadline is None else deadline - time.monotonic()

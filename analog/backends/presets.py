@@ -87,9 +87,7 @@ def presets() -> dict[str, SolverPreset]:
     from analog.backends import registry
 
     tables = {
-        name: registry.load(registry.backend(name).presets)
-        for name in registry.names()
-        if registry.backend(name).presets is not None
+        name: registry.load(path) for name in registry.names() if (path := registry.backend(name).presets) is not None
     }
     return {
         p: SolverPreset(p, stated, {b: t[p] for b, t in tables.items() if p in t})

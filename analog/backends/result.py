@@ -12,12 +12,13 @@ from __future__ import annotations
 
 from collections.abc import Mapping
 from dataclasses import dataclass, field
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, cast
 
 import numpy as np
 
 if TYPE_CHECKING:  # the types only: a Run is built by the back ends, which know the circuit
     from analog.circuit.circuit import Circuit
+    from analog.circuit.elements.valve import Valve
     from analog.model.params import ValveParams
 
 OK = "ok"
@@ -41,6 +42,11 @@ class MissingTraceError(KeyError):
 
 class _Status:
     """``ok`` and ``raise_for_status`` for any result with ``backend``, ``status``, ``message``."""
+
+    # declared for the type checker only: the subclasses' dataclass fields
+    backend: str
+    status: str
+    message: str
 
     @property
     def ok(self) -> bool:
@@ -117,7 +123,8 @@ class Run(_Status):
             name = next(iter(self.valves))
         if name not in self.valves:
             raise KeyError(f"no valve {name!r} in this run (valves: {sorted(self.valves)})")
-        params = None if self.circuit is None else self.circuit.element(name).valve
+        # a name of self.valves is a valve's
+        params = None if self.circuit is None else cast("Valve", self.circuit.element(name)).valve
         if not self.ok or not len(self.t_s):
             empty = np.empty(0)
             return ValveTrace(

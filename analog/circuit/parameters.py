@@ -94,6 +94,5 @@ def with_value(circuit: Circuit, name: str, value: float) -> Circuit:
         new = replace(e, valve=e.valve.with_overrides(**{fld: value}))
     else:
         old = getattr(e, fld)
-        # every element kind is a dataclass (the base class itself is not one)
-        new = replace(e, **{fld: Profile.constant(value) if isinstance(old, Profile) else value})  # type: ignore[type-var]
+        new = replace(e, **{fld: Profile.constant(value) if isinstance(old, Profile) else value})
     return replace(circuit, elements=tuple(new if x.name == element else x for x in circuit.elements))

@@ -24,7 +24,7 @@ import numpy as np
 import sympy as sp
 
 from analog.circuit.circuit import Circuit
-from analog.circuit.elements.base import Branched
+from analog.circuit.elements.base import Branched, Law
 from analog.model import physics as ph
 from analog.model.derivative import jacobian as symbolic_jacobian
 from analog.model.checks import ATMOSPHERE
@@ -168,7 +168,7 @@ class CircuitOde:
         if isinstance(law, Branched):
             k = self.switch_index[self.valve_names.index(law.switch)]
             is_open = y[k] > self.x_open_mm[self.valve_names.index(law.switch)]
-            parts = ((law.opened, is_open), (law.closed, ~is_open))
+            parts: tuple[tuple[sp.Expr, np.ndarray], ...] = ((law.opened, is_open), (law.closed, ~is_open))
         else:
             parts = ((law, np.ones(len(t), bool)),)
         for expr, mask in parts:
@@ -225,12 +225,14 @@ def assemble(circuit: Circuit) -> CircuitOde:
             x_open.append(el.switch.x_open_mm)
     state_syms = node_syms + [st.symbol for st in state_laws]
     for v in valve_names:
-        sym = laws[v].switch.symbol
+        switch = laws[v].switch
+        assert switch is not None  # valve_names holds the switched elements only
+        sym = switch.symbol
         switch_index.append(state_syms.index(sym))
     positional = [sp.Symbol(f"y_{i}", real=True) for i in range(len(state_syms))]
     to_pos = dict(zip(state_syms, positional))
-    inflows = {n: [] for n in nodes}
-    caps = {n: [] for n in nodes}
+    inflows: dict[str, list[tuple[int, Law]]] = {n: [] for n in nodes}
+    caps: dict[str, list[sp.Expr]] = {n: [] for n in nodes}
     for e in circuit.elements:
         el = laws[e.name]
         for fl in el.flows:

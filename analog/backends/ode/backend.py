@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import time
 from collections.abc import Sequence
+from typing import Any
 
 import numpy as np
 
@@ -30,7 +31,7 @@ def simulate_ode(
     valves = {v.name: (v.inlet, v.outlet) for v in circuit.valves}
     ode = assemble(circuit)
     run = integrate(ode, duration_s, settings, progress=progress)
-    counts = dict(run.counts, steps=len(run.t) - 1)
+    counts: dict[str, Any] = dict(run.counts, steps=len(run.t) - 1)
     if not np.all(np.isfinite(run.y)):
         return failed(
             "scipy",

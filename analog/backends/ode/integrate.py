@@ -144,7 +144,7 @@ def _segment(
     g = [y0[k] - xo for k, xo, _ in events]
     slope = _slope_reader(solver, rhs)
     f0 = rhs(t0, y0) if events else None
-    s_old = [float(f0[k]) for k, _, _ in events]
+    s_old = [] if f0 is None else [float(f0[k]) for k, _, _ in events]
     fired = failed = None
     n_steps = 0
     while True:
@@ -195,6 +195,7 @@ def _segment(
         if active:
             first = int(np.argsort(roots)[0])  # every event is terminal: the earliest one ends it
             fired, t = active[first], roots[first]
+            assert sol is not None  # made where an event was found
             y = sol(t)
         g, s_old = g_new, s_new
         if len(ts) > 1 and ts[-1] == t and dense_output:

@@ -21,8 +21,10 @@ that parser accepted, appears only in quotes on its comment line).
 
 from __future__ import annotations
 
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, cast
 
 import sympy as sp
 
@@ -101,6 +103,7 @@ def _pressure_source(e: PressureSource, ctx):
 
 
 def _chamber(e: Chamber, ctx):
+    assert e.c is not None  # a chamber's __post_init__ sets c (from volume_ml when given)
     out = Written([_capacitor(e.name, e.node, e.c, ctx)])
     if e.volume_ml is not None:  # a C line alone reads back as a chamber given by its c
         _annotate(e, out)
@@ -133,6 +136,7 @@ def _actuator(e: Actuator, ctx):
     names = {sym: fmt(v) for sym, v in zip(s.constant_symbols, s.constants)}
     names[s.pressure(e.node)] = f"V({e.node})"
     ((_, cap),) = laws.capacitances
+    assert not isinstance(e.curve, (str, Path))  # kept as the checked points since __post_init__
     copy, volume = f"{e.name}__p", f"{e.name}__v"
     return Written(
         [
@@ -147,7 +151,7 @@ def _actuator(e: Actuator, ctx):
     )
 
 
-def _orifice(e: Orifice, ctx):
+def _orifice(e: Orifice | RoundOrifice, ctx):
     # its gas law picks the subcircuit (library.gas_orifice_name); only the choked one has bcrit
     sub = lib.gas_orifice_name(e.gas)
     bcrit = f" bcrit={fmt(e.critical_ratio)}" if e.gas == "choked" else ""
@@ -211,8 +215,10 @@ def _valve(e: Valve, ctx):
         out.ics[f"{e.name}__b"] = damping(0.0)
         ports.append(f"{e.name}__b")
     if pport:
-        gain = e.push_gain if e.pushed else Profile.constant(0.0)
-        target = e.push_target if e.pushed else Profile.constant(e.x0_mm)
+        assert e.x0_mm is not None  # a valve's __post_init__ sets x0 (-h0 when not given)
+        # pushed: both profiles given (a valve refuses one without the other)
+        gain = e.push_gain if e.push_gain is not None else Profile.constant(0.0)
+        target = e.push_target if e.push_target is not None else Profile.constant(e.x0_mm)
         out.lines.append(f"V{e.name}__pg {e.name}__pg 0 {source_value(gain, lean=False)}")
         out.lines.append(f"V{e.name}__pt {e.name}__pt 0 {source_value(target, lean=False)}")
         out.ics[f"{e.name}__pg"], out.ics[f"{e.name}__pt"] = gain(0.0), target(0.0)
@@ -226,13 +232,14 @@ def _valve(e: Valve, ctx):
     subckt = lib.variant_name(e.valve, bport, pport, vented)
     params = " ".join(f"{k}={fmt(v)}" for k, v in lib.spice_params(e.valve).items())
     port_text = "".join(f" {p}" for p in ports)
+    assert e.x0_mm is not None  # a valve's __post_init__ sets x0 (-h0 when not given)
     out.lines.append(f"x{e.name} {spice_node(e.inlet)}{outlet}{port_text} {subckt} {params} x0={fmt(e.x0_mm)}")
     out.subcircuits[subckt] = lib.controlled_valve_subcircuit(e.valve, bport, pport, vented)
     return out
 
 
 #: The forms of the built-in kinds; any other kind is written by ``generic_lines``.
-FORMS = {
+FORMS: dict[type, Callable[[Any, Context], Written]] = {
     FlowSource: _flow_source,
     PressureSource: _pressure_source,
     Chamber: _chamber,
@@ -272,7 +279,7 @@ def generic_lines(element, ctx: Context) -> Written:
     def text(law, where):
         try:
             if isinstance(law, Branched):
-                v = ctx.circuit.element(law.switch)
+                v = cast(Valve, ctx.circuit.element(law.switch))  # a switch is a valve's
                 cond = f"{names[s.state(law.switch)]} <= {fmt(v.valve.x_open_mm)}"
                 return f"(({cond}) ? {render(law.closed, names)} : {render(law.opened, names)})"
             return render(law, names)
@@ -332,7 +339,7 @@ def context(circuit: Circuit, lean: bool = True) -> Context:
                 continue
             if any(c is None or (isinstance(o, Bellows) and not lean) for o, c in others):
                 raise ParameterError(f"node {e.node}: at most one bellows per node when it is pressure-dependent")
-            folded[e.node] = (e.name, sum(c for _, c in others))
+            folded[e.node] = (e.name, sum(c for _, c in others if c is not None))  # none is None here
     return Context(circuit, lean, folded)
 
 

@@ -240,7 +240,8 @@ def _print_sum(e: sp.Add, states: Mapping[sp.Symbol, str], consts: Constants | N
         fixed = [a for a in terms if _constant(a, states)]
         terms = [a for a in terms if not _constant(a, states)]
         lead = [sp.Add(*fixed)] if fixed else []
-    added, subtracted = [], []
+    added: list[_Text] = []
+    subtracted: list[_Text] = []
     for term in lead + terms:
         negative, t = _signed(term, states, consts)
         if _value(t) != 0.0:  # a constant that ``states`` writes as 0 adds nothing
@@ -328,7 +329,8 @@ def _print_product(e: sp.Mul, states: Mapping[sp.Symbol, str], consts: Constants
         factors = [a for a in factors if not _constant(a, states)]
         if fixed and sp.Mul(*fixed) != 1:
             lead = [sp.Mul(*fixed)]
-    num, den = [], []
+    num: list[_Text] = []
+    den: list[_Text] = []
     for factor in lead + factors:
         below = factor.is_Pow and factor.exp.is_Number and factor.exp < 0 and factor not in lead
         flipped, t = _unsigned(_print(sp.Pow(factor.base, -factor.exp) if below else factor, states, consts))

@@ -19,6 +19,7 @@ import os
 import re
 import threading
 import time
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -46,7 +47,7 @@ _BENIGN = (
 _STDOUT_ERROR = re.compile(r"^\s*(Error|Fatal)\b|timestep too small|aborted|singular matrix", re.I)
 
 
-def error_lines(stderr: list[str], stdout: list[str] = ()) -> list[str]:
+def error_lines(stderr: Sequence[str], stdout: Sequence[str] = ()) -> list[str]:
     """The distinct lines of ngspice output that mean failure, in order: any stderr line not
     known to be a note, and stdout lines that read as errors."""
     bad = [ln.strip() for ln in stderr if not any(p.search(ln) for p in _BENIGN)]

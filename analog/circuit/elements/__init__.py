@@ -25,8 +25,8 @@ from analog.circuit.elements.valve import Valve
 from analog.circuit.elements.volumes import Bellows, Chamber
 
 
-def _discover() -> dict[str, type]:
-    kinds: dict[str, type] = {}
+def _discover() -> dict[str, type[Element]]:
+    kinds: dict[str, type[Element]] = {}
     for info in sorted(pkgutil.iter_modules(__path__), key=lambda m: m.name):
         if info.name == "base":
             continue
@@ -40,7 +40,7 @@ def _discover() -> dict[str, type]:
 
 
 #: kind -> element class, for every kind module in this package
-KINDS: dict[str, type] = _discover()
+KINDS: dict[str, type[Element]] = _discover()
 
 __all__ = [
     "Element",

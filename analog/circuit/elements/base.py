@@ -214,6 +214,11 @@ class Element:
 
     name: str
 
+    if TYPE_CHECKING:  # every kind is a dataclass whose first field is ``name``: for cls(...) and replace()
+        __dataclass_fields__: ClassVar[dict[str, dataclasses.Field[Any]]]
+
+        def __init__(self, name: str, *args: Any, **kwargs: Any) -> None: ...
+
     def nodes(self) -> tuple[str, ...]:
         """The nodes it connects, in ``NODE_ROLES`` order (``atm`` for the atmosphere)."""
         return tuple(getattr(self, role) for role in self.NODE_ROLES)

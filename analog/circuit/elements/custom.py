@@ -98,6 +98,7 @@ class Custom(Element):
 
         v = variables()
         subs = {v["dp"]: pa - pb, v["pa"]: pa, v["pb"]: pb}
+        assert isinstance(self.params, tuple)  # __post_init__ keeps the checked (name, value) pairs
         subs.update({param_symbol(k): s.constant(v, f"{self.name}.{k}") for k, v in self.params})
         q = self.law.xreplace(subs)
         return Laws(flows=(Flow(self.a, self.b, q),), traces={f"q({self.name})": q})

@@ -10,7 +10,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from typing import Any
+from typing import Any, cast
 
 from analog.circuit.elements.base import Element, Flow, Laws, node_field, param, set_number, two_nodes
 from analog.circuit.profiles import Profile
@@ -19,7 +19,8 @@ from analog.model.law_constants import B_IDEAL_NOZZLE, ORIFICE_GAS_LAWS
 from analog.model.params import ParameterError, ValveParams
 
 #: kPa; the orifice uses the valve's default regularisation scale (one number, one place)
-DEFAULT_SQEPS = ValveParams.__dataclass_fields__["sqrt_eps_kpa"].default
+#: (a field with a default: never dataclasses.MISSING)
+DEFAULT_SQEPS = cast(float, ValveParams.__dataclass_fields__["sqrt_eps_kpa"].default)
 
 
 # The two fields an orifice kind adds for its gas law (``Orifice``, ``geometric.RoundOrifice``),

@@ -76,6 +76,7 @@ class Valve(Element):
         from analog.model import laws as lw
         from analog.model import physics as ph
 
+        assert self.x0_mm is not None  # __post_init__ sets x0 (-h0 when not given)
         x = s.state(self.name)
         d = s.pressure(self.inlet) - s.pressure(self.outlet)
         subs = {ph.dp: d, ph.x: x}
