@@ -85,7 +85,9 @@ def read_instance(tokens, n, where, used, specs, control_nodes, caps) -> None:
         caps.setdefault(nodes[0], []).append(Capacitor(tokens[0], n, c0, params.get("p0", 0.0), True, c1))
         specs.append(("bellows", {"name": name, "node": nodes[0], "c0": c0, "c1": c1}))
     else:
-        model, bctl, push, vent = VALVE_SUBCKT.match(sub).groups()
+        valve_match = VALVE_SUBCKT.match(sub)
+        assert valve_match is not None  # the subcircuit was found as one of these names
+        model, bctl, push, vent = valve_match.groups()
         n_ports = 2 - bool(vent) + bool(bctl) + 2 * bool(push)
         known = set(FIELD_OF) | {"x0"}
         expect(n_ports, known)

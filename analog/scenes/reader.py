@@ -53,6 +53,7 @@ from __future__ import annotations
 import re
 from dataclasses import dataclass, field, replace
 from pathlib import Path
+from typing import Any
 
 from analog.model.params import ParameterError
 from analog.backends.settings import SpiceSettings
@@ -373,7 +374,8 @@ def _deck(r: _Reading) -> Deck:
     elements = [build_element(kind, spec, controls) for kind, spec in specs]
     from analog.backends.presets import NGSPICE_DEFAULTS
 
-    settings = replace(NGSPICE_DEFAULTS, **{k: (int(v) if k == "maxord" else v) for k, v in r.options.items()})
+    options: dict[str, Any] = {k: (int(v) if k == "maxord" else v) for k, v in r.options.items()}
+    settings = replace(NGSPICE_DEFAULTS, **options)
     circuit = Circuit(tuple(elements), initial, title="hand-written netlist")
     _check_annotated(r, circuit)
     return Deck(circuit, r.duration, settings, _outputs(r.output_lines, circuit, specs, source))

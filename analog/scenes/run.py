@@ -9,11 +9,12 @@ from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
 from pathlib import Path
-from typing import Any
+from typing import Any, cast
 
 from analog.results.metrics import compute_metrics, crossings
 from analog.results.files import netlist_file, to_json, trace_timeseries_csv, write_run_files
 from analog.backends.result import Run
+from analog.circuit.elements.valve import Valve
 from analog.scenes.scene import Check, Scene
 from analog.backends import registry
 from analog.backends.simulate import simulate
@@ -90,7 +91,7 @@ def check_rows(scene: Scene, results: dict[str, Run]) -> list[dict]:
     rows = []
     checks = scene.checks or default_checks(scene)
     for check in checks:
-        valve = scene.circuit.element(check.valve)
+        valve = cast(Valve, scene.circuit.element(check.valve))  # a check names a valve (the scene refuses another)
         for backend, res in results.items():
             row = {
                 "scene": scene.name,
@@ -141,7 +142,9 @@ def write_scene_run(out_dir: Path, scene: Scene, results: dict[str, Run], rows: 
     units = [scene.circuit.trace_unit(n) for n in scene.saves]
     runs = list(results.values())
     any_data = any(r.ok for r in runs)  # a folder of failed runs holds no empty table or figure
-    files = {"timeseries.csv": trace_timeseries_csv(runs, scene.saves, units)} if any_data else {}
+    files: dict[str, str | bytes] = (
+        {"timeseries.csv": trace_timeseries_csv(runs, scene.saves, units)} if any_data else {}
+    )
     files["summary.json"] = to_json(summary) + "\n"
     if any_data:
         files["plot.png"] = plot_scene(scene, results, rows)

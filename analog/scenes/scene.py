@@ -20,7 +20,7 @@ from __future__ import annotations
 
 import re
 import tomllib
-from collections.abc import Mapping
+from collections.abc import Mapping, Set
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -97,7 +97,7 @@ class Scene:
         return registry.settings_for(backend, self.solver)
 
 
-def _keys(table: dict, where: str, allowed: set[str], required: set[str] = frozenset()) -> None:
+def _keys(table: dict, where: str, allowed: Set[str], required: Set[str] = frozenset()) -> None:
     if not isinstance(table, dict):
         raise ParameterError(f"{where}: expected a table, got {type(table).__name__}")
     unknown = sorted(set(table) - allowed)
@@ -217,7 +217,8 @@ def _schedule(base: float, events: list[dict], value_key: str, default: float | 
                 f"events on one element must not overlap and need t_off > t_on + edge, "
                 f"got t_on={t_on}, t_off={t_off}, edge={edge}"
             )
-        value = float(ev.get(value_key, default))
+        # without a default the key is there: the events' value keys are required
+        value = float(ev[value_key] if default is None else ev.get(value_key, default))
         pts += [(t_on, base), (t_on + edge, value), (t_off, value), (t_off + edge, base)]
     if pts[1][0] == 0.0:
         pts = pts[1:]
