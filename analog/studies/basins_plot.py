@@ -16,7 +16,8 @@ _UNSETTLED, _FAILED = "white", "black"
 def _colours(res) -> list[str]:
     """A colour per attractor: by its mode for one valve, from ``_MORE`` otherwise (repeated
     labels share a colour)."""
-    out, seen = [], {}
+    out: list[str] = []
+    seen: dict[int, str] = {}
     for a in res.attractors:
         label = a.label(res.valve_names)
         if len(a.modes) == 1 and label in MODE_COLOURS and label not in seen.values():

@@ -20,6 +20,7 @@ from analog.model.params import preset
 from analog.circuit.circuit import Circuit
 from analog.circuit.elements import Bellows, Chamber, Custom, FlowSource, Orifice, PressureSource, Tube, Valve
 from analog.circuit.elements.actuator import Actuator
+from analog.circuit.elements.base import Element
 from analog.circuit.elements.check_valve import CheckValve
 from analog.circuit.elements.geometric import RoundOrifice, RoundTube
 from analog.circuit.profiles import Profile
@@ -192,7 +193,7 @@ def random_circuit(
     if custom + physical + actuator > 1:
         raise ValueError("random_circuit: at most one of custom, physical and actuator")
     rng = random.Random(seed)
-    els = []
+    els: list[Element] = []
     if rng.random() < 0.75:
         q = rng.uniform(2.0, 8.0)
         prof = Profile.constant(q) if rng.random() < 0.5 else Profile(((0.0, 0.0), (rng.uniform(0.5, 3.0), q)))

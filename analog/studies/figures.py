@@ -300,14 +300,14 @@ def cycle_vs_b_figure(model: str, bs_cycles, title: str, marks: dict):
     stable, dashed unstable, and the single equilibrium coloured by its stability at those b
     (red dot: unstable, green ring: stable); (B) eigenvalues, tr J and det J against b."""
     from analog.analysis.cycles import principal_cycles
-    from analog.analysis.equilibria import equilibria
+    from analog.analysis.equilibria import Equilibrium, equilibria
     import matplotlib.colors as mcolors
 
     plt = pyplot()
     fig, axes = plt.subplots(1, 3, figsize=(15, 4.8), constrained_layout=True)
     cmap = plt.get_cmap("viridis")
     norm = mcolors.LogNorm(min(bs_cycles), max(bs_cycles))
-    by_stability = {True: [], False: []}
+    by_stability: dict[bool, list[tuple[float, Equilibrium]]] = {True: [], False: []}
     for b in bs_cycles:
         s = ValveSystem(preset(model, damping=float(b)), 15.0)
         for c in principal_cycles(s):

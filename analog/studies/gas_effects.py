@@ -21,7 +21,7 @@ from analog.scenes.scene import GAS_KEYS, gas_targets, load_scene_data, parse_sc
 from analog.studies.gas_defaults import DEFAULT_SCENE
 
 #: (name, [gas] table) of each variant; the first is the analogue's laws, the reference
-VARIANTS = (
+VARIANTS: tuple[tuple[str, dict[str, str]], ...] = (
     ("none (the analogue)", {}),
     ("orifice density at the mean pressure", {"orifice_law": "mean_density"}),
     ("choked orifice flow (ISO 6358)", {"orifice_law": "choked"}),

@@ -42,8 +42,8 @@ def nullcline_panels(axes, system: ValveSystem, q_values, stable_overlay: bool =
         axes[0].plot(x, n.dp_q_kpa, color=c, lw=1, label=f"ddp/dt = 0, Q_in = {qi:g}")
         axes[1].axhline(qi, color=c, lw=1)
         for e in equilibria(s):
-            for ax, (u, w) in zip(axes, ((e.x_mm, e.dp_kpa), (e.x_mm, e.q_out_slpm), (e.q_out_slpm, e.dp_kpa))):
-                ax.plot(u, w, "o", color=STABLE_COLOUR if e.stable else UNSTABLE_COLOUR, ms=5)
+            for ax, (ue, we) in zip(axes, ((e.x_mm, e.dp_kpa), (e.x_mm, e.q_out_slpm), (e.q_out_slpm, e.dp_kpa))):
+                ax.plot(ue, we, "o", color=STABLE_COLOUR if e.stable else UNSTABLE_COLOUR, ms=5)
     axes[0].set_ylim(0, 1.4 * max(np.nanmax(p[closed]), 1.0))
     axes[2].set_ylim(0, 1.4 * max(np.nanmax(p[closed]), 1.0))
     axes[1].set_ylim(0, max(q_values) * 1.6)

@@ -13,12 +13,13 @@ from __future__ import annotations
 
 import argparse
 import sys
+from typing import cast
 
 from analog.results.metrics import compute_metrics
 from analog.circuit.profiles import Profile
 from analog.scenes.scene import load_scene
 from analog.circuit.circuit import Circuit
-from analog.circuit.elements import Pinch
+from analog.circuit.elements import Pinch, Valve
 from analog.backends.simulate import simulate
 
 PHASES_S = (10.0, 10.6, 11.2)
@@ -38,10 +39,11 @@ def pinch_schedule(depth: float, hold_s: float, t_on_s: float, gradual: bool) ->
 def regulating_count(depth: float, hold_s: float, gradual: bool) -> int:
     """Of the three pinch phases, how many leave the valve regulating over t = 27-35 s."""
     scene = load_scene("pinch-tube")
-    valve = scene.circuit.element("valve")
+    # the scene's elements of those names are a valve and a pinch
+    valve = cast(Valve, scene.circuit.element("valve"))
     n = 0
     for t_on in PHASES_S:
-        pinch = scene.circuit.element("pinch")
+        pinch = cast(Pinch, scene.circuit.element("pinch"))
         new = Pinch(pinch.name, pinch.a, pinch.b, pinch_schedule(depth, hold_s, t_on, gradual), pinch.law)
         circuit = Circuit(
             tuple(new if e.name == pinch.name else e for e in scene.circuit.elements),

@@ -62,7 +62,7 @@ def plot_two_starts(
 
     plt = pyplot()
 
-    def mode(r: dict) -> str:
+    def mode(r: dict) -> str | None:
         return r.get("mode") if r.get("status") == "ok" else str(r.get("status"))
 
     b_by_point = {(r[x_axis], r[y_axis]): r for r in rows_b}

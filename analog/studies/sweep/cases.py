@@ -67,6 +67,13 @@ class SweepCase(Protocol):
         """JSON-safe description (identifies the sweep for resuming)."""
 
 
+class BatchedCase(SweepCase, Protocol):
+    """A case whose points also run as compiled batches (``runner.batched``)."""
+
+    def evaluate_batch(self, points: list[Mapping[str, float]]) -> list[dict]:
+        """Rows of many points in one compiled call."""
+
+
 # -- the single-valve case --------------------------------------------------------------------
 _SYSTEM_AXES = ("q_in_slpm", "c0", "duration_s")
 _VALVE_AXES = VALVE_FIELDS
@@ -120,7 +127,7 @@ class SingleValveCase:
 
     def with_values(self, values: Mapping[str, float]) -> SingleValveCase:
         """A copy with the named quantities replaced (valve fields go to ``overrides``)."""
-        direct = {k: v for k, v in values.items() if k in _SYSTEM_AXES}
+        direct: dict[str, Any] = {k: v for k, v in values.items() if k in _SYSTEM_AXES}
         valve = {k: v for k, v in values.items() if k in _VALVE_AXES}
         unknown = sorted(set(values) - set(direct) - set(valve))
         if unknown:

@@ -16,12 +16,12 @@ from collections.abc import Mapping, Sequence
 from concurrent.futures import FIRST_COMPLETED, Executor, Future, wait
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import Any, TypeGuard
 
 from analog.backends import registry
 from analog.backends.result import OK
 from analog.model.params import ParameterError, check_number
-from analog.studies.sweep.cases import SweepCase
+from analog.studies.sweep.cases import BatchedCase, SweepCase
 from analog.studies.sweep.executors import local_executor
 from analog.studies.sweep.grid import check_grid, grid_points
 from analog.studies.sweep.store import TABLE_NAME, csv_line, prepare_out, table_columns
@@ -130,7 +130,7 @@ def _run_here(case, chunk, isolate: bool, timeout_s: float | None) -> list[Futur
     return [fut]
 
 
-def batched(case, isolate: bool) -> bool:
+def batched(case, isolate: bool) -> TypeGuard[BatchedCase]:
     """True when the points of ``case`` run as compiled batches: its back end runs batches
     (``registry.Backend.batches``), the case has ``evaluate_batch`` and the points are not isolated."""
     name = getattr(case, "backend", None)
@@ -245,7 +245,12 @@ def run_sweep(
             pending = set()
             arrivals = (_run_here(case, c, isolate, timeout_s) for c in chunks)
         else:
-            pending = {executor.submit(_run_chunk, case, c, isolate, timeout_s) for c in chunks}
+            # no executor of its own only when there are no chunks
+            pending = (
+                {executor.submit(_run_chunk, case, c, isolate, timeout_s) for c in chunks}
+                if executor is not None
+                else set()
+            )
             arrivals = _as_finished(pending)
         for finished in arrivals:
             for fut in finished:
