@@ -33,6 +33,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field, replace
+from typing import cast
 
 import numpy as np
 
@@ -40,6 +41,7 @@ from analog.analysis.circuit_equilibria import steady_states
 from analog.analysis.circuit_settling import AT_KPA, AT_MM
 from analog.backends.settings import CompiledSettings
 from analog.circuit.circuit import Circuit
+from analog.circuit.elements.valve import Valve
 from analog.model.air import P_ATM_KPA
 from analog.analysis.basin_axes import MAX_CELLS_PER_AXIS, Axis, parse_axis  # noqa: F401  (the map's axes)
 from analog.model.params import ParameterError
@@ -93,8 +95,10 @@ class Attractor:
             "cells": self.cells,
         }
         if self.kind == STEADY:
+            assert self.state is not None  # a steady attractor has its state
             d.update({"state": dict(zip(state_names, self.state)), "steady_kind": self.steady_kind})
         else:
+            assert self.dp_min_kpa is not None and self.dp_max_kpa is not None  # a cycle has its range
             d.update(
                 {
                     "dp_min_kpa": dict(zip(valve_names, self.dp_min_kpa)),
@@ -176,7 +180,7 @@ def check_start_domain(circuit: Circuit, name: str, lo: float, hi: float, flag: 
         if lo < -P_ATM_KPA:
             raise ParameterError(f"--{flag}: {label} from {lo:g} kPa lies below vacuum ({-P_ATM_KPA:g} kPa gauge)")
     elif name.startswith("x("):
-        a, b = circuit.element(name[2:-1]).valve.travel_mm
+        a, b = cast(Valve, circuit.element(name[2:-1])).valve.travel_mm  # an x state is a valve's
         slack = 1e-9 * max(1.0, abs(a), abs(b))  # 9.2 + 3.7 is 12.899999999999999 in floats
         if lo < a - slack or hi > b + slack:
             raise ParameterError(
@@ -236,7 +240,7 @@ def _describe_cycles(prep, ode, circuit, reps, settings: CompiledSettings, metho
     K = np.tile(prep.k, (len(reps), 1))
     SW = np.tile(prep.sw_xo, (len(reps), 1))
     duration = DESCRIBE_PERIODS * max(r[2] for r in reps)
-    out = [{"modes": [], "dp_min": [], "dp_max": [], "period": []} for _ in reps]
+    out: list[dict[str, list]] = [{"modes": [], "dp_min": [], "dp_max": [], "period": []} for _ in reps]
     s = replace(settings, method=method)
     for name in ode.valve_names:
         valve = circuit.element(name).valve
@@ -431,13 +435,13 @@ def basins(
 
     # the pilot: a coarse sub-grid without cycle targets
     sub = _pilot_cells(x, y, pilot)
-    pilot = np.nonzero(sub.ravel())[0]
+    pilot_idx = np.nonzero(sub.ravel())[0]
     rest = np.nonzero(~sub.ravel())[0]
     from analog.backends.compiled import kernel as kn
     from analog.backends.compiled.records import KernelStatus
 
     ok = KernelStatus.OK
-    r0 = run(pilot, np.zeros(0), np.zeros((0, len(names))))
+    r0 = run(pilot_idx, np.zeros(0), np.zeros((0, len(names))))
     new0 = np.nonzero((r0.status == ok) & (r0.kind == kn.SETTLE_NEW_CYCLE))[0]
     g0, targets = _new_cycles(r0.section[new0], r0.y_section[new0], r0.period_s[new0], tol)
     t_sec = np.array([t[0] for t in targets], np.int64)
@@ -447,7 +451,7 @@ def basins(
     # every point's outcome in grid order
     n_pts = len(Y0)
     status, kind, index, section, period, t_set, y_sec, steps = _in_grid_order(
-        n_pts, len(names), (pilot, r0), (rest, r1)
+        n_pts, len(names), (pilot_idx, r0), (rest, r1)
     )
 
     # cycles: the targets, then the main run's own detections grouped by section state
@@ -455,7 +459,7 @@ def basins(
     g1, found = _new_cycles(section[new1], y_sec[new1], period[new1], tol)
     reps = targets + found
     rep_of = np.full(n_pts, -1)
-    rep_of[pilot[new0]] = g0
+    rep_of[pilot_idx[new0]] = g0
     rep_of[new1] = len(targets) + g1
     on_target = (status == ok) & (kind == kn.SETTLE_CYCLE)
     rep_of[on_target] = index[on_target]

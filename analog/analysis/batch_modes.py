@@ -23,10 +23,11 @@ def circuit_batch_rows(circuits: Sequence, duration_s: float, settings: Compiled
     ``steady_mode``. ParameterError when the circuits differ in structure or in their inputs'
     schedules (the caller then runs them one by one)."""
     from analog.backends.compiled.backend import prepare
-    from analog.backends.ode.assemble import assemble
+    from analog.backends.ode.assemble import CircuitOde, assemble
     from analog.model import physics as ph
 
     prep = prepare(circuits[0])
+    assert isinstance(prep.ode, CircuitOde)  # prepare() without kept assembles it
     odes = [prep.ode] + [assemble(c) for c in circuits[1:]]
     key = prep.ode.structure_key()
     schedules = [prof.points for prof in prep.ode.inputs]

@@ -98,7 +98,9 @@ def _hopf_on_curve(system: ValveSystem, values) -> list[HopfPoint]:
         if not q_lo <= qh <= q_hi:
             continue
         sys_h = ValveSystem(v, qh, system.c0)
-        found.append(hopf_of(sys_h, tracked_equilibrium(sys_h, xh), "q_in_slpm", qh))
+        eq = tracked_equilibrium(sys_h, xh)
+        assert eq is not None  # Q_in = Q_eq(xh): the open equilibrium at xh is there
+        found.append(hopf_of(sys_h, eq, "q_in_slpm", qh))
     return found
 
 

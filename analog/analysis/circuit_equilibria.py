@@ -22,11 +22,13 @@ import itertools
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
+from typing import cast
 
 import numpy as np
 
 from analog.backends.ode.assemble import CircuitOde
 from analog.circuit.circuit import Circuit
+from analog.circuit.elements.valve import Valve
 from analog.model import physics as ph
 from analog.model.modes import ZERO_EIGENVALUE_REL, mode_bounds, state_mode
 from analog.model.numeric import ValveFunctions
@@ -193,7 +195,7 @@ def spread_guesses(ode: CircuitOde, branches: Sequence[str], base: np.ndarray, t
     (all products, or a fixed random choice of ``MAX_GUESSES`` of them), node pressures moved
     from ``base`` by the least change that gives each valve dp = p_S(x) (its dome at rest)."""
     circuit: Circuit = ode.circuit
-    valves = [circuit.element(n) for n in ode.valve_names]
+    valves = [cast(Valve, circuit.element(n)) for n in ode.valve_names]  # each names a valve
     grids = [_spread_positions(v.valve, b) for v, b in zip(valves, branches)]
     combos = list(itertools.product(*grids))
     if len(combos) > MAX_GUESSES:
@@ -237,7 +239,7 @@ def steady_states(
     for what a root search can and cannot say."""
     found: list[SteadyState] = []
     report = []
-    valves = [ode.circuit.element(n) for n in ode.valve_names]
+    valves = [cast(Valve, ode.circuit.element(n)) for n in ode.valve_names]  # each names a valve
     bases = [np.asarray(g, float) for g in guesses] or [ode.y0.copy()]
     for branches in combinations(len(ode.valve_names)):
         rhs, jac = ode.functions(branches)
@@ -252,8 +254,8 @@ def steady_states(
                 roots.append(res)
         roots.sort(key=lambda r: tuple(r[0]))
         for y, norm in roots:
-            ev = np.linalg.eigvals(np.asarray(jac(t_s, y), float)).astype(complex)
-            ev = tuple(sorted(ev, key=lambda z: (z.real, z.imag)))
+            eig = np.linalg.eigvals(np.asarray(jac(t_s, y), float)).astype(complex)
+            ev = tuple(sorted(eig, key=lambda z: (z.real, z.imag)))
             kind = kind_of(ev)
             modes = tuple(state_mode(v.valve, float(y[k]), ev) for v, k in zip(valves, ode.switch_index))
             found.append(

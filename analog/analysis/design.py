@@ -124,7 +124,9 @@ def mode_map(system: ValveSystem, q_values, with_cycles: bool = True) -> list[Mo
 
 def ranges_of(rows: list[ModeRow], mode: str) -> list[tuple[float, float]]:
     """Contiguous Q_in intervals (grid values, SLPM) where ``mode`` exists."""
-    out, start, prev = [], None, None
+    out: list[tuple[float, float]] = []
+    start: float | None = None
+    prev = math.nan  # set by every row before it is read
     for r in rows:
         on = getattr(r, mode)
         if on and start is None:
@@ -146,7 +148,7 @@ def simulated_modes(system: ValveSystem, backend: str = "scipy", duration_s: flo
     from analog.model.params import InitialState
     from analog.backends.simulate import simulate_valve
 
-    out = {}
+    out: dict[str, str | None] = {}
     r = simulate_valve(system, InitialState.closed(system.valve), duration_s, backend)
     out["closed_start"] = compute_metrics(r, system.valve).mode
     reg, _ = classify_equilibria(system)

@@ -68,8 +68,8 @@ def classify(eigenvalues) -> str:
 
 def _make(system: ValveSystem, x_mm: float, dp_kpa: float) -> Equilibrium:
     jac = jacobian(system, dp_kpa, x_mm)
-    ev = np.linalg.eigvals(jac).astype(complex)
-    ev = tuple(sorted(ev, key=lambda z: (z.real, z.imag)))
+    e1, e2 = sorted(np.linalg.eigvals(jac).astype(complex), key=lambda z: (z.real, z.imag))  # of a 2 x 2 J
+    ev = (e1, e2)
     q = float(ValveFunctions(system.valve).flow_slpm(dp_kpa, x_mm))
     return Equilibrium(
         x_mm,
@@ -116,7 +116,7 @@ def _positions(system: ValveSystem) -> list[tuple[float, float]]:
     # the folds split Q_eq(x) into monotone pieces: with them on the grid the two roots beside
     # a fold are bracketed however close to the fold Q_in lies
     fo = folds(v)
-    at_folds = [xf for xf in (fo.x_plus_mm, fo.x_minus_mm) if xf > lo] if fo.coexistence else []
+    at_folds = [xf for xf in (fo.x_plus_mm, fo.x_minus_mm) if xf is not None and xf > lo] if fo.coexistence else []
     xs = np.unique(np.concatenate([np.linspace(lo, hi, 6001), at_folds]))
     rs = np.array([residual(xi) for xi in xs])
     found = []

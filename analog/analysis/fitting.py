@@ -79,12 +79,14 @@ def load_csv(path: str | Path) -> PressureFlowData:
     rows = list(csv.DictReader(ln for _, ln in numbered))
     if not rows or not {"q_out_slpm", "dp_kpa"} <= set(rows[0]):
         raise ParameterError(f"data: {path} needs the columns q_out_slpm and dp_kpa")
-    q, dp, mode = [], [], []
+    q: list[float] = []
+    dp: list[float] = []
+    mode: list[str] = []
     for (line, _), r in zip(numbered[1:], rows):  # the file's own line numbers, as an editor shows them
         for column, out in (("q_out_slpm", q), ("dp_kpa", dp)):
             text = r.get(column)
             try:
-                value = float(text)
+                value = float(text) if text is not None else math.nan  # None: a short row
             except (TypeError, ValueError):
                 value = math.nan
             if not math.isfinite(value):

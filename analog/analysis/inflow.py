@@ -152,12 +152,13 @@ def oscillation_end(
         c = stable_cycle(at(q_end - d), settings)
         periods.append(float("nan") if c is None else c.period_s)
     ok = [(math.log(1 / d), p) for d, p in zip(ds, periods) if math.isfinite(p)]
-    slope = float(np.polyfit(*zip(*ok[-3:]), 1)[0]) if len(ok) >= 2 else float("nan")
+    fit = ok[-3:]
+    slope = float(np.polyfit([u for u, _ in fit], [p for _, p in fit], 1)[0]) if len(ok) >= 2 else float("nan")
     saddles = [e for e in equilibria(at(q_end)) if e.branch == modes.SADDLE]
     lam = float(max(ev.real for ev in saddles[0].eigenvalues)) if saddles else None
     fo = folds(system.valve)
     t_fold = float("nan")
-    if fo.coexistence and fo.q_minus_slpm <= q_end:
+    if fo.coexistence and fo.q_minus_slpm is not None and fo.q_minus_slpm <= q_end:  # (set with coexistence)
         c = stable_cycle(at(fo.q_minus_slpm), settings)
         t_fold = float("nan") if c is None else c.period_s
     return OscillationEnd(float(q_end), float(q_hi - q_lo), fo.q_minus_slpm, ds, tuple(periods), slope, lam, t_fold)

@@ -193,6 +193,7 @@ def periodic_orbit(
     if isinstance(guess, PeriodicOrbit):
         if guess.y0 is None:
             return PeriodicOrbit("failed", f"the guess has no orbit (its status: {guess.status})")
+        assert guess.section is not None  # an orbit with a state (status ok) has its section
         guess = Guess(guess.y0, guess.period_s, guess.section)
     if guess is None:
         found = transient_guess(problem, transient_s, valve)

@@ -106,26 +106,29 @@ def make_ranges(
 ) -> list[ParamRange]:
     """ParamRanges for ``specs`` ((field, lo, hi), lo/hi None for the rounding interval of the
     printed constant, ``model.printed``); each end is checked to be a valid parameter value."""
-    out, seen = [], set()
+    out: list[ParamRange] = []
+    seen: set[str] = set()
     for key, lo, hi in specs:
         if key in seen:
             raise ParameterError(f"param {key}: given twice")
         seen.add(key)
         nominal = value_of(system, key)
         if lo is None:
-            lo, hi, source = printed_interval(model, key, nominal)
+            # an unset optional field (nominal None) fails here with a TypeError, as it always has
+            lo, hi, source = printed_interval(model, key, nominal)  # type: ignore[arg-type]
             if hi <= lo:
                 raise ParameterError(
                     f"param {key}: its value {nominal:g} has no printed digits to round (give a range, {key}=LO:HI)"
                 )
         else:
             source = "given"
+        assert hi is not None  # parse_param gives both ends or neither
         for end in (lo, hi):
             try:
                 with_values(system, {key: end})
             except ParameterError as exc:
                 raise ParameterError(f"param {key}: {end:g} is not a valid value ({exc})") from None
-        out.append(ParamRange(key, nominal, float(lo), float(hi), source))
+        out.append(ParamRange(key, nominal, float(lo), float(hi), source))  # type: ignore[arg-type]  # as above
     if not out:
         raise ParameterError("param: no parameters to vary")
     return out
@@ -358,7 +361,7 @@ def _effect(i: int, raw: tuple, si: SobolIndices | None, mi: MorrisIndices | Non
     """Parameter ``i``'s effect from its one-at-a-time values and derivative (``raw``), with its
     global indices where there are any; ``y_range`` the output's range over the box."""
     r, ylo, yhi, deriv, err = raw
-    glob = {}
+    glob: dict[str, float] = {}
     if si is not None:
         glob.update(s1=si.s1[i], s1_conf=si.s1_conf[i], st=si.st[i], st_conf=si.st_conf[i])
     if mi is not None:

@@ -31,12 +31,16 @@ from __future__ import annotations
 import dataclasses
 import time
 from dataclasses import dataclass
+from typing import TYPE_CHECKING, cast
 
 import numpy as np
 
 from analog.backends.settings import CompiledSettings
 from analog.circuit.circuit import Circuit
 from analog.model.params import ParameterError
+
+if TYPE_CHECKING:
+    from analog.backends.compiled.circuit_code import CircuitCode
 
 #: kernel settings of the shooting runs: tight, so that finite differences of the flow map
 #: (steps ~1e-5 of the state's scale) see the map and not the integrator's error; dopri5,
@@ -102,9 +106,10 @@ class ShootingProblem:
         other numbers (a continuation step in Q_in, a damping, a capacitance): what every
         method's ``k`` takes. ParameterError if the structure or a valve's x_open differs (x_open
         is part of the problem, not of k)."""
-        from analog.backends.ode.assemble import assemble
+        from analog.backends.ode.assemble import CircuitOde, assemble
 
         ode = assemble(circuit)
+        assert isinstance(self.prepared.ode, CircuitOde)  # prepare() without kept assembles it
         if ode.structure_key() != self.prepared.ode.structure_key():
             raise ParameterError("constants_of: the circuit's structure differs from the problem's")
         if [float(x) for x in ode.x_open_mm] != self.x_open_mm:
@@ -153,10 +158,11 @@ class ShootingProblem:
     def field(self, y: np.ndarray, k: np.ndarray | None = None) -> np.ndarray:
         """f(y) on the branches of y (units of the states per s), the inputs frozen."""
         p = self.prepared
-        kk = p.module.derived(p.k if k is None else np.asarray(k, float))
+        module = cast("CircuitCode", p.module)  # what prepare() makes (Prepared types it as object)
+        kk = module.derived(p.k if k is None else np.asarray(k, float))
         u = np.ascontiguousarray(p.uv[:, 0])
         out = np.empty(self.n)
-        p.module.rhs(self.branch_code(y), 0.0, np.ascontiguousarray(y, float), u, kk, out)
+        module.rhs(self.branch_code(y), 0.0, np.ascontiguousarray(y, float), u, kk, out)
         return out
 
     def scale(self, y: np.ndarray) -> np.ndarray:
@@ -326,6 +332,7 @@ def floquet(
             best = fl
         if fl.error < FD_GOOD:
             break
+    assert best is not None  # FD_STEPS is not empty
     return best
 
 

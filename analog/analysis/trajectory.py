@@ -28,6 +28,7 @@ The unstable limit cycles of the modified model contain such a segment (see ``cy
 
 from __future__ import annotations
 
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -173,14 +174,14 @@ class _Walk:
 def _stop_events(targets, box) -> list:
     """solve_ivp events that end a leg: each target's circle (dp kPa, x mm, radius) and the
     box's walls (dp_lo, dp_hi kPa, x_lo, x_hi mm)."""
-    events = []
+    events: list[Callable[..., float]] = []
     for tdp, tx, r in targets:
 
         def near(t, yy, tdp=tdp, tx=tx, r=r):
             return (yy[0] - tdp) ** 2 + (yy[1] - tx) ** 2 - r * r
 
-        near.terminal = True
-        near.direction = -1.0
+        near.terminal = True  # type: ignore[attr-defined]  # solve_ivp reads event attributes
+        near.direction = -1.0  # type: ignore[attr-defined]  # solve_ivp reads event attributes
         events.append(near)
     if box is not None:
         dp_lo, dp_hi, x_lo, x_hi = box
@@ -188,8 +189,8 @@ def _stop_events(targets, box) -> list:
         def escape(t, yy):
             return min(yy[0] - dp_lo, dp_hi - yy[0], yy[1] - x_lo, x_hi - yy[1])
 
-        escape.terminal = True
-        escape.direction = -1.0
+        escape.terminal = True  # type: ignore[attr-defined]  # solve_ivp reads event attributes
+        escape.direction = -1.0  # type: ignore[attr-defined]  # solve_ivp reads event attributes
         events.append(escape)
     return events
 
@@ -203,18 +204,18 @@ def _slide_leg(
     def exit_open(t, yy):
         return velocity(ph.OPEN, yy[0])
 
-    exit_open.terminal = True
+    exit_open.terminal = True  # type: ignore[attr-defined]  # solve_ivp reads event attributes
 
     def exit_closed(t, yy):
         return velocity(ph.CLOSED, yy[0])
 
-    exit_closed.terminal = True
+    exit_closed.terminal = True  # type: ignore[attr-defined]  # solve_ivp reads event attributes
 
     def on_level(t, yy):
         return yy[0] - line.level if line.coord == "dp" else 1.0
 
-    on_level.terminal = True
-    on_level.direction = float(line.direction)
+    on_level.terminal = True  # type: ignore[attr-defined]  # solve_ivp reads event attributes
+    on_level.direction = float(line.direction)  # type: ignore[attr-defined]  # solve_ivp reads event attributes
     sol = solve_ivp(
         slide_rhs,
         (w.t, settings.t_max_s),
@@ -257,14 +258,14 @@ def _smooth_leg(
     def crossing(t, yy):
         return yy[1] - x_open
 
-    crossing.terminal = True
-    crossing.direction = 1.0 if w.branch == ph.CLOSED else -1.0
+    crossing.terminal = True  # type: ignore[attr-defined]  # solve_ivp reads event attributes
+    crossing.direction = 1.0 if w.branch == ph.CLOSED else -1.0  # type: ignore[attr-defined]  # solve_ivp reads event attributes
 
     def on_line(t, yy):
         return line.value(yy)
 
-    on_line.terminal = True
-    on_line.direction = float(line.direction)
+    on_line.terminal = True  # type: ignore[attr-defined]  # solve_ivp reads event attributes
+    on_line.direction = float(line.direction)  # type: ignore[attr-defined]  # solve_ivp reads event attributes
     kwargs = {"jac": jac} if settings.method in ("LSODA", "Radau", "BDF") else {}
     try:
         sol = solve_ivp(
@@ -287,7 +288,7 @@ def _smooth_leg(
         return "failed"
     # solve_ivp tests x_open at step ends only; a crossing in and out inside one step comes
     # before anything it stopped at
-    t_graze = _first_graze(sol, rhs, x_open, crossing.direction)
+    t_graze = _first_graze(sol, rhs, x_open, crossing.direction)  # type: ignore[attr-defined]  # set above
     t0 = w.t
     if t_graze is not None:
         keep = sol.t < t_graze
@@ -326,7 +327,7 @@ def integrate(
     x0_mm: float,
     lines: list[Line],
     backward: bool = False,
-    targets: list[tuple[float, float, float]] = (),
+    targets: Sequence[tuple[float, float, float]] = (),
     settings: FlowSettings = FlowSettings(),
     box: tuple[float, float, float, float] | None = None,
 ) -> Path:
