@@ -86,7 +86,7 @@ def compute(args):
     from analog.analysis.basins import basins, parse_axis, single_valve_basins
 
     x, y = parse_axis(args.x, "x"), parse_axis(args.y, "y")
-    given = getattr(args, "given", set())
+    given: set[str] = getattr(args, "given", set())
     settings = _settings(args)
     if args.circuit is None:
         refuse(given & {"at"}, "without a CIRCUIT (the single valve's inflow is constant)")

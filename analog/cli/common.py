@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import argparse
 import math
+from collections.abc import Set
 from pathlib import Path
 
 from analog.backends.settings import (
@@ -188,7 +189,7 @@ def add_solver_args(p: argparse.ArgumentParser) -> None:
 def system_from(args) -> ValveSystem:
     """The ValveSystem of the model flags; a field given twice (``--damping 50 --set damping=5``,
     ``--rho`` and ``--set rho=...``) is refused rather than one of them silently winning."""
-    given = getattr(args, "given", set())
+    given: set[str] = getattr(args, "given", set())
     sets = dict(args.set)
     for flag, fld in (("damping", "damping"), ("rho", "rho")):
         if flag in given and fld in sets:
@@ -266,7 +267,7 @@ def given_flags(parser: argparse.ArgumentParser, argv: list[str]) -> set[str]:
     return out
 
 
-def refuse(flags: set[str], allowed_with: str) -> None:
+def refuse(flags: Set[str], allowed_with: str) -> None:
     """ParameterError naming ``flags`` (dests) that do not apply ``allowed_with`` (a phrase)."""
     if flags:
         names = ", ".join("--" + f.replace("_", "-") for f in sorted(flags))
@@ -288,7 +289,7 @@ def solver_settings(args, given: set[str], backends: tuple[str, ...]) -> dict:
     return {"spice": spice_settings(args), "scipy": scipy_settings(args), "compiled": compiled_settings(args)}
 
 
-def preset_settings(name: str, backends: tuple[str, ...], given: set[str] = frozenset()) -> dict:
+def preset_settings(name: str, backends: tuple[str, ...], given: Set[str] = frozenset()) -> dict:
     """Back end -> its settings in preset ``name`` for a run of ``backends``; ParameterError when
     explicit solver flags come with it or it has no settings for one of the back ends."""
     refuse(given & set(SOLVER_FLAGS), "with --preset (the preset sets the solver; give one or the other)")

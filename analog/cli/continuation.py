@@ -99,7 +99,7 @@ def _run(args):
     from analog.analysis.continuation.run import continue_circuit, continue_single_valve
     from analog.cli.common import refuse
 
-    given = getattr(args, "given", set())
+    given: set[str] = getattr(args, "given", set())
     if args.circuit is None:
         refuse(given & {"at"}, "with a CIRCUIT (it freezes the circuit's inputs)")
         from analog.cli.common import system_from

@@ -9,7 +9,7 @@ def cmd_params(args) -> int:
     """Print every ValveParams field: symbol, unit, Table 1 and Table 2 value, meaning."""
     from analog.model.params import PRESETS, ValveParams
 
-    rows = [("field", "symbol", "unit", "initial", "modified", "meaning")]
+    rows: list[tuple[str, ...]] = [("field", "symbol", "unit", "initial", "modified", "meaning")]
     for f in fields(ValveParams):
         sym, unit, meaning = ValveParams.DESCRIPTIONS[f.name]
         vals = [

@@ -184,10 +184,10 @@ def simulate_scene(args) -> int:
 
             print(wrote_line(written))
     failed_checks = [r for r in rows if r.get("ok") is False]
-    for r in failed_checks:
+    for row in failed_checks:
         print(
-            f"{r['backend']}: check failed for {r['valve']} over {r['t_from_s']:g}-{r['t_to_s']:g} s: expected "
-            f"{r['expected']}, got {r['mode']}",
+            f"{row['backend']}: check failed for {row['valve']} over {row['t_from_s']:g}-{row['t_to_s']:g} s: expected "
+            f"{row['expected']}, got {row['mode']}",
             file=sys.stderr,
         )
     runs_ok = all(r.ok for r in results.values())

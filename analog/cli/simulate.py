@@ -26,7 +26,7 @@ from analog.cli.common import (
 
 def cmd_simulate(args) -> int:
     """Run the single valve (model flags) or a scene (positional SCENE) in one or both back ends."""
-    given = getattr(args, "given", set())
+    given: set[str] = getattr(args, "given", set())
     if getattr(args, "scene", None):  # a scene, scene file or hand-written netlist
         refuse(
             given & set(MODEL_FLAGS + SOLVER_FLAGS),

@@ -140,7 +140,7 @@ def case_from_args(args):
     from analog.cli.common import MODEL_FLAGS, SOLVER_FLAGS, refuse, solver_settings
     from analog.studies.sweep import SceneCase, SingleValveCase
 
-    given = getattr(args, "given", set())
+    given: set[str] = getattr(args, "given", set())
     if args.scene is not None:
         refuse(
             given & (set(MODEL_FLAGS + SOLVER_FLAGS) - {"duration"}),

@@ -60,10 +60,10 @@ def cmd_inflow(args) -> int:
         cyc = "-" if not r.oscillation else f"{r.cycle_dp_min_kpa:.2f}..{r.cycle_dp_max_kpa:.2f}"
         lines.append(
             f"  {r.q_in_slpm:6.2f} {fmt(r.period_s, '8.4f'):>9} "
-            f"{fmt(1 / r.period_s if r.oscillation else None, '5.2f'):>5} "
+            f"{fmt(1 / r.period_s if r.oscillation and r.period_s is not None else None, '5.2f'):>5} "
             f"{fmt(r.t_open_s, '7.4f'):>7} {fmt(r.t_closed_s, '8.4f'):>8}  {cyc:>14}  {reg:>13}  {opn:>14}"
         )
-    if res.q_fastest_slpm is not None:
+    if res.q_fastest_slpm is not None and res.period_fastest_s is not None:  # (found together)
         lines.append(
             f"fastest oscillation: period {res.period_fastest_s:.5f} s ({1 / res.period_fastest_s:.4f} Hz) "
             f"at Q_in = {res.q_fastest_slpm:.3f} SLPM"

@@ -52,7 +52,8 @@ def register(what) -> None:
 def _sensitivity_point(args, out) -> None:
     """Fill in the operating point the paper gives ``out`` (model, Q_in, rho) where the command
     line leaves it open, so that the default run is the paper's statement."""
-    given, sets = getattr(args, "given", set()), dict(args.set)
+    given: set[str] = getattr(args, "given", set())
+    sets = dict(args.set)
     if "model" not in given and "model" in out.point:
         args.model = out.point["model"]
     if "qin" not in given and "q_in_slpm" in out.point:
