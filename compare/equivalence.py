@@ -127,7 +127,7 @@ def lean_measure(scene_names, repeats: int) -> list[dict]:
     for name in scene_names:
         scene = load_scene(name)
         for backend in ("spice", "scipy"):
-            walls = {True: [], False: []}
+            walls: dict[bool, list[float]] = {True: [], False: []}
             last = {}
             for _ in range(repeats):
                 for lean in (True, False):

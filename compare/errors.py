@@ -23,7 +23,7 @@ import numpy as np
 
 from analog.results.metrics import OSCILLATION, compute_metrics, crossings
 from analog.model.params import ValveParams
-from analog.backends.result import Run
+from analog.backends.result import Run, ValveTrace
 
 #: Metric names, in the order of the CSV columns.
 METRICS = ("period", "peak", "trough", "peaks", "switching", "first_open", "equilibrium", "waveform")
@@ -79,7 +79,7 @@ def refined_extremum(t: np.ndarray, y: np.ndarray, i: int) -> float:
     return float(a * tv * tv + b * tv + c)
 
 
-def features(result: Run, valve: ValveParams, t_from_s: float, t_to_s: float) -> Features:
+def features(result: Run | ValveTrace, valve: ValveParams, t_from_s: float, t_to_s: float) -> Features:
     """Features of ``result`` over the window (the mode as ``analog.results.metrics`` classifies it)."""
     m = compute_metrics(result, valve, t_from_s, t_to_s)
     nan = float("nan")

@@ -53,7 +53,7 @@ class Reference:
     result: ValveTrace
     features: Features
     wall_s: float
-    _bounds: np.ndarray = field(repr=False, default=None)
+    _bounds: np.ndarray | None = field(repr=False, default=None)
     _segments: list = field(repr=False, default_factory=list)
 
     def dense(self, t_s) -> tuple[np.ndarray, np.ndarray]:
@@ -61,6 +61,7 @@ class Reference:
         segment each time falls in."""
         t = np.atleast_1d(np.asarray(t_s, float))
         t = np.clip(t, 0.0, self.duration_s)
+        assert self._bounds is not None  # reference() builds it with its segments' bounds
         idx = np.clip(np.searchsorted(self._bounds, t, side="right") - 1, 0, len(self._segments) - 1)
         dp, x = np.empty(t.shape), np.empty(t.shape)
         for k in np.unique(idx):
@@ -116,11 +117,11 @@ def reference(
         method,
         rtol,
         raw,
-        features=None,
+        features=None,  # type: ignore[arg-type]  # filled in below, from the reference's own dense output
         wall_s=raw.wall_s,
         _bounds=bounds,
         _segments=segments,
-    )  # type: ignore[arg-type]
+    )
     # Features over the window from a uniform fine resampling (the reference's own steps are
     # long and uneven); the first opening, before the window, from the raw points, whose event
     # points lie on x_open itself.
@@ -148,7 +149,8 @@ def _extrema(ref: Reference, t: np.ndarray, dp: np.ndarray, ups) -> tuple[float,
     turning points lie on its own dense solution) resolves."""
     from scipy.optimize import minimize_scalar
 
-    peaks, troughs = [], []
+    peaks: list[float] = []
+    troughs: list[float] = []
     for a, b in zip(ups[:-1], ups[1:]):
         idx = np.flatnonzero((t >= a) & (t <= b))
         if len(idx) < 3:

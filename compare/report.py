@@ -62,10 +62,9 @@ def level_table(rows: list[dict], case: str, metric: str = "headline") -> str:
                 else ["not reached", "", ""]
             )
         for other in ("spice", "compiled"):
+            scipy_best, other_best = best["scipy"], best[other]
             cells.append(
-                f"{_f(best['scipy']['wall_s']) / _f(best[other]['wall_s']):.2f}"
-                if best[other] and best["scipy"]
-                else ""
+                f"{_f(scipy_best['wall_s']) / _f(other_best['wall_s']):.2f}" if other_best and scipy_best else ""
             )
         out.append("| " + " | ".join(cells) + " |")
     return "\n".join(out)

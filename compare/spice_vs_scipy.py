@@ -17,6 +17,7 @@ import csv
 import statistics
 import sys
 from pathlib import Path
+from typing import Any
 
 from analog.results.metrics import compute_metrics
 from analog.model.params import ValveSystem, preset
@@ -50,6 +51,7 @@ def run_case(model: str, q_in: float, start: str, repeats: int) -> dict:
         for _ in range(repeats):
             result = simulate_valve(system, x0, DURATION_S, backend).raise_for_status()
             walls.append(result.wall_s)
+        assert result is not None  # --repeats is at least 1
         out[backend] = (compute_metrics(result, system.valve).as_dict(), statistics.median(walls), result)
     sp, sc = out["spice"][0], out["scipy"][0]
     return {
@@ -79,7 +81,8 @@ def write_figure(path: Path, rows: list[dict]) -> None:
 
     fig, axes = plt.subplots(len(rows), 1, figsize=(8, 2.4 * len(rows)), sharey=True, constrained_layout=True)
     for ax, row in zip(axes, rows):
-        for r, style in zip(row["_results"], ({"lw": 1.8}, {"lw": 1.0, "ls": "--"})):
+        styles: tuple[dict[str, Any], ...] = ({"lw": 1.8}, {"lw": 1.0, "ls": "--"})
+        for r, style in zip(row["_results"], styles):
             m = r.t_s >= DURATION_S - 5
             ax.plot(r.t_s[m], r.dp_kpa[m], label=r.backend, **style)
         ax.set_title(f"{row['case']}: {row['mode_spice']} (spice) / {row['mode_scipy']} (scipy)", fontsize=10)

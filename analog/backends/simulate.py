@@ -28,7 +28,7 @@ def run_here(
     duration_s: float,
     record: registry.Backend,
     settings: Any,
-    saves: Sequence[str],
+    saves: Sequence[str] | None,
     lean: bool,
     measures: Sequence[str],
     progress=None,

@@ -7,6 +7,7 @@ from __future__ import annotations
 import math
 import statistics
 import time
+from typing import Any
 
 from analog.backends.result import Run, failed
 from analog.backends import registry
@@ -42,6 +43,7 @@ def run_once(cfg: Config, case: cs.Case) -> Run:
         if cfg.backend == "spice":  # no retry ladder: the study measures each setting as it is
             from analog.backends.spice.backend import simulate_spice
 
+            assert cfg.spice is not None  # a spice point has its settings
             return simulate_spice(circuit, case.duration_s, cfg.spice, measures=measures)
         record = registry.backend(cfg.backend)
         return run_here(
@@ -61,7 +63,7 @@ def measure(cfg: Config, case: cs.Case, ref: Reference, repeats: int = REPEATS) 
     timed runs, and for ngspice the medians of its phases and of its own analysis time."""
     first = run_once(cfg, case)
     errs = errors(first, case.system.valve, ref.features, ref.dense, case.t_from_s, case.t_to_s)
-    row = {
+    row: dict[str, Any] = {
         "case": case.name,
         "backend": cfg.backend,
         "family": cfg.family,
@@ -74,7 +76,8 @@ def measure(cfg: Config, case: cs.Case, ref: Reference, repeats: int = REPEATS) 
         "nfev": first.stats.get("nfev"),
         "settings": repr(cfg.settings()) + (f" sqrt_eps_kpa={cfg.sqrt_eps_kpa:g}" if cfg.sqrt_eps_kpa else ""),
     }
-    walls, phases = [], {"analysis_s": [], "load_s": [], "run_s": [], "fetch_s": []}
+    walls: list[float] = []
+    phases: dict[str, list[float]] = {"analysis_s": [], "load_s": [], "run_s": [], "fetch_s": []}
     if first.ok:
         for _ in range(repeats):
             r = run_once(cfg, case)
@@ -105,7 +108,7 @@ def measure(cfg: Config, case: cs.Case, ref: Reference, repeats: int = REPEATS) 
 
 def skipped_row(cfg: Config, case: cs.Case) -> dict:
     """A CSV row for a point not run because a looser point of its family was already slow."""
-    row = {c: float("nan") for c in COLUMNS}
+    row: dict[str, Any] = {c: float("nan") for c in COLUMNS}
     row.update(
         {
             "case": case.name,

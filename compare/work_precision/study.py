@@ -186,6 +186,7 @@ def recheck_targets(out_dir: Path, repeats: int = REPEATS, pairs: int = 15) -> d
     p = solver_preset("balanced")
     bal = next(r for r in rows if r["case"] == case.name and r["settings"] == repr(p.settings["spice"]))
     fastest = cheapest(rows, case.name, "scipy", max(1e-3, bal["err_headline"]))
+    assert fastest is not None  # a finished study has a scipy point within the bound
     cfg = next(c for c in grid() if c.label() == fastest["label"])
     h = head_to_head(Config("spice", "preset balanced spice", 0.0, spice=p.settings["spice"]), cfg, case, pairs)
     h.update(spice_error=bal["err_headline"], scipy_error=fastest["err_headline"])
@@ -218,6 +219,7 @@ def head_to_head_balanced(rows: list[dict], case: cs.Case, configs: list[Config]
     cfg = next((c for c in configs if fastest and c.label() == fastest["label"]), None)
     if cfg is None:
         return None
+    assert fastest is not None  # cfg was found from it
     out = head_to_head(spice, cfg, case)
     out["error_bound"] = bound
     out["scipy_error"] = fastest["err_headline"]
