@@ -179,6 +179,7 @@ def test_cli_json_and_figure(capsys, tmp_path):
         ["--param", "rho"],  # 0 has no digits to round
         ["--param", "rho=0.5:1.5"],  # beyond rho's valid values
         ["--param", "k_s", "--param", "k_s"],
+        ["--param", "k_s_soft"],  # the initial model leaves the soft spring unset
         ["--samples", "-1"],
         ["--samples", "6"],  # the Sobol' sequence's base must be a power of 2
         ["--seed", "-1"],

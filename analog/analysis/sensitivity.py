@@ -113,9 +113,13 @@ def make_ranges(
             raise ParameterError(f"param {key}: given twice")
         seen.add(key)
         nominal = value_of(system, key)
+        if nominal is None:  # an optional field the model leaves unset: no law reads it
+            raise ParameterError(
+                f"param {key}: the {model} model leaves it unset, so no output depends on it "
+                "(set it with --set, or choose another model)"
+            )
         if lo is None:
-            # an unset optional field (nominal None) fails here with a TypeError, as it always has
-            lo, hi, source = printed_interval(model, key, nominal)  # type: ignore[arg-type]
+            lo, hi, source = printed_interval(model, key, nominal)
             if hi <= lo:
                 raise ParameterError(
                     f"param {key}: its value {nominal:g} has no printed digits to round (give a range, {key}=LO:HI)"
@@ -128,7 +132,7 @@ def make_ranges(
                 with_values(system, {key: end})
             except ParameterError as exc:
                 raise ParameterError(f"param {key}: {end:g} is not a valid value ({exc})") from None
-        out.append(ParamRange(key, nominal, float(lo), float(hi), source))  # type: ignore[arg-type]  # as above
+        out.append(ParamRange(key, nominal, float(lo), float(hi), source))
     if not out:
         raise ParameterError("param: no parameters to vary")
     return out
