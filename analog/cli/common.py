@@ -361,7 +361,7 @@ def end_if_compile_abandoned(status: int) -> int:
     import os
     import sys
 
-    compiled = sys.modules.get("analog.backends.compiled.backend")  # never imported just for this
+    compiled = sys.modules.get("analog.backends.compiled.interrupt")  # never imported just for this
     if compiled is not None and compiled.compile_abandoned():
         sys.stdout.flush()
         sys.stderr.flush()

@@ -9,9 +9,6 @@ ODE is assembled: a run of a circuit whose layout ``run_cache`` keeps goes witho
 
 from __future__ import annotations
 
-import os
-import queue
-import threading
 import time
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -19,6 +16,7 @@ from typing import TYPE_CHECKING, NamedTuple
 
 import numpy as np
 
+from analog.backends.compiled.interrupt import interruptible
 from analog.backends.compiled.kernel import STIFF_SCHEME
 from analog.backends.compiled.records import KernelStats, KernelStatus
 from analog.backends.result import Run, failed
@@ -165,46 +163,6 @@ def run_kernel(
     return KernelRun(t, y.T, KernelStats.from_array(stats), KernelStatus(status), t_end, method)
 
 
-class _KernelThread:
-    """One daemon thread that runs kernel calls for the main thread (started on first use):
-    starting a thread per call cost about 0.25 ms, 5% of a 30 s oscillator's run."""
-
-    def __init__(self) -> None:
-        self.jobs: queue.SimpleQueue = queue.SimpleQueue()
-        threading.Thread(target=self._serve, name="softvalve-kernel", daemon=True).start()
-
-    def _serve(self) -> None:
-        while True:
-            fn, control, box, done = self.jobs.get()
-            try:
-                box["out"] = fn(control)
-            except BaseException as exc:  # noqa: BLE001 -- re-raised in the caller
-                box["error"] = exc
-            done.set()
-            del fn, control, box, done  # not kept alive (a circuit, a result) until the next job
-
-
-_KERNEL_THREAD: _KernelThread | None = None
-_KERNEL_THREAD_LOCK = threading.Lock()
-
-
-def _forget_kernel_thread() -> None:
-    """In a forked child: the parent's kernel thread does not exist there, so start anew (a
-    job queued for it would wait for ever)."""
-    global _KERNEL_THREAD, _KERNEL_THREAD_LOCK
-    _KERNEL_THREAD = None
-    _KERNEL_THREAD_LOCK = threading.Lock()
-
-
-if hasattr(os, "register_at_fork"):
-    os.register_at_fork(after_in_child=_forget_kernel_thread)
-
-
-#: after a Ctrl-C, how long to wait for the kernel to see its stop flag, s: a running kernel
-#: stops within a step (microseconds); one that has not is compiling, which cannot be stopped
-STOP_WAIT_S = 1.0
-
-
 class CompileWatch:
     """numba's compile events during one compiled call (a numba ``Listener``, registered only
     while the call runs): the first compile says so on stderr, since the integrators' takes 15-90 s
@@ -270,49 +228,6 @@ class CompileWatch:
             import sys
 
             print(f"analog: compiled in {self.seconds:.1f} s (not counted as kernel time)", file=sys.stderr, flush=True)
-
-
-_ABANDONED = False
-
-
-def compile_abandoned() -> bool:
-    """True when a Ctrl-C left the kernel thread compiling (``interruptible``): the process
-    should then end without Python's shutdown, which waits seconds on numba's locks."""
-    return _ABANDONED
-
-
-def interruptible(fn):
-    """Run ``fn(control)`` so that Ctrl-C stops it: from the main thread, on the kernel thread
-    (the kernel releases the GIL), while the main thread waits and, on Ctrl-C, sets
-    ``control[0]``: the kernel stops at its next step instead of running on. A kernel still
-    busy ``STOP_WAIT_S`` later is numba compiling it (seconds to minutes, no steps to stop at): the
-    interrupt is raised then, leaving the daemon kernel thread to finish compiling while the
-    process exits (a later job in this process waits for it). Called from any other thread
-    (which never receives Ctrl-C), ``fn`` runs right there."""
-    global _KERNEL_THREAD
-    control = np.zeros(1, np.int64)
-    if threading.current_thread() is not threading.main_thread():
-        return fn(control)
-    with _KERNEL_THREAD_LOCK:
-        if _KERNEL_THREAD is None:
-            _KERNEL_THREAD = _KernelThread()
-    box: dict = {}
-    done = threading.Event()
-    queued = False
-    try:  # the job is queued inside the try, so a Ctrl-C right after still reaches its control
-        _KERNEL_THREAD.jobs.put((fn, control, box, done))
-        queued = True
-        while not done.wait(0.05):
-            pass
-    except KeyboardInterrupt:
-        control[0] = 1
-        if queued and not done.wait(STOP_WAIT_S):
-            global _ABANDONED
-            _ABANDONED = True
-        raise
-    if "error" in box:
-        raise box["error"]
-    return box["out"]
 
 
 def simulate_compiled(

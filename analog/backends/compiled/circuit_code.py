@@ -12,6 +12,11 @@ own, and a changed kernel is a new module, never stale machine code.
 ``CircuitCode`` is what the back end's callers hold as ``Prepared.module``: ``rhs``, ``jac``,
 ``derived`` of the generated module, and ``integrate``, ``integrate_stiff``, ``batch``,
 ``basin_batch`` called with the kernel's arguments alone (the circuit's functions put first).
+
+Every compile, the entry points' and the circuit's functions', is done here before the call and
+on the kernel thread (``interrupt.on_kernel_thread``), so that the call itself, which runs on the
+main thread, never compiles there: a compile holds that thread in LLVM for seconds, where Ctrl-C
+could not stop it.
 """
 
 from __future__ import annotations
@@ -25,6 +30,7 @@ from numba import types
 
 from analog.backends.atomic import write_atomic
 from analog.backends.compiled import kernel
+from analog.backends.compiled.interrupt import on_kernel_thread
 from analog.backends.compiled.run_cache import LOADED, cache_dir, import_generated
 
 _LOCK = threading.Lock()
@@ -65,12 +71,28 @@ def entry(module, name: str):
     fn = getattr(module, name)
     key = (module.__name__, name)
     if key not in _READY:
-        with _LOCK:
-            if key not in _READY:
-                fn.compile(kernel.SIGNATURES[name])
-                fn.disable_compile()
-                _READY.add(key)
+        on_kernel_thread(lambda control: _compile_entry(fn, key))
     return fn
+
+
+def _compile_entry(fn, key: tuple[str, str]) -> None:
+    with _LOCK:
+        if key not in _READY:
+            fn.compile(kernel.SIGNATURES[key[1]])
+            fn.disable_compile()
+            _READY.add(key)
+
+
+def _compiled_functions(functions: tuple, name: str) -> None:
+    """The circuit's ``functions`` compiled (or loaded from the cache) for the function types of
+    entry point ``name``, as numba would on first passing them, but on the kernel thread."""
+    todo = [
+        (f, t.signature)
+        for f, t in zip(functions, kernel.SIGNATURES[name])
+        if tuple(t.signature.args) not in f.overloads
+    ]
+    if todo:
+        on_kernel_thread(lambda control: [f.get_compile_result(sig) for f, sig in todo])
 
 
 def _call(module, name: str, functions: tuple, args: tuple):
@@ -81,6 +103,7 @@ def _call(module, name: str, functions: tuple, args: tuple):
     fixed = [
         np.ascontiguousarray(a, dtype=t.dtype.name) if isinstance(t, types.Array) else a for a, t in zip(args, sig)
     ]
+    _compiled_functions(functions, name)
     return entry(module, name)(*functions, *fixed)
 
 
