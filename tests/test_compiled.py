@@ -205,6 +205,42 @@ def _child_run(queue):
 
 
 @pytest.mark.compiled
+def test_ctrl_c_stops_a_kernel_running_on_the_main_thread():
+    # the kernel runs on the main thread; a SIGINT must stop it at its next step and end in a
+    # KeyboardInterrupt (Python's own handler, left in place, made numba's return a SystemError)
+    import os
+    import signal
+    import threading
+    import time
+
+    from analog.backends.compiled.backend import interruptible
+
+    case = cs.oscillator(30.0)
+    p = prepare(single_valve_circuit(case.system, case.start))
+    dopri5 = CompiledSettings(method="dopri5", rtol=1e-5, atol=1e-7)
+    whole = interruptible(lambda control: run_kernel(p, 30.0, dopri5, control))
+    controls = []
+
+    def long_run(control):
+        controls.append(control)
+        return run_kernel(p, 1e5, dopri5, control)  # hours of simulated time: minutes of kernel
+
+    for delay_s in (0.0, 0.2):
+        timer = threading.Timer(0.05 + delay_s, os.kill, (os.getpid(), signal.SIGINT))
+        t0 = time.monotonic()
+        with pytest.raises(KeyboardInterrupt):
+            timer.start()
+            interruptible(long_run)
+            time.sleep(5)  # (not reached: the signal stops the kernel)
+        assert time.monotonic() - t0 < 3.0
+        assert controls[-1][0] == 1
+    assert signal.getsignal(signal.SIGINT) is signal.default_int_handler
+    assert signal.set_wakeup_fd(-1) == -1  # the wakeup descriptor given back
+    again = interruptible(lambda control: run_kernel(p, 30.0, dopri5, control))
+    assert again.status == KernelStatus.OK and np.array_equal(again.y, whole.y)
+
+
+@pytest.mark.compiled
 def test_tolerance_controls_the_error_against_the_closed_form():
     for rtol in (1e-4, 1e-7, 1e-10):
         r = simulate_compiled(_rc_circuit(), 2.0, CompiledSettings(rtol=rtol, atol=rtol * 1e-2), ["p(n)"])
