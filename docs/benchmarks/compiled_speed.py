@@ -74,12 +74,14 @@ def main(argv=None) -> int:
                              ref.features.mode)
     names = list(runs)
     times = {n: [] for n in names}
+    load = [os.getloadavg()[0]]
     for k in range(args.rounds):
         order = names[k % len(names):] + names[:k % len(names)]
         for n in order:
             t0 = time.perf_counter()
             runs[n]().raise_for_status()
             times[n].append(time.perf_counter() - t0)
+    load.append(os.getloadavg()[0])
     med = {n: statistics.median(v) for n, v in times.items()}
     ratios = {f"{b} / {a}": statistics.median([tb / ta for ta, tb in zip(times[a], times[b])])
               for a in ("compiled accurate", "compiled rtol 1e-5", "compiled balanced")
@@ -96,12 +98,13 @@ def main(argv=None) -> int:
                          "first_call_s": float(out.stdout.strip().splitlines()[-1])})
     report = {"date": datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds"),
               "nproc": os.cpu_count(), "rounds": args.rounds, "command": "python3 docs/benchmarks/compiled_speed.py "
-              + " ".join(argv or sys.argv[1:]), "median_wall_s": med, "error": err, "ratios": ratios,
+              + " ".join(argv or sys.argv[1:]), "load_avg_1min": load, "median_wall_s": med, "error": err, "ratios": ratios,
               "times_s": times, "cold": cold}
     Path(args.out_json).write_text(json.dumps(report, indent=2) + "\n")
     lines = ["# Compiled back end: speed on the 30 s oscillator", "",
              f"- Command: `{report['command']}`", f"- Date: {report['date']}; cores: {report['nproc']}; "
-             f"{args.rounds} interleaved rounds after a warm-up, one process", "",
+             f"{args.rounds} interleaved rounds after a warm-up, one process; load (1 min) "
+             f"{load[0]:.1f} before the rounds, {load[1]:.1f} after", "",
              "| run | median wall [ms] | error (period, peaks) |", "|---|---:|---:|"]
     for n in names:
         lines.append(f"| {n} | {med[n] * 1e3:.1f} | {err[n]:.1e} |")

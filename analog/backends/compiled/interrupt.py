@@ -2,20 +2,21 @@
 main thread and a watcher thread sets its stop flag on SIGINT; ``on_kernel_thread`` runs numba's
 compiles on a daemon thread, which a Ctrl-C can leave behind.
 
-Why the kernel runs on the main thread: handing each call to a thread and waiting for it there
-cost two thread wake-ups a call, and on this 2-core shared host a wake-up waits for a core: 0.1-
-0.5 ms a call when the host was quiet, 3-10 ms at a load of 6, for the inlined kernel and the
-shared one alike (``docs/benchmarks/call_parts.md``). The kernel releases the GIL but cannot run
-Python's SIGINT handler, so the C-level handler's byte on the signal wakeup descriptor wakes the
-watcher, which sets the flag; the kernel stops at its next step. Python's own handler is replaced
-meanwhile by one that only notes the Ctrl-C: the default one raised its KeyboardInterrupt inside
-numba's return path (a SystemError, and a CLI run ended in SIGSEGV), so ``interruptible`` raises
-it once the call is back.
+Why the kernel runs on the main thread: handing each call to a thread and waiting for it cost
+two thread wake-ups a call, and on this 2-core shared host a woken thread waits for a core: about
+0.2 ms a call at a load of 1-2, 3-10 ms at a load of 6, for the inlined kernel and the one compiled
+once per installation alike (measured A/B; ``docs/benchmarks/call_parts.md``). Not the GIL: numba
+takes the circuit functions' machine-code addresses as the call starts (0.14 ms of Python, on
+either thread) and calls them natively. The kernel releases the GIL but cannot run Python's SIGINT
+handler, so the C-level handler's byte on the signal wakeup descriptor wakes the watcher, which
+sets the flag; the kernel stops at its next step. Python's handler is replaced meanwhile by one
+that only notes the Ctrl-C: the default one raised its KeyboardInterrupt inside numba's return
+path ("returned a result with an exception set", a SystemError, in 36 of 40 interrupts), so
+``interruptible`` raises it once the call is back.
 
-Why compiles do not: a compile is seconds to minutes of numba with no steps to stop at, and its
-longest parts are single LLVM calls that hold the main thread. It runs on the kernel thread while
-the main thread waits; a Ctrl-C raises ``STOP_WAIT_S`` later at the latest and leaves the daemon
-thread compiling as the process exits (``compile_abandoned``).
+Why compiles do not: a compile (seconds to minutes) has no steps to stop at. It runs on the kernel
+thread while the main thread waits; a Ctrl-C raises ``STOP_WAIT_S`` later at the latest and leaves
+the daemon thread compiling as the process exits (``compile_abandoned``).
 """
 
 from __future__ import annotations
