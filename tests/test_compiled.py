@@ -214,6 +214,7 @@ def test_ctrl_c_stops_a_kernel_running_on_the_main_thread():
     import time
 
     from analog.backends.compiled.backend import interruptible
+    from analog.backends.compiled.interrupt import on_kernel_thread
 
     case = cs.oscillator(30.0)
     p = prepare(single_valve_circuit(case.system, case.start))
@@ -236,6 +237,7 @@ def test_ctrl_c_stops_a_kernel_running_on_the_main_thread():
         assert controls[-1][0] == 1
     assert signal.getsignal(signal.SIGINT) is signal.default_int_handler
     assert signal.set_wakeup_fd(-1) == -1  # the wakeup descriptor given back
+    assert on_kernel_thread(lambda control: time.sleep(0.2) or 7) == 7  # that Ctrl-C is not seen again
     again = interruptible(lambda control: run_kernel(p, 30.0, dopri5, control))
     assert again.status == KernelStatus.OK and np.array_equal(again.y, whole.y)
 

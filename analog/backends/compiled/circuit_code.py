@@ -15,8 +15,8 @@ own, and a changed kernel is a new module, never stale machine code.
 
 Every compile, the entry points' and the circuit's functions', is done here before the call and
 on the kernel thread (``interrupt.on_kernel_thread``), so that the call itself, which runs on the
-main thread, never compiles there: a compile holds that thread in LLVM for seconds, where Ctrl-C
-could not stop it.
+main thread, never compiles there: a compile has no step to stop at, and a Ctrl-C must be able to
+leave it behind and end the process (``interrupt.compile_abandoned``).
 """
 
 from __future__ import annotations

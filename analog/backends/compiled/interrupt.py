@@ -164,14 +164,17 @@ def interruptible(fn):
     watch = _WATCH
     watch.control, watch.interrupted = control, False
     handler = signal.signal(signal.SIGINT, watch.note)
-    previous = signal.set_wakeup_fd(watch.fd)
-    watch.forward = previous
     try:
-        out = fn(control)
+        previous = signal.set_wakeup_fd(watch.fd)
+        try:
+            watch.forward = previous
+            out = fn(control)
+        finally:
+            signal.set_wakeup_fd(previous)
     finally:
-        signal.set_wakeup_fd(previous)
         signal.signal(signal.SIGINT, handler)
-        watch.control, watch.forward = None, -1
-        if watch.interrupted:
+        interrupted = watch.interrupted
+        watch.control, watch.interrupted, watch.forward = None, False, -1
+        if interrupted:  # a Ctrl-C wins over what fn raised
             raise KeyboardInterrupt
     return out
