@@ -115,3 +115,16 @@ def test_a_compiled_run_of_a_kept_circuit_loads_no_sympy_and_none_of_scipys_nume
     heavy_parts = ("optimize", "integrate", "interpolate", "special", "sparse")
     ours = [m for m in scipy_modules if m.split(".")[1] in heavy_parts]
     assert ours == [], ours
+
+
+def test_the_console_script_imports_nothing_before_main_guards_ctrl_c():
+    """The console script imports ``analog.cli.main`` before it calls ``main``, whose first
+    ``try`` turns a Ctrl-C into one line: so that import loads no other module of the package
+    (nor numpy), and an interrupt while the sub-commands load lands inside that ``try``."""
+    code = (
+        "import sys\n"
+        "import analog.cli.main\n"
+        "print(sorted(k for k in sys.modules if k.split('.')[0] in ('analog', 'numpy')))\n"
+    )
+    run = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert run.stdout.strip() == "['analog', 'analog.cli', 'analog.cli.main']"

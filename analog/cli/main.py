@@ -10,12 +10,6 @@ import argparse
 import os
 import sys
 
-from analog.cli import analyze, bench, elements, figures, gas, netlist, params, scenes, simulate, sweep
-from analog.cli.common import given_flags
-from analog.model.params import ParameterError
-
-SUBCOMMANDS = (simulate, netlist, scenes, elements, params, analyze, figures, sweep, bench, gas)
-
 
 class OneLineParser(argparse.ArgumentParser):
     """An argument parser whose errors are one line (``analog simulate: error: ...``, exit 2),
@@ -50,7 +44,11 @@ def build_parser() -> argparse.ArgumentParser:
     )
     parser.add_argument("--version", action=_VersionAction, nargs=0, help="show the version and exit")
     sub = parser.add_subparsers(dest="command", required=True, parser_class=OneLineParser)
-    for module in SUBCOMMANDS:
+    # the sub-commands' modules are imported here, inside main's guard against Ctrl-C, not when
+    # the console script imports this module (an interrupt there would be a traceback)
+    from analog.cli import analyze, bench, elements, figures, gas, netlist, params, scenes, simulate, sweep
+
+    for module in (simulate, netlist, scenes, elements, params, analyze, figures, sweep, bench, gas):
         module.register(sub)
     return parser
 
@@ -71,10 +69,14 @@ def main(argv: list[str] | None = None) -> int:
     """Entry point of the ``analog`` console script."""
     argv = sys.argv[1:] if argv is None else list(argv)
     try:  # a Ctrl-C while the parser's imports load (seconds on a busy machine) is one line too
+        from analog.model.params import ParameterError
+
         parser = build_parser()
     except KeyboardInterrupt:
         print("analog: interrupted", file=sys.stderr)
         return 130
+    from analog.cli.common import given_flags
+
     args = parser.parse_args(argv)
     args.given = given_flags(_chosen_parser(parser, argv), argv)
     try:
