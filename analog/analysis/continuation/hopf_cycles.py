@@ -40,6 +40,7 @@ from collections.abc import Sequence
 import numpy as np
 
 from analog.analysis.continuation import core
+from analog.analysis.continuation.cycles import STALL_PARAM, STALL_PERIOD, STALL_POINTS
 from analog.analysis.continuation.family import Family
 from analog.analysis.continuation.hybrid import Segment, SegmentError, _segment_flow, nontrivial_multipliers
 from analog.analysis.continuation.lyapunov import first_lyapunov, hopf_pair
@@ -55,12 +56,23 @@ SHRUNK = 0.5
 #: Samples of the dense output per period for the margins to x_open (refined by Brent's method
 #: around the nearest sample).
 MARGIN_SAMPLES = 400
-#: A branch ends on a homoclinic orbit when its period passes this many times its first value.
+#: A branch ends on a homoclinic orbit when its period passes MAX_PERIOD_GROWTH times its value
+#: at the Hopf point, or when, past HOMOCLINIC_PERIOD times that value, it grows while the
+#: parameter stalls (``cycles.STALL_POINTS``, the rule of the other branches of cycles). The
+#: floor keeps the rule off the start of a branch whose cycle grows over a tiny stretch of the
+#: parameter (a subcritical Hopf with large l1: the whole branch may lie within 1e-3 of the range).
 MAX_PERIOD_GROWTH = 50.0
+HOMOCLINIC_PERIOD = 1.5
+#: Pieces of the period in the multiple shooting: an unstable cycle's flow map amplifies the
+#: integration's noise by its multiplier (about 1e4 on the modified model's regulation cycle
+#: near its end), each piece's only by the m-th root of it.
+SHOOTING_SEGMENTS = 4
 
 
 class HopfCycle:
-    """Cycles on one branch combination (see the module docstring): u = [y0, T, μ]."""
+    """Cycles on one branch combination (see the module docstring), by multiple shooting over
+    ``SHOOTING_SEGMENTS`` equal pieces of the period: u = [y_1, ..., y_m, T, μ], piece i runs
+    from y_i for T/m and must end at y_{i+1} (cyclically); the section holds y_1."""
 
     def __init__(
         self,
@@ -71,42 +83,74 @@ class HopfCycle:
         point: np.ndarray,
         normal: np.ndarray,
         period_s: float,
+        pieces: int | None = None,
     ):
         self.family, self.branches, self.axis, self.fixed = family, tuple(branches), axis, list(fixed)
         self.point, self.normal = np.asarray(point, float), np.asarray(normal, float)
         self.n = family.n
+        self.m = SHOOTING_SEGMENTS if pieces is None else int(pieces)
         self.segment = Segment(self.branches, 0)
         self.residual_tol = 1e-8
         self.step_tol = 1e-10
         # a unit of arclength: 1 kPa or mm of a state, 5 % of the period at the Hopf, 1/50 of the range
-        self.scale = np.concatenate([np.ones(self.n), [0.05 * period_s], [axis.scale]])
+        self.scale = np.concatenate([np.ones(self.n * self.m), [0.05 * period_s], [axis.scale]])
         self._cache: tuple | None = None
 
     def params(self, u: np.ndarray) -> list[float]:
         """The family's parameters at u (the traced one from u's tail, the rest fixed)."""
         return [self.axis.value(float(u[-1]))] + self.fixed
 
+    def period(self, u: np.ndarray) -> float:
+        """The cycle's period T (s)."""
+        return float(u[self.n * self.m])
+
+    def start(self, u: np.ndarray) -> np.ndarray:
+        """y_1, the cycle's point on the section (kPa, mm)."""
+        return u[: self.n]
+
+    def unknowns(self, y1: np.ndarray, period_s: float, mu: float) -> np.ndarray:
+        """u for the cycle through y1 with period ``period_s`` at coordinate ``mu``: the other
+        pieces' starts from integrating the field (a guess for Newton)."""
+        ys = [np.asarray(y1, float)]
+        for _ in range(self.m - 1):
+            end, _, _, _ = _segment_flow(
+                self.family, self.segment, ys[-1], period_s / self.m, self.params(np.array([mu])), [1.0]
+            )
+            ys.append(end)
+        return np.concatenate([*ys, [period_s], [mu]])
+
     def _evaluate(self, u: np.ndarray):
         if self._cache is not None and np.array_equal(self._cache[0], u):
             return self._cache[1:]
-        n = self.n
-        y0, T = u[:n], float(u[n])
+        n, m = self.n, self.m
+        T = self.period(u)
         params = self.params(u)
-        g, jac, phi, sol = np.full(n + 1, math.nan), np.full((n + 1, n + 2), math.nan), None, None
+        size = n * m + 2
+        g, jac, phis, sols = np.full(size - 1, math.nan), np.full((size - 1, size), math.nan), None, None
         try:
-            end, phi, s, sol = _segment_flow(
-                self.family, self.segment, y0, T, params, [self.axis.dvalue(float(u[-1]))], dense=True
-            )
-            g = np.append(end - y0, float(np.dot(self.normal, y0 - self.point)))
-            jac = np.zeros((n + 1, n + 2))
-            jac[:n, :n] = phi - np.eye(n)
-            jac[:n, n] = self.family.rates(self.branches, end, params)
-            jac[:n, n + 1] = s[:, 0]
-            jac[n, :n] = self.normal
+            if not T > 0:
+                raise SegmentError("the period is not positive")
+            g, jac, phis, sols = np.empty(size - 1), np.zeros((size - 1, size)), [], []
+            for i in range(m):
+                j = (i + 1) % m
+                y = u[i * n : (i + 1) * n]
+                end, phi, s, sol = _segment_flow(
+                    self.family, self.segment, y, T / m, params, [self.axis.dvalue(float(u[-1]))], dense=True
+                )
+                r = slice(i * n, (i + 1) * n)
+                g[r] = end - u[j * n : (j + 1) * n]
+                jac[r, i * n : (i + 1) * n] = phi
+                jac[r, j * n : (j + 1) * n] -= np.eye(n)
+                jac[r, n * m] = self.family.rates(self.branches, end, params) / m
+                jac[r, -1] = s[:, 0]
+                phis.append(phi)
+                sols.append(sol)
+            g[-1] = float(np.dot(self.normal, u[:n] - self.point))
+            jac[-1, :n] = self.normal
         except SegmentError:
-            phi, sol = None, None
-        self._cache = (u.copy(), g, jac, phi, sol)
-        return g, jac, phi, sol
+            g, jac, phis, sols = np.full(size - 1, math.nan), np.full((size - 1, size), math.nan), None, None
+        self._cache = (u.copy(), g, jac, phis, sols)
+        return g, jac, phis, sols
 
     def residual(self, u: np.ndarray) -> np.ndarray:
         return self._evaluate(u)[0]
@@ -115,24 +159,44 @@ class HopfCycle:
         return self._evaluate(u)[1]
 
     def monodromy(self, u: np.ndarray) -> np.ndarray:
-        """The monodromy matrix from y0 (exact: the variational equations over one period)."""
-        phi = self._evaluate(u)[2]
-        return np.full((self.n, self.n), math.nan) if phi is None else phi
+        """The monodromy matrix from y_1: the product of the pieces' Φ (exact: the variational
+        equations)."""
+        phis = self._evaluate(u)[2]
+        if phis is None:
+            return np.full((self.n, self.n), math.nan)
+        out = np.eye(self.n)
+        for phi in phis:
+            out = phi @ out
+        return out
 
     def multipliers(self, u: np.ndarray) -> np.ndarray:
         """The nontrivial Floquet multipliers (the one along the flow removed)."""
         m = self.monodromy(u)
         if not np.all(np.isfinite(m)):
             return np.full(self.n - 1, np.nan)
-        return nontrivial_multipliers(m, self.family.rates(self.branches, u[: self.n], self.params(u)), np.ones(self.n))
+        flow = self.family.rates(self.branches, self.start(u), self.params(u))
+        return nontrivial_multipliers(m, flow, np.ones(self.n))
+
+    def _sample(self, u: np.ndarray, samples: int):
+        """(t, y, piece, local t) on ``samples`` points over the period; None if it failed."""
+        sols = self._evaluate(u)[3]
+        if sols is None:
+            return None
+        T = self.period(u)
+        t = np.linspace(0.0, T, samples)
+        piece = np.minimum((t / (T / self.m)).astype(int), self.m - 1)
+        local = t - piece * (T / self.m)
+        y = np.empty((self.n, samples))
+        for i, sol in enumerate(sols):
+            sel = piece == i
+            if np.any(sel):
+                y[:, sel] = np.asarray(sol.sol(local[sel])).reshape(-1, int(np.sum(sel)))[: self.n]
+        return t, y, piece, local
 
     def orbit(self, u: np.ndarray, samples: int = MARGIN_SAMPLES) -> tuple[np.ndarray, np.ndarray] | None:
-        """(t, y) of one period on ``samples`` points of the dense output; None if it failed."""
-        sol = self._evaluate(u)[3]
-        if sol is None:
-            return None
-        t = np.linspace(0.0, float(u[self.n]), samples)
-        return t, np.asarray(sol.sol(t))[: self.n]
+        """(t, y) of one period from y_1 on ``samples`` points of the dense output; None if it failed."""
+        out = self._sample(u, samples)
+        return None if out is None else (out[0], out[1])
 
     def margins(self, u: np.ndarray) -> dict[str, float]:
         """Per valve, the margin (mm) by which the cycle keeps the dome on its branch's side of
@@ -141,25 +205,27 @@ class HopfCycle:
         past a grazing."""
         from scipy.optimize import minimize_scalar
 
-        sol = self._evaluate(u)[3]
-        out: dict[str, float] = {}
-        if sol is None:
+        sampled = self._sample(u, MARGIN_SAMPLES)
+        if sampled is None:
             return {v: math.nan for v in self.family.valve_names}
-        T = float(u[self.n])
-        t = np.linspace(0.0, T, MARGIN_SAMPLES)
-        ys = np.asarray(sol.sol(t))
+        t, ys, _, _ = sampled
+        sols = self._evaluate(u)[3]
+        T, m = self.period(u), self.m
+        out: dict[str, float] = {}
         for v, (branch, k, xo) in enumerate(
             zip(self.branches, self.family.switch_index, self.family.x_open(self.params(u)))
         ):
             sign = 1.0 if branch == ph.OPEN else -1.0
 
             def margin(s: float, k: int = k, xo: float = xo, sign: float = sign) -> float:
-                return sign * (float(sol.sol(min(max(s, 0.0), T))[k]) - xo)
+                s = min(max(s, 0.0), T)
+                i = min(int(s / (T / m)), m - 1)
+                return sign * (float(sols[i].sol(s - i * (T / m))[k]) - xo)
 
-            m = sign * (ys[k] - xo)
-            i = int(np.argmin(m))
+            gap = sign * (ys[k] - xo)
+            i = int(np.argmin(gap))
             lo, hi = t[max(i - 1, 0)], t[min(i + 1, len(t) - 1)]
-            best = float(m[i])
+            best = float(gap[i])
             if hi > lo:
                 res = minimize_scalar(margin, bounds=(lo, hi), method="bounded", options={"xatol": 1e-12 * T})
                 best = min(best, float(res.fun))
@@ -185,6 +251,26 @@ class HopfCycle:
         return out
 
 
+def nearest_saddle(problem: EquilibriumProblem, cycle: HopfCycle, u: np.ndarray) -> tuple[np.ndarray, float] | None:
+    """(state, distance) of the saddle equilibrium that the cycle at u passes closest to: the
+    equilibrium of the combination found by Newton from the cycle's slowest point, and the
+    cycle's closest approach to it (kPa and mm, Euclidean); None when that equilibrium is not
+    a saddle (real eigenvalues of both signs)."""
+    o = cycle.orbit(u)
+    if o is None:
+        return None
+    params = cycle.params(u)
+    speeds = [np.linalg.norm(cycle.family.rates(cycle.branches, y, params)) for y in o[1].T]
+    y_slow = o[1][:, int(np.argmin(speeds))]
+    v = core.newton(problem, np.append(y_slow, u[-1]))
+    if v is None:
+        return None
+    ev = problem.eigenvalues(v)
+    if not (np.all(np.abs(ev.imag) < 1e-12) and ev.real.min() < 0 < ev.real.max()):
+        return None
+    return v[: problem.n], float(np.min(np.linalg.norm(o[1] - v[: problem.n, None], axis=0)))
+
+
 def _stable(mu: np.ndarray) -> bool:
     return bool(len(mu) == 0 or (np.all(np.isfinite(mu)) and np.all(np.abs(mu) < 1)))
 
@@ -193,8 +279,8 @@ def _point(problem: HopfCycle, u: np.ndarray, label: str) -> dict:
     mu = problem.multipliers(u)
     rec = {
         label: problem.axis.value(float(u[-1])),
-        "period_s": float(u[problem.n]),
-        "state": dict(zip(problem.family.state_names, (float(v) for v in u[: problem.n]))),
+        "period_s": problem.period(u),
+        "state": dict(zip(problem.family.state_names, (float(v) for v in problem.start(u)))),
         "multipliers": [[float(z.real), float(z.imag)] for z in sorted(mu, key=lambda z: -abs(z))],
         "stable": _stable(mu),
     }
@@ -247,7 +333,7 @@ def _first_cycle(problem: HopfCycle, u: np.ndarray, direction: np.ndarray, ampli
         g, jac = problem.residual(v), problem.jacobian(v)
         if not (np.all(np.isfinite(g)) and np.all(np.isfinite(jac))):
             return None
-        row = np.zeros(n + 2)
+        row = np.zeros(len(v))
         row[:n] = direction
         a = np.vstack([jac, row])
         rhs = -np.append(g, float(np.dot(direction, v[:n] - problem.point)) - amplitude)
@@ -259,7 +345,7 @@ def _first_cycle(problem: HopfCycle, u: np.ndarray, direction: np.ndarray, ampli
         if np.max(np.abs(dv / problem.scale)) < problem.step_tol * 10:
             break
     g = problem.residual(v)
-    if np.all(np.isfinite(g)) and np.max(np.abs(g)) <= problem.residual_tol and v[n] > 0:
+    if np.all(np.isfinite(g)) and np.max(np.abs(g)) <= problem.residual_tol and problem.period(v) > 0:
         return v
     return None
 
@@ -287,8 +373,11 @@ def trace_hopf_cycle(
     # y ≈ y_H + 2 r Re(q e^{iθ}): its largest excursion is 2 r max_i |q_i|
     r = SEED_AMPLITUDE / (2 * float(np.max(np.abs(q))))
     dmu = -omega * l1 * r * r / alpha_prime if alpha_prime and math.isfinite(l1) else 0.0
-    guess = np.concatenate([y_h + 2 * r * q.real, [period_h], [mu_h + dmu]])
-    u0 = _first_cycle(cycle, guess, direction, 2 * r * float(np.linalg.norm(q.real)))
+    try:
+        guess = cycle.unknowns(y_h + 2 * r * q.real, period_h, mu_h + dmu)
+        u0 = _first_cycle(cycle, guess, direction, 2 * r * float(np.linalg.norm(q.real)))
+    except SegmentError:
+        u0 = None
     label = labels[0]
     hopf_rec = {
         "type": "H",
@@ -312,13 +401,30 @@ def trace_hopf_cycle(
             status="stopped",
             message=f"from the Hopf point at {where}: the seed cycle did not converge",
         )
-    dvec = np.zeros(n + 2)
+    dvec = np.zeros(len(u0))
     dvec[:n] = direction  # away from the Hopf: the amplitude grows
     amp0 = cycle.amplitude(u0)
+    history: list[core.Point] = []
 
     def stop(p: core.Point) -> str | None:
-        if p.u[n] > MAX_PERIOD_GROWTH * period_h:
+        history.append(p)
+        period = cycle.period(p.u)
+        if period > MAX_PERIOD_GROWTH * period_h:
             return f"the period grew past {MAX_PERIOD_GROWTH:g} times its value at the Hopf (a homoclinic orbit?)"
+        if len(history) > STALL_POINTS:
+            old = history[-1 - STALL_POINTS]
+            moved = abs(axis.value(float(p.u[-1])) - axis.value(float(old.u[-1])))
+            grew = period / cycle.period(old.u) - 1
+            if (
+                moved < STALL_PARAM * (axis.hi - axis.lo)
+                and grew > STALL_PERIOD
+                and period > HOMOCLINIC_PERIOD * period_h
+            ):
+                return (
+                    f"the period grows without bound ({cycle.period(old.u):.4g} to {period:.4g} s over the last "
+                    f"{STALL_POINTS} points) while {axis.label} stalls at {axis.value(float(p.u[-1])):.7g}: "
+                    "the cycle approaches a homoclinic orbit (a saddle's loop), where it ends"
+                )
         if cycle.amplitude(p.u) < SHRUNK * amp0:
             return "the cycle shrinks back onto an equilibrium (another Hopf point), where the branch ends"
         if not all(math.isfinite(v) for k, v in p.tests.items() if k.startswith("GR:")):
@@ -336,6 +442,19 @@ def trace_hopf_cycle(
         return None
 
     tr = core.trace(cycle, u0, dvec, settings, stop=stop, located=ends)
+    if tr.status == "stopped" and len(tr.points) > STALL_POINTS:
+        # single shooting loses the cycle as its multiplier grows like e^{λ_u T} near a saddle's
+        # loop: say how the period and the parameter behaved up to there
+        old, last = tr.points[-1 - STALL_POINTS].u, tr.points[-1].u
+        tr.message += (
+            f" (over its last {STALL_POINTS} points the period went from {cycle.period(old):.4g} to {cycle.period(last):.4g} s "
+            f"while {axis.label} moved from {axis.value(float(old[-1])):.10g} to {axis.value(float(last[-1])):.10g})"
+        )
+    if "homoclinic" in tr.message or tr.status == "stopped":
+        saddle = nearest_saddle(problem, cycle, tr.points[-1].u)
+        if saddle is not None:
+            at = ", ".join(f"{k} = {v:.5g}" for k, v in zip(fam.state_names, saddle[0]))
+            tr.message += f"; the last cycle passes within {saddle[1]:.3g} (kPa, mm) of the saddle at {at}"
     br = Branch(
         "cycle",
         label,
