@@ -63,6 +63,8 @@ MARGIN_SAMPLES = 400
 #: parameter (a subcritical Hopf with large l1: the whole branch may lie within 1e-3 of the range).
 MAX_PERIOD_GROWTH = 50.0
 HOMOCLINIC_PERIOD = 1.5
+#: ... and only when the cycle passes a saddle closer than this fraction of its amplitude.
+HOMOCLINIC_GAP = 0.01
 #: Pieces of the period in the multiple shooting: an unstable cycle's flow map amplifies the
 #: integration's noise by its multiplier (about 1e4 on the modified model's regulation cycle
 #: near its end), each piece's only by the m-th root of it.
@@ -260,15 +262,21 @@ def nearest_saddle(problem: EquilibriumProblem, cycle: HopfCycle, u: np.ndarray)
     if o is None:
         return None
     params = cycle.params(u)
-    speeds = [np.linalg.norm(cycle.family.rates(cycle.branches, y, params)) for y in o[1].T]
-    y_slow = o[1][:, int(np.argmin(speeds))]
-    v = core.newton(problem, np.append(y_slow, u[-1]))
-    if v is None:
-        return None
-    ev = problem.eigenvalues(v)
-    if not (np.all(np.abs(ev.imag) < 1e-12) and ev.real.min() < 0 < ev.real.max()):
-        return None
-    return v[: problem.n], float(np.min(np.linalg.norm(o[1] - v[: problem.n, None], axis=0)))
+    speeds = np.array([np.linalg.norm(cycle.family.rates(cycle.branches, y, params)) for y in o[1].T])
+    # Newton from the slowest points of each slow stretch (local minima of the speed)
+    slow = [i for i in range(len(speeds)) if speeds[i] <= speeds[i - 1] and speeds[i] <= speeds[(i + 1) % len(speeds)]]
+    best = None
+    for i in sorted(slow, key=lambda i: speeds[i])[:5]:
+        v = core.newton(problem, np.append(o[1][:, i], u[-1]))
+        if v is None:
+            continue
+        ev = problem.eigenvalues(v)
+        if not (np.all(np.abs(ev.imag) < 1e-12) and ev.real.min() < 0 < ev.real.max()):
+            continue
+        d = float(np.min(np.linalg.norm(o[1] - v[: problem.n, None], axis=0)))
+        if best is None or d < best[1]:
+            best = (v[: problem.n], d)
+    return best
 
 
 def _stable(mu: np.ndarray) -> bool:
@@ -420,11 +428,15 @@ def trace_hopf_cycle(
                 and grew > STALL_PERIOD
                 and period > HOMOCLINIC_PERIOD * period_h
             ):
-                return (
-                    f"the period grows without bound ({cycle.period(old.u):.4g} to {period:.4g} s over the last "
-                    f"{STALL_POINTS} points) while {axis.label} stalls at {axis.value(float(p.u[-1])):.7g}: "
-                    "the cycle approaches a homoclinic orbit (a saddle's loop), where it ends"
-                )
+                saddle = nearest_saddle(problem, cycle, p.u)
+                if saddle is not None and saddle[1] < HOMOCLINIC_GAP * cycle.amplitude(p.u):
+                    at = ", ".join(f"{k} = {v:.5g}" for k, v in zip(fam.state_names, saddle[0]))
+                    return (
+                        f"the period grows without bound ({cycle.period(old.u):.4g} to {period:.4g} s over the last "
+                        f"{STALL_POINTS} points) while {axis.label} stalls at {axis.value(float(p.u[-1])):.7g}, and "
+                        f"the cycle passes within {saddle[1]:.3g} (kPa, mm) of the saddle at {at}: it approaches "
+                        "a homoclinic orbit (the saddle's loop), where it ends"
+                    )
         if cycle.amplitude(p.u) < SHRUNK * amp0:
             return "the cycle shrinks back onto an equilibrium (another Hopf point), where the branch ends"
         if not all(math.isfinite(v) for k, v in p.tests.items() if k.startswith("GR:")):
@@ -450,7 +462,7 @@ def trace_hopf_cycle(
             f" (over its last {STALL_POINTS} points the period went from {cycle.period(old):.4g} to {cycle.period(last):.4g} s "
             f"while {axis.label} moved from {axis.value(float(old[-1])):.10g} to {axis.value(float(last[-1])):.10g})"
         )
-    if "homoclinic" in tr.message or tr.status == "stopped":
+    if tr.status == "stopped":
         saddle = nearest_saddle(problem, cycle, tr.points[-1].u)
         if saddle is not None:
             at = ", ".join(f"{k} = {v:.5g}" for k, v in zip(fam.state_names, saddle[0]))
