@@ -66,9 +66,18 @@ HOMOCLINIC_PERIOD = 1.5
 #: ... and only when the cycle passes a saddle closer than this fraction of its amplitude.
 HOMOCLINIC_GAP = 0.01
 #: Pieces of the period in the multiple shooting: an unstable cycle's flow map amplifies the
-#: integration's noise by its multiplier (about 1e4 on the modified model's regulation cycle
-#: near its end), each piece's only by the m-th root of it.
-SHOOTING_SEGMENTS = 4
+#: integration's noise by its multiplier (up to 1e46 on the modified model's regulation cycle
+#: near its homoclinic end), each piece's only by the m-th root of it: with 4 pieces that branch
+#: crawled to a stop at 1e10, with 16 it reaches its homoclinic orbit.
+SHOOTING_SEGMENTS = 16
+#: A branch stops when its last STALL_POINTS steps together are shorter than this (scaled
+#: arclength; a step is at least ``Settings.h_min`` and usually ~0.1-1): the corrector only
+#: crawls on, as it does on the modified model's regulation cycle at b = 5, whose multiplier
+#: passes 1e40.
+CRAWL = 1e-3
+
+
+CRAWLS = "the corrector crawls"
 
 
 class HopfCycle:
@@ -437,6 +446,16 @@ def trace_hopf_cycle(
                         f"the cycle passes within {saddle[1]:.3g} (kPa, mm) of the saddle at {at}: it approaches "
                         "a homoclinic orbit (the saddle's loop), where it ends"
                     )
+        if len(history) > STALL_POINTS:
+            steps = sum(
+                float(np.linalg.norm((a.u - b.u) / cycle.scale))
+                for a, b in zip(history[-STALL_POINTS - 1 :], history[-STALL_POINTS:])
+            )
+            if steps < CRAWL:
+                return (
+                    f"{CRAWLS}: its last {STALL_POINTS} steps add up to {steps:.2g} of a unit (the multiplier "
+                    f"is {np.max(np.abs(cycle.multipliers(p.u))):.3g}: the shooting's conditioning)"
+                )
         if cycle.amplitude(p.u) < SHRUNK * amp0:
             return "the cycle shrinks back onto an equilibrium (another Hopf point), where the branch ends"
         if not all(math.isfinite(v) for k, v in p.tests.items() if k.startswith("GR:")):
@@ -454,12 +473,15 @@ def trace_hopf_cycle(
         return None
 
     tr = core.trace(cycle, u0, dvec, settings, stop=stop, located=ends)
+    if tr.message.startswith(CRAWLS):
+        tr.status = "stopped"
     if tr.status == "stopped" and len(tr.points) > STALL_POINTS:
-        # single shooting loses the cycle as its multiplier grows like e^{λ_u T} near a saddle's
-        # loop: say how the period and the parameter behaved up to there
+        # the shooting loses the cycle as its multiplier grows (like e^{λ_u T} near a saddle's
+        # loop): say how the period and the parameter behaved up to there
         old, last = tr.points[-1 - STALL_POINTS].u, tr.points[-1].u
         tr.message += (
-            f" (over its last {STALL_POINTS} points the period went from {cycle.period(old):.4g} to {cycle.period(last):.4g} s "
+            f" (over its last {STALL_POINTS} points the period went from {cycle.period(old):.4g} to "
+            f"{cycle.period(last):.4g} s "
             f"while {axis.label} moved from {axis.value(float(old[-1])):.10g} to {axis.value(float(last[-1])):.10g})"
         )
     if tr.status == "stopped":
@@ -514,3 +536,31 @@ def hopf_cycle_branches(segments: Sequence, settings: core.Settings, labels: Seq
                 if br.status == "interrupted":
                     return out
     return out
+
+
+#: A Hopf-born branch meets another branch of cycles where both have a point within this
+#: (relative) in the parameter and in the period.
+SAME_CYCLE_REL = 1e-6
+
+
+def note_meetings(hopf_branches: Sequence[Branch], others: Sequence[Branch], label: str) -> None:
+    """Say in each Hopf-born branch's message where its grazing point (GR) lies on another
+    branch of cycles (one continued on its switching sequence from a transient's cycle): the
+    two branches are one family of cycles, joined at the grazing."""
+    for br in hopf_branches:
+        for gr in (s for s in br.special if s["type"] == "GR"):
+            for other in others:
+                near = [
+                    p
+                    for p in other.points
+                    if abs(p[label] - gr[label]) <= SAME_CYCLE_REL * abs(gr[label])
+                    and abs(p["period_s"] - gr["period_s"]) <= SAME_CYCLE_REL * gr["period_s"]
+                ]
+                if near:
+                    p = min(near, key=lambda p: abs(p[label] - gr[label]))
+                    br.message += (
+                        f"; there it meets the branch of cycles continued from a transient on its switching "
+                        f"sequence (its point at {label} = {p[label]:.10g}, period {p['period_s']:.10g} s)"
+                    )
+                    gr["meets"] = {label: p[label], "period_s": p["period_s"]}
+                    break

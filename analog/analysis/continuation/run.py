@@ -67,7 +67,9 @@ def continue_circuit(
     ``name2`` over [lo2, hi2] the Hopf and fold curves from their special points (the
     equilibria traced at name2's value in the circuit). Inputs frozen at ``t_s`` (s). With
     ``cycles``, also the branches of stable cycles found by transients (``transient_s`` s) at
-    both ends of the range, continued by shooting (``cycles.py``).
+    both ends of the range, continued on their switching sequence or by shooting, and the
+    branches of cycles, stable or unstable, born at every Hopf point of the equilibria
+    (``hopf_cycles.py``).
 
     Bad names or ranges raise ParameterError before any work; a run interrupted by Ctrl-C
     returns what it traced so far with status ``interrupted``."""
@@ -104,6 +106,14 @@ def continue_circuit(
         if cycles:
             found, grazings = cycle_branches(family, axis, start[1:], settings, transient_s, own, labels)
             for br in found:
+                run.branches.append(br)
+                if br.status == "interrupted":
+                    raise KeyboardInterrupt
+            from analog.analysis.continuation.hopf_cycles import hopf_cycle_branches, note_meetings
+
+            born = hopf_cycle_branches(segments, settings, labels)
+            note_meetings(born, found, labels[0])
+            for br in born:
                 run.branches.append(br)
                 if br.status == "interrupted":
                     raise KeyboardInterrupt
