@@ -36,6 +36,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
+from dataclasses import replace
 
 import numpy as np
 
@@ -75,6 +76,10 @@ SHOOTING_SEGMENTS = 16
 #: crawls on, as it does on the modified model's regulation cycle at b = 5, whose multiplier
 #: passes 1e40.
 CRAWL = 1e-3
+#: The most points of one branch (fewer than ``Settings.max_points`` allows): a cycle that the
+#: continuation can follow reaches its end in far fewer (27 to 122 on the single valve's Hopf
+#: points), and each point of a stiff unstable cycle costs about a second.
+MAX_POINTS = 400
 
 
 CRAWLS = "the corrector crawls"
@@ -472,7 +477,9 @@ def trace_hopf_cycle(
             )
         return None
 
-    tr = core.trace(cycle, u0, dvec, settings, stop=stop, located=ends)
+    tr = core.trace(
+        cycle, u0, dvec, replace(settings, max_points=min(settings.max_points, MAX_POINTS)), stop=stop, located=ends
+    )
     if tr.message.startswith(CRAWLS):
         tr.status = "stopped"
     if tr.status == "stopped" and len(tr.points) > STALL_POINTS:
