@@ -58,7 +58,8 @@ def supercritical():
 def subcritical():
     """The initial model at b = 20 in Q_in: the subcritical Hopf point of the fully open branch."""
     segments, label = _equilibria("initial", 15.0, 20.0, "qin", 17.5, 19.5)
-    (branch,) = hopf_cycle_branches(segments, core.Settings(), [label])
+    # the branch's start (its multiplier passes 3 by then); the whole branch: the slow test below
+    (branch,) = hopf_cycle_branches(segments, core.Settings(max_points=30), [label])
     return segments, branch
 
 
@@ -164,3 +165,23 @@ def test_an_unstable_cycle_attracts_backward_in_time_with_the_same_period(subcri
     assert len(periods) > 30
     assert periods[-1] == pytest.approx(point["period_s"], rel=1e-6)
     assert np.max(np.abs(crossings[-1] - y1)) < 1e-5
+
+
+@pytest.mark.slow  # about 1 min: the whole runs, with the transients' branches
+def test_the_hopf_branch_meets_the_transients_branch_at_the_grazing_and_the_unstable_one_ends_homoclinic():
+    from analog.analysis.continuation.run import continue_single_valve
+
+    run = continue_single_valve(
+        ValveSystem(preset("initial", psi_per_mm=10.0), 15.0), "damping", 10.0, 1e4, cycles=True
+    )
+    born = [b for b in run.branches if b.kind == "cycle" and any(s["type"] == "H" for s in b.special)]
+    (br,) = born
+    (gr,) = [s for s in br.special if s["type"] == "GR"]
+    # the branch continued from the transient at b = 20 on its switching sequence reaches the same cycle
+    assert "meets" in gr and "meets the branch" in br.message
+    assert gr["meets"]["damping"] == pytest.approx(gr["damping"], rel=1e-9)
+    assert gr["meets"]["period_s"] == pytest.approx(gr["period_s"], rel=1e-9)
+    run = continue_single_valve(ValveSystem(preset("initial"), 15.0), "qin", 17.5, 19.5, cycles=True)
+    (br,) = [b for b in run.branches if b.kind == "cycle" and any(s["type"] == "H" for s in b.special)]
+    assert "homoclinic" in br.message and "saddle" in br.message
+    assert br.points[-1]["period_s"] > 2 * br.points[0]["period_s"]
