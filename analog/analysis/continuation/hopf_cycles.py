@@ -14,16 +14,16 @@ finds its parameter and period, so the normal form is only the guess; a fixed am
 keeps Newton off the equilibrium, which solves the cycle's equations with any period).
 
 Near a Hopf point the cycle is small and does not reach x_open, so it lives on one smooth
-field, the equilibrium's branch combination. The residual is a one-segment shooting problem
-on that field with a Poincaré section through y_H normal to Im q (the flow crosses it along
-−Im q at the seed):
+field, the equilibrium's branch combination. The residual is a multiple-shooting problem on
+that field (``SHOOTING_SEGMENTS`` equal pieces of the period, starting at y_1 .. y_m) with a
+Poincaré section through y_H normal to Im q (the flow crosses it along −Im q at the seed):
 
-    φ(T; y0) − y0 = 0,   Im q · (y0 − y_H) = 0
+    φ(T/m; y_i) − y_{i+1} = 0 (cyclically),   Im q · (y_1 − y_H) = 0
 
-in the unknowns (y0, T, μ); φ and its derivatives in y0, T and μ come from the variational
-equations with the family's exact Jacobian (``hybrid``'s segment flow: DOP853 at rtol 1e-10,
-compiled), so the monodromy matrix is exact to the integration and the multipliers give the
-stability. Tests along the branch: ``LPC``, ``PD``, ``NS`` as on every branch of cycles, and
+in the unknowns (y_1 .. y_m, T, μ); φ and its derivatives in y_i, T and μ come from the
+variational equations with the family's exact Jacobian (``hybrid``'s segment flow: DOP853 at
+rtol 1e-10, compiled), so the monodromy matrix, the product of the pieces' Φ, is exact to the
+integration and the multipliers give the stability. Tests along the branch: ``LPC``, ``PD``, ``NS`` as on every branch of cycles, and
 ``GR:<valve>``: the margin by which the cycle keeps each valve on its side of x_open (its
 turning point nearest x_open, refined on the dense output). Where that margin reaches 0 the
 cycle grazes x_open: the circuit's cycle starts crossing it there (its switching sequence
@@ -67,7 +67,7 @@ HOMOCLINIC_PERIOD = 1.5
 #: ... and only when the cycle passes a saddle closer than this fraction of its amplitude.
 HOMOCLINIC_GAP = 0.01
 #: Pieces of the period in the multiple shooting: an unstable cycle's flow map amplifies the
-#: integration's noise by its multiplier (up to 1e46 on the modified model's regulation cycle
+#: integration's noise by its multiplier (up to 1e47 on the modified model's regulation cycle
 #: near its homoclinic end), each piece's only by the m-th root of it: with 4 pieces that branch
 #: crawled to a stop at 1e10, with 16 it reaches its homoclinic orbit.
 SHOOTING_SEGMENTS = 16
