@@ -89,8 +89,9 @@ def main(argv: list[str]) -> int:
             settle = abs(math.log(1e-10 / 0.01) / math.log(p["multipliers"][0][0]))
             periods, _ = _returns(f, start, normal, y_h, (settle + 3) * p["period_s"], sign)
             diff = abs(periods[-1] - p["period_s"]) / p["period_s"]
+            fixed = f"Q_in = {qin:g}" if param == "damping" else f"b = {damping:g}"
             print(
-                f"| {model} b = {damping:g}, Q_in = {qin:g} | {label} {lo:g}..{hi:g} | {label} = {h[label]:.7g} | "
+                f"| {model}, {fixed} | {label} {lo:g}..{hi:g} | {label} = {h[label]:.7g} | "
                 f"{h['l1']:.4g} | {h['period_s']:.7g} | {label} = {p[label]:.10g} | {p['multipliers'][0][0]:.4g} | "
                 f"{p['period_s']:.10g} | {periods[-1]:.10g} ({'forward' if stable else 'backward'}, "
                 f"{len(periods)} returns) | {diff:.2g} | {time.perf_counter() - t0:.1f} |"

@@ -23,8 +23,9 @@ Poincaré section through y_H normal to Im q (the flow crosses it along −Im q 
 in the unknowns (y_1 .. y_m, T, μ); φ and its derivatives in y_i, T and μ come from the
 variational equations with the family's exact Jacobian (``hybrid``'s segment flow: DOP853 at
 rtol 1e-10, compiled), so the monodromy matrix, the product of the pieces' Φ, is exact to the
-integration and the multipliers give the stability. Tests along the branch: ``LPC``, ``PD``, ``NS`` as on every branch of cycles, and
-``GR:<valve>``: the margin by which the cycle keeps each valve on its side of x_open (its
+integration and the multipliers give the stability. Tests along the branch: ``LPC``, ``PD``,
+``NS`` as on every branch of cycles (a fold or a period doubling reported only with its
+multiplier near +1 or −1), and ``GR:<valve>``: the margin by which the cycle keeps each valve on its side of x_open (its
 turning point nearest x_open, refined on the dense output). Where that margin reaches 0 the
 cycle grazes x_open: the circuit's cycle starts crossing it there (its switching sequence
 changes) and this branch, on a fixed field, ends at the GR.
@@ -41,7 +42,7 @@ from dataclasses import replace
 import numpy as np
 
 from analog.analysis.continuation import core
-from analog.analysis.continuation.cycles import STALL_PARAM, STALL_PERIOD, STALL_POINTS
+from analog.analysis.continuation.cycles import LPC_MULTIPLIER_TOL, STALL_PARAM, STALL_PERIOD, STALL_POINTS
 from analog.analysis.continuation.family import Family
 from analog.analysis.continuation.hybrid import Segment, SegmentError, _segment_flow, nontrivial_multipliers
 from analog.analysis.continuation.lyapunov import first_lyapunov, hopf_pair
@@ -80,6 +81,11 @@ CRAWL = 1e-3
 #: continuation can follow reaches its end in far fewer (27 to 122 on the single valve's Hopf
 #: points), and each point of a stiff unstable cycle costs about a second.
 MAX_POINTS = 400
+#: ... and when over STALL_POINTS points the parameter moves less than CRAWL_PARAM of its range
+#: and the period less than CRAWL_PERIOD of itself (the modified model's regulation cycle at
+#: b = 5 sat at Q_in = 31.61398 to 1e-10 for 300 points, its period creeping by 2e-4 in 20).
+CRAWL_PARAM = 1e-8
+CRAWL_PERIOD = 1e-3
 
 
 CRAWLS = "the corrector crawls"
@@ -293,6 +299,11 @@ def nearest_saddle(problem: EquilibriumProblem, cycle: HopfCycle, u: np.ndarray)
     return best
 
 
+def _near(mu: np.ndarray, value: float) -> bool:
+    """A multiplier within ``cycles.LPC_MULTIPLIER_TOL`` of ``value`` (+1: a fold; −1: a period doubling)."""
+    return bool(np.any(np.isfinite(mu) & (np.abs(mu - value) < LPC_MULTIPLIER_TOL)))
+
+
 def _stable(mu: np.ndarray) -> bool:
     return bool(len(mu) == 0 or (np.all(np.isfinite(mu)) and np.all(np.abs(mu) < 1)))
 
@@ -451,14 +462,15 @@ def trace_hopf_cycle(
                         f"the cycle passes within {saddle[1]:.3g} (kPa, mm) of the saddle at {at}: it approaches "
                         "a homoclinic orbit (the saddle's loop), where it ends"
                     )
-        if len(history) > STALL_POINTS:
             steps = sum(
                 float(np.linalg.norm((a.u - b.u) / cycle.scale))
                 for a, b in zip(history[-STALL_POINTS - 1 :], history[-STALL_POINTS:])
             )
-            if steps < CRAWL:
+            stalled = moved < CRAWL_PARAM * (axis.hi - axis.lo) and abs(grew) < CRAWL_PERIOD
+            if steps < CRAWL or stalled:
                 return (
-                    f"{CRAWLS}: its last {STALL_POINTS} steps add up to {steps:.2g} of a unit (the multiplier "
+                    f"{CRAWLS}: over its last {STALL_POINTS} steps ({steps:.2g} of a unit) {axis.label} moved by "
+                    f"{moved:.2g} and the period by {grew:.2g} of itself (the multiplier "
                     f"is {np.max(np.abs(cycle.multipliers(p.u))):.3g}: the shooting's conditioning)"
                 )
         if cycle.amplitude(p.u) < SHRUNK * amp0:
@@ -513,8 +525,12 @@ def trace_hopf_cycle(
         if name.startswith("GR:"):
             rec.update(type="GR", valve=name[3:], located="the cycle's turning point reaches x_open")
         elif name == "LPC":
+            if not _near(cycle.multipliers(loc.point.u), 1.0):
+                continue  # the branch turned without a multiplier at +1: not a fold of cycles
             rec.update(type="LPC")
         elif name == "PD":
+            if not _near(cycle.multipliers(loc.point.u), -1.0):
+                continue  # a sign change of the multipliers' noise, not a multiplier at −1
             rec.update(type="PD")
         elif name == "NS":
             mu = cycle.multipliers(loc.point.u)
