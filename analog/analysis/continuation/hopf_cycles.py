@@ -148,11 +148,12 @@ class HopfCycle:
         T = self.period(u)
         params = self.params(u)
         size = n * m + 2
-        g, jac, phis, sols = np.full(size - 1, math.nan), np.full((size - 1, size), math.nan), None, None
+        phis: list | None
+        sols: list | None
         try:
             if not T > 0:
                 raise SegmentError("the period is not positive")
-            g, jac, phis, sols = np.empty(size - 1), np.zeros((size - 1, size)), [], []
+            g, jac, phi_list, sol_list = np.empty(size - 1), np.zeros((size - 1, size)), [], []
             for i in range(m):
                 j = (i + 1) % m
                 y = u[i * n : (i + 1) * n]
@@ -165,10 +166,11 @@ class HopfCycle:
                 jac[r, j * n : (j + 1) * n] -= np.eye(n)
                 jac[r, n * m] = self.family.rates(self.branches, end, params) / m
                 jac[r, -1] = s[:, 0]
-                phis.append(phi)
-                sols.append(sol)
+                phi_list.append(phi)
+                sol_list.append(sol)
             g[-1] = float(np.dot(self.normal, u[:n] - self.point))
             jac[-1, :n] = self.normal
+            phis, sols = phi_list, sol_list
         except SegmentError:
             g, jac, phis, sols = np.full(size - 1, math.nan), np.full((size - 1, size), math.nan), None, None
         self._cache = (u.copy(), g, jac, phis, sols)
