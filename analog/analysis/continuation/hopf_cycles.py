@@ -263,13 +263,16 @@ class HopfCycle:
 
     def tests(self, u: np.ndarray, tangent: np.ndarray) -> dict[str, float]:
         mu = self.multipliers(u)
-        out = {
-            "LPC": float(tangent[-1]),
-            "PD": float(np.prod(mu + 1).real) if len(mu) else math.nan,
-            "NS": float(np.prod([mu[i] * mu[j] - 1 for i in range(len(mu)) for j in range(i + 1, len(mu))]).real)
-            if len(mu) > 1
-            else math.nan,
-        }
+        # an unstable cycle's multipliers reach 1e40 and more: their products overflow to inf
+        # (no sign change is located across an inf or a NaN)
+        with np.errstate(over="ignore", invalid="ignore"):
+            out = {
+                "LPC": float(tangent[-1]),
+                "PD": float(np.prod(mu + 1).real) if len(mu) else math.nan,
+                "NS": float(np.prod([mu[i] * mu[j] - 1 for i in range(len(mu)) for j in range(i + 1, len(mu))]).real)
+                if len(mu) > 1
+                else math.nan,
+            }
         out.update({f"GR:{v}": m for v, m in self.margins(u).items()})
         out.update(self.axis.range_tests(float(u[-1])))
         return out
