@@ -111,7 +111,7 @@ def continue_circuit(
                     raise KeyboardInterrupt
             from analog.analysis.continuation.hopf_cycles import hopf_cycle_branches, note_meetings
 
-            born = hopf_cycle_branches(segments, settings, labels)
+            born = hopf_cycle_branches(segments, settings, labels) if family.n <= HOPF_MAX_STATES else []
             note_meetings(born, found, labels[0])
             for br in born:
                 run.branches.append(br)
@@ -141,6 +141,13 @@ def continue_circuit(
 #: changing order) up to the homoclinic end at 18.38 SLPM and locate the period doubling at
 #: 2.4513, where shooting took 35 min and stalled at 2.61; not measured on larger circuits.
 SEGMENT_MAX_STATES = 5
+
+#: Up to this many states the cycles born at Hopf points are traced with ``--cycles``
+#: (``hopf_cycles``): the single valve, where they are measured. The module takes any circuit,
+#: but on the sequencer (5 states, six Hopf points within 18.39..18.44 SLPM) the seed cycle did
+#: not converge at four of them and the run of the others had not ended after 15 min: until that
+#: is understood, larger circuits keep their --cycles cost.
+HOPF_MAX_STATES = 2
 
 
 def cycle_branches(
