@@ -67,7 +67,9 @@ def continue_circuit(
     ``name2`` over [lo2, hi2] the Hopf and fold curves from their special points (the
     equilibria traced at name2's value in the circuit). Inputs frozen at ``t_s`` (s). With
     ``cycles``, also the branches of stable cycles found by transients (``transient_s`` s) at
-    both ends of the range, continued by shooting (``cycles.py``).
+    both ends of the range, continued on their switching sequence or by shooting, and the
+    branches of cycles, stable or unstable, born at every Hopf point of the equilibria
+    (``hopf_cycles.py``).
 
     Bad names or ranges raise ParameterError before any work; a run interrupted by Ctrl-C
     returns what it traced so far with status ``interrupted``."""
@@ -107,6 +109,14 @@ def continue_circuit(
                 run.branches.append(br)
                 if br.status == "interrupted":
                     raise KeyboardInterrupt
+            from analog.analysis.continuation.hopf_cycles import hopf_cycle_branches, note_meetings
+
+            born = hopf_cycle_branches(segments, settings, labels) if family.n <= HOPF_MAX_STATES else []
+            note_meetings(born, found, labels[0])
+            for br in born:
+                run.branches.append(br)
+                if br.status == "interrupted":
+                    raise KeyboardInterrupt
             if name2:
                 from analog.analysis.continuation.segment_cycles import trace_grazing_curve
 
@@ -131,6 +141,13 @@ def continue_circuit(
 #: changing order) up to the homoclinic end at 18.38 SLPM and locate the period doubling at
 #: 2.4513, where shooting took 35 min and stalled at 2.61; not measured on larger circuits.
 SEGMENT_MAX_STATES = 5
+
+#: Up to this many states the cycles born at Hopf points are traced with ``--cycles``
+#: (``hopf_cycles``): the single valve, where they are measured. The module takes any circuit,
+#: but on the sequencer (5 states, six Hopf points within 18.39..18.44 SLPM) the seed cycle did
+#: not converge at four of them and the run of the others had not ended after 15 min: until that
+#: is understood, larger circuits keep their --cycles cost.
+HOPF_MAX_STATES = 2
 
 
 def cycle_branches(
