@@ -118,3 +118,16 @@ def test_nothing_cites_files_outside_the_repository(folder):
             if p.name != "test_architecture.py" and any(ref in text for ref in OUTSIDE):
                 bad.append(str(p.relative_to(ROOT)))
     assert bad == [], f"these cite files outside the repository: {bad}"
+
+
+def test_no_module_imports_another_modules_private_names():
+    found = []
+    for name, path in _modules().items():
+        for node in ast.walk(ast.parse(path.read_text(), filename=str(path))):
+            if isinstance(node, ast.ImportFrom) and (node.module or "").startswith("analog"):
+                found += [
+                    f"{name}: {node.module}.{a.name}"
+                    for a in node.names
+                    if a.name.startswith("_") and not a.name.startswith("__")
+                ]
+    assert not found, "\n".join(found)

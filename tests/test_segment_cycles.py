@@ -47,11 +47,11 @@ def test_the_segments_reproduce_the_kernels_cycle_and_its_monodromy():
     # differences of the kernel's flow map over one period (it switches at x_open itself), from
     # a point inside the first segment (on x_open itself a difference would mix both sides):
     # M_mid = Φ(τ) M Φ(τ)^-1 with Φ(τ) the first segment's variation over τ
-    from analog.analysis.continuation.hybrid import _segment_flow
+    from analog.analysis.continuation.hybrid import segment_flow
 
     y0, T = problem.states(u)[0], problem.period(u)
     tau = 0.5 * float(problem.durations(u)[0])
-    y_mid, phi_tau, _, _ = _segment_flow(fam, segs[0], y0, tau, [100.0], [1.0])
+    y_mid, phi_tau, _, _ = segment_flow(fam, segs[0], y0, tau, [100.0], [1.0])
     m_mid = phi_tau @ problem.monodromy(u) @ np.linalg.inv(phi_tau)
     h = 1e-5 * np.array([1.0, 0.01])  # 10 Pa, 0.1 um
     fd = np.column_stack(

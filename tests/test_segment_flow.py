@@ -7,7 +7,7 @@ import pytest
 import sympy as sp
 
 from analog.analysis.continuation.family import Family
-from analog.analysis.continuation.hybrid import Segment, SegmentError, _scipy_segment_flow, _segment_flow
+from analog.analysis.continuation.hybrid import Segment, SegmentError, scipy_segment_flow, segment_flow
 from analog.analysis.continuation.run import single_valve_family_circuit
 from analog.analysis.continuation.segment_code import SegmentCodeError, parts_source
 from analog.circuit.parameters import with_value
@@ -28,7 +28,7 @@ def test_the_compiled_segment_flow_takes_scipys_steps_to_its_results(branch, y0,
     # one segment of the modified model's cycle at Q_in 15 SLPM, damping 200 (its start on x_open)
     fam, seg = _family(), Segment((branch,), 0)
     args = (fam, seg, np.array(y0), duration, [200.0, 15.0], [1.5, 0.5])
-    got, ref = _segment_flow(*args, dense=True), _scipy_segment_flow(*args, dense=True)
+    got, ref = segment_flow(*args, dense=True), scipy_segment_flow(*args, dense=True)
     for a, b in zip(got[:3], ref[:3]):  # end state, Φ, S: agree far inside rtol 1e-10
         assert np.allclose(a, b, rtol=1e-12, atol=1e-12 * np.abs(b).max())
     assert got[3].nfev == ref[3].nfev and len(got[3].t) == len(ref[3].t)  # the same steps
@@ -36,7 +36,7 @@ def test_the_compiled_segment_flow_takes_scipys_steps_to_its_results(branch, y0,
     tt = np.linspace(0.0, duration, 57)
     assert np.allclose(got[3].sol(tt), ref[3].sol(tt), rtol=1e-10, atol=1e-9)  # the same dense output
     assert np.allclose(got[3].sol(0.1), ref[3].sol(0.1), rtol=1e-10, atol=1e-9)
-    without = _segment_flow(*args, dense=False)
+    without = segment_flow(*args, dense=False)
     assert np.array_equal(without[0], got[0]) and without[3].nfev < got[3].nfev
     with pytest.raises(ValueError, match="without dense output"):
         without[3].sol(0.1)
@@ -47,7 +47,7 @@ def test_a_segment_where_the_field_is_not_defined_fails_as_scipys_does():
     # far below vacuum the laws' square roots have no real value: both paths give up
     fam, seg = _family(), Segment(("open",), 0)
     args = (fam, seg, np.array([-5000.0, 10.0]), 0.5, [200.0, 15.0], [1.0, 1.0])
-    for flow in (_segment_flow, _scipy_segment_flow):
+    for flow in (segment_flow, scipy_segment_flow):
         with pytest.raises(SegmentError):
             flow(*args)
 

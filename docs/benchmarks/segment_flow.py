@@ -1,4 +1,4 @@
-"""Where the time of a segment's variational integration goes (``hybrid._segment_flow``), and
+"""Where the time of a segment's variational integration goes (``hybrid.segment_flow``), and
 what three ways of compiling it save, on the cycle of the modified model at Q_in = 15 SLPM,
 damping 200 N s/mm (rho = 0; two segments, traced parameters damping and Q_in), rtol 1e-10,
 atol 1e-12, dense output on (as the continuation asks):
@@ -130,7 +130,7 @@ def _scipy_numba_rhs(fam, rhs, y0, duration):
 
 
 def _python_rhs(f, fy, fmu, n):
-    """The right-hand side of the scipy path (``hybrid._scipy_segment_flow``'s), alone."""
+    """The right-hand side of the scipy path (``hybrid.scipy_segment_flow``'s), alone."""
     import numpy as np
     scale = np.asarray(DVALUES)
     p = len(DVALUES)
@@ -155,7 +155,7 @@ import json, sys, time
 import numpy as np
 t0, c0 = time.perf_counter(), time.process_time()
 from analog.analysis.continuation.family import Family
-from analog.analysis.continuation.hybrid import Segment, _segment_flow
+from analog.analysis.continuation.hybrid import Segment, segment_flow
 from analog.analysis.continuation.run import single_valve_family_circuit
 from analog.circuit.parameters import with_value
 from analog.model.params import ValveSystem, preset
@@ -169,7 +169,7 @@ for i, (branches, y0, T) in enumerate(spec["segments"]):
     t1, c1 = time.perf_counter(), time.process_time()
     fam.segment_module(seg.branches)
     t2, c2 = time.perf_counter(), time.process_time()
-    _segment_flow(fam, seg, np.array(y0), T, spec["params"], spec["dvalues"], dense=True)
+    segment_flow(fam, seg, np.array(y0), T, spec["params"], spec["dvalues"], dense=True)
     t3, c3 = time.perf_counter(), time.process_time()
     out[f"render_{i}"] = [t2 - t1, c2 - c1]
     out[f"first_call_{i}"] = [t3 - t2, c3 - c2]
@@ -202,7 +202,7 @@ def main(argv=None) -> int:
     args = ap.parse_args(argv)
     import numpy as np
 
-    from analog.analysis.continuation.hybrid import _scipy_segment_flow, _segment_flow
+    from analog.analysis.continuation.hybrid import scipy_segment_flow, segment_flow
     load_start = os.getloadavg()
     fam, segs, starts, durations = _cycle()
     methods = ["scipy", "scipy + one lambdify", "scipy + numba rhs", "numba DOP853"]
@@ -213,10 +213,10 @@ def main(argv=None) -> int:
         one = _one_lambdify(fam, seg.branches)
         numba_rhs = _numba_rhs(fam, module)
         runs = {
-            "scipy": lambda: _scipy_segment_flow(fam, seg, y0, T, PARAMS, DVALUES, dense=True),
+            "scipy": lambda: scipy_segment_flow(fam, seg, y0, T, PARAMS, DVALUES, dense=True),
             "scipy + one lambdify": lambda: _scipy_with(one, fam, y0, T),
             "scipy + numba rhs": lambda: _scipy_numba_rhs(fam, numba_rhs, y0, T),
-            "numba DOP853": lambda: _segment_flow(fam, seg, y0, T, PARAMS, DVALUES, dense=True),
+            "numba DOP853": lambda: segment_flow(fam, seg, y0, T, PARAMS, DVALUES, dense=True),
         }
         ref = runs["scipy"]()
         ref_z = ref[3].y[:, -1]

@@ -169,7 +169,7 @@ def _valves_at(fam: Family, params: Sequence[float]) -> list:
     return [circuit.element(v).valve for v in fam.valve_names]
 
 
-def _hopf_kind(problem, u: np.ndarray) -> dict | None:
+def hopf_kind(problem, u: np.ndarray) -> dict | None:
     """l1 and ω at a located H when its pair is complex (a Hopf point), None for a neutral saddle."""
     a, b = critical_pair(problem.eigenvalues(u))
     if not (a * b).real > 0:
@@ -215,7 +215,7 @@ def segment_record(seg: Segment, labels: Sequence[str], kind: str = "equilibrium
         if name.startswith("BEB:"):
             rec.update(type="BEB", valve=name[4:], continues="continues" in seg.trace.message)
         elif name == "H":
-            kind_h = _hopf_kind(prob, loc.point.u)
+            kind_h = hopf_kind(prob, loc.point.u)
             if kind_h is None:
                 continue  # a neutral saddle: the pair is real, no bifurcation
             rec.update(type="H", **kind_h)
@@ -248,7 +248,7 @@ def curves(
         for loc in seg.trace.special:
             if loc.test not in types:
                 continue
-            if loc.test == "H" and _hopf_kind(seg.problem, loc.point.u) is None:
+            if loc.test == "H" and hopf_kind(seg.problem, loc.point.u) is None:
                 continue
             cls, kind = (HopfProblem, "hopf") if loc.test == "H" else (FoldProblem, "fold")
             problem = cls(family, seg.problem.branches, axes)

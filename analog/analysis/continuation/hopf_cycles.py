@@ -44,7 +44,7 @@ import numpy as np
 from analog.analysis.continuation import core
 from analog.analysis.continuation.cycles import LPC_MULTIPLIER_TOL, STALL_PARAM, STALL_PERIOD, STALL_POINTS
 from analog.analysis.continuation.family import Family
-from analog.analysis.continuation.hybrid import Segment, SegmentError, _segment_flow, nontrivial_multipliers
+from analog.analysis.continuation.hybrid import Segment, SegmentError, segment_flow, nontrivial_multipliers
 from analog.analysis.continuation.lyapunov import first_lyapunov, hopf_pair
 from analog.analysis.continuation.problems import Axis, EquilibriumProblem
 from analog.analysis.continuation.record import Branch
@@ -135,7 +135,7 @@ class HopfCycle:
         pieces' starts from integrating the field (a guess for Newton)."""
         ys = [np.asarray(y1, float)]
         for _ in range(self.m - 1):
-            end, _, _, _ = _segment_flow(
+            end, _, _, _ = segment_flow(
                 self.family, self.segment, ys[-1], period_s / self.m, self.params(np.array([mu])), [1.0]
             )
             ys.append(end)
@@ -157,7 +157,7 @@ class HopfCycle:
             for i in range(m):
                 j = (i + 1) % m
                 y = u[i * n : (i + 1) * n]
-                end, phi, s, sol = _segment_flow(
+                end, phi, s, sol = segment_flow(
                     self.family, self.segment, y, T / m, params, [self.axis.dvalue(float(u[-1]))], dense=True
                 )
                 r = slice(i * n, (i + 1) * n)
@@ -551,12 +551,12 @@ def trace_hopf_cycle(
 def hopf_cycle_branches(segments: Sequence, settings: core.Settings, labels: Sequence[str]) -> list[Branch]:
     """The branches of cycles born at every Hopf point (a complex critical pair) located on the
     equilibrium ``segments`` (``equilibria.trace_equilibria``)."""
-    from analog.analysis.continuation.equilibria import _hopf_kind
+    from analog.analysis.continuation.equilibria import hopf_kind
 
     out = []
     for seg in segments:
         for loc in seg.trace.special:
-            if loc.test != "H" or _hopf_kind(seg.problem, loc.point.u) is None:
+            if loc.test != "H" or hopf_kind(seg.problem, loc.point.u) is None:
                 continue
             br = trace_hopf_cycle(seg.problem, loc.point.u, settings, labels)
             if br is not None:

@@ -109,7 +109,7 @@ class _Line:
 def _taylor_segment_flow(
     family: Family, seg: Segment, y0: np.ndarray, duration: float, params: list[float], dvalues: Sequence[float]
 ):
-    """``_segment_flow`` of a duration ≤ 0: y0 + T f(y0), Φ = I + T f_y(y0), S = T f_μ(y0)."""
+    """``segment_flow`` of a duration ≤ 0: y0 + T f(y0), Φ = I + T f_y(y0), S = T f_μ(y0)."""
     n, p = family.n, len(dvalues)
     rate, jac = family.rates(seg.branches, y0, params), family.jacobian(seg.branches, y0, params)
     fmu = np.column_stack(
@@ -120,7 +120,7 @@ def _taylor_segment_flow(
     return y0 + duration * rate, np.eye(n) + duration * jac, duration * fmu, _Line(z0, dz)
 
 
-def _segment_flow(
+def segment_flow(
     family: Family,
     seg: Segment,
     y0: np.ndarray,
@@ -145,7 +145,7 @@ def _segment_flow(
         return _taylor_segment_flow(family, seg, np.asarray(y0, float), duration, params, dvalues)
     module = family.segment_module(seg.branches)
     if module is None:
-        return _scipy_segment_flow(family, seg, y0, duration, params, dvalues, dense)
+        return scipy_segment_flow(family, seg, y0, duration, params, dvalues, dense)
     from analog.analysis.continuation import segment_kernel  # compiled (or loaded) on first use
 
     z0 = np.concatenate([np.asarray(y0, float), np.eye(n).ravel(), np.zeros(n * p)])
@@ -173,7 +173,7 @@ def _segment_flow(
     return z[:n], z[n : n + n * n].reshape(n, n), z[n + n * n :].reshape(n, p), solution
 
 
-def _scipy_segment_flow(
+def scipy_segment_flow(
     family: Family,
     seg: Segment,
     y0: np.ndarray,
@@ -182,7 +182,7 @@ def _scipy_segment_flow(
     dvalues: Sequence[float],
     dense: bool = False,
 ):
-    """``_segment_flow`` through scipy's ``solve_ivp`` (DOP853) and the lambdified field."""
+    """``segment_flow`` through scipy's ``solve_ivp`` (DOP853) and the lambdified field."""
     from scipy.integrate import solve_ivp
 
     n, p = family.n, len(dvalues)
@@ -278,7 +278,7 @@ class HybridCycle:
         try:
             for i, seg in enumerate(self.segments):
                 j = (i + 1) % N
-                end, phi, s, sol = _segment_flow(self.family, seg, ys[i], float(ts[i]), params, dvalues, dense=True)
+                end, phi, s, sol = segment_flow(self.family, seg, ys[i], float(ts[i]), params, dvalues, dense=True)
                 sols.append(sol)
                 phis.append(phi)
                 r = slice(i * n, (i + 1) * n)

@@ -1,6 +1,6 @@
 """A segment's variational equations integrated in compiled code: scipy's DOP853, step for step.
 
-The segment flow (``hybrid._segment_flow``) integrates z = [y, Φ (n x n), S (n x p)] with
+The segment flow (``hybrid.segment_flow``) integrates z = [y, Φ (n x n), S (n x p)] with
 z' = [f(y), f_y Φ, f_y S + f_μ · dμ/dm] over a fixed duration, with no events. Through scipy's
 ``solve_ivp`` every right-hand side costs ~100-200 µs of Python (three lambdified calls, array
 building, and scipy's own bookkeeping per stage), so a fold curve of cycles spent nearly all its
