@@ -38,7 +38,7 @@ import numpy as np
 
 from analog.analysis.continuation import core
 from analog.analysis.continuation.family import Family
-from analog.analysis.continuation.hybrid import nontrivial_multipliers
+from analog.analysis.continuation.floquet import is_torus, multiplier_tests, near, nontrivial_multipliers
 from analog.analysis.continuation.problems import Axis
 from analog.analysis.continuation.record import Branch
 from analog.analysis.shooting import ShootingError, ShootingProblem
@@ -174,13 +174,7 @@ class CycleProblem:
 
     def tests(self, u: np.ndarray, tangent: np.ndarray) -> dict[str, float]:
         mu = self.multipliers(u)
-        out = {
-            "LPC": float(tangent[-1]),
-            "PD": float(np.prod(mu + 1).real) if len(mu) else math.nan,
-            "NS": float(np.prod([mu[i] * mu[j] - 1 for i in range(len(mu)) for j in range(i + 1, len(mu))]).real)
-            if len(mu) > 1
-            else math.nan,
-        }
+        out = {"LPC": float(tangent[-1]), **multiplier_tests(mu)}
         try:
             t, y = self.orbit(u)
             for v, k, xo in zip(
@@ -195,19 +189,13 @@ class CycleProblem:
         return out
 
 
-#: A turn of the branch (the LPC test's sign change) is a fold of cycles only with a multiplier
-#: this close to +1; otherwise the flow map stopped being smooth there (a switching sequence
-#: changing, a crossing turning tangent) and the branch ends at the turn.
-LPC_MULTIPLIER_TOL = 0.05
-
-
 def _ends_at(problem: CycleProblem):
     def ends(loc: core.Located) -> str | None:
         if loc.test.startswith("end:"):
             return "reached the end of the range"
         if loc.test.startswith("GR:"):
             return f"grazing: the cycle touches {loc.test[3:]}'s x_open (its sequence of switchings changes here)"
-        if loc.test == "LPC" and not _near_one(problem.multipliers(loc.point.u)):
+        if loc.test == "LPC" and not near(problem.multipliers(loc.point.u), 1.0):
             return (
                 "the branch turns with no Floquet multiplier near +1: not a smooth fold; the flow map is not "
                 "smooth here (a change of the switching sequence), and the branch ends at the turn"
@@ -215,10 +203,6 @@ def _ends_at(problem: CycleProblem):
         return None
 
     return ends
-
-
-def _near_one(mu: np.ndarray) -> bool:
-    return bool(np.any(np.isfinite(mu) & (np.abs(mu - 1) < LPC_MULTIPLIER_TOL)))
 
 
 def _point(problem: CycleProblem, u: np.ndarray, label: str) -> dict:
@@ -301,14 +285,14 @@ def trace_cycle(
         if name.startswith("GR:"):
             rec.update(type="GR", valve=name[3:])
         elif name == "LPC":
-            if not _near_one(problem.multipliers(loc.point.u)):
+            if not near(problem.multipliers(loc.point.u), 1.0):
                 continue  # not a fold: the branch ends here and its message says why
             rec.update(type="LPC")
         elif name == "PD":
             rec.update(type="PD")
         elif name == "NS":
             mu = problem.multipliers(loc.point.u)
-            if not any(abs(z.imag) > 1e-9 and abs(abs(z) - 1) < 1e-3 for z in mu):
+            if not is_torus(mu):
                 continue  # a real pair of product 1: a neutral saddle cycle, no bifurcation
             rec.update(type="NS")
         else:

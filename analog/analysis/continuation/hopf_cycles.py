@@ -42,9 +42,10 @@ from dataclasses import replace
 import numpy as np
 
 from analog.analysis.continuation import core
-from analog.analysis.continuation.cycles import LPC_MULTIPLIER_TOL, STALL_PARAM, STALL_PERIOD, STALL_POINTS
+from analog.analysis.continuation.cycles import STALL_PARAM, STALL_PERIOD, STALL_POINTS
+from analog.analysis.continuation.floquet import is_torus, multiplier_tests, near, nontrivial_multipliers
 from analog.analysis.continuation.family import Family
-from analog.analysis.continuation.hybrid import Segment, SegmentError, segment_flow, nontrivial_multipliers
+from analog.analysis.continuation.hybrid import Segment, SegmentError, segment_flow
 from analog.analysis.continuation.lyapunov import first_lyapunov, hopf_pair
 from analog.analysis.continuation.problems import Axis, EquilibriumProblem
 from analog.analysis.continuation.record import Branch
@@ -263,16 +264,7 @@ class HopfCycle:
 
     def tests(self, u: np.ndarray, tangent: np.ndarray) -> dict[str, float]:
         mu = self.multipliers(u)
-        # an unstable cycle's multipliers reach 1e40 and more: their products overflow to inf
-        # (no sign change is located across an inf or a NaN)
-        with np.errstate(over="ignore", invalid="ignore"):
-            out = {
-                "LPC": float(tangent[-1]),
-                "PD": float(np.prod(mu + 1).real) if len(mu) else math.nan,
-                "NS": float(np.prod([mu[i] * mu[j] - 1 for i in range(len(mu)) for j in range(i + 1, len(mu))]).real)
-                if len(mu) > 1
-                else math.nan,
-            }
+        out = {"LPC": float(tangent[-1]), **multiplier_tests(mu)}
         out.update({f"GR:{v}": m for v, m in self.margins(u).items()})
         out.update(self.axis.range_tests(float(u[-1])))
         return out
@@ -302,11 +294,6 @@ def nearest_saddle(problem: EquilibriumProblem, cycle: HopfCycle, u: np.ndarray)
         if best is None or d < best[1]:
             best = (v[: problem.n], d)
     return best
-
-
-def _near(mu: np.ndarray, value: float) -> bool:
-    """A multiplier within ``cycles.LPC_MULTIPLIER_TOL`` of ``value`` (+1: a fold; −1: a period doubling)."""
-    return bool(np.any(np.isfinite(mu) & (np.abs(mu - value) < LPC_MULTIPLIER_TOL)))
 
 
 def _stable(mu: np.ndarray) -> bool:
@@ -530,16 +517,16 @@ def trace_hopf_cycle(
         if name.startswith("GR:"):
             rec.update(type="GR", valve=name[3:], located="the cycle's turning point reaches x_open")
         elif name == "LPC":
-            if not _near(cycle.multipliers(loc.point.u), 1.0):
+            if not near(cycle.multipliers(loc.point.u), 1.0):
                 continue  # the branch turned without a multiplier at +1: not a fold of cycles
             rec.update(type="LPC")
         elif name == "PD":
-            if not _near(cycle.multipliers(loc.point.u), -1.0):
+            if not near(cycle.multipliers(loc.point.u), -1.0):
                 continue  # a sign change of the multipliers' noise, not a multiplier at −1
             rec.update(type="PD")
         elif name == "NS":
             mu = cycle.multipliers(loc.point.u)
-            if not any(abs(z.imag) > 1e-9 and abs(abs(z) - 1) < 1e-3 for z in mu):
+            if not is_torus(mu):
                 continue  # a real pair of product 1: a neutral saddle cycle, no bifurcation
             rec.update(type="NS")
         else:

@@ -46,6 +46,7 @@ from collections.abc import Sequence
 import numpy as np
 
 from analog.analysis.continuation.family import Family
+from analog.analysis.continuation.floquet import multiplier_tests, nontrivial_multipliers
 from analog.analysis.continuation.problems import Axis
 from analog.model import physics as ph
 from analog.model.params import ParameterError
@@ -205,19 +206,6 @@ def scipy_segment_flow(
         raise SegmentError(f"a segment's integration failed: {sol.message}")
     z = sol.y[:, -1]
     return z[:n], z[n : n + n * n].reshape(n, n), z[n + n * n :].reshape(n, p), sol
-
-
-def nontrivial_multipliers(m: np.ndarray, flow: np.ndarray, scale: np.ndarray) -> np.ndarray:
-    """M's eigenvalues without the trivial one, in scaled states: those of M on the complement
-    of the flow direction f (M f = f, so in an orthonormal basis [f, Q] M is block triangular and
-    the others are the eigenvalues of Qᵀ M Q). Not by picking the eigenvector most nearly along
-    f: when the cycle contracts strongly M is far from normal and its eigenvectors all lean
-    towards the fastest state, so that choice can drop a nontrivial multiplier and keep the 1."""
-    ms = m * (1 / scale)[:, None] * scale[None, :]
-    f = flow / scale
-    basis, _ = np.linalg.qr(np.column_stack([f / np.linalg.norm(f), np.eye(len(f))]))
-    rest = basis[:, 1 : len(f)]
-    return np.linalg.eigvals(rest.T @ ms @ rest)
 
 
 class HybridCycle:
@@ -412,13 +400,8 @@ class HybridCycle:
         out: dict[str, float] = {}
         if self.graze is None:
             out["LPC"] = float(tangent[-1])
-            mu = self.multipliers(u)
-            if len(mu):
-                out["PD"] = float(np.prod(mu + 1).real)
-            if len(mu) > 1:
-                out["NS"] = float(
-                    np.prod([mu[i] * mu[j] - 1 for i in range(len(mu)) for j in range(i + 1, len(mu))]).real
-                )
+            # PD with one multiplier, NS with two or more (a test left out is never located)
+            out.update({k: v for k, v in multiplier_tests(self.multipliers(u)).items() if not math.isnan(v)})
             for i, speed in enumerate(self.arrival_speeds(u)):
                 out[f"GR:end:{i}"] = speed
             durations = self.durations(u)

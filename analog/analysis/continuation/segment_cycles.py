@@ -28,6 +28,7 @@ import numpy as np
 
 from analog.analysis.continuation import core
 from analog.analysis.continuation.family import Family
+from analog.analysis.continuation.floquet import is_torus
 from analog.analysis.continuation.hybrid import HybridCycle, segments_of, swapped_at_corner
 from analog.analysis.continuation.problems import Axis
 from analog.analysis.continuation.record import Branch
@@ -252,7 +253,7 @@ def _special_points(problem: HybridCycle, tr: core.Trace, br: Branch, labels: Se
             grazings.append((problem, loc.test, loc.point.u))  # starts the fold curve with a second parameter
         if loc.test == "NS":
             mu = problem.multipliers(loc.point.u)
-            if not any(abs(z.imag) > 1e-9 and abs(abs(z) - 1) < 1e-3 for z in mu):
+            if not is_torus(mu):
                 continue  # a real pair of product 1: a neutral saddle cycle, no bifurcation
         rec["type"] = loc.test
         br.special.append(rec)
