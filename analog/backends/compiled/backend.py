@@ -19,7 +19,7 @@ from typing import TYPE_CHECKING, NamedTuple
 
 import numpy as np
 
-from analog.backends.compiled.kernel import STIFF_SCHEME
+from analog.backends.compiled.kernel import AUTO, STIFF_SCHEME
 from analog.backends.compiled.records import KernelStats, KernelStatus
 from analog.backends.result import Run, failed
 from analog.backends.settings import CompiledSettings
@@ -32,6 +32,15 @@ if TYPE_CHECKING:
 
 #: the Rosenbrock schemes of ``kernel.integrate_stiff``, by its ``scheme`` number
 ROSENBROCK = ("rosenbrock23", "rodas4")
+
+
+def auto_method(stats: KernelStats) -> str:
+    """What an ``auto`` run used, in the words of ``Run.stats["method"]``: ``dopri5`` when it
+    never switched, else ``dopri5 + rodas4 (stiff)`` (the steps of each and the switches are
+    in the counts)."""
+    if stats.switches == 0:
+        return "dopri5"
+    return f"dopri5 + {ROSENBROCK[STIFF_SCHEME]} (stiff)"
 
 
 @dataclass
@@ -141,25 +150,15 @@ def run_kernel(
         control,
     )
     method = settings.method
-    if method in ("auto", "dopri5"):
-        t, y, stats, status, t_end = p.module.integrate(*args, method == "auto")
-        if status != KernelStatus.STIFF:
-            return KernelRun(t, y.T, KernelStats.from_array(stats), KernelStatus(status), t_end, "dopri5")
-        # stiff: the run restarts from t = 0 with the Rosenbrock method (the test fires early
-        # in a stiff circuit, so little is thrown away)
-        spent = KernelStats.from_array(stats)
-        # the explicit attempt's steps count against max_steps: one budget for the whole run
-        left = max(1, settings.max_steps - spent.attempts)
-        t, y, stats, status, t_end = p.module.integrate_stiff(*args[:14], left, args[15], STIFF_SCHEME)
-        # the explicit attempt's work counts too
-        return KernelRun(
-            t,
-            y.T,
-            KernelStats.from_array(stats) + spent,
-            KernelStatus(status),
-            t_end,
-            f"{ROSENBROCK[STIFF_SCHEME]} (stiff)",
-        )
+    if method == "dopri5":
+        t, y, stats, status, t_end = p.module.integrate(*args, False)
+        return KernelRun(t, y.T, KernelStats.from_array(stats), KernelStatus(status), t_end, "dopri5")
+    if method == "auto":
+        # Dormand-Prince and Rodas4 in one run, each stretch on the one predicted cheaper
+        # (``kernel._auto``): a switch goes on from where the run is, no restart
+        t, y, stats, status, t_end = p.module.integrate_stiff(*args, AUTO)
+        counts = KernelStats.from_array(stats)
+        return KernelRun(t, y.T, counts, KernelStatus(status), t_end, auto_method(counts))
     scheme = ROSENBROCK.index(method)
     t, y, stats, status, t_end = p.module.integrate_stiff(*args, scheme)
     return KernelRun(t, y.T, KernelStats.from_array(stats), KernelStatus(status), t_end, method)
@@ -334,6 +333,7 @@ def simulate_compiled(
     t_kernel = time.perf_counter() - t_wall - t_setup - watch.seconds
     counts = {
         **run.stats._asdict(),
+        "dopri5_steps": run.stats.dopri5_steps,
         "setup_s": t_setup,
         "kernel_s": t_kernel,
         "compile_s": watch.seconds,

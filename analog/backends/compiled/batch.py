@@ -27,7 +27,7 @@ MODES = {
     kn.M_CLOSED: "closed",
     kn.M_UNDETERMINED: "undetermined",
 }
-METHODS = {1: "dopri5", 2: "rosenbrock23", 3: "rodas4"}
+METHODS = {1: "dopri5", 2: "rosenbrock23", 3: "rodas4", 4: "dopri5 + rodas4 (stiff)"}
 _METHOD_CODE = {"auto": 0, "dopri5": 1, "rosenbrock23": 2, "rodas4": 3}
 
 

@@ -63,9 +63,11 @@ NON_FINITE = int(KernelStatus.NON_FINITE)
 ABORTED = int(KernelStatus.ABORTED)
 STIFF = int(KernelStatus.STIFF)
 SINGULAR = int(KernelStatus.SINGULAR)
+EXPLICIT = int(KernelStatus.EXPLICIT)
 # the slots of the statistics array (``records.KernelStats`` reads them by the same names)
 S_NFEV, S_STEPS, S_REJECTED = STAT_FIELDS.index("nfev"), STAT_FIELDS.index("steps"), STAT_FIELDS.index("rejected")
 S_EVENTS, S_TURNING = STAT_FIELDS.index("events"), STAT_FIELDS.index("turning_points")
+S_ROS_STEPS, S_SWITCHES = STAT_FIELDS.index("rosenbrock_steps"), STAT_FIELDS.index("switches")
 N_STATS = len(STAT_FIELDS)
 MAX_ZENO = 50
 #: explicit steps still to go above which a stiff run switches to the Rosenbrock method. A
@@ -78,6 +80,27 @@ STIFF_STEPS = 20_000
 PI_BETA = 0.04
 #: the Rosenbrock scheme a stiff ``auto`` run switches to (``integrate_stiff``: 1 is Rodas4)
 STIFF_SCHEME = 1
+#: ``integrate_stiff``'s scheme for ``auto``: Dormand-Prince and Rodas4, switched by cost mid-run
+AUTO = -1
+# -- the costs that choose between them, in field evaluations. A Dormand-Prince step is 6 (its
+# 7th stage is the next step's first). A Rodas4 step is one Jacobian, one LU of I / (h gamma) - J,
+# 6 solves and 6 fields (5 stages and f at the step's end; one more with inputs: df/dt). The
+# weights, measured on the single valve (2 states; docs/benchmarks/stiff_choice.py, "weights":
+# a field 210 ns, a Jacobian 183, an LU 64, a solve 80; on the 5-state sequencer 174, 228, 269
+# and 222 ns, i.e. 1.3, 1.5, 1.3 fields: the Rodas4 step 16.5 fields there against 9.5 here)
+#: a Dormand-Prince step
+W_EXPLICIT = 6.0
+#: a Jacobian, an LU and a solve, each in field evaluations
+W_JAC, W_LU, W_SOLVE = 0.9, 0.3, 0.4
+#: the predicted saving a switch needs, either way (rest of the run's cost, old / new): the
+#: hysteresis that keeps a run from flip-flopping between two methods of about equal cost
+SWITCH_MARGIN = 1.5
+#: stiffness-test hits (Hairer's 15) before the first Rodas4 probe of an auto run, doubled after
+#: each probe, up to the maximum
+PROBE_FIRST, PROBE_WAIT_MAX = 15, 480
+#: Rodas4 steps after a switch before the first check of the way back (its step grows from the
+#: explicit one at most 5x a step), the gap doubled after each check, up to the maximum
+CHECK_FIRST, CHECK_GAP_MAX = 10, 40
 
 _C = np.array([0.0, 1 / 5, 3 / 10, 4 / 5, 8 / 9, 1.0])
 _A = np.array(
@@ -510,22 +533,24 @@ def _initial_step(rhs, code, y, K, ytmp, t_end, max_step, ut, uv, un, u, kk, rto
 
 
 @nb.njit(cache=True, nogil=True, error_model="numpy", inline="always")
-def _stiff_test(K, ynew, ytmp, h, t, t_end, stiff_hits, nonstiff):
+def _stiff_test(K, ynew, ytmp, h, t, t_end, stiff_hits, nonstiff, need, by_steps):
     """Hairer's stiffness test on an accepted Dormand-Prince step (ytmp: its last stage's
-    state): h |lambda| > 3.25 on 15 steps without 6 non-stiff ones between, and the rest of the
-    run would take more than ``STIFF_STEPS`` steps at the stability limit h |lambda| ~ 3.3 (a
-    valve's closed phase is mildly stiff, |lambda| ~ 450/s, and cheaper explicit; a tube with
-    a tiny volume is not). Returns (stiff, stiff_hits, nonstiff)."""
+    state): h |lambda| > 3.25 on ``need`` steps without 6 non-stiff ones between. With
+    ``by_steps`` (the step-count rule of ``detect_stiff``) also the rest of the run would take
+    more than ``STIFF_STEPS`` steps at the stability limit h |lambda| ~ 3.3. Returns (held,
+    stiff_hits, nonstiff, |lambda| estimate in 1/s, 0 when none)."""
     num = 0.0
     den = 0.0
     for i in range(ynew.shape[0]):
         num += (K[6, i] - K[5, i]) ** 2
         den += (ynew[i] - ytmp[i]) ** 2
-    if den > 0.0 and h * math.sqrt(num / den) > 3.25:
+    rho = math.sqrt(num / den) if den > 0.0 else 0.0
+    if h * rho > 3.25:
         stiff_hits += 1
-        return stiff_hits >= 15 and (t_end - t) * math.sqrt(num / den) / 3.3 > STIFF_STEPS, stiff_hits, 0
+        held = stiff_hits >= need and (not by_steps or (t_end - t) * rho / 3.3 > STIFF_STEPS)
+        return held, stiff_hits, 0, rho
     nonstiff += 1
-    return False, 0 if nonstiff == 6 else stiff_hits, nonstiff
+    return False, 0 if nonstiff == 6 else stiff_hits, nonstiff, rho
 
 
 @nb.njit(cache=True, nogil=True, error_model="numpy", inline="always")
@@ -544,17 +569,22 @@ def _dp_stages(rhs, code, t, y, h, K, ytmp, ynew, err, ut, uv, un, u, kk, rtol, 
 
 
 @nb.njit(cache=True, nogil=True, error_model="numpy")
-def integrate(
+def _dp_segment(
     rhs,
-    derived,
-    y0,
-    code0,
+    kk,
+    y,
+    K,
+    t,
+    code,
+    h,
+    facold,
+    zeno,
     t_end,
     stops,
     ut,
     uv,
     un,
-    k,
+    u,
     sw_idx,
     sw_xo,
     n_turning,
@@ -563,39 +593,24 @@ def integrate(
     max_step,
     max_steps,
     control,
-    detect_stiff,
+    stats,
+    T,
+    Y,
+    count,
+    need,
+    by_steps,
 ):
-    """Integrate the circuit of field ``rhs`` and constants ``derived`` from t = 0 to ``t_end``
-    (s) by Dormand-Prince 5(4).
-
-    y0: start; code0: branch combination (bit j set: valve j open); stops: sorted input
-    corners in (0, t_end); ut/uv/un: the inputs' PWL points; k: the constants; sw_idx/sw_xo:
-    each valve's state index and x_open (mm); the first ``n_turning`` states get their
-    turning points on the interpolant added as output points; control[0] != 0 aborts (set by
-    another thread); with ``detect_stiff`` the run stops with status STIFF when
-    ``_stiff_test`` says the step is held by stability for the rest of the run.
-    Returns (t, y, stats [the ``STAT_FIELDS`` slots: nfev, accepted, rejected, events, turning
-    points], status, t reached).
-    """
-    n = y0.shape[0]
-    kk = derived(k)  # the constant subexpressions of the laws, once per run
-    stats = np.zeros(N_STATS, np.int64)
-    T, Y = np.empty(4096), np.empty((4096, n))
-    y = y0.copy()
-    t = 0.0
-    code = code0
-    u = np.empty(un.shape[0])
-    K = np.empty((7, n))
+    """Dormand-Prince from (t, y) on branch code ``code`` (K[0] = f(t, y), h the step to try,
+    facold the PI control's memory) to ``t_end``, the output points appended to T, Y after
+    ``count`` and the counts added to ``stats``. ``need`` > 0: the segment ends with status
+    STIFF after the accepted step on which ``_stiff_test`` (``need`` hits; ``by_steps``: its
+    step-count rule) says the step is held by stability, at that step's end, K[0] = f(t, y)
+    there. Returns (status, t, code, h, facold, zeno, T, Y, count, |lambda| of the last test)."""
+    n = y.shape[0]
     ytmp, ynew, err, tp_theta = np.empty(n), np.empty(n), np.empty(n), np.empty(n)
-    T[0] = t
-    Y[0, :] = y
-    count = 1
-    field(rhs, code, t, y, ut, uv, un, u, kk, K[0])
-    h = _initial_step(rhs, code, y, K, ytmp, t_end, max_step, ut, uv, un, u, kk, rtol, atol)
-    stats[S_NFEV] += 2
     status = OK
-    zeno = istop = stiff_hits = nonstiff = 0
-    facold = 1e-4
+    istop = stiff_hits = nonstiff = 0
+    rho = 0.0
     rejected = False
     while t < t_end:
         status, istop, t_stop, h = _before_step(control, stats, max_steps, stops, istop, t, t_end, h, max_step)
@@ -617,9 +632,12 @@ def integrate(
             rejected = True
             continue
         stats[S_STEPS] += 1
-        if detect_stiff:
-            stiff, stiff_hits, nonstiff = _stiff_test(K, ynew, ytmp, h, t, t_end, stiff_hits, nonstiff)
-            if stiff:
+        held = False
+        if need > 0:
+            held, stiff_hits, nonstiff, rho = _stiff_test(
+                K, ynew, ytmp, h, t, t_end, stiff_hits, nonstiff, need, by_steps
+            )
+            if held and by_steps:  # the step-count rule: the run restarts, this step is not kept
                 status = STIFF
                 break
         theta_e, j_e = _first_crossing(False, y, ynew, h, K, code, sw_idx, sw_xo)
@@ -659,6 +677,91 @@ def integrate(
         h_new = h / max(0.1, min(5.0, fac / 0.9))
         h = min(h_new, h) if rejected else h_new  # no growth right after a rejection
         rejected = False
+        if held and t < t_end:
+            status = STIFF
+            break
+    return status, t, code, h, facold, zeno, T, Y, count, rho
+
+
+@nb.njit(cache=True, nogil=True, error_model="numpy")
+def integrate(
+    rhs,
+    derived,
+    y0,
+    code0,
+    t_end,
+    stops,
+    ut,
+    uv,
+    un,
+    k,
+    sw_idx,
+    sw_xo,
+    n_turning,
+    rtol,
+    atol,
+    max_step,
+    max_steps,
+    control,
+    detect_stiff,
+):
+    """Integrate the circuit of field ``rhs`` and constants ``derived`` from t = 0 to ``t_end``
+    (s) by Dormand-Prince 5(4).
+
+    y0: start; code0: branch combination (bit j set: valve j open); stops: sorted input
+    corners in (0, t_end); ut/uv/un: the inputs' PWL points; k: the constants; sw_idx/sw_xo:
+    each valve's state index and x_open (mm); the first ``n_turning`` states get their
+    turning points on the interpolant added as output points; control[0] != 0 aborts (set by
+    another thread); with ``detect_stiff`` the run stops with status STIFF when
+    ``_stiff_test`` says the step is held by stability for the rest of the run (the
+    step-count rule: more than ``STIFF_STEPS`` steps to go; ``integrate_stiff``'s scheme
+    ``AUTO`` chooses by cost instead, without a restart).
+    Returns (t, y, stats [the ``STAT_FIELDS`` slots: nfev, accepted, rejected, events, turning
+    points, Rosenbrock steps, switches], status, t reached).
+    """
+    n = y0.shape[0]
+    kk = derived(k)  # the constant subexpressions of the laws, once per run
+    stats = np.zeros(N_STATS, np.int64)
+    T, Y = np.empty(4096), np.empty((4096, n))
+    y = y0.copy()
+    u = np.empty(un.shape[0])
+    K = np.empty((7, n))
+    T[0] = 0.0
+    Y[0, :] = y
+    field(rhs, code0, 0.0, y, ut, uv, un, u, kk, K[0])
+    h = _initial_step(rhs, code0, y, K, np.empty(n), t_end, max_step, ut, uv, un, u, kk, rtol, atol)
+    stats[S_NFEV] += 2
+    status, t, code, h, facold, zeno, T, Y, count, rho = _dp_segment(
+        rhs,
+        kk,
+        y,
+        K,
+        0.0,
+        code0,
+        h,
+        1e-4,
+        0,
+        t_end,
+        stops,
+        ut,
+        uv,
+        un,
+        u,
+        sw_idx,
+        sw_xo,
+        n_turning,
+        rtol,
+        atol,
+        max_step,
+        max_steps,
+        control,
+        stats,
+        T,
+        Y,
+        1,
+        15 if detect_stiff else 0,
+        True,
+    )
     return T[:count].copy(), Y[:count].copy(), stats, status, t
 
 
@@ -880,6 +983,13 @@ def _rstep(rhs, jac, scheme, code, t, y, h, f0, T, ut, uv, un, u, kk, J, W, piv,
     return _rodas_step(rhs, jac, code, t, y, h, f0, T, ut, uv, un, u, kk, J, W, piv, S, ynew, fnew, err, C)
 
 
+@nb.njit(cache=True, nogil=True, error_model="numpy", inline="always")
+def rodas4_weight(inputs):
+    """A Rodas4 step's cost in field evaluations (``W_JAC`` + ``W_LU`` + 6 ``W_SOLVE`` + 6 fields,
+    one more for df/dt when the circuit has ``inputs``)."""
+    return W_JAC + W_LU + 6.0 * W_SOLVE + 6.0 + (1.0 if inputs else 0.0)
+
+
 @nb.njit(cache=True, nogil=True, error_model="numpy")
 def _time_slope(rhs, code, t, y, f0, ut, uv, un, u, kk, tmp, T):
     """df/dt at (t, y) by a forward difference (only the inputs depend on t; between two of
@@ -897,18 +1007,23 @@ def _time_slope(rhs, code, t, y, f0, ut, uv, un, u, kk, tmp, T):
 
 
 @nb.njit(cache=True, nogil=True, error_model="numpy")
-def integrate_stiff(
+def _ros_segment(
     rhs,
     jac,
-    derived,
-    y0,
-    code0,
+    scheme,
+    kk,
+    y,
+    f0,
+    t,
+    code,
+    h,
+    zeno,
     t_end,
     stops,
     ut,
     uv,
     un,
-    k,
+    u,
     sw_idx,
     sw_xo,
     n_turning,
@@ -917,42 +1032,35 @@ def integrate_stiff(
     max_step,
     max_steps,
     control,
-    scheme,
+    stats,
+    T,
+    Y,
+    count,
+    check,
 ):
-    """``integrate`` with an L-stable Rosenbrock method, ``scheme`` 0: Rosenbrock 2(3)
-    (Shampine and Reichelt, "The MATLAB ODE suite", 1997), 1: Rodas4 (Hairer and Wanner): the
-    exact Jacobian ``jac``, one LU per step, the same events, corners and turning points (on
-    the method's continuous extension). Same arguments and results as ``integrate``; its nfev
-    slot counts field evaluations (Jacobians are one per step)."""
-    n = y0.shape[0]
-    kk = derived(k)
-    stats = np.zeros(N_STATS, np.int64)
-    T, Y = np.empty(4096), np.empty((4096, n))
-    y = y0.copy()
-    t = 0.0
-    code = code0
-    u = np.empty(un.shape[0])
+    """The Rosenbrock method ``scheme`` from (t, y) on branch code ``code`` (f0 = f(t, y), h the
+    step to try) to ``t_end``, as ``_dp_segment``. With ``check`` (the ``AUTO`` scheme) the
+    segment ends with status EXPLICIT after an accepted step where the rest of the run is
+    predicted cheaper by Dormand-Prince (``_explicit_cheaper``), f0 = f(t, y) there. Returns
+    (status, t, code, h, zeno, T, Y, count, the explicit step predicted, s)."""
+    n = y.shape[0]
     J, W, piv = np.empty((n, n)), np.empty((n, n)), np.empty(n, np.int64)
     S, Se = np.empty((8, n)), np.empty((8, n))  # stage scratch of the step and of a landing step
     C, Ce = np.empty((3, n)), np.empty((3, n))  # continuous extensions
-    f0, fnew, fe = np.empty(n), np.empty(n), np.empty(n)
+    fnew, fe = np.empty(n), np.empty(n)
     ynew, err, dfdt, tmp = np.empty(n), np.empty(n), np.empty(n), np.empty(n)
     ye, erre, tp_theta = np.empty(n), np.empty(n), np.empty(n)
+    v = np.ones(n)  # the power iteration's vector for |lambda|max of J, carried from step to step
+    Kp = np.empty((7, n))  # the stages of an explicit probe step
     # step control: the error estimate is of order 3 (2(3)) or 4 (Rodas4) in h
     expo = 1.0 / 3.0 if scheme == 0 else 0.25
-    T[0] = t
-    Y[0, :] = y
-    count = 1
-    field(rhs, code, t, y, ut, uv, un, u, kk, f0)
-    stats[S_NFEV] += 1
-    # initial step: the error of an explicit Euler step ~ h^2 |f'| / 2 (a rough, safe start)
-    d1 = 0.0
-    for i in range(n):
-        d1 = max(d1, abs(f0[i]) / (atol + rtol * abs(y[i])))
-    h = max(min(max_step, t_end, 0.01 / d1 if d1 > 0 else 1e-3), 1e-10)
-    status = OK
-    zeno = istop = 0
     per_step = 2 if scheme == 0 else 6
+    status = OK
+    istop = 0
+    h_e = 0.0
+    since = 0  # accepted steps in this segment
+    gap = CHECK_FIRST
+    next_check = CHECK_FIRST
     while t < t_end:
         status, istop, t_stop, h = _before_step(control, stats, max_steps, stops, istop, t, t_end, h, max_step)
         if status != OK:
@@ -972,6 +1080,8 @@ def integrate_stiff(
             h *= max(0.2, 0.8 * en**-expo)
             continue
         stats[S_STEPS] += 1
+        stats[S_ROS_STEPS] += 1
+        since += 1
         theta_e, j_e = _first_crossing(True, y, ynew, h, C, code, sw_idx, sw_xo)
         th_end = theta_e if j_e >= 0 else 1.0
         ntp = _turning_points(True, y, h, C, n_turning, th_end, j_e >= 0, tp_theta)
@@ -1008,7 +1118,307 @@ def integrate_stiff(
             status = NON_FINITE
             break
         h *= 5.0 if en == 0.0 else min(5.0, max(0.2, 0.8 * en**-expo))
+        if check:
+            rho = _power_step(J, v, tmp)  # J: the Jacobian of the step just taken
+            if since >= next_check and t < t_end:
+                cheaper, h_e = _explicit_cheaper(
+                    rhs, code, t, y, h, f0, Kp, ynew, fnew, err, ut, uv, un, u, kk, rtol, atol, rho, t_end, stats
+                )
+                if cheaper:
+                    status = EXPLICIT
+                    break
+                gap = min(2 * gap, CHECK_GAP_MAX)
+                next_check = since + gap
+    return status, t, code, h, zeno, T, Y, count, h_e
+
+
+@nb.njit(cache=True, nogil=True, error_model="numpy", inline="always")
+def _power_step(J, v, tmp):
+    """One power iteration on J with the vector v (normalised in place): the estimate of J's
+    largest |lambda| (1/s), which bounds the explicit step by stability (h |lambda| < 3.3)."""
+    n = v.shape[0]
+    s = 0.0
+    for i in range(n):
+        acc = 0.0
+        for j in range(n):
+            acc += J[i, j] * v[j]
+        tmp[i] = acc
+        s += acc * acc
+    s = math.sqrt(s)
+    if s > 0.0 and math.isfinite(s):
+        for i in range(n):
+            v[i] = tmp[i] / s
+    else:
+        for i in range(n):
+            v[i] = 1.0 / math.sqrt(n)
+    return s
+
+
+@nb.njit(cache=True, nogil=True, error_model="numpy", inline="always")
+def _explicit_cheaper(rhs, code, t, y, h, f0, Kp, yp, fp, ep, ut, uv, un, u, kk, rtol, atol, rho, t_end, stats):
+    """On the Rosenbrock method at (t, y), f0 = f(t, y), its next step h: is the rest of the run
+    predicted cheaper by Dormand-Prince, by the factor ``SWITCH_MARGIN``? The explicit step: the
+    accuracy-limited one from a probe step of length h (its error estimate, as DOPRI5's
+    controller: h en^-1/5, in [0.2 h, 10 h]), at most the stability limit 3.3 / |lambda|
+    (``rho``). Costs (``_costs``): (t_end - t) / h_e ``W_EXPLICIT`` against (t_end - t) / h
+    ``rodas4_weight``. Returns (cheaper, h_e in s)."""
+    Kp[0, :] = f0
+    en = _dp_stages(rhs, code, t, y, h, Kp, fp, yp, ep, ut, uv, un, u, kk, rtol, atol)
+    stats[S_NFEV] += 6
+    if not math.isfinite(en):
+        return False, 0.0
+    h_e = 10.0 * h if en == 0.0 else h * min(10.0, max(0.2, 0.9 * en**-0.2))
+    if rho > 0.0:
+        h_e = min(h_e, 3.3 / rho)
+    rest = t_end - t
+    return rest / h_e * W_EXPLICIT * SWITCH_MARGIN < rest / h * rodas4_weight(un.shape[0] > 0), h_e
+
+
+@nb.njit(cache=True, nogil=True, error_model="numpy")
+def integrate_stiff(
+    rhs,
+    jac,
+    derived,
+    y0,
+    code0,
+    t_end,
+    stops,
+    ut,
+    uv,
+    un,
+    k,
+    sw_idx,
+    sw_xo,
+    n_turning,
+    rtol,
+    atol,
+    max_step,
+    max_steps,
+    control,
+    scheme,
+):
+    """``integrate`` with an L-stable Rosenbrock method, ``scheme`` 0: Rosenbrock 2(3)
+    (Shampine and Reichelt, "The MATLAB ODE suite", 1997), 1: Rodas4 (Hairer and Wanner): the
+    exact Jacobian ``jac``, one LU per step, the same events, corners and turning points (on
+    the method's continuous extension). ``AUTO``: Dormand-Prince and Rodas4, each stretch of
+    the run on the one predicted cheaper (``_auto``). Same arguments and results as
+    ``integrate``; its nfev slot counts field evaluations (Jacobians are one per step)."""
+    n = y0.shape[0]
+    kk = derived(k)
+    stats = np.zeros(N_STATS, np.int64)
+    T, Y = np.empty(4096), np.empty((4096, n))
+    y = y0.copy()
+    u = np.empty(un.shape[0])
+    T[0] = 0.0
+    Y[0, :] = y
+    if scheme == AUTO:
+        T, Y, count, status, t = _auto(
+            rhs,
+            jac,
+            kk,
+            y,
+            code0,
+            t_end,
+            stops,
+            ut,
+            uv,
+            un,
+            u,
+            sw_idx,
+            sw_xo,
+            n_turning,
+            rtol,
+            atol,
+            max_step,
+            max_steps,
+            control,
+            stats,
+            T,
+            Y,
+        )
+        return T[:count].copy(), Y[:count].copy(), stats, status, t
+    f0 = np.empty(n)
+    field(rhs, code0, 0.0, y, ut, uv, un, u, kk, f0)
+    stats[S_NFEV] += 1
+    # initial step: the error of an explicit Euler step ~ h^2 |f'| / 2 (a rough, safe start)
+    d1 = 0.0
+    for i in range(n):
+        d1 = max(d1, abs(f0[i]) / (atol + rtol * abs(y[i])))
+    h = max(min(max_step, t_end, 0.01 / d1 if d1 > 0 else 1e-3), 1e-10)
+    status, t, code, h, zeno, T, Y, count, h_e = _ros_segment(
+        rhs,
+        jac,
+        scheme,
+        kk,
+        y,
+        f0,
+        0.0,
+        code0,
+        h,
+        0,
+        t_end,
+        stops,
+        ut,
+        uv,
+        un,
+        u,
+        sw_idx,
+        sw_xo,
+        n_turning,
+        rtol,
+        atol,
+        max_step,
+        max_steps,
+        control,
+        stats,
+        T,
+        Y,
+        1,
+        False,
+    )
     return T[:count].copy(), Y[:count].copy(), stats, status, t
+
+
+@nb.njit(cache=True, nogil=True, error_model="numpy")
+def _auto(
+    rhs,
+    jac,
+    kk,
+    y,
+    code,
+    t_end,
+    stops,
+    ut,
+    uv,
+    un,
+    u,
+    sw_idx,
+    sw_xo,
+    n_turning,
+    rtol,
+    atol,
+    max_step,
+    max_steps,
+    control,
+    stats,
+    T,
+    Y,
+):
+    """The ``AUTO`` scheme from (0, y): Dormand-Prince first; where it is held by stability
+    (``_stiff_test`` on ``wait`` steps) a probe Rodas4 step predicts Rodas4's accuracy-limited
+    step, and the run goes on by Rodas4 from that point when the rest of it is predicted
+    cheaper so by ``SWITCH_MARGIN`` (``_rodas4_cheaper``); on Rodas4, ``_ros_segment`` checks
+    the other way. Each way needs the margin (no flip-flop between two methods of about
+    equal cost), and each probe that finds no gain doubles the wait before the next one (a
+    closed phase cheaper explicit pays for few probes). Returns (T, Y, count, status, t reached)."""
+    n = y.shape[0]
+    K = np.empty((7, n))
+    f0, fnew, ynew, err, dfdt, tmp = np.empty(n), np.empty(n), np.empty(n), np.empty(n), np.empty(n), np.empty(n)
+    J, W, piv, S, C = np.empty((n, n)), np.empty((n, n)), np.empty(n, np.int64), np.empty((8, n)), np.empty((3, n))
+    field(rhs, code, 0.0, y, ut, uv, un, u, kk, K[0])
+    h = _initial_step(rhs, code, y, K, ynew, t_end, max_step, ut, uv, un, u, kk, rtol, atol)
+    stats[S_NFEV] += 2
+    t = 0.0
+    facold = 1e-4
+    zeno = 0
+    count = 1
+    wait = PROBE_FIRST
+    w_r = rodas4_weight(un.shape[0] > 0)
+    while True:
+        status, t, code, h, facold, zeno, T, Y, count, rho = _dp_segment(
+            rhs,
+            kk,
+            y,
+            K,
+            t,
+            code,
+            h,
+            facold,
+            zeno,
+            t_end,
+            stops,
+            ut,
+            uv,
+            un,
+            u,
+            sw_idx,
+            sw_xo,
+            n_turning,
+            rtol,
+            atol,
+            max_step,
+            max_steps,
+            control,
+            stats,
+            T,
+            Y,
+            count,
+            wait,
+            False,
+        )
+        if status != STIFF:
+            return T, Y, count, status, t
+        # held by stability: what would Rodas4's step be? A probe at the break-even length
+        # times the margin (the step Rodas4 must reach to be worth it)
+        rest = t_end - t
+        c_e = rest / h * W_EXPLICIT
+        if c_e < CHECK_FIRST * w_r:  # too little left to pay for a switch
+            continue
+        wait = min(2 * wait, PROBE_WAIT_MAX)  # undone below when the probe finds the gain
+        h_c = min(SWITCH_MARGIN * w_r / W_EXPLICIT * h, rest)
+        f0[:] = K[0]
+        stats[S_NFEV] += _time_slope(rhs, code, t, y, f0, ut, uv, un, u, kk, tmp, dfdt)
+        ok = _rstep(
+            rhs, jac, STIFF_SCHEME, code, t, y, h_c, f0, dfdt, ut, uv, un, u, kk, J, W, piv, S, ynew, fnew, err, C
+        )
+        stats[S_NFEV] += 6
+        if not ok:
+            continue
+        en = _norm(err, y, ynew, rtol, atol)
+        if not math.isfinite(en):
+            continue
+        h_r = 5.0 * h_c if en == 0.0 else h_c * min(5.0, max(0.2, 0.8 * en**-0.25))
+        if rest / h_r * w_r * SWITCH_MARGIN >= c_e:
+            continue
+        wait = max(PROBE_FIRST, wait // 2)
+        stats[S_SWITCHES] += 1
+        status, t, code, h, zeno, T, Y, count, h_e = _ros_segment(
+            rhs,
+            jac,
+            STIFF_SCHEME,
+            kk,
+            y,
+            f0,
+            t,
+            code,
+            h_r,
+            zeno,
+            t_end,
+            stops,
+            ut,
+            uv,
+            un,
+            u,
+            sw_idx,
+            sw_xo,
+            n_turning,
+            rtol,
+            atol,
+            max_step,
+            max_steps,
+            control,
+            stats,
+            T,
+            Y,
+            count,
+            True,
+        )
+        if status != EXPLICIT:
+            return T, Y, count, status, t
+        stats[S_SWITCHES] += 1
+        K[0, :] = f0
+        h = h_e
+        facold = 1e-4
 
 
 # -- many points of one circuit structure in one call, metrics included ---------------------
@@ -1120,7 +1530,8 @@ def batch(
     """Point p (a row of Y0, codes, K, SW_XO, X_MIN_OPEN) integrated and summarised, all points
     in parallel over the cores. ``method``: 0 auto, 1 dopri5, 2 rosenbrock23, 3 rodas4. Returns
     one row of ``B_*`` columns per point (status, steps, field evaluations, mode, period, cycles,
-    Delta p max/min/final, final x, method used: 1 dopri5, 2 rosenbrock23, 3 rodas4). ``threads``:
+    Delta p max/min/final, final x, method used: 1 dopri5, 2 rosenbrock23, 3 rodas4, 4 dopri5
+    and rodas4, switched by cost). ``threads``:
     numba's thread count (an argument: asking numba for it here would keep the function out
     of the disk cache)."""
     npts = K.shape[0]
@@ -1199,8 +1610,9 @@ def _batch_point(
     threshold,
     row,
 ):
-    """Point p of ``batch``: integrated with ``method``, summarised into ``row``."""
-    if method >= 2:
+    """Point p of ``batch``: integrated with ``method`` (0, auto: ``integrate_stiff``'s scheme
+    ``AUTO``), summarised into ``row``."""
+    if method != 1:
         T, Y, st, status, te = integrate_stiff(
             rhs,
             jac,
@@ -1221,9 +1633,11 @@ def _batch_point(
             max_step,
             max_steps,
             control,
-            method - 2,
+            AUTO if method == 0 else method - 2,
         )
         used = method
+        if method == 0:  # auto: which ran (4: both)
+            used = 1 if st[S_SWITCHES] == 0 else 4
     else:
         T, Y, st, status, te = integrate(
             rhs,
@@ -1244,36 +1658,9 @@ def _batch_point(
             max_step,
             max_steps,
             control,
-            method == 0,
+            False,
         )
         used = 1
-        if status == STIFF:
-            spent = st.copy()
-            left = max(1, max_steps - (spent[1] + spent[2]))  # one step budget for the whole run
-            T, Y, st, status, te = integrate_stiff(
-                rhs,
-                jac,
-                derived,
-                Y0[p],
-                codes[p],
-                t_end,
-                stops,
-                ut,
-                uv,
-                un,
-                K[p],
-                sw_idx,
-                SW_XO[p],
-                n_turning,
-                rtol,
-                atol,
-                max_step,
-                left,
-                control,
-                STIFF_SCHEME,
-            )
-            st += spent
-            used = 2 + STIFF_SCHEME
     row[B_STATUS] = status
     row[B_STEPS] = st[S_STEPS]
     row[B_NFEV] = st[S_NFEV]

@@ -25,6 +25,9 @@ class KernelStatus(IntEnum):
     #: run with a Rosenbrock method, so this code never reaches a user
     STIFF = 6
     SINGULAR = 7
+    #: an auto run's Rosenbrock stretch ends where the explicit method is predicted cheaper; the
+    #: run goes on explicitly, so this code never reaches a user either
+    EXPLICIT = 8
 
     @property
     def message(self) -> str:
@@ -41,6 +44,7 @@ _MESSAGES = {
     KernelStatus.ABORTED: "interrupted",
     KernelStatus.STIFF: "the explicit method is held by stability (stiff)",
     KernelStatus.SINGULAR: "the Rosenbrock matrix I - h d J is singular",
+    KernelStatus.EXPLICIT: "the explicit method is predicted cheaper (the run goes on explicitly)",
 }
 
 
@@ -54,18 +58,21 @@ def status_message(code: Any) -> str:
 
 
 #: the kernel's statistics array, slot by slot (``kernel.integrate`` counts into these)
-STAT_FIELDS = ("nfev", "steps", "rejected", "events", "turning_points")
+STAT_FIELDS = ("nfev", "steps", "rejected", "events", "turning_points", "rosenbrock_steps", "switches")
 
 
 class KernelStats(NamedTuple):
-    """A kernel run's counts: field evaluations, accepted and rejected steps, x_open events and
-    the pressure turning points inserted as samples."""
+    """A kernel run's counts: field evaluations, accepted and rejected steps, x_open events, the
+    pressure turning points inserted as samples, the accepted steps of a Rosenbrock method (of
+    ``steps``) and an auto run's switches between Dormand-Prince and Rodas4 (either way)."""
 
     nfev: int
     steps: int
     rejected: int
     events: int
     turning_points: int
+    rosenbrock_steps: int
+    switches: int
 
     @classmethod
     def from_array(cls, stats: Any) -> KernelStats:
@@ -79,6 +86,11 @@ class KernelStats(NamedTuple):
         if not isinstance(other, KernelStats):
             return NotImplemented
         return KernelStats(*(a + b for a, b in zip(self, other, strict=True)))
+
+    @property
+    def dopri5_steps(self) -> int:
+        """The accepted steps of Dormand-Prince."""
+        return self.steps - self.rosenbrock_steps
 
     @property
     def attempts(self) -> int:
