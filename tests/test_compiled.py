@@ -152,7 +152,9 @@ def test_a_stiff_circuit_switches_to_the_rosenbrock_method_and_agrees_with_radau
         )
     )
     r = simulate(c, 2.0, "compiled").raise_for_status()
-    assert r.stats["method"] == "rodas4 (stiff)"
+    # one switch, Dormand-Prince to Rodas4, early, and the rest of the run on Rodas4
+    assert r.stats["method"] == "dopri5 + rodas4 (stiff)" and r.stats["switches"] == 1
+    assert r.stats["rosenbrock_steps"] > 10 * r.stats["dopri5_steps"]
     ref = simulate(c, 2.0, "scipy", {"scipy": ScipySettings(method="Radau", rtol=1e-10, atol=1e-12)}).raise_for_status()
     assert abs(r.traces["p(b)"][-1] - ref.traces["p(b)"][-1]) < 1e-5 * abs(ref.traces["p(b)"][-1])
     with pytest.raises(ParameterError, match="compiled back end knows"):
@@ -161,11 +163,11 @@ def test_a_stiff_circuit_switches_to_the_rosenbrock_method_and_agrees_with_radau
 
 @pytest.mark.compiled
 def test_a_valve_of_low_damping_switches_to_rodas4_and_keeps_its_numbers():
-    # damping 2 N s/mm: the closed phase holds an explicit step to ~1 ms (36 000 steps in 30 s),
-    # more than the switch's 20 000; at 20 N s/mm the explicit method stays
+    # damping 2 N s/mm: the closed phase holds an explicit step to ~1 ms (36 000 steps in 30 s);
+    # auto runs most of it by Rodas4
     stiff = ValveSystem(preset("modified", damping=2.0), 1.0)
     r = simulate_valve(stiff, InitialState.closed(stiff.valve), 30.0, "compiled").raise_for_status()
-    assert r.stats["method"] == "rodas4 (stiff)"
+    assert r.stats["method"] == "dopri5 + rodas4 (stiff)" and r.stats["switches"] >= 1
     explicit = simulate_valve(
         stiff,
         InitialState.closed(stiff.valve),
@@ -177,8 +179,54 @@ def test_a_valve_of_low_damping_switches_to_rodas4_and_keeps_its_numbers():
     mine, theirs = (compute_metrics(x, stiff.valve, 15.0, 30.0) for x in (r, explicit))
     assert mine.mode == theirs.mode
     assert mine.dp_final_kpa == pytest.approx(theirs.dp_final_kpa, rel=1e-4)
-    soft = ValveSystem(preset("modified", damping=20.0), 4.0)
-    assert simulate_valve(soft, InitialState.closed(soft.valve), 30.0, "compiled").stats["method"] == "dopri5"
+
+
+@pytest.mark.compiled
+def test_auto_switches_by_cost_mid_run_and_agrees_with_scipy():
+    # beside the stable regulation equilibrium Dormand-Prince is held by stability for the
+    # whole run (1391 steps at rtol 1e-4) where Rodas4 takes 14: auto switches once, to Rodas4,
+    # and goes on from where it is (no restart: fewer steps than the explicit run's)
+    from analog.scenes.single_valve import start_state
+
+    system = ValveSystem(preset("modified", damping=20.0), 15.0)
+    x0 = start_state(system, "equilibrium")
+    loose = {"compiled": CompiledSettings(rtol=1e-4, atol=1e-6)}
+    r = simulate_valve(system, x0, 30.0, "compiled", settings=loose).raise_for_status()
+    explicit = simulate_valve(
+        system, x0, 30.0, "compiled", settings={"compiled": CompiledSettings(rtol=1e-4, atol=1e-6, method="dopri5")}
+    ).raise_for_status()
+    assert r.stats["switches"] == 1 and r.stats["method"] == "dopri5 + rodas4 (stiff)"
+    assert 0 < r.stats["rosenbrock_steps"] < r.stats["steps"] < explicit.stats["steps"] / 10
+    assert r.stats["dopri5_steps"] == r.stats["steps"] - r.stats["rosenbrock_steps"] > 0
+    for settings in (loose, None):  # rtol 1e-4, and the defaults (rtol 1e-8) against scipy's
+        a = simulate_valve(system, x0, 30.0, "scipy").raise_for_status()
+        b = simulate_valve(system, x0, 30.0, "compiled", settings=settings).raise_for_status()
+        ma, mb = compute_metrics(a, system.valve), compute_metrics(b, system.valve)
+        assert ma.mode == mb.mode
+        assert abs(ma.dp_final_kpa - mb.dp_final_kpa) < 1e-3 * ma.dp_final_kpa
+
+
+@pytest.mark.compiled
+def test_auto_switches_both_ways_on_a_low_damping_valve():
+    # damping 2: each closed phase is stiff (Rodas4), the switches back to Dormand-Prince come
+    # where Rodas4's step is predicted the dearer; the same numbers as scipy's
+    system = ValveSystem(preset("modified", damping=2.0), 1.0)
+    x0 = InitialState.closed(system.valve)
+    r = simulate_valve(system, x0, 30.0, "compiled").raise_for_status()
+    assert r.stats["switches"] >= 2 and r.stats["rosenbrock_steps"] > 0 and r.stats["dopri5_steps"] > 0
+    a = simulate_valve(system, x0, 30.0, "scipy").raise_for_status()
+    ma, mb = compute_metrics(a, system.valve, 15.0, 30.0), compute_metrics(r, system.valve, 15.0, 30.0)
+    assert ma.mode == mb.mode
+    assert abs(ma.dp_final_kpa - mb.dp_final_kpa) < 1e-3 * ma.dp_final_kpa
+
+
+@pytest.mark.compiled
+def test_auto_stays_on_dormand_prince_on_the_oscillator(oscillator):
+    # the relaxation oscillator's closed phase is mildly stiff, but Rodas4's steps there are not
+    # long enough to pay for their cost: no switch, every step explicit
+    case, _ = oscillator
+    r = simulate_valve(case.system, case.start, 30.0, "compiled").raise_for_status()
+    assert r.stats["method"] == "dopri5" and r.stats["switches"] == 0 and r.stats["rosenbrock_steps"] == 0
 
 
 @pytest.mark.compiled
