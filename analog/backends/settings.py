@@ -92,13 +92,13 @@ class CompiledSettings:
     ``method``: ``dopri5`` (Dormand-Prince 5(4), explicit), ``rosenbrock23`` (Shampine and
     Reichelt's L-stable Rosenbrock 2(3) with the exact Jacobian), ``rodas4`` (Hairer and
     Wanner's L-stable Rodas4, order 4(3), exact Jacobian: fewer steps than dopri5 in the valve's
-    mildly stiff closed phase, but each costs more, so dopri5 is the faster there; the choice for
-    stiff circuits) or ``auto`` (dopri5 and rodas4 in one run, switching mid-run either way to
-    the one predicted cheaper for the rest of it: tubes with small volumes make time constants
-    of microseconds, a start beside a stable equilibrium holds dopri5's step by stability). ``rtol``/``atol`` as in ``solve_ivp``
-    (atol in kPa and mm); ``max_step_s`` caps the step (None: no cap); ``max_steps`` bounds the
-    work of one run (accepted plus rejected steps), so an absurd request ends as a failed run
-    instead of running for hours.
+    mildly stiff closed phase, but each costs more, so dopri5 is the faster there; the choice
+    for stiff circuits) or ``auto`` (dopri5 and rodas4 in one run, switching mid-run either way
+    to the one predicted cheaper for the rest of it: tubes with small volumes make time
+    constants of microseconds, a start beside a stable equilibrium holds dopri5's step by
+    stability). ``rtol``/``atol`` as in ``solve_ivp`` (atol in kPa and mm); ``max_step_s`` caps
+    the step (None: no cap); ``max_steps`` bounds the work of one run (accepted plus rejected
+    steps), so an absurd request ends as a failed run instead of running for hours.
     """
 
     rtol: float = 1e-8

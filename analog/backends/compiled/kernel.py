@@ -33,7 +33,15 @@ and factors in [0.2, 10], the initial step of Hairer's Sec. II.4. Rodas4: the co
 the order-3 continuous extension of Hairer and Wanner's RODAS (Solving ODEs II, Sec. VI.4).
 Measured on the valve (``docs/benchmarks/compiled_speed.md``): Dormand-Prince is the faster at
 every tolerance, since a Rodas4 step costs several field evaluations' worth of Jacobian, LU
-and solves; Rodas4 is the choice for stiff circuits. Events: a sign change of
+and solves; Rodas4 is the choice for stiff circuits. ``auto`` (``integrate_stiff``'s scheme
+``AUTO``) runs both, each stretch on the one predicted cheaper for the rest of the run: where
+Hairer's stiffness test finds Dormand-Prince held by stability, one probe Rodas4 step says how
+long Rodas4's accuracy-limited step would be; on Rodas4, a probe Dormand-Prince step and a power
+iteration on the Jacobian say how long the explicit step would be (accuracy, and stability:
+h |lambda| < 3.3); the costs are steps times ``W_EXPLICIT`` or ``rodas4_weight``, and a switch,
+either way, needs a predicted saving of ``SWITCH_MARGIN`` (docs/benchmarks/stiff_choice.md).
+A switch goes on from the current state and time, with the same events, turning points and
+output points as either method alone. Events: a sign change of
 y[k] - x_open across an accepted step, in the direction the valve's branch allows (upward
 when closed, downward when open), located by the Illinois method on the interpolant; and a
 grazing crossing, one that enters and leaves the other side inside one step (the end values
@@ -1121,6 +1129,8 @@ def _ros_segment(
         if check:
             rho = _power_step(J, v, tmp)  # J: the Jacobian of the step just taken
             if since >= next_check and t < t_end:
+                for _ in range(3):  # a few more iterations before a decision (n^2 each)
+                    rho = _power_step(J, v, tmp)
                 cheaper, h_e = _explicit_cheaper(
                     rhs, code, t, y, h, f0, Kp, ynew, fnew, err, ut, uv, un, u, kk, rtol, atol, rho, t_end, stats
                 )
@@ -1160,13 +1170,22 @@ def _explicit_cheaper(rhs, code, t, y, h, f0, Kp, yp, fp, ep, ut, uv, un, u, kk,
     predicted cheaper by Dormand-Prince, by the factor ``SWITCH_MARGIN``? The explicit step: the
     accuracy-limited one from a probe step of length h (its error estimate, as DOPRI5's
     controller: h en^-1/5, in [0.2 h, 10 h]), at most the stability limit 3.3 / |lambda|
-    (``rho``). Costs (``_costs``): (t_end - t) / h_e ``W_EXPLICIT`` against (t_end - t) / h
-    ``rodas4_weight``. Returns (cheaper, h_e in s)."""
+    (the larger of ``rho`` and the probe's own estimate). Costs: (t_end - t) / h_e
+    ``W_EXPLICIT`` against (t_end - t) / h ``rodas4_weight``. Returns (cheaper, h_e in s)."""
     Kp[0, :] = f0
     en = _dp_stages(rhs, code, t, y, h, Kp, fp, yp, ep, ut, uv, un, u, kk, rtol, atol)
     stats[S_NFEV] += 6
     if not math.isfinite(en):
         return False, 0.0
+    # the probe's own |lambda| along its step (Hairer's estimate, as in ``_stiff_test``): the
+    # power iteration lags when the dominant direction turns (at an event, a new branch's field)
+    num = 0.0
+    den = 0.0
+    for i in range(yp.shape[0]):
+        num += (Kp[6, i] - Kp[5, i]) ** 2
+        den += (yp[i] - fp[i]) ** 2
+    if den > 0.0:
+        rho = max(rho, math.sqrt(num / den))
     h_e = 10.0 * h if en == 0.0 else h * min(10.0, max(0.2, 0.9 * en**-0.2))
     if rho > 0.0:
         h_e = min(h_e, 3.3 / rho)
@@ -1903,12 +1922,13 @@ def basin_batch(
     threads,
 ):
     """Point p (a row of Y0, codes, K, SW_XO) run until it settles (``_basin_point``), all
-    points in parallel over the cores, strided over the threads as in ``batch``. ``method``:
-    1 dopri5, 2 rosenbrock23, 3 rodas4 (no switching: the stiffness test needs the whole
-    run's length, and the run goes in pieces). ``steady``: the steady targets (rows of
-    states); ``cyc_section``/``cyc_y``: the cycle targets' sections and states there;
-    ``tol``: the settling tolerance per state (kPa, mm). Returns one row per point: the
-    ``A_*`` columns, the final state, the state at the settling section hit (NaN if none)."""
+    points in parallel over the cores, strided over the threads as in ``batch``. ``method``: 1
+    dopri5, 2 rosenbrock23, 3 rodas4 (no switching: ``auto``'s costs are of the rest of the run,
+    and the run goes in pieces; ``analysis.basins`` picks one method for the map). ``steady``:
+    the steady targets (rows of states); ``cyc_section``/``cyc_y``: the cycle targets' sections
+    and states there; ``tol``: the settling tolerance per state (kPa, mm). Returns one row per
+    point: the ``A_*`` columns, the final state, the state at the settling section hit (NaN if
+    none)."""
     npts = K.shape[0]
     n = Y0.shape[1]
     res = np.full((npts, A_COLUMNS + 2 * n), np.nan)

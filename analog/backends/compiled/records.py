@@ -21,8 +21,8 @@ class KernelStatus(IntEnum):
     CHATTER = 3
     NON_FINITE = 4
     ABORTED = 5
-    #: the explicit method is held by stability (``detect_stiff``); the back end restarts the
-    #: run with a Rosenbrock method, so this code never reaches a user
+    #: the explicit method is held by stability (``detect_stiff``, or an auto run's test before
+    #: its Rodas4 probe); the run goes on by Rodas4 or explicitly, so this code never reaches a user
     STIFF = 6
     SINGULAR = 7
     #: an auto run's Rosenbrock stretch ends where the explicit method is predicted cheaper; the
