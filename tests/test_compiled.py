@@ -221,6 +221,18 @@ def test_auto_switches_both_ways_on_a_low_damping_valve():
 
 
 @pytest.mark.compiled
+def test_the_json_summary_reports_the_switches(capsys):
+    argv = ["simulate", "--backend", "compiled", "--model", "modified", "--damping", "20", "--qin", "15"]
+    argv += ["--start", "equilibrium", "--duration", "30", "--rtol", "1e-4", "--atol", "1e-6", "--json"]
+    assert main(argv) == 0
+    out = json.loads(capsys.readouterr().out)
+    rows = out if isinstance(out, list) else out.get("runs", out.get("backends", [out]))
+    stats = next(r["stats"] for r in rows if r["backend"] == "compiled")
+    assert stats["switches"] == 1 and stats["method"] == "dopri5 + rodas4 (stiff)"
+    assert stats["dopri5_steps"] + stats["rosenbrock_steps"] == stats["steps"] and stats["rosenbrock_steps"] > 0
+
+
+@pytest.mark.compiled
 def test_auto_stays_on_dormand_prince_on_the_oscillator(oscillator):
     # the relaxation oscillator's closed phase is mildly stiff, but Rodas4's steps there are not
     # long enough to pay for their cost: no switch, every step explicit

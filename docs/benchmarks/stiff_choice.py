@@ -296,7 +296,15 @@ def render(report: dict) -> str:
         f = w["in_fields"]
         lines.append(f"| {label} | {w['states']} | {w['ns']['field']:.0f} | {f['jacobian']:.2f} | {f['lu']:.2f} | "
                      f"{f['solve']:.2f} | {f['dopri5_step']:.2f} | {f['rodas4_step']:.2f} |")
-    lines += ["", "(in field evaluations, but the field column; the steps include their own arithmetic)"]
+    lines += ["", "(in field evaluations, but the field column; the steps include their own arithmetic). The "
+              "kernel's weights (`W_JAC, W_LU, W_SOLVE = 0.9, 0.3, 0.4`, a Rodas4 step 9.6 fields against 6 for "
+              "Dormand-Prince) were set from an earlier run of this measurement (0.87, 0.31, 0.38 of a 210 ns "
+              "field); the spread between runs is inside the 1.5x margin a switch needs.", "",
+              "Reading: the old rule restarts only when more than 20 000 explicit steps are left, so beside a "
+              "stable equilibrium it stays explicit at the stability limit; the new one probes Rodas4 there and "
+              "goes on by it. On the oscillator at rtol 1e-4 the run switches twice a cycle (50 switches in 25 "
+              "cycles; the stiffness test fires in the mildly stiff closed phase); at rtol 1e-8 nothing "
+              "switches."]
     return "\n".join(lines) + "\n"
 
 
