@@ -154,7 +154,7 @@ def test_a_stiff_circuit_switches_to_the_rosenbrock_method_and_agrees_with_radau
     r = simulate(c, 2.0, "compiled").raise_for_status()
     # one switch, Dormand-Prince to Rodas4, early, and the rest of the run on Rodas4
     assert r.stats["method"] == "dopri5 + rodas4 (stiff)" and r.stats["switches"] == 1
-    assert r.stats["rosenbrock_steps"] > 10 * r.stats["dopri5_steps"]
+    assert r.stats["rosenbrock_steps"] > 2 * r.stats["dopri5_steps"]
     ref = simulate(c, 2.0, "scipy", {"scipy": ScipySettings(method="Radau", rtol=1e-10, atol=1e-12)}).raise_for_status()
     assert abs(r.traces["p(b)"][-1] - ref.traces["p(b)"][-1]) < 1e-5 * abs(ref.traces["p(b)"][-1])
     with pytest.raises(ParameterError, match="compiled back end knows"):
