@@ -234,8 +234,9 @@ def test_the_json_summary_reports_the_switches(capsys):
 
 @pytest.mark.compiled
 def test_auto_stays_on_dormand_prince_on_the_oscillator(oscillator):
-    # the relaxation oscillator's closed phase is mildly stiff, but Rodas4's steps there are not
-    # long enough to pay for their cost: no switch, every step explicit
+    # at the default tolerances (rtol 1e-8) the explicit step is held by accuracy, not by the
+    # closed phase's mild stiffness: no probe, no switch, every step explicit (at rtol 1e-4 the
+    # run switches twice a cycle, docs/benchmarks/stiff_choice.md)
     case, _ = oscillator
     r = simulate_valve(case.system, case.start, 30.0, "compiled").raise_for_status()
     assert r.stats["method"] == "dopri5" and r.stats["switches"] == 0 and r.stats["rosenbrock_steps"] == 0
