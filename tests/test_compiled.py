@@ -411,7 +411,8 @@ def test_a_second_process_loads_the_compiled_code_from_the_cache(first_compile):
         "render = codegen.module_source;"
         "codegen.module_source = lambda ode: rendered.append(1) or render(ode);"
         "r = simulate(c, 1.0, 'compiled').raise_for_status();"
-        "fns = [m.integrate for name, m in codegen._LOADED.items() if name.startswith('softvalve_kernel_')]"
+        # auto runs the kernel's integrate_stiff (Dormand-Prince and Rodas4, switched by cost)
+        "fns = [m.integrate_stiff for name, m in codegen._LOADED.items() if name.startswith('softvalve_kernel_')]"
         " + [m.rhs for name, m in codegen._LOADED.items() if name.startswith('softvalve_circuit_')];"
         "print(json.dumps({'hits': min(sum(f.stats.cache_hits.values()) for f in fns), 'functions': len(fns),"
         " 'misses': sum(sum(f.stats.cache_misses.values()) for f in fns), 'rendered': len(rendered),"
