@@ -227,7 +227,7 @@ def trace(
             before = count[0]
             v = correct(problem, p.u + h * p.tangent * problem.scale, p.tangent, p.u, h, count)
             t_new = tangent(problem, v, p.tangent) if v is not None else None
-            if v is None or float(np.dot(t_new, p.tangent)) < MIN_COS:
+            if v is None or t_new is None or float(np.dot(t_new, p.tangent)) < MIN_COS:  # t_new is None when v is
                 h *= 0.5
                 if h < settings.h_min:
                     out.status, out.message = "stopped", "the corrector did not converge at the smallest step"

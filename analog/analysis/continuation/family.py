@@ -30,6 +30,9 @@ from analog.model.derivative import jacobian as symbolic_jacobian
 from analog.model.params import ParameterError
 
 
+#: A state y of the family (kPa, mm): a tuple or list, or an array (a slice of the continuation's unknowns).
+StateVector = Sequence[float] | np.ndarray
+
 #: Up to this many states the derivative tensors are differentiated exactly (sympy).
 EXACT_TENSOR_STATES = 3
 
@@ -154,14 +157,14 @@ class Family:
             self._by_combination[key] = _compiled(self.ode._args, exprs, self.n, ks)
         return self._by_combination[key]
 
-    def rates(self, branches: Sequence[str], y: Sequence[float], params: Sequence[float]) -> np.ndarray:
+    def rates(self, branches: Sequence[str], y: StateVector, params: Sequence[float]) -> np.ndarray:
         """dy/dt on ``branches`` (kPa/s, mm/s); NaN where the laws are not defined."""
         try:
             return np.array(self._functions(branches).f(*y, *self.u0, *self.k(params)), float)
         except (OverflowError, ZeroDivisionError, ValueError):
             return np.full(self.n, math.nan)
 
-    def jacobian(self, branches: Sequence[str], y: Sequence[float], params: Sequence[float]) -> np.ndarray:
+    def jacobian(self, branches: Sequence[str], y: StateVector, params: Sequence[float]) -> np.ndarray:
         """d rates / d y on ``branches`` (1/s and mixed units), analytic."""
         try:
             return np.array(self._functions(branches).jy(*y, *self.u0, *self.k(params)), float)
@@ -169,7 +172,7 @@ class Family:
             return np.full((self.n, self.n), math.nan)
 
     def parameter_derivative(
-        self, branches: Sequence[str], y: Sequence[float], params: Sequence[float], which: int = 0
+        self, branches: Sequence[str], y: StateVector, params: Sequence[float], which: int = 0
     ) -> np.ndarray:
         """d rates / d parameter ``which`` (summed over the constants it sets), analytic."""
         c = self._functions(branches)
@@ -223,7 +226,7 @@ class Family:
         return np.array([*self.u0, *self.k(params)], float)
 
     def derivative_tensors(
-        self, branches: Sequence[str], y: Sequence[float], params: Sequence[float]
+        self, branches: Sequence[str], y: StateVector, params: Sequence[float]
     ) -> tuple[np.ndarray, np.ndarray]:
         """Second (n x n x n) and third (n x n x n x n) derivatives of the rates in the states:
         exact (sympy) up to ``EXACT_TENSOR_STATES`` states; beyond, central differences of
@@ -261,6 +264,6 @@ class Family:
                 third[:, :, k, m] = third[:, :, m, k] = mixed
         return second, third
 
-    def branch_of(self, y: Sequence[float], params: Sequence[float]) -> tuple[str, ...]:
+    def branch_of(self, y: StateVector, params: Sequence[float]) -> tuple[str, ...]:
         """The branch combination a state lies on: open where the dome is above x_open."""
         return tuple(ph.OPEN if y[k] > xo else ph.CLOSED for k, xo in zip(self.switch_index, self.x_open(params)))

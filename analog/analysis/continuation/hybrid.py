@@ -321,6 +321,7 @@ class HybridCycle:
         """Each segment's dense solution (scipy's, states then variations) and its Φ at u;
         empty when a segment failed."""
         self._evaluate(u)
+        assert self._cache is not None  # _evaluate has set it
         return self._cache[3], self._cache[4]
 
     def arrival_speeds(self, u: np.ndarray) -> list[float]:

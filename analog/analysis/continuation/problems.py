@@ -24,7 +24,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from collections.abc import Sequence
+from collections.abc import Iterable, Sequence
 
 import numpy as np
 
@@ -77,7 +77,7 @@ class Axis:
         return {f"end:{self.label}:lo": mu - self.mu(self.lo), f"end:{self.label}:hi": self.mu(self.hi) - mu}
 
 
-def bialternate(ev: Sequence[complex]) -> float:
+def bialternate(ev: Iterable[complex]) -> float:
     """∏_{i<j} (λ_i + λ_j), real for a real matrix; 1 for one state (no pair)."""
     prod = complex(1.0)
     ev = list(ev)
@@ -87,7 +87,7 @@ def bialternate(ev: Sequence[complex]) -> float:
     return float(prod.real)
 
 
-def critical_pair(ev: Sequence[complex]) -> tuple[complex, complex]:
+def critical_pair(ev: Iterable[complex]) -> tuple[complex, complex]:
     """The pair of eigenvalues whose sum is smallest in modulus (the Hopf or neutral pair)."""
     ev = list(ev)
     best = min(
@@ -107,6 +107,8 @@ def null_vectors(a: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 
 class _OnCombination:
     """Shared parts: the family, the branch combination, the fixed parameters."""
+
+    scale: np.ndarray  # each unknown's (core.Problem.scale), set by each problem's __init__
 
     def __init__(self, family: Family, branches: Sequence[str], axes: Sequence[Axis], fixed: Sequence[float]):
         self.family = family
@@ -212,7 +214,7 @@ class FoldProblem(_OnCombination):
     def __init__(self, family: Family, branches: Sequence[str], axes: Sequence[Axis], fixed: Sequence[float] = ()):
         super().__init__(family, branches, axes, fixed)
         self.scale = np.concatenate([np.ones(self.n), [ax.scale for ax in axes]])
-        self._q_ref: np.ndarray | None = None
+        self._q_ref: tuple[np.ndarray, np.ndarray] | None = None  # (q, p) at the last point
 
     def _g(self, u: np.ndarray) -> float:
         j = self.family.jacobian(self.branches, u[: self.n], self.params(u))
