@@ -33,6 +33,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
+from typing import TYPE_CHECKING, Any, cast
 
 import numpy as np
 
@@ -43,6 +44,9 @@ from analog.analysis.continuation.problems import Axis
 from analog.analysis.continuation.record import Branch
 from analog.analysis.shooting import ShootingError, ShootingProblem
 from analog.model.params import ParameterError
+
+if TYPE_CHECKING:
+    from analog.backends.compiled.circuit_code import CircuitCode
 
 #: Forward-difference step of dG/dλ, relative to max(|λ|, 1e-3 of the range's scale).
 PARAM_STEP_REL = 1e-6
@@ -85,7 +89,8 @@ def approach_speeds(shooting: ShootingProblem, t: np.ndarray, y: np.ndarray, k: 
     where a crossing becomes tangent to x_open: a grazing (in the modified model the closing
     reaches x_open at the open spring's pressure there, the edge of the sliding band)."""
     p = shooting.prepared
-    kk = p.module.derived(np.asarray(k, float))
+    module = cast("CircuitCode", p.module)  # what prepare() makes (Prepared types it as object)
+    kk = module.derived(np.asarray(k, float))
     u = np.ascontiguousarray(p.uv[:, 0])
     out: dict[str, float | None] = {}
     rate = np.empty(shooting.n)
@@ -96,7 +101,7 @@ def approach_speeds(shooting: ShootingProblem, t: np.ndarray, y: np.ndarray, k: 
                 came_open = y[i, m - 1] > xo
                 code = shooting.branch_code(y[:, m - 1])
                 code = code | (1 << j) if came_open else code & ~(1 << j)
-                p.module.rhs(code, 0.0, np.ascontiguousarray(y[:, m]), u, kk, rate)
+                module.rhs(code, 0.0, np.ascontiguousarray(y[:, m]), u, kk, rate)
                 speeds.append(abs(float(rate[i])))
         out[v] = min(speeds) if speeds else None
     return out
@@ -223,7 +228,7 @@ def _near_one(mu: np.ndarray) -> bool:
 
 def _point(problem: CycleProblem, u: np.ndarray, label: str) -> dict:
     mu = problem.multipliers(u)
-    rec = {
+    rec: dict[str, Any] = {
         label: problem.axis.value(float(u[-1])),
         "period_s": float(u[problem.n]),
         "state": dict(zip(problem.family.state_names, (float(v) for v in u[: problem.n]))),

@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import Any, cast
 from collections.abc import Callable, Sequence
 
 import numpy as np
@@ -31,6 +32,7 @@ from analog.analysis.continuation.lyapunov import first_lyapunov
 from analog.analysis.continuation.problems import Axis, EquilibriumProblem, FoldProblem, HopfProblem, critical_pair
 from analog.analysis.continuation.record import Branch
 from analog.backends.ode.assemble import assemble
+from analog.circuit.elements.valve import Valve
 from analog.circuit.parameters import with_value
 from analog.model import physics as ph
 from analog.model.modes import state_mode
@@ -47,7 +49,7 @@ MAX_SEGMENTS = 16
 class Segment:
     """One traced piece on one combination, with its problem (to restart curves from it)."""
 
-    problem: EquilibriumProblem
+    problem: EquilibriumProblem | HopfProblem | FoldProblem
     trace: core.Trace
 
 
@@ -149,7 +151,7 @@ def _point_record(problem, u: np.ndarray, labels: Sequence[str]) -> dict:
     fam = problem.family
     params = problem.params(u)
     ev = problem.eigenvalues(u)
-    rec = {label: float(v) for label, v in zip(labels, params)}
+    rec: dict[str, Any] = {label: float(v) for label, v in zip(labels, params)}
     rec["state"] = dict(zip(fam.state_names, (float(v) for v in u[: fam.n])))
     rec["stable"] = bool(np.all(np.isfinite(ev)) and np.all(ev.real < 0))
     rec["max_real_eigenvalue"] = float(np.max(ev.real)) if np.all(np.isfinite(ev)) else None
@@ -166,7 +168,7 @@ def _valves_at(fam: Family, params: Sequence[float]) -> list:
     circuit = fam.circuit
     for name, v in zip(fam.names, params):
         circuit = with_value(circuit, name, v)
-    return [circuit.element(v).valve for v in fam.valve_names]
+    return [cast(Valve, circuit.element(v)).valve for v in fam.valve_names]  # each names a valve
 
 
 def hopf_kind(problem, u: np.ndarray) -> dict | None:

@@ -16,7 +16,7 @@ from analog.analysis.continuation import core
 from analog.analysis.continuation.equilibria import curves, join_halves, segment_record, trace_equilibria
 from analog.analysis.continuation.family import Family
 from analog.analysis.continuation.problems import Axis
-from analog.analysis.continuation.record import Continuation
+from analog.analysis.continuation.record import Branch, Continuation
 from analog.circuit.circuit import Circuit
 from analog.circuit.parameters import value_of
 from analog.model.params import InitialState, ParameterError, ValveSystem, check_number
@@ -76,20 +76,21 @@ def continue_circuit(
     label = label or name
     lo, hi = _range("param", lo, hi)
     names = [name] + ([name2] if name2 else [])
+    range2: tuple[float, float] | None = None  # [lo2, hi2], set with name2
     if name2:
         if lo2 is None or hi2 is None:
             raise ParameterError("param2: needs --from2 and --to2")
-        lo2, hi2 = _range("param2", lo2, hi2)
+        range2 = _range("param2", lo2, hi2)
     own = value_of(circuit, name, t_s)
     start = [lo] + ([value_of(circuit, name2, t_s)] if name2 else [])
     family = Family(circuit, names, t_s, start)
-    if name2 and not lo2 <= start[1] <= hi2:
+    if name2 and range2 is not None and not range2[0] <= start[1] <= range2[1]:
         raise ParameterError(
             f"param2: the circuit's {label2 or name2} = {start[1]:g} is outside --from2/--to2 "
-            f"({lo2:g} .. {hi2:g}); the curves start from the equilibria at that value"
+            f"({range2[0]:g} .. {range2[1]:g}); the curves start from the equilibria at that value"
         )
     labels = [label] + ([label2 or name2] if name2 else [])
-    run = Continuation(title, labels[0], (lo, hi), labels[1] if name2 else None, (lo2, hi2) if name2 else None)
+    run = Continuation(title, labels[0], (lo, hi), labels[1] if name2 else None, range2)
     t0 = time.perf_counter()
     axis = Axis.of(name, labels[0], lo, hi)
     try:
@@ -97,8 +98,8 @@ def continue_circuit(
         run.branches += [segment_record(s, labels) for s in segments]
         if any(s.trace.status == "interrupted" for s in segments):
             raise KeyboardInterrupt
-        if name2:
-            axis2 = Axis.of(name2, labels[1], lo2, hi2)
+        if name2 and range2 is not None:
+            axis2 = Axis.of(name2, labels[1], *range2)
             pieces = join_halves(curves(family, [axis, axis2], segments, settings))
             run.branches += [segment_record(s, labels, kind) for kind, s in pieces]
             if any(s.trace.status == "interrupted" for _, s in pieces):
@@ -167,14 +168,16 @@ def cycle_branches(
     and their grazing points (for the grazing curves; segments only)."""
     from analog.analysis.continuation.cycles import trace_cycle
     from analog.analysis.continuation.segment_cycles import orbit_segments, trace_segment_cycle
-    from analog.analysis.periodic_orbit import periodic_orbit
+    from analog.analysis.periodic_orbit import PeriodicOrbit, periodic_orbit
     from analog.analysis.shooting import ShootingProblem
     from analog.circuit.parameters import with_value
 
     labels = list(labels or [axis.label])
     starts = [(own, 1.0), (own, -1.0)] if own is not None and axis.lo < own < axis.hi else []
     starts += [(axis.lo, 1.0), (axis.hi, -1.0)]
-    out, grazings, orbits = [], [], {}
+    out: list[Branch] = []
+    grazings: list = []  # (problem, test, u) of each branch's LPC and GR points
+    orbits: dict[float, tuple[PeriodicOrbit, Circuit]] = {}
     for value, direction in starts:
         if value not in orbits:
             circuit = with_value(family.circuit, family.names[0], value)
@@ -191,6 +194,7 @@ def cycle_branches(
         ):
             continue
         fam = Family(family.circuit, family.names, family.t_s, [value, *fixed])
+        found: list  # the branch's grazing points
         if fam.n > SEGMENT_MAX_STATES:
             br, found = trace_cycle(fam, axis, orbit, settings, fixed, direction), []
         else:

@@ -23,6 +23,7 @@ from __future__ import annotations
 import math
 from functools import partial
 from collections.abc import Sequence
+from typing import Any
 
 import numpy as np
 
@@ -95,7 +96,7 @@ def _stable(mu: np.ndarray) -> bool:
 
 def _point(problem: HybridCycle, u: np.ndarray, labels: Sequence[str]) -> dict:
     params = problem.params(u)
-    rec = {label: float(v) for label, v in zip(labels, params)}
+    rec: dict[str, Any] = {label: float(v) for label, v in zip(labels, params)}
     rec["period_s"] = problem.period(u)
     rec["state"] = dict(zip(problem.family.state_names, (float(v) for v in problem.states(u)[0])))
     mu = problem.multipliers(u)
