@@ -215,15 +215,15 @@ def _section_code(ode, y: np.ndarray, section: int) -> int:
 
 
 def _method(prep, duration_s: float, settings: CompiledSettings) -> str:
-    """The integrator for every cell: the one given, or for ``auto`` the one the circuit's own
-    start ends up with (dopri5, or rodas4 when the stiffness test fires): the pieces of a cell
-    are too short for the test itself."""
+    """The integrator for every cell: the one given, or for ``auto`` the one that took most of
+    the steps of the circuit's own run from its start (``auto`` may switch within a run; the
+    pieces of a cell are too short for its probes to pay)."""
     if settings.method != "auto":
         return settings.method
     from analog.backends.compiled.backend import ROSENBROCK, STIFF_SCHEME, interruptible, run_kernel
 
-    used = interruptible(lambda control: run_kernel(prep, duration_s, settings, control)).method
-    return ROSENBROCK[STIFF_SCHEME] if "stiff" in used else "dopri5"
+    counts = interruptible(lambda control: run_kernel(prep, duration_s, settings, control)).stats
+    return ROSENBROCK[STIFF_SCHEME] if counts.rosenbrock_steps > counts.dopri5_steps else "dopri5"
 
 
 def _describe_cycles(prep, ode, circuit, reps, settings: CompiledSettings, method: str) -> list[dict]:

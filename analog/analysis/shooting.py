@@ -31,7 +31,6 @@ from __future__ import annotations
 import dataclasses
 import time
 from dataclasses import dataclass
-from typing import TYPE_CHECKING, cast
 
 import numpy as np
 
@@ -39,8 +38,6 @@ from analog.backends.settings import CompiledSettings
 from analog.circuit.circuit import Circuit
 from analog.model.params import ParameterError
 
-if TYPE_CHECKING:
-    from analog.backends.compiled.circuit_code import CircuitCode
 
 #: kernel settings of the shooting runs: tight, so that finite differences of the flow map
 #: (steps ~1e-5 of the state's scale) see the map and not the integrator's error; dopri5,
@@ -158,7 +155,7 @@ class ShootingProblem:
     def field(self, y: np.ndarray, k: np.ndarray | None = None) -> np.ndarray:
         """f(y) on the branches of y (units of the states per s), the inputs frozen."""
         p = self.prepared
-        module = cast("CircuitCode", p.module)  # what prepare() makes (Prepared types it as object)
+        module = p.module
         kk = module.derived(p.k if k is None else np.asarray(k, float))
         u = np.ascontiguousarray(p.uv[:, 0])
         out = np.empty(self.n)

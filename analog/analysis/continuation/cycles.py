@@ -33,7 +33,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
-from typing import TYPE_CHECKING, Any, cast
+from typing import Any
 
 import numpy as np
 
@@ -45,8 +45,6 @@ from analog.analysis.continuation.record import Branch
 from analog.analysis.shooting import ShootingError, ShootingProblem
 from analog.model.params import ParameterError
 
-if TYPE_CHECKING:
-    from analog.backends.compiled.circuit_code import CircuitCode
 
 #: Forward-difference step of dG/dλ, relative to max(|λ|, 1e-3 of the range's scale).
 PARAM_STEP_REL = 1e-6
@@ -89,7 +87,7 @@ def approach_speeds(shooting: ShootingProblem, t: np.ndarray, y: np.ndarray, k: 
     where a crossing becomes tangent to x_open: a grazing (in the modified model the closing
     reaches x_open at the open spring's pressure there, the edge of the sliding band)."""
     p = shooting.prepared
-    module = cast("CircuitCode", p.module)  # what prepare() makes (Prepared types it as object)
+    module = p.module
     kk = module.derived(np.asarray(k, float))
     u = np.ascontiguousarray(p.uv[:, 0])
     out: dict[str, float | None] = {}

@@ -25,6 +25,7 @@ from analog.circuit.circuit import Circuit
 from analog.model.law_constants import OPEN
 
 if TYPE_CHECKING:
+    from analog.backends.compiled.circuit_code import CircuitCode
     from analog.backends.compiled.run_cache import CachedOde
     from analog.backends.ode.assemble import CircuitOde
 
@@ -47,7 +48,7 @@ class Prepared:
     generated module and argument arrays."""
 
     ode: CircuitOde | CachedOde
-    module: object
+    module: CircuitCode
     ut: np.ndarray
     uv: np.ndarray
     un: np.ndarray

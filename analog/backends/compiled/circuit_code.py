@@ -24,6 +24,7 @@ from __future__ import annotations
 import hashlib
 import threading
 from pathlib import Path
+from typing import TYPE_CHECKING, cast
 
 import numpy as np
 from numba import types
@@ -32,6 +33,9 @@ from analog.backends.atomic import write_atomic
 from analog.backends.compiled import kernel
 from analog.backends.compiled.interrupt import on_kernel_thread
 from analog.backends.compiled.run_cache import LOADED, cache_dir, import_generated
+
+if TYPE_CHECKING:
+    from numba.core.types import FunctionType
 
 _LOCK = threading.Lock()
 #: (kernel module name, entry point) compiled for its signature, compiling then turned off
@@ -86,11 +90,9 @@ def _compile_entry(fn, key: tuple[str, str]) -> None:
 def _compiled_functions(functions: tuple, name: str) -> None:
     """The circuit's ``functions`` compiled (or loaded from the cache) for the function types of
     entry point ``name``, as numba would on first passing them, but on the kernel thread."""
-    todo = [
-        (f, t.signature)
-        for f, t in zip(functions, kernel.SIGNATURES[name])
-        if tuple(t.signature.args) not in f.overloads
-    ]
+    # the leading argument types of an entry point are its circuit functions' FunctionTypes
+    types_ = cast("tuple[FunctionType, ...]", kernel.SIGNATURES[name][: len(functions)])
+    todo = [(f, t.signature) for f, t in zip(functions, types_) if tuple(t.signature.args) not in f.overloads]
     if todo:
         on_kernel_thread(lambda control: [f.get_compile_result(sig) for f, sig in todo])
 

@@ -154,8 +154,8 @@ def module_source(ode) -> str:
     and ``DERIVED``; compiled for them when first passed)."""
     nv = len(ode.valve_names)
     if nv > MAX_VALVES:
-        names = ", ".join(ode.valve_names)
-        raise CompileError(f"circuit: {nv} valves ({names}); the compiled back end takes at most {MAX_VALVES}")
+        listed = ", ".join(ode.valve_names)
+        raise CompileError(f"circuit: {nv} valves ({listed}); the compiled back end takes at most {MAX_VALVES}")
     names = _printer_names(ode)
     derived: list[str] = []
     hoisted: dict = {}

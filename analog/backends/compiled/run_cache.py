@@ -63,6 +63,7 @@ def import_generated(name: str, path: Path):
     if name in LOADED:
         return LOADED[name]
     spec = importlib.util.spec_from_file_location(name, path)
+    assert spec is not None and spec.loader is not None  # a .py path always has a source loader
     module = importlib.util.module_from_spec(spec)
     sys.modules[name] = module  # numba's cache finds a module's functions by its name
     spec.loader.exec_module(module)
@@ -84,16 +85,16 @@ def _canonical(value) -> str | None:
     if isinstance(value, Profile):
         return "Profile" + (_canonical(value.points) or "")
     if isinstance(value, (tuple, list)):
-        parts = [_canonical(v) for v in value]
-        return None if None in parts else "(" + ",".join(parts) + ")"
+        items = [_canonical(v) for v in value]
+        return None if None in items else "(" + ",".join(str(v) for v in items) + ")"
     if isinstance(value, dict):
-        parts = [(_canonical(k), _canonical(v)) for k, v in sorted(value.items())]
-        return None if any(None in p for p in parts) else "{" + ",".join(f"{k}:{v}" for k, v in parts) + "}"
+        pairs = [(_canonical(k), _canonical(v)) for k, v in sorted(value.items())]
+        return None if any(None in p for p in pairs) else "{" + ",".join(f"{k}:{v}" for k, v in pairs) + "}"
     if dataclasses.is_dataclass(value) and not isinstance(value, type):
-        parts = [(f.name, _canonical(getattr(value, f.name))) for f in dataclasses.fields(value)]
-        if any(v is None for _, v in parts):
+        named = [(f.name, _canonical(getattr(value, f.name))) for f in dataclasses.fields(value)]
+        if any(v is None for _, v in named):
             return None
-        return type(value).__name__ + "(" + ",".join(f"{k}={v}" for k, v in parts) + ")"
+        return type(value).__name__ + "(" + ",".join(f"{k}={v}" for k, v in named) + ")"
     return None
 
 
