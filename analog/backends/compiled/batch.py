@@ -2,13 +2,18 @@
 
 ``run_batch`` takes one prepared circuit (its structure and generated code) and, per point, the
 constants, the start, the valves' x_open and where the measured valve's fully open state starts;
-the kernel's ``batch`` integrates the points in parallel threads (numba ``prange``) and computes
-the metrics of ``analog.results.metrics`` in compiled code, so nothing per point but a row of
-numbers crosses back into Python.
+the kernel's ``batch`` integrates the points on one thread per core and computes the metrics of
+``analog.results.metrics`` in compiled code, so nothing per point but a row of numbers crosses
+back into Python.
+
+The threads are Python's, each running the serial kernel (which releases the GIL) over every
+n-th point, not numba's ``parallel=True``: the parallel kernels' first compile cost more CPU
+seconds than the integrators they call (``docs/benchmarks/cold_compile.md``).
 """
 
 from __future__ import annotations
 
+import threading
 import time
 from dataclasses import dataclass
 
@@ -29,6 +34,38 @@ MODES = {
 }
 METHODS = {1: "dopri5", 2: "rosenbrock23", 3: "rodas4", 4: "dopri5 + rodas4 (stiff)"}
 _METHOD_CODE = {"auto": 0, "dopri5": 1, "rosenbrock23": 2, "rodas4": 3}
+
+
+def on_workers(work, n_workers: int, control: np.ndarray) -> None:
+    """``work(w, n_workers)`` for every worker w in 0 .. n_workers - 1: worker 0 on this thread,
+    the others on threads of their own, all joined before this returns or raises. Should one
+    fail, ``control[0]`` (the kernels' stop flag) is set so that the others stop at their next
+    step, and its exception raised; a Ctrl-C stops them all through the same flag (set by
+    ``interruptible``'s watcher)."""
+    errors: list[BaseException] = []
+
+    def run(w: int) -> None:
+        try:
+            work(w, n_workers)
+        except BaseException as exc:  # noqa: BLE001 -- raised on the calling thread
+            control[0] = 1
+            errors.append(exc)
+
+    started: list[threading.Thread] = []
+    try:
+        for w in range(1, n_workers):
+            t = threading.Thread(target=run, args=(w,), name=f"softvalve-batch-{w}", daemon=True)
+            t.start()
+            started.append(t)
+        work(0, n_workers)
+    except BaseException:
+        control[0] = 1
+        raise
+    finally:
+        for t in started:
+            t.join()
+    if errors:
+        raise errors[0]
 
 
 @dataclass
@@ -75,36 +112,46 @@ def run_batch(
     stops = np.array(p.ode.circuit.breakpoints(duration_s), float)
     import numba  # loaded with the generated module already; imported here to keep this module light
 
+    npts = points.K.shape[0]
+    res = np.full((npts, 11), np.nan)
+    n_workers = max(1, min(numba.get_num_threads(), npts))
     t0 = time.perf_counter()
     with CompileWatch() as watch:
-        res = interruptible(
-            lambda control: p.module.batch(
-                points.Y0,
-                points.codes,
-                float(duration_s),
-                stops,
-                p.ut,
-                p.uv,
-                p.un,
-                points.K,
-                p.sw_idx,
-                points.SW_XO,
-                p.n_turning,
-                settings.rtol,
-                settings.atol,
-                settings.max_step_s or np.inf,
-                settings.max_steps,
+        p.module.ready("batch")  # compiled here, before the workers start
+        interruptible(
+            lambda control: on_workers(
+                lambda w, nw: p.module.batch(
+                    points.Y0,
+                    points.codes,
+                    float(duration_s),
+                    stops,
+                    p.ut,
+                    p.uv,
+                    p.un,
+                    points.K,
+                    p.sw_idx,
+                    points.SW_XO,
+                    p.n_turning,
+                    settings.rtol,
+                    settings.atol,
+                    settings.max_step_s or np.inf,
+                    settings.max_steps,
+                    control,
+                    _METHOD_CODE[settings.method],
+                    i_in,
+                    i_out,
+                    i_x,
+                    points.x_open,
+                    points.x_min_open,
+                    t_from,
+                    t_to,
+                    threshold_kpa,
+                    w,
+                    nw,
+                    res,
+                ),
+                n_workers,
                 control,
-                _METHOD_CODE[settings.method],
-                i_in,
-                i_out,
-                i_x,
-                points.x_open,
-                points.x_min_open,
-                t_from,
-                t_to,
-                threshold_kpa,
-                numba.get_num_threads(),
             )
         )
     wall = (time.perf_counter() - t0 - watch.seconds) / max(len(res), 1)  # a first compile is not a point's
@@ -191,33 +238,43 @@ def run_basins(
     import numba  # loaded with the generated module already
 
     n = Y0.shape[1]
+    npts = K.shape[0]
+    res = np.full((npts, kn.A_COLUMNS + 2 * n), np.nan)
+    n_workers = max(1, min(numba.get_num_threads(), npts))
     t0 = time.perf_counter()
-    res = interruptible(
-        lambda control: p.module.basin_batch(
-            np.ascontiguousarray(Y0, float),
-            np.asarray(codes, np.int64),
-            float(chunk_s),
-            float(duration_s),
-            np.zeros(0),
-            p.ut,
-            p.uv,
-            p.un,
-            np.ascontiguousarray(K, float),
-            p.sw_idx,
-            np.ascontiguousarray(SW_XO, float),
-            p.n_turning,
-            settings.rtol,
-            settings.atol,
-            settings.max_step_s or np.inf,
-            settings.max_steps,
+    p.module.ready("basin_batch")  # compiled here, before the workers start
+    interruptible(
+        lambda control: on_workers(
+            lambda w, nw: p.module.basin_batch(
+                np.ascontiguousarray(Y0, float),
+                np.asarray(codes, np.int64),
+                float(chunk_s),
+                float(duration_s),
+                np.zeros(0),
+                p.ut,
+                p.uv,
+                p.un,
+                np.ascontiguousarray(K, float),
+                p.sw_idx,
+                np.ascontiguousarray(SW_XO, float),
+                p.n_turning,
+                settings.rtol,
+                settings.atol,
+                settings.max_step_s or np.inf,
+                settings.max_steps,
+                control,
+                _BASIN_METHOD[method],
+                np.ascontiguousarray(steady, float).reshape(-1, n),
+                np.asarray(cycle_sections, np.int64),
+                np.ascontiguousarray(cycle_states, float).reshape(-1, n),
+                np.asarray(tol, float),
+                float(threshold_kpa),
+                w,
+                nw,
+                res,
+            ),
+            n_workers,
             control,
-            _BASIN_METHOD[method],
-            np.ascontiguousarray(steady, float).reshape(-1, n),
-            np.asarray(cycle_sections, np.int64),
-            np.ascontiguousarray(cycle_states, float).reshape(-1, n),
-            np.asarray(tol, float),
-            float(threshold_kpa),
-            numba.get_num_threads(),
         )
     )
     wall = time.perf_counter() - t0

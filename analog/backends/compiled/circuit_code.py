@@ -109,6 +109,11 @@ def _call(module, name: str, functions: tuple, args: tuple):
     return entry(module, name)(*functions, *fixed)
 
 
+def _functions_of(code, name: str) -> tuple:
+    """The circuit's functions that entry point ``name`` takes first, in its order."""
+    return (code.rhs, code.derived) if name == "integrate" else (code.rhs, code.jac, code.derived)
+
+
 class CircuitCode:
     """One circuit structure's generated ``rhs``, ``jac`` and ``derived`` (its module:
     ``generated``), with the shared integrators called on them."""
@@ -118,6 +123,13 @@ class CircuitCode:
         self.__name__ = generated.__name__  # the generated module's name (``run_cache`` keeps it)
         self.rhs, self.jac, self.derived = generated.rhs, generated.jac, generated.derived
         self.kernel = shared_kernel()
+
+    def ready(self, name: str) -> None:
+        """Entry point ``name`` (``batch``, ``basin_batch``, ...) and the circuit's functions it
+        takes compiled now (or loaded from the cache), on the kernel thread: before worker
+        threads call it, so that none of them compiles."""
+        _compiled_functions(_functions_of(self, name), name)
+        entry(self.kernel, name)
 
     def integrate(self, *args):
         """``kernel.integrate`` on this circuit (Dormand-Prince): its arguments after the functions."""

@@ -158,8 +158,8 @@ _MANY = (_M, _IV, _F, _V, _M, _M, _IV, _M, _IV, _M, _I, _F, _F, _F, _I, _IV)
 SIGNATURES = {
     "integrate": (RHS, DERIVED) + _RUN + (types.boolean,),
     "integrate_stiff": (RHS, JAC, DERIVED) + _RUN + (_I,),
-    "batch": (RHS, JAC, DERIVED) + _MANY + (_I, _I, _I, _I, _V, _V, _F, _F, _F, _I),
-    "basin_batch": (RHS, JAC, DERIVED, _M, _IV, _F) + _MANY[2:] + (_I, _M, _IV, _M, _V, _F, _I),
+    "batch": (RHS, JAC, DERIVED) + _MANY + (_I, _I, _I, _I, _V, _V, _F, _F, _F, _I, _I, _M),
+    "basin_batch": (RHS, JAC, DERIVED, _M, _IV, _F) + _MANY[2:] + (_I, _M, _IV, _M, _V, _F, _I, _I, _M),
     # the parts the tests check as a library's: the field with the inputs, one Rosenbrock step
     "field": (RHS, _I, _F, _V, _M, _M, _IV, _V, _V, _V),
     "_rstep": (RHS, JAC, _I, _I, _F, _V, _F, _V, _V, _M, _M, _IV, _V, _V, _M, _M, _IV, _M, _V, _V, _V, _M),
@@ -1514,7 +1514,7 @@ def window_metrics(T, Y, i_in, i_out, i_x, x_open, x_min_open, t_from, t_to, thr
         out[B_MODE] = M_OPEN
 
 
-@nb.njit(cache=True, nogil=True, parallel=True, error_model="numpy")
+@nb.njit(cache=True, nogil=True, error_model="numpy")
 def batch(
     rhs,
     jac,
@@ -1544,56 +1544,53 @@ def batch(
     t_from,
     t_to,
     threshold,
-    threads,
+    w,
+    nw,
+    res,
 ):
-    """Point p (a row of Y0, codes, K, SW_XO, X_MIN_OPEN) integrated and summarised, all points
-    in parallel over the cores. ``method``: 0 auto, 1 dopri5, 2 rosenbrock23, 3 rodas4. Returns
-    one row of ``B_*`` columns per point (status, steps, field evaluations, mode, period, cycles,
+    """Points w, w + nw, w + 2 nw, ... (rows of Y0, codes, K, SW_XO, X_MIN_OPEN) integrated and
+    summarised into those rows of ``res`` (points x 11): worker w of nw, each run on a thread of
+    its own (``batch.py``; the GIL released). ``method``: 0 auto, 1 dopri5, 2 rosenbrock23,
+    3 rodas4. Each row: the ``B_*`` columns (status, steps, field evaluations, mode, period, cycles,
     Delta p max/min/final, final x, method used: 1 dopri5, 2 rosenbrock23, 3 rodas4, 4 dopri5
-    and rodas4, switched by cost). ``threads``:
-    numba's thread count (an argument: asking numba for it here would keep the function out
-    of the disk cache)."""
-    npts = K.shape[0]
-    res = np.full((npts, 11), np.nan)
-    # each thread takes every nw-th point: prange alone hands each thread one contiguous block,
-    # and neighbouring points of a map cost alike (a low-damping row is 10-100x the others), so
-    # the blocks came out up to 1.4x unequal; strided, their sums differ by about 2%
-    nw = max(1, min(threads, npts))
-    for w in nb.prange(nw):
-        for p in range(w, npts, nw):
-            _batch_point(
-                rhs,
-                jac,
-                derived,
-                p,
-                Y0,
-                codes,
-                t_end,
-                stops,
-                ut,
-                uv,
-                un,
-                K,
-                sw_idx,
-                SW_XO,
-                n_turning,
-                rtol,
-                atol,
-                max_step,
-                max_steps,
-                control,
-                method,
-                i_in,
-                i_out,
-                i_x,
-                x_open,
-                X_MIN_OPEN,
-                t_from,
-                t_to,
-                threshold,
-                res[p],
-            )
-    return res
+    and rodas4, switched by cost)."""
+    # strided, not a contiguous block per worker: neighbouring points of a map cost alike (a
+    # low-damping row is 10-100x the others), so blocks came out up to 1.4x unequal; strided,
+    # their sums differ by about 2%. Threads of Python's, not numba's ``parallel=True``: the
+    # parallel version compiled the integrators' code over again (docs/benchmarks/cold_compile.md)
+    for p in range(w, K.shape[0], nw):
+        _batch_point(
+            rhs,
+            jac,
+            derived,
+            p,
+            Y0,
+            codes,
+            t_end,
+            stops,
+            ut,
+            uv,
+            un,
+            K,
+            sw_idx,
+            SW_XO,
+            n_turning,
+            rtol,
+            atol,
+            max_step,
+            max_steps,
+            control,
+            method,
+            i_in,
+            i_out,
+            i_x,
+            x_open,
+            X_MIN_OPEN,
+            t_from,
+            t_to,
+            threshold,
+            res[p],
+        )
 
 
 @nb.njit(cache=True, nogil=True, error_model="numpy")
@@ -1891,7 +1888,7 @@ def _basin_point(
     row[A_COLUMNS : A_COLUMNS + n] = y
 
 
-@nb.njit(cache=True, nogil=True, parallel=True, error_model="numpy")
+@nb.njit(cache=True, nogil=True, error_model="numpy")
 def basin_batch(
     rhs,
     jac,
@@ -1919,49 +1916,45 @@ def basin_batch(
     cyc_y,
     tol,
     threshold,
-    threads,
+    w,
+    nw,
+    res,
 ):
-    """Point p (a row of Y0, codes, K, SW_XO) run until it settles (``_basin_point``), all
-    points in parallel over the cores, strided over the threads as in ``batch``. ``method``: 1
-    dopri5, 2 rosenbrock23, 3 rodas4 (no switching: ``auto``'s costs are of the rest of the run,
-    and the run goes in pieces; ``analysis.basins`` picks one method for the map). ``steady``:
-    the steady targets (rows of states); ``cyc_section``/``cyc_y``: the cycle targets' sections
-    and states there; ``tol``: the settling tolerance per state (kPa, mm). Returns one row per
-    point: the ``A_*`` columns, the final state, the state at the settling section hit (NaN if
-    none)."""
-    npts = K.shape[0]
-    n = Y0.shape[1]
-    res = np.full((npts, A_COLUMNS + 2 * n), np.nan)
-    nw = max(1, min(threads, npts))
-    for w in nb.prange(nw):
-        for p in range(w, npts, nw):
-            _basin_point(
-                rhs,
-                jac,
-                derived,
-                Y0[p],
-                codes[p],
-                chunk_s,
-                t_end,
-                stops,
-                ut,
-                uv,
-                un,
-                K[p],
-                sw_idx,
-                SW_XO[p],
-                n_turning,
-                rtol,
-                atol,
-                max_step,
-                max_steps,
-                control,
-                method,
-                steady,
-                cyc_section,
-                cyc_y,
-                tol,
-                threshold,
-                res[p],
-            )
-    return res
+    """Points w, w + nw, ... (rows of Y0, codes, K, SW_XO) run until they settle
+    (``_basin_point``) into those rows of ``res``: worker w of nw, strided as in ``batch``. ``method``:
+    1 dopri5, 2 rosenbrock23, 3 rodas4 (no switching: ``auto``'s costs are of the rest of the
+    run, and the run goes in pieces; ``analysis.basins`` picks one method for the map).
+    ``steady``: the steady targets (rows of states); ``cyc_section``/``cyc_y``: the cycle
+    targets' sections and states there; ``tol``: the settling tolerance per state (kPa, mm).
+    Each row: the ``A_*`` columns, the final state, the state at the settling section hit (NaN if none;
+    ``res`` comes filled with NaN, points x (A_COLUMNS + 2 states))."""
+    for p in range(w, K.shape[0], nw):
+        _basin_point(
+            rhs,
+            jac,
+            derived,
+            Y0[p],
+            codes[p],
+            chunk_s,
+            t_end,
+            stops,
+            ut,
+            uv,
+            un,
+            K[p],
+            sw_idx,
+            SW_XO[p],
+            n_turning,
+            rtol,
+            atol,
+            max_step,
+            max_steps,
+            control,
+            method,
+            steady,
+            cyc_section,
+            cyc_y,
+            tol,
+            threshold,
+            res[p],
+        )
