@@ -1,10 +1,8 @@
-"""Where the compiled back end's cold compile goes, per entry point, and what a batch kernel run on
-Python threads (serial, nogil) costs against numba's ``parallel=True`` one.
+"""Where the compiled back end's cold compile goes, per entry point, and what the candidates that
+cut it cost a warm run.
 
-Two builds: ``--before`` (default ``main``, read with ``git archive``: ``batch`` and
-``basin_batch`` compiled with ``parallel=True``, a ``prange`` over the workers) and this tree
-(``after``: the same kernels serial, each worker's stride run on a Python thread of its own by
-``batch.on_workers``). Measured per build:
+Builds (``--build NAME=REF``, a git ref read with ``git archive``, or ``.`` for this checkout;
+default ``before=main after=.``), each measured the same way:
 
 - cold: in a new process with empty compile caches (fresh ``SOFTVALVE_CACHE_DIR`` and
   ``NUMBA_CACHE_DIR``), the entry points compiled one after the other for the single valve
@@ -14,19 +12,21 @@ Two builds: ``--before`` (default ``main``, read with ``git archive``: ``batch``
   held its LLVM lock (``numba:llvm_lock`` events); ``--repeats`` series, the builds
   interleaved;
 - warm: in a new process per round loading the cold series' cache, the 441-point mode map of
-  ``mode_map.py`` (modified model, closed start, 30 s, rtol 1e-4) and a basin map of
-  ``basins.py``'s figure (``--basin-n`` squared cells; rtol 1e-6), wall and CPU seconds of each
-  and its results (statuses, modes, steps; the basin cells), which must be the same in both
-  builds; ``--rounds`` rounds, the builds interleaved; medians and the median per-round ratio.
+  ``mode_map.py`` (modified model, closed start, 30 s, rtol 1e-4), a basin map of
+  ``basins.py``'s figure (``--basin-n`` squared cells; rtol 1e-6), and one run of the 30 s
+  oscillator by Dormand-Prince and by Rodas4 (the kernel alone, thread CPU, median of 21); wall
+  and CPU seconds and the results (the map's statuses, modes and steps, the basin cells, steps),
+  which must be the same in every build; ``--rounds`` rounds, the builds interleaved; medians
+  and the median per-round ratio to the first build.
 
-    python3 docs/benchmarks/cold_compile.py --repeats 1 --rounds 5
+    python3 docs/benchmarks/cold_compile.py --build before=main --build threads=<commit> --build after=. \\
+        --repeats 1 --rounds 7
 """
 
 from __future__ import annotations
 
 import argparse
 import datetime
-import hashlib
 import json
 import os
 import shutil
@@ -105,6 +105,25 @@ b = single_valve_basins(system, x, y, separatrix=False)
 out["basin_wall_s"], out["basin_cpu_s"] = time.perf_counter() - w0, time.process_time() - c0
 out["basin_steps"] = int(b.steps)
 out["basin_digest"] = hashlib.sha256(np.ascontiguousarray(b.cells).tobytes()).hexdigest()[:16]
+# one run of the 30 s oscillator (rtol 1e-4) by each method, the kernel alone: thread CPU, median
+from analog.backends.compiled import kernel as kn
+from analog.backends.compiled.backend import prepare
+from analog.circuit import single_valve_circuit
+from compare import cases as cs
+osc = cs.oscillator(30.0)
+q = prepare(single_valve_circuit(osc.system, osc.start))
+args = (q.ode.y0.astype(float), q.code0, 30.0, np.array(q.ode.circuit.breakpoints(30.0), float), q.ut, q.uv,
+        q.un, q.k, q.sw_idx, q.sw_xo, q.n_turning, 1e-4, 1e-6, np.inf, 10_000_000, np.zeros(1, np.int64))
+for key, call in (("dopri5", lambda: q.module.integrate(*args, False)),
+                  ("rodas4", lambda: q.module.integrate_stiff(*args, 1))):
+    call()
+    times = []
+    for _ in range(21):
+        c0 = time.thread_time()
+        r = call()
+        times.append(time.thread_time() - c0)
+    out[f"{key}_run_s"] = float(np.median(times))
+    out[f"{key}_steps"] = int(r[2][kn.S_STEPS])
 print(json.dumps(out))
 """
 
@@ -150,9 +169,34 @@ def _median(xs: list[float]) -> float:
     return statistics.median(xs) if xs else float("nan")
 
 
+def _tree(ref: str, folder: Path) -> Path:
+    """The tree of git ref ``ref`` (``.``: this checkout as it is) to run a build from."""
+    if ref == ".":
+        return ROOT
+    if folder.exists():
+        shutil.rmtree(folder)
+    folder.mkdir(parents=True)
+    archive = subprocess.run(["git", "archive", ref], cwd=ROOT, check=True, capture_output=True).stdout
+    subprocess.run(["tar", "-x", "-C", str(folder)], input=archive, check=True)
+    return folder
+
+
+def _rev(ref: str) -> str:
+    if ref == ".":
+        head = subprocess.run(["git", "rev-parse", "--short", "HEAD"], cwd=ROOT, check=True, capture_output=True,
+                              text=True).stdout.strip()
+        dirty = subprocess.run(["git", "status", "--porcelain", "analog"], cwd=ROOT, capture_output=True,
+                               text=True).stdout
+        return head + (" + uncommitted changes" if dirty else "")
+    return subprocess.run(["git", "rev-parse", "--short", ref], cwd=ROOT, check=True, capture_output=True,
+                          text=True).stdout.strip()
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--before", default="main", help="the git ref of the parallel=True build")
+    ap.add_argument("--build", action="append", default=None, metavar="NAME=REF",
+                    help="a build to measure (git ref, or . for this checkout); the first is the one the "
+                         "ratios are to (default: before=main after=.)")
     ap.add_argument("--repeats", type=int, default=1, help="cold series per build")
     ap.add_argument("--rounds", type=int, default=5, help="warm rounds per build")
     ap.add_argument("--basin-n", type=int, default=100, help="basin map cells per side")
@@ -161,22 +205,14 @@ def main(argv=None) -> int:
     ap.add_argument("--out-md", default=str(HERE / "cold_compile.md"))
     args = ap.parse_args(argv)
     scratch = Path(args.scratch or tempfile.mkdtemp(prefix="cold_compile-"))
-    before = scratch / "before-tree"
-    if before.exists():
-        shutil.rmtree(before)
-    before.mkdir(parents=True)
-    archive = subprocess.run(["git", "archive", args.before], cwd=ROOT, check=True, capture_output=True).stdout
-    subprocess.run(["tar", "-x", "-C", str(before)], input=archive, check=True)
-    rev = subprocess.run(["git", "rev-parse", "--short", args.before], cwd=ROOT, check=True, capture_output=True, text=True)
-    head = subprocess.run(["git", "rev-parse", "--short", "HEAD"], cwd=ROOT, check=True, capture_output=True, text=True)
-    dirty = subprocess.run(["git", "status", "--porcelain", "analog"], cwd=ROOT, capture_output=True, text=True).stdout
-    trees = {"before": before, "after": ROOT}
+    builds = dict(b.split("=", 1) for b in (args.build or ["before=main", "after=."]))
+    trees = {b: _tree(ref, scratch / f"tree-{b}") for b, ref in builds.items()}
+    first = next(iter(builds))
     report: dict = {
         "date": datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds"),
         "command": "python3 docs/benchmarks/cold_compile.py " + " ".join(argv if argv is not None else sys.argv[1:]),
         "cores": os.cpu_count(),
-        "before": f"{args.before} ({rev.stdout.strip()})",
-        "after": head.stdout.strip() + (" + uncommitted changes" if dirty else ""),
+        "builds": {b: f"{ref} ({_rev(ref)})" for b, ref in builds.items()},
         "cold": {b: [] for b in trees},
         "warm": {b: [] for b in trees},
         "load_avg": [],
@@ -193,17 +229,16 @@ def main(argv=None) -> int:
     report["load_avg"].append(os.getloadavg()[0])
     cold = {b: {e: _median([s[e]["cpu_s"] for s in report["cold"][b]]) for e in ENTRIES} for b in trees}
     llvm = {b: {e: _median([s[e]["llvm_lock_s"] for s in report["cold"][b]]) for e in ENTRIES} for b in trees}
-    warm = {b: {m: _median([r[m] for r in report["warm"][b]]) for m in report["warm"][b][0]
-                if m.endswith("_s")} for b in trees}
-    ratio = {m: _median([a[m] / b[m] for a, b in zip(report["warm"]["after"], report["warm"]["before"])])
-             for m in warm["before"]}
-    same = {
-        m: all(r[m] == report["warm"]["before"][0][m] for b in trees for r in report["warm"][b])
-        for m in ("map_digest", "map_steps", "basin_digest", "basin_steps")
-    }
+    measures = [m for m in report["warm"][first][0] if m.endswith("_s")]
+    warm = {b: {m: _median([r[m] for r in report["warm"][b]]) for m in measures} for b in trees}
+    ratio = {b: {m: _median([x[m] / y[m] for x, y in zip(report["warm"][b], report["warm"][first])])
+                 for m in measures} for b in trees}
+    keys = [m for m in report["warm"][first][0] if not m.endswith("_s")]
+    same = {m: all(r[m] == report["warm"][first][0][m] for b in trees for r in report["warm"][b]) for m in keys}
     report["summary"] = {"cold_cpu_s": cold, "cold_llvm_lock_s": llvm, "warm_median": warm,
-                         "warm_ratio_after_to_before": ratio, "same_results": same}
+                         "warm_median_ratio_to_" + first: ratio, "same_results": same}
     Path(args.out_json).write_text(json.dumps(report, indent=2) + "\n")
+    names = list(trees)
     lines = [
         "# Cold compile of the compiled back end, per entry point",
         "",
@@ -211,35 +246,37 @@ def main(argv=None) -> int:
         f"- Date: {report['date']}; cores: {report['cores']}; 1-min load average "
         f"{min(report['load_avg']):.1f}..{max(report['load_avg']):.1f} (a shared machine: CPU seconds are the "
         "steadier measure)",
-        f"- before: `{report['before']}` (`batch`, `basin_batch` with `parallel=True`); after: `{report['after']}` "
-        "(serial kernels on Python threads)",
+        "- Builds: " + "; ".join(f"`{b}` = `{r}`" for b, r in report["builds"].items()),
         "",
         f"## First compiles, empty caches ({args.repeats} series per build, interleaved; medians)",
         "",
-        "In one new process, in this order (each entry point's callees that an earlier one compiled are "
-        "loaded, not compiled again): CPU s (user + sys) / wall s numba held its LLVM lock",
+        "In one new process, in this order (callees an earlier entry point compiled are loaded, not compiled "
+        "again, but numba links their code into each caller and optimises it there once more): CPU s "
+        "(user + sys) / wall s numba held its LLVM lock",
         "",
-        "| entry point | before | after |",
-        "|---|---:|---:|",
+        "| entry point | " + " | ".join(names) + " |",
+        "|---|" + "---:|" * len(names),
     ]
     for e in ENTRIES:
-        lines.append(f"| {e} | {cold['before'][e]:.1f} / {llvm['before'][e]:.1f} | "
-                     f"{cold['after'][e]:.1f} / {llvm['after'][e]:.1f} |")
-    lines.append(f"| all | {sum(cold['before'].values()):.1f} | {sum(cold['after'].values()):.1f} |")
+        lines.append(f"| {e} | " + " | ".join(f"{cold[b][e]:.1f} / {llvm[b][e]:.1f}" for b in names) + " |")
+    lines.append("| all (CPU s) | " + " | ".join(f"{sum(cold[b].values()):.1f}" for b in names) + " |")
     lines += [
         "",
         f"## Warm runs ({args.rounds} rounds, a new process each, the builds interleaved; medians)",
         "",
-        f"The 441-point mode map (closed start, 30 s, rtol 1e-4) and a {args.basin_n} x {args.basin_n} basin map "
-        "(Fig. 13 (i), rtol 1e-6), both builds on the same points:",
+        f"`map`: the 441-point mode map (closed start, 30 s, rtol 1e-4); `basin`: a {args.basin_n} x {args.basin_n} "
+        "basin map (Fig. 13 (i), rtol 1e-6); wall and process CPU s. `dopri5_run`, `rodas4_run`: one run of the "
+        "30 s oscillator (rtol 1e-4) by the kernel, thread CPU s, median of 21. Ratio: the median per-round "
+        f"ratio to `{first}`.",
         "",
-        "| measure | before | after | median ratio after / before |",
-        "|---|---:|---:|---:|",
+        "| measure | " + " | ".join(names) + " | " + " | ".join(f"{b} / {first}" for b in names[1:]) + " |",
+        "|---|" + "---:|" * (2 * len(names) - 1),
     ]
-    for m in warm["before"]:
-        lines.append(f"| {m} | {warm['before'][m]:.2f} | {warm['after'][m]:.2f} | {ratio[m]:.3f} |")
-    lines += ["", "Same results in every round of both builds (statuses, modes and steps of the map's points; "
-              f"the basin cells; steps): {all(same.values())} ({same})."]
+    for m in measures:
+        lines.append(f"| {m} | " + " | ".join(f"{warm[b][m]:.4g}" for b in names) + " | "
+                     + " | ".join(f"{ratio[b][m]:.3f}" for b in names[1:]) + " |")
+    lines += ["", f"Same results in every round of every build ({', '.join(keys)}): {all(same.values())}"
+              + ("" if all(same.values()) else f" ({same})") + "."]
     Path(args.out_md).write_text("\n".join(lines) + "\n")
     print("\n".join(lines))
     return 0
