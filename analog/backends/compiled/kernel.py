@@ -778,7 +778,7 @@ _D = 1.0 / (2.0 + math.sqrt(2.0))
 _E32 = 6.0 + math.sqrt(2.0)
 
 
-@nb.njit(cache=True, nogil=True, error_model="numpy", inline="always")
+@nb.njit(cache=True, nogil=True, error_model="numpy")
 def _lu(W, piv):
     """In-place LU factorisation with partial pivoting; False when singular."""
     n = W.shape[0]
@@ -800,7 +800,7 @@ def _lu(W, piv):
     return True
 
 
-@nb.njit(cache=True, nogil=True, error_model="numpy", inline="always")
+@nb.njit(cache=True, nogil=True, error_model="numpy")
 def _lusolve(W, piv, b):
     """Solve W x = b in place with the factors of ``_lu``."""
     n = W.shape[0]
@@ -816,7 +816,7 @@ def _lusolve(W, piv, b):
         b[c] /= W[c, c]
 
 
-@nb.njit(cache=True, nogil=True, error_model="numpy", inline="always")
+@nb.njit(cache=True, nogil=True, error_model="numpy")
 def _ros_step(rhs, jac, code, t, y, h, f0, T, ut, uv, un, u, kk, J, W, piv, S, ynew, fnew, err, C):
     """One Rosenbrock 2(3) step of length h from (t, y), f0 = f(t, y), T = df/dt there: the
     2nd-order solution in ``ynew``, f(t + h, ynew) in ``fnew``, the error estimate in ``err``,
@@ -891,7 +891,7 @@ _RH = np.array(
 )
 
 
-@nb.njit(cache=True, nogil=True, error_model="numpy", inline="always")
+@nb.njit(cache=True, nogil=True, error_model="numpy")
 def _rodas_step(rhs, jac, code, t, y, h, f0, T, ut, uv, un, u, kk, J, W, piv, S, ynew, fnew, err, C):
     """One Rodas4 step of length h from (t, y), as ``_ros_step`` (the 4th-order solution in
     ``ynew``; ``err``: the last stage, the difference to the embedded 3rd-order one). Stage s
@@ -942,14 +942,14 @@ def _rodas_step(rhs, jac, code, t, y, h, f0, T, ut, uv, un, u, kk, J, W, piv, S,
     return True
 
 
-@nb.njit(cache=True, nogil=True, error_model="numpy", inline="always")
+@nb.njit(cache=True, nogil=True, error_model="numpy")
 def _poly_dense(y, C, s, i):
     """Component i of a Rosenbrock step's continuous extension at s in [0, 1]:
     y + s (C0 + s (C1 + s C2))."""
     return y[i] + s * (C[0, i] + s * (C[1, i] + s * C[2, i]))
 
 
-@nb.njit(cache=True, nogil=True, error_model="numpy", inline="always")
+@nb.njit(cache=True, nogil=True, error_model="numpy")
 def _poly_slope(C, s, i):
     """d/ds of ``_poly_dense`` (the time derivative times h)."""
     return C[0, i] + s * (2.0 * C[1, i] + s * 3.0 * C[2, i])
@@ -983,7 +983,7 @@ def _poly_root(kind, y, C, i, level, a, b, ga, gb):
     return b
 
 
-@nb.njit(cache=True, nogil=True, error_model="numpy", inline="always")
+@nb.njit(cache=True, nogil=True, error_model="numpy")
 def _rstep(rhs, jac, scheme, code, t, y, h, f0, T, ut, uv, un, u, kk, J, W, piv, S, ynew, fnew, err, C):
     """The step of ``scheme``: 0 Rosenbrock 2(3), 1 Rodas4."""
     if scheme == 0:
