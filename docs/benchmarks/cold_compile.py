@@ -20,12 +20,13 @@ default ``before=main after=.``), each measured the same way:
   and the median per-round ratio to the first build.
 
     python3 docs/benchmarks/cold_compile.py --build before=main --build threads=<commit> --build after=. \\
-        --repeats 1 --rounds 7
+        --repeats 1 --rounds 7 --jobs 3
 """
 
 from __future__ import annotations
 
 import argparse
+import concurrent.futures
 import datetime
 import json
 import os
@@ -200,6 +201,7 @@ def main(argv=None) -> int:
     ap.add_argument("--repeats", type=int, default=1, help="cold series per build")
     ap.add_argument("--rounds", type=int, default=5, help="warm rounds per build")
     ap.add_argument("--basin-n", type=int, default=100, help="basin map cells per side")
+    ap.add_argument("--jobs", type=int, default=1, help="cold series run at once")
     ap.add_argument("--scratch", default=None, help="folder for the caches (default: a new temporary one)")
     ap.add_argument("--out-json", default=str(HERE / "cold_compile.json"))
     ap.add_argument("--out-md", default=str(HERE / "cold_compile.md"))
@@ -218,9 +220,12 @@ def main(argv=None) -> int:
         "load_avg": [],
     }
     for k in range(args.repeats):
-        for b, tree in trees.items():
-            report["cold"][b].append(_cold(tree, scratch / f"cache-{b}"))
-            print(b, "cold", {e: round(r["cpu_s"], 1) for e, r in report["cold"][b][-1].items()}, flush=True)
+        # the builds' series side by side (--jobs): CPU seconds are the measure, and a series is minutes
+        with concurrent.futures.ThreadPoolExecutor(args.jobs) as pool:
+            series = {b: pool.submit(_cold, tree, scratch / f"cache-{b}") for b, tree in trees.items()}
+            for b, f in series.items():
+                report["cold"][b].append(f.result())
+                print(b, "cold", {e: round(r["cpu_s"], 1) for e, r in report["cold"][b][-1].items()}, flush=True)
     for k in range(args.rounds):
         for b, tree in trees.items():
             report["load_avg"].append(os.getloadavg()[0])
@@ -248,7 +253,7 @@ def main(argv=None) -> int:
         "steadier measure)",
         "- Builds: " + "; ".join(f"`{b}` = `{r}`" for b, r in report["builds"].items()),
         "",
-        f"## First compiles, empty caches ({args.repeats} series per build, interleaved; medians)",
+        f"## First compiles, empty caches ({args.repeats} series per build, {args.jobs} at a time; medians)",
         "",
         "In one new process, in this order (callees an earlier entry point compiled are loaded, not compiled "
         "again, but numba links their code into each caller and optimises it there once more): CPU s "
