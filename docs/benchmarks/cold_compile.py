@@ -26,6 +26,7 @@ default ``before=main after=.``), each measured the same way:
 from __future__ import annotations
 
 import argparse
+import ast
 import concurrent.futures
 import datetime
 import json
@@ -39,6 +40,8 @@ from pathlib import Path
 
 HERE = Path(__file__).resolve().parent
 ROOT = HERE.parents[1]
+#: where the written analysis of ``--out-md`` starts (kept when the tables are made anew)
+CHOICE = "## The choice"
 ENTRIES = ("segment", "integrate", "integrate_stiff", "batch", "basin_batch")
 
 #: a child compiling the entry points in turn (argv: the names), one JSON line each
@@ -203,13 +206,16 @@ def main(argv=None) -> int:
     ap.add_argument("--basin-n", type=int, default=100, help="basin map cells per side")
     ap.add_argument("--jobs", type=int, default=1, help="cold series run at once")
     ap.add_argument("--scratch", default=None, help="folder for the caches (default: a new temporary one)")
+    ap.add_argument("--from-log", default=None,
+                    help="make the tables from the printed lines of an earlier run (its log), running nothing")
     ap.add_argument("--out-json", default=str(HERE / "cold_compile.json"))
     ap.add_argument("--out-md", default=str(HERE / "cold_compile.md"))
     args = ap.parse_args(argv)
+    if args.from_log:
+        return _write(_from_log(Path(args.from_log)), args)
     scratch = Path(args.scratch or tempfile.mkdtemp(prefix="cold_compile-"))
     builds = dict(b.split("=", 1) for b in (args.build or ["before=main", "after=."]))
     trees = {b: _tree(ref, scratch / f"tree-{b}") for b, ref in builds.items()}
-    first = next(iter(builds))
     report: dict = {
         "date": datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds"),
         "command": "python3 docs/benchmarks/cold_compile.py " + " ".join(argv if argv is not None else sys.argv[1:]),
@@ -218,7 +224,12 @@ def main(argv=None) -> int:
         "cold": {b: [] for b in trees},
         "warm": {b: [] for b in trees},
         "load_avg": [],
+        "repeats": args.repeats,
+        "rounds": args.rounds,
+        "jobs": args.jobs,
+        "basin_n": args.basin_n,
     }
+    print("# " + json.dumps({k: v for k, v in report.items() if k not in ("cold", "warm", "load_avg")}), flush=True)
     for k in range(args.repeats):
         # the builds' series side by side (--jobs): CPU seconds are the measure, and a series is minutes
         with concurrent.futures.ThreadPoolExecutor(args.jobs) as pool:
@@ -228,32 +239,62 @@ def main(argv=None) -> int:
                 print(b, "cold", {e: round(r["cpu_s"], 1) for e, r in report["cold"][b][-1].items()}, flush=True)
     for k in range(args.rounds):
         for b, tree in trees.items():
+            print("load", os.getloadavg()[0], flush=True)
             report["load_avg"].append(os.getloadavg()[0])
             report["warm"][b].append(_warm(tree, scratch / f"cache-{b}", args.basin_n))
             print(b, "warm", report["warm"][b][-1], flush=True)
     report["load_avg"].append(os.getloadavg()[0])
-    cold = {b: {e: _median([s[e]["cpu_s"] for s in report["cold"][b]]) for e in ENTRIES} for b in trees}
-    llvm = {b: {e: _median([s[e]["llvm_lock_s"] for s in report["cold"][b]]) for e in ENTRIES} for b in trees}
+    return _write(report, args)
+
+
+def _from_log(path: Path) -> dict:
+    """The report of a run from its printed lines (``NAME cold {...}``, ``NAME warm {...}``, the
+    ``# `` lines of its header): CPU seconds to 0.1 s, no LLVM lock times."""
+    report: dict = {"cold": {}, "warm": {}, "load_avg": []}
+    for line in path.read_text().splitlines():
+        if line.startswith("# {"):
+            report.update(json.loads(line[2:]))
+            continue
+        name, _, rest = line.partition(" ")
+        kind, _, data = rest.partition(" ")
+        if kind == "cold":
+            d = ast.literal_eval(data)
+            report["cold"].setdefault(name, []).append({e: {"cpu_s": v, "llvm_lock_s": float("nan")} for e, v in d.items()})
+        elif name == "load":
+            report["load_avg"].append(float(rest))
+        elif kind == "warm":
+            report["warm"].setdefault(name, []).append(ast.literal_eval(data))
+    report["command"] += f" (tables: --from-log {path.name})"
+    n = min(len(v) for v in report["warm"].values())
+    report["warm"] = {b: v[:n] for b, v in report["warm"].items()}  # whole rounds only
+    return report
+
+
+def _write(report: dict, args) -> int:
+    """The summary of ``report`` into it, the JSON and the Markdown written."""
+    first = next(iter(report["cold"]))
+    cold = {b: {e: _median([s[e]["cpu_s"] for s in report["cold"][b]]) for e in ENTRIES} for b in report['cold']}
+    llvm = {b: {e: _median([s[e]["llvm_lock_s"] for s in report["cold"][b]]) for e in ENTRIES} for b in report['cold']}
     measures = [m for m in report["warm"][first][0] if m.endswith("_s")]
-    warm = {b: {m: _median([r[m] for r in report["warm"][b]]) for m in measures} for b in trees}
+    warm = {b: {m: _median([r[m] for r in report["warm"][b]]) for m in measures} for b in report['cold']}
     ratio = {b: {m: _median([x[m] / y[m] for x, y in zip(report["warm"][b], report["warm"][first])])
-                 for m in measures} for b in trees}
+                 for m in measures} for b in report['cold']}
     keys = [m for m in report["warm"][first][0] if not m.endswith("_s")]
-    same = {m: all(r[m] == report["warm"][first][0][m] for b in trees for r in report["warm"][b]) for m in keys}
+    same = {m: all(r[m] == report["warm"][first][0][m] for b in report['cold'] for r in report["warm"][b]) for m in keys}
     report["summary"] = {"cold_cpu_s": cold, "cold_llvm_lock_s": llvm, "warm_median": warm,
                          "warm_median_ratio_to_" + first: ratio, "same_results": same}
     Path(args.out_json).write_text(json.dumps(report, indent=2) + "\n")
-    names = list(trees)
+    names = list(report['cold'])
     lines = [
         "# Cold compile of the compiled back end, per entry point",
         "",
         f"- Command: `{report['command']}`",
         f"- Date: {report['date']}; cores: {report['cores']}; 1-min load average "
-        f"{min(report['load_avg']):.1f}..{max(report['load_avg']):.1f} (a shared machine: CPU seconds are the "
-        "steadier measure)",
+        + (f"{min(report['load_avg']):.1f}..{max(report['load_avg']):.1f}" if report["load_avg"] else "not logged")
+        + " (a shared machine: CPU seconds are the steadier measure)",
         "- Builds: " + "; ".join(f"`{b}` = `{r}`" for b, r in report["builds"].items()),
         "",
-        f"## First compiles, empty caches ({args.repeats} series per build, {args.jobs} at a time; medians)",
+        f"## First compiles, empty caches ({report['repeats']} series per build, {report['jobs']} at a time; medians)",
         "",
         "In one new process, in this order (callees an earlier entry point compiled are loaded, not compiled "
         "again, but numba links their code into each caller and optimises it there once more): CPU s "
@@ -263,13 +304,14 @@ def main(argv=None) -> int:
         "|---|" + "---:|" * len(names),
     ]
     for e in ENTRIES:
-        lines.append(f"| {e} | " + " | ".join(f"{cold[b][e]:.1f} / {llvm[b][e]:.1f}" for b in names) + " |")
+        lines.append(f"| {e} | " + " | ".join(f"{cold[b][e]:.1f} / {llvm[b][e]:.1f}".replace(" / nan", "")
+                                              for b in names) + " |")
     lines.append("| all (CPU s) | " + " | ".join(f"{sum(cold[b].values()):.1f}" for b in names) + " |")
     lines += [
         "",
-        f"## Warm runs ({args.rounds} rounds, a new process each, the builds interleaved; medians)",
+        f"## Warm runs ({len(report['warm'][first])} rounds, a new process each, the builds interleaved; medians)",
         "",
-        f"`map`: the 441-point mode map (closed start, 30 s, rtol 1e-4); `basin`: a {args.basin_n} x {args.basin_n} "
+        f"`map`: the 441-point mode map (closed start, 30 s, rtol 1e-4); `basin`: a {report['basin_n']} x {report['basin_n']} "
         "basin map (Fig. 13 (i), rtol 1e-6); wall and process CPU s. `dopri5_run`, `rodas4_run`: one run of the "
         "30 s oscillator (rtol 1e-4) by the kernel, thread CPU s, median of 21. Ratio: the median per-round "
         f"ratio to `{first}`.",
@@ -282,7 +324,10 @@ def main(argv=None) -> int:
                      + " | ".join(f"{ratio[b][m]:.3f}" for b in names[1:]) + " |")
     lines += ["", f"Same results in every round of every build ({', '.join(keys)}): {all(same.values())}"
               + ("" if all(same.values()) else f" ({same})") + "."]
-    Path(args.out_md).write_text("\n".join(lines) + "\n")
+    # the written analysis after the tables (``## The choice`` on) is kept when the tables are made anew
+    md = Path(args.out_md)
+    kept = md.read_text().partition(CHOICE)[1:] if md.exists() else ("", "")
+    md.write_text("\n".join(lines) + "\n" + ("\n" + "".join(kept) if kept[0] else ""))
     print("\n".join(lines))
     return 0
 
