@@ -346,7 +346,9 @@ def render(report: dict) -> str:
               "dispatcher type: every circuit would compile, and miss the cache for, another specialisation. With "
               "an explicit signature holding `types.FunctionType` it is converted to a function pointer at the "
               "call, and the one compiled version is cached and loaded in a new process (including the "
-              "`parallel=True` batch, whose `prange` body takes the functions too). The entry points are compiled "
+              "batch kernels, `parallel=True` then, whose `prange` body takes the functions too; since "
+              "`cold_compile.md` they are serial kernels run on one Python thread per core, and the Rosenbrock "
+              "steps are called, not inlined). The entry points are compiled "
               "for that signature on first use and their compiling is then turned off "
               "(`circuit_code.entry`), so that nothing compiles at import.",
               "- `kk[:nk] = k` in the generated `derived` pulled in numba's broadcasting assignment and its error "
