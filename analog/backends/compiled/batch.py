@@ -7,8 +7,9 @@ the kernel's ``batch`` integrates the points on one thread per core and computes
 back into Python.
 
 The threads are Python's, each running the serial kernel (which releases the GIL) over every
-n-th point, not numba's ``parallel=True``: the parallel kernels' first compile cost more CPU
-seconds than the integrators they call (``docs/benchmarks/cold_compile.md``).
+n-th point, not numba's ``parallel=True``: the parallel kernels' first compile took 2.2-2.6x
+the serial ones' CPU seconds (89 against 40 for ``batch``, ``docs/benchmarks/cold_compile.md``),
+at the same speed warm.
 """
 
 from __future__ import annotations

@@ -1556,8 +1556,8 @@ def batch(
     and rodas4, switched by cost)."""
     # strided, not a contiguous block per worker: neighbouring points of a map cost alike (a
     # low-damping row is 10-100x the others), so blocks came out up to 1.4x unequal; strided,
-    # their sums differ by about 2%. Threads of Python's, not numba's ``parallel=True``: the
-    # parallel version compiled the integrators' code over again (docs/benchmarks/cold_compile.md)
+    # their sums differ by about 2%. Threads of Python's, not numba's ``parallel=True``, whose
+    # first compile took 2.2x this one's (docs/benchmarks/cold_compile.md)
     for p in range(w, K.shape[0], nw):
         _batch_point(
             rhs,
