@@ -17,6 +17,7 @@ from __future__ import annotations
 import threading
 import time
 from dataclasses import dataclass
+from typing import cast
 
 import numpy as np
 
@@ -24,6 +25,7 @@ from analog.backends.compiled import kernel as kn
 from analog.backends.compiled.backend import CompileWatch, Prepared, interruptible
 from analog.backends.compiled.records import KernelStatus, status_message
 from analog.backends.settings import CompiledSettings
+from analog.circuit.elements.valve import Valve
 
 MODES = {
     kn.M_FAILED: "failed",
@@ -99,7 +101,7 @@ def run_batch(
     the metrics over [t_from_s, t_to_s] (default: the second half) of valve ``valve``, with the
     metrics' oscillation threshold ``threshold_kpa`` (``results.metrics.OSCILLATION_THRESHOLD_KPA``,
     passed in: the metrics' layer sits above the back ends)."""
-    v = p.ode.circuit.element(valve)
+    v = cast(Valve, p.ode.circuit.element(valve))  # each batch metric names a valve
     names = p.ode.state_names
     i_in = names.index(f"p({v.inlet})")
     i_out = names.index(f"p({v.outlet})") if f"p({v.outlet})" in names else -1
