@@ -404,18 +404,7 @@ def trace_hopf_cycle(
     except SegmentError:
         u0 = None
     label = labels[0]
-    hopf_rec = {
-        "type": "H",
-        label: axis.value(mu_h),
-        "period_s": period_h,
-        "omega_rad_s": omega,
-        "l1": l1,
-        "kind": "supercritical" if l1 < 0 else "subcritical",
-        "state": dict(zip(fam.state_names, (float(v) for v in y_h))),
-        "range": {name: [float(v), float(v)] for name, v in zip(fam.state_names, y_h)},
-        "amplitude": 0.0,
-        "located": "the Hopf point the branch starts from (amplitude 0, period 2π/ω)",
-    }
+    hopf_rec = _hopf_record(fam, label, axis.value(mu_h), y_h, period_h, omega, l1)
     where = f"{label} = {axis.value(mu_h):.7g}"
     if u0 is None:
         return Branch(
@@ -486,20 +475,8 @@ def trace_hopf_cycle(
     )
     if tr.message.startswith(CRAWLS):
         tr.status = "stopped"
-    if tr.status == "stopped" and len(tr.points) > STALL_POINTS:
-        # the shooting loses the cycle as its multiplier grows (like e^{λ_u T} near a saddle's
-        # loop): say how the period and the parameter behaved up to there
-        old, last = tr.points[-1 - STALL_POINTS].u, tr.points[-1].u
-        tr.message += (
-            f" (over its last {STALL_POINTS} points the period went from {cycle.period(old):.4g} to "
-            f"{cycle.period(last):.4g} s "
-            f"while {axis.label} moved from {axis.value(float(old[-1])):.10g} to {axis.value(float(last[-1])):.10g})"
-        )
     if tr.status == "stopped":
-        saddle = nearest_saddle(problem, cycle, tr.points[-1].u)
-        if saddle is not None:
-            at = ", ".join(f"{k} = {v:.5g}" for k, v in zip(fam.state_names, saddle[0]))
-            tr.message += f"; the last cycle passes within {saddle[1]:.3g} (kPa, mm) of the saddle at {at}"
+        tr.message += _stop_notes(problem, cycle, tr)
     br = Branch(
         "cycle",
         label,
@@ -509,30 +486,70 @@ def trace_hopf_cycle(
     )
     br.points = [_point(cycle, p.u, label) for p in tr.points]
     br.special.append(hopf_rec)
-    for loc in tr.special:
-        name = loc.test
-        if name.startswith("end:"):
-            continue
-        rec = _point(cycle, loc.point.u, label)
-        if name.startswith("GR:"):
-            rec.update(type="GR", valve=name[3:], located="the cycle's turning point reaches x_open")
-        elif name == "LPC":
-            if not near(cycle.multipliers(loc.point.u), 1.0):
-                continue  # the branch turned without a multiplier at +1: not a fold of cycles
-            rec.update(type="LPC")
-        elif name == "PD":
-            if not near(cycle.multipliers(loc.point.u), -1.0):
-                continue  # a sign change of the multipliers' noise, not a multiplier at −1
-            rec.update(type="PD")
-        elif name == "NS":
-            mu = cycle.multipliers(loc.point.u)
-            if not is_torus(mu):
-                continue  # a real pair of product 1: a neutral saddle cycle, no bifurcation
-            rec.update(type="NS")
-        else:
-            continue
-        br.special.append(rec)
+    br.special += [rec for loc in tr.special if (rec := _special_record(cycle, loc, label)) is not None]
     return br
+
+
+def _hopf_record(fam: Family, label: str, value: float, y_h: np.ndarray, period_h: float, omega: float, l1: float):
+    """The H point a branch starts from: its parameter ``value``, period 2π/ω (s), ω (rad/s),
+    l1 and kind, and its state (amplitude 0)."""
+    return {
+        "type": "H",
+        label: value,
+        "period_s": period_h,
+        "omega_rad_s": omega,
+        "l1": l1,
+        "kind": "supercritical" if l1 < 0 else "subcritical",
+        "state": dict(zip(fam.state_names, (float(v) for v in y_h))),
+        "range": {name: [float(v), float(v)] for name, v in zip(fam.state_names, y_h)},
+        "amplitude": 0.0,
+        "located": "the Hopf point the branch starts from (amplitude 0, period 2π/ω)",
+    }
+
+
+def _stop_notes(problem: EquilibriumProblem, cycle: HopfCycle, tr) -> str:
+    """What a stopped branch's message adds: how the period and the parameter behaved over its
+    last points (the shooting loses the cycle as its multiplier grows like e^{λ_u T} near a
+    saddle's loop), and how near its last cycle passes the nearest saddle (kPa, mm)."""
+    axis, notes = cycle.axis, ""
+    if len(tr.points) > STALL_POINTS:
+        old, last = tr.points[-1 - STALL_POINTS].u, tr.points[-1].u
+        notes += (
+            f" (over its last {STALL_POINTS} points the period went from {cycle.period(old):.4g} to "
+            f"{cycle.period(last):.4g} s "
+            f"while {axis.label} moved from {axis.value(float(old[-1])):.10g} to {axis.value(float(last[-1])):.10g})"
+        )
+    saddle = nearest_saddle(problem, cycle, tr.points[-1].u)
+    if saddle is not None:
+        at = ", ".join(f"{k} = {v:.5g}" for k, v in zip(problem.family.state_names, saddle[0]))
+        notes += f"; the last cycle passes within {saddle[1]:.3g} (kPa, mm) of the saddle at {at}"
+    return notes
+
+
+def _special_record(cycle: HopfCycle, loc: core.Located, label: str) -> dict | None:
+    """The record of a located special point of the branch, None where the sign change is not
+    the bifurcation it names (or is the range's end)."""
+    name = loc.test
+    if name.startswith("end:"):
+        return None
+    rec = _point(cycle, loc.point.u, label)
+    if name.startswith("GR:"):
+        rec.update(type="GR", valve=name[3:], located="the cycle's turning point reaches x_open")
+    elif name == "LPC":
+        if not near(cycle.multipliers(loc.point.u), 1.0):
+            return None  # the branch turned without a multiplier at +1: not a fold of cycles
+        rec.update(type="LPC")
+    elif name == "PD":
+        if not near(cycle.multipliers(loc.point.u), -1.0):
+            return None  # a sign change of the multipliers' noise, not a multiplier at −1
+        rec.update(type="PD")
+    elif name == "NS":
+        if not is_torus(cycle.multipliers(loc.point.u)):
+            return None  # a real pair of product 1: a neutral saddle cycle, no bifurcation
+        rec.update(type="NS")
+    else:
+        return None
+    return rec
 
 
 def hopf_cycle_branches(segments: Sequence, settings: core.Settings, labels: Sequence[str]) -> list[Branch]:
