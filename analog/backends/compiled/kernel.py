@@ -51,6 +51,14 @@ are the roots of its derivative (split into monotone pieces at the roots of the 
 derivative), and the first extremum past x_open gives the bracket of the first crossing
 (``_graze``). A bound skips the search when the polynomial cannot reach x_open in the step
 (|g0| above the sum of its coefficients' magnitudes), which is every step away from x_open.
+
+Its length: one module holds the integrators and the entry points that numba compiles together,
+once per installation, because the compiled copy is this one file in the cache folder, named by
+the hash of its text (``circuit_code.shared_kernel``). numba checks a cached function against its
+own source file only, not the files of the functions it calls and compiled into it; split over
+several modules, a change in a callee's module would leave its callers' cached machine code
+stale unless the copy and its hash covered every module. ``SIGNATURES`` names the entry points
+of this one module.
 """
 
 import math
@@ -1014,6 +1022,24 @@ def _time_slope(rhs, code, t, y, f0, ut, uv, un, u, kk, tmp, T):
     return 1
 
 
+@nb.njit(cache=True, nogil=True, error_model="numpy", inline="always")
+def _ros_turning(
+    rhs, jac, scheme, code, t, y, h, f0, ut, uv, un, u, kk, scratch, ntp, th_end, per_step, stats, T, Y, count
+):
+    """The turning points tp_theta[:ntp] before th_end of a Rosenbrock step appended, each state from a true step."""
+    J, W, piv, Se, ye, fe, erre, Ce, dfdt, tp_theta = scratch
+    for a in range(ntp):
+        th = tp_theta[a]
+        if 0.0 < th < th_end:  # the time from the extension, the state from a true step
+            if _rstep(
+                rhs, jac, scheme, code, t, y, th * h, f0, dfdt, ut, uv, un, u, kk, J, W, piv, Se, ye, fe, erre, Ce
+            ):
+                stats[S_NFEV] += per_step
+                T, Y, count = _append(T, Y, count, t + th * h, ye)
+                stats[S_TURNING] += 1
+    return T, Y, count
+
+
 @nb.njit(cache=True, nogil=True, error_model="numpy")
 def _ros_segment(
     rhs,
@@ -1069,6 +1095,7 @@ def _ros_segment(
     since = 0  # accepted steps in this segment
     gap = CHECK_FIRST
     next_check = CHECK_FIRST
+    scratch = (J, W, piv, Se, ye, fe, erre, Ce, dfdt, tp_theta)  # the turning points' true steps
     while t < t_end:
         status, istop, t_stop, h = _before_step(control, stats, max_steps, stops, istop, t, t_end, h, max_step)
         if status != OK:
@@ -1093,15 +1120,9 @@ def _ros_segment(
         theta_e, j_e = _first_crossing(True, y, ynew, h, C, code, sw_idx, sw_xo)
         th_end = theta_e if j_e >= 0 else 1.0
         ntp = _turning_points(True, y, h, C, n_turning, th_end, j_e >= 0, tp_theta)
-        for a in range(ntp):
-            th = tp_theta[a]
-            if 0.0 < th < th_end:  # the time from the extension, the state from a true step
-                if _rstep(
-                    rhs, jac, scheme, code, t, y, th * h, f0, dfdt, ut, uv, un, u, kk, J, W, piv, Se, ye, fe, erre, Ce
-                ):
-                    stats[S_NFEV] += per_step
-                    T, Y, count = _append(T, Y, count, t + th * h, ye)
-                    stats[S_TURNING] += 1
+        T, Y, count = _ros_turning(
+            rhs, jac, scheme, code, t, y, h, f0, ut, uv, un, u, kk, scratch, ntp, th_end, per_step, stats, T, Y, count
+        )
         if j_e >= 0:
             # land on the crossing with a step of the method itself
             if not _rstep(
@@ -1299,6 +1320,34 @@ def integrate_stiff(
 
 
 @nb.njit(cache=True, nogil=True, error_model="numpy")
+def _rodas4_cheaper(rhs, jac, code, t, y, h, t_end, K, f0, ut, uv, un, u, kk, scratch, rtol, atol, w_r, wait, stats):
+    """Whether ``_auto`` switches to Rodas4 at (t, y), by a probe step (a switch counted): (that, step, wait)."""
+    J, W, piv, S, C, ynew, fnew, err, dfdt, tmp = scratch
+    # held by stability: what would Rodas4's step be? A probe at the break-even length
+    # times the margin (the step Rodas4 must reach to be worth it)
+    rest = t_end - t
+    c_e = rest / h * W_EXPLICIT
+    if c_e < CHECK_FIRST * w_r:  # too little left to pay for a switch
+        return False, 0.0, wait
+    wait = min(2 * wait, PROBE_WAIT_MAX)  # undone below when the probe finds the gain
+    h_c = min(SWITCH_MARGIN * w_r / W_EXPLICIT * h, rest)
+    f0[:] = K[0]
+    stats[S_NFEV] += _time_slope(rhs, code, t, y, f0, ut, uv, un, u, kk, tmp, dfdt)
+    ok = _rstep(rhs, jac, STIFF_SCHEME, code, t, y, h_c, f0, dfdt, ut, uv, un, u, kk, J, W, piv, S, ynew, fnew, err, C)
+    stats[S_NFEV] += 6
+    if not ok:
+        return False, 0.0, wait
+    en = _norm(err, y, ynew, rtol, atol)
+    if not math.isfinite(en):
+        return False, 0.0, wait
+    h_r = 5.0 * h_c if en == 0.0 else h_c * min(5.0, max(0.2, 0.8 * en**-0.25))
+    if rest / h_r * w_r * SWITCH_MARGIN >= c_e:
+        return False, h_r, wait
+    stats[S_SWITCHES] += 1
+    return True, h_r, max(PROBE_FIRST, wait // 2)
+
+
+@nb.njit(cache=True, nogil=True, error_model="numpy")
 def _auto(
     rhs,
     jac,
@@ -1331,9 +1380,9 @@ def _auto(
     equal cost), and each probe that finds no gain doubles the wait before the next one (a
     closed phase cheaper explicit pays for few probes). Returns (T, Y, count, status, t reached)."""
     n = y.shape[0]
-    K = np.empty((7, n))
-    f0, fnew, ynew, err, dfdt, tmp = np.empty(n), np.empty(n), np.empty(n), np.empty(n), np.empty(n), np.empty(n)
+    K, f0, ynew = np.empty((7, n)), np.empty(n), np.empty(n)
     J, W, piv, S, C = np.empty((n, n)), np.empty((n, n)), np.empty(n, np.int64), np.empty((8, n)), np.empty((3, n))
+    scratch = (J, W, piv, S, C, ynew, np.empty(n), np.empty(n), np.empty(n), np.empty(n))  # the probe step's
     field(rhs, code, 0.0, y, ut, uv, un, u, kk, K[0])
     h = _initial_step(rhs, code, y, K, ynew, t_end, max_step, ut, uv, un, u, kk, rtol, atol)
     stats[S_NFEV] += 2
@@ -1377,30 +1426,11 @@ def _auto(
         )
         if status != STIFF:
             return T, Y, count, status, t
-        # held by stability: what would Rodas4's step be? A probe at the break-even length
-        # times the margin (the step Rodas4 must reach to be worth it)
-        rest = t_end - t
-        c_e = rest / h * W_EXPLICIT
-        if c_e < CHECK_FIRST * w_r:  # too little left to pay for a switch
-            continue
-        wait = min(2 * wait, PROBE_WAIT_MAX)  # undone below when the probe finds the gain
-        h_c = min(SWITCH_MARGIN * w_r / W_EXPLICIT * h, rest)
-        f0[:] = K[0]
-        stats[S_NFEV] += _time_slope(rhs, code, t, y, f0, ut, uv, un, u, kk, tmp, dfdt)
-        ok = _rstep(
-            rhs, jac, STIFF_SCHEME, code, t, y, h_c, f0, dfdt, ut, uv, un, u, kk, J, W, piv, S, ynew, fnew, err, C
+        cheaper, h_r, wait = _rodas4_cheaper(
+            rhs, jac, code, t, y, h, t_end, K, f0, ut, uv, un, u, kk, scratch, rtol, atol, w_r, wait, stats
         )
-        stats[S_NFEV] += 6
-        if not ok:
+        if not cheaper:
             continue
-        en = _norm(err, y, ynew, rtol, atol)
-        if not math.isfinite(en):
-            continue
-        h_r = 5.0 * h_c if en == 0.0 else h_c * min(5.0, max(0.2, 0.8 * en**-0.25))
-        if rest / h_r * w_r * SWITCH_MARGIN >= c_e:
-            continue
-        wait = max(PROBE_FIRST, wait // 2)
-        stats[S_SWITCHES] += 1
         status, t, code, h, zeno, T, Y, count, h_e = _ros_segment(
             rhs,
             jac,
@@ -1707,6 +1737,124 @@ def _within(a, b, tol):
 
 
 @nb.njit(cache=True, nogil=True, error_model="numpy")
+def _basin_piece(rhs, jac, derived, y, code, h, left, method, fixed):
+    """One piece of ``_basin_point`` by ``method`` (1 dopri5, 2 rosenbrock23, 3 rodas4), ``left`` steps allowed."""
+    stops, ut, uv, un, k, sw_idx, sw_xo, n_turning, rtol, atol, max_step, control = fixed
+    if method >= 2:
+        return integrate_stiff(
+            rhs,
+            jac,
+            derived,
+            y,
+            code,
+            h,
+            stops,
+            ut,
+            uv,
+            un,
+            k,
+            sw_idx,
+            sw_xo,
+            n_turning,
+            rtol,
+            atol,
+            max_step,
+            left,
+            control,
+            method - 2,
+        )
+    return integrate(
+        rhs,
+        derived,
+        y,
+        code,
+        h,
+        stops,
+        ut,
+        uv,
+        un,
+        k,
+        sw_idx,
+        sw_xo,
+        n_turning,
+        rtol,
+        atol,
+        max_step,
+        left,
+        control,
+        False,
+    )
+
+
+@nb.njit(cache=True, nogil=True, error_model="numpy")
+def _scan_sections(T, Y, t_abs, sw_idx, sw_xo, n_turning, targets, memory, row, y):
+    """The section hits of one piece's rows, read as in ``_basin_point``; True when settled (``row`` and y set)."""
+    cyc_section, cyc_y, tol, threshold = targets
+    hi, lo, last_y, last_t, agree = memory
+    n = Y.shape[1]
+    nv = sw_idx.shape[0]
+    nsec = nv + 1
+    m = T.shape[0]
+    done = False
+    for r in range(1, m):
+        for i in range(n_turning):
+            for s in range(nsec):
+                hi[s, i] = max(hi[s, i], Y[r, i])
+                lo[s, i] = min(lo[s, i], Y[r, i])
+        for s in range(nsec):
+            if s < nv:
+                ks = sw_idx[s]
+                hit = Y[r, ks] == sw_xo[s] and Y[r - 1, ks] < sw_xo[s]
+            else:
+                hit = n_turning > 0 and r + 1 < m and Y[r - 1, 0] < Y[r, 0] and Y[r + 1, 0] < Y[r, 0]
+            if not hit:
+                continue
+            t_hit = t_abs + T[r]
+            for c in range(cyc_y.shape[0]):
+                if cyc_section[c] == s and _within(Y[r], cyc_y[c], tol):
+                    row[A_KIND] = SETTLE_CYCLE
+                    row[A_INDEX] = c
+                    done = True
+                    break
+            if not done and last_t[s] == last_t[s]:
+                swing = 0.0
+                for i in range(n_turning):
+                    swing = max(swing, hi[s, i] - lo[s, i])
+                if swing > threshold and _within(Y[r], last_y[s], tol):
+                    agree[s] += 1
+                else:
+                    agree[s] = 0
+                if agree[s] >= 2:
+                    row[A_KIND] = SETTLE_NEW_CYCLE
+                    row[A_PERIOD] = t_hit - last_t[s]
+                    done = True
+            if done:
+                row[A_SECTION] = s
+                row[A_T] = t_hit
+                row[A_COLUMNS + n : A_COLUMNS + 2 * n] = Y[r]
+                y[:] = Y[r]
+                return True
+            last_y[s, :] = Y[r]
+            last_t[s] = t_hit
+            for i in range(n_turning):
+                hi[s, i] = Y[r, i]
+                lo[s, i] = Y[r, i]
+    return False
+
+
+@nb.njit(cache=True, nogil=True, error_model="numpy")
+def _end_code(y, Y, sw_idx, sw_xo):
+    """The branch code a piece ended on (final state y, rows Y), as in ``_basin_point``."""
+    m = Y.shape[0]
+    code = 0
+    for j in range(sw_idx.shape[0]):
+        ks = sw_idx[j]
+        if y[ks] > sw_xo[j] or (y[ks] == sw_xo[j] and m >= 2 and Y[m - 2, ks] < sw_xo[j]):
+            code |= 1 << j
+    return code
+
+
+@nb.njit(cache=True, nogil=True, error_model="numpy")
 def _basin_point(
     rhs,
     jac,
@@ -1763,118 +1911,29 @@ def _basin_point(
     row[A_INDEX] = -1
     row[A_SECTION] = -1
     row[A_PERIOD] = np.nan
+    fixed = (stops, ut, uv, un, k, sw_idx, sw_xo, n_turning, rtol, atol, max_step, control)
+    targets = (cyc_section, cyc_y, tol, threshold)
+    memory = (hi, lo, last_y, last_t, agree)  # per section: the swing since and the state of its last hit
     done = False
     while t_abs < t_end and not done:
         h = min(chunk_s, t_end - t_abs)
         if h <= 1e-12 * max(1.0, t_end):
             break
         left = max(1, max_steps - steps)
-        if method >= 2:
-            T, Y, st, status, te = integrate_stiff(
-                rhs,
-                jac,
-                derived,
-                y,
-                code,
-                h,
-                stops,
-                ut,
-                uv,
-                un,
-                k,
-                sw_idx,
-                sw_xo,
-                n_turning,
-                rtol,
-                atol,
-                max_step,
-                left,
-                control,
-                method - 2,
-            )
-        else:
-            T, Y, st, status, te = integrate(
-                rhs,
-                derived,
-                y,
-                code,
-                h,
-                stops,
-                ut,
-                uv,
-                un,
-                k,
-                sw_idx,
-                sw_xo,
-                n_turning,
-                rtol,
-                atol,
-                max_step,
-                left,
-                control,
-                False,
-            )
+        T, Y, st, status, te = _basin_piece(rhs, jac, derived, y, code, h, left, method, fixed)
         steps += st[S_STEPS] + st[S_REJECTED]
         if status != OK:
             row[A_STATUS] = status
             break
         m = T.shape[0]
-        for r in range(1, m):
-            for i in range(n_turning):
-                for s in range(nsec):
-                    hi[s, i] = max(hi[s, i], Y[r, i])
-                    lo[s, i] = min(lo[s, i], Y[r, i])
-            for s in range(nsec):
-                if s < nv:
-                    ks = sw_idx[s]
-                    hit = Y[r, ks] == sw_xo[s] and Y[r - 1, ks] < sw_xo[s]
-                else:
-                    hit = n_turning > 0 and r + 1 < m and Y[r - 1, 0] < Y[r, 0] and Y[r + 1, 0] < Y[r, 0]
-                if not hit:
-                    continue
-                t_hit = t_abs + T[r]
-                for c in range(cyc_y.shape[0]):
-                    if cyc_section[c] == s and _within(Y[r], cyc_y[c], tol):
-                        row[A_KIND] = SETTLE_CYCLE
-                        row[A_INDEX] = c
-                        done = True
-                        break
-                if not done and last_t[s] == last_t[s]:
-                    swing = 0.0
-                    for i in range(n_turning):
-                        swing = max(swing, hi[s, i] - lo[s, i])
-                    if swing > threshold and _within(Y[r], last_y[s], tol):
-                        agree[s] += 1
-                    else:
-                        agree[s] = 0
-                    if agree[s] >= 2:
-                        row[A_KIND] = SETTLE_NEW_CYCLE
-                        row[A_PERIOD] = t_hit - last_t[s]
-                        done = True
-                if done:
-                    row[A_SECTION] = s
-                    row[A_T] = t_hit
-                    row[A_COLUMNS + n : A_COLUMNS + 2 * n] = Y[r]
-                    y[:] = Y[r]
-                    break
-                last_y[s, :] = Y[r]
-                last_t[s] = t_hit
-                for i in range(n_turning):
-                    hi[s, i] = Y[r, i]
-                    lo[s, i] = Y[r, i]
-            if done:
-                break
+        done = _scan_sections(T, Y, t_abs, sw_idx, sw_xo, n_turning, targets, memory, row, y)
         if done:
             break
         y[:] = Y[m - 1]
         t_abs += te
         # the branch the piece ended on: above x_open open; exactly on it (an event's row),
         # the side it came from tells the direction of the crossing
-        code = 0
-        for j in range(nv):
-            ks = sw_idx[j]
-            if y[ks] > sw_xo[j] or (y[ks] == sw_xo[j] and m >= 2 and Y[m - 2, ks] < sw_xo[j]):
-                code |= 1 << j
+        code = _end_code(y, Y, sw_idx, sw_xo)
         for q in range(steady.shape[0]):
             if _within(y, steady[q], tol):
                 row[A_KIND] = SETTLE_STEADY
