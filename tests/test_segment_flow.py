@@ -70,3 +70,35 @@ def test_an_expression_the_printer_cannot_write_is_refused_for_the_fallback():
     assert " if " in parts_source([y, k], 1, [piecewise], [[sp.diff(piecewise, y)]], [[sp.Integer(0)]])
     with pytest.raises(SegmentCodeError):
         parts_source([y, k], 1, [law], [[sp.diff(law, y)]], [[sp.diff(law, k)]])
+
+
+@pytest.mark.compiled
+def test_a_ctrl_c_inside_the_compiled_segment_flow_is_a_keyboard_interrupt():
+    """SIGINTs sent while segment flows run back to back on the main thread: most land inside a
+    compiled call, where numba alone would return a SystemError; the caller must see a
+    KeyboardInterrupt (the continuation then keeps what it traced)."""
+    import os
+    import signal
+    import threading
+    import time
+
+    fam, seg = _family(), Segment(("open",), 0)
+    args = (fam, seg, np.array([89.37673828274902, -3.9]), 0.5706, [200.0, 15.0], [1.5, 0.5])
+    segment_flow(*args, dense=True)  # compiled (or loaded) before the signals start
+    stop = threading.Event()
+
+    def send():
+        time.sleep(0.2)
+        while not stop.is_set():
+            os.kill(os.getpid(), signal.SIGINT)
+            time.sleep(0.05)
+
+    sender = threading.Thread(target=send, daemon=True)
+    sender.start()
+    try:
+        with pytest.raises(KeyboardInterrupt):
+            for _ in range(100000):
+                segment_flow(*args, dense=True)
+    finally:
+        stop.set()
+        sender.join()

@@ -46,6 +46,7 @@ from collections.abc import Sequence
 import numpy as np
 
 from analog.analysis.continuation.family import Family
+from analog.backends.compiled.interrupt import interruptible
 from analog.analysis.continuation.floquet import multiplier_tests, nontrivial_multipliers
 from analog.analysis.continuation.problems import Axis
 from analog.model import physics as ph
@@ -150,18 +151,22 @@ def segment_flow(
     from analog.analysis.continuation import segment_kernel  # compiled (or loaded) on first use
 
     z0 = np.concatenate([np.asarray(y0, float), np.eye(n).ravel(), np.zeros(n * p)])
-    status, z, ts, y_old, coefficients, nfev = segment_kernel.integrate(
-        module.parts,
-        z0,
-        float(duration),
-        family.constants(params),
-        np.asarray(dvalues, float),
-        n,
-        p,
-        len(family.indices),
-        RTOL,
-        ATOL,
-        bool(dense),
+    # a Ctrl-C that lands inside a compiled call on the main thread comes back from numba as a
+    # SystemError: ``interruptible`` holds it until the call returns (a segment takes ms)
+    status, z, ts, y_old, coefficients, nfev = interruptible(
+        lambda _control: segment_kernel.integrate(
+            module.parts,
+            z0,
+            float(duration),
+            family.constants(params),
+            np.asarray(dvalues, float),
+            n,
+            p,
+            len(family.indices),
+            RTOL,
+            ATOL,
+            bool(dense),
+        )
     )
     if status != segment_kernel.OK or not np.all(np.isfinite(z)):
         raise SegmentError(
