@@ -43,3 +43,16 @@ if ! "$PY" scripts/missing_requirements.py ${EXTRAS//,/ }; then
   "$PY" -m pip install -q --disable-pip-version-check -e ".[$EXTRAS]"
 fi
 export PY
+
+# The compiled back end's integrators, compiled once for this installation (a few minutes, on
+# every core, the first time; later a file check: analog/cli/precompile.py), so that no user's
+# first compiled run or sweep waits for them. PRECOMPILE=no leaves it to the caller (test.sh
+# runs it beside its lint gate) or to the first compiled run.
+if [ "${PRECOMPILE:-now}" != "no" ]; then
+  precompile_status=0
+  "$PY" -m analog.cli.precompile || precompile_status=$?
+  if [ "$precompile_status" -eq 130 ]; then exit 130; fi
+  if [ "$precompile_status" -ne 0 ]; then
+    echo "setup: the precompile failed (above); the compiled back end compiles on its first use" >&2
+  fi
+fi

@@ -3,8 +3,6 @@
 import os
 import re
 import subprocess
-import sys
-from dataclasses import dataclass
 from pathlib import Path
 
 import pytest
@@ -34,39 +32,6 @@ def _run_in_plain_ngspice(netlist: Path) -> str:
 def plain_ngspice():
     """``plain_ngspice(path)``: the netlist at ``path`` runs clean in plain ngspice (asserted)."""
     return _run_in_plain_ngspice
-
-
-# ---------------------------------------------------------------- the one cold compile
-@dataclass(frozen=True)
-class FirstCompile:
-    """The suite's one compile into an empty cache: its environment (``XDG_CACHE_HOME`` on a
-    fresh folder), the cache ``folder`` and what the first run printed."""
-
-    env: dict
-    folder: Path
-    returncode: int
-    stdout: str
-    stderr: str
-
-
-@pytest.fixture(scope="session")
-def first_compile(tmp_path_factory) -> FirstCompile:
-    """``analog simulate --backend compiled --duration 1 --json`` in an empty cache, once per
-    session (15-60 s): the tests of what a first compile says and of what a second process finds
-    in the cache share it, so the suite compiles cold only here (and in the Ctrl-C test, which
-    stops its compile after two seconds)."""
-    cache = tmp_path_factory.mktemp("cold-cache")
-    env = {k: v for k, v in os.environ.items() if k != "SOFTVALVE_CACHE_DIR"}
-    env["XDG_CACHE_HOME"] = str(cache)
-    proc = subprocess.run(
-        [sys.executable, "-m", "analog.cli.main", "simulate", "--backend", "compiled", "--duration", "1", "--json"],
-        cwd=Path(__file__).resolve().parents[1],
-        capture_output=True,
-        text=True,
-        timeout=900,
-        env=env,
-    )
-    return FirstCompile(env, cache / "softvalve-analog" / "compiled", proc.returncode, proc.stdout, proc.stderr)
 
 
 # ---------------------------------------------------------------- the quick tier

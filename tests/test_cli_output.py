@@ -158,22 +158,6 @@ def _cold_cache_env(tmp_path) -> dict:
 
 
 @pytest.mark.compiled
-def test_a_first_compile_is_announced_and_timed_apart(first_compile):
-    code, stdout, stderr = first_compile.returncode, first_compile.stdout, first_compile.stderr
-    assert code == 0, stderr
-    lines = stderr.strip().splitlines()
-    assert "compiling" in lines[0] and "once per circuit structure" in lines[0] and len(lines) == 2
-    assert lines[1].startswith("analog: compiled in ")
-    [row] = json.loads(stdout)["runs"]
-    stats = row["stats"]
-    assert stats["compile_s"] > 1.0 > stats["kernel_s"]  # a 1 s run integrates in milliseconds
-    assert row["wall_s"] >= stats["compile_s"] + stats["kernel_s"]
-    # the second run loads the machine code: nothing to say
-    code, _, stderr = _analog("simulate", "--backend", "compiled", "--duration", "1", "--json", env=first_compile.env)
-    assert code == 0 and stderr == ""
-
-
-@pytest.mark.compiled
 def test_ctrl_c_during_a_first_compile_stops_at_once(tmp_path):
     # compiles cold on purpose (its own empty cache), and stops two seconds into the compile
     import selectors

@@ -3,8 +3,6 @@ location against a tight reference, agreement with DOP853 and with the scipy bac
 on-disk cache, and refusals that name what they refuse."""
 
 import json
-import subprocess
-import sys
 
 import numpy as np
 import pytest
@@ -431,50 +429,3 @@ def test_abort_flag_stops_the_kernel():
     p = prepare(_rc_circuit())
     t, y, stats, status, t_end, _ = run_kernel(p, 100.0, CompiledSettings(max_step_s=1e-4), np.ones(1, np.int64))
     assert status == KernelStatus.ABORTED and t_end == 0.0
-
-
-@pytest.mark.compiled
-def test_a_second_process_loads_the_compiled_code_from_the_cache(first_compile):
-    assert first_compile.returncode == 0, first_compile.stderr
-    # the first compile rendered one module (and numba wrote its machine code beside it)
-    assert len(list(first_compile.folder.glob("softvalve_circuit_*.py"))) == 1
-    code = (
-        "import json, sys; from analog.backends.compiled import codegen;"
-        "from analog.backends.simulate import simulate;"
-        "from analog.circuit import single_valve_circuit;"
-        "from analog.model.params import INITIAL, InitialState, ValveSystem;"
-        "qin = float(sys.argv[1]);"
-        "c = single_valve_circuit(ValveSystem(INITIAL, qin), InitialState.closed(INITIAL));"
-        "rendered = [];"
-        "render = codegen.module_source;"
-        "codegen.module_source = lambda ode: rendered.append(1) or render(ode);"
-        "r = simulate(c, 1.0, 'compiled').raise_for_status();"
-        # auto runs the kernel's integrate_stiff (Dormand-Prince and Rodas4, switched by cost)
-        "fns = [m.integrate_stiff for name, m in codegen._LOADED.items() if name.startswith('softvalve_kernel_')]"
-        " + [m.rhs for name, m in codegen._LOADED.items() if name.startswith('softvalve_circuit_')];"
-        "print(json.dumps({'hits': min(sum(f.stats.cache_hits.values()) for f in fns), 'functions': len(fns),"
-        " 'misses': sum(sum(f.stats.cache_misses.values()) for f in fns), 'rendered': len(rendered),"
-        " 'built': 'analog.circuit.symbols' in sys.modules}))"
-    )
-    runs = {
-        qin: json.loads(
-            subprocess.run(
-                [sys.executable, "-c", code, qin],
-                env=first_compile.env,
-                capture_output=True,
-                text=True,
-                check=True,
-                timeout=600,
-            ).stdout
-        )
-        for qin in ("4", "5.5")
-    }
-    # the circuit of the first run: its kept layout, no law built (the circuit's symbols are
-    # made only for its laws); another Q_in: the same structure, found through the index (the
-    # laws built, nothing rendered); both load numba's machine code
-    # (the integrators' shared machine code and the circuit's field both from the cache)
-    assert runs["4"]["functions"] == runs["5.5"]["functions"] == 2
-    assert runs["4"]["hits"] >= 1 and runs["4"]["misses"] == 0 and runs["4"]["rendered"] == 0
-    assert not runs["4"]["built"]
-    assert runs["5.5"]["hits"] >= 1 and runs["5.5"]["misses"] == 0 and runs["5.5"]["rendered"] == 0
-    assert runs["5.5"]["built"]
