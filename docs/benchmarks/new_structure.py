@@ -1,0 +1,177 @@
+"""The first compiled run and the first compiled sweep of a circuit structure new to the cache, on
+an installation whose integrators set-up has compiled (``python3 -m analog.cli.precompile``).
+
+Each measurement is a new process on a cache folder of its own that holds the precompiled
+integrators alone (the kernel copy and its machine code, copied with their times from the
+installation's cache) and no circuit: every circuit is new there, and compiles its field
+(``rhs``, ``jac``, ``derived``). The commands are the CLI's, timed from the outside (wall, and the
+child's CPU from ``getrusage``); a simulate's own ``compile_s`` (numba's compiler lock: the
+field's compile) comes from its ``--json``. Rounds interleave the cases, the order rotated each
+round; medians. A case fails the run if its process fails or compiles an integrator (its
+announcement names the integrators only on an installation that skipped the precompile).
+
+    python3 -m analog.cli.precompile && python3 docs/benchmarks/new_structure.py --rounds 5
+"""
+
+from __future__ import annotations
+
+import argparse
+import datetime
+import json
+import os
+import resource
+import shutil
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+HERE = Path(__file__).resolve().parent
+ROOT = HERE.parents[1]
+ANALOG = [sys.executable, "-m", "analog.cli.main"]
+
+#: name -> (the command after ``analog``, what it shows)
+CASES = {
+    "single valve, auto (Dormand-Prince and Rodas4)": (
+        ["simulate", "--backend", "compiled", "--duration", "30", "--json"],
+        "simulate",
+    ),
+    "single valve, rodas4": (
+        ["simulate", "--backend", "compiled", "--duration", "30", "--compiled-method", "rodas4", "--json"],
+        "simulate",
+    ),
+    "sequencer scene (two valves, auto)": (["simulate", "sequencer", "--backend", "compiled", "--json"], "simulate"),
+    "first sweep, 2 points (modified model)": (
+        [
+            "sweep",
+            "--model",
+            "modified",
+            "--duration",
+            "30",
+            "--grid",
+            "qin=5:15:2",
+            "--backend",
+            "compiled",
+            "--workers",
+            "1",
+            "--no-progress",
+            "--out",
+            "{out}",
+        ],
+        "sweep",
+    ),
+}
+
+
+def _kernel_only(installed: Path, scratch: Path) -> Path:
+    """A cache folder holding the installation's precompiled kernel copies alone."""
+    scratch.mkdir(parents=True)
+    (scratch / "__pycache__").mkdir()
+    for f in installed.glob("softvalve_kernel_*.py"):
+        shutil.copy2(f, scratch / f.name)
+    for f in (installed / "__pycache__").glob("softvalve_kernel_*"):
+        shutil.copy2(f, scratch / "__pycache__" / f.name)
+    for f in installed.glob("precompiled_*"):
+        shutil.copy2(f, scratch / f.name)
+    return scratch
+
+
+def _children_cpu() -> float:
+    r = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return r.ru_utime + r.ru_stime
+
+
+def _one(name: str, installed: Path, tmp: Path, k: int) -> dict:
+    argv, kind = CASES[name]
+    cache = _kernel_only(installed, tmp / f"cache-{k}")
+    out = tmp / f"out-{k}"
+    env = dict(os.environ, SOFTVALVE_CACHE_DIR=str(cache))
+    cmd = ANALOG + [a.replace("{out}", str(out)) for a in argv]
+    c0, w0 = _children_cpu(), time.perf_counter()
+    proc = subprocess.run(cmd, cwd=ROOT, env=env, capture_output=True, text=True, timeout=1800)
+    wall, cpu = time.perf_counter() - w0, _children_cpu() - c0
+    if proc.returncode != 0:
+        raise SystemExit(f"{name}: exit {proc.returncode}: {proc.stderr.strip()[-400:]}")
+    if "integrators once per installation" in proc.stderr and "integrate" in _compiled_kernels(cache, installed):
+        raise SystemExit(f"{name}: an integrator compiled (run python3 -m analog.cli.precompile first)")
+    row = {"wall_s": wall, "cpu_s": cpu}
+    if kind == "simulate":
+        [run] = json.loads(proc.stdout)["runs"]
+        row["compile_s"] = run["stats"]["compile_s"]
+        row["kernel_s"] = run["stats"]["kernel_s"]
+    shutil.rmtree(cache)
+    shutil.rmtree(out, ignore_errors=True)
+    return row
+
+
+def _compiled_kernels(cache: Path, installed: Path) -> str:
+    """'integrate' when the run wrote kernel machine code the installation's cache did not have."""
+    have = {f.name for f in (installed / "__pycache__").glob("softvalve_kernel_*")}
+    new = [f.name for f in (cache / "__pycache__").glob("softvalve_kernel_*") if f.name not in have]
+    return "integrate" if new else ""
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--rounds", type=int, default=5)
+    ap.add_argument("--out-json", default=str(HERE / "new_structure.json"))
+    ap.add_argument("--out-md", default=str(HERE / "new_structure.md"))
+    args = ap.parse_args(argv)
+    sys.path.insert(0, str(ROOT))
+    from analog.backends.compiled.run_cache import cache_dir
+    from analog.cli import precompile
+
+    installed = cache_dir()
+    if not precompile.is_compiled():
+        raise SystemExit(f"no precompiled integrators in {installed}: run python3 -m analog.cli.precompile")
+    names = list(CASES)
+    rows: dict[str, list[dict]] = {n: [] for n in names}
+    load = [os.getloadavg()]
+    with tempfile.TemporaryDirectory() as t:
+        tmp = Path(t)
+        k = 0
+        for r in range(args.rounds):
+            for name in names[r % len(names) :] + names[: r % len(names)]:
+                rows[name].append(_one(name, installed, tmp, k))
+                k += 1
+                print(r, name, {a: round(b, 2) for a, b in rows[name][-1].items()}, flush=True)
+    load.append(os.getloadavg())
+    med = {n: {m: statistics.median(x[m] for x in rows[n]) for m in rows[n][0]} for n in names}
+    report = {
+        "command": "python3 docs/benchmarks/new_structure.py " + " ".join(argv if argv is not None else sys.argv[1:]),
+        "date": datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds"),
+        "nproc": os.cpu_count(),
+        "rounds": args.rounds,
+        "load_avg": load,
+        "median": med,
+        "runs": rows,
+    }
+    Path(args.out_json).write_text(json.dumps(report, indent=2) + "\n")
+    lines = [
+        "# A new circuit structure's first compiled run and first sweep, after the precompile",
+        "",
+        f"- Command: `python3 -m analog.cli.precompile && {report['command']}`",
+        f"- Date: {report['date']}; cores: {report['nproc']}; {args.rounds} rounds, the cases interleaved; "
+        f"load average (1/5/15 min) before: {' '.join(f'{x:.2f}' for x in load[0])}, "
+        f"after: {' '.join(f'{x:.2f}' for x in load[1])} (a shared machine: the CPU seconds are the steadier)",
+        "- Each run: a new process (`python3 -m analog.cli.main ...`) on a cache folder holding the precompiled "
+        "integrators and no circuit, so its circuit compiles its field; wall and CPU of the whole process, "
+        "and the run's own `compile_s` (numba's compiler lock) from `--json`.",
+        "",
+        "| first run of a new structure | command | whole process, wall s | CPU s | compile_s | kernel_s |",
+        "|---|---|---:|---:|---:|---:|",
+    ]
+    for n in names:
+        m = med[n]
+        cmd = "analog " + " ".join(a if a != "{out}" else "DIR" for a in CASES[n][0])
+        extra = f"{m['compile_s']:.2f} | {m['kernel_s']:.3f}" if "compile_s" in m else "- | -"
+        lines.append(f"| {n} | `{cmd}` | {m['wall_s']:.2f} | {m['cpu_s']:.2f} | {extra} |")
+    Path(args.out_md).write_text("\n".join(lines) + "\n")
+    print("\n".join(lines))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
