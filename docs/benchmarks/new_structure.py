@@ -141,7 +141,7 @@ def main(argv=None) -> int:
     med = {n: {m: statistics.median(x[m] for x in rows[n]) for m in rows[n][0]} for n in names}
     report = {
         "command": "python3 docs/benchmarks/new_structure.py " + " ".join(argv if argv is not None else sys.argv[1:]),
-        "date": datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds"),
+        "date": datetime.datetime.now(datetime.UTC).isoformat(timespec="seconds"),
         "nproc": os.cpu_count(),
         "rounds": args.rounds,
         "load_avg": load,

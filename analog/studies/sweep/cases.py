@@ -17,6 +17,7 @@ import numpy as np
 # the compiled batch of circuits of one structure, with modes named as every back end names them
 from analog.analysis.batch_modes import batch_rows, circuit_batch_rows
 from analog.backends import registry
+from analog.model.memo import memo
 from analog.model.params import C0_DEFAULT, PRESETS, ParameterError, ValveSystem, check_number, preset
 from analog.model.vocabulary import VALVE_FIELDS
 
@@ -240,6 +241,11 @@ def _scene_data_cached(source: str):
     return _cached("load_scene_data")(source)
 
 
+#: (scene, overrides) -> the Scene built with them: a case is validated by building it, and a
+#: compiled batch then runs the same builds (a scene's build is about 1 ms of a point's time)
+_BUILT: dict = {}
+
+
 @dataclass(frozen=True)
 class SceneCase:
     """One run of a scene (built-in name or ``.toml`` path) with valve fields replaced.
@@ -292,7 +298,11 @@ class SceneCase:
         return replace(self, overrides=tuple({**dict(self.overrides), **rest}.items()), duration_s=duration)
 
     def build(self):
-        """The scene with the valve overrides applied (validated by ValveParams)."""
+        """The scene with the valve overrides applied (validated by ValveParams), built once per
+        process for each scene and set of overrides."""
+        return memo(_BUILT, (self.scene, self.overrides), self._build)
+
+    def _build(self):
         scene = _load_scene_cached(self.scene)
         per_valve: dict[str, dict[str, float]] = {}
         for key, value in self.overrides:
