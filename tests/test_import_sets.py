@@ -9,8 +9,9 @@ import sys
 
 import pytest
 
-#: what a listing or a help page must not load (seconds of imports on a busy machine)
-HEAVY = ("scipy", "sympy", "numba", "matplotlib", "PySpice")
+#: what a listing or a help page must not load (seconds of imports on a busy machine; numpy
+#: alone is 0.1-0.2 s, half of such a command's whole process)
+HEAVY = ("numpy", "scipy", "sympy", "numba", "matplotlib", "PySpice")
 
 
 def _loaded_after(argv: list[str]) -> tuple[list[str], int, str]:
@@ -72,7 +73,7 @@ def test_a_command_that_runs_still_loads_what_it_runs():
     # the guard above is not vacuous: a real run of the scipy back end loads scipy
     heavy, status, _ = _loaded_after(["simulate", "--backend", "scipy", "--duration", "0.05", "--json"])
     assert status == 0
-    assert "scipy" in heavy
+    assert "scipy" in heavy and "numpy" in heavy
 
 
 def test_the_scene_listing_is_the_loaded_scenes_summaries():

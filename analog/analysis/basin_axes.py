@@ -6,11 +6,13 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-
-import numpy as np
+from typing import TYPE_CHECKING
 
 from analog.analysis.grid_spec import GridSpecError, parse_grid_spec
 from analog.model.params import ParameterError
+
+if TYPE_CHECKING:
+    import numpy as np
 
 #: cells per axis at most: 1000 x 1000 is a million compiled runs (about 10 min on 2 cores)
 MAX_CELLS_PER_AXIS = 1000
@@ -40,6 +42,8 @@ class Axis:
     @property
     def values(self) -> np.ndarray:
         """The n values, lo to hi."""
+        import numpy as np  # here, not at the top: the parser reads MAX_CELLS_PER_AXIS without numpy
+
         return np.linspace(self.lo, self.hi, self.n)
 
     def as_dict(self) -> dict:

@@ -10,11 +10,13 @@ from __future__ import annotations
 import bisect
 from dataclasses import dataclass
 from functools import cached_property
-
-import numpy as np
+from typing import TYPE_CHECKING
 
 from analog.model.params import ParameterError
 from analog.model.checks import check_number
+
+if TYPE_CHECKING:
+    import numpy as np
 
 
 @dataclass(frozen=True)
@@ -44,13 +46,18 @@ class Profile:
         object.__setattr__(self, "points", tuple(pts))
 
     # derived from the checked points on first use (cached in the instance, so the ODE's calls
-    # pay one attribute look-up, as before)
+    # pay one attribute look-up, as before); numpy is imported here, by the back ends' calls, not
+    # with the module: a listing of the element kinds loads no numpy
     @cached_property
     def _t(self) -> np.ndarray:
+        import numpy as np
+
         return np.array([p[0] for p in self.points])
 
     @cached_property
     def _v(self) -> np.ndarray:
+        import numpy as np
+
         return np.array([p[1] for p in self.points])
 
     @cached_property
@@ -77,7 +84,8 @@ class Profile:
     @property
     def is_constant(self) -> bool:
         """True when the value never changes."""
-        return bool(np.all(self._v == self._v[0]))
+        first = self.points[0][1]
+        return all(v == first for _, v in self.points)
 
     def __call__(self, t_s: float) -> float:
         """Value at time t_s (linear interpolation; held at the ends). Scalar and cheap: the
@@ -93,11 +101,11 @@ class Profile:
 
     def breakpoints(self) -> tuple[float, ...]:
         """Times of the corners (where the slope changes), s."""
-        return () if self.is_constant else tuple(float(t) for t in self._t)
+        return () if self.is_constant else tuple(float(t) for t, _ in self.points)
 
     def max_abs(self) -> float:
         """Largest |value|."""
-        return float(np.max(np.abs(self._v)))
+        return float(max(abs(v) for _, v in self.points))
 
 
 def profile_from(what: str, spec) -> Profile:

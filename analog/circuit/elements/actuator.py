@@ -16,10 +16,14 @@ from pathlib import Path
 from typing import TYPE_CHECKING
 
 from analog.circuit.elements.base import FILE_OR_TABLE, Element, Laws, node_field, one_node, param
-from analog.model import air, pchip, pv_curve
+from analog.model import air
 
-if TYPE_CHECKING:  # sympy is imported where the laws are built
+# sympy is imported where the laws are built, pv_curve and pchip (numpy) where a curve is read:
+# listing the element kinds (``analog elements``) loads neither
+if TYPE_CHECKING:
     import sympy as sp
+
+    from analog.model import pchip
 
 
 @dataclass(frozen=True)
@@ -45,6 +49,8 @@ class Actuator(Element):
     )
 
     def __post_init__(self) -> None:
+        from analog.model import pv_curve
+
         one_node(self, "an actuator must sit on a node other than atm")
         where = f"{self.name}.curve"
         if isinstance(self.curve, (str, Path)):
@@ -61,6 +67,8 @@ class Actuator(Element):
         """The monotone cubic of the stored standard volume n (SLPM s) over p (kPa)."""
         points = self.curve
         assert not isinstance(points, (str, Path))  # kept as the checked points since __post_init__
+        from analog.model import pv_curve
+
         return pv_curve.stored_pieces(points)
 
     def capacitance(self, p_kpa):
@@ -69,6 +77,8 @@ class Actuator(Element):
 
     def volume_ml(self, p_kpa):
         """The interpolated inner volume at gauge pressure p, mL."""
+        from analog.model import pv_curve
+
         return pv_curve.volume_ml(self.pieces, p_kpa)
 
     def _cubic(self, s, p: sp.Expr, slope: bool) -> sp.Expr:
@@ -97,6 +107,8 @@ class Actuator(Element):
         return (self.node,)
 
     def laws(self, s):
+        from analog.model import pv_curve
+
         p = s.pressure(self.node)
         stored = self._cubic(s, p, slope=False)
         volume = stored * air.P_ATM_KPA / ((air.P_ATM_KPA + p) * pv_curve.SLPM_S_PER_ML)
