@@ -336,7 +336,7 @@ def test_ctrl_c_while_the_command_line_loads_is_one_line():
             "-c",
             "import signal, sys\n"
             "import analog.cli.main as m\n"
-            "m.build_parser = lambda: signal.raise_signal(signal.SIGINT)\n"
+            "m.build_parser = lambda argv=None: signal.raise_signal(signal.SIGINT)\n"
             "sys.exit(m.main(['scenes']))",
         ],
         cwd=ROOT,

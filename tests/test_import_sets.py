@@ -62,6 +62,66 @@ def test_help_and_listings_load_no_heavy_library(argv):
     assert heavy == [], f"analog {' '.join(argv)} loaded {heavy}"
 
 
+def _help_of(parser: argparse.ArgumentParser, path: list[str]) -> str:
+    """The help page of the (sub-)command ``path`` of ``parser``."""
+    for name in path:
+        sub = next(a for a in parser._actions if isinstance(a, argparse._SubParsersAction))
+        parser = sub.choices[name]
+    return parser.format_help()
+
+
+@pytest.mark.parametrize("path", [[]] + _command_paths(), ids=lambda p: " ".join(p) or "analog")
+def test_the_parser_of_one_command_helps_as_the_whole_parser(path):
+    # main builds only the sub-command its argv names (the others are a name and a help line):
+    # that command's page, and the top level's list of commands, are those of the whole parser
+    from analog.cli.main import build_parser
+
+    whole = build_parser()
+    for argv in (path + ["--help"], path + ["--json"]):
+        assert _help_of(build_parser(argv), path) == _help_of(whole, path)
+    if path:  # the others are left unbuilt: what makes the listings start fast
+        sub = next(a for a in build_parser(path)._actions if isinstance(a, argparse._SubParsersAction))
+        others = [p for name, p in sub.choices.items() if name != path[0]]
+        assert others and all(len(p._actions) == 1 for p in others)  # --help alone
+
+
+def _analog_modules_after(argv: list[str]) -> list[str]:
+    """The modules of the package in ``sys.modules`` after ``main(argv)`` in a fresh interpreter."""
+    code = (
+        "import io, contextlib, sys\n"
+        "import analog.cli.main as m\n"
+        "with contextlib.redirect_stdout(io.StringIO()):\n"
+        "    try:\n"
+        f"        m.main({argv!r})\n"
+        "    except SystemExit:\n"
+        "        pass\n"
+        "print(' '.join(sorted(k for k in sys.modules if k.split('.')[0] == 'analog')))\n"
+    )
+    return subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout.split()
+
+
+def test_the_command_list_imports_no_command_module():
+    # ``analog --help`` reads the names and help lines from analog.cli.commands alone
+    assert _analog_modules_after(["--help"]) == [
+        "analog",
+        "analog.cli",
+        "analog.cli.commands",
+        "analog.cli.main",
+        "analog.model",
+        "analog.model.params",  # ParameterError, which main catches
+    ]
+
+
+@pytest.mark.parametrize("command", ["elements", "params", "scenes"])
+def test_a_listing_imports_its_own_command_module_alone(command):
+    from analog.cli.commands import COMMANDS
+
+    loaded = _analog_modules_after([command])
+    assert COMMANDS[command][0] in loaded
+    others = [module for name, (module, _) in COMMANDS.items() if name != command]
+    assert [m for m in loaded if m in others or m.startswith("analog.cli.analyze")] == []
+
+
 def test_help_lists_every_command():
     # the walk above sees the sub-commands (a parser built without them would pass trivially)
     names = {path[0] for path in _command_paths()}

@@ -11,6 +11,8 @@ from __future__ import annotations
 import importlib
 from pathlib import Path
 
+from analog.cli.commands import command_help
+
 #: Default output folder, relative to the working directory (never the committed results).
 DEFAULT_OUT = Path("runs") / "bench"
 
@@ -26,7 +28,7 @@ def _run(args) -> int:
 
 def register(sub) -> None:
     """Add ``analog bench`` (the work-precision study, ``--quick`` for CI) to the parser."""
-    p = sub.add_parser("bench", help="work-precision study: error against wall time, ngspice, scipy and compiled")
+    p = sub.add_parser("bench", help=command_help("bench"))
     p.add_argument(
         "--quick",
         action="store_true",

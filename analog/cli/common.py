@@ -256,17 +256,6 @@ SOLVER_FLAGS = (
 )
 
 
-def given_flags(parser: argparse.ArgumentParser, argv: list[str]) -> set[str]:
-    """The dests of the options that ``argv`` spells out (``--x`` or ``--x=...``) for this
-    (sub-)parser, so a command can refuse flags that do not apply instead of ignoring them."""
-    out = set()
-    for action in parser._actions:  # argparse keeps no record of which flags were given
-        for opt in action.option_strings:
-            if any(a == opt or a.startswith(opt + "=") for a in argv):
-                out.add(action.dest)
-    return out
-
-
 def refuse(flags: Set[str], allowed_with: str) -> None:
     """ParameterError naming ``flags`` (dests) that do not apply ``allowed_with`` (a phrase)."""
     if flags:

@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import json
 
+from analog.cli.commands import command_help
+
 
 def element_table() -> list[dict]:
     """One row per (kind, field): kind, field, unit, default ("required" when none), meaning."""
@@ -84,9 +86,7 @@ def cmd_elements(args) -> int:
 
 def register(sub) -> None:
     """Add ``analog elements`` to the ``analog`` parser."""
-    p = sub.add_parser(
-        "elements", help="list the element kinds of circuits and scenes, with fields, units and defaults"
-    )
+    p = sub.add_parser("elements", help=command_help("elements"))
     p.add_argument("kind", nargs="?", default=None, help="show only this kind")
     p.add_argument("--json", action="store_true", help="print JSON")
     p.add_argument("--markdown", action="store_true", help="print the Markdown of docs/elements.md")

@@ -4,12 +4,13 @@ from __future__ import annotations
 
 from pathlib import Path
 
+from analog.cli.commands import command_help
 from analog.model.params import ParameterError
 
 
 def register(sub) -> None:
     """Add ``figures`` to the ``analog`` parser."""
-    fig = sub.add_parser("figures", help="regenerate the model figures of the paper as PNG files")
+    fig = sub.add_parser("figures", help=command_help("figures"))
     fig.add_argument("--out", required=True, help="folder for the PNG files")
     fig.add_argument("--only", default=None, help="comma-separated figure names, e.g. 5,7,9")
     fig.set_defaults(func=cmd_figures)

@@ -6,17 +6,15 @@ together (``studies/gas_effects``) and prints a markdown table; ``--out FILE.md`
 
 from __future__ import annotations
 
+from analog.cli.commands import command_help
+
 
 def register(sub) -> None:
     """Add ``analog gas-effects`` to the ``analog`` parser."""
     from analog.backends.registry import names
     from analog.studies.gas_defaults import DEFAULT_SCENE  # not the study: a parser loads no numpy
 
-    p = sub.add_parser(
-        "gas-effects",
-        help="run a scene with each compressible effect ([gas]) alone and all "
-        "together; a markdown table of the changes",
-    )
+    p = sub.add_parser("gas-effects", help=command_help("gas-effects"))
     p.add_argument(
         "scene",
         nargs="?",

@@ -35,8 +35,11 @@ class _VersionAction(argparse.Action):
         parser.exit(0)
 
 
-def build_parser() -> argparse.ArgumentParser:
-    """The ``analog`` argument parser."""
+def build_parser(argv: list[str] | None = None) -> argparse.ArgumentParser:
+    """The ``analog`` argument parser. Given the command line ``argv``, only the sub-command it
+    names is built whole (its module imported, its arguments added); every other one is its name
+    and one-line help, all that ``analog --help`` prints and that parsing ``argv`` reads. Without
+    ``argv``, every sub-command whole."""
     parser = OneLineParser(
         prog="analog",
         description="softvalve-analog: soft hysteretic pneumatic valves as an "
@@ -46,10 +49,18 @@ def build_parser() -> argparse.ArgumentParser:
     sub = parser.add_subparsers(dest="command", required=True, parser_class=OneLineParser)
     # the sub-commands' modules are imported here, inside main's guard against Ctrl-C, not when
     # the console script imports this module (an interrupt there would be a traceback)
-    from analog.cli import analyze, bench, elements, figures, gas, netlist, params, scenes, simulate, sweep
+    from importlib import import_module
 
-    for module in (simulate, netlist, scenes, elements, params, analyze, figures, sweep, bench, gas):
-        module.register(sub)
+    from analog.cli.commands import COMMANDS
+
+    # argparse reads the first token that is no option as the sub-command (the top level's options
+    # take no value), so this is the one that parsing ``argv`` enters
+    chosen = None if argv is None else next((a for a in argv if not a.startswith("-")), None)
+    for name, (module, help_text) in COMMANDS.items():
+        if argv is None or name == chosen:
+            import_module(module).register(sub)
+        else:
+            sub.add_parser(name, help=help_text)
     return parser
 
 
@@ -65,18 +76,27 @@ def _chosen_parser(parser: argparse.ArgumentParser, argv: list[str]) -> argparse
         parser, argv = sub.choices[name], argv[argv.index(name) + 1 :]
 
 
+def given_flags(parser: argparse.ArgumentParser, argv: list[str]) -> set[str]:
+    """The dests of the options that ``argv`` spells out (``--x`` or ``--x=...``) for this
+    (sub-)parser, so a command can refuse flags that do not apply instead of ignoring them."""
+    out = set()
+    for action in parser._actions:  # argparse keeps no record of which flags were given
+        for opt in action.option_strings:
+            if any(a == opt or a.startswith(opt + "=") for a in argv):
+                out.add(action.dest)
+    return out
+
+
 def main(argv: list[str] | None = None) -> int:
     """Entry point of the ``analog`` console script."""
     argv = sys.argv[1:] if argv is None else list(argv)
     try:  # a Ctrl-C while the parser's imports load (seconds on a busy machine) is one line too
         from analog.model.params import ParameterError
 
-        parser = build_parser()
+        parser = build_parser(argv)
     except KeyboardInterrupt:
         print("analog: interrupted", file=sys.stderr)
         return 130
-    from analog.cli.common import given_flags
-
     args = parser.parse_args(argv)
     args.given = given_flags(_chosen_parser(parser, argv), argv)
     try:

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from analog.cli.commands import command_help
 from analog.cli.common import add_model_args, spice_settings, system_from
 
 
@@ -29,7 +30,7 @@ def cmd_netlist(args) -> int:
 
 def register(sub) -> None:
     """Add ``analog netlist`` to the ``analog`` parser."""
-    net = sub.add_parser("netlist", help="print the netlist ngspice would run (same flags as simulate)")
+    net = sub.add_parser("netlist", help=command_help("netlist"))
     add_model_args(net)
     net.add_argument("--lib", action="store_true", help="print netlists/valve.lib instead")
     net.add_argument(

@@ -4,6 +4,8 @@ from __future__ import annotations
 
 from dataclasses import fields
 
+from analog.cli.commands import command_help
+
 
 def cmd_params(args) -> int:
     """Print every ValveParams field: symbol, unit, Table 1 and Table 2 value, meaning."""
@@ -26,5 +28,5 @@ def cmd_params(args) -> int:
 
 def register(sub) -> None:
     """Add ``analog params`` to the ``analog`` parser."""
-    p = sub.add_parser("params", help="list the valve parameters: the paper's symbols, units, both presets")
+    p = sub.add_parser("params", help=command_help("params"))
     p.set_defaults(func=cmd_params)

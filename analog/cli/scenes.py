@@ -14,10 +14,12 @@ import math
 import sys
 from pathlib import Path
 
+from analog.cli.commands import command_help
+
 
 def register(sub) -> None:
     """Add ``analog scenes`` to the ``analog`` parser."""
-    p = sub.add_parser("scenes", help="list the built-in scenes (run one with `analog simulate NAME`)")
+    p = sub.add_parser("scenes", help=command_help("scenes"))
     p.add_argument("name", nargs="?", default=None, help="show this scene: description and netlist")
     p.add_argument(
         "--write-lib",

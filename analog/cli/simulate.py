@@ -6,6 +6,7 @@ from __future__ import annotations
 import sys
 from pathlib import Path
 
+from analog.cli.commands import command_help
 from analog.cli.common import (
     MODEL_FLAGS,
     SOLVER_FLAGS,
@@ -82,9 +83,7 @@ def cmd_simulate(args) -> int:
 
 def register(sub) -> None:
     """Add ``analog simulate`` to the ``analog`` parser."""
-    sim = sub.add_parser(
-        "simulate", help="run the single valve or a scene in ngspice, scipy and/or the compiled back end"
-    )
+    sim = sub.add_parser("simulate", help=command_help("simulate"))
     sim.add_argument(
         "scene",
         nargs="?",

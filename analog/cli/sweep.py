@@ -17,6 +17,7 @@ import math
 import sys
 from pathlib import Path
 
+from analog.cli.commands import command_help
 from analog.model.params import ParameterError
 
 
@@ -62,7 +63,7 @@ def register(sub) -> None:
 
     p = sub.add_parser(
         "sweep",
-        help="run a parameter grid (e.g. damping x Q_in) on local processes or Dask",
+        help=command_help("sweep"),
         description=__doc__.split("\n\n")[1],
     )
     add_model_args(p)

@@ -10,14 +10,12 @@ share (flags, the analysed system, printing and writing) is in ``common.py``.
 from __future__ import annotations
 
 from analog.cli.analyze import bifurcation, cycles, equilibria, fit, inflow, modes, sensitivity, stability
+from analog.cli.commands import command_help
 
 
 def register(sub) -> None:
     """Add ``analyze`` (with its eight analyses) to the ``analog`` parser."""
-    ana = sub.add_parser(
-        "analyze",
-        help="phase-plane analysis: equilibria, stability, cycles, bifurcations, modes, inflow, sensitivity, fit",
-    )
+    ana = sub.add_parser("analyze", help=command_help("analyze"))
     what = ana.add_subparsers(dest="analysis", required=True)
     equilibria.register(what)
     stability.register(what)
