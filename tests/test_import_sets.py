@@ -136,6 +136,20 @@ def test_a_command_that_runs_still_loads_what_it_runs():
     assert "scipy" in heavy and "numpy" in heavy
 
 
+def test_a_run_whose_stderr_is_no_terminal_loads_no_progress_bar():
+    # the bar is drawn on a terminal only; tqdm (and the importlib.metadata it imports) is not
+    # loaded for a piped run
+    code = (
+        "import io, contextlib, sys\n"
+        "import analog.cli.main as m\n"
+        "with contextlib.redirect_stdout(io.StringIO()):\n"
+        "    status = m.main(['simulate', '--backend', 'scipy', '--duration', '0.05', '--json'])\n"
+        "print(status, 'tqdm' in sys.modules, 'scipy' in sys.modules)\n"
+    )
+    run = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert run.stdout.split() == ["0", "False", "True"]
+
+
 def test_the_scene_listing_is_the_loaded_scenes_summaries():
     # ``analog scenes`` lists from the TOML files without loading them: the same lines
     from analog.scenes.catalogue import builtin_summaries

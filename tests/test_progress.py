@@ -45,3 +45,21 @@ def test_the_bar_prints_nothing_when_stderr_is_not_a_terminal(capsys):
         for i in range(11):
             bar.update(i / 10)
     assert capsys.readouterr().err == ""
+
+
+def test_the_bar_is_drawn_on_a_terminal(monkeypatch):
+    # the other side of the one above: on a terminal tqdm draws the bar (after DELAY_S)
+    import io
+    import sys
+
+    class Terminal(io.StringIO):
+        def isatty(self) -> bool:
+            return True
+
+    terminal = Terminal()
+    monkeypatch.setattr(sys, "stderr", terminal)
+    monkeypatch.setattr(RunBar, "DELAY_S", 0.0)
+    with RunBar("spice") as bar:
+        for i in range(11):
+            bar.update(i / 10)
+    assert "spice:   0%|" in terminal.getvalue()  # drawn at once (later redraws are rate-limited)

@@ -319,20 +319,25 @@ class RunBar:
     def __init__(self, label: str):
         import sys
 
-        from tqdm import tqdm
+        # no terminal, no bar, and no tqdm imported (it imports importlib.metadata: 50-70 ms of a
+        # piped run's start-up)
+        self._bar = None
+        if sys.stderr.isatty():
+            from tqdm import tqdm
 
-        self._bar = tqdm(
-            total=1000,
-            desc=label,
-            file=sys.stderr,
-            disable=not sys.stderr.isatty(),
-            delay=self.DELAY_S,
-            leave=False,
-            bar_format="{desc}: {percentage:3.0f}%|{bar}| {elapsed}<{remaining}",
-        )
+            self._bar = tqdm(
+                total=1000,
+                desc=label,
+                file=sys.stderr,
+                delay=self.DELAY_S,
+                leave=False,
+                bar_format="{desc}: {percentage:3.0f}%|{bar}| {elapsed}<{remaining}",
+            )
 
     def update(self, fraction: float) -> None:
         """Move the bar to ``fraction`` (0 to 1) of the run."""
+        if self._bar is None:
+            return
         n = int(round(1000 * min(1.0, max(0.0, fraction))))
         if n > self._bar.n:
             self._bar.update(n - self._bar.n)
@@ -341,7 +346,8 @@ class RunBar:
         return self
 
     def __exit__(self, *exc) -> None:
-        self._bar.close()
+        if self._bar is not None:
+            self._bar.close()
 
 
 def end_if_compile_abandoned(status: int) -> int:
