@@ -30,6 +30,10 @@ def _analog(*argv, env=None, timeout=300):
     return proc.returncode, proc.stdout, proc.stderr
 
 
+#: the first run: Dormand-Prince alone, so that only its integrator compiles cold
+DOPRI5_RUN = ("simulate", "--backend", "compiled", "--compiled-method", "dopri5", "--duration", "1", "--json")
+
+
 @dataclass(frozen=True)
 class FirstCompile:
     """The suite's one compile into an empty cache: its environment (``XDG_CACHE_HOME`` on a
@@ -44,15 +48,16 @@ class FirstCompile:
 
 @pytest.fixture(scope="module")
 def first_compile(tmp_path_factory) -> FirstCompile:
-    """``analog simulate --backend compiled --duration 1 --json`` in an empty cache, once
-    (a minute or more: the integrators too): the tests of what a first compile says and of what a
+    """``analog simulate --backend compiled --compiled-method dopri5 --duration 1 --json`` in an
+    empty cache, once (half a minute or more: the Dormand-Prince integrator too; Rodas4's would
+    add a minute and show nothing more): the tests of what a first compile says and of what a
     second process finds in the cache share it, in this one file (one test worker), so the suite
     compiles cold only here and in the Ctrl-C test, which stops its compile after two seconds."""
     cache = tmp_path_factory.mktemp("cold-cache")
     env = {k: v for k, v in os.environ.items() if k != "SOFTVALVE_CACHE_DIR"}
     env["XDG_CACHE_HOME"] = str(cache)
     proc = subprocess.run(
-        [sys.executable, "-m", "analog.cli.main", "simulate", "--backend", "compiled", "--duration", "1", "--json"],
+        [sys.executable, "-m", "analog.cli.main", *DOPRI5_RUN],
         cwd=ROOT,
         capture_output=True,
         text=True,
@@ -74,7 +79,7 @@ def test_a_first_compile_is_announced_and_timed_apart(first_compile):
     assert stats["compile_s"] > 1.0 > stats["kernel_s"]  # a 1 s run integrates in milliseconds
     assert row["wall_s"] >= stats["compile_s"] + stats["kernel_s"]
     # the second run loads the machine code: nothing to say
-    code, _, stderr = _analog("simulate", "--backend", "compiled", "--duration", "1", "--json", env=first_compile.env)
+    code, _, stderr = _analog(*DOPRI5_RUN, env=first_compile.env)
     assert code == 0 and stderr == ""
 
 
@@ -93,9 +98,9 @@ def test_a_second_process_loads_the_compiled_code_from_the_cache(first_compile):
         "rendered = [];"
         "render = codegen.module_source;"
         "codegen.module_source = lambda ode: rendered.append(1) or render(ode);"
-        "r = simulate(c, 1.0, 'compiled').raise_for_status();"
-        # auto runs the kernel's integrate_stiff (Dormand-Prince and Rodas4, switched by cost)
-        "fns = [m.integrate_stiff for name, m in codegen._LOADED.items() if name.startswith('softvalve_kernel_')]"
+        "from analog.backends.settings import CompiledSettings;"
+        "r = simulate(c, 1.0, 'compiled', settings={'compiled': CompiledSettings(method='dopri5')}).raise_for_status();"
+        "fns = [m.integrate for name, m in codegen._LOADED.items() if name.startswith('softvalve_kernel_')]"
         " + [m.rhs for name, m in codegen._LOADED.items() if name.startswith('softvalve_circuit_')];"
         "print(json.dumps({'hits': min(sum(f.stats.cache_hits.values()) for f in fns), 'functions': len(fns),"
         " 'misses': sum(sum(f.stats.cache_misses.values()) for f in fns), 'rendered': len(rendered),"

@@ -30,6 +30,12 @@ M3S = 1e-3 / 60  # m^3/s per SLPM at the standard state (101.325 kPa, 20 °C)
 
 def _flow(element, dp_kpa: float) -> float:
     """The element's flow law at a pressure difference a - b, SLPM."""
+    a, b, rate = _flow_law(element)
+    return float(rate.subs({a: dp_kpa, b: 0.0}))
+
+
+def _flow_law(element):
+    """(a, b, the element's flow a -> b as a sympy expression in its node pressures, SLPM)."""
     a, b = sp.symbols("a b", real=True)
 
     class Symbols:
@@ -40,7 +46,7 @@ def _flow(element, dp_kpa: float) -> float:
             return sp.Float(value)
 
     (fl,) = element.laws(Symbols()).flows
-    return float(fl.rate.subs({a: dp_kpa, b: 0.0}))
+    return a, b, fl.rate
 
 
 def test_the_registry_holds_the_kinds_and_the_r_forms_are_unchanged():
@@ -85,7 +91,10 @@ def test_blasius_at_high_reynolds_number():
 def test_the_tube_law_is_odd_increasing_and_leaves_the_laminar_law_at_re_2242(minor_losses):
     tube = RoundTube("t", "n", "atm", 3.0, 500.0, minor_losses=minor_losses)
     dps = np.linspace(-60.0, 60.0, 2001)
-    q = np.array([_flow(tube, x) for x in dps])
+    a, b, rate = _flow_law(tube)
+    # in floating point, as every back end evaluates it (2001 exact substitutions took minutes)
+    law = sp.lambdify(a, rate.subs(b, 0.0), "math")
+    q = np.array([law(float(x)) for x in dps])
     assert np.all(np.diff(q) > 0) and np.allclose(q, -q[::-1])
     assert tube.reynolds(tube.transition_kpa / tube.laminar_resistance) == pytest.approx(2242, rel=1e-3)
 
