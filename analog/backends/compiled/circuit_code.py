@@ -1,17 +1,18 @@
 """A circuit structure's compiled code: its generated functions bound to the integrators that are
 compiled once for every circuit.
 
-The integrators of ``kernel.py`` take the circuit's ``rhs``, ``jac`` and ``derived`` as arguments
-(numba first-class functions of the signatures ``kernel.RHS``, ``JAC``, ``DERIVED``), so their
-machine code is the same for every circuit: each entry point is compiled for
-``kernel.SIGNATURES`` on its first use (or loaded from numba's cache) and no other signature is
-ever compiled. They are compiled from a copy of ``kernel.py`` in the cache folder named by the
+The integrators of ``kernel.py`` take the circuit's ``rhs``, ``dp_step``, ``jac`` and ``derived``
+as arguments (numba first-class functions of the signatures ``kernel.RHS``, ``STEP``, ``JAC``,
+``DERIVED``), so their machine code is the same for every circuit: each entry point is compiled
+for ``kernel.SIGNATURES`` on its first use (or loaded from numba's cache) and no other signature
+is ever compiled. They are compiled from a copy of ``kernel.py`` in the cache folder named by the
 hash of its text (``shared_kernel``): numba keeps their machine code there beside the circuits'
 own, and a changed kernel is a new module, never stale machine code.
 
 ``CircuitCode`` is what the back end's callers hold as ``Prepared.module``: ``rhs``, ``jac``,
-``derived`` of the generated module, and ``integrate``, ``integrate_stiff``, ``batch``,
-``basin_batch`` called with the kernel's arguments alone (the circuit's functions put first).
+``derived`` and the Dormand-Prince step ``step`` of the generated module, and ``integrate``,
+``integrate_stiff``, ``batch``, ``basin_batch`` called with the kernel's arguments alone (the
+circuit's functions put first).
 
 Every compile, the entry points' and the circuit's functions', is done here before the call and
 on the kernel thread (``interrupt.on_kernel_thread``), so that the call itself, which runs on the
@@ -111,7 +112,7 @@ def _call(module, name: str, functions: tuple, args: tuple):
 
 def _functions_of(code, name: str) -> tuple:
     """The circuit's functions that entry point ``name`` takes first, in its order."""
-    return (code.rhs, code.derived) if name == "integrate" else (code.rhs, code.jac, code.derived)
+    return (code.rhs, code.step, code.derived) if name == "integrate" else (code.rhs, code.step, code.jac, code.derived)
 
 
 class CircuitCode:
@@ -122,6 +123,7 @@ class CircuitCode:
         self.generated = generated
         self.__name__ = generated.__name__  # the generated module's name (``run_cache`` keeps it)
         self.rhs, self.jac, self.derived = generated.rhs, generated.jac, generated.derived
+        self.step = generated.dp_step  # one Dormand-Prince step on scalars (``kernel.STEP``)
         self.kernel = shared_kernel()
 
     def ready(self, name: str) -> None:
@@ -133,19 +135,19 @@ class CircuitCode:
 
     def integrate(self, *args):
         """``kernel.integrate`` on this circuit (Dormand-Prince): its arguments after the functions."""
-        return _call(self.kernel, "integrate", (self.rhs, self.derived), args)
+        return _call(self.kernel, "integrate", _functions_of(self, "integrate"), args)
 
     def integrate_stiff(self, *args):
         """``kernel.integrate_stiff`` on this circuit (a Rosenbrock method)."""
-        return _call(self.kernel, "integrate_stiff", (self.rhs, self.jac, self.derived), args)
+        return _call(self.kernel, "integrate_stiff", _functions_of(self, "integrate_stiff"), args)
 
     def batch(self, *args):
         """``kernel.batch`` on this circuit: many points, metrics included, on all cores."""
-        return _call(self.kernel, "batch", (self.rhs, self.jac, self.derived), args)
+        return _call(self.kernel, "batch", _functions_of(self, "batch"), args)
 
     def basin_batch(self, *args):
         """``kernel.basin_batch`` on this circuit: many points run until they settle."""
-        return _call(self.kernel, "basin_batch", (self.rhs, self.jac, self.derived), args)
+        return _call(self.kernel, "basin_batch", _functions_of(self, "basin_batch"), args)
 
     # the integrators' parts, for the tests that check them as a library's
     def field(self, *args):

@@ -98,22 +98,18 @@ def _hoist(e: sp.Expr, constants: set, hoisted: dict) -> sp.Expr:
     return e.func(*[_hoist(a, constants, hoisted) for a in e.args])
 
 
-def _combination_code(ode, code: int, names, derived: list[str], hoisted: dict, jacobian: bool = False) -> list[str]:
-    """The lines of one branch combination: the field (``out[i] = ...``) or, with
-    ``jacobian``, its Jacobian (``out[i, j] = ...``, exact, from the same expressions).
-    Subexpressions that depend on constants only go to ``derived`` (computed once per run into
-    ``kk``), the rest stay in the function."""
-    branches = ["open" if (code >> j) & 1 else "closed" for j in range(len(ode.valve_names))]
-    printer = KernelPrinter({"fully_qualified_modules": True})
+def _combination(ode, code: int, names, derived: list[str], hoisted: dict, jacobian: bool = False):
+    """One branch combination's field (or, with ``jacobian``, its Jacobian, exact, from the same
+    expressions) as (subs, reduced, fixed): the common subexpressions kept in the function, the
+    outputs in their terms, and the constant subexpressions moved to ``derived`` (computed once
+    per run into ``kk``) by symbol -> their ``kk`` text."""
     constants = set(ode.circuit.symbols_and_laws[0].constant_symbols)
+    printer = KernelPrinter({"fully_qualified_modules": True})
     new = len(hoisted)
-    exprs = ode.expressions(branches)
-    n = len(exprs)
-    targets = [f"out[{i}]" for i in range(n)]
+    exprs = ode.expressions(["open" if (code >> j) & 1 else "closed" for j in range(len(ode.valve_names))])
     if jacobian:
-        ys = ode._args[:n]
+        ys = ode._args[: len(exprs)]
         exprs = [derivative(e, y) for e in exprs for y in ys]  # as the scipy back end's (assemble)
-        targets = [f"out[{i}, {j}]" for i in range(n) for j in range(n)]
     exprs = [_hoist(e, constants, hoisted) for e in exprs]
     nk = len(ode.constants)  # kk = [the constants k..., the derived ones...]
     for e, sym in list(hoisted.items())[new:]:
@@ -122,36 +118,130 @@ def _combination_code(ode, code: int, names, derived: list[str], hoisted: dict, 
     subs, reduced = sp.cse(exprs, symbols=sp.numbered_symbols(f"c{code}_"))
     constants |= set(hoisted.values())
     fixed: dict[sp.Symbol, str] = {}
-    lines = []
+    kept = []
     for sym, e in subs:
-        local = {**names, **fixed}
         if e.free_symbols <= constants | set(fixed):
-            derived.append(_text(printer, e, local))
+            derived.append(_text(printer, e, {**names, **fixed}))
             fixed[sym] = f"kk[{nk + len(derived) - 1}]"
         else:
-            lines.append(f"{sym} = {_text(printer, e, local)}")
-    for target, e in zip(targets, reduced):
-        lines.append(f"{target} = {_text(printer, e, {**names, **fixed})}")
-    return lines
+            kept.append((sym, e))
+    return kept, reduced, fixed
 
 
-def _branches(ode, names, derived: list[str], hoisted: dict, jacobian: bool) -> list[str]:
-    """The body of ``rhs`` (or ``jac``): one block per branch combination."""
-    nv = len(ode.valve_names)
-    body = []
-    for code in range(2**nv):
+def _render(parts, targets: list[str], names) -> list[str]:
+    """The lines of one combination's ``parts`` (``_combination``): its subexpressions, then
+    ``target = ...`` for each output, with the symbols printed by ``names``."""
+    kept, reduced, fixed = parts
+    printer = KernelPrinter({"fully_qualified_modules": True})
+    local = {**names, **fixed}
+    lines = [f"{sym} = {_text(printer, e, local)}" for sym, e in kept]
+    return lines + [f"{target} = {_text(printer, e, local)}" for target, e in zip(targets, reduced)]
+
+
+def _branches(ode, names, derived: list[str], hoisted: dict, jacobian: bool) -> tuple[list[str], list]:
+    """The body of ``rhs`` (or ``jac``): one block per branch combination; and each
+    combination's parts (``_combination``), for the scalar field ``field_at``."""
+    nv, n = len(ode.valve_names), len(ode.state_symbols)
+    if jacobian:
+        targets = [f"out[{i}, {j}]" for i in range(n) for j in range(n)]
+    else:
+        targets = [f"out[{i}]" for i in range(n)]
+    body, all_parts = [], []
+    for code in range(2**nv if nv else 1):
         keyword = "if" if code == 0 else "elif"
         body.append(f"    {keyword} code == {code}:" if nv else "    if True:")
-        body += ["        " + ln for ln in _combination_code(ode, code, names, derived, hoisted, jacobian)]
-        if not nv:
-            break
-    return body
+        parts = _combination(ode, code, names, derived, hoisted, jacobian)
+        body += ["        " + ln for ln in _render(parts, targets, names)]
+        all_parts.append(parts)
+    return body, all_parts
+
+
+def _scalar_names(ode, names) -> dict:
+    """``names`` with the states and inputs as the scalars ``y_i``, ``u_i`` (the arguments of
+    ``field_at``). The printer orders a product's factors and a sum's terms by the symbols'
+    names: ``y_i`` and ``u_i`` sort among the others as ``y[i]`` and ``u[i]`` do (they differ
+    from them only after the first letter, where only their own kind compares), so ``field_at``
+    does the arithmetic of ``rhs`` in the same order and gives the same numbers to the bit."""
+    scalar = dict(names)
+    for sym, text in names.items():
+        if text.startswith(("y[", "u[")):
+            scalar[sym] = f"{text[0]}_{text[2:-1]}"
+    return scalar
+
+
+def _field_at(ode, names, all_parts) -> list[str]:
+    """``field_at(code, y_0, ..., u_0, ..., kk)``: the field on branch combination ``code`` as a
+    tuple of scalars, from the same parts as ``rhs``; NaN for a code outside the combinations."""
+    n, nv = len(ode.state_symbols), len(ode.valve_names)
+    args = [f"y_{i}" for i in range(n)] + [f"u_{i}" for i in range(len(ode.inputs))]
+    scalar = _scalar_names(ode, names)
+    result = "(" + "".join(f"f_{i}, " for i in range(n)) + ")"
+    body = [
+        "",
+        "",
+        '@nb.njit(cache=True, nogil=True, error_model="numpy")',
+        f"def field_at(code, {', '.join(args)}, kk):",
+        '    """The field on branch combination ``code`` as a tuple of scalars (generated, as ``rhs``)."""',
+    ]
+    for code, parts in enumerate(all_parts):
+        body.append(f"    {'if' if code == 0 else 'elif'} code == {code}:" if nv else "    if True:")
+        body += ["        " + ln for ln in _render(parts, [f"f_{i}" for i in range(n)], scalar)]
+        body.append(f"        return {result}")
+    return body + [f"    return {'(' + 'math.nan, ' * n + ')'}"]
+
+
+def _weighted(coefficients, terms: list[str]) -> str:
+    """0.0 + c_0 t_0 + c_1 t_1 + ... in this order, zero weights included: the sum the kernel's
+    loops form (``acc = 0.0; acc += c[j] * K[j, i]``), to the bit."""
+    return "0.0" + "".join(f" + {float(c)!r} * {t}" for c, t in zip(coefficients, terms))
+
+
+def _dp_step(ode) -> list[str]:
+    """``dp_step(code, h, y, K, U, kk, ynew, ytmp, rtol, atol)``: one Dormand-Prince 5(4) step on
+    local scalars (``kernel.STEP``): K[0] given; stages 2-7 into K[1:7], the 5th-order solution
+    into ynew, the 6th stage's state into ytmp; returns the scaled error norm. U[s]: the inputs
+    at stage s's time (``kernel._stage_inputs``). The same sums, in the same order, as the
+    kernel's ``_dp_solution``, ``_dp_stages`` and ``_norm``: the same numbers to the bit."""
+    from analog.backends.compiled.kernel import _A, _B, _E
+
+    n, ni = len(ode.state_symbols), len(ode.inputs)
+    lines = [f"y_{i} = y[{i}]" for i in range(n)] + [f"k0_{i} = K[0, {i}]" for i in range(n)]
+
+    def call(s: int, state: str) -> str:
+        ks = "".join(f"k{s}_{i}, " for i in range(n))
+        args = [f"{state}_{i}" for i in range(n)] + [f"U[{s}, {m}]" for m in range(ni)]
+        return f"({ks}) = field_at(code, {', '.join(args)}, kk)"
+
+    for s in range(1, 6):
+        lines += [f"z_{i} = y_{i} + h * ({_weighted(_A[s, :s], [f'k{j}_{i}' for j in range(s)])})" for i in range(n)]
+        lines.append(call(s, "z"))
+    lines += [f"n_{i} = y_{i} + h * ({_weighted(_B[:6], [f'k{j}_{i}' for j in range(6)])})" for i in range(n)]
+    lines.append(call(6, "n"))
+    lines.append("s = 0.0")
+    for i in range(n):
+        lines.append(f"e = h * ({_weighted(_E, [f'k{j}_{i}' for j in range(7)])})")
+        lines.append(f"sc = atol + rtol * max(abs(y_{i}), abs(n_{i}))")
+        lines.append("s += (e / sc) ** 2")
+    for i in range(n):
+        lines += [f"K[{j}, {i}] = k{j}_{i}" for j in range(1, 7)]
+        lines += [f"ynew[{i}] = n_{i}", f"ytmp[{i}] = z_{i}"]
+    lines.append(f"return math.sqrt(s / {n})")
+    return [
+        "",
+        "",
+        '@nb.njit(cache=True, nogil=True, error_model="numpy")',
+        "def dp_step(code, h, y, K, U, kk, ynew, ytmp, rtol, atol):",
+        '    """One Dormand-Prince step on scalars (generated): stages into K[1:7], solution into ynew,',
+        '    the 6th stage\'s state into ytmp; the scaled error norm."""',
+        *["    " + ln for ln in lines],
+    ]
 
 
 def module_source(ode) -> str:
-    """The generated module's text: ``rhs``, ``jac`` and ``derived`` of this circuit structure,
-    the functions ``kernel``'s integrators take as arguments (of its signatures ``RHS``, ``JAC``
-    and ``DERIVED``; compiled for them when first passed)."""
+    """The generated module's text: ``rhs``, ``jac``, ``dp_step`` and ``derived`` of this circuit
+    structure, the functions ``kernel``'s integrators take as arguments (of its signatures
+    ``RHS``, ``JAC``, ``STEP`` and ``DERIVED``; compiled for them when first passed), and
+    ``field_at``, the field on scalars that ``dp_step`` calls directly."""
     nv = len(ode.valve_names)
     if nv > MAX_VALVES:
         listed = ", ".join(ode.valve_names)
@@ -160,6 +250,7 @@ def module_source(ode) -> str:
     derived: list[str] = []
     hoisted: dict = {}
     plain = '@nb.njit(cache=True, nogil=True, error_model="numpy")'
+    field_lines, field_parts = _branches(ode, names, derived, hoisted, False)
     body = [
         "",
         "",
@@ -167,7 +258,7 @@ def module_source(ode) -> str:
         "def rhs(code, t, y, u, kk, out):",
         '    """The circuit\'s right-hand side on branch combination ``code`` (generated);',
         '    kk: the derived constants of ``derived(k)``."""',
-        *_branches(ode, names, derived, hoisted, False),
+        *field_lines,
     ]
     body += [
         "",
@@ -175,8 +266,9 @@ def module_source(ode) -> str:
         plain,
         "def jac(code, t, y, u, kk, out):",
         '    """The exact Jacobian d rhs / d y on branch combination ``code`` (generated)."""',
-        *_branches(ode, names, derived, hoisted, True),
+        *_branches(ode, names, derived, hoisted, True)[0],
     ]
+    body += _field_at(ode, names, field_parts) + _dp_step(ode)
     nk = len(ode.constants)
     body += [
         "",
@@ -196,7 +288,7 @@ def module_source(ode) -> str:
         f"# GENERATED by softvalve-analog (analog/backends/compiled/codegen.py) for one circuit structure;\n"
         f"# {len(ode.state_symbols)} states, {nv} valves, {len(ode.inputs)} inputs, {len(ode.constants)} "
         f"constants.\n"
-        '"""One circuit structure\'s field, Jacobian and derived constants (generated)."""\n\n'
+        '"""One circuit structure\'s field, Jacobian, Dormand-Prince step and derived constants (generated)."""\n\n'
         "import math\n\nimport numba as nb\nimport numpy as np\n"
     )
     return header + "\n".join(body) + "\n"
@@ -208,10 +300,15 @@ _BY_STRUCTURE: dict[tuple, object] = {}
 def _index_file(ode, folder: Path) -> Path:
     """The index entry of this structure: names the generated module, so that a later process
     finds it without rendering the source again (rendering costs ~0.4 s; this key ~20 ms). The
-    key holds the structure in full (``srepr``) and the code that renders it."""
+    key holds the structure in full (``srepr``), the code that renders it and the Dormand-Prince
+    tableau ``dp_step`` is written from."""
     import numba
 
-    text = "\n".join((sp.srepr(ode.structure_key()), inspect.getsource(sys.modules[__name__]), numba.__version__))
+    from analog.backends.compiled.kernel import _A, _B, _E
+
+    tableau = repr([_A.tolist(), _B.tolist(), _E.tolist()])  # dp_step's sums are written from it
+    parts = (sp.srepr(ode.structure_key()), inspect.getsource(sys.modules[__name__]), tableau, numba.__version__)
+    text = "\n".join(parts)
     return folder / "index" / (hashlib.sha256(text.encode()).hexdigest()[:24] + ".txt")
 
 

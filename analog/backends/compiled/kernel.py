@@ -156,6 +156,11 @@ RHS = types.FunctionType(types.void(_I, _F, _V, _V, _V, _V))
 JAC = types.FunctionType(types.void(_I, _F, _V, _V, _V, _M))
 #: derived(k): the constants k followed by the laws' constant subexpressions
 DERIVED = types.FunctionType(_V(_V))
+#: step(code, h, y, K, U, kk, ynew, ytmp, rtol, atol) -> error norm: one Dormand-Prince step,
+#: generated per circuit on local scalars (``codegen._dp_step``): K[0] given, stages 2-7 into
+#: K[1:7], the 5th-order solution into ynew, the 6th stage's state into ytmp; U[s]: the inputs
+#: at stage s's time (``_stage_inputs``). One call through a pointer a step instead of six
+STEP = types.FunctionType(_F(_I, _F, _V, _M, _M, _V, _V, _V, _F, _F))
 # y0, code0, t_end, stops, ut, uv, un, k, sw_idx, sw_xo, n_turning, rtol, atol, max_step,
 # max_steps, control: what every integrator takes after the circuit's functions
 _RUN = (_V, _I, _F, _V, _M, _M, _IV, _V, _IV, _V, _I, _F, _F, _F, _I, _IV)
@@ -164,10 +169,10 @@ _MANY = (_M, _IV, _F, _V, _M, _M, _IV, _M, _IV, _M, _I, _F, _F, _F, _I, _IV)
 #: entry point -> the argument types it is compiled for (``circuit_code.entry``), the same for
 #: every circuit
 SIGNATURES = {
-    "integrate": (RHS, DERIVED) + _RUN + (types.boolean,),
-    "integrate_stiff": (RHS, JAC, DERIVED) + _RUN + (_I,),
-    "batch": (RHS, JAC, DERIVED) + _MANY + (_I, _I, _I, _I, _V, _V, _F, _F, _F, _I, _I, _M),
-    "basin_batch": (RHS, JAC, DERIVED, _M, _IV, _F) + _MANY[2:] + (_I, _M, _IV, _M, _V, _F, _I, _I, _M),
+    "integrate": (RHS, STEP, DERIVED) + _RUN + (types.boolean,),
+    "integrate_stiff": (RHS, STEP, JAC, DERIVED) + _RUN + (_I,),
+    "batch": (RHS, STEP, JAC, DERIVED) + _MANY + (_I, _I, _I, _I, _V, _V, _F, _F, _F, _I, _I, _M),
+    "basin_batch": (RHS, STEP, JAC, DERIVED, _M, _IV, _F) + _MANY[2:] + (_I, _M, _IV, _M, _V, _F, _I, _I, _M),
     # the parts the tests check as a library's: the field with the inputs, one Rosenbrock step
     "field": (RHS, _I, _F, _V, _M, _M, _IV, _V, _V, _V),
     "_rstep": (RHS, JAC, _I, _I, _F, _V, _F, _V, _V, _M, _M, _IV, _V, _V, _M, _M, _IV, _M, _V, _V, _V, _M),
@@ -179,21 +184,36 @@ def inputs_at(t, ut, uv, un, u):
     """Piecewise-linear inputs at time t: row i of ut/uv holds un[i] (time, value) points,
     held constant outside them."""
     for i in range(u.shape[0]):
-        n = un[i]
-        if t <= ut[i, 0]:
-            u[i] = uv[i, 0]
-        elif t >= ut[i, n - 1]:
-            u[i] = uv[i, n - 1]
+        u[i] = _input_value(t, ut, uv, un, i)
+
+
+@nb.njit(cache=True, nogil=True, error_model="numpy", inline="always")
+def _input_value(t, ut, uv, un, i):
+    """Input i at time t (``inputs_at``)."""
+    n = un[i]
+    if t <= ut[i, 0]:
+        return uv[i, 0]
+    if t >= ut[i, n - 1]:
+        return uv[i, n - 1]
+    lo, hi = 0, n - 1
+    while hi - lo > 1:
+        mid = (lo + hi) // 2
+        if ut[i, mid] <= t:
+            lo = mid
         else:
-            lo, hi = 0, n - 1
-            while hi - lo > 1:
-                mid = (lo + hi) // 2
-                if ut[i, mid] <= t:
-                    lo = mid
-                else:
-                    hi = mid
-            w = (t - ut[i, lo]) / (ut[i, hi] - ut[i, lo])
-            u[i] = uv[i, lo] + w * (uv[i, hi] - uv[i, lo])
+            hi = mid
+    w = (t - ut[i, lo]) / (ut[i, hi] - ut[i, lo])
+    return uv[i, lo] + w * (uv[i, hi] - uv[i, lo])
+
+
+@nb.njit(cache=True, nogil=True, error_model="numpy")
+def _stage_inputs(t, h, ut, uv, un, U):
+    """The inputs at the times of a Dormand-Prince step's stages 2-7 into U[1:7], row s at
+    t + c_s h (the 7th at t + h), for the generated ``dp_step``: the values ``field`` gives."""
+    for s in range(1, 7):
+        ts = t + _C[s] * h if s < 6 else t + h
+        for i in range(un.shape[0]):
+            U[s, i] = _input_value(ts, ut, uv, un, i)
 
 
 @nb.njit(cache=True, nogil=True, error_model="numpy", inline="always")
@@ -570,23 +590,20 @@ def _stiff_test(K, ynew, ytmp, h, t, t_end, stiff_hits, nonstiff, need, by_steps
 
 
 @nb.njit(cache=True, nogil=True, error_model="numpy", inline="always")
-def _dp_stages(rhs, code, t, y, h, K, ytmp, ynew, err, ut, uv, un, u, kk, rtol, atol):
+def _dp_stages(step, code, t, y, h, K, U, ytmp, ynew, ut, uv, un, kk, rtol, atol):
     """One Dormand-Prince step's stages into K (K[0] given), its 5th-order solution into ynew,
-    f(t + h, ynew) into K[6]; returns the scaled error norm."""
-    n = y.shape[0]
-    _dp_solution(rhs, code, t, y, h, K, ytmp, ynew, ut, uv, un, u, kk)
-    field(rhs, code, t + h, ynew, ut, uv, un, u, kk, K[6])
-    for i in range(n):
-        acc = 0.0
-        for j in range(7):
-            acc += _E[j] * K[j, i]
-        err[i] = h * acc
-    return _norm(err, y, ynew, rtol, atol)
+    f(t + h, ynew) into K[6]; returns the scaled error norm. The circuit's generated ``step``
+    does it on scalars (the same sums as ``_dp_solution`` and ``_norm``, in the same order);
+    the inputs at the stages' times come first into U."""
+    if un.shape[0] > 0:
+        _stage_inputs(t, h, ut, uv, un, U)
+    return step(code, h, y, K, U, kk, ynew, ytmp, rtol, atol)
 
 
 @nb.njit(cache=True, nogil=True, error_model="numpy")
 def _dp_segment(
     rhs,
+    step,
     kk,
     y,
     K,
@@ -623,7 +640,8 @@ def _dp_segment(
     step-count rule) says the step is held by stability, at that step's end, K[0] = f(t, y)
     there. Returns (status, t, code, h, facold, zeno, T, Y, count, |lambda| of the last test)."""
     n = y.shape[0]
-    ytmp, ynew, err, tp_theta = np.empty(n), np.empty(n), np.empty(n), np.empty(n)
+    ytmp, ynew, tp_theta = np.empty(n), np.empty(n), np.empty(n)
+    U = np.empty((7, un.shape[0]))  # the inputs at the stages' times
     status = OK
     istop = stiff_hits = nonstiff = 0
     rho = 0.0
@@ -632,7 +650,7 @@ def _dp_segment(
         status, istop, t_stop, h = _before_step(control, stats, max_steps, stops, istop, t, t_end, h, max_step)
         if status != OK:
             break
-        en = _dp_stages(rhs, code, t, y, h, K, ytmp, ynew, err, ut, uv, un, u, kk, rtol, atol)
+        en = _dp_stages(step, code, t, y, h, K, U, ytmp, ynew, ut, uv, un, kk, rtol, atol)
         stats[S_NFEV] += 6
         if not math.isfinite(en):
             stats[S_REJECTED] += 1
@@ -702,6 +720,7 @@ def _dp_segment(
 @nb.njit(cache=True, nogil=True, error_model="numpy")
 def integrate(
     rhs,
+    step,
     derived,
     y0,
     code0,
@@ -721,8 +740,8 @@ def integrate(
     control,
     detect_stiff,
 ):
-    """Integrate the circuit of field ``rhs`` and constants ``derived`` from t = 0 to ``t_end``
-    (s) by Dormand-Prince 5(4).
+    """Integrate the circuit of field ``rhs``, Dormand-Prince step ``step`` and constants
+    ``derived`` from t = 0 to ``t_end`` (s) by Dormand-Prince 5(4).
 
     y0: start; code0: branch combination (bit j set: valve j open); stops: sorted input
     corners in (0, t_end); ut/uv/un: the inputs' PWL points; k: the constants; sw_idx/sw_xo:
@@ -749,6 +768,7 @@ def integrate(
     stats[S_NFEV] += 2
     status, t, code, h, facold, zeno, T, Y, count, rho = _dp_segment(
         rhs,
+        step,
         kk,
         y,
         K,
@@ -1043,6 +1063,7 @@ def _ros_turning(
 @nb.njit(cache=True, nogil=True, error_model="numpy")
 def _ros_segment(
     rhs,
+    step,
     jac,
     scheme,
     kk,
@@ -1153,7 +1174,7 @@ def _ros_segment(
                 for _ in range(3):  # a few more iterations before a decision (n^2 each)
                     rho = _power_step(J, v, tmp)
                 cheaper, h_e = _explicit_cheaper(
-                    rhs, code, t, y, h, f0, Kp, ynew, fnew, err, ut, uv, un, u, kk, rtol, atol, rho, t_end, stats
+                    step, code, t, y, h, f0, Kp, ynew, fnew, ut, uv, un, kk, rtol, atol, rho, t_end, stats
                 )
                 if cheaper:
                     status = EXPLICIT
@@ -1186,7 +1207,7 @@ def _power_step(J, v, tmp):
 
 
 @nb.njit(cache=True, nogil=True, error_model="numpy", inline="always")
-def _explicit_cheaper(rhs, code, t, y, h, f0, Kp, yp, fp, ep, ut, uv, un, u, kk, rtol, atol, rho, t_end, stats):
+def _explicit_cheaper(step, code, t, y, h, f0, Kp, yp, fp, ut, uv, un, kk, rtol, atol, rho, t_end, stats):
     """On the Rosenbrock method at (t, y), f0 = f(t, y), its next step h: is the rest of the run
     predicted cheaper by Dormand-Prince, by the factor ``SWITCH_MARGIN``? The explicit step: the
     accuracy-limited one from a probe step of length h (its error estimate, as DOPRI5's
@@ -1194,7 +1215,7 @@ def _explicit_cheaper(rhs, code, t, y, h, f0, Kp, yp, fp, ep, ut, uv, un, u, kk,
     (the larger of ``rho`` and the probe's own estimate). Costs: (t_end - t) / h_e
     ``W_EXPLICIT`` against (t_end - t) / h ``rodas4_weight``. Returns (cheaper, h_e in s)."""
     Kp[0, :] = f0
-    en = _dp_stages(rhs, code, t, y, h, Kp, fp, yp, ep, ut, uv, un, u, kk, rtol, atol)
+    en = _dp_stages(step, code, t, y, h, Kp, np.empty((7, un.shape[0])), fp, yp, ut, uv, un, kk, rtol, atol)
     stats[S_NFEV] += 6
     if not math.isfinite(en):
         return False, 0.0
@@ -1217,6 +1238,7 @@ def _explicit_cheaper(rhs, code, t, y, h, f0, Kp, yp, fp, ep, ut, uv, un, u, kk,
 @nb.njit(cache=True, nogil=True, error_model="numpy")
 def integrate_stiff(
     rhs,
+    step,
     jac,
     derived,
     y0,
@@ -1254,6 +1276,7 @@ def integrate_stiff(
     if scheme == AUTO:
         T, Y, count, status, t = _auto(
             rhs,
+            step,
             jac,
             kk,
             y,
@@ -1287,6 +1310,7 @@ def integrate_stiff(
     h = max(min(max_step, t_end, 0.01 / d1 if d1 > 0 else 1e-3), 1e-10)
     status, t, code, h, zeno, T, Y, count, h_e = _ros_segment(
         rhs,
+        step,
         jac,
         scheme,
         kk,
@@ -1350,6 +1374,7 @@ def _rodas4_cheaper(rhs, jac, code, t, y, h, t_end, K, f0, ut, uv, un, u, kk, sc
 @nb.njit(cache=True, nogil=True, error_model="numpy")
 def _auto(
     rhs,
+    step,
     jac,
     kk,
     y,
@@ -1395,6 +1420,7 @@ def _auto(
     while True:
         status, t, code, h, facold, zeno, T, Y, count, rho = _dp_segment(
             rhs,
+            step,
             kk,
             y,
             K,
@@ -1433,6 +1459,7 @@ def _auto(
             continue
         status, t, code, h, zeno, T, Y, count, h_e = _ros_segment(
             rhs,
+            step,
             jac,
             STIFF_SCHEME,
             kk,
@@ -1547,6 +1574,7 @@ def window_metrics(T, Y, i_in, i_out, i_x, x_open, x_min_open, t_from, t_to, thr
 @nb.njit(cache=True, nogil=True, error_model="numpy")
 def batch(
     rhs,
+    step,
     jac,
     derived,
     Y0,
@@ -1591,6 +1619,7 @@ def batch(
     for p in range(w, K.shape[0], nw):
         _batch_point(
             rhs,
+            step,
             jac,
             derived,
             p,
@@ -1626,6 +1655,7 @@ def batch(
 @nb.njit(cache=True, nogil=True, error_model="numpy")
 def _batch_point(
     rhs,
+    step,
     jac,
     derived,
     p,
@@ -1661,6 +1691,7 @@ def _batch_point(
     if method != 1:
         T, Y, st, status, te = integrate_stiff(
             rhs,
+            step,
             jac,
             derived,
             Y0[p],
@@ -1687,6 +1718,7 @@ def _batch_point(
     else:
         T, Y, st, status, te = integrate(
             rhs,
+            step,
             derived,
             Y0[p],
             codes[p],
@@ -1737,12 +1769,13 @@ def _within(a, b, tol):
 
 
 @nb.njit(cache=True, nogil=True, error_model="numpy")
-def _basin_piece(rhs, jac, derived, y, code, h, left, method, fixed):
+def _basin_piece(rhs, step, jac, derived, y, code, h, left, method, fixed):
     """One piece of ``_basin_point`` by ``method`` (1 dopri5, 2 rosenbrock23, 3 rodas4), ``left`` steps allowed."""
     stops, ut, uv, un, k, sw_idx, sw_xo, n_turning, rtol, atol, max_step, control = fixed
     if method >= 2:
         return integrate_stiff(
             rhs,
+            step,
             jac,
             derived,
             y,
@@ -1765,6 +1798,7 @@ def _basin_piece(rhs, jac, derived, y, code, h, left, method, fixed):
         )
     return integrate(
         rhs,
+        step,
         derived,
         y,
         code,
@@ -1857,6 +1891,7 @@ def _end_code(y, Y, sw_idx, sw_xo):
 @nb.njit(cache=True, nogil=True, error_model="numpy")
 def _basin_point(
     rhs,
+    step,
     jac,
     derived,
     y0,
@@ -1920,7 +1955,7 @@ def _basin_point(
         if h <= 1e-12 * max(1.0, t_end):
             break
         left = max(1, max_steps - steps)
-        T, Y, st, status, te = _basin_piece(rhs, jac, derived, y, code, h, left, method, fixed)
+        T, Y, st, status, te = _basin_piece(rhs, step, jac, derived, y, code, h, left, method, fixed)
         steps += st[S_STEPS] + st[S_REJECTED]
         if status != OK:
             row[A_STATUS] = status
@@ -1950,6 +1985,7 @@ def _basin_point(
 @nb.njit(cache=True, nogil=True, error_model="numpy")
 def basin_batch(
     rhs,
+    step,
     jac,
     derived,
     Y0,
@@ -1990,6 +2026,7 @@ def basin_batch(
     for p in range(w, K.shape[0], nw):
         _basin_point(
             rhs,
+            step,
             jac,
             derived,
             Y0[p],
