@@ -451,7 +451,8 @@ def test_a_second_process_loads_the_compiled_code_from_the_cache(first_compile):
         "r = simulate(c, 1.0, 'compiled').raise_for_status();"
         # auto runs the kernel's integrate_stiff (Dormand-Prince and Rodas4, switched by cost)
         "fns = [m.integrate_stiff for name, m in codegen._LOADED.items() if name.startswith('softvalve_kernel_')]"
-        " + [m.rhs for name, m in codegen._LOADED.items() if name.startswith('softvalve_circuit_')];"
+        " + [f for name, m in codegen._LOADED.items() if name.startswith('softvalve_circuit_')"
+        " for f in (m.rhs, m.dp_step)];"
         "print(json.dumps({'hits': min(sum(f.stats.cache_hits.values()) for f in fns), 'functions': len(fns),"
         " 'misses': sum(sum(f.stats.cache_misses.values()) for f in fns), 'rendered': len(rendered),"
         " 'built': 'analog.circuit.symbols' in sys.modules}))"
@@ -472,8 +473,9 @@ def test_a_second_process_loads_the_compiled_code_from_the_cache(first_compile):
     # the circuit of the first run: its kept layout, no law built (the circuit's symbols are
     # made only for its laws); another Q_in: the same structure, found through the index (the
     # laws built, nothing rendered); both load numba's machine code
-    # (the integrators' shared machine code and the circuit's field both from the cache)
-    assert runs["4"]["functions"] == runs["5.5"]["functions"] == 2
+    # (the integrators' shared machine code, the circuit's field and its Dormand-Prince step all
+    # from the cache)
+    assert runs["4"]["functions"] == runs["5.5"]["functions"] == 3
     assert runs["4"]["hits"] >= 1 and runs["4"]["misses"] == 0 and runs["4"]["rendered"] == 0
     assert not runs["4"]["built"]
     assert runs["5.5"]["hits"] >= 1 and runs["5.5"]["misses"] == 0 and runs["5.5"]["rendered"] == 0

@@ -4,9 +4,11 @@
 combination of valve branches (``CircuitOde.expressions``, the same sympy laws the scipy back
 end compiles) as numba functions ``rhs(code, t, y, u, kk, out)`` and ``jac(...)`` (``code``:
 bit j set when valve j is open; ``kk``: the constants and their constant subexpressions, made
-by the generated ``derived(k)``), writes them into a module named by the hash of its text, and
-imports it. The integrators are not in it: they are compiled once for all circuits and take
-these three functions as arguments (``kernel.py``, ``circuit_code.py``). numba compiles and
+by the generated ``derived(k)``), the same field on scalars (``field_at``) and one Dormand-Prince
+step on scalars that calls it (``dp_step``, written from the kernel's tableau), writes them into
+a module named by the hash of its text, and imports it. The integrators are not in it: they are
+compiled once for all circuits and take ``rhs``, ``dp_step``, ``jac`` and ``derived`` as arguments
+(``kernel.py``, ``circuit_code.py``). numba compiles and
 caches the module's functions in the cache folder, so a second process with the same circuit
 structure loads machine code instead of compiling (the numbers are arguments: a new damping or
 Q_in costs nothing).

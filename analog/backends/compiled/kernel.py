@@ -16,16 +16,23 @@ Arithmetic is IEEE (``error_model="numpy"``): a division by zero gives inf or Na
 step control rejects like any bad step, instead of raising in the middle of a run.
 
 How it is compiled: once per installation, not per circuit. The circuit's generated field
-``rhs``, its Jacobian ``jac`` and its constants ``derived`` (``codegen.py``: a small module per
-circuit structure) are arguments of every integrator, as numba first-class functions of the
-fixed signatures ``RHS``, ``JAC`` and ``DERIVED``; ``circuit_code.py`` compiles each entry point
-(``integrate``, ``integrate_stiff``, ``batch``, ``basin_batch``) for ``SIGNATURES`` on first use,
-from a copy of this file in the cache folder named by its hash, and numba keeps the machine
-code there. A new circuit structure then compiles only its own three small functions: about
-2 CPU seconds for the two-valve sequencer, against 22 when every structure compiled its own
-integrator with the field inlined (``docs/benchmarks/first_compile.md``). The price: the field
-is called through a function pointer, never inlined, and the 30 s oscillator's run takes 1.19x
-the inlined kernel's time there.
+``rhs``, its Dormand-Prince step ``step``, its Jacobian ``jac`` and its constants ``derived``
+(``codegen.py``: a small module per circuit structure) are arguments of every integrator, as
+numba first-class functions of the fixed signatures ``RHS``, ``STEP``, ``JAC`` and ``DERIVED``;
+``circuit_code.py`` compiles each entry point (``integrate``, ``integrate_stiff``, ``batch``,
+``basin_batch``) for ``SIGNATURES`` on first use, from a copy of this file in the cache folder
+named by its hash, and numba keeps the machine code there. A new circuit structure then compiles
+only its own small functions: about 2 CPU seconds for the two-valve sequencer, against 22 when
+every structure compiled its own integrator with the field inlined
+(``docs/benchmarks/first_compile.md``). The price: a circuit's function is called through a
+pointer, never inlined. So that this is paid once a step, not once a field evaluation, the
+Dormand-Prince step itself is generated per circuit (``codegen._dp_step``): its seven stages, the
+solution and the error norm on local scalars, the field on scalars (``field_at``) called directly
+inside it, the same sums in the same order as ``_dp_solution`` and ``_norm`` (the same numbers
+to the bit); the integrators here keep the step control, events, turning points and output
+(``docs/benchmarks/scalar_stepper.md``). The rarer field evaluations (the first stage after an
+event, the landing and turning-point steps, Hairer's initial step, the Rosenbrock methods) call
+``rhs``.
 
 Method: the Dormand-Prince coefficients and Shampine's dense output (Hairer, Norsett, Wanner,
 Solving ODEs I, Sec. II.5 and II.6), Hairer's stabilised (PI) step-size control with safety 0.9
@@ -508,7 +515,8 @@ def _append(T, Y, count, t, y):
     if count == T.shape[0]:
         T, Y = _grow(T, Y, count)
     T[count] = t
-    Y[count, :] = y
+    for i in range(y.shape[0]):  # loops, not slices, in the steps' path: a slice is a view and a broadcast
+        Y[count, i] = y[i]
     return T, Y, count + 1
 
 
@@ -699,9 +707,10 @@ def _dp_segment(
             stats[S_NFEV] += 1
         else:
             t = t + h if t + h < t_stop else t_stop
-            y[:] = ynew
+            for i in range(n):  # loops, not slices (as in ``_append``)
+                y[i] = ynew[i]
+                K[0, i] = K[6, i]
             T, Y, count = _append(T, Y, count, t, y)
-            K[0, :] = K[6]
             zeno = 0
         if not _all_finite(y):
             status = NON_FINITE
@@ -1160,9 +1169,10 @@ def _ros_segment(
             stats[S_NFEV] += 1
         else:
             t = t + h if t + h < t_stop else t_stop
-            y[:] = ynew
+            for i in range(y.shape[0]):  # loops, not slices (as in ``_append``)
+                y[i] = ynew[i]
+                f0[i] = fnew[i]
             T, Y, count = _append(T, Y, count, t, y)
-            f0[:] = fnew
             zeno = 0
         if not _all_finite(y):
             status = NON_FINITE
