@@ -204,8 +204,9 @@ def _dp_step(ode) -> list[str]:
     into ynew, the 6th stage's state into ytmp; returns the scaled error norm. U[s]: the inputs
     at stage s's time (``kernel._stage_inputs``). The same sums, in the same order, as the
     kernel's ``_dp_solution``, ``_dp_stages`` and ``_norm``: the same numbers to the bit."""
-    from analog.backends.compiled.kernel import _A, _B, _E
+    from analog.backends.compiled.kernel import DP_TABLEAU
 
+    dp_a, dp_b, dp_e = DP_TABLEAU
     n, ni = len(ode.state_symbols), len(ode.inputs)
     lines = [f"y_{i} = y[{i}]" for i in range(n)] + [f"k0_{i} = K[0, {i}]" for i in range(n)]
 
@@ -215,13 +216,13 @@ def _dp_step(ode) -> list[str]:
         return f"({ks}) = field_at(code, {', '.join(args)}, kk)"
 
     for s in range(1, 6):
-        lines += [f"z_{i} = y_{i} + h * ({_weighted(_A[s, :s], [f'k{j}_{i}' for j in range(s)])})" for i in range(n)]
+        lines += [f"z_{i} = y_{i} + h * ({_weighted(dp_a[s, :s], [f'k{j}_{i}' for j in range(s)])})" for i in range(n)]
         lines.append(call(s, "z"))
-    lines += [f"n_{i} = y_{i} + h * ({_weighted(_B[:6], [f'k{j}_{i}' for j in range(6)])})" for i in range(n)]
+    lines += [f"n_{i} = y_{i} + h * ({_weighted(dp_b[:6], [f'k{j}_{i}' for j in range(6)])})" for i in range(n)]
     lines.append(call(6, "n"))
     lines.append("s = 0.0")
     for i in range(n):
-        lines.append(f"e = h * ({_weighted(_E, [f'k{j}_{i}' for j in range(7)])})")
+        lines.append(f"e = h * ({_weighted(dp_e, [f'k{j}_{i}' for j in range(7)])})")
         lines.append(f"sc = atol + rtol * max(abs(y_{i}), abs(n_{i}))")
         lines.append("s += (e / sc) ** 2")
     for i in range(n):
@@ -306,9 +307,9 @@ def _index_file(ode, folder: Path) -> Path:
     tableau ``dp_step`` is written from."""
     import numba
 
-    from analog.backends.compiled.kernel import _A, _B, _E
+    from analog.backends.compiled.kernel import DP_TABLEAU
 
-    tableau = repr([_A.tolist(), _B.tolist(), _E.tolist()])  # dp_step's sums are written from it
+    tableau = repr([a.tolist() for a in DP_TABLEAU])  # dp_step's sums are written from it
     parts = (sp.srepr(ode.structure_key()), inspect.getsource(sys.modules[__name__]), tableau, numba.__version__)
     text = "\n".join(parts)
     return folder / "index" / (hashlib.sha256(text.encode()).hexdigest()[:24] + ".txt")

@@ -139,6 +139,8 @@ _A = np.array(
 _B = np.array([35 / 384, 0.0, 500 / 1113, 125 / 192, -2187 / 6784, 11 / 84, 0.0])
 # error estimate: 5th-order minus embedded 4th-order weights
 _E = np.array([71 / 57600, 0.0, -71 / 16695, 71 / 1920, -17253 / 339200, 22 / 525, -1 / 40])
+#: the tableau the generated Dormand-Prince step is written from (``codegen._dp_step``): A, b, e
+DP_TABLEAU = (_A, _B, _E)
 # Shampine's dense output: y(t + theta h) = y + h sum_j K_j sum_m P[j, m] theta^(m+1)
 _P = np.array(
     [
@@ -1119,9 +1121,7 @@ def _ros_segment(
     # step control: the error estimate is of order 3 (2(3)) or 4 (Rodas4) in h
     expo = 1.0 / 3.0 if scheme == 0 else 0.25
     per_step = 2 if scheme == 0 else 6
-    status = OK
-    istop = 0
-    h_e = 0.0
+    status, istop, h_e = OK, 0, 0.0
     since = 0  # accepted steps in this segment
     gap = CHECK_FIRST
     next_check = CHECK_FIRST
@@ -1169,10 +1169,9 @@ def _ros_segment(
             stats[S_NFEV] += 1
         else:
             t = t + h if t + h < t_stop else t_stop
-            for i in range(y.shape[0]):  # loops, not slices (as in ``_append``)
-                y[i] = ynew[i]
-                f0[i] = fnew[i]
+            y[:] = ynew
             T, Y, count = _append(T, Y, count, t, y)
+            f0[:] = fnew
             zeno = 0
         if not _all_finite(y):
             status = NON_FINITE
@@ -1421,10 +1420,7 @@ def _auto(
     field(rhs, code, 0.0, y, ut, uv, un, u, kk, K[0])
     h = _initial_step(rhs, code, y, K, ynew, t_end, max_step, ut, uv, un, u, kk, rtol, atol)
     stats[S_NFEV] += 2
-    t = 0.0
-    facold = 1e-4
-    zeno = 0
-    count = 1
+    t, facold, zeno, count = 0.0, 1e-4, 0, 1
     wait = PROBE_FIRST
     w_r = rodas4_weight(un.shape[0] > 0)
     while True:
