@@ -2,13 +2,14 @@
 hand-written scalar Dormand-Prince 5(4), on the 30 s oscillator's valve (initial model, Q_in
 4 SLPM, b 20 N s/mm, 2 states), warm, in one process.
 
-Two tables at each of rtol 1e-4 and 1e-5 (atol rtol / 100), Dormand-Prince. The whole oscillator (events, turning points): the kernel before the generated
-scalar step (``--before``: its ``kernel.py`` at that revision, six field calls through a function
-pointer a step, stages in ``K[s]`` rows) against the kernel now (one call a step of the
-circuit's generated ``dp_step``). And the steps alone, without events (the valve held on one
-branch, no valves for the kernel to watch, no turning points), where every variant takes the
-same steps to the bit (checked), so that per-step costs compare (the open branch from Delta p
-30 kPa, x 2 mm, settling on the regulation equilibrium in 30 s):
+Two tables at each of rtol 1e-4 and 1e-5 (atol rtol / 100), Dormand-Prince. The whole
+oscillator (events, turning points): the kernel before the generated scalar step (``--before``:
+its ``kernel.py`` at that revision, six field calls through a function pointer a step, stages
+in ``K[s]`` rows) against the kernel now (one call a step of the circuit's generated
+``dp_step``). And the steps alone, without events (the valve held on one branch, no valves for
+the kernel to watch, no turning points), where every variant takes the same steps to the bit
+(checked), so that per-step costs compare (the open branch from Delta p 30 kPa, x 2 mm,
+settling on the regulation equilibrium in 30 s):
 
 - ``kernel before`` and ``kernel now``: the shipped ``integrate`` of each;
 - ``arrays, pointer``: the kernel's loop copied here (``K[s]`` rows, ``_norm``, the field through
@@ -267,42 +268,20 @@ def main(argv=None) -> int:
 
     case = cs.oscillator(30.0)
     p = prepare(single_valve_circuit(case.system, case.start))
-    gen, code = p.module.generated, p.module
+    gen = p.module.generated
     old = before_kernel(args.before)
     make_arrays, make_step_loop, scalar, first_step = variants(gen)
+    arrays = {key: make_arrays(*key) for key in ((True, True), (False, True), (False, False))}
     step_loops = {key: make_step_loop(*key) for key in ((True, False), (False, False), (True, True))}
-    arrays = {(ptr, views): make_arrays(ptr, views) for ptr, views in ((True, True), (False, True), (False, False))}
+    steppers = (arrays, step_loops, scalar, first_step)
     control = np.zeros(1, np.int64)
     report: dict = {"tables": {}}
     lines: list[str] = []
     for rtol in (1e-4, 1e-5):
         settings = CompiledSettings(rtol=rtol, atol=rtol * 1e-2, method="dopri5")
         run_kernel(p, 30.0, settings)  # compiled, the circuit's functions too
-        stops = np.array(p.ode.circuit.breakpoints(30.0), float)
-        full = (p.ode.y0.astype(float), p.code0, 30.0, stops, p.ut, p.uv, p.un, p.k, p.sw_idx, p.sw_xo, p.n_turning,
-                settings.rtol, settings.atol, np.inf, settings.max_steps, control, False)
-        y0 = np.array(START)
-        alone = (y0, CODE, T_END, np.zeros(0), p.ut, p.uv, p.un, p.k, np.zeros(0, np.int64),
-                 np.zeros(0), 0) + full[11:]
-        kk = gen.derived(p.k)
-        a, r = settings.atol, settings.rtol
-        t_first = first_step(CODE, y0, T_END, kk, r, a, p.ut, p.uv, p.un)
-        full_runs = {
-            "kernel before": lambda: old.integrate(gen.rhs, gen.derived, *full),
-            "kernel now": lambda: code.integrate(*full),
-        }
-        alone_runs = {
-            "kernel before": lambda: old.integrate(gen.rhs, gen.derived, *alone),
-            "kernel now": lambda: code.integrate(*alone),
-            "arrays, pointer": lambda: arrays[True, True](gen.rhs, CODE, y0, T_END, kk, r, a, t_first),
-            "arrays, direct": lambda: arrays[False, True](gen.rhs, CODE, y0, T_END, kk, r, a, t_first),
-            "arrays, direct, no views": lambda: arrays[False, False](gen.rhs, CODE, y0, T_END, kk, r, a, t_first),
-            "dp_step, pointer, output": lambda: step_loops[True, True](gen.dp_step, CODE, y0, T_END, kk, r, a, t_first),
-            "dp_step, pointer": lambda: step_loops[True, False](gen.dp_step, CODE, y0, T_END, kk, r, a, t_first),
-            "dp_step, direct": lambda: step_loops[False, False](gen.dp_step, CODE, y0, T_END, kk, r, a, t_first),
-            "scalar, _norm": lambda: scalar(CODE, y0, T_END, kk, r, a, t_first, True),
-            "scalar": lambda: scalar(CODE, y0, T_END, kk, r, a, t_first, False),
-        }
+        full_runs, alone_runs = _runs(p, old, steppers, settings, control)
+        a = settings.atol
         checks = _same_steps(full_runs, alone_runs, kn)
         for title, runs, base in (("oscillator", full_runs, "kernel before"), ("steps alone", alone_runs, "scalar")):
             load0 = os.getloadavg()[0]
@@ -316,11 +295,12 @@ def main(argv=None) -> int:
             lines += [f"## {title}, rtol {rtol:g} (atol {a:g}): {steps['accepted']} accepted steps, "
                       f"{steps['rejected']} rejected", "",
                       f"Load (1 min) {load0:.1f} before, {load1:.1f} after.", "",
-                      f"| run | median thread CPU [ms] | per step [ns] | median ratio to {base} |", "|---|---:|---:|---:|"]
+                      f"| run | median thread CPU [ms] | per step [ns] | median ratio to {base} |",
+                      "|---|---:|---:|---:|"]
             total = steps["accepted"] + steps["rejected"]
             lines += [f"| {n} | {med[n] * 1e3:.3f} | {med[n] / total * 1e9:.0f} | {ratio[n]:.2f} |" for n in runs]
             lines.append("")
-    report.update({"date": datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds"),
+    report.update({"date": datetime.datetime.now(datetime.UTC).isoformat(timespec="seconds"),
                    "nproc": os.cpu_count(), "rounds": args.rounds, "before": args.before,
                    "command": "python3 docs/benchmarks/scalar_stepper.py " + " ".join(argv or sys.argv[1:])})
     Path(args.out_json).write_text(json.dumps(report, indent=2) + "\n")
@@ -331,6 +311,38 @@ def main(argv=None) -> int:
     Path(args.out_md).write_text("\n".join(head + lines))
     print("\n".join(head + lines))
     return 0
+
+
+def _runs(p, old, steppers, settings, control):
+    """The calls of both tables at ``settings``: (oscillator runs, steps-alone runs), by name."""
+    arrays, step_loops, scalar, first_step = steppers
+    gen, code = p.module.generated, p.module
+    stops = np.array(p.ode.circuit.breakpoints(30.0), float)
+    full = (p.ode.y0.astype(float), p.code0, 30.0, stops, p.ut, p.uv, p.un, p.k, p.sw_idx, p.sw_xo, p.n_turning,
+            settings.rtol, settings.atol, np.inf, settings.max_steps, control, False)
+    y0 = np.array(START)
+    alone = (y0, CODE, T_END, np.zeros(0), p.ut, p.uv, p.un, p.k, np.zeros(0, np.int64),
+             np.zeros(0), 0) + full[11:]
+    kk = gen.derived(p.k)
+    a, r = settings.atol, settings.rtol
+    t_first = first_step(CODE, y0, T_END, kk, r, a, p.ut, p.uv, p.un)
+    full_runs = {
+        "kernel before": lambda: old.integrate(gen.rhs, gen.derived, *full),
+        "kernel now": lambda: code.integrate(*full),
+    }
+    alone_runs = {
+        "kernel before": lambda: old.integrate(gen.rhs, gen.derived, *alone),
+        "kernel now": lambda: code.integrate(*alone),
+        "arrays, pointer": lambda: arrays[True, True](gen.rhs, CODE, y0, T_END, kk, r, a, t_first),
+        "arrays, direct": lambda: arrays[False, True](gen.rhs, CODE, y0, T_END, kk, r, a, t_first),
+        "arrays, direct, no views": lambda: arrays[False, False](gen.rhs, CODE, y0, T_END, kk, r, a, t_first),
+        "dp_step, pointer, output": lambda: step_loops[True, True](gen.dp_step, CODE, y0, T_END, kk, r, a, t_first),
+        "dp_step, pointer": lambda: step_loops[True, False](gen.dp_step, CODE, y0, T_END, kk, r, a, t_first),
+        "dp_step, direct": lambda: step_loops[False, False](gen.dp_step, CODE, y0, T_END, kk, r, a, t_first),
+        "scalar, _norm": lambda: scalar(CODE, y0, T_END, kk, r, a, t_first, True),
+        "scalar": lambda: scalar(CODE, y0, T_END, kk, r, a, t_first, False),
+    }
+    return full_runs, alone_runs
 
 
 def _same_steps(full_runs, alone_runs, kn) -> dict:
