@@ -5,6 +5,7 @@ on-disk cache, and refusals that name what they refuse."""
 import json
 import subprocess
 import sys
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -480,3 +481,16 @@ def test_a_second_process_loads_the_compiled_code_from_the_cache(first_compile):
     assert not runs["4"]["built"]
     assert runs["5.5"]["hits"] >= 1 and runs["5.5"]["misses"] == 0 and runs["5.5"]["rendered"] == 0
     assert runs["5.5"]["built"]
+
+
+def test_no_kernel_call_passes_more_than_30_arguments():
+    # Python's bytecode turns a call of more than 30 positional arguments into a call on a tuple
+    # of them; numba types that tuple, and warns (an error under the tests' warning filter) when
+    # it starts with a circuit function, which every integrator's call does
+    import ast
+
+    from analog.backends.compiled import kernel
+
+    tree = ast.parse(Path(kernel.__file__).read_text())
+    long = [f"line {c.lineno}: {len(c.args)}" for c in ast.walk(tree) if isinstance(c, ast.Call) and len(c.args) > 30]
+    assert not long, long

@@ -1622,6 +1622,9 @@ def batch(
     # low-damping row is 10-100x the others), so blocks came out up to 1.4x unequal; strided,
     # their sums differ by about 2%. Threads of Python's, not numba's ``parallel=True``, whose
     # first compile took 2.2x this one's (docs/benchmarks/cold_compile.md)
+    # the metrics' arguments as one tuple: a call of more than 30 arguments is a call on a tuple
+    # of them in Python's bytecode, and numba warns of a tuple that starts with a function
+    metrics = (i_in, i_out, i_x, x_open, X_MIN_OPEN, t_from, t_to, threshold)
     for p in range(w, K.shape[0], nw):
         _batch_point(
             rhs,
@@ -1646,14 +1649,7 @@ def batch(
             max_steps,
             control,
             method,
-            i_in,
-            i_out,
-            i_x,
-            x_open,
-            X_MIN_OPEN,
-            t_from,
-            t_to,
-            threshold,
+            metrics,
             res[p],
         )
 
@@ -1682,18 +1678,12 @@ def _batch_point(
     max_steps,
     control,
     method,
-    i_in,
-    i_out,
-    i_x,
-    x_open,
-    X_MIN_OPEN,
-    t_from,
-    t_to,
-    threshold,
+    metrics,
     row,
 ):
     """Point p of ``batch``: integrated with ``method`` (0, auto: ``integrate_stiff``'s scheme
-    ``AUTO``), summarised into ``row``."""
+    ``AUTO``), summarised into ``row`` (``metrics``: ``batch``'s arguments of ``window_metrics``)."""
+    i_in, i_out, i_x, x_open, X_MIN_OPEN, t_from, t_to, threshold = metrics
     if method != 1:
         T, Y, st, status, te = integrate_stiff(
             rhs,
