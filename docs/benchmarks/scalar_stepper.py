@@ -29,7 +29,9 @@ settling on the regulation equilibrium in 30 s):
 
 Each call is timed by the thread's CPU time (``time.thread_time``: other processes' load does not
 enter it), rounds interleaved (the order rotated each round), ratios the medians of per-round
-ratios (to ``kernel before`` on the oscillator, to ``scalar`` for the steps alone).
+ratios (to ``kernel before`` of the same method on the oscillator, to ``scalar`` for the steps
+alone). The oscillator's ``auto`` rows are the back end's default method (Dormand-Prince and
+Rodas4 switched by cost; the Rodas4 steps are not changed by the generated step).
 
     python3 docs/benchmarks/scalar_stepper.py --rounds 31
 """
@@ -74,8 +76,9 @@ def before_kernel(rev: str):
     k = import_generated(name, path)
     # for its signature only, as ``circuit_code.entry``: a call with the circuit's dispatchers
     # converts them to function pointers instead of compiling a version with the field inlined
-    k.integrate.compile(k.SIGNATURES["integrate"])
-    k.integrate.disable_compile()
+    for entry in (k.integrate, k.integrate_stiff):
+        entry.compile(k.SIGNATURES[entry.__name__])
+        entry.disable_compile()
     return k
 
 
@@ -280,25 +283,28 @@ def main(argv=None) -> int:
     for rtol in (1e-4, 1e-5):
         settings = CompiledSettings(rtol=rtol, atol=rtol * 1e-2, method="dopri5")
         run_kernel(p, 30.0, settings)  # compiled, the circuit's functions too
-        full_runs, alone_runs = _runs(p, old, steppers, settings, control)
+        full_runs, alone_runs = _runs(p, old, steppers, settings, control, kn)
         a = settings.atol
-        checks = _same_steps(full_runs, alone_runs, kn)
+        groups = {"oscillator": [["kernel before", "kernel now"], ["kernel before, auto", "kernel now, auto"]],
+                  "steps alone": [list(alone_runs)]}
         for title, runs, base in (("oscillator", full_runs, "kernel before"), ("steps alone", alone_runs, "scalar")):
+            steps = _same_steps(runs, groups[title], kn)
             load0 = os.getloadavg()[0]
             times = _rounds(runs, args.rounds)
             load1 = os.getloadavg()[0]
-            steps = checks[title]
             med = {n: statistics.median(v) for n, v in times.items()}
-            ratio = {n: statistics.median([x / b for x, b in zip(times[n], times[base])]) for n in runs}
+            # the auto rows to the auto run of the kernel before
+            of = {n: f"{base}, auto" if n.endswith(", auto") else base for n in runs}
+            ratio = {n: statistics.median([x / b for x, b in zip(times[n], times[of[n]])]) for n in runs}
             report["tables"][f"{title}, rtol {rtol:g}"] = {"steps": steps, "median_cpu_s": med, "ratio_to": base,
                                                           "ratios": ratio, "times_s": times, "load": [load0, load1]}
-            lines += [f"## {title}, rtol {rtol:g} (atol {a:g}): {steps['accepted']} accepted steps, "
-                      f"{steps['rejected']} rejected", "",
+            lines += [f"## {title}, rtol {rtol:g} (atol {a:g})", "",
                       f"Load (1 min) {load0:.1f} before, {load1:.1f} after.", "",
-                      f"| run | median thread CPU [ms] | per step [ns] | median ratio to {base} |",
-                      "|---|---:|---:|---:|"]
-            total = steps["accepted"] + steps["rejected"]
-            lines += [f"| {n} | {med[n] * 1e3:.3f} | {med[n] / total * 1e9:.0f} | {ratio[n]:.2f} |" for n in runs]
+                      f"| run | steps (accepted + rejected) | median thread CPU [ms] | per step [ns] | "
+                      f"median ratio to {base}{' (of the same method)' if title == 'oscillator' else ''} |",
+                      "|---|---:|---:|---:|---:|"]
+            lines += [f"| {n} | {steps[n][0]} + {steps[n][1]} | {med[n] * 1e3:.3f} | "
+                      f"{med[n] / sum(steps[n]) * 1e9:.0f} | {ratio[n]:.2f} |" for n in runs]
             lines.append("")
     report.update({"date": datetime.datetime.now(datetime.UTC).isoformat(timespec="seconds"),
                    "nproc": os.cpu_count(), "rounds": args.rounds, "before": args.before,
@@ -313,7 +319,7 @@ def main(argv=None) -> int:
     return 0
 
 
-def _runs(p, old, steppers, settings, control):
+def _runs(p, old, steppers, settings, control, kn):
     """The calls of both tables at ``settings``: (oscillator runs, steps-alone runs), by name."""
     arrays, step_loops, scalar, first_step = steppers
     gen, code = p.module.generated, p.module
@@ -329,6 +335,9 @@ def _runs(p, old, steppers, settings, control):
     full_runs = {
         "kernel before": lambda: old.integrate(gen.rhs, gen.derived, *full),
         "kernel now": lambda: code.integrate(*full),
+        # the back end's default method: Dormand-Prince and Rodas4 switched by cost (Rodas4 unchanged)
+        "kernel before, auto": lambda: old.integrate_stiff(gen.rhs, gen.jac, gen.derived, *full[:-1], old.AUTO),
+        "kernel now, auto": lambda: code.integrate_stiff(*full[:-1], kn.AUTO),
     }
     alone_runs = {
         "kernel before": lambda: old.integrate(gen.rhs, gen.derived, *alone),
@@ -345,27 +354,23 @@ def _runs(p, old, steppers, settings, control):
     return full_runs, alone_runs
 
 
-def _same_steps(full_runs, alone_runs, kn) -> dict:
-    """The runs of each table take the same steps to the same states, to the bit (else the
-    per-step costs would not compare): checked once, and their counts."""
-    out = {}
-    for title, runs in (("oscillator", full_runs), ("steps alone", alone_runs)):
-        finals, counts = [], []
-        for fn in runs.values():
-            res = fn()
-            if len(res) == 5:  # a kernel's (T, Y, stats, status, t): every output point
-                finals.append(np.concatenate([res[0], res[1].ravel()]))
-                counts.append((int(res[2][kn.S_STEPS]), int(res[2][kn.S_REJECTED])))
-            else:
-                finals.append(res[0])
-                counts.append((res[1], res[2]))
-        kernels = [f for f in finals if f.shape != finals[-1].shape]
-        assert all(np.array_equal(f, kernels[0]) for f in kernels), title
-        # the hand-written ones end where the kernels' last output point is
-        ends = [f[-2:] for f in kernels] + [f for f in finals if f.shape == finals[-1].shape]
-        assert all(np.array_equal(e, ends[0]) for e in ends), (title, ends)
-        assert len(set(counts)) == 1, (title, counts)
-        out[title] = {"accepted": counts[0][0], "rejected": counts[0][1]}
+def _same_steps(runs: dict, groups: list[list[str]], kn) -> dict:
+    """Each group of ``runs`` takes the same steps to the same states, to the bit (else their
+    per-step costs would not compare): checked once; each run's (accepted, rejected) steps."""
+    out, points, ends = {}, {}, {}
+    for name, fn in runs.items():
+        res = fn()
+        if len(res) == 5:  # a kernel's (T, Y, stats, status, t): every output point
+            points[name] = np.concatenate([res[0], res[1].ravel()])
+            ends[name] = res[1][-1]
+            out[name] = (int(res[2][kn.S_STEPS]), int(res[2][kn.S_REJECTED]))
+        else:  # a hand-written one's (y at the end, accepted, rejected): no output points
+            ends[name], out[name] = res[0], (res[1], res[2])
+    for group in groups:
+        kernels = [points[n] for n in group if n in points]
+        assert all(np.array_equal(f, kernels[0]) for f in kernels), group
+        assert all(np.array_equal(ends[n], ends[group[0]]) for n in group), (group, [ends[n] for n in group])
+        assert len({out[n] for n in group}) == 1, (group, [out[n] for n in group])
     return out
 
 
