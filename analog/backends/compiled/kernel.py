@@ -24,15 +24,21 @@ numba first-class functions of the fixed signatures ``RHS``, ``STEP``, ``JAC`` a
 named by its hash, and numba keeps the machine code there. A new circuit structure then compiles
 only its own small functions: about 2 CPU seconds for the two-valve sequencer, against 22 when
 every structure compiled its own integrator with the field inlined
-(``docs/benchmarks/first_compile.md``). The price: a circuit's function is called through a
-pointer, never inlined. So that this is paid once a step, not once a field evaluation, the
-Dormand-Prince step itself is generated per circuit (``codegen._dp_step``): its seven stages, the
-solution and the error norm on local scalars, the field on scalars (``field_at``) called directly
-inside it, the same sums in the same order as ``_dp_solution`` and ``_norm`` (the same numbers
-to the bit); the integrators here keep the step control, events, turning points and output
-(``docs/benchmarks/scalar_stepper.md``). The rarer field evaluations (the first stage after an
-event, the landing and turning-point steps, Hairer's initial step, the Rosenbrock methods) call
-``rhs``.
+(``docs/benchmarks/first_compile.md``). A circuit's function is called through a pointer, never
+inlined; the Dormand-Prince step itself is generated per circuit (``codegen._dp_step``), one call
+a step: its stages, solution and error norm on local scalars, the field on scalars
+(``field_at``) called directly inside it, the same sums in the same order as ``_dp_solution``
+and ``_norm`` (the same numbers to the bit); the integrators here keep the step control, events,
+turning points and output. Measured (``docs/benchmarks/scalar_stepper.md``, thread CPU): the
+kernel's Dormand-Prince run of the 30 s oscillator takes 0.73-0.77x its time with the stages in
+arrays and six field calls a step; on steps alone it is 1.46-1.48x a hand-written scalar
+stepper (2.26-2.32x before), the generated step with only the step control around it 1.09x,
+whether called through its pointer or directly (the pointer was never the cost: the stage loops
+on arrays were, and the integrator's own work a step still is). The price: the step compiles
+with each new structure, 1.1-3.2 CPU s beside the field's 0.4-1.5
+(``docs/benchmarks/structure_compile.md``). The rarer field evaluations (the first stage after
+an event, the landing and turning-point steps, Hairer's initial step, the Rosenbrock methods)
+call ``rhs``.
 
 Method: the Dormand-Prince coefficients and Shampine's dense output (Hairer, Norsett, Wanner,
 Solving ODEs I, Sec. II.5 and II.6), Hairer's stabilised (PI) step-size control with safety 0.9

@@ -1,0 +1,85 @@
+"""What a new circuit structure compiles, function by function: the generated ``rhs``,
+``dp_step`` (with the ``field_at`` it calls), ``derived`` and ``jac`` of a few built-in scenes
+and the 30 s oscillator's valve, each compiled for the kernel's signature in a fresh process
+with an empty compile cache (the integrators are not compiled: they are once per installation).
+CPU time of the process (``time.process_time``) around each compile, after a warm-up compile
+of a trivial function (numba's own first-use cost).
+
+    python3 docs/benchmarks/structure_compile.py
+"""
+
+from __future__ import annotations
+
+import argparse
+import datetime
+import json
+import os
+import subprocess
+import sys
+import tempfile
+from pathlib import Path
+
+HERE = Path(__file__).resolve().parent
+
+ONE = """
+import json, sys, time
+import numba as nb
+nb.njit(lambda x: x + 1.0)(1.0)  # numba's first compile, apart
+from analog.backends.compiled import kernel
+from analog.backends.compiled.backend import prepare
+name = sys.argv[1]
+if name == "valve":
+    from analog.circuit.single_valve import single_valve_circuit
+    from compare import cases as cs
+    case = cs.oscillator(30.0)
+    circuit = single_valve_circuit(case.system, case.start)
+else:
+    from analog.scenes.scene import load_scene
+    circuit = load_scene(name).circuit
+p = prepare(circuit)
+g = p.module.generated
+out = {"states": len(p.ode.y0), "valves": len(p.ode.valve_names), "inputs": len(p.ode.inputs)}
+for fn, ty in ((g.rhs, kernel.RHS), (g.dp_step, kernel.STEP), (g.derived, kernel.DERIVED), (g.jac, kernel.JAC)):
+    t0 = time.process_time()
+    fn.get_compile_result(ty.signature)
+    out[fn.__name__] = time.process_time() - t0
+print(json.dumps(out))
+"""
+
+SCENES = ("valve", "pinch-damping", "pinch-tube", "sequencer")
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--out-json", default=str(HERE / "structure_compile.json"))
+    ap.add_argument("--out-md", default=str(HERE / "structure_compile.md"))
+    args = ap.parse_args(argv)
+    load = [os.getloadavg()[0]]
+    rows = {}
+    for name in SCENES:
+        with tempfile.TemporaryDirectory() as tmp:
+            env = {**os.environ, "SOFTVALVE_CACHE_DIR": tmp}
+            run = subprocess.run([sys.executable, "-c", ONE, name], env=env, check=True, capture_output=True, text=True)
+            rows[name] = json.loads(run.stdout.strip().splitlines()[-1])
+    load.append(os.getloadavg()[0])
+    report = {"date": datetime.datetime.now(datetime.UTC).isoformat(timespec="seconds"), "nproc": os.cpu_count(),
+              "command": " ".join(["python3 docs/benchmarks/structure_compile.py", *(argv or sys.argv[1:])]),
+              "load_avg_1min": load, "rows": rows}
+    Path(args.out_json).write_text(json.dumps(report, indent=2) + "\n")
+    lines = ["# A new circuit structure's compile, function by function", "",
+             f"- Command: `{report['command']}`",
+             f"- Date: {report['date']}; cores: {report['nproc']}; one fresh process and empty cache a circuit; "
+             f"load (1 min) {load[0]:.1f} before, {load[1]:.1f} after", "",
+             "| circuit | states, valves, inputs | rhs [CPU s] | dp_step [CPU s] | derived [CPU s] | jac [CPU s] |",
+             "|---|---|---:|---:|---:|---:|"]
+    for name, r in rows.items():
+        lines.append(f"| {name} | {r['states']}, {r['valves']}, {r['inputs']} | {r['rhs']:.2f} | {r['dp_step']:.2f} | "
+                     f"{r['derived']:.2f} | {r['jac']:.2f} |")
+    lines += ["", "A Dormand-Prince run compiles rhs, dp_step and derived; jac only when a Rosenbrock method runs."]
+    Path(args.out_md).write_text("\n".join(lines) + "\n")
+    print("\n".join(lines))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
