@@ -3,7 +3,8 @@
 and the 30 s oscillator's valve, each compiled for the kernel's signature in a fresh process
 with an empty compile cache (the integrators are not compiled: they are once per installation).
 CPU time of the process (``time.process_time``) around each compile, after a warm-up compile
-of a trivial function (numba's own first-use cost).
+of a trivial function (numba's own first-use cost). ``chainN``: N valves in a row between
+chambers, fed 4 SLPM (6 is the most the compiled back end takes: 2^6 branch combinations).
 
     python3 docs/benchmarks/structure_compile.py
 """
@@ -33,6 +34,14 @@ if name == "valve":
     from compare import cases as cs
     case = cs.oscillator(30.0)
     circuit = single_valve_circuit(case.system, case.start)
+elif name.startswith("chain"):  # the largest circuit the back end takes: valves in a row
+    from analog.circuit import Chamber, Circuit, FlowSource, Profile, Valve
+    from analog.model.params import preset
+    v, nv = preset("initial"), int(name[5:])
+    elements = [FlowSource("in", "n0", Profile.constant(4.0))]
+    for i in range(nv):
+        elements += [Chamber(f"c{i}", f"n{i}", 0.06), Valve(f"v{i}", f"n{i}", f"n{i + 1}", v)]
+    circuit = Circuit(tuple(elements + [Chamber("clast", f"n{nv}", 0.06)]))
 else:
     from analog.scenes.scene import load_scene
     circuit = load_scene(name).circuit
@@ -46,7 +55,7 @@ for fn, ty in ((g.rhs, kernel.RHS), (g.dp_step, kernel.STEP), (g.derived, kernel
 print(json.dumps(out))
 """
 
-SCENES = ("valve", "pinch-damping", "pinch-tube", "sequencer")
+SCENES = ("valve", "pinch-damping", "pinch-tube", "sequencer", "chain3", "chain6")
 
 
 def main(argv=None) -> int:
