@@ -35,10 +35,11 @@ arrays and six field calls a step; on steps alone it is 1.46-1.48x a hand-writte
 stepper (2.26-2.32x before), the generated step with only the step control around it 1.09x,
 whether called through its pointer or directly (the pointer was never the cost: the stage loops
 on arrays were, and the integrator's own work a step still is). The price: the step compiles
-with each new structure, about as long as the field or up to 3x (built-in scenes: 1.0-2.6 CPU s
-beside the field's 0.4-1.7; six valves in a row: 82 beside 86; ``docs/benchmarks/structure_compile.md``). The rarer field evaluations (the first stage after
-an event, the landing and turning-point steps, Hairer's initial step, the Rosenbrock methods)
-call ``rhs``.
+with each new structure, about as long as the field or up to 3x (built-in scenes: 1.0-2.6 CPU
+s beside the field's 0.4-1.7; six valves in a row: 82 beside 86;
+``docs/benchmarks/structure_compile.md``). The rarer field evaluations (the first stage after an
+event, the landing and turning-point steps, Hairer's initial step, the Rosenbrock methods) call
+``rhs``.
 
 Method: the Dormand-Prince coefficients and Shampine's dense output (Hairer, Norsett, Wanner,
 Solving ODEs I, Sec. II.5 and II.6), Hairer's stabilised (PI) step-size control with safety 0.9
