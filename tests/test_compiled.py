@@ -3,6 +3,7 @@ location against a tight reference, agreement with DOP853 and with the scipy bac
 on-disk cache, and refusals that name what they refuse."""
 
 import json
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -429,3 +430,16 @@ def test_abort_flag_stops_the_kernel():
     p = prepare(_rc_circuit())
     t, y, stats, status, t_end, _ = run_kernel(p, 100.0, CompiledSettings(max_step_s=1e-4), np.ones(1, np.int64))
     assert status == KernelStatus.ABORTED and t_end == 0.0
+
+
+def test_no_kernel_call_passes_more_than_30_arguments():
+    # Python's bytecode turns a call of more than 30 positional arguments into a call on a tuple
+    # of them; numba types that tuple, and warns (an error under the tests' warning filter) when
+    # it starts with a circuit function, which every integrator's call does
+    import ast
+
+    from analog.backends.compiled import kernel
+
+    tree = ast.parse(Path(kernel.__file__).read_text())
+    long = [f"line {c.lineno}: {len(c.args)}" for c in ast.walk(tree) if isinstance(c, ast.Call) and len(c.args) > 30]
+    assert not long, long

@@ -16,16 +16,30 @@ Arithmetic is IEEE (``error_model="numpy"``): a division by zero gives inf or Na
 step control rejects like any bad step, instead of raising in the middle of a run.
 
 How it is compiled: once per installation, not per circuit. The circuit's generated field
-``rhs``, its Jacobian ``jac`` and its constants ``derived`` (``codegen.py``: a small module per
-circuit structure) are arguments of every integrator, as numba first-class functions of the
-fixed signatures ``RHS``, ``JAC`` and ``DERIVED``; ``circuit_code.py`` compiles each entry point
-(``integrate``, ``integrate_stiff``, ``batch``, ``basin_batch``) for ``SIGNATURES`` on first use,
-from a copy of this file in the cache folder named by its hash, and numba keeps the machine
-code there. A new circuit structure then compiles only its own three small functions: about
-2 CPU seconds for the two-valve sequencer, against 22 when every structure compiled its own
-integrator with the field inlined (``docs/benchmarks/first_compile.md``). The price: the field
-is called through a function pointer, never inlined, and the 30 s oscillator's run takes 1.19x
-the inlined kernel's time there.
+``rhs``, its Dormand-Prince step ``step``, its Jacobian ``jac`` and its constants ``derived``
+(``codegen.py``: a small module per circuit structure) are arguments of every integrator, as
+numba first-class functions of the fixed signatures ``RHS``, ``STEP``, ``JAC`` and ``DERIVED``;
+``circuit_code.py`` compiles each entry point (``integrate``, ``integrate_stiff``, ``batch``,
+``basin_batch``) for ``SIGNATURES`` on first use, from a copy of this file in the cache folder
+named by its hash, and numba keeps the machine code there. A new circuit structure then compiles
+only its own small functions: about 2 CPU seconds for the two-valve sequencer, against 22 when
+every structure compiled its own integrator with the field inlined
+(``docs/benchmarks/first_compile.md``). A circuit's function is called through a pointer, never
+inlined; the Dormand-Prince step itself is generated per circuit (``codegen._dp_step``), one call
+a step: its stages, solution and error norm on local scalars, the field on scalars
+(``field_at``) called directly inside it, the same sums in the same order as ``_dp_solution``
+and ``_norm`` (the same numbers to the bit); the integrators here keep the step control, events,
+turning points and output. Measured (``docs/benchmarks/scalar_stepper.md``, thread CPU): the
+kernel's Dormand-Prince run of the 30 s oscillator takes 0.73-0.77x its time with the stages in
+arrays and six field calls a step; on steps alone it is 1.46-1.48x a hand-written scalar
+stepper (2.26-2.32x before), the generated step with only the step control around it 1.09x,
+whether called through its pointer or directly (the pointer was never the cost: the stage loops
+on arrays were, and the integrator's own work a step still is). The price: the step compiles
+with each new structure, about as long as the field or up to 3x (built-in scenes: 1.0-2.6 CPU
+s beside the field's 0.4-1.7; six valves in a row: 82 beside 86;
+``docs/benchmarks/structure_compile.md``). The rarer field evaluations (the first stage after an
+event, the landing and turning-point steps, Hairer's initial step, the Rosenbrock methods) call
+``rhs``.
 
 Method: the Dormand-Prince coefficients and Shampine's dense output (Hairer, Norsett, Wanner,
 Solving ODEs I, Sec. II.5 and II.6), Hairer's stabilised (PI) step-size control with safety 0.9
@@ -132,6 +146,8 @@ _A = np.array(
 _B = np.array([35 / 384, 0.0, 500 / 1113, 125 / 192, -2187 / 6784, 11 / 84, 0.0])
 # error estimate: 5th-order minus embedded 4th-order weights
 _E = np.array([71 / 57600, 0.0, -71 / 16695, 71 / 1920, -17253 / 339200, 22 / 525, -1 / 40])
+#: the tableau the generated Dormand-Prince step is written from (``codegen._dp_step``): A, b, e
+DP_TABLEAU = (_A, _B, _E)
 # Shampine's dense output: y(t + theta h) = y + h sum_j K_j sum_m P[j, m] theta^(m+1)
 _P = np.array(
     [
@@ -156,6 +172,11 @@ RHS = types.FunctionType(types.void(_I, _F, _V, _V, _V, _V))
 JAC = types.FunctionType(types.void(_I, _F, _V, _V, _V, _M))
 #: derived(k): the constants k followed by the laws' constant subexpressions
 DERIVED = types.FunctionType(_V(_V))
+#: step(code, h, y, K, U, kk, ynew, ytmp, rtol, atol) -> error norm: one Dormand-Prince step,
+#: generated per circuit on local scalars (``codegen._dp_step``): K[0] given, stages 2-7 into
+#: K[1:7], the 5th-order solution into ynew, the 6th stage's state into ytmp; U[s]: the inputs
+#: at stage s's time (``_stage_inputs``). One call through a pointer a step instead of six
+STEP = types.FunctionType(_F(_I, _F, _V, _M, _M, _V, _V, _V, _F, _F))
 # y0, code0, t_end, stops, ut, uv, un, k, sw_idx, sw_xo, n_turning, rtol, atol, max_step,
 # max_steps, control: what every integrator takes after the circuit's functions
 _RUN = (_V, _I, _F, _V, _M, _M, _IV, _V, _IV, _V, _I, _F, _F, _F, _I, _IV)
@@ -164,10 +185,10 @@ _MANY = (_M, _IV, _F, _V, _M, _M, _IV, _M, _IV, _M, _I, _F, _F, _F, _I, _IV)
 #: entry point -> the argument types it is compiled for (``circuit_code.entry``), the same for
 #: every circuit
 SIGNATURES = {
-    "integrate": (RHS, DERIVED) + _RUN + (types.boolean,),
-    "integrate_stiff": (RHS, JAC, DERIVED) + _RUN + (_I,),
-    "batch": (RHS, JAC, DERIVED) + _MANY + (_I, _I, _I, _I, _V, _V, _F, _F, _F, _I, _I, _M),
-    "basin_batch": (RHS, JAC, DERIVED, _M, _IV, _F) + _MANY[2:] + (_I, _M, _IV, _M, _V, _F, _I, _I, _M),
+    "integrate": (RHS, STEP, DERIVED) + _RUN + (types.boolean,),
+    "integrate_stiff": (RHS, STEP, JAC, DERIVED) + _RUN + (_I,),
+    "batch": (RHS, STEP, JAC, DERIVED) + _MANY + (_I, _I, _I, _I, _V, _V, _F, _F, _F, _I, _I, _M),
+    "basin_batch": (RHS, STEP, JAC, DERIVED, _M, _IV, _F) + _MANY[2:] + (_I, _M, _IV, _M, _V, _F, _I, _I, _M),
     # the parts the tests check as a library's: the field with the inputs, one Rosenbrock step
     "field": (RHS, _I, _F, _V, _M, _M, _IV, _V, _V, _V),
     "_rstep": (RHS, JAC, _I, _I, _F, _V, _F, _V, _V, _M, _M, _IV, _V, _V, _M, _M, _IV, _M, _V, _V, _V, _M),
@@ -179,21 +200,36 @@ def inputs_at(t, ut, uv, un, u):
     """Piecewise-linear inputs at time t: row i of ut/uv holds un[i] (time, value) points,
     held constant outside them."""
     for i in range(u.shape[0]):
-        n = un[i]
-        if t <= ut[i, 0]:
-            u[i] = uv[i, 0]
-        elif t >= ut[i, n - 1]:
-            u[i] = uv[i, n - 1]
+        u[i] = _input_value(t, ut, uv, un, i)
+
+
+@nb.njit(cache=True, nogil=True, error_model="numpy", inline="always")
+def _input_value(t, ut, uv, un, i):
+    """Input i at time t (``inputs_at``)."""
+    n = un[i]
+    if t <= ut[i, 0]:
+        return uv[i, 0]
+    if t >= ut[i, n - 1]:
+        return uv[i, n - 1]
+    lo, hi = 0, n - 1
+    while hi - lo > 1:
+        mid = (lo + hi) // 2
+        if ut[i, mid] <= t:
+            lo = mid
         else:
-            lo, hi = 0, n - 1
-            while hi - lo > 1:
-                mid = (lo + hi) // 2
-                if ut[i, mid] <= t:
-                    lo = mid
-                else:
-                    hi = mid
-            w = (t - ut[i, lo]) / (ut[i, hi] - ut[i, lo])
-            u[i] = uv[i, lo] + w * (uv[i, hi] - uv[i, lo])
+            hi = mid
+    w = (t - ut[i, lo]) / (ut[i, hi] - ut[i, lo])
+    return uv[i, lo] + w * (uv[i, hi] - uv[i, lo])
+
+
+@nb.njit(cache=True, nogil=True, error_model="numpy")
+def _stage_inputs(t, h, ut, uv, un, U):
+    """The inputs at the times of a Dormand-Prince step's stages 2-7 into U[1:7], row s at
+    t + c_s h (the 7th at t + h), for the generated ``dp_step``: the values ``field`` gives."""
+    for s in range(1, 7):
+        ts = t + _C[s] * h if s < 6 else t + h
+        for i in range(un.shape[0]):
+            U[s, i] = _input_value(ts, ut, uv, un, i)
 
 
 @nb.njit(cache=True, nogil=True, error_model="numpy", inline="always")
@@ -488,7 +524,8 @@ def _append(T, Y, count, t, y):
     if count == T.shape[0]:
         T, Y = _grow(T, Y, count)
     T[count] = t
-    Y[count, :] = y
+    for i in range(y.shape[0]):  # loops, not slices, in the steps' path: a slice is a view and a broadcast
+        Y[count, i] = y[i]
     return T, Y, count + 1
 
 
@@ -570,23 +607,20 @@ def _stiff_test(K, ynew, ytmp, h, t, t_end, stiff_hits, nonstiff, need, by_steps
 
 
 @nb.njit(cache=True, nogil=True, error_model="numpy", inline="always")
-def _dp_stages(rhs, code, t, y, h, K, ytmp, ynew, err, ut, uv, un, u, kk, rtol, atol):
+def _dp_stages(step, code, t, y, h, K, U, ytmp, ynew, ut, uv, un, kk, rtol, atol):
     """One Dormand-Prince step's stages into K (K[0] given), its 5th-order solution into ynew,
-    f(t + h, ynew) into K[6]; returns the scaled error norm."""
-    n = y.shape[0]
-    _dp_solution(rhs, code, t, y, h, K, ytmp, ynew, ut, uv, un, u, kk)
-    field(rhs, code, t + h, ynew, ut, uv, un, u, kk, K[6])
-    for i in range(n):
-        acc = 0.0
-        for j in range(7):
-            acc += _E[j] * K[j, i]
-        err[i] = h * acc
-    return _norm(err, y, ynew, rtol, atol)
+    f(t + h, ynew) into K[6]; returns the scaled error norm. The circuit's generated ``step``
+    does it on scalars (the same sums as ``_dp_solution`` and ``_norm``, in the same order);
+    the inputs at the stages' times come first into U."""
+    if un.shape[0] > 0:
+        _stage_inputs(t, h, ut, uv, un, U)
+    return step(code, h, y, K, U, kk, ynew, ytmp, rtol, atol)
 
 
 @nb.njit(cache=True, nogil=True, error_model="numpy")
 def _dp_segment(
     rhs,
+    step,
     kk,
     y,
     K,
@@ -623,7 +657,8 @@ def _dp_segment(
     step-count rule) says the step is held by stability, at that step's end, K[0] = f(t, y)
     there. Returns (status, t, code, h, facold, zeno, T, Y, count, |lambda| of the last test)."""
     n = y.shape[0]
-    ytmp, ynew, err, tp_theta = np.empty(n), np.empty(n), np.empty(n), np.empty(n)
+    ytmp, ynew, tp_theta = np.empty(n), np.empty(n), np.empty(n)
+    U = np.empty((7, un.shape[0]))  # the inputs at the stages' times
     status = OK
     istop = stiff_hits = nonstiff = 0
     rho = 0.0
@@ -632,7 +667,7 @@ def _dp_segment(
         status, istop, t_stop, h = _before_step(control, stats, max_steps, stops, istop, t, t_end, h, max_step)
         if status != OK:
             break
-        en = _dp_stages(rhs, code, t, y, h, K, ytmp, ynew, err, ut, uv, un, u, kk, rtol, atol)
+        en = _dp_stages(step, code, t, y, h, K, U, ytmp, ynew, ut, uv, un, kk, rtol, atol)
         stats[S_NFEV] += 6
         if not math.isfinite(en):
             stats[S_REJECTED] += 1
@@ -681,9 +716,10 @@ def _dp_segment(
             stats[S_NFEV] += 1
         else:
             t = t + h if t + h < t_stop else t_stop
-            y[:] = ynew
+            for i in range(n):  # loops, not slices (as in ``_append``)
+                y[i] = ynew[i]
+                K[0, i] = K[6, i]
             T, Y, count = _append(T, Y, count, t, y)
-            K[0, :] = K[6]
             zeno = 0
         if not _all_finite(y):
             status = NON_FINITE
@@ -702,6 +738,7 @@ def _dp_segment(
 @nb.njit(cache=True, nogil=True, error_model="numpy")
 def integrate(
     rhs,
+    step,
     derived,
     y0,
     code0,
@@ -721,8 +758,8 @@ def integrate(
     control,
     detect_stiff,
 ):
-    """Integrate the circuit of field ``rhs`` and constants ``derived`` from t = 0 to ``t_end``
-    (s) by Dormand-Prince 5(4).
+    """Integrate the circuit of field ``rhs``, Dormand-Prince step ``step`` and constants
+    ``derived`` from t = 0 to ``t_end`` (s) by Dormand-Prince 5(4).
 
     y0: start; code0: branch combination (bit j set: valve j open); stops: sorted input
     corners in (0, t_end); ut/uv/un: the inputs' PWL points; k: the constants; sw_idx/sw_xo:
@@ -749,6 +786,7 @@ def integrate(
     stats[S_NFEV] += 2
     status, t, code, h, facold, zeno, T, Y, count, rho = _dp_segment(
         rhs,
+        step,
         kk,
         y,
         K,
@@ -1043,6 +1081,7 @@ def _ros_turning(
 @nb.njit(cache=True, nogil=True, error_model="numpy")
 def _ros_segment(
     rhs,
+    step,
     jac,
     scheme,
     kk,
@@ -1089,9 +1128,7 @@ def _ros_segment(
     # step control: the error estimate is of order 3 (2(3)) or 4 (Rodas4) in h
     expo = 1.0 / 3.0 if scheme == 0 else 0.25
     per_step = 2 if scheme == 0 else 6
-    status = OK
-    istop = 0
-    h_e = 0.0
+    status, istop, h_e = OK, 0, 0.0
     since = 0  # accepted steps in this segment
     gap = CHECK_FIRST
     next_check = CHECK_FIRST
@@ -1153,7 +1190,7 @@ def _ros_segment(
                 for _ in range(3):  # a few more iterations before a decision (n^2 each)
                     rho = _power_step(J, v, tmp)
                 cheaper, h_e = _explicit_cheaper(
-                    rhs, code, t, y, h, f0, Kp, ynew, fnew, err, ut, uv, un, u, kk, rtol, atol, rho, t_end, stats
+                    step, code, t, y, h, f0, Kp, ynew, fnew, ut, uv, un, kk, rtol, atol, rho, t_end, stats
                 )
                 if cheaper:
                     status = EXPLICIT
@@ -1186,7 +1223,7 @@ def _power_step(J, v, tmp):
 
 
 @nb.njit(cache=True, nogil=True, error_model="numpy", inline="always")
-def _explicit_cheaper(rhs, code, t, y, h, f0, Kp, yp, fp, ep, ut, uv, un, u, kk, rtol, atol, rho, t_end, stats):
+def _explicit_cheaper(step, code, t, y, h, f0, Kp, yp, fp, ut, uv, un, kk, rtol, atol, rho, t_end, stats):
     """On the Rosenbrock method at (t, y), f0 = f(t, y), its next step h: is the rest of the run
     predicted cheaper by Dormand-Prince, by the factor ``SWITCH_MARGIN``? The explicit step: the
     accuracy-limited one from a probe step of length h (its error estimate, as DOPRI5's
@@ -1194,7 +1231,7 @@ def _explicit_cheaper(rhs, code, t, y, h, f0, Kp, yp, fp, ep, ut, uv, un, u, kk,
     (the larger of ``rho`` and the probe's own estimate). Costs: (t_end - t) / h_e
     ``W_EXPLICIT`` against (t_end - t) / h ``rodas4_weight``. Returns (cheaper, h_e in s)."""
     Kp[0, :] = f0
-    en = _dp_stages(rhs, code, t, y, h, Kp, fp, yp, ep, ut, uv, un, u, kk, rtol, atol)
+    en = _dp_stages(step, code, t, y, h, Kp, np.empty((7, un.shape[0])), fp, yp, ut, uv, un, kk, rtol, atol)
     stats[S_NFEV] += 6
     if not math.isfinite(en):
         return False, 0.0
@@ -1217,6 +1254,7 @@ def _explicit_cheaper(rhs, code, t, y, h, f0, Kp, yp, fp, ep, ut, uv, un, u, kk,
 @nb.njit(cache=True, nogil=True, error_model="numpy")
 def integrate_stiff(
     rhs,
+    step,
     jac,
     derived,
     y0,
@@ -1254,6 +1292,7 @@ def integrate_stiff(
     if scheme == AUTO:
         T, Y, count, status, t = _auto(
             rhs,
+            step,
             jac,
             kk,
             y,
@@ -1287,6 +1326,7 @@ def integrate_stiff(
     h = max(min(max_step, t_end, 0.01 / d1 if d1 > 0 else 1e-3), 1e-10)
     status, t, code, h, zeno, T, Y, count, h_e = _ros_segment(
         rhs,
+        step,
         jac,
         scheme,
         kk,
@@ -1350,6 +1390,7 @@ def _rodas4_cheaper(rhs, jac, code, t, y, h, t_end, K, f0, ut, uv, un, u, kk, sc
 @nb.njit(cache=True, nogil=True, error_model="numpy")
 def _auto(
     rhs,
+    step,
     jac,
     kk,
     y,
@@ -1386,15 +1427,13 @@ def _auto(
     field(rhs, code, 0.0, y, ut, uv, un, u, kk, K[0])
     h = _initial_step(rhs, code, y, K, ynew, t_end, max_step, ut, uv, un, u, kk, rtol, atol)
     stats[S_NFEV] += 2
-    t = 0.0
-    facold = 1e-4
-    zeno = 0
-    count = 1
+    t, facold, zeno, count = 0.0, 1e-4, 0, 1
     wait = PROBE_FIRST
     w_r = rodas4_weight(un.shape[0] > 0)
     while True:
         status, t, code, h, facold, zeno, T, Y, count, rho = _dp_segment(
             rhs,
+            step,
             kk,
             y,
             K,
@@ -1433,6 +1472,7 @@ def _auto(
             continue
         status, t, code, h, zeno, T, Y, count, h_e = _ros_segment(
             rhs,
+            step,
             jac,
             STIFF_SCHEME,
             kk,
@@ -1547,6 +1587,7 @@ def window_metrics(T, Y, i_in, i_out, i_x, x_open, x_min_open, t_from, t_to, thr
 @nb.njit(cache=True, nogil=True, error_model="numpy")
 def batch(
     rhs,
+    step,
     jac,
     derived,
     Y0,
@@ -1588,9 +1629,13 @@ def batch(
     # low-damping row is 10-100x the others), so blocks came out up to 1.4x unequal; strided,
     # their sums differ by about 2%. Threads of Python's, not numba's ``parallel=True``, whose
     # first compile took 2.2x this one's (docs/benchmarks/cold_compile.md)
+    # the metrics' arguments as one tuple: a call of more than 30 arguments is a call on a tuple
+    # of them in Python's bytecode, and numba warns of a tuple that starts with a function
+    metrics = (i_in, i_out, i_x, x_open, X_MIN_OPEN, t_from, t_to, threshold)
     for p in range(w, K.shape[0], nw):
         _batch_point(
             rhs,
+            step,
             jac,
             derived,
             p,
@@ -1611,14 +1656,7 @@ def batch(
             max_steps,
             control,
             method,
-            i_in,
-            i_out,
-            i_x,
-            x_open,
-            X_MIN_OPEN,
-            t_from,
-            t_to,
-            threshold,
+            metrics,
             res[p],
         )
 
@@ -1626,6 +1664,7 @@ def batch(
 @nb.njit(cache=True, nogil=True, error_model="numpy")
 def _batch_point(
     rhs,
+    step,
     jac,
     derived,
     p,
@@ -1646,21 +1685,16 @@ def _batch_point(
     max_steps,
     control,
     method,
-    i_in,
-    i_out,
-    i_x,
-    x_open,
-    X_MIN_OPEN,
-    t_from,
-    t_to,
-    threshold,
+    metrics,
     row,
 ):
     """Point p of ``batch``: integrated with ``method`` (0, auto: ``integrate_stiff``'s scheme
-    ``AUTO``), summarised into ``row``."""
+    ``AUTO``), summarised into ``row`` (``metrics``: ``batch``'s arguments of ``window_metrics``)."""
+    i_in, i_out, i_x, x_open, X_MIN_OPEN, t_from, t_to, threshold = metrics
     if method != 1:
         T, Y, st, status, te = integrate_stiff(
             rhs,
+            step,
             jac,
             derived,
             Y0[p],
@@ -1687,6 +1721,7 @@ def _batch_point(
     else:
         T, Y, st, status, te = integrate(
             rhs,
+            step,
             derived,
             Y0[p],
             codes[p],
@@ -1737,12 +1772,13 @@ def _within(a, b, tol):
 
 
 @nb.njit(cache=True, nogil=True, error_model="numpy")
-def _basin_piece(rhs, jac, derived, y, code, h, left, method, fixed):
+def _basin_piece(rhs, step, jac, derived, y, code, h, left, method, fixed):
     """One piece of ``_basin_point`` by ``method`` (1 dopri5, 2 rosenbrock23, 3 rodas4), ``left`` steps allowed."""
     stops, ut, uv, un, k, sw_idx, sw_xo, n_turning, rtol, atol, max_step, control = fixed
     if method >= 2:
         return integrate_stiff(
             rhs,
+            step,
             jac,
             derived,
             y,
@@ -1765,6 +1801,7 @@ def _basin_piece(rhs, jac, derived, y, code, h, left, method, fixed):
         )
     return integrate(
         rhs,
+        step,
         derived,
         y,
         code,
@@ -1857,6 +1894,7 @@ def _end_code(y, Y, sw_idx, sw_xo):
 @nb.njit(cache=True, nogil=True, error_model="numpy")
 def _basin_point(
     rhs,
+    step,
     jac,
     derived,
     y0,
@@ -1920,7 +1958,7 @@ def _basin_point(
         if h <= 1e-12 * max(1.0, t_end):
             break
         left = max(1, max_steps - steps)
-        T, Y, st, status, te = _basin_piece(rhs, jac, derived, y, code, h, left, method, fixed)
+        T, Y, st, status, te = _basin_piece(rhs, step, jac, derived, y, code, h, left, method, fixed)
         steps += st[S_STEPS] + st[S_REJECTED]
         if status != OK:
             row[A_STATUS] = status
@@ -1950,6 +1988,7 @@ def _basin_point(
 @nb.njit(cache=True, nogil=True, error_model="numpy")
 def basin_batch(
     rhs,
+    step,
     jac,
     derived,
     Y0,
@@ -1990,6 +2029,7 @@ def basin_batch(
     for p in range(w, K.shape[0], nw):
         _basin_point(
             rhs,
+            step,
             jac,
             derived,
             Y0[p],

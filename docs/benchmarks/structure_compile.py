@@ -1,0 +1,94 @@
+"""What a new circuit structure compiles, function by function: the generated ``rhs``,
+``dp_step`` (with the ``field_at`` it calls), ``derived`` and ``jac`` of a few built-in scenes
+and the 30 s oscillator's valve, each compiled for the kernel's signature in a fresh process
+with an empty compile cache (the integrators are not compiled: they are once per installation).
+CPU time of the process (``time.process_time``) around each compile, after a warm-up compile
+of a trivial function (numba's own first-use cost). ``chainN``: N valves in a row between
+chambers, fed 4 SLPM (6 is the most the compiled back end takes: 2^6 branch combinations).
+
+    python3 docs/benchmarks/structure_compile.py
+"""
+
+from __future__ import annotations
+
+import argparse
+import datetime
+import json
+import os
+import subprocess
+import sys
+import tempfile
+from pathlib import Path
+
+HERE = Path(__file__).resolve().parent
+
+ONE = """
+import json, sys, time
+import numba as nb
+nb.njit(lambda x: x + 1.0)(1.0)  # numba's first compile, apart
+from analog.backends.compiled import kernel
+from analog.backends.compiled.backend import prepare
+name = sys.argv[1]
+if name == "valve":
+    from analog.circuit.single_valve import single_valve_circuit
+    from compare import cases as cs
+    case = cs.oscillator(30.0)
+    circuit = single_valve_circuit(case.system, case.start)
+elif name.startswith("chain"):  # the largest circuit the back end takes: valves in a row
+    from analog.circuit import Chamber, Circuit, FlowSource, Profile, Valve
+    from analog.model.params import preset
+    v, nv = preset("initial"), int(name[5:])
+    elements = [FlowSource("in", "n0", Profile.constant(4.0))]
+    for i in range(nv):
+        elements += [Chamber(f"c{i}", f"n{i}", 0.06), Valve(f"v{i}", f"n{i}", f"n{i + 1}", v)]
+    circuit = Circuit(tuple(elements + [Chamber("clast", f"n{nv}", 0.06)]))
+else:
+    from analog.scenes.scene import load_scene
+    circuit = load_scene(name).circuit
+p = prepare(circuit)
+g = p.module.generated
+out = {"states": len(p.ode.y0), "valves": len(p.ode.valve_names), "inputs": len(p.ode.inputs)}
+for fn, ty in ((g.rhs, kernel.RHS), (g.dp_step, kernel.STEP), (g.derived, kernel.DERIVED), (g.jac, kernel.JAC)):
+    t0 = time.process_time()
+    fn.get_compile_result(ty.signature)
+    out[fn.__name__] = time.process_time() - t0
+print(json.dumps(out))
+"""
+
+SCENES = ("valve", "pinch-damping", "pinch-tube", "sequencer", "chain3", "chain6")
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--out-json", default=str(HERE / "structure_compile.json"))
+    ap.add_argument("--out-md", default=str(HERE / "structure_compile.md"))
+    args = ap.parse_args(argv)
+    load = [os.getloadavg()[0]]
+    rows = {}
+    for name in SCENES:
+        with tempfile.TemporaryDirectory() as tmp:
+            env = {**os.environ, "SOFTVALVE_CACHE_DIR": tmp}
+            run = subprocess.run([sys.executable, "-c", ONE, name], env=env, check=True, capture_output=True, text=True)
+            rows[name] = json.loads(run.stdout.strip().splitlines()[-1])
+    load.append(os.getloadavg()[0])
+    report = {"date": datetime.datetime.now(datetime.UTC).isoformat(timespec="seconds"), "nproc": os.cpu_count(),
+              "command": " ".join(["python3 docs/benchmarks/structure_compile.py", *(argv or sys.argv[1:])]),
+              "load_avg_1min": load, "rows": rows}
+    Path(args.out_json).write_text(json.dumps(report, indent=2) + "\n")
+    lines = ["# A new circuit structure's compile, function by function", "",
+             f"- Command: `{report['command']}`",
+             f"- Date: {report['date']}; cores: {report['nproc']}; one fresh process and empty cache a circuit; "
+             f"load (1 min) {load[0]:.1f} before, {load[1]:.1f} after", "",
+             "| circuit | states, valves, inputs | rhs [CPU s] | dp_step [CPU s] | derived [CPU s] | jac [CPU s] |",
+             "|---|---|---:|---:|---:|---:|"]
+    for name, r in rows.items():
+        lines.append(f"| {name} | {r['states']}, {r['valves']}, {r['inputs']} | {r['rhs']:.2f} | {r['dp_step']:.2f} | "
+                     f"{r['derived']:.2f} | {r['jac']:.2f} |")
+    lines += ["", "A Dormand-Prince run compiles rhs, dp_step and derived; jac only when a Rosenbrock method runs."]
+    Path(args.out_md).write_text("\n".join(lines) + "\n")
+    print("\n".join(lines))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
