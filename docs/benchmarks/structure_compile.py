@@ -7,6 +7,10 @@ of a trivial function (numba's own first-use cost). ``chainN``: N valves in a ro
 chambers, fed 4 SLPM (6 is the most the compiled back end takes: 2^6 branch combinations).
 
     python3 docs/benchmarks/structure_compile.py
+    python3 docs/benchmarks/structure_compile.py --base /tmp/base-tree --circuits valve,sequencer
+
+``--base DIR``: the same children on another checkout too (``PYTHONPATH``), each circuit's two
+in turn; ``--circuits``: a comma-separated subset of ``SCENES``.
 """
 
 from __future__ import annotations
@@ -62,14 +66,20 @@ def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--out-json", default=str(HERE / "structure_compile.json"))
     ap.add_argument("--out-md", default=str(HERE / "structure_compile.md"))
+    ap.add_argument("--base", help="another checkout, measured beside this one")
+    ap.add_argument("--circuits", default=",".join(SCENES), help="comma-separated subset of " + ",".join(SCENES))
     args = ap.parse_args(argv)
     load = [os.getloadavg()[0]]
+    trees = {"": str(HERE.parents[1])} | ({"base ": str(Path(args.base).resolve())} if args.base else {})
     rows = {}
-    for name in SCENES:
-        with tempfile.TemporaryDirectory() as tmp:
-            env = {**os.environ, "SOFTVALVE_CACHE_DIR": tmp}
-            run = subprocess.run([sys.executable, "-c", ONE, name], env=env, check=True, capture_output=True, text=True)
-            rows[name] = json.loads(run.stdout.strip().splitlines()[-1])
+    for name in args.circuits.split(","):
+        for label, tree in trees.items():
+            with tempfile.TemporaryDirectory() as tmp:
+                env = {**os.environ, "SOFTVALVE_CACHE_DIR": tmp, "PYTHONPATH": tree}
+                run = subprocess.run(
+                    [sys.executable, "-c", ONE, name], env=env, check=True, capture_output=True, text=True, cwd=tree
+                )
+                rows[label + name] = json.loads(run.stdout.strip().splitlines()[-1])
     load.append(os.getloadavg()[0])
     report = {"date": datetime.datetime.now(datetime.UTC).isoformat(timespec="seconds"), "nproc": os.cpu_count(),
               "command": " ".join(["python3 docs/benchmarks/structure_compile.py", *(argv or sys.argv[1:])]),
@@ -79,12 +89,16 @@ def main(argv=None) -> int:
              f"- Command: `{report['command']}`",
              f"- Date: {report['date']}; cores: {report['nproc']}; one fresh process and empty cache a circuit; "
              f"load (1 min) {load[0]:.1f} before, {load[1]:.1f} after", "",
-             "| circuit | states, valves, inputs | rhs [CPU s] | dp_step [CPU s] | derived [CPU s] | jac [CPU s] |",
-             "|---|---|---:|---:|---:|---:|"]
+             "| circuit | states, valves, inputs | rhs [CPU s] | dp_step [CPU s] | derived [CPU s] | jac [CPU s] "
+             "| a Dormand-Prince run's (rhs + dp_step + derived) |",
+             "|---|---|---:|---:|---:|---:|---:|"]
     for name, r in rows.items():
         lines.append(f"| {name} | {r['states']}, {r['valves']}, {r['inputs']} | {r['rhs']:.2f} | {r['dp_step']:.2f} | "
-                     f"{r['derived']:.2f} | {r['jac']:.2f} |")
-    lines += ["", "A Dormand-Prince run compiles rhs, dp_step and derived; jac only when a Rosenbrock method runs."]
+                     f"{r['derived']:.2f} | {r['jac']:.2f} | {r['rhs'] + r['dp_step'] + r['derived']:.2f} |")
+    lines += ["", "A Dormand-Prince run compiles rhs, dp_step and derived; jac only when a Rosenbrock method runs. "
+              "The field itself (field_at) compiles with the first of rhs and dp_step that calls it."]
+    if args.base:
+        lines += ["", f"`base`: the checkout `{args.base}`, each circuit's two compiles one after the other."]
     Path(args.out_md).write_text("\n".join(lines) + "\n")
     print("\n".join(lines))
     return 0

@@ -253,7 +253,10 @@ def module_source(ode) -> str:
     derived: list[str] = []
     hoisted: dict = {}
     plain = '@nb.njit(cache=True, nogil=True, error_model="numpy")'
-    field_lines, field_parts = _branches(ode, names, derived, hoisted, False)
+    _, field_parts = _branches(ode, names, derived, hoisted, False)
+    n, ni = len(ode.state_symbols), len(ode.inputs)
+    values = "".join(f"f_{i}, " for i in range(n))
+    at = [f"y[{i}]" for i in range(n)] + [f"u[{m}]" for m in range(ni)]
     body = [
         "",
         "",
@@ -261,7 +264,10 @@ def module_source(ode) -> str:
         "def rhs(code, t, y, u, kk, out):",
         '    """The circuit\'s right-hand side on branch combination ``code`` (generated);',
         '    kk: the derived constants of ``derived(k)``."""',
-        *field_lines,
+        # the field is written once, in field_at: a second copy here doubled every new
+        # structure's compile (six valves: 86 CPU s each), for the same numbers to the bit
+        f"    ({values}) = field_at(code, {', '.join(at)}, kk)",
+        *[f"    out[{i}] = f_{i}" for i in range(n)],
     ]
     body += [
         "",
