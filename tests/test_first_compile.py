@@ -17,19 +17,6 @@ import pytest
 ROOT = Path(__file__).resolve().parents[1]
 
 
-def _analog(*argv, env=None, timeout=300):
-    """``python -m analog.cli.main ARGV`` from the checkout: (exit status, stdout, stderr)."""
-    proc = subprocess.run(
-        [sys.executable, "-m", "analog.cli.main", *argv],
-        cwd=ROOT,
-        capture_output=True,
-        text=True,
-        timeout=timeout,
-        env=env,
-    )
-    return proc.returncode, proc.stdout, proc.stderr
-
-
 #: the first run: Dormand-Prince alone, so that only its integrator compiles cold
 DOPRI5_RUN = ("simulate", "--backend", "compiled", "--compiled-method", "dopri5", "--duration", "1", "--json")
 
@@ -79,8 +66,14 @@ def test_a_first_compile_is_announced_and_timed_apart(first_compile):
     assert stats["compile_s"] > 1.0 > stats["kernel_s"]  # a 1 s run integrates in milliseconds
     assert row["wall_s"] >= stats["compile_s"] + stats["kernel_s"]
     # the second run loads the machine code: nothing to say
-    code, _, stderr = _analog(*DOPRI5_RUN, env=first_compile.env)
-    assert code == 0 and stderr == ""
+    again = subprocess.run(
+        [sys.executable, "-m", "analog.cli.main", *DOPRI5_RUN],
+        cwd=ROOT,
+        capture_output=True,
+        text=True,
+        env=first_compile.env,
+    )
+    assert again.returncode == 0 and again.stderr == ""
 
 
 @pytest.mark.compiled
