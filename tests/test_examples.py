@@ -51,8 +51,12 @@ def test_every_example_is_tested_and_in_the_guide():
     assert [n for n in found if f"examples/{n}" not in guide] == []
 
 
+#: the tools' own caches: other test workers write them (hypothesis's examples) while an example runs
+TOOL_CACHES = {".git", "__pycache__", ".hypothesis"}
+
+
 def _tree(root: Path) -> set[str]:
-    return {str(p.relative_to(root)) for p in root.rglob("*") if ".git" not in p.parts and "__pycache__" not in p.parts}
+    return {str(p.relative_to(root)) for p in root.rglob("*") if not TOOL_CACHES & set(p.parts)}
 
 
 @pytest.mark.spice
