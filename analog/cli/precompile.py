@@ -2,7 +2,7 @@
 
 The integrators (``backends/compiled/kernel.py``) and the continuation's segment flow
 (``analysis/continuation/segment_kernel.py``) are the same machine code for every circuit:
-numba compiles them once and keeps them in the cache folder (``run_cache.cache_dir()``), and a
+numba compiles them once and keeps them in the cache folder (``backends.compiled.folder.cache_dir()``), and a
 new circuit structure then compiles only its own small field, in seconds. Left to the first run,
 that one-time compile (about 150 CPU s, Rodas4's integrator 70 of them) falls on a user's first
 compiled simulation or sweep. ``scripts/setup.sh`` runs this module after installing the package,
@@ -32,6 +32,7 @@ import time
 from pathlib import Path
 
 from analog.backends.atomic import write_atomic
+from analog.backends.compiled.folder import cache_dir
 
 #: the entry points a process compiles, in order; the processes run at once. integrate_stiff
 #: is the longest (its Rosenbrock methods, 70 CPU s) and goes first; the batch kernels call both
@@ -60,17 +61,9 @@ def marker_name() -> str:
     return "precompiled_" + hashlib.sha256("\0".join(texts).encode()).hexdigest()[:20]
 
 
-def _cache_folder() -> Path:
-    # run_cache.cache_dir() without its module's imports (numpy, the circuit layer): the same rule
-    if os.environ.get("SOFTVALVE_CACHE_DIR"):
-        return Path(os.environ["SOFTVALVE_CACHE_DIR"])
-    base = Path(os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache")
-    return base / "softvalve-analog" / "compiled"
-
-
 def is_compiled() -> bool:
     """True when this installation's shared code is in the cache folder (its marker is)."""
-    return (_cache_folder() / marker_name()).is_file()
+    return (cache_dir() / marker_name()).is_file()
 
 
 def compile_entries(names: tuple[str, ...]) -> None:
@@ -144,7 +137,7 @@ def main(argv: list[str] | None = None) -> int:
             return 0
         if args.check:
             return 1
-        folder = _cache_folder()
+        folder = cache_dir()
         if not args.quiet:
             print(
                 f"analog precompile: compiling the compiled back end's integrators once for this "

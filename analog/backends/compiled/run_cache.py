@@ -36,6 +36,7 @@ import numpy as np
 from analog.backends.atomic import write_atomic
 from analog.circuit.circuit import Circuit
 from analog.circuit.profiles import Profile
+from analog.backends.compiled.folder import cache_dir
 
 #: generated module name -> the imported module (numba's cache finds functions by module name)
 LOADED: dict[str, object] = {}
@@ -48,14 +49,6 @@ MAX_ENTRIES = 2000
 _CODE = ("circuit", "model", "backends/ode/assemble.py", "backends/compiled")
 #: what a trace's text may use (the namespace sympy's lambdify gives its "numpy" functions)
 _TRACE_IMPORTS = "import numpy; from numpy import *; from numpy.linalg import *"
-
-
-def cache_dir() -> Path:
-    """Where generated modules, numba's machine code and the run entries live."""
-    if os.environ.get("SOFTVALVE_CACHE_DIR"):
-        return Path(os.environ["SOFTVALVE_CACHE_DIR"])
-    base = Path(os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache")
-    return base / "softvalve-analog" / "compiled"
 
 
 def import_generated(name: str, path: Path):
