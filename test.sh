@@ -8,23 +8,29 @@
 # forms; SKIP_LINT=1 runs the tests alone; TEST_WORKERS=N sets the worker processes (default: one a core).
 set -euo pipefail
 cd "$(dirname "$0")"
+WANT_PRECOMPILE=${PRECOMPILE:-now}
 EXTRAS=test,lint PRECOMPILE=no source scripts/setup.sh
 # the compiled back end's integrators for this installation (analog/cli/precompile.py: minutes the
-# first time, then a file check), compiled beside the lint gate; the tests wait for it
-"$PY" -m analog.cli.precompile &
-PRECOMPILE_PID=$!
-trap 'kill "$PRECOMPILE_PID" 2>/dev/null || true' EXIT
+# first time, then a file check), compiled beside the lint gate; the tests wait for it.
+# PRECOMPILE=no leaves it out (the quick tier needs no compiled code)
+if [ "$WANT_PRECOMPILE" != "no" ]; then
+  "$PY" -m analog.cli.precompile &
+  PRECOMPILE_PID=$!
+else
+  PRECOMPILE_PID=""
+fi
+trap '[ -z "$PRECOMPILE_PID" ] || kill "$PRECOMPILE_PID" 2>/dev/null || true' EXIT
 if [ -z "${SKIP_LINT:-}" ]; then
   "$PY" -m ruff check analog tests compare
   "$PY" -m ruff format --check analog tests compare
   "$PY" -m mypy
   rm -rf docs/reference/_generated   # autosummary's pages, written anew (a stale one would warn)
   REF_OUT="$(mktemp -d)"
-  trap 'rm -rf "$REF_OUT"; kill "$PRECOMPILE_PID" 2>/dev/null || true' EXIT
+  trap 'rm -rf "$REF_OUT"; [ -z "$PRECOMPILE_PID" ] || kill "$PRECOMPILE_PID" 2>/dev/null || true' EXIT
   "$PY" -m sphinx -E -W --keep-going -q -b html -d "$REF_OUT/doctrees" docs/reference "$REF_OUT/html"
 fi
 precompile_status=0
-wait "$PRECOMPILE_PID" || precompile_status=$?
+[ -z "$PRECOMPILE_PID" ] || wait "$PRECOMPILE_PID" || precompile_status=$?
 if [ "$precompile_status" -eq 130 ]; then exit 130; fi
 [ "$precompile_status" -eq 0 ] || echo "test.sh: the precompile failed (above); compiled tests compile on first use" >&2
 # one worker per core (pytest-xdist), a file's tests on one worker so that its module fixtures
