@@ -142,11 +142,7 @@ def run_kernel(
         p.sw_idx,
         p.sw_xo,
         p.n_turning,
-        settings.rtol,
-        settings.atol,
-        settings.max_step_s or np.inf,
-        settings.max_steps,
-        control,
+        *step_control(settings, control),
     )
     method = settings.method
     if method == "dopri5":
@@ -161,6 +157,12 @@ def run_kernel(
     scheme = ROSENBROCK.index(method)
     t, y, stats, status, t_end = p.module.integrate_stiff(*args, scheme)
     return KernelRun(t, y.T, KernelStats.from_array(stats), KernelStatus(status), t_end, method)
+
+
+def step_control(settings: CompiledSettings, control: np.ndarray) -> tuple:
+    """The kernels' step-control arguments, in their order: rtol, atol, the largest step (s; inf
+    when the settings leave it unset), the step budget, and the stop flag ``control``."""
+    return (settings.rtol, settings.atol, settings.max_step_s or np.inf, settings.max_steps, control)
 
 
 class CompileWatch:

@@ -22,7 +22,7 @@ from typing import cast
 import numpy as np
 
 from analog.backends.compiled import kernel as kn
-from analog.backends.compiled.backend import CompileWatch, Prepared, interruptible
+from analog.backends.compiled.backend import CompileWatch, Prepared, interruptible, step_control
 from analog.backends.compiled.records import KernelStatus, status_message
 from analog.backends.settings import CompiledSettings
 from analog.circuit.elements.valve import Valve
@@ -135,11 +135,7 @@ def run_batch(
                     p.sw_idx,
                     points.SW_XO,
                     p.n_turning,
-                    settings.rtol,
-                    settings.atol,
-                    settings.max_step_s or np.inf,
-                    settings.max_steps,
-                    control,
+                    *step_control(settings, control),
                     _METHOD_CODE[settings.method],
                     i_in,
                     i_out,
@@ -261,11 +257,7 @@ def run_basins(
                 p.sw_idx,
                 np.ascontiguousarray(SW_XO, float),
                 p.n_turning,
-                settings.rtol,
-                settings.atol,
-                settings.max_step_s or np.inf,
-                settings.max_steps,
-                control,
+                *step_control(settings, control),
                 _BASIN_METHOD[method],
                 np.ascontiguousarray(steady, float).reshape(-1, n),
                 np.asarray(cycle_sections, np.int64),
