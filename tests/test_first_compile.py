@@ -154,6 +154,16 @@ def test_the_precompile_check_reads_one_file_and_imports_no_numerics(tmp_path):
     assert set(precompile.ENTRIES) == {"integrate", "integrate_stiff", "batch", "basin_batch", "segment"}
 
 
+@pytest.mark.parametrize("argv", [["--jobs", "0"], ["--jobs", "two"], ["--bogus"]])
+def test_a_precompile_refuses_a_bad_option_in_one_line(argv, tmp_path):
+    env = dict(os.environ, SOFTVALVE_CACHE_DIR=str(tmp_path / "cache"))
+    proc = _precompile(*argv, env=env)
+    _, err = proc.communicate(timeout=60)
+    assert proc.returncode == 2 and len(err.strip().splitlines()) == 1, err
+    assert err.startswith("python3 -m analog.cli.precompile: error:")
+    assert not (tmp_path / "cache").exists()
+
+
 @pytest.mark.compiled
 def test_after_the_precompile_no_entry_point_compiles_again():
     # set-up ran it (test.sh; a no-op when done, minutes when not): a new process that takes

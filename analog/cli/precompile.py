@@ -114,15 +114,24 @@ def _report(group: tuple[str, ...], proc: subprocess.Popen, quiet: bool) -> int:
     return 0
 
 
+def _jobs(text: str) -> int:
+    """``--jobs``: a whole number of processes, at least 1."""
+    if not text.isdigit() or int(text) < 1:
+        raise argparse.ArgumentTypeError(f"expected a whole number >= 1, got {text!r}")
+    return int(text)
+
+
 def _terminated(signum, frame) -> None:
     raise SystemExit(128 + signum)
 
 
 def main(argv: list[str] | None = None) -> int:
     """Compile what is missing; see the module docstring for the options and exit statuses."""
-    ap = argparse.ArgumentParser(prog="python3 -m analog.cli.precompile", description=__doc__.splitlines()[0])
+    from analog.cli.main import OneLineParser  # the command line's one-line refusals
+
+    ap = OneLineParser(prog="python3 -m analog.cli.precompile", description=__doc__.splitlines()[0])
     ap.add_argument("--check", action="store_true", help="only say (exit 0/1) whether all is compiled")
-    ap.add_argument("--jobs", type=int, default=os.cpu_count() or 1, help="processes at once (default: cores)")
+    ap.add_argument("--jobs", type=_jobs, default=os.cpu_count() or 1, help="processes at once, >= 1 (default: cores)")
     ap.add_argument("--quiet", action="store_true", help="print nothing but failures")
     ap.add_argument("--entries", help=argparse.SUPPRESS)  # a child's share, comma-separated
     args = ap.parse_args(argv)
@@ -145,7 +154,7 @@ def main(argv: list[str] | None = None) -> int:
                 file=sys.stderr,
             )
         t0 = time.perf_counter()
-        status = _run_groups(max(1, args.jobs), args.quiet)
+        status = _run_groups(args.jobs, args.quiet)
         if status == 0:
             folder.mkdir(parents=True, exist_ok=True)
             write_atomic(folder / marker_name(), " ".join(ENTRIES) + "\n")
