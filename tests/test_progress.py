@@ -30,7 +30,10 @@ def test_ngspice_status_messages_read_as_fractions(message, fraction):
 def test_a_run_reports_rising_fractions_while_it_goes(backend):
     system = ValveSystem(preset("initial", damping=20.0), 4.0)
     seen = []
-    run = simulate_valve(system, InitialState.closed(system.valve), 30.0, backend, progress=seen.append)
+    # ngspice sends its status about every 0.15 s of wall time: a 30 s run can end within one of
+    # those on a fast machine, so the ngspice run is long enough (about 1.8 s here) to see several
+    duration_s = 120.0 if backend == "spice" else 30.0
+    run = simulate_valve(system, InitialState.closed(system.valve), duration_s, backend, progress=seen.append)
     run.raise_for_status()
     assert len(seen) >= 3, seen  # ngspice reports a few times a second; scipy at each segment
     assert all(0.0 <= f <= 1.0 for f in seen)
