@@ -406,3 +406,23 @@ def test_scene_points_of_different_structure_are_refused_as_one_batch():
     )
     with pytest.raises(ParameterError, match="one circuit structure"):
         circuit_batch_rows([one, two], 1.0, CompiledSettings(), "t")
+
+
+@pytest.mark.parametrize(
+    "point, refusal",
+    [
+        ({"damping": -1.0}, "damping"),
+        ({"q_in_slpm": float("nan")}, "q_in"),
+        ({"duration_s": 0.0}, "duration_s"),
+        ({"dampng": 20.0}, "unknown axis"),
+    ],
+)
+def test_a_compiled_batch_refuses_each_point_as_with_values_does(point, refusal):
+    # the batch validates its points without building a case for each: the same refusals, before
+    # anything compiles (the runner then runs the chunk point by point, each an invalid row)
+    case = SingleValveCase(model="modified", backend="compiled")
+    with pytest.raises(ParameterError, match=refusal) as by_case:
+        case.with_values(point)
+    with pytest.raises(ParameterError) as by_batch:
+        case.evaluate_batch([{"damping": 20.0}, point])
+    assert str(by_batch.value) == str(by_case.value)

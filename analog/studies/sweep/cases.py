@@ -126,14 +126,29 @@ class SingleValveCase:
         """The validated ValveSystem of this case."""
         return ValveSystem(preset(self.model, **dict(self.overrides)), self.q_in_slpm, self.c0)
 
-    def with_values(self, values: Mapping[str, float]) -> SingleValveCase:
-        """A copy with the named quantities replaced (valve fields go to ``overrides``)."""
+    def _split(self, values: Mapping[str, float]) -> tuple[dict[str, Any], dict[str, float]]:
+        """(system axes, valve fields) of a point's values; ParameterError on an unknown name."""
         direct: dict[str, Any] = {k: v for k, v in values.items() if k in _SYSTEM_AXES}
         valve = {k: v for k, v in values.items() if k in _VALVE_AXES}
         unknown = sorted(set(values) - set(direct) - set(valve))
         if unknown:
             raise ParameterError(f"grid: unknown axis {unknown}; known: {sorted(self.axes())}")
-        return replace(self, overrides=tuple({**dict(self.overrides), **valve}.items()), **direct)
+        return direct, {**dict(self.overrides), **valve}
+
+    def with_values(self, values: Mapping[str, float]) -> SingleValveCase:
+        """A copy with the named quantities replaced (valve fields go to ``overrides``)."""
+        direct, valve = self._split(values)
+        return replace(self, overrides=tuple(valve.items()), **direct)
+
+    def _point(self, values: Mapping[str, float]) -> tuple[ValveSystem, float]:
+        """(the validated ValveSystem, duration in s) of ``with_values(values)``, without the
+        case itself: a batch's points share the case's back end, settings and start, so only
+        what a point changes is validated again (a whole case per point was about half of a
+        compiled map's Python time)."""
+        direct, valve = self._split(values)
+        q_in, c0 = direct.get("q_in_slpm", self.q_in_slpm), direct.get("c0", self.c0)
+        duration_s = check_number("duration_s", direct.get("duration_s", self.duration_s), positive=True)
+        return ValveSystem(preset(self.model, **valve), q_in, c0), duration_s
 
     def evaluate(self) -> dict:
         """Run the point and summarise it (metrics over the last half of the run)."""
@@ -156,15 +171,12 @@ class SingleValveCase:
         from analog.model.numeric import ValveFunctions
         from analog.scenes.single_valve import start_state
 
-        cases = [self.with_values(v) for v in points]
-        systems = [c.system() for c in cases]
-        starts = [start_state(s, c.start, c.dp0_kpa, c.x0_mm) for s, c in zip(systems, cases)]
+        systems, durations = zip(*(self._point(v) for v in points))
+        starts = [start_state(s, self.start, self.dp0_kpa, self.x0_mm) for s in systems]
         base = single_valve_circuit(systems[0], starts[0])
         prep = prepare(base)
         labels = base.symbols_and_laws[0].constant_labels
-        if len(set(c.duration_s for c in cases)) != 1 or any(
-            s.valve.piecewise != systems[0].valve.piecewise for s in systems
-        ):
+        if len(set(durations)) != 1 or any(s.valve.piecewise != systems[0].valve.piecewise for s in systems):
             raise ParameterError("batch: the points of one compiled call need one duration and one model structure")
 
         def value(label, system):
@@ -196,7 +208,7 @@ class SingleValveCase:
             codes,
             xo[:, None].copy(),
             [s.valve for s in systems],
-            cases[0].duration_s,
+            durations[0],
             self.settings[self.backend],
             VALVE,
         )
