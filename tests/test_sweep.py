@@ -426,3 +426,22 @@ def test_a_compiled_batch_refuses_each_point_as_with_values_does(point, refusal)
     with pytest.raises(ParameterError) as by_batch:
         case.evaluate_batch([{"damping": 20.0}, point])
     assert str(by_batch.value) == str(by_case.value)
+
+
+@pytest.mark.parametrize(
+    "point, refusal",
+    [
+        ({"v1__damping": -1.0}, "damping"),
+        ({"duration_s": 0.0}, "duration_s"),
+        ({"v3__damping": 20.0}, "unknown axis"),
+    ],
+)
+def test_a_compiled_scene_batch_refuses_each_point_as_with_values_does(point, refusal):
+    from analog.studies.sweep import SceneCase
+
+    case = SceneCase("sequencer", backend="compiled")
+    with pytest.raises(ParameterError, match=refusal) as by_case:
+        case.with_values(point)
+    with pytest.raises(ParameterError) as by_batch:
+        case.evaluate_batch([{"v1__damping": 20.0}, point])
+    assert str(by_batch.value) == str(by_case.value)

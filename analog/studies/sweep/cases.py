@@ -309,15 +309,31 @@ class SceneCase:
         duration = values.get("duration_s", self.duration_s)
         return replace(self, overrides=tuple({**dict(self.overrides), **rest}.items()), duration_s=duration)
 
+    def _point(self, values: Mapping[str, float]):
+        """(the Scene, the duration in s or None for the scene's own) of ``with_values(values)``,
+        without the case itself: a batch's points share the case's back end and settings, so
+        only what a point changes is validated again."""
+        unknown = sorted(set(values) - set(self.axes()))
+        if unknown:
+            raise ParameterError(f"grid: unknown axis {unknown}; known: {sorted(self.axes())}")
+        rest = {k: v for k, v in values.items() if k != "duration_s"}
+        duration = values.get("duration_s", self.duration_s)
+        if duration is not None:
+            duration = check_number("duration_s", duration, positive=True)
+        return self._built(tuple(sorted({**dict(self.overrides), **rest}.items()))), duration
+
     def build(self):
         """The scene with the valve overrides applied (validated by ValveParams), built once per
         process for each scene and set of overrides."""
-        return memo(_BUILT, (self.scene, self.overrides), self._build)
+        return self._built(self.overrides)
 
-    def _build(self):
+    def _built(self, overrides: tuple[tuple[str, float], ...]):
+        return memo(_BUILT, (self.scene, overrides), lambda: self._build(overrides))
+
+    def _build(self, overrides: tuple[tuple[str, float], ...]):
         scene = _load_scene_cached(self.scene)
         per_valve: dict[str, dict[str, float]] = {}
-        for key, value in self.overrides:
+        for key, value in overrides:
             name, _, fld = key.partition(SCENE_AXIS_SEP)
             per_valve.setdefault(name, {})[fld] = value
         unknown = sorted(set(per_valve) - set(self._valves()))
@@ -355,9 +371,8 @@ class SceneCase:
         """Rows of many points in one compiled call (``circuit_batch_rows``): the scene with each
         point's valve fields, one structure, the measured valve's metrics over the last half.
         For ``backend="compiled"``."""
-        cases = [self.with_values(v) for v in points]
-        scenes = [c.build() for c in cases]
-        durations = {c.duration_s or scenes[0].duration_s for c in cases}
+        scenes, own = zip(*(self._point(v) for v in points))
+        durations = {d or scenes[0].duration_s for d in own}
         if len(durations) != 1:
             raise ParameterError("batch: the points of one compiled call need one duration")
         # the scene's own settings unless the case replaces them, as run_scene takes them
