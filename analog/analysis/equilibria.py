@@ -43,9 +43,17 @@ class Equilibrium:
 def jacobian(system: ValveSystem, dp_kpa: float, x_mm: float) -> np.ndarray:
     """Analytic Jacobian of (ddp/dt, dx/dt) w.r.t. (dp, x) at a state (Eq. 22), in 1/s and
     kPa/mm/s, mm/kPa/s; rendered from the same expressions as the simulations."""
+    return _jacobian(system, dp_kpa, x_mm, *_laws_at(system, x_mm))
+
+
+def _laws_at(system: ValveSystem, x_mm: float) -> tuple[dict, tuple[float, ...]]:
+    """(the scalar laws of the branch at ``x_mm``, their parameter values): closed at or below
+    x_open, as everywhere else."""
     fns = ValveFunctions(system.valve)
-    branch = ph.OPEN if x_mm > system.valve.x_open_mm else ph.CLOSED
-    f, a = fns.scalar(branch), fns.args
+    return fns.scalar(ph.OPEN if x_mm > system.valve.x_open_mm else ph.CLOSED), fns.args
+
+
+def _jacobian(system: ValveSystem, dp_kpa: float, x_mm: float, f: dict, a: tuple[float, ...]) -> np.ndarray:
     c0 = system.c0
     return np.array(
         [
@@ -67,10 +75,11 @@ def classify(eigenvalues) -> str:
 
 
 def _make(system: ValveSystem, x_mm: float, dp_kpa: float) -> Equilibrium:
-    jac = jacobian(system, dp_kpa, x_mm)
+    f, a = _laws_at(system, x_mm)  # once for the Jacobian and the flow: a map asks at every point
+    jac = _jacobian(system, dp_kpa, x_mm, f, a)
     e1, e2 = sorted(np.linalg.eigvals(jac).astype(complex), key=lambda z: (z.real, z.imag))  # of a 2 x 2 J
     ev = (e1, e2)
-    q = float(ValveFunctions(system.valve).flow_slpm(dp_kpa, x_mm))
+    q = float(f["flow"](dp_kpa, x_mm, *a))
     return Equilibrium(
         x_mm,
         dp_kpa,
@@ -118,10 +127,17 @@ def _positions(system: ValveSystem) -> list[tuple[float, float]]:
     fo = folds(v)
     at_folds = [xf for xf in (fo.x_plus_mm, fo.x_minus_mm) if xf is not None and xf > lo] if fo.coexistence else []
     xs = np.unique(np.concatenate([np.linspace(lo, hi, 6001), at_folds]))
-    rs = np.array([residual(xi) for xi in xs])
+    # the scan on arrays (numpy's laws: 6001 scalar calls were 20 ms per Q_in, every new Q_in
+    # of a map); each bracket's ends are then checked with the scalar law brentq solves, which
+    # may round the other way beside a root
+    # every x of the scan is above x_open: the open branch, as ``f``
+    rs = fns.flow_slpm(fns.spring_pressure_kpa(xs), xs) - system.q_in_slpm
     found = []
     for i in np.flatnonzero(np.sign(rs[:-1]) * np.sign(rs[1:]) < 0):
-        xe = brentq(residual, xs[i], xs[i + 1], xtol=1e-13, rtol=1e-14)
+        left, right = xs[i], xs[i + 1]
+        if np.sign(residual(left)) * np.sign(residual(right)) >= 0:  # a root within rounding of an end
+            left, right = xs[max(i - 1, 0)], xs[min(i + 2, len(xs) - 1)]
+        xe = brentq(residual, left, right, xtol=1e-13, rtol=1e-14)
         dpe = float(f["spring_pressure"](0.0, xe, *a))
         found.append((float(xe), dpe))
     return found

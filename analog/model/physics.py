@@ -112,7 +112,6 @@ def branch_expressions(piecewise: bool, branch: str) -> ValveExpressions:
 
 
 @cache  # called on every ValveFunctions.args; the sympy walk is slow
-@cache
 def parameter_fields(piecewise: bool) -> tuple[tuple[str, sp.Symbol], ...]:
     """(ValveParams field, its symbol) of each parameter a model uses, in field order (cached:
     every circuit with a valve asks for them)."""
@@ -130,5 +129,6 @@ def parameter_symbols(piecewise: bool) -> tuple[sp.Symbol, ...]:
 
 def parameter_values(valve: ValveParams) -> tuple[float, ...]:
     """Numeric values matching ``parameter_symbols(valve.piecewise)``."""
-    by_symbol = {P[f.name]: getattr(valve, f.name) for f in fields(ValveParams)}
-    return tuple(float(by_symbol[s]) for s in parameter_symbols(valve.piecewise))
+    # the fields by name, in the symbols' order: a dict of every field per call was most of a
+    # map's equilibrium start (each point asks for them a few times)
+    return tuple(float(getattr(valve, name)) for name, _ in parameter_fields(valve.piecewise))
