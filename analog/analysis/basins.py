@@ -381,13 +381,15 @@ def basins(
     t_inputs_s: float = 0.0,
     settings: CompiledSettings = CompiledSettings(rtol=1e-6, atol=1e-8),
     pilot: bool = True,
+    progress=None,
 ) -> BasinMap:
     """The basin map of ``circuit`` over the states ``x.name`` and ``y.name`` (kPa, mm), every
     other state at the circuit's start, the inputs frozen at ``t_inputs_s`` (s), each cell run
     for at most ``duration_s`` (s) with ``settings`` (see the module docstring for the method
     and its limits; ``pilot=False`` skips the pilot, so every cell must find its cycle on its
-    own: for measuring what the pilot saves). ParameterError for a state the circuit lacks,
-    the same state twice, or a start outside the physical domain (``check_start_domain``)."""
+    own: for measuring what the pilot saves; ``progress``: called with the fraction of the cells
+    run, 0 to 1, a few times a second while they run). ParameterError for a state the circuit
+    lacks, the same state twice, or a start outside the physical domain (``check_start_domain``)."""
     import time
 
     from analog.backends.compiled.backend import prepare
@@ -415,7 +417,9 @@ def basins(
     SW = np.tile(prep.sw_xo, (len(Y0), 1))
     steady = np.array([s.y for s in stable], float).reshape(-1, len(names))
 
-    def run(idx, cyc_sec, cyc_y):
+    def run(idx, cyc_sec, cyc_y, before=0):
+        # ``before``: the cells run already (the pilot's), so the fraction goes once from 0 to 1
+        tick = None if progress is None else (lambda done: progress((before + done) / len(Y0)))
         return run_basins(
             prep,
             Y0[idx],
@@ -431,6 +435,7 @@ def basins(
             cyc_y,
             tol,
             OSCILLATION_THRESHOLD_KPA,
+            tick,
         )
 
     # the pilot: a coarse sub-grid without cycle targets
@@ -446,7 +451,7 @@ def basins(
     g0, targets = _new_cycles(r0.section[new0], r0.y_section[new0], r0.period_s[new0], tol)
     t_sec = np.array([t[0] for t in targets], np.int64)
     t_y = np.array([t[1] for t in targets], float).reshape(-1, len(names))
-    r1 = run(rest, t_sec, t_y)
+    r1 = run(rest, t_sec, t_y, len(pilot_idx))
 
     # every point's outcome in grid order
     n_pts = len(Y0)
@@ -504,11 +509,12 @@ def single_valve_basins(
     settings: CompiledSettings = CompiledSettings(rtol=1e-6, atol=1e-8),
     separatrix: bool = True,
     pilot: bool = True,
+    progress=None,
 ) -> BasinMap:
     """The basin map of the paper's single valve over its start (``dp0`` kPa, ``x0`` mm: the
     names of its start flags), with the principal cycles of ``analysis.cycles`` (the unstable
     one is the separatrix between regulation and oscillation) when ``separatrix``; ``pilot``
-    as in ``basins``."""
+    and ``progress`` as in ``basins``."""
     from analog.circuit.single_valve import single_valve_circuit
     from analog.model.params import InitialState
 
@@ -528,6 +534,7 @@ def single_valve_basins(
         0.0,
         settings,
         pilot,
+        progress,
     )
     res = replace(res, x=x, y=y)
     if separatrix:

@@ -7,13 +7,25 @@ limit cycle drawn as the separatrix. With CIRCUIT (a built-in scene, a .toml or 
 ``analyze equilibria CIRCUIT`` takes): VAR is a state such as ``p(chamber)`` or ``x(v1)``, the
 inputs frozen at the scene's end (or ``--at T``). ``--json`` prints the map as JSON; ``--out
 DIR`` writes ``basins.json`` and ``basins.png``, each atomically, after the whole map is done.
+A map that takes more than a second shows the cells run so far as a bar on stderr when it is a
+terminal (``--progress/--no-progress`` to choose).
 """
 
 from __future__ import annotations
 
+import argparse
 from pathlib import Path
 
-from analog.cli.common import add_valve_args, nonneg, out_folder, positive, refuse, tolerance, whole_positive
+from analog.cli.common import (
+    RunBar,
+    add_valve_args,
+    nonneg,
+    out_folder,
+    positive,
+    refuse,
+    tolerance,
+    whole_positive,
+)
 
 #: flags of the single valve only
 SINGLE_VALVE_FLAGS = ("model", "qin", "damping", "rho", "c0", "set", "no_separatrix")
@@ -70,6 +82,12 @@ def add_args(p) -> None:
         default="auto",
         help="integrator of every cell (auto: the one the circuit's own start needs)",
     )
+    p.add_argument(
+        "--progress",
+        action=argparse.BooleanOptionalAction,
+        default=None,
+        help="progress bar of the cells run on stderr (default: when stderr is a terminal)",
+    )
     p.add_argument("--json", action="store_true", help="print the map as one JSON object")
     p.add_argument("--out", type=out_folder, default=None, help="folder for basins.json and basins.png")
 
@@ -93,9 +111,16 @@ def compute(args):
         from analog.cli.common import system_from
 
         system = system_from(args)
-        res = single_valve_basins(
-            system, x, y, args.duration or DURATION_S, settings, separatrix=not args.no_separatrix
-        )
+        with RunBar("basins", args.progress) as bar:
+            res = single_valve_basins(
+                system,
+                x,
+                y,
+                args.duration or DURATION_S,
+                settings,
+                separatrix=not args.no_separatrix,
+                progress=bar.update,
+            )
         v = system.valve
         title = (
             f"{args.model} model, Q_in = {system.q_in_slpm:g} SLPM, b = {v.damping:g} N s/mm"
@@ -108,7 +133,8 @@ def compute(args):
 
     scene = load_target(args.circuit)
     t_in = scene.duration_s if args.at is None else args.at
-    res = basins(scene.circuit, x, y, args.duration or scene.duration_s, t_in, settings)
+    with RunBar("basins", args.progress) as bar:
+        res = basins(scene.circuit, x, y, args.duration or scene.duration_s, t_in, settings, progress=bar.update)
     return res, f"{scene.name}, inputs at t = {t_in:g} s: basins of attraction"
 
 

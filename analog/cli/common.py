@@ -310,19 +310,20 @@ def preset_choices() -> tuple[str, ...]:
 
 
 class RunBar:
-    """A progress bar on stderr for one long run, shown only when stderr is a terminal and the
-    run has taken more than ``DELAY_S`` (short runs print nothing); ``update`` takes the
-    fraction of the simulated time done (0 to 1), as ``backends.simulate``'s ``progress`` does."""
+    """A progress bar on stderr for one long run, shown when stderr is a terminal (``show``
+    None) or ``show`` is True, once the run has taken more than ``DELAY_S`` (short runs print
+    nothing); ``update`` takes the fraction of the run done (0 to 1): of the simulated time, as
+    ``backends.simulate``'s ``progress`` reports it, or of the cells of a basin map."""
 
     DELAY_S = 1.0
 
-    def __init__(self, label: str):
+    def __init__(self, label: str, show: bool | None = None):
         import sys
 
         # no terminal, no bar, and no tqdm imported (it imports importlib.metadata: 50-70 ms of a
         # piped run's start-up)
         self._bar = None
-        if sys.stderr.isatty():
+        if sys.stderr.isatty() if show is None else show:
             from tqdm import tqdm
 
             self._bar = tqdm(

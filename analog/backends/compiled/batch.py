@@ -191,6 +191,42 @@ def frozen_inputs(p: Prepared, t_s: float) -> Prepared:
     return replace(p, ut=np.zeros((n_in, 1)), uv=uv, un=np.ones(n_in, np.int64))
 
 
+#: how often ``run_basins`` reports the points done, s (counting one column takes about 1 ms for
+#: a million points, on a thread that sleeps in between)
+PROGRESS_EVERY_S = 0.25
+
+
+class _PointsDone:
+    """While the ``with`` block runs, a daemon thread calls ``progress`` with the points of
+    ``res`` done every ``PROGRESS_EVERY_S`` (the kernel writes a point's step count last, into
+    its NaN-filled row), and once more after the block. Nothing at all when ``progress`` is None."""
+
+    def __init__(self, res: np.ndarray, progress) -> None:
+        self._res, self._progress = res, progress
+        self._stop = threading.Event()
+        self._thread: threading.Thread | None = None
+
+    def _report(self) -> None:
+        self._progress(int(np.count_nonzero(~np.isnan(self._res[:, kn.A_STEPS]))))
+
+    def _poll(self) -> None:
+        while not self._stop.wait(PROGRESS_EVERY_S):
+            self._report()
+
+    def __enter__(self) -> _PointsDone:
+        if self._progress is not None:
+            self._thread = threading.Thread(target=self._poll, name="softvalve-basin-progress", daemon=True)
+            self._thread.start()
+        return self
+
+    def __exit__(self, *exc) -> None:
+        if self._thread is not None:
+            self._stop.set()
+            self._thread.join()
+            if exc[0] is None:
+                self._report()
+
+
 @dataclass
 class BasinRows:
     """What ``run_basins`` returns per point: kernel status (``records.KernelStatus``), how it
@@ -227,11 +263,14 @@ def run_basins(
     cycle_states: np.ndarray,
     tol: np.ndarray,
     threshold_kpa: float,
+    progress=None,
 ) -> BasinRows:
     """Run every point (rows of Y0, codes, K, SW_XO) of one circuit structure until it settles
     or ``duration_s`` (s) has passed, checking every ``chunk_s`` (s), in one compiled call on
     all cores (``kernel.basin_batch``; Ctrl-C stops it). ``p``'s inputs must be constant
-    (``frozen_inputs``); ``method``: dopri5, rosenbrock23 or rodas4."""
+    (``frozen_inputs``); ``method``: dopri5, rosenbrock23 or rodas4. ``progress``: called with
+    the number of points done every ``PROGRESS_EVERY_S`` (s) while the call runs, and once
+    when it has returned."""
     if np.any(p.un > 1) and not np.all(p.uv == p.uv[:, :1]):
         raise ValueError("run_basins: the inputs must be constant (see frozen_inputs)")
     import numba  # loaded with the generated module already
@@ -242,36 +281,37 @@ def run_basins(
     n_workers = max(1, min(numba.get_num_threads(), npts))
     t0 = time.perf_counter()
     p.module.ready("basin_batch")  # compiled here, before the workers start
-    interruptible(
-        lambda control: on_workers(
-            lambda w, nw: p.module.basin_batch(
-                np.ascontiguousarray(Y0, float),
-                np.asarray(codes, np.int64),
-                float(chunk_s),
-                float(duration_s),
-                np.zeros(0),
-                p.ut,
-                p.uv,
-                p.un,
-                np.ascontiguousarray(K, float),
-                p.sw_idx,
-                np.ascontiguousarray(SW_XO, float),
-                p.n_turning,
-                *step_control(settings, control),
-                _BASIN_METHOD[method],
-                np.ascontiguousarray(steady, float).reshape(-1, n),
-                np.asarray(cycle_sections, np.int64),
-                np.ascontiguousarray(cycle_states, float).reshape(-1, n),
-                np.asarray(tol, float),
-                float(threshold_kpa),
-                w,
-                nw,
-                res,
-            ),
-            n_workers,
-            control,
+    with _PointsDone(res, progress):
+        interruptible(
+            lambda control: on_workers(
+                lambda w, nw: p.module.basin_batch(
+                    np.ascontiguousarray(Y0, float),
+                    np.asarray(codes, np.int64),
+                    float(chunk_s),
+                    float(duration_s),
+                    np.zeros(0),
+                    p.ut,
+                    p.uv,
+                    p.un,
+                    np.ascontiguousarray(K, float),
+                    p.sw_idx,
+                    np.ascontiguousarray(SW_XO, float),
+                    p.n_turning,
+                    *step_control(settings, control),
+                    _BASIN_METHOD[method],
+                    np.ascontiguousarray(steady, float).reshape(-1, n),
+                    np.asarray(cycle_sections, np.int64),
+                    np.ascontiguousarray(cycle_states, float).reshape(-1, n),
+                    np.asarray(tol, float),
+                    float(threshold_kpa),
+                    w,
+                    nw,
+                    res,
+                ),
+                n_workers,
+                control,
+            )
         )
-    )
     wall = time.perf_counter() - t0
     c = kn.A_COLUMNS
     return BasinRows(
