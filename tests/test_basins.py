@@ -1,11 +1,11 @@
 """Basins of attraction (``analysis.basins``, ``analog analyze basins``): the compiled map
 against individual scipy transients, the single valve's separatrix, bad input and Ctrl-C."""
 
+import io
 import json
 import signal
 import subprocess
 import sys
-import time
 
 import numpy as np
 import pytest
@@ -164,39 +164,48 @@ def test_cli_writes_json_and_png(tmp_path):
 
 
 @pytest.mark.compiled
-def test_ctrl_c_exits_130_and_writes_nothing(tmp_path):
+def test_ctrl_c_exits_130_and_writes_nothing(tmp_path, cli_child):
     out = tmp_path / "map"
-    proc = subprocess.Popen(
-        [
-            sys.executable,
-            "-m",
-            "analog.cli.main",
-            "analyze",
-            "basins",
-            "--model",
-            "modified",
-            "--qin",
-            "15",
-            "--x",
-            "dp0=0:90:1000",
-            "--y",
-            "x0=-9.2:12.9:1000",
-            "--out",
-            str(out),
-        ],
-        stdout=subprocess.PIPE,
-        stderr=subprocess.PIPE,
-        text=True,
-    )
-    # imports, loading the compiled code, the steady states (on a loaded machine the imports alone
-    # took 15 s); the map of a million cells then runs for minutes
-    time.sleep(45)
-    assert proc.poll() is None, proc.communicate()
-    proc.send_signal(signal.SIGINT)
-    stdout, stderr = proc.communicate(timeout=60)
-    assert proc.returncode == 130, stderr
-    assert stderr.strip().splitlines() == ["analog: interrupted"]
+    argv = ["analyze", "basins", "--model", "modified", "--qin", "15", "--x", "dp0=0:90:1000"]
+    argv += ["--y", "x0=-9.2:12.9:1000", "--out", str(out)]
+    # on a terminal the map of a million cells (minutes) draws its bar once its cells run: the
+    # sign that the imports, the compiled code and the steady states are done (conftest.CliChild)
+    child = cli_child(argv, terminal=True)
+    child.wait_for("basins:")
+    child.proc.send_signal(signal.SIGINT)
+    status, _, stderr = child.finish(timeout_s=60)
+    assert status == 130, stderr
+    assert stderr == ["analog: interrupted"]  # the bar cleared, this line left
     assert not out.exists()
+
+
+@pytest.mark.compiled
+def test_the_map_reports_the_fraction_of_its_cells_run():
+    seen: list[float] = []
+    single_valve_basins(FIG13, DP0, X0, duration_s=20.0, separatrix=False, progress=seen.append)
+    # the pilot's cells and then the rest's, as one fraction of the whole grid
+    assert len(seen) >= 2 and seen == sorted(seen) and 0.0 < seen[0] < 1.0, seen
+    assert seen[-1] == 1.0
+
+
+class _Terminal(io.StringIO):
+    def isatty(self) -> bool:
+        return True
+
+
+@pytest.mark.compiled
+@pytest.mark.parametrize("flag, drawn", [([], True), (["--no-progress"], False)])
+def test_the_bar_is_drawn_on_a_terminal_unless_no_progress(flag, drawn, monkeypatch, capsys):
+    from analog.cli.common import RunBar
+    from analog.cli.main import main
+
+    terminal = _Terminal()
+    monkeypatch.setattr(sys, "stderr", terminal)
+    monkeypatch.setattr(RunBar, "DELAY_S", 0.0)  # drawn at once: the map is short
+    argv = ["analyze", "basins", "--model", "modified", "--qin", "15", "--x", "dp0=0:90:4", "--y", "x0=-9.2:12.9:3"]
+    assert main([*argv, "--no-separatrix", *flag]) == 0
+    assert ("basins:" in terminal.getvalue()) == drawn, terminal.getvalue()
+    assert "unsettled:" in capsys.readouterr().out  # the map itself printed either way
 
 
 @pytest.mark.compiled
