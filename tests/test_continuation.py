@@ -9,7 +9,6 @@ import json
 import signal
 import subprocess
 import sys
-import time
 
 import numpy as np
 import pytest
@@ -200,39 +199,18 @@ def test_bad_input_is_one_line_and_exit_2(argv, message):
     assert len(lines) == 1 and message in lines[0] and "Traceback" not in proc.stderr
 
 
-def test_ctrl_c_keeps_the_branches_traced_so_far(tmp_path):
+def test_ctrl_c_keeps_the_branches_traced_so_far(tmp_path, cli_child):
     out = tmp_path / "run"
-    proc = subprocess.Popen(
-        [
-            sys.executable,
-            "-m",
-            "analog.cli.main",
-            "analyze",
-            "continuation",
-            "--param",
-            "qin",
-            "--from",
-            "1",
-            "--to",
-            "40",
-            "--max-step",
-            "0.0005",
-            "--max-points",
-            "1000000",
-            "--out",
-            str(out),
-            "--json",
-        ],
-        stdout=subprocess.PIPE,
-        stderr=subprocess.PIPE,
-        text=True,
-    )
-    # steps of 1e-5 of the range: the trace runs for minutes, so the signal lands inside it
-    time.sleep(20)
-    proc.send_signal(signal.SIGINT)
-    stdout, stderr = proc.communicate(timeout=120)
-    assert proc.returncode == 130, stderr
-    assert "interrupted" in stderr.splitlines()[-1] and "Traceback" not in stderr
+    argv = ["analyze", "continuation", "--param", "qin", "--from", "1", "--to", "40", "--max-step", "0.0005"]
+    argv += ["--max-points", "1000000", "--out", str(out), "--json"]
+    # steps of 1e-5 of the range: the trace runs for minutes. It prints nothing and writes its
+    # files at the end only, so the sign is the corrector's first return: the trace has a point
+    child = cli_child(argv, mark="analog.analysis.continuation.core:correct")
+    child.wait_for_mark()
+    child.proc.send_signal(signal.SIGINT)
+    status, _, stderr = child.finish(timeout_s=120)
+    assert status == 130, stderr
+    assert "interrupted" in stderr[-1] and "Traceback" not in "\n".join(stderr)
     saved = json.loads((out / "continuation.json").read_text())
     assert saved["status"] == "interrupted" and saved["branches"] and saved["branches"][0]["points"]
     assert (out / "continuation.png").stat().st_size > 0
