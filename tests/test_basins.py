@@ -194,17 +194,20 @@ class _Terminal(io.StringIO):
 
 
 @pytest.mark.compiled
-@pytest.mark.parametrize("flag, drawn", [([], True), (["--no-progress"], False)])
-def test_the_bar_is_drawn_on_a_terminal_unless_no_progress(flag, drawn, monkeypatch, capsys):
+@pytest.mark.parametrize(
+    "flag, terminal, drawn",
+    [([], True, True), (["--no-progress"], True, False), ([], False, False), (["--progress"], False, True)],
+)
+def test_the_bar_is_drawn_on_a_terminal_unless_no_progress(flag, terminal, drawn, monkeypatch, capsys):
     from analog.cli.common import RunBar
     from analog.cli.main import main
 
-    terminal = _Terminal()
-    monkeypatch.setattr(sys, "stderr", terminal)
+    stderr = _Terminal() if terminal else io.StringIO()
+    monkeypatch.setattr(sys, "stderr", stderr)
     monkeypatch.setattr(RunBar, "DELAY_S", 0.0)  # drawn at once: the map is short
     argv = ["analyze", "basins", "--model", "modified", "--qin", "15", "--x", "dp0=0:90:4", "--y", "x0=-9.2:12.9:3"]
     assert main([*argv, "--no-separatrix", *flag]) == 0
-    assert ("basins:" in terminal.getvalue()) == drawn, terminal.getvalue()
+    assert ("basins:" in stderr.getvalue()) == drawn, stderr.getvalue()
     assert "unsettled:" in capsys.readouterr().out  # the map itself printed either way
 
 
