@@ -198,7 +198,7 @@ class _Terminal(io.StringIO):
     "flag, terminal, drawn",
     [([], True, True), (["--no-progress"], True, False), ([], False, False), (["--progress"], False, True)],
 )
-def test_the_bar_is_drawn_on_a_terminal_unless_no_progress(flag, terminal, drawn, monkeypatch, capsys):
+def test_the_bar_is_drawn_on_a_terminal_or_with_progress(flag, terminal, drawn, monkeypatch, capsys):
     from analog.cli.common import RunBar
     from analog.cli.main import main
 
