@@ -7,7 +7,8 @@ start and from beside the regulation equilibrium, as in docs/sweeps/. Measured t
 - in process: ``run_sweep`` on a warm process (compiled code loaded from the cache), the table
   written as the CLI writes it; median over ``--repeats`` runs, each start in turn;
 - a fresh process: ``analog sweep ... --backend compiled`` timed from the outside, so Python's
-  start, the imports and the cache load are in the figure.
+  start, the imports and the cache load are in the figure; so is the 10 000-point map (100 x 100
+  over the same ranges).
 
     python3 docs/benchmarks/mode_map.py --repeats 3 --rtol 1e-4
 """
@@ -32,6 +33,7 @@ HERE = Path(__file__).resolve().parent
 ROOT = HERE.parent.parent
 GRID = {"damping": list(np.geomspace(2.0, 2000.0, 21)), "q_in_slpm": list(np.linspace(1.0, 40.0, 21))}
 CLI_GRID = ["--grid", "damping=2:2000:21:log", "--grid", "qin=1:40:21"]
+LARGE_GRID = ["--grid", "damping=2:2000:100:log", "--grid", "qin=1:40:100"]  # 10 000 points
 
 
 #: a fresh process timing its own phases before the first point of a map: the imports, then a
@@ -79,17 +81,29 @@ def main(argv=None) -> int:
                                settings={"compiled": settings})
         run_sweep(case, {"damping": [20.0], "q_in_slpm": [15.0]}, progress=False)   # loads the compiled code
         walls, rows = [], None
-        for _ in range(args.repeats):
+        for k in range(args.repeats):
+            # each repeat's inflows moved by k micro-SLPM: the equilibria's positions are kept per
+            # valve and Q_in in the process, and a repeat of the same grid would find them all
+            # there, which no user's first map does; the modes are compared on the grid itself
+            grid = {**GRID, "q_in_slpm": [q + 1e-6 * k for q in GRID["q_in_slpm"]]}
             with tempfile.TemporaryDirectory() as tmp:
                 t0 = time.perf_counter()
-                res = run_sweep(case, GRID, out=Path(tmp) / "map", progress=False)
+                res = run_sweep(case, grid, out=Path(tmp) / "map", progress=False)
                 walls.append(time.perf_counter() - t0)
-                rows = res.rows
+                rows = res.rows if k == 0 else rows
         ref = _modes(ROOT / "docs" / "sweeps" / f"modified-{start}" / "points.csv")
         got = {(round(r["damping"], 9), round(r["q_in_slpm"], 9)): r["mode"] for r in rows}
         diffs = sorted((k, ref.get(k), got.get(k)) for k in ref if ref.get(k) != got.get(k))
-        cli = ["analog", "sweep", "--model", "modified", "--start", start, "--duration", "30", *CLI_GRID,
-               "--backend", "compiled", "--rtol", f"{args.rtol:g}", "--atol", f"{args.rtol * 1e-2:g}"]
+        head = ["sweep", "--model", "modified", "--start", start, "--duration", "30"]
+        tail = ["--backend", "compiled", "--rtol", f"{args.rtol:g}", "--atol", f"{args.rtol * 1e-2:g}"]
+        cli = ["analog", *head, *CLI_GRID, *tail]
+        large = []  # the 10 000-point map (100 x 100 over the same ranges), a fresh process each
+        for _ in range(args.repeats):
+            with tempfile.TemporaryDirectory() as tmp:
+                t0 = time.perf_counter()
+                subprocess.run([sys.executable, "-m", "analog.cli.main", *head, *LARGE_GRID, *tail,
+                                "--out", str(Path(tmp) / "m")], check=True, capture_output=True, text=True)
+                large.append(time.perf_counter() - t0)
         fresh = []
         for _ in range(args.repeats):
             with tempfile.TemporaryDirectory() as tmp:
@@ -105,18 +119,22 @@ def main(argv=None) -> int:
             "points": n, "statuses": {s: sum(1 for r in rows if r["status"] == s) for s in {r["status"] for r in rows}},
             "in_process_wall_s": walls, "in_process_points_per_s": n / statistics.median(walls),
             "fresh_process_wall_s": fresh, "fresh_process_points_per_s": n / statistics.median(fresh),
+            "large_map_fresh_process_wall_s": large, "large_map_points_per_s": 10000 / statistics.median(large),
             "cli": " ".join(cli), "mode_differences_vs_ngspice_map": [[list(k), a, b] for k, a, b in diffs]}
         print(f"{start}: {n / statistics.median(walls):.0f} points/s in process, "
-              f"{n / statistics.median(fresh):.0f} points/s in a fresh process; {len(diffs)} mode differences")
+              f"{n / statistics.median(fresh):.0f} points/s in a fresh process; {len(diffs)} mode differences; "
+              f"10 000 points in a fresh process: {10000 / statistics.median(large):.0f} points/s")
     Path(args.out_json).write_text(json.dumps(report, indent=2) + "\n")
     lines = ["# Mode map throughput, compiled back end", "",
              f"- Command: `{report['command']}`", f"- Date: {report['date']}; cores: {report['nproc']}; "
              f"compiled rtol {args.rtol:g}, atol {args.rtol * 1e-2:g}; {args.repeats} repeats, medians", "",
-             "| start | points | steps (all points) | in process [points/s] | fresh process, CLI [points/s] | modes differing from the ngspice map |",
-             "|---|---:|---:|---:|---:|---:|"]
+             "| start | points | steps (all points) | in process [points/s] | fresh process, CLI [points/s] | "
+             "modes differing from the ngspice map | 10 000 points, fresh process, CLI [points/s] |",
+             "|---|---:|---:|---:|---:|---:|---:|"]
     for start, r in report["starts"].items():
         lines.append(f"| {start} | {r['points']} | {r['steps_total']} | {r['in_process_points_per_s']:.0f} | "
-                     f"{r['fresh_process_points_per_s']:.0f} | {len(r['mode_differences_vs_ngspice_map'])} |")
+                     f"{r['fresh_process_points_per_s']:.0f} | {len(r['mode_differences_vs_ngspice_map'])} | "
+                     f"{r['large_map_points_per_s']:.0f} |")
     lines += ["", "A fresh process before its first point (s, one run each; the one-point sweep loads the cached "
               "machine code of the batch kernel):", "",
               "| start | numpy, sympy, scipy | analog CLI | numba | first point (cache load) |", "|---|---:|---:|---:|---:|"]
@@ -124,7 +142,9 @@ def main(argv=None) -> int:
         ph = r["fresh_process_phases_s"]
         lines.append(f"| {start} | {ph['numpy_sympy_scipy']:.2f} | {ph['analog_cli']:.2f} | {ph['numba']:.2f} | "
                      f"{ph['first_point_with_cache_load']:.2f} |")
-    lines += ["", "CLI form of each map: `" + report["starts"]["closed"]["cli"] + " --out DIR`",
+    lines += ["", "CLI form of each map: `" + report["starts"]["closed"]["cli"] + " --out DIR`; the 10 000-point "
+              "map: the same with `" + " ".join(LARGE_GRID) + "`. In process, each repeat's inflows are moved by "
+              "k micro-SLPM so that none finds the equilibria of an earlier repeat kept in the process.",
               "", "The ngspice maps it is compared with were made with the default ngspice settings "
               "(`docs/sweeps/`, 441 points from each start)."]
     Path(args.out_md).write_text("\n".join(lines) + "\n")
