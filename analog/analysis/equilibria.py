@@ -127,16 +127,16 @@ def _positions(system: ValveSystem) -> list[tuple[float, float]]:
     fo = folds(v)
     at_folds = [xf for xf in (fo.x_plus_mm, fo.x_minus_mm) if xf is not None and xf > lo] if fo.coexistence else []
     xs = np.unique(np.concatenate([np.linspace(lo, hi, 6001), at_folds]))
-    # the scan on arrays (numpy's laws: 6001 scalar calls were 20 ms per Q_in, every new Q_in
-    # of a map); each bracket's ends are then checked with the scalar law brentq solves, which
-    # may round the other way beside a root
-    # every x of the scan is above x_open: the open branch, as ``f``
+    # the scan on arrays (numpy's laws, on the open branch as ``f``: every x is above x_open;
+    # 6001 scalar calls were 20 ms per Q_in, every new Q_in of a map); each bracket's ends are
+    # then checked with the scalar law brentq solves, which may round the other way beside a root
     rs = fns.flow_slpm(fns.spring_pressure_kpa(xs), xs) - system.q_in_slpm
     found = []
-    for i in np.flatnonzero(np.sign(rs[:-1]) * np.sign(rs[1:]) < 0):
-        left, right = xs[i], xs[i + 1]
+    last = len(xs) - 1
+    for i in (int(j) for j in np.flatnonzero(np.sign(rs[:-1]) * np.sign(rs[1:]) < 0)):
+        left, right = float(xs[i]), float(xs[i + 1])
         if np.sign(residual(left)) * np.sign(residual(right)) >= 0:  # a root within rounding of an end
-            left, right = xs[max(i - 1, 0)], xs[min(i + 2, len(xs) - 1)]
+            left, right = float(xs[max(i - 1, 0)]), float(xs[min(i + 2, last)])
         xe = brentq(residual, left, right, xtol=1e-13, rtol=1e-14)
         dpe = float(f["spring_pressure"](0.0, xe, *a))
         found.append((float(xe), dpe))
