@@ -373,6 +373,17 @@ def _attractors(stable: list, cycles: list[tuple[dict, float]], cells: np.ndarra
     return atts
 
 
+def _cell_starts(ode, prep, x: Axis, y: Axis) -> tuple:
+    """(the grid's shape, rows: y, columns: x; and per cell, in row order: the start Y0, its
+    branch code, the constants K and the valves' x_open SW): every state at the circuit's start
+    but ``x.name`` and ``y.name``."""
+    names = tuple(ode.state_names)
+    gx, gy = np.meshgrid(x.values, y.values)
+    Y0 = np.tile(ode.y0.astype(float), (gx.size, 1))
+    Y0[:, names.index(x.name)], Y0[:, names.index(y.name)] = gx.ravel(), gy.ravel()
+    return gx.shape, Y0, _codes(ode, Y0), np.tile(prep.k, (len(Y0), 1)), np.tile(prep.sw_xo, (len(Y0), 1))
+
+
 def basins(
     circuit: Circuit,
     x: Axis,
@@ -408,13 +419,7 @@ def basins(
     stable = [s for s in states if s.stable]
     tol = np.array([AT_KPA if n.startswith("p(") else AT_MM for n in names])
 
-    ix, iy = names.index(x.name), names.index(y.name)
-    gx, gy = np.meshgrid(x.values, y.values)  # rows: y, columns: x
-    Y0 = np.tile(ode.y0.astype(float), (gx.size, 1))
-    Y0[:, ix], Y0[:, iy] = gx.ravel(), gy.ravel()
-    codes = _codes(ode, Y0)
-    K = np.tile(prep.k, (len(Y0), 1))
-    SW = np.tile(prep.sw_xo, (len(Y0), 1))
+    shape, Y0, codes, K, SW = _cell_starts(ode, prep, x, y)
     steady = np.array([s.y for s in stable], float).reshape(-1, len(names))
 
     def run(idx, cyc_sec, cyc_y, before=0):
@@ -486,14 +491,14 @@ def basins(
         names,
         tuple(ode.valve_names),
         float(t_inputs_s),
-        cells.reshape(gx.shape),
+        cells.reshape(shape),
         tuple(atts),
         duration_s,
         settings,
         method,
         time.perf_counter() - t_wall,
         steps,
-        settled.reshape(gx.shape),
+        settled.reshape(shape),
     )
 
 
