@@ -1,16 +1,17 @@
 """A circuit structure's compiled code: its generated functions bound to the integrators that are
 compiled once for every circuit.
 
-The integrators of ``kernel.py`` take the circuit's ``rhs``, ``dp_step``, ``jac`` and ``derived``
-as arguments (numba first-class functions of the signatures ``kernel.RHS``, ``STEP``, ``JAC``,
-``DERIVED``), so their machine code is the same for every circuit: each entry point is compiled
-for ``kernel.SIGNATURES`` on its first use (or loaded from numba's cache) and no other signature
-is ever compiled. They are compiled from a copy of ``kernel.py`` in the cache folder named by the
-hash of its text (``shared_kernel``): numba keeps their machine code there beside the circuits'
-own, and a changed kernel is a new module, never stale machine code.
+The integrators of ``kernel.py`` take the circuit's ``rhs``, ``dp_step``, ``jac``, ``rodas_step``
+and ``derived`` as arguments (numba first-class functions of the signatures ``kernel.RHS``,
+``STEP``, ``JAC``, ``RODAS``, ``DERIVED``), so their machine code is the same for every circuit:
+each entry point is compiled for ``kernel.SIGNATURES`` on its first use (or loaded from numba's
+cache) and no other signature is ever compiled. They are compiled from a copy of ``kernel.py``
+in the cache folder named by the hash of its text (``shared_kernel``): numba keeps their machine
+code there beside the circuits' own, and a changed kernel is a new module, never stale machine
+code.
 
 ``CircuitCode`` is what the back end's callers hold as ``Prepared.module``: ``rhs``, ``jac``,
-``derived`` and the Dormand-Prince step ``step`` of the generated module, and ``integrate``,
+``derived``, the Dormand-Prince step ``step`` and the Rodas4 step ``rodas`` of the generated module, and ``integrate``,
 ``integrate_stiff``, ``batch``, ``basin_batch`` called with the kernel's arguments alone (the
 circuit's functions put first).
 
@@ -112,7 +113,9 @@ def _call(module, name: str, functions: tuple, args: tuple):
 
 def _functions_of(code, name: str) -> tuple:
     """The circuit's functions that entry point ``name`` takes first, in its order."""
-    return (code.rhs, code.step, code.derived) if name == "integrate" else (code.rhs, code.step, code.jac, code.derived)
+    if name == "integrate":
+        return (code.rhs, code.step, code.derived)
+    return (code.rhs, code.step, code.jac, code.rodas, code.derived)
 
 
 class CircuitCode:
@@ -124,6 +127,7 @@ class CircuitCode:
         self.__name__ = generated.__name__  # the generated module's name (``run_cache`` keeps it)
         self.rhs, self.jac, self.derived = generated.rhs, generated.jac, generated.derived
         self.step = generated.dp_step  # one Dormand-Prince step on scalars (``kernel.STEP``)
+        self.rodas = generated.rodas_step  # one Rodas4 step on scalars (``kernel.RODAS``)
         self.kernel = shared_kernel()
 
     def ready(self, name: str) -> None:
@@ -155,8 +159,10 @@ class CircuitCode:
         return _call(self.kernel, "field", (self.rhs,), args)
 
     def _rstep(self, *args):
-        """``kernel._rstep``: one Rosenbrock step."""
-        return _call(self.kernel, "_rstep", (self.rhs, self.jac), args)
+        """``kernel._rstep``: one Rosenbrock step (its scratch for the inputs at the stages' times
+        made here: ``args`` end with C)."""
+        stage_inputs = np.empty((7, len(args[9])))  # args[9]: un, one row per input
+        return _call(self.kernel, "_rstep", (self.rhs, self.jac, self.rodas), (*args, stage_inputs))
 
     def _poly_dense(self, *args):
         """``kernel._poly_dense``: a Rosenbrock step's continuous extension."""

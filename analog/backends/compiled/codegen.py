@@ -240,6 +240,106 @@ def _dp_step(ode) -> list[str]:
     ]
 
 
+def _lu_lines(n: int) -> list[str]:
+    """The LU factorisation of W (the scalars ``w_r_c``) in place, with partial pivoting, as
+    ``kernel._lu`` does it on an array: the pivot of column c (the first row of largest |w|)
+    in ``p_c``, its row swapped whole with row c, the multipliers below it; ``return False``
+    when the pivot is zero. Pivoting is kept: on the valve's and the sequencer's Rodas4 runs a
+    row swap is taken in some of the steps (``docs/benchmarks/rodas_stepper.md``), and without
+    it those steps' numbers would change."""
+    lines = []
+    for c in range(n):
+        lines += [f"p_{c} = {c}", f"m = abs(w_{c}_{c})"]
+        for r in range(c + 1, n):
+            lines += [f"if abs(w_{r}_{c}) > m:", f"    p_{c} = {r}", f"    m = abs(w_{r}_{c})"]
+        lines += ["if m == 0.0:", "    return False"]
+        for r in range(c + 1, n):
+            lines.append(f"{'if' if r == c + 1 else 'elif'} p_{c} == {r}:")
+            lines += [f"    w_{c}_{j}, w_{r}_{j} = w_{r}_{j}, w_{c}_{j}" for j in range(n)]
+        for r in range(c + 1, n):
+            lines.append(f"w_{r}_{c} = w_{r}_{c} / w_{c}_{c}")
+            lines += [f"w_{r}_{j} = w_{r}_{j} - w_{r}_{c} * w_{c}_{j}" for j in range(c + 1, n)]
+    return lines
+
+
+def _solve_lines(n: int, b: str) -> list[str]:
+    """W x = b in place on the scalars ``{b}_i`` with the factors of ``_lu_lines``, in the order
+    of ``kernel._lusolve``: each row swap then the elimination below it, then the back
+    substitution."""
+    lines = []
+    for c in range(n):
+        for r in range(c + 1, n):
+            lines.append(f"{'if' if r == c + 1 else 'elif'} p_{c} == {r}:")
+            lines.append(f"    {b}_{c}, {b}_{r} = {b}_{r}, {b}_{c}")
+        lines += [f"{b}_{r} = {b}_{r} - w_{r}_{c} * {b}_{c}" for r in range(c + 1, n)]
+    for c in range(n - 1, -1, -1):
+        lines += [f"{b}_{c} = {b}_{c} - w_{c}_{j} * {b}_{j}" for j in range(c + 1, n)]
+        lines.append(f"{b}_{c} = {b}_{c} / w_{c}_{c}")
+    return lines
+
+
+def _rodas_step(ode) -> list[str]:
+    """``rodas_step(code, h, y, f0, T, J, U, kk, ynew, fnew, err, C)``: one Rodas4 step on local
+    scalars (``kernel.RODAS``), from J, the Jacobian at the step's start (the kernel's call of
+    ``jac``): W = I / (h gamma) - J factored and the six stages solved on scalars, the
+    4th-order solution into ynew, f there into fnew, the last stage (the error estimate) into
+    err, the continuous extension's coefficients into C; False when W is singular. U[s]: the
+    inputs at stage s's time, U[6] at the step's end (``kernel._rodas_inputs``). The same
+    operations in the same order as ``kernel._rodas_step`` with ``_lu`` and ``_lusolve``: the
+    same numbers to the bit."""
+    from analog.backends.compiled.kernel import RODAS_SCALAR_STATES, RODAS_TABLEAU
+
+    gamma, d_time, a_stage, c_stage, h_dense = RODAS_TABLEAU  # the stages' times: the kernel's (U)
+    n, ni = len(ode.state_symbols), len(ode.inputs)
+    head = [
+        "",
+        "",
+        '@nb.njit(cache=True, nogil=True, error_model="numpy")',
+        "def rodas_step(code, h, y, f0, T, J, U, kk, ynew, fnew, err, C):",
+    ]
+    if n > RODAS_SCALAR_STATES:
+        return head + [
+            '    """Not generated for this many states: the kernel\'s Rodas4 step runs on arrays',
+            '    (``kernel.RODAS_SCALAR_STATES``) and never calls it."""',
+            "    return False",
+        ]
+    lines = [f"y_{i} = y[{i}]" for i in range(n)] + [f"T_{i} = T[{i}]" for i in range(n)]
+    lines.append(f"fac = 1.0 / (h * {float(gamma)!r})")
+    lines += [f"w_{i}_{j} = {'fac' if i == j else '0.0'} - J[{i}, {j}]" for i in range(n) for j in range(n)]
+    lines += _lu_lines(n)
+
+    def call(s: int, state: str) -> str:
+        fs = "".join(f"g_{i}, " for i in range(n))
+        args = [f"{state}_{i}" for i in range(n)] + [f"U[{s}, {m}]" for m in range(ni)]
+        return f"({fs}) = field_at(code, {', '.join(args)}, kk)"
+
+    for s in range(6):
+        if s == 0:
+            lines += [f"g_{i} = f0[{i}]" for i in range(n)]
+        else:
+            weights = a_stage[s, :s]
+            lines += [f"z_{i} = y_{i} + ({_weighted(weights, [f'k{j}_{i}' for j in range(s)])})" for i in range(n)]
+            lines.append(call(s, "z"))
+        for i in range(n):
+            acc = _weighted(c_stage[s, :s], [f"k{j}_{i}" for j in range(s)])
+            lines.append(f"k{s}_{i} = g_{i} + ({acc}) / h + h * {float(d_time[s])!r} * T_{i}")
+        lines += _solve_lines(n, f"k{s}")
+    lines += [f"n_{i} = z_{i} + k5_{i}" for i in range(n)]
+    lines.append(call(6, "n"))
+    for i in range(n):
+        d1 = _weighted(h_dense[0], [f"k{j}_{i}" for j in range(5)])
+        d2 = _weighted(h_dense[1], [f"k{j}_{i}" for j in range(5)])
+        lines += [f"ynew[{i}] = n_{i}", f"err[{i}] = k5_{i}", f"fnew[{i}] = g_{i}"]
+        lines += [f"d1 = {d1}", f"d2 = {d2}"]
+        lines += [f"C[0, {i}] = n_{i} - y_{i} + d1", f"C[1, {i}] = d2 - d1", f"C[2, {i}] = -d2"]
+    lines.append("return True")
+    return head + [
+        '    """One Rodas4 step on scalars (generated) from the Jacobian J: solution into ynew, f there',
+        '    into fnew, the error estimate into err, the continuous extension into C; False: W singular."""',
+        *["    " + ln for ln in lines],
+    ]
+
+
 def module_source(ode) -> str:
     """The generated module's text: ``rhs``, ``jac``, ``dp_step`` and ``derived`` of this circuit
     structure, the functions ``kernel``'s integrators take as arguments (of its signatures
@@ -277,7 +377,7 @@ def module_source(ode) -> str:
         '    """The exact Jacobian d rhs / d y on branch combination ``code`` (generated)."""',
         *_branches(ode, names, derived, hoisted, True)[0],
     ]
-    body += _field_at(ode, names, field_parts) + _dp_step(ode)
+    body += _field_at(ode, names, field_parts) + _dp_step(ode) + _rodas_step(ode)
     nk = len(ode.constants)
     body += [
         "",
@@ -310,12 +410,15 @@ def _index_file(ode, folder: Path) -> Path:
     """The index entry of this structure: names the generated module, so that a later process
     finds it without rendering the source again (rendering costs ~0.4 s; this key ~20 ms). The
     key holds the structure in full (``srepr``), the code that renders it and the Dormand-Prince
-    tableau ``dp_step`` is written from."""
+    and Rodas4 coefficients ``dp_step`` and ``rodas_step`` are written from."""
     import numba
 
-    from analog.backends.compiled.kernel import DP_TABLEAU
+    from analog.backends.compiled import kernel
 
-    tableau = repr([a.tolist() for a in DP_TABLEAU])  # dp_step's sums are written from it
+    # dp_step's and rodas_step's sums are written from them (Rodas4's gamma is a float, the rest arrays)
+    gamma, *rodas = kernel.RODAS_TABLEAU
+    arrays = [a.tolist() for a in (*kernel.DP_TABLEAU, *rodas)]
+    tableau = repr([arrays, gamma, kernel.RODAS_SCALAR_STATES])
     parts = (sp.srepr(ode.structure_key()), inspect.getsource(sys.modules[__name__]), tableau, numba.__version__)
     text = "\n".join(parts)
     return folder / "index" / (hashlib.sha256(text.encode()).hexdigest()[:24] + ".txt")

@@ -177,6 +177,12 @@ DERIVED = types.FunctionType(_V(_V))
 #: K[1:7], the 5th-order solution into ynew, the 6th stage's state into ytmp; U[s]: the inputs
 #: at stage s's time (``_stage_inputs``). One call through a pointer a step instead of six
 STEP = types.FunctionType(_F(_I, _F, _V, _M, _M, _V, _V, _V, _F, _F))
+#: rodas(code, h, y, f0, T, J, U, kk, ynew, fnew, err, C) -> False when singular: one Rodas4 step,
+#: generated per circuit on local scalars (``codegen._rodas_step``) from J, the Jacobian at the
+#: step's start: the LU of I / (h gamma) - J, the six stages, the solution into ynew, f there into
+#: fnew, the error estimate into err, the continuous extension into C; U: the inputs at the
+#: stages' times (``_rodas_inputs``). Used up to ``RODAS_SCALAR_STATES`` states
+RODAS = types.FunctionType(types.boolean(_I, _F, _V, _V, _V, _M, _M, _V, _V, _V, _V, _M))
 # y0, code0, t_end, stops, ut, uv, un, k, sw_idx, sw_xo, n_turning, rtol, atol, max_step,
 # max_steps, control: what every integrator takes after the circuit's functions
 _RUN = (_V, _I, _F, _V, _M, _M, _IV, _V, _IV, _V, _I, _F, _F, _F, _I, _IV)
@@ -186,12 +192,12 @@ _MANY = (_M, _IV, _F, _V, _M, _M, _IV, _M, _IV, _M, _I, _F, _F, _F, _I, _IV)
 #: every circuit
 SIGNATURES = {
     "integrate": (RHS, STEP, DERIVED) + _RUN + (types.boolean,),
-    "integrate_stiff": (RHS, STEP, JAC, DERIVED) + _RUN + (_I,),
-    "batch": (RHS, STEP, JAC, DERIVED) + _MANY + (_I, _I, _I, _I, _V, _V, _F, _F, _F, _I, _I, _M),
-    "basin_batch": (RHS, STEP, JAC, DERIVED, _M, _IV, _F) + _MANY[2:] + (_I, _M, _IV, _M, _V, _F, _I, _I, _M),
+    "integrate_stiff": (RHS, STEP, JAC, RODAS, DERIVED) + _RUN + (_I,),
+    "batch": (RHS, STEP, JAC, RODAS, DERIVED) + _MANY + (_I, _I, _I, _I, _V, _V, _F, _F, _F, _I, _I, _M),
+    "basin_batch": (RHS, STEP, JAC, RODAS, DERIVED, _M, _IV, _F) + _MANY[2:] + (_I, _M, _IV, _M, _V, _F, _I, _I, _M),
     # the parts the tests check as a library's: the field with the inputs, one Rosenbrock step
     "field": (RHS, _I, _F, _V, _M, _M, _IV, _V, _V, _V),
-    "_rstep": (RHS, JAC, _I, _I, _F, _V, _F, _V, _V, _M, _M, _IV, _V, _V, _M, _M, _IV, _M, _V, _V, _V, _M),
+    "_rstep": (RHS, JAC, RODAS, _I, _I, _F, _V, _F, _V, _V, _M, _M, _IV, _V, _V, _M, _M, _IV, _M, _V, _V, _V, _M, _M),
 }
 
 
@@ -935,6 +941,34 @@ _RH = np.array(
         [-0.6762803392801253, 6.087714651680015, 16.43084320892478, 24.76722511418386, -6.594389125716872],
     ]
 )
+#: the coefficients the generated Rodas4 step is written from (``codegen._rodas_step``): gamma,
+#: d, the stages' a and C, the continuous extension's H (the stages' times c stay here: ``_rodas_inputs``)
+RODAS_TABLEAU = (_RG, _RD, _RA, _RCC, _RH)
+#: the most states a circuit's Rodas4 step is generated for on scalars (``codegen._rodas_step``);
+#: above it the step runs on arrays (``_rodas_step``)
+RODAS_SCALAR_STATES = 8
+
+
+@nb.njit(cache=True, nogil=True, error_model="numpy")
+def _rodas_inputs(t, h, ut, uv, un, U):
+    """The inputs at the times of a Rodas4 step's stages 2-6 into U[1:6], row s at t + c_s h,
+    and at its end t + h into U[6], for the generated ``rodas``: the values ``field`` gives."""
+    for s in range(1, 7):
+        ts = t + _RC[s] * h if s < 6 else t + h
+        for i in range(un.shape[0]):
+            U[s, i] = _input_value(ts, ut, uv, un, i)
+
+
+@nb.njit(cache=True, nogil=True, error_model="numpy", inline="always")
+def _rodas_generated(rodas, jac, code, t, y, h, f0, T, ut, uv, un, u, kk, J, U, ynew, fnew, err, C):
+    """One Rodas4 step as ``_rodas_step``, by the circuit's generated ``rodas`` on scalars: the
+    Jacobian at (t, y) into J (kept for the power iteration of ``_ros_segment``) and the inputs
+    at the stages' times into U first."""
+    if un.shape[0] > 0:
+        inputs_at(t, ut, uv, un, u)
+        _rodas_inputs(t, h, ut, uv, un, U)
+    jac(code, t, y, u, kk, J)
+    return rodas(code, h, y, f0, T, J, U, kk, ynew, fnew, err, C)
 
 
 @nb.njit(cache=True, nogil=True, error_model="numpy")
@@ -1030,11 +1064,15 @@ def _poly_root(kind, y, C, i, level, a, b, ga, gb):
 
 
 @nb.njit(cache=True, nogil=True, error_model="numpy")
-def _rstep(rhs, jac, scheme, code, t, y, h, f0, T, ut, uv, un, u, kk, J, W, piv, S, ynew, fnew, err, C):
-    """The step of ``scheme``: 0 Rosenbrock 2(3), 1 Rodas4."""
+def _rstep(rhs, jac, rodas, scheme, code, t, y, h, f0, T, ut, uv, un, u, kk, J, W, piv, S, ynew, fnew, err, C, U):
+    """The step of ``scheme``: 0 Rosenbrock 2(3), 1 Rodas4: the circuit's generated ``rodas`` on
+    scalars (``_rodas_generated``; U: scratch for the inputs at its stages' times), or on
+    arrays (``_rodas_step``) above ``RODAS_SCALAR_STATES`` states."""
     if scheme == 0:
         return _ros_step(rhs, jac, code, t, y, h, f0, T, ut, uv, un, u, kk, J, W, piv, S, ynew, fnew, err, C)
-    return _rodas_step(rhs, jac, code, t, y, h, f0, T, ut, uv, un, u, kk, J, W, piv, S, ynew, fnew, err, C)
+    if y.shape[0] > RODAS_SCALAR_STATES:
+        return _rodas_step(rhs, jac, code, t, y, h, f0, T, ut, uv, un, u, kk, J, W, piv, S, ynew, fnew, err, C)
+    return _rodas_generated(rodas, jac, code, t, y, h, f0, T, ut, uv, un, u, kk, J, U, ynew, fnew, err, C)
 
 
 @nb.njit(cache=True, nogil=True, error_model="numpy", inline="always")
@@ -1062,15 +1100,38 @@ def _time_slope(rhs, code, t, y, f0, ut, uv, un, u, kk, tmp, T):
 
 @nb.njit(cache=True, nogil=True, error_model="numpy", inline="always")
 def _ros_turning(
-    rhs, jac, scheme, code, t, y, h, f0, ut, uv, un, u, kk, scratch, ntp, th_end, per_step, stats, T, Y, count
+    rhs, jac, rodas, scheme, code, t, y, h, f0, ut, uv, un, u, kk, scratch, ntp, th_end, per_step, stats, T, Y, count
 ):
     """The turning points tp_theta[:ntp] before th_end of a Rosenbrock step appended, each state from a true step."""
-    J, W, piv, Se, ye, fe, erre, Ce, dfdt, tp_theta = scratch
+    J, W, piv, Se, ye, fe, erre, Ce, dfdt, tp_theta, U = scratch
     for a in range(ntp):
         th = tp_theta[a]
         if 0.0 < th < th_end:  # the time from the extension, the state from a true step
             if _rstep(
-                rhs, jac, scheme, code, t, y, th * h, f0, dfdt, ut, uv, un, u, kk, J, W, piv, Se, ye, fe, erre, Ce
+                rhs,
+                jac,
+                rodas,
+                scheme,
+                code,
+                t,
+                y,
+                th * h,
+                f0,
+                dfdt,
+                ut,
+                uv,
+                un,
+                u,
+                kk,
+                J,
+                W,
+                piv,
+                Se,
+                ye,
+                fe,
+                erre,
+                Ce,
+                U,
             ):
                 stats[S_NFEV] += per_step
                 T, Y, count = _append(T, Y, count, t + th * h, ye)
@@ -1083,6 +1144,7 @@ def _ros_segment(
     rhs,
     step,
     jac,
+    rodas,
     scheme,
     kk,
     y,
@@ -1100,11 +1162,7 @@ def _ros_segment(
     sw_idx,
     sw_xo,
     n_turning,
-    rtol,
-    atol,
-    max_step,
-    max_steps,
-    control,
+    step_control,
     stats,
     T,
     Y,
@@ -1114,8 +1172,11 @@ def _ros_segment(
     """The Rosenbrock method ``scheme`` from (t, y) on branch code ``code`` (f0 = f(t, y), h the
     step to try) to ``t_end``, as ``_dp_segment``. With ``check`` (the ``AUTO`` scheme) the
     segment ends with status EXPLICIT after an accepted step where the rest of the run is
-    predicted cheaper by Dormand-Prince (``_explicit_cheaper``), f0 = f(t, y) there. Returns
-    (status, t, code, h, zeno, T, Y, count, the explicit step predicted, s)."""
+    predicted cheaper by Dormand-Prince (``_explicit_cheaper``), f0 = f(t, y) there.
+    ``step_control``: (rtol, atol, max_step, max_steps, control), as one argument (a call of
+    more than 30 is a call on a tuple in Python's bytecode). Returns (status, t, code, h, zeno,
+    T, Y, count, the explicit step predicted, s)."""
+    rtol, atol, max_step, max_steps, control = step_control
     n = y.shape[0]
     J, W, piv = np.empty((n, n)), np.empty((n, n)), np.empty(n, np.int64)
     S, Se = np.empty((8, n)), np.empty((8, n))  # stage scratch of the step and of a landing step
@@ -1132,13 +1193,16 @@ def _ros_segment(
     since = 0  # accepted steps in this segment
     gap = CHECK_FIRST
     next_check = CHECK_FIRST
-    scratch = (J, W, piv, Se, ye, fe, erre, Ce, dfdt, tp_theta)  # the turning points' true steps
+    U = np.empty((7, un.shape[0]))  # the inputs at a Rodas4 step's stages' times
+    scratch = (J, W, piv, Se, ye, fe, erre, Ce, dfdt, tp_theta, U)  # the turning points' true steps
     while t < t_end:
         status, istop, t_stop, h = _before_step(control, stats, max_steps, stops, istop, t, t_end, h, max_step)
         if status != OK:
             break
         stats[S_NFEV] += _time_slope(rhs, code, t, y, f0, ut, uv, un, u, kk, tmp, dfdt)
-        if not _rstep(rhs, jac, scheme, code, t, y, h, f0, dfdt, ut, uv, un, u, kk, J, W, piv, S, ynew, fnew, err, C):
+        if not _rstep(
+            rhs, jac, rodas, scheme, code, t, y, h, f0, dfdt, ut, uv, un, u, kk, J, W, piv, S, ynew, fnew, err, C, U
+        ):
             status = SINGULAR
             break
         stats[S_NFEV] += per_step
@@ -1158,12 +1222,56 @@ def _ros_segment(
         th_end = theta_e if j_e >= 0 else 1.0
         ntp = _turning_points(True, y, h, C, n_turning, th_end, j_e >= 0, tp_theta)
         T, Y, count = _ros_turning(
-            rhs, jac, scheme, code, t, y, h, f0, ut, uv, un, u, kk, scratch, ntp, th_end, per_step, stats, T, Y, count
+            rhs,
+            jac,
+            rodas,
+            scheme,
+            code,
+            t,
+            y,
+            h,
+            f0,
+            ut,
+            uv,
+            un,
+            u,
+            kk,
+            scratch,
+            ntp,
+            th_end,
+            per_step,
+            stats,
+            T,
+            Y,
+            count,
         )
         if j_e >= 0:
             # land on the crossing with a step of the method itself
             if not _rstep(
-                rhs, jac, scheme, code, t, y, theta_e * h, f0, dfdt, ut, uv, un, u, kk, J, W, piv, Se, ye, fe, erre, Ce
+                rhs,
+                jac,
+                rodas,
+                scheme,
+                code,
+                t,
+                y,
+                theta_e * h,
+                f0,
+                dfdt,
+                ut,
+                uv,
+                un,
+                u,
+                kk,
+                J,
+                W,
+                piv,
+                Se,
+                ye,
+                fe,
+                erre,
+                Ce,
+                U,
             ):
                 status = SINGULAR
                 break
@@ -1256,6 +1364,7 @@ def integrate_stiff(
     rhs,
     step,
     jac,
+    rodas,
     derived,
     y0,
     code0,
@@ -1294,6 +1403,7 @@ def integrate_stiff(
             rhs,
             step,
             jac,
+            rodas,
             kk,
             y,
             code0,
@@ -1328,6 +1438,7 @@ def integrate_stiff(
         rhs,
         step,
         jac,
+        rodas,
         scheme,
         kk,
         y,
@@ -1345,11 +1456,7 @@ def integrate_stiff(
         sw_idx,
         sw_xo,
         n_turning,
-        rtol,
-        atol,
-        max_step,
-        max_steps,
-        control,
+        (rtol, atol, max_step, max_steps, control),
         stats,
         T,
         Y,
@@ -1360,9 +1467,11 @@ def integrate_stiff(
 
 
 @nb.njit(cache=True, nogil=True, error_model="numpy")
-def _rodas4_cheaper(rhs, jac, code, t, y, h, t_end, K, f0, ut, uv, un, u, kk, scratch, rtol, atol, w_r, wait, stats):
+def _rodas4_cheaper(
+    rhs, jac, rodas, code, t, y, h, t_end, K, f0, ut, uv, un, u, kk, scratch, rtol, atol, w_r, wait, stats
+):
     """Whether ``_auto`` switches to Rodas4 at (t, y), by a probe step (a switch counted): (that, step, wait)."""
-    J, W, piv, S, C, ynew, fnew, err, dfdt, tmp = scratch
+    J, W, piv, S, C, ynew, fnew, err, dfdt, tmp, U = scratch
     # held by stability: what would Rodas4's step be? A probe at the break-even length
     # times the margin (the step Rodas4 must reach to be worth it)
     rest = t_end - t
@@ -1373,7 +1482,9 @@ def _rodas4_cheaper(rhs, jac, code, t, y, h, t_end, K, f0, ut, uv, un, u, kk, sc
     h_c = min(SWITCH_MARGIN * w_r / W_EXPLICIT * h, rest)
     f0[:] = K[0]
     stats[S_NFEV] += _time_slope(rhs, code, t, y, f0, ut, uv, un, u, kk, tmp, dfdt)
-    ok = _rstep(rhs, jac, STIFF_SCHEME, code, t, y, h_c, f0, dfdt, ut, uv, un, u, kk, J, W, piv, S, ynew, fnew, err, C)
+    ok = _rstep(
+        rhs, jac, rodas, STIFF_SCHEME, code, t, y, h_c, f0, dfdt, ut, uv, un, u, kk, J, W, piv, S, ynew, fnew, err, C, U
+    )
     stats[S_NFEV] += 6
     if not ok:
         return False, 0.0, wait
@@ -1392,6 +1503,7 @@ def _auto(
     rhs,
     step,
     jac,
+    rodas,
     kk,
     y,
     code,
@@ -1423,7 +1535,8 @@ def _auto(
     n = y.shape[0]
     K, f0, ynew = np.empty((7, n)), np.empty(n), np.empty(n)
     J, W, piv, S, C = np.empty((n, n)), np.empty((n, n)), np.empty(n, np.int64), np.empty((8, n)), np.empty((3, n))
-    scratch = (J, W, piv, S, C, ynew, np.empty(n), np.empty(n), np.empty(n), np.empty(n))  # the probe step's
+    # the probe step's
+    scratch = (J, W, piv, S, C, ynew, np.empty(n), np.empty(n), np.empty(n), np.empty(n), np.empty((7, un.shape[0])))
     field(rhs, code, 0.0, y, ut, uv, un, u, kk, K[0])
     h = _initial_step(rhs, code, y, K, ynew, t_end, max_step, ut, uv, un, u, kk, rtol, atol)
     stats[S_NFEV] += 2
@@ -1466,7 +1579,7 @@ def _auto(
         if status != STIFF:
             return T, Y, count, status, t
         cheaper, h_r, wait = _rodas4_cheaper(
-            rhs, jac, code, t, y, h, t_end, K, f0, ut, uv, un, u, kk, scratch, rtol, atol, w_r, wait, stats
+            rhs, jac, rodas, code, t, y, h, t_end, K, f0, ut, uv, un, u, kk, scratch, rtol, atol, w_r, wait, stats
         )
         if not cheaper:
             continue
@@ -1474,6 +1587,7 @@ def _auto(
             rhs,
             step,
             jac,
+            rodas,
             STIFF_SCHEME,
             kk,
             y,
@@ -1491,11 +1605,7 @@ def _auto(
             sw_idx,
             sw_xo,
             n_turning,
-            rtol,
-            atol,
-            max_step,
-            max_steps,
-            control,
+            (rtol, atol, max_step, max_steps, control),
             stats,
             T,
             Y,
@@ -1589,6 +1699,7 @@ def batch(
     rhs,
     step,
     jac,
+    rodas,
     derived,
     Y0,
     codes,
@@ -1637,6 +1748,7 @@ def batch(
             rhs,
             step,
             jac,
+            rodas,
             derived,
             p,
             Y0,
@@ -1666,6 +1778,7 @@ def _batch_point(
     rhs,
     step,
     jac,
+    rodas,
     derived,
     p,
     Y0,
@@ -1696,6 +1809,7 @@ def _batch_point(
             rhs,
             step,
             jac,
+            rodas,
             derived,
             Y0[p],
             codes[p],
@@ -1772,7 +1886,7 @@ def _within(a, b, tol):
 
 
 @nb.njit(cache=True, nogil=True, error_model="numpy")
-def _basin_piece(rhs, step, jac, derived, y, code, h, left, method, fixed):
+def _basin_piece(rhs, step, jac, rodas, derived, y, code, h, left, method, fixed):
     """One piece of ``_basin_point`` by ``method`` (1 dopri5, 2 rosenbrock23, 3 rodas4), ``left`` steps allowed."""
     stops, ut, uv, un, k, sw_idx, sw_xo, n_turning, rtol, atol, max_step, control = fixed
     if method >= 2:
@@ -1780,6 +1894,7 @@ def _basin_piece(rhs, step, jac, derived, y, code, h, left, method, fixed):
             rhs,
             step,
             jac,
+            rodas,
             derived,
             y,
             code,
@@ -1896,6 +2011,7 @@ def _basin_point(
     rhs,
     step,
     jac,
+    rodas,
     derived,
     y0,
     code0,
@@ -1958,7 +2074,7 @@ def _basin_point(
         if h <= 1e-12 * max(1.0, t_end):
             break
         left = max(1, max_steps - steps)
-        T, Y, st, status, te = _basin_piece(rhs, step, jac, derived, y, code, h, left, method, fixed)
+        T, Y, st, status, te = _basin_piece(rhs, step, jac, rodas, derived, y, code, h, left, method, fixed)
         steps += st[S_STEPS] + st[S_REJECTED]
         if status != OK:
             row[A_STATUS] = status
@@ -1990,6 +2106,7 @@ def basin_batch(
     rhs,
     step,
     jac,
+    rodas,
     derived,
     Y0,
     codes,
@@ -2031,6 +2148,7 @@ def basin_batch(
             rhs,
             step,
             jac,
+            rodas,
             derived,
             Y0[p],
             codes[p],
