@@ -240,42 +240,70 @@ def _dp_step(ode) -> list[str]:
     ]
 
 
-def _lu_lines(n: int) -> list[str]:
-    """The LU factorisation of W (the scalars ``w_r_c``) in place, with partial pivoting, as
-    ``kernel._lu`` does it on an array: the pivot of column c (the first row of largest |w|)
-    in ``p_c``, its row swapped whole with row c, the multipliers below it; ``return False``
-    when the pivot is zero. Pivoting is kept: on the valve's and the sequencer's Rodas4 runs a
-    row swap is taken in some of the steps (``docs/benchmarks/rodas_stepper.md``), and without
-    it those steps' numbers would change."""
-    lines = []
+def _tuple(names: list[str]) -> str:
+    return "(" + "".join(f"{x}, " for x in names) + ")"
+
+
+def _w_names(n: int) -> list[str]:
+    return [f"w_{i}_{j}" for i in range(n) for j in range(n)]
+
+
+def _rodas_lu(n: int) -> list[str]:
+    """``rodas_lu(w) -> (ok, w, p)``: the LU factorisation of W (row by row in the tuple w) with
+    partial pivoting, as ``kernel._lu`` does it on an array: the pivot of column c (the first
+    row of largest |w|) in ``p[c]``, its row swapped whole with row c, the multipliers below
+    it; ok False when a pivot is zero (the rest is then computed on regardless, unused: the
+    step returns False). Pivoting is kept: row swaps are taken on the valve's, the sequencer's
+    and the pinch scenes' runs, in up to a quarter of the steps, and one pivot was exactly
+    zero on the sequencer (``docs/benchmarks/rodas_pivots.md``)."""
+    ws = _w_names(n)
+    lines = [f"{_tuple(ws)} = w", "bad = False"]
     for c in range(n):
         lines += [f"p_{c} = {c}", f"m = abs(w_{c}_{c})"]
         for r in range(c + 1, n):
             lines += [f"if abs(w_{r}_{c}) > m:", f"    p_{c} = {r}", f"    m = abs(w_{r}_{c})"]
-        lines += ["if m == 0.0:", "    return False"]
+        lines.append("bad = bad | (m == 0.0)")
         for r in range(c + 1, n):
             lines.append(f"{'if' if r == c + 1 else 'elif'} p_{c} == {r}:")
             lines += [f"    w_{c}_{j}, w_{r}_{j} = w_{r}_{j}, w_{c}_{j}" for j in range(n)]
         for r in range(c + 1, n):
             lines.append(f"w_{r}_{c} = w_{r}_{c} / w_{c}_{c}")
             lines += [f"w_{r}_{j} = w_{r}_{j} - w_{r}_{c} * w_{c}_{j}" for j in range(c + 1, n)]
-    return lines
+    lines.append(f"return not bad, {_tuple(ws)}, {_tuple([f'p_{c}' for c in range(n)])}")
+    return [
+        "",
+        "",
+        '@nb.njit(cache=True, nogil=True, error_model="numpy")',
+        "def rodas_lu(w):",
+        '    """W = L U with partial pivoting on scalars (generated): (not singular, the factors, the pivots)."""',
+        *["    " + ln for ln in lines],
+    ]
 
 
-def _solve_lines(n: int, b: str) -> list[str]:
-    """W x = b in place on the scalars ``{b}_i`` with the factors of ``_lu_lines``, in the order
-    of ``kernel._lusolve``: each row swap then the elimination below it, then the back
-    substitution."""
-    lines = []
+def _rodas_solve(n: int) -> list[str]:
+    """``rodas_solve(b, w, p)``: W x = b on scalars with the factors of ``rodas_lu``, in the
+    order of ``kernel._lusolve``: each row swap then the elimination below it, then the back
+    substitution. A function of its own, called for each of the six stages: written out six
+    times in the step, the solves doubled its compile (measured on the sequencer)."""
+    b = [f"b_{i}" for i in range(n)]
+    lines = [f"{_tuple(b)} = b", f"{_tuple(_w_names(n))} = w", f"{_tuple([f'p_{c}' for c in range(n)])} = p"]
     for c in range(n):
         for r in range(c + 1, n):
             lines.append(f"{'if' if r == c + 1 else 'elif'} p_{c} == {r}:")
-            lines.append(f"    {b}_{c}, {b}_{r} = {b}_{r}, {b}_{c}")
-        lines += [f"{b}_{r} = {b}_{r} - w_{r}_{c} * {b}_{c}" for r in range(c + 1, n)]
+            lines.append(f"    b_{c}, b_{r} = b_{r}, b_{c}")
+        lines += [f"b_{r} = b_{r} - w_{r}_{c} * b_{c}" for r in range(c + 1, n)]
     for c in range(n - 1, -1, -1):
-        lines += [f"{b}_{c} = {b}_{c} - w_{c}_{j} * {b}_{j}" for j in range(c + 1, n)]
-        lines.append(f"{b}_{c} = {b}_{c} / w_{c}_{c}")
-    return lines
+        lines += [f"b_{c} = b_{c} - w_{c}_{j} * b_{j}" for j in range(c + 1, n)]
+        lines.append(f"b_{c} = b_{c} / w_{c}_{c}")
+    lines.append(f"return {_tuple(b)}")
+    return [
+        "",
+        "",
+        '@nb.njit(cache=True, nogil=True, error_model="numpy")',
+        "def rodas_solve(b, w, p):",
+        '    """W x = b on scalars with the factors of ``rodas_lu`` (generated)."""',
+        *["    " + ln for ln in lines],
+    ]
 
 
 def _rodas_step(ode) -> list[str]:
@@ -306,7 +334,7 @@ def _rodas_step(ode) -> list[str]:
     lines = [f"y_{i} = y[{i}]" for i in range(n)] + [f"T_{i} = T[{i}]" for i in range(n)]
     lines.append(f"fac = 1.0 / (h * {float(gamma)!r})")
     lines += [f"w_{i}_{j} = {'fac' if i == j else '0.0'} - J[{i}, {j}]" for i in range(n) for j in range(n)]
-    lines += _lu_lines(n)
+    lines += [f"ok, w, p = rodas_lu({_tuple(_w_names(n))})", "if not ok:", "    return False"]
 
     def call(s: int, state: str) -> str:
         fs = "".join(f"g_{i}, " for i in range(n))
@@ -323,7 +351,8 @@ def _rodas_step(ode) -> list[str]:
         for i in range(n):
             acc = _weighted(c_stage[s, :s], [f"k{j}_{i}" for j in range(s)])
             lines.append(f"k{s}_{i} = g_{i} + ({acc}) / h + h * {float(d_time[s])!r} * T_{i}")
-        lines += _solve_lines(n, f"k{s}")
+        ks = _tuple([f"k{s}_{i}" for i in range(n)])
+        lines.append(f"{ks} = rodas_solve({ks}, w, p)")
     lines += [f"n_{i} = z_{i} + k5_{i}" for i in range(n)]
     lines.append(call(6, "n"))
     for i in range(n):
@@ -333,11 +362,16 @@ def _rodas_step(ode) -> list[str]:
         lines += [f"d1 = {d1}", f"d2 = {d2}"]
         lines += [f"C[0, {i}] = n_{i} - y_{i} + d1", f"C[1, {i}] = d2 - d1", f"C[2, {i}] = -d2"]
     lines.append("return True")
-    return head + [
-        '    """One Rodas4 step on scalars (generated) from the Jacobian J: solution into ynew, f there',
-        '    into fnew, the error estimate into err, the continuous extension into C; False: W singular."""',
-        *["    " + ln for ln in lines],
-    ]
+    return (
+        _rodas_lu(n)
+        + _rodas_solve(n)
+        + head
+        + [
+            '    """One Rodas4 step on scalars (generated) from the Jacobian J: solution into ynew, f there',
+            '    into fnew, the error estimate into err, the continuous extension into C; False: W singular."""',
+            *["    " + ln for ln in lines],
+        ]
+    )
 
 
 def module_source(ode) -> str:
