@@ -1,5 +1,6 @@
 """What a new circuit structure compiles, function by function: the generated ``rhs``,
-``dp_step`` (with the ``field_at`` it calls), ``derived`` and ``jac`` of a few built-in scenes
+``dp_step`` (with the ``field_at`` it calls), ``derived``, ``jac`` and ``rodas_step`` (where the
+checkout has one) of a few built-in scenes
 and the 30 s oscillator's valve, each compiled for the kernel's signature in a fresh process
 with an empty compile cache (the integrators are not compiled: they are once per installation).
 CPU time of the process (``time.process_time``) around each compile, after a warm-up compile
@@ -52,7 +53,10 @@ else:
 p = prepare(circuit)
 g = p.module.generated
 out = {"states": len(p.ode.y0), "valves": len(p.ode.valve_names), "inputs": len(p.ode.inputs)}
-for fn, ty in ((g.rhs, kernel.RHS), (g.dp_step, kernel.STEP), (g.derived, kernel.DERIVED), (g.jac, kernel.JAC)):
+functions = [(g.rhs, kernel.RHS), (g.dp_step, kernel.STEP), (g.derived, kernel.DERIVED), (g.jac, kernel.JAC)]
+if hasattr(g, "rodas_step"):  # a checkout before the generated Rodas4 step has none
+    functions.append((g.rodas_step, kernel.RODAS))
+for fn, ty in functions:
     t0 = time.process_time()
     fn.get_compile_result(ty.signature)
     out[fn.__name__] = time.process_time() - t0
@@ -90,13 +94,17 @@ def main(argv=None) -> int:
              f"- Date: {report['date']}; cores: {report['nproc']}; one fresh process and empty cache a circuit; "
              f"load (1 min) {load[0]:.1f} before, {load[1]:.1f} after", "",
              "| circuit | states, valves, inputs | rhs [CPU s] | dp_step [CPU s] | derived [CPU s] | jac [CPU s] "
-             "| a Dormand-Prince run's (rhs + dp_step + derived) |",
-             "|---|---|---:|---:|---:|---:|---:|"]
+             "| rodas_step [CPU s] | a Dormand-Prince run's (rhs + dp_step + derived) | a stiff or auto run's (all) |",
+             "|---|---|---:|---:|---:|---:|---:|---:|---:|"]
     for name, r in rows.items():
+        rodas = f"{r['rodas_step']:.2f}" if "rodas_step" in r else "-"
+        every = r["rhs"] + r["dp_step"] + r["derived"] + r["jac"] + r.get("rodas_step", 0.0)
         lines.append(f"| {name} | {r['states']}, {r['valves']}, {r['inputs']} | {r['rhs']:.2f} | {r['dp_step']:.2f} | "
-                     f"{r['derived']:.2f} | {r['jac']:.2f} | {r['rhs'] + r['dp_step'] + r['derived']:.2f} |")
-    lines += ["", "A Dormand-Prince run compiles rhs, dp_step and derived; jac only when a Rosenbrock method runs. "
-              "The field itself (field_at) compiles with the first of rhs and dp_step that calls it."]
+                     f"{r['derived']:.2f} | {r['jac']:.2f} | {rodas} | {r['rhs'] + r['dp_step'] + r['derived']:.2f} | "
+                     f"{every:.2f} |")
+    lines += ["", "A Dormand-Prince run compiles rhs, dp_step and derived; a run by a Rosenbrock method or auto (the "
+              "default) compiles them all (the integrators take every one). The field itself (field_at) compiles "
+              "with the first of rhs and dp_step that calls it; rodas_step calls it too."]
     if args.base:
         lines += ["", f"`base`: the checkout `{args.base}`, each circuit's two compiles one after the other."]
     Path(args.out_md).write_text("\n".join(lines) + "\n")

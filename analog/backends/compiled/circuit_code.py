@@ -158,11 +158,12 @@ class CircuitCode:
         """``kernel.field``: the circuit's field with the inputs at t."""
         return _call(self.kernel, "field", (self.rhs,), args)
 
-    def _rstep(self, *args):
-        """``kernel._rstep``: one Rosenbrock step (its scratch for the inputs at the stages' times
-        made here: ``args`` end with C)."""
-        stage_inputs = np.empty((7, len(args[9])))  # args[9]: un, one row per input
-        return _call(self.kernel, "_rstep", (self.rhs, self.jac, self.rodas), (*args, stage_inputs))
+    def _rstep(self, scheme, code, t, y, h, f0, T, ut, uv, un, u, kk, J, W, piv, S, ynew, fnew, err, C):
+        """``kernel._rstep``: one Rosenbrock step, its scratch (J, W, piv, S and the inputs at the
+        stages' times, made here) passed as the kernel's one tuple."""
+        work = (J, W, piv, S, np.empty((7, len(un))))
+        args = (scheme, code, t, y, h, f0, T, ut, uv, un, u, kk, work, ynew, fnew, err, C)
+        return _call(self.kernel, "_rstep", (self.rhs, self.jac, self.rodas), args)
 
     def _poly_dense(self, *args):
         """``kernel._poly_dense``: a Rosenbrock step's continuous extension."""

@@ -197,7 +197,8 @@ SIGNATURES = {
     "basin_batch": (RHS, STEP, JAC, RODAS, DERIVED, _M, _IV, _F) + _MANY[2:] + (_I, _M, _IV, _M, _V, _F, _I, _I, _M),
     # the parts the tests check as a library's: the field with the inputs, one Rosenbrock step
     "field": (RHS, _I, _F, _V, _M, _M, _IV, _V, _V, _V),
-    "_rstep": (RHS, JAC, RODAS, _I, _I, _F, _V, _F, _V, _V, _M, _M, _IV, _V, _V, _M, _M, _IV, _M, _V, _V, _V, _M, _M),
+    "_rstep": (RHS, JAC, RODAS, _I, _I, _F, _V, _F, _V, _V, _M, _M, _IV, _V, _V, types.Tuple((_M, _M, _IV, _M, _M)))
+    + (_V, _V, _V, _M),
 }
 
 
@@ -1064,10 +1065,12 @@ def _poly_root(kind, y, C, i, level, a, b, ga, gb):
 
 
 @nb.njit(cache=True, nogil=True, error_model="numpy")
-def _rstep(rhs, jac, rodas, scheme, code, t, y, h, f0, T, ut, uv, un, u, kk, J, W, piv, S, ynew, fnew, err, C, U):
+def _rstep(rhs, jac, rodas, scheme, code, t, y, h, f0, T, ut, uv, un, u, kk, work, ynew, fnew, err, C):
     """The step of ``scheme``: 0 Rosenbrock 2(3), 1 Rodas4: the circuit's generated ``rodas`` on
-    scalars (``_rodas_generated``; U: scratch for the inputs at its stages' times), or on
-    arrays (``_rodas_step``) above ``RODAS_SCALAR_STATES`` states."""
+    scalars (``_rodas_generated``), or on arrays (``_rodas_step``) above ``RODAS_SCALAR_STATES``
+    states. ``work``: the scratch (J, W, piv, S, U) of ``_ros_step`` and ``_rodas_step``, U the
+    inputs at the stages' times of ``_rodas_generated``."""
+    J, W, piv, S, U = work
     if scheme == 0:
         return _ros_step(rhs, jac, code, t, y, h, f0, T, ut, uv, un, u, kk, J, W, piv, S, ynew, fnew, err, C)
     if y.shape[0] > RODAS_SCALAR_STATES:
@@ -1100,39 +1103,15 @@ def _time_slope(rhs, code, t, y, f0, ut, uv, un, u, kk, tmp, T):
 
 @nb.njit(cache=True, nogil=True, error_model="numpy", inline="always")
 def _ros_turning(
-    rhs, jac, rodas, scheme, code, t, y, h, f0, ut, uv, un, u, kk, scratch, ntp, th_end, per_step, stats, T, Y, count
+    rhs, jac, rodas, scheme, code, t, y, h, f0, ut, uv, un, u, kk, scratch, ntp, th_end, stats, T, Y, count
 ):
     """The turning points tp_theta[:ntp] before th_end of a Rosenbrock step appended, each state from a true step."""
-    J, W, piv, Se, ye, fe, erre, Ce, dfdt, tp_theta, U = scratch
+    work, ye, fe, erre, Ce, dfdt, tp_theta = scratch
+    per_step = 2 if scheme == 0 else 6  # field evaluations a step
     for a in range(ntp):
         th = tp_theta[a]
         if 0.0 < th < th_end:  # the time from the extension, the state from a true step
-            if _rstep(
-                rhs,
-                jac,
-                rodas,
-                scheme,
-                code,
-                t,
-                y,
-                th * h,
-                f0,
-                dfdt,
-                ut,
-                uv,
-                un,
-                u,
-                kk,
-                J,
-                W,
-                piv,
-                Se,
-                ye,
-                fe,
-                erre,
-                Ce,
-                U,
-            ):
+            if _rstep(rhs, jac, rodas, scheme, code, t, y, th * h, f0, dfdt, ut, uv, un, u, kk, work, ye, fe, erre, Ce):
                 stats[S_NFEV] += per_step
                 T, Y, count = _append(T, Y, count, t + th * h, ye)
                 stats[S_TURNING] += 1
@@ -1172,10 +1151,9 @@ def _ros_segment(
     """The Rosenbrock method ``scheme`` from (t, y) on branch code ``code`` (f0 = f(t, y), h the
     step to try) to ``t_end``, as ``_dp_segment``. With ``check`` (the ``AUTO`` scheme) the
     segment ends with status EXPLICIT after an accepted step where the rest of the run is
-    predicted cheaper by Dormand-Prince (``_explicit_cheaper``), f0 = f(t, y) there.
-    ``step_control``: (rtol, atol, max_step, max_steps, control), as one argument (a call of
-    more than 30 is a call on a tuple in Python's bytecode). Returns (status, t, code, h, zeno,
-    T, Y, count, the explicit step predicted, s)."""
+    predicted cheaper by Dormand-Prince (``_explicit_cheaper``), f0 = f(t, y) there. ``step_control``:
+    (rtol, atol, max_step, max_steps, control) in one argument (no call of more than 30). Returns
+    (status, t, code, h, zeno, T, Y, count, the explicit step predicted, s)."""
     rtol, atol, max_step, max_steps, control = step_control
     n = y.shape[0]
     J, W, piv = np.empty((n, n)), np.empty((n, n)), np.empty(n, np.int64)
@@ -1194,15 +1172,14 @@ def _ros_segment(
     gap = CHECK_FIRST
     next_check = CHECK_FIRST
     U = np.empty((7, un.shape[0]))  # the inputs at a Rodas4 step's stages' times
-    scratch = (J, W, piv, Se, ye, fe, erre, Ce, dfdt, tp_theta, U)  # the turning points' true steps
+    work, work_e = (J, W, piv, S, U), (J, W, piv, Se, U)  # the step's scratch, a landing step's
+    scratch = (work_e, ye, fe, erre, Ce, dfdt, tp_theta)  # the turning points' true steps
     while t < t_end:
         status, istop, t_stop, h = _before_step(control, stats, max_steps, stops, istop, t, t_end, h, max_step)
         if status != OK:
             break
         stats[S_NFEV] += _time_slope(rhs, code, t, y, f0, ut, uv, un, u, kk, tmp, dfdt)
-        if not _rstep(
-            rhs, jac, rodas, scheme, code, t, y, h, f0, dfdt, ut, uv, un, u, kk, J, W, piv, S, ynew, fnew, err, C, U
-        ):
+        if not _rstep(rhs, jac, rodas, scheme, code, t, y, h, f0, dfdt, ut, uv, un, u, kk, work, ynew, fnew, err, C):
             status = SINGULAR
             break
         stats[S_NFEV] += per_step
@@ -1222,56 +1199,12 @@ def _ros_segment(
         th_end = theta_e if j_e >= 0 else 1.0
         ntp = _turning_points(True, y, h, C, n_turning, th_end, j_e >= 0, tp_theta)
         T, Y, count = _ros_turning(
-            rhs,
-            jac,
-            rodas,
-            scheme,
-            code,
-            t,
-            y,
-            h,
-            f0,
-            ut,
-            uv,
-            un,
-            u,
-            kk,
-            scratch,
-            ntp,
-            th_end,
-            per_step,
-            stats,
-            T,
-            Y,
-            count,
+            rhs, jac, rodas, scheme, code, t, y, h, f0, ut, uv, un, u, kk, scratch, ntp, th_end, stats, T, Y, count
         )
         if j_e >= 0:
             # land on the crossing with a step of the method itself
             if not _rstep(
-                rhs,
-                jac,
-                rodas,
-                scheme,
-                code,
-                t,
-                y,
-                theta_e * h,
-                f0,
-                dfdt,
-                ut,
-                uv,
-                un,
-                u,
-                kk,
-                J,
-                W,
-                piv,
-                Se,
-                ye,
-                fe,
-                erre,
-                Ce,
-                U,
+                rhs, jac, rodas, scheme, code, t, y, theta_e * h, f0, dfdt, ut, uv, un, u, kk, work_e, ye, fe, erre, Ce
             ):
                 status = SINGULAR
                 break
@@ -1471,7 +1404,7 @@ def _rodas4_cheaper(
     rhs, jac, rodas, code, t, y, h, t_end, K, f0, ut, uv, un, u, kk, scratch, rtol, atol, w_r, wait, stats
 ):
     """Whether ``_auto`` switches to Rodas4 at (t, y), by a probe step (a switch counted): (that, step, wait)."""
-    J, W, piv, S, C, ynew, fnew, err, dfdt, tmp, U = scratch
+    work, C, ynew, fnew, err, dfdt, tmp = scratch
     # held by stability: what would Rodas4's step be? A probe at the break-even length
     # times the margin (the step Rodas4 must reach to be worth it)
     rest = t_end - t
@@ -1482,9 +1415,7 @@ def _rodas4_cheaper(
     h_c = min(SWITCH_MARGIN * w_r / W_EXPLICIT * h, rest)
     f0[:] = K[0]
     stats[S_NFEV] += _time_slope(rhs, code, t, y, f0, ut, uv, un, u, kk, tmp, dfdt)
-    ok = _rstep(
-        rhs, jac, rodas, STIFF_SCHEME, code, t, y, h_c, f0, dfdt, ut, uv, un, u, kk, J, W, piv, S, ynew, fnew, err, C, U
-    )
+    ok = _rstep(rhs, jac, rodas, STIFF_SCHEME, code, t, y, h_c, f0, dfdt, ut, uv, un, u, kk, work, ynew, fnew, err, C)
     stats[S_NFEV] += 6
     if not ok:
         return False, 0.0, wait
@@ -1536,7 +1467,8 @@ def _auto(
     K, f0, ynew = np.empty((7, n)), np.empty(n), np.empty(n)
     J, W, piv, S, C = np.empty((n, n)), np.empty((n, n)), np.empty(n, np.int64), np.empty((8, n)), np.empty((3, n))
     # the probe step's
-    scratch = (J, W, piv, S, C, ynew, np.empty(n), np.empty(n), np.empty(n), np.empty(n), np.empty((7, un.shape[0])))
+    work = (J, W, piv, S, np.empty((7, un.shape[0])))
+    scratch = (work, C, ynew, np.empty(n), np.empty(n), np.empty(n), np.empty(n))
     field(rhs, code, 0.0, y, ut, uv, un, u, kk, K[0])
     h = _initial_step(rhs, code, y, K, ynew, t_end, max_step, ut, uv, un, u, kk, rtol, atol)
     stats[S_NFEV] += 2
