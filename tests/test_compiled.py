@@ -136,6 +136,50 @@ def test_generated_field_and_jacobian_equal_the_assembled_ones(scene):
 
 
 @pytest.mark.compiled
+@pytest.mark.parametrize("scene", ["valve", "sequencer", "pinch-tube"])
+def test_the_generated_rodas4_step_is_the_array_step_to_the_bit(scene):
+    # the circuit's generated Rodas4 step (scalars: its LU, solves and stages written out for
+    # its state count) against the kernel's on arrays, on every branch combination, at random
+    # states and steps from 1e-6 to 10 s (the long ones need row swaps, after the first column
+    # too: checked), with inputs (the pinch tube's) at the stages' times
+    case = cs.oscillator(30.0)
+    circuit = single_valve_circuit(case.system, case.start) if scene == "valve" else load_scene(scene).circuit
+    p = prepare(circuit)
+    kk = p.module.derived(p.k)
+    n, nv, ni = len(p.ode.y0), len(p.ode.valve_names), len(p.ode.inputs)
+    rng = np.random.default_rng(5)
+    swaps = 0
+    for code in range(2**nv):
+        for h in 10.0 ** np.arange(-6, 2):
+            y = p.ode.y0 + rng.uniform(0.5, 20.0, n)
+            t = float(rng.uniform(0.0, 10.0))
+            f0, T = np.empty(n), rng.normal(size=n)
+            p.module.field(code, t, y, p.ut, p.uv, p.un, np.empty(ni), kk, f0)
+            out = []
+            for generated in (True, False):
+                J, W, piv, S, C = (
+                    np.empty((n, n)),
+                    np.empty((n, n)),
+                    np.zeros(n, np.int64),
+                    np.empty((8, n)),
+                    np.empty((3, n)),
+                )
+                ynew, fnew, err = np.empty(n), np.empty(n), np.empty(n)
+                step = (t, y, h, f0, T, p.ut, p.uv, p.un, np.empty(ni), kk, J, W, piv, S, ynew, fnew, err, C)
+                if generated:
+                    ok = p.module._rstep(1, code, *step)
+                else:
+                    ok = p.module._rodas_step(code, *step)
+                    swaps += int(np.any(piv[1:] != np.arange(1, n)))
+                out.append((ok, ynew, fnew, err, C))
+            (ok_g, *gen), (ok_a, *arr) = out
+            assert ok_g == ok_a
+            if ok_a:
+                assert all(np.array_equal(g, a, equal_nan=True) for g, a in zip(gen, arr)), (code, h)
+    assert swaps > 0 or n < 3, "no step took a row swap after the first column: the pivoting went untested"
+
+
+@pytest.mark.compiled
 def test_a_stiff_circuit_switches_to_the_rosenbrock_method_and_agrees_with_radau():
     # a tube of tiny volume between two chambers: tau = r c / 2 = 5e-7 s, 1e-7 of the run
     from analog.backends.settings import ScipySettings

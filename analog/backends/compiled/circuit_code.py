@@ -165,6 +165,10 @@ class CircuitCode:
         args = (scheme, code, t, y, h, f0, T, ut, uv, un, u, kk, work, ynew, fnew, err, C)
         return _call(self.kernel, "_rstep", (self.rhs, self.jac, self.rodas), args)
 
+    def _rodas_step(self, *args):
+        """``kernel._rodas_step``: one Rodas4 step on arrays (the generated ``rodas`` is tested against it)."""
+        return _call(self.kernel, "_rodas_step", (self.rhs, self.jac), args)
+
     def _poly_dense(self, *args):
         """``kernel._poly_dense``: a Rosenbrock step's continuous extension."""
         return self.kernel._poly_dense(*args)

@@ -195,10 +195,12 @@ SIGNATURES = {
     "integrate_stiff": (RHS, STEP, JAC, RODAS, DERIVED) + _RUN + (_I,),
     "batch": (RHS, STEP, JAC, RODAS, DERIVED) + _MANY + (_I, _I, _I, _I, _V, _V, _F, _F, _F, _I, _I, _M),
     "basin_batch": (RHS, STEP, JAC, RODAS, DERIVED, _M, _IV, _F) + _MANY[2:] + (_I, _M, _IV, _M, _V, _F, _I, _I, _M),
-    # the parts the tests check as a library's: the field with the inputs, one Rosenbrock step
+    # the parts the tests check as a library's: the field with the inputs, one Rosenbrock step,
+    # one Rodas4 step on arrays (what the generated one must equal)
     "field": (RHS, _I, _F, _V, _M, _M, _IV, _V, _V, _V),
     "_rstep": (RHS, JAC, RODAS, _I, _I, _F, _V, _F, _V, _V, _M, _M, _IV, _V, _V, types.Tuple((_M, _M, _IV, _M, _M)))
     + (_V, _V, _V, _M),
+    "_rodas_step": (RHS, JAC, _I, _F, _V, _F, _V, _V, _M, _M, _IV, _V, _V, _M, _M, _IV, _M, _V, _V, _V, _M),
 }
 
 
