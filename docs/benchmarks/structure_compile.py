@@ -11,7 +11,12 @@ chambers, fed 4 SLPM (6 is the most the compiled back end takes: 2^6 branch comb
     python3 docs/benchmarks/structure_compile.py --base /tmp/base-tree --circuits valve,sequencer
 
 ``--base DIR``: the same children on another checkout too (``PYTHONPATH``), each circuit's two
-in turn; ``--circuits``: a comma-separated subset of ``SCENES``.
+in turn; ``--circuits``: a comma-separated subset of ``SCENES``; ``--rodas-states N``: the Rodas4
+step generated on scalars up to N states instead of the kernel's ``RODAS_SCALAR_STATES`` (above
+it the generated ``rodas_step`` is a stub the kernel never calls): what it would cost there.
+
+    python3 docs/benchmarks/structure_compile.py --circuits chain3,chain4 --rodas-states 9 \
+        --out-md docs/benchmarks/structure_compile_large.md --out-json docs/benchmarks/structure_compile_large.json
 """
 
 from __future__ import annotations
@@ -34,6 +39,8 @@ nb.njit(lambda x: x + 1.0)(1.0)  # numba's first compile, apart
 from analog.backends.compiled import kernel
 from analog.backends.compiled.backend import prepare
 name = sys.argv[1]
+if len(sys.argv) > 2:  # the Rodas4 step generated on scalars up to this many states (what it would cost)
+    kernel.RODAS_SCALAR_STATES = int(sys.argv[2])
 if name == "valve":
     from analog.circuit.single_valve import single_valve_circuit
     from compare import cases as cs
@@ -71,7 +78,8 @@ def main(argv=None) -> int:
     ap.add_argument("--out-json", default=str(HERE / "structure_compile.json"))
     ap.add_argument("--out-md", default=str(HERE / "structure_compile.md"))
     ap.add_argument("--base", help="another checkout, measured beside this one")
-    ap.add_argument("--circuits", default=",".join(SCENES), help="comma-separated subset of " + ",".join(SCENES))
+    ap.add_argument("--circuits", default=",".join(SCENES), help="comma-separated, of " + ",".join(SCENES) + " or chainN")
+    ap.add_argument("--rodas-states", type=int, help="generate the Rodas4 step on scalars up to this many states")
     args = ap.parse_args(argv)
     load = [os.getloadavg()[0]]
     trees = {"": str(HERE.parents[1])} | ({"base ": str(Path(args.base).resolve())} if args.base else {})
@@ -80,8 +88,9 @@ def main(argv=None) -> int:
         for label, tree in trees.items():
             with tempfile.TemporaryDirectory() as tmp:
                 env = {**os.environ, "SOFTVALVE_CACHE_DIR": tmp, "PYTHONPATH": tree}
+                extra = [] if args.rodas_states is None else [str(args.rodas_states)]
                 run = subprocess.run(
-                    [sys.executable, "-c", ONE, name], env=env, check=True, capture_output=True, text=True, cwd=tree
+                    [sys.executable, "-c", ONE, name, *extra], env=env, check=True, capture_output=True, text=True, cwd=tree
                 )
                 rows[label + name] = json.loads(run.stdout.strip().splitlines()[-1])
     load.append(os.getloadavg()[0])
@@ -102,6 +111,8 @@ def main(argv=None) -> int:
         lines.append(f"| {name} | {r['states']}, {r['valves']}, {r['inputs']} | {r['rhs']:.2f} | {r['dp_step']:.2f} | "
                      f"{r['derived']:.2f} | {r['jac']:.2f} | {rodas} | {r['rhs'] + r['dp_step'] + r['derived']:.2f} | "
                      f"{every:.2f} |")
+    if args.rodas_states is not None:
+        lines += ["", f"The Rodas4 step generated on scalars up to {args.rodas_states} states (`--rodas-states`)."]
     lines += ["", "A Dormand-Prince run compiles rhs, dp_step and derived; a run by a Rosenbrock method or auto (the "
               "default) compiles them all (the integrators take every one). The field itself (field_at) compiles "
               "with the first of rhs and dp_step that calls it; rodas_step calls it too."]

@@ -948,8 +948,10 @@ _RH = np.array(
 #: d, the stages' a and C, the continuous extension's H (the stages' times c stay here: ``_rodas_inputs``)
 RODAS_TABLEAU = (_RG, _RD, _RA, _RCC, _RH)
 #: the most states a circuit's Rodas4 step is generated for on scalars (``codegen._rodas_step``);
-#: above it the step runs on arrays (``_rodas_step``)
-RODAS_SCALAR_STATES = 8
+#: above it the step runs on arrays (``_rodas_step``). The generated step's compile grows with the
+#: LU written out (n^3 / 3 lines): 1-1.5 CPU s for 2-3 states, 3 for the sequencer's 5, 7 for 7,
+#: 16 for 9 beside the field's 10 (docs/benchmarks/structure_compile_large.md)
+RODAS_SCALAR_STATES = 6
 
 
 @nb.njit(cache=True, nogil=True, error_model="numpy")
