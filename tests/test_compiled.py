@@ -136,6 +136,26 @@ def test_generated_field_and_jacobian_equal_the_assembled_ones(scene):
 
 
 @pytest.mark.compiled
+def test_the_rosenbrock_lu_solves_systems_that_need_row_swaps_after_the_first_column():
+    # the kernel's LU with partial pivoting and its solve against numpy on random systems of
+    # 2-7 unknowns: about half of them swap rows after the first column, where a whole-row
+    # swap with this solve (swap, then that column's elimination) used to solve a wrong system
+    from analog.backends.compiled import kernel
+
+    rng = np.random.default_rng(11)
+    late = 0
+    for _ in range(300):
+        n = int(rng.integers(2, 8))
+        A, b = rng.normal(size=(n, n)), rng.normal(size=n)
+        W, piv, x = A.copy(), np.zeros(n, np.int64), b.copy()
+        assert kernel._lu(W, piv)
+        kernel._lusolve(W, piv, x)
+        late += int(np.any(piv[1:] != np.arange(1, n)))
+        assert np.allclose(x, np.linalg.solve(A, b), rtol=1e-9, atol=1e-9 * np.abs(x).max())
+    assert late > 100
+
+
+@pytest.mark.compiled
 @pytest.mark.parametrize("scene", ["valve", "sequencer", "pinch-tube"])
 def test_the_generated_rodas4_step_is_the_array_step_to_the_bit(scene):
     # the circuit's generated Rodas4 step (scalars: its LU, solves and stages written out for

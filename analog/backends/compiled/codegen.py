@@ -251,8 +251,8 @@ def _w_names(n: int) -> list[str]:
 def _rodas_lu(n: int) -> list[str]:
     """``rodas_lu(w) -> (ok, w, p)``: the LU factorisation of W (row by row in the tuple w) with
     partial pivoting, as ``kernel._lu`` does it on an array: the pivot of column c (the first
-    row of largest |w|) in ``p[c]``, its row swapped whole with row c, the multipliers below
-    it; ok False when a pivot is zero (the rest is then computed on regardless, unused: the
+    row of largest |w|) in ``p[c]``, its row swapped with row c from column c on, the
+    multipliers below it; ok False when a pivot is zero (the rest is then computed on regardless, unused: the
     step returns False). Pivoting is kept: row swaps are taken on the valve's, the sequencer's
     and the pinch scenes' runs, in up to a quarter of the steps, and one pivot was exactly
     zero on the sequencer (``docs/benchmarks/rodas_pivots.md``)."""
@@ -265,7 +265,7 @@ def _rodas_lu(n: int) -> list[str]:
         lines.append("bad = bad | (m == 0.0)")
         for r in range(c + 1, n):
             lines.append(f"{'if' if r == c + 1 else 'elif'} p_{c} == {r}:")
-            lines += [f"    w_{c}_{j}, w_{r}_{j} = w_{r}_{j}, w_{c}_{j}" for j in range(n)]
+            lines += [f"    w_{c}_{j}, w_{r}_{j} = w_{r}_{j}, w_{c}_{j}" for j in range(c, n)]
         for r in range(c + 1, n):
             lines.append(f"w_{r}_{c} = w_{r}_{c} / w_{c}_{c}")
             lines += [f"w_{r}_{j} = w_{r}_{j} - w_{r}_{c} * w_{c}_{j}" for j in range(c + 1, n)]

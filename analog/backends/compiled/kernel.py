@@ -835,7 +835,12 @@ _E32 = 6.0 + math.sqrt(2.0)
 
 @nb.njit(cache=True, nogil=True, error_model="numpy")
 def _lu(W, piv):
-    """In-place LU factorisation with partial pivoting; False when singular."""
+    """In-place LU factorisation with partial pivoting; False when singular. The row swap of
+    column c exchanges columns c.. only, the multipliers of the earlier columns staying where
+    they were computed (LINPACK's ``dgefa``): ``_lusolve`` applies each swap just before its
+    column's elimination, which needs them there (a whole-row swap, as LAPACK's, would need all
+    swaps applied first: with that swap and this solve, a step whose LU swapped rows after the
+    first column solved a wrong system)."""
     n = W.shape[0]
     for c in range(n):
         p = c
@@ -846,7 +851,7 @@ def _lu(W, piv):
         if W[p, c] == 0.0:
             return False
         if p != c:
-            for j in range(n):
+            for j in range(c, n):
                 W[c, j], W[p, j] = W[p, j], W[c, j]
         for r in range(c + 1, n):
             W[r, c] /= W[c, c]
