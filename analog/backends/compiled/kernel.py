@@ -16,9 +16,10 @@ Arithmetic is IEEE (``error_model="numpy"``): a division by zero gives inf or Na
 step control rejects like any bad step, instead of raising in the middle of a run.
 
 How it is compiled: once per installation, not per circuit. The circuit's generated field
-``rhs``, its Dormand-Prince step ``step``, its Jacobian ``jac`` and its constants ``derived``
-(``codegen.py``: a small module per circuit structure) are arguments of every integrator, as
-numba first-class functions of the fixed signatures ``RHS``, ``STEP``, ``JAC`` and ``DERIVED``;
+``rhs``, its Dormand-Prince step ``step``, its Jacobian ``jac``, its Rodas4 step ``rodas`` and its
+constants ``derived`` (``codegen.py``: a small module per circuit structure) are arguments of
+every integrator, as numba first-class functions of the fixed signatures ``RHS``, ``STEP``,
+``JAC``, ``RODAS`` and ``DERIVED``;
 ``circuit_code.py`` compiles each entry point (``integrate``, ``integrate_stiff``, ``batch``,
 ``basin_batch``) for ``SIGNATURES`` on first use, from a copy of this file in the cache folder
 named by its hash, and numba keeps the machine code there. A new circuit structure then compiles
@@ -38,8 +39,15 @@ on arrays were, and the integrator's own work a step still is). The price: the s
 with each new structure, about as long as the field or up to 3x (built-in scenes: 1.0-2.6 CPU
 s beside the field's 0.4-1.7; six valves in a row: 82 beside 86;
 ``docs/benchmarks/structure_compile.md``). The rarer field evaluations (the first stage after an
-event, the landing and turning-point steps, Hairer's initial step, the Rosenbrock methods) call
-``rhs``.
+event, the landing and turning-point steps, Hairer's initial step, Rosenbrock 2(3), Rodas4's df/dt)
+call ``rhs``. The Rodas4 step is generated likewise (``codegen._rodas_step``, up to
+``RODAS_SCALAR_STATES`` states; ``_rodas_step`` on arrays above): from the Jacobian the kernel's
+call of ``jac`` leaves in J (the power iteration reads it), W's LU with partial pivoting and the
+six solves and stages on scalars, the same operations in the same order as ``_rodas_step``,
+``_lu`` and ``_lusolve`` (the same numbers to the bit, tested). Measured
+(``docs/benchmarks/rodas_stepper.md``): the kernel's Rodas4 run of the 30 s oscillator takes
+0.57-0.58x its time on arrays, the sequencer's 0.56x, ``auto`` 0.76-0.91x; a new structure's
+stiff or auto run compiles it too (1.3-4.1 CPU s for the valve, the pinch tube, the sequencer).
 
 Method: the Dormand-Prince coefficients and Shampine's dense output (Hairer, Norsett, Wanner,
 Solving ODEs I, Sec. II.5 and II.6), Hairer's stabilised (PI) step-size control with safety 0.9
@@ -117,7 +125,9 @@ AUTO = -1
 # 6 solves and 6 fields (5 stages and f at the step's end; one more with inputs: df/dt). The
 # weights, measured on the single valve (2 states; docs/benchmarks/stiff_choice.py, "weights":
 # a field 210 ns, a Jacobian 183, an LU 64, a solve 80; on the 5-state sequencer 174, 228, 269
-# and 222 ns, i.e. 1.3, 1.5, 1.3 fields: the Rodas4 step 16.5 fields there against 9.5 here)
+# and 222 ns, i.e. 1.3, 1.5, 1.3 fields: the Rodas4 step 16.5 fields there against 9.5 here).
+# Measured with the step on arrays: the generated one costs less (rodas_stepper.md), not
+# re-weighted here, so that auto switches where it did
 #: a Dormand-Prince step
 W_EXPLICIT = 6.0
 #: a Jacobian, an LU and a solve, each in field evaluations
@@ -953,9 +963,10 @@ _RH = np.array(
 #: d, the stages' a and C, the continuous extension's H (the stages' times c stay here: ``_rodas_inputs``)
 RODAS_TABLEAU = (_RG, _RD, _RA, _RCC, _RH)
 #: the most states a circuit's Rodas4 step is generated for on scalars (``codegen._rodas_step``);
-#: above it the step runs on arrays (``_rodas_step``). The generated step's compile grows with the
-#: LU written out (n^3 / 3 lines): 1-1.5 CPU s for 2-3 states, 3 for the sequencer's 5, 7 for 7,
-#: 16 for 9 beside the field's 10 (docs/benchmarks/structure_compile_large.md)
+#: above it the step runs on arrays (``_rodas_step``). The generated step's compile grows with its
+#: written-out LU (n^3 / 3 lines): 1.3-2.5 CPU s for 2-3 states, 4.1 for the sequencer's 5
+#: (docs/benchmarks/structure_compile.md), 8.9 for 7 and 13.5 for 9 (beside a field of 4.0 and
+#: 9.2, structure_compile_large.md), every new structure's stiff or auto run paying it
 RODAS_SCALAR_STATES = 6
 
 
