@@ -4,11 +4,13 @@
 combination of valve branches (``CircuitOde.expressions``, the same sympy laws the scipy back
 end compiles) as numba functions ``rhs(code, t, y, u, kk, out)`` and ``jac(...)`` (``code``:
 bit j set when valve j is open; ``kk``: the constants and their constant subexpressions, made
-by the generated ``derived(k)``), the same field on scalars (``field_at``) and one Dormand-Prince
-step on scalars that calls it (``dp_step``, written from the kernel's tableau), writes them into
-a module named by the hash of its text, and imports it. The integrators are not in it: they are
-compiled once for all circuits and take ``rhs``, ``dp_step``, ``jac`` and ``derived`` as arguments
-(``kernel.py``, ``circuit_code.py``). numba compiles and
+by the generated ``derived(k)``), the same field on scalars (``field_at``), one Dormand-Prince
+step on scalars that calls it (``dp_step``, written from the kernel's tableau) and one Rodas4
+step on scalars (``rodas_step``, with its LU ``rodas_lu`` and solve ``rodas_solve`` written out
+for the circuit's state count), writes them into a module named by the hash of its text, and
+imports it. The integrators are not in it: they are compiled once for all circuits and take
+``rhs``, ``dp_step``, ``jac``, ``rodas_step`` and ``derived`` as arguments (``kernel.py``,
+``circuit_code.py``). numba compiles and
 caches the module's functions in the cache folder, so a second process with the same circuit
 structure loads machine code instead of compiling (the numbers are arguments: a new damping or
 Q_in costs nothing).
@@ -240,11 +242,147 @@ def _dp_step(ode) -> list[str]:
     ]
 
 
+def _tuple(names: list[str]) -> str:
+    return "(" + "".join(f"{x}, " for x in names) + ")"
+
+
+def _w_names(n: int) -> list[str]:
+    return [f"w_{i}_{j}" for i in range(n) for j in range(n)]
+
+
+def _rodas_lu(n: int) -> list[str]:
+    """``rodas_lu(w) -> (ok, w, p)``: the LU factorisation of W (row by row in the tuple w) with
+    partial pivoting, as ``kernel._lu`` does it on an array: the pivot of column c (the first
+    row of largest |w|) in ``p[c]``, its row swapped with row c from column c on, the
+    multipliers below it; ok False when a pivot is zero (the rest is then computed on regardless, unused: the
+    step returns False). Pivoting is kept, measured (``docs/benchmarks/rodas_pivots.md``): on
+    the valve's Rodas4 runs 4.5% of the LUs swap rows, with a diagonal down to 0.0045 of the
+    entry below it (multipliers of 220 without the swap), and on the sequencer's a diagonal
+    was exactly zero, a step an LU without pivoting cannot take."""
+    ws = _w_names(n)
+    lines = [f"{_tuple(ws)} = w", "bad = False"]
+    for c in range(n):
+        lines += [f"p_{c} = {c}", f"m = abs(w_{c}_{c})"]
+        for r in range(c + 1, n):
+            lines += [f"if abs(w_{r}_{c}) > m:", f"    p_{c} = {r}", f"    m = abs(w_{r}_{c})"]
+        lines.append("bad = bad | (m == 0.0)")
+        for r in range(c + 1, n):
+            lines.append(f"{'if' if r == c + 1 else 'elif'} p_{c} == {r}:")
+            lines += [f"    w_{c}_{j}, w_{r}_{j} = w_{r}_{j}, w_{c}_{j}" for j in range(c, n)]
+        for r in range(c + 1, n):
+            lines.append(f"w_{r}_{c} = w_{r}_{c} / w_{c}_{c}")
+            lines += [f"w_{r}_{j} = w_{r}_{j} - w_{r}_{c} * w_{c}_{j}" for j in range(c + 1, n)]
+    lines.append(f"return not bad, {_tuple(ws)}, {_tuple([f'p_{c}' for c in range(n)])}")
+    return [
+        "",
+        "",
+        '@nb.njit(cache=True, nogil=True, error_model="numpy")',
+        "def rodas_lu(w):",
+        '    """W = L U with partial pivoting on scalars (generated): (not singular, the factors, the pivots)."""',
+        *["    " + ln for ln in lines],
+    ]
+
+
+def _rodas_solve(n: int) -> list[str]:
+    """``rodas_solve(b, w, p)``: W x = b on scalars with the factors of ``rodas_lu``, in the
+    order of ``kernel._lusolve``: each row swap then the elimination below it, then the back
+    substitution. A function of its own, called for each of the six stages: written out six
+    times in the step, the solves doubled its compile (measured on the sequencer)."""
+    b = [f"b_{i}" for i in range(n)]
+    lines = [f"{_tuple(b)} = b", f"{_tuple(_w_names(n))} = w", f"{_tuple([f'p_{c}' for c in range(n)])} = p"]
+    for c in range(n):
+        for r in range(c + 1, n):
+            lines.append(f"{'if' if r == c + 1 else 'elif'} p_{c} == {r}:")
+            lines.append(f"    b_{c}, b_{r} = b_{r}, b_{c}")
+        lines += [f"b_{r} = b_{r} - w_{r}_{c} * b_{c}" for r in range(c + 1, n)]
+    for c in range(n - 1, -1, -1):
+        lines += [f"b_{c} = b_{c} - w_{c}_{j} * b_{j}" for j in range(c + 1, n)]
+        lines.append(f"b_{c} = b_{c} / w_{c}_{c}")
+    lines.append(f"return {_tuple(b)}")
+    return [
+        "",
+        "",
+        '@nb.njit(cache=True, nogil=True, error_model="numpy")',
+        "def rodas_solve(b, w, p):",
+        '    """W x = b on scalars with the factors of ``rodas_lu`` (generated)."""',
+        *["    " + ln for ln in lines],
+    ]
+
+
+def _rodas_step(ode) -> list[str]:
+    """``rodas_step(code, h, y, f0, T, J, U, kk, ynew, fnew, err, C)``: one Rodas4 step on local
+    scalars (``kernel.RODAS``), from J, the Jacobian at the step's start (the kernel's call of
+    ``jac``): W = I / (h gamma) - J factored and the six stages solved on scalars, the
+    4th-order solution into ynew, f there into fnew, the last stage (the error estimate) into
+    err, the continuous extension's coefficients into C; False when W is singular. U[s]: the
+    inputs at stage s's time, U[6] at the step's end (``kernel._rodas_inputs``). The same
+    operations in the same order as ``kernel._rodas_step`` with ``_lu`` and ``_lusolve``: the
+    same numbers to the bit."""
+    from analog.backends.compiled.kernel import RODAS_SCALAR_STATES, RODAS_TABLEAU
+
+    gamma, d_time, a_stage, c_stage, h_dense = RODAS_TABLEAU  # the stages' times: the kernel's (U)
+    n, ni = len(ode.state_symbols), len(ode.inputs)
+    head = [
+        "",
+        "",
+        '@nb.njit(cache=True, nogil=True, error_model="numpy")',
+        "def rodas_step(code, h, y, f0, T, J, U, kk, ynew, fnew, err, C):",
+    ]
+    if n > RODAS_SCALAR_STATES:
+        return head + [
+            '    """Not generated for this many states: the kernel\'s Rodas4 step runs on arrays',
+            '    (``kernel.RODAS_SCALAR_STATES``) and never calls it."""',
+            "    return False",
+        ]
+    lines = [f"y_{i} = y[{i}]" for i in range(n)] + [f"T_{i} = T[{i}]" for i in range(n)]
+    lines.append(f"fac = 1.0 / (h * {float(gamma)!r})")
+    lines += [f"w_{i}_{j} = {'fac' if i == j else '0.0'} - J[{i}, {j}]" for i in range(n) for j in range(n)]
+    lines += [f"ok, w, p = rodas_lu({_tuple(_w_names(n))})", "if not ok:", "    return False"]
+
+    def call(s: int, state: str) -> str:
+        fs = "".join(f"g_{i}, " for i in range(n))
+        args = [f"{state}_{i}" for i in range(n)] + [f"U[{s}, {m}]" for m in range(ni)]
+        return f"({fs}) = field_at(code, {', '.join(args)}, kk)"
+
+    for s in range(6):
+        if s == 0:
+            lines += [f"g_{i} = f0[{i}]" for i in range(n)]
+        else:
+            weights = a_stage[s, :s]
+            lines += [f"z_{i} = y_{i} + ({_weighted(weights, [f'k{j}_{i}' for j in range(s)])})" for i in range(n)]
+            lines.append(call(s, "z"))
+        for i in range(n):
+            acc = _weighted(c_stage[s, :s], [f"k{j}_{i}" for j in range(s)])
+            lines.append(f"k{s}_{i} = g_{i} + ({acc}) / h + h * {float(d_time[s])!r} * T_{i}")
+        ks = _tuple([f"k{s}_{i}" for i in range(n)])
+        lines.append(f"{ks} = rodas_solve({ks}, w, p)")
+    lines += [f"n_{i} = z_{i} + k5_{i}" for i in range(n)]
+    lines.append(call(6, "n"))
+    for i in range(n):
+        d1 = _weighted(h_dense[0], [f"k{j}_{i}" for j in range(5)])
+        d2 = _weighted(h_dense[1], [f"k{j}_{i}" for j in range(5)])
+        lines += [f"ynew[{i}] = n_{i}", f"err[{i}] = k5_{i}", f"fnew[{i}] = g_{i}"]
+        lines += [f"d1 = {d1}", f"d2 = {d2}"]
+        lines += [f"C[0, {i}] = n_{i} - y_{i} + d1", f"C[1, {i}] = d2 - d1", f"C[2, {i}] = -d2"]
+    lines.append("return True")
+    return (
+        _rodas_lu(n)
+        + _rodas_solve(n)
+        + head
+        + [
+            '    """One Rodas4 step on scalars (generated) from the Jacobian J: solution into ynew, f there',
+            '    into fnew, the error estimate into err, the continuous extension into C; False: W singular."""',
+            *["    " + ln for ln in lines],
+        ]
+    )
+
+
 def module_source(ode) -> str:
-    """The generated module's text: ``rhs``, ``jac``, ``dp_step`` and ``derived`` of this circuit
-    structure, the functions ``kernel``'s integrators take as arguments (of its signatures
-    ``RHS``, ``JAC``, ``STEP`` and ``DERIVED``; compiled for them when first passed), and
-    ``field_at``, the field on scalars that ``dp_step`` calls directly."""
+    """The generated module's text: ``rhs``, ``jac``, ``dp_step``, ``rodas_step`` and ``derived``
+    of this circuit structure, the functions ``kernel``'s integrators take as arguments (of its
+    signatures ``RHS``, ``JAC``, ``STEP``, ``RODAS`` and ``DERIVED``; compiled for them when first
+    passed), and ``field_at``, the field on scalars that ``dp_step`` and ``rodas_step`` call
+    directly, with the LU and solve ``rodas_step`` calls."""
     nv = len(ode.valve_names)
     if nv > MAX_VALVES:
         listed = ", ".join(ode.valve_names)
@@ -277,7 +415,7 @@ def module_source(ode) -> str:
         '    """The exact Jacobian d rhs / d y on branch combination ``code`` (generated)."""',
         *_branches(ode, names, derived, hoisted, True)[0],
     ]
-    body += _field_at(ode, names, field_parts) + _dp_step(ode)
+    body += _field_at(ode, names, field_parts) + _dp_step(ode) + _rodas_step(ode)
     nk = len(ode.constants)
     body += [
         "",
@@ -297,7 +435,8 @@ def module_source(ode) -> str:
         f"# GENERATED by softvalve-analog (analog/backends/compiled/codegen.py) for one circuit structure;\n"
         f"# {len(ode.state_symbols)} states, {nv} valves, {len(ode.inputs)} inputs, {len(ode.constants)} "
         f"constants.\n"
-        '"""One circuit structure\'s field, Jacobian, Dormand-Prince step and derived constants (generated)."""\n\n'
+        '"""One circuit structure\'s field, Jacobian, Dormand-Prince and Rodas4 steps and derived constants '
+        '(generated)."""\n\n'
         "import math\n\nimport numba as nb\nimport numpy as np\n"
     )
     return header + "\n".join(body) + "\n"
@@ -310,12 +449,15 @@ def _index_file(ode, folder: Path) -> Path:
     """The index entry of this structure: names the generated module, so that a later process
     finds it without rendering the source again (rendering costs ~0.4 s; this key ~20 ms). The
     key holds the structure in full (``srepr``), the code that renders it and the Dormand-Prince
-    tableau ``dp_step`` is written from."""
+    and Rodas4 coefficients ``dp_step`` and ``rodas_step`` are written from."""
     import numba
 
-    from analog.backends.compiled.kernel import DP_TABLEAU
+    from analog.backends.compiled import kernel
 
-    tableau = repr([a.tolist() for a in DP_TABLEAU])  # dp_step's sums are written from it
+    # dp_step's and rodas_step's sums are written from them (Rodas4's gamma is a float, the rest arrays)
+    gamma, *rodas = kernel.RODAS_TABLEAU
+    arrays = [a.tolist() for a in (*kernel.DP_TABLEAU, *rodas)]
+    tableau = repr([arrays, gamma, kernel.RODAS_SCALAR_STATES])
     parts = (sp.srepr(ode.structure_key()), inspect.getsource(sys.modules[__name__]), tableau, numba.__version__)
     text = "\n".join(parts)
     return folder / "index" / (hashlib.sha256(text.encode()).hexdigest()[:24] + ".txt")

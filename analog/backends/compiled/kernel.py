@@ -16,9 +16,10 @@ Arithmetic is IEEE (``error_model="numpy"``): a division by zero gives inf or Na
 step control rejects like any bad step, instead of raising in the middle of a run.
 
 How it is compiled: once per installation, not per circuit. The circuit's generated field
-``rhs``, its Dormand-Prince step ``step``, its Jacobian ``jac`` and its constants ``derived``
-(``codegen.py``: a small module per circuit structure) are arguments of every integrator, as
-numba first-class functions of the fixed signatures ``RHS``, ``STEP``, ``JAC`` and ``DERIVED``;
+``rhs``, its Dormand-Prince step ``step``, its Jacobian ``jac``, its Rodas4 step ``rodas`` and its
+constants ``derived`` (``codegen.py``: a small module per circuit structure) are arguments of
+every integrator, as numba first-class functions of the fixed signatures ``RHS``, ``STEP``,
+``JAC``, ``RODAS`` and ``DERIVED``;
 ``circuit_code.py`` compiles each entry point (``integrate``, ``integrate_stiff``, ``batch``,
 ``basin_batch``) for ``SIGNATURES`` on first use, from a copy of this file in the cache folder
 named by its hash, and numba keeps the machine code there. A new circuit structure then compiles
@@ -38,8 +39,15 @@ on arrays were, and the integrator's own work a step still is). The price: the s
 with each new structure, about as long as the field or up to 3x (built-in scenes: 1.0-2.6 CPU
 s beside the field's 0.4-1.7; six valves in a row: 82 beside 86;
 ``docs/benchmarks/structure_compile.md``). The rarer field evaluations (the first stage after an
-event, the landing and turning-point steps, Hairer's initial step, the Rosenbrock methods) call
-``rhs``.
+event, the landing and turning-point steps, Hairer's initial step, Rosenbrock 2(3), Rodas4's df/dt)
+call ``rhs``. The Rodas4 step is generated likewise (``codegen._rodas_step``, up to
+``RODAS_SCALAR_STATES`` states; ``_rodas_step`` on arrays above): from the Jacobian the kernel's
+call of ``jac`` leaves in J (the power iteration reads it), W's LU with partial pivoting and the
+six solves and stages on scalars, the same operations in the same order as ``_rodas_step``,
+``_lu`` and ``_lusolve`` (the same numbers to the bit, tested). Measured
+(``docs/benchmarks/rodas_stepper.md``): the kernel's Rodas4 run of the 30 s oscillator takes
+0.57-0.58x its time on arrays, the sequencer's 0.56x, ``auto`` 0.76-0.91x; a new structure's
+stiff or auto run compiles it too (1.3-4.1 CPU s for the valve, the pinch tube, the sequencer).
 
 Method: the Dormand-Prince coefficients and Shampine's dense output (Hairer, Norsett, Wanner,
 Solving ODEs I, Sec. II.5 and II.6), Hairer's stabilised (PI) step-size control with safety 0.9
@@ -117,7 +125,9 @@ AUTO = -1
 # 6 solves and 6 fields (5 stages and f at the step's end; one more with inputs: df/dt). The
 # weights, measured on the single valve (2 states; docs/benchmarks/stiff_choice.py, "weights":
 # a field 210 ns, a Jacobian 183, an LU 64, a solve 80; on the 5-state sequencer 174, 228, 269
-# and 222 ns, i.e. 1.3, 1.5, 1.3 fields: the Rodas4 step 16.5 fields there against 9.5 here)
+# and 222 ns, i.e. 1.3, 1.5, 1.3 fields: the Rodas4 step 16.5 fields there against 9.5 here).
+# Measured with the step on arrays: the generated one costs less (rodas_stepper.md), not
+# re-weighted here, so that auto switches where it did
 #: a Dormand-Prince step
 W_EXPLICIT = 6.0
 #: a Jacobian, an LU and a solve, each in field evaluations
@@ -177,6 +187,12 @@ DERIVED = types.FunctionType(_V(_V))
 #: K[1:7], the 5th-order solution into ynew, the 6th stage's state into ytmp; U[s]: the inputs
 #: at stage s's time (``_stage_inputs``). One call through a pointer a step instead of six
 STEP = types.FunctionType(_F(_I, _F, _V, _M, _M, _V, _V, _V, _F, _F))
+#: rodas(code, h, y, f0, T, J, U, kk, ynew, fnew, err, C) -> False when singular: one Rodas4 step,
+#: generated per circuit on local scalars (``codegen._rodas_step``) from J, the Jacobian at the
+#: step's start: the LU of I / (h gamma) - J, the six stages, the solution into ynew, f there into
+#: fnew, the error estimate into err, the continuous extension into C; U: the inputs at the
+#: stages' times (``_rodas_inputs``). Used up to ``RODAS_SCALAR_STATES`` states
+RODAS = types.FunctionType(types.boolean(_I, _F, _V, _V, _V, _M, _M, _V, _V, _V, _V, _M))
 # y0, code0, t_end, stops, ut, uv, un, k, sw_idx, sw_xo, n_turning, rtol, atol, max_step,
 # max_steps, control: what every integrator takes after the circuit's functions
 _RUN = (_V, _I, _F, _V, _M, _M, _IV, _V, _IV, _V, _I, _F, _F, _F, _I, _IV)
@@ -186,12 +202,15 @@ _MANY = (_M, _IV, _F, _V, _M, _M, _IV, _M, _IV, _M, _I, _F, _F, _F, _I, _IV)
 #: every circuit
 SIGNATURES = {
     "integrate": (RHS, STEP, DERIVED) + _RUN + (types.boolean,),
-    "integrate_stiff": (RHS, STEP, JAC, DERIVED) + _RUN + (_I,),
-    "batch": (RHS, STEP, JAC, DERIVED) + _MANY + (_I, _I, _I, _I, _V, _V, _F, _F, _F, _I, _I, _M),
-    "basin_batch": (RHS, STEP, JAC, DERIVED, _M, _IV, _F) + _MANY[2:] + (_I, _M, _IV, _M, _V, _F, _I, _I, _M),
-    # the parts the tests check as a library's: the field with the inputs, one Rosenbrock step
+    "integrate_stiff": (RHS, STEP, JAC, RODAS, DERIVED) + _RUN + (_I,),
+    "batch": (RHS, STEP, JAC, RODAS, DERIVED) + _MANY + (_I, _I, _I, _I, _V, _V, _F, _F, _F, _I, _I, _M),
+    "basin_batch": (RHS, STEP, JAC, RODAS, DERIVED, _M, _IV, _F) + _MANY[2:] + (_I, _M, _IV, _M, _V, _F, _I, _I, _M),
+    # the parts the tests check as a library's: the field with the inputs, one Rosenbrock step,
+    # one Rodas4 step on arrays (what the generated one must equal)
     "field": (RHS, _I, _F, _V, _M, _M, _IV, _V, _V, _V),
-    "_rstep": (RHS, JAC, _I, _I, _F, _V, _F, _V, _V, _M, _M, _IV, _V, _V, _M, _M, _IV, _M, _V, _V, _V, _M),
+    "_rstep": (RHS, JAC, RODAS, _I, _I, _F, _V, _F, _V, _V, _M, _M, _IV, _V, _V, types.Tuple((_M, _M, _IV, _M, _M)))
+    + (_V, _V, _V, _M),
+    "_rodas_step": (RHS, JAC, _I, _F, _V, _F, _V, _V, _M, _M, _IV, _V, _V, _M, _M, _IV, _M, _V, _V, _V, _M),
 }
 
 
@@ -826,7 +845,12 @@ _E32 = 6.0 + math.sqrt(2.0)
 
 @nb.njit(cache=True, nogil=True, error_model="numpy")
 def _lu(W, piv):
-    """In-place LU factorisation with partial pivoting; False when singular."""
+    """In-place LU factorisation with partial pivoting; False when singular. The row swap of
+    column c exchanges columns c.. only, the multipliers of the earlier columns staying where
+    they were computed (LINPACK's ``dgefa``): ``_lusolve`` applies each swap just before its
+    column's elimination, which needs them there (a whole-row swap, as LAPACK's, would need all
+    swaps applied first: with that swap and this solve, a step whose LU swapped rows after the
+    first column solved a wrong system)."""
     n = W.shape[0]
     for c in range(n):
         p = c
@@ -837,7 +861,7 @@ def _lu(W, piv):
         if W[p, c] == 0.0:
             return False
         if p != c:
-            for j in range(n):
+            for j in range(c, n):
                 W[c, j], W[p, j] = W[p, j], W[c, j]
         for r in range(c + 1, n):
             W[r, c] /= W[c, c]
@@ -935,6 +959,37 @@ _RH = np.array(
         [-0.6762803392801253, 6.087714651680015, 16.43084320892478, 24.76722511418386, -6.594389125716872],
     ]
 )
+#: the coefficients the generated Rodas4 step is written from (``codegen._rodas_step``): gamma,
+#: d, the stages' a and C, the continuous extension's H (the stages' times c stay here: ``_rodas_inputs``)
+RODAS_TABLEAU = (_RG, _RD, _RA, _RCC, _RH)
+#: the most states a circuit's Rodas4 step is generated for on scalars (``codegen._rodas_step``);
+#: above it the step runs on arrays (``_rodas_step``). The generated step's compile grows with its
+#: written-out LU (n^3 / 3 lines): 1.3-2.5 CPU s for 2-3 states, 4.1 for the sequencer's 5
+#: (docs/benchmarks/structure_compile.md), 8.9 for 7 and 13.5 for 9 (beside a field of 4.0 and
+#: 9.2, structure_compile_large.md), every new structure's stiff or auto run paying it
+RODAS_SCALAR_STATES = 6
+
+
+@nb.njit(cache=True, nogil=True, error_model="numpy")
+def _rodas_inputs(t, h, ut, uv, un, U):
+    """The inputs at the times of a Rodas4 step's stages 2-6 into U[1:6], row s at t + c_s h,
+    and at its end t + h into U[6], for the generated ``rodas``: the values ``field`` gives."""
+    for s in range(1, 7):
+        ts = t + _RC[s] * h if s < 6 else t + h
+        for i in range(un.shape[0]):
+            U[s, i] = _input_value(ts, ut, uv, un, i)
+
+
+@nb.njit(cache=True, nogil=True, error_model="numpy", inline="always")
+def _rodas_generated(rodas, jac, code, t, y, h, f0, T, ut, uv, un, u, kk, J, U, ynew, fnew, err, C):
+    """One Rodas4 step as ``_rodas_step``, by the circuit's generated ``rodas`` on scalars: the
+    Jacobian at (t, y) into J (kept for the power iteration of ``_ros_segment``) and the inputs
+    at the stages' times into U first."""
+    if un.shape[0] > 0:
+        inputs_at(t, ut, uv, un, u)
+        _rodas_inputs(t, h, ut, uv, un, U)
+    jac(code, t, y, u, kk, J)
+    return rodas(code, h, y, f0, T, J, U, kk, ynew, fnew, err, C)
 
 
 @nb.njit(cache=True, nogil=True, error_model="numpy")
@@ -1030,11 +1085,17 @@ def _poly_root(kind, y, C, i, level, a, b, ga, gb):
 
 
 @nb.njit(cache=True, nogil=True, error_model="numpy")
-def _rstep(rhs, jac, scheme, code, t, y, h, f0, T, ut, uv, un, u, kk, J, W, piv, S, ynew, fnew, err, C):
-    """The step of ``scheme``: 0 Rosenbrock 2(3), 1 Rodas4."""
+def _rstep(rhs, jac, rodas, scheme, code, t, y, h, f0, T, ut, uv, un, u, kk, work, ynew, fnew, err, C):
+    """The step of ``scheme``: 0 Rosenbrock 2(3), 1 Rodas4: the circuit's generated ``rodas`` on
+    scalars (``_rodas_generated``), or on arrays (``_rodas_step``) above ``RODAS_SCALAR_STATES``
+    states. ``work``: the scratch (J, W, piv, S, U) of ``_ros_step`` and ``_rodas_step``, U the
+    inputs at the stages' times of ``_rodas_generated``."""
+    J, W, piv, S, U = work
     if scheme == 0:
         return _ros_step(rhs, jac, code, t, y, h, f0, T, ut, uv, un, u, kk, J, W, piv, S, ynew, fnew, err, C)
-    return _rodas_step(rhs, jac, code, t, y, h, f0, T, ut, uv, un, u, kk, J, W, piv, S, ynew, fnew, err, C)
+    if y.shape[0] > RODAS_SCALAR_STATES:
+        return _rodas_step(rhs, jac, code, t, y, h, f0, T, ut, uv, un, u, kk, J, W, piv, S, ynew, fnew, err, C)
+    return _rodas_generated(rodas, jac, code, t, y, h, f0, T, ut, uv, un, u, kk, J, U, ynew, fnew, err, C)
 
 
 @nb.njit(cache=True, nogil=True, error_model="numpy", inline="always")
@@ -1062,16 +1123,15 @@ def _time_slope(rhs, code, t, y, f0, ut, uv, un, u, kk, tmp, T):
 
 @nb.njit(cache=True, nogil=True, error_model="numpy", inline="always")
 def _ros_turning(
-    rhs, jac, scheme, code, t, y, h, f0, ut, uv, un, u, kk, scratch, ntp, th_end, per_step, stats, T, Y, count
+    rhs, jac, rodas, scheme, code, t, y, h, f0, ut, uv, un, u, kk, scratch, ntp, th_end, stats, T, Y, count
 ):
     """The turning points tp_theta[:ntp] before th_end of a Rosenbrock step appended, each state from a true step."""
-    J, W, piv, Se, ye, fe, erre, Ce, dfdt, tp_theta = scratch
+    work, ye, fe, erre, Ce, dfdt, tp_theta = scratch
+    per_step = 2 if scheme == 0 else 6  # field evaluations a step
     for a in range(ntp):
         th = tp_theta[a]
         if 0.0 < th < th_end:  # the time from the extension, the state from a true step
-            if _rstep(
-                rhs, jac, scheme, code, t, y, th * h, f0, dfdt, ut, uv, un, u, kk, J, W, piv, Se, ye, fe, erre, Ce
-            ):
+            if _rstep(rhs, jac, rodas, scheme, code, t, y, th * h, f0, dfdt, ut, uv, un, u, kk, work, ye, fe, erre, Ce):
                 stats[S_NFEV] += per_step
                 T, Y, count = _append(T, Y, count, t + th * h, ye)
                 stats[S_TURNING] += 1
@@ -1083,6 +1143,7 @@ def _ros_segment(
     rhs,
     step,
     jac,
+    rodas,
     scheme,
     kk,
     y,
@@ -1100,11 +1161,7 @@ def _ros_segment(
     sw_idx,
     sw_xo,
     n_turning,
-    rtol,
-    atol,
-    max_step,
-    max_steps,
-    control,
+    step_control,
     stats,
     T,
     Y,
@@ -1114,8 +1171,10 @@ def _ros_segment(
     """The Rosenbrock method ``scheme`` from (t, y) on branch code ``code`` (f0 = f(t, y), h the
     step to try) to ``t_end``, as ``_dp_segment``. With ``check`` (the ``AUTO`` scheme) the
     segment ends with status EXPLICIT after an accepted step where the rest of the run is
-    predicted cheaper by Dormand-Prince (``_explicit_cheaper``), f0 = f(t, y) there. Returns
+    predicted cheaper by Dormand-Prince (``_explicit_cheaper``), f0 = f(t, y) there. ``step_control``:
+    (rtol, atol, max_step, max_steps, control) in one argument (no call of more than 30). Returns
     (status, t, code, h, zeno, T, Y, count, the explicit step predicted, s)."""
+    rtol, atol, max_step, max_steps, control = step_control
     n = y.shape[0]
     J, W, piv = np.empty((n, n)), np.empty((n, n)), np.empty(n, np.int64)
     S, Se = np.empty((8, n)), np.empty((8, n))  # stage scratch of the step and of a landing step
@@ -1132,13 +1191,15 @@ def _ros_segment(
     since = 0  # accepted steps in this segment
     gap = CHECK_FIRST
     next_check = CHECK_FIRST
-    scratch = (J, W, piv, Se, ye, fe, erre, Ce, dfdt, tp_theta)  # the turning points' true steps
+    U = np.empty((7, un.shape[0]))  # the inputs at a Rodas4 step's stages' times
+    work, work_e = (J, W, piv, S, U), (J, W, piv, Se, U)  # the step's scratch, a landing step's
+    scratch = (work_e, ye, fe, erre, Ce, dfdt, tp_theta)  # the turning points' true steps
     while t < t_end:
         status, istop, t_stop, h = _before_step(control, stats, max_steps, stops, istop, t, t_end, h, max_step)
         if status != OK:
             break
         stats[S_NFEV] += _time_slope(rhs, code, t, y, f0, ut, uv, un, u, kk, tmp, dfdt)
-        if not _rstep(rhs, jac, scheme, code, t, y, h, f0, dfdt, ut, uv, un, u, kk, J, W, piv, S, ynew, fnew, err, C):
+        if not _rstep(rhs, jac, rodas, scheme, code, t, y, h, f0, dfdt, ut, uv, un, u, kk, work, ynew, fnew, err, C):
             status = SINGULAR
             break
         stats[S_NFEV] += per_step
@@ -1158,12 +1219,12 @@ def _ros_segment(
         th_end = theta_e if j_e >= 0 else 1.0
         ntp = _turning_points(True, y, h, C, n_turning, th_end, j_e >= 0, tp_theta)
         T, Y, count = _ros_turning(
-            rhs, jac, scheme, code, t, y, h, f0, ut, uv, un, u, kk, scratch, ntp, th_end, per_step, stats, T, Y, count
+            rhs, jac, rodas, scheme, code, t, y, h, f0, ut, uv, un, u, kk, scratch, ntp, th_end, stats, T, Y, count
         )
         if j_e >= 0:
             # land on the crossing with a step of the method itself
             if not _rstep(
-                rhs, jac, scheme, code, t, y, theta_e * h, f0, dfdt, ut, uv, un, u, kk, J, W, piv, Se, ye, fe, erre, Ce
+                rhs, jac, rodas, scheme, code, t, y, theta_e * h, f0, dfdt, ut, uv, un, u, kk, work_e, ye, fe, erre, Ce
             ):
                 status = SINGULAR
                 break
@@ -1256,6 +1317,7 @@ def integrate_stiff(
     rhs,
     step,
     jac,
+    rodas,
     derived,
     y0,
     code0,
@@ -1294,6 +1356,7 @@ def integrate_stiff(
             rhs,
             step,
             jac,
+            rodas,
             kk,
             y,
             code0,
@@ -1328,6 +1391,7 @@ def integrate_stiff(
         rhs,
         step,
         jac,
+        rodas,
         scheme,
         kk,
         y,
@@ -1345,11 +1409,7 @@ def integrate_stiff(
         sw_idx,
         sw_xo,
         n_turning,
-        rtol,
-        atol,
-        max_step,
-        max_steps,
-        control,
+        (rtol, atol, max_step, max_steps, control),
         stats,
         T,
         Y,
@@ -1360,9 +1420,11 @@ def integrate_stiff(
 
 
 @nb.njit(cache=True, nogil=True, error_model="numpy")
-def _rodas4_cheaper(rhs, jac, code, t, y, h, t_end, K, f0, ut, uv, un, u, kk, scratch, rtol, atol, w_r, wait, stats):
+def _rodas4_cheaper(
+    rhs, jac, rodas, code, t, y, h, t_end, K, f0, ut, uv, un, u, kk, scratch, rtol, atol, w_r, wait, stats
+):
     """Whether ``_auto`` switches to Rodas4 at (t, y), by a probe step (a switch counted): (that, step, wait)."""
-    J, W, piv, S, C, ynew, fnew, err, dfdt, tmp = scratch
+    work, C, ynew, fnew, err, dfdt, tmp = scratch
     # held by stability: what would Rodas4's step be? A probe at the break-even length
     # times the margin (the step Rodas4 must reach to be worth it)
     rest = t_end - t
@@ -1373,7 +1435,7 @@ def _rodas4_cheaper(rhs, jac, code, t, y, h, t_end, K, f0, ut, uv, un, u, kk, sc
     h_c = min(SWITCH_MARGIN * w_r / W_EXPLICIT * h, rest)
     f0[:] = K[0]
     stats[S_NFEV] += _time_slope(rhs, code, t, y, f0, ut, uv, un, u, kk, tmp, dfdt)
-    ok = _rstep(rhs, jac, STIFF_SCHEME, code, t, y, h_c, f0, dfdt, ut, uv, un, u, kk, J, W, piv, S, ynew, fnew, err, C)
+    ok = _rstep(rhs, jac, rodas, STIFF_SCHEME, code, t, y, h_c, f0, dfdt, ut, uv, un, u, kk, work, ynew, fnew, err, C)
     stats[S_NFEV] += 6
     if not ok:
         return False, 0.0, wait
@@ -1392,6 +1454,7 @@ def _auto(
     rhs,
     step,
     jac,
+    rodas,
     kk,
     y,
     code,
@@ -1423,7 +1486,9 @@ def _auto(
     n = y.shape[0]
     K, f0, ynew = np.empty((7, n)), np.empty(n), np.empty(n)
     J, W, piv, S, C = np.empty((n, n)), np.empty((n, n)), np.empty(n, np.int64), np.empty((8, n)), np.empty((3, n))
-    scratch = (J, W, piv, S, C, ynew, np.empty(n), np.empty(n), np.empty(n), np.empty(n))  # the probe step's
+    # the probe step's
+    work = (J, W, piv, S, np.empty((7, un.shape[0])))
+    scratch = (work, C, ynew, np.empty(n), np.empty(n), np.empty(n), np.empty(n))
     field(rhs, code, 0.0, y, ut, uv, un, u, kk, K[0])
     h = _initial_step(rhs, code, y, K, ynew, t_end, max_step, ut, uv, un, u, kk, rtol, atol)
     stats[S_NFEV] += 2
@@ -1466,7 +1531,7 @@ def _auto(
         if status != STIFF:
             return T, Y, count, status, t
         cheaper, h_r, wait = _rodas4_cheaper(
-            rhs, jac, code, t, y, h, t_end, K, f0, ut, uv, un, u, kk, scratch, rtol, atol, w_r, wait, stats
+            rhs, jac, rodas, code, t, y, h, t_end, K, f0, ut, uv, un, u, kk, scratch, rtol, atol, w_r, wait, stats
         )
         if not cheaper:
             continue
@@ -1474,6 +1539,7 @@ def _auto(
             rhs,
             step,
             jac,
+            rodas,
             STIFF_SCHEME,
             kk,
             y,
@@ -1491,11 +1557,7 @@ def _auto(
             sw_idx,
             sw_xo,
             n_turning,
-            rtol,
-            atol,
-            max_step,
-            max_steps,
-            control,
+            (rtol, atol, max_step, max_steps, control),
             stats,
             T,
             Y,
@@ -1589,6 +1651,7 @@ def batch(
     rhs,
     step,
     jac,
+    rodas,
     derived,
     Y0,
     codes,
@@ -1637,6 +1700,7 @@ def batch(
             rhs,
             step,
             jac,
+            rodas,
             derived,
             p,
             Y0,
@@ -1666,6 +1730,7 @@ def _batch_point(
     rhs,
     step,
     jac,
+    rodas,
     derived,
     p,
     Y0,
@@ -1696,6 +1761,7 @@ def _batch_point(
             rhs,
             step,
             jac,
+            rodas,
             derived,
             Y0[p],
             codes[p],
@@ -1772,7 +1838,7 @@ def _within(a, b, tol):
 
 
 @nb.njit(cache=True, nogil=True, error_model="numpy")
-def _basin_piece(rhs, step, jac, derived, y, code, h, left, method, fixed):
+def _basin_piece(rhs, step, jac, rodas, derived, y, code, h, left, method, fixed):
     """One piece of ``_basin_point`` by ``method`` (1 dopri5, 2 rosenbrock23, 3 rodas4), ``left`` steps allowed."""
     stops, ut, uv, un, k, sw_idx, sw_xo, n_turning, rtol, atol, max_step, control = fixed
     if method >= 2:
@@ -1780,6 +1846,7 @@ def _basin_piece(rhs, step, jac, derived, y, code, h, left, method, fixed):
             rhs,
             step,
             jac,
+            rodas,
             derived,
             y,
             code,
@@ -1896,6 +1963,7 @@ def _basin_point(
     rhs,
     step,
     jac,
+    rodas,
     derived,
     y0,
     code0,
@@ -1958,7 +2026,7 @@ def _basin_point(
         if h <= 1e-12 * max(1.0, t_end):
             break
         left = max(1, max_steps - steps)
-        T, Y, st, status, te = _basin_piece(rhs, step, jac, derived, y, code, h, left, method, fixed)
+        T, Y, st, status, te = _basin_piece(rhs, step, jac, rodas, derived, y, code, h, left, method, fixed)
         steps += st[S_STEPS] + st[S_REJECTED]
         if status != OK:
             row[A_STATUS] = status
@@ -1990,6 +2058,7 @@ def basin_batch(
     rhs,
     step,
     jac,
+    rodas,
     derived,
     Y0,
     codes,
@@ -2031,6 +2100,7 @@ def basin_batch(
             rhs,
             step,
             jac,
+            rodas,
             derived,
             Y0[p],
             codes[p],
