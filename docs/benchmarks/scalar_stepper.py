@@ -31,7 +31,9 @@ Each call is timed by the thread's CPU time (``time.thread_time``: other process
 enter it), rounds interleaved (the order rotated each round), ratios the medians of per-round
 ratios (to ``kernel before`` of the same method on the oscillator, to ``scalar`` for the steps
 alone). The oscillator's ``auto`` rows are the back end's default method (Dormand-Prince and
-Rodas4 switched by cost; the Rodas4 steps are not changed by the generated step).
+Rodas4 switched by cost). The committed output was measured while Rodas4 still ran on arrays; it
+has a generated step of its own since, measured in ``rodas_stepper.md``, so a re-run's ``auto``
+rows include that step too.
 
     python3 docs/benchmarks/scalar_stepper.py --rounds 31
 """
@@ -335,7 +337,7 @@ def _runs(p, old, steppers, settings, control, kn):
     full_runs = {
         "kernel before": lambda: old.integrate(gen.rhs, gen.derived, *full),
         "kernel now": lambda: code.integrate(*full),
-        # the back end's default method: Dormand-Prince and Rodas4 switched by cost (Rodas4 unchanged)
+        # the back end's default method: Dormand-Prince and Rodas4 switched by cost
         "kernel before, auto": lambda: old.integrate_stiff(gen.rhs, gen.jac, gen.derived, *full[:-1], old.AUTO),
         "kernel now, auto": lambda: code.integrate_stiff(*full[:-1], kn.AUTO),
     }
