@@ -78,6 +78,46 @@ def test_sweep_refuses_a_folder_of_other_files_as_simulate_does(foreign, tmp_pat
         assert main(["simulate", "--backend", "scipy", "--duration", "1", "--out", str(out)]) == 2
 
 
+@pytest.mark.parametrize(
+    "argv",
+    [
+        ["analyze", "equilibria"],
+        ["analyze", "stability"],
+        ["analyze", "cycle", "sequencer"],
+        ["analyze", "continuation", "--param", "q_in_slpm", "--from", "1", "--to", "5"],
+        ["analyze", "basins", "--x", "dp(chamber)=0:10:3", "--y", "x(valve)=0:2:3"],
+        ["figures", "--only", "5"],
+    ],
+)
+def test_figures_and_analyses_refuse_a_folder_of_other_files_before_they_compute(argv, tmp_path, capsys):
+    out = tmp_path / "out"
+    out.mkdir()
+    (out / "notes.txt").write_text("mine")
+    t0 = time.perf_counter()
+    assert main([*argv, "--out", str(out)]) == 2
+    assert time.perf_counter() - t0 < 1.0  # refused where it enters, not after the analysis
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and f"out: {out} holds other files (notes.txt)" in err[0]
+    assert [p.name for p in out.iterdir()] == ["notes.txt"] and (out / "notes.txt").read_text() == "mine"
+
+
+def test_one_folder_collects_a_studys_figures_and_analyses(tmp_path, capsys):
+    # docs/analysis.md writes the paper's figures and an analysis into one folder; a second
+    # analysis, and the same one again, are let in (they replace only their own files)
+    out = tmp_path / "figs"
+    assert main(["analyze", "equilibria", "--out", str(out)]) == 0
+    assert main(["analyze", "stability", "--out", str(out)]) == 0
+    assert main(["analyze", "equilibria", "--json", "--out", str(out)]) == 0
+    assert sorted(p.name for p in out.iterdir()) == [
+        "equilibria.json",
+        "equilibria.png",
+        "stability.json",
+        "stability.png",
+    ]
+    assert main(["simulate", "--backend", "scipy", "--duration", "1", "--out", str(out)]) == 2
+    assert "holds other files (equilibria.json, equilibria.png, stability.json, ...)" in capsys.readouterr().err
+
+
 def test_simulate_refuses_a_sweep_folder_and_a_sweep_resumes_its_own(tmp_path, capsys):
     out = tmp_path / "sweep"
     argv = ["sweep", "--grid", "damping=10,20", "--backend", "scipy", "--duration", "1", "--out", str(out)]

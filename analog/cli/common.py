@@ -66,6 +66,38 @@ def out_folder(text: str) -> str:
     return text
 
 
+#: what ``analog analyze ...`` writes with ``--out DIR``: <name>.json and, for most, <name>.png
+ANALYSIS_OUTPUTS = (
+    "equilibria",
+    "stability",
+    "cycles",
+    "continuation",
+    "cycle",
+    "bifurcation",
+    "bifurcation2",
+    "modes",
+    "inflow",
+    "sensitivity",
+    "fit",
+    "basins",
+)
+
+
+def check_figures_out(out: str | None) -> None:
+    """The ``--out DIR`` of ``analog figures`` and of every ``analog analyze``, checked before
+    any work: new, or holding only files these commands write (the analyses' <name>.json and
+    <name>.png and the paper's fig<name>.png: one folder may collect a study's figures, as
+    docs/analysis.md does), and writable. ParameterError naming the folder otherwise, so no
+    result is computed only to be lost, and no user file is mixed in with them."""
+    if out is None:
+        return
+    from analog.results.files import check_out_folder
+    from analog.studies.figures import FIGURES
+
+    own = [f"{a}.{ext}" for a in ANALYSIS_OUTPUTS for ext in ("json", "png")] + [f"fig{f}.png" for f in FIGURES]
+    check_out_folder(out, own=own, kind="figure and analysis", written_in_place=True)
+
+
 def assignment(text: str) -> tuple[str, float]:
     name, sep, value = text.partition("=")
     if not sep:

@@ -25,6 +25,9 @@ def cmd_figures(args) -> int:
         unknown = sorted(set(only) - set(FIGURES))
         if unknown:
             raise ParameterError(f"only: unknown figure(s) {unknown}; known: {sorted(FIGURES)}")
+    from analog.cli.common import check_figures_out
+
+    check_figures_out(args.out)
     written = write_figures(Path(args.out), only)
     for path in written:
         print(f"wrote {path}")

@@ -134,7 +134,7 @@ def check_out_folder(
         if other:
             raise ParameterError(
                 f"out: {out} holds other files ({', '.join(other[:3])}"
-                f"{', ...' if len(other) > 3 else ''}); give a new folder or a {kind}'s own"
+                f"{', ...' if len(other) > 3 else ''}); give a new folder or one with only {kind} files"
             )
     # a run's temporary folder is made beside it; a sweep writes into it
     check_writable(out if written_in_place else out.resolve().parent)

@@ -9,8 +9,11 @@ share (flags, the analysed system, printing and writing) is in ``common.py``.
 
 from __future__ import annotations
 
+import functools
+
 from analog.cli.analyze import bifurcation, cycles, equilibria, fit, inflow, modes, sensitivity, stability
 from analog.cli.commands import command_help
+from analog.cli.common import check_figures_out
 
 
 def register(sub) -> None:
@@ -40,3 +43,17 @@ def register(sub) -> None:
     from analog.cli import basins
 
     basins.register(what)
+    for sub_parser in what.choices.values():  # every analysis checks its --out before it computes
+        sub_parser.set_defaults(func=_out_checked(sub_parser.get_default("func")))
+
+
+def _out_checked(func):
+    """``func`` after ``check_figures_out`` of the analysis's ``--out``: a folder that would be
+    refused is refused before minutes of work, not after."""
+
+    @functools.wraps(func)
+    def run(args):
+        check_figures_out(getattr(args, "out", None))
+        return func(args)
+
+    return run

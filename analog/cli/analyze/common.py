@@ -7,7 +7,7 @@ import argparse
 import math
 from pathlib import Path
 
-from analog.cli.common import number, system_from
+from analog.cli.common import ANALYSIS_OUTPUTS, number, system_from
 from analog.model.params import ParameterError
 
 
@@ -37,6 +37,7 @@ def analysis_system(args):
 
 def emit(args, payload: dict, text: str, figure=None, name: str = "analysis") -> int:
     """Print JSON or text; with --out write <name>.json and, if given, <name>.png."""
+    assert name in ANALYSIS_OUTPUTS, name  # the names check_figures_out lets into a folder
     if args.out:
         from analog.results.files import write_atomic
 
