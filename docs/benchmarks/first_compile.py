@@ -30,6 +30,17 @@ SLPM, b 20 N s/mm, closed start, rtol 1e-4) run by each build's compiled code on
     python3 docs/benchmarks/first_compile.py --runs-again --keep /tmp/fc-keep --rounds 201
 
 (the second measures the run cost again on a quieter machine, keeping the first's first runs).
+
+It measured a design choice on the tree of the day: its ``shared`` build is the tree it runs
+from, with the kernel's signature of then (the circuit's ``rhs``, ``jac`` and ``derived`` only;
+the generated Dormand-Prince and Rodas4 steps came later). To rerun it, run it from a worktree
+of that commit, with ``--before`` the main it branched from (59adf8c; that tree's own default,
+``main``, is now this design)::
+
+    git worktree add /tmp/first-compile 3925b32 && cd /tmp/first-compile
+    python3 docs/benchmarks/first_compile.py --before 59adf8c --repeats 3 --rounds 41
+
+From a later tree it stops with that advice (its builds would not be the ones it names).
 """
 
 from __future__ import annotations
@@ -208,7 +219,7 @@ def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--repeats", type=int, default=3, help="cold series per build")
     ap.add_argument("--rounds", type=int, default=41, help="interleaved rounds of the run cost")
-    ap.add_argument("--before", default="main", help="the git revision of the per-structure design")
+    ap.add_argument("--before", default="59adf8c", help="the git revision of the per-structure design")
     ap.add_argument("--pointers", default="1b82a28", help="the git revision of the shared kernel on pointers")
     ap.add_argument("--out-json", default=str(HERE / "first_compile.json"))
     ap.add_argument("--out-md", default=str(HERE / "first_compile.md"))
@@ -219,6 +230,10 @@ def main(argv=None) -> int:
                     help="keep --out-json's first runs and measure the run cost again (each build's single valve "
                          "compiled once more into a fresh folder first)")
     args = ap.parse_args(argv)
+    if "STEP = types.FunctionType" in (ROOT / "analog" / "backends" / "compiled" / "kernel.py").read_text():
+        print("first_compile.py compares the designs as of commit 3925b32; run it from a worktree of that "
+              "commit (see its docstring)", file=sys.stderr)
+        return 2
     if args.child:
         child(*args.child)
         return 0
