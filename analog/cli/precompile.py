@@ -39,7 +39,7 @@ from analog.backends.compiled.folder import cache_dir
 #: integrators and come after them in their own process
 GROUPS: tuple[tuple[str, ...], ...] = (
     ("integrate_stiff",),
-    ("integrate", "segment", "batch", "basin_batch"),
+    ("integrate", "segment", "batch", "basin_batch", "standin_jac", "standin_rodas"),
 )
 ENTRIES = tuple(e for group in GROUPS for e in group)
 

@@ -16,7 +16,7 @@ from __future__ import annotations
 
 import threading
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, fields
 from typing import cast
 
 import numpy as np
@@ -86,6 +86,11 @@ class BatchPoints:
     x_min_open: np.ndarray
 
 
+def _subset(points: BatchPoints, rows: np.ndarray) -> BatchPoints:
+    """The points ``rows`` of ``points`` (their own arrays)."""
+    return BatchPoints(*(np.ascontiguousarray(getattr(points, f.name)[rows]) for f in fields(BatchPoints)))
+
+
 def run_batch(
     p: Prepared,
     points: BatchPoints,
@@ -118,41 +123,58 @@ def run_batch(
     npts = points.K.shape[0]
     res = np.full((npts, 11), np.nan)
     n_workers = max(1, min(numba.get_num_threads(), npts))
+    method = _METHOD_CODE[settings.method]
+    # auto before the circuit's Jacobian and Rodas4 step are compiled: the points on stand-ins
+    # first, and only those that reach a Rodas4 probe again with them (``kernel.AUTO_STANDIN``)
+    standin = method == 0 and not p.module.rodas4_compiled()
+
+    def run(rows: np.ndarray, pts: BatchPoints, code: int, control: np.ndarray) -> None:
+        workers = max(1, min(n_workers, len(rows)))
+        on_workers(
+            lambda w, nw: p.module.batch(
+                pts.Y0,
+                pts.codes,
+                float(duration_s),
+                stops,
+                p.ut,
+                p.uv,
+                p.un,
+                pts.K,
+                p.sw_idx,
+                pts.SW_XO,
+                p.n_turning,
+                *step_control(settings, control),
+                code,
+                i_in,
+                i_out,
+                i_x,
+                pts.x_open,
+                pts.x_min_open,
+                t_from,
+                t_to,
+                threshold_kpa,
+                w,
+                nw,
+                rows,
+                standin=code == -1,
+            ),
+            workers,
+            control,
+        )
+
+    def run_all(control: np.ndarray) -> None:
+        run(res, points, -1 if standin else method, control)
+        again = np.flatnonzero(res[:, kn.B_STATUS] == KernelStatus.NEEDS_RODAS4)
+        if standin and len(again):
+            p.module.ready("batch")  # the circuit's jac and rodas, compiled before the workers start
+            rows = np.full((len(again), 11), np.nan)
+            run(rows, _subset(points, again), method, control)
+            res[again] = rows
+
     t0 = time.perf_counter()
     with CompileWatch() as watch:
-        p.module.ready("batch")  # compiled here, before the workers start
-        interruptible(
-            lambda control: on_workers(
-                lambda w, nw: p.module.batch(
-                    points.Y0,
-                    points.codes,
-                    float(duration_s),
-                    stops,
-                    p.ut,
-                    p.uv,
-                    p.un,
-                    points.K,
-                    p.sw_idx,
-                    points.SW_XO,
-                    p.n_turning,
-                    *step_control(settings, control),
-                    _METHOD_CODE[settings.method],
-                    i_in,
-                    i_out,
-                    i_x,
-                    points.x_open,
-                    points.x_min_open,
-                    t_from,
-                    t_to,
-                    threshold_kpa,
-                    w,
-                    nw,
-                    res,
-                ),
-                n_workers,
-                control,
-            )
-        )
+        p.module.ready("batch", standin)  # compiled here, before the workers start
+        interruptible(run_all)
     wall = (time.perf_counter() - t0 - watch.seconds) / max(len(res), 1)  # a first compile is not a point's
     rows = []
     for r in res:

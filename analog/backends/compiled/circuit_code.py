@@ -111,10 +111,20 @@ def _call(module, name: str, functions: tuple, args: tuple):
     return entry(module, name)(*functions, *fixed)
 
 
-def _functions_of(code, name: str) -> tuple:
-    """The circuit's functions that entry point ``name`` takes first, in its order."""
+def _functions_of(code, name: str, standin: bool = False) -> tuple:
+    """The circuit's functions that entry point ``name`` takes first, in its order; with
+    ``standin``, the kernel's stand-ins in place of its ``jac`` and ``rodas`` (an auto run
+    before they are compiled: ``kernel.AUTO_STANDIN``)."""
     if name == "integrate":
         return (code.rhs, code.step, code.derived)
+    if standin:
+        return (
+            code.rhs,
+            code.step,
+            entry(code.kernel, "standin_jac"),
+            entry(code.kernel, "standin_rodas"),
+            code.derived,
+        )
     return (code.rhs, code.step, code.jac, code.rodas, code.derived)
 
 
@@ -130,24 +140,46 @@ class CircuitCode:
         self.rodas = generated.rodas_step  # one Rodas4 step on scalars (``kernel.RODAS``)
         self.kernel = shared_kernel()
 
-    def ready(self, name: str) -> None:
+    def ready(self, name: str, standin: bool = False) -> None:
         """Entry point ``name`` (``batch``, ``basin_batch``, ...) and the circuit's functions it
-        takes compiled now (or loaded from the cache), on the kernel thread: before worker
-        threads call it, so that none of them compiles."""
-        _compiled_functions(_functions_of(self, name), name)
+        takes (``standin``: the stand-ins for ``jac`` and ``rodas``) compiled now (or loaded from
+        the cache), on the kernel thread: before worker threads call it, so that none of them
+        compiles."""
+        _compiled_functions(_functions_of(self, name, standin), name)
         entry(self.kernel, name)
+
+    def rodas4_compiled(self) -> bool:
+        """Whether this circuit's ``jac`` and ``rodas`` are compiled (or loaded) in this process.
+        Until they are, an auto run is first tried on stand-ins (``kernel.AUTO_STANDIN``): most
+        never need Rodas4, and a new structure then compiles only its field and its
+        Dormand-Prince step."""
+        pairs = ((self.jac, kernel.JAC), (self.rodas, kernel.RODAS))
+        return all(tuple(t.signature.args) in f.overloads for f, t in pairs)
 
     def integrate(self, *args):
         """``kernel.integrate`` on this circuit (Dormand-Prince): its arguments after the functions."""
         return _call(self.kernel, "integrate", _functions_of(self, "integrate"), args)
 
     def integrate_stiff(self, *args):
-        """``kernel.integrate_stiff`` on this circuit (a Rosenbrock method)."""
+        """``kernel.integrate_stiff`` on this circuit (a Rosenbrock method, or auto: its last
+        argument ``kernel.AUTO``). An auto run before this circuit's ``jac`` and ``rodas`` are
+        compiled runs on stand-ins and, only should it reach a Rodas4 probe, again from its
+        start with them (the same run as with them from the start: it is deterministic)."""
+        if args[-1] == kernel.AUTO and not self.rodas4_compiled():
+            lazy = _call(
+                self.kernel,
+                "integrate_stiff",
+                _functions_of(self, "integrate_stiff", standin=True),
+                (*args[:-1], kernel.AUTO_STANDIN),
+            )
+            if lazy[3] != kernel.NEEDS_RODAS4:
+                return lazy
         return _call(self.kernel, "integrate_stiff", _functions_of(self, "integrate_stiff"), args)
 
-    def batch(self, *args):
-        """``kernel.batch`` on this circuit: many points, metrics included, on all cores."""
-        return _call(self.kernel, "batch", _functions_of(self, "batch"), args)
+    def batch(self, *args, standin: bool = False):
+        """``kernel.batch`` on this circuit: many points, metrics included, on all cores
+        (``standin``: on the stand-ins for ``jac`` and ``rodas``, with method -1; ``batch.py``)."""
+        return _call(self.kernel, "batch", _functions_of(self, "batch", standin), args)
 
     def basin_batch(self, *args):
         """``kernel.basin_batch`` on this circuit: many points run until they settle."""

@@ -102,6 +102,7 @@ ABORTED = int(KernelStatus.ABORTED)
 STIFF = int(KernelStatus.STIFF)
 SINGULAR = int(KernelStatus.SINGULAR)
 EXPLICIT = int(KernelStatus.EXPLICIT)
+NEEDS_RODAS4 = int(KernelStatus.NEEDS_RODAS4)
 # the slots of the statistics array (``records.KernelStats`` reads them by the same names)
 S_NFEV, S_STEPS, S_REJECTED = STAT_FIELDS.index("nfev"), STAT_FIELDS.index("steps"), STAT_FIELDS.index("rejected")
 S_EVENTS, S_TURNING = STAT_FIELDS.index("events"), STAT_FIELDS.index("turning_points")
@@ -120,6 +121,12 @@ PI_BETA = 0.04
 STIFF_SCHEME = 1
 #: ``integrate_stiff``'s scheme for ``auto``: Dormand-Prince and Rodas4, switched by cost mid-run
 AUTO = -1
+#: ``AUTO`` with stand-ins for the circuit's ``jac`` and ``rodas`` (``standin_jac``,
+#: ``standin_rodas``): the same run up to its first Rodas4 probe, where it stops with status
+#: NEEDS_RODAS4 (and is run again as ``AUTO``). Most runs never probe, so a new structure's
+#: first auto run need not compile its Jacobian and Rodas4 step (two thirds of its compile for
+#: the sequencer, ``docs/benchmarks/structure_compile.md``)
+AUTO_STANDIN = -2
 # -- the costs that choose between them, in field evaluations. A Dormand-Prince step is 6 (its
 # 7th stage is the next step's first). A Rodas4 step is one Jacobian, one LU of I / (h gamma) - J,
 # 6 solves and 6 fields (5 stages and f at the step's end; one more with inputs: df/dt). The
@@ -211,7 +218,24 @@ SIGNATURES = {
     "_rstep": (RHS, JAC, RODAS, _I, _I, _F, _V, _F, _V, _V, _M, _M, _IV, _V, _V, types.Tuple((_M, _M, _IV, _M, _M)))
     + (_V, _V, _V, _M),
     "_rodas_step": (RHS, JAC, _I, _F, _V, _F, _V, _V, _M, _M, _IV, _V, _V, _M, _M, _IV, _M, _V, _V, _V, _M),
+    # what an auto run is given for a circuit's jac and rodas before they are compiled
+    "standin_jac": tuple(JAC.signature.args),
+    "standin_rodas": tuple(RODAS.signature.args),
 }
+
+
+@nb.njit(cache=True, nogil=True, error_model="numpy")
+def standin_jac(code, t, y, u, kk, out):
+    """The stand-in for a circuit's ``jac`` (``AUTO_STANDIN``): never called by the run it is
+    given to; NaN should it be."""
+    out[:, :] = np.nan
+
+
+@nb.njit(cache=True, nogil=True, error_model="numpy")
+def standin_rodas(code, h, y, f0, T, J, U, kk, ynew, fnew, err, C):
+    """The stand-in for a circuit's ``rodas`` (``AUTO_STANDIN``): never called by the run it is
+    given to; a refused step should it be."""
+    return False
 
 
 @nb.njit(cache=True, nogil=True, error_model="numpy")
@@ -1351,7 +1375,7 @@ def integrate_stiff(
     u = np.empty(un.shape[0])
     T[0] = 0.0
     Y[0, :] = y
-    if scheme == AUTO:
+    if scheme == AUTO or scheme == AUTO_STANDIN:
         T, Y, count, status, t = _auto(
             rhs,
             step,
@@ -1377,6 +1401,7 @@ def integrate_stiff(
             stats,
             T,
             Y,
+            scheme == AUTO_STANDIN,
         )
         return T[:count].copy(), Y[:count].copy(), stats, status, t
     f0 = np.empty(n)
@@ -1475,6 +1500,7 @@ def _auto(
     stats,
     T,
     Y,
+    standin,
 ):
     """The ``AUTO`` scheme from (0, y): Dormand-Prince first; where it is held by stability
     (``_stiff_test`` on ``wait`` steps) a probe Rodas4 step predicts Rodas4's accuracy-limited
@@ -1482,7 +1508,9 @@ def _auto(
     cheaper so by ``SWITCH_MARGIN`` (``_rodas4_cheaper``); on Rodas4, ``_ros_segment`` checks
     the other way. Each way needs the margin (no flip-flop between two methods of about
     equal cost), and each probe that finds no gain doubles the wait before the next one (a
-    closed phase cheaper explicit pays for few probes). Returns (T, Y, count, status, t reached)."""
+    closed phase cheaper explicit pays for few probes). ``standin``: ``jac`` and ``rodas`` are
+    stand-ins, and the run stops with NEEDS_RODAS4 where it would probe. Returns (T, Y, count,
+    status, t reached)."""
     n = y.shape[0]
     K, f0, ynew = np.empty((7, n)), np.empty(n), np.empty(n)
     J, W, piv, S, C = np.empty((n, n)), np.empty((n, n)), np.empty(n, np.int64), np.empty((8, n)), np.empty((3, n))
@@ -1530,6 +1558,8 @@ def _auto(
         )
         if status != STIFF:
             return T, Y, count, status, t
+        if standin:
+            return T, Y, count, NEEDS_RODAS4, t
         cheaper, h_r, wait = _rodas4_cheaper(
             rhs, jac, rodas, code, t, y, h, t_end, K, f0, ut, uv, un, u, kk, scratch, rtol, atol, w_r, wait, stats
         )
@@ -1685,7 +1715,8 @@ def batch(
     """Points w, w + nw, w + 2 nw, ... (rows of Y0, codes, K, SW_XO, X_MIN_OPEN) integrated and
     summarised into those rows of ``res`` (points x 11): worker w of nw, each run on a thread of
     its own (``batch.py``; the GIL released). ``method``: 0 auto, 1 dopri5, 2 rosenbrock23,
-    3 rodas4. Each row: the ``B_*`` columns (status, steps, field evaluations, mode, period, cycles,
+    3 rodas4, -1 auto on stand-ins (``AUTO_STANDIN``: a point that would probe Rodas4 ends with
+    status NEEDS_RODAS4). Each row: the ``B_*`` columns (status, steps, field evaluations, mode, period, cycles,
     Delta p max/min/final, final x, method used: 1 dopri5, 2 rosenbrock23, 3 rodas4, 4 dopri5
     and rodas4, switched by cost)."""
     # strided, not a contiguous block per worker: neighbouring points of a map cost alike (a
@@ -1779,10 +1810,10 @@ def _batch_point(
             max_step,
             max_steps,
             control,
-            AUTO if method == 0 else method - 2,
+            AUTO if method == 0 else AUTO_STANDIN if method == -1 else method - 2,
         )
         used = method
-        if method == 0:  # auto: which ran (4: both)
+        if method <= 0:  # auto: which ran (4: both)
             used = 1 if st[S_SWITCHES] == 0 else 4
     else:
         T, Y, st, status, te = integrate(

@@ -28,6 +28,10 @@ class KernelStatus(IntEnum):
     #: an auto run's Rosenbrock stretch ends where the explicit method is predicted cheaper; the
     #: run goes on explicitly, so this code never reaches a user either
     EXPLICIT = 8
+    #: an auto run given stand-ins for the circuit's Jacobian and Rodas4 step (not compiled yet,
+    #: ``circuit_code``) reached its first Rodas4 probe; it is run again with the real ones, so
+    #: this code never reaches a user either
+    NEEDS_RODAS4 = 9
 
     @property
     def message(self) -> str:
@@ -45,6 +49,7 @@ _MESSAGES = {
     KernelStatus.STIFF: "the explicit method is held by stability (stiff)",
     KernelStatus.SINGULAR: "the Rosenbrock matrix I - h d J is singular",
     KernelStatus.EXPLICIT: "the explicit method is predicted cheaper (the run goes on explicitly)",
+    KernelStatus.NEEDS_RODAS4: "Rodas4 is needed and its functions were not compiled (the run is repeated with them)",
 }
 
 
