@@ -34,8 +34,13 @@ ANALOG = [sys.executable, "-m", "analog.cli.main"]
 
 #: name -> (the command after ``analog``, what it shows)
 CASES = {
-    "single valve, auto (Dormand-Prince and Rodas4)": (
+    "single valve, auto (stays on Dormand-Prince)": (
         ["simulate", "--backend", "compiled", "--duration", "30", "--json"],
+        "simulate",
+    ),
+    "stiff single valve, auto (Rodas4 compiled when the run reaches it)": (
+        ["simulate", "--backend", "compiled", "--model", "modified", "--damping", "2", "--qin", "1"]
+        + ["--duration", "30", "--json"],
         "simulate",
     ),
     "single valve, rodas4": (
@@ -43,6 +48,8 @@ CASES = {
         "simulate",
     ),
     "sequencer scene (two valves, auto)": (["simulate", "sequencer", "--backend", "compiled", "--json"], "simulate"),
+    # a scene sets its own solver: the built-in one with [solver.compiled] method = "rodas4" added
+    "sequencer scene, rodas4": (["simulate", "{sequencer_rodas4}", "--backend", "compiled", "--json"], "simulate"),
     "first sweep, 2 points (modified model)": (
         [
             "sweep",
@@ -88,7 +95,9 @@ def _one(name: str, installed: Path, tmp: Path, k: int) -> dict:
     cache = _kernel_only(installed, tmp / f"cache-{k}")
     out = tmp / f"out-{k}"
     env = dict(os.environ, SOFTVALVE_CACHE_DIR=str(cache))
-    cmd = ANALOG + [a.replace("{out}", str(out)) for a in argv]
+    cmd = ANALOG + [
+        a.replace("{out}", str(out)).replace("{sequencer_rodas4}", str(tmp / "sequencer.toml")) for a in argv
+    ]
     c0, w0 = _children_cpu(), time.perf_counter()
     proc = subprocess.run(cmd, cwd=ROOT, env=env, capture_output=True, text=True, timeout=1800)
     wall, cpu = time.perf_counter() - w0, _children_cpu() - c0
@@ -131,6 +140,8 @@ def main(argv=None) -> int:
     load = [os.getloadavg()]
     with tempfile.TemporaryDirectory() as t:
         tmp = Path(t)
+        builtin = (ROOT / "analog" / "scenes" / "builtin" / "sequencer.toml").read_text()
+        (tmp / "sequencer.toml").write_text(builtin + '\n[solver.compiled]\nmethod = "rodas4"\n')
         k = 0
         for r in range(args.rounds):
             for name in names[r % len(names) :] + names[: r % len(names)]:
@@ -159,13 +170,19 @@ def main(argv=None) -> int:
         "- Each run: a new process (`python3 -m analog.cli.main ...`) on a cache folder holding the precompiled "
         "integrators and no circuit, so its circuit compiles its field; wall and CPU of the whole process, "
         "and the run's own `compile_s` (numba's compiler lock) from `--json`.",
+        "- An auto run compiles the circuit's Jacobian and Rodas4 step only when it reaches a Rodas4 probe "
+        "(it then runs again from its start with them; `kernel.AUTO_STANDIN`); a rodas4 run compiles them "
+        "first. The rodas4 rows are the whole compile, measured in the same rounds "
+        '(`SEQUENCER_RODAS4.toml`: the built-in `sequencer.toml` with `[solver.compiled] method = "rodas4"` '
+        "added, since a scene sets its own solver).",
         "",
         "| first run of a new structure | command | whole process, wall s | CPU s | compile_s | kernel_s |",
         "|---|---|---:|---:|---:|---:|",
     ]
     for n in names:
         m = med[n]
-        cmd = "analog " + " ".join(a if a != "{out}" else "DIR" for a in CASES[n][0])
+        shown = {"{out}": "DIR", "{sequencer_rodas4}": "SEQUENCER_RODAS4.toml"}
+        cmd = "analog " + " ".join(shown.get(a, a) for a in CASES[n][0])
         extra = f"{m['compile_s']:.2f} | {m['kernel_s']:.3f}" if "compile_s" in m else "- | -"
         lines.append(f"| {n} | `{cmd}` | {m['wall_s']:.2f} | {m['cpu_s']:.2f} | {extra} |")
     Path(args.out_md).write_text("\n".join(lines) + "\n")

@@ -113,9 +113,10 @@ def main(argv=None) -> int:
                      f"{every:.2f} |")
     if args.rodas_states is not None:
         lines += ["", f"The Rodas4 step generated on scalars up to {args.rodas_states} states (`--rodas-states`)."]
-    lines += ["", "A Dormand-Prince run compiles rhs, dp_step and derived; a run by a Rosenbrock method or auto (the "
-              "default) compiles them all (the integrators take every one). The field itself (field_at) compiles "
-              "with the first of rhs and dp_step that calls it; rodas_step calls it too."]
+    lines += ["", "A Dormand-Prince run compiles rhs, dp_step and derived; a run by a Rosenbrock method compiles them "
+              "all (the integrators take every one), and so does an auto run (the default) that reaches a Rodas4 "
+              "probe; one that does not runs on the kernel's stand-ins for jac and rodas_step. The field itself "
+              "(field_at) compiles with the first of rhs and dp_step that calls it; rodas_step calls it too."]
     if args.base:
         lines += ["", f"`base`: the checkout `{args.base}`, each circuit's two compiles one after the other."]
     Path(args.out_md).write_text("\n".join(lines) + "\n")

@@ -47,7 +47,12 @@ six solves and stages on scalars, the same operations in the same order as ``_ro
 ``_lu`` and ``_lusolve`` (the same numbers to the bit, tested). Measured
 (``docs/benchmarks/rodas_stepper.md``): the kernel's Rodas4 run of the 30 s oscillator takes
 0.57-0.58x its time on arrays, the sequencer's 0.56x, ``auto`` 0.76-0.91x; a new structure's
-stiff or auto run compiles it too (1.3-4.1 CPU s for the valve, the pinch tube, the sequencer).
+stiff run compiles it too (1.3-4.1 CPU s for the valve, the pinch tube, the sequencer). An auto
+run does so only when it reaches a Rodas4 probe: until the circuit's ``jac`` and ``rodas`` are
+compiled it runs on ``standin_jac`` and ``standin_rodas`` (scheme ``AUTO_STANDIN``) and, should
+it probe, again from its start with them (``circuit_code.CircuitCode.integrate_stiff``, the
+batch in ``batch.run_batch``): the sequencer's first auto run compiles 0.44x, the single valve's
+0.55x what its first rodas4 run does (``docs/benchmarks/new_structure.md``).
 
 Method: the Dormand-Prince coefficients and Shampine's dense output (Hairer, Norsett, Wanner,
 Solving ODEs I, Sec. II.5 and II.6), Hairer's stabilised (PI) step-size control with safety 0.9
