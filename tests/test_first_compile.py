@@ -151,7 +151,9 @@ def test_the_precompile_check_reads_one_file_and_imports_no_numerics(tmp_path):
     from analog.cli import precompile
 
     assert precompile.marker_name().startswith("precompiled_")
-    assert set(precompile.ENTRIES) == {"integrate", "integrate_stiff", "batch", "basin_batch", "segment"}
+    # the entry points, and the stand-ins an auto run is given before it needs Rodas4
+    entries = {"integrate", "integrate_stiff", "batch", "basin_batch", "segment", "standin_jac", "standin_rodas"}
+    assert set(precompile.ENTRIES) == entries
 
 
 @pytest.mark.parametrize("argv", [["--jobs", "0"], ["--jobs", "two"], ["--bogus"]])
