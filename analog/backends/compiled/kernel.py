@@ -1507,27 +1507,22 @@ def _auto(
     Y,
     standin,
 ):
-    """The ``AUTO`` scheme from (0, y): Dormand-Prince first; where it is held by stability
-    (``_stiff_test`` on ``wait`` steps) a probe Rodas4 step predicts Rodas4's accuracy-limited
-    step, and the run goes on by Rodas4 from that point when the rest of it is predicted
-    cheaper so by ``SWITCH_MARGIN`` (``_rodas4_cheaper``); on Rodas4, ``_ros_segment`` checks
-    the other way. Each way needs the margin (no flip-flop between two methods of about
-    equal cost), and each probe that finds no gain doubles the wait before the next one (a
-    closed phase cheaper explicit pays for few probes). ``standin``: ``jac`` and ``rodas`` are
-    stand-ins, and the run stops with NEEDS_RODAS4 where it would probe. Returns (T, Y, count,
-    status, t reached)."""
+    """The ``AUTO`` scheme from (0, y): Dormand-Prince first; where stability holds it
+    (``_stiff_test``, ``wait`` steps) a probe Rodas4 step predicts Rodas4's step, and the run goes
+    on by Rodas4 when the rest is predicted cheaper by ``SWITCH_MARGIN`` (``_rodas4_cheaper``);
+    ``_ros_segment`` checks the other way. The margin keeps two methods of equal cost from
+    flip-flopping; a probe that finds no gain doubles the wait. ``standin``: stand-in ``jac`` and
+    ``rodas``, a stop with NEEDS_RODAS4 where it would probe. Returns (T, Y, count, status, t)."""
     n = y.shape[0]
     K, f0, ynew = np.empty((7, n)), np.empty(n), np.empty(n)
     J, W, piv, S, C = np.empty((n, n)), np.empty((n, n)), np.empty(n, np.int64), np.empty((8, n)), np.empty((3, n))
-    # the probe step's
-    work = (J, W, piv, S, np.empty((7, un.shape[0])))
+    work = (J, W, piv, S, np.empty((7, un.shape[0])))  # the probe step's
     scratch = (work, C, ynew, np.empty(n), np.empty(n), np.empty(n), np.empty(n))
     field(rhs, code, 0.0, y, ut, uv, un, u, kk, K[0])
     h = _initial_step(rhs, code, y, K, ynew, t_end, max_step, ut, uv, un, u, kk, rtol, atol)
     stats[S_NFEV] += 2
     t, facold, zeno, count = 0.0, 1e-4, 0, 1
-    wait = PROBE_FIRST
-    w_r = rodas4_weight(un.shape[0] > 0)
+    wait, w_r = PROBE_FIRST, rodas4_weight(un.shape[0] > 0)
     while True:
         status, t, code, h, facold, zeno, T, Y, count, rho = _dp_segment(
             rhs,
