@@ -158,8 +158,8 @@ def test_the_rosenbrock_lu_solves_systems_that_need_row_swaps_after_the_first_co
 @pytest.mark.compiled
 @pytest.mark.parametrize("scene", ["valve", "sequencer", "pinch-tube"])
 def test_the_generated_rodas4_step_is_the_array_step_to_the_bit(scene):
-    # the circuit's generated Rodas4 step (scalars: its LU, solves and stages written out for
-    # its state count) against the kernel's on arrays, on every branch combination, at random
+    # the circuit's generated Rodas4 step (scalars: its stages written out, the LU and solves
+    # of its state count's shared module) against the kernel's on arrays, on every branch combination, at random
     # states and steps from 1e-6 to 10 s (the long ones need row swaps, after the first column
     # too: checked), with inputs (the pinch tube's) at the stages' times
     case = cs.oscillator(30.0)
@@ -173,7 +173,9 @@ def test_the_generated_rodas4_step_is_the_array_step_to_the_bit(scene):
         for h in 10.0 ** np.arange(-6, 2):
             y = p.ode.y0 + rng.uniform(0.5, 20.0, n)
             t = float(rng.uniform(0.0, 10.0))
-            f0, T = np.empty(n), rng.normal(size=n)
+            # df/dt: any with inputs; zero without (as the kernel's _time_slope gives it), where
+            # the generated step leaves its terms out
+            f0, T = np.empty(n), (rng.normal(size=n) if ni else np.zeros(n))
             p.module.field(code, t, y, p.ut, p.uv, p.un, np.empty(ni), kk, f0)
             out = []
             for generated in (True, False):

@@ -153,6 +153,7 @@ def test_the_precompile_check_reads_one_file_and_imports_no_numerics(tmp_path):
     assert precompile.marker_name().startswith("precompiled_")
     # the entry points, and the stand-ins an auto run is given before it needs Rodas4
     entries = {"integrate", "integrate_stiff", "batch", "basin_batch", "segment", "standin_jac", "standin_rodas"}
+    entries.add("scalar_lu")  # the Rodas4 steps' LU on scalars, a module per state count
     assert set(precompile.ENTRIES) == entries
 
 

@@ -1,7 +1,8 @@
 """The compiled back end's shared code compiled for this installation, ahead of the first run.
 
-The integrators (``backends/compiled/kernel.py``) and the continuation's segment flow
-(``analysis/continuation/segment_kernel.py``) are the same machine code for every circuit:
+The integrators (``backends/compiled/kernel.py``), the continuation's segment flow
+(``analysis/continuation/segment_kernel.py``) and the Rodas4 steps' LU on scalars for each
+state count (``backends/compiled/scalar_lu.py``) are the same machine code for every circuit:
 numba compiles them once and keeps them in the cache folder (``backends.compiled.folder.cache_dir()``), and a
 new circuit structure then compiles only its own small field, in seconds. Left to the first run,
 that one-time compile (about 150 CPU s, Rodas4's integrator 70 of them) falls on a user's first
@@ -39,7 +40,7 @@ from analog.backends.compiled.folder import cache_dir
 #: integrators and come after them in their own process
 GROUPS: tuple[tuple[str, ...], ...] = (
     ("integrate_stiff",),
-    ("integrate", "segment", "batch", "basin_batch", "standin_jac", "standin_rodas"),
+    ("integrate", "segment", "batch", "basin_batch", "standin_jac", "standin_rodas", "scalar_lu"),
 )
 ENTRIES = tuple(e for group in GROUPS for e in group)
 
@@ -55,6 +56,7 @@ def marker_name() -> str:
     texts = [
         (root / "backends" / "compiled" / "kernel.py").read_text(),
         (root / "backends" / "compiled" / "records.py").read_text(),
+        (root / "backends" / "compiled" / "scalar_lu.py").read_text(),
         (root / "analysis" / "continuation" / "segment_kernel.py").read_text(),
         importlib.metadata.version("numba"),
     ]
@@ -74,6 +76,10 @@ def compile_entries(names: tuple[str, ...]) -> None:
     for name in names:
         if name == "segment":
             from analog.analysis.continuation import segment_kernel  # noqa: F401 -- compiled at import
+        elif name == "scalar_lu":  # the Rodas4 steps' LU on scalars, one module per state count
+            from analog.backends.compiled import kernel, scalar_lu
+
+            scalar_lu.compile_all(kernel.RODAS_SCALAR_STATES)
         else:
             circuit_code.entry(module, name)
 

@@ -73,13 +73,15 @@ CASES = {
 
 
 def _kernel_only(installed: Path, scratch: Path) -> Path:
-    """A cache folder holding the installation's precompiled kernel copies alone."""
+    """A cache folder holding the installation's precompiled shared code alone: the kernel
+    copies and the Rodas4 steps' LU modules (``scalar_lu``), with their machine code."""
     scratch.mkdir(parents=True)
     (scratch / "__pycache__").mkdir()
-    for f in installed.glob("softvalve_kernel_*.py"):
-        shutil.copy2(f, scratch / f.name)
-    for f in (installed / "__pycache__").glob("softvalve_kernel_*"):
-        shutil.copy2(f, scratch / "__pycache__" / f.name)
+    for prefix in ("softvalve_kernel_", "softvalve_lu"):
+        for f in installed.glob(f"{prefix}*.py"):
+            shutil.copy2(f, scratch / f.name)
+        for f in (installed / "__pycache__").glob(f"{prefix}*"):
+            shutil.copy2(f, scratch / "__pycache__" / f.name)
     for f in installed.glob("precompiled_*"):
         shutil.copy2(f, scratch / f.name)
     return scratch

@@ -41,6 +41,11 @@ from analog.backends.compiled.backend import prepare
 name = sys.argv[1]
 if len(sys.argv) > 2:  # the Rodas4 step generated on scalars up to this many states (what it would cost)
     kernel.RODAS_SCALAR_STATES = int(sys.argv[2])
+try:  # the LU on scalars for each state count: once per installation (the precompile), not timed
+    from analog.backends.compiled import scalar_lu
+    scalar_lu.compile_all(kernel.RODAS_SCALAR_STATES)
+except ImportError:  # a checkout before it writes the LU into each structure's module
+    pass
 if name == "valve":
     from analog.circuit.single_valve import single_valve_circuit
     from compare import cases as cs

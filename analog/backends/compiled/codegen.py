@@ -6,8 +6,9 @@ end compiles) as numba functions ``rhs(code, t, y, u, kk, out)`` and ``jac(...)`
 bit j set when valve j is open; ``kk``: the constants and their constant subexpressions, made
 by the generated ``derived(k)``), the same field on scalars (``field_at``), one Dormand-Prince
 step on scalars that calls it (``dp_step``, written from the kernel's tableau) and one Rodas4
-step on scalars (``rodas_step``, with its LU ``rodas_lu`` and solve ``rodas_solve`` written out
-for the circuit's state count), writes them into a module named by the hash of its text, and
+step on scalars (``rodas_step``, calling the LU ``rodas_lu`` and solve ``rodas_solve`` shared by
+every structure of its state count: ``scalar_lu``), writes them into a module named by the hash
+of its text, and
 imports it. The integrators are not in it: they are compiled once for all circuits and take
 ``rhs``, ``dp_step``, ``jac``, ``rodas_step`` and ``derived`` as arguments (``kernel.py``,
 ``circuit_code.py``). numba compiles and
@@ -34,6 +35,8 @@ from sympy.printing.pycode import PythonCodePrinter
 from analog.backends.atomic import write_atomic
 from analog.backends.compiled.run_cache import LOADED as _LOADED
 from analog.backends.compiled.run_cache import cache_dir, import_generated
+from analog.backends.compiled import scalar_lu
+from analog.backends.compiled.scalar_lu import lu_name, tuple_text, w_names
 from analog.model.derivative import derivative
 from analog.model.params import ParameterError
 
@@ -132,14 +135,16 @@ def _combination(ode, code: int, names, derived: list[str], hoisted: dict, jacob
     return kept, reduced, fixed
 
 
-def _render(parts, targets: list[str], names) -> list[str]:
+def _render(parts, targets: list[str], names, zeros: bool = True) -> list[str]:
     """The lines of one combination's ``parts`` (``_combination``): its subexpressions, then
-    ``target = ...`` for each output, with the symbols printed by ``names``."""
+    ``target = ...`` for each output, with the symbols printed by ``names``; ``zeros=False``:
+    not for an output that is identically zero (the caller has zeroed the targets)."""
     kept, reduced, fixed = parts
     printer = KernelPrinter({"fully_qualified_modules": True})
     local = {**names, **fixed}
     lines = [f"{sym} = {_text(printer, e, local)}" for sym, e in kept]
-    return lines + [f"{target} = {_text(printer, e, local)}" for target, e in zip(targets, reduced)]
+    outputs = [(target, e) for target, e in zip(targets, reduced) if zeros or e != 0]
+    return lines + [f"{target} = {_text(printer, e, local)}" for target, e in outputs]
 
 
 def _branches(ode, names, derived: list[str], hoisted: dict, jacobian: bool) -> tuple[list[str], list]:
@@ -151,11 +156,16 @@ def _branches(ode, names, derived: list[str], hoisted: dict, jacobian: bool) -> 
     else:
         targets = [f"out[{i}]" for i in range(n)]
     body, all_parts = [], []
+    if jacobian:
+        # most of a Jacobian's entries are zero: one loop zeroes them all and each branch sets
+        # its others; an assignment a zero entry, each typed and lowered on its own, cost a
+        # third of the Jacobian's compile (the sequencer's: 1.6 CPU s to 1.2)
+        body += [f"    for i in range({n}):", f"        for j in range({n}):", "            out[i, j] = 0.0"]
     for code in range(2**nv if nv else 1):
         keyword = "if" if code == 0 else "elif"
         body.append(f"    {keyword} code == {code}:" if nv else "    if True:")
         parts = _combination(ode, code, names, derived, hoisted, jacobian)
-        body += ["        " + ln for ln in _render(parts, targets, names)]
+        body += ["        " + ln for ln in _render(parts, targets, names, zeros=not jacobian)]
         all_parts.append(parts)
     return body, all_parts
 
@@ -195,9 +205,13 @@ def _field_at(ode, names, all_parts) -> list[str]:
 
 
 def _weighted(coefficients, terms: list[str]) -> str:
-    """0.0 + c_0 t_0 + c_1 t_1 + ... in this order, zero weights included: the sum the kernel's
-    loops form (``acc = 0.0; acc += c[j] * K[j, i]``), to the bit."""
-    return "0.0" + "".join(f" + {float(c)!r} * {t}" for c, t in zip(coefficients, terms))
+    """c_0 t_0 + c_1 t_1 + ... in this order, the zero weights left out; "0.0" for none. The
+    kernel's loops sum ``acc = 0.0; acc += c[j] * K[j, i]`` over every weight: the same numbers
+    up to the sign of a zero (0.0 + x and x + 0.0 * t are x for every finite x but -0.0), for
+    fewer operations, each of which numba types and lowers on its own in a new structure's
+    compile (``docs/benchmarks/structure_compile.md``)."""
+    kept = [f"{float(c)!r} * {t}" for c, t in zip(coefficients, terms) if c != 0.0]
+    return " + ".join(kept) if kept else "0.0"
 
 
 def _dp_step(ode) -> list[str]:
@@ -205,7 +219,8 @@ def _dp_step(ode) -> list[str]:
     local scalars (``kernel.STEP``): K[0] given; stages 2-7 into K[1:7], the 5th-order solution
     into ynew, the 6th stage's state into ytmp; returns the scaled error norm. U[s]: the inputs
     at stage s's time (``kernel._stage_inputs``). The same sums, in the same order, as the
-    kernel's ``_dp_solution``, ``_dp_stages`` and ``_norm``: the same numbers to the bit."""
+    kernel's ``_dp_solution``, ``_dp_stages`` and ``_norm`` less the zero weights (``_weighted``):
+    the same numbers up to the sign of a zero."""
     from analog.backends.compiled.kernel import DP_TABLEAU
 
     dp_a, dp_b, dp_e = DP_TABLEAU
@@ -242,82 +257,16 @@ def _dp_step(ode) -> list[str]:
     ]
 
 
-def _tuple(names: list[str]) -> str:
-    return "(" + "".join(f"{x}, " for x in names) + ")"
-
-
-def _w_names(n: int) -> list[str]:
-    return [f"w_{i}_{j}" for i in range(n) for j in range(n)]
-
-
-def _rodas_lu(n: int) -> list[str]:
-    """``rodas_lu(w) -> (ok, w, p)``: the LU factorisation of W (row by row in the tuple w) with
-    partial pivoting, as ``kernel._lu`` does it on an array: the pivot of column c (the first
-    row of largest |w|) in ``p[c]``, its row swapped with row c from column c on, the
-    multipliers below it; ok False when a pivot is zero (the rest is then computed on regardless, unused: the
-    step returns False). Pivoting is kept, measured (``docs/benchmarks/rodas_pivots.md``): on
-    the valve's Rodas4 runs 4.5% of the LUs swap rows, with a diagonal down to 0.0045 of the
-    entry below it (multipliers of 220 without the swap), and on the sequencer's a diagonal
-    was exactly zero, a step an LU without pivoting cannot take."""
-    ws = _w_names(n)
-    lines = [f"{_tuple(ws)} = w", "bad = False"]
-    for c in range(n):
-        lines += [f"p_{c} = {c}", f"m = abs(w_{c}_{c})"]
-        for r in range(c + 1, n):
-            lines += [f"if abs(w_{r}_{c}) > m:", f"    p_{c} = {r}", f"    m = abs(w_{r}_{c})"]
-        lines.append("bad = bad | (m == 0.0)")
-        for r in range(c + 1, n):
-            lines.append(f"{'if' if r == c + 1 else 'elif'} p_{c} == {r}:")
-            lines += [f"    w_{c}_{j}, w_{r}_{j} = w_{r}_{j}, w_{c}_{j}" for j in range(c, n)]
-        for r in range(c + 1, n):
-            lines.append(f"w_{r}_{c} = w_{r}_{c} / w_{c}_{c}")
-            lines += [f"w_{r}_{j} = w_{r}_{j} - w_{r}_{c} * w_{c}_{j}" for j in range(c + 1, n)]
-    lines.append(f"return not bad, {_tuple(ws)}, {_tuple([f'p_{c}' for c in range(n)])}")
-    return [
-        "",
-        "",
-        '@nb.njit(cache=True, nogil=True, error_model="numpy")',
-        "def rodas_lu(w):",
-        '    """W = L U with partial pivoting on scalars (generated): (not singular, the factors, the pivots)."""',
-        *["    " + ln for ln in lines],
-    ]
-
-
-def _rodas_solve(n: int) -> list[str]:
-    """``rodas_solve(b, w, p)``: W x = b on scalars with the factors of ``rodas_lu``, in the
-    order of ``kernel._lusolve``: each row swap then the elimination below it, then the back
-    substitution. A function of its own, called for each of the six stages: written out six
-    times in the step, the solves doubled its compile (measured on the sequencer)."""
-    b = [f"b_{i}" for i in range(n)]
-    lines = [f"{_tuple(b)} = b", f"{_tuple(_w_names(n))} = w", f"{_tuple([f'p_{c}' for c in range(n)])} = p"]
-    for c in range(n):
-        for r in range(c + 1, n):
-            lines.append(f"{'if' if r == c + 1 else 'elif'} p_{c} == {r}:")
-            lines.append(f"    b_{c}, b_{r} = b_{r}, b_{c}")
-        lines += [f"b_{r} = b_{r} - w_{r}_{c} * b_{c}" for r in range(c + 1, n)]
-    for c in range(n - 1, -1, -1):
-        lines += [f"b_{c} = b_{c} - w_{c}_{j} * b_{j}" for j in range(c + 1, n)]
-        lines.append(f"b_{c} = b_{c} / w_{c}_{c}")
-    lines.append(f"return {_tuple(b)}")
-    return [
-        "",
-        "",
-        '@nb.njit(cache=True, nogil=True, error_model="numpy")',
-        "def rodas_solve(b, w, p):",
-        '    """W x = b on scalars with the factors of ``rodas_lu`` (generated)."""',
-        *["    " + ln for ln in lines],
-    ]
-
-
 def _rodas_step(ode) -> list[str]:
     """``rodas_step(code, h, y, f0, T, J, U, kk, ynew, fnew, err, C)``: one Rodas4 step on local
     scalars (``kernel.RODAS``), from J, the Jacobian at the step's start (the kernel's call of
     ``jac``): W = I / (h gamma) - J factored and the six stages solved on scalars, the
     4th-order solution into ynew, f there into fnew, the last stage (the error estimate) into
     err, the continuous extension's coefficients into C; False when W is singular. U[s]: the
-    inputs at stage s's time, U[6] at the step's end (``kernel._rodas_inputs``). The same
-    operations in the same order as ``kernel._rodas_step`` with ``_lu`` and ``_lusolve``: the
-    same numbers to the bit."""
+    inputs at stage s's time, U[6] at the step's end (``kernel._rodas_inputs``). The operations
+    of ``kernel._rodas_step`` with ``_lu`` and ``_lusolve`` in their order, less the ones whose
+    term is a zero (``_weighted``; h d_s T without inputs): the same numbers up to the sign of a
+    zero."""
     from analog.backends.compiled.kernel import RODAS_SCALAR_STATES, RODAS_TABLEAU
 
     gamma, d_time, a_stage, c_stage, h_dense = RODAS_TABLEAU  # the stages' times: the kernel's (U)
@@ -334,10 +283,12 @@ def _rodas_step(ode) -> list[str]:
             '    (``kernel.RODAS_SCALAR_STATES``) and never calls it."""',
             "    return False",
         ]
-    lines = [f"y_{i} = y[{i}]" for i in range(n)] + [f"T_{i} = T[{i}]" for i in range(n)]
+    # df/dt (T) is zero without inputs (``kernel._time_slope``): its terms only where there are inputs
+    timed = ni > 0
+    lines = [f"y_{i} = y[{i}]" for i in range(n)] + ([f"T_{i} = T[{i}]" for i in range(n)] if timed else [])
     lines.append(f"fac = 1.0 / (h * {float(gamma)!r})")
     lines += [f"w_{i}_{j} = {'fac' if i == j else '0.0'} - J[{i}, {j}]" for i in range(n) for j in range(n)]
-    lines += [f"ok, w, p = rodas_lu({_tuple(_w_names(n))})", "if not ok:", "    return False"]
+    lines += [f"ok, w, p = rodas_lu({tuple_text(w_names(n))})", "if not ok:", "    return False"]
 
     def call(s: int, state: str) -> str:
         fs = "".join(f"g_{i}, " for i in range(n))
@@ -351,10 +302,16 @@ def _rodas_step(ode) -> list[str]:
             weights = a_stage[s, :s]
             lines += [f"z_{i} = y_{i} + ({_weighted(weights, [f'k{j}_{i}' for j in range(s)])})" for i in range(n)]
             lines.append(call(s, "z"))
+        if timed:
+            lines.append(f"hd = h * {float(d_time[s])!r}")
         for i in range(n):
-            acc = _weighted(c_stage[s, :s], [f"k{j}_{i}" for j in range(s)])
-            lines.append(f"k{s}_{i} = g_{i} + ({acc}) / h + h * {float(d_time[s])!r} * T_{i}")
-        ks = _tuple([f"k{s}_{i}" for i in range(n)])
+            stage = f"g_{i}"
+            if s > 0:
+                stage += f" + ({_weighted(c_stage[s, :s], [f'k{j}_{i}' for j in range(s)])}) / h"
+            if timed:
+                stage += f" + hd * T_{i}"
+            lines.append(f"k{s}_{i} = {stage}")
+        ks = tuple_text([f"k{s}_{i}" for i in range(n)])
         lines.append(f"{ks} = rodas_solve({ks}, w, p)")
     lines += [f"n_{i} = z_{i} + k5_{i}" for i in range(n)]
     lines.append(call(6, "n"))
@@ -365,9 +322,14 @@ def _rodas_step(ode) -> list[str]:
         lines += [f"d1 = {d1}", f"d2 = {d2}"]
         lines += [f"C[0, {i}] = n_{i} - y_{i} + d1", f"C[1, {i}] = d2 - d1", f"C[2, {i}] = -d2"]
     lines.append("return True")
+    shared = [
+        "",
+        "",
+        f"# W = L U and W x = b on scalars, shared by every structure of {n} states (``scalar_lu``)",
+        f"rodas_lu, rodas_solve = lu_functions({n}, {lu_name(n)!r})",
+    ]
     return (
-        _rodas_lu(n)
-        + _rodas_solve(n)
+        shared
         + head
         + [
             '    """One Rodas4 step on scalars (generated) from the Jacobian J: solution into ynew, f there',
@@ -382,7 +344,10 @@ def module_source(ode) -> str:
     of this circuit structure, the functions ``kernel``'s integrators take as arguments (of its
     signatures ``RHS``, ``JAC``, ``STEP``, ``RODAS`` and ``DERIVED``; compiled for them when first
     passed), and ``field_at``, the field on scalars that ``dp_step`` and ``rodas_step`` call
-    directly, with the LU and solve ``rodas_step`` calls."""
+    directly; ``rodas_step`` calls the LU and solve of every structure of its state count
+    (``scalar_lu``)."""
+    from analog.backends.compiled.kernel import RODAS_SCALAR_STATES
+
     nv = len(ode.valve_names)
     if nv > MAX_VALVES:
         listed = ", ".join(ode.valve_names)
@@ -439,6 +404,8 @@ def module_source(ode) -> str:
         '(generated)."""\n\n'
         "import math\n\nimport numba as nb\nimport numpy as np\n"
     )
+    if n <= RODAS_SCALAR_STATES:  # the Rodas4 step on scalars calls the shared LU
+        header += "\nfrom analog.backends.compiled.scalar_lu import lu_functions\n"
     return header + "\n".join(body) + "\n"
 
 
@@ -458,7 +425,8 @@ def _index_file(ode, folder: Path) -> Path:
     gamma, *rodas = kernel.RODAS_TABLEAU
     arrays = [a.tolist() for a in (*kernel.DP_TABLEAU, *rodas)]
     tableau = repr([arrays, gamma, kernel.RODAS_SCALAR_STATES])
-    parts = (sp.srepr(ode.structure_key()), inspect.getsource(sys.modules[__name__]), tableau, numba.__version__)
+    code = inspect.getsource(sys.modules[__name__]) + inspect.getsource(scalar_lu)  # what writes the text
+    parts = (sp.srepr(ode.structure_key()), code, tableau, numba.__version__)
     text = "\n".join(parts)
     return folder / "index" / (hashlib.sha256(text.encode()).hexdigest()[:24] + ".txt")
 
