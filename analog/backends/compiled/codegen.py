@@ -105,24 +105,40 @@ def _hoist(e: sp.Expr, constants: set, hoisted: dict) -> sp.Expr:
     return e.func(*[_hoist(a, constants, hoisted) for a in e.args])
 
 
-def _combination(ode, code: int, names, derived: list[str], hoisted: dict, jacobian: bool = False):
-    """One branch combination's field (or, with ``jacobian``, its Jacobian, exact, from the same
-    expressions) as (subs, reduced, fixed): the common subexpressions kept in the function, the
-    outputs in their terms, and the constant subexpressions moved to ``derived`` (computed once
-    per run into ``kk``) by symbol -> their ``kk`` text."""
-    constants = set(ode.circuit.symbols_and_laws[0].constant_symbols)
-    printer = KernelPrinter({"fully_qualified_modules": True})
-    new = len(hoisted)
+def _expressions(ode, code: int, jacobian: bool) -> list:
+    """Branch combination ``code``'s field (or, with ``jacobian``, its Jacobian row by row,
+    exact, from the same expressions, as the scipy back end's ``assemble``)."""
     exprs = ode.expressions(["open" if (code >> j) & 1 else "closed" for j in range(len(ode.valve_names))])
     if jacobian:
         ys = ode._args[: len(exprs)]
-        exprs = [derivative(e, y) for e in exprs for y in ys]  # as the scipy back end's (assemble)
+        exprs = [derivative(e, y) for e in exprs for y in ys]
+    return exprs
+
+
+def _hoisted(ode, exprs: list, names, derived: list[str], hoisted: dict) -> list:
+    """``exprs`` with their constant subexpressions hoisted (``_hoist``), each new one added to
+    ``derived`` and named in ``names`` by its ``kk`` text (again on hoisted ones: no change)."""
+    constants = set(ode.circuit.symbols_and_laws[0].constant_symbols)
+    printer = KernelPrinter({"fully_qualified_modules": True})
+    new = len(hoisted)
     exprs = [_hoist(e, constants, hoisted) for e in exprs]
     nk = len(ode.constants)  # kk = [the constants k..., the derived ones...]
     for e, sym in list(hoisted.items())[new:]:
         derived.append(_text(printer, e, names))
         names[sym] = f"kk[{nk + len(derived) - 1}]"
-    subs, reduced = sp.cse(exprs, symbols=sp.numbered_symbols(f"c{code}_"))
+    return exprs
+
+
+def _reduce(ode, exprs: list, prefix: str, names, derived: list[str], hoisted: dict):
+    """``exprs`` as (subs, reduced, fixed): the common subexpressions kept in the function
+    (named ``prefix`` and a number), the outputs in their terms, and the constant
+    subexpressions moved to ``derived`` (computed once per run into ``kk``) by symbol -> their
+    ``kk`` text."""
+    constants = set(ode.circuit.symbols_and_laws[0].constant_symbols)
+    printer = KernelPrinter({"fully_qualified_modules": True})
+    exprs = _hoisted(ode, exprs, names, derived, hoisted)
+    nk = len(ode.constants)  # kk = [the constants k..., the derived ones...]
+    subs, reduced = sp.cse(exprs, symbols=sp.numbered_symbols(prefix))
     constants |= set(hoisted.values())
     fixed: dict[sp.Symbol, str] = {}
     kept = []
@@ -133,6 +149,11 @@ def _combination(ode, code: int, names, derived: list[str], hoisted: dict, jacob
         else:
             kept.append((sym, e))
     return kept, reduced, fixed
+
+
+def _combination(ode, code: int, names, derived: list[str], hoisted: dict, jacobian: bool = False):
+    """One branch combination's field (or Jacobian) as ``_reduce``'s parts."""
+    return _reduce(ode, _expressions(ode, code, jacobian), f"c{code}_", names, derived, hoisted)
 
 
 def _render(parts, targets: list[str], names, zeros: bool = True) -> list[str]:
@@ -152,22 +173,41 @@ def _branches(ode, names, derived: list[str], hoisted: dict, jacobian: bool) -> 
     combination's parts (``_combination``), for the scalar field ``field_at``."""
     nv, n = len(ode.valve_names), len(ode.state_symbols)
     if jacobian:
-        targets = [f"out[{i}, {j}]" for i in range(n) for j in range(n)]
-    else:
-        targets = [f"out[{i}]" for i in range(n)]
+        return _jacobian_body(ode, names, derived, hoisted), []
+    targets = [f"out[{i}]" for i in range(n)]
     body, all_parts = [], []
-    if jacobian:
-        # most of a Jacobian's entries are zero: one loop zeroes them all and each branch sets
-        # its others; an assignment a zero entry, each typed and lowered on its own, cost a
-        # third of the Jacobian's compile (the sequencer's: 1.6 CPU s to 1.2)
-        body += [f"    for i in range({n}):", f"        for j in range({n}):", "            out[i, j] = 0.0"]
     for code in range(2**nv if nv else 1):
         keyword = "if" if code == 0 else "elif"
         body.append(f"    {keyword} code == {code}:" if nv else "    if True:")
         parts = _combination(ode, code, names, derived, hoisted, jacobian)
-        body += ["        " + ln for ln in _render(parts, targets, names, zeros=not jacobian)]
+        body += ["        " + ln for ln in _render(parts, targets, names)]
         all_parts.append(parts)
     return body, all_parts
+
+
+def _jacobian_body(ode, names, derived: list[str], hoisted: dict) -> list[str]:
+    """The body of ``jac``: its entries zeroed in one loop; those that are one expression on
+    every branch combination (a dome's row is the same whichever valves are open) computed
+    once; each combination's block sets the rest. Each assignment and operation is typed and
+    lowered on its own in a new structure's compile: zero entries and the copies of the common
+    ones were most of the sequencer's Jacobian (1.6 CPU s)."""
+    nv, n = len(ode.valve_names), len(ode.state_symbols)
+    targets = [f"out[{i}, {j}]" for i in range(n) for j in range(n)]
+    codes = range(2**nv if nv else 1)
+    exprs = [_hoisted(ode, _expressions(ode, code, True), names, derived, hoisted) for code in codes]
+    common = [k for k in range(n * n) if all(e[k] == exprs[0][k] for e in exprs[1:])]
+    rest = [k for k in range(n * n) if k not in common]
+    body = [f"    for i in range({n}):", f"        for j in range({n}):", "            out[i, j] = 0.0"]
+    parts = _reduce(ode, [exprs[0][k] for k in common], "s_", names, derived, hoisted)
+    body += ["    " + ln for ln in _render(parts, [targets[k] for k in common], names, zeros=False)]
+    if not rest:
+        return body
+    for code, es in enumerate(exprs):
+        body.append(f"    {'if' if code == 0 else 'elif'} code == {code}:")
+        parts = _reduce(ode, [es[k] for k in rest], f"c{code}_", names, derived, hoisted)
+        # "pass": a combination whose other entries are all zero
+        body += ["        " + ln for ln in _render(parts, [targets[k] for k in rest], names, zeros=False) or ["pass"]]
+    return body
 
 
 def _scalar_names(ode, names) -> dict:
