@@ -11,6 +11,7 @@ round; medians. A case fails the run if its process fails or compiles an integra
 announcement names the integrators only on an installation that skipped the precompile).
 
     python3 -m analog.cli.precompile && python3 docs/benchmarks/new_structure.py --rounds 5
+    python3 docs/benchmarks/new_structure.py --rounds 5 --base /tmp/base-tree   # beside another checkout
 """
 
 from __future__ import annotations
@@ -87,21 +88,35 @@ def _kernel_only(installed: Path, scratch: Path) -> Path:
     return scratch
 
 
+def _base_installed(base: Path, installed: Path, tmp: Path) -> Path:
+    """A cache folder with the base checkout's integrators precompiled: this installation's
+    shared code copied in (what has the same text loads), then the base's own precompile."""
+    cache = _kernel_only(installed, tmp / "base-installed")
+    env = dict(os.environ, SOFTVALVE_CACHE_DIR=str(cache), PYTHONPATH=str(base))
+    subprocess.run([sys.executable, "-m", "analog.cli.precompile"], cwd=base, env=env, check=True)
+    return cache
+
+
+def _commit(tree: Path) -> str:
+    out = subprocess.run(["git", "rev-parse", "--short", "HEAD"], cwd=tree, capture_output=True, text=True)
+    return out.stdout.strip() or "?"
+
+
 def _children_cpu() -> float:
     r = resource.getrusage(resource.RUSAGE_CHILDREN)
     return r.ru_utime + r.ru_stime
 
 
-def _one(name: str, installed: Path, tmp: Path, k: int) -> dict:
+def _one(name: str, installed: Path, tmp: Path, k: int, tree: Path = ROOT) -> dict:
     argv, kind = CASES[name]
     cache = _kernel_only(installed, tmp / f"cache-{k}")
     out = tmp / f"out-{k}"
-    env = dict(os.environ, SOFTVALVE_CACHE_DIR=str(cache))
+    env = dict(os.environ, SOFTVALVE_CACHE_DIR=str(cache), PYTHONPATH=str(tree))
     cmd = ANALOG + [
         a.replace("{out}", str(out)).replace("{sequencer_rodas4}", str(tmp / "sequencer.toml")) for a in argv
     ]
     c0, w0 = _children_cpu(), time.perf_counter()
-    proc = subprocess.run(cmd, cwd=ROOT, env=env, capture_output=True, text=True, timeout=1800)
+    proc = subprocess.run(cmd, cwd=tree, env=env, capture_output=True, text=True, timeout=1800)
     wall, cpu = time.perf_counter() - w0, _children_cpu() - c0
     if proc.returncode != 0:
         raise SystemExit(f"{name}: exit {proc.returncode}: {proc.stderr.strip()[-400:]}")
@@ -129,6 +144,7 @@ def main(argv=None) -> int:
     ap.add_argument("--rounds", type=int, default=5)
     ap.add_argument("--out-json", default=str(HERE / "new_structure.json"))
     ap.add_argument("--out-md", default=str(HERE / "new_structure.md"))
+    ap.add_argument("--base", help="another checkout: each case run on it too, in the same rounds")
     args = ap.parse_args(argv)
     sys.path.insert(0, str(ROOT))
     from analog.backends.compiled.run_cache import cache_dir
@@ -138,20 +154,32 @@ def main(argv=None) -> int:
     if not precompile.is_compiled():
         raise SystemExit(f"no precompiled integrators in {installed}: run python3 -m analog.cli.precompile")
     names = list(CASES)
+    trees = {"": (ROOT, installed)}
     rows: dict[str, list[dict]] = {n: [] for n in names}
     load = [os.getloadavg()]
     with tempfile.TemporaryDirectory() as t:
         tmp = Path(t)
+        if args.base:
+            trees["base "] = (Path(args.base).resolve(), _base_installed(Path(args.base).resolve(), installed, tmp))
+            rows.update({"base " + n: [] for n in names})
         builtin = (ROOT / "analog" / "scenes" / "builtin" / "sequencer.toml").read_text()
         (tmp / "sequencer.toml").write_text(builtin + '\n[solver.compiled]\nmethod = "rodas4"\n')
         k = 0
         for r in range(args.rounds):
             for name in names[r % len(names) :] + names[: r % len(names)]:
-                rows[name].append(_one(name, installed, tmp, k))
-                k += 1
-                print(r, name, {a: round(b, 2) for a, b in rows[name][-1].items()}, flush=True)
+                order = list(trees) if r % 2 == 0 else list(trees)[::-1]  # which tree goes first alternates
+                for label in order:
+                    tree, cache = trees[label]
+                    rows[label + name].append(_one(name, cache, tmp, k, tree))
+                    k += 1
+                    print(r, label + name, {a: round(b, 2) for a, b in rows[label + name][-1].items()}, flush=True)
     load.append(os.getloadavg())
-    med = {n: {m: statistics.median(x[m] for x in rows[n]) for m in rows[n][0]} for n in names}
+    med = {n: {m: statistics.median(x[m] for x in rows[n]) for m in rows[n][0]} for n in rows}
+    ratio = {  # this / base, the median of the rounds' ratios
+        n: {m: statistics.median(a[m] / b[m] for a, b in zip(rows[n], rows["base " + n])) for m in rows[n][0]}
+        for n in names
+        if args.base
+    }
     report = {
         "command": "python3 docs/benchmarks/new_structure.py " + " ".join(argv if argv is not None else sys.argv[1:]),
         "date": datetime.datetime.now(datetime.UTC).isoformat(timespec="seconds"),
@@ -159,6 +187,7 @@ def main(argv=None) -> int:
         "rounds": args.rounds,
         "load_avg": load,
         "median": med,
+        "median_ratio_to_base": ratio,
         "runs": rows,
     }
     Path(args.out_json).write_text(json.dumps(report, indent=2) + "\n")
@@ -181,12 +210,25 @@ def main(argv=None) -> int:
         "| first run of a new structure | command | whole process, wall s | CPU s | compile_s | kernel_s |",
         "|---|---|---:|---:|---:|---:|",
     ]
-    for n in names:
+    for n in rows:
         m = med[n]
         shown = {"{out}": "DIR", "{sequencer_rodas4}": "SEQUENCER_RODAS4.toml"}
-        cmd = "analog " + " ".join(shown.get(a, a) for a in CASES[n][0])
+        cmd = "analog " + " ".join(shown.get(a, a) for a in CASES[n.removeprefix("base ")][0])
         extra = f"{m['compile_s']:.2f} | {m['kernel_s']:.3f}" if "compile_s" in m else "- | -"
         lines.append(f"| {n} | `{cmd}` | {m['wall_s']:.2f} | {m['cpu_s']:.2f} | {extra} |")
+    if args.base:
+        lines += [
+            "",
+            f"`base`: the checkout `{args.base}` ({_commit(Path(args.base))}; this: {_commit(ROOT)}), its "
+            "integrators precompiled into a cache of its own; each case on both in every round, which "
+            "goes first alternating. Ratios this / base, medians of the rounds' ratios:",
+            "",
+            "| case | whole process, wall | compile_s |",
+            "|---|---:|---:|",
+        ]
+        for n in names:
+            c = f"{ratio[n]['compile_s']:.2f}" if "compile_s" in ratio[n] else "-"
+            lines.append(f"| {n} | {ratio[n]['wall_s']:.2f} | {c} |")
     Path(args.out_md).write_text("\n".join(lines) + "\n")
     print("\n".join(lines))
     return 0
