@@ -121,7 +121,10 @@ def main(argv=None) -> int:
     lines += ["", "A Dormand-Prince run compiles rhs, dp_step and derived; a run by a Rosenbrock method compiles them "
               "all (the integrators take every one), and so does an auto run (the default) that reaches a Rodas4 "
               "probe; one that does not runs on the kernel's stand-ins for jac and rodas_step. The field itself "
-              "(field_at) compiles with the first of rhs and dp_step that calls it; rodas_step calls it too."]
+              "(field_at) compiles with the first of rhs and dp_step that calls it; rodas_step calls it too. "
+              "The LU and solve on scalars that rodas_step calls (`scalar_lu`, one module per state count) "
+              "compile once per installation, in the precompile, and are not timed; a checkout before them "
+              "writes them into each structure's module, and its rodas_step includes them."]
     if args.base:
         lines += ["", f"`base`: the checkout `{args.base}`, each circuit's two compiles one after the other."]
     Path(args.out_md).write_text("\n".join(lines) + "\n")
