@@ -993,9 +993,9 @@ _RH = np.array(
 RODAS_TABLEAU = (_RG, _RD, _RA, _RCC, _RH)
 #: the most states a circuit's Rodas4 step is generated for on scalars (``codegen._rodas_step``);
 #: above it the step runs on arrays (``_rodas_step``). The generated step's compile grows with its
-#: written-out LU (n^3 / 3 lines): 1.3-2.5 CPU s for 2-3 states, 4.1 for the sequencer's 5
-#: (docs/benchmarks/structure_compile.md), 8.9 for 7 and 13.5 for 9 (beside a field of 4.0 and
-#: 9.2, structure_compile_large.md), every new structure's stiff or auto run paying it
+#: stages: 0.6-0.9 CPU s for 2-3 states, 1.2-1.6 for the sequencer's 5
+#: (docs/benchmarks/structure_compile.md; its LU and solve, a module per state count, are
+#: compiled once by the precompile: ``scalar_lu``), every new structure's stiff run paying it
 RODAS_SCALAR_STATES = 6
 
 
