@@ -360,6 +360,33 @@ def test_a_compiled_sweep_runs_batches_equal_to_single_points(tmp_path):
 
 
 @pytest.mark.compiled
+def test_a_compiled_batch_makes_and_searches_each_valve_once(monkeypatch):
+    # a map's points share few valves (here two dampings for six points): one ValveParams and
+    # one search of Eq. 19's bounds each, not one per point
+    from analog.backends.settings import CompiledSettings
+    from analog.model import modes
+
+    case = SingleValveCase(
+        model="modified",
+        start="closed",
+        duration_s=5.0,
+        backend="compiled",
+        settings={"compiled": CompiledSettings(rtol=1e-6, atol=1e-8)},
+    )
+    points = [{"damping": d, "q_in_slpm": q} for d in (20.0, 500.0) for q in (5.0, 15.0, 30.0)]
+    searched = []
+    real = modes.mode_bounds
+    monkeypatch.setattr(modes, "mode_bounds", lambda v: searched.append(v) or real(v))
+    rows = case.evaluate_batch(points)
+    assert len(searched) == 2 and {v.damping for v in searched} == {20.0, 500.0}
+    made: dict = {}
+    systems = [case._point(v, made)[0] for v in points]
+    assert len({id(s.valve) for s in systems}) == 2 and len(made) == 2
+    assert [s.valve for s in systems] == [case._point(v)[0].valve for v in points]  # the same valves
+    assert len(rows) == 6 and all(r["status"] == "ok" for r in rows)
+
+
+@pytest.mark.compiled
 def test_a_compiled_scene_sweep_runs_in_batches_equal_to_single_points(tmp_path):
     # a scene of the single valve's structure (constant inflow, chamber, valve to atm): its
     # points go to one compiled call and agree with the scene run point by point

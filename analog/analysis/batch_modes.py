@@ -52,19 +52,23 @@ def batch_rows(
     """The compiled batch of prepared points, metrics of ``valve`` (its ValveParams per point in
     ``valves``), steady modes named by the metrics' ``steady_mode``."""
     from analog.backends.compiled.batch import BatchPoints, run_batch
-    from analog.model.modes import mode_bounds
+    from analog.model.modes import ModeBounds, mode_bounds
     from analog.results.metrics import OSCILLATION_THRESHOLD_KPA, STEADY_MODES, steady_mode
 
     xo = np.array([v.x_open_mm for v in valves], float)
+    # the points of a map share few valves (a Q_in axis shares one): their bounds found once
+    # each, by object (the list holds them, so no id is reused meanwhile)
+    found: dict[int, ModeBounds] = {}
+    bounds = [found[id(v)] if id(v) in found else found.setdefault(id(v), mode_bounds(v)) for v in valves]
     # the kernel's one boundary (its x_min_open) is where the fully open state starts; steady
     # rows are then named by steady_mode, which also knows the saddles between Eq. 19's folds,
     # so every back end and path names a mode alike
-    x_open_start = np.array([mode_bounds(v).open_start_mm for v in valves], float)
+    x_open_start = np.array([b.open_start_mm for b in bounds], float)
     rows = run_batch(
         prep, BatchPoints(K, Y0, codes, sw_xo, xo, x_open_start), duration_s, settings, valve, OSCILLATION_THRESHOLD_KPA
     )
-    for row, v in zip(rows, valves):
+    for row, v, b in zip(rows, valves, bounds):
         row.pop("method")
         if row["mode"] in STEADY_MODES:
-            row["mode"] = steady_mode(v, row["x_final_mm"])
+            row["mode"] = steady_mode(v, row["x_final_mm"], b)
     return rows

@@ -189,7 +189,12 @@ def branch_at(valve: ValveParams, x_mm: float) -> str:
     ``closed``, ``regulation``, ``saddle`` (dQ_eq/dx < 0: a saddle in the paper's circuit for
     every damping) or ``open`` (from the pressure minimum: stable for every damping). Whether a
     regulation point is stable depends on the damping: ``state_mode`` says."""
-    b = mode_bounds(valve)
+    return branch_in(mode_bounds(valve), x_mm)
+
+
+def branch_in(b: ModeBounds, x_mm: float) -> str:
+    """``branch_at`` on a valve's ``mode_bounds`` already found (a map names many rows of one
+    valve: one search of its bounds)."""
     if x_mm <= b.x_open_mm:
         return CLOSED
     if x_mm >= b.open_start_mm:

@@ -217,12 +217,13 @@ def compute_metrics(
     return out(mode)
 
 
-def steady_mode(valve: ValveParams, x_mm: float) -> str:
+def steady_mode(valve: ValveParams, x_mm: float, bounds=None) -> str:
     """Mode of a transient that rests with the dome at ``x_mm`` (mm), by ``model.modes.branch_at``:
     closed at or below x_open, fully open from the open curve's pressure minimum (Sec. 4.1),
     regulation before it; on the saddle stretch of Eq. 19 (between the folds, dQ_eq/dx < 0)
-    only saddles exist for a flow-fed valve, so a run resting there is undetermined."""
+    only saddles exist for a flow-fed valve, so a run resting there is undetermined.
+    ``bounds``: the valve's ``modes.mode_bounds``, when the caller has them."""
     from analog.model import modes  # scipy and sympy: the equilibrium curve's folds
 
-    branch = modes.branch_at(valve, x_mm)
+    branch = modes.branch_in(modes.mode_bounds(valve) if bounds is None else bounds, x_mm)
     return UNDETERMINED if branch == modes.SADDLE else branch

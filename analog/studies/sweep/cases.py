@@ -140,15 +140,25 @@ class SingleValveCase:
         direct, valve = self._split(values)
         return replace(self, overrides=tuple(valve.items()), **direct)
 
-    def _point(self, values: Mapping[str, float]) -> tuple[ValveSystem, float]:
+    def _point(self, values: Mapping[str, float], valves: dict | None = None) -> tuple[ValveSystem, float]:
         """(the validated ValveSystem, duration in s) of ``with_values(values)``, without the
         case itself: a batch's points share the case's back end, settings and start, so only
         what a point changes is validated again (a whole case per point was about half of a
-        compiled map's Python time)."""
+        compiled map's Python time). ``valves``: the ValveParams made so far, by their fields'
+        values (frozen, so points with the same valve share one: a map has few)."""
         direct, valve = self._split(values)
         q_in, c0 = direct.get("q_in_slpm", self.q_in_slpm), direct.get("c0", self.c0)
         duration_s = check_number("duration_s", direct.get("duration_s", self.duration_s), positive=True)
-        return ValveSystem(preset(self.model, **valve), q_in, c0), duration_s
+        key = tuple(valve.items())
+        try:
+            params = valves.get(key) if valves is not None else None
+        except TypeError:  # a value that is no number (refused by preset below)
+            params, valves = None, None
+        if params is None:
+            params = preset(self.model, **valve)
+            if valves is not None:
+                valves[key] = params
+        return ValveSystem(params, q_in, c0), duration_s
 
     def evaluate(self) -> dict:
         """Run the point and summarise it (metrics over the last half of the run)."""
@@ -171,7 +181,8 @@ class SingleValveCase:
         from analog.model.numeric import ValveFunctions
         from analog.scenes.single_valve import start_state
 
-        systems, durations = zip(*(self._point(v) for v in points))
+        made: dict = {}
+        systems, durations = zip(*(self._point(v, made) for v in points))
         starts = [start_state(s, self.start, self.dp0_kpa, self.x0_mm) for s in systems]
         base = single_valve_circuit(systems[0], starts[0])
         prep = prepare(base)
