@@ -37,10 +37,11 @@ from analog.backends.compiled.folder import cache_dir
 
 #: the entry points a process compiles, in order; the processes run at once. integrate_stiff
 #: is the longest (its Rosenbrock methods, 70 CPU s) and goes first; the batch kernels call both
-#: integrators and come after them in their own process
+#: integrators and come after them in their own process, which ends last: the LU modules
+#: (a few CPU s) go after integrate_stiff
 GROUPS: tuple[tuple[str, ...], ...] = (
-    ("integrate_stiff",),
-    ("integrate", "segment", "batch", "basin_batch", "standin_jac", "standin_rodas", "scalar_lu"),
+    ("integrate_stiff", "scalar_lu"),
+    ("integrate", "segment", "batch", "basin_batch", "standin_jac", "standin_rodas"),
 )
 ENTRIES = tuple(e for group in GROUPS for e in group)
 
