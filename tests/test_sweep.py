@@ -472,3 +472,24 @@ def test_a_compiled_scene_batch_refuses_each_point_as_with_values_does(point, re
     with pytest.raises(ParameterError) as by_batch:
         case.evaluate_batch([{"v1__damping": 20.0}, point])
     assert str(by_batch.value) == str(by_case.value)
+
+
+@pytest.mark.parametrize("above", [True, False])
+def test_a_batch_point_starting_on_x_open_takes_the_branch_the_circuit_takes(above):
+    # exactly on x_open the branch is the one the closed field pushes the dome into, as
+    # CircuitOde.initial_branches decides it for a single run
+    from analog.backends.ode.assemble import assemble
+    from analog.circuit.single_valve import single_valve_circuit
+    from analog.model.numeric import ValveFunctions
+    from analog.model.params import InitialState, ValveSystem, preset
+    from analog.model.physics import OPEN
+    from analog.studies.sweep.cases import _open_at_start
+
+    valve = preset("modified")
+    p_spring = float(ValveFunctions(valve).spring_pressure_kpa(valve.x_open_mm))
+    start = InitialState(p_spring + (1.0 if above else -1.0), valve.x_open_mm)
+    [branch] = assemble(single_valve_circuit(ValveSystem(valve, 15.0), start)).initial_branches()
+    assert _open_at_start(start, valve.x_open_mm, valve) == int(branch == OPEN) == int(above)
+    # off x_open the position alone decides
+    assert _open_at_start(InitialState(0.0, valve.x_open_mm + 0.1), valve.x_open_mm, valve) == 1
+    assert _open_at_start(InitialState(1e3, valve.x_open_mm - 0.1), valve.x_open_mm, valve) == 0

@@ -80,6 +80,17 @@ _SYSTEM_AXES = ("q_in_slpm", "c0", "duration_s")
 _VALVE_AXES = VALVE_FIELDS
 
 
+def _open_at_start(start, x_open_mm: float, valve) -> int:
+    """1 when the valve starts on its open branch: above x_open; exactly on it, when the closed
+    field pushes the dome up (Delta p above the spring pressure there), as
+    ``CircuitOde.initial_branches`` decides (the spring's numbers, and sympy, only then)."""
+    if start.x_mm != x_open_mm:
+        return int(start.x_mm > x_open_mm)
+    from analog.model.numeric import ValveFunctions
+
+    return int(start.dp_kpa > float(ValveFunctions(valve).spring_pressure_kpa(x_open_mm)))
+
+
 @dataclass(frozen=True)
 class SingleValveCase:
     """One run of the paper's single-valve circuit: preset ``model`` with valve ``overrides``
@@ -178,7 +189,6 @@ class SingleValveCase:
         (``element.field``), the metrics computed in compiled code. For ``backend="compiled"``."""
         from analog.backends.compiled.backend import prepare
         from analog.circuit.single_valve import CHAMBER_NODE, INFLOW, VALVE, single_valve_circuit
-        from analog.model.numeric import ValveFunctions
         from analog.scenes.single_valve import start_state
 
         made: dict = {}
@@ -205,13 +215,7 @@ class SingleValveCase:
         xo = np.array([s.valve.x_open_mm for s in systems], float)
         # open above x_open; exactly on it, open when the closed field pushes the dome up
         # (Delta p above the spring pressure there), as CircuitOde.initial_branches decides
-        codes = np.array(
-            [
-                int(st.x_mm > x or (st.x_mm == x and st.dp_kpa > float(ValveFunctions(s.valve).spring_pressure_kpa(x))))
-                for st, x, s in zip(starts, xo, systems)
-            ],
-            np.int64,
-        )
+        codes = np.array([_open_at_start(st, x, s.valve) for st, x, s in zip(starts, xo, systems)], np.int64)
         return batch_rows(
             prep,
             K,
