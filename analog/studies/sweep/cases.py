@@ -160,7 +160,7 @@ class SingleValveCase:
         direct, valve = self._split(values)
         q_in, c0 = direct.get("q_in_slpm", self.q_in_slpm), direct.get("c0", self.c0)
         duration_s = check_number("duration_s", direct.get("duration_s", self.duration_s), positive=True)
-        key = tuple(valve.items())
+        key = tuple((k, type(v), v) for k, v in valve.items())  # True and 1 are equal keys, not equal inputs
         try:
             params = valves.get(key) if valves is not None else None
         except TypeError:  # a value that is no number (refused by preset below)
