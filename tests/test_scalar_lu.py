@@ -63,6 +63,11 @@ def test_a_generated_module_naming_another_lu_text_is_refused():
         scalar_lu.lu_functions(2, "softvalve_lu2_0000000000000000")
 
 
-def test_the_lu_module_is_named_by_its_state_count_and_text():
+def test_the_lu_module_is_named_by_its_state_count_and_text(monkeypatch):
     names = {scalar_lu.lu_name(n) for n in range(1, 7)}
     assert len(names) == 6 and all(name.startswith(f"softvalve_lu{n}_") for n, name in zip(range(1, 7), sorted(names)))
+    # another text (a change to the generator) is another module, never the old machine code
+    before = scalar_lu.lu_name(3)
+    text = scalar_lu.lu_source(3)
+    monkeypatch.setattr(scalar_lu, "lu_source", lambda n: text + "# changed\n")
+    assert scalar_lu.lu_name(3) != before and scalar_lu.lu_name(3).startswith("softvalve_lu3_")

@@ -41,11 +41,6 @@ from analog.backends.compiled.backend import prepare
 name = sys.argv[1]
 if len(sys.argv) > 2:  # the Rodas4 step generated on scalars up to this many states (what it would cost)
     kernel.RODAS_SCALAR_STATES = int(sys.argv[2])
-try:  # the LU on scalars for each state count: once per installation (the precompile), not timed
-    from analog.backends.compiled import scalar_lu
-    scalar_lu.compile_all(kernel.RODAS_SCALAR_STATES)
-except ImportError:  # a checkout before it writes the LU into each structure's module
-    pass
 if name == "valve":
     from analog.circuit.single_valve import single_valve_circuit
     from compare import cases as cs
@@ -62,7 +57,7 @@ elif name.startswith("chain"):  # the largest circuit the back end takes: valves
 else:
     from analog.scenes.scene import load_scene
     circuit = load_scene(name).circuit
-p = prepare(circuit)
+p = prepare(circuit)  # the LU modules (where the checkout has them) are in the cache: LU_FIRST
 g = p.module.generated
 out = {"states": len(p.ode.y0), "valves": len(p.ode.valve_names), "inputs": len(p.ode.inputs)}
 functions = [(g.rhs, kernel.RHS), (g.dp_step, kernel.STEP), (g.derived, kernel.DERIVED), (g.jac, kernel.JAC)]
@@ -73,6 +68,21 @@ for fn, ty in functions:
     fn.get_compile_result(ty.signature)
     out[fn.__name__] = time.process_time() - t0
 print(json.dumps(out))
+"""
+
+#: the LU and solve on scalars for each state count, compiled into the child's cache by a process
+#: of their own first (as the precompile does once per installation): the timed child loads them,
+#: with the same warm-up of numba as a checkout before them
+LU_FIRST = """
+import sys
+from analog.backends.compiled import kernel
+if len(sys.argv) > 1:
+    kernel.RODAS_SCALAR_STATES = int(sys.argv[1])
+try:
+    from analog.backends.compiled import scalar_lu
+except ImportError:  # a checkout before them writes the LU into each structure's module
+    sys.exit(0)
+scalar_lu.compile_all(kernel.RODAS_SCALAR_STATES)
 """
 
 SCENES = ("valve", "pinch-damping", "pinch-tube", "sequencer", "chain3", "chain6")
@@ -94,6 +104,7 @@ def main(argv=None) -> int:
             with tempfile.TemporaryDirectory() as tmp:
                 env = {**os.environ, "SOFTVALVE_CACHE_DIR": tmp, "PYTHONPATH": tree}
                 extra = [] if args.rodas_states is None else [str(args.rodas_states)]
+                subprocess.run([sys.executable, "-c", LU_FIRST, *extra], env=env, check=True, cwd=tree)
                 run = subprocess.run(
                     [sys.executable, "-c", ONE, name, *extra], env=env, check=True, capture_output=True, text=True, cwd=tree
                 )
@@ -123,8 +134,9 @@ def main(argv=None) -> int:
               "probe; one that does not runs on the kernel's stand-ins for jac and rodas_step. The field itself "
               "(field_at) compiles with the first of rhs and dp_step that calls it; rodas_step calls it too. "
               "The LU and solve on scalars that rodas_step calls (`scalar_lu`, one module per state count) "
-              "compile once per installation, in the precompile, and are not timed; a checkout before them "
-              "writes them into each structure's module, and its rodas_step includes them."]
+              "compile once per installation, in the precompile: here in a process of their own before each "
+              "child, which loads them (in rodas_step's time) with the same warm-up of numba as a checkout "
+              "before them, which writes them into each structure's module (in its rodas_step)."]
     if args.base:
         lines += ["", f"`base`: the checkout `{args.base}`, each circuit's two compiles one after the other."]
     Path(args.out_md).write_text("\n".join(lines) + "\n")

@@ -117,7 +117,8 @@ def _expressions(ode, code: int, jacobian: bool) -> list:
 
 def _hoisted(ode, exprs: list, names, derived: list[str], hoisted: dict) -> list:
     """``exprs`` with their constant subexpressions hoisted (``_hoist``), each new one added to
-    ``derived`` and named in ``names`` by its ``kk`` text (again on hoisted ones: no change)."""
+    ``derived`` and named in ``names`` by its ``kk`` text (on hoisted ones again, at most a
+    subexpression that the rebuilt expression shows anew)."""
     constants = set(ode.circuit.symbols_and_laws[0].constant_symbols)
     printer = KernelPrinter({"fully_qualified_modules": True})
     new = len(hoisted)
@@ -247,7 +248,9 @@ def _field_at(ode, names, all_parts) -> list[str]:
 def _weighted(coefficients, terms: list[str]) -> str:
     """c_0 t_0 + c_1 t_1 + ... in this order, the zero weights left out; "0.0" for none. The
     kernel's loops sum ``acc = 0.0; acc += c[j] * K[j, i]`` over every weight: the same numbers
-    up to the sign of a zero (0.0 + x and x + 0.0 * t are x for every finite x but -0.0), for
+    up to the sign of a zero while the stages are finite (0.0 + x and x + 0.0 * t are x for
+    finite x and t, but -0.0; a stage that is not finite makes the step's error NaN all the
+    same, through the weights that are not zero, and the step is rejected), for
     fewer operations, each of which numba types and lowers on its own in a new structure's
     compile (``docs/benchmarks/structure_compile.md``)."""
     kept = [f"{float(c)!r} * {t}" for c, t in zip(coefficients, terms) if c != 0.0]

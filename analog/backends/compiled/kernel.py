@@ -992,10 +992,12 @@ _RH = np.array(
 #: d, the stages' a and C, the continuous extension's H (the stages' times c stay here: ``_rodas_inputs``)
 RODAS_TABLEAU = (_RG, _RD, _RA, _RCC, _RH)
 #: the most states a circuit's Rodas4 step is generated for on scalars (``codegen._rodas_step``);
-#: above it the step runs on arrays (``_rodas_step``). The generated step's compile grows with its
-#: stages: 0.6-0.9 CPU s for 2-3 states, 1.2-1.6 for the sequencer's 5
-#: (docs/benchmarks/structure_compile.md; its LU and solve, a module per state count, are
-#: compiled once by the precompile: ``scalar_lu``), every new structure's stiff run paying it
+#: above it the step runs on arrays (``_rodas_step``). The limit was set when each structure's
+#: step carried its written-out LU (8.9 CPU s for 7 states, 13.5 for 9: structure_compile_large.md);
+#: the LU and solve are now a module per state count, compiled once by the precompile
+#: (``scalar_lu``), and the step alone compiles in 0.5-1.0 CPU s for 2-3 states, 1.2-1.6 for the
+#: sequencer's 5 (structure_compile.md), paid by a new structure's stiff run or auto run that
+#: reaches Rodas4; above 6 states not measured again
 RODAS_SCALAR_STATES = 6
 
 

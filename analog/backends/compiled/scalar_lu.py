@@ -6,8 +6,8 @@ writes their text into the cache folder under a name made of n and the hash of t
 numba's version), and imports it; numba keeps their machine code there. The precompile compiles
 them once per installation for every n up to ``kernel.RODAS_SCALAR_STATES``
 (``compile_all``), so a new structure's first stiff run compiles only its own field, Jacobian
-and Rodas4 step (written out in each structure's module, they were 1.1 of the sequencer's 6.1
-CPU s: ``docs/benchmarks/structure_compile.md``). This module imports no numerics until a
+and Rodas4 step (written out in each structure's module, they compiled in 0.6 and 0.5 CPU s
+of the sequencer's, measured apart). This module imports no numerics until a
 module is loaded: the generated code imports it, and a warm run imports neither sympy nor scipy.
 """
 
