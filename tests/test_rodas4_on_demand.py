@@ -11,7 +11,7 @@ import pytest
 
 from analog.backends.compiled import batch as batch_module
 from analog.backends.compiled import circuit_code, kernel
-from analog.backends.compiled.backend import prepare, run_kernel
+from analog.backends.compiled.backend import kernel_args, prepare, run_kernel
 from analog.backends.compiled.circuit_code import CircuitCode
 from analog.backends.compiled.records import KernelStatus
 from analog.backends.settings import CompiledSettings
@@ -62,25 +62,7 @@ def test_an_auto_run_on_stand_ins_is_the_run_with_the_real_functions(point, monk
 def test_the_stand_in_run_stops_at_its_first_rodas4_probe(point, probes):
     p = _prepared(*point)
     settings = CompiledSettings(rtol=1e-4, atol=1e-6)
-    args = (
-        p.ode.y0.astype(float),
-        p.code0,
-        30.0,
-        np.array(p.ode.circuit.breakpoints(30.0), float),
-        p.ut,
-        p.uv,
-        p.un,
-        p.k,
-        p.sw_idx,
-        p.sw_xo,
-        p.n_turning,
-        settings.rtol,
-        settings.atol,
-        np.inf,
-        settings.max_steps,
-        np.zeros(1, np.int64),
-        kernel.AUTO_STANDIN,
-    )
+    args = (*kernel_args(p, 30.0, settings), kernel.AUTO_STANDIN)
     functions = circuit_code._functions_of(p.module, "integrate_stiff", standin=True)
     t, y, stats, status, t_end = circuit_code._call(p.module.kernel, "integrate_stiff", functions, args)
     if probes:  # stopped early, where the real run probes Rodas4 (it switches later on)

@@ -31,7 +31,6 @@ import json
 import os
 import statistics
 import sys
-import time
 from pathlib import Path
 
 import numpy as np
@@ -65,10 +64,10 @@ def main(argv=None) -> int:
     ap.add_argument("--out-md", default=str(HERE / "rodas_stepper.md"))
     args = ap.parse_args(argv)
     from analog.backends.compiled import kernel as kn
-    from analog.backends.compiled.backend import prepare, step_control
+    from analog.backends.compiled.backend import kernel_args, prepare
     from analog.backends.compiled.records import KernelStats
     from analog.backends.settings import CompiledSettings
-    from scalar_stepper import before_kernel  # this folder's: kernel.py at a revision, compiled
+    from scalar_stepper import before_kernel, interleaved_rounds  # this folder's: kernel.py at a revision, compiled
 
     old = before_kernel(args.before)
     control = np.zeros(1, np.int64)
@@ -78,21 +77,7 @@ def main(argv=None) -> int:
         p = prepare(circuit)
         gen = p.module.generated
         settings = CompiledSettings(rtol=rtol, atol=atol)
-        stops = np.array(p.ode.circuit.breakpoints(duration), float)
-        run = (
-            p.ode.y0.astype(float),
-            p.code0,
-            float(duration),
-            stops,
-            p.ut,
-            p.uv,
-            p.un,
-            p.k,
-            p.sw_idx,
-            p.sw_xo,
-            p.n_turning,
-            *step_control(settings, control),
-        )
+        run = kernel_args(p, duration, settings, control)
         runs = {}
         for method in methods:
             scheme = kn.AUTO if method == "auto" else 1
@@ -102,7 +87,7 @@ def main(argv=None) -> int:
             runs[f"kernel now, {method}"] = lambda s=scheme: p.module.integrate_stiff(*run, s)
         counts = _same_points(runs, methods, KernelStats)
         load0 = os.getloadavg()[0]
-        times = _rounds(runs, args.rounds)
+        times = interleaved_rounds(runs, args.rounds)
         load1 = os.getloadavg()[0]
         med = {n: statistics.median(v) for n, v in times.items()}
         ratio = {
@@ -167,18 +152,6 @@ def _same_points(runs: dict, methods, stats_of) -> dict:
         assert st0 == st1 == 0, (m, st0, st1)
         assert np.array_equal(t0, t1) and np.array_equal(y0, y1) and np.array_equal(s0, s1), m
     return {n: stats_of.from_array(r[2]) for n, r in results.items()}
-
-
-def _rounds(runs: dict, rounds: int) -> dict:
-    """Each run's thread CPU seconds in each of ``rounds`` rounds, the order rotated each round."""
-    names = list(runs)
-    times: dict[str, list[float]] = {n: [] for n in names}
-    for k in range(rounds):
-        for n in names[k % len(names) :] + names[: k % len(names)]:
-            t0 = time.thread_time()
-            runs[n]()
-            times[n].append(time.thread_time() - t0)
-    return times
 
 
 if __name__ == "__main__":

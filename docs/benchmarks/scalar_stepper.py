@@ -292,7 +292,7 @@ def main(argv=None) -> int:
         for title, runs, base in (("oscillator", full_runs, "kernel before"), ("steps alone", alone_runs, "scalar")):
             steps = _same_steps(runs, groups[title], kn)
             load0 = os.getloadavg()[0]
-            times = _rounds(runs, args.rounds)
+            times = interleaved_rounds(runs, args.rounds)
             load1 = os.getloadavg()[0]
             med = {n: statistics.median(v) for n, v in times.items()}
             # the auto rows to the auto run of the kernel before
@@ -323,11 +323,11 @@ def main(argv=None) -> int:
 
 def _runs(p, old, steppers, settings, control, kn):
     """The calls of both tables at ``settings``: (oscillator runs, steps-alone runs), by name."""
+    from analog.backends.compiled.backend import kernel_args
+
     arrays, step_loops, scalar, first_step = steppers
     gen, code = p.module.generated, p.module
-    stops = np.array(p.ode.circuit.breakpoints(30.0), float)
-    full = (p.ode.y0.astype(float), p.code0, 30.0, stops, p.ut, p.uv, p.un, p.k, p.sw_idx, p.sw_xo, p.n_turning,
-            settings.rtol, settings.atol, np.inf, settings.max_steps, control, False)
+    full = (*kernel_args(p, 30.0, settings, control), False)
     y0 = np.array(START)
     alone = (y0, CODE, T_END, np.zeros(0), p.ut, p.uv, p.un, p.k, np.zeros(0, np.int64),
              np.zeros(0), 0) + full[11:]
@@ -376,7 +376,8 @@ def _same_steps(runs: dict, groups: list[list[str]], kn) -> dict:
     return out
 
 
-def _rounds(runs: dict, rounds: int) -> dict:
+def interleaved_rounds(runs: dict, rounds: int) -> dict:
+    """Each run's thread CPU seconds in each of ``rounds`` rounds, the order rotated each round."""
     names = list(runs)
     times: dict[str, list[float]] = {n: [] for n in names}
     for k in range(rounds):

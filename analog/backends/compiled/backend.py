@@ -128,22 +128,7 @@ def run_kernel(
 ) -> KernelRun:
     """The kernel on prepared arrays. ``k``/``y0`` replace the circuit's constants and start (a
     batch point)."""
-    stops = np.array(p.ode.circuit.breakpoints(duration_s), float)
-    control = np.zeros(1, np.int64) if control is None else control
-    args = (
-        p.ode.y0.astype(float) if y0 is None else y0,
-        p.code0,
-        float(duration_s),
-        stops,
-        p.ut,
-        p.uv,
-        p.un,
-        p.k if k is None else k,
-        p.sw_idx,
-        p.sw_xo,
-        p.n_turning,
-        *step_control(settings, control),
-    )
+    args = kernel_args(p, duration_s, settings, control, k, y0)
     method = settings.method
     if method == "dopri5":
         t, y, stats, status, t_end = p.module.integrate(*args, False)
@@ -157,6 +142,34 @@ def run_kernel(
     scheme = ROSENBROCK.index(method)
     t, y, stats, status, t_end = p.module.integrate_stiff(*args, scheme)
     return KernelRun(t, y.T, KernelStats.from_array(stats), KernelStatus(status), t_end, method)
+
+
+def kernel_args(
+    p: Prepared,
+    duration_s: float,
+    settings: CompiledSettings,
+    control: np.ndarray | None = None,
+    k: np.ndarray | None = None,
+    y0: np.ndarray | None = None,
+) -> tuple:
+    """The arguments of ``integrate`` and ``integrate_stiff`` after the circuit's functions, up
+    to the method: start, branch code, duration (s), the inputs' corners, the inputs, the
+    constants, the valves' switches, then ``step_control``. ``k``/``y0`` as in ``run_kernel``."""
+    control = np.zeros(1, np.int64) if control is None else control
+    return (
+        p.ode.y0.astype(float) if y0 is None else y0,
+        p.code0,
+        float(duration_s),
+        np.array(p.ode.circuit.breakpoints(duration_s), float),
+        p.ut,
+        p.uv,
+        p.un,
+        p.k if k is None else k,
+        p.sw_idx,
+        p.sw_xo,
+        p.n_turning,
+        *step_control(settings, control),
+    )
 
 
 def step_control(settings: CompiledSettings, control: np.ndarray) -> tuple:
