@@ -330,18 +330,20 @@ def test_a_scene_is_a_case_with_valve_fields_as_axes(tmp_path, capsys):
     assert rows[0]["x_final_mm"] != rows[1]["x_final_mm"]  # the axis changed the run
 
 
+def _compiled_map_case(duration_s: float) -> SingleValveCase:
+    """A point of the modified model's map from the closed start on the compiled back end."""
+    from analog.backends.settings import CompiledSettings
+
+    settings = {"compiled": CompiledSettings(rtol=1e-6, atol=1e-8)}
+    return SingleValveCase(
+        model="modified", start="closed", duration_s=duration_s, backend="compiled", settings=settings
+    )
+
+
 @pytest.mark.compiled
 def test_a_compiled_sweep_runs_batches_equal_to_single_points(tmp_path):
     # one compiled call for the chunk, metrics in compiled code, against evaluate() point by point
-    from analog.backends.settings import CompiledSettings
-
-    case = SingleValveCase(
-        model="modified",
-        start="closed",
-        duration_s=20.0,
-        backend="compiled",
-        settings={"compiled": CompiledSettings(rtol=1e-6, atol=1e-8)},
-    )
+    case = _compiled_map_case(20.0)
     grid = {"damping": [20.0, 500.0], "q_in_slpm": [5.0, 15.0, 30.0]}
     batch = case.evaluate_batch([{"damping": d, "q_in_slpm": q} for d in grid["damping"] for q in grid["q_in_slpm"]])
     assert len({r["wall_s"] for r in batch}) == 1  # one call, its time shared out
@@ -363,16 +365,9 @@ def test_a_compiled_sweep_runs_batches_equal_to_single_points(tmp_path):
 def test_a_compiled_batch_makes_and_searches_each_valve_once(monkeypatch):
     # a map's points share few valves (here two dampings for six points): one ValveParams and
     # one search of Eq. 19's bounds each, not one per point
-    from analog.backends.settings import CompiledSettings
     from analog.model import modes
 
-    case = SingleValveCase(
-        model="modified",
-        start="closed",
-        duration_s=5.0,
-        backend="compiled",
-        settings={"compiled": CompiledSettings(rtol=1e-6, atol=1e-8)},
-    )
+    case = _compiled_map_case(5.0)
     points = [{"damping": d, "q_in_slpm": q} for d in (20.0, 500.0) for q in (5.0, 15.0, 30.0)]
     searched = []
     real = modes.mode_bounds
