@@ -151,6 +151,29 @@ def test_an_entry_that_cannot_be_read_is_ignored(tmp_path, monkeypatch):
         assert run_cache.load(circuit) is None
 
 
+def test_an_entry_is_read_once_a_process_for_its_folder(tmp_path, monkeypatch):
+    # a study runs one circuit many times: its entry file is read on the first run only, each
+    # run gets the layout with its own circuit, and another cache folder is another entry
+    monkeypatch.setattr(run_cache, "_READ", {})
+    monkeypatch.setenv("SOFTVALVE_CACHE_DIR", str(tmp_path / "a"))
+    circuit = _valve()
+    path = run_cache.entry_path(circuit)
+    path.parent.mkdir(parents=True)
+    name = "softvalve_circuit_read_once_test"
+    (tmp_path / "a" / f"{name}.py").write_text("")
+    path.write_text(json.dumps(dict(run_cache.layout(assemble(circuit), 0), module=name)))
+    module, first = run_cache.load(circuit)
+    path.unlink()
+    again = _valve()
+    module2, second = run_cache.load(again)
+    assert module2 is module and second.circuit is again and first.circuit is circuit
+    assert second.state_names == first.state_names and not second.y0.flags.writeable  # shared: read-only
+    monkeypatch.setenv("SOFTVALVE_CACHE_DIR", str(tmp_path / "b"))
+    assert run_cache.load(again) is None
+    run_cache.LOADED.pop(name, None)
+    sys.modules.pop(name, None)
+
+
 def test_the_entries_are_bounded(tmp_path, monkeypatch):
     monkeypatch.setattr(run_cache, "MAX_ENTRIES", 8)
     for i in range(9):

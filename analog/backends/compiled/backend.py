@@ -64,17 +64,17 @@ def prepare(circuit: Circuit, kept: bool = False) -> Prepared:
     ``kept``: take the circuit's layout from ``run_cache`` when it has one (no sympy; ``ode`` is
     then a ``CachedOde``, which has no expressions), and keep it there when it has none."""
     from analog.backends.compiled import run_cache
-    from analog.backends.compiled.circuit_code import CircuitCode
+    from analog.backends.compiled.circuit_code import circuit_code
 
     hit = run_cache.load(circuit) if kept else None
     if hit is not None:
         module, ode = hit
-        return _arrays(circuit, ode, CircuitCode(module), ode.code0)
+        return _arrays(circuit, ode, circuit_code(module), ode.code0)
     from analog.backends.compiled.codegen import compiled_module
     from analog.backends.ode.assemble import assemble
 
     ode = assemble(circuit)
-    module = CircuitCode(compiled_module(ode))
+    module = circuit_code(compiled_module(ode))
     code0 = sum(1 << j for j, b in enumerate(ode.initial_branches()) if b == OPEN)
     if kept:
         try:

@@ -42,6 +42,8 @@ if TYPE_CHECKING:
 _LOCK = threading.Lock()
 #: (kernel module name, entry point) compiled for its signature, compiling then turned off
 _READY: set[tuple[str, str]] = set()
+#: generated module name -> its CircuitCode (``circuit_code``)
+_CODES: dict[str, CircuitCode] = {}
 
 
 def kernel_name(source: str, records_source: str, numba_version: str) -> str:
@@ -126,6 +128,15 @@ def _functions_of(code, name: str, standin: bool = False) -> tuple:
             code.derived,
         )
     return (code.rhs, code.step, code.jac, code.rodas, code.derived)
+
+
+def circuit_code(generated) -> CircuitCode:
+    """The ``CircuitCode`` of a generated module, made once per process (it reads and hashes
+    the kernel's text to find the shared integrators)."""
+    code = _CODES.get(generated.__name__)
+    if code is None or code.generated is not generated:
+        code = _CODES[generated.__name__] = CircuitCode(generated)
+    return code
 
 
 class CircuitCode:

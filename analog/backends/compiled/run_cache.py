@@ -49,6 +49,10 @@ MAX_ENTRIES = 2000
 _CODE = ("circuit", "model", "backends/ode/assemble.py", "backends/compiled")
 #: what a trace's text may use (the namespace sympy's lambdify gives its "numpy" functions)
 _TRACE_IMPORTS = "import numpy; from numpy import *; from numpy.linalg import *"
+#: (cache folder, circuit text) -> (module, CachedOde) of the entries read in this process
+_READ: dict[tuple[str, str], tuple[object, CachedOde]] = {}
+#: entries kept in ``_READ`` at most
+MAX_READ = 256
 
 
 def import_generated(name: str, path: Path):
@@ -134,14 +138,16 @@ def _version(package: str) -> str:
 def entry_path(circuit: Circuit) -> Path | None:
     """The file of this circuit's entry (None: a circuit this cache does not key)."""
     text = circuit_text(circuit)
-    if text is None:
-        return None
+    return None if text is None else _entry_file(cache_dir(), text)
+
+
+def _entry_file(folder: Path, text: str) -> Path:
     digest = hashlib.sha256((code_digest() + "\n" + text).encode()).hexdigest()[:32]
-    return cache_dir() / "runs" / f"{digest}.json"
+    return folder / "runs" / f"{digest}.json"
 
 
 # ------------------------------------------------------------------ the layout
-@dataclasses.dataclass
+@dataclasses.dataclass(frozen=True)
 class CachedOde:
     """The parts of a ``CircuitOde`` that a compiled run reads, rebuilt from an entry without
     sympy: states, start, switches, inputs, constants, the start branch ``code0`` and the
@@ -272,7 +278,7 @@ def cached_ode(circuit: Circuit, entry: dict) -> CachedOde:
     return CachedOde(
         circuit,
         list(entry["state_names"]),
-        np.array(entry["y0"], float),
+        _read_only(np.array(entry["y0"], float)),
         list(entry["valve_names"]),
         [int(i) for i in entry["switch_index"]],
         [float(v) for v in entry["x_open_mm"]],
@@ -283,23 +289,42 @@ def cached_ode(circuit: Circuit, entry: dict) -> CachedOde:
     )
 
 
+def _read_only(a: np.ndarray) -> np.ndarray:
+    a.setflags(write=False)  # shared by every run of the circuit in this process (``_READ``)
+    return a
+
+
 # ------------------------------------------------------------------ read and write
 def load(circuit: Circuit):
     """(generated module, CachedOde) of this circuit from its entry, or None when there is no
-    usable entry (none, unreadable, other code's, or its module gone)."""
-    path = entry_path(circuit)
-    if path is None or not path.exists():
+    usable entry (none, unreadable, other code's, or its module gone). An entry read once is
+    kept in this process (``_READ``): a circuit run again, as a study's repeats are, reads no
+    file."""
+    text = circuit_text(circuit)
+    if text is None:
+        return None
+    folder = cache_dir()
+    key = (str(folder), text)
+    if key in _READ:
+        module, ode = _READ[key]
+        return module, dataclasses.replace(ode, circuit=circuit)
+    path = _entry_file(folder, text)
+    if not path.exists():
         return None
     try:
         entry = json.loads(path.read_text())
         name = entry["module"]
-        module_path = cache_dir() / f"{name}.py"
+        module_path = folder / f"{name}.py"
         if not (isinstance(name, str) and name.startswith("softvalve_circuit_") and module_path.exists()):
             return None
         ode = cached_ode(circuit, entry)
     except (OSError, ValueError, KeyError, TypeError, IndexError):
         return None
-    return import_generated(name, module_path), ode
+    module = import_generated(name, module_path)
+    if len(_READ) >= MAX_READ:  # a scene sweep reads one entry a point: keep the latest
+        _READ.clear()
+    _READ[key] = (module, ode)
+    return module, ode
 
 
 def store(ode, module, code0: int) -> None:
