@@ -192,6 +192,32 @@ def test_a_compiled_run_of_a_kept_circuit_loads_no_sympy_and_none_of_scipys_nume
     assert ours == [], ours
 
 
+@pytest.mark.compiled
+def test_a_compiled_map_of_a_kept_case_loads_no_sympy_and_none_of_scipys_numerics(tmp_path):
+    # the first map keeps its case's layout and its valve's mode bounds; a second map of the
+    # same case, over other points, builds no expression and searches no fold
+    def modules_after(out, grid):
+        argv = ["sweep", "--model", "modified", "--start", "closed", "--duration", "3", "--backend", "compiled"]
+        argv += ["--grid", grid, "--grid", "qin=5:15:2", "--out", str(out)]
+        code = (
+            "import io, contextlib, sys\n"
+            "import analog.cli.main as m\n"
+            "with contextlib.redirect_stdout(io.StringIO()):\n"
+            f"    status = m.main({argv!r})\n"
+            "print(status, ' '.join(sorted(k for k in sys.modules if k.split('.')[0] in ('sympy', 'scipy'))))\n"
+        )
+        run = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+        status, *names = run.stdout.split()
+        assert status == "0" and (out / "points.csv").read_text().count("\n") == 5, run.stderr
+        return names
+
+    modules_after(tmp_path / "first", "damping=10:20:2")
+    names = modules_after(tmp_path / "second", "damping=30:40:2")
+    assert not [m for m in names if m.split(".")[0] == "sympy"]
+    heavy_parts = ("optimize", "integrate", "interpolate", "special", "sparse")
+    assert not [m for m in names if "." in m and m.split(".")[1] in heavy_parts]
+
+
 def test_the_console_script_imports_nothing_before_main_guards_ctrl_c():
     """The console script imports ``analog.cli.main`` before it calls ``main``, whose first
     ``try`` turns a Ctrl-C into one line: so that import loads no other module of the package

@@ -179,7 +179,7 @@ def test_the_entries_are_bounded(tmp_path, monkeypatch):
     for i in range(9):
         (tmp_path / f"{i}.json").write_text("{}")
         os.utime(tmp_path / f"{i}.json", (1000 + i, 1000 + i))
-    run_cache._bound(tmp_path)
+    run_cache.bound_entries(tmp_path)
     assert sorted(p.name for p in tmp_path.iterdir()) == [f"{i}.json" for i in range(2, 9)]  # the oldest quarter gone
 
 

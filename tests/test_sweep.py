@@ -362,23 +362,53 @@ def test_a_compiled_sweep_runs_batches_equal_to_single_points(tmp_path):
 
 
 @pytest.mark.compiled
-def test_a_compiled_batch_makes_and_searches_each_valve_once(monkeypatch):
-    # a map's points share few valves (here two dampings for six points): one ValveParams and
-    # one search of Eq. 19's bounds each, not one per point
+def test_a_compiled_batch_makes_each_valve_once_and_keeps_its_bounds(monkeypatch, tmp_path):
+    # a map's points share few valves (here two dampings for six points): one ValveParams each,
+    # not one per point; Eq. 19's bounds have no damping, so both share one search, which is
+    # kept on disk: a new process (its memo emptied here) reads it instead of searching again
+    from analog.analysis import kept_bounds
     from analog.model import modes
 
+    monkeypatch.setattr(kept_bounds, "cache_dir", lambda: tmp_path)
+    monkeypatch.setattr(kept_bounds, "_FOUND", {})
     case = _compiled_map_case(5.0)
     points = [{"damping": d, "q_in_slpm": q} for d in (20.0, 500.0) for q in (5.0, 15.0, 30.0)]
     searched = []
     real = modes.mode_bounds
     monkeypatch.setattr(modes, "mode_bounds", lambda v: searched.append(v) or real(v))
     rows = case.evaluate_batch(points)
-    assert len(searched) == 2 and {v.damping for v in searched} == {20.0, 500.0}
+    assert len(searched) == 1 and len(list((tmp_path / "bounds").glob("*.json"))) == 1
     made: dict = {}
     systems = [case._point(v, made)[0] for v in points]
     assert len({id(s.valve) for s in systems}) == 2 and len(made) == 2
     assert [s.valve for s in systems] == [case._point(v)[0].valve for v in points]  # the same valves
     assert len(rows) == 6 and all(r["status"] == "ok" for r in rows)
+    monkeypatch.setattr(kept_bounds, "_FOUND", {})
+
+    def timeless(rs):  # as text: a NaN period equals itself there
+        return repr([{k: v for k, v in r.items() if k != "wall_s"} for r in rs])
+
+    # read from disk: no search, the same rows
+    assert timeless(case.evaluate_batch(points)) == timeless(rows) and len(searched) == 1
+    assert kept_bounds.kept_mode_bounds(systems[0].valve) == real(systems[0].valve)
+
+
+def test_kept_bounds_that_cannot_be_read_are_searched_again(monkeypatch, tmp_path):
+    from analog.analysis import kept_bounds
+    from analog.model.modes import mode_bounds
+    from analog.model.params import preset
+
+    monkeypatch.setattr(kept_bounds, "cache_dir", lambda: tmp_path)
+    valve = preset("modified")
+    expected = mode_bounds(valve)
+    monkeypatch.setattr(kept_bounds, "_FOUND", {})
+    assert kept_bounds.kept_mode_bounds(valve) == expected
+    (entry,) = (tmp_path / "bounds").glob("*.json")
+    for text in ("{not json", "[]", '{"x_open_mm": 1.0}', entry.read_text().replace("true", "1").replace("false", "0")):
+        entry.write_text(text)
+        monkeypatch.setattr(kept_bounds, "_FOUND", {})
+        assert kept_bounds.kept_mode_bounds(valve) == expected
+        assert kept_bounds._read(entry) == expected  # written anew
 
 
 @pytest.mark.compiled

@@ -52,14 +52,16 @@ def batch_rows(
     """The compiled batch of prepared points, metrics of ``valve`` (its ValveParams per point in
     ``valves``), steady modes named by the metrics' ``steady_mode``."""
     from analog.backends.compiled.batch import BatchPoints, run_batch
-    from analog.model.modes import ModeBounds, mode_bounds
+    from analog.analysis.kept_bounds import kept_mode_bounds
+    from analog.model.mode_names import ModeBounds
     from analog.results.metrics import OSCILLATION_THRESHOLD_KPA, STEADY_MODES, steady_mode
 
     xo = np.array([v.x_open_mm for v in valves], float)
     # the points of a map share few valves (a Q_in axis shares one): their bounds found once
-    # each, by object (the list holds them, so no id is reused meanwhile)
+    # each, by object (the list holds them, so no id is reused meanwhile), and kept on disk
+    # (a new process then imports neither sympy nor scipy for them)
     found: dict[int, ModeBounds] = {}
-    bounds = [found[id(v)] if id(v) in found else found.setdefault(id(v), mode_bounds(v)) for v in valves]
+    bounds = [found[id(v)] if id(v) in found else found.setdefault(id(v), kept_mode_bounds(v)) for v in valves]
     # the kernel's one boundary (its x_min_open) is where the fully open state starts; steady
     # rows are then named by steady_mode, which also knows the saddles between Eq. 19's folds,
     # so every back end and path names a mode alike

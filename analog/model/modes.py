@@ -47,6 +47,8 @@ from analog.model.mode_names import (  # noqa: F401  (re-exported for the metric
     SADDLE,
     STATE_MODES,
     UNSTABLE,
+    ModeBounds,
+    branch_in,
 )
 
 #: an eigenvalue this small against the largest one is zero (a line of steady states): it is
@@ -147,32 +149,6 @@ def _search_folds(valve: ValveParams, n: int) -> Folds:
     return Folds(qp, xp, pp, qm, xm, pm, float(q_reg), at_jump)
 
 
-@dataclass(frozen=True)
-class ModeBounds:
-    """Where the stretches of the equilibrium curve lie along x (mm): closed up to
-    ``x_open_mm``; the saddle stretch (dQ_eq/dx < 0) strictly between ``saddle_start_mm``
-    (x+_fold, or x_open when the maximum is at the jump) and ``saddle_end_mm`` (x-_fold);
-    fully open from ``open_start_mm``, the open curve's pressure minimum x-_snap (Sec. 4.1);
-    regulation on the rest of (x_open, x-_snap). ``by_folds`` is False when Q_eq(x) has no
-    folds: then there is no saddle stretch and both of its ends are x-_snap."""
-
-    x_open_mm: float
-    saddle_start_mm: float
-    saddle_end_mm: float
-    open_start_mm: float
-    by_folds: bool
-
-    @property
-    def regulation_end_mm(self) -> float:
-        """The end of the regulation stretch that starts at x_open (mm): x+_fold, or x-_snap
-        without folds (the branch of Eq. 35 and Fig. 7)."""
-        return self.saddle_start_mm
-
-    def as_dict(self) -> dict:
-        """Plain dict for JSON."""
-        return dict(self.__dict__, regulation_end_mm=self.regulation_end_mm)
-
-
 def mode_bounds(valve: ValveParams) -> ModeBounds:
     """The positions (mm) that separate closed, regulation, the saddle stretch and fully open
     (module docstring): the folds of Eq. 19 (Sec. 4.2) and the pressure minimum (Sec. 4.1)."""
@@ -190,16 +166,6 @@ def branch_at(valve: ValveParams, x_mm: float) -> str:
     every damping) or ``open`` (from the pressure minimum: stable for every damping). Whether a
     regulation point is stable depends on the damping: ``state_mode`` says."""
     return branch_in(mode_bounds(valve), x_mm)
-
-
-def branch_in(b: ModeBounds, x_mm: float) -> str:
-    """``branch_at`` on a valve's ``mode_bounds`` already found (a map names many rows of one
-    valve: one search of its bounds)."""
-    if x_mm <= b.x_open_mm:
-        return CLOSED
-    if x_mm >= b.open_start_mm:
-        return FULLY_OPEN
-    return SADDLE if b.saddle_start_mm < x_mm < b.saddle_end_mm else REGULATION
 
 
 def growing_and_decaying(eigenvalues, zero_rel: float = ZERO_EIGENVALUE_REL) -> tuple[int, int]:

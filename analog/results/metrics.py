@@ -223,7 +223,9 @@ def steady_mode(valve: ValveParams, x_mm: float, bounds=None) -> str:
     regulation before it; on the saddle stretch of Eq. 19 (between the folds, dQ_eq/dx < 0)
     only saddles exist for a flow-fed valve, so a run resting there is undetermined.
     ``bounds``: the valve's ``modes.mode_bounds``, when the caller has them."""
-    from analog.model import modes  # scipy and sympy: the equilibrium curve's folds
+    if bounds is None:
+        from analog.model.modes import mode_bounds  # scipy and sympy: the equilibrium curve's folds
 
-    branch = modes.branch_in(modes.mode_bounds(valve) if bounds is None else bounds, x_mm)
-    return UNDETERMINED if branch == modes.SADDLE else branch
+        bounds = mode_bounds(valve)
+    branch = mode_names.branch_in(bounds, x_mm)
+    return UNDETERMINED if branch == mode_names.SADDLE else branch

@@ -8,12 +8,16 @@ sympy (``circuit_text``): every element's kind and every field of its dataclass 
 written exactly, profiles as their points), the initial pressures, and a digest of the code
 that turns a circuit into its ODE and its kernel (``code_digest``). Its entry (JSON) holds the
 generated module's name and the run's layout: state names and start, the valves' switches, the
-constants, the input schedules, the start branch and the text of each trace's numpy function.
+constants and their labels, the input schedules, the start branch and the text of each trace's
+numpy function.
 
 A circuit that differs in any number is another entry (the layout holds the numbers): its first
 run takes the sympy path and writes the entry, but finds its structure's compiled code through
 the index, so it does not compile. An entry that is unreadable, written by other code, or names
-a module that is gone is ignored and written anew.
+a module that is gone is ignored and written anew. A compiled map of the single valve takes its
+structure from its case's own valve, whatever the chunk (``studies/sweep/cases.py``), so every
+chunk of every map of that case reads one entry; an entry read is kept for the rest of the
+process (``load``).
 
 Cache folder: ``$SOFTVALVE_CACHE_DIR``, else ``$XDG_CACHE_HOME/softvalve-analog/compiled``, else
 ``~/.cache/softvalve-analog/compiled``; entries in its ``runs`` folder.
@@ -41,7 +45,7 @@ from analog.backends.compiled.folder import cache_dir
 #: generated module name -> the imported module (numba's cache finds functions by module name)
 LOADED: dict[str, object] = {}
 #: the version of the entries' layout (part of every key)
-LAYOUT_VERSION = 1
+LAYOUT_VERSION = 2
 #: entries kept at most (each a few kB; a scene sweep on the compiled back end writes one a
 #: point): beyond it the oldest quarter is removed
 MAX_ENTRIES = 2000
@@ -69,7 +73,7 @@ def import_generated(name: str, path: Path):
 
 
 # ------------------------------------------------------------------ the key
-def _canonical(value) -> str | None:
+def canonical(value) -> str | None:
     """Exact text of a field's value; None for a value this cache does not key (a sympy law)."""
     if value is None or isinstance(value, (bool, str)):
         return json.dumps(value)
@@ -80,15 +84,15 @@ def _canonical(value) -> str | None:
     if isinstance(value, Path):
         return json.dumps(str(value))
     if isinstance(value, Profile):
-        return "Profile" + (_canonical(value.points) or "")
+        return "Profile" + (canonical(value.points) or "")
     if isinstance(value, (tuple, list)):
-        items = [_canonical(v) for v in value]
+        items = [canonical(v) for v in value]
         return None if None in items else "(" + ",".join(str(v) for v in items) + ")"
     if isinstance(value, dict):
-        pairs = [(_canonical(k), _canonical(v)) for k, v in sorted(value.items())]
+        pairs = [(canonical(k), canonical(v)) for k, v in sorted(value.items())]
         return None if any(None in p for p in pairs) else "{" + ",".join(f"{k}:{v}" for k, v in pairs) + "}"
     if dataclasses.is_dataclass(value) and not isinstance(value, type):
-        named = [(f.name, _canonical(getattr(value, f.name))) for f in dataclasses.fields(value)]
+        named = [(f.name, canonical(getattr(value, f.name))) for f in dataclasses.fields(value)]
         if any(v is None for _, v in named):
             return None
         return type(value).__name__ + "(" + ",".join(f"{k}={v}" for k, v in named) + ")"
@@ -101,11 +105,11 @@ def circuit_text(circuit: Circuit) -> str | None:
     exactly (a custom law given as a sympy expression)."""
     lines = []
     for e in circuit.elements:
-        text = _canonical(e)
+        text = canonical(e)
         if text is None:
             return None
         lines.append(f"{e.KIND} {text}")
-    lines.append("initial " + (_canonical(dict(circuit.initial_kpa)) or ""))
+    lines.append("initial " + (canonical(dict(circuit.initial_kpa)) or ""))
     return "\n".join(lines)
 
 
@@ -161,6 +165,7 @@ class CachedOde:
     x_open_mm: list[float]
     inputs: list[Profile]
     constants: list[float]
+    constant_labels: list[str]  # where each constant came from (``element.field``)
     code0: int
     traces: dict  # name -> list of (valve index or -1, "open"/"closed"/"", source text)
 
@@ -268,6 +273,7 @@ def layout(ode, code0: int) -> dict | None:
         "x_open_mm": [float(v) for v in ode.x_open_mm],
         "inputs": [list(map(list, p.points)) for p in ode.inputs],
         "constants": [float(v) for v in ode.constants],
+        "constant_labels": list(ode.constant_labels),
         "code0": int(code0),
         "traces": traces,
     }
@@ -284,6 +290,7 @@ def cached_ode(circuit: Circuit, entry: dict) -> CachedOde:
         [float(v) for v in entry["x_open_mm"]],
         [Profile(tuple(tuple(p) for p in pts)) for pts in entry["inputs"]],
         [float(v) for v in entry["constants"]],
+        [str(v) for v in entry["constant_labels"]],
         int(entry["code0"]),
         {k: [tuple(part) for part in v] for k, v in entry["traces"].items()},
     )
@@ -339,10 +346,10 @@ def store(ode, module, code0: int) -> None:
     entry["module"] = module.__name__
     path.parent.mkdir(parents=True, exist_ok=True)
     write_atomic(path, json.dumps(entry))
-    _bound(path.parent)
+    bound_entries(path.parent)
 
 
-def _bound(folder: Path) -> None:
+def bound_entries(folder: Path) -> None:
     """Remove the oldest quarter of the entries when there are more than ``MAX_ENTRIES``."""
     entries = [e for e in os.scandir(folder) if e.name.endswith(".json")]
     if len(entries) <= MAX_ENTRIES:

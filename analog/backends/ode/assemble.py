@@ -63,6 +63,11 @@ class CircuitOde:
     _rates: list  # per state: callable branches -> expression
     _compiled: dict = field(default_factory=dict)  # branches -> (rhs, jac) of this circuit
 
+    @property
+    def constant_labels(self) -> list[str]:
+        """Where each of ``constants`` came from (``element.field``), in their order."""
+        return self.circuit.symbols_and_laws[0].constant_labels
+
     def branch_map(self, branches: Sequence[str]) -> dict[str, str]:
         """Valve name -> branch, from a sequence in ``valve_names`` order."""
         return dict(zip(self.valve_names, branches))

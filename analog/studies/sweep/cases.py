@@ -189,16 +189,21 @@ class SingleValveCase:
         (``element.field``), the metrics computed in compiled code. For ``backend="compiled"``."""
         from analog.backends.compiled.backend import prepare
         from analog.circuit.single_valve import CHAMBER_NODE, INFLOW, VALVE, single_valve_circuit
+        from analog.model.params import InitialState
         from analog.scenes.single_valve import start_state
 
         made: dict = {}
         systems, durations = zip(*(self._point(v, made) for v in points))
         starts = [start_state(s, self.start, self.dp0_kpa, self.x0_mm) for s in systems]
-        base = single_valve_circuit(systems[0], starts[0])
-        prep = prepare(base)
-        labels = base.symbols_and_laws[0].constant_labels
-        if len(set(durations)) != 1 or any(s.valve.piecewise != systems[0].valve.piecewise for s in systems):
+        # the structure comes from the case's own valve, not from the chunk's first point: every
+        # chunk of every map of this case then shares one run-cache entry (a new process makes
+        # none anew, so it imports no sympy); the numbers of each point go in as K, Y0 and x_open
+        system = self.system()
+        base = single_valve_circuit(system, InitialState.closed(system.valve))
+        if len(set(durations)) != 1 or any(s.valve.piecewise != system.valve.piecewise for s in systems):
             raise ParameterError("batch: the points of one compiled call need one duration and one model structure")
+        prep = prepare(base, kept=True)
+        labels = prep.ode.constant_labels
 
         def value(label, system):
             element, _, fld = label.partition(".")

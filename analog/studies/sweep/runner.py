@@ -108,8 +108,10 @@ class SweepResult:
 
 #: grids of this many points to run or more are announced on stderr before they start
 LARGE_SWEEP_POINTS = 10_000
-#: points per compiled call when the sweep's back end runs batches (``compiled``)
-BATCH_CHUNK = 64
+#: points per compiled call when the sweep's back end runs batches (``compiled``): 256 ran a
+#: 10 000-point map 4 % faster than 64 in four interleaved rounds (fewer calls, and less of
+#: each call waiting for its slower thread); a Ctrl-C leaves at most one chunk to run again
+BATCH_CHUNK = 256
 
 
 def _as_finished(pending: set[Future]):
