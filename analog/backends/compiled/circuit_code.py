@@ -24,6 +24,7 @@ leave it behind and end the process (``interrupt.compile_abandoned``).
 from __future__ import annotations
 
 import hashlib
+import sys
 import threading
 from pathlib import Path
 from typing import TYPE_CHECKING, cast
@@ -98,7 +99,30 @@ def _compiled_functions(functions: tuple, name: str) -> None:
     types_ = cast("tuple[FunctionType, ...]", kernel.SIGNATURES[name][: len(functions)])
     todo = [(f, t.signature) for f, t in zip(functions, types_) if tuple(t.signature.args) not in f.overloads]
     if todo:
-        on_kernel_thread(lambda control: [f.get_compile_result(sig) for f, sig in todo])
+        on_kernel_thread(lambda control: _compile(todo))
+
+
+def _compile(todo: list) -> None:
+    """Compile (or load) each (dispatcher, signature) of ``todo``; a generated Rodas4 step among
+    others in a helper process meanwhile (``helper_compile``), then loaded from the cache."""
+    from analog.backends.compiled import helper_compile
+
+    function, signature = helper_compile.HELPED
+    helped = [(f, sig) for f, sig in todo if f.__name__ == function and f.__module__.startswith("softvalve_circuit_")]
+    helper = None
+    if helped and helper_compile.worth_it(len(todo) - 1):
+        helper = helper_compile.Helper(sys.modules[helped[0][0].__module__], function, signature)
+    try:
+        for f, sig in todo:
+            if helper is None or (f, sig) not in helped:
+                f.get_compile_result(sig)
+        if helper is not None:
+            helper.finish()
+            for f, sig in helped:  # from the cache the helper wrote, or compiled here should it have failed
+                f.get_compile_result(sig)
+    finally:
+        if helper is not None:
+            helper.stop()
 
 
 def _call(module, name: str, functions: tuple, args: tuple):

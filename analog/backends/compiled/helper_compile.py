@@ -1,0 +1,95 @@
+"""A circuit's Rodas4 step compiled in a helper process beside the rest of its functions.
+
+A new circuit structure's first stiff run compiles five generated functions (``rhs``,
+``dp_step``, ``jac``, ``derived``, ``rodas_step``) one after another; the Rodas4 step is the
+largest (a third of the time for the sequencer scene). numba compiles on one core, so while this
+process compiles the others, a helper process compiles the Rodas4 step into numba's cache, and
+this process then loads it from there: the sequencer's five took 0.66-0.69 of the time in
+one process (7.2-7.3 s) on this 2-core machine, measured in interleaved runs on an empty cache
+(docs/benchmarks/new_structure.md has the commands' figures). The machine code is numba's
+either way, so the runs are the same to the bit.
+
+The helper is used only when it can help: another core is idle (the 1-minute load average is
+below the core count less one) and there is other work to do here meanwhile. Should the
+helper fail or be slow, this process compiles the step itself (``finish``). The helper ends
+when this process does (it watches its parent), so a Ctrl-C that abandons a compile leaves no
+process behind.
+
+    python3 -m analog.backends.compiled.helper_compile PARENT_PID MODULE PATH FUNCTION SIGNATURE
+"""
+
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+import threading
+import time
+from pathlib import Path
+
+#: the generated function a helper compiles, and the name of its signature in ``kernel``
+HELPED = ("rodas_step", "RODAS")
+#: the longest a compile waits for its helper (s) before compiling the function itself
+WAIT_S = 120.0
+
+
+def worth_it(n_others: int) -> bool:
+    """Whether a helper would shorten a compile: ``n_others`` other functions compile here
+    meanwhile, and a core is idle."""
+    cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else (os.cpu_count() or 1)
+    return n_others > 0 and cores >= 2 and os.getloadavg()[0] < cores - 1
+
+
+class Helper:
+    """A helper process compiling ``function`` of the generated module ``module``."""
+
+    def __init__(self, module, function: str, signature: str) -> None:
+        root = str(Path(__file__).resolve().parents[3])  # the folder holding this package
+        env = dict(os.environ, PYTHONPATH=os.pathsep.join(p for p in (root, os.environ.get("PYTHONPATH")) if p))
+        argv = [sys.executable, "-m", __name__, str(os.getpid()), module.__name__, module.__file__, function, signature]
+        self._process = subprocess.Popen(
+            argv, env=env, stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL
+        )
+
+    def finish(self) -> bool:
+        """Wait for the helper (under numba's compiler lock, so that the wait counts as compile
+        time); True when it compiled, else it is stopped and the caller compiles."""
+        from numba.core.compiler_lock import global_compiler_lock
+
+        with global_compiler_lock:
+            try:
+                return self._process.wait(WAIT_S) == 0
+            except subprocess.TimeoutExpired:
+                return False
+            finally:
+                self.stop()
+
+    def stop(self) -> None:
+        """End the helper if it still runs."""
+        if self._process.poll() is None:
+            self._process.kill()
+            self._process.wait()
+
+
+def _watch_parent(parent: int) -> None:
+    while os.getppid() == parent:
+        time.sleep(0.2)
+    os._exit(1)  # the parent is gone: nobody waits for this compile
+
+
+def main(argv: list[str]) -> int:
+    """Compile ``argv``'s function of a generated module into numba's cache (exit 0), for as
+    long as the process ``argv[0]`` that started this one is its parent."""
+    parent, module_name, path, function, signature = argv
+    # the parent's pid from the command line, not getppid() here: the parent may be gone already
+    threading.Thread(target=_watch_parent, args=(int(parent),), daemon=True).start()
+    from analog.backends.compiled import kernel
+    from analog.backends.compiled.run_cache import import_generated
+
+    module = import_generated(module_name, Path(path))
+    getattr(module, function).get_compile_result(getattr(kernel, signature).signature)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main(sys.argv[1:]))

@@ -1,0 +1,109 @@
+"""The helper process that compiles a circuit's Rodas4 step beside the rest of its functions
+(``backends/compiled/helper_compile``): what it compiles this process loads from numba's
+cache, a helper that fails leaves the compile to this process, and a helper whose parent is
+gone ends. The modules here are tiny stand-ins with the generated functions' names and
+signatures, so nothing large compiles."""
+
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+import textwrap
+import time
+import uuid
+
+import psutil
+import pytest
+
+from analog.backends.compiled import circuit_code, helper_compile, kernel
+from analog.backends.compiled.run_cache import import_generated
+
+pytestmark = pytest.mark.compiled
+
+STANDIN = textwrap.dedent(
+    """
+    import numba as nb
+
+    @nb.njit(cache=True, nogil=True, error_model="numpy")
+    def rodas_step(code, h, y, f0, T, J, U, kk, ynew, fnew, err, C):
+        for i in range(y.shape[0]):
+            ynew[i] = y[i] + h * f0[i]
+        return True
+
+    @nb.njit(cache=True, nogil=True, error_model="numpy")
+    def derived(k):
+        return k * 2.0
+    """
+)
+
+
+def _standin(tmp_path, monkeypatch, text=STANDIN):
+    """A fresh module of stand-in generated functions (its own name: numba's cache is by name;
+    the helper inherits this process's environment, so both use one numba cache)."""
+    name = f"softvalve_circuit_helper_test_{uuid.uuid4().hex[:12]}"
+    path = tmp_path / f"{name}.py"
+    path.write_text(text)
+    return import_generated(name, path)
+
+
+def test_a_helper_is_worth_it_only_with_other_work_beside_it():
+    assert not helper_compile.worth_it(0)
+
+
+def test_what_a_helper_compiles_is_loaded_from_the_cache(tmp_path, monkeypatch):
+    module = _standin(tmp_path, monkeypatch)
+    helper = helper_compile.Helper(module, "rodas_step", "RODAS")
+    assert helper.finish()
+    module.rodas_step.get_compile_result(kernel.RODAS.signature)
+    assert module.rodas_step.stats.cache_hits and not module.rodas_step.stats.cache_misses
+
+
+def test_a_compile_with_a_helper_loads_its_rodas_step_and_compiles_the_rest(tmp_path, monkeypatch):
+    module = _standin(tmp_path, monkeypatch)
+    monkeypatch.setattr(helper_compile, "worth_it", lambda n: n > 0)
+    circuit_code._compile([(module.derived, kernel.DERIVED.signature), (module.rodas_step, kernel.RODAS.signature)])
+    assert module.rodas_step.stats.cache_hits and not module.rodas_step.stats.cache_misses
+    assert module.derived.stats.cache_misses  # compiled here
+
+
+def test_a_failed_helper_leaves_the_compile_to_this_process(tmp_path, monkeypatch):
+    # the helper cannot import this module (its file names no rodas_step): it fails, and the
+    # compile goes on here
+    module = _standin(tmp_path, monkeypatch)
+    monkeypatch.setattr(helper_compile, "worth_it", lambda n: n > 0)
+    monkeypatch.setattr(helper_compile, "HELPED", ("rodas_step", "NO_SUCH_SIGNATURE"))
+    circuit_code._compile([(module.derived, kernel.DERIVED.signature), (module.rodas_step, kernel.RODAS.signature)])
+    assert tuple(kernel.RODAS.signature.args) in module.rodas_step.overloads
+    assert module.rodas_step.stats.cache_misses  # compiled here, after the helper failed
+
+
+def test_a_helper_ends_when_its_parent_is_gone(tmp_path):
+    # a parent that starts a helper on a function whose compile does not end (it sleeps in the
+    # helper's import of the module) and exits at once: the helper follows within a second
+    name = f"softvalve_circuit_helper_test_{uuid.uuid4().hex[:12]}"
+    path = tmp_path / f"{name}.py"
+    path.write_text("import time\ntime.sleep(60)\n" + STANDIN)
+    code = textwrap.dedent(
+        f"""
+        import os, sys, types
+        from analog.backends.compiled import helper_compile
+        module = types.SimpleNamespace(__name__={name!r}, __file__={str(path)!r})
+        helper = helper_compile.Helper(module, "rodas_step", "RODAS")
+        print(helper._process.pid, flush=True)
+        os._exit(0)
+        """
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True, timeout=60)
+    pid = int(out.stdout.split()[0])
+    deadline = time.monotonic() + 10.0
+    while time.monotonic() < deadline:
+        try:
+            if psutil.Process(pid).status() == psutil.STATUS_ZOMBIE:  # ended, not yet reaped
+                break
+        except psutil.NoSuchProcess:
+            break
+        time.sleep(0.1)
+    else:
+        os.kill(pid, 9)
+        pytest.fail("the helper outlived its parent by 10 s")
