@@ -9,8 +9,8 @@ one process (7.2-7.3 s) on this 2-core machine, measured in interleaved runs on 
 (docs/benchmarks/new_structure.md has the commands' figures). The machine code is numba's
 either way, so the runs are the same to the bit.
 
-The helper is used only when it can help: another core is idle (the 1-minute load average is
-below the core count less one) and there is other work to do here meanwhile. Should the
+The helper is used only when it can help: another core is idle (``worth_it``: the 1-minute load
+average leaves half a core free) and there is other work to do here meanwhile. Should the
 helper fail or be slow, this process compiles the step itself (``finish``). The helper ends
 when this process does (it watches its parent), so a Ctrl-C that abandons a compile leaves no
 process behind.
@@ -35,9 +35,11 @@ WAIT_S = 120.0
 
 def worth_it(n_others: int) -> bool:
     """Whether a helper would shorten a compile: ``n_others`` other functions compile here
-    meanwhile, and a core is idle."""
+    meanwhile, and another core is idle: the 1-minute load average, which counts this process,
+    leaves at least half a core free (on 2 cores: below 1.5, so a test suite on both cores
+    starts no helpers)."""
     cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else (os.cpu_count() or 1)
-    return n_others > 0 and cores >= 2 and os.getloadavg()[0] < cores - 1
+    return n_others > 0 and cores >= 2 and os.getloadavg()[0] < cores - 0.5
 
 
 class Helper:
