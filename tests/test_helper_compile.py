@@ -47,8 +47,8 @@ def _standin(tmp_path, monkeypatch, text=STANDIN):
     return import_generated(name, path)
 
 
-def test_a_helper_is_worth_it_only_with_other_work_beside_it():
-    assert not helper_compile.worth_it(0)
+def test_a_helper_is_worth_it_only_with_enough_other_work_beside_it():
+    assert not helper_compile.worth_it(0) and not helper_compile.worth_it(helper_compile.MIN_OTHERS - 1)
 
 
 def test_what_a_helper_compiles_is_loaded_from_the_cache(tmp_path, monkeypatch):

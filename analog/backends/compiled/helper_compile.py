@@ -33,13 +33,20 @@ HELPED = ("rodas_step", "RODAS")
 WAIT_S = 120.0
 
 
+#: the fewest other functions compiling here that make a helper worth starting: its own start
+#: (Python, numba, its first cache load) takes about 1.5 s, more than a Jacobian's compile, so
+#: the Rodas4 pair an auto run compiles when it first needs it (jac, rodas_step) is faster in
+#: one process (1.30 of the time with a helper, new_structure.md's stiff auto case)
+MIN_OTHERS = 3
+
+
 def worth_it(n_others: int) -> bool:
-    """Whether a helper would shorten a compile: ``n_others`` other functions compile here
-    meanwhile, and another core is idle: the 1-minute load average, which counts this process,
-    leaves at least half a core free (on 2 cores: below 1.5, so a test suite on both cores
-    starts no helpers)."""
+    """Whether a helper would shorten a compile: ``n_others`` (at least ``MIN_OTHERS``) other
+    functions compile here meanwhile, and another core is idle: the 1-minute load average,
+    which counts this process, leaves at least half a core free (on 2 cores: below 1.5, so a
+    test suite on both cores starts no helpers)."""
     cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else (os.cpu_count() or 1)
-    return n_others > 0 and cores >= 2 and os.getloadavg()[0] < cores - 0.5
+    return n_others >= MIN_OTHERS and cores >= 2 and os.getloadavg()[0] < cores - 0.5
 
 
 class Helper:
