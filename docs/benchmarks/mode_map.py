@@ -36,12 +36,14 @@ CLI_GRID = ["--grid", "damping=2:2000:21:log", "--grid", "qin=1:40:21"]
 LARGE_GRID = ["--grid", "damping=2:2000:100:log", "--grid", "qin=1:40:100"]  # 10 000 points
 
 
-#: a fresh process timing its own phases before the first point of a map: the imports, then a
-#: one-point compiled sweep (which loads the cached machine code of the batch kernel)
+#: a fresh process timing its own phases before the first point of a map: numpy, the CLI's
+#: module, numba, then a one-point compiled sweep (which loads the cached machine code of the
+#: batch kernel); and whether sympy and scipy's solvers were loaded by then (a map of a case
+#: whose layout and mode bounds are kept needs neither)
 FRESH_PHASES = """
-import json, time
+import json, sys, time
 t0 = time.perf_counter()
-import numpy, sympy, scipy.optimize
+import numpy
 t1 = time.perf_counter()
 import analog.cli.main
 t2 = time.perf_counter()
@@ -53,8 +55,9 @@ case = SingleValveCase(model="modified", start="{start}", duration_s=30.0, backe
                        settings={{"compiled": CompiledSettings(rtol={rtol}, atol={rtol} * 1e-2)}})
 run_sweep(case, {{"damping": [20.0], "q_in_slpm": [15.0]}}, progress=False)
 t4 = time.perf_counter()
-print(json.dumps({{"numpy_sympy_scipy": t1 - t0, "analog_cli": t2 - t1, "numba": t3 - t2,
-                  "first_point_with_cache_load": t4 - t3}}))
+print(json.dumps({{"numpy": t1 - t0, "analog_cli": t2 - t1, "numba": t3 - t2,
+                  "first_point_with_cache_load": t4 - t3, "sympy_loaded": "sympy" in sys.modules,
+                  "scipy_optimize_loaded": "scipy.optimize" in sys.modules}}))
 """
 
 
@@ -137,11 +140,12 @@ def main(argv=None) -> int:
                      f"{r['large_map_points_per_s']:.0f} |")
     lines += ["", "A fresh process before its first point (s, one run each; the one-point sweep loads the cached "
               "machine code of the batch kernel):", "",
-              "| start | numpy, sympy, scipy | analog CLI | numba | first point (cache load) |", "|---|---:|---:|---:|---:|"]
+              "| start | numpy | analog CLI | numba | first point (cache load) | sympy loaded | scipy.optimize loaded |",
+              "|---|---:|---:|---:|---:|---|---|"]
     for start, r in report["starts"].items():
         ph = r["fresh_process_phases_s"]
-        lines.append(f"| {start} | {ph['numpy_sympy_scipy']:.2f} | {ph['analog_cli']:.2f} | {ph['numba']:.2f} | "
-                     f"{ph['first_point_with_cache_load']:.2f} |")
+        lines.append(f"| {start} | {ph['numpy']:.2f} | {ph['analog_cli']:.2f} | {ph['numba']:.2f} | "
+                     f"{ph['first_point_with_cache_load']:.2f} | {ph['sympy_loaded']} | {ph['scipy_optimize_loaded']} |")
     lines += ["", "CLI form of each map: `" + report["starts"]["closed"]["cli"] + " --out DIR`; the 10 000-point "
               "map: the same with `" + " ".join(LARGE_GRID) + "`. In process, each repeat's inflows are moved by "
               "k micro-SLPM so that none finds the equilibria of an earlier repeat kept in the process.",
