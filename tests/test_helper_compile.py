@@ -38,7 +38,7 @@ STANDIN = textwrap.dedent(
 )
 
 
-def _standin(tmp_path, monkeypatch, text=STANDIN):
+def _standin(tmp_path, text=STANDIN):
     """A fresh module of stand-in generated functions (its own name: numba's cache is by name;
     the helper inherits this process's environment, so both use one numba cache)."""
     name = f"softvalve_circuit_helper_test_{uuid.uuid4().hex[:12]}"
@@ -47,12 +47,20 @@ def _standin(tmp_path, monkeypatch, text=STANDIN):
     return import_generated(name, path)
 
 
-def test_a_helper_is_worth_it_only_with_enough_other_work_beside_it():
-    assert not helper_compile.worth_it(0) and not helper_compile.worth_it(helper_compile.MIN_OTHERS - 1)
+def test_a_helper_is_worth_it_with_an_idle_core_and_enough_other_work_beside_it(monkeypatch):
+    monkeypatch.setattr(os, "sched_getaffinity", lambda pid: {0, 1})
+    enough = helper_compile.MIN_OTHERS
+    cases = ((0.4, enough, True), (1.4, enough, True), (1.6, enough, False), (0.4, enough - 1, False))
+    for load, others, worth in cases:
+        monkeypatch.setattr(os, "getloadavg", lambda load=load: (load, load, load))
+        assert helper_compile.worth_it(others) is worth, (load, others)
+    monkeypatch.setattr(os, "sched_getaffinity", lambda pid: {0})
+    monkeypatch.setattr(os, "getloadavg", lambda: (0.0, 0.0, 0.0))
+    assert not helper_compile.worth_it(enough)  # one core: nothing to do it on
 
 
 def test_what_a_helper_compiles_is_loaded_from_the_cache(tmp_path, monkeypatch):
-    module = _standin(tmp_path, monkeypatch)
+    module = _standin(tmp_path)
     helper = helper_compile.Helper(module, "rodas_step", "RODAS")
     assert helper.finish()
     module.rodas_step.get_compile_result(kernel.RODAS.signature)
@@ -60,7 +68,7 @@ def test_what_a_helper_compiles_is_loaded_from_the_cache(tmp_path, monkeypatch):
 
 
 def test_a_compile_with_a_helper_loads_its_rodas_step_and_compiles_the_rest(tmp_path, monkeypatch):
-    module = _standin(tmp_path, monkeypatch)
+    module = _standin(tmp_path)
     monkeypatch.setattr(helper_compile, "worth_it", lambda n: n > 0)
     circuit_code._compile([(module.derived, kernel.DERIVED.signature), (module.rodas_step, kernel.RODAS.signature)])
     assert module.rodas_step.stats.cache_hits and not module.rodas_step.stats.cache_misses
@@ -68,14 +76,34 @@ def test_a_compile_with_a_helper_loads_its_rodas_step_and_compiles_the_rest(tmp_
 
 
 def test_a_failed_helper_leaves_the_compile_to_this_process(tmp_path, monkeypatch):
-    # the helper cannot import this module (its file names no rodas_step): it fails, and the
-    # compile goes on here
-    module = _standin(tmp_path, monkeypatch)
+    # the helper is told a signature the kernel does not have: it fails, and the compile goes
+    # on here
+    module = _standin(tmp_path)
     monkeypatch.setattr(helper_compile, "worth_it", lambda n: n > 0)
     monkeypatch.setattr(helper_compile, "HELPED", ("rodas_step", "NO_SUCH_SIGNATURE"))
     circuit_code._compile([(module.derived, kernel.DERIVED.signature), (module.rodas_step, kernel.RODAS.signature)])
     assert tuple(kernel.RODAS.signature.args) in module.rodas_step.overloads
     assert module.rodas_step.stats.cache_misses  # compiled here, after the helper failed
+
+
+def test_no_helper_starts_for_a_structure_in_the_cache(tmp_path, monkeypatch):
+    # a new process on a structure compiled before loads everything in milliseconds: a helper
+    # would only make it wait for its start
+    module = _standin(tmp_path)
+    code = (
+        "from pathlib import Path\n"
+        "from analog.backends.compiled import kernel\n"
+        "from analog.backends.compiled.run_cache import import_generated\n"
+        f"m = import_generated({module.__name__!r}, Path({module.__file__!r}))\n"
+        "m.derived.get_compile_result(kernel.DERIVED.signature)\n"
+        "m.rodas_step.get_compile_result(kernel.RODAS.signature)\n"
+    )
+    subprocess.run([sys.executable, "-c", code], check=True, timeout=120)  # fills the cache
+    started = []
+    monkeypatch.setattr(helper_compile, "worth_it", lambda n: True)
+    monkeypatch.setattr(helper_compile, "start", lambda *a: started.append(a))
+    circuit_code._compile([(module.derived, kernel.DERIVED.signature), (module.rodas_step, kernel.RODAS.signature)])
+    assert started == [] and module.derived.stats.cache_hits and module.rodas_step.stats.cache_hits
 
 
 def test_a_helper_ends_when_its_parent_is_gone(tmp_path):

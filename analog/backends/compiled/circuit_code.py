@@ -104,22 +104,28 @@ def _compiled_functions(functions: tuple, name: str) -> None:
 
 def _compile(todo: list) -> None:
     """Compile (or load) each (dispatcher, signature) of ``todo``; a generated Rodas4 step among
-    others in a helper process meanwhile (``helper_compile``), then loaded from the cache."""
+    others in a helper process meanwhile (``helper_compile``), then loaded from the cache. The
+    helper starts only once the first of the others was compiled rather than loaded: a new
+    process on a structure in the cache loads all of them in milliseconds, and a helper's start
+    would only make it wait."""
     from analog.backends.compiled import helper_compile
 
     function, signature = helper_compile.HELPED
     helped = [(f, sig) for f, sig in todo if f.__name__ == function and f.__module__.startswith("softvalve_circuit_")]
+    # the smallest first (the constants' subexpressions): it decides soonest whether to start a helper
+    others = sorted((pair for pair in todo if pair not in helped), key=lambda pair: pair[0].__name__ != "derived")
     helper = None
-    if helped and helper_compile.worth_it(len(todo) - 1):
-        helper = helper_compile.Helper(sys.modules[helped[0][0].__module__], function, signature)
     try:
-        for f, sig in todo:
-            if helper is None or (f, sig) not in helped:
-                f.get_compile_result(sig)
+        for k, (f, sig) in enumerate(others):
+            misses = sum(f.stats.cache_misses.values())  # a Counter by signature, updated in place
+            f.get_compile_result(sig)
+            compiled = sum(f.stats.cache_misses.values()) > misses
+            if k == 0 and helped and compiled and helper_compile.worth_it(len(others)):
+                helper = helper_compile.start(sys.modules[helped[0][0].__module__], function, signature)
         if helper is not None:
             helper.finish()
-            for f, sig in helped:  # from the cache the helper wrote, or compiled here should it have failed
-                f.get_compile_result(sig)
+        for f, sig in helped:  # from the cache a helper wrote, or compiled here
+            f.get_compile_result(sig)
     finally:
         if helper is not None:
             helper.stop()

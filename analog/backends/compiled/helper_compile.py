@@ -2,18 +2,21 @@
 
 A new circuit structure's first stiff run compiles five generated functions (``rhs``,
 ``dp_step``, ``jac``, ``derived``, ``rodas_step``) one after another; the Rodas4 step is the
-largest (a third of the time for the sequencer scene). numba compiles on one core, so while this
-process compiles the others, a helper process compiles the Rodas4 step into numba's cache, and
-this process then loads it from there: the sequencer's five took 0.66-0.69 of the time in
-one process (7.2-7.3 s) on this 2-core machine, measured in interleaved runs on an empty cache
-(docs/benchmarks/new_structure.md has the commands' figures). The machine code is numba's
-either way, so the runs are the same to the bit.
+largest. numba compiles on one core, so while this process compiles the others, a helper
+process compiles the Rodas4 step (and what it calls: the field of each branch combination,
+which this process compiles for ``rhs`` too) into numba's cache, and this process then loads it
+from there. The sequencer's first rodas4 run compiled in 0.73 and 0.81 of the time in one
+process in two 5-round runs of ``docs/benchmarks/new_structure.py --base`` (the second
+committed), for about 3 CPU s more. The machine code is numba's either way, so the runs are
+the same to the bit.
 
-The helper is used only when it can help: another core is idle (``worth_it``: the 1-minute load
-average leaves half a core free) and there is other work to do here meanwhile. Should the
-helper fail or be slow, this process compiles the step itself (``finish``). The helper ends
-when this process does (it watches its parent), so a Ctrl-C that abandons a compile leaves no
-process behind.
+The helper is used only when it can help (``worth_it``): another core is idle and enough other
+work is done here meanwhile, which the first of the others being compiled, not loaded from
+the cache, shows (``circuit_code._compile``). Should the helper fail or be slow, this process
+compiles the step itself (``finish``). The helper ends when this process does (it watches its
+parent), so a Ctrl-C that abandons a compile leaves no process behind. Processes that start
+compiling one new structure at the same moment each start their own helper (the load average
+has not seen them yet); they then compile the step twice, as they would the rest.
 
     python3 -m analog.backends.compiled.helper_compile PARENT_PID MODULE PATH FUNCTION SIGNATURE
 """
@@ -36,7 +39,8 @@ WAIT_S = 120.0
 #: the fewest other functions compiling here that make a helper worth starting: its own start
 #: (Python, numba, its first cache load) takes about 1.5 s, more than a Jacobian's compile, so
 #: the Rodas4 pair an auto run compiles when it first needs it (jac, rodas_step) is faster in
-#: one process (1.30 of the time with a helper, new_structure.md's stiff auto case)
+#: one process (1.30 of the time with a helper in a 5-round run of new_structure.py before
+#: this rule, its output not kept)
 MIN_OTHERS = 3
 
 
@@ -55,7 +59,10 @@ class Helper:
     def __init__(self, module, function: str, signature: str) -> None:
         root = str(Path(__file__).resolve().parents[3])  # the folder holding this package
         env = dict(os.environ, PYTHONPATH=os.pathsep.join(p for p in (root, os.environ.get("PYTHONPATH")) if p))
-        argv = [sys.executable, "-m", __name__, str(os.getpid()), module.__name__, module.__file__, function, signature]
+        # -P: not the working folder first on sys.path, so the helper imports this package's
+        # code (PYTHONPATH), not another checkout's in the folder it was started from
+        argv = [sys.executable, "-P", "-m", __name__, str(os.getpid()), module.__name__, module.__file__]
+        argv += [function, signature]
         self._process = subprocess.Popen(
             argv, env=env, stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL
         )
@@ -78,6 +85,14 @@ class Helper:
         if self._process.poll() is None:
             self._process.kill()
             self._process.wait()
+
+
+def start(module, function: str, signature: str) -> Helper | None:
+    """A ``Helper``, or None when its process cannot start (the caller then compiles alone)."""
+    try:
+        return Helper(module, function, signature)
+    except OSError:
+        return None
 
 
 def _watch_parent(parent: int) -> None:
