@@ -6,10 +6,10 @@ valve was seen before would otherwise pay in every process.
 
 An entry is keyed by the valve's fields except the damping (Eq. 19 has no damping: a map over
 b and Q_in has one valve here), by ``run_cache.code_digest`` (the model's code among it) and
-by scipy's version; it holds the five numbers of ``ModeBounds`` as JSON (floats written
-exactly). An entry that cannot be read is searched again and written anew. Entries live in
-the cache folder's ``bounds`` folder (``backends/compiled/folder.py``), bounded as the run
-entries are.
+by this module's code and scipy's version; it holds the four positions and the flag of
+``ModeBounds`` as JSON (floats written exactly). An entry that cannot be read is searched again
+and written anew. Entries live in the cache folder's ``bounds`` folder
+(``backends/compiled/folder.py``), bounded as the run entries are.
 """
 
 from __future__ import annotations
@@ -18,25 +18,28 @@ import dataclasses
 import hashlib
 import json
 from functools import lru_cache
+from pathlib import Path
 
 from analog.backends.atomic import write_atomic
 from analog.backends.compiled.folder import cache_dir
 from analog.backends.compiled.run_cache import bound_entries, canonical, code_digest
+from analog.model.memo import memo
 from analog.model.mode_names import ModeBounds
 from analog.model.params import ValveParams
 
-#: (cache folder, key text) -> the bounds read or found in this process
+#: (cache folder, key text) -> the bounds read or found in this process (``model.memo``'s bound)
 _FOUND: dict[tuple[str, str], ModeBounds] = {}
 
 
 def kept_mode_bounds(valve: ValveParams) -> ModeBounds:
     """``model.modes.mode_bounds(valve)`` (mm), from this machine's cache when a valve with the
     same fields but the damping was searched before, else searched and kept."""
-    text = _key_text(valve)
     folder = cache_dir()
-    key = (str(folder), text)
-    if key in _FOUND:
-        return _FOUND[key]
+    text = _key_text(valve)
+    return memo(_FOUND, (str(folder), text), lambda: _kept(folder, text, valve))
+
+
+def _kept(folder, text: str, valve: ValveParams) -> ModeBounds:
     path = folder / "bounds" / (hashlib.sha256((_digest() + "\n" + text).encode()).hexdigest()[:32] + ".json")
     bounds = _read(path)
     if bounds is None:
@@ -49,7 +52,6 @@ def kept_mode_bounds(valve: ValveParams) -> ModeBounds:
             bound_entries(path.parent)
         except OSError:  # a cache it cannot write: the next process searches again
             pass
-    _FOUND[key] = bounds
     return bounds
 
 
@@ -61,9 +63,12 @@ def _key_text(valve: ValveParams) -> str:
 
 @lru_cache(maxsize=1)
 def _digest() -> str:
+    """The code that finds the bounds (the model's, in ``code_digest``), this module's (the key
+    and the entry's form) and scipy's version (its root finder)."""
     from importlib.metadata import version
 
-    return f"{code_digest()} scipy {version('scipy')}"
+    own = hashlib.sha256(Path(__file__).read_bytes()).hexdigest()
+    return f"{code_digest()} {own} scipy {version('scipy')}"
 
 
 def _as_json(bounds: ModeBounds) -> dict:

@@ -39,13 +39,20 @@ def _run(tree: Path, out: Path) -> float:
     shutil.rmtree(out, ignore_errors=True)
     env = dict(os.environ, PYTHONPATH=str(tree))  # the editable install would run this tree's code
     t0 = time.perf_counter()
-    subprocess.run([sys.executable, "-m", "analog.cli.main", *MAP, "--out", str(out)], cwd=tree, env=env,
-                   check=True, capture_output=True)
+    subprocess.run(
+        [sys.executable, "-m", "analog.cli.main", *MAP, "--out", str(out)],
+        cwd=tree,
+        env=env,
+        check=True,
+        capture_output=True,
+    )
     return time.perf_counter() - t0
 
 
 def _commit(tree: Path) -> str:
-    return subprocess.run(["git", "rev-parse", "--short", "HEAD"], cwd=tree, capture_output=True, text=True).stdout.strip()
+    return subprocess.run(
+        ["git", "rev-parse", "--short", "HEAD"], cwd=tree, capture_output=True, text=True
+    ).stdout.strip()
 
 
 def main(argv=None) -> int:
@@ -96,8 +103,11 @@ def main(argv=None) -> int:
     ]
     for k, v in walls.items():
         lines.append(f"| {k} | {', '.join(f'{w:.2f}' for w in v)} | {report['points_per_s'][k]:.0f} |")
-    lines += ["", f"Wall time this/base in the same round: median {report['ratio_this_over_base']['median']:.2f} "
-              f"(range {lo:.2f}-{hi:.2f})."]
+    lines += [
+        "",
+        f"Wall time this/base in the same round: median {report['ratio_this_over_base']['median']:.2f} "
+        f"(range {lo:.2f}-{hi:.2f}).",
+    ]
     Path(args.out_md).write_text("\n".join(lines) + "\n")
     print("\n".join(lines))
     return 0

@@ -140,12 +140,14 @@ def main(argv=None) -> int:
                      f"{r['large_map_points_per_s']:.0f} |")
     lines += ["", "A fresh process before its first point (s, one run each; the one-point sweep loads the cached "
               "machine code of the batch kernel):", "",
-              "| start | numpy | analog CLI | numba | first point (cache load) | sympy loaded | scipy.optimize loaded |",
+              "| start | numpy | analog CLI | numba | first point (cache load) | sympy loaded "
+              "| scipy.optimize loaded |",
               "|---|---:|---:|---:|---:|---|---|"]
     for start, r in report["starts"].items():
         ph = r["fresh_process_phases_s"]
         lines.append(f"| {start} | {ph['numpy']:.2f} | {ph['analog_cli']:.2f} | {ph['numba']:.2f} | "
-                     f"{ph['first_point_with_cache_load']:.2f} | {ph['sympy_loaded']} | {ph['scipy_optimize_loaded']} |")
+                     f"{ph['first_point_with_cache_load']:.2f} | {ph['sympy_loaded']} | "
+                     f"{ph['scipy_optimize_loaded']} |")
     lines += ["", "CLI form of each map: `" + report["starts"]["closed"]["cli"] + " --out DIR`; the 10 000-point "
               "map: the same with `" + " ".join(LARGE_GRID) + "`. In process, each repeat's inflows are moved by "
               "k micro-SLPM so that none finds the equilibria of an earlier repeat kept in the process.",
