@@ -15,7 +15,6 @@ this checkout's wall time over the base's in the same round.
 
 from __future__ import annotations
 
-import argparse
 import datetime
 import json
 import os
@@ -27,8 +26,8 @@ import tempfile
 import time
 from pathlib import Path
 
-HERE = Path(__file__).resolve().parent
-ROOT = HERE.parents[1]
+import checkouts  # docs/benchmarks: this script's folder
+
 MAP = ["sweep", "--model", "modified", "--start", "closed", "--duration", "30"]
 MAP += ["--grid", "damping=2:2000:100:log", "--grid", "qin=1:40:100", "--backend", "compiled"]
 MAP += ["--rtol", "1e-4", "--atol", "1e-6"]
@@ -37,7 +36,7 @@ POINTS = 10_000
 
 def _run(tree: Path, out: Path) -> float:
     shutil.rmtree(out, ignore_errors=True)
-    env = dict(os.environ, PYTHONPATH=str(tree))  # the editable install would run this tree's code
+    env = checkouts.env(tree)
     t0 = time.perf_counter()
     subprocess.run(
         [sys.executable, "-m", "analog.cli.main", *MAP, "--out", str(out)],
@@ -49,20 +48,10 @@ def _run(tree: Path, out: Path) -> float:
     return time.perf_counter() - t0
 
 
-def _commit(tree: Path) -> str:
-    return subprocess.run(
-        ["git", "rev-parse", "--short", "HEAD"], cwd=tree, capture_output=True, text=True
-    ).stdout.strip()
-
-
 def main(argv=None) -> int:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--base", required=True, help="another checkout (a git worktree) to compare with")
-    ap.add_argument("--rounds", type=int, default=5)
-    ap.add_argument("--out-json", default=str(HERE / "fresh_map.json"))
-    ap.add_argument("--out-md", default=str(HERE / "fresh_map.md"))
+    ap = checkouts.parser(__doc__, "fresh_map", 5)
     args = ap.parse_args(argv)
-    trees = {"this": ROOT, "base": Path(args.base).resolve()}
+    trees = checkouts.trees(args.base)
     walls: dict[str, list[float]] = {k: [] for k in trees}
     with tempfile.TemporaryDirectory() as tmp:
         out = Path(tmp) / "map"
@@ -80,8 +69,8 @@ def main(argv=None) -> int:
         "nproc": os.cpu_count(),
         "rounds": args.rounds,
         "load_1min": load,
-        "this": _commit(trees["this"]),
-        "base": _commit(trees["base"]),
+        "this": checkouts.commit(trees["this"]),
+        "base": checkouts.commit(trees["base"]),
         "cli": "analog " + " ".join(MAP) + " --out DIR",
         "wall_s": walls,
         "points_per_s": {k: POINTS / statistics.median(v) for k, v in walls.items()},

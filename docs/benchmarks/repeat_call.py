@@ -14,7 +14,6 @@ is this checkout's over the base's in the same round; medians over the rounds.
 
 from __future__ import annotations
 
-import argparse
 import datetime
 import json
 import os
@@ -23,8 +22,8 @@ import subprocess
 import sys
 from pathlib import Path
 
-HERE = Path(__file__).resolve().parent
-ROOT = HERE.parents[1]
+import checkouts  # docs/benchmarks: this script's folder
+
 
 CHILD = """
 import json, statistics, time
@@ -48,25 +47,15 @@ print(json.dumps({str(d): statistics.median(v) for d, v in times.items()}))
 
 
 def _child(tree: Path) -> dict:
-    env = dict(os.environ, PYTHONPATH=str(tree))  # the editable install would run this tree's code
+    env = checkouts.env(tree)
     out = subprocess.run([sys.executable, "-c", CHILD], cwd=tree, env=env, capture_output=True, text=True, check=True)
     return json.loads(out.stdout)
 
 
-def _commit(tree: Path) -> str:
-    return subprocess.run(
-        ["git", "rev-parse", "--short", "HEAD"], cwd=tree, capture_output=True, text=True
-    ).stdout.strip()
-
-
 def main(argv=None) -> int:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--base", required=True, help="another checkout (a git worktree) to compare with")
-    ap.add_argument("--rounds", type=int, default=9)
-    ap.add_argument("--out-json", default=str(HERE / "repeat_call.json"))
-    ap.add_argument("--out-md", default=str(HERE / "repeat_call.md"))
+    ap = checkouts.parser(__doc__, "repeat_call", 9)
     args = ap.parse_args(argv)
-    trees = {"this": ROOT, "base": Path(args.base).resolve()}
+    trees = checkouts.trees(args.base)
     res: dict[str, list[dict]] = {k: [] for k in trees}
     load = [os.getloadavg()[0]]
     for r in range(args.rounds):
@@ -88,8 +77,8 @@ def main(argv=None) -> int:
         "nproc": os.cpu_count(),
         "rounds": args.rounds,
         "load_1min": load,
-        "this": _commit(trees["this"]),
-        "base": _commit(trees["base"]),
+        "this": checkouts.commit(trees["this"]),
+        "base": checkouts.commit(trees["base"]),
         "rows": rows,
     }
     Path(args.out_json).write_text(json.dumps(report, indent=2) + "\n")
