@@ -24,7 +24,7 @@ from analog.backends.atomic import write_atomic
 from analog.backends.compiled.folder import cache_dir
 from analog.backends.compiled.run_cache import bound_entries, canonical, code_digest
 from analog.model.memo import memo
-from analog.model.mode_names import ModeBounds
+from analog.model.mode_names import ModeBounds, bounds_fields
 from analog.model.params import ValveParams
 
 #: (cache folder, key text) -> the bounds read or found in this process (``model.memo``'s bound)
@@ -56,9 +56,7 @@ def _kept(folder, text: str, valve: ValveParams) -> ModeBounds:
 
 
 def _key_text(valve: ValveParams) -> str:
-    # the damping is the one field Eq. 19 does not read (``model.modes`` keys its folds alike)
-    parts = [f"{f.name}={canonical(getattr(valve, f.name))}" for f in dataclasses.fields(valve) if f.name != "damping"]
-    return "ValveParams(" + ",".join(parts) + ")"
+    return "ValveParams(" + ",".join(f"{name}={canonical(value)}" for name, value in bounds_fields(valve)) + ")"
 
 
 @lru_cache(maxsize=1)

@@ -5,7 +5,7 @@ the bounds it kept (``analysis.kept_bounds``)."""
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, fields
 
 CLOSED = "closed"
 REGULATION = "regulation"
@@ -17,6 +17,12 @@ FULLY_OPEN = "open"
 BRANCHES = (CLOSED, REGULATION, SADDLE, FULLY_OPEN)
 #: the modes of a steady state with its stability (``modes.state_mode``)
 STATE_MODES = (CLOSED, REGULATION, SADDLE, UNSTABLE, FULLY_OPEN)
+
+
+def bounds_fields(valve) -> tuple[tuple[str, object], ...]:
+    """(name, value) of each field of a ``ValveParams`` that its ``ModeBounds`` depend on: all
+    but the damping, which Eq. 19 does not read (a sweep over b or Q_in has one search)."""
+    return tuple((f.name, getattr(valve, f.name)) for f in fields(valve) if f.name != "damping")
 
 
 @dataclass(frozen=True)

@@ -27,7 +27,7 @@ unstable state is a mode a transient settles in.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, fields
+from dataclasses import dataclass
 
 import numpy as np
 from scipy.optimize import brentq
@@ -48,6 +48,7 @@ from analog.model.mode_names import (  # noqa: F401  (re-exported for the metric
     STATE_MODES,
     UNSTABLE,
     ModeBounds,
+    bounds_fields,
     branch_in,
 )
 
@@ -109,8 +110,7 @@ class Folds:
 
 
 def _key(valve: ValveParams) -> tuple:
-    # Eq. 19 has no damping: a sweep over b (or Q_in) reuses one search
-    return tuple(getattr(valve, f.name) for f in fields(valve) if f.name != "damping")
+    return tuple(value for _, value in bounds_fields(valve))
 
 
 def folds(valve: ValveParams, n: int = 4001) -> Folds:

@@ -198,9 +198,9 @@ class SingleValveCase:
         # the structure comes from the case's own valve, not from the chunk's first point: every
         # chunk of every map of this case then shares one run-cache entry (a new process makes
         # none anew, so it imports no sympy); the numbers of each point go in as K, Y0 and x_open
-        system = self.system()
-        base = single_valve_circuit(system, InitialState.closed(system.valve))
-        if len(set(durations)) != 1 or any(s.valve.piecewise != system.valve.piecewise for s in systems):
+        own = self.system()
+        base = single_valve_circuit(own, InitialState.closed(own.valve))
+        if len(set(durations)) != 1 or any(s.valve.piecewise != own.valve.piecewise for s in systems):
             raise ParameterError("batch: the points of one compiled call need one duration and one model structure")
         prep = prepare(base, kept=True)
         labels = prep.ode.constant_labels
