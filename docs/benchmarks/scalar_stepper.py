@@ -237,7 +237,9 @@ def variants(gen):
                     y[i] = ynew[i]
                     K[0, i] = K[6, i]
                 if output:  # the kernel's output point of each step (its arrays grown when full)
-                    T, Y, count = kn._append(T, Y, count, t, y)
+                    if count == T.shape[0]:
+                        T, Y = kn._grow(T, Y, count)
+                    count = kn._put(T, Y, count, t, y)
                 fac = fac11 / facold**kn.PI_BETA
                 facold = max(en, 1e-4)
                 h_new = h / max(0.1, min(5.0, fac / 0.9))

@@ -108,6 +108,8 @@ STIFF = int(KernelStatus.STIFF)
 SINGULAR = int(KernelStatus.SINGULAR)
 EXPLICIT = int(KernelStatus.EXPLICIT)
 NEEDS_RODAS4 = int(KernelStatus.NEEDS_RODAS4)
+#: not a run's status: the steps' loops stopped for the output arrays to be grown (``_no_room``)
+ROOM = -1
 # the slots of the statistics array (``records.KernelStats`` reads them by the same names)
 S_NFEV, S_STEPS, S_REJECTED = STAT_FIELDS.index("nfev"), STAT_FIELDS.index("steps"), STAT_FIELDS.index("rejected")
 S_EVENTS, S_TURNING = STAT_FIELDS.index("events"), STAT_FIELDS.index("turning_points")
@@ -229,21 +231,23 @@ SIGNATURES = {
 }
 
 
-@nb.njit(cache=True, nogil=True, error_model="numpy")
+@nb.njit(cache=True, nogil=True, error_model="numpy", _nrt=False)
 def standin_jac(code, t, y, u, kk, out):
     """The stand-in for a circuit's ``jac`` (``AUTO_STANDIN``): never called by the run it is
     given to; NaN should it be."""
-    out[:, :] = np.nan
+    for i in range(out.shape[0]):
+        for j in range(out.shape[1]):
+            out[i, j] = np.nan
 
 
-@nb.njit(cache=True, nogil=True, error_model="numpy")
+@nb.njit(cache=True, nogil=True, error_model="numpy", _nrt=False)
 def standin_rodas(code, h, y, f0, T, J, U, kk, ynew, fnew, err, C):
     """The stand-in for a circuit's ``rodas`` (``AUTO_STANDIN``): never called by the run it is
     given to; a refused step should it be."""
     return False
 
 
-@nb.njit(cache=True, nogil=True, error_model="numpy")
+@nb.njit(cache=True, nogil=True, error_model="numpy", _nrt=False)
 def inputs_at(t, ut, uv, un, u):
     """Piecewise-linear inputs at time t: row i of ut/uv holds un[i] (time, value) points,
     held constant outside them."""
@@ -270,7 +274,7 @@ def _input_value(t, ut, uv, un, i):
     return uv[i, lo] + w * (uv[i, hi] - uv[i, lo])
 
 
-@nb.njit(cache=True, nogil=True, error_model="numpy")
+@nb.njit(cache=True, nogil=True, error_model="numpy", _nrt=False)
 def _stage_inputs(t, h, ut, uv, un, U):
     """The inputs at the times of a Dormand-Prince step's stages 2-7 into U[1:7], row s at
     t + c_s h (the 7th at t + h), for the generated ``dp_step``: the values ``field`` gives."""
@@ -289,7 +293,7 @@ def field(rhs, code, t, y, ut, uv, un, u, kk, out):
     rhs(code, t, y, u, kk, out)
 
 
-@nb.njit(cache=True, nogil=True, error_model="numpy")
+@nb.njit(cache=True, nogil=True, error_model="numpy", _nrt=False)
 def dense(y, h, K, theta, i):
     """Component i of the interpolant at theta in [0, 1] of the step (y, h, stages K)."""
     s = 0.0
@@ -299,7 +303,7 @@ def dense(y, h, K, theta, i):
     return y[i] + h * s
 
 
-@nb.njit(cache=True, nogil=True, error_model="numpy")
+@nb.njit(cache=True, nogil=True, error_model="numpy", _nrt=False)
 def dense_slope(K, theta, i):
     """Time derivative of component i of the interpolant at theta."""
     s = 0.0
@@ -309,7 +313,7 @@ def dense_slope(K, theta, i):
     return s
 
 
-@nb.njit(cache=True, nogil=True, error_model="numpy")
+@nb.njit(cache=True, nogil=True, error_model="numpy", _nrt=False)
 def _root(kind, y, h, K, i, level, a, b, ga, gb):
     """theta in [a, b] where the interpolant's component i equals ``level`` (kind 0) or where
     its slope vanishes (kind 1); ga, gb are the function's values at a and b (opposite signs
@@ -351,7 +355,7 @@ def _quartic_slope(a1, a2, a3, a4, s):
     return a1 + s * (2.0 * a2 + s * (3.0 * a3 + s * 4.0 * a4))
 
 
-@nb.njit(cache=True, nogil=True, error_model="numpy")
+@nb.njit(cache=True, nogil=True, error_model="numpy", _nrt=False)
 def _quartic_root(kind, g0, a1, a2, a3, a4, a, b, ga, gb):
     """s in [a, b] where ``_quartic`` (kind 0) or its slope (kind 1) vanishes; ga, gb: the
     function's values at a and b (opposite signs, or one of them zero). Illinois false
@@ -383,7 +387,7 @@ def _quartic_root(kind, g0, a1, a2, a3, a4, a, b, ga, gb):
     return b
 
 
-@nb.njit(cache=True, nogil=True, error_model="numpy")
+@nb.njit(cache=True, nogil=True, error_model="numpy", _nrt=False)
 def _graze(g0, a1, a2, a3, a4, up):
     """The first grazing crossing of a step: s in (0, 1) where the step's interpolant of
     g = y[k] - x_open, g0 + a1 s + ... + a4 s^4 (mm), first reaches zero upward (``up``: a
@@ -433,14 +437,14 @@ def _graze(g0, a1, a2, a3, a4, up):
     return 2.0
 
 
-@nb.njit(cache=True, nogil=True, error_model="numpy")
-def _step_to(rhs, code, t, y, h, k0, ut, uv, un, u, kk, out):
+@nb.njit(cache=True, nogil=True, error_model="numpy", _nrt=False)
+def _step_to(rhs, code, t, y, h, k0, ut, uv, un, u, kk, out, K, ytmp):
     """One Dormand-Prince step of length h from (t, y) whose first stage is k0, into ``out``:
-    used to land on an event with the method's own order instead of the interpolant's."""
-    n = y.shape[0]
-    K = np.empty((6, n))
-    K[0, :] = k0
-    _dp_solution(rhs, code, t, y, h, K, np.empty(n), out, ut, uv, un, u, kk)
+    used to land on an event with the method's own order instead of the interpolant's. K (6 x
+    states) and ytmp: its scratch."""
+    for i in range(y.shape[0]):
+        K[0, i] = k0[i]
+    _dp_solution(rhs, code, t, y, h, K, ytmp, out, ut, uv, un, u, kk)
 
 
 @nb.njit(cache=True, nogil=True, error_model="numpy", inline="always")
@@ -462,7 +466,7 @@ def _dp_solution(rhs, code, t, y, h, K, ytmp, ynew, ut, uv, un, u, kk):
         ynew[i] = y[i] + h * acc
 
 
-@nb.njit(cache=True, nogil=True, error_model="numpy")
+@nb.njit(cache=True, nogil=True, error_model="numpy", _nrt=False)
 def _norm(e, y, ynew, rtol, atol):
     s = 0.0
     for i in range(e.shape[0]):
@@ -567,31 +571,37 @@ def _turning_points(rosenbrock, y, h, K, n_turning, th_end, at_event, tp_theta):
 
 
 @nb.njit(cache=True, nogil=True, error_model="numpy", inline="always")
-def _append(T, Y, count, t, y):
-    """Output point (t, y) after the first ``count``, the room grown when full: (T, Y, count)."""
-    if count == T.shape[0]:
-        T, Y = _grow(T, Y, count)
+def _put(T, Y, count, t, y):
+    """Output point (t, y) after the first ``count``, in room made beforehand (the steps'
+    loops make none: ``ROOM``); the new count."""
     T[count] = t
     for i in range(y.shape[0]):  # loops, not slices, in the steps' path: a slice is a view and a broadcast
         Y[count, i] = y[i]
-    return T, Y, count + 1
+    return count + 1
+
+
+@nb.njit(cache=True, nogil=True, error_model="numpy", inline="always")
+def _no_room(T, count, n_turning):
+    """Whether the output arrays after ``count`` points may not hold what one more step adds:
+    a turning point of each of the first ``n_turning`` states and the step's end or event."""
+    return count + n_turning + 1 > T.shape[0]
 
 
 @nb.njit(cache=True, nogil=True, error_model="numpy", inline="always")
 def _land(t, theta_e, h, ye, y, code, j_e, sw_idx, sw_xo, zeno, stats, T, Y, count):
     """After the landing step on valve j_e's crossing (its state ``ye``): put the dome on x_open
     exactly, move (t, y) there, switch the valve's branch, count the event (and a run of
-    events too short to be steps: ``zeno``) and add the output point. Returns (t, code, zeno,
-    T, Y, count)."""
+    events too short to be steps: ``zeno``) and add the output point (``_put``). Returns (t,
+    code, zeno, count)."""
     ye[sw_idx[j_e]] = sw_xo[j_e]
     short = theta_e * h < 1e-12 * max(1.0, abs(t))
     zeno = zeno + 1 if short else 0
     t = t + theta_e * h
-    y[:] = ye
+    for i in range(y.shape[0]):  # loops, not slices: a slice assignment may copy (an array made)
+        y[i] = ye[i]
     code ^= 1 << j_e
     stats[S_EVENTS] += 1
-    T, Y, count = _append(T, Y, count, t, y)
-    return t, code, zeno, T, Y, count
+    return t, code, zeno, _put(T, Y, count, t, y)
 
 
 @nb.njit(cache=True, nogil=True, error_model="numpy", inline="always")
@@ -703,15 +713,82 @@ def _dp_segment(
     ``count`` and the counts added to ``stats``. ``need`` > 0: the segment ends with status
     STIFF after the accepted step on which ``_stiff_test`` (``need`` hits; ``by_steps``: its
     step-count rule) says the step is held by stability, at that step's end, K[0] = f(t, y)
-    there. Returns (status, t, code, h, facold, zeno, T, Y, count, |lambda| of the last test)."""
+    there. Returns (status, t, code, h, facold, zeno, T, Y, count, |lambda| of the last test).
+    The steps are ``_dp_steps``'s; here their scratch is made and the output arrays grown
+    whenever it stops for room."""
     n = y.shape[0]
-    ytmp, ynew, tp_theta = np.empty(n), np.empty(n), np.empty(n)
-    U = np.empty((7, un.shape[0]))  # the inputs at the stages' times
+    # ytmp, ynew, tp_theta, the inputs at the stages' times, a landing step's stages and state
+    scratch = (np.empty(n), np.empty(n), np.empty(n), np.empty((7, un.shape[0])), np.empty((6, n)), np.empty(n))
+    run = (t_end, stops, ut, uv, un, u, sw_idx, sw_xo, n_turning)
+    step_control = (rtol, atol, max_step, max_steps, control)
+    memory = (0, 0, 0.0, False)  # stiff_hits, nonstiff, rho, rejected
+    while True:
+        status, t, code, h, facold, zeno, count, memory = _dp_steps(
+            rhs,
+            step,
+            kk,
+            y,
+            K,
+            t,
+            code,
+            h,
+            facold,
+            zeno,
+            run,
+            step_control,
+            stats,
+            T,
+            Y,
+            count,
+            need,
+            by_steps,
+            scratch,
+            memory,
+        )
+        if status != ROOM:
+            return status, t, code, h, facold, zeno, T, Y, count, memory[2]
+        T, Y = _grow(T, Y, count)
+
+
+@nb.njit(cache=True, nogil=True, error_model="numpy", _nrt=False)
+def _dp_steps(
+    rhs,
+    step,
+    kk,
+    y,
+    K,
+    t,
+    code,
+    h,
+    facold,
+    zeno,
+    run,
+    step_control,
+    stats,
+    T,
+    Y,
+    count,
+    need,
+    by_steps,
+    scratch,
+    memory,
+):
+    """The steps of ``_dp_segment`` (its arguments; ``run``: t_end, stops, the inputs, the
+    switches and n_turning, ``step_control`` as ``_ros_segment``'s), until the segment ends or
+    the output arrays have no room for one more step: status ROOM, the state to go on from in
+    the results and ``memory`` (the stiffness test's counts, its last |lambda|, whether the
+    last try was rejected). Returns (status, t, code, h, facold, zeno, count, memory)."""
+    t_end, stops, ut, uv, un, u, sw_idx, sw_xo, n_turning = run
+    rtol, atol, max_step, max_steps, control = step_control
+    ytmp, ynew, tp_theta, U, Ks, ys = scratch
+    stiff_hits, nonstiff, rho, rejected = memory
+    n = y.shape[0]
     status = OK
-    istop = stiff_hits = nonstiff = 0
-    rho = 0.0
-    rejected = False
+    istop = 0
     while t < t_end:
+        if _no_room(T, count, n_turning):
+            status = ROOM
+            break
         status, istop, t_stop, h = _before_step(control, stats, max_steps, stops, istop, t, t_end, h, max_step)
         if status != OK:
             break
@@ -745,18 +822,16 @@ def _dp_segment(
         for a in range(ntp):
             th = tp_theta[a]
             if 0.0 < th < th_end:  # the time from the interpolant, the state from a true step
-                _step_to(rhs, code, t, y, th * h, K[0], ut, uv, un, u, kk, ytmp)
+                _step_to(rhs, code, t, y, th * h, K[0], ut, uv, un, u, kk, ytmp, Ks, ys)
                 stats[S_NFEV] += 5
-                T, Y, count = _append(T, Y, count, t + th * h, ytmp)
+                count = _put(T, Y, count, t + th * h, ytmp)
                 stats[S_TURNING] += 1
         if j_e >= 0:
             # land on the crossing with a step of the method itself (5th order; the
             # interpolant is 4th): the state there is where the other branch starts
-            _step_to(rhs, code, t, y, theta_e * h, K[0], ut, uv, un, u, kk, ytmp)
+            _step_to(rhs, code, t, y, theta_e * h, K[0], ut, uv, un, u, kk, ytmp, Ks, ys)
             stats[S_NFEV] += 5
-            t, code, zeno, T, Y, count = _land(
-                t, theta_e, h, ytmp, y, code, j_e, sw_idx, sw_xo, zeno, stats, T, Y, count
-            )
+            t, code, zeno, count = _land(t, theta_e, h, ytmp, y, code, j_e, sw_idx, sw_xo, zeno, stats, T, Y, count)
             if zeno > MAX_ZENO:
                 status = CHATTER
                 break
@@ -764,10 +839,10 @@ def _dp_segment(
             stats[S_NFEV] += 1
         else:
             t = t + h if t + h < t_stop else t_stop
-            for i in range(n):  # loops, not slices (as in ``_append``)
+            for i in range(n):  # loops, not slices (as in ``_put``)
                 y[i] = ynew[i]
                 K[0, i] = K[6, i]
-            T, Y, count = _append(T, Y, count, t, y)
+            count = _put(T, Y, count, t, y)
             zeno = 0
         if not _all_finite(y):
             status = NON_FINITE
@@ -780,7 +855,7 @@ def _dp_segment(
         if held and t < t_end:
             status = STIFF
             break
-    return status, t, code, h, facold, zeno, T, Y, count, rho
+    return status, t, code, h, facold, zeno, count, (stiff_hits, nonstiff, rho, rejected)
 
 
 @nb.njit(cache=True, nogil=True, error_model="numpy")
@@ -872,7 +947,7 @@ _D = 1.0 / (2.0 + math.sqrt(2.0))
 _E32 = 6.0 + math.sqrt(2.0)
 
 
-@nb.njit(cache=True, nogil=True, error_model="numpy")
+@nb.njit(cache=True, nogil=True, error_model="numpy", _nrt=False)
 def _lu(W, piv):
     """In-place LU factorisation with partial pivoting; False when singular. The row swap of
     column c exchanges columns c.. only, the multipliers of the earlier columns staying where
@@ -899,7 +974,7 @@ def _lu(W, piv):
     return True
 
 
-@nb.njit(cache=True, nogil=True, error_model="numpy")
+@nb.njit(cache=True, nogil=True, error_model="numpy", _nrt=False)
 def _lusolve(W, piv, b):
     """Solve W x = b in place with the factors of ``_lu``."""
     n = W.shape[0]
@@ -915,7 +990,7 @@ def _lusolve(W, piv, b):
         b[c] /= W[c, c]
 
 
-@nb.njit(cache=True, nogil=True, error_model="numpy")
+@nb.njit(cache=True, nogil=True, error_model="numpy", _nrt=False)
 def _ros_step(rhs, jac, code, t, y, h, f0, T, ut, uv, un, u, kk, J, W, piv, S, ynew, fnew, err, C):
     """One Rosenbrock 2(3) step of length h from (t, y), f0 = f(t, y), T = df/dt there: the
     2nd-order solution in ``ynew``, f(t + h, ynew) in ``fnew``, the error estimate in ``err``,
@@ -1001,7 +1076,7 @@ RODAS_TABLEAU = (_RG, _RD, _RA, _RCC, _RH)
 RODAS_SCALAR_STATES = 6
 
 
-@nb.njit(cache=True, nogil=True, error_model="numpy")
+@nb.njit(cache=True, nogil=True, error_model="numpy", _nrt=False)
 def _rodas_inputs(t, h, ut, uv, un, U):
     """The inputs at the times of a Rodas4 step's stages 2-6 into U[1:6], row s at t + c_s h,
     and at its end t + h into U[6], for the generated ``rodas``: the values ``field`` gives."""
@@ -1023,7 +1098,7 @@ def _rodas_generated(rodas, jac, code, t, y, h, f0, T, ut, uv, un, u, kk, J, U, 
     return rodas(code, h, y, f0, T, J, U, kk, ynew, fnew, err, C)
 
 
-@nb.njit(cache=True, nogil=True, error_model="numpy")
+@nb.njit(cache=True, nogil=True, error_model="numpy", _nrt=False)
 def _rodas_step(rhs, jac, code, t, y, h, f0, T, ut, uv, un, u, kk, J, W, piv, S, ynew, fnew, err, C):
     """One Rodas4 step of length h from (t, y), as ``_ros_step`` (the 4th-order solution in
     ``ynew``; ``err``: the last stage, the difference to the embedded 3rd-order one). Stage s
@@ -1074,20 +1149,20 @@ def _rodas_step(rhs, jac, code, t, y, h, f0, T, ut, uv, un, u, kk, J, W, piv, S,
     return True
 
 
-@nb.njit(cache=True, nogil=True, error_model="numpy")
+@nb.njit(cache=True, nogil=True, error_model="numpy", _nrt=False)
 def _poly_dense(y, C, s, i):
     """Component i of a Rosenbrock step's continuous extension at s in [0, 1]:
     y + s (C0 + s (C1 + s C2))."""
     return y[i] + s * (C[0, i] + s * (C[1, i] + s * C[2, i]))
 
 
-@nb.njit(cache=True, nogil=True, error_model="numpy")
+@nb.njit(cache=True, nogil=True, error_model="numpy", _nrt=False)
 def _poly_slope(C, s, i):
     """d/ds of ``_poly_dense`` (the time derivative times h)."""
     return C[0, i] + s * (2.0 * C[1, i] + s * 3.0 * C[2, i])
 
 
-@nb.njit(cache=True, nogil=True, error_model="numpy")
+@nb.njit(cache=True, nogil=True, error_model="numpy", _nrt=False)
 def _poly_root(kind, y, C, i, level, a, b, ga, gb):
     """As ``_root``, on a Rosenbrock continuous extension."""
     if ga == 0.0:
@@ -1115,7 +1190,7 @@ def _poly_root(kind, y, C, i, level, a, b, ga, gb):
     return b
 
 
-@nb.njit(cache=True, nogil=True, error_model="numpy")
+@nb.njit(cache=True, nogil=True, error_model="numpy", _nrt=False)
 def _rstep(rhs, jac, rodas, scheme, code, t, y, h, f0, T, ut, uv, un, u, kk, work, ynew, fnew, err, C):
     """The step of ``scheme``: 0 Rosenbrock 2(3), 1 Rodas4: the circuit's generated ``rodas`` on
     scalars (``_rodas_generated``), or on arrays (``_rodas_step``) above ``RODAS_SCALAR_STATES``
@@ -1136,7 +1211,7 @@ def rodas4_weight(inputs):
     return W_JAC + W_LU + 6.0 * W_SOLVE + 6.0 + (1.0 if inputs else 0.0)
 
 
-@nb.njit(cache=True, nogil=True, error_model="numpy")
+@nb.njit(cache=True, nogil=True, error_model="numpy", _nrt=False)
 def _time_slope(rhs, code, t, y, f0, ut, uv, un, u, kk, tmp, T):
     """df/dt at (t, y) by a forward difference (only the inputs depend on t; between two of
     their corners they are linear, so the difference is exact up to rounding)."""
@@ -1156,7 +1231,8 @@ def _time_slope(rhs, code, t, y, f0, ut, uv, un, u, kk, tmp, T):
 def _ros_turning(
     rhs, jac, rodas, scheme, code, t, y, h, f0, ut, uv, un, u, kk, scratch, ntp, th_end, stats, T, Y, count
 ):
-    """The turning points tp_theta[:ntp] before th_end of a Rosenbrock step appended, each state from a true step."""
+    """The turning points tp_theta[:ntp] before th_end of a Rosenbrock step appended, each state
+    from a true step (``_put``); the new count."""
     work, ye, fe, erre, Ce, dfdt, tp_theta = scratch
     per_step = 2 if scheme == 0 else 6  # field evaluations a step
     for a in range(ntp):
@@ -1164,9 +1240,9 @@ def _ros_turning(
         if 0.0 < th < th_end:  # the time from the extension, the state from a true step
             if _rstep(rhs, jac, rodas, scheme, code, t, y, th * h, f0, dfdt, ut, uv, un, u, kk, work, ye, fe, erre, Ce):
                 stats[S_NFEV] += per_step
-                T, Y, count = _append(T, Y, count, t + th * h, ye)
+                count = _put(T, Y, count, t + th * h, ye)
                 stats[S_TURNING] += 1
-    return T, Y, count
+    return count
 
 
 @nb.njit(cache=True, nogil=True, error_model="numpy")
@@ -1204,28 +1280,106 @@ def _ros_segment(
     segment ends with status EXPLICIT after an accepted step where the rest of the run is
     predicted cheaper by Dormand-Prince (``_explicit_cheaper``), f0 = f(t, y) there. ``step_control``:
     (rtol, atol, max_step, max_steps, control) in one argument (no call of more than 30). Returns
-    (status, t, code, h, zeno, T, Y, count, the explicit step predicted, s)."""
-    rtol, atol, max_step, max_steps, control = step_control
+    (status, t, code, h, zeno, T, Y, count, the explicit step predicted, s). The steps are
+    ``_ros_steps``'s; here their scratch is made and the output arrays grown whenever it stops
+    for room."""
     n = y.shape[0]
     J, W, piv = np.empty((n, n)), np.empty((n, n)), np.empty(n, np.int64)
-    S, Se = np.empty((8, n)), np.empty((8, n))  # stage scratch of the step and of a landing step
-    C, Ce = np.empty((3, n)), np.empty((3, n))  # continuous extensions
-    fnew, fe = np.empty(n), np.empty(n)
-    ynew, err, dfdt, tmp = np.empty(n), np.empty(n), np.empty(n), np.empty(n)
-    ye, erre, tp_theta = np.empty(n), np.empty(n), np.empty(n)
+    U = np.empty((7, un.shape[0]))  # the inputs at a Rodas4 step's stages' times
+    # the step's scratch (J, W, piv, the stages, U), a landing step's, and the turning points'
+    # true steps' (work_e, their state, f, error, extension, df/dt, their thetas)
+    work, work_e = (J, W, piv, np.empty((8, n)), U), (J, W, piv, np.empty((8, n)), U)
+    scratch = (work_e, np.empty(n), np.empty(n), np.empty(n), np.empty((3, n)), np.empty(n), np.empty(n))
+    # the step's extension, f at its end, its solution, error and a vector; the probe's stages and inputs
+    own = (
+        np.empty((3, n)),
+        np.empty(n),
+        np.empty(n),
+        np.empty(n),
+        np.empty(n),
+        np.empty((7, n)),
+        np.empty((7, un.shape[0])),
+    )
     v = np.ones(n)  # the power iteration's vector for |lambda|max of J, carried from step to step
-    Kp = np.empty((7, n))  # the stages of an explicit probe step
+    run = (t_end, stops, ut, uv, un, u, sw_idx, sw_xo, n_turning)
+    memory = (0, CHECK_FIRST, CHECK_FIRST)  # accepted steps in this segment, the checks' gap, the next check
+    while True:
+        status, t, code, h, zeno, count, h_e, memory = _ros_steps(
+            rhs,
+            step,
+            jac,
+            rodas,
+            scheme,
+            kk,
+            y,
+            f0,
+            t,
+            code,
+            h,
+            zeno,
+            run,
+            step_control,
+            stats,
+            T,
+            Y,
+            count,
+            check,
+            work,
+            scratch,
+            own,
+            v,
+            memory,
+        )
+        if status != ROOM:
+            return status, t, code, h, zeno, T, Y, count, h_e
+        T, Y = _grow(T, Y, count)
+
+
+@nb.njit(cache=True, nogil=True, error_model="numpy", _nrt=False)
+def _ros_steps(
+    rhs,
+    step,
+    jac,
+    rodas,
+    scheme,
+    kk,
+    y,
+    f0,
+    t,
+    code,
+    h,
+    zeno,
+    run,
+    step_control,
+    stats,
+    T,
+    Y,
+    count,
+    check,
+    work,
+    scratch,
+    own,
+    v,
+    memory,
+):
+    """The steps of ``_ros_segment`` (its arguments; ``run`` as ``_dp_steps``'s), until the
+    segment ends or the output arrays have no room for one more step: status ROOM, the state to
+    go on from in the results and ``memory`` (accepted steps, the checks' gap, the next check).
+    Returns (status, t, code, h, zeno, count, the explicit step predicted, memory)."""
+    t_end, stops, ut, uv, un, u, sw_idx, sw_xo, n_turning = run
+    rtol, atol, max_step, max_steps, control = step_control
+    J = work[0]
+    work_e, ye, fe, erre, Ce, dfdt, tp_theta = scratch
+    C, fnew, ynew, err, tmp, Kp, Up = own
+    since, gap, next_check = memory
     # step control: the error estimate is of order 3 (2(3)) or 4 (Rodas4) in h
     expo = 1.0 / 3.0 if scheme == 0 else 0.25
     per_step = 2 if scheme == 0 else 6
     status, istop, h_e = OK, 0, 0.0
-    since = 0  # accepted steps in this segment
-    gap = CHECK_FIRST
-    next_check = CHECK_FIRST
-    U = np.empty((7, un.shape[0]))  # the inputs at a Rodas4 step's stages' times
-    work, work_e = (J, W, piv, S, U), (J, W, piv, Se, U)  # the step's scratch, a landing step's
-    scratch = (work_e, ye, fe, erre, Ce, dfdt, tp_theta)  # the turning points' true steps
     while t < t_end:
+        if _no_room(T, count, n_turning):
+            status = ROOM
+            break
         status, istop, t_stop, h = _before_step(control, stats, max_steps, stops, istop, t, t_end, h, max_step)
         if status != OK:
             break
@@ -1249,7 +1403,7 @@ def _ros_segment(
         theta_e, j_e = _first_crossing(True, y, ynew, h, C, code, sw_idx, sw_xo)
         th_end = theta_e if j_e >= 0 else 1.0
         ntp = _turning_points(True, y, h, C, n_turning, th_end, j_e >= 0, tp_theta)
-        T, Y, count = _ros_turning(
+        count = _ros_turning(
             rhs, jac, rodas, scheme, code, t, y, h, f0, ut, uv, un, u, kk, scratch, ntp, th_end, stats, T, Y, count
         )
         if j_e >= 0:
@@ -1260,7 +1414,7 @@ def _ros_segment(
                 status = SINGULAR
                 break
             stats[S_NFEV] += per_step
-            t, code, zeno, T, Y, count = _land(t, theta_e, h, ye, y, code, j_e, sw_idx, sw_xo, zeno, stats, T, Y, count)
+            t, code, zeno, count = _land(t, theta_e, h, ye, y, code, j_e, sw_idx, sw_xo, zeno, stats, T, Y, count)
             if zeno > MAX_ZENO:
                 status = CHATTER
                 break
@@ -1268,9 +1422,10 @@ def _ros_segment(
             stats[S_NFEV] += 1
         else:
             t = t + h if t + h < t_stop else t_stop
-            y[:] = ynew
-            T, Y, count = _append(T, Y, count, t, y)
-            f0[:] = fnew
+            for i in range(y.shape[0]):  # loops, not slices (as in ``_put``)
+                y[i] = ynew[i]
+                f0[i] = fnew[i]
+            count = _put(T, Y, count, t, y)
             zeno = 0
         if not _all_finite(y):
             status = NON_FINITE
@@ -1282,14 +1437,14 @@ def _ros_segment(
                 for _ in range(3):  # a few more iterations before a decision (n^2 each)
                     rho = _power_step(J, v, tmp)
                 cheaper, h_e = _explicit_cheaper(
-                    step, code, t, y, h, f0, Kp, ynew, fnew, ut, uv, un, kk, rtol, atol, rho, t_end, stats
+                    step, code, t, y, h, f0, Kp, Up, ynew, fnew, ut, uv, un, kk, rtol, atol, rho, t_end, stats
                 )
                 if cheaper:
                     status = EXPLICIT
                     break
                 gap = min(2 * gap, CHECK_GAP_MAX)
                 next_check = since + gap
-    return status, t, code, h, zeno, T, Y, count, h_e
+    return status, t, code, h, zeno, count, h_e, (since, gap, next_check)
 
 
 @nb.njit(cache=True, nogil=True, error_model="numpy", inline="always")
@@ -1315,15 +1470,16 @@ def _power_step(J, v, tmp):
 
 
 @nb.njit(cache=True, nogil=True, error_model="numpy", inline="always")
-def _explicit_cheaper(step, code, t, y, h, f0, Kp, yp, fp, ut, uv, un, kk, rtol, atol, rho, t_end, stats):
+def _explicit_cheaper(step, code, t, y, h, f0, Kp, Up, yp, fp, ut, uv, un, kk, rtol, atol, rho, t_end, stats):
     """On the Rosenbrock method at (t, y), f0 = f(t, y), its next step h: is the rest of the run
     predicted cheaper by Dormand-Prince, by the factor ``SWITCH_MARGIN``? The explicit step: the
     accuracy-limited one from a probe step of length h (its error estimate, as DOPRI5's
     controller: h en^-1/5, in [0.2 h, 10 h]), at most the stability limit 3.3 / |lambda|
     (the larger of ``rho`` and the probe's own estimate). Costs: (t_end - t) / h_e
     ``W_EXPLICIT`` against (t_end - t) / h ``rodas4_weight``. Returns (cheaper, h_e in s)."""
-    Kp[0, :] = f0
-    en = _dp_stages(step, code, t, y, h, Kp, np.empty((7, un.shape[0])), fp, yp, ut, uv, un, kk, rtol, atol)
+    for i in range(y.shape[0]):
+        Kp[0, i] = f0[i]
+    en = _dp_stages(step, code, t, y, h, Kp, Up, fp, yp, ut, uv, un, kk, rtol, atol)
     stats[S_NFEV] += 6
     if not math.isfinite(en):
         return False, 0.0
