@@ -42,6 +42,10 @@ from analog.model.params import ParameterError
 
 #: circuits with more valves than this are refused: 2^n branch combinations are generated
 MAX_VALVES = 6
+#: the decorator of the functions the kernel calls every step (``rhs``, ``jac``, ``field_at``,
+#: ``dp_step``, ``rodas_step``): numba's reference counting off, as the kernel's steps
+#: (``kernel.py``, "Reference counts"): they make no array and only borrow the kernel's
+UNCOUNTED = '@nb.njit(cache=True, nogil=True, error_model="numpy", _nrt=False)'
 
 
 class CompileError(ParameterError):
@@ -234,7 +238,7 @@ def _field_at(ode, names, all_parts) -> list[str]:
     body = [
         "",
         "",
-        '@nb.njit(cache=True, nogil=True, error_model="numpy")',
+        UNCOUNTED,
         f"def field_at(code, {', '.join(args)}, kk):",
         '    """The field on branch combination ``code`` as a tuple of scalars (generated, as ``rhs``)."""',
     ]
@@ -292,7 +296,7 @@ def _dp_step(ode) -> list[str]:
     return [
         "",
         "",
-        '@nb.njit(cache=True, nogil=True, error_model="numpy")',
+        UNCOUNTED,
         "def dp_step(code, h, y, K, U, kk, ynew, ytmp, rtol, atol):",
         '    """One Dormand-Prince step on scalars (generated): stages into K[1:7], solution into ynew,',
         '    the 6th stage\'s state into ytmp; the scaled error norm."""',
@@ -317,7 +321,7 @@ def _rodas_step(ode) -> list[str]:
     head = [
         "",
         "",
-        '@nb.njit(cache=True, nogil=True, error_model="numpy")',
+        UNCOUNTED,
         "def rodas_step(code, h, y, f0, T, J, U, kk, ynew, fnew, err, C):",
     ]
     if n > RODAS_SCALAR_STATES:
@@ -406,7 +410,7 @@ def module_source(ode) -> str:
     body = [
         "",
         "",
-        plain,
+        UNCOUNTED,
         "def rhs(code, t, y, u, kk, out):",
         '    """The circuit\'s right-hand side on branch combination ``code`` (generated);',
         '    kk: the derived constants of ``derived(k)``."""',
@@ -418,7 +422,7 @@ def module_source(ode) -> str:
     body += [
         "",
         "",
-        plain,
+        UNCOUNTED,
         "def jac(code, t, y, u, kk, out):",
         '    """The exact Jacobian d rhs / d y on branch combination ``code`` (generated)."""',
         *_branches(ode, names, derived, hoisted, True)[0],

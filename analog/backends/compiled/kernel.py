@@ -155,6 +155,9 @@ PROBE_FIRST, PROBE_WAIT_MAX = 15, 480
 #: Rodas4 steps after a switch before the first check of the way back (its step grows from the
 #: explicit one at most 5x a step), the gap doubled after each check, up to the maximum
 CHECK_FIRST, CHECK_GAP_MAX = 10, 40
+#: the decorator of the functions here that make no array: numba's reference counting off
+#: (the module's "Reference counts"); numba refuses to compile one of them that makes an array
+uncounted = nb.njit(cache=True, nogil=True, error_model="numpy", _nrt=False)  # type: ignore[call-overload]
 
 _C = np.array([0.0, 1 / 5, 3 / 10, 4 / 5, 8 / 9, 1.0])
 _A = np.array(
@@ -231,7 +234,7 @@ SIGNATURES = {
 }
 
 
-@nb.njit(cache=True, nogil=True, error_model="numpy", _nrt=False)
+@uncounted
 def standin_jac(code, t, y, u, kk, out):
     """The stand-in for a circuit's ``jac`` (``AUTO_STANDIN``): never called by the run it is
     given to; NaN should it be."""
@@ -240,14 +243,14 @@ def standin_jac(code, t, y, u, kk, out):
             out[i, j] = np.nan
 
 
-@nb.njit(cache=True, nogil=True, error_model="numpy", _nrt=False)
+@uncounted
 def standin_rodas(code, h, y, f0, T, J, U, kk, ynew, fnew, err, C):
     """The stand-in for a circuit's ``rodas`` (``AUTO_STANDIN``): never called by the run it is
     given to; a refused step should it be."""
     return False
 
 
-@nb.njit(cache=True, nogil=True, error_model="numpy", _nrt=False)
+@uncounted
 def inputs_at(t, ut, uv, un, u):
     """Piecewise-linear inputs at time t: row i of ut/uv holds un[i] (time, value) points,
     held constant outside them."""
@@ -274,7 +277,7 @@ def _input_value(t, ut, uv, un, i):
     return uv[i, lo] + w * (uv[i, hi] - uv[i, lo])
 
 
-@nb.njit(cache=True, nogil=True, error_model="numpy", _nrt=False)
+@uncounted
 def _stage_inputs(t, h, ut, uv, un, U):
     """The inputs at the times of a Dormand-Prince step's stages 2-7 into U[1:7], row s at
     t + c_s h (the 7th at t + h), for the generated ``dp_step``: the values ``field`` gives."""
@@ -293,7 +296,7 @@ def field(rhs, code, t, y, ut, uv, un, u, kk, out):
     rhs(code, t, y, u, kk, out)
 
 
-@nb.njit(cache=True, nogil=True, error_model="numpy", _nrt=False)
+@uncounted
 def dense(y, h, K, theta, i):
     """Component i of the interpolant at theta in [0, 1] of the step (y, h, stages K)."""
     s = 0.0
@@ -303,7 +306,7 @@ def dense(y, h, K, theta, i):
     return y[i] + h * s
 
 
-@nb.njit(cache=True, nogil=True, error_model="numpy", _nrt=False)
+@uncounted
 def dense_slope(K, theta, i):
     """Time derivative of component i of the interpolant at theta."""
     s = 0.0
@@ -313,7 +316,7 @@ def dense_slope(K, theta, i):
     return s
 
 
-@nb.njit(cache=True, nogil=True, error_model="numpy", _nrt=False)
+@uncounted
 def _root(kind, y, h, K, i, level, a, b, ga, gb):
     """theta in [a, b] where the interpolant's component i equals ``level`` (kind 0) or where
     its slope vanishes (kind 1); ga, gb are the function's values at a and b (opposite signs
@@ -355,7 +358,7 @@ def _quartic_slope(a1, a2, a3, a4, s):
     return a1 + s * (2.0 * a2 + s * (3.0 * a3 + s * 4.0 * a4))
 
 
-@nb.njit(cache=True, nogil=True, error_model="numpy", _nrt=False)
+@uncounted
 def _quartic_root(kind, g0, a1, a2, a3, a4, a, b, ga, gb):
     """s in [a, b] where ``_quartic`` (kind 0) or its slope (kind 1) vanishes; ga, gb: the
     function's values at a and b (opposite signs, or one of them zero). Illinois false
@@ -387,7 +390,7 @@ def _quartic_root(kind, g0, a1, a2, a3, a4, a, b, ga, gb):
     return b
 
 
-@nb.njit(cache=True, nogil=True, error_model="numpy", _nrt=False)
+@uncounted
 def _graze(g0, a1, a2, a3, a4, up):
     """The first grazing crossing of a step: s in (0, 1) where the step's interpolant of
     g = y[k] - x_open, g0 + a1 s + ... + a4 s^4 (mm), first reaches zero upward (``up``: a
@@ -437,7 +440,7 @@ def _graze(g0, a1, a2, a3, a4, up):
     return 2.0
 
 
-@nb.njit(cache=True, nogil=True, error_model="numpy", _nrt=False)
+@uncounted
 def _step_to(rhs, code, t, y, h, k0, ut, uv, un, u, kk, out, K, ytmp):
     """One Dormand-Prince step of length h from (t, y) whose first stage is k0, into ``out``:
     used to land on an event with the method's own order instead of the interpolant's. K (6 x
@@ -466,7 +469,7 @@ def _dp_solution(rhs, code, t, y, h, K, ytmp, ynew, ut, uv, un, u, kk):
         ynew[i] = y[i] + h * acc
 
 
-@nb.njit(cache=True, nogil=True, error_model="numpy", _nrt=False)
+@uncounted
 def _norm(e, y, ynew, rtol, atol):
     s = 0.0
     for i in range(e.shape[0]):
@@ -750,7 +753,7 @@ def _dp_segment(
         T, Y = _grow(T, Y, count)
 
 
-@nb.njit(cache=True, nogil=True, error_model="numpy", _nrt=False)
+@uncounted
 def _dp_steps(
     rhs,
     step,
@@ -947,7 +950,7 @@ _D = 1.0 / (2.0 + math.sqrt(2.0))
 _E32 = 6.0 + math.sqrt(2.0)
 
 
-@nb.njit(cache=True, nogil=True, error_model="numpy", _nrt=False)
+@uncounted
 def _lu(W, piv):
     """In-place LU factorisation with partial pivoting; False when singular. The row swap of
     column c exchanges columns c.. only, the multipliers of the earlier columns staying where
@@ -974,7 +977,7 @@ def _lu(W, piv):
     return True
 
 
-@nb.njit(cache=True, nogil=True, error_model="numpy", _nrt=False)
+@uncounted
 def _lusolve(W, piv, b):
     """Solve W x = b in place with the factors of ``_lu``."""
     n = W.shape[0]
@@ -990,7 +993,7 @@ def _lusolve(W, piv, b):
         b[c] /= W[c, c]
 
 
-@nb.njit(cache=True, nogil=True, error_model="numpy", _nrt=False)
+@uncounted
 def _ros_step(rhs, jac, code, t, y, h, f0, T, ut, uv, un, u, kk, J, W, piv, S, ynew, fnew, err, C):
     """One Rosenbrock 2(3) step of length h from (t, y), f0 = f(t, y), T = df/dt there: the
     2nd-order solution in ``ynew``, f(t + h, ynew) in ``fnew``, the error estimate in ``err``,
@@ -1076,7 +1079,7 @@ RODAS_TABLEAU = (_RG, _RD, _RA, _RCC, _RH)
 RODAS_SCALAR_STATES = 6
 
 
-@nb.njit(cache=True, nogil=True, error_model="numpy", _nrt=False)
+@uncounted
 def _rodas_inputs(t, h, ut, uv, un, U):
     """The inputs at the times of a Rodas4 step's stages 2-6 into U[1:6], row s at t + c_s h,
     and at its end t + h into U[6], for the generated ``rodas``: the values ``field`` gives."""
@@ -1098,7 +1101,7 @@ def _rodas_generated(rodas, jac, code, t, y, h, f0, T, ut, uv, un, u, kk, J, U, 
     return rodas(code, h, y, f0, T, J, U, kk, ynew, fnew, err, C)
 
 
-@nb.njit(cache=True, nogil=True, error_model="numpy", _nrt=False)
+@uncounted
 def _rodas_step(rhs, jac, code, t, y, h, f0, T, ut, uv, un, u, kk, J, W, piv, S, ynew, fnew, err, C):
     """One Rodas4 step of length h from (t, y), as ``_ros_step`` (the 4th-order solution in
     ``ynew``; ``err``: the last stage, the difference to the embedded 3rd-order one). Stage s
@@ -1149,20 +1152,20 @@ def _rodas_step(rhs, jac, code, t, y, h, f0, T, ut, uv, un, u, kk, J, W, piv, S,
     return True
 
 
-@nb.njit(cache=True, nogil=True, error_model="numpy", _nrt=False)
+@uncounted
 def _poly_dense(y, C, s, i):
     """Component i of a Rosenbrock step's continuous extension at s in [0, 1]:
     y + s (C0 + s (C1 + s C2))."""
     return y[i] + s * (C[0, i] + s * (C[1, i] + s * C[2, i]))
 
 
-@nb.njit(cache=True, nogil=True, error_model="numpy", _nrt=False)
+@uncounted
 def _poly_slope(C, s, i):
     """d/ds of ``_poly_dense`` (the time derivative times h)."""
     return C[0, i] + s * (2.0 * C[1, i] + s * 3.0 * C[2, i])
 
 
-@nb.njit(cache=True, nogil=True, error_model="numpy", _nrt=False)
+@uncounted
 def _poly_root(kind, y, C, i, level, a, b, ga, gb):
     """As ``_root``, on a Rosenbrock continuous extension."""
     if ga == 0.0:
@@ -1190,7 +1193,7 @@ def _poly_root(kind, y, C, i, level, a, b, ga, gb):
     return b
 
 
-@nb.njit(cache=True, nogil=True, error_model="numpy", _nrt=False)
+@uncounted
 def _rstep(rhs, jac, rodas, scheme, code, t, y, h, f0, T, ut, uv, un, u, kk, work, ynew, fnew, err, C):
     """The step of ``scheme``: 0 Rosenbrock 2(3), 1 Rodas4: the circuit's generated ``rodas`` on
     scalars (``_rodas_generated``), or on arrays (``_rodas_step``) above ``RODAS_SCALAR_STATES``
@@ -1211,7 +1214,7 @@ def rodas4_weight(inputs):
     return W_JAC + W_LU + 6.0 * W_SOLVE + 6.0 + (1.0 if inputs else 0.0)
 
 
-@nb.njit(cache=True, nogil=True, error_model="numpy", _nrt=False)
+@uncounted
 def _time_slope(rhs, code, t, y, f0, ut, uv, un, u, kk, tmp, T):
     """df/dt at (t, y) by a forward difference (only the inputs depend on t; between two of
     their corners they are linear, so the difference is exact up to rounding)."""
@@ -1335,7 +1338,7 @@ def _ros_segment(
         T, Y = _grow(T, Y, count)
 
 
-@nb.njit(cache=True, nogil=True, error_model="numpy", _nrt=False)
+@uncounted
 def _ros_steps(
     rhs,
     step,
