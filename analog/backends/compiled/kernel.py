@@ -54,6 +54,18 @@ it probe, again from its start with them (``circuit_code.CircuitCode.integrate_s
 batch in ``batch.run_batch``): the sequencer's first auto run compiles 0.44x, the single valve's
 0.55x what its first rodas4 run does (``docs/benchmarks/new_structure.md``).
 
+Reference counts: numba counts the references to every array a compiled function is passed
+(on entry and on exit, and on each unpacking of a tuple of arrays), by an atomic instruction
+each. ``perf`` on the 30 s oscillator's Rodas4 run put two thirds of its samples in
+``NRT_incref`` and ``NRT_decref``, about 250 of them a step. The steps' loops (``_dp_steps``,
+``_ros_steps``) and every function they call that makes no array, the circuit's generated ones
+among them (``codegen.UNCOUNTED``), are compiled with the counting off (``uncounted``): their
+arrays are borrowed from the segment that made them (``_dp_segment``, ``_ros_segment``), which
+also grows the output arrays whenever a loop stops for room (``ROOM``, ``_no_room``); numba
+refuses to compile an uncounted function that makes an array. The same points to the bit, in
+0.55-0.65x the thread CPU for Rodas4 runs and 0.75-0.85x for Dormand-Prince and auto
+(``docs/benchmarks/reference_counts.md``).
+
 Method: the Dormand-Prince coefficients and Shampine's dense output (Hairer, Norsett, Wanner,
 Solving ODEs I, Sec. II.5 and II.6), Hairer's stabilised (PI) step-size control with safety 0.9
 and factors in [0.2, 10], the initial step of Hairer's Sec. II.4. Rodas4: the coefficients and
