@@ -63,8 +63,10 @@ among them (``codegen.UNCOUNTED``), are compiled with the counting off (``uncoun
 arrays are borrowed from the segment that made them (``_dp_segment``, ``_ros_segment``), which
 also grows the output arrays whenever a loop stops for room (``ROOM``, ``_no_room``); numba
 refuses to compile an uncounted function that makes an array. The same points to the bit, in
-0.55-0.65x the thread CPU for Rodas4 runs and 0.75-0.85x for Dormand-Prince and auto
-(``docs/benchmarks/reference_counts.md``).
+0.43-0.50x the thread CPU for Rodas4 runs and 0.58-0.72x for Dormand-Prince and auto on the
+oscillator and the sequencer (``docs/benchmarks/reference_counts.md``, 11 rounds against the
+tree before; a 7-round run an hour earlier gave 0.55-0.65x and 0.75-0.85x). What a step costs
+now is mostly the field's own ``atan``, ``exp`` and ``sqrt`` and the step control's two ``pow``.
 
 Method: the Dormand-Prince coefficients and Shampine's dense output (Hairer, Norsett, Wanner,
 Solving ODEs I, Sec. II.5 and II.6), Hairer's stabilised (PI) step-size control with safety 0.9
