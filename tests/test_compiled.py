@@ -286,6 +286,43 @@ def test_auto_switches_both_ways_on_a_low_damping_valve():
 
 
 @pytest.mark.compiled
+@pytest.mark.parametrize("method", ["dopri5", "rosenbrock23", "rodas4", "auto"])
+def test_a_run_of_many_output_rooms_keeps_every_point(method):
+    # the step loops make no arrays (they take no reference counts, ``kernel.uncounted``): they
+    # stop when the output (4096 points at first) may not hold one more step, and their segment
+    # grows it before they go on. Every accepted step adds one point (its end, or the event it
+    # lands on) and every turning point one: a run through several growths (auto: switching
+    # between its two segments, 15 times here) holds exactly that many, in time order
+    system = ValveSystem(preset("modified", damping=2.0), 1.0)
+    p = prepare(single_valve_circuit(system, InitialState.closed(system.valve)))
+    settings = CompiledSettings(rtol=1e-6, atol=1e-8, max_step_s=2e-3, method=method)
+    t, y, stats, status, _, _ = run_kernel(p, 30.0, settings)
+    assert status == KernelStatus.OK and len(t) > 3 * 4096 and y.shape == (2, len(t))
+    assert len(t) == 1 + stats.steps + stats.turning_points
+    assert np.all(np.diff(t) > 0) and t[-1] == 30.0 and np.all(np.isfinite(y))
+    if method == "auto":
+        assert stats.switches >= 2 and stats.steps > stats.rosenbrock_steps > 4096
+
+
+@pytest.mark.compiled
+def test_the_step_loops_and_the_circuits_step_functions_take_no_reference_counts():
+    # perf put two thirds of a Rodas4 run in numba's reference counting; the functions each
+    # step calls are compiled without it (numba then refuses any that makes an array), the
+    # ones that make arrays (the segments, the entry points, ``derived``) with it
+    from analog.backends.compiled.circuit_code import shared_kernel
+
+    kernel = shared_kernel()
+    uncounted = ("_dp_steps", "_ros_steps", "_rstep", "_time_slope", "_norm", "_step_to", "_graze", "_poly_root")
+    assert all(getattr(kernel, name).targetoptions.get("_nrt") is False for name in uncounted)
+    counted = ("_dp_segment", "_ros_segment", "integrate", "integrate_stiff", "_grow")
+    assert all("_nrt" not in getattr(kernel, name).targetoptions for name in counted)
+    generated = prepare(_rc_circuit()).module.generated
+    steps = ("rhs", "jac", "field_at", "dp_step", "rodas_step")
+    assert all(getattr(generated, name).targetoptions.get("_nrt") is False for name in steps)
+    assert "_nrt" not in generated.derived.targetoptions
+
+
+@pytest.mark.compiled
 def test_the_json_summary_reports_the_switches(capsys):
     argv = ["simulate", "--backend", "compiled", "--model", "modified", "--damping", "20", "--qin", "15"]
     argv += ["--start", "equilibrium", "--duration", "30", "--rtol", "1e-4", "--atol", "1e-6", "--json"]
