@@ -15,8 +15,10 @@ Dormand-Prince and auto at rtol 1e-5. Each round runs one process per checkout (
 swapped every round), each its own code (kernel and generated modules): 3 calls of each run to
 warm up, then 15 timed calls, interleaved; the process reports each run's median and a hash of
 its output points and counts, which must be equal in the two checkouts (the same numbers to the
-bit). The ratio is this checkout's median over the base's in the same round; medians over the
-rounds. A first round, not counted, compiles what either checkout lacks.
+bit). Two ratios: of the medians over the rounds (this / base), and this checkout's median over
+the base's in the same round, its median and range over the rounds (the processes of a round
+differ as much as the checkouts do on this shared host: the ratio of the medians is the steadier).
+A first round, not counted, compiles what either checkout lacks.
 
     git worktree add /tmp/base-tree <commit>
     python3 docs/benchmarks/reference_counts.py --base /tmp/base-tree --rounds 7
@@ -106,13 +108,15 @@ def main(argv=None) -> int:
         same = same and first["steps"] == base["steps"] and first["status"] == base["status"] == 0
         ratios = [a[key]["median_s"] / b[key]["median_s"] for a, b in zip(res["this"], res["base"])]
         this_s = statistics.median(x[key]["median_s"] for x in res["this"])
+        base_s = statistics.median(x[key]["median_s"] for x in res["base"])
         rows[key] = {
             "same_points": same,
             "steps": first["steps"],
             "rosenbrock_steps": first["rosenbrock_steps"],
             "this_ms": 1e3 * this_s,
-            "base_ms": 1e3 * statistics.median(x[key]["median_s"] for x in res["base"]),
+            "base_ms": 1e3 * base_s,
             "this_ns_per_step": 1e9 * this_s / first["steps"],
+            "ratio_of_medians": this_s / base_s,
             "ratio": statistics.median(ratios),
             "ratio_range": [min(ratios), max(ratios)],
         }
@@ -136,16 +140,16 @@ def main(argv=None) -> int:
         f"{load[0]:.1f} before, {load[1]:.1f} after",
         f"- this: `{report['this']}` (with the changes in the working tree, if any); base: `{report['base']}`",
         "",
-        "| run | same points as base | steps (of them Rodas4) | this [ms] | base [ms] | this per step [ns] "
-        "| ratio this/base (median, range) |",
-        "|---|---|---:|---:|---:|---:|---:|",
+        "| run | same points as base | tries (accepted + rejected; accepted Rodas4) | this [ms] | base [ms] "
+        "| this per try [ns] | ratio of the medians this/base | ratio this/base per round (median, range) |",
+        "|---|---|---:|---:|---:|---:|---:|---:|",
     ]
     for key, row in rows.items():
         lo, hi = row["ratio_range"]
         lines.append(
             f"| {key} | {'yes' if row['same_points'] else 'NO'} | {row['steps']} ({row['rosenbrock_steps']}) "
             f"| {row['this_ms']:.3f} | {row['base_ms']:.3f} | {row['this_ns_per_step']:.0f} "
-            f"| {row['ratio']:.2f} ({lo:.2f}-{hi:.2f}) |"
+            f"| {row['ratio_of_medians']:.2f} | {row['ratio']:.2f} ({lo:.2f}-{hi:.2f}) |"
         )
     Path(args.out_md).write_text("\n".join(lines) + "\n")
     print("\n".join(lines))

@@ -22,7 +22,7 @@ settling on the regulation equilibrium in 30 s):
   function pointer, with only the step control around it (no output, events, checks);
 - ``dp_step, direct``: the same called directly: the pointer's cost for one call a step;
 - ``dp_step, pointer, output``: ``dp_step, pointer`` with the kernel's output point of each
-  step (``_append``);
+  step (``_put``, the room grown by ``_grow`` when full);
 - ``scalar, _norm``: the stages on local scalars, the field on scalars (``field_at``, generated),
   the error through an array and ``_norm``;
 - ``scalar``: all on scalars (the hand-written stepper), the same step control.

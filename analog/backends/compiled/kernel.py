@@ -35,7 +35,8 @@ kernel's Dormand-Prince run of the 30 s oscillator takes 0.73-0.77x its time wit
 arrays and six field calls a step; on steps alone it is 1.46-1.48x a hand-written scalar
 stepper (2.26-2.32x before), the generated step with only the step control around it 1.09x,
 whether called through its pointer or directly (the pointer was never the cost: the stage loops
-on arrays were, and the integrator's own work a step still is). The price: the step compiles
+on arrays were, and the integrator's own work a step still was, most of it the reference counts
+taken off since: "Reference counts" below). The price: the step compiles
 with each new structure, about as long as the field or up to 3x (built-in scenes: 1.0-2.6 CPU
 s beside the field's 0.4-1.7; six valves in a row: 82 beside 86;
 ``docs/benchmarks/structure_compile.md``). The rarer field evaluations (the first stage after an
@@ -56,17 +57,21 @@ batch in ``batch.run_batch``): the sequencer's first auto run compiles 0.44x, th
 
 Reference counts: numba counts the references to every array a compiled function is passed
 (on entry and on exit, and on each unpacking of a tuple of arrays), by an atomic instruction
-each. ``perf`` on the 30 s oscillator's Rodas4 run put two thirds of its samples in
-``NRT_incref`` and ``NRT_decref``, about 250 of them a step. The steps' loops (``_dp_steps``,
-``_ros_steps``) and every function they call that makes no array, the circuit's generated ones
-among them (``codegen.UNCOUNTED``), are compiled with the counting off (``uncounted``): their
-arrays are borrowed from the segment that made them (``_dp_segment``, ``_ros_segment``), which
-also grows the output arrays whenever a loop stops for room (``ROOM``, ``_no_room``); numba
-refuses to compile an uncounted function that makes an array. The same points to the bit, in
-0.43-0.50x the thread CPU for Rodas4 runs and 0.58-0.72x for Dormand-Prince and auto on the
-oscillator and the sequencer (``docs/benchmarks/reference_counts.md``, 11 rounds against the
-tree before; a 7-round run an hour earlier gave 0.55-0.65x and 0.75-0.85x). What a step costs
-now is mostly the field's own ``atan``, ``exp`` and ``sqrt`` and the step control's two ``pow``.
+each. In one ``perf record`` of a warm loop of the 30 s oscillator's Rodas4 run (not kept), two
+thirds of the samples were in ``NRT_incref`` and ``NRT_decref``, about 250 calls a step by a
+gdb count of their callers. The steps' loops (``_dp_steps``, ``_ros_steps``) and every function
+they call that makes no array, the circuit's generated ones among them
+(``codegen.UNCOUNTED``), are compiled with the counting off (``uncounted``): their arrays are
+borrowed from the segment that made them (``_dp_segment``, ``_ros_segment``), which also grows
+the output arrays whenever a loop stops for room (``ROOM``, ``_no_room``; the loop's state comes
+back with it and goes in again, ``tests/test_kernel_rooms.py``). numba refuses to compile an
+uncounted function that makes an array, and a function called from one without flags of its
+own is compiled uncounted too: one that returns an array it was passed must never be (none
+here is; ``_grow`` is called from the segments only). The same points to the bit, in about half
+the thread CPU for Rodas4 runs and 0.6-0.8x for Dormand-Prince and auto on the oscillator and
+the sequencer (``docs/benchmarks/reference_counts.md``, against the tree before). What is left
+of a step is mostly the field itself (the same ``perf``: ``atan``, ``exp`` and the field's code
+took the most samples after the change, then the step control's two ``pow`` a step).
 
 Method: the Dormand-Prince coefficients and Shampine's dense output (Hairer, Norsett, Wanner,
 Solving ODEs I, Sec. II.5 and II.6), Hairer's stabilised (PI) step-size control with safety 0.9
@@ -154,8 +159,11 @@ AUTO_STANDIN = -2
 # weights, measured on the single valve (2 states; docs/benchmarks/stiff_choice.py, "weights":
 # a field 210 ns, a Jacobian 183, an LU 64, a solve 80; on the 5-state sequencer 174, 228, 269
 # and 222 ns, i.e. 1.3, 1.5, 1.3 fields: the Rodas4 step 16.5 fields there against 9.5 here).
-# Measured with the step on arrays: the generated one costs less (rodas_stepper.md), not
-# re-weighted here, so that auto switches where it did
+# Measured with the step on arrays: the generated one costs less (rodas_stepper.md), and since
+# the steps take no reference counts Rodas4's step has gained more than Dormand-Prince's; not
+# re-weighted here, so that auto switches where it did (after that change auto still ran the
+# 441-point closed-start map faster than rodas4 or dopri5 alone: 0.22 s against 0.24 and 0.44
+# in one run, not kept)
 #: a Dormand-Prince step
 W_EXPLICIT = 6.0
 #: a Jacobian, an LU and a solve, each in field evaluations
@@ -738,7 +746,11 @@ def _dp_segment(
     scratch = (np.empty(n), np.empty(n), np.empty(n), np.empty((7, un.shape[0])), np.empty((6, n)), np.empty(n))
     run = (t_end, stops, ut, uv, un, u, sw_idx, sw_xo, n_turning)
     step_control = (rtol, atol, max_step, max_steps, control)
-    memory = (0, 0, 0.0, False)  # stiff_hits, nonstiff, rho, rejected
+    # stiff_hits, nonstiff, rho, rejected. Typed, not literals, as zeno and count: a literal
+    # argument is a type of its own, and the loop would compile once for it and once more for
+    # the int64 it comes back as (4 versions instead of 2, about 20 s of a cold compile)
+    memory = (np.int64(0), np.int64(0), 0.0, np.bool_(False))
+    zeno, count = np.int64(zeno), np.int64(count)
     while True:
         status, t, code, h, facold, zeno, count, memory = _dp_steps(
             rhs,
@@ -1319,7 +1331,9 @@ def _ros_segment(
     )
     v = np.ones(n)  # the power iteration's vector for |lambda|max of J, carried from step to step
     run = (t_end, stops, ut, uv, un, u, sw_idx, sw_xo, n_turning)
-    memory = (0, CHECK_FIRST, CHECK_FIRST)  # accepted steps in this segment, the checks' gap, the next check
+    # accepted steps in this segment, the checks' gap, the next check; typed, as in ``_dp_segment``
+    memory = (np.int64(0), np.int64(CHECK_FIRST), np.int64(CHECK_FIRST))
+    zeno, count = np.int64(zeno), np.int64(count)
     while True:
         status, t, code, h, zeno, count, h_e, memory = _ros_steps(
             rhs,
