@@ -67,9 +67,10 @@ the output arrays whenever a loop stops for room (``ROOM``, ``_no_room``; the lo
 back with it and goes in again, ``tests/test_kernel_rooms.py``). numba refuses to compile an
 uncounted function that makes an array, and a function called from one without flags of its
 own is compiled uncounted too: one that returns an array it was passed must never be (none
-here is; ``_grow`` is called from the segments only). The same points to the bit, in about half
-the thread CPU for Rodas4 runs and 0.6-0.8x for Dormand-Prince and auto on the oscillator and
-the sequencer (``docs/benchmarks/reference_counts.md``, against the tree before). What is left
+here is; ``_grow`` is called from the segments only). The same points to the bit, in 0.43-0.62x
+the thread CPU for Rodas4 runs and 0.57-0.82x for Dormand-Prince and auto on the oscillator and
+the sequencer, against the tree before, as the ratio of the median times over four runs of
+``docs/benchmarks/reference_counts.py`` (the committed one: 0.43-0.49x and 0.57-0.68x). What is left
 of a step is mostly the field itself (the same ``perf``: ``atan``, ``exp`` and the field's code
 took the most samples after the change, then the step control's two ``pow`` a step).
 
