@@ -71,7 +71,7 @@ def test_dormand_prince_steps_stopped_for_room_after_every_step_are_the_same(nee
         y, K, stats = y0.copy(), np.empty((7, n)), np.zeros(kernel.N_STATS, np.int64)
         kernel.inputs_at(0.0, run[2], run[3], run[4], run[5])
         g.rhs(code0, 0.0, y, run[5], kk, K[0])
-        scratch = (np.empty(n), np.empty(n), np.empty(n), np.empty((7, run[4].shape[0])), np.empty((6, n)), np.empty(n))
+        scratch = kernel.dp_scratch(n, run[4].shape[0])  # what _dp_segment makes
         state = [0.0, code0, 1e-6, 1e-4, 0, (0, 0, 0.0, False)]  # t, code, h, facold, zeno, memory
 
         def loop(T, Y, count):
@@ -102,21 +102,10 @@ def test_rosenbrock_steps_stopped_for_room_after_every_step_are_the_same(scheme,
     n, ni = y0.shape[0], run[4].shape[0]
 
     def whole(tight):
-        y, f0, v, stats = y0.copy(), np.empty(n), np.ones(n), np.zeros(kernel.N_STATS, np.int64)
+        y, f0, stats = y0.copy(), np.empty(n), np.zeros(kernel.N_STATS, np.int64)
         kernel.inputs_at(0.0, run[2], run[3], run[4], run[5])
         g.rhs(code0, 0.0, y, run[5], kk, f0)
-        J, W, piv, U = np.empty((n, n)), np.empty((n, n)), np.empty(n, np.int64), np.empty((7, ni))
-        work, work_e = (J, W, piv, np.empty((8, n)), U), (J, W, piv, np.empty((8, n)), U)
-        scratch = (work_e, np.empty(n), np.empty(n), np.empty(n), np.empty((3, n)), np.empty(n), np.empty(n))
-        own = (
-            np.empty((3, n)),
-            np.empty(n),
-            np.empty(n),
-            np.empty(n),
-            np.empty(n),
-            np.empty((7, n)),
-            np.empty((7, ni)),
-        )
+        work, scratch, own, v = kernel.ros_scratch(n, ni)  # what _ros_segment makes
         state = [0.0, code0, 1e-6, 0, 0.0, (0, kernel.CHECK_FIRST, kernel.CHECK_FIRST)]  # t, code, h, zeno, h_e, memory
 
         def loop(T, Y, count):

@@ -702,6 +702,37 @@ def _dp_stages(step, code, t, y, h, K, U, ytmp, ynew, ut, uv, un, kk, rtol, atol
 
 
 @nb.njit(cache=True, nogil=True, error_model="numpy")
+def dp_scratch(n, ni):
+    """The scratch of ``_dp_steps`` for n states and ni inputs: ytmp, ynew, the turning points'
+    thetas, the inputs at the stages' times, a turning point's or landing step's stages and
+    stage state (``_step_to``)."""
+    return (np.empty(n), np.empty(n), np.empty(n), np.empty((7, ni)), np.empty((6, n)), np.empty(n))
+
+
+@nb.njit(cache=True, nogil=True, error_model="numpy")
+def ros_scratch(n, ni):
+    """The scratch of ``_ros_steps`` for n states and ni inputs: (work, scratch, own, v)."""
+    J, W, piv = np.empty((n, n)), np.empty((n, n)), np.empty(n, np.int64)
+    U = np.empty((7, ni))  # the inputs at a Rodas4 step's stages' times
+    # the step's scratch (J, W, piv, the stages, U), a landing step's, and the turning points'
+    # true steps' (work_e, their state, f, error, extension, df/dt, their thetas)
+    work, work_e = (J, W, piv, np.empty((8, n)), U), (J, W, piv, np.empty((8, n)), U)
+    scratch = (work_e, np.empty(n), np.empty(n), np.empty(n), np.empty((3, n)), np.empty(n), np.empty(n))
+    # the step's extension, f at its end, its solution, error and a vector; the probe's stages and inputs
+    own = (
+        np.empty((3, n)),
+        np.empty(n),
+        np.empty(n),
+        np.empty(n),
+        np.empty(n),
+        np.empty((7, n)),
+        np.empty((7, ni)),
+    )
+    v = np.ones(n)  # the power iteration's vector for |lambda|max of J, carried from step to step
+    return work, scratch, own, v
+
+
+@nb.njit(cache=True, nogil=True, error_model="numpy")
 def _dp_segment(
     rhs,
     step,
@@ -742,9 +773,7 @@ def _dp_segment(
     there. Returns (status, t, code, h, facold, zeno, T, Y, count, |lambda| of the last test).
     The steps are ``_dp_steps``'s; here their scratch is made and the output arrays grown
     whenever it stops for room."""
-    n = y.shape[0]
-    # ytmp, ynew, tp_theta, the inputs at the stages' times, a landing step's stages and state
-    scratch = (np.empty(n), np.empty(n), np.empty(n), np.empty((7, un.shape[0])), np.empty((6, n)), np.empty(n))
+    scratch = dp_scratch(y.shape[0], un.shape[0])
     run = (t_end, stops, ut, uv, un, u, sw_idx, sw_xo, n_turning)
     step_control = (rtol, atol, max_step, max_steps, control)
     # stiff_hits, nonstiff, rho, rejected. Typed, not literals, as zeno and count: a literal
@@ -1313,24 +1342,7 @@ def _ros_segment(
     (status, t, code, h, zeno, T, Y, count, the explicit step predicted, s). The steps are
     ``_ros_steps``'s; here their scratch is made and the output arrays grown whenever it stops
     for room."""
-    n = y.shape[0]
-    J, W, piv = np.empty((n, n)), np.empty((n, n)), np.empty(n, np.int64)
-    U = np.empty((7, un.shape[0]))  # the inputs at a Rodas4 step's stages' times
-    # the step's scratch (J, W, piv, the stages, U), a landing step's, and the turning points'
-    # true steps' (work_e, their state, f, error, extension, df/dt, their thetas)
-    work, work_e = (J, W, piv, np.empty((8, n)), U), (J, W, piv, np.empty((8, n)), U)
-    scratch = (work_e, np.empty(n), np.empty(n), np.empty(n), np.empty((3, n)), np.empty(n), np.empty(n))
-    # the step's extension, f at its end, its solution, error and a vector; the probe's stages and inputs
-    own = (
-        np.empty((3, n)),
-        np.empty(n),
-        np.empty(n),
-        np.empty(n),
-        np.empty(n),
-        np.empty((7, n)),
-        np.empty((7, un.shape[0])),
-    )
-    v = np.ones(n)  # the power iteration's vector for |lambda|max of J, carried from step to step
+    work, scratch, own, v = ros_scratch(y.shape[0], un.shape[0])
     run = (t_end, stops, ut, uv, un, u, sw_idx, sw_xo, n_turning)
     # accepted steps in this segment, the checks' gap, the next check; typed, as in ``_dp_segment``
     memory = (np.int64(0), np.int64(CHECK_FIRST), np.int64(CHECK_FIRST))
