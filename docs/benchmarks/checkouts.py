@@ -1,12 +1,14 @@
 """What the benchmarks that compare this checkout with another one share: the command line
 (``--base``, ``--rounds``, the output files), the environment that runs a checkout's own code,
-and a checkout's commit."""
+a checkout's commit, the interleaved rounds and the report's head."""
 
 from __future__ import annotations
 
 import argparse
+import datetime
 import os
 import subprocess
+import sys
 from pathlib import Path
 
 HERE = Path(__file__).resolve().parent
@@ -39,3 +41,29 @@ def commit(tree: Path) -> str:
     return subprocess.run(
         ["git", "rev-parse", "--short", "HEAD"], cwd=tree, capture_output=True, text=True
     ).stdout.strip()
+
+
+def interleaved(trees: dict[str, Path], rounds: int, child) -> tuple[dict[str, list], list[float]]:
+    """``child(tree)`` for each checkout in each of ``rounds`` rounds, the order swapped every
+    round: (checkout name -> its results in round order, the 1-minute load before and after)."""
+    res: dict[str, list] = {k: [] for k in trees}
+    load = [os.getloadavg()[0]]
+    for r in range(rounds):
+        for k in list(trees) if r % 2 == 0 else list(trees)[::-1]:
+            res[k].append(child(trees[k]))
+    load.append(os.getloadavg()[0])
+    return res, load
+
+
+def report(script: str, argv, rounds: int, load: list[float], trees: dict[str, Path], rows: dict) -> dict:
+    """The JSON report of a comparison: when, the command, the host, the two commits, ``rows``."""
+    return {
+        "date": datetime.datetime.now(datetime.UTC).isoformat(timespec="seconds"),
+        "command": f"python3 docs/benchmarks/{script}.py " + " ".join(argv or sys.argv[1:]),
+        "nproc": os.cpu_count(),
+        "rounds": rounds,
+        "load_1min": load,
+        "this": commit(trees["this"]),
+        "base": commit(trees["base"]),
+        "rows": rows,
+    }

@@ -26,9 +26,7 @@ A first round, not counted, compiles what either checkout lacks.
 
 from __future__ import annotations
 
-import datetime
 import json
-import os
 import statistics
 import subprocess
 import sys
@@ -95,12 +93,7 @@ def main(argv=None) -> int:
     trees = checkouts.trees(args.base)
     for k in trees:  # compiles what is missing; not counted
         _child(trees[k])
-    res: dict[str, list[dict]] = {k: [] for k in trees}
-    load = [os.getloadavg()[0]]
-    for r in range(args.rounds):
-        for k in list(trees) if r % 2 == 0 else list(trees)[::-1]:
-            res[k].append(_child(trees[k]))
-    load.append(os.getloadavg()[0])
+    res, load = checkouts.interleaved(trees, args.rounds, _child)
     rows = {}
     for key, first in res["this"][0].items():
         base = res["base"][0][key]
@@ -120,16 +113,7 @@ def main(argv=None) -> int:
             "ratio": statistics.median(ratios),
             "ratio_range": [min(ratios), max(ratios)],
         }
-    report = {
-        "date": datetime.datetime.now(datetime.UTC).isoformat(timespec="seconds"),
-        "command": "python3 docs/benchmarks/reference_counts.py " + " ".join(argv or sys.argv[1:]),
-        "nproc": os.cpu_count(),
-        "rounds": args.rounds,
-        "load_1min": load,
-        "this": checkouts.commit(trees["this"]),
-        "base": checkouts.commit(trees["base"]),
-        "rows": rows,
-    }
+    report = checkouts.report("reference_counts", argv, args.rounds, load, trees, rows)
     Path(args.out_json).write_text(json.dumps(report, indent=2) + "\n")
     lines = [
         "# The compiled kernel's steps without reference counts, against a base checkout",

@@ -14,9 +14,7 @@ is this checkout's over the base's in the same round; medians over the rounds.
 
 from __future__ import annotations
 
-import datetime
 import json
-import os
 import statistics
 import subprocess
 import sys
@@ -56,12 +54,7 @@ def main(argv=None) -> int:
     ap = checkouts.parser(__doc__, "repeat_call", 9)
     args = ap.parse_args(argv)
     trees = checkouts.trees(args.base)
-    res: dict[str, list[dict]] = {k: [] for k in trees}
-    load = [os.getloadavg()[0]]
-    for r in range(args.rounds):
-        for k in list(trees) if r % 2 == 0 else list(trees)[::-1]:
-            res[k].append(_child(trees[k]))
-    load.append(os.getloadavg()[0])
+    res, load = checkouts.interleaved(trees, args.rounds, _child)
     rows = {}
     for d, label in (("30.0", "30 s oscillator"), ("0.001", "1 ms of model time")):
         ratios = [a[d] / b[d] for a, b in zip(res["this"], res["base"])]
@@ -71,16 +64,7 @@ def main(argv=None) -> int:
             "ratio": statistics.median(ratios),
             "ratio_range": [min(ratios), max(ratios)],
         }
-    report = {
-        "date": datetime.datetime.now(datetime.UTC).isoformat(timespec="seconds"),
-        "command": "python3 docs/benchmarks/repeat_call.py " + " ".join(argv or sys.argv[1:]),
-        "nproc": os.cpu_count(),
-        "rounds": args.rounds,
-        "load_1min": load,
-        "this": checkouts.commit(trees["this"]),
-        "base": checkouts.commit(trees["base"]),
-        "rows": rows,
-    }
+    report = checkouts.report("repeat_call", argv, args.rounds, load, trees, rows)
     Path(args.out_json).write_text(json.dumps(report, indent=2) + "\n")
     lines = [
         "# A compiled run of a circuit run before in the process, against a base checkout",
