@@ -466,8 +466,8 @@ def _graze(g0, a1, a2, a3, a4, up):
 @uncounted
 def _step_to(rhs, code, t, y, h, k0, ut, uv, un, u, kk, out, K, ytmp):
     """One Dormand-Prince step of length h from (t, y) whose first stage is k0, into ``out``:
-    used to land on an event with the method's own order instead of the interpolant's. K (6 x
-    states) and ytmp: its scratch."""
+    used to land on an event, and for a turning point's state, with the method's own order
+    instead of the interpolant's. K (6 x states) and ytmp: its stages and stage state (scratch)."""
     for i in range(y.shape[0]):
         K[0, i] = k0[i]
     _dp_solution(rhs, code, t, y, h, K, ytmp, out, ut, uv, un, u, kk)
