@@ -65,9 +65,9 @@ they call that makes no array, the circuit's generated ones among them
 borrowed from the segment that made them (``_dp_segment``, ``_ros_segment``), which also grows
 the output arrays whenever a loop stops for room (``ROOM``, ``_no_room``; the loop's state comes
 back with it and goes in again, ``tests/test_kernel_rooms.py``). numba refuses to compile an
-uncounted function that makes an array, and a function called from one without flags of its
-own is compiled uncounted too: one that returns an array it was passed must never be (none
-here is; ``_grow`` is called from the segments only). The same points to the bit, in 0.43-0.62x
+uncounted function that makes an array, and a function without flags of its own called from
+one is compiled uncounted too, so none that returns an array may be called from one (none is
+here; ``_grow`` is called from the segments only). The same points to the bit, in 0.43-0.62x
 the thread CPU for Rodas4 runs and 0.57-0.82x for Dormand-Prince and auto on the oscillator and
 the sequencer, against the tree before, as the ratio of the median times over four runs of
 ``docs/benchmarks/reference_counts.py`` (the committed one: 0.43-0.49x and 0.57-0.68x). What is left
