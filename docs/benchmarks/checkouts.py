@@ -7,6 +7,7 @@ from __future__ import annotations
 import argparse
 import datetime
 import os
+import statistics
 import subprocess
 import sys
 from pathlib import Path
@@ -66,4 +67,18 @@ def report(script: str, argv, rounds: int, load: list[float], trees: dict[str, P
         "this": commit(trees["this"]),
         "base": commit(trees["base"]),
         "rows": rows,
+    }
+
+
+def compared(this_s: list[float], base_s: list[float]) -> dict:
+    """One measure's seconds in each round, this checkout's and the base's: their medians (ms),
+    the ratio of the medians, and the per-round ratios' median and range."""
+    ratios = [a / b for a, b in zip(this_s, base_s)]
+    this, base = statistics.median(this_s), statistics.median(base_s)
+    return {
+        "this_ms": 1e3 * this,
+        "base_ms": 1e3 * base,
+        "ratio_of_medians": this / base,
+        "ratio": statistics.median(ratios),
+        "ratio_range": [min(ratios), max(ratios)],
     }

@@ -27,7 +27,6 @@ A first round, not counted, compiles what either checkout lacks.
 from __future__ import annotations
 
 import json
-import statistics
 import subprocess
 import sys
 from pathlib import Path
@@ -99,19 +98,13 @@ def main(argv=None) -> int:
         base = res["base"][0][key]
         same = all(x[key]["digest"] == first["digest"] for x in res["this"] + res["base"])
         same = same and first["steps"] == base["steps"] and first["status"] == base["status"] == 0
-        ratios = [a[key]["median_s"] / b[key]["median_s"] for a, b in zip(res["this"], res["base"])]
-        this_s = statistics.median(x[key]["median_s"] for x in res["this"])
-        base_s = statistics.median(x[key]["median_s"] for x in res["base"])
+        times = checkouts.compared([x[key]["median_s"] for x in res["this"]], [x[key]["median_s"] for x in res["base"]])
         rows[key] = {
             "same_points": same,
             "steps": first["steps"],
             "rosenbrock_steps": first["rosenbrock_steps"],
-            "this_ms": 1e3 * this_s,
-            "base_ms": 1e3 * base_s,
-            "this_ns_per_step": 1e9 * this_s / first["steps"],
-            "ratio_of_medians": this_s / base_s,
-            "ratio": statistics.median(ratios),
-            "ratio_range": [min(ratios), max(ratios)],
+            "this_ns_per_step": 1e6 * times["this_ms"] / first["steps"],
+            **times,
         }
     report = checkouts.report("reference_counts", argv, args.rounds, load, trees, rows)
     Path(args.out_json).write_text(json.dumps(report, indent=2) + "\n")

@@ -15,7 +15,6 @@ is this checkout's over the base's in the same round; medians over the rounds.
 from __future__ import annotations
 
 import json
-import statistics
 import subprocess
 import sys
 from pathlib import Path
@@ -57,13 +56,7 @@ def main(argv=None) -> int:
     res, load = checkouts.interleaved(trees, args.rounds, _child)
     rows = {}
     for d, label in (("30.0", "30 s oscillator"), ("0.001", "1 ms of model time")):
-        ratios = [a[d] / b[d] for a, b in zip(res["this"], res["base"])]
-        rows[label] = {
-            "this_ms": 1e3 * statistics.median(x[d] for x in res["this"]),
-            "base_ms": 1e3 * statistics.median(x[d] for x in res["base"]),
-            "ratio": statistics.median(ratios),
-            "ratio_range": [min(ratios), max(ratios)],
-        }
+        rows[label] = checkouts.compared([x[d] for x in res["this"]], [x[d] for x in res["base"]])
     report = checkouts.report("repeat_call", argv, args.rounds, load, trees, rows)
     Path(args.out_json).write_text(json.dumps(report, indent=2) + "\n")
     lines = [
