@@ -67,52 +67,11 @@ def pytest_configure(config):
 
 def pytest_collection_modifyitems(config, items):
     """A test parametrized by ``backend`` takes that back end's marker (``spice``, ``compiled``)
-    for the instances that run it, so its scipy instance stays in the quick tier. While a
-    precompile runs beside the suite (``PRECOMPILE_PID``), the files with no compiled test go
-    first, so that both test workers have work that needs no compiled code meanwhile."""
+    for the instances that run it, so its scipy instance stays in the quick tier."""
     for item in items:
         backend = getattr(item, "callspec", None) and item.callspec.params.get("backend")
         if backend in HEAVY_MARKERS:
             item.add_marker(getattr(pytest.mark, backend))
-    if os.environ.get(PRECOMPILE_PID):
-        compiled_files = {item.path for item in items if item.get_closest_marker("compiled")}
-        items.sort(key=lambda item: item.path in compiled_files)  # a stable sort: the order otherwise kept
-
-
-# ---------------------------------------------------------------- the precompile beside the suite
-#: the environment variable by which test.sh names the precompile it runs beside the tests
-#: (``python3 -m analog.cli.precompile``: the compiled back end's integrators, once per installation)
-PRECOMPILE_PID = "SOFTVALVE_PRECOMPILE_PID"
-_precompile_waited = False
-
-
-def _running(pid: int) -> bool:
-    """Whether process ``pid`` still runs (not ended, and not a zombie its parent has yet to reap)."""
-    try:
-        os.kill(pid, 0)
-    except ProcessLookupError:
-        return False
-    try:
-        stat = Path(f"/proc/{pid}/stat").read_text()
-    except OSError:
-        return False
-    return stat.rsplit(")", 1)[1].split()[0] != "Z"
-
-
-@pytest.hookimpl(tryfirst=True)
-def pytest_runtest_setup(item):
-    """A compiled test waits, before its fixtures, for the precompile test.sh runs beside the
-    suite: otherwise it would compile the integrators itself, a second time, on a core the
-    precompile needs (a failed precompile leaves them to compile on first use, as test.sh says)."""
-    global _precompile_waited
-    pid = os.environ.get(PRECOMPILE_PID)
-    if _precompile_waited or not pid or item.get_closest_marker("compiled") is None:
-        return
-    import time
-
-    while _running(int(pid)):
-        time.sleep(0.25)
-    _precompile_waited = True
 
 
 # ---------------------------------------------------------------- a command to interrupt
