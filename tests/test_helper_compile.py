@@ -106,6 +106,28 @@ def test_no_helper_starts_for_a_structure_in_the_cache(tmp_path, monkeypatch):
     assert started == [] and module.derived.stats.cache_hits and module.rodas_step.stats.cache_hits
 
 
+@pytest.mark.parametrize("written_here", [True, False])
+def test_a_module_written_here_starts_its_helper_before_the_first_compile(tmp_path, monkeypatch, written_here):
+    # a module whose source this process wrote has nothing in the cache: its helper starts at
+    # once; another starts only after its first function was compiled here, not loaded
+    from analog.backends.compiled import codegen
+
+    module = _standin(tmp_path)
+    if written_here:
+        monkeypatch.setattr(codegen, "WRITTEN", {module.__name__})
+    compiled_when_started = []
+    monkeypatch.setattr(helper_compile, "worth_it", lambda n: True)
+
+    def start(*args):
+        compiled_when_started.append(bool(module.derived.overloads))
+        return None  # no helper: the compile goes on here
+
+    monkeypatch.setattr(helper_compile, "start", start)
+    circuit_code._compile([(module.derived, kernel.DERIVED.signature), (module.rodas_step, kernel.RODAS.signature)])
+    assert compiled_when_started == [not written_here]
+    assert tuple(kernel.RODAS.signature.args) in module.rodas_step.overloads
+
+
 def test_a_helper_ends_when_its_parent_is_gone(tmp_path):
     # a parent that starts a helper on a function whose compile does not end (it sleeps in the
     # helper's import of the module) and exits at once: the helper follows within a second

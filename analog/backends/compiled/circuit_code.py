@@ -105,10 +105,11 @@ def _compiled_functions(functions: tuple, name: str) -> None:
 def _compile(todo: list) -> None:
     """Compile (or load) each (dispatcher, signature) of ``todo``; a generated Rodas4 step among
     others in a helper process meanwhile (``helper_compile``), then loaded from the cache. The
-    helper starts only once the first of the others was compiled rather than loaded: a new
-    process on a structure in the cache loads all of them in milliseconds, and a helper's start
-    would only make it wait."""
-    from analog.backends.compiled import helper_compile
+    helper starts at once for a module whose source this process wrote (``codegen.WRITTEN``:
+    nothing of it can be in the cache), else only once the first of the others was compiled
+    rather than loaded: a new process on a structure in the cache loads all of them in
+    milliseconds, and a helper's start would only make it wait."""
+    from analog.backends.compiled import codegen, helper_compile
 
     function, signature = helper_compile.HELPED
     helped = [(f, sig) for f, sig in todo if f.__name__ == function and f.__module__.startswith("softvalve_circuit_")]
@@ -116,12 +117,18 @@ def _compile(todo: list) -> None:
     others = sorted((pair for pair in todo if pair not in helped), key=lambda pair: pair[0].__name__ != "derived")
     helper = None
     try:
+        module = sys.modules[helped[0][0].__module__] if helped else None
+        # the helper's own start (Python, numba, its first cache load) is most of its time:
+        # started before the first compile here, it is ready about that compile sooner
+        early = module is not None and module.__name__ in codegen.WRITTEN
+        if early and helper_compile.worth_it(len(others)):
+            helper = helper_compile.start(module, function, signature)
         for k, (f, sig) in enumerate(others):
             misses = sum(f.stats.cache_misses.values())  # a Counter by signature, updated in place
             f.get_compile_result(sig)
             compiled = sum(f.stats.cache_misses.values()) > misses
-            if k == 0 and helped and compiled and helper_compile.worth_it(len(others)):
-                helper = helper_compile.start(sys.modules[helped[0][0].__module__], function, signature)
+            if k == 0 and not early and helped and compiled and helper_compile.worth_it(len(others)):
+                helper = helper_compile.start(module, function, signature)
         if helper is not None:
             helper.finish()
         for f, sig in helped:  # from the cache a helper wrote, or compiled here

@@ -457,6 +457,9 @@ def module_source(ode) -> str:
 
 
 _BY_STRUCTURE: dict[tuple, object] = {}
+#: the generated modules whose source file this process wrote: numba's cache holds nothing of
+#: them (its entries are stamped with their source file's time and size), so all their functions compile
+WRITTEN: set[str] = set()
 
 
 def _index_file(ode, folder: Path) -> Path:
@@ -501,6 +504,7 @@ def compiled_module(ode):
     path = folder / f"{name}.py"
     if name not in _LOADED and (not path.exists() or path.read_text() != source):
         write_atomic(path, source)
+        WRITTEN.add(name)
     module = import_generated(name, path)
     write_atomic(index, name + "\n")
     _BY_STRUCTURE[key] = module

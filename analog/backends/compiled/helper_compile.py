@@ -11,12 +11,18 @@ committed), for about 3 CPU s more. The machine code is numba's either way, so t
 the same to the bit.
 
 The helper is used only when it can help (``worth_it``): another core is idle and enough other
-work is done here meanwhile, which the first of the others being compiled, not loaded from
-the cache, shows (``circuit_code._compile``). Should the helper fail or be slow, this process
-compiles the step itself (``finish``). The helper ends when this process does (it watches its
-parent), so a Ctrl-C that abandons a compile leaves no process behind. Processes that start
-compiling one new structure at the same moment each start their own helper (the load average
-has not seen them yet); they then compile the step twice, as they would the rest.
+work is done here meanwhile. That work is certain when this process wrote the module's source
+(``codegen.WRITTEN``: nothing of it is in the cache), and the helper then starts before the
+first compile here, its own start overlapping that compile; otherwise the first of the others
+being compiled, not loaded from the cache, shows it (``circuit_code._compile``). Should the
+helper fail or be slow, this process compiles the step itself (``finish``). The helper ends
+when this process does (it watches its parent), so a Ctrl-C that abandons a compile leaves no
+process behind. Processes that start compiling one new structure at the same moment each start
+their own helper (the load average has not seen them yet); they then compile the step twice,
+as they would the rest. Started before the first compile, the helper made the first rodas4 run
+compile in 0.87 (single valve) and 0.96 (sequencer) of the time with the helper started after
+it, in one 5-round run of ``new_structure.py --base`` (``new_structure_helper_early.md``),
+where the cases without a helper moved by 0.98-1.08: a small gain, near this host's noise.
 
     python3 -m analog.backends.compiled.helper_compile PARENT_PID MODULE PATH FUNCTION SIGNATURE
 """
