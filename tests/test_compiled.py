@@ -323,6 +323,42 @@ def test_the_step_loops_and_the_circuits_step_functions_take_no_reference_counts
 
 
 @pytest.mark.compiled
+def test_the_circuits_functions_reach_the_integrators_as_their_machine_code_addresses(monkeypatch):
+    # numba looked a dispatcher argument up again on every call; an address made once per
+    # process is what the entry point gets, the same machine code, the same run to the bit
+    from numba.experimental.function_type import _get_wrapper_address
+
+    from analog.backends.compiled import circuit_code, kernel
+    from analog.backends.compiled.backend import kernel_args
+
+    case = cs.oscillator(30.0)
+    p = prepare(single_valve_circuit(case.system, case.start))
+    settings = CompiledSettings(rtol=1e-5, atol=1e-7)
+    real_entry, passed = circuit_code.entry, []
+
+    def recording_entry(module, name):
+        fn = real_entry(module, name)
+        if name != "integrate_stiff":  # the stand-ins an auto run may be given are entries too
+            return fn
+        return lambda *args: passed.append([type(a).__name__ for a in args[:5]]) or fn(*args)
+
+    monkeypatch.setattr(circuit_code, "entry", recording_entry)
+    via_call = run_kernel(p, 30.0, settings)  # compiles (or loads), then passes addresses
+    monkeypatch.undo()
+    assert passed and all(kinds == ["_Address"] * 5 for kinds in passed)
+    functions = circuit_code._functions_of(p.module, "integrate_stiff")
+    addresses = circuit_code._addresses(functions, "integrate_stiff")
+    assert addresses == circuit_code._addresses(functions, "integrate_stiff")  # made once
+    types_ = kernel.SIGNATURES["integrate_stiff"][: len(functions)]
+    for f, a, t in zip(functions, addresses, types_):
+        assert a.__wrapper_address__() == _get_wrapper_address(f, t.signature) and a.signature() == t.signature
+    entry = circuit_code.entry(p.module.kernel, "integrate_stiff")
+    t, y, stats, status, _ = entry(*functions, *kernel_args(p, 30.0, settings), kernel.AUTO)  # as dispatchers
+    assert np.array_equal(t, via_call.t) and np.array_equal(y.T, via_call.y) and status == via_call.status
+    assert np.array_equal(stats, np.array(via_call.stats)) and via_call.stats.steps > 1000
+
+
+@pytest.mark.compiled
 def test_the_json_summary_reports_the_switches(capsys):
     argv = ["simulate", "--backend", "compiled", "--model", "modified", "--damping", "20", "--qin", "15"]
     argv += ["--start", "equilibrium", "--duration", "30", "--rtol", "1e-4", "--atol", "1e-6", "--json"]

@@ -110,11 +110,11 @@ def test_no_helper_starts_for_a_structure_in_the_cache(tmp_path, monkeypatch):
 def test_a_module_written_here_starts_its_helper_before_the_first_compile(tmp_path, monkeypatch, written_here):
     # a module whose source this process wrote has nothing in the cache: its helper starts at
     # once; another starts only after its first function was compiled here, not loaded
-    from analog.backends.compiled import codegen
+    from analog.backends.compiled import run_cache
 
     module = _standin(tmp_path)
-    if written_here:
-        monkeypatch.setattr(codegen, "WRITTEN", {module.__name__})
+    if written_here:  # as codegen notes a module it wrote (the module's name is new: nothing to undo)
+        run_cache.WRITTEN.add(module.__name__)
     compiled_when_started = []
     monkeypatch.setattr(helper_compile, "worth_it", lambda n: True)
 

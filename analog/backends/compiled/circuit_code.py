@@ -35,7 +35,7 @@ from numba import types
 from analog.backends.atomic import write_atomic
 from analog.backends.compiled import kernel
 from analog.backends.compiled.interrupt import on_kernel_thread
-from analog.backends.compiled.run_cache import LOADED, cache_dir, import_generated
+from analog.backends.compiled.run_cache import LOADED, WRITTEN, cache_dir, import_generated
 
 if TYPE_CHECKING:
     from numba.core.types import FunctionType
@@ -105,11 +105,11 @@ def _compiled_functions(functions: tuple, name: str) -> None:
 def _compile(todo: list) -> None:
     """Compile (or load) each (dispatcher, signature) of ``todo``; a generated Rodas4 step among
     others in a helper process meanwhile (``helper_compile``), then loaded from the cache. The
-    helper starts at once for a module whose source this process wrote (``codegen.WRITTEN``:
+    helper starts at once for a module whose source this process wrote (``run_cache.WRITTEN``:
     nothing of it can be in the cache), else only once the first of the others was compiled
     rather than loaded: a new process on a structure in the cache loads all of them in
     milliseconds, and a helper's start would only make it wait."""
-    from analog.backends.compiled import codegen, helper_compile
+    from analog.backends.compiled import helper_compile
 
     function, signature = helper_compile.HELPED
     helped = [(f, sig) for f, sig in todo if f.__name__ == function and f.__module__.startswith("softvalve_circuit_")]
@@ -120,7 +120,7 @@ def _compile(todo: list) -> None:
         module = sys.modules[helped[0][0].__module__] if helped else None
         # the helper's own start (Python, numba, its first cache load) is most of its time:
         # started before the first compile here, it is ready about that compile sooner
-        early = module is not None and module.__name__ in codegen.WRITTEN
+        early = module is not None and module.__name__ in WRITTEN
         if early and helper_compile.worth_it(len(others)):
             helper = helper_compile.start(module, function, signature)
         for k, (f, sig) in enumerate(others):
@@ -138,6 +138,42 @@ def _compile(todo: list) -> None:
             helper.stop()
 
 
+class _Address(types.WrapperAddressProtocol):
+    """A compiled circuit function's machine code for one function type, as an entry point takes
+    it: numba reads ``__wrapper_address__`` and calls through it. Passed a dispatcher instead,
+    numba looks up its compile result and its wrapper's address on every call, which cost 127 us
+    a call of ``integrate_stiff`` with its five functions (190 against 63 us for 1 us of model
+    time, medians of 15 rounds of 200 calls, one run, not kept): 5 % of a 30 s oscillator run."""
+
+    def __init__(self, dispatcher, signature) -> None:
+        self.dispatcher = dispatcher  # keeps the machine code alive
+        self._signature = signature
+        result = dispatcher.get_compile_result(signature)
+        self._address = result.library.get_pointer_to_function(result.fndesc.llvm_cfunc_wrapper_name)
+
+    def __wrapper_address__(self) -> int:
+        return self._address
+
+    def signature(self):
+        return self._signature
+
+
+#: (dispatcher, signature) -> its ``_Address``, made once per process
+_ADDRESSES: dict[tuple, _Address] = {}
+
+
+def _addresses(functions: tuple, name: str) -> tuple:
+    """The circuit's ``functions`` (compiled for entry point ``name``) as ``_Address`` objects."""
+    types_ = cast("tuple[FunctionType, ...]", kernel.SIGNATURES[name][: len(functions)])
+    out = []
+    for f, t in zip(functions, types_):
+        key = (f, t.signature)
+        if key not in _ADDRESSES:
+            _ADDRESSES[key] = _Address(f, t.signature)
+        out.append(_ADDRESSES[key])
+    return tuple(out)
+
+
 def _call(module, name: str, functions: tuple, args: tuple):
     """``name`` of the kernel copy on the circuit's ``functions`` and ``args``, each array argument
     made the C-contiguous array of the dtype its signature names (the same object when it is one
@@ -147,7 +183,7 @@ def _call(module, name: str, functions: tuple, args: tuple):
         np.ascontiguousarray(a, dtype=t.dtype.name) if isinstance(t, types.Array) else a for a, t in zip(args, sig)
     ]
     _compiled_functions(functions, name)
-    return entry(module, name)(*functions, *fixed)
+    return entry(module, name)(*_addresses(functions, name), *fixed)
 
 
 def _functions_of(code, name: str, standin: bool = False) -> tuple:

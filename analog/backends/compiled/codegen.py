@@ -34,6 +34,7 @@ from sympy.printing.pycode import PythonCodePrinter
 
 from analog.backends.atomic import write_atomic
 from analog.backends.compiled.run_cache import LOADED as _LOADED
+from analog.backends.compiled.run_cache import WRITTEN as _WRITTEN
 from analog.backends.compiled.run_cache import cache_dir, import_generated
 from analog.backends.compiled import scalar_lu
 from analog.backends.compiled.scalar_lu import lu_name, tuple_text, w_names
@@ -457,9 +458,6 @@ def module_source(ode) -> str:
 
 
 _BY_STRUCTURE: dict[tuple, object] = {}
-#: the generated modules whose source file this process wrote: numba's cache holds nothing of
-#: them (its entries are stamped with their source file's time and size), so all their functions compile
-WRITTEN: set[str] = set()
 
 
 def _index_file(ode, folder: Path) -> Path:
@@ -504,7 +502,7 @@ def compiled_module(ode):
     path = folder / f"{name}.py"
     if name not in _LOADED and (not path.exists() or path.read_text() != source):
         write_atomic(path, source)
-        WRITTEN.add(name)
+        _WRITTEN.add(name)
     module = import_generated(name, path)
     write_atomic(index, name + "\n")
     _BY_STRUCTURE[key] = module

@@ -12,7 +12,7 @@ the same to the bit.
 
 The helper is used only when it can help (``worth_it``): another core is idle and enough other
 work is done here meanwhile. That work is certain when this process wrote the module's source
-(``codegen.WRITTEN``: nothing of it is in the cache), and the helper then starts before the
+(``run_cache.WRITTEN``: nothing of it is in the cache), and the helper then starts before the
 first compile here, its own start overlapping that compile; otherwise the first of the others
 being compiled, not loaded from the cache, shows it (``circuit_code._compile``). Should the
 helper fail or be slow, this process compiles the step itself (``finish``). The helper ends
