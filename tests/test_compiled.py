@@ -345,13 +345,25 @@ def test_the_circuits_functions_reach_the_integrators_as_their_machine_code_addr
     monkeypatch.setattr(circuit_code, "entry", recording_entry)
     via_call = run_kernel(p, 30.0, settings)  # compiles (or loads), then passes addresses
     monkeypatch.undo()
-    assert passed and all(kinds == ["_Address"] * 5 for kinds in passed)
+    # rhs, the steps and the Jacobian (or their stand-ins) as addresses; derived, which makes an
+    # array and so may raise, as its dispatcher (numba's native call passes an exception on)
+    assert passed and all(kinds == ["_Address"] * 4 + ["CPUDispatcher"] for kinds in passed)
     functions = circuit_code._functions_of(p.module, "integrate_stiff")
     addresses = circuit_code._addresses(functions, "integrate_stiff")
     assert addresses == circuit_code._addresses(functions, "integrate_stiff")  # made once
     types_ = kernel.SIGNATURES["integrate_stiff"][: len(functions)]
-    for f, a, t in zip(functions, addresses, types_):
+    for f, a, t in list(zip(functions, addresses, types_))[:4]:
         assert a.__wrapper_address__() == _get_wrapper_address(f, t.signature) and a.signature() == t.signature
+    assert addresses[4] is functions[4]
+
+    class Mismatched:  # a dispatcher whose machine code is rhs's whatever function type it is asked for
+        __name__ = "mismatched"
+
+        def get_compile_result(self, signature):
+            return functions[0].get_compile_result(kernel.RHS.signature)
+
+    with pytest.raises(TypeError, match="is compiled as"):  # JAC's out is 2-D, RHS's 1-D
+        circuit_code._Address(Mismatched(), kernel.JAC.signature)
     entry = circuit_code.entry(p.module.kernel, "integrate_stiff")
     t, y, stats, status, _ = entry(*functions, *kernel_args(p, 30.0, settings), kernel.AUTO)  # as dispatchers
     assert np.array_equal(t, via_call.t) and np.array_equal(y.T, via_call.y) and status == via_call.status

@@ -113,8 +113,7 @@ def test_a_module_written_here_starts_its_helper_before_the_first_compile(tmp_pa
     from analog.backends.compiled import run_cache
 
     module = _standin(tmp_path)
-    if written_here:  # as codegen notes a module it wrote (the module's name is new: nothing to undo)
-        run_cache.WRITTEN.add(module.__name__)
+    monkeypatch.setattr(run_cache, "WRITTEN", {module.__name__} if written_here else set())
     compiled_when_started = []
     monkeypatch.setattr(helper_compile, "worth_it", lambda n: True)
 
@@ -126,6 +125,72 @@ def test_a_module_written_here_starts_its_helper_before_the_first_compile(tmp_pa
     circuit_code._compile([(module.derived, kernel.DERIVED.signature), (module.rodas_step, kernel.RODAS.signature)])
     assert compiled_when_started == [not written_here]
     assert tuple(kernel.RODAS.signature.args) in module.rodas_step.overloads
+
+
+def test_no_early_helper_starts_when_it_is_not_worth_it(tmp_path, monkeypatch):
+    from analog.backends.compiled import run_cache
+
+    module = _standin(tmp_path)
+    monkeypatch.setattr(run_cache, "WRITTEN", {module.__name__})
+    started = []
+    monkeypatch.setattr(helper_compile, "worth_it", lambda n: False)
+    monkeypatch.setattr(helper_compile, "start", lambda *a: started.append(a))
+    circuit_code._compile([(module.derived, kernel.DERIVED.signature), (module.rodas_step, kernel.RODAS.signature)])
+    assert started == [] and tuple(kernel.RODAS.signature.args) in module.rodas_step.overloads
+
+
+def test_an_early_helper_stops_when_another_process_compiled_the_new_module_first(tmp_path, monkeypatch):
+    # two processes wrote the same new module at once: the other compiled it into the cache,
+    # so this one loads its first function, and its helper would only be waited for
+    from analog.backends.compiled import run_cache
+
+    module = _standin(tmp_path)
+    code = (
+        "from pathlib import Path\n"
+        "from analog.backends.compiled import kernel\n"
+        "from analog.backends.compiled.run_cache import import_generated\n"
+        f"m = import_generated({module.__name__!r}, Path({module.__file__!r}))\n"
+        "m.derived.get_compile_result(kernel.DERIVED.signature)\n"
+        "m.rodas_step.get_compile_result(kernel.RODAS.signature)\n"
+    )
+    subprocess.run([sys.executable, "-c", code], check=True, timeout=120)  # the other process
+    monkeypatch.setattr(run_cache, "WRITTEN", {module.__name__})
+
+    class Recorded:
+        stopped = finished = 0
+
+        def stop(self):
+            Recorded.stopped += 1
+
+        def finish(self):
+            Recorded.finished += 1
+            return True
+
+    monkeypatch.setattr(helper_compile, "worth_it", lambda n: True)
+    monkeypatch.setattr(helper_compile, "start", lambda *a: Recorded())
+    circuit_code._compile([(module.derived, kernel.DERIVED.signature), (module.rodas_step, kernel.RODAS.signature)])
+    assert Recorded.stopped >= 1 and Recorded.finished == 0
+    assert module.derived.stats.cache_hits and module.rodas_step.stats.cache_hits
+
+
+def test_codegen_notes_a_generated_module_it_writes(tmp_path, monkeypatch):
+    from analog.backends.compiled import codegen, run_cache
+    from analog.backends.ode.assemble import assemble
+    from analog.circuit import Chamber, Circuit, FlowSource, Profile, Tube
+
+    monkeypatch.setenv("SOFTVALVE_CACHE_DIR", str(tmp_path / "cache"))
+    monkeypatch.setattr(codegen, "_BY_STRUCTURE", {})
+    monkeypatch.setattr(run_cache, "WRITTEN", set())
+    monkeypatch.setattr(run_cache, "LOADED", dict(run_cache.LOADED))
+    rc = (FlowSource("in", "n", Profile.constant(2.0)), Chamber("c", "n", 0.06), Tube("t", "n", "atm", 5.0))
+    ode = assemble(Circuit(rc))
+    module = codegen.compiled_module(ode)
+    assert run_cache.WRITTEN == {module.__name__}
+    assert module.__file__.startswith(str(tmp_path))
+    monkeypatch.setattr(codegen, "_BY_STRUCTURE", {})
+    monkeypatch.setattr(run_cache, "WRITTEN", set())
+    codegen.compiled_module(ode)  # its source and index are there now: nothing written
+    assert run_cache.WRITTEN == set()
 
 
 def test_a_helper_ends_when_its_parent_is_gone(tmp_path):

@@ -13,7 +13,8 @@ code.
 ``CircuitCode`` is what the back end's callers hold as ``Prepared.module``: ``rhs``, ``jac``,
 ``derived``, the Dormand-Prince step ``step`` and the Rodas4 step ``rodas`` of the generated module, and ``integrate``,
 ``integrate_stiff``, ``batch``, ``basin_batch`` called with the kernel's arguments alone (the
-circuit's functions put first).
+circuit's functions put first: each as its machine-code address, ``_Address``, but ``derived``,
+which stays a dispatcher).
 
 Every compile, the entry points' and the circuit's functions', is done here before the call and
 on the kernel thread (``interrupt.on_kernel_thread``), so that the call itself, which runs on the
@@ -35,7 +36,8 @@ from numba import types
 from analog.backends.atomic import write_atomic
 from analog.backends.compiled import kernel
 from analog.backends.compiled.interrupt import on_kernel_thread
-from analog.backends.compiled.run_cache import LOADED, WRITTEN, cache_dir, import_generated
+from analog.backends.compiled import run_cache
+from analog.backends.compiled.run_cache import LOADED, cache_dir, import_generated
 
 if TYPE_CHECKING:
     from numba.core.types import FunctionType
@@ -75,8 +77,8 @@ def shared_kernel():
 def entry(module, name: str):
     """The entry point ``name`` of the kernel copy ``module``, compiled (or loaded from the cache)
     for ``kernel.SIGNATURES[name]`` on first use; compiling is then turned off, so that a call
-    with the circuit's dispatchers converts them to the signature's function type instead of
-    compiling a version specialised to one circuit."""
+    with the circuit's functions (addresses, or a dispatcher converted to the signature's function
+    type) never compiles a version specialised to one circuit."""
     fn = getattr(module, name)
     key = (module.__name__, name)
     if key not in _READY:
@@ -120,13 +122,18 @@ def _compile(todo: list) -> None:
         module = sys.modules[helped[0][0].__module__] if helped else None
         # the helper's own start (Python, numba, its first cache load) is most of its time:
         # started before the first compile here, it is ready about that compile sooner
-        early = module is not None and module.__name__ in WRITTEN
+        early = module is not None and module.__name__ in run_cache.WRITTEN
         if early and helper_compile.worth_it(len(others)):
             helper = helper_compile.start(module, function, signature)
         for k, (f, sig) in enumerate(others):
             misses = sum(f.stats.cache_misses.values())  # a Counter by signature, updated in place
             f.get_compile_result(sig)
             compiled = sum(f.stats.cache_misses.values()) > misses
+            if k == 0 and early and helper is not None and not compiled:
+                # another process compiled this new module first (its functions are in the
+                # cache now): the helper would only be waited for
+                helper.stop()
+                helper = None
             if k == 0 and not early and helped and compiled and helper_compile.worth_it(len(others)):
                 helper = helper_compile.start(module, function, signature)
         if helper is not None:
@@ -141,14 +148,24 @@ def _compile(todo: list) -> None:
 class _Address(types.WrapperAddressProtocol):
     """A compiled circuit function's machine code for one function type, as an entry point takes
     it: numba reads ``__wrapper_address__`` and calls through it. Passed a dispatcher instead,
-    numba looks up its compile result and its wrapper's address on every call, which cost 127 us
-    a call of ``integrate_stiff`` with its five functions (190 against 63 us for 1 us of model
-    time, medians of 15 rounds of 200 calls, one run, not kept): 5 % of a 30 s oscillator run."""
+    numba looks up its compile result and its wrapper's address on every call: a call of
+    ``integrate_stiff`` took 59 us less for the 30 s oscillator and 91 us less for 1 ms of model
+    time with addresses (medians of 41 rounds, ``docs/benchmarks/repeat_call.md``).
+
+    The call then goes through numba's C wrapper of the function, which prints an exception
+    raised inside it as "ignored" and goes on; a dispatcher's native call would pass it on. So
+    only functions that cannot raise are passed this way (``_ADDRESSED``): the generated field,
+    steps and Jacobian and the stand-ins are compiled without reference counts (they make no
+    array) and with IEEE arithmetic, and have no ``raise``; ``derived`` makes an array (a
+    MemoryError is possible) and stays a dispatcher."""
 
     def __init__(self, dispatcher, signature) -> None:
-        self.dispatcher = dispatcher  # keeps the machine code alive
-        self._signature = signature
         result = dispatcher.get_compile_result(signature)
+        returned = types.unliteral(result.signature.return_type)
+        if tuple(result.signature.args) != tuple(signature.args) or returned != signature.return_type:
+            raise TypeError(f"{dispatcher.__name__} is compiled as {result.signature}, not {signature}")
+        self._result = result  # holds the library, which keeps the machine code alive
+        self._signature = signature
         self._address = result.library.get_pointer_to_function(result.fndesc.llvm_cfunc_wrapper_name)
 
     def __wrapper_address__(self) -> int:
@@ -158,15 +175,21 @@ class _Address(types.WrapperAddressProtocol):
         return self._signature
 
 
+#: the circuit functions passed as ``_Address`` (by their names in the generated module and the kernel)
+_ADDRESSED = frozenset({"rhs", "dp_step", "jac", "rodas_step", "standin_jac", "standin_rodas"})
 #: (dispatcher, signature) -> its ``_Address``, made once per process
 _ADDRESSES: dict[tuple, _Address] = {}
 
 
 def _addresses(functions: tuple, name: str) -> tuple:
-    """The circuit's ``functions`` (compiled for entry point ``name``) as ``_Address`` objects."""
+    """The circuit's ``functions`` (compiled for entry point ``name``), those of ``_ADDRESSED`` as
+    ``_Address`` objects, the others as they are."""
     types_ = cast("tuple[FunctionType, ...]", kernel.SIGNATURES[name][: len(functions)])
     out = []
     for f, t in zip(functions, types_):
+        if f.__name__ not in _ADDRESSED:
+            out.append(f)
+            continue
         key = (f, t.signature)
         if key not in _ADDRESSES:
             _ADDRESSES[key] = _Address(f, t.signature)

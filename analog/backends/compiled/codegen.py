@@ -33,8 +33,8 @@ import sympy as sp
 from sympy.printing.pycode import PythonCodePrinter
 
 from analog.backends.atomic import write_atomic
+from analog.backends.compiled import run_cache
 from analog.backends.compiled.run_cache import LOADED as _LOADED
-from analog.backends.compiled.run_cache import WRITTEN as _WRITTEN
 from analog.backends.compiled.run_cache import cache_dir, import_generated
 from analog.backends.compiled import scalar_lu
 from analog.backends.compiled.scalar_lu import lu_name, tuple_text, w_names
@@ -502,7 +502,7 @@ def compiled_module(ode):
     path = folder / f"{name}.py"
     if name not in _LOADED and (not path.exists() or path.read_text() != source):
         write_atomic(path, source)
-        _WRITTEN.add(name)
+        run_cache.WRITTEN.add(name)
     module = import_generated(name, path)
     write_atomic(index, name + "\n")
     _BY_STRUCTURE[key] = module

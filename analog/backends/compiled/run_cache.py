@@ -46,8 +46,9 @@ from analog.backends.compiled.folder import cache_dir
 LOADED: dict[str, object] = {}
 #: the generated modules whose source file this process wrote (``codegen.compiled_module``):
 #: numba's cache holds nothing of them (its entries are stamped with their source file's time
-#: and size), so all their functions compile (``circuit_code._compile``). Here, not in codegen,
-#: so that a run of a kept circuit, which needs no codegen, imports no sympy to read it
+#: and size), so their functions compile here, unless another process that wrote the same
+#: source at the same moment compiles them first (``circuit_code._compile``). Here, not in
+#: codegen, so that a run of a kept circuit, which needs no codegen, imports no sympy to read it
 WRITTEN: set[str] = set()
 #: the version of the entries' layout (part of every key)
 LAYOUT_VERSION = 2
