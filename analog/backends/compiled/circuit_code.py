@@ -149,8 +149,8 @@ class _Address(types.WrapperAddressProtocol):
     """A compiled circuit function's machine code for one function type, as an entry point takes
     it: numba reads ``__wrapper_address__`` and calls through it. Passed a dispatcher instead,
     numba looks up its compile result and its wrapper's address on every call: a call of
-    ``integrate_stiff`` took 59 us less for the 30 s oscillator and 91 us less for 1 ms of model
-    time with addresses (medians of 41 rounds, ``docs/benchmarks/repeat_call.md``).
+    ``integrate_stiff`` takes 94 us less with addresses, for 1 us of model time (77 against 171
+    us) and for the 30 s oscillator alike (``docs/benchmarks/call_addresses.md``, 21 rounds).
 
     The call then goes through numba's C wrapper of the function, which prints an exception
     raised inside it as "ignored" and goes on; a dispatcher's native call would pass it on. So
