@@ -47,6 +47,20 @@ def _standin(tmp_path, text=STANDIN):
     return import_generated(name, path)
 
 
+def _compiled_in_another_process(module) -> None:
+    """The stand-in module's ``derived`` and ``rodas_step`` compiled into numba's cache by a
+    process of their own, as another run of the same structure would."""
+    code = (
+        "from pathlib import Path\n"
+        "from analog.backends.compiled import kernel\n"
+        "from analog.backends.compiled.run_cache import import_generated\n"
+        f"m = import_generated({module.__name__!r}, Path({module.__file__!r}))\n"
+        "m.derived.get_compile_result(kernel.DERIVED.signature)\n"
+        "m.rodas_step.get_compile_result(kernel.RODAS.signature)\n"
+    )
+    subprocess.run([sys.executable, "-c", code], check=True, timeout=120)
+
+
 def test_a_helper_is_worth_it_with_an_idle_core_and_enough_other_work_beside_it(monkeypatch):
     monkeypatch.setattr(os, "sched_getaffinity", lambda pid: {0, 1})
     enough = helper_compile.MIN_OTHERS
@@ -90,15 +104,7 @@ def test_no_helper_starts_for_a_structure_in_the_cache(tmp_path, monkeypatch):
     # a new process on a structure compiled before loads everything in milliseconds: a helper
     # would only make it wait for its start
     module = _standin(tmp_path)
-    code = (
-        "from pathlib import Path\n"
-        "from analog.backends.compiled import kernel\n"
-        "from analog.backends.compiled.run_cache import import_generated\n"
-        f"m = import_generated({module.__name__!r}, Path({module.__file__!r}))\n"
-        "m.derived.get_compile_result(kernel.DERIVED.signature)\n"
-        "m.rodas_step.get_compile_result(kernel.RODAS.signature)\n"
-    )
-    subprocess.run([sys.executable, "-c", code], check=True, timeout=120)  # fills the cache
+    _compiled_in_another_process(module)
     started = []
     monkeypatch.setattr(helper_compile, "worth_it", lambda n: True)
     monkeypatch.setattr(helper_compile, "start", lambda *a: started.append(a))
@@ -145,15 +151,7 @@ def test_an_early_helper_stops_when_another_process_compiled_the_new_module_firs
     from analog.backends.compiled import run_cache
 
     module = _standin(tmp_path)
-    code = (
-        "from pathlib import Path\n"
-        "from analog.backends.compiled import kernel\n"
-        "from analog.backends.compiled.run_cache import import_generated\n"
-        f"m = import_generated({module.__name__!r}, Path({module.__file__!r}))\n"
-        "m.derived.get_compile_result(kernel.DERIVED.signature)\n"
-        "m.rodas_step.get_compile_result(kernel.RODAS.signature)\n"
-    )
-    subprocess.run([sys.executable, "-c", code], check=True, timeout=120)  # the other process
+    _compiled_in_another_process(module)
     monkeypatch.setattr(run_cache, "WRITTEN", {module.__name__})
 
     class Recorded:
