@@ -171,24 +171,21 @@ def test_an_early_helper_stops_when_another_process_compiled_the_new_module_firs
     assert module.derived.stats.cache_hits and module.rodas_step.stats.cache_hits
 
 
-def test_codegen_notes_a_generated_module_it_writes(tmp_path, monkeypatch):
-    from analog.backends.compiled import codegen, run_cache
-    from analog.backends.ode.assemble import assemble
-    from analog.circuit import Chamber, Circuit, FlowSource, Profile, Tube
-
-    monkeypatch.setenv("SOFTVALVE_CACHE_DIR", str(tmp_path / "cache"))
-    monkeypatch.setattr(codegen, "_BY_STRUCTURE", {})
-    monkeypatch.setattr(run_cache, "WRITTEN", set())
-    monkeypatch.setattr(run_cache, "LOADED", dict(run_cache.LOADED))
-    rc = (FlowSource("in", "n", Profile.constant(2.0)), Chamber("c", "n", 0.06), Tube("t", "n", "atm", 5.0))
-    ode = assemble(Circuit(rc))
-    module = codegen.compiled_module(ode)
-    assert run_cache.WRITTEN == {module.__name__}
-    assert module.__file__.startswith(str(tmp_path))
-    monkeypatch.setattr(codegen, "_BY_STRUCTURE", {})
-    monkeypatch.setattr(run_cache, "WRITTEN", set())
-    codegen.compiled_module(ode)  # its source and index are there now: nothing written
-    assert run_cache.WRITTEN == set()
+def test_codegen_notes_a_generated_module_it_writes(tmp_path):
+    # in new processes (this one may have imported the structure's module already): the first
+    # on an empty cache folder writes the module's source and notes it, the second finds it there
+    code = (
+        "from analog.backends.compiled import codegen, run_cache\n"
+        "from analog.backends.ode.assemble import assemble\n"
+        "from analog.circuit import Chamber, Circuit, FlowSource, Profile, Tube\n"
+        "rc = (FlowSource('in', 'n', Profile.constant(2.0)), Chamber('c', 'n', 0.06), Tube('t', 'n', 'atm', 5.0))\n"
+        "module = codegen.compiled_module(assemble(Circuit(rc)))\n"
+        "print(module.__name__ in run_cache.WRITTEN, len(run_cache.WRITTEN))\n"
+    )
+    env = dict(os.environ, SOFTVALVE_CACHE_DIR=str(tmp_path / "cache"))
+    argv = [sys.executable, "-c", code]
+    runs = [subprocess.run(argv, env=env, capture_output=True, text=True, timeout=120) for _ in range(2)]
+    assert [(r.returncode, r.stdout.split()) for r in runs] == [(0, ["True", "1"]), (0, ["False", "0"])], runs
 
 
 def test_a_helper_ends_when_its_parent_is_gone(tmp_path):
