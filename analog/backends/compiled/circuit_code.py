@@ -108,7 +108,8 @@ def _compile(todo: list) -> None:
     """Compile (or load) each (dispatcher, signature) of ``todo``; a generated Rodas4 step among
     others in a helper process meanwhile (``helper_compile``), then loaded from the cache. The
     helper starts at once for a module whose source this process wrote (``run_cache.WRITTEN``:
-    nothing of it can be in the cache), else only once the first of the others was compiled
+    nothing of it is in the cache, unless a process that wrote it at the same moment compiled it
+    first, when the helper is stopped), else only once the first of the others was compiled
     rather than loaded: a new process on a structure in the cache loads all of them in
     milliseconds, and a helper's start would only make it wait."""
     from analog.backends.compiled import helper_compile
