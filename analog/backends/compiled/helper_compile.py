@@ -20,9 +20,10 @@ when this process does (it watches its parent), so a Ctrl-C that abandons a comp
 process behind. Processes that start compiling one new structure at the same moment each start
 their own helper (the load average has not seen them yet); they then compile the step twice,
 as they would the rest. With the helper started before the first compile, the first rodas4
-run's compile came out at 0.87 (single valve) and 0.96 (sequencer) of the time with it started
-after, in one 5-round run of ``new_structure.py --base`` (``new_structure_helper_early.md``),
-where the cases without a helper came out at 0.98-1.08: not told apart from this host's noise.
+run's compile came out at 0.87 and 0.87 (single valve), 0.96 and 1.13 (sequencer) of the time
+with it started after, in two 5-round runs of ``new_structure.py --base``
+(``new_structure_helper_early.md``, ``new_structure_helper_early_final.md``), where the cases
+without a helper came out at 0.95-1.08.
 
     python3 -m analog.backends.compiled.helper_compile PARENT_PID MODULE PATH FUNCTION SIGNATURE
 """
