@@ -180,6 +180,9 @@ class _Address(types.WrapperAddressProtocol):
 _ADDRESSED = frozenset({"rhs", "dp_step", "jac", "rodas_step", "standin_jac", "standin_rodas"})
 #: (dispatcher, signature) -> its ``_Address``, made once per process
 _ADDRESSES: dict[tuple, _Address] = {}
+#: (entry point name, the circuit's functions) -> what ``_call`` passes for them, once they are
+#: compiled: keyed by the dispatchers (hashed by identity), so that a call hashes no numba type
+_PASSED: dict[tuple, tuple] = {}
 
 
 def _addresses(functions: tuple, name: str) -> tuple:
@@ -206,8 +209,12 @@ def _call(module, name: str, functions: tuple, args: tuple):
     fixed = [
         np.ascontiguousarray(a, dtype=t.dtype.name) if isinstance(t, types.Array) else a for a, t in zip(args, sig)
     ]
-    _compiled_functions(functions, name)
-    return entry(module, name)(*_addresses(functions, name), *fixed)
+    key = (name, *functions)
+    passed = _PASSED.get(key)
+    if passed is None:  # the first call on these functions: compile (or load) them, then keep their addresses
+        _compiled_functions(functions, name)
+        passed = _PASSED[key] = _addresses(functions, name)
+    return entry(module, name)(*passed, *fixed)
 
 
 def _functions_of(code, name: str, standin: bool = False) -> tuple:
