@@ -340,17 +340,20 @@ def test_the_circuits_functions_reach_the_integrators_as_their_machine_code_addr
         fn = real_entry(module, name)
         if name != "integrate_stiff":  # the stand-ins an auto run may be given are entries too
             return fn
-        return lambda *args: passed.append([type(a).__name__ for a in args[:5]]) or fn(*args)
+        return lambda *args: passed.append(args[:5]) or fn(*args)
 
     monkeypatch.setattr(circuit_code, "entry", recording_entry)
     via_call = run_kernel(p, 30.0, settings)  # compiles (or loads), then passes addresses
+    again = len(passed)
+    run_kernel(p, 30.0, settings)
     monkeypatch.undo()
     # rhs, the steps and the Jacobian (or their stand-ins) as addresses; derived, which makes an
     # array and so may raise, as its dispatcher (numba's native call passes an exception on)
-    assert passed and all(kinds == ["_Address"] * 4 + ["CPUDispatcher"] for kinds in passed)
+    kinds = [[type(a).__name__ for a in args] for args in passed]
+    assert passed and all(k == ["_Address"] * 4 + ["CPUDispatcher"] for k in kinds)
+    assert all(a is b for a, b in zip(passed[again - 1], passed[-1]))  # made once, then kept
     functions = circuit_code._functions_of(p.module, "integrate_stiff")
     addresses = circuit_code._addresses(functions, "integrate_stiff")
-    assert addresses == circuit_code._addresses(functions, "integrate_stiff")  # made once
     types_ = kernel.SIGNATURES["integrate_stiff"][: len(functions)]
     for f, a, t in list(zip(functions, addresses, types_))[:4]:
         assert a.__wrapper_address__() == _get_wrapper_address(f, t.signature) and a.signature() == t.signature

@@ -178,10 +178,8 @@ class _Address(types.WrapperAddressProtocol):
 
 #: the circuit functions passed as ``_Address`` (by their names in the generated module and the kernel)
 _ADDRESSED = frozenset({"rhs", "dp_step", "jac", "rodas_step", "standin_jac", "standin_rodas"})
-#: (dispatcher, signature) -> its ``_Address``, made once per process
-_ADDRESSES: dict[tuple, _Address] = {}
-#: (entry point name, the circuit's functions) -> what ``_call`` passes for them, once they are
-#: compiled: keyed by the dispatchers (hashed by identity), so that a call hashes no numba type
+#: (entry point name, the circuit's functions) -> what ``_call`` passes for them, made once they
+#: are compiled: keyed by the dispatchers (hashed by identity), so that a call hashes no numba type
 _PASSED: dict[tuple, tuple] = {}
 
 
@@ -189,16 +187,7 @@ def _addresses(functions: tuple, name: str) -> tuple:
     """The circuit's ``functions`` (compiled for entry point ``name``), those of ``_ADDRESSED`` as
     ``_Address`` objects, the others as they are."""
     types_ = cast("tuple[FunctionType, ...]", kernel.SIGNATURES[name][: len(functions)])
-    out = []
-    for f, t in zip(functions, types_):
-        if f.__name__ not in _ADDRESSED:
-            out.append(f)
-            continue
-        key = (f, t.signature)
-        if key not in _ADDRESSES:
-            _ADDRESSES[key] = _Address(f, t.signature)
-        out.append(_ADDRESSES[key])
-    return tuple(out)
+    return tuple(_Address(f, t.signature) if f.__name__ in _ADDRESSED else f for f, t in zip(functions, types_))
 
 
 def _call(module, name: str, functions: tuple, args: tuple):

@@ -45,7 +45,7 @@ from analog.model.params import ParameterError
 MAX_VALVES = 6
 #: the decorator of the functions the kernel calls every step (``rhs``, ``jac``, ``field_at``,
 #: ``dp_step``, ``rodas_step``): numba's reference counting off, as the kernel's steps
-#: (``kernel.py``, "Reference counts"): they make no array and only borrow the kernel's
+#: (``kernel.py``, "Reference counts"): they make no array and only borrow the kernel's arrays
 UNCOUNTED = '@nb.njit(cache=True, nogil=True, error_model="numpy", _nrt=False)'
 
 
