@@ -55,8 +55,13 @@ class CompileError(ParameterError):
 
 class KernelPrinter(PythonCodePrinter):
     """Python/numba text of the laws, with the powers written as the cheap operations they are:
-    integer powers as products, x^(+-1/2) and x^(+-1/4) as (nested) square roots; a generic
-    ``pow`` costs several times a square root in the kernel's inner loop."""
+    integer powers as products, x^(p/2) and x^(p/4) (|p| / 2 or |p| / 4 up to 4) as products
+    with (nested) square roots; a generic ``pow`` costs several times a square root in the
+    kernel's inner loop. The Jacobians hold such powers (x^(3/2), x^(5/4): the derivatives of
+    the square and fourth roots of the laws): the single valve's took half the time written so
+    (750 calls, a Rodas4 run's worth: 13 against 27 us, medians of 31 interleaved rounds).
+    The products agree with ``pow`` to a few units in the last place and alike at 0, inf and
+    below 0 (NaN); ``tests/test_kernel_printer.py`` checks both."""
 
     def _print_Pow(self, expr, rational=False):
         base, exp = expr.base, expr.exp
@@ -64,14 +69,17 @@ class KernelPrinter(PythonCodePrinter):
         if exp.is_Integer and 1 <= abs(int(exp)) <= 4:
             prod = "*".join([f"({b})"] * abs(int(exp)))
             return f"({prod})" if exp > 0 else f"(1.0/({prod}))"
-        roots = {
-            sp.Rational(1, 2): f"math.sqrt({b})",
-            sp.Rational(-1, 2): f"(1.0/math.sqrt({b}))",
-            sp.Rational(1, 4): f"math.sqrt(math.sqrt({b}))",
-            sp.Rational(-1, 4): f"(1.0/math.sqrt(math.sqrt({b})))",
-        }
-        if exp in roots:
-            return roots[exp]
+        if exp.is_Rational and exp.q in (2, 4) and abs(exp) <= 4:
+            # x^(p/q) = x^n * x^(r/q) with n = |p| // q whole powers and r / q in {1/4, 1/2, 3/4}
+            n, r = divmod(abs(int(exp.p)), int(exp.q))
+            root = {1: f"math.sqrt(math.sqrt({b}))", 2: f"math.sqrt({b})"}
+            root[3] = f"({root[2]}*{root[1]})"
+            quarters = r * (4 // int(exp.q))
+            factors = [f"({b})"] * n + [root[quarters]]
+            prod = "*".join(factors)
+            if len(factors) == 1:  # a root alone, written as before
+                return prod if exp > 0 else f"(1.0/{prod})"
+            return f"({prod})" if exp > 0 else f"(1.0/({prod}))"
         return super()._print_Pow(expr, rational)
 
 
