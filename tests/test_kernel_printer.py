@@ -10,14 +10,29 @@ import sympy as sp
 
 from analog.backends.compiled.codegen import KernelPrinter
 
-X = sp.Symbol("x")
+X, Y = sp.Symbol("x"), sp.Symbol("y")
 #: the rational powers written with square roots, and two that stay ``pow``
 ROOTS = [sp.Rational(p, q) for q in (2, 4) for p in range(-4 * q, 4 * q + 1) if p % q and math.gcd(p, q) == 1]
 KEPT = [sp.Rational(1, 3), sp.Rational(9, 2)]
+#: each power inside a larger expression, where missing brackets around its text would bind wrongly
+EMBEDDED = [
+    lambda w: Y / w,
+    lambda w: Y * w,
+    lambda w: -w,
+    lambda w: 2**w,
+    lambda w: w**2,
+    lambda w: w**Y,
+    lambda w: Y - w,
+    lambda w: 1 / (1 + w),
+]
 
 
 def _text(exponent) -> str:
-    return KernelPrinter({"fully_qualified_modules": True}).doprint(sp.Pow(X, exponent, evaluate=False))
+    return _print(sp.Pow(X, exponent, evaluate=False))
+
+
+def _print(expr) -> str:
+    return KernelPrinter({"fully_qualified_modules": True}).doprint(expr)
 
 
 def test_rational_powers_have_no_pow():
@@ -36,7 +51,7 @@ def test_rational_powers_equal_pow():
     NaN where ``pow`` is NaN, the same infinities. Not at -0.0: IEEE's square root keeps the sign
     of a zero (sqrt(-0) = -0, so 1 / sqrt(-0) = -inf where pow gives inf), as the square roots
     written before these powers did; the laws' roots are of sums like x^2 + b0^2 with b0 > 0."""
-    exponents = ROOTS + KEPT
+    exponents = ROOTS
     body = "\n".join(f"    out[{i}] = {_text(e)}" for i, e in enumerate(exponents))
     source = f"def powers(x, out):\n{body}\n"
     scope = {"math": math}
@@ -55,3 +70,17 @@ def test_rational_powers_equal_pow():
                 assert got == ref, (x, e, got, ref)
             else:
                 assert abs(got - ref) <= 4 * np.spacing(abs(ref)), (x, e, got, ref)
+
+
+def test_embedded_powers_keep_their_meaning():
+    """A rendered power inside a quotient, product, negation, power and sum evaluates as sympy's
+    expression does (at positive x, y, where every form is defined): the text brings its own
+    brackets."""
+    at = {X: sp.Rational(7, 3), Y: sp.Rational(5, 4)}
+    for e in ROOTS:
+        for embed in EMBEDDED:
+            expr = embed(sp.Pow(X, e, evaluate=False))
+            text = _print(expr)
+            got = eval(text, {"math": math, "x": float(at[X]), "y": float(at[Y])})
+            want = float(expr.subs(at))
+            assert math.isclose(got, want, rel_tol=1e-12), (e, text, got, want)

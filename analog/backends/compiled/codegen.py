@@ -58,10 +58,11 @@ class KernelPrinter(PythonCodePrinter):
     integer powers as products, x^(p/2) and x^(p/4) (|p| / 2 or |p| / 4 up to 4) as products
     with (nested) square roots; a generic ``pow`` costs several times a square root in the
     kernel's inner loop. The Jacobians hold such powers (x^(3/2), x^(5/4): the derivatives of
-    the square and fourth roots of the laws): the single valve's took half the time written so
-    (750 calls, a Rodas4 run's worth: 13 against 27 us, medians of 31 interleaved rounds).
-    The products agree with ``pow`` to a few units in the last place and alike at 0, inf and
-    below 0 (NaN); ``tests/test_kernel_printer.py`` checks both."""
+    the square and fourth roots of the laws): 750 calls of the single valve's take 0.83 of the
+    time with ``pow`` on its closed branch (one power) and 0.59 on its open one (two)
+    (``docs/benchmarks/jacobian_powers.md``). The products agree with ``pow`` to a few units in
+    the last place, and alike at +0, inf and below 0 (NaN); at -0 a root keeps the zero's sign
+    (IEEE), as the roots written before did. ``tests/test_kernel_printer.py`` checks them."""
 
     def _print_Pow(self, expr, rational=False):
         base, exp = expr.base, expr.exp
