@@ -161,6 +161,7 @@ def main(argv=None) -> int:
     budget = statistics.median(s / 100.0 - b for s, b in zip(spice, bound))
     rest = statistics.median(w - b for w, b in zip(whole, bound))
     python = statistics.median(w - k for w, k in zip(whole, kernel))
+    beyond = statistics.median(k - b for k, b in zip(kernel, bound))
     med = {n: statistics.median(v) for n, v in times.items()}
     med["compiled kernel (its kernel_s)"] = statistics.median(kernel)
     med["bound of the steps"] = statistics.median(bound)
@@ -180,6 +181,7 @@ def main(argv=None) -> int:
         "budget_beside_steps_at_100x_spice_s": budget,
         "rest_now_s": rest,
         "python_side_s": python,
+        "kernel_beyond_steps_s": beyond,
         "times_s": times,
         "kernel_s": kernel,
         "bound_s": bound,
@@ -207,9 +209,11 @@ def main(argv=None) -> int:
         f"At 100x ngspice's `balanced`, a call could take {med['spice balanced'] * 10:.3f} ms; beside the "
         f"bound of its steps that leaves **{budget * 1e3:.3f} ms** (median of per-round differences) for the "
         f"step control, the event and turning-point searches, the output and the Python call, which take "
-        f"{rest * 1e3:.3f} ms now; of that, the whole call less its kernel's own time (the circuit, its "
-        f"preparation and the traces, in Python) is {python * 1e3:.3f} ms, the kernel beyond its steps "
-        f"{(rest - python) * 1e3:.3f} ms.",
+        f"{rest * 1e3:.3f} ms now; of that, the whole call less its kernel's own time (in Python: the circuit, "
+        f"its preparation, the kernel's arguments, the traces and the result) is {python * 1e3:.3f} ms, the "
+        f"kernel beyond its steps {beyond * 1e3:.3f} ms (each a median of per-round differences). These rounds "
+        "interleave the compiled call with ngspice's and scipy's, which leave its caches cold: "
+        "`call_parts.md` times it in a loop of compiled calls alone.",
     ]
     Path(args.out_md).write_text("\n".join(lines) + "\n")
     print("\n".join(lines))
