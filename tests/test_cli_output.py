@@ -300,8 +300,49 @@ def test_an_interrupted_sweep_with_nothing_done_prints_no_empty_counts(monkeypat
         "analog.studies.sweep.run_sweep", lambda *a, **k: SweepResult(["index"], [], 0, 0, 900, 0.5, interrupted=True)
     )
     assert main(["sweep", "--grid", "damping=10,20", "--backend", "compiled"]) == 130
-    out = capsys.readouterr().out
-    assert out.startswith("0 of 900 points done; ") and "()" not in out
+    captured = capsys.readouterr()
+    assert captured.out.startswith("0 of 900 points done; ") and "()" not in captured.out
+    # without --out there is nothing to continue from: it does not say to run it again
+    assert captured.err.splitlines() == ["analog: interrupted: nothing is kept without --out DIR"]
+
+
+def test_a_restart_discards_the_figure_of_the_table_it_discards(tmp_path, capsys):
+    out = tmp_path / "sweep"
+    run = ["--backend", "scipy", "--duration", "1", "--out", str(out)]
+    assert main(["sweep", "--grid", "damping=10,20", "--grid", "qin=4,8", *run, "--plot"]) == 0
+    assert (out / "modes.png").exists()
+    assert main(["sweep", "--grid", "damping=10,20", *run, "--restart"]) == 0
+    assert not (out / "modes.png").exists()  # it showed the 2 x 2 grid the restart threw away
+    assert len((out / "points.csv").read_text().splitlines()) == 1 + 2
+
+
+def test_a_sweep_without_out_says_its_table_is_not_kept_and_a_restart_needs_out(capsys):
+    run = ["sweep", "--grid", "damping=10,20", "--backend", "scipy", "--duration", "1"]
+    assert main(run) == 0
+    assert capsys.readouterr().err.splitlines() == [
+        "no --out: the points' table is not kept (add --out DIR to keep it)"
+    ]
+    assert main([*run, "--restart"]) == 2
+    err = capsys.readouterr().err.splitlines()
+    assert len(err) == 1 and "--restart" in err[0] and "needs --out DIR" in err[0], err
+
+
+@pytest.mark.parametrize(
+    "argv, prog",
+    [
+        (["netlist", "pinch-damping"], "analog netlist"),  # a scene's netlist is `analog scenes NAME`
+        (["netlist", "--rtol", "1e-3"], "analog netlist"),  # no scipy or compiled setting goes into a netlist
+        (["simulate", "--foo"], "analog simulate"),
+        (["analyze", "equilibria", "--bogus", "1"], "analog analyze equilibria"),
+    ],
+)
+def test_an_unknown_argument_is_refused_by_its_sub_command(argv, prog, capsys):
+    with pytest.raises(SystemExit) as stop:
+        main(argv)
+    assert stop.value.code == 2
+    err = capsys.readouterr().err.splitlines()
+    assert len(err) == 1 and err[0].startswith(f"{prog}: error: unrecognized arguments: "), err
+    assert err[0].endswith(f"(see {prog} --help)"), err
 
 
 def test_analyses_offer_only_the_flags_they_take(capsys):
@@ -422,5 +463,5 @@ def test_ctrl_c_during_a_compiled_sweep_is_one_line_and_quick(delay_s, tmp_path)
     # twenty whole-suite runs the process printed its one line and then ended by SIGINT, a
     # cause not found (never in 40 runs of this test alone, some beside CPU burners)
     assert proc.returncode in (130, -signal.SIGINT), proc.returncode
-    assert lines == ["interrupted: run the same command again to continue"], lines
+    assert lines == ["analog: interrupted: run the same command again to continue"], lines
     assert b"points done" in stdout

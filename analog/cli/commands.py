@@ -14,7 +14,11 @@ COMMANDS: dict[str, tuple[str, str]] = {
         "analog.cli.simulate",
         "run the single valve or a scene in ngspice, scipy and/or the compiled back end",
     ),
-    "netlist": ("analog.cli.netlist", "print the netlist ngspice would run (same flags as simulate)"),
+    "netlist": (
+        "analog.cli.netlist",
+        "print the single valve's netlist as simulate runs it (its model, start and ngspice flags; "
+        "a scene's: analog scenes NAME)",
+    ),
     "scenes": ("analog.cli.scenes", "list the built-in scenes (run one with `analog simulate NAME`)"),
     "elements": (
         "analog.cli.elements",

@@ -158,6 +158,12 @@ def add_run_args(p: argparse.ArgumentParser) -> None:
 
 def add_solver_args(p: argparse.ArgumentParser) -> None:
     """The settings of the three back ends (ngspice, scipy, compiled)."""
+    add_spice_args(p)
+    _add_ode_args(p)
+
+
+def add_spice_args(p: argparse.ArgumentParser) -> None:
+    """ngspice's settings (method, RELTOL, TSTEP, TMAX): all that a netlist holds of the solver."""
     s = p.add_argument_group("ngspice")
     s.add_argument(
         "--spice-method", choices=SPICE_METHODS, default="gear", help="ngspice integration method (default gear)"
@@ -180,6 +186,10 @@ def add_solver_args(p: argparse.ArgumentParser) -> None:
         default=SpiceSettings.tmax_s,
         help=f"ngspice TMAX (largest internal step), s (default {SpiceSettings.tmax_s:g})",
     )
+
+
+def _add_ode_args(p: argparse.ArgumentParser) -> None:
+    """scipy's and the compiled back end's settings."""
     q = p.add_argument_group("scipy")
     q.add_argument(
         "--scipy-method",

@@ -97,8 +97,11 @@ def main(argv: list[str] | None = None) -> int:
     except KeyboardInterrupt:
         print("analog: interrupted", file=sys.stderr)
         return 130
-    args = parser.parse_args(argv)
-    args.given = given_flags(_chosen_parser(parser, argv), argv)
+    args, extras = parser.parse_known_args(argv)
+    chosen = _chosen_parser(parser, argv)
+    if extras:  # said by the sub-command's parser, whose --help lists what it takes
+        chosen.error(f"unrecognized arguments: {' '.join(extras)}")
+    args.given = given_flags(chosen, argv)
     try:
         if getattr(args, "out", None):  # every command: a destination it cannot write is refused first
             from analog.results.files import check_writable

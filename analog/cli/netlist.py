@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 from analog.cli.commands import command_help
-from analog.cli.common import add_model_args, spice_settings, system_from
+from analog.cli.common import add_run_args, add_spice_args, add_valve_args, spice_settings, system_from
 
 
 def cmd_netlist(args) -> int:
@@ -30,8 +30,15 @@ def cmd_netlist(args) -> int:
 
 def register(sub) -> None:
     """Add ``analog netlist`` to the ``analog`` parser."""
-    net = sub.add_parser("netlist", help=command_help("netlist"))
-    add_model_args(net)
+    net = sub.add_parser(
+        "netlist",
+        help=command_help("netlist"),
+        description="The single valve's netlist as `analog simulate` runs it: the same model, start and "
+        "ngspice flags. A scene's netlist: `analog scenes NAME`; a netlist file runs as `analog simulate FILE.cir`.",
+    )
+    add_valve_args(net)
+    add_run_args(net)
+    add_spice_args(net)
     net.add_argument("--lib", action="store_true", help="print netlists/valve.lib instead")
     net.add_argument(
         "--write-examples",

@@ -175,9 +175,12 @@ def cmd_sweep(args) -> int:
     """Run the sweep; print the status counts and the throughput."""
     from analog.results.files import write_atomic
     from analog.studies.sweep import executor_for, run_sweep
+    from analog.studies.sweep.store import FIGURE_NAME, TABLE_NAME
 
     if args.plot and args.out is None:
         raise ParameterError("plot: --plot writes DIR/modes.png and needs --out DIR")
+    if args.restart and args.out is None:
+        raise ParameterError("restart: --restart discards what --out DIR holds and needs --out DIR")
     grid = {}
     for name, values in args.grid:
         if name in grid:
@@ -213,8 +216,11 @@ def cmd_sweep(args) -> int:
         + f"; {result.n_run} run now in {result.wall_s:.2f} s "
         f"({result.runs_per_s:.2f} points/s), {result.n_resumed} found done"
     )
-    if args.out is not None:
-        print(f"table: {args.out / 'points.csv'}")
+    if args.out is None:
+        if not result.interrupted:
+            print("no --out: the points' table is not kept (add --out DIR to keep it)", file=sys.stderr)
+    else:
+        print(f"table: {args.out / TABLE_NAME}")
         axes = [c for c in result.columns[1:] if c in case_axes(case)]
         if args.plot and result.rows:
             from analog.studies.sweep_plot import plot_mode_map
@@ -226,10 +232,11 @@ def cmd_sweep(args) -> int:
                 else f"{args.model} model, {args.start} start, {case.duration_s:g} s"
             )
             title = f"{what}, {args.backend}: mode over the last half"
-            write_atomic(args.out / "modes.png", plot_mode_map(result.rows, x_axis, y_axis, title))
-            print(f"figure: {args.out / 'modes.png'}")
+            write_atomic(args.out / FIGURE_NAME, plot_mode_map(result.rows, x_axis, y_axis, title))
+            print(f"figure: {args.out / FIGURE_NAME}")
     if result.interrupted:
-        print("interrupted: run the same command again to continue", file=sys.stderr)
+        again = "run the same command again to continue" if args.out else "nothing is kept without --out DIR"
+        print(f"analog: interrupted: {again}", file=sys.stderr)
         from analog.cli.common import end_if_compile_abandoned
 
         return end_if_compile_abandoned(130)

@@ -53,7 +53,8 @@ def cmd_equilibria(args) -> int:
         "folds": fo.as_dict(),
         "mode_bounds": bounds.as_dict(),
     }
-    lines = [f"Q_in = {system.q_in_slpm:g} SLPM, b = {system.valve.damping:g} N s/mm: {len(eqs)} equilibria"]
+    count = f"{len(eqs)} {'equilibrium' if len(eqs) == 1 else 'equilibria'}"
+    lines = [f"Q_in = {system.q_in_slpm:g} SLPM, b = {system.valve.damping:g} N s/mm: {count}"]
     for e in eqs:
         lines.append(
             f"  x = {e.x_mm:8.4f} mm  dp = {e.dp_kpa:8.3f} kPa  {e.kind:16s} ({e.branch})  "

@@ -1,7 +1,8 @@
 """The resumable store of a sweep: ``sweep.json`` (the case and the grid, written once,
 atomically) and ``points.csv`` (one line appended and flushed per finished point; a line cut
 short by a kill is dropped on reopening, the table rewritten atomically first). A different
-sweep into the same folder is refused rather than mixed in."""
+sweep into the same folder is refused rather than mixed in; a restart discards the table and
+the figure drawn from it (``modes.png``)."""
 
 from __future__ import annotations
 
@@ -20,6 +21,8 @@ from analog.studies.sweep.cases import METRIC_COLUMNS
 STATUS_COLUMNS = ("status", "message")
 TABLE_NAME = "points.csv"
 META_NAME = "sweep.json"
+#: the mode map the CLI's ``--plot`` draws from the table: removed with it on a restart
+FIGURE_NAME = "modes.png"
 
 
 def table_columns(grid: Mapping[str, Sequence[float]]) -> list[str]:
@@ -87,6 +90,7 @@ def prepare_out(out: Path, meta: dict, columns: list[str], restart: bool) -> dic
     if restart or not meta_path.exists():
         write_atomic(meta_path, meta_text)
         write_atomic(table_path, ",".join(columns) + "\n")
+        (out / FIGURE_NAME).unlink(missing_ok=True)  # drawn from the table just discarded
         return {}
     try:
         old = json.loads(meta_path.read_text())
