@@ -465,3 +465,19 @@ def test_ctrl_c_during_a_compiled_sweep_is_one_line_and_quick(delay_s, tmp_path)
     assert proc.returncode in (130, -signal.SIGINT), proc.returncode
     assert lines == ["analog: interrupted: run the same command again to continue"], lines
     assert b"points done" in stdout
+
+
+def test_a_sweep_into_a_folder_of_another_names_the_settings_that_differ(tmp_path, capsys):
+    out = tmp_path / "sweep"
+    run = ["sweep", "--grid", "damping=10,20", "--backend", "scipy", "--out", str(out)]
+    assert main([*run, "--duration", "1"]) == 0
+    capsys.readouterr()
+    assert main([*run, "--duration", "2"]) == 2
+    err = capsys.readouterr().err.splitlines()
+    assert len(err) == 1 and "(differs in case.duration_s);" in err[0], err
+
+
+def test_an_analysis_over_inflows_refuses_qin(capsys):
+    assert main(["analyze", "modes", "--qin", "99", "--n", "3", "--qmin", "5", "--qmax", "10"]) == 2
+    err = capsys.readouterr().err.splitlines()
+    assert err == ["analog: error: --qin: not applicable to an analysis over inflows (it takes --qmin, --qmax, --n)"]

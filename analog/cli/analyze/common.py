@@ -78,8 +78,13 @@ def confirm_header(args, checks: list[dict], what: str) -> str:
 
 
 def inflows(args):
-    """The inflow grid of ``--qmin/--qmax/--n`` (SLPM), checked."""
+    """The inflow grid of ``--qmin/--qmax/--n`` (SLPM), checked; ``--qin`` is refused (the grid
+    sets the inflow), not silently ignored."""
     import numpy as np
+
+    from analog.cli.common import refuse
+
+    refuse(getattr(args, "given", set()) & {"qin"}, "to an analysis over inflows (it takes --qmin, --qmax, --n)")
 
     if not args.qmax > args.qmin or args.qmin < 0:
         raise ParameterError(f"qmin/qmax: need 0 <= --qmin < --qmax, got {args.qmin:g} and {args.qmax:g}")

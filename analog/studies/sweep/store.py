@@ -82,6 +82,21 @@ def read_table(path: Path) -> tuple[list[str], list[dict]]:
     return columns, rows
 
 
+def _differences(old: dict, new: dict, prefix: str = "") -> list[str]:
+    """The keys in which two sweep descriptions differ, a nested one as ``case.duration_s``: the
+    settings a user changed, not the section that holds them."""
+    out = []
+    for k in sorted(set(old) | set(new)):
+        a, b = old.get(k), new.get(k)
+        if a == b:
+            continue
+        if isinstance(a, dict) and isinstance(b, dict):
+            out += _differences(a, b, f"{prefix}{k}.")
+        else:
+            out.append(f"{prefix}{k}")
+    return out
+
+
 def prepare_out(out: Path, meta: dict, columns: list[str], restart: bool) -> dict[int, dict]:
     """Create or reopen ``out``; return the rows already done (by index)."""
     out.mkdir(parents=True, exist_ok=True)
@@ -98,10 +113,10 @@ def prepare_out(out: Path, meta: dict, columns: list[str], restart: bool) -> dic
         raise ParameterError(
             f"out: {meta_path} is not a sweep description ({exc}); choose another folder or restart the sweep"
         ) from None
-    if old != json.loads(meta_text):
-        changed = sorted(k for k in set(old) | set(meta) if old.get(k) != meta.get(k))
+    new = json.loads(meta_text)
+    if old != new:
         raise ParameterError(
-            f"out: {out} holds a different sweep (differs in {changed}); "
+            f"out: {out} holds a different sweep (differs in {', '.join(_differences(old, new))}); "
             "choose another folder or restart the sweep (--restart)"
         )
     done: dict[int, dict] = {}
