@@ -50,7 +50,7 @@ def test_simulate_both_writes_every_file(capsys, tmp_path):
     assert {r["backend"] for r in rows} == {"spice", "scipy"}
     assert set(rows[0]) == {"backend", "t_s", "dp_kpa", "x_mm", "q_out_slpm"}
     summary = json.loads((out_dir / "summary.json").read_text())
-    assert [s["backend"] for s in summary] == ["spice", "scipy"]
+    assert [s["backend"] for s in summary["runs"]] == ["spice", "scipy"]  # the shape of --json and a scene's
     assert (out_dir / "plot.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     # the netlist that ran is there, and plain ngspice runs it as it is
     ran = subprocess.run(["ngspice", "-b", str(out_dir / "netlist.cir")], capture_output=True, text=True, timeout=120)

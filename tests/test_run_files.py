@@ -17,7 +17,7 @@ def test_a_rerun_replaces_the_folder_without_stale_files(tmp_path):
     assert (out / "netlist.cir").exists()
     assert main(["simulate", "--duration", "2", "--backend", "scipy", "--out", str(out)]) == 0
     assert sorted(p.name for p in out.iterdir()) == ["plot.png", "summary.json", "timeseries.csv"]
-    assert [r["backend"] for r in json.loads((out / "summary.json").read_text())] == ["scipy"]
+    assert [r["backend"] for r in json.loads((out / "summary.json").read_text())["runs"]] == ["scipy"]
     assert [p.name for p in tmp_path.iterdir()] == ["run"]  # no temporary folder left behind
 
 

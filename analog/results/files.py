@@ -207,14 +207,15 @@ def netlist_file(results: Sequence[Run]) -> dict[str, str]:
 
 def write_run(out_dir: Path, results: Sequence[Run], summaries: list[dict], title: str, x_open_mm: float) -> list[Path]:
     """The single valve's run folder: timeseries.csv and plot.png (when a back end produced a
-    time series), summary.json (always: it says why a run failed), netlist.cir (when ngspice
-    ran); returns the paths written."""
+    time series), summary.json (always: it says why a run failed; ``{"runs": [one per back
+    end]}``, the shape of ``--json`` and of a scene's summary), netlist.cir (when ngspice ran);
+    returns the paths written."""
     from analog.results.plots import plot_run
 
     files: dict[str, str | bytes] = {}
     if any(r.ok for r in results):  # a folder of failed runs holds no empty table or figure
         files["timeseries.csv"] = valve_timeseries_csv(results)
-    files["summary.json"] = to_json(summaries) + "\n"
+    files["summary.json"] = to_json({"runs": summaries}) + "\n"
     if any(r.ok for r in results):
         files["plot.png"] = plot_run(results, title, x_open_mm)
     return write_run_files(out_dir, {**files, **netlist_file(results)})
