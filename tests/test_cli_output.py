@@ -306,6 +306,24 @@ def test_an_interrupted_sweep_with_nothing_done_prints_no_empty_counts(monkeypat
     assert captured.err.splitlines() == ["analog: interrupted: nothing is kept without --out DIR"]
 
 
+def test_points_lost_to_the_executor_say_what_to_do_with_and_without_out(monkeypatch, tmp_path, capsys):
+    from analog.studies.sweep import SweepResult
+
+    monkeypatch.setattr(
+        "analog.studies.sweep.run_sweep", lambda *a, **k: SweepResult(["index"], [], 0, 0, 2, 0.5, interrupted=False)
+    )
+    run = ["sweep", "--grid", "damping=10,20", "--backend", "scipy"]
+    assert main(run) == 1
+    assert capsys.readouterr().err.splitlines() == [
+        "no --out: the points' table is not kept (add --out DIR to keep it)",
+        "2 points were lost to the executor: nothing is kept without --out DIR",
+    ]
+    assert main([*run, "--out", str(tmp_path / "s")]) == 1
+    assert capsys.readouterr().err.splitlines() == [
+        "2 points were lost to the executor: run the same command again to finish them"
+    ]
+
+
 def test_a_restart_discards_the_figure_of_the_table_it_discards(tmp_path, capsys):
     out = tmp_path / "sweep"
     run = ["--backend", "scipy", "--duration", "1", "--out", str(out)]

@@ -242,7 +242,8 @@ def cmd_sweep(args) -> int:
         return end_if_compile_abandoned(130)
     if result.n_pending:
         print(
-            f"{result.n_pending} points were lost to the executor: run the same command again to finish them",
+            f"{result.n_pending} points were lost to the executor: "
+            + ("run the same command again to finish them" if args.out else "nothing is kept without --out DIR"),
             file=sys.stderr,
         )
         return 1
