@@ -59,14 +59,19 @@ def printer_before():
         codegen.KernelPrinter._print_Pow = now
 
 
-def jacobian(source: str):
-    """The ``jac`` of a generated module's source, compiled as the module compiles it."""
+def jac_text(source: str) -> str:
+    """The text of ``jac`` in a generated module's source."""
+    i = source.index("def jac(")
+    return source[i : source.index("\n\n\n", i)]
+
+
+def jacobian(text: str):
+    """``jac`` from its text, compiled as the generated module compiles it."""
     import numba as nb
     import numpy as np
 
-    i = source.index("def jac(")
     scope = {"math": math, "np": np, "nb": nb}
-    exec(source[i : source.index("\n\n\n", i)], scope)
+    exec(text, scope)
     return nb.njit(nogil=True, error_model="numpy", _nrt=False)(scope["jac"])
 
 
@@ -85,6 +90,7 @@ def main(argv=None) -> int:
     from analog.backends.settings import CompiledSettings
     from analog.circuit.single_valve import single_valve_circuit
     from compare import cases as cs
+    from speed_bound import branch_codes  # its neighbour in docs/benchmarks
 
     case = cs.oscillator(30.0)
     circuit = single_valve_circuit(case.system, case.start)
@@ -92,17 +98,13 @@ def main(argv=None) -> int:
     now_src = codegen.module_source(ode)
     with printer_before():
         before_src = codegen.module_source(ode)
-    jac_text = {
-        k: s[s.index("def jac(") : s.index("\n\n\n", s.index("def jac("))]
-        for k, s in (("before", before_src), ("now", now_src))
-    }
-    pows = {k: v.count("**") for k, v in jac_text.items()}
+    texts = {"before": jac_text(before_src), "now": jac_text(now_src)}
+    pows = {k: v.count("**") for k, v in texts.items()}
     p = prepare(circuit)
     kk = p.module.generated.derived(p.k)
     t, y = run_kernel(p, 30.0, CompiledSettings(rtol=1e-5, atol=1e-7))[:2]
     states = np.ascontiguousarray(y.T)
-    events = states[:, p.sw_idx[0]] == p.sw_xo[0]
-    codes = ((np.cumsum(events) % 2) ^ p.code0).astype(np.int64)
+    codes = branch_codes(p, states)
     pick = np.linspace(0, len(states) - 2, 750).astype(np.int64)
     n = states.shape[1]
     sets = {"the run's branches": (states[pick], codes[pick])}
@@ -126,7 +128,7 @@ def main(argv=None) -> int:
 
         return calls
 
-    loops = {k: loop(jacobian(s)) for k, s in (("before", before_src), ("now", now_src))}
+    loops = {k: loop(jacobian(text)) for k, text in texts.items()}
     agree = {}
     for label, (Y, C) in sets.items():
         a, b = loops["before"](Y, C, kk), loops["now"](Y, C, kk)
@@ -158,8 +160,8 @@ def main(argv=None) -> int:
         "command": "python3 docs/benchmarks/jacobian_powers.py " + " ".join(argv or sys.argv[1:]),
         "pow_in_jac": pows,
         "rows": rows,
-        "jac_before": jac_text["before"],
-        "jac_now": jac_text["now"],
+        "jac_before": texts["before"],
+        "jac_now": texts["now"],
     }
     Path(args.out_json).write_text(json.dumps(report, indent=2) + "\n")
     lines = [

@@ -32,6 +32,16 @@ from pathlib import Path
 HERE = Path(__file__).resolve().parent
 
 
+def branch_codes(p, y):
+    """The single valve's branch code (0 closed, 1 open) at each output point (rows of y, the
+    kernel's states) and on the interval after it: the start's, switched at each event point (an
+    output point with the dome exactly on x_open: the kernel puts it there)."""
+    import numpy as np
+
+    events = y[:, p.sw_idx[0]] == p.sw_xo[0]
+    return ((np.cumsum(events) % 2) ^ p.code0).astype(np.int64)
+
+
 def replays(p, t, y):
     """Compiled loops that replay the run's steps (output points t, y of the kernel) through the generated
     ``dp_step`` and through ``jac`` + ``rodas_step``; returns (dp replay, rodas replay, the
@@ -41,11 +51,7 @@ def replays(p, t, y):
 
     gen = p.module.generated
     kk = gen.derived(p.k)
-    # the valve's branch on each interval: the start's, switched at each event point (an
-    # output point with the dome exactly on x_open: the kernel puts it there)
-    events = y[:, p.sw_idx[0]] == p.sw_xo[0]
-    code = np.cumsum(events).astype(np.int64) % 2
-    code = np.asarray(code ^ p.code0, dtype=np.int64)
+    code = branch_codes(p, y)
     h = np.diff(t)
     keep = h > 0.0
     y0, code, h = np.ascontiguousarray(y[:-1][keep]), np.ascontiguousarray(code[:-1][keep]), h[keep]
