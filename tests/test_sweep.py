@@ -518,3 +518,36 @@ def test_a_batch_point_starting_on_x_open_takes_the_branch_the_circuit_takes(abo
     # off x_open the position alone decides
     assert _open_at_start(InitialState(0.0, valve.x_open_mm + 0.1), valve.x_open_mm, valve) == 1
     assert _open_at_start(InitialState(1e3, valve.x_open_mm - 0.1), valve.x_open_mm, valve) == 0
+
+
+CLOSE_INTERRUPTED = r"""
+import signal, sys, time
+from analog.studies.sweep.executors import close_pool, local_executor
+
+def hold(s):
+    time.sleep(s)
+
+if __name__ == "__main__":
+    ex = local_executor(2)
+    futures = [ex.submit(hold, 3.0) for _ in range(4)]
+    time.sleep(1.5)  # the workers are busy with the first two
+    def ctrl_c(*a):
+        raise KeyboardInterrupt
+    signal.signal(signal.SIGALRM, ctrl_c)
+    signal.setitimer(signal.ITIMER_REAL, 0.05)  # a Ctrl-C while shutdown waits for them
+    try:
+        close_pool(ex)
+    except KeyboardInterrupt:
+        print("interrupted", flush=True)
+"""
+
+
+def test_a_ctrl_c_while_a_pool_shuts_down_stops_its_workers_and_the_process_exits(tmp_path):
+    """A KeyboardInterrupt inside ProcessPoolExecutor.shutdown left workers that the
+    interpreter's exit waited for for ever; close_pool stops them and raises it again."""
+    script = tmp_path / "close_interrupted.py"
+    script.write_text(CLOSE_INTERRUPTED)
+    t0 = time.monotonic()
+    proc = subprocess.run([sys.executable, str(script)], capture_output=True, text=True, timeout=60)
+    assert proc.stdout.splitlines() == ["interrupted"], (proc.stdout, proc.stderr)
+    assert proc.returncode == 0 and time.monotonic() - t0 < 20, proc.stderr

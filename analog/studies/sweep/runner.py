@@ -22,7 +22,7 @@ from analog.backends import registry
 from analog.backends.result import OK
 from analog.model.params import ParameterError, check_number
 from analog.studies.sweep.cases import BatchedCase, SweepCase
-from analog.studies.sweep.executors import local_executor
+from analog.studies.sweep.executors import close_pool, local_executor
 from analog.studies.sweep.grid import check_grid, grid_points
 from analog.studies.sweep.store import TABLE_NAME, csv_line, prepare_out, table_columns
 
@@ -284,7 +284,7 @@ def run_sweep(
         if table is not None:
             table.close()
         if own_executor and executor is not None:
-            executor.shutdown(wait=not interrupted, cancel_futures=True)
+            close_pool(executor, wait=not interrupted)
     rows_by_index = {**done, **fresh}
     rows = [rows_by_index[i] for i in sorted(rows_by_index)]
     return SweepResult(columns, rows, len(fresh), n_resumed, len(points) - len(rows_by_index), wall, interrupted)
