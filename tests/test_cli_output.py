@@ -412,14 +412,22 @@ def test_bench_help_names_the_files_quick_writes():
         assert name in text or f"{stem}.csv/.{ext}" in text or f"{stem}.csv/.png" in text, name
 
 
-def test_ctrl_c_while_the_command_line_loads_is_one_line():
+@pytest.mark.parametrize(
+    "interrupt",
+    [
+        "m.build_parser = lambda argv=None: signal.raise_signal(signal.SIGINT)",
+        # while the arguments are read: their types import what they check (--grid: numpy)
+        "argparse.ArgumentParser.parse_known_args = lambda *a, **k: signal.raise_signal(signal.SIGINT)",
+    ],
+)
+def test_ctrl_c_while_the_command_line_loads_is_one_line(interrupt):
     proc = subprocess.Popen(
         [
             sys.executable,
             "-c",
-            "import signal, sys\n"
+            "import argparse, signal, sys\n"
             "import analog.cli.main as m\n"
-            "m.build_parser = lambda argv=None: signal.raise_signal(signal.SIGINT)\n"
+            f"{interrupt}\n"
             "sys.exit(m.main(['scenes']))",
         ],
         cwd=ROOT,

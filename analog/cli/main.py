@@ -90,18 +90,20 @@ def given_flags(parser: argparse.ArgumentParser, argv: list[str]) -> set[str]:
 def main(argv: list[str] | None = None) -> int:
     """Entry point of the ``analog`` console script."""
     argv = sys.argv[1:] if argv is None else list(argv)
-    try:  # a Ctrl-C while the parser's imports load (seconds on a busy machine) is one line too
+    # a Ctrl-C while the parser's imports load (seconds on a busy machine), or those its
+    # arguments' types make (a sweep's --grid imports numpy), is one line too
+    try:
         from analog.model.params import ParameterError
 
         parser = build_parser(argv)
+        args, extras = parser.parse_known_args(argv)
+        chosen = _chosen_parser(parser, argv)
+        if extras:  # said by the sub-command's parser, whose --help lists what it takes
+            chosen.error(f"unrecognized arguments: {' '.join(extras)}")
+        args.given = given_flags(chosen, argv)
     except KeyboardInterrupt:
         print("analog: interrupted", file=sys.stderr)
         return 130
-    args, extras = parser.parse_known_args(argv)
-    chosen = _chosen_parser(parser, argv)
-    if extras:  # said by the sub-command's parser, whose --help lists what it takes
-        chosen.error(f"unrecognized arguments: {' '.join(extras)}")
-    args.given = given_flags(chosen, argv)
     try:
         if getattr(args, "out", None):  # every command: a destination it cannot write is refused first
             from analog.results.files import check_writable
