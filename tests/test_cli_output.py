@@ -425,10 +425,7 @@ def test_ctrl_c_while_the_command_line_loads_is_one_line(interrupt):
         [
             sys.executable,
             "-c",
-            "import argparse, signal, sys\n"
-            "import analog.cli.main as m\n"
-            f"{interrupt}\n"
-            "sys.exit(m.main(['scenes']))",
+            f"import argparse, signal, sys\nimport analog.cli.main as m\n{interrupt}\nsys.exit(m.main(['scenes']))",
         ],
         cwd=ROOT,
         stdout=subprocess.PIPE,
